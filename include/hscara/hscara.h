@@ -1,0 +1,13 @@
+/* hscara: simulation and control of high-speed electro-hydraulic SCARA robots on
+ * compliant supports. One header for everything. */
+#ifndef HSCARA_H
+#define HSCARA_H
+#include "hscara/common.h"
+#include "hscara/fluid.h"
+#include "hscara/valve.h"
+#include "hscara/actuator.h"
+#include "hscara/column.h"
+#include "hscara/arm.h"
+#include "hscara/plant.h"
+#include "hscara/sim.h"
+#endif

@@ -1,0 +1,117 @@
+/* hscara plant: the assembled model (2 servo valves, 2 vane actuators, the arm, the
+ * column), its state layout, and the pure derivative f(t, x, u) -> xdot.
+ *
+ * Model vs data (STYLE.md 1): an hs_model is built once from hs_plant_params, owns
+ * every derived constant and the state table, and is never changed by a simulation.
+ * State vectors, inputs and outputs are the caller's (see sim.h for the run loop's).
+ *
+ * State vector (offsets in hs_model; names and units in hs_model.states):
+ *   q      phi (compliant only), theta1, theta2          rad
+ *   qd     dphi (compliant only), omega1, omega2         rad/s
+ *   column interior node angles col_phi_1..N-1           rad
+ *   column interior node rates col_omega_1..N-1          rad/s
+ *   pa1, pb1, pa2, pb2  chamber pressures, ABSOLUTE      Pa
+ *   valve 1 then valve 2: coil current (A, if a state), spool (-), spool rate (1/s, 2nd
+ *   order only)
+ * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven).
+ *
+ * Forward pass inside hs_plant_deriv (each stage fills the named fields of hs_plant_out):
+ *   valve dynamics (coil, spool) -> land flows -> actuator stage (volumes, leakage,
+ *   torques, pressure rates) -> column stage (segment torques) -> chain dynamics
+ *   M(q) qdd = tau - h(q, qd) solved by Cholesky. */
+#ifndef HSCARA_PLANT_H
+#define HSCARA_PLANT_H
+
+#include "hscara/actuator.h"
+#include "hscara/arm.h"
+#include "hscara/column.h"
+#include "hscara/common.h"
+#include "hscara/fluid.h"
+#include "hscara/valve.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs_plant_params {
+  hs_fluid_params fluid;
+  hs_valve_params valve[2];
+  hs_actuator_params actuator[2];
+  hs_column_params column;
+  hs_arm_params arm;
+  double supply_pressure; /* Pa, GAUGE: what the pump's gauge reads (20.7e6) */
+  double tank_pressure;   /* Pa, GAUGE: return line (0) */
+} hs_plant_params;
+
+#define HS_STATE_NAME_LEN 24
+typedef struct hs_state_info {
+  char name[HS_STATE_NAME_LEN]; /* e.g. "pa1", "col_phi_17" */
+  const char *unit;             /* "rad", "rad/s", "Pa", "A", "-", "1/s" */
+} hs_state_info;
+
+typedef struct hs_model {
+  hs_plant_params params;   /* as given (SI) */
+  hs_fluid fluid;
+  hs_valve valve[2];
+  hs_actuator actuator[2];
+  hs_column column;
+  hs_arm arm;
+  double p_supply;          /* Pa absolute */
+  double p_tank;            /* Pa absolute */
+  int compliant;            /* 1 if the column has segments (phi is a coordinate) */
+  int nq;                   /* 3 compliant, 2 rigid */
+  int nx;                   /* length of the state vector */
+  int off_q, off_qd;        /* arm coordinates and rates */
+  int off_col_phi, off_col_omega; /* interior column nodes; -1 when none */
+  int n_col_interior;       /* N - 1, or 0 */
+  int off_pa[2], off_pb[2];
+  int off_valve[2];
+  hs_state_info *states;    /* nx entries, allocated with the model */
+} hs_model;
+
+/* Everything a derivative evaluation computes, by stage. Units SI, pressures absolute. */
+typedef struct hs_plant_out {
+  double command[2];        /* V or A, after saturation (input stage) */
+  double current[2];        /* A, coil (valve stage) */
+  double spool[2];          /* -, normalised spool position (valve stage) */
+  double qa[2], qb[2];      /* m^3/s, valve flows into chambers A, B (flow stage) */
+  double q_leak[2];         /* m^3/s, cross-port A -> B incl. relief (actuator stage) */
+  double va[2], vb[2];      /* m^3, chamber volumes (actuator stage) */
+  double torque_hyd[2];     /* N m, D_M (pa - pb) (actuator stage) */
+  double torque_friction[2];/* N m (actuator stage) */
+  double torque_stop[2];    /* N m (actuator stage) */
+  double torque_joint[2];   /* N m, net on each joint (actuator stage) */
+  double column_torque;     /* N m, column springs + dampers on the top node (column stage) */
+  double qdd[3];            /* rad/s^2: phi (0 if rigid), theta1, theta2 (chain stage) */
+} hs_plant_out;
+
+/* Sets every parameter to the built-in default (the papers' robot; docs/parameters.md). */
+void hs_plant_params_default(hs_plant_params *p);
+
+/* Validates p, derives every constant, builds the state table. *out is NULL on error. */
+int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err);
+void hs_model_free(hs_model **m); /* NULL-safe; sets *m = NULL */
+
+/* Index of the state called name, or -1. */
+int hs_model_state_index(const hs_model *m, const char *name);
+
+/* A consistent state at rest: joint angles theta (rad), column untwisted, both chambers
+ * at the mean of supply and tank pressure, spool centred, no current. */
+void hs_model_rest_state(const hs_model *m, const double theta[2], double *x);
+
+/* The pure derivative. No allocation, no I/O, no global state: safe to call at any
+ * trial state from any solver. out may be NULL. Returns 0 (this model has no
+ * recoverable failures; non-finite states are caught by the run loop). */
+int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
+                   hs_plant_out *out);
+
+/* Convenience views of a state vector. q3/qd3 always have 3 entries (phi = 0 if rigid). */
+void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd3[3]);
+
+/* Mechanical energy (J): arm kinetic + column kinetic and elastic. */
+double hs_model_mechanical_energy(const hs_model *m, const double *x);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

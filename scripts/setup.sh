@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Installs the Debian packages hscara builds with, only those that are missing.
+# Safe to run many times; needs root (or sudo) on a Debian/Ubuntu machine.
+set -euo pipefail
+pkgs=(build-essential cmake pkg-config
+      libcmocka-dev libfyaml-dev libsundials-dev
+      libplplot-dev plplot-driver-cairo libmatio-dev)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}" >&2
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi

@@ -1,0 +1,105 @@
+/* Double-vane rotary actuator: chamber continuity, leakage, friction, stops. */
+#include "hscara/actuator.h"
+
+#include <math.h>
+
+void hs_actuator_params_default(hs_actuator_params *p) {
+  p->displacement = 4.0e-5;
+  p->dead_volume = 2.0e-5;
+  p->angle_min = -50.0 * HS_DEG;
+  p->angle_max = 50.0 * HS_DEG;
+  p->leak_area = 0.0;
+  p->leak_laminar = 0.0;
+  p->leak_transition_dp = 1.0e5;
+  p->viscous = 0.0;
+  p->coulomb = 0.0;
+  p->stiction = 0.0;
+  p->stribeck_speed = 0.1;
+  p->friction_reg_speed = 1e-3;
+  p->stop_stiffness = 1.0e6;
+  p->stop_damping = 2.0e3;
+  p->relief_crack_dp = 0.0;
+  p->relief_gain = 0.0;
+}
+
+int hs_actuator_init(hs_actuator *a, const hs_actuator_params *p, const hs_fluid *f,
+                     const char *name, hs_error *err) {
+#define REQ(cond, key, val, what)                                                             \
+  if (!(cond)) return hs_error_set(err, HS_EINVAL, "%s." key " = %g: " what, name, val)
+  REQ(p->displacement > 0.0, "displacement_m3_rad", p->displacement, "must be > 0");
+  REQ(p->dead_volume > 0.0, "dead_volume_m3", p->dead_volume, "must be > 0");
+  REQ(p->angle_max > p->angle_min, "angle_max_rad", p->angle_max, "must exceed angle_min");
+  REQ(p->angle_max - p->angle_min < 2.0 * HS_PI, "angle_max_rad", p->angle_max,
+      "usable rotation must be below one turn");
+  REQ(p->leak_area >= 0.0, "leak_area_m2", p->leak_area, "must be >= 0");
+  REQ(p->leak_laminar >= 0.0, "leak_laminar_m3_s_Pa", p->leak_laminar, "must be >= 0");
+  REQ(p->leak_transition_dp > 0.0, "leak_transition_dp_Pa", p->leak_transition_dp, "must be > 0");
+  REQ(p->viscous >= 0.0, "viscous_N_m_s_rad", p->viscous, "must be >= 0");
+  REQ(p->coulomb >= 0.0, "coulomb_N_m", p->coulomb, "must be >= 0");
+  REQ(p->stiction == 0.0 || p->stiction >= p->coulomb, "stiction_N_m", p->stiction,
+      "must be 0 or >= coulomb");
+  REQ(p->stribeck_speed > 0.0, "stribeck_speed_rad_s", p->stribeck_speed, "must be > 0");
+  REQ(p->friction_reg_speed > 0.0, "friction_reg_speed_rad_s", p->friction_reg_speed,
+      "must be > 0");
+  REQ(p->stop_stiffness >= 0.0, "stop_stiffness_N_m_rad", p->stop_stiffness, "must be >= 0");
+  REQ(p->stop_damping >= 0.0, "stop_damping_N_m_s_rad", p->stop_damping, "must be >= 0");
+  REQ(p->relief_crack_dp >= 0.0, "relief_crack_dp_Pa", p->relief_crack_dp, "must be >= 0");
+  REQ(p->relief_gain >= 0.0, "relief_gain_m3_s_Pa", p->relief_gain, "must be >= 0");
+#undef REQ
+  a->p = *p;
+  a->k_leak = f->p.discharge_coeff * p->leak_area * f->sqrt_2_over_rho;
+  a->v_min = 1e-3 * p->dead_volume;
+  return HS_OK;
+}
+
+void hs_actuator_eval_all(const hs_actuator *a, const hs_fluid *f, double theta, double omega,
+                          double pa, double pb, double qa, double qb, hs_actuator_eval *o) {
+  const hs_actuator_params *p = &a->p;
+  const double D = p->displacement;
+  double va = p->dead_volume + D * (theta - p->angle_min);
+  double vb = p->dead_volume + D * (p->angle_max - theta);
+  /* a trial state deep beyond a stop must not flip the sign of a volume */
+  if (va < a->v_min) va = a->v_min;
+  if (vb < a->v_min) vb = a->v_min;
+  double dp = pa - pb;
+
+  double q_leak = p->leak_laminar * dp;
+  if (a->k_leak > 0.0) q_leak += hs_orifice_flow(a->k_leak, dp, p->leak_transition_dp);
+  double q_rel = 0.0;
+  if (p->relief_crack_dp > 0.0) {
+    double over = fabs(dp) - p->relief_crack_dp;
+    if (over > 0.0) q_rel = (dp > 0.0 ? 1.0 : -1.0) * p->relief_gain * over;
+  }
+
+  double t_f = p->viscous * omega;
+  if (p->coulomb > 0.0 || p->stiction > 0.0) {
+    double level = p->coulomb;
+    if (p->stiction > p->coulomb) {
+      double r = omega / p->stribeck_speed;
+      level += (p->stiction - p->coulomb) * exp(-r * r);
+    }
+    t_f += level * tanh(omega / p->friction_reg_speed);
+  }
+
+  double t_stop = 0.0;
+  if (theta > p->angle_max) {
+    t_stop = -p->stop_stiffness * (theta - p->angle_max) - p->stop_damping * omega;
+    if (t_stop > 0.0) t_stop = 0.0;
+  } else if (theta < p->angle_min) {
+    t_stop = p->stop_stiffness * (p->angle_min - theta) - p->stop_damping * omega;
+    if (t_stop < 0.0) t_stop = 0.0;
+  }
+
+  double t_hyd = D * dp;
+  double q_ab = q_leak + q_rel;
+  o->va = va;
+  o->vb = vb;
+  o->q_leak = q_leak;
+  o->q_relief = q_rel;
+  o->torque_hyd = t_hyd;
+  o->torque_friction = t_f;
+  o->torque_stop = t_stop;
+  o->torque_net = t_hyd - t_f + t_stop;
+  o->dpa = hs_fluid_bulk_modulus(f, pa) / va * (qa - D * omega - q_ab);
+  o->dpb = hs_fluid_bulk_modulus(f, pb) / vb * (qb + D * omega + q_ab);
+}

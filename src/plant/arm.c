@@ -1,0 +1,214 @@
+/* SCARA arm on a rotating base: kinematics and Lagrangian dynamics. See arm.h. */
+#include "hscara/arm.h"
+
+#include <math.h>
+#include <stdio.h>
+
+void hs_arm_params_default(hs_arm_params *p) {
+  /* Links of paper 000/001; masses and inertias are estimates (aluminium links as
+   * uniform rods), see docs/parameters.md. */
+  p->link_length[0] = 0.50;
+  p->link_length[1] = 0.49;
+  p->link_mass[0] = 2.0;
+  p->link_mass[1] = 1.8;
+  p->link_cog[0] = 0.25;
+  p->link_cog[1] = 0.245;
+  p->link_inertia[0] = 2.0 * 0.50 * 0.50 / 12.0;
+  p->link_inertia[1] = 1.8 * 0.49 * 0.49 / 12.0;
+  /* actuator: 6.9 kg with valve (paper 001 sec. IV), split housing/rotor */
+  p->stator_mass[0] = 6.0;
+  p->stator_mass[1] = 6.0;
+  p->stator_inertia[0] = 6.0 * (2.0 * 0.1143 * 0.1143) / 12.0;
+  p->stator_inertia[1] = 6.0 * (2.0 * 0.1143 * 0.1143) / 12.0;
+  p->rotor_mass[0] = 0.9;
+  p->rotor_mass[1] = 0.9;
+  p->rotor_inertia[0] = 0.0025;
+  p->rotor_inertia[1] = 0.0025;
+  p->ee_mass = 1.0;
+  p->payload_mass = 5.0;
+  p->base_radius = 0.0;
+  p->base_angle = 0.0;
+  p->top_inertia = 0.0;
+}
+
+static int check_nonneg(hs_error *err, const char *name, double v) {
+  if (!(v >= 0.0 && isfinite(v)))
+    return hs_error_set(err, HS_EINVAL, "%s = %g: must be finite and >= 0", name, v);
+  return HS_OK;
+}
+
+int hs_arm_init(hs_arm *a, const hs_arm_params *p, hs_error *err) {
+  static const char *const idx[2] = {"1", "2"};
+  char name[64];
+  for (int i = 0; i < 2; ++i) {
+    if (!(p->link_length[i] > 0.0))
+      return hs_error_set(err, HS_EINVAL, "arm.link%s.length_m = %g: must be > 0", idx[i],
+                          p->link_length[i]);
+#define NONNEG(field, label)                                                                  \
+  do {                                                                                        \
+    snprintf(name, sizeof name, "arm.link%s." label, idx[i]);                                 \
+    int rc_ = check_nonneg(err, name, p->field[i]);                                           \
+    if (rc_) return rc_;                                                                      \
+  } while (0)
+    NONNEG(link_mass, "mass_kg");
+    NONNEG(link_inertia, "inertia_kg_m2");
+    NONNEG(stator_mass, "stator_mass_kg");
+    NONNEG(stator_inertia, "stator_inertia_kg_m2");
+    NONNEG(rotor_mass, "rotor_mass_kg");
+    NONNEG(rotor_inertia, "rotor_inertia_kg_m2");
+#undef NONNEG
+  }
+  if (check_nonneg(err, "arm.ee_mass_kg", p->ee_mass)) return HS_EINVAL;
+  if (check_nonneg(err, "arm.payload_mass_kg", p->payload_mass)) return HS_EINVAL;
+  if (check_nonneg(err, "arm.base_radius_m", p->base_radius)) return HS_EINVAL;
+  if (check_nonneg(err, "arm.top_inertia_kg_m2", p->top_inertia)) return HS_EINVAL;
+  a->p = *p;
+  const double a1 = p->link_length[0], a2 = p->link_length[1];
+  const double m_tip = p->ee_mass + p->payload_mass;
+
+  /* body 2: link 2 + rotor 2 at B + tip masses at C; pivot B */
+  double m2 = p->link_mass[1] + p->rotor_mass[1] + m_tip;
+  double s2 = p->link_mass[1] * p->link_cog[1] + m_tip * a2;
+  double i2 = p->link_inertia[1] + p->link_mass[1] * p->link_cog[1] * p->link_cog[1] +
+              p->rotor_inertia[1] + m_tip * a2 * a2;
+  /* body 1: link 1 + rotor 1 at A + stator 2 at B; pivot A */
+  double m1 = p->link_mass[0] + p->rotor_mass[0] + p->stator_mass[1];
+  double s1 = p->link_mass[0] * p->link_cog[0] + p->stator_mass[1] * a1;
+  double i1 = p->link_inertia[0] + p->link_mass[0] * p->link_cog[0] * p->link_cog[0] +
+              p->rotor_inertia[0] + p->stator_inertia[1] + p->stator_mass[1] * a1 * a1;
+  /* body 0: stator 1 at A + top bracket; pivot O' */
+  double r1 = p->base_radius;
+  double m0 = p->stator_mass[0];
+  double i0 = p->top_inertia + p->stator_inertia[0] + m0 * r1 * r1;
+
+  a->body_mass[0] = m0;
+  a->body_mass[1] = m1;
+  a->body_mass[2] = m2;
+  a->body_inertia[0] = i0;
+  a->body_inertia[1] = i1;
+  a->body_inertia[2] = i2;
+  a->total_mass = m1 + m2;
+  a->d[0][0] = r1 * cos(p->base_angle);
+  a->d[0][1] = r1 * sin(p->base_angle);
+  a->d[1][0] = a1;
+  a->d[1][1] = 0.0;
+  /* g_j = s_j + m_out(j) d_j ; s_0 = m0 d_0 (stator 1 sits at A) */
+  a->g[2][0] = s2;
+  a->g[2][1] = 0.0;
+  a->g[1][0] = s1 + m2 * a1;
+  a->g[1][1] = 0.0;
+  a->g[0][0] = (m0 + m1 + m2) * a->d[0][0];
+  a->g[0][1] = (m0 + m1 + m2) * a->d[0][1];
+  a->m_diag[0] = i0 + (m1 + m2) * r1 * r1;
+  a->m_diag[1] = i1 + m2 * a1 * a1;
+  a->m_diag[2] = i2;
+  static const int pi[3] = {0, 0, 1}, pj[3] = {1, 2, 2};
+  for (int k = 0; k < 3; ++k) {
+    const double *dv = a->d[pi[k]], *gv = a->g[pj[k]];
+    a->dg_dot[k] = dv[0] * gv[0] + dv[1] * gv[1];
+    a->dg_cross[k] = dv[0] * gv[1] - dv[1] * gv[0];
+  }
+  return HS_OK;
+}
+
+void hs_arm_fk(const hs_arm *a, double theta1, double theta2, double p[2]) {
+  const double a1 = a->p.link_length[0], a2 = a->p.link_length[1];
+  p[0] = a1 * cos(theta1) + a2 * cos(theta1 + theta2);
+  p[1] = a1 * sin(theta1) + a2 * sin(theta1 + theta2);
+}
+
+int hs_arm_ik(const hs_arm *a, const double p[2], int elbow, double theta[2]) {
+  const double a1 = a->p.link_length[0], a2 = a->p.link_length[1];
+  double r2 = p[0] * p[0] + p[1] * p[1];
+  double c = (r2 - a1 * a1 - a2 * a2) / (2.0 * a1 * a2);
+  /* a point a rounding error outside the boundary is on it */
+  if (!(c <= 1.0 + 1e-12 && c >= -1.0 - 1e-12)) return HS_EUNREACHABLE;
+  if (c > 1.0) c = 1.0;
+  if (c < -1.0) c = -1.0;
+  double s = (elbow >= 0 ? 1.0 : -1.0) * sqrt(1.0 - c * c);
+  double t2 = atan2(s, c);
+  theta[1] = t2;
+  theta[0] = atan2(p[1], p[0]) - atan2(a2 * s, a1 + a2 * c);
+  return HS_OK;
+}
+
+void hs_arm_jacobian(const hs_arm *a, double theta1, double theta2, double J[2][2]) {
+  const double a1 = a->p.link_length[0], a2 = a->p.link_length[1];
+  double s1 = sin(theta1), c1 = cos(theta1);
+  double s12 = sin(theta1 + theta2), c12 = cos(theta1 + theta2);
+  J[0][0] = -a1 * s1 - a2 * s12;
+  J[0][1] = -a2 * s12;
+  J[1][0] = a1 * c1 + a2 * c12;
+  J[1][1] = a2 * c12;
+}
+
+void hs_arm_base_point(const hs_arm *a, double phi, double pA[2]) {
+  double c = cos(phi), s = sin(phi);
+  pA[0] = c * a->d[0][0] - s * a->d[0][1];
+  pA[1] = s * a->d[0][0] + c * a->d[0][1];
+}
+
+void hs_arm_ee_fixed(const hs_arm *a, const double q[3], const double qd[3], double pos[2],
+                     double vel[2]) {
+  double local[2], J[2][2];
+  hs_arm_fk(a, q[1], q[2], local);
+  local[0] += a->d[0][0];
+  local[1] += a->d[0][1];
+  double c = cos(q[0]), s = sin(q[0]);
+  pos[0] = c * local[0] - s * local[1];
+  pos[1] = s * local[0] + c * local[1];
+  if (vel) {
+    hs_arm_jacobian(a, q[1], q[2], J);
+    double vl0 = J[0][0] * qd[1] + J[0][1] * qd[2];
+    double vl1 = J[1][0] * qd[1] + J[1][1] * qd[2];
+    /* d/dt R(phi) x = phidot E R(phi) x + R(phi) xdot, E = rotation by +90 deg */
+    vel[0] = -qd[0] * pos[1] + c * vl0 - s * vl1;
+    vel[1] = qd[0] * pos[0] + s * vl0 + c * vl1;
+  }
+}
+
+void hs_arm_dynamics(const hs_arm *a, const double q[3], const double qd[3], double M[3][3],
+                     double h[3]) {
+  /* relative angles of the three body pairs (0,1), (0,2), (1,2): theta1, theta1 + theta2,
+   * theta2; the sum by the addition theorem saves a sincos */
+  double s1 = sin(q[1]), c1 = cos(q[1]), s2 = sin(q[2]), c2 = cos(q[2]);
+  double cs_[3] = {c1, c1 * c2 - s1 * s2, c2}, sn_[3] = {s1, s1 * c2 + c1 * s2, s2};
+  double f[3], fp[3];
+  for (int k = 0; k < 3; ++k) {
+    double c = cs_[k], s = sn_[k];
+    f[k] = c * a->dg_dot[k] - s * a->dg_cross[k];     /* M_psi[i][j] */
+    fp[k] = -s * a->dg_dot[k] - c * a->dg_cross[k];   /* its derivative in delta */
+  }
+  double Mp[3][3] = {{a->m_diag[0], f[0], f[1]},
+                     {f[0], a->m_diag[1], f[2]},
+                     {f[1], f[2], a->m_diag[2]}};
+  double w0 = qd[0], w1 = qd[0] + qd[1], w2 = qd[0] + qd[1] + qd[2]; /* psidot */
+  double hp[3];
+  hp[0] = fp[0] * w1 * w1 + fp[1] * w2 * w2;
+  hp[1] = -fp[0] * w0 * w0 + fp[2] * w2 * w2;
+  hp[2] = -fp[1] * w0 * w0 - fp[2] * w1 * w1;
+  /* M = S^T Mp S with S lower-triangular ones: M[i][j] = sum_{a>=i, b>=j} Mp[a][b] */
+  double cs[3][3]; /* column suffix sums: cs[a][j] = sum_{b>=j} Mp[a][b] */
+  for (int r = 0; r < 3; ++r) {
+    cs[r][2] = Mp[r][2];
+    cs[r][1] = Mp[r][1] + cs[r][2];
+    cs[r][0] = Mp[r][0] + cs[r][1];
+  }
+  for (int j = 0; j < 3; ++j) {
+    M[2][j] = cs[2][j];
+    M[1][j] = cs[1][j] + M[2][j];
+    M[0][j] = cs[0][j] + M[1][j];
+  }
+  h[2] = hp[2];
+  h[1] = hp[1] + h[2];
+  h[0] = hp[0] + h[1];
+}
+
+double hs_arm_kinetic_energy(const hs_arm *a, const double q[3], const double qd[3]) {
+  double M[3][3], h[3];
+  hs_arm_dynamics(a, q, qd, M, h);
+  double e = 0.0;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) e += qd[i] * M[i][j] * qd[j];
+  return 0.5 * e;
+}

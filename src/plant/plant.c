@@ -1,0 +1,278 @@
+/* Plant assembly: parameters -> model, state layout, the staged derivative. */
+#include "hscara/plant.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void hs_plant_params_default(hs_plant_params *p) {
+  memset(p, 0, sizeof *p);
+  hs_fluid_params_default(&p->fluid);
+  for (int i = 0; i < 2; ++i) {
+    hs_valve_params_default(&p->valve[i]);
+    hs_actuator_params_default(&p->actuator[i]);
+  }
+  /* joint 2 works around a bent elbow: its stops straddle +60 deg so that the whole
+   * right-handed (theta2 > 0) workspace of the papers' moves is inside them */
+  p->actuator[1].angle_min = 10.0 * HS_DEG;
+  p->actuator[1].angle_max = 130.0 * HS_DEG;
+  hs_column_params_default(&p->column);
+  hs_arm_params_default(&p->arm);
+  p->supply_pressure = 20.7e6;
+  p->tank_pressure = 0.0;
+}
+
+static void add_state(hs_model *m, int *n, const char *name, const char *unit) {
+  hs_state_info *s = &m->states[*n];
+  snprintf(s->name, sizeof s->name, "%s", name);
+  s->unit = unit;
+  ++*n;
+}
+
+int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
+  *out = NULL;
+  hs_model tmp;
+  memset(&tmp, 0, sizeof tmp);
+  tmp.params = *p;
+  int rc;
+  if ((rc = hs_fluid_init(&tmp.fluid, &p->fluid, err))) return rc;
+  static const char *const act_name[2] = {"actuator1", "actuator2"};
+  static const char *const valve_name[2] = {"valve1", "valve2"};
+  for (int i = 0; i < 2; ++i) {
+    if ((rc = hs_valve_init(&tmp.valve[i], &p->valve[i], valve_name[i], err))) return rc;
+    if ((rc = hs_actuator_init(&tmp.actuator[i], &p->actuator[i], &tmp.fluid, act_name[i], err)))
+      return rc;
+  }
+  if ((rc = hs_column_init(&tmp.column, &p->column, err))) return rc;
+  if ((rc = hs_arm_init(&tmp.arm, &p->arm, err))) return rc;
+  if (!(p->supply_pressure > 0.0 && p->supply_pressure < 100e6))
+    return hs_error_set(err, HS_EINVAL, "supply_pressure_Pa = %g: must be in (0, 1e8) (gauge)",
+                        p->supply_pressure);
+  if (!(p->tank_pressure >= -0.9 * HS_P_ATM && p->tank_pressure < p->supply_pressure))
+    return hs_error_set(err, HS_EINVAL,
+                        "tank_pressure_Pa = %g: must be above vacuum and below supply (gauge)",
+                        p->tank_pressure);
+  tmp.p_supply = p->supply_pressure + HS_P_ATM;
+  tmp.p_tank = p->tank_pressure + HS_P_ATM;
+  tmp.compliant = tmp.column.n > 0;
+  tmp.nq = tmp.compliant ? 3 : 2;
+  tmp.n_col_interior = tmp.compliant ? tmp.column.n - 1 : 0;
+
+  int n = 0;
+  tmp.off_q = n;
+  n += tmp.nq;
+  tmp.off_qd = n;
+  n += tmp.nq;
+  tmp.off_col_phi = tmp.n_col_interior > 0 ? n : -1;
+  n += tmp.n_col_interior;
+  tmp.off_col_omega = tmp.n_col_interior > 0 ? n : -1;
+  n += tmp.n_col_interior;
+  for (int i = 0; i < 2; ++i) {
+    tmp.off_pa[i] = n++;
+    tmp.off_pb[i] = n++;
+  }
+  for (int i = 0; i < 2; ++i) {
+    tmp.off_valve[i] = n;
+    n += tmp.valve[i].nstate;
+  }
+  tmp.nx = n;
+
+  hs_model *m = malloc(sizeof *m);
+  hs_state_info *states = calloc((size_t)n, sizeof *states);
+  if (!m || !states) {
+    free(m);
+    free(states);
+    return hs_error_set(err, HS_ENOMEM, "model: cannot allocate %d states", n);
+  }
+  *m = tmp;
+  m->states = states;
+  int k = 0;
+  char name[HS_STATE_NAME_LEN];
+  if (m->compliant) add_state(m, &k, "phi", "rad");
+  add_state(m, &k, "theta1", "rad");
+  add_state(m, &k, "theta2", "rad");
+  if (m->compliant) add_state(m, &k, "dphi", "rad/s");
+  add_state(m, &k, "omega1", "rad/s");
+  add_state(m, &k, "omega2", "rad/s");
+  for (int i = 0; i < m->n_col_interior; ++i) {
+    snprintf(name, sizeof name, "col_phi_%d", i + 1);
+    add_state(m, &k, name, "rad");
+  }
+  for (int i = 0; i < m->n_col_interior; ++i) {
+    snprintf(name, sizeof name, "col_omega_%d", i + 1);
+    add_state(m, &k, name, "rad/s");
+  }
+  add_state(m, &k, "pa1", "Pa");
+  add_state(m, &k, "pb1", "Pa");
+  add_state(m, &k, "pa2", "Pa");
+  add_state(m, &k, "pb2", "Pa");
+  for (int i = 0; i < 2; ++i) {
+    const hs_valve *v = &m->valve[i];
+    for (int j = 0; j < v->nstate; ++j) {
+      if (j == v->off_coil) snprintf(name, sizeof name, "coil%d", i + 1);
+      else if (j == v->off_spool) snprintf(name, sizeof name, "spool%d", i + 1);
+      else snprintf(name, sizeof name, "spool_rate%d", i + 1);
+      add_state(m, &k, name, j == v->off_coil ? "A" : (j == v->off_spool ? "-" : "1/s"));
+    }
+  }
+  *out = m;
+  return HS_OK;
+}
+
+void hs_model_free(hs_model **m) {
+  if (!m || !*m) return;
+  free((*m)->states);
+  free(*m);
+  *m = NULL;
+}
+
+int hs_model_state_index(const hs_model *m, const char *name) {
+  for (int i = 0; i < m->nx; ++i)
+    if (strcmp(m->states[i].name, name) == 0) return i;
+  return -1;
+}
+
+void hs_model_rest_state(const hs_model *m, const double theta[2], double *x) {
+  memset(x, 0, sizeof(double) * (size_t)m->nx);
+  int j = m->compliant ? 1 : 0;
+  x[m->off_q + j] = theta[0];
+  x[m->off_q + j + 1] = theta[1];
+  double pm = 0.5 * (m->p_supply + m->p_tank);
+  for (int i = 0; i < 2; ++i) x[m->off_pa[i]] = x[m->off_pb[i]] = pm;
+}
+
+void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd3[3]) {
+  const double *q = x + m->off_q, *qd = x + m->off_qd;
+  if (m->compliant) {
+    for (int i = 0; i < 3; ++i) {
+      q3[i] = q[i];
+      qd3[i] = qd[i];
+    }
+  } else {
+    q3[0] = qd3[0] = 0.0;
+    q3[1] = q[0];
+    q3[2] = q[1];
+    qd3[1] = qd[0];
+    qd3[2] = qd[1];
+  }
+}
+
+/* Solves M z = b for the chain's symmetric positive-definite mass matrix: the
+ * lower-right n x n block (n = 2 rigid, 3 compliant) starting at (o, o). Cramer's rule
+ * with the adjugate: independent products and a single division, which keeps the
+ * derivative's critical path short; M is well conditioned (all its diagonal entries are
+ * physical inertias of comparable size). */
+static void spd_solve(double A[3][3], int o, int n, double *b) {
+  if (n == 2) {
+    double a = A[o][o], c = A[o][o + 1], d = A[o + 1][o + 1];
+    double inv = 1.0 / (a * d - c * c);
+    double z0 = (d * b[0] - c * b[1]) * inv, z1 = (a * b[1] - c * b[0]) * inv;
+    b[0] = z0;
+    b[1] = z1;
+    return;
+  }
+  double a00 = A[0][0], a01 = A[0][1], a02 = A[0][2], a11 = A[1][1], a12 = A[1][2],
+         a22 = A[2][2];
+  double c00 = a11 * a22 - a12 * a12, c01 = a02 * a12 - a01 * a22, c02 = a01 * a12 - a02 * a11;
+  double c11 = a00 * a22 - a02 * a02, c12 = a01 * a02 - a00 * a12, c22 = a00 * a11 - a01 * a01;
+  double inv = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02);
+  double z0 = (c00 * b[0] + c01 * b[1] + c02 * b[2]) * inv;
+  double z1 = (c01 * b[0] + c11 * b[1] + c12 * b[2]) * inv;
+  double z2 = (c02 * b[0] + c12 * b[1] + c22 * b[2]) * inv;
+  b[0] = z0;
+  b[1] = z1;
+  b[2] = z2;
+}
+
+int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
+                   hs_plant_out *out) {
+  (void)t;
+  double q[3], qd[3];
+  hs_model_coords(m, x, q, qd);
+  double tau[3];
+  hs_actuator_eval ae[2];
+  double cmd[2], cur[2], spool[2], qa[2], qb[2];
+
+  for (int i = 0; i < 2; ++i) {
+    /* valve stage: coil and spool dynamics */
+    const hs_valve *v = &m->valve[i];
+    const double *xv = x + m->off_valve[i];
+    cmd[i] = hs_valve_saturate(v, u[i]);
+    hs_valve_deriv(v, xv, cmd[i], xdot + m->off_valve[i]);
+    cur[i] = hs_valve_current(v, xv, cmd[i]);
+    spool[i] = xv[v->off_spool];
+    /* flow stage */
+    double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
+    hs_valve_flows(v, spool[i], m->p_supply, m->p_tank, pa, pb, &qa[i], &qb[i]);
+    /* actuator stage: joint i+1 is generalised coordinate i+1 */
+    hs_actuator_eval_all(&m->actuator[i], &m->fluid, q[i + 1], qd[i + 1], pa, pb, qa[i], qb[i],
+                         &ae[i]);
+    xdot[m->off_pa[i]] = ae[i].dpa;
+    xdot[m->off_pb[i]] = ae[i].dpb;
+    tau[i + 1] = ae[i].torque_net;
+  }
+
+  /* column stage */
+  double t_col = 0.0;
+  if (m->compliant) {
+    const int ni = m->n_col_interior;
+    if (ni > 0) {
+      memcpy(xdot + m->off_col_phi, x + m->off_col_omega, sizeof(double) * (size_t)ni);
+      t_col = hs_column_eval(&m->column, x + m->off_col_phi, x + m->off_col_omega, q[0], qd[0],
+                             xdot + m->off_col_omega);
+    } else {
+      t_col = hs_column_eval(&m->column, NULL, NULL, q[0], qd[0], NULL);
+    }
+  }
+  tau[0] = t_col;
+
+  /* chain stage: M(q) qdd = tau - h */
+  double M[3][3], h[3], rhs[3];
+  hs_arm_dynamics(&m->arm, q, qd, M, h);
+  M[0][0] += m->column.j_top;
+  for (int i = 0; i < 3; ++i) rhs[i] = tau[i] - h[i];
+  const int o = m->compliant ? 0 : 1;
+  spd_solve(M, o, m->nq, rhs + o);
+  if (!m->compliant) rhs[0] = 0.0;
+  for (int i = 0; i < m->nq; ++i) {
+    xdot[m->off_q + i] = x[m->off_qd + i];
+    xdot[m->off_qd + i] = rhs[o + i];
+  }
+
+  if (out) {
+    for (int i = 0; i < 2; ++i) {
+      out->command[i] = cmd[i];
+      out->current[i] = cur[i];
+      out->spool[i] = spool[i];
+      out->qa[i] = qa[i];
+      out->qb[i] = qb[i];
+      out->q_leak[i] = ae[i].q_leak + ae[i].q_relief;
+      out->va[i] = ae[i].va;
+      out->vb[i] = ae[i].vb;
+      out->torque_hyd[i] = ae[i].torque_hyd;
+      out->torque_friction[i] = ae[i].torque_friction;
+      out->torque_stop[i] = ae[i].torque_stop;
+      out->torque_joint[i] = ae[i].torque_net;
+    }
+    out->column_torque = t_col;
+    for (int i = 0; i < 3; ++i) out->qdd[i] = rhs[i];
+  }
+  return 0;
+}
+
+double hs_model_mechanical_energy(const hs_model *m, const double *x) {
+  double q[3], qd[3];
+  hs_model_coords(m, x, q, qd);
+  double e = hs_arm_kinetic_energy(&m->arm, q, qd);
+  if (m->compliant) {
+    e += 0.5 * m->column.j_top * qd[0] * qd[0];
+    const int ni = m->n_col_interior;
+    for (int i = 0; i < ni; ++i) {
+      double w = x[m->off_col_omega + i];
+      e += 0.5 * m->column.j_node * w * w;
+    }
+    e += hs_column_potential_energy(&m->column, ni > 0 ? x + m->off_col_phi : NULL, q[0]);
+  }
+  return e;
+}

@@ -1,0 +1,141 @@
+/* Servo valve: coil, spool and metering lands. See valve.h for the equations. */
+#include "hscara/valve.h"
+
+#include <math.h>
+
+void hs_valve_params_default(hs_valve_params *p) {
+  /* MOOG G761 class (catalogue figures; see docs/parameters.md) */
+  p->rated_flow = 38.0 / 60000.0; /* 38 L/min */
+  p->rated_dp = 7.0e6;
+  p->rated_current = 0.040;
+  p->coil_mode = HS_COIL_VOLTAGE;
+  p->coil_resistance = 80.0;
+  p->coil_inductance = 0.22; /* L/R = 2.75 ms */
+  p->amp_time_constant = 0.0;
+  p->spool_order = HS_SPOOL_SECOND;
+  p->spool_time_constant = 1.0 / (2.0 * HS_PI * 120.0);
+  double wn = 2.0 * HS_PI * 200.0, zeta = 1.05;
+  hs_valve_fit_second_order(120.0, 200.0, &wn, &zeta);
+  p->spool_wn = wn;
+  p->spool_zeta = zeta;
+  p->transition_dp = 1.0e5;
+  p->underlap = 0.0;
+  p->command_limit = 0.0;
+}
+
+int hs_valve_fit_second_order(double f3db, double f90, double *wn, double *zeta) {
+  if (!(f3db > 0.0 && f90 > 0.0)) return HS_EINVAL;
+  double r = f3db / f90, a = 1.0 - r * r;
+  double num = 2.0 - a * a; /* |H(j r)|^2 = 1/2  <=>  a^2 + 4 zeta^2 r^2 = 2 */
+  if (!(num > 0.0)) return HS_EINVAL;
+  *wn = 2.0 * HS_PI * f90;
+  *zeta = sqrt(num / (4.0 * r * r));
+  return HS_OK;
+}
+
+double hs_valve_fit_first_order(double f3db) { return 1.0 / (2.0 * HS_PI * f3db); }
+
+int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_error *err) {
+  if (!(p->rated_flow > 0.0))
+    return hs_error_set(err, HS_EINVAL, "%s.rated_flow_m3_s = %g: must be > 0", name, p->rated_flow);
+  if (!(p->rated_dp > 0.0))
+    return hs_error_set(err, HS_EINVAL, "%s.rated_dp_Pa = %g: must be > 0", name, p->rated_dp);
+  if (!(p->rated_current > 0.0))
+    return hs_error_set(err, HS_EINVAL, "%s.rated_current_A = %g: must be > 0", name,
+                        p->rated_current);
+  if (p->coil_mode != HS_COIL_VOLTAGE && p->coil_mode != HS_COIL_CURRENT)
+    return hs_error_set(err, HS_EINVAL, "%s.coil_mode = %d: must be voltage or current", name,
+                        (int)p->coil_mode);
+  if (p->coil_mode == HS_COIL_VOLTAGE && !(p->coil_resistance > 0.0 && p->coil_inductance > 0.0))
+    return hs_error_set(err, HS_EINVAL,
+                        "%s.coil_resistance_ohm = %g, coil_inductance_H = %g: both "
+                        "must be > 0 for a voltage-driven coil", name,
+                        p->coil_resistance, p->coil_inductance);
+  if (!(p->amp_time_constant >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "%s.amp_time_constant_s = %g: must be >= 0", name,
+                        p->amp_time_constant);
+  if (p->spool_order == HS_SPOOL_FIRST) {
+    if (!(p->spool_time_constant > 0.0))
+      return hs_error_set(err, HS_EINVAL, "%s.spool_time_constant_s = %g: must be > 0", name,
+                          p->spool_time_constant);
+  } else if (p->spool_order == HS_SPOOL_SECOND) {
+    if (!(p->spool_wn > 0.0))
+      return hs_error_set(err, HS_EINVAL, "%s.spool_wn_rad_s = %g: must be > 0", name, p->spool_wn);
+    if (!(p->spool_zeta > 0.0))
+      return hs_error_set(err, HS_EINVAL, "%s.spool_zeta = %g: must be > 0", name, p->spool_zeta);
+  } else {
+    return hs_error_set(err, HS_EINVAL, "%s.spool_order = %d: must be 1 or 2", name,
+                        (int)p->spool_order);
+  }
+  if (!(p->transition_dp > 0.0 && p->transition_dp < 0.5 * p->rated_dp))
+    return hs_error_set(err, HS_EINVAL,
+                        "%s.transition_dp_Pa = %g: must be > 0 and below the per-land rated "
+                        "drop %g Pa", name,
+                        p->transition_dp, 0.5 * p->rated_dp);
+  if (!(p->underlap >= 0.0 && p->underlap < 0.2))
+    return hs_error_set(err, HS_EINVAL, "%s.underlap = %g: must be in [0, 0.2) of stroke", name,
+                        p->underlap);
+  if (!(p->command_limit >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "%s.command_limit = %g: must be >= 0 (0 = rated)", name,
+                        p->command_limit);
+  v->p = *p;
+  v->k_land = p->rated_flow / sqrt(0.5 * p->rated_dp);
+  v->rated_command =
+      p->coil_mode == HS_COIL_VOLTAGE ? p->rated_current * p->coil_resistance : p->rated_current;
+  v->command_max = p->command_limit > 0.0 ? p->command_limit : v->rated_command;
+  v->has_coil_state = p->coil_mode == HS_COIL_VOLTAGE || p->amp_time_constant > 0.0;
+  int n = 0;
+  v->off_coil = v->has_coil_state ? n++ : -1;
+  v->off_spool = n++;
+  v->off_spool_rate = p->spool_order == HS_SPOOL_SECOND ? n++ : -1;
+  v->nstate = n;
+  return HS_OK;
+}
+
+double hs_valve_saturate(const hs_valve *v, double u) {
+  if (u > v->command_max) return v->command_max;
+  if (u < -v->command_max) return -v->command_max;
+  return u;
+}
+
+double hs_valve_current(const hs_valve *v, const double *xv, double u) {
+  return v->has_coil_state ? xv[v->off_coil] : u;
+}
+
+void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double *dxv) {
+  const hs_valve_params *p = &v->p;
+  if (v->has_coil_state) {
+    double i = xv[v->off_coil];
+    dxv[v->off_coil] = p->coil_mode == HS_COIL_VOLTAGE
+                           ? (u - p->coil_resistance * i) / p->coil_inductance
+                           : (u - i) / p->amp_time_constant;
+  }
+  double target = hs_valve_current(v, xv, u) / p->rated_current;
+  double x = xv[v->off_spool];
+  if (p->spool_order == HS_SPOOL_FIRST) {
+    dxv[v->off_spool] = (target - x) / p->spool_time_constant;
+  } else {
+    double xd = xv[v->off_spool_rate];
+    dxv[v->off_spool] = xd;
+    dxv[v->off_spool_rate] =
+        p->spool_wn * p->spool_wn * (target - x) - 2.0 * p->spool_zeta * p->spool_wn * xd;
+  }
+}
+
+void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
+                    double pa, double pb, double *qa, double *qb) {
+  double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
+  double xu = v->p.underlap, k = v->k_land, ptr = v->p.transition_dp;
+  double open_pos = xu + x, open_neg = xu - x; /* P->A & B->T ; A->T & P->B */
+  double q_a = 0.0, q_b = 0.0;
+  if (open_pos > 0.0) {
+    q_a += k * open_pos * hs_orifice_flow(1.0, ps - pa, ptr); /* P -> A */
+    q_b -= k * open_pos * hs_orifice_flow(1.0, pb - pt, ptr); /* B -> T */
+  }
+  if (open_neg > 0.0) {
+    q_a -= k * open_neg * hs_orifice_flow(1.0, pa - pt, ptr); /* A -> T */
+    q_b += k * open_neg * hs_orifice_flow(1.0, ps - pb, ptr); /* P -> B */
+  }
+  *qa = q_a;
+  *qb = q_b;
+}
