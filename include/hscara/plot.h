@@ -1,0 +1,41 @@
+/* hscara plot: line figures as PNG (PLplot, cairo driver), for the reproduction of the
+ * papers' figures. A figure is a grid of panels; each panel holds line series. The PNG
+ * is written to a temporary file beside the target and renamed on success, so an error
+ * never leaves a partial figure behind. */
+#ifndef HSCARA_PLOT_H
+#define HSCARA_PLOT_H
+
+#include "hscara/common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum hs_line_style { HS_LINE_SOLID = 0, HS_LINE_DASHED = 1, HS_LINE_DOTTED = 2,
+                     HS_LINE_POINTS = 3 };
+
+typedef struct hs_series {
+  const double *x, *y;  /* n points each */
+  int n;
+  const char *label;    /* legend text, NULL for none */
+  int style;            /* enum hs_line_style */
+  int color;            /* 0..6 from a colour-blind-safe palette (Okabe-Ito) */
+} hs_series;
+
+typedef struct hs_panel {
+  const char *title;
+  const char *xlabel;   /* with units, e.g. "time t (s)" */
+  const char *ylabel;
+  const hs_series *series;
+  int nseries;
+  int equal_aspect;     /* 1: same scale on both axes (workspace plots) */
+} hs_panel;
+
+/* Draws npanels panels in a grid of ncols columns into a width x height PNG at path. */
+int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
+                int ncols, hs_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
