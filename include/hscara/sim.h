@@ -3,10 +3,11 @@
  * RK4 is the papers' method (20-sim, fixed 10 us). The run loop advances the plant with
  * RK4 at step dt and calls a controller every control_every steps; its outputs are held
  * (zero-order hold) until the next sample, as on a real digital controller. An observer
- * is called every output_every steps for recording. After every step the state is
- * checked: a non-finite value, or a pressure or speed beyond physical bounds, stops the
- * run with HS_EDIVERGED and a message naming the time, the state and its last good
- * value. All memory is allocated by hs_sim_create; hs_sim_run allocates nothing. */
+ * is called every output_every steps and with the final state, for recording. After
+ * every step the state is checked: a non-finite value, or a pressure or speed beyond
+ * physical bounds, stops the run with HS_EDIVERGED and a message naming the time, the
+ * state and its last good value. All memory is allocated by hs_sim_create; hs_sim_run
+ * allocates nothing. */
 #ifndef HSCARA_SIM_H
 #define HSCARA_SIM_H
 
@@ -34,7 +35,8 @@ int hs_rk4_step(hs_rk4 *rk, hs_rhs_fn f, void *ctx, double t, double h, double *
  * business, see sense.h), writes the valve commands u[2]. 0 ok, non-zero stops the run
  * with that code (message in the controller's own error record). */
 typedef int (*hs_controller_fn)(void *ctx, double t, const double *x, double u[2]);
-/* Observer: called at t = 0 and every output interval; 0 ok, non-zero stops the run. */
+/* Observer: called at t = 0, every output interval and at the end (t = steps * dt, also
+ * when that is not a whole number of intervals); 0 ok, non-zero stops the run. */
 typedef int (*hs_observer_fn)(void *ctx, double t, const double *x, const double u[2]);
 
 typedef struct hs_sim_config {

@@ -61,7 +61,8 @@ int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_er
 
 /* Second-order spool (wn, zeta) from the datasheet's frequency response: -90 deg phase at
  * f90 (Hz) fixes wn = 2 pi f90; the -3 dB point at f3 (Hz) then fixes zeta. Returns
- * HS_EINVAL if no second-order system has these two points (f3 >= f90*sqrt(2)... ). */
+ * HS_EINVAL if no second-order system has these two points: (1 - r^2)^2 + 4 zeta^2 r^2 = 2
+ * with r = f3/f90 needs |1 - r^2| < sqrt(2), i.e. f3 < f90 sqrt(1 + sqrt(2)) ~ 1.554 f90. */
 int hs_valve_fit_second_order(double f3db, double f90, double *wn, double *zeta);
 /* First-order spool time constant from the -3 dB frequency (Hz): tau = 1/(2 pi f3). */
 double hs_valve_fit_first_order(double f3db);

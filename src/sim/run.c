@@ -117,7 +117,9 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
                           s->x_prev[bad], m->states[bad].unit, t);
     }
   }
-  if (observer && nsteps % cfg->output_every == 0) {
+  /* the final state is always observed, also when the duration is not a whole number of
+   * output intervals (the last interval is then shorter) */
+  if (observer) {
     if ((rc = observer(octx, (double)nsteps * cfg->dt, x, s->u))) return rc;
   }
   return HS_OK;

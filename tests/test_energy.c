@@ -1,0 +1,153 @@
+/* Energy conservation of the passive plant: valves blocked, no friction or leakage, an
+ * undamped compliant column (50 segments), constant bulk modulus, end stops never
+ * touched. Mechanical energy (hs_model_mechanical_energy) plus the elastic energy of the
+ * oil in the four chambers must be constant; RK4 at 10 us over 1 s keeps it to < 1e-6.
+ *
+ * Energy of a chamber's oil (derivation). With constant bulk modulus beta the density of
+ * a fixed oil mass follows rho = rho_r exp((p - p_r)/beta), so the volume it fills at
+ * pressure p' is V(p') = V exp(-(p' - p)/beta), V being the chamber volume now, at p.
+ * The energy stored relative to the state at p_r is the work done on the oil while
+ * compressing it from p_r to p:
+ *   E = -int_{p_r}^{p} p' dV(p') = (V/beta) int_{p_r}^{p} p' exp(-(p' - p)/beta) dp'
+ *     = V [ (p_r + beta) exp((p - p_r)/beta) - (p + beta) ].
+ * dE/dt = -p dV/dt along dp/dt = -beta/V dV/dt (the actuator's continuity equation with
+ * no flow), which is exactly minus the power p dV/dt the oil does on the vanes; the sum
+ * D_M (pa - pb) omega over both chambers is the actuator's shaft power. Absolute
+ * pressures: Va + Vb is constant, so the atmosphere does no net work. */
+#include <math.h>
+#include <stdlib.h>
+
+#include "hscara/plant.h"
+#include "hscara/sim.h"
+#include "testutil.h"
+
+typedef struct energy_ctx {
+  const hs_model *m;
+  double p_ref[4];  /* Pa, initial pressure of each chamber: its energy reference */
+  double beta;
+  double e0;
+  double max_rel_drift;
+  double max_hyd;   /* J, largest hydraulic energy seen (to show it is exercised) */
+  double max_twist; /* rad, largest |phi| of the column top */
+  int calls;
+  int touched_stop;
+} energy_ctx;
+
+static double hydraulic_energy(const energy_ctx *c, const double *x) {
+  const hs_model *m = c->m;
+  double q[3], qd[3];
+  hs_model_coords(m, x, q, qd);
+  double e = 0.0;
+  for (int i = 0; i < 2; ++i) {
+    const hs_actuator_params *ap = &m->actuator[i].p;
+    double th = q[i + 1];
+    double va = ap->dead_volume + ap->displacement * (th - ap->angle_min);
+    double vb = ap->dead_volume + ap->displacement * (ap->angle_max - th);
+    double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]}, v[2] = {va, vb};
+    for (int k = 0; k < 2; ++k) {
+      double pr = c->p_ref[2 * i + k], b = c->beta;
+      e += v[k] * ((pr + b) * exp((p[k] - pr) / b) - (p[k] + b));
+    }
+  }
+  return e;
+}
+
+static double total_energy(const energy_ctx *c, const double *x) {
+  return hs_model_mechanical_energy(c->m, x) + hydraulic_energy(c, x);
+}
+
+static int observe(void *ctx, double t, const double *x, const double u[2]) {
+  (void)t;
+  (void)u;
+  energy_ctx *c = ctx;
+  double e = total_energy(c, x);
+  double d = fabs(e - c->e0) / c->e0;
+  if (d > c->max_rel_drift) c->max_rel_drift = d;
+  double eh = hydraulic_energy(c, x);
+  if (eh > c->max_hyd) c->max_hyd = eh;
+  double q[3], qd[3];
+  hs_model_coords(c->m, x, q, qd);
+  if (fabs(q[0]) > c->max_twist) c->max_twist = fabs(q[0]);
+  for (int i = 0; i < 2; ++i) {
+    const hs_actuator_params *ap = &c->m->actuator[i].p;
+    if (q[i + 1] <= ap->angle_min || q[i + 1] >= ap->angle_max) c->touched_stop = 1;
+  }
+  ++c->calls;
+  return 0;
+}
+
+static void passive_params(hs_plant_params *p) {
+  hs_plant_params_default(p);
+  p->fluid.air_fraction = 0.0;          /* constant beta */
+  p->column.segments = 50;
+  p->column.damping_time = 0.0;         /* undamped column */
+  p->arm.base_radius = 0.2;             /* joint 1 off the column axis */
+  p->arm.base_angle = 0.4;
+  for (int i = 0; i < 2; ++i) {
+    p->actuator[i].leak_area = 0.0;
+    p->actuator[i].leak_laminar = 0.0;
+    p->actuator[i].viscous = 0.0;
+    p->actuator[i].coulomb = 0.0;
+    p->actuator[i].stiction = 0.0;
+    p->valve[i].underlap = 0.0;          /* critically lapped: blocked at spool 0 */
+  }
+}
+
+static void test_passive_energy_conserved(void **state) {
+  (void)state;
+  hs_plant_params p;
+  passive_params(&p);
+  hs_model *m = NULL;
+  hs_error err;
+  assert_int_equal(hs_model_create(&p, &m, &err), HS_OK);
+  double *x = calloc((size_t)m->nx, sizeof *x);
+  assert_non_null(x);
+  double theta[2] = {0.0, 70.0 * HS_DEG}; /* both joints mid-range */
+  hs_model_rest_state(m, theta, x);
+  x[m->off_qd + 1] = 2.0;   /* omega1, rad/s */
+  x[m->off_qd + 2] = -3.0;  /* omega2 */
+  x[m->off_pa[0]] += 2.0e6; /* unequal chamber pressures */
+  x[m->off_pb[0]] -= 1.5e6;
+  x[m->off_pa[1]] -= 1.0e6;
+  x[m->off_pb[1]] += 0.5e6;
+
+  energy_ctx c = {0};
+  c.m = m;
+  c.beta = p.fluid.bulk_modulus;
+  for (int i = 0; i < 2; ++i) {
+    c.p_ref[2 * i] = x[m->off_pa[i]];
+    c.p_ref[2 * i + 1] = x[m->off_pb[i]];
+  }
+  c.e0 = total_energy(&c, x);
+  assert_true(c.e0 > 1.0);
+
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, &err), HS_OK);
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  cfg.dt = 1e-5;
+  cfg.duration = 1.0;
+  cfg.output_every = 10;
+  double u0[2] = {0.0, 0.0};
+  int rc = hs_sim_run(&sim, &cfg, x, u0, NULL, NULL, observe, &c, &err);
+  assert_int_equal(rc, HS_OK);
+  assert_true(c.calls >= 10000);
+  assert_false(c.touched_stop);
+  /* the exchange is real: the oil stores a sizeable part of the energy at times, and
+   * the column twists */
+  assert_true(c.max_hyd > 0.05 * c.e0);
+  assert_true(c.max_twist > 1e-3);
+  print_message("passive energy: E0 = %.6g J, max hydraulic %.3g J, max twist %.3g rad, max relative drift %.3g\n",
+                c.e0, c.max_hyd, c.max_twist, c.max_rel_drift);
+  assert_true(c.max_rel_drift < 1e-6);
+  hs_sim_free(&sim);
+  free(x);
+  hs_model_free(&m);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_passive_energy_conserved),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,192 @@
+/* Fluid properties and the cavitation behaviour of the plant.
+ *   - effective bulk modulus against an independently written series-compliance formula
+ *     (liquid volume V_l with compliance V_l/beta, air volume V_a = V_a0 (p0/p)^(1/n)
+ *     with compliance V_a/(n p)), its liquid limit at high pressure and beta_e -> n p as
+ *     p -> 0;
+ *   - the two-regime orifice law: turbulent value k sqrt(dp), value and slope continuous
+ *     at the transition, odd, monotone, slope = finite differences of the value;
+ *   - braking with blocked valves: an expanding chamber's absolute pressure stays > 0 and
+ *     the braking torque never exceeds D_M (p_other - 0); without the air model the same
+ *     transient drives the pressure below absolute zero (so the check has teeth). */
+#include <math.h>
+#include <stdlib.h>
+
+#include "hscara/fluid.h"
+#include "hscara/plant.h"
+#include "hscara/sim.h"
+#include "testutil.h"
+
+static double beta_series(double beta_l, double air_frac, double p0, double n, double p) {
+  double vl = 1.0 - air_frac;                       /* liquid volume (its own change ignored,
+                                                       as R = V_a/V_l in fluid.h) */
+  double va = air_frac * pow(p0 / p, 1.0 / n);      /* p V^n = const */
+  return (vl + va) / (vl / beta_l + va / (n * p));  /* -V / (dV/dp) */
+}
+
+static void test_bulk_modulus(void **state) {
+  (void)state;
+  const double ns[2] = {1.0, 1.4};
+  for (int k = 0; k < 2; ++k) {
+    hs_fluid_params fp;
+    hs_fluid_params_default(&fp);
+    fp.polytropic_index = ns[k];
+    hs_fluid f;
+    assert_int_equal(hs_fluid_init(&f, &fp, NULL), HS_OK);
+    double prev = 0.0, prev_dev = INFINITY;
+    for (double p = 1.0; p <= 2e8; p *= 1.1) {
+      double b = hs_fluid_bulk_modulus(&f, p);
+      double ref = beta_series(fp.bulk_modulus, fp.air_fraction, fp.air_ref_pressure, ns[k], p);
+      assert_rel(b, ref, 1e-12, 0.0);
+      assert_true(b > prev); /* stiffer as the air is compressed */
+      prev = b;
+    }
+    /* liquid value at high pressure */
+    double hi = hs_fluid_bulk_modulus(&f, 100e6);
+    assert_true(hi < fp.bulk_modulus && hi > 0.999 * fp.bulk_modulus);
+    /* beta_e / (n p) -> 1 from above as p -> 0 (the deviation ~ 1/R shrinks) */
+    for (double p = 1e4; p >= 1.0; p /= 10.0) {
+      double dev = hs_fluid_bulk_modulus(&f, p) / (ns[k] * p) - 1.0;
+      assert_true(dev > 0.0 && dev < prev_dev);
+      prev_dev = dev;
+    }
+    print_message("n = %.1f: beta_e(100 MPa)/beta = %.6f, beta_e(1 Pa)/(n p) - 1 = %.3g\n",
+                  ns[k], hi / fp.bulk_modulus, prev_dev);
+    assert_true(prev_dev < (ns[k] == 1.0 ? 3e-3 : 0.06));
+    /* trial states of a solver at p <= 0 stay defined and positive */
+    for (double p = 0.0; p >= -1e7; p = p * 10.0 - 1.0) {
+      double b = hs_fluid_bulk_modulus(&f, p);
+      assert_true(isfinite(b) && b > 0.0);
+    }
+  }
+  /* no air: constant */
+  hs_fluid_params fp;
+  hs_fluid_params_default(&fp);
+  fp.air_fraction = 0.0;
+  hs_fluid f;
+  assert_int_equal(hs_fluid_init(&f, &fp, NULL), HS_OK);
+  assert_true(hs_fluid_bulk_modulus(&f, 1e3) == fp.bulk_modulus);
+  assert_true(hs_fluid_bulk_modulus(&f, 3e7) == fp.bulk_modulus);
+}
+
+static void test_orifice_law(void **state) {
+  (void)state;
+  const double k = 3.3e-7, ptr = 1e5;
+  /* turbulent branch: k sqrt(dp) */
+  for (double dp = ptr; dp < 3e7; dp *= 1.7) {
+    assert_rel(hs_orifice_flow(k, dp, ptr), k * sqrt(dp), 1e-14, 0.0);
+    assert_rel(hs_orifice_slope(k, dp, ptr), 0.5 * k / sqrt(dp), 1e-14, 0.0);
+  }
+  /* continuity of value and slope at |dp| = p_tr, from both sides */
+  const double e = 1e-9;
+  for (int s = -1; s <= 1; s += 2) {
+    double lo = s * ptr * (1.0 - e), hi = s * ptr * (1.0 + e);
+    double q0 = hs_orifice_flow(k, lo, ptr), q1 = hs_orifice_flow(k, hi, ptr);
+    double g0 = hs_orifice_slope(k, lo, ptr), g1 = hs_orifice_slope(k, hi, ptr);
+    assert_rel(q1 - q0, g1 * (hi - lo), 1e-3, 1e-30); /* no jump beyond the slope */
+    assert_rel(g0, g1, 1e-8, 0.0);
+    assert_rel(g1, 0.5 * k / sqrt(ptr), 1e-8, 0.0);
+  }
+  /* odd, monotone, slope = derivative of the value */
+  double prev = -INFINITY;
+  for (int i = -4000; i <= 4000; ++i) {
+    double dp = 3.0 * ptr * i / 4000.0;
+    double q = hs_orifice_flow(k, dp, ptr);
+    assert_true(q == -hs_orifice_flow(k, -dp, ptr));
+    assert_true(q > prev);
+    prev = q;
+    double h = 1e-3;
+    double fd = (hs_orifice_flow(k, dp + h, ptr) - hs_orifice_flow(k, dp - h, ptr)) / (2.0 * h);
+    if (fabs(fabs(dp) - ptr) > 2.0 * h)
+      assert_rel(hs_orifice_slope(k, dp, ptr), fd, 1e-6, 0.0);
+  }
+  /* finite slope at zero drop: 5/4 k / sqrt(p_tr) (laminar regime) */
+  assert_rel(hs_orifice_slope(k, 0.0, ptr), 1.25 * k / sqrt(ptr), 1e-14, 0.0);
+}
+
+typedef struct brake_ctx {
+  const hs_model *m;
+  double p_min;        /* Pa abs, lowest chamber pressure seen */
+  double excess;       /* max of |T_hyd| - D (p_high - 0), should stay <= 0 */
+  double t_max;        /* N m, largest braking torque seen */
+  double omega_min;    /* rad/s, joint 1 speed: it must actually be braked */
+} brake_ctx;
+
+static int brake_observe(void *ctx, double t, const double *x, const double u[2]) {
+  brake_ctx *c = ctx;
+  const hs_model *m = c->m;
+  double *xd = malloc(sizeof(double) * (size_t)m->nx);
+  assert_non_null(xd);
+  hs_plant_out out;
+  hs_plant_deriv(m, t, x, u, xd, &out);
+  free(xd);
+  for (int i = 0; i < 2; ++i) {
+    double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
+    c->p_min = fmin(c->p_min, fmin(pa, pb));
+    double bound = m->actuator[i].p.displacement * fmax(pa, pb);
+    c->excess = fmax(c->excess, fabs(out.torque_hyd[i]) - bound);
+    if (i == 0) c->t_max = fmax(c->t_max, fabs(out.torque_hyd[i]));
+  }
+  c->omega_min = fmin(c->omega_min, x[m->off_qd]);
+  return 0;
+}
+
+static void braking_run(double air_fraction, brake_ctx *c) {
+  hs_plant_params p;
+  hs_plant_params_default(&p);
+  p.column.segments = 0;
+  p.fluid.air_fraction = air_fraction;
+  hs_model *m = NULL;
+  assert_int_equal(hs_model_create(&p, &m, NULL), HS_OK);
+  double *x = calloc((size_t)m->nx, sizeof *x);
+  assert_non_null(x);
+  double theta[2] = {-20.0 * HS_DEG, 70.0 * HS_DEG};
+  hs_model_rest_state(m, theta, x);
+  x[m->off_qd] = 4.0;      /* joint 1 spinning towards +: chamber A expands */
+  x[m->off_qd + 1] = -1.0;
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  cfg.dt = 1e-5;
+  cfg.duration = 0.04;
+  cfg.output_every = 1;
+  c->m = m;
+  c->p_min = INFINITY;
+  c->excess = -INFINITY;
+  c->t_max = 0.0;
+  c->omega_min = INFINITY;
+  hs_error err;
+  int rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, brake_observe, c, &err);
+  assert_int_equal(rc, HS_OK);
+  /* the stops were not what braked it */
+  assert_true(x[m->off_q] < p.actuator[0].angle_max);
+  hs_sim_free(&sim);
+  free(x);
+  hs_model_free(&m);
+}
+
+static void test_cavitation_braking(void **state) {
+  (void)state;
+  brake_ctx c;
+  braking_run(0.005, &c);
+  print_message("braking with 0.5 %% air: min p = %.4g Pa abs, peak torque %.4g N m, "
+                "omega1 reversed to %.3g rad/s\n",
+                c.p_min, c.t_max, c.omega_min);
+  assert_true(c.p_min > 0.0);
+  assert_true(c.p_min < 0.1e6);   /* the expanding chamber did cavitate */
+  assert_true(c.excess <= 1e-9);  /* |T| <= D_M (p_other - 0) */
+  assert_true(c.omega_min < 0.0); /* the arm was stopped and thrown back */
+  brake_ctx c0;
+  braking_run(0.0, &c0);
+  print_message("same without air: min p = %.4g Pa abs\n", c0.p_min);
+  assert_true(c0.p_min < 0.0);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_bulk_modulus),
+      cmocka_unit_test(test_orifice_law),
+      cmocka_unit_test(test_cavitation_braking),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
