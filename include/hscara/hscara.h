@@ -10,4 +10,8 @@
 #include "hscara/arm.h"
 #include "hscara/plant.h"
 #include "hscara/sim.h"
+#include "hscara/sense.h"
+#include "hscara/control.h"
+#include "hscara/traj.h"
+#include "hscara/experiment.h"
 #endif

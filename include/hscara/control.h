@@ -1,0 +1,161 @@
+/* hscara control: independent joint PID (paper 001 eq. 16) and PD joint control with
+ * vision-based set-point modification against the column twist (paper 000 sec. 2e).
+ *
+ * Everything here is allocation-free and I/O-free: the structs are plain data that a
+ * robot controller could hold in static memory. One update per controller sample; the
+ * run loop holds the output between samples (zero-order hold, sim.h).
+ *
+ * PID, per joint, positional form with the ideal (ISA) parameterisation of eq. (16):
+ *     u = Kp e + (Kp/Ti) int e dt + Kp Td d/dt (c r - y),     e = r - y
+ * discretised at the sample period h (Astrom & Hagglund, Advanced PID Control, 2006,
+ * sec. 3.6 and 13.3):
+ *     P_k = Kp (r_k - y_k)
+ *     D_k = Tf/(Tf + h) D_{k-1} + Kp Td/(Tf + h) ((c r_k - y_k) - (c r_{k-1} - y_{k-1}))
+ *           (first-order filtered derivative, backward difference: stable for any h;
+ *           Tf = Td/N, or the explicit filter time constant)
+ *     v_k = P_k + I_k + D_k + Kff rdot_k,     u_k = sat(v_k, +-u_max)
+ *     I_{k+1} = I_k + Kp h/Ti e_k + anti-windup term
+ * c = derivative set-point weight: 0 = derivative on the measurement only (default, no
+ * derivative kick on steps), 1 = derivative on the error.
+ * Anti-windup (selectable):
+ *   HS_AW_CONDITIONAL  conditional integration (clamping): the integral is frozen while
+ *                      the output is saturated AND the error would drive it further
+ *                      into saturation;
+ *   HS_AW_BACKCALC     back-calculation: I_{k+1} += h/Tt (u_k - v_k), tracking time Tt
+ *                      (0 selects Tt = sqrt(Ti Td), or Ti when Td = 0; Astrom sec. 3.5).
+ * P-only (Ti = 0, Td = 0) is the rig's controller (paper 001 sec. V).
+ *
+ * Set-point modification (paper 000, Figs. 10 and 12), all in the fixed frame x-y with
+ * origin O' on the column axis:
+ *   C  = A0 + fk(theta_enc)       EE implied by the encoders if there were no twist
+ *                                 (A0 = joint 1 at phi = 0, hs_arm_base_point(arm, 0))
+ *   C' = camera measurement       actual EE
+ *   phi_est = signed angle from O'C to O'C' = atan2(C x C', C . C')
+ *   D_local = R(-phi_est) (D - A(phi_est))  = R(-phi_est) D - A0
+ *   theta_sp = IK(D_local)        (configured elbow branch)
+ * and the PD loops track theta_sp with the encoder angles. If the base is twisted by
+ * exactly phi, C' = R(phi) C, so phi_est = phi and FK in the twisted frame puts the EE on
+ * D exactly. Conventional joint control = the same loops on theta_sp = IK(D - A0)
+ * (phi_est = 0), which is the trajectory's own joint set point. An IK failure (D_local
+ * outside the annulus) keeps the previous valid set point and is counted. */
+#ifndef HSCARA_CONTROL_H
+#define HSCARA_CONTROL_H
+
+#include "hscara/arm.h"
+#include "hscara/common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum hs_antiwindup {
+  HS_AW_CONDITIONAL = 0, /* conditional integration (clamping) */
+  HS_AW_BACKCALC = 1     /* back-calculation with tracking time */
+} hs_antiwindup;
+
+typedef struct hs_pid_params {
+  double kp;                /* command units per rad (V/rad for the voltage-driven valve,
+                               A/rad for a current-driven one): proportional gain */
+  double ti;                /* s, reset (integral) time; 0 = no integral action */
+  double td;                /* s, derivative time; 0 = no derivative action */
+  double deriv_filter_n;    /* -, N: derivative filter time constant Tf = Td/N (10) */
+  double deriv_filter_time; /* s, explicit derivative filter time constant; > 0 overrides
+                               Td/N */
+  double deriv_weight;      /* -, c: set-point weight in the derivative, 0 = derivative on
+                               the measurement (default), 1 = on the error */
+  hs_antiwindup antiwindup; /* how the integral is kept from winding up */
+  double tracking_time;     /* s, Tt of back-calculation; 0 = sqrt(Ti Td) (Ti if Td = 0) */
+  double velocity_ff;       /* command units per rad/s, Kff: feedforward of the set-point
+                               rate; 0 = none (the papers) */
+} hs_pid_params;
+
+/* Controller state of one PID loop (plain data, no allocation). */
+typedef struct hs_pid {
+  hs_pid_params p;
+  double h;                 /* s, sample period */
+  double u_max;             /* command units, output saturation (hs_valve.command_max) */
+  double tf;                /* s, derivative filter time constant actually used */
+  double ad, bd;            /* -, command/rad: derivative filter coefficients */
+  double ki_h;              /* command units/(rad sample): Kp h / Ti, 0 without integral */
+  double kt_h;              /* -, h / Tt of back-calculation */
+  double integral;          /* command units, I_k */
+  double deriv;             /* command units, D_k */
+  double dsig_prev;         /* rad, c r - y at the previous sample */
+  int primed;               /* 0 until the first update (no derivative kick at start) */
+  int saturated;            /* 1 if the last output was clipped */
+  double v_last, u_last;    /* command units: unsaturated and saturated last output */
+} hs_pid;
+
+void hs_pid_params_default(hs_pid_params *p);
+/* h: sample period (s, > 0); u_max: saturation (> 0). name prefixes error messages
+ * ("control.joint1"). */
+int hs_pid_init(hs_pid *c, const hs_pid_params *p, double h, double u_max, const char *name,
+                hs_error *err);
+/* Clears integral and derivative; the next update starts without derivative kick. */
+void hs_pid_reset(hs_pid *c);
+/* One sample: reference r (rad), its rate rdot (rad/s, for the feedforward; 0 if
+ * unknown), measurement y (rad). Returns the saturated command. */
+double hs_pid_update(hs_pid *c, double r, double rdot, double y);
+
+typedef enum hs_setpoint_mode {
+  HS_SETPOINT_CONVENTIONAL = 0, /* joint loops on IK of the desired point, no twist */
+  HS_SETPOINT_COMPENSATED = 1   /* set-point modification from the camera (paper 000) */
+} hs_setpoint_mode;
+
+typedef struct hs_control_params {
+  hs_setpoint_mode mode;   /* conventional or compensated */
+  hs_pid_params joint[2];  /* loop of joint 1 and joint 2 (PD in paper 000, P on the rig) */
+  double sample_period;    /* s, controller sample period; 0 = every integration step */
+  int elbow;               /* +1: theta2 >= 0 branch of the IK, -1: theta2 <= 0 */
+  double twist_limit;      /* rad, |phi_est| above this is treated as a bad camera
+                              sample (set points held, counted); 0 = no limit */
+} hs_control_params;
+
+/* What the controller sees at a sample (from sense.h and traj.h). */
+typedef struct hs_control_input {
+  double theta[2];         /* rad, measured joint angles (encoder or potentiometer) */
+  double ee_camera[2];     /* m, EE measured in the fixed frame (compensated mode) */
+  int camera_valid;        /* 0: no camera sample yet, set points use phi_est = 0 */
+  double desired[2];       /* m, desired EE point D in the fixed frame */
+  double theta_ref[2];     /* rad, trajectory joint set points = IK(D - A0) */
+  double theta_ref_rate[2];/* rad/s, their rates (feedforward) */
+} hs_control_input;
+
+typedef struct hs_controller {
+  hs_control_params p;
+  hs_pid pid[2];
+  const hs_arm *arm;       /* kinematics (not owned) */
+  double a0[2];            /* m, joint 1 at phi = 0 in the fixed frame */
+  double phi_est;          /* rad, last twist estimate */
+  double setpoint[2];      /* rad, set points tracked by the loops at the last sample */
+  double u[2];             /* command units, last (saturated) outputs */
+  int have_setpoint;       /* 0 until a valid set point exists */
+  long ik_failures;        /* samples whose modified set point was unreachable */
+  long twist_rejects;      /* samples whose |phi_est| exceeded twist_limit */
+} hs_controller;
+
+void hs_control_params_default(hs_control_params *p);
+/* h: sample period actually used (s); u_max[2]: per-valve saturation (hs_valve.command_max). */
+int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,
+                       double h, const double u_max[2], hs_error *err);
+void hs_controller_reset(hs_controller *c);
+/* One sample: in -> u[2] (saturated valve commands). Never fails. */
+void hs_controller_update(hs_controller *c, const hs_control_input *in, double u[2]);
+
+/* Geometry of set-point modification, exposed for tests and analysis.
+ * Twist estimate (rad): signed angle from O'C to O'C'. c_enc = A0 + fk(theta_enc). */
+double hs_twist_estimate(const double c_enc[2], const double c_cam[2]);
+/* Modified joint set points for desired point d (fixed frame) at twist phi: IK of
+ * R(-phi) d - A0. Returns HS_OK or HS_EUNREACHABLE (theta untouched). */
+int hs_setpoint_modify(const hs_arm *arm, const double d[2], double phi, int elbow,
+                       double theta[2]);
+
+const char *hs_setpoint_mode_name(hs_setpoint_mode m);
+int hs_setpoint_mode_parse(const char *s, hs_setpoint_mode *out); /* "conventional"/"compensated" */
+const char *hs_antiwindup_name(hs_antiwindup a);
+int hs_antiwindup_parse(const char *s, hs_antiwindup *out);        /* "conditional"/"backcalc" */
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,162 @@
+/* hscara experiment: one closed-loop simulation from plain parameters to a record and a
+ * summary. No file I/O, no printing (the io and cli layers do that).
+ *
+ * Data flow at each controller sample (sim.h's sampled-data hook):
+ *   true state x -> sensors (encoders, potentiometer, camera, pressure) -> trajectory at t
+ *   -> controller (set-point modification or conventional; PID per joint) -> u, held by
+ *   the run loop until the next sample.
+ * At each output interval the observer writes one row of the record. The record is
+ * allocated in full by hs_experiment_create (rows = duration / output_interval + 1);
+ * hs_experiment_run allocates nothing.
+ *
+ * Lifetime: create -> run (once or again: every run starts from the initial state with
+ * reset sensors and controller) -> summary -> free. */
+#ifndef HSCARA_EXPERIMENT_H
+#define HSCARA_EXPERIMENT_H
+
+#include "hscara/common.h"
+#include "hscara/control.h"
+#include "hscara/plant.h"
+#include "hscara/sense.h"
+#include "hscara/sim.h"
+#include "hscara/traj.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs_solver_params {
+  double dt;               /* s, RK4 step (1e-5, the papers' 10 us) */
+  double duration;         /* s, simulated time */
+  double output_interval;  /* s, record row spacing (1e-3); a multiple of dt */
+} hs_solver_params;
+/* (The controller sample period is control.sample_period: 0 = every step, otherwise a
+ * multiple of dt.) */
+
+typedef struct hs_experiment_params {
+  hs_plant_params plant;   /* valves, actuators, column, arm, supply (plant.h) */
+  hs_control_params control;
+  hs_sense_params sense;
+  hs_traj_params traj;
+  hs_solver_params solver;
+  int initial_from_traj;   /* 1: initial joint angles = the trajectory's set points at
+                              t = 0 (the IK of its start); 0: initial_theta */
+  double initial_theta[2]; /* rad, joint 1 and 2 at t = 0 when initial_from_traj = 0 */
+  double settle_tol_pos;   /* m, Cartesian trajectories: |EE - final desired point| */
+  double settle_tol_angle; /* rad, joint trajectories: |theta_i - final reference_i|, both */
+} hs_experiment_params;
+
+/* Record columns, in order. */
+enum hs_record_col {
+  HS_REC_T = 0,
+  HS_REC_THETA1, HS_REC_THETA2,
+  HS_REC_THETA1_REF, HS_REC_THETA2_REF,
+  HS_REC_THETA1_SP, HS_REC_THETA2_SP,
+  HS_REC_OMEGA1, HS_REC_OMEGA2,
+  HS_REC_PA1, HS_REC_PB1, HS_REC_PA2, HS_REC_PB2,
+  HS_REC_TORQUE1, HS_REC_TORQUE2,
+  HS_REC_SPOOL1, HS_REC_SPOOL2,
+  HS_REC_U1, HS_REC_U2,
+  HS_REC_TWIST, HS_REC_TWIST_RATE, HS_REC_TWIST_EST,
+  HS_REC_X_EE, HS_REC_Y_EE,
+  HS_REC_X_REF, HS_REC_Y_REF,
+  HS_REC_X_ENC, HS_REC_Y_ENC,
+  HS_REC_DX_TWIST, HS_REC_DY_TWIST,
+  HS_REC_X_CAM, HS_REC_Y_CAM,
+  HS_REC_V_EE,
+  HS_REC_QA1, HS_REC_QA2,
+  HS_REC_NCOL
+};
+
+typedef struct hs_record_column {
+  const char *name;        /* CSV header / MAT variable name, e.g. "theta1" */
+  const char *unit;        /* "rad", "Pa", "m", ... */
+  const char *description; /* one line */
+} hs_record_column;
+
+/* The column table (HS_REC_NCOL entries, in enum order). */
+const hs_record_column *hs_record_columns(void);
+/* Index of the column called name, or -1. */
+int hs_record_column_index(const char *name);
+
+typedef struct hs_record {
+  int ncol;                /* HS_REC_NCOL */
+  long nrow;               /* rows written by the last run */
+  long capacity;           /* rows allocated */
+  double *data;            /* row-major: data[row * ncol + col] */
+} hs_record;
+
+typedef struct hs_summary {
+  double max_twist;            /* rad, max |phi| */
+  double max_twist_time;       /* s */
+  double max_dev_x, max_dev_y; /* m, max |x_ee - x_ref|, max |y_ee - y_ref| over the run */
+  double max_dev;              /* m, max |EE - desired| (Euclidean) */
+  double max_dx_twist;         /* m, max |dx_twist| (actual minus encoder-implied EE) */
+  double max_dy_twist;         /* m, max |dy_twist| */
+  double peak_torque[2];       /* N m, max |D_M (pa - pb)| per joint */
+  double peak_torque_time[2];  /* s */
+  double torque_max[2];        /* N m, most positive hydraulic torque per joint */
+  double torque_max_time[2];   /* s */
+  double torque_min[2];        /* N m, most negative hydraulic torque per joint */
+  double torque_min_time[2];   /* s */
+  double peak_joint_speed[2];  /* rad/s, max |omega| */
+  double peak_ee_speed;        /* m/s, max |v_ee| */
+  double avg_ee_speed;         /* m/s, actual EE path length from motion start to the
+                                  settle time (or the end of the run if it never
+                                  settles) divided by that time */
+  double path_length;          /* m, actual EE path length used for avg_ee_speed */
+  double motion_start;         /* s, hs_traj_motion_start at the end of the run */
+  double ref_duration;         /* s, duration of the reference motion (0 for jumps) */
+  double ref_length;           /* m, length of the desired Cartesian path (0 joint kinds) */
+  int cartesian;               /* 1: tolerances in m on the EE, 0: in rad on the joints */
+  double t_reach;              /* s after motion start: first time within tolerance; -1
+                                  if never */
+  double t_settle;             /* s after motion start: from then on within tolerance to
+                                  the end; -1 if not within tolerance at the end */
+  double final_error_pos;      /* m, |EE - final desired point| at the end */
+  double final_error_angle[2]; /* rad, theta_i - final reference_i at the end */
+  long ik_failures;            /* controller samples whose modified set point was
+                                  unreachable (previous set point kept) */
+  long twist_rejects;          /* camera samples rejected by control.twist_limit */
+  long steps;                  /* RK4 steps taken */
+  double sim_time;             /* s, simulated time; real-time factor = sim_time / wall
+                                  time measured by the caller */
+} hs_summary;
+
+typedef struct hs_experiment hs_experiment; /* opaque */
+
+/* The paper-000 line WITH set-point modification on the compliant column
+ * (= preset "line-compensated"). */
+void hs_experiment_params_default(hs_experiment_params *p);
+
+/* Built-in scenarios: "line-compensated", "line-conventional", "arm-step", "rig-p1",
+ * "rig-p2", "rig-p3". Returns HS_OK or HS_EINVAL for an unknown name. */
+int hs_experiment_preset(const char *name, hs_experiment_params *out);
+/* Names of the presets (NULL-terminated) and a one-line description of each. */
+const char *const *hs_experiment_preset_names(void);
+const char *hs_experiment_preset_description(const char *name);
+
+/* Validates everything, builds model, sensors, controller, trajectory, sim and the full
+ * record. *out is NULL on error. */
+int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_error *err);
+void hs_experiment_free(hs_experiment **e); /* NULL-safe; sets *e = NULL */
+
+/* Runs the whole duration. On HS_EDIVERGED (or any failure) the record holds the rows
+ * up to the failure. */
+int hs_experiment_run(hs_experiment *e, hs_error *err);
+
+const hs_record *hs_experiment_record(const hs_experiment *e);
+const hs_model *hs_experiment_model(const hs_experiment *e);
+const hs_traj *hs_experiment_traj(const hs_experiment *e);
+const hs_experiment_params *hs_experiment_get_params(const hs_experiment *e);
+/* Final state of the last run (model->nx entries). */
+const double *hs_experiment_state(const hs_experiment *e);
+
+/* Summary of the last run, computed from the record (and the trajectory for the final
+ * target). */
+void hs_experiment_summary(const hs_experiment *e, hs_summary *s);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

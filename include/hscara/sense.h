@@ -1,0 +1,100 @@
+/* hscara sense: the instruments between the plant and the controller. Ideal by default.
+ *
+ *   encoders        relative joint angles quantised to the nearest count:
+ *                   theta_enc = q round(theta / q), q = 2 pi / cpr (cpr = 0: ideal)
+ *   potentiometer   the rig's servo potentiometer on each joint shaft: theta + N(0, s^2)
+ *   PSD camera      EE position in the fixed frame, sampled at camera_rate (held
+ *                   between frames), delayed by camera_latency (a ring buffer of the true
+ *                   EE position at every controller sample, linearly interpolated at
+ *                   t - latency; before t = latency it reports the initial position),
+ *                   plus independent N(0, s^2) noise per axis
+ *   pressure        chamber pressure transducers: p + N(0, s^2) (absolute, Pa)
+ * Every noise source draws from its own stream of a seeded generator (xoshiro256**,
+ * seeded through splitmix64; Gaussian by Box-Muller): the same seed gives the same
+ * readings on every platform; rand() is never used. The ring buffer is allocated by
+ * hs_sensors_init; hs_sensors_sample allocates nothing. */
+#ifndef HSCARA_SENSE_H
+#define HSCARA_SENSE_H
+
+#include <stdint.h>
+
+#include "hscara/common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum hs_angle_source {
+  HS_ANGLE_ENCODER = 0,      /* joint loops read the encoders (the robot) */
+  HS_ANGLE_POTENTIOMETER = 1 /* joint loops read the servo potentiometers (the rig) */
+} hs_angle_source;
+
+typedef struct hs_sense_params {
+  double encoder_cpr[2];     /* counts/rev of the joint 1 and joint 2 encoders; 0 = ideal */
+  double pot_noise[2];       /* rad, std of the servo potentiometer noise per joint */
+  hs_angle_source angle_source; /* which angle the joint loops use */
+  double camera_rate;        /* Hz, PSD camera frame rate; 0 = a frame every controller
+                                sample */
+  double camera_latency;     /* s, delay from exposure to the controller (>= 0) */
+  double camera_noise;       /* m, std of the camera noise on each axis */
+  double pressure_noise;     /* Pa, std of each chamber pressure transducer */
+  int seed;                  /* -, seed of all noise streams (>= 0) */
+} hs_sense_params;
+
+/* Seeded generator (xoshiro256**), plain data. */
+typedef struct hs_rng {
+  uint64_t s[4];
+  double spare;              /* second Box-Muller deviate */
+  int has_spare;
+} hs_rng;
+
+void hs_rng_seed(hs_rng *r, uint64_t seed);
+uint64_t hs_rng_next(hs_rng *r);
+double hs_rng_uniform(hs_rng *r);  /* [0, 1) with 53 random bits */
+double hs_rng_gauss(hs_rng *r);    /* standard normal */
+
+/* What the instruments report at one sample. */
+typedef struct hs_sense_out {
+  double theta_encoder[2];   /* rad, quantised joint angles */
+  double theta_pot[2];       /* rad, potentiometer readings */
+  double theta[2];           /* rad, the angle source selected for the loops */
+  double ee_camera[2];       /* m, EE in the fixed frame (delayed, noisy, held) */
+  int camera_valid;          /* 1 once the camera has delivered a frame */
+  int camera_new;            /* 1 if a new frame arrived at this sample */
+  double pa[2], pb[2];       /* Pa absolute, measured chamber pressures */
+} hs_sense_out;
+
+typedef struct hs_sensors {
+  hs_sense_params p;
+  double h;                  /* s, sample period of hs_sensors_sample calls */
+  double enc_q[2];           /* rad per count, 0 = ideal */
+  double camera_period;      /* s, 0 = every sample */
+  long next_frame;           /* index of the next camera frame */
+  hs_rng rng_pot, rng_cam, rng_pres;
+  /* ring buffer of (t, x, y) true EE samples, capacity entries */
+  double *ring;              /* 3 * capacity doubles */
+  int capacity, head, count;
+  double cam_hold[2];        /* m, last camera frame */
+  int cam_valid;
+} hs_sensors;
+
+void hs_sense_params_default(hs_sense_params *p);
+/* h: period at which hs_sensors_sample will be called (s, > 0): sizes the latency ring
+ * buffer (ceil(latency / h) + 2 entries). */
+int hs_sensors_init(hs_sensors *s, const hs_sense_params *p, double h, hs_error *err);
+void hs_sensors_free(hs_sensors *s); /* NULL-safe */
+/* Back to the state after init (same seed: the same noise sequence again). */
+void hs_sensors_reset(hs_sensors *s);
+/* One sample at time t (s) of the true plant quantities: joint angles theta (rad), EE in
+ * the fixed frame ee (m), chamber pressures pa, pb (Pa abs). Calls must come at
+ * nondecreasing t, normally every h. */
+void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const double ee[2],
+                       const double pa[2], const double pb[2], hs_sense_out *out);
+
+const char *hs_angle_source_name(hs_angle_source a);
+int hs_angle_source_parse(const char *s, hs_angle_source *out); /* "encoder"/"potentiometer" */
+
+#ifdef __cplusplus
+}
+#endif
+#endif

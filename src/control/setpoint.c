@@ -1,0 +1,121 @@
+/* PD joint control with vision-based set-point modification (paper 000 sec. 2e) and
+ * its conventional counterpart. See control.h for the geometry. */
+#include <math.h>
+#include <string.h>
+
+#include "hscara/control.h"
+
+void hs_control_params_default(hs_control_params *p) {
+  memset(p, 0, sizeof *p);
+  p->mode = HS_SETPOINT_COMPENSATED;
+  for (int i = 0; i < 2; ++i) hs_pid_params_default(&p->joint[i]);
+  p->sample_period = 0.0;
+  p->elbow = 1;
+  p->twist_limit = 0.0;
+}
+
+int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,
+                       double h, const double u_max[2], hs_error *err) {
+  if (p->mode != HS_SETPOINT_CONVENTIONAL && p->mode != HS_SETPOINT_COMPENSATED)
+    return hs_error_set(err, HS_EINVAL,
+                        "control.mode = %d: must be conventional (0) or compensated (1)",
+                        (int)p->mode);
+  if (p->elbow != 1 && p->elbow != -1)
+    return hs_error_set(err, HS_EINVAL, "control.elbow = %d: must be +1 or -1", p->elbow);
+  if (!(isfinite(p->sample_period) && p->sample_period >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.sample_period_s = %g: must be >= 0",
+                        p->sample_period);
+  if (!(isfinite(p->twist_limit) && p->twist_limit >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.twist_limit_rad = %g: must be >= 0",
+                        p->twist_limit);
+  memset(c, 0, sizeof *c);
+  static const char *const names[2] = {"control.joint1", "control.joint2"};
+  for (int i = 0; i < 2; ++i) {
+    int rc = hs_pid_init(&c->pid[i], &p->joint[i], h, u_max[i], names[i], err);
+    if (rc) return rc;
+  }
+  c->p = *p;
+  c->arm = arm;
+  hs_arm_base_point(arm, 0.0, c->a0);
+  return HS_OK;
+}
+
+void hs_controller_reset(hs_controller *c) {
+  for (int i = 0; i < 2; ++i) hs_pid_reset(&c->pid[i]);
+  c->phi_est = 0.0;
+  c->setpoint[0] = c->setpoint[1] = 0.0;
+  c->u[0] = c->u[1] = 0.0;
+  c->have_setpoint = 0;
+  c->ik_failures = 0;
+  c->twist_rejects = 0;
+}
+
+double hs_twist_estimate(const double c_enc[2], const double c_cam[2]) {
+  double cross = c_enc[0] * c_cam[1] - c_enc[1] * c_cam[0];
+  double dot = c_enc[0] * c_cam[0] + c_enc[1] * c_cam[1];
+  return atan2(cross, dot);
+}
+
+int hs_setpoint_modify(const hs_arm *arm, const double d[2], double phi, int elbow,
+                       double theta[2]) {
+  /* D_local = R(-phi) (D - A(phi)) = R(-phi) D - A0, since A(phi) = R(phi) A0 */
+  double a0[2];
+  hs_arm_base_point(arm, 0.0, a0);
+  double cph = cos(phi), sph = sin(phi);
+  double local[2] = {cph * d[0] + sph * d[1] - a0[0], -sph * d[0] + cph * d[1] - a0[1]};
+  return hs_arm_ik(arm, local, elbow, theta);
+}
+
+void hs_controller_update(hs_controller *c, const hs_control_input *in, double u[2]) {
+  double sp[2] = {in->theta_ref[0], in->theta_ref[1]};
+  int valid = 1;
+  if (c->p.mode == HS_SETPOINT_COMPENSATED) {
+    double phi = 0.0;
+    if (in->camera_valid) {
+      double fk[2];
+      hs_arm_fk(c->arm, in->theta[0], in->theta[1], fk);
+      double c_enc[2] = {c->a0[0] + fk[0], c->a0[1] + fk[1]};
+      phi = hs_twist_estimate(c_enc, in->ee_camera);
+      if (c->p.twist_limit > 0.0 && fabs(phi) > c->p.twist_limit) {
+        ++c->twist_rejects;
+        phi = c->phi_est; /* keep the last plausible estimate */
+      }
+    }
+    c->phi_est = phi;
+    if (phi != 0.0) {
+      if (hs_setpoint_modify(c->arm, in->desired, phi, c->p.elbow, sp) != HS_OK) {
+        ++c->ik_failures;
+        valid = 0;
+      }
+    }
+  }
+  if (valid) {
+    c->setpoint[0] = sp[0];
+    c->setpoint[1] = sp[1];
+    c->have_setpoint = 1;
+  } else if (!c->have_setpoint) {
+    /* nothing valid yet: fall back to the unmodified set point */
+    c->setpoint[0] = in->theta_ref[0];
+    c->setpoint[1] = in->theta_ref[1];
+    c->have_setpoint = 1;
+  }
+  for (int i = 0; i < 2; ++i)
+    c->u[i] = u[i] =
+        hs_pid_update(&c->pid[i], c->setpoint[i], in->theta_ref_rate[i], in->theta[i]);
+}
+
+const char *hs_setpoint_mode_name(hs_setpoint_mode m) {
+  switch (m) {
+  case HS_SETPOINT_CONVENTIONAL: return "conventional";
+  case HS_SETPOINT_COMPENSATED: return "compensated";
+  default: return "?";
+  }
+}
+
+int hs_setpoint_mode_parse(const char *s, hs_setpoint_mode *out) {
+  if (!s) return HS_EINVAL;
+  if (strcmp(s, "conventional") == 0) *out = HS_SETPOINT_CONVENTIONAL;
+  else if (strcmp(s, "compensated") == 0) *out = HS_SETPOINT_COMPENSATED;
+  else return HS_EINVAL;
+  return HS_OK;
+}

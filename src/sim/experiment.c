@@ -1,0 +1,411 @@
+/* The experiment runner: parameters -> model, sensors, controller, trajectory, sim and
+ * a pre-allocated record; the run (sensors -> controller -> hold -> RK4); the summary.
+ * See experiment.h. */
+#include "hscara/experiment.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct hs_experiment {
+  hs_experiment_params p;
+  hs_model *m;
+  hs_sim sim;
+  hs_sensors sens;
+  hs_controller ctl;
+  hs_traj traj;
+  hs_sim_config cfg;
+  double h;              /* s, controller sample period */
+  double *x0, *x;        /* initial and current state (nx each) */
+  hs_record rec;
+  hs_sense_out sense;    /* last sensor readings */
+  double a0[2];          /* m, joint 1 at zero twist */
+  int have_sim, have_sens;
+};
+
+static const hs_record_column k_columns[HS_REC_NCOL] = {
+    {"t", "s", "time"},
+    {"theta1", "rad", "joint 1 angle (link 1 relative to the column top)"},
+    {"theta2", "rad", "joint 2 angle (link 2 relative to link 1)"},
+    {"theta1_ref", "rad", "joint 1 reference from the trajectory (IK of the desired point at "
+                          "zero twist)"},
+    {"theta2_ref", "rad", "joint 2 reference from the trajectory"},
+    {"theta1_sp", "rad", "joint 1 set point tracked by the loop (modified when compensated)"},
+    {"theta2_sp", "rad", "joint 2 set point tracked by the loop"},
+    {"omega1", "rad/s", "joint 1 speed"},
+    {"omega2", "rad/s", "joint 2 speed"},
+    {"pa1", "Pa", "actuator 1 chamber A pressure, GAUGE (absolute minus 101325 Pa)"},
+    {"pb1", "Pa", "actuator 1 chamber B pressure, GAUGE"},
+    {"pa2", "Pa", "actuator 2 chamber A pressure, GAUGE"},
+    {"pb2", "Pa", "actuator 2 chamber B pressure, GAUGE"},
+    {"torque1", "N m", "actuator 1 hydraulic torque D_M (pa1 - pb1)"},
+    {"torque2", "N m", "actuator 2 hydraulic torque D_M (pa2 - pb2)"},
+    {"spool1", "-", "valve 1 spool position, normalised to rated stroke"},
+    {"spool2", "-", "valve 2 spool position, normalised to rated stroke"},
+    {"u1", "V or A", "valve 1 command held by the controller (V voltage-driven, A current)"},
+    {"u2", "V or A", "valve 2 command"},
+    {"twist", "rad", "column top twist phi (0 on a rigid support)"},
+    {"twist_rate", "rad/s", "column top twist rate"},
+    {"twist_est", "rad", "controller's twist estimate from camera and encoders"},
+    {"x_ee", "m", "actual end effector x, fixed frame"},
+    {"y_ee", "m", "actual end effector y, fixed frame"},
+    {"x_ref", "m", "desired end effector x (FK of the joint references for joint "
+                   "trajectories)"},
+    {"y_ref", "m", "desired end effector y"},
+    {"x_enc", "m", "EE implied by the (unquantised) joint angles assuming no twist, x"},
+    {"y_enc", "m", "EE implied by the joint angles assuming no twist, y"},
+    {"dx_twist", "m", "x_ee - x_enc: EE deflection caused by the twist (paper 000 Figs. 16-17)"},
+    {"dy_twist", "m", "y_ee - y_enc"},
+    {"x_cam", "m", "camera measurement of the EE, x (delayed, noisy, held)"},
+    {"y_cam", "m", "camera measurement of the EE, y"},
+    {"v_ee", "m/s", "end effector speed in the fixed frame"},
+    {"qa1", "m^3/s", "valve 1 flow into chamber A"},
+    {"qa2", "m^3/s", "valve 2 flow into chamber A"},
+};
+
+const hs_record_column *hs_record_columns(void) { return k_columns; }
+
+int hs_record_column_index(const char *name) {
+  if (!name) return -1;
+  for (int i = 0; i < HS_REC_NCOL; ++i)
+    if (strcmp(k_columns[i].name, name) == 0) return i;
+  return -1;
+}
+
+/* Steps per period, requiring an integer multiple of dt (to 1e-6 relative). */
+static int steps_per(double period, double dt, const char *key, long *out, hs_error *err) {
+  double r = period / dt;
+  double n = floor(r + 0.5);
+  if (!(n >= 1.0) || fabs(r - n) > 1e-6 * n || n > 2e9)
+    return hs_error_set(err, HS_EINVAL,
+                        "%s = %g s: must be a positive integer multiple of solver.dt_s = %g s",
+                        key, period, dt);
+  *out = (long)n;
+  return HS_OK;
+}
+
+static void exp_release(hs_experiment *e) {
+  if (!e) return;
+  if (e->have_sim) hs_sim_free(&e->sim);
+  if (e->have_sens) hs_sensors_free(&e->sens);
+  hs_model_free(&e->m);
+  free(e->x0);
+  free(e->x);
+  free(e->rec.data);
+  free(e);
+}
+
+void hs_experiment_free(hs_experiment **e) {
+  if (!e || !*e) return;
+  exp_release(*e);
+  *e = NULL;
+}
+
+/* Joint angles of the reference stay inside the actuator stops (sampled over the run). */
+static int check_stops(const hs_experiment *e, hs_error *err) {
+  const hs_model *m = e->m;
+  const int n = 2000;
+  double tend = e->p.solver.duration;
+  for (int k = 0; k <= n + 2; ++k) {
+    double t = k <= n ? tend * (double)k / n : (k == n + 1 ? e->traj.end_time : e->p.traj.start_time);
+    if (!(t >= 0.0 && t <= tend)) continue;
+    hs_traj_point tp;
+    if (hs_traj_eval(&e->traj, t, &tp) != HS_OK) continue; /* reported by hs_traj_init */
+    for (int i = 0; i < 2; ++i) {
+      const hs_actuator_params *ap = &m->actuator[i].p;
+      if (tp.theta[i] < ap->angle_min || tp.theta[i] > ap->angle_max)
+        return hs_error_set(err, HS_EUNREACHABLE,
+                            "traj: at t = %.6g s the desired point (%.6g, %.6g) m needs joint "
+                            "%d at %.4g deg, outside actuator%d's stops [%.4g, %.4g] deg",
+                            t, tp.pos[0], tp.pos[1], i + 1, tp.theta[i] / HS_DEG, i + 1,
+                            ap->angle_min / HS_DEG, ap->angle_max / HS_DEG);
+    }
+  }
+  return HS_OK;
+}
+
+int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_error *err) {
+  *out = NULL;
+  int rc;
+  hs_experiment *e = calloc(1, sizeof *e);
+  if (!e) return hs_error_set(err, HS_ENOMEM, "experiment: cannot allocate");
+  e->p = *p;
+  const hs_solver_params *sp = &p->solver;
+  if (!(isfinite(sp->dt) && sp->dt > 0.0 && sp->dt <= 1e-2)) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.dt_s = %g: must be in (0, 0.01]", sp->dt);
+    goto fail;
+  }
+  if (!(isfinite(sp->duration) && sp->duration > 0.0 && sp->duration / sp->dt < 1e10)) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.duration_s = %g: must be > 0 (and below 1e10 "
+                      "steps)", sp->duration);
+    goto fail;
+  }
+  long out_every = 0, ctl_every = 1;
+  if ((rc = steps_per(sp->output_interval, sp->dt, "solver.output_interval_s", &out_every, err)))
+    goto fail;
+  if (p->control.sample_period > 0.0 &&
+      (rc = steps_per(p->control.sample_period, sp->dt, "control.sample_period_s", &ctl_every,
+                      err)))
+    goto fail;
+  if (!(isfinite(p->settle_tol_pos) && p->settle_tol_pos > 0.0)) {
+    rc = hs_error_set(err, HS_EINVAL, "settle.tol_pos_m = %g: must be > 0", p->settle_tol_pos);
+    goto fail;
+  }
+  if (!(isfinite(p->settle_tol_angle) && p->settle_tol_angle > 0.0)) {
+    rc = hs_error_set(err, HS_EINVAL, "settle.tol_angle_rad = %g: must be > 0",
+                      p->settle_tol_angle);
+    goto fail;
+  }
+  e->cfg.dt = sp->dt;
+  e->cfg.duration = sp->duration;
+  e->cfg.control_every = (int)ctl_every;
+  e->cfg.output_every = (int)out_every;
+  e->h = (double)ctl_every * sp->dt;
+
+  if ((rc = hs_model_create(&p->plant, &e->m, err))) goto fail;
+  const hs_model *m = e->m;
+  if ((rc = hs_traj_init(&e->traj, &p->traj, &m->arm, err))) goto fail;
+  double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
+  if ((rc = hs_controller_init(&e->ctl, &p->control, &m->arm, e->h, umax, err))) goto fail;
+  if ((rc = hs_sensors_init(&e->sens, &p->sense, e->h, err))) goto fail;
+  e->have_sens = 1;
+  if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
+  e->have_sim = 1;
+  hs_arm_base_point(&m->arm, 0.0, e->a0);
+
+  /* initial state at rest */
+  double th0[2];
+  if (p->initial_from_traj) {
+    hs_traj_point tp;
+    if ((rc = hs_traj_eval_initial(&e->traj, &tp))) {
+      rc = hs_error_set(err, rc, "traj: start point (%g, %g) m is unreachable", tp.pos[0],
+                        tp.pos[1]);
+      goto fail;
+    }
+    th0[0] = tp.theta[0];
+    th0[1] = tp.theta[1];
+  } else {
+    th0[0] = p->initial_theta[0];
+    th0[1] = p->initial_theta[1];
+  }
+  for (int i = 0; i < 2; ++i) {
+    const hs_actuator_params *ap = &m->actuator[i].p;
+    if (!(isfinite(th0[i]) && th0[i] >= ap->angle_min && th0[i] <= ap->angle_max)) {
+      if (p->initial_from_traj) {
+        hs_traj_point tp;
+        hs_traj_eval_initial(&e->traj, &tp);
+        rc = hs_error_set(err, HS_EUNREACHABLE,
+                          "traj: start point (%.6g, %.6g) m needs joint %d at %.4g deg, outside "
+                          "actuator%d's stops [%.4g, %.4g] deg", tp.pos[0], tp.pos[1], i + 1,
+                          th0[i] / HS_DEG, i + 1, ap->angle_min / HS_DEG, ap->angle_max / HS_DEG);
+        goto fail;
+      }
+      rc = hs_error_set(err, HS_EINVAL,
+                        "initial joint %d angle = %g rad (%.4g deg): outside actuator%d's stops "
+                        "[%.4g, %.4g] deg", i + 1, th0[i], th0[i] / HS_DEG, i + 1,
+                        ap->angle_min / HS_DEG, ap->angle_max / HS_DEG);
+      goto fail;
+    }
+  }
+  if ((rc = check_stops(e, err))) goto fail;
+  e->x0 = malloc(sizeof(double) * (size_t)m->nx);
+  e->x = malloc(sizeof(double) * (size_t)m->nx);
+  long nsteps = (long)ceil(sp->duration / sp->dt - 1e-9);
+  e->rec.ncol = HS_REC_NCOL;
+  e->rec.capacity = nsteps / out_every + 2;
+  e->rec.data = malloc(sizeof(double) * (size_t)e->rec.capacity * HS_REC_NCOL);
+  if (!e->x0 || !e->x || !e->rec.data) {
+    rc = hs_error_set(err, HS_ENOMEM, "experiment: cannot allocate the record (%ld rows x %d "
+                      "columns)", e->rec.capacity, HS_REC_NCOL);
+    goto fail;
+  }
+  hs_model_rest_state(m, th0, e->x0);
+  memcpy(e->x, e->x0, sizeof(double) * (size_t)m->nx);
+  *out = e;
+  return HS_OK;
+fail:
+  exp_release(e);
+  return rc;
+}
+
+static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
+  hs_experiment *e = ctx;
+  const hs_model *m = e->m;
+  double q[3], qd[3], ee[2], pa[2], pb[2];
+  hs_model_coords(m, x, q, qd);
+  hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
+  for (int i = 0; i < 2; ++i) {
+    pa[i] = x[m->off_pa[i]];
+    pb[i] = x[m->off_pb[i]];
+  }
+  hs_sensors_sample(&e->sens, t, q + 1, ee, pa, pb, &e->sense);
+  hs_traj_point tp;
+  hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
+  hs_control_input in;
+  for (int i = 0; i < 2; ++i) {
+    in.theta[i] = e->sense.theta[i];
+    in.ee_camera[i] = e->sense.ee_camera[i];
+    in.desired[i] = tp.pos[i];
+    in.theta_ref[i] = tp.theta[i];
+    in.theta_ref_rate[i] = tp.theta_rate[i];
+  }
+  in.camera_valid = e->sense.camera_valid;
+  hs_controller_update(&e->ctl, &in, u);
+  return 0;
+}
+
+static int exp_observer(void *ctx, double t, const double *x, const double u[2]) {
+  hs_experiment *e = ctx;
+  hs_record *rec = &e->rec;
+  if (rec->nrow >= rec->capacity) return 0; /* cannot happen: sized at create */
+  const hs_model *m = e->m;
+  double *r = rec->data + rec->nrow * HS_REC_NCOL;
+  double q[3], qd[3], ee[2], vel[2], fk[2];
+  hs_model_coords(m, x, q, qd);
+  hs_arm_ee_fixed(&m->arm, q, qd, ee, vel);
+  hs_arm_fk(&m->arm, q[1], q[2], fk);
+  hs_traj_point tp;
+  hs_traj_eval(&e->traj, t, &tp);
+  r[HS_REC_T] = t;
+  for (int i = 0; i < 2; ++i) {
+    r[HS_REC_THETA1 + i] = q[1 + i];
+    r[HS_REC_THETA1_REF + i] = tp.theta[i];
+    r[HS_REC_THETA1_SP + i] = e->ctl.setpoint[i];
+    r[HS_REC_OMEGA1 + i] = qd[1 + i];
+    double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
+    r[HS_REC_PA1 + 2 * i] = pa - HS_P_ATM;
+    r[HS_REC_PB1 + 2 * i] = pb - HS_P_ATM;
+    r[HS_REC_TORQUE1 + i] = m->actuator[i].p.displacement * (pa - pb);
+    const hs_valve *v = &m->valve[i];
+    double spool = x[m->off_valve[i] + v->off_spool];
+    r[HS_REC_SPOOL1 + i] = spool;
+    r[HS_REC_U1 + i] = u[i];
+    double qa, qb;
+    hs_valve_flows(v, spool, m->p_supply, m->p_tank, pa, pb, &qa, &qb);
+    r[HS_REC_QA1 + i] = qa;
+  }
+  r[HS_REC_TWIST] = q[0];
+  r[HS_REC_TWIST_RATE] = qd[0];
+  r[HS_REC_TWIST_EST] = e->ctl.phi_est;
+  r[HS_REC_X_EE] = ee[0];
+  r[HS_REC_Y_EE] = ee[1];
+  r[HS_REC_X_REF] = tp.pos[0];
+  r[HS_REC_Y_REF] = tp.pos[1];
+  r[HS_REC_X_ENC] = e->a0[0] + fk[0];
+  r[HS_REC_Y_ENC] = e->a0[1] + fk[1];
+  r[HS_REC_DX_TWIST] = ee[0] - r[HS_REC_X_ENC];
+  r[HS_REC_DY_TWIST] = ee[1] - r[HS_REC_Y_ENC];
+  r[HS_REC_X_CAM] = e->sense.ee_camera[0];
+  r[HS_REC_Y_CAM] = e->sense.ee_camera[1];
+  r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
+  ++rec->nrow;
+  return 0;
+}
+
+int hs_experiment_run(hs_experiment *e, hs_error *err) {
+  const hs_model *m = e->m;
+  memcpy(e->x, e->x0, sizeof(double) * (size_t)m->nx);
+  hs_sensors_reset(&e->sens);
+  hs_controller_reset(&e->ctl);
+  memset(&e->sense, 0, sizeof e->sense);
+  e->rec.nrow = 0;
+  const double u0[2] = {0.0, 0.0};
+  return hs_sim_run(&e->sim, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
+}
+
+const hs_record *hs_experiment_record(const hs_experiment *e) { return &e->rec; }
+const hs_model *hs_experiment_model(const hs_experiment *e) { return e->m; }
+const hs_traj *hs_experiment_traj(const hs_experiment *e) { return &e->traj; }
+const hs_experiment_params *hs_experiment_get_params(const hs_experiment *e) { return &e->p; }
+const double *hs_experiment_state(const hs_experiment *e) { return e->x; }
+
+static void track_max(double v, double t, double *best, double *when) {
+  if (v > *best) {
+    *best = v;
+    *when = t;
+  }
+}
+
+void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
+  memset(s, 0, sizeof *s);
+  const hs_record *rec = &e->rec;
+  const long n = rec->nrow;
+  s->t_reach = s->t_settle = -1.0;
+  s->ik_failures = e->ctl.ik_failures;
+  s->twist_rejects = e->ctl.twist_rejects;
+  s->steps = e->sim.steps;
+  s->sim_time = (double)e->sim.steps * e->cfg.dt;
+  s->cartesian = e->traj.cartesian;
+  s->ref_length = e->traj.length;
+  s->ref_duration = e->traj.cartesian ? e->traj.end_time - e->p.traj.start_time : 0.0;
+  for (int i = 0; i < 2; ++i) {
+    s->torque_max[i] = -INFINITY;
+    s->torque_min[i] = INFINITY;
+  }
+  if (n == 0) return;
+  const double t_end = rec->data[(n - 1) * HS_REC_NCOL + HS_REC_T];
+  s->motion_start = hs_traj_motion_start(&e->traj, t_end);
+  hs_traj_point fin;
+  hs_traj_eval(&e->traj, t_end, &fin);
+  const double tol_p = e->p.settle_tol_pos, tol_a = e->p.settle_tol_angle;
+  long last_out = -1;   /* last row at/after motion start outside tolerance */
+  long first_in = -1;   /* first row at/after motion start within tolerance */
+  long first_motion = -1;
+  for (long k = 0; k < n; ++k) {
+    const double *r = rec->data + k * HS_REC_NCOL;
+    double t = r[HS_REC_T];
+    track_max(fabs(r[HS_REC_TWIST]), t, &s->max_twist, &s->max_twist_time);
+    double dx = r[HS_REC_X_EE] - r[HS_REC_X_REF], dy = r[HS_REC_Y_EE] - r[HS_REC_Y_REF];
+    if (fabs(dx) > s->max_dev_x) s->max_dev_x = fabs(dx);
+    if (fabs(dy) > s->max_dev_y) s->max_dev_y = fabs(dy);
+    if (hypot(dx, dy) > s->max_dev) s->max_dev = hypot(dx, dy);
+    if (fabs(r[HS_REC_DX_TWIST]) > s->max_dx_twist) s->max_dx_twist = fabs(r[HS_REC_DX_TWIST]);
+    if (fabs(r[HS_REC_DY_TWIST]) > s->max_dy_twist) s->max_dy_twist = fabs(r[HS_REC_DY_TWIST]);
+    for (int i = 0; i < 2; ++i) {
+      double tq = r[HS_REC_TORQUE1 + i];
+      track_max(fabs(tq), t, &s->peak_torque[i], &s->peak_torque_time[i]);
+      track_max(tq, t, &s->torque_max[i], &s->torque_max_time[i]);
+      if (tq < s->torque_min[i]) {
+        s->torque_min[i] = tq;
+        s->torque_min_time[i] = t;
+      }
+      double w = fabs(r[HS_REC_OMEGA1 + i]);
+      if (w > s->peak_joint_speed[i]) s->peak_joint_speed[i] = w;
+    }
+    if (r[HS_REC_V_EE] > s->peak_ee_speed) s->peak_ee_speed = r[HS_REC_V_EE];
+    if (t + 1e-12 < s->motion_start) continue;
+    if (first_motion < 0) first_motion = k;
+    int within;
+    if (s->cartesian) {
+      within = hypot(r[HS_REC_X_EE] - fin.pos[0], r[HS_REC_Y_EE] - fin.pos[1]) <= tol_p;
+    } else {
+      within = fabs(r[HS_REC_THETA1] - fin.theta[0]) <= tol_a &&
+               fabs(r[HS_REC_THETA2] - fin.theta[1]) <= tol_a;
+    }
+    if (within && first_in < 0) first_in = k;
+    if (!within) last_out = k;
+  }
+  const double *last = rec->data + (n - 1) * HS_REC_NCOL;
+  s->final_error_pos = hypot(last[HS_REC_X_EE] - fin.pos[0], last[HS_REC_Y_EE] - fin.pos[1]);
+  s->final_error_angle[0] = last[HS_REC_THETA1] - fin.theta[0];
+  s->final_error_angle[1] = last[HS_REC_THETA2] - fin.theta[1];
+  if (first_in >= 0) s->t_reach = rec->data[first_in * HS_REC_NCOL + HS_REC_T] - s->motion_start;
+  long settle_row = -1;
+  if (first_motion >= 0 && last_out < n - 1) settle_row = last_out < 0 ? first_motion : last_out + 1;
+  if (settle_row >= 0) s->t_settle = rec->data[settle_row * HS_REC_NCOL + HS_REC_T] - s->motion_start;
+  /* average EE speed over the motion: path length of the actual EE from motion start to
+   * the settle time (end of run if it never settles), over that time */
+  long k_end = settle_row >= 0 ? settle_row : n - 1;
+  if (first_motion >= 0 && k_end > first_motion) {
+    double len = 0.0;
+    for (long k = first_motion + 1; k <= k_end; ++k) {
+      const double *a = rec->data + (k - 1) * HS_REC_NCOL, *b = rec->data + k * HS_REC_NCOL;
+      len += hypot(b[HS_REC_X_EE] - a[HS_REC_X_EE], b[HS_REC_Y_EE] - a[HS_REC_Y_EE]);
+    }
+    double dur = rec->data[k_end * HS_REC_NCOL + HS_REC_T] -
+                 rec->data[first_motion * HS_REC_NCOL + HS_REC_T];
+    s->path_length = len;
+    s->avg_ee_speed = dur > 0.0 ? len / dur : 0.0;
+  }
+}

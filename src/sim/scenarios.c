@@ -1,0 +1,189 @@
+/* Built-in scenario presets (papers 000 and 001). Gains and several values are STARTING
+ * VALUES, calibrated in issue 4: each is marked where it is set. */
+#include <math.h>
+#include <string.h>
+
+#include "hscara/experiment.h"
+
+/* Paper 000's line: 0.47 m from x = 0.3963 m to x = 0.7563 m. The y coordinates were lost
+ * in the PDF extraction; dy = sqrt(0.47^2 - 0.36^2) = 0.302159 m. We take y = 0.5 m at
+ * the start and y = 0.5 - 0.302159 = 0.197841 m at the end: both ends and the whole chord
+ * stay 0.64-0.78 m from joint 1 (well inside the 0.01-0.99 m annulus, away from the
+ * outstretched singularity), joint 1 stays within [-23, 3] deg and joint 2 within
+ * [76, 100] deg, clear of the actuators' stops (+-50 deg, [10, 130] deg), and the motion
+ * is mostly tangential to joint 1, which loads the column in torsion. */
+#define LINE_X0 0.3963
+#define LINE_X1 0.7563
+#define LINE_Y0 0.5
+#define LINE_LEN 0.47
+
+static void base_params(hs_experiment_params *p) {
+  memset(p, 0, sizeof *p);
+  hs_plant_params_default(&p->plant);
+  hs_control_params_default(&p->control);
+  hs_sense_params_default(&p->sense);
+  hs_traj_params_default(&p->traj);
+  p->solver.dt = 1e-5;
+  p->solver.duration = 0.5;
+  p->solver.output_interval = 1e-3;
+  p->initial_from_traj = 1;
+  p->settle_tol_pos = 2e-3;
+  p->settle_tol_angle = 0.5 * HS_DEG;
+  /* Cross-port leakage across the unsealed vanes (paper 001 eq. 12, paper 000 eq. 5):
+   * the plant default has none, and then the zero-lapped valve (flow-pressure
+   * coefficient 0 at null) leaves the hydraulic resonance undamped: no PD/PID gain
+   * settled the arm step within 1 s. A laminar leak C_L = 1e-11 m^3/(s Pa) (0.6 L/min
+   * at 1 MPa, 1.6 % of rated flow per MPa) damps it. Starting value, calibrated in
+   * issue 4. */
+  for (int i = 0; i < 2; ++i) p->plant.actuator[i].leak_laminar = 1e-11;
+}
+
+static void line_params(hs_experiment_params *p, hs_setpoint_mode mode) {
+  base_params(p);
+  /* compliant column (plant default: W4x13, 1.5 m, 50 segments), 20.7 MPa */
+  p->plant.supply_pressure = 20.7e6;
+  p->control.mode = mode;
+  for (int i = 0; i < 2; ++i) {
+    /* PD (paper 000 sec. 2e, "tuned by trial and error"): starting values, calibrated in
+     * issue 4 */
+    p->control.joint[i].kp = 10.0;   /* V/rad */
+    p->control.joint[i].ti = 0.0;
+    p->control.joint[i].td = 0.01;   /* s */
+    p->control.joint[i].deriv_filter_n = 10.0;
+  }
+  p->control.sample_period = 0.0;    /* every 10 us step, like the 20-sim model */
+  double dy = sqrt(LINE_LEN * LINE_LEN - (LINE_X1 - LINE_X0) * (LINE_X1 - LINE_X0));
+  p->traj.kind = HS_TRAJ_LINE;
+  p->traj.start_time = 0.02;
+  p->traj.elbow = 1;
+  p->traj.line.start[0] = LINE_X0;
+  p->traj.line.start[1] = LINE_Y0;
+  p->traj.line.end[0] = LINE_X1;
+  p->traj.line.end[1] = LINE_Y0 - dy;
+  /* 5.5 m/s AVERAGE set-point speed (paper 000 sec. 4): T = 0.47/5.5 = 85.5 ms */
+  p->traj.line.speed = 5.5;
+  p->traj.line.scaling = HS_SCALING_QUINTIC;
+  p->traj.line.accel_fraction = 0.25;
+  p->solver.duration = 0.5;
+  p->settle_tol_pos = 2e-3;
+}
+
+static void arm_step_params(hs_experiment_params *p) {
+  base_params(p);
+  p->plant.column.segments = 0; /* rigid support (paper 001) */
+  p->plant.supply_pressure = 20.7e6;
+  p->control.mode = HS_SETPOINT_CONVENTIONAL;
+  for (int i = 0; i < 2; ++i) {
+    /* PID of eq. (16): starting values, calibrated in issue 4 */
+    p->control.joint[i].kp = 10.0;   /* V/rad */
+    p->control.joint[i].ti = 2.0;    /* s */
+    p->control.joint[i].td = 0.01;   /* s */
+    p->control.joint[i].deriv_filter_n = 10.0;
+    p->control.joint[i].antiwindup = HS_AW_CONDITIONAL;
+  }
+  /* step of the joint set points from IK(0.9, 0) to IK(0.5, 0.6) (elbow +1), at t = 0 */
+  hs_arm arm;
+  hs_arm_init(&arm, &p->plant.arm, NULL);
+  const double from[2] = {0.9, 0.0}, to[2] = {0.5, 0.6};
+  double a0[2];
+  hs_arm_base_point(&arm, 0.0, a0);
+  double lf[2] = {from[0] - a0[0], from[1] - a0[1]}, lt[2] = {to[0] - a0[0], to[1] - a0[1]};
+  hs_arm_ik(&arm, lf, 1, p->traj.step.from);
+  hs_arm_ik(&arm, lt, 1, p->traj.step.to);
+  p->traj.kind = HS_TRAJ_JOINT_STEP;
+  p->traj.start_time = 0.0;
+  p->traj.elbow = 1;
+  p->solver.duration = 0.8;
+  p->settle_tol_angle = 0.5 * HS_DEG;
+}
+
+/* Paper 001's rig: one actuator on a rigid support at 14.9 MPa, 13 kg at the end of its
+ * link, 18 deg square wave at 0.2 Hz, P-only. Reduction onto the two-joint plant: link 1
+ * (0.5 m, the default 2 kg rod) carries the 13 kg as a point mass at its end (put where
+ * actuator 2's stator would be, with no inertia of its own); link 2, actuator 2's rotor
+ * mass, the end effector and the payload are massless, so joint 2 carries only its own
+ * rotor inertia (0.0025 kg m^2) and is held at 60 deg by its own P loop: its coupling to
+ * joint 1 is that rotor inertia alone, 1e-3 of joint 1's 3.4 kg m^2. The wave goes from 0
+ * to 18 deg (17.64 deg = 98 % of the span is the paper's "reached" level, so the
+ * settle tolerance is 0.36 deg). Feedback from the servo potentiometer. */
+static void rig_params(hs_experiment_params *p, double kp) {
+  base_params(p);
+  p->plant.column.segments = 0;
+  p->plant.supply_pressure = 14.9e6;
+  hs_arm_params *a = &p->plant.arm;
+  a->stator_mass[1] = 13.0;
+  a->stator_inertia[1] = 0.0;
+  a->link_mass[1] = 0.0;
+  a->link_inertia[1] = 0.0;
+  a->rotor_mass[1] = 0.0;
+  a->ee_mass = 0.0;
+  a->payload_mass = 0.0;
+  p->control.mode = HS_SETPOINT_CONVENTIONAL;
+  p->control.joint[0].kp = kp;
+  p->control.joint[0].ti = 0.0;
+  p->control.joint[0].td = 0.0;
+  p->control.joint[1].kp = 5.0; /* V/rad, holds the unloaded joint 2 */
+  p->control.joint[1].ti = 0.0;
+  p->control.joint[1].td = 0.0;
+  p->sense.angle_source = HS_ANGLE_POTENTIOMETER;
+  p->sense.pot_noise[0] = p->sense.pot_noise[1] = 2e-4; /* rad: starting value, issue 4 */
+  p->sense.seed = 1;
+  p->traj.kind = HS_TRAJ_JOINT_SQUARE;
+  p->traj.start_time = 0.0;
+  p->traj.square.span = 18.0 * HS_DEG;
+  p->traj.square.frequency = 0.2;
+  p->traj.square.centre[0] = 9.0 * HS_DEG;
+  p->traj.square.centre[1] = 60.0 * HS_DEG;
+  p->traj.square.joints = 1;
+  p->solver.duration = 1.0;
+  p->settle_tol_angle = 0.36 * HS_DEG;
+}
+
+typedef struct preset {
+  const char *name;
+  const char *description;
+} preset;
+
+static const char *const k_names[] = {"line-compensated", "line-conventional", "arm-step",
+                                      "rig-p1",           "rig-p2",            "rig-p3",
+                                      NULL};
+static const char *const k_desc[] = {
+    "paper 000: 0.47 m line at 5.5 m/s average on the compliant column, PD with set-point "
+    "modification",
+    "paper 000: the same line with conventional PD joint control (no compensation)",
+    "paper 001: rigid support, 20.7 MPa, joint step from IK(0.9, 0) to IK(0.5, 0.6) m, PID",
+    "paper 001 rig: 14.9 MPa, 13 kg on a 0.5 m link, 18 deg 0.2 Hz square wave, low P gain",
+    "paper 001 rig: medium P gain",
+    "paper 001 rig: high P gain",
+};
+
+/* Rig P gains (V/rad), low < medium < high: starting values, calibrated in issue 4.
+ * No-load valve speed at 14.9 MPa is about 7 rad/s per volt, so these give velocity-loop
+ * gains of about 13, 36 and 65 1/s; on this plant (with the preset leak) they reach
+ * 17.64 deg in about 0.20, 0.08 and 0.07 s (paper 001 simulation: 0.217, 0.077,
+ * 0.074 s). */
+static const double k_rig_kp[3] = {1.8, 5.0, 9.0};
+
+const char *const *hs_experiment_preset_names(void) { return k_names; }
+
+const char *hs_experiment_preset_description(const char *name) {
+  for (int i = 0; k_names[i]; ++i)
+    if (name && strcmp(name, k_names[i]) == 0) return k_desc[i];
+  return NULL;
+}
+
+int hs_experiment_preset(const char *name, hs_experiment_params *out) {
+  if (!name) return HS_EINVAL;
+  if (strcmp(name, "line-compensated") == 0) line_params(out, HS_SETPOINT_COMPENSATED);
+  else if (strcmp(name, "line-conventional") == 0) line_params(out, HS_SETPOINT_CONVENTIONAL);
+  else if (strcmp(name, "arm-step") == 0) arm_step_params(out);
+  else if (strcmp(name, "rig-p1") == 0) rig_params(out, k_rig_kp[0]);
+  else if (strcmp(name, "rig-p2") == 0) rig_params(out, k_rig_kp[1]);
+  else if (strcmp(name, "rig-p3") == 0) rig_params(out, k_rig_kp[2]);
+  else return HS_EINVAL;
+  return HS_OK;
+}
+
+void hs_experiment_params_default(hs_experiment_params *p) {
+  line_params(p, HS_SETPOINT_COMPENSATED);
+}

@@ -1,0 +1,341 @@
+/* Reference trajectories: joint steps and square waves, Cartesian lines and waypoint
+ * paths with rest-to-rest time scalings. See traj.h. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "hscara/traj.h"
+
+#define HS_TRAJ_CHECK_SAMPLES 1000
+
+void hs_traj_params_default(hs_traj_params *p) {
+  memset(p, 0, sizeof *p);
+  p->kind = HS_TRAJ_LINE;
+  p->start_time = 0.0;
+  p->elbow = 1;
+  p->square.span = 18.0 * HS_DEG;
+  p->square.frequency = 0.2;
+  p->square.joints = 1;
+  p->line.speed = 1.0;
+  p->line.scaling = HS_SCALING_QUINTIC;
+  p->line.accel_fraction = 0.25;
+  p->waypoints.count = 0;
+  p->waypoints.dwell = 0.0;
+}
+
+void hs_time_scaling_eval(hs_time_scaling kind, double fa, double tau, double *s, double *ds) {
+  if (tau <= 0.0) {
+    *s = 0.0;
+    *ds = 0.0;
+    return;
+  }
+  if (tau >= 1.0) {
+    *s = 1.0;
+    *ds = 0.0;
+    return;
+  }
+  if (kind == HS_SCALING_QUINTIC) {
+    double t2 = tau * tau, t3 = t2 * tau;
+    *s = t3 * (10.0 + tau * (-15.0 + 6.0 * tau));
+    *ds = 30.0 * t2 * (1.0 - tau) * (1.0 - tau);
+    return;
+  }
+  /* trapezoid / scurve: ramps of length fa, cruise at vp = 1/(1 - fa) in between; each
+   * ramp covers vp fa / 2 for both ramp shapes */
+  const double vp = 1.0 / (1.0 - fa);
+  const int smooth = kind == HS_SCALING_SCURVE;
+  double mirror = 0.0, u;
+  if (tau > 1.0 - fa) { /* deceleration: mirror image of the acceleration ramp */
+    mirror = 1.0;
+    u = (1.0 - tau) / fa;
+  } else if (tau < fa) {
+    u = tau / fa;
+  } else {
+    *s = vp * (tau - 0.5 * fa);
+    *ds = vp;
+    return;
+  }
+  /* distance covered within a ramp of normalised time u, and the speed there */
+  double dist, vel;
+  if (smooth) {
+    double u3 = u * u * u;
+    dist = vp * fa * (u3 - 0.5 * u3 * u);   /* integral of 3u^2 - 2u^3 */
+    vel = vp * u * u * (3.0 - 2.0 * u);
+  } else {
+    dist = 0.5 * vp * fa * u * u;
+    vel = vp * u;
+  }
+  *s = mirror > 0.0 ? 1.0 - dist : dist;
+  *ds = vel;
+}
+
+static int cart_point(const hs_traj *tr, const double p[2], double theta[2]) {
+  double local[2] = {p[0] - tr->a0[0], p[1] - tr->a0[1]};
+  return hs_arm_ik(tr->arm, local, tr->p.elbow, theta);
+}
+
+static int unreachable(const hs_traj *tr, hs_error *err, const char *where, const double p[2]) {
+  const hs_arm_params *ap = &tr->arm->p;
+  double rmax = ap->link_length[0] + ap->link_length[1];
+  double rmin = fabs(ap->link_length[0] - ap->link_length[1]);
+  double r = hypot(p[0] - tr->a0[0], p[1] - tr->a0[1]);
+  return hs_error_set(err, HS_EUNREACHABLE,
+                      "%s = (%.6g, %.6g) m: unreachable (%.6g m from joint 1; reach %.6g to "
+                      "%.6g m)", where, p[0], p[1], r, rmin, rmax);
+}
+
+int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_error *err) {
+  memset(tr, 0, sizeof *tr);
+  tr->p = *p;
+  tr->arm = arm;
+  hs_arm_base_point(arm, 0.0, tr->a0);
+  if (p->elbow != 1 && p->elbow != -1)
+    return hs_error_set(err, HS_EINVAL, "traj.elbow = %d: must be +1 or -1", p->elbow);
+  if (!(isfinite(p->start_time) && p->start_time >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "traj.start_time_s = %g: must be >= 0", p->start_time);
+  switch (p->kind) {
+  case HS_TRAJ_JOINT_STEP:
+    for (int i = 0; i < 2; ++i)
+      if (!(isfinite(p->step.from[i]) && isfinite(p->step.to[i])))
+        return hs_error_set(err, HS_EINVAL, "traj.step: joint %d from %g rad to %g rad must be "
+                            "finite", i + 1, p->step.from[i], p->step.to[i]);
+    tr->end_time = p->start_time;
+    return HS_OK;
+  case HS_TRAJ_JOINT_SQUARE:
+    if (!(isfinite(p->square.span) && p->square.span >= 0.0))
+      return hs_error_set(err, HS_EINVAL, "traj.square.span_rad = %g: must be >= 0",
+                          p->square.span);
+    if (!(isfinite(p->square.frequency) && p->square.frequency > 0.0))
+      return hs_error_set(err, HS_EINVAL, "traj.square.frequency_Hz = %g: must be > 0",
+                          p->square.frequency);
+    if (p->square.joints < 1 || p->square.joints > 3)
+      return hs_error_set(err, HS_EINVAL,
+                          "traj.square.joints = %d: must be 1 (joint 1), 2 (joint 2) or 3 (both)",
+                          p->square.joints);
+    for (int i = 0; i < 2; ++i)
+      if (!isfinite(p->square.centre[i]))
+        return hs_error_set(err, HS_EINVAL, "traj.square.centre_rad[%d] = %g: must be finite",
+                            i, p->square.centre[i]);
+    tr->end_time = INFINITY;
+    return HS_OK;
+  case HS_TRAJ_LINE:
+  case HS_TRAJ_WAYPOINTS:
+    break;
+  default:
+    return hs_error_set(err, HS_EINVAL, "traj.kind = %d: must be step, square, line or waypoints",
+                        (int)p->kind);
+  }
+  tr->cartesian = 1;
+  const hs_traj_line_params *lp = &p->line;
+  if (!(isfinite(lp->speed) && lp->speed > 0.0))
+    return hs_error_set(err, HS_EINVAL, "traj.line.speed_m_s = %g: must be > 0", lp->speed);
+  if (lp->scaling != HS_SCALING_TRAPEZOID && lp->scaling != HS_SCALING_SCURVE &&
+      lp->scaling != HS_SCALING_QUINTIC)
+    return hs_error_set(err, HS_EINVAL,
+                        "traj.line.scaling = %d: must be trapezoid, scurve or quintic",
+                        (int)lp->scaling);
+  if (lp->scaling != HS_SCALING_QUINTIC &&
+      !(lp->accel_fraction > 0.0 && lp->accel_fraction <= 0.5))
+    return hs_error_set(err, HS_EINVAL, "traj.line.accel_fraction = %g: must be in (0, 0.5]",
+                        lp->accel_fraction);
+  /* the points of the path, as a list */
+  const double(*pts)[2];
+  int npts;
+  double line_pts[2][2];
+  if (p->kind == HS_TRAJ_LINE) {
+    memcpy(line_pts[0], lp->start, sizeof line_pts[0]);
+    memcpy(line_pts[1], lp->end, sizeof line_pts[1]);
+    pts = (const double(*)[2])line_pts;
+    npts = 2;
+  } else {
+    npts = p->waypoints.count;
+    if (npts < 2 || npts > HS_TRAJ_MAX_WAYPOINTS)
+      return hs_error_set(err, HS_EINVAL, "traj.waypoints.count = %d: must be in [2, %d]", npts,
+                          HS_TRAJ_MAX_WAYPOINTS);
+    if (!(isfinite(p->waypoints.dwell) && p->waypoints.dwell >= 0.0))
+      return hs_error_set(err, HS_EINVAL, "traj.waypoints.dwell_s = %g: must be >= 0",
+                          p->waypoints.dwell);
+    pts = (const double(*)[2])p->waypoints.point;
+  }
+  char where[96];
+  for (int k = 0; k < npts; ++k) {
+    if (p->kind == HS_TRAJ_LINE) snprintf(where, sizeof where, "traj.line.%s", k ? "end" : "start");
+    else snprintf(where, sizeof where, "traj.waypoints.points_m[%d]", k);
+    if (!(isfinite(pts[k][0]) && isfinite(pts[k][1])))
+      return hs_error_set(err, HS_EINVAL, "%s = (%g, %g) m: must be finite", where, pts[k][0],
+                          pts[k][1]);
+    double th[2];
+    if (cart_point(tr, pts[k], th) != HS_OK) return unreachable(tr, err, where, pts[k]);
+  }
+  tr->nseg = npts - 1;
+  double t = p->start_time;
+  for (int k = 0; k < tr->nseg; ++k) {
+    double dx = pts[k + 1][0] - pts[k][0], dy = pts[k + 1][1] - pts[k][1];
+    double len = hypot(dx, dy);
+    if (!(len > 0.0)) {
+      if (p->kind == HS_TRAJ_LINE)
+        return hs_error_set(err, HS_EINVAL,
+                            "traj.line: start = end = (%g, %g) m: the line has zero length",
+                            pts[k][0], pts[k][1]);
+      return hs_error_set(err, HS_EINVAL,
+                          "traj.waypoints.points_m[%d] = points_m[%d] = (%g, %g) m: zero-length "
+                          "segment", k, k + 1, pts[k][0], pts[k][1]);
+    }
+    tr->seg_length[k] = len;
+    tr->seg_duration[k] = len / lp->speed;
+    tr->seg_start[k] = t;
+    tr->length += len;
+    t += tr->seg_duration[k];
+    if (k + 1 < tr->nseg) t += p->waypoints.dwell;
+    /* the whole segment must be reachable: the annulus is not convex (a chord can pass
+     * through the inner hole) */
+    for (int j = 1; j < HS_TRAJ_CHECK_SAMPLES; ++j) {
+      double w = (double)j / HS_TRAJ_CHECK_SAMPLES;
+      double q[2] = {pts[k][0] + w * dx, pts[k][1] + w * dy}, th[2];
+      if (cart_point(tr, q, th) != HS_OK) {
+        if (p->kind == HS_TRAJ_LINE)
+          snprintf(where, sizeof where, "traj.line: point at %.4g m along the line", w * len);
+        else
+          snprintf(where, sizeof where, "traj.waypoints: point at %.4g m along segment %d -> %d",
+                   w * len, k, k + 1);
+        return unreachable(tr, err, where, q);
+      }
+    }
+  }
+  tr->end_time = t;
+  return HS_OK;
+}
+
+static void fill_joint(const hs_traj *tr, const double th[2], hs_traj_point *out) {
+  out->theta[0] = th[0];
+  out->theta[1] = th[1];
+  out->theta_rate[0] = out->theta_rate[1] = 0.0;
+  double fk[2];
+  hs_arm_fk(tr->arm, th[0], th[1], fk);
+  out->pos[0] = tr->a0[0] + fk[0];
+  out->pos[1] = tr->a0[1] + fk[1];
+  out->vel[0] = out->vel[1] = 0.0;
+}
+
+int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
+  const hs_traj_params *p = &tr->p;
+  if (p->kind == HS_TRAJ_JOINT_STEP) {
+    fill_joint(tr, t < p->start_time ? p->step.from : p->step.to, out);
+    return HS_OK;
+  }
+  if (p->kind == HS_TRAJ_JOINT_SQUARE) {
+    const hs_traj_square_params *sq = &p->square;
+    double level = -1.0;
+    if (t >= p->start_time) {
+      double cycles = (t - p->start_time) * sq->frequency;
+      double frac = cycles - floor(cycles);
+      level = frac < 0.5 ? 1.0 : -1.0;
+    }
+    double th[2];
+    for (int i = 0; i < 2; ++i)
+      th[i] = sq->centre[i] + ((sq->joints >> i) & 1 ? 0.5 * level * sq->span : 0.0);
+    fill_joint(tr, th, out);
+    return HS_OK;
+  }
+  /* Cartesian: find the segment (or the dwell/rest around it) */
+  const double(*pts)[2] =
+      p->kind == HS_TRAJ_LINE ? NULL : (const double(*)[2])p->waypoints.point;
+  int k = 0;
+  while (k + 1 < tr->nseg && t >= tr->seg_start[k + 1]) ++k;
+  const double *a = pts ? pts[k] : p->line.start, *b = pts ? pts[k + 1] : p->line.end;
+  double tau = (t - tr->seg_start[k]) / tr->seg_duration[k];
+  double s, ds;
+  hs_time_scaling_eval(p->line.scaling, p->line.accel_fraction, tau, &s, &ds);
+  double dx = b[0] - a[0], dy = b[1] - a[1];
+  double sdot = ds / tr->seg_duration[k];
+  out->pos[0] = a[0] + s * dx;
+  out->pos[1] = a[1] + s * dy;
+  out->vel[0] = sdot * dx;
+  out->vel[1] = sdot * dy;
+  double th[2];
+  if (cart_point(tr, out->pos, th) != HS_OK) return HS_EUNREACHABLE;
+  out->theta[0] = th[0];
+  out->theta[1] = th[1];
+  /* joint rates from J theta_rate = v (J regular inside the annulus) */
+  double J[2][2];
+  hs_arm_jacobian(tr->arm, th[0], th[1], J);
+  double det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
+  if (fabs(det) > 1e-12) {
+    out->theta_rate[0] = (J[1][1] * out->vel[0] - J[0][1] * out->vel[1]) / det;
+    out->theta_rate[1] = (-J[1][0] * out->vel[0] + J[0][0] * out->vel[1]) / det;
+  } else {
+    out->theta_rate[0] = out->theta_rate[1] = 0.0;
+  }
+  return HS_OK;
+}
+
+int hs_traj_eval_initial(const hs_traj *tr, hs_traj_point *out) {
+  /* every kind holds its initial value for t < t0; at t0 = 0 evaluate just before */
+  const double t0 = tr->p.start_time;
+  if (tr->p.kind == HS_TRAJ_JOINT_STEP) {
+    fill_joint(tr, tr->p.step.from, out);
+    return HS_OK;
+  }
+  if (tr->p.kind == HS_TRAJ_JOINT_SQUARE) {
+    const hs_traj_square_params *sq = &tr->p.square;
+    double th[2];
+    for (int i = 0; i < 2; ++i)
+      th[i] = sq->centre[i] - ((sq->joints >> i) & 1 ? 0.5 * sq->span : 0.0);
+    fill_joint(tr, th, out);
+    return HS_OK;
+  }
+  return hs_traj_eval(tr, t0, out); /* tau = 0: the first point, at rest */
+}
+
+double hs_traj_motion_start(const hs_traj *tr, double t_end) {
+  const hs_traj_params *p = &tr->p;
+  if (p->kind == HS_TRAJ_JOINT_SQUARE && t_end > p->start_time) {
+    double half = 0.5 / p->square.frequency;
+    double n = floor((t_end - p->start_time) / half + 1e-9);
+    return p->start_time + n * half;
+  }
+  return p->start_time;
+}
+
+const char *hs_traj_kind_name(hs_traj_kind k) {
+  switch (k) {
+  case HS_TRAJ_JOINT_STEP: return "step";
+  case HS_TRAJ_JOINT_SQUARE: return "square";
+  case HS_TRAJ_LINE: return "line";
+  case HS_TRAJ_WAYPOINTS: return "waypoints";
+  default: return "?";
+  }
+}
+
+int hs_traj_kind_parse(const char *s, hs_traj_kind *out) {
+  static const hs_traj_kind all[4] = {HS_TRAJ_JOINT_STEP, HS_TRAJ_JOINT_SQUARE, HS_TRAJ_LINE,
+                                      HS_TRAJ_WAYPOINTS};
+  if (!s) return HS_EINVAL;
+  for (int i = 0; i < 4; ++i)
+    if (strcmp(s, hs_traj_kind_name(all[i])) == 0) {
+      *out = all[i];
+      return HS_OK;
+    }
+  return HS_EINVAL;
+}
+
+const char *hs_time_scaling_name(hs_time_scaling k) {
+  switch (k) {
+  case HS_SCALING_TRAPEZOID: return "trapezoid";
+  case HS_SCALING_SCURVE: return "scurve";
+  case HS_SCALING_QUINTIC: return "quintic";
+  default: return "?";
+  }
+}
+
+int hs_time_scaling_parse(const char *s, hs_time_scaling *out) {
+  static const hs_time_scaling all[3] = {HS_SCALING_TRAPEZOID, HS_SCALING_SCURVE,
+                                         HS_SCALING_QUINTIC};
+  if (!s) return HS_EINVAL;
+  for (int i = 0; i < 3; ++i)
+    if (strcmp(s, hs_time_scaling_name(all[i])) == 0) {
+      *out = all[i];
+      return HS_OK;
+    }
+  return HS_EINVAL;
+}

@@ -1,0 +1,225 @@
+/* The experiment runner end to end: every preset creates and runs; the record's derived
+ * columns against an independent recomputation; the summary against the record; the
+ * rigid arm step reaches its target; zero-order hold at the control sample period;
+ * input errors name the key. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "hscara/hscara.h"
+#include "testutil.h"
+
+static hs_experiment *make(const hs_experiment_params *p) {
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(p, &e, &err);
+  if (rc) print_error("create: %s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  return e;
+}
+
+static void run_ok(hs_experiment *e) {
+  hs_error err = {0};
+  int rc = hs_experiment_run(e, &err);
+  if (rc) print_error("run: %s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+}
+
+static void test_presets_run(void **state) {
+  (void)state;
+  const char *const *names = hs_experiment_preset_names();
+  int n = 0;
+  for (; names[n]; ++n) {
+    hs_experiment_params p;
+    assert_int_equal(hs_experiment_preset(names[n], &p), HS_OK);
+    assert_non_null(hs_experiment_preset_description(names[n]));
+    p.solver.duration = 0.05;
+    hs_experiment *e = make(&p);
+    run_ok(e);
+    const hs_record *r = hs_experiment_record(e);
+    assert_int_equal(r->nrow, 51); /* 0 .. 0.05 s every 1 ms */
+    assert_rel(r->data[50 * r->ncol + HS_REC_T], 0.05, 1e-12, 0.0);
+    for (long k = 0; k < r->nrow * r->ncol; ++k) assert_true(isfinite(r->data[k]));
+    hs_summary s;
+    hs_experiment_summary(e, &s);
+    assert_int_equal(s.steps, 5000);
+    printf("  %-18s ok: max twist %.3g deg, peak T1 %.0f N m, peak v_ee %.2f m/s\n", names[n],
+           s.max_twist / HS_DEG, s.peak_torque[0], s.peak_ee_speed);
+    hs_experiment_free(&e);
+    assert_null(e);
+  }
+  assert_int_equal(n, 6);
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("no-such", &p), HS_EINVAL);
+  /* the default is the compensated line */
+  hs_experiment_params d, c;
+  hs_experiment_params_default(&d);
+  hs_experiment_preset("line-compensated", &c);
+  assert_true(memcmp(&d, &c, sizeof d) == 0);
+  assert_int_equal(d.control.mode, HS_SETPOINT_COMPENSATED);
+  assert_true(d.plant.column.segments > 0);
+}
+
+/* x_ee, y_ee = R(phi)(A0 + fk(theta)) recomputed here from the parameters; dx_twist is
+ * x_ee - x_enc; torque = D_M (pa - pb); pressures gauge. Joint 1 is put off the column
+ * axis so that the twist moves it. */
+static void test_record_columns(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  hs_experiment_preset("line-conventional", &p);
+  p.plant.arm.base_radius = 0.1;
+  p.plant.arm.base_angle = 0.3;
+  p.traj.line.start[0] += 0.1 * cos(0.3);
+  p.traj.line.start[1] += 0.1 * sin(0.3);
+  p.traj.line.end[0] += 0.1 * cos(0.3);
+  p.traj.line.end[1] += 0.1 * sin(0.3);
+  p.solver.duration = 0.08;
+  hs_experiment *e = make(&p);
+  run_ok(e);
+  const hs_record *r = hs_experiment_record(e);
+  const double a1 = p.plant.arm.link_length[0], a2 = p.plant.arm.link_length[1];
+  const double ax = 0.1 * cos(0.3), ay = 0.1 * sin(0.3);
+  double max_err = 0.0, max_twist = 0.0, max_tq = 0.0;
+  for (long k = 0; k < r->nrow; ++k) {
+    const double *row = r->data + k * r->ncol;
+    double t1 = row[HS_REC_THETA1], t2 = row[HS_REC_THETA2], phi = row[HS_REC_TWIST];
+    double lx = ax + a1 * cos(t1) + a2 * cos(t1 + t2), ly = ay + a1 * sin(t1) + a2 * sin(t1 + t2);
+    double x = cos(phi) * lx - sin(phi) * ly, y = sin(phi) * lx + cos(phi) * ly;
+    max_err = fmax(max_err, fmax(fabs(x - row[HS_REC_X_EE]), fabs(y - row[HS_REC_Y_EE])));
+    max_err = fmax(max_err, fabs(lx - row[HS_REC_X_ENC]) + fabs(ly - row[HS_REC_Y_ENC]));
+    max_err = fmax(max_err, fabs(row[HS_REC_DX_TWIST] - (x - lx)) + fabs(row[HS_REC_DY_TWIST] - (y - ly)));
+    double tq = 4.0e-5 * (row[HS_REC_PA1] - row[HS_REC_PB1]);
+    assert_rel(row[HS_REC_TORQUE1], tq, 1e-9, 1e-6);
+    max_twist = fmax(max_twist, fabs(phi));
+    max_tq = fmax(max_tq, fabs(row[HS_REC_TORQUE1]));
+  }
+  printf("  EE columns vs recomputation: max error %.3g m; twist up to %.3g deg\n", max_err,
+         max_twist / HS_DEG);
+  assert_true(max_err < 1e-12);
+  assert_true(max_twist > 1e-3); /* the test exercises a twisted base */
+  /* gauge pressure: at rest both chambers sit at (supply + tank)/2 gauge */
+  assert_rel(r->data[HS_REC_PA1], 0.5 * p.plant.supply_pressure, 1e-9, 1.0);
+  /* summary against the record */
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  assert_rel(s.max_twist, max_twist, 1e-15, 1e-15);
+  assert_rel(s.peak_torque[0], max_tq, 1e-15, 1e-15);
+  assert_true(s.cartesian);
+  assert_rel(s.ref_length, 0.47, 1e-9, 0.0);
+  assert_rel(s.ref_duration, 0.47 / 5.5, 1e-9, 0.0);
+  hs_experiment_free(&e);
+}
+
+static void test_column_table(void **state) {
+  (void)state;
+  const hs_record_column *c = hs_record_columns();
+  for (int i = 0; i < HS_REC_NCOL; ++i) {
+    assert_non_null(c[i].name);
+    assert_non_null(c[i].unit);
+    assert_non_null(c[i].description);
+    assert_int_equal(hs_record_column_index(c[i].name), i);
+  }
+  assert_int_equal(hs_record_column_index("dx_twist"), HS_REC_DX_TWIST);
+  assert_int_equal(hs_record_column_index("nope"), -1);
+  assert_non_null(strstr(c[HS_REC_PA1].description, "GAUGE"));
+}
+
+/* The rigid-support arm step (paper 001) reaches IK(0.5, 0.6) and stays within the
+ * tolerance; the final EE is at (0.5, 0.6) m. */
+static void test_arm_step_reaches_target(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  hs_experiment_preset("arm-step", &p);
+  hs_experiment *e = make(&p);
+  run_ok(e);
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  printf("  arm-step: reach %.3f s, settle %.3f s, final error %.3g / %.3g deg, EE %.3g mm; "
+         "T1 %+.0f @ %.3f s / %+.0f @ %.3f s; T2 %+.0f / %+.0f N m; peak v_ee %.2f m/s, avg "
+         "%.2f m/s\n",
+         s.t_reach, s.t_settle, s.final_error_angle[0] / HS_DEG, s.final_error_angle[1] / HS_DEG,
+         s.final_error_pos * 1e3, s.torque_max[0], s.torque_max_time[0], s.torque_min[0],
+         s.torque_min_time[0], s.torque_max[1], s.torque_min[1], s.peak_ee_speed, s.avg_ee_speed);
+  assert_false(s.cartesian);
+  assert_true(s.t_settle > 0.0 && s.t_settle < p.solver.duration);
+  assert_true(fabs(s.final_error_angle[0]) <= p.settle_tol_angle);
+  assert_true(fabs(s.final_error_angle[1]) <= p.settle_tol_angle);
+  const hs_record *r = hs_experiment_record(e);
+  const double *last = r->data + (r->nrow - 1) * r->ncol;
+  assert_true(hypot(last[HS_REC_X_EE] - 0.5, last[HS_REC_Y_EE] - 0.6) < 0.01);
+  assert_true(s.max_twist == 0.0);
+  assert_int_equal(s.ik_failures, 0);
+  hs_experiment_free(&e);
+}
+
+/* Zero-order hold: with a 1 ms control period and a 10 us record, u changes only at
+ * multiples of 1 ms; and a second run reproduces the first exactly (noise reseeded). */
+static void test_sample_and_hold(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  hs_experiment_preset("rig-p2", &p);
+  p.control.sample_period = 1e-3;
+  p.solver.output_interval = 1e-5;
+  p.solver.duration = 0.03;
+  hs_experiment *e = make(&p);
+  run_ok(e);
+  const hs_record *r = hs_experiment_record(e);
+  assert_int_equal(r->nrow, 3001);
+  int changes = 0;
+  for (long k = 1; k < r->nrow; ++k) {
+    const double *a = r->data + (k - 1) * r->ncol, *b = a + r->ncol;
+    if (b[HS_REC_U1] != a[HS_REC_U1]) {
+      ++changes;
+      assert_int_equal(k % 100, 0);
+    }
+  }
+  assert_true(changes > 20);
+  double u_end = r->data[(r->nrow - 1) * r->ncol + HS_REC_U1];
+  run_ok(e);
+  assert_true(r->data[(r->nrow - 1) * r->ncol + HS_REC_U1] == u_end);
+  hs_experiment_free(&e);
+}
+
+static void expect_error(const hs_experiment_params *p, int code, const char *needle) {
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_create(p, &e, &err), code);
+  assert_null(e);
+  printf("  message: %s\n", err.msg);
+  assert_non_null(strstr(err.msg, needle));
+}
+
+static void test_input_errors(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  hs_experiment_params_default(&p);
+  p.solver.output_interval = 1.5e-5;
+  expect_error(&p, HS_EINVAL, "solver.output_interval_s = 1.5e-05 s");
+  hs_experiment_params_default(&p);
+  p.traj.line.end[0] = 1.2;
+  p.traj.line.end[1] = 0.9;
+  expect_error(&p, HS_EUNREACHABLE, "traj.line.end = (1.2, 0.9) m: unreachable");
+  hs_experiment_params_default(&p);
+  p.control.joint[1].kp = -3.0;
+  expect_error(&p, HS_EINVAL, "control.joint2.kp = -3");
+  /* reachable, but joint 1 would have to pass its stop */
+  hs_experiment_params_default(&p);
+  p.traj.line.start[0] = -0.6;
+  p.traj.line.start[1] = 0.3;
+  expect_error(&p, HS_EUNREACHABLE, "traj: start point (-0.6, 0.3) m needs joint 1 at");
+  hs_experiment_params_default(&p);
+  p.initial_from_traj = 0;
+  p.initial_theta[0] = 1.0;
+  p.initial_theta[1] = 1.5;
+  expect_error(&p, HS_EINVAL, "initial joint 1 angle = 1 rad");
+  hs_experiment_free(NULL);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_presets_run),     cmocka_unit_test(test_record_columns),
+      cmocka_unit_test(test_column_table),    cmocka_unit_test(test_arm_step_reaches_target),
+      cmocka_unit_test(test_sample_and_hold), cmocka_unit_test(test_input_errors),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
