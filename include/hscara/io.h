@@ -1,0 +1,160 @@
+/* hscara io: the parameter registry, scenario files (YAML), and the CSV / MAT writers.
+ *
+ * Layering (STYLE.md 4): io depends on the core (plant, sim, experiment), never the
+ * reverse. Nothing here runs inside a simulation step.
+ *
+ * The parameter registry is one static table that names every field of
+ * hs_experiment_params: dotted key, type, place in the struct, unit, valid range and a
+ * one-line description. The same table serves the YAML reader, `hscara params` (which
+ * prints every key with its unit and description), `--set key=value` and every input
+ * error message. Key naming:
+ *   - dots follow the nesting of the YAML file: `plant.valve1.rated_flow_m3_s` is
+ *       plant:
+ *         valve1:
+ *           rated_flow_m3_s: 0.000633
+ *   - the SI unit ends the key's last component: _m, _s, _Pa, _rad, _rad_s, _kg, _m3_s,
+ *     _N_m, ...; dimensionless keys have none. Values are SI as written (no conversion):
+ *     angles in rad, pressures in Pa (supply and tank pressure are gauge, as read off a
+ *     gauge; every pressure inside the model is absolute).
+ *   - pairs of components are numbered from 1: valve1/valve2, actuator1/actuator2,
+ *     arm.link1/arm.link2, control.joint1/control.joint2.
+ *   - enums are strings (coil_mode: voltage | current), booleans true | false, points
+ *     and other 2-vectors flow sequences [x, y].
+ *
+ * Scenario files are YAML mappings nested as above. Reading starts from the built-in
+ * default experiment (hs_experiment_params_default); a top-level `base: NAME` starts from
+ * the named preset instead (hs_experiment_preset). Every key present then overrides the
+ * start value; keys not present keep it. `hscara params` prints the complete effective
+ * scenario (every key, no `base`), which reads back to the identical parameters.
+ *
+ * Errors (all HS_EINVAL / HS_EPARSE / HS_EIO with a message "<where>: <detail>"):
+ * missing file; YAML syntax error (file:line:column); unknown key (with the nearest valid
+ * key and the line); a value that is not of the key's type or outside its range (key,
+ * value, unit and range named); a mapping where a value belongs and vice versa. */
+#ifndef HSCARA_IO_H
+#define HSCARA_IO_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "hscara/common.h"
+#include "hscara/experiment.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---------------------------------------------------------------- registry */
+
+typedef enum hs_param_type {
+  HS_PARAM_DOUBLE = 0, /* double */
+  HS_PARAM_INT,        /* int */
+  HS_PARAM_BOOL,       /* int or bool (size in hs_param_info.size): false | true */
+  HS_PARAM_ENUM,       /* an int-sized C enum, written as one of its names */
+  HS_PARAM_VEC2,       /* double[2], written [a, b]; the range applies to each entry */
+  HS_PARAM_POINTS      /* double[K][2] with an int count (count_offset), written
+                          [[x, y], ...]; 1..K points; the range applies to each entry */
+} hs_param_type;
+
+/* Range flags: by default min and max are inclusive bounds. */
+#define HS_PARAM_MIN_OPEN 1u  /* value > min */
+#define HS_PARAM_MAX_OPEN 2u  /* value < max */
+
+typedef struct hs_param_enum {
+  const char *name;    /* as written in a scenario file */
+  int value;           /* the C enum value */
+} hs_param_enum;
+
+typedef struct hs_param_info {
+  const char *key;              /* dotted, e.g. "plant.valve1.rated_flow_m3_s" */
+  hs_param_type type;
+  size_t offset;                /* bytes into hs_experiment_params */
+  size_t size;                  /* sizeof the field, checked against the type */
+  const char *unit;             /* SI unit as a person writes it ("m^3/s"), "-" if none */
+  double min, max;              /* valid range (see flags); ignored for enum and bool */
+  unsigned flags;               /* HS_PARAM_MIN_OPEN | HS_PARAM_MAX_OPEN */
+  const hs_param_enum *names;   /* HS_PARAM_ENUM: terminated by a NULL name */
+  const char *doc;              /* one line */
+  size_t count_offset;          /* HS_PARAM_POINTS: bytes to the int count of points */
+  int min_count;                /* HS_PARAM_POINTS: fewest points accepted */
+} hs_param_info;
+
+/* The table, in the order of the scenario file (keys of one group are contiguous). */
+int hs_param_count(void);
+const hs_param_info *hs_param_at(int i);
+/* NULL if key is not in the table. */
+const hs_param_info *hs_param_find(const char *key);
+/* The valid key (or key prefix, with as many dotted components as key has) nearest to
+ * key by edit distance; a key that key is the start of wins ("rated_flow" finds
+ * "rated_flow_m3_s"). Returns a pointer to a static buffer or NULL. */
+const char *hs_param_nearest(const char *key);
+
+/* Parses text as the value of info and stores it in p. Message on error names the key,
+ * the text, the unit and the valid range. where: prefix for the message ("--set",
+ * "file.yaml:3:5"), may be NULL. */
+int hs_param_parse(hs_experiment_params *p, const hs_param_info *info, const char *text,
+                   const char *where, hs_error *err);
+/* The value of info in p as scenario text (shortest decimal that reads back to the
+ * same double). Returns the length written (snprintf semantics). */
+int hs_param_format(const hs_experiment_params *p, const hs_param_info *info, char *buf,
+                    size_t n);
+/* Range as text, e.g. "(0, 1e+08]" or "voltage | current". */
+void hs_param_range_text(const hs_param_info *info, char *buf, size_t n);
+
+/* Applies one "dotted.key=value" override (`--set`). */
+int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err);
+
+/* If msg starts with a key that the registry holds under a longer name (the plant's own
+ * messages say "valve1.rated_flow_m3_s"; the registry says "plant.valve1..."), rewrites
+ * it in place to the registry's name so that messages and scenario files agree. */
+void hs_param_qualify_message(char *msg, size_t n);
+
+/* ---------------------------------------------------------------- scenarios */
+
+/* Reads a scenario file into p (see the header comment for the rules). */
+int hs_scenario_read_file(const char *path, hs_experiment_params *p, hs_error *err);
+/* Same from a string; name is used in messages in place of a file name. */
+int hs_scenario_read_string(const char *text, const char *name, hs_experiment_params *p,
+                            hs_error *err);
+
+/* Resolves a scenario argument: a path to an existing file (or one that contains '/' or
+ * ends in .yaml / .yml) is read as a file; anything else must be a preset name. NULL or
+ * "" gives the default experiment. name_out (may be NULL) receives the scenario's name:
+ * the preset name, the file's base name without extension, or "default". */
+int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out,
+                        size_t name_n, hs_error *err);
+
+/* Writes the complete scenario (every key, nested, each with a comment giving unit,
+ * range and description). title: first comment line, may be NULL. */
+int hs_scenario_write(FILE *f, const hs_experiment_params *p, const char *title);
+
+/* ---------------------------------------------------------------- writers */
+
+/* A read-only view of a table of doubles: ncols columns (names, units, descriptions as
+ * in experiment.h's record), nrows rows, value(i, j) at
+ * data[i * row_stride + j * col_stride]. */
+typedef struct hs_table {
+  int ncols;
+  long nrows;
+  const hs_record_column *cols;
+  const double *data;
+  long row_stride, col_stride; /* in doubles */
+} hs_table;
+
+/* CSV: one header line of column names, then one line a row, %.9g, comma-separated.
+ * Written to a temporary file in the destination's directory and renamed over path on
+ * success: on any error no file is left at path (nor the temporary). */
+int hs_write_csv(const char *path, const hs_table *t, hs_error *err);
+
+/* MATLAB MAT v5 (libmatio): one double column vector per column, a struct `units`
+ * (field = column name, value = unit string), a struct `descriptions` likewise, and a
+ * char row `scenario` (may be NULL: omitted) with the scenario text. Same atomic rule. */
+int hs_write_mat(const char *path, const hs_table *t, const char *scenario, hs_error *err);
+
+/* A record as a table view (no copy). */
+void hs_record_table(const hs_record *r, hs_table *t);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

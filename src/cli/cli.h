@@ -1,0 +1,81 @@
+/* hscara command-line tool: the subcommand table and helpers shared by subcommands.
+ *
+ * Adding a subcommand: one file src/cli/cmd_NAME.c defining `const hs_cli_command
+ * hs_cmd_NAME`, one declaration below and one row in main.c's table.
+ *
+ * Exit codes: 0 success; 1 the simulation failed (NaN, divergence, solver); 2 usage and
+ * input errors (bad option, scenario file, parameter value, unwritable output).
+ * Errors go to stderr as "hscara: <what>: <where>: <detail>". */
+#ifndef HSCARA_CLI_H
+#define HSCARA_CLI_H
+
+#include "hscara/io.h"
+
+/* The project version (CMakeLists.txt project(... VERSION)). */
+#define HS_CLI_VERSION "0.1.0"
+
+enum { HS_EXIT_OK = 0, HS_EXIT_SIM = 1, HS_EXIT_USAGE = 2 };
+
+typedef struct hs_cli_command {
+  const char *name;
+  const char *summary;   /* one line for `hscara --help` */
+  const char *usage;     /* full text for `hscara NAME --help` */
+  int (*main)(int argc, char **argv); /* argv[0] is the command name */
+} hs_cli_command;
+
+extern const hs_cli_command hs_cmd_run;
+extern const hs_cli_command hs_cmd_params;
+extern const hs_cli_command hs_cmd_list;
+
+/* Prints "hscara: what: detail" to stderr. */
+void hs_cli_error(const char *what, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/* ---- option parsing (no getopt: C11 without POSIX extensions, and the same rules for
+ * every subcommand) ---- */
+typedef struct hs_cli_option {
+  const char *name;      /* long name without "--" */
+  char short_name;       /* 0 if none */
+  int has_arg;           /* 1: takes a value (--name VALUE, --name=VALUE, -x VALUE) */
+  int id;                /* returned by hs_cli_next, > 0 */
+} hs_cli_option;
+
+typedef struct hs_cli_parser {
+  int argc;
+  char **argv;
+  int i;                 /* next argument */
+  int only_positional;   /* after "--" */
+  const char *cmd;       /* for messages */
+} hs_cli_parser;
+
+#define HS_CLI_POSITIONAL 0
+#define HS_CLI_END (-1)
+#define HS_CLI_BAD (-2)
+/* Next argument: an option id (> 0) with *arg its value (or NULL), HS_CLI_POSITIONAL
+ * with *arg the word, HS_CLI_END, or HS_CLI_BAD after printing the error. "-h" and
+ * "--help" are always option id 'h'. */
+int hs_cli_next(hs_cli_parser *p, const hs_cli_option *opts, const char **arg);
+
+/* The scenario options shared by run and params: a positional SCENARIO|NAME and any
+ * number of --set key=value. */
+typedef struct hs_cli_scenario {
+  const char *scenario;  /* NULL: the default */
+  const char **sets;     /* argv pointers */
+  int nsets;
+} hs_cli_scenario;
+
+/* Takes the scenario arguments a subcommand's parser returned: a positional word (the
+ * scenario) or the value of --set (set_id). Returns 1 if taken, 0 if not a scenario
+ * argument, -1 after printing an error (a second scenario). */
+int hs_cli_scenario_arg(hs_cli_scenario *sc, const char *cmd, int id, int set_id,
+                        const char *arg);
+
+/* Loads the scenario (file, preset or default) and applies the overrides in order.
+ * Prints the error and returns HS_EXIT_USAGE on failure. name: scenario name. */
+int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params *p, char *name,
+                size_t name_n);
+
+#endif

@@ -1,0 +1,374 @@
+/* Parameter registry: lookup, nearest-key suggestion, parsing and formatting of values.
+ * The table itself is in param_table.c. */
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/io.h"
+
+const hs_param_info *hs_param_find(const char *key) {
+  const int n = hs_param_count();
+  for (int i = 0; i < n; ++i)
+    if (strcmp(hs_param_at(i)->key, key) == 0) return hs_param_at(i);
+  return NULL;
+}
+
+static int count_components(const char *s) {
+  int n = 1;
+  for (; *s; ++s) n += *s == '.';
+  return n;
+}
+
+/* Levenshtein distance, two rows; keys are short (< 80 characters). */
+static int edit_distance(const char *a, size_t na, const char *b, size_t nb) {
+  enum { MAXLEN = 128 };
+  if (na >= MAXLEN) na = MAXLEN - 1;
+  if (nb >= MAXLEN) nb = MAXLEN - 1;
+  int prev[MAXLEN], cur[MAXLEN];
+  for (size_t j = 0; j <= nb; ++j) prev[j] = (int)j;
+  for (size_t i = 1; i <= na; ++i) {
+    cur[0] = (int)i;
+    for (size_t j = 1; j <= nb; ++j) {
+      int sub = prev[j - 1] + (a[i - 1] != b[j - 1]);
+      int del = prev[j] + 1, ins = cur[j - 1] + 1;
+      int best = sub < del ? sub : del;
+      cur[j] = best < ins ? best : ins;
+    }
+    memcpy(prev, cur, sizeof(int) * (nb + 1));
+  }
+  return prev[nb];
+}
+
+const char *hs_param_nearest(const char *key) {
+  static char best[128];
+  const int depth = count_components(key);
+  const size_t nk = strlen(key);
+  int best_score = -1;
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const char *cand = hs_param_at(i)->key;
+    /* the candidate cut to as many components as key: a group name for a group */
+    size_t len = 0;
+    for (int c = 0; cand[len]; ++len)
+      if (cand[len] == '.' && ++c == depth) break;
+    int score = edit_distance(key, nk, cand, len);
+    /* a missing unit suffix is the commonest slip: a key that extends key wins */
+    if (len > nk && strncmp(cand, key, nk) == 0) score = 1;
+    if (best_score < 0 || score < best_score) {
+      best_score = score;
+      snprintf(best, sizeof best, "%.*s", (int)len, cand);
+    }
+  }
+  return best_score < 0 ? NULL : best;
+}
+
+/* Shortest "%.Ng" that reads back to exactly v, so that printed scenarios are both
+ * readable and exact (the round trip params -> file -> params is the identity). */
+static int format_double(double v, char *buf, size_t n) {
+  char tmp[40];
+  for (int prec = 6; prec <= 17; ++prec) {
+    snprintf(tmp, sizeof tmp, "%.*g", prec, v);
+    if (strtod(tmp, NULL) == v) break;
+  }
+  return snprintf(buf, n, "%s", tmp);
+}
+
+void hs_param_range_text(const hs_param_info *info, char *buf, size_t n) {
+  if (info->type == HS_PARAM_BOOL) {
+    snprintf(buf, n, "false | true");
+    return;
+  }
+  if (info->type == HS_PARAM_ENUM) {
+    size_t used = 0;
+    buf[0] = '\0';
+    for (const hs_param_enum *e = info->names; e->name && used < n; ++e) {
+      int w = snprintf(buf + used, n - used, "%s%s", e == info->names ? "" : " | ", e->name);
+      if (w < 0) break;
+      used += (size_t)w;
+    }
+    return;
+  }
+  /* 6 digits for a person: the check itself uses the exact bounds */
+  char lo[40], hi[40];
+  snprintf(lo, sizeof lo, "%.6g", info->min);
+  snprintf(hi, sizeof hi, "%.6g", info->max);
+  snprintf(buf, n, "%c%s, %s%c", (info->flags & HS_PARAM_MIN_OPEN) ? '(' : '[', lo, hi,
+           (info->flags & HS_PARAM_MAX_OPEN) ? ')' : ']');
+}
+
+static bool in_range(const hs_param_info *info, double v) {
+  if (info->flags & HS_PARAM_MIN_OPEN ? !(v > info->min) : !(v >= info->min)) return false;
+  if (info->flags & HS_PARAM_MAX_OPEN ? !(v < info->max) : !(v <= info->max)) return false;
+  return true;
+}
+
+static const char *skip_space(const char *s) {
+  while (isspace((unsigned char)*s)) ++s;
+  return s;
+}
+
+/* Whole-string number: leading/trailing blanks allowed, nothing else. */
+static bool parse_number(const char *s, const char *end, double *out) {
+  char tmp[64];
+  size_t len = (size_t)(end - s);
+  if (len == 0 || len >= sizeof tmp) return false;
+  memcpy(tmp, s, len);
+  tmp[len] = '\0';
+  const char *b = skip_space(tmp);
+  if (!*b) return false;
+  char *e;
+  errno = 0;
+  double v = strtod(b, &e);
+  if (e == b || *skip_space(e) || errno == ERANGE || !isfinite(v)) return false;
+  *out = v;
+  return true;
+}
+
+/* One pair "[a, b]" (or "a, b" when it is the whole text) starting at s; *end: in, the
+ * end of the text; out, just past the pair. */
+static bool parse_pair(const char *s, const char **end, double v[2]) {
+  s = skip_space(s);
+  const char *stop;
+  if (*s == '[') {
+    stop = memchr(s, ']', (size_t)(*end - s));
+    if (!stop) return false;
+    ++s;
+  } else {
+    stop = *end;
+  }
+  const char *comma = memchr(s, ',', (size_t)(stop - s));
+  if (!comma || !parse_number(s, comma, &v[0]) || !parse_number(comma + 1, stop, &v[1]))
+    return false;
+  *end = *stop == ']' ? stop + 1 : stop;
+  return true;
+}
+
+static int value_error(hs_error *err, const hs_param_info *info, const char *text,
+                       const char *where, const char *what) {
+  char range[160];
+  hs_param_range_text(info, range, sizeof range);
+  const bool has_unit = info->unit && strcmp(info->unit, "-") != 0;
+  return hs_error_set(err, HS_EINVAL, "%s%s%s = '%s': %s; expected %s%s%s%s", where ? where : "",
+                      where ? ": " : "", info->key, text, what,
+                      info->type == HS_PARAM_VEC2     ? "[a, b], each in "
+                      : info->type == HS_PARAM_POINTS ? "[[x, y], ...], each in "
+                                                      : "", range,
+                      has_unit ? " " : "", has_unit ? info->unit : "");
+}
+
+static void *field(hs_experiment_params *p, const hs_param_info *info) {
+  return (char *)p + info->offset;
+}
+static const void *cfield(const hs_experiment_params *p, const hs_param_info *info) {
+  return (const char *)p + info->offset;
+}
+
+static void store_int(void *dst, size_t size, int v) {
+  if (size == sizeof(int)) {
+    memcpy(dst, &v, sizeof v);
+  } else {
+    unsigned char b = (unsigned char)(v != 0); /* bool */
+    memcpy(dst, &b, 1);
+  }
+}
+static int load_int(const void *src, size_t size) {
+  if (size == sizeof(int)) {
+    int v;
+    memcpy(&v, src, sizeof v);
+    return v;
+  }
+  unsigned char b;
+  memcpy(&b, src, 1);
+  return b;
+}
+
+int hs_param_parse(hs_experiment_params *p, const hs_param_info *info, const char *text,
+                   const char *where, hs_error *err) {
+  const char *end = text + strlen(text);
+  switch (info->type) {
+  case HS_PARAM_DOUBLE: {
+    double v;
+    if (!parse_number(text, end, &v)) return value_error(err, info, text, where, "not a number");
+    if (!in_range(info, v)) return value_error(err, info, text, where, "out of range");
+    memcpy(field(p, info), &v, sizeof v);
+    return HS_OK;
+  }
+  case HS_PARAM_INT: {
+    double v;
+    if (!parse_number(text, end, &v) || v != floor(v) || fabs(v) > 2e9)
+      return value_error(err, info, text, where, "not an integer");
+    if (!in_range(info, v)) return value_error(err, info, text, where, "out of range");
+    store_int(field(p, info), info->size, (int)v);
+    return HS_OK;
+  }
+  case HS_PARAM_BOOL: {
+    static const char *const yes[] = {"true", "yes", "on", "1"};
+    static const char *const no[] = {"false", "no", "off", "0"};
+    const char *s = skip_space(text);
+    for (size_t i = 0; i < 4; ++i) {
+      if (strcmp(s, yes[i]) == 0) {
+        store_int(field(p, info), info->size, 1);
+        return HS_OK;
+      }
+      if (strcmp(s, no[i]) == 0) {
+        store_int(field(p, info), info->size, 0);
+        return HS_OK;
+      }
+    }
+    return value_error(err, info, text, where, "not a boolean");
+  }
+  case HS_PARAM_ENUM: {
+    const char *s = skip_space(text);
+    for (const hs_param_enum *e = info->names; e->name; ++e)
+      if (strcmp(s, e->name) == 0) {
+        store_int(field(p, info), info->size, e->value);
+        return HS_OK;
+      }
+    return value_error(err, info, text, where, "not one of the names");
+  }
+  case HS_PARAM_VEC2: {
+    double v[2];
+    const char *e = end;
+    if (!parse_pair(text, &e, v) || *skip_space(e))
+      return value_error(err, info, text, where, "not a pair of numbers");
+    if (!in_range(info, v[0]) || !in_range(info, v[1]))
+      return value_error(err, info, text, where, "out of range");
+    memcpy(field(p, info), v, sizeof v);
+    return HS_OK;
+  }
+  case HS_PARAM_POINTS: {
+    /* "[[x, y], [x, y], ...]" */
+    const int cap = (int)(info->size / (2 * sizeof(double)));
+    const char *s = skip_space(text);
+    if (*s != '[') return value_error(err, info, text, where, "not a list of pairs");
+    s = skip_space(s + 1);
+    double pts[64][2];
+    int count = 0;
+    while (*s != ']') {
+      if (count >= cap || count >= 64)
+        return value_error(err, info, text, where, "too many points");
+      const char *e = end;
+      if (!parse_pair(s, &e, pts[count]))
+        return value_error(err, info, text, where, "not a list of pairs");
+      if (!in_range(info, pts[count][0]) || !in_range(info, pts[count][1]))
+        return value_error(err, info, text, where, "out of range");
+      ++count;
+      s = skip_space(e);
+      if (*s == ',') s = skip_space(s + 1);
+      else if (*s != ']') return value_error(err, info, text, where, "not a list of pairs");
+    }
+    if (*skip_space(s + 1)) return value_error(err, info, text, where, "not a list of pairs");
+    if (count < info->min_count) return value_error(err, info, text, where, "too few points");
+    memset(field(p, info), 0, info->size);
+    memcpy(field(p, info), pts, sizeof(double) * 2 * (size_t)count);
+    memcpy((char *)p + info->count_offset, &count, sizeof count);
+    return HS_OK;
+  }
+  }
+  return hs_error_set(err, HS_EINVAL, "%s: unknown parameter type", info->key);
+}
+
+int hs_param_format(const hs_experiment_params *p, const hs_param_info *info, char *buf,
+                    size_t n) {
+  const void *src = cfield(p, info);
+  switch (info->type) {
+  case HS_PARAM_DOUBLE: {
+    double v;
+    memcpy(&v, src, sizeof v);
+    return format_double(v, buf, n);
+  }
+  case HS_PARAM_INT: return snprintf(buf, n, "%d", load_int(src, info->size));
+  case HS_PARAM_BOOL: return snprintf(buf, n, "%s", load_int(src, info->size) ? "true" : "false");
+  case HS_PARAM_ENUM: {
+    int v = load_int(src, info->size);
+    for (const hs_param_enum *e = info->names; e->name; ++e)
+      if (e->value == v) return snprintf(buf, n, "%s", e->name);
+    return snprintf(buf, n, "%d", v); /* not a valid name: the reader will say so */
+  }
+  case HS_PARAM_VEC2: {
+    double v[2];
+    memcpy(v, src, sizeof v);
+    char a[40], b[40];
+    format_double(v[0], a, sizeof a);
+    format_double(v[1], b, sizeof b);
+    return snprintf(buf, n, "[%s, %s]", a, b);
+  }
+  case HS_PARAM_POINTS: {
+    int count;
+    memcpy(&count, (const char *)p + info->count_offset, sizeof count);
+    const int cap = (int)(info->size / (2 * sizeof(double)));
+    if (count < 0) count = 0;
+    if (count > cap) count = cap;
+    /* appended piecewise; used stays the length the full text would have */
+    size_t used = 0;
+    for (int i = 0; i <= count; ++i) {
+      char item[96];
+      if (i == count) {
+        snprintf(item, sizeof item, "%s]", count ? "" : "[");
+      } else {
+        double v[2];
+        memcpy(v, (const double *)src + 2 * i, sizeof v);
+        char a[40], b[40];
+        format_double(v[0], a, sizeof a);
+        format_double(v[1], b, sizeof b);
+        snprintf(item, sizeof item, "%s[%s, %s]", i ? ", " : "[", a, b);
+      }
+      size_t len = strlen(item);
+      if (used + len < n) memcpy(buf + used, item, len + 1);
+      else if (used < n) buf[used] = '\0';
+      used += len;
+    }
+    return (int)used;
+  }
+  }
+  return snprintf(buf, n, "?");
+}
+
+int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err) {
+  const char *eq = strchr(assignment, '=');
+  if (!eq || eq == assignment)
+    return hs_error_set(err, HS_EINVAL, "--set: '%s': expected key=value", assignment);
+  char key[128];
+  size_t klen = (size_t)(eq - assignment);
+  while (klen > 0 && isspace((unsigned char)assignment[klen - 1])) --klen;
+  if (klen >= sizeof key)
+    return hs_error_set(err, HS_EINVAL, "--set: '%s': key too long", assignment);
+  memcpy(key, assignment, klen);
+  key[klen] = '\0';
+  const hs_param_info *info = hs_param_find(key);
+  if (!info) {
+    const char *near = hs_param_nearest(key);
+    return hs_error_set(err, HS_EINVAL, "--set: unknown key '%s'%s%s%s", key,
+                        near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
+  }
+  return hs_param_parse(p, info, eq + 1, "--set", err);
+}
+
+void hs_param_qualify_message(char *msg, size_t n) {
+  size_t len = strcspn(msg, " :=[");
+  if (len == 0 || len >= 120) return;
+  char key[128];
+  memcpy(key, msg, len);
+  key[len] = '\0';
+  if (hs_param_find(key)) return;
+  /* the registry key that ends in "." key ("valve1.x" -> "plant.valve1.x"), else one that
+   * is key plus a unit suffix ("traj.line.start" -> "traj.line.start_m") */
+  const char *repl = NULL;
+  for (int i = 0; i < hs_param_count() && !repl; ++i) {
+    const char *k = hs_param_at(i)->key;
+    size_t kl = strlen(k);
+    if (kl > len && k[kl - len - 1] == '.' && strcmp(k + kl - len, key) == 0) repl = k;
+  }
+  for (int i = 0; i < hs_param_count() && !repl; ++i) {
+    const char *k = hs_param_at(i)->key;
+    if (strncmp(k, key, len) == 0 && k[len] == '_' && !strchr(k + len, '.')) repl = k;
+  }
+  if (!repl) return;
+  size_t rl = strlen(repl), total = strlen(msg);
+  if (total - len + rl + 1 > n) return;
+  memmove(msg + rl, msg + len, total - len + 1);
+  memcpy(msg, repl, rl);
+}

@@ -1,0 +1,339 @@
+/* The `hscara` command line, end to end (the binary in $HSCARA_BIN):
+ *   - help, version, list, run --columns;
+ *   - params -> file -> params is the identity for every built-in scenario, and a run
+ *     from the printed file writes the same CSV as a run from the name;
+ *   - every input error exits 2 with "hscara: <what>: <where>: <detail>" and writes no
+ *     output; a diverging simulation exits 1 with time, state and last good value, and
+ *     writes no output;
+ *   - every built-in scenario runs (shortened) to a CSV with the record's columns and the
+ *     expected number of rows, and to a MAT file that matio reads back. */
+#define _POSIX_C_SOURCE 200809L
+#include <dirent.h>
+#include <matio.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "hscara/io.h"
+#include "testutil.h"
+
+static char g_bin[2048];
+static char g_dir[64];   /* scratch directory of this test run */
+
+typedef struct result {
+  int status;            /* exit code */
+  char out[1 << 16];
+  char err[1 << 14];
+} result;
+
+static result g_res;
+
+static void slurp(const char *path, char *buf, size_t n) {
+  buf[0] = '\0';
+  FILE *f = fopen(path, "r");
+  if (!f) return;
+  size_t len = fread(buf, 1, n - 1, f);
+  buf[len] = '\0';
+  fclose(f);
+}
+
+/* Runs "hscara ARGS" (printf-style) in the scratch directory; fills g_res. */
+static int hscara(const char *fmt, ...) {
+  char args[2048], cmd[8192], out[128], err[128];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(args, sizeof args, fmt, ap);
+  va_end(ap);
+  snprintf(out, sizeof out, "%s/stdout.txt", g_dir);
+  snprintf(err, sizeof err, "%s/stderr.txt", g_dir);
+  int n = snprintf(cmd, sizeof cmd, "cd '%s' && '%s' %s >'%s' 2>'%s'", g_dir, g_bin, args, out,
+                   err);
+  assert_true(n > 0 && (size_t)n < sizeof cmd);
+  int st = system(cmd);
+  assert_true(st != -1 && WIFEXITED(st));
+  g_res.status = WEXITSTATUS(st);
+  slurp(out, g_res.out, sizeof g_res.out);
+  slurp(err, g_res.err, sizeof g_res.err);
+  return g_res.status;
+}
+
+static void expect_err(const char *frag) {
+  if (!strstr(g_res.err, frag)) print_error("stderr '%s' lacks '%s'\n", g_res.err, frag);
+  assert_non_null(strstr(g_res.err, frag));
+}
+
+static void expect_out(const char *frag) {
+  if (!strstr(g_res.out, frag)) print_error("stdout lacks '%s'\n", frag);
+  assert_non_null(strstr(g_res.out, frag));
+}
+
+static int file_exists(const char *fmt, ...) {
+  char path[512];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(path, sizeof path, fmt, ap);
+  va_end(ap);
+  struct stat st;
+  return stat(path, &st) == 0;
+}
+
+/* Entries of dir (relative to the scratch directory); -1 if it does not exist. */
+static int count_entries(const char *sub) {
+  char path[512];
+  snprintf(path, sizeof path, "%s/%s", g_dir, sub);
+  DIR *d = opendir(path);
+  if (!d) return -1;
+  int n = 0;
+  for (struct dirent *e; (e = readdir(d)) != NULL;)
+    if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) ++n;
+  closedir(d);
+  return n;
+}
+
+static void write_file(const char *name, const char *text) {
+  char path[512];
+  snprintf(path, sizeof path, "%s/%s", g_dir, name);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fputs(text, f);
+  fclose(f);
+}
+
+static char *read_file(const char *fmt, ...) {
+  char path[512];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(path, sizeof path, fmt, ap);
+  va_end(ap);
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *buf = malloc((size_t)n + 1);
+  assert_non_null(buf);
+  assert_int_equal(fread(buf, 1, (size_t)n, f), (size_t)n);
+  buf[n] = '\0';
+  fclose(f);
+  return buf;
+}
+
+static int setup(void **state) {
+  (void)state;
+  /* the commands run in the scratch directory: make a relative HSCARA_BIN absolute */
+  const char *bin = getenv("HSCARA_BIN");
+  char cwd[512] = "";
+  if (!bin || bin[0] != '/') assert_non_null(getcwd(cwd, sizeof cwd));
+  int n = snprintf(g_bin, sizeof g_bin, "%s%s%s/hscara", cwd, *cwd ? "/" : "", bin ? bin : ".");
+  assert_true(n > 0 && (size_t)n < sizeof g_bin);
+  snprintf(g_dir, sizeof g_dir, "/tmp/hscara_test_cli_XXXXXX");
+  assert_non_null(mkdtemp(g_dir));
+  return 0;
+}
+
+static int teardown(void **state) {
+  (void)state;
+  char cmd[256];
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_dir);
+  return system(cmd) == 0 ? 0 : -1;
+}
+
+/* ------------------------------------------------------------------ basics */
+
+static void test_help_version_list(void **state) {
+  (void)state;
+  assert_int_equal(hscara("--help"), 0);
+  expect_out("usage: hscara COMMAND");
+  expect_out("run ");
+  expect_out("params ");
+  expect_out("list ");
+  assert_int_equal(hscara("--version"), 0);
+  expect_out("hscara 0.");
+  const char *cmds[] = {"run", "params", "list"};
+  for (int i = 0; i < 3; ++i) {
+    assert_int_equal(hscara("%s --help", cmds[i]), 0);
+    expect_out("usage: hscara ");
+    expect_out(cmds[i]);
+  }
+  assert_int_equal(hscara(""), 2);
+  expect_err("usage:");
+  assert_int_equal(hscara("frobnicate"), 2);
+  expect_err("hscara: frobnicate: unknown command");
+  assert_int_equal(hscara("run --frob"), 2);
+  expect_err("hscara: run: unknown option '--frob'");
+  assert_int_equal(hscara("run --set"), 2);
+  expect_err("needs a value");
+  assert_int_equal(hscara("list"), 0);
+  for (const char *const *n = hs_experiment_preset_names(); *n; ++n) expect_out(*n);
+  assert_int_equal(hscara("run --columns"), 0);
+  const hs_record_column *c = hs_record_columns();
+  for (int j = 0; j < HS_REC_NCOL; ++j) expect_out(c[j].name);
+}
+
+/* ------------------------------------------------------------------ round trip */
+
+static void test_params_roundtrip_every_preset(void **state) {
+  (void)state;
+  for (const char *const *n = hs_experiment_preset_names(); *n; ++n) {
+    assert_int_equal(hscara("params %s --set solver.duration_s=0.125", *n), 0);
+    char *first = strdup(g_res.out);
+    write_file("p.yaml", first);
+    assert_int_equal(hscara("params p.yaml"), 0);
+    assert_string_equal(g_res.out, first);
+    free(first);
+  }
+  /* no scenario: the default; the default equals its documented preset */
+  assert_int_equal(hscara("params"), 0);
+  char *def = strdup(g_res.out);
+  assert_int_equal(hscara("params line-compensated"), 0);
+  assert_string_equal(g_res.out, def);
+  free(def);
+}
+
+/* A run from the printed file writes the same CSV, byte for byte, as a run from the
+ * name with the same overrides. */
+static void test_run_from_printed_file_equals_run_from_name(void **state) {
+  (void)state;
+  assert_int_equal(hscara("params rig-p2 --set solver.duration_s=0.04"), 0);
+  char sub[600];
+  snprintf(sub, sizeof sub, "%s/files", g_dir);
+  assert_int_equal(mkdir(sub, 0777), 0);
+  write_file("files/rig-p2.yaml", g_res.out);
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.04 -o byname -q"), 0);
+  assert_int_equal(hscara("run files/rig-p2.yaml -o byfile -q"), 0);
+  char *a = read_file("%s/byname/rig-p2.csv", g_dir);
+  char *b = read_file("%s/byfile/rig-p2.csv", g_dir);
+  assert_non_null(a);
+  assert_non_null(b);
+  assert_true(strlen(a) > 1000);
+  assert_string_equal(a, b);
+  free(a);
+  free(b);
+}
+
+/* ------------------------------------------------------------------ errors */
+
+/* Input errors: each row a scenario file to write first (or NULL), the arguments, and
+ * a fragment of the expected message. Every one exits 2 and leaves no output in "err". */
+static const struct {
+  const char *file, *text, *args, *message;
+} input_errors[] = {
+    {"typo.yaml", "plant:\n  valve1:\n    rated_flow: 1e-3\n", "run typo.yaml",
+     "hscara: run: typo.yaml:3:5: unknown key 'plant.valve1.rated_flow' (did you mean "
+     "'plant.valve1.rated_flow_m3_s'?)"},
+    {"syntax.yaml", "solver:\n  dt_s: 1e-5\n  dt_s: 2e-5\n", "run syntax.yaml",
+     "hscara: run: syntax.yaml:3:3: YAML syntax error"},
+    {NULL, NULL, "run --set plant.supply_pressure_Pa=-1",
+     "hscara: run: --set: plant.supply_pressure_Pa = '-1': out of range; expected (0, 1e+08) Pa"},
+    {"range.yaml", "plant:\n  column:\n    length_m: 0\n", "run range.yaml",
+     "range.yaml:3:5: plant.column.length_m = '0': out of range; expected (0, 100] m"},
+    {"type.yaml", "solver: {dt_s: {a: 1}}\n", "run type.yaml",
+     "type.yaml:1:10: solver.dt_s: expected a scalar, got a mapping"},
+    {NULL, NULL, "run missing.yaml", "hscara: run: missing.yaml: cannot open"},
+    {NULL, NULL, "run no-such-scenario", "unknown scenario 'no-such-scenario'"},
+    /* physical validation by the model, reported under the registry's key names */
+    {NULL, NULL, "run --set plant.actuator1.angle_max_rad=-1",
+     "hscara: run: default: plant.actuator1.angle_max_rad"},
+    {NULL, NULL, "run --format xls", "--format xls: expected csv or mat"},
+    {NULL, NULL, "params --set control.mode=compensate", "conventional | compensated"},
+    {NULL, NULL, "params a.yaml b.yaml", "more than one scenario"},
+};
+
+static void test_input_errors_exit_2_without_output(void **state) {
+  (void)state;
+  for (size_t i = 0; i < sizeof input_errors / sizeof input_errors[0]; ++i) {
+    if (input_errors[i].file) write_file(input_errors[i].file, input_errors[i].text);
+    const int is_run = strncmp(input_errors[i].args, "run", 3) == 0;
+    int rc = hscara("%s%s", input_errors[i].args, is_run ? " -o err" : "");
+    if (rc != 2) print_error("'%s' exited %d\n", input_errors[i].args, rc);
+    assert_int_equal(rc, 2);
+    expect_err(input_errors[i].message);
+    int n = count_entries("err");
+    if (n > 0) print_error("'%s' left %d files in err/\n", input_errors[i].args, n);
+    assert_true(n <= 0);
+  }
+}
+
+static void test_divergence_exits_1_without_output(void **state) {
+  (void)state;
+  /* RK4 at 1 ms cannot integrate the hydraulics (time constants of 0.1 ms) */
+  assert_int_equal(
+      hscara("run --set solver.dt_s=1e-3 --set solver.output_interval_s=1e-3 -o div"), 1);
+  expect_err("hscara: run: default: simulation diverged at t = ");
+  expect_err("last good value");
+  assert_true(count_entries("div") <= 0);
+}
+
+/* ------------------------------------------------------------------ every preset */
+
+static void test_every_preset_runs_to_csv_and_mat(void **state) {
+  (void)state;
+  const double duration = 0.05;
+  const hs_record_column *c = hs_record_columns();
+  char header[2048] = "";
+  for (int j = 0; j < HS_REC_NCOL; ++j) {
+    strcat(header, j ? "," : "");
+    strcat(header, c[j].name);
+  }
+  strcat(header, "\n");
+  for (const char *const *n = hs_experiment_preset_names(); *n; ++n) {
+    hs_experiment_params p;
+    assert_int_equal(hs_experiment_preset(*n, &p), HS_OK);
+    long rows = (long)(duration / p.solver.output_interval + 0.5) + 1;
+
+    int rc = hscara("run %s --set solver.duration_s=%g -o all", *n, duration);
+    if (rc) print_error("%s: %s\n", *n, g_res.err);
+    assert_int_equal(rc, 0);
+    expect_out("column twist, max");
+    expect_out("real-time factor");
+    expect_out(" N m at ");
+    char *csv = read_file("%s/all/%s.csv", g_dir, *n);
+    assert_non_null(csv);
+    assert_memory_equal(csv, header, strlen(header));
+    long lines = 0;
+    for (const char *s = csv; *s; ++s) lines += *s == '\n';
+    assert_int_equal(lines - 1, rows);
+    free(csv);
+
+    rc = hscara("run %s --set solver.duration_s=%g -o all --format mat --quiet", *n, duration);
+    assert_int_equal(rc, 0);
+    assert_string_equal(g_res.out, "");
+    char path[512];
+    snprintf(path, sizeof path, "%s/all/%s.mat", g_dir, *n);
+    mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
+    assert_non_null(mat);
+    for (int j = 0; j < HS_REC_NCOL; ++j) {
+      matvar_t *v = Mat_VarReadInfo(mat, c[j].name);
+      if (!v) print_error("%s.mat: no variable %s\n", *n, c[j].name);
+      assert_non_null(v);
+      assert_int_equal(v->dims[0], rows);
+      assert_int_equal(v->dims[1], 1);
+      Mat_VarFree(v);
+    }
+    matvar_t *s = Mat_VarRead(mat, "scenario");
+    assert_non_null(s);
+    Mat_VarFree(s);
+    Mat_Close(mat);
+  }
+  assert_true(file_exists("%s/all", g_dir));
+  /* only the finished files: no temporaries */
+  int n = 0;
+  for (const char *const *p = hs_experiment_preset_names(); *p; ++p) n += 2;
+  assert_int_equal(count_entries("all"), n);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_help_version_list),
+      cmocka_unit_test(test_params_roundtrip_every_preset),
+      cmocka_unit_test(test_run_from_printed_file_equals_run_from_name),
+      cmocka_unit_test(test_input_errors_exit_2_without_output),
+      cmocka_unit_test(test_divergence_exits_1_without_output),
+      cmocka_unit_test(test_every_preset_runs_to_csv_and_mat),
+  };
+  return cmocka_run_group_tests(tests, setup, teardown);
+}
