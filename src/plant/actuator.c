@@ -52,8 +52,10 @@ int hs_actuator_init(hs_actuator *a, const hs_actuator_params *p, const hs_fluid
   return HS_OK;
 }
 
-void hs_actuator_eval_all(const hs_actuator *a, const hs_fluid *f, double theta, double omega,
-                          double pa, double pb, double qa, double qb, hs_actuator_eval *o) {
+/* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
+inline void hs_actuator_eval_all(const hs_actuator *a, const hs_fluid *f, double theta,
+                                 double omega, double pa, double pb, double qa, double qb,
+                                 hs_actuator_eval *o) {
   const hs_actuator_params *p = &a->p;
   const double D = p->displacement;
   double va = p->dead_volume + D * (theta - p->angle_min);

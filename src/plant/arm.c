@@ -167,14 +167,28 @@ void hs_arm_ee_fixed(const hs_arm *a, const double q[3], const double qd[3], dou
   }
 }
 
-void hs_arm_dynamics(const hs_arm *a, const double q[3], const double qd[3], double M[3][3],
-                     double h[3]) {
+/* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
+inline void hs_arm_dynamics(const hs_arm *a, const double q[3], const double qd[3],
+                            double M[3][3], double h[3]) {
   /* relative angles of the three body pairs (0,1), (0,2), (1,2): theta1, theta1 + theta2,
    * theta2; the sum by the addition theorem saves a sincos */
-  double s1 = sin(q[1]), c1 = cos(q[1]), s2 = sin(q[2]), c2 = cos(q[2]);
-  double cs_[3] = {c1, c1 * c2 - s1 * s2, c2}, sn_[3] = {s1, s1 * c2 + c1 * s2, s2};
-  double f[3], fp[3];
-  for (int k = 0; k < 3; ++k) {
+  double s2 = sin(q[2]), c2 = cos(q[2]);
+  double f[3] = {0.0, 0.0, 0.0}, fp[3] = {0.0, 0.0, 0.0};
+  /* With joint 1 on the column axis (base_radius = 0, the default) d_0 = 0: the pairs
+   * (0,1) and (0,2) do not couple (their terms would be exactly 0), so theta1 needs no
+   * sincos, which saves one of the derivative's two libm calls. */
+  const int d0_zero = a->dg_dot[0] == 0.0 && a->dg_cross[0] == 0.0 && a->dg_dot[1] == 0.0 &&
+                      a->dg_cross[1] == 0.0;
+  const int k0 = d0_zero ? 2 : 0;
+  double cs_[3] = {0.0, 0.0, c2}, sn_[3] = {0.0, 0.0, s2};
+  if (k0 == 0) {
+    double s1 = sin(q[1]), c1 = cos(q[1]);
+    cs_[0] = c1;
+    sn_[0] = s1;
+    cs_[1] = c1 * c2 - s1 * s2;
+    sn_[1] = s1 * c2 + c1 * s2;
+  }
+  for (int k = k0; k < 3; ++k) {
     double c = cs_[k], s = sn_[k];
     f[k] = c * a->dg_dot[k] - s * a->dg_cross[k];     /* M_psi[i][j] */
     fp[k] = -s * a->dg_dot[k] - c * a->dg_cross[k];   /* its derivative in delta */

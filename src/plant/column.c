@@ -97,25 +97,28 @@ int hs_column_init(hs_column *c, const hs_column_params *p, hs_error *err) {
   return HS_OK;
 }
 
-double hs_column_eval(const hs_column *c, const double *restrict phi,
-                      const double *restrict omega, double phi_top, double omega_top,
-                      double *restrict acc) {
+/* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
+inline double hs_column_eval(const hs_column *c, const double *restrict phi,
+                             const double *restrict omega, double phi_top, double omega_top,
+                             double *restrict acc) {
   const int n = c->n;
   if (n == 0) return 0.0;
   const double k = c->k_seg, d = c->c_seg, inv_j = 1.0 / c->j_node;
   if (n == 1) return -k * phi_top - d * omega_top;
   /* node i (1..N-1, array index i-1) feels the springs below and above it:
    *   J acc_i = k (phi_{i-1} - 2 phi_i + phi_{i+1}) + c (w_{i-1} - 2 w_i + w_{i+1})
-   * written as a stencil without a loop-carried dependence so that it vectorises */
+   * written as a stencil without a loop-carried dependence so that it vectorises; k/J
+   * and c/J are formed once, saving a multiply per node */
   const int ni = n - 1;
-  acc[0] = (k * (-2.0 * phi[0] + (ni > 1 ? phi[1] : phi_top)) +
-            d * (-2.0 * omega[0] + (ni > 1 ? omega[1] : omega_top))) * inv_j;
+  const double kj = k * inv_j, dj = d * inv_j;
+  acc[0] = kj * (-2.0 * phi[0] + (ni > 1 ? phi[1] : phi_top)) +
+           dj * (-2.0 * omega[0] + (ni > 1 ? omega[1] : omega_top));
   for (int i = 1; i < ni - 1; ++i)
-    acc[i] = (k * (phi[i - 1] - 2.0 * phi[i] + phi[i + 1]) +
-              d * (omega[i - 1] - 2.0 * omega[i] + omega[i + 1])) * inv_j;
+    acc[i] = kj * (phi[i - 1] - 2.0 * phi[i] + phi[i + 1]) +
+             dj * (omega[i - 1] - 2.0 * omega[i] + omega[i + 1]);
   if (ni > 1)
-    acc[ni - 1] = (k * (phi[ni - 2] - 2.0 * phi[ni - 1] + phi_top) +
-                   d * (omega[ni - 2] - 2.0 * omega[ni - 1] + omega_top)) * inv_j;
+    acc[ni - 1] = kj * (phi[ni - 2] - 2.0 * phi[ni - 1] + phi_top) +
+                  dj * (omega[ni - 2] - 2.0 * omega[ni - 1] + omega_top);
   return k * (phi[ni - 1] - phi_top) + d * (omega[ni - 1] - omega_top);
 }
 

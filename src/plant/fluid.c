@@ -49,7 +49,8 @@ static double positive_floor(double p) {
   return p >= eps ? p : eps * eps / (2.0 * eps - p);
 }
 
-double hs_fluid_bulk_modulus(const hs_fluid *f, double p) {
+/* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
+inline double hs_fluid_bulk_modulus(const hs_fluid *f, double p) {
   if (f->air_ratio_ref <= 0.0) return f->p.bulk_modulus;
   double pe = positive_floor(p);
   const double b = f->p.bulk_modulus;
@@ -64,7 +65,7 @@ double hs_fluid_bulk_modulus(const hs_fluid *f, double p) {
   return b * (1.0 + r) * pe / (pe + r * f->beta_over_n);
 }
 
-double hs_orifice_flow(double k, double dp, double p_tr) {
+inline double hs_orifice_flow(double k, double dp, double p_tr) {
   double a = fabs(dp);
   if (a >= p_tr) return dp > 0.0 ? k * sqrt(a) : -k * sqrt(a);
   double s = dp / p_tr;

@@ -163,7 +163,7 @@ void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd
  * with the adjugate: independent products and a single division, which keeps the
  * derivative's critical path short; M is well conditioned (all its diagonal entries are
  * physical inertias of comparable size). */
-static void spd_solve(double A[3][3], int o, int n, double *b) {
+static inline void spd_solve(double A[3][3], int o, int n, double *b) {
   if (n == 2) {
     double a = A[o][o], c = A[o][o + 1], d = A[o + 1][o + 1];
     double inv = 1.0 / (a * d - c * c);
@@ -185,6 +185,12 @@ static void spd_solve(double A[3][3], int o, int n, double *b) {
   b[2] = z2;
 }
 
+/* The stage functions called here (hs_valve_*, hs_actuator_eval_all, hs_fluid_bulk_modulus,
+ * hs_orifice_flow, hs_column_eval, hs_arm_dynamics) are defined with the inline
+ * specifier. As their header declarations are not inline, those are still ordinary
+ * external definitions (C11 6.7.4); the specifier only makes GCC apply its limits for
+ * inline functions, under which whole-program optimisation does inline them here (about
+ * a sixth of the derivative's time was call overhead and lost scheduling across stages). */
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out) {
   (void)t;

@@ -92,17 +92,18 @@ int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_er
   return HS_OK;
 }
 
-double hs_valve_saturate(const hs_valve *v, double u) {
+/* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
+inline double hs_valve_saturate(const hs_valve *v, double u) {
   if (u > v->command_max) return v->command_max;
   if (u < -v->command_max) return -v->command_max;
   return u;
 }
 
-double hs_valve_current(const hs_valve *v, const double *xv, double u) {
+inline double hs_valve_current(const hs_valve *v, const double *xv, double u) {
   return v->has_coil_state ? xv[v->off_coil] : u;
 }
 
-void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double *dxv) {
+inline void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double *dxv) {
   const hs_valve_params *p = &v->p;
   if (v->has_coil_state) {
     double i = xv[v->off_coil];
@@ -122,8 +123,8 @@ void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double *dxv) 
   }
 }
 
-void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
-                    double pa, double pb, double *qa, double *qb) {
+inline void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
+                           double pa, double pb, double *qa, double *qb) {
   double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
   double xu = v->p.underlap, k = v->k_land, ptr = v->p.transition_dp;
   double open_pos = xu + x, open_neg = xu - x; /* P->A & B->T ; A->T & P->B */

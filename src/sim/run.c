@@ -33,32 +33,11 @@ void hs_sim_free(hs_sim *s) {
   s->x_prev = NULL;
 }
 
-typedef struct plant_ctx {
-  const hs_model *m;
-  const double *u;
-} plant_ctx;
-
-static int plant_rhs(void *ctx, double t, const double *x, double *xdot) {
-  const plant_ctx *c = ctx;
-  return hs_plant_deriv(c->m, t, x, c->u, xdot, NULL);
-}
-
-int hs_state_check(const hs_model *m, const double *x) {
+/* The magnitude half of hs_state_check, for a state already known to be finite. */
+static int state_bounds_check(const hs_model *m, const double *x) {
   /* bounds far outside anything physical: an absolute pressure of 10x supply, a joint
    * beyond 10 turns or faster than 1e4 rad/s means the integration has blown up */
   const double p_max = 10.0 * m->p_supply + 1e6;
-  /* a double is NaN or Inf iff its exponent bits are all ones: an OR-reduction over the
-   * bit patterns is one vectorisable pass in the common, all-finite case */
-  const uint64_t exp_mask = 0x7ff0000000000000ull;
-  uint64_t any = 0;
-  for (int i = 0; i < m->nx; ++i) {
-    uint64_t b;
-    memcpy(&b, &x[i], sizeof b);
-    any |= (uint64_t)((b & exp_mask) == exp_mask);
-  }
-  if (any)
-    for (int i = 0; i < m->nx; ++i)
-      if (!isfinite(x[i])) return i;
   for (int i = 0; i < 2; ++i) {
     if (fabs(x[m->off_pa[i]]) > p_max) return m->off_pa[i];
     if (fabs(x[m->off_pb[i]]) > p_max) return m->off_pb[i];
@@ -68,6 +47,78 @@ int hs_state_check(const hs_model *m, const double *x) {
     if (fabs(x[m->off_qd + i]) > 1e4) return m->off_qd + i;
   }
   return -1;
+}
+
+/* A double is NaN or Inf iff its exponent bits are all ones. Adding one unit of the
+ * exponent's lowest bit to the masked exponent carries into bit 63 exactly then, so an
+ * OR over a vector of these has bit 63 set iff some entry is not finite: integer-only
+ * and branch-free, which the compiler vectorises (also fused into the RK4 update). */
+static inline uint64_t nonfinite_bits(double v) {
+  const uint64_t exp_mask = 0x7ff0000000000000ull, exp_lsb = 0x0010000000000000ull;
+  uint64_t b;
+  memcpy(&b, &v, sizeof b);
+  return (b & exp_mask) + exp_lsb;
+}
+static inline int any_nonfinite(uint64_t or_of_bits) { return (int)(or_of_bits >> 63); }
+
+int hs_state_check(const hs_model *m, const double *x) {
+  uint64_t any = 0;
+  for (int i = 0; i < m->nx; ++i) any |= nonfinite_bits(x[i]);
+  if (any_nonfinite(any))
+    for (int i = 0; i < m->nx; ++i)
+      if (!isfinite(x[i])) return i;
+  return state_bounds_check(m, x);
+}
+
+/* The RK4 stage loops stream the whole state vector and are a large part of a step's
+ * time outside the derivative. On x86-64 an AVX2 clone of plant_step, picked once at
+ * load time on CPUs that have AVX2, does them 4 wide; the binary still runs on baseline
+ * x86-64. Results are bit-identical on either path: the loops are element-wise IEEE
+ * multiplies and adds (no FMA: -ffp-contract=off, and "avx2" does not enable fma). */
+#if defined(__x86_64__) && defined(__has_attribute)
+#if __has_attribute(target_clones)
+#define HS_CLONE_AVX2 __attribute__((target_clones("avx2", "default")))
+#endif
+#endif
+#ifndef HS_CLONE_AVX2
+#define HS_CLONE_AVX2
+#endif
+
+/* One RK4 step of the plant: the same arithmetic, in the same order, as
+ * hs_rk4_step(plant_rhs), so results are bit-identical to it. The run loop's per-step
+ * bookkeeping is fused into the final update: saving the last good state into x_prev
+ * and the non-finite scan of hs_state_check happen in the same pass over x, instead of
+ * a memcpy before the step and a second scan after it. *nonfinite is set to 1 if any
+ * entry of the new x is NaN or Inf. hs_plant_deriv is called directly, not through a
+ * function pointer. */
+HS_CLONE_AVX2
+static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *nonfinite) {
+  const hs_model *m = s->model;
+  const int n = s->rk.n;
+  /* restrict: the scratch vectors, x_prev and the caller's x never overlap */
+  double *restrict k1 = s->rk.k1, *restrict k2 = s->rk.k2, *restrict k3 = s->rk.k3,
+         *restrict k4 = s->rk.k4, *restrict xt = s->rk.xt, *restrict x_prev = s->x_prev;
+  const double *u = s->u;
+  int rc;
+  const double hh = 0.5 * h;
+  if ((rc = hs_plant_deriv(m, t, x, u, k1, NULL))) return rc;
+  for (int i = 0; i < n; ++i) xt[i] = x[i] + hh * k1[i];
+  if ((rc = hs_plant_deriv(m, t + hh, xt, u, k2, NULL))) return rc;
+  for (int i = 0; i < n; ++i) xt[i] = x[i] + hh * k2[i];
+  if ((rc = hs_plant_deriv(m, t + hh, xt, u, k3, NULL))) return rc;
+  for (int i = 0; i < n; ++i) xt[i] = x[i] + h * k3[i];
+  if ((rc = hs_plant_deriv(m, t + h, xt, u, k4, NULL))) return rc;
+  const double h6 = h / 6.0;
+  uint64_t any = 0;
+  for (int i = 0; i < n; ++i) {
+    double xi = x[i];
+    double xn = xi + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    x_prev[i] = xi;
+    x[i] = xn;
+    any |= nonfinite_bits(xn);
+  }
+  *nonfinite = any_nonfinite(any);
+  return 0;
 }
 
 int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
@@ -88,9 +139,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
                         m->states[bad].name, x[bad], m->states[bad].unit);
   s->u[0] = u0 ? u0[0] : 0.0;
   s->u[1] = u0 ? u0[1] : 0.0;
-  plant_ctx pc = {m, s->u};
   const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
-  const size_t xbytes = sizeof(double) * (size_t)m->nx;
   int rc;
   s->steps = 0;
   for (long k = 0; k < nsteps; ++k) {
@@ -102,13 +151,14 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
     if (observer && k % cfg->output_every == 0) {
       if ((rc = observer(octx, t, x, s->u))) return rc;
     }
-    memcpy(s->x_prev, x, xbytes);
-    rc = hs_rk4_step(&s->rk, plant_rhs, &pc, t, cfg->dt, x);
+    int nonfinite = 1; /* the full check, unless plant_step completes the step */
+    rc = plant_step(s, t, cfg->dt, x, &nonfinite);
     s->steps = k + 1;
     if (rc < 0)
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
                           rc, t);
-    bad = hs_state_check(m, x);
+    /* exactly hs_state_check: the non-finite scan was done by plant_step */
+    bad = nonfinite ? hs_state_check(m, x) : state_bounds_check(m, x);
     if (bad >= 0) {
       return hs_error_set(err, HS_EDIVERGED,
                           "simulation diverged at t = %.6g s: state %s = %g %s (last good "
