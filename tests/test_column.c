@@ -22,6 +22,7 @@
 static void column_params(hs_column_params *p, int n) {
   hs_column_params_default(p);
   p->segments = n;
+  p->length = 1.5; /* the geometry the damping and step choices below were made for */
   p->damping_time = 0.0;
 }
 

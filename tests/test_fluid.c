@@ -135,6 +135,8 @@ static void braking_run(double air_fraction, brake_ctx *c) {
   hs_plant_params_default(&p);
   p.column.segments = 0;
   p.fluid.air_fraction = air_fraction;
+  /* no cross-port leak: it would refill the expanding chamber and hide the cavitation */
+  for (int i = 0; i < 2; ++i) p.actuator[i].leak_laminar = 0.0;
   hs_model *m = NULL;
   assert_int_equal(hs_model_create(&p, &m, NULL), HS_OK);
   double *x = calloc((size_t)m->nx, sizeof *x);

@@ -132,6 +132,7 @@ static void test_oil_spring_off_centre(void **state) {
   hs_plant_params_default(&p);
   p.column.segments = 0;
   p.fluid.air_fraction = 0.0;
+  for (int i = 0; i < 2; ++i) p.actuator[i].leak_laminar = 0.0; /* a pure oil spring */
   const double J = 0.0025;
   p.arm.link_mass[1] = 0.0;
   p.arm.link_inertia[1] = 0.0;

@@ -63,6 +63,7 @@ static void test_oil_mass_balance(void **state) {
   hs_plant_params_default(&p);
   p.fluid.air_fraction = 0.0; /* constant beta */
   for (int i = 0; i < 2; ++i) {
+    p.valve[i].rated_flow = 38.0 / 60000.0; /* a fast move whatever the default valve */
     p.actuator[i].leak_area = 2e-7;      /* turbulent vane leak, m^2 */
     p.actuator[i].leak_laminar = 2e-12;  /* laminar, m^3/(s Pa) */
   }

@@ -21,6 +21,7 @@ static const double PS = 20.7e6 + HS_P_ATM, PT = HS_P_ATM;
 
 static void make_valve(hs_valve *v, hs_valve_params *p) {
   hs_valve_params_default(p);
+  p->rated_flow = 38.0 / 60000.0; /* the datasheet size these tests quote */
   assert_int_equal(hs_valve_init(v, p, "valve", NULL), HS_OK);
 }
 
