@@ -34,6 +34,7 @@ static void test_presets_run(void **state) {
     assert_int_equal(hs_experiment_preset(names[n], &p), HS_OK);
     assert_non_null(hs_experiment_preset_description(names[n]));
     p.solver.duration = 0.05;
+    p.solver.output_interval = 1e-3; /* presets differ; the row count below assumes 1 ms */
     hs_experiment *e = make(&p);
     run_ok(e);
     const hs_record *r = hs_experiment_record(e);
@@ -48,7 +49,7 @@ static void test_presets_run(void **state) {
     hs_experiment_free(&e);
     assert_null(e);
   }
-  assert_int_equal(n, 6);
+  assert_int_equal(n, 9); /* line x2, arm-step, rig-p1..3, rig-exp-p1..3 */
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("no-such", &p), HS_EINVAL);
   /* the default is the compensated line */

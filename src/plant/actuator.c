@@ -9,7 +9,9 @@ void hs_actuator_params_default(hs_actuator_params *p) {
   p->angle_min = -50.0 * HS_DEG;
   p->angle_max = 50.0 * HS_DEG;
   p->leak_area = 0.0;
-  p->leak_laminar = 0.0;
+  /* unsealed vanes (paper 001 sec. IV): laminar gap flow, calibrated to paper 001
+   * Fig. 4 and the rig torques (docs/parameters.md); ~40 um equivalent clearance */
+  p->leak_laminar = 1.0e-11;
   p->leak_transition_dp = 1.0e5;
   p->viscous = 0.0;
   p->coulomb = 0.0;

@@ -5,7 +5,7 @@
 
 void hs_valve_params_default(hs_valve_params *p) {
   /* MOOG G761 class (catalogue figures; see docs/parameters.md) */
-  p->rated_flow = 38.0 / 60000.0; /* 38 L/min */
+  p->rated_flow = 19.0 / 60000.0; /* 19 L/min catalogue size: see docs/parameters.md */
   p->rated_dp = 7.0e6;
   p->rated_current = 0.040;
   p->coil_mode = HS_COIL_VOLTAGE;

@@ -1,5 +1,10 @@
-/* Built-in scenario presets (papers 000 and 001). Gains and several values are STARTING
- * VALUES, calibrated in issue 4: each is marked where it is set. */
+/* Built-in scenario presets (papers 000 and 001). Every experiment shares the plant of
+ * hs_plant_params_default (one physical parameter set, docs/parameters.md); a preset
+ * changes only what the papers vary between experiments: supply pressure, load,
+ * controller gains, trajectory, compensation on or off, and for the rig's "experiment"
+ * variants the effects paper 001 sec. V names as missing from its own simulation
+ * (friction, return-line pressure, potentiometer noise). Calibrated values name the
+ * published result they were fitted to. */
 #include <math.h>
 #include <string.h>
 
@@ -29,28 +34,32 @@ static void base_params(hs_experiment_params *p) {
   p->initial_from_traj = 1;
   p->settle_tol_pos = 2e-3;
   p->settle_tol_angle = 0.5 * HS_DEG;
-  /* Cross-port leakage across the unsealed vanes (paper 001 eq. 12, paper 000 eq. 5):
-   * the plant default has none, and then the zero-lapped valve (flow-pressure
-   * coefficient 0 at null) leaves the hydraulic resonance undamped: no PD/PID gain
-   * settled the arm step within 1 s. A laminar leak C_L = 1e-11 m^3/(s Pa) (0.6 L/min
-   * at 1 MPa, 1.6 % of rated flow per MPa) damps it. Starting value, calibrated in
-   * issue 4. */
-  for (int i = 0; i < 2; ++i) p->plant.actuator[i].leak_laminar = 1e-11;
+}
+
+/* The robot's joint controller: PD on both joints (paper 000 sec. 2e uses PD; paper 001's
+ * eq. (16) PID with the integral switched off). Gains fitted to paper 001 Fig. 4 (R4, R5)
+ * by Nelder-Mead on the nine published torque features, then joint 2's gain raised from
+ * the fit's 0.75 to 1.5 V/rad so that the step settles within 0.8 s (the paper's
+ * "less than 2 % error"); the same gains serve paper 000's line, which the paper tuned
+ * "by trial and error" and does not report. */
+static void robot_gains(hs_experiment_params *p) {
+  p->control.joint[0].kp = 18.0;  /* V/rad */
+  p->control.joint[0].td = 0.042; /* s */
+  p->control.joint[1].kp = 1.5;   /* V/rad: the light outer link needs a low gain */
+  p->control.joint[1].td = 0.05;  /* s */
+  for (int i = 0; i < 2; ++i) {
+    p->control.joint[i].ti = 0.0;
+    p->control.joint[i].deriv_filter_n = 10.0;
+  }
 }
 
 static void line_params(hs_experiment_params *p, hs_setpoint_mode mode) {
   base_params(p);
-  /* compliant column (plant default: W4x13, 1.5 m, 50 segments), 20.7 MPa */
+  /* compliant column (plant default: W4x13, 1.1 m, 50 segments), 20.7 MPa */
   p->plant.supply_pressure = 20.7e6;
   p->control.mode = mode;
-  for (int i = 0; i < 2; ++i) {
-    /* PD (paper 000 sec. 2e, "tuned by trial and error"): starting values, calibrated in
-     * issue 4 */
-    p->control.joint[i].kp = 10.0;   /* V/rad */
-    p->control.joint[i].ti = 0.0;
-    p->control.joint[i].td = 0.01;   /* s */
-    p->control.joint[i].deriv_filter_n = 10.0;
-  }
+  robot_gains(p);
+  p->plant.arm.payload_mass = 5.0; /* paper 000 sec. 4 */
   p->control.sample_period = 0.0;    /* every 10 us step, like the 20-sim model */
   double dy = sqrt(LINE_LEN * LINE_LEN - (LINE_X1 - LINE_X0) * (LINE_X1 - LINE_X0));
   p->traj.kind = HS_TRAJ_LINE;
@@ -64,8 +73,10 @@ static void line_params(hs_experiment_params *p, hs_setpoint_mode mode) {
   p->traj.line.speed = 5.5;
   p->traj.line.scaling = HS_SCALING_QUINTIC;
   p->traj.line.accel_fraction = 0.25;
-  p->solver.duration = 0.5;
-  p->settle_tol_pos = 2e-3;
+  /* long enough for the column's ~3.5 Hz twist mode to ring down (R10 compares the
+   * settling times), tolerance 5 mm on the end effector */
+  p->solver.duration = 1.5;
+  p->settle_tol_pos = 5e-3;
 }
 
 static void arm_step_params(hs_experiment_params *p) {
@@ -73,14 +84,10 @@ static void arm_step_params(hs_experiment_params *p) {
   p->plant.column.segments = 0; /* rigid support (paper 001) */
   p->plant.supply_pressure = 20.7e6;
   p->control.mode = HS_SETPOINT_CONVENTIONAL;
-  for (int i = 0; i < 2; ++i) {
-    /* PID of eq. (16): starting values, calibrated in issue 4 */
-    p->control.joint[i].kp = 10.0;   /* V/rad */
-    p->control.joint[i].ti = 2.0;    /* s */
-    p->control.joint[i].td = 0.01;   /* s */
-    p->control.joint[i].deriv_filter_n = 10.0;
-    p->control.joint[i].antiwindup = HS_AW_CONDITIONAL;
-  }
+  robot_gains(p);
+  /* paper 001 does not state the simulated payload ("m3, the prismatic link"): fitted
+   * with the gains to R4/R5 */
+  p->plant.arm.payload_mass = 2.8;
   /* step of the joint set points from IK(0.9, 0) to IK(0.5, 0.6) (elbow +1), at t = 0 */
   hs_arm arm;
   hs_arm_init(&arm, &p->plant.arm, NULL);
@@ -99,18 +106,23 @@ static void arm_step_params(hs_experiment_params *p) {
 
 /* Paper 001's rig: one actuator on a rigid support at 14.9 MPa, 13 kg at the end of its
  * link, 18 deg square wave at 0.2 Hz, P-only. Reduction onto the two-joint plant: link 1
- * (0.5 m, the default 2 kg rod) carries the 13 kg as a point mass at its end (put where
- * actuator 2's stator would be, with no inertia of its own); link 2, actuator 2's rotor
- * mass, the end effector and the payload are massless, so joint 2 carries only its own
- * rotor inertia (0.0025 kg m^2) and is held at 60 deg by its own P loop: its coupling to
- * joint 1 is that rotor inertia alone, 1e-3 of joint 1's 3.4 kg m^2. The wave goes from 0
- * to 18 deg (17.64 deg = 98 % of the span is the paper's "reached" level, so the
- * settle tolerance is 0.36 deg). Feedback from the servo potentiometer. */
-static void rig_params(hs_experiment_params *p, double kp) {
+ * carries the 13 kg as a point mass at its end (put where actuator 2's stator would be,
+ * with no inertia of its own); link 2, actuator 2's rotor mass, the end effector and the
+ * payload are massless, so joint 2 carries only its own rotor inertia (0.0025 kg m^2)
+ * and is held at 60 deg by its own P loop. The rig's link length is not published: 0.17 m
+ * (13 kg at 0.17 m, 0.40 kg m^2 about the shaft) is fitted to the simulated torques of
+ * R3; a 0.5 m link cannot reach 17.64 deg in 0.074 s with 395 N m even bang-bang. The
+ * wave goes from 0 to 18 deg (17.64 deg = 98 % of the span is the paper's "reached"
+ * level, so the settle tolerance is 0.36 deg). exp = 1 adds what paper 001 sec. V names
+ * as missing from its simulation: friction, return-line pressure, potentiometer noise. */
+static void rig_params(hs_experiment_params *p, double kp, int exp) {
   base_params(p);
   p->plant.column.segments = 0;
   p->plant.supply_pressure = 14.9e6;
   hs_arm_params *a = &p->plant.arm;
+  a->link_length[0] = 0.17;
+  a->link_cog[0] = 0.085;
+  a->link_inertia[0] = a->link_mass[0] * 0.17 * 0.17 / 12.0;
   a->stator_mass[1] = 13.0;
   a->stator_inertia[1] = 0.0;
   a->link_mass[1] = 0.0;
@@ -126,8 +138,14 @@ static void rig_params(hs_experiment_params *p, double kp) {
   p->control.joint[1].ti = 0.0;
   p->control.joint[1].td = 0.0;
   p->sense.angle_source = HS_ANGLE_POTENTIOMETER;
-  p->sense.pot_noise[0] = p->sense.pot_noise[1] = 2e-4; /* rad: starting value, issue 4 */
   p->sense.seed = 1;
+  if (exp) {
+    /* fitted to the rig's measured times R2 (the torques R3.exp are then predictions) */
+    p->plant.actuator[0].viscous = 30.0;   /* N m s/rad: shaft seals and bearings */
+    p->plant.actuator[0].coulomb = 5.0;    /* N m */
+    p->plant.tank_pressure = 0.5e6;        /* Pa gauge: return line of a remote power unit */
+    p->sense.pot_noise[0] = 1e-3;          /* rad: "relatively high" noise (sec. V) */
+  }
   p->traj.kind = HS_TRAJ_JOINT_SQUARE;
   p->traj.start_time = 0.0;
   p->traj.square.span = 18.0 * HS_DEG;
@@ -136,6 +154,7 @@ static void rig_params(hs_experiment_params *p, double kp) {
   p->traj.square.centre[1] = 60.0 * HS_DEG;
   p->traj.square.joints = 1;
   p->solver.duration = 1.0;
+  p->solver.output_interval = 1e-4;
   p->settle_tol_angle = 0.36 * HS_DEG;
 }
 
@@ -146,6 +165,7 @@ typedef struct preset {
 
 static const char *const k_names[] = {"line-compensated", "line-conventional", "arm-step",
                                       "rig-p1",           "rig-p2",            "rig-p3",
+                                      "rig-exp-p1",       "rig-exp-p2",        "rig-exp-p3",
                                       NULL};
 static const char *const k_desc[] = {
     "paper 000: 0.47 m line at 5.5 m/s average on the compliant column, PD with set-point "
@@ -155,14 +175,15 @@ static const char *const k_desc[] = {
     "paper 001 rig: 14.9 MPa, 13 kg on a 0.5 m link, 18 deg 0.2 Hz square wave, low P gain",
     "paper 001 rig: medium P gain",
     "paper 001 rig: high P gain",
+    "paper 001 rig as measured: low P gain with friction, return pressure, noisy pot",
+    "paper 001 rig as measured: medium P gain",
+    "paper 001 rig as measured: high P gain",
 };
 
-/* Rig P gains (V/rad), low < medium < high: starting values, calibrated in issue 4.
- * No-load valve speed at 14.9 MPa is about 7 rad/s per volt, so these give velocity-loop
- * gains of about 13, 36 and 65 1/s; on this plant (with the preset leak) they reach
- * 17.64 deg in about 0.20, 0.08 and 0.07 s (paper 001 simulation: 0.217, 0.077,
- * 0.074 s). */
-static const double k_rig_kp[3] = {1.8, 5.0, 9.0};
+/* Rig P gains (V/rad), low < medium < high: each fitted to the simulated time to reach
+ * 17.64 deg of R1 (0.217, 0.077, 0.074 s). The two higher gains come out nearly equal
+ * because the published times nearly are. */
+static const double k_rig_kp[3] = {4.65, 10.09, 10.2};
 
 const char *const *hs_experiment_preset_names(void) { return k_names; }
 
@@ -177,9 +198,10 @@ int hs_experiment_preset(const char *name, hs_experiment_params *out) {
   if (strcmp(name, "line-compensated") == 0) line_params(out, HS_SETPOINT_COMPENSATED);
   else if (strcmp(name, "line-conventional") == 0) line_params(out, HS_SETPOINT_CONVENTIONAL);
   else if (strcmp(name, "arm-step") == 0) arm_step_params(out);
-  else if (strcmp(name, "rig-p1") == 0) rig_params(out, k_rig_kp[0]);
-  else if (strcmp(name, "rig-p2") == 0) rig_params(out, k_rig_kp[1]);
-  else if (strcmp(name, "rig-p3") == 0) rig_params(out, k_rig_kp[2]);
+  else if (strncmp(name, "rig-p", 5) == 0 && name[5] >= '1' && name[5] <= '3' && !name[6])
+    rig_params(out, k_rig_kp[name[5] - '1'], 0);
+  else if (strncmp(name, "rig-exp-p", 9) == 0 && name[9] >= '1' && name[9] <= '3' && !name[10])
+    rig_params(out, k_rig_kp[name[9] - '1'], 1);
   else return HS_EINVAL;
   return HS_OK;
 }
