@@ -23,3 +23,21 @@ double hs_test_uniform(uint64_t *s, double lo, double hi) {
   double u = (double)((x * 2685821657736338717ull) >> 11) * (1.0 / 9007199254740992.0);
   return lo + (hi - lo) * u;
 }
+
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define HS_TEST_ASAN 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__)
+#define HS_TEST_ASAN 1
+#endif
+
+#ifdef HS_TEST_ASAN
+/* PLplot's cairo driver leaves fontconfig's, libltdl's, cairo's and pango's caches
+ * allocated at exit (not ours); LeakSanitizer reads this hook in every test. */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void) {
+  return "leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n";
+}
+#endif

@@ -26,6 +26,7 @@ typedef struct hs_cli_command {
 extern const hs_cli_command hs_cmd_run;
 extern const hs_cli_command hs_cmd_params;
 extern const hs_cli_command hs_cmd_list;
+extern const hs_cli_command hs_cmd_reproduce;
 
 /* Prints "hscara: what: detail" to stderr. */
 void hs_cli_error(const char *what, const char *fmt, ...)

@@ -9,6 +9,7 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_run,
     &hs_cmd_params,
     &hs_cmd_list,
+    &hs_cmd_reproduce,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 
