@@ -199,7 +199,7 @@ static void test_input_errors(void **state) {
   hs_experiment_params_default(&p);
   p.traj.line.end[0] = 1.2;
   p.traj.line.end[1] = 0.9;
-  expect_error(&p, HS_EUNREACHABLE, "traj.line.end = (1.2, 0.9) m: unreachable");
+  expect_error(&p, HS_EUNREACHABLE, "traj.line.end_m = (1.2, 0.9) m: unreachable");
   hs_experiment_params_default(&p);
   p.control.joint[1].kp = -3.0;
   expect_error(&p, HS_EINVAL, "control.joint2.kp = -3");

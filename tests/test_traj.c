@@ -305,7 +305,7 @@ static void test_unreachable(void **state) {
   line(&p, HS_SCALING_QUINTIC);
   p.line.end[0] = 1.2;
   p.line.end[1] = 0.9;
-  expect_unreachable(&p, "traj.line.end = (1.2, 0.9) m: unreachable");
+  expect_unreachable(&p, "traj.line.end_m = (1.2, 0.9) m: unreachable");
   /* both ends reachable, the chord passes through the hole around joint 1 */
   line(&p, HS_SCALING_QUINTIC);
   p.line.start[0] = -0.5;

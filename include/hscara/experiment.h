@@ -152,6 +152,12 @@ const hs_experiment_params *hs_experiment_get_params(const hs_experiment *e);
 /* Final state of the last run (model->nx entries). */
 const double *hs_experiment_state(const hs_experiment *e);
 
+/* Progress callback: called after every record row with the simulated time and the
+ * run's duration (s); a non-zero return stops the run with that code. For a display;
+ * it must be cheap (it runs inside the simulation loop). */
+typedef int (*hs_progress_fn)(void *ctx, double t, double duration);
+void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx);
+
 /* Summary of the last run, computed from the record (and the trajectory for the final
  * target). */
 void hs_experiment_summary(const hs_experiment *e, hs_summary *s);

@@ -27,6 +27,25 @@ static double wall_now(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* Progress on stderr for runs that take more than a couple of seconds of wall time:
+ * a percentage rewritten in place every half second, only on a terminal. */
+typedef struct progress_state {
+  double start, next;  /* s, wall clock */
+  int shown;
+} progress_state;
+
+static int show_progress(void *ctx, double t, double duration) {
+  progress_state *ps = ctx;
+  double now = wall_now();
+  if (now < ps->next) return 0;
+  ps->next = now + 0.5;
+  if (now - ps->start < 2.0) return 0;
+  fprintf(stderr, "\rhscara: run: %3.0f %% (%.3g of %.3g s simulated)", 100.0 * t / duration, t,
+          duration);
+  ps->shown = 1;
+  return 0;
+}
+
 /* mkdir -p */
 static int make_dirs(const char *dir) {
   char path[4096];
@@ -177,8 +196,11 @@ static int run_main(int argc, char **argv) {
   }
 
   const double t0 = wall_now();
+  progress_state prog = {t0, t0, 0};
+  if (!quiet && isatty(STDERR_FILENO)) hs_experiment_set_progress(e, show_progress, &prog);
   rc = hs_experiment_run(e, &err);
   const double wall = wall_now() - t0;
+  if (prog.shown) fputs("\r\033[K", stderr);
   if (rc) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     hs_cli_error("run", "%s: %s", name, err.msg);

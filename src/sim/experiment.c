@@ -22,6 +22,8 @@ struct hs_experiment {
   hs_sense_out sense;    /* last sensor readings */
   double a0[2];          /* m, joint 1 at zero twist */
   int have_sim, have_sens;
+  hs_progress_fn progress; /* optional, called after each record row */
+  void *progress_ctx;
 };
 
 static const hs_record_column k_columns[HS_REC_NCOL] = {
@@ -300,6 +302,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u[2])
   r[HS_REC_Y_CAM] = e->sense.ee_camera[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
   ++rec->nrow;
+  if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
   return 0;
 }
 
@@ -408,4 +411,9 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     s->path_length = len;
     s->avg_ee_speed = dur > 0.0 ? len / dur : 0.0;
   }
+}
+
+void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx) {
+  e->progress = fn;
+  e->progress_ctx = ctx;
 }

@@ -150,7 +150,7 @@ int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_err
   } else {
     npts = p->waypoints.count;
     if (npts < 2 || npts > HS_TRAJ_MAX_WAYPOINTS)
-      return hs_error_set(err, HS_EINVAL, "traj.waypoints.count = %d: must be in [2, %d]", npts,
+      return hs_error_set(err, HS_EINVAL, "traj.waypoints.points_m: %d points, must be in [2, %d]", npts,
                           HS_TRAJ_MAX_WAYPOINTS);
     if (!(isfinite(p->waypoints.dwell) && p->waypoints.dwell >= 0.0))
       return hs_error_set(err, HS_EINVAL, "traj.waypoints.dwell_s = %g: must be >= 0",
@@ -159,7 +159,7 @@ int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_err
   }
   char where[96];
   for (int k = 0; k < npts; ++k) {
-    if (p->kind == HS_TRAJ_LINE) snprintf(where, sizeof where, "traj.line.%s", k ? "end" : "start");
+    if (p->kind == HS_TRAJ_LINE) snprintf(where, sizeof where, "traj.line.%s", k ? "end_m" : "start_m");
     else snprintf(where, sizeof where, "traj.waypoints.points_m[%d]", k);
     if (!(isfinite(pts[k][0]) && isfinite(pts[k][1])))
       return hs_error_set(err, HS_EINVAL, "%s = (%g, %g) m: must be finite", where, pts[k][0],
