@@ -29,14 +29,12 @@ static const char *const k_expected_pass[] = {
     "R2.p1",     "R2.p3",
     "R3.sim.p1", "R3.sim.p3",
     "R3.exp.p1", "R3.exp.p2",  "R3.exp.p3",
-    "R4.t1max",  "R4.t1_zero", "R4.t1rev",  "R4.t1rev_time",
+    "R4.t1max",  "R4.t1max_time", "R4.t1_zero", "R4.t1rev",  "R4.t1rev_time",
     "R5.t2max",  "R5.t2rev",   "R5.t2rev_time",
-    "R8.conv",   "R9.conv.y",
-    /* within tolerance too but left out: the times of the torque maxima (R4.t1max_time
-     * -12 %, R5.t2max_time moved from -13 % to -30 % between two calibration commits:
-     * the maximum sits early on a rounded top, its time is sensitive) and R7 (the sweep is
-     * cut to 2 points under ASan, and the settling-time criterion is jumpy: see
-     * docs/reproduce.md) */
+    "R8.conv",   "R9.conv.x",  "R9.conv.y",
+    /* within tolerance too but left out: R7 (the sweep is cut to 2 points under ASan, and
+     * the settling-time criterion is jumpy: see docs/reproduce.md). The rows outside
+     * tolerance are explained in docs/findings.md. */
     NULL};
 
 static const char *const k_figures[] = {

@@ -6,7 +6,7 @@
 void hs_column_params_default(hs_column_params *p) {
   /* W4x13 wide-flange (CISC tables) in steel: see docs/parameters.md */
   p->segments = 50;
-  p->length = 1.1; /* calibrated to paper 000 Fig. 13 (7.2 deg conventional twist) */
+  p->length = 1.0; /* calibrated to paper 000 Figs. 13, 16, 17 (R8.conv, R9.conv) */
   p->shear_modulus = 81e9;
   p->youngs_modulus = 210e9;
   p->density = 7850.0;

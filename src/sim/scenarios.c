@@ -11,15 +11,16 @@
 #include "hscara/experiment.h"
 
 /* Paper 000's line: 0.47 m from x = 0.3963 m to x = 0.7563 m. The y coordinates were lost
- * in the PDF extraction; dy = sqrt(0.47^2 - 0.36^2) = 0.302159 m. We take y = 0.5 m at
- * the start and y = 0.5 - 0.302159 = 0.197841 m at the end: both ends and the whole chord
- * stay 0.64-0.78 m from joint 1 (well inside the 0.01-0.99 m annulus, away from the
- * outstretched singularity), joint 1 stays within [-23, 3] deg and joint 2 within
- * [76, 100] deg, clear of the actuators' stops (+-50 deg, [10, 130] deg), and the motion
- * is mostly tangential to joint 1, which loads the column in torsion. */
+ * in the PDF extraction; dy = sqrt(0.47^2 - 0.36^2) = 0.302159 m. Among the reachable
+ * pairs with the line running down and to the right (y0 from 0.2 to 0.8 m scanned), the
+ * start y0 = 0.7 m (end y = 0.397841 m) is the one whose twist deflections match paper
+ * 000's Figs. 16-17 under conventional control (R9.conv: 82 mm in x, 94 mm in y): the
+ * deflection is the twist times the EE's distance from the column axis, split between x
+ * and y by where the EE is. Both ends are 0.80-0.86 m from joint 1, joint 1 stays within
+ * [-3, 26] deg and joint 2 within [60, 74] deg, clear of the stops. */
 #define LINE_X0 0.3963
 #define LINE_X1 0.7563
-#define LINE_Y0 0.5
+#define LINE_Y0 0.7
 #define LINE_LEN 0.47
 
 static void base_params(hs_experiment_params *p) {
@@ -55,7 +56,7 @@ static void robot_gains(hs_experiment_params *p) {
 
 static void line_params(hs_experiment_params *p, hs_setpoint_mode mode) {
   base_params(p);
-  /* compliant column (plant default: W4x13, 1.1 m, 50 segments), 20.7 MPa */
+  /* compliant column (plant default: W4x13, 1.0 m, 50 segments), 20.7 MPa */
   p->plant.supply_pressure = 20.7e6;
   p->control.mode = mode;
   robot_gains(p);
