@@ -26,9 +26,14 @@ extern "C" {
 #endif
 
 typedef struct hs_solver_params {
-  double dt;               /* s, RK4 step (1e-5, the papers' 10 us) */
+  double dt;               /* s, RK4 step (1e-5, the papers' 10 us); with CVODE the time
+                              grid of controller samples and record rows */
   double duration;         /* s, simulated time */
   double output_interval;  /* s, record row spacing (1e-3); a multiple of dt */
+  hs_sim_method method;    /* RK4 (default, 0) or CVODE BDF / Adams (sim.h) */
+  double rtol;             /* -, CVODE relative tolerance; 0 = 1e-6 */
+  double atol_scale;       /* -, CVODE atol_i = atol_scale rtol nominal_i (sim.h); 0 = 1 */
+  double max_step;         /* s, CVODE largest step; 0 = no limit */
 } hs_solver_params;
 /* (The controller sample period is control.sample_period: 0 = every step, otherwise a
  * multiple of dt.) */
@@ -118,7 +123,8 @@ typedef struct hs_summary {
   long ik_failures;            /* controller samples whose modified set point was
                                   unreachable (previous set point kept) */
   long twist_rejects;          /* camera samples rejected by control.twist_limit */
-  long steps;                  /* RK4 steps taken */
+  long steps;                  /* integrator steps taken: RK4 steps, or CVODE's internal
+                                  steps */
   double sim_time;             /* s, simulated time; real-time factor = sim_time / wall
                                   time measured by the caller */
 } hs_summary;

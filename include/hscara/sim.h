@@ -39,11 +39,26 @@ typedef int (*hs_controller_fn)(void *ctx, double t, const double *x, double u[2
  * when that is not a whole number of intervals); 0 ok, non-zero stops the run. */
 typedef int (*hs_observer_fn)(void *ctx, double t, const double *x, const double u[2]);
 
+/* Integration method. RK4 is hs_sim_run; the CVODE methods are hs_cvode_run. */
+typedef enum hs_sim_method {
+  HS_METHOD_RK4 = 0,      /* fixed-step classical RK4 at dt (default) */
+  HS_METHOD_CVODE_BDF,    /* CVODE variable-order BDF, Newton + dense LU, FD Jacobian */
+  HS_METHOD_CVODE_ADAMS   /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
+} hs_sim_method;
+
 typedef struct hs_sim_config {
-  double dt;              /* s, RK4 step (1e-5 default, the papers' value) */
+  double dt;              /* s, RK4 step (1e-5 default, the papers' value); with CVODE the
+                             time grid of controller and observer calls (their periods are
+                             control_every dt and output_every dt on both methods) */
   double duration;        /* s, simulated time */
   int control_every;      /* steps per controller sample (1 = every step) */
   int output_every;       /* steps per observer call */
+  hs_sim_method method;   /* which run loop the caller uses (informational for the loops) */
+  double rtol;            /* -, CVODE relative tolerance (1e-6 default), in [1e-12, 0.1] */
+  double atol_scale;      /* -, CVODE absolute tolerances: atol_i = atol_scale rtol
+                             nominal_i (1 default; see hs_cvode_run), > 0 */
+  double max_step;        /* s, CVODE largest internal step; 0 = no limit beyond the
+                             controller sample period (CVODE never steps across one) */
 } hs_sim_config;
 
 void hs_sim_config_default(hs_sim_config *c);
@@ -64,6 +79,61 @@ void hs_sim_free(hs_sim *s);
 int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err);
+
+/* CVODE as a second, adaptive integrator with the same contract as hs_sim_run: same
+ * callbacks, same zero-order hold, same time grid (controller at k control_every dt,
+ * observer at k output_every dt and at the end, t_end = ceil(duration/dt) dt), same
+ * divergence checks and messages (after every interval between two grid events).
+ *
+ * Sampled data: the held input u jumps at every controller sample, so the plant's RHS is
+ * only piecewise smooth. CVODE is stopped exactly at each controller sample
+ * (CVodeSetStopTime) and, when the controller changed u, restarted there
+ * (CVodeReInit): no step and no multistep history straddles a discontinuity. Observer
+ * times in between are reached with CV_NORMAL (CVODE's interpolant, of the method's
+ * order). CVODE's messages go to the error record, never to stderr.
+ *
+ * Absolute tolerances per state, from the unit in the state table (STYLE.md 7):
+ *   atol_i = atol_scale * rtol * nominal(unit_i), nominal:
+ *     Pa     p_supply (absolute supply pressure: the scale of every chamber pressure)
+ *     rad    1 rad     (joint, twist and column node angles)
+ *     rad/s  1 rad/s
+ *     A      rated_current of the state's valve (full-opening coil current)
+ *     -      1         (normalised spool position)
+ *     1/s    spool_wn of the state's valve (spool rate scale: full stroke at wn)
+ * so rtol alone sets the accuracy: at rtol 1e-6 pressures are held to ~21 Pa absolute,
+ * angles to 1 urad, the spool to 1e-6 of its stroke, wherever a state crosses zero.
+ *
+ * Memory: hs_cvode_create allocates every vector, the dense matrix and linear solver (BDF)
+ * or fixed-point solver (Adams), CVODE's memory and its SUNContext; hs_cvode_run
+ * allocates nothing itself (CVODE's internals aside). */
+typedef struct hs_cvode hs_cvode; /* opaque */
+
+typedef struct hs_cvode_stats {
+  long steps;             /* CVODE internal steps, summed over restarts */
+  long rhs_evals;         /* plant derivative calls, incl. finite-difference Jacobians */
+  long jac_evals;         /* Jacobian evaluations (BDF) */
+  long restarts;          /* CVodeReInit calls after an input change */
+  double t;               /* s, time reached by the last run */
+} hs_cvode_stats;
+
+/* method: HS_METHOD_CVODE_BDF or HS_METHOD_CVODE_ADAMS (fixed for the handle). *out is
+ * NULL on error. */
+int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_error *err);
+void hs_cvode_free(hs_cvode **s); /* NULL-safe; sets *s = NULL */
+
+/* hs_sim_run's contract (see there) with CVODE. cfg->method must be the handle's method;
+ * rtol, atol_scale and max_step are checked (HS_EINVAL naming solver.rtol,
+ * solver.atol_scale, solver.max_step_s). A CVODE failure returns HS_ESOLVER with CVODE's
+ * flag name and the time reached. */
+int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double u0[2],
+                 hs_controller_fn controller, void *cctx, hs_observer_fn observer,
+                 void *octx, hs_error *err);
+void hs_cvode_get_stats(const hs_cvode *s, hs_cvode_stats *out);
+
+/* Validates a run's configuration and initial state (the checks every integrator makes
+ * before its first step): HS_EINVAL naming the key or the state. */
+int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double *x,
+                       hs_error *err);
 
 /* Checks x for non-finite values and physically impossible magnitudes. Returns the
  * index of the offending state or -1. */

@@ -87,8 +87,11 @@ static void print_summary(const char *name, const hs_experiment_params *p, const
                           double wall, const char *out_path, const hs_record *r) {
   const double deg = 180.0 / HS_PI;
   printf("scenario %s: %.4g s simulated in %.3g s wall time (real-time factor %.3g), "
-         "%ld RK4 steps\n",
-         name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps);
+         "%ld %s steps\n",
+         name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps,
+         p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
+         : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
+                                                     : "RK4");
   printf("  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
          s->max_twist, s->max_twist_time);
   printf("  EE deviation from path  max x %.4g mm, y %.4g mm, norm %.4g mm\n",

@@ -47,6 +47,10 @@ static const hs_param_enum scalings[] = {{"trapezoid", HS_SCALING_TRAPEZOID},
                                          {"scurve", HS_SCALING_SCURVE},
                                          {"quintic", HS_SCALING_QUINTIC},
                                          {NULL, 0}};
+static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
+                                               {"bdf", HS_METHOD_CVODE_BDF},
+                                               {"adams", HS_METHOD_CVODE_ADAMS},
+                                               {NULL, 0}};
 static const hs_param_enum elbows[] = {{"1", 1}, {"-1", -1}, {NULL, 0}};
 
 #define VALVE(n, i)                                                                            \
@@ -287,6 +291,15 @@ static const hs_param_info table[] = {
     DBL("solver.duration_s", solver.duration, "s", 0, 1e5, GT, "simulated time"),
     DBL("solver.output_interval_s", solver.output_interval, "s", 0, 1e3, GT,
         "record row spacing, a multiple of solver.dt_s"),
+    ENUM("solver.method", solver.method, solver_methods,
+         "integrator: rk4 (fixed step dt), bdf (CVODE BDF, stiff) or adams (CVODE Adams)"),
+    DBL("solver.rtol", solver.rtol, "-", 0, 0.1, 0u,
+        "CVODE relative tolerance, >= 1e-12; 0 = 1e-6"),
+    DBL("solver.atol_scale", solver.atol_scale, "-", 0, 1e6, 0u,
+        "CVODE atol_i = atol_scale rtol nominal_i (nominal: p_supply, 1 rad, 1 rad/s, "
+        "rated current, spool 1, spool_wn); 0 = 1"),
+    DBL("solver.max_step_s", solver.max_step, "s", 0, 1, 0u,
+        "CVODE largest internal step; 0 = no limit (never past a controller sample)"),
     /* initial state and settling */
     BOOL("initial.from_traj", initial_from_traj,
          "true: start at the trajectory's set points at t = 0; false: at initial.theta_rad"),

@@ -1,6 +1,6 @@
 /* The experiment runner: parameters -> model, sensors, controller, trajectory, sim and
- * a pre-allocated record; the run (sensors -> controller -> hold -> RK4); the summary.
- * See experiment.h. */
+ * a pre-allocated record; the run (sensors -> controller -> hold -> RK4, or CVODE when
+ * solver.method asks for it); the summary. See experiment.h. */
 #include "hscara/experiment.h"
 
 #include <math.h>
@@ -12,6 +12,7 @@ struct hs_experiment {
   hs_experiment_params p;
   hs_model *m;
   hs_sim sim;
+  hs_cvode *cv;          /* CVODE integrator when solver.method is bdf or adams */
   hs_sensors sens;
   hs_controller ctl;
   hs_traj traj;
@@ -90,6 +91,7 @@ static int steps_per(double period, double dt, const char *key, long *out, hs_er
 static void exp_release(hs_experiment *e) {
   if (!e) return;
   if (e->have_sim) hs_sim_free(&e->sim);
+  hs_cvode_free(&e->cv);
   if (e->have_sens) hs_sensors_free(&e->sens);
   hs_model_free(&e->m);
   free(e->x0);
@@ -159,10 +161,38 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
                       p->settle_tol_angle);
     goto fail;
   }
+  if (sp->method != HS_METHOD_RK4 && sp->method != HS_METHOD_CVODE_BDF &&
+      sp->method != HS_METHOD_CVODE_ADAMS) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.method = %d: must be rk4, bdf or adams",
+                      (int)sp->method);
+    goto fail;
+  }
+  /* 0 selects the default, so that presets written before CVODE existed stay valid */
+  const double rtol = sp->rtol == 0.0 ? 1e-6 : sp->rtol;
+  const double atol_scale = sp->atol_scale == 0.0 ? 1.0 : sp->atol_scale;
+  if (!(rtol >= 1e-12 && rtol <= 0.1)) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.rtol = %g: must be in [1e-12, 0.1] (0 = 1e-6)",
+                      sp->rtol);
+    goto fail;
+  }
+  if (!(isfinite(atol_scale) && atol_scale > 0.0 && atol_scale <= 1e6)) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.atol_scale = %g: must be in (0, 1e6] (0 = 1)",
+                      sp->atol_scale);
+    goto fail;
+  }
+  if (!(isfinite(sp->max_step) && sp->max_step >= 0.0)) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.max_step_s = %g s: must be >= 0 (0 = no limit)",
+                      sp->max_step);
+    goto fail;
+  }
   e->cfg.dt = sp->dt;
   e->cfg.duration = sp->duration;
   e->cfg.control_every = (int)ctl_every;
   e->cfg.output_every = (int)out_every;
+  e->cfg.method = sp->method;
+  e->cfg.rtol = rtol;
+  e->cfg.atol_scale = atol_scale;
+  e->cfg.max_step = sp->max_step;
   e->h = (double)ctl_every * sp->dt;
 
   if ((rc = hs_model_create(&p->plant, &e->m, err))) goto fail;
@@ -174,6 +204,8 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   e->have_sens = 1;
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
   e->have_sim = 1;
+  if (sp->method != HS_METHOD_RK4 && (rc = hs_cvode_create(m, sp->method, &e->cv, err)))
+    goto fail;
   hs_arm_base_point(&m->arm, 0.0, e->a0);
 
   /* initial state at rest */
@@ -314,6 +346,8 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   memset(&e->sense, 0, sizeof e->sense);
   e->rec.nrow = 0;
   const double u0[2] = {0.0, 0.0};
+  if (e->cv)
+    return hs_cvode_run(e->cv, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
   return hs_sim_run(&e->sim, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
 }
 
@@ -339,6 +373,12 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   s->twist_rejects = e->ctl.twist_rejects;
   s->steps = e->sim.steps;
   s->sim_time = (double)e->sim.steps * e->cfg.dt;
+  if (e->cv) {
+    hs_cvode_stats st;
+    hs_cvode_get_stats(e->cv, &st);
+    s->steps = st.steps;
+    s->sim_time = st.t;
+  }
   s->cartesian = e->traj.cartesian;
   s->ref_length = e->traj.length;
   s->ref_duration = e->traj.cartesian ? e->traj.end_time - e->p.traj.start_time : 0.0;

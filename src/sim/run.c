@@ -11,6 +11,10 @@ void hs_sim_config_default(hs_sim_config *c) {
   c->duration = 1.0;
   c->control_every = 1;
   c->output_every = 100;
+  c->method = HS_METHOD_RK4;
+  c->rtol = 1e-6;
+  c->atol_scale = 1.0;
+  c->max_step = 0.0;
 }
 
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
@@ -121,10 +125,8 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
   return 0;
 }
 
-int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
-               hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
-               hs_error *err) {
-  const hs_model *m = s->model;
+int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double *x,
+                       hs_error *err) {
   if (!(cfg->dt > 0.0 && cfg->dt <= 1e-2))
     return hs_error_set(err, HS_EINVAL, "solver.dt_s = %g: must be in (0, 0.01]", cfg->dt);
   if (!(cfg->duration > 0.0))
@@ -137,6 +139,15 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   if (bad >= 0)
     return hs_error_set(err, HS_EINVAL, "initial state %s = %g %s is not valid",
                         m->states[bad].name, x[bad], m->states[bad].unit);
+  return HS_OK;
+}
+
+int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
+               hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
+               hs_error *err) {
+  const hs_model *m = s->model;
+  int bad, rc0 = hs_sim_check_start(m, cfg, x, err);
+  if (rc0) return rc0;
   s->u[0] = u0 ? u0[0] : 0.0;
   s->u[1] = u0 ? u0[1] : 0.0;
   const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
