@@ -227,6 +227,8 @@ static const struct {
      "'plant.valve1.rated_flow_m3_s'?)"},
     {"syntax.yaml", "solver:\n  dt_s: 1e-5\n  dt_s: 2e-5\n", "run syntax.yaml",
      "hscara: run: syntax.yaml:3:3: YAML syntax error"},
+    {NULL, NULL, "run --set plant.column.segments=500",
+     "solver.dt_s = 1e-05 s is too long for RK4 with plant.column.segments = 500"},
     {NULL, NULL, "run --set plant.supply_pressure_Pa=-1",
      "hscara: run: --set: plant.supply_pressure_Pa = '-1': out of range; expected (0, 1e+08) Pa"},
     {"range.yaml", "plant:\n  column:\n    length_m: 0\n", "run range.yaml",
@@ -260,10 +262,13 @@ static void test_input_errors_exit_2_without_output(void **state) {
 
 static void test_divergence_exits_1_without_output(void **state) {
   (void)state;
-  /* RK4 at 1 ms cannot integrate the hydraulics (time constants of 0.1 ms) */
+  /* RK4 at 10 ms steps far outside the stability region of the valve-chamber pressure
+   * dynamics (eigenvalues of a few 1e3 1/s); on the rigid support, so that the up-front
+   * column stability check does not catch it first */
   assert_int_equal(
-      hscara("run --set solver.dt_s=1e-3 --set solver.output_interval_s=1e-3 -o div"), 1);
-  expect_err("hscara: run: default: simulation diverged at t = ");
+      hscara("run arm-step --set solver.dt_s=1e-2 --set solver.output_interval_s=1e-2 -o div"),
+      1);
+  expect_err("hscara: run: arm-step: simulation diverged at t = ");
   expect_err("last good value");
   assert_true(count_entries("div") <= 0);
 }

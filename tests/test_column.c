@@ -91,8 +91,9 @@ static double shaft_root(double mu, int k) {
   return 0.5 * (lo + hi);
 }
 
-/* first two lumped frequencies (rad/s) of column c with tip inertia j_tip */
-static void lumped_frequencies(const hs_column *c, double j_tip, double w[2]) {
+/* first two lumped frequencies (rad/s) of column c with tip inertia j_tip, and in w[2]
+ * the highest one */
+static void lumped_frequencies(const hs_column *c, double j_tip, double w[3]) {
   const int n = c->n;
   double *K = calloc((size_t)n * (size_t)n, sizeof *K);
   double *d = calloc((size_t)n, sizeof *d), *e = calloc((size_t)n, sizeof *e);
@@ -113,6 +114,7 @@ static void lumped_frequencies(const hs_column *c, double j_tip, double w[2]) {
     if (i < n - 1) e[i] = K[i * n + i + 1] / sqrt(mass[i] * mass[i + 1]);
   }
   for (int k = 0; k < 2; ++k) w[k] = sqrt(tridiag_eig(d, e, n, k));
+  w[2] = sqrt(tridiag_eig(d, e, n, n - 1));
   free(K);
   free(d);
   free(e);
@@ -134,7 +136,7 @@ static void test_torsion_modes(void **state) {
     column_params(&p, ns[t]);
     hs_column c;
     assert_int_equal(hs_column_init(&c, &p, NULL), HS_OK);
-    double w[2];
+    double w[3];
     lumped_frequencies(&c, j_tip, w);
     for (int k = 0; k < 2; ++k) errs[t][k] = fabs(w[k] - w_cont[k]) / w_cont[k];
     print_message("N = %3d: w1 = %.6g (shaft %.6g, err %.3g %%), w2 = %.6g (shaft %.6g, "
@@ -245,6 +247,34 @@ static void test_static_twist_time_domain(void **state) {
   hs_rk4_free(&rk);
 }
 
+/* The step-size bound of hs_column_fastest_rate against the probed spectrum: the
+ * fastest mode's eigenvalues are -zeta w +- w sqrt(zeta^2 - 1), zeta = tau w / 2, so the
+ * fastest |lambda| is w when underdamped and w (zeta + sqrt(zeta^2 - 1)) when overdamped.
+ * The bound must never be below it (else RK4 runs it would accept could diverge) and
+ * should be tight (within 25 %), or it would refuse steps that work. */
+static void test_fastest_rate_bounds_spectrum(void **state) {
+  (void)state;
+  const int ns[3] = {10, 50, 200};
+  const double taus[3] = {0.0, 2e-5, 2e-4};
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) {
+      hs_column_params p;
+      column_params(&p, ns[a]);
+      p.damping_time = taus[b];
+      hs_column c;
+      assert_int_equal(hs_column_init(&c, &p, NULL), HS_OK);
+      double w[3];
+      lumped_frequencies(&c, 3.0, w);
+      double zeta = 0.5 * taus[b] * w[2];
+      double fastest = zeta < 1.0 ? w[2] : w[2] * (zeta + sqrt(zeta * zeta - 1.0));
+      double bound = hs_column_fastest_rate(&c);
+      print_message("N = %3d, tau = %g s: fastest |lambda| %.4g 1/s, bound %.4g 1/s\n", ns[a],
+                    taus[b], fastest, bound);
+      assert_true(bound >= fastest);
+      assert_true(bound <= 1.25 * fastest);
+    }
+}
+
 static void test_ibeam_section(void **state) {
   (void)state;
   /* IPE 120 (EN 10365): h 120, b 64, t_w 4.4, t_f 6.3 mm */
@@ -282,6 +312,7 @@ int main(void) {
       cmocka_unit_test(test_torsion_modes),
       cmocka_unit_test(test_static_twist_probed),
       cmocka_unit_test(test_static_twist_time_domain),
+      cmocka_unit_test(test_fastest_rate_bounds_spectrum),
       cmocka_unit_test(test_ibeam_section),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

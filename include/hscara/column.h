@@ -74,6 +74,13 @@ double hs_column_eval(const hs_column *c, const double *restrict phi,
                       const double *restrict omega, double phi_top, double omega_top,
                       double *restrict acc);
 
+/* Upper bound (1/s) on the magnitude of the column's fastest eigenvalue, for choosing an
+ * explicit integrator's step: by Gershgorin the segment modes have w^2 <= 4 k/J_node, and
+ * with Kelvin-Voigt damping a mode's eigenvalues are -zeta w +- w sqrt(zeta^2 - 1),
+ * zeta = tau w / 2: |lambda| = w while underdamped, w (zeta + sqrt(zeta^2 - 1)) when
+ * overdamped, both increasing in w, so the top mode bounds them. 0 for a rigid support. */
+double hs_column_fastest_rate(const hs_column *c);
+
 /* Elastic energy (J) stored in the column's springs. */
 double hs_column_potential_energy(const hs_column *c, const double *phi, double phi_top);
 

@@ -132,3 +132,12 @@ double hs_column_potential_energy(const hs_column *c, const double *phi, double 
   if (c->n > 0) e += (phi_top - prev) * (phi_top - prev);
   return 0.5 * c->k_seg * e;
 }
+
+double hs_column_fastest_rate(const hs_column *c) {
+  if (c->n == 0) return 0.0;
+  /* interior nodes; the top node carries the arm and is far slower */
+  const double w_max = 2.0 * sqrt(c->k_seg / c->j_node);
+  /* |lambda| grows with w for every damping ratio, so the top mode is the fastest */
+  const double zeta = 0.5 * c->p.damping_time * w_max;
+  return zeta <= 1.0 ? w_max : w_max * (zeta + sqrt(zeta * zeta - 1.0));
+}

@@ -196,6 +196,21 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   e->h = (double)ctl_every * sp->dt;
 
   if ((rc = hs_model_create(&p->plant, &e->m, err))) goto fail;
+  if (sp->method == HS_METHOD_RK4) {
+    /* RK4's stability region reaches about 2.6-2.8 along both axes: a step beyond it
+     * for the column's stiffest segment mode diverges within milliseconds, so say so now
+     * and name the cure rather than report a blown-up state later */
+    const double rate = hs_column_fastest_rate(&e->m->column);
+    if (rate * sp->dt > 2.5) {
+      rc = hs_error_set(err, HS_EINVAL,
+                        "solver.dt_s = %g s is too long for RK4 with plant.column.segments = %d "
+                        "(fastest column eigenvalue %.3g 1/s needs dt <= %.3g s): reduce dt, "
+                        "use fewer segments or less plant.column.damping_time_s, or "
+                        "solver.method: bdf",
+                        sp->dt, e->m->column.n, rate, 2.5 / rate);
+      goto fail;
+    }
+  }
   const hs_model *m = e->m;
   if ((rc = hs_traj_init(&e->traj, &p->traj, &m->arm, err))) goto fail;
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
