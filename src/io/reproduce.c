@@ -1047,6 +1047,33 @@ static int check_dir(const char *dir, hs_error *err) {
   return HS_OK;
 }
 
+/* Why a row is not met with the one parameter set: docs/findings.md gives the analysis.
+ * Matched by id prefix; only rows outside tolerance get the note. */
+static void explain_misses(hs_repro_result *r) {
+  static const struct {
+    const char *prefix, *why;
+  } k_why[] = {
+      {"R8.comp", "set-point modification feeds the twist (docs/findings.md 1)"},
+      {"R9.comp", "set-point modification feeds the twist (docs/findings.md 1)"},
+      {"R10.", "set-point modification feeds the twist (docs/findings.md 1)"},
+      {"R6.", "move set not published; stops limit the swing (docs/findings.md 6)"},
+      {"R5.t2max_time", "torque peaks come early (docs/findings.md 7)"},
+      {"R4.t1max_time", "torque peaks come early (docs/findings.md 7)"},
+      {"R2.p2", "out of line with the other gains (docs/findings.md 5)"},
+      {"R3.sim.p2", "near-equal published times force near-equal gains (docs/findings.md 5)"},
+      {"R7.", "sizing criterion on a settling time (docs/reproduce.md)"},
+  };
+  for (int i = 0; i < r->nrows; ++i) {
+    hs_repro_row *w = &r->rows[i];
+    if (w->pass) continue;
+    for (size_t k = 0; k < sizeof k_why / sizeof k_why[0]; ++k)
+      if (strncmp(w->id, k_why[k].prefix, strlen(k_why[k].prefix)) == 0) {
+        row_note(w, "%s", k_why[k].why);
+        break;
+      }
+  }
+}
+
 int hs_reproduce(const hs_repro_options *o, hs_repro_result *r, hs_error *err) {
   memset(r, 0, sizeof *r);
   r->sizing_dm = r->sizing_dm_low = NAN;
@@ -1075,6 +1102,7 @@ int hs_reproduce(const hs_repro_options *o, hs_repro_result *r, hs_error *err) {
   arm_rows(&c, &arm);
   line_rows(&c, &conv, &comp);
   sizing_rows(&c, &arm);
+  explain_misses(r);
   for (int i = 0; i < r->nrows; ++i) r->npass += r->rows[i].pass;
 
   int rc = HS_OK;
