@@ -34,22 +34,7 @@ typedef struct energy_ctx {
 } energy_ctx;
 
 static double hydraulic_energy(const energy_ctx *c, const double *x) {
-  const hs_model *m = c->m;
-  double q[3], qd[3];
-  hs_model_coords(m, x, q, qd);
-  double e = 0.0;
-  for (int i = 0; i < 2; ++i) {
-    const hs_actuator_params *ap = &m->actuator[i].p;
-    double th = q[i + 1];
-    double va = ap->dead_volume + ap->displacement * (th - ap->angle_min);
-    double vb = ap->dead_volume + ap->displacement * (ap->angle_max - th);
-    double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]}, v[2] = {va, vb};
-    for (int k = 0; k < 2; ++k) {
-      double pr = c->p_ref[2 * i + k], b = c->beta;
-      e += v[k] * ((pr + b) * exp((p[k] - pr) / b) - (p[k] + b));
-    }
-  }
-  return e;
+  return hs_test_hydraulic_energy(c->m, x, c->p_ref, c->beta);
 }
 
 static double total_energy(const energy_ctx *c, const double *x) {

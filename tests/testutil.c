@@ -3,6 +3,8 @@
 #include <math.h>
 #include <stdio.h>
 
+#include "hscara/plant.h"
+
 void hs_assert_rel_(double a, double b, double tol, double floor_, const char *what,
                     const char *file, int line) {
   double scale = fabs(b) > floor_ ? fabs(b) : floor_;
@@ -41,3 +43,22 @@ const char *__lsan_default_suppressions(void) {
   return "leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n";
 }
 #endif
+
+double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
+                                const double p_ref[4], double beta) {
+  double q[3], qd[3];
+  hs_model_coords(m, x, q, qd);
+  double e = 0.0;
+  for (int i = 0; i < 2; ++i) {
+    const hs_actuator_params *ap = &m->actuator[i].p;
+    double th = q[i + 1];
+    double v[2] = {ap->dead_volume + ap->displacement * (th - ap->angle_min),
+                   ap->dead_volume + ap->displacement * (ap->angle_max - th)};
+    double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]};
+    for (int k = 0; k < 2; ++k) {
+      double pr = p_ref[2 * i + k];
+      e += v[k] * ((pr + beta) * exp((p[k] - pr) / beta) - (p[k] + beta));
+    }
+  }
+  return e;
+}

@@ -15,4 +15,12 @@ void hs_assert_rel_(double a, double b, double tol, double floor_, const char *w
 /* Deterministic uniform random numbers in [lo, hi) (xorshift64*, seeded). */
 double hs_test_uniform(uint64_t *state, double lo, double hi);
 
+/* Energy (J) stored in the oil of the four chambers for constant bulk modulus beta, each
+ * chamber's oil mass fixed and its energy referenced to p_ref[2i] (A) and p_ref[2i+1]
+ * (B) of actuator i (derivation in tests/test_energy.c):
+ *   E = V [ (p_ref + beta) exp((p - p_ref)/beta) - (p + beta) ]. */
+struct hs_model;
+double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
+                                const double p_ref[4], double beta);
+
 #endif
