@@ -333,8 +333,57 @@ static void test_saturation(void **state) {
   assert_rel(hs_valve_saturate(&v, 2.0), 1.5, 1e-15, 0.0);
 }
 
+/* Pilot-flow saturation: a full-stroke step with rate limit r never moves the spool
+ * faster than r and gets within 5 % of it; a 1 % step, whose linear speed v stays at
+ * v/r <= 0.05, differs from the unlimited response by at most the saturation's
+ * second-order term (v/r)^2/2 < 1.3e-3 of its value. */
+static void test_spool_rate_limit(void **state) {
+  (void)state;
+  for (int order = 1; order <= 2; ++order) {
+    hs_valve_params p;
+    hs_valve_params_default(&p);
+    p.coil_mode = HS_COIL_CURRENT; /* ideal amplifier: the command is the current */
+    p.spool_order = order == 1 ? HS_SPOOL_FIRST : HS_SPOOL_SECOND;
+    const double r = 150.0;
+    double amp[2] = {1.0, 0.01}, vmax[2] = {0, 0}, xend[2][2];
+    for (int lim = 0; lim < 2; ++lim) {
+      p.spool_rate_limit = lim ? r : 0.0;
+      hs_valve v;
+      assert_int_equal(hs_valve_init(&v, &p, "valve", NULL), HS_OK);
+      for (int a = 0; a < 2; ++a) {
+        double x[3] = {0, 0, 0}, k[4][3], xt[3];
+        const double h = 1e-6, u = amp[a] * p.rated_current;
+        double peak = 0.0;
+        for (int step = 0; step < 3000; ++step) { /* 3 ms, RK4 */
+          hs_valve_deriv(&v, x, u, k[0]);
+          for (int j = 0; j < v.nstate; ++j) xt[j] = x[j] + 0.5 * h * k[0][j];
+          hs_valve_deriv(&v, xt, u, k[1]);
+          for (int j = 0; j < v.nstate; ++j) xt[j] = x[j] + 0.5 * h * k[1][j];
+          hs_valve_deriv(&v, xt, u, k[2]);
+          for (int j = 0; j < v.nstate; ++j) xt[j] = x[j] + h * k[2][j];
+          hs_valve_deriv(&v, xt, u, k[3]);
+          for (int j = 0; j < v.nstate; ++j)
+            x[j] += h / 6.0 * (k[0][j] + 2.0 * (k[1][j] + k[2][j]) + k[3][j]);
+          double dx[3];
+          hs_valve_deriv(&v, x, u, dx);
+          peak = fmax(peak, fabs(dx[v.off_spool]));
+        }
+        if (lim && a == 0) vmax[order - 1] = peak;
+        xend[lim][a] = x[v.off_spool];
+      }
+    }
+    print_message("order %d: full step, peak spool speed %.4g 1/s with limit %g 1/s\n", order,
+                  vmax[order - 1], r);
+    assert_true(vmax[order - 1] <= r * (1.0 + 1e-9));
+    assert_true(vmax[order - 1] >= 0.95 * r);
+    assert_rel(xend[1][1], xend[0][1], 1.3e-3, 0.0); /* small step: essentially linear */
+    assert_true(xend[1][0] < xend[0][0]);          /* large step: slowed */
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_spool_rate_limit),
       cmocka_unit_test(test_rated_flow),
       cmocka_unit_test(test_flow_through_zero_drop),
       cmocka_unit_test(test_directions),

@@ -7,6 +7,10 @@
  * Coil, current-driven (servo amplifier):    tau_amp di/dt = u - i   (tau_amp = 0: i = u)
  * Spool, first order:                        tau_s dx/dt = i/i_rated - x
  * Spool, second order:                       x'' = wn^2 (i/i_rated - x) - 2 zeta wn x'
+ *   written as x'' = 2 zeta wn (v_s - x'), v_s = wn (i/i_rated - x) / (2 zeta): the spool
+ *   follows the speed v_s the pilot stage asks for. Large steps saturate the pilot's flow:
+ *   with a rate limit r, v_s -> v_s / sqrt(1 + (v_s/r)^2) (first order: dx/dt likewise), which
+ *   leaves small signals and so the catalogue's frequency response unchanged.
  * Lands (x_u: underlap, 0 = critically lapped; x clipped to [-1, 1]):
  *     P->A opening  max(0, x_u + x)     A->T opening  max(0, x_u - x)
  *     P->B opening  max(0, x_u - x)     B->T opening  max(0, x_u + x)
@@ -39,6 +43,8 @@ typedef struct hs_valve_params {
   double spool_time_constant; /* s, first-order spool lag */
   double spool_wn;            /* rad/s, second-order natural frequency */
   double spool_zeta;          /* -, second-order damping ratio */
+  double spool_rate_limit;    /* 1/s, largest spool speed (strokes per second) the pilot
+                                 stage can drive (pilot-flow saturation); 0 = no limit */
   double transition_dp;       /* Pa, laminar-turbulent transition of the land orifices */
   double underlap;            /* -, land underlap as a fraction of rated stroke (>= 0) */
   double command_limit;       /* V or A (per coil_mode): saturation; 0 = rated command */

@@ -76,6 +76,8 @@ static const hs_param_enum elbows[] = {{"1", 1}, {"-1", -1}, {NULL, 0}};
       "second-order spool natural frequency"),                                                 \
   DBL("plant.valve" #n ".spool_zeta", plant.valve[i].spool_zeta, "-", 0, 100, GT,             \
       "second-order spool damping ratio"),                                                     \
+  DBL("plant.valve" #n ".spool_rate_limit_1_s", plant.valve[i].spool_rate_limit, "1/s", 0,    \
+      1e6, 0u, "largest spool speed in strokes/s (pilot-flow saturation); 0 = none"),          \
   DBL("plant.valve" #n ".transition_dp_Pa", plant.valve[i].transition_dp, "Pa", 0, 1e8, GT,   \
       "laminar-turbulent transition of the land orifices"),                                    \
   DBL("plant.valve" #n ".underlap", plant.valve[i].underlap, "-", 0, 0.2, LT,                 \

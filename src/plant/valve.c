@@ -18,6 +18,9 @@ void hs_valve_params_default(hs_valve_params *p) {
   hs_valve_fit_second_order(120.0, 200.0, &wn, &zeta);
   p->spool_wn = wn;
   p->spool_zeta = zeta;
+  /* none: the catalogue response at 40 % amplitude (-3 dB at 120 Hz) already needs
+   * spool speeds above 300 1/s, and its 4 ms 0-100 % step is the linear lag itself */
+  p->spool_rate_limit = 0.0;
   p->transition_dp = 1.0e5;
   p->underlap = 0.0;
   p->command_limit = 0.0;
@@ -61,6 +64,9 @@ int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_er
   } else if (p->spool_order == HS_SPOOL_SECOND) {
     if (!(p->spool_wn > 0.0))
       return hs_error_set(err, HS_EINVAL, "%s.spool_wn_rad_s = %g: must be > 0", name, p->spool_wn);
+    if (!(p->spool_rate_limit >= 0.0))
+      return hs_error_set(err, HS_EINVAL, "%s.spool_rate_limit_1_s = %g: must be >= 0 (0 = none)",
+                          name, p->spool_rate_limit);
     if (!(p->spool_zeta > 0.0))
       return hs_error_set(err, HS_EINVAL, "%s.spool_zeta = %g: must be > 0", name, p->spool_zeta);
   } else {
@@ -113,13 +119,18 @@ inline void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double
   }
   double target = hs_valve_current(v, xv, u) / p->rated_current;
   double x = xv[v->off_spool];
+  const double r = p->spool_rate_limit;
   if (p->spool_order == HS_SPOOL_FIRST) {
-    dxv[v->off_spool] = (target - x) / p->spool_time_constant;
+    double vs = (target - x) / p->spool_time_constant;
+    if (r > 0.0) vs /= sqrt(1.0 + (vs / r) * (vs / r)); /* pilot-flow saturation */
+    dxv[v->off_spool] = vs;
   } else {
     double xd = xv[v->off_spool_rate];
+    double two_zw = 2.0 * p->spool_zeta * p->spool_wn;
+    double vs = p->spool_wn * p->spool_wn * (target - x) / two_zw;
+    if (r > 0.0) vs /= sqrt(1.0 + (vs / r) * (vs / r));
     dxv[v->off_spool] = xd;
-    dxv[v->off_spool_rate] =
-        p->spool_wn * p->spool_wn * (target - x) - 2.0 * p->spool_zeta * p->spool_wn * xd;
+    dxv[v->off_spool_rate] = two_zw * (vs - xd);
   }
 }
 
