@@ -23,7 +23,7 @@ static void usage(FILE *f) {
           "\n"
           "commands:\n");
   for (int i = 0; i < NCOMMANDS; ++i)
-    fprintf(f, "  %-8s %s\n", commands[i]->name, commands[i]->summary);
+    fprintf(f, "  %-10s %s\n", commands[i]->name, commands[i]->summary);
   fprintf(f, "\n"
              "SCENARIO is a YAML file (see `hscara params` for every key) or a built-in\n"
              "name (`hscara list`). Units are SI, named in every key.\n"

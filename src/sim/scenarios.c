@@ -172,8 +172,8 @@ static const char *const k_desc[] = {
     "paper 000: 0.47 m line at 5.5 m/s average on the compliant column, PD with set-point "
     "modification",
     "paper 000: the same line with conventional PD joint control (no compensation)",
-    "paper 001: rigid support, 20.7 MPa, joint step from IK(0.9, 0) to IK(0.5, 0.6) m, PID",
-    "paper 001 rig: 14.9 MPa, 13 kg on a 0.5 m link, 18 deg 0.2 Hz square wave, low P gain",
+    "paper 001: rigid support, 20.7 MPa, joint step from IK(0.9, 0) to IK(0.5, 0.6) m, PD",
+    "paper 001 rig: 14.9 MPa, 13 kg on a 0.17 m link, 18 deg 0.2 Hz square wave, low P gain",
     "paper 001 rig: medium P gain",
     "paper 001 rig: high P gain",
     "paper 001 rig as measured: low P gain with friction, return pressure, noisy pot",
