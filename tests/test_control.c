@@ -273,6 +273,59 @@ static void test_controller_modes(void **state) {
   assert_true(cc.phi_est == 0.0);
 }
 
+/* Gain and low-pass on the twist estimate: with g the set points are exactly those of
+ * a base twisted by g phi (FK in that frame lands on D); with a filter time T and a
+ * constant twist, after k samples phi_f = phi (1 - (T/(T + h))^k) (backward Euler); and
+ * g = 0 gives the conventional set points. */
+static void test_twist_gain_and_filter(void **state) {
+  (void)state;
+  hs_arm arm;
+  offset_arm(&arm);
+  const double a0[2] = {0.25 * cos(0.7), 0.25 * sin(0.7)};
+  const double phi = 0.04, th[2] = {0.2, 1.2}, h = 1e-3, T = 0.02;
+  double fk[2], c_enc[2], cam[2];
+  hs_arm_fk(&arm, th[0], th[1], fk);
+  c_enc[0] = a0[0] + fk[0];
+  c_enc[1] = a0[1] + fk[1];
+  rot(phi, c_enc, cam);
+  const double gains[3] = {-1.0, 0.0, 0.5};
+  for (int gi = 0; gi < 3; ++gi) {
+    hs_control_params cp;
+    hs_control_params_default(&cp);
+    cp.mode = HS_SETPOINT_COMPENSATED;
+    cp.twist_gain = gains[gi];
+    cp.twist_filter_time = T;
+    for (int i = 0; i < 2; ++i) cp.joint[i].kp = 1.0;
+    const double umax[2] = {1e9, 1e9};
+    hs_controller c;
+    assert_int_equal(hs_controller_init(&c, &cp, &arm, h, umax, NULL), HS_OK);
+    hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}};
+    double u[2];
+    for (int k = 1; k <= 30; ++k) {
+      hs_controller_update(&c, &in, u);
+      double expect = phi * (1.0 - pow(T / (T + h), k));
+      assert_rel(c.phi_filt, expect, 1e-12, 1e-15);
+      assert_rel(c.phi_est, phi, 1e-9, 1.0);
+    }
+    if (gains[gi] == 0.0) {
+      assert_true(c.setpoint[0] == in.theta_ref[0] && c.setpoint[1] == in.theta_ref[1]);
+    } else {
+      double used = gains[gi] * c.phi_filt;
+      double q[3] = {used, c.setpoint[0], c.setpoint[1]}, qd[3] = {0, 0, 0}, pos[2];
+      hs_arm_ee_fixed(&arm, q, qd, pos, NULL);
+      assert_true(hypot(pos[0] - 0.6, pos[1] - 0.4) < 1e-9);
+    }
+  }
+  hs_control_params bad;
+  hs_control_params_default(&bad);
+  bad.twist_filter_time = -1.0;
+  hs_controller c;
+  hs_error err = {0};
+  const double umax[2] = {1, 1};
+  assert_int_equal(hs_controller_init(&c, &bad, &arm, h, umax, &err), HS_EINVAL);
+  assert_non_null(strstr(err.msg, "control.twist_filter_time_s"));
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_p_first_order_closed_form),
@@ -282,6 +335,7 @@ int main(void) {
       cmocka_unit_test(test_saturation_and_errors),
       cmocka_unit_test(test_setpoint_geometry),
       cmocka_unit_test(test_controller_modes),
+      cmocka_unit_test(test_twist_gain_and_filter),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

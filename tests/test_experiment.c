@@ -49,7 +49,7 @@ static void test_presets_run(void **state) {
     hs_experiment_free(&e);
     assert_null(e);
   }
-  assert_int_equal(n, 9); /* line x2, arm-step, rig-p1..3, rig-exp-p1..3 */
+  assert_int_equal(n, 10); /* line x2, arm-step, rig-p1..3, rig-exp-p1..3, line-damped */
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("no-such", &p), HS_EINVAL);
   /* the default is the compensated line */

@@ -109,6 +109,11 @@ typedef struct hs_control_params {
   int elbow;               /* +1: theta2 >= 0 branch of the IK, -1: theta2 <= 0 */
   double twist_limit;      /* rad, |phi_est| above this is treated as a bad camera
                               sample (set points held, counted); 0 = no limit */
+  double twist_gain;       /* -, g: the set points are modified for g phi_f (1 = paper 000's
+                              full compensation; 0 = none; < 0 moves with the twist) */
+  double twist_filter_time;/* s, T: first-order low-pass of the twist estimate before it
+                              modifies the set points, phi_f += h/(T + h) (phi - phi_f)
+                              (backward Euler); 0 = none (paper 000) */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */
@@ -126,7 +131,9 @@ typedef struct hs_controller {
   hs_pid pid[2];
   const hs_arm *arm;       /* kinematics (not owned) */
   double a0[2];            /* m, joint 1 at phi = 0 in the fixed frame */
-  double phi_est;          /* rad, last twist estimate */
+  double phi_est;          /* rad, last twist estimate (camera vs encoders) */
+  double phi_filt;         /* rad, its low-passed value phi_f */
+  double h;                /* s, sample period */
   double setpoint[2];      /* rad, set points tracked by the loops at the last sample */
   double u[2];             /* command units, last (saturated) outputs */
   int have_setpoint;       /* 0 until a valid set point exists */

@@ -12,6 +12,8 @@ void hs_control_params_default(hs_control_params *p) {
   p->sample_period = 0.0;
   p->elbow = 1;
   p->twist_limit = 0.0;
+  p->twist_gain = 1.0;
+  p->twist_filter_time = 0.0;
 }
 
 int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,
@@ -28,7 +30,14 @@ int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_ar
   if (!(isfinite(p->twist_limit) && p->twist_limit >= 0.0))
     return hs_error_set(err, HS_EINVAL, "control.twist_limit_rad = %g: must be >= 0",
                         p->twist_limit);
+  if (!(isfinite(p->twist_gain) && fabs(p->twist_gain) <= 10.0))
+    return hs_error_set(err, HS_EINVAL, "control.twist_gain = %g: must be in [-10, 10]",
+                        p->twist_gain);
+  if (!(isfinite(p->twist_filter_time) && p->twist_filter_time >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.twist_filter_time_s = %g s: must be >= 0",
+                        p->twist_filter_time);
   memset(c, 0, sizeof *c);
+  c->h = h;
   static const char *const names[2] = {"control.joint1", "control.joint2"};
   for (int i = 0; i < 2; ++i) {
     int rc = hs_pid_init(&c->pid[i], &p->joint[i], h, u_max[i], names[i], err);
@@ -43,6 +52,7 @@ int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_ar
 void hs_controller_reset(hs_controller *c) {
   for (int i = 0; i < 2; ++i) hs_pid_reset(&c->pid[i]);
   c->phi_est = 0.0;
+  c->phi_filt = 0.0;
   c->setpoint[0] = c->setpoint[1] = 0.0;
   c->u[0] = c->u[1] = 0.0;
   c->have_setpoint = 0;
@@ -82,8 +92,11 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
       }
     }
     c->phi_est = phi;
-    if (phi != 0.0) {
-      if (hs_setpoint_modify(c->arm, in->desired, phi, c->p.elbow, sp) != HS_OK) {
+    const double T = c->p.twist_filter_time;
+    c->phi_filt = T > 0.0 ? c->phi_filt + c->h / (T + c->h) * (phi - c->phi_filt) : phi;
+    const double phi_used = c->p.twist_gain * c->phi_filt;
+    if (phi_used != 0.0) {
+      if (hs_setpoint_modify(c->arm, in->desired, phi_used, c->p.elbow, sp) != HS_OK) {
         ++c->ik_failures;
         valid = 0;
       }

@@ -239,6 +239,11 @@ static const hs_param_info table[] = {
     ENUM("control.elbow", control.elbow, elbows, "IK branch: 1 = theta2 >= 0, -1 = theta2 <= 0"),
     DBL("control.twist_limit_rad", control.twist_limit, "rad", 0, HS_PI, 0u,
         "twist estimates above this are rejected as bad camera samples; 0 = no limit"),
+    DBL("control.twist_gain", control.twist_gain, "-", -10, 10, 0u,
+        "fraction g of the (filtered) twist estimate the set points are modified for: 1 = "
+        "paper 000, 0 = none, < 0 moves with the twist"),
+    DBL("control.twist_filter_time_s", control.twist_filter_time, "s", 0, 100, 0u,
+        "first-order low-pass of the twist estimate before set-point modification; 0 = none"),
     PID(1, 0),
     PID(2, 1),
     /* sensors */

@@ -167,7 +167,7 @@ typedef struct preset {
 static const char *const k_names[] = {"line-compensated", "line-conventional", "arm-step",
                                       "rig-p1",           "rig-p2",            "rig-p3",
                                       "rig-exp-p1",       "rig-exp-p2",        "rig-exp-p3",
-                                      NULL};
+                                      "line-damped",      NULL};
 static const char *const k_desc[] = {
     "paper 000: 0.47 m line at 5.5 m/s average on the compliant column, PD with set-point "
     "modification",
@@ -179,6 +179,8 @@ static const char *const k_desc[] = {
     "paper 001 rig as measured: low P gain with friction, return pressure, noisy pot",
     "paper 001 rig as measured: medium P gain",
     "paper 001 rig as measured: high P gain",
+    "beyond paper 000: the line with the twist estimate fed back with gain -1 through a "
+    "50 ms low-pass, which damps the column (docs/findings.md 1)",
 };
 
 /* Rig P gains (V/rad), low < medium < high: each fitted to the simulated time to reach
@@ -199,6 +201,14 @@ int hs_experiment_preset(const char *name, hs_experiment_params *out) {
   if (strcmp(name, "line-compensated") == 0) line_params(out, HS_SETPOINT_COMPENSATED);
   else if (strcmp(name, "line-conventional") == 0) line_params(out, HS_SETPOINT_CONVENTIONAL);
   else if (strcmp(name, "arm-step") == 0) arm_step_params(out);
+  else if (strcmp(name, "line-damped") == 0) {
+    /* the set-point modification machinery with the sign reversed (g = -1) and the
+     * estimate low-passed at 50 ms: joint 1 moves with the twist and the actuator's
+     * reaction then damps the column instead of driving it (docs/findings.md 1) */
+    line_params(out, HS_SETPOINT_COMPENSATED);
+    out->control.twist_gain = -1.0;
+    out->control.twist_filter_time = 0.05;
+  }
   else if (strncmp(name, "rig-p", 5) == 0 && name[5] >= '1' && name[5] <= '3' && !name[6])
     rig_params(out, k_rig_kp[name[5] - '1'], 0);
   else if (strncmp(name, "rig-exp-p", 9) == 0 && name[9] >= '1' && name[9] <= '3' && !name[10])
