@@ -27,6 +27,7 @@ static const char *const k_rig_exp[3] = {"rig-exp-p1", "rig-exp-p2", "rig-exp-p3
 #define PRESET_ARM "arm-step"           /* R4, R5 */
 #define PRESET_CONV "line-conventional" /* R8, R9, R10 */
 #define PRESET_COMP "line-compensated"  /* R8, R9, R10 */
+#define PRESET_DAMPED "line-damped"     /* Fig. 13's third curve (docs/findings.md 1) */
 #define PRESET_SIZING "arm-step"        /* R6, R7: controller, plant and payload */
 
 /* ------------------------------------------------ the sizing study's fixed choices */
@@ -384,12 +385,14 @@ static void arm_rows(ctx *c, run *arm) {
 
 /* ------------------------------------------------ R8-R10: the line */
 
-static void line_rows(ctx *c, run *conv, run *comp) {
+static void line_rows(ctx *c, run *conv, run *comp, run *damped) {
   memset(conv, 0, sizeof *conv);
   memset(comp, 0, sizeof *comp);
+  memset(damped, 0, sizeof *damped);
   if (c->o->groups & HS_REPRO_LINE) {
     run_preset(c, conv, PRESET_CONV);
     run_preset(c, comp, PRESET_COMP);
+    run_preset(c, damped, PRESET_DAMPED);
   } else {
     snprintf(conv->why, sizeof conv->why, "not run (group not selected)");
     snprintf(comp->why, sizeof comp->why, "not run (group not selected)");
@@ -696,7 +699,7 @@ static void fig_write(figs *f, const char *file, int w, int h, const hs_panel *p
   progress(f->c, "wrote %s", path);
 }
 
-static void figs_line(figs *f, const run *conv, const run *comp) {
+static void figs_line(figs *f, const run *conv, const run *comp, const run *damped) {
   if (!conv->ok || !comp->ok) return;
   const run *u[2] = {comp, conv};
   const char *which[2] = {"compensated", "conventional"};
@@ -705,10 +708,17 @@ static void figs_line(figs *f, const run *conv, const run *comp) {
   double *t[2];
   for (int k = 0; k < 2; ++k) t[k] = col_of(f, u[k], HS_REC_T, 1.0);
   /* Fig. 13: twist */
-  hs_series tw[2] = {ser(t[1], col_of(f, conv, HS_REC_TWIST, RAD2DEG), n[1], "conventional", 0, 2),
-                     ser(t[0], col_of(f, comp, HS_REC_TWIST, RAD2DEG), n[0], "compensated", 0, 1)};
+  hs_series tw[3] = {ser(t[1], col_of(f, conv, HS_REC_TWIST, RAD2DEG), n[1], "conventional", 0, 2),
+                     ser(t[0], col_of(f, comp, HS_REC_TWIST, RAD2DEG), n[0], "compensated", 0, 1),
+                     {0}};
+  int ntw = 2;
+  if (damped->ok) {
+    const int nd = (int)hs_experiment_record(damped->e)->nrow;
+    tw[ntw++] = ser(col_of(f, damped, HS_REC_T, 1.0), col_of(f, damped, HS_REC_TWIST, RAD2DEG),
+                    nd, "reversed, damping (line-damped)", HS_LINE_DASHED, 3);
+  }
   hs_panel p13 = {"Fig. 13 (paper 000): angle of twist of the support column", "time t (s)",
-                  "twist phi (deg)", tw, 2, 0};
+                  "twist phi (deg)", tw, ntw, 0};
   fig_write(f, "fig000_13_twist.png", 1000, 550, &p13, 1, 1);
   /* Figs. 14, 15: joint angles against their set points */
   for (int j = 0; j < 2; ++j) {
@@ -1095,12 +1105,12 @@ int hs_reproduce(const hs_repro_options *o, hs_repro_result *r, hs_error *err) {
   c.o = o;
   c.r = r;
   c.t0 = wall_now();
-  run sim[3], exp_[3], arm, conv, comp;
+  run sim[3], exp_[3], arm, conv, comp, damped;
   memset(sim, 0, sizeof sim);
   memset(exp_, 0, sizeof exp_);
   rig_rows(&c, sim, exp_);
   arm_rows(&c, &arm);
-  line_rows(&c, &conv, &comp);
+  line_rows(&c, &conv, &comp, &damped);
   sizing_rows(&c, &arm);
   explain_misses(r);
   for (int i = 0; i < r->nrows; ++i) r->npass += r->rows[i].pass;
@@ -1118,7 +1128,7 @@ int hs_reproduce(const hs_repro_options *o, hs_repro_result *r, hs_error *err) {
       figs f;
       memset(&f, 0, sizeof f);
       f.c = &c;
-      figs_line(&f, &conv, &comp);
+      figs_line(&f, &conv, &comp, &damped);
       figs_arm(&f, &arm);
       figs_rig(&f, sim, exp_);
       figs_sizing(&f);
@@ -1137,6 +1147,7 @@ int hs_reproduce(const hs_repro_options *o, hs_repro_result *r, hs_error *err) {
   hs_experiment_free(&arm.e);
   hs_experiment_free(&conv.e);
   hs_experiment_free(&comp.e);
+  hs_experiment_free(&damped.e);
   progress(&c, "%d simulations, %d failed", c.nrun, r->failures);
   if (r->failures) {
     if (err) *err = c.first;
