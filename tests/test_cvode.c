@@ -199,21 +199,14 @@ typedef struct energy_ctx {
   int calls;
 } energy_ctx;
 
-static double hydraulic_energy(const energy_ctx *c, const double *x) {
-  return hs_test_hydraulic_energy(c->m, x, c->p_ref, c->beta);
-}
-
-static double total_energy(const energy_ctx *c, const double *x) {
-  return hs_model_mechanical_energy(c->m, x) + hydraulic_energy(c, x);
-}
 
 static int energy_observe(void *ctx, double t, const double *x, const double u[2]) {
   (void)t;
   (void)u;
   energy_ctx *c = ctx;
-  double d = fabs(total_energy(c, x) - c->e0) / c->e0;
+  double d = fabs(hs_test_total_energy(c->m, x, c->p_ref, c->beta) - c->e0) / c->e0;
   if (d > c->max_rel_drift) c->max_rel_drift = d;
-  double eh = hydraulic_energy(c, x);
+  double eh = hs_test_hydraulic_energy(c->m, x, c->p_ref, c->beta);
   if (eh > c->max_hyd) c->max_hyd = eh;
   ++c->calls;
   return 0;
@@ -266,7 +259,7 @@ static void energy_case(hs_sim_method method, double rtol, double *drift) {
     c.p_ref[2 * i] = x[m->off_pa[i]];
     c.p_ref[2 * i + 1] = x[m->off_pb[i]];
   }
-  c.e0 = total_energy(&c, x);
+  c.e0 = hs_test_total_energy(c.m, x, c.p_ref, c.beta);
   hs_cvode *cv = NULL;
   assert_int_equal(hs_cvode_create(m, method, &cv, &err), HS_OK);
   hs_sim_config cfg;

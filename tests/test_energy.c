@@ -33,22 +33,15 @@ typedef struct energy_ctx {
   int touched_stop;
 } energy_ctx;
 
-static double hydraulic_energy(const energy_ctx *c, const double *x) {
-  return hs_test_hydraulic_energy(c->m, x, c->p_ref, c->beta);
-}
-
-static double total_energy(const energy_ctx *c, const double *x) {
-  return hs_model_mechanical_energy(c->m, x) + hydraulic_energy(c, x);
-}
 
 static int observe(void *ctx, double t, const double *x, const double u[2]) {
   (void)t;
   (void)u;
   energy_ctx *c = ctx;
-  double e = total_energy(c, x);
+  double e = hs_test_total_energy(c->m, x, c->p_ref, c->beta);
   double d = fabs(e - c->e0) / c->e0;
   if (d > c->max_rel_drift) c->max_rel_drift = d;
-  double eh = hydraulic_energy(c, x);
+  double eh = hs_test_hydraulic_energy(c->m, x, c->p_ref, c->beta);
   if (eh > c->max_hyd) c->max_hyd = eh;
   double q[3], qd[3];
   hs_model_coords(c->m, x, q, qd);
@@ -103,7 +96,7 @@ static void test_passive_energy_conserved(void **state) {
     c.p_ref[2 * i] = x[m->off_pa[i]];
     c.p_ref[2 * i + 1] = x[m->off_pb[i]];
   }
-  c.e0 = total_energy(&c, x);
+  c.e0 = hs_test_total_energy(c.m, x, c.p_ref, c.beta);
   assert_true(c.e0 > 1.0);
 
   hs_sim sim;

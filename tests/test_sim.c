@@ -65,15 +65,32 @@ static int observer(void *ctx, double t, const double *x, const double u[2]) {
   return 0;
 }
 
+/* The common fixture: a model at rest (joint 2 bent at 70 deg), its run loop. */
+static const double k_theta_rest[2] = {0.0, 70.0 * HS_DEG};
+
+static double *rest_state(const hs_model *m) {
+  double *x = calloc((size_t)m->nx, sizeof *x);
+  assert_non_null(x);
+  hs_model_rest_state(m, k_theta_rest, x);
+  return x;
+}
+
+static void sim_open(hs_sim *sim, const hs_model *m) {
+  assert_int_equal(hs_sim_create(sim, m, NULL), HS_OK);
+}
+
+static void teardown(hs_sim *sim, double *x, hs_model **m) {
+  hs_sim_free(sim);
+  free(x);
+  hs_model_free(m);
+}
+
 static void test_controller_rate_and_hold(void **state) {
   (void)state;
   hs_model *m = make_model(0);
-  double *x = calloc((size_t)m->nx, sizeof *x);
-  assert_non_null(x);
-  double theta[2] = {0.0, 70.0 * HS_DEG};
-  hs_model_rest_state(m, theta, x);
+  double *x = rest_state(m);
   hs_sim sim;
-  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  sim_open(&sim, m);
   hs_sim_config cfg;
   hs_sim_config_default(&cfg);
   cfg.dt = 1e-5;
@@ -116,20 +133,15 @@ static void test_controller_rate_and_hold(void **state) {
                 "error %.3g of full scale\n",
                 r->n_ctrl, worst);
   free(r);
-  hs_sim_free(&sim);
-  free(x);
-  hs_model_free(&m);
+  teardown(&sim, x, &m);
 }
 
 static void test_observer_cadence(void **state) {
   (void)state;
   hs_model *m = make_model(0);
-  double *x = calloc((size_t)m->nx, sizeof *x);
-  assert_non_null(x);
-  double theta[2] = {0.0, 70.0 * HS_DEG};
-  hs_model_rest_state(m, theta, x);
+  double *x = rest_state(m);
   hs_sim sim;
-  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  sim_open(&sim, m);
   hs_sim_config cfg;
   hs_sim_config_default(&cfg);
   cfg.dt = 1e-5;
@@ -143,7 +155,7 @@ static void test_observer_cadence(void **state) {
   for (int i = 0; i < r->n_obs; ++i) assert_rel(r->t_obs[i], i * 50 * cfg.dt, 1e-14, 1e-12);
   /* a duration that is not a whole number of output intervals: the grid, then the final
    * state at t = duration */
-  hs_model_rest_state(m, theta, x);
+  hs_model_rest_state(m, k_theta_rest, x);
   r->n_obs = 0;
   cfg.duration = 0.01013; /* 1013 steps */
   assert_int_equal(hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, observer, r, NULL), HS_OK);
@@ -152,20 +164,15 @@ static void test_observer_cadence(void **state) {
   for (int i = 0; i + 1 < r->n_obs; ++i) assert_rel(r->t_obs[i], i * 50 * cfg.dt, 1e-14, 1e-12);
   assert_rel(r->t_obs[r->n_obs - 1], 0.01013, 1e-12, 0.0);
   free(r);
-  hs_sim_free(&sim);
-  free(x);
-  hs_model_free(&m);
+  teardown(&sim, x, &m);
 }
 
 static void test_nan_command_diverges(void **state) {
   (void)state;
   hs_model *m = make_model(50);
-  double *x = calloc((size_t)m->nx, sizeof *x);
-  assert_non_null(x);
-  double theta[2] = {0.0, 70.0 * HS_DEG};
-  hs_model_rest_state(m, theta, x);
+  double *x = rest_state(m);
   hs_sim sim;
-  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  sim_open(&sim, m);
   hs_sim_config cfg;
   hs_sim_config_default(&cfg);
   cfg.dt = 1e-5;
@@ -194,9 +201,7 @@ static void test_nan_command_diverges(void **state) {
   /* the last good state is the one before the NaN step, and it was finite */
   for (int i = 0; i < m->nx; ++i) assert_true(isfinite(sim.x_prev[i]));
   free(r);
-  hs_sim_free(&sim);
-  free(x);
-  hs_model_free(&m);
+  teardown(&sim, x, &m);
 }
 
 static void test_unstable_step_diverges(void **state) {
@@ -204,13 +209,10 @@ static void test_unstable_step_diverges(void **state) {
   /* 50-segment column with its stiffest mode at ~2e4 rad/s: a 1 ms RK4 step is far
    * outside the stability region and must be caught, not run to the end */
   hs_model *m = make_model(50);
-  double *x = calloc((size_t)m->nx, sizeof *x);
-  assert_non_null(x);
-  double theta[2] = {0.0, 70.0 * HS_DEG};
-  hs_model_rest_state(m, theta, x);
+  double *x = rest_state(m);
   x[m->off_qd + 1] = 1.0;
   hs_sim sim;
-  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  sim_open(&sim, m);
   hs_sim_config cfg;
   hs_sim_config_default(&cfg);
   cfg.dt = 1e-3;
@@ -221,20 +223,15 @@ static void test_unstable_step_diverges(void **state) {
   assert_true(sim.steps < 1000);
   assert_non_null(strstr(err.msg, "diverged at t = "));
   assert_non_null(strstr(err.msg, "state "));
-  hs_sim_free(&sim);
-  free(x);
-  hs_model_free(&m);
+  teardown(&sim, x, &m);
 }
 
 static void test_bad_config(void **state) {
   (void)state;
   hs_model *m = make_model(0);
-  double *x = calloc((size_t)m->nx, sizeof *x);
-  assert_non_null(x);
-  double theta[2] = {0.0, 70.0 * HS_DEG};
-  hs_model_rest_state(m, theta, x);
+  double *x = rest_state(m);
   hs_sim sim;
-  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  sim_open(&sim, m);
   hs_sim_config good;
   hs_sim_config_default(&good);
   good.duration = 1e-3;
@@ -262,9 +259,7 @@ static void test_bad_config(void **state) {
   x[m->off_pa[1]] = NAN;
   assert_int_equal(hs_sim_run(&sim, &good, x, NULL, NULL, NULL, NULL, NULL, &err), HS_EINVAL);
   assert_non_null(strstr(err.msg, "pa2"));
-  hs_sim_free(&sim);
-  free(x);
-  hs_model_free(&m);
+  teardown(&sim, x, &m);
   /* a bad parameter is refused at model creation with the field's name */
   hs_plant_params p;
   hs_plant_params_default(&p);
@@ -287,12 +282,9 @@ static int failing_controller(void *ctx, double t, const double *x, double u[2])
 static void test_controller_error_stops_run(void **state) {
   (void)state;
   hs_model *m = make_model(0);
-  double *x = calloc((size_t)m->nx, sizeof *x);
-  assert_non_null(x);
-  double theta[2] = {0.0, 70.0 * HS_DEG};
-  hs_model_rest_state(m, theta, x);
+  double *x = rest_state(m);
   hs_sim sim;
-  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  sim_open(&sim, m);
   hs_sim_config cfg;
   hs_sim_config_default(&cfg);
   cfg.duration = 1e-3;
@@ -300,9 +292,7 @@ static void test_controller_error_stops_run(void **state) {
   assert_int_equal(hs_sim_run(&sim, &cfg, x, NULL, failing_controller, &calls, NULL, NULL, NULL), 42);
   assert_int_equal(calls, 6); /* t = 0, 1e-5, ..., 5e-5 */
   assert_int_equal(sim.steps, 5);
-  hs_sim_free(&sim);
-  free(x);
-  hs_model_free(&m);
+  teardown(&sim, x, &m);
 }
 
 int main(void) {

@@ -62,3 +62,8 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
   }
   return e;
 }
+
+double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
+                            double beta) {
+  return hs_model_mechanical_energy(m, x) + hs_test_hydraulic_energy(m, x, p_ref, beta);
+}

@@ -22,5 +22,8 @@ double hs_test_uniform(uint64_t *state, double lo, double hi);
 struct hs_model;
 double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
                                 const double p_ref[4], double beta);
+/* Mechanical (hs_model_mechanical_energy) plus that hydraulic energy, J. */
+double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
+                            double beta);
 
 #endif
