@@ -52,7 +52,8 @@ typedef struct hs_arm {
   double body_mass[3];      /* kg */
   double body_inertia[3];   /* kg m^2 about the body's pivot */
   double d[2][2];           /* m, body-frame vector pivot i -> pivot i+1, i = 0, 1 */
-  double g[3][2];           /* kg m, first moment of all mass outboard of pivot j, body j frame */
+  double g[3][2];           /* kg m, first moment of all mass outboard of pivot j, body j
+                               frame; j = 1, 2 (g[0] is not needed and left 0) */
   double m_diag[3];         /* kg m^2, constant diagonal of M_psi */
   double dg_dot[3];         /* kg m^2, d_i . g_j for (i,j) = (0,1), (0,2), (1,2) */
   double dg_cross[3];       /* kg m^2, d_i x g_j for the same pairs */

@@ -92,13 +92,12 @@ int hs_arm_init(hs_arm *a, const hs_arm_params *p, hs_error *err) {
   a->d[0][1] = r1 * sin(p->base_angle);
   a->d[1][0] = a1;
   a->d[1][1] = 0.0;
-  /* g_j = s_j + m_out(j) d_j ; s_0 = m0 d_0 (stator 1 sits at A) */
+  /* g_j = s_j + m_out(j) d_j, needed for j = 1, 2 only (body 0 is nobody's outboard) */
+  a->g[0][0] = a->g[0][1] = 0.0;
   a->g[2][0] = s2;
   a->g[2][1] = 0.0;
   a->g[1][0] = s1 + m2 * a1;
   a->g[1][1] = 0.0;
-  a->g[0][0] = (m0 + m1 + m2) * a->d[0][0];
-  a->g[0][1] = (m0 + m1 + m2) * a->d[0][1];
   a->m_diag[0] = i0 + (m1 + m2) * r1 * r1;
   a->m_diag[1] = i1 + m2 * a1 * a1;
   a->m_diag[2] = i2;
