@@ -6,7 +6,8 @@
  * Its eigenvalues (Sturm bisection on the symmetric tridiagonal M^-1/2 K M^-1/2) are
  * compared with the clamped-free shaft carrying a tip inertia J_tip:
  *     x tan x = mu,  mu = rho I_p L / J_tip,  w = (x / L) sqrt(G J_t / (rho I_p))
- * (the frequency equation of SYSTEM.md, tan(bL) = mu/(bL), b = w sqrt(rho I_p/(G J_t))).
+ * (Blevins, Formulas for Natural Frequency and Mode Shape, torsion of a shaft fixed at one
+ * end with an end inertia: tan(bL) = mu/(bL), b = w sqrt(rho I_p/(G J_t))).
  * Statics: tip twist under a tip torque T is T L / (G J_t) (series springs), both from
  * the probed stiffness and in the time domain with Kelvin-Voigt damping; with restrained
  * warping, Timoshenko & Gere's phi = T/(G J_t) (L - tanh(kL)/k). I-beam section against

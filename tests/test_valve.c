@@ -160,7 +160,8 @@ static void test_second_order_fit(void **state) {
   assert_rel(20.0 * log10(mag), -10.0 * log10(2.0), 1e-10, 0.0); /* -3.0103 dB */
   h2(wn, zeta, 2.0 * HS_PI * 200.0, &mag, &ph);
   assert_rel(ph, -0.5 * HS_PI, 1e-12, 0.0);
-  /* SYSTEM.md: zeta ~ 1.05 fits both points */
+  /* a second-order fit through the catalogue's -3 dB / 120 Hz and -90 deg / 200 Hz points
+   has zeta ~ 1.05 (by hand: 200 Hz is then wn, and |H(120 Hz)| = 1/sqrt(2) gives zeta) */
   assert_rel(zeta, 1.05, 0.01, 0.0);
   print_message("G761 fit: wn = %.6g rad/s, zeta = %.6g\n", wn, zeta);
   /* other valid pairs, including an underdamped fit with f3 > f90 */

@@ -1,6 +1,6 @@
 /* hscara: shared definitions (status codes, error record, physical constants).
  *
- * Errors come in two tiers (STYLE.md 8):
+ * Errors come in two tiers:
  *   - misuse and bad input: a function returns a negative HS_E* code and fills an
  *     hs_error with a message that names the place and the value;
  *   - numerical trouble inside a simulation (NaN, runaway state): the run loop stops at

@@ -1,6 +1,6 @@
 /* hscara io: the parameter registry, scenario files (YAML), and the CSV / MAT writers.
  *
- * Layering (STYLE.md 4): io depends on the core (plant, sim, experiment), never the
+ * Layering: io depends on the core (plant, sim, experiment), never the
  * reverse. Nothing here runs inside a simulation step.
  *
  * The parameter registry is one static table that names every field of

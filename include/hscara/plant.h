@@ -1,7 +1,7 @@
 /* hscara plant: the assembled model (2 servo valves, 2 vane actuators, the arm, the
  * column), its state layout, and the pure derivative f(t, x, u) -> xdot.
  *
- * Model vs data (STYLE.md 1): an hs_model is built once from hs_plant_params, owns
+ * Model vs data: an hs_model is built once from hs_plant_params, owns
  * every derived constant and the state table, and is never changed by a simulation.
  * State vectors, inputs and outputs are the caller's (see sim.h for the run loop's).
  *

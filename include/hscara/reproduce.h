@@ -1,4 +1,4 @@
-/* hscara reproduce: the papers' published numbers (SYSTEM.md R1-R10) against this model,
+/* hscara reproduce: the papers' published numbers (rows R1-R10, docs/reproduce.md) against this model,
  * the actuator sizing study of paper 001 sec. III, and the papers' figures.
  *
  * Every experiment's parameters come from the built-in presets (hs_experiment_preset),

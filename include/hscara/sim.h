@@ -92,7 +92,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
  * times in between are reached with CV_NORMAL (CVODE's interpolant, of the method's
  * order). CVODE's messages go to the error record, never to stderr.
  *
- * Absolute tolerances per state, from the unit in the state table (STYLE.md 7):
+ * Absolute tolerances per state, from the unit in the state table:
  *   atol_i = atol_scale * rtol * nominal(unit_i), nominal:
  *     Pa     p_supply (absolute supply pressure: the scale of every chamber pressure)
  *     rad    1 rad     (joint, twist and column node angles)

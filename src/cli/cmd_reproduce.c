@@ -116,7 +116,7 @@ const hs_cli_command hs_cmd_reproduce = {
     "usage: hscara reproduce [-o DIR] [--no-figures] [--sweep-points N] [--quiet]\n"
     "\n"
     "Runs the built-in presets behind the published results of papers 000 and 001\n"
-    "(SYSTEM.md R1-R10) and the actuator sizing study (an envelope of step moves and a\n"
+    "(rows R1-R10 of docs/reproduce.md) and the actuator sizing study (an envelope of step moves and a\n"
     "sweep of the actuator displacement D_M at 14.9 and 20.7 MPa). Prints the sizing\n"
     "tables and one row per published number: id, quantity, published, simulated, unit,\n"
     "deviation in %, within tolerance (|deviation| <= 15 %, R10: compensation settles\n"
