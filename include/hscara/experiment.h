@@ -70,6 +70,7 @@ enum hs_record_col {
   HS_REC_X_CAM, HS_REC_Y_CAM,
   HS_REC_V_EE,
   HS_REC_QA1, HS_REC_QA2,
+  HS_REC_QS,
   HS_REC_NCOL
 };
 
@@ -123,10 +124,24 @@ typedef struct hs_summary {
   long ik_failures;            /* controller samples whose modified set point was
                                   unreachable (previous set point kept) */
   long twist_rejects;          /* camera samples rejected by control.twist_limit */
+  double rms_path_error;       /* m, RMS of |EE - desired| over the record rows from motion
+                                  start to the end of the run */
+  double max_twist_deflection; /* m, max |(dx_twist, dy_twist)| (Euclidean) */
+  /* Hydraulics, sampled at every controller sample (and the final state), not only at the
+   * record rows: */
+  double min_chamber_pressure; /* Pa ABSOLUTE, lowest of pa1, pb1, pa2, pb2 (cavitation
+                                  margin: 0 is vacuum) */
+  double min_chamber_pressure_time; /* s */
+  double peak_spool;           /* -, max |spool| of either valve (1 = rated stroke) */
+  double peak_supply_flow;     /* m^3/s, max of the total flow drawn from the supply port */
+  double hydraulic_energy;     /* J, integral of (p_s - p_t) Q_s dt, Q_s the supply flow of
+                                  both valves (trapezoid rule between samples) */
   long steps;                  /* integrator steps taken: RK4 steps, or CVODE's internal
                                   steps */
   double sim_time;             /* s, simulated time; real-time factor = sim_time / wall
                                   time measured by the caller */
+  double wall_time;            /* s, wall time of the run; 0 unless the caller sets it
+                                  (hs_experiment_summary cannot know it) */
 } hs_summary;
 
 typedef struct hs_experiment hs_experiment; /* opaque */

@@ -14,4 +14,5 @@
 #include "hscara/control.h"
 #include "hscara/traj.h"
 #include "hscara/experiment.h"
+#include "hscara/metrics.h"
 #endif

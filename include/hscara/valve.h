@@ -87,6 +87,11 @@ void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double *dxv);
 void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
                     double pa, double pb, double *qa, double *qb);
 
+/* Flow drawn from the supply port P (m^3/s): the P->A and P->B lands together, so it
+ * includes the underlap's null leakage and, through the chambers, the actuator's
+ * cross-port leakage. Negative only if a chamber is above supply pressure (backflow). */
+double hs_valve_supply_flow(const hs_valve *v, double spool, double ps, double pa, double pb);
+
 #ifdef __cplusplus
 }
 #endif

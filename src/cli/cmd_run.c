@@ -122,6 +122,10 @@ static void print_summary(const char *name, const hs_experiment_params *p, const
     printf("  final error             joint 1 %.4g deg, joint 2 %.4g deg (EE %.4g mm)\n",
            s->final_error_angle[0] * deg, s->final_error_angle[1] * deg,
            1e3 * s->final_error_pos);
+  printf("  hydraulics              lowest chamber %.4g MPa absolute at %.4g s; peak spool "
+         "%.3g; peak supply flow %.4g L/min; energy drawn %.4g J\n",
+         1e-6 * s->min_chamber_pressure, s->min_chamber_pressure_time, s->peak_spool,
+         6e4 * s->peak_supply_flow, s->hydraulic_energy);
   if (s->ik_failures || s->twist_rejects)
     printf("  controller              %ld unreachable set points, %ld rejected camera "
            "samples\n",
@@ -230,6 +234,7 @@ static int run_main(int argc, char **argv) {
   if (!quiet) {
     hs_summary s;
     hs_experiment_summary(e, &s);
+    s.wall_time = wall;
     print_summary(name, &p, &s, wall, out_path, r);
   }
   hs_experiment_free(&e);

@@ -151,3 +151,12 @@ inline void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt
   *qa = q_a;
   *qb = q_b;
 }
+
+double hs_valve_supply_flow(const hs_valve *v, double spool, double ps, double pa, double pb) {
+  double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
+  double xu = v->p.underlap, k = v->k_land, ptr = v->p.transition_dp;
+  double open_pos = xu + x, open_neg = xu - x, q = 0.0;
+  if (open_pos > 0.0) q += k * open_pos * hs_orifice_flow(1.0, ps - pa, ptr); /* P -> A */
+  if (open_neg > 0.0) q += k * open_neg * hs_orifice_flow(1.0, ps - pb, ptr); /* P -> B */
+  return q;
+}

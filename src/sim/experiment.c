@@ -24,6 +24,14 @@ struct hs_experiment {
   double a0[2];          /* m, joint 1 at zero twist */
   int have_sim, have_sens;
   hs_progress_fn progress; /* optional, called after each record row */
+  /* hydraulic quantities followed at every controller sample (summary, metrics.h) */
+  struct {
+    int started;
+    double t_last, power_last;   /* s, W */
+    double energy;               /* J */
+    double p_min, p_min_time;    /* Pa absolute, s */
+    double spool_peak, qs_peak;  /* -, m^3/s */
+  } mon;
   void *progress_ctx;
 };
 
@@ -65,6 +73,7 @@ static const hs_record_column k_columns[HS_REC_NCOL] = {
     {"v_ee", "m/s", "end effector speed in the fixed frame"},
     {"qa1", "m^3/s", "valve 1 flow into chamber A"},
     {"qa2", "m^3/s", "valve 2 flow into chamber A"},
+    {"qs", "m^3/s", "total flow drawn from the supply port by both valves"},
 };
 
 const hs_record_column *hs_record_columns(void) { return k_columns; }
@@ -278,8 +287,49 @@ fail:
   return rc;
 }
 
+/* Total supply flow of both valves (m^3/s) and the state's hydraulic extremes. */
+static double supply_flow(const hs_model *m, const double *x) {
+  double q = 0.0;
+  for (int i = 0; i < 2; ++i) {
+    const hs_valve *v = &m->valve[i];
+    q += hs_valve_supply_flow(v, x[m->off_valve[i] + v->off_spool], m->p_supply,
+                              x[m->off_pa[i]], x[m->off_pb[i]]);
+  }
+  return q;
+}
+
+/* Follows the hydraulic summary quantities at one sample time t (controller samples and
+ * the final state): the lowest chamber pressure, the largest spool opening and supply
+ * flow, and the supply energy by the trapezoid rule between successive samples. */
+static void monitor_sample(hs_experiment *e, double t, const double *x) {
+  const hs_model *m = e->m;
+  if (e->mon.started && !(t > e->mon.t_last)) return;
+  const double qs = supply_flow(m, x);
+  const double power = (m->p_supply - m->p_tank) * qs;
+  if (!e->mon.started) {
+    e->mon.started = 1;
+    e->mon.p_min = INFINITY;
+  } else {
+    e->mon.energy += 0.5 * (power + e->mon.power_last) * (t - e->mon.t_last);
+  }
+  e->mon.t_last = t;
+  e->mon.power_last = power;
+  if (qs > e->mon.qs_peak) e->mon.qs_peak = qs;
+  for (int i = 0; i < 2; ++i) {
+    const double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]};
+    for (int j = 0; j < 2; ++j)
+      if (p[j] < e->mon.p_min) {
+        e->mon.p_min = p[j];
+        e->mon.p_min_time = t;
+      }
+    const double sp = fabs(x[m->off_valve[i] + m->valve[i].off_spool]);
+    if (sp > e->mon.spool_peak) e->mon.spool_peak = sp;
+  }
+}
+
 static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_experiment *e = ctx;
+  monitor_sample(e, t, x);
   const hs_model *m = e->m;
   double q[3], qd[3], ee[2], pa[2], pb[2];
   hs_model_coords(m, x, q, qd);
@@ -348,6 +398,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u[2])
   r[HS_REC_X_CAM] = e->sense.ee_camera[0];
   r[HS_REC_Y_CAM] = e->sense.ee_camera[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
+  r[HS_REC_QS] = supply_flow(m, x);
   ++rec->nrow;
   if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
   return 0;
@@ -360,10 +411,17 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   hs_controller_reset(&e->ctl);
   memset(&e->sense, 0, sizeof e->sense);
   e->rec.nrow = 0;
+  memset(&e->mon, 0, sizeof e->mon);
   const double u0[2] = {0.0, 0.0};
+  int rc;
   if (e->cv)
-    return hs_cvode_run(e->cv, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
-  return hs_sim_run(&e->sim, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
+    rc = hs_cvode_run(e->cv, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
+  else
+    rc = hs_sim_run(&e->sim, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
+  /* the final state closes the last interval of the hydraulic monitor */
+  if (rc == HS_OK && e->rec.nrow > 0)
+    monitor_sample(e, e->rec.data[(e->rec.nrow - 1) * HS_REC_NCOL + HS_REC_T], e->x);
+  return rc;
 }
 
 const hs_record *hs_experiment_record(const hs_experiment *e) { return &e->rec; }
@@ -394,6 +452,11 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     s->steps = st.steps;
     s->sim_time = st.t;
   }
+  s->min_chamber_pressure = e->mon.started ? e->mon.p_min : NAN;
+  s->min_chamber_pressure_time = e->mon.p_min_time;
+  s->peak_spool = e->mon.spool_peak;
+  s->peak_supply_flow = e->mon.qs_peak;
+  s->hydraulic_energy = e->mon.energy;
   s->cartesian = e->traj.cartesian;
   s->ref_length = e->traj.length;
   s->ref_duration = e->traj.cartesian ? e->traj.end_time - e->p.traj.start_time : 0.0;
@@ -410,6 +473,8 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   long last_out = -1;   /* last row at/after motion start outside tolerance */
   long first_in = -1;   /* first row at/after motion start within tolerance */
   long first_motion = -1;
+  double sum_sq_dev = 0.0; /* m^2, over the rows from motion start */
+  long n_dev = 0;
   for (long k = 0; k < n; ++k) {
     const double *r = rec->data + k * HS_REC_NCOL;
     double t = r[HS_REC_T];
@@ -420,6 +485,8 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     if (hypot(dx, dy) > s->max_dev) s->max_dev = hypot(dx, dy);
     if (fabs(r[HS_REC_DX_TWIST]) > s->max_dx_twist) s->max_dx_twist = fabs(r[HS_REC_DX_TWIST]);
     if (fabs(r[HS_REC_DY_TWIST]) > s->max_dy_twist) s->max_dy_twist = fabs(r[HS_REC_DY_TWIST]);
+    double defl = hypot(r[HS_REC_DX_TWIST], r[HS_REC_DY_TWIST]);
+    if (defl > s->max_twist_deflection) s->max_twist_deflection = defl;
     for (int i = 0; i < 2; ++i) {
       double tq = r[HS_REC_TORQUE1 + i];
       track_max(fabs(tq), t, &s->peak_torque[i], &s->peak_torque_time[i]);
@@ -434,6 +501,8 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     if (r[HS_REC_V_EE] > s->peak_ee_speed) s->peak_ee_speed = r[HS_REC_V_EE];
     if (t + 1e-12 < s->motion_start) continue;
     if (first_motion < 0) first_motion = k;
+    sum_sq_dev += dx * dx + dy * dy;
+    ++n_dev;
     int within;
     if (s->cartesian) {
       within = hypot(r[HS_REC_X_EE] - fin.pos[0], r[HS_REC_Y_EE] - fin.pos[1]) <= tol_p;
@@ -444,6 +513,7 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     if (within && first_in < 0) first_in = k;
     if (!within) last_out = k;
   }
+  if (n_dev > 0) s->rms_path_error = sqrt(sum_sq_dev / (double)n_dev);
   const double *last = rec->data + (n - 1) * HS_REC_NCOL;
   s->final_error_pos = hypot(last[HS_REC_X_EE] - fin.pos[0], last[HS_REC_Y_EE] - fin.pos[1]);
   s->final_error_angle[0] = last[HS_REC_THETA1] - fin.theta[0];

@@ -1,0 +1,132 @@
+/* The metrics table: every summary number with its name, unit and description. See
+ * metrics.h. */
+#include "hscara/metrics.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+typedef enum metric_kind {
+  M_DOUBLE = 0, /* a double field as it is */
+  M_TIME,       /* a double field where -1 means "never": reported as +inf */
+  M_LONG,       /* a long field */
+  M_RTF         /* real-time factor: sim_time / wall_time, NaN without a wall time */
+} metric_kind;
+
+typedef struct metric_row {
+  hs_metric_info info;
+  size_t offset;
+  metric_kind kind;
+} metric_row;
+
+#define F(field) offsetof(hs_summary, field)
+static const metric_row k_metrics[] = {
+    {{"max_twist", "rad", "max |column top twist|"}, F(max_twist), M_DOUBLE},
+    {{"max_twist_time", "s", "time of the max twist"}, F(max_twist_time), M_DOUBLE},
+    {{"max_path_dev", "m", "max |EE - desired| in the fixed frame"}, F(max_dev), M_DOUBLE},
+    {{"max_path_dev_x", "m", "max |x_ee - x_ref|"}, F(max_dev_x), M_DOUBLE},
+    {{"max_path_dev_y", "m", "max |y_ee - y_ref|"}, F(max_dev_y), M_DOUBLE},
+    {{"rms_path_error", "m", "RMS of |EE - desired| from motion start to the end of the run"},
+     F(rms_path_error), M_DOUBLE},
+    {{"max_twist_deflection", "m",
+      "max |actual EE - encoder-implied EE| (deflection caused by the twist)"},
+     F(max_twist_deflection), M_DOUBLE},
+    {{"max_twist_deflection_x", "m", "max |dx_twist|"}, F(max_dx_twist), M_DOUBLE},
+    {{"max_twist_deflection_y", "m", "max |dy_twist|"}, F(max_dy_twist), M_DOUBLE},
+    {{"peak_torque1", "N m", "max |hydraulic torque| of joint 1"}, F(peak_torque[0]), M_DOUBLE},
+    {{"peak_torque1_time", "s", "time of peak_torque1"}, F(peak_torque_time[0]), M_DOUBLE},
+    {{"peak_torque2", "N m", "max |hydraulic torque| of joint 2"}, F(peak_torque[1]), M_DOUBLE},
+    {{"peak_torque2_time", "s", "time of peak_torque2"}, F(peak_torque_time[1]), M_DOUBLE},
+    {{"torque1_max", "N m", "most positive hydraulic torque of joint 1"}, F(torque_max[0]),
+     M_DOUBLE},
+    {{"torque1_max_time", "s", "time of torque1_max"}, F(torque_max_time[0]), M_DOUBLE},
+    {{"torque1_min", "N m", "most negative hydraulic torque of joint 1"}, F(torque_min[0]),
+     M_DOUBLE},
+    {{"torque1_min_time", "s", "time of torque1_min"}, F(torque_min_time[0]), M_DOUBLE},
+    {{"torque2_max", "N m", "most positive hydraulic torque of joint 2"}, F(torque_max[1]),
+     M_DOUBLE},
+    {{"torque2_max_time", "s", "time of torque2_max"}, F(torque_max_time[1]), M_DOUBLE},
+    {{"torque2_min", "N m", "most negative hydraulic torque of joint 2"}, F(torque_min[1]),
+     M_DOUBLE},
+    {{"torque2_min_time", "s", "time of torque2_min"}, F(torque_min_time[1]), M_DOUBLE},
+    {{"peak_joint_speed1", "rad/s", "max |joint 1 speed|"}, F(peak_joint_speed[0]), M_DOUBLE},
+    {{"peak_joint_speed2", "rad/s", "max |joint 2 speed|"}, F(peak_joint_speed[1]), M_DOUBLE},
+    {{"peak_ee_speed", "m/s", "max end-effector speed, fixed frame"}, F(peak_ee_speed),
+     M_DOUBLE},
+    {{"avg_ee_speed", "m/s", "EE path length from motion start to settling (or the end) over "
+                             "that time"},
+     F(avg_ee_speed), M_DOUBLE},
+    {{"path_length", "m", "EE path length used for avg_ee_speed"}, F(path_length), M_DOUBLE},
+    {{"t_reach", "s", "after motion start: first time within the settling tolerance (inf: "
+                      "never)"},
+     F(t_reach), M_TIME},
+    {{"t_settle", "s", "after motion start: from then on within the tolerance (inf: not "
+                       "within at the end)"},
+     F(t_settle), M_TIME},
+    {{"final_error_pos", "m", "|EE - final desired point| at the end"}, F(final_error_pos),
+     M_DOUBLE},
+    {{"final_error_angle1", "rad", "joint 1 minus its final reference at the end"},
+     F(final_error_angle[0]), M_DOUBLE},
+    {{"final_error_angle2", "rad", "joint 2 minus its final reference at the end"},
+     F(final_error_angle[1]), M_DOUBLE},
+    {{"min_chamber_pressure", "Pa", "lowest ABSOLUTE chamber pressure (cavitation margin; 0 "
+                                    "is vacuum)"},
+     F(min_chamber_pressure), M_DOUBLE},
+    {{"min_chamber_pressure_time", "s", "time of min_chamber_pressure"},
+     F(min_chamber_pressure_time), M_DOUBLE},
+    {{"peak_spool", "-", "max |spool position| of either valve (1 = rated stroke)"},
+     F(peak_spool), M_DOUBLE},
+    {{"peak_supply_flow", "m^3/s", "max total flow drawn from the supply (both valves)"},
+     F(peak_supply_flow), M_DOUBLE},
+    {{"hydraulic_energy", "J", "energy drawn from the supply: integral of (p_s - p_t) Q_s dt"},
+     F(hydraulic_energy), M_DOUBLE},
+    {{"ik_failures", "-", "controller samples whose modified set point was unreachable"},
+     F(ik_failures), M_LONG},
+    {{"twist_rejects", "-", "camera samples rejected by control.twist_limit"},
+     F(twist_rejects), M_LONG},
+    {{"steps", "-", "integrator steps"}, F(steps), M_LONG},
+    {{"sim_time", "s", "simulated time"}, F(sim_time), M_DOUBLE},
+    {{"wall_time", "s", "wall-clock time of the run (machine-dependent)"}, F(wall_time),
+     M_DOUBLE},
+    {{"realtime_factor", "-", "simulated time over wall time (machine-dependent)"},
+     F(sim_time), M_RTF},
+};
+#undef F
+#define NMETRICS ((int)(sizeof k_metrics / sizeof k_metrics[0]))
+
+int hs_metric_count(void) { return NMETRICS; }
+
+const hs_metric_info *hs_metric_at(int i) {
+  return i >= 0 && i < NMETRICS ? &k_metrics[i].info : NULL;
+}
+
+int hs_metric_index(const char *name) {
+  if (!name) return -1;
+  for (int i = 0; i < NMETRICS; ++i)
+    if (strcmp(k_metrics[i].info.name, name) == 0) return i;
+  return -1;
+}
+
+void hs_summary_metrics(const hs_summary *s, double *values) {
+  const char *base = (const char *)s;
+  for (int i = 0; i < NMETRICS; ++i) {
+    const metric_row *r = &k_metrics[i];
+    double v;
+    long l;
+    switch (r->kind) {
+    case M_LONG:
+      memcpy(&l, base + r->offset, sizeof l);
+      v = (double)l;
+      break;
+    case M_RTF:
+      v = s->wall_time > 0.0 ? s->sim_time / s->wall_time : NAN;
+      break;
+    default:
+      memcpy(&v, base + r->offset, sizeof v);
+      if (r->kind == M_TIME && v < 0.0) v = INFINITY;
+      break;
+    }
+    if (r->offset == offsetof(hs_summary, wall_time) && !(v > 0.0)) v = NAN;
+    values[i] = v;
+  }
+}
