@@ -1,16 +1,33 @@
 cmake_minimum_required(VERSION 3.18)
-project(hscara VERSION 0.1.0 LANGUAGES C)
+project(hscara VERSION 0.2.0 LANGUAGES C)
+
+# hscara builds on its own or inside another project (add_subdirectory(hscara)): every
+# path below is relative to this directory (PROJECT_SOURCE_DIR), never CMAKE_SOURCE_DIR.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(HS_TOP ON)
+else()
+  set(HS_TOP OFF)
+endif()
 
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE)
+if(HS_TOP AND NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_C_FLAGS_RELEASE "-O3 -DNDEBUG")
 
 option(HSCARA_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(HSCARA_WERROR "Treat warnings as errors" OFF)
+option(HSCARA_LTO "Link-time optimisation of the hscara tool, benchmarks and tests (the \
+installed libraries are never LTO objects)" ON)
+option(HSCARA_BUILD_TESTS "Build the test suite (ctest)" ${HS_TOP})
+option(HSCARA_BUILD_BENCH "Build the benchmark programs" ${HS_TOP})
+option(HSCARA_BUILD_SHARED "Build (and install) the shared library libhscara.so" ON)
+option(HSCARA_BUILD_STATIC "Build (and install) the static library libhscara.a" ON)
+option(HSCARA_INSTALL "Generate install rules" ${HS_TOP})
+
+include(GNUInstallDirs)
 
 set(HS_WARN -Wall -Wextra -Wshadow -Wconversion -Wno-sign-conversion
             -Wstrict-prototypes -Wmissing-prototypes -Wpointer-arith)
@@ -27,67 +44,252 @@ endif()
 add_compile_options(-ffp-contract=off -fno-math-errno)
 
 # Whole-program optimisation lets the small per-component functions (orifice law, bulk
-# modulus, valve stage) inline into the plant derivative across modules.
-include(CheckIPOSupported)
-check_ipo_supported(RESULT HS_IPO OUTPUT HS_IPO_MSG)
-if(HS_IPO AND NOT HSCARA_SANITIZE)
-  set(CMAKE_INTERPROCEDURAL_OPTIMIZATION ON)
+# modulus, valve stage) inline into the plant derivative across modules. It applies to
+# every target made after this point except the installed libraries and their objects,
+# which switch it off: LTO objects are compiler-version specific and clang cannot link
+# GCC's (nor the reverse).
+set(HS_LTO OFF)
+if(HSCARA_LTO AND NOT HSCARA_SANITIZE)
+  include(CheckIPOSupported)
+  check_ipo_supported(RESULT HS_IPO OUTPUT HS_IPO_MSG)
+  if(HS_IPO)
+    set(HS_LTO ON)
+  else()
+    message(STATUS "hscara: no link-time optimisation: ${HS_IPO_MSG}")
+  endif()
 endif()
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION ${HS_LTO})
 
+# --- library dependencies -------------------------------------------------------------
+# hs_pkg_dependency(PREFIX MODULE [OPTIONAL]) finds a pkg-config module as the target
+# PkgConfig::PREFIX and records it, so that hscara.pc (Requires.private) and
+# hscaraConfig.cmake (for the static library's link interface) name it too. Use it for
+# every dependency of the libraries; link the target into HS_CORE_DEPS or HS_IO_DEPS.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(FYAML REQUIRED IMPORTED_TARGET libfyaml)
-pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
-pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
-pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
-find_package(SUNDIALS REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
+set(HS_PC_REQUIRES "")
+set(HS_CONFIG_DEPS "")
+macro(hs_pkg_dependency prefix module)
+  if("${ARGN}" STREQUAL "OPTIONAL")
+    pkg_check_modules(${prefix} IMPORTED_TARGET ${module})
+  else()
+    pkg_check_modules(${prefix} REQUIRED IMPORTED_TARGET ${module})
+  endif()
+  if(${prefix}_FOUND)
+    list(APPEND HS_PC_REQUIRES ${module})
+    string(APPEND HS_CONFIG_DEPS
+           "pkg_check_modules(${prefix} REQUIRED QUIET IMPORTED_TARGET ${module})\n")
+  endif()
+endmacro()
 
-# --- core: physics, sensing, control, trajectories, integration. No I/O. ---
+hs_pkg_dependency(FYAML libfyaml)
+hs_pkg_dependency(MATIO matio)
+hs_pkg_dependency(PLPLOT plplot)
+hs_pkg_dependency(LAPACKE lapacke)
+find_package(SUNDIALS REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
+set(HS_SUNDIALS_TARGETS SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsoldense
+                        SUNDIALS::sunmatrixdense)
+
+set(HS_CORE_DEPS ${HS_SUNDIALS_TARGETS} PkgConfig::LAPACKE m)
+set(HS_IO_DEPS PkgConfig::FYAML PkgConfig::MATIO PkgConfig::PLPLOT)
+
+# --- sources ---------------------------------------------------------------------------
+# core: physics, sensing, control, trajectories, integration, linearisation. No I/O.
 file(GLOB HS_CORE_SRC CONFIGURE_DEPENDS
      src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/sim/*.c)
-add_library(hscara_core STATIC ${HS_CORE_SRC})
-target_include_directories(hscara_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
-target_compile_options(hscara_core PRIVATE ${HS_WARN})
-target_link_libraries(hscara_core PUBLIC SUNDIALS::cvode SUNDIALS::nvecserial
-                      SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense m)
-
-# --- io: scenario files, writers, figures. Depends on core, never the reverse. ---
+# io: scenario files, writers, figures. Depends on core, never the reverse.
 file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c)
-if(HS_IO_SRC)
-  add_library(hscara_io STATIC ${HS_IO_SRC})
-  target_compile_options(hscara_io PRIVATE ${HS_WARN})
-  target_link_libraries(hscara_io PUBLIC hscara_core PkgConfig::FYAML PkgConfig::MATIO
-                        PkgConfig::PLPLOT)
-  set(HS_IO_LIB hscara_io)
+file(GLOB HS_PUBLIC_HEADERS CONFIGURE_DEPENDS include/hscara/*.h)
+
+# The version, for C (hscara/version.h) and for hs_version().
+configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/include/hscara/version.h @ONLY)
+configure_file(man/hscara.1.in ${PROJECT_BINARY_DIR}/hscara.1 @ONLY)
+set(HS_VERSION_HEADER ${PROJECT_BINARY_DIR}/include/hscara/version.h)
+set(HS_INCLUDE_DIRS $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
+
+# --- installed libraries: libhscara.so.MAJOR and libhscara.a, core + io in one ----------
+# Compiled once, position independent and without LTO; both libraries take these objects.
+foreach(part core io)
+  string(TOUPPER ${part} PART)
+  add_library(hscara_${part}_obj OBJECT ${HS_${PART}_SRC})
+  set_target_properties(hscara_${part}_obj PROPERTIES POSITION_INDEPENDENT_CODE ON
+                        INTERPROCEDURAL_OPTIMIZATION OFF)
+  target_include_directories(hscara_${part}_obj PUBLIC ${HS_INCLUDE_DIRS})
+  target_compile_options(hscara_${part}_obj PRIVATE ${HS_WARN})
+  target_link_libraries(hscara_${part}_obj PRIVATE ${HS_${PART}_DEPS})
+endforeach()
+set(HS_LIB_OBJECTS $<TARGET_OBJECTS:hscara_core_obj> $<TARGET_OBJECTS:hscara_io_obj>)
+
+# Exported symbols: exactly the hs_* functions declared in the public headers, read from
+# them at build time (cmake/hscara_exports.cmake writes a linker version script), so a
+# new public function is exported by declaring it and every internal one stays hidden.
+set(HS_EXPORT_MAP ${PROJECT_BINARY_DIR}/hscara.map)
+add_custom_command(OUTPUT ${HS_EXPORT_MAP}
+  COMMAND ${CMAKE_COMMAND} "-DHEADERS=${HS_PUBLIC_HEADERS};${HS_VERSION_HEADER}"
+          -DOUT=${HS_EXPORT_MAP} -P ${PROJECT_SOURCE_DIR}/cmake/hscara_exports.cmake
+  DEPENDS ${HS_PUBLIC_HEADERS} ${HS_VERSION_HEADER} cmake/hscara_exports.cmake
+  COMMENT "Export list of the public API (hscara.map)" VERBATIM)
+
+set(HS_INSTALL_TARGETS "")
+if(HSCARA_BUILD_SHARED)
+  add_library(hscara_shared SHARED ${HS_LIB_OBJECTS} ${HS_EXPORT_MAP})
+  set_target_properties(hscara_shared PROPERTIES OUTPUT_NAME hscara EXPORT_NAME hscara
+    VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+    INTERPROCEDURAL_OPTIMIZATION OFF LINK_DEPENDS ${HS_EXPORT_MAP})
+  target_include_directories(hscara_shared PUBLIC ${HS_INCLUDE_DIRS}
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(hscara_shared PRIVATE ${HS_CORE_DEPS} ${HS_IO_DEPS})
+  target_link_options(hscara_shared PRIVATE "LINKER:--version-script=${HS_EXPORT_MAP}")
+  if(NOT HSCARA_SANITIZE) # clang leaves the sanitizer runtime to the executable
+    target_link_options(hscara_shared PRIVATE "LINKER:--no-undefined")
+  endif()
+  list(APPEND HS_INSTALL_TARGETS hscara_shared)
 endif()
+if(HSCARA_BUILD_STATIC)
+  add_library(hscara_static STATIC ${HS_LIB_OBJECTS})
+  set_target_properties(hscara_static PROPERTIES OUTPUT_NAME hscara
+    EXPORT_NAME hscara_static INTERPROCEDURAL_OPTIMIZATION OFF)
+  target_include_directories(hscara_static PUBLIC ${HS_INCLUDE_DIRS}
+                             $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  # PRIVATE on a static library still puts them in its link interface ($<LINK_ONLY:>)
+  target_link_libraries(hscara_static PRIVATE ${HS_CORE_DEPS} ${HS_IO_DEPS})
+  list(APPEND HS_INSTALL_TARGETS hscara_static)
+endif()
+# The names a consumer uses, the same with add_subdirectory as with find_package.
+if(HSCARA_BUILD_SHARED)
+  add_library(hscara::hscara ALIAS hscara_shared)
+elseif(HSCARA_BUILD_STATIC)
+  add_library(hscara::hscara ALIAS hscara_static)
+endif()
+if(HSCARA_BUILD_STATIC)
+  add_library(hscara::hscara_static ALIAS hscara_static)
+endif()
+
+# --- internal libraries for the tool, benchmarks and tests ------------------------------
+# hscara_core and hscara_io: every internal symbol visible (tests use private headers).
+# With LTO they are compiled again from source as LTO objects; without, they reuse the
+# objects above.
+foreach(part core io)
+  string(TOUPPER ${part} PART)
+  if(HS_LTO)
+    add_library(hscara_${part} STATIC ${HS_${PART}_SRC})
+    target_compile_options(hscara_${part} PRIVATE ${HS_WARN})
+  else()
+    add_library(hscara_${part} STATIC $<TARGET_OBJECTS:hscara_${part}_obj>)
+  endif()
+  target_include_directories(hscara_${part} PUBLIC ${HS_INCLUDE_DIRS})
+  target_link_libraries(hscara_${part} PUBLIC ${HS_${PART}_DEPS})
+endforeach()
+target_link_libraries(hscara_io PUBLIC hscara_core)
+set(HS_IO_LIB hscara_io)
 
 # --- command-line tool ---
 file(GLOB HS_CLI_SRC CONFIGURE_DEPENDS src/cli/*.c)
-if(HS_CLI_SRC)
-  add_executable(hscara ${HS_CLI_SRC})
-  target_compile_options(hscara PRIVATE ${HS_WARN})
-  target_link_libraries(hscara PRIVATE ${HS_IO_LIB} hscara_core)
-endif()
+add_executable(hscara ${HS_CLI_SRC})
+target_compile_options(hscara PRIVATE ${HS_WARN})
+target_link_libraries(hscara PRIVATE ${HS_IO_LIB} hscara_core)
 
 # --- benchmarks (programs that print figures; not tests) ---
-file(GLOB HS_BENCH_SRC CONFIGURE_DEPENDS bench/*.c)
-foreach(src ${HS_BENCH_SRC})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src})
-  target_compile_options(${name} PRIVATE ${HS_WARN})
-  target_link_libraries(${name} PRIVATE hscara_core)
-endforeach()
+if(HSCARA_BUILD_BENCH)
+  file(GLOB HS_BENCH_SRC CONFIGURE_DEPENDS bench/*.c)
+  foreach(src ${HS_BENCH_SRC})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_compile_options(${name} PRIVATE ${HS_WARN})
+    target_link_libraries(${name} PRIVATE hscara_core)
+  endforeach()
+endif()
 
 # --- tests: every tests/test_*.c is one ctest executable ---
-enable_testing()
-file(GLOB HS_TEST_SRC CONFIGURE_DEPENDS tests/test_*.c)
-foreach(src ${HS_TEST_SRC})
-  get_filename_component(name ${src} NAME_WE)
-  add_executable(${name} ${src} tests/testutil.c)
-  target_compile_options(${name} PRIVATE ${HS_WARN} -Wno-missing-prototypes)
-  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/src)
-  target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core PkgConfig::CMOCKA)
-  add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES
-    ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:${name}>;HSCARA_SRC=${CMAKE_SOURCE_DIR}"
-    TIMEOUT 300)
-endforeach()
+if(HSCARA_BUILD_TESTS)
+  enable_testing()
+  pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka) # tests only: not installed
+  file(GLOB HS_TEST_SRC CONFIGURE_DEPENDS tests/test_*.c)
+  foreach(src ${HS_TEST_SRC})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src} tests/testutil.c)
+    target_compile_options(${name} PRIVATE ${HS_WARN} -Wno-missing-prototypes)
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests
+                               ${PROJECT_SOURCE_DIR}/src)
+    target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core PkgConfig::CMOCKA)
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES
+      ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:${name}>;HSCARA_SRC=${PROJECT_SOURCE_DIR}"
+      TIMEOUT 300)
+  endforeach()
+
+  # The public headers as a consumer sees them: hscara.h alone, C11 -pedantic, and (when
+  # a C++ compiler exists) C++17 -pedantic; a header that is not C++-clean fails the build.
+  add_library(hs_headers_c OBJECT tests/headers/headers_c.c)
+  target_compile_options(hs_headers_c PRIVATE ${HS_WARN} -pedantic)
+  target_include_directories(hs_headers_c PRIVATE ${HS_INCLUDE_DIRS})
+  include(CheckLanguage)
+  check_language(CXX)
+  if(CMAKE_CXX_COMPILER)
+    enable_language(CXX)
+    add_library(hs_headers_cxx OBJECT tests/headers/headers_cxx.cpp)
+    set_target_properties(hs_headers_cxx PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON
+                          CXX_EXTENSIONS OFF)
+    target_compile_options(hs_headers_cxx PRIVATE -Wall -Wextra -Wshadow -pedantic
+                           $<$<BOOL:${HSCARA_WERROR}>:-Werror>)
+    target_include_directories(hs_headers_cxx PRIVATE ${HS_INCLUDE_DIRS})
+  else()
+    message(STATUS "hscara: no C++ compiler: the C++ header check is skipped")
+  endif()
+  # hscara.h includes every public header; the shared library exports exactly the
+  # functions they declare, each one defined.
+  add_test(NAME library_umbrella_header COMMAND ${CMAKE_COMMAND}
+           -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include/hscara -P
+           ${PROJECT_SOURCE_DIR}/tests/check_umbrella.cmake)
+  if(HSCARA_BUILD_SHARED)
+    add_test(NAME library_exports COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
+             -DLIB=$<TARGET_FILE:hscara_shared> -DMAP=${HS_EXPORT_MAP}
+             -DSONAME=libhscara.so.${PROJECT_VERSION_MAJOR}
+             -P ${PROJECT_SOURCE_DIR}/tests/check_exports.cmake)
+  endif()
+  # the examples, against the shared library of this build (scripts/test.sh also builds
+  # them against an installed copy)
+  if(HSCARA_BUILD_SHARED)
+    add_subdirectory(examples)
+  endif()
+  add_test(NAME manpage_commands COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:hscara>
+           -DMAN=${PROJECT_BINARY_DIR}/hscara.1
+           -P ${PROJECT_SOURCE_DIR}/tests/check_manpage.cmake)
+endif()
+
+# --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---
+# (keep this section last: it reads the dependency lists that the blocks above fill)
+if(HSCARA_INSTALL)
+  include(CMakePackageConfigHelpers)
+  set(HS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/hscara)
+  install(TARGETS ${HS_INSTALL_TARGETS} EXPORT hscaraTargets
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(TARGETS hscara RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(FILES ${HS_PUBLIC_HEADERS} ${HS_VERSION_HEADER}
+          DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hscara)
+  install(FILES ${PROJECT_BINARY_DIR}/hscara.1 DESTINATION ${CMAKE_INSTALL_MANDIR}/man1)
+  install(FILES LICENSE docs/licences.md docs/api.md
+          DESTINATION ${CMAKE_INSTALL_DOCDIR})
+  install(EXPORT hscaraTargets NAMESPACE hscara:: DESTINATION ${HS_CMAKE_DIR})
+  configure_package_config_file(cmake/hscaraConfig.cmake.in
+    ${PROJECT_BINARY_DIR}/hscaraConfig.cmake INSTALL_DESTINATION ${HS_CMAKE_DIR})
+  write_basic_package_version_file(${PROJECT_BINARY_DIR}/hscaraConfigVersion.cmake
+    COMPATIBILITY SameMajorVersion)
+  install(FILES ${PROJECT_BINARY_DIR}/hscaraConfig.cmake
+          ${PROJECT_BINARY_DIR}/hscaraConfigVersion.cmake DESTINATION ${HS_CMAKE_DIR})
+
+  # hscara.pc, relocatable (prefix from the file's own place): `cmake --install --prefix
+  # P` may put it anywhere. SUNDIALS ships no .pc files: its libraries are named directly.
+  file(RELATIVE_PATH HS_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)
+  string(REGEX REPLACE "/$" "" HS_PC_TO_PREFIX "${HS_PC_TO_PREFIX}")
+  set(HS_PC_LIBS_PRIVATE "")
+  foreach(t ${HS_SUNDIALS_TARGETS})
+    string(REPLACE "SUNDIALS::" "-lsundials_" lib ${t})
+    string(APPEND HS_PC_LIBS_PRIVATE "${lib} ")
+  endforeach()
+  string(APPEND HS_PC_LIBS_PRIVATE "-lm")
+  string(REPLACE ";" " " HS_PC_REQUIRES_TEXT "${HS_PC_REQUIRES}")
+  configure_file(cmake/hscara.pc.in ${PROJECT_BINARY_DIR}/hscara.pc @ONLY)
+  install(FILES ${PROJECT_BINARY_DIR}/hscara.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+endif()

@@ -4,7 +4,10 @@
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config
       libcmocka-dev libfyaml-dev libsundials-dev
-      libplplot-dev plplot-driver-cairo libmatio-dev)
+      libplplot-dev plplot-driver-cairo libmatio-dev
+      liblapack-dev liblapacke-dev
+      clang
+      python3 python3-numpy python3-scipy python3-pandas python3-pytest)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

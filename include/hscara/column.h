@@ -69,10 +69,11 @@ void hs_ibeam_section(double h, double b, double tw, double tf, double *j_t, dou
 
 /* Column stage. phi[0..n-2], omega[0..n-2]: interior nodes 1..N-1; phi_top, omega_top:
  * node N (the arm's phi). Writes the interior nodes' accelerations to acc[0..n-2] and
- * returns the spring + damper torque that the column applies to its top node (N m). */
-double hs_column_eval(const hs_column *c, const double *restrict phi,
-                      const double *restrict omega, double phi_top, double omega_top,
-                      double *restrict acc);
+ * returns the spring + damper torque that the column applies to its top node (N m).
+ * phi, omega and acc must not overlap (the definition declares them restrict; the
+ * prototype does not, so that C++ can include this header). */
+double hs_column_eval(const hs_column *c, const double *phi, const double *omega,
+                      double phi_top, double omega_top, double *acc);
 
 /* Upper bound (1/s) on the magnitude of the column's fastest eigenvalue, for choosing an
  * explicit integrator's step: by Gershgorin the segment modes have w^2 <= 4 k/J_node, and

@@ -1,7 +1,10 @@
 /* hscara: simulation and control of high-speed electro-hydraulic SCARA robots on
- * compliant supports. One header for everything. */
+ * compliant supports. One header for everything: every public header is included here
+ * (a test checks this), and each of them compiles as C11 and as C++ (extern "C").
+ * Ownership and error conventions of the API: docs/api.md. */
 #ifndef HSCARA_H
 #define HSCARA_H
+#include "hscara/version.h"
 #include "hscara/common.h"
 #include "hscara/fluid.h"
 #include "hscara/valve.h"
@@ -15,4 +18,7 @@
 #include "hscara/traj.h"
 #include "hscara/experiment.h"
 #include "hscara/metrics.h"
+#include "hscara/io.h"
+#include "hscara/plot.h"
+#include "hscara/reproduce.h"
 #endif

@@ -11,8 +11,9 @@
 
 #include "hscara/io.h"
 
-/* The project version (CMakeLists.txt project(... VERSION)). */
-#define HS_CLI_VERSION "0.1.0"
+/* The project version (CMakeLists.txt project(... VERSION), via hscara/version.h). */
+#include "hscara/version.h"
+#define HS_CLI_VERSION HS_VERSION_STRING
 
 enum { HS_EXIT_OK = 0, HS_EXIT_SIM = 1, HS_EXIT_USAGE = 2 };
 

@@ -78,8 +78,11 @@ int hs_state_check(const hs_model *m, const double *x) {
  * time outside the derivative. On x86-64 an AVX2 clone of plant_step, picked once at
  * load time on CPUs that have AVX2, does them 4 wide; the binary still runs on baseline
  * x86-64. Results are bit-identical on either path: the loops are element-wise IEEE
- * multiplies and adds (no FMA: -ffp-contract=off, and "avx2" does not enable fma). */
-#if defined(__x86_64__) && defined(__has_attribute)
+ * multiplies and adds (no FMA: -ffp-contract=off, and "avx2" does not enable fma).
+ * GCC only: clang (14) under LTO drops the clones of a target_clones function but keeps
+ * its resolver's references to them, and the link fails; clang builds take the default
+ * loop (same results, without the AVX2 speed-up of these loops). */
+#if defined(__x86_64__) && defined(__has_attribute) && !defined(__clang__)
 #if __has_attribute(target_clones)
 #define HS_CLONE_AVX2 __attribute__((target_clones("avx2", "default")))
 #endif

@@ -1,0 +1,28 @@
+# The examples, built against an installed hscara (find_package) or, inside hscara's own
+# build, against its shared library. Each program prints what it computed and exits 1 if
+# its check against an independent truth fails, so each is also a test.
+#   cmake -S examples -B build-ex -DCMAKE_PREFIX_PATH=/prefix [-DHSCARA_EXAMPLES_CXX=ON]
+cmake_minimum_required(VERSION 3.18)
+project(hscara_examples LANGUAGES C)
+option(HSCARA_EXAMPLES_CXX "Compile the examples as C++17 (they are valid C and C++)" OFF)
+if(HSCARA_EXAMPLES_CXX)
+  enable_language(CXX)
+  set(CMAKE_CXX_STANDARD 17)
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+endif()
+if(NOT TARGET hscara::hscara)
+  find_package(hscara 0.2 REQUIRED)
+endif()
+enable_testing()
+set(HS_EXAMPLES plant_at_rest run_scenario own_controller own_solver)
+foreach(ex IN LISTS HS_EXAMPLES)
+  add_executable(${ex} ${ex}.c)
+  if(HSCARA_EXAMPLES_CXX)
+    set_source_files_properties(${ex}.c PROPERTIES LANGUAGE CXX)
+  else()
+    set_target_properties(${ex} PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
+  endif()
+  target_compile_options(${ex} PRIVATE -Wall -Wextra)
+  target_link_libraries(${ex} PRIVATE hscara::hscara m)
+  add_test(NAME example_${ex} COMMAND ${ex})
+endforeach()
