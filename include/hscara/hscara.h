@@ -18,6 +18,7 @@
 #include "hscara/traj.h"
 #include "hscara/experiment.h"
 #include "hscara/metrics.h"
+#include "hscara/linearize.h"
 #include "hscara/io.h"
 #include "hscara/plot.h"
 #include "hscara/reproduce.h"

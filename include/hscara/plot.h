@@ -35,6 +35,13 @@ typedef struct hs_panel {
 int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
                 int ncols, hs_error *err);
 
+/* Options of hs_plot_png_flags. */
+#define HS_PLOT_LOG_X 1u /* every series' x holds log10 values (e.g. of a frequency in Hz):
+                            the x axis is labelled and gridded in powers of ten */
+/* hs_plot_png with options (HS_PLOT_* bits); flags 0 is hs_plot_png. */
+int hs_plot_png_flags(const char *path, int width, int height, const hs_panel *panels,
+                      int npanels, int ncols, unsigned flags, hs_error *err);
+
 #ifdef __cplusplus
 }
 #endif

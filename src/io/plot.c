@@ -36,6 +36,13 @@ static void data_range(const hs_panel *p, int axis, double *lo, double *hi) {
 
 int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
                 int ncols, hs_error *err) {
+  return hs_plot_png_flags(path, width, height, panels, npanels, ncols, 0u, err);
+}
+
+int hs_plot_png_flags(const char *path, int width, int height, const hs_panel *panels,
+                      int npanels, int ncols, unsigned flags, hs_error *err) {
+  /* PLplot's "l" axis option labels log10 data as powers of ten */
+  const int log_x = (flags & HS_PLOT_LOG_X) != 0;
   if (npanels < 1 || ncols < 1 || width < 100 || height < 100)
     return hs_error_set(err, HS_EINVAL, "plot %s: bad figure geometry", path);
   char tmp[4096];
@@ -68,10 +75,10 @@ int hs_plot_png(const char *path, int width, int height, const hs_panel *panels,
     plwind(x0, x1, y0, y1);
     plcol0(8); /* light grid first, then the axes in black over it */
     plwidth(0.5);
-    plbox("g", 0.0, 0, "g", 0.0, 0);
+    plbox(log_x ? "gl" : "g", 0.0, 0, "g", 0.0, 0);
     plcol0(1);
     plwidth(1.0);
-    plbox("bcnst", 0.0, 0, "bcnstv", 0.0, 0);
+    plbox(log_x ? "bcnstl" : "bcnst", 0.0, 0, "bcnstv", 0.0, 0);
     pllab(p->xlabel ? p->xlabel : "", p->ylabel ? p->ylabel : "", p->title ? p->title : "");
     PLINT opt[16], lcol[16], lsty[16], tcol[16];
     PLFLT lwid[16];

@@ -1,0 +1,307 @@
+/* hscara linearize: the plant (or the closed joint loops) as a linear model about an
+ * operating point; modes with names, the RK4 step bound, A B C D and Bode plots. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "cli.h"
+#include "hscara/linearize.h"
+#include "hscara/plot.h"
+
+enum { OPT_SET = 1, OPT_AT, OPT_CLOSED, OPT_OUT, OPT_QUIET, OPT_NOFIG };
+
+static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
+                                        {"at", 't', 1, OPT_AT},
+                                        {"closed-loop", 'c', 0, OPT_CLOSED},
+                                        {"output", 'o', 1, OPT_OUT},
+                                        {"quiet", 'q', 0, OPT_QUIET},
+                                        {"no-figures", 0, 0, OPT_NOFIG},
+                                        {NULL, 0, 0, 0}};
+
+#define NF 240 /* Bode frequencies, log-spaced */
+#define F_LO 0.1 /* Hz */
+#define F_HI 2000.0
+
+/* One frequency response of the Bode figure: output / input of the open or closed loop. */
+typedef struct bode_tf {
+  int closed;
+  const char *input, *output;
+  double mag[NF], phase[NF];
+} bode_tf;
+
+static void print_modes(const char *name, const hs_linear *l, const hs_mode *md, int n,
+                        double dt) {
+  printf("linearize %s: %s about %s (t = %.6g s): %d states, %d inputs, %d outputs\n", name,
+         l->kind == HS_LINEAR_CLOSED_LOOP ? "closed loop (plant + joint PID loops)" : "plant",
+         l->t > 0.0 ? "the state of the run" : "the initial state", l->t, l->nx, l->nu, l->ny);
+  printf("  %4s  %-34s %-24s %11s %8s  %s\n", "mode", "name", "eigenvalue (1/s)",
+         "f_n (Hz)", "zeta (-)", "state taking part most (share)");
+  for (int k = 0; k < n; ++k) {
+    char ev[40], z[16];
+    if (md[k].im > 0.0) snprintf(ev, sizeof ev, "%.5g +- %.5gi", md[k].re, md[k].im);
+    else snprintf(ev, sizeof ev, "%.5g", md[k].re);
+    if (isnan(md[k].zeta)) snprintf(z, sizeof z, "-");
+    else snprintf(z, sizeof z, "%.4f", md[k].zeta);
+    printf("  %4d  %-34s %-24s %11.5g %8s  %s (%.0f %%)\n", k + 1, md[k].label, ev, md[k].freq,
+           z, l->states[md[k].dominant].name, 100.0 * md[k].participation);
+  }
+  int fast = -1;
+  double fmax = -1.0;
+  for (int k = 0; k < n; ++k)
+    if (hypot(md[k].re, md[k].im) > fmax) {
+      fmax = hypot(md[k].re, md[k].im);
+      fast = k;
+    }
+  int lim;
+  double h = hs_linear_rk4_max_step(md, n, &lim);
+  if (fast >= 0)
+    printf("fastest eigenvalue: |lambda| = %.5g 1/s (mode %d, %s)\n", fmax, fast + 1,
+           md[fast].label);
+  if (isfinite(h))
+    printf("largest stable RK4 step: %.4g s (set by mode %d, %s; the scenario's dt is %.4g s%s)\n",
+           h, lim + 1, md[lim].label, dt, dt > h ? ": too long" : "");
+  else printf("largest stable RK4 step: no bound (no mode with Re(lambda) < 0)\n");
+}
+
+static int write_outputs(const char *dir, const char *name, const hs_linear *l,
+                         const hs_mode *md, int n, char *list, size_t list_n, hs_error *err) {
+  const char *kind = l->kind == HS_LINEAR_CLOSED_LOOP ? "closed" : "open";
+  char path[4096];
+  int rc;
+  size_t used = 0;
+#define LISTED(p)                                                                             \
+  do {                                                                                        \
+    int w_ = snprintf(list + used, list_n - used, "%s%s", used ? ", " : "", p);               \
+    if (w_ > 0 && (size_t)w_ < list_n - used) used += (size_t)w_;                             \
+  } while (0)
+  snprintf(path, sizeof path, "%s/%s.%s.mat", dir, name, kind);
+  if ((rc = hs_linear_write_mat(path, l, md, n, err))) return rc;
+  LISTED(path);
+  static const char mats[4] = {'A', 'B', 'C', 'D'};
+  for (int k = 0; k < 4; ++k) {
+    snprintf(path, sizeof path, "%s/%s.%s.%c.csv", dir, name, kind, mats[k]);
+    if ((rc = hs_linear_write_csv(path, l, mats[k], err))) return rc;
+    LISTED(path);
+  }
+  snprintf(path, sizeof path, "%s/%s.%s.modes.csv", dir, name, kind);
+  if ((rc = hs_linear_write_modes_csv(path, l, md, n, err))) return rc;
+  LISTED(path);
+#undef LISTED
+  return HS_OK;
+}
+
+/* The Bode figure's responses (open: valve command -> spool, -> joint angle; closed:
+ * set point -> joint angle), as CSV and (figures) PNG. */
+static int write_bode(const char *dir, const char *name, const hs_linear *open,
+                      const hs_linear *closed, int figures, char *list, size_t list_n,
+                      hs_error *err) {
+  static const struct {
+    int closed;
+    const char *input, *output;
+  } which[6] = {{0, "u1", "spool1"},         {0, "u2", "spool2"},
+                {0, "u1", "theta1"},         {0, "u2", "theta2"},
+                {1, "theta1_sp", "theta1"},  {1, "theta2_sp", "theta2"}};
+  bode_tf *tf = calloc(6, sizeof *tf);
+  double *f = malloc(NF * sizeof *f), *lf = malloc(NF * sizeof *lf);
+  double *table = malloc((size_t)NF * 13 * sizeof *table);
+  double *db = malloc((size_t)6 * NF * sizeof *db);
+  hs_record_column cols[13];
+  char cname[13][40];
+  int rc = HS_OK;
+  if (!tf || !f || !lf || !table || !db) {
+    rc = hs_error_set(err, HS_ENOMEM, "linearize: out of memory for the Bode plots");
+    goto done;
+  }
+  for (int k = 0; k < NF; ++k) {
+    lf[k] = log10(F_LO) + (log10(F_HI) - log10(F_LO)) * k / (NF - 1);
+    f[k] = pow(10.0, lf[k]);
+  }
+  cols[0] = (hs_record_column){"f_Hz", "Hz", "frequency"};
+  for (int j = 0; j < 6; ++j) {
+    const hs_linear *l = which[j].closed ? closed : open;
+    tf[j].closed = which[j].closed;
+    tf[j].input = which[j].input;
+    tf[j].output = which[j].output;
+    rc = hs_linear_freq_response(l, hs_linear_input_index(l, which[j].input),
+                                 hs_linear_output_index(l, which[j].output), f, NF, tf[j].mag,
+                                 tf[j].phase, err);
+    if (rc) goto done;
+    snprintf(cname[2 * j + 1], sizeof cname[0], "%s_%s_dB", which[j].output, which[j].input);
+    snprintf(cname[2 * j + 2], sizeof cname[0], "%s_%s_deg", which[j].output, which[j].input);
+    cols[2 * j + 1] = (hs_record_column){cname[2 * j + 1], "dB", "20 log10 |G| (output unit per input unit)"};
+    cols[2 * j + 2] = (hs_record_column){cname[2 * j + 2], "deg", "phase of G"};
+    for (int k = 0; k < NF; ++k) db[j * NF + k] = 20.0 * log10(tf[j].mag[k]);
+  }
+  for (int k = 0; k < NF; ++k) {
+    table[k * 13] = f[k];
+    for (int j = 0; j < 6; ++j) {
+      table[k * 13 + 2 * j + 1] = db[j * NF + k];
+      table[k * 13 + 2 * j + 2] = tf[j].phase[k];
+    }
+  }
+  char path[4096];
+  snprintf(path, sizeof path, "%s/%s.bode.csv", dir, name);
+  hs_table t = {13, NF, cols, table, 13, 1};
+  if ((rc = hs_write_csv(path, &t, err))) goto done;
+  size_t used = strlen(list);
+  snprintf(list + used, list_n - used, ", %s", path);
+  if (figures) {
+    static const char *const titles[3] = {"valve command -> spool (open loop)",
+                                          "valve command -> joint angle (open loop)",
+                                          "set point -> joint angle (closed loop)"};
+    static const char *const ylab_mag[3] = {"|spool/u| (dB re 1/V)", "|theta/u| (dB re 1 rad/V)",
+                                            "|theta/theta_sp| (dB)"};
+    hs_series s[12];
+    hs_panel p[6];
+    for (int c = 0; c < 3; ++c) {
+      for (int i = 0; i < 2; ++i) {
+        int j = 2 * c + i;
+        s[2 * c + i] = (hs_series){lf, db + j * NF, NF, i ? "joint 2" : "joint 1", 0, 1 + i};
+        s[6 + 2 * c + i] = (hs_series){lf, tf[j].phase, NF, i ? "joint 2" : "joint 1", 0, 1 + i};
+      }
+      p[c] = (hs_panel){titles[c], "frequency f (Hz)", ylab_mag[c], s + 2 * c, 2, 0};
+      p[3 + c] = (hs_panel){titles[c], "frequency f (Hz)", "phase (deg)", s + 6 + 2 * c, 2, 0};
+    }
+    snprintf(path, sizeof path, "%s/%s.bode.png", dir, name);
+    if ((rc = hs_plot_png_flags(path, 1500, 900, p, 6, 3, HS_PLOT_LOG_X, err))) goto done;
+    used = strlen(list);
+    snprintf(list + used, list_n - used, ", %s", path);
+  }
+done:
+  free(tf);
+  free(f);
+  free(lf);
+  free(table);
+  free(db);
+  return rc;
+}
+
+static int linearize_main(int argc, char **argv) {
+  hs_cli_parser ps = {argc, argv, 1, 0, "linearize"};
+  hs_cli_scenario sc = {NULL, (const char **)argv, 0};
+  const char *out_dir = "out", *arg;
+  double at = 0.0;
+  int closed = 0, quiet = 0, figures = 1, id;
+  while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
+    int taken = hs_cli_scenario_arg(&sc, "linearize", id, OPT_SET, arg);
+    if (taken < 0) return HS_EXIT_USAGE;
+    if (taken) continue;
+    switch (id) {
+    case 'h': fputs(hs_cmd_linearize.usage, stdout); return HS_EXIT_OK;
+    case OPT_AT: {
+      char *end;
+      errno = 0;
+      at = strtod(arg, &end);
+      if (end == arg || *end || errno || !(at >= 0.0) || !isfinite(at)) {
+        hs_cli_error("linearize", "--at %s: expected a time >= 0 in s", arg);
+        return HS_EXIT_USAGE;
+      }
+      break;
+    }
+    case OPT_CLOSED: closed = 1; break;
+    case OPT_OUT: out_dir = arg; break;
+    case OPT_QUIET: quiet = 1; break;
+    case OPT_NOFIG: figures = 0; break;
+    default: return HS_EXIT_USAGE;
+    }
+  }
+  if (!*out_dir) {
+    hs_cli_error("linearize", "--output: empty directory name");
+    return HS_EXIT_USAGE;
+  }
+  hs_experiment_params p;
+  char name[256];
+  int rc = hs_cli_load("linearize", &sc, &p, name, sizeof name);
+  if (rc) return rc;
+  /* the output directory first, so that a long run to --at is not lost */
+  struct stat st;
+  if (mkdir(out_dir, 0777) != 0 && errno != EEXIST) {
+    hs_cli_error("linearize", "%s: cannot create the output directory: %s", out_dir,
+                 strerror(errno));
+    return HS_EXIT_USAGE;
+  }
+  if (stat(out_dir, &st) != 0 || !S_ISDIR(st.st_mode)) {
+    hs_cli_error("linearize", "%s: not a directory", out_dir);
+    return HS_EXIT_USAGE;
+  }
+
+  hs_error err = {0};
+  hs_linear *lo = NULL, *lc = NULL;
+  rc = hs_linearize_experiment(&p, at, 0, &lo, &err);
+  if (!rc) rc = hs_linearize_experiment(&p, at, 1, &lc, &err);
+  if (rc) {
+    hs_param_qualify_message(err.msg, sizeof err.msg);
+    hs_cli_error("linearize", "%s: %s", name, err.msg);
+    hs_linear_free(&lo);
+    hs_linear_free(&lc);
+    return rc == HS_EINVAL || rc == HS_EUNREACHABLE ? HS_EXIT_USAGE : HS_EXIT_SIM;
+  }
+  const hs_linear *l = closed ? lc : lo;
+  hs_mode *md = malloc((size_t)l->nx * sizeof *md);
+  int n = 0, status = HS_EXIT_OK;
+  char list[8192] = "";
+  if (!md || hs_linear_modes(l, md, &n, &err)) {
+    hs_cli_error("linearize", "%s: %s", name, md ? err.msg : "out of memory");
+    status = HS_EXIT_SIM;
+  } else {
+    if (!quiet) print_modes(name, l, md, n, p.solver.dt);
+    if (write_outputs(out_dir, name, l, md, n, list, sizeof list, &err) ||
+        write_bode(out_dir, name, lo, lc, figures, list, sizeof list, &err)) {
+      hs_cli_error("linearize", "%s", err.msg);
+      status = HS_EXIT_USAGE;
+    } else if (!quiet) {
+      printf("wrote %s\n", list);
+    }
+  }
+  free(md);
+  hs_linear_free(&lo);
+  hs_linear_free(&lc);
+  if (fflush(stdout) != 0 || ferror(stdout)) {
+    hs_cli_error("linearize", "stdout: write failed");
+    return HS_EXIT_USAGE;
+  }
+  return status;
+}
+
+const hs_cli_command hs_cmd_linearize = {
+    "linearize", "linear model about an operating point: modes, RK4 step bound, Bode plots",
+    "usage: hscara linearize [SCENARIO|NAME] [--set KEY=VALUE ...] [--at T] [--closed-loop]\n"
+    "                        [-o DIR] [--no-figures] [--quiet]\n"
+    "\n"
+    "Linearises the plant (valve commands -> states) about the scenario's initial state\n"
+    "(valves closed), or about the state its run reaches at time T with the commands held\n"
+    "then, by central differences of the plant derivative (a step per state from its\n"
+    "scale). --closed-loop linearises the plant with both joint PID loops instead (joint\n"
+    "set points -> states; the PID's continuous-time equivalent, without saturation,\n"
+    "velocity feedforward or set-point modification). Prints every mode: its name (the\n"
+    "group of states taking part most: column torsion K, chamber I hydraulic, spool I,\n"
+    "...), eigenvalue (1/s), natural frequency (Hz), damping ratio and the state with the\n"
+    "largest participation factor; then the fastest eigenvalue and the largest RK4 step\n"
+    "that is stable for every decaying mode. Writes into DIR, KIND being open or closed:\n"
+    "  NAME.KIND.mat         A, B, C, D, names and units of states, inputs and outputs,\n"
+    "                        the operating point x0, u0, t and the modes\n"
+    "  NAME.KIND.A.csv ...D  each matrix with row and column names, units in '#' lines\n"
+    "  NAME.KIND.modes.csv   mode,label,re_1_s,im_1_s,freq_Hz,zeta,dominant_state,...\n"
+    "  NAME.bode.csv         f_Hz and gain (dB) and phase (deg) of u -> spool and u -> theta\n"
+    "                        (open loop) and theta_sp -> theta (closed loop), both joints,\n"
+    "                        0.1 to 2000 Hz\n"
+    "  NAME.bode.png         the same as Bode plots\n"
+    "\n"
+    "  SCENARIO             a YAML file, or a built-in name (hscara list)\n"
+    "  -s, --set K=V        override one key (see hscara params); repeatable\n"
+    "  -t, --at T           operating point: the state at T seconds of the run (default 0:\n"
+    "                       the initial state)\n"
+    "  -c, --closed-loop    modes and matrices of the closed loop (default: the plant)\n"
+    "  -o, --output DIR     output directory, created if needed (its parent must exist;\n"
+    "                       default: out)\n"
+    "      --no-figures     no PNG\n"
+    "  -q, --quiet          print nothing but errors\n"
+    "  -h, --help           this text\n"
+    "\n"
+    "Files are written to temporaries and renamed: an error leaves no partial file.\n"
+    "exit status: 0 ok, 1 the run to T failed, 2 usage or input error.\n",
+    linearize_main};
