@@ -252,6 +252,24 @@ if(HSCARA_BUILD_TESTS)
   if(HSCARA_BUILD_SHARED)
     add_subdirectory(examples)
   endif()
+  # the Python package's tests against this build's shared library (Debian's python3,
+  # which has python3-numpy, -scipy, -pandas, -pytest; not under the sanitizers, whose
+  # runtime a Python process does not load)
+  find_program(HS_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  find_program(HS_PYTHON python3)
+  if(HS_PYTHON AND HSCARA_BUILD_SHARED AND NOT HSCARA_SANITIZE)
+    execute_process(COMMAND ${HS_PYTHON} -c "import numpy, scipy, pytest"
+                    RESULT_VARIABLE HS_PY_RC OUTPUT_QUIET ERROR_QUIET)
+    if(HS_PY_RC EQUAL 0)
+      add_test(NAME python_package COMMAND ${HS_PYTHON} -m pytest -q -p no:cacheprovider
+               ${PROJECT_SOURCE_DIR}/python/tests)
+      set_tests_properties(python_package PROPERTIES TIMEOUT 300 ENVIRONMENT
+        "HSCARA_LIBRARY=$<TARGET_FILE:hscara_shared>;HSCARA_BIN=$<TARGET_FILE:hscara>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python;PYTHONDONTWRITEBYTECODE=1")
+    else()
+      message(STATUS "hscara: ${HS_PYTHON} lacks numpy/scipy/pytest: the Python tests are "
+                     "skipped (scripts/setup.sh installs them)")
+    endif()
+  endif()
   add_test(NAME manpage_commands COMMAND ${CMAKE_COMMAND} -DTOOL=$<TARGET_FILE:hscara>
            -DMAN=${PROJECT_BINARY_DIR}/hscara.1
            -P ${PROJECT_SOURCE_DIR}/tests/check_manpage.cmake)
@@ -292,4 +310,17 @@ if(HSCARA_INSTALL)
   string(REPLACE ";" " " HS_PC_REQUIRES_TEXT "${HS_PC_REQUIRES}")
   configure_file(cmake/hscara.pc.in ${PROJECT_BINARY_DIR}/hscara.pc @ONLY)
   install(FILES ${PROJECT_BINARY_DIR}/hscara.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+  # the Python package, into Debian's path for the prefix's Python modules, with the
+  # installed library's place relative to it (python/hscara/_lib.py reads _paths.py)
+  if(HSCARA_BUILD_SHARED)
+    set(HS_PY_DIR lib/python3/dist-packages/hscara)
+    file(RELATIVE_PATH HS_PY_TO_LIB /p/${HS_PY_DIR}
+         /p/${CMAKE_INSTALL_LIBDIR}/libhscara.so.${PROJECT_VERSION_MAJOR})
+    file(WRITE ${PROJECT_BINARY_DIR}/python/_paths.py
+         "# written by cmake --install: libhscara relative to this package\n"
+         "LIBRARY = \"${HS_PY_TO_LIB}\"\n")
+    file(GLOB HS_PY_SRC ${PROJECT_SOURCE_DIR}/python/hscara/*.py)
+    install(FILES ${HS_PY_SRC} ${PROJECT_BINARY_DIR}/python/_paths.py DESTINATION ${HS_PY_DIR})
+  endif()
 endif()

@@ -72,6 +72,10 @@ cmake_examples cxx gcc -DHSCARA_EXAMPLES_CXX=ON -DCMAKE_CXX_FLAGS="-Wall -Wextra
 echo "== Python package against the installed library =="
 py=/usr/bin/python3 # Debian's, with python3-numpy etc. (a PATH python3 may be another)
 [ -x "$py" ] || py=python3
-HSCARA_LIBRARY="$libdir/libhscara.so.0" HSCARA_BIN="$prefix/bin/hscara" \
-  PYTHONPATH="$here/python" PYTHONDONTWRITEBYTECODE=1 \
+# the installed package, finding the installed library by itself (no HSCARA_LIBRARY)
+env -u HSCARA_LIBRARY HSCARA_BIN="$prefix/bin/hscara" \
+  PYTHONPATH="$prefix/lib/python3/dist-packages" PYTHONDONTWRITEBYTECODE=1 \
   "$py" -m pytest -q -p no:cacheprovider "$here/python/tests"
+env -u HSCARA_LIBRARY PYTHONPATH="$prefix/lib/python3/dist-packages" PYTHONDONTWRITEBYTECODE=1 \
+  "$py" -c 'import hscara, sys; sys.exit(not hscara.__file__.startswith(sys.argv[1]))' \
+  "$prefix" || { echo "python: the installed package was not the one imported" >&2; exit 1; }

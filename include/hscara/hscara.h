@@ -19,6 +19,7 @@
 #include "hscara/experiment.h"
 #include "hscara/metrics.h"
 #include "hscara/linearize.h"
+#include "hscara/handles.h"
 #include "hscara/io.h"
 #include "hscara/plot.h"
 #include "hscara/reproduce.h"

@@ -21,8 +21,7 @@
  * A and B come from central differences of hs_plant_deriv,
  *     A[:, j] = (f(x0 + h_j e_j, u0) - f(x0 - h_j e_j, u0)) / (2 h_j),
  * with a step per state from its scale, h_j = eps^(1/3) max(|x0_j|, s_j), where s_j is the
- * nominal size of the state's unit (supply pressure for Pa, 1 rad, 1 rad/s, the valve's
- * rated current for A, the full stroke 1 for the spool and wn for its rate), and
+ * nominal size of the state (hs_model_state_scale, handles.h), and
  * eps^(1/3) ~ 6e-6 balances truncation (h^2) against rounding (eps/h) (Nocedal & Wright,
  * Numerical Optimization, 2nd ed., sec. 8.1). The plant's parts are smooth at the usual
  * operating points (rest with centred spools, or any point of a run away from the end

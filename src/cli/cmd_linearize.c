@@ -150,11 +150,14 @@ static int write_bode(const char *dir, const char *name, const hs_linear *open,
   size_t used = strlen(list);
   snprintf(list + used, list_n - used, ", %s", path);
   if (figures) {
-    static const char *const titles[3] = {"valve command -> spool (open loop)",
-                                          "valve command -> joint angle (open loop)",
-                                          "set point -> joint angle (closed loop)"};
-    static const char *const ylab_mag[3] = {"|spool/u| (dB re 1/V)", "|theta/u| (dB re 1 rad/V)",
-                                            "|theta/theta_sp| (dB)"};
+    /* units in the titles: a three-column grid leaves no room for y labels */
+    static const char *const titles[3] = {"gain spool/u (dB re 1/V), open loop",
+                                          "gain theta/u (dB re 1 rad/V), open loop",
+                                          "gain theta/theta_sp (dB), closed loop"};
+    static const char *const ptitles[3] = {"phase spool/u (deg), open loop",
+                                           "phase theta/u (deg), open loop",
+                                           "phase theta/theta_sp (deg), closed loop"};
+    static const char *const ylab_mag[3] = {"dB", "dB", "dB"};
     hs_series s[12];
     hs_panel p[6];
     for (int c = 0; c < 3; ++c) {
@@ -164,7 +167,7 @@ static int write_bode(const char *dir, const char *name, const hs_linear *open,
         s[6 + 2 * c + i] = (hs_series){lf, tf[j].phase, NF, i ? "joint 2" : "joint 1", 0, 1 + i};
       }
       p[c] = (hs_panel){titles[c], "frequency f (Hz)", ylab_mag[c], s + 2 * c, 2, 0};
-      p[3 + c] = (hs_panel){titles[c], "frequency f (Hz)", "phase (deg)", s + 6 + 2 * c, 2, 0};
+      p[3 + c] = (hs_panel){ptitles[c], "frequency f (Hz)", "deg", s + 6 + 2 * c, 2, 0};
     }
     snprintf(path, sizeof path, "%s/%s.bode.png", dir, name);
     if ((rc = hs_plot_png_flags(path, 1500, 900, p, 6, 3, HS_PLOT_LOG_X, err))) goto done;

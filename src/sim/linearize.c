@@ -1,6 +1,7 @@
 /* Linearisation of the plant and of the closed joint loops; modes, RK4 step bound and
  * frequency responses (linearize.h). */
 #include "hscara/linearize.h"
+#include "hscara/handles.h"
 
 #include <complex.h>
 #include <float.h>
@@ -75,21 +76,6 @@ int hs_linear_state_index(const hs_linear *l, const char *name) {
 
 /* ------------------------------------------------------------------ plant */
 
-/* The valve (0, 1) a state name ends in, for the per-valve scales. */
-static int valve_of(const char *name) {
-  size_t n = strlen(name);
-  return n > 0 && name[n - 1] == '2' ? 1 : 0;
-}
-
-/* Nominal size of a state, from its unit (linearize.h). */
-static double state_scale(const hs_model *m, int i) {
-  const char *u = m->states[i].unit;
-  if (strcmp(u, "Pa") == 0) return m->p_supply;
-  if (strcmp(u, "A") == 0) return m->valve[valve_of(m->states[i].name)].p.rated_current;
-  if (strcmp(u, "1/s") == 0) return m->valve[valve_of(m->states[i].name)].p.spool_wn;
-  return 1.0; /* rad, rad/s, - (spool stroke) */
-}
-
 /* Plant outputs: theta1, theta2, spool1, spool2 (and phi): the selected states. */
 static int plant_outputs(const hs_model *m, int *idx) {
   static const char *const names[] = {"theta1", "theta2", "spool1", "spool2", "phi"};
@@ -112,7 +98,8 @@ static int plant_jacobians(const hs_model *m, double t, const double *x, const d
   const double rel = cbrt(DBL_EPSILON);
   memcpy(xp, x, (size_t)n * sizeof *xp);
   for (int j = 0; j < n; ++j) {
-    double s = fabs(x[j]) > state_scale(m, j) ? fabs(x[j]) : state_scale(m, j);
+    const double nominal = hs_model_state_scale(m, j);
+    double s = fabs(x[j]) > nominal ? fabs(x[j]) : nominal;
     double h = rel * s;
     xp[j] = x[j] + h;
     hs_plant_deriv(m, t, xp, u, fp, NULL);

@@ -1,0 +1,335 @@
+"""hscara from Python: scenarios, runs, records and the plant derivative.
+
+The package calls the C library libhscara.so through ctypes; results are NumPy arrays,
+and pandas DataFrames when pandas is installed. Units are SI throughout, as in the
+scenario keys (``..._m``, ``..._s``, ``..._Pa``); ``units`` dictionaries name them.
+
+    import hscara
+    s = hscara.Scenario("arm-step")              # built-in name, YAML file, or a dict
+    s["control.joint1.kp"] = 12.0                # any key of `hscara params`
+    r = s.run()
+    r.record["theta1"], r.units["theta1"]        # NumPy column, "rad"
+    r.summary["max_twist"]                       # the metrics table (metrics.h)
+    r.dataframe()                                # pandas, if installed
+
+    plant = s.plant()                            # for your own solver (SciPy)
+    sol = scipy.integrate.solve_ivp(plant.rhs(u=[0.5, 0.0]), (0, 0.05), plant.x0)
+
+Errors from the library raise :class:`HscaraError` with its message (the key, value,
+unit and range for bad input; time and state for a failed run).
+"""
+
+import ctypes
+import os
+
+import numpy as np
+
+from . import _lib
+from ._lib import lib as _clib  # noqa: F401  (loaded: fails early with a clear message)
+
+__all__ = ["HscaraError", "Scenario", "Result", "Plant", "version", "presets", "open_study"]
+
+
+class HscaraError(RuntimeError):
+    """An error reported by libhscara: ``code`` is its hs_status (common.h)."""
+
+    def __init__(self, code, message):
+        super().__init__(message)
+        self.code = code
+        self.status = _lib.hs_status_name(code).decode()
+
+
+def _check(rc, err):
+    if rc != 0:
+        raise HscaraError(rc, err.msg.decode(errors="replace"))
+
+
+def version():
+    """The linked library's version, "MAJOR.MINOR.PATCH"."""
+    return _lib.hs_version().decode()
+
+
+__version__ = version()
+
+
+def presets():
+    """The built-in scenarios: {name: one-line description}."""
+    names = _lib.hs_experiment_preset_names()
+    out, i = {}, 0
+    while names[i]:
+        d = _lib.hs_experiment_preset_description(names[i])
+        out[names[i].decode()] = d.decode() if d else ""
+        i += 1
+    return out
+
+
+def _value_text(v):
+    """A Python value as scenario text (the same forms as a YAML file or --set)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_value_text(x) for x in v) + "]"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    return str(v)
+
+
+def _parse_value(text):
+    """Scenario text back to Python: float, int, bool, list or str."""
+    t = text.strip()
+    if t in ("true", "false"):
+        return t == "true"
+    if t.startswith("["):
+        inner = t[1:-1].strip()
+        if inner.startswith("["):  # [[x, y], ...]
+            return [_parse_value("[" + p.strip().lstrip("[").rstrip("]") + "]")
+                    for p in inner.split("],")]
+        return [_parse_value(p) for p in inner.split(",")] if inner else []
+    try:
+        return int(t)
+    except ValueError:
+        pass
+    try:
+        return float(t)
+    except ValueError:
+        return t
+
+
+def _flatten(d, prefix=""):
+    for k, v in d.items():
+        key = prefix + str(k)
+        if isinstance(v, dict):
+            yield from _flatten(v, key + ".")
+        else:
+            yield key, v
+
+
+class Scenario:
+    """A complete set of scenario parameters (a heap-made hs_experiment_params).
+
+    ``Scenario()`` is the built-in default; ``Scenario("arm-step")`` a built-in scenario;
+    ``Scenario("my.yaml")`` a file (a path that exists, contains "/" or ends in .yaml /
+    .yml); ``Scenario({...})`` a nested dict as a scenario file would hold it, with an
+    optional "base" (a built-in name); ``Scenario.from_text(yaml)`` a scenario's text.
+    """
+
+    def __init__(self, source=None, name=None):
+        self._p = ctypes.c_void_p(_lib.hs_params_create())
+        if not self._p:
+            raise MemoryError("hscara: cannot allocate a scenario")
+        self.name = "default"
+        err = _lib.HsError()
+        if isinstance(source, dict):
+            d = dict(source)
+            base = d.pop("base", None)
+            if base is not None:
+                self._resolve(str(base), err)
+            self.name = name or (str(base) if base else "dict")
+            self.update(dict(_flatten(d)))
+        elif source is not None:
+            self._resolve(os.fspath(source), err)
+            if name:
+                self.name = name
+        elif name:
+            self.name = name
+
+    def _resolve(self, arg, err):
+        buf = ctypes.create_string_buffer(256)
+        _check(_lib.hs_scenario_resolve(arg.encode(), self._p, buf, 256, ctypes.byref(err)), err)
+        self.name = buf.value.decode()
+
+    @classmethod
+    def from_text(cls, text, name="text"):
+        """A scenario from YAML text (a scenario file's content)."""
+        s = cls(name=name)
+        err = _lib.HsError()
+        _check(_lib.hs_scenario_read_string(text.encode(), name.encode(), s._p,
+                                            ctypes.byref(err)), err)
+        return s
+
+    def __del__(self):
+        p = getattr(self, "_p", None)
+        if p:
+            _lib.hs_params_free(ctypes.byref(p))
+
+    def copy(self):
+        s = Scenario.__new__(Scenario)
+        s._p = ctypes.c_void_p(_lib.hs_params_copy(self._p))
+        if not s._p:
+            raise MemoryError("hscara: cannot allocate a scenario")
+        s.name = self.name
+        return s
+
+    def __setitem__(self, key, value):
+        err = _lib.HsError()
+        _check(_lib.hs_param_set(self._p, ("%s=%s" % (key, _value_text(value))).encode(),
+                                 ctypes.byref(err)), err)
+
+    def update(self, values):
+        """Sets many keys: {dotted key: value}."""
+        for k, v in values.items():
+            self[k] = v
+
+    def __getitem__(self, key):
+        info = _lib.hs_param_find(key.encode())
+        if not info:
+            raise KeyError("hscara: unknown key '%s' (see `hscara params`)" % key)
+        buf = ctypes.create_string_buffer(4096)
+        _lib.hs_param_format(self._p, info, buf, 4096)
+        return _parse_value(buf.value.decode())
+
+    @property
+    def text(self):
+        """The complete scenario as YAML (`hscara params`): a valid scenario file."""
+        ptr = _lib.hs_scenario_to_text(self._p, None)
+        if not ptr:
+            raise MemoryError("hscara: cannot format the scenario")
+        try:
+            return ctypes.string_at(ptr).decode()
+        finally:
+            _lib.hs_free(ptr)
+
+    def run(self):
+        """Runs the scenario (like `hscara run`): a :class:`Result`. A run that fails raises
+        HscaraError; its partial record is then in the exception's ``result``."""
+        import time
+
+        e = ctypes.c_void_p()
+        err = _lib.HsError()
+        _check(_lib.hs_experiment_create(self._p, ctypes.byref(e), ctypes.byref(err)), err)
+        try:
+            t0 = time.perf_counter()
+            rc = _lib.hs_experiment_run(e, ctypes.byref(err))
+            wall = time.perf_counter() - t0
+            result = Result(self.name, e, wall)
+        finally:
+            _lib.hs_experiment_free(ctypes.byref(e))
+        if rc != 0:
+            ex = HscaraError(rc, err.msg.decode(errors="replace"))
+            ex.result = result
+            raise ex
+        return result
+
+    def plant(self):
+        """The scenario's plant for your own solver: a :class:`Plant`."""
+        return Plant(self)
+
+
+class Result:
+    """A run's record (``record``: {column: NumPy array}, ``units``, ``descriptions``) and
+    summary (``summary``: {metric: value}, ``summary_units``; metrics.h: +inf for a
+    quantity that did not occur, NaN for one that does not apply)."""
+
+    def __init__(self, name, e, wall_time):
+        self.name = name
+        rec = _lib.hs_experiment_record(e).contents
+        cols = _lib.hs_record_columns()
+        n, nc = rec.nrow, rec.ncol
+        data = np.ctypeslib.as_array(rec.data, shape=(max(n, 1) * nc,))[: n * nc]
+        table = data.reshape(n, nc).copy() if n else np.zeros((0, nc))
+        self.columns = [cols[j].name.decode() for j in range(nc)]
+        self.units = {cols[j].name.decode(): cols[j].unit.decode() for j in range(nc)}
+        self.descriptions = {cols[j].name.decode(): cols[j].description.decode()
+                             for j in range(nc)}
+        self.record = {c: table[:, j] for j, c in enumerate(self.columns)}
+        nm = _lib.hs_metric_count()
+        vals = (ctypes.c_double * nm)()
+        _lib.hs_experiment_metrics(e, wall_time, vals)
+        infos = [_lib.hs_metric_at(i).contents for i in range(nm)]
+        self.summary = {m.name.decode(): vals[i] for i, m in enumerate(infos)}
+        self.summary_units = {m.name.decode(): m.unit.decode() for m in infos}
+        self.wall_time = wall_time
+
+    def array(self):
+        """The record as one (rows x columns) NumPy array, columns in ``columns`` order."""
+        return np.column_stack([self.record[c] for c in self.columns])
+
+    def dataframe(self):
+        """The record as a pandas DataFrame (pandas must be installed); units in
+        ``df.attrs["units"]``."""
+        import pandas as pd
+
+        df = pd.DataFrame(self.record, columns=self.columns)
+        df.attrs["units"] = dict(self.units)
+        return df
+
+
+class Plant:
+    """The plant of a scenario for use with your own solver, e.g. scipy.integrate.solve_ivp.
+
+    ``x0`` is the scenario's initial state (the rest state its run starts from), ``states``
+    the state table (name, unit, scale) and ``deriv(t, x, u)`` the pure derivative
+    hs_plant_deriv: x' for the state x and valve commands u (V or A, saturated at
+    ``command_max``)."""
+
+    def __init__(self, scenario):
+        self._e = ctypes.c_void_p()
+        err = _lib.HsError()
+        _check(_lib.hs_experiment_create(scenario._p, ctypes.byref(self._e), ctypes.byref(err)),
+               err)
+        self._m = _lib.hs_experiment_model(self._e)
+        self.nx = _lib.hs_model_nx(self._m)
+        x = _lib.hs_experiment_state(self._e)
+        self.x0 = np.array([x[i] for i in range(self.nx)])
+        self.names = [_lib.hs_model_state_name(self._m, i).decode() for i in range(self.nx)]
+        self.units = [_lib.hs_model_state_unit(self._m, i).decode() for i in range(self.nx)]
+        self.scales = np.array([_lib.hs_model_state_scale(self._m, i) for i in range(self.nx)])
+        self.command_max = np.array([_lib.hs_model_command_max(self._m, i) for i in (0, 1)])
+        self._xdot = np.zeros(self.nx)
+        self._u = np.zeros(2)
+
+    def __del__(self):
+        e = getattr(self, "_e", None)
+        if e:
+            _lib.hs_experiment_free(ctypes.byref(e))
+
+    @property
+    def states(self):
+        """The state table: a DataFrame (name, unit, scale, x0) with pandas, else a list of
+        (name, unit, scale) tuples."""
+        try:
+            import pandas as pd
+        except ImportError:
+            return list(zip(self.names, self.units, self.scales.tolist()))
+        return pd.DataFrame({"name": self.names, "unit": self.units, "scale": self.scales,
+                             "x0": self.x0})
+
+    def index(self, name):
+        """Position of the state called name in x."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise KeyError("hscara: no state '%s' (states: %s)" % (name, ", ".join(self.names)))
+
+    def deriv(self, t, x, u):
+        """x' = f(t, x, u), a new NumPy array."""
+        x = np.ascontiguousarray(x, dtype=float)
+        if x.shape != (self.nx,):
+            raise ValueError("hscara: x must have %d entries, not %s" % (self.nx, x.shape))
+        self._u[:] = u
+        dp = ctypes.POINTER(ctypes.c_double)
+        _lib.hs_plant_deriv(self._m, float(t), x.ctypes.data_as(dp), self._u.ctypes.data_as(dp),
+                            self._xdot.ctypes.data_as(dp), None)
+        return self._xdot.copy()
+
+    def rhs(self, u=(0.0, 0.0), controller=None):
+        """A function f(t, x) for solve_ivp: constant commands u, or u = controller(t, x)."""
+        if controller is None:
+            u = np.asarray(u, dtype=float)
+            return lambda t, x: self.deriv(t, x, u)
+        return lambda t, x: self.deriv(t, x, controller(t, x))
+
+    def atol(self, rtol=1e-6):
+        """Absolute tolerances per state for an adaptive solver: rtol times each state's
+        scale (as hscara's CVODE integrator uses them)."""
+        return rtol * self.scales
+
+
+def open_study(db):
+    """Opens a study database written by `hscara sweep` (sqlite3 / pandas). Not available
+    in this version: studies are being added to hscara; this is where they will open."""
+    raise NotImplementedError("hscara.open_study: study databases are not available in hscara "
+                              "%s yet (%s)" % (version(), os.fspath(db)))
+

@@ -1,0 +1,154 @@
+"""Tests of the Python package against the C library's own results and physical facts.
+
+Run: python3 -m pytest python/tests (with HSCARA_LIBRARY=path/to/libhscara.so, or a
+build in build/). HSCARA_BIN (the directory or path of the `hscara` tool) enables the
+comparisons with the command line."""
+
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import hscara
+
+
+def tool():
+    b = os.environ.get("HSCARA_BIN")
+    if not b:
+        return None
+    return os.path.join(b, "hscara") if os.path.isdir(b) else b
+
+
+def small_step_scenario():
+    """arm-step with P-only joint loops and a 0.05 rad step that never saturates the
+    valves: a closed loop whose controller is one line of Python."""
+    s = hscara.Scenario("arm-step")
+    frm = s["traj.step.from_rad"]
+    s["traj.step.to_rad"] = [frm[0] + 0.05, frm[1] - 0.03]
+    for j in (1, 2):
+        s["control.joint%d.td_s" % j] = 0.0
+        s["control.joint%d.ti_s" % j] = 0.0
+    s["control.joint2.kp"] = 5.0
+    s["solver.duration_s"] = 0.3
+    return s
+
+
+def test_version_and_presets():
+    assert hscara.version().count(".") == 2
+    p = hscara.presets()
+    assert "arm-step" in p and p["arm-step"]
+    t = tool()
+    if t:
+        out = subprocess.run([t, "--version"], capture_output=True, text=True, check=True)
+        assert out.stdout.split()[-1] == hscara.version()
+
+
+def test_scenario_sources_agree(tmp_path):
+    s = hscara.Scenario("arm-step")
+    path = tmp_path / "mine.yaml"
+    path.write_text(s.text)
+    f = hscara.Scenario(str(path))
+    assert f.name == "mine"
+    assert f.text == s.text  # every key reads back to the same value
+    assert hscara.Scenario.from_text(s.text).text == s.text
+    d = hscara.Scenario({"base": "arm-step", "control": {"joint1": {"kp": 9.5}},
+                         "traj": {"step": {"to_rad": [0.1, 1.2]}}})
+    assert d["control.joint1.kp"] == 9.5
+    assert d["traj.step.to_rad"] == [0.1, 1.2]
+    assert d["control.joint2.kp"] == s["control.joint2.kp"]
+    c = d.copy()
+    c["control.joint1.kp"] = 3
+    assert d["control.joint1.kp"] == 9.5 and c["control.joint1.kp"] == 3
+    assert hscara.Scenario()["plant.supply_pressure_Pa"] > 0
+
+
+def test_bad_input_names_the_key():
+    s = hscara.Scenario("arm-step")
+    with pytest.raises(hscara.HscaraError) as e:
+        s["control.joint1.kp"] = -1
+    assert "control.joint1.kp" in str(e.value) and e.value.status == "invalid argument"
+    with pytest.raises(hscara.HscaraError):
+        s["control.joint1.kpp"] = 1
+    with pytest.raises(KeyError):
+        s["no.such.key"]
+    with pytest.raises(hscara.HscaraError):
+        hscara.Scenario("no-such-preset")
+
+
+def test_record_and_summary():
+    s = hscara.Scenario("arm-step")
+    r = s.run()
+    t = r.record["t"]
+    assert t[0] == 0.0 and abs(t[-1] - s["solver.duration_s"]) < 1e-12
+    assert r.units["theta1"] == "rad" and r.units["pa1"] == "Pa"
+    # the vane actuator's torque law on every row, D_M from the scenario
+    dm = s["plant.actuator1.displacement_m3_rad"]
+    np.testing.assert_allclose(r.record["torque1"], dm * (r.record["pa1"] - r.record["pb1"]),
+                               rtol=1e-9, atol=1e-9)
+    # a rigid support does not twist; the peak torque is the record's
+    assert r.summary["max_twist"] == 0.0
+    assert r.summary_units["max_twist"] == "rad"
+    peak = np.max(np.abs(r.record["torque1"]))
+    key = [k for k in r.summary if "torque" in k and "peak" in k and "1" in k]
+    assert key, sorted(r.summary)
+    assert r.summary[key[0]] >= peak * (1 - 1e-9)
+    df = r.dataframe()
+    assert list(df.columns) == r.columns and len(df) == len(t)
+    assert r.array().shape == (len(t), len(r.columns))
+
+
+def test_record_matches_the_command_line(tmp_path):
+    t = tool()
+    if not t:
+        pytest.skip("HSCARA_BIN not set: no hscara tool to compare with")
+    pd = pytest.importorskip("pandas")
+    subprocess.run([t, "run", "arm-step", "-q", "-o", str(tmp_path)], check=True)
+    csv = pd.read_csv(tmp_path / "arm-step.csv", comment="#")
+    r = hscara.Scenario("arm-step").run()
+    for c in ("t", "theta1", "pa2", "spool1", "u2"):
+        np.testing.assert_allclose(csv[c].to_numpy(), r.record[c], rtol=1e-8, atol=1e-12)
+
+
+def test_rest_state_is_an_equilibrium():
+    p = hscara.Scenario("line-conventional").plant()
+    xdot = p.deriv(0.0, p.x0, [0.0, 0.0])
+    assert np.all(xdot == 0.0)
+    st = p.states
+    assert len(st) == p.nx and p.index("pa1") >= 0
+    assert p.scales[p.index("pa1")] > 1e6  # pressures scale with the supply
+
+
+def test_solve_ivp_matches_hscara_run():
+    """The plant derivative integrated by SciPy (RK45, tight tolerances) with the same
+    P control in Python reproduces hscara's own RK4 run at 10 us: the run holds each
+    command for one 10 us sample, a difference far below the tolerance."""
+    from scipy.integrate import solve_ivp
+
+    s = small_step_scenario()
+    r = s.run()
+    plant = s.plant()
+    i1, i2 = plant.index("theta1"), plant.index("theta2")
+    ref = np.array(s["traj.step.to_rad"])
+    kp = np.array([s["control.joint1.kp"], s["control.joint2.kp"]])
+
+    def control(t, x):
+        u = kp * (ref - x[[i1, i2]])
+        return np.clip(u, -plant.command_max, plant.command_max)
+
+    assert np.all(np.abs(r.record["u1"]) < plant.command_max[0])  # never saturated
+    sol = solve_ivp(plant.rhs(controller=control), (0.0, r.record["t"][-1]), plant.x0,
+                    method="RK45", t_eval=r.record["t"], rtol=1e-9, atol=plant.atol(1e-9))
+    assert sol.success, sol.message
+    moved = np.max(np.abs(r.record["theta1"] - r.record["theta1"][0]))
+    assert moved > 0.04  # the step happened
+    for name, i in (("theta1", i1), ("theta2", i2)):
+        err = np.max(np.abs(sol.y[i] - r.record[name]))
+        assert err < 1e-3 * moved, (name, err)
+    dp = np.max(np.abs(sol.y[plant.index("pa1")] - (r.record["pa1"] + 101325.0)))
+    assert dp < 1e-3 * np.max(np.abs(r.record["pa1"] - r.record["pb1"]))
+
+
+def test_open_study_is_a_placeholder():
+    with pytest.raises(NotImplementedError):
+        hscara.open_study("study.db")
