@@ -376,10 +376,19 @@ static void test_cli(void **state) {
   (void)state;
   const char *bin = getenv("HSCARA_BIN");
   if (!bin) skip();
-  char dir[] = "/tmp/hscara-linearize-XXXXXX", cmd[4096], path[4200];
+  char dir[] = "/tmp/hscara-linearize-XXXXXX", cmd[16384], path[4200];
   assert_non_null(mkdtemp(dir));
-  snprintf(cmd, sizeof cmd, "'%s/hscara' linearize arm-step -o '%s/out' > '%s/stdout.txt'", bin,
-           dir, dir);
+  /* in the sanitizer build the tool is instrumented too: the figure's font caches
+   * (fontconfig, cairo, pango through PLplot) are not hscara's leaks (testutil.c) */
+  snprintf(path, sizeof path, "%s/lsan.supp", dir);
+  FILE *sup = fopen(path, "w");
+  assert_non_null(sup);
+  fputs("leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n", sup);
+  fclose(sup);
+  snprintf(cmd, sizeof cmd,
+           "LSAN_OPTIONS=suppressions='%s' '%s/hscara' linearize arm-step -o '%s/out' > "
+           "'%s/stdout.txt'",
+           path, bin, dir, dir);
   int st = system(cmd);
   assert_true(WIFEXITED(st) && WEXITSTATUS(st) == 0);
   snprintf(path, sizeof path, "%s/stdout.txt", dir);
