@@ -91,3 +91,65 @@ foreach(src ${HS_TEST_SRC})
     ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:${name}>;HSCARA_SRC=${CMAKE_SOURCE_DIR}"
     TIMEOUT 300)
 endforeach()
+
+# ==== report, plot, fmu (issue 12): self-contained block ============================
+# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
+# embedded at build time. The page's plotting library (uPlot) comes from npm: installed
+# into the build tree at configure time from web/package-lock.json, never committed.
+# Without npm (or offline) the build still succeeds and `hscara report` says why it
+# cannot write a page; its browser test skips.
+find_program(HS_NPM npm)
+find_program(HS_CHROMIUM NAMES chromium chromium-browser)
+set(HS_WEB_DIR ${CMAKE_BINARY_DIR}/web)
+set(HS_UPLOT_DIR ${HS_WEB_DIR}/node_modules/uplot)
+if(HS_NPM AND NOT EXISTS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
+  file(MAKE_DIRECTORY ${HS_WEB_DIR})
+  configure_file(${CMAKE_SOURCE_DIR}/web/package.json ${HS_WEB_DIR}/package.json COPYONLY)
+  configure_file(${CMAKE_SOURCE_DIR}/web/package-lock.json ${HS_WEB_DIR}/package-lock.json
+                 COPYONLY)
+  message(STATUS "report: npm ci (uPlot) in ${HS_WEB_DIR}")
+  execute_process(COMMAND ${HS_NPM} ci --no-audit --no-fund --ignore-scripts
+                  WORKING_DIRECTORY ${HS_WEB_DIR} RESULT_VARIABLE HS_NPM_RC
+                  OUTPUT_QUIET ERROR_VARIABLE HS_NPM_ERR TIMEOUT 300)
+  if(NOT HS_NPM_RC EQUAL 0)
+    message(WARNING "report: npm ci failed (${HS_NPM_RC}): ${HS_NPM_ERR}")
+  endif()
+endif()
+set(HS_ASSETS_C ${CMAKE_BINARY_DIR}/report_assets.c)
+set(HS_ASSET_FILES report_js=${CMAKE_SOURCE_DIR}/web/report.js
+                   report_css=${CMAKE_SOURCE_DIR}/web/report.css)
+set(HS_ASSET_DEPS ${CMAKE_SOURCE_DIR}/web/report.js ${CMAKE_SOURCE_DIR}/web/report.css)
+if(EXISTS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
+  set(HS_HAVE_UPLOT 1)
+  file(READ ${HS_UPLOT_DIR}/package.json HS_UPLOT_PKG)
+  string(REGEX MATCH "\"version\": *\"([^\"]+)\"" _m "${HS_UPLOT_PKG}")
+  set(HS_UPLOT_VERSION ${CMAKE_MATCH_1})
+  list(APPEND HS_ASSET_FILES uplot_js=${HS_UPLOT_DIR}/dist/uPlot.iife.min.js
+              uplot_css=${HS_UPLOT_DIR}/dist/uPlot.min.css uplot_license=${HS_UPLOT_DIR}/LICENSE)
+  list(APPEND HS_ASSET_DEPS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
+else()
+  set(HS_HAVE_UPLOT 0)
+  set(HS_UPLOT_VERSION "")
+  message(STATUS "report: uPlot not installed (npm missing or failed): hscara report disabled")
+endif()
+string(REPLACE ";" "|" HS_ASSET_FILES_ARG "${HS_ASSET_FILES}")
+add_custom_command(OUTPUT ${HS_ASSETS_C}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${HS_ASSETS_C} "-DFILES=${HS_ASSET_FILES_ARG}"
+          -DUPLOT_VERSION=${HS_UPLOT_VERSION} -P ${CMAKE_SOURCE_DIR}/web/embed.cmake
+  DEPENDS ${HS_ASSET_DEPS} ${CMAKE_SOURCE_DIR}/web/embed.cmake
+  COMMENT "report: embedding the page's scripts and styles" VERBATIM)
+file(GLOB HS_REPORT_SRC CONFIGURE_DEPENDS src/report/*.c)
+add_library(hscara_report STATIC ${HS_REPORT_SRC} ${HS_ASSETS_C})
+target_include_directories(hscara_report PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_compile_options(hscara_report PRIVATE ${HS_WARN})
+target_compile_definitions(hscara_report PRIVATE HS_HAVE_UPLOT=${HS_HAVE_UPLOT})
+target_link_libraries(hscara_report PUBLIC hscara_io hscara_core)
+target_link_libraries(hscara PRIVATE hscara_report)
+foreach(t IN ITEMS test_report test_plot_cmd test_fmu)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE hscara_report)
+    set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT
+                 "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT}")
+  endif()
+endforeach()
+# ==== end of report, plot, fmu block ================================================

@@ -34,6 +34,10 @@ typedef struct hs_panel {
 /* Draws npanels panels in a grid of ncols columns into a width x height PNG at path. */
 int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
                 int ncols, hs_error *err);
+/* The same figure as format "png", "svg" or "pdf" (PLplot's cairo devices; for SVG and
+ * PDF width x height is the page size in points). */
+int hs_plot_file(const char *path, const char *format, int width, int height,
+                 const hs_panel *panels, int npanels, int ncols, hs_error *err);
 
 #ifdef __cplusplus
 }

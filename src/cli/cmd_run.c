@@ -19,6 +19,7 @@ static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"format", 'f', 1, OPT_FORMAT},
                                         {"quiet", 'q', 0, OPT_QUIET},
                                         {"columns", 0, 0, OPT_COLUMNS},
+                                        {"report", 0, 1, 'r'},
                                         {NULL, 0, 0, 0}};
 
 static double wall_now(void) {
@@ -150,6 +151,7 @@ static int run_main(int argc, char **argv) {
   hs_cli_scenario sc = {NULL, (const char **)argv, 0};
   const char *out_dir = "out", *format = "csv", *arg;
   int quiet = 0, id;
+  const char *report_dir = NULL; /* --report DIR */
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     int taken = hs_cli_scenario_arg(&sc, "run", id, OPT_SET, arg);
     if (taken < 0) return HS_EXIT_USAGE;
@@ -160,6 +162,7 @@ static int run_main(int argc, char **argv) {
     case OPT_FORMAT: format = arg; break;
     case OPT_QUIET: quiet = 1; break;
     case OPT_COLUMNS: print_columns(); return HS_EXIT_OK;
+    case 'r': report_dir = arg; break;
     default: return HS_EXIT_USAGE;
     }
   }
@@ -232,6 +235,10 @@ static int run_main(int argc, char **argv) {
     hs_experiment_summary(e, &s);
     print_summary(name, &p, &s, wall, out_path, r);
   }
+  if (report_dir && (rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0))) {
+    hs_experiment_free(&e);
+    return rc;
+  }
   hs_experiment_free(&e);
   return HS_EXIT_OK;
 }
@@ -255,6 +262,7 @@ const hs_cli_command hs_cmd_run = {
     "                     `units` and `descriptions` and the char `scenario`\n"
     "  -q, --quiet        no summary\n"
     "      --columns      list the record's columns (name, SI unit, description) and exit\n"
+    "      --report DIR   also write the HTML report DIR/index.html (see hscara report)\n"
     "  -h, --help         this text\n"
     "\n"
     "Output is written to a temporary file and renamed: a failed run leaves no file.\n"

@@ -1,4 +1,4 @@
-/* PNG line figures through PLplot's pngcairo device. */
+/* Line figures through PLplot's cairo devices (PNG, SVG, PDF). */
 #define _POSIX_C_SOURCE 200809L
 #include "hscara/plot.h"
 
@@ -34,8 +34,27 @@ static void data_range(const hs_panel *p, int axis, double *lo, double *hi) {
   *hi = b + pad;
 }
 
+/* The cairo device for a format and the first bytes every file of it starts with. */
+static const struct plot_format {
+  const char *ext, *device, *magic;
+  size_t magic_len;
+} plot_formats[] = {{"png", "pngcairo", "\x89PNG\r\n\x1a\n", 8},
+                    {"svg", "svgcairo", "<?xml", 5},
+                    {"pdf", "pdfcairo", "%PDF-", 5}};
+
 int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
                 int ncols, hs_error *err) {
+  return hs_plot_file(path, "png", width, height, panels, npanels, ncols, err);
+}
+
+int hs_plot_file(const char *path, const char *format, int width, int height,
+                 const hs_panel *panels, int npanels, int ncols, hs_error *err) {
+  const struct plot_format *fmt = NULL;
+  for (size_t k = 0; k < sizeof plot_formats / sizeof plot_formats[0]; ++k)
+    if (format && strcmp(format, plot_formats[k].ext) == 0) fmt = &plot_formats[k];
+  if (!fmt)
+    return hs_error_set(err, HS_EINVAL, "plot %s: format '%s': expected png, svg or pdf", path,
+                        format ? format : "");
   if (npanels < 1 || ncols < 1 || width < 100 || height < 100)
     return hs_error_set(err, HS_EINVAL, "plot %s: bad figure geometry", path);
   char tmp[4096];
@@ -47,7 +66,7 @@ int hs_plot_png(const char *path, int width, int height, const hs_panel *panels,
   if (!probe) return hs_error_set(err, HS_EIO, "plot %s: cannot create the file", path);
   fclose(probe);
 
-  plsdev("pngcairo");
+  plsdev(fmt->device);
   plsfnam(tmp);
   plspage(0.0, 0.0, width, height, 0, 0);
   plscolbg(255, 255, 255);
@@ -108,13 +127,13 @@ int hs_plot_png(const char *path, int width, int height, const hs_panel *panels,
   }
   plend();
   FILE *f = fopen(tmp, "rb");
-  unsigned char sig[8] = {0};
-  size_t got = f ? fread(sig, 1, 8, f) : 0;
+  char sig[8] = {0};
+  size_t got = f ? fread(sig, 1, fmt->magic_len, f) : 0;
   if (f) fclose(f);
-  static const unsigned char png_sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (got != 8 || memcmp(sig, png_sig, 8) != 0) {
+  if (got != fmt->magic_len || memcmp(sig, fmt->magic, fmt->magic_len) != 0) {
     unlink(tmp);
-    return hs_error_set(err, HS_EIO, "plot %s: PLplot did not produce a PNG", path);
+    return hs_error_set(err, HS_EIO, "plot %s: PLplot did not produce a %s file", path,
+                        fmt->ext);
   }
   if (rename(tmp, path) != 0) {
     unlink(tmp);
