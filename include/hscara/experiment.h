@@ -164,6 +164,13 @@ const double *hs_experiment_state(const hs_experiment *e);
 typedef int (*hs_progress_fn)(void *ctx, double t, double duration);
 void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx);
 
+/* Per-sample hook: called at every controller sample, after the controller, with the time
+ * (s), the true plant state and the commands u (V or A) held until the next sample. For
+ * tools that replay a run's inputs elsewhere (the FMU round-trip test); it must change
+ * nothing. NULL removes it. */
+typedef void (*hs_sample_fn)(void *ctx, double t, const double *x, const double u[2]);
+void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx);
+
 /* Summary of the last run, computed from the record (and the trajectory for the final
  * target). */
 void hs_experiment_summary(const hs_experiment *e, hs_summary *s);

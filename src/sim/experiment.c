@@ -25,6 +25,8 @@ struct hs_experiment {
   int have_sim, have_sens;
   hs_progress_fn progress; /* optional, called after each record row */
   void *progress_ctx;
+  hs_sample_fn sample_hook; /* optional, called after each controller sample */
+  void *sample_ctx;
 };
 
 static const hs_record_column k_columns[HS_REC_NCOL] = {
@@ -301,6 +303,7 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   }
   in.camera_valid = e->sense.camera_valid;
   hs_controller_update(&e->ctl, &in, u);
+  if (e->sample_hook) e->sample_hook(e->sample_ctx, t, x, u);
   return 0;
 }
 
@@ -471,4 +474,9 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
 void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx) {
   e->progress = fn;
   e->progress_ctx = ctx;
+}
+
+void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx) {
+  e->sample_hook = fn;
+  e->sample_ctx = ctx;
 }
