@@ -138,7 +138,7 @@ add_custom_command(OUTPUT ${HS_ASSETS_C}
           -DUPLOT_VERSION=${HS_UPLOT_VERSION} -P ${CMAKE_SOURCE_DIR}/web/embed.cmake
   DEPENDS ${HS_ASSET_DEPS} ${CMAKE_SOURCE_DIR}/web/embed.cmake
   COMMENT "report: embedding the page's scripts and styles" VERBATIM)
-file(GLOB HS_REPORT_SRC CONFIGURE_DEPENDS src/report/*.c)
+file(GLOB HS_REPORT_SRC CONFIGURE_DEPENDS src/report/*.c src/fmu/export.c src/fmu/variables.c)
 add_library(hscara_report STATIC ${HS_REPORT_SRC} ${HS_ASSETS_C})
 target_include_directories(hscara_report PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_compile_options(hscara_report PRIVATE ${HS_WARN})
@@ -152,4 +152,24 @@ foreach(t IN ITEMS test_report test_plot_cmd test_fmu)
                  "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT}")
   endif()
 endforeach()
+# hscara_plant.so: the FMU's binary. The plant, its RK4 run loop and the parameter
+# registry compiled again as position-independent code into one module that needs only
+# glibc (libc, libm): no SUNDIALS (CVODE is not used inside the FMU), no other library.
+# Only the fmi2* functions are exported (hidden visibility), so two FMUs, or an FMU in a
+# process that links hscara itself, never share a symbol.
+file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c
+     src/control/*.c src/traj/*.c)
+add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/scenarios.c
+            src/io/param.c src/io/param_table.c src/fmu/variables.c src/fmu/fmu.c)
+set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_CODE ON
+                      C_VISIBILITY_PRESET hidden)
+target_include_directories(hscara_plant PRIVATE ${CMAKE_SOURCE_DIR}/include ${CMAKE_SOURCE_DIR}/src)
+target_compile_options(hscara_plant PRIVATE ${HS_WARN})
+target_link_options(hscara_plant PRIVATE -Wl,--no-undefined -static-libgcc)
+target_link_libraries(hscara_plant PRIVATE m)
+add_dependencies(hscara hscara_plant)
+if(TARGET test_fmu)
+  add_dependencies(test_fmu hscara_plant)
+  target_link_libraries(test_fmu PRIVATE ${CMAKE_DL_LIBS})
+endif()
 # ==== end of report, plot, fmu block ================================================

@@ -4,7 +4,11 @@
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config
       libcmocka-dev libfyaml-dev libsundials-dev
-      libplplot-dev plplot-driver-cairo libmatio-dev)
+      libplplot-dev plplot-driver-cairo libmatio-dev
+      chromium libxml2-utils zip unzip)      # report's browser test, plot/fmu tests, fmu
+# the report's plotting library comes from npm: Debian's nodejs and npm unless a Node.js
+# that brings its own npm is installed already
+command -v npm >/dev/null 2>&1 || pkgs+=(nodejs npm)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

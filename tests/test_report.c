@@ -47,19 +47,6 @@ static long file_size(const char *path) {
   return stat(path, &st) == 0 ? (long)st.st_size : -1;
 }
 
-static char *slurp(const char *path) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *s = malloc((size_t)n + 1);
-  size_t got = s ? fread(s, 1, (size_t)n, f) : 0;
-  fclose(f);
-  if (s) s[got] = '\0';
-  return s;
-}
-
 /* The library's run of a built-in scenario with overrides ("k=v;k=v"). */
 static hs_experiment *library_run(const char *preset, const char *sets) {
   hs_experiment_params p;
@@ -104,7 +91,7 @@ static void browse(const char *dir, const char *times, page_result *r) {
   int rc = run(cmd);
   if (rc != 0) fprintf(stderr, "chromium exited %d (see %s/chromium.err)\n", rc, g_dir);
   assert_int_equal(rc, 0);
-  char *s = slurp(dom);
+  char *s = hs_test_slurp(dom);
   assert_non_null(s);
   char *p = strstr(s, "<pre id=\"hs-test-result\">");
   if (p) {
@@ -186,7 +173,7 @@ static void check_page(const char *dir, const hs_record *rec, double ta, double 
 static void no_network_references(const char *dir) {
   char path[256];
   snprintf(path, sizeof path, "%s/%s/index.html", g_dir, dir);
-  char *s = slurp(path);
+  char *s = hs_test_slurp(path);
   assert_non_null(s);
   assert_null(strstr(s, "src=\"http"));
   assert_null(strstr(s, "href=\"http"));
@@ -260,7 +247,7 @@ static void report_from_mat_decimated(void **state) {
   assert_int_equal(rec->nrow, 301);
   char path[256];
   snprintf(path, sizeof path, "%s/rep_mat/index.html", g_dir);
-  char *s = slurp(path);
+  char *s = hs_test_slurp(path);
   assert_non_null(s);
   /* 301 rows into at most 100: every 4th row, 0, 4, ..., 300, i.e. 76 rows */
   assert_non_null(strstr(s, "\"rows_total\":301,\"stride\":4,"));
@@ -290,7 +277,7 @@ static void bad_inputs_leave_no_page(void **state) {
   char *err = NULL;
   char path[256];
   snprintf(path, sizeof path, "%s/err.txt", g_dir);
-  err = slurp(path);
+  err = hs_test_slurp(path);
   assert_non_null(err);
   assert_non_null(strstr(err, "bad.csv:3:7: 'zz' is not a number (column theta1)"));
   free(err);

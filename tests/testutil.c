@@ -2,6 +2,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 
 #include "hscara/plant.h"
 
@@ -66,4 +67,17 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta) {
   return hs_model_mechanical_energy(m, x) + hs_test_hydraulic_energy(m, x, p_ref, beta);
+}
+
+char *hs_test_slurp(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *s = n >= 0 ? malloc((size_t)n + 1) : NULL;
+  size_t got = s ? fread(s, 1, (size_t)n, f) : 0;
+  fclose(f);
+  if (s) s[got] = '\0';
+  return s;
 }

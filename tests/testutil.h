@@ -26,4 +26,7 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta);
 
+/* The whole file as a NUL-terminated string (malloc'd), or NULL. */
+char *hs_test_slurp(const char *path);
+
 #endif

@@ -29,6 +29,7 @@ extern const hs_cli_command hs_cmd_list;
 extern const hs_cli_command hs_cmd_reproduce;
 extern const hs_cli_command hs_cmd_report;
 extern const hs_cli_command hs_cmd_plot;
+extern const hs_cli_command hs_cmd_fmu;
 /* The HTML report of a finished run in dir/index.html (cmd_report.c; also run --report):
  * wall time in s (for the real-time factor), max_rows 0 for the default. */
 int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_params *p,

@@ -12,6 +12,7 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_reproduce,
     &hs_cmd_report,
     &hs_cmd_plot,
+    &hs_cmd_fmu,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 

@@ -176,7 +176,7 @@ static void write_provenance(FILE *f, const hs_report_input *in) {
   fprintf(f, ",\"record_format\":%d}", r->format);
 }
 
-static void write_html_text(FILE *f, const char *s) {
+void hs_report_write_escaped(FILE *f, const char *s) {
   for (; s && *s; ++s) {
     switch (*s) {
     case '<': fputs("&lt;", f); break;
@@ -203,9 +203,9 @@ static int write_page(FILE *f, const hs_report_input *in) {
         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
         "<meta name=\"generator\" content=\"",
         f);
-  write_html_text(f, in->generator);
+  hs_report_write_escaped(f, in->generator);
   fputs("\">\n<title>hscara report: ", f);
-  write_html_text(f, title);
+  hs_report_write_escaped(f, title);
   fputs("</title>\n"
         /* first, so that an error in any later script is caught and shown */
         "<script>window.hsErrors=[];window.addEventListener('error',function(e){"

@@ -17,6 +17,8 @@
 #ifndef HSCARA_REPORT_REPORT_H
 #define HSCARA_REPORT_REPORT_H
 
+#include <stdio.h>
+
 #include "hscara/experiment.h"
 #include "report/record.h"
 
@@ -45,6 +47,9 @@ typedef struct hs_report_input {
   long max_rows;                       /* decimation limit; 0: 4000 */
   const char *generator;               /* "hscara 0.1.0" */
 } hs_report_input;
+
+/* s with <, >, & and " escaped for HTML and XML text and attribute values. */
+void hs_report_write_escaped(FILE *f, const char *s);
 
 /* 1 if the page's plotting library was embedded at build time (npm was available). */
 int hs_report_available(void);

@@ -1,0 +1,319 @@
+/* `hscara fmu`: modelDescription.xml and the FMU archive (export.h). */
+#define _POSIX_C_SOURCE 200809L
+#include "fmu/export.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "fmu/variables.h"
+#include "report/report.h"
+
+/* SI base-unit exponents of every unit the FMU's variables use (kg, m, s, A, rad). */
+static const struct unit_def {
+  const char *name;
+  int kg, m, s, a, rad;
+} k_units[] = {
+    {"rad", 0, 0, 0, 0, 1},     {"rad/s", 0, 0, -1, 0, 1},  {"s", 0, 0, 1, 0, 0},
+    {"1/s", 0, 0, -1, 0, 0},    {"m", 0, 1, 0, 0, 0},       {"m^2", 0, 2, 0, 0, 0},
+    {"m^3", 0, 3, 0, 0, 0},     {"m^4", 0, 4, 0, 0, 0},     {"m^6", 0, 6, 0, 0, 0},
+    {"m^3/s", 0, 3, -1, 0, 0},  {"m^3/rad", 0, 3, 0, 0, -1}, {"m^3/(s Pa)", -1, 4, 1, 0, 0},
+    {"m^2/s", 0, 2, -1, 0, 0},  {"Pa", 1, -1, -2, 0, 0},    {"N m", 1, 2, -2, 0, 0},
+    {"N m/rad", 1, 2, -2, 0, -1}, {"N m s/rad", 1, 2, -1, 0, -1}, {"kg", 1, 0, 0, 0, 0},
+    {"kg m^2", 1, 2, 0, 0, 0},  {"kg/m^3", 1, -3, 0, 0, 0}, {"A", 0, 0, 0, 1, 0},
+    {"V", 1, 2, -3, -1, 0},     {"H", 1, 2, -2, -2, 0},     {"ohm", 1, 2, -3, -2, 0},
+};
+#define NUNITS (sizeof k_units / sizeof k_units[0])
+
+static const struct unit_def *unit_find(const char *u) {
+  for (size_t k = 0; k < NUNITS; ++k)
+    if (strcmp(k_units[k].name, u) == 0) return &k_units[k];
+  return NULL;
+}
+
+/* One ScalarVariable. type: "Real", "Integer", "Boolean"; start may be NULL. */
+static void scalar(FILE *f, const char *name, unsigned vr, const char *causality,
+                   const char *variability, const char *initial, const char *desc,
+                   const char *type, const char *unit, const char *start) {
+  fputs("    <ScalarVariable name=\"", f);
+  hs_report_write_escaped(f, name);
+  fprintf(f, "\" valueReference=\"%u\" causality=\"%s\" variability=\"%s\"", vr, causality,
+          variability);
+  if (initial) fprintf(f, " initial=\"%s\"", initial);
+  fputs(" description=\"", f);
+  hs_report_write_escaped(f, desc);
+  fprintf(f, "\">\n      <%s", type);
+  if (unit && unit_find(unit)) {
+    fputs(" unit=\"", f);
+    hs_report_write_escaped(f, unit);
+    fputc('"', f);
+  }
+  if (start) fprintf(f, " start=\"%s\"", start);
+  fputs("/>\n    </ScalarVariable>\n", f);
+}
+
+static void format_value(const hs_experiment_params *p, const hs_param_info *info, int kind,
+                         char *buf, size_t n) {
+  if (kind == 'R') {
+    double v;
+    memcpy(&v, (const char *)p + info->offset, sizeof v);
+    snprintf(buf, n, "%.17g", v);
+  } else {
+    hs_param_format(p, info, buf, n);
+  }
+}
+
+static int write_model_description(const char *path, const hs_experiment_params *p,
+                                   const char *name, const char *guid, const char *generator,
+                                   const hs_model *m, hs_error *err) {
+  FILE *f = fopen(path, "w");
+  if (!f) return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
+  char now[32];
+  time_t t = time(NULL);
+  struct tm tm;
+  strftime(now, sizeof now, "%Y-%m-%dT%H:%M:%SZ", gmtime_r(&t, &tm) ? &tm : NULL);
+  fputs("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription fmiVersion=\"2.0\" "
+        "modelName=\"hscara_plant ",
+        f);
+  hs_report_write_escaped(f, name);
+  fprintf(f, "\" guid=\"%s\"\n  description=\"electro-hydraulic SCARA on a twisting column: two "
+             "servo valves, two vane actuators, the arm and the column (hscara); inputs are the "
+             "valve commands\"\n  generationTool=\"",
+          guid);
+  hs_report_write_escaped(f, generator);
+  fprintf(f, "\" generationDateAndTime=\"%s\" variableNamingConvention=\"structured\" "
+             "numberOfEventIndicators=\"0\">\n",
+          now);
+  fputs("  <CoSimulation modelIdentifier=\"" HS_FMU_MODEL_IDENTIFIER "\" "
+        "canHandleVariableCommunicationStepSize=\"true\" canInterpolateInputs=\"false\" "
+        "maxOutputDerivativeOrder=\"0\" canRunAsynchronuously=\"false\" "
+        "canBeInstantiatedOnlyOncePerProcess=\"false\" canNotUseMemoryManagementFunctions=\"true\" "
+        "canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" "
+        "providesDirectionalDerivative=\"false\"/>\n",
+        f);
+  fputs("  <UnitDefinitions>\n", f);
+  for (size_t k = 0; k < NUNITS; ++k) {
+    const struct unit_def *u = &k_units[k];
+    fputs("    <Unit name=\"", f);
+    hs_report_write_escaped(f, u->name);
+    fputs("\"><BaseUnit", f);
+    if (u->kg) fprintf(f, " kg=\"%d\"", u->kg);
+    if (u->m) fprintf(f, " m=\"%d\"", u->m);
+    if (u->s) fprintf(f, " s=\"%d\"", u->s);
+    if (u->a) fprintf(f, " A=\"%d\"", u->a);
+    if (u->rad) fprintf(f, " rad=\"%d\"", u->rad);
+    fputs("/></Unit>\n", f);
+  }
+  fputs("  </UnitDefinitions>\n  <LogCategories>\n    <Category name=\"logAll\"/>\n"
+        "    <Category name=\"logError\"/>\n  </LogCategories>\n",
+        f);
+  const double h = p->control.sample_period > 0.0 ? p->control.sample_period : p->solver.dt;
+  fprintf(f, "  <DefaultExperiment startTime=\"0\" stopTime=\"%.17g\" stepSize=\"%.17g\"/>\n",
+          p->solver.duration, h);
+  fputs("  <ModelVariables>\n", f);
+  /* outputs first: ModelStructure refers to them by their index 1..NOUT */
+  const hs_fmu_signal *out = hs_fmu_outputs();
+  for (int k = 0; k < HS_FMU_NOUT; ++k)
+    scalar(f, out[k].name, HS_FMU_VR_OUT + (unsigned)k, "output", "continuous", "calculated",
+           out[k].description, "Real", out[k].unit, NULL);
+  for (int i = 0; i < 2; ++i) {
+    char nm[8], desc[160];
+    snprintf(nm, sizeof nm, "u%d", i + 1);
+    const int volt = m->valve[i].p.coil_mode == HS_COIL_VOLTAGE;
+    snprintf(desc, sizeof desc, "valve %d command (%s, saturated at +-%g), held over a step", i + 1,
+             volt ? "coil voltage" : "coil current", m->valve[i].command_max);
+    scalar(f, nm, HS_FMU_VR_IN + (unsigned)i, "input", "continuous", NULL, desc, "Real",
+           volt ? "V" : "A", "0");
+  }
+  for (int i = 0; i < 2; ++i) {
+    char nm[32], start[32];
+    snprintf(nm, sizeof nm, "initial.theta_rad[%d]", i + 1);
+    snprintf(start, sizeof start, "%.17g", p->initial_theta[i]);
+    scalar(f, nm, HS_FMU_VR_INIT + (unsigned)i, "parameter", "fixed", "exact",
+           i ? "joint 2 angle at the start, the plant at rest" : "joint 1 angle at the start, "
+                                                                 "the plant at rest",
+           "Real", "rad", start);
+  }
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *info = hs_param_at(i);
+    const int kind = hs_fmu_param_kind(info);
+    if (!kind) continue;
+    char start[64];
+    format_value(p, info, kind, start, sizeof start);
+    scalar(f, info->key, HS_FMU_VR_PARAM + (unsigned)i, "parameter", "fixed", "exact", info->doc,
+           kind == 'R' ? "Real" : kind == 'I' ? "Integer" : "Boolean", info->unit, start);
+  }
+  fputs("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n", f);
+  for (int k = 0; k < HS_FMU_NOUT; ++k) fprintf(f, "      <Unknown index=\"%d\"/>\n", k + 1);
+  fputs("    </Outputs>\n    <InitialUnknowns>\n", f);
+  for (int k = 0; k < HS_FMU_NOUT; ++k) fprintf(f, "      <Unknown index=\"%d\"/>\n", k + 1);
+  fputs("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n", f);
+  int bad = ferror(f);
+  if (fclose(f) != 0 || bad) return hs_error_set(err, HS_EIO, "%s: write failed", path);
+  return HS_OK;
+}
+
+/* resources/scenario.txt: the GUID, then every key of the scenario as --set takes it. */
+static int write_resources(const char *path, const hs_experiment_params *p, const char *guid,
+                           hs_error *err) {
+  FILE *f = fopen(path, "w");
+  if (!f) return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
+  fprintf(f, "# guid %s\n# the scenario fixed at export: key=value as hscara run --set takes "
+             "them\n", guid);
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *info = hs_param_at(i);
+    char buf[2048];
+    hs_param_format(p, info, buf, sizeof buf);
+    fprintf(f, "%s=%s\n", info->key, buf);
+  }
+  int bad = ferror(f);
+  if (fclose(f) != 0 || bad) return hs_error_set(err, HS_EIO, "%s: write failed", path);
+  return HS_OK;
+}
+
+static int copy_file(const char *from, const char *to, hs_error *err) {
+  FILE *a = fopen(from, "rb");
+  if (!a) return hs_error_set(err, HS_EIO, "%s: cannot read the FMU's library: %s", from,
+                              strerror(errno));
+  FILE *b = fopen(to, "wb");
+  if (!b) {
+    fclose(a);
+    return hs_error_set(err, HS_EIO, "%s: cannot write: %s", to, strerror(errno));
+  }
+  char buf[1 << 16];
+  size_t n;
+  int bad = 0;
+  while ((n = fread(buf, 1, sizeof buf, a)) > 0)
+    if (fwrite(buf, 1, n, b) != n) bad = 1;
+  bad |= ferror(a);
+  fclose(a);
+  if (fclose(b) != 0 || bad) return hs_error_set(err, HS_EIO, "%s: copy failed", to);
+  return HS_OK;
+}
+
+/* FNV-1a over the scenario text, twice with different offsets: a GUID that changes with
+ * every change of the exported scenario. */
+static void make_guid(const char *text, char out[40]) {
+  uint64_t a = 0xcbf29ce484222325ull, b = 0x84222325cbf29ce4ull;
+  for (const unsigned char *s = (const unsigned char *)text; *s; ++s) {
+    a = (a ^ *s) * 0x100000001b3ull;
+    b = (b ^ *s) * 0x100000001b3ull;
+  }
+  snprintf(out, 40, "{%08x-%04x-%04x-%04x-%012llx}", (unsigned)(a >> 32), (unsigned)(a >> 16) & 0xffffu,
+           (unsigned)a & 0xffffu, (unsigned)(b >> 48), (unsigned long long)(b & 0xffffffffffffull));
+}
+
+static int shell_safe(const char *s) { return strchr(s, '\'') == NULL; }
+
+int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const char *name,
+                  const char *so_path, const char *generator, hs_error *err) {
+  if (!shell_safe(out_path) || !shell_safe(so_path))
+    return hs_error_set(err, HS_EINVAL, "%s: a path with a single quote is not supported",
+                        out_path);
+  /* the initial joint angles the run would start from, fixed as the FMU's parameters */
+  hs_experiment *e = NULL;
+  int rc = hs_experiment_create(p_in, &e, err);
+  if (rc) return rc;
+  hs_experiment_params p = *p_in;
+  double q[3], qd[3];
+  const hs_model *m = hs_experiment_model(e);
+  hs_model_coords(m, hs_experiment_state(e), q, qd);
+  p.initial_from_traj = 0;
+  p.initial_theta[0] = q[1];
+  p.initial_theta[1] = q[2];
+
+  char tmp[4096], path[4200], cmd[12000], part[4200];
+  snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out_path, (long)getpid());
+  snprintf(part, sizeof part, "%s.part-%ld", out_path, (long)getpid());
+  char *text = NULL;
+  size_t len = 0;
+  FILE *mf = open_memstream(&text, &len);
+  if (mf) {
+    for (int i = 0; i < hs_param_count(); ++i) {
+      char buf[2048];
+      hs_param_format(&p, hs_param_at(i), buf, sizeof buf);
+      fprintf(mf, "%s=%s\n", hs_param_at(i)->key, buf);
+    }
+    fprintf(mf, "%s\n", name);
+    fclose(mf);
+  }
+  char guid[40];
+  make_guid(text ? text : name, guid);
+  free(text);
+  if (mkdir(tmp, 0777) != 0) {
+    rc = hs_error_set(err, HS_EIO, "%s: cannot create: %s", tmp, strerror(errno));
+    goto done;
+  }
+  const char *sub[] = {"binaries", "binaries/linux64", "resources", "documentation"};
+  for (int k = 0; k < 4; ++k) {
+    snprintf(path, sizeof path, "%s/%s", tmp, sub[k]);
+    if (mkdir(path, 0777) != 0) {
+      rc = hs_error_set(err, HS_EIO, "%s: cannot create: %s", path, strerror(errno));
+      goto done;
+    }
+  }
+  snprintf(path, sizeof path, "%s/modelDescription.xml", tmp);
+  if ((rc = write_model_description(path, &p, name, guid, generator, m, err))) goto done;
+  snprintf(path, sizeof path, "%s/resources/scenario.txt", tmp);
+  if ((rc = write_resources(path, &p, guid, err))) goto done;
+  snprintf(path, sizeof path, "%s/binaries/linux64/" HS_FMU_MODEL_IDENTIFIER ".so", tmp);
+  if ((rc = copy_file(so_path, path, err))) goto done;
+  snprintf(path, sizeof path, "%s/documentation/index.html", tmp);
+  {
+    FILE *f = fopen(path, "w");
+    if (!f) {
+      rc = hs_error_set(err, HS_EIO, "%s: cannot write", path);
+      goto done;
+    }
+    fputs("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hscara_plant</title></head>"
+          "<body><h1>hscara_plant</h1><p>The hscara plant (servo valves, vane actuators, arm, "
+          "twisting column) for FMI 2.0 co-simulation. Inputs u1, u2: valve commands, held over "
+          "a step; outputs: joint angles and speeds, chamber pressures (gauge), torques, twist, "
+          "end-effector position, spool positions. fmi2DoStep integrates with classical RK4 at "
+          "solver.dt_s; the communication step must be a whole multiple of it. The parameters "
+          "are the scenario's keys; resources/scenario.txt holds the scenario fixed at export."
+          "</p></body></html>\n",
+          f);
+    if (fclose(f) != 0) {
+      rc = hs_error_set(err, HS_EIO, "%s: write failed", path);
+      goto done;
+    }
+  }
+  /* zip (Info-ZIP): -X leaves out extra file attributes, -D directory entries */
+  char abs_part[4300];
+  if (part[0] == '/') snprintf(abs_part, sizeof abs_part, "%s", part);
+  else {
+    char cwd[2048];
+    if (!getcwd(cwd, sizeof cwd)) {
+      rc = hs_error_set(err, HS_EIO, "cannot get the current directory");
+      goto done;
+    }
+    snprintf(abs_part, sizeof abs_part, "%s/%s", cwd, part);
+  }
+  snprintf(cmd, sizeof cmd,
+           "cd '%s' && zip -q -X -D -r '%s' modelDescription.xml binaries resources "
+           "documentation",
+           tmp, abs_part);
+  int st = system(cmd);
+  if (st == -1 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+    rc = hs_error_set(err, HS_EIO, "%s: zip failed (exit %d; is Debian's zip installed?)",
+                      out_path, st == -1 || !WIFEXITED(st) ? -1 : WEXITSTATUS(st));
+    goto done;
+  }
+  if (rename(part, out_path) != 0)
+    rc = hs_error_set(err, HS_EIO, "%s: cannot rename the finished FMU into place: %s",
+                      out_path, strerror(errno));
+done:
+  snprintf(cmd, sizeof cmd, "rm -rf '%s' '%s'", tmp, part);
+  if (system(cmd) != 0) { /* leftovers are named .tmp-PID: harmless */
+  }
+  hs_experiment_free(&e);
+  return rc;
+}
