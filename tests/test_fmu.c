@@ -13,6 +13,9 @@
  *     library's record at every row within 1e-9 relative to each signal's scale;
  *   - two instances stepped in turn in one process each match their own library run (no
  *     state shared);
+ *   - the variant with hscara's sensors and controllers inside (--inputs references), fed
+ *     a joint-step run's references at every sample, gives that run's record and its
+ *     commands at every sample within 1e-9, and replays from a saved state bit for bit;
  *   - fmi2GetFMUstate / SetFMUstate and their serialized form, and fmi2Reset, replay the
  *     same trajectory bit for bit;
  *   - out-of-range parameter, parameter after initialization, a step that is not a
@@ -33,7 +36,7 @@
 
 static char g_bin[2048];
 static char g_dir[64];
-static char g_guid[64];
+static char g_guid[64], g_guid2[64];
 static void *g_so;
 static char g_log[4096];   /* last message logged by the FMU */
 static int g_log_status;
@@ -43,6 +46,7 @@ static int g_log_status;
 #define SCEN "line-compensated"
 #define SETS_CLI "--set solver.duration_s=0.08 --set control.sample_period_s=0.0001"
 static const char *const k_sets[] = {"solver.duration_s=0.08", "control.sample_period_s=0.0001"};
+#define SCEN2 "arm-step" /* a joint step on a rigid support, conventional joint control */
 #define SUPPLY_VR_KEY "plant.supply_pressure_Pa"
 #define SUPPLY_CHANGED 1.8e7
 
@@ -106,10 +110,10 @@ static void on_sample(void *ctx, double t, const double *x, const double u[2]) {
   s->n++;
 }
 
-static hs_experiment *library_run(double supply, sample_log *log) {
+static hs_experiment *library_run_of(const char *scen, double supply, sample_log *log) {
   hs_experiment_params p;
   hs_error err = {0};
-  assert_int_equal(hs_experiment_preset(SCEN, &p), HS_OK);
+  assert_int_equal(hs_experiment_preset(scen, &p), HS_OK);
   for (size_t k = 0; k < sizeof k_sets / sizeof k_sets[0]; ++k)
     assert_int_equal(hs_param_set(&p, k_sets[k], &err), HS_OK);
   if (supply > 0) p.plant.supply_pressure = supply;
@@ -122,6 +126,10 @@ static hs_experiment *library_run(double supply, sample_log *log) {
   hs_experiment_set_sample_hook(e, on_sample, log);
   assert_int_equal(hs_experiment_run(e, &err), HS_OK);
   return e;
+}
+
+static hs_experiment *library_run(double supply, sample_log *log) {
+  return library_run_of(SCEN, supply, log);
 }
 
 static void free_log(sample_log *s) {
@@ -139,7 +147,7 @@ static const int k_out_col[HS_FMU_NOUT] = {
 
 static unsigned vr_of(const char *name) {
   char path[256];
-  snprintf(path, sizeof path, "%s/unz/modelDescription.xml", g_dir);
+  snprintf(path, sizeof path, "%s/unz/modelDescription.xml", g_dir); /* same VRs in both */
   char *s = hs_test_slurp(path);
   assert_non_null(s);
   char pat[256];
@@ -151,13 +159,15 @@ static unsigned vr_of(const char *name) {
   return vr;
 }
 
-static fmi2Component instantiate(const char *name) {
+static fmi2Component instantiate_from(const char *name, const char *sub, const char *guid) {
   char uri[512];
-  snprintf(uri, sizeof uri, "file://%s/unz/resources", g_dir);
-  fmi2Component c = F.instantiate(name, fmi2CoSimulation, g_guid, uri, &k_cb, fmi2False, fmi2False);
+  snprintf(uri, sizeof uri, "file://%s/%s/resources", g_dir, sub);
+  fmi2Component c = F.instantiate(name, fmi2CoSimulation, guid, uri, &k_cb, fmi2False, fmi2False);
   assert_non_null(c);
   return c;
 }
+
+static fmi2Component instantiate(const char *name) { return instantiate_from(name, "unz", g_guid); }
 
 static void initialize(fmi2Component c, double supply) {
   assert_int_equal(F.setup(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), fmi2OK);
@@ -253,12 +263,12 @@ static int legal_initial(const char *c, const char *v, const char *ini) {
   return 1;
 }
 
-static void model_description_rules(void **state) {
-  (void)state;
+/* sub: the unpacked FMU's folder; nout, nin: the outputs and inputs it must declare */
+static void check_model_description(const char *sub, int nout, int nin, char *guid, size_t gn) {
   char path[256], cmd[512];
-  snprintf(cmd, sizeof cmd, "xmllint --noout '%s/unz/modelDescription.xml'", g_dir);
+  snprintf(cmd, sizeof cmd, "xmllint --noout '%s/%s/modelDescription.xml'", g_dir, sub);
   assert_int_equal(run(cmd), 0);
-  snprintf(path, sizeof path, "%s/unz/modelDescription.xml", g_dir);
+  snprintf(path, sizeof path, "%s/%s/modelDescription.xml", g_dir, sub);
   char *s = hs_test_slurp(path);
   assert_non_null(s);
   char buf[256];
@@ -323,8 +333,8 @@ static void model_description_rules(void **state) {
       assert_true(vrs[i] != vrs[j]);
       assert_true(strcmp(names[i], names[j]) != 0);
     }
-  assert_int_equal(noutputs, HS_FMU_NOUT);
-  assert_int_equal(ninputs, 2);
+  assert_int_equal(noutputs, nout);
+  assert_int_equal(ninputs, nin);
   assert_true(nparams > 50);
   /* ModelStructure: Outputs lists every output by its 1-based index, in order; every
    * output with initial calculated is an InitialUnknown */
@@ -345,8 +355,15 @@ static void model_description_rules(void **state) {
     ++initial_listed;
   assert_int_equal(initial_listed, noutputs);
   /* the GUID for fmi2Instantiate */
-  assert_true(attr(root, strchr(root, '>'), "guid", g_guid, sizeof g_guid));
+  assert_true(attr(root, strchr(root, '>'), "guid", guid, gn));
   free(s);
+}
+
+static void model_description_rules(void **state) {
+  (void)state;
+  check_model_description("unz", HS_FMU_NOUT, 2, g_guid, sizeof g_guid);
+  /* the variant with the controllers inside: u1, u2 become outputs, four reference inputs */
+  check_model_description("unz2", HS_FMU_NOUT + 2, 4, g_guid2, sizeof g_guid2);
 }
 
 /* ------------------------------------------------------------ round trip */
@@ -436,6 +453,68 @@ static void state_save_restore_and_reset(void **state) {
   free_log(&lg);
 }
 
+/* The variant with hscara's sensors and controllers inside, fed the joint references of a
+ * built-in joint-step run: the record again, and at every sample the commands that the
+ * library's controller computed. */
+static void round_trip_controlled(void **state) {
+  (void)state;
+  sample_log lg;
+  hs_experiment *e = library_run_of(SCEN2, 0, &lg);
+  const hs_record *rec = hs_experiment_record(e);
+  const hs_experiment_params *p = hs_experiment_get_params(e);
+  const double h = p->control.sample_period;
+  const long per_row = (long)llround(p->solver.output_interval / h);
+  double sc[HS_FMU_NOUT], out[HS_FMU_NOUT], u[2];
+  signal_scale(rec, sc);
+  fmi2Component c = instantiate_from("c", "unz2", g_guid2);
+  initialize(c, 0);
+  const fmi2ValueReference vref[4] = {HS_FMU_VR_REF, HS_FMU_VR_REF + 1, HS_FMU_VR_REF + 2,
+                                      HS_FMU_VR_REF + 3};
+  const fmi2ValueReference vu[2] = {HS_FMU_VR_IN, HS_FMU_VR_IN + 1};
+  assert_int_equal(F.set_real(c, vu, 2, (double[]){1.0, 1.0}), fmi2Error); /* outputs here */
+  double umax = 0.0;
+  const long half = lg.n / 2;
+  fmi2FMUstate mid = NULL;
+  for (long k = 0; k < lg.n; ++k) {
+    if (k == half) assert_int_equal(F.get_state(c, &mid), fmi2OK);
+    hs_traj_point tp;
+    hs_traj_eval(hs_experiment_traj(e), lg.t[k], &tp);
+    const double r[4] = {tp.theta[0], tp.theta[1], tp.theta_rate[0], tp.theta_rate[1]};
+    assert_int_equal(F.set_real(c, vref, 4, r), fmi2OK);
+    fmi2Status st = F.do_step(c, lg.t[k], h, fmi2True);
+    if (st != fmi2OK) fprintf(stderr, "doStep: %s\n", g_log);
+    assert_int_equal(st, fmi2OK);
+    assert_int_equal(F.get_real(c, vu, 2, u), fmi2OK);
+    for (int i = 0; i < 2; ++i) {
+      assert_true(fabs(u[i] - lg.u[2 * k + i]) <= 1e-9 * fmax(fabs(lg.u[2 * k + i]), 1.0));
+      umax = fmax(umax, fabs(u[i]));
+    }
+    if ((k + 1) % per_row == 0 && (k + 1) / per_row < rec->nrow) {
+      outputs(c, out);
+      compare_row(rec, (k + 1) / per_row, out, sc);
+    }
+  }
+  assert_true(umax > 0.1); /* the controller did drive the valves */
+  /* the saved state holds the controller's and the sensors' memory too: the second half
+   * replays bit for bit */
+  double end1[HS_FMU_NOUT], end2[HS_FMU_NOUT];
+  outputs(c, end1);
+  assert_int_equal(F.set_state(c, mid), fmi2OK);
+  for (long k = half; k < lg.n; ++k) {
+    hs_traj_point tp;
+    hs_traj_eval(hs_experiment_traj(e), lg.t[k], &tp);
+    const double r[4] = {tp.theta[0], tp.theta[1], tp.theta_rate[0], tp.theta_rate[1]};
+    assert_int_equal(F.set_real(c, vref, 4, r), fmi2OK);
+    assert_int_equal(F.do_step(c, lg.t[k], h, fmi2True), fmi2OK);
+  }
+  outputs(c, end2);
+  assert_memory_equal(end1, end2, sizeof end1);
+  F.free_state(c, &mid);
+  F.free_instance(c);
+  hs_experiment_free(&e);
+  free_log(&lg);
+}
+
 static void errors_have_messages(void **state) {
   (void)state;
   fmi2Component c = instantiate("e");
@@ -466,7 +545,9 @@ static int setup_all(void **state) {
   (void)state;
   char cmd[4096];
   snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu " SCEN " " SETS_CLI " -o plant.fmu >log.txt 2>&1 && "
-           "mkdir unz && cd unz && unzip -q ../plant.fmu", g_dir, g_bin);
+           "'%s' fmu " SCEN2 " " SETS_CLI " --inputs references -o controlled.fmu >>log.txt "
+           "2>&1 && mkdir unz unz2 && (cd unz && unzip -q ../plant.fmu) && "
+           "(cd unz2 && unzip -q ../controlled.fmu)", g_dir, g_bin, g_bin);
   if (run(cmd) != 0) return -1;
   char so[512];
   snprintf(so, sizeof so, "%s/unz/binaries/linux64/hscara_plant.so", g_dir);
@@ -525,6 +606,7 @@ int main(void) {
       cmocka_unit_test(symbols),
       cmocka_unit_test(round_trip_two_instances),
       cmocka_unit_test(state_save_restore_and_reset),
+      cmocka_unit_test(round_trip_controlled),
       cmocka_unit_test(errors_have_messages),
   };
   if (setup_all(NULL) != 0) { /* cmocka counts a failed group setup as no failure */

@@ -243,18 +243,27 @@
     while (lo < hi) { const m = (lo + hi + 1) >> 1; if (T[m] <= t) lo = m; else hi = m - 1; }
     return lo;
   }
+  /* Each frame is asked for twice, by requestAnimationFrame and by a timer, and the first
+   * to come draws it: a page in a background tab or a headless browser whose clock runs
+   * ahead of its frames (virtual time) still advances. */
+  let gen = 0;
+  function schedule() {
+    const g = ++gen;
+    requestAnimationFrame(() => { if (g === gen) tick(performance.now()); });
+    setTimeout(() => { if (g === gen) tick(performance.now()); }, 40);
+  }
   function tick(now) {
     if (!playing) return;
     simT += (now - lastWall) / 1000 * Number(speed.value);
     lastWall = now;
     if (simT >= T[N - 1]) { simT = T[N - 1]; setFrame(N - 1, true); stop(); return; }
     setFrame(frameAt(simT), true);
-    requestAnimationFrame(tick);
+    schedule();
   }
   function start() {
     if (frame >= N - 1) setFrame(0);
     playing = true; play.textContent = 'Pause'; simT = T[frame]; lastWall = performance.now();
-    requestAnimationFrame(tick);
+    schedule();
   }
   function stop() { playing = false; play.textContent = 'Play'; }
   play.addEventListener('click', () => (playing ? stop() : start()));

@@ -7,11 +7,12 @@
 #include "cli.h"
 #include "fmu/export.h"
 
-enum { OPT_SET = 1, OPT_OUT, OPT_LIB };
+enum { OPT_SET = 1, OPT_OUT, OPT_LIB, OPT_INPUTS };
 
 static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"output", 'o', 1, OPT_OUT},
                                         {"library", 0, 1, OPT_LIB},
+                                        {"inputs", 0, 1, OPT_INPUTS},
                                         {NULL, 0, 0, 0}};
 
 /* hscara_plant.so is built beside the hscara executable. */
@@ -31,7 +32,7 @@ static int fmu_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "fmu"};
   hs_cli_scenario sc = {NULL, (const char **)argv, 0};
   const char *out = HS_FMU_MODEL_IDENTIFIER ".fmu", *lib = NULL, *arg;
-  int id;
+  int id, controlled = 0;
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     int taken = hs_cli_scenario_arg(&sc, "fmu", id, OPT_SET, arg);
     if (taken < 0) return HS_EXIT_USAGE;
@@ -40,6 +41,14 @@ static int fmu_main(int argc, char **argv) {
     case 'h': fputs(hs_cmd_fmu.usage, stdout); return HS_EXIT_OK;
     case OPT_OUT: out = arg; break;
     case OPT_LIB: lib = arg; break;
+    case OPT_INPUTS:
+      if (strcmp(arg, "valves") == 0) controlled = 0;
+      else if (strcmp(arg, "references") == 0) controlled = 1;
+      else {
+        hs_cli_error("fmu", "--inputs %s: expected valves or references", arg);
+        return HS_EXIT_USAGE;
+      }
+      break;
     default: return HS_EXIT_USAGE;
     }
   }
@@ -60,7 +69,7 @@ static int fmu_main(int argc, char **argv) {
   int rc = hs_cli_load("fmu", &sc, &p, name, sizeof name);
   if (rc) return rc;
   hs_error err = {0};
-  if (hs_fmu_export(out, &p, name, libpath, "hscara " HS_CLI_VERSION, &err)) {
+  if (hs_fmu_export(out, &p, name, controlled, libpath, "hscara " HS_CLI_VERSION, &err)) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     hs_cli_error("fmu", "%s: %s", name, err.msg);
     return HS_EXIT_USAGE;
@@ -71,7 +80,8 @@ static int fmu_main(int argc, char **argv) {
 
 const hs_cli_command hs_cmd_fmu = {
     "fmu", "export the plant as an FMI 2.0 co-simulation FMU",
-    "usage: hscara fmu [SCENARIO|NAME] [--set KEY=VALUE ...] [-o FILE.fmu] [--library SO]\n"
+    "usage: hscara fmu [SCENARIO|NAME] [--set KEY=VALUE ...] [-o FILE.fmu]\n"
+    "                  [--inputs valves|references] [--library SO]\n"
     "\n"
     "Writes FILE.fmu (default hscara_plant.fmu): the plant of the scenario (servo valves,\n"
     "vane actuators, arm, twisting column) for FMI 2.0 co-simulation in Simulink,\n"
@@ -84,11 +94,18 @@ const hs_cli_command hs_cmd_fmu = {
     "  parameters  every scalar plant key of the scenario under its own name (with its\n"
     "              unit), solver.dt_s (the RK4 substep) and initial.theta_rad[1], [2];\n"
     "              enums, pairs, lists and plant.column.segments are fixed at export\n"
-    "A communication step must be a whole multiple of solver.dt_s.\n"
+    "With --inputs references the inputs are instead theta1_ref, theta2_ref (rad) and\n"
+    "their rates theta1_ref_rate, theta2_ref_rate (rad/s), hscara's sensors and joint\n"
+    "controllers run inside at control.sample_period_s (their control.* and sense.* keys\n"
+    "are parameters too), and u1, u2 are outputs.\n"
+    "A communication step must be a whole multiple of solver.dt_s (and, with references,\n"
+    "of the controller's sample period).\n"
     "\n"
     "  SCENARIO           a YAML file, or a built-in name (hscara list)\n"
     "  -s, --set K=V      override one key; repeatable\n"
     "  -o, --output FILE  the FMU (must end in .fmu)\n"
+    "      --inputs KIND  valves (default): u1, u2 in; references: joint references in,\n"
+    "                     hscara's controllers inside\n"
     "      --library SO   the hscara_plant.so to pack (default: beside this executable)\n"
     "  -h, --help         this text\n"
     "\n"

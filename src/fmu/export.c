@@ -72,7 +72,7 @@ static void format_value(const hs_experiment_params *p, const hs_param_info *inf
 
 static int write_model_description(const char *path, const hs_experiment_params *p,
                                    const char *name, const char *guid, const char *generator,
-                                   const hs_model *m, hs_error *err) {
+                                   const hs_model *m, int controlled, hs_error *err) {
   FILE *f = fopen(path, "w");
   if (!f) return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
   char now[32];
@@ -84,9 +84,10 @@ static int write_model_description(const char *path, const hs_experiment_params 
         f);
   hs_report_write_escaped(f, name);
   fprintf(f, "\" guid=\"%s\"\n  description=\"electro-hydraulic SCARA on a twisting column: two "
-             "servo valves, two vane actuators, the arm and the column (hscara); inputs are the "
-             "valve commands\"\n  generationTool=\"",
-          guid);
+             "servo valves, two vane actuators, the arm and the column (hscara); inputs are %s"
+             "\"\n  generationTool=\"",
+          guid, controlled ? "the joint references, hscara's sensors and controllers inside"
+                           : "the valve commands");
   hs_report_write_escaped(f, generator);
   fprintf(f, "\" generationDateAndTime=\"%s\" variableNamingConvention=\"structured\" "
              "numberOfEventIndicators=\"0\">\n",
@@ -127,10 +128,19 @@ static int write_model_description(const char *path, const hs_experiment_params 
     char nm[8], desc[160];
     snprintf(nm, sizeof nm, "u%d", i + 1);
     const int volt = m->valve[i].p.coil_mode == HS_COIL_VOLTAGE;
-    snprintf(desc, sizeof desc, "valve %d command (%s, saturated at +-%g), held over a step", i + 1,
-             volt ? "coil voltage" : "coil current", m->valve[i].command_max);
-    scalar(f, nm, HS_FMU_VR_IN + (unsigned)i, "input", "continuous", NULL, desc, "Real",
-           volt ? "V" : "A", "0");
+    snprintf(desc, sizeof desc, "valve %d command (%s, saturated at +-%g), %s", i + 1,
+             volt ? "coil voltage" : "coil current", m->valve[i].command_max,
+             controlled ? "from the controller inside" : "held over a step");
+    scalar(f, nm, HS_FMU_VR_IN + (unsigned)i, controlled ? "output" : "input", "continuous",
+           controlled ? "calculated" : NULL, desc, "Real", volt ? "V" : "A",
+           controlled ? NULL : "0");
+  }
+  for (int i = 0; controlled && i < 4; ++i) {
+    const hs_fmu_signal *r = &hs_fmu_references()[i];
+    char start[32];
+    snprintf(start, sizeof start, "%.17g", i < 2 ? p->initial_theta[i] : 0.0);
+    scalar(f, r->name, HS_FMU_VR_REF + (unsigned)i, "input", "continuous", NULL, r->description,
+           "Real", r->unit, start);
   }
   for (int i = 0; i < 2; ++i) {
     char nm[32], start[32];
@@ -143,17 +153,19 @@ static int write_model_description(const char *path, const hs_experiment_params 
   }
   for (int i = 0; i < hs_param_count(); ++i) {
     const hs_param_info *info = hs_param_at(i);
-    const int kind = hs_fmu_param_kind(info);
+    const int kind = hs_fmu_param_kind(info, controlled);
     if (!kind) continue;
     char start[64];
     format_value(p, info, kind, start, sizeof start);
     scalar(f, info->key, HS_FMU_VR_PARAM + (unsigned)i, "parameter", "fixed", "exact", info->doc,
            kind == 'R' ? "Real" : kind == 'I' ? "Integer" : "Boolean", info->unit, start);
   }
+  /* outputs: indices 1..NOUT, and u1, u2 right after them when they are outputs */
+  const int nout = HS_FMU_NOUT + (controlled ? 2 : 0);
   fputs("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n", f);
-  for (int k = 0; k < HS_FMU_NOUT; ++k) fprintf(f, "      <Unknown index=\"%d\"/>\n", k + 1);
+  for (int k = 0; k < nout; ++k) fprintf(f, "      <Unknown index=\"%d\"/>\n", k + 1);
   fputs("    </Outputs>\n    <InitialUnknowns>\n", f);
-  for (int k = 0; k < HS_FMU_NOUT; ++k) fprintf(f, "      <Unknown index=\"%d\"/>\n", k + 1);
+  for (int k = 0; k < nout; ++k) fprintf(f, "      <Unknown index=\"%d\"/>\n", k + 1);
   fputs("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n", f);
   int bad = ferror(f);
   if (fclose(f) != 0 || bad) return hs_error_set(err, HS_EIO, "%s: write failed", path);
@@ -162,11 +174,12 @@ static int write_model_description(const char *path, const hs_experiment_params 
 
 /* resources/scenario.txt: the GUID, then every key of the scenario as --set takes it. */
 static int write_resources(const char *path, const hs_experiment_params *p, const char *guid,
-                           hs_error *err) {
+                           int controlled, hs_error *err) {
   FILE *f = fopen(path, "w");
   if (!f) return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
   fprintf(f, "# guid %s\n# the scenario fixed at export: key=value as hscara run --set takes "
              "them\n", guid);
+  if (controlled) fputs("# inputs references\n", f);
   for (int i = 0; i < hs_param_count(); ++i) {
     const hs_param_info *info = hs_param_at(i);
     char buf[2048];
@@ -213,7 +226,7 @@ static void make_guid(const char *text, char out[40]) {
 static int shell_safe(const char *s) { return strchr(s, '\'') == NULL; }
 
 int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const char *name,
-                  const char *so_path, const char *generator, hs_error *err) {
+                  int controlled, const char *so_path, const char *generator, hs_error *err) {
   if (!shell_safe(out_path) || !shell_safe(so_path))
     return hs_error_set(err, HS_EINVAL, "%s: a path with a single quote is not supported",
                         out_path);
@@ -241,7 +254,7 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
       hs_param_format(&p, hs_param_at(i), buf, sizeof buf);
       fprintf(mf, "%s=%s\n", hs_param_at(i)->key, buf);
     }
-    fprintf(mf, "%s\n", name);
+    fprintf(mf, "%s\n%d\n", name, controlled);
     fclose(mf);
   }
   char guid[40];
@@ -260,9 +273,9 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
     }
   }
   snprintf(path, sizeof path, "%s/modelDescription.xml", tmp);
-  if ((rc = write_model_description(path, &p, name, guid, generator, m, err))) goto done;
+  if ((rc = write_model_description(path, &p, name, guid, generator, m, controlled, err))) goto done;
   snprintf(path, sizeof path, "%s/resources/scenario.txt", tmp);
-  if ((rc = write_resources(path, &p, guid, err))) goto done;
+  if ((rc = write_resources(path, &p, guid, controlled, err))) goto done;
   snprintf(path, sizeof path, "%s/binaries/linux64/" HS_FMU_MODEL_IDENTIFIER ".so", tmp);
   if ((rc = copy_file(so_path, path, err))) goto done;
   snprintf(path, sizeof path, "%s/documentation/index.html", tmp);

@@ -15,8 +15,10 @@
 
 #define HS_FMU_MODEL_IDENTIFIER "hscara_plant"
 
-/* so_path: the built hscara_plant.so; generator: "hscara 0.1.0". */
+/* controlled: 0 the inputs are the valve commands; 1 the joint references, with hscara's
+ * sensors and controllers inside (fmu.c). so_path: the built hscara_plant.so; generator:
+ * "hscara 0.1.0". */
 int hs_fmu_export(const char *out_path, const hs_experiment_params *p, const char *name,
-                  const char *so_path, const char *generator, hs_error *err);
+                  int controlled, const char *so_path, const char *generator, hs_error *err);
 
 #endif

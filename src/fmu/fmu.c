@@ -11,7 +11,13 @@
  * initial.theta_rad -> step mode: fmi2DoStep(t, H) integrates H / solver.dt_s classical
  * RK4 steps (hscara's own run loop, hs_sim_run) with the valve commands held, the
  * zero-order hold of a sampled-data controller. A diverging state stops with fmi2Error
- * and the run loop's message (time, state, last good value). */
+ * and the run loop's message (time, state, last good value).
+ *
+ * Second variant ("# inputs references" in resources/scenario.txt): the inputs are the
+ * joint references, and hscara's own sensors and controller (control.*, sense.*) run
+ * inside at control.sample_period_s, exactly as in hs_experiment_run, the desired point
+ * being the forward kinematics of the references at zero twist (traj.h's rule for joint
+ * trajectories). The valve commands are then outputs. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdarg.h>
@@ -40,6 +46,14 @@ typedef struct instance {
   long steps;                /* RK4 steps since t0: t = t0 + steps dt */
   double u[2];               /* V or A */
   int mode;
+  /* the variant with the controllers inside */
+  int controlled;
+  double ref[4];             /* rad, rad/s: theta1_ref, theta2_ref and their rates */
+  long ctl_every;            /* RK4 steps per controller sample */
+  hs_controller ctl;
+  hs_sensors sens;
+  int have_sens;
+  hs_sense_out sense;
 } instance;
 
 typedef struct snapshot {
@@ -47,7 +61,12 @@ typedef struct snapshot {
   double t0, t, u[2];
   long steps;
   int mode;
-  double x[];                /* nx */
+  double ref[4];
+  hs_controller ctl;         /* plain data (its arm pointer is the instance's own) */
+  hs_sensors sens;           /* plain data but the ring, which follows x */
+  hs_sense_out sense;
+  int ring;                  /* doubles of the sensors' ring after x */
+  double x[];                /* nx, then ring */
 } snapshot;
 #define SNAP_MAGIC 0x48534631u /* "HSF1" */
 
@@ -110,6 +129,10 @@ static int load_scenario(instance *c, const char *dir, const char *guid) {
   while (!rc && fgets(line, sizeof line, f)) {
     ++lineno;
     line[strcspn(line, "\r\n")] = '\0';
+    if (strcmp(line, "# inputs references") == 0) {
+      c->controlled = 1;
+      continue;
+    }
     if (strncmp(line, "# guid ", 7) == 0) {
       if (!guid || strcmp(line + 7, guid) != 0) {
         logmsg(c, fmi2Error, "GUID %s does not match this FMU's %s", guid ? guid : "(none)",
@@ -168,6 +191,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 static void release_model(instance *c) {
   if (c->have_sim) hs_sim_free(&c->sim);
   c->have_sim = 0;
+  if (c->have_sens) hs_sensors_free(&c->sens);
+  c->have_sens = 0;
   hs_model_free(&c->m);
 }
 
@@ -260,6 +285,27 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     return fail(c, "%s", err.msg);
   }
   c->have_sim = 1;
+  if (c->controlled) {
+    const double sp = c->p.control.sample_period, r = sp / dt, n = floor(r + 0.5);
+    if (sp > 0.0 && (!(n >= 1.0) || fabs(r - n) > 1e-6 * n)) {
+      logmsg(c, fmi2Error, "control.sample_period_s = %g s: must be a whole multiple of "
+                           "solver.dt_s = %g s", sp, dt);
+      c->mode = M_ERROR;
+      return fmi2Error;
+    }
+    c->ctl_every = sp > 0.0 ? (long)n : 1;
+    const double h = (double)c->ctl_every * dt;
+    const double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
+    if (hs_controller_init(&c->ctl, &c->p.control, &m->arm, h, umax, &err) ||
+        hs_sensors_init(&c->sens, &c->p.sense, h, &err)) {
+      hs_param_qualify_message(err.msg, sizeof err.msg);
+      c->mode = M_ERROR;
+      return fail(c, "parameters: %s", err.msg);
+    }
+    c->have_sens = 1;
+    memset(&c->sense, 0, sizeof c->sense);
+    c->u[0] = c->u[1] = 0.0;
+  }
   hs_model_rest_state(m, c->p.initial_theta, c->x);
   c->steps = 0;
   c->t = c->t0;
@@ -277,6 +323,7 @@ fmi2Status fmi2Reset(fmi2Component comp) {
   release_model(c);
   c->p = c->p_export;
   c->u[0] = c->u[1] = 0.0;
+  memset(c->ref, 0, sizeof c->ref);
   c->t0 = c->t = 0.0;
   c->steps = 0;
   c->mode = M_INSTANTIATED;
@@ -285,12 +332,12 @@ fmi2Status fmi2Reset(fmi2Component comp) {
 
 /* ------------------------------------------------------------------ variables */
 
-static const hs_param_info *param_of(fmi2ValueReference vr, int kind) {
+static const hs_param_info *param_of(const instance *c, fmi2ValueReference vr, int kind) {
   if (vr < HS_FMU_VR_PARAM) return NULL;
   const int i = (int)(vr - HS_FMU_VR_PARAM);
   if (i >= hs_param_count()) return NULL;
   const hs_param_info *info = hs_param_at(i);
-  return hs_fmu_param_kind(info) == kind ? info : NULL;
+  return hs_fmu_param_kind(info, c->controlled) == kind ? info : NULL;
 }
 
 /* A parameter's value through the registry's own parser: the range check and its
@@ -317,8 +364,9 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     const hs_param_info *info;
     if (r >= HS_FMU_VR_OUT && r < HS_FMU_VR_OUT + HS_FMU_NOUT) value[k] = out[r - HS_FMU_VR_OUT];
     else if (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1) value[k] = c->u[r - HS_FMU_VR_IN];
+    else if (c->controlled && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) value[k] = c->ref[r - HS_FMU_VR_REF];
     else if (r == HS_FMU_VR_INIT || r == HS_FMU_VR_INIT + 1) value[k] = c->p.initial_theta[r - HS_FMU_VR_INIT];
-    else if ((info = param_of(r, 'R')) != NULL) memcpy(&value[k], (const char *)&c->p + info->offset, sizeof(double));
+    else if ((info = param_of(c, r, 'R')) != NULL) memcpy(&value[k], (const char *)&c->p + info->offset, sizeof(double));
     else {
       logmsg(c, fmi2Error, "fmi2GetReal: no Real variable has value reference %u", r);
       return fmi2Error;
@@ -333,7 +381,18 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
   for (size_t k = 0; k < nvr; ++k) {
     const fmi2ValueReference r = vr[k];
     const hs_param_info *info;
-    if (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1) {
+    if (c->controlled && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) {
+      if (!isfinite(value[k])) {
+        logmsg(c, fmi2Error, "%s = %g: a reference must be finite",
+               hs_fmu_references()[r - HS_FMU_VR_REF].name, value[k]);
+        return fmi2Error;
+      }
+      c->ref[r - HS_FMU_VR_REF] = value[k];
+    } else if (c->controlled && (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1)) {
+      logmsg(c, fmi2Error, "u%u is an output of this FMU (its controller computes it)",
+             r - HS_FMU_VR_IN + 1);
+      return fmi2Error;
+    } else if (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1) {
       if (!isfinite(value[k])) {
         logmsg(c, fmi2Error, "u%u = %g: a valve command must be finite", r - HS_FMU_VR_IN + 1, value[k]);
         return fmi2Error;
@@ -344,7 +403,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         return fail(c, "%s: a fixed parameter is set before fmi2ExitInitializationMode", "initial.theta_rad");
       if (!isfinite(value[k])) return fail(c, "initial.theta_rad: %s", "not finite");
       c->p.initial_theta[r - HS_FMU_VR_INIT] = value[k];
-    } else if ((info = param_of(r, 'R')) != NULL) {
+    } else if ((info = param_of(c, r, 'R')) != NULL) {
       char text[40];
       snprintf(text, sizeof text, "%.17g", value[k]);
       fmi2Status st = set_param(c, info, text);
@@ -361,7 +420,7 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
                           fmi2Integer value[]) {
   instance *c = comp;
   for (size_t k = 0; k < nvr; ++k) {
-    const hs_param_info *info = param_of(vr[k], 'I');
+    const hs_param_info *info = param_of(c, vr[k], 'I');
     if (!info) {
       logmsg(c, fmi2Error, "fmi2GetInteger: no Integer variable has value reference %u", vr[k]);
       return fmi2Error;
@@ -377,7 +436,7 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
                           const fmi2Integer value[]) {
   instance *c = comp;
   for (size_t k = 0; k < nvr; ++k) {
-    const hs_param_info *info = param_of(vr[k], 'I');
+    const hs_param_info *info = param_of(c, vr[k], 'I');
     if (!info) {
       logmsg(c, fmi2Error, "fmi2SetInteger: value reference %u is not an Integer parameter", vr[k]);
       return fmi2Error;
@@ -403,7 +462,7 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
                           fmi2Boolean value[]) {
   instance *c = comp;
   for (size_t k = 0; k < nvr; ++k) {
-    const hs_param_info *info = param_of(vr[k], 'B');
+    const hs_param_info *info = param_of(c, vr[k], 'B');
     if (!info) {
       logmsg(c, fmi2Error, "fmi2GetBoolean: no Boolean variable has value reference %u", vr[k]);
       return fmi2Error;
@@ -417,7 +476,7 @@ fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
                           const fmi2Boolean value[]) {
   instance *c = comp;
   for (size_t k = 0; k < nvr; ++k) {
-    const hs_param_info *info = param_of(vr[k], 'B');
+    const hs_param_info *info = param_of(c, vr[k], 'B');
     if (!info) {
       logmsg(c, fmi2Error, "fmi2SetBoolean: value reference %u is not a Boolean parameter", vr[k]);
       return fmi2Error;
@@ -446,6 +505,37 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
 
 /* ------------------------------------------------------------------ stepping */
 
+/* The sampled-data controller of the second variant: hs_experiment_run's, with the
+ * trajectory point taken from the inputs. */
+static int fmu_controller(void *ctx, double t_rel, const double *x, double u[2]) {
+  instance *c = ctx;
+  const hs_model *m = c->m;
+  const double dt = c->p.solver.dt;
+  /* time from the step count, as the library's run loop counts it */
+  const double t = c->t0 + (double)(c->steps + (long)llround(t_rel / dt)) * dt;
+  double q[3], qd[3], ee[2], pa[2], pb[2], fk[2], a0[2];
+  hs_model_coords(m, x, q, qd);
+  hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
+  for (int i = 0; i < 2; ++i) {
+    pa[i] = x[m->off_pa[i]];
+    pb[i] = x[m->off_pb[i]];
+  }
+  hs_sensors_sample(&c->sens, t, q + 1, ee, pa, pb, &c->sense);
+  hs_arm_base_point(&m->arm, 0.0, a0);
+  hs_arm_fk(&m->arm, c->ref[0], c->ref[1], fk);
+  hs_control_input in;
+  for (int i = 0; i < 2; ++i) {
+    in.theta[i] = c->sense.theta[i];
+    in.ee_camera[i] = c->sense.ee_camera[i];
+    in.desired[i] = a0[i] + fk[i];
+    in.theta_ref[i] = c->ref[i];
+    in.theta_ref_rate[i] = c->ref[2 + i];
+  }
+  in.camera_valid = c->sense.camera_valid;
+  hs_controller_update(&c->ctl, &in, u);
+  return 0;
+}
+
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
   instance *c = comp;
   (void)noSetPrior;
@@ -462,14 +552,24 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
                          "multiple of solver.dt_s = %g s", h, dt);
     return fmi2Error;
   }
+  if (c->controlled && (long)n % c->ctl_every != 0) {
+    logmsg(c, fmi2Error, "fmi2DoStep: communicationStepSize = %g s must be a whole multiple "
+                         "of the controller's sample period %g s", h, (double)c->ctl_every * dt);
+    return fmi2Error;
+  }
   hs_sim_config cfg;
   hs_sim_config_default(&cfg);
   cfg.dt = dt;
   cfg.duration = n * dt;
-  cfg.control_every = 1;
+  cfg.control_every = c->controlled ? (int)c->ctl_every : 1;
   cfg.output_every = 1;
   hs_error err = {0};
-  int rc = hs_sim_run(&c->sim, &cfg, c->x, c->u, NULL, NULL, NULL, NULL, &err);
+  int rc = hs_sim_run(&c->sim, &cfg, c->x, c->u, c->controlled ? fmu_controller : NULL, c, NULL,
+                      NULL, &err);
+  if (c->controlled) {
+    c->u[0] = c->sim.u[0];
+    c->u[1] = c->sim.u[1];
+  }
   if (rc) {
     c->mode = M_ERROR;
     logmsg(c, fmi2Error, "fmi2DoStep from t = %.9g s (times in this message count from "
@@ -556,8 +656,10 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 
 /* ------------------------------------------------------------------ FMU state */
 
+static int ring_len(const instance *c) { return c->have_sens ? 3 * c->sens.capacity : 0; }
+
 static size_t snap_size(const instance *c) {
-  return sizeof(snapshot) + sizeof(double) * (size_t)c->m_export->nx;
+  return sizeof(snapshot) + sizeof(double) * (size_t)(c->m_export->nx + ring_len(c));
 }
 
 static void snap_fill(const instance *c, snapshot *s) {
@@ -569,7 +671,13 @@ static void snap_fill(const instance *c, snapshot *s) {
   s->u[1] = c->u[1];
   s->steps = c->steps;
   s->mode = c->mode;
+  memcpy(s->ref, c->ref, sizeof s->ref);
+  s->ctl = c->ctl;
+  s->sens = c->sens;
+  s->sense = c->sense;
+  s->ring = ring_len(c);
   memcpy(s->x, c->x, sizeof(double) * s->nx);
+  if (s->ring) memcpy(s->x + s->nx, c->sens.ring, sizeof(double) * (size_t)s->ring);
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
@@ -584,7 +692,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
   instance *c = comp;
   const snapshot *s = state;
-  if (!s || s->magic != SNAP_MAGIC || s->nx != (unsigned)c->m_export->nx)
+  if (!s || s->magic != SNAP_MAGIC || s->nx != (unsigned)c->m_export->nx || s->ring != ring_len(c))
     return fail(c, "fmi2SetFMUstate: %s", "not a state of this FMU");
   if (s->mode == M_STEP && c->mode != M_STEP)
     return fail(c, "fmi2SetFMUstate: %s", "a state saved in step mode needs an initialized instance");
@@ -594,6 +702,17 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
   c->u[1] = s->u[1];
   c->steps = s->steps;
   memcpy(c->x, s->x, sizeof(double) * s->nx);
+  memcpy(c->ref, s->ref, sizeof c->ref);
+  if (c->controlled && c->have_sens) {
+    const hs_arm *arm = c->ctl.arm;
+    double *ring = c->sens.ring;
+    c->ctl = s->ctl;
+    c->ctl.arm = arm;
+    c->sens = s->sens;
+    c->sens.ring = ring;
+    c->sense = s->sense;
+    memcpy(ring, s->x + s->nx, sizeof(double) * (size_t)s->ring);
+  }
   return fmi2OK;
 }
 

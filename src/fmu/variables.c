@@ -22,11 +22,22 @@ static const hs_fmu_signal k_outputs[HS_FMU_NOUT] = {
     {"spool2", "-", "valve 2 spool position, normalised to rated stroke"},
 };
 
-const hs_fmu_signal *hs_fmu_outputs(void) { return k_outputs; }
+static const hs_fmu_signal k_refs[4] = {
+    {"theta1_ref", "rad", "joint 1 reference, held over a step"},
+    {"theta2_ref", "rad", "joint 2 reference, held over a step"},
+    {"theta1_ref_rate", "rad/s", "joint 1 reference rate (velocity feedforward; 0 if unused)"},
+    {"theta2_ref_rate", "rad/s", "joint 2 reference rate (velocity feedforward; 0 if unused)"},
+};
 
-int hs_fmu_param_kind(const hs_param_info *info) {
+const hs_fmu_signal *hs_fmu_outputs(void) { return k_outputs; }
+const hs_fmu_signal *hs_fmu_references(void) { return k_refs; }
+
+int hs_fmu_param_kind(const hs_param_info *info, int controlled) {
   if (strcmp(info->key, "solver.dt_s") == 0) return 'R';
-  if (strncmp(info->key, "plant.", 6) != 0) return 0;
+  const int group = strncmp(info->key, "plant.", 6) == 0 ||
+                    (controlled && (strncmp(info->key, "control.", 8) == 0 ||
+                                    strncmp(info->key, "sense.", 6) == 0));
+  if (!group) return 0;
   if (strcmp(info->key, "plant.column.segments") == 0) return 0; /* the state count */
   switch (info->type) {
   case HS_PARAM_DOUBLE: return 'R';
