@@ -543,7 +543,7 @@ static void errors_have_messages(void **state) {
 
 static int setup_all(void **state) {
   (void)state;
-  char cmd[4096];
+  char cmd[8192];
   snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu " SCEN " " SETS_CLI " -o plant.fmu >log.txt 2>&1 && "
            "'%s' fmu " SCEN2 " " SETS_CLI " --inputs references -o controlled.fmu >>log.txt "
            "2>&1 && mkdir unz unz2 && (cd unz && unzip -q ../plant.fmu) && "

@@ -201,7 +201,7 @@ static void report_from_record_with_provenance(void **state) {
   char args[512];
   snprintf(args, sizeof args, "run arm-step -q -o rec %s", sets);
   assert_int_equal(hscara(args), 0);
-  char cmd[2048];
+  char cmd[8192];
   snprintf(cmd, sizeof cmd, "cd '%s' && '%s' params arm-step %s > rec/scenario.yaml", g_dir, g_bin,
            sets);
   assert_int_equal(run(cmd), 0);

@@ -242,7 +242,7 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
   p.initial_theta[0] = q[1];
   p.initial_theta[1] = q[2];
 
-  char tmp[4096], path[4200], cmd[12000], part[4200];
+  char tmp[4096], path[4200], cmd[16000], part[4200];
   snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out_path, (long)getpid());
   snprintf(part, sizeof part, "%s.part-%ld", out_path, (long)getpid());
   char *text = NULL;
@@ -300,7 +300,7 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
     }
   }
   /* zip (Info-ZIP): -X leaves out extra file attributes, -D directory entries */
-  char abs_part[4300];
+  char abs_part[6400];
   if (part[0] == '/') snprintf(abs_part, sizeof abs_part, "%s", part);
   else {
     char cwd[2048];
