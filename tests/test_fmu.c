@@ -285,7 +285,7 @@ static void check_model_description(const char *sub, int nout, int nin, char *gu
   enum { MAXV = 512 };
   static char names[MAXV][96];
   static unsigned vrs[MAXV];
-  static char causal[MAXV][24];
+  static char causal[MAXV][32];
   int nv = 0, noutputs = 0, ninputs = 0, nparams = 0;
   for (const char *e = strstr(s, "<ScalarVariable "); e; e = strstr(e + 1, "<ScalarVariable ")) {
     const char *close = strstr(e, "</ScalarVariable>");

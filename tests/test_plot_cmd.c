@@ -21,7 +21,7 @@ static char g_bin[2048];
 static char g_dir[64];
 
 static int sh(const char *fmt, const char *arg) {
-  char cmd[4096], inner[2048];
+  char cmd[16384], inner[8192];
   snprintf(inner, sizeof inner, fmt, arg);
   snprintf(cmd, sizeof cmd, "cd '%s' && %s >>log.txt 2>err.txt", g_dir, inner);
   int st = system(cmd);

@@ -168,7 +168,7 @@ static int plot_main(int argc, char **argv) {
                                "%s%s", used ? ", " : "", columns[c]);
       for (int k = 0; k < nrec; ++k) {
         const hs_recfile *r = &recs[k];
-        if (nrec > 1) snprintf(labels[ns], sizeof labels[ns], "%s (%s)", columns[c], r->path);
+        if (nrec > 1) snprintf(labels[ns], sizeof labels[ns], "%.40s (%.100s)", columns[c], r->path);
         else snprintf(labels[ns], sizeof labels[ns], "%s", columns[c]);
         series[ns] = (hs_series){hs_recfile_column(r, hs_recfile_col(r, xcol)),
                                  hs_recfile_column(r, hs_recfile_col(r, columns[c])),
