@@ -275,6 +275,89 @@ if(HSCARA_BUILD_TESTS)
            -P ${PROJECT_SOURCE_DIR}/tests/check_manpage.cmake)
 endif()
 
+# ==== report, plot, fmu (issue 12): self-contained block ============================
+# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
+# embedded at build time. The page's plotting library (uPlot) comes from npm: installed
+# into the build tree at configure time from web/package-lock.json, never committed.
+# Without npm (or offline) the build still succeeds and `hscara report` says why it
+# cannot write a page; its browser test skips.
+find_program(HS_NPM npm)
+find_program(HS_CHROMIUM NAMES chromium chromium-browser)
+set(HS_WEB_DIR ${PROJECT_BINARY_DIR}/web)
+set(HS_UPLOT_DIR ${HS_WEB_DIR}/node_modules/uplot)
+if(HS_NPM AND NOT EXISTS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
+  file(MAKE_DIRECTORY ${HS_WEB_DIR})
+  configure_file(${PROJECT_SOURCE_DIR}/web/package.json ${HS_WEB_DIR}/package.json COPYONLY)
+  configure_file(${PROJECT_SOURCE_DIR}/web/package-lock.json ${HS_WEB_DIR}/package-lock.json
+                 COPYONLY)
+  message(STATUS "report: npm ci (uPlot) in ${HS_WEB_DIR}")
+  execute_process(COMMAND ${HS_NPM} ci --no-audit --no-fund --ignore-scripts
+                  WORKING_DIRECTORY ${HS_WEB_DIR} RESULT_VARIABLE HS_NPM_RC
+                  OUTPUT_QUIET ERROR_VARIABLE HS_NPM_ERR TIMEOUT 300)
+  if(NOT HS_NPM_RC EQUAL 0)
+    message(WARNING "report: npm ci failed (${HS_NPM_RC}): ${HS_NPM_ERR}")
+  endif()
+endif()
+set(HS_ASSETS_C ${PROJECT_BINARY_DIR}/report_assets.c)
+set(HS_ASSET_FILES report_js=${PROJECT_SOURCE_DIR}/web/report.js
+                   report_css=${PROJECT_SOURCE_DIR}/web/report.css)
+set(HS_ASSET_DEPS ${PROJECT_SOURCE_DIR}/web/report.js ${PROJECT_SOURCE_DIR}/web/report.css)
+if(EXISTS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
+  set(HS_HAVE_UPLOT 1)
+  file(READ ${HS_UPLOT_DIR}/package.json HS_UPLOT_PKG)
+  string(REGEX MATCH "\"version\": *\"([^\"]+)\"" _m "${HS_UPLOT_PKG}")
+  set(HS_UPLOT_VERSION ${CMAKE_MATCH_1})
+  list(APPEND HS_ASSET_FILES uplot_js=${HS_UPLOT_DIR}/dist/uPlot.iife.min.js
+              uplot_css=${HS_UPLOT_DIR}/dist/uPlot.min.css uplot_license=${HS_UPLOT_DIR}/LICENSE)
+  list(APPEND HS_ASSET_DEPS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
+else()
+  set(HS_HAVE_UPLOT 0)
+  set(HS_UPLOT_VERSION "")
+  message(STATUS "report: uPlot not installed (npm missing or failed): hscara report disabled")
+endif()
+string(REPLACE ";" "|" HS_ASSET_FILES_ARG "${HS_ASSET_FILES}")
+add_custom_command(OUTPUT ${HS_ASSETS_C}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${HS_ASSETS_C} "-DFILES=${HS_ASSET_FILES_ARG}"
+          -DUPLOT_VERSION=${HS_UPLOT_VERSION} -P ${PROJECT_SOURCE_DIR}/web/embed.cmake
+  DEPENDS ${HS_ASSET_DEPS} ${PROJECT_SOURCE_DIR}/web/embed.cmake
+  COMMENT "report: embedding the page's scripts and styles" VERBATIM)
+file(GLOB HS_REPORT_SRC CONFIGURE_DEPENDS src/report/*.c src/fmu/export.c src/fmu/variables.c)
+add_library(hscara_report STATIC ${HS_REPORT_SRC} ${HS_ASSETS_C})
+target_include_directories(hscara_report PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_compile_options(hscara_report PRIVATE ${HS_WARN})
+target_compile_definitions(hscara_report PRIVATE HS_HAVE_UPLOT=${HS_HAVE_UPLOT})
+target_link_libraries(hscara_report PUBLIC hscara_io hscara_core)
+target_link_libraries(hscara PRIVATE hscara_report)
+foreach(t IN ITEMS test_report test_plot_cmd test_fmu)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE hscara_report)
+    set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT
+                 "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT}")
+  endif()
+endforeach()
+# hscara_plant.so: the FMU's binary. The plant, its RK4 run loop and the parameter
+# registry compiled again as position-independent code into one module that needs only
+# glibc (libc, libm): no SUNDIALS (CVODE is not used inside the FMU), no other library.
+# Only the fmi2* functions are exported (hidden visibility), so two FMUs, or an FMU in a
+# process that links hscara itself, never share a symbol.
+file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c
+     src/control/*.c src/traj/*.c)
+add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/scenarios.c
+            src/io/param.c src/io/param_table.c src/fmu/variables.c src/fmu/fmu.c)
+set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_CODE ON
+                      C_VISIBILITY_PRESET hidden)
+target_include_directories(hscara_plant PRIVATE ${PROJECT_SOURCE_DIR}/include
+                           ${PROJECT_BINARY_DIR}/include ${PROJECT_SOURCE_DIR}/src)
+target_compile_options(hscara_plant PRIVATE ${HS_WARN})
+target_link_options(hscara_plant PRIVATE -Wl,--no-undefined -static-libgcc)
+target_link_libraries(hscara_plant PRIVATE m)
+add_dependencies(hscara hscara_plant)
+if(TARGET test_fmu)
+  add_dependencies(test_fmu hscara_plant)
+  target_link_libraries(test_fmu PRIVATE ${CMAKE_DL_LIBS})
+endif()
+# ==== end of report, plot, fmu block ================================================
+
 # --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---
 # (keep this section last: it reads the dependency lists that the blocks above fill)
 if(HSCARA_INSTALL)

@@ -11,6 +11,9 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_list,
     &hs_cmd_reproduce,
     &hs_cmd_linearize,
+    &hs_cmd_report,
+    &hs_cmd_plot,
+    &hs_cmd_fmu,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 

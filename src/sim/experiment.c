@@ -33,6 +33,8 @@ struct hs_experiment {
     double spool_peak, qs_peak;  /* -, m^3/s */
   } mon;
   void *progress_ctx;
+  hs_sample_fn sample_hook; /* optional, called after each controller sample */
+  void *sample_ctx;
 };
 
 static const hs_record_column k_columns[HS_REC_NCOL] = {
@@ -351,6 +353,7 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   }
   in.camera_valid = e->sense.camera_valid;
   hs_controller_update(&e->ctl, &in, u);
+  if (e->sample_hook) e->sample_hook(e->sample_ctx, t, x, u);
   return 0;
 }
 
@@ -541,4 +544,9 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
 void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx) {
   e->progress = fn;
   e->progress_ctx = ctx;
+}
+
+void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx) {
+  e->sample_hook = fn;
+  e->sample_ctx = ctx;
 }
