@@ -42,7 +42,14 @@ int main(int argc, char **argv) {
   if (runs < 1) runs = 1;
   hs_plant_params pp;
   hs_plant_params_default(&pp);
+  /* the plant this benchmark has always timed: a St. Venant segment column (the default
+   * modal column with warping would not test the segment stencil, and a Vlasov segment
+   * column needs RK4 steps far below 10 us; bench/column_bench.c compares the models) */
+  pp.column.model = HS_COLUMN_SEGMENTS;
   pp.column.segments = segments;
+  pp.column.length = 1.0;
+  pp.column.warping_constant = 0.0;
+  pp.column.warping_restrained = 0;
   hs_model *m = NULL;
   hs_error err = {0};
   if (hs_model_create(&pp, &m, &err)) {

@@ -20,11 +20,15 @@
 #include "hscara/sim.h"
 #include "testutil.h"
 
+/* St. Venant segment column (C_w = 0): the Vlasov stencil has tests of its own below */
 static void column_params(hs_column_params *p, int n) {
   hs_column_params_default(p);
+  p->model = HS_COLUMN_SEGMENTS;
   p->segments = n;
   p->length = 1.5; /* the geometry the damping and step choices below were made for */
   p->damping_time = 0.0;
+  p->warping_constant = 0.0;
+  p->warping_restrained = 0;
 }
 
 /* K (n x n, row-major, nodes 1..N, top = N) by unit twists through hs_column_eval. */
@@ -190,14 +194,32 @@ static void test_static_twist_probed(void **state) {
     double ref = T * p.length / (p.shear_modulus * p.torsion_constant);
     assert_rel(static_tip_twist(&c, T), ref, 1e-10, 0.0);
   }
-  /* restrained warping at the base (Timoshenko & Gere): phi = T/(G J_t)(L - tanh(kL)/k) */
-  column_params(&p, 40);
-  p.warping_restrained = 1;
+  /* Vlasov torsion (W4x13, C_w = 3800 cm^6). Warping free at both ends: uniform
+   * torsion, exactly T L / (G J_t) for any N (the linear twist has no curvature).
+   * Restrained at the base (Timoshenko & Gere): phi = T/(G J_t)(L - tanh(kL)/k), which the
+   * finite-difference warping stencil approaches as 1/N^2 */
+  const double cw = 3800e-12;
+  column_params(&p, 24);
+  p.warping_constant = cw;
   hs_column c;
   assert_int_equal(hs_column_init(&c, &p, NULL), HS_OK);
-  double k = sqrt(p.shear_modulus * p.torsion_constant / (p.youngs_modulus * p.warping_constant));
-  double ref = T / (p.shear_modulus * p.torsion_constant) * (p.length - tanh(k * p.length) / k);
-  assert_rel(static_tip_twist(&c, T), ref, 1e-10, 0.0);
+  assert_rel(static_tip_twist(&c, T), T * p.length / (p.shear_modulus * p.torsion_constant),
+             1e-10, 0.0);
+  const double k = sqrt(p.shear_modulus * p.torsion_constant / (p.youngs_modulus * cw));
+  const double ref =
+      T / (p.shear_modulus * p.torsion_constant) * (p.length - tanh(k * p.length) / k);
+  double err[3];
+  for (int i = 0; i < 3; ++i) {
+    column_params(&p, 16 << i);
+    p.warping_constant = cw;
+    p.warping_restrained = 1;
+    assert_int_equal(hs_column_init(&c, &p, NULL), HS_OK);
+    err[i] = fabs(static_tip_twist(&c, T) - ref) / ref;
+    print_message("restrained warping, N = %d: tip twist error %.3g (kL = %.3f)\n", 16 << i, err[i],
+                  k * p.length);
+  }
+  assert_true(err[0] < 0.02 && err[2] < 1e-3);
+  for (int i = 0; i < 2; ++i) assert_true(err[i] / err[i + 1] > 3.5 && err[i] / err[i + 1] < 4.5);
 }
 
 /* time domain: a damped column with a tip inertia under a constant tip torque settles

@@ -32,9 +32,16 @@ static void active_params(hs_plant_params *p) {
     p->actuator[i].viscous = 2.0;
   }
 }
+/* a St. Venant segment column, as these cases were written for */
+static void segment_column(hs_plant_params *p) {
+  p->column.model = HS_COLUMN_SEGMENTS;
+  p->column.segments = 10;
+  p->column.warping_constant = 0.0;
+  p->column.warping_restrained = 0;
+}
 static void active_compliant_params(hs_plant_params *p) {
   active_params(p);
-  p->column.segments = 10;
+  segment_column(p);
 }
 static void active_init(const hs_model *m, double *x) {
   double theta[2] = {-30.0 * HS_DEG, 80.0 * HS_DEG};
@@ -46,7 +53,7 @@ static void passive_params(hs_plant_params *p) {
   p->column.damping_time = 0.0;
   p->arm.base_radius = 0.2;
   p->arm.base_angle = 0.4;
-  p->column.segments = 10;
+  segment_column(p);
 }
 static void passive_init(const hs_model *m, double *x) {
   double theta[2] = {0.0, 70.0 * HS_DEG};

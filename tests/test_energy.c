@@ -1,7 +1,8 @@
 /* Energy conservation of the passive plant: valves blocked, no friction or leakage, an
- * undamped compliant column (50 segments), constant bulk modulus, end stops never
- * touched. Mechanical energy (hs_model_mechanical_energy) plus the elastic energy of the
- * oil in the four chambers must be constant; RK4 at 10 us over 1 s keeps it to < 1e-6.
+ * undamped compliant column (50 St. Venant segments, or the modal column with restrained
+ * warping and 4 modes), constant bulk modulus, end stops never touched. Mechanical energy
+ * (hs_model_mechanical_energy) plus the elastic energy of the oil in the four chambers
+ * must be constant; RK4 at 10 us over 1 s keeps it to < 1e-6.
  *
  * Energy of a chamber's oil (derivation). With constant bulk modulus beta the density of
  * a fixed oil mass follows rho = rho_r exp((p - p_r)/beta), so the volume it fills at
@@ -29,6 +30,7 @@ typedef struct energy_ctx {
   double max_rel_drift;
   double max_hyd;   /* J, largest hydraulic energy seen (to show it is exercised) */
   double max_twist; /* rad, largest |phi| of the column top */
+  double max_col;   /* largest |internal column coordinate| (rad) */
   int calls;
   int touched_stop;
 } energy_ctx;
@@ -46,6 +48,8 @@ static int observe(void *ctx, double t, const double *x, const double u[2]) {
   double q[3], qd[3];
   hs_model_coords(c->m, x, q, qd);
   if (fabs(q[0]) > c->max_twist) c->max_twist = fabs(q[0]);
+  for (int i = 0; i < c->m->n_col_interior; ++i)
+    c->max_col = fmax(c->max_col, fabs(x[c->m->off_col_phi + i]));
   for (int i = 0; i < 2; ++i) {
     const hs_actuator_params *ap = &c->m->actuator[i].p;
     if (q[i + 1] <= ap->angle_min || q[i + 1] >= ap->angle_max) c->touched_stop = 1;
@@ -57,7 +61,10 @@ static int observe(void *ctx, double t, const double *x, const double u[2]) {
 static void passive_params(hs_plant_params *p) {
   hs_plant_params_default(p);
   p->fluid.air_fraction = 0.0;          /* constant beta */
-  p->column.segments = 50;
+  p->column.model = HS_COLUMN_SEGMENTS; /* St. Venant segments (test_column_modal.c has */
+  p->column.segments = 50;              /* the modal and Vlasov columns) */
+  p->column.warping_constant = 0.0;
+  p->column.warping_restrained = 0;
   p->column.damping_time = 0.0;         /* undamped column */
   p->arm.base_radius = 0.2;             /* joint 1 off the column axis */
   p->arm.base_angle = 0.4;
@@ -71,10 +78,8 @@ static void passive_params(hs_plant_params *p) {
   }
 }
 
-static void test_passive_energy_conserved(void **state) {
-  (void)state;
-  hs_plant_params p;
-  passive_params(&p);
+static void passive_energy(const hs_plant_params *pp, const char *label) {
+  hs_plant_params p = *pp;
   hs_model *m = NULL;
   hs_error err;
   assert_int_equal(hs_model_create(&p, &m, &err), HS_OK);
@@ -88,6 +93,10 @@ static void test_passive_energy_conserved(void **state) {
   x[m->off_pb[0]] -= 1.5e6;
   x[m->off_pa[1]] -= 1.0e6;
   x[m->off_pb[1]] += 0.5e6;
+  /* the modal column's second mode moving: exercises its inertial coupling to the top
+   * (a segment node kicked alone would excite the stiffest segment modes, which RK4 at
+   * 10 us damps slightly) */
+  if (m->column.model == HS_COLUMN_MODAL) x[m->off_col_omega + 1] = 0.5;
 
   energy_ctx c = {0};
   c.m = m;
@@ -114,18 +123,46 @@ static void test_passive_energy_conserved(void **state) {
   /* the exchange is real: the oil stores a sizeable part of the energy at times, and
    * the column twists */
   assert_true(c.max_hyd > 0.05 * c.e0);
-  assert_true(c.max_twist > 1e-3);
-  print_message("passive energy: E0 = %.6g J, max hydraulic %.3g J, max twist %.3g rad, max relative drift %.3g\n",
-                c.e0, c.max_hyd, c.max_twist, c.max_rel_drift);
+  assert_true(c.max_twist > 1e-3 && c.max_col > 1e-6);
+  print_message("passive energy, %s: E0 = %.6g J, max hydraulic %.3g J, max twist %.3g rad, "
+                "max internal column coordinate %.3g rad, max relative drift %.3g\n",
+                label, c.e0, c.max_hyd, c.max_twist, c.max_col, c.max_rel_drift);
   assert_true(c.max_rel_drift < 1e-6);
   hs_sim_free(&sim);
   free(x);
   hs_model_free(&m);
 }
 
+static void test_passive_energy_conserved(void **state) {
+  (void)state;
+  hs_plant_params p;
+  passive_params(&p);
+  passive_energy(&p, "50 segments");
+}
+
+/* the undamped modal column: its inertial coupling to the top (M_bn) and the Schur
+ * complement on the top must conserve the same energy */
+static void test_passive_energy_conserved_modal(void **state) {
+  (void)state;
+  hs_plant_params p;
+  passive_params(&p);
+  p.column.model = HS_COLUMN_MODAL;
+  p.column.modes = 4;
+  p.column.warping_constant = 3800e-12;
+  p.column.warping_restrained = 1;
+  hs_model *m = NULL;
+  assert_int_equal(hs_model_create(&p, &m, NULL), HS_OK);
+  assert_int_equal(m->n_col_interior, 4);
+  assert_string_equal(m->states[m->off_col_phi].name, "col_eta_1");
+  assert_string_equal(m->states[m->off_col_omega + 3].name, "col_eta_rate_4");
+  hs_model_free(&m);
+  passive_energy(&p, "modal column, 4 modes, warping restrained");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_passive_energy_conserved),
+      cmocka_unit_test(test_passive_energy_conserved_modal),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -8,8 +8,9 @@
  * State vector (offsets in hs_model; names and units in hs_model.states):
  *   q      phi (compliant only), theta1, theta2          rad
  *   qd     dphi (compliant only), omega1, omega2         rad/s
- *   column interior node angles col_phi_1..N-1           rad
- *   column interior node rates col_omega_1..N-1          rad/s
+ *   column internal coordinates, segment model: interior node angles col_phi_1..N-1
+ *   (rad) then their rates col_omega_1..N-1 (rad/s); modal model: mode amplitudes
+ *   col_eta_1..k (rad) then col_eta_rate_1..k (rad/s); none for a rigid support
  *   pa1, pb1, pa2, pb2  chamber pressures, ABSOLUTE      Pa
  *   valve 1 then valve 2: coil current (A, if a state), spool (-), spool rate (1/s, 2nd
  *   order only)
@@ -17,8 +18,9 @@
  *
  * Forward pass inside hs_plant_deriv (each stage fills the named fields of hs_plant_out):
  *   valve dynamics (coil, spool) -> land flows -> actuator stage (volumes, leakage,
- *   torques, pressure rates) -> column stage (segment torques) -> chain dynamics
- *   M(q) qdd = tau - h(q, qd) solved by Cholesky. */
+ *   torques, pressure rates) -> column stage (segment or modal torques) -> chain
+ *   dynamics M(q) qdd = tau - h(q, qd), solved in closed form (Cramer's rule with the
+ *   adjugate) -> modal accelerations (their share of the top's acceleration). */
 #ifndef HSCARA_PLANT_H
 #define HSCARA_PLANT_H
 
@@ -58,12 +60,12 @@ typedef struct hs_model {
   hs_arm arm;
   double p_supply;          /* Pa absolute */
   double p_tank;            /* Pa absolute */
-  int compliant;            /* 1 if the column has segments (phi is a coordinate) */
+  int compliant;            /* 1 unless the support is rigid (phi is a coordinate) */
   int nq;                   /* 3 compliant, 2 rigid */
   int nx;                   /* length of the state vector */
   int off_q, off_qd;        /* arm coordinates and rates */
-  int off_col_phi, off_col_omega; /* interior column nodes; -1 when none */
-  int n_col_interior;       /* N - 1, or 0 */
+  int off_col_phi, off_col_omega; /* column internal coordinates and rates; -1 if none */
+  int n_col_interior;       /* column internal coordinates: N - 1 nodes or k modes, or 0 */
   int off_pa[2], off_pb[2];
   int off_valve[2];
   hs_state_info *states;    /* nx entries, allocated with the model */
@@ -81,7 +83,8 @@ typedef struct hs_plant_out {
   double torque_friction[2];/* N m (actuator stage) */
   double torque_stop[2];    /* N m (actuator stage) */
   double torque_joint[2];   /* N m, net on each joint (actuator stage) */
-  double column_torque;     /* N m, column springs + dampers on the top node (column stage) */
+  double column_torque;     /* N m, column springs + dampers on the top (column stage; the
+                               modal model's includes its modes' inertial reaction) */
   double qdd[3];            /* rad/s^2: phi (0 if rigid), theta1, theta2 (chain stage) */
 } hs_plant_out;
 

@@ -31,6 +31,13 @@ static const hs_param_enum spool_orders[] = {
     {"1", HS_SPOOL_FIRST}, {"2", HS_SPOOL_SECOND}, {NULL, 0}};
 static const hs_param_enum sections[] = {
     {"ibeam", HS_SECTION_IBEAM}, {"direct", HS_SECTION_DIRECT}, {NULL, 0}};
+static const hs_param_enum column_models[] = {{"rigid", HS_COLUMN_RIGID},
+                                              {"segments", HS_COLUMN_SEGMENTS},
+                                              {"modal", HS_COLUMN_MODAL},
+                                              {NULL, 0}};
+static const hs_param_enum column_dampings[] = {
+    {"kelvin-voigt", HS_COLUMN_DAMPING_KELVIN_VOIGT}, {"ratio", HS_COLUMN_DAMPING_RATIO},
+    {NULL, 0}};
 static const hs_param_enum setpoint_modes[] = {
     {"conventional", HS_SETPOINT_CONVENTIONAL}, {"compensated", HS_SETPOINT_COMPENSATED},
     {NULL, 0}};
@@ -190,13 +197,17 @@ static const hs_param_info table[] = {
     ACTUATOR(1, 0),
     ACTUATOR(2, 1),
     /* column */
+    ENUM("plant.column.model", plant.column.model, column_models,
+         "rigid support, N lumped segments, or the top twist plus k fixed-interface modes"),
     INT("plant.column.segments", plant.column.segments, 0, HS_COLUMN_MAX_SEGMENTS,
-        "lumped segments N; 0 = rigid support"),
+        "segment model: lumped segments N; 0 = rigid support (any model)"),
+    INT("plant.column.modes", plant.column.modes, 0, HS_COLUMN_MAX_MODES,
+        "modal model: fixed-interface torsion modes k besides the static shape"),
     DBL("plant.column.length_m", plant.column.length, "m", 0, 100, GT, "column length"),
     DBL("plant.column.shear_modulus_Pa", plant.column.shear_modulus, "Pa", 0, 1e12, GT,
         "shear modulus G (steel 81e9)"),
     DBL("plant.column.youngs_modulus_Pa", plant.column.youngs_modulus, "Pa", 0, 1e12, GT,
-        "Young's modulus E (warping option only)"),
+        "Young's modulus E (warping stiffness E C_w)"),
     DBL("plant.column.density_kg_m3", plant.column.density, "kg/m^3", 0, 1e5, GT,
         "material density"),
     ENUM("plant.column.section", plant.column.section, sections,
@@ -213,11 +224,15 @@ static const hs_param_info table[] = {
     DBL("plant.column.polar_moment_m4", plant.column.polar_moment, "m^4", 0, 1, 0u,
         "polar moment of area I_p = I_x + I_y (direct section)"),
     DBL("plant.column.warping_constant_m6", plant.column.warping_constant, "m^6", 0, 1, 0u,
-        "warping constant C_w (direct section)"),
+        "warping constant C_w (direct section); 0 = St. Venant torsion"),
     BOOL("plant.column.warping_restrained", plant.column.warping_restrained,
-         "warping restrained at the clamped base (stiffens the column)"),
+         "warping restrained at the base (welded base plate); false = free to warp"),
     DBL("plant.column.damping_time_s", plant.column.damping_time, "s", 0, 10, 0u,
         "Kelvin-Voigt material damping time: c_segment = tau_d k_segment"),
+    ENUM("plant.column.modal_damping", plant.column.modal_damping, column_dampings,
+         "modal model: zeta_n = tau_d w_n / 2 (as the segments) or damping_ratio per mode"),
+    DBL("plant.column.damping_ratio", plant.column.damping_ratio, "-", 0, 1, LT,
+        "modal model with modal_damping = ratio: damping ratio of every mode"),
     /* arm */
     LINK(1, 0),
     LINK(2, 1),

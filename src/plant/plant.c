@@ -55,9 +55,9 @@ int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
                         p->tank_pressure);
   tmp.p_supply = p->supply_pressure + HS_P_ATM;
   tmp.p_tank = p->tank_pressure + HS_P_ATM;
-  tmp.compliant = tmp.column.n > 0;
+  tmp.compliant = tmp.column.model != HS_COLUMN_RIGID;
   tmp.nq = tmp.compliant ? 3 : 2;
-  tmp.n_col_interior = tmp.compliant ? tmp.column.n - 1 : 0;
+  tmp.n_col_interior = tmp.compliant ? tmp.column.ncoord : 0;
 
   int n = 0;
   tmp.off_q = n;
@@ -95,12 +95,15 @@ int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
   if (m->compliant) add_state(m, &k, "dphi", "rad/s");
   add_state(m, &k, "omega1", "rad/s");
   add_state(m, &k, "omega2", "rad/s");
+  /* segment model: node twists; modal model: mode amplitudes (rad: each shape is
+   * normalised like sin(n pi x/L)) */
+  const int modal = m->column.model == HS_COLUMN_MODAL;
   for (int i = 0; i < m->n_col_interior; ++i) {
-    snprintf(name, sizeof name, "col_phi_%d", i + 1);
+    snprintf(name, sizeof name, modal ? "col_eta_%d" : "col_phi_%d", i + 1);
     add_state(m, &k, name, "rad");
   }
   for (int i = 0; i < m->n_col_interior; ++i) {
-    snprintf(name, sizeof name, "col_omega_%d", i + 1);
+    snprintf(name, sizeof name, modal ? "col_eta_rate_%d" : "col_omega_%d", i + 1);
     add_state(m, &k, name, "rad/s");
   }
   add_state(m, &k, "pa1", "Pa");
@@ -186,7 +189,7 @@ static inline void spd_solve(double A[3][3], int o, int n, double *b) {
 }
 
 /* The stage functions called here (hs_valve_*, hs_actuator_eval_all, hs_fluid_bulk_modulus,
- * hs_orifice_flow, hs_column_eval, hs_arm_dynamics) are defined with the inline
+ * hs_orifice_flow, hs_column_eval, hs_column_finish, hs_arm_dynamics) are defined with the inline
  * specifier. As their header declarations are not inline, those are still ordinary
  * external definitions (C11 6.7.4); the specifier only makes GCC apply its limits for
  * inline functions, under which whole-program optimisation does inline them here (about
@@ -245,6 +248,8 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
     xdot[m->off_q + i] = x[m->off_qd + i];
     xdot[m->off_qd + i] = rhs[o + i];
   }
+  /* the modal coordinates' accelerations depend on the top's (their inertial coupling) */
+  if (m->n_col_interior > 0) hs_column_finish(&m->column, rhs[0], xdot + m->off_col_omega);
 
   if (out) {
     for (int i = 0; i < 2; ++i) {
@@ -272,12 +277,8 @@ double hs_model_mechanical_energy(const hs_model *m, const double *x) {
   hs_model_coords(m, x, q, qd);
   double e = hs_arm_kinetic_energy(&m->arm, q, qd);
   if (m->compliant) {
-    e += 0.5 * m->column.j_top * qd[0] * qd[0];
     const int ni = m->n_col_interior;
-    for (int i = 0; i < ni; ++i) {
-      double w = x[m->off_col_omega + i];
-      e += 0.5 * m->column.j_node * w * w;
-    }
+    e += hs_column_kinetic_energy(&m->column, ni > 0 ? x + m->off_col_omega : NULL, qd[0]);
     e += hs_column_potential_energy(&m->column, ni > 0 ? x + m->off_col_phi : NULL, q[0]);
   }
   return e;

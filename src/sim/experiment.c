@@ -202,12 +202,16 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
      * and name the cure rather than report a blown-up state later */
     const double rate = hs_column_fastest_rate(&e->m->column);
     if (rate * sp->dt > 2.5) {
+      char what[64];
       rc = hs_error_set(err, HS_EINVAL,
-                        "solver.dt_s = %g s is too long for RK4 with plant.column.segments = %d "
-                        "(fastest column eigenvalue %.3g 1/s needs dt <= %.3g s): reduce dt, "
-                        "use fewer segments or less plant.column.damping_time_s, or "
-                        "solver.method: bdf",
-                        sp->dt, e->m->column.n, rate, 2.5 / rate);
+                        "solver.dt_s = %g s is too long for RK4 with %s (fastest column "
+                        "eigenvalue %.3g 1/s needs dt <= %.3g s): reduce dt, use %s, less "
+                        "plant.column.damping_time_s, or solver.method: bdf",
+                        sp->dt, hs_column_describe(&e->m->column, what, sizeof what), rate,
+                        2.5 / rate,
+                        e->m->column.model == HS_COLUMN_MODAL
+                            ? "fewer modes, plant.column.modal_damping: ratio"
+                            : "fewer segments, plant.column.model: modal");
       goto fail;
     }
   }

@@ -56,7 +56,7 @@ static void robot_gains(hs_experiment_params *p) {
 
 static void line_params(hs_experiment_params *p, hs_setpoint_mode mode) {
   base_params(p);
-  /* compliant column (plant default: W4x13, 1.0 m, 50 segments), 20.7 MPa */
+  /* compliant column (plant default: W4x13, welded base, modal model), 20.7 MPa */
   p->plant.supply_pressure = 20.7e6;
   p->control.mode = mode;
   robot_gains(p);
