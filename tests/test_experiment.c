@@ -216,11 +216,43 @@ static void test_input_errors(void **state) {
   hs_experiment_free(NULL);
 }
 
+/* The final row is recorded at a controller sample instant like every other row: it must
+ * equal the row that a longer run records at the same time (twist estimate, set points,
+ * camera, command included), not carry the previous sample's values. */
+static void test_final_row_is_sampled(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-compensated", &p), HS_OK);
+  p.control.sample_period = 1e-3; /* one sample per record row */
+  p.solver.duration = 0.3;
+  hs_experiment *a = make(&p);
+  run_ok(a);
+  p.solver.duration = 0.302;
+  hs_experiment *b = make(&p);
+  run_ok(b);
+  const hs_record *ra = hs_experiment_record(a), *rb = hs_experiment_record(b);
+  const long k = ra->nrow - 1;
+  assert_true(rb->nrow > k + 1);
+  const double *last = ra->data + k * HS_REC_NCOL, *same = rb->data + k * HS_REC_NCOL;
+  assert_true(last[HS_REC_T] == same[HS_REC_T]);
+  for (int c = 0; c < HS_REC_NCOL; ++c) {
+    if (last[c] != same[c])
+      print_error("column %s: %.17g against %.17g\n", hs_record_columns()[c].name, last[c],
+                  same[c]);
+    assert_true(last[c] == same[c]);
+  }
+  /* and the estimate does move between samples here (the test would be empty if not) */
+  assert_true(last[HS_REC_TWIST_EST] != ra->data[(k - 1) * HS_REC_NCOL + HS_REC_TWIST_EST]);
+  hs_experiment_free(&a);
+  hs_experiment_free(&b);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_presets_run),     cmocka_unit_test(test_record_columns),
       cmocka_unit_test(test_column_table),    cmocka_unit_test(test_arm_step_reaches_target),
       cmocka_unit_test(test_sample_and_hold), cmocka_unit_test(test_input_errors),
+      cmocka_unit_test(test_final_row_is_sampled),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

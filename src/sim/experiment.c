@@ -23,6 +23,7 @@ struct hs_experiment {
   hs_sense_out sense;    /* last sensor readings */
   double a0[2];          /* m, joint 1 at zero twist */
   int have_sim, have_sens;
+  long k_sampled;        /* step index of the controller's last sample, -1 before any */
   hs_progress_fn progress; /* optional, called after each record row */
   void *progress_ctx;
 };
@@ -285,6 +286,7 @@ fail:
 static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_experiment *e = ctx;
   const hs_model *m = e->m;
+  e->k_sampled = lround(t / e->cfg.dt);
   double q[3], qd[3], ee[2], pa[2], pb[2];
   hs_model_coords(m, x, q, qd);
   hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
@@ -308,10 +310,20 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   return 0;
 }
 
-static int exp_observer(void *ctx, double t, const double *x, const double u[2]) {
+static int exp_observer(void *ctx, double t, const double *x, const double u_held[2]) {
   hs_experiment *e = ctx;
   hs_record *rec = &e->rec;
   if (rec->nrow >= rec->capacity) return 0; /* cannot happen: sized at create */
+  /* Every row on a controller sample instant shows that sample (the run loops call the
+   * controller before the observer), except the final row: the run ends before sampling
+   * at t = duration. Take that sample here, so that its estimate, set point, camera
+   * reading and command are not one sample period old. */
+  double u[2] = {u_held[0], u_held[1]};
+  const long k = lround(t / e->cfg.dt);
+  if (k % e->cfg.control_every == 0 && k != e->k_sampled) {
+    int rc = exp_controller(e, t, x, u);
+    if (rc) return rc;
+  }
   const hs_model *m = e->m;
   double *r = rec->data + rec->nrow * HS_REC_NCOL;
   double q[3], qd[3], ee[2], vel[2], fk[2];
@@ -364,6 +376,7 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   hs_controller_reset(&e->ctl);
   memset(&e->sense, 0, sizeof e->sense);
   e->rec.nrow = 0;
+  e->k_sampled = -1;
   const double u0[2] = {0.0, 0.0};
   if (e->cv)
     return hs_cvode_run(e->cv, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
