@@ -46,7 +46,7 @@ typedef struct result {
   int ok;
   double dt, cpu_per_s, ee_err_mm, twist_err_deg;
   long steps;
-  char note[160];
+  char note[HS_ERRMSG_LEN + 80];
 } result;
 
 #define MAX_STEPS 3e7

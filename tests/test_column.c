@@ -330,6 +330,37 @@ static void test_ibeam_section(void **state) {
   assert_true(ip / jt > 100.0);
 }
 
+/* The default W4x13's torsion numbers by hand from the section data (CISC: d 106 mm,
+ * b 103 mm, t_w 7.1 mm, t_f 8.8 mm; J_t 6.29 cm^4, C_w 3800 cm^6 = 3.8e-9 m^6,
+ * rho I_p 0.050 kg m^2/m):
+ *   k = sqrt(G J_t / (E C_w)) = sqrt(81e9 * 6.29e-8 / (210e9 * 3.8e-9)) = 2.5269 1/m,
+ *   stiffening 1/(1 - tanh(kL)/(kL)) = 1.6413 at 1 m, 1.2467 at 2 m;
+ *   thin-walled C_w = t_f b^3 (d - t_f)^2 / 24 = 3785 cm^6, within 0.5 % of the table;
+ *   thin-walled J_t = 5.734 cm^4: the fillets add 9.7 %;
+ *   polar moment 0.050 / 7850 m^4 = 637 cm^4: 101 times J_t. */
+static void test_w4x13_torsion_numbers(void **state) {
+  (void)state;
+  hs_column_params p;
+  hs_column_params_default(&p);
+  p.model = HS_COLUMN_SEGMENTS;
+  const double lengths[2] = {1.0, 2.0}, factors[2] = {1.6413, 1.2467};
+  for (int i = 0; i < 2; ++i) {
+    p.length = lengths[i];
+    hs_column c;
+    assert_int_equal(hs_column_init(&c, &p, NULL), HS_OK);
+    assert_rel(sqrt(c.kw2) * p.length, 2.5269 * p.length, 1e-4, 0.0);
+    assert_rel(c.warping_factor, factors[i], 1e-4, 0.0);
+  }
+  double jt, ip, cw;
+  hs_ibeam_section(0.106, 0.103, 0.0071, 0.0088, &jt, &ip, &cw);
+  assert_rel(cw, 3785e-12, 1e-3, 0.0);
+  assert_rel(cw, p.warping_constant, 5e-3, 0.0);
+  assert_rel(jt, 5.734e-8, 1e-3, 0.0);
+  assert_rel(p.torsion_constant / jt, 1.097, 2e-3, 0.0);
+  assert_rel(p.polar_moment, 637e-8, 1e-3, 0.0);
+  assert_rel(p.polar_moment / p.torsion_constant, 101.3, 2e-3, 0.0);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_torsion_modes),
@@ -337,6 +368,7 @@ int main(void) {
       cmocka_unit_test(test_static_twist_time_domain),
       cmocka_unit_test(test_fastest_rate_bounds_spectrum),
       cmocka_unit_test(test_ibeam_section),
+      cmocka_unit_test(test_w4x13_torsion_numbers),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

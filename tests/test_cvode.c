@@ -134,7 +134,12 @@ static void compare_methods(const char *preset, double duration, int segments,
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset(preset, &p), HS_OK);
   p.solver.duration = duration;
-  if (segments >= 0) p.plant.column.segments = segments;
+  if (segments >= 0) { /* a St. Venant segment column, as written for */
+    p.plant.column.model = HS_COLUMN_SEGMENTS;
+    p.plant.column.segments = segments;
+    p.plant.column.warping_constant = 0.0;
+    p.plant.column.warping_restrained = 0;
+  }
   p.solver.method = HS_METHOD_RK4;
   run_out a, b;
   run_experiment(&p, &a);
@@ -215,6 +220,9 @@ static int energy_observe(void *ctx, double t, const double *x, const double u[2
 static void passive_params(hs_plant_params *p) {
   hs_plant_params_default(p);
   p->fluid.air_fraction = 0.0;
+  p->column.model = HS_COLUMN_SEGMENTS; /* St. Venant segments, as in test_energy.c */
+  p->column.warping_constant = 0.0;
+  p->column.warping_restrained = 0;
   p->column.segments = 20; /* 50 in test_energy.c: 20 keeps BDF's dense Jacobian cheap */
   p->column.damping_time = 0.0;
   p->arm.base_radius = 0.2;

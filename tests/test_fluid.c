@@ -68,6 +68,23 @@ static void test_bulk_modulus(void **state) {
   assert_true(hs_fluid_bulk_modulus(&f, 3e7) == fp.bulk_modulus);
 }
 
+/* The figures docs/model.md quotes for the default oil (0.5 % air at 1 atm, isothermal):
+ * with y = R0 p0 = 0.005/0.995 * 101325 Pa, beta_e/beta_l = (1 + y/p)/(1 + y beta_l/p^2)
+ * is 0.9466 at 3 MPa absolute, and 0.99 where 0.01 p^2 + y p - 0.99 y beta_l = 0, i.e. at
+ * p = (-y + sqrt(y^2 + 0.0396 y beta_l)) / 0.02 = 7.07 MPa absolute. */
+static void test_bulk_modulus_documented_figures(void **state) {
+  (void)state;
+  hs_fluid_params fp;
+  hs_fluid_params_default(&fp);
+  hs_fluid f;
+  assert_int_equal(hs_fluid_init(&f, &fp, NULL), HS_OK);
+  const double y = 0.005 / 0.995 * 101325.0, bl = 1e9;
+  assert_rel(hs_fluid_bulk_modulus(&f, 3e6) / bl, 0.9466, 2e-4, 0.0);
+  const double p1 = (-y + sqrt(y * y + 0.0396 * y * bl)) / 0.02;
+  assert_rel(p1, 7.07e6, 1e-3, 0.0);
+  assert_rel(hs_fluid_bulk_modulus(&f, p1) / bl, 0.99, 1e-9, 0.0);
+}
+
 static void test_orifice_law(void **state) {
   (void)state;
   const double k = 3.3e-7, ptr = 1e5;
@@ -187,6 +204,7 @@ static void test_cavitation_braking(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_bulk_modulus),
+      cmocka_unit_test(test_bulk_modulus_documented_figures),
       cmocka_unit_test(test_orifice_law),
       cmocka_unit_test(test_cavitation_braking),
   };

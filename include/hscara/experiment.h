@@ -136,7 +136,8 @@ typedef struct hs_experiment hs_experiment; /* opaque */
 void hs_experiment_params_default(hs_experiment_params *p);
 
 /* Built-in scenarios: "line-compensated", "line-conventional", "arm-step", "rig-p1",
- * "rig-p2", "rig-p3". Returns HS_OK or HS_EINVAL for an unknown name. */
+ * "rig-p2", "rig-p3", "rig-exp-p1", "rig-exp-p2", "rig-exp-p3", "line-damped" (the list
+ * is hs_experiment_preset_names()). Returns HS_OK or HS_EINVAL for an unknown name. */
 int hs_experiment_preset(const char *name, hs_experiment_params *out);
 /* Names of the presets (NULL-terminated) and a one-line description of each. */
 const char *const *hs_experiment_preset_names(void);

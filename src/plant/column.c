@@ -10,8 +10,8 @@ void hs_column_params_default(hs_column_params *p) {
   /* W4x13 wide-flange (CISC tables) in steel: see docs/parameters.md */
   p->model = HS_COLUMN_MODAL;
   p->segments = 50;
-  p->modes = 4;
-  p->length = 1.4; /* calibrated to paper 000 Figs. 13, 16, 17 (R8.conv, R9.conv) */
+  p->modes = 2;
+  p->length = 1.41; /* calibrated to paper 000 Figs. 13, 16, 17 (R8.conv, R9.conv) */
   p->shear_modulus = 81e9;
   p->youngs_modulus = 210e9;
   p->density = 7850.0;
