@@ -35,7 +35,7 @@ if(HS_IPO AND NOT HSCARA_SANITIZE)
 endif()
 
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(FYAML REQUIRED IMPORTED_TARGET libfyaml)
+pkg_check_modules(YAML REQUIRED IMPORTED_TARGET yaml-0.1)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
@@ -55,7 +55,7 @@ file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c)
 if(HS_IO_SRC)
   add_library(hscara_io STATIC ${HS_IO_SRC})
   target_compile_options(hscara_io PRIVATE ${HS_WARN})
-  target_link_libraries(hscara_io PUBLIC hscara_core PkgConfig::FYAML PkgConfig::MATIO
+  target_link_libraries(hscara_io PUBLIC hscara_core PkgConfig::YAML PkgConfig::MATIO
                         PkgConfig::PLPLOT)
   set(HS_IO_LIB hscara_io)
 endif()

@@ -338,7 +338,8 @@ static void test_scenario_errors(void **state) {
                     "expected a scalar, got a mapping", NULL);
   expect_read_error("plant:\n  supply_pressure_Pa: [1, 2]\n", HS_EINVAL,
                     "expected a scalar, got a sequence", NULL);
-  expect_read_error("plant: 3\n", HS_EINVAL, "'plant' is a group of keys", NULL);
+  expect_read_error("plant: 3\n", HS_EINVAL, "s.yaml:1:1: 'plant' is a section, not a key",
+                    "its keys: supply_pressure_Pa, tank_pressure_Pa, fluid.*, valve1.*", NULL);
   expect_read_error("plant:\n  column:\n    section: tube\n", HS_EINVAL, "s.yaml:3:5:",
                     "ibeam | direct", NULL);
   expect_read_error("traj:\n  line:\n    end_m: [0.5]\n", HS_EINVAL, "not a pair of numbers",

@@ -7,6 +7,15 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+/* HS_TEST_ASAN: defined in a build under AddressSanitizer (GCC or clang). */
+#if defined(__SANITIZE_ADDRESS__)
+#define HS_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define HS_TEST_ASAN 1
+#endif
+#endif
+
 /* |a - b| <= tol * max(|b|, floor), with a message naming what was compared. */
 #define assert_rel(a, b, tol, floor_) hs_assert_rel_((a), (b), (tol), (floor_), #a, __FILE__, __LINE__)
 void hs_assert_rel_(double a, double b, double tol, double floor_, const char *what,

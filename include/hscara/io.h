@@ -27,6 +27,10 @@
  * start value; keys not present keep it. `hscara params` prints the complete effective
  * scenario (every key, no `base`), which reads back to the identical parameters.
  *
+ * Files are read with libyaml as one YAML document, within the limits of
+ * hs_scenario_options (size, nodes after alias expansion, depth, anchors); a NUL
+ * character (as a byte or as the escape "\0") is refused, and so is a second document.
+ *
  * Errors (all HS_EINVAL / HS_EPARSE / HS_EIO with a message "<where>: <detail>"):
  * missing file; YAML syntax error (file:line:column); unknown key (with the nearest valid
  * key and the line); a value that is not of the key's type or outside its range (key,
@@ -101,8 +105,52 @@ int hs_param_format(const hs_experiment_params *p, const hs_param_info *info, ch
 /* Range as text, e.g. "(0, 1e+08]" or "voltage | current". */
 void hs_param_range_text(const hs_param_info *info, char *buf, size_t n);
 
-/* Applies one "dotted.key=value" override (`--set`). */
+/* The registry's element API, for readers that see a pair or list value element by
+ * element (the YAML reader). One number of a VEC2 / POINTS value, range-checked; elem
+ * names it in the message ("[1][0]"). */
+int hs_param_parse_element(const hs_param_info *info, const char *text, const char *elem,
+                           const char *where, double *v, hs_error *err);
+/* Stores count pairs as info's value (VEC2: exactly one; POINTS: min_count..capacity). */
+int hs_param_store_pairs(hs_experiment_params *p, const hs_param_info *info,
+                         const double (*v)[2], int count, const char *where, hs_error *err);
+/* Pairs a VEC2 (1) or POINTS key holds; 0 for other types. */
+int hs_param_points_capacity(const hs_param_info *info);
+
+/* Applies one "dotted.key=value" override (`--set`). A section name ("plant") gets a
+ * message listing its keys; a renamed or removed key one naming its replacement. */
 int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err);
+
+/* The direct children of a section ("plant" -> "supply_pressure_Pa, ..., valve1.*, ...")
+ * written to buf (may be NULL with n = 0); returns their number, 0 if group is no
+ * section. */
+int hs_param_group_children(const char *group, char *buf, size_t n);
+/* "<where>: 'plant' is a section, not a key; its keys: ..." as HS_EINVAL. */
+int hs_param_section_error(hs_error *err, const char *where, const char *group);
+
+/* ---------------------------------------------------------------- format, migrations */
+
+/* Version of the scenario file format. `hscara params` writes `format: N` at the top; a
+ * file without it is read as format 0 (written before versions existed). A file of a
+ * newer format than HS_SCENARIO_FORMAT is refused. Bump it when a key is renamed or
+ * removed, and add the key to the migration table. */
+#define HS_SCENARIO_FORMAT 1
+
+/* A key that was renamed or removed. One table (hs_param_migrations) serves the scenario
+ * reader and --set: a file older than `format` that uses old_key keeps working (the value
+ * goes to new_key) or, for a removed key, fails with a message saying so; a file of
+ * `format` or newer, and every --set, fails naming the replacement. */
+typedef struct hs_param_migration {
+  const char *old_key; /* full dotted key as older files wrote it */
+  const char *new_key; /* its replacement; NULL if removed */
+  int format;          /* first scenario format without old_key */
+  const char *note;    /* one line: why, or what to use instead; may be NULL */
+} hs_param_migration;
+/* The built-in table, terminated by an entry with a NULL old_key. */
+const hs_param_migration *hs_param_migrations(void);
+const hs_param_migration *hs_param_migration_find(const hs_param_migration *table,
+                                                  const char *key);
+/* "<where>: 'old' was renamed to 'new' in scenario format N[: note]" as HS_EINVAL. */
+int hs_param_migration_error(hs_error *err, const char *where, const hs_param_migration *m);
 
 /* If msg starts with a key that the registry holds under a longer name (the plant's own
  * messages say "valve1.rated_flow_m3_s"; the registry says "plant.valve1..."), rewrites
@@ -111,21 +159,46 @@ void hs_param_qualify_message(char *msg, size_t n);
 
 /* ---------------------------------------------------------------- scenarios */
 
-/* Reads a scenario file into p (see the header comment for the rules). */
+/* What a scenario input may be; beyond any of these it is refused (HS_EPARSE, or HS_EIO
+ * for the reading limits) with a message naming the limit. The defaults allow any file a
+ * person writes (a complete `hscara params` output is ~20 KB, ~400 nodes, depth 4) with
+ * a wide margin, and refuse alias bombs, endless streams and devices. */
+typedef struct hs_scenario_options {
+  size_t max_bytes;   /* input size, files, pipes and stdin alike (1 MiB) */
+  int max_nodes;      /* YAML nodes, counting every node reached through an alias (50,000) */
+  int max_depth;      /* nesting of mappings and sequences (32) */
+  int max_anchors;    /* &anchor definitions (256) */
+  double wait_s;      /* pipe, FIFO or stdin: longest wait for the next byte, s (10) */
+  const hs_param_migration *migrations; /* renamed/removed keys (hs_param_migrations()) */
+} hs_scenario_options;
+void hs_scenario_options_default(hs_scenario_options *opt);
+
+/* Reads a scenario file into p (see the header comment for the rules). path "-" is the
+ * standard input. A regular file, a pipe, a FIFO or a socket is read up to max_bytes;
+ * a directory or a device is refused; a FIFO that no one writes to is refused after
+ * wait_s. opt NULL: the defaults. */
 int hs_scenario_read_file(const char *path, hs_experiment_params *p, hs_error *err);
+int hs_scenario_read_file_opt(const char *path, const hs_scenario_options *opt,
+                              hs_experiment_params *p, hs_error *err);
 /* Same from a string; name is used in messages in place of a file name. */
 int hs_scenario_read_string(const char *text, const char *name, hs_experiment_params *p,
                             hs_error *err);
+/* Same from len bytes (a NUL among them is refused, as in a file). */
+int hs_scenario_read_buffer(const char *text, size_t len, const char *name,
+                            const hs_scenario_options *opt, hs_experiment_params *p,
+                            hs_error *err);
 
-/* Resolves a scenario argument: a path to an existing file (or one that contains '/' or
- * ends in .yaml / .yml) is read as a file; anything else must be a preset name. NULL or
- * "" gives the default experiment. name_out (may be NULL) receives the scenario's name:
- * the preset name, the file's base name without extension, or "default". */
+/* Resolves a scenario argument: "-" reads the standard input (name "stdin"); a path to
+ * an existing file (or one that contains '/' or ends in .yaml / .yml) is read as a file;
+ * anything else must be a preset name. NULL or "" gives the default experiment. name_out
+ * (may be NULL) receives the scenario's name: the preset name, the file's base name
+ * without extension, "stdin" or "default". */
 int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out,
                         size_t name_n, hs_error *err);
 
-/* Writes the complete scenario (every key, nested, each with a comment giving unit,
- * range and description). title: first comment line, may be NULL. */
+/* Writes the complete scenario (`format: HS_SCENARIO_FORMAT`, then every key, nested,
+ * each with a comment giving unit, range and description). title: first comment line,
+ * may be NULL. */
 int hs_scenario_write(FILE *f, const hs_experiment_params *p, const char *title);
 
 /* ---------------------------------------------------------------- writers */

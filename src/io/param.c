@@ -2,6 +2,8 @@
  * The table itself is in param_table.c. */
 #include <ctype.h>
 #include <errno.h>
+#include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stdbool.h>
 #include <stdio.h>
@@ -91,10 +93,11 @@ void hs_param_range_text(const hs_param_info *info, char *buf, size_t n) {
     }
     return;
   }
-  /* 6 digits for a person: the check itself uses the exact bounds */
+  /* the bounds exactly (shortest text that reads back to the same double): a rounded
+   * bound would reject its own printed value (6.28319 outside "[-6.28319, 6.28319]") */
   char lo[40], hi[40];
-  snprintf(lo, sizeof lo, "%.6g", info->min);
-  snprintf(hi, sizeof hi, "%.6g", info->max);
+  format_double(info->min, lo, sizeof lo);
+  format_double(info->max, hi, sizeof hi);
   snprintf(buf, n, "%c%s, %s%c", (info->flags & HS_PARAM_MIN_OPEN) ? '(' : '[', lo, hi,
            (info->flags & HS_PARAM_MAX_OPEN) ? ')' : ']');
 }
@@ -110,26 +113,48 @@ static const char *skip_space(const char *s) {
   return s;
 }
 
-/* Whole-string number: leading/trailing blanks allowed, nothing else. */
-static bool parse_number(const char *s, const char *end, double *out) {
-  char tmp[64];
-  size_t len = (size_t)(end - s);
-  if (len == 0 || len >= sizeof tmp) return false;
-  memcpy(tmp, s, len);
-  tmp[len] = '\0';
-  const char *b = skip_space(tmp);
-  if (!*b) return false;
+/* Why a text is not a usable number; NULL when it is one. */
+typedef enum num_status { NUM_OK = 0, NUM_NOT, NUM_NONFINITE, NUM_TOO_LARGE, NUM_TOO_SMALL } num_status;
+
+static const char *num_reason(num_status st) {
+  switch (st) {
+  case NUM_OK: return NULL;
+  case NUM_NOT: return "not a number";
+  case NUM_NONFINITE: return "not a finite number";
+  case NUM_TOO_LARGE: return "too large: beyond the largest double, 1.7976931348623157e+308";
+  case NUM_TOO_SMALL:
+    return "too small: nonzero but below the smallest normal double, 2.2250738585072014e-308 "
+           "(write 0 for zero)";
+  }
+  return "not a number";
+}
+
+/* The number that is all of [s, end): blanks around it allowed, nothing else. Parsed in
+ * place (no copy, so no length limit): strtod stops at the ',' or ']' that end an element
+ * and at the NUL that ends the text, so it never reads past end. glibc's strtod sets
+ * ERANGE on overflow and on underflow to zero or to a subnormal: both are refused with
+ * their own reason, as a silently flushed or imprecise value would be a surprise. */
+static num_status parse_number(const char *s, const char *end, double *out) {
+  s = skip_space(s);
+  if (s >= end) return NUM_NOT;
   char *e;
   errno = 0;
-  double v = strtod(b, &e);
-  if (e == b || *skip_space(e) || errno == ERANGE || !isfinite(v)) return false;
+  double v = strtod(s, &e);
+  const int range_error = errno == ERANGE;
+  if (e == s || e > end) return NUM_NOT;
+  const char *rest = e;
+  while (rest < end && isspace((unsigned char)*rest)) ++rest;
+  if (rest != end) return NUM_NOT;
+  if (isnan(v)) return NUM_NONFINITE;
+  if (isinf(v)) return range_error ? NUM_TOO_LARGE : NUM_NONFINITE;
+  if (range_error || (v != 0 && fabs(v) < DBL_MIN)) return NUM_TOO_SMALL;
   *out = v;
-  return true;
+  return NUM_OK;
 }
 
 /* One pair "[a, b]" (or "a, b" when it is the whole text) starting at s; *end: in, the
  * end of the text; out, just past the pair. */
-static bool parse_pair(const char *s, const char **end, double v[2]) {
+static bool parse_pair(const char *s, const char **end, double v[2], num_status *why) {
   s = skip_space(s);
   const char *stop;
   if (*s == '[') {
@@ -140,8 +165,12 @@ static bool parse_pair(const char *s, const char **end, double v[2]) {
     stop = *end;
   }
   const char *comma = memchr(s, ',', (size_t)(stop - s));
-  if (!comma || !parse_number(s, comma, &v[0]) || !parse_number(comma + 1, stop, &v[1]))
+  if (!comma) return false;
+  num_status a = parse_number(s, comma, &v[0]), b = parse_number(comma + 1, stop, &v[1]);
+  if (a || b) {
+    *why = a ? a : b;
     return false;
+  }
   *end = *stop == ']' ? stop + 1 : stop;
   return true;
 }
@@ -185,20 +214,47 @@ static int load_int(const void *src, size_t size) {
   return b;
 }
 
+/* Most pairs a POINTS key holds (the registry test checks every table entry fits). */
+#define POINTS_MAX 64
+
+static int store_pairs(hs_experiment_params *p, const hs_param_info *info, const double (*v)[2],
+                       int count) {
+  if (info->type == HS_PARAM_VEC2) {
+    memcpy(field(p, info), v[0], 2 * sizeof(double));
+  } else {
+    memset(field(p, info), 0, info->size);
+    memcpy(field(p, info), v, sizeof(double) * 2 * (size_t)count);
+    memcpy((char *)p + info->count_offset, &count, sizeof count);
+  }
+  return HS_OK;
+}
+
+int hs_param_points_capacity(const hs_param_info *info) {
+  if (info->type == HS_PARAM_VEC2) return 1;
+  if (info->type != HS_PARAM_POINTS) return 0;
+  int cap = (int)(info->size / (2 * sizeof(double)));
+  return cap < POINTS_MAX ? cap : POINTS_MAX;
+}
+
 int hs_param_parse(hs_experiment_params *p, const hs_param_info *info, const char *text,
                    const char *where, hs_error *err) {
   const char *end = text + strlen(text);
+  num_status why = NUM_NOT;
   switch (info->type) {
   case HS_PARAM_DOUBLE: {
     double v;
-    if (!parse_number(text, end, &v)) return value_error(err, info, text, where, "not a number");
+    if ((why = parse_number(text, end, &v)) != NUM_OK)
+      return value_error(err, info, text, where, num_reason(why));
     if (!in_range(info, v)) return value_error(err, info, text, where, "out of range");
     memcpy(field(p, info), &v, sizeof v);
     return HS_OK;
   }
   case HS_PARAM_INT: {
     double v;
-    if (!parse_number(text, end, &v) || v != floor(v) || fabs(v) > 2e9)
+    if ((why = parse_number(text, end, &v)) != NUM_OK)
+      return value_error(err, info, text, where, num_reason(why));
+    /* every int is exact in a double; the bounds are INT_MIN..INT_MAX themselves */
+    if (v != floor(v) || v < (double)INT_MIN || v > (double)INT_MAX)
       return value_error(err, info, text, where, "not an integer");
     if (!in_range(info, v)) return value_error(err, info, text, where, "out of range");
     store_int(field(p, info), info->size, (int)v);
@@ -230,29 +286,29 @@ int hs_param_parse(hs_experiment_params *p, const hs_param_info *info, const cha
     return value_error(err, info, text, where, "not one of the names");
   }
   case HS_PARAM_VEC2: {
-    double v[2];
+    double v[1][2];
     const char *e = end;
-    if (!parse_pair(text, &e, v) || *skip_space(e))
-      return value_error(err, info, text, where, "not a pair of numbers");
-    if (!in_range(info, v[0]) || !in_range(info, v[1]))
+    if (!parse_pair(text, &e, v[0], &why) || *skip_space(e))
+      return value_error(err, info, text, where,
+                         why == NUM_NOT ? "not a pair of numbers" : num_reason(why));
+    if (!in_range(info, v[0][0]) || !in_range(info, v[0][1]))
       return value_error(err, info, text, where, "out of range");
-    memcpy(field(p, info), v, sizeof v);
-    return HS_OK;
+    return store_pairs(p, info, (const double (*)[2])v, 1);
   }
   case HS_PARAM_POINTS: {
     /* "[[x, y], [x, y], ...]" */
-    const int cap = (int)(info->size / (2 * sizeof(double)));
+    const int cap = hs_param_points_capacity(info);
     const char *s = skip_space(text);
     if (*s != '[') return value_error(err, info, text, where, "not a list of pairs");
     s = skip_space(s + 1);
-    double pts[64][2];
+    double pts[POINTS_MAX][2];
     int count = 0;
     while (*s != ']') {
-      if (count >= cap || count >= 64)
-        return value_error(err, info, text, where, "too many points");
+      if (count >= cap) return value_error(err, info, text, where, "too many points");
       const char *e = end;
-      if (!parse_pair(s, &e, pts[count]))
-        return value_error(err, info, text, where, "not a list of pairs");
+      if (!parse_pair(s, &e, pts[count], &why))
+        return value_error(err, info, text, where,
+                           why == NUM_NOT ? "not a list of pairs" : num_reason(why));
       if (!in_range(info, pts[count][0]) || !in_range(info, pts[count][1]))
         return value_error(err, info, text, where, "out of range");
       ++count;
@@ -262,13 +318,40 @@ int hs_param_parse(hs_experiment_params *p, const hs_param_info *info, const cha
     }
     if (*skip_space(s + 1)) return value_error(err, info, text, where, "not a list of pairs");
     if (count < info->min_count) return value_error(err, info, text, where, "too few points");
-    memset(field(p, info), 0, info->size);
-    memcpy(field(p, info), pts, sizeof(double) * 2 * (size_t)count);
-    memcpy((char *)p + info->count_offset, &count, sizeof count);
-    return HS_OK;
+    return store_pairs(p, info, (const double (*)[2])pts, count);
   }
   }
   return hs_error_set(err, HS_EINVAL, "%s: unknown parameter type", info->key);
+}
+
+int hs_param_parse_element(const hs_param_info *info, const char *text, const char *elem,
+                           const char *where, double *v, hs_error *err) {
+  num_status why = parse_number(text, text + strlen(text), v);
+  const char *what = why ? num_reason(why) : !in_range(info, *v) ? "out of range" : NULL;
+  if (!what) return HS_OK;
+  char range[160];
+  hs_param_range_text(info, range, sizeof range);
+  const bool has_unit = info->unit && strcmp(info->unit, "-") != 0;
+  return hs_error_set(err, HS_EINVAL, "%s%s%s%s = '%s': %s; expected %s%s%s%s",
+                      where ? where : "", where ? ": " : "", info->key, elem, text, what,
+                      info->type == HS_PARAM_VEC2 ? "[a, b], each in " : "[[x, y], ...], each in ",
+                      range, has_unit ? " " : "", has_unit ? info->unit : "");
+}
+
+int hs_param_store_pairs(hs_experiment_params *p, const hs_param_info *info,
+                         const double (*v)[2], int count, const char *where, hs_error *err) {
+  const int cap = hs_param_points_capacity(info);
+  const char *w = where ? where : "", *sep = where ? ": " : "";
+  if (info->type == HS_PARAM_VEC2 && count != 1)
+    return hs_error_set(err, HS_EINVAL, "%s%s%s: expected one pair [a, b]", w, sep, info->key);
+  if (info->type == HS_PARAM_POINTS && (count < info->min_count || count > cap))
+    return hs_error_set(err, HS_EINVAL, "%s%s%s: %d points; expected %d to %d pairs [x, y]", w,
+                        sep, info->key, count, info->min_count, cap);
+  if (cap == 0) return hs_error_set(err, HS_EINVAL, "%s%s%s: not a list key", w, sep, info->key);
+  for (int i = 0; i < count; ++i)
+    if (!in_range(info, v[i][0]) || !in_range(info, v[i][1]))
+      return hs_error_set(err, HS_EINVAL, "%s%s%s: point %d out of range", w, sep, info->key, i);
+  return store_pairs(p, info, v, count);
 }
 
 int hs_param_format(const hs_experiment_params *p, const hs_param_info *info, char *buf,
@@ -327,6 +410,56 @@ int hs_param_format(const hs_experiment_params *p, const hs_param_info *info, ch
   return snprintf(buf, n, "?");
 }
 
+int hs_param_group_children(const char *group, char *buf, size_t n) {
+  const size_t gl = strlen(group);
+  size_t used = 0;
+  int count = 0;
+  const char *prev = NULL;
+  size_t prev_len = 0;
+  if (n) buf[0] = '\0';
+  /* groups are contiguous in the table, so equal children are adjacent */
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const char *k = hs_param_at(i)->key;
+    if (strncmp(k, group, gl) != 0 || k[gl] != '.') continue;
+    const char *child = k + gl + 1, *dot = strchr(child, '.');
+    size_t len = dot ? (size_t)(dot - child) : strlen(child);
+    if (prev && prev_len == len && strncmp(prev, child, len) == 0) continue;
+    prev = child;
+    prev_len = len;
+    ++count;
+    if (used < n) {
+      int w = snprintf(buf + used, n - used, "%s%.*s%s", count > 1 ? ", " : "", (int)len, child,
+                       dot ? ".*" : "");
+      if (w > 0) used += (size_t)w;
+    }
+  }
+  return count;
+}
+
+int hs_param_section_error(hs_error *err, const char *where, const char *group) {
+  char keys[HS_ERRMSG_LEN];
+  hs_param_group_children(group, keys, sizeof keys);
+  return hs_error_set(err, HS_EINVAL, "%s%s'%s' is a section, not a key; its keys: %s",
+                      where ? where : "", where ? ": " : "", group, keys);
+}
+
+const hs_param_migration *hs_param_migration_find(const hs_param_migration *table,
+                                                  const char *key) {
+  for (const hs_param_migration *m = table; m && m->old_key; ++m)
+    if (strcmp(m->old_key, key) == 0) return m;
+  return NULL;
+}
+
+int hs_param_migration_error(hs_error *err, const char *where, const hs_param_migration *m) {
+  const char *w = where ? where : "", *sep = where ? ": " : "";
+  if (m->new_key)
+    return hs_error_set(err, HS_EINVAL, "%s%s'%s' was renamed to '%s' in scenario format %d%s%s",
+                        w, sep, m->old_key, m->new_key, m->format, m->note ? ": " : "",
+                        m->note ? m->note : "");
+  return hs_error_set(err, HS_EINVAL, "%s%s'%s' was removed in scenario format %d%s%s", w, sep,
+                      m->old_key, m->format, m->note ? ": " : "", m->note ? m->note : "");
+}
+
 int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err) {
   const char *eq = strchr(assignment, '=');
   if (!eq || eq == assignment)
@@ -335,11 +468,16 @@ int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err)
   size_t klen = (size_t)(eq - assignment);
   while (klen > 0 && isspace((unsigned char)assignment[klen - 1])) --klen;
   if (klen >= sizeof key)
-    return hs_error_set(err, HS_EINVAL, "--set: '%s': key too long", assignment);
+    return hs_error_set(err, HS_EINVAL, "--set: '%.40s...': key too long", assignment);
   memcpy(key, assignment, klen);
   key[klen] = '\0';
   const hs_param_info *info = hs_param_find(key);
   if (!info) {
+    if (hs_param_group_children(key, NULL, 0) > 0)
+      return hs_param_section_error(err, "--set", key);
+    /* a command line is today's: an old name fails, naming the new one */
+    const hs_param_migration *m = hs_param_migration_find(hs_param_migrations(), key);
+    if (m) return hs_param_migration_error(err, "--set", m);
     const char *near = hs_param_nearest(key);
     return hs_error_set(err, HS_EINVAL, "--set: unknown key '%s'%s%s%s", key,
                         near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");

@@ -323,3 +323,13 @@ int hs_param_count(void) { return (int)(sizeof table / sizeof table[0]); }
 const hs_param_info *hs_param_at(int i) {
   return i >= 0 && i < hs_param_count() ? &table[i] : NULL;
 }
+
+/* Renamed and removed keys, oldest first (see hs_param_migration in io.h). When a key
+ * is renamed or removed: bump HS_SCENARIO_FORMAT and add {old, new or NULL, the new
+ * format, note} here, so that older files keep working or fail naming the change. No key
+ * has changed since scenario files were first versioned (format 1). */
+static const hs_param_migration migrations[] = {
+    {NULL, NULL, 0, NULL},
+};
+
+const hs_param_migration *hs_param_migrations(void) { return migrations; }
