@@ -91,3 +91,28 @@ foreach(src ${HS_TEST_SRC})
     ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:${name}>;HSCARA_SRC=${CMAKE_SOURCE_DIR}"
     TIMEOUT 300)
 endforeach()
+
+# --- fuzz targets (libFuzzer, clang only; scripts/test.sh builds them in build-fuzz) ---
+# The libraries get coverage instrumentation; each target runs as one ctest test with a
+# fixed seed and number of runs (tests/fuzz/run.sh), labelled "fuzz".
+option(HSCARA_FUZZ "Build and register the libFuzzer targets of tests/fuzz (clang)" OFF)
+set(HSCARA_FUZZ_RUNS_SCENARIO 150000 CACHE STRING "fuzz_scenario: executions per ctest run")
+set(HSCARA_FUZZ_RUNS_SET 100000 CACHE STRING "fuzz_set: executions per ctest run")
+if(HSCARA_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HSCARA_FUZZ needs clang: configure with -DCMAKE_C_COMPILER=clang")
+  endif()
+  target_compile_options(hscara_core PRIVATE -fsanitize=fuzzer-no-link)
+  target_compile_options(hscara_io PRIVATE -fsanitize=fuzzer-no-link)
+  foreach(kind scenario set)
+    string(TOUPPER ${kind} KIND)
+    add_executable(fuzz_${kind} tests/fuzz/fuzz_${kind}.c)
+    target_compile_options(fuzz_${kind} PRIVATE ${HS_WARN} -fsanitize=fuzzer)
+    target_link_options(fuzz_${kind} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_${kind} PRIVATE ${HS_IO_LIB} hscara_core)
+    add_test(NAME fuzz_${kind}
+             COMMAND bash ${CMAKE_SOURCE_DIR}/tests/fuzz/run.sh $<TARGET_FILE:fuzz_${kind}>
+                     ${kind} $<TARGET_FILE:hscara> ${HSCARA_FUZZ_RUNS_${KIND}})
+    set_tests_properties(fuzz_${kind} PROPERTIES LABELS fuzz TIMEOUT 400)
+  endforeach()
+endif()

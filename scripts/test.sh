@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test suite: Release build + ctest, then the same suite under AddressSanitizer and
-# UndefinedBehaviorSanitizer. Installs missing packages first.
+# UndefinedBehaviorSanitizer, then the fuzz targets once (clang). Installs missing packages
+# first.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$here/scripts/setup.sh"
@@ -14,3 +15,16 @@ cmake -S "$here" -B "$here/build-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHSCAR
 cmake --build "$here/build-asan" -j"$jobs"
 (cd "$here/build-asan" && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j"$jobs")
+# Fuzzing, once (not in both builds): the libFuzzer targets of tests/fuzz, built with
+# clang under ASan + UBSan, each run deterministically (fixed -seed and -runs).
+echo "== fuzzing (libFuzzer, clang, ASan + UBSan) =="
+if command -v clang >/dev/null 2>&1 &&
+   printf 'int LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n);\nint LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n) { (void)d; (void)n; return 0; }\n' |
+     clang -x c -fsanitize=fuzzer -o /dev/null - >/dev/null 2>&1; then
+  cmake -S "$here" -B "$here/build-fuzz" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+        -DHSCARA_SANITIZE=ON -DHSCARA_FUZZ=ON -DHSCARA_WERROR=ON >/dev/null
+  cmake --build "$here/build-fuzz" -j"$jobs" --target fuzz_scenario fuzz_set hscara
+  (cd "$here/build-fuzz" && ctest -L fuzz --output-on-failure -j"$jobs")
+else
+  echo "fuzzing skipped: clang with libFuzzer not found (scripts/setup.sh installs clang and libclang-rt-dev)"
+fi

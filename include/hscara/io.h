@@ -90,7 +90,8 @@ const hs_param_info *hs_param_at(int i);
 const hs_param_info *hs_param_find(const char *key);
 /* The valid key (or key prefix, with as many dotted components as key has) nearest to
  * key by edit distance; a key that key is the start of wins ("rated_flow" finds
- * "rated_flow_m3_s"). Returns a pointer to a static buffer or NULL. */
+ * "rated_flow_m3_s"). Returns a pointer to a static buffer, or NULL when no key is within
+ * a third of key's length in edits (a suggestion that far off would be noise). */
 const char *hs_param_nearest(const char *key);
 
 /* Parses text as the value of info and stores it in p. Message on error names the key,

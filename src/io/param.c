@@ -25,8 +25,10 @@ static int count_components(const char *s) {
   return n;
 }
 
-/* Levenshtein distance, two rows; keys are short (< 80 characters). */
-static int edit_distance(const char *a, size_t na, const char *b, size_t nb) {
+/* Levenshtein distance, two rows; keys are short (< 80 characters). Once every entry of
+ * a row exceeds cap the distance does too: cap + 1 is returned at once, so the search for
+ * the nearest key costs little more than the distance to the best candidate. */
+static int edit_distance(const char *a, size_t na, const char *b, size_t nb, int cap) {
   enum { MAXLEN = 128 };
   if (na >= MAXLEN) na = MAXLEN - 1;
   if (nb >= MAXLEN) nb = MAXLEN - 1;
@@ -34,12 +36,15 @@ static int edit_distance(const char *a, size_t na, const char *b, size_t nb) {
   for (size_t j = 0; j <= nb; ++j) prev[j] = (int)j;
   for (size_t i = 1; i <= na; ++i) {
     cur[0] = (int)i;
+    int row_min = cur[0];
     for (size_t j = 1; j <= nb; ++j) {
       int sub = prev[j - 1] + (a[i - 1] != b[j - 1]);
       int del = prev[j] + 1, ins = cur[j - 1] + 1;
       int best = sub < del ? sub : del;
       cur[j] = best < ins ? best : ins;
+      if (cur[j] < row_min) row_min = cur[j];
     }
+    if (row_min > cap) return cap + 1;
     memcpy(prev, cur, sizeof(int) * (nb + 1));
   }
   return prev[nb];
@@ -49,18 +54,23 @@ const char *hs_param_nearest(const char *key) {
   static char best[128];
   const int depth = count_components(key);
   const size_t nk = strlen(key);
-  int best_score = -1;
+  /* a key more than a third of its length away is no suggestion, only noise */
+  int limit = (int)(nk < 300 ? nk : 300) / 3 + 1, best_score = -1;
   for (int i = 0; i < hs_param_count(); ++i) {
     const char *cand = hs_param_at(i)->key;
     /* the candidate cut to as many components as key: a group name for a group */
     size_t len = 0;
     for (int c = 0; cand[len]; ++len)
       if (cand[len] == '.' && ++c == depth) break;
-    int score = edit_distance(key, nk, cand, len);
     /* a missing unit suffix is the commonest slip: a key that extends key wins */
+    int score;
     if (len > nk && strncmp(cand, key, nk) == 0) score = 1;
-    if (best_score < 0 || score < best_score) {
+    /* the lengths' difference bounds the distance from below */
+    else if ((len > nk ? len - nk : nk - len) > (size_t)limit) continue;
+    else score = edit_distance(key, nk, cand, len, limit);
+    if (score <= limit && (best_score < 0 || score < best_score)) {
       best_score = score;
+      limit = score;
       snprintf(best, sizeof best, "%.*s", (int)len, cand);
     }
   }

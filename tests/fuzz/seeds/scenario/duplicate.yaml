@@ -1,0 +1,3 @@
+solver:
+  dt_s: 1e-5
+  dt_s: 2e-5

@@ -1,0 +1,2 @@
+"plant\0x":
+  supply_pressure_Pa: 1e7

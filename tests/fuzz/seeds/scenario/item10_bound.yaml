@@ -1,0 +1,3 @@
+plant:
+  arm:
+    base_angle_rad: 6.283185307179586

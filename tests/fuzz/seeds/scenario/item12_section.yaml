@@ -1,0 +1,3 @@
+plant: 1
+control:
+  joint1: 3

@@ -1,0 +1,2 @@
+plant:
+  supply_pressure_Pa: "\
