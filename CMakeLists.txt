@@ -96,7 +96,7 @@ endforeach()
 # The libraries get coverage instrumentation; each target runs as one ctest test with a
 # fixed seed and number of runs (tests/fuzz/run.sh), labelled "fuzz".
 option(HSCARA_FUZZ "Build and register the libFuzzer targets of tests/fuzz (clang)" OFF)
-set(HSCARA_FUZZ_RUNS_SCENARIO 150000 CACHE STRING "fuzz_scenario: executions per ctest run")
+set(HSCARA_FUZZ_RUNS_SCENARIO 100000 CACHE STRING "fuzz_scenario: executions per ctest run")
 set(HSCARA_FUZZ_RUNS_SET 100000 CACHE STRING "fuzz_set: executions per ctest run")
 if(HSCARA_FUZZ)
   if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")

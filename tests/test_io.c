@@ -43,10 +43,7 @@ static void expect_read_error(const char *text, int code, ...) {
   assert_int_equal(rc, code);
   va_list ap;
   va_start(ap, code);
-  for (const char *frag; (frag = va_arg(ap, const char *)) != NULL;) {
-    if (!strstr(err.msg, frag)) print_error("message '%s' lacks '%s'\n", err.msg, frag);
-    assert_non_null(strstr(err.msg, frag));
-  }
+  hs_test_expect_fragments(err.msg, text, ap);
   va_end(ap);
 }
 
@@ -83,6 +80,7 @@ static void test_registry_keys_unique_grouped_typed(void **state) {
     case HS_PARAM_BOOL: assert_true(a->size == sizeof(int) || a->size == 1); break;
     case HS_PARAM_VEC2: assert_int_equal(a->size, 2 * sizeof(double)); break;
     case HS_PARAM_POINTS: assert_int_equal(a->size % (2 * sizeof(double)), 0); break;
+    case HS_PARAM_STRING: assert_int_equal(a->size, HS_PATH_MAX); break;
     }
     if (a->type == HS_PARAM_ENUM) assert_non_null(a->names);
     if (a->type == HS_PARAM_DOUBLE || a->type == HS_PARAM_VEC2) assert_true(a->min < a->max);
@@ -151,6 +149,7 @@ AS_INT(hs_antiwindup_parse, hs_antiwindup)
 AS_INT(hs_angle_source_parse, hs_angle_source)
 AS_INT(hs_traj_kind_parse, hs_traj_kind)
 AS_INT(hs_time_scaling_parse, hs_time_scaling)
+AS_INT(hs_interp_parse, hs_interp)
 
 static void test_enum_names_match_owners(void **state) {
   (void)state;
@@ -164,6 +163,8 @@ static void test_enum_names_match_owners(void **state) {
       {"sense.angle_source", hs_angle_source_parse_int},
       {"traj.kind", hs_traj_kind_parse_int},
       {"traj.line.scaling", hs_time_scaling_parse_int},
+      {"traj.table.interpolation", hs_interp_parse_int},
+      {"control.open_loop.interpolation", hs_interp_parse_int},
   };
   for (size_t k = 0; k < sizeof owners / sizeof owners[0]; ++k) {
     const hs_param_info *a = hs_param_find(owners[k].key);

@@ -49,13 +49,6 @@ static outcome read_buffer(const char *text, size_t len, const hs_scenario_optio
   return o;
 }
 
-static void expect_fragments(const outcome *o, const char *what, va_list ap) {
-  for (const char *frag; (frag = va_arg(ap, const char *)) != NULL;) {
-    if (!strstr(o->msg, frag)) print_error("%s: message '%s' lacks '%s'\n", what, o->msg, frag);
-    assert_non_null(strstr(o->msg, frag));
-  }
-}
-
 /* Reads text in a child process that alarm() kills after 20 s, so that a hang fails
  * this test instead of stalling the suite; asserts the code and the message fragments
  * (NULL-terminated). */
@@ -90,7 +83,7 @@ static void expect_refused(const char *text, size_t len, int code, ...) {
   assert_true(strlen(o.msg) > 10);
   va_list ap;
   va_start(ap, code);
-  expect_fragments(&o, "refused", ap);
+  hs_test_expect_fragments(o.msg, "refused", ap);
   va_end(ap);
 }
 
@@ -104,7 +97,7 @@ static void expect_set_error(const char *assignment, ...) {
   assert_int_equal(o.rc, HS_EINVAL);
   va_list ap;
   va_start(ap, assignment);
-  expect_fragments(&o, assignment, ap);
+  hs_test_expect_fragments(o.msg, assignment, ap);
   va_end(ap);
 }
 
@@ -667,15 +660,12 @@ static void test_failed_read_changes_nothing(void **state) {
 
 static int setup(void **state) {
   (void)state;
-  snprintf(g_dir, sizeof g_dir, "/tmp/hscara_hostile_XXXXXX");
-  return mkdtemp(g_dir) ? 0 : -1;
+  return hs_test_scratch_make(g_dir, sizeof g_dir, "hostile");
 }
 
 static int teardown(void **state) {
   (void)state;
-  char cmd[128];
-  snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_dir);
-  return system(cmd) == 0 ? 0 : -1;
+  return hs_test_scratch_remove(g_dir);
 }
 
 int main(void) {

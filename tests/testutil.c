@@ -1,7 +1,10 @@
+#define _POSIX_C_SOURCE 200809L
 #include "testutil.h"
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #include "hscara/plant.h"
 
@@ -66,4 +69,22 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta) {
   return hs_model_mechanical_energy(m, x) + hs_test_hydraulic_energy(m, x, p_ref, beta);
+}
+
+void hs_test_expect_fragments(const char *msg, const char *what, va_list ap) {
+  for (const char *frag; (frag = va_arg(ap, const char *)) != NULL;) {
+    if (!strstr(msg, frag)) print_error("%s: message '%s' lacks '%s'\n", what, msg, frag);
+    assert_non_null(strstr(msg, frag));
+  }
+}
+
+int hs_test_scratch_make(char *dir, size_t n, const char *tag) {
+  snprintf(dir, n, "/tmp/hscara_%s_XXXXXX", tag);
+  return mkdtemp(dir) ? 0 : -1;
+}
+
+int hs_test_scratch_remove(const char *dir) {
+  char cmd[300];
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+  return system(cmd) == 0 ? 0 : -1;
 }

@@ -35,4 +35,13 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta);
 
+/* Asserts that msg contains every fragment of the NULL-terminated list ap; what names the
+ * case in the failure message. */
+void hs_test_expect_fragments(const char *msg, const char *what, va_list ap);
+
+/* A fresh scratch directory /tmp/hscara_TAG_XXXXXX in dir[n] (0 on success), and its
+ * removal with everything in it (0 on success): cmocka group setup and teardown. */
+int hs_test_scratch_make(char *dir, size_t n, const char *tag);
+int hs_test_scratch_remove(const char *dir);
+
 #endif

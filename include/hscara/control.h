@@ -43,6 +43,7 @@
 
 #include "hscara/arm.h"
 #include "hscara/common.h"
+#include "hscara/timetable.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -99,8 +100,17 @@ double hs_pid_update(hs_pid *c, double r, double rdot, double y);
 
 typedef enum hs_setpoint_mode {
   HS_SETPOINT_CONVENTIONAL = 0, /* joint loops on IK of the desired point, no twist */
-  HS_SETPOINT_COMPENSATED = 1   /* set-point modification from the camera (paper 000) */
+  HS_SETPOINT_COMPENSATED = 1,  /* set-point modification from the camera (paper 000) */
+  HS_SETPOINT_OPEN_LOOP = 2     /* no controller: the valve commands come from a time table
+                                   (control.open_loop.file: t_s, u1, u2 in V or A), for
+                                   valve and actuator identification; the experiment reads
+                                   and applies it, hs_controller_update is not called */
 } hs_setpoint_mode;
+
+typedef struct hs_open_loop_params {
+  char file[HS_PATH_MAX];  /* CSV: t_s, u1, u2 (valve commands, V or A as the coil mode) */
+  hs_interp interpolation; /* linear or hold between rows */
+} hs_open_loop_params;
 
 typedef struct hs_control_params {
   hs_setpoint_mode mode;   /* conventional or compensated */
@@ -114,6 +124,7 @@ typedef struct hs_control_params {
   double twist_filter_time;/* s, T: first-order low-pass of the twist estimate before it
                               modifies the set points, phi_f += h/(T + h) (phi - phi_f)
                               (backward Euler); 0 = none (paper 000) */
+  hs_open_loop_params open_loop; /* mode open_loop: the command table */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */
@@ -158,7 +169,8 @@ int hs_setpoint_modify(const hs_arm *arm, const double d[2], double phi, int elb
                        double theta[2]);
 
 const char *hs_setpoint_mode_name(hs_setpoint_mode m);
-int hs_setpoint_mode_parse(const char *s, hs_setpoint_mode *out); /* "conventional"/"compensated" */
+int hs_setpoint_mode_parse(const char *s, hs_setpoint_mode *out); /* "conventional"/"compensated"/
+                                                                     "open_loop" */
 const char *hs_antiwindup_name(hs_antiwindup a);
 int hs_antiwindup_parse(const char *s, hs_antiwindup *out);        /* "conditional"/"backcalc" */
 

@@ -12,6 +12,7 @@
 #include "hscara/sim.h"
 #include "hscara/sense.h"
 #include "hscara/control.h"
+#include "hscara/timetable.h"
 #include "hscara/traj.h"
 #include "hscara/experiment.h"
 #endif

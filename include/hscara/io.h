@@ -19,7 +19,8 @@
  *   - pairs of components are numbered from 1: valve1/valve2, actuator1/actuator2,
  *     arm.link1/arm.link2, control.joint1/control.joint2.
  *   - enums are strings (coil_mode: voltage | current), booleans true | false, points
- *     and other 2-vectors flow sequences [x, y].
+ *     and other 2-vectors flow sequences [x, y], file names quoted strings ("cmd.csv",
+ *     relative to the working directory).
  *
  * Scenario files are YAML mappings nested as above. Reading starts from the built-in
  * default experiment (hs_experiment_params_default); a top-level `base: NAME` starts from
@@ -56,8 +57,10 @@ typedef enum hs_param_type {
   HS_PARAM_BOOL,       /* int or bool (size in hs_param_info.size): false | true */
   HS_PARAM_ENUM,       /* an int-sized C enum, written as one of its names */
   HS_PARAM_VEC2,       /* double[2], written [a, b]; the range applies to each entry */
-  HS_PARAM_POINTS      /* double[K][2] with an int count (count_offset), written
+  HS_PARAM_POINTS,     /* double[K][2] with an int count (count_offset), written
                           [[x, y], ...]; 1..K points; the range applies to each entry */
+  HS_PARAM_STRING      /* char[size], NUL-terminated text (a file name); "" = none.
+                          Printable characters only, valid UTF-8, shorter than size */
 } hs_param_type;
 
 /* Range flags: by default min and max are inclusive bounds. */

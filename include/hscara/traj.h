@@ -12,6 +12,10 @@
  *   waypoints       straight segments through point[0..count-1]; each segment uses
  *                   line.speed / line.scaling / line.accel_fraction, and the arm dwells
  *                   waypoints.dwell seconds at each intermediate point
+ *   table           joint references from a CSV time table (timetable.h: t_s, theta1_rad,
+ *                   theta2_rad), interpolated linearly (theta_rate = the segment's slope)
+ *                   or held; times are simulation times (start_time is not used); the
+ *                   table is read by the experiment at creation (hs_traj_init_table)
  * Time scalings (rest to rest, s(0) = 0, s(1) = 1, s'(0) = s'(1) = 0):
  *   trapezoid   constant acceleration over the first and last fa T, cruise between;
  *               peak speed = average / (1 - fa)
@@ -33,6 +37,7 @@
 
 #include "hscara/arm.h"
 #include "hscara/common.h"
+#include "hscara/timetable.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -44,7 +49,8 @@ typedef enum hs_traj_kind {
   HS_TRAJ_JOINT_STEP = 0,
   HS_TRAJ_JOINT_SQUARE = 1,
   HS_TRAJ_LINE = 2,
-  HS_TRAJ_WAYPOINTS = 3
+  HS_TRAJ_WAYPOINTS = 3,
+  HS_TRAJ_TABLE = 4
 } hs_traj_kind;
 
 typedef enum hs_time_scaling {
@@ -81,6 +87,11 @@ typedef struct hs_traj_waypoint_params {
   double dwell;                             /* s, rest at each intermediate point */
 } hs_traj_waypoint_params;
 
+typedef struct hs_traj_table_params {
+  char file[HS_PATH_MAX];  /* CSV: t_s, theta1_rad, theta2_rad (kind table) */
+  hs_interp interpolation; /* linear or hold between rows */
+} hs_traj_table_params;
+
 typedef struct hs_traj_params {
   hs_traj_kind kind;
   double start_time;       /* s, t0: the step, the first square edge, the start of motion */
@@ -89,6 +100,7 @@ typedef struct hs_traj_params {
   hs_traj_square_params square;
   hs_traj_line_params line;          /* also speed/scaling of waypoint segments */
   hs_traj_waypoint_params waypoints;
+  hs_traj_table_params table;
 } hs_traj_params;
 
 /* Derived, immutable. */
@@ -103,6 +115,7 @@ typedef struct hs_traj {
   double seg_length[HS_TRAJ_MAX_WAYPOINTS];   /* m */
   double length;           /* m, total Cartesian path length (0 for joint kinds) */
   double end_time;         /* s, when the reference comes to its final rest (square: inf) */
+  const hs_timetable *table; /* kind table: the joint references (not owned) */
 } hs_traj;
 
 /* The reference at one instant. */
@@ -117,6 +130,9 @@ void hs_traj_params_default(hs_traj_params *p);
 /* Validates p (messages name the key: "traj.line.speed = -1 m/s: ..."), computes the
  * timing and checks the whole path is reachable. */
 int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_error *err);
+/* The same with the table of kind table (2 value columns, rad; it must outlive tr). */
+int hs_traj_init_table(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm,
+                       const hs_timetable *table, hs_error *err);
 /* Reference at time t. Returns HS_OK, or HS_EUNREACHABLE if IK fails (impossible after
  * a successful init; then out holds the last path point's values it could compute). */
 int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out);
@@ -132,7 +148,8 @@ double hs_traj_motion_start(const hs_traj *tr, double t_end);
 void hs_time_scaling_eval(hs_time_scaling kind, double fa, double tau, double *s, double *ds);
 
 const char *hs_traj_kind_name(hs_traj_kind k);
-int hs_traj_kind_parse(const char *s, hs_traj_kind *out);  /* "step" "square" "line" "waypoints" */
+int hs_traj_kind_parse(const char *s, hs_traj_kind *out);  /* "step" "square" "line" "waypoints"
+                                                             "table" */
 const char *hs_time_scaling_name(hs_time_scaling k);
 int hs_time_scaling_parse(const char *s, hs_time_scaling *out); /* "trapezoid" "scurve" "quintic" */
 

@@ -18,10 +18,11 @@ void hs_control_params_default(hs_control_params *p) {
 
 int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,
                        double h, const double u_max[2], hs_error *err) {
-  if (p->mode != HS_SETPOINT_CONVENTIONAL && p->mode != HS_SETPOINT_COMPENSATED)
+  if (p->mode != HS_SETPOINT_CONVENTIONAL && p->mode != HS_SETPOINT_COMPENSATED &&
+      p->mode != HS_SETPOINT_OPEN_LOOP)
     return hs_error_set(err, HS_EINVAL,
-                        "control.mode = %d: must be conventional (0) or compensated (1)",
-                        (int)p->mode);
+                        "control.mode = %d: must be conventional (0), compensated (1) or "
+                        "open_loop (2)", (int)p->mode);
   if (p->elbow != 1 && p->elbow != -1)
     return hs_error_set(err, HS_EINVAL, "control.elbow = %d: must be +1 or -1", p->elbow);
   if (!(isfinite(p->sample_period) && p->sample_period >= 0.0))
@@ -121,6 +122,7 @@ const char *hs_setpoint_mode_name(hs_setpoint_mode m) {
   switch (m) {
   case HS_SETPOINT_CONVENTIONAL: return "conventional";
   case HS_SETPOINT_COMPENSATED: return "compensated";
+  case HS_SETPOINT_OPEN_LOOP: return "open_loop";
   default: return "?";
   }
 }
@@ -129,6 +131,7 @@ int hs_setpoint_mode_parse(const char *s, hs_setpoint_mode *out) {
   if (!s) return HS_EINVAL;
   if (strcmp(s, "conventional") == 0) *out = HS_SETPOINT_CONVENTIONAL;
   else if (strcmp(s, "compensated") == 0) *out = HS_SETPOINT_COMPENSATED;
+  else if (strcmp(s, "open_loop") == 0) *out = HS_SETPOINT_OPEN_LOOP;
   else return HS_EINVAL;
   return HS_OK;
 }

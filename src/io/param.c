@@ -89,6 +89,10 @@ static int format_double(double v, char *buf, size_t n) {
 }
 
 void hs_param_range_text(const hs_param_info *info, char *buf, size_t n) {
+  if (info->type == HS_PARAM_STRING) {
+    snprintf(buf, n, "file name, \"\" = none");
+    return;
+  }
   if (info->type == HS_PARAM_BOOL) {
     snprintf(buf, n, "false | true");
     return;
@@ -224,6 +228,36 @@ static int load_int(const void *src, size_t size) {
   return b;
 }
 
+/* Why text cannot be a STRING value (NULL if it can): it must be printable and valid
+ * UTF-8, as a scenario file must be (a printed scenario reads back), and is never a
+ * control character, a UTF-16 surrogate, U+FEFF or a noncharacter U+FFFE/U+FFFF. */
+static const char *text_problem(const char *text) {
+  const unsigned char *s = (const unsigned char *)text;
+  while (*s) {
+    unsigned c = *s, cp, need;
+    if (c >= 0x20 && c < 0x7F) {
+      ++s;
+      continue;
+    }
+    if (c < 0x80) return "a control character";
+    if (c >= 0xC2 && c <= 0xDF) need = 1, cp = c & 0x1Fu;
+    else if (c >= 0xE0 && c <= 0xEF) need = 2, cp = c & 0x0Fu;
+    else if (c >= 0xF0 && c <= 0xF4) need = 3, cp = c & 0x07u;
+    else return "not valid UTF-8";
+    for (unsigned k = 1; k <= need; ++k) {
+      if ((s[k] & 0xC0u) != 0x80u) return "not valid UTF-8";
+      cp = (cp << 6) | (s[k] & 0x3Fu);
+    }
+    /* overlong forms, beyond U+10FFFF, surrogates, C1 controls, BOM, noncharacters */
+    if ((need == 2 && cp < 0x800) || (need == 3 && (cp < 0x10000 || cp > 0x10FFFF)) ||
+        (cp >= 0xD800 && cp <= 0xDFFF) || cp < 0xA0 || cp == 0xFEFF || cp == 0xFFFE ||
+        cp == 0xFFFF)
+      return "not a printable character";
+    s += need + 1;
+  }
+  return NULL;
+}
+
 /* Most pairs a POINTS key holds (the registry test checks every table entry fits). */
 #define POINTS_MAX 64
 
@@ -305,6 +339,14 @@ int hs_param_parse(hs_experiment_params *p, const hs_param_info *info, const cha
       return value_error(err, info, text, where, "out of range");
     return store_pairs(p, info, (const double (*)[2])v, 1);
   }
+  case HS_PARAM_STRING: {
+    const char *bad = text_problem(text);
+    if (bad) return value_error(err, info, text, where, bad);
+    if (strlen(text) >= info->size) return value_error(err, info, text, where, "too long");
+    memset(field(p, info), 0, info->size);
+    memcpy(field(p, info), text, strlen(text));
+    return HS_OK;
+  }
   case HS_PARAM_POINTS: {
     /* "[[x, y], [x, y], ...]" */
     const int cap = hs_param_points_capacity(info);
@@ -374,6 +416,11 @@ int hs_param_format(const hs_experiment_params *p, const hs_param_info *info, ch
     return format_double(v, buf, n);
   }
   case HS_PARAM_INT: return snprintf(buf, n, "%d", load_int(src, info->size));
+  case HS_PARAM_STRING: {
+    const char *z = memchr(src, '\0', info->size);
+    return snprintf(buf, n, "%.*s", (int)(z ? z - (const char *)src : (long)info->size),
+                    (const char *)src);
+  }
   case HS_PARAM_BOOL: return snprintf(buf, n, "%s", load_int(src, info->size) ? "true" : "false");
   case HS_PARAM_ENUM: {
     int v = load_int(src, info->size);

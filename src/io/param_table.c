@@ -24,6 +24,7 @@
 #define BOOL(key, m, doc) ENTRY(key, HS_PARAM_BOOL, m, "-", 0, 1, 0u, NULL, doc)
 #define ENUM(key, m, names, doc) ENTRY(key, HS_PARAM_ENUM, m, "-", 0, 0, 0u, names, doc)
 #define VEC2(key, m, unit, lo, hi, doc) ENTRY(key, HS_PARAM_VEC2, m, unit, lo, hi, 0u, NULL, doc)
+#define STRING(key, m, doc) ENTRY(key, HS_PARAM_STRING, m, "-", 0, 0, 0u, NULL, doc)
 
 static const hs_param_enum coil_modes[] = {
     {"voltage", HS_COIL_VOLTAGE}, {"current", HS_COIL_CURRENT}, {NULL, 0}};
@@ -33,7 +34,7 @@ static const hs_param_enum sections[] = {
     {"ibeam", HS_SECTION_IBEAM}, {"direct", HS_SECTION_DIRECT}, {NULL, 0}};
 static const hs_param_enum setpoint_modes[] = {
     {"conventional", HS_SETPOINT_CONVENTIONAL}, {"compensated", HS_SETPOINT_COMPENSATED},
-    {NULL, 0}};
+    {"open_loop", HS_SETPOINT_OPEN_LOOP}, {NULL, 0}};
 static const hs_param_enum antiwindups[] = {
     {"conditional", HS_AW_CONDITIONAL}, {"backcalc", HS_AW_BACKCALC}, {NULL, 0}};
 static const hs_param_enum angle_sources[] = {
@@ -42,7 +43,10 @@ static const hs_param_enum traj_kinds[] = {{"step", HS_TRAJ_JOINT_STEP},
                                            {"square", HS_TRAJ_JOINT_SQUARE},
                                            {"line", HS_TRAJ_LINE},
                                            {"waypoints", HS_TRAJ_WAYPOINTS},
+                                           {"table", HS_TRAJ_TABLE},
                                            {NULL, 0}};
+static const hs_param_enum interps[] = {
+    {"linear", HS_INTERP_LINEAR}, {"hold", HS_INTERP_HOLD}, {NULL, 0}};
 static const hs_param_enum scalings[] = {{"trapezoid", HS_SCALING_TRAPEZOID},
                                          {"scurve", HS_SCALING_SCURVE},
                                          {"quintic", HS_SCALING_QUINTIC},
@@ -233,7 +237,8 @@ static const hs_param_info table[] = {
         "flange/bracket on the column top about its axis"),
     /* control */
     ENUM("control.mode", control.mode, setpoint_modes,
-         "joint set points: conventional IK, or compensated by the camera's twist estimate"),
+         "joint set points: conventional IK, or compensated by the camera's twist estimate; "
+         "open_loop: no controller, valve commands from control.open_loop.file"),
     DBL("control.sample_period_s", control.sample_period, "s", 0, 1, 0u,
         "controller sample period, a multiple of solver.dt_s; 0 = every step"),
     ENUM("control.elbow", control.elbow, elbows, "IK branch: 1 = theta2 >= 0, -1 = theta2 <= 0"),
@@ -246,6 +251,10 @@ static const hs_param_info table[] = {
         "first-order low-pass of the twist estimate before set-point modification; 0 = none"),
     PID(1, 0),
     PID(2, 1),
+    STRING("control.open_loop.file", control.open_loop.file,
+           "mode open_loop: CSV of t_s, u1, u2 (valve commands, V or A as each coil_mode)"),
+    ENUM("control.open_loop.interpolation", control.open_loop.interpolation, interps,
+         "commands between rows: linear, or hold (zero-order hold)"),
     /* sensors */
     SENSE_JOINT(1, 0),
     SENSE_JOINT(2, 1),
@@ -262,7 +271,7 @@ static const hs_param_info table[] = {
     INT("sense.seed", sense.seed, 0, 2147483647.0, "seed of all noise streams"),
     /* trajectory */
     ENUM("traj.kind", traj.kind, traj_kinds, "reference: joint step, joint square wave, "
-                                             "Cartesian line, or waypoints"),
+                                             "Cartesian line, waypoints, or a joint table"),
     DBL("traj.start_time_s", traj.start_time, "s", 0, 1e5, 0u,
         "t0: the step, the first square edge, or the start of motion"),
     ENUM("traj.elbow", traj.elbow, elbows, "IK branch of the set points: 1 or -1"),
@@ -293,6 +302,10 @@ static const hs_param_info table[] = {
      OFF(traj.waypoints.count), 0},
     DBL("traj.waypoints.dwell_s", traj.waypoints.dwell, "s", 0, 1e4, 0u,
         "rest at each intermediate waypoint"),
+    STRING("traj.table.file", traj.table.file,
+           "kind table: CSV of t_s, theta1_rad, theta2_rad (simulation time, joint references)"),
+    ENUM("traj.table.interpolation", traj.table.interpolation, interps,
+         "references between rows: linear, or hold (zero-order hold)"),
     /* solver */
     DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "RK4 step (1e-5, the papers' 10 us)"),
     DBL("solver.duration_s", solver.duration, "s", 0, 1e5, GT, "simulated time"),

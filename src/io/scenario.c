@@ -460,7 +460,8 @@ static int apply_leaf(const reader *r, const hs_param_info *info, const node *ke
                           type_word(info));
     return apply_sequence(r, info, val);
   }
-  if (val->len == 0) return hs_error_set(r->err, HS_EINVAL, "%s: %s: missing value", where, path);
+  if (val->len == 0 && info->type != HS_PARAM_STRING)
+    return hs_error_set(r->err, HS_EINVAL, "%s: %s: missing value", where, path);
   if (is_list)
     return hs_error_set(r->err, HS_EINVAL, "%s: %s: expected %s, got the scalar '%.60s'", where,
                         path, type_word(info), scalar(r, val));
@@ -810,6 +811,22 @@ static int shared_groups(const char *a, const char *b) {
   }
 }
 
+/* s as a YAML double-quoted string, in place ('"' and '\\' escaped; the registry admits
+ * no control characters). Truncated if buf is too small, which a HS_PATH_MAX value
+ * never makes it. */
+static void quote(char *buf, size_t n) {
+  char tmp[VALUE_MAX];
+  size_t used = 0;
+  tmp[used++] = '"';
+  for (const char *c = buf; *c && used + 3 < sizeof tmp; ++c) {
+    if (*c == '"' || *c == '\\') tmp[used++] = '\\';
+    tmp[used++] = *c;
+  }
+  tmp[used++] = '"';
+  tmp[used] = '\0';
+  snprintf(buf, n, "%s", tmp);
+}
+
 int hs_scenario_write(FILE *f, const hs_experiment_params *p, const char *title) {
   if (title) fprintf(f, "# %s\n", title);
   fprintf(f, "# hscara scenario: every key, SI units (the unit ends each key's name).\n"
@@ -832,10 +849,12 @@ int hs_scenario_write(FILE *f, const hs_experiment_params *p, const char *title)
     char value[VALUE_MAX], range[160], line[VALUE_MAX + 200];
     hs_param_format(p, info, value, sizeof value);
     hs_param_range_text(info, range, sizeof range);
+    if (info->type == HS_PARAM_STRING) quote(value, sizeof value);
     int w = snprintf(line, sizeof line, "%*s%s: %s", 2 * level, "", s, value);
     int pad = w < 48 ? 48 - w : 1;
-    /* unit, then range; names alone for enums and booleans */
-    const int named = info->type == HS_PARAM_ENUM || info->type == HS_PARAM_BOOL;
+    /* unit, then range; names alone for enums, booleans and text */
+    const int named = info->type == HS_PARAM_ENUM || info->type == HS_PARAM_BOOL ||
+                      info->type == HS_PARAM_STRING;
     fprintf(f, "%s%*s# %s%s%s: %s\n", line, pad, "", named ? "" : info->unit,
             named ? "" : " ", range, info->doc);
     prev = key;

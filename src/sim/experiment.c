@@ -23,6 +23,8 @@ struct hs_experiment {
   hs_sense_out sense;    /* last sensor readings */
   double a0[2];          /* m, joint 1 at zero twist */
   int have_sim, have_sens;
+  hs_timetable ref_table;  /* traj.kind table: joint references, read at create */
+  hs_timetable cmd_table;  /* control.mode open_loop: valve commands, read at create */
   hs_progress_fn progress; /* optional, called after each record row */
   void *progress_ctx;
 };
@@ -94,6 +96,8 @@ static void exp_release(hs_experiment *e) {
   hs_cvode_free(&e->cv);
   if (e->have_sens) hs_sensors_free(&e->sens);
   hs_model_free(&e->m);
+  hs_timetable_free(&e->ref_table);
+  hs_timetable_free(&e->cmd_table);
   free(e->x0);
   free(e->x);
   free(e->rec.data);
@@ -111,8 +115,13 @@ static int check_stops(const hs_experiment *e, hs_error *err) {
   const hs_model *m = e->m;
   const int n = 2000;
   double tend = e->p.solver.duration;
-  for (int k = 0; k <= n + 2; ++k) {
-    double t = k <= n ? tend * (double)k / n : (k == n + 1 ? e->traj.end_time : e->p.traj.start_time);
+  /* a table's extremes are at its rows: every row is checked */
+  const long rows = e->traj.table ? e->traj.table->nrows : 0;
+  for (long k = 0; k <= n + 2 + rows; ++k) {
+    double t = k <= n ? tend * (double)k / n
+             : k == n + 1 ? e->traj.end_time
+             : k == n + 2 ? e->p.traj.start_time
+                          : e->traj.table->t[k - n - 3];
     if (!(t >= 0.0 && t <= tend)) continue;
     hs_traj_point tp;
     if (hs_traj_eval(&e->traj, t, &tp) != HS_OK) continue; /* reported by hs_traj_init */
@@ -212,7 +221,21 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     }
   }
   const hs_model *m = e->m;
-  if ((rc = hs_traj_init(&e->traj, &p->traj, &m->arm, err))) goto fail;
+  /* input tables are read here, once: the step only interpolates them */
+  if (p->traj.kind == HS_TRAJ_TABLE) {
+    static const char *const names[3] = {"t_s", "theta1_rad", "theta2_rad"};
+    if ((rc = hs_timetable_read(&e->ref_table, p->traj.table.file, 2, p->traj.table.interpolation,
+                                "traj.table.file", names, err)))
+      goto fail;
+  }
+  if (p->control.mode == HS_SETPOINT_OPEN_LOOP) {
+    static const char *const names[3] = {"t_s", "u1", "u2"};
+    if ((rc = hs_timetable_read(&e->cmd_table, p->control.open_loop.file, 2,
+                                p->control.open_loop.interpolation, "control.open_loop.file",
+                                names, err)))
+      goto fail;
+  }
+  if ((rc = hs_traj_init_table(&e->traj, &p->traj, &m->arm, &e->ref_table, err))) goto fail;
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if ((rc = hs_controller_init(&e->ctl, &p->control, &m->arm, e->h, umax, err))) goto fail;
   if ((rc = hs_sensors_init(&e->sens, &p->sense, e->h, err))) goto fail;
@@ -291,6 +314,16 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_sensors_sample(&e->sens, t, q + 1, ee, pa, pb, &e->sense);
   hs_traj_point tp;
   hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
+  if (e->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
+    /* no loop: the table's command goes to the valves (which saturate it themselves);
+     * the set-point columns show the reference no loop tracks */
+    hs_timetable_eval(&e->cmd_table, t, u, NULL);
+    for (int i = 0; i < 2; ++i) {
+      e->ctl.u[i] = u[i];
+      e->ctl.setpoint[i] = tp.theta[i];
+    }
+    return 0;
+  }
   hs_control_input in;
   for (int i = 0; i < 2; ++i) {
     in.theta[i] = e->sense.theta[i];

@@ -85,6 +85,11 @@ static int unreachable(const hs_traj *tr, hs_error *err, const char *where, cons
 }
 
 int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_error *err) {
+  return hs_traj_init_table(tr, p, arm, NULL, err);
+}
+
+int hs_traj_init_table(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm,
+                       const hs_timetable *table, hs_error *err) {
   memset(tr, 0, sizeof *tr);
   tr->p = *p;
   tr->arm = arm;
@@ -118,12 +123,19 @@ int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_err
                             i, p->square.centre[i]);
     tr->end_time = INFINITY;
     return HS_OK;
+  case HS_TRAJ_TABLE:
+    if (!table || table->ncols != 2 || table->nrows < 1)
+      return hs_error_set(err, HS_EINVAL, "traj.kind table: the table of traj.table.file (t_s, "
+                          "theta1_rad, theta2_rad) is not loaded");
+    tr->table = table;
+    tr->end_time = table->t[table->nrows - 1];
+    return HS_OK;
   case HS_TRAJ_LINE:
   case HS_TRAJ_WAYPOINTS:
     break;
   default:
-    return hs_error_set(err, HS_EINVAL, "traj.kind = %d: must be step, square, line or waypoints",
-                        (int)p->kind);
+    return hs_error_set(err, HS_EINVAL, "traj.kind = %d: must be step, square, line, waypoints "
+                        "or table", (int)p->kind);
   }
   tr->cartesian = 1;
   const hs_traj_line_params *lp = &p->line;
@@ -237,6 +249,17 @@ int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
     fill_joint(tr, th, out);
     return HS_OK;
   }
+  if (p->kind == HS_TRAJ_TABLE) {
+    double th[2], rate[2], J[2][2];
+    hs_timetable_eval(tr->table, t, th, rate);
+    fill_joint(tr, th, out);
+    hs_arm_jacobian(tr->arm, th[0], th[1], J);
+    for (int i = 0; i < 2; ++i) {
+      out->theta_rate[i] = rate[i];
+      out->vel[i] = J[i][0] * rate[0] + J[i][1] * rate[1];
+    }
+    return HS_OK;
+  }
   /* Cartesian: find the segment (or the dwell/rest around it) */
   const double(*pts)[2] =
       p->kind == HS_TRAJ_LINE ? NULL : (const double(*)[2])p->waypoints.point;
@@ -284,6 +307,7 @@ int hs_traj_eval_initial(const hs_traj *tr, hs_traj_point *out) {
     fill_joint(tr, th, out);
     return HS_OK;
   }
+  if (tr->p.kind == HS_TRAJ_TABLE) return hs_traj_eval(tr, tr->table->t[0], out); /* first row */
   return hs_traj_eval(tr, t0, out); /* tau = 0: the first point, at rest */
 }
 
@@ -294,6 +318,7 @@ double hs_traj_motion_start(const hs_traj *tr, double t_end) {
     double n = floor((t_end - p->start_time) / half + 1e-9);
     return p->start_time + n * half;
   }
+  if (p->kind == HS_TRAJ_TABLE) return tr->table->t[0] > 0.0 ? tr->table->t[0] : 0.0;
   return p->start_time;
 }
 
@@ -303,15 +328,16 @@ const char *hs_traj_kind_name(hs_traj_kind k) {
   case HS_TRAJ_JOINT_SQUARE: return "square";
   case HS_TRAJ_LINE: return "line";
   case HS_TRAJ_WAYPOINTS: return "waypoints";
+  case HS_TRAJ_TABLE: return "table";
   default: return "?";
   }
 }
 
 int hs_traj_kind_parse(const char *s, hs_traj_kind *out) {
-  static const hs_traj_kind all[4] = {HS_TRAJ_JOINT_STEP, HS_TRAJ_JOINT_SQUARE, HS_TRAJ_LINE,
-                                      HS_TRAJ_WAYPOINTS};
+  static const hs_traj_kind all[5] = {HS_TRAJ_JOINT_STEP, HS_TRAJ_JOINT_SQUARE, HS_TRAJ_LINE,
+                                      HS_TRAJ_WAYPOINTS, HS_TRAJ_TABLE};
   if (!s) return HS_EINVAL;
-  for (int i = 0; i < 4; ++i)
+  for (int i = 0; i < 5; ++i)
     if (strcmp(s, hs_traj_kind_name(all[i])) == 0) {
       *out = all[i];
       return HS_OK;
