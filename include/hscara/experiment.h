@@ -1,5 +1,7 @@
 /* hscara experiment: one closed-loop simulation from plain parameters to a record and a
- * summary. No file I/O, no printing (the io and cli layers do that).
+ * summary. No printing, and no file I/O (the io and cli layers do that) except reading the
+ * time tables a scenario names (traj.table.file, control.open_loop.file, timetable.h),
+ * once, in hs_experiment_create.
  *
  * Data flow at each controller sample (sim.h's sampled-data hook):
  *   true state x -> sensors (encoders, potentiometer, camera, pressure) -> trajectory at t
