@@ -646,6 +646,34 @@ static void test_migration_table(void **state) {
   }
 }
 
+/* Found by fuzz_scenario: the anchor of a mapping was copied, at the mapping's end, from
+ * the text arena into the arena itself, and when that copy made the arena grow it read
+ * freed memory. An anchored mapping with a value of 1,900 to 2,300 digits: for one of
+ * the lengths the copy crosses the arena's capacity (the sanitizer build sees a stale
+ * read); for all, both valves get the value the C library reads from those digits. */
+static void test_anchor_after_arena_growth(void **state) {
+  (void)state;
+  static char digits[2400];
+  for (size_t n = 1900; n <= 2300; ++n) {
+    memcpy(digits, "0.0005", 6);
+    memset(digits + 6, '0', n);
+    strcpy(digits + 6 + n, "1");
+    text t = {0};
+    put(&t, "plant:\n  valve1: &v {rated_flow_m3_s: %s, spool_wn_rad_s: 900}\n  valve2: *v\n",
+        digits);
+    hs_experiment_params p;
+    hs_experiment_params_default(&p);
+    hs_error err = {0};
+    int rc = hs_scenario_read_buffer(t.s, t.len, "s.yaml", NULL, &p, &err);
+    if (rc) print_error("%s\n", err.msg);
+    assert_int_equal(rc, HS_OK);
+    assert_true(p.plant.valve[0].rated_flow == strtod(digits, NULL));
+    assert_true(p.plant.valve[1].rated_flow == strtod(digits, NULL));
+    assert_true(p.plant.valve[1].spool_wn == 900);
+    free(t.s);
+  }
+}
+
 /* A failed read leaves the parameters as they were. */
 static void test_failed_read_changes_nothing(void **state) {
   (void)state;
@@ -686,6 +714,7 @@ int main(void) {
       cmocka_unit_test(test_13_escape_at_end),
       cmocka_unit_test(test_format_key),
       cmocka_unit_test(test_migration_table),
+      cmocka_unit_test(test_anchor_after_arena_growth),
       cmocka_unit_test(test_failed_read_changes_nothing),
   };
   return cmocka_run_group_tests(tests, setup, teardown);

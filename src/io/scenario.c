@@ -137,7 +137,9 @@ static int add_node(builder *b, int type, const yaml_mark_t *mark, long weight) 
   return t->n++;
 }
 
-static int add_anchor(builder *b, const yaml_char_t *name, int index, const yaml_mark_t *mark) {
+/* Registers the anchor whose name is already in the arena at off (never a pointer into
+ * the arena: the next arena_put may move it). */
+static int add_anchor(builder *b, size_t off, size_t len, int index, const yaml_mark_t *mark) {
   tree *t = b->t;
   if (t->nanchors >= b->opt->max_anchors)
     return hs_error_set(b->err, HS_EPARSE, "%s:%d:%d: more than %d anchors (&name)", b->name,
@@ -146,12 +148,10 @@ static int add_anchor(builder *b, const yaml_char_t *name, int index, const yaml
     t->anchors = malloc(sizeof *t->anchors * (size_t)b->opt->max_anchors);
     if (!t->anchors) return hs_error_set(b->err, HS_ENOMEM, "%s: out of memory", b->name);
   }
-  anchor *a = &t->anchors[t->nanchors];
-  a->len = strlen((const char *)name);
-  int rc = arena_put(b, name, a->len, &a->off);
-  if (rc) return rc;
+  anchor *a = &t->anchors[t->nanchors++];
+  a->off = off;
+  a->len = len;
   a->node = index;
-  ++t->nanchors;
   return HS_OK;
 }
 
@@ -245,7 +245,11 @@ static int on_event(builder *b, const yaml_event_t *ev, int *docs) {
     if (idx < 0) return idx;
     if ((rc = arena_put(b, s, len, &t->v[idx].off)) != HS_OK) return rc;
     t->v[idx].len = len;
-    if (ev->data.scalar.anchor) return add_anchor(b, ev->data.scalar.anchor, idx, mark);
+    if (ev->data.scalar.anchor) {
+      size_t off, alen = strlen((const char *)ev->data.scalar.anchor);
+      if ((rc = arena_put(b, ev->data.scalar.anchor, alen, &off)) != HS_OK) return rc;
+      return add_anchor(b, off, alen, idx, mark);
+    }
     return HS_OK;
   }
   case YAML_SEQUENCE_START_EVENT:
@@ -275,8 +279,7 @@ static int on_event(builder *b, const yaml_event_t *ev, int *docs) {
     if (b->depth == 0) return HS_OK; /* libyaml never sends an unmatched end */
     open_node *o = &b->stack[--b->depth];
     t->v[o->index].end = t->n;
-    if (o->anchor_len)
-      return add_anchor(b, (const yaml_char_t *)t->text + o->anchor_off, o->index, mark);
+    if (o->anchor_len) return add_anchor(b, o->anchor_off, o->anchor_len, o->index, mark);
     return HS_OK;
   }
   default: return HS_OK; /* stream start/end, document end, no event */
