@@ -81,7 +81,7 @@ macro(hs_pkg_dependency prefix module)
   endif()
 endmacro()
 
-hs_pkg_dependency(FYAML libfyaml)
+hs_pkg_dependency(YAML yaml-0.1)
 hs_pkg_dependency(MATIO matio)
 hs_pkg_dependency(PLPLOT plplot)
 hs_pkg_dependency(LAPACKE lapacke)
@@ -90,7 +90,7 @@ set(HS_SUNDIALS_TARGETS SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsol
                         SUNDIALS::sunmatrixdense)
 
 set(HS_CORE_DEPS ${HS_SUNDIALS_TARGETS} PkgConfig::LAPACKE m)
-set(HS_IO_DEPS PkgConfig::FYAML PkgConfig::MATIO PkgConfig::PLPLOT)
+set(HS_IO_DEPS PkgConfig::YAML PkgConfig::MATIO PkgConfig::PLPLOT)
 
 # --- sources ---------------------------------------------------------------------------
 # core: physics, sensing, control, trajectories, integration, linearisation. No I/O.
@@ -357,6 +357,34 @@ if(TARGET test_fmu)
   target_link_libraries(test_fmu PRIVATE ${CMAKE_DL_LIBS})
 endif()
 # ==== end of report, plot, fmu block ================================================
+
+# --- fuzz targets (libFuzzer, clang only; scripts/test.sh builds them in build-fuzz) ---
+# The libraries get coverage instrumentation; each target runs as one ctest test with a
+# fixed seed and number of runs (tests/fuzz/run.sh), labelled "fuzz".
+option(HSCARA_FUZZ "Build and register the libFuzzer targets of tests/fuzz (clang)" OFF)
+set(HSCARA_FUZZ_RUNS_SCENARIO 100000 CACHE STRING "fuzz_scenario: executions per ctest run")
+set(HSCARA_FUZZ_RUNS_SET 100000 CACHE STRING "fuzz_set: executions per ctest run")
+if(HSCARA_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HSCARA_FUZZ needs clang: configure with -DCMAKE_C_COMPILER=clang")
+  endif()
+  # coverage instrumentation of every object the targets link (the internal libraries
+  # reuse the installed libraries' objects when LTO is off, as it is under the sanitizers)
+  foreach(t hscara_core_obj hscara_io_obj hscara_core hscara_io)
+    target_compile_options(${t} PRIVATE -fsanitize=fuzzer-no-link)
+  endforeach()
+  foreach(kind scenario set)
+    string(TOUPPER ${kind} KIND)
+    add_executable(fuzz_${kind} tests/fuzz/fuzz_${kind}.c)
+    target_compile_options(fuzz_${kind} PRIVATE ${HS_WARN} -fsanitize=fuzzer)
+    target_link_options(fuzz_${kind} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_${kind} PRIVATE ${HS_IO_LIB} hscara_core)
+    add_test(NAME fuzz_${kind}
+             COMMAND bash ${PROJECT_SOURCE_DIR}/tests/fuzz/run.sh $<TARGET_FILE:fuzz_${kind}>
+                     ${kind} $<TARGET_FILE:hscara> ${HSCARA_FUZZ_RUNS_${KIND}})
+    set_tests_properties(fuzz_${kind} PROPERTIES LABELS fuzz TIMEOUT 400)
+  endforeach()
+endif()
 
 # --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---
 # (keep this section last: it reads the dependency lists that the blocks above fill)
