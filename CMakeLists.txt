@@ -25,6 +25,27 @@ endif()
 # The physics must not depend on the compiler contracting a*b+c: results are
 # reproducible across builds and the sanitizer job.
 add_compile_options(-ffp-contract=off -fno-math-errno)
+# --- floating-point contraction: none, whatever CFLAGS add (solvers block) ---
+# GCC 12 on x86-64 fuses the SLP vectoriser's add/sub pairs (rotations, complex-like
+# products) into vfmaddsub whenever the target has FMA (-march=native, -mfma, AVX-512),
+# -ffp-contract=off notwithstanding. When the flags in force enable FMA, the SLP
+# vectoriser is switched off for hscara's code, so every product and sum is rounded
+# separately on every build (the loop vectoriser, which honours the flag, stays on). The
+# same options go to the link step, where LTO generates the code. Clang honours
+# -ffp-contract=off (and the STDC FP_CONTRACT pragma in common.h).
+include(CheckCSourceCompiles)
+check_c_source_compiles("
+#if defined(__GNUC__) && !defined(__clang__) && (defined(__FMA__) || defined(__AVX512F__))
+int main(void) { return 0; }
+#else
+#error no FMA under GCC
+#endif" HS_GCC_WITH_FMA)
+if(HS_GCC_WITH_FMA)
+  add_compile_options(-fno-tree-slp-vectorize)
+  add_link_options(-fno-tree-slp-vectorize)
+endif()
+add_link_options(-ffp-contract=off)
+# --- end floating-point contraction block ---
 
 # Whole-program optimisation lets the small per-component functions (orifice law, bulk
 # modulus, valve stage) inline into the plant derivative across modules.

@@ -10,6 +10,14 @@
 #ifndef HSCARA_COMMON_H
 #define HSCARA_COMMON_H
 
+/* No floating-point contraction (a*b+c fused into one rounding) in any hscara source:
+ * results must not depend on the compiler or its flags. Clang honours the standard
+ * pragma (every hscara file includes this header); GCC ignores it, and the build gives
+ * it -ffp-contract=off -mno-fma instead (CMakeLists.txt). */
+#if defined(__clang__)
+#pragma STDC FP_CONTRACT OFF
+#endif
+
 #include <stddef.h>
 
 #ifdef __cplusplus
