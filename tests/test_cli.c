@@ -227,8 +227,6 @@ static const struct {
      "'plant.valve1.rated_flow_m3_s'?)"},
     {"syntax.yaml", "solver:\n  dt_s: 1e-5\n  dt_s: 2e-5\n", "run syntax.yaml",
      "hscara: run: syntax.yaml:3:3: YAML syntax error"},
-    {NULL, NULL, "run --set plant.column.segments=500",
-     "solver.dt_s = 1e-05 s is too long for RK4 with plant.column.segments = 500"},
     {NULL, NULL, "run --set plant.supply_pressure_Pa=-1",
      "hscara: run: --set: plant.supply_pressure_Pa = '-1': out of range; expected (0, 1e+08) Pa"},
     {"range.yaml", "plant:\n  column:\n    length_m: 0\n", "run range.yaml",
@@ -262,15 +260,27 @@ static void test_input_errors_exit_2_without_output(void **state) {
 
 static void test_divergence_exits_1_without_output(void **state) {
   (void)state;
-  /* RK4 at 10 ms steps far outside the stability region of the valve-chamber pressure
-   * dynamics (eigenvalues of a few 1e3 1/s); on the rigid support, so that the up-front
-   * column stability check does not catch it first */
+  /* a step too long for a mode of the plant is a failed simulation (exit 1) that names
+   * the mode, its time constant and the largest stable step, before any output. The
+   * valve's spool (second order, wn = 2 pi 200 rad/s, zeta 1.05) has the eigenvalue
+   * -wn (zeta + sqrt(zeta^2 - 1)) = -1.72e3 1/s, RK4 allows 2.785/1.72e3 = 1.62 ms */
   assert_int_equal(
-      hscara("run arm-step --set solver.dt_s=1e-2 --set solver.output_interval_s=1e-2 -o div"),
+      hscara("run arm-step --set solver.dt_s=2e-3 --set solver.output_interval_s=2e-3 -o div"),
       1);
-  expect_err("hscara: run: arm-step: simulation diverged at t = ");
-  expect_err("last good value");
+  expect_err("hscara: run: arm-step: simulation unstable at t = 0 s: solver.dt_s = 0.002 s "
+             "is too long for RK4: valve 1 spool has an eigenvalue of magnitude 1.73e+03 1/s");
+  expect_err("the largest stable step is 0.0016");
   assert_true(count_entries("div") <= 0);
+  /* 500 column segments: the column's fastest mode */
+  assert_int_equal(hscara("run --set plant.column.segments=500 -o div"), 1);
+  expect_err("too long for RK4: column torsion modes (500 segments)");
+  assert_true(count_entries("div") <= 0);
+  /* asked to, RK4 divides the steps and says so */
+  assert_int_equal(hscara("run arm-step --set solver.dt_s=2e-3 --set "
+                          "solver.output_interval_s=2e-3 --set solver.substeps=auto -o div"),
+                   0);
+  expect_out("RK4 substeps            up to ");
+  expect_out("(solver.substeps: auto)");
 }
 
 /* ------------------------------------------------------------------ every preset */

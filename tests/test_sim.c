@@ -217,12 +217,28 @@ static void test_unstable_step_diverges(void **state) {
   hs_sim_config_default(&cfg);
   cfg.dt = 1e-3;
   cfg.duration = 1.0;
+  cfg.step_check = 0; /* only the state bounds: the blow-up itself must be caught */
   hs_error err;
   int rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
   assert_int_equal(rc, HS_EDIVERGED);
   assert_true(sim.steps < 1000);
   assert_non_null(strstr(err.msg, "diverged at t = "));
   assert_non_null(strstr(err.msg, "state "));
+  print_message("bounds: %s\n", err.msg);
+  /* with the step check (the default) the run is refused before its first step, naming
+   * the column and the largest stable step: RK4's 2.5 over the column's closed-form
+   * fastest rate (column.h) */
+  hs_model_rest_state(m, k_theta_rest, x);
+  cfg.step_check = 1;
+  rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
+  assert_int_equal(rc, HS_ESOLVER);
+  assert_int_equal(sim.steps, 0);
+  print_message("step check: %s\n", err.msg);
+  assert_non_null(strstr(err.msg, "column torsion modes (50 segments)"));
+  char want[96];
+  snprintf(want, sizeof want, "the largest stable step is %.3g s",
+           2.5 / hs_column_fastest_rate(&m->column));
+  assert_non_null(strstr(err.msg, want));
   teardown(&sim, x, &m);
 }
 

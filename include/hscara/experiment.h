@@ -34,6 +34,8 @@ typedef struct hs_solver_params {
   double rtol;             /* -, CVODE relative tolerance; 0 = 1e-6 */
   double atol_scale;       /* -, CVODE atol_i = atol_scale rtol nominal_i (sim.h); 0 = 1 */
   double max_step;         /* s, CVODE largest step; 0 = no limit */
+  int substeps_auto;       /* RK4: 0 = a step too long for a mode of the plant fails the
+                              run naming the mode; 1 = such steps are divided (sim.h) */
 } hs_solver_params;
 /* (The controller sample period is control.sample_period: 0 = every step, otherwise a
  * multiple of dt.) */
@@ -127,6 +129,9 @@ typedef struct hs_summary {
                                   steps */
   double sim_time;             /* s, simulated time; real-time factor = sim_time / wall
                                   time measured by the caller */
+  int substeps_max;            /* RK4 with solver.substeps auto: most substeps per step
+                                  (1 = none were needed) */
+  long steps_subdivided;       /* RK4: steps taken in substeps */
 } hs_summary;
 
 typedef struct hs_experiment hs_experiment; /* opaque */

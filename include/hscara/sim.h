@@ -59,9 +59,64 @@ typedef struct hs_sim_config {
                              nominal_i (1 default; see hs_cvode_run), > 0 */
   double max_step;        /* s, CVODE largest internal step; 0 = no limit beyond the
                              controller sample period (CVODE never steps across one) */
+  int step_check;         /* RK4: 1 (default) checks the step against the plant's modes
+                             at the start and at events and watches h*lambda while it
+                             runs (see hs_sim_run); 2 = the running h*lambda watch only;
+                             0 = only the state bounds */
+  int substeps_auto;      /* RK4: 0 (default) fails a step too long for a mode; 1 divides
+                             each step into as many equal substeps as the fastest mode
+                             needs (the controller and observer keep their grid) */
 } hs_sim_config;
 
 void hs_sim_config_default(hs_sim_config *c);
+
+/* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
+#define HS_MODE_MAX_STATES 4
+#define HS_MODE_MAX_GROUPS 12
+#define HS_MODE_NAME_LEN 48
+enum { HS_MODE_COIL, HS_MODE_SPOOL, HS_MODE_CHAMBER, HS_MODE_LEAK, HS_MODE_JOINT };
+typedef struct hs_mode_group {
+  char name[HS_MODE_NAME_LEN]; /* "valve 1 spool", "chamber 2B", ... */
+  int kind;                    /* HS_MODE_* */
+  int joint;                   /* valve / actuator / joint index 0 or 1 */
+  int n;                       /* states in the group */
+  int idx[HS_MODE_MAX_STATES]; /* their indices in the state vector */
+} hs_mode_group;
+typedef struct hs_modes {
+  const hs_model *model;
+  int ngroups;
+  hs_mode_group group[HS_MODE_MAX_GROUPS];
+} hs_modes;
+typedef struct hs_mode_result {
+  char name[HS_MODE_NAME_LEN]; /* e.g. "joint 2 end stop", "column torsion modes (50 ...)" */
+  double rate;                 /* 1/s, magnitude of the mode's fastest eigenvalue */
+  double h_max;                /* s, largest stable RK4 step for it (inf: any) */
+} hs_mode_result;
+/* The groups of a model: coil, spool, each chamber, the chamber pair, each joint. */
+void hs_modes_init(hs_modes *md, const hs_model *m);
+/* Every mode at state x under input u: its rate and largest stable RK4 step (see
+ * modes.c for the method); *worst gets the one with the smallest h_max; all (optional,
+ * HS_MODE_MAX_GROUPS + 1 entries) every mode, *nresults their count. work: 3 nx doubles.
+ * Returns hs_plant_deriv's first non-zero code, else 0. */
+int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work,
+                  hs_mode_result *worst, int *nresults, hs_mode_result *all);
+/* Largest h with RK4 stable on x' = J x (n <= HS_MODE_MAX_STATES, row-major); *rate
+ * (optional) = the spectral radius of J (1/s). */
+double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
+                              double *rate);
+/* +1 if joint i (0, 1) is beyond its upper stop, -1 below its lower one, 0 otherwise. */
+int hs_joint_in_stop(const hs_model *m, const double *x, int i);
+/* The display name of group g at state x (a joint's depends on its stop). */
+void hs_mode_group_name(const hs_modes *md, const hs_mode_group *g, const double *x,
+                        char *buf, size_t len);
+/* Nominal magnitude of state i (the CVODE tolerance scales below). */
+double hs_state_nominal(const hs_model *m, int i);
+/* Physical range of every state: lo[i] <= x[i] <= hi[i] for any state the plant can
+ * reach (see hs_state_check). */
+void hs_state_bounds(const hs_model *m, double *lo, double *hi);
+/* Name of the mode state i belongs to, for a message ("valve 1 spool", "chamber 2A",
+ * "column", "joint 1"). */
+void hs_state_mode_name(const hs_model *m, int i, char *buf, size_t len);
 
 typedef struct hs_sim {
   const hs_model *model;
@@ -69,6 +124,15 @@ typedef struct hs_sim {
   double *x_prev;         /* last good state, for the divergence report */
   double u[2];            /* held controller output */
   long steps;             /* steps taken in the last run */
+  /* step control (hs_sim_config.step_check / substeps_auto) */
+  hs_modes modes;
+  double *lo, *hi;        /* physical range of each state (hs_state_bounds) */
+  double *w;              /* 1 / nominal magnitude of each state, for h*lambda */
+  double *work;           /* 3 nx doubles for hs_modes_scan */
+  int substeps;           /* substeps per step in force (1 = none) */
+  int substeps_max;       /* largest number used in the last run */
+  long steps_subdivided;  /* steps of the last run taken in substeps */
+  double hlambda_max;     /* largest running h*lambda estimate of the last run */
 } hs_sim;
 
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err);

@@ -122,6 +122,10 @@ static void print_summary(const char *name, const hs_experiment_params *p, const
     printf("  final error             joint 1 %.4g deg, joint 2 %.4g deg (EE %.4g mm)\n",
            s->final_error_angle[0] * deg, s->final_error_angle[1] * deg,
            1e3 * s->final_error_pos);
+  if (s->substeps_max > 1)
+    printf("  RK4 substeps            up to %d per %g s step, in %ld of %ld steps "
+           "(solver.substeps: auto)\n",
+           s->substeps_max, p->solver.dt, s->steps_subdivided, s->steps);
   if (s->ik_failures || s->twist_rejects)
     printf("  controller              %ld unreachable set points, %ld rejected camera "
            "samples\n",

@@ -51,6 +51,7 @@ static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
                                                {"bdf", HS_METHOD_CVODE_BDF},
                                                {"adams", HS_METHOD_CVODE_ADAMS},
                                                {NULL, 0}};
+static const hs_param_enum substep_modes[] = {{"off", 0}, {"auto", 1}, {NULL, 0}};
 static const hs_param_enum elbows[] = {{"1", 1}, {"-1", -1}, {NULL, 0}};
 
 #define VALVE(n, i)                                                                            \
@@ -307,6 +308,9 @@ static const hs_param_info table[] = {
         "rated current, spool 1, spool_wn); 0 = 1"),
     DBL("solver.max_step_s", solver.max_step, "s", 0, 1, 0u,
         "CVODE largest internal step; 0 = no limit (never past a controller sample)"),
+    ENUM("solver.substeps", solver.substeps_auto, substep_modes,
+         "RK4 step too long for a mode of the plant (a stop, a chamber, the spool): off = "
+         "the run fails naming the mode; auto = divide such steps and say so"),
     /* initial state and settling */
     BOOL("initial.from_traj", initial_from_traj,
          "true: start at the trajectory's set points at t = 0; false: at initial.theta_rad"),

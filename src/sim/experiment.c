@@ -196,21 +196,10 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   e->h = (double)ctl_every * sp->dt;
 
   if ((rc = hs_model_create(&p->plant, &e->m, err))) goto fail;
-  if (sp->method == HS_METHOD_RK4) {
-    /* RK4's stability region reaches about 2.6-2.8 along both axes: a step beyond it
-     * for the column's stiffest segment mode diverges within milliseconds, so say so now
-     * and name the cure rather than report a blown-up state later */
-    const double rate = hs_column_fastest_rate(&e->m->column);
-    if (rate * sp->dt > 2.5) {
-      rc = hs_error_set(err, HS_EINVAL,
-                        "solver.dt_s = %g s is too long for RK4 with plant.column.segments = %d "
-                        "(fastest column eigenvalue %.3g 1/s needs dt <= %.3g s): reduce dt, "
-                        "use fewer segments or less plant.column.damping_time_s, or "
-                        "solver.method: bdf",
-                        sp->dt, e->m->column.n, rate, 2.5 / rate);
-      goto fail;
-    }
-  }
+  /* the step against the plant's modes is checked when the run starts (hs_sim_run):
+   * a step too long for one is a failed simulation, exit 1, naming the mode */
+  e->cfg.step_check = 1;
+  e->cfg.substeps_auto = sp->substeps_auto;
   const hs_model *m = e->m;
   if ((rc = hs_traj_init(&e->traj, &p->traj, &m->arm, err))) goto fail;
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
@@ -388,6 +377,8 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   s->twist_rejects = e->ctl.twist_rejects;
   s->steps = e->sim.steps;
   s->sim_time = (double)e->sim.steps * e->cfg.dt;
+  s->substeps_max = e->sim.substeps_max;
+  s->steps_subdivided = e->sim.steps_subdivided;
   if (e->cv) {
     hs_cvode_stats st;
     hs_cvode_get_stats(e->cv, &st);

@@ -1,6 +1,7 @@
 /* Sampled-data run loop: controller at its own rate, zero-order hold, RK4 plant. */
 #include <math.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -15,6 +16,8 @@ void hs_sim_config_default(hs_sim_config *c) {
   c->rtol = 1e-6;
   c->atol_scale = 1.0;
   c->max_step = 0.0;
+  c->step_check = 1;
+  c->substeps_auto = 0;
 }
 
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
@@ -22,11 +25,20 @@ int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
   s->model = m;
   int rc = hs_rk4_init(&s->rk, m->nx, err);
   if (rc) return rc;
-  s->x_prev = calloc((size_t)m->nx, sizeof(double));
+  /* x_prev, lo, hi, w and 4 nx of scan work in one block */
+  s->x_prev = calloc((size_t)m->nx * 8u, sizeof(double));
   if (!s->x_prev) {
     hs_rk4_free(&s->rk);
     return hs_error_set(err, HS_ENOMEM, "sim: cannot allocate %d states", m->nx);
   }
+  s->lo = s->x_prev + m->nx;
+  s->hi = s->lo + m->nx;
+  s->w = s->hi + m->nx;
+  s->work = s->w + m->nx;
+  hs_state_bounds(m, s->lo, s->hi);
+  for (int i = 0; i < m->nx; ++i) s->w[i] = 1.0 / hs_state_nominal(m, i);
+  hs_modes_init(&s->modes, m);
+  s->substeps = 1;
   return HS_OK;
 }
 
@@ -34,22 +46,122 @@ void hs_sim_free(hs_sim *s) {
   if (!s) return;
   hs_rk4_free(&s->rk);
   free(s->x_prev);
-  s->x_prev = NULL;
+  s->x_prev = s->lo = s->hi = s->w = s->work = NULL;
 }
 
-/* The magnitude half of hs_state_check, for a state already known to be finite. */
+/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the air
+ * model makes 0 Pa absolute a barrier the exact solution cannot cross (the modulus
+ * falls like p), so anything below it beyond rounding is an integration error. */
+#define HS_P_NEG_TOL 1e3
+
+/* Physical range of state i (see hs_state_bounds). */
+static void state_range(const hs_model *m, int i, double *lo, double *hi) {
+  const double p_max = 10.0 * m->p_supply + 1e6, big_turn = 20.0 * HS_PI, w_max = 1e4;
+  const double quarter = 0.5 * HS_PI;
+  const int jq = m->compliant ? 1 : 0;
+  *lo = -HUGE_VAL;
+  *hi = HUGE_VAL;
+  for (int v = 0; v < 2; ++v) {
+    if (i == m->off_pa[v] || i == m->off_pb[v]) {
+      /* without the air model (air_fraction 0) the liquid has no cavitation and may
+       * show tension: then only the magnitude is bounded */
+      *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+      *hi = p_max;
+      return;
+    }
+    const hs_valve *vp = &m->valve[v];
+    const int o = m->off_valve[v];
+    /* the largest coil current and spool target a saturated command can ask for, ten
+     * times over: no transient of these linear first/second-order lags overshoots by
+     * more than a small factor */
+    const double i_max = vp->p.coil_mode == HS_COIL_VOLTAGE
+                             ? vp->command_max / vp->p.coil_resistance
+                             : vp->command_max;
+    const double x_max = 10.0 * fmax(1.0, i_max / vp->p.rated_current);
+    if (vp->off_coil >= 0 && i == o + vp->off_coil) {
+      *lo = -10.0 * i_max;
+      *hi = 10.0 * i_max;
+      return;
+    }
+    if (i == o + vp->off_spool) {
+      *lo = -x_max;
+      *hi = x_max;
+      return;
+    }
+    if (vp->off_spool_rate >= 0 && i == o + vp->off_spool_rate) {
+      *lo = -x_max * vp->p.spool_wn;
+      *hi = x_max * vp->p.spool_wn;
+      return;
+    }
+    if (i == m->off_q + jq + v) {
+      /* a stop gives way by T/k under torque T; ten times the largest hydraulic torque
+       * (supply across the vanes) or half a radian, whichever is more */
+      const hs_actuator_params *ap = &m->actuator[v].p;
+      double pen = big_turn;
+      if (ap->stop_stiffness > 0.0)
+        pen = fmin(big_turn, fmax(0.5, 10.0 * ap->displacement * m->p_supply / ap->stop_stiffness));
+      *lo = ap->angle_min - pen;
+      *hi = ap->angle_max + pen;
+      return;
+    }
+    if (i == m->off_qd + jq + v) {
+      *lo = -w_max;
+      *hi = w_max;
+      return;
+    }
+  }
+  /* the column: its top (phi, dphi) and interior nodes. A quarter turn of twist is far
+   * beyond the yield of any steel column */
+  const int is_rate = (m->compliant && i == m->off_qd) ||
+                      (m->off_col_omega >= 0 && i >= m->off_col_omega &&
+                       i < m->off_col_omega + m->n_col_interior);
+  *lo = is_rate ? -w_max : -quarter;
+  *hi = is_rate ? w_max : quarter;
+}
+
+void hs_state_bounds(const hs_model *m, double *lo, double *hi) {
+  for (int i = 0; i < m->nx; ++i) state_range(m, i, &lo[i], &hi[i]);
+}
+
+void hs_state_mode_name(const hs_model *m, int i, char *buf, size_t len) {
+  const int jq = m->compliant ? 1 : 0;
+  for (int v = 0; v < 2; ++v) {
+    const hs_valve *vp = &m->valve[v];
+    const int o = m->off_valve[v];
+    if (i == m->off_pa[v]) { snprintf(buf, len, "chamber %dA", v + 1); return; }
+    if (i == m->off_pb[v]) { snprintf(buf, len, "chamber %dB", v + 1); return; }
+    if (vp->off_coil >= 0 && i == o + vp->off_coil) {
+      snprintf(buf, len, "valve %d coil", v + 1);
+      return;
+    }
+    if (i >= o && i < o + vp->nstate) { snprintf(buf, len, "valve %d spool", v + 1); return; }
+    if (i == m->off_q + jq + v || i == m->off_qd + jq + v) {
+      snprintf(buf, len, "joint %d", v + 1);
+      return;
+    }
+  }
+  snprintf(buf, len, "column torsion modes");
+}
+
 static int state_bounds_check(const hs_model *m, const double *x) {
-  /* bounds far outside anything physical: an absolute pressure of 10x supply, a joint
-   * beyond 10 turns or faster than 1e4 rad/s means the integration has blown up */
-  const double p_max = 10.0 * m->p_supply + 1e6;
-  for (int i = 0; i < 2; ++i) {
-    if (fabs(x[m->off_pa[i]]) > p_max) return m->off_pa[i];
-    if (fabs(x[m->off_pb[i]]) > p_max) return m->off_pb[i];
+  for (int i = 0; i < m->nx; ++i) {
+    double lo, hi;
+    state_range(m, i, &lo, &hi);
+    if (x[i] < lo || x[i] > hi) return i;
   }
-  for (int i = 0; i < m->nq; ++i) {
-    if (fabs(x[m->off_q + i]) > 20.0 * HS_PI) return m->off_q + i;
-    if (fabs(x[m->off_qd + i]) > 1e4) return m->off_qd + i;
-  }
+  return -1;
+}
+
+/* Index of the first state outside [lo, hi], or -1: a branch-free pass that vectorises,
+ * then the search only when something is out. */
+static int bounds_check_fast(const hs_sim *s, const double *x) {
+  const int n = s->model->nx;
+  const double *lo = s->lo, *hi = s->hi;
+  int out = 0;
+  for (int i = 0; i < n; ++i) out |= (x[i] < lo[i]) | (x[i] > hi[i]);
+  if (!out) return -1;
+  for (int i = 0; i < n; ++i)
+    if (x[i] < lo[i] || x[i] > hi[i]) return i;
   return -1;
 }
 
@@ -94,14 +206,24 @@ int hs_state_check(const hs_model *m, const double *x) {
  * and the non-finite scan of hs_state_check happen in the same pass over x, instead of
  * a memcpy before the step and a second scan after it. *nonfinite is set to 1 if any
  * entry of the new x is NaN or Inf. hs_plant_deriv is called directly, not through a
- * function pointer. */
+ * function pointer.
+ *
+ * *hl gets the running stiffness estimate of Hairer & Wanner (Solving ODEs II, sec. IV.2,
+ * as in their DOPRI5): the last two stages are evaluated at g3 = x + h/2 k2 and
+ * g4 = x + h k3, so |lambda| ~ ||k4 - k3|| / ||g4 - g3|| along the direction in which
+ * the solution's error actually grows (a power iteration the step performs for free);
+ * h |lambda| beyond RK4's stability limit (2.785 on the real axis) step after step means
+ * the step is unstable for the mode that dominates k4 - k3, however slowly it grows.
+ * Norms weighted by 1/nominal of each state (w), so that units do not mix. */
 HS_CLONE_AVX2
-static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *nonfinite) {
+static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *nonfinite,
+                      double *hl) {
   const hs_model *m = s->model;
   const int n = s->rk.n;
   /* restrict: the scratch vectors, x_prev and the caller's x never overlap */
   double *restrict k1 = s->rk.k1, *restrict k2 = s->rk.k2, *restrict k3 = s->rk.k3,
          *restrict k4 = s->rk.k4, *restrict xt = s->rk.xt, *restrict x_prev = s->x_prev;
+  const double *restrict w = s->w;
   const double *u = s->u;
   int rc;
   const double hh = 0.5 * h;
@@ -114,14 +236,19 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
   if ((rc = hs_plant_deriv(m, t + h, xt, u, k4, NULL))) return rc;
   const double h6 = h / 6.0;
   uint64_t any = 0;
+  double num = 0.0, den = 0.0;
   for (int i = 0; i < n; ++i) {
     double xi = x[i];
     double xn = xi + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    double dk = w[i] * (k4[i] - k3[i]), dg = w[i] * (h * k3[i] - hh * k2[i]);
+    num += dk * dk;
+    den += dg * dg;
     x_prev[i] = xi;
     x[i] = xn;
     any |= nonfinite_bits(xn);
   }
   *nonfinite = any_nonfinite(any);
+  *hl = den > 0.0 ? h * sqrt(num / den) : 0.0;
   return 0;
 }
 
@@ -142,6 +269,87 @@ int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double
   return HS_OK;
 }
 
+/* RK4's stability limit on the negative real axis (|1 + z + z^2/2 + z^3/6 + z^4/24| = 1
+ * at z = -2.785); the imaginary axis reaches 2.828. */
+#define HS_RK4_LIMIT 2.785
+/* substeps are sized for this fraction of a mode's largest stable step */
+#define HS_SUBSTEP_MARGIN 0.8
+#define HS_SUBSTEPS_MAX 100000
+
+/* The worst mode at the start: at x and with both valves fully open either way (the
+ * chambers are stiffest with a port wide open), since the run will get there. */
+static int scan_start(hs_sim *s, const double *x, hs_mode_result *worst) {
+  const hs_model *m = s->model;
+  double *xs = s->work + 3 * m->nx;
+  hs_mode_result r;
+  int rc = hs_modes_scan(&s->modes, x, s->u, s->work, worst, NULL, NULL);
+  if (rc) return rc;
+  for (int sgn = -1; sgn <= 1; sgn += 2) {
+    memcpy(xs, x, sizeof(double) * (size_t)m->nx);
+    for (int v = 0; v < 2; ++v) xs[m->off_valve[v] + m->valve[v].off_spool] = sgn;
+    if ((rc = hs_modes_scan(&s->modes, xs, s->u, s->work, &r, NULL, NULL))) return rc;
+    if (r.h_max < worst->h_max) *worst = r;
+  }
+  return 0;
+}
+
+static int substeps_for(double dt, double h_max) {
+  if (!(h_max < INFINITY)) return 1;
+  double n = ceil(dt / (HS_SUBSTEP_MARGIN * h_max));
+  return n < 1.0 ? 1 : (n > HS_SUBSTEPS_MAX ? HS_SUBSTEPS_MAX : (int)n);
+}
+
+static int too_long(const hs_mode_result *r, double dt, double t, const char *when,
+                    hs_error *err) {
+  return hs_error_set(err, HS_ESOLVER,
+                      "simulation unstable at t = %.6g s%s: solver.dt_s = %g s is too long "
+                      "for RK4: %s has an eigenvalue of magnitude %.3g 1/s (time constant "
+                      "%.3g s), the largest stable step is %.3g s; reduce solver.dt_s, set "
+                      "solver.substeps: auto, or use solver.method: bdf",
+                      t, when, dt, r->name, r->rate, 1.0 / r->rate, r->h_max);
+}
+
+/* The divergence message (the diverged state is in s->rk.xt): the state, its range, the last good value, and the probable
+ * cause (the mode the state belongs to, if the step is too long for it). */
+static int diverged(hs_sim *s, int bad, double t_bad, double t_good, double h,
+                    hs_error *err) {
+  const hs_model *m = s->model;
+  char cause[200] = "";
+  if (isfinite(s->x_prev[bad]) && hs_state_check(m, s->x_prev) < 0) {
+    hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
+    int nres = 0;
+    if (hs_modes_scan(&s->modes, s->x_prev, s->u, s->work, &worst, &nres, all) == 0) {
+      char mode[HS_MODE_NAME_LEN];
+      hs_state_mode_name(m, bad, mode, sizeof mode);
+      const hs_mode_result *own = NULL;
+      for (int k = 0; k < nres; ++k)
+        if (strncmp(all[k].name, mode, strlen(mode)) == 0 && all[k].h_max < h) own = &all[k];
+      if (!own && worst.h_max < h) own = &worst;
+      if (own)
+        snprintf(cause, sizeof cause, "; probable cause: the step %g s is too long for %s "
+                 "(eigenvalue %.3g 1/s, time constant %.3g s, largest stable RK4 step "
+                 "%.3g s)", h, own->name, own->rate, 1.0 / own->rate, own->h_max);
+      else
+        snprintf(cause, sizeof cause, "; at the last good state no mode of the plant needs "
+                 "a shorter step than %g s (the fastest, %s, allows %.3g s)", h, worst.name,
+                 worst.h_max);
+    }
+  }
+  char range[96] = "";
+  if (isfinite(s->x_prev[bad]))
+    snprintf(range, sizeof range, ", outside its physical range [%g, %g]", s->lo[bad],
+             s->hi[bad]);
+  const char *what = "";
+  if ((bad == m->off_pa[0] || bad == m->off_pb[0] || bad == m->off_pa[1] ||
+       bad == m->off_pb[1]) && s->x_prev[bad] < 0.0)
+    what = " (absolute pressure below 0: the oil cannot hold tension)";
+  return hs_error_set(err, HS_EDIVERGED,
+                      "simulation diverged at t = %.6g s: state %s = %g %s%s (last good "
+                      "value %g %s at t = %.6g s)%s%s",
+                      t_bad, m->states[bad].name, s->rk.xt[bad], m->states[bad].unit, range, s->x_prev[bad],
+                      m->states[bad].unit, t_good, what, cause);
+}
+
 int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err) {
@@ -151,37 +359,115 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   s->u[0] = u0 ? u0[0] : 0.0;
   s->u[1] = u0 ? u0[1] : 0.0;
   const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
+  const double dt = cfg->dt;
   int rc;
   s->steps = 0;
+  s->substeps = 1;
+  s->substeps_max = 1;
+  s->steps_subdivided = 0;
+  s->hlambda_max = 0.0;
+  int in_stop[2] = {hs_joint_in_stop(m, x, 0), hs_joint_in_stop(m, x, 1)};
+  const int scan = cfg->step_check == 1, watch = cfg->step_check == 1 || cfg->step_check == 2;
+  if (scan) {
+    hs_mode_result worst;
+    if ((rc = scan_start(s, x, &worst)))
+      return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
+    if (worst.h_max < dt) {
+      if (!cfg->substeps_auto) return too_long(&worst, dt, 0.0, "", err);
+      s->substeps = substeps_for(dt, worst.h_max);
+    }
+  }
+  const int ns_base = s->substeps;
+  int n_hi = 0, n_vhi = 0; /* consecutive steps with h lambda beyond the limit */
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
-    double t = (double)k * cfg->dt;
+    double t = (double)k * dt;
     if (controller && k % cfg->control_every == 0) {
       if ((rc = controller(cctx, t, x, s->u))) return rc;
     }
     if (observer && k % cfg->output_every == 0) {
       if ((rc = observer(octx, t, x, s->u))) return rc;
     }
-    int nonfinite = 1; /* the full check, unless plant_step completes the step */
-    rc = plant_step(s, t, cfg->dt, x, &nonfinite);
-    s->steps = k + 1;
-    if (rc < 0)
-      return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
-                          rc, t);
-    /* exactly hs_state_check: the non-finite scan was done by plant_step */
-    bad = nonfinite ? hs_state_check(m, x) : state_bounds_check(m, x);
-    if (bad >= 0) {
-      return hs_error_set(err, HS_EDIVERGED,
-                          "simulation diverged at t = %.6g s: state %s = %g %s (last good "
-                          "value %g %s at t = %.6g s)",
-                          t + cfg->dt, m->states[bad].name, x[bad], m->states[bad].unit,
-                          s->x_prev[bad], m->states[bad].unit, t);
+    const int ns = s->substeps;
+    const double h = ns == 1 ? dt : dt / ns;
+    double hl = 0.0, hl_step = 0.0, ts = t;
+    for (int j = 0; j < ns; ++j) {
+      ts = ns == 1 ? t : t + (double)j * h;
+      int nonfinite = 1; /* the full check, unless plant_step completes the step */
+      rc = plant_step(s, ts, h, x, &nonfinite, &hl);
+      if (rc < 0)
+        return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
+                            rc, ts);
+      /* exactly hs_state_check: the non-finite scan was done by plant_step */
+      bad = nonfinite ? hs_state_check(m, x) : bounds_check_fast(s, x);
+      if (bad >= 0) {
+        s->steps = k + 1;
+        memcpy(s->rk.xt, x, sizeof(double) * (size_t)m->nx);
+        return diverged(s, bad, ts + h, ts, h, err);
+      }
+      if (hl > hl_step) hl_step = hl;
     }
+    s->steps = k + 1;
+    if (ns > 1) ++s->steps_subdivided;
+    if (!watch) continue;
+    if (hl_step > s->hlambda_max) s->hlambda_max = hl_step;
+    n_hi = hl_step > 0.99 * HS_RK4_LIMIT ? n_hi + 1 : 0;
+    n_vhi = hl_step > 1.5 * HS_RK4_LIMIT ? n_vhi + 1 : 0;
+    if (n_hi >= 20 || n_vhi >= 3) {
+      if (cfg->substeps_auto && ns < HS_SUBSTEPS_MAX) {
+        int want = (int)fmin((double)HS_SUBSTEPS_MAX, ceil(ns * hl_step / (HS_SUBSTEP_MARGIN * HS_RK4_LIMIT)));
+        s->substeps = want > ns ? want : ns + 1;
+        n_hi = n_vhi = 0;
+      } else {
+        /* the state that dominates k4 - k3 names the mode */
+        int arg = 0;
+        double best = -1.0;
+        for (int i = 0; i < m->nx; ++i) {
+          double d = fabs(s->w[i] * (s->rk.k4[i] - s->rk.k3[i]));
+          if (d > best) {
+            best = d;
+            arg = i;
+          }
+        }
+        char mode[HS_MODE_NAME_LEN];
+        hs_state_mode_name(m, arg, mode, sizeof mode);
+        const double rate = hl_step / h;
+        return hs_error_set(err, HS_EDIVERGED,
+                            "simulation unstable at t = %.6g s: the running estimate of "
+                            "h*lambda is %.3g for %d steps, beyond RK4's limit %.3g; the "
+                            "growing mode is in %s (state %s): eigenvalue ~%.3g 1/s, time "
+                            "constant %.3g s, largest stable step ~%.3g s; reduce "
+                            "solver.dt_s, set solver.substeps: auto, or use "
+                            "solver.method: bdf",
+                            ts + h, hl_step, n_hi > n_vhi ? n_hi : n_vhi, HS_RK4_LIMIT, mode,
+                            m->states[arg].name, rate, 1.0 / rate, HS_RK4_LIMIT / rate);
+      }
+    }
+    /* events: a joint reaching or leaving its stop changes its fastest mode */
+    for (int i = 0; i < 2 && scan; ++i) {
+      int st = hs_joint_in_stop(m, x, i);
+      if (st == in_stop[i]) continue;
+      in_stop[i] = st;
+      hs_mode_result worst;
+      if (hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL)) continue;
+      if (worst.h_max < h || (cfg->substeps_auto && !st)) {
+        if (!cfg->substeps_auto) {
+          char when[64];
+          snprintf(when, sizeof when, ", when joint %d reached its end stop", i + 1);
+          return too_long(&worst, dt, ts + h, when, err);
+        }
+        int want = substeps_for(dt, worst.h_max);
+        /* on release the stop's demand goes, never below what the start needed */
+        if (st) s->substeps = want > s->substeps ? want : s->substeps;
+        else s->substeps = want > ns_base ? want : ns_base;
+      }
+    }
+    if (s->substeps > s->substeps_max) s->substeps_max = s->substeps;
   }
   /* the final state is always observed, also when the duration is not a whole number of
    * output intervals (the last interval is then shorter) */
   if (observer) {
-    if ((rc = observer(octx, (double)nsteps * cfg->dt, x, s->u))) return rc;
+    if ((rc = observer(octx, (double)nsteps * dt, x, s->u))) return rc;
   }
   return HS_OK;
 }

@@ -1,0 +1,243 @@
+/* The plant's named modes and the largest RK4 step each one allows (sim.h).
+ *
+ * A mode is a small group of states whose coupled dynamics are fast: a valve's coil, its
+ * spool (position and rate), each chamber's pressure, the pair of chambers across an
+ * actuator's leakage, a joint with its two chambers (the oil spring, or the end stop
+ * once the joint is in it), and the column. For every group but the column the
+ * group's block of the plant Jacobian is formed by central differences of the pure
+ * derivative at the state given, so the check follows the model whatever its
+ * parameters (a leak, a stiffer stop, a lighter joint) without a formula per case:
+ *   rate   = spectral radius of the block (1/s): its fastest eigenvalue's magnitude,
+ *   h_max  = largest h for which the RK4 amplification matrix
+ *            R(hJ) = I + hJ + (hJ)^2/2 + (hJ)^3/6 + (hJ)^4/24 has spectral radius <= 1
+ *            (+1 % for defective marginal modes such as a free joint's 0, 0),
+ * both by Gelfand's formula rho(A) = lim ||A^k||^(1/k), k = 2^12, evaluated by repeated
+ * normalised squaring, and h_max by bisection. The column's block is large, so its
+ * bound is hs_column_fastest_rate's closed form (Gershgorin), with RK4's conservative
+ * 2.5 on both axes (the region reaches 2.785 on the real, 2.828 on the imaginary axis).
+ *
+ * A block ignores its coupling to the rest of the plant, so its eigenvalues are not the
+ * plant's: the scan is a fast, named first check at the start and at events (a stop
+ * engaged or released); the running h*lambda estimate of hs_sim_run is the check that
+ * sees the coupled plant. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "hscara/sim.h"
+
+#define MAXB HS_MODE_MAX_STATES
+
+static double inf_norm(int n, double A[MAXB][MAXB]) {
+  double best = 0.0;
+  for (int i = 0; i < n; ++i) {
+    double s = 0.0;
+    for (int j = 0; j < n; ++j) s += fabs(A[i][j]);
+    if (s > best) best = s;
+  }
+  return best;
+}
+
+static void mat_mul(int n, double A[MAXB][MAXB], double B[MAXB][MAXB], double C[MAXB][MAXB]) {
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double s = 0.0;
+      for (int k = 0; k < n; ++k) s += A[i][k] * B[k][j];
+      C[i][j] = s;
+    }
+}
+
+/* rho(A) ~ ||A^(2^K)||^(1/2^K) = exp(sum_k log(n_k) / 2^k), n_k the norm of the k-th
+ * normalised square: no overflow for any magnitude of A. */
+static double spectral_radius(int n, double A[MAXB][MAXB]) {
+  double B[MAXB][MAXB], C[MAXB][MAXB];
+  memcpy(B, A, sizeof B);
+  double logr = 0.0, w = 1.0;
+  for (int k = 0; k <= 12; ++k) {
+    double nk = inf_norm(n, B);
+    if (!(nk > 0.0)) return 0.0; /* nilpotent: all eigenvalues 0 */
+    if (!isfinite(nk)) return INFINITY;
+    logr += w * log(nk);
+    w *= 0.5;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) B[i][j] /= nk;
+    mat_mul(n, B, B, C);
+    memcpy(B, C, sizeof B);
+  }
+  return exp(logr);
+}
+
+/* Spectral radius of RK4's amplification matrix for step h. */
+static double rk4_growth(int n, double J[MAXB][MAXB], double h) {
+  double Z[MAXB][MAXB], R[MAXB][MAXB], T[MAXB][MAXB];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) Z[i][j] = h * J[i][j];
+  /* Horner: R = I + Z (I + Z/2 (I + Z/3 (I + Z/4))) */
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) R[i][j] = (i == j) + Z[i][j] / 4.0;
+  for (int d = 3; d >= 1; --d) {
+    mat_mul(n, Z, R, T);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) R[i][j] = (i == j) + T[i][j] / d;
+  }
+  return spectral_radius(n, R);
+}
+
+double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
+                              double *rate) {
+  const double r = spectral_radius(n, J);
+  if (rate) *rate = r;
+  if (!(r > 0.0)) return INFINITY;
+  if (!isfinite(r)) return 0.0;
+  const double tol = 1.01;
+  /* the region lies inside |z| < 3 */
+  double lo = 0.0, hi = 3.2 / r;
+  if (rk4_growth(n, J, hi) <= tol) return INFINITY; /* e.g. only eigenvalues at 0 */
+  for (int it = 0; it < 50; ++it) {
+    double mid = 0.5 * (lo + hi);
+    if (rk4_growth(n, J, mid) <= tol) lo = mid;
+    else hi = mid;
+  }
+  return lo;
+}
+
+/* ---------------------------------------------------------------- the mode table */
+
+static void add_group(hs_modes *md, const char *name, int kind, int joint, int n,
+                      const int *idx) {
+  if (md->ngroups >= HS_MODE_MAX_GROUPS) return;
+  hs_mode_group *g = &md->group[md->ngroups++];
+  snprintf(g->name, sizeof g->name, "%s", name);
+  g->kind = kind;
+  g->joint = joint;
+  g->n = n;
+  for (int i = 0; i < n; ++i) g->idx[i] = idx[i];
+}
+
+void hs_modes_init(hs_modes *md, const hs_model *m) {
+  memset(md, 0, sizeof *md);
+  md->model = m;
+  char name[HS_MODE_NAME_LEN];
+  const int jq = m->compliant ? 1 : 0;
+  for (int i = 0; i < 2; ++i) {
+    const hs_valve *v = &m->valve[i];
+    const int o = m->off_valve[i];
+    if (v->off_coil >= 0) {
+      snprintf(name, sizeof name, "valve %d coil", i + 1);
+      const int ix[1] = {o + v->off_coil};
+      add_group(md, name, HS_MODE_COIL, i, 1, ix);
+    }
+    snprintf(name, sizeof name, "valve %d spool", i + 1);
+    if (v->off_spool_rate >= 0) {
+      const int ix[2] = {o + v->off_spool, o + v->off_spool_rate};
+      add_group(md, name, HS_MODE_SPOOL, i, 2, ix);
+    } else {
+      const int ix[1] = {o + v->off_spool};
+      add_group(md, name, HS_MODE_SPOOL, i, 1, ix);
+    }
+    snprintf(name, sizeof name, "chamber %dA", i + 1);
+    add_group(md, name, HS_MODE_CHAMBER, i, 1, (const int[1]){m->off_pa[i]});
+    snprintf(name, sizeof name, "chamber %dB", i + 1);
+    add_group(md, name, HS_MODE_CHAMBER, i, 1, (const int[1]){m->off_pb[i]});
+    snprintf(name, sizeof name, "chambers %dA-%dB across the leakage", i + 1, i + 1);
+    add_group(md, name, HS_MODE_LEAK, i, 2, (const int[2]){m->off_pa[i], m->off_pb[i]});
+    /* named at scan time: the oil spring, or the end stop while the joint is in it */
+    const int ix[4] = {m->off_q + jq + i, m->off_qd + jq + i, m->off_pa[i], m->off_pb[i]};
+    add_group(md, "joint", HS_MODE_JOINT, i, 4, ix);
+  }
+}
+
+int hs_joint_in_stop(const hs_model *m, const double *x, int i) {
+  const hs_actuator_params *ap = &m->actuator[i].p;
+  if (ap->stop_stiffness <= 0.0 && ap->stop_damping <= 0.0) return 0;
+  const double th = x[m->off_q + (m->compliant ? 1 : 0) + i];
+  return th > ap->angle_max ? 1 : (th < ap->angle_min ? -1 : 0);
+}
+
+void hs_mode_group_name(const hs_modes *md, const hs_mode_group *g, const double *x,
+                        char *buf, size_t len) {
+  if (g->kind == HS_MODE_JOINT) {
+    if (hs_joint_in_stop(md->model, x, g->joint))
+      snprintf(buf, len, "joint %d end stop", g->joint + 1);
+    else
+      snprintf(buf, len, "joint %d on its oil column", g->joint + 1);
+  } else {
+    snprintf(buf, len, "%s", g->name);
+  }
+}
+
+/* Nominal magnitude of state i: the scale of a difference step and of the weighted
+ * norms (sim.h's CVODE tolerance scales). */
+double hs_state_nominal(const hs_model *m, int i) {
+  const char *u = m->states[i].unit;
+  for (int v = 0; v < 2; ++v) {
+    const hs_valve *vp = &m->valve[v];
+    if (vp->off_coil >= 0 && i == m->off_valve[v] + vp->off_coil) return vp->p.rated_current;
+    if (vp->off_spool_rate >= 0 && i == m->off_valve[v] + vp->off_spool_rate)
+      return vp->p.spool_wn;
+  }
+  return strcmp(u, "Pa") == 0 ? m->p_supply : 1.0;
+}
+
+int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work,
+                  hs_mode_result *worst, int *nresults, hs_mode_result *all) {
+  const hs_model *m = md->model;
+  const int nx = m->nx;
+  double *xp = work, *fp = work + nx, *fm = work + 2 * nx;
+  double J[HS_MODE_MAX_GROUPS][MAXB][MAXB];
+  memset(J, 0, sizeof J);
+  memcpy(xp, x, sizeof(double) * (size_t)nx);
+  /* a joint just touching its stop: linearise a little inside it, so that the
+   * differences do not straddle the stop's edge */
+  const int jq = m->compliant ? 1 : 0;
+  for (int i = 0; i < 2; ++i) {
+    const int st = hs_joint_in_stop(m, x, i), j = m->off_q + jq + i;
+    const hs_actuator_params *ap = &m->actuator[i].p;
+    if (st > 0 && xp[j] < ap->angle_max + 1e-4) xp[j] = ap->angle_max + 1e-4;
+    if (st < 0 && xp[j] > ap->angle_min - 1e-4) xp[j] = ap->angle_min - 1e-4;
+  }
+  x = xp; /* the base point from here on (restored after each difference) */
+  double xj0;
+  /* central differences, one state column at a time, filling every group that has it */
+  for (int gi = 0; gi < md->ngroups; ++gi) {
+    const hs_mode_group *g = &md->group[gi];
+    for (int b = 0; b < g->n; ++b) {
+      const int j = g->idx[b];
+      xj0 = xp[j];
+      const double d = 1e-6 * fmax(fabs(xj0), hs_state_nominal(m, j));
+      xp[j] = xj0 + d;
+      int rc = hs_plant_deriv(m, 0.0, xp, u, fp, NULL);
+      xp[j] = xj0 - d;
+      if (!rc) rc = hs_plant_deriv(m, 0.0, xp, u, fm, NULL);
+      xp[j] = xj0;
+      if (rc) return rc;
+      for (int a = 0; a < g->n; ++a) {
+        const int r = g->idx[a];
+        J[gi][a][b] = (fp[r] - fm[r]) / (2.0 * d);
+      }
+    }
+  }
+  hs_mode_result best = {"", 0.0, INFINITY};
+  int k = 0;
+  for (int gi = 0; gi <= md->ngroups; ++gi) {
+    hs_mode_result r;
+    if (gi < md->ngroups) {
+      const hs_mode_group *g = &md->group[gi];
+      r.h_max = hs_rk4_max_stable_step(g->n, J[gi], &r.rate);
+      hs_mode_group_name(md, g, x, r.name, sizeof r.name);
+    } else {
+      if (!m->compliant) break;
+      r.rate = hs_column_fastest_rate(&m->column);
+      r.h_max = r.rate > 0.0 ? 2.5 / r.rate : INFINITY;
+      snprintf(r.name, sizeof r.name, "column torsion modes (%d segments)", m->column.n);
+    }
+    if (all && nresults && k < HS_MODE_MAX_GROUPS + 1) all[k] = r;
+    ++k;
+    /* a group inside a larger one (a chamber pair inside its joint's group) keeps the
+     * name when the larger adds nothing faster: the simpler explanation */
+    if (r.h_max < 0.95 * best.h_max) best = r;
+  }
+  if (nresults) *nresults = k;
+  if (worst) *worst = best;
+  return 0;
+}
