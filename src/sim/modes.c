@@ -11,7 +11,7 @@
  *   h_max  = largest h for which the RK4 amplification matrix
  *            R(hJ) = I + hJ + (hJ)^2/2 + (hJ)^3/6 + (hJ)^4/24 has spectral radius <= 1
  *            (+1 % for defective marginal modes such as a free joint's 0, 0),
- * both by Gelfand's formula rho(A) = lim ||A^k||^(1/k), k = 2^12, evaluated by repeated
+ * both by Gelfand's formula rho(A) = lim ||A^k||^(1/k), k = 2^20, evaluated by repeated
  * normalised squaring, and h_max by bisection. The column's block is large, so its
  * bound is hs_column_fastest_rate's closed form (Gershgorin), with RK4's conservative
  * 2.5 on both axes (the region reaches 2.785 on the real, 2.828 on the imaginary axis).
@@ -53,7 +53,7 @@ static double spectral_radius(int n, double A[MAXB][MAXB]) {
   double B[MAXB][MAXB], C[MAXB][MAXB];
   memcpy(B, A, sizeof B);
   double logr = 0.0, w = 1.0;
-  for (int k = 0; k <= 12; ++k) {
+  for (int k = 0; k <= 20; ++k) {
     double nk = inf_norm(n, B);
     if (!(nk > 0.0)) return 0.0; /* nilpotent: all eigenvalues 0 */
     if (!isfinite(nk)) return INFINITY;
@@ -83,19 +83,59 @@ static double rk4_growth(int n, double J[MAXB][MAXB], double h) {
   return spectral_radius(n, R);
 }
 
+/* Spectral radius of the exact flow exp(hJ) (scaling and squaring of its Taylor series):
+ * e^(h max Re lambda). A mode that grows physically (a chamber refilling from near
+ * vacuum, where the air model's modulus rises with pressure) grows under RK4 too; only
+ * growth beyond the exact flow's is numerical instability. */
+static double flow_growth(int n, double J[MAXB][MAXB], double h) {
+  double Z[MAXB][MAXB], E[MAXB][MAXB], T[MAXB][MAXB], P[MAXB][MAXB];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) Z[i][j] = h * J[i][j];
+  int sq = 0;
+  double nz = inf_norm(n, Z);
+  while (nz > 0.25 && sq < 60) {
+    nz *= 0.5;
+    ++sq;
+  }
+  const double scale = ldexp(1.0, -sq);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      Z[i][j] *= scale;
+      E[i][j] = (i == j) + Z[i][j];
+      P[i][j] = Z[i][j];
+    }
+  for (int k = 2; k <= 14; ++k) {
+    mat_mul(n, P, Z, T);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        P[i][j] = T[i][j] / k;
+        E[i][j] += P[i][j];
+      }
+  }
+  for (int k = 0; k < sq; ++k) {
+    mat_mul(n, E, E, T);
+    memcpy(E, T, sizeof E);
+  }
+  return spectral_radius(n, E);
+}
+
+static int rk4_stable(int n, double J[MAXB][MAXB], double h) {
+  const double exact = flow_growth(n, J, h);
+  return rk4_growth(n, J, h) <= (1.0 + 1e-4) * (exact > 1.0 ? exact : 1.0);
+}
+
 double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
                               double *rate) {
   const double r = spectral_radius(n, J);
   if (rate) *rate = r;
   if (!(r > 0.0)) return INFINITY;
   if (!isfinite(r)) return 0.0;
-  const double tol = 1.01;
   /* the region lies inside |z| < 3 */
   double lo = 0.0, hi = 3.2 / r;
-  if (rk4_growth(n, J, hi) <= tol) return INFINITY; /* e.g. only eigenvalues at 0 */
+  if (rk4_stable(n, J, hi)) return INFINITY; /* e.g. only eigenvalues at 0 */
   for (int it = 0; it < 50; ++it) {
     double mid = 0.5 * (lo + hi);
-    if (rk4_growth(n, J, mid) <= tol) lo = mid;
+    if (rk4_stable(n, J, mid)) lo = mid;
     else hi = mid;
   }
   return lo;
@@ -187,12 +227,14 @@ int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work
   double J[HS_MODE_MAX_GROUPS][MAXB][MAXB];
   memset(J, 0, sizeof J);
   memcpy(xp, x, sizeof(double) * (size_t)nx);
-  /* a joint just touching its stop: linearise a little inside it, so that the
-   * differences do not straddle the stop's edge */
+  /* a joint in its stop: linearise a little inside it and at rest, so that the
+   * differences neither straddle the stop's edge nor find the one-sided damper let go
+   * (on the rebound it never pulls): the engaged stop is the mode that limits the step */
   const int jq = m->compliant ? 1 : 0;
   for (int i = 0; i < 2; ++i) {
     const int st = hs_joint_in_stop(m, x, i), j = m->off_q + jq + i;
     const hs_actuator_params *ap = &m->actuator[i].p;
+    if (st) xp[m->off_qd + jq + i] = 0.0;
     if (st > 0 && xp[j] < ap->angle_max + 1e-4) xp[j] = ap->angle_max + 1e-4;
     if (st < 0 && xp[j] > ap->angle_min - 1e-4) xp[j] = ap->angle_min - 1e-4;
   }

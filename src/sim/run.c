@@ -341,7 +341,7 @@ static int diverged(hs_sim *s, int bad, double t_bad, double t_good, double h,
              s->hi[bad]);
   const char *what = "";
   if ((bad == m->off_pa[0] || bad == m->off_pb[0] || bad == m->off_pa[1] ||
-       bad == m->off_pb[1]) && s->x_prev[bad] < 0.0)
+       bad == m->off_pb[1]) && s->rk.xt[bad] < 0.0)
     what = " (absolute pressure below 0: the oil cannot hold tension)";
   return hs_error_set(err, HS_EDIVERGED,
                       "simulation diverged at t = %.6g s: state %s = %g %s%s (last good "

@@ -1,0 +1,266 @@
+/* No silent garbage: the step checks of hs_sim_run and the state bounds (sim.h).
+ *   - the largest stable RK4 step of a linear block against the closed forms of RK4's
+ *     stability region: z = -2.7853 on the negative real axis (root of
+ *     1 - z + z^2/2 - z^3/6 + z^4/24 = -1... i.e. |R(z)| = 1), 2 sqrt(2) on the imaginary
+ *     axis (|R(iy)|^2 = 1 - y^6/72 + y^8/576 = 1 at y^2 = 8);
+ *   - the spool mode's rate equals the second-order closed form wn (zeta + sqrt(zeta^2-1));
+ *   - a slowly growing instability (the column's fastest mode at h lambda = 2.9, growth
+ *     1.19 per step) is caught by the running h*lambda estimate alone while the state is
+ *     still physical, long before the state bounds would trip;
+ *   - a light joint driven into its end stop at 10 us fails naming "joint 2 end stop",
+ *     and with substeps: auto runs through and matches a fine-step reference;
+ *   - an absolute pressure below zero (issue: a large leak) and a spool beyond its range
+ *     fail at once, naming the chamber / the spool and the probable cause. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/hscara.h"
+#include "testutil.h"
+
+static void test_rk4_region_closed_forms(void **state) {
+  (void)state;
+  /* real axis: |R(-a)| = 1 at a = 2.785293563405282 (Hairer, Norsett & Wanner I,
+   * sec. IV.2 fig. 2.1) */
+  for (double lam = 1.0; lam < 1e7; lam *= 37.0) {
+    double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES] = {{-lam}};
+    double rate = 0.0;
+    double h = hs_rk4_max_stable_step(1, J, &rate);
+    assert_rel(rate, lam, 1e-12, 0.0);
+    assert_rel(h * lam, 2.785293563405282, 2e-3, 0.0);
+  }
+  /* imaginary axis: an undamped oscillator x'' = -w^2 x as [[0, 1], [-w^2, 0]]: the
+   * eigenvalues +-i w, RK4 stable for h w <= 2 sqrt(2) */
+  const double w = 1234.5;
+  double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES] = {{0.0, 1.0}, {-w * w, 0.0}};
+  double rate = 0.0, h = hs_rk4_max_stable_step(2, J, &rate);
+  assert_rel(rate, w, 1e-3, 0.0);
+  assert_rel(h * w, 2.0 * sqrt(2.0), 1e-2, 0.0);
+  /* a free mass (x'' = 0: a defective double eigenvalue 0) never limits the step */
+  double F[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES] = {{0.0, 1.0}, {0.0, 0.0}};
+  assert_true(isinf(hs_rk4_max_stable_step(2, F, NULL)));
+}
+
+static hs_model *model_from(const hs_plant_params *p) {
+  hs_model *m = NULL;
+  hs_error err;
+  assert_int_equal(hs_model_create(p, &m, &err), HS_OK);
+  return m;
+}
+
+static void test_spool_mode_rate(void **state) {
+  (void)state;
+  hs_plant_params p;
+  hs_plant_params_default(&p);
+  p.column.segments = 0;
+  hs_model *m = model_from(&p);
+  hs_modes md;
+  hs_modes_init(&md, m);
+  double *x = calloc((size_t)m->nx * 4u, sizeof *x);
+  const double th[2] = {0.0, 1.0};
+  hs_model_rest_state(m, th, x);
+  const double u[2] = {0.0, 0.0};
+  hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
+  int n = 0;
+  assert_int_equal(hs_modes_scan(&md, x, u, x + m->nx, &worst, &n, all), 0);
+  const double wn = p.valve[0].spool_wn, z = p.valve[0].spool_zeta;
+  const double fast = wn * (z + sqrt(z * z - 1.0)); /* overdamped: both roots real */
+  int found = 0;
+  for (int k = 0; k < n; ++k)
+    if (strcmp(all[k].name, "valve 1 spool") == 0) {
+      assert_rel(all[k].rate, fast, 1e-3, 0.0);
+      assert_rel(all[k].h_max * fast, 2.785293563405282, 3e-3, 0.0);
+      found = 1;
+    }
+  assert_true(found);
+  free(x);
+  hs_model_free(&m);
+}
+
+/* The column's top mode at h lambda = 2.9 with every other check off but the running
+ * estimate: caught, named, and while the twist is still a small fraction of a degree. */
+static void test_slow_instability_caught(void **state) {
+  (void)state;
+  hs_plant_params p;
+  hs_plant_params_default(&p);
+  hs_model *m = model_from(&p);
+  const double rate = hs_column_fastest_rate(&m->column);
+  double *x = calloc((size_t)m->nx, sizeof *x);
+  const double th[2] = {0.0, 1.0};
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  cfg.dt = 2.9 / rate;
+  cfg.duration = 2000 * cfg.dt;
+  hs_error err;
+  /* reference: only the bounds */
+  hs_model_rest_state(m, th, x);
+  x[m->off_qd] = 1e-3;
+  cfg.step_check = 0;
+  int rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
+  assert_int_equal(rc, HS_EDIVERGED);
+  const long steps_bounds = sim.steps;
+  /* the running estimate alone */
+  hs_model_rest_state(m, th, x);
+  x[m->off_qd] = 1e-3;
+  cfg.step_check = 2;
+  rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
+  print_message("bounds tripped after %ld steps; running estimate: %s (after %ld steps)\n",
+                steps_bounds, err.msg, sim.steps);
+  assert_int_equal(rc, HS_EDIVERGED);
+  assert_non_null(strstr(err.msg, "simulation unstable"));
+  assert_non_null(strstr(err.msg, "column torsion modes"));
+  assert_true(sim.steps < steps_bounds / 2);
+  assert_true(fabs(x[m->off_q]) < 1e-3 * HS_DEG * 1e3); /* < 1 deg: still physical */
+  hs_sim_free(&sim);
+  free(x);
+  hs_model_free(&m);
+}
+
+/* The rig's reduction (rigid support, joint 2 only its 0.0025 kg m^2 rotor) with a
+ * constant command that drives joint 2 into its upper stop: the stop's damper gives
+ * the eigenvalue -c/J = -2e3/0.0025 = -8e5 1/s, far beyond RK4 at 10 us. */
+typedef struct hold {
+  double u[2];
+} hold;
+static int hold_ctl(void *ctx, double t, const double *x, double u[2]) {
+  (void)t;
+  (void)x;
+  const hold *h = ctx;
+  u[0] = h->u[0];
+  u[1] = h->u[1];
+  return 0;
+}
+
+static void light_joint_params(hs_plant_params *p) {
+  hs_experiment_params e;
+  assert_int_equal(hs_experiment_preset("rig-p2", &e), HS_OK);
+  *p = e.plant;
+}
+
+static void test_joint_into_stop(void **state) {
+  (void)state;
+  hs_plant_params p;
+  light_joint_params(&p);
+  hs_model *m = model_from(&p);
+  double *x = calloc((size_t)m->nx * 2u, sizeof *x), *xref = x + m->nx;
+  const double th[2] = {0.0, 125.0 * HS_DEG}; /* 5 deg below joint 2's upper stop */
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  cfg.dt = 1e-5;
+  cfg.duration = 0.1;
+  hold h = {{0.0, 2.0}}; /* V: joint 2 accelerates into its stop and stays there */
+  hs_error err;
+  hs_model_rest_state(m, th, x);
+  int rc = hs_sim_run(&sim, &cfg, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_ESOLVER);
+  assert_non_null(strstr(err.msg, "when joint 2 reached its end stop"));
+  assert_non_null(strstr(err.msg, "joint 2 end stop"));
+  /* substeps: runs through, says how many, and agrees with RK4 at 0.1 us */
+  hs_model_rest_state(m, th, x);
+  cfg.substeps_auto = 1;
+  rc = hs_sim_run(&sim, &cfg, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  assert_int_equal(rc, HS_OK);
+  print_message("substeps up to %d, %ld of %ld steps subdivided\n", sim.substeps_max,
+                sim.steps_subdivided, sim.steps);
+  assert_true(sim.substeps_max >= 3);
+  assert_true(sim.steps_subdivided > 0 && sim.steps_subdivided < sim.steps);
+  assert_true(hs_joint_in_stop(m, x, 1) > 0);
+  hs_model_rest_state(m, th, xref);
+  hs_sim_config fine = cfg;
+  fine.dt = 1e-7;
+  fine.substeps_auto = 0;
+  assert_int_equal(hs_sim_run(&sim, &fine, xref, NULL, hold_ctl, &h, NULL, NULL, &err), HS_OK);
+  const int j2 = m->off_q + 1;
+  assert_rel(x[j2], xref[j2], 1e-6, 1.0);
+  assert_rel(x[m->off_pa[1]], xref[m->off_pa[1]], 1e-3, m->p_supply);
+  hs_sim_free(&sim);
+  free(x);
+  hs_model_free(&m);
+}
+
+/* Issue: a 8.9e-4 m^2 leak across actuator 2 froze its chambers at -0.56/-0.94 MPa
+ * absolute with exit 0. With the step check off, the bounds stop the run at the first
+ * absolute pressure below zero and name the chamber; with it on, the run is refused up
+ * front naming the chambers' leakage mode. */
+static void test_negative_pressure_fails(void **state) {
+  (void)state;
+  hs_experiment_params e;
+  assert_int_equal(hs_experiment_preset("line-conventional", &e), HS_OK);
+  e.plant.actuator[1].leak_area = 8.9e-4;
+  hs_model *m = model_from(&e.plant);
+  double *x = calloc((size_t)m->nx, sizeof *x);
+  const double th[2] = {0.44, 1.24};
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  cfg.duration = 0.3;
+  cfg.step_check = 0;
+  hold h = {{3.0, -3.0}};
+  hs_error err;
+  hs_model_rest_state(m, th, x);
+  int rc = hs_sim_run(&sim, &cfg, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_EDIVERGED);
+  assert_true(strstr(err.msg, "state pa2 = -") || strstr(err.msg, "state pb2 = -"));
+  assert_non_null(strstr(err.msg, "absolute pressure below 0"));
+  assert_non_null(strstr(err.msg, "probable cause"));
+  hs_model_rest_state(m, th, x);
+  cfg.step_check = 1;
+  rc = hs_sim_run(&sim, &cfg, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_ESOLVER);
+  assert_non_null(strstr(err.msg, "chambers 2A-2B across the leakage"));
+  hs_sim_free(&sim);
+  free(x);
+  hs_model_free(&m);
+}
+
+/* Issue: with spool_wn = 1e6 rad/s the spool reached 1e295 before an error. Now the
+ * run stops when the spool leaves 10x its largest commanded position. */
+static void test_spool_bound(void **state) {
+  (void)state;
+  hs_plant_params p;
+  hs_plant_params_default(&p);
+  p.column.segments = 0;
+  p.valve[0].spool_wn = 1e6;
+  hs_model *m = model_from(&p);
+  double *x = calloc((size_t)m->nx, sizeof *x);
+  const double th[2] = {0.0, 1.0};
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  cfg.duration = 0.01;
+  cfg.step_check = 0;
+  hold h = {{1.0, 0.0}};
+  hs_error err;
+  hs_model_rest_state(m, th, x);
+  int rc = hs_sim_run(&sim, &cfg, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_EDIVERGED);
+  assert_non_null(strstr(err.msg, "state spool"));
+  assert_non_null(strstr(err.msg, "outside its physical range [-10, 10]"));
+  assert_non_null(strstr(err.msg, "too long for valve 1 spool"));
+  hs_sim_free(&sim);
+  free(x);
+  hs_model_free(&m);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_rk4_region_closed_forms),
+      cmocka_unit_test(test_spool_mode_rate),
+      cmocka_unit_test(test_slow_instability_caught),
+      cmocka_unit_test(test_joint_into_stop),
+      cmocka_unit_test(test_negative_pressure_fails),
+      cmocka_unit_test(test_spool_bound),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
