@@ -70,6 +70,23 @@ target_include_directories(hscara_core PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_compile_options(hscara_core PRIVATE ${HS_WARN})
 target_link_libraries(hscara_core PUBLIC SUNDIALS::cvode SUNDIALS::nvecserial
                       SUNDIALS::sunlinsoldense SUNDIALS::sunmatrixdense m)
+# --- sparse BDF: SUNDIALS' KLU linear solver and SuiteSparse's KLU (solvers block) ---
+# Optional: without them CVODE BDF falls back to its dense LU (scripts/setup.sh installs
+# libsuitesparse-dev, so CI builds with KLU).
+find_library(HS_SUNLINSOL_KLU sundials_sunlinsolklu)
+find_library(HS_SUNMATRIX_SPARSE sundials_sunmatrixsparse)
+find_library(HS_KLU_LIB klu)
+find_path(HS_KLU_INCLUDE klu.h PATH_SUFFIXES suitesparse)
+if(HS_SUNLINSOL_KLU AND HS_SUNMATRIX_SPARSE AND HS_KLU_LIB AND HS_KLU_INCLUDE)
+  message(STATUS "hscara: CVODE BDF with sparse KLU (${HS_KLU_LIB})")
+  target_compile_definitions(hscara_core PUBLIC HS_HAVE_KLU=1)
+  target_include_directories(hscara_core PRIVATE ${HS_KLU_INCLUDE})
+  target_link_libraries(hscara_core PUBLIC ${HS_SUNLINSOL_KLU} ${HS_SUNMATRIX_SPARSE}
+                        ${HS_KLU_LIB})
+else()
+  message(STATUS "hscara: KLU not found, CVODE BDF uses its dense LU")
+endif()
+# --- end sparse BDF block ---
 
 # --- io: scenario files, writers, figures. Depends on core, never the reverse. ---
 file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c)

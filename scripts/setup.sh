@@ -4,7 +4,8 @@
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config
       libcmocka-dev libfyaml-dev libsundials-dev
-      libplplot-dev plplot-driver-cairo libmatio-dev)
+      libplplot-dev plplot-driver-cairo libmatio-dev
+      libsuitesparse-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

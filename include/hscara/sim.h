@@ -39,12 +39,51 @@ typedef int (*hs_controller_fn)(void *ctx, double t, const double *x, double u[2
  * when that is not a whole number of intervals); 0 ok, non-zero stops the run. */
 typedef int (*hs_observer_fn)(void *ctx, double t, const double *x, const double u[2]);
 
-/* Integration method. RK4 is hs_sim_run; the CVODE methods are hs_cvode_run. */
+/* Integration method. RK4 is hs_sim_run; the CVODE methods are hs_cvode_run; DOPRI5 is
+ * hs_dopri_run. */
 typedef enum hs_sim_method {
   HS_METHOD_RK4 = 0,      /* fixed-step classical RK4 at dt (default) */
-  HS_METHOD_CVODE_BDF,    /* CVODE variable-order BDF, Newton + dense LU, FD Jacobian */
-  HS_METHOD_CVODE_ADAMS   /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
+  HS_METHOD_CVODE_BDF,    /* CVODE variable-order BDF, Newton; sparse KLU on a coloured
+                             finite-difference Jacobian (dense LU without KLU) */
+  HS_METHOD_CVODE_ADAMS,  /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
+  HS_METHOD_DOPRI5        /* Dormand-Prince 5(4), PI step control, dense output */
 } hs_sim_method;
+
+/* Continuous control: the controller evaluated inside the derivative, at every stage,
+ * with its own states (PID integral, derivative filter, twist filter) integrated as part
+ * of the ODE. The integrators then advance y = (x, xc), nx + nc entries, and their
+ * callbacks (the "controller" becomes the sampler of the sensors that are sampled by
+ * nature, its u ignored) and observer receive y. fn: (t, x, xc) -> u[2], xcdot[nc];
+ * 0 ok, non-zero stops the run. */
+#define HS_SIM_MAX_CTRL_STATES 8
+typedef int (*hs_cont_fn)(void *ctx, double t, const double *x, const double *xc,
+                          double u[2], double *xcdot);
+typedef struct hs_continuous {
+  int nc;                 /* controller states, 0..HS_SIM_MAX_CTRL_STATES */
+  hs_cont_fn fn;          /* NULL: sampled control (zero-order hold) */
+  void *ctx;
+} hs_continuous;
+
+/* Sparsity of a right-hand side, found by probing it (sparsity.c): entry (i, j) is in
+ * the pattern if f_i changed when y_j was perturbed at any of the probe states; the
+ * diagonal always is. Columns are coloured so that no two columns of one colour share
+ * a row: one evaluation of f per colour gives every column of that colour by forward
+ * differences (Curtis, Powell & Reid 1974). CSC storage, rows sorted. */
+typedef struct hs_sparsity {
+  int n, nnz, ncolors;
+  int *colptr;            /* n + 1 */
+  int *rowidx;            /* nnz */
+  int *color;             /* n */
+} hs_sparsity;
+/* probes: nprobes states of n entries; scale[n]: nominal magnitudes (difference steps). */
+int hs_sparsity_probe(hs_sparsity *sp, int n, hs_rhs_fn f, void *ctx,
+                      const double *const *probes, int nprobes, const double *scale,
+                      hs_error *err);
+void hs_sparsity_free(hs_sparsity *sp);
+/* J at (t, y), fy = f(t, y), into values[nnz] (CSC order of sp). work: 2 n doubles. */
+int hs_sparsity_jacobian(const hs_sparsity *sp, hs_rhs_fn f, void *ctx, double t,
+                         const double *y, const double *fy, const double *scale,
+                         double *values, double *work);
 
 typedef struct hs_sim_config {
   double dt;              /* s, RK4 step (1e-5 default, the papers' value); with CVODE the
@@ -66,6 +105,8 @@ typedef struct hs_sim_config {
   int substeps_auto;      /* RK4: 0 (default) fails a step too long for a mode; 1 divides
                              each step into as many equal substeps as the fastest mode
                              needs (the controller and observer keep their grid) */
+  int dense_jacobian;     /* CVODE BDF: 1 = dense LU on CVODE's own difference quotients
+                             (the method before KLU), 0 = sparse KLU when built with it */
 } hs_sim_config;
 
 void hs_sim_config_default(hs_sim_config *c);
@@ -133,7 +174,14 @@ typedef struct hs_sim {
   int substeps_max;       /* largest number used in the last run */
   long steps_subdivided;  /* steps of the last run taken in substeps */
   double hlambda_max;     /* largest running h*lambda estimate of the last run */
+  hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
+  double *ya;             /* (x, xc) of a continuous run, nx + HS_SIM_MAX_CTRL_STATES */
 } hs_sim;
+
+/* Switches the run loop to continuous control (c->fn NULL: back to sampled). Then x of
+ * hs_sim_run has nx + c->nc entries (plant, then controller states). HS_EINVAL if nc is
+ * out of range. */
+int hs_sim_set_continuous(hs_sim *s, const hs_continuous *c, hs_error *err);
 
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err);
 void hs_sim_free(hs_sim *s);
@@ -178,12 +226,20 @@ typedef struct hs_cvode_stats {
   long jac_evals;         /* Jacobian evaluations (BDF) */
   long restarts;          /* CVodeReInit calls after an input change */
   double t;               /* s, time reached by the last run */
+  int sparse;             /* 1: KLU on the coloured Jacobian; 0: dense */
+  int nnz, ncolors;       /* its pattern: nonzeros and colours (f calls per Jacobian) */
 } hs_cvode_stats;
 
 /* method: HS_METHOD_CVODE_BDF or HS_METHOD_CVODE_ADAMS (fixed for the handle). *out is
  * NULL on error. */
 int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_error *err);
 void hs_cvode_free(hs_cvode **s); /* NULL-safe; sets *s = NULL */
+/* The same with continuous control (cont may be NULL: sampled) and the choice of linear
+ * solver (dense = 1: dense LU). The pattern of the sparse Jacobian is probed here, at
+ * rest states with the joints at mid-range, in and beyond their stops, and the spools
+ * open either way; the probes call cont->fn, which must be ready. */
+int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continuous *cont,
+                       int dense, hs_cvode **out, hs_error *err);
 
 /* hs_sim_run's contract (see there) with CVODE. cfg->method must be the handle's method;
  * rtol, atol_scale and max_step are checked (HS_EINVAL naming solver.rtol,
@@ -193,6 +249,30 @@ int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double 
                  hs_controller_fn controller, void *cctx, hs_observer_fn observer,
                  void *octx, hs_error *err);
 void hs_cvode_get_stats(const hs_cvode *s, hs_cvode_stats *out);
+
+/* Dormand-Prince 5(4) (Dormand & Prince 1980; Hairer, Norsett & Wanner I, sec. II.5):
+ * seven stages with FSAL, error of the embedded 4th-order solution in the weighted RMS
+ * norm of the CVODE tolerances (sim.h), PI step control (Gustafsson; beta = 0.04 as in
+ * Hairer's DOPRI5), the 4th-order dense output of Shampine for the observer times, and
+ * Hairer's stiffness test (h * ||k7 - k6|| / ||y7 - y6|| > 3.25 for 15 accepted steps:
+ * the problem is stiff, BDF will do better; counted in the stats). Steps end exactly on
+ * controller samples (the held input or a sampled sensor changes there); observer times
+ * in between come from the dense output. Same contract as hs_sim_run. */
+typedef struct hs_dopri hs_dopri; /* opaque */
+typedef struct hs_dopri_stats {
+  long steps, rejected;   /* accepted and rejected steps */
+  long rhs_evals;         /* derivative evaluations */
+  long stiff_steps;       /* accepted steps with h rho > 3.25 (stiffness indicator) */
+  double h_min, h_max;    /* s, smallest and largest accepted step */
+  double t;               /* s, time reached */
+} hs_dopri_stats;
+int hs_dopri_create(const hs_model *m, const hs_continuous *cont, hs_dopri **out,
+                    hs_error *err);
+void hs_dopri_free(hs_dopri **s);
+int hs_dopri_run(hs_dopri *s, const hs_sim_config *cfg, double *x, const double u0[2],
+                 hs_controller_fn controller, void *cctx, hs_observer_fn observer,
+                 void *octx, hs_error *err);
+void hs_dopri_get_stats(const hs_dopri *s, hs_dopri_stats *out);
 
 /* Validates a run's configuration and initial state (the checks every integrator makes
  * before its first step): HS_EINVAL naming the key or the state. */

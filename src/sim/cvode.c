@@ -1,11 +1,21 @@
 /* SUNDIALS CVODE as the second integrator of the sampled-data run loop (sim.h).
  *
- * Method: CVODE's variable-order, variable-step BDF (orders 1-5) with Newton iteration on
- * a dense LU of a finite-difference Jacobian, for the stiff hydraulics (oil stiffness
- * against small chamber volumes, the column's fast torsion modes); or Adams-Moulton
- * (orders 1-12) with fixed-point iteration. Error control: weighted RMS norm with
- * rtol and the per-state atol vector of sim.h. */
+ * Method: CVODE's variable-order, variable-step BDF (orders 1-5) with Newton iteration, for
+ * the stiff hydraulics (oil stiffness against small chamber volumes, the column's fast
+ * torsion modes); or Adams-Moulton (orders 1-12) with fixed-point iteration. Error
+ * control: weighted RMS norm with rtol and the per-state atol vector of sim.h.
+ *
+ * Linear algebra of BDF's Newton iteration: KLU (SuiteSparse's sparse LU, Davis &
+ * Palamadai Natarajan 2010) on a Jacobian whose pattern is probed from the derivative
+ * and whose entries come from coloured forward differences (sparsity.c): for the line
+ * with 50 segments 114 states, ~600 nonzeros, a handful of colours, so a Jacobian costs
+ * that many derivative calls instead of 114, and a factorisation is linear in N instead
+ * of cubic. CVODE reuses the Jacobian over many steps (it re-forms it only when the
+ * Newton iteration converges badly or after 51 steps) and keeps KLU's symbolic
+ * analysis across refactorisations. Without KLU (not found at configure time), or with
+ * dense_jacobian, the dense LU on CVODE's own difference quotients. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,15 +26,28 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+#ifdef HS_HAVE_KLU
+#include <sunlinsol/sunlinsol_klu.h>
+#include <sunmatrix/sunmatrix_sparse.h>
+#endif
 
 #include "hscara/sim.h"
+#include "system.h"
 
 /* internal steps CVODE may take to reach one grid event (an output interval or a
  * controller sample): a run that needs more is reported, not left to hang */
 #define HS_CVODE_MAX_STEPS_PER_CALL 500000L
+/* fraction of a valve's command range the held input may move by at a sample without a
+ * restart of CVODE's history */
+#define HS_CVODE_REINIT_DU 0.01
 
 struct hs_cvode {
   const hs_model *model;
+  hs_system sys;           /* y = (x, xc) and its derivative */
+  hs_sparsity sp;          /* pattern and colours of the sparse Jacobian (BDF + KLU) */
+  double *scale;           /* nominal magnitude of each y_i (difference steps) */
+  double *jwork;           /* 2 n doubles for the coloured differences */
+  long jac_rhs;            /* derivative calls spent on sparse Jacobians */
   hs_sim_method method;
   SUNContext sunctx;
   void *mem;               /* CVODE memory */
@@ -46,17 +69,71 @@ struct hs_cvode {
  * is reported as recoverable, so CVODE retries with a smaller step. */
 static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user_data) {
   hs_cvode *s = user_data;
-  const double *x = N_VGetArrayPointer(y);
-  double *xd = N_VGetArrayPointer(ydot);
-  int rc = hs_plant_deriv(s->model, t, x, s->u, xd, NULL);
-  if (rc) {
-    s->rhs_code = rc;
-    return rc;
-  }
-  for (int i = 0; i < s->model->nx; ++i)
-    if (!isfinite(xd[i])) return 1;
-  return 0;
+  s->sys.u[0] = s->u[0];
+  s->sys.u[1] = s->u[1];
+  int rc = hs_system_rhs(&s->sys, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+  if (rc < 0) s->rhs_code = s->sys.rhs_code;
+  return rc;
 }
+
+#ifdef HS_HAVE_KLU
+/* CVODE's Jacobian callback: the pattern (CVODE zeroes the matrix's index arrays along
+ * with its values) and the coloured differences. */
+static int cvode_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user_data,
+                     N_Vector t1, N_Vector t2, N_Vector t3) {
+  (void)t1;
+  (void)t2;
+  (void)t3;
+  hs_cvode *s = user_data;
+  sunindextype *cp = SUNSparseMatrix_IndexPointers(J), *ri = SUNSparseMatrix_IndexValues(J);
+  for (int j = 0; j <= s->sp.n; ++j) cp[j] = s->sp.colptr[j];
+  for (int q = 0; q < s->sp.nnz; ++q) ri[q] = s->sp.rowidx[q];
+  s->jac_rhs += s->sp.ncolors;
+  int rc = hs_sparsity_jacobian(&s->sp, hs_system_rhs, &s->sys, t, N_VGetArrayPointer(y),
+                                N_VGetArrayPointer(fy), s->scale, SUNSparseMatrix_Data(J),
+                                s->jwork);
+  return rc < 0 ? -1 : rc;
+}
+
+/* Probe states for the pattern: every branch of the model taken somewhere (stops engaged
+ * either side, lands open either way, pressures apart), plus a perturbed rest state. */
+static int probe_pattern(hs_cvode *s, hs_error *err) {
+  const hs_model *m = s->model;
+  const int n = s->sys.n, nx = m->nx, jq = m->compliant ? 1 : 0;
+  double *buf = calloc((size_t)n * 3u, sizeof(double));
+  if (!buf) return hs_error_set(err, HS_ENOMEM, "cvode: cannot allocate the probe states");
+  const double *probes[3] = {buf, buf + n, buf + 2 * n};
+  double th[2];
+  for (int i = 0; i < 2; ++i)
+    th[i] = 0.5 * (m->actuator[i].p.angle_min + m->actuator[i].p.angle_max);
+  uint64_t r = 0x9e3779b97f4a7c15ull;
+  for (int p = 0; p < 3; ++p) {
+    double *y = buf + p * n;
+    hs_model_rest_state(m, th, y);
+    for (int i = 0; i < n; ++i) { /* a small irregular offset: no accidental symmetry */
+      r ^= r << 13;
+      r ^= r >> 7;
+      r ^= r << 17;
+      y[i] += 1e-3 * s->scale[i] * ((double)(r >> 11) * 0x1.0p-53 - 0.5);
+    }
+    if (p == 0) continue;
+    const double sg = p == 1 ? 1.0 : -1.0;
+    for (int i = 0; i < 2; ++i) {
+      const hs_actuator_params *ap = &m->actuator[i].p;
+      y[m->off_q + jq + i] = sg > 0 ? ap->angle_max + 0.01 : ap->angle_min - 0.01;
+      y[m->off_qd + jq + i] = 0.1 * sg;
+      y[m->off_valve[i] + m->valve[i].off_spool] = 0.6 * sg;
+      y[m->off_pa[i]] = (0.5 + 0.3 * sg) * m->p_supply;
+      y[m->off_pb[i]] = (0.5 - 0.3 * sg) * m->p_supply;
+    }
+    if (m->compliant) y[m->off_qd] = 0.05 * sg;
+  }
+  (void)nx;
+  int rc = hs_sparsity_probe(&s->sp, n, hs_system_rhs, &s->sys, probes, 3, s->scale, err);
+  free(buf);
+  return rc;
+}
+#endif
 
 static void cvode_err_handler(int error_code, const char *module, const char *function,
                               char *msg, void *eh_data) {
@@ -78,11 +155,19 @@ void hs_cvode_free(hs_cvode **sp) {
   if (s->sunctx) SUNContext_Free(&s->sunctx);
   free(s->x_prev);
   free(s->atol_nominal);
+  free(s->scale);
+  free(s->jwork);
+  hs_sparsity_free(&s->sp);
   free(s);
   *sp = NULL;
 }
 
 int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_error *err) {
+  return hs_cvode_create_ex(m, method, NULL, 0, out, err);
+}
+
+int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continuous *cont,
+                       int dense, hs_cvode **out, hs_error *err) {
   *out = NULL;
   if (method != HS_METHOD_CVODE_BDF && method != HS_METHOD_CVODE_ADAMS)
     return hs_error_set(err, HS_EINVAL, "solver.method = %d: not a CVODE method", (int)method);
@@ -90,15 +175,25 @@ int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_
   if (!s) return hs_error_set(err, HS_ENOMEM, "cvode: cannot allocate");
   s->model = m;
   s->method = method;
-  const sunindextype n = (sunindextype)m->nx;
+  if (cont && cont->fn && !(cont->nc >= 0 && cont->nc <= HS_SIM_MAX_CTRL_STATES)) {
+    free(s);
+    return hs_error_set(err, HS_EINVAL, "cvode: %d controller states: must be in [0, %d]",
+                        cont->nc, HS_SIM_MAX_CTRL_STATES);
+  }
+  hs_system_init(&s->sys, m, cont);
+  const int ny = s->sys.n;
+  const sunindextype n = (sunindextype)ny;
   const char *what = NULL;
   int flag = 0;
-  s->x_prev = calloc((size_t)m->nx, sizeof(double));
-  s->atol_nominal = calloc((size_t)m->nx, sizeof(double));
-  if (!s->x_prev || !s->atol_nominal) {
+  s->x_prev = calloc((size_t)ny, sizeof(double));
+  s->atol_nominal = calloc((size_t)ny, sizeof(double));
+  s->scale = calloc((size_t)ny, sizeof(double));
+  s->jwork = calloc((size_t)ny * 2u, sizeof(double));
+  if (!s->x_prev || !s->atol_nominal || !s->scale || !s->jwork) {
     what = "state buffer";
     goto fail;
   }
+  for (int i = 0; i < ny; ++i) s->scale[i] = hs_system_nominal(&s->sys, i);
   if (SUNContext_Create(NULL, &s->sunctx) != 0) {
     what = "SUNContext";
     goto fail;
@@ -127,6 +222,29 @@ int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_
     what = "CVODE setup";
     goto fail;
   }
+#ifdef HS_HAVE_KLU
+  if (method == HS_METHOD_CVODE_BDF && !dense) {
+    int rc = probe_pattern(s, err);
+    if (rc) {
+      hs_cvode_free(&s);
+      return rc;
+    }
+    s->jac = SUNSparseMatrix(n, n, (sunindextype)s->sp.nnz, CSC_MAT, s->sunctx);
+    s->ls = s->jac ? SUNLinSol_KLU(s->y, s->jac, s->sunctx) : NULL;
+    if (!s->ls) {
+      what = "KLU linear solver";
+      goto fail;
+    }
+    if ((flag = CVodeSetLinearSolver(s->mem, s->ls, s->jac)) != CV_SUCCESS ||
+        (flag = CVodeSetJacFn(s->mem, cvode_jac)) != CV_SUCCESS) {
+      what = "CVodeSetLinearSolver (KLU)";
+      goto fail;
+    }
+    s->stats.sparse = 1;
+  } else
+#else
+  (void)dense;
+#endif
   if (method == HS_METHOD_CVODE_BDF) {
     s->jac = SUNDenseMatrix(n, n, s->sunctx);
     s->ls = s->jac ? SUNLinSol_Dense(s->y, s->jac, s->sunctx) : NULL;
@@ -151,16 +269,7 @@ int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_
     }
   }
   /* nominal magnitude of each state, from its unit (sim.h); scaled by rtol per run */
-  double *a = s->atol_nominal;
-  for (int i = 0; i < m->nx; ++i) {
-    const char *u = m->states[i].unit;
-    a[i] = strcmp(u, "Pa") == 0 ? m->p_supply : 1.0; /* rad, rad/s, - */
-  }
-  for (int v = 0; v < 2; ++v) {
-    const hs_valve *vp = &m->valve[v];
-    if (vp->off_coil >= 0) a[m->off_valve[v] + vp->off_coil] = vp->p.rated_current;
-    if (vp->off_spool_rate >= 0) a[m->off_valve[v] + vp->off_spool_rate] = vp->p.spool_wn;
-  }
+  memcpy(s->atol_nominal, s->scale, sizeof(double) * (size_t)ny);
   *out = s;
   return HS_OK;
 fail:
@@ -175,7 +284,11 @@ fail:
   return hs_error_set(err, HS_ENOMEM, "cvode: cannot allocate the %s (%d states)", what, m->nx);
 }
 
-void hs_cvode_get_stats(const hs_cvode *s, hs_cvode_stats *out) { *out = s->stats; }
+void hs_cvode_get_stats(const hs_cvode *s, hs_cvode_stats *out) {
+  *out = s->stats;
+  out->nnz = s->sp.nnz;
+  out->ncolors = s->sp.ncolors;
+}
 
 /* Adds CVODE's counters since the last (re)initialisation to the run's totals. */
 static void add_counters(hs_cvode *s) {
@@ -187,7 +300,8 @@ static void add_counters(hs_cvode *s) {
     CVodeGetNumJacEvals(s->mem, &nje);
   }
   s->stats.steps += nst;
-  s->stats.rhs_evals += nfe + nfels;
+  s->stats.rhs_evals += nfe + nfels + s->jac_rhs;
+  s->jac_rhs = 0;
   s->stats.jac_evals += nje;
 }
 
@@ -208,8 +322,11 @@ int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double 
                  hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                  hs_error *err) {
   const hs_model *m = s->model;
-  const int n = m->nx;
+  const int n = s->sys.n;
+  const int sparse = s->stats.sparse;
   memset(&s->stats, 0, sizeof s->stats);
+  s->stats.sparse = sparse;
+  s->jac_rhs = 0;
   if (cfg->method != s->method)
     return hs_error_set(err, HS_EINVAL, "solver.method = %d: the CVODE handle was created "
                         "for method %d", (int)cfg->method, (int)s->method);
@@ -247,10 +364,22 @@ int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double 
     /* t from the grid index, as in hs_sim_run */
     const double t = (double)k * cfg->dt;
     if (controller && k % ce == 0 && k < nsteps) {
-      double u_old[2] = {s->u[0], s->u[1]};
-      if ((rc = controller(cctx, t, x, s->u))) return rc;
-      /* an unchanged input keeps the RHS smooth across the sample: no restart needed */
-      if (memcmp(u_old, s->u, sizeof u_old) != 0) need_init = 1;
+      if (s->sys.cont.fn) {
+        /* continuous control: the sampler of the sampled sensors; u is the RHS's own */
+        double u_dummy[2] = {s->u[0], s->u[1]};
+        if ((rc = controller(cctx, t, x, u_dummy))) return rc;
+      } else {
+        double u_old[2] = {s->u[0], s->u[1]};
+        if ((rc = controller(cctx, t, x, s->u))) return rc;
+        /* a held input that moves by a small fraction of its range is a small kink in
+         * the RHS, which CVODE's error test absorbs (it shortens the next step if it
+         * must): integrate on to the next sample without a restart. A large jump (a
+         * step in the reference, saturation) restarts the multistep history, which
+         * would otherwise straddle it */
+        for (int i = 0; i < 2; ++i)
+          if (fabs(s->u[i] - u_old[i]) > HS_CVODE_REINIT_DU * m->valve[i].command_max)
+            need_init = 1;
+      }
     }
     if (observer && (k % oe == 0 || k == nsteps)) {
       if ((rc = observer(octx, t, x, s->u))) return rc;
@@ -286,7 +415,7 @@ int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double 
       return solver_failure(s, flag, t_ret, err);
     }
     memcpy(x, y, sizeof(double) * (size_t)n);
-    int bad = hs_state_check(m, x);
+    int bad = hs_state_check(m, x); /* the plant's part of y */
     if (bad >= 0) {
       add_counters(s);
       return hs_error_set(err, HS_EDIVERGED,
