@@ -37,9 +37,6 @@
 /* internal steps CVODE may take to reach one grid event (an output interval or a
  * controller sample): a run that needs more is reported, not left to hang */
 #define HS_CVODE_MAX_STEPS_PER_CALL 500000L
-/* fraction of a valve's command range the held input may move by at a sample without a
- * restart of CVODE's history */
-#define HS_CVODE_REINIT_DU 0.01
 
 struct hs_cvode {
   const hs_model *model;
@@ -371,14 +368,13 @@ int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double 
       } else {
         double u_old[2] = {s->u[0], s->u[1]};
         if ((rc = controller(cctx, t, x, s->u))) return rc;
-        /* a held input that moves by a small fraction of its range is a small kink in
-         * the RHS, which CVODE's error test absorbs (it shortens the next step if it
-         * must): integrate on to the next sample without a restart. A large jump (a
-         * step in the reference, saturation) restarts the multistep history, which
-         * would otherwise straddle it */
-        for (int i = 0; i < 2; ++i)
-          if (fabs(s->u[i] - u_old[i]) > HS_CVODE_REINIT_DU * m->valve[i].command_max)
-            need_init = 1;
+        /* a changed held input is a jump in the RHS: the multistep history must not
+         * straddle it (integrating on through such kinks leaves an error of ~1e-6 rad
+         * that no tolerance removes, measured on the arm step). An unchanged one (a
+         * saturated or settled loop) keeps the RHS smooth: CVODE stops at the sample
+         * (CVodeSetStopTime) and continues without a restart. Under continuous control
+         * there is no held input and no restart at all */
+        if (memcmp(u_old, s->u, sizeof u_old) != 0) need_init = 1;
       }
     }
     if (observer && (k % oe == 0 || k == nsteps)) {
