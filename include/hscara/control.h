@@ -102,6 +102,13 @@ typedef enum hs_setpoint_mode {
   HS_SETPOINT_COMPENSATED = 1   /* set-point modification from the camera (paper 000) */
 } hs_setpoint_mode;
 
+/* How the controller is evaluated (see "Continuous evaluation" below). */
+typedef enum hs_evaluation {
+  HS_EVAL_SAMPLED = 0,     /* digital controller: once per sample, output held (ZOH) */
+  HS_EVAL_CONTINUOUS = 1   /* inside the derivative at every stage, as the papers' 20-sim
+                              and Simulink models: an analogue controller */
+} hs_evaluation;
+
 typedef struct hs_control_params {
   hs_setpoint_mode mode;   /* conventional or compensated */
   hs_pid_params joint[2];  /* loop of joint 1 and joint 2 (PD in paper 000, P on the rig) */
@@ -114,6 +121,7 @@ typedef struct hs_control_params {
   double twist_filter_time;/* s, T: first-order low-pass of the twist estimate before it
                               modifies the set points, phi_f += h/(T + h) (phi - phi_f)
                               (backward Euler); 0 = none (paper 000) */
+  hs_evaluation evaluation;/* sampled (default) or continuous */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */
@@ -139,6 +147,11 @@ typedef struct hs_controller {
   int have_setpoint;       /* 0 until a valid set point exists */
   long ik_failures;        /* samples whose modified set point was unreachable */
   long twist_rejects;      /* samples whose |phi_est| exceeded twist_limit */
+  /* continuous evaluation: offsets of the controller's states in xc, -1 if absent */
+  int nxc;                 /* number of states */
+  int xc_int[2];           /* PID integral I (command units), when Ti > 0 */
+  int xc_der[2];           /* derivative filter state z (rad), when Td > 0 */
+  int xc_phi;              /* filtered twist phi_f (rad), compensated with T > 0 */
 } hs_controller;
 
 void hs_control_params_default(hs_control_params *p);
@@ -148,6 +161,31 @@ int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_ar
 void hs_controller_reset(hs_controller *c);
 /* One sample: in -> u[2] (saturated valve commands). Never fails. */
 void hs_controller_update(hs_controller *c, const hs_control_input *in, double u[2]);
+
+/* Continuous evaluation (control.evaluation: continuous). The same laws in continuous
+ * time, their memories as ODE states xc that the integrator advances with the plant:
+ *   PID   u = sat(Kp e + I + D + Kff rdot),  I' = Kp/Ti e (conditional integration: 0
+ *         while saturated and e drives further; back-calculation: + (u - v)/Tt),
+ *         D = Kp Td/Tf (c r - y - z),  z' = (c r - y - z)/Tf  (= Kp Td s/(1 + Tf s) on
+ *         c r - y; z starts at c r - y: no derivative kick);
+ *   twist filter phi_f' = (phi - phi_f)/T (T = 0: phi_f = phi).
+ * The sampled laws of the header are these discretised at h (backward Euler filters),
+ * so the two agree to O(h) as h -> 0. What stays discrete: a twist estimate beyond
+ * twist_limit and an unreachable modified set point fall back to the last plausible
+ * value, which hs_controller_cont_sample records (and counts) at the sampling instants
+ * of the sensors; between them the fallbacks are held. */
+int hs_controller_nstates(const hs_controller *c);
+/* xc at t = 0 for the input in (integrals 0, filters at their input: no kick). */
+void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in, double *xc);
+/* u[2] and xcdot[nxc] at the input in and states xc; sp (optional): the set points used,
+ * phi (optional): the twist estimate. Pure: c is not changed. */
+void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
+                             const double *xc, double u[2], double *xcdot, double sp[2],
+                             double *phi);
+/* At a sensor sample: records the fallbacks (last plausible twist estimate, last valid
+ * set point) and counts rejects and IK failures, as hs_controller_update does. */
+void hs_controller_cont_sample(hs_controller *c, const hs_control_input *in, const double *xc);
+const char *hs_evaluation_name(hs_evaluation e);
 
 /* Geometry of set-point modification, exposed for tests and analysis.
  * Twist estimate (rad): signed angle from O'C to O'C'. c_enc = A0 + fk(theta_enc). */

@@ -36,6 +36,7 @@ typedef struct hs_solver_params {
   double max_step;         /* s, CVODE largest step; 0 = no limit */
   int substeps_auto;       /* RK4: 0 = a step too long for a mode of the plant fails the
                               run naming the mode; 1 = such steps are divided (sim.h) */
+  int dense_jacobian;      /* CVODE BDF: 0 = sparse KLU (when built with it), 1 = dense */
 } hs_solver_params;
 /* (The controller sample period is control.sample_period: 0 = every step, otherwise a
  * multiple of dt.) */

@@ -76,6 +76,8 @@ typedef struct hs_sensors {
   int capacity, head, count;
   double cam_hold[2];        /* m, last camera frame */
   int cam_valid;
+  double pot_noise_held[2];  /* rad, the potentiometer noise drawn at the last sample */
+  double cam_noise_held[2];  /* m, the camera noise of the last frame */
 } hs_sensors;
 
 void hs_sense_params_default(hs_sense_params *p);
@@ -90,6 +92,17 @@ void hs_sensors_reset(hs_sensors *s);
  * nondecreasing t, normally every h. */
 void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const double ee[2],
                        const double pa[2], const double pb[2], hs_sense_out *out);
+
+/* Continuous readout for continuous control (control.h): the instruments at the true
+ * quantities now, the sampled parts held from the last hs_sensors_sample: encoders
+ * quantise theta as it is; potentiometer noise is the last sample's; the camera sees the
+ * EE now (plus its last noise) when it has neither a frame rate nor a latency (rate 0:
+ * "every sample" is continuous here), else its last frame. Pure: s is not changed. */
+void hs_sensors_read(const hs_sensors *s, const double theta[2], const double ee[2],
+                     hs_sense_out *out);
+/* 1 if some instrument is sampled by nature (camera rate or latency, any noise): then
+ * continuous control still needs hs_sensors_sample at the sample instants. */
+int hs_sensors_sampled(const hs_sensors *s);
 
 const char *hs_angle_source_name(hs_angle_source a);
 int hs_angle_source_parse(const char *s, hs_angle_source *out); /* "encoder"/"potentiometer" */

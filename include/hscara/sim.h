@@ -175,7 +175,7 @@ typedef struct hs_sim {
   long steps_subdivided;  /* steps of the last run taken in substeps */
   double hlambda_max;     /* largest running h*lambda estimate of the last run */
   hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
-  double *ya;             /* (x, xc) of a continuous run, nx + HS_SIM_MAX_CTRL_STATES */
+  hs_rk4 rkc;             /* RK4 scratch for y = (x, xc) of a continuous run */
 } hs_sim;
 
 /* Switches the run loop to continuous control (c->fn NULL: back to sampled). Then x of

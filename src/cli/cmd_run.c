@@ -91,6 +91,7 @@ static void print_summary(const char *name, const hs_experiment_params *p, const
          name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps,
          p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
          : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
+         : p->solver.method == HS_METHOD_DOPRI5      ? "DOPRI5"
                                                      : "RK4");
   printf("  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
          s->max_twist, s->max_twist_time);

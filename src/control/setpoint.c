@@ -43,10 +43,139 @@ int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_ar
     int rc = hs_pid_init(&c->pid[i], &p->joint[i], h, u_max[i], names[i], err);
     if (rc) return rc;
   }
+  if (p->evaluation != HS_EVAL_SAMPLED && p->evaluation != HS_EVAL_CONTINUOUS)
+    return hs_error_set(err, HS_EINVAL,
+                        "control.evaluation = %d: must be sampled (0) or continuous (1)",
+                        (int)p->evaluation);
   c->p = *p;
   c->arm = arm;
   hs_arm_base_point(arm, 0.0, c->a0);
+  int n = 0;
+  for (int i = 0; i < 2; ++i) {
+    c->xc_int[i] = p->joint[i].ti > 0.0 ? n++ : -1;
+    c->xc_der[i] = p->joint[i].td > 0.0 ? n++ : -1;
+  }
+  c->xc_phi = p->mode == HS_SETPOINT_COMPENSATED && p->twist_filter_time > 0.0 ? n++ : -1;
+  c->nxc = n;
   return HS_OK;
+}
+
+int hs_controller_nstates(const hs_controller *c) { return c->nxc; }
+
+const char *hs_evaluation_name(hs_evaluation e) {
+  return e == HS_EVAL_CONTINUOUS ? "continuous" : e == HS_EVAL_SAMPLED ? "sampled" : "?";
+}
+
+/* The twist estimate the set points see (before the filter), with the sampled
+ * fallback for an implausible one; *rejected set if it was. */
+static double cont_twist(const hs_controller *c, const hs_control_input *in, int *rejected) {
+  double phi = 0.0;
+  *rejected = 0;
+  if (in->camera_valid) {
+    double fk[2];
+    hs_arm_fk(c->arm, in->theta[0], in->theta[1], fk);
+    double c_enc[2] = {c->a0[0] + fk[0], c->a0[1] + fk[1]};
+    phi = hs_twist_estimate(c_enc, in->ee_camera);
+    if (c->p.twist_limit > 0.0 && fabs(phi) > c->p.twist_limit) {
+      *rejected = 1;
+      phi = c->phi_est;
+    }
+  }
+  return phi;
+}
+
+/* Set points from the filtered estimate; *valid 0 if the IK failed (held set point). */
+static void cont_setpoint(const hs_controller *c, const hs_control_input *in, double phi_f,
+                          double sp[2], int *valid) {
+  sp[0] = in->theta_ref[0];
+  sp[1] = in->theta_ref[1];
+  *valid = 1;
+  if (c->p.mode != HS_SETPOINT_COMPENSATED) return;
+  const double phi_used = c->p.twist_gain * phi_f;
+  if (phi_used != 0.0 && hs_setpoint_modify(c->arm, in->desired, phi_used, c->p.elbow, sp) !=
+                             HS_OK) {
+    *valid = 0;
+    sp[0] = c->have_setpoint ? c->setpoint[0] : in->theta_ref[0];
+    sp[1] = c->have_setpoint ? c->setpoint[1] : in->theta_ref[1];
+  }
+}
+
+void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in, double *xc) {
+  int rej;
+  const double phi = cont_twist(c, in, &rej);
+  if (c->xc_phi >= 0) xc[c->xc_phi] = phi;
+  double sp[2];
+  int valid;
+  cont_setpoint(c, in, phi, sp, &valid);
+  for (int i = 0; i < 2; ++i) {
+    if (c->xc_int[i] >= 0) xc[c->xc_int[i]] = 0.0;
+    if (c->xc_der[i] >= 0)
+      xc[c->xc_der[i]] = c->pid[i].p.deriv_weight * sp[i] - in->theta[i];
+  }
+}
+
+void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
+                             const double *xc, double u[2], double *xcdot, double sp_out[2],
+                             double *phi_out) {
+  int rej, valid;
+  const double phi = cont_twist(c, in, &rej);
+  double phi_f = phi;
+  if (c->xc_phi >= 0) {
+    phi_f = xc[c->xc_phi];
+    xcdot[c->xc_phi] = (phi - phi_f) / c->p.twist_filter_time;
+  }
+  double sp[2];
+  cont_setpoint(c, in, phi_f, sp, &valid);
+  for (int i = 0; i < 2; ++i) {
+    const hs_pid *pid = &c->pid[i];
+    const hs_pid_params *p = &pid->p;
+    const double e = sp[i] - in->theta[i];
+    double v = p->kp * e + p->velocity_ff * in->theta_ref_rate[i];
+    if (c->xc_int[i] >= 0) v += xc[c->xc_int[i]];
+    if (c->xc_der[i] >= 0) {
+      const double dsig = p->deriv_weight * sp[i] - in->theta[i];
+      const double z = xc[c->xc_der[i]];
+      v += p->kp * p->td / pid->tf * (dsig - z);
+      xcdot[c->xc_der[i]] = (dsig - z) / pid->tf;
+    }
+    double ui = v > pid->u_max ? pid->u_max : (v < -pid->u_max ? -pid->u_max : v);
+    if (c->xc_int[i] >= 0) {
+      const double ki = p->kp / p->ti;
+      double di = ki * e;
+      if (p->antiwindup == HS_AW_BACKCALC) {
+        const double tt = p->tracking_time > 0.0 ? p->tracking_time
+                          : p->td > 0.0            ? sqrt(p->ti * p->td)
+                                                   : p->ti;
+        di += (ui - v) / tt;
+      } else if ((v > pid->u_max && e > 0.0) || (v < -pid->u_max && e < 0.0)) {
+        di = 0.0;
+      }
+      xcdot[c->xc_int[i]] = di;
+    }
+    u[i] = ui;
+  }
+  if (sp_out) {
+    sp_out[0] = sp[0];
+    sp_out[1] = sp[1];
+  }
+  if (phi_out) *phi_out = phi;
+}
+
+void hs_controller_cont_sample(hs_controller *c, const hs_control_input *in, const double *xc) {
+  int rej, valid;
+  const double phi = cont_twist(c, in, &rej);
+  if (rej) ++c->twist_rejects;
+  c->phi_est = phi;
+  const double phi_f = c->xc_phi >= 0 ? xc[c->xc_phi] : phi;
+  c->phi_filt = phi_f;
+  double sp[2];
+  cont_setpoint(c, in, phi_f, sp, &valid);
+  if (!valid) ++c->ik_failures;
+  if (valid || !c->have_setpoint) {
+    c->setpoint[0] = sp[0];
+    c->setpoint[1] = sp[1];
+    c->have_setpoint = 1;
+  }
 }
 
 void hs_controller_reset(hs_controller *c) {

@@ -50,7 +50,11 @@ static const hs_param_enum scalings[] = {{"trapezoid", HS_SCALING_TRAPEZOID},
 static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
                                                {"bdf", HS_METHOD_CVODE_BDF},
                                                {"adams", HS_METHOD_CVODE_ADAMS},
+                                               {"dopri5", HS_METHOD_DOPRI5},
                                                {NULL, 0}};
+static const hs_param_enum evaluations[] = {
+    {"sampled", HS_EVAL_SAMPLED}, {"continuous", HS_EVAL_CONTINUOUS}, {NULL, 0}};
+static const hs_param_enum jacobians[] = {{"sparse", 0}, {"dense", 1}, {NULL, 0}};
 static const hs_param_enum substep_modes[] = {{"off", 0}, {"auto", 1}, {NULL, 0}};
 static const hs_param_enum elbows[] = {{"1", 1}, {"-1", -1}, {NULL, 0}};
 
@@ -237,6 +241,10 @@ static const hs_param_info table[] = {
          "joint set points: conventional IK, or compensated by the camera's twist estimate"),
     DBL("control.sample_period_s", control.sample_period, "s", 0, 1, 0u,
         "controller sample period, a multiple of solver.dt_s; 0 = every step"),
+    ENUM("control.evaluation", control.evaluation, evaluations,
+         "sampled: digital controller, output held between samples; continuous: evaluated "
+         "inside the derivative (analogue, as the papers' models), its filters and integral "
+         "as ODE states; sampled sensors (camera rate/latency, noise) stay sampled"),
     ENUM("control.elbow", control.elbow, elbows, "IK branch: 1 = theta2 >= 0, -1 = theta2 <= 0"),
     DBL("control.twist_limit_rad", control.twist_limit, "rad", 0, HS_PI, 0u,
         "twist estimates above this are rejected as bad camera samples; 0 = no limit"),
@@ -300,7 +308,8 @@ static const hs_param_info table[] = {
     DBL("solver.output_interval_s", solver.output_interval, "s", 0, 1e3, GT,
         "record row spacing, a multiple of solver.dt_s"),
     ENUM("solver.method", solver.method, solver_methods,
-         "integrator: rk4 (fixed step dt), bdf (CVODE BDF, stiff) or adams (CVODE Adams)"),
+         "integrator: rk4 (fixed step dt), bdf (CVODE BDF, stiff, sparse KLU), adams (CVODE "
+         "Adams) or dopri5 (Dormand-Prince 5(4), adaptive, non-stiff)"),
     DBL("solver.rtol", solver.rtol, "-", 0, 0.1, 0u,
         "CVODE relative tolerance, >= 1e-12; 0 = 1e-6"),
     DBL("solver.atol_scale", solver.atol_scale, "-", 0, 1e6, 0u,
@@ -308,6 +317,9 @@ static const hs_param_info table[] = {
         "rated current, spool 1, spool_wn); 0 = 1"),
     DBL("solver.max_step_s", solver.max_step, "s", 0, 1, 0u,
         "CVODE largest internal step; 0 = no limit (never past a controller sample)"),
+    ENUM("solver.jacobian", solver.dense_jacobian, jacobians,
+         "CVODE BDF linear algebra: sparse (KLU on a probed, coloured Jacobian; dense LU if "
+         "built without KLU) or dense (LU on CVODE's difference quotients)"),
     ENUM("solver.substeps", solver.substeps_auto, substep_modes,
          "RK4 step too long for a mode of the plant (a stop, a chamber, the spool): off = "
          "the run fails naming the mode; auto = divide such steps and say so"),

@@ -84,6 +84,8 @@ void hs_sensors_reset(hs_sensors *s) {
   s->next_frame = 0;
   s->cam_hold[0] = s->cam_hold[1] = 0.0;
   s->cam_valid = 0;
+  s->pot_noise_held[0] = s->pot_noise_held[1] = 0.0;
+  s->cam_noise_held[0] = s->cam_noise_held[1] = 0.0;
 }
 
 /* True EE position at time tq from the ring buffer, linear between samples. */
@@ -125,8 +127,8 @@ void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const dou
   for (int i = 0; i < 2; ++i) {
     double q = s->enc_q[i];
     out->theta_encoder[i] = q > 0.0 ? q * round(theta[i] / q) : theta[i];
-    out->theta_pot[i] =
-        p->pot_noise[i] > 0.0 ? theta[i] + p->pot_noise[i] * hs_rng_gauss(&s->rng_pot) : theta[i];
+    s->pot_noise_held[i] = p->pot_noise[i] > 0.0 ? p->pot_noise[i] * hs_rng_gauss(&s->rng_pot) : 0.0;
+    out->theta_pot[i] = p->pot_noise[i] > 0.0 ? theta[i] + s->pot_noise_held[i] : theta[i];
     out->theta[i] =
         p->angle_source == HS_ANGLE_POTENTIOMETER ? out->theta_pot[i] : out->theta_encoder[i];
     double np = p->pressure_noise;
@@ -152,8 +154,10 @@ void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const dou
       pos[1] = ee[1];
     }
     if (p->camera_noise > 0.0) {
-      pos[0] += p->camera_noise * hs_rng_gauss(&s->rng_cam);
-      pos[1] += p->camera_noise * hs_rng_gauss(&s->rng_cam);
+      s->cam_noise_held[0] = p->camera_noise * hs_rng_gauss(&s->rng_cam);
+      s->cam_noise_held[1] = p->camera_noise * hs_rng_gauss(&s->rng_cam);
+      pos[0] += s->cam_noise_held[0];
+      pos[1] += s->cam_noise_held[1];
     }
     s->cam_hold[0] = pos[0];
     s->cam_hold[1] = pos[1];
@@ -168,6 +172,34 @@ void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const dou
   out->ee_camera[0] = s->cam_hold[0];
   out->ee_camera[1] = s->cam_hold[1];
   out->camera_valid = s->cam_valid;
+}
+
+void hs_sensors_read(const hs_sensors *s, const double theta[2], const double ee[2],
+                     hs_sense_out *out) {
+  const hs_sense_params *p = &s->p;
+  for (int i = 0; i < 2; ++i) {
+    double q = s->enc_q[i];
+    out->theta_encoder[i] = q > 0.0 ? q * round(theta[i] / q) : theta[i];
+    out->theta_pot[i] = theta[i] + s->pot_noise_held[i];
+    out->theta[i] =
+        p->angle_source == HS_ANGLE_POTENTIOMETER ? out->theta_pot[i] : out->theta_encoder[i];
+  }
+  out->camera_new = 0;
+  if (s->camera_period <= 0.0 && p->camera_latency <= 0.0) {
+    out->ee_camera[0] = ee[0] + s->cam_noise_held[0];
+    out->ee_camera[1] = ee[1] + s->cam_noise_held[1];
+    out->camera_valid = 1;
+  } else {
+    out->ee_camera[0] = s->cam_hold[0];
+    out->ee_camera[1] = s->cam_hold[1];
+    out->camera_valid = s->cam_valid;
+  }
+}
+
+int hs_sensors_sampled(const hs_sensors *s) {
+  const hs_sense_params *p = &s->p;
+  return s->camera_period > 0.0 || p->camera_latency > 0.0 || p->camera_noise > 0.0 ||
+         p->pot_noise[0] > 0.0 || p->pot_noise[1] > 0.0;
 }
 
 const char *hs_angle_source_name(hs_angle_source a) {

@@ -13,12 +13,17 @@ struct hs_experiment {
   hs_model *m;
   hs_sim sim;
   hs_cvode *cv;          /* CVODE integrator when solver.method is bdf or adams */
+  hs_dopri *dp;          /* Dormand-Prince 5(4) when solver.method is dopri5 */
+  hs_continuous cont;    /* control.evaluation continuous: the controller in the RHS */
+  int nc;                /* controller states appended to the plant's (continuous) */
+  int sampler;           /* continuous: 1 if sampled sensors need the sample callback */
+  double view_sp[2], view_phi, view_u[2]; /* continuous: the controller at the last row */
   hs_sensors sens;
   hs_controller ctl;
   hs_traj traj;
   hs_sim_config cfg;
   double h;              /* s, controller sample period */
-  double *x0, *x;        /* initial and current state (nx each) */
+  double *x0, *x;        /* initial and current state (nx, + nc controller states) */
   hs_record rec;
   hs_sense_out sense;    /* last sensor readings */
   double a0[2];          /* m, joint 1 at zero twist */
@@ -76,6 +81,9 @@ int hs_record_column_index(const char *name) {
   return -1;
 }
 
+static int exp_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
+                    double *xcdot);
+
 /* Steps per period, requiring an integer multiple of dt (to 1e-6 relative). */
 static int steps_per(double period, double dt, const char *key, long *out, hs_error *err) {
   double r = period / dt;
@@ -92,6 +100,7 @@ static void exp_release(hs_experiment *e) {
   if (!e) return;
   if (e->have_sim) hs_sim_free(&e->sim);
   hs_cvode_free(&e->cv);
+  hs_dopri_free(&e->dp);
   if (e->have_sens) hs_sensors_free(&e->sens);
   hs_model_free(&e->m);
   free(e->x0);
@@ -162,8 +171,8 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     goto fail;
   }
   if (sp->method != HS_METHOD_RK4 && sp->method != HS_METHOD_CVODE_BDF &&
-      sp->method != HS_METHOD_CVODE_ADAMS) {
-    rc = hs_error_set(err, HS_EINVAL, "solver.method = %d: must be rk4, bdf or adams",
+      sp->method != HS_METHOD_CVODE_ADAMS && sp->method != HS_METHOD_DOPRI5) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.method = %d: must be rk4, bdf, adams or dopri5",
                       (int)sp->method);
     goto fail;
   }
@@ -200,6 +209,7 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
    * a step too long for one is a failed simulation, exit 1, naming the mode */
   e->cfg.step_check = 1;
   e->cfg.substeps_auto = sp->substeps_auto;
+  e->cfg.dense_jacobian = sp->dense_jacobian;
   const hs_model *m = e->m;
   if ((rc = hs_traj_init(&e->traj, &p->traj, &m->arm, err))) goto fail;
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
@@ -208,9 +218,22 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   e->have_sens = 1;
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
   e->have_sim = 1;
-  if (sp->method != HS_METHOD_RK4 && (rc = hs_cvode_create(m, sp->method, &e->cv, err)))
-    goto fail;
   hs_arm_base_point(&m->arm, 0.0, e->a0);
+  const hs_continuous *cont = NULL;
+  if (p->control.evaluation == HS_EVAL_CONTINUOUS) {
+    e->nc = hs_controller_nstates(&e->ctl);
+    e->cont.nc = e->nc;
+    e->cont.fn = exp_cont;
+    e->cont.ctx = e;
+    e->sampler = hs_sensors_sampled(&e->sens);
+    cont = &e->cont;
+    if ((rc = hs_sim_set_continuous(&e->sim, cont, err))) goto fail;
+  }
+  if ((sp->method == HS_METHOD_CVODE_BDF || sp->method == HS_METHOD_CVODE_ADAMS) &&
+      (rc = hs_cvode_create_ex(m, sp->method, cont, sp->dense_jacobian, &e->cv, err)))
+    goto fail;
+  if (sp->method == HS_METHOD_DOPRI5 && (rc = hs_dopri_create(m, cont, &e->dp, err)))
+    goto fail;
 
   /* initial state at rest */
   double th0[2];
@@ -247,8 +270,8 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     }
   }
   if ((rc = check_stops(e, err))) goto fail;
-  e->x0 = malloc(sizeof(double) * (size_t)m->nx);
-  e->x = malloc(sizeof(double) * (size_t)m->nx);
+  e->x0 = calloc((size_t)(m->nx + e->nc), sizeof(double));
+  e->x = calloc((size_t)(m->nx + e->nc), sizeof(double));
   long nsteps = (long)ceil(sp->duration / sp->dt - 1e-9);
   e->rec.ncol = HS_REC_NCOL;
   e->rec.capacity = nsteps / out_every + 2;
@@ -259,7 +282,7 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     goto fail;
   }
   hs_model_rest_state(m, th0, e->x0);
-  memcpy(e->x, e->x0, sizeof(double) * (size_t)m->nx);
+  memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
   *out = e;
   return HS_OK;
 fail:
@@ -267,29 +290,56 @@ fail:
   return rc;
 }
 
-static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
-  hs_experiment *e = ctx;
+/* The controller's input at (t, x): the instruments sampled now (sampled: advances
+ * their clocks and noise, into e->sense) or read continuously (pure, into *so). */
+static void exp_input(hs_experiment *e, double t, const double *x, int sample,
+                      hs_sense_out *so, hs_control_input *in) {
   const hs_model *m = e->m;
   double q[3], qd[3], ee[2], pa[2], pb[2];
   hs_model_coords(m, x, q, qd);
   hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
-  for (int i = 0; i < 2; ++i) {
-    pa[i] = x[m->off_pa[i]];
-    pb[i] = x[m->off_pb[i]];
+  if (sample) {
+    for (int i = 0; i < 2; ++i) {
+      pa[i] = x[m->off_pa[i]];
+      pb[i] = x[m->off_pb[i]];
+    }
+    hs_sensors_sample(&e->sens, t, q + 1, ee, pa, pb, so);
+  } else {
+    hs_sensors_read(&e->sens, q + 1, ee, so);
   }
-  hs_sensors_sample(&e->sens, t, q + 1, ee, pa, pb, &e->sense);
   hs_traj_point tp;
   hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
-  hs_control_input in;
   for (int i = 0; i < 2; ++i) {
-    in.theta[i] = e->sense.theta[i];
-    in.ee_camera[i] = e->sense.ee_camera[i];
-    in.desired[i] = tp.pos[i];
-    in.theta_ref[i] = tp.theta[i];
-    in.theta_ref_rate[i] = tp.theta_rate[i];
+    in->theta[i] = so->theta[i];
+    in->ee_camera[i] = so->ee_camera[i];
+    in->desired[i] = tp.pos[i];
+    in->theta_ref[i] = tp.theta[i];
+    in->theta_ref_rate[i] = tp.theta_rate[i];
   }
-  in.camera_valid = e->sense.camera_valid;
+  in->camera_valid = so->camera_valid;
+}
+
+static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
+  hs_experiment *e = ctx;
+  hs_control_input in;
+  exp_input(e, t, x, 1, &e->sense, &in);
+  if (e->cont.fn) {
+    /* continuous control: this is the sensors' sample; the law runs in the RHS */
+    hs_controller_cont_sample(&e->ctl, &in, x + e->m->nx);
+    return 0;
+  }
   hs_controller_update(&e->ctl, &in, u);
+  return 0;
+}
+
+/* Continuous control: u and the controller states' rates at (t, x, xc). */
+static int exp_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
+                    double *xcdot) {
+  hs_experiment *e = ctx;
+  hs_sense_out so;
+  hs_control_input in;
+  exp_input(e, t, x, 0, &so, &in);
+  hs_controller_cont_eval(&e->ctl, &in, xc, u, xcdot, NULL, NULL);
   return 0;
 }
 
@@ -305,11 +355,24 @@ static int exp_observer(void *ctx, double t, const double *x, const double u[2])
   hs_arm_fk(&m->arm, q[1], q[2], fk);
   hs_traj_point tp;
   hs_traj_eval(&e->traj, t, &tp);
+  const double *sp_rec = e->ctl.setpoint;
+  double phi_rec = e->ctl.phi_est;
+  if (e->cont.fn) {
+    /* continuous: what the controller outputs at this instant */
+    hs_sense_out so;
+    hs_control_input in;
+    double xcd[HS_SIM_MAX_CTRL_STATES];
+    exp_input(e, t, x, 0, &so, &in);
+    hs_controller_cont_eval(&e->ctl, &in, x + m->nx, e->view_u, xcd, e->view_sp, &e->view_phi);
+    sp_rec = e->view_sp;
+    phi_rec = e->view_phi;
+    u = e->view_u;
+  }
   r[HS_REC_T] = t;
   for (int i = 0; i < 2; ++i) {
     r[HS_REC_THETA1 + i] = q[1 + i];
     r[HS_REC_THETA1_REF + i] = tp.theta[i];
-    r[HS_REC_THETA1_SP + i] = e->ctl.setpoint[i];
+    r[HS_REC_THETA1_SP + i] = sp_rec[i];
     r[HS_REC_OMEGA1 + i] = qd[1 + i];
     double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
     r[HS_REC_PA1 + 2 * i] = pa - HS_P_ATM;
@@ -325,7 +388,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u[2])
   }
   r[HS_REC_TWIST] = q[0];
   r[HS_REC_TWIST_RATE] = qd[0];
-  r[HS_REC_TWIST_EST] = e->ctl.phi_est;
+  r[HS_REC_TWIST_EST] = phi_rec;
   r[HS_REC_X_EE] = ee[0];
   r[HS_REC_Y_EE] = ee[1];
   r[HS_REC_X_REF] = tp.pos[0];
@@ -350,9 +413,19 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   memset(&e->sense, 0, sizeof e->sense);
   e->rec.nrow = 0;
   const double u0[2] = {0.0, 0.0};
-  if (e->cv)
-    return hs_cvode_run(e->cv, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
-  return hs_sim_run(&e->sim, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
+  /* continuous: the controller's states at t = 0 (no derivative kick), and the sample
+   * callback only where an instrument is sampled by nature */
+  hs_controller_fn ctl = exp_controller;
+  if (e->cont.fn) {
+    hs_sense_out so;
+    hs_control_input in;
+    exp_input(e, 0.0, e->x, 0, &so, &in);
+    hs_controller_cont_init(&e->ctl, &in, e->x + m->nx);
+    if (!e->sampler) ctl = NULL;
+  }
+  if (e->cv) return hs_cvode_run(e->cv, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
+  if (e->dp) return hs_dopri_run(e->dp, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
+  return hs_sim_run(&e->sim, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
 }
 
 const hs_record *hs_experiment_record(const hs_experiment *e) { return &e->rec; }
@@ -382,6 +455,12 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   if (e->cv) {
     hs_cvode_stats st;
     hs_cvode_get_stats(e->cv, &st);
+    s->steps = st.steps;
+    s->sim_time = st.t;
+  }
+  if (e->dp) {
+    hs_dopri_stats st;
+    hs_dopri_get_stats(e->dp, &st);
     s->steps = st.steps;
     s->sim_time = st.t;
   }

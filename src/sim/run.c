@@ -45,6 +45,7 @@ int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
 void hs_sim_free(hs_sim *s) {
   if (!s) return;
   hs_rk4_free(&s->rk);
+  if (s->rkc.k1) hs_rk4_free(&s->rkc);
   free(s->x_prev);
   s->x_prev = s->lo = s->hi = s->w = s->work = NULL;
 }
@@ -350,12 +351,94 @@ static int diverged(hs_sim *s, int bad, double t_bad, double t_good, double h,
                       m->states[bad].unit, t_good, what, cause);
 }
 
+int hs_sim_set_continuous(hs_sim *s, const hs_continuous *c, hs_error *err) {
+  if (s->rkc.k1) hs_rk4_free(&s->rkc);
+  memset(&s->cont, 0, sizeof s->cont);
+  if (!c || !c->fn) return HS_OK;
+  if (!(c->nc >= 0 && c->nc <= HS_SIM_MAX_CTRL_STATES))
+    return hs_error_set(err, HS_EINVAL, "sim: %d controller states: must be in [0, %d]", c->nc,
+                        HS_SIM_MAX_CTRL_STATES);
+  s->cont = *c;
+  return hs_rk4_init(&s->rkc, s->model->nx + c->nc, err);
+}
+
+/* y' for continuous control: the controller at (t, y), then the plant under its u. */
+static int cont_rhs(void *ctx, double t, const double *y, double *ydot) {
+  hs_sim *s = ctx;
+  const int nx = s->model->nx;
+  int rc = s->cont.fn(s->cont.ctx, t, y, y + nx, s->u, ydot + nx);
+  if (rc) return rc < 0 ? rc : -rc;
+  return hs_plant_deriv(s->model, t, y, s->u, ydot, NULL);
+}
+
+/* The run loop under continuous control: classical RK4 on y = (x, xc) (hs_rk4_step),
+ * the controller callback as the sampler of the sampled sensors, the same grid, bounds,
+ * start check and substeps as the sampled loop. */
+static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
+                          hs_controller_fn controller, void *cctx, hs_observer_fn observer,
+                          void *octx, hs_error *err) {
+  const hs_model *m = s->model;
+  const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
+  const double dt = cfg->dt;
+  double ydot[HS_SIM_MAX_CTRL_STATES];
+  int rc = s->cont.fn(s->cont.ctx, 0.0, y, y + m->nx, s->u, ydot);
+  if (rc) return rc;
+  if (cfg->step_check == 1) {
+    hs_mode_result worst;
+    if ((rc = scan_start(s, y, &worst)))
+      return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
+    if (worst.h_max < dt) {
+      if (!cfg->substeps_auto) return too_long(&worst, dt, 0.0, "", err);
+      s->substeps = s->substeps_max = substeps_for(dt, worst.h_max);
+    }
+  }
+  for (long k = 0; k < nsteps; ++k) {
+    const double t = (double)k * dt;
+    if (controller && k % cfg->control_every == 0) {
+      double u_dummy[2] = {s->u[0], s->u[1]};
+      if ((rc = controller(cctx, t, y, u_dummy))) return rc;
+    }
+    if (observer && k % cfg->output_every == 0) {
+      if ((rc = observer(octx, t, y, s->u))) return rc;
+    }
+    const int ns = s->substeps;
+    const double h = dt / ns;
+    for (int j = 0; j < ns; ++j) {
+      const double ts = t + (double)j * h;
+      memcpy(s->x_prev, y, sizeof(double) * (size_t)m->nx);
+      rc = hs_rk4_step(&s->rkc, cont_rhs, s, ts, h, y);
+      if (rc < 0)
+        return hs_error_set(err, HS_ESOLVER, "derivative or controller failed (code %d) at "
+                            "t = %.6g s", rc, ts);
+      int bad = hs_state_check(m, y);
+      if (bad >= 0) {
+        s->steps = k + 1;
+        memcpy(s->rk.xt, y, sizeof(double) * (size_t)m->nx);
+        return diverged(s, bad, ts + h, ts, h, err);
+      }
+    }
+    s->steps = k + 1;
+    if (ns > 1) ++s->steps_subdivided;
+  }
+  if (observer) {
+    if ((rc = observer(octx, (double)nsteps * dt, y, s->u))) return rc;
+  }
+  return HS_OK;
+}
+
 int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err) {
   const hs_model *m = s->model;
   int bad, rc0 = hs_sim_check_start(m, cfg, x, err);
   if (rc0) return rc0;
+  if (s->cont.fn) {
+    s->steps = 0;
+    s->substeps = s->substeps_max = 1;
+    s->steps_subdivided = 0;
+    s->hlambda_max = 0.0;
+    return run_continuous(s, cfg, x, controller, cctx, observer, octx, err);
+  }
   s->u[0] = u0 ? u0[0] : 0.0;
   s->u[1] = u0 ? u0[1] : 0.0;
   const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);

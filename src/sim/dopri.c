@@ -1,0 +1,255 @@
+/* Dormand-Prince 5(4) with PI step control, dense output and stiffness detection (sim.h).
+ *
+ * Coefficients: Dormand & Prince, J. Comput. Appl. Math. 6 (1980) 19-26; the dense
+ * output and the step-size controller as in Hairer, Norsett & Wanner, Solving ODEs I,
+ * 2nd ed., sec. II.4-II.6 (their DOPRI5). A one-step method needs no history, so a jump
+ * of the held input at a controller sample costs nothing but a fresh first stage (no
+ * FSAL reuse across the sample); steps are cut to end on the samples. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/sim.h"
+#include "system.h"
+
+struct hs_dopri {
+  const hs_model *model;
+  hs_system sys;
+  int n;
+  double *y, *y1, *ysti, *k1, *k2, *k3, *k4, *k5, *k6, *k7, *yint, *atol_nom, *x_prev;
+  double *r1, *r2, *r3, *r4, *r5; /* dense output coefficients of the last step */
+  hs_dopri_stats stats;
+};
+
+void hs_dopri_free(hs_dopri **sp) {
+  if (!sp || !*sp) return;
+  free((*sp)->y);
+  free(*sp);
+  *sp = NULL;
+}
+
+int hs_dopri_create(const hs_model *m, const hs_continuous *cont, hs_dopri **out,
+                    hs_error *err) {
+  *out = NULL;
+  if (cont && cont->fn && !(cont->nc >= 0 && cont->nc <= HS_SIM_MAX_CTRL_STATES))
+    return hs_error_set(err, HS_EINVAL, "dopri5: %d controller states: must be in [0, %d]",
+                        cont->nc, HS_SIM_MAX_CTRL_STATES);
+  hs_dopri *s = calloc(1, sizeof *s);
+  if (!s) return hs_error_set(err, HS_ENOMEM, "dopri5: cannot allocate");
+  s->model = m;
+  hs_system_init(&s->sys, m, cont);
+  const int n = s->n = s->sys.n;
+  double *b = calloc((size_t)n * 20u, sizeof(double));
+  if (!b) {
+    free(s);
+    return hs_error_set(err, HS_ENOMEM, "dopri5: cannot allocate 20 x %d doubles", n);
+  }
+  double **v[] = {&s->y,  &s->y1, &s->ysti, &s->k1, &s->k2, &s->k3, &s->k4,
+                  &s->k5, &s->k6, &s->k7,   &s->yint, &s->atol_nom, &s->x_prev,
+                  &s->r1, &s->r2, &s->r3,   &s->r4, &s->r5};
+  for (size_t i = 0; i < sizeof v / sizeof v[0]; ++i) *v[i] = b + i * (size_t)n;
+  for (int i = 0; i < n; ++i) s->atol_nom[i] = hs_system_nominal(&s->sys, i);
+  *out = s;
+  return HS_OK;
+}
+
+void hs_dopri_get_stats(const hs_dopri *s, hs_dopri_stats *out) { *out = s->stats; }
+
+static const double
+    c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9,
+    a21 = 1.0 / 5,
+    a31 = 3.0 / 40, a32 = 9.0 / 40,
+    a41 = 44.0 / 45, a42 = -56.0 / 15, a43 = 32.0 / 9,
+    a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 6561, a54 = -212.0 / 729,
+    a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a64 = 49.0 / 176,
+    a65 = -5103.0 / 18656,
+    a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784,
+    a76 = 11.0 / 84,
+    e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200,
+    e6 = 22.0 / 525, e7 = -1.0 / 40,
+    d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0,
+    d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0,
+    d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 33244168.0;
+
+#define RHS(t_, y_, k_)                                                                       \
+  do {                                                                                        \
+    int rc_ = hs_system_rhs(&s->sys, (t_), (y_), (k_));                                       \
+    ++s->stats.rhs_evals;                                                                     \
+    if (rc_) return rc_;                                                                      \
+  } while (0)
+
+/* One trial step of size h from (t, y) with k1 = f(t, y): y1, k7 = f(t + h, y1), the
+ * weighted RMS error estimate *errn and the stiffness quotient *hrho. Returns f's code
+ * (> 0: a trial state with a non-finite derivative, treated as a rejection). */
+static int trial(hs_dopri *s, double t, double h, const double *w_atol, double rtol,
+                 double *errn, double *hrho) {
+  const int n = s->n;
+  double *y = s->y, *y1 = s->y1, *yt = s->ysti;
+  double *k1 = s->k1, *k2 = s->k2, *k3 = s->k3, *k4 = s->k4, *k5 = s->k5, *k6 = s->k6,
+         *k7 = s->k7;
+  for (int i = 0; i < n; ++i) y1[i] = y[i] + h * a21 * k1[i];
+  RHS(t + c2 * h, y1, k2);
+  for (int i = 0; i < n; ++i) y1[i] = y[i] + h * (a31 * k1[i] + a32 * k2[i]);
+  RHS(t + c3 * h, y1, k3);
+  for (int i = 0; i < n; ++i) y1[i] = y[i] + h * (a41 * k1[i] + a42 * k2[i] + a43 * k3[i]);
+  RHS(t + c4 * h, y1, k4);
+  for (int i = 0; i < n; ++i)
+    y1[i] = y[i] + h * (a51 * k1[i] + a52 * k2[i] + a53 * k3[i] + a54 * k4[i]);
+  RHS(t + c5 * h, y1, k5);
+  for (int i = 0; i < n; ++i)
+    yt[i] = y[i] + h * (a61 * k1[i] + a62 * k2[i] + a63 * k3[i] + a64 * k4[i] + a65 * k5[i]);
+  RHS(t + h, yt, k6);
+  for (int i = 0; i < n; ++i)
+    y1[i] = y[i] + h * (a71 * k1[i] + a73 * k3[i] + a74 * k4[i] + a75 * k5[i] + a76 * k6[i]);
+  RHS(t + h, y1, k7);
+  double e2 = 0.0, num = 0.0, den = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double sk = w_atol[i] + rtol * fmax(fabs(y[i]), fabs(y1[i]));
+    const double ei =
+        h * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] + e7 * k7[i]);
+    e2 += (ei / sk) * (ei / sk);
+    const double dk = (k7[i] - k6[i]) / s->atol_nom[i], dy = (y1[i] - yt[i]) / s->atol_nom[i];
+    num += dk * dk;
+    den += dy * dy;
+  }
+  *errn = sqrt(e2 / n);
+  *hrho = den > 0.0 ? h * sqrt(num / den) : 0.0;
+  return 0;
+}
+
+static void dense_coeffs(hs_dopri *s, double h) {
+  const int n = s->n;
+  for (int i = 0; i < n; ++i) {
+    const double ydiff = s->y1[i] - s->y[i], bspl = h * s->k1[i] - ydiff;
+    s->r1[i] = s->y[i];
+    s->r2[i] = ydiff;
+    s->r3[i] = bspl;
+    s->r4[i] = ydiff - h * s->k7[i] - bspl;
+    s->r5[i] = h * (d1 * s->k1[i] + d3 * s->k3[i] + d4 * s->k4[i] + d5 * s->k5[i] +
+                    d6 * s->k6[i] + d7 * s->k7[i]);
+  }
+}
+
+static void dense_eval(hs_dopri *s, double th, double *out) {
+  const double th1 = 1.0 - th;
+  for (int i = 0; i < s->n; ++i)
+    out[i] = s->r1[i] + th * (s->r2[i] + th1 * (s->r3[i] + th * (s->r4[i] + th1 * s->r5[i])));
+}
+
+int hs_dopri_run(hs_dopri *s, const hs_sim_config *cfg, double *x, const double u0[2],
+                 hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
+                 hs_error *err) {
+  const hs_model *m = s->model;
+  const int n = s->n;
+  memset(&s->stats, 0, sizeof s->stats);
+  s->stats.h_min = INFINITY;
+  int rc = hs_sim_check_start(m, cfg, x, err);
+  if (rc) return rc;
+  if (!(cfg->rtol >= 1e-12 && cfg->rtol <= 0.1))
+    return hs_error_set(err, HS_EINVAL, "solver.rtol = %g: must be in [1e-12, 0.1]", cfg->rtol);
+  if (!(isfinite(cfg->atol_scale) && cfg->atol_scale > 0.0))
+    return hs_error_set(err, HS_EINVAL, "solver.atol_scale = %g: must be > 0", cfg->atol_scale);
+  const double rtol = cfg->rtol;
+  double *w_atol = s->yint + 0; /* reuse: filled below, yint used only for output */
+  double *atol = s->x_prev;     /* x_prev holds atol; the plant's last good state is r1 */
+  for (int i = 0; i < n; ++i) atol[i] = cfg->atol_scale * rtol * s->atol_nom[i];
+  (void)w_atol;
+  s->sys.u[0] = u0 ? u0[0] : 0.0;
+  s->sys.u[1] = u0 ? u0[1] : 0.0;
+  s->sys.rhs_code = 0;
+  memcpy(s->y, x, sizeof(double) * (size_t)n);
+  const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
+  const long ce = controller ? cfg->control_every : nsteps, oe = cfg->output_every;
+  const double dt = cfg->dt, hmax = cfg->max_step > 0.0 ? cfg->max_step : INFINITY;
+  /* PI controller of DOPRI5: beta = 0.04, safety 0.9, step ratio in [0.2, 10] */
+  const double beta = 0.04, expo1 = 0.2 - 0.75 * beta, safe = 0.9, facc1 = 5.0, facc2 = 0.1;
+  double facold = 1e-4, h = fmin(1e-6, hmax);
+  long k_c = 0;
+  double t = 0.0;
+  for (;;) {
+    /* at a controller sample (or the start / end): the sample, then the observer */
+    if (controller && k_c % ce == 0 && k_c < nsteps) {
+      double u_s[2] = {s->sys.u[0], s->sys.u[1]};
+      if ((rc = controller(cctx, t, s->y, u_s))) return rc;
+      if (!s->sys.cont.fn) {
+        s->sys.u[0] = u_s[0];
+        s->sys.u[1] = u_s[1];
+      }
+    }
+    if (observer && (k_c % oe == 0 || k_c == nsteps)) {
+      if ((rc = observer(octx, t, s->y, s->sys.u))) return rc;
+    }
+    if (k_c >= nsteps) break;
+    long k_stop = controller ? (k_c / ce + 1) * ce : nsteps;
+    if (k_stop > nsteps) k_stop = nsteps;
+    const double t_stop = (double)k_stop * dt;
+    long next_obs = observer ? (k_c / oe + 1) * oe : k_stop;
+    /* the input (or a sampled sensor) may have changed: a fresh first stage */
+    rc = hs_system_rhs(&s->sys, t, s->y, s->k1);
+    ++s->stats.rhs_evals;
+    if (rc) return hs_error_set(err, HS_ESOLVER, "derivative failed (code %d) at t = %.6g s",
+                                s->sys.rhs_code ? s->sys.rhs_code : rc, t);
+    int last = 0;
+    while (!last) {
+      if (h > hmax) h = hmax;
+      /* end on the sample exactly; stretch a step that would leave a sliver */
+      if (t + 1.01 * h >= t_stop) {
+        h = t_stop - t;
+        last = 1;
+      }
+      if (!(h > 1e-14 * fmax(1.0, t)))
+        return hs_error_set(err, HS_ESOLVER, "dopri5: step size %g s too small at t = %.6g s "
+                            "(state %s)", h, t, m->states[0].name);
+      double errn, hrho;
+      rc = trial(s, t, h, atol, rtol, &errn, &hrho);
+      if (rc < 0)
+        return hs_error_set(err, HS_ESOLVER, "derivative failed (code %d) at t = %.6g s",
+                            s->sys.rhs_code ? s->sys.rhs_code : rc, t);
+      if (rc > 0) errn = 1e10; /* a non-finite trial: reject and shrink */
+      const double fac11 = pow(errn > 1e-300 ? errn : 1e-300, expo1);
+      if (errn <= 1.0) {
+        /* accepted */
+        double fac = fac11 / pow(facold, beta);
+        fac = fmax(facc2, fmin(facc1, fac / safe));
+        facold = fmax(errn, 1e-4);
+        dense_coeffs(s, h);
+        const double t0 = t;
+        t = last ? t_stop : t + h;
+        memcpy(s->y, s->y1, sizeof(double) * (size_t)n);
+        memcpy(s->k1, s->k7, sizeof(double) * (size_t)n); /* FSAL */
+        ++s->stats.steps;
+        if (hrho > 3.25) ++s->stats.stiff_steps;
+        if (h < s->stats.h_min) s->stats.h_min = h;
+        if (h > s->stats.h_max) s->stats.h_max = h;
+        s->stats.t = t;
+        int bad = hs_state_check(m, s->y);
+        if (bad >= 0)
+          return hs_error_set(err, HS_EDIVERGED,
+                              "simulation diverged at t = %.6g s: state %s = %g %s (last good "
+                              "value %g %s at t = %.6g s)",
+                              t, m->states[bad].name, s->y[bad], m->states[bad].unit,
+                              s->r1[bad], m->states[bad].unit, t0);
+        /* observer times inside the step, from the dense output */
+        while (observer && next_obs < k_stop && (double)next_obs * dt <= t) {
+          const double to = (double)next_obs * dt;
+          dense_eval(s, (to - t0) / (t - t0), s->yint);
+          if ((rc = observer(octx, to, s->yint, s->sys.u))) return rc;
+          next_obs += oe;
+        }
+        h = h / fac;
+      } else {
+        h = h / fmin(facc1, fac11 / safe);
+        last = 0;
+        ++s->stats.rejected;
+        if (s->stats.rejected > 10000000L)
+          return hs_error_set(err, HS_ESOLVER, "dopri5: too many rejected steps at t = %.6g s",
+                              t);
+      }
+    }
+    k_c = k_stop;
+    t = (double)k_c * dt;
+  }
+  memcpy(x, s->y, sizeof(double) * (size_t)n);
+  s->stats.t = (double)nsteps * dt;
+  return HS_OK;
+}
