@@ -17,7 +17,7 @@ struct hs_dopri {
   hs_system sys;
   int n;
   double *y, *y1, *ysti, *k1, *k2, *k3, *k4, *k5, *k6, *k7, *yint, *atol_nom, *x_prev;
-  double *r1, *r2, *r3, *r4, *r5; /* dense output coefficients of the last step */
+  double *r1, *r2, *r3, *r4, *r5; /* dense output: y0, k1 and h of the last step */
   hs_dopri_stats stats;
 };
 
@@ -66,10 +66,7 @@ static const double
     a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784,
     a76 = 11.0 / 84,
     e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200,
-    e6 = 22.0 / 525, e7 = -1.0 / 40,
-    d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0,
-    d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0,
-    d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 33244168.0;
+    e6 = 22.0 / 525, e7 = -1.0 / 40;
 
 #define RHS(t_, y_, k_)                                                                       \
   do {                                                                                        \
@@ -117,23 +114,28 @@ static int trial(hs_dopri *s, double t, double h, const double *w_atol, double r
   return 0;
 }
 
+/* Dense output: y(t0 + th h) = y0 + h sum_j b_j(th) k_j with Shampine's 4th-order
+ * continuous extension of DOPRI5 (Hairer, Norsett & Wanner I, sec. II.6): the stages of
+ * the step just accepted are kept (y0 and k1 copied into r1, r2; k3..k7 stay until the
+ * next trial), so an observer time costs one pass over the state. */
 static void dense_coeffs(hs_dopri *s, double h) {
-  const int n = s->n;
-  for (int i = 0; i < n; ++i) {
-    const double ydiff = s->y1[i] - s->y[i], bspl = h * s->k1[i] - ydiff;
-    s->r1[i] = s->y[i];
-    s->r2[i] = ydiff;
-    s->r3[i] = bspl;
-    s->r4[i] = ydiff - h * s->k7[i] - bspl;
-    s->r5[i] = h * (d1 * s->k1[i] + d3 * s->k3[i] + d4 * s->k4[i] + d5 * s->k5[i] +
-                    d6 * s->k6[i] + d7 * s->k7[i]);
-  }
+  memcpy(s->r1, s->y, sizeof(double) * (size_t)s->n);
+  memcpy(s->r2, s->k1, sizeof(double) * (size_t)s->n);
+  s->r3[0] = h;
 }
 
 static void dense_eval(hs_dopri *s, double th, double *out) {
-  const double th1 = 1.0 - th;
+  const double h = s->r3[0], q = th * th * (3.0 - 2.0 * th), w = th * th * (th - 1.0) * (th - 1.0);
+  const double b1 = q * a71 + th * (th - 1.0) * (th - 1.0) -
+                    w * 5.0 * (2558722523.0 - 31403016.0 * th) / 11282082432.0;
+  const double b3 = q * a73 + w * 100.0 * (882725551.0 - 15701508.0 * th) / 32700410799.0;
+  const double b4 = q * a74 - w * 25.0 * (443332067.0 - 31403016.0 * th) / 1880347072.0;
+  const double b5 = q * a75 + w * 32805.0 * (23143187.0 - 3489224.0 * th) / 199316789632.0;
+  const double b6 = q * a76 - w * 55.0 * (29972135.0 - 7076736.0 * th) / 822651844.0;
+  const double b7 = th * th * (th - 1.0) + w * 10.0 * (7414447.0 - 829305.0 * th) / 29380423.0;
   for (int i = 0; i < s->n; ++i)
-    out[i] = s->r1[i] + th * (s->r2[i] + th1 * (s->r3[i] + th * (s->r4[i] + th1 * s->r5[i])));
+    out[i] = s->r1[i] + h * (b1 * s->r2[i] + b3 * s->k3[i] + b4 * s->k4[i] + b5 * s->k5[i] +
+                             b6 * s->k6[i] + b7 * s->k7[i]);
 }
 
 int hs_dopri_run(hs_dopri *s, const hs_sim_config *cfg, double *x, const double u0[2],

@@ -1,0 +1,204 @@
+/* The integrators and the two evaluations of the controller against each other.
+ *   - sampled vs continuous control: a zero-order hold at period h delays the command by
+ *     h/2 on average, so the closed loops differ by O(h): the record difference must
+ *     shrink about tenfold per decade of h and be small at h = 10 us;
+ *   - Dormand-Prince 5(4) and CVODE BDF (sparse KLU) against RK4 at 10 us (converged,
+ *     test_cvode.c) under continuous control on rig-p2 and on the line: within a small
+ *     multiple of their tolerance, and closer at a tighter one;
+ *   - the probed Jacobian pattern of the segment column is the lumped model's stencil,
+ *     and its colouring is valid (no two columns of a colour share a row). */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/hscara.h"
+#include "testutil.h"
+
+typedef struct run_rec {
+  long nrow;
+  double *data;
+  long steps;
+} run_rec;
+
+static run_rec run(const hs_experiment_params *p) {
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(p, &e, &err);
+  if (rc) print_error("create: %s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  rc = hs_experiment_run(e, &err);
+  if (rc) print_error("run: %s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  const hs_record *r = hs_experiment_record(e);
+  run_rec o = {r->nrow, malloc(sizeof(double) * (size_t)(r->nrow * r->ncol)), 0};
+  assert_non_null(o.data);
+  memcpy(o.data, r->data, sizeof(double) * (size_t)(r->nrow * r->ncol));
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  o.steps = s.steps;
+  hs_experiment_free(&e);
+  return o;
+}
+
+/* max over the record of the EE distance (m) and of |twist difference| (rad) */
+static void rec_diff(const run_rec *a, const run_rec *b, double *ee, double *tw) {
+  assert_int_equal(a->nrow, b->nrow);
+  *ee = *tw = 0.0;
+  for (long k = 0; k < a->nrow; ++k) {
+    const double *ra = a->data + k * HS_REC_NCOL, *rb = b->data + k * HS_REC_NCOL;
+    assert_rel(ra[HS_REC_T], rb[HS_REC_T], 1e-12, 1e-12);
+    double d = hypot(ra[HS_REC_X_EE] - rb[HS_REC_X_EE], ra[HS_REC_Y_EE] - rb[HS_REC_Y_EE]);
+    if (d > *ee) *ee = d;
+    double t = fabs(ra[HS_REC_TWIST] - rb[HS_REC_TWIST]);
+    if (t > *tw) *tw = t;
+  }
+}
+
+static void preset(const char *name, double duration, hs_experiment_params *p) {
+  assert_int_equal(hs_experiment_preset(name, p), HS_OK);
+  p->solver.duration = duration;
+}
+
+/* arm-step: PD with filtered derivative on both joints, a step at t = 0 */
+static void test_sampled_converges_to_continuous(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  preset("arm-step", 0.3, &p);
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  run_rec c = run(&p);
+  p.control.evaluation = HS_EVAL_SAMPLED;
+  const double periods[3] = {1e-3, 1e-4, 1e-5};
+  double d[3];
+  for (int k = 0; k < 3; ++k) {
+    p.control.sample_period = periods[k];
+    run_rec s = run(&p);
+    double tw;
+    rec_diff(&c, &s, &d[k], &tw);
+    print_message("arm-step sampled at %g s vs continuous: max EE difference %.3g mm\n",
+                  periods[k], 1e3 * d[k]);
+    free(s.data);
+  }
+  /* O(h): each decade at least 5x closer, and at 10 us within 0.05 mm */
+  assert_true(d[1] < 0.2 * d[0]);
+  assert_true(d[2] < 0.2 * d[1]);
+  assert_true(d[2] < 5e-5);
+  free(c.data);
+}
+
+static void methods_vs_rk4(const char *name, double duration, double tol_ee, double tol_tw) {
+  hs_experiment_params p;
+  preset(name, duration, &p);
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  run_rec ref = run(&p);
+  const hs_sim_method meth[2] = {HS_METHOD_DOPRI5, HS_METHOD_CVODE_BDF};
+  const char *mname[2] = {"DOPRI5", "BDF (KLU)"};
+  for (int k = 0; k < 2; ++k) {
+    double ee[2], tw[2];
+    const double rtol[2] = {1e-6, 1e-9};
+    for (int j = 0; j < 2; ++j) {
+      p.solver.method = meth[k];
+      p.solver.rtol = rtol[j];
+      run_rec r = run(&p);
+      rec_diff(&ref, &r, &ee[j], &tw[j]);
+      print_message("%s continuous, %s rtol %g vs RK4 10 us: max EE %.3g mm, twist %.3g rad, "
+                    "%ld steps (RK4 %ld)\n",
+                    name, mname[k], rtol[j], 1e3 * ee[j], tw[j], r.steps, ref.steps);
+      free(r.data);
+    }
+    assert_true(ee[0] < tol_ee);
+    assert_true(tw[0] < tol_tw);
+    /* converging on RK4's solution */
+    assert_true(ee[1] < 0.2 * ee[0] || ee[1] < 1e-8);
+  }
+  free(ref.data);
+}
+
+/* the rig: one joint, 13 kg, P control; 0.3 s covers the first edge and settling */
+static void test_methods_match_rk4_rig(void **state) {
+  (void)state;
+  methods_vs_rk4("rig-p2", 0.3, 1e-5, 1e-12);
+}
+
+/* the line on the 50-segment column: the first 0.15 s (acceleration and the twist) */
+static void test_methods_match_rk4_line(void **state) {
+  (void)state;
+  methods_vs_rk4("line-compensated", 0.15, 1e-5, 1e-5);
+}
+
+typedef struct col_ctx {
+  const hs_model *m;
+  double u[2];
+} col_ctx;
+static int plant_rhs(void *ctx, double t, const double *x, double *xd) {
+  const col_ctx *c = ctx;
+  return hs_plant_deriv(c->m, t, x, c->u, xd, NULL);
+}
+
+static void test_probed_pattern_is_the_stencil(void **state) {
+  (void)state;
+  hs_plant_params pp;
+  hs_plant_params_default(&pp);
+  pp.column.segments = 10;
+  hs_model *m = NULL;
+  assert_int_equal(hs_model_create(&pp, &m, NULL), HS_OK);
+  const int n = m->nx;
+  double *x = calloc((size_t)n * 2u, sizeof *x), *scale = x + n;
+  const double th[2] = {0.1, 1.0};
+  hs_model_rest_state(m, th, x);
+  for (int i = 0; i < n; ++i) {
+    scale[i] = hs_state_nominal(m, i);
+    x[i] += 1e-3 * scale[i] * sin(1.7 * i + 0.3);
+  }
+  const double *probes[1] = {x};
+  col_ctx c = {m, {1.0, -1.0}};
+  hs_sparsity sp;
+  assert_int_equal(hs_sparsity_probe(&sp, n, plant_rhs, &c, probes, 1, scale, NULL), HS_OK);
+  /* interior node i's acceleration row depends on nodes i-1, i, i+1 (angles and rates;
+   * node 0 is the floor, node N the top phi/dphi) and on nothing else */
+  const int ni = m->n_col_interior;
+  for (int i = 0; i < ni; ++i) {
+    const int row = m->off_col_omega + i;
+    int count = 0, ok = 1;
+    for (int j = 0; j < n; ++j)
+      for (int q = sp.colptr[j]; q < sp.colptr[j + 1]; ++q) {
+        if (sp.rowidx[q] != row) continue;
+        ++count;
+        const int is_phi = j >= m->off_col_phi && j < m->off_col_phi + ni &&
+                           abs(j - m->off_col_phi - i) <= 1;
+        const int is_om = j >= m->off_col_omega && j < m->off_col_omega + ni &&
+                          abs(j - m->off_col_omega - i) <= 1;
+        const int is_top = i == ni - 1 && (j == m->off_q || j == m->off_qd);
+        if (!(is_phi || is_om || is_top)) ok = 0;
+      }
+    const int expect = (i == 0 || i == ni - 1 ? 4 : 6) + (i == ni - 1 ? 2 : 0);
+    if (count != expect || !ok) print_error("node %d: %d entries (expected %d)\n", i + 1, count, expect);
+    assert_true(ok);
+    assert_int_equal(count, expect);
+  }
+  /* colouring: no row sees two columns of one colour */
+  int *seen = calloc((size_t)n * (size_t)sp.ncolors, sizeof *seen);
+  for (int j = 0; j < n; ++j)
+    for (int q = sp.colptr[j]; q < sp.colptr[j + 1]; ++q) {
+      int *slot = &seen[sp.rowidx[q] * sp.ncolors + sp.color[j]];
+      assert_int_equal(*slot, 0);
+      *slot = 1;
+    }
+  print_message("%d states: %d nonzeros, %d colours\n", n, sp.nnz, sp.ncolors);
+  assert_true(sp.ncolors < n / 2);
+  free(seen);
+  hs_sparsity_free(&sp);
+  free(x);
+  hs_model_free(&m);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_probed_pattern_is_the_stencil),
+      cmocka_unit_test(test_sampled_converges_to_continuous),
+      cmocka_unit_test(test_methods_match_rk4_rig),
+      cmocka_unit_test(test_methods_match_rk4_line),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
