@@ -112,7 +112,7 @@ foreach(src ${HS_BENCH_SRC})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_compile_options(${name} PRIVATE ${HS_WARN})
-  target_link_libraries(${name} PRIVATE hscara_core)
+  target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core)
 endforeach()
 
 # --- tests: every tests/test_*.c is one ctest executable ---

@@ -237,9 +237,12 @@ void hs_cvode_free(hs_cvode **s); /* NULL-safe; sets *s = NULL */
 /* The same with continuous control (cont may be NULL: sampled) and the choice of linear
  * solver (dense = 1: dense LU). The pattern of the sparse Jacobian is probed here, at
  * rest states with the joints at mid-range, in and beyond their stops, and the spools
- * open either way; the probes call cont->fn, which must be ready. */
+ * open either way, and at y_probe (optional: the run's initial state, where a continuous
+ * controller is not saturated, so that its couplings are seen; a coupling a probe misses
+ * would make the coloured differences mix columns); the probes call cont->fn, which must
+ * be ready. */
 int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continuous *cont,
-                       int dense, hs_cvode **out, hs_error *err);
+                       int dense, const double *y_probe, hs_cvode **out, hs_error *err);
 
 /* hs_sim_run's contract (see there) with CVODE. cfg->method must be the handle's method;
  * rtol, atol_scale and max_step are checked (HS_EINVAL naming solver.rtol,

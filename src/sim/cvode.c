@@ -94,12 +94,15 @@ static int cvode_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *
 
 /* Probe states for the pattern: every branch of the model taken somewhere (stops engaged
  * either side, lands open either way, pressures apart), plus a perturbed rest state. */
-static int probe_pattern(hs_cvode *s, hs_error *err) {
+static int probe_pattern(hs_cvode *s, const double *y_probe, hs_error *err) {
   const hs_model *m = s->model;
   const int n = s->sys.n, nx = m->nx, jq = m->compliant ? 1 : 0;
-  double *buf = calloc((size_t)n * 3u, sizeof(double));
+  double *buf = calloc((size_t)n * 4u, sizeof(double));
   if (!buf) return hs_error_set(err, HS_ENOMEM, "cvode: cannot allocate the probe states");
-  const double *probes[3] = {buf, buf + n, buf + 2 * n};
+  const double *probes[4] = {buf, buf + n, buf + 2 * n, buf + 3 * n};
+  const int np = y_probe ? 4 : 3;
+  if (y_probe)
+    for (int i = 0; i < n; ++i) buf[3 * n + i] = y_probe[i] + 1e-6 * s->scale[i];
   double th[2];
   for (int i = 0; i < 2; ++i)
     th[i] = 0.5 * (m->actuator[i].p.angle_min + m->actuator[i].p.angle_max);
@@ -126,7 +129,7 @@ static int probe_pattern(hs_cvode *s, hs_error *err) {
     if (m->compliant) y[m->off_qd] = 0.05 * sg;
   }
   (void)nx;
-  int rc = hs_sparsity_probe(&s->sp, n, hs_system_rhs, &s->sys, probes, 3, s->scale, err);
+  int rc = hs_sparsity_probe(&s->sp, n, hs_system_rhs, &s->sys, probes, np, s->scale, err);
   free(buf);
   return rc;
 }
@@ -160,11 +163,11 @@ void hs_cvode_free(hs_cvode **sp) {
 }
 
 int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_error *err) {
-  return hs_cvode_create_ex(m, method, NULL, 0, out, err);
+  return hs_cvode_create_ex(m, method, NULL, 0, NULL, out, err);
 }
 
 int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continuous *cont,
-                       int dense, hs_cvode **out, hs_error *err) {
+                       int dense, const double *y_probe, hs_cvode **out, hs_error *err) {
   *out = NULL;
   if (method != HS_METHOD_CVODE_BDF && method != HS_METHOD_CVODE_ADAMS)
     return hs_error_set(err, HS_EINVAL, "solver.method = %d: not a CVODE method", (int)method);
@@ -221,7 +224,7 @@ int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continu
   }
 #ifdef HS_HAVE_KLU
   if (method == HS_METHOD_CVODE_BDF && !dense) {
-    int rc = probe_pattern(s, err);
+    int rc = probe_pattern(s, y_probe, err);
     if (rc) {
       hs_cvode_free(&s);
       return rc;

@@ -83,6 +83,8 @@ int hs_record_column_index(const char *name) {
 
 static int exp_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
                     double *xcdot);
+static void exp_input(hs_experiment *e, double t, const double *x, int sample,
+                      hs_sense_out *so, hs_control_input *in);
 
 /* Steps per period, requiring an integer multiple of dt (to 1e-6 relative). */
 static int steps_per(double period, double dt, const char *key, long *out, hs_error *err) {
@@ -229,9 +231,6 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     cont = &e->cont;
     if ((rc = hs_sim_set_continuous(&e->sim, cont, err))) goto fail;
   }
-  if ((sp->method == HS_METHOD_CVODE_BDF || sp->method == HS_METHOD_CVODE_ADAMS) &&
-      (rc = hs_cvode_create_ex(m, sp->method, cont, sp->dense_jacobian, &e->cv, err)))
-    goto fail;
   if (sp->method == HS_METHOD_DOPRI5 && (rc = hs_dopri_create(m, cont, &e->dp, err)))
     goto fail;
 
@@ -283,6 +282,18 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   }
   hs_model_rest_state(m, th0, e->x0);
   memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
+  if (sp->method == HS_METHOD_CVODE_BDF || sp->method == HS_METHOD_CVODE_ADAMS) {
+    /* the initial state (with the controller's) is one of the pattern's probe states */
+    if (e->cont.fn) {
+      hs_sense_out so;
+      hs_control_input in;
+      exp_input(e, 0.0, e->x, 0, &so, &in);
+      hs_controller_cont_init(&e->ctl, &in, e->x + m->nx);
+    }
+    if ((rc = hs_cvode_create_ex(m, sp->method, cont, sp->dense_jacobian, e->x, &e->cv, err)))
+      goto fail;
+    memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
+  }
   *out = e;
   return HS_OK;
 fail:
