@@ -120,8 +120,9 @@ static double flow_growth(int n, double J[MAXB][MAXB], double h) {
 }
 
 static int rk4_stable(int n, double J[MAXB][MAXB], double h) {
-  const double exact = flow_growth(n, J, h);
-  return rk4_growth(n, J, h) <= (1.0 + 1e-4) * (exact > 1.0 ? exact : 1.0);
+  const double g = rk4_growth(n, J, h);
+  if (g <= 1.0 + 1e-4) return 1; /* the common case: no need for the exact flow */
+  return g <= (1.0 + 1e-4) * fmax(1.0, flow_growth(n, J, h));
 }
 
 double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
@@ -133,7 +134,7 @@ double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_ST
   /* the region lies inside |z| < 3 */
   double lo = 0.0, hi = 3.2 / r;
   if (rk4_stable(n, J, hi)) return INFINITY; /* e.g. only eigenvalues at 0 */
-  for (int it = 0; it < 50; ++it) {
+  for (int it = 0; it < 24; ++it) { /* 3.2/r / 2^24: 2e-7 of the step */
     double mid = 0.5 * (lo + hi);
     if (rk4_stable(n, J, mid)) lo = mid;
     else hi = mid;
