@@ -110,7 +110,7 @@ static void bench_one(const bench_case *c, const bench_case *meth, int runs, ben
   for (int l = 0; l < 2; ++l)
     for (int k = 0; k < MAXSET && lists[l]->set[k]; ++k)
       if (hs_param_set(&p, lists[l]->set[k], &err)) {
-        snprintf(o->msg, sizeof o->msg, "%s", err.msg);
+        snprintf(o->msg, sizeof o->msg, "%.150s", err.msg);
         return;
       }
   double *t = malloc(sizeof(double) * (size_t)runs);

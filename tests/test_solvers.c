@@ -154,7 +154,7 @@ static void test_probed_pattern_is_the_stencil(void **state) {
   const double *probes[1] = {x};
   col_ctx c = {m, {1.0, -1.0}};
   hs_sparsity sp;
-  assert_int_equal(hs_sparsity_probe(&sp, n, plant_rhs, &c, probes, 1, scale, NULL), HS_OK);
+  assert_int_equal(hs_sparsity_probe(&sp, n, plant_rhs, &c, probes, 1, scale, NULL, NULL), HS_OK);
   /* interior node i's acceleration row depends on nodes i-1, i, i+1 (angles and rates;
    * node 0 is the floor, node N the top phi/dphi) and on nothing else */
   const int ni = m->n_col_interior;

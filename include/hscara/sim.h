@@ -75,10 +75,12 @@ typedef struct hs_sparsity {
   int *rowidx;            /* nnz */
   int *color;             /* n */
 } hs_sparsity;
-/* probes: nprobes states of n entries; scale[n]: nominal magnitudes (difference steps). */
+/* probes: nprobes states of n entries; scale[n]: nominal magnitudes (difference steps);
+ * force (optional, n x n, column-major: force[j * n + i]): entries to include whatever
+ * the probes showed (couplings a saturated controller hides at every probe state). */
 int hs_sparsity_probe(hs_sparsity *sp, int n, hs_rhs_fn f, void *ctx,
                       const double *const *probes, int nprobes, const double *scale,
-                      hs_error *err);
+                      const unsigned char *force, hs_error *err);
 void hs_sparsity_free(hs_sparsity *sp);
 /* J at (t, y), fy = f(t, y), into values[nnz] (CSC order of sp). work: 2 n doubles. */
 int hs_sparsity_jacobian(const hs_sparsity *sp, hs_rhs_fn f, void *ctx, double t,

@@ -128,8 +128,28 @@ static int probe_pattern(hs_cvode *s, const double *y_probe, hs_error *err) {
     }
     if (m->compliant) y[m->off_qd] = 0.05 * sg;
   }
-  (void)nx;
-  int rc = hs_sparsity_probe(&s->sp, n, hs_system_rhs, &s->sys, probes, np, s->scale, err);
+  /* a continuous controller reads the joint angles and the twist (q) and its own states
+   * and drives the valves' first states through u: those couplings are kept even where
+   * every probe finds the controller saturated (a step at t = 0) */
+  unsigned char *force = NULL;
+  if (s->sys.cont.fn) {
+    force = calloc((size_t)n * (size_t)n, 1);
+    if (!force) {
+      free(buf);
+      return hs_error_set(err, HS_ENOMEM, "cvode: cannot allocate the pattern mask");
+    }
+    int rows[6 + HS_SIM_MAX_CTRL_STATES], nr = 0;
+    for (int v = 0; v < 2; ++v) /* the command drives the coil, or the spool directly */
+      for (int j = 0; j < m->valve[v].nstate; ++j) rows[nr++] = m->off_valve[v] + j;
+    for (int c = 0; c < s->sys.nc; ++c) rows[nr++] = nx + c;
+    for (int a = 0; a < nr; ++a) {
+      for (int j = 0; j < m->nq; ++j) force[(size_t)(m->off_q + j) * n + rows[a]] = 1;
+      for (int c = 0; c < s->sys.nc; ++c) force[(size_t)(nx + c) * n + rows[a]] = 1;
+    }
+  }
+  int rc = hs_sparsity_probe(&s->sp, n, hs_system_rhs, &s->sys, probes, np, s->scale, force,
+                             err);
+  free(force);
   free(buf);
   return rc;
 }

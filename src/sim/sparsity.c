@@ -24,7 +24,7 @@ void hs_sparsity_free(hs_sparsity *sp) {
 
 int hs_sparsity_probe(hs_sparsity *sp, int n, hs_rhs_fn f, void *ctx,
                       const double *const *probes, int nprobes, const double *scale,
-                      hs_error *err) {
+                      const unsigned char *force, hs_error *err) {
   memset(sp, 0, sizeof *sp);
   unsigned char *mark = calloc((size_t)n * (size_t)n, 1); /* mark[j * n + i]: column-major */
   double *y = malloc(sizeof(double) * 3u * (size_t)n);
@@ -53,6 +53,8 @@ int hs_sparsity_probe(hs_sparsity *sp, int n, hs_rhs_fn f, void *ctx,
     }
   }
   for (int j = 0; j < n; ++j) mark[(size_t)j * n + j] = 1; /* CVODE forms I - gamma J */
+  if (force)
+    for (size_t q = 0; q < (size_t)n * n; ++q) mark[q] |= force[q];
   long nnz = 0;
   for (size_t k = 0; k < (size_t)n * n; ++k) nnz += mark[k];
   sp->n = n;
