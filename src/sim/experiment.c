@@ -18,6 +18,12 @@ struct hs_experiment {
   int nc;                /* controller states appended to the plant's (continuous) */
   int sampler;           /* continuous: 1 if sampled sensors need the sample callback */
   double view_sp[2], view_phi, view_u[2]; /* continuous: the controller at the last row */
+  /* Conventional control never reads the camera; an ideal camera (no frame rate,
+   * latency or noise) then only fills the record's x_cam, y_cam with the EE at the last
+   * sample. Its FK (three sincos per sample) is left to the observer, from the joint
+   * coordinates kept here: the same function of the same numbers, bit-identical */
+  int cam_lazy;
+  double cam_q[3];
   hs_sensors sens;
   hs_controller ctl;
   hs_traj traj;
@@ -83,7 +89,7 @@ int hs_record_column_index(const char *name) {
 
 static int exp_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
                     double *xcdot);
-static void exp_input(hs_experiment *e, double t, const double *x, int sample,
+static void exp_input(hs_experiment *e, double t, const double *x, int sample, int need_ee,
                       hs_sense_out *so, hs_control_input *in);
 
 /* Steps per period, requiring an integer multiple of dt (to 1e-6 relative). */
@@ -221,6 +227,8 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
   e->have_sim = 1;
   hs_arm_base_point(&m->arm, 0.0, e->a0);
+  e->cam_lazy = p->control.mode == HS_SETPOINT_CONVENTIONAL && p->sense.camera_rate == 0.0 &&
+                p->sense.camera_latency == 0.0 && p->sense.camera_noise == 0.0;
   const hs_continuous *cont = NULL;
   if (p->control.evaluation == HS_EVAL_CONTINUOUS) {
     e->nc = hs_controller_nstates(&e->ctl);
@@ -287,7 +295,7 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     if (e->cont.fn) {
       hs_sense_out so;
       hs_control_input in;
-      exp_input(e, 0.0, e->x, 0, &so, &in);
+      exp_input(e, 0.0, e->x, 0, 1, &so, &in);
       hs_controller_cont_init(&e->ctl, &in, e->x + m->nx);
     }
     if ((rc = hs_cvode_create_ex(m, sp->method, cont, sp->dense_jacobian, e->x, &e->cv, err)))
@@ -303,12 +311,13 @@ fail:
 
 /* The controller's input at (t, x): the instruments sampled now (sampled: advances
  * their clocks and noise, into e->sense) or read continuously (pure, into *so). */
-static void exp_input(hs_experiment *e, double t, const double *x, int sample,
+static void exp_input(hs_experiment *e, double t, const double *x, int sample, int need_ee,
                       hs_sense_out *so, hs_control_input *in) {
   const hs_model *m = e->m;
-  double q[3], qd[3], ee[2], pa[2], pb[2];
+  double q[3], qd[3], ee[2] = {0.0, 0.0}, pa[2], pb[2];
   hs_model_coords(m, x, q, qd);
-  hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
+  if (need_ee) hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
+  else if (sample) memcpy(e->cam_q, q, sizeof q);
   if (sample) {
     for (int i = 0; i < 2; ++i) {
       pa[i] = x[m->off_pa[i]];
@@ -333,7 +342,7 @@ static void exp_input(hs_experiment *e, double t, const double *x, int sample,
 static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_experiment *e = ctx;
   hs_control_input in;
-  exp_input(e, t, x, 1, &e->sense, &in);
+  exp_input(e, t, x, 1, !e->cam_lazy, &e->sense, &in);
   if (e->cont.fn) {
     /* continuous control: this is the sensors' sample; the law runs in the RHS */
     hs_controller_cont_sample(&e->ctl, &in, x + e->m->nx);
@@ -349,7 +358,7 @@ static int exp_cont(void *ctx, double t, const double *x, const double *xc, doub
   hs_experiment *e = ctx;
   hs_sense_out so;
   hs_control_input in;
-  exp_input(e, t, x, 0, &so, &in);
+  exp_input(e, t, x, 0, e->p.control.mode == HS_SETPOINT_COMPENSATED, &so, &in);
   hs_controller_cont_eval(&e->ctl, &in, xc, u, xcdot, NULL, NULL);
   return 0;
 }
@@ -368,12 +377,19 @@ static int exp_observer(void *ctx, double t, const double *x, const double u[2])
   hs_traj_eval(&e->traj, t, &tp);
   const double *sp_rec = e->ctl.setpoint;
   double phi_rec = e->ctl.phi_est;
+  double cam_rec[2] = {e->sense.ee_camera[0], e->sense.ee_camera[1]};
+  if (e->cam_lazy && !e->cont.fn) {
+    double qd0[3] = {0.0, 0.0, 0.0};
+    hs_arm_ee_fixed(&m->arm, e->cam_q, qd0, cam_rec, NULL);
+  }
   if (e->cont.fn) {
     /* continuous: what the controller outputs at this instant */
     hs_sense_out so;
     hs_control_input in;
     double xcd[HS_SIM_MAX_CTRL_STATES];
-    exp_input(e, t, x, 0, &so, &in);
+    exp_input(e, t, x, 0, 1, &so, &in);
+    cam_rec[0] = so.ee_camera[0];
+    cam_rec[1] = so.ee_camera[1];
     hs_controller_cont_eval(&e->ctl, &in, x + m->nx, e->view_u, xcd, e->view_sp, &e->view_phi);
     sp_rec = e->view_sp;
     phi_rec = e->view_phi;
@@ -408,8 +424,8 @@ static int exp_observer(void *ctx, double t, const double *x, const double u[2])
   r[HS_REC_Y_ENC] = e->a0[1] + fk[1];
   r[HS_REC_DX_TWIST] = ee[0] - r[HS_REC_X_ENC];
   r[HS_REC_DY_TWIST] = ee[1] - r[HS_REC_Y_ENC];
-  r[HS_REC_X_CAM] = e->sense.ee_camera[0];
-  r[HS_REC_Y_CAM] = e->sense.ee_camera[1];
+  r[HS_REC_X_CAM] = cam_rec[0];
+  r[HS_REC_Y_CAM] = cam_rec[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
   ++rec->nrow;
   if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
@@ -430,7 +446,7 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   if (e->cont.fn) {
     hs_sense_out so;
     hs_control_input in;
-    exp_input(e, 0.0, e->x, 0, &so, &in);
+    exp_input(e, 0.0, e->x, 0, 1, &so, &in);
     hs_controller_cont_init(&e->ctl, &in, e->x + m->nx);
     if (!e->sampler) ctl = NULL;
   }

@@ -218,7 +218,7 @@ int hs_state_check(const hs_model *m, const double *x) {
  * Norms weighted by 1/nominal of each state (w), so that units do not mix. */
 HS_CLONE_AVX2
 static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *nonfinite,
-                      double *hl) {
+                      double *hl, int want_hl) {
   const hs_model *m = s->model;
   const int n = s->rk.n;
   /* restrict: the scratch vectors, x_prev and the caller's x never overlap */
@@ -237,19 +237,34 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
   if ((rc = hs_plant_deriv(m, t + h, xt, u, k4, NULL))) return rc;
   const double h6 = h / 6.0;
   uint64_t any = 0;
-  double num = 0.0, den = 0.0;
   for (int i = 0; i < n; ++i) {
     double xi = x[i];
     double xn = xi + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-    double dk = w[i] * (k4[i] - k3[i]), dg = w[i] * (h * k3[i] - hh * k2[i]);
-    num += dk * dk;
-    den += dg * dg;
     x_prev[i] = xi;
     x[i] = xn;
     any |= nonfinite_bits(xn);
   }
   *nonfinite = any_nonfinite(any);
-  *hl = den > 0.0 ? h * sqrt(num / den) : 0.0;
+  *hl = 0.0;
+  if (!want_hl) return 0;
+  /* a separate pass: a floating-point sum in the update loop would keep it from
+   * vectorising (the sum may not be reassociated); four partial sums instead */
+  double num[4] = {0.0, 0.0, 0.0, 0.0}, den[4] = {0.0, 0.0, 0.0, 0.0};
+  int i = 0;
+  for (; i + 4 <= n; i += 4)
+    for (int l = 0; l < 4; ++l) {
+      double dk = w[i + l] * (k4[i + l] - k3[i + l]);
+      double dg = w[i + l] * (h * k3[i + l] - hh * k2[i + l]);
+      num[l] += dk * dk;
+      den[l] += dg * dg;
+    }
+  for (; i < n; ++i) {
+    double dk = w[i] * (k4[i] - k3[i]), dg = w[i] * (h * k3[i] - hh * k2[i]);
+    num[0] += dk * dk;
+    den[0] += dg * dg;
+  }
+  const double nu = (num[0] + num[1]) + (num[2] + num[3]), de = (den[0] + den[1]) + (den[2] + den[3]);
+  *hl = de > 0.0 ? h * sqrt(nu / de) : 0.0;
   return 0;
 }
 
@@ -276,6 +291,8 @@ int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double
 /* substeps are sized for this fraction of a mode's largest stable step */
 #define HS_SUBSTEP_MARGIN 0.8
 #define HS_SUBSTEPS_MAX 100000
+/* steps between two evaluations of the running h*lambda estimate */
+#define HS_HL_EVERY 4
 
 /* The worst mode at the start: at x and with both valves fully open either way (the
  * chambers are stiffest with a port wide open), since the run will get there. */
@@ -474,10 +491,13 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
     const int ns = s->substeps;
     const double h = ns == 1 ? dt : dt / ns;
     double hl = 0.0, hl_step = 0.0, ts = t;
+    /* the h*lambda estimate every HS_HL_EVERY-th step (and every substep): a growing
+     * mode stays dominant from one step to the next */
+    const int want_hl = watch && (ns > 1 || k % HS_HL_EVERY == 0);
     for (int j = 0; j < ns; ++j) {
       ts = ns == 1 ? t : t + (double)j * h;
       int nonfinite = 1; /* the full check, unless plant_step completes the step */
-      rc = plant_step(s, ts, h, x, &nonfinite, &hl);
+      rc = plant_step(s, ts, h, x, &nonfinite, &hl, want_hl);
       if (rc < 0)
         return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
                             rc, ts);
@@ -492,11 +512,12 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
     }
     s->steps = k + 1;
     if (ns > 1) ++s->steps_subdivided;
-    if (!watch) continue;
+    if (!want_hl) goto events;
     if (hl_step > s->hlambda_max) s->hlambda_max = hl_step;
     n_hi = hl_step > 0.99 * HS_RK4_LIMIT ? n_hi + 1 : 0;
     n_vhi = hl_step > 1.5 * HS_RK4_LIMIT ? n_vhi + 1 : 0;
-    if (n_hi >= 20 || n_vhi >= 3) {
+    /* beyond the limit at 5 checks running (20 steps), or far beyond it at 2 */
+    if (n_hi >= 5 || n_vhi >= 2) {
       if (cfg->substeps_auto && ns < HS_SUBSTEPS_MAX) {
         int want = (int)fmin((double)HS_SUBSTEPS_MAX, ceil(ns * hl_step / (HS_SUBSTEP_MARGIN * HS_RK4_LIMIT)));
         s->substeps = want > ns ? want : ns + 1;
@@ -517,7 +538,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
         const double rate = hl_step / h;
         return hs_error_set(err, HS_EDIVERGED,
                             "simulation unstable at t = %.6g s: the running estimate of "
-                            "h*lambda is %.3g for %d steps, beyond RK4's limit %.3g; the "
+                            "h*lambda is %.3g at %d checks running, beyond RK4's limit %.3g; the "
                             "growing mode is in %s (state %s): eigenvalue ~%.3g 1/s, time "
                             "constant %.3g s, largest stable step ~%.3g s; reduce "
                             "solver.dt_s, set solver.substeps: auto, or use "
@@ -526,6 +547,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
                             m->states[arg].name, rate, 1.0 / rate, HS_RK4_LIMIT / rate);
       }
     }
+  events:
     /* events: a joint reaching or leaving its stop changes its fastest mode */
     for (int i = 0; i < 2 && scan; ++i) {
       int st = hs_joint_in_stop(m, x, i);
