@@ -157,10 +157,18 @@ static int state_bounds_check(const hs_model *m, const double *x) {
  * then the search only when something is out. */
 static int bounds_check_fast(const hs_sim *s, const double *x) {
   const int n = s->model->nx;
-  const double *lo = s->lo, *hi = s->hi;
-  int out = 0;
-  for (int i = 0; i < n; ++i) out |= (x[i] < lo[i]) | (x[i] > hi[i]);
-  if (!out) return -1;
+  const double *restrict lo = s->lo, *restrict hi = s->hi;
+  /* x is outside [lo, hi] iff x - lo or hi - x is negative: an OR of the differences'
+   * bit patterns has its sign bit set then (x - x is +0; the state is finite here) */
+  uint64_t neg = 0;
+  for (int i = 0; i < n; ++i) {
+    double a = x[i] - lo[i], b = hi[i] - x[i];
+    uint64_t ba, bb;
+    memcpy(&ba, &a, sizeof ba);
+    memcpy(&bb, &b, sizeof bb);
+    neg |= ba | bb;
+  }
+  if (!(neg >> 63)) return -1;
   for (int i = 0; i < n; ++i)
     if (x[i] < lo[i] || x[i] > hi[i]) return i;
   return -1;
@@ -467,6 +475,9 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   s->steps_subdivided = 0;
   s->hlambda_max = 0.0;
   int in_stop[2] = {hs_joint_in_stop(m, x, 0), hs_joint_in_stop(m, x, 1)};
+  const int th_idx[2] = {m->off_q + (m->compliant ? 1 : 0), m->off_q + (m->compliant ? 2 : 1)};
+  const double th_min[2] = {m->actuator[0].p.angle_min, m->actuator[1].p.angle_min};
+  const double th_max[2] = {m->actuator[0].p.angle_max, m->actuator[1].p.angle_max};
   const int scan = cfg->step_check == 1, watch = cfg->step_check == 1 || cfg->step_check == 2;
   if (scan) {
     hs_mode_result worst;
@@ -548,8 +559,11 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
       }
     }
   events:
-    /* events: a joint reaching or leaving its stop changes its fastest mode */
+    /* events: a joint reaching or leaving its stop changes its fastest mode (the
+     * comparisons inline; hs_joint_in_stop only when one may have changed) */
     for (int i = 0; i < 2 && scan; ++i) {
+      const double th = x[th_idx[i]];
+      if ((th > th_max[i]) - (th < th_min[i]) == in_stop[i]) continue;
       int st = hs_joint_in_stop(m, x, i);
       if (st == in_stop[i]) continue;
       in_stop[i] = st;
