@@ -2,12 +2,18 @@
  *
  * RK4 is the papers' method (20-sim, fixed 10 us). The run loop advances the plant with
  * RK4 at step dt and calls a controller every control_every steps; its outputs are held
- * (zero-order hold) until the next sample, as on a real digital controller. An observer
- * is called every output_every steps and with the final state, for recording. After
- * every step the state is checked: a non-finite value, or a pressure or speed beyond
- * physical bounds, stops the run with HS_EDIVERGED and a message naming the time, the
- * state and its last good value. All memory is allocated by hs_sim_create; hs_sim_run
- * allocates nothing. */
+ * (zero-order hold) until the next sample, as on a real digital controller, or, under
+ * continuous control (hs_continuous), evaluates the controller inside the derivative. An
+ * observer is called every output_every steps and with the final state, for recording.
+ * After every step every state is checked against its physical range (hs_state_bounds):
+ * a non-finite value or a state outside stops the run with HS_EDIVERGED and a message
+ * naming the time, the state, its range, its last good value and the probable cause.
+ * The step itself is checked against the plant's named modes at the start and at stop
+ * events, and by a running h*lambda estimate (hs_sim_config.step_check); a step too
+ * long fails (HS_ESOLVER / HS_EDIVERGED, naming the mode) or, with substeps_auto, is
+ * divided. DOPRI5 and CVODE (BDF on KLU, Adams) are the adaptive methods, with the same
+ * contract. All memory is allocated by the create functions; the runs allocate nothing
+ * (CVODE's internals aside). */
 #ifndef HSCARA_SIM_H
 #define HSCARA_SIM_H
 
