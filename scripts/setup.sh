@@ -6,6 +6,7 @@ pkgs=(build-essential cmake pkg-config
       libcmocka-dev libyaml-dev libsundials-dev
       libplplot-dev plplot-driver-cairo libmatio-dev
       liblapack-dev liblapacke-dev
+      libsuitesparse-dev
       clang libclang-rt-dev
       python3 python3-numpy python3-scipy python3-pandas python3-pytest
       chromium libxml2-utils zip unzip)      # report's browser test, plot/fmu tests, fmu

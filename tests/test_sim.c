@@ -20,6 +20,10 @@
 static hs_model *make_model(int segments) {
   hs_plant_params p;
   hs_plant_params_default(&p);
+  /* the St. Venant segment column these tests were written for */
+  p.column.model = HS_COLUMN_SEGMENTS;
+  p.column.warping_restrained = 0;
+  p.column.warping_constant = 0.0; /* St. Venant: no warping stiffness */
   p.column.segments = segments;
   hs_model *m = NULL;
   hs_error err;
@@ -217,12 +221,28 @@ static void test_unstable_step_diverges(void **state) {
   hs_sim_config_default(&cfg);
   cfg.dt = 1e-3;
   cfg.duration = 1.0;
+  cfg.step_check = 0; /* only the state bounds: the blow-up itself must be caught */
   hs_error err;
   int rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
   assert_int_equal(rc, HS_EDIVERGED);
   assert_true(sim.steps < 1000);
   assert_non_null(strstr(err.msg, "diverged at t = "));
   assert_non_null(strstr(err.msg, "state "));
+  print_message("bounds: %s\n", err.msg);
+  /* with the step check (the default) the run is refused before its first step, naming
+   * the column and the largest stable step: RK4's 2.5 over the column's closed-form
+   * fastest rate (column.h) */
+  hs_model_rest_state(m, k_theta_rest, x);
+  cfg.step_check = 1;
+  rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
+  assert_int_equal(rc, HS_ESOLVER);
+  assert_int_equal(sim.steps, 0);
+  print_message("step check: %s\n", err.msg);
+  assert_non_null(strstr(err.msg, "column torsion modes (50 segments)"));
+  char want[96];
+  snprintf(want, sizeof want, "the largest stable step is %.3g s",
+           2.5 / hs_column_fastest_rate(&m->column));
+  assert_non_null(strstr(err.msg, want));
   teardown(&sim, x, &m);
 }
 

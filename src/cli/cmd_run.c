@@ -92,6 +92,7 @@ static void print_summary(const char *name, const hs_experiment_params *p, const
          name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps,
          p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
          : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
+         : p->solver.method == HS_METHOD_DOPRI5      ? "DOPRI5"
                                                      : "RK4");
   printf("  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
          s->max_twist, s->max_twist_time);
@@ -127,6 +128,10 @@ static void print_summary(const char *name, const hs_experiment_params *p, const
          "%.3g; peak supply flow %.4g L/min; energy drawn %.4g J\n",
          1e-6 * s->min_chamber_pressure, s->min_chamber_pressure_time, s->peak_spool,
          6e4 * s->peak_supply_flow, s->hydraulic_energy);
+  if (s->substeps_max > 1)
+    printf("  RK4 substeps            up to %d per %g s step, in %ld of %ld steps "
+           "(solver.substeps: auto)\n",
+           s->substeps_max, p->solver.dt, s->steps_subdivided, s->steps);
   if (s->ik_failures || s->twist_rejects)
     printf("  controller              %ld unreachable set points, %ld rejected camera "
            "samples\n",

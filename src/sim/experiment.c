@@ -13,12 +13,23 @@ struct hs_experiment {
   hs_model *m;
   hs_sim sim;
   hs_cvode *cv;          /* CVODE integrator when solver.method is bdf or adams */
+  hs_dopri *dp;          /* Dormand-Prince 5(4) when solver.method is dopri5 */
+  hs_continuous cont;    /* control.evaluation continuous: the controller in the RHS */
+  int nc;                /* controller states appended to the plant's (continuous) */
+  int sampler;           /* continuous: 1 if sampled sensors need the sample callback */
+  double view_sp[2], view_phi, view_u[2]; /* continuous: the controller at the last row */
+  /* Conventional control never reads the camera; an ideal camera (no frame rate,
+   * latency or noise) then only fills the record's x_cam, y_cam with the EE at the last
+   * sample. Its FK (three sincos per sample) is left to the observer, from the joint
+   * coordinates kept here: the same function of the same numbers, bit-identical */
+  int cam_lazy;
+  double cam_q[3];
   hs_sensors sens;
   hs_controller ctl;
   hs_traj traj;
   hs_sim_config cfg;
   double h;              /* s, controller sample period */
-  double *x0, *x;        /* initial and current state (nx each) */
+  double *x0, *x;        /* initial and current state (nx, + nc controller states) */
   hs_record rec;
   hs_sense_out sense;    /* last sensor readings */
   double a0[2];          /* m, joint 1 at zero twist */
@@ -90,6 +101,11 @@ int hs_record_column_index(const char *name) {
   return -1;
 }
 
+static int exp_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
+                    double *xcdot);
+static void exp_input(hs_experiment *e, double t, const double *x, int sample, int need_ee,
+                      hs_sense_out *so, hs_control_input *in);
+
 /* Steps per period, requiring an integer multiple of dt (to 1e-6 relative). */
 static int steps_per(double period, double dt, const char *key, long *out, hs_error *err) {
   double r = period / dt;
@@ -106,6 +122,7 @@ static void exp_release(hs_experiment *e) {
   if (!e) return;
   if (e->have_sim) hs_sim_free(&e->sim);
   hs_cvode_free(&e->cv);
+  hs_dopri_free(&e->dp);
   if (e->have_sens) hs_sensors_free(&e->sens);
   hs_model_free(&e->m);
   hs_timetable_free(&e->ref_table);
@@ -183,8 +200,8 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     goto fail;
   }
   if (sp->method != HS_METHOD_RK4 && sp->method != HS_METHOD_CVODE_BDF &&
-      sp->method != HS_METHOD_CVODE_ADAMS) {
-    rc = hs_error_set(err, HS_EINVAL, "solver.method = %d: must be rk4, bdf or adams",
+      sp->method != HS_METHOD_CVODE_ADAMS && sp->method != HS_METHOD_DOPRI5) {
+    rc = hs_error_set(err, HS_EINVAL, "solver.method = %d: must be rk4, bdf, adams or dopri5",
                       (int)sp->method);
     goto fail;
   }
@@ -217,25 +234,11 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   e->h = (double)ctl_every * sp->dt;
 
   if ((rc = hs_model_create(&p->plant, &e->m, err))) goto fail;
-  if (sp->method == HS_METHOD_RK4) {
-    /* RK4's stability region reaches about 2.6-2.8 along both axes: a step beyond it
-     * for the column's stiffest segment mode diverges within milliseconds, so say so now
-     * and name the cure rather than report a blown-up state later */
-    const double rate = hs_column_fastest_rate(&e->m->column);
-    if (rate * sp->dt > 2.5) {
-      char what[64];
-      rc = hs_error_set(err, HS_EINVAL,
-                        "solver.dt_s = %g s is too long for RK4 with %s (fastest column "
-                        "eigenvalue %.3g 1/s needs dt <= %.3g s): reduce dt, use %s, less "
-                        "plant.column.damping_time_s, or solver.method: bdf",
-                        sp->dt, hs_column_describe(&e->m->column, what, sizeof what), rate,
-                        2.5 / rate,
-                        e->m->column.model == HS_COLUMN_MODAL
-                            ? "fewer modes, plant.column.modal_damping: ratio"
-                            : "fewer segments, plant.column.model: modal");
-      goto fail;
-    }
-  }
+  /* the step against the plant's modes is checked when the run starts (hs_sim_run):
+   * a step too long for one is a failed simulation, exit 1, naming the mode */
+  e->cfg.step_check = 1;
+  e->cfg.substeps_auto = sp->substeps_auto;
+  e->cfg.dense_jacobian = sp->dense_jacobian;
   const hs_model *m = e->m;
   /* input tables are read here, once: the step only interpolates them */
   if (p->traj.kind == HS_TRAJ_TABLE) {
@@ -243,6 +246,12 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     if ((rc = hs_timetable_read(&e->ref_table, p->traj.table.file, 2, p->traj.table.interpolation,
                                 "traj.table.file", names, err)))
       goto fail;
+  }
+  if (p->control.mode == HS_SETPOINT_OPEN_LOOP && p->control.evaluation == HS_EVAL_CONTINUOUS) {
+    rc = hs_error_set(err, HS_EINVAL, "control.evaluation = continuous: does not apply to "
+                      "control.mode = open_loop (no controller: the table's commands are held "
+                      "between samples); use sampled");
+    goto fail;
   }
   if (p->control.mode == HS_SETPOINT_OPEN_LOOP) {
     static const char *const names[3] = {"t_s", "u1", "u2"};
@@ -258,9 +267,21 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   e->have_sens = 1;
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
   e->have_sim = 1;
-  if (sp->method != HS_METHOD_RK4 && (rc = hs_cvode_create(m, sp->method, &e->cv, err)))
-    goto fail;
   hs_arm_base_point(&m->arm, 0.0, e->a0);
+  e->cam_lazy = p->control.mode == HS_SETPOINT_CONVENTIONAL && p->sense.camera_rate == 0.0 &&
+                p->sense.camera_latency == 0.0 && p->sense.camera_noise == 0.0;
+  const hs_continuous *cont = NULL;
+  if (p->control.evaluation == HS_EVAL_CONTINUOUS) {
+    e->nc = hs_controller_nstates(&e->ctl);
+    e->cont.nc = e->nc;
+    e->cont.fn = exp_cont;
+    e->cont.ctx = e;
+    e->sampler = hs_sensors_sampled(&e->sens);
+    cont = &e->cont;
+    if ((rc = hs_sim_set_continuous(&e->sim, cont, err))) goto fail;
+  }
+  if (sp->method == HS_METHOD_DOPRI5 && (rc = hs_dopri_create(m, cont, &e->dp, err)))
+    goto fail;
 
   /* initial state at rest */
   double th0[2];
@@ -297,8 +318,8 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     }
   }
   if ((rc = check_stops(e, err))) goto fail;
-  e->x0 = malloc(sizeof(double) * (size_t)m->nx);
-  e->x = malloc(sizeof(double) * (size_t)m->nx);
+  e->x0 = calloc((size_t)(m->nx + e->nc), sizeof(double));
+  e->x = calloc((size_t)(m->nx + e->nc), sizeof(double));
   long nsteps = (long)ceil(sp->duration / sp->dt - 1e-9);
   e->rec.ncol = HS_REC_NCOL;
   e->rec.capacity = nsteps / out_every + 2;
@@ -309,7 +330,19 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     goto fail;
   }
   hs_model_rest_state(m, th0, e->x0);
-  memcpy(e->x, e->x0, sizeof(double) * (size_t)m->nx);
+  memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
+  if (sp->method == HS_METHOD_CVODE_BDF || sp->method == HS_METHOD_CVODE_ADAMS) {
+    /* the initial state (with the controller's) is one of the pattern's probe states */
+    if (e->cont.fn) {
+      hs_sense_out so;
+      hs_control_input in;
+      exp_input(e, 0.0, e->x, 0, 1, &so, &in);
+      hs_controller_cont_init(&e->ctl, &in, e->x + m->nx);
+    }
+    if ((rc = hs_cvode_create_ex(m, sp->method, cont, sp->dense_jacobian, e->x, &e->cv, err)))
+      goto fail;
+    memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
+  }
   *out = e;
   return HS_OK;
 fail:
@@ -357,42 +390,69 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   }
 }
 
+/* The controller's input at (t, x): the instruments sampled now (sampled: advances
+ * their clocks and noise, into e->sense) or read continuously (pure, into *so). */
+static void exp_input(hs_experiment *e, double t, const double *x, int sample, int need_ee,
+                      hs_sense_out *so, hs_control_input *in) {
+  const hs_model *m = e->m;
+  double q[3], qd[3], ee[2] = {0.0, 0.0}, pa[2], pb[2];
+  hs_model_coords(m, x, q, qd);
+  if (need_ee) hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
+  else if (sample) memcpy(e->cam_q, q, sizeof q);
+  if (sample) {
+    for (int i = 0; i < 2; ++i) {
+      pa[i] = x[m->off_pa[i]];
+      pb[i] = x[m->off_pb[i]];
+    }
+    hs_sensors_sample(&e->sens, t, q + 1, ee, pa, pb, so);
+  } else {
+    hs_sensors_read(&e->sens, q + 1, ee, so);
+  }
+  hs_traj_point tp;
+  hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
+  for (int i = 0; i < 2; ++i) {
+    in->theta[i] = so->theta[i];
+    in->ee_camera[i] = so->ee_camera[i];
+    in->desired[i] = tp.pos[i];
+    in->theta_ref[i] = tp.theta[i];
+    in->theta_ref_rate[i] = tp.theta_rate[i];
+  }
+  in->camera_valid = so->camera_valid;
+}
+
 static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_experiment *e = ctx;
   monitor_sample(e, t, x);
-  const hs_model *m = e->m;
   e->k_sampled = lround(t / e->cfg.dt);
-  double q[3], qd[3], ee[2], pa[2], pb[2];
-  hs_model_coords(m, x, q, qd);
-  hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
-  for (int i = 0; i < 2; ++i) {
-    pa[i] = x[m->off_pa[i]];
-    pb[i] = x[m->off_pb[i]];
-  }
-  hs_sensors_sample(&e->sens, t, q + 1, ee, pa, pb, &e->sense);
-  hs_traj_point tp;
-  hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
+  hs_control_input in;
+  exp_input(e, t, x, 1, !e->cam_lazy, &e->sense, &in);
   if (e->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
     /* no loop: the table's command goes to the valves (which saturate it themselves);
      * the set-point columns show the reference no loop tracks */
     hs_timetable_eval(&e->cmd_table, t, u, NULL);
     for (int i = 0; i < 2; ++i) {
       e->ctl.u[i] = u[i];
-      e->ctl.setpoint[i] = tp.theta[i];
+      e->ctl.setpoint[i] = in.theta_ref[i];
     }
+  } else if (e->cont.fn) {
+    /* continuous control: this is the sensors' sample; the law runs in the RHS */
+    hs_controller_cont_sample(&e->ctl, &in, x + e->m->nx);
     return 0;
+  } else {
+    hs_controller_update(&e->ctl, &in, u);
   }
-  hs_control_input in;
-  for (int i = 0; i < 2; ++i) {
-    in.theta[i] = e->sense.theta[i];
-    in.ee_camera[i] = e->sense.ee_camera[i];
-    in.desired[i] = tp.pos[i];
-    in.theta_ref[i] = tp.theta[i];
-    in.theta_ref_rate[i] = tp.theta_rate[i];
-  }
-  in.camera_valid = e->sense.camera_valid;
-  hs_controller_update(&e->ctl, &in, u);
   if (e->sample_hook) e->sample_hook(e->sample_ctx, t, x, u);
+  return 0;
+}
+
+/* Continuous control: u and the controller states' rates at (t, x, xc). */
+static int exp_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
+                    double *xcdot) {
+  hs_experiment *e = ctx;
+  hs_sense_out so;
+  hs_control_input in;
+  exp_input(e, t, x, 0, e->p.control.mode == HS_SETPOINT_COMPENSATED, &so, &in);
+  hs_controller_cont_eval(&e->ctl, &in, xc, u, xcdot, NULL, NULL);
   return 0;
 }
 
@@ -404,12 +464,16 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
    * controller before the observer), except the final row: the run ends before sampling
    * at t = duration. Take that sample here, so that its estimate, set point, camera
    * reading and command are not one sample period old. */
-  double u[2] = {u_held[0], u_held[1]};
+  double u_now[2] = {u_held[0], u_held[1]};
+  const double *u = u_now;
   const long k = lround(t / e->cfg.dt);
-  if (k % e->cfg.control_every == 0 && k != e->k_sampled) {
-    int rc = exp_controller(e, t, x, u);
+  if (!e->cont.fn && k % e->cfg.control_every == 0 && k != e->k_sampled) {
+    int rc = exp_controller(e, t, x, u_now);
     if (rc) return rc;
   }
+  /* under continuous control without sampled instruments the rows are the monitor's
+   * samples (a no-op where a controller sample at t came first) */
+  monitor_sample(e, t, x);
   const hs_model *m = e->m;
   double *r = rec->data + rec->nrow * HS_REC_NCOL;
   double q[3], qd[3], ee[2], vel[2], fk[2];
@@ -418,11 +482,31 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   hs_arm_fk(&m->arm, q[1], q[2], fk);
   hs_traj_point tp;
   hs_traj_eval(&e->traj, t, &tp);
+  const double *sp_rec = e->ctl.setpoint;
+  double phi_rec = e->ctl.phi_est;
+  double cam_rec[2] = {e->sense.ee_camera[0], e->sense.ee_camera[1]};
+  if (e->cam_lazy && !e->cont.fn) {
+    double qd0[3] = {0.0, 0.0, 0.0};
+    hs_arm_ee_fixed(&m->arm, e->cam_q, qd0, cam_rec, NULL);
+  }
+  if (e->cont.fn) {
+    /* continuous: what the controller outputs at this instant */
+    hs_sense_out so;
+    hs_control_input in;
+    double xcd[HS_SIM_MAX_CTRL_STATES];
+    exp_input(e, t, x, 0, 1, &so, &in);
+    cam_rec[0] = so.ee_camera[0];
+    cam_rec[1] = so.ee_camera[1];
+    hs_controller_cont_eval(&e->ctl, &in, x + m->nx, e->view_u, xcd, e->view_sp, &e->view_phi);
+    sp_rec = e->view_sp;
+    phi_rec = e->view_phi;
+    u = e->view_u;
+  }
   r[HS_REC_T] = t;
   for (int i = 0; i < 2; ++i) {
     r[HS_REC_THETA1 + i] = q[1 + i];
     r[HS_REC_THETA1_REF + i] = tp.theta[i];
-    r[HS_REC_THETA1_SP + i] = e->ctl.setpoint[i];
+    r[HS_REC_THETA1_SP + i] = sp_rec[i];
     r[HS_REC_OMEGA1 + i] = qd[1 + i];
     double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
     r[HS_REC_PA1 + 2 * i] = pa - HS_P_ATM;
@@ -438,7 +522,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   }
   r[HS_REC_TWIST] = q[0];
   r[HS_REC_TWIST_RATE] = qd[0];
-  r[HS_REC_TWIST_EST] = e->ctl.phi_est;
+  r[HS_REC_TWIST_EST] = phi_rec;
   r[HS_REC_X_EE] = ee[0];
   r[HS_REC_Y_EE] = ee[1];
   r[HS_REC_X_REF] = tp.pos[0];
@@ -447,8 +531,8 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   r[HS_REC_Y_ENC] = e->a0[1] + fk[1];
   r[HS_REC_DX_TWIST] = ee[0] - r[HS_REC_X_ENC];
   r[HS_REC_DY_TWIST] = ee[1] - r[HS_REC_Y_ENC];
-  r[HS_REC_X_CAM] = e->sense.ee_camera[0];
-  r[HS_REC_Y_CAM] = e->sense.ee_camera[1];
+  r[HS_REC_X_CAM] = cam_rec[0];
+  r[HS_REC_Y_CAM] = cam_rec[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
   r[HS_REC_QS] = supply_flow(m, x);
   ++rec->nrow;
@@ -466,11 +550,20 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   memset(&e->mon, 0, sizeof e->mon);
   e->k_sampled = -1;
   const double u0[2] = {0.0, 0.0};
+  /* continuous: the controller's states at t = 0 (no derivative kick), and the sample
+   * callback only where an instrument is sampled by nature */
+  hs_controller_fn ctl = exp_controller;
+  if (e->cont.fn) {
+    hs_sense_out so;
+    hs_control_input in;
+    exp_input(e, 0.0, e->x, 0, 1, &so, &in);
+    hs_controller_cont_init(&e->ctl, &in, e->x + m->nx);
+    if (!e->sampler) ctl = NULL;
+  }
   int rc;
-  if (e->cv)
-    rc = hs_cvode_run(e->cv, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
-  else
-    rc = hs_sim_run(&e->sim, &e->cfg, e->x, u0, exp_controller, e, exp_observer, e, err);
+  if (e->cv) rc = hs_cvode_run(e->cv, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
+  else if (e->dp) rc = hs_dopri_run(e->dp, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
+  else rc = hs_sim_run(&e->sim, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
   /* the final state closes the last interval of the hydraulic monitor */
   if (rc == HS_OK && e->rec.nrow > 0)
     monitor_sample(e, e->rec.data[(e->rec.nrow - 1) * HS_REC_NCOL + HS_REC_T], e->x);
@@ -499,6 +592,8 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   s->twist_rejects = e->ctl.twist_rejects;
   s->steps = e->sim.steps;
   s->sim_time = (double)e->sim.steps * e->cfg.dt;
+  s->substeps_max = e->sim.substeps_max;
+  s->steps_subdivided = e->sim.steps_subdivided;
   if (e->cv) {
     hs_cvode_stats st;
     hs_cvode_get_stats(e->cv, &st);
@@ -510,6 +605,12 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   s->peak_spool = e->mon.spool_peak;
   s->peak_supply_flow = e->mon.qs_peak;
   s->hydraulic_energy = e->mon.energy;
+  if (e->dp) {
+    hs_dopri_stats st;
+    hs_dopri_get_stats(e->dp, &st);
+    s->steps = st.steps;
+    s->sim_time = st.t;
+  }
   s->cartesian = e->traj.cartesian;
   s->ref_length = e->traj.length;
   s->ref_duration = e->traj.cartesian ? e->traj.end_time - e->p.traj.start_time : 0.0;
