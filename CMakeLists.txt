@@ -401,7 +401,10 @@ set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_COD
 target_include_directories(hscara_plant PRIVATE ${PROJECT_SOURCE_DIR}/include
                            ${PROJECT_BINARY_DIR}/include ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(hscara_plant PRIVATE ${HS_WARN})
-target_link_options(hscara_plant PRIVATE -Wl,--no-undefined -static-libgcc)
+target_link_options(hscara_plant PRIVATE -static-libgcc)
+if(NOT HSCARA_SANITIZE) # clang leaves the sanitizer runtime to the executable
+  target_link_options(hscara_plant PRIVATE -Wl,--no-undefined)
+endif()
 target_link_libraries(hscara_plant PRIVATE m)
 add_dependencies(hscara hscara_plant)
 if(TARGET test_fmu)
