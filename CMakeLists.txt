@@ -91,3 +91,43 @@ foreach(src ${HS_TEST_SRC})
     ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:${name}>;HSCARA_SRC=${CMAKE_SOURCE_DIR}"
     TIMEOUT 300)
 endforeach()
+
+# ==== studies layer (src/study): sweeps, optimisation, results databases ====
+# Self-contained block: SQLite and NLopt are required (scripts/setup.sh installs them);
+# MPI is optional (HSCARA_MPI, on when OpenMPI is found): `mpirun -n K hscara sweep`.
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+pkg_check_modules(NLOPT REQUIRED IMPORTED_TARGET nlopt)
+option(HSCARA_MPI "Build the MPI sweep driver when MPI is found" ON)
+set(HS_HAVE_MPI OFF)
+if(HSCARA_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+  if(MPI_C_FOUND)
+    set(HS_HAVE_MPI ON)
+  endif()
+endif()
+message(STATUS "hscara: MPI sweep driver: ${HS_HAVE_MPI}")
+file(GLOB HS_STUDY_SRC CONFIGURE_DEPENDS src/study/*.c)
+add_library(hscara_study STATIC ${HS_STUDY_SRC})
+target_compile_options(hscara_study PRIVATE ${HS_WARN})
+target_include_directories(hscara_study PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(hscara_study PUBLIC ${HS_IO_LIB} hscara_core PkgConfig::SQLITE3
+                      PkgConfig::NLOPT PkgConfig::FYAML PkgConfig::PLPLOT)
+target_compile_definitions(hscara_study PRIVATE HS_VERSION="${PROJECT_VERSION}")
+if(HS_HAVE_MPI)
+  target_compile_definitions(hscara_study PUBLIC HSCARA_HAVE_MPI=1)
+  target_link_libraries(hscara_study PUBLIC MPI::MPI_C)
+endif()
+if(TARGET hscara)
+  target_link_libraries(hscara PRIVATE hscara_study)
+endif()
+foreach(src ${HS_TEST_SRC} ${HS_BENCH_SRC})
+  get_filename_component(name ${src} NAME_WE)
+  if(TARGET ${name})
+    target_link_libraries(${name} PRIVATE hscara_study)
+  endif()
+endforeach()
+if(HS_HAVE_MPI AND NOT HSCARA_SANITIZE AND TEST test_study_sweep)
+  set_property(TEST test_study_sweep APPEND PROPERTY ENVIRONMENT
+               "HSCARA_MPIRUN=${MPIEXEC_EXECUTABLE}")
+endif()
+# ==== end of the studies block ====

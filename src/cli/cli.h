@@ -27,6 +27,8 @@ extern const hs_cli_command hs_cmd_run;
 extern const hs_cli_command hs_cmd_params;
 extern const hs_cli_command hs_cmd_list;
 extern const hs_cli_command hs_cmd_reproduce;
+extern const hs_cli_command hs_cmd_sweep;
+extern const hs_cli_command hs_cmd_results;
 
 /* Prints "hscara: what: detail" to stderr. */
 void hs_cli_error(const char *what, const char *fmt, ...)
@@ -78,5 +80,12 @@ int hs_cli_scenario_arg(hs_cli_scenario *sc, const char *cmd, int id, int set_id
  * Prints the error and returns HS_EXIT_USAGE on failure. name: scenario name. */
 int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params *p, char *name,
                 size_t name_n);
+
+/* Study commands (cmd_sweep.c): the metrics table as text; an integer option value in
+ * [lo, hi] (prints the error and returns -1 otherwise). */
+#include <stdio.h>
+void hs_cli_print_metrics(FILE *f);
+int hs_cli_parse_count(const char *cmd, const char *opt, const char *arg, long lo, long hi,
+                       long *out);
 
 #endif

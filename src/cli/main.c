@@ -10,6 +10,8 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_params,
     &hs_cmd_list,
     &hs_cmd_reproduce,
+    &hs_cmd_sweep,
+    &hs_cmd_results,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 

@@ -1,0 +1,103 @@
+/* hscara results: reading a study's results database (hscara/sweep.h writes it), the
+ * results table as text or CSV, sensitivity measures, and the study figures. Everything
+ * here reads only the database: a results file is self-contained (it holds the study
+ * text, the keys' and metrics' units and every case). */
+#ifndef HSCARA_RESULTS_H
+#define HSCARA_RESULTS_H
+
+#include <stdio.h>
+
+#include "hscara/common.h"
+#include "hscara/study.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs_results_column {
+  char name[128];
+  char unit[32];
+  char description[256];
+  int numeric;        /* keys: 0 for names (enum / bool keys) */
+  double min, max;    /* keys: the range the study covers (NaN if not known) */
+  int log_scale;      /* keys */
+} hs_results_column;
+
+typedef struct hs_results {
+  char path[1024];
+  char name[HS_STUDY_NAME_LEN];
+  char kind[32];          /* grid | monte_carlo | morris | optimize */
+  char version[32];
+  char created[32];
+  char *study_text;
+  long ncases;            /* the study's case count (optimize: -1) */
+  int nkeys, nmetrics;
+  hs_results_column key[HS_STUDY_MAX_KEYS];
+  hs_results_column metric[HS_STUDY_MAX_METRICS];
+  long nrows;             /* stored cases, by id */
+  long *id;
+  int *status;            /* enum hs_case_status */
+  char **message;         /* NULL when none */
+  double *wall;           /* s */
+  double *objective;      /* optimize; NaN otherwise */
+  int *feasible;          /* optimize; -1 otherwise */
+  double *x;              /* nrows x nkeys; a name key: the index of its name in levels */
+  char **levels[HS_STUDY_MAX_KEYS]; /* name keys: the distinct names, in order of case id */
+  int nlevels[HS_STUDY_MAX_KEYS];
+  double *m;              /* nrows x nmetrics, NaN for SQL NULL */
+} hs_results;
+
+int hs_results_load(const char *path, hs_results *r, hs_error *err);
+void hs_results_free(hs_results *r);
+/* Index of a key or metric by name, -1 if none. */
+int hs_results_key(const hs_results *r, const char *name);
+int hs_results_metric(const hs_results *r, const char *name);
+
+/* Aligned table: id, status, keys, metrics (units in the header); the failed cases'
+ * messages after it. */
+void hs_results_print(FILE *f, const hs_results *r);
+/* CSV: '#' provenance lines (study name, kind, version, units), then a header row and one
+ * row per case; empty fields for NULL. */
+int hs_results_write_csv(FILE *f, const hs_results *r);
+
+/* ---------------------------------------------------------------- sensitivity */
+
+typedef enum hs_sens_method { HS_SENS_SRC = 0, HS_SENS_MORRIS = 1 } hs_sens_method;
+
+typedef struct hs_sensitivity {
+  hs_sens_method method;
+  int nkeys, nmetrics;
+  double value[HS_STUDY_MAX_METRICS][HS_STUDY_MAX_KEYS]; /* SRC, or Morris mu* */
+  double sigma[HS_STUDY_MAX_METRICS][HS_STUDY_MAX_KEYS]; /* Morris sigma; NaN for SRC */
+  double mu[HS_STUDY_MAX_METRICS][HS_STUDY_MAX_KEYS];    /* Morris mu (signed); regression
+                                                            coefficient b for SRC */
+  double r2[HS_STUDY_MAX_METRICS];   /* SRC: R^2 of the linear fit; NaN for Morris */
+  long n[HS_STUDY_MAX_METRICS];      /* samples (SRC) or elementary effects (Morris) used */
+} hs_sensitivity;
+
+/* Standardised regression coefficients (Monte Carlo: SRC_i = b_i sd(x_i) / sd(y) of the
+ * least-squares fit y = b_0 + sum b_i x_i over the ok cases with a finite metric), or
+ * Morris elementary effects EE = dy / du, u the key scaled to [0, 1] over its range
+ * (mu* = mean |EE|, sigma = standard deviation). */
+int hs_sensitivity_compute(const hs_results *r, hs_sensitivity *s, hs_error *err);
+/* The keys in order of influence on metric m (|SRC| or mu*, largest first, NaN last). */
+void hs_sensitivity_rank(const hs_sensitivity *s, int m, int *order);
+/* Per metric the keys ranked by |SRC| or mu*. */
+void hs_sensitivity_print(FILE *f, const hs_results *r, const hs_sensitivity *s);
+
+/* ---------------------------------------------------------------- figures */
+
+/* The study's figures as PNG in dir (created if needed), each with the CSV of its data
+ * beside it: grid: each kept metric against the first key (one line per value of the
+ * second key), and a heat map of each metric over two keys; Monte Carlo: histograms of
+ * the metrics and a scatter matrix of keys against metrics, and the sensitivity bar
+ * charts; Morris: mu* / sigma bar charts; optimize: the convergence history. metrics:
+ * names of the metrics to draw (NULL: every kept metric, up to 8). Returns the number of
+ * figures written, or a negative code. */
+int hs_study_plot(const char *db_path, const char *dir, const char *const *metrics,
+                  int nmetrics, hs_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,158 @@
+/* hscara sweep: running the cases of a study, in parallel, into a results database.
+ *
+ * Cases run in worker processes (fork): a case that crashes, hangs past the study's
+ * case_timeout_s or diverges fails alone and is stored with its message while the others
+ * go on. The parent process owns the SQLite database (WAL mode, one transaction per
+ * finished case), so a sweep killed at any moment (kill -9 included) resumes where it
+ * stopped: the same command runs only the cases not yet stored. Under `mpirun` (when
+ * built with MPI) rank 0 owns the database and hands cases to the other ranks one at a
+ * time (docs/studies.md). */
+#ifndef HSCARA_SWEEP_H
+#define HSCARA_SWEEP_H
+
+#include <stdio.h>
+#include <sys/types.h>
+
+#include "hscara/study.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum hs_case_status {
+  HS_CASE_OK = 0,     /* ran to its end: metrics valid */
+  HS_CASE_FAILED = 1, /* the simulation failed (diverged, solver, crashed, timed out) */
+  HS_CASE_INPUT = 2   /* the parameters were rejected when the experiment was built */
+};
+const char *hs_case_status_name(int status); /* "ok", "failed", "input" */
+
+/* What a worker is asked to run: a case id and its values (study keys in order). */
+typedef struct hs_case_cmd {
+  long id;
+  int nx;
+  double x[HS_STUDY_MAX_KEYS];
+} hs_case_cmd;
+
+typedef struct hs_case_result {
+  long id;
+  int status;                             /* enum hs_case_status */
+  double wall_time;                       /* s, the worker's */
+  char message[HS_ERRMSG_LEN];            /* "" when ok */
+  double metrics[HS_STUDY_MAX_METRICS];   /* every study metric (hs_study_metric_at) */
+} hs_case_result;
+
+/* Runs one case inside a worker process. */
+typedef void (*hs_case_fn)(void *ctx, const hs_case_cmd *cmd, hs_case_result *out);
+
+/* ---------------------------------------------------------------- executors */
+
+/* Something that runs cases: a pool of local worker processes, or MPI ranks. */
+typedef struct hs_exec {
+  int (*idle)(struct hs_exec *x);   /* workers free for a case */
+  int (*busy)(struct hs_exec *x);   /* cases running */
+  int (*submit)(struct hs_exec *x, const hs_case_cmd *cmd, hs_error *err);
+  /* One finished case into *out: 1, or 0 after timeout_ms (-1: wait), < 0 on error. */
+  int (*wait)(struct hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err);
+  void (*destroy)(struct hs_exec *x);
+  void *impl;
+} hs_exec;
+
+/* n worker processes forked now; each runs fn(ctx, ...) for the cases submitted. A case
+ * running longer than timeout seconds (0: no limit) is killed and reported failed. */
+int hs_pool_create(int n, hs_case_fn fn, void *ctx, double timeout, hs_exec **out,
+                   hs_error *err);
+/* Worker process ids (up to n of them); returns how many. For the benchmark. */
+int hs_pool_pids(hs_exec *x, pid_t *pids, int n);
+void hs_exec_free(hs_exec **x);
+
+/* The number of online processors (at least 1). */
+int hs_cpu_count(void);
+
+/* ---------------------------------------------------------------- study cases */
+
+/* The worker side of a study: its parameters, an optional directory to keep each case's
+ * record in (case-NNNNNN.csv), and the measured record for identification metrics. */
+typedef struct hs_study_runner {
+  const hs_study *study;
+  const char *records_dir;  /* NULL: no records kept */
+} hs_study_runner;
+/* hs_case_fn for a study: params from cmd->x, create, run, summary, metrics. */
+void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out);
+/* Runs one experiment from parameters into *out (the common part of every case). */
+void hs_case_run_params(const hs_experiment_params *p, const hs_measured *measured,
+                        const char *record_path, hs_case_result *out);
+
+/* ---------------------------------------------------------------- results database */
+
+typedef struct hs_study_db hs_study_db;
+
+/* Opens or creates path for study s. An existing database of another study (its study
+ * text or effective base scenario differ), or of another hscara version, is refused with
+ * HS_EINVAL and a message, unless fresh = 1, which empties it first. */
+int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out,
+               hs_error *err);
+void hs_db_close(hs_study_db **db);
+/* done[i] = 1 for every case id i < n already stored; returns how many. */
+long hs_db_done(hs_study_db *db, unsigned char *done, long n, hs_error *err);
+/* Stores one finished case (values x of the study's keys) in one transaction. objective
+ * and feasible: optimisation only (NaN and -1 otherwise). */
+int hs_db_insert(hs_study_db *db, const hs_case_cmd *cmd, const hs_case_result *r,
+                 double objective, int feasible, hs_error *err);
+/* The stored case id, if there is one: 1 and *r filled (and its values into x), 0 if
+ * none. */
+int hs_db_lookup(hs_study_db *db, long id, hs_case_result *r, double *x, hs_error *err);
+
+/* ---------------------------------------------------------------- sweeps */
+
+typedef struct hs_sweep_options {
+  const char *db_path;
+  int jobs;            /* worker processes (0: hs_cpu_count()) */
+  int fresh;           /* 1: empty an existing database first (--new) */
+  int keep_records;    /* 1: each case's record as CSV in DB_PATH.records/ */
+  int progress;        /* 1: a progress line on stderr (a terminal) */
+  long max_cases;      /* stop after this many new cases (0: all); for tests and demos */
+} hs_sweep_options;
+
+typedef struct hs_sweep_stats {
+  long total, stored_before, ran, failed, input_errors;
+  double wall;         /* s */
+} hs_sweep_stats;
+
+/* Runs every case of s (grid, Monte Carlo or Morris) not yet in the database. Returns
+ * HS_OK when every case is stored (failed cases included: they are results). */
+int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *st,
+                 hs_error *err);
+
+/* Optimisation (NLopt): every evaluation is case id 0, 1, 2, ... in the database; a
+ * resumed optimisation replays the stored evaluations without running them. */
+typedef struct hs_opt_result {
+  long evaluations;    /* all, stored ones included */
+  long ran;            /* run in this call */
+  long best_id;        /* -1 if no feasible evaluation */
+  double best_objective;
+  double best_x[HS_STUDY_MAX_KEYS];
+  int nlopt_code;      /* NLopt's return code */
+  const char *stop_reason;
+} hs_opt_result;
+int hs_optimize_run(const hs_study *s, const hs_sweep_options *o, hs_opt_result *res,
+                    hs_error *err);
+
+/* ---------------------------------------------------------------- MPI */
+
+/* Under mpirun with more than one rank (and built with MPI): initialises MPI and
+ * returns 1, with this process's rank and the number of ranks; otherwise 0 (rank 0 of
+ * 1). Every process calls hs_mpi_end before it exits: on rank 0 it releases the workers
+ * that are still waiting for cases. */
+int hs_mpi_begin(int *argc, char ***argv, int *rank, int *size);
+/* 1 after hs_mpi_begin returned 1. */
+int hs_mpi_active(void);
+void hs_mpi_end(void);
+/* Ranks other than 0: run the cases rank 0 sends until it says stop. */
+int hs_mpi_worker(hs_case_fn fn, void *ctx, double timeout, hs_error *err);
+/* Rank 0: the other ranks as an executor. */
+int hs_mpi_exec_create(hs_exec **out, hs_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

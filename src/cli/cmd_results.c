@@ -1,0 +1,103 @@
+/* hscara results: a results database as a table, CSV or sensitivity ranking. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "hscara/results.h"
+
+enum { OPT_CSV = 1, OPT_OUT, OPT_SENS };
+
+static const hs_cli_option options[] = {{"csv", 0, 0, OPT_CSV},
+                                        {"output", 'o', 1, OPT_OUT},
+                                        {"sensitivity", 0, 0, OPT_SENS},
+                                        {NULL, 0, 0, 0}};
+
+static int results_main(int argc, char **argv) {
+  hs_cli_parser ps = {argc, argv, 1, 0, "results"};
+  const char *db = NULL, *out = NULL, *arg;
+  int csv = 0, sens = 0, id;
+  while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
+    switch (id) {
+    case 'h': fputs(hs_cmd_results.usage, stdout); return HS_EXIT_OK;
+    case OPT_CSV: csv = 1; break;
+    case OPT_OUT: out = arg; break;
+    case OPT_SENS: sens = 1; break;
+    case HS_CLI_POSITIONAL:
+      if (db) {
+        hs_cli_error("results", "more than one database ('%s' and '%s')", db, arg);
+        return HS_EXIT_USAGE;
+      }
+      db = arg;
+      break;
+    default: return HS_EXIT_USAGE;
+    }
+  }
+  if (!db) {
+    hs_cli_error("results", "no results database (see hscara results --help)");
+    return HS_EXIT_USAGE;
+  }
+  hs_results r;
+  hs_error err = {0};
+  if (hs_results_load(db, &r, &err) != HS_OK) {
+    hs_cli_error("results", "%s", err.msg);
+    return HS_EXIT_USAGE;
+  }
+  int status = HS_EXIT_OK;
+  FILE *f = stdout;
+  char tmp[4096];
+  if (out) {
+    snprintf(tmp, sizeof tmp, "%s.tmp", out);
+    f = fopen(tmp, "w");
+    if (!f) {
+      hs_cli_error("results", "%s: cannot write: %s", out, strerror(errno));
+      hs_results_free(&r);
+      return HS_EXIT_USAGE;
+    }
+  }
+  if (sens) {
+    static hs_sensitivity s;
+    if (hs_sensitivity_compute(&r, &s, &err) != HS_OK) {
+      hs_cli_error("results", "%s", err.msg);
+      status = HS_EXIT_USAGE;
+    } else {
+      hs_sensitivity_print(f, &r, &s);
+    }
+  } else if (csv) {
+    hs_results_write_csv(f, &r);
+  } else {
+    hs_results_print(f, &r);
+  }
+  if (out) {
+    int bad = ferror(f);
+    if (fclose(f) != 0 || bad || status != HS_EXIT_OK || rename(tmp, out) != 0) {
+      if (status == HS_EXIT_OK) hs_cli_error("results", "%s: write failed", out);
+      remove(tmp);
+      status = HS_EXIT_USAGE;
+    }
+  }
+  hs_results_free(&r);
+  return status;
+}
+
+const hs_cli_command hs_cmd_results = {
+    "results", "print or export a results database (table, CSV, sensitivity)",
+    "usage: hscara results RESULTS.db [--csv] [--sensitivity] [-o FILE]\n"
+    "\n"
+    "Prints the cases of a study's results database (hscara sweep, hscara optimize): id,\n"
+    "status, the varied keys and the kept metrics, units in the header, then the messages\n"
+    "of the failed cases.\n"
+    "\n"
+    "  --csv           CSV instead: '#' lines (study, version, units NAME=UNIT), a header\n"
+    "                  row and one row per case; empty fields for missing values\n"
+    "  --sensitivity   rank the keys by their influence on each metric: standardised\n"
+    "                  regression coefficients (Monte Carlo) or Morris mu* and sigma\n"
+    "  -o, --output F  write to F (atomically) instead of stdout\n"
+    "  -h, --help      this text\n"
+    "\n"
+    "The database is plain SQLite: sqlite3 RESULTS.db 'SELECT * FROM cases' works too\n"
+    "(schema: docs/studies.md).\n"
+    "exit status: 0 ok, 2 usage error or not a results database.\n",
+    results_main};

@@ -1,0 +1,97 @@
+/* The study metrics: the run summary's metrics table (hscara/metrics.h) followed by the
+ * quantities a design study derives from the parameters and the record. */
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#include "hscara/metrics.h"
+#include "hscara/study.h"
+
+typedef struct derived_metric {
+  const char *name, *unit, *description;
+} derived_metric;
+
+enum { D_MOVE_DISTANCE = 0, D_MOVE_SPEED, D_COLUMN_MASS, D_MEASURED, D_MEASURED_1, NDERIVED = 9 };
+
+static const derived_metric k_derived[NDERIVED] = {
+    {"move_distance", "m", "straight-line distance from the desired EE point at t = 0 to the "
+                           "final desired point"},
+    {"move_avg_speed", "m/s", "move_distance / t_settle: the average speed of a rest-to-rest "
+                              "move (0 if it never settles)"},
+    {"column_mass", "kg", "column mass: density x I-beam section area x length (NaN for a "
+                          "direct section)"},
+    {"measured_rms", "-", "weighted sum of the measured_rms_i (identification objective)"},
+    {"measured_rms_1", "(column 1)", "RMS of simulated minus measured, first measured column"},
+    {"measured_rms_2", "(column 2)", "the same, second measured column"},
+    {"measured_rms_3", "(column 3)", "the same, third measured column"},
+    {"measured_rms_4", "(column 4)", "the same, fourth measured column"},
+    {"measured_rms_5", "(column 5)", "the same, fifth measured column"},
+};
+
+int hs_study_metric_count(void) { return hs_metric_count() + NDERIVED; }
+
+static const derived_metric *derived_at(int i) {
+  i -= hs_metric_count();
+  return i >= 0 && i < NDERIVED ? &k_derived[i] : NULL;
+}
+
+const char *hs_study_metric_name(int i) {
+  const hs_metric_info *m = hs_metric_at(i);
+  if (m) return m->name;
+  const derived_metric *d = derived_at(i);
+  return d ? d->name : NULL;
+}
+
+const char *hs_study_metric_unit(int i) {
+  const hs_metric_info *m = hs_metric_at(i);
+  if (m) return m->unit;
+  const derived_metric *d = derived_at(i);
+  return d ? d->unit : NULL;
+}
+
+const char *hs_study_metric_description(int i) {
+  const hs_metric_info *m = hs_metric_at(i);
+  if (m) return m->description;
+  const derived_metric *d = derived_at(i);
+  return d ? d->description : NULL;
+}
+
+int hs_study_metric_index(const char *name) {
+  int i = hs_metric_index(name);
+  if (i >= 0 || !name) return i;
+  for (int k = 0; k < NDERIVED; ++k)
+    if (strcmp(k_derived[k].name, name) == 0) return hs_metric_count() + k;
+  return -1;
+}
+
+/* I-beam area: two flanges b t_f and the web (h - 2 t_f) t_w. */
+static double column_mass(const hs_column_params *c) {
+  if (c->section != HS_SECTION_IBEAM) return NAN;
+  const double area = 2.0 * c->flange_width * c->flange_thickness +
+                      (c->depth - 2.0 * c->flange_thickness) * c->web_thickness;
+  return c->density * area * c->length;
+}
+
+void hs_study_metrics_of(const hs_experiment *e, const hs_summary *sum,
+                         const hs_measured *measured, double *values) {
+  const int m0 = hs_metric_count();
+  hs_summary_metrics(sum, values);
+  for (int k = 0; k < NDERIVED; ++k) values[m0 + k] = NAN;
+  const hs_record *r = hs_experiment_record(e);
+  if (r->nrow > 0) {
+    const double *a = r->data, *b = r->data + (r->nrow - 1) * r->ncol;
+    double d = hypot(b[HS_REC_X_REF] - a[HS_REC_X_REF], b[HS_REC_Y_REF] - a[HS_REC_Y_REF]);
+    values[m0 + D_MOVE_DISTANCE] = d;
+    values[m0 + D_MOVE_SPEED] = sum->t_settle > 0.0 ? d / sum->t_settle : 0.0;
+  }
+  values[m0 + D_COLUMN_MASS] = column_mass(&hs_experiment_get_params(e)->plant.column);
+  if (measured && measured->ncols > 0) {
+    double total = 0.0;
+    for (int c = 0; c < measured->ncols; ++c) {
+      double rms = hs_measured_rms(measured, r, c);
+      if (c < NDERIVED - D_MEASURED_1) values[m0 + D_MEASURED_1 + c] = rms;
+      total += measured->weight[c] * rms;
+    }
+    values[m0 + D_MEASURED] = total;
+  }
+}

@@ -1,0 +1,306 @@
+/* A pool of forked worker processes. Each worker reads case commands from its pipe, runs
+ * them and writes the result back; the parent hands out cases and collects results with
+ * poll(2). A worker that dies (a crashing case) or overruns the time limit is reaped,
+ * its case reported failed, and a fresh worker forked in its place. */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+#if defined(__linux__)
+#include <sys/prctl.h>
+#endif
+
+#include "hscara/sweep.h"
+
+typedef struct worker {
+  pid_t pid;
+  int cmd_fd;          /* parent writes commands */
+  int res_fd;          /* parent reads results */
+  int busy;
+  hs_case_cmd cmd;     /* the case it runs */
+  double started;      /* s, monotonic */
+} worker;
+
+typedef struct pool {
+  int n;
+  worker *w;
+  hs_case_fn fn;
+  void *ctx;
+  double timeout;
+  struct sigaction old_pipe;
+} pool;
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int hs_cpu_count(void) {
+  long n = sysconf(_SC_NPROCESSORS_ONLN);
+  return n > 0 ? (int)n : 1;
+}
+
+const char *hs_case_status_name(int status) {
+  switch (status) {
+  case HS_CASE_OK: return "ok";
+  case HS_CASE_FAILED: return "failed";
+  case HS_CASE_INPUT: return "input";
+  }
+  return "?";
+}
+
+static int read_full(int fd, void *buf, size_t n) {
+  char *p = buf;
+  while (n) {
+    ssize_t got = read(fd, p, n);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return -1;
+    p += got;
+    n -= (size_t)got;
+  }
+  return 0;
+}
+
+static int write_full(int fd, const void *buf, size_t n) {
+  const char *p = buf;
+  while (n) {
+    ssize_t put = write(fd, p, n);
+    if (put < 0 && errno == EINTR) continue;
+    if (put <= 0) return -1;
+    p += put;
+    n -= (size_t)put;
+  }
+  return 0;
+}
+
+static void worker_main(pool *pl, int cmd_fd, int res_fd) {
+  hs_case_cmd cmd;
+  static hs_case_result res;
+  while (read_full(cmd_fd, &cmd, sizeof cmd) == 0) {
+    memset(&res, 0, sizeof res);
+    res.id = cmd.id;
+    pl->fn(pl->ctx, &cmd, &res);
+    if (write_full(res_fd, &res, sizeof res) != 0) break;
+  }
+  _exit(0); /* no atexit handlers, no stdio flush of the parent's buffers */
+}
+
+static int spawn(pool *pl, int k, hs_error *err) {
+  int c[2], r[2];
+  if (pipe(c) != 0) return hs_error_set(err, HS_EIO, "worker: pipe: %s", strerror(errno));
+  if (pipe(r) != 0) {
+    close(c[0]);
+    close(c[1]);
+    return hs_error_set(err, HS_EIO, "worker: pipe: %s", strerror(errno));
+  }
+  fflush(NULL);
+  pid_t pid = fork();
+  if (pid < 0) {
+    close(c[0]), close(c[1]), close(r[0]), close(r[1]);
+    return hs_error_set(err, HS_EIO, "worker: fork: %s", strerror(errno));
+  }
+  if (pid == 0) {
+#if defined(__linux__)
+    prctl(PR_SET_PDEATHSIG, SIGKILL); /* the parent killed: workers go too */
+#endif
+    signal(SIGPIPE, SIG_DFL);
+    /* the other workers' pipe ends: a worker must see EOF when the parent goes */
+    for (int j = 0; j < pl->n; ++j)
+      if (j != k && pl->w[j].pid > 0) {
+        close(pl->w[j].cmd_fd);
+        close(pl->w[j].res_fd);
+      }
+    close(c[1]);
+    close(r[0]);
+    worker_main(pl, c[0], r[1]);
+  }
+  close(c[0]);
+  close(r[1]);
+  worker *w = &pl->w[k];
+  w->pid = pid;
+  w->cmd_fd = c[1];
+  w->res_fd = r[0];
+  w->busy = 0;
+  return HS_OK;
+}
+
+static void reap(worker *w, int kill_it, char *why, size_t n) {
+  if (kill_it) kill(w->pid, SIGKILL);
+  close(w->cmd_fd);
+  close(w->res_fd);
+  int st = 0;
+  while (waitpid(w->pid, &st, 0) < 0 && errno == EINTR) {
+  }
+  if (why) {
+    if (WIFSIGNALED(st))
+      snprintf(why, n, "worker process killed by signal %d (%s)", WTERMSIG(st),
+               strsignal(WTERMSIG(st)));
+    else
+      snprintf(why, n, "worker process exited with status %d", WEXITSTATUS(st));
+  }
+  w->pid = -1;
+  w->busy = 0;
+}
+
+static int p_idle(hs_exec *x) {
+  pool *pl = x->impl;
+  int n = 0;
+  for (int k = 0; k < pl->n; ++k) n += !pl->w[k].busy;
+  return n;
+}
+
+static int p_busy(hs_exec *x) { return ((pool *)x->impl)->n - p_idle(x); }
+
+static int p_submit(hs_exec *x, const hs_case_cmd *cmd, hs_error *err) {
+  pool *pl = x->impl;
+  for (int k = 0; k < pl->n; ++k) {
+    worker *w = &pl->w[k];
+    if (w->busy) continue;
+    if (write_full(w->cmd_fd, cmd, sizeof *cmd) != 0) {
+      /* the idle worker died (out of memory, a signal): a new one takes the case */
+      reap(w, 1, NULL, 0);
+      int rc = spawn(pl, k, err);
+      if (rc) return rc;
+      if (write_full(w->cmd_fd, cmd, sizeof *cmd) != 0)
+        return hs_error_set(err, HS_EIO, "worker: cannot send a case: %s", strerror(errno));
+    }
+    w->busy = 1;
+    w->cmd = *cmd;
+    w->started = now_s();
+    return HS_OK;
+  }
+  return hs_error_set(err, HS_EINVAL, "worker pool: no idle worker");
+}
+
+/* The case of worker k failed without a result: report it, replace the worker. */
+static int lost(pool *pl, int k, int killed, const char *why_in, hs_case_result *out,
+                hs_error *err) {
+  worker *w = &pl->w[k];
+  const long id = w->cmd.id;
+  char why[200];
+  reap(w, killed, why, sizeof why);
+  memset(out, 0, sizeof *out);
+  out->id = id;
+  out->status = HS_CASE_FAILED;
+  out->wall_time = now_s() - w->started;
+  for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
+  snprintf(out->message, sizeof out->message, "%s", why_in ? why_in : why);
+  int rc = spawn(pl, k, err);
+  return rc ? rc : 1;
+}
+
+static int p_wait(hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err) {
+  pool *pl = x->impl;
+  const double t_end = timeout_ms >= 0 ? now_s() + 1e-3 * timeout_ms : INFINITY;
+  struct pollfd fds[256];
+  int map[256];
+  for (;;) {
+    int nf = 0;
+    double next_deadline = INFINITY;
+    for (int k = 0; k < pl->n && nf < 256; ++k) {
+      worker *w = &pl->w[k];
+      if (!w->busy) continue;
+      if (pl->timeout > 0.0) {
+        double dl = w->started + pl->timeout;
+        if (now_s() >= dl) {
+          char why[120];
+          snprintf(why, sizeof why, "timed out: still running after case_timeout_s = %g s",
+                   pl->timeout);
+          return lost(pl, k, 1, why, out, err);
+        }
+        if (dl < next_deadline) next_deadline = dl;
+      }
+      fds[nf].fd = w->res_fd;
+      fds[nf].events = POLLIN;
+      fds[nf].revents = 0;
+      map[nf++] = k;
+    }
+    if (nf == 0) return 0;
+    double until = fmin(t_end, next_deadline);
+    int ms = isfinite(until) ? (int)ceil(1e3 * fmax(0.0, until - now_s())) : -1;
+    int got = poll(fds, (nfds_t)nf, ms);
+    if (got < 0) {
+      if (errno == EINTR) continue;
+      return hs_error_set(err, HS_EIO, "worker pool: poll: %s", strerror(errno));
+    }
+    for (int i = 0; i < nf; ++i) {
+      if (!fds[i].revents) continue;
+      worker *w = &pl->w[map[i]];
+      if (read_full(w->res_fd, out, sizeof *out) != 0) return lost(pl, map[i], 0, NULL, out, err);
+      w->busy = 0;
+      return 1;
+    }
+    if (got == 0 && now_s() >= t_end) return 0;
+  }
+}
+
+static void p_destroy(hs_exec *x) {
+  pool *pl = x->impl;
+  for (int k = 0; k < pl->n; ++k)
+    if (pl->w[k].pid > 0) reap(&pl->w[k], pl->w[k].busy, NULL, 0);
+  sigaction(SIGPIPE, &pl->old_pipe, NULL);
+  free(pl->w);
+  free(pl);
+  free(x);
+}
+
+int hs_pool_create(int n, hs_case_fn fn, void *ctx, double timeout, hs_exec **out,
+                   hs_error *err) {
+  *out = NULL;
+  if (n < 1 || n > 256) return hs_error_set(err, HS_EINVAL, "jobs = %d: expected 1 to 256", n);
+  hs_exec *x = calloc(1, sizeof *x);
+  pool *pl = calloc(1, sizeof *pl);
+  worker *w = calloc((size_t)n, sizeof *w);
+  if (!x || !pl || !w) {
+    free(x), free(pl), free(w);
+    return hs_error_set(err, HS_ENOMEM, "worker pool: out of memory");
+  }
+  for (int k = 0; k < n; ++k) w[k].pid = -1;
+  pl->n = n;
+  pl->w = w;
+  pl->fn = fn;
+  pl->ctx = ctx;
+  pl->timeout = timeout;
+  /* a write to a dead worker's pipe must be an error, not the end of the parent */
+  struct sigaction ign;
+  memset(&ign, 0, sizeof ign);
+  ign.sa_handler = SIG_IGN;
+  sigaction(SIGPIPE, &ign, &pl->old_pipe);
+  x->impl = pl;
+  x->idle = p_idle;
+  x->busy = p_busy;
+  x->submit = p_submit;
+  x->wait = p_wait;
+  x->destroy = p_destroy;
+  for (int k = 0; k < n; ++k) {
+    int rc = spawn(pl, k, err);
+    if (rc) {
+      p_destroy(x);
+      return rc;
+    }
+  }
+  *out = x;
+  return HS_OK;
+}
+
+int hs_pool_pids(hs_exec *x, pid_t *pids, int n) {
+  pool *pl = x->impl;
+  int m = 0;
+  for (int k = 0; k < pl->n && m < n; ++k)
+    if (pl->w[k].pid > 0) pids[m++] = pl->w[k].pid;
+  return m;
+}
+
+void hs_exec_free(hs_exec **x) {
+  if (!x || !*x) return;
+  (*x)->destroy(*x);
+  *x = NULL;
+}

@@ -1,0 +1,305 @@
+/* Reading a results database, and the results table as text and CSV. */
+#define _POSIX_C_SOURCE 200809L
+#include <math.h>
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/results.h"
+#include "hscara/sweep.h"
+#include "internal.h"
+
+static void copy_text(sqlite3_stmt *st, int c, char *buf, size_t n) {
+  const unsigned char *t = sqlite3_column_text(st, c);
+  snprintf(buf, n, "%s", t ? (const char *)t : "");
+}
+
+static double col_double(sqlite3_stmt *st, int c) {
+  return sqlite3_column_type(st, c) == SQLITE_NULL ? NAN : sqlite3_column_double(st, c);
+}
+
+void hs_results_free(hs_results *r) {
+  if (!r) return;
+  for (long i = 0; r->message && i < r->nrows; ++i) free(r->message[i]);
+  for (int k = 0; k < HS_STUDY_MAX_KEYS; ++k) {
+    for (int j = 0; r->levels[k] && j < r->nlevels[k]; ++j) free(r->levels[k][j]);
+    free(r->levels[k]);
+  }
+  free(r->message);
+  free(r->id);
+  free(r->status);
+  free(r->wall);
+  free(r->objective);
+  free(r->feasible);
+  free(r->x);
+  free(r->m);
+  free(r->study_text);
+  memset(r, 0, sizeof *r);
+}
+
+static int level_of(hs_results *r, int k, const char *name) {
+  for (int j = 0; j < r->nlevels[k]; ++j)
+    if (strcmp(r->levels[k][j], name) == 0) return j;
+  char **nl = realloc(r->levels[k], sizeof(char *) * (size_t)(r->nlevels[k] + 1));
+  if (!nl) return -1;
+  r->levels[k] = nl;
+  nl[r->nlevels[k]] = strdup(name);
+  return nl[r->nlevels[k]] ? r->nlevels[k]++ : -1;
+}
+
+
+int hs_results_load(const char *path, hs_results *r, hs_error *err) {
+  memset(r, 0, sizeof *r);
+  snprintf(r->path, sizeof r->path, "%s", path);
+  sqlite3 *db = NULL;
+  if (sqlite3_open_v2(path, &db, SQLITE_OPEN_READONLY, NULL) != SQLITE_OK) {
+    int rc = hs_error_set(err, HS_EIO, "%s: cannot open: %s", path,
+                          db ? sqlite3_errmsg(db) : "out of memory");
+    sqlite3_close(db);
+    return rc;
+  }
+  sqlite3_busy_timeout(db, 10000);
+  sqlite3_stmt *st = NULL;
+  int rc = HS_OK;
+  if (sqlite3_prepare_v2(db, "SELECT name, kind, hscara_version, created_utc, study_text, "
+                         "ncases FROM study WHERE id = 1", -1, &st, NULL) != SQLITE_OK ||
+      sqlite3_step(st) != SQLITE_ROW) {
+    rc = hs_error_set(err, HS_EINVAL, "%s: not an hscara results database (%s)", path,
+                      sqlite3_errmsg(db));
+    goto done;
+  }
+  copy_text(st, 0, r->name, sizeof r->name);
+  copy_text(st, 1, r->kind, sizeof r->kind);
+  copy_text(st, 2, r->version, sizeof r->version);
+  copy_text(st, 3, r->created, sizeof r->created);
+  r->study_text = strdup(sqlite3_column_text(st, 4) ? (const char *)sqlite3_column_text(st, 4) : "");
+  r->ncases = sqlite3_column_type(st, 5) == SQLITE_NULL ? -1 : sqlite3_column_int64(st, 5);
+  sqlite3_finalize(st);
+  st = NULL;
+  for (int pass = 0; pass < 2; ++pass) {
+    const char *q = pass == 0 ? "SELECT name, unit, description, min, max, log_scale FROM keys "
+                                "ORDER BY idx"
+                              : "SELECT name, unit, description FROM metrics ORDER BY idx";
+    if (sqlite3_prepare_v2(db, q, -1, &st, NULL) != SQLITE_OK) {
+      rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+      goto done;
+    }
+    while (sqlite3_step(st) == SQLITE_ROW) {
+      int *n = pass == 0 ? &r->nkeys : &r->nmetrics;
+      if (*n >= (pass == 0 ? HS_STUDY_MAX_KEYS : HS_STUDY_MAX_METRICS)) break;
+      hs_results_column *c = pass == 0 ? &r->key[*n] : &r->metric[*n];
+      copy_text(st, 0, c->name, sizeof c->name);
+      copy_text(st, 1, c->unit, sizeof c->unit);
+      copy_text(st, 2, c->description, sizeof c->description);
+      c->numeric = 1;
+      c->min = c->max = NAN;
+      if (pass == 0) {
+        c->min = col_double(st, 3);
+        c->max = col_double(st, 4);
+        c->log_scale = sqlite3_column_int(st, 5);
+      }
+      ++*n;
+    }
+    sqlite3_finalize(st);
+    st = NULL;
+  }
+  long n = 0;
+  if (sqlite3_prepare_v2(db, "SELECT count(*) FROM cases", -1, &st, NULL) == SQLITE_OK &&
+      sqlite3_step(st) == SQLITE_ROW)
+    n = sqlite3_column_int64(st, 0);
+  sqlite3_finalize(st);
+  st = NULL;
+  const size_t nn = (size_t)(n > 0 ? n : 1);
+  r->id = calloc(nn, sizeof *r->id);
+  r->status = calloc(nn, sizeof *r->status);
+  r->message = calloc(nn, sizeof *r->message);
+  r->wall = calloc(nn, sizeof *r->wall);
+  r->objective = calloc(nn, sizeof *r->objective);
+  r->feasible = calloc(nn, sizeof *r->feasible);
+  r->x = calloc(nn * (size_t)(r->nkeys ? r->nkeys : 1), sizeof *r->x);
+  r->m = calloc(nn * (size_t)(r->nmetrics ? r->nmetrics : 1), sizeof *r->m);
+  if (!r->id || !r->status || !r->message || !r->wall || !r->objective || !r->feasible || !r->x ||
+      !r->m) {
+    rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
+    goto done;
+  }
+  char sql[32768] = "SELECT id, status, message, wall_time_s, objective, feasible";
+  char col[300];
+  for (int k = 0; k < r->nkeys + r->nmetrics; ++k) {
+    hs_sql_quoted(k < r->nkeys ? r->key[k].name : r->metric[k - r->nkeys].name, col, sizeof col);
+    strncat(sql, ", ", sizeof sql - strlen(sql) - 1);
+    strncat(sql, col, sizeof sql - strlen(sql) - 1);
+  }
+  strncat(sql, " FROM cases ORDER BY id", sizeof sql - strlen(sql) - 1);
+  if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK) {
+    rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+    goto done;
+  }
+  while (r->nrows < n && sqlite3_step(st) == SQLITE_ROW) {
+    const long i = r->nrows;
+    r->id[i] = sqlite3_column_int64(st, 0);
+    const char *s = (const char *)sqlite3_column_text(st, 1);
+    r->status[i] = s && strcmp(s, "ok") == 0 ? HS_CASE_OK
+                   : s && strcmp(s, "input") == 0 ? HS_CASE_INPUT
+                                                  : HS_CASE_FAILED;
+    const char *msg = (const char *)sqlite3_column_text(st, 2);
+    r->message[i] = msg && *msg ? strdup(msg) : NULL;
+    r->wall[i] = col_double(st, 3);
+    r->objective[i] = col_double(st, 4);
+    r->feasible[i] = sqlite3_column_type(st, 5) == SQLITE_NULL ? -1 : sqlite3_column_int(st, 5);
+    for (int k = 0; k < r->nkeys; ++k) {
+      const int c = 6 + k;
+      if (sqlite3_column_type(st, c) == SQLITE_TEXT) {
+        r->key[k].numeric = 0;
+        r->x[i * r->nkeys + k] = level_of(r, k, (const char *)sqlite3_column_text(st, c));
+      } else {
+        r->x[i * r->nkeys + k] = col_double(st, c);
+      }
+    }
+    for (int m = 0; m < r->nmetrics; ++m) r->m[i * r->nmetrics + m] = col_double(st, 6 + r->nkeys + m);
+    ++r->nrows;
+  }
+done:
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  if (rc) hs_results_free(r);
+  return rc;
+}
+
+int hs_results_key(const hs_results *r, const char *name) {
+  for (int k = 0; k < r->nkeys; ++k)
+    if (strcmp(r->key[k].name, name) == 0) return k;
+  return -1;
+}
+
+int hs_results_metric(const hs_results *r, const char *name) {
+  for (int k = 0; k < r->nmetrics; ++k)
+    if (strcmp(r->metric[k].name, name) == 0) return k;
+  return -1;
+}
+
+static void cell(char *buf, size_t n, double v) {
+  if (isnan(v)) snprintf(buf, n, "-");
+  else if (isinf(v)) snprintf(buf, n, v > 0 ? "inf" : "-inf");
+  else snprintf(buf, n, "%.6g", v);
+}
+
+static void key_cell(const hs_results *r, long i, int k, char *buf, size_t n) {
+  double v = r->x[i * r->nkeys + k];
+  if (!r->key[k].numeric && v >= 0 && v < r->nlevels[k]) snprintf(buf, n, "%s", r->levels[k][(int)v]);
+  else cell(buf, n, v);
+}
+
+void hs_results_print(FILE *f, const hs_results *r) {
+  long nok = 0, nfail = 0, ninput = 0;
+  for (long i = 0; i < r->nrows; ++i) {
+    nok += r->status[i] == HS_CASE_OK;
+    nfail += r->status[i] == HS_CASE_FAILED;
+    ninput += r->status[i] == HS_CASE_INPUT;
+  }
+  fprintf(f, "study %s (%s), hscara %s, started %s: %ld cases stored", r->name, r->kind,
+          r->version, r->created, r->nrows);
+  if (r->ncases >= 0) fprintf(f, " of %ld", r->ncases);
+  fprintf(f, " (%ld ok, %ld failed, %ld input errors)\n", nok, nfail, ninput);
+  const int opt = strcmp(r->kind, "optimize") == 0;
+  char head[512];
+  fprintf(f, "%6s %-6s", "id", "status");
+  for (int k = 0; k < r->nkeys; ++k) {
+    snprintf(head, sizeof head, "%s [%s]", r->key[k].name, r->key[k].unit);
+    fprintf(f, " %*s", (int)(strlen(head) > 12 ? strlen(head) : 12), head);
+  }
+  if (opt) fprintf(f, " %12s %8s", "objective", "feasible");
+  for (int m = 0; m < r->nmetrics; ++m) {
+    snprintf(head, sizeof head, "%s [%s]", r->metric[m].name, r->metric[m].unit);
+    fprintf(f, " %*s", (int)(strlen(head) > 12 ? strlen(head) : 12), head);
+  }
+  fputc('\n', f);
+  char buf[64];
+  for (long i = 0; i < r->nrows; ++i) {
+    fprintf(f, "%6ld %-6s", r->id[i], hs_case_status_name(r->status[i]));
+    for (int k = 0; k < r->nkeys; ++k) {
+      snprintf(head, sizeof head, "%s [%s]", r->key[k].name, r->key[k].unit);
+      key_cell(r, i, k, buf, sizeof buf);
+      fprintf(f, " %*s", (int)(strlen(head) > 12 ? strlen(head) : 12), buf);
+    }
+    if (opt) {
+      cell(buf, sizeof buf, r->objective[i]);
+      fprintf(f, " %12s %8s", buf, r->feasible[i] > 0 ? "yes" : r->feasible[i] == 0 ? "no" : "-");
+    }
+    for (int m = 0; m < r->nmetrics; ++m) {
+      snprintf(head, sizeof head, "%s [%s]", r->metric[m].name, r->metric[m].unit);
+      cell(buf, sizeof buf, r->m[i * r->nmetrics + m]);
+      fprintf(f, " %*s", (int)(strlen(head) > 12 ? strlen(head) : 12), buf);
+    }
+    fputc('\n', f);
+  }
+  int any = 0;
+  for (long i = 0; i < r->nrows; ++i)
+    if (r->status[i] != HS_CASE_OK && r->message[i]) {
+      if (!any++) fprintf(f, "messages:\n");
+      fprintf(f, "  case %ld (%s): %s\n", r->id[i], hs_case_status_name(r->status[i]),
+              r->message[i]);
+    }
+}
+
+static void csv_value(FILE *f, double v) {
+  if (isnan(v)) return;
+  if (isinf(v)) fputs(v > 0 ? "inf" : "-inf", f);
+  else fprintf(f, "%.17g", v);
+}
+
+/* A CSV field: quoted when it holds a comma, a quote or a line break. */
+static void csv_text(FILE *f, const char *s) {
+  if (!s) return;
+  if (!strpbrk(s, ",\"\n\r")) {
+    fputs(s, f);
+    return;
+  }
+  fputc('"', f);
+  for (; *s; ++s) {
+    if (*s == '"') fputc('"', f);
+    fputc(*s, f);
+  }
+  fputc('"', f);
+}
+
+int hs_results_write_csv(FILE *f, const hs_results *r) {
+  fprintf(f, "# hscara-results 1\n# version: %s\n# study: %s\n# kind: %s\n# started_utc: %s\n",
+          r->version, r->name, r->kind, r->created);
+  fprintf(f, "# units: id=- status=- message=- wall_time_s=s objective=- feasible=-");
+  for (int k = 0; k < r->nkeys; ++k) fprintf(f, " %s=%s", r->key[k].name, r->key[k].unit);
+  for (int m = 0; m < r->nmetrics; ++m) {
+    fprintf(f, " %s=", r->metric[m].name);
+    for (const char *c = r->metric[m].unit; *c; ++c) fputc(*c == ' ' ? '_' : *c, f);
+  }
+  fprintf(f, "\nid,status,message,wall_time_s,objective,feasible");
+  for (int k = 0; k < r->nkeys; ++k) {
+    fputc(',', f);
+    csv_text(f, r->key[k].name);
+  }
+  for (int m = 0; m < r->nmetrics; ++m) fprintf(f, ",%s", r->metric[m].name);
+  fputc('\n', f);
+  for (long i = 0; i < r->nrows; ++i) {
+    fprintf(f, "%ld,%s,", r->id[i], hs_case_status_name(r->status[i]));
+    csv_text(f, r->message[i]);
+    fputc(',', f);
+    csv_value(f, r->wall[i]);
+    fputc(',', f);
+    csv_value(f, r->objective[i]);
+    fputc(',', f);
+    if (r->feasible[i] >= 0) fprintf(f, "%d", r->feasible[i]);
+    for (int k = 0; k < r->nkeys; ++k) {
+      fputc(',', f);
+      double v = r->x[i * r->nkeys + k];
+      if (!r->key[k].numeric && v >= 0 && v < r->nlevels[k]) csv_text(f, r->levels[k][(int)v]);
+      else csv_value(f, v);
+    }
+    for (int m = 0; m < r->nmetrics; ++m) {
+      fputc(',', f);
+      csv_value(f, r->m[i * r->nmetrics + m]);
+    }
+    fputc('\n', f);
+  }
+  return ferror(f) ? HS_EIO : HS_OK;
+}
