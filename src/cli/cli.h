@@ -29,6 +29,7 @@ extern const hs_cli_command hs_cmd_list;
 extern const hs_cli_command hs_cmd_reproduce;
 extern const hs_cli_command hs_cmd_sweep;
 extern const hs_cli_command hs_cmd_results;
+extern const hs_cli_command hs_cmd_optimize;
 
 /* Prints "hscara: what: detail" to stderr. */
 void hs_cli_error(const char *what, const char *fmt, ...)

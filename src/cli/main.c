@@ -12,6 +12,7 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_reproduce,
     &hs_cmd_sweep,
     &hs_cmd_results,
+    &hs_cmd_optimize,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 

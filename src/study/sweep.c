@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "hscara/sweep.h"
+#include "internal.h"
 
 static double now_s(void) {
   struct timespec ts;
@@ -47,8 +48,9 @@ static void progress_show(progress *p, const char *name, const hs_sweep_stats *s
   p->shown = 1;
 }
 
+
 /* DB.records/ beside the database for --keep-records. */
-static int records_dir(const char *db_path, char *buf, size_t n, hs_error *err) {
+int hs_records_dir(const char *db_path, char *buf, size_t n, hs_error *err) {
   if (snprintf(buf, n, "%s.records", db_path) >= (int)n)
     return hs_error_set(err, HS_EINVAL, "%s: path too long", db_path);
   if (mkdir(buf, 0777) != 0 && errno != EEXIST)
@@ -84,7 +86,7 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
   char rdir[4096];
   hs_study_runner runner = {s, NULL};
   if (o->keep_records) {
-    if ((rc = records_dir(o->db_path, rdir, sizeof rdir, err))) {
+    if ((rc = hs_records_dir(o->db_path, rdir, sizeof rdir, err))) {
       free(done);
       hs_db_close(&db);
       return rc;
