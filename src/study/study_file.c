@@ -493,6 +493,9 @@ static int read_distribution(const sreader *r, hs_study_key *k, struct fy_node *
   }
   if (has_min && has_max && !(mn < mx))
     return fail(r, kn, "%s: min %g must be below max %g", k->name, mn, mx);
+  /* the support's bounds are values the key must accept */
+  if (has_min && (rc = check_value(r, k, key_node(v, "min"), mn, NULL))) return rc;
+  if (has_max && (rc = check_value(r, k, key_node(v, "max"), mx, NULL))) return rc;
   return HS_OK;
 }
 
