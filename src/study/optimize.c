@@ -9,7 +9,9 @@
  * and the optimisation goes on from where it stopped.
  *
  * A failed simulation is an infeasible point, not an error: its objective is the worst
- * finite objective seen so far plus a margin, and its constraints are violated. Inequality
+ * finite objective seen so far plus a margin that grows with the distance (in u) to the
+ * nearest point that ran, so that a model-based method is led back to where the model
+ * runs; its constraints are violated. Inequality
  * constraints are handled natively by COBYLA and ISRES and through NLopt's augmented
  * Lagrangian (AUGLAG) around BOBYQA, Nelder-Mead and CRS2. */
 #define _POSIX_C_SOURCE 200809L
@@ -36,6 +38,8 @@ typedef struct optctx {
   int rc;                 /* first error: stops the optimisation */
   long evals;             /* evaluations so far (the next case id) */
   double worst;           /* largest finite objective seen (for failed points) */
+  double *ok_u;           /* u of the evaluations that ran (n_ok x nkeys) */
+  long n_ok, cap_ok;
   double t0;
   /* the last evaluation, for the constraint callbacks that follow it */
   double last_u[HS_STUDY_MAX_KEYS];
@@ -130,6 +134,16 @@ static int evaluate(optctx *c, const double *u, hs_case_result *out) {
     }
   }
   ++c->evals;
+  if (out->status == HS_CASE_OK) {
+    if (c->n_ok == c->cap_ok) {
+      long cap = c->cap_ok ? 2 * c->cap_ok : 256;
+      double *nu = realloc(c->ok_u, sizeof(double) * (size_t)(cap * s->nkeys));
+      if (!nu) return hs_error_set(c->err, HS_ENOMEM, "out of memory");
+      c->ok_u = nu;
+      c->cap_ok = cap;
+    }
+    memcpy(c->ok_u + c->n_ok++ * s->nkeys, u, sizeof(double) * (size_t)s->nkeys);
+  }
   const double j = objective_of(s, out);
   if (isfinite(j) && (!isfinite(c->worst) || j > c->worst)) c->worst = j;
   if (feasible_of(s, out) && (c->res->best_id < 0 || j < c->res->best_objective)) {
@@ -170,16 +184,22 @@ typedef struct cb {
 } cb;
 
 static double f_objective(unsigned n, const double *u, double *grad, void *data) {
-  (void)n;
   (void)grad; /* derivative-free algorithms only */
   cb *b = data;
   const hs_case_result *r = at(b->c, u, b->opt);
   if (!r) return HUGE_VAL;
   double j = objective_of(b->c->s, r);
   if (!isfinite(j)) {
-    /* failed: worse than anything seen, finite so that model-based methods stay sane */
-    double w = isfinite(b->c->worst) ? b->c->worst : 0.0;
-    j = w + fabs(w) + 1.0;
+    /* failed: worse than anything seen, finite so that model-based methods stay sane,
+     * and sloping back towards the nearest point that ran */
+    const optctx *c = b->c;
+    double w = isfinite(c->worst) ? c->worst : 0.0, dmin = 0.0;
+    for (long i = 0; i < c->n_ok; ++i) {
+      double d = 0.0;
+      for (unsigned k = 0; k < n; ++k) d += pow(u[k] - c->ok_u[i * n + k], 2);
+      if (i == 0 || d < dmin) dmin = d;
+    }
+    j = w + (fabs(w) + 1.0) * (1.0 + sqrt(dmin));
   }
   return j;
 }
@@ -314,5 +334,6 @@ int hs_optimize_run(const hs_study *s, const hs_sweep_options *o, hs_opt_result 
   res->stop_reason = reason(r, &c);
   hs_exec_free(&c.pool);
   hs_db_close(&c.db);
+  free(c.ok_u);
   return c.rc;
 }
