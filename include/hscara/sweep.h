@@ -4,14 +4,13 @@
  * case_timeout_s or diverges fails alone and is stored with its message while the others
  * go on. The parent process owns the SQLite database (WAL mode, one transaction per
  * finished case), so a sweep killed at any moment (kill -9 included) resumes where it
- * stopped: the same command runs only the cases not yet stored. Under `mpirun` (when
- * built with MPI) rank 0 owns the database and hands cases to the other ranks one at a
- * time (docs/studies.md). */
+ * stopped: the same command runs only the cases not yet stored. Any other executor can
+ * take the workers' place (hs_exec): the tool's MPI driver hands cases to the ranks of
+ * an `mpirun` job that way, rank 0 owning the database (docs/studies.md). */
 #ifndef HSCARA_SWEEP_H
 #define HSCARA_SWEEP_H
 
 #include <stdio.h>
-#include <sys/types.h>
 
 #include "hscara/study.h"
 
@@ -62,7 +61,7 @@ typedef struct hs_exec {
 int hs_pool_create(int n, hs_case_fn fn, void *ctx, double timeout, hs_exec **out,
                    hs_error *err);
 /* Worker process ids (up to n of them); returns how many. For the benchmark. */
-int hs_pool_pids(hs_exec *x, pid_t *pids, int n);
+int hs_pool_pids(hs_exec *x, long *pids, int n);
 void hs_exec_free(hs_exec **x);
 
 /* The number of online processors (at least 1). */
@@ -111,6 +110,8 @@ typedef struct hs_sweep_options {
   int keep_records;    /* 1: each case's record as CSV in DB_PATH.records/ */
   int progress;        /* 1: a progress line on stderr (a terminal) */
   long max_cases;      /* stop after this many new cases (0: all); for tests and demos */
+  hs_exec *exec;       /* NULL: a pool of `jobs` local workers; otherwise the caller's
+                          executor (e.g. the tool's MPI ranks), not freed here */
 } hs_sweep_options;
 
 typedef struct hs_sweep_stats {
@@ -136,21 +137,6 @@ typedef struct hs_opt_result {
 } hs_opt_result;
 int hs_optimize_run(const hs_study *s, const hs_sweep_options *o, hs_opt_result *res,
                     hs_error *err);
-
-/* ---------------------------------------------------------------- MPI */
-
-/* Under mpirun with more than one rank (and built with MPI): initialises MPI and
- * returns 1, with this process's rank and the number of ranks; otherwise 0 (rank 0 of
- * 1). Every process calls hs_mpi_end before it exits: on rank 0 it releases the workers
- * that are still waiting for cases. */
-int hs_mpi_begin(int *argc, char ***argv, int *rank, int *size);
-/* 1 after hs_mpi_begin returned 1. */
-int hs_mpi_active(void);
-void hs_mpi_end(void);
-/* Ranks other than 0: run the cases rank 0 sends until it says stop. */
-int hs_mpi_worker(hs_case_fn fn, void *ctx, double timeout, hs_error *err);
-/* Rank 0: the other ranks as an executor. */
-int hs_mpi_exec_create(hs_exec **out, hs_error *err);
 
 #ifdef __cplusplus
 }

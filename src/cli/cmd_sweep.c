@@ -9,6 +9,7 @@
 #include "cli.h"
 #include "hscara/results.h"
 #include "hscara/sweep.h"
+#include "study/mpi/mpi_exec.h"
 
 enum { OPT_OUT = 1, OPT_JOBS, OPT_NEW, OPT_KEEP, OPT_PLOT, OPT_QUIET, OPT_METRICS, OPT_MAX,
        OPT_CASES };
@@ -128,7 +129,14 @@ static int sweep_main(int argc, char **argv) {
   } else {
     o.progress = !quiet && isatty(STDERR_FILENO);
     hs_sweep_stats st;
-    if (hs_sweep_run(&s, &o, &st, &err) != HS_OK) {
+    hs_exec *ranks = NULL;
+    if (mpi && hs_mpi_exec_create(&ranks, &err) != HS_OK) {
+      hs_cli_error("sweep", "%s", err.msg);
+      status = HS_EXIT_USAGE;
+    }
+    o.exec = ranks;
+    if (status != HS_EXIT_OK) {
+    } else if (hs_sweep_run(&s, &o, &st, &err) != HS_OK) {
       hs_cli_error("sweep", "%s", err.msg);
       status = HS_EXIT_USAGE;
     } else {
@@ -149,6 +157,7 @@ static int sweep_main(int argc, char **argv) {
         }
       }
     }
+    hs_exec_free(&ranks);
   }
   hs_study_free(&s);
   hs_mpi_end();

@@ -17,11 +17,10 @@
 #include <time.h>
 
 #include "hscara/sweep.h"
+#include "hscara/version.h"
 #include "internal.h"
 
-#ifndef HS_VERSION
-#define HS_VERSION "unknown"
-#endif
+#define HS_VERSION HS_VERSION_STRING
 
 struct hs_study_db {
   sqlite3 *db;

@@ -291,11 +291,11 @@ int hs_pool_create(int n, hs_case_fn fn, void *ctx, double timeout, hs_exec **ou
   return HS_OK;
 }
 
-int hs_pool_pids(hs_exec *x, pid_t *pids, int n) {
+int hs_pool_pids(hs_exec *x, long *pids, int n) {
   pool *pl = x->impl;
   int m = 0;
   for (int k = 0; k < pl->n && m < n; ++k)
-    if (pl->w[k].pid > 0) pids[m++] = pl->w[k].pid;
+    if (pl->w[k].pid > 0) pids[m++] = (long)pl->w[k].pid;
   return m;
 }
 

@@ -49,10 +49,10 @@ static void slug(const char *s, char *out, size_t n) {
 static int fig_begin(plotter *p, fig *f, const char *base, int w, int h, int nx, int ny) {
   memset(f, 0, sizeof f[0]);
   if (p->rc) return -1;
-  snprintf(f->final_png, sizeof f->final_png, "%s/%s.png", p->dir, base);
-  snprintf(f->final_csv, sizeof f->final_csv, "%s/%s.csv", p->dir, base);
-  snprintf(f->tmp_png, sizeof f->tmp_png, "%s.tmp.%ld", f->final_png, (long)getpid());
-  snprintf(f->tmp_csv, sizeof f->tmp_csv, "%s.tmp.%ld", f->final_csv, (long)getpid());
+  snprintf(f->final_png, sizeof f->final_png, "%.3000s/%.300s.png", p->dir, base);
+  snprintf(f->final_csv, sizeof f->final_csv, "%.3000s/%.300s.csv", p->dir, base);
+  snprintf(f->tmp_png, sizeof f->tmp_png, "%.3400s.tmp.%ld", f->final_png, (long)getpid());
+  snprintf(f->tmp_csv, sizeof f->tmp_csv, "%.3400s.tmp.%ld", f->final_csv, (long)getpid());
   f->csv = fopen(f->tmp_csv, "w");
   FILE *probe = f->csv ? fopen(f->tmp_png, "wb") : NULL; /* PLplot exits when it cannot */
   if (!probe) {
@@ -201,7 +201,7 @@ static void grid_lines(plotter *p, int m) {
     char leg[200], v[64];
     if (kl >= 0) {
       key_value_text(r, kl, ls[l], v, sizeof v);
-      snprintf(leg, sizeof leg, "%s = %s %s", r->key[kl].name, v, r->key[kl].unit);
+      snprintf(leg, sizeof leg, "%.120s = %.40s %.30s", r->key[kl].name, v, r->key[kl].unit);
     } else {
       snprintf(leg, sizeof leg, "%s", r->metric[m].name);
     }
@@ -309,7 +309,7 @@ static void mc_histograms(plotter *p, const int *ms, int nm) {
     }
     char xl[300], title[300];
     label(xl, sizeof xl, &r->metric[m]);
-    snprintf(title, sizeof title, "study %s: %ld cases", r->name, n);
+    snprintf(title, sizeof title, "study %.100s: %ld cases", r->name, n);
     panel(lo, hi, 0.0, 1.1 * (double)cmax, xl, "cases", title);
     for (int b = 0; b < nb; ++b) {
       double a = lo + (hi - lo) * b / nb, c = lo + (hi - lo) * (b + 1) / nb;
@@ -448,7 +448,7 @@ static void opt_history(plotter *p) {
     double lo, hi;
     range_of(y, n, 1, &lo, &hi);
     char title[300];
-    snprintf(title, sizeof title, "study %s: optimisation history (objective minimised; a "
+    snprintf(title, sizeof title, "study %.100s: optimisation history (objective minimised; a "
              "maximisation is shown negated)", r->name);
     panel(0.0, (double)(r->nrows > 1 ? r->nrows - 1 : 1), lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo),
           "evaluation (case id)", "objective (units of the study's objective)", title);

@@ -93,10 +93,9 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
     }
     runner.records_dir = rdir;
   }
-  hs_exec *x = NULL;
-  if (before < s->ncases) {
-    if (hs_mpi_active()) rc = hs_mpi_exec_create(&x, err);
-    else rc = hs_pool_create(o->jobs > 0 ? o->jobs : hs_cpu_count(), hs_study_run_case, &runner,
+  hs_exec *x = o->exec;
+  if (before < s->ncases && !x) {
+    rc = hs_pool_create(o->jobs > 0 ? o->jobs : hs_cpu_count(), hs_study_run_case, &runner,
                              s->case_timeout, &x, err);
     if (rc) {
       free(done);
@@ -141,7 +140,7 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
     progress_show(&pr, s->name, st, 0);
   }
   if (pr.on && (st->ran || pr.shown)) progress_show(&pr, s->name, st, 1);
-  hs_exec_free(&x);
+  if (x != o->exec) hs_exec_free(&x);
   free(done);
   hs_db_close(&db);
   st->wall = now_s() - t0;

@@ -8,7 +8,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "hscara/sweep.h"
+#include "mpi_exec.h"
 
 #if defined(HSCARA_HAVE_MPI)
 #include <mpi.h>
@@ -41,8 +41,6 @@ int hs_mpi_begin(int *argc, char ***argv, int *rank, int *size) {
   g_active = g_size > 1;
   return g_active;
 }
-
-int hs_mpi_active(void) { return g_active; }
 
 static void stop_workers(void) {
   if (!g_active || g_rank != 0 || g_stopped) return;
@@ -165,7 +163,6 @@ int hs_mpi_begin(int *argc, char ***argv, int *rank, int *size) {
   *size = 1;
   return 0;
 }
-int hs_mpi_active(void) { return 0; }
 void hs_mpi_end(void) {}
 int hs_mpi_worker(hs_case_fn fn, void *ctx, double timeout, hs_error *err) {
   (void)fn;
