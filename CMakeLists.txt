@@ -290,6 +290,9 @@ if(HS_HAVE_MPI)
                  "HSCARA_MPIRUN=${MPIEXEC_EXECUTABLE}")
   endif()
 endif()
+if(TARGET study_bench)
+  target_link_libraries(study_bench PRIVATE hscara_io)
+endif()
 # ==== end of the studies block ====
 
 # --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---

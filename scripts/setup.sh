@@ -7,7 +7,8 @@ pkgs=(build-essential cmake pkg-config
       libplplot-dev plplot-driver-cairo libmatio-dev
       liblapack-dev liblapacke-dev
       clang
-      python3 python3-numpy python3-scipy python3-pandas python3-pytest)
+      python3 python3-numpy python3-scipy python3-pandas python3-pytest
+      libsqlite3-dev sqlite3 libnlopt-dev libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -11,13 +11,17 @@ typedef struct derived_metric {
   const char *name, *unit, *description;
 } derived_metric;
 
-enum { D_MOVE_DISTANCE = 0, D_MOVE_SPEED, D_COLUMN_MASS, D_MEASURED, D_MEASURED_1, NDERIVED = 9 };
+enum { D_MOVE_DISTANCE = 0, D_MOVE_SPEED, D_MAX_PRESSURE, D_COLUMN_MASS, D_MEASURED, D_MEASURED_1,
+       NDERIVED = 10 };
 
 static const derived_metric k_derived[NDERIVED] = {
-    {"move_distance", "m", "straight-line distance from the desired EE point at t = 0 to the "
-                           "final desired point"},
+    {"move_distance", "m", "straight-line EE distance of the move: between the FK images of "
+                           "a joint step's set points, a line's end points, else the first and "
+                           "last desired point"},
     {"move_avg_speed", "m/s", "move_distance / t_settle: the average speed of a rest-to-rest "
                               "move (0 if it never settles)"},
+    {"max_chamber_pressure", "Pa", "highest ABSOLUTE chamber pressure (pa1, pb1, pa2, pb2) at "
+                                   "the record rows"},
     {"column_mass", "kg", "column mass: density x I-beam section area x length (NaN for a "
                           "direct section)"},
     {"measured_rms", "-", "weighted sum of the measured_rms_i (identification objective)"},
@@ -72,6 +76,29 @@ static double column_mass(const hs_column_params *c) {
   return c->density * area * c->length;
 }
 
+/* Planar 2-link forward kinematics relative to joint 1 (distances do not depend on the
+ * base's place or orientation). */
+static void fk(const hs_arm_params *a, const double th[2], double p[2]) {
+  p[0] = a->link_length[0] * cos(th[0]) + a->link_length[1] * cos(th[0] + th[1]);
+  p[1] = a->link_length[0] * sin(th[0]) + a->link_length[1] * sin(th[0] + th[1]);
+}
+
+/* Joint steps: between the FK images of the two set points; lines: between the end
+ * points; otherwise between the first and last desired point of the record. */
+static double move_distance(const hs_experiment_params *p, const hs_record *r) {
+  if (p->traj.kind == HS_TRAJ_JOINT_STEP) {
+    double a[2], b[2];
+    fk(&p->plant.arm, p->traj.step.from, a);
+    fk(&p->plant.arm, p->traj.step.to, b);
+    return hypot(b[0] - a[0], b[1] - a[1]);
+  }
+  if (p->traj.kind == HS_TRAJ_LINE)
+    return hypot(p->traj.line.end[0] - p->traj.line.start[0],
+                 p->traj.line.end[1] - p->traj.line.start[1]);
+  const double *a = r->data, *b = r->data + (r->nrow - 1) * r->ncol;
+  return hypot(b[HS_REC_X_REF] - a[HS_REC_X_REF], b[HS_REC_Y_REF] - a[HS_REC_Y_REF]);
+}
+
 void hs_study_metrics_of(const hs_experiment *e, const hs_summary *sum,
                          const hs_measured *measured, double *values) {
   const int m0 = hs_metric_count();
@@ -79,10 +106,13 @@ void hs_study_metrics_of(const hs_experiment *e, const hs_summary *sum,
   for (int k = 0; k < NDERIVED; ++k) values[m0 + k] = NAN;
   const hs_record *r = hs_experiment_record(e);
   if (r->nrow > 0) {
-    const double *a = r->data, *b = r->data + (r->nrow - 1) * r->ncol;
-    double d = hypot(b[HS_REC_X_REF] - a[HS_REC_X_REF], b[HS_REC_Y_REF] - a[HS_REC_Y_REF]);
+    double d = move_distance(hs_experiment_get_params(e), r);
     values[m0 + D_MOVE_DISTANCE] = d;
     values[m0 + D_MOVE_SPEED] = sum->t_settle > 0.0 ? d / sum->t_settle : 0.0;
+    double pmax = -INFINITY;
+    for (long k = 0; k < r->nrow; ++k)
+      for (int c = HS_REC_PA1; c <= HS_REC_PB2; ++c) pmax = fmax(pmax, r->data[k * r->ncol + c]);
+    values[m0 + D_MAX_PRESSURE] = pmax + HS_P_ATM; /* the record holds gauge pressures */
   }
   values[m0 + D_COLUMN_MASS] = column_mass(&hs_experiment_get_params(e)->plant.column);
   if (measured && measured->ncols > 0) {
