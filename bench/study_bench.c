@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "hscara/sweep.h"
@@ -26,6 +27,15 @@ static int cmp(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
+static double children_cpu(void) {
+  struct rusage ru;
+  getrusage(RUSAGE_CHILDREN, &ru);
+  return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+         (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+static double g_cpu_per_case = 0.0; /* s of worker CPU per case, last sweep */
+
 /* Cases per second of one sweep of s into a fresh database. */
 static double sweep_rate(const hs_study *s, int jobs, const char *db) {
   char wal[600], shm[600];
@@ -38,11 +48,13 @@ static double sweep_rate(const hs_study *s, int jobs, const char *db) {
   o.jobs = jobs;
   hs_sweep_stats st;
   hs_error err = {0};
+  const double cpu0 = children_cpu();
   if (hs_sweep_run(s, &o, &st, &err) != HS_OK || st.failed || st.input_errors) {
     fprintf(stderr, "study_bench: sweep failed: %s\n", err.msg);
     exit(1);
   }
   remove(db), remove(wal), remove(shm);
+  g_cpu_per_case = (children_cpu() - cpu0) / (double)st.ran;
   return (double)st.ran / st.wall;
 }
 
@@ -84,11 +96,23 @@ int main(int argc, char **argv) {
   }
   printf("study_bench: %ld rig-p2 cases of %.3g s simulated (RK4, dt %.3g s), %d cores online, "
          "median of %d runs\n", n, s.base.solver.duration, s.base.solver.dt, hs_cpu_count(), repeat);
-  double r1[99], r2[99];
+  double load[3] = {0, 0, 0};
+  FILE *lf = fopen("/proc/loadavg", "r");
+  if (lf) {
+    if (fscanf(lf, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
+    fclose(lf);
+  }
+  printf("  load average before: %.2f %.2f %.2f (the rates below need idle cores)\n", load[0],
+         load[1], load[2]);
+  double r1[99], r2[99], c1[99], c2[99];
   for (int k = 0; k < repeat; ++k) {
     r1[k] = sweep_rate(&s, 1, db);
+    c1[k] = g_cpu_per_case;
     r2[k] = sweep_rate(&s, 2, db);
+    c2[k] = g_cpu_per_case;
   }
+  qsort(c1, (size_t)repeat, sizeof *c1, cmp);
+  qsort(c2, (size_t)repeat, sizeof *c2, cmp);
   qsort(r1, (size_t)repeat, sizeof *r1, cmp);
   qsort(r2, (size_t)repeat, sizeof *r2, cmp);
   const double m1 = r1[repeat / 2], m2 = r2[repeat / 2];
@@ -96,6 +120,9 @@ int main(int argc, char **argv) {
   printf("  -j 2: %8.2f cases/s (min %.2f, max %.2f)\n", m2, r2[0], r2[repeat - 1]);
   printf("  scaling -j 2 / -j 1: %.2f (goal >= 1.8)\n", m2 / m1);
   printf("  10,000 cases at -j 2: %.0f s extrapolated (goal < 300 s)\n", 1e4 / m2);
+  printf("  worker CPU per case: %.4f s at -j 1, %.4f s at -j 2: on idle cores %.1f cases/s at "
+         "-j 2, 10,000 cases in %.0f s\n", c1[repeat / 2], c2[repeat / 2], 2.0 / c2[repeat / 2],
+         1e4 * c2[repeat / 2] / 2.0);
   /* memory: a worker's peak resident set after running cases */
   hs_study_runner runner = {&s, NULL};
   hs_exec *pool = NULL;

@@ -1,6 +1,6 @@
 # The lightest column for paper 000's line: the I-beam flange width and thickness of the
 # lightest steel section that keeps the end effector's twist-induced deflection below
-# 5 mm during the conventional line move (the paper's column deflects it by about 90 mm).
+# 5 mm during the conventional line move (the paper's column: about 0.1 m).
 # A stiff column needs fewer lumped segments for RK4 at 10 us (the fastest segment mode
 # scales with N^2 and the stiffness): 10 segments here.
 # Run: hscara optimize studies/column-section.yaml -o column.db
