@@ -3,7 +3,7 @@
  *
  * Every experiment's parameters come from the built-in presets (hs_experiment_preset),
  * so calibration of the presets and of the plant defaults flows through unchanged. The
- * preset behind each row is a small table at the top of src/io/reproduce.c; a preset
+ * preset behind each row is a small table in src/study/repro_papers.c; a preset
  * that does not exist (e.g. the rig's experiment variants "rig-exp-p1..3" before they
  * are added) makes its rows "not available", never an error.
  *
@@ -86,6 +86,7 @@ typedef struct hs_repro_options {
   int sweep_points;      /* D_M values in the sweep (2..HS_SIZING_MAX_DM; 0: default 9) */
   hs_repro_progress_fn progress; /* may be NULL */
   void *progress_ctx;
+  int jobs;              /* worker processes for the sizing study's moves (0: every core) */
 } hs_repro_options;
 
 void hs_repro_options_default(hs_repro_options *o); /* everything, figures on, no dir */

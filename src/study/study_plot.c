@@ -36,7 +36,7 @@ typedef struct plotter {
 
 /* "metric [unit]" */
 static void label(char *buf, size_t n, const hs_results_column *c) {
-  snprintf(buf, n, "%s (%s)", c->name, c->unit);
+  snprintf(buf, n, "%.200s (%.60s)", c->name, c->unit);
 }
 
 /* File-name-safe form of a key or metric name. */
