@@ -11,12 +11,13 @@
 #include "cli.h"
 #include "hscara/reproduce.h"
 
-enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET, OPT_SWEEP };
+enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET, OPT_SWEEP, OPT_JOBS };
 
 static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
                                         {"no-figures", 0, 0, OPT_NO_FIGURES},
                                         {"quiet", 'q', 0, OPT_QUIET},
                                         {"sweep-points", 0, 1, OPT_SWEEP},
+                                        {"jobs", 'j', 1, OPT_JOBS},
                                         {NULL, 0, 0, 0}};
 
 static void to_stderr(void *ctx, const char *msg) {
@@ -72,6 +73,12 @@ static int reproduce_main(int argc, char **argv) {
       o.sweep_points = (int)n;
       break;
     }
+    case OPT_JOBS: {
+      long n;
+      if (hs_cli_parse_count("reproduce", "--jobs", arg, 1, 256, &n)) return HS_EXIT_USAGE;
+      o.jobs = (int)n;
+      break;
+    }
     case HS_CLI_POSITIONAL:
       hs_cli_error("reproduce", "unexpected argument '%s' (see hscara reproduce --help)", arg);
       return HS_EXIT_USAGE;
@@ -113,7 +120,7 @@ static int reproduce_main(int argc, char **argv) {
 
 const hs_cli_command hs_cmd_reproduce = {
     "reproduce", "reproduce the papers' results (table R1-R10, sizing study, figures)",
-    "usage: hscara reproduce [-o DIR] [--no-figures] [--sweep-points N] [--quiet]\n"
+    "usage: hscara reproduce [-o DIR] [--no-figures] [--sweep-points N] [-j N] [--quiet]\n"
     "\n"
     "Runs the built-in presets behind the published results of papers 000 and 001\n"
     "(rows R1-R10 of docs/reproduce.md) and the actuator sizing study (an envelope of step moves and a\n"
@@ -131,6 +138,8 @@ const hs_cli_command hs_cmd_reproduce = {
     "      --no-figures     write the CSV files only\n"
     "      --sweep-points N D_M values of the sizing sweep, 2..16 (default 9: 1.5e-5 ...\n"
     "                       8e-5 m^3/rad; other N: log-spaced over the same range)\n"
+    "  -j, --jobs N         worker processes for the sizing study's moves (default: the\n"
+    "                       number of cores)\n"
     "  -q, --quiet          no progress on stderr\n"
     "  -h, --help           this text\n"
     "\n"
