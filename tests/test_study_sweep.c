@@ -194,6 +194,16 @@ static int setup(void **state) {
   snprintf(g_dir, sizeof g_dir, "/tmp/hscara-sweep-XXXXXX");
   if (!mkdtemp(g_dir)) return -1;
   write_file("rig.yaml", k_rig);
+#if defined(HS_TEST_ASAN)
+  /* the tool under LeakSanitizer: PLplot's cairo driver leaves fontconfig's, libltdl's,
+   * cairo's and pango's caches allocated at exit (not ours), as testutil.c's hook says for
+   * the in-process tests */
+  write_file("lsan.supp", "leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\n"
+                          "leak:libpango\n");
+  char supp[256];
+  snprintf(supp, sizeof supp, "suppressions=%s/lsan.supp", g_dir);
+  setenv("LSAN_OPTIONS", supp, 1);
+#endif
   /* the reference: an uninterrupted run on one worker */
   if (run("", "sweep rig.yaml -o ref.db -j 1 -q") != 0) {
     print_error("reference sweep failed: %s\n", g_err);

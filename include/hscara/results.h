@@ -30,6 +30,7 @@ typedef struct hs_results {
   char version[32];
   char created[32];
   char *study_text;
+  char objective_text[512]; /* optimize: the objective as text ("" otherwise) */
   long ncases;            /* the study's case count (optimize: -1) */
   int nkeys, nmetrics;
   hs_results_column key[HS_STUDY_MAX_KEYS];

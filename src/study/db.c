@@ -96,13 +96,29 @@ static void key_range(const hs_study *s, int k, double *lo, double *hi) {
   }
 }
 
+/* "100 x rms_path_error [m] + 10 x t_settle [s], minimised" */
+static void objective_text(const hs_study *s, char *buf, size_t n) {
+  size_t used = 0;
+  buf[0] = '\0';
+  for (int i = 0; i < s->opt.nobjective && used < n; ++i) {
+    const hs_opt_term *t = &s->opt.objective[i];
+    int w = snprintf(buf + used, n - used, "%s%g x %s [%s]", i ? " + " : "", t->weight,
+                     hs_study_metric_name(t->metric), hs_study_metric_unit(t->metric));
+    if (w < 0) break;
+    used += (size_t)w;
+  }
+  if (used < n)
+    snprintf(buf + used, n - used, "%s", s->opt.maximize ? ", maximised (stored negated)"
+                                                           : ", minimised");
+}
+
 static int create_schema(hs_study_db *d, hs_error *err) {
   const hs_study *s = d->s;
   int rc = exec(d,
                 "CREATE TABLE study(id INTEGER PRIMARY KEY CHECK (id = 1), format INTEGER NOT "
                 "NULL, name TEXT NOT NULL, kind TEXT NOT NULL, study_text TEXT NOT NULL, "
                 "scenario_text TEXT NOT NULL, hscara_version TEXT NOT NULL, created_utc TEXT NOT "
-                "NULL, ncases INTEGER);"
+                "NULL, ncases INTEGER, objective TEXT);"
                 "CREATE TABLE keys(idx INTEGER PRIMARY KEY, name TEXT NOT NULL, unit TEXT, "
                 "description TEXT, min REAL, max REAL, log_scale INTEGER);"
                 "CREATE TABLE metrics(idx INTEGER PRIMARY KEY, name TEXT NOT NULL, unit TEXT, "
@@ -135,7 +151,7 @@ static int create_schema(hs_study_db *d, hs_error *err) {
   struct tm tm;
   gmtime_r(&t, &tm);
   strftime(when, sizeof when, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  if (sqlite3_prepare_v2(d->db, "INSERT INTO study VALUES(1, ?, ?, ?, ?, ?, ?, ?, ?)", -1, &st,
+  if (sqlite3_prepare_v2(d->db, "INSERT INTO study VALUES(1, ?, ?, ?, ?, ?, ?, ?, ?, ?)", -1, &st,
                          NULL) != SQLITE_OK)
     return db_error(d, err, "prepare");
   sqlite3_bind_int(st, 1, s->format);
@@ -147,6 +163,11 @@ static int create_schema(hs_study_db *d, hs_error *err) {
   sqlite3_bind_text(st, 7, when, -1, SQLITE_TRANSIENT);
   if (s->kind == HS_STUDY_OPTIMIZE) sqlite3_bind_null(st, 8);
   else sqlite3_bind_int64(st, 8, s->ncases);
+  if (s->kind == HS_STUDY_OPTIMIZE) {
+    char obj[512];
+    objective_text(s, obj, sizeof obj);
+    sqlite3_bind_text(st, 9, obj, -1, SQLITE_TRANSIENT);
+  }
   int ok = sqlite3_step(st) == SQLITE_DONE;
   sqlite3_finalize(st);
   if (!ok) return db_error(d, err, "insert study");

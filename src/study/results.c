@@ -63,7 +63,7 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
   sqlite3_stmt *st = NULL;
   int rc = HS_OK;
   if (sqlite3_prepare_v2(db, "SELECT name, kind, hscara_version, created_utc, study_text, "
-                         "ncases FROM study WHERE id = 1", -1, &st, NULL) != SQLITE_OK ||
+                         "ncases, objective FROM study WHERE id = 1", -1, &st, NULL) != SQLITE_OK ||
       sqlite3_step(st) != SQLITE_ROW) {
     rc = hs_error_set(err, HS_EINVAL, "%s: not an hscara results database (%s)", path,
                       sqlite3_errmsg(db));
@@ -75,6 +75,7 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
   copy_text(st, 3, r->created, sizeof r->created);
   r->study_text = strdup(sqlite3_column_text(st, 4) ? (const char *)sqlite3_column_text(st, 4) : "");
   r->ncases = sqlite3_column_type(st, 5) == SQLITE_NULL ? -1 : sqlite3_column_int64(st, 5);
+  copy_text(st, 6, r->objective_text, sizeof r->objective_text);
   sqlite3_finalize(st);
   st = NULL;
   for (int pass = 0; pass < 2; ++pass) {

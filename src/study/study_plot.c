@@ -447,13 +447,12 @@ static void opt_history(plotter *p) {
     }
     double lo, hi;
     range_of(y, n, 1, &lo, &hi);
-    char title[300];
-    snprintf(title, sizeof title, "study %.100s: optimisation history (objective minimised; a "
-             "maximisation is shown negated)", r->name);
+    char title[700];
+    snprintf(title, sizeof title, "study %.100s: %.500s", r->name, r->objective_text);
     panel(0.0, (double)(r->nrows > 1 ? r->nrows - 1 : 1), lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo),
-          "evaluation (case id)", "objective (units of the study's objective)", title);
+          "evaluation (case id)", "objective (the minimised value)", title);
     plcol0(3);
-    plpoin(n, x, y, 1);
+    plpoin(n, x, y, 17);
     plcol0(2);
     plwidth(2.0);
     if (nb > 1) plline(nb, bx, by);
