@@ -34,7 +34,15 @@ static double children_cpu(void) {
          (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
 }
 
-static double g_cpu_per_case = 0.0; /* s of worker CPU per case, last sweep */
+static double self_cpu(void) {
+  struct rusage ru;
+  getrusage(RUSAGE_SELF, &ru);
+  return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
+         (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
+}
+
+static double g_cpu_per_case = 0.0;    /* s of worker CPU per case, last sweep */
+static double g_parent_per_case = 0.0; /* s of the parent's CPU per case (database, hand-out) */
 
 /* Cases per second of one sweep of s into a fresh database. */
 static double sweep_rate(const hs_study *s, int jobs, const char *db) {
@@ -48,13 +56,14 @@ static double sweep_rate(const hs_study *s, int jobs, const char *db) {
   o.jobs = jobs;
   hs_sweep_stats st;
   hs_error err = {0};
-  const double cpu0 = children_cpu();
+  const double cpu0 = children_cpu(), self0 = self_cpu();
   if (hs_sweep_run(s, &o, &st, &err) != HS_OK || st.failed || st.input_errors) {
     fprintf(stderr, "study_bench: sweep failed: %s\n", err.msg);
     exit(1);
   }
   remove(db), remove(wal), remove(shm);
   g_cpu_per_case = (children_cpu() - cpu0) / (double)st.ran;
+  g_parent_per_case = (self_cpu() - self0) / (double)st.ran;
   return (double)st.ran / st.wall;
 }
 
@@ -111,6 +120,7 @@ int main(int argc, char **argv) {
     r2[k] = sweep_rate(&s, 2, db);
     c2[k] = g_cpu_per_case;
   }
+  const double parent = g_parent_per_case;
   qsort(c1, (size_t)repeat, sizeof *c1, cmp);
   qsort(c2, (size_t)repeat, sizeof *c2, cmp);
   qsort(r1, (size_t)repeat, sizeof *r1, cmp);
@@ -123,6 +133,8 @@ int main(int argc, char **argv) {
   printf("  worker CPU per case: %.4f s at -j 1, %.4f s at -j 2: on idle cores %.1f cases/s at "
          "-j 2, 10,000 cases in %.0f s\n", c1[repeat / 2], c2[repeat / 2], 2.0 / c2[repeat / 2],
          1e4 * c2[repeat / 2] / 2.0);
+  printf("  parent CPU per case (hand-out, database): %.5f s (%.1f %% of a case)\n", parent,
+         100.0 * parent / c2[repeat / 2]);
   /* memory: a worker's peak resident set after running cases */
   hs_study_runner runner = {&s, NULL};
   hs_exec *pool = NULL;
