@@ -141,7 +141,7 @@ endif()
 file(GLOB HS_CORE_SRC CONFIGURE_DEPENDS
      src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/sim/*.c)
 # io: scenario files, writers, figures. Depends on core, never the reverse.
-file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c)
+file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c src/study/*.c)
 file(GLOB HS_PUBLIC_HEADERS CONFIGURE_DEPENDS include/hscara/*.h)
 
 # The version, for C (hscara/version.h) and for hs_version().
@@ -327,8 +327,7 @@ if(HSCARA_BUILD_TESTS)
            -P ${PROJECT_SOURCE_DIR}/tests/check_manpage.cmake)
 endif()
 
-# ==== report, plot, fmu (issue 12): self-contained block ============================
-# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
+# ==== report, plot, fmu (issue 12): self-contained block =====================# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
 # embedded at build time. The page's plotting library (uPlot) comes from npm: installed
 # into the build tree at configure time from web/package-lock.json, never committed.
 # Without npm (or offline) the build still succeeds and `hscara report` says why it
@@ -440,6 +439,46 @@ if(HSCARA_FUZZ)
     set_tests_properties(fuzz_${kind} PROPERTIES LABELS fuzz TIMEOUT 400)
   endforeach()
 endif()
+# ==== studies layer (src/study, part of the io sources above) ====
+# Self-contained block: SQLite and NLopt are required (scripts/setup.sh installs them),
+# linked into the libraries here; MPI is optional (HSCARA_MPI, on when MPI is found) and
+# only in the tool, so that the libraries never pull in an MPI runtime.
+hs_pkg_dependency(SQLITE3 sqlite3)
+hs_pkg_dependency(NLOPT nlopt)
+# study files are still read with libfyaml (scenario files moved to libyaml's bounded
+# tree); to be moved onto the same reader
+hs_pkg_dependency(FYAML libfyaml)
+set(HS_STUDY_DEPS PkgConfig::SQLITE3 PkgConfig::NLOPT PkgConfig::FYAML)
+target_link_libraries(hscara_io_obj PRIVATE ${HS_STUDY_DEPS})
+target_link_libraries(hscara_io PUBLIC ${HS_STUDY_DEPS})
+foreach(t hscara_shared hscara_static)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE ${HS_STUDY_DEPS})
+  endif()
+endforeach()
+option(HSCARA_MPI "Build the MPI sweep driver into the tool when MPI is found" ON)
+set(HS_HAVE_MPI OFF)
+if(HSCARA_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+  if(MPI_C_FOUND)
+    set(HS_HAVE_MPI ON)
+  endif()
+endif()
+message(STATUS "hscara: MPI sweep driver: ${HS_HAVE_MPI}")
+target_sources(hscara PRIVATE src/study/mpi/mpi_exec.c)
+target_include_directories(hscara PRIVATE ${PROJECT_SOURCE_DIR}/src)
+if(HS_HAVE_MPI)
+  target_compile_definitions(hscara PRIVATE HSCARA_HAVE_MPI=1)
+  target_link_libraries(hscara PRIVATE MPI::MPI_C)
+  if(HSCARA_BUILD_TESTS AND NOT HSCARA_SANITIZE AND TEST test_study_sweep)
+    set_property(TEST test_study_sweep APPEND PROPERTY ENVIRONMENT
+                 "HSCARA_MPIRUN=${MPIEXEC_EXECUTABLE}")
+  endif()
+endif()
+if(TARGET study_bench)
+  target_link_libraries(study_bench PRIVATE hscara_io)
+endif()
+# ==== end of the studies block ====
 
 # --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---
 # (keep this section last: it reads the dependency lists that the blocks above fill)
