@@ -445,10 +445,8 @@ endif()
 # only in the tool, so that the libraries never pull in an MPI runtime.
 hs_pkg_dependency(SQLITE3 sqlite3)
 hs_pkg_dependency(NLOPT nlopt)
-# study files are still read with libfyaml (scenario files moved to libyaml's bounded
-# tree); to be moved onto the same reader
-hs_pkg_dependency(FYAML libfyaml)
-set(HS_STUDY_DEPS PkgConfig::SQLITE3 PkgConfig::NLOPT PkgConfig::FYAML)
+# study files are read with the scenario files' reader (src/io/yamltree.c, libyaml)
+set(HS_STUDY_DEPS PkgConfig::SQLITE3 PkgConfig::NLOPT)
 target_link_libraries(hscara_io_obj PRIVATE ${HS_STUDY_DEPS})
 target_link_libraries(hscara_io PUBLIC ${HS_STUDY_DEPS})
 foreach(t hscara_shared hscara_static)

@@ -152,6 +152,9 @@ int hs_study_read_file(const char *path, hs_study *s, hs_error *err);
  * be NULL: the working directory). */
 int hs_study_read_string(const char *text, const char *name, const char *dir, hs_study *s,
                          hs_error *err);
+/* Same from text[0..len), which may hold any bytes (a NUL among them is refused). */
+int hs_study_read_buffer(const char *text, size_t len, const char *name, const char *dir,
+                         hs_study *s, hs_error *err);
 void hs_study_free(hs_study *s);
 
 /* The value of key k in case i as the registry would read it (shortest exact decimal,

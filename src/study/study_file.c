@@ -1,8 +1,11 @@
-/* Study files (YAML, libfyaml): parsing, validation and the case set. The format is in
- * docs/studies.md; every error names file:line:col and the key. */
+/* Study files: parsing, validation and the case set. The format is in docs/studies.md;
+ * every error names file:line:col and the key.
+ *
+ * The YAML is read into the bounded tree of src/io/yamltree.c, the reader of scenario
+ * files (libyaml's event parser; limits on size, nodes after alias expansion, depth and
+ * anchors; one document; no NUL; devices refused), then walked here. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
-#include <libfyaml.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>
@@ -10,41 +13,97 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../io/scenario_node.h"
+#include "../io/yamltree.h"
 #include "hscara/io.h"
 #include "hscara/study.h"
 
 typedef struct sreader {
   const char *name; /* file name for messages */
   const char *dir;  /* for relative paths; NULL: working directory */
+  const hs_yt_tree *t;
   hs_study *s;
   hs_error *err;
 } sreader;
 
+/* ------------------------------------------------ the tree */
+
+static int type_of(const sreader *r, const hs_yt_node *n) { return hs_yt_type(r->t, n); }
+static bool is_map(const sreader *r, const hs_yt_node *n) { return type_of(r, n) == HS_YT_MAP; }
+static bool is_seq(const sreader *r, const hs_yt_node *n) { return type_of(r, n) == HS_YT_SEQ; }
+
+/* The text of a scalar (aliases resolved), NULL for a collection or no node. */
+static const char *scalar(const sreader *r, const hs_yt_node *n, size_t *len) {
+  return hs_yt_scalar(r->t, n, len);
+}
+
+/* An absent value: no node, or `key:` with nothing after it (an empty plain scalar). */
+static bool is_null(const sreader *r, const hs_yt_node *n) {
+  size_t len;
+  const char *s = scalar(r, n, &len);
+  return !n || (s && len == 0 && hs_yt_resolve(r->t, n)->plain);
+}
+
+/* The value of key k in map (NULL if absent, or if map is not a mapping); *key (may be
+ * NULL) receives the key's node. */
+static const hs_yt_node *get(const sreader *r, const hs_yt_node *map, const char *k,
+                             const hs_yt_node **key) {
+  return hs_yt_get(r->t, map, k, key);
+}
+
+/* The node of key k in map, for positions (NULL if absent). */
+static const hs_yt_node *key_node(const sreader *r, const hs_yt_node *map, const char *k) {
+  const hs_yt_node *key;
+  get(r, map, k, &key);
+  return key;
+}
+
+/* Entries of a mapping: for (k = first_key(r, map); k; k = next_key(r, map, k)), the
+ * value being value_of(r, k). Items of a sequence: first_item, next_item. */
+static const hs_yt_node *first_key(const sreader *r, const hs_yt_node *map) {
+  return is_map(r, map) ? hs_yt_first(r->t, map) : NULL;
+}
+static const hs_yt_node *value_of(const sreader *r, const hs_yt_node *k) {
+  return hs_yt_value(r->t, k);
+}
+static const hs_yt_node *next_key(const sreader *r, const hs_yt_node *map, const hs_yt_node *k) {
+  return hs_yt_next(r->t, map, value_of(r, k));
+}
+static const hs_yt_node *first_item(const sreader *r, const hs_yt_node *seq) {
+  return is_seq(r, seq) ? hs_yt_first(r->t, seq) : NULL;
+}
+static const hs_yt_node *next_item(const sreader *r, const hs_yt_node *seq,
+                                   const hs_yt_node *item) {
+  return hs_yt_next(r->t, seq, item);
+}
+
+static const char *node_word(const sreader *r, const hs_yt_node *n) {
+  return is_map(r, n) ? "a mapping" : is_seq(r, n) ? "a sequence" : "a scalar";
+}
+
 /* ------------------------------------------------ positions and messages */
 
-static void pos_of(struct fy_node *n, int *line, int *col) {
-  *line = *col = 0;
-  struct fy_token *t = n && fy_node_is_scalar(n) ? fy_node_get_scalar_token(n) : NULL;
-  const struct fy_mark *m = t ? fy_token_start_mark(t) : NULL;
-  if (m) {
-    *line = m->line + 1;
-    *col = m->column + 1;
-  }
+static void pos_of(const hs_yt_node *n, int *line, int *col) {
+  *line = n ? n->line : 0;
+  *col = n ? n->col : 0;
 }
 
-static void where_of(const sreader *r, struct fy_node *at, char *buf, size_t n) {
-  int line, col;
-  pos_of(at, &line, &col);
-  if (line > 0) snprintf(buf, n, "%s:%d:%d", r->name, line, col);
-  else snprintf(buf, n, "%s", r->name);
+static void where_of(const sreader *r, const hs_yt_node *at, char *buf, size_t n) {
+  hs_yt_where(r->name, at, buf, n);
 }
 
-static int fail(const sreader *r, struct fy_node *at, const char *fmt, ...)
+/* Where to point for a problem with value n of key: the value where it is written, the
+ * key where the value is absent. */
+static const hs_yt_node *at_value(const sreader *r, const hs_yt_node *n, const hs_yt_node *key) {
+  return is_null(r, n) && key ? key : n;
+}
+
+static int fail(const sreader *r, const hs_yt_node *at, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
-static int fail(const sreader *r, struct fy_node *at, const char *fmt, ...) {
+static int fail(const sreader *r, const hs_yt_node *at, const char *fmt, ...) {
   char where[1200], msg[HS_ERRMSG_LEN];
   where_of(r, at, where, sizeof where);
   va_list ap;
@@ -82,26 +141,22 @@ static const char *nearest_word(const char *w, const char *const *words) {
   return best;
 }
 
-/* ------------------------------------------------ scalar access */
+/* ------------------------------------------------ scalar values */
 
-static const char *scalar(struct fy_node *n, size_t *len) {
-  if (!n || !fy_node_is_scalar(n) || fy_node_is_alias(n)) return NULL;
-  return fy_node_get_scalar(n, len);
-}
-
-static int text_of(const sreader *r, struct fy_node *n, struct fy_node *key, const char *what,
-                   char *buf, size_t cap) {
+/* The text of value n of key (key may be n itself, or NULL) into buf[cap]. */
+static int text_of(const sreader *r, const hs_yt_node *n, const hs_yt_node *key,
+                   const char *what, char *buf, size_t cap) {
   size_t len;
-  const char *s = scalar(n, &len);
-  if (!s || len == 0) return fail(r, n ? n : key, "%s: expected a value", what);
-  if (len >= cap) return fail(r, n, "%s: value too long", what);
-  memcpy(buf, s, len);
-  buf[len] = '\0';
+  const char *s = scalar(r, n, &len);
+  if (n && !s) return fail(r, n, "%s: expected a single value, got %s", what, node_word(r, n));
+  if (!s || len == 0) return fail(r, at_value(r, n, key), "%s: expected a value", what);
+  if (len >= cap) return fail(r, n, "%s: value too long (at most %zu characters)", what, cap - 1);
+  memcpy(buf, s, len + 1);
   return HS_OK;
 }
 
-static int number_of(const sreader *r, struct fy_node *n, struct fy_node *key, const char *what,
-                     double *v) {
+static int number_of(const sreader *r, const hs_yt_node *n, const hs_yt_node *key,
+                     const char *what, double *v) {
   char buf[64];
   int rc = text_of(r, n, key, what, buf, sizeof buf);
   if (rc) return rc;
@@ -113,8 +168,8 @@ static int number_of(const sreader *r, struct fy_node *n, struct fy_node *key, c
   return HS_OK;
 }
 
-static int long_of(const sreader *r, struct fy_node *n, struct fy_node *key, const char *what,
-                   long lo, long hi, long *v) {
+static int long_of(const sreader *r, const hs_yt_node *n, const hs_yt_node *key,
+                   const char *what, long lo, long hi, long *v) {
   double d;
   int rc = number_of(r, n, key, what, &d);
   if (rc) return rc;
@@ -125,48 +180,26 @@ static int long_of(const sreader *r, struct fy_node *n, struct fy_node *key, con
 }
 
 /* Every key of map must be one of allowed. */
-static int check_keys(const sreader *r, struct fy_node *map, const char *ctx,
+static int check_keys(const sreader *r, const hs_yt_node *map, const char *ctx,
                       const char *const *allowed) {
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(map, &it)) != NULL) {
-    struct fy_node *key = fy_node_pair_key(pair);
+  for (const hs_yt_node *key = first_key(r, map); key; key = next_key(r, map, key)) {
     size_t len;
-    const char *k = scalar(key, &len);
-    char buf[128];
-    if (!k || len == 0 || len >= sizeof buf) return fail(r, key, "%s: keys must be plain names", ctx);
-    memcpy(buf, k, len);
-    buf[len] = '\0';
+    const char *k = scalar(r, key, &len);
+    if (!k || len == 0 || len >= 128) return fail(r, key, "%s: keys must be plain names", ctx);
     bool ok = false;
-    for (const char *const *a = allowed; *a && !ok; ++a) ok = strcmp(*a, buf) == 0;
+    for (const char *const *a = allowed; *a && !ok; ++a) ok = strcmp(*a, k) == 0;
     if (!ok)
-      return fail(r, key, "unknown key '%s'%s%s (did you mean '%s'?)", buf, *ctx ? " in " : "",
-                  ctx, nearest_word(buf, allowed));
+      return fail(r, key, "unknown key '%s'%s%s (did you mean '%s'?)", k, *ctx ? " in " : "",
+                  ctx, nearest_word(k, allowed));
   }
   return HS_OK;
 }
 
-static struct fy_node *lookup(struct fy_node *map, const char *k) {
-  return fy_node_mapping_lookup_by_string(map, k, FY_NT);
-}
-
-/* The key node of entry k of map (for positions). */
-static struct fy_node *key_node(struct fy_node *map, const char *k) {
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(map, &it)) != NULL) {
-    size_t len;
-    const char *s = scalar(fy_node_pair_key(pair), &len);
-    if (s && strlen(k) == len && strncmp(s, k, len) == 0) return fy_node_pair_key(pair);
-  }
-  return NULL;
-}
-
-static int need_mapping(const sreader *r, struct fy_node *n, struct fy_node *key,
+static int need_mapping(const sreader *r, const hs_yt_node *n, const hs_yt_node *key,
                         const char *what) {
-  if (!n || !fy_node_is_mapping(n)) return fail(r, n && fy_node_is_scalar(n) ? n : key,
-                                                "%s: expected a mapping", what);
-  return HS_OK;
+  if (is_map(r, n)) return HS_OK;
+  if (!n || is_null(r, n)) return fail(r, key, "%s: expected a mapping", what);
+  return fail(r, n, "%s: expected a mapping, got %s", what, node_word(r, n));
 }
 
 /* ------------------------------------------------ the scenario and its overrides */
@@ -177,9 +210,9 @@ static bool looks_like_path(const char *s) {
          (n > 4 && strcmp(s + n - 4, ".yml") == 0);
 }
 
-static int read_scenario(const sreader *r, struct fy_node *root) {
+static int read_scenario(const sreader *r, const hs_yt_node *root) {
   hs_study *s = r->s;
-  struct fy_node *n = lookup(root, "scenario"), *key = key_node(root, "scenario");
+  const hs_yt_node *key, *n = get(r, root, "scenario", &key);
   char arg[1024] = "";
   if (n) {
     int rc = text_of(r, n, key, "scenario", arg, sizeof arg);
@@ -195,35 +228,21 @@ static int read_scenario(const sreader *r, struct fy_node *root) {
   if (hs_scenario_resolve(*path ? path : NULL, &s->base, s->scenario_name,
                           sizeof s->scenario_name, &e))
     return fail(r, n, "scenario: %s", e.msg);
-  struct fy_node *set = lookup(root, "set");
+  const hs_yt_node *set_key, *set = get(r, root, "set", &set_key);
   if (!set) return HS_OK;
-  int rc = need_mapping(r, set, key_node(root, "set"), "set");
+  int rc = need_mapping(r, set, set_key, "set");
   if (rc) return rc;
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(set, &it)) != NULL) {
-    struct fy_node *k = fy_node_pair_key(pair), *v = fy_node_pair_value(pair);
-    char name[160], text[2048], where[1200];
-    rc = text_of(r, k, k, "set", name, sizeof name);
-    if (rc) return rc;
+  for (const hs_yt_node *k = first_key(r, set); k; k = next_key(r, set, k)) {
+    char name[160];
+    if ((rc = text_of(r, k, k, "set", name, sizeof name))) return rc;
     const hs_param_info *info = hs_param_find(name);
     if (!info) {
       const char *near = hs_param_nearest(name);
       return fail(r, k, "set: unknown key '%s'%s%s%s", name, near ? " (did you mean '" : "",
                   near ? near : "", near ? "'?)" : "");
     }
-    if (v && fy_node_is_sequence(v)) {
-      /* a pair or a list of points, as in a scenario file: its flow text */
-      char *flow = fy_emit_node_to_string(v, FYECF_MODE_FLOW_ONELINE);
-      if (!flow) return fail(r, k, "%s: cannot read the sequence", name);
-      snprintf(text, sizeof text, "%s", flow);
-      free(flow);
-    } else {
-      rc = text_of(r, v, k, name, text, sizeof text);
-      if (rc) return rc;
-    }
-    where_of(r, k, where, sizeof where);
-    rc = hs_param_parse(&s->base, info, text, where, r->err);
+    /* a scalar, a pair or a list of points, read node by node as in a scenario file */
+    rc = hs_scenario_apply_node(r->t, r->name, info, k, value_of(r, k), &s->base, r->err);
     if (rc) return rc;
   }
   return HS_OK;
@@ -239,9 +258,11 @@ static int add_metric(hs_study *s, int m) {
   return s->nmetrics++;
 }
 
-static int metric_by_name(const sreader *r, struct fy_node *n, const char *what, int *m) {
+/* The metric named by n (a value of key, or a key itself: key == n). */
+static int metric_by_name(const sreader *r, const hs_yt_node *n, const hs_yt_node *key,
+                          const char *what, int *m) {
   char name[96];
-  int rc = text_of(r, n, n, what, name, sizeof name);
+  int rc = text_of(r, n, key, what, name, sizeof name);
   if (rc) return rc;
   *m = hs_study_metric_index(name);
   if (*m >= 0) return HS_OK;
@@ -254,24 +275,20 @@ static int metric_by_name(const sreader *r, struct fy_node *n, const char *what,
               "them)", what, name, nearest_word(name, names));
 }
 
-static int read_metrics(const sreader *r, struct fy_node *root) {
+static int read_metrics(const sreader *r, const hs_yt_node *root) {
   hs_study *s = r->s;
-  struct fy_node *n = lookup(root, "metrics");
-  size_t len;
-  const char *all = scalar(n, &len);
-  if (!n || (all && len == 3 && strncmp(all, "all", 3) == 0)) {
+  const hs_yt_node *key, *n = get(r, root, "metrics", &key);
+  const char *all = scalar(r, n, NULL);
+  if (!n || (all && strcmp(all, "all") == 0)) {
     /* every metric, the measured-record ones only when there is a record */
     for (int i = 0; i < hs_study_metric_count(); ++i)
       if (strncmp(hs_study_metric_name(i), "measured_rms", 12) != 0) add_metric(s, i);
     return HS_OK;
   }
-  if (!fy_node_is_sequence(n))
-    return fail(r, all ? n : key_node(root, "metrics"), "metrics: expected a list of metric "
-                "names or 'all'");
-  void *it = NULL;
-  struct fy_node *item;
-  while ((item = fy_node_sequence_iterate(n, &it)) != NULL) {
-    int m, rc = metric_by_name(r, item, "metrics", &m);
+  if (!is_seq(r, n))
+    return fail(r, at_value(r, n, key), "metrics: expected a list of metric names or 'all'");
+  for (const hs_yt_node *item = first_item(r, n); item; item = next_item(r, n, item)) {
+    int m, rc = metric_by_name(r, item, item, "metrics", &m);
     if (rc) return rc;
     if (add_metric(s, m) < 0) return fail(r, item, "metrics: too many");
   }
@@ -280,11 +297,16 @@ static int read_metrics(const sreader *r, struct fy_node *root) {
 
 /* ------------------------------------------------ varied keys */
 
-static int new_key(const sreader *r, struct fy_node *kn, hs_study_key **out) {
+static int new_key(const sreader *r, const hs_yt_node *kn, hs_study_key **out) {
   hs_study *s = r->s;
   if (s->nkeys >= HS_STUDY_MAX_KEYS) return fail(r, kn, "at most %d varied keys", HS_STUDY_MAX_KEYS);
   hs_study_key *k = &s->keys[s->nkeys];
   memset(k, 0, sizeof *k);
+  size_t len;
+  const char *name = scalar(r, kn, &len);
+  if (!name || len == 0)
+    return fail(r, kn, "a varied key must be a key's name, not %s",
+                name ? "an empty string" : node_word(r, kn));
   int rc = text_of(r, kn, kn, "key", k->name, sizeof k->name);
   if (rc) return rc;
   pos_of(kn, &k->line, &k->col);
@@ -298,7 +320,7 @@ static int new_key(const sreader *r, struct fy_node *kn, hs_study_key **out) {
 }
 
 /* Checks that v (or text) is a valid value of key k on the base scenario. */
-static int check_value(const sreader *r, const hs_study_key *k, struct fy_node *at, double v,
+static int check_value(const sreader *r, const hs_study_key *k, const hs_yt_node *at, double v,
                        const char *text) {
   hs_experiment_params p = r->s->base;
   char where[1200];
@@ -321,7 +343,7 @@ static int push_value(hs_study_key *k, double v, const char *name) {
   return HS_OK;
 }
 
-static int grid_scalar(const sreader *r, hs_study_key *k, struct fy_node *n) {
+static int grid_scalar(const sreader *r, hs_study_key *k, const hs_yt_node *n) {
   if (k->target.numeric) {
     double v;
     int rc = number_of(r, n, n, k->name, &v);
@@ -337,92 +359,95 @@ static int grid_scalar(const sreader *r, hs_study_key *k, struct fy_node *n) {
   return rc;
 }
 
-static int grid_key(const sreader *r, struct fy_node *kn, struct fy_node *v) {
+/* {linspace: [start, stop, n]} or {logspace: [...]}: the values of k. */
+static int grid_range(const sreader *r, hs_study_key *k, const hs_yt_node *kn,
+                      const hs_yt_node *v) {
+  static const char *const forms[] = {"linspace", "logspace", NULL};
+  int rc = check_keys(r, v, k->name, forms);
+  if (rc) return rc;
+  const hs_yt_node *link, *logk;
+  const hs_yt_node *lin = get(r, v, "linspace", &link), *lg = get(r, v, "logspace", &logk);
+  const hs_yt_node *spec = lin ? lin : lg, *sk = lin ? link : logk;
+  if (!spec || (lin && lg)) return fail(r, kn, "%s: give one of linspace or logspace", k->name);
+  if (!k->target.numeric) return fail(r, sk, "%s: takes names, not a range", k->name);
+  if (!is_seq(r, spec) || hs_yt_count(r->t, spec) != 3)
+    return fail(r, sk, "%s: expected [start, stop, n]", k->name);
+  const hs_yt_node *e0 = first_item(r, spec), *e1 = next_item(r, spec, e0),
+                   *e2 = next_item(r, spec, e1);
+  double a, b;
+  long n;
+  if ((rc = number_of(r, e0, sk, k->name, &a)) || (rc = number_of(r, e1, sk, k->name, &b)) ||
+      (rc = long_of(r, e2, sk, "n", 1, 1000000, &n)))
+    return rc;
+  if (lg && !(a > 0.0 && b > 0.0))
+    return fail(r, sk, "%s: logspace needs start and stop > 0", k->name);
+  for (long i = 0; i < n; ++i) {
+    double t = n > 1 ? (double)i / (double)(n - 1) : 0.0;
+    double x = lg ? exp(log(a) + t * (log(b) - log(a))) : a + t * (b - a);
+    if (i == n - 1 && n > 1) x = b; /* the end point exactly */
+    if (i == 0) x = a;
+    if ((rc = check_value(r, k, sk, x, NULL)) != HS_OK) return rc;
+    if (push_value(k, x, NULL)) return hs_error_set(r->err, HS_ENOMEM, "out of memory");
+  }
+  return HS_OK;
+}
+
+static int grid_key(const sreader *r, const hs_yt_node *kn, const hs_yt_node *v) {
   hs_study_key *k;
   int rc = new_key(r, kn, &k);
   if (rc) return rc;
-  if (v && fy_node_is_sequence(v)) {
-    void *it = NULL;
-    struct fy_node *item;
-    while ((item = fy_node_sequence_iterate(v, &it)) != NULL)
+  if (is_seq(r, v)) {
+    for (const hs_yt_node *item = first_item(r, v); item; item = next_item(r, v, item))
       if ((rc = grid_scalar(r, k, item)) != HS_OK) return rc;
-  } else if (v && fy_node_is_mapping(v)) {
-    static const char *const forms[] = {"linspace", "logspace", NULL};
-    if ((rc = check_keys(r, v, k->name, forms)) != HS_OK) return rc;
-    struct fy_node *lin = lookup(v, "linspace"), *lg = lookup(v, "logspace");
-    struct fy_node *spec = lin ? lin : lg;
-    struct fy_node *sk = key_node(v, lin ? "linspace" : "logspace");
-    if (!spec || (lin && lg)) return fail(r, kn, "%s: give one of linspace or logspace", k->name);
-    if (!k->target.numeric) return fail(r, sk, "%s: takes names, not a range", k->name);
-    if (!fy_node_is_sequence(spec) || fy_node_sequence_item_count(spec) != 3)
-      return fail(r, sk, "%s: expected [start, stop, n]", k->name);
-    double a, b;
-    long n;
-    if ((rc = number_of(r, fy_node_sequence_get_by_index(spec, 0), sk, k->name, &a)) ||
-        (rc = number_of(r, fy_node_sequence_get_by_index(spec, 1), sk, k->name, &b)) ||
-        (rc = long_of(r, fy_node_sequence_get_by_index(spec, 2), sk, "n", 1, 1000000, &n)))
-      return rc;
-    if (lg && !(a > 0.0 && b > 0.0))
-      return fail(r, sk, "%s: logspace needs start and stop > 0", k->name);
-    for (long i = 0; i < n; ++i) {
-      double t = n > 1 ? (double)i / (double)(n - 1) : 0.0;
-      double x = lg ? exp(log(a) + t * (log(b) - log(a))) : a + t * (b - a);
-      if (i == n - 1 && n > 1) x = b; /* the end point exactly */
-      if (i == 0) x = a;
-      if ((rc = check_value(r, k, sk, x, NULL)) != HS_OK) return rc;
-      if (push_value(k, x, NULL)) return hs_error_set(r->err, HS_ENOMEM, "out of memory");
-    }
-  } else if (v) {
+  } else if (is_map(r, v)) {
+    if ((rc = grid_range(r, k, kn, v)) != HS_OK) return rc;
+  } else if (!is_null(r, v)) {
     if ((rc = grid_scalar(r, k, v)) != HS_OK) return rc;
   }
   if (k->nvalues == 0) return fail(r, kn, "%s: no values", k->name);
   return HS_OK;
 }
 
-static int read_grid(const sreader *r, struct fy_node *g, struct fy_node *gk) {
+static int read_grid(const sreader *r, const hs_yt_node *g, const hs_yt_node *gk) {
   static const char *const allowed[] = {"mode", "keys", NULL};
   int rc = need_mapping(r, g, gk, "grid");
   if (!rc) rc = check_keys(r, g, "grid", allowed);
   if (rc) return rc;
-  struct fy_node *mode = lookup(g, "mode");
+  const hs_yt_node *mk, *mode = get(r, g, "mode", &mk);
   if (mode) {
     char m[32];
-    if ((rc = text_of(r, mode, mode, "grid.mode", m, sizeof m))) return rc;
+    if ((rc = text_of(r, mode, mk, "grid.mode", m, sizeof m))) return rc;
     if (strcmp(m, "zip") == 0) r->s->zip = 1;
     else if (strcmp(m, "factorial") != 0)
       return fail(r, mode, "grid.mode = '%s': expected factorial or zip", m);
   }
-  struct fy_node *keys = lookup(g, "keys");
-  if ((rc = need_mapping(r, keys, key_node(g, "keys") ? key_node(g, "keys") : gk, "grid.keys")))
-    return rc;
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(keys, &it)) != NULL)
-    if ((rc = grid_key(r, fy_node_pair_key(pair), fy_node_pair_value(pair))) != HS_OK) return rc;
+  const hs_yt_node *kk, *keys = get(r, g, "keys", &kk);
+  if ((rc = need_mapping(r, keys, kk ? kk : gk, "grid.keys"))) return rc;
+  for (const hs_yt_node *kn = first_key(r, keys); kn; kn = next_key(r, keys, kn))
+    if ((rc = grid_key(r, kn, value_of(r, kn))) != HS_OK) return rc;
   if (r->s->nkeys == 0) return fail(r, gk, "grid: no keys");
   if (r->s->zip)
     for (int i = 1; i < r->s->nkeys; ++i)
-      if (r->s->keys[i].nvalues != r->s->keys[0].nvalues) {
-        struct fy_node *kn = key_node(keys, r->s->keys[i].name);
-        return fail(r, kn, "grid.mode zip: %s has %d values, %s has %d", r->s->keys[i].name,
-                    r->s->keys[i].nvalues, r->s->keys[0].name, r->s->keys[0].nvalues);
-      }
+      if (r->s->keys[i].nvalues != r->s->keys[0].nvalues)
+        return fail(r, key_node(r, keys, r->s->keys[i].name), "grid.mode zip: %s has %d values, "
+                    "%s has %d", r->s->keys[i].name, r->s->keys[i].nvalues, r->s->keys[0].name,
+                    r->s->keys[0].nvalues);
   return HS_OK;
 }
 
 /* Reads an optional number entry of a mapping. */
-static int opt_number(const sreader *r, struct fy_node *map, const char *k, const char *what,
+static int opt_number(const sreader *r, const hs_yt_node *map, const char *k, const char *what,
                       double *v, int *present) {
-  struct fy_node *n = lookup(map, k);
+  const hs_yt_node *key, *n = get(r, map, k, &key);
   *present = n != NULL;
   if (!n) return HS_OK;
   char full[200];
   snprintf(full, sizeof full, "%s.%s", what, k);
-  return number_of(r, n, key_node(map, k), full, v);
+  return number_of(r, n, key, full, v);
 }
 
-static int read_bounds(const sreader *r, hs_study_key *k, struct fy_node *kn, struct fy_node *v,
-                       int with_start) {
+static int read_bounds(const sreader *r, hs_study_key *k, const hs_yt_node *kn,
+                       const hs_yt_node *v, int with_start) {
   static const char *const allowed[] = {"min", "max", "start", "scale", NULL};
   static const char *const allowed_ns[] = {"min", "max", "scale", NULL};
   int rc = need_mapping(r, v, kn, k->name);
@@ -436,35 +461,33 @@ static int read_bounds(const sreader *r, hs_study_key *k, struct fy_node *kn, st
     return rc;
   if (!has_min || !has_max) return fail(r, kn, "%s: needs min and max", k->name);
   if (!(k->min < k->max)) return fail(r, kn, "%s: min %g must be below max %g", k->name, k->min, k->max);
-  struct fy_node *sc = lookup(v, "scale");
+  const hs_yt_node *sck, *sc = get(r, v, "scale", &sck);
   if (sc) {
     char w[16];
-    if ((rc = text_of(r, sc, sc, "scale", w, sizeof w))) return rc;
+    if ((rc = text_of(r, sc, sck, "scale", w, sizeof w))) return rc;
     if (strcmp(w, "log") == 0) k->log_scale = 1;
     else if (strcmp(w, "linear") != 0) return fail(r, sc, "%s.scale = '%s': expected linear or log", k->name, w);
     if (k->log_scale && !(k->min > 0.0)) return fail(r, sc, "%s: log scale needs min > 0", k->name);
   }
   if (!has_start) k->start = k->log_scale ? sqrt(k->min * k->max) : 0.5 * (k->min + k->max);
   if (k->start < k->min || k->start > k->max)
-    return fail(r, key_node(v, "start"), "%s.start = %g: outside [%g, %g]", k->name, k->start,
+    return fail(r, key_node(r, v, "start"), "%s.start = %g: outside [%g, %g]", k->name, k->start,
                 k->min, k->max);
-  struct fy_node *at = key_node(v, "min");
-  if ((rc = check_value(r, k, at, k->min, NULL)) != HS_OK) return rc;
-  at = key_node(v, "max");
-  if ((rc = check_value(r, k, at, k->max, NULL)) != HS_OK) return rc;
+  if ((rc = check_value(r, k, key_node(r, v, "min"), k->min, NULL)) != HS_OK) return rc;
+  if ((rc = check_value(r, k, key_node(r, v, "max"), k->max, NULL)) != HS_OK) return rc;
   return check_value(r, k, kn, k->start, NULL);
 }
 
-static int read_distribution(const sreader *r, hs_study_key *k, struct fy_node *kn,
-                             struct fy_node *v) {
+static int read_distribution(const sreader *r, hs_study_key *k, const hs_yt_node *kn,
+                             const hs_yt_node *v) {
   static const char *const allowed[] = {"dist", "min", "max", "mean", "sd", "median", "sigma", NULL};
   int rc = need_mapping(r, v, kn, k->name);
   if (!rc) rc = check_keys(r, v, k->name, allowed);
   if (rc) return rc;
   if (!k->target.numeric) return fail(r, kn, "%s: not a numeric key", k->name);
   char d[32] = "uniform";
-  struct fy_node *dn = lookup(v, "dist");
-  if (dn && (rc = text_of(r, dn, dn, "dist", d, sizeof d))) return rc;
+  const hs_yt_node *dk, *dn = get(r, v, "dist", &dk);
+  if (dn && (rc = text_of(r, dn, dk, "dist", d, sizeof d))) return rc;
   int has_min, has_max, h1, h2;
   double mn = -INFINITY, mx = INFINITY;
   if ((rc = opt_number(r, v, "min", k->name, &mn, &has_min)) ||
@@ -485,21 +508,22 @@ static int read_distribution(const sreader *r, hs_study_key *k, struct fy_node *
         (rc = opt_number(r, v, c2, k->name, &k->b, &h2)))
       return rc;
     if (!h1 || !h2) return fail(r, kn, "%s: %s needs %s and %s", k->name, d, c1, c2);
-    if (!(k->b > 0.0)) return fail(r, key_node(v, c2), "%s.%s = %g: must be > 0", k->name, c2, k->b);
+    if (!(k->b > 0.0)) return fail(r, key_node(r, v, c2), "%s.%s = %g: must be > 0", k->name, c2, k->b);
     if (logn && !(k->a > 0.0))
-      return fail(r, key_node(v, c1), "%s.median = %g: must be > 0", k->name, k->a);
+      return fail(r, key_node(r, v, c1), "%s.median = %g: must be > 0", k->name, k->a);
   } else {
     return fail(r, dn, "%s.dist = '%s': expected uniform, normal or lognormal", k->name, d);
   }
   if (has_min && has_max && !(mn < mx))
     return fail(r, kn, "%s: min %g must be below max %g", k->name, mn, mx);
   /* the support's bounds are values the key must accept */
-  if (has_min && (rc = check_value(r, k, key_node(v, "min"), mn, NULL))) return rc;
-  if (has_max && (rc = check_value(r, k, key_node(v, "max"), mx, NULL))) return rc;
+  if (has_min && (rc = check_value(r, k, key_node(r, v, "min"), mn, NULL))) return rc;
+  if (has_max && (rc = check_value(r, k, key_node(r, v, "max"), mx, NULL))) return rc;
   return HS_OK;
 }
 
-static int read_sampled(const sreader *r, struct fy_node *g, struct fy_node *gk, const char *ctx) {
+static int read_sampled(const sreader *r, const hs_yt_node *g, const hs_yt_node *gk,
+                        const char *ctx) {
   hs_study *s = r->s;
   const int morris = s->kind == HS_STUDY_MORRIS;
   static const char *const mc_allowed[] = {"count", "seed", "sampling", "keys", NULL};
@@ -508,38 +532,35 @@ static int read_sampled(const sreader *r, struct fy_node *g, struct fy_node *gk,
   if (!rc) rc = check_keys(r, g, ctx, morris ? mo_allowed : mc_allowed);
   if (rc) return rc;
   const char *cname = morris ? "trajectories" : "count";
-  struct fy_node *cn = lookup(g, cname);
+  const hs_yt_node *ck, *cn = get(r, g, cname, &ck);
   if (!cn) return fail(r, gk, "%s: needs %s", ctx, cname);
-  if ((rc = long_of(r, cn, cn, cname, 1, 10000000, &s->count))) return rc;
+  if ((rc = long_of(r, cn, ck, cname, 1, 10000000, &s->count))) return rc;
   long seed = 1;
-  struct fy_node *sn = lookup(g, "seed");
-  if (sn && (rc = long_of(r, sn, sn, "seed", 0, 4294967295L, &seed))) return rc;
+  const hs_yt_node *sk, *sn = get(r, g, "seed", &sk);
+  if (sn && (rc = long_of(r, sn, sk, "seed", 0, 4294967295L, &seed))) return rc;
   s->seed = (uint64_t)seed;
   if (morris) {
     long lev = 4;
-    struct fy_node *ln = lookup(g, "levels");
-    if (ln && (rc = long_of(r, ln, ln, "levels", 2, 64, &lev))) return rc;
+    const hs_yt_node *lk, *ln = get(r, g, "levels", &lk);
+    if (ln && (rc = long_of(r, ln, lk, "levels", 2, 64, &lev))) return rc;
     if (lev % 2) return fail(r, ln, "levels = %ld: must be even", lev);
     s->levels = (int)lev;
   } else {
-    struct fy_node *sm = lookup(g, "sampling");
+    const hs_yt_node *smk, *sm = get(r, g, "sampling", &smk);
     if (sm) {
       char w[32];
-      if ((rc = text_of(r, sm, sm, "sampling", w, sizeof w))) return rc;
+      if ((rc = text_of(r, sm, smk, "sampling", w, sizeof w))) return rc;
       if (strcmp(w, "lhs") == 0) s->lhs = 1;
       else if (strcmp(w, "random") != 0) return fail(r, sm, "sampling = '%s': expected random or lhs", w);
     }
   }
-  struct fy_node *keys = lookup(g, "keys");
-  if ((rc = need_mapping(r, keys, gk, "keys"))) return rc;
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(keys, &it)) != NULL) {
+  const hs_yt_node *kk, *keys = get(r, g, "keys", &kk);
+  if ((rc = need_mapping(r, keys, kk ? kk : gk, "keys"))) return rc;
+  for (const hs_yt_node *kn = first_key(r, keys); kn; kn = next_key(r, keys, kn)) {
     hs_study_key *k;
-    struct fy_node *kn = fy_node_pair_key(pair);
     if ((rc = new_key(r, kn, &k))) return rc;
-    rc = morris ? read_bounds(r, k, kn, fy_node_pair_value(pair), 0)
-                : read_distribution(r, k, kn, fy_node_pair_value(pair));
+    rc = morris ? read_bounds(r, k, kn, value_of(r, kn), 0)
+                : read_distribution(r, k, kn, value_of(r, kn));
     if (rc) return rc;
   }
   if (s->nkeys == 0) return fail(r, gk, "%s: no keys", ctx);
@@ -548,11 +569,12 @@ static int read_sampled(const sreader *r, struct fy_node *g, struct fy_node *gk,
 
 /* ------------------------------------------------ optimize */
 
-static int read_algorithm(const sreader *r, struct fy_node *n, hs_opt_algorithm *a, int local) {
+static int read_algorithm(const sreader *r, const hs_yt_node *n, const hs_yt_node *key,
+                          hs_opt_algorithm *a, int local) {
   static const char *const names[] = {"bobyqa", "cobyla", "neldermead", "crs2", "isres",
                                       "multistart", NULL};
   char w[32];
-  int rc = text_of(r, n, n, "algorithm", w, sizeof w);
+  int rc = text_of(r, n, key, local ? "local" : "algorithm", w, sizeof w);
   if (rc) return rc;
   for (int i = 0; names[i]; ++i)
     if (strcmp(w, names[i]) == 0) {
@@ -561,54 +583,52 @@ static int read_algorithm(const sreader *r, struct fy_node *n, hs_opt_algorithm 
         return fail(r, n, "local = '%s': expected bobyqa, cobyla or neldermead", w);
       return HS_OK;
     }
-  return fail(r, n, "algorithm = '%s': expected one of bobyqa, cobyla, neldermead, crs2, "
-              "isres, multistart (did you mean '%s'?)", w, nearest_word(w, names));
+  return fail(r, n, "%s = '%s': expected one of bobyqa, cobyla, neldermead, crs2, isres, "
+              "multistart (did you mean '%s'?)", local ? "local" : "algorithm", w,
+              nearest_word(w, names));
 }
 
-static int read_objective(const sreader *r, struct fy_node *o, struct fy_node *ok) {
+static int read_objective(const sreader *r, const hs_yt_node *o, const hs_yt_node *ok) {
   hs_opt_spec *opt = &r->s->opt;
   static const char *const allowed[] = {"minimize", "maximize", NULL};
   int rc = need_mapping(r, o, ok, "objective");
   if (!rc) rc = check_keys(r, o, "objective", allowed);
   if (rc) return rc;
-  struct fy_node *mn = lookup(o, "minimize"), *mx = lookup(o, "maximize");
+  const hs_yt_node *mnk, *mxk;
+  const hs_yt_node *mn = get(r, o, "minimize", &mnk), *mx = get(r, o, "maximize", &mxk);
   if (!mn == !mx) return fail(r, ok, "objective: give one of minimize or maximize");
   opt->maximize = mx != NULL;
-  struct fy_node *v = mn ? mn : mx, *vk = key_node(o, mn ? "minimize" : "maximize");
-  if (v && fy_node_is_scalar(v)) {
+  const hs_yt_node *v = mn ? mn : mx, *vk = mn ? mnk : mxk;
+  if (type_of(r, v) == HS_YT_SCALAR) {
     hs_opt_term *t = &opt->objective[opt->nobjective++];
     t->weight = 1.0;
-    pos_of(v, &t->line, &t->col);
-    return metric_by_name(r, v, "objective", &t->metric);
+    pos_of(at_value(r, v, vk), &t->line, &t->col);
+    return metric_by_name(r, v, vk, "objective", &t->metric);
   }
   if ((rc = need_mapping(r, v, vk, "objective"))) return rc;
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(v, &it)) != NULL) {
-    if (opt->nobjective >= 8) return fail(r, fy_node_pair_key(pair), "objective: at most 8 terms");
+  for (const hs_yt_node *kn = first_key(r, v); kn; kn = next_key(r, v, kn)) {
+    if (opt->nobjective >= 8) return fail(r, kn, "objective: at most 8 terms");
     hs_opt_term *t = &opt->objective[opt->nobjective++];
-    pos_of(fy_node_pair_key(pair), &t->line, &t->col);
-    if ((rc = metric_by_name(r, fy_node_pair_key(pair), "objective", &t->metric)) ||
-        (rc = number_of(r, fy_node_pair_value(pair), fy_node_pair_key(pair), "weight", &t->weight)))
+    pos_of(kn, &t->line, &t->col);
+    if ((rc = metric_by_name(r, kn, kn, "objective", &t->metric)) ||
+        (rc = number_of(r, value_of(r, kn), kn, "weight", &t->weight)))
       return rc;
   }
   if (opt->nobjective == 0) return fail(r, vk, "objective: no metric");
   return HS_OK;
 }
 
-static int read_constraints(const sreader *r, struct fy_node *c, struct fy_node *ck) {
+static int read_constraints(const sreader *r, const hs_yt_node *c, const hs_yt_node *ck) {
   hs_opt_spec *opt = &r->s->opt;
   int rc = need_mapping(r, c, ck, "constraints");
   if (rc) return rc;
   static const char *const allowed[] = {"min", "max", NULL};
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(c, &it)) != NULL) {
-    struct fy_node *kn = fy_node_pair_key(pair), *v = fy_node_pair_value(pair);
+  for (const hs_yt_node *kn = first_key(r, c); kn; kn = next_key(r, c, kn)) {
+    const hs_yt_node *v = value_of(r, kn);
     if (opt->nconstraints >= 16) return fail(r, kn, "constraints: at most 16");
     hs_opt_term *t = &opt->constraints[opt->nconstraints++];
     pos_of(kn, &t->line, &t->col);
-    if ((rc = metric_by_name(r, kn, "constraints", &t->metric))) return rc;
+    if ((rc = metric_by_name(r, kn, kn, "constraints", &t->metric))) return rc;
     if ((rc = need_mapping(r, v, kn, "constraint")) || (rc = check_keys(r, v, "constraint", allowed)))
       return rc;
     int has_lo, has_hi;
@@ -624,25 +644,23 @@ static int read_constraints(const sreader *r, struct fy_node *c, struct fy_node 
   return HS_OK;
 }
 
-static int read_measured(const sreader *r, struct fy_node *m, struct fy_node *mk) {
+static int read_measured(const sreader *r, const hs_yt_node *m, const hs_yt_node *mk) {
   static const char *const allowed[] = {"file", "columns", NULL};
   int rc = need_mapping(r, m, mk, "measured");
   if (!rc) rc = check_keys(r, m, "measured", allowed);
   if (rc) return rc;
   char file[1024], path[2048];
-  if ((rc = text_of(r, lookup(m, "file"), mk, "measured.file", file, sizeof file))) return rc;
+  const hs_yt_node *fk, *fn = get(r, m, "file", &fk);
+  if ((rc = text_of(r, fn, fk ? fk : mk, "measured.file", file, sizeof file))) return rc;
   if (file[0] != '/' && r->dir && *r->dir) snprintf(path, sizeof path, "%s/%s", r->dir, file);
   else snprintf(path, sizeof path, "%s", file);
-  struct fy_node *cols = lookup(m, "columns");
-  if (!cols || !fy_node_is_sequence(cols))
-    return fail(r, key_node(m, "columns") ? key_node(m, "columns") : mk,
-                "measured.columns: expected a list of record column names");
+  const hs_yt_node *colk, *cols = get(r, m, "columns", &colk);
+  if (!is_seq(r, cols))
+    return fail(r, colk ? colk : mk, "measured.columns: expected a list of record column names");
   char names[HS_STUDY_MAX_COLUMNS][64];
   const char *np[HS_STUDY_MAX_COLUMNS];
   int n = 0;
-  void *it = NULL;
-  struct fy_node *item;
-  while ((item = fy_node_sequence_iterate(cols, &it)) != NULL) {
+  for (const hs_yt_node *item = first_item(r, cols); item; item = next_item(r, cols, item)) {
     if (n >= 5) return fail(r, item, "measured.columns: at most 5");
     if ((rc = text_of(r, item, item, "measured.columns", names[n], sizeof names[n]))) return rc;
     if (hs_record_column_index(names[n]) < 0)
@@ -652,11 +670,22 @@ static int read_measured(const sreader *r, struct fy_node *m, struct fy_node *mk
     ++n;
   }
   hs_error e = {0};
-  if (hs_measured_read(path, np, n, &r->s->measured, &e)) return fail(r, lookup(m, "file"), "%s", e.msg);
+  if (hs_measured_read(path, np, n, &r->s->measured, &e)) return fail(r, fn, "%s", e.msg);
   return HS_OK;
 }
 
-static int read_optimize(const sreader *r, struct fy_node *g, struct fy_node *gk) {
+/* An optional sub-mapping of optimize (budget, tolerance) with its allowed keys; *n is
+ * NULL when it is absent. */
+static int sub_mapping(const sreader *r, const hs_yt_node *g, const char *name,
+                       const char *const *allowed, const hs_yt_node **n) {
+  const hs_yt_node *key;
+  *n = get(r, g, name, &key);
+  if (!*n) return HS_OK;
+  int rc = need_mapping(r, *n, key, name);
+  return rc ? rc : check_keys(r, *n, name, allowed);
+}
+
+static int read_optimize(const sreader *r, const hs_yt_node *g, const hs_yt_node *gk) {
   hs_study *s = r->s;
   hs_opt_spec *opt = &s->opt;
   static const char *const allowed[] = {"algorithm", "local", "starts", "seed", "variables",
@@ -670,50 +699,44 @@ static int read_optimize(const sreader *r, struct fy_node *g, struct fy_node *gk
   opt->starts = 4;
   opt->max_evals = 200;
   opt->seed = 1;
-  struct fy_node *n;
-  if ((n = lookup(g, "algorithm")) && (rc = read_algorithm(r, n, &opt->algorithm, 0))) return rc;
-  if ((n = lookup(g, "local")) && (rc = read_algorithm(r, n, &opt->local, 1))) return rc;
+  const hs_yt_node *n, *nk;
+  if ((n = get(r, g, "algorithm", &nk)) && (rc = read_algorithm(r, n, nk, &opt->algorithm, 0)))
+    return rc;
+  if ((n = get(r, g, "local", &nk)) && (rc = read_algorithm(r, n, nk, &opt->local, 1))) return rc;
   long v;
-  if ((n = lookup(g, "starts"))) {
-    if ((rc = long_of(r, n, n, "starts", 1, 1000, &v))) return rc;
+  if ((n = get(r, g, "starts", &nk))) {
+    if ((rc = long_of(r, n, nk, "starts", 1, 1000, &v))) return rc;
     opt->starts = (int)v;
   }
-  if ((n = lookup(g, "seed"))) {
-    if ((rc = long_of(r, n, n, "seed", 0, 4294967295L, &v))) return rc;
+  if ((n = get(r, g, "seed", &nk))) {
+    if ((rc = long_of(r, n, nk, "seed", 0, 4294967295L, &v))) return rc;
     opt->seed = (uint64_t)v;
   }
-  if ((n = lookup(g, "measured")) && (rc = read_measured(r, n, key_node(g, "measured")))) return rc;
-  struct fy_node *vars = lookup(g, "variables");
-  if ((rc = need_mapping(r, vars, gk, "optimize.variables"))) return rc;
-  void *it = NULL;
-  struct fy_node_pair *pair;
-  while ((pair = fy_node_mapping_iterate(vars, &it)) != NULL) {
+  if ((n = get(r, g, "measured", &nk)) && (rc = read_measured(r, n, nk))) return rc;
+  const hs_yt_node *vk, *vars = get(r, g, "variables", &vk);
+  if ((rc = need_mapping(r, vars, vk ? vk : gk, "optimize.variables"))) return rc;
+  for (const hs_yt_node *kn = first_key(r, vars); kn; kn = next_key(r, vars, kn)) {
     hs_study_key *k;
-    struct fy_node *kn = fy_node_pair_key(pair);
-    if ((rc = new_key(r, kn, &k)) || (rc = read_bounds(r, k, kn, fy_node_pair_value(pair), 1)))
-      return rc;
+    if ((rc = new_key(r, kn, &k)) || (rc = read_bounds(r, k, kn, value_of(r, kn), 1))) return rc;
   }
   if (s->nkeys == 0) return fail(r, gk, "optimize: no variables");
-  if ((rc = read_objective(r, lookup(g, "objective"), key_node(g, "objective") ? key_node(g, "objective") : gk)))
-    return rc;
-  if ((n = lookup(g, "constraints")) && (rc = read_constraints(r, n, key_node(g, "constraints"))))
-    return rc;
-  if ((n = lookup(g, "budget"))) {
-    static const char *const b_allowed[] = {"evaluations", "time_s", NULL};
-    if ((rc = need_mapping(r, n, key_node(g, "budget"), "budget")) ||
-        (rc = check_keys(r, n, "budget", b_allowed)))
+  const hs_yt_node *ok, *obj = get(r, g, "objective", &ok);
+  if ((rc = read_objective(r, obj, ok ? ok : gk))) return rc;
+  if ((n = get(r, g, "constraints", &nk)) && (rc = read_constraints(r, n, nk))) return rc;
+  static const char *const b_allowed[] = {"evaluations", "time_s", NULL};
+  if ((rc = sub_mapping(r, g, "budget", b_allowed, &n))) return rc;
+  if (n) {
+    const hs_yt_node *ek, *e = get(r, n, "evaluations", &ek);
+    if (e && (rc = long_of(r, e, ek, "budget.evaluations", 1, 100000000, &opt->max_evals)))
       return rc;
-    struct fy_node *e = lookup(n, "evaluations");
-    if (e && (rc = long_of(r, e, e, "budget.evaluations", 1, 100000000, &opt->max_evals))) return rc;
     int has;
     if ((rc = opt_number(r, n, "time_s", "budget", &opt->max_time, &has))) return rc;
-    if (has && !(opt->max_time > 0.0)) return fail(r, lookup(n, "time_s"), "budget.time_s: must be > 0");
+    if (has && !(opt->max_time > 0.0))
+      return fail(r, get(r, n, "time_s", NULL), "budget.time_s: must be > 0");
   }
-  if ((n = lookup(g, "tolerance"))) {
-    static const char *const t_allowed[] = {"x_rel", "f_rel", "f_abs", NULL};
-    if ((rc = need_mapping(r, n, key_node(g, "tolerance"), "tolerance")) ||
-        (rc = check_keys(r, n, "tolerance", t_allowed)))
-      return rc;
+  static const char *const t_allowed[] = {"x_rel", "f_rel", "f_abs", NULL};
+  if ((rc = sub_mapping(r, g, "tolerance", t_allowed, &n))) return rc;
+  if (n) {
     int has;
     if ((rc = opt_number(r, n, "x_rel", "tolerance", &opt->x_rel, &has)) ||
         (rc = opt_number(r, n, "f_rel", "tolerance", &opt->f_rel, &has)) ||
@@ -728,7 +751,7 @@ static int read_optimize(const sreader *r, struct fy_node *g, struct fy_node *gk
   for (int i = 0; i < opt->nconstraints; ++i)
     uses_measured |= strncmp(hs_study_metric_name(opt->constraints[i].metric), "measured_rms", 12) == 0;
   if (uses_measured && s->measured.ncols == 0)
-    return fail(r, key_node(g, "objective"), "objective: measured_rms needs optimize.measured "
+    return fail(r, ok, "objective: measured_rms needs optimize.measured "
                 "(a record to compare with)");
   return HS_OK;
 }
@@ -806,38 +829,9 @@ void hs_study_free(hs_study *s) {
   memset(s, 0, sizeof *s);
 }
 
-static void diag_silent(struct fy_diag *diag, void *user, const char *buf, size_t len) {
-  (void)diag;
-  (void)user;
-  (void)buf;
-  (void)len;
-}
-
-static int parse_doc(const char *text, const char *name, struct fy_document **doc, hs_error *err) {
-  *doc = NULL;
-  struct fy_diag_cfg dcfg;
-  fy_diag_cfg_default(&dcfg);
-  dcfg.fp = NULL;
-  dcfg.output_fn = diag_silent;
-  struct fy_diag *diag = fy_diag_create(&dcfg);
-  if (!diag) return hs_error_set(err, HS_ENOMEM, "%s: cannot create the YAML diagnostics", name);
-  fy_diag_set_collect_errors(diag, true);
-  struct fy_parse_cfg cfg;
-  memset(&cfg, 0, sizeof cfg);
-  cfg.flags = (enum fy_parse_cfg_flags)(FYPCF_QUIET | FYPCF_RESOLVE_DOCUMENT |
-                                        FYPCF_DEFAULT_VERSION_1_2);
-  cfg.diag = diag;
-  int rc = HS_OK;
-  *doc = fy_document_build_from_string(&cfg, text, strlen(text));
-  if (!*doc) {
-    void *it = NULL;
-    struct fy_diag_error *e = fy_diag_errors_iterate(diag, &it);
-    rc = e ? hs_error_set(err, HS_EPARSE, "%s:%d:%d: YAML syntax error: %s", name, e->line,
-                          e->column, e->msg ? e->msg : "?")
-           : hs_error_set(err, HS_EINVAL, "%s: empty study file", name);
-  }
-  fy_diag_destroy(diag);
-  return rc;
+/* The tree's limits for study files: those of scenario files, named for studies. */
+static void study_limits(hs_yt_limits *lim) {
+  hs_yt_limits_default(lim, "a study file", "a study");
 }
 
 static char *scenario_text(const hs_experiment_params *p, const char *name) {
@@ -855,44 +849,52 @@ static char *scenario_text(const hs_experiment_params *p, const char *name) {
   return buf;
 }
 
-static int read_root(const sreader *r, struct fy_node *root) {
+static int read_root(const sreader *r, const hs_yt_node *root) {
   hs_study *s = r->s;
   static const char *const allowed[] = {"format", "name", "description", "scenario", "set",
                                         "metrics", "case_timeout_s", "grid", "monte_carlo",
                                         "morris", "optimize", NULL};
-  if (!root || !fy_node_is_mapping(root))
-    return hs_error_set(r->err, HS_EINVAL, "%s: the top level must be a mapping of keys", r->name);
-  int rc = check_keys(r, root, "", allowed);
+  /* duplicate keys anywhere, as a YAML error, before any key is read */
+  int rc = hs_yt_check_unique_keys(r->t, r->name, r->err);
   if (rc) return rc;
-  struct fy_node *n;
+  if (!root)
+    return hs_error_set(r->err, HS_EINVAL, "%s: empty study file (no YAML document): give a "
+                        "scenario and one of grid, monte_carlo, morris, optimize", r->name);
+  if (!is_map(r, root))
+    return fail(r, root, "the top level must be a mapping of keys, not %s", node_word(r, root));
+  if ((rc = check_keys(r, root, "", allowed))) return rc;
+  const hs_yt_node *n, *nk;
   s->format = HS_STUDY_FORMAT;
-  if ((n = lookup(root, "format"))) {
+  if ((n = get(r, root, "format", &nk))) {
     long f;
-    if ((rc = long_of(r, n, n, "format", 0, 1000, &f))) return rc;
+    if ((rc = long_of(r, n, nk, "format", 0, 1000, &f))) return rc;
     if (f != HS_STUDY_FORMAT)
       return fail(r, n, "format %ld: this hscara reads study format %d", f, HS_STUDY_FORMAT);
   }
-  if ((n = lookup(root, "name")) && (rc = text_of(r, n, n, "name", s->name, sizeof s->name)))
+  if ((n = get(r, root, "name", &nk)) && (rc = text_of(r, n, nk, "name", s->name, sizeof s->name)))
     return rc;
-  if ((n = lookup(root, "case_timeout_s"))) {
-    if ((rc = number_of(r, n, n, "case_timeout_s", &s->case_timeout))) return rc;
+  if ((n = get(r, root, "case_timeout_s", &nk))) {
+    if ((rc = number_of(r, n, nk, "case_timeout_s", &s->case_timeout))) return rc;
     if (!(s->case_timeout > 0.0)) return fail(r, n, "case_timeout_s: must be > 0");
   }
   if ((rc = read_scenario(r, root))) return rc;
   static const char *const kinds[] = {"grid", "monte_carlo", "morris", "optimize"};
+  const hs_yt_node *g = NULL, *gk = NULL;
   int found = -1;
-  for (int i = 0; i < 4; ++i)
-    if (lookup(root, kinds[i])) {
-      if (found >= 0)
-        return fail(r, key_node(root, kinds[i]), "a study is one of grid, monte_carlo, morris, "
-                    "optimize: '%s' and '%s' both given", kinds[found], kinds[i]);
-      found = i;
-    }
+  for (int i = 0; i < 4; ++i) {
+    const hs_yt_node *ik, *in = get(r, root, kinds[i], &ik);
+    if (!in) continue;
+    if (found >= 0)
+      return fail(r, ik, "a study is one of grid, monte_carlo, morris, optimize: '%s' and '%s' "
+                  "both given", kinds[found], kinds[i]);
+    found = i;
+    g = in;
+    gk = ik;
+  }
   if (found < 0)
     return hs_error_set(r->err, HS_EINVAL, "%s: no design: give one of grid, monte_carlo, "
                         "morris, optimize", r->name);
   s->kind = (hs_study_kind)found;
-  struct fy_node *g = lookup(root, kinds[found]), *gk = key_node(root, kinds[found]);
   if (s->kind == HS_STUDY_GRID) rc = read_grid(r, g, gk);
   else if (s->kind == HS_STUDY_OPTIMIZE) rc = read_optimize(r, g, gk);
   else rc = read_sampled(r, g, gk, kinds[found]);
@@ -908,18 +910,25 @@ static int read_root(const sreader *r, struct fy_node *root) {
   return generate_cases(r);
 }
 
-int hs_study_read_string(const char *text, const char *name, const char *dir, hs_study *s,
-                         hs_error *err) {
+int hs_study_read_buffer(const char *text, size_t len, const char *name, const char *dir,
+                         hs_study *s, hs_error *err) {
   memset(s, 0, sizeof *s);
-  sreader r = {name, dir, s, err};
-  s->text = strdup(text);
-  if (!s->text) return hs_error_set(err, HS_ENOMEM, "out of memory");
-  struct fy_document *doc;
-  int rc = parse_doc(text, name, &doc, err);
-  if (!rc) {
-    rc = read_root(&r, fy_document_root(doc));
-    fy_document_destroy(doc);
+  hs_yt_limits lim;
+  study_limits(&lim);
+  hs_yt_tree t;
+  int rc = hs_yt_build(text, len, name, &lim, &t, err);
+  if (rc) return rc;
+  /* the text as read, for the results database (no NUL in it: hs_yt_build refuses one) */
+  s->text = malloc(len + 1);
+  if (!s->text) {
+    hs_yt_free(&t);
+    return hs_error_set(err, HS_ENOMEM, "%s: out of memory", name);
   }
+  memcpy(s->text, text, len);
+  s->text[len] = '\0';
+  const sreader r = {name, dir, &t, s, err};
+  rc = read_root(&r, hs_yt_root(&t));
+  hs_yt_free(&t);
   if (!rc && !s->name[0]) {
     const char *slash = strrchr(name, '/');
     const char *b = slash ? slash + 1 : name;
@@ -934,43 +943,24 @@ int hs_study_read_string(const char *text, const char *name, const char *dir, hs
   return rc;
 }
 
+int hs_study_read_string(const char *text, const char *name, const char *dir, hs_study *s,
+                         hs_error *err) {
+  return hs_study_read_buffer(text, strlen(text), name, dir, s, err);
+}
+
 int hs_study_read_file(const char *path, hs_study *s, hs_error *err) {
   memset(s, 0, sizeof *s);
-  FILE *f = fopen(path, "rb");
-  if (!f) return hs_error_set(err, HS_EIO, "%s: cannot open: %s", path, strerror(errno));
-  char *buf = NULL;
-  size_t len = 0, cap = 0;
-  int rc = HS_OK;
-  for (;;) {
-    if (len + 4096 + 1 > cap) {
-      cap = cap ? 2 * cap : 8192;
-      char *nb = realloc(buf, cap);
-      if (!nb) {
-        rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
-        break;
-      }
-      buf = nb;
-    }
-    size_t got = fread(buf + len, 1, cap - len - 1, f);
-    len += got;
-    if (got == 0) break;
-  }
-  if (!rc && ferror(f)) rc = hs_error_set(err, HS_EIO, "%s: read error", path);
-  fclose(f);
-  if (rc) {
-    free(buf);
-    return rc;
-  }
-  buf[len] = '\0';
-  if (strlen(buf) != len) {
-    free(buf);
-    return hs_error_set(err, HS_EPARSE, "%s: contains a NUL byte", path);
-  }
+  hs_yt_limits lim;
+  study_limits(&lim);
+  char *buf;
+  size_t len;
+  int rc = hs_yt_read_file(path, &lim, &buf, &len, err);
+  if (rc) return rc;
   char dir[1024];
   const char *slash = strrchr(path, '/');
   snprintf(dir, sizeof dir, "%.*s", slash ? (int)(slash - path) : 0, path);
   if (slash && slash == path) snprintf(dir, sizeof dir, "/");
-  rc = hs_study_read_string(buf, path, dir, s, err);
+  rc = hs_study_read_buffer(buf, len, path, dir, s, err);
   free(buf);
   if (!rc) snprintf(s->path, sizeof s->path, "%s", path);
   return rc;
