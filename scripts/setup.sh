@@ -3,7 +3,7 @@
 # Safe to run many times; needs root (or sudo) on a Debian/Ubuntu machine.
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config
-      libcmocka-dev libyaml-dev libfyaml-dev libsundials-dev
+      libcmocka-dev libyaml-dev libsundials-dev
       libplplot-dev plplot-driver-cairo libmatio-dev
       liblapack-dev liblapacke-dev
       libsuitesparse-dev
