@@ -34,13 +34,8 @@ static char g_dir[64]; /* scratch directory */
 
 /* ------------------------------------------------------------------ helpers */
 
-typedef struct outcome {
-  int rc;
-  char msg[HS_ERRMSG_LEN];
-} outcome;
-
-static outcome read_buffer(const char *text, size_t len, const hs_scenario_options *opt) {
-  outcome o = {0, ""};
+static hs_test_outcome read_buffer(const char *text, size_t len, const hs_scenario_options *opt) {
+  hs_test_outcome o = {0, ""};
   hs_experiment_params p;
   hs_experiment_params_default(&p);
   hs_error err = {0};
@@ -49,41 +44,27 @@ static outcome read_buffer(const char *text, size_t len, const hs_scenario_optio
   return o;
 }
 
+typedef struct input {
+  const char *text;
+  size_t len;
+} input;
+
+static int read_input(const void *arg, hs_error *err) {
+  const input *in = arg;
+  hs_experiment_params p;
+  hs_experiment_params_default(&p);
+  return hs_scenario_read_buffer(in->text, in->len, "s.yaml", NULL, &p, err);
+}
+
 /* Reads text in a child process that alarm() kills after 20 s, so that a hang fails
  * this test instead of stalling the suite; asserts the code and the message fragments
  * (NULL-terminated). */
 static void expect_refused(const char *text, size_t len, int code, ...) {
-  int fds[2];
-  assert_int_equal(pipe(fds), 0);
-  pid_t pid = fork();
-  assert_true(pid >= 0);
-  if (pid == 0) {
-    close(fds[0]);
-    alarm(20);
-    outcome o = read_buffer(text, len, NULL);
-    ssize_t w = write(fds[1], &o, sizeof o);
-    _exit(w == (ssize_t)sizeof o ? 0 : 3);
-  }
-  close(fds[1]);
-  outcome o;
-  size_t got = 0;
-  while (got < sizeof o) {
-    ssize_t n = read(fds[0], (char *)&o + got, sizeof o - got);
-    if (n <= 0) break;
-    got += (size_t)n;
-  }
-  close(fds[0]);
-  int st;
-  assert_int_equal(waitpid(pid, &st, 0), pid);
-  if (WIFSIGNALED(st)) print_error("the read was killed by signal %d (a hang?)\n", WTERMSIG(st));
-  assert_true(WIFEXITED(st) && WEXITSTATUS(st) == 0);
-  assert_int_equal(got, sizeof o);
-  if (o.rc != code) print_error("rc %d (%s), expected %d\n", o.rc, o.msg, code);
-  assert_int_equal(o.rc, code);
-  assert_true(strlen(o.msg) > 10);
+  const input in = {text, len};
+  hs_test_outcome o = hs_test_guarded(read_input, &in, 20);
   va_list ap;
   va_start(ap, code);
-  hs_test_expect_fragments(o.msg, "refused", ap);
+  hs_test_expect_outcome(&o, code, "refused", ap);
   va_end(ap);
 }
 
@@ -91,7 +72,7 @@ static void expect_set_error(const char *assignment, ...) {
   hs_experiment_params p;
   hs_experiment_params_default(&p);
   hs_error err = {0};
-  outcome o = {hs_param_set(&p, assignment, &err), ""};
+  hs_test_outcome o = {hs_param_set(&p, assignment, &err), ""};
   snprintf(o.msg, sizeof o.msg, "%s", err.msg);
   if (o.rc != HS_EINVAL) print_error("--set %s gave %d\n", assignment, o.rc);
   assert_int_equal(o.rc, HS_EINVAL);
@@ -99,61 +80,6 @@ static void expect_set_error(const char *assignment, ...) {
   va_start(ap, assignment);
   hs_test_expect_fragments(o.msg, assignment, ap);
   va_end(ap);
-}
-
-/* A growing text buffer for generated inputs. */
-typedef struct text {
-  char *s;
-  size_t len, cap;
-} text;
-
-static void put(text *t, const char *fmt, ...) {
-  va_list ap;
-  for (;;) {
-    va_start(ap, fmt);
-    int n = vsnprintf(t->s ? t->s + t->len : NULL, t->s ? t->cap - t->len : 0, fmt, ap);
-    va_end(ap);
-    assert_true(n >= 0);
-    if (t->s && t->len + (size_t)n < t->cap) {
-      t->len += (size_t)n;
-      return;
-    }
-    t->cap = t->cap ? 2 * t->cap + (size_t)n : 4096 + (size_t)n;
-    t->s = realloc(t->s, t->cap);
-    assert_non_null(t->s);
-  }
-}
-
-/* Runs a shell command line; returns its exit status; stderr goes to g_dir/err.txt. */
-static int sh(const char *fmt, ...) {
-  char cmd[4096], line[4400];
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(cmd, sizeof cmd, fmt, ap);
-  va_end(ap);
-  snprintf(line, sizeof line, "cd '%s' && { %s ; } 2>'%s/err.txt'", g_dir, cmd, g_dir);
-  int st = system(line);
-  assert_true(st != -1 && WIFEXITED(st));
-  return WEXITSTATUS(st);
-}
-
-static void expect_stderr(const char *frag) {
-  char path[128], buf[4096] = "";
-  snprintf(path, sizeof path, "%s/err.txt", g_dir);
-  FILE *f = fopen(path, "r");
-  assert_non_null(f);
-  size_t n = fread(buf, 1, sizeof buf - 1, f);
-  buf[n] = '\0';
-  fclose(f);
-  if (!strstr(buf, frag)) print_error("stderr '%s' lacks '%s'\n", buf, frag);
-  assert_non_null(strstr(buf, frag));
-}
-
-static const char *bin(void) {
-  static char path[2048];
-  const char *dir = getenv("HSCARA_BIN");
-  snprintf(path, sizeof path, "%s/hscara", dir ? dir : ".");
-  return path;
 }
 
 /* ------------------------------------------------------------------ 1-8: scenario input */
@@ -168,38 +94,25 @@ static void test_1_truncated_directive_does_not_hang(void **state) {
   /* and through the command: exit 2 (the shell's timeout would give 124) */
   char path[128];
   snprintf(path, sizeof path, "%s/d6.yaml", g_dir);
-  FILE *f = fopen(path, "wb");
-  assert_non_null(f);
-  assert_int_equal(fwrite("%\xD6", 1, 2, f), 2);
-  assert_int_equal(fclose(f), 0);
-  assert_int_equal(sh("timeout 20 '%s' params d6.yaml >/dev/null", bin()), 2);
-  expect_stderr("hscara: params: d6.yaml:1:");
-}
-
-/* "billion laughs": 10 levels of 9 aliases, ~450 bytes, 10^9 nodes if expanded. */
-static char *alias_bomb(void) {
-  text t = {0};
-  put(&t, "a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n");
-  for (int i = 1; i < 10; ++i)
-    put(&t, "a%d: &a%d [*a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d]\n", i, i, i - 1,
-        i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1);
-  return t.s;
+  hs_test_write_file(path, "%\xD6", 2);
+  assert_int_equal(hs_test_sh(g_dir, "timeout 20 '%s' params d6.yaml >/dev/null", hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "hscara: params: d6.yaml:1:");
 }
 
 /* 2: a parse that fails is an error, never an empty file: the alias bomb is refused
  * before anything is expanded, and a parse that runs out of memory says so. */
 static void test_2_failed_parse_is_never_empty(void **state) {
   (void)state;
-  char *bomb = alias_bomb();
+  char *bomb = hs_test_alias_bomb();
   assert_true(strlen(bomb) < 600);
   expect_refused(bomb, strlen(bomb), HS_EPARSE, "aliases expand to more than 50000", NULL);
 #ifndef HS_TEST_ASAN
   /* a child with 2 MB of address space beyond what it uses now reads a file whose tree
    * needs more (a flow sequence of 49,000 numbers: ~3 MB of nodes, growing by doubling) */
-  text t = {0};
-  put(&t, "x: [");
-  for (int i = 0; i < 49000; ++i) put(&t, "%s1", i ? "," : "");
-  put(&t, "]\n");
+  hs_test_text t = {0};
+  hs_test_put(&t, "x: [");
+  for (int i = 0; i < 49000; ++i) hs_test_put(&t, "%s1", i ? "," : "");
+  hs_test_put(&t, "]\n");
   long pages = 0, page = sysconf(_SC_PAGESIZE);
   FILE *statm = fopen("/proc/self/statm", "r");
   assert_non_null(statm);
@@ -211,7 +124,7 @@ static void test_2_failed_parse_is_never_empty(void **state) {
     struct rlimit rl = {(rlim_t)(pages * page) + (2u << 20), RLIM_INFINITY};
     rl.rlim_max = rl.rlim_cur;
     if (setrlimit(RLIMIT_AS, &rl) != 0) _exit(4);
-    outcome o = read_buffer(t.s, t.len, NULL);
+    hs_test_outcome o = read_buffer(t.s, t.len, NULL);
     /* 0: refused with a message (out of memory); 5: passed as if it were fine */
     _exit(o.rc == HS_ENOMEM && strstr(o.msg, "out of memory") ? 0 : o.rc == HS_OK ? 5 : 6);
   }
@@ -229,13 +142,10 @@ static void test_2_failed_parse_is_never_empty(void **state) {
   /* through the command: exit 2, nothing on stdout */
   char path[128];
   snprintf(path, sizeof path, "%s/bomb.yaml", g_dir);
-  FILE *f = fopen(path, "w");
-  assert_non_null(f);
-  fputs(bomb, f);
-  assert_int_equal(fclose(f), 0);
-  assert_int_equal(sh("timeout 20 '%s' params bomb.yaml >out.txt && test ! -s out.txt", bin()),
+  hs_test_write_file(path, bomb, strlen(bomb));
+  assert_int_equal(hs_test_sh(g_dir, "timeout 20 '%s' params bomb.yaml >out.txt && test ! -s out.txt", hs_test_bin()),
                    2);
-  expect_stderr("aliases expand");
+  hs_test_expect_stderr(g_dir, "aliases expand");
   free(bomb);
 }
 
@@ -255,30 +165,30 @@ static void test_3_limits(void **state) {
   free(big);
 
   /* nodes: a sequence of max_nodes scalars is one node too many with its mapping */
-  text t = {0};
-  put(&t, "plant: [");
-  for (int i = 0; i < def.max_nodes; ++i) put(&t, "%s0", i ? "," : "");
-  put(&t, "]\n");
+  hs_test_text t = {0};
+  hs_test_put(&t, "plant: [");
+  for (int i = 0; i < def.max_nodes; ++i) hs_test_put(&t, "%s0", i ? "," : "");
+  hs_test_put(&t, "]\n");
   expect_refused(t.s, t.len, HS_EPARSE, "more than 50000 YAML nodes", NULL);
   free(t.s);
 
   /* depth */
-  text d = {0};
-  for (int i = 0; i < def.max_depth + 1; ++i) put(&d, "[");
-  for (int i = 0; i < def.max_depth + 1; ++i) put(&d, "]");
+  hs_test_text d = {0};
+  for (int i = 0; i < def.max_depth + 1; ++i) hs_test_put(&d, "[");
+  for (int i = 0; i < def.max_depth + 1; ++i) hs_test_put(&d, "]");
   expect_refused(d.s, d.len, HS_EPARSE, "nested deeper than 32 levels", NULL);
   d.len = 0;
-  put(&d, "plant:\n  valve1: ");
-  for (int i = 0; i < def.max_depth - 2; ++i) put(&d, "{a: ");
-  for (int i = 0; i < def.max_depth - 2; ++i) put(&d, "}");
-  put(&d, "\n");
+  hs_test_put(&d, "plant:\n  valve1: ");
+  for (int i = 0; i < def.max_depth - 2; ++i) hs_test_put(&d, "{a: ");
+  for (int i = 0; i < def.max_depth - 2; ++i) hs_test_put(&d, "}");
+  hs_test_put(&d, "\n");
   /* inside the limit the depth passes and the key is what is wrong */
   expect_refused(d.s, d.len, HS_EINVAL, "unknown key 'plant.valve1.a'", NULL);
   free(d.s);
 
   /* anchors */
-  text a = {0};
-  for (int i = 0; i <= def.max_anchors; ++i) put(&a, "k%d: &n%d 1\n", i, i);
+  hs_test_text a = {0};
+  for (int i = 0; i <= def.max_anchors; ++i) hs_test_put(&a, "k%d: &n%d 1\n", i, i);
   expect_refused(a.s, a.len, HS_EPARSE, "more than 256 anchors", NULL);
   free(a.s);
 
@@ -302,9 +212,9 @@ static void test_3_limits(void **state) {
  * bench/scenario_load.sh's; here the outcome is checked. */
 static void test_3_many_keys_fail_at_the_first(void **state) {
   (void)state;
-  text t = {0};
-  put(&t, "plant:\n");
-  for (int i = 0; i < 20000; ++i) put(&t, "  unknown_key_number_%06d: 1.0\n", i);
+  hs_test_text t = {0};
+  hs_test_put(&t, "plant:\n");
+  for (int i = 0; i < 20000; ++i) hs_test_put(&t, "  unknown_key_number_%06d: 1.0\n", i);
   expect_refused(t.s, t.len, HS_EINVAL, "s.yaml:2:3: unknown key 'plant.unknown_key_number_000000'",
                  NULL);
   free(t.s);
@@ -359,17 +269,17 @@ static void test_6_sequences_node_by_node(void **state) {
 
   /* 31 waypoints, each number written with 70+ digits: accepted, and each value is the
    * one the C library reads from the same digits */
-  text t = {0};
-  put(&t, "traj:\n  kind: waypoints\n  waypoints:\n    points_m: [");
+  hs_test_text t = {0};
+  hs_test_put(&t, "traj:\n  kind: waypoints\n  waypoints:\n    points_m: [");
   char xs[31][96], ys[31][96];
   for (int i = 0; i < 31; ++i) {
     snprintf(xs[i], sizeof xs[i], "0.%02d00000000000000000000000000000000000000000000000000000000"
              "0000000000001", 40 + i);
     snprintf(ys[i], sizeof ys[i], "-0.%02d0000000000000000000000000000000000000000000000000000000"
              "00000000000007", 10 + i);
-    put(&t, "%s[%s, %s]", i ? ", " : "", xs[i], ys[i]);
+    hs_test_put(&t, "%s[%s, %s]", i ? ", " : "", xs[i], ys[i]);
   }
-  put(&t, "]\n");
+  hs_test_put(&t, "]\n");
   assert_true(t.len > 4000);
   hs_experiment_params p;
   hs_experiment_params_default(&p);
@@ -432,22 +342,22 @@ static void test_7_devices_fifos_pipes(void **state) {
   assert_true(p.solver.duration == 0.125);
 
   /* stdin: params | params - gives the same text; run <(...) reads a pipe by name */
-  assert_int_equal(sh("'%1$s' params --set solver.duration_s=0.25 > a.txt && "
+  assert_int_equal(hs_test_sh(g_dir, "'%1$s' params --set solver.duration_s=0.25 > a.txt && "
                       "'%1$s' params < a.txt > b.txt && '%1$s' params - < a.txt > c.txt && "
                       "'%1$s' params --set solver.duration_s=0.25 | '%1$s' params - > d.txt && "
                       "cmp a.txt c.txt && cmp a.txt d.txt",
-                      bin()),
+                      hs_test_bin()),
                    0);
-  assert_int_equal(sh("bash -c \"'%1$s' params <('%1$s' params --set solver.duration_s=0.25) "
-                      "> e.txt\" && cmp a.txt e.txt", bin()), 0);
+  assert_int_equal(hs_test_sh(g_dir, "bash -c \"'%1$s' params <('%1$s' params --set solver.duration_s=0.25) "
+                      "> e.txt\" && cmp a.txt e.txt", hs_test_bin()), 0);
   /* a stream beyond the size limit, a device as stdin */
-  assert_int_equal(sh("head -c 1100000 /dev/zero | tr '\\0' '#' | '%s' params - > /dev/null",
-                      bin()), 2);
-  expect_stderr("hscara: params: stdin: more than 1048576 bytes");
-  assert_int_equal(sh("'%s' params - < /dev/null > /dev/null", bin()), 2);
-  expect_stderr("stdin: is a device");
-  assert_int_equal(sh("'%s' params /dev/zero > /dev/null", bin()), 2);
-  expect_stderr("/dev/zero: is a device");
+  assert_int_equal(hs_test_sh(g_dir, "head -c 1100000 /dev/zero | tr '\\0' '#' | '%s' params - > /dev/null",
+                      hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "hscara: params: stdin: more than 1048576 bytes");
+  assert_int_equal(hs_test_sh(g_dir, "'%s' params - < /dev/null > /dev/null", hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "stdin: is a device");
+  assert_int_equal(hs_test_sh(g_dir, "'%s' params /dev/zero > /dev/null", hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "/dev/zero: is a device");
 }
 
 /* 8: a quoted key made of '' escapes (the former library leaked 512 bytes on it; the
@@ -658,8 +568,8 @@ static void test_anchor_after_arena_growth(void **state) {
     memcpy(digits, "0.0005", 6);
     memset(digits + 6, '0', n);
     strcpy(digits + 6 + n, "1");
-    text t = {0};
-    put(&t, "plant:\n  valve1: &v {rated_flow_m3_s: %s, spool_wn_rad_s: 900}\n  valve2: *v\n",
+    hs_test_text t = {0};
+    hs_test_put(&t, "plant:\n  valve1: &v {rated_flow_m3_s: %s, spool_wn_rad_s: 900}\n  valve2: *v\n",
         digits);
     hs_experiment_params p;
     hs_experiment_params_default(&p);

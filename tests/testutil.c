@@ -5,6 +5,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "hscara/plant.h"
 
@@ -100,4 +102,110 @@ int hs_test_scratch_remove(const char *dir) {
   char cmd[300];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
   return system(cmd) == 0 ? 0 : -1;
+}
+
+/* ------------------------------------------------ hostile input */
+
+hs_test_outcome hs_test_guarded(int (*fn)(const void *arg, hs_error *err), const void *arg,
+                                unsigned seconds) {
+  int fds[2];
+  assert_int_equal(pipe(fds), 0);
+  pid_t pid = fork();
+  assert_true(pid >= 0);
+  if (pid == 0) {
+    close(fds[0]);
+    alarm(seconds);
+    hs_error err = {0};
+    hs_test_outcome o = {0, ""};
+    o.rc = fn(arg, &err);
+    if (o.rc) snprintf(o.msg, sizeof o.msg, "%s", err.msg);
+    ssize_t w = write(fds[1], &o, sizeof o);
+    _exit(w == (ssize_t)sizeof o ? 0 : 3);
+  }
+  close(fds[1]);
+  hs_test_outcome o;
+  size_t got = 0;
+  while (got < sizeof o) {
+    ssize_t n = read(fds[0], (char *)&o + got, sizeof o - got);
+    if (n <= 0) break;
+    got += (size_t)n;
+  }
+  close(fds[0]);
+  int st;
+  assert_int_equal(waitpid(pid, &st, 0), pid);
+  if (WIFSIGNALED(st)) print_error("the read was killed by signal %d (a hang?)\n", WTERMSIG(st));
+  assert_true(WIFEXITED(st) && WEXITSTATUS(st) == 0);
+  assert_int_equal(got, sizeof o);
+  return o;
+}
+
+void hs_test_expect_outcome(const hs_test_outcome *o, int code, const char *what, va_list ap) {
+  if (o->rc != code) print_error("%s: rc %d (%s), expected %d\n", what, o->rc, o->msg, code);
+  assert_int_equal(o->rc, code);
+  assert_true(strlen(o->msg) > 10);
+  hs_test_expect_fragments(o->msg, what, ap);
+}
+
+void hs_test_put(hs_test_text *t, const char *fmt, ...) {
+  va_list ap;
+  for (;;) {
+    va_start(ap, fmt);
+    int n = vsnprintf(t->s ? t->s + t->len : NULL, t->s ? t->cap - t->len : 0, fmt, ap);
+    va_end(ap);
+    assert_true(n >= 0);
+    if (t->s && t->len + (size_t)n < t->cap) {
+      t->len += (size_t)n;
+      return;
+    }
+    t->cap = t->cap ? 2 * t->cap + (size_t)n : 4096 + (size_t)n;
+    t->s = realloc(t->s, t->cap);
+    assert_non_null(t->s);
+  }
+}
+
+char *hs_test_alias_bomb(void) {
+  hs_test_text t = {0};
+  hs_test_put(&t, "a0: &a0 [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n");
+  for (int i = 1; i < 10; ++i)
+    hs_test_put(&t, "a%d: &a%d [*a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d, *a%d]\n", i, i,
+                i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1, i - 1);
+  return t.s;
+}
+
+const char *hs_test_bin(void) {
+  static char path[2048];
+  const char *dir = getenv("HSCARA_BIN");
+  snprintf(path, sizeof path, "%s/hscara", dir ? dir : ".");
+  return path;
+}
+
+int hs_test_sh(const char *dir, const char *fmt, ...) {
+  char cmd[4096], line[4400];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(cmd, sizeof cmd, fmt, ap);
+  va_end(ap);
+  snprintf(line, sizeof line, "cd '%s' && { %s ; } 2>'%s/err.txt'", dir, cmd, dir);
+  int st = system(line);
+  assert_true(st != -1 && WIFEXITED(st));
+  return WEXITSTATUS(st);
+}
+
+void hs_test_expect_stderr(const char *dir, const char *frag) {
+  char path[1200], buf[4096] = "";
+  snprintf(path, sizeof path, "%s/err.txt", dir);
+  FILE *f = fopen(path, "r");
+  assert_non_null(f);
+  size_t n = fread(buf, 1, sizeof buf - 1, f);
+  buf[n] = '\0';
+  fclose(f);
+  if (!strstr(buf, frag)) print_error("stderr '%s' lacks '%s'\n", buf, frag);
+  assert_non_null(strstr(buf, frag));
+}
+
+void hs_test_write_file(const char *path, const void *data, size_t len) {
+  FILE *f = fopen(path, "wb");
+  assert_non_null(f);
+  assert_int_equal(fwrite(data, 1, len, f), len);
+  assert_int_equal(fclose(f), 0);
 }

@@ -7,6 +7,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include "hscara/common.h"
+
 /* HS_TEST_ASAN: defined in a build under AddressSanitizer (GCC or clang). */
 #if defined(__SANITIZE_ADDRESS__)
 #define HS_TEST_ASAN 1
@@ -45,5 +47,48 @@ void hs_test_expect_fragments(const char *msg, const char *what, va_list ap);
  * removal with everything in it (0 on success): cmocka group setup and teardown. */
 int hs_test_scratch_make(char *dir, size_t n, const char *tag);
 int hs_test_scratch_remove(const char *dir);
+
+/* ---- hostile input (test_scenario_hostile.c, test_study_hostile.c) */
+
+/* What a read returned: its code and, on failure, its message. */
+typedef struct hs_test_outcome {
+  int rc;
+  char msg[HS_ERRMSG_LEN];
+} hs_test_outcome;
+/* Runs fn(arg, err) in a child process that alarm() kills after seconds, so that a hang
+ * fails the test instead of stalling the suite; asserts that the child ran to the end. */
+hs_test_outcome hs_test_guarded(int (*fn)(const void *arg, hs_error *err), const void *arg,
+                                unsigned seconds);
+/* Asserts o->rc == code, a message of some length, and every fragment of the
+ * NULL-terminated list ap in it; what names the case. */
+void hs_test_expect_outcome(const hs_test_outcome *o, int code, const char *what, va_list ap);
+
+/* A growing text buffer for generated inputs ({0} is empty; free s). */
+typedef struct hs_test_text {
+  char *s;
+  size_t len, cap;
+} hs_test_text;
+/* Appends printf-style. */
+void hs_test_put(hs_test_text *t, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+/* "Billion laughs" YAML (malloc'd): 10 levels of 9 aliases, ~450 bytes, 10^9 nodes if
+ * expanded. */
+char *hs_test_alias_bomb(void);
+
+/* The hscara tool of the build: $HSCARA_BIN/hscara. */
+const char *hs_test_bin(void);
+/* Runs a shell command line in dir, its stderr into dir/err.txt; returns the exit status. */
+int hs_test_sh(const char *dir, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+/* Asserts that dir/err.txt (from hs_test_sh) contains frag. */
+void hs_test_expect_stderr(const char *dir, const char *frag);
+/* Writes len bytes to path (asserting success). */
+void hs_test_write_file(const char *path, const void *data, size_t len);
 
 #endif
