@@ -4,9 +4,10 @@
  *     (file:line:col where there is one), never a hang (each read runs in a child process
  *     under alarm()), never a crash or a leak (the sanitizer build checks leaks);
  *   - alias bomb, too many nodes, too deep, a second document, NUL (escaped in a key or a
- *     value, or as a byte), invalid UTF-8, a device, a directory, an empty file, a file
- *     over the size limit, duplicate keys: refused, and `hscara sweep` exits 2 with the
- *     message and prints nothing;
+ *     value, or as a byte), invalid UTF-8, a device (as the study, or named in it as its
+ *     scenario or measured record), a directory, an empty file, a file over the size
+ *     limit, duplicate keys: refused, and `hscara sweep` exits 2 with the message and
+ *     prints nothing;
  *   - inside the limits the same constructions read: anchors and aliases shared between
  *     keys, nesting up to the limit, a study through a pipe (bash's <(...)). */
 #define _POSIX_C_SOURCE 200809L
@@ -216,6 +217,17 @@ static void test_devices_and_pipes(void **state) {
   assert_int_equal(hs_test_sh(g_dir, "timeout 20 '%s' sweep /dev/zero --cases >out.txt && "
                               "test ! -s out.txt", hs_test_bin()), 2);
   hs_test_expect_stderr(g_dir, "hscara: sweep: /dev/zero: is a device, not a study file");
+  /* a device named inside the study: as its scenario, as its measured record */
+  static const char scen[] = "scenario: /dev/zero\ngrid: {keys: {control.joint1.kp: [1]}}\n";
+  expect_refused(scen, sizeof scen - 1, HS_EINVAL, "t.yaml:1:11: scenario: /dev/zero: is a "
+                 "device, not a scenario file", NULL);
+  static const char rec[] = "scenario: rig-p2\n"
+                            "optimize:\n"
+                            "  measured: {file: /dev/zero, columns: [theta1]}\n"
+                            "  variables: {control.joint1.kp: {min: 1, max: 10}}\n"
+                            "  objective: {minimize: measured_rms}\n";
+  expect_refused(rec, sizeof rec - 1, HS_EINVAL, "t.yaml:3:20: /dev/zero: is a device, not a "
+                 "measured record (CSV)", NULL);
   /* a pipe by name reads, and is held to the size limit */
   char good[256];
   snprintf(good, sizeof good, "%s/good.yaml", g_dir);

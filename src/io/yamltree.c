@@ -370,6 +370,15 @@ static const char *unreadable_kind(const struct stat *st) {
   return "not a regular file";
 }
 
+int hs_yt_refuse_special(const char *path, const char *file_word, hs_error *err) {
+  struct stat st;
+  const char *kind;
+  /* before it is opened: opening some devices has effects (a tape rewinds) */
+  if (stat(path, &st) == 0 && (kind = unreadable_kind(&st)) != NULL)
+    return hs_error_set(err, HS_EIO, "%s: is %s, not %s", path, kind, file_word);
+  return HS_OK;
+}
+
 int hs_yt_read_file(const char *path, const hs_yt_limits *lim, char **text, size_t *len,
                     hs_error *err) {
   *text = NULL;
@@ -378,13 +387,11 @@ int hs_yt_read_file(const char *path, const hs_yt_limits *lim, char **text, size
   const char *name = is_stdin ? "stdin" : path;
   struct stat st;
   const char *kind;
-  /* a device is refused before it is opened: opening some has effects (a tape rewinds) */
-  if (!is_stdin && stat(path, &st) == 0 && (kind = unreadable_kind(&st)) != NULL)
-    return hs_error_set(err, HS_EIO, "%s: is %s, not %s", name, kind, lim->file_word);
+  int rc = is_stdin ? HS_OK : hs_yt_refuse_special(path, lim->file_word, err);
+  if (rc) return rc;
   /* O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer */
   int fd = is_stdin ? STDIN_FILENO : open(path, O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
   if (fd < 0) return hs_error_set(err, HS_EIO, "%s: cannot open: %s", name, strerror(errno));
-  int rc = HS_OK;
   if (fstat(fd, &st) != 0) {
     rc = hs_error_set(err, HS_EIO, "%s: cannot stat: %s", name, strerror(errno));
   } else if ((kind = unreadable_kind(&st)) != NULL) {

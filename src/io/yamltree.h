@@ -74,6 +74,11 @@ int hs_yt_build(const char *text, size_t len, const char *name, const hs_yt_limi
                 hs_yt_tree *t, hs_error *err);
 void hs_yt_free(hs_yt_tree *t);
 
+/* Refuses (HS_EIO, "PATH: is a device, not FILE_WORD") a directory or a device without
+ * opening it; HS_OK for anything else, a missing file too (opening it says why). For any
+ * file a study or scenario names, YAML or not. */
+int hs_yt_refuse_special(const char *path, const char *file_word, hs_error *err);
+
 /* Reads all of path (or stdin, see dash_is_stdin) into *text (malloc'd, *len bytes, NUL
  * after them): a regular file, a pipe, a FIFO or a socket up to max_bytes; a directory or
  * a device is refused before it is opened; a pipe that delivers nothing for wait_s is

@@ -11,4 +11,11 @@ void hs_sql_quoted(const char *name, char *buf, size_t n);
 /* DB_PATH.records/, created if needed, for --keep-records; its path into buf. */
 int hs_records_dir(const char *db_path, char *buf, size_t n, hs_error *err);
 
+#include "hscara/study.h"
+/* hs_study_read_buffer with at most max_cases cases (sampled counts, the grid's product)
+ * and at most min(max_cases, 10^6) values in a linspace / logspace, for a caller that
+ * must bound the work of reading (the fuzz target); hs_study_read_* allow 10^7 cases. */
+int hs_study_read_bounded(const char *text, size_t len, const char *name, const char *dir,
+                          long max_cases, hs_study *s, hs_error *err);
+
 #endif

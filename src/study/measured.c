@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../io/yamltree.h"
 #include "hscara/study.h"
 
 #define LINE_MAX_LEN 65536
@@ -47,11 +48,14 @@ int hs_measured_read(const char *path, const char *const *columns, int ncols, hs
   m->t = m->y = NULL;
   if (ncols < 1 || ncols > HS_STUDY_MAX_COLUMNS)
     return hs_error_set(err, HS_EINVAL, "%s: 1 to %d measured columns", path, HS_STUDY_MAX_COLUMNS);
+  /* /dev/zero would be read for ever, one empty line after another */
+  int rc = hs_yt_refuse_special(path, "a measured record (CSV)", err);
+  if (rc) return rc;
   FILE *f = fopen(path, "r");
   if (!f) return hs_error_set(err, HS_EIO, "%s: cannot open: %s", path, strerror(errno));
   static char line[LINE_MAX_LEN];
   char *field[MAX_FIELDS + 1];
-  int where[HS_STUDY_MAX_COLUMNS], tcol = -1, nfields = 0, lineno = 0, rc = HS_OK;
+  int where[HS_STUDY_MAX_COLUMNS], tcol = -1, nfields = 0, lineno = 0;
   long cap = 0;
   while (fgets(line, sizeof line, f)) {
     ++lineno;

@@ -17,6 +17,12 @@
 #include "../io/yamltree.h"
 #include "hscara/io.h"
 #include "hscara/study.h"
+#include "internal.h"
+
+/* The public readers' bounds on the work a study asks for while it is read: values of a
+ * linspace / logspace, and cases (each is applied to the scenario to check it). */
+#define MAX_RANGE_VALUES 1000000L
+#define MAX_CASES 10000000L
 
 typedef struct sreader {
   const char *name; /* file name for messages */
@@ -24,6 +30,8 @@ typedef struct sreader {
   const hs_yt_tree *t;
   hs_study *s;
   hs_error *err;
+  long max_range; /* at most this many values of a linspace / logspace */
+  long max_cases; /* at most this many cases */
 } sreader;
 
 /* ------------------------------------------------ the tree */
@@ -377,7 +385,7 @@ static int grid_range(const sreader *r, hs_study_key *k, const hs_yt_node *kn,
   double a, b;
   long n;
   if ((rc = number_of(r, e0, sk, k->name, &a)) || (rc = number_of(r, e1, sk, k->name, &b)) ||
-      (rc = long_of(r, e2, sk, "n", 1, 1000000, &n)))
+      (rc = long_of(r, e2, sk, "n", 1, r->max_range, &n)))
     return rc;
   if (lg && !(a > 0.0 && b > 0.0))
     return fail(r, sk, "%s: logspace needs start and stop > 0", k->name);
@@ -534,7 +542,7 @@ static int read_sampled(const sreader *r, const hs_yt_node *g, const hs_yt_node 
   const char *cname = morris ? "trajectories" : "count";
   const hs_yt_node *ck, *cn = get(r, g, cname, &ck);
   if (!cn) return fail(r, gk, "%s: needs %s", ctx, cname);
-  if ((rc = long_of(r, cn, ck, cname, 1, 10000000, &s->count))) return rc;
+  if ((rc = long_of(r, cn, ck, cname, 1, r->max_cases, &s->count))) return rc;
   long seed = 1;
   const hs_yt_node *sk, *sn = get(r, g, "seed", &sk);
   if (sn && (rc = long_of(r, sn, sk, "seed", 0, 4294967295L, &seed))) return rc;
@@ -775,7 +783,7 @@ static int generate_cases(const sreader *r) {
       vals[k] = s->keys[k].values;
     }
     n = hs_design_grid(nv, vals, nk, s->zip, NULL);
-    if (n > 10000000) return fail(r, NULL, "grid: %ld cases (at most 10^7)", n);
+    if (n > r->max_cases) return fail(r, NULL, "grid: %ld cases (at most %ld)", n, r->max_cases);
     s->cases = malloc(sizeof(double) * (size_t)(n * nk));
     if (!s->cases) return hs_error_set(r->err, HS_ENOMEM, "out of memory");
     hs_design_grid(nv, vals, nk, s->zip, s->cases);
@@ -910,8 +918,8 @@ static int read_root(const sreader *r, const hs_yt_node *root) {
   return generate_cases(r);
 }
 
-int hs_study_read_buffer(const char *text, size_t len, const char *name, const char *dir,
-                         hs_study *s, hs_error *err) {
+int hs_study_read_bounded(const char *text, size_t len, const char *name, const char *dir,
+                          long max_cases, hs_study *s, hs_error *err) {
   memset(s, 0, sizeof *s);
   hs_yt_limits lim;
   study_limits(&lim);
@@ -926,7 +934,8 @@ int hs_study_read_buffer(const char *text, size_t len, const char *name, const c
   }
   memcpy(s->text, text, len);
   s->text[len] = '\0';
-  const sreader r = {name, dir, &t, s, err};
+  const long max_range = max_cases < MAX_RANGE_VALUES ? max_cases : MAX_RANGE_VALUES;
+  const sreader r = {name, dir, &t, s, err, max_range, max_cases};
   rc = read_root(&r, hs_yt_root(&t));
   hs_yt_free(&t);
   if (!rc && !s->name[0]) {
@@ -941,6 +950,11 @@ int hs_study_read_buffer(const char *text, size_t len, const char *name, const c
   }
   if (rc) hs_study_free(s);
   return rc;
+}
+
+int hs_study_read_buffer(const char *text, size_t len, const char *name, const char *dir,
+                         hs_study *s, hs_error *err) {
+  return hs_study_read_bounded(text, len, name, dir, MAX_CASES, s, err);
 }
 
 int hs_study_read_string(const char *text, const char *name, const char *dir, hs_study *s,
