@@ -43,6 +43,7 @@
 
 #include "hscara/arm.h"
 #include "hscara/common.h"
+#include "hscara/motion.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -114,6 +115,7 @@ typedef struct hs_control_params {
   double twist_filter_time;/* s, T: first-order low-pass of the twist estimate before it
                               modifies the set points, phi_f += h/(T + h) (phi - phi_f)
                               (backward Euler); 0 = none (paper 000) */
+  hs_motion_params motion; /* feed-forward, pre-compensation, damping (motion.h) */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */
@@ -139,6 +141,7 @@ typedef struct hs_controller {
   int have_setpoint;       /* 0 until a valid set point exists */
   long ik_failures;        /* samples whose modified set point was unreachable */
   long twist_rejects;      /* samples whose |phi_est| exceeded twist_limit */
+  hs_motion *ext;          /* motion control (motion.h), not owned; NULL = none */
 } hs_controller;
 
 void hs_control_params_default(hs_control_params *p);

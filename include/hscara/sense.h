@@ -39,6 +39,10 @@ typedef struct hs_sense_params {
   double camera_noise;       /* m, std of the camera noise on each axis */
   double pressure_noise;     /* Pa, std of each chamber pressure transducer */
   int seed;                  /* -, seed of all noise streams (>= 0) */
+  double twist_rate;         /* Hz, twist sensor at the column top (angle of the top
+                                against the floor); 0 = not fitted */
+  double twist_latency;      /* s, its delay */
+  double twist_noise;        /* rad, std of its noise */
 } hs_sense_params;
 
 /* Seeded generator (xoshiro256**), plain data. */
@@ -90,6 +94,29 @@ void hs_sensors_reset(hs_sensors *s);
  * nondecreasing t, normally every h. */
 void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const double ee[2],
                        const double pa[2], const double pb[2], hs_sense_out *out);
+
+/* Twist sensor at the column top (optional, sense.twist.*): samples the true twist at
+ * twist_rate, held between samples, delayed by twist_latency (a ring buffer of the true
+ * twist at every call, linearly interpolated), plus N(0, twist_noise^2). Its own noise
+ * stream (seed + 4 through splitmix64). Allocates at init only. */
+typedef struct hs_twist_sensor {
+  double period, latency, noise, h;
+  long next;                 /* index of the next sample */
+  hs_rng rng;
+  uint64_t seed;
+  double *ring;              /* 2 * capacity doubles: (t, phi) */
+  int capacity, head, count;
+  double hold;               /* rad, last sample */
+  int valid;
+} hs_twist_sensor;
+/* h: call period (s). Fitted only if p->twist_rate > 0 (otherwise init succeeds and
+ * sample reports nothing). */
+int hs_twist_sensor_init(hs_twist_sensor *s, const hs_sense_params *p, double h, hs_error *err);
+void hs_twist_sensor_free(hs_twist_sensor *s);
+void hs_twist_sensor_reset(hs_twist_sensor *s);
+/* One call at time t with the true twist phi (rad): *out the held reading, returns 1 if a
+ * new sample arrived; *valid 1 once there is one. */
+int hs_twist_sensor_sample(hs_twist_sensor *s, double t, double phi, double *out, int *valid);
 
 const char *hs_angle_source_name(hs_angle_source a);
 int hs_angle_source_parse(const char *s, hs_angle_source *out); /* "encoder"/"potentiometer" */

@@ -12,6 +12,11 @@
  *   waypoints       straight segments through point[0..count-1]; each segment uses
  *                   line.speed / line.scaling / line.accel_fraction, and the arm dwells
  *                   waypoints.dwell seconds at each intermediate point
+ *   cycle           the deboning cycle (cycle.c): parts ride a conveyor; in every period
+ *                   pitch / conveyor speed the knife leaves home at rest, meets the next
+ *                   part at the station with the conveyor's velocity, cuts a line of the
+ *                   given length and time in the conveyor's frame while the part moves,
+ *                   and returns home to rest; count periods in a row
  * Time scalings (rest to rest, s(0) = 0, s(1) = 1, s'(0) = s'(1) = 0):
  *   trapezoid   constant acceleration over the first and last fa T, cruise between;
  *               peak speed = average / (1 - fa)
@@ -22,6 +27,15 @@
  *               distance as the linear one)
  *   quintic     s = 10 tau^3 - 15 tau^4 + 6 tau^5 (minimum-jerk rest-to-rest):
  *               peak speed = 1.875 average
+ *   optimal     the jerk-limited minimum-time profile of plan.h, planned per segment from
+ *               the plant's limits when the experiment is created (hs_traj_prepare), run
+ *               stretched in time by line.margin; line.speed must then be 0 (unset)
+ * Input shaping (shaper.h), any Cartesian scaling: each segment's normalised profile
+ * sigma(t) in [0, 1] is replaced by sum A_i sigma(t - t_i). The path stays the same line
+ * (a convex combination of points of one segment); the segment lasts t_n longer. With
+ * shaper.along_path the delays follow the mode's frequency at the pose the unshaped
+ * profile has reached, t_i w_0 / w(sigma(t)) (a time-varying shaper; the frequency
+ * is tabulated along each segment at 17 points).
  * Joint set points of Cartesian trajectories are the IK (configured elbow) of the
  * desired point relative to joint 1 at zero twist, D - A0; their rates are J^-1 v.
  * For joint trajectories the desired point is the FK image A0 + fk(theta_ref).
@@ -33,6 +47,9 @@
 
 #include "hscara/arm.h"
 #include "hscara/common.h"
+#include "hscara/control.h"
+#include "hscara/plan.h"
+#include "hscara/shaper.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -44,13 +61,15 @@ typedef enum hs_traj_kind {
   HS_TRAJ_JOINT_STEP = 0,
   HS_TRAJ_JOINT_SQUARE = 1,
   HS_TRAJ_LINE = 2,
-  HS_TRAJ_WAYPOINTS = 3
+  HS_TRAJ_WAYPOINTS = 3,
+  HS_TRAJ_CYCLE = 4
 } hs_traj_kind;
 
 typedef enum hs_time_scaling {
   HS_SCALING_TRAPEZOID = 0,
   HS_SCALING_SCURVE = 1,
-  HS_SCALING_QUINTIC = 2
+  HS_SCALING_QUINTIC = 2,
+  HS_SCALING_OPTIMAL = 3
 } hs_time_scaling;
 
 typedef struct hs_traj_step_params {
@@ -73,6 +92,11 @@ typedef struct hs_traj_line_params {
   hs_time_scaling scaling; /* velocity profile */
   double accel_fraction;   /* -, trapezoid/scurve: fraction of the duration spent in each
                               of the acceleration and deceleration ramps, (0, 0.5] */
+  /* scaling optimal (plan.h): */
+  double margin;           /* -, >= 1: the move takes margin times the minimum time (1.2) */
+  double jerk_limit;       /* m/s^3, path jerk limit; 0 = none */
+  double torque_fraction;  /* -, (0, 1]: share of the stall torque the plan may use (1) */
+  double flow_fraction;    /* -, (0, 1]: share of the valve's full-opening flow (1) */
 } hs_traj_line_params;
 
 typedef struct hs_traj_waypoint_params {
@@ -80,6 +104,33 @@ typedef struct hs_traj_waypoint_params {
   double point[HS_TRAJ_MAX_WAYPOINTS][2];   /* m, fixed frame */
   double dwell;                             /* s, rest at each intermediate point */
 } hs_traj_waypoint_params;
+
+typedef struct hs_traj_shaper_params {
+  hs_shaper_kind kind;     /* none, zv, zvd, ei */
+  int from_model;          /* 1: frequency and damping of the column's twist mode from the
+                              model at the first segment's start pose (damping.h: joint 1
+                              with its PD loop); 0: frequency and damping below */
+  double frequency;        /* Hz, design frequency when from_model = 0 */
+  double damping;          /* -, design damping ratio when from_model = 0 */
+  double ei_vtol;          /* -, EI: residual vibration at the design point (0.05) */
+  int along_path;          /* 1: re-evaluate the mode along the path (from_model only) */
+} hs_traj_shaper_params;
+
+typedef struct hs_traj_cycle_params {
+  double station[2];       /* m, fixed frame: where the knife meets each part */
+  double home[2];          /* m, fixed frame: where the knife rests between cuts */
+  double conveyor_direction; /* rad, direction of the conveyor's motion, fixed frame */
+  double conveyor_speed;   /* m/s, > 0 */
+  double pitch;            /* m, distance between parts: the period is pitch / speed */
+  double cut_length;       /* m, length of the cut in the conveyor's frame */
+  double cut_time;         /* s, duration of the cut */
+  double cut_direction;    /* rad, direction of the cut in the conveyor's frame, from the
+                              conveyor's direction of motion (-pi/2: across, to the right) */
+  double cut_force;        /* N, cutting force on the knife along the cut, opposing it */
+  double approach_share;   /* -, (0, 1): share of the time outside the cut spent reaching the
+                              part (the rest returns home) */
+  int count;               /* -, parts cut in a row (cycles) */
+} hs_traj_cycle_params;
 
 typedef struct hs_traj_params {
   hs_traj_kind kind;
@@ -89,7 +140,11 @@ typedef struct hs_traj_params {
   hs_traj_square_params square;
   hs_traj_line_params line;          /* also speed/scaling of waypoint segments */
   hs_traj_waypoint_params waypoints;
+  hs_traj_shaper_params shaper;      /* Cartesian kinds (line, waypoints) */
+  hs_traj_cycle_params cycle;
 } hs_traj_params;
+
+#define HS_TRAJ_MODE_POINTS 17
 
 /* Derived, immutable. */
 typedef struct hs_traj {
@@ -103,6 +158,22 @@ typedef struct hs_traj {
   double seg_length[HS_TRAJ_MAX_WAYPOINTS];   /* m */
   double length;           /* m, total Cartesian path length (0 for joint kinds) */
   double end_time;         /* s, when the reference comes to its final rest (square: inf) */
+  /* scaling optimal and shaping (hs_traj_prepare): */
+  int prepared;            /* 0 until hs_traj_prepare when the trajectory needs the model */
+  double seg_base[HS_TRAJ_MAX_WAYPOINTS];     /* s, unshaped duration of each segment */
+  hs_double_s seg_profile[HS_TRAJ_MAX_WAYPOINTS]; /* optimal: the planned profile */
+  double seg_tmin[HS_TRAJ_MAX_WAYPOINTS];     /* s, optimal: minimum time (jerk-limited) */
+  double seg_ttopp[HS_TRAJ_MAX_WAYPOINTS];    /* s, optimal: acceleration-limited bound */
+  hs_shaper shaper;        /* kind none: a unit impulse */
+  double seg_mode[HS_TRAJ_MAX_WAYPOINTS][HS_TRAJ_MODE_POINTS]; /* rad/s, along_path: the
+                              mode's frequency at sigma = j / 16 of each segment */
+  double shaper_stretch;   /* -, along_path: largest w_0 / w along the path */
+  /* cycle (cycle.c): */
+  double cycle_period;     /* s */
+  double cycle_t_approach, cycle_t_return; /* s */
+  double cycle_e_conv[2], cycle_e_cut[2];  /* -, unit vectors: conveyor motion, cut */
+  double cycle_poly[2][2][6]; /* m, per phase (approach, return) and axis: quintic
+                                 coefficients in the phase's local time */
 } hs_traj;
 
 /* The reference at one instant. */
@@ -111,14 +182,25 @@ typedef struct hs_traj_point {
   double theta_rate[2];    /* rad/s (0 for steps and square waves, which jump) */
   double pos[2];           /* m, desired EE in the fixed frame */
   double vel[2];           /* m/s */
+  double acc[2];           /* m/s^2 (0 for joint kinds) */
+  double theta_acc[2];     /* rad/s^2 */
 } hs_traj_point;
 
 void hs_traj_params_default(hs_traj_params *p);
 /* Validates p (messages name the key: "traj.line.speed = -1 m/s: ..."), computes the
  * timing and checks the whole path is reachable. */
 int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_error *err);
+/* What needs the plant: the plan of every segment (scaling optimal) and the shaper's
+ * mode (shaper.from_model), using joint 1's PD loop pd for the mode. A no-op for other
+ * trajectories. Messages name the keys and, for an infeasible plan, the point. */
+int hs_traj_prepare(hs_traj *tr, const struct hs_model *m, const hs_pid_params *pd,
+                    hs_error *err);
+/* 1 if hs_traj_prepare must be called before hs_traj_eval. */
+int hs_traj_needs_prepare(const hs_traj *tr);
+
 /* Reference at time t. Returns HS_OK, or HS_EUNREACHABLE if IK fails (impossible after
- * a successful init; then out holds the last path point's values it could compute). */
+ * a successful init; then out holds the last path point's values it could compute),
+ * HS_EINVAL before hs_traj_prepare where it is needed. */
 int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out);
 /* The reference before any motion: the step's `from`, the square wave's low level
  * (centre - span/2 on the selected joints), the path's first point. The experiment
@@ -130,11 +212,22 @@ double hs_traj_motion_start(const hs_traj *tr, double t_end);
 
 /* Time scaling at tau in [0, 1] (clamped): s and ds/dtau. fa: accel fraction. */
 void hs_time_scaling_eval(hs_time_scaling kind, double fa, double tau, double *s, double *ds);
+/* The same with d2s/dtau2 (dds may not be NULL). Not for optimal (see plan.h). */
+void hs_time_scaling_eval2(hs_time_scaling kind, double fa, double tau, double *s, double *ds,
+                           double *dds);
+
+/* Cycle: start and end (s) of the cut of cycle k (0-based); 0 if k is a cycle, else -1. */
+int hs_traj_cycle_cut(const hs_traj *tr, int k, double *t0, double *t1);
+/* Cycle: the part's reference frame at t: the knife's desired position relative to the
+ * station point carried by the conveyor, i.e. pos - v_c (t - t_meet_k) e_conv - station,
+ * expressed along (e_conv, e_conv rotated by +90 deg); only meaningful during a cut. */
+void hs_traj_cycle_part_frame(const hs_traj *tr, int k, double t, const double pos[2],
+                              double rel[2]);
 
 const char *hs_traj_kind_name(hs_traj_kind k);
-int hs_traj_kind_parse(const char *s, hs_traj_kind *out);  /* "step" "square" "line" "waypoints" */
+int hs_traj_kind_parse(const char *s, hs_traj_kind *out);  /* "step" "square" "line" "waypoints" "cycle" */
 const char *hs_time_scaling_name(hs_time_scaling k);
-int hs_time_scaling_parse(const char *s, hs_time_scaling *out); /* "trapezoid" "scurve" "quintic" */
+int hs_time_scaling_parse(const char *s, hs_time_scaling *out); /* "trapezoid" "scurve" "quintic" "optimal" */
 
 #ifdef __cplusplus
 }

@@ -14,6 +14,7 @@ void hs_control_params_default(hs_control_params *p) {
   p->twist_limit = 0.0;
   p->twist_gain = 1.0;
   p->twist_filter_time = 0.0;
+  hs_motion_params_default(&p->motion);
 }
 
 int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,
@@ -112,9 +113,15 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
     c->setpoint[1] = in->theta_ref[1];
     c->have_setpoint = 1;
   }
+  if (c->ext) hs_motion_setpoint(c->ext, in, c->setpoint);
   for (int i = 0; i < 2; ++i)
     c->u[i] = u[i] =
         hs_pid_update(&c->pid[i], c->setpoint[i], in->theta_ref_rate[i], in->theta[i]);
+  if (c->ext) {
+    hs_motion_command(c->ext, in, c, u);
+    c->u[0] = u[0];
+    c->u[1] = u[1];
+  }
 }
 
 const char *hs_setpoint_mode_name(hs_setpoint_mode m) {

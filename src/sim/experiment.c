@@ -14,6 +14,8 @@ struct hs_experiment {
   hs_sim sim;
   hs_cvode *cv;          /* CVODE integrator when solver.method is bdf or adams */
   hs_sensors sens;
+  hs_twist_sensor tws;   /* optional twist sensor at the column top */
+  hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
   hs_controller ctl;
   hs_traj traj;
   hs_sim_config cfg;
@@ -102,6 +104,8 @@ static void exp_release(hs_experiment *e) {
   if (e->have_sim) hs_sim_free(&e->sim);
   hs_cvode_free(&e->cv);
   if (e->have_sens) hs_sensors_free(&e->sens);
+  hs_twist_sensor_free(&e->tws);
+  hs_motion_free(&e->motion);
   hs_model_free(&e->m);
   free(e->x0);
   free(e->x);
@@ -222,10 +226,16 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   }
   const hs_model *m = e->m;
   if ((rc = hs_traj_init(&e->traj, &p->traj, &m->arm, err))) goto fail;
+  if ((rc = hs_traj_prepare(&e->traj, m, &p->control.joint[0], err))) goto fail;
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if ((rc = hs_controller_init(&e->ctl, &p->control, &m->arm, e->h, umax, err))) goto fail;
   if ((rc = hs_sensors_init(&e->sens, &p->sense, e->h, err))) goto fail;
   e->have_sens = 1;
+  if ((rc = hs_twist_sensor_init(&e->tws, &p->sense, e->h, err))) goto fail;
+  if ((rc = hs_motion_create(&p->control.motion, m, &e->traj, &p->sense, &p->control.joint[0],
+                             e->h, sp->duration, &e->motion, err)))
+    goto fail;
+  e->ctl.ext = e->motion;
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
   e->have_sim = 1;
   if (sp->method != HS_METHOD_RK4 && (rc = hs_cvode_create(m, sp->method, &e->cv, err)))
@@ -350,6 +360,16 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
     in.theta_ref_rate[i] = tp.theta_rate[i];
   }
   in.camera_valid = e->sense.camera_valid;
+  if (e->motion) {
+    hs_motion_sample ms = {t, e->sense.camera_new, {0, 0}, {0, 0}, 0.0, 0};
+    for (int i = 0; i < 2; ++i) {
+      ms.pa[i] = e->sense.pa[i];
+      ms.pb[i] = e->sense.pb[i];
+    }
+    int valid;
+    ms.twist_new = hs_twist_sensor_sample(&e->tws, t, q[0], &ms.twist_sensor, &valid);
+    hs_motion_observe(e->motion, &ms);
+  }
   hs_controller_update(&e->ctl, &in, u);
   return 0;
 }
@@ -386,7 +406,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u[2])
   }
   r[HS_REC_TWIST] = q[0];
   r[HS_REC_TWIST_RATE] = qd[0];
-  r[HS_REC_TWIST_EST] = e->ctl.phi_est;
+  r[HS_REC_TWIST_EST] = e->motion ? hs_motion_twist_estimate(e->motion) : e->ctl.phi_est;
   r[HS_REC_X_EE] = ee[0];
   r[HS_REC_Y_EE] = ee[1];
   r[HS_REC_X_REF] = tp.pos[0];
@@ -409,6 +429,8 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   memcpy(e->x, e->x0, sizeof(double) * (size_t)m->nx);
   hs_sensors_reset(&e->sens);
   hs_controller_reset(&e->ctl);
+  hs_twist_sensor_reset(&e->tws);
+  if (e->motion) hs_motion_reset(e->motion);
   memset(&e->sense, 0, sizeof e->sense);
   e->rec.nrow = 0;
   memset(&e->mon, 0, sizeof e->mon);

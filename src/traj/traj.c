@@ -6,6 +6,9 @@
 
 #include "hscara/traj.h"
 
+#include "hscara/damping.h"
+#include "traj_internal.h"
+
 #define HS_TRAJ_CHECK_SAMPLES 1000
 
 void hs_traj_params_default(hs_traj_params *p) {
@@ -19,8 +22,46 @@ void hs_traj_params_default(hs_traj_params *p) {
   p->line.speed = 1.0;
   p->line.scaling = HS_SCALING_QUINTIC;
   p->line.accel_fraction = 0.25;
+  /* the planned move leaves the feedback 1 - 1/1.2^2 = 31 % of the binding limit */
+  p->line.margin = 1.2;
+  /* ramps of the path acceleration of ~17 ms at the ~70 m/s^2 this arm reaches: no faster
+   * than one period of the column's own first mode with the arm's motion prescribed
+   * (64 Hz, hs_column_top_mode), which a compensated move drives */
+  p->line.jerk_limit = 4000.0;
+  p->line.torque_fraction = 1.0;
+  p->line.flow_fraction = 1.0;
   p->waypoints.count = 0;
   p->waypoints.dwell = 0.0;
+  p->shaper.kind = HS_SHAPER_NONE;
+  p->shaper.from_model = 1;
+  p->shaper.frequency = 0.0;
+  p->shaper.damping = 0.0;
+  p->shaper.ei_vtol = 0.05;
+  p->shaper.along_path = 0;
+  hs_traj_cycle_params_default(&p->cycle);
+}
+
+void hs_time_scaling_eval2(hs_time_scaling kind, double fa, double tau, double *s, double *ds,
+                           double *dds) {
+  hs_time_scaling_eval(kind, fa, tau, s, ds);
+  *dds = 0.0;
+  if (tau <= 0.0 || tau >= 1.0) return;
+  if (kind == HS_SCALING_QUINTIC) {
+    *dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau);
+    return;
+  }
+  const double vp = 1.0 / (1.0 - fa);
+  double sign = 1.0, u;
+  if (tau > 1.0 - fa) {
+    sign = -1.0;
+    u = (1.0 - tau) / fa;
+  } else if (tau < fa) {
+    u = tau / fa;
+  } else {
+    return;
+  }
+  /* d/dtau of the ramp speed: vp/fa (linear ramp) or vp/fa (6u - 6u^2) (smoothstep) */
+  *dds = sign * vp / fa * (kind == HS_SCALING_SCURVE ? 6.0 * u * (1.0 - u) : 1.0);
 }
 
 void hs_time_scaling_eval(hs_time_scaling kind, double fa, double tau, double *s, double *ds) {
@@ -69,12 +110,12 @@ void hs_time_scaling_eval(hs_time_scaling kind, double fa, double tau, double *s
   *ds = vel;
 }
 
-static int cart_point(const hs_traj *tr, const double p[2], double theta[2]) {
+int hs_traj_cart_point(const hs_traj *tr, const double p[2], double theta[2]) {
   double local[2] = {p[0] - tr->a0[0], p[1] - tr->a0[1]};
   return hs_arm_ik(tr->arm, local, tr->p.elbow, theta);
 }
 
-static int unreachable(const hs_traj *tr, hs_error *err, const char *where, const double p[2]) {
+int hs_traj_unreachable(const hs_traj *tr, hs_error *err, const char *where, const double p[2]) {
   const hs_arm_params *ap = &tr->arm->p;
   double rmax = ap->link_length[0] + ap->link_length[1];
   double rmin = fabs(ap->link_length[0] - ap->link_length[1]);
@@ -121,20 +162,48 @@ int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_err
   case HS_TRAJ_LINE:
   case HS_TRAJ_WAYPOINTS:
     break;
+  case HS_TRAJ_CYCLE:
+    tr->cartesian = 1;
+    tr->prepared = 1;
+    return hs_traj_cycle_init(tr, err);
   default:
-    return hs_error_set(err, HS_EINVAL, "traj.kind = %d: must be step, square, line or waypoints",
+    return hs_error_set(err, HS_EINVAL,
+                        "traj.kind = %d: must be step, square, line, waypoints or cycle",
                         (int)p->kind);
   }
   tr->cartesian = 1;
   const hs_traj_line_params *lp = &p->line;
-  if (!(isfinite(lp->speed) && lp->speed > 0.0))
-    return hs_error_set(err, HS_EINVAL, "traj.line.speed_m_s = %g: must be > 0", lp->speed);
   if (lp->scaling != HS_SCALING_TRAPEZOID && lp->scaling != HS_SCALING_SCURVE &&
-      lp->scaling != HS_SCALING_QUINTIC)
+      lp->scaling != HS_SCALING_QUINTIC && lp->scaling != HS_SCALING_OPTIMAL)
     return hs_error_set(err, HS_EINVAL,
-                        "traj.line.scaling = %d: must be trapezoid, scurve or quintic",
+                        "traj.line.scaling = %d: must be trapezoid, scurve, quintic or optimal",
                         (int)lp->scaling);
-  if (lp->scaling != HS_SCALING_QUINTIC &&
+  const int optimal = lp->scaling == HS_SCALING_OPTIMAL;
+  if (optimal) {
+    if (lp->speed != 0.0)
+      return hs_error_set(err, HS_EINVAL,
+                          "traj.line.speed_m_s = %g m/s: not used with traj.line.scaling = "
+                          "optimal (the planner sets the duration, traj.line.margin stretches "
+                          "it): set it to 0", lp->speed);
+    if (!(isfinite(lp->margin) && lp->margin >= 1.0 && lp->margin <= 100.0))
+      return hs_error_set(err, HS_EINVAL, "traj.line.margin = %g: must be in [1, 100] (the "
+                          "factor on the minimum time)", lp->margin);
+    if (!(isfinite(lp->jerk_limit) && lp->jerk_limit >= 0.0))
+      return hs_error_set(err, HS_EINVAL, "traj.line.jerk_limit_m_s3 = %g m/s^3: must be >= 0 "
+                          "(0 = none)", lp->jerk_limit);
+    if (!(isfinite(lp->torque_fraction) && lp->torque_fraction > 0.0 &&
+          lp->torque_fraction <= 1.0))
+      return hs_error_set(err, HS_EINVAL, "traj.line.torque_fraction = %g: must be in (0, 1]",
+                          lp->torque_fraction);
+    if (!(isfinite(lp->flow_fraction) && lp->flow_fraction > 0.0 && lp->flow_fraction <= 1.0))
+      return hs_error_set(err, HS_EINVAL, "traj.line.flow_fraction = %g: must be in (0, 1]",
+                          lp->flow_fraction);
+  } else if (!(isfinite(lp->speed) && lp->speed > 0.0)) {
+    return hs_error_set(err, HS_EINVAL, "traj.line.speed_m_s = %g: must be > 0", lp->speed);
+  }
+  int rc = hs_traj_shaper_check(tr, err);
+  if (rc) return rc;
+  if ((lp->scaling == HS_SCALING_TRAPEZOID || lp->scaling == HS_SCALING_SCURVE) &&
       !(lp->accel_fraction > 0.0 && lp->accel_fraction <= 0.5))
     return hs_error_set(err, HS_EINVAL, "traj.line.accel_fraction = %g: must be in (0, 0.5]",
                         lp->accel_fraction);
@@ -165,10 +234,9 @@ int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_err
       return hs_error_set(err, HS_EINVAL, "%s = (%g, %g) m: must be finite", where, pts[k][0],
                           pts[k][1]);
     double th[2];
-    if (cart_point(tr, pts[k], th) != HS_OK) return unreachable(tr, err, where, pts[k]);
+    if (hs_traj_cart_point(tr, pts[k], th) != HS_OK) return hs_traj_unreachable(tr, err, where, pts[k]);
   }
   tr->nseg = npts - 1;
-  double t = p->start_time;
   for (int k = 0; k < tr->nseg; ++k) {
     double dx = pts[k + 1][0] - pts[k][0], dy = pts[k + 1][1] - pts[k][1];
     double len = hypot(dx, dy);
@@ -182,27 +250,29 @@ int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_err
                           "segment", k, k + 1, pts[k][0], pts[k][1]);
     }
     tr->seg_length[k] = len;
-    tr->seg_duration[k] = len / lp->speed;
-    tr->seg_start[k] = t;
+    tr->seg_base[k] = optimal ? NAN : len / lp->speed;
     tr->length += len;
-    t += tr->seg_duration[k];
-    if (k + 1 < tr->nseg) t += p->waypoints.dwell;
     /* the whole segment must be reachable: the annulus is not convex (a chord can pass
      * through the inner hole) */
     for (int j = 1; j < HS_TRAJ_CHECK_SAMPLES; ++j) {
       double w = (double)j / HS_TRAJ_CHECK_SAMPLES;
       double q[2] = {pts[k][0] + w * dx, pts[k][1] + w * dy}, th[2];
-      if (cart_point(tr, q, th) != HS_OK) {
+      if (hs_traj_cart_point(tr, q, th) != HS_OK) {
         if (p->kind == HS_TRAJ_LINE)
           snprintf(where, sizeof where, "traj.line: point at %.4g m along the line", w * len);
         else
           snprintf(where, sizeof where, "traj.waypoints: point at %.4g m along segment %d -> %d",
                    w * len, k, k + 1);
-        return unreachable(tr, err, where, q);
+        return hs_traj_unreachable(tr, err, where, q);
       }
     }
   }
-  tr->end_time = t;
+  if (hs_traj_needs_prepare(tr)) {
+    tr->end_time = NAN;
+    return HS_OK;
+  }
+  tr->prepared = 1;
+  hs_traj_layout(tr);
   return HS_OK;
 }
 
@@ -215,6 +285,8 @@ static void fill_joint(const hs_traj *tr, const double th[2], hs_traj_point *out
   out->pos[0] = tr->a0[0] + fk[0];
   out->pos[1] = tr->a0[1] + fk[1];
   out->vel[0] = out->vel[1] = 0.0;
+  out->acc[0] = out->acc[1] = 0.0;
+  out->theta_acc[0] = out->theta_acc[1] = 0.0;
 }
 
 int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
@@ -237,34 +309,60 @@ int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
     fill_joint(tr, th, out);
     return HS_OK;
   }
-  /* Cartesian: find the segment (or the dwell/rest around it) */
-  const double(*pts)[2] =
-      p->kind == HS_TRAJ_LINE ? NULL : (const double(*)[2])p->waypoints.point;
-  int k = 0;
-  while (k + 1 < tr->nseg && t >= tr->seg_start[k + 1]) ++k;
-  const double *a = pts ? pts[k] : p->line.start, *b = pts ? pts[k + 1] : p->line.end;
-  double tau = (t - tr->seg_start[k]) / tr->seg_duration[k];
-  double s, ds;
-  hs_time_scaling_eval(p->line.scaling, p->line.accel_fraction, tau, &s, &ds);
-  double dx = b[0] - a[0], dy = b[1] - a[1];
-  double sdot = ds / tr->seg_duration[k];
-  out->pos[0] = a[0] + s * dx;
-  out->pos[1] = a[1] + s * dy;
-  out->vel[0] = sdot * dx;
-  out->vel[1] = sdot * dy;
+  if (!tr->prepared) return HS_EINVAL;
+  double pos[2], vel[2], acc[2];
+  if (p->kind == HS_TRAJ_CYCLE) {
+    hs_traj_cycle_eval(tr, t, pos, vel, acc);
+  } else {
+    /* the segment (or the dwell/rest around it) */
+    const double(*pts)[2] =
+        p->kind == HS_TRAJ_LINE ? NULL : (const double(*)[2])p->waypoints.point;
+    int k = 0;
+    while (k + 1 < tr->nseg && t >= tr->seg_start[k + 1]) ++k;
+    const double *a = pts ? pts[k] : p->line.start, *b = pts ? pts[k + 1] : p->line.end;
+    double sg, dsg, ddsg;
+    hs_traj_segment_sigma(tr, k, t - tr->seg_start[k], &sg, &dsg, &ddsg);
+    const double dx = b[0] - a[0], dy = b[1] - a[1];
+    pos[0] = a[0] + sg * dx;
+    pos[1] = a[1] + sg * dy;
+    vel[0] = dsg * dx;
+    vel[1] = dsg * dy;
+    acc[0] = ddsg * dx;
+    acc[1] = ddsg * dy;
+  }
+  return hs_traj_cart_fill(tr, pos, vel, acc, out);
+}
+
+int hs_traj_cart_fill(const hs_traj *tr, const double pos[2], const double vel[2],
+                      const double acc[2], hs_traj_point *out) {
+  for (int i = 0; i < 2; ++i) {
+    out->pos[i] = pos[i];
+    out->vel[i] = vel[i];
+    out->acc[i] = acc[i];
+  }
   double th[2];
-  if (cart_point(tr, out->pos, th) != HS_OK) return HS_EUNREACHABLE;
+  if (hs_traj_cart_point(tr, out->pos, th) != HS_OK) return HS_EUNREACHABLE;
   out->theta[0] = th[0];
   out->theta[1] = th[1];
-  /* joint rates from J theta_rate = v (J regular inside the annulus) */
+  /* joint rates from J theta_rate = v, accelerations from J theta_acc = a + (the
+   * centripetal terms of fk's second derivative); J regular inside the annulus */
   double J[2][2];
   hs_arm_jacobian(tr->arm, th[0], th[1], J);
   double det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
   if (fabs(det) > 1e-12) {
-    out->theta_rate[0] = (J[1][1] * out->vel[0] - J[0][1] * out->vel[1]) / det;
-    out->theta_rate[1] = (-J[1][0] * out->vel[0] + J[0][0] * out->vel[1]) / det;
+    double w1 = (J[1][1] * vel[0] - J[0][1] * vel[1]) / det;
+    double w2 = (-J[1][0] * vel[0] + J[0][0] * vel[1]) / det;
+    out->theta_rate[0] = w1;
+    out->theta_rate[1] = w2;
+    const double a1 = tr->arm->p.link_length[0], a2 = tr->arm->p.link_length[1];
+    const double w12 = w1 + w2;
+    double r0 = acc[0] + a1 * cos(th[0]) * w1 * w1 + a2 * cos(th[0] + th[1]) * w12 * w12;
+    double r1 = acc[1] + a1 * sin(th[0]) * w1 * w1 + a2 * sin(th[0] + th[1]) * w12 * w12;
+    out->theta_acc[0] = (J[1][1] * r0 - J[0][1] * r1) / det;
+    out->theta_acc[1] = (-J[1][0] * r0 + J[0][0] * r1) / det;
   } else {
     out->theta_rate[0] = out->theta_rate[1] = 0.0;
+    out->theta_acc[0] = out->theta_acc[1] = 0.0;
   }
   return HS_OK;
 }
@@ -303,15 +401,16 @@ const char *hs_traj_kind_name(hs_traj_kind k) {
   case HS_TRAJ_JOINT_SQUARE: return "square";
   case HS_TRAJ_LINE: return "line";
   case HS_TRAJ_WAYPOINTS: return "waypoints";
+  case HS_TRAJ_CYCLE: return "cycle";
   default: return "?";
   }
 }
 
 int hs_traj_kind_parse(const char *s, hs_traj_kind *out) {
-  static const hs_traj_kind all[4] = {HS_TRAJ_JOINT_STEP, HS_TRAJ_JOINT_SQUARE, HS_TRAJ_LINE,
-                                      HS_TRAJ_WAYPOINTS};
+  static const hs_traj_kind all[5] = {HS_TRAJ_JOINT_STEP, HS_TRAJ_JOINT_SQUARE, HS_TRAJ_LINE,
+                                      HS_TRAJ_WAYPOINTS, HS_TRAJ_CYCLE};
   if (!s) return HS_EINVAL;
-  for (int i = 0; i < 4; ++i)
+  for (int i = 0; i < 5; ++i)
     if (strcmp(s, hs_traj_kind_name(all[i])) == 0) {
       *out = all[i];
       return HS_OK;
@@ -324,15 +423,16 @@ const char *hs_time_scaling_name(hs_time_scaling k) {
   case HS_SCALING_TRAPEZOID: return "trapezoid";
   case HS_SCALING_SCURVE: return "scurve";
   case HS_SCALING_QUINTIC: return "quintic";
+  case HS_SCALING_OPTIMAL: return "optimal";
   default: return "?";
   }
 }
 
 int hs_time_scaling_parse(const char *s, hs_time_scaling *out) {
-  static const hs_time_scaling all[3] = {HS_SCALING_TRAPEZOID, HS_SCALING_SCURVE,
-                                         HS_SCALING_QUINTIC};
+  static const hs_time_scaling all[4] = {HS_SCALING_TRAPEZOID, HS_SCALING_SCURVE,
+                                         HS_SCALING_QUINTIC, HS_SCALING_OPTIMAL};
   if (!s) return HS_EINVAL;
-  for (int i = 0; i < 3; ++i)
+  for (int i = 0; i < 4; ++i)
     if (strcmp(s, hs_time_scaling_name(all[i])) == 0) {
       *out = all[i];
       return HS_OK;

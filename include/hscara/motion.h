@@ -1,0 +1,154 @@
+/* hscara motion: model-based motion control on the twisting column, added to the joint
+ * loops of control.h through one hook in hs_controller_update. Everything a sample needs
+ * is precomputed when the experiment is created; a sample interpolates a table, takes a
+ * few square roots and allocates nothing.
+ *
+ * Reference table (from the trajectory, at 0.1 ms): joint references theta_r, their rates
+ * and accelerations (IK, J^-1); the torque that moves the arm, T_net = M theta_r'' + h
+ * (rigid-base inverse dynamics: with joint 1 on the column axis the same whatever the
+ * twist, plan.h), the hydraulic torque T = T_net + friction, the load pressure p_L = T/D_M.
+ *
+ * Twist pre-compensation (precomp.mode): the column carries actuator 1's reaction, so
+ * the twist that a move on the path causes is predicted from the planned reaction torque:
+ *   static  phi_p = -T_net1 / k_col (quasi-static)
+ *   modal   J_m phi_p'' + c_m phi_p' + k_col phi_p = -T_net1, the column's first mode
+ *           with the arm's motion prescribed (hs_column_top_mode: w_c, z_c; J_m = k/w_c^2
+ *           keeps the static twist exact, c_m = 2 z_c w_c J_m)
+ * and joint 1's set point becomes theta_1r - phi_p (ahead of time: the table is known),
+ * so that the end effector, not joint 1, follows the path in the fixed frame.
+ *
+ * Flow feed-forward (ff.joint*_gain g): the planned joint motion (with the pre-compensation
+ * if on) needs the load flow
+ *   Q_L = D_M w + C_L p_L + (V_a + V_b)/(4 beta_e) dp_L/dt
+ * (motion, cross-port leak, compression of the oil: Merritt 1967, sec. 5.4), which the
+ * valve passes at the CURRENT measured chamber pressures for the spool opening
+ *   x = 2 Q_L / (K_land (sqrt(dp_in) + sqrt(dp_out))),
+ * dp_in, dp_out the drops across the two open lands (P->A and B->T for Q_L > 0, A->T and
+ * P->B otherwise), each at least 0.3 MPa (no division by a vanishing drop); the command
+ * g x U_r is added to the PD's (U_r: the rated command; static valve gain). With
+ * ff.valve_lead the table is read tau_v ahead (the valve's lag, damping.h), which undoes the
+ * valve's delay to first order.
+ *
+ * Twist estimate (estimator): the column's twist follows actuator 1's torque closely at
+ * the frequencies a move excites (the column-top mode is at ~64 Hz), so the model gives it
+ * from the pressure transducers without delay: phi_m = -(D_M (p_a - p_b) - friction)/k_col,
+ * low-passed at 1 ms, its rate by a 2 ms filtered derivative. Its error (model and
+ * friction) is slow; slow sources correct it as a bias b, phi_hat = phi_m + b:
+ *   camera   each new frame (delay L, period T_f) gives phi_cam, the angle between the
+ *            encoder-implied and the measured end effector at the exposure time t - L
+ *            (control.h); b += kappa (phi_cam - phi_m(t - L) - b), kappa = 1 - exp(-2 pi
+ *            f_c T_f): the model part is compared at the exposure time (a history of
+ *            phi_m and the encoders), the bias now;
+ *   sensor   the optional twist sensor at the column top (sense.twist.*) the same way with
+ *            its own delay and crossover f_s.
+ * Because the delayed measurement is compared with the model's value at its own exposure
+ * time, the bias loop has no delay: b_err <- (1 - kappa) b_err at each frame, stable for
+ * every 0 < kappa < 2 (here kappa < 1), whatever the latency (the construction of a Smith
+ * predictor; Astrom & Wittenmark, Computer-Controlled Systems, 3rd ed. 1997, sec. 5.9). A
+ * camera used directly in the loop instead (paper 000) puts its whole delay into the twist
+ * feedback. The bias reaches the set points only through the low pass f_c, which the
+ * experiment requires to lie below a tenth of the twist mode (time-scale separation from
+ * the damping loop).
+ *
+ * Active damping (damping.*): u_1 += -K (z - z_r) with the LQR gain of damping.h on
+ * z = (phi_hat, theta1, phi_hat', theta1', p_L, x_hat, d) (x_hat: the spool by the valve's
+ * one-lag model driven by the command, d: the PD's derivative term) about the plan's
+ * z_r = (phi_p, theta_1r - phi_p, ..., p_Lr, x_r, -K_p T_d w_1r), designed at the first
+ * pose of the path. */
+#ifndef HSCARA_MOTION_H
+#define HSCARA_MOTION_H
+
+#include "hscara/common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum hs_precomp_mode {
+  HS_PRECOMP_NONE = 0,
+  HS_PRECOMP_STATIC = 1, /* -T_net1 / k_col */
+  HS_PRECOMP_MODAL = 2   /* the column-top first mode driven by -T_net1 */
+} hs_precomp_mode;
+
+typedef struct hs_damping_params {
+  int enabled;              /* 0/1: active damping through joint 1 */
+  double ee_tol;            /* m, e_max of the cost (1e-3) */
+  double ee_rate_tol;       /* m/s, v_max of the cost (0.05) */
+  double command_max;       /* command units, u_max of the cost; 0 = half the rated command */
+} hs_damping_params;
+
+typedef struct hs_motion_params {
+  double ff_gain[2];        /* -, flow feed-forward per joint: 0 = off, 1 = full */
+  int ff_valve_lead;        /* 0/1: read the table tau_v ahead */
+  hs_precomp_mode precomp;  /* twist pre-compensation of joint 1's set point */
+  hs_damping_params damping;
+  double camera_crossover;  /* Hz, bias correction of the twist estimate by the camera;
+                               0 = not used */
+  double sensor_crossover;  /* Hz, by the twist sensor; 0 = not used */
+} hs_motion_params;
+
+void hs_motion_params_default(hs_motion_params *p);
+/* 1 if any scheme is on (the experiment then builds the reference table). */
+int hs_motion_active(const hs_motion_params *p);
+
+const char *hs_precomp_mode_name(hs_precomp_mode m);
+int hs_precomp_mode_parse(const char *s, hs_precomp_mode *out); /* none static modal */
+
+/* ---- runtime (motion.c): created by the experiment ---- */
+struct hs_model;
+struct hs_traj;
+struct hs_controller;
+struct hs_control_input;
+struct hs_sense_params;
+struct hs_pid_params;
+typedef struct hs_motion hs_motion; /* opaque */
+
+/* Builds the table and the gains. h: controller sample period; t_end: last time a sample
+ * can ask for (s); pd1: joint 1's PD (control.joint1). Messages name the keys. */
+int hs_motion_create(const hs_motion_params *p, const struct hs_model *m,
+                     const struct hs_traj *tr, const struct hs_sense_params *sense,
+                     const struct hs_pid_params *pd1, double h, double t_end, hs_motion **out,
+                     hs_error *err);
+void hs_motion_free(hs_motion **mo);
+void hs_motion_reset(hs_motion *mo);
+
+/* What the instruments report at this sample beyond hs_control_input, given by the
+ * experiment before hs_controller_update: time t (s), whether the camera frame is new,
+ * measured chamber pressures (Pa absolute), the twist sensor's reading (rad) and whether
+ * it is new. */
+typedef struct hs_motion_sample {
+  double t;
+  int camera_new;
+  double pa[2], pb[2];
+  double twist_sensor;
+  int twist_new;
+} hs_motion_sample;
+void hs_motion_observe(hs_motion *mo, const hs_motion_sample *s);
+
+/* The hook of hs_controller_update: before the PID loops, correct the set points (pre-
+ * compensation); after them, add feed-forward and damping to u (then saturated). */
+void hs_motion_setpoint(hs_motion *mo, const struct hs_control_input *in, double sp[2]);
+void hs_motion_command(hs_motion *mo, const struct hs_control_input *in,
+                       const struct hs_controller *c, double u[2]);
+
+/* Last twist estimate (rad) and the planned (predicted) twist at the last sample. */
+double hs_motion_twist_estimate(const hs_motion *mo);
+double hs_motion_twist_planned(const hs_motion *mo);
+
+/* Design figures for reports: the damping gain K[7] (SI), the design pose's twist mode
+ * with the PD only and with the damping (rad/s, -), the estimator's stability margins. */
+typedef struct hs_motion_info {
+  double K[7];
+  double mode_omega, mode_zeta;          /* PD only */
+  double damped_omega, damped_zeta;      /* with the damping gain (the pole pair of least
+                                            damping) */
+  double camera_kappa;                   /* bias-loop gain per frame (0: camera unused) */
+  double sensor_kappa;                   /* the same for the twist sensor */
+  double ff_lead;                        /* s */
+} hs_motion_info;
+void hs_motion_get_info(const hs_motion *mo, hs_motion_info *info);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,518 @@
+/* Motion control on the twisting column: the reference table (inverse dynamics, predicted
+ * twist, load flow), flow feed-forward, twist pre-compensation, the twist estimator and
+ * active damping, called from hs_controller_update. See motion.h. */
+#include "hscara/motion.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/control.h"
+#include "hscara/damping.h"
+#include "hscara/plant.h"
+#include "hscara/sense.h"
+#include "hscara/shaper.h"
+#include "hscara/traj.h"
+
+/* table columns */
+enum {
+  C_TH1, C_TH2,      /* rad, planned joint angles (joint 1 pre-compensated if on) */
+  C_W1, C_W2,        /* rad/s */
+  C_PL1, C_PL2,      /* Pa, planned load pressures */
+  C_QL1, C_QL2,      /* m^3/s, load flows */
+  C_X1, C_X2,        /* -, spool openings at the planned pressures */
+  C_PHI, C_DPHI,     /* rad, rad/s: predicted twist */
+  C_DSP1,            /* rad, correction of joint 1's set point (-phi_p or 0) */
+  C_NCOL
+};
+
+#define TAB_DT 1e-4         /* s, table spacing */
+#define DP_FLOOR 0.3e6      /* Pa, smallest land drop the feed-forward divides by */
+#define EST_TAU 1e-3        /* s, low pass of the pressure-based twist */
+#define RATE_TAU 2e-3       /* s, filtered derivatives */
+
+struct hs_motion {
+  hs_motion_params p;
+  const hs_model *m;
+  const hs_arm *arm;
+  double h;
+  double t0;
+  long n;
+  double *tab;              /* n rows of C_NCOL */
+  double row[C_NCOL];       /* at t */
+  double row_lead[C_NCOL];  /* at t + lead */
+  double lead;
+  double k_col, dm[2], u_rated[2], k_land[2], cmd_max[2];
+  double kp1, td1;
+  double a0[2];
+  /* estimator */
+  double kappa_cam, kappa_sen, lat_cam, lat_sen;
+  int hist_cap, hist_head, hist_count;
+  double *hist;             /* (t, phi_m, theta1, theta2) per sample */
+  double phi_f, phi_f_prev, dphi, bias, phi_hat;
+  double th_prev, dth;
+  int primed;
+  /* damping */
+  int damping;
+  double K[HS_J1_NSTATE];
+  double tau_v, x_hat, u_last;
+  hs_motion_info info;
+  hs_motion_sample smp;     /* this sample's extra readings */
+};
+
+void hs_motion_params_default(hs_motion_params *p) {
+  memset(p, 0, sizeof *p);
+  p->ff_gain[0] = p->ff_gain[1] = 0.0;
+  p->ff_valve_lead = 1;
+  p->precomp = HS_PRECOMP_NONE;
+  hs_damping_params_default(&p->damping);
+  p->camera_crossover = 0.0;
+  p->sensor_crossover = 0.0;
+}
+
+int hs_motion_active(const hs_motion_params *p) {
+  return p->ff_gain[0] != 0.0 || p->ff_gain[1] != 0.0 || p->precomp != HS_PRECOMP_NONE ||
+         p->damping.enabled;
+}
+
+const char *hs_precomp_mode_name(hs_precomp_mode m) {
+  switch (m) {
+  case HS_PRECOMP_NONE: return "none";
+  case HS_PRECOMP_STATIC: return "static";
+  case HS_PRECOMP_MODAL: return "modal";
+  default: return "?";
+  }
+}
+
+int hs_precomp_mode_parse(const char *s, hs_precomp_mode *out) {
+  static const hs_precomp_mode all[3] = {HS_PRECOMP_NONE, HS_PRECOMP_STATIC, HS_PRECOMP_MODAL};
+  if (!s) return HS_EINVAL;
+  for (int i = 0; i < 3; ++i)
+    if (strcmp(s, hs_precomp_mode_name(all[i])) == 0) {
+      *out = all[i];
+      return HS_OK;
+    }
+  return HS_EINVAL;
+}
+
+static double friction(const hs_actuator_params *ap, double w) {
+  return ap->viscous * w + ap->coulomb * tanh(w / ap->friction_reg_speed);
+}
+
+/* Land opening that passes load flow q at load pressure pl with the given chamber pressures
+ * (absolute); the planned case uses the steady-state pressures (p_s + p_t +- p_L)/2. */
+static double opening(double k_land, double q, double ps, double pt, double pa, double pb) {
+  double din, dout;
+  if (q >= 0.0) {
+    din = ps - pa;
+    dout = pb - pt;
+  } else {
+    din = pa - pt;
+    dout = ps - pb;
+  }
+  if (din < DP_FLOOR) din = DP_FLOOR;
+  if (dout < DP_FLOOR) dout = DP_FLOOR;
+  double x = 2.0 * q / (k_land * (sqrt(din) + sqrt(dout)));
+  return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x);
+}
+
+static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error *err) {
+  const hs_model *m = mo->m;
+  mo->t0 = 0.0;
+  mo->n = (long)ceil(t_end / TAB_DT) + 3;
+  if (mo->n > 50000000L)
+    return hs_error_set(err, HS_EINVAL, "control: the reference table of %.4g s at %g s is too "
+                        "long", t_end, TAB_DT);
+  mo->tab = calloc((size_t)mo->n * C_NCOL, sizeof(double));
+  if (!mo->tab)
+    return hs_error_set(err, HS_ENOMEM, "control: cannot allocate the reference table (%ld "
+                        "rows)", mo->n);
+  double *tnet1 = malloc(sizeof(double) * (size_t)mo->n);
+  if (!tnet1) return hs_error_set(err, HS_ENOMEM, "control: cannot allocate the table");
+  for (long r = 0; r < mo->n; ++r) {
+    double *row = mo->tab + r * C_NCOL;
+    hs_traj_point tp;
+    if (hs_traj_eval(tr, mo->t0 + (double)r * TAB_DT, &tp) != HS_OK) {
+      free(tnet1);
+      return hs_error_set(err, HS_EINVAL, "control: the trajectory cannot be evaluated at "
+                          "%g s", mo->t0 + (double)r * TAB_DT);
+    }
+    const double q[3] = {0.0, tp.theta[0], tp.theta[1]};
+    const double qd[3] = {0.0, tp.theta_rate[0], tp.theta_rate[1]};
+    double M[3][3], hb[3];
+    hs_arm_dynamics(mo->arm, q, qd, M, hb);
+    for (int j = 0; j < 2; ++j) {
+      const double tn =
+          M[j + 1][1] * tp.theta_acc[0] + M[j + 1][2] * tp.theta_acc[1] + hb[j + 1];
+      if (j == 0) tnet1[r] = tn;
+      row[C_TH1 + j] = tp.theta[j];
+      row[C_W1 + j] = tp.theta_rate[j];
+      /* the hydraulic torque also overcomes friction (at the planned speed) */
+      row[C_PL1 + j] = (tn + friction(&m->actuator[j].p, tp.theta_rate[j])) / mo->dm[j];
+    }
+  }
+  /* predicted twist */
+  if (mo->k_col > 0.0) {
+    if (mo->p.precomp == HS_PRECOMP_MODAL || mo->p.damping.enabled) {
+      double wc, zc;
+      hs_column_top_mode(m, &wc, &zc);
+      const double jm = mo->k_col / (wc * wc), cm = 2.0 * zc * wc * jm;
+      /* RK4 on jm phi'' + cm phi' + k phi = -T_net1(t), the forcing linear in t */
+      double y0 = 0.0, y1 = 0.0;
+      const int sub = 4;
+      const double hh = TAB_DT / sub;
+      for (long r = 0; r < mo->n; ++r) {
+        double *row = mo->tab + r * C_NCOL;
+        row[C_PHI] = y0;
+        row[C_DPHI] = y1;
+        if (r + 1 == mo->n) break;
+        for (int s = 0; s < sub; ++s) {
+          double f0 = tnet1[r] + (tnet1[r + 1] - tnet1[r]) * s / sub;
+          double fm = tnet1[r] + (tnet1[r + 1] - tnet1[r]) * (s + 0.5) / sub;
+          double f1 = tnet1[r] + (tnet1[r + 1] - tnet1[r]) * (s + 1.0) / sub;
+#define ACC(p, v, f) ((-(f) - cm * (v) - mo->k_col * (p)) / jm)
+          double k1p = y1, k1v = ACC(y0, y1, f0);
+          double k2p = y1 + 0.5 * hh * k1v, k2v = ACC(y0 + 0.5 * hh * k1p, k2p, fm);
+          double k3p = y1 + 0.5 * hh * k2v, k3v = ACC(y0 + 0.5 * hh * k2p, k3p, fm);
+          double k4p = y1 + hh * k3v, k4v = ACC(y0 + hh * k3p, k4p, f1);
+#undef ACC
+          y0 += hh / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p);
+          y1 += hh / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+      }
+    }
+    if (mo->p.precomp == HS_PRECOMP_STATIC || (mo->p.precomp == HS_PRECOMP_NONE &&
+                                               !mo->p.damping.enabled)) {
+      for (long r = 0; r < mo->n; ++r) mo->tab[r * C_NCOL + C_PHI] = -tnet1[r] / mo->k_col;
+      for (long r = 0; r < mo->n; ++r) {
+        long a = r > 0 ? r - 1 : r, b = r + 1 < mo->n ? r + 1 : r;
+        mo->tab[r * C_NCOL + C_DPHI] =
+            b > a ? (mo->tab[b * C_NCOL + C_PHI] - mo->tab[a * C_NCOL + C_PHI]) / ((double)(b - a) * TAB_DT)
+                  : 0.0;
+      }
+    }
+  }
+  free(tnet1);
+  /* the damping's reference is always the pre-compensated plan: with the end effector on
+   * the path, joint 1 takes up the twist */
+  const int compensate = mo->p.precomp != HS_PRECOMP_NONE || mo->p.damping.enabled;
+  for (long r = 0; r < mo->n; ++r) {
+    double *row = mo->tab + r * C_NCOL;
+    const double dsp = compensate ? -row[C_PHI] : 0.0;
+    row[C_DSP1] = mo->p.precomp != HS_PRECOMP_NONE ? dsp : 0.0;
+    row[C_TH1] += dsp;
+    row[C_W1] -= compensate ? row[C_DPHI] : 0.0;
+  }
+  /* load flow with the compression term, and the planned openings */
+  const double beta = hs_fluid_bulk_modulus(&m->fluid, 0.5 * (m->p_supply + m->p_tank));
+  for (long r = 0; r < mo->n; ++r) {
+    double *row = mo->tab + r * C_NCOL;
+    long a = r > 0 ? r - 1 : r, b = r + 1 < mo->n ? r + 1 : r;
+    for (int j = 0; j < 2; ++j) {
+      const hs_actuator_params *ap = &m->actuator[j].p;
+      const double dpl = b > a ? (mo->tab[b * C_NCOL + C_PL1 + j] - mo->tab[a * C_NCOL + C_PL1 + j]) /
+                                     ((double)(b - a) * TAB_DT)
+                               : 0.0;
+      /* V_a + V_b is the same at every angle */
+      const double vt = 2.0 * ap->dead_volume + ap->displacement * (ap->angle_max - ap->angle_min);
+      const double pl = row[C_PL1 + j];
+      const double ql = mo->dm[j] * row[C_W1 + j] + ap->leak_laminar * pl + vt / (4.0 * beta) * dpl;
+      row[C_QL1 + j] = ql;
+      row[C_X1 + j] = opening(mo->k_land[j], ql, m->p_supply, m->p_tank,
+                              0.5 * (m->p_supply + m->p_tank + pl),
+                              0.5 * (m->p_supply + m->p_tank - pl));
+    }
+  }
+  return HS_OK;
+}
+
+static void lookup(const hs_motion *mo, double t, double *out) {
+  double r = (t - mo->t0) / TAB_DT;
+  long i = (long)floor(r);
+  if (i < 0) {
+    i = 0;
+    r = 0.0;
+  }
+  if (i >= mo->n - 1) {
+    memcpy(out, mo->tab + (mo->n - 1) * C_NCOL, sizeof(double) * C_NCOL);
+    return;
+  }
+  const double w = r - (double)i;
+  const double *a = mo->tab + i * C_NCOL, *b = a + C_NCOL;
+  for (int c = 0; c < C_NCOL; ++c) out[c] = a[c] + w * (b[c] - a[c]);
+}
+
+int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj *tr,
+                     const hs_sense_params *sense, const hs_pid_params *pd1, double h,
+                     double t_end, hs_motion **out, hs_error *err) {
+  *out = NULL;
+  for (int j = 0; j < 2; ++j)
+    if (!(isfinite(p->ff_gain[j]) && p->ff_gain[j] >= 0.0 && p->ff_gain[j] <= 2.0))
+      return hs_error_set(err, HS_EINVAL, "control.ff.joint%d_gain = %g: must be in [0, 2] "
+                          "(0 = off, 1 = full feed-forward)", j + 1, p->ff_gain[j]);
+  if (p->precomp != HS_PRECOMP_NONE && p->precomp != HS_PRECOMP_STATIC &&
+      p->precomp != HS_PRECOMP_MODAL)
+    return hs_error_set(err, HS_EINVAL, "control.precomp.mode = %d: must be none, static or "
+                        "modal", (int)p->precomp);
+  if (!(isfinite(p->camera_crossover) && p->camera_crossover >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.estimator.camera_crossover_Hz = %g: must be "
+                        ">= 0 (0 = camera not used)", p->camera_crossover);
+  if (!(isfinite(p->sensor_crossover) && p->sensor_crossover >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.estimator.sensor_crossover_Hz = %g: must be "
+                        ">= 0 (0 = twist sensor not used)", p->sensor_crossover);
+  if (p->sensor_crossover > 0.0 && !(sense->twist_rate > 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.estimator.sensor_crossover_Hz = %g Hz needs "
+                        "a twist sensor: sense.twist.rate_Hz = 0 (not fitted)",
+                        p->sensor_crossover);
+  if (!hs_motion_active(p)) return HS_OK;
+  if (!tr->cartesian)
+    return hs_error_set(err, HS_EINVAL, "control: feed-forward, pre-compensation and damping "
+                        "need a Cartesian trajectory (traj.kind line, waypoints or cycle), not %s",
+                        hs_traj_kind_name(tr->p.kind));
+  if ((p->precomp != HS_PRECOMP_NONE || p->damping.enabled) && !m->compliant)
+    return hs_error_set(err, HS_EINVAL, "control.%s: the support is rigid "
+                        "(plant.column.segments = 0): there is no twist",
+                        p->damping.enabled ? "damping.enabled" : "precomp.mode");
+  hs_motion *mo = calloc(1, sizeof *mo);
+  if (!mo) return hs_error_set(err, HS_ENOMEM, "control: cannot allocate");
+  int rc = HS_OK;
+  mo->p = *p;
+  mo->m = m;
+  mo->arm = &m->arm;
+  mo->h = h;
+  mo->k_col = m->compliant ? m->column.k_static : 0.0;
+  mo->kp1 = pd1->kp;
+  mo->td1 = pd1->td;
+  hs_arm_base_point(&m->arm, 0.0, mo->a0);
+  for (int j = 0; j < 2; ++j) {
+    mo->dm[j] = m->actuator[j].p.displacement;
+    mo->u_rated[j] = m->valve[j].rated_command;
+    mo->k_land[j] = m->valve[j].k_land;
+    mo->cmd_max[j] = m->valve[j].command_max;
+  }
+  /* the valve's lag and the damping gain at the first pose of the path */
+  hs_traj_point tp0;
+  hs_traj_eval_initial(tr, &tp0);
+  if (m->compliant) {
+    hs_j1_model lm;
+    if ((rc = hs_j1_model_build(m, pd1, tp0.theta, &lm, err))) goto fail;
+    mo->tau_v = lm.tau_v;
+    hs_j1_twist_mode(&lm, &mo->info.mode_omega, &mo->info.mode_zeta);
+    if (p->damping.enabled) {
+      double complex poles[HS_J1_NSTATE];
+      if ((rc = hs_damping_design(&lm, &p->damping, mo->K, poles, err))) goto fail;
+      mo->damping = 1;
+      memcpy(mo->info.K, mo->K, sizeof mo->K);
+      /* the pole pair of least damping ratio */
+      double zmin = INFINITY;
+      for (int i = 0; i < HS_J1_NSTATE; ++i) {
+        if (cimag(poles[i]) <= 0.0) continue;
+        double z = -creal(poles[i]) / cabs(poles[i]);
+        if (z < zmin) {
+          zmin = z;
+          mo->info.damped_omega = cabs(poles[i]);
+          mo->info.damped_zeta = z;
+        }
+      }
+      for (int i = 0; i < HS_J1_NSTATE; ++i)
+        if (creal(poles[i]) >= 0.0) {
+          rc = hs_error_set(err, HS_EINVAL, "control.damping: the designed loop is unstable "
+                            "(pole %g%+gi 1/s)", creal(poles[i]), cimag(poles[i]));
+          goto fail;
+        }
+    }
+  } else {
+    const hs_valve_params *vp = &m->valve[0].p;
+    mo->tau_v = (vp->coil_mode == HS_COIL_VOLTAGE ? vp->coil_inductance / vp->coil_resistance
+                                                  : vp->amp_time_constant) +
+                (vp->spool_order == HS_SPOOL_FIRST ? vp->spool_time_constant
+                                                   : 2.0 * vp->spool_zeta / vp->spool_wn);
+  }
+  mo->lead = p->ff_valve_lead ? mo->tau_v : 0.0;
+  mo->info.ff_lead = mo->lead;
+  /* estimator: bias gains per frame; history long enough for the longer latency */
+  const double fcam = sense->camera_rate > 0.0 ? sense->camera_rate : 1.0 / h;
+  if (p->camera_crossover > 0.0) {
+    if (mo->info.mode_omega > 0.0 && 2.0 * HS_PI * p->camera_crossover > 0.1 * mo->info.mode_omega) {
+      rc = hs_error_set(err, HS_EINVAL, "control.estimator.camera_crossover_Hz = %g Hz: must be "
+                        "below a tenth of the twist mode (%.3g Hz), so that the slow "
+                        "correction stays apart from the damping loop", p->camera_crossover,
+                        mo->info.mode_omega / (2.0 * HS_PI));
+      goto fail;
+    }
+    if (p->camera_crossover >= 0.5 * fcam) {
+      rc = hs_error_set(err, HS_EINVAL, "control.estimator.camera_crossover_Hz = %g Hz: must be "
+                        "below half the camera's frame rate (%g Hz)", p->camera_crossover, fcam);
+      goto fail;
+    }
+    mo->kappa_cam = 1.0 - exp(-2.0 * HS_PI * p->camera_crossover / fcam);
+  }
+  if (p->sensor_crossover > 0.0) {
+    if (p->sensor_crossover >= 0.5 * sense->twist_rate) {
+      rc = hs_error_set(err, HS_EINVAL, "control.estimator.sensor_crossover_Hz = %g Hz: must be "
+                        "below half the twist sensor's rate (%g Hz)", p->sensor_crossover,
+                        sense->twist_rate);
+      goto fail;
+    }
+    mo->kappa_sen = 1.0 - exp(-2.0 * HS_PI * p->sensor_crossover / sense->twist_rate);
+  }
+  mo->info.camera_kappa = mo->kappa_cam;
+  mo->info.sensor_kappa = mo->kappa_sen;
+  mo->lat_cam = sense->camera_latency;
+  mo->lat_sen = sense->twist_latency;
+  {
+    double lat = fmax(mo->lat_cam, mo->lat_sen);
+    double cap = ceil(lat / h) + 3.0;
+    if (cap > 1e7) {
+      rc = hs_error_set(err, HS_EINVAL, "control.estimator: a latency of %g s is %.3g samples, "
+                        "more than the history limit of 1e7", lat, cap);
+      goto fail;
+    }
+    mo->hist_cap = (int)cap;
+    mo->hist = calloc((size_t)mo->hist_cap * 4u, sizeof(double));
+    if (!mo->hist) {
+      rc = hs_error_set(err, HS_ENOMEM, "control: cannot allocate the estimator's history");
+      goto fail;
+    }
+  }
+  if ((rc = build_table(mo, tr, t_end + mo->lead, err))) goto fail;
+  hs_motion_reset(mo);
+  *out = mo;
+  return HS_OK;
+fail:
+  hs_motion_free(&mo);
+  return rc;
+}
+
+void hs_motion_free(hs_motion **mo) {
+  if (!mo || !*mo) return;
+  free((*mo)->tab);
+  free((*mo)->hist);
+  free(*mo);
+  *mo = NULL;
+}
+
+void hs_motion_reset(hs_motion *mo) {
+  mo->hist_head = mo->hist_count = 0;
+  mo->phi_f = mo->phi_f_prev = mo->dphi = mo->bias = mo->phi_hat = 0.0;
+  mo->th_prev = mo->dth = 0.0;
+  mo->primed = 0;
+  mo->x_hat = mo->u_last = 0.0;
+  memset(mo->row, 0, sizeof mo->row);
+}
+
+/* History entry nearest before tq, linear: phi_m and the joint angles at tq. */
+static void hist_at(const hs_motion *mo, double tq, double out[3]) {
+  const int cap = mo->hist_cap, n = mo->hist_count;
+  int k = (mo->hist_head - 1 + cap) % cap;
+  const double *r = mo->hist;
+  if (n == 0) {
+    out[0] = out[1] = out[2] = 0.0;
+    return;
+  }
+  if (tq >= r[4 * k]) {
+    memcpy(out, r + 4 * k + 1, 3 * sizeof(double));
+    return;
+  }
+  for (int m = 1; m < n; ++m) {
+    int prev = (k - 1 + cap) % cap;
+    double t0 = r[4 * prev], t1 = r[4 * k];
+    if (tq >= t0) {
+      double w = t1 > t0 ? (tq - t0) / (t1 - t0) : 1.0;
+      for (int c = 0; c < 3; ++c) out[c] = r[4 * prev + 1 + c] + w * (r[4 * k + 1 + c] - r[4 * prev + 1 + c]);
+      return;
+    }
+    k = prev;
+  }
+  memcpy(out, r + 4 * k + 1, 3 * sizeof(double));
+}
+
+void hs_motion_observe(hs_motion *mo, const hs_motion_sample *s) { mo->smp = *s; }
+
+void hs_motion_setpoint(hs_motion *mo, const hs_control_input *in, double sp[2]) {
+  (void)in;
+  const double t = mo->smp.t;
+  lookup(mo, t, mo->row);
+  if (mo->lead > 0.0) lookup(mo, t + mo->lead, mo->row_lead);
+  else memcpy(mo->row_lead, mo->row, sizeof mo->row);
+  sp[0] += mo->row[C_DSP1];
+}
+
+static void estimate(hs_motion *mo, const hs_control_input *in) {
+  const double h = mo->h;
+  const hs_motion_sample *sm = &mo->smp;
+  const hs_actuator_params *ap = &mo->m->actuator[0].p;
+  if (!mo->primed) mo->th_prev = in->theta[0];
+  const double dth_raw = (in->theta[0] - mo->th_prev) / h;
+  mo->th_prev = in->theta[0];
+  mo->dth += h / (RATE_TAU + h) * (dth_raw - mo->dth);
+  if (mo->k_col <= 0.0) return;
+  const double tq = mo->dm[0] * (sm->pa[0] - sm->pb[0]) - friction(ap, mo->dth);
+  const double phi_m = -tq / mo->k_col;
+  if (!mo->primed) mo->phi_f = mo->phi_f_prev = phi_m;
+  mo->phi_f += h / (EST_TAU + h) * (phi_m - mo->phi_f);
+  mo->dphi += h / (RATE_TAU + h) * ((mo->phi_f - mo->phi_f_prev) / h - mo->dphi);
+  mo->phi_f_prev = mo->phi_f;
+  mo->primed = 1;
+  /* history for the delayed sources */
+  double *slot = mo->hist + 4 * mo->hist_head;
+  slot[0] = sm->t;
+  slot[1] = mo->phi_f;
+  slot[2] = in->theta[0];
+  slot[3] = in->theta[1];
+  mo->hist_head = (mo->hist_head + 1) % mo->hist_cap;
+  if (mo->hist_count < mo->hist_cap) ++mo->hist_count;
+  if (mo->kappa_cam > 0.0 && sm->camera_new && in->camera_valid && sm->t >= mo->lat_cam) {
+    double past[3], fk[2];
+    hist_at(mo, sm->t - mo->lat_cam, past);
+    hs_arm_fk(mo->arm, past[1], past[2], fk);
+    const double c_enc[2] = {mo->a0[0] + fk[0], mo->a0[1] + fk[1]};
+    const double phi_cam = hs_twist_estimate(c_enc, in->ee_camera);
+    mo->bias += mo->kappa_cam * (phi_cam - past[0] - mo->bias);
+  }
+  if (mo->kappa_sen > 0.0 && sm->twist_new && sm->t >= mo->lat_sen) {
+    double past[3];
+    hist_at(mo, sm->t - mo->lat_sen, past);
+    mo->bias += mo->kappa_sen * (sm->twist_sensor - past[0] - mo->bias);
+  }
+  mo->phi_hat = mo->phi_f + mo->bias;
+}
+
+void hs_motion_command(hs_motion *mo, const hs_control_input *in, const hs_controller *c,
+                       double u[2]) {
+  const hs_model *m = mo->m;
+  estimate(mo, in);
+  const double *rl = mo->row_lead, *r = mo->row;
+  for (int j = 0; j < 2; ++j) {
+    if (mo->p.ff_gain[j] == 0.0) continue;
+    const double x = opening(mo->k_land[j], rl[C_QL1 + j], m->p_supply, m->p_tank,
+                             mo->smp.pa[j], mo->smp.pb[j]);
+    u[j] += mo->p.ff_gain[j] * x * mo->u_rated[j];
+  }
+  if (mo->damping) {
+    const double dz[HS_J1_NSTATE] = {
+        mo->phi_hat - r[C_PHI],
+        in->theta[0] - r[C_TH1],
+        mo->dphi - r[C_DPHI],
+        mo->dth - r[C_W1],
+        mo->smp.pa[0] - mo->smp.pb[0] - r[C_PL1],
+        mo->x_hat - r[C_X1],
+        c->pid[0].deriv + mo->kp1 * mo->td1 * r[C_W1],
+    };
+    double du = 0.0;
+    for (int i = 0; i < HS_J1_NSTATE; ++i) du -= mo->K[i] * dz[i];
+    u[0] += du;
+  }
+  for (int j = 0; j < 2; ++j) {
+    if (u[j] > mo->cmd_max[j]) u[j] = mo->cmd_max[j];
+    if (u[j] < -mo->cmd_max[j]) u[j] = -mo->cmd_max[j];
+  }
+  /* the spool by the valve's one-lag model, for the next sample */
+  mo->x_hat += mo->h / (mo->tau_v + mo->h) * (u[0] / mo->u_rated[0] - mo->x_hat);
+  mo->u_last = u[0];
+}
+
+double hs_motion_twist_estimate(const hs_motion *mo) { return mo->phi_hat; }
+double hs_motion_twist_planned(const hs_motion *mo) { return mo->row[C_PHI]; }
+
+void hs_motion_get_info(const hs_motion *mo, hs_motion_info *info) { *info = mo->info; }
