@@ -55,6 +55,7 @@ typedef struct hs_j1_model {
   double r_ee;              /* m, end effector from the column axis */
   double tau_v;             /* s */
   double u_rated;           /* V or A */
+  double cp;                /* Pa/m^3: beta_e (1/V_a + 1/V_b), load pressure per volume */
 } hs_j1_model;
 
 /* The model at joint angles theta (rad) with joint 1's PD pd (control.h). HS_EINVAL on a
@@ -80,6 +81,30 @@ void hs_damping_params_default(hs_damping_params *p);
  * eigenvalues of A - B K are written to poles[7] when poles is not NULL. */
 int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double K[HS_J1_NSTATE],
                       double complex poles[HS_J1_NSTATE], hs_error *err);
+
+/* The state for the damping law comes from an observer (a steady-state Kalman filter) on
+ * the same model: measured theta1 (encoder) and p_L (pressure transducers), the damping
+ * command u_d as the known input; process noise a torque on the column top and on the arm
+ * and a flow into the load, measurement noise the sensors' (values below: a 20 N m
+ * disturbance and 1e-5 m^3/s of flow error correlated over 1 ms; an encoder of 1e-4 rad;
+ * a transducer of 0.05 MPa, 0.25 % of a 20 MPa range). Designed like the regulator (the
+ * dual Riccati equation at the design period), then held over the controller's period h:
+ *   z_{k+1} = Phi z_k + g_u u_k + g_y y_k   (exact zero-order hold of the observer). */
+#define HS_OBS_TORQUE_NOISE 20.0   /* N m */
+#define HS_OBS_FLOW_NOISE 1e-5     /* m^3/s */
+#define HS_OBS_NOISE_TIME 1e-3     /* s */
+#define HS_OBS_ANGLE_NOISE 1e-4    /* rad */
+#define HS_OBS_PRESSURE_NOISE 0.05e6 /* Pa */
+
+typedef struct hs_observer {
+  double phi[HS_J1_NSTATE][HS_J1_NSTATE];
+  double gu[HS_J1_NSTATE];
+  double gy[HS_J1_NSTATE][2]; /* inputs: theta1 deviation (rad), p_L deviation (Pa) */
+} hs_observer;
+
+/* The observer for sample period h; its continuous poles to poles[7] if not NULL. */
+int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob,
+                        double complex poles[HS_J1_NSTATE], hs_error *err);
 
 #ifdef __cplusplus
 }

@@ -97,7 +97,6 @@ int hs_precomp_mode_parse(const char *s, hs_precomp_mode *out); /* none static m
 /* ---- runtime (motion.c): created by the experiment ---- */
 struct hs_model;
 struct hs_traj;
-struct hs_controller;
 struct hs_control_input;
 struct hs_sense_params;
 struct hs_pid_params;
@@ -128,8 +127,7 @@ void hs_motion_observe(hs_motion *mo, const hs_motion_sample *s);
 /* The hook of hs_controller_update: before the PID loops, correct the set points (pre-
  * compensation); after them, add feed-forward and damping to u (then saturated). */
 void hs_motion_setpoint(hs_motion *mo, const struct hs_control_input *in, double sp[2]);
-void hs_motion_command(hs_motion *mo, const struct hs_control_input *in,
-                       const struct hs_controller *c, double u[2]);
+void hs_motion_command(hs_motion *mo, const struct hs_control_input *in, double u[2]);
 
 /* Last twist estimate (rad) and the planned (predicted) twist at the last sample. */
 double hs_motion_twist_estimate(const hs_motion *mo);

@@ -71,6 +71,7 @@ int hs_j1_model_build(const hs_model *m, const hs_pid_params *pd, const double t
     A[rows[r]][HS_J1_PL] = inv[r][1] * dm;
     A[rows[r]][HS_J1_DTHETA] = inv[r][1] * -ap->viscous;
   }
+  out->cp = cp;
   A[HS_J1_PL][HS_J1_SPOOL] = cp * kq;
   A[HS_J1_PL][HS_J1_DTHETA] = -cp * dm;
   A[HS_J1_PL][HS_J1_PL] = -cp * ap->leak_laminar;
@@ -306,6 +307,74 @@ static void matexp(int n, const double *a, double *e) {
   for (int s = 0; s < sq; ++s) matmul(n, e, e, e);
 }
 
+/* Discrete algebraic Riccati equation P = A'PA - A'PB (R + B'PB)^-1 B'PA + Q in the form
+ * of the structure-preserving doubling algorithm (Chu, Fan & Lin 2005): with G = B R^-1 B',
+ *   W = I + G H,  A <- A W^-1 A,  G <- G + A W^-1 G A',  H <- H + A' H W^-1 A,
+ * H converging quadratically to P. n x n row-major; 0, or 1 if it fails. */
+static int dare(int n, const double *A, const double *G0, const double *Q, double *P) {
+  double Ak[NMAX * NMAX], G[NMAX * NMAX], Hk[NMAX * NMAX];
+  const size_t sz = sizeof(double) * (size_t)(n * n);
+  memcpy(Ak, A, sz);
+  memcpy(G, G0, sz);
+  memcpy(Hk, Q, sz);
+  for (int it = 0; it < 80; ++it) {
+    double W[NMAX * NMAX], WiA[NMAX * NMAX], WiG[NMAX * NMAX], T1[NMAX * NMAX], At[NMAX * NMAX];
+    matmul(n, G, Hk, W);
+    for (int i = 0; i < n; ++i) W[i * n + i] += 1.0;
+    if (matdiv(n, W, Ak, WiA) || matdiv(n, W, G, WiG)) return 1;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) At[i * n + j] = Ak[j * n + i];
+    double Hn[NMAX * NMAX];
+    matmul(n, At, Hk, T1);
+    matmul(n, T1, WiA, T1);
+    for (int i = 0; i < n * n; ++i) Hn[i] = Hk[i] + T1[i];
+    matmul(n, Ak, WiG, T1);
+    matmul(n, T1, At, T1);
+    for (int i = 0; i < n * n; ++i) G[i] += T1[i];
+    matmul(n, Ak, WiA, Ak);
+    double dh = 0.0, hn = 0.0;
+    for (int i = 0; i < n * n; ++i) {
+      dh = fmax(dh, fabs(Hn[i] - Hk[i]));
+      hn = fmax(hn, fabs(Hn[i]));
+    }
+    memcpy(Hk, Hn, sz);
+    if (dh <= 1e-12 * hn) {
+      memcpy(P, Hk, sz);
+      return 0;
+    }
+  }
+  return 1;
+}
+
+/* Zero-order hold of x' = A x + B u (n states, m inputs) over h:
+ * exp([[A, B], [0, 0]] h) = [[Ad, Bd], [0, I]]. */
+static void zoh(int n, int m, const double *A, const double *B, double h, double *Ad, double *Bd) {
+  const int na = n + m;
+  double aug[NMAX * NMAX] = {0}, e[NMAX * NMAX];
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) aug[i * na + j] = A[i * n + j] * h;
+    for (int j = 0; j < m; ++j) aug[i * na + n + j] = B[i * m + j] * h;
+  }
+  matexp(na, aug, e);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) Ad[i * n + j] = e[i * na + j];
+    for (int j = 0; j < m; ++j) Bd[i * m + j] = e[i * na + n + j];
+  }
+}
+
+/* The model in scaled states (load pressure in MPa), so that the Riccati iterations see
+ * entries of comparable size. */
+static void scaled(const hs_j1_model *lm, double S[N], double As[N * N], double Bs[N]) {
+  for (int i = 0; i < N; ++i) S[i] = 1.0;
+  S[HS_J1_PL] = 1e-6;
+  for (int i = 0; i < N; ++i) {
+    Bs[i] = S[i] * lm->B[i];
+    for (int j = 0; j < N; ++j) As[i * N + j] = S[i] * lm->A[i][j] / S[j];
+  }
+}
+
+#define DESIGN_DT 1e-4 /* s, discretisation of the designs (far below every time constant) */
+
 int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double K[N],
                       double complex poles[N], hs_error *err) {
   if (!(isfinite(p->ee_tol) && p->ee_tol > 0.0))
@@ -317,80 +386,28 @@ int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double 
     return hs_error_set(err, HS_EINVAL, "control.damping.command_max = %g: must be >= 0 "
                         "(0 = half the rated command)", p->command_max);
   const double umax = p->command_max > 0.0 ? p->command_max : 0.5 * lm->u_rated;
-  /* state scaling to comparable magnitudes: angles in mrad-ish units do not matter, the
-   * pressure (Pa) does: z_s = S z with the load pressure in MPa */
-  double S[N];
-  for (int i = 0; i < N; ++i) S[i] = 1.0;
-  S[HS_J1_PL] = 1e-6;
-  double As[N * N], Bs[N];
-  for (int i = 0; i < N; ++i) {
-    Bs[i] = S[i] * lm->B[i];
-    for (int j = 0; j < N; ++j) As[i * N + j] = S[i] * lm->A[i][j] / S[j];
-  }
-  /* zero-order hold at hd: exp([[A, B], [0, 0]] hd) = [[Ad, Bd], [0, 1]] */
-  const double hd = 1e-4;
-  const int n1 = N + 1;
-  double aug[NMAX * NMAX] = {0}, eaug[NMAX * NMAX];
-  for (int i = 0; i < N; ++i) {
-    for (int j = 0; j < N; ++j) aug[i * n1 + j] = As[i * N + j] * hd;
-    aug[i * n1 + N] = Bs[i] * hd;
-  }
-  matexp(n1, aug, eaug);
-  double Ad[N * N], Bd[N];
-  for (int i = 0; i < N; ++i) {
-    for (int j = 0; j < N; ++j) Ad[i * N + j] = eaug[i * n1 + j];
-    Bd[i] = eaug[i * n1 + N];
-  }
+  double S[N], As[N * N], Bs[N], Ad[N * N], Bd[N];
+  scaled(lm, S, As, Bs);
+  const double hd = DESIGN_DT;
+  zoh(N, 1, As, Bs, hd, Ad, Bd);
   /* cost: (e/emax)^2 + (e'/vmax)^2, e = r (phi + theta1); (u/umax)^2; times hd */
   double c1[N] = {0}, c2[N] = {0};
   c1[HS_J1_PHI] = c1[HS_J1_THETA] = lm->r_ee / p->ee_tol;
   c2[HS_J1_DPHI] = c2[HS_J1_DTHETA] = lm->r_ee / p->ee_rate_tol;
-  double Q[N * N], G[N * N];
+  double Q[N * N], G[N * N], P[N * N];
   const double R = hd / (umax * umax);
   for (int i = 0; i < N; ++i)
     for (int j = 0; j < N; ++j) {
       Q[i * N + j] = hd * (c1[i] * c1[j] + c2[i] * c2[j]) / (S[i] * S[j]);
       G[i * N + j] = Bd[i] * Bd[j] / R;
     }
-  /* structure-preserving doubling: A_{k+1} = A W^-1 A, G_{k+1} = G + A W^-1 G A^T,
-   * H_{k+1} = H + A^T H W^-1 A, W = I + G H; H -> the Riccati solution P */
-  double Ak[N * N], Hk[N * N];
-  memcpy(Ak, Ad, sizeof Ak);
-  memcpy(Hk, Q, sizeof Hk);
-  int converged = 0;
-  for (int it = 0; it < 60 && !converged; ++it) {
-    double W[N * N], WiA[N * N], WiG[N * N], T1[N * N], At[N * N];
-    matmul(N, G, Hk, W);
-    for (int i = 0; i < N; ++i) W[i * N + i] += 1.0;
-    if (matdiv(N, W, Ak, WiA) || matdiv(N, W, G, WiG))
-      return hs_error_set(err, HS_EINVAL, "control.damping: the Riccati iteration is singular");
-    for (int i = 0; i < N; ++i)
-      for (int j = 0; j < N; ++j) At[i * N + j] = Ak[j * N + i];
-    double Hn[N * N], Gn[N * N], An[N * N];
-    matmul(N, At, Hk, T1);
-    matmul(N, T1, WiA, T1);
-    for (int i = 0; i < N * N; ++i) Hn[i] = Hk[i] + T1[i];
-    matmul(N, Ak, WiG, T1);
-    matmul(N, T1, At, T1);
-    for (int i = 0; i < N * N; ++i) Gn[i] = G[i] + T1[i];
-    matmul(N, Ak, WiA, An);
-    double dh = 0.0, hn = 0.0;
-    for (int i = 0; i < N * N; ++i) {
-      dh = fmax(dh, fabs(Hn[i] - Hk[i]));
-      hn = fmax(hn, fabs(Hn[i]));
-    }
-    memcpy(Hk, Hn, sizeof Hk);
-    memcpy(G, Gn, sizeof G);
-    memcpy(Ak, An, sizeof Ak);
-    converged = dh <= 1e-12 * hn;
-  }
-  if (!converged)
+  if (dare(N, Ad, G, Q, P))
     return hs_error_set(err, HS_EINVAL, "control.damping: the Riccati equation did not converge");
   /* K = (R + Bd' P Bd)^-1 Bd' P Ad, back to SI states */
   double PB[N], den = R;
   for (int i = 0; i < N; ++i) {
     PB[i] = 0.0;
-    for (int j = 0; j < N; ++j) PB[i] += Hk[i * N + j] * Bd[j];
+    for (int j = 0; j < N; ++j) PB[i] += P[i * N + j] * Bd[j];
     den += Bd[i] * PB[i];
   }
   for (int j = 0; j < N; ++j) {
@@ -404,6 +421,101 @@ int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double 
       for (int j = 0; j < N; ++j) Acl[i * N + j] = lm->A[i][j] - lm->B[i] * K[j];
     if (hs_eig_all(Acl, N, poles) != HS_OK)
       return hs_error_set(err, HS_EINVAL, "control.damping: closed-loop eigenvalues failed");
+  }
+  return HS_OK;
+}
+
+int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob,
+                        double complex poles[N], hs_error *err) {
+  memset(ob, 0, sizeof *ob);
+  if (!(isfinite(h) && h > 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping: observer period %g s", h);
+  double S[N], As[N * N], Bs[N];
+  scaled(lm, S, As, Bs);
+  /* measured: theta1 (rad) and p_L (MPa in the scaled states) */
+  const int ny = 2;
+  double C[2 * N] = {0};
+  C[0 * N + HS_J1_THETA] = 1.0;
+  C[1 * N + HS_J1_PL] = 1.0;
+  /* process noise: a torque on each body and a flow into the load (intensities W per
+   * second), measurement noise per sample of hd */
+  const double hd = DESIGN_DT;
+  double Gw[N * 3] = {0};
+  const double m00 = lm->jc + lm->ja; /* [phi, theta] block with joint 2 held */
+  const double m01 = lm->ja, m11 = lm->ja;
+  const double det = m00 * m11 - m01 * m01;
+  const double inv[2][2] = {{m11 / det, -m01 / det}, {-m01 / det, m00 / det}};
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c) Gw[(r == 0 ? HS_J1_DPHI : HS_J1_DTHETA) * 3 + c] = inv[r][c];
+  Gw[HS_J1_PL * 3 + 2] = S[HS_J1_PL] * lm->cp;
+  const double w[3] = {HS_OBS_TORQUE_NOISE * HS_OBS_TORQUE_NOISE * HS_OBS_NOISE_TIME,
+                       HS_OBS_TORQUE_NOISE * HS_OBS_TORQUE_NOISE * HS_OBS_NOISE_TIME,
+                       HS_OBS_FLOW_NOISE * HS_OBS_FLOW_NOISE * HS_OBS_NOISE_TIME};
+  double Ad[N * N], Bd[N], At[N * N], Qd[N * N], Gd[N * N], P[N * N];
+  zoh(N, 1, As, Bs, hd, Ad, Bd);
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) {
+      double q = 0.0;
+      for (int k = 0; k < 3; ++k) q += Gw[i * 3 + k] * w[k] * Gw[j * 3 + k];
+      Qd[i * N + j] = q * hd;
+      At[i * N + j] = Ad[j * N + i];
+    }
+  const double rv[2] = {HS_OBS_ANGLE_NOISE * HS_OBS_ANGLE_NOISE,
+                        1e-12 * HS_OBS_PRESSURE_NOISE * HS_OBS_PRESSURE_NOISE};
+  for (int i = 0; i < N; ++i)
+    for (int j = 0; j < N; ++j) {
+      double g = 0.0;
+      for (int k = 0; k < ny; ++k) g += C[k * N + i] * C[k * N + j] / rv[k];
+      Gd[i * N + j] = g;
+    }
+  /* the filter's Riccati equation is the regulator's for the dual system (A', C') */
+  if (dare(N, At, Gd, Qd, P))
+    return hs_error_set(err, HS_EINVAL, "control.damping: the observer's Riccati equation did "
+                        "not converge");
+  /* predictor gain L_d = Ad P C' (C P C' + R)^-1, continuous L = L_d / hd */
+  double PC[N * 2], S2[4];
+  for (int i = 0; i < N; ++i)
+    for (int k = 0; k < ny; ++k) {
+      double s = 0.0;
+      for (int j = 0; j < N; ++j) s += P[i * N + j] * C[k * N + j];
+      PC[i * 2 + k] = s;
+    }
+  for (int a = 0; a < ny; ++a)
+    for (int b = 0; b < ny; ++b) {
+      double s = a == b ? rv[a] : 0.0;
+      for (int i = 0; i < N; ++i) s += C[a * N + i] * PC[i * 2 + b];
+      S2[a * 2 + b] = s;
+    }
+  const double d2 = S2[0] * S2[3] - S2[1] * S2[2];
+  const double Si[4] = {S2[3] / d2, -S2[1] / d2, -S2[2] / d2, S2[0] / d2};
+  double L[N * 2];
+  for (int i = 0; i < N; ++i) {
+    double apc[2] = {0.0, 0.0};
+    for (int j = 0; j < N; ++j)
+      for (int k = 0; k < 2; ++k) apc[k] += Ad[i * N + j] * PC[j * 2 + k];
+    for (int k = 0; k < 2; ++k) L[i * 2 + k] = (apc[0] * Si[0 * 2 + k] + apc[1] * Si[1 * 2 + k]) / hd;
+  }
+  /* x' = (A - L C) x + B u + L y, held over h: x_{k+1} = Phi x_k + Gu u_k + Gy y_k */
+  double Ao[N * N], Bo[N * 3];
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) {
+      double lc = L[i * 2 + 0] * C[0 * N + j] + L[i * 2 + 1] * C[1 * N + j];
+      Ao[i * N + j] = As[i * N + j] - lc;
+    }
+    Bo[i * 3 + 0] = Bs[i];
+    Bo[i * 3 + 1] = L[i * 2 + 0];
+    Bo[i * 3 + 2] = L[i * 2 + 1];
+  }
+  if (poles && hs_eig_all(Ao, N, poles) != HS_OK)
+    return hs_error_set(err, HS_EINVAL, "control.damping: observer eigenvalues failed");
+  double Phi[N * N], Gm[N * 3];
+  zoh(N, 3, Ao, Bo, h, Phi, Gm);
+  /* back to SI states: x_SI = x_s / S */
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) ob->phi[i][j] = Phi[i * N + j] / S[i] * S[j];
+    ob->gu[i] = Gm[i * 3 + 0] / S[i];
+    ob->gy[i][0] = Gm[i * 3 + 1] / S[i];
+    ob->gy[i][1] = Gm[i * 3 + 2] / S[i] * 1e-6; /* input p_L in Pa, scaled to MPa */
   }
   return HS_OK;
 }

@@ -55,7 +55,9 @@ struct hs_motion {
   /* damping */
   int damping;
   double K[HS_J1_NSTATE];
-  double tau_v, x_hat, u_last;
+  hs_observer obs;          /* of the deviations from the plan */
+  double xo[HS_J1_NSTATE];  /* the observer's state */
+  double tau_v, u_last;
   hs_motion_info info;
   hs_motion_sample smp;     /* this sample's extra readings */
 };
@@ -199,7 +201,7 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
   for (long r = 0; r < mo->n; ++r) {
     double *row = mo->tab + r * C_NCOL;
     const double dsp = compensate ? -row[C_PHI] : 0.0;
-    row[C_DSP1] = mo->p.precomp != HS_PRECOMP_NONE ? dsp : 0.0;
+    row[C_DSP1] = dsp;
     row[C_TH1] += dsp;
     row[C_W1] -= compensate ? row[C_DPHI] : 0.0;
   }
@@ -303,6 +305,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
       if ((rc = hs_damping_design(&lm, &p->damping, mo->K, poles, err))) goto fail;
       mo->damping = 1;
       memcpy(mo->info.K, mo->K, sizeof mo->K);
+      if ((rc = hs_damping_observer(&lm, h, &mo->obs, NULL, err))) goto fail;
       /* the pole pair of least damping ratio */
       double zmin = INFINITY;
       for (int i = 0; i < HS_J1_NSTATE; ++i) {
@@ -397,7 +400,8 @@ void hs_motion_reset(hs_motion *mo) {
   mo->phi_f = mo->phi_f_prev = mo->dphi = mo->bias = mo->phi_hat = 0.0;
   mo->th_prev = mo->dth = 0.0;
   mo->primed = 0;
-  mo->x_hat = mo->u_last = 0.0;
+  mo->u_last = 0.0;
+  memset(mo->xo, 0, sizeof mo->xo);
   memset(mo->row, 0, sizeof mo->row);
 }
 
@@ -478,37 +482,42 @@ static void estimate(hs_motion *mo, const hs_control_input *in) {
   mo->phi_hat = mo->phi_f + mo->bias;
 }
 
-void hs_motion_command(hs_motion *mo, const hs_control_input *in, const hs_controller *c,
-                       double u[2]) {
+void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   const hs_model *m = mo->m;
   estimate(mo, in);
   const double *rl = mo->row_lead, *r = mo->row;
+  double u_pre = 0.0;
   for (int j = 0; j < 2; ++j) {
     if (mo->p.ff_gain[j] == 0.0) continue;
     const double x = opening(mo->k_land[j], rl[C_QL1 + j], m->p_supply, m->p_tank,
                              mo->smp.pa[j], mo->smp.pb[j]);
     u[j] += mo->p.ff_gain[j] * x * mo->u_rated[j];
   }
+  u_pre = u[0];
+  double du = 0.0;
   if (mo->damping) {
-    const double dz[HS_J1_NSTATE] = {
-        mo->phi_hat - r[C_PHI],
-        in->theta[0] - r[C_TH1],
-        mo->dphi - r[C_DPHI],
-        mo->dth - r[C_W1],
-        mo->smp.pa[0] - mo->smp.pb[0] - r[C_PL1],
-        mo->x_hat - r[C_X1],
-        c->pid[0].deriv + mo->kp1 * mo->td1 * r[C_W1],
-    };
-    double du = 0.0;
-    for (int i = 0; i < HS_J1_NSTATE; ++i) du -= mo->K[i] * dz[i];
+    /* the observer's deviation estimate, its twist corrected by the slow bias */
+    for (int i = 0; i < HS_J1_NSTATE; ++i) du -= mo->K[i] * mo->xo[i];
+    du -= mo->K[HS_J1_PHI] * mo->bias;
     u[0] += du;
   }
   for (int j = 0; j < 2; ++j) {
     if (u[j] > mo->cmd_max[j]) u[j] = mo->cmd_max[j];
     if (u[j] < -mo->cmd_max[j]) u[j] = -mo->cmd_max[j];
   }
-  /* the spool by the valve's one-lag model, for the next sample */
-  mo->x_hat += mo->h / (mo->tau_v + mo->h) * (u[0] / mo->u_rated[0] - mo->x_hat);
+  if (mo->damping) {
+    /* the input the observer sees is the damping command as applied (after saturation) */
+    const double applied = u[0] - u_pre;
+    const double y[2] = {in->theta[0] - r[C_TH1], mo->smp.pa[0] - mo->smp.pb[0] - r[C_PL1]};
+    double xn[HS_J1_NSTATE];
+    for (int i = 0; i < HS_J1_NSTATE; ++i) {
+      double v = mo->obs.gu[i] * applied + mo->obs.gy[i][0] * y[0] + mo->obs.gy[i][1] * y[1];
+      for (int j = 0; j < HS_J1_NSTATE; ++j) v += mo->obs.phi[i][j] * mo->xo[j];
+      xn[i] = v;
+    }
+    memcpy(mo->xo, xn, sizeof xn);
+    mo->phi_hat = r[C_PHI] + mo->xo[HS_J1_PHI] + mo->bias;
+  }
   mo->u_last = u[0];
 }
 

@@ -118,7 +118,7 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
     c->u[i] = u[i] =
         hs_pid_update(&c->pid[i], c->setpoint[i], in->theta_ref_rate[i], in->theta[i]);
   if (c->ext) {
-    hs_motion_command(c->ext, in, c, u);
+    hs_motion_command(c->ext, in, u);
     c->u[0] = u[0];
     c->u[1] = u[1];
   }
