@@ -157,6 +157,13 @@ int hs_experiment_preset(const char *name, hs_experiment_params *out);
 const char *const *hs_experiment_preset_names(void);
 const char *hs_experiment_preset_description(const char *name);
 
+/* Motion-control schemes (docs/control.md): "pd", "paper000", "damped", "ff", "shaped",
+ * "precomp", "lqg", "full". Applying one sets its keys on top of any move (the presets
+ * line-ff, ..., line-full are line-optimal with the scheme). HS_EINVAL if unknown. */
+int hs_experiment_apply_scheme(const char *name, hs_experiment_params *p);
+const char *const *hs_experiment_scheme_names(void); /* NULL-terminated */
+const char *hs_experiment_scheme_description(const char *name);
+
 /* Validates everything, builds model, sensors, controller, trajectory, sim and the full
  * record. *out is NULL on error. */
 int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_error *err);

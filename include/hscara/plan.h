@@ -182,6 +182,28 @@ double hs_plan_check_profile(const hs_plan_limits *l, const double p0[2], const 
 
 void hs_plan_config_default(hs_plan_config *c);
 
+/* What a given reference demands of the plant, sampled at n + 1 times over [t0, t1]:
+ * the hydraulic torques (inverse dynamics of the reference's joint accelerations plus
+ * friction), the load flows D_M w + C_L p_L, the twist a compensated move takes up. */
+struct hs_traj;
+typedef struct hs_plan_demand {
+  double torque_ratio[2];   /* -, max |T_hyd| / torque_max */
+  double torque_time[2];    /* s, where */
+  double flow_ratio[2];     /* -, max |Q| / (the valve's full-opening flow at that load
+                               pressure); inf where the load pressure exceeds p_s - p_t */
+  double flow_time[2];      /* s */
+  double supply_needed;     /* Pa gauge: the least supply pressure with which both torque and
+                               flow fit (this valve, this D_M, f_T = f_Q = 1) */
+  double rated_flow_needed[2]; /* m^3/s: the valve size (rated flow at rated_dp) with which
+                               the flow fits at this supply; inf if the torque does not */
+  double twist_max;         /* rad, max |T_net1| / k_col (0 on a rigid support) */
+  double stop_margin[2];    /* rad, least distance of the joint (joint 1 with the twist) to
+                               its stops; < 0: beyond a stop */
+} hs_plan_demand;
+int hs_plan_demand_traj(const hs_plan_limits *l, const struct hs_model *m,
+                        const struct hs_traj *tr, double t0, double t1, int n,
+                        hs_plan_demand *out);
+
 #ifdef __cplusplus
 }
 #endif

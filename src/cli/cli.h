@@ -27,6 +27,7 @@ extern const hs_cli_command hs_cmd_run;
 extern const hs_cli_command hs_cmd_params;
 extern const hs_cli_command hs_cmd_list;
 extern const hs_cli_command hs_cmd_reproduce;
+extern const hs_cli_command hs_cmd_plan;
 
 /* Prints "hscara: what: detail" to stderr. */
 void hs_cli_error(const char *what, const char *fmt, ...)

@@ -10,6 +10,7 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_params,
     &hs_cmd_list,
     &hs_cmd_reproduce,
+    &hs_cmd_plan,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 

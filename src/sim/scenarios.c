@@ -159,6 +159,103 @@ static void rig_params(hs_experiment_params *p, double kp, int exp) {
   p->settle_tol_angle = 0.36 * HS_DEG;
 }
 
+/* ---- motion-control schemes (motion.h, plan.h, shaper.h), each a set of keys on top of a
+ * move; the same for every move so that the comparison is on one plant ---- */
+
+/* flow feed-forward with the PD acting on the tracking error (derivative on the error: the
+ * feed-forward supplies the motion, the loops only correct it) */
+static void scheme_ff(hs_experiment_params *p) {
+  for (int i = 0; i < 2; ++i) {
+    p->control.motion.ff_gain[i] = 1.0;
+    p->control.joint[i].deriv_weight = 1.0;
+  }
+}
+
+static void scheme_lqg(hs_experiment_params *p) { p->control.motion.damping.enabled = 1; }
+
+/* what a robot would have: a PSD camera at 500 Hz with 2 ms delay and 0.05 mm noise, used
+ * for the slow correction of the model's twist estimate only (0.2 Hz, a twentieth of the
+ * ~4 Hz twist mode) */
+static void scheme_camera(hs_experiment_params *p) {
+  p->sense.camera_rate = 500.0;
+  p->sense.camera_latency = 2e-3;
+  p->sense.camera_noise = 5e-5;
+  p->control.motion.camera_crossover = 0.2;
+}
+
+static const char *const k_schemes[] = {"pd",      "paper000", "damped", "ff", "shaped",
+                                        "precomp", "lqg",      "full",   NULL};
+static const char *const k_scheme_desc[] = {
+    "conventional PD joint control",
+    "paper 000's set-point modification from the camera (twist gain 1)",
+    "the twist estimate fed back with gain -1 through a 50 ms low-pass (line-damped)",
+    "PD + flow feed-forward from the inverse dynamics (derivative on the error)",
+    "PD on a ZVD-shaped reference at the model's twist mode",
+    "PD + flow feed-forward + modal twist pre-compensation of joint 1",
+    "PD + active twist damping through joint 1 (LQR gain and Kalman observer from the model)",
+    "feed-forward + pre-compensated LQG damping + camera correction of the twist estimate",
+};
+
+const char *const *hs_experiment_scheme_names(void) { return k_schemes; }
+
+const char *hs_experiment_scheme_description(const char *name) {
+  for (int i = 0; k_schemes[i]; ++i)
+    if (name && strcmp(name, k_schemes[i]) == 0) return k_scheme_desc[i];
+  return NULL;
+}
+
+int hs_experiment_apply_scheme(const char *name, hs_experiment_params *p) {
+  if (!name) return HS_EINVAL;
+  if (strcmp(name, "pd") == 0) {
+    p->control.mode = HS_SETPOINT_CONVENTIONAL;
+  } else if (strcmp(name, "paper000") == 0) {
+    p->control.mode = HS_SETPOINT_COMPENSATED;
+    p->control.twist_gain = 1.0;
+    p->control.twist_filter_time = 0.0;
+  } else if (strcmp(name, "damped") == 0) {
+    p->control.mode = HS_SETPOINT_COMPENSATED;
+    p->control.twist_gain = -1.0;
+    p->control.twist_filter_time = 0.05;
+  } else if (strcmp(name, "ff") == 0) {
+    scheme_ff(p);
+  } else if (strcmp(name, "shaped") == 0) {
+    p->traj.shaper.kind = HS_SHAPER_ZVD;
+    p->traj.shaper.from_model = 1;
+  } else if (strcmp(name, "precomp") == 0) {
+    scheme_ff(p);
+    p->control.motion.precomp = HS_PRECOMP_MODAL;
+  } else if (strcmp(name, "lqg") == 0) {
+    scheme_lqg(p);
+  } else if (strcmp(name, "full") == 0) {
+    scheme_ff(p);
+    scheme_lqg(p);
+    scheme_camera(p);
+  } else {
+    return HS_EINVAL;
+  }
+  return HS_OK;
+}
+
+/* Paper 000's line as fast as the plant allows: the planner's minimum time (plan.h) x 1.2,
+ * PD control; settling tolerance 1 mm (the goal of docs/control.md). */
+static void line_optimal_params(hs_experiment_params *p) {
+  line_params(p, HS_SETPOINT_CONVENTIONAL);
+  p->traj.line.scaling = HS_SCALING_OPTIMAL;
+  p->traj.line.speed = 0.0;
+  p->settle_tol_pos = 1e-3;
+}
+
+/* The deboning cycle (traj.h, cycle.c) on the line's plant: 5 parts at 100 parts/min,
+ * PD control; 0.3 s after the last part for the ring-down, tolerance 1 mm. */
+static void deboning_params(hs_experiment_params *p) {
+  line_params(p, HS_SETPOINT_CONVENTIONAL);
+  p->traj.kind = HS_TRAJ_CYCLE;
+  p->traj.start_time = 0.02;
+  p->solver.duration = 0.02 + p->traj.cycle.count * p->traj.cycle.pitch /
+                                  p->traj.cycle.conveyor_speed + 0.3;
+  p->settle_tol_pos = 1e-3;
+}
+
 typedef struct preset {
   const char *name;
   const char *description;
@@ -167,7 +264,10 @@ typedef struct preset {
 static const char *const k_names[] = {"line-compensated", "line-conventional", "arm-step",
                                       "rig-p1",           "rig-p2",            "rig-p3",
                                       "rig-exp-p1",       "rig-exp-p2",        "rig-exp-p3",
-                                      "line-damped",      NULL};
+                                      "line-damped",      "line-optimal",      "line-ff",
+                                      "line-shaped",      "line-precomp",      "line-lqg",
+                                      "line-full",        "deboning-pd",       "deboning",
+                                      NULL};
 static const char *const k_desc[] = {
     "paper 000: 0.47 m line at 5.5 m/s average on the compliant column, PD with set-point "
     "modification",
@@ -181,6 +281,14 @@ static const char *const k_desc[] = {
     "paper 001 rig as measured: high P gain",
     "beyond paper 000: the line with the twist estimate fed back with gain -1 through a "
     "50 ms low-pass, which damps the column (docs/findings.md 1)",
+    "paper 000's line at the planner's minimum time x 1.2 (jerk-limited), PD control",
+    "the planned line with flow feed-forward from the inverse dynamics",
+    "the planned line with a ZVD shaper at the model's twist mode",
+    "the planned line with feed-forward and modal twist pre-compensation",
+    "the planned line with active twist damping (LQG from the model)",
+    "the planned line: feed-forward, pre-compensated LQG damping, camera correction",
+    "deboning cycle, 5 parts at 100 parts/min on a 0.5 m/s conveyor, PD control",
+    "deboning cycle with feed-forward, LQG damping and camera correction (docs/control.md)",
 };
 
 /* Rig P gains (V/rad), low < medium < high: each fitted to the simulated time to reach
@@ -208,6 +316,17 @@ int hs_experiment_preset(const char *name, hs_experiment_params *out) {
     line_params(out, HS_SETPOINT_COMPENSATED);
     out->control.twist_gain = -1.0;
     out->control.twist_filter_time = 0.05;
+  }
+  else if (strcmp(name, "line-optimal") == 0) line_optimal_params(out);
+  else if (strncmp(name, "line-", 5) == 0 && hs_experiment_preset_description(name) &&
+           hs_experiment_scheme_description(name + 5)) {
+    line_optimal_params(out);
+    hs_experiment_apply_scheme(name + 5, out);
+  }
+  else if (strcmp(name, "deboning-pd") == 0) deboning_params(out);
+  else if (strcmp(name, "deboning") == 0) {
+    deboning_params(out);
+    hs_experiment_apply_scheme("full", out);
   }
   else if (strncmp(name, "rig-p", 5) == 0 && name[5] >= '1' && name[5] <= '3' && !name[6])
     rig_params(out, k_rig_kp[name[5] - '1'], 0);

@@ -3,6 +3,8 @@
  * duration inside the same limits. See plan.h. */
 #include "hscara/plan.h"
 
+#include "hscara/traj.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -625,4 +627,60 @@ double hs_plan_check_profile(const hs_plan_limits *l, const double p0[2], const 
     }
   }
   return worst;
+}
+
+int hs_plan_demand_traj(const hs_plan_limits *l, const hs_model *m, const hs_traj *tr,
+                        double t0, double t1, int n, hs_plan_demand *out) {
+  memset(out, 0, sizeof *out);
+  out->stop_margin[0] = out->stop_margin[1] = INFINITY;
+  double need_p = 0.0; /* Pa, p_s - p_t needed */
+  double qr_scale[2] = {0.0, 0.0};
+  const double P = l->p_avail;
+  for (int k = 0; k <= n; ++k) {
+    const double t = t0 + (t1 - t0) * k / n;
+    hs_traj_point tp;
+    if (hs_traj_eval(tr, t, &tp) != HS_OK) return HS_EINVAL;
+    const double q[3] = {0.0, tp.theta[0], tp.theta[1]};
+    const double qd[3] = {0.0, tp.theta_rate[0], tp.theta_rate[1]};
+    double M[3][3], h[3];
+    hs_arm_dynamics(l->arm, q, qd, M, h);
+    for (int j = 0; j < 2; ++j) {
+      const double tn = M[j + 1][1] * tp.theta_acc[0] + M[j + 1][2] * tp.theta_acc[1] + h[j + 1];
+      const double w = tp.theta_rate[j];
+      const double th = tn + l->viscous[j] * w + (w > 0.0 ? l->coulomb[j] : (w < 0.0 ? -l->coulomb[j] : 0.0));
+      const double tr_ = fabs(th) / l->torque_max[j];
+      if (tr_ > out->torque_ratio[j]) {
+        out->torque_ratio[j] = tr_;
+        out->torque_time[j] = t;
+      }
+      const double pl = th / l->dm[j];
+      const double Q = l->dm[j] * w + l->leak[j] * pl;
+      const double sg = Q >= 0.0 ? 1.0 : -1.0;
+      const double drop = P - sg * pl; /* Pa across the two open lands */
+      double fr = drop > 0.0 ? fabs(Q) / (l->q_coef[j] * sqrt(drop)) : INFINITY;
+      if (fr > out->flow_ratio[j]) {
+        out->flow_ratio[j] = fr;
+        out->flow_time[j] = t;
+      }
+      /* p_s - p_t >= |p_L| (torque) and >= sg p_L + (Q / q)^2 (flow) */
+      need_p = fmax(need_p, fmax(fabs(pl), sg * pl + (Q / l->q_coef[j]) * (Q / l->q_coef[j])));
+      if (fr > qr_scale[j]) qr_scale[j] = fr;
+      double ang = tp.theta[j];
+      if (j == 0 && l->k_col > 0.0) {
+        ang += tn / l->k_col;
+        if (fabs(tn) / l->k_col > out->twist_max) out->twist_max = fabs(tn) / l->k_col;
+      }
+      const double marg = fmin(ang - l->angle_min[j], l->angle_max[j] - ang);
+      if (marg < out->stop_margin[j]) out->stop_margin[j] = marg;
+    }
+  }
+  out->supply_needed = need_p + (m->p_tank - HS_P_ATM);
+  for (int j = 0; j < 2; ++j) {
+    /* the full-opening flow scales with the rated flow: q_coef = f_Q Q_r / sqrt(dp_r) */
+    const double f_q = l->q_coef[j] * sqrt(m->valve[j].p.rated_dp) / m->valve[j].p.rated_flow;
+    out->rated_flow_needed[j] = isfinite(qr_scale[j]) && out->torque_ratio[j] <= 1.0
+                                    ? qr_scale[j] * m->valve[j].p.rated_flow / f_q
+                                    : INFINITY;
+  }
+  return HS_OK;
 }
