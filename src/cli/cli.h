@@ -28,6 +28,7 @@ extern const hs_cli_command hs_cmd_params;
 extern const hs_cli_command hs_cmd_list;
 extern const hs_cli_command hs_cmd_reproduce;
 extern const hs_cli_command hs_cmd_plan;
+extern const hs_cli_command hs_cmd_compare;
 
 /* Prints "hscara: what: detail" to stderr. */
 void hs_cli_error(const char *what, const char *fmt, ...)

@@ -11,6 +11,7 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_list,
     &hs_cmd_reproduce,
     &hs_cmd_plan,
+    &hs_cmd_compare,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 

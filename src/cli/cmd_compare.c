@@ -1,0 +1,425 @@
+/* hscara compare: every motion-control scheme on the same plant and the same moves, as one
+ * table (Markdown), the goals of docs/control.md judged, the deboning cycle cycle by
+ * cycle, and one figure per move (paths, twist, path errors). */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "cli.h"
+#include "hscara/plot.h"
+
+enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET };
+
+static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
+                                        {"no-figures", 0, 0, OPT_NO_FIGURES},
+                                        {"quiet", 'q', 0, OPT_QUIET},
+                                        {NULL, 0, 0, 0}};
+
+/* The moves: a built-in scenario each, run with every scheme on top. */
+typedef struct move {
+  const char *preset, *id, *title;
+} move;
+static const move k_moves[] = {
+    {"line-conventional", "paper", "paper 000's 0.47 m line at its set-point speed (5.5 m/s "
+                                   "average, quintic, 85 ms)"},
+    {"line-optimal", "optimal", "the same line at the planner's minimum time x 1.2 "
+                                "(traj.line.scaling: optimal)"},
+    {"deboning-pd", "cycle", "the deboning cycle, 5 parts at 100 parts/min"},
+};
+#define NMOVES 3
+#define MAX_SCHEMES 16
+
+/* Goals (issue 11, docs/control.md). */
+#define GOAL_PATH 5e-3       /* m, during the move */
+#define GOAL_END 1e-3        /* m, from 50 ms after the planned end */
+#define GOAL_END_DELAY 0.05  /* s */
+#define GOAL_PMIN 0.1e6      /* Pa absolute */
+#define GOAL_CUT_RMS 2e-3    /* m */
+
+typedef struct result {
+  int ok;                  /* the run finished */
+  char error[HS_ERRMSG_LEN];
+  double move_time;        /* s, reference motion start to its end */
+  double max_err;          /* m, max |EE - reference| from motion start to the planned end */
+  double max_twist;        /* rad */
+  double max_defl;         /* m */
+  double settle1, settle5; /* s after the planned end; -1 never */
+  double end_err_late;     /* m, max |EE - end| from 50 ms after the planned end */
+  double p_max, p_min;     /* Pa absolute */
+  double energy;           /* J */
+  double cut_rms, cut_max; /* m, all cuts (cycle) */
+  /* series for the figures */
+  long n;
+  double *t, *x, *y, *xr, *yr, *twist_deg, *err_mm; /* err_mm: log10 of the error in mm */
+  int na;                  /* the scheme does not apply to the move */
+} result;
+
+static void result_free(result *r) {
+  free(r->t);
+  r->t = NULL;
+}
+
+static double row(const hs_record *rec, long k, int c) { return rec->data[k * rec->ncol + c]; }
+
+/* Time after t_end from which |EE - final point| stays within tol; 0 if within at and after
+ * t_end, -1 if not within at the end of the run. */
+static double settle_after(const hs_record *rec, const double fin[2], double t_end, double tol) {
+  long last_out = -1, first = -1;
+  for (long k = 0; k < rec->nrow; ++k) {
+    if (row(rec, k, HS_REC_T) + 1e-12 < t_end) continue;
+    if (first < 0) first = k;
+    double d = hypot(row(rec, k, HS_REC_X_EE) - fin[0], row(rec, k, HS_REC_Y_EE) - fin[1]);
+    if (d > tol) last_out = k;
+  }
+  if (first < 0 || last_out == rec->nrow - 1) return -1.0;
+  if (last_out < 0) return 0.0;
+  return row(rec, last_out + 1, HS_REC_T) - t_end;
+}
+
+typedef struct cycle_row {
+  int fits;                 /* back within 1 mm of home at the end of its period */
+  double cut_max, cut_rms;  /* m, |EE - reference| during the cut (conveyor frame) */
+  double twist;             /* rad */
+  double torque[2];         /* N m */
+  double p_max, p_min;      /* Pa absolute */
+  double energy;            /* J */
+} cycle_row;
+
+static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
+  const hs_record *rec = hs_experiment_record(e);
+  const hs_traj *tr = hs_experiment_traj(e);
+  const hs_model *m = hs_experiment_model(e);
+  const double P = tr->cycle_period, dp = m->p_supply - m->p_tank;
+  for (int c = 0; c < ncyc; ++c) {
+    cycle_row *cr = &out[c];
+    memset(cr, 0, sizeof *cr);
+    cr->p_min = INFINITY;
+    double c0, c1;
+    hs_traj_cycle_cut(tr, c, &c0, &c1);
+    const double ta = tr->p.start_time + c * P, tb = ta + P;
+    double sum = 0.0, prev_t = NAN, prev_pw = 0.0, home_err = INFINITY;
+    long ncut = 0;
+    for (long k = 0; k < rec->nrow; ++k) {
+      const double t = row(rec, k, HS_REC_T);
+      if (t < ta - 1e-12 || t > tb + 1e-12) continue;
+      const double ex = row(rec, k, HS_REC_X_EE) - row(rec, k, HS_REC_X_REF);
+      const double ey = row(rec, k, HS_REC_Y_EE) - row(rec, k, HS_REC_Y_REF);
+      if (t >= c0 - 1e-12 && t <= c1 + 1e-12) {
+        const double d = hypot(ex, ey);
+        if (d > cr->cut_max) cr->cut_max = d;
+        sum += d * d;
+        ++ncut;
+      }
+      cr->twist = fmax(cr->twist, fabs(row(rec, k, HS_REC_TWIST)));
+      for (int j = 0; j < 2; ++j) cr->torque[j] = fmax(cr->torque[j], fabs(row(rec, k, HS_REC_TORQUE1 + j)));
+      for (int c2 = HS_REC_PA1; c2 <= HS_REC_PB2; ++c2) {
+        const double pabs = row(rec, k, c2) + HS_P_ATM;
+        cr->p_max = fmax(cr->p_max, pabs);
+        cr->p_min = fmin(cr->p_min, pabs);
+      }
+      const double pw = dp * row(rec, k, HS_REC_QS);
+      if (isfinite(prev_t)) cr->energy += 0.5 * (pw + prev_pw) * (t - prev_t);
+      prev_t = t;
+      prev_pw = pw;
+      home_err = hypot(row(rec, k, HS_REC_X_EE) - tr->p.cycle.home[0],
+                       row(rec, k, HS_REC_Y_EE) - tr->p.cycle.home[1]);
+    }
+    cr->cut_rms = ncut > 0 ? sqrt(sum / (double)ncut) : NAN;
+    cr->fits = home_err <= 1e-3;
+  }
+}
+
+/* Runs one move with one scheme. */
+static int run_one(const move *mv, const char *scheme, result *r, cycle_row *cyc, int *ncyc) {
+  memset(r, 0, sizeof *r);
+  *ncyc = 0;
+  if (strcmp(mv->id, "cycle") == 0 && strcmp(scheme, "shaped") == 0) {
+    r->na = 1;
+    return 0;
+  }
+  hs_experiment_params p;
+  hs_experiment_preset(mv->preset, &p);
+  hs_experiment_apply_scheme(scheme, &p);
+  hs_error err = {0};
+  hs_experiment *e = NULL;
+  if (hs_experiment_create(&p, &e, &err) || hs_experiment_run(e, &err)) {
+    hs_param_qualify_message(err.msg, sizeof err.msg);
+    snprintf(r->error, sizeof r->error, "%s", err.msg);
+    hs_experiment_free(&e);
+    return 1;
+  }
+  const hs_record *rec = hs_experiment_record(e);
+  const hs_traj *tr = hs_experiment_traj(e);
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  const double t0 = p.traj.start_time, t_end = tr->end_time;
+  r->move_time = t_end - t0;
+  r->max_twist = s.max_twist;
+  r->max_defl = s.max_twist_deflection;
+  r->p_min = s.min_chamber_pressure;
+  r->energy = s.hydraulic_energy;
+  hs_traj_point fin;
+  hs_traj_eval(tr, t_end, &fin);
+  r->settle1 = settle_after(rec, fin.pos, t_end, 1e-3);
+  r->settle5 = settle_after(rec, fin.pos, t_end, 5e-3);
+  const long n = rec->nrow;
+  r->n = n;
+  r->t = malloc(sizeof(double) * 7 * (size_t)n);
+  if (!r->t) {
+    snprintf(r->error, sizeof r->error, "out of memory");
+    hs_experiment_free(&e);
+    return 1;
+  }
+  r->x = r->t + n;
+  r->y = r->x + n;
+  r->xr = r->y + n;
+  r->yr = r->xr + n;
+  r->twist_deg = r->yr + n;
+  r->err_mm = r->twist_deg + n;
+  double sum = 0.0;
+  long ncut = 0;
+  for (long k = 0; k < n; ++k) {
+    const double t = row(rec, k, HS_REC_T);
+    const double d = hypot(row(rec, k, HS_REC_X_EE) - row(rec, k, HS_REC_X_REF),
+                           row(rec, k, HS_REC_Y_EE) - row(rec, k, HS_REC_Y_REF));
+    if (t >= t0 - 1e-12 && t <= t_end + 1e-12 && d > r->max_err) r->max_err = d;
+    if (t >= t_end + GOAL_END_DELAY - 1e-12)
+      r->end_err_late = fmax(r->end_err_late, hypot(row(rec, k, HS_REC_X_EE) - fin.pos[0],
+                                                     row(rec, k, HS_REC_Y_EE) - fin.pos[1]));
+    for (int c = HS_REC_PA1; c <= HS_REC_PB2; ++c)
+      r->p_max = fmax(r->p_max, row(rec, k, c) + HS_P_ATM);
+    r->t[k] = t;
+    r->x[k] = row(rec, k, HS_REC_X_EE);
+    r->y[k] = row(rec, k, HS_REC_Y_EE);
+    r->xr[k] = row(rec, k, HS_REC_X_REF);
+    r->yr[k] = row(rec, k, HS_REC_Y_REF);
+    r->twist_deg[k] = row(rec, k, HS_REC_TWIST) / HS_DEG;
+    r->err_mm[k] = log10(fmax(1e3 * d, 1e-3));
+    if (tr->p.kind == HS_TRAJ_CYCLE) {
+      for (int c = 0; c < tr->p.cycle.count; ++c) {
+        double c0, c1;
+        hs_traj_cycle_cut(tr, c, &c0, &c1);
+        if (t >= c0 - 1e-12 && t <= c1 + 1e-12) {
+          sum += d * d;
+          ++ncut;
+          r->cut_max = fmax(r->cut_max, d);
+        }
+      }
+    }
+  }
+  r->cut_rms = ncut > 0 ? sqrt(sum / (double)ncut) : NAN;
+  *ncyc = 0;
+  if (tr->p.kind == HS_TRAJ_CYCLE && cyc) {
+    *ncyc = tr->p.cycle.count < 32 ? tr->p.cycle.count : 32;
+    cycle_rows(e, cyc, *ncyc);
+  }
+  r->ok = 1;
+  hs_experiment_free(&e);
+  return 0;
+}
+
+static void fmt_time(char *b, size_t n, double t) {
+  if (t < 0.0) snprintf(b, n, "never");
+  else snprintf(b, n, "%.0f", 1e3 * t);
+}
+
+static void table(FILE *f, const move *mv, const char *const *schemes, int ns, result *res) {
+  fprintf(f, "\n### %s\n\n", mv->title);
+  fprintf(f, "| scheme | move time (ms) | max path error (mm) | max twist (deg) | twist "
+             "deflection (mm) | settle 1 mm (ms after end) | settle 5 mm (ms after end) | "
+             "chamber max / min (MPa abs) | energy (J) |%s\n",
+          strcmp(mv->id, "cycle") == 0 ? " cut error max / RMS (mm) |" : "");
+  fprintf(f, "|---|---|---|---|---|---|---|---|---|%s\n",
+          strcmp(mv->id, "cycle") == 0 ? "---|" : "");
+  for (int i = 0; i < ns; ++i) {
+    const result *r = &res[i];
+    if (r->na) {
+      fprintf(f, "| %s | n/a: input shaping applies to lines and waypoints |\n", schemes[i]);
+      continue;
+    }
+    if (!r->ok) {
+      fprintf(f, "| %s | failed: %s |\n", schemes[i], r->error);
+      continue;
+    }
+    char s1[32], s5[32];
+    fmt_time(s1, sizeof s1, r->settle1);
+    fmt_time(s5, sizeof s5, r->settle5);
+    fprintf(f, "| %s | %.0f | %.3g | %.3g | %.3g | %s | %s | %.3g / %.3g | %.4g |", schemes[i],
+            1e3 * r->move_time, 1e3 * r->max_err, r->max_twist / HS_DEG, 1e3 * r->max_defl, s1,
+            s5, 1e-6 * r->p_max, 1e-6 * r->p_min, r->energy);
+    if (strcmp(mv->id, "cycle") == 0)
+      fprintf(f, " %.3g / %.3g |", 1e3 * r->cut_max, 1e3 * r->cut_rms);
+    fprintf(f, "\n");
+  }
+}
+
+static void verdicts(FILE *f, const char *const *schemes, int ns, result res[NMOVES][MAX_SCHEMES],
+                     cycle_row cyc[MAX_SCHEMES][32], const int ncyc[MAX_SCHEMES]) {
+  fprintf(f, "\n### Goals\n\n");
+  fprintf(f, "Line at the minimum time x 1.2: path error <= 5 mm during the move, within 1 mm "
+             "of the end from 50 ms after the planned end, every chamber >= 0.1 MPa "
+             "absolute.\n\n");
+  for (int i = 0; i < ns; ++i) {
+    const result *r = &res[1][i];
+    if (!r->ok) continue;
+    const int a = r->max_err <= GOAL_PATH, b = r->end_err_late <= GOAL_END,
+              c = r->p_min >= GOAL_PMIN;
+    fprintf(f, "- %s: %s (path %.3g mm %s, end %.3g mm %s, chamber %.3g MPa %s)\n", schemes[i],
+            a && b && c ? "**met**" : "not met", 1e3 * r->max_err, a ? "ok" : "too large",
+            1e3 * r->end_err_late, b ? "ok" : "too large", 1e-6 * r->p_min, c ? "ok" : "too low");
+  }
+  fprintf(f, "\nDeboning cycle at 100 parts/min: cut error <= 2 mm RMS, every cycle done in "
+             "its 0.6 s (back within 1 mm of home at the end of its period).\n\n");
+  for (int i = 0; i < ns; ++i) {
+    const result *r = &res[2][i];
+    if (!r->ok) continue;
+    int all_fit = ncyc[i] > 0;
+    double worst = 0.0;
+    for (int c = 0; c < ncyc[i]; ++c) {
+      all_fit &= cyc[i][c].fits;
+      worst = fmax(worst, cyc[i][c].cut_rms);
+    }
+    const int a = worst <= GOAL_CUT_RMS;
+    fprintf(f, "- %s: %s (worst cycle's cut RMS %.3g mm %s; %s)\n", schemes[i],
+            a && all_fit ? "**met**" : "not met", 1e3 * worst, a ? "ok" : "too large",
+            all_fit ? "every cycle back home in time" : "a cycle not back home in time");
+  }
+}
+
+static void cycle_table(FILE *f, const char *scheme, const cycle_row *cyc, int n) {
+  fprintf(f, "\n#### %s, cycle by cycle\n\n", scheme);
+  fprintf(f, "| cycle | done in 0.6 s | cut error max / RMS (mm) | max twist (deg) | peak "
+             "torque 1 / 2 (N m) | chamber max / min (MPa abs) | energy (J) |\n");
+  fprintf(f, "|---|---|---|---|---|---|---|\n");
+  for (int c = 0; c < n; ++c)
+    fprintf(f, "| %d | %s | %.3g / %.3g | %.3g | %.0f / %.0f | %.3g / %.3g | %.4g |\n", c + 1,
+            cyc[c].fits ? "yes" : "no", 1e3 * cyc[c].cut_max, 1e3 * cyc[c].cut_rms,
+            cyc[c].twist / HS_DEG, cyc[c].torque[0], cyc[c].torque[1], 1e-6 * cyc[c].p_max,
+            1e-6 * cyc[c].p_min, cyc[c].energy);
+}
+
+static int figure(const char *dir, const move *mv, const char *const *schemes, int ns,
+                  const result *res, hs_error *err) {
+  hs_series path[MAX_SCHEMES + 1], tw[MAX_SCHEMES], er[MAX_SCHEMES];
+  int np = 0;
+  for (int i = 0; i < ns; ++i) {
+    const result *r = &res[i];
+    if (!r->ok) continue;
+    const int style = i < 7 ? HS_LINE_SOLID : HS_LINE_DASHED;
+    if (np == 0) path[np++] = (hs_series){r->xr, r->yr, (int)r->n, "reference", HS_LINE_DOTTED, 0};
+    path[np++] = (hs_series){r->x, r->y, (int)r->n, NULL, style, i % 7};
+    tw[np - 2] = (hs_series){r->t, r->twist_deg, (int)r->n, schemes[i], style, i % 7};
+    er[np - 2] = (hs_series){r->t, r->err_mm, (int)r->n, schemes[i], style, i % 7};
+  }
+  if (np == 0) return HS_OK;
+  char title[160];
+  snprintf(title, sizeof title, "EE path, fixed frame: %s", mv->id);
+  const hs_panel panels[3] = {
+      {title, "x (m)", "y (m)", path, np, 1},
+      {"column twist", "time t (s)", "twist (deg)", tw, np - 1, 0},
+      {"path error |EE - ref|", "time t (s)", "log10 of the error in mm",
+       er, np - 1, 0},
+  };
+  char file[4096];
+  snprintf(file, sizeof file, "%s/compare_%s.png", dir, mv->id);
+  return hs_plot_png(file, 1800, 600, panels, 3, 3, err);
+}
+
+static int compare_main(int argc, char **argv) {
+  hs_cli_parser ps = {argc, argv, 1, 0, "compare"};
+  const char *out_dir = "out", *arg;
+  int figures = 1, quiet = 0, id;
+  while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
+    switch (id) {
+    case 'h': fputs(hs_cmd_compare.usage, stdout); return HS_EXIT_OK;
+    case OPT_OUT: out_dir = arg; break;
+    case OPT_NO_FIGURES: figures = 0; break;
+    case OPT_QUIET: quiet = 1; break;
+    case HS_CLI_POSITIONAL: hs_cli_error("compare", "unexpected argument '%s'", arg); return HS_EXIT_USAGE;
+    default: return HS_EXIT_USAGE;
+    }
+  }
+  if (!*out_dir || (mkdir(out_dir, 0777) != 0 && errno != EEXIST)) {
+    hs_cli_error("compare", "%s: cannot create the output directory: %s", out_dir,
+                 *out_dir ? strerror(errno) : "empty name");
+    return HS_EXIT_USAGE;
+  }
+  const char *const *schemes = hs_experiment_scheme_names();
+  int ns = 0;
+  while (schemes[ns] && ns < MAX_SCHEMES) ++ns;
+  static result res[NMOVES][MAX_SCHEMES];
+  static cycle_row cyc[MAX_SCHEMES][32];
+  int ncyc[MAX_SCHEMES] = {0};
+  int failed = 0;
+  for (int mi = 0; mi < NMOVES; ++mi)
+    for (int i = 0; i < ns; ++i) {
+      int dummy = 0;
+      if (!quiet) fprintf(stderr, "hscara: compare: %s with %s\n", k_moves[mi].id, schemes[i]);
+      if (run_one(&k_moves[mi], schemes[i], &res[mi][i], mi == 2 ? cyc[i] : NULL,
+                  mi == 2 ? &ncyc[i] : &dummy))
+        ++failed;
+    }
+  char path[4096];
+  snprintf(path, sizeof path, "%s/compare.md", out_dir);
+  char tmp[4200];
+  snprintf(tmp, sizeof tmp, "%s.tmp", path);
+  FILE *f = fopen(tmp, "w");
+  if (!f) {
+    hs_cli_error("compare", "%s: %s", tmp, strerror(errno));
+    return HS_EXIT_USAGE;
+  }
+  fprintf(f, "<!-- generated by `hscara compare -o %s` -->\n\n## Comparison\n\nSchemes:\n\n", out_dir);
+  for (int i = 0; i < ns; ++i)
+    fprintf(f, "- `%s`: %s\n", schemes[i], hs_experiment_scheme_description(schemes[i]));
+  fprintf(f, "\nMove time: start of the reference to its end. Path error: max |EE - reference| "
+             "in the fixed frame from the start to the planned end. Settling: from the planned "
+             "end until |EE - end point| stays within the tolerance (0: already within). "
+             "Energy: (p_s - p_t) Q_s integrated over the whole run.\n");
+  for (int mi = 0; mi < NMOVES; ++mi) table(f, &k_moves[mi], schemes, ns, res[mi]);
+  verdicts(f, schemes, ns, res, cyc, ncyc);
+  for (int i = 0; i < ns; ++i)
+    if (res[2][i].ok) cycle_table(f, schemes[i], cyc[i], ncyc[i]);
+  int werr = ferror(f);
+  if (fclose(f) != 0 || werr || rename(tmp, path) != 0) {
+    remove(tmp);
+    hs_cli_error("compare", "%s: cannot write", path);
+    return HS_EXIT_USAGE;
+  }
+  if (figures)
+    for (int mi = 0; mi < NMOVES; ++mi) {
+      hs_error err = {0};
+      if (figure(out_dir, &k_moves[mi], schemes, ns, res[mi], &err) != HS_OK) {
+        hs_cli_error("compare", "%s", err.msg);
+        return HS_EXIT_USAGE;
+      }
+    }
+  for (int mi = 0; mi < NMOVES; ++mi)
+    for (int i = 0; i < ns; ++i) result_free(&res[mi][i]);
+  if (!quiet) {
+    FILE *g = fopen(path, "r");
+    if (g) {
+      char buf[4096];
+      size_t k;
+      while ((k = fread(buf, 1, sizeof buf, g)) > 0) fwrite(buf, 1, k, stdout);
+      fclose(g);
+    }
+  }
+  return failed ? HS_EXIT_SIM : HS_EXIT_OK;
+}
+
+const hs_cli_command hs_cmd_compare = {
+    "compare", "every control scheme on the same plant and moves: table, goals, figures",
+    "usage: hscara compare [-o DIR] [--no-figures] [--quiet]\n"
+    "\n"
+    "Runs each motion-control scheme (pd, paper000, damped, ff, shaped, precomp, lqg, full;\n"
+    "docs/control.md) on paper 000's line at its set-point speed (line-conventional), on the\n"
+    "same line at the planner's minimum time x 1.2 (line-optimal) and on the deboning cycle\n"
+    "(deboning-pd), all on the same plant. Writes DIR/compare.md (the table: move time,\n"
+    "max path error in the fixed frame, max twist, twist-induced deflection, settling to 1 and\n"
+    "5 mm, chamber pressures, energy; the goals judged; the cycle cycle by cycle) and one\n"
+    "figure per move, DIR/compare_paper.png, compare_optimal.png, compare_cycle.png (paths,\n"
+    "twist, path errors). Prints the table unless --quiet. Default DIR: out.\n",
+    compare_main};
