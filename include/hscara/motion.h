@@ -88,6 +88,11 @@ typedef struct hs_motion_params {
 } hs_motion_params;
 
 void hs_motion_params_default(hs_motion_params *p);
+
+/* The feed-forward's spool opening (-, clipped to [-1, 1]) that passes the load flow q
+ * (m^3/s, (Q_A - Q_B)/2) at the chamber pressures pa, pb (Pa absolute) from supply ps and
+ * tank pt: 2 q / (k_land (sqrt(dp_in) + sqrt(dp_out))), each drop at least 0.3 MPa. */
+double hs_ff_opening(double k_land, double q, double ps, double pt, double pa, double pb);
 /* 1 if any scheme is on (the experiment then builds the reference table). */
 int hs_motion_active(const hs_motion_params *p);
 

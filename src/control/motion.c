@@ -20,7 +20,6 @@ enum {
   C_W1, C_W2,        /* rad/s */
   C_PL1, C_PL2,      /* Pa, planned load pressures */
   C_QL1, C_QL2,      /* m^3/s, load flows */
-  C_X1, C_X2,        /* -, spool openings at the planned pressures */
   C_PHI, C_DPHI,     /* rad, rad/s: predicted twist */
   C_DSP1,            /* rad, correction of joint 1's set point (-phi_p or 0) */
   C_NCOL
@@ -101,9 +100,7 @@ static double friction(const hs_actuator_params *ap, double w) {
   return ap->viscous * w + ap->coulomb * tanh(w / ap->friction_reg_speed);
 }
 
-/* Land opening that passes load flow q at load pressure pl with the given chamber pressures
- * (absolute); the planned case uses the steady-state pressures (p_s + p_t +- p_L)/2. */
-static double opening(double k_land, double q, double ps, double pt, double pa, double pb) {
+double hs_ff_opening(double k_land, double q, double ps, double pt, double pa, double pb) {
   double din, dout;
   if (q >= 0.0) {
     din = ps - pa;
@@ -205,7 +202,7 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
     row[C_TH1] += dsp;
     row[C_W1] -= compensate ? row[C_DPHI] : 0.0;
   }
-  /* load flow with the compression term, and the planned openings */
+  /* load flow with the compression term */
   const double beta = hs_fluid_bulk_modulus(&m->fluid, 0.5 * (m->p_supply + m->p_tank));
   for (long r = 0; r < mo->n; ++r) {
     double *row = mo->tab + r * C_NCOL;
@@ -220,9 +217,6 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
       const double pl = row[C_PL1 + j];
       const double ql = mo->dm[j] * row[C_W1 + j] + ap->leak_laminar * pl + vt / (4.0 * beta) * dpl;
       row[C_QL1 + j] = ql;
-      row[C_X1 + j] = opening(mo->k_land[j], ql, m->p_supply, m->p_tank,
-                              0.5 * (m->p_supply + m->p_tank + pl),
-                              0.5 * (m->p_supply + m->p_tank - pl));
     }
   }
   return HS_OK;
@@ -489,7 +483,7 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   double u_pre = 0.0;
   for (int j = 0; j < 2; ++j) {
     if (mo->p.ff_gain[j] == 0.0) continue;
-    const double x = opening(mo->k_land[j], rl[C_QL1 + j], m->p_supply, m->p_tank,
+    const double x = hs_ff_opening(mo->k_land[j], rl[C_QL1 + j], m->p_supply, m->p_tank,
                              mo->smp.pa[j], mo->smp.pb[j]);
     u[j] += mo->p.ff_gain[j] * x * mo->u_rated[j];
   }

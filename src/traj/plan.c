@@ -194,13 +194,19 @@ int hs_plan_interval(const hs_plan_limits *l, const hs_path_point *pp, double x,
 typedef int (*pred_fn)(void *ctx, double x);
 static double sup_true(pred_fn ok, void *ctx, double xtop) {
   if (ok(ctx, xtop)) return xtop;
-  double a = 0.0, b = xtop;
-  for (int k = 0; k < 60 && b - a > 1e-12 * (b + 1e-300); ++k) {
-    double mid = 0.5 * (a + b);
-    if (ok(ctx, mid)) a = mid;
-    else b = mid;
+  /* bracket geometrically first: xtop may be orders of magnitude above the answer */
+  double hi = xtop, lo = 0.25 * xtop;
+  while (lo > 1e-300 && !ok(ctx, lo)) {
+    hi = lo;
+    lo *= 0.25;
   }
-  return a;
+  if (!(lo > 1e-300)) return 0.0;
+  for (int k = 0; k < 60 && hi - lo > 1e-12 * hi; ++k) {
+    double mid = 0.5 * (lo + hi);
+    if (ok(ctx, mid)) lo = mid;
+    else hi = mid;
+  }
+  return lo;
 }
 
 typedef struct topp_ctx {
@@ -239,12 +245,13 @@ int hs_toppra(hs_interval_fn f, void *ctx, double length, int n, double *x, int 
     if (!pred_mvc(&t, 0.0))
       return hs_error_set(err, HS_EINVAL, "plan: the arm cannot stand still at %.4g m along "
                           "the segment (a limit excludes zero acceleration at rest)", i * delta);
+    /* no speed limit at all (a pure acceleration bound): the controllable sets bound x */
     int k = 0;
-    while (pred_mvc(&t, top) && k++ < 200) top *= 4.0;
-    if (k >= 200)
-      return hs_error_set(err, HS_EINVAL, "plan: no speed limit at %.4g m along the segment "
-                          "(no limit binds)", i * delta);
-    mvc[i] = sup_true(pred_mvc, &t, top);
+    while (k < 60 && pred_mvc(&t, top)) {
+      top *= 4.0;
+      ++k;
+    }
+    mvc[i] = k < 60 ? sup_true(pred_mvc, &t, top) : top;
   }
   /* backward pass: controllable sets [0, xc_i] */
   xc[n] = 0.0;
