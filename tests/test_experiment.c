@@ -49,7 +49,9 @@ static void test_presets_run(void **state) {
     hs_experiment_free(&e);
     assert_null(e);
   }
-  assert_int_equal(n, 10); /* line x2, arm-step, rig-p1..3, rig-exp-p1..3, line-damped */
+  /* line x2, arm-step, rig-p1..3, rig-exp-p1..3, line-damped; line-optimal and its five
+   * schemes (ff, shaped, precomp, lqg, full), deboning-pd, deboning */
+  assert_int_equal(n, 18);
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("no-such", &p), HS_EINVAL);
   /* the default is the compensated line */
