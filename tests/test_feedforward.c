@@ -110,7 +110,7 @@ static void test_lqr_double_integrator(void **state) {
   dp.ee_rate_tol = 0.5;
   dp.command_max = 1.0;
   double K[HS_J1_NSTATE];
-  assert_int_equal(hs_damping_design(&lm, &dp, K, NULL, NULL), HS_OK);
+  assert_int_equal(hs_damping_design(&lm, &dp, K, NULL, NULL, NULL), HS_OK);
   const double q1 = pow(lm.r_ee / dp.ee_tol, 2), q2 = pow(lm.r_ee / dp.ee_rate_tol, 2);
   const double R = 1.0 / (dp.command_max * dp.command_max), Rp = R / (b * b);
   const double k1 = sqrt(q1 / Rp) / b, k2 = sqrt(q2 / Rp + 2.0 * sqrt(q1 / Rp)) / b;
@@ -128,16 +128,16 @@ static void test_eigenvalues(void **state) {
   double A[25] = {0};
   for (int j = 0; j < 5; ++j) A[j] = -creal(c[j + 1]);
   for (int i = 1; i < 5; ++i) A[i * 5 + i - 1] = 1.0;
-  double complex ev[5];
-  assert_int_equal(hs_eig_all(A, 5, ev), HS_OK);
+  double er[5], ei[5];
+  assert_int_equal(hs_eig_all(A, 5, er, ei), HS_OK);
   for (int r = 0; r < 5; ++r) {
     double best = INFINITY;
-    for (int i = 0; i < 5; ++i) best = fmin(best, cabs(ev[i] - roots[r]));
+    for (int i = 0; i < 5; ++i) best = fmin(best, cabs(er[i] + I * ei[i] - roots[r]));
     assert_true(best < 1e-8 * (1.0 + cabs(roots[r])));
   }
-  double complex lam;
-  assert_int_equal(hs_eig_near(A, 5, 9.0 * I, &lam), HS_OK);
-  assert_true(cabs(lam - roots[2]) < 1e-9);
+  double lr, li;
+  assert_int_equal(hs_eig_near(A, 5, 0.0, 9.0, &lr, &li), HS_OK);
+  assert_true(cabs(lr + I * li - roots[2]) < 1e-9);
 }
 
 /* At the line's start pose: the PD loop leaves the twist mode lightly damped; the LQR
@@ -158,18 +158,17 @@ static void test_damping_design_on_plant(void **state) {
   double w, z;
   assert_int_equal(hs_j1_twist_mode(&lm, &w, &z), HS_OK);
   assert_true(z < 0.15);
-  double K[HS_J1_NSTATE];
-  double complex poles[HS_J1_NSTATE];
-  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, K, poles, NULL), HS_OK);
+  double K[HS_J1_NSTATE], pr[HS_J1_NSTATE], pi[HS_J1_NSTATE];
+  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, K, pr, pi, NULL), HS_OK);
   double zmin = INFINITY;
   for (int i = 0; i < HS_J1_NSTATE; ++i) {
-    assert_true(creal(poles[i]) < 0.0);
-    zmin = fmin(zmin, -creal(poles[i]) / cabs(poles[i]));
+    assert_true(pr[i] < 0.0);
+    zmin = fmin(zmin, -pr[i] / hypot(pr[i], pi[i]));
   }
   assert_true(zmin > z);
   hs_observer ob;
-  assert_int_equal(hs_damping_observer(&lm, 1e-5, &ob, poles, NULL), HS_OK);
-  for (int i = 0; i < HS_J1_NSTATE; ++i) assert_true(creal(poles[i]) < 0.0);
+  assert_int_equal(hs_damping_observer(&lm, 1e-5, &ob, pr, pi, NULL), HS_OK);
+  for (int i = 0; i < HS_J1_NSTATE; ++i) assert_true(pr[i] < 0.0);
   hs_model_free(&m);
 }
 

@@ -7,6 +7,15 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+/* HS_TEST_ASAN: defined in a build under AddressSanitizer (GCC or clang). */
+#if defined(__SANITIZE_ADDRESS__)
+#define HS_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define HS_TEST_ASAN 1
+#endif
+#endif
+
 /* |a - b| <= tol * max(|b|, floor), with a message naming what was compared. */
 #define assert_rel(a, b, tol, floor_) hs_assert_rel_((a), (b), (tol), (floor_), #a, __FILE__, __LINE__)
 void hs_assert_rel_(double a, double b, double tol, double floor_, const char *what,
@@ -25,5 +34,16 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 /* Mechanical (hs_model_mechanical_energy) plus that hydraulic energy, J. */
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta);
+
+/* The whole file as a NUL-terminated string (malloc'd), or NULL. */
+char *hs_test_slurp(const char *path);
+/* Asserts that msg contains every fragment of the NULL-terminated list ap; what names the
+ * case in the failure message. */
+void hs_test_expect_fragments(const char *msg, const char *what, va_list ap);
+
+/* A fresh scratch directory /tmp/hscara_TAG_XXXXXX in dir[n] (0 on success), and its
+ * removal with everything in it (0 on success): cmocka group setup and teardown. */
+int hs_test_scratch_make(char *dir, size_t n, const char *tag);
+int hs_test_scratch_remove(const char *dir);
 
 #endif

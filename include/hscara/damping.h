@@ -32,8 +32,6 @@
 #ifndef HSCARA_DAMPING_H
 #define HSCARA_DAMPING_H
 
-#include <complex.h>
-
 #include "hscara/common.h"
 #include "hscara/control.h"
 #include "hscara/motion.h"
@@ -63,13 +61,16 @@ typedef struct hs_j1_model {
 int hs_j1_model_build(const struct hs_model *m, const hs_pid_params *pd, const double theta[2],
                       hs_j1_model *out, hs_error *err);
 
-/* The eigenvalue of the n x n real matrix A (row-major, n <= 16) nearest the complex
- * shift sigma, by shifted inverse iteration. Returns HS_OK or HS_EINVAL. */
-int hs_eig_near(const double *A, int n, double complex sigma, double complex *lambda);
+/* The eigenvalue (re, im, 1/s) of the n x n real matrix A (row-major, n <= 16) nearest the
+ * complex shift (sigma_re, sigma_im), by shifted inverse iteration. HS_OK or HS_EINVAL.
+ * (Own small routines rather than LAPACK: the control code also builds into the FMU's
+ * plant, which links libm only.) */
+int hs_eig_near(const double *A, int n, double sigma_re, double sigma_im, double *re,
+                double *im);
 
 /* All eigenvalues of A (n <= 16): roots of the characteristic polynomial, each polished by
  * hs_eig_near. HS_OK or HS_EINVAL. */
-int hs_eig_all(const double *A, int n, double complex *lambda);
+int hs_eig_all(const double *A, int n, double *re, double *im);
 
 /* The closed loop's twist mode: frequency (rad/s, undamped natural) and damping ratio. */
 int hs_j1_twist_mode(const hs_j1_model *lm, double *omega, double *zeta);
@@ -78,9 +79,9 @@ int hs_j1_twist_mode(const hs_j1_model *lm, double *omega, double *zeta);
 void hs_damping_params_default(hs_damping_params *p);
 
 /* The LQR gain K[7] (command units per state unit, SI) for lm and p. The closed-loop
- * eigenvalues of A - B K are written to poles[7] when poles is not NULL. */
+ * eigenvalues of A - B K are written to poles_re/im[7] when they are not NULL. */
 int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double K[HS_J1_NSTATE],
-                      double complex poles[HS_J1_NSTATE], hs_error *err);
+                      double *poles_re, double *poles_im, hs_error *err);
 
 /* The state for the damping law comes from an observer (a steady-state Kalman filter) on
  * the same model: measured theta1 (encoder) and p_L (pressure transducers), the damping
@@ -102,9 +103,9 @@ typedef struct hs_observer {
   double gy[HS_J1_NSTATE][2]; /* inputs: theta1 deviation (rad), p_L deviation (Pa) */
 } hs_observer;
 
-/* The observer for sample period h; its continuous poles to poles[7] if not NULL. */
-int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob,
-                        double complex poles[HS_J1_NSTATE], hs_error *err);
+/* The observer for sample period h; its continuous poles to poles_re/im[7] if not NULL. */
+int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob, double *poles_re,
+                        double *poles_im, hs_error *err);
 
 #ifdef __cplusplus
 }

@@ -1,5 +1,7 @@
 /* hscara experiment: one closed-loop simulation from plain parameters to a record and a
- * summary. No file I/O, no printing (the io and cli layers do that).
+ * summary. No printing, and no file I/O (the io and cli layers do that) except reading the
+ * time tables a scenario names (traj.table.file, control.open_loop.file, timetable.h),
+ * once, in hs_experiment_create.
  *
  * Data flow at each controller sample (sim.h's sampled-data hook):
  *   true state x -> sensors (encoders, potentiometer, camera, pressure) -> trajectory at t
@@ -151,7 +153,8 @@ typedef struct hs_experiment hs_experiment; /* opaque */
 void hs_experiment_params_default(hs_experiment_params *p);
 
 /* Built-in scenarios: "line-compensated", "line-conventional", "arm-step", "rig-p1",
- * "rig-p2", "rig-p3". Returns HS_OK or HS_EINVAL for an unknown name. */
+ * "rig-p2", "rig-p3", "rig-exp-p1", "rig-exp-p2", "rig-exp-p3", "line-damped" (the list
+ * is hs_experiment_preset_names()). Returns HS_OK or HS_EINVAL for an unknown name. */
 int hs_experiment_preset(const char *name, hs_experiment_params *out);
 /* Names of the presets (NULL-terminated) and a one-line description of each. */
 const char *const *hs_experiment_preset_names(void);
@@ -185,6 +188,13 @@ const double *hs_experiment_state(const hs_experiment *e);
  * it must be cheap (it runs inside the simulation loop). */
 typedef int (*hs_progress_fn)(void *ctx, double t, double duration);
 void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx);
+
+/* Per-sample hook: called at every controller sample, after the controller, with the time
+ * (s), the true plant state and the commands u (V or A) held until the next sample. For
+ * tools that replay a run's inputs elsewhere (the FMU round-trip test); it must change
+ * nothing. NULL removes it. */
+typedef void (*hs_sample_fn)(void *ctx, double t, const double *x, const double u[2]);
+void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx);
 
 /* Summary of the last run, computed from the record (and the trajectory for the final
  * target). */

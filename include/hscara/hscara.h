@@ -1,7 +1,10 @@
 /* hscara: simulation and control of high-speed electro-hydraulic SCARA robots on
- * compliant supports. One header for everything. */
+ * compliant supports. One header for everything: every public header is included here
+ * (a test checks this), and each of them compiles as C11 and as C++ (extern "C").
+ * Ownership and error conventions of the API: docs/api.md. */
 #ifndef HSCARA_H
 #define HSCARA_H
+#include "hscara/version.h"
 #include "hscara/common.h"
 #include "hscara/fluid.h"
 #include "hscara/valve.h"
@@ -11,8 +14,18 @@
 #include "hscara/plant.h"
 #include "hscara/sim.h"
 #include "hscara/sense.h"
+#include "hscara/motion.h"
 #include "hscara/control.h"
+#include "hscara/damping.h"
+#include "hscara/shaper.h"
+#include "hscara/timetable.h"
+#include "hscara/plan.h"
 #include "hscara/traj.h"
 #include "hscara/experiment.h"
 #include "hscara/metrics.h"
+#include "hscara/linearize.h"
+#include "hscara/handles.h"
+#include "hscara/io.h"
+#include "hscara/plot.h"
+#include "hscara/reproduce.h"
 #endif

@@ -12,6 +12,10 @@
  *   waypoints       straight segments through point[0..count-1]; each segment uses
  *                   line.speed / line.scaling / line.accel_fraction, and the arm dwells
  *                   waypoints.dwell seconds at each intermediate point
+ *   table           joint references from a CSV time table (timetable.h: t_s, theta1_rad,
+ *                   theta2_rad), interpolated linearly (theta_rate = the segment's slope)
+ *                   or held; times are simulation times (start_time is not used); the
+ *                   table is read by the experiment at creation (hs_traj_init_table)
  *   cycle           the deboning cycle (cycle.c): parts ride a conveyor; in every period
  *                   pitch / conveyor speed the knife leaves home at rest, meets the next
  *                   part at the station with the conveyor's velocity, cuts a line of the
@@ -50,6 +54,7 @@
 #include "hscara/control.h"
 #include "hscara/plan.h"
 #include "hscara/shaper.h"
+#include "hscara/timetable.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -62,7 +67,8 @@ typedef enum hs_traj_kind {
   HS_TRAJ_JOINT_SQUARE = 1,
   HS_TRAJ_LINE = 2,
   HS_TRAJ_WAYPOINTS = 3,
-  HS_TRAJ_CYCLE = 4
+  HS_TRAJ_TABLE = 4,
+  HS_TRAJ_CYCLE = 5
 } hs_traj_kind;
 
 typedef enum hs_time_scaling {
@@ -105,6 +111,11 @@ typedef struct hs_traj_waypoint_params {
   double dwell;                             /* s, rest at each intermediate point */
 } hs_traj_waypoint_params;
 
+typedef struct hs_traj_table_params {
+  char file[HS_PATH_MAX];  /* CSV: t_s, theta1_rad, theta2_rad (kind table) */
+  hs_interp interpolation; /* linear or hold between rows */
+} hs_traj_table_params;
+
 typedef struct hs_traj_shaper_params {
   hs_shaper_kind kind;     /* none, zv, zvd, ei */
   int from_model;          /* 1: frequency and damping of the column's twist mode from the
@@ -140,6 +151,7 @@ typedef struct hs_traj_params {
   hs_traj_square_params square;
   hs_traj_line_params line;          /* also speed/scaling of waypoint segments */
   hs_traj_waypoint_params waypoints;
+  hs_traj_table_params table;
   hs_traj_shaper_params shaper;      /* Cartesian kinds (line, waypoints) */
   hs_traj_cycle_params cycle;
 } hs_traj_params;
@@ -158,6 +170,7 @@ typedef struct hs_traj {
   double seg_length[HS_TRAJ_MAX_WAYPOINTS];   /* m */
   double length;           /* m, total Cartesian path length (0 for joint kinds) */
   double end_time;         /* s, when the reference comes to its final rest (square: inf) */
+  const hs_timetable *table; /* kind table: the joint references (not owned) */
   /* scaling optimal and shaping (hs_traj_prepare): */
   int prepared;            /* 0 until hs_traj_prepare when the trajectory needs the model */
   double seg_base[HS_TRAJ_MAX_WAYPOINTS];     /* s, unshaped duration of each segment */
@@ -190,6 +203,10 @@ void hs_traj_params_default(hs_traj_params *p);
 /* Validates p (messages name the key: "traj.line.speed = -1 m/s: ..."), computes the
  * timing and checks the whole path is reachable. */
 int hs_traj_init(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm, hs_error *err);
+/* The same with the table of kind table (2 value columns, rad; it must outlive tr). */
+int hs_traj_init_table(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm,
+                       const hs_timetable *table, hs_error *err);
+
 /* What needs the plant: the plan of every segment (scaling optimal) and the shaper's
  * mode (shaper.from_model), using joint 1's PD loop pd for the mode. A no-op for other
  * trajectories. Messages name the keys and, for an infeasible plan, the point. */
@@ -225,7 +242,8 @@ void hs_traj_cycle_part_frame(const hs_traj *tr, int k, double t, const double p
                               double rel[2]);
 
 const char *hs_traj_kind_name(hs_traj_kind k);
-int hs_traj_kind_parse(const char *s, hs_traj_kind *out);  /* "step" "square" "line" "waypoints" "cycle" */
+int hs_traj_kind_parse(const char *s, hs_traj_kind *out);  /* "step" "square" "line" "waypoints"
+                                                             "table" "cycle" */
 const char *hs_time_scaling_name(hs_time_scaling k);
 int hs_time_scaling_parse(const char *s, hs_time_scaling *out); /* "trapezoid" "scurve" "quintic" "optimal" */
 

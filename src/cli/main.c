@@ -10,6 +10,10 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_params,
     &hs_cmd_list,
     &hs_cmd_reproduce,
+    &hs_cmd_linearize,
+    &hs_cmd_report,
+    &hs_cmd_plot,
+    &hs_cmd_fmu,
     &hs_cmd_plan,
     &hs_cmd_compare,
 };

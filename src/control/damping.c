@@ -2,6 +2,7 @@
  * twist damping. See damping.h. Small dense matrices only (n <= 16), no allocation. */
 #include "hscara/damping.h"
 
+#include <complex.h>
 #include <math.h>
 #include <string.h>
 
@@ -129,7 +130,7 @@ static int csolve(const double *A, int n, double complex sigma, double complex *
   return 0;
 }
 
-int hs_eig_near(const double *A, int n, double complex sigma, double complex *lambda) {
+static int eig_near(const double *A, int n, double complex sigma, double complex *lambda) {
   if (n < 1 || n > NMAX) return HS_EINVAL;
   double complex x[NMAX], y[NMAX];
   for (int i = 0; i < n; ++i) x[i] = 1.0 + 0.1 * i + 0.05 * I * i;
@@ -160,7 +161,7 @@ int hs_eig_near(const double *A, int n, double complex sigma, double complex *la
   return isfinite(creal(*lambda)) && isfinite(cimag(*lambda)) ? HS_OK : HS_EINVAL;
 }
 
-int hs_eig_all(const double *A, int n, double complex *lambda) {
+static int eig_all(const double *A, int n, double complex *lambda) {
   if (n < 1 || n > NMAX) return HS_EINVAL;
   /* characteristic polynomial of A / rho (Faddeev-LeVerrier), rho the row-sum norm, so
    * that its roots lie in the unit disc; Durand-Kerner for the roots; each root then
@@ -214,16 +215,36 @@ int hs_eig_all(const double *A, int n, double complex *lambda) {
   }
   for (int i = 0; i < n; ++i) {
     double complex seed = (double complex)(z[i] * rho);
-    if (hs_eig_near(A, n, seed, &lambda[i]) != HS_OK) lambda[i] = seed;
+    if (eig_near(A, n, seed, &lambda[i]) != HS_OK) lambda[i] = seed;
   }
   return HS_OK;
+}
+
+int hs_eig_near(const double *A, int n, double sigma_re, double sigma_im, double *re,
+                double *im) {
+  double complex lam;
+  int rc = eig_near(A, n, sigma_re + I * sigma_im, &lam);
+  *re = creal(lam);
+  *im = cimag(lam);
+  return rc;
+}
+
+int hs_eig_all(const double *A, int n, double *re, double *im) {
+  double complex lam[NMAX];
+  if (n < 1 || n > NMAX) return HS_EINVAL;
+  int rc = eig_all(A, n, lam);
+  for (int i = 0; i < n; ++i) {
+    re[i] = creal(lam[i]);
+    im[i] = cimag(lam[i]);
+  }
+  return rc;
 }
 
 int hs_j1_twist_mode(const hs_j1_model *lm, double *omega, double *zeta) {
   /* the locked-joint estimate sqrt(k / J_total) as the shift */
   const double w0 = sqrt(lm->k / (lm->jc + lm->ja));
   double complex lam;
-  if (hs_eig_near(&lm->A[0][0], N, I * w0, &lam) != HS_OK) return HS_EINVAL;
+  if (eig_near(&lm->A[0][0], N, I * w0, &lam) != HS_OK) return HS_EINVAL;
   if (omega) *omega = cabs(lam);
   if (zeta) *zeta = -creal(lam) / cabs(lam);
   return HS_OK;
@@ -376,7 +397,7 @@ static void scaled(const hs_j1_model *lm, double S[N], double As[N * N], double 
 #define DESIGN_DT 1e-4 /* s, discretisation of the designs (far below every time constant) */
 
 int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double K[N],
-                      double complex poles[N], hs_error *err) {
+                      double *poles_re, double *poles_im, hs_error *err) {
   if (!(isfinite(p->ee_tol) && p->ee_tol > 0.0))
     return hs_error_set(err, HS_EINVAL, "control.damping.ee_tol_m = %g m: must be > 0", p->ee_tol);
   if (!(isfinite(p->ee_rate_tol) && p->ee_rate_tol > 0.0))
@@ -415,18 +436,18 @@ int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double 
     for (int i = 0; i < N; ++i) s += PB[i] * Ad[i * N + j];
     K[j] = s / den * S[j];
   }
-  if (poles) {
+  if (poles_re && poles_im) {
     double Acl[N * N];
     for (int i = 0; i < N; ++i)
       for (int j = 0; j < N; ++j) Acl[i * N + j] = lm->A[i][j] - lm->B[i] * K[j];
-    if (hs_eig_all(Acl, N, poles) != HS_OK)
+    if (hs_eig_all(Acl, N, poles_re, poles_im) != HS_OK)
       return hs_error_set(err, HS_EINVAL, "control.damping: closed-loop eigenvalues failed");
   }
   return HS_OK;
 }
 
-int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob,
-                        double complex poles[N], hs_error *err) {
+int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob, double *poles_re,
+                        double *poles_im, hs_error *err) {
   memset(ob, 0, sizeof *ob);
   if (!(isfinite(h) && h > 0.0))
     return hs_error_set(err, HS_EINVAL, "control.damping: observer period %g s", h);
@@ -506,7 +527,7 @@ int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob,
     Bo[i * 3 + 1] = L[i * 2 + 0];
     Bo[i * 3 + 2] = L[i * 2 + 1];
   }
-  if (poles && hs_eig_all(Ao, N, poles) != HS_OK)
+  if (poles_re && poles_im && hs_eig_all(Ao, N, poles_re, poles_im) != HS_OK)
     return hs_error_set(err, HS_EINVAL, "control.damping: observer eigenvalues failed");
   double Phi[N * N], Gm[N * 3];
   zoh(N, 3, Ao, Bo, h, Phi, Gm);

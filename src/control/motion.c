@@ -295,26 +295,26 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
     mo->tau_v = lm.tau_v;
     hs_j1_twist_mode(&lm, &mo->info.mode_omega, &mo->info.mode_zeta);
     if (p->damping.enabled) {
-      double complex poles[HS_J1_NSTATE];
-      if ((rc = hs_damping_design(&lm, &p->damping, mo->K, poles, err))) goto fail;
+      double pre[HS_J1_NSTATE], pim[HS_J1_NSTATE];
+      if ((rc = hs_damping_design(&lm, &p->damping, mo->K, pre, pim, err))) goto fail;
       mo->damping = 1;
       memcpy(mo->info.K, mo->K, sizeof mo->K);
-      if ((rc = hs_damping_observer(&lm, h, &mo->obs, NULL, err))) goto fail;
+      if ((rc = hs_damping_observer(&lm, h, &mo->obs, NULL, NULL, err))) goto fail;
       /* the pole pair of least damping ratio */
       double zmin = INFINITY;
       for (int i = 0; i < HS_J1_NSTATE; ++i) {
-        if (cimag(poles[i]) <= 0.0) continue;
-        double z = -creal(poles[i]) / cabs(poles[i]);
+        if (pim[i] <= 0.0) continue;
+        const double mag = hypot(pre[i], pim[i]), z = -pre[i] / mag;
         if (z < zmin) {
           zmin = z;
-          mo->info.damped_omega = cabs(poles[i]);
+          mo->info.damped_omega = mag;
           mo->info.damped_zeta = z;
         }
       }
       for (int i = 0; i < HS_J1_NSTATE; ++i)
-        if (creal(poles[i]) >= 0.0) {
+        if (pre[i] >= 0.0) {
           rc = hs_error_set(err, HS_EINVAL, "control.damping: the designed loop is unstable "
-                            "(pole %g%+gi 1/s)", creal(poles[i]), cimag(poles[i]));
+                            "(pole %g%+gi 1/s)", pre[i], pim[i]);
           goto fail;
         }
     }

@@ -25,6 +25,9 @@ struct hs_experiment {
   hs_sense_out sense;    /* last sensor readings */
   double a0[2];          /* m, joint 1 at zero twist */
   int have_sim, have_sens;
+  long k_sampled;        /* step index of the controller's last sample, -1 before any */
+  hs_timetable ref_table;  /* traj.kind table: joint references, read at create */
+  hs_timetable cmd_table;  /* control.mode open_loop: valve commands, read at create */
   hs_progress_fn progress; /* optional, called after each record row */
   /* hydraulic quantities followed at every controller sample (summary, metrics.h) */
   struct {
@@ -35,6 +38,8 @@ struct hs_experiment {
     double spool_peak, qs_peak;  /* -, m^3/s */
   } mon;
   void *progress_ctx;
+  hs_sample_fn sample_hook; /* optional, called after each controller sample */
+  void *sample_ctx;
 };
 
 static const hs_record_column k_columns[HS_REC_NCOL] = {
@@ -107,6 +112,8 @@ static void exp_release(hs_experiment *e) {
   hs_twist_sensor_free(&e->tws);
   hs_motion_free(&e->motion);
   hs_model_free(&e->m);
+  hs_timetable_free(&e->ref_table);
+  hs_timetable_free(&e->cmd_table);
   free(e->x0);
   free(e->x);
   free(e->rec.data);
@@ -124,8 +131,13 @@ static int check_stops(const hs_experiment *e, hs_error *err) {
   const hs_model *m = e->m;
   const int n = 2000;
   double tend = e->p.solver.duration;
-  for (int k = 0; k <= n + 2; ++k) {
-    double t = k <= n ? tend * (double)k / n : (k == n + 1 ? e->traj.end_time : e->p.traj.start_time);
+  /* a table's extremes are at its rows: every row is checked */
+  const long rows = e->traj.table ? e->traj.table->nrows : 0;
+  for (long k = 0; k <= n + 2 + rows; ++k) {
+    double t = k <= n ? tend * (double)k / n
+             : k == n + 1 ? e->traj.end_time
+             : k == n + 2 ? e->p.traj.start_time
+                          : e->traj.table->t[k - n - 3];
     if (!(t >= 0.0 && t <= tend)) continue;
     hs_traj_point tp;
     if (hs_traj_eval(&e->traj, t, &tp) != HS_OK) continue; /* reported by hs_traj_init */
@@ -215,17 +227,35 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
      * and name the cure rather than report a blown-up state later */
     const double rate = hs_column_fastest_rate(&e->m->column);
     if (rate * sp->dt > 2.5) {
+      char what[64];
       rc = hs_error_set(err, HS_EINVAL,
-                        "solver.dt_s = %g s is too long for RK4 with plant.column.segments = %d "
-                        "(fastest column eigenvalue %.3g 1/s needs dt <= %.3g s): reduce dt, "
-                        "use fewer segments or less plant.column.damping_time_s, or "
-                        "solver.method: bdf",
-                        sp->dt, e->m->column.n, rate, 2.5 / rate);
+                        "solver.dt_s = %g s is too long for RK4 with %s (fastest column "
+                        "eigenvalue %.3g 1/s needs dt <= %.3g s): reduce dt, use %s, less "
+                        "plant.column.damping_time_s, or solver.method: bdf",
+                        sp->dt, hs_column_describe(&e->m->column, what, sizeof what), rate,
+                        2.5 / rate,
+                        e->m->column.model == HS_COLUMN_MODAL
+                            ? "fewer modes, plant.column.modal_damping: ratio"
+                            : "fewer segments, plant.column.model: modal");
       goto fail;
     }
   }
   const hs_model *m = e->m;
-  if ((rc = hs_traj_init(&e->traj, &p->traj, &m->arm, err))) goto fail;
+  /* input tables are read here, once: the step only interpolates them */
+  if (p->traj.kind == HS_TRAJ_TABLE) {
+    static const char *const names[3] = {"t_s", "theta1_rad", "theta2_rad"};
+    if ((rc = hs_timetable_read(&e->ref_table, p->traj.table.file, 2, p->traj.table.interpolation,
+                                "traj.table.file", names, err)))
+      goto fail;
+  }
+  if (p->control.mode == HS_SETPOINT_OPEN_LOOP) {
+    static const char *const names[3] = {"t_s", "u1", "u2"};
+    if ((rc = hs_timetable_read(&e->cmd_table, p->control.open_loop.file, 2,
+                                p->control.open_loop.interpolation, "control.open_loop.file",
+                                names, err)))
+      goto fail;
+  }
+  if ((rc = hs_traj_init_table(&e->traj, &p->traj, &m->arm, &e->ref_table, err))) goto fail;
   if ((rc = hs_traj_prepare(&e->traj, m, &p->control.joint[0], err))) goto fail;
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if ((rc = hs_controller_init(&e->ctl, &p->control, &m->arm, e->h, umax, err))) goto fail;
@@ -341,6 +371,7 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_experiment *e = ctx;
   monitor_sample(e, t, x);
   const hs_model *m = e->m;
+  e->k_sampled = lround(t / e->cfg.dt);
   double q[3], qd[3], ee[2], pa[2], pb[2];
   hs_model_coords(m, x, q, qd);
   hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
@@ -351,6 +382,16 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_sensors_sample(&e->sens, t, q + 1, ee, pa, pb, &e->sense);
   hs_traj_point tp;
   hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
+  if (e->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
+    /* no loop: the table's command goes to the valves (which saturate it themselves);
+     * the set-point columns show the reference no loop tracks */
+    hs_timetable_eval(&e->cmd_table, t, u, NULL);
+    for (int i = 0; i < 2; ++i) {
+      e->ctl.u[i] = u[i];
+      e->ctl.setpoint[i] = tp.theta[i];
+    }
+    return 0;
+  }
   hs_control_input in;
   for (int i = 0; i < 2; ++i) {
     in.theta[i] = e->sense.theta[i];
@@ -371,13 +412,24 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
     hs_motion_observe(e->motion, &ms);
   }
   hs_controller_update(&e->ctl, &in, u);
+  if (e->sample_hook) e->sample_hook(e->sample_ctx, t, x, u);
   return 0;
 }
 
-static int exp_observer(void *ctx, double t, const double *x, const double u[2]) {
+static int exp_observer(void *ctx, double t, const double *x, const double u_held[2]) {
   hs_experiment *e = ctx;
   hs_record *rec = &e->rec;
   if (rec->nrow >= rec->capacity) return 0; /* cannot happen: sized at create */
+  /* Every row on a controller sample instant shows that sample (the run loops call the
+   * controller before the observer), except the final row: the run ends before sampling
+   * at t = duration. Take that sample here, so that its estimate, set point, camera
+   * reading and command are not one sample period old. */
+  double u[2] = {u_held[0], u_held[1]};
+  const long k = lround(t / e->cfg.dt);
+  if (k % e->cfg.control_every == 0 && k != e->k_sampled) {
+    int rc = exp_controller(e, t, x, u);
+    if (rc) return rc;
+  }
   const hs_model *m = e->m;
   double *r = rec->data + rec->nrow * HS_REC_NCOL;
   double q[3], qd[3], ee[2], vel[2], fk[2];
@@ -434,6 +486,7 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   memset(&e->sense, 0, sizeof e->sense);
   e->rec.nrow = 0;
   memset(&e->mon, 0, sizeof e->mon);
+  e->k_sampled = -1;
   const double u0[2] = {0.0, 0.0};
   int rc;
   if (e->cv)
@@ -563,4 +616,9 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
 void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx) {
   e->progress = fn;
   e->progress_ctx = ctx;
+}
+
+void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx) {
+  e->sample_hook = fn;
+  e->sample_ctx = ctx;
 }
