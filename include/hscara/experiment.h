@@ -73,6 +73,7 @@ enum hs_record_col {
   HS_REC_V_EE,
   HS_REC_QA1, HS_REC_QA2,
   HS_REC_QS,
+  HS_REC_PS,
   HS_REC_NCOL
 };
 

@@ -11,6 +11,7 @@
 #include "hscara/actuator.h"
 #include "hscara/column.h"
 #include "hscara/arm.h"
+#include "hscara/supply.h"
 #include "hscara/plant.h"
 #include "hscara/sim.h"
 #include "hscara/sense.h"

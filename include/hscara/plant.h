@@ -29,6 +29,7 @@
 #include "hscara/column.h"
 #include "hscara/common.h"
 #include "hscara/fluid.h"
+#include "hscara/supply.h"
 #include "hscara/valve.h"
 
 #ifdef __cplusplus
@@ -43,6 +44,7 @@ typedef struct hs_plant_params {
   hs_arm_params arm;
   double supply_pressure; /* Pa, GAUGE: what the pump's gauge reads (20.7e6) */
   double tank_pressure;   /* Pa, GAUGE: return line (0) */
+  hs_power_unit_params power_unit; /* optional pump, relief, accumulator, line (supply.h) */
 } hs_plant_params;
 
 #define HS_STATE_NAME_LEN 24
@@ -68,6 +70,10 @@ typedef struct hs_model {
   int n_col_interior;       /* column internal coordinates: N - 1 nodes or k modes, or 0 */
   int off_pa[2], off_pb[2];
   int off_valve[2];
+  hs_power_unit power_unit; /* supply.h; its node pressure is state off_supply if enabled */
+  int off_supply;           /* -1 with the ideal supply */
+  hs_ee_load load;          /* external force on the end effector (none by default; set by
+                               the experiment with hs_model_set_load) */
   hs_state_info *states;    /* nx entries, allocated with the model */
 } hs_model;
 
@@ -97,6 +103,15 @@ void hs_model_free(hs_model **m); /* NULL-safe; sets *m = NULL */
 
 /* Index of the state called name, or -1. */
 int hs_model_state_index(const hs_model *m, const char *name);
+
+/* The external end-effector force (supply.h); called while building an experiment. */
+void hs_model_set_load(hs_model *m, const hs_ee_load *load);
+/* Adds the external force's generalised forces J_C^T F at time t and coordinates q
+ * (phi, theta1, theta2) to tau[3] (tau[0] only on a compliant support). */
+void hs_model_load_torques(const hs_model *m, double t, const double q[3], double tau[3]);
+/* Supply pressure at the valves' P ports (Pa absolute) in state x: the ideal supply, or the
+ * power unit's node less the line's drop. */
+double hs_model_supply_pressure(const hs_model *m, const double *x);
 
 /* A consistent state at rest: joint angles theta (rad), column untwisted, both chambers
  * at the mean of supply and tank pressure, spool centred, no current. */

@@ -27,8 +27,9 @@
  * inertia about the column axis with joint 2 held (hs_arm_dynamics M[0][0] minus body 0).
  * The tip's dynamic inertia J(w) = J_0 + J_a k_h / (k_h - w^2 J_a) enters the shaft's tip
  * condition beta L tan(beta L) = rho I_p L / J(w), w = beta sqrt(G J_t / (rho I_p)),
- * whose lowest root is the mode. Its damping ratio is the column's Kelvin-Voigt
- * z = tau_d w / 2. */
+ * whose lowest root is the mode (the shaft's stiffness is the column's static one,
+ * k_static L, warping restraint included). Its damping ratio is the column's: Kelvin-Voigt
+ * z = tau_d w / 2, or the modal model's damping_ratio. */
 #ifndef HSCARA_SHAPER_H
 #define HSCARA_SHAPER_H
 

@@ -138,11 +138,13 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
     }
     const double q[3] = {0.0, tp.theta[0], tp.theta[1]};
     const double qd[3] = {0.0, tp.theta_rate[0], tp.theta_rate[1]};
-    double M[3][3], hb[3];
+    double M[3][3], hb[3], ext[3] = {0.0, 0.0, 0.0};
     hs_arm_dynamics(mo->arm, q, qd, M, hb);
+    /* a known process force (the cut) is supplied by the actuators too */
+    if (m->load.count > 0) hs_model_load_torques(m, mo->t0 + (double)r * TAB_DT, q, ext);
     for (int j = 0; j < 2; ++j) {
-      const double tn =
-          M[j + 1][1] * tp.theta_acc[0] + M[j + 1][2] * tp.theta_acc[1] + hb[j + 1];
+      const double tn = M[j + 1][1] * tp.theta_acc[0] + M[j + 1][2] * tp.theta_acc[1] +
+                        hb[j + 1] - ext[j + 1];
       if (j == 0) tnet1[r] = tn;
       row[C_TH1 + j] = tp.theta[j];
       row[C_W1 + j] = tp.theta_rate[j];

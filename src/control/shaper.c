@@ -141,6 +141,13 @@ static int column_shaft(const hs_model *m, double *c_wave, double *jcol) {
   return HS_OK;
 }
 
+/* The column's damping ratio at w: Kelvin-Voigt tau_d w / 2, or the modal model's ratio. */
+static double column_zeta(const hs_model *m, double w) {
+  const hs_column_params *cp = &m->column.p;
+  return cp->modal_damping == HS_COLUMN_DAMPING_RATIO ? cp->damping_ratio
+                                                      : 0.5 * cp->damping_time * w;
+}
+
 int hs_column_arm_mode(const hs_model *m, const double theta[2], double *omega, double *zeta) {
   double cw, jcol;
   if (column_shaft(m, &cw, &jcol) != HS_OK) return HS_EINVAL;
@@ -161,7 +168,7 @@ int hs_column_arm_mode(const hs_model *m, const double theta[2], double *omega, 
   const double kh = beta * ap->displacement * ap->displacement * (1.0 / va + 1.0 / vb);
   const double w = shaft_mode(cw, m->column.p.length, jcol, j0, ja, kh);
   if (omega) *omega = w;
-  if (zeta) *zeta = 0.5 * m->column.p.damping_time * w;
+  if (zeta) *zeta = column_zeta(m, w);
   return HS_OK;
 }
 
@@ -173,7 +180,7 @@ int hs_column_top_mode(const hs_model *m, double *omega, double *zeta) {
   const double w = j0 > 0.0 ? shaft_mode(cw, m->column.p.length, jcol, j0, 0.0, 0.0)
                             : 0.5 * HS_PI * cw / m->column.p.length;
   if (omega) *omega = w;
-  if (zeta) *zeta = 0.5 * m->column.p.damping_time * w;
+  if (zeta) *zeta = column_zeta(m, w);
   return HS_OK;
 }
 

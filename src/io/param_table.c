@@ -261,6 +261,26 @@ static const hs_param_info table[] = {
         "alpha: direction of joint 1 from the column axis, column-top frame"),
     DBL("plant.arm.top_inertia_kg_m2", plant.arm.top_inertia, "kg m^2", 0, 1e4, 0u,
         "flange/bracket on the column top about its axis"),
+    /* the hydraulic power unit (supply.h), off by default: an ideal supply */
+    BOOL("plant.power_unit.enabled", plant.power_unit.enabled,
+         "model the power unit (pump, relief, accumulator, supply line) instead of an ideal "
+         "supply"),
+    DBL("plant.power_unit.pump_flow_m3_s", plant.power_unit.pump_flow, "m^3/s", 0, 1, GT,
+        "fixed-displacement pump delivery (40 L/min = 6.67e-4)"),
+    DBL("plant.power_unit.relief_Pa", plant.power_unit.relief, "Pa", 0, 1e8, 0u,
+        "relief valve setting, GAUGE; 0 = supply_pressure_Pa"),
+    DBL("plant.power_unit.relief_override_Pa", plant.power_unit.relief_override, "Pa", 0, 1e8, GT,
+        "pressure rise above the setting at which the relief passes the whole pump flow"),
+    DBL("plant.power_unit.accumulator_volume_m3", plant.power_unit.accumulator_volume, "m^3", 0,
+        1, 0u, "accumulator gas volume at pre-charge; 0 = no accumulator"),
+    DBL("plant.power_unit.precharge_Pa", plant.power_unit.precharge, "Pa", 0, 1e8, GT,
+        "accumulator gas pre-charge, GAUGE (below the relief setting)"),
+    DBL("plant.power_unit.gas_index", plant.power_unit.gas_index, "-", 1, 1.67, 0u,
+        "polytropic index of the accumulator gas (1 isothermal, 1.4 adiabatic nitrogen)"),
+    DBL("plant.power_unit.hose_volume_m3", plant.power_unit.hose_volume, "m^3", 0, 1, GT,
+        "oil volume of the supply node (hoses, manifold)"),
+    DBL("plant.power_unit.line_resistance_Pa_s_m3", plant.power_unit.line_resistance,
+        "Pa s/m^3", 0, 1e13, 0u, "linear loss of the supply line to the valves; 0 = none"),
     /* control */
     ENUM("control.mode", control.mode, setpoint_modes,
          "joint set points: conventional IK, or compensated by the camera's twist estimate; "

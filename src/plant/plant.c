@@ -21,6 +21,7 @@ void hs_plant_params_default(hs_plant_params *p) {
   hs_arm_params_default(&p->arm);
   p->supply_pressure = 20.7e6;
   p->tank_pressure = 0.0;
+  hs_power_unit_params_default(&p->power_unit);
 }
 
 static void add_state(hs_model *m, int *n, const char *name, const char *unit) {
@@ -54,6 +55,7 @@ int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
                         "tank_pressure_Pa = %g: must be above vacuum and below supply (gauge)",
                         p->tank_pressure);
   tmp.p_supply = p->supply_pressure + HS_P_ATM;
+  if ((rc = hs_power_unit_init(&tmp.power_unit, &p->power_unit, tmp.p_supply, err))) return rc;
   tmp.p_tank = p->tank_pressure + HS_P_ATM;
   tmp.compliant = tmp.column.model != HS_COLUMN_RIGID;
   tmp.nq = tmp.compliant ? 3 : 2;
@@ -76,6 +78,7 @@ int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
     tmp.off_valve[i] = n;
     n += tmp.valve[i].nstate;
   }
+  tmp.off_supply = tmp.power_unit.p.enabled ? n++ : -1;
   tmp.nx = n;
 
   hs_model *m = malloc(sizeof *m);
@@ -119,6 +122,7 @@ int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
       add_state(m, &k, name, j == v->off_coil ? "A" : (j == v->off_spool ? "-" : "1/s"));
     }
   }
+  if (m->off_supply >= 0) add_state(m, &k, "p_supply", "Pa");
   *out = m;
   return HS_OK;
 }
@@ -142,6 +146,9 @@ void hs_model_rest_state(const hs_model *m, const double theta[2], double *x) {
   x[m->off_q + j] = theta[0];
   x[m->off_q + j + 1] = theta[1];
   double pm = 0.5 * (m->p_supply + m->p_tank);
+  /* the pump has filled the node to where the relief passes its whole flow */
+  if (m->off_supply >= 0)
+    x[m->off_supply] = m->power_unit.p_crack + m->power_unit.p.relief_override;
   for (int i = 0; i < 2; ++i) x[m->off_pa[i]] = x[m->off_pb[i]] = pm;
 }
 
@@ -194,14 +201,59 @@ static inline void spd_solve(double A[3][3], int o, int n, double *b) {
  * external definitions (C11 6.7.4); the specifier only makes GCC apply its limits for
  * inline functions, under which whole-program optimisation does inline them here (about
  * a sixth of the derivative's time was call overhead and lost scheduling across stages). */
+/* Supply stage of the power unit: the valves' supply flow at the node pressure gives the
+ * line's drop, and the port pressure gives the flow the node loses (supply.h). */
+static double supply_stage(const hs_model *m, const double *x, double *q_s) {
+  const double p_n = x[m->off_supply];
+  double q = 0.0;
+  for (int i = 0; i < 2; ++i)
+    q += hs_valve_supply_flow(&m->valve[i], x[m->off_valve[i] + m->valve[i].off_spool], p_n,
+                              x[m->off_pa[i]], x[m->off_pb[i]]);
+  const double p_s = hs_power_unit_port(&m->power_unit, p_n, q);
+  q = 0.0;
+  for (int i = 0; i < 2; ++i)
+    q += hs_valve_supply_flow(&m->valve[i], x[m->off_valve[i] + m->valve[i].off_spool], p_s,
+                              x[m->off_pa[i]], x[m->off_pb[i]]);
+  *q_s = q;
+  return p_s;
+}
+
+double hs_model_supply_pressure(const hs_model *m, const double *x) {
+  double q;
+  return m->off_supply >= 0 ? supply_stage(m, x, &q) : m->p_supply;
+}
+
+void hs_model_set_load(hs_model *m, const hs_ee_load *load) { m->load = *load; }
+
+/* Generalised forces of the external end-effector force: J_C^T F, with dC/dphi = E C (a turn
+ * about the column axis) and dC/dtheta = R(phi) J(theta). */
+void hs_model_load_torques(const hs_model *m, double t, const double q[3], double tau[3]) {
+  const double f = hs_ee_load_factor(&m->load, t);
+  if (f == 0.0) return;
+  const double F[2] = {f * m->load.force[0], f * m->load.force[1]};
+  double c[2], J[2][2];
+  const double qd0[3] = {0.0, 0.0, 0.0};
+  hs_arm_ee_fixed(&m->arm, q, qd0, c, NULL);
+  hs_arm_jacobian(&m->arm, q[1], q[2], J);
+  const double cp = cos(q[0]), sp = sin(q[0]);
+  const double Fl[2] = {cp * F[0] + sp * F[1], -sp * F[0] + cp * F[1]}; /* R(phi)^T F */
+  if (m->compliant) tau[0] += c[0] * F[1] - c[1] * F[0];
+  tau[1] += J[0][0] * Fl[0] + J[1][0] * Fl[1];
+  tau[2] += J[0][1] * Fl[0] + J[1][1] * Fl[1];
+}
+
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out) {
-  (void)t;
   double q[3], qd[3];
   hs_model_coords(m, x, q, qd);
   double tau[3];
   hs_actuator_eval ae[2];
   double cmd[2], cur[2], spool[2], qa[2], qb[2];
+  double p_s = m->p_supply, q_s = 0.0;
+  if (m->off_supply >= 0) {
+    p_s = supply_stage(m, x, &q_s);
+    xdot[m->off_supply] = hs_power_unit_deriv(&m->power_unit, &m->fluid, x[m->off_supply], q_s);
+  }
 
   for (int i = 0; i < 2; ++i) {
     /* valve stage: coil and spool dynamics */
@@ -213,7 +265,7 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
     spool[i] = xv[v->off_spool];
     /* flow stage */
     double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
-    hs_valve_flows(v, spool[i], m->p_supply, m->p_tank, pa, pb, &qa[i], &qb[i]);
+    hs_valve_flows(v, spool[i], p_s, m->p_tank, pa, pb, &qa[i], &qb[i]);
     /* actuator stage: joint i+1 is generalised coordinate i+1 */
     hs_actuator_eval_all(&m->actuator[i], &m->fluid, q[i + 1], qd[i + 1], pa, pb, qa[i], qb[i],
                          &ae[i]);
@@ -235,6 +287,7 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
     }
   }
   tau[0] = t_col;
+  if (m->load.count > 0) hs_model_load_torques(m, t, q, tau);
 
   /* chain stage: M(q) qdd = tau - h */
   double M[3][3], h[3], rhs[3];

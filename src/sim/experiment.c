@@ -81,6 +81,8 @@ static const hs_record_column k_columns[HS_REC_NCOL] = {
     {"qa1", "m^3/s", "valve 1 flow into chamber A"},
     {"qa2", "m^3/s", "valve 2 flow into chamber A"},
     {"qs", "m^3/s", "total flow drawn from the supply port by both valves"},
+    {"ps", "Pa", "supply pressure at the valves' P ports, GAUGE (constant unless "
+                 "plant.power_unit.enabled)"},
 };
 
 const hs_record_column *hs_record_columns(void) { return k_columns; }
@@ -257,6 +259,15 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   }
   if ((rc = hs_traj_init_table(&e->traj, &p->traj, &m->arm, &e->ref_table, err))) goto fail;
   if ((rc = hs_traj_prepare(&e->traj, m, &p->control.joint[0], err))) goto fail;
+  if (p->traj.kind == HS_TRAJ_CYCLE && p->traj.cycle.cut_force > 0.0) {
+    /* the cutting force opposes the knife's motion relative to the part, during each cut */
+    const hs_traj *tr = &e->traj;
+    hs_ee_load load = {{-p->traj.cycle.cut_force * tr->cycle_e_cut[0],
+                        -p->traj.cycle.cut_force * tr->cycle_e_cut[1]},
+                       0.0, 0.0, tr->cycle_period, p->traj.cycle.count, 5e-3};
+    hs_traj_cycle_cut(tr, 0, &load.t_on, &load.t_off);
+    hs_model_set_load(e->m, &load);
+  }
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if ((rc = hs_controller_init(&e->ctl, &p->control, &m->arm, e->h, umax, err))) goto fail;
   if ((rc = hs_sensors_init(&e->sens, &p->sense, e->h, err))) goto fail;
@@ -330,9 +341,10 @@ fail:
 /* Total supply flow of both valves (m^3/s) and the state's hydraulic extremes. */
 static double supply_flow(const hs_model *m, const double *x) {
   double q = 0.0;
+  const double ps = hs_model_supply_pressure(m, x); /* the power unit's sags */
   for (int i = 0; i < 2; ++i) {
     const hs_valve *v = &m->valve[i];
-    q += hs_valve_supply_flow(v, x[m->off_valve[i] + v->off_spool], m->p_supply,
+    q += hs_valve_supply_flow(v, x[m->off_valve[i] + v->off_spool], ps,
                               x[m->off_pa[i]], x[m->off_pb[i]]);
   }
   return q;
@@ -345,7 +357,7 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   const hs_model *m = e->m;
   if (e->mon.started && !(t > e->mon.t_last)) return;
   const double qs = supply_flow(m, x);
-  const double power = (m->p_supply - m->p_tank) * qs;
+  const double power = (hs_model_supply_pressure(m, x) - m->p_tank) * qs;
   if (!e->mon.started) {
     e->mon.started = 1;
     e->mon.p_min = INFINITY;
@@ -453,7 +465,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
     r[HS_REC_SPOOL1 + i] = spool;
     r[HS_REC_U1 + i] = u[i];
     double qa, qb;
-    hs_valve_flows(v, spool, m->p_supply, m->p_tank, pa, pb, &qa, &qb);
+    hs_valve_flows(v, spool, hs_model_supply_pressure(m, x), m->p_tank, pa, pb, &qa, &qb);
     r[HS_REC_QA1 + i] = qa;
   }
   r[HS_REC_TWIST] = q[0];
@@ -471,6 +483,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   r[HS_REC_Y_CAM] = e->sense.ee_camera[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
   r[HS_REC_QS] = supply_flow(m, x);
+  r[HS_REC_PS] = hs_model_supply_pressure(m, x) - HS_P_ATM;
   ++rec->nrow;
   if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
   return 0;

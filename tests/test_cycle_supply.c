@@ -1,0 +1,195 @@
+/* What the deboning cycle adds to the plant, against independent truths: the power unit's
+ * node capacitance is the derivative of the accumulator's gas law plus the hoses' oil,
+ * the node conserves oil (integrated pressure against the volume drawn), the relief holds
+ * the pressure where its law passes the pump's flow; the cutting force's generalised
+ * forces do the force's virtual work (finite differences of the kinematics); with 50 N of
+ * cutting force and a power unit the cycle still meets its goal; the keys' errors. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "hscara/hscara.h"
+#include "testutil.h"
+
+static hs_model *pu_model(double accumulator, double air) {
+  hs_plant_params pp;
+  hs_plant_params_default(&pp);
+  pp.fluid.air_fraction = air;
+  pp.power_unit.enabled = 1;
+  pp.power_unit.accumulator_volume = accumulator;
+  hs_model *m = NULL;
+  hs_error err = {0};
+  int rc = hs_model_create(&pp, &m, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  return m;
+}
+
+/* V_oil(p) = V_0 (1 - (p_0/p)^(1/n)) + V_hose p / beta (constant beta without air): its
+ * derivative by central differences is the capacitance. */
+static double oil_volume(const hs_model *m, double p) {
+  const hs_power_unit *u = &m->power_unit;
+  double v = u->p.hose_volume * p / m->fluid.p.bulk_modulus;
+  if (p > u->p0) v += u->p.accumulator_volume * (1.0 - pow(u->p0 / p, 1.0 / u->p.gas_index));
+  return v;
+}
+
+static void test_capacitance_and_conservation(void **state) {
+  (void)state;
+  hs_model *m = pu_model(1e-3, 0.0);
+  const hs_power_unit *u = &m->power_unit;
+  for (double p = 15e6; p < 21e6; p += 1e6) {
+    const double h = 1e2;
+    const double c = (oil_volume(m, p + h) - oil_volume(m, p - h)) / (2 * h);
+    assert_rel(hs_power_unit_capacitance(u, &m->fluid, p), c, 1e-6, 0.0);
+  }
+  /* drawing 60 L/min for 0.3 s from the relief's pressure: the volume lost equals the
+   * pump's delivery minus the draw (the relief closed below its setting) */
+  double p = u->p_crack - 1.0;
+  const double qs = 60.0 / 60000.0, dt = 1e-5;
+  double t = 0.0;
+  const double v0 = oil_volume(m, p);
+  while (t < 0.3 - 1e-12) {
+    double k1 = hs_power_unit_deriv(u, &m->fluid, p, qs);
+    double k2 = hs_power_unit_deriv(u, &m->fluid, p + 0.5 * dt * k1, qs);
+    double k3 = hs_power_unit_deriv(u, &m->fluid, p + 0.5 * dt * k2, qs);
+    double k4 = hs_power_unit_deriv(u, &m->fluid, p + dt * k3, qs);
+    p += dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+    t += dt;
+    assert_true(p < u->p_crack && p > u->p0);
+  }
+  assert_rel(oil_volume(m, p) - v0, (u->p.pump_flow - qs) * 0.3, 1e-6, 0.0);
+  hs_model_free(&m);
+}
+
+/* With no draw the relief passes the pump's whole flow dp_override above its setting; the
+ * rest state sits there, and the record's supply pressure is the node's less the line. */
+static void test_relief_equilibrium(void **state) {
+  (void)state;
+  hs_model *m = pu_model(1e-3, 0.005);
+  const hs_power_unit *u = &m->power_unit;
+  const double pe = u->p_crack + u->p.relief_override;
+  assert_true(fabs(hs_power_unit_deriv(u, &m->fluid, pe, 0.0)) < 1e-9);
+  assert_true(hs_power_unit_deriv(u, &m->fluid, pe - 1e5, 0.0) > 0.0);
+  assert_true(hs_power_unit_deriv(u, &m->fluid, pe + 1e5, 0.0) < 0.0);
+  const double th[2] = {0.3, 1.2};
+  double x[512];
+  assert_true(m->nx <= 512);
+  hs_model_rest_state(m, th, x);
+  assert_int_equal(hs_model_state_index(m, "p_supply"), m->off_supply);
+  assert_rel(x[m->off_supply], pe, 1e-12, 0.0);
+  hs_model_free(&m);
+}
+
+/* tau = J_C^T F is the force's virtual work: tau . dq = F . dC for each coordinate, dC by
+ * central differences of the end effector's fixed-frame position. */
+static void test_load_virtual_work(void **state) {
+  (void)state;
+  hs_plant_params pp;
+  hs_plant_params_default(&pp);
+  hs_model *m = NULL;
+  assert_int_equal(hs_model_create(&pp, &m, NULL), HS_OK);
+  hs_ee_load load = {{30.0, -40.0}, 0.1, 0.3, 0.0, 1, 0.01};
+  hs_model_set_load(m, &load);
+  const double q[3] = {0.05, 0.4, 1.1};
+  double tau[3] = {0.0, 0.0, 0.0};
+  hs_model_load_torques(m, 0.2, q, tau); /* mid-window: full force */
+  for (int k = 0; k < 3; ++k) {
+    double qp[3] = {q[0], q[1], q[2]}, qm[3] = {q[0], q[1], q[2]}, cp[2], cm[2];
+    const double h = 1e-6, zero[3] = {0.0, 0.0, 0.0};
+    qp[k] += h;
+    qm[k] -= h;
+    hs_arm_ee_fixed(&m->arm, qp, zero, cp, NULL);
+    hs_arm_ee_fixed(&m->arm, qm, zero, cm, NULL);
+    const double work = (load.force[0] * (cp[0] - cm[0]) + load.force[1] * (cp[1] - cm[1])) / (2 * h);
+    assert_rel(tau[k], work, 1e-7, 1.0);
+  }
+  /* outside the window and at its edges nothing acts; halfway up the ramp, half */
+  double none[3] = {0.0, 0.0, 0.0};
+  hs_model_load_torques(m, 0.05, q, none);
+  assert_true(none[1] == 0.0 && none[2] == 0.0);
+  assert_rel(hs_ee_load_factor(&load, 0.105), 0.5, 1e-12, 0.0);
+  hs_model_free(&m);
+}
+
+/* The deboning cycle with a 50 N cutting force, a 10 L/min pump and a 1 L accumulator:
+ * the cut stays within 2 mm RMS (the goal) and the supply sags, but stays above the
+ * accumulator's pre-charge while it has oil. */
+static void test_cycle_with_force_and_power_unit(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  hs_experiment_preset("deboning", &p);
+  p.traj.cycle.cut_force = 50.0;
+  p.plant.power_unit.enabled = 1;
+  p.plant.power_unit.pump_flow = 10.0 / 60000.0;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(&p, &e, &err);
+  if (rc == HS_OK) rc = hs_experiment_run(e, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  const hs_record *r = hs_experiment_record(e);
+  const hs_traj *tr = hs_experiment_traj(e);
+  double sum = 0.0, ps_min = INFINITY;
+  long n = 0;
+  for (long i = 0; i < r->nrow; ++i) {
+    const double *row = r->data + i * r->ncol;
+    ps_min = fmin(ps_min, row[HS_REC_PS]);
+    for (int k = 0; k < p.traj.cycle.count; ++k) {
+      double t0, t1;
+      hs_traj_cycle_cut(tr, k, &t0, &t1);
+      if (row[HS_REC_T] < t0 || row[HS_REC_T] > t1) continue;
+      const double d = hypot(row[HS_REC_X_EE] - row[HS_REC_X_REF], row[HS_REC_Y_EE] - row[HS_REC_Y_REF]);
+      sum += d * d;
+      ++n;
+    }
+  }
+  assert_true(sqrt(sum / (double)n) <= 2e-3);
+  assert_true(ps_min < p.plant.supply_pressure + p.plant.power_unit.relief_override);
+  assert_true(ps_min > p.plant.power_unit.precharge - 1e6);
+  hs_experiment_free(&e);
+}
+
+static void expect_error(hs_experiment_params *p, const char *needle) {
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(p, &e, &err);
+  hs_experiment_free(&e);
+  hs_param_qualify_message(err.msg, sizeof err.msg);
+  if (rc == HS_OK || !strstr(err.msg, needle))
+    print_error("expected an error naming '%s', got rc %d: %s\n", needle, rc, err.msg);
+  assert_int_not_equal(rc, HS_OK);
+  assert_non_null(strstr(err.msg, needle));
+}
+
+static void test_power_unit_keys(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  hs_experiment_preset("deboning", &p);
+  p.plant.power_unit.enabled = 1;
+  p.plant.power_unit.pump_flow = 0.0;
+  expect_error(&p, "plant.power_unit.pump_flow_m3_s");
+  hs_experiment_preset("deboning", &p);
+  p.plant.power_unit.enabled = 1;
+  p.plant.power_unit.precharge = 25e6; /* above the relief setting */
+  expect_error(&p, "plant.power_unit.precharge_Pa");
+  hs_experiment_preset("deboning", &p);
+  p.plant.power_unit.enabled = 1;
+  p.plant.power_unit.gas_index = 2.0;
+  expect_error(&p, "plant.power_unit.gas_index");
+  hs_experiment_preset("deboning", &p);
+  p.plant.power_unit.enabled = 1;
+  p.plant.power_unit.hose_volume = 0.0;
+  expect_error(&p, "plant.power_unit.hose_volume_m3");
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_capacitance_and_conservation),
+      cmocka_unit_test(test_relief_equilibrium),
+      cmocka_unit_test(test_load_virtual_work),
+      cmocka_unit_test(test_cycle_with_force_and_power_unit),
+      cmocka_unit_test(test_power_unit_keys),
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
