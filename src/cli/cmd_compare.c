@@ -21,15 +21,19 @@ static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
 /* The moves: a built-in scenario each, run with every scheme on top. */
 typedef struct move {
   const char *preset, *id, *title;
+  int cut_and_power_unit;  /* 1: a 50 N cutting force and a 10 L/min power unit with a 1 L
+                              accumulator (plant.power_unit.*) */
 } move;
 static const move k_moves[] = {
     {"line-conventional", "paper", "paper 000's 0.47 m line at its set-point speed (5.5 m/s "
-                                   "average, quintic, 85 ms)"},
+                                   "average, quintic, 85 ms)", 0},
     {"line-optimal", "optimal", "the same line at the planner's minimum time x 1.2 "
-                                "(traj.line.scaling: optimal)"},
-    {"deboning-pd", "cycle", "the deboning cycle, 5 parts at 100 parts/min"},
+                                "(traj.line.scaling: optimal)", 0},
+    {"deboning-pd", "cycle", "the deboning cycle, 5 parts at 100 parts/min", 0},
+    {"deboning-pd", "cycle50", "the deboning cycle with a 50 N cutting force and a 10 L/min "
+                               "power unit with a 1 L accumulator", 1},
 };
-#define NMOVES 3
+#define NMOVES 4
 #define MAX_SCHEMES 16
 
 /* Goals (issue 11, docs/control.md). */
@@ -85,6 +89,7 @@ typedef struct cycle_row {
   double twist;             /* rad */
   double torque[2];         /* N m */
   double p_max, p_min;      /* Pa absolute */
+  double ps_min;            /* Pa gauge, lowest supply pressure at the valves */
   double energy;            /* J */
 } cycle_row;
 
@@ -92,11 +97,11 @@ static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
   const hs_record *rec = hs_experiment_record(e);
   const hs_traj *tr = hs_experiment_traj(e);
   const hs_model *m = hs_experiment_model(e);
-  const double P = tr->cycle_period, dp = m->p_supply - m->p_tank;
+  const double P = tr->cycle_period;
   for (int c = 0; c < ncyc; ++c) {
     cycle_row *cr = &out[c];
     memset(cr, 0, sizeof *cr);
-    cr->p_min = INFINITY;
+    cr->p_min = cr->ps_min = INFINITY;
     double c0, c1;
     hs_traj_cycle_cut(tr, c, &c0, &c1);
     const double ta = tr->p.start_time + c * P, tb = ta + P;
@@ -120,7 +125,8 @@ static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
         cr->p_max = fmax(cr->p_max, pabs);
         cr->p_min = fmin(cr->p_min, pabs);
       }
-      const double pw = dp * row(rec, k, HS_REC_QS);
+      cr->ps_min = fmin(cr->ps_min, row(rec, k, HS_REC_PS));
+      const double pw = (row(rec, k, HS_REC_PS) + HS_P_ATM - m->p_tank) * row(rec, k, HS_REC_QS);
       if (isfinite(prev_t)) cr->energy += 0.5 * (pw + prev_pw) * (t - prev_t);
       prev_t = t;
       prev_pw = pw;
@@ -136,13 +142,18 @@ static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
 static int run_one(const move *mv, const char *scheme, result *r, cycle_row *cyc, int *ncyc) {
   memset(r, 0, sizeof *r);
   *ncyc = 0;
-  if (strcmp(mv->id, "cycle") == 0 && strcmp(scheme, "shaped") == 0) {
+  if (strncmp(mv->id, "cycle", 5) == 0 && strcmp(scheme, "shaped") == 0) {
     r->na = 1;
     return 0;
   }
   hs_experiment_params p;
   hs_experiment_preset(mv->preset, &p);
   hs_experiment_apply_scheme(scheme, &p);
+  if (mv->cut_and_power_unit) {
+    p.traj.cycle.cut_force = 50.0;
+    p.plant.power_unit.enabled = 1;
+    p.plant.power_unit.pump_flow = 10.0 / 60000.0;
+  }
   hs_error err = {0};
   hs_experiment *e = NULL;
   if (hs_experiment_create(&p, &e, &err) || hs_experiment_run(e, &err)) {
@@ -231,9 +242,9 @@ static void table(FILE *f, const move *mv, const char *const *schemes, int ns, r
   fprintf(f, "| scheme | move time (ms) | max path error (mm) | max twist (deg) | twist "
              "deflection (mm) | settle 1 mm (ms after end) | settle 5 mm (ms after end) | "
              "chamber max / min (MPa abs) | energy (J) |%s\n",
-          strcmp(mv->id, "cycle") == 0 ? " cut error max / RMS (mm) |" : "");
+          strncmp(mv->id, "cycle", 5) == 0 ? " cut error max / RMS (mm) |" : "");
   fprintf(f, "|---|---|---|---|---|---|---|---|---|%s\n",
-          strcmp(mv->id, "cycle") == 0 ? "---|" : "");
+          strncmp(mv->id, "cycle", 5) == 0 ? "---|" : "");
   for (int i = 0; i < ns; ++i) {
     const result *r = &res[i];
     if (r->na) {
@@ -250,14 +261,14 @@ static void table(FILE *f, const move *mv, const char *const *schemes, int ns, r
     fprintf(f, "| %s | %.0f | %.3g | %.3g | %.3g | %s | %s | %.3g / %.3g | %.4g |", schemes[i],
             1e3 * r->move_time, 1e3 * r->max_err, r->max_twist / HS_DEG, 1e3 * r->max_defl, s1,
             s5, 1e-6 * r->p_max, 1e-6 * r->p_min, r->energy);
-    if (strcmp(mv->id, "cycle") == 0)
+    if (strncmp(mv->id, "cycle", 5) == 0)
       fprintf(f, " %.3g / %.3g |", 1e3 * r->cut_max, 1e3 * r->cut_rms);
     fprintf(f, "\n");
   }
 }
 
 static void verdicts(FILE *f, const char *const *schemes, int ns, result res[NMOVES][MAX_SCHEMES],
-                     cycle_row cyc[MAX_SCHEMES][32], const int ncyc[MAX_SCHEMES]) {
+                     cycle_row cyc[2][MAX_SCHEMES][32], int ncyc[2][MAX_SCHEMES]) {
   fprintf(f, "\n### Goals\n\n");
   fprintf(f, "Line at the minimum time x 1.2: path error <= 5 mm during the move, within 1 mm "
              "of the end from 50 ms after the planned end, every chamber >= 0.1 MPa "
@@ -271,34 +282,39 @@ static void verdicts(FILE *f, const char *const *schemes, int ns, result res[NMO
             a && b && c ? "**met**" : "not met", 1e3 * r->max_err, a ? "ok" : "too large",
             1e3 * r->end_err_late, b ? "ok" : "too large", 1e-6 * r->p_min, c ? "ok" : "too low");
   }
-  fprintf(f, "\nDeboning cycle at 100 parts/min: cut error <= 2 mm RMS, every cycle done in "
-             "its 0.6 s (back within 1 mm of home at the end of its period).\n\n");
-  for (int i = 0; i < ns; ++i) {
-    const result *r = &res[2][i];
-    if (!r->ok) continue;
-    int all_fit = ncyc[i] > 0;
-    double worst = 0.0;
-    for (int c = 0; c < ncyc[i]; ++c) {
-      all_fit &= cyc[i][c].fits;
-      worst = fmax(worst, cyc[i][c].cut_rms);
+  for (int ci = 0; ci < 2; ++ci) {
+    fprintf(f, "\nDeboning cycle at 100 parts/min (%s): cut error <= 2 mm RMS, every cycle done "
+               "in its 0.6 s (back within 1 mm of home at the end of its period).\n\n",
+            k_moves[2 + ci].title);
+    for (int i = 0; i < ns; ++i) {
+      const result *r = &res[2 + ci][i];
+      if (!r->ok) continue;
+      int all_fit = ncyc[ci][i] > 0;
+      double worst = 0.0;
+      for (int c = 0; c < ncyc[ci][i]; ++c) {
+        all_fit &= cyc[ci][i][c].fits;
+        worst = fmax(worst, cyc[ci][i][c].cut_rms);
+      }
+      const int a = worst <= GOAL_CUT_RMS;
+      fprintf(f, "- %s: %s (worst cycle's cut RMS %.3g mm %s; %s)\n", schemes[i],
+              a && all_fit ? "**met**" : "not met", 1e3 * worst, a ? "ok" : "too large",
+              all_fit ? "every cycle back home in time" : "a cycle not back home in time");
     }
-    const int a = worst <= GOAL_CUT_RMS;
-    fprintf(f, "- %s: %s (worst cycle's cut RMS %.3g mm %s; %s)\n", schemes[i],
-            a && all_fit ? "**met**" : "not met", 1e3 * worst, a ? "ok" : "too large",
-            all_fit ? "every cycle back home in time" : "a cycle not back home in time");
   }
 }
 
-static void cycle_table(FILE *f, const char *scheme, const cycle_row *cyc, int n) {
-  fprintf(f, "\n#### %s, cycle by cycle\n\n", scheme);
+static void cycle_table(FILE *f, const char *title, const char *scheme, const cycle_row *cyc,
+                        int n) {
+  fprintf(f, "\n#### %s: %s, cycle by cycle\n\n", title, scheme);
   fprintf(f, "| cycle | done in 0.6 s | cut error max / RMS (mm) | max twist (deg) | peak "
-             "torque 1 / 2 (N m) | chamber max / min (MPa abs) | energy (J) |\n");
-  fprintf(f, "|---|---|---|---|---|---|---|\n");
+             "torque 1 / 2 (N m) | chamber max / min (MPa abs) | lowest supply (MPa) | "
+             "hydraulic energy (J) |\n");
+  fprintf(f, "|---|---|---|---|---|---|---|---|\n");
   for (int c = 0; c < n; ++c)
-    fprintf(f, "| %d | %s | %.3g / %.3g | %.3g | %.0f / %.0f | %.3g / %.3g | %.4g |\n", c + 1,
-            cyc[c].fits ? "yes" : "no", 1e3 * cyc[c].cut_max, 1e3 * cyc[c].cut_rms,
+    fprintf(f, "| %d | %s | %.3g / %.3g | %.3g | %.0f / %.0f | %.3g / %.3g | %.4g | %.4g |\n",
+            c + 1, cyc[c].fits ? "yes" : "no", 1e3 * cyc[c].cut_max, 1e3 * cyc[c].cut_rms,
             cyc[c].twist / HS_DEG, cyc[c].torque[0], cyc[c].torque[1], 1e-6 * cyc[c].p_max,
-            1e-6 * cyc[c].p_min, cyc[c].energy);
+            1e-6 * cyc[c].p_min, 1e-6 * cyc[c].ps_min, cyc[c].energy);
 }
 
 static int figure(const char *dir, const move *mv, const char *const *schemes, int ns,
@@ -351,15 +367,16 @@ static int compare_main(int argc, char **argv) {
   int ns = 0;
   while (schemes[ns] && ns < MAX_SCHEMES) ++ns;
   static result res[NMOVES][MAX_SCHEMES];
-  static cycle_row cyc[MAX_SCHEMES][32];
-  int ncyc[MAX_SCHEMES] = {0};
+  static cycle_row cyc[2][MAX_SCHEMES][32]; /* the two cycle moves */
+  int ncyc[2][MAX_SCHEMES] = {{0}};
   int failed = 0;
   for (int mi = 0; mi < NMOVES; ++mi)
     for (int i = 0; i < ns; ++i) {
       int dummy = 0;
       if (!quiet) fprintf(stderr, "hscara: compare: %s with %s\n", k_moves[mi].id, schemes[i]);
-      if (run_one(&k_moves[mi], schemes[i], &res[mi][i], mi == 2 ? cyc[i] : NULL,
-                  mi == 2 ? &ncyc[i] : &dummy))
+      const int ci = mi - 2; /* moves 2 and 3 are cycles */
+      if (run_one(&k_moves[mi], schemes[i], &res[mi][i], ci >= 0 ? cyc[ci][i] : NULL,
+                  ci >= 0 ? &ncyc[ci][i] : &dummy))
         ++failed;
     }
   char path[4096];
@@ -380,8 +397,9 @@ static int compare_main(int argc, char **argv) {
              "Energy: (p_s - p_t) Q_s integrated over the whole run.\n");
   for (int mi = 0; mi < NMOVES; ++mi) table(f, &k_moves[mi], schemes, ns, res[mi]);
   verdicts(f, schemes, ns, res, cyc, ncyc);
-  for (int i = 0; i < ns; ++i)
-    if (res[2][i].ok) cycle_table(f, schemes[i], cyc[i], ncyc[i]);
+  for (int ci = 0; ci < 2; ++ci)
+    for (int i = 0; i < ns; ++i)
+      if (res[2 + ci][i].ok) cycle_table(f, k_moves[2 + ci].id, schemes[i], cyc[ci][i], ncyc[ci][i]);
   int werr = ferror(f);
   if (fclose(f) != 0 || werr || rename(tmp, path) != 0) {
     remove(tmp);
@@ -417,9 +435,11 @@ const hs_cli_command hs_cmd_compare = {
     "Runs each motion-control scheme (pd, paper000, damped, ff, shaped, precomp, lqg, full;\n"
     "docs/control.md) on paper 000's line at its set-point speed (line-conventional), on the\n"
     "same line at the planner's minimum time x 1.2 (line-optimal) and on the deboning cycle\n"
-    "(deboning-pd), all on the same plant. Writes DIR/compare.md (the table: move time,\n"
+    "(deboning-pd; and again with a 50 N cutting force and a 10 L/min power unit), all on\n"
+    "the same plant. Writes DIR/compare.md (the table: move time,\n"
     "max path error in the fixed frame, max twist, twist-induced deflection, settling to 1 and\n"
     "5 mm, chamber pressures, energy; the goals judged; the cycle cycle by cycle) and one\n"
-    "figure per move, DIR/compare_paper.png, compare_optimal.png, compare_cycle.png (paths,\n"
-    "twist, path errors). Prints the table unless --quiet. Default DIR: out.\n",
+    "figure per move, DIR/compare_paper.png, compare_optimal.png, compare_cycle.png,\n"
+    "compare_cycle50.png (paths, twist, path errors). Prints the table unless --quiet.\n"
+    "Default DIR: out.\n",
     compare_main};

@@ -24,9 +24,9 @@ void hs_traj_params_default(hs_traj_params *p) {
   p->line.accel_fraction = 0.25;
   /* the planned move leaves the feedback 1 - 1/1.2^2 = 31 % of the binding limit */
   p->line.margin = 1.2;
-  /* ramps of the path acceleration of ~17 ms at the ~70 m/s^2 this arm reaches: no faster
-   * than one period of the column's own first mode with the arm's motion prescribed
-   * (64 Hz, hs_column_top_mode), which a compensated move drives */
+  /* ramps of the path acceleration of ~17 ms at the ~70 m/s^2 this arm reaches: about one
+   * period of the column's own first mode with the arm's motion prescribed (56-64 Hz for
+   * the column models, hs_column_top_mode), which a compensated move drives */
   p->line.jerk_limit = 4000.0;
   p->line.torque_fraction = 1.0;
   p->line.flow_fraction = 1.0;
