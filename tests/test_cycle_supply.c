@@ -150,17 +150,6 @@ static void test_cycle_with_force_and_power_unit(void **state) {
   hs_experiment_free(&e);
 }
 
-static void expect_error(hs_experiment_params *p, const char *needle) {
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(p, &e, &err);
-  hs_experiment_free(&e);
-  hs_param_qualify_message(err.msg, sizeof err.msg);
-  if (rc == HS_OK || !strstr(err.msg, needle))
-    print_error("expected an error naming '%s', got rc %d: %s\n", needle, rc, err.msg);
-  assert_int_not_equal(rc, HS_OK);
-  assert_non_null(strstr(err.msg, needle));
-}
 
 static void test_power_unit_keys(void **state) {
   (void)state;
@@ -168,19 +157,19 @@ static void test_power_unit_keys(void **state) {
   hs_experiment_preset("deboning", &p);
   p.plant.power_unit.enabled = 1;
   p.plant.power_unit.pump_flow = 0.0;
-  expect_error(&p, "plant.power_unit.pump_flow_m3_s");
+  hs_test_expect_create_error(&p, "plant.power_unit.pump_flow_m3_s");
   hs_experiment_preset("deboning", &p);
   p.plant.power_unit.enabled = 1;
   p.plant.power_unit.precharge = 25e6; /* above the relief setting */
-  expect_error(&p, "plant.power_unit.precharge_Pa");
+  hs_test_expect_create_error(&p, "plant.power_unit.precharge_Pa");
   hs_experiment_preset("deboning", &p);
   p.plant.power_unit.enabled = 1;
   p.plant.power_unit.gas_index = 2.0;
-  expect_error(&p, "plant.power_unit.gas_index");
+  hs_test_expect_create_error(&p, "plant.power_unit.gas_index");
   hs_experiment_preset("deboning", &p);
   p.plant.power_unit.enabled = 1;
   p.plant.power_unit.hose_volume = 0.0;
-  expect_error(&p, "plant.power_unit.hose_volume_m3");
+  hs_test_expect_create_error(&p, "plant.power_unit.hose_volume_m3");
 }
 
 int main(void) {

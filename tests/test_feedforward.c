@@ -235,55 +235,45 @@ static void test_twist_sensor(void **state) {
   hs_twist_sensor_free(&ts);
 }
 
-static void expect_error(hs_experiment_params *p, const char *needle) {
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(p, &e, &err);
-  hs_experiment_free(&e);
-  if (rc == HS_OK || !strstr(err.msg, needle))
-    print_error("expected an error naming '%s', got rc %d: %s\n", needle, rc, err.msg);
-  assert_int_not_equal(rc, HS_OK);
-  assert_non_null(strstr(err.msg, needle));
-}
 
 static void test_motion_keys(void **state) {
   (void)state;
   hs_experiment_params p;
   hs_experiment_preset("line-ff", &p);
   p.control.motion.ff_gain[1] = 3.0;
-  expect_error(&p, "control.ff.joint2_gain");
+  hs_test_expect_create_error(&p, "control.ff.joint2_gain");
   hs_experiment_preset("line-precomp", &p);
   p.plant.column.segments = 0;
-  expect_error(&p, "control.precomp.mode");
+  hs_test_expect_create_error(&p, "control.precomp.mode");
   hs_experiment_preset("line-lqg", &p);
   p.plant.column.segments = 0;
-  expect_error(&p, "control.damping.enabled");
+  hs_test_expect_create_error(&p, "control.damping.enabled");
   hs_experiment_preset("arm-step", &p);
   p.control.motion.ff_gain[0] = 1.0;
-  expect_error(&p, "Cartesian");
+  hs_test_expect_create_error(&p, "Cartesian");
   hs_experiment_preset("line-full", &p);
   p.control.motion.camera_crossover = 2.0; /* above a tenth of the ~4 Hz mode */
-  expect_error(&p, "control.estimator.camera_crossover_Hz");
+  hs_test_expect_create_error(&p, "control.estimator.camera_crossover_Hz");
   hs_experiment_preset("line-full", &p);
   p.control.motion.sensor_crossover = 1.0; /* no twist sensor fitted */
-  expect_error(&p, "sense.twist.rate_Hz");
+  hs_test_expect_create_error(&p, "sense.twist.rate_Hz");
   hs_experiment_preset("line-full", &p);
   p.sense.twist_rate = -1.0;
-  expect_error(&p, "sense.twist.rate_Hz");
+  hs_test_expect_create_error(&p, "sense.twist.rate_Hz");
   hs_experiment_preset("line-full", &p);
   p.sense.twist_rate = 1000.0;
   p.sense.twist_latency = 20.0;
-  expect_error(&p, "sense.twist.latency_s");
+  hs_test_expect_create_error(&p, "sense.twist.latency_s");
   hs_experiment_preset("line-full", &p);
   p.sense.twist_rate = 1000.0;
   p.control.motion.sensor_crossover = 600.0; /* above half the sensor's rate */
-  expect_error(&p, "control.estimator.sensor_crossover_Hz");
+  hs_test_expect_create_error(&p, "control.estimator.sensor_crossover_Hz");
   hs_experiment_preset("line-lqg", &p);
   p.control.motion.damping.ee_tol = 0.0;
-  expect_error(&p, "control.damping.ee_tol_m");
+  hs_test_expect_create_error(&p, "control.damping.ee_tol_m");
   hs_experiment_preset("line-precomp", &p);
   p.control.motion.precomp = (hs_precomp_mode)5;
-  expect_error(&p, "control.precomp.mode");
+  hs_test_expect_create_error(&p, "control.precomp.mode");
 }
 
 int main(void) {

@@ -186,40 +186,30 @@ static void test_margin_and_demand(void **state) {
   hs_model_free(&m);
 }
 
-static void expect_error(hs_experiment_params *p, const char *needle) {
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(p, &e, &err);
-  hs_experiment_free(&e);
-  if (rc == HS_OK || !strstr(err.msg, needle))
-    print_error("expected an error naming '%s', got rc %d: %s\n", needle, rc, err.msg);
-  assert_int_not_equal(rc, HS_OK);
-  assert_non_null(strstr(err.msg, needle));
-}
 
 static void test_optimal_keys(void **state) {
   (void)state;
   hs_experiment_params p;
   hs_experiment_preset("line-optimal", &p);
   p.traj.line.speed = 5.5; /* an error with optimal, not ignored */
-  expect_error(&p, "traj.line.speed_m_s");
+  hs_test_expect_create_error(&p, "traj.line.speed_m_s");
   hs_experiment_preset("line-optimal", &p);
   p.traj.line.margin = 0.9;
-  expect_error(&p, "traj.line.margin");
+  hs_test_expect_create_error(&p, "traj.line.margin");
   hs_experiment_preset("line-optimal", &p);
   p.traj.line.jerk_limit = -1.0;
-  expect_error(&p, "traj.line.jerk_limit_m_s3");
+  hs_test_expect_create_error(&p, "traj.line.jerk_limit_m_s3");
   hs_experiment_preset("line-optimal", &p);
   p.traj.line.torque_fraction = 0.0;
-  expect_error(&p, "traj.line.torque_fraction");
+  hs_test_expect_create_error(&p, "traj.line.torque_fraction");
   hs_experiment_preset("line-optimal", &p);
   p.traj.line.flow_fraction = 1.5;
-  expect_error(&p, "traj.line.flow_fraction");
+  hs_test_expect_create_error(&p, "traj.line.flow_fraction");
   /* a path through a stop is named by the planner */
   hs_experiment_preset("line-optimal", &p);
   p.traj.line.start[0] = 0.1;
   p.traj.line.start[1] = 0.9;
-  expect_error(&p, "stop");
+  hs_test_expect_create_error(&p, "stop");
 }
 
 int main(void) {

@@ -231,16 +231,6 @@ static void test_column_top_mode_limits(void **state) {
   hs_model_free(&m);
 }
 
-static void expect_error(hs_experiment_params *p, const char *needle) {
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(p, &e, &err);
-  hs_experiment_free(&e);
-  if (rc == HS_OK || !strstr(err.msg, needle))
-    print_error("expected an error naming '%s', got rc %d: %s\n", needle, rc, err.msg);
-  assert_int_not_equal(rc, HS_OK);
-  assert_non_null(strstr(err.msg, needle));
-}
 
 static void test_shaper_keys(void **state) {
   (void)state;
@@ -248,22 +238,22 @@ static void test_shaper_keys(void **state) {
   hs_experiment_preset("line-shaped", &p);
   p.traj.shaper.from_model = 0;
   p.traj.shaper.frequency = 0.0;
-  expect_error(&p, "traj.shaper.frequency_Hz");
+  hs_test_expect_create_error(&p, "traj.shaper.frequency_Hz");
   hs_experiment_preset("line-shaped", &p);
   p.traj.shaper.from_model = 0;
   p.traj.shaper.frequency = 4.0;
   p.traj.shaper.along_path = 1;
-  expect_error(&p, "traj.shaper.along_path");
+  hs_test_expect_create_error(&p, "traj.shaper.along_path");
   hs_experiment_preset("line-shaped", &p);
   p.traj.shaper.kind = HS_SHAPER_EI;
   p.traj.shaper.ei_vtol = 0.7;
-  expect_error(&p, "traj.shaper.ei_vtol");
+  hs_test_expect_create_error(&p, "traj.shaper.ei_vtol");
   hs_experiment_preset("line-shaped", &p);
   p.traj.shaper.kind = (hs_shaper_kind)7;
-  expect_error(&p, "traj.shaper.kind");
+  hs_test_expect_create_error(&p, "traj.shaper.kind");
   hs_experiment_preset("line-shaped", &p);
   p.plant.column.segments = 0; /* a rigid support has no twist mode */
-  expect_error(&p, "rigid");
+  hs_test_expect_create_error(&p, "rigid");
   /* the time-varying shaper keeps the path on the line and ends at rest */
   hs_experiment_preset("line-shaped", &p);
   p.traj.shaper.along_path = 1;

@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hscara/io.h"
 #include "hscara/plant.h"
 
 void hs_assert_rel_(double a, double b, double tol, double floor_, const char *what,
@@ -100,4 +101,16 @@ int hs_test_scratch_remove(const char *dir) {
   char cmd[300];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
   return system(cmd) == 0 ? 0 : -1;
+}
+
+void hs_test_expect_create_error(const struct hs_experiment_params *p, const char *needle) {
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(p, &e, &err);
+  hs_experiment_free(&e);
+  hs_param_qualify_message(err.msg, sizeof err.msg);
+  if (rc == HS_OK || !strstr(err.msg, needle))
+    print_error("expected an error naming '%s', got rc %d: %s\n", needle, rc, err.msg);
+  assert_int_not_equal(rc, HS_OK);
+  assert_non_null(strstr(err.msg, needle));
 }

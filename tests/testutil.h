@@ -46,4 +46,9 @@ void hs_test_expect_fragments(const char *msg, const char *what, va_list ap);
 int hs_test_scratch_make(char *dir, size_t n, const char *tag);
 int hs_test_scratch_remove(const char *dir);
 
+/* Asserts that hs_experiment_create refuses p with a message (qualified to the registry's
+ * key names) that contains needle; prints the message otherwise. */
+struct hs_experiment_params;
+void hs_test_expect_create_error(const struct hs_experiment_params *p, const char *needle);
+
 #endif
