@@ -91,3 +91,43 @@ foreach(src ${HS_TEST_SRC})
     ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:${name}>;HSCARA_SRC=${CMAKE_SOURCE_DIR}"
     TIMEOUT 300)
 endforeach()
+
+# ==== outputs: provenance, fault injection, CSV benchmark, Python tests (begin) ====
+# Version and commit for every output's provenance, on src/io/provenance.c only (a new
+# commit recompiles one file). The commit is `git describe` of the configure-time tree
+# ("-dirty" with uncommitted changes, "unknown" outside git); moving HEAD re-runs CMake.
+set(HSCARA_COMMIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --abbrev=7 --exclude=*
+                  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} RESULT_VARIABLE hs_git_rc
+                  OUTPUT_VARIABLE hs_git_out OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(hs_git_rc EQUAL 0 AND hs_git_out)
+    set(HSCARA_COMMIT "${hs_git_out}")
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path HEAD --git-path index
+                            --git-path packed-refs
+                    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                    OUTPUT_VARIABLE hs_git_paths OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    execute_process(COMMAND ${GIT_EXECUTABLE} symbolic-ref -q HEAD
+                    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                    OUTPUT_VARIABLE hs_git_ref OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    if(hs_git_ref)
+      execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path ${hs_git_ref}
+                      WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                      OUTPUT_VARIABLE hs_git_ref_path OUTPUT_STRIP_TRAILING_WHITESPACE
+                      ERROR_QUIET)
+      string(APPEND hs_git_paths "\n${hs_git_ref_path}")
+    endif()
+    string(REPLACE "\n" ";" hs_git_paths "${hs_git_paths}")
+    foreach(p ${hs_git_paths})
+      get_filename_component(p "${p}" ABSOLUTE BASE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+      if(EXISTS "${p}")
+        set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${p}")
+      endif()
+    endforeach()
+  endif()
+endif()
+set_source_files_properties(src/io/provenance.c PROPERTIES COMPILE_DEFINITIONS
+  "HSCARA_VERSION_STRING=\"${PROJECT_VERSION}\";HSCARA_COMMIT_STRING=\"${HSCARA_COMMIT}\"")
+message(STATUS "hscara ${PROJECT_VERSION}, commit ${HSCARA_COMMIT}")
+# ==== outputs (end) ====

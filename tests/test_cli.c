@@ -122,6 +122,16 @@ static char *read_file(const char *fmt, ...) {
   return buf;
 }
 
+/* The CSV after its provenance lines (those starting with '#'). */
+static const char *data_part(const char *csv) {
+  while (*csv == '#') {
+    const char *nl = strchr(csv, '\n');
+    if (!nl) return csv + strlen(csv);
+    csv = nl + 1;
+  }
+  return csv;
+}
+
 static int setup(void **state) {
   (void)state;
   /* the commands run in the scratch directory: make a relative HSCARA_BIN absolute */
@@ -209,8 +219,13 @@ static void test_run_from_printed_file_equals_run_from_name(void **state) {
   char *b = read_file("%s/byfile/rig-p2.csv", g_dir);
   assert_non_null(a);
   assert_non_null(b);
-  assert_true(strlen(a) > 1000);
-  assert_string_equal(a, b);
+  assert_true(strlen(data_part(a)) > 1000);
+  assert_string_equal(data_part(a), data_part(b));
+  /* the same effective scenario is embedded in both */
+  const char *sa = strstr(a, "\n# scenario:\n"), *sb = strstr(b, "\n# scenario:\n");
+  assert_non_null(sa);
+  assert_non_null(sb);
+  assert_string_equal(sa, sb);
   free(a);
   free(b);
 }
@@ -298,9 +313,10 @@ static void test_every_preset_runs_to_csv_and_mat(void **state) {
     expect_out(" N m at ");
     char *csv = read_file("%s/all/%s.csv", g_dir, *n);
     assert_non_null(csv);
-    assert_memory_equal(csv, header, strlen(header));
+    const char *data = data_part(csv);
+    assert_memory_equal(data, header, strlen(header));
     long lines = 0;
-    for (const char *s = csv; *s; ++s) lines += *s == '\n';
+    for (const char *s = data; *s; ++s) lines += *s == '\n';
     assert_int_equal(lines - 1, rows);
     free(csv);
 

@@ -141,15 +141,109 @@ typedef struct hs_table {
   long row_stride, col_stride; /* in doubles */
 } hs_table;
 
-/* CSV: one header line of column names, then one line a row, %.9g, comma-separated.
- * Written to a temporary file in the destination's directory and renamed over path on
- * success: on any error no file is left at path (nor the temporary). */
+/* Every writer below writes to a temporary file in the destination's directory
+ * (`.NAME.tmp-PID-N`) and renames it over path when everything, the close included,
+ * succeeded: on any error (full disk, I/O error, broken pipe, a write the library
+ * reports or a file that does not read back complete) it returns HS_EIO with the message
+ * "PATH: write failed: REASON", and no file is left at path (an older file there stays
+ * as it was) nor the temporary. The path "-" (where a writer accepts it) is standard
+ * output: written as it goes, so a failure leaves what was already written. */
+
+/* CSV: one header line of column names, then one line a row, comma-separated, each value
+ * in the shortest form that reads back (strtod) to the identical double
+ * (hs_format_double). No provenance lines (hs_write_record_csv adds them). */
 int hs_write_csv(const char *path, const hs_table *t, hs_error *err);
 
 /* MATLAB MAT v5 (libmatio): one double column vector per column, a struct `units`
  * (field = column name, value = unit string), a struct `descriptions` likewise, and a
- * char row `scenario` (may be NULL: omitted) with the scenario text. Same atomic rule. */
+ * char row `scenario` (may be NULL: omitted) with the scenario text. matio does not
+ * report write errors, so the file is read back and compared before it is renamed. */
 int hs_write_mat(const char *path, const hs_table *t, const char *scenario, hs_error *err);
+
+/* n bytes of text to path ("-": standard output), by the same atomic rule. */
+int hs_write_text(const char *path, const char *text, size_t n, hs_error *err);
+
+/* ---------------------------------------------------------------- provenance */
+
+/* What made an output. Any field may be NULL: command falls back to the one given to
+ * hs_provenance_set_command, date_utc to the current time; the others are omitted. */
+typedef struct hs_provenance {
+  const char *command;       /* the command line, e.g. "hscara run rig-p2 --set a=1" */
+  const char *scenario_name; /* "line-conventional", a file's base name, ... */
+  const char *scenario;      /* the complete effective scenario (hs_scenario_write text) */
+  const char *date_utc;      /* "2026-12-16T07:12:03Z" */
+} hs_provenance;
+
+/* The version (CMake project VERSION) and the git commit the library was configured
+ * from ("6a4c54b", "6a4c54b-dirty" with uncommitted changes, "unknown" outside git). */
+const char *hs_version(void);
+const char *hs_commit(void);
+/* Records the process's command line (argv[0] shown as its base name; words quoted for a
+ * POSIX shell where needed) for every output that does not name its own. */
+void hs_provenance_set_command(int argc, char *const *argv);
+const char *hs_provenance_command(void); /* "" if never set */
+/* The current time as "YYYY-MM-DDTHH:MM:SSZ" (UTC) into buf (>= 21 bytes); with
+ * SOURCE_DATE_EPOCH set (reproducible builds' convention) that time instead. */
+void hs_provenance_now(char *buf, size_t n);
+/* SHA-256 (FIPS 180-4) of n bytes as 64 lower-case hex digits and a NUL. */
+void hs_sha256_hex(const void *data, size_t n, char hex[65]);
+
+/* A simulation record with its provenance.
+ * CSV (`hscara run` record, format "hscara-record 1"): comment lines, each starting with
+ * '#', then the header row and the data rows as hs_write_csv writes them:
+ *   # hscara-record 1
+ *   # version: 0.2.0
+ *   # commit: 6a4c54b
+ *   # command: hscara run line-conventional --set control.joint1.kp=8
+ *   # date_utc: 2026-12-16T07:12:03Z
+ *   # scenario_name: line-conventional
+ *   # units: t=s theta1=rad ... torque1=N_m      (column order; spaces in a unit as '_')
+ *   # scenario_sha256: HEX                       (of the scenario text, as below)
+ *   # scenario:
+ *   #   plant:                                   (each line of the scenario text
+ *   #     supply_pressure_Pa: 20700000            after "#   ")
+ * pandas.read_csv(path, comment='#') loads the table; the scenario lines with their
+ * first four characters removed are the scenario file that produced the run. Lines for
+ * NULL fields are left out. path "-" is standard output.
+ * MAT: as hs_write_mat, plus char rows hscara_version, hscara_commit, command, date_utc,
+ * scenario_name and scenario. */
+int hs_write_record_csv(const char *path, const hs_table *t, const hs_provenance *prov,
+                        hs_error *err);
+int hs_write_record_mat(const char *path, const hs_table *t, const hs_provenance *prov,
+                        hs_error *err);
+
+/* A CSV record written row by row (a stream that follows a running simulation): open
+ * writes the provenance lines (prov may be NULL: none) and the header row; each
+ * hs_csv_write_row writes one row of ncols values; hs_csv_close finishes the file (the
+ * rename) and frees w; hs_csv_abort removes it and frees w. write_row returns -1 once a
+ * write has failed (the error is reported by close). */
+typedef struct hs_csv_writer hs_csv_writer;
+int hs_csv_open(hs_csv_writer **w, const char *path, const hs_record_column *cols, int ncols,
+                const hs_provenance *prov, hs_error *err);
+int hs_csv_write_row(hs_csv_writer *w, const double *row);
+/* Writes what is buffered (for a reader following a stream); -1 after an error. */
+int hs_csv_flush(hs_csv_writer *w);
+int hs_csv_close(hs_csv_writer *w, hs_error *err);
+void hs_csv_abort(hs_csv_writer *w);
+
+/* The shortest decimal text that strtod reads back to exactly v (Schubfach, R. Giulietti
+ * 2020), in the manner of %g: "0.1", "20700000", "1e-05", "-1.2345678901234567e+300",
+ * "-0"; "inf", "-inf", "nan" for the non-finite values. buf holds at least
+ * HS_FORMAT_DOUBLE_MAX bytes; returns the length (without the NUL). */
+#define HS_FORMAT_DOUBLE_MAX 32
+int hs_format_double(double v, char *buf);
+
+/* ---------------------------------------------------------------- temporaries */
+
+/* Removes the temporary files of every output still being written by this process.
+ * Async-signal-safe: for a program's own signal handler. */
+void hs_io_remove_temporaries(void);
+/* Installs handlers for SIGINT, SIGTERM and SIGHUP that remove those temporaries and
+ * then let the signal take its default action (the process ends with that signal). A
+ * signal that is not at its default disposition (ignored, or handled by the program) is
+ * left alone. SIGKILL cannot be caught: after one, a `.NAME.tmp-PID-N` file may remain.
+ * 0, or -1 if a handler could not be installed. */
+int hs_io_install_signal_cleanup(void);
 
 /* A record as a table view (no copy). */
 void hs_record_table(const hs_record *r, hs_table *t);

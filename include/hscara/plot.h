@@ -1,7 +1,7 @@
 /* hscara plot: line figures as PNG (PLplot, cairo driver), for the reproduction of the
  * papers' figures. A figure is a grid of panels; each panel holds line series. The PNG
- * is written to a temporary file beside the target and renamed on success, so an error
- * never leaves a partial figure behind. */
+ * is written to a temporary file beside the target, verified and renamed on success, so
+ * an error never leaves a partial figure behind. */
 #ifndef HSCARA_PLOT_H
 #define HSCARA_PLOT_H
 
@@ -31,9 +31,25 @@ typedef struct hs_panel {
   int equal_aspect;     /* 1: same scale on both axes (workspace plots) */
 } hs_panel;
 
-/* Draws npanels panels in a grid of ncols columns into a width x height PNG at path. */
+/* Draws npanels panels in a grid of ncols columns into a width x height PNG at path.
+ * The PNG is checked complete (chunk structure, every CRC, IEND at the end: PLplot and
+ * cairo do not report write errors) and carries text chunks saying what made it:
+ * Software ("hscara VERSION"), hscara_version, hscara_commit, command (as given to
+ * hs_provenance_set_command), date_utc and Creation Time (ISO 8601, UTC). On any error:
+ * HS_EIO naming path, and no file at path. */
 int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
                 int ncols, hs_error *err);
+
+/* A key and value for a PNG text chunk (tEXt; iTXt for non-ASCII values). Keys are 1-79
+ * printable Latin-1 characters ("Title", "scenario_name"). */
+typedef struct hs_png_text {
+  const char *key, *value;
+} hs_png_text;
+
+/* hs_plot_png with ntext more text chunks after the standard ones. */
+int hs_plot_png_text(const char *path, int width, int height, const hs_panel *panels,
+                     int npanels, int ncols, const hs_png_text *text, int ntext,
+                     hs_error *err);
 
 #ifdef __cplusplus
 }

@@ -4,15 +4,19 @@
  * hs_cmd_NAME`, one declaration below and one row in main.c's table.
  *
  * Exit codes: 0 success; 1 the simulation failed (NaN, divergence, solver); 2 usage and
- * input errors (bad option, scenario file, parameter value, unwritable output).
- * Errors go to stderr as "hscara: <what>: <where>: <detail>". */
+ * input errors (bad option, scenario file, parameter value) and I/O errors (an output
+ * that cannot be written, stdout included: main checks it after every command).
+ * Errors go to stderr as "hscara: <what>: <where>: <detail>".
+ *
+ * Flags mean the same in every command: -q/--quiet prints nothing but errors (no
+ * progress, no summary; the command's files are still written); -o/--output is where
+ * the output goes: a directory where the command writes several files, a file where it
+ * writes one, "-" for standard output where that makes sense; -s/--set KEY=VALUE
+ * overrides a scenario key; -h/--help. */
 #ifndef HSCARA_CLI_H
 #define HSCARA_CLI_H
 
 #include "hscara/io.h"
-
-/* The project version (CMakeLists.txt project(... VERSION)). */
-#define HS_CLI_VERSION "0.1.0"
 
 enum { HS_EXIT_OK = 0, HS_EXIT_SIM = 1, HS_EXIT_USAGE = 2 };
 
@@ -35,8 +39,11 @@ void hs_cli_error(const char *what, const char *fmt, ...)
 #endif
     ;
 
-/* ---- option parsing (no getopt: C11 without POSIX extensions, and the same rules for
- * every subcommand) ---- */
+/* ---- option parsing: getopt_long's rules (no getopt itself: C11 without POSIX
+ * extensions, and the same rules for every subcommand): options and words in any order;
+ * "--" ends the options; "-" is a word (stdin or stdout); long options as --name VALUE
+ * or --name=VALUE, abbreviated to any unambiguous start (--out); short options as
+ * -x VALUE or -xVALUE, bundled (-qo DIR, -qoDIR). ---- */
 typedef struct hs_cli_option {
   const char *name;      /* long name without "--" */
   char short_name;       /* 0 if none */
@@ -74,9 +81,17 @@ typedef struct hs_cli_scenario {
 int hs_cli_scenario_arg(hs_cli_scenario *sc, const char *cmd, int id, int set_id,
                         const char *arg);
 
-/* Loads the scenario (file, preset or default) and applies the overrides in order.
- * Prints the error and returns HS_EXIT_USAGE on failure. name: scenario name. */
+/* Loads the scenario (file, preset, "default" or "-" for standard input) and applies the
+ * overrides in order. Prints the error and returns HS_EXIT_USAGE on failure. name:
+ * scenario name ("stdin" for "-"). */
 int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params *p, char *name,
                 size_t name_n);
+
+/* Largest scenario read from standard input, bytes. */
+#define HS_CLI_STDIN_MAX ((size_t)4 << 20)
+
+/* The complete effective scenario as `hscara params` prints it (malloc'd; NULL if out of
+ * memory). */
+char *hs_cli_scenario_text(const hs_experiment_params *p);
 
 #endif

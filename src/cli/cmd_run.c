@@ -12,13 +12,14 @@
 
 #include "cli.h"
 
-enum { OPT_SET = 1, OPT_OUT, OPT_FORMAT, OPT_QUIET, OPT_COLUMNS };
+enum { OPT_SET = 1, OPT_OUT, OPT_FORMAT, OPT_QUIET, OPT_COLUMNS, OPT_NAME };
 
 static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"output", 'o', 1, OPT_OUT},
                                         {"format", 'f', 1, OPT_FORMAT},
                                         {"quiet", 'q', 0, OPT_QUIET},
                                         {"columns", 0, 0, OPT_COLUMNS},
+                                        {"name", 0, 1, OPT_NAME},
                                         {NULL, 0, 0, 0}};
 
 static double wall_now(void) {
@@ -78,77 +79,131 @@ static void print_columns(void) {
     printf("%-12s %-8s %s\n", c[j].name, c[j].unit, c[j].description);
 }
 
-static void print_time(const char *label, double t) {
-  if (t < 0.0) printf("%s never", label);
-  else printf("%s %.4g s", label, t);
+static void print_time(FILE *f, const char *label, double t) {
+  if (t < 0.0) fprintf(f, "%s never", label);
+  else fprintf(f, "%s %.4g s", label, t);
 }
 
-static void print_summary(const char *name, const hs_experiment_params *p, const hs_summary *s,
-                          double wall, const char *out_path, const hs_record *r) {
+static void print_summary(FILE *f, const char *name, const hs_experiment_params *p,
+                          const hs_summary *s, double wall, const char *out_path,
+                          const hs_record *r) {
   const double deg = 180.0 / HS_PI;
-  printf("scenario %s: %.4g s simulated in %.3g s wall time (real-time factor %.3g), "
+  fprintf(f, "scenario %s: %.4g s simulated in %.3g s wall time (real-time factor %.3g), "
          "%ld %s steps\n",
          name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps,
          p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
          : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
                                                      : "RK4");
-  printf("  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
+  fprintf(f, "  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
          s->max_twist, s->max_twist_time);
-  printf("  EE deviation from path  max x %.4g mm, y %.4g mm, norm %.4g mm\n",
+  fprintf(f, "  EE deviation from path  max x %.4g mm, y %.4g mm, norm %.4g mm\n",
          1e3 * s->max_dev_x, 1e3 * s->max_dev_y, 1e3 * s->max_dev);
-  printf("  EE deflection by twist  max x %.4g mm, y %.4g mm (actual minus encoder-implied)\n",
+  fprintf(f, "  EE deflection by twist  max x %.4g mm, y %.4g mm (actual minus encoder-implied)\n",
          1e3 * s->max_dx_twist, 1e3 * s->max_dy_twist);
   for (int i = 0; i < 2; ++i)
-    printf("  torque joint %d          peak |T| %.4g N m at %.4g s; max %+.4g N m at %.4g s, "
+    fprintf(f, "  torque joint %d          peak |T| %.4g N m at %.4g s; max %+.4g N m at %.4g s, "
            "min %+.4g N m at %.4g s\n",
            i + 1, s->peak_torque[i], s->peak_torque_time[i], s->torque_max[i],
            s->torque_max_time[i], s->torque_min[i], s->torque_min_time[i]);
-  printf("  joint speed, peak       joint 1 %.4g deg/s (%.4g rad/s), joint 2 %.4g deg/s "
+  fprintf(f, "  joint speed, peak       joint 1 %.4g deg/s (%.4g rad/s), joint 2 %.4g deg/s "
          "(%.4g rad/s)\n",
          s->peak_joint_speed[0] * deg, s->peak_joint_speed[0], s->peak_joint_speed[1] * deg,
          s->peak_joint_speed[1]);
-  printf("  EE speed                peak %.4g m/s, average %.4g m/s (%.4g m path)\n",
+  fprintf(f, "  EE speed                peak %.4g m/s, average %.4g m/s (%.4g m path)\n",
          s->peak_ee_speed, s->avg_ee_speed, s->path_length);
   char label[64];
   if (s->cartesian) snprintf(label, sizeof label, "tolerance %.4g mm", 1e3 * p->settle_tol_pos);
   else snprintf(label, sizeof label, "tolerance %.4g deg", p->settle_tol_angle * deg);
-  printf("  %-23s", label);
-  print_time(" reached", s->t_reach);
-  print_time(", stays within from", s->t_settle);
-  printf(" (after motion start at %.4g s)\n", s->motion_start);
+  fprintf(f, "  %-23s", label);
+  print_time(f, " reached", s->t_reach);
+  print_time(f, ", stays within from", s->t_settle);
+  fprintf(f, " (after motion start at %.4g s)\n", s->motion_start);
   if (s->cartesian)
-    printf("  final error             %.4g mm\n", 1e3 * s->final_error_pos);
+    fprintf(f, "  final error             %.4g mm\n", 1e3 * s->final_error_pos);
   else
-    printf("  final error             joint 1 %.4g deg, joint 2 %.4g deg (EE %.4g mm)\n",
+    fprintf(f, "  final error             joint 1 %.4g deg, joint 2 %.4g deg (EE %.4g mm)\n",
            s->final_error_angle[0] * deg, s->final_error_angle[1] * deg,
            1e3 * s->final_error_pos);
   if (s->ik_failures || s->twist_rejects)
-    printf("  controller              %ld unreachable set points, %ld rejected camera "
+    fprintf(f, "  controller              %ld unreachable set points, %ld rejected camera "
            "samples\n",
            s->ik_failures, s->twist_rejects);
-  printf("  output                  %s (%d columns x %ld rows)\n", out_path, r->ncol, r->nrow);
+  fprintf(f, "  output                  %s (%d columns x %ld rows)\n", out_path, r->ncol, r->nrow);
 }
 
-/* The scenario as YAML text (for the MAT file's `scenario` variable); NULL on failure. */
-static char *scenario_text(const hs_experiment_params *p, const char *name) {
-  char *buf = NULL;
-  size_t len = 0;
-  FILE *f = open_memstream(&buf, &len);
-  if (!f) return NULL;
-  char title[320];
-  snprintf(title, sizeof title, "scenario %s", name);
-  int rc = hs_scenario_write(f, p, title);
-  if (fclose(f) != 0 || rc) {
-    free(buf);
-    return NULL;
+
+/* Where the record goes: "-" (stdout), a file ending in .csv or .mat, or a directory
+ * (DIR/NAME.EXT). Sets *mat from the extension when a file is named. */
+static int output_path(const char *out, const char *name, const char *format, int *mat,
+                       char *path, size_t n) {
+  size_t len = strlen(out);
+  int ext_csv = len > 4 && strcmp(out + len - 4, ".csv") == 0;
+  int ext_mat = len > 4 && strcmp(out + len - 4, ".mat") == 0;
+  if (strcmp(out, "-") == 0 || ext_csv || ext_mat) {
+    if (ext_csv || ext_mat) {
+      if (format && (ext_mat != *mat)) {
+        hs_cli_error("run", "-o %s: the name says %s, --format says %s", out,
+                     ext_mat ? "mat" : "csv", format);
+        return HS_EXIT_USAGE;
+      }
+      *mat = ext_mat;
+    }
+    if (snprintf(path, n, "%s", out) >= (int)n) {
+      hs_cli_error("run", "-o %s: path too long", out);
+      return HS_EXIT_USAGE;
+    }
+    return HS_EXIT_OK;
   }
-  return buf;
+  if (snprintf(path, n, "%s/%s.%s", out, name, *mat ? "mat" : "csv") >= (int)n) {
+    hs_cli_error("run", "%s: output path too long", out);
+    return HS_EXIT_USAGE;
+  }
+  return HS_EXIT_OK;
+}
+
+/* The directory part of a file path ("." for a bare name). */
+static void dir_of(const char *path, char *dir, size_t n) {
+  const char *slash = strrchr(path, '/');
+  if (!slash) snprintf(dir, n, ".");
+  else if (slash == path) snprintf(dir, n, "/");
+  else snprintf(dir, n, "%.*s", (int)(slash - path), path);
+}
+
+/* Called after every record row: the progress display, and the rows of a record that is
+ * streamed to stdout as the run goes. */
+typedef struct row_ctx {
+  progress_state prog;
+  int show_progress;
+  hs_experiment *e;
+  hs_csv_writer *stream; /* NULL unless streaming */
+  long written;          /* rows streamed so far */
+  double next_flush;     /* s, wall clock */
+} row_ctx;
+
+static int on_row(void *ctx, double t, double duration) {
+  row_ctx *c = ctx;
+  if (c->stream) {
+    const hs_record *r = hs_experiment_record(c->e);
+    for (; c->written < r->nrow; ++c->written)
+      if (hs_csv_write_row(c->stream, r->data + c->written * r->ncol)) return HS_EIO;
+    double now = wall_now();
+    if (now >= c->next_flush) { /* a reader following the stream sees it move */
+      c->next_flush = now + 0.25;
+      if (hs_csv_flush(c->stream)) return HS_EIO;
+    }
+  }
+  if (c->show_progress) show_progress(&c->prog, t, duration);
+  return 0;
+}
+
+static int valid_name(const char *s) {
+  return *s && !strchr(s, '/') && strcmp(s, ".") != 0 && strcmp(s, "..") != 0;
 }
 
 static int run_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "run"};
   hs_cli_scenario sc = {NULL, (const char **)argv, 0};
-  const char *out_dir = "out", *format = "csv", *arg;
+  const char *out = "out", *format = NULL, *base_name = NULL, *arg;
   int quiet = 0, id;
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     int taken = hs_cli_scenario_arg(&sc, "run", id, OPT_SET, arg);
@@ -156,20 +211,25 @@ static int run_main(int argc, char **argv) {
     if (taken) continue;
     switch (id) {
     case 'h': fputs(hs_cmd_run.usage, stdout); return HS_EXIT_OK;
-    case OPT_OUT: out_dir = arg; break;
+    case OPT_OUT: out = arg; break;
     case OPT_FORMAT: format = arg; break;
     case OPT_QUIET: quiet = 1; break;
+    case OPT_NAME: base_name = arg; break;
     case OPT_COLUMNS: print_columns(); return HS_EXIT_OK;
     default: return HS_EXIT_USAGE;
     }
   }
-  const int mat = strcmp(format, "mat") == 0;
-  if (!mat && strcmp(format, "csv") != 0) {
+  int mat = format && strcmp(format, "mat") == 0;
+  if (format && !mat && strcmp(format, "csv") != 0) {
     hs_cli_error("run", "--format %s: expected csv or mat", format);
     return HS_EXIT_USAGE;
   }
-  if (!*out_dir) {
-    hs_cli_error("run", "--output: empty directory name");
+  if (!*out) {
+    hs_cli_error("run", "--output: empty name");
+    return HS_EXIT_USAGE;
+  }
+  if (base_name && !valid_name(base_name)) {
+    hs_cli_error("run", "--name '%s': expected a file name without '/'", base_name);
     return HS_EXIT_USAGE;
   }
 
@@ -177,6 +237,16 @@ static int run_main(int argc, char **argv) {
   char name[256];
   int rc = hs_cli_load("run", &sc, &p, name, sizeof name);
   if (rc) return rc;
+  if (!base_name) base_name = name;
+  char out_path[4096];
+  if ((rc = output_path(out, base_name, format, &mat, out_path, sizeof out_path))) return rc;
+  const int to_stdout = strcmp(out_path, "-") == 0;
+  if (to_stdout && mat) {
+    hs_cli_error("run", "-o -: a MAT file cannot be streamed; write CSV to stdout or name a file");
+    return HS_EXIT_USAGE;
+  }
+  /* the summary goes where the record does not */
+  FILE *report = to_stdout ? stderr : stdout;
 
   hs_error err = {0};
   hs_experiment *e = NULL;
@@ -185,79 +255,123 @@ static int run_main(int argc, char **argv) {
     hs_cli_error("run", "%s: %s", name, err.msg);
     return HS_EXIT_USAGE;
   }
-  char out_path[4096];
-  if (snprintf(out_path, sizeof out_path, "%s/%s.%s", out_dir, name, mat ? "mat" : "csv") >=
-      (int)sizeof out_path) {
-    hs_cli_error("run", "%s: output path too long", out_dir);
-    hs_experiment_free(&e);
-    return HS_EXIT_USAGE;
+
+  /* Before simulating: the directory exists and takes a file (a long run is not lost to
+   * a typo in -o). The CSV's temporary is created now and filled after the run (or as
+   * it goes, on stdout); the MAT writer creates its own, so its directory is checked. */
+  char *scenario = hs_cli_scenario_text(&p);
+  const hs_provenance prov = {NULL, name, scenario, NULL};
+  hs_csv_writer *csv = NULL;
+  struct stat old;
+  const int had_old = !to_stdout && stat(out_path, &old) == 0;
+  char dir[4096];
+  dir_of(out_path, dir, sizeof dir);
+  if (!to_stdout && make_dirs(dir) != 0) {
+    hs_cli_error("run", "%s: cannot create the output directory: %s", dir, strerror(errno));
+    rc = HS_EXIT_USAGE;
+  } else if (!scenario) {
+    hs_cli_error("run", "%s: out of memory", name);
+    rc = HS_EXIT_USAGE;
+  } else if (mat && access(dir, W_OK | X_OK) != 0) {
+    hs_cli_error("run", "%s: cannot write there: %s", dir, strerror(errno));
+    rc = HS_EXIT_USAGE;
+  } else if (!mat && hs_csv_open(&csv, out_path, hs_record_columns(), HS_REC_NCOL, &prov, &err)) {
+    hs_cli_error("run", "%s", err.msg);
+    rc = HS_EXIT_USAGE;
   }
-  if (make_dirs(out_dir) != 0) {
-    hs_cli_error("run", "%s: cannot create the output directory: %s", out_dir, strerror(errno));
+  if (rc) {
+    free(scenario);
     hs_experiment_free(&e);
-    return HS_EXIT_USAGE;
+    return rc;
   }
 
   const double t0 = wall_now();
-  progress_state prog = {t0, t0, 0};
-  if (!quiet && isatty(STDERR_FILENO)) hs_experiment_set_progress(e, show_progress, &prog);
-  rc = hs_experiment_run(e, &err);
+  row_ctx rows = {{t0, t0, 0}, !quiet && isatty(STDERR_FILENO), e, to_stdout ? csv : NULL, 0,
+                  t0 + 0.25};
+  hs_experiment_set_progress(e, on_row, &rows);
+  int run_rc = hs_experiment_run(e, &err);
   const double wall = wall_now() - t0;
-  if (prog.shown) fputs("\r\033[K", stderr);
-  if (rc) {
+  if (rows.prog.shown) fputs("\r\033[K", stderr);
+  const hs_record *r = hs_experiment_record(e);
+  if (run_rc == HS_OK) {
+    if (mat) {
+      hs_table t;
+      hs_record_table(r, &t);
+      rc = hs_write_record_mat(out_path, &t, &prov, &err);
+    } else {
+      for (long i = rows.written; i < r->nrow; ++i)
+        if (hs_csv_write_row(csv, r->data + i * r->ncol)) break;
+      rc = hs_csv_close(csv, &err);
+    }
+    csv = NULL;
+    if (rc) {
+      hs_cli_error("run", "%s", err.msg);
+      rc = HS_EXIT_USAGE;
+    }
+  } else if (csv && run_rc == HS_EIO) { /* the stream broke: its error is the news */
+    rc = hs_csv_close(csv, &err);
+    csv = NULL;
+    hs_cli_error("run", "%s", rc ? err.msg : "stdout: write failed");
+    rc = HS_EXIT_USAGE;
+  } else {
+    hs_csv_abort(csv);
+    csv = NULL;
     hs_param_qualify_message(err.msg, sizeof err.msg);
     hs_cli_error("run", "%s: %s", name, err.msg);
-    hs_experiment_free(&e);
+    if (had_old)
+      hs_cli_error("run", "%s: left as it was, from an earlier run (not this one's record)",
+                   out_path);
+    else if (to_stdout)
+      hs_cli_error("run", "stdout: the record streamed so far is incomplete");
     /* an input error found only when the run starts is still an input error */
-    return rc == HS_EINVAL || rc == HS_EUNREACHABLE ? HS_EXIT_USAGE : HS_EXIT_SIM;
+    rc = run_rc == HS_EINVAL || run_rc == HS_EUNREACHABLE ? HS_EXIT_USAGE : HS_EXIT_SIM;
   }
-
-  const hs_record *r = hs_experiment_record(e);
-  hs_table t;
-  hs_record_table(r, &t);
-  if (mat) {
-    char *text = scenario_text(&p, name);
-    rc = hs_write_mat(out_path, &t, text, &err);
-    free(text);
-  } else {
-    rc = hs_write_csv(out_path, &t, &err);
-  }
-  if (rc) {
-    hs_cli_error("run", "%s", err.msg);
-    hs_experiment_free(&e);
-    return HS_EXIT_USAGE;
-  }
-  if (!quiet) {
+  if (rc == HS_EXIT_OK && !quiet) {
     hs_summary s;
     hs_experiment_summary(e, &s);
-    print_summary(name, &p, &s, wall, out_path, r);
+    print_summary(report, name, &p, &s, wall, to_stdout ? "stdout" : out_path, r);
   }
+  free(scenario);
   hs_experiment_free(&e);
-  return HS_EXIT_OK;
+  return rc;
 }
 
 const hs_cli_command hs_cmd_run = {
     "run", "run one simulation, write its record and print a summary",
-    "usage: hscara run [SCENARIO|NAME] [--set KEY=VALUE ...] [-o DIR] [--format csv|mat]\n"
-    "                  [--quiet]\n"
+    "usage: hscara run [SCENARIO|NAME|-] [--set KEY=VALUE ...] [-o DIR|FILE|-] [--name NAME]\n"
+    "                  [--format csv|mat] [--quiet]\n"
     "       hscara run --columns\n"
     "\n"
-    "Runs the scenario (default: the paper-000 line with set-point compensation) and writes\n"
-    "its record to DIR/NAME.csv or DIR/NAME.mat, NAME being the built-in name or the\n"
-    "file's base name. Prints a summary (twist, path deviation, torques, speeds, settling,\n"
-    "real-time factor) with units.\n"
+    "Runs the scenario (default: the paper-000 line with set-point compensation, named\n"
+    "`default`) and writes its record, one row per output interval, to DIR/NAME.csv (or\n"
+    ".mat); NAME is the built-in name, the file's base name, or `stdin`. Prints a summary\n"
+    "(twist, path deviation, torques, speeds, settling, real-time factor) with units.\n"
     "\n"
-    "  SCENARIO           a YAML file, or a built-in name (hscara list)\n"
+    "  SCENARIO           a YAML file, a built-in name (hscara list), `default`, or - to\n"
+    "                     read the scenario from standard input (hscara params | hscara run -)\n"
     "  -s, --set K=V      override one key (see hscara params); repeatable\n"
-    "  -o, --output DIR   output directory, created if needed (default: out)\n"
-    "  -f, --format FMT   csv (default): a header of column names, one row per sample;\n"
-    "                     mat: MATLAB v5, one column vector per column plus the structs\n"
-    "                     `units` and `descriptions` and the char `scenario`\n"
-    "  -q, --quiet        no summary\n"
+    "  -o, --output OUT   where the record goes: a directory (created if needed; default\n"
+    "                     out), a file name ending in .csv or .mat, or - for standard\n"
+    "                     output (CSV, streamed while the run goes; the summary then goes\n"
+    "                     to stderr). A run that fails leaves a partial stream there and\n"
+    "                     exits non-zero.\n"
+    "      --name NAME    base name of the record in DIR (default: the scenario's name), so\n"
+    "                     that runs in a loop do not overwrite each other\n"
+    "  -f, --format FMT   csv (default): provenance lines starting with '#' (version,\n"
+    "                     commit, command, date, scenario name, units, the complete\n"
+    "                     scenario), a header of column names, one row per sample, every\n"
+    "                     number exact (shortest form that reads back to the same double);\n"
+    "                     mat: MATLAB v5, one column vector per column, the structs\n"
+    "                     `units` and `descriptions`, and char rows hscara_version,\n"
+    "                     hscara_commit, command, date_utc, scenario_name, scenario\n"
+    "  -q, --quiet        print nothing but errors (no progress, no summary)\n"
     "      --columns      list the record's columns (name, SI unit, description) and exit\n"
     "  -h, --help         this text\n"
     "\n"
-    "Output is written to a temporary file and renamed: a failed run leaves no file.\n"
+    "The output directory is checked before the run. The record is written to a temporary\n"
+    "file (.NAME.csv.tmp-PID-N) and renamed when complete: a failed run or write leaves no\n"
+    "new file (an older NAME.csv from an earlier run stays, and the message says so), and\n"
+    "SIGINT, SIGTERM and SIGHUP remove the temporary (SIGKILL cannot: then it remains).\n"
     "exit status: 0 ok, 1 simulation failed (message names time, state and last good\n"
-    "value), 2 usage or input error.\n",
+    "value), 2 usage, input or output error (the message names the file).\n",
     run_main};

@@ -1,7 +1,11 @@
 /* Helpers shared by the subcommands: messages, option parsing, scenario loading. */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "cli.h"
 
@@ -16,11 +20,32 @@ void hs_cli_error(const char *what, const char *fmt, ...) {
 
 static const hs_cli_option help_option = {"help", 'h', 0, 'h'};
 
-static const hs_cli_option *find_long(const hs_cli_option *opts, const char *name, size_t len) {
-  if (strncmp(name, "help", len) == 0 && len == 4) return &help_option;
-  for (const hs_cli_option *o = opts; o && o->name; ++o)
-    if (strlen(o->name) == len && strncmp(o->name, name, len) == 0) return o;
-  return NULL;
+/* An exact long name, else the one option that name is the start of (getopt_long's
+ * abbreviations); NULL and *ambiguous set when several are. */
+static const hs_cli_option *find_long(const hs_cli_option *opts, const char *name, size_t len,
+                                      int *ambiguous) {
+  *ambiguous = 0;
+  if (len == 0) return NULL;
+  const hs_cli_option *hit = NULL;
+  int nhits = 0;
+  for (int pass = 0; pass < 2; ++pass) { /* pass 0: exact; pass 1: prefixes */
+    const hs_cli_option *o = &help_option;
+    for (int k = -1; k < 0 || (opts && opts[k].name); ++k) {
+      o = k < 0 ? &help_option : &opts[k];
+      const size_t n = strlen(o->name);
+      if (pass == 0 ? n == len && strncmp(o->name, name, len) == 0
+                    : n > len && strncmp(o->name, name, len) == 0) {
+        if (pass == 0) return o;
+        if (hit != o) ++nhits;
+        hit = o;
+      }
+    }
+  }
+  if (nhits > 1) {
+    *ambiguous = 1;
+    return NULL;
+  }
+  return hit;
 }
 
 static const hs_cli_option *find_short(const hs_cli_option *opts, char c) {
@@ -30,11 +55,55 @@ static const hs_cli_option *find_short(const hs_cli_option *opts, char c) {
   return NULL;
 }
 
+/* The rest of a bundle of short options ("-qo DIR": after -q, "o" is still to come).
+ * One parser at a time uses the command line, so the position is kept here rather than
+ * in hs_cli_parser, whose layout subcommands initialise positionally. */
+static struct {
+  const hs_cli_parser *p;
+  int i;            /* p->i when the rest was left */
+  const char *rest; /* characters after the last option taken */
+} g_bundle;
+
+static int take_value(hs_cli_parser *p, const hs_cli_option *o, const char *inline_val,
+                      const char **arg, int is_short) {
+  if (inline_val) {
+    *arg = inline_val;
+  } else if (p->i < p->argc) {
+    *arg = p->argv[p->i++];
+  } else {
+    if (is_short) hs_cli_error(p->cmd, "option -%c (--%s) needs a value", o->short_name, o->name);
+    else hs_cli_error(p->cmd, "option --%s needs a value", o->name);
+    return HS_CLI_BAD;
+  }
+  return o->id;
+}
+
+/* One short option at s[0] of a bundle; the rest of the bundle is kept for next time. */
+static int next_short(hs_cli_parser *p, const hs_cli_option *opts, const char *s,
+                      const char **arg) {
+  g_bundle.p = NULL;
+  const hs_cli_option *o = find_short(opts, s[0]);
+  if (!o) {
+    hs_cli_error(p->cmd, "unknown option '-%c' (see hscara %s --help)", s[0], p->cmd);
+    return HS_CLI_BAD;
+  }
+  if (o->has_arg) return take_value(p, o, s[1] ? s + 1 : NULL, arg, 1); /* -oDIR, -o DIR */
+  if (s[1]) {
+    g_bundle.p = p;
+    g_bundle.i = p->i;
+    g_bundle.rest = s + 1;
+  }
+  return o->id;
+}
+
 int hs_cli_next(hs_cli_parser *p, const hs_cli_option *opts, const char **arg) {
   *arg = NULL;
+  if (g_bundle.p == p && g_bundle.i == p->i && g_bundle.rest)
+    return next_short(p, opts, g_bundle.rest, arg);
+  g_bundle.p = NULL;
   if (p->i >= p->argc) return HS_CLI_END;
   const char *a = p->argv[p->i++];
-  if (p->only_positional || a[0] != '-' || a[1] == '\0') {
+  if (p->only_positional || a[0] != '-' || a[1] == '\0') { /* "-" is a word: stdin/stdout */
     *arg = a;
     return HS_CLI_POSITIONAL;
   }
@@ -42,36 +111,26 @@ int hs_cli_next(hs_cli_parser *p, const hs_cli_option *opts, const char **arg) {
     p->only_positional = 1;
     return hs_cli_next(p, opts, arg);
   }
-  const hs_cli_option *o;
-  const char *inline_val = NULL;
-  if (a[1] == '-') {
-    const char *name = a + 2, *eq = strchr(name, '=');
-    size_t len = eq ? (size_t)(eq - name) : strlen(name);
-    o = find_long(opts, name, len);
-    if (eq) inline_val = eq + 1;
-  } else {
-    o = a[2] == '\0' ? find_short(opts, a[1]) : NULL;
-  }
+  if (a[1] != '-') return next_short(p, opts, a + 1, arg);
+  const char *name = a + 2, *eq = strchr(name, '=');
+  size_t len = eq ? (size_t)(eq - name) : strlen(name);
+  int ambiguous;
+  const hs_cli_option *o = find_long(opts, name, len, &ambiguous);
   if (!o) {
-    hs_cli_error(p->cmd, "unknown option '%s' (see hscara %s --help)", a, p->cmd);
+    if (ambiguous)
+      hs_cli_error(p->cmd, "option '--%.*s' is ambiguous (see hscara %s --help)", (int)len, name,
+                   p->cmd);
+    else hs_cli_error(p->cmd, "unknown option '%s' (see hscara %s --help)", a, p->cmd);
     return HS_CLI_BAD;
   }
   if (!o->has_arg) {
-    if (inline_val) {
+    if (eq) {
       hs_cli_error(p->cmd, "option --%s takes no value", o->name);
       return HS_CLI_BAD;
     }
     return o->id;
   }
-  if (inline_val) {
-    *arg = inline_val;
-  } else if (p->i < p->argc) {
-    *arg = p->argv[p->i++];
-  } else {
-    hs_cli_error(p->cmd, "option --%s needs a value", o->name);
-    return HS_CLI_BAD;
-  }
-  return o->id;
+  return take_value(p, o, eq ? eq + 1 : NULL, arg, 0);
 }
 
 int hs_cli_scenario_arg(hs_cli_scenario *sc, const char *cmd, int id, int set_id,
@@ -89,10 +148,52 @@ int hs_cli_scenario_arg(hs_cli_scenario *sc, const char *cmd, int id, int set_id
   return 1;
 }
 
+/* A scenario on standard input, read with a size limit.
+ * (The io layer's hs_scenario_resolve will read "-" itself; until it does, the command
+ * line does it here with hs_scenario_read_string.) */
+static int load_stdin(const char *cmd, hs_experiment_params *p) {
+  char *buf = malloc(HS_CLI_STDIN_MAX + 1);
+  if (!buf) {
+    hs_cli_error(cmd, "stdin: out of memory");
+    return HS_EXIT_USAGE;
+  }
+  size_t len = fread(buf, 1, HS_CLI_STDIN_MAX + 1, stdin);
+  int rc = HS_EXIT_OK;
+  if (ferror(stdin)) {
+    hs_cli_error(cmd, "stdin: cannot read: %s", strerror(errno));
+    rc = HS_EXIT_USAGE;
+  } else if (len > HS_CLI_STDIN_MAX) {
+    hs_cli_error(cmd, "stdin: scenario larger than %zu bytes", HS_CLI_STDIN_MAX);
+    rc = HS_EXIT_USAGE;
+  } else if (memchr(buf, '\0', len)) {
+    hs_cli_error(cmd, "stdin: contains a NUL byte");
+    rc = HS_EXIT_USAGE;
+  } else {
+    buf[len] = '\0';
+    hs_error err = {0};
+    hs_experiment_params_default(p);
+    if (hs_scenario_read_string(buf, "stdin", p, &err)) {
+      hs_cli_error(cmd, "%s", err.msg);
+      rc = HS_EXIT_USAGE;
+    }
+  }
+  free(buf);
+  return rc;
+}
+
 int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params *p, char *name,
                 size_t name_n) {
   hs_error err = {0};
-  if (hs_scenario_resolve(sc->scenario, p, name, name_n, &err)) {
+  const char *arg = sc->scenario;
+  struct stat st;
+  /* "default" names the built-in default (the name `run` prints), unless a file of that
+   * name is there */
+  if (arg && strcmp(arg, "default") == 0 && stat(arg, &st) != 0) arg = NULL;
+  if (arg && strcmp(arg, "-") == 0) {
+    int rc = load_stdin(cmd, p);
+    if (rc) return rc;
+    snprintf(name, name_n, "stdin");
+  } else if (hs_scenario_resolve(arg, p, name, name_n, &err)) {
     hs_cli_error(cmd, "%s", err.msg);
     return HS_EXIT_USAGE;
   }
@@ -103,4 +204,17 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
     }
   }
   return HS_EXIT_OK;
+}
+
+char *hs_cli_scenario_text(const hs_experiment_params *p) {
+  char *buf = NULL;
+  size_t len = 0;
+  FILE *f = open_memstream(&buf, &len);
+  if (!f) return NULL;
+  int rc = hs_scenario_write(f, p, NULL);
+  if (fclose(f) != 0 || rc) {
+    free(buf);
+    return NULL;
+  }
+  return buf;
 }

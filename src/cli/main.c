@@ -1,4 +1,7 @@
 /* hscara: command-line front end. Dispatches to one subcommand per file (cli.h). */
+#define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -27,10 +30,10 @@ static void usage(FILE *f) {
   fprintf(f, "\n"
              "SCENARIO is a YAML file (see `hscara params` for every key) or a built-in\n"
              "name (`hscara list`). Units are SI, named in every key.\n"
-             "exit status: 0 ok, 1 simulation failed, 2 usage or input error.\n");
+             "exit status: 0 ok, 1 simulation failed, 2 usage, input or output error.\n");
 }
 
-int main(int argc, char **argv) {
+static int dispatch(int argc, char **argv) {
   if (argc < 2) {
     usage(stderr);
     return HS_EXIT_USAGE;
@@ -48,7 +51,7 @@ int main(int argc, char **argv) {
     return HS_EXIT_OK;
   }
   if (strcmp(cmd, "--version") == 0 || strcmp(cmd, "-V") == 0) {
-    printf("hscara %s\n", HS_CLI_VERSION);
+    printf("hscara %s (commit %s)\n", hs_version(), hs_commit());
     return HS_EXIT_OK;
   }
   for (int i = 0; i < NCOMMANDS; ++i)
@@ -63,4 +66,33 @@ int main(int argc, char **argv) {
   }
   hs_cli_error(cmd, "unknown command (commands: %s; see hscara --help)", names);
   return HS_EXIT_USAGE;
+}
+
+/* Standard output is an output like any other: a command whose output could not be
+ * written (a full disk, a closed pipe, /dev/full) has failed, exit status 2. */
+static int finish_stdout(const char *cmd, int rc) {
+  int bad = ferror(stdout), e = bad ? EIO : 0;
+  if (fflush(stdout) != 0) {
+    bad = 1;
+    e = errno;
+  }
+  if (fclose(stdout) != 0 && !bad) {
+    bad = 1;
+    e = errno;
+  }
+  if (!bad) return rc;
+  hs_cli_error(cmd, "stdout: write failed: %s", strerror(e));
+  return rc ? rc : HS_EXIT_USAGE;
+}
+
+int main(int argc, char **argv) {
+  hs_provenance_set_command(argc, argv);
+  /* A write to a closed pipe fails with EPIPE and is reported like any write error
+   * (instead of a silent death by SIGPIPE), and so does a write past the file-size limit
+   * (EFBIG instead of SIGXFSZ). SIGINT, SIGTERM, SIGHUP remove the temporaries. */
+  signal(SIGPIPE, SIG_IGN);
+  signal(SIGXFSZ, SIG_IGN);
+  hs_io_install_signal_cleanup();
+  int rc = dispatch(argc, argv);
+  return finish_stdout(argc > 1 ? argv[1] : "hscara", rc);
 }

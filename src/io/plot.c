@@ -1,12 +1,18 @@
-/* PNG line figures through PLplot's pngcairo device. */
+/* PNG line figures through PLplot's pngcairo device, written atomically (outfile.h),
+ * verified complete and given provenance text chunks. */
 #define _POSIX_C_SOURCE 200809L
 #include "hscara/plot.h"
 
+#include <errno.h>
 #include <math.h>
 #include <plplot.h>
+#include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
+
+#include "hscara/io.h"
+#include "outfile.h"
 
 /* Okabe-Ito palette: distinguishable with the common colour-vision deficiencies. */
 static const int palette[8][3] = {{0, 0, 0},       {0, 114, 178},  {213, 94, 0},
@@ -34,19 +40,130 @@ static void data_range(const hs_panel *p, int axis, double *lo, double *hi) {
   *hi = b + pad;
 }
 
+/* ---- PNG structure (ISO/IEC 15948, sec. 5): signature, then chunks of a 4-byte
+ * big-endian length, a 4-byte type, the data and a CRC-32 of type and data; IHDR first,
+ * IEND last. ---- */
+static const unsigned char k_png_sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+
+/* CRC-32 of the PNG standard (Annex D: polynomial 0xEDB88320, reflected, initial and
+ * final complement); crc starts at 0 and is chained over pieces. */
+static uint32_t png_crc(uint32_t crc, const unsigned char *p, size_t n) {
+  static uint32_t table[256];
+  static int ready;
+  if (!ready) { /* idempotent: a race only recomputes the same values */
+    for (uint32_t i = 0; i < 256; ++i) {
+      uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = c & 1u ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      table[i] = c;
+    }
+    ready = 1;
+  }
+  crc = ~crc;
+  for (size_t i = 0; i < n; ++i) crc = table[(crc ^ p[i]) & 0xffu] ^ (crc >> 8);
+  return ~crc;
+}
+
+static uint32_t be32(const unsigned char *b) {
+  return (uint32_t)b[0] << 24 | (uint32_t)b[1] << 16 | (uint32_t)b[2] << 8 | (uint32_t)b[3];
+}
+static void put_be32(unsigned char *b, uint32_t v) {
+  b[0] = (unsigned char)(v >> 24), b[1] = (unsigned char)(v >> 16);
+  b[2] = (unsigned char)(v >> 8), b[3] = (unsigned char)v;
+}
+
+/* NULL if buf is a complete PNG (signature, IHDR first, every CRC right, IEND last and
+ * nothing after it); else what is wrong. *ihdr_end: offset after the IHDR chunk. */
+static const char *png_check(const unsigned char *buf, size_t n, size_t *ihdr_end) {
+  if (n < 8 || memcmp(buf, k_png_sig, 8) != 0) return "is not a PNG";
+  size_t pos = 8;
+  for (int first = 1;; first = 0) {
+    if (n - pos < 12) return "is truncated";
+    const uint32_t len = be32(buf + pos);
+    if (len > n - pos - 12) return "is truncated";
+    const unsigned char *type = buf + pos + 4;
+    if (first && memcmp(type, "IHDR", 4) != 0) return "does not start with IHDR";
+    if (png_crc(0, type, 4 + (size_t)len) != be32(type + 4 + len)) return "has a bad CRC";
+    pos += 12 + (size_t)len;
+    if (first) *ihdr_end = pos;
+    if (memcmp(type, "IEND", 4) == 0) return pos == n ? NULL : "has data after IEND";
+  }
+}
+
+/* One text chunk: tEXt for Latin-1-safe ASCII, iTXt (UTF-8) when the value has other
+ * bytes. Keywords are 1-79 printable characters. */
+static void put_text_chunk(hs_outfile *o, const char *key, const char *value) {
+  int ascii = 1;
+  for (const unsigned char *s = (const unsigned char *)value; *s; ++s)
+    if (*s >= 0x80) ascii = 0;
+  const size_t kl = strlen(key), vl = strlen(value);
+  const size_t len = kl + 1 + (ascii ? 0 : 4) + vl;
+  unsigned char *c = malloc(len + 12);
+  if (!c) {
+    if (!o->err) o->err = ENOMEM;
+    return;
+  }
+  put_be32(c, (uint32_t)len);
+  memcpy(c + 4, ascii ? "tEXt" : "iTXt", 4);
+  unsigned char *p = c + 8;
+  memcpy(p, key, kl + 1); /* with its NUL separator */
+  p += kl + 1;
+  if (!ascii) { /* uncompressed, no language tag, no translated keyword */
+    memcpy(p, "\0\0\0\0", 4);
+    p += 4;
+  }
+  memcpy(p, value, vl);
+  put_be32(c + 8 + len, png_crc(0, c + 4, len + 4));
+  hs_outfile_write(o, c, len + 12);
+  free(c);
+}
+
+static unsigned char *read_whole(const char *path, size_t *n) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  size_t cap = 1 << 16, len = 0;
+  unsigned char *buf = malloc(cap);
+  while (buf) {
+    size_t got = fread(buf + len, 1, cap - len, f);
+    len += got;
+    if (len < cap) break;
+    unsigned char *bigger = realloc(buf, cap * 2);
+    if (!bigger) {
+      free(buf);
+      buf = NULL;
+    } else {
+      buf = bigger;
+      cap *= 2;
+    }
+  }
+  if (buf && ferror(f)) {
+    free(buf);
+    buf = NULL;
+  }
+  fclose(f);
+  *n = len;
+  return buf;
+}
+
 int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
                 int ncols, hs_error *err) {
+  return hs_plot_png_text(path, width, height, panels, npanels, ncols, NULL, 0, err);
+}
+
+int hs_plot_png_text(const char *path, int width, int height, const hs_panel *panels,
+                     int npanels, int ncols, const hs_png_text *extra, int nextra,
+                     hs_error *err) {
   if (npanels < 1 || ncols < 1 || width < 100 || height < 100)
     return hs_error_set(err, HS_EINVAL, "plot %s: bad figure geometry", path);
-  char tmp[4096];
-  if (snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid()) >= (int)sizeof tmp)
-    return hs_error_set(err, HS_EINVAL, "plot: path too long: %s", path);
-  int nrows = (npanels + ncols - 1) / ncols;
-  /* PLplot exits the process when it cannot open its output file: find out first */
-  FILE *probe = fopen(tmp, "wb");
-  if (!probe) return hs_error_set(err, HS_EIO, "plot %s: cannot create the file", path);
-  fclose(probe);
+  if (strcmp(path, "-") == 0)
+    return hs_error_set(err, HS_EINVAL, "plot: a figure needs a file name, not '-'");
+  /* PLplot exits the process when it cannot open its output file: the temporary exists
+   * (and is ours) before PLplot opens it by name */
+  hs_outfile o;
+  int rc = hs_outfile_begin(&o, path, err);
+  if (rc) return rc;
+  const char *tmp = o.tmp_path;
 
+  int nrows = (npanels + ncols - 1) / ncols;
   plsdev("pngcairo");
   plsfnam(tmp);
   plspage(0.0, 0.0, width, height, 0, 0);
@@ -107,18 +224,33 @@ int hs_plot_png(const char *path, int width, int height, const hs_panel *panels,
     }
   }
   plend();
-  FILE *f = fopen(tmp, "rb");
-  unsigned char sig[8] = {0};
-  size_t got = f ? fread(sig, 1, 8, f) : 0;
-  if (f) fclose(f);
-  static const unsigned char png_sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-  if (got != 8 || memcmp(sig, png_sig, 8) != 0) {
-    unlink(tmp);
-    return hs_error_set(err, HS_EIO, "plot %s: PLplot did not produce a PNG", path);
+  /* cairo and PLplot ignore write errors: the file must prove itself complete */
+  size_t n = 0;
+  unsigned char *png = read_whole(tmp, &n);
+  size_t ihdr_end = 0;
+  const char *bad = png ? png_check(png, n, &ihdr_end) : "cannot be read back";
+  if (bad) {
+    free(png);
+    char what[200];
+    snprintf(what, sizeof what, "write failed: the PNG written by PLplot %s", bad);
+    return hs_outfile_fail(&o, err, what);
   }
-  if (rename(tmp, path) != 0) {
-    unlink(tmp);
-    return hs_error_set(err, HS_EIO, "plot %s: cannot rename the temporary file", path);
-  }
-  return HS_OK;
+  /* the same image with the provenance text chunks after IHDR */
+  char date[32], software[64];
+  hs_provenance_now(date, sizeof date);
+  snprintf(software, sizeof software, "hscara %s", hs_version());
+  hs_outfile_truncate(&o);
+  hs_outfile_write(&o, png, ihdr_end);
+  put_text_chunk(&o, "Software", software);
+  put_text_chunk(&o, "hscara_version", hs_version());
+  put_text_chunk(&o, "hscara_commit", hs_commit());
+  put_text_chunk(&o, "command", hs_provenance_command());
+  put_text_chunk(&o, "date_utc", date);
+  put_text_chunk(&o, "Creation Time", date);
+  for (int i = 0; i < nextra; ++i)
+    if (extra[i].key && *extra[i].key && extra[i].value)
+      put_text_chunk(&o, extra[i].key, extra[i].value);
+  hs_outfile_write(&o, png + ihdr_end, n - ihdr_end);
+  free(png);
+  return hs_outfile_commit(&o, err);
 }

@@ -676,8 +676,9 @@ static hs_series ser(const double *x, const double *y, int n, const char *label,
   return s;
 }
 
-static void fig_write(figs *f, const char *file, int w, int h, const hs_panel *p, int np,
-                      int ncols) {
+/* scenarios: the presets whose runs the figure shows (its scenario_name text chunk). */
+static void fig_write(figs *f, const char *file, const char *scenarios, int w, int h,
+                      const hs_panel *p, int np, int ncols) {
   for (int k = 0; k < np; ++k)
     for (int s = 0; s < p[k].nseries; ++s)
       if ((!p[k].series[s].x || !p[k].series[s].y) && p[k].series[s].n > 0) {
@@ -687,7 +688,9 @@ static void fig_write(figs *f, const char *file, int w, int h, const hs_panel *p
   char path[4096];
   snprintf(path, sizeof path, "%s/%s", f->c->o->out_dir, file);
   hs_error err = {0};
-  if (hs_plot_png(path, w, h, p, np, ncols, &err) != HS_OK) {
+  const hs_png_text text[2] = {{"Title", p[0].title ? p[0].title : file},
+                               {"scenario_name", scenarios}};
+  if (hs_plot_png_text(path, w, h, p, np, ncols, text, 2, &err) != HS_OK) {
     if (!f->rc) {
       f->rc = err.code;
       f->err = err;
@@ -719,7 +722,7 @@ static void figs_line(figs *f, const run *conv, const run *comp, const run *damp
   }
   hs_panel p13 = {"Fig. 13 (paper 000): angle of twist of the support column", "time t (s)",
                   "twist phi (deg)", tw, ntw, 0};
-  fig_write(f, "fig000_13_twist.png", 1000, 550, &p13, 1, 1);
+  fig_write(f, "fig000_13_twist.png", damped->ok ? PRESET_CONV ", " PRESET_COMP ", " PRESET_DAMPED : PRESET_CONV ", " PRESET_COMP, 1000, 550, &p13, 1, 1);
   /* Figs. 14, 15: joint angles against their set points */
   for (int j = 0; j < 2; ++j) {
     hs_series s[2][2];
@@ -736,7 +739,7 @@ static void figs_line(figs *f, const run *conv, const run *comp, const run *damp
       hs_panel pk = {title[k], "time t (s)", ylab, s[k], 2, 0};
       p[k] = pk;
     }
-    fig_write(f, j == 0 ? "fig000_14_joint1.png" : "fig000_15_joint2.png", 1000, 1000, p, 2, 1);
+    fig_write(f, j == 0 ? "fig000_14_joint1.png" : "fig000_15_joint2.png", PRESET_CONV ", " PRESET_COMP, 1000, 1000, p, 2, 1);
   }
   /* Figs. 16, 17: EE x and y: desired, actual, encoder-implied */
   for (int ax = 0; ax < 2; ++ax) {
@@ -754,7 +757,7 @@ static void figs_line(figs *f, const run *conv, const run *comp, const run *damp
       hs_panel pk = {title[k], "time t (s)", ylab, s[k], 3, 0};
       p[k] = pk;
     }
-    fig_write(f, ax == 0 ? "fig000_16_x.png" : "fig000_17_y.png", 1000, 1000, p, 2, 1);
+    fig_write(f, ax == 0 ? "fig000_16_x.png" : "fig000_17_y.png", PRESET_CONV ", " PRESET_COMP, 1000, 1000, p, 2, 1);
   }
   /* Fig. 18: the path in the workspace */
   hs_series path[3] = {
@@ -765,7 +768,7 @@ static void figs_line(figs *f, const run *conv, const run *comp, const run *damp
       ser(col_of(f, comp, HS_REC_X_EE, 1.0), col_of(f, comp, HS_REC_Y_EE, 1.0), n[0],
           "actual, compensated", 0, 1)};
   hs_panel p18 = {"Fig. 18 (paper 000): EE path in the workspace", "x (m)", "y (m)", path, 3, 1};
-  fig_write(f, "fig000_18_path.png", 900, 900, &p18, 1, 1);
+  fig_write(f, "fig000_18_path.png", PRESET_CONV ", " PRESET_COMP, 900, 900, &p18, 1, 1);
 }
 
 static void figs_arm(figs *f, const run *arm) {
@@ -776,7 +779,7 @@ static void figs_arm(figs *f, const run *arm) {
                     ser(t, col_of(f, arm, HS_REC_TORQUE2, 1.0), n, "T2 (joint 2)", 0, 2)};
   hs_panel p = {"Fig. 4 (paper 001): actuator torque, step (0.9, 0) -> (0.5, 0.6) m",
                 "time t (s)", "hydraulic torque D_M (pa - pb) (N m)", s, 2, 0};
-  fig_write(f, "fig001_04_torque.png", 1000, 550, &p, 1, 1);
+  fig_write(f, "fig001_04_torque.png", PRESET_ARM, 1000, 550, &p, 1, 1);
 }
 
 static void figs_rig(figs *f, const run sim[3], const run exp_[3]) {
@@ -811,7 +814,7 @@ static void figs_rig(figs *f, const run sim[3], const run exp_[3]) {
     p[2 * i] = a;
     p[2 * i + 1] = b;
   }
-  if (any) fig_write(f, "fig001_07_rig.png", 1300, 1300, p, 6, 2);
+  if (any) fig_write(f, "fig001_07_rig.png", "rig-p1, rig-p2, rig-p3, rig-exp-p1, rig-exp-p2, rig-exp-p3", 1300, 1300, p, 6, 2);
 }
 
 static void figs_sizing(figs *f) {
@@ -833,7 +836,7 @@ static void figs_sizing(figs *f) {
                      ser(d, va, ne, NULL, HS_LINE_POINTS, 1)};
   hs_panel p3 = {"Fig. 3 (paper 001): EE speed of step moves, D_M 4e-5 m^3/rad, 20.7 MPa",
                  "EE displacement (m)", "EE speed (m/s)", s3, 4, 0};
-  fig_write(f, "fig001_03_speed.png", 1000, 600, &p3, 1, 1);
+  fig_write(f, "fig001_03_speed.png", PRESET_SIZING " (sizing study)", 1000, 600, &p3, 1, 1);
   /* sizing: speed, torque and joint speed against D_M at both pressures */
   const int n = r->nsweep;
   if (n == 0) return;
@@ -879,7 +882,7 @@ static void figs_sizing(figs *f) {
                      ser(mx, my[0], 2, "published 4.0e-5", HS_LINE_DOTTED, 0)};
   hs_panel pv = {"Sizing: EE speed of the 1.13 m move against actuator displacement",
                  "actuator displacement D_M (1e-5 m^3/rad)", "EE speed (m/s)", sv, 5, 0};
-  fig_write(f, "sizing_speed_dm.png", 1000, 600, &pv, 1, 1);
+  fig_write(f, "sizing_speed_dm.png", PRESET_SIZING " (sizing study)", 1000, 600, &pv, 1, 1);
   hs_series st[5] = {ser(x, y[1][2], n, "T1, 20.7 MPa", 0, 1), ser(x, y[0][2], n, "T1, 14.9 MPa", 0, 2),
                      ser(x, y[1][3], n, "T2, 20.7 MPa", HS_LINE_DASHED, 1),
                      ser(x, y[0][3], n, "T2, 14.9 MPa", HS_LINE_DASHED, 2),
@@ -893,7 +896,7 @@ static void figs_sizing(figs *f) {
                      "peak |torque| (N m)", st, 5, 0},
                     {"Sizing: peak joint speed of the 1.13 m move",
                      "actuator displacement D_M (1e-5 m^3/rad)", "peak joint speed (deg/s)", sw, 5, 0}};
-  fig_write(f, "sizing_torque_dm.png", 1000, 1000, pt, 2, 1);
+  fig_write(f, "sizing_torque_dm.png", PRESET_SIZING " (sizing study)", 1000, 1000, pt, 2, 1);
 }
 
 /* ------------------------------------------------ output */
@@ -959,74 +962,54 @@ void hs_repro_print_sizing(FILE *f, const hs_repro_result *r) {
           r->sizing_dm, r->sizing_dm_low);
 }
 
-static void csv_num(FILE *f, double v) {
+static void csv_num(hs_outfile *f, double v) {
   if (isnan(v)) return;
-  if (isinf(v)) fputs(v > 0 ? "inf" : "-inf", f);
-  else fprintf(f, "%.9g", v);
-}
-
-/* Opens an atomic output file for writing. */
-static FILE *out_begin(hs_outfile *of, const char *path, hs_error *err) {
-  if (hs_outfile_begin(of, path, err) != HS_OK) return NULL;
-  FILE *f = fopen(of->tmp_path, "w");
-  if (!f) {
-    hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
-    hs_outfile_abort(of);
-  }
-  return f;
-}
-
-static int out_end(hs_outfile *of, FILE *f, hs_error *err) {
-  int bad = ferror(f);
-  if (fclose(f) != 0 || bad) {
-    hs_outfile_abort(of);
-    return hs_error_set(err, HS_EIO, "%s: write failed", of->final_path);
-  }
-  return hs_outfile_commit(of, err);
+  if (isinf(v)) hs_outfile_puts(f, v > 0 ? "inf" : "-inf");
+  else hs_outfile_printf(f, "%.9g", v);
 }
 
 int hs_repro_write_csv(const char *path, const hs_repro_result *r, hs_error *err) {
   hs_outfile of;
-  FILE *f = out_begin(&of, path, err);
-  if (!f) return HS_EIO;
-  fputs("id,quantity,published,simulated,unit,rel_error,pass\n", f);
+  int rc = hs_outfile_begin(&of, path, err);
+  if (rc) return rc;
+  hs_outfile_puts(&of, "id,quantity,published,simulated,unit,rel_error,pass\n");
   for (int i = 0; i < r->nrows; ++i) {
     const hs_repro_row *w = &r->rows[i];
-    fprintf(f, "%s,\"%s\",", w->id, w->quantity);
-    csv_num(f, w->published);
-    fputc(',', f);
-    csv_num(f, w->available ? w->simulated : NAN);
-    fprintf(f, ",%s,", w->unit);
-    csv_num(f, w->rel_error);
-    fprintf(f, ",%d\n", w->pass);
+    hs_outfile_printf(&of, "%s,\"%s\",", w->id, w->quantity);
+    csv_num(&of, w->published);
+    hs_outfile_puts(&of, ",");
+    csv_num(&of, w->available ? w->simulated : NAN);
+    hs_outfile_printf(&of, ",%s,", w->unit);
+    csv_num(&of, w->rel_error);
+    hs_outfile_printf(&of, ",%d\n", w->pass);
   }
-  return out_end(&of, f, err);
+  return hs_outfile_commit(&of, err);
 }
 
 static int write_sizing_csv(const char *path, const hs_repro_result *r, hs_error *err) {
   hs_outfile of;
-  FILE *f = out_begin(&of, path, err);
-  if (!f) return HS_EIO;
-  fputs("set,supply_Pa,displacement_m3_rad,move_m,t_settle_s,avg_speed_m_s,peak_speed_m_s,"
-        "joint1_speed_rad_s,joint2_speed_rad_s,torque1_N_m,torque2_N_m\n",
-        f);
+  int rc = hs_outfile_begin(&of, path, err);
+  if (rc) return rc;
+  hs_outfile_puts(&of, "set,supply_Pa,displacement_m3_rad,move_m,t_settle_s,avg_speed_m_s,"
+                       "peak_speed_m_s,joint1_speed_rad_s,joint2_speed_rad_s,torque1_N_m,"
+                       "torque2_N_m\n");
   for (int set = 0; set < 3; ++set) {
     int n = set == 0 ? r->nenvelope : r->nsweep;
     for (int i = 0; i < n; ++i) {
       const hs_sizing_move *m = set == 0 ? &r->envelope[i] : &r->sweep[set - 1][i];
-      fprintf(f, "%s,%.9g,%.9g,%.9g,", set == 0 ? "envelope" : "sweep", m->supply, m->dm,
-              m->displacement);
+      hs_outfile_printf(&of, "%s,%.9g,%.9g,%.9g,", set == 0 ? "envelope" : "sweep", m->supply,
+                        m->dm, m->displacement);
       const double v[7] = {m->t_settle >= 0.0 ? m->t_settle : INFINITY,
                            m->avg_speed, m->peak_speed, m->joint_speed[0], m->joint_speed[1],
                            m->torque[0], m->torque[1]};
       for (int q = 0; q < 7; ++q) {
-        if (q) fputc(',', f);
-        csv_num(f, m->ok ? v[q] : NAN);
+        if (q) hs_outfile_puts(&of, ",");
+        csv_num(&of, m->ok ? v[q] : NAN);
       }
-      fputc('\n', f);
+      hs_outfile_puts(&of, "\n");
     }
   }
-  return out_end(&of, f, err);
+  return hs_outfile_commit(&of, err);
 }
 
 /* ------------------------------------------------ driver */
