@@ -130,4 +130,22 @@ endif()
 set_source_files_properties(src/io/provenance.c PROPERTIES COMPILE_DEFINITIONS
   "HSCARA_VERSION_STRING=\"${PROJECT_VERSION}\";HSCARA_COMMIT_STRING=\"${HSCARA_COMMIT}\"")
 message(STATUS "hscara ${PROJECT_VERSION}, commit ${HSCARA_COMMIT}")
+
+# Fault injection (tests/faultinject/hs_fault.c): an LD_PRELOAD library that fails the
+# N-th write/close/rename of chosen files; test_output runs every output path under it.
+# Never sanitized itself (it only forwards calls), so it loads into either build.
+add_library(hs_fault MODULE tests/faultinject/hs_fault.c)
+target_compile_options(hs_fault PRIVATE -fno-sanitize=all)
+target_link_options(hs_fault PRIVATE -fno-sanitize=all)
+target_link_libraries(hs_fault PRIVATE ${CMAKE_DL_LIBS})
+set_target_properties(hs_fault PROPERTIES PREFIX "" INTERPROCEDURAL_OPTIMIZATION OFF)
+if(TARGET test_output)
+  add_dependencies(test_output hs_fault hscara)
+  set_tests_properties(test_output PROPERTIES ENVIRONMENT
+    "HSCARA_BIN=$<TARGET_FILE_DIR:hscara>;HSCARA_SRC=${CMAKE_SOURCE_DIR};HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
+endif()
+# The CSV writer benchmark needs the io library.
+if(TARGET csv_bench)
+  target_link_libraries(csv_bench PRIVATE ${HS_IO_LIB})
+endif()
 # ==== outputs (end) ====

@@ -85,13 +85,7 @@ static int file_exists(const char *fmt, ...) {
 static int count_entries(const char *sub) {
   char path[512];
   snprintf(path, sizeof path, "%s/%s", g_dir, sub);
-  DIR *d = opendir(path);
-  if (!d) return -1;
-  int n = 0;
-  for (struct dirent *e; (e = readdir(d)) != NULL;)
-    if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) ++n;
-  closedir(d);
-  return n;
+  return hs_test_count_entries(path);
 }
 
 static void write_file(const char *name, const char *text) {
@@ -109,17 +103,7 @@ static char *read_file(const char *fmt, ...) {
   va_start(ap, fmt);
   vsnprintf(path, sizeof path, fmt, ap);
   va_end(ap);
-  FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
-  fseek(f, 0, SEEK_END);
-  long n = ftell(f);
-  fseek(f, 0, SEEK_SET);
-  char *buf = malloc((size_t)n + 1);
-  assert_non_null(buf);
-  assert_int_equal(fread(buf, 1, (size_t)n, f), (size_t)n);
-  buf[n] = '\0';
-  fclose(f);
-  return buf;
+  return hs_test_read_file(path, NULL);
 }
 
 /* The CSV after its provenance lines (those starting with '#'). */
@@ -134,12 +118,7 @@ static const char *data_part(const char *csv) {
 
 static int setup(void **state) {
   (void)state;
-  /* the commands run in the scratch directory: make a relative HSCARA_BIN absolute */
-  const char *bin = getenv("HSCARA_BIN");
-  char cwd[512] = "";
-  if (!bin || bin[0] != '/') assert_non_null(getcwd(cwd, sizeof cwd));
-  int n = snprintf(g_bin, sizeof g_bin, "%s%s%s/hscara", cwd, *cwd ? "/" : "", bin ? bin : ".");
-  assert_true(n > 0 && (size_t)n < sizeof g_bin);
+  hs_test_tool_path(g_bin, sizeof g_bin); /* the commands run in the scratch directory */
   snprintf(g_dir, sizeof g_dir, "/tmp/hscara_test_cli_XXXXXX");
   assert_non_null(mkdtemp(g_dir));
   return 0;
@@ -147,9 +126,7 @@ static int setup(void **state) {
 
 static int teardown(void **state) {
   (void)state;
-  char cmd[256];
-  snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_dir);
-  return system(cmd) == 0 ? 0 : -1;
+  return hs_test_remove_tree(g_dir);
 }
 
 /* ------------------------------------------------------------------ basics */

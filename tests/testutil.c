@@ -1,7 +1,12 @@
+#define _POSIX_C_SOURCE 200809L
 #include "testutil.h"
 
+#include <dirent.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
 
 #include "hscara/plant.h"
 
@@ -66,4 +71,49 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta) {
   return hs_model_mechanical_energy(m, x) + hs_test_hydraulic_energy(m, x, p_ref, beta);
+}
+
+char *hs_test_read_file(const char *path, size_t *n_out) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  size_t cap = 1 << 16, n = 0;
+  char *buf = malloc(cap);
+  for (size_t got; buf && (got = fread(buf + n, 1, cap - n - 1, f)) > 0;) {
+    n += got;
+    if (cap - n - 1 == 0) {
+      char *bigger = realloc(buf, 2 * cap);
+      if (!bigger) free(buf);
+      buf = bigger;
+      cap *= 2;
+    }
+  }
+  fclose(f);
+  if (!buf) return NULL;
+  buf[n] = '\0';
+  if (n_out) *n_out = n;
+  return buf;
+}
+
+int hs_test_count_entries(const char *dir) {
+  DIR *d = opendir(dir);
+  if (!d) return -1;
+  int n = 0;
+  for (struct dirent *e; (e = readdir(d)) != NULL;)
+    if (strcmp(e->d_name, ".") && strcmp(e->d_name, "..")) ++n;
+  closedir(d);
+  return n;
+}
+
+void hs_test_tool_path(char *out, size_t n) {
+  const char *bin = getenv("HSCARA_BIN");
+  char cwd[512] = "";
+  if (!bin || bin[0] != '/') assert_non_null(getcwd(cwd, sizeof cwd));
+  int w = snprintf(out, n, "%s%s%s/hscara", cwd, *cwd ? "/" : "", bin ? bin : ".");
+  assert_true(w > 0 && (size_t)w < n);
+}
+
+int hs_test_remove_tree(const char *dir) {
+  char cmd[1024];
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+  return system(cmd) == 0 ? 0 : -1;
 }

@@ -26,4 +26,15 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta);
 
+/* The whole file, NUL-terminated (malloc'd; its length in *n if n); NULL if it cannot
+ * be read. */
+char *hs_test_read_file(const char *path, size_t *n);
+/* Entries of a directory other than . and ..; -1 if it cannot be opened. */
+int hs_test_count_entries(const char *dir);
+/* The hscara tool as an absolute path ($HSCARA_BIN/hscara, relative to the working
+ * directory if not absolute) into out; asserts it fits. */
+void hs_test_tool_path(char *out, size_t n);
+/* rm -rf dir; 0 on success. */
+int hs_test_remove_tree(const char *dir);
+
 #endif

@@ -97,8 +97,10 @@ static int reproduce_main(int argc, char **argv) {
     hs_repro_result_free(&r);
     return HS_EXIT_USAGE;
   }
-  hs_repro_print_sizing(stdout, &r);
-  hs_repro_print(stdout, &r);
+  if (!quiet) {
+    hs_repro_print_sizing(stdout, &r);
+    hs_repro_print(stdout, &r);
+  }
   int status = HS_EXIT_OK;
   if (rc == HS_EIO) {
     hs_cli_error("reproduce", "%s", err.msg);
@@ -127,15 +129,20 @@ const hs_cli_command hs_cmd_reproduce = {
     "  fig001_04_torque.png, fig001_07_rig.png, sizing_speed_dm.png, sizing_torque_dm.png\n"
     "Definitions: docs/reproduce.md. Progress goes to stderr.\n"
     "\n"
-    "  -o, --output DIR     output directory, created if needed (default: reproduce)\n"
+    "  -o, --output DIR     output directory (several files), created if needed\n"
+    "                       (default: reproduce)\n"
     "      --no-figures     write the CSV files only\n"
     "      --sweep-points N D_M values of the sizing sweep, 2..16 (default 9: 1.5e-5 ...\n"
     "                       8e-5 m^3/rad; other N: log-spaced over the same range)\n"
-    "  -q, --quiet          no progress on stderr\n"
+    "  -q, --quiet          print nothing but errors (no progress, no tables; the files\n"
+    "                       are still written)\n"
     "  -h, --help           this text\n"
     "\n"
-    "Files are written to temporaries and renamed: an error leaves no partial file.\n"
+    "Each file is written to a temporary (.NAME.tmp-PID-N) and renamed when complete;\n"
+    "figures are checked to be complete PNGs and carry text chunks (version, commit,\n"
+    "command, date, scenarios). A write error leaves no partial file and names the file;\n"
+    "SIGINT, SIGTERM and SIGHUP remove the temporary.\n"
     "exit status: 0 ok (rows outside tolerance are findings, not failures), 1 a simulation\n"
-    "failed (everything else is still reported and written), 2 usage error or unwritable\n"
-    "output.\n",
+    "failed (everything else is still reported and written), 2 usage error or a file that\n"
+    "could not be written.\n",
     reproduce_main};

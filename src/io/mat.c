@@ -2,14 +2,19 @@
  *
  * matio 1.5 does not check its own writes: on a full disk Mat_VarWrite and Mat_Close
  * return success and leave a truncated file. So the file is verified before it is
- * renamed into place: its element structure is walked to the exact end of the file, and
- * every variable is read back through matio and compared with what was written. */
+ * renamed into place: parsed as MAT 5 from its header to its last byte, every variable
+ * compared with what was written, byte for byte (verify below). */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
+#include <fcntl.h>
 #include <matio.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "hscara/io.h"
 #include "outfile.h"
@@ -72,89 +77,144 @@ done:
   return rc;
 }
 
+/* ---- verification: the file parsed as MAT 5 (MathWorks, "MAT-File Format", ch. 1) and
+ * compared with what was meant, element by element, byte for byte ----
+ * A data element is an 8-byte tag (type, byte count) and its data padded to 8 bytes, or
+ * a "small" element (count <= 4 in the tag's upper half, data in its second word). A
+ * variable is a miMATRIX element holding array flags, dimensions, name and data; a
+ * struct holds its field-name length, the names and one miMATRIX per field. */
+enum { MI_INT8 = 1, MI_UINT8 = 2, MI_INT32 = 5, MI_UINT32 = 6, MI_DOUBLE = 9, MI_MATRIX = 14,
+       MI_UTF8 = 16 };
+enum { MX_STRUCT = 2, MX_CHAR = 4, MX_DOUBLE = 6 };
+
+typedef struct cursor {
+  const unsigned char *b;
+  size_t pos, end;
+} cursor;
+
 static uint32_t le32(const unsigned char *b) {
   return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
 }
 
-/* The file is a 128-byte header and then exactly nvars top-level miMATRIX elements that
- * end at the end of the file (MAT-File Format, MathWorks, sec. 1: "Data Element Format").
- * Returns NULL if so, else what is wrong. */
-static const char *walk_elements(const char *path, int nvars) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return "cannot be opened again";
-  unsigned char head[128];
-  const char *bad = NULL;
-  if (fread(head, 1, 128, f) != 128) bad = "is shorter than its header";
-  else if (head[126] != 'I' || head[127] != 'M' || head[124] != 0x00 || head[125] != 0x01)
-    bad = "has no MAT 5 header";
-  int n = 0;
-  long pos = 128;
-  while (!bad) {
-    unsigned char tag[8];
-    size_t got = fread(tag, 1, 8, f);
-    if (got == 0 && feof(f)) break;
-    if (got != 8) {
-      bad = "ends inside an element";
-      break;
-    }
-    const uint32_t type = le32(tag), nbytes = le32(tag + 4);
-    if (type != 14 /* miMATRIX */) {
-      bad = "holds an element that is not a variable";
-      break;
-    }
-    pos += 8 + (long)nbytes;
-    if (fseek(f, pos, SEEK_SET) != 0) {
-      bad = "cannot be read back";
-      break;
-    }
-    ++n;
+/* The next element of c: its type, data and byte count; c moves past it. -1 if it does
+ * not fit inside c. */
+static int next_elem(cursor *c, uint32_t *type, const unsigned char **data, uint32_t *n) {
+  if (c->end - c->pos < 8) return -1;
+  const uint32_t w0 = le32(c->b + c->pos), w1 = le32(c->b + c->pos + 4);
+  if (w0 >> 16) { /* small element */
+    *type = w0 & 0xffffu;
+    *n = w0 >> 16;
+    if (*n > 4) return -1;
+    *data = c->b + c->pos + 4;
+    c->pos += 8;
+    return 0;
   }
-  if (!bad) {
-    /* fseek past the end succeeds: compare with the size */
-    if (fseek(f, 0, SEEK_END) != 0 || ftell(f) != pos) bad = "ends inside an element";
-    else if (n != nvars) bad = "does not hold every variable";
-  }
-  fclose(f);
-  return bad;
+  *type = w0;
+  *n = w1;
+  const size_t padded = ((size_t)w1 + 7u) & ~(size_t)7u;
+  if (c->end - c->pos - 8 < padded) return -1;
+  *data = c->b + c->pos + 8;
+  c->pos += 8 + padded;
+  return 0;
 }
 
-/* Reads every variable back in order and compares it with the table and texts. */
-static const char *read_back(const char *path, const hs_table *t, const char_var *chars,
-                             int nchars) {
-  mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
-  if (!mat) return "cannot be opened by matio";
+/* Enters the next miMATRIX of c and checks its flags, dimensions and name; *inner is its
+ * content after the name. */
+static int open_matrix(cursor *c, cursor *inner, int cls, uint32_t rows, uint32_t cols,
+                       const char *name) {
+  uint32_t type, n;
+  const unsigned char *d;
+  if (next_elem(c, &type, &d, &n) || type != MI_MATRIX) return -1;
+  *inner = (cursor){c->b, (size_t)(d - c->b), (size_t)(d - c->b) + n};
+  if (next_elem(inner, &type, &d, &n) || type != MI_UINT32 || n != 8 || (int)(d[0] & 0xffu) != cls)
+    return -1;
+  if (next_elem(inner, &type, &d, &n) || type != MI_INT32 || n != 8 || le32(d) != rows ||
+      le32(d + 4) != cols)
+    return -1;
+  if (next_elem(inner, &type, &d, &n) || type != MI_INT8 || n != strlen(name) ||
+      memcmp(d, name, n) != 0)
+    return -1;
+  return 0;
+}
+
+static int check_char(cursor *c, const char *name, const char *text) {
+  const uint32_t len = (uint32_t)strlen(text);
+  cursor in;
+  if (open_matrix(c, &in, MX_CHAR, 1, len, name)) return -1;
+  if (in.pos == in.end) return len == 0 ? 0 : -1; /* an empty text may have no data */
+  uint32_t type, n;
+  const unsigned char *d;
+  if (next_elem(&in, &type, &d, &n) || (type != MI_UTF8 && type != MI_UINT8) || n != len ||
+      memcmp(d, text, len) != 0)
+    return -1;
+  return in.pos == in.end ? 0 : -1;
+}
+
+static int check_column(cursor *c, const hs_table *t, int j) {
+  char name[64];
+  hs_mat_identifier(t->cols[j].name, name, sizeof name);
+  cursor in;
+  if (open_matrix(c, &in, MX_DOUBLE, (uint32_t)t->nrows, 1, name)) return -1;
+  uint32_t type, n;
+  const unsigned char *d;
+  if (next_elem(&in, &type, &d, &n) || type != MI_DOUBLE || n != 8u * (uint32_t)t->nrows)
+    return -1;
+  for (long i = 0; i < t->nrows; ++i) { /* the file is little-endian, like this machine */
+    double v = table_value(t, i, j);
+    if (memcmp(d + 8 * i, &v, 8) != 0) return -1;
+  }
+  return in.pos == in.end ? 0 : -1;
+}
+
+static int check_struct(cursor *c, const char *name, const hs_table *t, int which) {
+  cursor in;
+  if (open_matrix(c, &in, MX_STRUCT, 1, 1, name)) return -1;
+  uint32_t type, n, len;
+  const unsigned char *d;
+  if (next_elem(&in, &type, &d, &n) || type != MI_INT32 || n != 4) return -1;
+  len = le32(d);
+  if (len == 0 || next_elem(&in, &type, &d, &n) || type != MI_INT8 ||
+      n != len * (uint32_t)t->ncols)
+    return -1;
+  for (int j = 0; j < t->ncols; ++j) {
+    char id[64];
+    hs_mat_identifier(t->cols[j].name, id, sizeof id);
+    const size_t k = strlen(id);
+    if (k >= len || memcmp(d + (size_t)j * len, id, k) != 0 || d[(size_t)j * len + k]) return -1;
+  }
+  for (int j = 0; j < t->ncols; ++j) {
+    const char *s = which ? t->cols[j].description : t->cols[j].unit;
+    if (check_char(&in, "", s ? s : "")) return -1;
+  }
+  return in.pos == in.end ? 0 : -1;
+}
+
+/* NULL if the file at path holds exactly the variables written, else what is wrong. */
+static const char *verify(const char *path, const hs_table *t, const char_var *chars,
+                          int nchars) {
+  int fd = open(path, O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return "cannot be opened again";
+  struct stat st;
   const char *bad = NULL;
-  for (int j = 0; !bad && j < t->ncols; ++j) {
-    matvar_t *v = Mat_VarReadNext(mat);
-    char name[64];
-    hs_mat_identifier(t->cols[j].name, name, sizeof name);
-    if (!v || !v->name || strcmp(v->name, name) != 0 || v->class_type != MAT_C_DOUBLE ||
-        v->rank != 2 || v->dims[0] != (size_t)t->nrows || v->dims[1] != 1 ||
-        (t->nrows > 0 && !v->data)) {
-      bad = "does not read back as written (a column)";
-    } else {
-      const double *x = v->data;
-      for (long i = 0; i < t->nrows && !bad; ++i) {
-        double want = table_value(t, i, j);
-        if (memcmp(&x[i], &want, sizeof want) != 0) bad = "does not read back as written";
-      }
-    }
-    Mat_VarFree(v);
-  }
-  for (int k = 0; !bad && k < 2; ++k) { /* units, descriptions */
-    matvar_t *v = Mat_VarReadNext(mat);
-    if (!v || v->class_type != MAT_C_STRUCT) bad = "does not read back as written (a struct)";
-    Mat_VarFree(v);
-  }
-  for (int k = 0; !bad && k < nchars; ++k) {
-    matvar_t *v = Mat_VarReadNext(mat);
-    size_t n = strlen(chars[k].text);
-    if (!v || !v->name || strcmp(v->name, chars[k].name) != 0 || v->class_type != MAT_C_CHAR ||
-        v->dims[1] != n || (n && (!v->data || memcmp(v->data, chars[k].text, n) != 0)))
-      bad = "does not read back as written (a text)";
-    Mat_VarFree(v);
-  }
-  Mat_Close(mat);
+  void *map = MAP_FAILED;
+  if (fstat(fd, &st) != 0) bad = "cannot be read back";
+  else if (st.st_size < 128) bad = "is shorter than its header";
+  else if ((map = mmap(NULL, (size_t)st.st_size, PROT_READ, MAP_PRIVATE, fd, 0)) == MAP_FAILED)
+    bad = "cannot be read back";
+  close(fd);
+  if (bad) return bad;
+  cursor c = {map, 128, (size_t)st.st_size};
+  const unsigned char *h = c.b;
+  if (h[124] != 0x00 || h[125] != 0x01 || h[126] != 'I' || h[127] != 'M')
+    bad = "has no MAT 5 header";
+  for (int j = 0; !bad && j < t->ncols; ++j)
+    if (check_column(&c, t, j)) bad = "does not read back as written (a column)";
+  if (!bad && (check_struct(&c, "units", t, 0) || check_struct(&c, "descriptions", t, 1)))
+    bad = "does not read back as written (units, descriptions)";
+  for (int k = 0; !bad && k < nchars; ++k)
+    if (check_char(&c, chars[k].name, chars[k].text)) bad = "does not read back as written";
+  if (!bad && c.pos != c.end) bad = "holds more than was written";
+  munmap(map, (size_t)st.st_size);
   return bad;
 }
 
@@ -187,8 +247,7 @@ static int write_mat(const char *path, const hs_table *t, const char_var *chars,
   if (mat && Mat_Close(mat) != 0 && !what) what = "cannot close the MAT file";
   /* matio's failed fwrite leaves its errno behind: the likely reason, if the check fails */
   const int e = errno;
-  if (!what) what = walk_elements(o.tmp_path, t->ncols + 2 + nchars);
-  if (!what) what = read_back(o.tmp_path, t, chars, nchars);
+  if (!what) what = verify(o.tmp_path, t, chars, nchars);
   if (what) {
     char msg[300];
     if (e == ENOSPC || e == EIO || e == EDQUOT || e == EFBIG || e == EPIPE)
