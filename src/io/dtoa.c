@@ -17,6 +17,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -29,6 +30,7 @@ __extension__ typedef unsigned __int128 u128;
 enum { K_MIN = -324, K_MAX = 292, Q_MIN = -1074 };
 static u128 g_table[K_MAX - K_MIN + 1]; /* g(k): 2^125 <= g - 1 < 2^126, see above */
 static pthread_once_t g_once = PTHREAD_ONCE_INIT;
+static atomic_int g_ready; /* set when the table is built: skips pthread_once's call */
 
 /* floor(x / 2^s) for signed x (a right shift of a negative value is not portable C). */
 static int64_t floor_shift(int64_t x, int s) {
@@ -115,6 +117,7 @@ static void build_table(void) {
     if (fl >> 125 != 1) g_table_ok = 0; /* must lie in [2^125, 2^126) */
     g_table[m - K_MIN] = fl + 1;
   }
+  atomic_store_explicit(&g_ready, 1, memory_order_release);
 }
 
 /* floor(g cp / 2^127) with its lowest bit set when the quotient is inexact (rounding to
@@ -189,72 +192,108 @@ static const char k_digits2[200] = {
     '9', '0', '9', '1', '9', '2', '9', '3', '9', '4', '9', '5', '9', '6', '9', '7', '9', '8',
     '9', '9'};
 
+static const uint64_t k_pow10[20] = {1ull,
+                                     10ull,
+                                     100ull,
+                                     1000ull,
+                                     10000ull,
+                                     100000ull,
+                                     1000000ull,
+                                     10000000ull,
+                                     100000000ull,
+                                     1000000000ull,
+                                     10000000000ull,
+                                     100000000000ull,
+                                     1000000000000ull,
+                                     10000000000000ull,
+                                     100000000000000ull,
+                                     1000000000000000ull,
+                                     10000000000000000ull,
+                                     100000000000000000ull,
+                                     1000000000000000000ull,
+                                     10000000000000000000ull};
+
+/* Decimal digits of f >= 1: from its bit length (log10 2 ~ 1233 / 4096), then one
+ * comparison. */
 static int count_digits(uint64_t f) {
-  int n = 1;
-  while (f >= 10000) {
-    f /= 10000;
-    n += 4;
-  }
-  return n + (f >= 10) + (f >= 100) + (f >= 1000);
+  const int t = ((64 - __builtin_clzll(f)) * 1233) >> 12;
+  return t + (f >= k_pow10[t]);
 }
 
-/* The n decimal digits of f into out[0..n-1]. */
+/* Exactly 8 digits of v < 10^8, two at a time in 32-bit arithmetic. */
+static void put8(char *p, uint32_t v) {
+  const uint32_t hi = v / 10000, lo = v % 10000;
+  memcpy(p, k_digits2 + 2 * (hi / 100), 2);
+  memcpy(p + 2, k_digits2 + 2 * (hi % 100), 2);
+  memcpy(p + 4, k_digits2 + 2 * (lo / 100), 2);
+  memcpy(p + 6, k_digits2 + 2 * (lo % 100), 2);
+}
+
+/* The last k (1..8) of the 8 digits of v < 10^8 into out[0..k-1]. */
+static void put_last(char *out, uint32_t v, int k) {
+  char tmp[8];
+  put8(tmp, v);
+  memcpy(out, tmp + 8 - k, (size_t)k);
+}
+
+/* The n (1..17) decimal digits of f into out[0..n-1], in 8-digit groups of 32-bit
+ * arithmetic. */
 static void put_digits(char *out, uint64_t f, int n) {
-  char *p = out + n;
-  while (f >= 100) {
-    unsigned r = (unsigned)(f % 100);
-    f /= 100;
-    p -= 2;
-    memcpy(p, k_digits2 + 2 * r, 2);
+  if (n <= 8) {
+    put_last(out, (uint32_t)f, n);
+    return;
   }
-  if (f >= 10) {
-    p -= 2;
-    memcpy(p, k_digits2 + 2 * f, 2);
-  } else {
-    *--p = (char)('0' + f);
+  const uint64_t hi = f / 100000000u;
+  put8(out + n - 8, (uint32_t)(f - hi * 100000000u));
+  if (n <= 16) {
+    put_last(out, (uint32_t)hi, n - 8);
+  } else { /* 17 digits: hi < 10^9 */
+    out[0] = (char)('0' + hi / 100000000u);
+    put8(out + 1, (uint32_t)(hi % 100000000u));
   }
 }
 
 /* f 10^e as text in the manner of printf's %g: positional when the decimal exponent x of
  * the leading digit is in [-4, 17), else d.ddde+XX (two exponent digits at least); no
- * trailing zeros. */
+ * trailing zeros. The digits are written once, in place, and moved by one for the
+ * decimal point. */
 static int to_chars(char *buf, int neg, uint64_t f, int e) {
   char *p = buf;
   if (neg) *p++ = '-';
-  while (f % 10 == 0 && f) {
-    f /= 10;
-    ++e;
-  }
+  if (f % 10 == 0) /* rare: the shorter candidate or a small integer */
+    while (f % 10 == 0 && f) {
+      f /= 10;
+      ++e;
+    }
   const int n = count_digits(f);
   const int x = e + n - 1;
-  char d[20];
-  put_digits(d, f, n);
   if (x >= -4 && x < 17) {
-    if (x >= n - 1) { /* integer */
-      memcpy(p, d, (size_t)n);
+    if (x >= n - 1) { /* an integer: digits, then zeros */
+      put_digits(p, f, n);
       p += n;
       memset(p, '0', (size_t)(x - n + 1));
       p += x - n + 1;
-    } else if (x >= 0) {
-      memcpy(p, d, (size_t)x + 1);
-      p += x + 1;
-      *p++ = '.';
-      memcpy(p, d + x + 1, (size_t)(n - x - 1));
-      p += n - x - 1;
-    } else {
-      *p++ = '0';
-      *p++ = '.';
-      memset(p, '0', (size_t)(-x - 1));
-      p += -x - 1;
-      memcpy(p, d, (size_t)n);
-      p += n;
+    } else if (x >= 0) { /* ddd.ddd */
+      put_digits(p + 1, f, n);
+      memmove(p, p + 1, (size_t)x + 1);
+      p[x + 1] = '.';
+      p += n + 1;
+    } else { /* 0.000ddd */
+      const int z = -x - 1;
+      p[0] = '0';
+      p[1] = '.';
+      memset(p + 2, '0', (size_t)z);
+      put_digits(p + 2 + z, f, n);
+      p += 2 + z + n;
     }
   } else {
-    *p++ = d[0];
+    put_digits(p + 1, f, n);
+    p[0] = p[1];
     if (n > 1) {
-      *p++ = '.';
-      memcpy(p, d + 1, (size_t)n - 1);
-      p += n - 1;
+      p[1] = '.';
+      p += n + 1;
+    } else {
+      p += 1;
     }
     *p++ = 'e';
     int ax = x;
@@ -292,7 +331,7 @@ int hs_format_double(double v, char *buf) {
     else memcpy(buf, "0", 2);
     return neg ? 2 : 1;
   }
-  pthread_once(&g_once, build_table);
+  if (!atomic_load_explicit(&g_ready, memory_order_acquire)) pthread_once(&g_once, build_table);
   if (!g_table_ok) return snprintf(buf, HS_FORMAT_DOUBLE_MAX, "%.17g", v);
   uint64_t f;
   int e;
