@@ -144,6 +144,10 @@ if(TARGET test_output)
   set_tests_properties(test_output PROPERTIES ENVIRONMENT
     "HSCARA_BIN=$<TARGET_FILE_DIR:hscara>;HSCARA_SRC=${CMAKE_SOURCE_DIR};HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
 endif()
+# test_cli also tests the option parser itself.
+if(TARGET test_cli)
+  target_sources(test_cli PRIVATE src/cli/common.c)
+endif()
 # The CSV writer benchmark needs the io library.
 if(TARGET csv_bench)
   target_link_libraries(csv_bench PRIVATE ${HS_IO_LIB})

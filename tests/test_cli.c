@@ -18,6 +18,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "cli/cli.h"
 #include "hscara/io.h"
 #include "testutil.h"
 
@@ -324,6 +325,166 @@ static void test_every_preset_runs_to_csv_and_mat(void **state) {
   assert_int_equal(count_entries("all"), n);
 }
 
+/* ------------------------------------------------------------------ conventions */
+
+/* hs_cli_next directly: getopt_long's rules. */
+static void test_option_parser_rules(void **state) {
+  (void)state;
+  static const hs_cli_option opts[] = {{"output", 'o', 1, 1}, {"quiet", 'q', 0, 2},
+                                       {"set", 's', 1, 3},    {"summary", 0, 1, 4},
+                                       {NULL, 0, 0, 0}};
+  static const struct {
+    const char *argv[6];
+    int ids[6];         /* expected ids in order, then HS_CLI_END (or HS_CLI_BAD) */
+    const char *val[6]; /* expected values */
+  } k[] = {
+      {{"run", "-qo", "DIR"}, {2, 1, HS_CLI_END}, {NULL, "DIR"}},
+      {{"run", "-qoDIR"}, {2, 1, HS_CLI_END}, {NULL, "DIR"}},
+      {{"run", "-oDIR", "-q"}, {1, 2, HS_CLI_END}, {"DIR", NULL}},
+      {{"run", "--output=DIR"}, {1, HS_CLI_END}, {"DIR"}},
+      {{"run", "--out", "DIR"}, {1, HS_CLI_END}, {"DIR"}},    /* an unambiguous start */
+      {{"run", "--su=json"}, {4, HS_CLI_END}, {"json"}},
+      {{"run", "--s", "x"}, {HS_CLI_BAD}, {NULL}},              /* set or summary? */
+      {{"run", "-qz"}, {2, HS_CLI_BAD}, {NULL}},                /* unknown in a bundle */
+      {{"run", "--quiet=1"}, {HS_CLI_BAD}, {NULL}},
+      {{"run", "-o"}, {HS_CLI_BAD}, {NULL}},
+      {{"run", "-", "x", "-q"}, {0, 0, 2, HS_CLI_END}, {"-", "x", NULL}},
+      {{"run", "--", "-q", "-o"}, {0, 0, HS_CLI_END}, {"-q", "-o"}},
+      {{"run", "-hq"}, {'h', 2, HS_CLI_END}, {NULL, NULL}},
+  };
+  for (size_t c = 0; c < sizeof k / sizeof k[0]; ++c) {
+    int argc = 0;
+    while (argc < 6 && k[c].argv[argc]) ++argc;
+    hs_cli_parser ps = {argc, (char **)k[c].argv, 1, 0, "run"};
+    for (int n = 0;; ++n) {
+      const char *arg;
+      int id = hs_cli_next(&ps, opts, &arg);
+      if (id != k[c].ids[n]) print_error("case %zu, item %d: id %d\n", c, n, id);
+      assert_int_equal(id, k[c].ids[n]);
+      if (id == HS_CLI_END || id == HS_CLI_BAD) break;
+      if (k[c].val[n]) assert_string_equal(arg, k[c].val[n]);
+      else assert_null(arg);
+    }
+  }
+}
+
+static void test_option_forms_reach_the_command(void **state) {
+  (void)state;
+  const char *forms[] = {"-qo a1", "-qoa2", "-oa3 -q", "--output=a4 --quiet", "--out a5 --qu"};
+  for (int i = 0; i < 5; ++i) {
+    assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 %s", forms[i]), 0);
+    assert_string_equal(g_res.out, ""); /* quiet */
+    assert_string_equal(g_res.err, "");
+    assert_true(file_exists("%s/a%d/rig-p2.csv", g_dir, i + 1));
+  }
+  /* --name, -o FILE.csv / FILE.mat */
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -q -o n --name loop7"), 0);
+  assert_true(file_exists("%s/n/loop7.csv", g_dir));
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -q -o one.csv"), 0);
+  assert_true(file_exists("%s/one.csv", g_dir));
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -q -o sub/one.mat"), 0);
+  mat_t *mat = NULL;
+  char path[512];
+  snprintf(path, sizeof path, "%s/sub/one.mat", g_dir);
+  assert_non_null(mat = Mat_Open(path, MAT_ACC_RDONLY));
+  Mat_Close(mat);
+  assert_int_equal(hscara("run rig-p2 -q -o x.mat --format csv"), 2);
+  expect_err("the name says mat, --format says csv");
+  assert_int_equal(hscara("run rig-p2 -q -o - --format mat"), 2);
+  expect_err("a MAT file cannot be streamed");
+  assert_int_equal(hscara("run rig-p2 -q --name a/b"), 2);
+  expect_err("--name 'a/b'");
+  /* params -o FILE */
+  assert_int_equal(hscara("params rig-p2 -o p.yaml"), 0);
+  assert_string_equal(g_res.out, "");
+  char *a = read_file("%s/p.yaml", g_dir);
+  assert_int_equal(hscara("params rig-p2"), 0);
+  assert_non_null(a);
+  assert_string_equal(a, g_res.out);
+  free(a);
+}
+
+/* `default` is a name; `-` reads the scenario from standard input. */
+static void test_default_and_stdin(void **state) {
+  (void)state;
+  assert_int_equal(hscara("params"), 0);
+  char *def = strdup(g_res.out);
+  assert_int_equal(hscara("params default"), 0);
+  assert_string_equal(g_res.out, def);
+  free(def);
+  assert_int_equal(hscara("list"), 0);
+  expect_out("default ");
+  assert_int_equal(hscara("run default --set solver.duration_s=0.01 -q -o d"), 0);
+  assert_true(file_exists("%s/d/default.csv", g_dir));
+  /* params | run -: the same data as the run by name */
+  assert_int_equal(hscara("params rig-p2 --set solver.duration_s=0.02 | '%s' run - -q -o s", g_bin),
+                   0);
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.02 -q -o s"), 0);
+  char *a = read_file("%s/s/stdin.csv", g_dir), *b = read_file("%s/s/rig-p2.csv", g_dir);
+  assert_non_null(a);
+  assert_non_null(b);
+  assert_string_equal(data_part(a), data_part(b));
+  assert_non_null(strstr(a, "# scenario_name: stdin\n"));
+  free(a);
+  free(b);
+  assert_int_equal(hscara("params - < /dev/null"), 0); /* empty: the default */
+  assert_int_equal(hscara("run - -q < s/rig-p2.csv"), 2); /* not a scenario */
+  expect_err("hscara: run: stdin:");
+}
+
+/* -o -: the record on stdout as the run goes, the summary on stderr. */
+static void test_record_streamed_to_stdout(void **state) {
+  (void)state;
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.02 -o -"), 0);
+  assert_memory_equal(g_res.out, "# hscara-record 1\n", 18);
+  expect_err("scenario rig-p2: ");
+  expect_err("output                  stdout");
+  char *streamed = read_file("%s/stdout.txt", g_dir); /* all of it: g_res.out is capped */
+  assert_non_null(streamed);
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.02 -q -o f"), 0);
+  char *file = read_file("%s/f/rig-p2.csv", g_dir);
+  assert_non_null(file);
+  assert_string_equal(data_part(streamed), data_part(file));
+  free(streamed);
+  free(file);
+  /* a failed run leaves a partial stream and exits non-zero */
+  assert_int_equal(
+      hscara("run arm-step --set solver.dt_s=1e-2 --set solver.output_interval_s=1e-2 -o -"), 1);
+  expect_err("simulation diverged");
+  expect_err("stdout: the record streamed so far is incomplete");
+  assert_memory_equal(g_res.out, "# hscara-record 1\n", 18);
+}
+
+/* The output location is checked before the run: a run that would diverge (exit 1)
+ * exits 2 for an unusable directory instead, so the check came first. */
+static void test_output_checked_before_simulating(void **state) {
+  (void)state;
+  write_file("plain", "x");
+  const char *diverging = "arm-step --set solver.dt_s=1e-2 --set solver.output_interval_s=1e-2";
+  assert_int_equal(hscara("run %s -o plain/sub", diverging), 2);
+  expect_err("plain/sub: cannot create the output directory");
+  assert_int_equal(hscara("run %s -o plain/sub --format mat", diverging), 2);
+  expect_err("plain/sub: cannot create the output directory");
+  assert_int_equal(hscara("run %s -o plain/x.csv", diverging), 2);
+}
+
+/* A failed run leaves an older record in place and says so. */
+static void test_failed_run_names_the_older_record(void **state) {
+  (void)state;
+  assert_int_equal(hscara("run arm-step --set solver.duration_s=0.01 -q -o old"), 0);
+  char *before = read_file("%s/old/arm-step.csv", g_dir);
+  assert_non_null(before);
+  assert_int_equal(
+      hscara("run arm-step --set solver.dt_s=1e-2 --set solver.output_interval_s=1e-2 -o old"), 1);
+  expect_err("old/arm-step.csv: left as it was, from an earlier run");
+  char *after = read_file("%s/old/arm-step.csv", g_dir);
+  assert_non_null(after);
+  assert_string_equal(before, after);
+  assert_int_equal(count_entries("old"), 1);
+  free(before);
+  free(after);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_help_version_list),
@@ -332,6 +493,12 @@ int main(void) {
       cmocka_unit_test(test_input_errors_exit_2_without_output),
       cmocka_unit_test(test_divergence_exits_1_without_output),
       cmocka_unit_test(test_every_preset_runs_to_csv_and_mat),
+      cmocka_unit_test(test_option_parser_rules),
+      cmocka_unit_test(test_option_forms_reach_the_command),
+      cmocka_unit_test(test_default_and_stdin),
+      cmocka_unit_test(test_record_streamed_to_stdout),
+      cmocka_unit_test(test_output_checked_before_simulating),
+      cmocka_unit_test(test_failed_run_names_the_older_record),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

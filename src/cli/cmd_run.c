@@ -314,7 +314,9 @@ static int run_main(int argc, char **argv) {
     hs_cli_error("run", "%s", rc ? err.msg : "stdout: write failed");
     rc = HS_EXIT_USAGE;
   } else {
-    hs_csv_abort(csv);
+    hs_error werr = {0};
+    if (to_stdout) hs_csv_close(csv, &werr); /* what was streamed goes out: a partial record */
+    else hs_csv_abort(csv);
     csv = NULL;
     hs_param_qualify_message(err.msg, sizeof err.msg);
     hs_cli_error("run", "%s: %s", name, err.msg);
