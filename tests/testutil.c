@@ -117,3 +117,5 @@ int hs_test_remove_tree(const char *dir) {
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
   return system(cmd) == 0 ? 0 : -1;
 }
+
+char *hs_test_slurp(const char *path) { return hs_test_read_file(path, NULL); }

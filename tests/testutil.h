@@ -36,5 +36,7 @@ int hs_test_count_entries(const char *dir);
 void hs_test_tool_path(char *out, size_t n);
 /* rm -rf dir; 0 on success. */
 int hs_test_remove_tree(const char *dir);
+/* The whole file as a NUL-terminated string (malloc'd), or NULL. */
+char *hs_test_slurp(const char *path);
 
 #endif

@@ -70,6 +70,7 @@ enum hs_record_col {
   HS_REC_X_CAM, HS_REC_Y_CAM,
   HS_REC_V_EE,
   HS_REC_QA1, HS_REC_QA2,
+  HS_REC_QS,
   HS_REC_NCOL
 };
 
@@ -123,10 +124,24 @@ typedef struct hs_summary {
   long ik_failures;            /* controller samples whose modified set point was
                                   unreachable (previous set point kept) */
   long twist_rejects;          /* camera samples rejected by control.twist_limit */
+  double rms_path_error;       /* m, RMS of |EE - desired| over the record rows from motion
+                                  start to the end of the run */
+  double max_twist_deflection; /* m, max |(dx_twist, dy_twist)| (Euclidean) */
+  /* Hydraulics, sampled at every controller sample (and the final state), not only at the
+   * record rows: */
+  double min_chamber_pressure; /* Pa ABSOLUTE, lowest of pa1, pb1, pa2, pb2 (cavitation
+                                  margin: 0 is vacuum) */
+  double min_chamber_pressure_time; /* s */
+  double peak_spool;           /* -, max |spool| of either valve (1 = rated stroke) */
+  double peak_supply_flow;     /* m^3/s, max of the total flow drawn from the supply port */
+  double hydraulic_energy;     /* J, integral of (p_s - p_t) Q_s dt, Q_s the supply flow of
+                                  both valves (trapezoid rule between samples) */
   long steps;                  /* integrator steps taken: RK4 steps, or CVODE's internal
                                   steps */
   double sim_time;             /* s, simulated time; real-time factor = sim_time / wall
                                   time measured by the caller */
+  double wall_time;            /* s, wall time of the run; 0 unless the caller sets it
+                                  (hs_experiment_summary cannot know it) */
 } hs_summary;
 
 typedef struct hs_experiment hs_experiment; /* opaque */
@@ -163,6 +178,13 @@ const double *hs_experiment_state(const hs_experiment *e);
  * it must be cheap (it runs inside the simulation loop). */
 typedef int (*hs_progress_fn)(void *ctx, double t, double duration);
 void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx);
+
+/* Per-sample hook: called at every controller sample, after the controller, with the time
+ * (s), the true plant state and the commands u (V or A) held until the next sample. For
+ * tools that replay a run's inputs elsewhere (the FMU round-trip test); it must change
+ * nothing. NULL removes it. */
+typedef void (*hs_sample_fn)(void *ctx, double t, const double *x, const double u[2]);
+void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx);
 
 /* Summary of the last run, computed from the record (and the trajectory for the final
  * target). */

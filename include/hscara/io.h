@@ -39,6 +39,7 @@
 
 #include "hscara/common.h"
 #include "hscara/experiment.h"
+#include "hscara/version.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -174,9 +175,9 @@ typedef struct hs_provenance {
   const char *date_utc;      /* "2026-12-16T07:12:03Z" */
 } hs_provenance;
 
-/* The version (CMake project VERSION) and the git commit the library was configured
- * from ("6a4c54b", "6a4c54b-dirty" with uncommitted changes, "unknown" outside git). */
-const char *hs_version(void);
+/* The git commit the library was configured from ("6a4c54b", "6a4c54b-dirty" with
+ * uncommitted changes, "unknown" outside git); the version is hs_version()
+ * (hscara/version.h). */
 const char *hs_commit(void);
 /* Records the process's command line (argv[0] shown as its base name; words quoted for a
  * POSIX shell where needed) for every output that does not name its own. */

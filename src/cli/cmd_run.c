@@ -20,6 +20,7 @@ static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"quiet", 'q', 0, OPT_QUIET},
                                         {"columns", 0, 0, OPT_COLUMNS},
                                         {"name", 0, 1, OPT_NAME},
+                                        {"report", 0, 1, 'r'},
                                         {NULL, 0, 0, 0}};
 
 static double wall_now(void) {
@@ -124,6 +125,10 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
     fprintf(f, "  final error             joint 1 %.4g deg, joint 2 %.4g deg (EE %.4g mm)\n",
            s->final_error_angle[0] * deg, s->final_error_angle[1] * deg,
            1e3 * s->final_error_pos);
+  fprintf(f, "  hydraulics              lowest chamber %.4g MPa absolute at %.4g s; peak spool "
+          "%.3g; peak supply flow %.4g L/min; energy drawn %.4g J\n",
+          1e-6 * s->min_chamber_pressure, s->min_chamber_pressure_time, s->peak_spool,
+          6e4 * s->peak_supply_flow, s->hydraulic_energy);
   if (s->ik_failures || s->twist_rejects)
     fprintf(f, "  controller              %ld unreachable set points, %ld rejected camera "
            "samples\n",
@@ -205,6 +210,7 @@ static int run_main(int argc, char **argv) {
   hs_cli_scenario sc = {NULL, (const char **)argv, 0};
   const char *out = "out", *format = NULL, *base_name = NULL, *arg;
   int quiet = 0, id;
+  const char *report_dir = NULL; /* --report DIR */
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     int taken = hs_cli_scenario_arg(&sc, "run", id, OPT_SET, arg);
     if (taken < 0) return HS_EXIT_USAGE;
@@ -216,6 +222,7 @@ static int run_main(int argc, char **argv) {
     case OPT_QUIET: quiet = 1; break;
     case OPT_NAME: base_name = arg; break;
     case OPT_COLUMNS: print_columns(); return HS_EXIT_OK;
+    case 'r': report_dir = arg; break;
     default: return HS_EXIT_USAGE;
     }
   }
@@ -331,8 +338,11 @@ static int run_main(int argc, char **argv) {
   if (rc == HS_EXIT_OK && !quiet) {
     hs_summary s;
     hs_experiment_summary(e, &s);
+    s.wall_time = wall;
     print_summary(report, name, &p, &s, wall, to_stdout ? "stdout" : out_path, r);
   }
+  if (rc == HS_EXIT_OK && report_dir)
+    rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0);
   free(scenario);
   hs_experiment_free(&e);
   return rc;
@@ -368,6 +378,7 @@ const hs_cli_command hs_cmd_run = {
     "                     hscara_commit, command, date_utc, scenario_name, scenario\n"
     "  -q, --quiet        print nothing but errors (no progress, no summary)\n"
     "      --columns      list the record's columns (name, SI unit, description) and exit\n"
+    "      --report DIR   also write the HTML report DIR/index.html (see hscara report)\n"
     "  -h, --help         this text\n"
     "\n"
     "The output directory is checked before the run. The record is written to a temporary\n"

@@ -13,6 +13,10 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_params,
     &hs_cmd_list,
     &hs_cmd_reproduce,
+    &hs_cmd_linearize,
+    &hs_cmd_report,
+    &hs_cmd_plot,
+    &hs_cmd_fmu,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 
@@ -51,7 +55,7 @@ static int dispatch(int argc, char **argv) {
     return HS_EXIT_OK;
   }
   if (strcmp(cmd, "--version") == 0 || strcmp(cmd, "-V") == 0) {
-    printf("hscara %s (commit %s)\n", hs_version(), hs_commit());
+    printf("hscara %s\n", hs_version()); /* the commit: in every output's provenance */
     return HS_EXIT_OK;
   }
   for (int i = 0; i < NCOMMANDS; ++i)

@@ -1,5 +1,6 @@
-/* PNG line figures through PLplot's pngcairo device, written atomically (outfile.h),
- * verified complete and given provenance text chunks. */
+/* Line figures through PLplot's cairo devices (PNG, SVG, PDF), written atomically
+ * (outfile.h), verified complete and given provenance (PNG text chunks, an SVG
+ * comment). */
 #define _POSIX_C_SOURCE 200809L
 #include "hscara/plot.h"
 
@@ -144,14 +145,77 @@ static unsigned char *read_whole(const char *path, size_t *n) {
   return buf;
 }
 
+/* The cairo device for a format and the first and last bytes every complete file of it
+ * has (cairo writes PDF's "%%EOF" and SVG's closing tag last). */
+static const struct plot_format {
+  const char *ext, *device, *magic, *tail;
+} plot_formats[] = {{"png", "pngcairo", "\x89PNG\r\n\x1a\n", NULL},
+                    {"svg", "svgcairo", "<?xml", "</svg>"},
+                    {"pdf", "pdfcairo", "%PDF-", "%%EOF"}};
+
+static int plot_impl(const char *path, const char *format, int width, int height,
+                     const hs_panel *panels, int npanels, int ncols, unsigned flags,
+                     const hs_png_text *extra, int nextra, hs_error *err);
+
 int hs_plot_png(const char *path, int width, int height, const hs_panel *panels, int npanels,
                 int ncols, hs_error *err) {
-  return hs_plot_png_text(path, width, height, panels, npanels, ncols, NULL, 0, err);
+  return plot_impl(path, "png", width, height, panels, npanels, ncols, 0u, NULL, 0, err);
+}
+
+int hs_plot_png_flags(const char *path, int width, int height, const hs_panel *panels,
+                      int npanels, int ncols, unsigned flags, hs_error *err) {
+  return plot_impl(path, "png", width, height, panels, npanels, ncols, flags, NULL, 0, err);
+}
+
+int hs_plot_file(const char *path, const char *format, int width, int height,
+                 const hs_panel *panels, int npanels, int ncols, hs_error *err) {
+  return plot_impl(path, format, width, height, panels, npanels, ncols, 0u, NULL, 0, err);
 }
 
 int hs_plot_png_text(const char *path, int width, int height, const hs_panel *panels,
                      int npanels, int ncols, const hs_png_text *extra, int nextra,
                      hs_error *err) {
+  return plot_impl(path, "png", width, height, panels, npanels, ncols, 0u, extra, nextra, err);
+}
+
+/* NULL if buf ends in tail (then only white space), else what is wrong. */
+static const char *tail_check(const unsigned char *buf, size_t n, const char *tail) {
+  while (n > 0 && (buf[n - 1] == '\n' || buf[n - 1] == '\r' || buf[n - 1] == ' ')) --n;
+  const size_t k = strlen(tail);
+  return n >= k && memcmp(buf + n - k, tail, k) == 0 ? NULL : "is truncated";
+}
+
+/* The provenance of an SVG as a comment inside its root element ("--" may not occur in a
+ * comment: written "- -"). */
+static void put_svg_comment(hs_outfile *o, const char *date, const hs_png_text *extra,
+                            int nextra) {
+  char head[512];
+  snprintf(head, sizeof head, "\n<!-- made by hscara %s (commit %s) on %s with: ", hs_version(),
+           hs_commit(), date);
+  hs_outfile_puts(o, head);
+  for (int pass = 0; pass <= nextra; ++pass) {
+    const char *v = pass == 0 ? hs_provenance_command() : extra[pass - 1].value;
+    if (pass > 0) {
+      if (!extra[pass - 1].key || !v) continue;
+      hs_outfile_printf(o, "; %s: ", extra[pass - 1].key);
+    }
+    for (const char *c = v; *c; ++c)
+      hs_outfile_write(o, *c == '-' && c[1] == '-' ? "- " : c, 1 + (*c == '-' && c[1] == '-'));
+  }
+  hs_outfile_puts(o, " -->\n");
+}
+
+static int plot_impl(const char *path, const char *format, int width, int height,
+                     const hs_panel *panels, int npanels, int ncols, unsigned flags,
+                     const hs_png_text *extra, int nextra, hs_error *err) {
+  /* PLplot's "l" axis option labels log10 data as powers of ten */
+  const int log_x = (flags & HS_PLOT_LOG_X) != 0;
+  const struct plot_format *fmt = NULL;
+  for (size_t k = 0; k < sizeof plot_formats / sizeof plot_formats[0]; ++k)
+    if (format && strcmp(format, plot_formats[k].ext) == 0) fmt = &plot_formats[k];
+  if (!fmt)
+    return hs_error_set(err, HS_EINVAL, "plot %s: format '%s': expected png, svg or pdf", path,
+                        format ? format : "");
   if (npanels < 1 || ncols < 1 || width < 100 || height < 100)
     return hs_error_set(err, HS_EINVAL, "plot %s: bad figure geometry", path);
   if (strcmp(path, "-") == 0)
@@ -164,7 +228,7 @@ int hs_plot_png_text(const char *path, int width, int height, const hs_panel *pa
   const char *tmp = o.tmp_path;
 
   int nrows = (npanels + ncols - 1) / ncols;
-  plsdev("pngcairo");
+  plsdev(fmt->device);
   plsfnam(tmp);
   plspage(0.0, 0.0, width, height, 0, 0);
   plscolbg(255, 255, 255);
@@ -185,10 +249,10 @@ int hs_plot_png_text(const char *path, int width, int height, const hs_panel *pa
     plwind(x0, x1, y0, y1);
     plcol0(8); /* light grid first, then the axes in black over it */
     plwidth(0.5);
-    plbox("g", 0.0, 0, "g", 0.0, 0);
+    plbox(log_x ? "gl" : "g", 0.0, 0, "g", 0.0, 0);
     plcol0(1);
     plwidth(1.0);
-    plbox("bcnst", 0.0, 0, "bcnstv", 0.0, 0);
+    plbox(log_x ? "bcnstl" : "bcnst", 0.0, 0, "bcnstv", 0.0, 0);
     pllab(p->xlabel ? p->xlabel : "", p->ylabel ? p->ylabel : "", p->title ? p->title : "");
     PLINT opt[16], lcol[16], lsty[16], tcol[16];
     PLFLT lwid[16];
@@ -226,21 +290,43 @@ int hs_plot_png_text(const char *path, int width, int height, const hs_panel *pa
   plend();
   /* cairo and PLplot ignore write errors: the file must prove itself complete */
   size_t n = 0;
-  unsigned char *png = read_whole(tmp, &n);
+  unsigned char *buf = read_whole(tmp, &n);
   size_t ihdr_end = 0;
-  const char *bad = png ? png_check(png, n, &ihdr_end) : "cannot be read back";
+  const size_t ml = strlen(fmt->magic);
+  const char *bad = !buf                                  ? "cannot be read back"
+                    : n < ml || memcmp(buf, fmt->magic, ml) ? "is not what PLplot should write"
+                    : fmt->tail                           ? tail_check(buf, n, fmt->tail)
+                                                          : png_check(buf, n, &ihdr_end);
   if (bad) {
-    free(png);
+    free(buf);
     char what[200];
-    snprintf(what, sizeof what, "write failed: the PNG written by PLplot %s", bad);
+    snprintf(what, sizeof what, "write failed: the %s written by PLplot %s", fmt->ext, bad);
     return hs_outfile_fail(&o, err, what);
   }
-  /* the same image with the provenance text chunks after IHDR */
-  char date[32], software[64];
+  char date[32];
   hs_provenance_now(date, sizeof date);
-  snprintf(software, sizeof software, "hscara %s", hs_version());
+  if (strcmp(fmt->ext, "pdf") == 0) { /* as written: a PDF's byte offsets forbid insertion */
+    free(buf);
+    return hs_outfile_commit(&o, err);
+  }
   hs_outfile_truncate(&o);
-  hs_outfile_write(&o, png, ihdr_end);
+  if (strcmp(fmt->ext, "svg") == 0) { /* the comment as the root element's first child */
+    const unsigned char *root = buf, *end = buf + n;
+    while ((root = memchr(root, '<', (size_t)(end - root))) && end - root > 4 &&
+           memcmp(root, "<svg", 4) != 0)
+      ++root;
+    const unsigned char *gt = root ? memchr(root, '>', (size_t)(end - root)) : NULL;
+    size_t cut = gt ? (size_t)(gt - buf) + 1 : n;
+    hs_outfile_write(&o, buf, cut);
+    put_svg_comment(&o, date, extra, nextra);
+    hs_outfile_write(&o, buf + cut, n - cut);
+    free(buf);
+    return hs_outfile_commit(&o, err);
+  }
+  /* PNG: the same image with the provenance text chunks after IHDR */
+  char software[64];
+  snprintf(software, sizeof software, "hscara %s", hs_version());
+  hs_outfile_write(&o, buf, ihdr_end);
   put_text_chunk(&o, "Software", software);
   put_text_chunk(&o, "hscara_version", hs_version());
   put_text_chunk(&o, "hscara_commit", hs_commit());
@@ -250,7 +336,7 @@ int hs_plot_png_text(const char *path, int width, int height, const hs_panel *pa
   for (int i = 0; i < nextra; ++i)
     if (extra[i].key && *extra[i].key && extra[i].value)
       put_text_chunk(&o, extra[i].key, extra[i].value);
-  hs_outfile_write(&o, png + ihdr_end, n - ihdr_end);
-  free(png);
+  hs_outfile_write(&o, buf + ihdr_end, n - ihdr_end);
+  free(buf);
   return hs_outfile_commit(&o, err);
 }

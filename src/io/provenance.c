@@ -1,4 +1,4 @@
-/* What made an output: version, commit, command line, date (include/hscara/io.h). */
+/* What made an output: commit, command line, date (include/hscara/io.h). */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <stdint.h>
@@ -9,16 +9,12 @@
 
 #include "hscara/io.h"
 
-/* Set by CMake on this file only (project VERSION; `git describe` at configure time), so
- * that a new commit recompiles nothing else. */
-#ifndef HSCARA_VERSION_STRING
-#define HSCARA_VERSION_STRING "unknown"
-#endif
+/* Set by CMake on this file only (`git describe` at configure time), so that a new
+ * commit recompiles nothing else. The version is hs_version (hscara/version.h). */
 #ifndef HSCARA_COMMIT_STRING
 #define HSCARA_COMMIT_STRING "unknown"
 #endif
 
-const char *hs_version(void) { return HSCARA_VERSION_STRING; }
 const char *hs_commit(void) { return *HSCARA_COMMIT_STRING ? HSCARA_COMMIT_STRING : "unknown"; }
 
 static char *g_command;
