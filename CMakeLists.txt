@@ -419,6 +419,33 @@ endif()
 if(TARGET csv_bench)
   target_link_libraries(csv_bench PRIVATE ${HS_IO_LIB})
 endif()
+# tests/python/test_provenance.py: the outputs read by pandas and SciPy (Debian's
+# python3-pytest, -pandas, -scipy, installed by scripts/setup.sh). Not in the sanitizer
+# build (its tool's leak checker would need the font-cache suppressions in Python).
+if(HSCARA_BUILD_TESTS)
+  find_program(HS_PROV_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  find_program(HS_PROV_PYTHON python3)
+  set(hs_prov_missing "python3")
+  if(HS_PROV_PYTHON)
+    execute_process(COMMAND ${HS_PROV_PYTHON} -c "import pytest, pandas, scipy.io, numpy"
+                    RESULT_VARIABLE hs_prov_rc OUTPUT_QUIET ERROR_QUIET)
+    set(hs_prov_missing "python3 with pytest, pandas and scipy")
+    if(hs_prov_rc EQUAL 0)
+      set(hs_prov_missing "")
+    endif()
+  endif()
+  if(HSCARA_SANITIZE)
+    message(STATUS "hscara: test_provenance (Python) runs in the Release build only")
+  elseif(hs_prov_missing)
+    message(STATUS "hscara: test_provenance skipped: no ${hs_prov_missing} "
+                   "(scripts/setup.sh installs them)")
+  else()
+    add_test(NAME test_provenance COMMAND ${HS_PROV_PYTHON} -m pytest -q -p no:cacheprovider
+             ${PROJECT_SOURCE_DIR}/tests/python/test_provenance.py)
+    set_tests_properties(test_provenance PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "HSCARA_BIN=$<TARGET_FILE:hscara>;PYTHONDONTWRITEBYTECODE=1")
+  endif()
+endif()
 # ==== outputs (end) ====
 
 # --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---

@@ -485,6 +485,27 @@ static void test_failed_run_names_the_older_record(void **state) {
   free(after);
 }
 
+/* --summary: the machine form on stdout, the printed one moves to stderr. */
+static void test_machine_summary_options(void **state) {
+  (void)state;
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -o m --summary json"), 0);
+  assert_memory_equal(g_res.out, "{\n  \"format\": \"hscara-summary 1\",", 32);
+  expect_out("\"max_twist\": ");
+  expect_err("scenario rig-p2: ");
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -o m --summary csv "
+                          "--summary-file m/s.csv"),
+                   0);
+  expect_out("scenario rig-p2: "); /* stdout is free again */
+  char *t = read_file("%s/m/s.csv", g_dir);
+  assert_non_null(t);
+  assert_non_null(strstr(t, "\nmetric,value,unit,description\nmax_twist,"));
+  free(t);
+  assert_int_equal(hscara("run rig-p2 -o - --summary json"), 2);
+  expect_err("stdout carries the record");
+  assert_int_equal(hscara("run rig-p2 --summary xml"), 2);
+  expect_err("--summary xml: expected json or csv");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_help_version_list),
@@ -499,6 +520,7 @@ int main(void) {
       cmocka_unit_test(test_record_streamed_to_stdout),
       cmocka_unit_test(test_output_checked_before_simulating),
       cmocka_unit_test(test_failed_run_names_the_older_record),
+      cmocka_unit_test(test_machine_summary_options),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

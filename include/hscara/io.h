@@ -213,6 +213,20 @@ int hs_write_record_csv(const char *path, const hs_table *t, const hs_provenance
 int hs_write_record_mat(const char *path, const hs_table *t, const hs_provenance *prov,
                         hs_error *err);
 
+/* A run's summary in machine form: every metric of hscara/metrics.h in table order, with
+ * its unit, and the provenance (version, commit, command, date, scenario name).
+ * format "json": {"format": "hscara-summary 1", "hscara_version", "hscara_commit",
+ *   "command", "date_utc", "scenario_name", "metrics": {NAME: value, ...}, "units":
+ *   {NAME: unit, ...}, "never": [NAME, ...]}; JSON has no inf or NaN, so a quantity that
+ *   did not occur (+inf: never settled) or does not apply (NaN) is null, and the first
+ *   kind is also listed in "never".
+ * format "csv": '#' provenance lines, then "metric,value,unit,description" and one row a
+ *   metric (value exact, as hs_format_double writes it: inf, nan as such).
+ * path "-" is standard output; otherwise written atomically. s->wall_time is the
+ * caller's (0: real_time_factor and wall_time are NaN). */
+int hs_write_summary(const char *path, const char *format, const hs_summary *s,
+                     const hs_provenance *prov, hs_error *err);
+
 /* A CSV record written row by row (a stream that follows a running simulation): open
  * writes the provenance lines (prov may be NULL: none) and the header row; each
  * hs_csv_write_row writes one row of ncols values; hs_csv_close finishes the file (the

@@ -12,7 +12,8 @@
 
 #include "cli.h"
 
-enum { OPT_SET = 1, OPT_OUT, OPT_FORMAT, OPT_QUIET, OPT_COLUMNS, OPT_NAME };
+enum { OPT_SET = 1, OPT_OUT, OPT_FORMAT, OPT_QUIET, OPT_COLUMNS, OPT_NAME, OPT_SUMMARY,
+       OPT_SUMMARY_FILE };
 
 static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"output", 'o', 1, OPT_OUT},
@@ -21,6 +22,8 @@ static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"columns", 0, 0, OPT_COLUMNS},
                                         {"name", 0, 1, OPT_NAME},
                                         {"report", 0, 1, 'r'},
+                                        {"summary", 0, 1, OPT_SUMMARY},
+                                        {"summary-file", 0, 1, OPT_SUMMARY_FILE},
                                         {NULL, 0, 0, 0}};
 
 static double wall_now(void) {
@@ -211,6 +214,7 @@ static int run_main(int argc, char **argv) {
   const char *out = "out", *format = NULL, *base_name = NULL, *arg;
   int quiet = 0, id;
   const char *report_dir = NULL; /* --report DIR */
+  const char *summary_fmt = NULL, *summary_path = "-";
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     int taken = hs_cli_scenario_arg(&sc, "run", id, OPT_SET, arg);
     if (taken < 0) return HS_EXIT_USAGE;
@@ -223,6 +227,8 @@ static int run_main(int argc, char **argv) {
     case OPT_NAME: base_name = arg; break;
     case OPT_COLUMNS: print_columns(); return HS_EXIT_OK;
     case 'r': report_dir = arg; break;
+    case OPT_SUMMARY: summary_fmt = arg; break;
+    case OPT_SUMMARY_FILE: summary_path = arg; break;
     default: return HS_EXIT_USAGE;
     }
   }
@@ -233,6 +239,14 @@ static int run_main(int argc, char **argv) {
   }
   if (!*out) {
     hs_cli_error("run", "--output: empty name");
+    return HS_EXIT_USAGE;
+  }
+  if (summary_fmt && strcmp(summary_fmt, "json") != 0 && strcmp(summary_fmt, "csv") != 0) {
+    hs_cli_error("run", "--summary %s: expected json or csv", summary_fmt);
+    return HS_EXIT_USAGE;
+  }
+  if (!*summary_path) {
+    hs_cli_error("run", "--summary-file: empty name");
     return HS_EXIT_USAGE;
   }
   if (base_name && !valid_name(base_name)) {
@@ -252,8 +266,13 @@ static int run_main(int argc, char **argv) {
     hs_cli_error("run", "-o -: a MAT file cannot be streamed; write CSV to stdout or name a file");
     return HS_EXIT_USAGE;
   }
-  /* the summary goes where the record does not */
-  FILE *report = to_stdout ? stderr : stdout;
+  const int summary_stdout = summary_fmt && strcmp(summary_path, "-") == 0;
+  if (to_stdout && summary_stdout) {
+    hs_cli_error("run", "--summary: stdout carries the record (-o -); give --summary-file PATH");
+    return HS_EXIT_USAGE;
+  }
+  /* the printed summary goes where neither the record nor the machine summary does */
+  FILE *report = to_stdout || summary_stdout ? stderr : stdout;
 
   hs_error err = {0};
   hs_experiment *e = NULL;
@@ -335,11 +354,14 @@ static int run_main(int argc, char **argv) {
     /* an input error found only when the run starts is still an input error */
     rc = run_rc == HS_EINVAL || run_rc == HS_EUNREACHABLE ? HS_EXIT_USAGE : HS_EXIT_SIM;
   }
-  if (rc == HS_EXIT_OK && !quiet) {
-    hs_summary s;
-    hs_experiment_summary(e, &s);
-    s.wall_time = wall;
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  s.wall_time = wall;
+  if (rc == HS_EXIT_OK && !quiet)
     print_summary(report, name, &p, &s, wall, to_stdout ? "stdout" : out_path, r);
+  if (rc == HS_EXIT_OK && summary_fmt && hs_write_summary(summary_path, summary_fmt, &s, &prov, &err)) {
+    hs_cli_error("run", "%s", err.msg);
+    rc = HS_EXIT_USAGE;
   }
   if (rc == HS_EXIT_OK && report_dir)
     rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0);
@@ -351,7 +373,8 @@ static int run_main(int argc, char **argv) {
 const hs_cli_command hs_cmd_run = {
     "run", "run one simulation, write its record and print a summary",
     "usage: hscara run [SCENARIO|NAME|-] [--set KEY=VALUE ...] [-o DIR|FILE|-] [--name NAME]\n"
-    "                  [--format csv|mat] [--quiet]\n"
+    "                  [--format csv|mat] [--summary json|csv [--summary-file PATH]]\n"
+    "                  [--report DIR] [--quiet]\n"
     "       hscara run --columns\n"
     "\n"
     "Runs the scenario (default: the paper-000 line with set-point compensation, named\n"
@@ -379,6 +402,10 @@ const hs_cli_command hs_cmd_run = {
     "  -q, --quiet        print nothing but errors (no progress, no summary)\n"
     "      --columns      list the record's columns (name, SI unit, description) and exit\n"
     "      --report DIR   also write the HTML report DIR/index.html (see hscara report)\n"
+    "      --summary FMT  also write the summary in machine form, FMT json or csv: every\n"
+    "                     metric (name, value, SI unit) with the provenance; to stdout\n"
+    "                     (the printed summary then goes to stderr) or to\n"
+    "      --summary-file PATH  a file instead (written atomically; - is stdout)\n"
     "  -h, --help         this text\n"
     "\n"
     "The output directory is checked before the run. The record is written to a temporary\n"
