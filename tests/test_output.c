@@ -778,6 +778,8 @@ static int setup(void **state) {
   g_shim = getenv("HSCARA_FAULT_SHIM");
   snprintf(g_dir, sizeof g_dir, "/tmp/hscara_test_output_XXXXXX");
   assert_non_null(mkdtemp(g_dir));
+  /* reproduce draws with PLplot: its font caches under LeakSanitizer are not ours */
+  assert_int_equal(hs_test_lsan_for_children(g_dir), 0);
   return 0;
 }
 

@@ -198,14 +198,7 @@ int main(void) {
   /* under LeakSanitizer the hscara processes drawing with PLplot's cairo driver report
    * the caches fontconfig, libltdl, cairo and pango keep until exit (not ours): the same
    * suppressions as the tests' own (testutil.c), for the child processes */
-  char supp[128], env[256];
-  snprintf(supp, sizeof supp, "%s/lsan.supp", g_dir);
-  FILE *f = fopen(supp, "w");
-  if (!f) return 1;
-  fputs("leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n", f);
-  fclose(f);
-  snprintf(env, sizeof env, "suppressions=%s", supp);
-  setenv("LSAN_OPTIONS", env, 1);
+  if (hs_test_lsan_for_children(g_dir)) return 1;
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(writes_png_svg_pdf),
       cmocka_unit_test(overlays_and_xy),

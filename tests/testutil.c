@@ -40,12 +40,25 @@ double hs_test_uniform(uint64_t *s, double lo, double hi) {
 #define HS_TEST_ASAN 1
 #endif
 
+#define HS_TEST_LSAN_SUPP "leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n"
+
+int hs_test_lsan_for_children(const char *dir) {
+  char supp[512], env[600];
+  snprintf(supp, sizeof supp, "%s/lsan.supp", dir);
+  FILE *f = fopen(supp, "w");
+  if (!f) return -1;
+  fputs(HS_TEST_LSAN_SUPP, f);
+  if (fclose(f) != 0) return -1;
+  snprintf(env, sizeof env, "suppressions=%s", supp);
+  return setenv("LSAN_OPTIONS", env, 1);
+}
+
 #ifdef HS_TEST_ASAN
 /* PLplot's cairo driver leaves fontconfig's, libltdl's, cairo's and pango's caches
  * allocated at exit (not ours); LeakSanitizer reads this hook in every test. */
 const char *__lsan_default_suppressions(void);
 const char *__lsan_default_suppressions(void) {
-  return "leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n";
+  return HS_TEST_LSAN_SUPP;
 }
 #endif
 

@@ -34,6 +34,10 @@ int hs_test_count_entries(const char *dir);
 /* The hscara tool as an absolute path ($HSCARA_BIN/hscara, relative to the working
  * directory if not absolute) into out; asserts it fits. */
 void hs_test_tool_path(char *out, size_t n);
+/* Gives the processes a test starts (hscara drawing with PLplot's cairo driver) the same
+ * LeakSanitizer suppressions as the tests' own: writes dir/lsan.supp and sets
+ * LSAN_OPTIONS. 0 on success. */
+int hs_test_lsan_for_children(const char *dir);
 /* rm -rf dir; 0 on success. */
 int hs_test_remove_tree(const char *dir);
 /* The whole file as a NUL-terminated string (malloc'd), or NULL. */
