@@ -433,7 +433,8 @@ static void small_figure(const char *path, int *rc, hs_error *err) {
   }
   hs_series s = {x, y, 40, "cos", HS_LINE_SOLID, 1};
   hs_panel p = {"a figure", "time t (s)", "y (-)", &s, 1, 0};
-  const hs_png_text text[2] = {{"Title", "a figure"}, {"scenario_name", "rig-p2, \xc3\xa9t\xc3\xa9"}};
+  const hs_png_text text[2] = {{"Title", "a figure"},
+                               {"scenario_name", "rig-p2, \xc3\xa9t\xc3\xa9"}};
   *rc = hs_plot_png_text(path, 320, 240, &p, 1, 1, text, 2, err);
 }
 

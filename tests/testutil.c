@@ -40,7 +40,8 @@ double hs_test_uniform(uint64_t *s, double lo, double hi) {
 #define HS_TEST_ASAN 1
 #endif
 
-#define HS_TEST_LSAN_SUPP "leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n"
+#define HS_TEST_LSAN_SUPP                                                                          \
+  "leak:libfontconfig.so\nleak:libltdl.so\nleak:libcairo.so\nleak:libpango\n"
 
 int hs_test_lsan_for_children(const char *dir) {
   char supp[512], env[600];

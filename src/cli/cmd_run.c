@@ -92,32 +92,37 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
                           const hs_summary *s, double wall, const char *out_path,
                           const hs_record *r) {
   const double deg = 180.0 / HS_PI;
-  fprintf(f, "scenario %s: %.4g s simulated in %.3g s wall time (real-time factor %.3g), "
-         "%ld %s steps\n",
-         name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps,
-         p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
-         : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
-                                                     : "RK4");
+  fprintf(f,
+          "scenario %s: %.4g s simulated in %.3g s wall time (real-time factor %.3g), "
+          "%ld %s steps\n",
+          name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps,
+          p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
+          : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
+                                                      : "RK4");
   fprintf(f, "  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
-         s->max_twist, s->max_twist_time);
+          s->max_twist, s->max_twist_time);
   fprintf(f, "  EE deviation from path  max x %.4g mm, y %.4g mm, norm %.4g mm\n",
-         1e3 * s->max_dev_x, 1e3 * s->max_dev_y, 1e3 * s->max_dev);
+          1e3 * s->max_dev_x, 1e3 * s->max_dev_y, 1e3 * s->max_dev);
   fprintf(f, "  EE deflection by twist  max x %.4g mm, y %.4g mm (actual minus encoder-implied)\n",
-         1e3 * s->max_dx_twist, 1e3 * s->max_dy_twist);
+          1e3 * s->max_dx_twist, 1e3 * s->max_dy_twist);
   for (int i = 0; i < 2; ++i)
-    fprintf(f, "  torque joint %d          peak |T| %.4g N m at %.4g s; max %+.4g N m at %.4g s, "
-           "min %+.4g N m at %.4g s\n",
-           i + 1, s->peak_torque[i], s->peak_torque_time[i], s->torque_max[i],
-           s->torque_max_time[i], s->torque_min[i], s->torque_min_time[i]);
-  fprintf(f, "  joint speed, peak       joint 1 %.4g deg/s (%.4g rad/s), joint 2 %.4g deg/s "
-         "(%.4g rad/s)\n",
-         s->peak_joint_speed[0] * deg, s->peak_joint_speed[0], s->peak_joint_speed[1] * deg,
-         s->peak_joint_speed[1]);
+    fprintf(f,
+            "  torque joint %d          peak |T| %.4g N m at %.4g s; max %+.4g N m at %.4g s, "
+            "min %+.4g N m at %.4g s\n",
+            i + 1, s->peak_torque[i], s->peak_torque_time[i], s->torque_max[i],
+            s->torque_max_time[i], s->torque_min[i], s->torque_min_time[i]);
+  fprintf(f,
+          "  joint speed, peak       joint 1 %.4g deg/s (%.4g rad/s), joint 2 %.4g deg/s "
+          "(%.4g rad/s)\n",
+          s->peak_joint_speed[0] * deg, s->peak_joint_speed[0], s->peak_joint_speed[1] * deg,
+          s->peak_joint_speed[1]);
   fprintf(f, "  EE speed                peak %.4g m/s, average %.4g m/s (%.4g m path)\n",
-         s->peak_ee_speed, s->avg_ee_speed, s->path_length);
+          s->peak_ee_speed, s->avg_ee_speed, s->path_length);
   char label[64];
-  if (s->cartesian) snprintf(label, sizeof label, "tolerance %.4g mm", 1e3 * p->settle_tol_pos);
-  else snprintf(label, sizeof label, "tolerance %.4g deg", p->settle_tol_angle * deg);
+  if (s->cartesian)
+    snprintf(label, sizeof label, "tolerance %.4g mm", 1e3 * p->settle_tol_pos);
+  else
+    snprintf(label, sizeof label, "tolerance %.4g deg", p->settle_tol_angle * deg);
   fprintf(f, "  %-23s", label);
   print_time(f, " reached", s->t_reach);
   print_time(f, ", stays within from", s->t_settle);
@@ -126,24 +131,24 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
     fprintf(f, "  final error             %.4g mm\n", 1e3 * s->final_error_pos);
   else
     fprintf(f, "  final error             joint 1 %.4g deg, joint 2 %.4g deg (EE %.4g mm)\n",
-           s->final_error_angle[0] * deg, s->final_error_angle[1] * deg,
-           1e3 * s->final_error_pos);
-  fprintf(f, "  hydraulics              lowest chamber %.4g MPa absolute at %.4g s; peak spool "
+            s->final_error_angle[0] * deg, s->final_error_angle[1] * deg, 1e3 * s->final_error_pos);
+  fprintf(f,
+          "  hydraulics              lowest chamber %.4g MPa absolute at %.4g s; peak spool "
           "%.3g; peak supply flow %.4g L/min; energy drawn %.4g J\n",
           1e-6 * s->min_chamber_pressure, s->min_chamber_pressure_time, s->peak_spool,
           6e4 * s->peak_supply_flow, s->hydraulic_energy);
   if (s->ik_failures || s->twist_rejects)
-    fprintf(f, "  controller              %ld unreachable set points, %ld rejected camera "
-           "samples\n",
-           s->ik_failures, s->twist_rejects);
+    fprintf(f,
+            "  controller              %ld unreachable set points, %ld rejected camera "
+            "samples\n",
+            s->ik_failures, s->twist_rejects);
   fprintf(f, "  output                  %s (%d columns x %ld rows)\n", out_path, r->ncol, r->nrow);
 }
 
-
 /* Where the record goes: "-" (stdout), a file ending in .csv or .mat, or a directory
  * (DIR/NAME.EXT). Sets *mat from the extension when a file is named. */
-static int output_path(const char *out, const char *name, const char *format, int *mat,
-                       char *path, size_t n) {
+static int output_path(const char *out, const char *name, const char *format, int *mat, char *path,
+                       size_t n) {
   size_t len = strlen(out);
   int ext_csv = len > 4 && strcmp(out + len - 4, ".csv") == 0;
   int ext_mat = len > 4 && strcmp(out + len - 4, ".mat") == 0;
@@ -359,12 +364,12 @@ static int run_main(int argc, char **argv) {
   s.wall_time = wall;
   if (rc == HS_EXIT_OK && !quiet)
     print_summary(report, name, &p, &s, wall, to_stdout ? "stdout" : out_path, r);
-  if (rc == HS_EXIT_OK && summary_fmt && hs_write_summary(summary_path, summary_fmt, &s, &prov, &err)) {
+  if (rc == HS_EXIT_OK && summary_fmt &&
+      hs_write_summary(summary_path, summary_fmt, &s, &prov, &err)) {
     hs_cli_error("run", "%s", err.msg);
     rc = HS_EXIT_USAGE;
   }
-  if (rc == HS_EXIT_OK && report_dir)
-    rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0);
+  if (rc == HS_EXIT_OK && report_dir) rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0);
   free(scenario);
   hs_experiment_free(&e);
   return rc;

@@ -9,8 +9,9 @@
  * the two multiples of 10 and the two integers next to v 10^-k. Those four comparisons
  * are made exactly on 4 v 10^-k computed with a 126-bit upper approximation g of 10^-k
  * and rounded to odd (in the paper's truncated form, see rop): the paper proves that this
- * product decides every comparison as the exact value would. Among two shortest candidates the one nearer v wins (ties: the
- * even one), so the result is also the correctly rounded decimal of that length.
+ * product decides every comparison as the exact value would. Among two shortest
+ * candidates the one nearer v wins (ties: the even one), so the result is also the
+ * correctly rounded decimal of that length.
  *
  * The table of g is computed once, exactly, with integer arithmetic on 1,200-bit numbers
  * (no floating point), at the first call. */

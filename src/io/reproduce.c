@@ -722,7 +722,10 @@ static void figs_line(figs *f, const run *conv, const run *comp, const run *damp
   }
   hs_panel p13 = {"Fig. 13 (paper 000): angle of twist of the support column", "time t (s)",
                   "twist phi (deg)", tw, ntw, 0};
-  fig_write(f, "fig000_13_twist.png", damped->ok ? PRESET_CONV ", " PRESET_COMP ", " PRESET_DAMPED : PRESET_CONV ", " PRESET_COMP, 1000, 550, &p13, 1, 1);
+  fig_write(f, "fig000_13_twist.png",
+            damped->ok ? PRESET_CONV ", " PRESET_COMP ", " PRESET_DAMPED
+                       : PRESET_CONV ", " PRESET_COMP,
+            1000, 550, &p13, 1, 1);
   /* Figs. 14, 15: joint angles against their set points */
   for (int j = 0; j < 2; ++j) {
     hs_series s[2][2];
@@ -739,7 +742,8 @@ static void figs_line(figs *f, const run *conv, const run *comp, const run *damp
       hs_panel pk = {title[k], "time t (s)", ylab, s[k], 2, 0};
       p[k] = pk;
     }
-    fig_write(f, j == 0 ? "fig000_14_joint1.png" : "fig000_15_joint2.png", PRESET_CONV ", " PRESET_COMP, 1000, 1000, p, 2, 1);
+    fig_write(f, j == 0 ? "fig000_14_joint1.png" : "fig000_15_joint2.png",
+              PRESET_CONV ", " PRESET_COMP, 1000, 1000, p, 2, 1);
   }
   /* Figs. 16, 17: EE x and y: desired, actual, encoder-implied */
   for (int ax = 0; ax < 2; ++ax) {
@@ -757,7 +761,8 @@ static void figs_line(figs *f, const run *conv, const run *comp, const run *damp
       hs_panel pk = {title[k], "time t (s)", ylab, s[k], 3, 0};
       p[k] = pk;
     }
-    fig_write(f, ax == 0 ? "fig000_16_x.png" : "fig000_17_y.png", PRESET_CONV ", " PRESET_COMP, 1000, 1000, p, 2, 1);
+    fig_write(f, ax == 0 ? "fig000_16_x.png" : "fig000_17_y.png", PRESET_CONV ", " PRESET_COMP,
+              1000, 1000, p, 2, 1);
   }
   /* Fig. 18: the path in the workspace */
   hs_series path[3] = {
@@ -814,7 +819,9 @@ static void figs_rig(figs *f, const run sim[3], const run exp_[3]) {
     p[2 * i] = a;
     p[2 * i + 1] = b;
   }
-  if (any) fig_write(f, "fig001_07_rig.png", "rig-p1, rig-p2, rig-p3, rig-exp-p1, rig-exp-p2, rig-exp-p3", 1300, 1300, p, 6, 2);
+  if (any)
+    fig_write(f, "fig001_07_rig.png", "rig-p1, rig-p2, rig-p3, rig-exp-p1, rig-exp-p2, rig-exp-p3",
+              1300, 1300, p, 6, 2);
 }
 
 static void figs_sizing(figs *f) {

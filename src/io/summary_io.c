@@ -25,7 +25,8 @@ static void json_string(hs_outfile *o, const char *s) {
 
 static void csv_field(hs_outfile *o, const char *s) { /* RFC 4180 quoting */
   hs_outfile_write(o, "\"", 1);
-  for (const char *c = s ? s : ""; *c; ++c) hs_outfile_write(o, *c == '"' ? "\"\"" : c, *c == '"' ? 2 : 1);
+  for (const char *c = s ? s : ""; *c; ++c)
+    hs_outfile_write(o, *c == '"' ? "\"\"" : c, *c == '"' ? 2 : 1);
   hs_outfile_write(o, "\"", 1);
 }
 
