@@ -127,7 +127,7 @@ static int setup(void **state) {
 
 static int teardown(void **state) {
   (void)state;
-  return hs_test_remove_tree(g_dir);
+  return hs_test_scratch_remove(g_dir);
 }
 
 /* ------------------------------------------------------------------ basics */
@@ -220,8 +220,10 @@ static const struct {
      "'plant.valve1.rated_flow_m3_s'?)"},
     {"syntax.yaml", "solver:\n  dt_s: 1e-5\n  dt_s: 2e-5\n", "run syntax.yaml",
      "hscara: run: syntax.yaml:3:3: YAML syntax error"},
-    {NULL, NULL, "run --set plant.column.segments=500",
+    {NULL, NULL, "run --set plant.column.model=segments --set plant.column.segments=500",
      "solver.dt_s = 1e-05 s is too long for RK4 with plant.column.segments = 500"},
+    {NULL, NULL, "run --set plant.column.modes=12",
+     "solver.dt_s = 1e-05 s is too long for RK4 with plant.column.modes = 12"},
     {NULL, NULL, "run --set plant.supply_pressure_Pa=-1",
      "hscara: run: --set: plant.supply_pressure_Pa = '-1': out of range; expected (0, 1e+08) Pa"},
     {"range.yaml", "plant:\n  column:\n    length_m: 0\n", "run range.yaml",
@@ -427,7 +429,8 @@ static void test_default_and_stdin(void **state) {
   assert_non_null(strstr(a, "# scenario_name: stdin\n"));
   free(a);
   free(b);
-  assert_int_equal(hscara("params - < /dev/null"), 0); /* empty: the default */
+  assert_int_equal(hscara("params - < /dev/null"), 2); /* a device is not a scenario */
+  expect_err("hscara: params: stdin: ");
   assert_int_equal(hscara("run - -q < s/rig-p2.csv"), 2); /* not a scenario */
   expect_err("hscara: run: stdin:");
 }

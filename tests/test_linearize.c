@@ -236,6 +236,12 @@ static void test_column_torsion(void **state) {
   p.plant.fluid.bulk_modulus = 1e14;
   p.plant.fluid.air_fraction = 0.0;
   for (int i = 0; i < 2; ++i) p.plant.actuator[i].leak_laminar = 0.0;
+  /* the closed form below is St. Venant torsion: no warping stiffness (C_w = 0, which
+   * also frees the base); the modal column with enough modes represents that shaft */
+  p.plant.column.warping_restrained = 0;
+  p.plant.column.warping_constant = 0.0;
+  p.plant.column.model = HS_COLUMN_MODAL;
+  p.plant.column.modes = 5;
   hs_error err = {0};
   hs_linear *l = NULL;
   assert_int_equal(hs_linearize_experiment(&p, 0.0, 0, &l, &err), HS_OK);
@@ -248,7 +254,8 @@ static void test_column_torsion(void **state) {
                  l->x0[hs_linear_state_index(l, "theta2")]};
   double qd[3] = {0, 0, 0}, M[3][3], h[3];
   hs_arm_dynamics(&m->arm, q, qd, M, h);
-  const double len = c->p.length, gj = c->k_static * len, rho_ip = c->j_node * c->n / len;
+  const double len = c->p.length, gj = c->p.shear_modulus * c->j_t,
+               rho_ip = c->p.density * c->i_p;
   /* with the joints locked the arm turns with the column top: its inertia about the axis
    * is the (phi, phi) entry of the chain's mass matrix in relative coordinates */
   const double mu = rho_ip * len / M[0][0];

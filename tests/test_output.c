@@ -786,7 +786,7 @@ static int setup(void **state) {
 
 static int teardown(void **state) {
   (void)state;
-  return hs_test_remove_tree(g_dir);
+  return hs_test_scratch_remove(g_dir);
 }
 
 int main(int argc, char **argv) {

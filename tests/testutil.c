@@ -126,10 +126,22 @@ void hs_test_tool_path(char *out, size_t n) {
   assert_true(w > 0 && (size_t)w < n);
 }
 
-int hs_test_remove_tree(const char *dir) {
-  char cmd[1024];
+char *hs_test_slurp(const char *path) { return hs_test_read_file(path, NULL); }
+
+void hs_test_expect_fragments(const char *msg, const char *what, va_list ap) {
+  for (const char *frag; (frag = va_arg(ap, const char *)) != NULL;) {
+    if (!strstr(msg, frag)) print_error("%s: message '%s' lacks '%s'\n", what, msg, frag);
+    assert_non_null(strstr(msg, frag));
+  }
+}
+
+int hs_test_scratch_make(char *dir, size_t n, const char *tag) {
+  snprintf(dir, n, "/tmp/hscara_%s_XXXXXX", tag);
+  return mkdtemp(dir) ? 0 : -1;
+}
+
+int hs_test_scratch_remove(const char *dir) {
+  char cmd[300];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
   return system(cmd) == 0 ? 0 : -1;
 }
-
-char *hs_test_slurp(const char *path) { return hs_test_read_file(path, NULL); }

@@ -99,9 +99,6 @@ int hs_cli_scenario_arg(hs_cli_scenario *sc, const char *cmd, int id, int set_id
 int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params *p, char *name,
                 size_t name_n);
 
-/* Largest scenario read from standard input, bytes. */
-#define HS_CLI_STDIN_MAX ((size_t)4 << 20)
-
 /* The complete effective scenario as `hscara params` prints it (malloc'd; NULL if out of
  * memory). */
 char *hs_cli_scenario_text(const hs_experiment_params *p);

@@ -1,6 +1,5 @@
 /* Helpers shared by the subcommands: messages, option parsing, scenario loading. */
 #define _POSIX_C_SOURCE 200809L
-#include <errno.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -148,39 +147,6 @@ int hs_cli_scenario_arg(hs_cli_scenario *sc, const char *cmd, int id, int set_id
   return 1;
 }
 
-/* A scenario on standard input, read with a size limit.
- * (The io layer's hs_scenario_resolve will read "-" itself; until it does, the command
- * line does it here with hs_scenario_read_string.) */
-static int load_stdin(const char *cmd, hs_experiment_params *p) {
-  char *buf = malloc(HS_CLI_STDIN_MAX + 1);
-  if (!buf) {
-    hs_cli_error(cmd, "stdin: out of memory");
-    return HS_EXIT_USAGE;
-  }
-  size_t len = fread(buf, 1, HS_CLI_STDIN_MAX + 1, stdin);
-  int rc = HS_EXIT_OK;
-  if (ferror(stdin)) {
-    hs_cli_error(cmd, "stdin: cannot read: %s", strerror(errno));
-    rc = HS_EXIT_USAGE;
-  } else if (len > HS_CLI_STDIN_MAX) {
-    hs_cli_error(cmd, "stdin: scenario larger than %zu bytes", HS_CLI_STDIN_MAX);
-    rc = HS_EXIT_USAGE;
-  } else if (memchr(buf, '\0', len)) {
-    hs_cli_error(cmd, "stdin: contains a NUL byte");
-    rc = HS_EXIT_USAGE;
-  } else {
-    buf[len] = '\0';
-    hs_error err = {0};
-    hs_experiment_params_default(p);
-    if (hs_scenario_read_string(buf, "stdin", p, &err)) {
-      hs_cli_error(cmd, "%s", err.msg);
-      rc = HS_EXIT_USAGE;
-    }
-  }
-  free(buf);
-  return rc;
-}
-
 int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params *p, char *name,
                 size_t name_n) {
   hs_error err = {0};
@@ -189,11 +155,7 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
   /* "default" names the built-in default (the name `run` prints), unless a file of that
    * name is there */
   if (arg && strcmp(arg, "default") == 0 && stat(arg, &st) != 0) arg = NULL;
-  if (arg && strcmp(arg, "-") == 0) {
-    int rc = load_stdin(cmd, p);
-    if (rc) return rc;
-    snprintf(name, name_n, "stdin");
-  } else if (hs_scenario_resolve(arg, p, name, name_n, &err)) {
+  if (hs_scenario_resolve(arg, p, name, name_n, &err)) { /* "-": stdin, with its limits */
     hs_cli_error(cmd, "%s", err.msg);
     return HS_EXIT_USAGE;
   }

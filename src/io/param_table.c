@@ -24,6 +24,7 @@
 #define BOOL(key, m, doc) ENTRY(key, HS_PARAM_BOOL, m, "-", 0, 1, 0u, NULL, doc)
 #define ENUM(key, m, names, doc) ENTRY(key, HS_PARAM_ENUM, m, "-", 0, 0, 0u, names, doc)
 #define VEC2(key, m, unit, lo, hi, doc) ENTRY(key, HS_PARAM_VEC2, m, unit, lo, hi, 0u, NULL, doc)
+#define STRING(key, m, doc) ENTRY(key, HS_PARAM_STRING, m, "-", 0, 0, 0u, NULL, doc)
 
 static const hs_param_enum coil_modes[] = {
     {"voltage", HS_COIL_VOLTAGE}, {"current", HS_COIL_CURRENT}, {NULL, 0}};
@@ -31,9 +32,16 @@ static const hs_param_enum spool_orders[] = {
     {"1", HS_SPOOL_FIRST}, {"2", HS_SPOOL_SECOND}, {NULL, 0}};
 static const hs_param_enum sections[] = {
     {"ibeam", HS_SECTION_IBEAM}, {"direct", HS_SECTION_DIRECT}, {NULL, 0}};
+static const hs_param_enum column_models[] = {{"rigid", HS_COLUMN_RIGID},
+                                              {"segments", HS_COLUMN_SEGMENTS},
+                                              {"modal", HS_COLUMN_MODAL},
+                                              {NULL, 0}};
+static const hs_param_enum column_dampings[] = {
+    {"kelvin-voigt", HS_COLUMN_DAMPING_KELVIN_VOIGT}, {"ratio", HS_COLUMN_DAMPING_RATIO},
+    {NULL, 0}};
 static const hs_param_enum setpoint_modes[] = {
     {"conventional", HS_SETPOINT_CONVENTIONAL}, {"compensated", HS_SETPOINT_COMPENSATED},
-    {NULL, 0}};
+    {"open_loop", HS_SETPOINT_OPEN_LOOP}, {NULL, 0}};
 static const hs_param_enum antiwindups[] = {
     {"conditional", HS_AW_CONDITIONAL}, {"backcalc", HS_AW_BACKCALC}, {NULL, 0}};
 static const hs_param_enum angle_sources[] = {
@@ -42,7 +50,10 @@ static const hs_param_enum traj_kinds[] = {{"step", HS_TRAJ_JOINT_STEP},
                                            {"square", HS_TRAJ_JOINT_SQUARE},
                                            {"line", HS_TRAJ_LINE},
                                            {"waypoints", HS_TRAJ_WAYPOINTS},
+                                           {"table", HS_TRAJ_TABLE},
                                            {NULL, 0}};
+static const hs_param_enum interps[] = {
+    {"linear", HS_INTERP_LINEAR}, {"hold", HS_INTERP_HOLD}, {NULL, 0}};
 static const hs_param_enum scalings[] = {{"trapezoid", HS_SCALING_TRAPEZOID},
                                          {"scurve", HS_SCALING_SCURVE},
                                          {"quintic", HS_SCALING_QUINTIC},
@@ -190,13 +201,17 @@ static const hs_param_info table[] = {
     ACTUATOR(1, 0),
     ACTUATOR(2, 1),
     /* column */
+    ENUM("plant.column.model", plant.column.model, column_models,
+         "rigid support, N lumped segments, or the top twist plus k fixed-interface modes"),
     INT("plant.column.segments", plant.column.segments, 0, HS_COLUMN_MAX_SEGMENTS,
-        "lumped segments N; 0 = rigid support"),
+        "segment model: lumped segments N; 0 = rigid support (any model)"),
+    INT("plant.column.modes", plant.column.modes, 0, HS_COLUMN_MAX_MODES,
+        "modal model: fixed-interface torsion modes k besides the static shape"),
     DBL("plant.column.length_m", plant.column.length, "m", 0, 100, GT, "column length"),
     DBL("plant.column.shear_modulus_Pa", plant.column.shear_modulus, "Pa", 0, 1e12, GT,
         "shear modulus G (steel 81e9)"),
     DBL("plant.column.youngs_modulus_Pa", plant.column.youngs_modulus, "Pa", 0, 1e12, GT,
-        "Young's modulus E (warping option only)"),
+        "Young's modulus E (warping stiffness E C_w)"),
     DBL("plant.column.density_kg_m3", plant.column.density, "kg/m^3", 0, 1e5, GT,
         "material density"),
     ENUM("plant.column.section", plant.column.section, sections,
@@ -213,11 +228,15 @@ static const hs_param_info table[] = {
     DBL("plant.column.polar_moment_m4", plant.column.polar_moment, "m^4", 0, 1, 0u,
         "polar moment of area I_p = I_x + I_y (direct section)"),
     DBL("plant.column.warping_constant_m6", plant.column.warping_constant, "m^6", 0, 1, 0u,
-        "warping constant C_w (direct section)"),
+        "warping constant C_w (direct section); 0 = St. Venant torsion"),
     BOOL("plant.column.warping_restrained", plant.column.warping_restrained,
-         "warping restrained at the clamped base (stiffens the column)"),
+         "warping restrained at the base (welded base plate); false = free to warp"),
     DBL("plant.column.damping_time_s", plant.column.damping_time, "s", 0, 10, 0u,
         "Kelvin-Voigt material damping time: c_segment = tau_d k_segment"),
+    ENUM("plant.column.modal_damping", plant.column.modal_damping, column_dampings,
+         "modal model: zeta_n = tau_d w_n / 2 (as the segments) or damping_ratio per mode"),
+    DBL("plant.column.damping_ratio", plant.column.damping_ratio, "-", 0, 1, LT,
+        "modal model with modal_damping = ratio: damping ratio of every mode"),
     /* arm */
     LINK(1, 0),
     LINK(2, 1),
@@ -233,7 +252,8 @@ static const hs_param_info table[] = {
         "flange/bracket on the column top about its axis"),
     /* control */
     ENUM("control.mode", control.mode, setpoint_modes,
-         "joint set points: conventional IK, or compensated by the camera's twist estimate"),
+         "joint set points: conventional IK, or compensated by the camera's twist estimate; "
+         "open_loop: no controller, valve commands from control.open_loop.file"),
     DBL("control.sample_period_s", control.sample_period, "s", 0, 1, 0u,
         "controller sample period, a multiple of solver.dt_s; 0 = every step"),
     ENUM("control.elbow", control.elbow, elbows, "IK branch: 1 = theta2 >= 0, -1 = theta2 <= 0"),
@@ -246,6 +266,10 @@ static const hs_param_info table[] = {
         "first-order low-pass of the twist estimate before set-point modification; 0 = none"),
     PID(1, 0),
     PID(2, 1),
+    STRING("control.open_loop.file", control.open_loop.file,
+           "mode open_loop: CSV of t_s, u1, u2 (valve commands, V or A as each coil_mode)"),
+    ENUM("control.open_loop.interpolation", control.open_loop.interpolation, interps,
+         "commands between rows: linear, or hold (zero-order hold)"),
     /* sensors */
     SENSE_JOINT(1, 0),
     SENSE_JOINT(2, 1),
@@ -262,7 +286,7 @@ static const hs_param_info table[] = {
     INT("sense.seed", sense.seed, 0, 2147483647.0, "seed of all noise streams"),
     /* trajectory */
     ENUM("traj.kind", traj.kind, traj_kinds, "reference: joint step, joint square wave, "
-                                             "Cartesian line, or waypoints"),
+                                             "Cartesian line, waypoints, or a joint table"),
     DBL("traj.start_time_s", traj.start_time, "s", 0, 1e5, 0u,
         "t0: the step, the first square edge, or the start of motion"),
     ENUM("traj.elbow", traj.elbow, elbows, "IK branch of the set points: 1 or -1"),
@@ -293,6 +317,10 @@ static const hs_param_info table[] = {
      OFF(traj.waypoints.count), 0},
     DBL("traj.waypoints.dwell_s", traj.waypoints.dwell, "s", 0, 1e4, 0u,
         "rest at each intermediate waypoint"),
+    STRING("traj.table.file", traj.table.file,
+           "kind table: CSV of t_s, theta1_rad, theta2_rad (simulation time, joint references)"),
+    ENUM("traj.table.interpolation", traj.table.interpolation, interps,
+         "references between rows: linear, or hold (zero-order hold)"),
     /* solver */
     DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "RK4 step (1e-5, the papers' 10 us)"),
     DBL("solver.duration_s", solver.duration, "s", 0, 1e5, GT, "simulated time"),
@@ -323,3 +351,13 @@ int hs_param_count(void) { return (int)(sizeof table / sizeof table[0]); }
 const hs_param_info *hs_param_at(int i) {
   return i >= 0 && i < hs_param_count() ? &table[i] : NULL;
 }
+
+/* Renamed and removed keys, oldest first (see hs_param_migration in io.h). When a key
+ * is renamed or removed: bump HS_SCENARIO_FORMAT and add {old, new or NULL, the new
+ * format, note} here, so that older files keep working or fail naming the change. No key
+ * has changed since scenario files were first versioned (format 1). */
+static const hs_param_migration migrations[] = {
+    {NULL, NULL, 0, NULL},
+};
+
+const hs_param_migration *hs_param_migrations(void) { return migrations; }
