@@ -43,6 +43,28 @@ endif()
 # reproducible across builds and the sanitizer job.
 add_compile_options(-ffp-contract=off -fno-math-errno)
 
+# --- floating-point contraction: none, whatever CFLAGS add (solvers block) ---
+# GCC 12 on x86-64 fuses the SLP vectoriser's add/sub pairs (rotations, complex-like
+# products) into vfmaddsub whenever the target has FMA (-march=native, -mfma, AVX-512),
+# -ffp-contract=off notwithstanding. When the flags in force enable FMA, the SLP
+# vectoriser is switched off for hscara's code, so every product and sum is rounded
+# separately on every build (the loop vectoriser, which honours the flag, stays on). The
+# same options go to the link step, where LTO generates the code. Clang honours
+# -ffp-contract=off (and the STDC FP_CONTRACT pragma in common.h).
+include(CheckCSourceCompiles)
+check_c_source_compiles("
+#if defined(__GNUC__) && !defined(__clang__) && (defined(__FMA__) || defined(__AVX512F__))
+int main(void) { return 0; }
+#else
+#error no FMA under GCC
+#endif" HS_GCC_WITH_FMA)
+if(HS_GCC_WITH_FMA)
+  add_compile_options(-fno-tree-slp-vectorize)
+  add_link_options(-fno-tree-slp-vectorize)
+endif()
+add_link_options(-ffp-contract=off)
+# --- end floating-point contraction block ---
+
 # Whole-program optimisation lets the small per-component functions (orifice law, bulk
 # modulus, valve stage) inline into the plant derivative across modules. It applies to
 # every target made after this point except the installed libraries and their objects,
@@ -92,12 +114,34 @@ set(HS_SUNDIALS_TARGETS SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsol
 set(HS_CORE_DEPS ${HS_SUNDIALS_TARGETS} PkgConfig::LAPACKE m)
 set(HS_IO_DEPS PkgConfig::YAML PkgConfig::MATIO PkgConfig::PLPLOT)
 
+# --- sparse BDF: SUNDIALS' KLU linear solver and SuiteSparse's KLU (solvers block) ---
+# Optional: without them CVODE BDF falls back to its dense LU (scripts/setup.sh installs
+# libsuitesparse-dev, so CI builds with KLU). HS_CORE_DEFS / HS_CORE_PRIVATE_INCLUDES go
+# to every build of the core's sources (installed objects and the LTO library).
+set(HS_CORE_DEFS "")
+set(HS_CORE_PRIVATE_INCLUDES "")
+set(HS_PC_EXTRA_LIBS "")
+find_library(HS_SUNLINSOL_KLU sundials_sunlinsolklu)
+find_library(HS_SUNMATRIX_SPARSE sundials_sunmatrixsparse)
+find_library(HS_KLU_LIB klu)
+find_path(HS_KLU_INCLUDE klu.h PATH_SUFFIXES suitesparse)
+if(HS_SUNLINSOL_KLU AND HS_SUNMATRIX_SPARSE AND HS_KLU_LIB AND HS_KLU_INCLUDE)
+  message(STATUS "hscara: CVODE BDF with sparse KLU (${HS_KLU_LIB})")
+  set(HS_CORE_DEFS HS_HAVE_KLU=1)
+  set(HS_CORE_PRIVATE_INCLUDES ${HS_KLU_INCLUDE})
+  list(APPEND HS_CORE_DEPS ${HS_SUNLINSOL_KLU} ${HS_SUNMATRIX_SPARSE} ${HS_KLU_LIB})
+  set(HS_PC_EXTRA_LIBS "-lsundials_sunlinsolklu -lsundials_sunmatrixsparse -lklu ")
+else()
+  message(STATUS "hscara: KLU not found, CVODE BDF uses its dense LU")
+endif()
+# --- end sparse BDF block ---
+
 # --- sources ---------------------------------------------------------------------------
 # core: physics, sensing, control, trajectories, integration, linearisation. No I/O.
 file(GLOB HS_CORE_SRC CONFIGURE_DEPENDS
      src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/sim/*.c)
 # io: scenario files, writers, figures. Depends on core, never the reverse.
-file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c)
+file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c src/study/*.c)
 file(GLOB HS_PUBLIC_HEADERS CONFIGURE_DEPENDS include/hscara/*.h)
 
 # The version, for C (hscara/version.h) and for hs_version().
@@ -116,6 +160,10 @@ foreach(part core io)
                         INTERPROCEDURAL_OPTIMIZATION OFF)
   target_include_directories(hscara_${part}_obj PUBLIC ${HS_INCLUDE_DIRS})
   target_compile_options(hscara_${part}_obj PRIVATE ${HS_WARN})
+  if(part STREQUAL "core")
+    target_compile_definitions(hscara_core_obj PUBLIC ${HS_CORE_DEFS})
+    target_include_directories(hscara_core_obj PRIVATE ${HS_CORE_PRIVATE_INCLUDES})
+  endif()
   target_link_libraries(hscara_${part}_obj PRIVATE ${HS_${PART}_DEPS})
 endforeach()
 set(HS_LIB_OBJECTS $<TARGET_OBJECTS:hscara_core_obj> $<TARGET_OBJECTS:hscara_io_obj>)
@@ -179,6 +227,10 @@ foreach(part core io)
   endif()
   target_include_directories(hscara_${part} PUBLIC ${HS_INCLUDE_DIRS})
   target_link_libraries(hscara_${part} PUBLIC ${HS_${PART}_DEPS})
+  if(part STREQUAL "core")
+    target_compile_definitions(hscara_core PUBLIC ${HS_CORE_DEFS})
+    target_include_directories(hscara_core PRIVATE ${HS_CORE_PRIVATE_INCLUDES})
+  endif()
 endforeach()
 target_link_libraries(hscara_io PUBLIC hscara_core)
 set(HS_IO_LIB hscara_io)
@@ -196,7 +248,7 @@ if(HSCARA_BUILD_BENCH)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE ${HS_WARN})
-    target_link_libraries(${name} PRIVATE hscara_core)
+    target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core)
   endforeach()
 endif()
 
@@ -275,8 +327,7 @@ if(HSCARA_BUILD_TESTS)
            -P ${PROJECT_SOURCE_DIR}/tests/check_manpage.cmake)
 endif()
 
-# ==== report, plot, fmu (issue 12): self-contained block ============================
-# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
+# ==== report, plot, fmu (issue 12): self-contained block =====================# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
 # embedded at build time. The page's plotting library (uPlot) comes from npm: installed
 # into the build tree at configure time from web/package-lock.json, never committed.
 # Without npm (or offline) the build still succeeds and `hscara report` says why it
@@ -343,14 +394,17 @@ endforeach()
 # process that links hscara itself, never share a symbol.
 file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c
      src/control/*.c src/traj/*.c)
-add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/scenarios.c
+add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/modes.c src/sim/scenarios.c
             src/io/param.c src/io/param_table.c src/fmu/variables.c src/fmu/fmu.c)
 set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_CODE ON
                       C_VISIBILITY_PRESET hidden)
 target_include_directories(hscara_plant PRIVATE ${PROJECT_SOURCE_DIR}/include
                            ${PROJECT_BINARY_DIR}/include ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(hscara_plant PRIVATE ${HS_WARN})
-target_link_options(hscara_plant PRIVATE -Wl,--no-undefined -static-libgcc)
+target_link_options(hscara_plant PRIVATE -static-libgcc)
+if(NOT HSCARA_SANITIZE) # clang leaves the sanitizer runtime to the executable
+  target_link_options(hscara_plant PRIVATE -Wl,--no-undefined)
+endif()
 target_link_libraries(hscara_plant PRIVATE m)
 add_dependencies(hscara hscara_plant)
 if(TARGET test_fmu)
@@ -475,6 +529,46 @@ if(HSCARA_FUZZ)
     set_tests_properties(fuzz_${kind} PROPERTIES LABELS fuzz TIMEOUT 400)
   endforeach()
 endif()
+# ==== studies layer (src/study, part of the io sources above) ====
+# Self-contained block: SQLite and NLopt are required (scripts/setup.sh installs them),
+# linked into the libraries here; MPI is optional (HSCARA_MPI, on when MPI is found) and
+# only in the tool, so that the libraries never pull in an MPI runtime.
+hs_pkg_dependency(SQLITE3 sqlite3)
+hs_pkg_dependency(NLOPT nlopt)
+# study files are still read with libfyaml (scenario files moved to libyaml's bounded
+# tree); to be moved onto the same reader
+hs_pkg_dependency(FYAML libfyaml)
+set(HS_STUDY_DEPS PkgConfig::SQLITE3 PkgConfig::NLOPT PkgConfig::FYAML)
+target_link_libraries(hscara_io_obj PRIVATE ${HS_STUDY_DEPS})
+target_link_libraries(hscara_io PUBLIC ${HS_STUDY_DEPS})
+foreach(t hscara_shared hscara_static)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE ${HS_STUDY_DEPS})
+  endif()
+endforeach()
+option(HSCARA_MPI "Build the MPI sweep driver into the tool when MPI is found" ON)
+set(HS_HAVE_MPI OFF)
+if(HSCARA_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+  if(MPI_C_FOUND)
+    set(HS_HAVE_MPI ON)
+  endif()
+endif()
+message(STATUS "hscara: MPI sweep driver: ${HS_HAVE_MPI}")
+target_sources(hscara PRIVATE src/study/mpi/mpi_exec.c)
+target_include_directories(hscara PRIVATE ${PROJECT_SOURCE_DIR}/src)
+if(HS_HAVE_MPI)
+  target_compile_definitions(hscara PRIVATE HSCARA_HAVE_MPI=1)
+  target_link_libraries(hscara PRIVATE MPI::MPI_C)
+  if(HSCARA_BUILD_TESTS AND NOT HSCARA_SANITIZE AND TEST test_study_sweep)
+    set_property(TEST test_study_sweep APPEND PROPERTY ENVIRONMENT
+                 "HSCARA_MPIRUN=${MPIEXEC_EXECUTABLE}")
+  endif()
+endif()
+if(TARGET study_bench)
+  target_link_libraries(study_bench PRIVATE hscara_io)
+endif()
+# ==== end of the studies block ====
 
 # --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---
 # (keep this section last: it reads the dependency lists that the blocks above fill)
@@ -507,7 +601,7 @@ if(HSCARA_INSTALL)
     string(REPLACE "SUNDIALS::" "-lsundials_" lib ${t})
     string(APPEND HS_PC_LIBS_PRIVATE "${lib} ")
   endforeach()
-  string(APPEND HS_PC_LIBS_PRIVATE "-lm")
+  string(APPEND HS_PC_LIBS_PRIVATE "${HS_PC_EXTRA_LIBS}-lm")
   string(REPLACE ";" " " HS_PC_REQUIRES_TEXT "${HS_PC_REQUIRES}")
   configure_file(cmake/hscara.pc.in ${PROJECT_BINARY_DIR}/hscara.pc @ONLY)
   install(FILES ${PROJECT_BINARY_DIR}/hscara.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

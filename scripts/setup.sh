@@ -3,11 +3,13 @@
 # Safe to run many times; needs root (or sudo) on a Debian/Ubuntu machine.
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config
-      libcmocka-dev libyaml-dev libsundials-dev
+      libcmocka-dev libyaml-dev libfyaml-dev libsundials-dev
       libplplot-dev plplot-driver-cairo libmatio-dev
       liblapack-dev liblapacke-dev
+      libsuitesparse-dev
       clang libclang-rt-dev
       python3 python3-numpy python3-scipy python3-pandas python3-pytest
+      libsqlite3-dev sqlite3 libnlopt-dev libopenmpi-dev openmpi-bin
       chromium libxml2-utils zip unzip)      # report's browser test, plot/fmu tests, fmu
 # the report's plotting library comes from npm: Debian's nodejs and npm unless a Node.js
 # that brings its own npm is installed already

@@ -24,4 +24,7 @@
 #include "hscara/io.h"
 #include "hscara/plot.h"
 #include "hscara/reproduce.h"
+#include "hscara/study.h"
+#include "hscara/sweep.h"
+#include "hscara/results.h"
 #endif

@@ -2,12 +2,18 @@
  *
  * RK4 is the papers' method (20-sim, fixed 10 us). The run loop advances the plant with
  * RK4 at step dt and calls a controller every control_every steps; its outputs are held
- * (zero-order hold) until the next sample, as on a real digital controller. An observer
- * is called every output_every steps and with the final state, for recording. After
- * every step the state is checked: a non-finite value, or a pressure or speed beyond
- * physical bounds, stops the run with HS_EDIVERGED and a message naming the time, the
- * state and its last good value. All memory is allocated by hs_sim_create; hs_sim_run
- * allocates nothing. */
+ * (zero-order hold) until the next sample, as on a real digital controller, or, under
+ * continuous control (hs_continuous), evaluates the controller inside the derivative. An
+ * observer is called every output_every steps and with the final state, for recording.
+ * After every step every state is checked against its physical range (hs_state_bounds):
+ * a non-finite value or a state outside stops the run with HS_EDIVERGED and a message
+ * naming the time, the state, its range, its last good value and the probable cause.
+ * The step itself is checked against the plant's named modes at the start and at stop
+ * events, and by a running h*lambda estimate (hs_sim_config.step_check); a step too
+ * long fails (HS_ESOLVER / HS_EDIVERGED, naming the mode) or, with substeps_auto, is
+ * divided. DOPRI5 and CVODE (BDF on KLU, Adams) are the adaptive methods, with the same
+ * contract. All memory is allocated by the create functions; the runs allocate nothing
+ * (CVODE's internals aside). */
 #ifndef HSCARA_SIM_H
 #define HSCARA_SIM_H
 
@@ -39,12 +45,53 @@ typedef int (*hs_controller_fn)(void *ctx, double t, const double *x, double u[2
  * when that is not a whole number of intervals); 0 ok, non-zero stops the run. */
 typedef int (*hs_observer_fn)(void *ctx, double t, const double *x, const double u[2]);
 
-/* Integration method. RK4 is hs_sim_run; the CVODE methods are hs_cvode_run. */
+/* Integration method. RK4 is hs_sim_run; the CVODE methods are hs_cvode_run; DOPRI5 is
+ * hs_dopri_run. */
 typedef enum hs_sim_method {
   HS_METHOD_RK4 = 0,      /* fixed-step classical RK4 at dt (default) */
-  HS_METHOD_CVODE_BDF,    /* CVODE variable-order BDF, Newton + dense LU, FD Jacobian */
-  HS_METHOD_CVODE_ADAMS   /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
+  HS_METHOD_CVODE_BDF,    /* CVODE variable-order BDF, Newton; sparse KLU on a coloured
+                             finite-difference Jacobian (dense LU without KLU) */
+  HS_METHOD_CVODE_ADAMS,  /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
+  HS_METHOD_DOPRI5        /* Dormand-Prince 5(4), PI step control, dense output */
 } hs_sim_method;
+
+/* Continuous control: the controller evaluated inside the derivative, at every stage,
+ * with its own states (PID integral, derivative filter, twist filter) integrated as part
+ * of the ODE. The integrators then advance y = (x, xc), nx + nc entries, and their
+ * callbacks (the "controller" becomes the sampler of the sensors that are sampled by
+ * nature, its u ignored) and observer receive y. fn: (t, x, xc) -> u[2], xcdot[nc];
+ * 0 ok, non-zero stops the run. */
+#define HS_SIM_MAX_CTRL_STATES 8
+typedef int (*hs_cont_fn)(void *ctx, double t, const double *x, const double *xc,
+                          double u[2], double *xcdot);
+typedef struct hs_continuous {
+  int nc;                 /* controller states, 0..HS_SIM_MAX_CTRL_STATES */
+  hs_cont_fn fn;          /* NULL: sampled control (zero-order hold) */
+  void *ctx;
+} hs_continuous;
+
+/* Sparsity of a right-hand side, found by probing it (sparsity.c): entry (i, j) is in
+ * the pattern if f_i changed when y_j was perturbed at any of the probe states; the
+ * diagonal always is. Columns are coloured so that no two columns of one colour share
+ * a row: one evaluation of f per colour gives every column of that colour by forward
+ * differences (Curtis, Powell & Reid 1974). CSC storage, rows sorted. */
+typedef struct hs_sparsity {
+  int n, nnz, ncolors;
+  int *colptr;            /* n + 1 */
+  int *rowidx;            /* nnz */
+  int *color;             /* n */
+} hs_sparsity;
+/* probes: nprobes states of n entries; scale[n]: nominal magnitudes (difference steps);
+ * force (optional, n x n, column-major: force[j * n + i]): entries to include whatever
+ * the probes showed (couplings a saturated controller hides at every probe state). */
+int hs_sparsity_probe(hs_sparsity *sp, int n, hs_rhs_fn f, void *ctx,
+                      const double *const *probes, int nprobes, const double *scale,
+                      const unsigned char *force, hs_error *err);
+void hs_sparsity_free(hs_sparsity *sp);
+/* J at (t, y), fy = f(t, y), into values[nnz] (CSC order of sp). work: 2 n doubles. */
+int hs_sparsity_jacobian(const hs_sparsity *sp, hs_rhs_fn f, void *ctx, double t,
+                         const double *y, const double *fy, const double *scale,
+                         double *values, double *work);
 
 typedef struct hs_sim_config {
   double dt;              /* s, RK4 step (1e-5 default, the papers' value); with CVODE the
@@ -59,9 +106,66 @@ typedef struct hs_sim_config {
                              nominal_i (1 default; see hs_cvode_run), > 0 */
   double max_step;        /* s, CVODE largest internal step; 0 = no limit beyond the
                              controller sample period (CVODE never steps across one) */
+  int step_check;         /* RK4: 1 (default) checks the step against the plant's modes
+                             at the start and at events and watches h*lambda while it
+                             runs (see hs_sim_run); 2 = the running h*lambda watch only;
+                             0 = only the state bounds */
+  int substeps_auto;      /* RK4: 0 (default) fails a step too long for a mode; 1 divides
+                             each step into as many equal substeps as the fastest mode
+                             needs (the controller and observer keep their grid) */
+  int dense_jacobian;     /* CVODE BDF: 1 = dense LU on CVODE's own difference quotients
+                             (the method before KLU), 0 = sparse KLU when built with it */
 } hs_sim_config;
 
 void hs_sim_config_default(hs_sim_config *c);
+
+/* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
+#define HS_MODE_MAX_STATES 4
+#define HS_MODE_MAX_GROUPS 12
+#define HS_MODE_NAME_LEN 48
+enum { HS_MODE_COIL, HS_MODE_SPOOL, HS_MODE_CHAMBER, HS_MODE_LEAK, HS_MODE_JOINT };
+typedef struct hs_mode_group {
+  char name[HS_MODE_NAME_LEN]; /* "valve 1 spool", "chamber 2B", ... */
+  int kind;                    /* HS_MODE_* */
+  int joint;                   /* valve / actuator / joint index 0 or 1 */
+  int n;                       /* states in the group */
+  int idx[HS_MODE_MAX_STATES]; /* their indices in the state vector */
+} hs_mode_group;
+typedef struct hs_modes {
+  const hs_model *model;
+  int ngroups;
+  hs_mode_group group[HS_MODE_MAX_GROUPS];
+} hs_modes;
+typedef struct hs_mode_result {
+  char name[HS_MODE_NAME_LEN]; /* e.g. "joint 2 end stop", "column torsion modes (50 ...)" */
+  double rate;                 /* 1/s, magnitude of the mode's fastest eigenvalue */
+  double h_max;                /* s, largest stable RK4 step for it (inf: any) */
+} hs_mode_result;
+/* The groups of a model: coil, spool, each chamber, the chamber pair, each joint. */
+void hs_modes_init(hs_modes *md, const hs_model *m);
+/* Every mode at state x under input u: its rate and largest stable RK4 step (see
+ * modes.c for the method); *worst gets the one with the smallest h_max; all (optional,
+ * HS_MODE_MAX_GROUPS + 1 entries) every mode, *nresults their count. work: 3 nx doubles.
+ * Returns hs_plant_deriv's first non-zero code, else 0. */
+int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work,
+                  hs_mode_result *worst, int *nresults, hs_mode_result *all);
+/* Largest h with RK4 stable on x' = J x (n <= HS_MODE_MAX_STATES, row-major); *rate
+ * (optional) = the spectral radius of J (1/s). */
+double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
+                              double *rate);
+/* +1 if joint i (0, 1) is beyond its upper stop, -1 below its lower one, 0 otherwise. */
+int hs_joint_in_stop(const hs_model *m, const double *x, int i);
+/* The display name of group g at state x (a joint's depends on its stop). */
+void hs_mode_group_name(const hs_modes *md, const hs_mode_group *g, const double *x,
+                        char *buf, size_t len);
+/* Nominal magnitude of state i (the CVODE tolerance scales below). */
+double hs_state_nominal(const hs_model *m, int i);
+/* Physical range of every state: lo[i] <= x[i] <= hi[i] for any state the plant can
+ * reach (see hs_state_check). */
+void hs_state_bounds(const hs_model *m, double *lo, double *hi);
+/* Name of the mode state i belongs to, for a message ("valve 1 spool", "chamber 2A",
+ * "column", "joint 1"). */
+void hs_state_mode_name(const hs_model *m, int i, char *buf, size_t len);
 
 typedef struct hs_sim {
   const hs_model *model;
@@ -69,7 +173,23 @@ typedef struct hs_sim {
   double *x_prev;         /* last good state, for the divergence report */
   double u[2];            /* held controller output */
   long steps;             /* steps taken in the last run */
+  /* step control (hs_sim_config.step_check / substeps_auto) */
+  hs_modes modes;
+  double *lo, *hi;        /* physical range of each state (hs_state_bounds) */
+  double *w;              /* 1 / nominal magnitude of each state, for h*lambda */
+  double *work;           /* 3 nx doubles for hs_modes_scan */
+  int substeps;           /* substeps per step in force (1 = none) */
+  int substeps_max;       /* largest number used in the last run */
+  long steps_subdivided;  /* steps of the last run taken in substeps */
+  double hlambda_max;     /* largest running h*lambda estimate of the last run */
+  hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
+  hs_rk4 rkc;             /* RK4 scratch for y = (x, xc) of a continuous run */
 } hs_sim;
+
+/* Switches the run loop to continuous control (c->fn NULL: back to sampled). Then x of
+ * hs_sim_run has nx + c->nc entries (plant, then controller states). HS_EINVAL if nc is
+ * out of range. */
+int hs_sim_set_continuous(hs_sim *s, const hs_continuous *c, hs_error *err);
 
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err);
 void hs_sim_free(hs_sim *s);
@@ -114,12 +234,23 @@ typedef struct hs_cvode_stats {
   long jac_evals;         /* Jacobian evaluations (BDF) */
   long restarts;          /* CVodeReInit calls after an input change */
   double t;               /* s, time reached by the last run */
+  int sparse;             /* 1: KLU on the coloured Jacobian; 0: dense */
+  int nnz, ncolors;       /* its pattern: nonzeros and colours (f calls per Jacobian) */
 } hs_cvode_stats;
 
 /* method: HS_METHOD_CVODE_BDF or HS_METHOD_CVODE_ADAMS (fixed for the handle). *out is
  * NULL on error. */
 int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_error *err);
 void hs_cvode_free(hs_cvode **s); /* NULL-safe; sets *s = NULL */
+/* The same with continuous control (cont may be NULL: sampled) and the choice of linear
+ * solver (dense = 1: dense LU). The pattern of the sparse Jacobian is probed here, at
+ * rest states with the joints at mid-range, in and beyond their stops, and the spools
+ * open either way, and at y_probe (optional: the run's initial state, where a continuous
+ * controller is not saturated, so that its couplings are seen; a coupling a probe misses
+ * would make the coloured differences mix columns); the probes call cont->fn, which must
+ * be ready. */
+int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continuous *cont,
+                       int dense, const double *y_probe, hs_cvode **out, hs_error *err);
 
 /* hs_sim_run's contract (see there) with CVODE. cfg->method must be the handle's method;
  * rtol, atol_scale and max_step are checked (HS_EINVAL naming solver.rtol,
@@ -129,6 +260,30 @@ int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double 
                  hs_controller_fn controller, void *cctx, hs_observer_fn observer,
                  void *octx, hs_error *err);
 void hs_cvode_get_stats(const hs_cvode *s, hs_cvode_stats *out);
+
+/* Dormand-Prince 5(4) (Dormand & Prince 1980; Hairer, Norsett & Wanner I, sec. II.5):
+ * seven stages with FSAL, error of the embedded 4th-order solution in the weighted RMS
+ * norm of the CVODE tolerances (sim.h), PI step control (Gustafsson; beta = 0.04 as in
+ * Hairer's DOPRI5), the 4th-order dense output of Shampine for the observer times, and
+ * Hairer's stiffness test (h * ||k7 - k6|| / ||y7 - y6|| > 3.25 for 15 accepted steps:
+ * the problem is stiff, BDF will do better; counted in the stats). Steps end exactly on
+ * controller samples (the held input or a sampled sensor changes there); observer times
+ * in between come from the dense output. Same contract as hs_sim_run. */
+typedef struct hs_dopri hs_dopri; /* opaque */
+typedef struct hs_dopri_stats {
+  long steps, rejected;   /* accepted and rejected steps */
+  long rhs_evals;         /* derivative evaluations */
+  long stiff_steps;       /* accepted steps with h rho > 3.25 (stiffness indicator) */
+  double h_min, h_max;    /* s, smallest and largest accepted step */
+  double t;               /* s, time reached */
+} hs_dopri_stats;
+int hs_dopri_create(const hs_model *m, const hs_continuous *cont, hs_dopri **out,
+                    hs_error *err);
+void hs_dopri_free(hs_dopri **s);
+int hs_dopri_run(hs_dopri *s, const hs_sim_config *cfg, double *x, const double u0[2],
+                 hs_controller_fn controller, void *cctx, hs_observer_fn observer,
+                 void *octx, hs_error *err);
+void hs_dopri_get_stats(const hs_dopri *s, hs_dopri_stats *out);
 
 /* Validates a run's configuration and initial state (the checks every integrator makes
  * before its first step): HS_EINVAL naming the key or the state. */

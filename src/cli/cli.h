@@ -43,6 +43,9 @@ extern const hs_cli_command hs_cmd_fmu;
  * wall time in s (for the real-time factor), max_rows 0 for the default. */
 int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_params *p,
                       const hs_experiment *e, double wall, long max_rows);
+extern const hs_cli_command hs_cmd_sweep;
+extern const hs_cli_command hs_cmd_results;
+extern const hs_cli_command hs_cmd_optimize;
 
 /* Prints "hscara: what: detail" to stderr. */
 void hs_cli_error(const char *what, const char *fmt, ...)
@@ -102,5 +105,12 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
 /* The complete effective scenario as `hscara params` prints it (malloc'd; NULL if out of
  * memory). */
 char *hs_cli_scenario_text(const hs_experiment_params *p);
+
+/* Study commands (cmd_sweep.c): the metrics table as text; an integer option value in
+ * [lo, hi] (prints the error and returns -1 otherwise). */
+#include <stdio.h>
+void hs_cli_print_metrics(FILE *f);
+int hs_cli_parse_count(const char *cmd, const char *opt, const char *arg, long lo, long hi,
+                       long *out);
 
 #endif

@@ -7,6 +7,7 @@
 
 #include "cli.h"
 #include "hscara/plot.h"
+#include "hscara/results.h"
 #include "report/record.h"
 
 enum { OPT_OUT = 1, OPT_X, OPT_SIZE };
@@ -31,11 +32,25 @@ static int is_record_arg(const char *a) {
          (stat(a, &st) == 0 && S_ISREG(st.st_mode));
 }
 
-/* Study databases (`hscara sweep`) get their own figures: the dispatch point for them. */
-static int plot_study(const char *db) {
-  hs_cli_error("plot", "%s: study databases are not supported by this version (records: "
-                       ".csv or .mat)", db);
-  return HS_EXIT_USAGE;
+/* A study database (`hscara sweep`, `hscara optimize`): the study's figures, each a PNG
+ * with the CSV of its data beside it, in the directory -o names (default: DB's name
+ * without .db). The columns given are the metrics to draw. */
+static int plot_study(const char *db, const char *dir, const char *const *metrics,
+                      int nmetrics) {
+  char dir_buf[4096];
+  if (!dir) {
+    size_t n = strlen(db) - 3; /* ".db" */
+    snprintf(dir_buf, sizeof dir_buf, "%.*s-figures", (int)n, db);
+    dir = dir_buf;
+  }
+  hs_error err = {0};
+  int nfig = hs_study_plot(db, dir, nmetrics ? metrics : NULL, nmetrics, &err);
+  if (nfig < 0) {
+    hs_cli_error("plot", "%s", err.msg);
+    return HS_EXIT_USAGE;
+  }
+  printf("%d figures in %s\n", nfig, dir);
+  return HS_EXIT_OK;
 }
 
 static const char *base_name(const char *path) {
@@ -83,7 +98,13 @@ static int plot_main(int argc, char **argv) {
     return HS_EXIT_USAGE;
   }
   for (int k = 0; k < nrec; ++k)
-    if (has_suffix(records[k], ".db")) return plot_study(records[k]);
+    if (has_suffix(records[k], ".db")) {
+      if (nrec > 1) {
+        hs_cli_error("plot", "%s: a study database is plotted on its own", records[k]);
+        return HS_EXIT_USAGE;
+      }
+      return plot_study(records[k], out, columns, ncol);
+    }
 
   /* output file and format from its extension */
   char out_buf[4096];
@@ -202,11 +223,18 @@ const hs_cli_command hs_cmd_plot = {
     "plot", "figures of any columns of records (PNG, SVG, PDF)",
     "usage: hscara plot RECORD.csv|RECORD.mat [RECORD ...] [COLUMN ...] [-x COLUMN]\n"
     "                   [-o FILE.png|FILE.svg|FILE.pdf] [--size WxH]\n"
+    "       hscara plot RESULTS.db [METRIC ...] [-o DIR]\n"
     "\n"
     "Draws the named columns of each record against time (or against the column given\n"
     "with -x, e.g. `-x x_ee y_ee` for the end effector's path, drawn to scale), one panel\n"
     "per unit, the unit taken from the record. Several records are overlaid (solid,\n"
     "dashed, dotted) for comparison. Default columns: theta1 theta2.\n"
+    "\n"
+    "A study database (hscara sweep or optimize) gets the study's figures instead, as PNG\n"
+    "with the CSV of each figure's data beside it, in DIR (default: RESULTS-figures):\n"
+    "metrics against the varied keys, heat maps, histograms and scatter matrices of a\n"
+    "Monte Carlo, sensitivity bar charts, an optimisation's convergence history. METRIC\n"
+    "names the metrics to draw (default: every kept metric, up to 8).\n"
     "\n"
     "  RECORD             a record written by hscara run (CSV or MAT); up to 6\n"
     "  COLUMN             a column name (hscara run --columns); up to 16\n"

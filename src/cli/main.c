@@ -17,6 +17,9 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_report,
     &hs_cmd_plot,
     &hs_cmd_fmu,
+    &hs_cmd_sweep,
+    &hs_cmd_results,
+    &hs_cmd_optimize,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 
