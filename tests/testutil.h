@@ -35,6 +35,18 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta);
 
+/* The whole file, NUL-terminated (malloc'd; its length in *n if n); NULL if it cannot
+ * be read. */
+char *hs_test_read_file(const char *path, size_t *n);
+/* Entries of a directory other than . and ..; -1 if it cannot be opened. */
+int hs_test_count_entries(const char *dir);
+/* The hscara tool as an absolute path ($HSCARA_BIN/hscara, relative to the working
+ * directory if not absolute) into out; asserts it fits. */
+void hs_test_tool_path(char *out, size_t n);
+/* Gives the processes a test starts (hscara drawing with PLplot's cairo driver) the same
+ * LeakSanitizer suppressions as the tests' own: writes dir/lsan.supp and sets
+ * LSAN_OPTIONS. 0 on success. */
+int hs_test_lsan_for_children(const char *dir);
 /* The whole file as a NUL-terminated string (malloc'd), or NULL. */
 char *hs_test_slurp(const char *path);
 /* Asserts that msg contains every fragment of the NULL-terminated list ap; what names the

@@ -69,72 +69,54 @@ void hs_repro_print_sizing(FILE *f, const hs_repro_result *r) {
           r->sizing_dm, r->sizing_dm_low);
 }
 
-static void csv_num(FILE *f, double v) {
+static void csv_num(hs_outfile *f, double v) {
   if (isnan(v)) return;
-  if (isinf(v)) fputs(v > 0 ? "inf" : "-inf", f);
-  else fprintf(f, "%.9g", v);
+  if (isinf(v)) hs_outfile_puts(f, v > 0 ? "inf" : "-inf");
+  else hs_outfile_printf(f, "%.9g", v);
 }
 
-/* Opens an atomic output file for writing. */
-static FILE *out_begin(hs_outfile *of, const char *path, hs_error *err) {
-  if (hs_outfile_begin(of, path, err) != HS_OK) return NULL;
-  FILE *f = fopen(of->tmp_path, "w");
-  if (!f) {
-    hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
-    hs_outfile_abort(of);
-  }
-  return f;
-}
-
-static int out_end(hs_outfile *of, FILE *f, hs_error *err) {
-  int bad = ferror(f);
-  if (fclose(f) != 0 || bad) {
-    hs_outfile_abort(of);
-    return hs_error_set(err, HS_EIO, "%s: write failed", of->final_path);
-  }
-  return hs_outfile_commit(of, err);
-}
-
+/* Both files through outfile's checked, buffered writes: every write, the close and the
+ * rename checked, the reason named, nothing left on failure. */
 int hs_repro_write_csv(const char *path, const hs_repro_result *r, hs_error *err) {
   hs_outfile of;
-  FILE *f = out_begin(&of, path, err);
-  if (!f) return HS_EIO;
-  fputs("id,quantity,published,simulated,unit,rel_error,pass\n", f);
+  int rc = hs_outfile_begin(&of, path, err);
+  if (rc) return rc;
+  hs_outfile_puts(&of, "id,quantity,published,simulated,unit,rel_error,pass\n");
   for (int i = 0; i < r->nrows; ++i) {
     const hs_repro_row *w = &r->rows[i];
-    fprintf(f, "%s,\"%s\",", w->id, w->quantity);
-    csv_num(f, w->published);
-    fputc(',', f);
-    csv_num(f, w->available ? w->simulated : NAN);
-    fprintf(f, ",%s,", w->unit);
-    csv_num(f, w->rel_error);
-    fprintf(f, ",%d\n", w->pass);
+    hs_outfile_printf(&of, "%s,\"%s\",", w->id, w->quantity);
+    csv_num(&of, w->published);
+    hs_outfile_puts(&of, ",");
+    csv_num(&of, w->available ? w->simulated : NAN);
+    hs_outfile_printf(&of, ",%s,", w->unit);
+    csv_num(&of, w->rel_error);
+    hs_outfile_printf(&of, ",%d\n", w->pass);
   }
-  return out_end(&of, f, err);
+  return hs_outfile_commit(&of, err);
 }
 
 int hs_rp_write_sizing_csv(const char *path, const hs_repro_result *r, hs_error *err) {
   hs_outfile of;
-  FILE *f = out_begin(&of, path, err);
-  if (!f) return HS_EIO;
-  fputs("set,supply_Pa,displacement_m3_rad,move_m,t_settle_s,avg_speed_m_s,peak_speed_m_s,"
-        "joint1_speed_rad_s,joint2_speed_rad_s,torque1_N_m,torque2_N_m\n",
-        f);
+  int rc = hs_outfile_begin(&of, path, err);
+  if (rc) return rc;
+  hs_outfile_puts(&of, "set,supply_Pa,displacement_m3_rad,move_m,t_settle_s,avg_speed_m_s,"
+                       "peak_speed_m_s,joint1_speed_rad_s,joint2_speed_rad_s,torque1_N_m,"
+                       "torque2_N_m\n");
   for (int set = 0; set < 3; ++set) {
     int n = set == 0 ? r->nenvelope : r->nsweep;
     for (int i = 0; i < n; ++i) {
       const hs_sizing_move *m = set == 0 ? &r->envelope[i] : &r->sweep[set - 1][i];
-      fprintf(f, "%s,%.9g,%.9g,%.9g,", set == 0 ? "envelope" : "sweep", m->supply, m->dm,
-              m->displacement);
+      hs_outfile_printf(&of, "%s,%.9g,%.9g,%.9g,", set == 0 ? "envelope" : "sweep", m->supply,
+                        m->dm, m->displacement);
       const double v[7] = {m->t_settle >= 0.0 ? m->t_settle : INFINITY,
                            m->avg_speed, m->peak_speed, m->joint_speed[0], m->joint_speed[1],
                            m->torque[0], m->torque[1]};
       for (int q = 0; q < 7; ++q) {
-        if (q) fputc(',', f);
-        csv_num(f, m->ok ? v[q] : NAN);
+        if (q) hs_outfile_puts(&of, ",");
+        csv_num(&of, m->ok ? v[q] : NAN);
       }
-      fputc('\n', f);
+      hs_outfile_puts(&of, "\n");
     }
   }
-  return out_end(&of, f, err);
+  return hs_outfile_commit(&of, err);
 }
