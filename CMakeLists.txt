@@ -43,6 +43,28 @@ endif()
 # reproducible across builds and the sanitizer job.
 add_compile_options(-ffp-contract=off -fno-math-errno)
 
+# --- floating-point contraction: none, whatever CFLAGS add (solvers block) ---
+# GCC 12 on x86-64 fuses the SLP vectoriser's add/sub pairs (rotations, complex-like
+# products) into vfmaddsub whenever the target has FMA (-march=native, -mfma, AVX-512),
+# -ffp-contract=off notwithstanding. When the flags in force enable FMA, the SLP
+# vectoriser is switched off for hscara's code, so every product and sum is rounded
+# separately on every build (the loop vectoriser, which honours the flag, stays on). The
+# same options go to the link step, where LTO generates the code. Clang honours
+# -ffp-contract=off (and the STDC FP_CONTRACT pragma in common.h).
+include(CheckCSourceCompiles)
+check_c_source_compiles("
+#if defined(__GNUC__) && !defined(__clang__) && (defined(__FMA__) || defined(__AVX512F__))
+int main(void) { return 0; }
+#else
+#error no FMA under GCC
+#endif" HS_GCC_WITH_FMA)
+if(HS_GCC_WITH_FMA)
+  add_compile_options(-fno-tree-slp-vectorize)
+  add_link_options(-fno-tree-slp-vectorize)
+endif()
+add_link_options(-ffp-contract=off)
+# --- end floating-point contraction block ---
+
 # Whole-program optimisation lets the small per-component functions (orifice law, bulk
 # modulus, valve stage) inline into the plant derivative across modules. It applies to
 # every target made after this point except the installed libraries and their objects,
@@ -92,12 +114,34 @@ set(HS_SUNDIALS_TARGETS SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsol
 set(HS_CORE_DEPS ${HS_SUNDIALS_TARGETS} PkgConfig::LAPACKE m)
 set(HS_IO_DEPS PkgConfig::YAML PkgConfig::MATIO PkgConfig::PLPLOT)
 
+# --- sparse BDF: SUNDIALS' KLU linear solver and SuiteSparse's KLU (solvers block) ---
+# Optional: without them CVODE BDF falls back to its dense LU (scripts/setup.sh installs
+# libsuitesparse-dev, so CI builds with KLU). HS_CORE_DEFS / HS_CORE_PRIVATE_INCLUDES go
+# to every build of the core's sources (installed objects and the LTO library).
+set(HS_CORE_DEFS "")
+set(HS_CORE_PRIVATE_INCLUDES "")
+set(HS_PC_EXTRA_LIBS "")
+find_library(HS_SUNLINSOL_KLU sundials_sunlinsolklu)
+find_library(HS_SUNMATRIX_SPARSE sundials_sunmatrixsparse)
+find_library(HS_KLU_LIB klu)
+find_path(HS_KLU_INCLUDE klu.h PATH_SUFFIXES suitesparse)
+if(HS_SUNLINSOL_KLU AND HS_SUNMATRIX_SPARSE AND HS_KLU_LIB AND HS_KLU_INCLUDE)
+  message(STATUS "hscara: CVODE BDF with sparse KLU (${HS_KLU_LIB})")
+  set(HS_CORE_DEFS HS_HAVE_KLU=1)
+  set(HS_CORE_PRIVATE_INCLUDES ${HS_KLU_INCLUDE})
+  list(APPEND HS_CORE_DEPS ${HS_SUNLINSOL_KLU} ${HS_SUNMATRIX_SPARSE} ${HS_KLU_LIB})
+  set(HS_PC_EXTRA_LIBS "-lsundials_sunlinsolklu -lsundials_sunmatrixsparse -lklu ")
+else()
+  message(STATUS "hscara: KLU not found, CVODE BDF uses its dense LU")
+endif()
+# --- end sparse BDF block ---
+
 # --- sources ---------------------------------------------------------------------------
 # core: physics, sensing, control, trajectories, integration, linearisation. No I/O.
 file(GLOB HS_CORE_SRC CONFIGURE_DEPENDS
      src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/sim/*.c)
 # io: scenario files, writers, figures. Depends on core, never the reverse.
-file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c)
+file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c src/study/*.c)
 file(GLOB HS_PUBLIC_HEADERS CONFIGURE_DEPENDS include/hscara/*.h)
 
 # The version, for C (hscara/version.h) and for hs_version().
@@ -116,6 +160,10 @@ foreach(part core io)
                         INTERPROCEDURAL_OPTIMIZATION OFF)
   target_include_directories(hscara_${part}_obj PUBLIC ${HS_INCLUDE_DIRS})
   target_compile_options(hscara_${part}_obj PRIVATE ${HS_WARN})
+  if(part STREQUAL "core")
+    target_compile_definitions(hscara_core_obj PUBLIC ${HS_CORE_DEFS})
+    target_include_directories(hscara_core_obj PRIVATE ${HS_CORE_PRIVATE_INCLUDES})
+  endif()
   target_link_libraries(hscara_${part}_obj PRIVATE ${HS_${PART}_DEPS})
 endforeach()
 set(HS_LIB_OBJECTS $<TARGET_OBJECTS:hscara_core_obj> $<TARGET_OBJECTS:hscara_io_obj>)
@@ -179,6 +227,10 @@ foreach(part core io)
   endif()
   target_include_directories(hscara_${part} PUBLIC ${HS_INCLUDE_DIRS})
   target_link_libraries(hscara_${part} PUBLIC ${HS_${PART}_DEPS})
+  if(part STREQUAL "core")
+    target_compile_definitions(hscara_core PUBLIC ${HS_CORE_DEFS})
+    target_include_directories(hscara_core PRIVATE ${HS_CORE_PRIVATE_INCLUDES})
+  endif()
 endforeach()
 target_link_libraries(hscara_io PUBLIC hscara_core)
 set(HS_IO_LIB hscara_io)
@@ -196,7 +248,7 @@ if(HSCARA_BUILD_BENCH)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE ${HS_WARN})
-    target_link_libraries(${name} PRIVATE hscara_core)
+    target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core)
   endforeach()
 endif()
 
@@ -275,8 +327,7 @@ if(HSCARA_BUILD_TESTS)
            -P ${PROJECT_SOURCE_DIR}/tests/check_manpage.cmake)
 endif()
 
-# ==== report, plot, fmu (issue 12): self-contained block ============================
-# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
+# ==== report, plot, fmu (issue 12): self-contained block =====================# hscara_report: records read back (CSV/MAT), the HTML report with its browser assets
 # embedded at build time. The page's plotting library (uPlot) comes from npm: installed
 # into the build tree at configure time from web/package-lock.json, never committed.
 # Without npm (or offline) the build still succeeds and `hscara report` says why it
@@ -335,6 +386,7 @@ foreach(t IN ITEMS test_report test_plot_cmd test_fmu)
                  "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT}")
   endif()
 endforeach()
+
 # hscara_plant.so: the FMU's binary. The plant, its RK4 run loop and the parameter
 # registry compiled again as position-independent code into one module that needs only
 # glibc (libc, libm): no SUNDIALS (CVODE is not used inside the FMU), no other library.
@@ -342,14 +394,17 @@ endforeach()
 # process that links hscara itself, never share a symbol.
 file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c
      src/control/*.c src/traj/*.c)
-add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/scenarios.c
+add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/modes.c src/sim/scenarios.c
             src/io/param.c src/io/param_table.c src/fmu/variables.c src/fmu/fmu.c)
 set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_CODE ON
                       C_VISIBILITY_PRESET hidden)
 target_include_directories(hscara_plant PRIVATE ${PROJECT_SOURCE_DIR}/include
                            ${PROJECT_BINARY_DIR}/include ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(hscara_plant PRIVATE ${HS_WARN})
-target_link_options(hscara_plant PRIVATE -Wl,--no-undefined -static-libgcc)
+target_link_options(hscara_plant PRIVATE -static-libgcc)
+if(NOT HSCARA_SANITIZE) # clang leaves the sanitizer runtime to the executable
+  target_link_options(hscara_plant PRIVATE -Wl,--no-undefined)
+endif()
 target_link_libraries(hscara_plant PRIVATE m)
 add_dependencies(hscara hscara_plant)
 if(TARGET test_fmu)
@@ -357,6 +412,95 @@ if(TARGET test_fmu)
   target_link_libraries(test_fmu PRIVATE ${CMAKE_DL_LIBS})
 endif()
 # ==== end of report, plot, fmu block ================================================
+
+# ==== outputs: provenance, fault injection, CSV benchmark, Python tests (begin) ====
+# Version and commit for every output's provenance, on src/io/provenance.c only (a new
+# commit recompiles one file). The commit is `git describe` of the configure-time tree
+# ("-dirty" with uncommitted changes, "unknown" outside git); moving HEAD re-runs CMake.
+set(HSCARA_COMMIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --abbrev=7 --exclude=*
+                  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} RESULT_VARIABLE hs_git_rc
+                  OUTPUT_VARIABLE hs_git_out OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(hs_git_rc EQUAL 0 AND hs_git_out)
+    set(HSCARA_COMMIT "${hs_git_out}")
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path HEAD --git-path index
+                            --git-path packed-refs
+                    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                    OUTPUT_VARIABLE hs_git_paths OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    execute_process(COMMAND ${GIT_EXECUTABLE} symbolic-ref -q HEAD
+                    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                    OUTPUT_VARIABLE hs_git_ref OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    if(hs_git_ref)
+      execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path ${hs_git_ref}
+                      WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                      OUTPUT_VARIABLE hs_git_ref_path OUTPUT_STRIP_TRAILING_WHITESPACE
+                      ERROR_QUIET)
+      string(APPEND hs_git_paths "\n${hs_git_ref_path}")
+    endif()
+    string(REPLACE "\n" ";" hs_git_paths "${hs_git_paths}")
+    foreach(p ${hs_git_paths})
+      get_filename_component(p "${p}" ABSOLUTE BASE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+      if(EXISTS "${p}")
+        set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${p}")
+      endif()
+    endforeach()
+  endif()
+endif()
+set_source_files_properties(src/io/provenance.c PROPERTIES COMPILE_DEFINITIONS
+  "HSCARA_COMMIT_STRING=\"${HSCARA_COMMIT}\"")
+message(STATUS "hscara ${PROJECT_VERSION}, commit ${HSCARA_COMMIT}")
+
+# Fault injection (tests/faultinject/hs_fault.c): an LD_PRELOAD library that fails the
+# N-th write/close/rename of chosen files; test_output runs every output path under it.
+# Never sanitized itself (it only forwards calls), so it loads into either build.
+if(TARGET test_output)
+  add_library(hs_fault MODULE tests/faultinject/hs_fault.c)
+  target_compile_options(hs_fault PRIVATE -fno-sanitize=all)
+  target_link_options(hs_fault PRIVATE -fno-sanitize=all)
+  target_link_libraries(hs_fault PRIVATE ${CMAKE_DL_LIBS})
+  set_target_properties(hs_fault PROPERTIES PREFIX "" INTERPROCEDURAL_OPTIMIZATION OFF)
+  add_dependencies(test_output hs_fault hscara)
+  set_property(TEST test_output APPEND PROPERTY ENVIRONMENT
+               "HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
+endif()
+# test_cli also tests the option parser itself.
+if(TARGET test_cli)
+  target_sources(test_cli PRIVATE src/cli/common.c)
+endif()
+# The CSV writer benchmark needs the io library.
+if(TARGET csv_bench)
+  target_link_libraries(csv_bench PRIVATE ${HS_IO_LIB})
+endif()
+# tests/python/test_provenance.py: the outputs read by pandas and SciPy (Debian's
+# python3-pytest, -pandas, -scipy, installed by scripts/setup.sh). Not in the sanitizer
+# build (its tool's leak checker would need the font-cache suppressions in Python).
+if(HSCARA_BUILD_TESTS)
+  find_program(HS_PROV_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  find_program(HS_PROV_PYTHON python3)
+  set(hs_prov_missing "python3")
+  if(HS_PROV_PYTHON)
+    execute_process(COMMAND ${HS_PROV_PYTHON} -c "import pytest, pandas, scipy.io, numpy"
+                    RESULT_VARIABLE hs_prov_rc OUTPUT_QUIET ERROR_QUIET)
+    set(hs_prov_missing "python3 with pytest, pandas and scipy")
+    if(hs_prov_rc EQUAL 0)
+      set(hs_prov_missing "")
+    endif()
+  endif()
+  if(HSCARA_SANITIZE)
+    message(STATUS "hscara: test_provenance (Python) runs in the Release build only")
+  elseif(hs_prov_missing)
+    message(STATUS "hscara: test_provenance skipped: no ${hs_prov_missing} "
+                   "(scripts/setup.sh installs them)")
+  else()
+    add_test(NAME test_provenance COMMAND ${HS_PROV_PYTHON} -m pytest -q -p no:cacheprovider
+             ${PROJECT_SOURCE_DIR}/tests/python/test_provenance.py)
+    set_tests_properties(test_provenance PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "HSCARA_BIN=$<TARGET_FILE:hscara>;PYTHONDONTWRITEBYTECODE=1")
+  endif()
+endif()
+# ==== outputs (end) ====
 
 # --- fuzz targets (libFuzzer, clang only; scripts/test.sh builds them in build-fuzz) ---
 # The libraries get coverage instrumentation; each target runs as one ctest test with a
@@ -385,6 +529,46 @@ if(HSCARA_FUZZ)
     set_tests_properties(fuzz_${kind} PROPERTIES LABELS fuzz TIMEOUT 400)
   endforeach()
 endif()
+# ==== studies layer (src/study, part of the io sources above) ====
+# Self-contained block: SQLite and NLopt are required (scripts/setup.sh installs them),
+# linked into the libraries here; MPI is optional (HSCARA_MPI, on when MPI is found) and
+# only in the tool, so that the libraries never pull in an MPI runtime.
+hs_pkg_dependency(SQLITE3 sqlite3)
+hs_pkg_dependency(NLOPT nlopt)
+# study files are still read with libfyaml (scenario files moved to libyaml's bounded
+# tree); to be moved onto the same reader
+hs_pkg_dependency(FYAML libfyaml)
+set(HS_STUDY_DEPS PkgConfig::SQLITE3 PkgConfig::NLOPT PkgConfig::FYAML)
+target_link_libraries(hscara_io_obj PRIVATE ${HS_STUDY_DEPS})
+target_link_libraries(hscara_io PUBLIC ${HS_STUDY_DEPS})
+foreach(t hscara_shared hscara_static)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE ${HS_STUDY_DEPS})
+  endif()
+endforeach()
+option(HSCARA_MPI "Build the MPI sweep driver into the tool when MPI is found" ON)
+set(HS_HAVE_MPI OFF)
+if(HSCARA_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+  if(MPI_C_FOUND)
+    set(HS_HAVE_MPI ON)
+  endif()
+endif()
+message(STATUS "hscara: MPI sweep driver: ${HS_HAVE_MPI}")
+target_sources(hscara PRIVATE src/study/mpi/mpi_exec.c)
+target_include_directories(hscara PRIVATE ${PROJECT_SOURCE_DIR}/src)
+if(HS_HAVE_MPI)
+  target_compile_definitions(hscara PRIVATE HSCARA_HAVE_MPI=1)
+  target_link_libraries(hscara PRIVATE MPI::MPI_C)
+  if(HSCARA_BUILD_TESTS AND NOT HSCARA_SANITIZE AND TEST test_study_sweep)
+    set_property(TEST test_study_sweep APPEND PROPERTY ENVIRONMENT
+                 "HSCARA_MPIRUN=${MPIEXEC_EXECUTABLE}")
+  endif()
+endif()
+if(TARGET study_bench)
+  target_link_libraries(study_bench PRIVATE hscara_io)
+endif()
+# ==== end of the studies block ====
 
 # --- install: libraries, headers, hscara.pc, the CMake package, the tool, the man page ---
 # (keep this section last: it reads the dependency lists that the blocks above fill)
@@ -417,7 +601,7 @@ if(HSCARA_INSTALL)
     string(REPLACE "SUNDIALS::" "-lsundials_" lib ${t})
     string(APPEND HS_PC_LIBS_PRIVATE "${lib} ")
   endforeach()
-  string(APPEND HS_PC_LIBS_PRIVATE "-lm")
+  string(APPEND HS_PC_LIBS_PRIVATE "${HS_PC_EXTRA_LIBS}-lm")
   string(REPLACE ";" " " HS_PC_REQUIRES_TEXT "${HS_PC_REQUIRES}")
   configure_file(cmake/hscara.pc.in ${PROJECT_BINARY_DIR}/hscara.pc @ONLY)
   install(FILES ${PROJECT_BINARY_DIR}/hscara.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -274,6 +274,9 @@ static void test_motion_keys(void **state) {
   hs_experiment_preset("line-precomp", &p);
   p.control.motion.precomp = (hs_precomp_mode)5;
   hs_test_expect_create_error(&p, "control.precomp.mode");
+  hs_experiment_preset("line-ff", &p); /* the motion controllers are sampled designs */
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  hs_test_expect_create_error(&p, "control.evaluation");
 }
 
 int main(void) {

@@ -209,7 +209,7 @@ static void report_from_record_with_provenance(void **state) {
            "cd '%s' && { printf '# hscara-record 1\\n# version: 0.1.0\\n# commit: unknown\\n"
            "# command: hscara run arm-step\\n# date_utc: 2026-12-16T07:12:03Z\\n"
            "# scenario_name: arm-step\\n# units: t=s theta1=rad x_ee=m torque1=N_m\\n"
-           "# scenario:\\n'; sed 's/^/#   /' rec/scenario.yaml; cat rec/arm-step.csv; } "
+           "# scenario:\\n'; sed 's/^/#   /' rec/scenario.yaml; sed '/^#/d' rec/arm-step.csv; } "
            "> rec/prov.csv",
            g_dir);
   assert_int_equal(run(cmd), 0);

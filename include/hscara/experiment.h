@@ -36,6 +36,9 @@ typedef struct hs_solver_params {
   double rtol;             /* -, CVODE relative tolerance; 0 = 1e-6 */
   double atol_scale;       /* -, CVODE atol_i = atol_scale rtol nominal_i (sim.h); 0 = 1 */
   double max_step;         /* s, CVODE largest step; 0 = no limit */
+  int substeps_auto;       /* RK4: 0 = a step too long for a mode of the plant fails the
+                              run naming the mode; 1 = such steps are divided (sim.h) */
+  int dense_jacobian;      /* CVODE BDF: 0 = sparse KLU (when built with it), 1 = dense */
 } hs_solver_params;
 /* (The controller sample period is control.sample_period: 0 = every step, otherwise a
  * multiple of dt.) */
@@ -145,6 +148,9 @@ typedef struct hs_summary {
                                   time measured by the caller */
   double wall_time;            /* s, wall time of the run; 0 unless the caller sets it
                                   (hs_experiment_summary cannot know it) */
+  int substeps_max;            /* RK4 with solver.substeps auto: most substeps per step
+                                  (1 = none were needed) */
+  long steps_subdivided;       /* RK4: steps taken in substeps */
 } hs_summary;
 
 typedef struct hs_experiment hs_experiment; /* opaque */
