@@ -186,6 +186,8 @@ void hs_modes_init(hs_modes *md, const hs_model *m) {
     const int ix[4] = {m->off_q + jq + i, m->off_qd + jq + i, m->off_pa[i], m->off_pb[i]};
     add_group(md, "joint", HS_MODE_JOINT, i, 4, ix);
   }
+  if (m->off_supply >= 0) /* the hose and accumulator's oil spring */
+    add_group(md, "power unit supply node", HS_MODE_CHAMBER, 0, 1, (const int[1]){m->off_supply});
 }
 
 int hs_joint_in_stop(const hs_model *m, const double *x, int i) {
