@@ -37,6 +37,18 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
 double hs_test_total_energy(const struct hs_model *m, const double *x, const double p_ref[4],
                             double beta);
 
+/* The whole file, NUL-terminated (malloc'd; its length in *n if n); NULL if it cannot
+ * be read. */
+char *hs_test_read_file(const char *path, size_t *n);
+/* Entries of a directory other than . and ..; -1 if it cannot be opened. */
+int hs_test_count_entries(const char *dir);
+/* The hscara tool as an absolute path ($HSCARA_BIN/hscara, relative to the working
+ * directory if not absolute) into out; asserts it fits. */
+void hs_test_tool_path(char *out, size_t n);
+/* Gives the processes a test starts (hscara drawing with PLplot's cairo driver) the same
+ * LeakSanitizer suppressions as the tests' own: writes dir/lsan.supp and sets
+ * LSAN_OPTIONS. 0 on success. */
+int hs_test_lsan_for_children(const char *dir);
 /* The whole file as a NUL-terminated string (malloc'd), or NULL. */
 char *hs_test_slurp(const char *path);
 /* Asserts that msg contains every fragment of the NULL-terminated list ap; what names the
@@ -47,6 +59,11 @@ void hs_test_expect_fragments(const char *msg, const char *what, va_list ap);
  * removal with everything in it (0 on success): cmocka group setup and teardown. */
 int hs_test_scratch_make(char *dir, size_t n, const char *tag);
 int hs_test_scratch_remove(const char *dir);
+
+/* Asserts that hs_experiment_create refuses p with a message (qualified to the registry's
+ * key names) that contains needle; prints the message otherwise. */
+struct hs_experiment_params;
+void hs_test_expect_create_error(const struct hs_experiment_params *p, const char *needle);
 
 /* ---- hostile input (test_scenario_hostile.c, test_study_hostile.c) */
 

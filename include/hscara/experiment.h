@@ -76,6 +76,7 @@ enum hs_record_col {
   HS_REC_V_EE,
   HS_REC_QA1, HS_REC_QA2,
   HS_REC_QS,
+  HS_REC_PS,
   HS_REC_NCOL
 };
 
@@ -165,6 +166,13 @@ int hs_experiment_preset(const char *name, hs_experiment_params *out);
 /* Names of the presets (NULL-terminated) and a one-line description of each. */
 const char *const *hs_experiment_preset_names(void);
 const char *hs_experiment_preset_description(const char *name);
+
+/* Motion-control schemes (docs/control.md): "pd", "paper000", "damped", "ff", "shaped",
+ * "precomp", "lqg", "full". Applying one sets its keys on top of any move (the presets
+ * line-ff, ..., line-full are line-optimal with the scheme). HS_EINVAL if unknown. */
+int hs_experiment_apply_scheme(const char *name, hs_experiment_params *p);
+const char *const *hs_experiment_scheme_names(void); /* NULL-terminated */
+const char *hs_experiment_scheme_description(const char *name);
 
 /* Validates everything, builds model, sensors, controller, trajectory, sim and the full
  * record. *out is NULL on error. */
