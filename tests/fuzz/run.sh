@@ -2,10 +2,12 @@
 # Runs one libFuzzer target deterministically (a fixed -seed and -runs) on its seed
 # corpus: the committed regression inputs in seeds/KIND/ plus, generated here, the
 # built-in scenarios as `hscara params` prints them (KIND scenario) or one KEY=VALUE per
-# registry key with the default value (KIND set). Fails on a crash, a leak, undefined
+# registry key with the default value (KIND set), or the study files of studies/ and a
+# small grid study on each built-in scenario (KIND study, with studies/ as the directory
+# of relative paths: HSCARA_FUZZ_DIR). Fails on a crash, a leak, undefined
 # behaviour (the fuzz build has -fno-sanitize-recover), a timeout of one input or too
 # much memory. A ctest test of the fuzz build (HSCARA_FUZZ=ON, see CMakeLists.txt).
-#   usage: run.sh FUZZER scenario|set HSCARA RUNS
+#   usage: run.sh FUZZER scenario|set|study HSCARA RUNS
 set -euo pipefail
 fuzzer="$1" kind="$2" hscara="$3" runs="$4"
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -18,6 +20,9 @@ names=$("$hscara" list | awk '{ print $1 }')
 for name in $names; do
   case "$kind" in
   scenario) "$hscara" params "$name" >"$work/seeds/builtin-$name.yaml" ;;
+  study)
+    printf 'scenario: %s\ngrid:\n  keys:\n    control.joint1.kp: [1, 2]\n' "$name" \
+      >"$work/seeds/builtin-$name.yaml" ;;
   set)
     # dotted KEY=VALUE lines from the nesting of the printed scenario (2 spaces a level)
     "$hscara" params "$name" | awk -v dir="$work/seeds" -v name="$name" '
@@ -31,6 +36,10 @@ for name in $names; do
     ;;
   esac
 done
+if [ "$kind" = study ]; then
+  cp "$here/../../studies/"*.yaml "$work/seeds/"
+  export HSCARA_FUZZ_DIR="$here/../../studies"
+fi
 echo "fuzz_$kind: $(ls "$work/seeds" | wc -l) seeds, $runs runs"
 # -seed and -runs fix the run; -timeout: one input longer than 10 s is a hang; the
 # sanitizers' options make a leak or undefined behaviour fatal
