@@ -350,9 +350,12 @@ if(HS_NPM AND NOT EXISTS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
   endif()
 endif()
 set(HS_ASSETS_C ${PROJECT_BINARY_DIR}/report_assets.c)
-set(HS_ASSET_FILES report_js=${PROJECT_SOURCE_DIR}/web/report.js
+set(HS_ASSET_FILES page_js=${PROJECT_SOURCE_DIR}/web/page.js
+                   report_js=${PROJECT_SOURCE_DIR}/web/report.js
+                   study_js=${PROJECT_SOURCE_DIR}/web/study.js
                    report_css=${PROJECT_SOURCE_DIR}/web/report.css)
-set(HS_ASSET_DEPS ${PROJECT_SOURCE_DIR}/web/report.js ${PROJECT_SOURCE_DIR}/web/report.css)
+set(HS_ASSET_DEPS ${PROJECT_SOURCE_DIR}/web/page.js ${PROJECT_SOURCE_DIR}/web/report.js
+                  ${PROJECT_SOURCE_DIR}/web/study.js ${PROJECT_SOURCE_DIR}/web/report.css)
 if(EXISTS ${HS_UPLOT_DIR}/dist/uPlot.iife.min.js)
   set(HS_HAVE_UPLOT 1)
   file(READ ${HS_UPLOT_DIR}/package.json HS_UPLOT_PKG)

@@ -12,8 +12,14 @@
  *   - no script error.
  * A record with the provenance header (and a non-default arm, so that only its embedded
  * scenario can give the right drawing), a MAT record decimated by --max-rows, and bad
- * inputs (exit 2, no page) are covered too. Without Chromium the browser checks skip
- * with a message. Each browser start is bounded by `timeout`. */
+ * inputs (exit 2, no page) are covered too.
+ * A study's results database (a 2-key grid swept here, with ok, failed and refused
+ * cases): the table's every row and cell against the database read with SQLite in this
+ * test, the header's units against the library's metrics table, the counts, sorting,
+ * pagination and the figures' data in the browser; a capped page; bad databases and an
+ * unwritable directory (exit 2, no page).
+ * Without Chromium the browser checks skip with a message. Each browser start is bounded
+ * by `timeout`. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
@@ -23,7 +29,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <sqlite3.h>
+
 #include "hscara/io.h"
+#include "hscara/metrics.h"
 #include "report/record.h"
 #include "testutil.h"
 
@@ -74,9 +83,10 @@ typedef struct page_result {
   char first_error[256];
 } page_result;
 
-/* Opens dir/index.html#hs-test=times in headless Chromium and parses #hs-test-result. */
-static void browse(const char *dir, const char *times, page_result *r) {
-  memset(r, 0, sizeof *r);
+/* Opens dir/index.html#fragment in headless Chromium; returns the text of the page's
+ * #hs-test-result (malloc'd, the HTML entities of the DOM dump decoded), or NULL when the
+ * page wrote none. */
+static char *browse_dom(const char *dir, const char *fragment) {
   char ud[128], dom[256], cmd[4096];
   snprintf(ud, sizeof ud, "%s/chromium-profile-XXXXXX", g_dir);
   assert_non_null(mkdtemp(ud));
@@ -86,19 +96,51 @@ static void browse(const char *dir, const char *times, page_result *r) {
            "timeout 90 '%s' --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
            "--disable-background-networking --disable-component-update --disable-sync "
            "--disable-extensions --user-data-dir='%s' --virtual-time-budget=2000 --dump-dom "
-           "'file://%s/%s/index.html#hs-test=%s' >'%s' 2>'%s/chromium.err'",
-           g_chromium, ud, g_dir, dir, times, dom, g_dir);
+           "'file://%s/%s/index.html#%s' >'%s' 2>'%s/chromium.err'",
+           g_chromium, ud, g_dir, dir, fragment, dom, g_dir);
   int rc = run(cmd);
   if (rc != 0) fprintf(stderr, "chromium exited %d (see %s/chromium.err)\n", rc, g_dir);
   assert_int_equal(rc, 0);
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", ud);
+  run(cmd);
   char *s = hs_test_slurp(dom);
   assert_non_null(s);
-  char *p = strstr(s, "<pre id=\"hs-test-result\">");
+  const char *tag = "<pre id=\"hs-test-result\">";
+  char *p = strstr(s, tag), *out = NULL;
   if (p) {
-    r->found = 1;
-    p += strlen("<pre id=\"hs-test-result\">");
+    p += strlen(tag);
     char *end = strstr(p, "</pre>");
     if (end) *end = '\0';
+    out = malloc(strlen(p) + 1);
+    assert_non_null(out);
+    /* the text's entities as a DOM dump writes them */
+    static const char *const ent[][2] = {{"&amp;", "&"}, {"&lt;", "<"}, {"&gt;", ">"},
+                                         {"&quot;", "\""}, {"&nbsp;", " "}};
+    char *o = out;
+    while (*p) {
+      size_t k = 0;
+      while (k < 5 && strncmp(p, ent[k][0], strlen(ent[k][0])) != 0) ++k;
+      if (k < 5) {
+        *o++ = ent[k][1][0];
+        p += strlen(ent[k][0]);
+      } else {
+        *o++ = *p++;
+      }
+    }
+    *o = '\0';
+  }
+  free(s);
+  return out;
+}
+
+/* Opens dir/index.html#hs-test=times in headless Chromium and parses #hs-test-result. */
+static void browse(const char *dir, const char *times, page_result *r) {
+  memset(r, 0, sizeof *r);
+  char fragment[128];
+  snprintf(fragment, sizeof fragment, "hs-test=%s", times);
+  char *p = browse_dom(dir, fragment), *s = p;
+  if (p) {
+    r->found = 1;
     for (char *line = strtok(p, "\n"); line; line = strtok(NULL, "\n")) {
       int k;
       long pts, ink;
@@ -123,8 +165,6 @@ static void browse(const char *dir, const char *times, page_result *r) {
     }
   }
   free(s);
-  snprintf(cmd, sizeof cmd, "rm -rf '%s'", ud);
-  run(cmd);
 }
 
 /* The row of the record at or before t (the page's rule). */
@@ -288,6 +328,290 @@ static void bad_inputs_leave_no_page(void **state) {
   }
 }
 
+/* ------------------------------------------------------------ study databases */
+
+/* A 2-key grid of 12 short runs (0.2 s): joint 1's gain times the integrator's step,
+ * whose last two values make an input error (the output interval is not a multiple of
+ * 3e-5 s) and a failed run (0.01 s is too long for RK4); the metrics include one that is
+ * infinite in some cases (t_reach) and one that is the same in every case. */
+static const char *k_study = "name: report-grid\n"
+                             "scenario: rig-p2\n"
+                             "set:\n"
+                             "  solver.duration_s: 0.2\n"
+                             "  solver.output_interval_s: 0.01\n"
+                             "grid:\n"
+                             "  keys:\n"
+                             "    control.joint1.kp: [4, 6, 8]\n"
+                             "    solver.dt_s: [1e-5, 2e-5, 3e-5, 1e-2]\n"
+                             "metrics: [peak_torque1, t_reach, hydraulic_energy, max_path_dev]\n";
+
+/* grid.db in the scratch directory, swept once. */
+static void study_db(void) {
+  static int made;
+  if (made) return;
+  char path[256];
+  snprintf(path, sizeof path, "%s/grid.yaml", g_dir);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  fputs(k_study, f);
+  fclose(f);
+  assert_int_equal(hscara("sweep grid.yaml -o grid.db -q -j 2"), 0);
+  made = 1;
+}
+
+static sqlite3 *open_db(const char *name) {
+  char path[256];
+  snprintf(path, sizeof path, "%s/%s", g_dir, name);
+  sqlite3 *db = NULL;
+  assert_int_equal(sqlite3_open_v2(path, &db, SQLITE_OPEN_READONLY, NULL), SQLITE_OK);
+  return db;
+}
+
+static double query_double(sqlite3 *db, const char *sql) {
+  sqlite3_stmt *st;
+  assert_int_equal(sqlite3_prepare_v2(db, sql, -1, &st, NULL), SQLITE_OK);
+  assert_int_equal(sqlite3_step(st), SQLITE_ROW);
+  double v = sqlite3_column_type(st, 0) == SQLITE_NULL ? NAN : sqlite3_column_double(st, 0);
+  sqlite3_finalize(st);
+  return v;
+}
+
+/* The database's value as the page's cell writes it: "" for NULL, "inf" for an infinite
+ * REAL; a number equal to the double (the page keeps 17 digits). */
+static void expect_cell(sqlite3_stmt *st, int c, const char *cell) {
+  const int type = sqlite3_column_type(st, c);
+  if (type == SQLITE_NULL) {
+    assert_string_equal(cell, "");
+  } else if (type == SQLITE_TEXT) {
+    char want[1024];
+    snprintf(want, sizeof want, "%s", (const char *)sqlite3_column_text(st, c));
+    for (char *q = want; *q; ++q)
+      if (*q == '\t' || *q == '\n' || *q == '\r') *q = ' ';
+    assert_string_equal(cell, want);
+  } else {
+    const double v = sqlite3_column_double(st, c);
+    if (isinf(v)) {
+      assert_string_equal(cell, v > 0 ? "inf" : "-inf");
+    } else {
+      char *end;
+      double got = strtod(cell, &end);
+      if (*end || end == cell || got != v)
+        print_error("column %s: page '%s', database %.17g\n", sqlite3_column_name(st, c), cell, v);
+      assert_true(*end == '\0' && end != cell);
+      assert_true(got == v);
+    }
+  }
+}
+
+/* Splits line at tabs into cells (in place); returns the count. */
+static int split_tabs(char *line, char **cells, int cap) {
+  int n = 0;
+  for (char *q = line;; ++q) {
+    if (n < cap) cells[n] = q;
+    ++n;
+    q = strchr(q, '\t');
+    if (!q) break;
+    *q = '\0';
+  }
+  return n;
+}
+
+/* The page's table against the database, read here with SQLite: one row per case in
+ * the order of id, over every page (5 rows a page: 3 pages), each cell the database's
+ * value; the header names every key and metric with its unit (the metrics' from the
+ * library's metrics table); the counts by status; sorting by the first metric; every
+ * figure with data on its canvas; no script error. */
+static void report_from_study_database(void **state) {
+  (void)state;
+  study_db();
+  assert_int_equal(hscara("report grid.db -o rep_study"), 0);
+  no_network_references("rep_study");
+  if (!g_chromium[0]) {
+    skip();
+    return;
+  }
+  char *text = browse_dom("rep_study", "hs-test&page=5");
+  assert_non_null(text);
+  sqlite3 *db = open_db("grid.db");
+  /* the table's columns: id, status, the keys, the metrics, message */
+  char want[64][160];
+  int nwant = 0;
+  snprintf(want[nwant++], sizeof want[0], "id");
+  snprintf(want[nwant++], sizeof want[0], "status");
+  sqlite3_stmt *st;
+  assert_int_equal(sqlite3_prepare_v2(db, "SELECT name, unit FROM keys ORDER BY idx", -1, &st, NULL),
+                   SQLITE_OK);
+  char select[2048] = "SELECT id, status";
+  int nkeys = 0, nmetrics = 0;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    const char *name = (const char *)sqlite3_column_text(st, 0);
+    snprintf(want[nwant++], sizeof want[0], "%s (%s)", name, sqlite3_column_text(st, 1));
+    snprintf(select + strlen(select), sizeof select - strlen(select), ", \"%s\"", name);
+    ++nkeys;
+  }
+  sqlite3_finalize(st);
+  assert_int_equal(nkeys, 2);
+  char metric[8][64];
+  assert_int_equal(sqlite3_prepare_v2(db, "SELECT name FROM metrics ORDER BY idx", -1, &st, NULL),
+                   SQLITE_OK);
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    const char *name = (const char *)sqlite3_column_text(st, 0);
+    const hs_metric_info *mi = hs_metric_at(hs_metric_index(name));
+    assert_non_null(mi); /* every metric of this study is in the library's table */
+    snprintf(want[nwant++], sizeof want[0], "%s (%s)", name, mi->unit);
+    snprintf(metric[nmetrics++], sizeof metric[0], "%s", name);
+    snprintf(select + strlen(select), sizeof select - strlen(select), ", \"%s\"", name);
+  }
+  sqlite3_finalize(st);
+  assert_int_equal(nmetrics, 4);
+  snprintf(want[nwant++], sizeof want[0], "message");
+  strcat(select, ", message FROM cases ORDER BY id");
+
+  const long ncases = (long)query_double(db, "SELECT count(*) FROM cases");
+  assert_int_equal(ncases, 12);
+  assert_int_equal(sqlite3_prepare_v2(db, select, -1, &st, NULL), SQLITE_OK);
+  int counts_seen = 0, header_seen = 0, pages = -1, done = 0, errors = -1, nplots = -1;
+  int plots_checked = 0, sorted = 0;
+  long rows = 0, page_rows = 0;
+  for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
+    long ok, failed, input, stored;
+    int k, pg, series, nonnull;
+    long points, ink;
+    char *cells[64];
+    if (sscanf(line, "counts %ld %ld %ld %ld", &ok, &failed, &input, &stored) == 4) {
+      assert_int_equal(ok, (long)query_double(db, "SELECT count(*) FROM cases WHERE status = 'ok'"));
+      assert_int_equal(failed, (long)query_double(db, "SELECT count(*) FROM cases WHERE status = 'failed'"));
+      assert_int_equal(input, (long)query_double(db, "SELECT count(*) FROM cases WHERE status = 'input'"));
+      assert_int_equal(ok, 6);
+      assert_int_equal(failed, 3);
+      assert_int_equal(input, 3);
+      assert_int_equal(stored, ncases);
+      counts_seen = 1;
+    } else if (strncmp(line, "header\t", 7) == 0) {
+      int n = split_tabs(line + 7, cells, 64);
+      assert_int_equal(n, nwant);
+      for (int c = 0; c < n; ++c) assert_string_equal(cells[c], want[c]);
+      header_seen = 1;
+    } else if (sscanf(line, "pages %d", &pages) == 1) {
+      assert_int_equal(pages, 3);
+    } else if (sscanf(line, "page %d %ld", &pg, &page_rows) == 2) {
+      assert_int_equal(page_rows, pg < 2 ? 5 : 2);
+    } else if (strncmp(line, "row\t", 4) == 0) {
+      int n = split_tabs(line + 4, cells, 64);
+      assert_int_equal(n, nwant);
+      assert_int_equal(sqlite3_step(st), SQLITE_ROW); /* one row per case, by id */
+      for (int c = 0; c < n; ++c) expect_cell(st, c, cells[c]);
+      ++rows;
+    } else if (strncmp(line, "sorted ", 7) == 0) {
+      /* ascending, then descending by the first metric: the extremes of the ok cases */
+      char sql[256];
+      const int asc = strncmp(line + 7, "asc ", 4) == 0;
+      snprintf(sql, sizeof sql, "SELECT %s(\"%s\") FROM cases WHERE status = 'ok'",
+               asc ? "min" : "max", metric[0]);
+      assert_true(strtod(line + (asc ? 11 : 12), NULL) == query_double(db, sql));
+      ++sorted;
+    } else if (sscanf(line, "plots %d", &nplots) == 1) {
+      /* the metrics that vary over the ok cases (t_reach among its finite values, not
+       * max_path_dev), each against both keys */
+      assert_int_equal(nplots, 3 * nkeys);
+    } else if (sscanf(line, "plot %d %ld %d %d %ld", &k, &points, &series, &nonnull, &ink) == 5) {
+      /* against the gain: 3 gains, one line for each step; against the step: 4 steps,
+       * one line for each gain; ok cases only */
+      const int against_kp = k % 2 == 0;
+      assert_int_equal(points, against_kp ? 3 : 4);
+      assert_int_equal(series, against_kp ? 4 : 3);
+      assert_int_equal(nonnull, k / 2 == 1 ? 4 : 6); /* t_reach: infinite for kp = 4 */
+      if (ink <= 20) print_error("plot %d: %ld pixels of its colour\n", k, ink);
+      assert_true(ink > 20);
+      ++plots_checked;
+    } else if (sscanf(line, "errors %d", &errors) == 1) {
+    } else if (strncmp(line, "error ", 6) == 0) {
+      fprintf(stderr, "script error: %s\n", line + 6);
+    } else if (strcmp(line, "done") == 0) {
+      done = 1;
+    }
+  }
+  assert_int_equal(sqlite3_step(st), SQLITE_DONE);
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  free(text);
+  assert_true(counts_seen && header_seen && done);
+  assert_int_equal(rows, ncases);
+  assert_int_equal(sorted, 2);
+  assert_int_equal(plots_checked, nplots);
+  assert_int_equal(errors, 0);
+}
+
+/* A study larger than --max-rows keeps every k-th case, and says so. */
+static void report_from_study_capped(void **state) {
+  (void)state;
+  study_db();
+  assert_int_equal(hscara("report grid.db --max-rows 4 -o rep_study_cap"), 0);
+  char path[256];
+  snprintf(path, sizeof path, "%s/rep_study_cap/index.html", g_dir);
+  char *s = hs_test_slurp(path);
+  assert_non_null(s);
+  /* 12 cases into at most 4: every 3rd, ids 0, 3, 6, 9; the counts over all 12 */
+  assert_non_null(strstr(s, "\"cases_total\":12,\"stride\":3,"));
+  assert_non_null(strstr(s, "\"id\":[0,3,6,9]"));
+  assert_non_null(strstr(s, "\"counts\":{\"ok\":6,\"failed\":3,\"input\":3,\"stored\":12}"));
+  free(s);
+}
+
+static long count_entries(const char *sub) {
+  char cmd[512];
+  snprintf(cmd, sizeof cmd, "test -z \"$(ls -A '%s/%s' 2>/dev/null)\"", g_dir, sub);
+  return run(cmd) == 0 ? 0 : 1;
+}
+
+/* A missing database, a file that is not SQLite, an SQLite file that is not a study and
+ * an unwritable directory: exit 2, a message naming the file, no page and no temporary
+ * file left. */
+static void study_bad_inputs_leave_no_page(void **state) {
+  (void)state;
+  study_db();
+  char cmd[1024], path[256];
+  snprintf(cmd, sizeof cmd, "cd '%s' && : > err.txt && printf 'name: x\\n' > text.db && "
+                            "printf 'x' > afile", g_dir);
+  assert_int_equal(run(cmd), 0);
+  snprintf(path, sizeof path, "%s/foreign.db", g_dir);
+  sqlite3 *db = NULL;
+  assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+  assert_int_equal(sqlite3_exec(db, "CREATE TABLE t(x); INSERT INTO t VALUES(1);", NULL, NULL, NULL),
+                   SQLITE_OK);
+  sqlite3_close(db);
+  static const struct { const char *args, *dir, *message; } bad[] = {
+      {"report missing.db -o rep_sbad1", "rep_sbad1",
+       "hscara: report: missing.db: cannot open: No such file or directory"},
+      {"report text.db -o rep_sbad2", "rep_sbad2", "hscara: report: text.db: not an SQLite database"},
+      {"report foreign.db -o rep_sbad3", "rep_sbad3",
+       "hscara: report: foreign.db: not an hscara results database"},
+      {"report grid.db -o afile/rep", "afile/rep",
+       "hscara: report: afile/rep: cannot create the directory: Not a directory"},
+      {"report grid.db --set solver.dt_s=1e-5 -o rep_sbad5", "rep_sbad5",
+       "--set applies to scenarios, not to the study database grid.db"},
+  };
+  for (size_t k = 0; k < sizeof bad / sizeof bad[0]; ++k) {
+    assert_int_equal(hscara(bad[k].args), 2);
+    snprintf(path, sizeof path, "%s/err.txt", g_dir);
+    char *err = hs_test_slurp(path);
+    assert_non_null(err);
+    if (!strstr(err, bad[k].message)) print_error("'%s' lacks '%s'\n", err, bad[k].message);
+    assert_non_null(strstr(err, bad[k].message));
+    free(err);
+    snprintf(cmd, sizeof cmd, "cd '%s' && : > err.txt", g_dir);
+    assert_int_equal(run(cmd), 0);
+    assert_int_equal(count_entries(bad[k].dir), 0); /* no page, no temporary file */
+  }
+  /* an existing page is not replaced by a failed report */
+  assert_int_equal(hscara("report grid.db -o rep_keep"), 0);
+  snprintf(path, sizeof path, "%s/rep_keep/index.html", g_dir);
+  const long before = file_size(path);
+  assert_true(before > 0);
+  assert_int_equal(hscara("report foreign.db -o rep_keep"), 2);
+  assert_int_equal(file_size(path), before);
+}
+
 /* The screenshot in docs/report.png comes from here (HSCARA_REPORT_SHOT=PATH). */
 static void screenshot(void **state) {
   (void)state;
@@ -340,6 +664,9 @@ int main(void) {
       cmocka_unit_test(report_from_record_with_provenance),
       cmocka_unit_test(report_from_mat_decimated),
       cmocka_unit_test(bad_inputs_leave_no_page),
+      cmocka_unit_test(report_from_study_database),
+      cmocka_unit_test(report_from_study_capped),
+      cmocka_unit_test(study_bad_inputs_leave_no_page),
       cmocka_unit_test(screenshot),
   };
   int failed = cmocka_run_group_tests(tests, NULL, NULL);

@@ -22,7 +22,7 @@ foreach(pair IN LISTS FILES)
   list(APPEND names ${name})
 endforeach()
 # absent assets are empty strings, so that the page writer links either way
-foreach(name IN ITEMS report_js report_css uplot_js uplot_css uplot_license)
+foreach(name IN ITEMS page_js report_js study_js report_css uplot_js uplot_css uplot_license)
   list(FIND names ${name} found)
   if(found EQUAL -1)
     string(APPEND body "const unsigned char hs_asset_${name}[] = {0};\n")

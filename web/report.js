@@ -5,7 +5,8 @@
  * index.html#t=T opens the page at time T. */
 (function () {
   'use strict';
-  const D = JSON.parse(document.getElementById('hs-data').textContent);
+  const { PALETTE, el, fmt, ticks, inked, licence, facts, result } = window.hsPage;
+  const D = window.hsPage.data();
   const index = {};
   D.columns.forEach((c, j) => { index[c.name] = j; });
   const col = (name) => (name in index ? D.data[index[name]] : null);
@@ -13,21 +14,6 @@
   const T = col('t');
   const N = T.length;
   const app = document.getElementById('app');
-  /* Okabe-Ito: distinguishable with the common colour-vision deficiencies */
-  const PALETTE = ['#0072B2', '#D55E00', '#009E73', '#CC79A7', '#E69F00', '#56B4E9', '#000000'];
-
-  function el(tag, attrs, kids) {
-    const e = document.createElement(tag);
-    for (const k in attrs || {}) {
-      if (k === 'text') e.textContent = attrs[k];
-      else if (k === 'class') e.className = attrs[k];
-      else e.setAttribute(k, attrs[k]);
-    }
-    (kids || []).forEach((c) => e.appendChild(typeof c === 'string' ? document.createTextNode(c) : c));
-    return e;
-  }
-  const fmt = (v, p) => (v === null || v === undefined || Number.isNaN(v) ? '\u2014'
-    : (typeof v === 'string' ? v : String(Number(v.toPrecision(p || 6)))));
 
   /* ------------------------------------------------------------ header */
   const P = D.provenance;
@@ -301,7 +287,7 @@
         label: n + ' (' + series(n).unit + ')', stroke: PALETTE[k % PALETTE.length], width: 1.5,
         value: (u, v) => fmt(v, 6), dash: /_ref$|_est$/.test(n) ? [6, 4] : (/_sp$/.test(n) ? [2, 3] : undefined) }))),
       axes: [{ label: 't (s)' }, { label: units.join(', '), size: 70,
-        values: (u, vals) => vals.map((v) => (Math.abs(v) >= 1e5 ? v.toExponential(1) : String(Number(v.toPrecision(6))))) }],
+        values: ticks }],
       hooks: { draw: [(u) => { /* the animation's time */
         const x = u.valToPos(T[frame], 'x', true);
         const c = u.ctx; c.save(); c.strokeStyle = '#888'; c.lineWidth = 1;
@@ -341,18 +327,14 @@
 
   /* ------------------------------------------------------------ scenario, provenance */
   const prov = el('section', { class: 'prov' }, [el('h2', { text: 'Provenance' })]);
-  const pt = el('table');
-  [['record', P.record], ['scenario', P.scenario_name], ['hscara version', P.version], ['commit', P.commit],
+  prov.appendChild(facts([['record', P.record], ['scenario', P.scenario_name], ['hscara version', P.version], ['commit', P.commit],
     ['command', P.command], ['run date (UTC)', P.date_utc], ['record format', P.record_format || 'none (an older record)'],
     ['rows', D.rows_total + (D.stride > 1 ? ' (every ' + D.stride + 'th in this page)' : '')],
-    ['arm dimensions', G.source], ['report written by', P.report_generator + ', ' + P.report_date_utc]]
-    .forEach((r) => pt.appendChild(el('tr', {}, [el('th', { text: r[0] }), el('td', { class: 'mono', text: r[1] === null || r[1] === undefined ? 'not recorded' : String(r[1]) })])));
-  prov.appendChild(pt);
+    ['arm dimensions', G.source], ['report written by', P.report_generator + ', ' + P.report_date_utc]]));
   const sc = el('details', { id: 'hs-scenario' }, [el('summary', { text: 'Effective scenario (YAML, reads back with hscara run)' }),
     el('pre', { text: D.scenario || 'The record carries no scenario.' })]);
   prov.appendChild(sc);
-  prov.appendChild(el('details', {}, [el('summary', { text: 'Plots drawn with uPlot ' + D.plotlib + ' (MIT licence)' }),
-    el('pre', { text: D.plotlib_license })]));
+  prov.appendChild(licence(D));
   app.appendChild(prov);
 
   groups.forEach((g) => addChart(std, g[0], g[1], false));
@@ -360,14 +342,6 @@
   setFrame(m ? frameAt(Number(m[1])) : 0);
 
   /* ------------------------------------------------------------ test hook */
-  function inked(u, stroke) { /* pixels of the first series' colour in a plot's canvas */
-    const c = u.ctx.canvas, img = u.ctx.getImageData(0, 0, c.width, c.height).data;
-    const r = parseInt(stroke.slice(1, 3), 16), g = parseInt(stroke.slice(3, 5), 16), b = parseInt(stroke.slice(5, 7), 16);
-    let n = 0;
-    for (let k = 0; k < img.length; k += 4)
-      if (img[k + 3] > 200 && Math.abs(img[k] - r) < 40 && Math.abs(img[k + 1] - g) < 40 && Math.abs(img[k + 2] - b) < 40) ++n;
-    return n;
-  }
   const tm = /#hs-test=([0-9.eE+,-]+)/.exec(location.hash);
   if (tm) {
     const out = [];
@@ -388,10 +362,7 @@
       out.push('plots ' + charts.length);
       charts.forEach((c, k) => out.push(['plot', k, c.u.data[0].length, c.u.series.length - 1,
         inked(c.u, c.stroke)].join(' ')));
-      out.push('errors ' + window.hsErrors.length);
-      window.hsErrors.forEach((e) => out.push('error ' + e));
-      out.push('done');
-      document.body.appendChild(el('pre', { id: 'hs-test-result', text: out.join('\n') }));
+      result(out);
     }, 500);
   }
 })();

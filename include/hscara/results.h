@@ -53,6 +53,12 @@ void hs_results_free(hs_results *r);
 /* Index of a key or metric by name, -1 if none. */
 int hs_results_key(const hs_results *r, const char *name);
 int hs_results_metric(const hs_results *r, const char *name);
+/* The stored cases by status: ok, failed (the run failed or timed out) and input errors
+ * (the case's parameters were refused). Any pointer may be NULL. */
+void hs_results_counts(const hs_results *r, long *ok, long *failed, long *input);
+/* The value of key k in case i as text: the name for a name key, else %.6g ("-" for a
+ * missing value). */
+void hs_results_key_text(const hs_results *r, long i, int k, char *buf, size_t n);
 
 /* Aligned table: id, status, keys, metrics (units in the header); the failed cases'
  * messages after it. */

@@ -1,5 +1,7 @@
-/* hscara report: the HTML report of a scenario (run first) or of a record file. */
+/* hscara report: the HTML report of a scenario (run first), of a record file or of a
+ * study's results database. */
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -8,6 +10,7 @@
 #include <time.h>
 
 #include "cli.h"
+#include "hscara/results.h"
 #include "report/report.h"
 
 enum { OPT_SET = 1, OPT_OUT, OPT_MAX_ROWS };
@@ -102,7 +105,7 @@ int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_par
   hs_report_metric m[HS_REPORT_MAX_METRICS];
   hs_report_input in = {HS_REPORT_RUN, &rec, p, "the scenario that was run", m,
                         hs_report_metrics_from_summary(&s, wall, m), "hscara run summary", max_rows,
-                        "hscara " HS_CLI_VERSION};
+                        "hscara " HS_CLI_VERSION, NULL};
   int rc = write_report(dir, &in);
   hs_recfile_free(&rec);
   return rc;
@@ -131,9 +134,59 @@ static int report_record(const char *path, const char *dir, long max_rows) {
   hs_report_metric m[HS_REPORT_MAX_METRICS];
   hs_report_input in = {HS_REPORT_RUN, &rec, source ? &p : NULL, source, m,
                         hs_report_metrics_from_record(&rec, m), "computed from the record",
-                        max_rows, "hscara " HS_CLI_VERSION};
+                        max_rows, "hscara " HS_CLI_VERSION, NULL};
   int rc = write_report(dir, &in);
   hs_recfile_free(&rec);
+  return rc;
+}
+
+/* What a file starts with: 1 an SQLite database (its 16-byte header), 0 something else,
+ * -1 it cannot be read (errno says why). */
+static int sqlite_header(const char *path) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return -1;
+  char head[16];
+  size_t n = fread(head, 1, sizeof head, f);
+  fclose(f);
+  return n == sizeof head && memcmp(head, "SQLite format 3", 16) == 0;
+}
+
+static int is_regular_file(const char *path) {
+  struct stat st;
+  return stat(path, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+/* A study's results database: its table and its figures. */
+static int report_study(const char *path, const char *dir, long max_rows) {
+  int head = sqlite_header(path);
+  if (head < 0) {
+    hs_cli_error("report", "%s: cannot open: %s", path, strerror(errno));
+    return HS_EXIT_USAGE;
+  }
+  if (head == 0) {
+    hs_cli_error("report", "%s: not an SQLite database, so not a study's results database "
+                           "(hscara sweep and hscara optimize write those)", path);
+    return HS_EXIT_USAGE;
+  }
+  hs_error err = {0};
+  hs_results r;
+  if (hs_results_load(path, &r, &err)) {
+    hs_cli_error("report", "%s", err.msg);
+    return HS_EXIT_USAGE;
+  }
+  hs_report_input in = {HS_REPORT_STUDY, NULL, NULL, NULL, NULL, 0, NULL, max_rows,
+                        "hscara " HS_CLI_VERSION, &r};
+  int rc = HS_EXIT_OK;
+  if (hs_report_write(dir, &in, &err)) {
+    hs_cli_error("report", "%s", err.msg);
+    rc = HS_EXIT_USAGE;
+  } else {
+    long ok, failed, input;
+    hs_results_counts(&r, &ok, &failed, &input);
+    printf("report: %s/index.html (study %s: %ld cases, %ld ok, %ld failed, %ld input errors)\n",
+           dir, r.name, r.nrows, ok, failed, input);
+  }
+  hs_results_free(&r);
   return rc;
 }
 
@@ -173,17 +226,22 @@ static int report_main(int argc, char **argv) {
     return HS_EXIT_USAGE;
   }
   const char *a = sc.scenario;
+  /* a study database by its header whatever its name, or by its name when it is missing
+   * or not a database (the message says which) */
+  if (a && ((is_regular_file(a) && sqlite_header(a) == 1) || has_suffix(a, ".db") ||
+            has_suffix(a, ".sqlite"))) {
+    if (sc.nsets) {
+      hs_cli_error("report", "--set applies to scenarios, not to the study database %s", a);
+      return HS_EXIT_USAGE;
+    }
+    return report_study(a, dir, max_rows);
+  }
   if (a && (has_suffix(a, ".csv") || has_suffix(a, ".mat"))) {
     if (sc.nsets) {
       hs_cli_error("report", "--set applies to scenarios, not to the record %s", a);
       return HS_EXIT_USAGE;
     }
     return report_record(a, dir, max_rows);
-  }
-  if (a && (has_suffix(a, ".db") || has_suffix(a, ".sqlite"))) {
-    /* the dispatch point for study databases (hscara sweep) */
-    hs_cli_error("report", "%s: study databases are not supported by this version", a);
-    return HS_EXIT_USAGE;
   }
   hs_experiment_params p;
   char name[256];
@@ -213,9 +271,10 @@ static int report_main(int argc, char **argv) {
 }
 
 const hs_cli_command hs_cmd_report = {
-    "report", "an HTML report: the arm animated, interactive plots, summary",
+    "report", "an HTML report: the arm animated, interactive plots, summary; or a study's results",
     "usage: hscara report [SCENARIO|NAME] [--set KEY=VALUE ...] [-o DIR] [--max-rows N]\n"
     "       hscara report RECORD.csv|RECORD.mat [-o DIR] [--max-rows N]\n"
+    "       hscara report RESULTS.db [-o DIR] [--max-rows N]\n"
     "\n"
     "Writes DIR/index.html, one self-contained page that opens from disk without network:\n"
     "the top view of the robot at its true pose (column section, twist dial exaggerated\n"
@@ -226,12 +285,19 @@ const hs_cli_command hs_cmd_report = {
     "scenario and the provenance (version, command, date).\n"
     "A scenario is run first (as hscara run would); a record written by hscara run is\n"
     "shown as it is, the arm drawn with the dimensions of the scenario it carries.\n"
+    "For a study's results database (hscara sweep, hscara optimize; told by its SQLite\n"
+    "header) the page shows the provenance and the study file, the cases counted by\n"
+    "status, the results table (one row per case: key values and metrics with their\n"
+    "units, each failed case's message; sorted by a click on a column's header, 50 rows\n"
+    "a page) and the study's figures: each kept metric against each varied key.\n"
     "\n"
     "  SCENARIO           a YAML file, or a built-in name (hscara list)\n"
     "  RECORD             a .csv or .mat record of hscara run\n"
+    "  RESULTS.db         a study's results database\n"
     "  -s, --set K=V      override one key of the scenario; repeatable\n"
     "  -o, --output DIR   the report's directory, created if needed (default: report)\n"
-    "      --max-rows N   record rows kept in the page, every k-th (default 4000)\n"
+    "      --max-rows N   record rows (study: cases) kept in the page, every k-th\n"
+    "                     (default 4000)\n"
     "  -h, --help         this text\n"
     "\n"
     "Also: hscara run ... --report DIR. The page is written to a temporary file and\n"

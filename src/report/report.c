@@ -1,5 +1,6 @@
-/* The HTML report writer (report.h): the page skeleton, the embedded assets and the record
- * as JSON. All drawing and interaction is the page's script (web/report.js). */
+/* The HTML report writer (report.h): the page skeleton and the embedded assets (page.h),
+ * and the record as JSON. All drawing and interaction is the page's script (web/page.js
+ * with web/report.js; a study's page is study_page.c with web/study.js). */
 #define _POSIX_C_SOURCE 200809L
 #include "report/report.h"
 
@@ -13,21 +14,23 @@
 
 #include "hscara/io.h"
 #include "io/outfile.h"
+#include "report/page.h"
 
 /* generated at build time by web/embed.cmake */
 extern const char hs_asset_uplot_version[];
-extern const unsigned char hs_asset_report_js[], hs_asset_report_css[], hs_asset_uplot_js[],
-    hs_asset_uplot_css[], hs_asset_uplot_license[];
-extern const unsigned long hs_asset_report_js_len, hs_asset_report_css_len, hs_asset_uplot_js_len,
-    hs_asset_uplot_css_len, hs_asset_uplot_license_len;
+extern const unsigned char hs_asset_page_js[], hs_asset_report_js[], hs_asset_study_js[],
+    hs_asset_report_css[], hs_asset_uplot_js[], hs_asset_uplot_css[], hs_asset_uplot_license[];
+extern const unsigned long hs_asset_page_js_len, hs_asset_report_js_len, hs_asset_study_js_len,
+    hs_asset_report_css_len, hs_asset_uplot_js_len, hs_asset_uplot_css_len,
+    hs_asset_uplot_license_len;
 
 int hs_report_available(void) { return HS_HAVE_UPLOT && hs_asset_uplot_js_len > 0; }
 
 /* ------------------------------------------------------------------ JSON */
 
 /* A JSON string. '<' is written as \u003c so that no text can close the <script> element
- * that holds the data, whatever the scenario or the command line contain. */
-static void json_str(FILE *f, const char *s) {
+ * that holds the data, whatever the scenario, the study or the command line contain. */
+void hs_page_str(FILE *f, const char *s) {
   fputc('"', f);
   for (const unsigned char *p = (const unsigned char *)(s ? s : ""); *p; ++p) {
     switch (*p) {
@@ -49,13 +52,13 @@ static void json_str(FILE *f, const char *s) {
 
 /* %.9g as the CSV writer: the page shows the record's own values. JSON has no NaN or
  * infinity: null (the page treats it as a gap). */
-static void json_num(FILE *f, double v) {
+void hs_page_num(FILE *f, double v) {
   if (isfinite(v)) fprintf(f, "%.9g", v);
   else fputs("null", f);
 }
 
-static void json_key(FILE *f, const char *k) {
-  json_str(f, k);
+void hs_page_key(FILE *f, const char *k) {
+  hs_page_str(f, k);
   fputc(':', f);
 }
 
@@ -63,55 +66,55 @@ static void write_geometry(FILE *f, const hs_experiment_params *p, const char *s
   const hs_plant_params *pl = &p->plant;
   const hs_column_params *c = &pl->column;
   fputs("{", f);
-  json_key(f, "source");
-  json_str(f, source);
+  hs_page_key(f, "source");
+  hs_page_str(f, source);
   fputs(",\"link_length\":[", f);
-  json_num(f, pl->arm.link_length[0]);
+  hs_page_num(f, pl->arm.link_length[0]);
   fputc(',', f);
-  json_num(f, pl->arm.link_length[1]);
+  hs_page_num(f, pl->arm.link_length[1]);
   fputs("],\"base_radius\":", f);
-  json_num(f, pl->arm.base_radius);
+  hs_page_num(f, pl->arm.base_radius);
   fputs(",\"base_angle\":", f);
-  json_num(f, pl->arm.base_angle);
+  hs_page_num(f, pl->arm.base_angle);
   fprintf(f, ",\"segments\":%d,\"section\":", c->segments);
-  json_str(f, c->section == HS_SECTION_DIRECT ? "direct" : "ibeam");
+  hs_page_str(f, c->section == HS_SECTION_DIRECT ? "direct" : "ibeam");
   fputs(",\"depth\":", f);
-  json_num(f, c->depth);
+  hs_page_num(f, c->depth);
   fputs(",\"flange_width\":", f);
-  json_num(f, c->flange_width);
+  hs_page_num(f, c->flange_width);
   fputs(",\"web_thickness\":", f);
-  json_num(f, c->web_thickness);
+  hs_page_num(f, c->web_thickness);
   fputs(",\"flange_thickness\":", f);
-  json_num(f, c->flange_thickness);
+  hs_page_num(f, c->flange_thickness);
   fputs(",\"polar_moment\":", f);
-  json_num(f, c->polar_moment);
+  hs_page_num(f, c->polar_moment);
   fputs(",\"angle_limits\":[[", f);
   for (int i = 0; i < 2; ++i) {
     if (i) fputs("],[", f);
-    json_num(f, pl->actuator[i].angle_min);
+    hs_page_num(f, pl->actuator[i].angle_min);
     fputc(',', f);
-    json_num(f, pl->actuator[i].angle_max);
+    hs_page_num(f, pl->actuator[i].angle_max);
   }
   fputs("]]}", f);
 }
 
 static void write_metrics(FILE *f, const hs_report_input *in) {
   fputs("{", f);
-  json_key(f, "source");
-  json_str(f, in->metrics_source);
+  hs_page_key(f, "source");
+  hs_page_str(f, in->metrics_source);
   fputs(",\"rows\":[", f);
   for (int k = 0; k < in->nmetrics; ++k) {
     const hs_report_metric *m = &in->metrics[k];
     fputs(k ? ",[" : "[", f);
-    json_str(f, m->name);
+    hs_page_str(f, m->name);
     fputc(',', f);
     /* +inf (never happened) is said in words */
-    if (isinf(m->value) && m->value > 0) json_str(f, "never");
-    else json_num(f, m->value);
+    if (isinf(m->value) && m->value > 0) hs_page_str(f, "never");
+    else hs_page_num(f, m->value);
     fputc(',', f);
-    json_str(f, m->unit);
+    hs_page_str(f, m->unit);
     fputc(',', f);
-    json_str(f, m->description);
+    hs_page_str(f, m->description);
     fputc(']', f);
   }
   fputs("]}", f);
@@ -126,14 +129,14 @@ static void write_data(FILE *f, const hs_report_input *in) {
   for (int j = 0; j < r->ncols; ++j) {
     int lj = hs_record_column_index(r->names[j]);
     fputs(j ? ",{" : "{", f);
-    json_key(f, "name");
-    json_str(f, r->names[j]);
+    hs_page_key(f, "name");
+    hs_page_str(f, r->names[j]);
     fputc(',', f);
-    json_key(f, "unit");
-    json_str(f, r->units[j]);
+    hs_page_key(f, "unit");
+    hs_page_str(f, r->units[j]);
     fputc(',', f);
-    json_key(f, "description");
-    json_str(f, lj >= 0 ? lib[lj].description : "");
+    hs_page_key(f, "description");
+    hs_page_str(f, lj >= 0 ? lib[lj].description : "");
     fputc('}', f);
   }
   fputs("],\"data\":[", f);
@@ -143,12 +146,12 @@ static void write_data(FILE *f, const hs_report_input *in) {
     long written = 0;
     for (long i = 0; i < r->nrows; i += stride, ++written) {
       if (written) fputc(',', f);
-      json_num(f, col[i]);
+      hs_page_num(f, col[i]);
     }
     /* the last row always: the run's final state is part of every report */
     if ((r->nrows - 1) % stride != 0) {
       fputc(',', f);
-      json_num(f, col[r->nrows - 1]);
+      hs_page_num(f, col[r->nrows - 1]);
     }
     fputc(']', f);
   }
@@ -169,8 +172,8 @@ static void write_provenance(FILE *f, const hs_report_input *in) {
                         r->scenario_name, in->generator, now};
   for (int k = 0; k < 8; ++k) {
     if (k) fputc(',', f);
-    json_key(f, keys[k]);
-    if (vals[k]) json_str(f, vals[k]);
+    hs_page_key(f, keys[k]);
+    if (vals[k]) hs_page_str(f, vals[k]);
     else fputs("null", f);
   }
   fprintf(f, ",\"record_format\":%d}", r->format);
@@ -190,20 +193,12 @@ void hs_report_write_escaped(FILE *f, const char *s) {
 
 static void write_asset(FILE *f, const unsigned char *a, unsigned long n) { fwrite(a, 1, n, f); }
 
-static int write_page(FILE *f, const hs_report_input *in) {
-  const hs_recfile *r = in->rec;
-  hs_experiment_params defaults;
-  const hs_experiment_params *geo = in->params;
-  if (!geo) {
-    hs_experiment_params_default(&defaults);
-    geo = &defaults;
-  }
-  const char *title = r->scenario_name ? r->scenario_name : r->path;
+void hs_page_open(FILE *f, const char *title, const char *generator) {
   fputs("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
         "<meta name=\"generator\" content=\"",
         f);
-  hs_report_write_escaped(f, in->generator);
+  hs_report_write_escaped(f, generator);
   fputs("\">\n<title>hscara report: ", f);
   hs_report_write_escaped(f, title);
   fputs("</title>\n"
@@ -218,25 +213,13 @@ static int write_page(FILE *f, const hs_report_input *in) {
   fputs("\n</style>\n</head>\n<body>\n<noscript>This report draws with JavaScript.</noscript>\n"
         "<div id=\"app\"></div>\n<script type=\"application/json\" id=\"hs-data\">\n{",
         f);
-  fprintf(f, "\"kind\":\"run\",\"title\":");
-  json_str(f, title);
-  fputs(",\"provenance\":", f);
-  write_provenance(f, in);
-  fputs(",\"scenario\":", f);
-  if (r->scenario) json_str(f, r->scenario);
-  else fputs("null", f);
-  fputs(",\"geometry\":", f);
-  write_geometry(f, geo, in->geometry_source ? in->geometry_source
-                                              : "built-in default (the record carries no "
-                                                "scenario)");
-  fputs(",\"metrics\":", f);
-  write_metrics(f, in);
+}
+
+int hs_page_close(FILE *f, hs_report_kind kind) {
   fputs(",\"plotlib\":", f);
-  json_str(f, hs_asset_uplot_version);
+  hs_page_str(f, hs_asset_uplot_version);
   fputs(",\"plotlib_license\":", f);
-  json_str(f, (const char *)hs_asset_uplot_license);
-  fputc(',', f);
-  write_data(f, in);
+  hs_page_str(f, (const char *)hs_asset_uplot_license);
   fputs("}\n</script>\n<script>\n/* uPlot ", f);
   fputs(hs_asset_uplot_version, f);
   fputs(" (https://github.com/leeoniya/uPlot), MIT licence:\n", f);
@@ -245,9 +228,40 @@ static int write_page(FILE *f, const hs_report_input *in) {
   fputs("\n*/\n", f);
   write_asset(f, hs_asset_uplot_js, hs_asset_uplot_js_len);
   fputs("\n</script>\n<script>\n", f);
-  write_asset(f, hs_asset_report_js, hs_asset_report_js_len);
+  write_asset(f, hs_asset_page_js, hs_asset_page_js_len);
+  fputs("\n</script>\n<script>\n", f);
+  if (kind == HS_REPORT_STUDY) write_asset(f, hs_asset_study_js, hs_asset_study_js_len);
+  else write_asset(f, hs_asset_report_js, hs_asset_report_js_len);
   fputs("\n</script>\n</body>\n</html>\n", f);
   return ferror(f) ? -1 : 0;
+}
+
+static int write_run_page(FILE *f, const hs_report_input *in) {
+  const hs_recfile *r = in->rec;
+  hs_experiment_params defaults;
+  const hs_experiment_params *geo = in->params;
+  if (!geo) {
+    hs_experiment_params_default(&defaults);
+    geo = &defaults;
+  }
+  const char *title = r->scenario_name ? r->scenario_name : r->path;
+  hs_page_open(f, title, in->generator);
+  fprintf(f, "\"kind\":\"run\",\"title\":");
+  hs_page_str(f, title);
+  fputs(",\"provenance\":", f);
+  write_provenance(f, in);
+  fputs(",\"scenario\":", f);
+  if (r->scenario) hs_page_str(f, r->scenario);
+  else fputs("null", f);
+  fputs(",\"geometry\":", f);
+  write_geometry(f, geo, in->geometry_source ? in->geometry_source
+                                              : "built-in default (the record carries no "
+                                                "scenario)");
+  fputs(",\"metrics\":", f);
+  write_metrics(f, in);
+  fputc(',', f);
+  write_data(f, in);
+  return hs_page_close(f, HS_REPORT_RUN);
 }
 
 /* mkdir -p */
@@ -277,9 +291,10 @@ int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
                         "this hscara was built without the page's plotting library (uPlot, "
                         "installed by npm when cmake configures): install nodejs and npm "
                         "(scripts/setup.sh) and configure again");
-  if (in->kind != HS_REPORT_RUN || !in->rec)
-    return hs_error_set(err, HS_EINVAL, "report: only run records are supported");
-  if (hs_recfile_col(in->rec, "t") < 0)
+  const int study = in->kind == HS_REPORT_STUDY;
+  if (study ? !in->study : in->kind != HS_REPORT_RUN || !in->rec)
+    return hs_error_set(err, HS_EINVAL, "report: nothing to report (no record or study)");
+  if (!study && hs_recfile_col(in->rec, "t") < 0)
     return hs_error_set(err, HS_EINVAL, "%s: no time column 't'", in->rec->path);
   int rc = make_dirs(dir, err);
   if (rc) return rc;
@@ -293,7 +308,7 @@ int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
     hs_outfile_abort(&o);
     return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
   }
-  int bad = write_page(f, in);
+  int bad = study ? hs_report_study_page(f, in) : write_run_page(f, in);
   if (fclose(f) != 0) bad = 1;
   if (bad) {
     hs_outfile_abort(&o);

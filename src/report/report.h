@@ -12,8 +12,11 @@
  * A long record is decimated to at most max_rows rows (every k-th row, the last one
  * always kept); the page says so.
  *
- * Extension point: a study database (`hscara sweep`) will be a second input kind with
- * its results table and figures; hs_report_input.kind selects it. */
+ * A study database (`hscara sweep`, `hscara optimize`) is the second kind of input
+ * (HS_REPORT_STUDY): provenance and the study text, the counts by status, the results
+ * table (one row per case, sortable, paginated) and the study's figures (each kept metric
+ * against each varied key, interactive). A large study keeps at most max_rows cases in
+ * the page (every k-th); the page says so. */
 #ifndef HSCARA_REPORT_REPORT_H
 #define HSCARA_REPORT_REPORT_H
 
@@ -32,9 +35,11 @@ typedef struct hs_report_metric {
 #define HS_REPORT_MAX_METRICS 48
 
 typedef enum hs_report_kind {
-  HS_REPORT_RUN = 0        /* one record (a run or a record file) */
-  /* HS_REPORT_STUDY: a sweep's database, once sweeps exist */
+  HS_REPORT_RUN = 0,       /* one record (a run or a record file) */
+  HS_REPORT_STUDY          /* a study's results database */
 } hs_report_kind;
+
+struct hs_results;
 
 typedef struct hs_report_input {
   hs_report_kind kind;
@@ -44,8 +49,11 @@ typedef struct hs_report_input {
   const hs_report_metric *metrics;
   int nmetrics;
   const char *metrics_source;          /* e.g. "hscara run summary" */
-  long max_rows;                       /* decimation limit; 0: 4000 */
+  long max_rows;                       /* decimation limit (record rows, study cases);
+                                          0: 4000 */
   const char *generator;               /* "hscara 0.1.0" */
+  const struct hs_results *study;      /* HS_REPORT_STUDY: the database as read; rec,
+                                          params and metrics unused */
 } hs_report_input;
 
 /* s with <, >, & and " escaped for HTML and XML text and attribute values. */

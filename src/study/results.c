@@ -186,19 +186,24 @@ static void cell(char *buf, size_t n, double v) {
   else snprintf(buf, n, "%.6g", v);
 }
 
-static void key_cell(const hs_results *r, long i, int k, char *buf, size_t n) {
+void hs_results_key_text(const hs_results *r, long i, int k, char *buf, size_t n) {
   double v = r->x[i * r->nkeys + k];
   if (!r->key[k].numeric && v >= 0 && v < r->nlevels[k]) snprintf(buf, n, "%s", r->levels[k][(int)v]);
   else cell(buf, n, v);
 }
 
+void hs_results_counts(const hs_results *r, long *ok, long *failed, long *input) {
+  long n[3] = {0, 0, 0};
+  for (long i = 0; i < r->nrows; ++i)
+    ++n[r->status[i] == HS_CASE_OK ? 0 : r->status[i] == HS_CASE_INPUT ? 2 : 1];
+  if (ok) *ok = n[0];
+  if (failed) *failed = n[1];
+  if (input) *input = n[2];
+}
+
 void hs_results_print(FILE *f, const hs_results *r) {
-  long nok = 0, nfail = 0, ninput = 0;
-  for (long i = 0; i < r->nrows; ++i) {
-    nok += r->status[i] == HS_CASE_OK;
-    nfail += r->status[i] == HS_CASE_FAILED;
-    ninput += r->status[i] == HS_CASE_INPUT;
-  }
+  long nok, nfail, ninput;
+  hs_results_counts(r, &nok, &nfail, &ninput);
   fprintf(f, "study %s (%s), hscara %s, started %s: %ld cases stored", r->name, r->kind,
           r->version, r->created, r->nrows);
   if (r->ncases >= 0) fprintf(f, " of %ld", r->ncases);
@@ -221,7 +226,7 @@ void hs_results_print(FILE *f, const hs_results *r) {
     fprintf(f, "%6ld %-6s", r->id[i], hs_case_status_name(r->status[i]));
     for (int k = 0; k < r->nkeys; ++k) {
       snprintf(head, sizeof head, "%s [%s]", r->key[k].name, r->key[k].unit);
-      key_cell(r, i, k, buf, sizeof buf);
+      hs_results_key_text(r, i, k, buf, sizeof buf);
       fprintf(f, " %*s", (int)(strlen(head) > 12 ? strlen(head) : 12), buf);
     }
     if (opt) {
