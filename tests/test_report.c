@@ -612,26 +612,22 @@ static void study_bad_inputs_leave_no_page(void **state) {
   assert_int_equal(file_size(path), before);
 }
 
-/* The screenshot in docs/report.png comes from here (HSCARA_REPORT_SHOT=PATH). */
-static void screenshot(void **state) {
-  (void)state;
-  if (!g_chromium[0]) {
-    skip();
-    return;
-  }
-  const char *out = getenv("HSCARA_REPORT_SHOT");
+/* A screenshot of page (a report's directory and fragment) into the file env names, or
+ * into the scratch directory; checked to be a PNG of some substance. */
+static void take_screenshot(const char *page, const char *env, const char *size) {
+  const char *out = getenv(env);
   char shot[512], ud[128], cmd[4096];
   if (out && *out) snprintf(shot, sizeof shot, "%s", out);
-  else snprintf(shot, sizeof shot, "%s/report.png", g_dir);
+  else snprintf(shot, sizeof shot, "%s/%s.png", g_dir, env);
   snprintf(ud, sizeof ud, "%s/chromium-shot-XXXXXX", g_dir);
   assert_non_null(mkdtemp(ud));
   snprintf(cmd, sizeof cmd,
            "timeout 90 '%s' --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
            "--disable-background-networking --disable-component-update --disable-sync "
            "--disable-extensions --hide-scrollbars --user-data-dir='%s' "
-           "--virtual-time-budget=2000 --window-size=1300,1500 --screenshot='%s' "
-           "'file://%s/rep_scen/index.html#t=0.16' >/dev/null 2>&1; rm -rf '%s'",
-           g_chromium, ud, shot, g_dir, ud);
+           "--virtual-time-budget=2000 --window-size=%s --screenshot='%s' "
+           "'file://%s/%s' >/dev/null 2>&1; rm -rf '%s'",
+           g_chromium, ud, size, shot, g_dir, page, ud);
   run(cmd);
   FILE *f = fopen(shot, "rb");
   assert_non_null(f);
@@ -640,6 +636,18 @@ static void screenshot(void **state) {
   fclose(f);
   assert_memory_equal(sig, "\x89PNG\r\n\x1a\n", 8);
   assert_true(file_size(shot) > 20000);
+}
+
+/* The screenshots in docs/report.png and docs/report-study.png come from here
+ * (HSCARA_REPORT_SHOT=PATH, HSCARA_REPORT_STUDY_SHOT=PATH). */
+static void screenshot(void **state) {
+  (void)state;
+  if (!g_chromium[0]) {
+    skip();
+    return;
+  }
+  take_screenshot("rep_scen/index.html#t=0.16", "HSCARA_REPORT_SHOT", "1300,1500");
+  take_screenshot("rep_study/index.html#page=6", "HSCARA_REPORT_STUDY_SHOT", "1300,1500");
 }
 
 int main(void) {

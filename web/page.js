@@ -17,8 +17,16 @@ window.hsPage = (function () {
   }
   const fmt = (v, p) => (v === null || v === undefined || Number.isNaN(v) ? '\u2014'
     : (typeof v === 'string' ? v : String(Number(v.toPrecision(p || 6)))));
-  /* axis tick labels: exponent form for large magnitudes */
-  const ticks = (u, vals) => vals.map((v) => (v === null ? '' : Math.abs(v) >= 1e5 ? v.toExponential(1) : String(Number(v.toPrecision(6)))));
+  /* axis tick labels: exponent form for large magnitudes, with the fewest digits that
+   * tell every tick from its neighbours */
+  function ticks(u, vals) {
+    const big = vals.some((v) => v !== null && Math.abs(v) >= 1e5);
+    if (!big) return vals.map((v) => (v === null ? '' : String(Number(v.toPrecision(6)))));
+    for (let p = 1; ; ++p) {
+      const out = vals.map((v) => (v === null ? '' : v === 0 ? '0' : v.toExponential(p)));
+      if (p >= 6 || new Set(out).size === out.length) return out;
+    }
+  }
 
   /* pixels of a colour ('#rrggbb') in a plot's canvas: the test hooks' proof of drawing */
   function inked(u, stroke) {
