@@ -1,4 +1,5 @@
-/* The papers' figures redrawn from the reproduction's records (PNG through hs_plot_png). */
+/* The papers' figures redrawn from the reproduction's records (PNG through
+ * hs_plot_png_text: checked complete, with provenance text chunks naming the presets). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -43,8 +44,9 @@ static hs_series ser(const double *x, const double *y, int n, const char *label,
   return s;
 }
 
-static void fig_write(figs *f, const char *file, int w, int h, const hs_panel *p, int np,
-                      int ncols) {
+/* scenarios: the presets whose runs the figure shows (its scenario_name text chunk). */
+static void fig_write(figs *f, const char *file, const char *scenarios, int w, int h,
+                      const hs_panel *p, int np, int ncols) {
   for (int k = 0; k < np; ++k)
     for (int s = 0; s < p[k].nseries; ++s)
       if ((!p[k].series[s].x || !p[k].series[s].y) && p[k].series[s].n > 0) {
@@ -54,7 +56,9 @@ static void fig_write(figs *f, const char *file, int w, int h, const hs_panel *p
   char path[4096];
   snprintf(path, sizeof path, "%s/%s", f->c->o->out_dir, file);
   hs_error err = {0};
-  if (hs_plot_png(path, w, h, p, np, ncols, &err) != HS_OK) {
+  const hs_png_text text[2] = {{"Title", p[0].title ? p[0].title : file},
+                               {"scenario_name", scenarios}};
+  if (hs_plot_png_text(path, w, h, p, np, ncols, text, 2, &err) != HS_OK) {
     if (!f->rc) {
       f->rc = err.code;
       f->err = err;
@@ -86,7 +90,10 @@ static void figs_line(figs *f, const repro_run *conv, const repro_run *comp, con
   }
   hs_panel p13 = {"Fig. 13 (paper 000): angle of twist of the support column", "time t (s)",
                   "twist phi (deg)", tw, ntw, 0};
-  fig_write(f, "fig000_13_twist.png", 1000, 550, &p13, 1, 1);
+  fig_write(f, "fig000_13_twist.png",
+            damped->ok ? PRESET_CONV ", " PRESET_COMP ", " PRESET_DAMPED
+                       : PRESET_CONV ", " PRESET_COMP,
+            1000, 550, &p13, 1, 1);
   /* Figs. 14, 15: joint angles against their set points */
   for (int j = 0; j < 2; ++j) {
     hs_series s[2][2];
@@ -103,7 +110,8 @@ static void figs_line(figs *f, const repro_run *conv, const repro_run *comp, con
       hs_panel pk = {title[k], "time t (s)", ylab, s[k], 2, 0};
       p[k] = pk;
     }
-    fig_write(f, j == 0 ? "fig000_14_joint1.png" : "fig000_15_joint2.png", 1000, 1000, p, 2, 1);
+    fig_write(f, j == 0 ? "fig000_14_joint1.png" : "fig000_15_joint2.png",
+              PRESET_CONV ", " PRESET_COMP, 1000, 1000, p, 2, 1);
   }
   /* Figs. 16, 17: EE x and y: desired, actual, encoder-implied */
   for (int ax = 0; ax < 2; ++ax) {
@@ -121,7 +129,8 @@ static void figs_line(figs *f, const repro_run *conv, const repro_run *comp, con
       hs_panel pk = {title[k], "time t (s)", ylab, s[k], 3, 0};
       p[k] = pk;
     }
-    fig_write(f, ax == 0 ? "fig000_16_x.png" : "fig000_17_y.png", 1000, 1000, p, 2, 1);
+    fig_write(f, ax == 0 ? "fig000_16_x.png" : "fig000_17_y.png", PRESET_CONV ", " PRESET_COMP,
+              1000, 1000, p, 2, 1);
   }
   /* Fig. 18: the path in the workspace */
   hs_series path[3] = {
@@ -132,7 +141,7 @@ static void figs_line(figs *f, const repro_run *conv, const repro_run *comp, con
       ser(col_of(f, comp, HS_REC_X_EE, 1.0), col_of(f, comp, HS_REC_Y_EE, 1.0), n[0],
           "actual, compensated", 0, 1)};
   hs_panel p18 = {"Fig. 18 (paper 000): EE path in the workspace", "x (m)", "y (m)", path, 3, 1};
-  fig_write(f, "fig000_18_path.png", 900, 900, &p18, 1, 1);
+  fig_write(f, "fig000_18_path.png", PRESET_CONV ", " PRESET_COMP, 900, 900, &p18, 1, 1);
 }
 
 static void figs_arm(figs *f, const repro_run *arm) {
@@ -143,7 +152,7 @@ static void figs_arm(figs *f, const repro_run *arm) {
                     ser(t, col_of(f, arm, HS_REC_TORQUE2, 1.0), n, "T2 (joint 2)", 0, 2)};
   hs_panel p = {"Fig. 4 (paper 001): actuator torque, step (0.9, 0) -> (0.5, 0.6) m",
                 "time t (s)", "hydraulic torque D_M (pa - pb) (N m)", s, 2, 0};
-  fig_write(f, "fig001_04_torque.png", 1000, 550, &p, 1, 1);
+  fig_write(f, "fig001_04_torque.png", PRESET_ARM, 1000, 550, &p, 1, 1);
 }
 
 static void figs_rig(figs *f, const repro_run sim[3], const repro_run exp_[3]) {
@@ -178,7 +187,9 @@ static void figs_rig(figs *f, const repro_run sim[3], const repro_run exp_[3]) {
     p[2 * i] = a;
     p[2 * i + 1] = b;
   }
-  if (any) fig_write(f, "fig001_07_rig.png", 1300, 1300, p, 6, 2);
+  if (any)
+    fig_write(f, "fig001_07_rig.png", "rig-p1, rig-p2, rig-p3, rig-exp-p1, rig-exp-p2, rig-exp-p3",
+              1300, 1300, p, 6, 2);
 }
 
 static void figs_sizing(figs *f) {
@@ -200,7 +211,7 @@ static void figs_sizing(figs *f) {
                      ser(d, va, ne, NULL, HS_LINE_POINTS, 1)};
   hs_panel p3 = {"Fig. 3 (paper 001): EE speed of step moves, D_M 4e-5 m^3/rad, 20.7 MPa",
                  "EE displacement (m)", "EE speed (m/s)", s3, 4, 0};
-  fig_write(f, "fig001_03_speed.png", 1000, 600, &p3, 1, 1);
+  fig_write(f, "fig001_03_speed.png", PRESET_SIZING " (sizing study)", 1000, 600, &p3, 1, 1);
   /* sizing: speed, torque and joint speed against D_M at both pressures */
   const int n = r->nsweep;
   if (n == 0) return;
@@ -246,7 +257,7 @@ static void figs_sizing(figs *f) {
                      ser(mx, my[0], 2, "published 4.0e-5", HS_LINE_DOTTED, 0)};
   hs_panel pv = {"Sizing: EE speed of the 1.13 m move against actuator displacement",
                  "actuator displacement D_M (1e-5 m^3/rad)", "EE speed (m/s)", sv, 5, 0};
-  fig_write(f, "sizing_speed_dm.png", 1000, 600, &pv, 1, 1);
+  fig_write(f, "sizing_speed_dm.png", PRESET_SIZING " (sizing study)", 1000, 600, &pv, 1, 1);
   hs_series st[5] = {ser(x, y[1][2], n, "T1, 20.7 MPa", 0, 1), ser(x, y[0][2], n, "T1, 14.9 MPa", 0, 2),
                      ser(x, y[1][3], n, "T2, 20.7 MPa", HS_LINE_DASHED, 1),
                      ser(x, y[0][3], n, "T2, 14.9 MPa", HS_LINE_DASHED, 2),
@@ -260,7 +271,7 @@ static void figs_sizing(figs *f) {
                      "peak |torque| (N m)", st, 5, 0},
                     {"Sizing: peak joint speed of the 1.13 m move",
                      "actuator displacement D_M (1e-5 m^3/rad)", "peak joint speed (deg/s)", sw, 5, 0}};
-  fig_write(f, "sizing_torque_dm.png", 1000, 1000, pt, 2, 1);
+  fig_write(f, "sizing_torque_dm.png", PRESET_SIZING " (sizing study)", 1000, 1000, pt, 2, 1);
 }
 
 int hs_rp_figures(repro_ctx *c, const repro_run *conv, const repro_run *comp,
