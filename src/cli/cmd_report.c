@@ -271,7 +271,7 @@ static int report_main(int argc, char **argv) {
 }
 
 const hs_cli_command hs_cmd_report = {
-    "report", "an HTML report: the arm animated, interactive plots, summary; or a study's results",
+    "report", "an HTML report: a run (arm animated, plots) or a study's results",
     "usage: hscara report [SCENARIO|NAME] [--set KEY=VALUE ...] [-o DIR] [--max-rows N]\n"
     "       hscara report RECORD.csv|RECORD.mat [-o DIR] [--max-rows N]\n"
     "       hscara report RESULTS.db [-o DIR] [--max-rows N]\n"
