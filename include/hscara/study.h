@@ -153,6 +153,13 @@ int hs_study_read_file(const char *path, hs_study *s, hs_error *err);
 int hs_study_read_string(const char *text, const char *name, const char *dir, hs_study *s,
                          hs_error *err);
 void hs_study_free(hs_study *s);
+/* The same into a study allocated here, for callers that cannot size hs_study (bindings
+ * through a foreign-function interface): exactly one of path (a study file) and text (its
+ * YAML; dir for its relative paths, may be NULL) is given. *out is NULL on error. Free
+ * with hs_study_close, which also sets *s to NULL. */
+int hs_study_open(const char *path, const char *text, const char *dir, hs_study **out,
+                  hs_error *err);
+void hs_study_close(hs_study **s);
 
 /* The value of key k in case i as the registry would read it (shortest exact decimal,
  * or the name). */

@@ -15,6 +15,9 @@ scenario keys (``..._m``, ``..._s``, ``..._Pa``); ``units`` dictionaries name th
     plant = s.plant()                            # for your own solver (SciPy)
     sol = scipy.integrate.solve_ivp(plant.rhs(u=[0.5, 0.0]), (0, 0.05), plant.x0)
 
+    res = hscara.sweep("studies/line-gains.yaml", "gains.db", jobs=2)  # or optimize()
+    res.dataframe()                              # one row per case: keys, status, metrics
+
 Errors from the library raise :class:`HscaraError` with its message (the key, value,
 unit and range for bad input; time and state for a failed run).
 """
@@ -27,7 +30,8 @@ import numpy as np
 from . import _lib
 from ._lib import lib as _clib  # noqa: F401  (loaded: fails early with a clear message)
 
-__all__ = ["HscaraError", "Scenario", "Result", "Plant", "version", "presets", "open_study"]
+__all__ = ["HscaraError", "Scenario", "Result", "Plant", "StudyResults", "version", "presets",
+           "sweep", "optimize", "open_study"]
 
 
 class HscaraError(RuntimeError):
@@ -327,9 +331,133 @@ class Plant:
         return rtol * self.scales
 
 
-def open_study(db):
-    """Opens a study database written by `hscara sweep` (sqlite3 / pandas). Not available
-    in this version: studies are being added to hscara; this is where they will open."""
-    raise NotImplementedError("hscara.open_study: study databases are not available in hscara "
-                              "%s yet (%s)" % (version(), os.fspath(db)))
+def _study_handle(study):
+    """A study read by the library: study is a file's path, or its YAML text (a string
+    with a line break)."""
+    if not _lib.have_studies:
+        raise HscaraError(-1, "hscara: this libhscara was built without the study layer")
+    h = ctypes.c_void_p()
+    err = _lib.HsError()
+    if isinstance(study, str) and "\n" in study:
+        rc = _lib.hs_study_open(None, study.encode(), None, ctypes.byref(h), ctypes.byref(err))
+    else:
+        path = os.fsencode(study)
+        rc = _lib.hs_study_open(path, None, None, ctypes.byref(h), ctypes.byref(err))
+    _check(rc, err)
+    return h
 
+
+def _run_study(study, db, jobs, new, keep_records, optimize):
+    h = _study_handle(study)
+    try:
+        o = _lib.HsSweepOptions()
+        o.db_path = os.fsencode(db)
+        o.jobs = int(jobs)
+        o.fresh = 1 if new else 0
+        o.keep_records = 1 if keep_records else 0
+        err = _lib.HsError()
+        if optimize:
+            res = _lib.HsOptResult()
+            _check(_lib.hs_optimize_run(h, ctypes.byref(o), ctypes.byref(res),
+                                        ctypes.byref(err)), err)
+        else:
+            st = _lib.HsSweepStats()
+            _check(_lib.hs_sweep_run(h, ctypes.byref(o), ctypes.byref(st), ctypes.byref(err)),
+                   err)
+    finally:
+        _lib.hs_study_close(ctypes.byref(h))
+    return open_study(db)
+
+
+def sweep(study, db, jobs=0, new=False, keep_records=False):
+    """Runs every case of a study not yet stored in the database db (as `hscara sweep STUDY
+    -o DB -j JOBS`): in jobs worker processes (0: one per core), resumable, a failing case
+    stored as failed. study is a study file's path or its YAML text (a string with a line
+    break). new=True empties an existing database of another study first. Returns the
+    database opened: a :class:`StudyResults`."""
+    return _run_study(study, db, jobs, new, keep_records, optimize=False)
+
+
+def optimize(study, db, jobs=0, new=False):
+    """Runs a study's optimisation (NLopt; as `hscara optimize STUDY -o DB`), every
+    evaluation a case in db. Returns the database opened; ``best()`` is the best feasible
+    evaluation."""
+    return _run_study(study, db, jobs, new, False, optimize=True)
+
+
+def open_study(db):
+    """Opens a study database written by `hscara sweep` or `hscara optimize` (or
+    :func:`sweep`): a :class:`StudyResults`. Only reads it."""
+    return StudyResults(db)
+
+
+class StudyResults:
+    """A results database (docs/studies.md has its schema), read with Python's sqlite3.
+
+    ``name``, ``kind`` ("grid", "monte_carlo", "morris", "optimize"), ``hscara_version``, ``created_utc``,
+    ``study_text`` and ``scenario_text`` (the study file and its effective base scenario);
+    ``keys`` and ``metrics`` ({name: unit}); ``cases``: one dict per stored case (``id``,
+    ``status`` "ok"/"failed"/"input", ``message``, ``wall_time_s``, ``objective``,
+    ``feasible``, then every key and metric by name); ``dataframe()`` the same as pandas.
+    """
+
+    def __init__(self, db):
+        import sqlite3
+
+        self.path = os.fspath(db)
+        if not os.path.isfile(self.path):
+            raise FileNotFoundError("%s: no such study database" % self.path)
+        con = sqlite3.connect(self.path)
+        try:
+            try:
+                row = con.execute("SELECT name, kind, hscara_version, created_utc, study_text, "
+                                  "scenario_text, ncases, format FROM study").fetchone()
+            except sqlite3.DatabaseError as e:
+                raise HscaraError(-6, "%s: not an hscara study database (%s)" % (self.path, e))
+            if row is None:
+                raise HscaraError(-6, "%s: not an hscara study database (no study row)"
+                                  % self.path)
+            (self.name, self.kind, self.hscara_version, self.created_utc, self.study_text,
+             self.scenario_text, self.ncases, self.format) = row
+            self.keys = {n: u or "" for n, u in
+                         con.execute("SELECT name, unit FROM keys ORDER BY idx")}
+            self.metrics = {n: u or "" for n, u in
+                            con.execute("SELECT name, unit FROM metrics ORDER BY idx")}
+            cur = con.execute("SELECT * FROM cases ORDER BY id")
+            self.columns = [d[0] for d in cur.description]
+            self.cases = [dict(zip(self.columns, r)) for r in cur]
+        finally:
+            con.close()
+        self.units = dict(self.keys)
+        self.units.update(self.metrics)
+        self.units["wall_time_s"] = "s"
+
+    def __len__(self):
+        return len(self.cases)
+
+    def ok(self):
+        """The cases that ran to their end (status "ok")."""
+        return [c for c in self.cases if c["status"] == "ok"]
+
+    def column(self, name, status="ok"):
+        """One key or metric over the cases of that status (None: all) as a NumPy array."""
+        if name not in self.columns:
+            raise KeyError("%s: no column %r (columns: %s)" % (self.path, name,
+                                                               ", ".join(self.columns)))
+        return np.array([np.nan if c[name] is None else c[name] for c in self.cases
+                         if status is None or c["status"] == status], dtype=float)
+
+    def best(self):
+        """The best feasible evaluation of an optimisation (lowest objective), or None."""
+        rows = [c for c in self.cases if c["status"] == "ok" and c.get("feasible") == 1
+                and c.get("objective") is not None]
+        return min(rows, key=lambda c: c["objective"]) if rows else None
+
+    def dataframe(self):
+        """The cases as a pandas DataFrame (pandas must be installed), indexed by case id;
+        units in ``df.attrs["units"]``."""
+        import pandas as pd
+
+        df = pd.DataFrame(self.cases, columns=self.columns).set_index("id")
+        df.attrs["units"] = dict(self.units)
+        return df

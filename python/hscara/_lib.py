@@ -42,6 +42,50 @@ class HsMetricInfo(ctypes.Structure):
                 ("description", ctypes.c_char_p)]
 
 
+HS_STUDY_MAX_KEYS = 16  # study.h
+
+
+class HsSweepOptions(ctypes.Structure):
+    """hs_sweep_options of sweep.h."""
+
+    _fields_ = [
+        ("db_path", ctypes.c_char_p),
+        ("jobs", ctypes.c_int),
+        ("fresh", ctypes.c_int),
+        ("keep_records", ctypes.c_int),
+        ("progress", ctypes.c_int),
+        ("max_cases", ctypes.c_long),
+        ("exec_", ctypes.c_void_p),
+    ]
+
+
+class HsSweepStats(ctypes.Structure):
+    """hs_sweep_stats of sweep.h."""
+
+    _fields_ = [
+        ("total", ctypes.c_long),
+        ("stored_before", ctypes.c_long),
+        ("ran", ctypes.c_long),
+        ("failed", ctypes.c_long),
+        ("input_errors", ctypes.c_long),
+        ("wall", ctypes.c_double),
+    ]
+
+
+class HsOptResult(ctypes.Structure):
+    """hs_opt_result of sweep.h."""
+
+    _fields_ = [
+        ("evaluations", ctypes.c_long),
+        ("ran", ctypes.c_long),
+        ("best_id", ctypes.c_long),
+        ("best_objective", ctypes.c_double),
+        ("best_x", ctypes.c_double * HS_STUDY_MAX_KEYS),
+        ("nlopt_code", ctypes.c_int),
+        ("stop_reason", ctypes.c_char_p),
+    ]
+
+
 def _candidates():
     env = os.environ.get("HSCARA_LIBRARY")
     if env:
@@ -123,3 +167,15 @@ hs_model_state_unit = _fn("hs_model_state_unit", _S, _P, _I)
 hs_model_state_scale = _fn("hs_model_state_scale", _D, _P, _I)
 hs_model_command_max = _fn("hs_model_command_max", _D, _P, _I)
 hs_plant_deriv = _fn("hs_plant_deriv", _I, _P, _D, _DP, _DP, _DP, _P)
+
+# studies (sweep.h, study.h): absent from a library built without the study layer
+try:
+    hs_study_open = _fn("hs_study_open", _I, _S, _S, _S, ctypes.POINTER(_P), _E)
+    hs_study_close = _fn("hs_study_close", None, ctypes.POINTER(_P))
+    hs_sweep_run = _fn("hs_sweep_run", _I, _P, ctypes.POINTER(HsSweepOptions),
+                       ctypes.POINTER(HsSweepStats), _E)
+    hs_optimize_run = _fn("hs_optimize_run", _I, _P, ctypes.POINTER(HsSweepOptions),
+                          ctypes.POINTER(HsOptResult), _E)
+    have_studies = True
+except AttributeError:
+    have_studies = False

@@ -149,6 +149,113 @@ def test_solve_ivp_matches_hscara_run():
     assert dp < 1e-3 * np.max(np.abs(r.record["pa1"] - r.record["pb1"]))
 
 
-def test_open_study_is_a_placeholder():
-    with pytest.raises(NotImplementedError):
-        hscara.open_study("study.db")
+GRID_STUDY = """\
+format: 1
+name: py-grid
+scenario: arm-step
+set:
+  solver.duration_s: 0.05
+grid:
+  keys:
+    control.joint1.kp: [4, 8]
+    control.joint2.kp: [3, 6]
+metrics: [max_twist, peak_torque1, peak_torque2, rms_path_error, hydraulic_energy]
+"""
+
+
+def test_sweep_stores_the_full_factorial_and_the_direct_runs_metrics(tmp_path):
+    db = tmp_path / "grid.db"
+    res = hscara.sweep(GRID_STUDY, db, jobs=2)
+    assert res.name == "py-grid" and res.kind == "grid"
+    assert res.study_text == GRID_STUDY
+    assert res.hscara_version == hscara.version()
+    assert len(res) == 4 and [c["status"] for c in res.cases] == ["ok"] * 4
+    pairs = sorted((c["control.joint1.kp"], c["control.joint2.kp"]) for c in res.cases)
+    assert pairs == [(4.0, 3.0), (4.0, 6.0), (8.0, 3.0), (8.0, 6.0)]
+    assert res.metrics["peak_torque1"] == "N m"
+    # every stored metric equals a direct run of the same scenario and keys (a second
+    # path through the library: no worker process, no database)
+    for c in res.cases:
+        s = hscara.Scenario("arm-step")
+        s["solver.duration_s"] = 0.05
+        s["control.joint1.kp"] = c["control.joint1.kp"]
+        s["control.joint2.kp"] = c["control.joint2.kp"]
+        r = s.run()
+        for m in res.metrics:
+            assert c[m] == pytest.approx(r.summary[m], rel=1e-12, abs=1e-300), (c["id"], m)
+    # a larger gain on joint 1 gives a larger peak torque on joint 1 (same joint-2 gain)
+    by = {(c["control.joint1.kp"], c["control.joint2.kp"]): c for c in res.cases}
+    assert by[(8.0, 3.0)]["peak_torque1"] > by[(4.0, 3.0)]["peak_torque1"]
+    # resumable: the same sweep again runs nothing and leaves the same rows
+    again = hscara.sweep(GRID_STUDY, db, jobs=1)
+    assert [(c["id"], c["peak_torque1"]) for c in again.cases] == \
+        [(c["id"], c["peak_torque1"]) for c in res.cases]
+    # a different study against the database is refused unless new=True
+    other = GRID_STUDY.replace("[4, 8]", "[5, 9]")
+    with pytest.raises(hscara.HscaraError):
+        hscara.sweep(other, db, jobs=1)
+    assert len(hscara.sweep(other, db, jobs=1, new=True)) == 4
+
+
+def test_study_dataframe_and_units(tmp_path):
+    pd = pytest.importorskip("pandas")
+    db = tmp_path / "grid.db"
+    hscara.sweep(GRID_STUDY, db, jobs=1)
+    res = hscara.open_study(db)
+    df = res.dataframe()
+    assert isinstance(df, pd.DataFrame) and list(df.index) == [0, 1, 2, 3]
+    assert df.attrs["units"]["rms_path_error"] == "m"
+    assert np.allclose(df["peak_torque1"].to_numpy(), res.column("peak_torque1"))
+    # the database read independently with sqlite3 has the same numbers
+    import sqlite3
+
+    with sqlite3.connect(db) as con:
+        raw = [r[0] for r in con.execute('SELECT "max_twist" FROM cases ORDER BY id')]
+    assert raw == list(df["max_twist"])
+
+
+def test_study_errors(tmp_path):
+    with pytest.raises(FileNotFoundError):
+        hscara.open_study(tmp_path / "none.db")
+    import sqlite3
+
+    other = tmp_path / "other.db"
+    with sqlite3.connect(other) as con:
+        con.execute("CREATE TABLE t(x)")
+    with pytest.raises(hscara.HscaraError, match="not an hscara study database"):
+        hscara.open_study(other)
+    bad = GRID_STUDY.replace("control.joint2.kp", "control.joint2.kq")
+    with pytest.raises(hscara.HscaraError, match="control.joint2.kq"):
+        hscara.sweep(bad, tmp_path / "bad.db")
+    assert not (tmp_path / "bad.db").exists()
+
+
+def test_optimize_stores_every_evaluation_and_the_best(tmp_path):
+    text = """\
+format: 1
+name: py-opt
+scenario: arm-step
+set:
+  solver.duration_s: 0.02
+optimize:
+  algorithm: cobyla
+  variables:
+    control.joint1.kp: {min: 2, max: 10, start: 6}
+  objective:
+    minimize: peak_torque1
+  budget: {evaluations: 12}
+metrics: [peak_torque1]
+"""
+    db = tmp_path / "opt.db"
+    res = hscara.optimize(text, db, jobs=1)
+    assert 1 < len(res) <= 12
+    import sqlite3
+
+    with sqlite3.connect(db) as con:
+        rows = list(con.execute("SELECT objective, peak_torque1, \"control.joint1.kp\" "
+                                "FROM cases WHERE status = 'ok'"))
+    # the objective is the metric itself; the best is the smallest stored
+    assert all(o == pytest.approx(m, rel=1e-12) for o, m, _ in rows)
+    best = res.best()
+    assert best["objective"] == min(o for o, _, _ in rows)
+    assert all(2.0 <= k <= 10.0 for _, _, k in rows)
