@@ -44,6 +44,7 @@
 #include "hscara/arm.h"
 #include "hscara/common.h"
 #include "hscara/timetable.h"
+#include "hscara/motion.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -131,6 +132,7 @@ typedef struct hs_control_params {
                               modifies the set points, phi_f += h/(T + h) (phi - phi_f)
                               (backward Euler); 0 = none (paper 000) */
   hs_open_loop_params open_loop; /* mode open_loop: the command table */
+  hs_motion_params motion; /* feed-forward, pre-compensation, damping (motion.h) */
   hs_evaluation evaluation;/* sampled (default) or continuous */
 } hs_control_params;
 
@@ -157,6 +159,7 @@ typedef struct hs_controller {
   int have_setpoint;       /* 0 until a valid set point exists */
   long ik_failures;        /* samples whose modified set point was unreachable */
   long twist_rejects;      /* samples whose |phi_est| exceeded twist_limit */
+  hs_motion *ext;          /* motion control (motion.h), not owned; NULL = none */
   /* continuous evaluation: offsets of the controller's states in xc, -1 if absent */
   int nxc;                 /* number of states */
   int xc_int[2];           /* PID integral I (command units), when Ti > 0 */

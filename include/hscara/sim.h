@@ -121,7 +121,7 @@ void hs_sim_config_default(hs_sim_config *c);
 
 /* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
 #define HS_MODE_MAX_STATES 4
-#define HS_MODE_MAX_GROUPS 12
+#define HS_MODE_MAX_GROUPS 13 /* 6 per joint, the power unit's supply node */
 #define HS_MODE_NAME_LEN 48
 enum { HS_MODE_COIL, HS_MODE_SPOOL, HS_MODE_CHAMBER, HS_MODE_LEAK, HS_MODE_JOINT };
 typedef struct hs_mode_group {

@@ -43,6 +43,8 @@ extern const hs_cli_command hs_cmd_fmu;
  * wall time in s (for the real-time factor), max_rows 0 for the default. */
 int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_params *p,
                       const hs_experiment *e, double wall, long max_rows);
+extern const hs_cli_command hs_cmd_plan;
+extern const hs_cli_command hs_cmd_compare;
 extern const hs_cli_command hs_cmd_sweep;
 extern const hs_cli_command hs_cmd_results;
 extern const hs_cli_command hs_cmd_optimize;

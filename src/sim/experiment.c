@@ -25,6 +25,8 @@ struct hs_experiment {
   int cam_lazy;
   double cam_q[3];
   hs_sensors sens;
+  hs_twist_sensor tws;   /* optional twist sensor at the column top */
+  hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
   hs_controller ctl;
   hs_traj traj;
   hs_sim_config cfg;
@@ -90,6 +92,8 @@ static const hs_record_column k_columns[HS_REC_NCOL] = {
     {"qa1", "m^3/s", "valve 1 flow into chamber A"},
     {"qa2", "m^3/s", "valve 2 flow into chamber A"},
     {"qs", "m^3/s", "total flow drawn from the supply port by both valves"},
+    {"ps", "Pa", "supply pressure at the valves' P ports, GAUGE (constant unless "
+                 "plant.power_unit.enabled)"},
 };
 
 const hs_record_column *hs_record_columns(void) { return k_columns; }
@@ -124,6 +128,8 @@ static void exp_release(hs_experiment *e) {
   hs_cvode_free(&e->cv);
   hs_dopri_free(&e->dp);
   if (e->have_sens) hs_sensors_free(&e->sens);
+  hs_twist_sensor_free(&e->tws);
+  hs_motion_free(&e->motion);
   hs_model_free(&e->m);
   hs_timetable_free(&e->ref_table);
   hs_timetable_free(&e->cmd_table);
@@ -261,14 +267,36 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
       goto fail;
   }
   if ((rc = hs_traj_init_table(&e->traj, &p->traj, &m->arm, &e->ref_table, err))) goto fail;
+  if ((rc = hs_traj_prepare(&e->traj, m, &p->control.joint[0], err))) goto fail;
+  if (p->traj.kind == HS_TRAJ_CYCLE && p->traj.cycle.cut_force > 0.0) {
+    /* the cutting force opposes the knife's motion relative to the part, during each cut */
+    const hs_traj *tr = &e->traj;
+    hs_ee_load load = {{-p->traj.cycle.cut_force * tr->cycle_e_cut[0],
+                        -p->traj.cycle.cut_force * tr->cycle_e_cut[1]},
+                       0.0, 0.0, tr->cycle_period, p->traj.cycle.count, 5e-3};
+    hs_traj_cycle_cut(tr, 0, &load.t_on, &load.t_off);
+    hs_model_set_load(e->m, &load);
+  }
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if ((rc = hs_controller_init(&e->ctl, &p->control, &m->arm, e->h, umax, err))) goto fail;
   if ((rc = hs_sensors_init(&e->sens, &p->sense, e->h, err))) goto fail;
   e->have_sens = 1;
+  if ((rc = hs_twist_sensor_init(&e->tws, &p->sense, e->h, err))) goto fail;
+  if ((rc = hs_motion_create(&p->control.motion, m, &e->traj, &p->sense, &p->control.joint[0],
+                             e->h, sp->duration, &e->motion, err)))
+    goto fail;
+  e->ctl.ext = e->motion;
+  if (e->motion && p->control.evaluation == HS_EVAL_CONTINUOUS) {
+    rc = hs_error_set(err, HS_EINVAL, "control.evaluation = continuous: does not apply to the "
+                      "motion controllers (feed-forward, pre-compensation, damping, estimator: "
+                      "sampled designs with observers at the sample period); use sampled");
+    goto fail;
+  }
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
   e->have_sim = 1;
   hs_arm_base_point(&m->arm, 0.0, e->a0);
-  e->cam_lazy = p->control.mode == HS_SETPOINT_CONVENTIONAL && p->sense.camera_rate == 0.0 &&
+  e->cam_lazy = !e->motion && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
+                p->sense.camera_rate == 0.0 &&
                 p->sense.camera_latency == 0.0 && p->sense.camera_noise == 0.0;
   const hs_continuous *cont = NULL;
   if (p->control.evaluation == HS_EVAL_CONTINUOUS) {
@@ -353,9 +381,10 @@ fail:
 /* Total supply flow of both valves (m^3/s) and the state's hydraulic extremes. */
 static double supply_flow(const hs_model *m, const double *x) {
   double q = 0.0;
+  const double ps = hs_model_supply_pressure(m, x); /* the power unit's sags */
   for (int i = 0; i < 2; ++i) {
     const hs_valve *v = &m->valve[i];
-    q += hs_valve_supply_flow(v, x[m->off_valve[i] + v->off_spool], m->p_supply,
+    q += hs_valve_supply_flow(v, x[m->off_valve[i] + v->off_spool], ps,
                               x[m->off_pa[i]], x[m->off_pb[i]]);
   }
   return q;
@@ -368,7 +397,7 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   const hs_model *m = e->m;
   if (e->mon.started && !(t > e->mon.t_last)) return;
   const double qs = supply_flow(m, x);
-  const double power = (m->p_supply - m->p_tank) * qs;
+  const double power = (hs_model_supply_pressure(m, x) - m->p_tank) * qs;
   if (!e->mon.started) {
     e->mon.started = 1;
     e->mon.p_min = INFINITY;
@@ -439,6 +468,19 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
     hs_controller_cont_sample(&e->ctl, &in, x + e->m->nx);
     return 0;
   } else {
+    if (e->motion) {
+      /* the motion controller's observers see this sample's instruments and twist */
+      double q[3], qd[3];
+      hs_model_coords(e->m, x, q, qd);
+      hs_motion_sample ms = {t, e->sense.camera_new, {0, 0}, {0, 0}, 0.0, 0};
+      for (int i = 0; i < 2; ++i) {
+        ms.pa[i] = e->sense.pa[i];
+        ms.pb[i] = e->sense.pb[i];
+      }
+      int valid;
+      ms.twist_new = hs_twist_sensor_sample(&e->tws, t, q[0], &ms.twist_sensor, &valid);
+      hs_motion_observe(e->motion, &ms);
+    }
     hs_controller_update(&e->ctl, &in, u);
   }
   if (e->sample_hook) e->sample_hook(e->sample_ctx, t, x, u);
@@ -517,12 +559,12 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
     r[HS_REC_SPOOL1 + i] = spool;
     r[HS_REC_U1 + i] = u[i];
     double qa, qb;
-    hs_valve_flows(v, spool, m->p_supply, m->p_tank, pa, pb, &qa, &qb);
+    hs_valve_flows(v, spool, hs_model_supply_pressure(m, x), m->p_tank, pa, pb, &qa, &qb);
     r[HS_REC_QA1 + i] = qa;
   }
   r[HS_REC_TWIST] = q[0];
   r[HS_REC_TWIST_RATE] = qd[0];
-  r[HS_REC_TWIST_EST] = phi_rec;
+  r[HS_REC_TWIST_EST] = e->motion ? hs_motion_twist_estimate(e->motion) : phi_rec;
   r[HS_REC_X_EE] = ee[0];
   r[HS_REC_Y_EE] = ee[1];
   r[HS_REC_X_REF] = tp.pos[0];
@@ -535,6 +577,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   r[HS_REC_Y_CAM] = cam_rec[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
   r[HS_REC_QS] = supply_flow(m, x);
+  r[HS_REC_PS] = hs_model_supply_pressure(m, x) - HS_P_ATM;
   ++rec->nrow;
   if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
   return 0;
@@ -545,6 +588,8 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   memcpy(e->x, e->x0, sizeof(double) * (size_t)m->nx);
   hs_sensors_reset(&e->sens);
   hs_controller_reset(&e->ctl);
+  hs_twist_sensor_reset(&e->tws);
+  if (e->motion) hs_motion_reset(e->motion);
   memset(&e->sense, 0, sizeof e->sense);
   e->rec.nrow = 0;
   memset(&e->mon, 0, sizeof e->mon);

@@ -111,6 +111,11 @@ static void state_range(const hs_model *m, int i, double *lo, double *hi) {
       return;
     }
   }
+  if (i == m->off_supply) { /* the power unit's supply node (absolute pressure) */
+    *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+    *hi = p_max;
+    return;
+  }
   /* the column: its top (phi, dphi) and interior nodes. A quarter turn of twist is far
    * beyond the yield of any steel column */
   const int is_rate = (m->compliant && i == m->off_qd) ||
@@ -140,6 +145,10 @@ void hs_state_mode_name(const hs_model *m, int i, char *buf, size_t len) {
       snprintf(buf, len, "joint %d", v + 1);
       return;
     }
+  }
+  if (i == m->off_supply) {
+    snprintf(buf, len, "power unit supply node");
+    return;
   }
   snprintf(buf, len, "column torsion modes");
 }
