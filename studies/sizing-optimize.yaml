@@ -7,7 +7,7 @@
 # Run: hscara optimize studies/sizing-optimize.yaml -o sizing-opt.db
 format: 1
 name: sizing-optimize
-scenario: envelope-move.yaml
+scenario: ../scenarios/envelope-move.yaml
 optimize:
   algorithm: multistart
   local: cobyla

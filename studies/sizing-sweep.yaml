@@ -4,7 +4,7 @@
 # table of `hscara reproduce`. Run: hscara sweep studies/sizing-sweep.yaml -o sizing.db
 format: 1
 name: sizing-sweep
-scenario: envelope-move.yaml
+scenario: ../scenarios/envelope-move.yaml
 grid:
   keys:
     plant.supply_pressure_Pa: [14.9e6, 20.7e6]

@@ -194,12 +194,58 @@ static void test_deboning_preset(void **state) {
   hs_experiment_free(&e);
 }
 
+/* hs_record_cut_errors on a synthetic record: 3 mm off during cycle 0's cut, 4 mm during
+ * cycle 1's, 1 m everywhere else (which must not count): max and RMS by hand. */
+static void test_cut_errors_of_a_record(void **state) {
+  (void)state;
+  hs_traj_params p;
+  cycle_params(&p);
+  p.cycle.count = 2;
+  hs_traj tr;
+  init_ok(&tr, &p);
+  enum { N = 2001 };
+  static double data[N * HS_REC_NCOL];
+  memset(data, 0, sizeof data);
+  hs_record r = {HS_REC_NCOL, N, N, data};
+  double c0[2], c1[2];
+  for (int k = 0; k < 2; ++k) hs_traj_cycle_cut(&tr, k, &c0[k], &c1[k]);
+  long in[2] = {0, 0};
+  for (long i = 0; i < N; ++i) {
+    double *row = data + i * HS_REC_NCOL;
+    row[HS_REC_T] = tr.end_time * (double)i / (N - 1);
+    double off = 1.0;
+    for (int k = 0; k < 2; ++k)
+      if (row[HS_REC_T] >= c0[k] && row[HS_REC_T] <= c1[k]) {
+        off = k == 0 ? 3e-3 : 4e-3;
+        ++in[k];
+      }
+    row[HS_REC_X_REF] = 0.4;
+    row[HS_REC_Y_REF] = 0.6;
+    row[HS_REC_X_EE] = 0.4 + 0.6 * off; /* a 3-4-5 split of the offset */
+    row[HS_REC_Y_EE] = 0.6 - 0.8 * off;
+  }
+  assert_true(in[0] > 50 && in[1] > 50);
+  double mx, rms;
+  hs_record_cut_errors(&r, &tr, 0, -1, &mx, &rms);
+  assert_rel(mx, 4e-3, 1e-12, 0.0);
+  const double want =
+      sqrt(((double)in[0] * 9e-6 + (double)in[1] * 16e-6) / (double)(in[0] + in[1]));
+  assert_rel(rms, want, 1e-12, 0.0);
+  hs_record_cut_errors(&r, &tr, 0, 1, &mx, &rms); /* cycle 0 alone */
+  assert_rel(mx, 3e-3, 1e-12, 0.0);
+  assert_rel(rms, 3e-3, 1e-12, 0.0);
+  tr.p.kind = HS_TRAJ_LINE; /* not a cycle: NaN */
+  hs_record_cut_errors(&r, &tr, 0, -1, &mx, &rms);
+  assert_true(isnan(mx) && isnan(rms));
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_period_and_cut_in_conveyor_frame),
       cmocka_unit_test(test_continuity),
       cmocka_unit_test(test_cycle_keys),
       cmocka_unit_test(test_deboning_preset),
+      cmocka_unit_test(test_cut_errors_of_a_record),
   };
   return cmocka_run_group_tests(tests, setup, NULL);
 }

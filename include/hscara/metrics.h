@@ -30,6 +30,13 @@ int hs_metric_index(const char *name);
  * not apply (no wall time measured) is NaN. */
 void hs_summary_metrics(const hs_summary *s, double *values);
 
+/* The deboning cycle's cut errors from a record: the largest and the RMS distance between
+ * the end effector and its reference (m) over the rows inside cycles first..first+n-1's
+ * cuts (hs_traj_cycle_cut; n < 0: every cycle). Both NaN when the trajectory is not a
+ * cycle or no row falls in a cut. */
+void hs_record_cut_errors(const hs_record *r, const hs_traj *tr, int first, int n, double *max,
+                          double *rms);
+
 #ifdef __cplusplus
 }
 #endif

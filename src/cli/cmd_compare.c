@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 
 #include "cli.h"
+#include "hscara/metrics.h"
 #include "hscara/plot.h"
 
 enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET };
@@ -102,22 +103,12 @@ static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
     cycle_row *cr = &out[c];
     memset(cr, 0, sizeof *cr);
     cr->p_min = cr->ps_min = INFINITY;
-    double c0, c1;
-    hs_traj_cycle_cut(tr, c, &c0, &c1);
+    hs_record_cut_errors(rec, tr, c, 1, &cr->cut_max, &cr->cut_rms);
     const double ta = tr->p.start_time + c * P, tb = ta + P;
-    double sum = 0.0, prev_t = NAN, prev_pw = 0.0, home_err = INFINITY;
-    long ncut = 0;
+    double prev_t = NAN, prev_pw = 0.0, home_err = INFINITY;
     for (long k = 0; k < rec->nrow; ++k) {
       const double t = row(rec, k, HS_REC_T);
       if (t < ta - 1e-12 || t > tb + 1e-12) continue;
-      const double ex = row(rec, k, HS_REC_X_EE) - row(rec, k, HS_REC_X_REF);
-      const double ey = row(rec, k, HS_REC_Y_EE) - row(rec, k, HS_REC_Y_REF);
-      if (t >= c0 - 1e-12 && t <= c1 + 1e-12) {
-        const double d = hypot(ex, ey);
-        if (d > cr->cut_max) cr->cut_max = d;
-        sum += d * d;
-        ++ncut;
-      }
       cr->twist = fmax(cr->twist, fabs(row(rec, k, HS_REC_TWIST)));
       for (int j = 0; j < 2; ++j) cr->torque[j] = fmax(cr->torque[j], fabs(row(rec, k, HS_REC_TORQUE1 + j)));
       for (int c2 = HS_REC_PA1; c2 <= HS_REC_PB2; ++c2) {
@@ -133,7 +124,6 @@ static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
       home_err = hypot(row(rec, k, HS_REC_X_EE) - tr->p.cycle.home[0],
                        row(rec, k, HS_REC_Y_EE) - tr->p.cycle.home[1]);
     }
-    cr->cut_rms = ncut > 0 ? sqrt(sum / (double)ncut) : NAN;
     cr->fits = home_err <= 1e-3;
   }
 }
@@ -190,8 +180,6 @@ static int run_one(const move *mv, const char *scheme, result *r, cycle_row *cyc
   r->yr = r->xr + n;
   r->twist_deg = r->yr + n;
   r->err_mm = r->twist_deg + n;
-  double sum = 0.0;
-  long ncut = 0;
   for (long k = 0; k < n; ++k) {
     const double t = row(rec, k, HS_REC_T);
     const double d = hypot(row(rec, k, HS_REC_X_EE) - row(rec, k, HS_REC_X_REF),
@@ -209,19 +197,8 @@ static int run_one(const move *mv, const char *scheme, result *r, cycle_row *cyc
     r->yr[k] = row(rec, k, HS_REC_Y_REF);
     r->twist_deg[k] = row(rec, k, HS_REC_TWIST) / HS_DEG;
     r->err_mm[k] = log10(fmax(1e3 * d, 1e-3));
-    if (tr->p.kind == HS_TRAJ_CYCLE) {
-      for (int c = 0; c < tr->p.cycle.count; ++c) {
-        double c0, c1;
-        hs_traj_cycle_cut(tr, c, &c0, &c1);
-        if (t >= c0 - 1e-12 && t <= c1 + 1e-12) {
-          sum += d * d;
-          ++ncut;
-          r->cut_max = fmax(r->cut_max, d);
-        }
-      }
-    }
   }
-  r->cut_rms = ncut > 0 ? sqrt(sum / (double)ncut) : NAN;
+  hs_record_cut_errors(rec, tr, 0, -1, &r->cut_max, &r->cut_rms);
   *ncyc = 0;
   if (tr->p.kind == HS_TRAJ_CYCLE && cyc) {
     *ncyc = tr->p.cycle.count < 32 ? tr->p.cycle.count : 32;

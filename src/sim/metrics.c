@@ -130,3 +130,29 @@ void hs_summary_metrics(const hs_summary *s, double *values) {
     values[i] = v;
   }
 }
+
+void hs_record_cut_errors(const hs_record *r, const hs_traj *tr, int first, int n, double *max,
+                          double *rms) {
+  *max = *rms = NAN;
+  if (tr->p.kind != HS_TRAJ_CYCLE) return;
+  const int last = n < 0 ? tr->p.cycle.count : first + n;
+  double sum = 0.0, dmax = 0.0;
+  long count = 0;
+  for (int c = first; c < last && c < tr->p.cycle.count; ++c) {
+    double c0, c1;
+    if (hs_traj_cycle_cut(tr, c, &c0, &c1)) continue;
+    for (long k = 0; k < r->nrow; ++k) {
+      const double *row = r->data + k * r->ncol;
+      if (row[HS_REC_T] < c0 - 1e-12 || row[HS_REC_T] > c1 + 1e-12) continue;
+      const double d = hypot(row[HS_REC_X_EE] - row[HS_REC_X_REF],
+                             row[HS_REC_Y_EE] - row[HS_REC_Y_REF]);
+      dmax = fmax(dmax, d);
+      sum += d * d;
+      ++count;
+    }
+  }
+  if (count > 0) {
+    *max = dmax;
+    *rms = sqrt(sum / (double)count);
+  }
+}

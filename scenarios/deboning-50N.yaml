@@ -1,9 +1,10 @@
-# The deboning cycle as a design study: 100 parts/min on a 0.5 m/s conveyor, a 50 N
+# The deboning cycle with its power unit: 100 parts/min on a 0.5 m/s conveyor, a 50 N
 # cutting force, and the power unit that has to feed it (docs/control.md, "Sizing the power
-# unit"). Run it:      build/hscara run studies/deboning.yaml -o out
-# Plan / check it:     build/hscara plan studies/deboning.yaml
-# Vary one key:        build/hscara run studies/deboning.yaml --set plant.power_unit.pump_flow_m3_s=1e-4
-# (A study file format with sweeps is being built separately; this is a scenario file.)
+# unit").
+# Run it:              build/hscara run scenarios/deboning-50N.yaml -o out
+# Plan / check it:     build/hscara plan scenarios/deboning-50N.yaml
+# Vary one key:        build/hscara run scenarios/deboning-50N.yaml --set plant.power_unit.pump_flow_m3_s=1e-4
+# A scenario file; studies/deboning-power-unit.yaml sweeps its power unit.
 base: deboning
 traj:
   cycle:
