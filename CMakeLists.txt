@@ -382,7 +382,7 @@ target_compile_options(hscara_report PRIVATE ${HS_WARN})
 target_compile_definitions(hscara_report PRIVATE HS_HAVE_UPLOT=${HS_HAVE_UPLOT})
 target_link_libraries(hscara_report PUBLIC hscara_io hscara_core)
 target_link_libraries(hscara PRIVATE hscara_report)
-foreach(t IN ITEMS test_report test_plot_cmd test_fmu)
+foreach(t IN ITEMS test_report test_plot_cmd test_fmu test_cli)
   if(TARGET ${t})
     target_link_libraries(${t} PRIVATE hscara_report)
     set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT

@@ -20,6 +20,7 @@
 
 #include "cli/cli.h"
 #include "hscara/io.h"
+#include "report/report.h"
 #include "testutil.h"
 
 static char g_bin[2048];
@@ -523,6 +524,38 @@ static void test_machine_summary_options(void **state) {
   expect_err("--summary xml: expected json or csv");
 }
 
+/* -q means quiet in every command that prints a line on success: nothing on stdout, the
+ * output written all the same. The report and the FMU need pieces a build may lack (the
+ * npm plotting library, the FMU module); without them those two are reported, not run. */
+static void test_quiet_everywhere(void **state) {
+  (void)state;
+  assert_int_equal(hscara("run arm-step --set solver.duration_s=0.02 -q -o q"), 0);
+  assert_string_equal(g_res.out, "");
+  assert_int_equal(hscara("plot q/arm-step.csv theta1 -q -o q/f.png"), 0);
+  assert_string_equal(g_res.out, "");
+  assert_true(file_exists("%s/q/f.png", g_dir));
+  if (hs_report_available()) {
+    assert_int_equal(hscara("report q/arm-step.csv -q -o q/rep"), 0);
+    assert_string_equal(g_res.out, "");
+    assert_true(file_exists("%s/q/rep/index.html", g_dir));
+  } else {
+    print_message("report -q not checked: this build has no plotting library (npm)\n");
+  }
+  char so[2100];
+  snprintf(so, sizeof so, "%s", g_bin);
+  char *slash = strrchr(so, '/');
+  if (slash) snprintf(slash + 1, sizeof so - (size_t)(slash + 1 - so), "hscara_plant.so");
+  if (slash && file_exists("%s", so)) {
+    assert_int_equal(hscara("fmu arm-step -q -o q/a.fmu"), 0);
+    assert_string_equal(g_res.out, "");
+    assert_true(file_exists("%s/q/a.fmu", g_dir));
+  } else {
+    print_message("fmu -q not checked: no FMU module beside %s\n", g_bin);
+  }
+  assert_int_equal(hscara("plot q/arm-step.csv theta1 -o q/g.png"), 0); /* and not quiet */
+  expect_out("q/g.png");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_help_version_list),
@@ -538,6 +571,7 @@ int main(void) {
       cmocka_unit_test(test_output_checked_before_simulating),
       cmocka_unit_test(test_failed_run_names_the_older_record),
       cmocka_unit_test(test_machine_summary_options),
+      cmocka_unit_test(test_quiet_everywhere),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -40,9 +40,10 @@ extern const hs_cli_command hs_cmd_report;
 extern const hs_cli_command hs_cmd_plot;
 extern const hs_cli_command hs_cmd_fmu;
 /* The HTML report of a finished run in dir/index.html (cmd_report.c; also run --report):
- * wall time in s (for the real-time factor), max_rows 0 for the default. */
+ * wall time in s (for the real-time factor), max_rows 0 for the default; quiet: no line
+ * on stdout. */
 int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_params *p,
-                      const hs_experiment *e, double wall, long max_rows);
+                      const hs_experiment *e, double wall, long max_rows, int quiet);
 extern const hs_cli_command hs_cmd_plan;
 extern const hs_cli_command hs_cmd_compare;
 extern const hs_cli_command hs_cmd_sweep;

@@ -7,12 +7,13 @@
 #include "cli.h"
 #include "fmu/export.h"
 
-enum { OPT_SET = 1, OPT_OUT, OPT_LIB, OPT_INPUTS };
+enum { OPT_SET = 1, OPT_OUT, OPT_LIB, OPT_INPUTS, OPT_QUIET };
 
 static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"output", 'o', 1, OPT_OUT},
                                         {"library", 0, 1, OPT_LIB},
                                         {"inputs", 0, 1, OPT_INPUTS},
+                                        {"quiet", 'q', 0, OPT_QUIET},
                                         {NULL, 0, 0, 0}};
 
 /* hscara_plant.so is built beside the hscara executable. */
@@ -32,7 +33,7 @@ static int fmu_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "fmu"};
   hs_cli_scenario sc = {NULL, (const char **)argv, 0};
   const char *out = HS_FMU_MODEL_IDENTIFIER ".fmu", *lib = NULL, *arg;
-  int id, controlled = 0;
+  int id, controlled = 0, quiet = 0;
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     int taken = hs_cli_scenario_arg(&sc, "fmu", id, OPT_SET, arg);
     if (taken < 0) return HS_EXIT_USAGE;
@@ -41,6 +42,7 @@ static int fmu_main(int argc, char **argv) {
     case 'h': fputs(hs_cmd_fmu.usage, stdout); return HS_EXIT_OK;
     case OPT_OUT: out = arg; break;
     case OPT_LIB: lib = arg; break;
+    case OPT_QUIET: quiet = 1; break;
     case OPT_INPUTS:
       if (strcmp(arg, "valves") == 0) controlled = 0;
       else if (strcmp(arg, "references") == 0) controlled = 1;
@@ -74,14 +76,14 @@ static int fmu_main(int argc, char **argv) {
     hs_cli_error("fmu", "%s: %s", name, err.msg);
     return HS_EXIT_USAGE;
   }
-  printf("fmu: %s (FMI 2.0 co-simulation, scenario %s)\n", out, name);
+  if (!quiet) printf("fmu: %s (FMI 2.0 co-simulation, scenario %s)\n", out, name);
   return HS_EXIT_OK;
 }
 
 const hs_cli_command hs_cmd_fmu = {
     "fmu", "export the plant as an FMI 2.0 co-simulation FMU",
     "usage: hscara fmu [SCENARIO|NAME] [--set KEY=VALUE ...] [-o FILE.fmu]\n"
-    "                  [--inputs valves|references] [--library SO]\n"
+    "                  [--inputs valves|references] [--library SO] [--quiet]\n"
     "\n"
     "Writes FILE.fmu (default hscara_plant.fmu): the plant of the scenario (servo valves,\n"
     "vane actuators, arm, twisting column) for FMI 2.0 co-simulation in Simulink,\n"
@@ -107,6 +109,7 @@ const hs_cli_command hs_cmd_fmu = {
     "      --inputs KIND  valves (default): u1, u2 in; references: joint references in,\n"
     "                     hscara's controllers inside\n"
     "      --library SO   the hscara_plant.so to pack (default: beside this executable)\n"
+    "  -q, --quiet        print nothing but errors\n"
     "  -h, --help         this text\n"
     "\n"
     "exit status: 0 ok, 2 usage or input error (nothing is left at FILE).\n",

@@ -10,11 +10,12 @@
 #include "hscara/results.h"
 #include "report/record.h"
 
-enum { OPT_OUT = 1, OPT_X, OPT_SIZE };
+enum { OPT_OUT = 1, OPT_X, OPT_SIZE, OPT_QUIET };
 
 static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
                                         {"x", 'x', 1, OPT_X},
                                         {"size", 0, 1, OPT_SIZE},
+                                        {"quiet", 'q', 0, OPT_QUIET},
                                         {NULL, 0, 0, 0}};
 
 #define MAX_RECORDS 6
@@ -36,7 +37,7 @@ static int is_record_arg(const char *a) {
  * with the CSV of its data beside it, in the directory -o names (default: DB's name
  * without .db). The columns given are the metrics to draw. */
 static int plot_study(const char *db, const char *dir, const char *const *metrics,
-                      int nmetrics) {
+                      int nmetrics, int quiet) {
   char dir_buf[4096];
   if (!dir) {
     size_t n = strlen(db) - 3; /* ".db" */
@@ -49,7 +50,7 @@ static int plot_study(const char *db, const char *dir, const char *const *metric
     hs_cli_error("plot", "%s", err.msg);
     return HS_EXIT_USAGE;
   }
-  printf("%d figures in %s\n", nfig, dir);
+  if (!quiet) printf("%d figures in %s\n", nfig, dir);
   return HS_EXIT_OK;
 }
 
@@ -61,12 +62,13 @@ static const char *base_name(const char *path) {
 static int plot_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "plot"};
   const char *records[MAX_RECORDS], *columns[MAX_COLUMNS], *out = NULL, *xcol = "t", *arg;
-  int nrec = 0, ncol = 0, id, width = 1000, height = 0;
+  int nrec = 0, ncol = 0, id, width = 1000, height = 0, quiet = 0;
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     switch (id) {
     case 'h': fputs(hs_cmd_plot.usage, stdout); return HS_EXIT_OK;
     case OPT_OUT: out = arg; break;
     case OPT_X: xcol = arg; break;
+    case OPT_QUIET: quiet = 1; break;
     case OPT_SIZE:
       if (sscanf(arg, "%dx%d", &width, &height) != 2 || width < 200 || height < 150 ||
           width > 10000 || height > 10000) {
@@ -103,7 +105,7 @@ static int plot_main(int argc, char **argv) {
         hs_cli_error("plot", "%s: a study database is plotted on its own", records[k]);
         return HS_EXIT_USAGE;
       }
-      return plot_study(records[k], out, columns, ncol);
+      return plot_study(records[k], out, columns, ncol, quiet);
     }
 
   /* output file and format from its extension */
@@ -212,8 +214,9 @@ static int plot_main(int argc, char **argv) {
     rc = HS_EXIT_USAGE;
     goto done;
   }
-  printf("%s: %d column%s of %d record%s\n", out, ncol, ncol == 1 ? "" : "s", nrec,
-         nrec == 1 ? "" : "s");
+  if (!quiet)
+    printf("%s: %d column%s of %d record%s\n", out, ncol, ncol == 1 ? "" : "s", nrec,
+           nrec == 1 ? "" : "s");
 done:
   for (int k = 0; k < nrec; ++k) hs_recfile_free(&recs[k]);
   return rc;
@@ -222,8 +225,8 @@ done:
 const hs_cli_command hs_cmd_plot = {
     "plot", "figures of any columns of records (PNG, SVG, PDF)",
     "usage: hscara plot RECORD.csv|RECORD.mat [RECORD ...] [COLUMN ...] [-x COLUMN]\n"
-    "                   [-o FILE.png|FILE.svg|FILE.pdf] [--size WxH]\n"
-    "       hscara plot RESULTS.db [METRIC ...] [-o DIR]\n"
+    "                   [-o FILE.png|FILE.svg|FILE.pdf] [--size WxH] [--quiet]\n"
+    "       hscara plot RESULTS.db [METRIC ...] [-o DIR] [--quiet]\n"
     "\n"
     "Draws the named columns of each record against time (or against the column given\n"
     "with -x, e.g. `-x x_ee y_ee` for the end effector's path, drawn to scale), one panel\n"
@@ -242,6 +245,7 @@ const hs_cli_command hs_cmd_plot = {
     "  -o, --output FILE  the figure; its extension picks the format (default:\n"
     "                     RECORD's name with .png, in the current directory)\n"
     "      --size WxH     pixels for PNG, points for SVG and PDF (default 1000 wide)\n"
+    "  -q, --quiet        print nothing but errors\n"
     "  -h, --help         this text\n"
     "\n"
     "The figure is written to a temporary file and renamed: an error leaves no file.\n"

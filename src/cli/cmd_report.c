@@ -13,11 +13,12 @@
 #include "hscara/results.h"
 #include "report/report.h"
 
-enum { OPT_SET = 1, OPT_OUT, OPT_MAX_ROWS };
+enum { OPT_SET = 1, OPT_OUT, OPT_MAX_ROWS, OPT_QUIET };
 
 static const hs_cli_option options[] = {{"set", 's', 1, OPT_SET},
                                         {"output", 'o', 1, OPT_OUT},
                                         {"max-rows", 0, 1, OPT_MAX_ROWS},
+                                        {"quiet", 'q', 0, OPT_QUIET},
                                         {NULL, 0, 0, 0}};
 
 static int has_suffix(const char *s, const char *suf) {
@@ -77,18 +78,19 @@ static char *scenario_text(const hs_experiment_params *p, const char *name) {
   return buf;
 }
 
-static int write_report(const char *dir, const hs_report_input *in) {
+static int write_report(const char *dir, const hs_report_input *in, int quiet) {
   hs_error err = {0};
   if (hs_report_write(dir, in, &err)) {
     hs_cli_error("report", "%s", err.msg);
     return HS_EXIT_USAGE;
   }
-  printf("report: %s/index.html (%ld rows of %s)\n", dir, in->rec->nrows, in->rec->path);
+  if (!quiet)
+    printf("report: %s/index.html (%ld rows of %s)\n", dir, in->rec->nrows, in->rec->path);
   return HS_EXIT_OK;
 }
 
 int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_params *p,
-                      const hs_experiment *e, double wall, long max_rows) {
+                      const hs_experiment *e, double wall, long max_rows, int quiet) {
   hs_error err = {0};
   hs_recfile rec;
   if (hs_recfile_from_record(hs_experiment_record(e), name, &rec, &err)) {
@@ -106,14 +108,14 @@ int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_par
   hs_report_input in = {HS_REPORT_RUN, &rec, p, "the scenario that was run", m,
                         hs_report_metrics_from_summary(&s, wall, m), "hscara run summary", max_rows,
                         "hscara " HS_CLI_VERSION, NULL};
-  int rc = write_report(dir, &in);
+  int rc = write_report(dir, &in, quiet);
   hs_recfile_free(&rec);
   return rc;
 }
 
 /* A record file: geometry from its embedded scenario, else from the preset it names, else
  * the built-in default (said on the page). */
-static int report_record(const char *path, const char *dir, long max_rows) {
+static int report_record(const char *path, const char *dir, long max_rows, int quiet) {
   hs_error err = {0};
   hs_recfile rec;
   if (hs_recfile_read(path, &rec, &err)) {
@@ -135,7 +137,7 @@ static int report_record(const char *path, const char *dir, long max_rows) {
   hs_report_input in = {HS_REPORT_RUN, &rec, source ? &p : NULL, source, m,
                         hs_report_metrics_from_record(&rec, m), "computed from the record",
                         max_rows, "hscara " HS_CLI_VERSION, NULL};
-  int rc = write_report(dir, &in);
+  int rc = write_report(dir, &in, quiet);
   hs_recfile_free(&rec);
   return rc;
 }
@@ -157,7 +159,7 @@ static int is_regular_file(const char *path) {
 }
 
 /* A study's results database: its table and its figures. */
-static int report_study(const char *path, const char *dir, long max_rows) {
+static int report_study(const char *path, const char *dir, long max_rows, int quiet) {
   int head = sqlite_header(path);
   if (head < 0) {
     hs_cli_error("report", "%s: cannot open: %s", path, strerror(errno));
@@ -183,8 +185,9 @@ static int report_study(const char *path, const char *dir, long max_rows) {
   } else {
     long ok, failed, input;
     hs_results_counts(&r, &ok, &failed, &input);
-    printf("report: %s/index.html (study %s: %ld cases, %ld ok, %ld failed, %ld input errors)\n",
-           dir, r.name, r.nrows, ok, failed, input);
+    if (!quiet)
+      printf("report: %s/index.html (study %s: %ld cases, %ld ok, %ld failed, %ld input "
+             "errors)\n", dir, r.name, r.nrows, ok, failed, input);
   }
   hs_results_free(&r);
   return rc;
@@ -195,7 +198,7 @@ static int report_main(int argc, char **argv) {
   hs_cli_scenario sc = {NULL, (const char **)argv, 0};
   const char *dir = "report", *arg;
   long max_rows = 0;
-  int id;
+  int id, quiet = 0;
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     int taken = hs_cli_scenario_arg(&sc, "report", id, OPT_SET, arg);
     if (taken < 0) return HS_EXIT_USAGE;
@@ -203,6 +206,7 @@ static int report_main(int argc, char **argv) {
     switch (id) {
     case 'h': fputs(hs_cmd_report.usage, stdout); return HS_EXIT_OK;
     case OPT_OUT: dir = arg; break;
+    case OPT_QUIET: quiet = 1; break;
     case OPT_MAX_ROWS: {
       char *end;
       max_rows = strtol(arg, &end, 10);
@@ -234,14 +238,14 @@ static int report_main(int argc, char **argv) {
       hs_cli_error("report", "--set applies to scenarios, not to the study database %s", a);
       return HS_EXIT_USAGE;
     }
-    return report_study(a, dir, max_rows);
+    return report_study(a, dir, max_rows, quiet);
   }
   if (a && (has_suffix(a, ".csv") || has_suffix(a, ".mat"))) {
     if (sc.nsets) {
       hs_cli_error("report", "--set applies to scenarios, not to the record %s", a);
       return HS_EXIT_USAGE;
     }
-    return report_record(a, dir, max_rows);
+    return report_record(a, dir, max_rows, quiet);
   }
   hs_experiment_params p;
   char name[256];
@@ -265,16 +269,16 @@ static int report_main(int argc, char **argv) {
     return rc == HS_EINVAL || rc == HS_EUNREACHABLE ? HS_EXIT_USAGE : HS_EXIT_SIM;
   }
   double wall = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
-  rc = hs_cli_report_run(dir, name, &p, e, wall, max_rows);
+  rc = hs_cli_report_run(dir, name, &p, e, wall, max_rows, quiet);
   hs_experiment_free(&e);
   return rc;
 }
 
 const hs_cli_command hs_cmd_report = {
     "report", "an HTML report: a run (arm animated, plots) or a study's results",
-    "usage: hscara report [SCENARIO|NAME] [--set KEY=VALUE ...] [-o DIR] [--max-rows N]\n"
-    "       hscara report RECORD.csv|RECORD.mat [-o DIR] [--max-rows N]\n"
-    "       hscara report RESULTS.db [-o DIR] [--max-rows N]\n"
+    "usage: hscara report [SCENARIO|NAME] [--set KEY=VALUE ...] [-o DIR] [--max-rows N] [-q]\n"
+    "       hscara report RECORD.csv|RECORD.mat [-o DIR] [--max-rows N] [-q]\n"
+    "       hscara report RESULTS.db [-o DIR] [--max-rows N] [-q]\n"
     "\n"
     "Writes DIR/index.html, one self-contained page that opens from disk without network:\n"
     "the top view of the robot at its true pose (column section, twist dial exaggerated\n"
@@ -298,6 +302,7 @@ const hs_cli_command hs_cmd_report = {
     "  -o, --output DIR   the report's directory, created if needed (default: report)\n"
     "      --max-rows N   record rows (study: cases) kept in the page, every k-th\n"
     "                     (default 4000)\n"
+    "  -q, --quiet        print nothing but errors\n"
     "  -h, --help         this text\n"
     "\n"
     "Also: hscara run ... --report DIR. The page is written to a temporary file and\n"

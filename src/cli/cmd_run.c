@@ -375,7 +375,7 @@ static int run_main(int argc, char **argv) {
     hs_cli_error("run", "%s", err.msg);
     rc = HS_EXIT_USAGE;
   }
-  if (rc == HS_EXIT_OK && report_dir) rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0);
+  if (rc == HS_EXIT_OK && report_dir) rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0, quiet);
   free(scenario);
   hs_experiment_free(&e);
   return rc;
