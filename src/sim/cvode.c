@@ -55,6 +55,7 @@ struct hs_cvode {
   SUNLinearSolver ls;      /* BDF: dense LU */
   SUNNonlinearSolver nls;  /* Adams: fixed point */
   double *x_prev;          /* state at the previous grid event, for the divergence report */
+  double *lo, *hi;         /* the plant states' physical ranges (hs_state_bounds), in x_prev's block */
   double u[2];             /* held controller output */
   int rhs_code;            /* last non-zero code of hs_plant_deriv */
   hs_cvode_stats stats;
@@ -205,7 +206,7 @@ int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continu
   const sunindextype n = (sunindextype)ny;
   const char *what = NULL;
   int flag = 0;
-  s->x_prev = calloc((size_t)ny, sizeof(double));
+  s->x_prev = calloc((size_t)ny + 2u * (size_t)m->nx, sizeof(double));
   s->atol_nominal = calloc((size_t)ny, sizeof(double));
   s->scale = calloc((size_t)ny, sizeof(double));
   s->jwork = calloc((size_t)ny * 2u, sizeof(double));
@@ -214,6 +215,9 @@ int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continu
     goto fail;
   }
   for (int i = 0; i < ny; ++i) s->scale[i] = hs_system_nominal(&s->sys, i);
+  s->lo = s->x_prev + ny;
+  s->hi = s->lo + m->nx;
+  hs_state_bounds(m, s->lo, s->hi);
   if (SUNContext_Create(NULL, &s->sunctx) != 0) {
     what = "SUNContext";
     goto fail;
@@ -434,7 +438,7 @@ int hs_cvode_run(hs_cvode *s, const hs_sim_config *cfg, double *x, const double 
       return solver_failure(s, flag, t_ret, err);
     }
     memcpy(x, y, sizeof(double) * (size_t)n);
-    int bad = hs_state_check(m, x); /* the plant's part of y */
+    int bad = hs_state_check_ranges(m, s->lo, s->hi, x); /* the plant's part of y */
     if (bad >= 0) {
       add_counters(s);
       return hs_error_set(err, HS_EDIVERGED,

@@ -18,6 +18,7 @@ struct hs_dopri {
   int n;
   double *y, *y1, *ysti, *k1, *k2, *k3, *k4, *k5, *k6, *k7, *yint, *atol_nom, *x_prev;
   double *r1, *r2, *r3, *r4, *r5; /* dense output: y0, k1 and h of the last step */
+  double *lo, *hi;                /* the plant states' physical ranges (hs_state_bounds) */
   hs_dopri_stats stats;
 };
 
@@ -46,9 +47,10 @@ int hs_dopri_create(const hs_model *m, const hs_continuous *cont, hs_dopri **out
   }
   double **v[] = {&s->y,  &s->y1, &s->ysti, &s->k1, &s->k2, &s->k3, &s->k4,
                   &s->k5, &s->k6, &s->k7,   &s->yint, &s->atol_nom, &s->x_prev,
-                  &s->r1, &s->r2, &s->r3,   &s->r4, &s->r5};
+                  &s->r1, &s->r2, &s->r3,   &s->r4, &s->r5, &s->lo, &s->hi};
   for (size_t i = 0; i < sizeof v / sizeof v[0]; ++i) *v[i] = b + i * (size_t)n;
   for (int i = 0; i < n; ++i) s->atol_nom[i] = hs_system_nominal(&s->sys, i);
+  hs_state_bounds(m, s->lo, s->hi);
   *out = s;
   return HS_OK;
 }
@@ -224,7 +226,7 @@ int hs_dopri_run(hs_dopri *s, const hs_sim_config *cfg, double *x, const double 
         if (h < s->stats.h_min) s->stats.h_min = h;
         if (h > s->stats.h_max) s->stats.h_max = h;
         s->stats.t = t;
-        int bad = hs_state_check(m, s->y);
+        int bad = hs_state_check_ranges(m, s->lo, s->hi, s->y);
         if (bad >= 0)
           return hs_error_set(err, HS_EDIVERGED,
                               "simulation diverged at t = %.6g s: state %s = %g %s (last good "

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "hscara/sim.h"
+#include "system.h"
 
 void hs_sim_config_default(hs_sim_config *c) {
   c->dt = 1e-5;
@@ -153,46 +154,14 @@ static int state_bounds_check(const hs_model *m, const double *x) {
   return -1;
 }
 
-/* Index of the first state outside [lo, hi], or -1: a branch-free pass that vectorises,
- * then the search only when something is out. */
+/* Index of the first state outside [lo, hi], or -1 (the state is finite here). */
 static int bounds_check_fast(const hs_sim *s, const double *x) {
-  const int n = s->model->nx;
-  const double *restrict lo = s->lo, *restrict hi = s->hi;
-  /* x is outside [lo, hi] iff x - lo or hi - x is negative: an OR of the differences'
-   * bit patterns has its sign bit set then (x - x is +0; the state is finite here) */
-  uint64_t neg = 0;
-  for (int i = 0; i < n; ++i) {
-    double a = x[i] - lo[i], b = hi[i] - x[i];
-    uint64_t ba, bb;
-    memcpy(&ba, &a, sizeof ba);
-    memcpy(&bb, &b, sizeof bb);
-    neg |= ba | bb;
-  }
-  if (!(neg >> 63)) return -1;
-  for (int i = 0; i < n; ++i)
-    if (x[i] < lo[i] || x[i] > hi[i]) return i;
-  return -1;
+  return hs_first_out_of_range(x, s->lo, s->hi, s->model->nx);
 }
-
-/* A double is NaN or Inf iff its exponent bits are all ones. Adding one unit of the
- * exponent's lowest bit to the masked exponent carries into bit 63 exactly then, so an
- * OR over a vector of these has bit 63 set iff some entry is not finite: integer-only
- * and branch-free, which the compiler vectorises (also fused into the RK4 update). */
-static inline uint64_t nonfinite_bits(double v) {
-  const uint64_t exp_mask = 0x7ff0000000000000ull, exp_lsb = 0x0010000000000000ull;
-  uint64_t b;
-  memcpy(&b, &v, sizeof b);
-  return (b & exp_mask) + exp_lsb;
-}
-static inline int any_nonfinite(uint64_t or_of_bits) { return (int)(or_of_bits >> 63); }
 
 int hs_state_check(const hs_model *m, const double *x) {
-  uint64_t any = 0;
-  for (int i = 0; i < m->nx; ++i) any |= nonfinite_bits(x[i]);
-  if (any_nonfinite(any))
-    for (int i = 0; i < m->nx; ++i)
-      if (!isfinite(x[i])) return i;
-  return state_bounds_check(m, x);
+  int bad = hs_first_nonfinite(x, m->nx);
+  return bad >= 0 ? bad : state_bounds_check(m, x);
 }
 
 /* The RK4 stage loops stream the whole state vector and are a large part of a step's
@@ -253,9 +222,9 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
     double xn = xi + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
     x_prev[i] = xi;
     x[i] = xn;
-    any |= nonfinite_bits(xn);
+    any |= hs_nonfinite_bits(xn);
   }
-  *nonfinite = any_nonfinite(any);
+  *nonfinite = hs_any_nonfinite(any);
   *hl = 0.0;
   if (!want_hl) return 0;
   /* a separate pass: a floating-point sum in the update loop would keep it from

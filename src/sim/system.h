@@ -5,6 +5,7 @@
 #define HSCARA_SIM_SYSTEM_H
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #include "hscara/sim.h"
@@ -26,6 +27,57 @@ static inline void hs_system_init(hs_system *s, const hs_model *m, const hs_cont
   s->n = s->nx + s->nc;
 }
 
+/* A double is NaN or Inf iff its exponent bits are all ones. Adding one unit of the
+ * exponent's lowest bit to the masked exponent carries into bit 63 exactly then, so an
+ * OR over a vector of these has bit 63 set iff some entry is not finite: integer-only
+ * and branch-free, which the compiler vectorises (also fused into the RK4 update). */
+static inline uint64_t hs_nonfinite_bits(double v) {
+  const uint64_t exp_mask = 0x7ff0000000000000ull, exp_lsb = 0x0010000000000000ull;
+  uint64_t b;
+  memcpy(&b, &v, sizeof b);
+  return (b & exp_mask) + exp_lsb;
+}
+static inline int hs_any_nonfinite(uint64_t or_of_bits) { return (int)(or_of_bits >> 63); }
+
+/* Index of the first of n entries that is not finite, or -1: the branch-free scan, then
+ * the search only when something is off. */
+static inline int hs_first_nonfinite(const double *x, int n) {
+  uint64_t any = 0;
+  for (int i = 0; i < n; ++i) any |= hs_nonfinite_bits(x[i]);
+  if (hs_any_nonfinite(any))
+    for (int i = 0; i < n; ++i)
+      if (!isfinite(x[i])) return i;
+  return -1;
+}
+
+/* Index of the first finite x_i outside [lo_i, hi_i], or -1: x is outside iff x - lo or
+ * hi - x is negative, so an OR of the differences' bit patterns has its sign bit set
+ * then (x - x is +0); a branch-free pass that vectorises, then the search only when
+ * something is out. */
+static inline int hs_first_out_of_range(const double *restrict x, const double *restrict lo,
+                                        const double *restrict hi, int n) {
+  uint64_t neg = 0;
+  for (int i = 0; i < n; ++i) {
+    double a = x[i] - lo[i], b = hi[i] - x[i];
+    uint64_t ba, bb;
+    memcpy(&ba, &a, sizeof ba);
+    memcpy(&bb, &b, sizeof bb);
+    neg |= ba | bb;
+  }
+  if (!(neg >> 63)) return -1;
+  for (int i = 0; i < n; ++i)
+    if (x[i] < lo[i] || x[i] > hi[i]) return i;
+  return -1;
+}
+
+/* hs_state_check with the ranges of hs_state_bounds computed once (lo, hi): the same
+ * index, without re-deriving every state's range on every call. */
+static inline int hs_state_check_ranges(const hs_model *m, const double *lo, const double *hi,
+                                        const double *x) {
+  int bad = hs_first_nonfinite(x, m->nx);
+  return bad >= 0 ? bad : hs_first_out_of_range(x, lo, hi, m->nx);
+}
+
 /* y' = f(t, y). 0 ok, > 0 recoverable (a trial state with a non-finite derivative),
  * < 0 fatal, as SUNDIALS expects; the same codes for DOPRI5. */
 static inline int hs_system_rhs(void *ctx, double t, const double *y, double *ydot) {
@@ -45,9 +97,7 @@ static inline int hs_system_rhs(void *ctx, double t, const double *y, double *yd
     s->rhs_code = rc;
     return rc;
   }
-  for (int i = 0; i < s->n; ++i)
-    if (!isfinite(ydot[i])) return 1;
-  return 0;
+  return hs_first_nonfinite(ydot, s->n) >= 0 ? 1 : 0;
 }
 
 /* Nominal magnitude of y_i (tolerance and difference scales): the plant's (modes.c), 1
