@@ -386,6 +386,7 @@ foreach(t IN ITEMS test_report test_plot_cmd test_fmu)
                  "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT}")
   endif()
 endforeach()
+
 # hscara_plant.so: the FMU's binary. The plant, its RK4 run loop and the parameter
 # registry compiled again as position-independent code into one module that needs only
 # glibc (libc, libm): no SUNDIALS (CVODE is not used inside the FMU), no other library.
@@ -411,6 +412,95 @@ if(TARGET test_fmu)
   target_link_libraries(test_fmu PRIVATE ${CMAKE_DL_LIBS})
 endif()
 # ==== end of report, plot, fmu block ================================================
+
+# ==== outputs: provenance, fault injection, CSV benchmark, Python tests (begin) ====
+# Version and commit for every output's provenance, on src/io/provenance.c only (a new
+# commit recompiles one file). The commit is `git describe` of the configure-time tree
+# ("-dirty" with uncommitted changes, "unknown" outside git); moving HEAD re-runs CMake.
+set(HSCARA_COMMIT "unknown")
+find_package(Git QUIET)
+if(GIT_FOUND)
+  execute_process(COMMAND ${GIT_EXECUTABLE} describe --always --dirty --abbrev=7 --exclude=*
+                  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} RESULT_VARIABLE hs_git_rc
+                  OUTPUT_VARIABLE hs_git_out OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(hs_git_rc EQUAL 0 AND hs_git_out)
+    set(HSCARA_COMMIT "${hs_git_out}")
+    execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path HEAD --git-path index
+                            --git-path packed-refs
+                    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                    OUTPUT_VARIABLE hs_git_paths OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    execute_process(COMMAND ${GIT_EXECUTABLE} symbolic-ref -q HEAD
+                    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                    OUTPUT_VARIABLE hs_git_ref OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+    if(hs_git_ref)
+      execute_process(COMMAND ${GIT_EXECUTABLE} rev-parse --git-path ${hs_git_ref}
+                      WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                      OUTPUT_VARIABLE hs_git_ref_path OUTPUT_STRIP_TRAILING_WHITESPACE
+                      ERROR_QUIET)
+      string(APPEND hs_git_paths "\n${hs_git_ref_path}")
+    endif()
+    string(REPLACE "\n" ";" hs_git_paths "${hs_git_paths}")
+    foreach(p ${hs_git_paths})
+      get_filename_component(p "${p}" ABSOLUTE BASE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+      if(EXISTS "${p}")
+        set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${p}")
+      endif()
+    endforeach()
+  endif()
+endif()
+set_source_files_properties(src/io/provenance.c PROPERTIES COMPILE_DEFINITIONS
+  "HSCARA_COMMIT_STRING=\"${HSCARA_COMMIT}\"")
+message(STATUS "hscara ${PROJECT_VERSION}, commit ${HSCARA_COMMIT}")
+
+# Fault injection (tests/faultinject/hs_fault.c): an LD_PRELOAD library that fails the
+# N-th write/close/rename of chosen files; test_output runs every output path under it.
+# Never sanitized itself (it only forwards calls), so it loads into either build.
+if(TARGET test_output)
+  add_library(hs_fault MODULE tests/faultinject/hs_fault.c)
+  target_compile_options(hs_fault PRIVATE -fno-sanitize=all)
+  target_link_options(hs_fault PRIVATE -fno-sanitize=all)
+  target_link_libraries(hs_fault PRIVATE ${CMAKE_DL_LIBS})
+  set_target_properties(hs_fault PROPERTIES PREFIX "" INTERPROCEDURAL_OPTIMIZATION OFF)
+  add_dependencies(test_output hs_fault hscara)
+  set_property(TEST test_output APPEND PROPERTY ENVIRONMENT
+               "HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
+endif()
+# test_cli also tests the option parser itself.
+if(TARGET test_cli)
+  target_sources(test_cli PRIVATE src/cli/common.c)
+endif()
+# The CSV writer benchmark needs the io library.
+if(TARGET csv_bench)
+  target_link_libraries(csv_bench PRIVATE ${HS_IO_LIB})
+endif()
+# tests/python/test_provenance.py: the outputs read by pandas and SciPy (Debian's
+# python3-pytest, -pandas, -scipy, installed by scripts/setup.sh). Not in the sanitizer
+# build (its tool's leak checker would need the font-cache suppressions in Python).
+if(HSCARA_BUILD_TESTS)
+  find_program(HS_PROV_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  find_program(HS_PROV_PYTHON python3)
+  set(hs_prov_missing "python3")
+  if(HS_PROV_PYTHON)
+    execute_process(COMMAND ${HS_PROV_PYTHON} -c "import pytest, pandas, scipy.io, numpy"
+                    RESULT_VARIABLE hs_prov_rc OUTPUT_QUIET ERROR_QUIET)
+    set(hs_prov_missing "python3 with pytest, pandas and scipy")
+    if(hs_prov_rc EQUAL 0)
+      set(hs_prov_missing "")
+    endif()
+  endif()
+  if(HSCARA_SANITIZE)
+    message(STATUS "hscara: test_provenance (Python) runs in the Release build only")
+  elseif(hs_prov_missing)
+    message(STATUS "hscara: test_provenance skipped: no ${hs_prov_missing} "
+                   "(scripts/setup.sh installs them)")
+  else()
+    add_test(NAME test_provenance COMMAND ${HS_PROV_PYTHON} -m pytest -q -p no:cacheprovider
+             ${PROJECT_SOURCE_DIR}/tests/python/test_provenance.py)
+    set_tests_properties(test_provenance PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "HSCARA_BIN=$<TARGET_FILE:hscara>;PYTHONDONTWRITEBYTECODE=1")
+  endif()
+endif()
+# ==== outputs (end) ====
 
 # --- fuzz targets (libFuzzer, clang only; scripts/test.sh builds them in build-fuzz) ---
 # The libraries get coverage instrumentation; each target runs as one ctest test with a
