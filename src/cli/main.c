@@ -17,6 +17,8 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_report,
     &hs_cmd_plot,
     &hs_cmd_fmu,
+    &hs_cmd_plan,
+    &hs_cmd_compare,
     &hs_cmd_sweep,
     &hs_cmd_results,
     &hs_cmd_optimize,
