@@ -203,6 +203,18 @@ void hs_experiment_set_progress(hs_experiment *e, hs_progress_fn fn, void *ctx);
 typedef void (*hs_sample_fn)(void *ctx, double t, const double *x, const double u[2]);
 void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx);
 
+/* The closed loop under control.evaluation continuous as one ODE y' = f(t, y) for an
+ * outside integrator (SciPy's solve_ivp through the Python package, a benchmark): y is
+ * the plant state followed by the controller's states, exactly as hs_experiment_run
+ * integrates it. _size: the length of y, or -1 when the experiment is not continuous or
+ * has an instrument that is sampled by nature (camera rate or latency, noise: its hold is
+ * not a function of y). _init: the run's initial y (the plant at rest, the controller's
+ * states without a derivative kick); it resets the instruments and the controller.
+ * _rhs: y' at (t, y); 0 ok, else the derivative's code. Not thread-safe on one e. */
+int hs_experiment_closed_loop_size(const hs_experiment *e);
+int hs_experiment_closed_loop_init(hs_experiment *e, double *y0);
+int hs_experiment_closed_loop_rhs(hs_experiment *e, double t, const double *y, double *ydot);
+
 /* Summary of the last run, computed from the record (and the trajectory for the final
  * target). */
 void hs_experiment_summary(const hs_experiment *e, hs_summary *s);

@@ -27,7 +27,8 @@ import numpy as np
 from . import _lib
 from ._lib import lib as _clib  # noqa: F401  (loaded: fails early with a clear message)
 
-__all__ = ["HscaraError", "Scenario", "Result", "Plant", "version", "presets", "open_study"]
+__all__ = ["HscaraError", "Scenario", "Result", "Plant", "ClosedLoop", "version", "presets",
+           "open_study"]
 
 
 class HscaraError(RuntimeError):
@@ -216,6 +217,11 @@ class Scenario:
         """The scenario's plant for your own solver: a :class:`Plant`."""
         return Plant(self)
 
+    def closed_loop(self):
+        """The scenario's plant and controller under continuous control as one ODE for your
+        own solver: a :class:`ClosedLoop`."""
+        return ClosedLoop(self)
+
 
 class Result:
     """A run's record (``record``: {column: NumPy array}, ``units``, ``descriptions``) and
@@ -324,6 +330,66 @@ class Plant:
     def atol(self, rtol=1e-6):
         """Absolute tolerances per state for an adaptive solver: rtol times each state's
         scale (as hscara's CVODE integrator uses them)."""
+        return rtol * self.scales
+
+
+class ClosedLoop:
+    """Plant and controller of a scenario under ``control.evaluation: continuous`` as one ODE
+    y' = f(t, y), exactly as hscara's own integrators advance it: y is the plant state
+    (``nx`` entries, the order of :class:`Plant`) followed by the controller's states
+    (PID integrals, derivative filters, twist filter). ``y0`` is the run's initial state and
+    ``rhs(t, y)`` the derivative, e.g. for scipy.integrate.solve_ivp. Scenarios with an
+    instrument that is sampled by nature (camera rate or latency, noise) raise HscaraError:
+    their held readings are not a function of y."""
+
+    def __init__(self, scenario):
+        s = scenario.copy()
+        s["control.evaluation"] = "continuous"
+        self._e = ctypes.c_void_p()
+        err = _lib.HsError()
+        _check(_lib.hs_experiment_create(s._p, ctypes.byref(self._e), ctypes.byref(err)), err)
+        self.n = _lib.hs_experiment_closed_loop_size(self._e)
+        if self.n < 0:
+            raise HscaraError(2, "hscara: scenario '%s' has a sampled instrument (camera rate or "
+                              "latency, noise): no closed loop as one ODE" % scenario.name)
+        m = _lib.hs_experiment_model(self._e)
+        self.nx = _lib.hs_model_nx(m)
+        self.names = [_lib.hs_model_state_name(m, i).decode() for i in range(self.nx)]
+        self.names += ["controller_%d" % (i + 1) for i in range(self.n - self.nx)]
+        self.scales = np.array([_lib.hs_model_state_scale(m, i) for i in range(self.nx)] +
+                               [1.0] * (self.n - self.nx))
+        self.y0 = np.zeros(self.n)
+        dp = ctypes.POINTER(ctypes.c_double)
+        _lib.hs_experiment_closed_loop_init(self._e, self.y0.ctypes.data_as(dp))
+        self._ydot = np.zeros(self.n)
+        self._ydot_p = self._ydot.ctypes.data_as(dp)
+        self.evaluations = 0
+
+    def __del__(self):
+        e = getattr(self, "_e", None)
+        if e:
+            _lib.hs_experiment_free(ctypes.byref(e))
+
+    def index(self, name):
+        """Position of the state called name in y."""
+        return self.names.index(name)
+
+    def rhs(self, t, y):
+        """y' = f(t, y), a new NumPy array."""
+        y = np.ascontiguousarray(y, dtype=float)
+        if y.shape != (self.n,):
+            raise ValueError("hscara: y must have %d entries, not %s" % (self.n, y.shape))
+        self.evaluations += 1
+        rc = _lib.hs_experiment_closed_loop_rhs(self._e, float(t),
+                                                y.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                                                self._ydot_p)
+        if rc != 0:
+            raise HscaraError(rc, "hscara: closed-loop derivative failed (code %d) at t = %g s"
+                              % (rc, t))
+        return self._ydot.copy()
+
+    def atol(self, rtol=1e-6):
+        """Absolute tolerances per state: rtol times each state's scale."""
         return rtol * self.scales
 
 

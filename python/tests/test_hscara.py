@@ -152,3 +152,31 @@ def test_solve_ivp_matches_hscara_run():
 def test_open_study_is_a_placeholder():
     with pytest.raises(NotImplementedError):
         hscara.open_study("study.db")
+
+
+def test_closed_loop_matches_the_continuous_run():
+    """The closed loop under continuous control as one ODE (plant and controller states),
+    integrated by SciPy, reproduces hscara's own continuous run (DOPRI5, tight tolerance)."""
+    from scipy.integrate import solve_ivp
+
+    s = hscara.Scenario("rig-p2")
+    s["solver.duration_s"] = 0.05
+    s["control.evaluation"] = "continuous"
+    s["solver.method"] = "dopri5"
+    s["solver.rtol"] = 1e-9
+    r = s.run()
+    cl = s.closed_loop()
+    assert cl.n >= cl.nx and cl.names[: cl.nx] == s.plant().names
+    assert np.array_equal(cl.y0[: cl.nx], s.plant().x0)
+    sol = solve_ivp(cl.rhs, (0.0, r.record["t"][-1]), cl.y0, method="Radau",
+                    t_eval=r.record["t"], rtol=1e-8, atol=cl.atol(1e-8))
+    assert sol.success, sol.message
+    th = sol.y[cl.index("theta1")]
+    moved = np.max(np.abs(r.record["theta1"] - r.record["theta1"][0]))
+    assert moved > 0.01
+    assert np.max(np.abs(th - r.record["theta1"])) < 1e-4 * moved
+    # a scenario whose camera is sampled by nature has no closed loop as one ODE
+    s2 = hscara.Scenario("line-compensated")
+    s2["sense.camera.rate_Hz"] = 100.0
+    with pytest.raises(hscara.HscaraError):
+        s2.closed_loop()

@@ -615,6 +615,30 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   return rc;
 }
 
+int hs_experiment_closed_loop_size(const hs_experiment *e) {
+  if (!e->cont.fn || e->sampler) return -1;
+  return e->m->nx + e->nc;
+}
+
+int hs_experiment_closed_loop_init(hs_experiment *e, double *y0) {
+  if (hs_experiment_closed_loop_size(e) < 0) return HS_EINVAL;
+  hs_sensors_reset(&e->sens);
+  hs_controller_reset(&e->ctl);
+  memcpy(y0, e->x0, sizeof(double) * (size_t)e->m->nx);
+  hs_sense_out so;
+  hs_control_input in;
+  exp_input(e, 0.0, y0, 0, 1, &so, &in);
+  hs_controller_cont_init(&e->ctl, &in, y0 + e->m->nx);
+  return HS_OK;
+}
+
+int hs_experiment_closed_loop_rhs(hs_experiment *e, double t, const double *y, double *ydot) {
+  if (hs_experiment_closed_loop_size(e) < 0) return HS_EINVAL;
+  double u[2];
+  int rc = exp_cont(e, t, y, y + e->m->nx, u, ydot + e->m->nx);
+  return rc ? rc : hs_plant_deriv(e->m, t, y, u, ydot, NULL);
+}
+
 const hs_record *hs_experiment_record(const hs_experiment *e) { return &e->rec; }
 const hs_model *hs_experiment_model(const hs_experiment *e) { return e->m; }
 const hs_traj *hs_experiment_traj(const hs_experiment *e) { return &e->traj; }
