@@ -226,6 +226,53 @@ static void test_joint_step(void **state) {
   assert_true(tp.theta[0] == -0.4 && tp.theta[1] == 0.8);
 }
 
+/* Waypoints (0.6, 0) -> (0.6, 0.4) -> (0.3, 0.4) at 2 m/s from 0.05 s, a 0.1 s dwell. */
+static void three_waypoints(hs_traj_params *q) {
+  hs_traj_params p;
+  hs_traj_params_default(&p);
+  p.kind = HS_TRAJ_WAYPOINTS;
+  p.start_time = 0.05;
+  p.line.speed = 2.0;
+  p.waypoints.count = 3;
+  p.waypoints.point[0][0] = 0.6;
+  p.waypoints.point[0][1] = 0.0;
+  p.waypoints.point[1][0] = 0.6;
+  p.waypoints.point[1][1] = 0.4;
+  p.waypoints.point[2][0] = 0.3;
+  p.waypoints.point[2][1] = 0.4;
+  p.waypoints.dwell = 0.1;
+  *q = p;
+}
+
+/* The memo returns exactly what the evaluation computes, also across a rest, a move, a
+ * dwell and back (waypoints), and for the joint kinds (a square wave's levels). */
+static void test_cached_eval_is_exact(void **state) {
+  (void)state;
+  hs_traj_params p;
+  three_waypoints(&p);
+  for (int kind = 0; kind < 2; ++kind) {
+    if (kind == 1) {
+      p.kind = HS_TRAJ_JOINT_SQUARE;
+      p.square.frequency = 5.0;
+      p.square.centre[1] = 1.0;
+    }
+    hs_traj tr;
+    init_ok(&tr, &p);
+    hs_traj_cache c = {0};
+    int hits = 0;
+    for (int k = 0; k <= 700; ++k) {
+      const double t = 0.001 * k;
+      hs_traj_point a, b;
+      hs_traj_cache before = c;
+      assert_int_equal(hs_traj_eval(&tr, t, &a), HS_OK);
+      assert_int_equal(hs_traj_eval_cached(&tr, &c, t, &b), HS_OK);
+      assert_memory_equal(&a, &b, sizeof a);
+      hits += before.tag != 0 && memcmp(&before.pt, &b, sizeof b) == 0;
+    }
+    assert_true(hits > 100); /* the rests and levels came from the memo */
+  }
+}
+
 /* IK set points and rates: FK of theta is the desired point; theta_rate is the time
  * derivative of theta (central differences). */
 static void test_ik_rates(void **state) {
@@ -259,20 +306,9 @@ static void test_ik_rates(void **state) {
 static void test_waypoints(void **state) {
   (void)state;
   hs_traj_params p;
-  hs_traj_params_default(&p);
-  p.kind = HS_TRAJ_WAYPOINTS;
-  p.start_time = 0.05;
-  p.line.speed = 2.0;
+  three_waypoints(&p);
   p.line.scaling = HS_SCALING_SCURVE;
   p.line.accel_fraction = 0.3;
-  p.waypoints.count = 3;
-  p.waypoints.point[0][0] = 0.6;
-  p.waypoints.point[0][1] = 0.0;
-  p.waypoints.point[1][0] = 0.6;
-  p.waypoints.point[1][1] = 0.4;
-  p.waypoints.point[2][0] = 0.3;
-  p.waypoints.point[2][1] = 0.4;
-  p.waypoints.dwell = 0.1;
   hs_traj tr;
   init_ok(&tr, &p);
   assert_rel(tr.length, 0.7, 1e-12, 0.0);
@@ -347,7 +383,7 @@ int main(void) {
       cmocka_unit_test(test_time_scalings),     cmocka_unit_test(test_square_wave),
       cmocka_unit_test(test_joint_step),        cmocka_unit_test(test_ik_rates),
       cmocka_unit_test(test_waypoints),         cmocka_unit_test(test_unreachable),
-      cmocka_unit_test(test_names),
+      cmocka_unit_test(test_names),            cmocka_unit_test(test_cached_eval_is_exact),
   };
   return cmocka_run_group_tests(tests, setup, NULL);
 }

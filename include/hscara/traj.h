@@ -199,6 +199,16 @@ typedef struct hs_traj_point {
   double theta_acc[2];     /* rad/s^2 */
 } hs_traj_point;
 
+/* A memo for hs_traj_eval_cached, owned by its caller (one per thread): the kinematics
+ * of the last point (the IK of a desired point, the FK of joint set points), which a
+ * reference repeats while it rests before, between and after its moves. Zero it (= {0})
+ * before the first use and whenever tr changes. */
+typedef struct hs_traj_cache {
+  int tag;                 /* 0: empty */
+  double key[6];
+  hs_traj_point pt;
+} hs_traj_cache;
+
 void hs_traj_params_default(hs_traj_params *p);
 /* Validates p (messages name the key: "traj.line.speed = -1 m/s: ..."), computes the
  * timing and checks the whole path is reachable. */
@@ -219,6 +229,9 @@ int hs_traj_needs_prepare(const hs_traj *tr);
  * a successful init; then out holds the last path point's values it could compute),
  * HS_EINVAL before hs_traj_prepare where it is needed. */
 int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out);
+/* The same, bit for bit, reusing c's point where the reference is where it was at the
+ * last call (c may be NULL: no memo). */
+int hs_traj_eval_cached(const hs_traj *tr, hs_traj_cache *c, double t, hs_traj_point *out);
 /* The reference before any motion: the step's `from`, the square wave's low level
  * (centre - span/2 on the selected joints), the path's first point. The experiment
  * starts the arm at rest there by default. */

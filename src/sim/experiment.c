@@ -29,6 +29,7 @@ struct hs_experiment {
   hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
   hs_controller ctl;
   hs_traj traj;
+  hs_traj_cache traj_memo; /* the reference's kinematics while it rests */
   hs_sim_config cfg;
   double h;              /* s, controller sample period */
   double *x0, *x;        /* initial and current state (nx, + nc controller states) */
@@ -438,7 +439,7 @@ static void exp_input(hs_experiment *e, double t, const double *x, int sample, i
     hs_sensors_read(&e->sens, q + 1, ee, so);
   }
   hs_traj_point tp;
-  hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
+  hs_traj_eval_cached(&e->traj, &e->traj_memo, t, &tp); /* reachable: checked at create */
   for (int i = 0; i < 2; ++i) {
     in->theta[i] = so->theta[i];
     in->ee_camera[i] = so->ee_camera[i];
@@ -523,7 +524,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   hs_arm_ee_fixed(&m->arm, q, qd, ee, vel);
   hs_arm_fk(&m->arm, q[1], q[2], fk);
   hs_traj_point tp;
-  hs_traj_eval(&e->traj, t, &tp);
+  hs_traj_eval_cached(&e->traj, &e->traj_memo, t, &tp);
   const double *sp_rec = e->ctl.setpoint;
   double phi_rec = e->ctl.phi_est;
   double cam_rec[2] = {e->sense.ee_camera[0], e->sense.ee_camera[1]};

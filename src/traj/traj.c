@@ -287,7 +287,28 @@ int hs_traj_init_table(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm,
   return HS_OK;
 }
 
-static void fill_joint(const hs_traj *tr, const double th[2], hs_traj_point *out) {
+/* The memo of hs_traj_eval_cached: the kinematics of a point are a pure function of the
+ * point's key (joint set points, or the desired point's position, velocity and
+ * acceleration), compared bit for bit, so a hit returns exactly what the computation
+ * would. tag tells the two kinds of key apart. */
+static int cache_hit(const hs_traj_cache *c, int tag, const double *key, int n,
+                     hs_traj_point *out) {
+  if (!c || c->tag != tag || memcmp(c->key, key, sizeof(double) * (size_t)n) != 0) return 0;
+  *out = c->pt;
+  return 1;
+}
+
+static void cache_store(hs_traj_cache *c, int tag, const double *key, int n,
+                        const hs_traj_point *pt, int rc) {
+  if (!c) return;
+  c->tag = rc == HS_OK ? tag : 0; /* a failure is not memoised */
+  memcpy(c->key, key, sizeof(double) * (size_t)n);
+  c->pt = *pt;
+}
+
+enum { TAG_JOINT = 1, TAG_CART = 2 };
+
+static void fill_joint_uncached(const hs_traj *tr, const double th[2], hs_traj_point *out) {
   out->theta[0] = th[0];
   out->theta[1] = th[1];
   out->theta_rate[0] = out->theta_rate[1] = 0.0;
@@ -300,10 +321,30 @@ static void fill_joint(const hs_traj *tr, const double th[2], hs_traj_point *out
   out->theta_acc[0] = out->theta_acc[1] = 0.0;
 }
 
+static void fill_joint(const hs_traj *tr, hs_traj_cache *c, const double th[2],
+                       hs_traj_point *out) {
+  if (cache_hit(c, TAG_JOINT, th, 2, out)) return;
+  fill_joint_uncached(tr, th, out);
+  cache_store(c, TAG_JOINT, th, 2, out, HS_OK);
+}
+
+static int cart_fill(const hs_traj *tr, hs_traj_cache *c, const double pos[2],
+                     const double vel[2], const double acc[2], hs_traj_point *out) {
+  const double key[6] = {pos[0], pos[1], vel[0], vel[1], acc[0], acc[1]};
+  if (cache_hit(c, TAG_CART, key, 6, out)) return HS_OK;
+  int rc = hs_traj_cart_fill(tr, pos, vel, acc, out);
+  cache_store(c, TAG_CART, key, 6, out, rc);
+  return rc;
+}
+
 int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
+  return hs_traj_eval_cached(tr, NULL, t, out);
+}
+
+int hs_traj_eval_cached(const hs_traj *tr, hs_traj_cache *c, double t, hs_traj_point *out) {
   const hs_traj_params *p = &tr->p;
   if (p->kind == HS_TRAJ_JOINT_STEP) {
-    fill_joint(tr, t < p->start_time ? p->step.from : p->step.to, out);
+    fill_joint(tr, c, t < p->start_time ? p->step.from : p->step.to, out);
     return HS_OK;
   }
   if (p->kind == HS_TRAJ_JOINT_SQUARE) {
@@ -317,13 +358,13 @@ int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
     double th[2];
     for (int i = 0; i < 2; ++i)
       th[i] = sq->centre[i] + ((sq->joints >> i) & 1 ? 0.5 * level * sq->span : 0.0);
-    fill_joint(tr, th, out);
+    fill_joint(tr, c, th, out);
     return HS_OK;
   }
   if (p->kind == HS_TRAJ_TABLE) {
     double th[2], rate[2], J[2][2];
     hs_timetable_eval(tr->table, t, th, rate);
-    fill_joint(tr, th, out);
+    fill_joint(tr, c, th, out);
     hs_arm_jacobian(tr->arm, th[0], th[1], J);
     for (int i = 0; i < 2; ++i) {
       out->theta_rate[i] = rate[i];
@@ -352,7 +393,7 @@ int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
     acc[0] = ddsg * dx;
     acc[1] = ddsg * dy;
   }
-  return hs_traj_cart_fill(tr, pos, vel, acc, out);
+  return cart_fill(tr, c, pos, vel, acc, out);
 }
 
 int hs_traj_cart_fill(const hs_traj *tr, const double pos[2], const double vel[2],
@@ -393,7 +434,7 @@ int hs_traj_eval_initial(const hs_traj *tr, hs_traj_point *out) {
   /* every kind holds its initial value for t < t0; at t0 = 0 evaluate just before */
   const double t0 = tr->p.start_time;
   if (tr->p.kind == HS_TRAJ_JOINT_STEP) {
-    fill_joint(tr, tr->p.step.from, out);
+    fill_joint(tr, NULL, tr->p.step.from, out);
     return HS_OK;
   }
   if (tr->p.kind == HS_TRAJ_JOINT_SQUARE) {
@@ -401,7 +442,7 @@ int hs_traj_eval_initial(const hs_traj *tr, hs_traj_point *out) {
     double th[2];
     for (int i = 0; i < 2; ++i)
       th[i] = sq->centre[i] - ((sq->joints >> i) & 1 ? 0.5 * sq->span : 0.0);
-    fill_joint(tr, th, out);
+    fill_joint(tr, NULL, th, out);
     return HS_OK;
   }
   if (tr->p.kind == HS_TRAJ_TABLE) return hs_traj_eval(tr, tr->table->t[0], out); /* first row */
