@@ -119,8 +119,11 @@ void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in,
 void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
                              const double *xc, double u[2], double *xcdot, double sp_out[2],
                              double *phi_out) {
-  int rej, valid;
-  const double phi = cont_twist(c, in, &rej);
+  int rej = 0, valid;
+  /* the estimate moves the set points (and its filter state) only when compensated; else
+   * it is only reported, and the derivative (phi_out NULL) skips its FK and atan2 */
+  const double phi =
+      c->p.mode == HS_SETPOINT_COMPENSATED || phi_out ? cont_twist(c, in, &rej) : 0.0;
   double phi_f = phi;
   if (c->xc_phi >= 0) {
     phi_f = xc[c->xc_phi];
