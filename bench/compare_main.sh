@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The goal ratios of docs/solvers.md in one run: this build against another (main at an
 # earlier commit, built in a separate directory), alternating runs of the two, medians.
-# Per configuration: the simulation loop's time (the summary's "simulated in X s", wall
-# time of hs_experiment_run) and the whole process's CPU time (user + system, from
+# Per configuration: the simulation loop's CPU time (hs_experiment_run through the build's
+# libhscara.so), its wall time (the summary's "simulated in X s") and the whole process's
+# CPU time (user + system, from
 # getrusage: microseconds); for the continuous-control runs also the real-time factor and
 # the largest end-effector distance over the record from a converged reference (this
 # build, BDF at rtol 1e-10 under continuous control).
@@ -15,7 +16,7 @@
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 exec python3 - "$here/build/hscara" "$1" "${2:-5}" <<'PY'
-import csv, math, os, re, resource, shutil, statistics as st, subprocess, sys, tempfile
+import csv, math, os, re, resource, shutil, statistics as st, subprocess, sys, tempfile, time
 
 new, old, runs = sys.argv[1], sys.argv[2], int(sys.argv[3])
 tmp = tempfile.mkdtemp()
@@ -41,7 +42,38 @@ def once(binary, args):
     loop = float(re.search(r"simulated in ([0-9.e+-]+) s wall", p.stdout).group(1))
     cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     path = [os.path.join(out, f) for f in os.listdir(out) if f.endswith(".csv")][0]
-    return loop, cpu, ee(path)
+    return loop, cpu, ee(path), loop_cpu(binary, args)
+
+def loop_cpu(binary, args):
+    """CPU seconds of hs_experiment_run alone (the goals' "real time in CPU"), through the
+    build's libhscara.so beside its hscara: the summary's loop time is wall time."""
+    import ctypes
+    lib = ctypes.CDLL(os.path.join(os.path.dirname(binary), "libhscara.so"))
+    P = ctypes.c_void_p
+    lib.hs_params_create.restype = P
+    lib.hs_scenario_resolve.argtypes = [ctypes.c_char_p, P, ctypes.c_char_p, ctypes.c_size_t, P]
+    lib.hs_param_set.argtypes = [P, ctypes.c_char_p, P]
+    lib.hs_experiment_create.argtypes = [P, ctypes.POINTER(P), P]
+    lib.hs_experiment_run.argtypes = [P, P]
+    lib.hs_experiment_free.argtypes = [ctypes.POINTER(P)]
+    lib.hs_params_free.argtypes = [ctypes.POINTER(P)]
+    err, name = ctypes.create_string_buffer(8192), ctypes.create_string_buffer(256)
+    p = P(lib.hs_params_create())
+    rest = list(args)
+    if rest and not rest[0].startswith("-"):
+        assert lib.hs_scenario_resolve(rest.pop(0).encode(), p, name, 256, err) == 0, err.raw
+    while rest:
+        assert rest.pop(0) == "--set"
+        assert lib.hs_param_set(p, rest.pop(0).encode(), err) == 0, err.raw
+    e = P()
+    assert lib.hs_experiment_create(p, ctypes.byref(e), err) == 0, err.raw
+    t0 = time.process_time()
+    rc = lib.hs_experiment_run(e, err)
+    t = time.process_time() - t0
+    lib.hs_experiment_free(ctypes.byref(e))
+    lib.hs_params_free(ctypes.byref(p))
+    assert rc == 0, err.raw
+    return t
 
 def ee(path):
     rows = csv.reader(l for l in open(path) if not l.startswith("#"))
@@ -60,30 +92,32 @@ for i in range(runs):
 refs = {"rig-p2": once(new, ["rig-p2"] + REF)[2], "line": once(new, REF)[2]}
 shutil.rmtree(tmp, ignore_errors=True)
 
-med = {k: (st.median(x[0] for x in v), st.median(x[1] for x in v)) for k, v in res.items()}
+med = {k: (st.median(x[0] for x in v), st.median(x[1] for x in v), st.median(x[3] for x in v))
+       for k, v in res.items()}
 print("compare_main: this = %s, main = %s, medians of %d alternating runs" % (new, old, runs))
-print("%-32s %11s %11s %6s %11s %11s %6s" % ("scenario|method", "main loop", "this loop",
-      "ratio", "main CPU", "this CPU", "ratio"))
+print("loop: hs_experiment_run's CPU time (wall: the summary's); process: hscara run's CPU")
+print("%-30s %10s %10s %6s %10s %10s %10s %10s %6s" % ("scenario|method", "main loop",
+      "this loop", "ratio", "main wall", "this wall", "main proc", "this proc", "ratio"))
 for cfg in CFGS:
     o, n = med[("main", cfg)], med[("this", cfg)]
-    print("%-32s %10.4fs %10.4fs %5.2fx %10.4fs %10.4fs %5.2fx" %
-          (cfg, o[0], n[0], o[0] / n[0], o[1], n[1], o[1] / n[1]))
+    print("%-30s %9.4fs %9.4fs %5.2fx %9.4fs %9.4fs %9.4fs %9.4fs %5.2fx" %
+          (cfg, o[2], n[2], o[2] / n[2], o[0], n[0], o[1], n[1], o[1] / n[1]))
 print()
 def verdict(ok):
     return "met" if ok else "NOT met"
 o, n = med[("main", "rig-p2|rk4-sampled")], med[("this", "rig-p2|rk4-sampled")]
-print("goal rig-p2 sampled: loop >= 5x faster than main: %.2fx  %s" % (o[0] / n[0], verdict(o[0] / n[0] >= 5)))
+print("goal rig-p2 sampled: loop >= 5x faster than main: %.2fx  %s" % (o[2] / n[2], verdict(o[2] / n[2] >= 5)))
 print("goal rig-p2 sampled: process >= 3x faster:        %.2fx  %s" % (o[1] / n[1], verdict(o[1] / n[1] >= 3)))
 n = med[("this", "line|rk4-sampled")]
-print("goal line sampled: >= 30x real time:              %.1fx (loop), %.1fx (whole process CPU)  %s"
-      % (1.5 / n[0], 1.5 / n[1], verdict(1.5 / n[0] >= 30)))
+print("goal line sampled: >= 30x real time:              %.1fx (loop CPU), %.1fx (whole process)  %s"
+      % (1.5 / n[2], 1.5 / n[1], verdict(1.5 / n[2] >= 30)))
 for cfg, (_, dur) in CFGS.items():
     if "continuous" not in cfg:
         continue
     case = cfg.split("|")[0]
     e = err_mm(res[("this", cfg)][0][2], refs[case])
-    rtf = dur / med[("this", cfg)][0]
-    print("goal %-6s continuous: >= 500x at <= 0.1 mm:   %.0fx real time (loop; main %.0fx), "
-          "EE error %.3g mm  %s" % (case, rtf, dur / med[("main", cfg)][0], e,
+    rtf = dur / med[("this", cfg)][2]
+    print("goal %-6s continuous: >= 500x at <= 0.1 mm:   %.0fx real time (loop CPU; main %.0fx), "
+          "EE error %.3g mm  %s" % (case, rtf, dur / med[("main", cfg)][2], e,
                                    verdict(rtf >= 500 and e <= 0.1)))
 PY

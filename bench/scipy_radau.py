@@ -7,8 +7,7 @@ integrated by SciPy's Radau in Python, against hscara's own integrator on it (DO
 default). Accuracy: the largest end-effector distance (mm) over the record's rows from a
 converged reference (hscara's BDF at rtol 1e-10). SciPy's tolerance is the loosest of a
 ladder that is at least as accurate as hscara's run; times are CPU seconds of the
-integration alone (medians; hscara's is the wall time of its run loop, never below its
-CPU time), so the ratio is SciPy's time over hscara's.
+integration alone (medians: hs_experiment_run, solve_ivp), so the ratio is SciPy's time over hscara's.
 
 A program to run by hand, not a test (it takes a minute or more):
     HSCARA_LIBRARY=build/libhscara.so PYTHONPATH=python /usr/bin/python3 bench/scipy_radau.py
@@ -57,6 +56,25 @@ def ee_error_mm(ref, x, y):
     return 1e3 * float(np.max(np.hypot(x - ref[0], y - ref[1])))
 
 
+def run_cpu(s):
+    """CPU seconds of one hs_experiment_run of scenario s (creation not counted)."""
+    import ctypes
+    from hscara import _lib
+    e = ctypes.c_void_p()
+    err = _lib.HsError()
+    if _lib.hs_experiment_create(s._p, ctypes.byref(e), ctypes.byref(err)) != 0:
+        raise SystemExit("scipy_radau: %s" % err.msg.decode())
+    try:
+        t0 = time.process_time()
+        rc = _lib.hs_experiment_run(e, ctypes.byref(err))
+        t = time.process_time() - t0
+    finally:
+        _lib.hs_experiment_free(ctypes.byref(e))
+    if rc != 0:
+        raise SystemExit("scipy_radau: %s" % err.msg.decode())
+    return t
+
+
 def cpu(fn, runs):
     times, out = [], None
     for _ in range(runs):
@@ -75,18 +93,16 @@ def run_case(label, runs):
     ref = (ref_run.record["x_ee"], ref_run.record["y_ee"])
 
     s = scenario(name, duration, solver__method=method, solver__rtol=rtol)
-    # the integration alone: the package's clock around hs_experiment_run (wall time, which
-    # on a shared machine is never below the CPU time SciPy is charged)
-    results = [s.run() for _ in range(runs)]
-    r = results[0]
-    t_h = statistics.median(x.wall_time for x in results)
+    r = s.run()
+    # the integration alone: CPU time of hs_experiment_run (as SciPy's is of solve_ivp)
+    t_h = statistics.median(run_cpu(s) for _ in range(runs))
     err_h = ee_error_mm(ref, r.record["x_ee"], r.record["y_ee"])
 
     cl = s.closed_loop()
     best = None
     for tol in LADDER:
         def solve():
-            return solve_ivp(cl.rhs, (0.0, duration), cl.y0, method="Radau", rtol=tol,
+            return solve_ivp(cl.rhs, (0.0, t_rec[-1]), cl.y0, method="Radau", rtol=tol,
                              atol=cl.atol(tol), t_eval=t_rec)
         cl.evaluations = 0
         t0 = time.process_time()
