@@ -61,8 +61,10 @@ typedef struct bench_case {
 static const bench_case k_cases[] = {
     {"rig-p2", "rig-p2", {"solver.duration_s=0.5"}},
     {"arm-step", "arm-step", {"solver.duration_s=0.8"}},
-    {"line N=50", "line-compensated", {"solver.duration_s=0.5"}},
-    {"line N=500", "line-compensated", {"solver.duration_s=0.05", "plant.column.segments=500"}},
+    /* the line's default column is the modal one (k = 2; plant.column.segments only
+     * switches it on): segment columns, whose warping stiffness needs sub-microsecond RK4
+     * steps, are compared with it in bench/column_bench.c */
+    {"line k=2", "line-compensated", {"solver.duration_s=0.5"}},
 };
 
 /* The methods, each as overrides on top of the case's. The reference (first) is BDF at
