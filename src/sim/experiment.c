@@ -29,6 +29,7 @@ struct hs_experiment {
   hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
   hs_controller ctl;
   hs_traj traj;
+  hs_traj_cache traj_memo; /* the reference's kinematics while it rests */
   hs_sim_config cfg;
   double h;              /* s, controller sample period */
   double *x0, *x;        /* initial and current state (nx, + nc controller states) */
@@ -438,7 +439,7 @@ static void exp_input(hs_experiment *e, double t, const double *x, int sample, i
     hs_sensors_read(&e->sens, q + 1, ee, so);
   }
   hs_traj_point tp;
-  hs_traj_eval(&e->traj, t, &tp); /* reachable: checked at create */
+  hs_traj_eval_cached(&e->traj, &e->traj_memo, t, &tp); /* reachable: checked at create */
   for (int i = 0; i < 2; ++i) {
     in->theta[i] = so->theta[i];
     in->ee_camera[i] = so->ee_camera[i];
@@ -523,7 +524,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   hs_arm_ee_fixed(&m->arm, q, qd, ee, vel);
   hs_arm_fk(&m->arm, q[1], q[2], fk);
   hs_traj_point tp;
-  hs_traj_eval(&e->traj, t, &tp);
+  hs_traj_eval_cached(&e->traj, &e->traj_memo, t, &tp);
   const double *sp_rec = e->ctl.setpoint;
   double phi_rec = e->ctl.phi_est;
   double cam_rec[2] = {e->sense.ee_camera[0], e->sense.ee_camera[1]};
@@ -613,6 +614,30 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   if (rc == HS_OK && e->rec.nrow > 0)
     monitor_sample(e, e->rec.data[(e->rec.nrow - 1) * HS_REC_NCOL + HS_REC_T], e->x);
   return rc;
+}
+
+int hs_experiment_closed_loop_size(const hs_experiment *e) {
+  if (!e->cont.fn || e->sampler) return -1;
+  return e->m->nx + e->nc;
+}
+
+int hs_experiment_closed_loop_init(hs_experiment *e, double *y0) {
+  if (hs_experiment_closed_loop_size(e) < 0) return HS_EINVAL;
+  hs_sensors_reset(&e->sens);
+  hs_controller_reset(&e->ctl);
+  memcpy(y0, e->x0, sizeof(double) * (size_t)e->m->nx);
+  hs_sense_out so;
+  hs_control_input in;
+  exp_input(e, 0.0, y0, 0, 1, &so, &in);
+  hs_controller_cont_init(&e->ctl, &in, y0 + e->m->nx);
+  return HS_OK;
+}
+
+int hs_experiment_closed_loop_rhs(hs_experiment *e, double t, const double *y, double *ydot) {
+  if (hs_experiment_closed_loop_size(e) < 0) return HS_EINVAL;
+  double u[2];
+  int rc = exp_cont(e, t, y, y + e->m->nx, u, ydot + e->m->nx);
+  return rc ? rc : hs_plant_deriv(e->m, t, y, u, ydot, NULL);
 }
 
 const hs_record *hs_experiment_record(const hs_experiment *e) { return &e->rec; }
