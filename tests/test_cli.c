@@ -123,7 +123,8 @@ static int setup(void **state) {
   hs_test_tool_path(g_bin, sizeof g_bin); /* the commands run in the scratch directory */
   snprintf(g_dir, sizeof g_dir, "/tmp/hscara_test_cli_XXXXXX");
   assert_non_null(mkdtemp(g_dir));
-  return 0;
+  /* hscara plot (test_quiet_everywhere) draws with PLplot's cairo driver */
+  return hs_test_lsan_for_children(g_dir);
 }
 
 static int teardown(void **state) {

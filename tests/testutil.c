@@ -218,8 +218,7 @@ char *hs_test_alias_bomb(void) {
 
 const char *hs_test_bin(void) {
   static char path[2048];
-  const char *dir = getenv("HSCARA_BIN");
-  snprintf(path, sizeof path, "%s/hscara", dir ? dir : ".");
+  if (!path[0]) hs_test_tool_path(path, sizeof path);
   return path;
 }
 

@@ -95,7 +95,7 @@ void hs_test_put(hs_test_text *t, const char *fmt, ...)
  * expanded. */
 char *hs_test_alias_bomb(void);
 
-/* The hscara tool of the build: $HSCARA_BIN/hscara. */
+/* hs_test_tool_path's path, in a buffer of its own. */
 const char *hs_test_bin(void);
 /* Runs a shell command line in dir, its stderr into dir/err.txt; returns the exit status. */
 int hs_test_sh(const char *dir, const char *fmt, ...)
