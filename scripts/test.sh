@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test suite: Release build + ctest; the installed library's consumer tests (examples
 # through pkg-config and find_package, C and C++, and the Python package); a clang
-# Release build (hscara as a subproject of another CMake project) + ctest; the suite
+# Release LTO build (hscara as a subproject of another CMake project) whose records of
+# every built-in scenario must equal the gcc build's byte for byte; the suite
 # under AddressSanitizer and UndefinedBehaviorSanitizer; then the fuzz targets once
 # (clang). Installs missing packages first.
 set -euo pipefail
@@ -14,12 +15,13 @@ cmake --build "$here/build" -j"$jobs"
 echo "== install: examples and Python against the installed library =="
 bash "$here/scripts/test_install.sh" "$here/build"
 if command -v clang >/dev/null; then
-  echo "== clang build (add_subdirectory, LTO) =="
+  echo "== clang build (add_subdirectory, LTO): its records against gcc's =="
   CC=clang CXX=clang++ cmake -S "$here/tests/consumer" -B "$here/build-clang" \
-        -DHSCARA_SOURCE_DIR="$here" -DHSCARA_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Release \
+        -DHSCARA_SOURCE_DIR="$here" -DHSCARA_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=Release \
         -DHSCARA_WERROR=ON >/dev/null
   cmake --build "$here/build-clang" -j"$jobs"
   (cd "$here/build-clang" && ctest --output-on-failure -j"$jobs")
+  bash "$here/scripts/compare_builds.sh" "$here/build/hscara" "$here/build-clang/hscara/hscara"
 else
   echo "clang not installed: clang build skipped (scripts/setup.sh installs it)"
 fi
