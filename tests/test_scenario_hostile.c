@@ -606,6 +606,34 @@ static int teardown(void **state) {
   return hs_test_scratch_remove(g_dir);
 }
 
+/* A path holding the characters YAML reads as line breaks (U+2028 \\L and U+2029 \\P,
+ * found by fuzz_scenario): printed and read back, the value is the same bytes (raw inside
+ * quotes a reader folds them into a space). */
+static void test_line_separators_print_and_read_back(void **state) {
+  (void)state;
+  hs_experiment_params p, q;
+  hs_experiment_params_default(&p);
+  hs_experiment_params_default(&q);
+  hs_error err = {0};
+  const char *text = "traj:\n  kind: table\n  table: {file: \"a \\L b \\P c.csv\"}\n";
+  assert_int_equal(hs_scenario_read_string(text, "s", &p, &err), HS_OK);
+  assert_string_equal(p.traj.table.file, "a \xE2\x80\xA8 b \xE2\x80\xA9 c.csv");
+  /* U+0085 is a C1 control character: refused with the others */
+  assert_int_not_equal(hs_scenario_read_string("traj:\n  table: {file: \"a\\Nb.csv\"}\n", "s", &q,
+                                               &err), HS_OK);
+  char *buf = NULL;
+  size_t len = 0;
+  FILE *f = open_memstream(&buf, &len);
+  assert_non_null(f);
+  assert_int_equal(hs_scenario_write(f, &p, "t"), 0);
+  assert_int_equal(fclose(f), 0);
+  int rc = hs_scenario_read_string(buf, "printed", &q, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_string_equal(q.traj.table.file, p.traj.table.file);
+  free(buf);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_1_truncated_directive_does_not_hang),
@@ -626,6 +654,7 @@ int main(void) {
       cmocka_unit_test(test_migration_table),
       cmocka_unit_test(test_anchor_after_arena_growth),
       cmocka_unit_test(test_failed_read_changes_nothing),
+      cmocka_unit_test(test_line_separators_print_and_read_back),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

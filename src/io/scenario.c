@@ -454,14 +454,29 @@ static int shared_groups(const char *a, const char *b) {
   }
 }
 
-/* s as a YAML double-quoted string, in place ('"' and '\\' escaped; the registry admits
- * no control characters). Truncated if buf is too small, which a HS_PATH_MAX value
- * never makes it. */
+/* s as a YAML double-quoted string, in place ('"' and '\\' escaped, and the three
+ * characters YAML reads as line breaks, U+0085, U+2028 and U+2029, as \N, \L and \P: raw,
+ * a reader would fold them into a space; the registry admits no control characters).
+ * Truncated if buf is too small, which a HS_PATH_MAX value never makes it. */
 static void quote(char *buf, size_t n) {
   char tmp[VALUE_MAX];
   size_t used = 0;
   tmp[used++] = '"';
   for (const char *c = buf; *c && used + 3 < sizeof tmp; ++c) {
+    const unsigned char u0 = (unsigned char)c[0], u1 = (unsigned char)c[1];
+    const unsigned char u2 = u1 ? (unsigned char)c[2] : 0;
+    if (u0 == 0xC2 && u1 == 0x85) { /* NEL */
+      tmp[used++] = '\\';
+      tmp[used++] = 'N';
+      c += 1;
+      continue;
+    }
+    if (u0 == 0xE2 && u1 == 0x80 && (u2 == 0xA8 || u2 == 0xA9)) { /* LS, PS */
+      tmp[used++] = '\\';
+      tmp[used++] = u2 == 0xA8 ? 'L' : 'P';
+      c += 2;
+      continue;
+    }
     if (*c == '"' || *c == '\\') tmp[used++] = '\\';
     tmp[used++] = *c;
   }
