@@ -10,6 +10,7 @@
 #include <time.h>
 
 #include "cli.h"
+#include "hscara/handles.h"
 #include "hscara/results.h"
 #include "report/report.h"
 
@@ -63,19 +64,11 @@ static char *utc_now(void) {
   return hs_report_strdup(buf);
 }
 
+/* The scenario as YAML, titled with its name (free with free). */
 static char *scenario_text(const hs_experiment_params *p, const char *name) {
-  char *buf = NULL;
-  size_t len = 0;
-  FILE *f = open_memstream(&buf, &len);
-  if (!f) return NULL;
   char title[320];
   snprintf(title, sizeof title, "scenario %s", name);
-  int rc = hs_scenario_write(f, p, title);
-  if (fclose(f) != 0 || rc) {
-    free(buf);
-    return NULL;
-  }
-  return buf;
+  return hs_scenario_to_text(p, title);
 }
 
 static int write_report(const char *dir, const hs_report_input *in, int quiet) {

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 
 #include "cli.h"
+#include "hscara/handles.h"
 
 void hs_cli_error(const char *what, const char *fmt, ...) {
   va_list ap;
@@ -169,14 +170,5 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
 }
 
 char *hs_cli_scenario_text(const hs_experiment_params *p) {
-  char *buf = NULL;
-  size_t len = 0;
-  FILE *f = open_memstream(&buf, &len);
-  if (!f) return NULL;
-  int rc = hs_scenario_write(f, p, NULL);
-  if (fclose(f) != 0 || rc) {
-    free(buf);
-    return NULL;
-  }
-  return buf;
+  return hs_scenario_to_text(p, NULL);
 }

@@ -16,6 +16,7 @@
 #include "../io/scenario_node.h"
 #include "../io/yamltree.h"
 #include "hscara/io.h"
+#include "hscara/handles.h"
 #include "hscara/study.h"
 #include "internal.h"
 
@@ -843,18 +844,9 @@ static void study_limits(hs_yt_limits *lim) {
 }
 
 static char *scenario_text(const hs_experiment_params *p, const char *name) {
-  char *buf = NULL;
-  size_t len = 0;
-  FILE *f = open_memstream(&buf, &len);
-  if (!f) return NULL;
   char title[300];
   snprintf(title, sizeof title, "base scenario %s with the study's overrides", name);
-  int rc = hs_scenario_write(f, p, title);
-  if (fclose(f) != 0 || rc) {
-    free(buf);
-    return NULL;
-  }
-  return buf;
+  return hs_scenario_to_text(p, title);
 }
 
 static int read_root(const sreader *r, const hs_yt_node *root) {
