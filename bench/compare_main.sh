@@ -21,6 +21,7 @@ import csv, math, os, re, resource, shutil, statistics as st, subprocess, sys, t
 new, old, runs = sys.argv[1], sys.argv[2], int(sys.argv[3])
 tmp = tempfile.mkdtemp()
 CONT = ["--set", "control.evaluation=continuous", "--set", "solver.method=dopri5"]
+ROSW = ["--set", "control.evaluation=continuous", "--set", "solver.method=rosenbrock"]
 REF = ["--set", "control.evaluation=continuous", "--set", "solver.method=bdf",
        "--set", "solver.rtol=1e-10"]
 # label: (scenario arguments, simulated s)
@@ -29,7 +30,11 @@ CFGS = {
     "line|rk4-sampled": ([], 1.5),
     "rig-p2|dopri5-continuous-1e-4": (["rig-p2"] + CONT + ["--set", "solver.rtol=1e-4"], 1.0),
     "line|dopri5-continuous-1e-3": (CONT + ["--set", "solver.rtol=1e-3"], 1.5),
+    # the Rosenbrock-W method is newer than main: this build only
+    "rig-p2|rosenbrock-continuous-5e-4": (["rig-p2"] + ROSW + ["--set", "solver.rtol=5e-4"], 1.0),
+    "line|rosenbrock-continuous-5e-4": (ROSW + ["--set", "solver.rtol=5e-4"], 1.5),
 }
+NEW_ONLY = {c for c in CFGS if "rosenbrock" in c}
 
 def once(binary, args):
     out = os.path.join(tmp, "o")
@@ -88,6 +93,8 @@ res = {}
 for i in range(runs):
     for cfg, (args, _) in CFGS.items():
         for tag, binary in (("main", old), ("this", new)):
+            if tag == "main" and cfg in NEW_ONLY:
+                continue
             res.setdefault((tag, cfg), []).append(once(binary, args))
 refs = {"rig-p2": once(new, ["rig-p2"] + REF)[2], "line": once(new, REF)[2]}
 shutil.rmtree(tmp, ignore_errors=True)
@@ -96,11 +103,16 @@ med = {k: (st.median(x[0] for x in v), st.median(x[1] for x in v), st.median(x[3
        for k, v in res.items()}
 print("compare_main: this = %s, main = %s, medians of %d alternating runs" % (new, old, runs))
 print("loop: hs_experiment_run's CPU time (wall: the summary's); process: hscara run's CPU")
-print("%-30s %10s %10s %6s %10s %10s %10s %10s %6s" % ("scenario|method", "main loop",
+print("%-34s %10s %10s %6s %10s %10s %10s %10s %6s" % ("scenario|method", "main loop",
       "this loop", "ratio", "main wall", "this wall", "main proc", "this proc", "ratio"))
 for cfg in CFGS:
-    o, n = med[("main", cfg)], med[("this", cfg)]
-    print("%-30s %9.4fs %9.4fs %5.2fx %9.4fs %9.4fs %9.4fs %9.4fs %5.2fx" %
+    n = med[("this", cfg)]
+    if cfg in NEW_ONLY:
+        print("%-34s %10s %9.4fs %6s %10s %9.4fs %10s %9.4fs %6s" %
+              (cfg, "-", n[2], "-", "-", n[0], "-", n[1], "-"))
+        continue
+    o = med[("main", cfg)]
+    print("%-34s %9.4fs %9.4fs %5.2fx %9.4fs %9.4fs %9.4fs %9.4fs %5.2fx" %
           (cfg, o[2], n[2], o[2] / n[2], o[0], n[0], o[1], n[1], o[1] / n[1]))
 print()
 def verdict(ok):
@@ -117,7 +129,9 @@ for cfg, (_, dur) in CFGS.items():
     case = cfg.split("|")[0]
     e = err_mm(res[("this", cfg)][0][2], refs[case])
     rtf = dur / med[("this", cfg)][2]
-    print("goal %-6s continuous: >= 500x at <= 0.1 mm:   %.0fx real time (loop CPU; main %.0fx), "
-          "EE error %.3g mm  %s" % (case, rtf, dur / med[("main", cfg)][2], e,
+    meth = cfg.split("|")[1]
+    main_rtf = "-" if cfg in NEW_ONLY else "%.0fx" % (dur / med[("main", cfg)][2])
+    print("goal %-6s continuous (%s): >= 500x at <= 0.1 mm: %.0fx real time (loop CPU; main %s), "
+          "EE error %.3g mm  %s" % (case, meth, rtf, main_rtf, e,
                                    verdict(rtf >= 500 and e <= 0.1)))
 PY

@@ -60,6 +60,10 @@ typedef struct bench_case {
 
 static const bench_case k_cases[] = {
     {"rig-p2", "rig-p2", {"solver.duration_s=0.5"}},
+    /* the same with the record every 1 ms instead of the scenario's 0.1 ms: at 10 kHz
+     * the record alone (a controller evaluation per row under continuous control) costs
+     * about 1 ms per 0.5 s simulated */
+    {"rig-p2 1ms", "rig-p2", {"solver.duration_s=0.5", "solver.output_interval_s=1e-3"}},
     {"arm-step", "arm-step", {"solver.duration_s=0.8"}},
     /* the line's default column is the modal one (k = 2; plant.column.segments only
      * switches it on): segment columns, whose warping stiffness needs sub-microsecond RK4
@@ -78,6 +82,16 @@ static const bench_case k_methods[] = {
      {"control.evaluation=continuous", "solver.method=dopri5", "solver.rtol=1e-4"}},
     {"DOPRI5 continuous rtol 1e-6", NULL,
      {"control.evaluation=continuous", "solver.method=dopri5", "solver.rtol=1e-6"}},
+    {"Rosenbrock continuous rtol 1e-3", NULL,
+     {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=1e-3"}},
+    {"Rosenbrock continuous rtol 5e-4", NULL,
+     {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=5e-4"}},
+    {"Rosenbrock continuous rtol 2e-4", NULL,
+     {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=2e-4"}},
+    {"Rosenbrock continuous rtol 1e-4", NULL,
+     {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=1e-4"}},
+    {"Rosenbrock continuous rtol 1e-5", NULL,
+     {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=1e-5"}},
     {"BDF continuous rtol 1e-3", NULL,
      {"control.evaluation=continuous", "solver.method=bdf", "solver.rtol=1e-3"}},
     {"BDF continuous rtol 1e-4", NULL,
@@ -161,19 +175,24 @@ static void rec_error(const bench_out *a, const bench_out *ref, double *ee, doub
   }
 }
 
-static int solvers_table(int runs) {
+static int solvers_table(int runs, const char *only, const char *case_only) {
   printf("hscara_bench --solvers: max EE error (mm) and max twist error (rad) over the record "
          "against the reference (BDF, continuous control, rtol 1e-10), CPU time of the run "
          "(median of %d), real-time factor = simulated / CPU time\n\n", runs);
   printf("%-11s %-32s %12s %12s %10s %10s %9s\n", "case", "method", "EE err mm", "twist err rad",
          "CPU s", "x real time", "steps");
   for (size_t c = 0; c < sizeof k_cases / sizeof k_cases[0]; ++c) {
+    if (case_only && strcmp(k_cases[c].label, case_only) != 0) continue;
     bench_out out[NMETH];
     double dur = 0.0;
     for (int k = 0; k < MAXSET && k_cases[c].set[k]; ++k)
       if (strncmp(k_cases[c].set[k], "solver.duration_s=", 18) == 0)
         dur = atof(k_cases[c].set[k] + 18);
     for (int m = 0; m < NMETH; ++m) {
+      if (m > 0 && only && !strstr(k_methods[m].label, only)) {
+        memset(&out[m], 0, sizeof out[m]);
+        continue;
+      }
       /* the dense BDF costs minutes at N = 500: measured on the smaller cases only */
       const int skip = m == NMETH - 1 && strstr(k_cases[c].label, "500") != NULL;
       if (skip) {
@@ -183,6 +202,7 @@ static int solvers_table(int runs) {
         bench_one(&k_cases[c], &k_methods[m], m == 0 ? 1 : runs, &out[m]);
       }
       if (!out[m].ok) {
+        if (m > 0 && only && !strstr(k_methods[m].label, only)) continue;
         printf("%-11s %-32s %s\n", k_cases[c].label, k_methods[m].label, out[m].msg);
         fflush(stdout);
         continue;
@@ -201,7 +221,8 @@ static int solvers_table(int runs) {
 
 int main(int argc, char **argv) {
   if (argc > 1 && strcmp(argv[1], "--solvers") == 0)
-    return solvers_table(argc > 2 && atoi(argv[2]) > 0 ? atoi(argv[2]) : 3);
+    return solvers_table(argc > 2 && atoi(argv[2]) > 0 ? atoi(argv[2]) : 3,
+                         argc > 3 && argv[3][0] ? argv[3] : NULL, argc > 4 ? argv[4] : NULL);
   int runs = argc > 1 ? atoi(argv[1]) : 7;
   int segments = argc > 2 ? atoi(argv[2]) : 50;
   if (runs < 1) runs = 1;

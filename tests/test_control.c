@@ -241,7 +241,7 @@ static void test_controller_modes(void **state) {
   c_enc[0] = a0[0] + fk[0];
   c_enc[1] = a0[1] + fk[1];
   rot(phi, c_enc, cam);
-  hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}};
+  hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}, 0, {0, 0}};
   double u[2];
   hs_controller_update(&c, &in, u);
   assert_rel(c.phi_est, phi, 1e-9, 1.0);
@@ -299,7 +299,7 @@ static void test_twist_gain_and_filter(void **state) {
     const double umax[2] = {1e9, 1e9};
     hs_controller c;
     assert_int_equal(hs_controller_init(&c, &cp, &arm, h, umax, NULL), HS_OK);
-    hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}};
+    hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}, 0, {0, 0}};
     double u[2];
     for (int k = 1; k <= 30; ++k) {
       hs_controller_update(&c, &in, u);

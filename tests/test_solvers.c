@@ -2,9 +2,13 @@
  *   - sampled vs continuous control: a zero-order hold at period h delays the command by
  *     h/2 on average, so the closed loops differ by O(h): the record difference must
  *     shrink about tenfold per decade of h and be small at h = 10 us;
- *   - Dormand-Prince 5(4) and CVODE BDF (sparse KLU) against RK4 at 10 us (converged,
- *     test_cvode.c) under continuous control on rig-p2 and on the line: within a small
- *     multiple of their tolerance, and closer at a tighter one;
+ *   - Dormand-Prince 5(4), CVODE BDF (sparse KLU) and the Rosenbrock-W ROS34PW2 against
+ *     RK4 at 10 us (converged, test_cvode.c) under continuous control on rig-p2 and on the
+ *     line: within a small multiple of their tolerance, and closer at a tighter one;
+ *   - the Rosenbrock-W method's steps follow the tolerance, not the plant's fastest
+ *     lightly damped mode (the rig's 730 Hz hydraulic resonance holds DOPRI5 at about
+ *     2,000 steps per second): far fewer steps than DOPRI5 at the same accuracy class;
+ *     and under sampled control it reproduces RK4's zero-order-hold run;
  *   - the probed Jacobian pattern of the segment column is the lumped model's stencil,
  *     and its colouring is valid (no two columns of a colour share a row). */
 #define _POSIX_C_SOURCE 200809L
@@ -92,9 +96,9 @@ static void methods_vs_rk4(const char *name, double duration, double tol_ee, dou
   preset(name, duration, &p);
   p.control.evaluation = HS_EVAL_CONTINUOUS;
   run_rec ref = run(&p);
-  const hs_sim_method meth[2] = {HS_METHOD_DOPRI5, HS_METHOD_CVODE_BDF};
-  const char *mname[2] = {"DOPRI5", "BDF (KLU)"};
-  for (int k = 0; k < 2; ++k) {
+  const hs_sim_method meth[3] = {HS_METHOD_DOPRI5, HS_METHOD_CVODE_BDF, HS_METHOD_ROSW};
+  const char *mname[3] = {"DOPRI5", "BDF (KLU)", "Rosenbrock-W"};
+  for (int k = 0; k < 3; ++k) {
     double ee[2], tw[2];
     const double rtol[2] = {1e-6, 1e-9};
     for (int j = 0; j < 2; ++j) {
@@ -125,6 +129,61 @@ static void test_methods_match_rk4_rig(void **state) {
 static void test_methods_match_rk4_line(void **state) {
   (void)state;
   methods_vs_rk4("line-compensated", 0.15, 1e-5, 1e-5);
+}
+
+/* rig-p2 under continuous control, 0.5 s (two edges of the square wave): the
+ * Rosenbrock-W method at rtol 1e-4 within 0.05 mm of RK4 at 10 us, in fewer than a
+ * fifth of DOPRI5's steps at the same tolerance (DOPRI5 is held by the resonance; the
+ * L-stable method is not); at rtol 1e-6 ten times closer. */
+static void test_rosenbrock_steps_follow_accuracy(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  preset("rig-p2", 0.5, &p);
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  run_rec ref = run(&p);
+  p.solver.rtol = 1e-4;
+  p.solver.method = HS_METHOD_DOPRI5;
+  run_rec dp = run(&p);
+  p.solver.method = HS_METHOD_ROSW;
+  run_rec rw = run(&p);
+  p.solver.rtol = 1e-6;
+  run_rec rw6 = run(&p);
+  double ee_dp, ee_rw, ee_rw6, tw;
+  rec_diff(&ref, &dp, &ee_dp, &tw);
+  rec_diff(&ref, &rw, &ee_rw, &tw);
+  rec_diff(&ref, &rw6, &ee_rw6, &tw);
+  print_message("rig-p2 continuous, rtol 1e-4: DOPRI5 %ld steps %.3g mm, Rosenbrock-W %ld steps "
+                "%.3g mm (rtol 1e-6: %ld steps %.3g mm)\n", dp.steps, 1e3 * ee_dp, rw.steps,
+                1e3 * ee_rw, rw6.steps, 1e3 * ee_rw6);
+  assert_true(ee_rw < 5e-5);
+  assert_true(rw.steps * 5 < dp.steps);
+  assert_true(ee_rw6 < 0.1 * ee_rw);
+  free(ref.data);
+  free(dp.data);
+  free(rw.data);
+  free(rw6.data);
+}
+
+/* Sampled control at 1 ms (a zero-order hold): the Rosenbrock-W run ends its steps on
+ * the samples and holds the same commands as RK4 at 10 us, so the two differ only by
+ * integration error. */
+static void test_rosenbrock_sampled_matches_rk4(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  preset("arm-step", 0.3, &p);
+  p.control.sample_period = 1e-3;
+  run_rec ref = run(&p);
+  p.solver.method = HS_METHOD_ROSW;
+  p.solver.rtol = 1e-7;
+  run_rec rw = run(&p);
+  double ee, tw;
+  rec_diff(&ref, &rw, &ee, &tw);
+  print_message("arm-step sampled at 1 ms: Rosenbrock-W rtol 1e-7 (%ld steps) vs RK4 10 us: "
+                "max EE %.3g mm\n", rw.steps, 1e3 * ee);
+  assert_true(ee < 1e-5);
+  assert_true(rw.steps >= 300); /* at least one step per sample */
+  free(ref.data);
+  free(rw.data);
 }
 
 typedef struct col_ctx {
@@ -202,6 +261,8 @@ int main(void) {
       cmocka_unit_test(test_sampled_converges_to_continuous),
       cmocka_unit_test(test_methods_match_rk4_rig),
       cmocka_unit_test(test_methods_match_rk4_line),
+      cmocka_unit_test(test_rosenbrock_steps_follow_accuracy),
+      cmocka_unit_test(test_rosenbrock_sampled_matches_rk4),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -185,6 +185,27 @@ static void test_joint_into_stop(void **state) {
   const int j2 = m->off_q + 1;
   assert_rel(x[j2], xref[j2], 1e-6, 1.0);
   assert_rel(x[m->off_pa[1]], xref[m->off_pa[1]], 1e-3, m->p_supply);
+  /* the L-stable Rosenbrock-W method through the same stop with its own steps (one
+   * sample for the constant command): no subdivision needed, the same end state */
+  hs_rosw *rw = NULL;
+  assert_int_equal(hs_rosw_create(m, NULL, NULL, &rw, &err), HS_OK);
+  hs_sim_config ad = cfg;
+  ad.substeps_auto = 0;
+  ad.control_every = 1000000;
+  ad.rtol = 1e-7;
+  hs_model_rest_state(m, th, x);
+  rc = hs_rosw_run(rw, &ad, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  if (rc) print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  hs_rosw_stats st;
+  hs_rosw_get_stats(rw, &st);
+  print_message("Rosenbrock-W: %ld steps (%ld rejected), longest %.3g s\n", st.steps,
+                st.rejected, st.h_max);
+  assert_true(st.steps < sim.steps / 10);
+  assert_true(hs_joint_in_stop(m, x, 1) > 0);
+  assert_rel(x[j2], xref[j2], 1e-6, 1.0);
+  assert_rel(x[m->off_pa[1]], xref[m->off_pa[1]], 1e-3, m->p_supply);
+  hs_rosw_free(&rw);
   hs_sim_free(&sim);
   free(x);
   hs_model_free(&m);

@@ -74,6 +74,10 @@ int hs_arm_ik(const hs_arm *a, const double p[2], int elbow, double theta[2]);
 
 /* Jacobian dp/dtheta of hs_arm_fk, row-major J[row][col]. */
 void hs_arm_jacobian(const hs_arm *a, double theta1, double theta2, double J[2][2]);
+/* The same, also giving sc = {sin theta1, cos theta1, sin(theta1 + theta2),
+ * cos(theta1 + theta2)}, the values J is made of. */
+void hs_arm_jacobian_sc(const hs_arm *a, double theta1, double theta2, double J[2][2],
+                        double sc[4]);
 
 /* Position of joint 1 (A) in the fixed frame for a column-top twist phi. */
 void hs_arm_base_point(const hs_arm *a, double phi, double pA[2]);
@@ -81,6 +85,10 @@ void hs_arm_base_point(const hs_arm *a, double phi, double pA[2]);
 /* End effector C in the fixed frame: pos = A(phi) + R(phi) fk(theta); vel likewise. */
 void hs_arm_ee_fixed(const hs_arm *a, const double q[3], const double qd[3], double pos[2],
                      double vel[2]);
+/* The same, also giving fk(theta1, theta2) (hs_arm_fk) if fk is not NULL, from the same
+ * sines and cosines; vel may be NULL. */
+void hs_arm_ee_fixed_fk(const hs_arm *a, const double q[3], const double qd[3], double pos[2],
+                        double vel[2], double fk[2]);
 
 /* Mass matrix M (3x3, row-major) and bias h (Coriolis/centripetal) at (q, qd) for the
  * full chain q = (phi, theta1, theta2). The column's own top-node inertia is not in M:

@@ -144,6 +144,9 @@ typedef struct hs_control_input {
   double desired[2];       /* m, desired EE point D in the fixed frame */
   double theta_ref[2];     /* rad, trajectory joint set points = IK(D - A0) */
   double theta_ref_rate[2];/* rad/s, their rates (feedforward) */
+  int have_theta_fk;       /* 1: theta_fk holds hs_arm_fk(theta), saving its sincos; 0:
+                              the controller computes it */
+  double theta_fk[2];      /* m */
 } hs_control_input;
 
 typedef struct hs_controller {

@@ -52,7 +52,8 @@ typedef enum hs_sim_method {
   HS_METHOD_CVODE_BDF,    /* CVODE variable-order BDF, Newton; sparse KLU on a coloured
                              finite-difference Jacobian (dense LU without KLU) */
   HS_METHOD_CVODE_ADAMS,  /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
-  HS_METHOD_DOPRI5        /* Dormand-Prince 5(4), PI step control, dense output */
+  HS_METHOD_DOPRI5,       /* Dormand-Prince 5(4), PI step control, dense output */
+  HS_METHOD_ROSW          /* Rosenbrock-W ROS34PW2, linearly implicit, order 3(2) */
 } hs_sim_method;
 
 /* Continuous control: the controller evaluated inside the derivative, at every stage,
@@ -284,6 +285,36 @@ int hs_dopri_run(hs_dopri *s, const hs_sim_config *cfg, double *x, const double 
                  hs_controller_fn controller, void *cctx, hs_observer_fn observer,
                  void *octx, hs_error *err);
 void hs_dopri_get_stats(const hs_dopri *s, hs_dopri_stats *out);
+
+/* Rosenbrock-W ROS34PW2 (Rang & Angermann 2005): four linearly implicit stages, order 3
+ * with an embedded order-2 error estimate in the weighted RMS norm of the CVODE
+ * tolerances, L-stable, stiffly accurate, order-3 dense output. A W-method: its order
+ * holds with any Jacobian, so J (coloured forward differences on the probed pattern) is
+ * reused for many steps and recomputed after rejected steps; W = I/(h gamma) - J is
+ * factorised (KLU; LAPACK's dense LU without it) only
+ * when the step changes by more than 20 %. For stiff, lightly damped plants under
+ * continuous control (the hydraulic resonances): the steps follow the tolerance, not the
+ * fastest mode. Steps end on controller samples; observer times come from the dense
+ * output. Same contract as hs_sim_run. */
+typedef struct hs_rosw hs_rosw; /* opaque */
+typedef struct hs_rosw_stats {
+  long steps, rejected;   /* accepted and rejected steps */
+  long rhs_evals;         /* derivative evaluations, Jacobians included */
+  long jac_evals;         /* Jacobian evaluations */
+  long lu_factors;        /* LU factorisations of W */
+  double h_min, h_max;    /* s, smallest and largest accepted step */
+  double t;               /* s, time reached */
+} hs_rosw_stats;
+/* y_probe (optional): the run's initial state (y = (x, xc)), one of the states the
+ * Jacobian's pattern is probed at (see hs_cvode_create_ex); the probes call cont->fn,
+ * which must be ready. */
+int hs_rosw_create(const hs_model *m, const hs_continuous *cont, const double *y_probe,
+                   hs_rosw **out, hs_error *err);
+void hs_rosw_free(hs_rosw **s);
+int hs_rosw_run(hs_rosw *s, const hs_sim_config *cfg, double *x, const double u0[2],
+                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
+                hs_error *err);
+void hs_rosw_get_stats(const hs_rosw *s, hs_rosw_stats *out);
 
 /* Validates a run's configuration and initial state (the checks every integrator makes
  * before its first step): HS_EINVAL naming the key or the state. */

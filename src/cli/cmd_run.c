@@ -99,6 +99,7 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
           p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
           : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
           : p->solver.method == HS_METHOD_DOPRI5      ? "DOPRI5"
+          : p->solver.method == HS_METHOD_ROSW        ? "Rosenbrock-W ROS34PW2"
                                                       : "RK4");
   fprintf(f, "  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
           s->max_twist, s->max_twist_time);

@@ -68,6 +68,16 @@ const char *hs_evaluation_name(hs_evaluation e) {
   return e == HS_EVAL_CONTINUOUS ? "continuous" : e == HS_EVAL_SAMPLED ? "sampled" : "?";
 }
 
+/* fk of the measured joint angles: the caller's, when it has it */
+static void encoder_fk(const hs_controller *c, const hs_control_input *in, double fk[2]) {
+  if (in->have_theta_fk) {
+    fk[0] = in->theta_fk[0];
+    fk[1] = in->theta_fk[1];
+  } else {
+    hs_arm_fk(c->arm, in->theta[0], in->theta[1], fk);
+  }
+}
+
 /* The twist estimate the set points see (before the filter), with the sampled
  * fallback for an implausible one; *rejected set if it was. */
 static double cont_twist(const hs_controller *c, const hs_control_input *in, int *rejected) {
@@ -75,7 +85,7 @@ static double cont_twist(const hs_controller *c, const hs_control_input *in, int
   *rejected = 0;
   if (in->camera_valid) {
     double fk[2];
-    hs_arm_fk(c->arm, in->theta[0], in->theta[1], fk);
+    encoder_fk(c, in, fk);
     double c_enc[2] = {c->a0[0] + fk[0], c->a0[1] + fk[1]};
     phi = hs_twist_estimate(c_enc, in->ee_camera);
     if (c->p.twist_limit > 0.0 && fabs(phi) > c->p.twist_limit) {
@@ -203,8 +213,7 @@ double hs_twist_estimate(const double c_enc[2], const double c_cam[2]) {
 int hs_setpoint_modify(const hs_arm *arm, const double d[2], double phi, int elbow,
                        double theta[2]) {
   /* D_local = R(-phi) (D - A(phi)) = R(-phi) D - A0, since A(phi) = R(phi) A0 */
-  double a0[2];
-  hs_arm_base_point(arm, 0.0, a0);
+  const double a0[2] = {arm->d[0][0], arm->d[0][1]}; /* hs_arm_base_point at phi = 0 */
   double cph = cos(phi), sph = sin(phi);
   double local[2] = {cph * d[0] + sph * d[1] - a0[0], -sph * d[0] + cph * d[1] - a0[1]};
   return hs_arm_ik(arm, local, elbow, theta);
@@ -217,7 +226,7 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
     double phi = 0.0;
     if (in->camera_valid) {
       double fk[2];
-      hs_arm_fk(c->arm, in->theta[0], in->theta[1], fk);
+      encoder_fk(c, in, fk);
       double c_enc[2] = {c->a0[0] + fk[0], c->a0[1] + fk[1]};
       phi = hs_twist_estimate(c_enc, in->ee_camera);
       if (c->p.twist_limit > 0.0 && fabs(phi) > c->p.twist_limit) {

@@ -532,6 +532,7 @@ static int fmu_controller(void *ctx, double t_rel, const double *x, double u[2])
     in.theta_ref_rate[i] = c->ref[2 + i];
   }
   in.camera_valid = c->sense.camera_valid;
+  in.have_theta_fk = 0;
   hs_controller_update(&c->ctl, &in, u);
   return 0;
 }

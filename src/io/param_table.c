@@ -73,6 +73,7 @@ static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
                                                {"bdf", HS_METHOD_CVODE_BDF},
                                                {"adams", HS_METHOD_CVODE_ADAMS},
                                                {"dopri5", HS_METHOD_DOPRI5},
+                                               {"rosenbrock", HS_METHOD_ROSW},
                                                {NULL, 0}};
 static const hs_param_enum evaluations[] = {
     {"sampled", HS_EVAL_SAMPLED}, {"continuous", HS_EVAL_CONTINUOUS}, {NULL, 0}};
@@ -438,7 +439,9 @@ static const hs_param_info table[] = {
         "record row spacing, a multiple of solver.dt_s"),
     ENUM("solver.method", solver.method, solver_methods,
          "integrator: rk4 (fixed step dt), bdf (CVODE BDF, stiff, sparse KLU), adams (CVODE "
-         "Adams) or dopri5 (Dormand-Prince 5(4), adaptive, non-stiff)"),
+         "Adams), dopri5 (Dormand-Prince 5(4), adaptive, non-stiff) or rosenbrock (Rosenbrock-W "
+         "ROS34PW2, adaptive, linearly implicit: stiff, oscillatory plants under continuous "
+         "control)"),
     DBL("solver.rtol", solver.rtol, "-", 0, 0.1, 0u,
         "CVODE relative tolerance, >= 1e-12; 0 = 1e-6"),
     DBL("solver.atol_scale", solver.atol_scale, "-", 0, 1e6, 0u,

@@ -110,10 +110,37 @@ int hs_arm_init(hs_arm *a, const hs_arm_params *p, hs_error *err) {
   return HS_OK;
 }
 
-void hs_arm_fk(const hs_arm *a, double theta1, double theta2, double p[2]) {
+/* sin and cos of theta1 and theta1 + theta2, computed once for the FK and its Jacobian
+ * (libm's sincos is a large part of a kinematic evaluation's time) */
+typedef struct arm_trig {
+  double s1, c1, s12, c12;
+} arm_trig;
+
+static void arm_trig_of(double theta1, double theta2, arm_trig *tr) {
+  tr->s1 = sin(theta1);
+  tr->c1 = cos(theta1);
+  tr->s12 = sin(theta1 + theta2);
+  tr->c12 = cos(theta1 + theta2);
+}
+
+static void fk_of(const hs_arm *a, const arm_trig *tr, double p[2]) {
   const double a1 = a->p.link_length[0], a2 = a->p.link_length[1];
-  p[0] = a1 * cos(theta1) + a2 * cos(theta1 + theta2);
-  p[1] = a1 * sin(theta1) + a2 * sin(theta1 + theta2);
+  p[0] = a1 * tr->c1 + a2 * tr->c12;
+  p[1] = a1 * tr->s1 + a2 * tr->s12;
+}
+
+static void jacobian_of(const hs_arm *a, const arm_trig *tr, double J[2][2]) {
+  const double a1 = a->p.link_length[0], a2 = a->p.link_length[1];
+  J[0][0] = -a1 * tr->s1 - a2 * tr->s12;
+  J[0][1] = -a2 * tr->s12;
+  J[1][0] = a1 * tr->c1 + a2 * tr->c12;
+  J[1][1] = a2 * tr->c12;
+}
+
+void hs_arm_fk(const hs_arm *a, double theta1, double theta2, double p[2]) {
+  arm_trig tr;
+  arm_trig_of(theta1, theta2, &tr);
+  fk_of(a, &tr, p);
 }
 
 int hs_arm_ik(const hs_arm *a, const double p[2], int elbow, double theta[2]) {
@@ -132,13 +159,20 @@ int hs_arm_ik(const hs_arm *a, const double p[2], int elbow, double theta[2]) {
 }
 
 void hs_arm_jacobian(const hs_arm *a, double theta1, double theta2, double J[2][2]) {
-  const double a1 = a->p.link_length[0], a2 = a->p.link_length[1];
-  double s1 = sin(theta1), c1 = cos(theta1);
-  double s12 = sin(theta1 + theta2), c12 = cos(theta1 + theta2);
-  J[0][0] = -a1 * s1 - a2 * s12;
-  J[0][1] = -a2 * s12;
-  J[1][0] = a1 * c1 + a2 * c12;
-  J[1][1] = a2 * c12;
+  arm_trig tr;
+  arm_trig_of(theta1, theta2, &tr);
+  jacobian_of(a, &tr, J);
+}
+
+void hs_arm_jacobian_sc(const hs_arm *a, double theta1, double theta2, double J[2][2],
+                        double sc[4]) {
+  arm_trig tr;
+  arm_trig_of(theta1, theta2, &tr);
+  jacobian_of(a, &tr, J);
+  sc[0] = tr.s1;
+  sc[1] = tr.c1;
+  sc[2] = tr.s12;
+  sc[3] = tr.c12;
 }
 
 void hs_arm_base_point(const hs_arm *a, double phi, double pA[2]) {
@@ -149,15 +183,26 @@ void hs_arm_base_point(const hs_arm *a, double phi, double pA[2]) {
 
 void hs_arm_ee_fixed(const hs_arm *a, const double q[3], const double qd[3], double pos[2],
                      double vel[2]) {
+  hs_arm_ee_fixed_fk(a, q, qd, pos, vel, NULL);
+}
+
+void hs_arm_ee_fixed_fk(const hs_arm *a, const double q[3], const double qd[3], double pos[2],
+                        double vel[2], double fk[2]) {
   double local[2], J[2][2];
-  hs_arm_fk(a, q[1], q[2], local);
+  arm_trig tr;
+  arm_trig_of(q[1], q[2], &tr);
+  fk_of(a, &tr, local);
+  if (fk) {
+    fk[0] = local[0];
+    fk[1] = local[1];
+  }
   local[0] += a->d[0][0];
   local[1] += a->d[0][1];
   double c = cos(q[0]), s = sin(q[0]);
   pos[0] = c * local[0] - s * local[1];
   pos[1] = s * local[0] + c * local[1];
   if (vel) {
-    hs_arm_jacobian(a, q[1], q[2], J);
+    jacobian_of(a, &tr, J);
     double vl0 = J[0][0] * qd[1] + J[0][1] * qd[2];
     double vl1 = J[1][0] * qd[1] + J[1][1] * qd[2];
     /* d/dt R(phi) x = phidot E R(phi) x + R(phi) xdot, E = rotation by +90 deg */

@@ -93,67 +93,6 @@ static int cvode_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *
   return rc < 0 ? -1 : rc;
 }
 
-/* Probe states for the pattern: every branch of the model taken somewhere (stops engaged
- * either side, lands open either way, pressures apart), plus a perturbed rest state. */
-static int probe_pattern(hs_cvode *s, const double *y_probe, hs_error *err) {
-  const hs_model *m = s->model;
-  const int n = s->sys.n, nx = m->nx, jq = m->compliant ? 1 : 0;
-  double *buf = calloc((size_t)n * 4u, sizeof(double));
-  if (!buf) return hs_error_set(err, HS_ENOMEM, "cvode: cannot allocate the probe states");
-  const double *probes[4] = {buf, buf + n, buf + 2 * n, buf + 3 * n};
-  const int np = y_probe ? 4 : 3;
-  if (y_probe)
-    for (int i = 0; i < n; ++i) buf[3 * n + i] = y_probe[i] + 1e-6 * s->scale[i];
-  double th[2];
-  for (int i = 0; i < 2; ++i)
-    th[i] = 0.5 * (m->actuator[i].p.angle_min + m->actuator[i].p.angle_max);
-  uint64_t r = 0x9e3779b97f4a7c15ull;
-  for (int p = 0; p < 3; ++p) {
-    double *y = buf + p * n;
-    hs_model_rest_state(m, th, y);
-    for (int i = 0; i < n; ++i) { /* a small irregular offset: no accidental symmetry */
-      r ^= r << 13;
-      r ^= r >> 7;
-      r ^= r << 17;
-      y[i] += 1e-3 * s->scale[i] * ((double)(r >> 11) * 0x1.0p-53 - 0.5);
-    }
-    if (p == 0) continue;
-    const double sg = p == 1 ? 1.0 : -1.0;
-    for (int i = 0; i < 2; ++i) {
-      const hs_actuator_params *ap = &m->actuator[i].p;
-      y[m->off_q + jq + i] = sg > 0 ? ap->angle_max + 0.01 : ap->angle_min - 0.01;
-      y[m->off_qd + jq + i] = 0.1 * sg;
-      y[m->off_valve[i] + m->valve[i].off_spool] = 0.6 * sg;
-      y[m->off_pa[i]] = (0.5 + 0.3 * sg) * m->p_supply;
-      y[m->off_pb[i]] = (0.5 - 0.3 * sg) * m->p_supply;
-    }
-    if (m->compliant) y[m->off_qd] = 0.05 * sg;
-  }
-  /* a continuous controller reads the joint angles and the twist (q) and its own states
-   * and drives the valves' first states through u: those couplings are kept even where
-   * every probe finds the controller saturated (a step at t = 0) */
-  unsigned char *force = NULL;
-  if (s->sys.cont.fn) {
-    force = calloc((size_t)n * (size_t)n, 1);
-    if (!force) {
-      free(buf);
-      return hs_error_set(err, HS_ENOMEM, "cvode: cannot allocate the pattern mask");
-    }
-    int rows[6 + HS_SIM_MAX_CTRL_STATES], nr = 0;
-    for (int v = 0; v < 2; ++v) /* the command drives the coil, or the spool directly */
-      for (int j = 0; j < m->valve[v].nstate; ++j) rows[nr++] = m->off_valve[v] + j;
-    for (int c = 0; c < s->sys.nc; ++c) rows[nr++] = nx + c;
-    for (int a = 0; a < nr; ++a) {
-      for (int j = 0; j < m->nq; ++j) force[(size_t)(m->off_q + j) * n + rows[a]] = 1;
-      for (int c = 0; c < s->sys.nc; ++c) force[(size_t)(nx + c) * n + rows[a]] = 1;
-    }
-  }
-  int rc = hs_sparsity_probe(&s->sp, n, hs_system_rhs, &s->sys, probes, np, s->scale, force,
-                             err);
-  free(force);
-  free(buf);
-  return rc;
-}
 #endif
 
 static void cvode_err_handler(int error_code, const char *module, const char *function,
@@ -248,7 +187,7 @@ int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continu
   }
 #ifdef HS_HAVE_KLU
   if (method == HS_METHOD_CVODE_BDF && !dense) {
-    int rc = probe_pattern(s, y_probe, err);
+    int rc = hs_system_probe_pattern(&s->sys, s->scale, y_probe, &s->sp, err);
     if (rc) {
       hs_cvode_free(&s);
       return rc;

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "adaptive.h"
 #include "hscara/sim.h"
 #include "system.h"
 
@@ -19,7 +20,10 @@ struct hs_dopri {
   double *y, *y1, *ysti, *k1, *k2, *k3, *k4, *k5, *k6, *k7, *yint, *atol_nom, *x_prev;
   double *r1, *r2, *r3, *r4, *r5; /* dense output: y0, k1 and h of the last step */
   double *lo, *hi;                /* the plant states' physical ranges (hs_state_bounds) */
-  hs_dopri_stats stats;
+  hs_onestep_stats stats;
+  long stiff_steps;               /* accepted steps with h rho > 3.25 */
+  double hrho, facold;            /* the last trial's stiffness quotient; PI memory */
+  hs_onestep os;                  /* the shared run loop (adaptive.c) */
 };
 
 void hs_dopri_free(hs_dopri **sp) {
@@ -55,7 +59,15 @@ int hs_dopri_create(const hs_model *m, const hs_continuous *cont, hs_dopri **out
   return HS_OK;
 }
 
-void hs_dopri_get_stats(const hs_dopri *s, hs_dopri_stats *out) { *out = s->stats; }
+void hs_dopri_get_stats(const hs_dopri *s, hs_dopri_stats *out) {
+  out->steps = s->stats.steps;
+  out->rejected = s->stats.rejected;
+  out->rhs_evals = s->stats.rhs_evals;
+  out->stiff_steps = s->stiff_steps;
+  out->h_min = s->stats.h_min;
+  out->h_max = s->stats.h_max;
+  out->t = s->stats.t;
+}
 
 static const double
     c2 = 1.0 / 5, c3 = 3.0 / 10, c4 = 4.0 / 5, c5 = 8.0 / 9,
@@ -140,120 +152,58 @@ static void dense_eval(hs_dopri *s, double th, double *out) {
                              b6 * s->k6[i] + b7 * s->k7[i]);
 }
 
+/* the shared loop's callbacks (adaptive.h) */
+static int os_first(void *self, double t) {
+  hs_dopri *s = self;
+  RHS(t, s->y, s->k1);
+  return 0;
+}
+
+static int os_trial(void *self, double t, double h, double rtol, double *errn) {
+  hs_dopri *s = self;
+  return trial(s, t, h, s->x_prev, rtol, errn, &s->hrho);
+}
+
+static int os_accept(void *self, double t_new, double h, double errn, int last) {
+  (void)t_new;
+  (void)errn;
+  (void)last;
+  hs_dopri *s = self;
+  dense_coeffs(s, h);
+  memcpy(s->y, s->y1, sizeof(double) * (size_t)s->n);
+  memcpy(s->k1, s->k7, sizeof(double) * (size_t)s->n); /* FSAL */
+  if (s->hrho > 3.25) ++s->stiff_steps;
+  return 0;
+}
+
+static void os_dense(void *self, double th, double *out) { dense_eval(self, th, out); }
+
+/* PI controller of DOPRI5: beta = 0.04, safety 0.9, step ratio in [0.2, 10] */
+static double os_next_h(void *self, double h, double h_full, double errn, int accepted,
+                        int last) {
+  (void)h_full;
+  (void)last;
+  hs_dopri *s = self;
+  const double beta = 0.04, expo1 = 0.2 - 0.75 * beta, safe = 0.9, facc1 = 5.0, facc2 = 0.1;
+  const double fac11 = pow(errn > 1e-300 ? errn : 1e-300, expo1);
+  if (!accepted) return h / fmin(facc1, fac11 / safe);
+  double fac = fac11 / pow(s->facold, beta);
+  fac = fmax(facc2, fmin(facc1, fac / safe));
+  s->facold = fmax(errn, 1e-4);
+  return h / fac;
+}
+
 int hs_dopri_run(hs_dopri *s, const hs_sim_config *cfg, double *x, const double u0[2],
                  hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                  hs_error *err) {
-  const hs_model *m = s->model;
-  const int n = s->n;
-  memset(&s->stats, 0, sizeof s->stats);
-  s->stats.h_min = INFINITY;
-  int rc = hs_sim_check_start(m, cfg, x, err);
-  if (rc) return rc;
-  if (!(cfg->rtol >= 1e-12 && cfg->rtol <= 0.1))
-    return hs_error_set(err, HS_EINVAL, "solver.rtol = %g: must be in [1e-12, 0.1]", cfg->rtol);
-  if (!(isfinite(cfg->atol_scale) && cfg->atol_scale > 0.0))
-    return hs_error_set(err, HS_EINVAL, "solver.atol_scale = %g: must be > 0", cfg->atol_scale);
-  const double rtol = cfg->rtol;
-  double *w_atol = s->yint + 0; /* reuse: filled below, yint used only for output */
-  double *atol = s->x_prev;     /* x_prev holds atol; the plant's last good state is r1 */
-  for (int i = 0; i < n; ++i) atol[i] = cfg->atol_scale * rtol * s->atol_nom[i];
-  (void)w_atol;
-  s->sys.u[0] = u0 ? u0[0] : 0.0;
-  s->sys.u[1] = u0 ? u0[1] : 0.0;
-  s->sys.rhs_code = 0;
-  memcpy(s->y, x, sizeof(double) * (size_t)n);
-  const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
-  const long ce = controller ? cfg->control_every : nsteps, oe = cfg->output_every;
-  const double dt = cfg->dt, hmax = cfg->max_step > 0.0 ? cfg->max_step : INFINITY;
-  /* PI controller of DOPRI5: beta = 0.04, safety 0.9, step ratio in [0.2, 10] */
-  const double beta = 0.04, expo1 = 0.2 - 0.75 * beta, safe = 0.9, facc1 = 5.0, facc2 = 0.1;
-  double facold = 1e-4, h = fmin(1e-6, hmax);
-  long k_c = 0;
-  double t = 0.0;
-  for (;;) {
-    /* at a controller sample (or the start / end): the sample, then the observer */
-    if (controller && k_c % ce == 0 && k_c < nsteps) {
-      double u_s[2] = {s->sys.u[0], s->sys.u[1]};
-      if ((rc = controller(cctx, t, s->y, u_s))) return rc;
-      if (!s->sys.cont.fn) {
-        s->sys.u[0] = u_s[0];
-        s->sys.u[1] = u_s[1];
-      }
-    }
-    if (observer && (k_c % oe == 0 || k_c == nsteps)) {
-      if ((rc = observer(octx, t, s->y, s->sys.u))) return rc;
-    }
-    if (k_c >= nsteps) break;
-    long k_stop = controller ? (k_c / ce + 1) * ce : nsteps;
-    if (k_stop > nsteps) k_stop = nsteps;
-    const double t_stop = (double)k_stop * dt;
-    long next_obs = observer ? (k_c / oe + 1) * oe : k_stop;
-    /* the input (or a sampled sensor) may have changed: a fresh first stage */
-    rc = hs_system_rhs(&s->sys, t, s->y, s->k1);
-    ++s->stats.rhs_evals;
-    if (rc) return hs_error_set(err, HS_ESOLVER, "derivative failed (code %d) at t = %.6g s",
-                                s->sys.rhs_code ? s->sys.rhs_code : rc, t);
-    int last = 0;
-    while (!last) {
-      if (h > hmax) h = hmax;
-      /* end on the sample exactly; stretch a step that would leave a sliver */
-      if (t + 1.01 * h >= t_stop) {
-        h = t_stop - t;
-        last = 1;
-      }
-      if (!(h > 1e-14 * fmax(1.0, t)))
-        return hs_error_set(err, HS_ESOLVER, "dopri5: step size %g s too small at t = %.6g s "
-                            "(state %s)", h, t, m->states[0].name);
-      double errn, hrho;
-      rc = trial(s, t, h, atol, rtol, &errn, &hrho);
-      if (rc < 0)
-        return hs_error_set(err, HS_ESOLVER, "derivative failed (code %d) at t = %.6g s",
-                            s->sys.rhs_code ? s->sys.rhs_code : rc, t);
-      if (rc > 0) errn = 1e10; /* a non-finite trial: reject and shrink */
-      const double fac11 = pow(errn > 1e-300 ? errn : 1e-300, expo1);
-      if (errn <= 1.0) {
-        /* accepted */
-        double fac = fac11 / pow(facold, beta);
-        fac = fmax(facc2, fmin(facc1, fac / safe));
-        facold = fmax(errn, 1e-4);
-        dense_coeffs(s, h);
-        const double t0 = t;
-        t = last ? t_stop : t + h;
-        memcpy(s->y, s->y1, sizeof(double) * (size_t)n);
-        memcpy(s->k1, s->k7, sizeof(double) * (size_t)n); /* FSAL */
-        ++s->stats.steps;
-        if (hrho > 3.25) ++s->stats.stiff_steps;
-        if (h < s->stats.h_min) s->stats.h_min = h;
-        if (h > s->stats.h_max) s->stats.h_max = h;
-        s->stats.t = t;
-        int bad = hs_state_check_ranges(m, s->lo, s->hi, s->y);
-        if (bad >= 0)
-          return hs_error_set(err, HS_EDIVERGED,
-                              "simulation diverged at t = %.6g s: state %s = %g %s (last good "
-                              "value %g %s at t = %.6g s)",
-                              t, m->states[bad].name, s->y[bad], m->states[bad].unit,
-                              s->r1[bad], m->states[bad].unit, t0);
-        /* observer times inside the step, from the dense output */
-        while (observer && next_obs < k_stop && (double)next_obs * dt <= t) {
-          const double to = (double)next_obs * dt;
-          dense_eval(s, (to - t0) / (t - t0), s->yint);
-          if ((rc = observer(octx, to, s->yint, s->sys.u))) return rc;
-          next_obs += oe;
-        }
-        h = h / fac;
-      } else {
-        h = h / fmin(facc1, fac11 / safe);
-        last = 0;
-        ++s->stats.rejected;
-        if (s->stats.rejected > 10000000L)
-          return hs_error_set(err, HS_ESOLVER, "dopri5: too many rejected steps at t = %.6g s",
-                              t);
-      }
-    }
-    k_c = k_stop;
-    t = (double)k_c * dt;
-  }
-  memcpy(x, s->y, sizeof(double) * (size_t)n);
-  s->stats.t = (double)nsteps * dt;
-  return HS_OK;
+  s->stiff_steps = 0;
+  s->facold = 1e-4;
+  s->hrho = 0.0;
+  /* x_prev holds atol; the plant's last good state is r1 (the dense output's y0) */
+  s->os = (hs_onestep){.name = "dopri5", .model = s->model, .sys = &s->sys, .n = s->n,
+                       .y = s->y, .y_prev = s->r1, .yint = s->yint, .atol = s->x_prev,
+                       .atol_nom = s->atol_nom, .lo = s->lo, .hi = s->hi,
+                       .stats = &s->stats, .self = s, .first = os_first, .trial = os_trial,
+                       .accept = os_accept, .dense = os_dense, .next_h = os_next_h};
+  return hs_onestep_run(&s->os, cfg, x, u0, controller, cctx, observer, octx, err);
 }

@@ -14,6 +14,7 @@ struct hs_experiment {
   hs_sim sim;
   hs_cvode *cv;          /* CVODE integrator when solver.method is bdf or adams */
   hs_dopri *dp;          /* Dormand-Prince 5(4) when solver.method is dopri5 */
+  hs_rosw *rw;           /* Rosenbrock-W when solver.method is rosenbrock */
   hs_continuous cont;    /* control.evaluation continuous: the controller in the RHS */
   int nc;                /* controller states appended to the plant's (continuous) */
   int sampler;           /* continuous: 1 if sampled sensors need the sample callback */
@@ -45,6 +46,7 @@ struct hs_experiment {
   struct {
     int started;
     double t_last, power_last;   /* s, W */
+    double qs_last;              /* m^3/s, the supply flow at t_last */
     double energy;               /* J */
     double p_min, p_min_time;    /* Pa absolute, s */
     double spool_peak, qs_peak;  /* -, m^3/s */
@@ -128,6 +130,7 @@ static void exp_release(hs_experiment *e) {
   if (e->have_sim) hs_sim_free(&e->sim);
   hs_cvode_free(&e->cv);
   hs_dopri_free(&e->dp);
+  hs_rosw_free(&e->rw);
   if (e->have_sens) hs_sensors_free(&e->sens);
   hs_twist_sensor_free(&e->tws);
   hs_motion_free(&e->motion);
@@ -207,8 +210,10 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     goto fail;
   }
   if (sp->method != HS_METHOD_RK4 && sp->method != HS_METHOD_CVODE_BDF &&
-      sp->method != HS_METHOD_CVODE_ADAMS && sp->method != HS_METHOD_DOPRI5) {
-    rc = hs_error_set(err, HS_EINVAL, "solver.method = %d: must be rk4, bdf, adams or dopri5",
+      sp->method != HS_METHOD_CVODE_ADAMS && sp->method != HS_METHOD_DOPRI5 &&
+      sp->method != HS_METHOD_ROSW) {
+    rc = hs_error_set(err, HS_EINVAL,
+                      "solver.method = %d: must be rk4, bdf, adams, dopri5 or rosenbrock",
                       (int)sp->method);
     goto fail;
   }
@@ -360,7 +365,8 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   }
   hs_model_rest_state(m, th0, e->x0);
   memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
-  if (sp->method == HS_METHOD_CVODE_BDF || sp->method == HS_METHOD_CVODE_ADAMS) {
+  if (sp->method == HS_METHOD_CVODE_BDF || sp->method == HS_METHOD_CVODE_ADAMS ||
+      sp->method == HS_METHOD_ROSW) {
     /* the initial state (with the controller's) is one of the pattern's probe states */
     if (e->cont.fn) {
       hs_sense_out so;
@@ -368,8 +374,9 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
       exp_input(e, 0.0, e->x, 0, 1, &so, &in);
       hs_controller_cont_init(&e->ctl, &in, e->x + m->nx);
     }
-    if ((rc = hs_cvode_create_ex(m, sp->method, cont, sp->dense_jacobian, e->x, &e->cv, err)))
-      goto fail;
+    if (sp->method == HS_METHOD_ROSW) rc = hs_rosw_create(m, cont, e->x, &e->rw, err);
+    else rc = hs_cvode_create_ex(m, sp->method, cont, sp->dense_jacobian, e->x, &e->cv, err);
+    if (rc) goto fail;
     memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
   }
   *out = e;
@@ -407,6 +414,7 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   }
   e->mon.t_last = t;
   e->mon.power_last = power;
+  e->mon.qs_last = qs;
   if (qs > e->mon.qs_peak) e->mon.qs_peak = qs;
   for (int i = 0; i < 2; ++i) {
     const double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]};
@@ -422,13 +430,19 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
 
 /* The controller's input at (t, x): the instruments sampled now (sampled: advances
  * their clocks and noise, into e->sense) or read continuously (pure, into *so). */
-static void exp_input(hs_experiment *e, double t, const double *x, int sample, int need_ee,
-                      hs_sense_out *so, hs_control_input *in) {
+static void exp_input_ee(hs_experiment *e, double t, const double *x, int sample, int need_ee,
+                         const double *ee_fk, hs_sense_out *so, hs_control_input *in) {
   const hs_model *m = e->m;
-  double q[3], qd[3], ee[2] = {0.0, 0.0}, pa[2], pb[2];
+  double q[3], qd[3], ee[2] = {0.0, 0.0}, fk[2] = {0.0, 0.0}, pa[2], pb[2];
   hs_model_coords(m, x, q, qd);
-  if (need_ee) hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
-  else if (sample) memcpy(e->cam_q, q, sizeof q);
+  if (need_ee && ee_fk) {
+    memcpy(ee, ee_fk, sizeof ee);
+    memcpy(fk, ee_fk + 2, sizeof fk);
+  } else if (need_ee) {
+    hs_arm_ee_fixed_fk(&m->arm, q, qd, ee, NULL, fk);
+  } else if (sample) {
+    memcpy(e->cam_q, q, sizeof q);
+  }
   if (sample) {
     for (int i = 0; i < 2; ++i) {
       pa[i] = x[m->off_pa[i]];
@@ -448,6 +462,15 @@ static void exp_input(hs_experiment *e, double t, const double *x, int sample, i
     in->theta_ref_rate[i] = tp.theta_rate[i];
   }
   in->camera_valid = so->camera_valid;
+  /* exact encoders: the controller's FK of them is the one just computed */
+  in->have_theta_fk = need_ee && so->theta[0] == q[1] && so->theta[1] == q[2];
+  in->theta_fk[0] = fk[0];
+  in->theta_fk[1] = fk[1];
+}
+
+static void exp_input(hs_experiment *e, double t, const double *x, int sample, int need_ee,
+                      hs_sense_out *so, hs_control_input *in) {
+  exp_input_ee(e, t, x, sample, need_ee, NULL, so, in);
 }
 
 static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
@@ -521,8 +544,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   double *r = rec->data + rec->nrow * HS_REC_NCOL;
   double q[3], qd[3], ee[2], vel[2], fk[2];
   hs_model_coords(m, x, q, qd);
-  hs_arm_ee_fixed(&m->arm, q, qd, ee, vel);
-  hs_arm_fk(&m->arm, q[1], q[2], fk);
+  hs_arm_ee_fixed_fk(&m->arm, q, qd, ee, vel, fk);
   hs_traj_point tp;
   hs_traj_eval_cached(&e->traj, &e->traj_memo, t, &tp);
   const double *sp_rec = e->ctl.setpoint;
@@ -537,7 +559,8 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
     hs_sense_out so;
     hs_control_input in;
     double xcd[HS_SIM_MAX_CTRL_STATES];
-    exp_input(e, t, x, 0, 1, &so, &in);
+    const double ee_fk[4] = {ee[0], ee[1], fk[0], fk[1]};
+    exp_input_ee(e, t, x, 0, 1, ee_fk, &so, &in);
     cam_rec[0] = so.ee_camera[0];
     cam_rec[1] = so.ee_camera[1];
     hs_controller_cont_eval(&e->ctl, &in, x + m->nx, e->view_u, xcd, e->view_sp, &e->view_phi);
@@ -577,7 +600,8 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   r[HS_REC_X_CAM] = cam_rec[0];
   r[HS_REC_Y_CAM] = cam_rec[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
-  r[HS_REC_QS] = supply_flow(m, x);
+  /* the monitor has just sampled this state (monitor_sample above) */
+  r[HS_REC_QS] = e->mon.started && e->mon.t_last == t ? e->mon.qs_last : supply_flow(m, x);
   r[HS_REC_PS] = hs_model_supply_pressure(m, x) - HS_P_ATM;
   ++rec->nrow;
   if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
@@ -609,6 +633,7 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   int rc;
   if (e->cv) rc = hs_cvode_run(e->cv, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
   else if (e->dp) rc = hs_dopri_run(e->dp, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
+  else if (e->rw) rc = hs_rosw_run(e->rw, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
   else rc = hs_sim_run(&e->sim, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
   /* the final state closes the last interval of the hydraulic monitor */
   if (rc == HS_OK && e->rec.nrow > 0)
@@ -678,6 +703,12 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   if (e->dp) {
     hs_dopri_stats st;
     hs_dopri_get_stats(e->dp, &st);
+    s->steps = st.steps;
+    s->sim_time = st.t;
+  }
+  if (e->rw) {
+    hs_rosw_stats st;
+    hs_rosw_get_stats(e->rw, &st);
     s->steps = st.steps;
     s->sim_time = st.t;
   }

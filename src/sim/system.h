@@ -106,4 +106,12 @@ static inline double hs_system_nominal(const hs_system *s, int i) {
   return i < s->nx ? hs_state_nominal(s->m, i) : 1.0;
 }
 
+/* The Jacobian pattern of the system (sparsity.c), probed at states where every branch
+ * of the model is taken somewhere (stops engaged either side, lands open either way,
+ * pressures apart) and at y_probe (optional: the run's initial state, where a
+ * continuous controller is not saturated), with the couplings of a continuous
+ * controller forced in. The probes call the controller, which must be ready. */
+int hs_system_probe_pattern(hs_system *sys, const double *scale, const double *y_probe,
+                            hs_sparsity *sp, hs_error *err);
+
 #endif

@@ -409,8 +409,8 @@ int hs_traj_cart_fill(const hs_traj *tr, const double pos[2], const double vel[2
   out->theta[1] = th[1];
   /* joint rates from J theta_rate = v, accelerations from J theta_acc = a + (the
    * centripetal terms of fk's second derivative); J regular inside the annulus */
-  double J[2][2];
-  hs_arm_jacobian(tr->arm, th[0], th[1], J);
+  double J[2][2], sc[4];
+  hs_arm_jacobian_sc(tr->arm, th[0], th[1], J, sc);
   double det = J[0][0] * J[1][1] - J[0][1] * J[1][0];
   if (fabs(det) > 1e-12) {
     double w1 = (J[1][1] * vel[0] - J[0][1] * vel[1]) / det;
@@ -419,8 +419,8 @@ int hs_traj_cart_fill(const hs_traj *tr, const double pos[2], const double vel[2
     out->theta_rate[1] = w2;
     const double a1 = tr->arm->p.link_length[0], a2 = tr->arm->p.link_length[1];
     const double w12 = w1 + w2;
-    double r0 = acc[0] + a1 * cos(th[0]) * w1 * w1 + a2 * cos(th[0] + th[1]) * w12 * w12;
-    double r1 = acc[1] + a1 * sin(th[0]) * w1 * w1 + a2 * sin(th[0] + th[1]) * w12 * w12;
+    double r0 = acc[0] + a1 * sc[1] * w1 * w1 + a2 * sc[3] * w12 * w12;
+    double r1 = acc[1] + a1 * sc[0] * w1 * w1 + a2 * sc[2] * w12 * w12;
     out->theta_acc[0] = (J[1][1] * r0 - J[0][1] * r1) / det;
     out->theta_acc[1] = (-J[1][0] * r0 + J[0][0] * r1) / det;
   } else {
