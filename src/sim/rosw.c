@@ -382,7 +382,6 @@ static int os_accept(void *self, double t_new, double h, double errn, int last) 
   memcpy(s->y0, s->y, sizeof(double) * (size_t)s->n);
   memcpy(s->y, s->y1, sizeof(double) * (size_t)s->n);
   ++s->jac_age;
-  s->rejected_last = 0;
   if (last) return 0; /* the sample's fresh first stage follows */
   ++s->stats.rhs_evals;
   return RHS(t_new, s->y, s->f0);
@@ -400,6 +399,8 @@ static double os_next_h(void *self, double h, double h_full, double errn, int ac
     s->rejected_last = 1;
     return h * fmax(fac_min, fmin(1.0, fac));
   }
+  if (s->rejected_last) fac = fmin(fac, 1.0); /* no growth right after a rejection */
+  s->rejected_last = 0;
   fac = fmax(fac_min, fmin(fac_max, fac));
   /* keep h, and W's factors, when it could grow only a little */
   double hn = fac >= 1.0 && fac <= HS_ROSW_KEEP_H ? h : h * fac;
