@@ -31,8 +31,8 @@ CFGS = {
     "rig-p2|dopri5-continuous-1e-4": (["rig-p2"] + CONT + ["--set", "solver.rtol=1e-4"], 1.0),
     "line|dopri5-continuous-1e-3": (CONT + ["--set", "solver.rtol=1e-3"], 1.5),
     # the Rosenbrock-W method is newer than main: this build only
-    "rig-p2|rosenbrock-continuous-5e-4": (["rig-p2"] + ROSW + ["--set", "solver.rtol=5e-4"], 1.0),
-    "line|rosenbrock-continuous-5e-4": (ROSW + ["--set", "solver.rtol=5e-4"], 1.5),
+    "rig-p2|rosenbrock-continuous-3e-4": (["rig-p2"] + ROSW + ["--set", "solver.rtol=3e-4"], 1.0),
+    "line|rosenbrock-continuous-3e-4": (ROSW + ["--set", "solver.rtol=3e-4"], 1.5),
 }
 NEW_ONLY = {c for c in CFGS if "rosenbrock" in c}
 

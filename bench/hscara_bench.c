@@ -69,6 +69,9 @@ static const bench_case k_cases[] = {
      * switches it on): segment columns, whose warping stiffness needs sub-microsecond RK4
      * steps, are compared with it in bench/column_bench.c */
     {"line k=2", "line-compensated", {"solver.duration_s=0.5"}},
+    /* the whole line scenario, 1.5 s: the errors of the adaptive methods grow through the
+     * settling that follows the motion (the largest at the end) */
+    {"line 1.5 s", "line-compensated", {"solver.duration_s=1.5"}},
 };
 
 /* The methods, each as overrides on top of the case's. The reference (first) is BDF at
@@ -86,8 +89,8 @@ static const bench_case k_methods[] = {
      {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=1e-3"}},
     {"Rosenbrock continuous rtol 5e-4", NULL,
      {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=5e-4"}},
-    {"Rosenbrock continuous rtol 2e-4", NULL,
-     {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=2e-4"}},
+    {"Rosenbrock continuous rtol 3e-4", NULL,
+     {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=3e-4"}},
     {"Rosenbrock continuous rtol 1e-4", NULL,
      {"control.evaluation=continuous", "solver.method=rosenbrock", "solver.rtol=1e-4"}},
     {"Rosenbrock continuous rtol 1e-5", NULL,
