@@ -3,8 +3,8 @@
 
 The same model: the closed loop of the scenario under control.evaluation continuous (plant
 and controller as one ODE, hscara.ClosedLoop: the library's own derivative through ctypes),
-integrated by SciPy's Radau in Python, against hscara's own integrator on it (DOPRI5 by
-default). Accuracy: the largest end-effector distance (mm) over the record's rows from a
+integrated by SciPy's Radau in Python, against hscara's own integrator on it (DOPRI5, or
+the Rosenbrock-W method in the -rosenbrock cases). Accuracy: the largest end-effector distance (mm) over the record's rows from a
 converged reference (hscara's BDF at rtol 1e-10). SciPy's tolerance is the loosest of a
 ladder that is at least as accurate as hscara's run; times are CPU seconds of the
 integration alone (medians: hs_experiment_run, solve_ivp), so the ratio is SciPy's time over hscara's.
@@ -26,6 +26,8 @@ import hscara
 CASES = {
     "rig-p2": ("rig-p2", 0.5, "dopri5", 1e-4),
     "line": ("default", 1.5, "dopri5", 1e-3),
+    "rig-p2-rosenbrock": ("rig-p2", 0.5, "rosenbrock", 3e-4),
+    "line-rosenbrock": ("default", 1.5, "rosenbrock", 3e-4),
 }
 LADDER = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 
