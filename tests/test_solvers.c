@@ -186,6 +186,35 @@ static void test_rosenbrock_sampled_matches_rk4(void **state) {
   free(rw.data);
 }
 
+/* Continuous control with a camera at 1 kHz sampled at a 1 ms sample period (its frames
+ * are samples: every step ends on one and the next starts afresh, several steps between
+ * frames): the Rosenbrock-W method against DOPRI5 at a tight tolerance on the
+ * compensated line, 0.15 s. */
+static void test_rosenbrock_with_sampled_camera(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  preset("line-compensated", 0.15, &p);
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  p.sense.camera_rate = 1000.0;
+  p.control.sample_period = 1e-3;
+  p.solver.method = HS_METHOD_DOPRI5;
+  p.solver.rtol = 1e-9;
+  run_rec ref = run(&p);
+  p.solver.method = HS_METHOD_ROSW;
+  p.solver.rtol = 1e-6;
+  run_rec rw = run(&p);
+  double ee, tw;
+  rec_diff(&ref, &rw, &ee, &tw);
+  print_message("line, camera at 1 kHz, continuous: Rosenbrock-W rtol 1e-6 (%ld steps) vs "
+                "DOPRI5 rtol 1e-9 (%ld steps): max EE %.3g mm, twist %.3g rad\n", rw.steps,
+                ref.steps, 1e3 * ee, tw);
+  assert_true(ee < 1e-5);
+  assert_true(tw < 1e-5);
+  assert_true(rw.steps >= 150); /* at least one step per frame */
+  free(ref.data);
+  free(rw.data);
+}
+
 typedef struct col_ctx {
   const hs_model *m;
   double u[2];
@@ -263,6 +292,7 @@ int main(void) {
       cmocka_unit_test(test_methods_match_rk4_line),
       cmocka_unit_test(test_rosenbrock_steps_follow_accuracy),
       cmocka_unit_test(test_rosenbrock_sampled_matches_rk4),
+      cmocka_unit_test(test_rosenbrock_with_sampled_camera),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -199,6 +199,13 @@ static void test_joint_into_stop(void **state) {
   assert_int_equal(rc, HS_OK);
   hs_rosw_stats st;
   hs_rosw_get_stats(rw, &st);
+  /* a tolerance out of range is refused, naming the key */
+  hs_sim_config bad = ad;
+  bad.rtol = 0.5;
+  double xb[64];
+  memcpy(xb, x, sizeof(double) * (size_t)m->nx);
+  assert_int_equal(hs_rosw_run(rw, &bad, xb, NULL, hold_ctl, &h, NULL, NULL, &err), HS_EINVAL);
+  assert_non_null(strstr(err.msg, "solver.rtol = 0.5"));
   print_message("Rosenbrock-W: %ld steps (%ld rejected), longest %.3g s\n", st.steps,
                 st.rejected, st.h_max);
   assert_true(st.steps < sim.steps / 10);
