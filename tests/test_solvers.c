@@ -164,6 +164,26 @@ static void test_rosenbrock_steps_follow_accuracy(void **state) {
   free(rw6.data);
 }
 
+/* p, run first with its own method (the reference), then with the Rosenbrock-W method at
+ * rtol: the records within ee_max (m) and tw_max (rad), at least min_steps steps (one
+ * per sample). */
+static void rosenbrock_vs(hs_experiment_params *p, double rtol, double ee_max, double tw_max,
+                          long min_steps, const char *what) {
+  run_rec ref = run(p);
+  p->solver.method = HS_METHOD_ROSW;
+  p->solver.rtol = rtol;
+  run_rec rw = run(p);
+  double ee, tw;
+  rec_diff(&ref, &rw, &ee, &tw);
+  print_message("%s: Rosenbrock-W rtol %g (%ld steps) vs the reference (%ld steps): max EE "
+                "%.3g mm, twist %.3g rad\n", what, rtol, rw.steps, ref.steps, 1e3 * ee, tw);
+  assert_true(ee < ee_max);
+  assert_true(tw < tw_max);
+  assert_true(rw.steps >= min_steps);
+  free(ref.data);
+  free(rw.data);
+}
+
 /* Sampled control at 1 ms (a zero-order hold): the Rosenbrock-W run ends its steps on
  * the samples and holds the same commands as RK4 at 10 us, so the two differ only by
  * integration error. */
@@ -172,18 +192,7 @@ static void test_rosenbrock_sampled_matches_rk4(void **state) {
   hs_experiment_params p;
   preset("arm-step", 0.3, &p);
   p.control.sample_period = 1e-3;
-  run_rec ref = run(&p);
-  p.solver.method = HS_METHOD_ROSW;
-  p.solver.rtol = 1e-7;
-  run_rec rw = run(&p);
-  double ee, tw;
-  rec_diff(&ref, &rw, &ee, &tw);
-  print_message("arm-step sampled at 1 ms: Rosenbrock-W rtol 1e-7 (%ld steps) vs RK4 10 us: "
-                "max EE %.3g mm\n", rw.steps, 1e3 * ee);
-  assert_true(ee < 1e-5);
-  assert_true(rw.steps >= 300); /* at least one step per sample */
-  free(ref.data);
-  free(rw.data);
+  rosenbrock_vs(&p, 1e-7, 1e-5, 1e-12, 300, "arm-step sampled at 1 ms, reference RK4 10 us");
 }
 
 /* Continuous control with a camera at 1 kHz sampled at a 1 ms sample period (its frames
@@ -199,20 +208,8 @@ static void test_rosenbrock_with_sampled_camera(void **state) {
   p.control.sample_period = 1e-3;
   p.solver.method = HS_METHOD_DOPRI5;
   p.solver.rtol = 1e-9;
-  run_rec ref = run(&p);
-  p.solver.method = HS_METHOD_ROSW;
-  p.solver.rtol = 1e-6;
-  run_rec rw = run(&p);
-  double ee, tw;
-  rec_diff(&ref, &rw, &ee, &tw);
-  print_message("line, camera at 1 kHz, continuous: Rosenbrock-W rtol 1e-6 (%ld steps) vs "
-                "DOPRI5 rtol 1e-9 (%ld steps): max EE %.3g mm, twist %.3g rad\n", rw.steps,
-                ref.steps, 1e3 * ee, tw);
-  assert_true(ee < 1e-5);
-  assert_true(tw < 1e-5);
-  assert_true(rw.steps >= 150); /* at least one step per frame */
-  free(ref.data);
-  free(rw.data);
+  rosenbrock_vs(&p, 1e-6, 1e-5, 1e-5, 150,
+                "line, camera at 1 kHz, continuous, reference DOPRI5 rtol 1e-9");
 }
 
 typedef struct col_ctx {
