@@ -151,6 +151,11 @@ typedef struct hs_summary {
   int substeps_max;            /* RK4 with solver.substeps auto: most substeps per step
                                   (1 = none were needed) */
   long steps_subdivided;       /* RK4: steps taken in substeps */
+  long steps_rejected;         /* DOPRI5, Rosenbrock-W: trial steps rejected by the error
+                                  test (0 for the other methods) */
+  long jacobians;              /* Rosenbrock-W and CVODE BDF: Jacobian evaluations */
+  long rhs_evals;              /* adaptive methods: derivative evaluations, the
+                                  Jacobians' included (0 for RK4) */
 } hs_summary;
 
 typedef struct hs_experiment hs_experiment; /* opaque */

@@ -139,6 +139,9 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
           "%.3g; peak supply flow %.4g L/min; energy drawn %.4g J\n",
           1e-6 * s->min_chamber_pressure, s->min_chamber_pressure_time, s->peak_spool,
           6e4 * s->peak_supply_flow, s->hydraulic_energy);
+  if (s->rhs_evals > 0)
+    fprintf(f, "  integrator              %ld rejected steps, %ld Jacobians, %ld derivative "
+            "evaluations\n", s->steps_rejected, s->jacobians, s->rhs_evals);
   if (s->substeps_max > 1)
     fprintf(f,
             "  RK4 substeps            up to %d per %g s step, in %ld of %ld steps "

@@ -694,6 +694,8 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     hs_cvode_get_stats(e->cv, &st);
     s->steps = st.steps;
     s->sim_time = st.t;
+    s->jacobians = st.jac_evals;
+    s->rhs_evals = st.rhs_evals;
   }
   s->min_chamber_pressure = e->mon.started ? e->mon.p_min : NAN;
   s->min_chamber_pressure_time = e->mon.p_min_time;
@@ -705,12 +707,17 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     hs_dopri_get_stats(e->dp, &st);
     s->steps = st.steps;
     s->sim_time = st.t;
+    s->steps_rejected = st.rejected;
+    s->rhs_evals = st.rhs_evals;
   }
   if (e->rw) {
     hs_rosw_stats st;
     hs_rosw_get_stats(e->rw, &st);
     s->steps = st.steps;
     s->sim_time = st.t;
+    s->steps_rejected = st.rejected;
+    s->jacobians = st.jac_evals;
+    s->rhs_evals = st.rhs_evals;
   }
   s->cartesian = e->traj.cartesian;
   s->ref_length = e->traj.length;
