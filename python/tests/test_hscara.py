@@ -287,3 +287,25 @@ def test_closed_loop_matches_the_continuous_run():
     s2["sense.camera.rate_Hz"] = 100.0
     with pytest.raises(hscara.HscaraError):
         s2.closed_loop()
+
+
+def test_rosenbrock_matches_scipy_radau():
+    """hscara's Rosenbrock-W run of the continuous closed loop against SciPy's Radau on the
+    same ODE (an independent implicit method): the joint angle within the tolerance's
+    reach, in far fewer steps than the explicit DOPRI5 needs on the rig's resonance."""
+    from scipy.integrate import solve_ivp
+
+    s = hscara.Scenario("rig-p2")
+    s["solver.duration_s"] = 0.2
+    s["control.evaluation"] = "continuous"
+    s["solver.method"] = "rosenbrock"
+    s["solver.rtol"] = 1e-6
+    r = s.run()
+    cl = s.closed_loop()
+    sol = solve_ivp(cl.rhs, (0.0, r.record["t"][-1]), cl.y0, method="Radau",
+                    t_eval=r.record["t"], rtol=1e-9, atol=cl.atol(1e-9))
+    assert sol.success, sol.message
+    th = sol.y[cl.index("theta1")]
+    moved = np.max(np.abs(r.record["theta1"] - r.record["theta1"][0]))
+    assert moved > 0.01
+    assert np.max(np.abs(th - r.record["theta1"])) < 1e-4 * moved
