@@ -139,9 +139,15 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
           "%.3g; peak supply flow %.4g L/min; energy drawn %.4g J\n",
           1e-6 * s->min_chamber_pressure, s->min_chamber_pressure_time, s->peak_spool,
           6e4 * s->peak_supply_flow, s->hydraulic_energy);
-  if (s->rhs_evals > 0)
-    fprintf(f, "  integrator              %ld rejected steps, %ld Jacobians, %ld derivative "
-            "evaluations\n", s->steps_rejected, s->jacobians, s->rhs_evals);
+  if (s->rhs_evals > 0) { /* what each adaptive method counts */
+    const hs_sim_method me = p->solver.method;
+    fputs("  integrator              ", f);
+    if (me == HS_METHOD_DOPRI5 || me == HS_METHOD_ROSW)
+      fprintf(f, "%ld rejected steps, ", s->steps_rejected);
+    if (me == HS_METHOD_ROSW || me == HS_METHOD_CVODE_BDF)
+      fprintf(f, "%ld Jacobians, ", s->jacobians);
+    fprintf(f, "%ld derivative evaluations\n", s->rhs_evals);
+  }
   if (s->substeps_max > 1)
     fprintf(f,
             "  RK4 substeps            up to %d per %g s step, in %ld of %ld steps "
