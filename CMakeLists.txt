@@ -104,7 +104,19 @@ macro(hs_pkg_dependency prefix module)
 endmacro()
 
 hs_pkg_dependency(YAML yaml-0.1)
-hs_pkg_dependency(MATIO matio)
+# libmatio (and HDF5 with it) is loaded on first use (src/io/matio_lazy.c), not linked:
+# only its header is needed here, and the SONAME the loader opens.
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+find_library(HS_MATIO_LIBFILE NAMES matio HINTS ${MATIO_LIBRARY_DIRS})
+get_filename_component(HS_MATIO_REAL "${HS_MATIO_LIBFILE}" REALPATH)
+get_filename_component(HS_MATIO_REAL_NAME "${HS_MATIO_REAL}" NAME)
+string(REGEX MATCH "^libmatio\\.so\\.[0-9]+" HS_MATIO_SONAME "${HS_MATIO_REAL_NAME}")
+if(NOT HS_MATIO_SONAME)
+  set(HS_MATIO_SONAME "libmatio.so")
+endif()
+message(STATUS "hscara: MAT files through ${HS_MATIO_SONAME}, loaded when first used")
+set_source_files_properties(src/io/matio_lazy.c PROPERTIES COMPILE_DEFINITIONS
+  "HS_MATIO_SONAME=\"${HS_MATIO_SONAME}\"")
 hs_pkg_dependency(PLPLOT plplot)
 hs_pkg_dependency(LAPACKE lapacke)
 find_package(SUNDIALS REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
@@ -112,7 +124,7 @@ set(HS_SUNDIALS_TARGETS SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsol
                         SUNDIALS::sunmatrixdense)
 
 set(HS_CORE_DEPS ${HS_SUNDIALS_TARGETS} PkgConfig::LAPACKE m)
-set(HS_IO_DEPS PkgConfig::YAML PkgConfig::MATIO PkgConfig::PLPLOT)
+set(HS_IO_DEPS PkgConfig::YAML PkgConfig::PLPLOT ${CMAKE_DL_LIBS})
 
 # --- sparse BDF: SUNDIALS' KLU linear solver and SuiteSparse's KLU (solvers block) ---
 # Optional: without them CVODE BDF falls back to its dense LU (scripts/setup.sh installs
@@ -159,6 +171,7 @@ foreach(part core io)
   set_target_properties(hscara_${part}_obj PROPERTIES POSITION_INDEPENDENT_CODE ON
                         INTERPROCEDURAL_OPTIMIZATION OFF)
   target_include_directories(hscara_${part}_obj PUBLIC ${HS_INCLUDE_DIRS})
+  target_include_directories(hscara_${part}_obj PRIVATE ${MATIO_INCLUDE_DIRS})
   target_compile_options(hscara_${part}_obj PRIVATE ${HS_WARN})
   if(part STREQUAL "core")
     target_compile_definitions(hscara_core_obj PUBLIC ${HS_CORE_DEFS})
@@ -187,6 +200,7 @@ if(HSCARA_BUILD_SHARED)
   if(HS_LTO)
     add_library(hscara_shared SHARED ${HS_CORE_SRC} ${HS_IO_SRC} ${HS_EXPORT_MAP})
     target_compile_options(hscara_shared PRIVATE ${HS_WARN})
+    target_include_directories(hscara_shared PRIVATE ${MATIO_INCLUDE_DIRS})
     target_compile_definitions(hscara_shared PRIVATE ${HS_CORE_DEFS})
     target_include_directories(hscara_shared PRIVATE ${HS_CORE_PRIVATE_INCLUDES})
   else()
@@ -233,6 +247,7 @@ foreach(part core io)
   if(HS_LTO)
     add_library(hscara_${part} STATIC ${HS_${PART}_SRC})
     target_compile_options(hscara_${part} PRIVATE ${HS_WARN})
+    target_include_directories(hscara_${part} PRIVATE ${MATIO_INCLUDE_DIRS})
   else()
     add_library(hscara_${part} STATIC $<TARGET_OBJECTS:hscara_${part}_obj>)
   endif()
@@ -275,6 +290,9 @@ if(HSCARA_BUILD_TESTS)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests
                                ${PROJECT_SOURCE_DIR}/src)
     target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core PkgConfig::CMOCKA)
+    if(name MATCHES "^test_(io|output|cli)$") # they read MAT files back with matio itself
+      target_link_libraries(${name} PRIVATE PkgConfig::MATIO)
+    endif()
     add_test(NAME ${name} COMMAND ${name})
     set_tests_properties(${name} PROPERTIES
       ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:${name}>;HSCARA_SRC=${PROJECT_SOURCE_DIR}"
@@ -389,6 +407,7 @@ add_custom_command(OUTPUT ${HS_ASSETS_C}
 file(GLOB HS_REPORT_SRC CONFIGURE_DEPENDS src/report/*.c src/fmu/export.c src/fmu/variables.c)
 add_library(hscara_report STATIC ${HS_REPORT_SRC} ${HS_ASSETS_C})
 target_include_directories(hscara_report PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(hscara_report PRIVATE ${MATIO_INCLUDE_DIRS})
 target_compile_options(hscara_report PRIVATE ${HS_WARN})
 target_compile_definitions(hscara_report PRIVATE HS_HAVE_UPLOT=${HS_HAVE_UPLOT})
 target_link_libraries(hscara_report PUBLIC hscara_io hscara_core)

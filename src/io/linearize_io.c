@@ -1,6 +1,6 @@
 /* Writers of a linear model (linearize.h): matrices and modes as CSV, everything as MAT. */
 #include <errno.h>
-#include <matio.h>
+#include "matio_lazy.h"
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -164,6 +164,7 @@ static int mat_put(mat_t *mat, matvar_t *v) {
 
 int hs_linear_write_mat(const char *path, const hs_linear *l, const hs_mode *modes, int nmodes,
                         hs_error *err) {
+  if (!hs_matio_load(err)) return HS_EIO;
   hs_outfile o;
   int rc = hs_outfile_begin(&o, path, err);
   if (rc) return rc;

@@ -7,7 +7,7 @@
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
-#include <matio.h>
+#include "matio_lazy.h"
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -224,6 +224,7 @@ static int write_mat(const char *path, const hs_table *t, const char_var *chars,
     return hs_error_set(err, HS_EINVAL, "%s: empty table (%d columns)", path, t->ncols);
   if (strcmp(path, "-") == 0)
     return hs_error_set(err, HS_EINVAL, "-: a MAT file cannot be written to standard output");
+  if (!hs_matio_load(err)) return HS_EIO;
   hs_outfile o;
   int rc = hs_outfile_begin(&o, path, err);
   if (rc) return rc;

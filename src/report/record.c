@@ -3,7 +3,7 @@
 #include "record.h"
 
 #include <errno.h>
-#include <matio.h>
+#include "io/matio_lazy.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -350,6 +350,7 @@ static char *mat_string(const matvar_t *v) {
 }
 
 static int read_mat(const char *path, hs_recfile *r, hs_error *err) {
+  if (!hs_matio_load(err)) return HS_EIO;
   mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
   if (!mat) return hs_error_set(err, HS_EIO, "%s: cannot open as a MAT file", path);
   int rc = HS_OK, cap = 0;
