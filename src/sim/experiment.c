@@ -429,7 +429,8 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
 }
 
 /* The controller's input at (t, x): the instruments sampled now (sampled: advances
- * their clocks and noise, into e->sense) or read continuously (pure, into *so). */
+ * their clocks and noise, into e->sense) or read continuously (pure, into *so). ee_fk
+ * (optional): {EE in the fixed frame, fk of the joint angles} already computed at x. */
 static void exp_input_ee(hs_experiment *e, double t, const double *x, int sample, int need_ee,
                          const double *ee_fk, hs_sense_out *so, hs_control_input *in) {
   const hs_model *m = e->m;

@@ -281,7 +281,8 @@ static void solve(hs_rosw *s, double *b) {
 #endif
 }
 
-/* Accepted steps a Jacobian is kept for. The W-method keeps its order with any, but the
+/* The two tuning constants below may be set with -D for experiments. Accepted steps a
+ * Jacobian is kept for. The W-method keeps its order with any, but the
  * valve's flow gains and the chambers' stiffness change within a few steps and a stale J
  * inflates the error estimate (more rejected steps); 10 was the cheapest on the line and
  * the rig of 3, 5, 10 and 40 (instruction counts). */
