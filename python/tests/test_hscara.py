@@ -261,27 +261,34 @@ metrics: [peak_torque1]
     assert all(2.0 <= k <= 10.0 for _, _, k in rows)
 
 
-def test_closed_loop_matches_the_continuous_run():
-    """The closed loop under continuous control as one ODE (plant and controller states),
-    integrated by SciPy, reproduces hscara's own continuous run (DOPRI5, tight tolerance)."""
+def _radau_matches_the_run(s, rtol):
+    """Scenario s run by hscara and its closed loop integrated by SciPy's Radau at rtol:
+    theta1 agrees within 1e-4 of its travel. Returns (run, closed loop)."""
     from scipy.integrate import solve_ivp
 
-    s = hscara.Scenario("rig-p2")
-    s["solver.duration_s"] = 0.05
-    s["control.evaluation"] = "continuous"
-    s["solver.method"] = "dopri5"
-    s["solver.rtol"] = 1e-9
     r = s.run()
     cl = s.closed_loop()
-    assert cl.n >= cl.nx and cl.names[: cl.nx] == s.plant().names
-    assert np.array_equal(cl.y0[: cl.nx], s.plant().x0)
     sol = solve_ivp(cl.rhs, (0.0, r.record["t"][-1]), cl.y0, method="Radau",
-                    t_eval=r.record["t"], rtol=1e-8, atol=cl.atol(1e-8))
+                    t_eval=r.record["t"], rtol=rtol, atol=cl.atol(rtol))
     assert sol.success, sol.message
     th = sol.y[cl.index("theta1")]
     moved = np.max(np.abs(r.record["theta1"] - r.record["theta1"][0]))
     assert moved > 0.01
     assert np.max(np.abs(th - r.record["theta1"])) < 1e-4 * moved
+    return r, cl
+
+
+def test_closed_loop_matches_the_continuous_run():
+    """The closed loop under continuous control as one ODE (plant and controller states),
+    integrated by SciPy, reproduces hscara's own continuous run (DOPRI5, tight tolerance)."""
+    s = hscara.Scenario("rig-p2")
+    s["solver.duration_s"] = 0.05
+    s["control.evaluation"] = "continuous"
+    s["solver.method"] = "dopri5"
+    s["solver.rtol"] = 1e-9
+    _, cl = _radau_matches_the_run(s, 1e-8)
+    assert cl.n >= cl.nx and cl.names[: cl.nx] == s.plant().names
+    assert np.array_equal(cl.y0[: cl.nx], s.plant().x0)
     # a scenario whose camera is sampled by nature has no closed loop as one ODE
     s2 = hscara.Scenario("line-compensated")
     s2["sense.camera.rate_Hz"] = 100.0
@@ -291,21 +298,10 @@ def test_closed_loop_matches_the_continuous_run():
 
 def test_rosenbrock_matches_scipy_radau():
     """hscara's Rosenbrock-W run of the continuous closed loop against SciPy's Radau on the
-    same ODE (an independent implicit method): the joint angle within the tolerance's
-    reach, in far fewer steps than the explicit DOPRI5 needs on the rig's resonance."""
-    from scipy.integrate import solve_ivp
-
+    same ODE (an independent implicit method): the joint angle within 1e-4 of its travel."""
     s = hscara.Scenario("rig-p2")
     s["solver.duration_s"] = 0.2
     s["control.evaluation"] = "continuous"
     s["solver.method"] = "rosenbrock"
     s["solver.rtol"] = 1e-6
-    r = s.run()
-    cl = s.closed_loop()
-    sol = solve_ivp(cl.rhs, (0.0, r.record["t"][-1]), cl.y0, method="Radau",
-                    t_eval=r.record["t"], rtol=1e-9, atol=cl.atol(1e-9))
-    assert sol.success, sol.message
-    th = sol.y[cl.index("theta1")]
-    moved = np.max(np.abs(r.record["theta1"] - r.record["theta1"][0]))
-    assert moved > 0.01
-    assert np.max(np.abs(th - r.record["theta1"])) < 1e-4 * moved
+    _radau_matches_the_run(s, 1e-9)

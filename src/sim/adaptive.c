@@ -31,9 +31,9 @@ int hs_onestep_run(hs_onestep *os, const hs_sim_config *cfg, double *x, const do
   double h = fmin(1e-6, hmax);
   long k_c = 0;
   double t = 0.0;
-#define FAILED(what)                                                                          \
-  hs_error_set(err, HS_ESOLVER, "derivative failed (code %d) at t = %.6g s%s",                \
-               sys->rhs_code ? sys->rhs_code : rc, t, what)
+#define FAILED()                                                                              \
+  hs_error_set(err, HS_ESOLVER, "derivative failed (code %d) at t = %.6g s",                  \
+               sys->rhs_code ? sys->rhs_code : rc, t)
   for (;;) {
     /* at a controller sample (or the start / end): the sample, then the observer */
     if (controller && k_c % ce == 0 && k_c < nsteps) {
@@ -53,7 +53,7 @@ int hs_onestep_run(hs_onestep *os, const hs_sim_config *cfg, double *x, const do
     const double t_stop = (double)k_stop * dt;
     long next_obs = observer ? (k_c / oe + 1) * oe : k_stop;
     /* the input (or a sampled sensor) may have changed: a fresh first stage */
-    if ((rc = os->first(os->self, t))) return FAILED("");
+    if ((rc = os->first(os->self, t))) return FAILED();
     int last = 0;
     while (!last) {
       if (h > hmax) h = hmax;
@@ -68,12 +68,12 @@ int hs_onestep_run(hs_onestep *os, const hs_sim_config *cfg, double *x, const do
                             os->name, h, t);
       double errn;
       rc = os->trial(os->self, t, h, rtol, &errn);
-      if (rc < 0) return FAILED("");
+      if (rc < 0) return FAILED();
       if (rc > 0) errn = 1e10; /* a non-finite trial: reject and shrink */
       if (errn <= 1.0) {
         const double t0 = t;
         t = last ? t_stop : t + h;
-        if ((rc = os->accept(os->self, t, h, errn, last))) return FAILED("");
+        if ((rc = os->accept(os->self, t, h, last))) return FAILED();
         ++st->steps;
         if (h < st->h_min) st->h_min = h;
         if (h > st->h_max) st->h_max = h;

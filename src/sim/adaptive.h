@@ -39,7 +39,7 @@ typedef struct hs_onestep {
   int (*trial)(void *self, double t, double h, double rtol, double *errn);
   /* the trial is accepted: y_prev <- y, y <- the new state, the dense output kept;
    * last: the step ends on the sample. Returns f's code if it evaluates f. */
-  int (*accept)(void *self, double t_new, double h, double errn, int last);
+  int (*accept)(void *self, double t_new, double h, int last);
   /* dense output at th in [0, 1] of the step just accepted */
   void (*dense)(void *self, double th, double *out);
   /* the next step after an accepted (accepted = 1) or rejected trial of step h;

@@ -164,9 +164,8 @@ static int os_trial(void *self, double t, double h, double rtol, double *errn) {
   return trial(s, t, h, s->x_prev, rtol, errn, &s->hrho);
 }
 
-static int os_accept(void *self, double t_new, double h, double errn, int last) {
+static int os_accept(void *self, double t_new, double h, int last) {
   (void)t_new;
-  (void)errn;
   (void)last;
   hs_dopri *s = self;
   dense_coeffs(s, h);

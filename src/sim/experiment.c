@@ -679,6 +679,16 @@ static void track_max(double v, double t, double *best, double *when) {
   }
 }
 
+/* The counts of an adaptive integrator in the summary (instead of RK4's). */
+static void adaptive_counts(hs_summary *s, long steps, double t, long rejected, long jacobians,
+                            long rhs_evals) {
+  s->steps = steps;
+  s->sim_time = t;
+  s->steps_rejected = rejected;
+  s->jacobians = jacobians;
+  s->rhs_evals = rhs_evals;
+}
+
 void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   memset(s, 0, sizeof *s);
   const hs_record *rec = &e->rec;
@@ -693,33 +703,21 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   if (e->cv) {
     hs_cvode_stats st;
     hs_cvode_get_stats(e->cv, &st);
-    s->steps = st.steps;
-    s->sim_time = st.t;
-    s->jacobians = st.jac_evals;
-    s->rhs_evals = st.rhs_evals;
+    adaptive_counts(s, st.steps, st.t, 0, st.jac_evals, st.rhs_evals);
+  } else if (e->dp) {
+    hs_dopri_stats st;
+    hs_dopri_get_stats(e->dp, &st);
+    adaptive_counts(s, st.steps, st.t, st.rejected, 0, st.rhs_evals);
+  } else if (e->rw) {
+    hs_rosw_stats st;
+    hs_rosw_get_stats(e->rw, &st);
+    adaptive_counts(s, st.steps, st.t, st.rejected, st.jac_evals, st.rhs_evals);
   }
   s->min_chamber_pressure = e->mon.started ? e->mon.p_min : NAN;
   s->min_chamber_pressure_time = e->mon.p_min_time;
   s->peak_spool = e->mon.spool_peak;
   s->peak_supply_flow = e->mon.qs_peak;
   s->hydraulic_energy = e->mon.energy;
-  if (e->dp) {
-    hs_dopri_stats st;
-    hs_dopri_get_stats(e->dp, &st);
-    s->steps = st.steps;
-    s->sim_time = st.t;
-    s->steps_rejected = st.rejected;
-    s->rhs_evals = st.rhs_evals;
-  }
-  if (e->rw) {
-    hs_rosw_stats st;
-    hs_rosw_get_stats(e->rw, &st);
-    s->steps = st.steps;
-    s->sim_time = st.t;
-    s->steps_rejected = st.rejected;
-    s->jacobians = st.jac_evals;
-    s->rhs_evals = st.rhs_evals;
-  }
   s->cartesian = e->traj.cartesian;
   s->ref_length = e->traj.length;
   s->ref_duration = e->traj.cartesian ? e->traj.end_time - e->p.traj.start_time : 0.0;

@@ -23,9 +23,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <lapacke.h>
 #ifdef HS_HAVE_KLU
 #include <klu.h>
+#else
+#include <lapacke.h>
 #endif
 
 #include "adaptive.h"
@@ -101,7 +102,7 @@ struct hs_rosw {
   hs_system sys;
   int n;
   rosw_tab tab;
-  double *y, *y1, *yt, *f0, *ft, *rhs, *u[NS], *yint, *atol_nom, *atol, *lo, *hi, *y0;
+  double *y, *y1, *yt, *f0, *rhs, *u[NS], *yint, *atol_nom, *atol, *lo, *hi, *y0;
   hs_sparsity sp;            /* J's pattern (probed, with the diagonal) and colours */
   double *jv, *jwork;        /* J's values in sp's CSC order; 2 n of difference work */
   int *dpos;                 /* n: position of (j, j) in sp's CSC order */
@@ -153,13 +154,13 @@ int hs_rosw_create(const hs_model *m, const hs_continuous *cont, const double *y
   s->model = m;
   hs_system_init(&s->sys, m, cont);
   const int n = s->n = s->sys.n;
-  const size_t nv = 12u + NS;
+  const size_t nv = 11u + NS;
   s->y = calloc(nv * (size_t)n, sizeof(double));
   if (!s->y) {
     hs_rosw_free(&s);
     return hs_error_set(err, HS_ENOMEM, "rosenbrock: cannot allocate %d states", n);
   }
-  double **v[] = {&s->y,  &s->y1,   &s->yt,       &s->f0,   &s->ft, &s->rhs, &s->yint,
+  double **v[] = {&s->y,  &s->y1,   &s->yt,       &s->f0,   &s->rhs, &s->yint,
                   &s->atol_nom, &s->atol, &s->lo, &s->hi,   &s->y0, &s->u[0], &s->u[1],
                   &s->u[2], &s->u[3]};
   for (size_t i = 0; i < sizeof v / sizeof v[0]; ++i) *v[i] = s->y + i * (size_t)n;
@@ -376,9 +377,8 @@ static int os_trial(void *self, double t, double h, double rtol, double *errn) {
   return trial(self, t, h, rtol, errn);
 }
 
-static int os_accept(void *self, double t_new, double h, double errn, int last) {
+static int os_accept(void *self, double t_new, double h, int last) {
   (void)h;
-  (void)errn;
   hs_rosw *s = self;
   memcpy(s->y0, s->y, sizeof(double) * (size_t)s->n);
   memcpy(s->y, s->y1, sizeof(double) * (size_t)s->n);
