@@ -286,6 +286,11 @@ static void test_csv_writer_roundtrips_every_double(void **state) {
         while (!isfinite(v));
         if (i == 0) v = j % 2 ? -0.0 : DBL_TRUE_MIN;
         if (i == 1) v = j % 2 ? DBL_MAX : -DBL_MIN;
+        /* the writer copies a value equal in every bit to the one above (held
+         * references): a quarter of the values repeat, and 0 and -0, equal under ==,
+         * alternate in column a */
+        if (i >= 2 && (next_u64() & 3) == 0) v = data[(i - 1) * t.row_stride + j * t.col_stride];
+        if (i >= 2 && i < 6 && j == 1) v = i == 3 || i == 4 ? -0.0 : 0.0;
         data[i * t.row_stride + j * t.col_stride] = v;
       }
     char path[128];

@@ -2,16 +2,42 @@
  * per line with every value in its shortest round-trip form (hs_format_double): exact,
  * and about as short as %.9g on the record's values, at a fraction of printf's cost. */
 #include <errno.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "hscara/io.h"
 #include "outfile.h"
 
+/* Each column's last value and its text: a value equal in every bit to the one above it
+ * (a held reference, a rigid column's zero twist: about 40 % of a rig record's values)
+ * is copied, not formatted again. Bits, not ==: -0 and 0 print differently. */
+typedef struct csv_last {
+  uint64_t bits;
+  unsigned char len; /* 0: nothing yet */
+  char txt[HS_FORMAT_DOUBLE_MAX];
+} csv_last;
+
 struct hs_csv_writer {
   hs_outfile o;
   int ncols;
+  csv_last *last; /* ncols entries */
 };
+
+/* v's shortest round-trip text at p (no terminator), through the column's cache. */
+static int put_value(csv_last *c, double v, char *p) {
+  uint64_t b;
+  memcpy(&b, &v, sizeof b);
+  if (c->len && b == c->bits) {
+    memcpy(p, c->txt, c->len);
+    return c->len;
+  }
+  const int n = hs_format_double(v, p);
+  c->bits = b;
+  c->len = (unsigned char)n;
+  memcpy(c->txt, p, (size_t)n);
+  return n;
+}
 
 /* A header value on one line: control characters (from a file name) become '?'. */
 static void put_line_value(hs_outfile *o, const char *key, const char *value) {
@@ -72,9 +98,16 @@ int hs_csv_open(hs_csv_writer **wp, const char *path, const hs_record_column *co
   *wp = NULL;
   if (ncols < 1) return hs_error_set(err, HS_EINVAL, "%s: empty table (%d columns)", path, ncols);
   hs_csv_writer *w = malloc(sizeof *w);
-  if (!w) return hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
+  csv_last *last = calloc((size_t)ncols, sizeof *last);
+  if (!w || !last) {
+    free(w);
+    free(last);
+    return hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
+  }
+  w->last = last;
   int rc = hs_outfile_begin(&w->o, path, err);
   if (rc) {
+    free(last);
     free(w);
     return rc;
   }
@@ -98,7 +131,7 @@ static int put_row(hs_csv_writer *w, const double *v, long stride) {
     if (!p) return -1;
     char *start = p;
     for (int j = 0; j < w->ncols; ++j) {
-      p += hs_format_double(v[j * stride], p);
+      p += put_value(&w->last[j], v[j * stride], p);
       *p++ = ',';
     }
     p[-1] = '\n';
@@ -108,7 +141,7 @@ static int put_row(hs_csv_writer *w, const double *v, long stride) {
   for (int j = 0; j < w->ncols; ++j) { /* a very wide table: value by value */
     char *p = hs_outfile_space(o, per);
     if (!p) return -1;
-    int n = hs_format_double(v[j * stride], p);
+    int n = put_value(&w->last[j], v[j * stride], p);
     p[n] = j + 1 < w->ncols ? ',' : '\n';
     o->len += (size_t)n + 1;
   }
@@ -122,6 +155,7 @@ int hs_csv_flush(hs_csv_writer *w) { return hs_outfile_flush(&w->o); }
 int hs_csv_close(hs_csv_writer *w, hs_error *err) {
   if (!w) return hs_error_set(err, HS_EINVAL, "csv: no writer");
   int rc = hs_outfile_commit(&w->o, err);
+  free(w->last);
   free(w);
   return rc;
 }
@@ -129,6 +163,7 @@ int hs_csv_close(hs_csv_writer *w, hs_error *err) {
 void hs_csv_abort(hs_csv_writer *w) {
   if (!w) return;
   hs_outfile_abort(&w->o);
+  free(w->last);
   free(w);
 }
 
