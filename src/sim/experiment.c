@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../util/bigbuf.h"
+
 struct hs_experiment {
   hs_experiment_params p;
   hs_model *m;
@@ -357,7 +359,7 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   long nsteps = (long)ceil(sp->duration / sp->dt - 1e-9);
   e->rec.ncol = HS_REC_NCOL;
   e->rec.capacity = nsteps / out_every + 2;
-  e->rec.data = malloc(sizeof(double) * (size_t)e->rec.capacity * HS_REC_NCOL);
+  e->rec.data = hs_bigbuf_alloc(sizeof(double) * (size_t)e->rec.capacity * HS_REC_NCOL);
   if (!e->x0 || !e->x || !e->rec.data) {
     rc = hs_error_set(err, HS_ENOMEM, "experiment: cannot allocate the record (%ld rows x %d "
                       "columns)", e->rec.capacity, HS_REC_NCOL);
