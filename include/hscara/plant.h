@@ -112,6 +112,9 @@ void hs_model_load_torques(const hs_model *m, double t, const double q[3], doubl
 /* Supply pressure at the valves' P ports (Pa absolute) in state x: the ideal supply, or the
  * power unit's node less the line's drop. */
 double hs_model_supply_pressure(const hs_model *m, const double *x);
+/* The same pressure, and in *q_s the valves' supply flow at it (m^3/s): one evaluation of
+ * the supply stage for both. */
+double hs_model_supply(const hs_model *m, const double *x, double *q_s);
 
 /* A consistent state at rest: joint angles theta (rad), column untwisted, both chambers
  * at the mean of supply and tank pressure, spool centred, no current. */

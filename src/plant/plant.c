@@ -223,6 +223,16 @@ double hs_model_supply_pressure(const hs_model *m, const double *x) {
   return m->off_supply >= 0 ? supply_stage(m, x, &q) : m->p_supply;
 }
 
+double hs_model_supply(const hs_model *m, const double *x, double *q_s) {
+  if (m->off_supply >= 0) return supply_stage(m, x, q_s);
+  double q = 0.0;
+  for (int i = 0; i < 2; ++i)
+    q += hs_valve_supply_flow(&m->valve[i], x[m->off_valve[i] + m->valve[i].off_spool],
+                              m->p_supply, x[m->off_pa[i]], x[m->off_pb[i]]);
+  *q_s = q;
+  return m->p_supply;
+}
+
 void hs_model_set_load(hs_model *m, const hs_ee_load *load) { m->load = *load; }
 
 /* Generalised forces of the external end-effector force: J_C^T F, with dC/dphi = E C (a turn

@@ -213,9 +213,9 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
   }
   if (sp->method != HS_METHOD_RK4 && sp->method != HS_METHOD_CVODE_BDF &&
       sp->method != HS_METHOD_CVODE_ADAMS && sp->method != HS_METHOD_DOPRI5 &&
-      sp->method != HS_METHOD_ROSW) {
+      sp->method != HS_METHOD_ROSW && sp->method != HS_METHOD_HEUN) {
     rc = hs_error_set(err, HS_EINVAL,
-                      "solver.method = %d: must be rk4, bdf, adams, dopri5 or rosenbrock",
+                      "solver.method = %d: must be rk4, heun, bdf, adams, dopri5 or rosenbrock",
                       (int)sp->method);
     goto fail;
   }
@@ -390,13 +390,8 @@ fail:
 
 /* Total supply flow of both valves (m^3/s) and the state's hydraulic extremes. */
 static double supply_flow(const hs_model *m, const double *x) {
-  double q = 0.0;
-  const double ps = hs_model_supply_pressure(m, x); /* the power unit's sags */
-  for (int i = 0; i < 2; ++i) {
-    const hs_valve *v = &m->valve[i];
-    q += hs_valve_supply_flow(v, x[m->off_valve[i] + v->off_spool], ps,
-                              x[m->off_pa[i]], x[m->off_pb[i]]);
-  }
+  double q;
+  (void)hs_model_supply(m, x, &q); /* at the pressure the power unit's sag leaves */
   return q;
 }
 
