@@ -28,13 +28,16 @@ REF = ["--set", "control.evaluation=continuous", "--set", "solver.method=bdf",
 CFGS = {
     "rig-p2|rk4-sampled": (["rig-p2"], 1.0),
     "line|rk4-sampled": ([], 1.5),
+    # Heun is newer than main: this build only
+    "rig-p2|heun-sampled": (["rig-p2", "--set", "solver.method=heun"], 1.0),
+    "line|heun-sampled": (["--set", "solver.method=heun"], 1.5),
     "rig-p2|dopri5-continuous-1e-4": (["rig-p2"] + CONT + ["--set", "solver.rtol=1e-4"], 1.0),
     "line|dopri5-continuous-1e-3": (CONT + ["--set", "solver.rtol=1e-3"], 1.5),
     # the Rosenbrock-W method is newer than main: this build only
     "rig-p2|rosenbrock-continuous-3e-4": (["rig-p2"] + ROSW + ["--set", "solver.rtol=3e-4"], 1.0),
     "line|rosenbrock-continuous-3e-4": (ROSW + ["--set", "solver.rtol=3e-4"], 1.5),
 }
-NEW_ONLY = {c for c in CFGS if "rosenbrock" in c}
+NEW_ONLY = {c for c in CFGS if "rosenbrock" in c or "heun" in c}
 
 def once(binary, args):
     out = os.path.join(tmp, "o")
@@ -117,12 +120,25 @@ for cfg in CFGS:
 print()
 def verdict(ok):
     return "met" if ok else "NOT met"
-o, n = med[("main", "rig-p2|rk4-sampled")], med[("this", "rig-p2|rk4-sampled")]
-print("goal rig-p2 sampled: loop >= 5x faster than main: %.2fx  %s" % (o[2] / n[2], verdict(o[2] / n[2] >= 5)))
-print("goal rig-p2 sampled: process >= 3x faster:        %.2fx  %s" % (o[1] / n[1], verdict(o[1] / n[1] >= 3)))
-n = med[("this", "line|rk4-sampled")]
-print("goal line sampled: >= 30x real time:              %.1fx (loop CPU), %.1fx (whole process)  %s"
-      % (1.5 / n[2], 1.5 / n[1], verdict(1.5 / n[2] >= 30)))
+# the sampled goals against main's RK4, for each fixed-step method here; the Heun rows'
+# distance from this build's RK4 record says what the cheaper method costs in accuracy
+o = med[("main", "rig-p2|rk4-sampled")]
+for meth in ("rk4", "heun"):
+    cfg = "rig-p2|%s-sampled" % meth
+    n = med[("this", cfg)]
+    acc = "" if meth == "rk4" else ", EE %.2g mm from RK4" % err_mm(
+        res[("this", cfg)][0][2], res[("this", "rig-p2|rk4-sampled")][0][2])
+    print("goal rig-p2 sampled (%s): loop >= 5x faster than main: %.2fx  %s%s" %
+          (meth, o[2] / n[2], verdict(o[2] / n[2] >= 5), acc))
+    print("goal rig-p2 sampled (%s): process >= 3x faster:        %.2fx  %s" %
+          (meth, o[1] / n[1], verdict(o[1] / n[1] >= 3)))
+for meth in ("rk4", "heun"):
+    cfg = "line|%s-sampled" % meth
+    n = med[("this", cfg)]
+    acc = "" if meth == "rk4" else ", EE %.2g mm from RK4" % err_mm(
+        res[("this", cfg)][0][2], res[("this", "line|rk4-sampled")][0][2])
+    print("goal line sampled (%s): >= 30x real time: %.1fx (loop CPU), %.1fx (whole process)  %s%s"
+          % (meth, 1.5 / n[2], 1.5 / n[1], verdict(1.5 / n[2] >= 30), acc))
 for cfg, (_, dur) in CFGS.items():
     if "continuous" not in cfg:
         continue

@@ -9,6 +9,8 @@
  *     lightly damped mode (the rig's 730 Hz hydraulic resonance holds DOPRI5 at about
  *     2,000 steps per second): far fewer steps than DOPRI5 at the same accuracy class;
  *     and under sampled control it reproduces RK4's zero-order-hold run;
+ *   - Heun's method converges at order 2 under a sampled controller on rig-p2 and the
+ *     line, and matches RK4 at 10 us under continuous control;
  *   - the probed Jacobian pattern of the segment column is the lumped model's stencil,
  *     and its colouring is valid (no two columns of a colour share a row). */
 #define _POSIX_C_SOURCE 200809L
@@ -212,6 +214,70 @@ static void test_rosenbrock_with_sampled_camera(void **state) {
                 "line, camera at 1 kHz, continuous, reference DOPRI5 rtol 1e-9");
 }
 
+/* Heun's method is of order 2: under a sampled controller held for 20 us, halving the
+ * plant step from 20 to 10 to 5 us cuts its error about fourfold each time (the error
+ * against RK4 at 2.5 us with the same controller samples, whose own error is ~16^2
+ * times smaller still). Checked on rig-p2 (0.2 s: the first edge) and the line (0.1 s:
+ * the acceleration and the twist); at the default 10 us within 1e-3 mm (a hundredth of
+ * the accuracy goal) and 1e-6 rad of twist. */
+static void heun_order(const char *name, double duration) {
+  hs_experiment_params p;
+  preset(name, duration, &p);
+  p.control.sample_period = 2e-5;
+  p.solver.output_interval = 1e-4;
+  p.solver.dt = 2.5e-6;
+  run_rec ref = run(&p);
+  const double dts[3] = {2e-5, 1e-5, 5e-6};
+  double ee[3], tw[3];
+  p.solver.method = HS_METHOD_HEUN;
+  for (int k = 0; k < 3; ++k) {
+    p.solver.dt = dts[k];
+    run_rec r = run(&p);
+    rec_diff(&ref, &r, &ee[k], &tw[k]);
+    print_message("%s sampled at 20 us, Heun at %g s vs RK4 at 2.5 us: max EE %.3g mm, twist "
+                  "%.3g rad\n", name, dts[k], 1e3 * ee[k], tw[k]);
+    free(r.data);
+  }
+  for (int k = 0; k < 2; ++k) {
+    const double ratio = ee[k] / ee[k + 1];
+    assert_true(ratio > 3.0 && ratio < 5.5);
+  }
+  assert_true(ee[1] < 1e-6);
+  assert_true(tw[1] < 1e-6);
+  free(ref.data);
+}
+
+static void test_heun_second_order_rig(void **state) {
+  (void)state;
+  heun_order("rig-p2", 0.2);
+}
+
+static void test_heun_second_order_line(void **state) {
+  (void)state;
+  heun_order("line-compensated", 0.1);
+}
+
+/* Under continuous control (the controller inside each of Heun's two stages) Heun at
+ * 10 us against RK4 at 10 us on the line: within 1e-3 mm. */
+static void test_heun_continuous_matches_rk4(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  preset("line-compensated", 0.15, &p);
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  run_rec ref = run(&p);
+  p.solver.method = HS_METHOD_HEUN;
+  run_rec h = run(&p);
+  double ee, tw;
+  rec_diff(&ref, &h, &ee, &tw);
+  print_message("line continuous, Heun vs RK4 at 10 us: max EE %.3g mm, twist %.3g rad\n",
+                1e3 * ee, tw);
+  assert_true(ee < 1e-6);
+  assert_true(tw < 1e-6);
+  assert_int_equal(h.steps, ref.steps);
+  free(ref.data);
+  free(h.data);
+}
+
 typedef struct col_ctx {
   const hs_model *m;
   double u[2];
@@ -290,6 +356,9 @@ int main(void) {
       cmocka_unit_test(test_rosenbrock_steps_follow_accuracy),
       cmocka_unit_test(test_rosenbrock_sampled_matches_rk4),
       cmocka_unit_test(test_rosenbrock_with_sampled_camera),
+      cmocka_unit_test(test_heun_second_order_rig),
+      cmocka_unit_test(test_heun_second_order_line),
+      cmocka_unit_test(test_heun_continuous_matches_rk4),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

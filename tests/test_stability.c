@@ -42,6 +42,44 @@ static void test_rk4_region_closed_forms(void **state) {
   assert_true(isinf(hs_rk4_max_stable_step(2, F, NULL)));
 }
 
+/* Heun's region, |1 + z + z^2/2| <= 1: the real axis ends at z = -2; a damped oscillator
+ * z = r (-zeta + i sqrt(1 - zeta^2)) is on the boundary where
+ * |R|^2 - 1 = r (r^3/4 - zeta r^2 + 2 zeta^2 r - 2 zeta) = 0 (expand |R|^2 with
+ * Re z = -zeta r, Re z^2 = (2 zeta^2 - 1) r^2): the cubic's real root; an undamped one
+ * is unstable for every h (|R(iy)|^2 = 1 + y^4/4), within the block check's 1e-4. */
+static double heun_cubic_root(double zeta) {
+  double lo = 0.0, hi = 3.0; /* f(0) = -2 zeta < 0 < f(3) = 6.75 - 11 zeta + 6 zeta^2 */
+  for (int it = 0; it < 100; ++it) {
+    double r = 0.5 * (lo + hi);
+    double f = r * r * r / 4.0 - zeta * r * r + 2.0 * zeta * zeta * r - 2.0 * zeta;
+    if (f < 0.0) lo = r;
+    else hi = r;
+  }
+  return lo;
+}
+
+static void test_heun_region_closed_forms(void **state) {
+  (void)state;
+  for (double lam = 1.0; lam < 1e7; lam *= 37.0) {
+    double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES] = {{-lam}};
+    assert_rel(hs_rk_max_stable_step(1, J, 2, NULL) * lam, 2.0, 1e-3, 0.0);
+  }
+  const double w = 4587.0; /* the rig's hydraulic resonance, 730 Hz */
+  const double zetas[4] = {0.035, 0.1, 0.3, 0.7};
+  for (int k = 0; k < 4; ++k) {
+    const double z = zetas[k];
+    double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES] = {{0.0, 1.0}, {-w * w, -2.0 * z * w}};
+    const double h = hs_rk_max_stable_step(2, J, 2, NULL), r = heun_cubic_root(z);
+    print_message("zeta %.3g: Heun h w = %.4f, closed form %.4f (RK4 %.4f)\n", z, h * w, r,
+                  hs_rk4_max_stable_step(2, J, NULL) * w);
+    assert_rel(h * w, r, 1e-2, 0.0);
+    assert_rel(hs_rk4_max_stable_step(2, J, NULL), hs_rk_max_stable_step(2, J, 4, NULL), 1e-12,
+               0.0);
+  }
+  double U[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES] = {{0.0, 1.0}, {-w * w, 0.0}};
+  assert_true(hs_rk_max_stable_step(2, U, 2, NULL) * w < 0.2); /* (8e-4)^(1/4) = 0.168 */
+}
+
 static hs_model *model_from(const hs_plant_params *p) {
   hs_model *m = NULL;
   hs_error err;
@@ -78,19 +116,24 @@ static void test_spool_mode_rate(void **state) {
   hs_model_free(&m);
 }
 
+/* The default plant on an N-segment St. Venant column (no warping stiffness). */
+static hs_model *st_venant_column(int segments) {
+  hs_plant_params p;
+  hs_plant_params_default(&p);
+  p.column.model = HS_COLUMN_SEGMENTS;
+  p.column.warping_restrained = 0;
+  p.column.warping_constant = 0.0;
+  p.column.segments = segments;
+  return model_from(&p);
+}
+
 /* The column's top mode at h lambda = 2.9 with every other check off but the running
  * estimate: caught, named, and while the twist is still a small fraction of a degree. */
 static void test_slow_instability_caught(void **state) {
   (void)state;
-  hs_plant_params p;
-  hs_plant_params_default(&p);
   /* the 50-segment St. Venant column: its top mode is underdamped, so at h lambda = 2.9
    * RK4's growth per step is small and the instability builds slowly */
-  p.column.model = HS_COLUMN_SEGMENTS;
-  p.column.warping_restrained = 0;
-  p.column.warping_constant = 0.0; /* St. Venant: no warping stiffness */
-  p.column.segments = 50;
-  hs_model *m = model_from(&p);
+  hs_model *m = st_venant_column(50);
   const double rate = hs_column_fastest_rate(&m->column);
   double *x = calloc((size_t)m->nx, sizeof *x);
   const double th[2] = {0.0, 1.0};
@@ -213,6 +256,81 @@ static void test_joint_into_stop(void **state) {
   assert_rel(x[j2], xref[j2], 1e-6, 1.0);
   assert_rel(x[m->off_pa[1]], xref[m->off_pa[1]], 1e-3, m->p_supply);
   hs_rosw_free(&rw);
+  /* Heun: its real-axis limit is 2 (RK4's 2.785): the same stop fails it at 10 us, and
+   * with substeps it runs through to the same state */
+  hs_sim_config hc = cfg;
+  hc.method = HS_METHOD_HEUN;
+  hc.substeps_auto = 0;
+  hs_model_rest_state(m, th, x);
+  rc = hs_sim_run(&sim, &hc, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  print_message("Heun: %s\n", err.msg);
+  assert_int_equal(rc, HS_ESOLVER);
+  assert_non_null(strstr(err.msg, "joint 2 end stop"));
+  assert_non_null(strstr(err.msg, "too long for Heun"));
+  hc.substeps_auto = 1;
+  hs_model_rest_state(m, th, x);
+  rc = hs_sim_run(&sim, &hc, x, NULL, hold_ctl, &h, NULL, NULL, &err);
+  if (rc) print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  print_message("Heun substeps up to %d, %ld of %ld steps subdivided\n", sim.substeps_max,
+                sim.steps_subdivided, sim.steps);
+  assert_true(sim.substeps_max >= 4);
+  assert_true(hs_joint_in_stop(m, x, 1) > 0);
+  assert_rel(x[j2], xref[j2], 1e-6, 1.0);
+  assert_rel(x[m->off_pa[1]], xref[m->off_pa[1]], 1e-3, m->p_supply);
+  hs_sim_free(&sim);
+  free(x);
+  hs_model_free(&m);
+}
+
+/* The column under Heun: its modes are damped oscillators, stable only through their
+ * damping (Heun's region touches the imaginary axis only at 0). The 20-segment St.
+ * Venant column with Kelvin-Voigt damping, its top given a twist rate: at 0.9 times
+ * hs_column_max_stable_step's Heun step the free vibration decays with only the state
+ * bounds checked; at 1.5 times it grows (the bound's Gershgorin w_max is an upper bound
+ * of the true frequencies, so not sharp), and the start check refuses it, naming the
+ * column. */
+static void test_heun_column_limit(void **state) {
+  (void)state;
+  hs_model *m = st_venant_column(20);
+  const double h_heun = hs_column_max_stable_step(&m->column, 2);
+  const double h_rk4 = hs_column_max_stable_step(&m->column, 4);
+  print_message("column: fastest rate %.4g 1/s, Heun step %.4g s, RK4 step %.4g s\n",
+                hs_column_fastest_rate(&m->column), h_heun, h_rk4);
+  assert_true(h_heun > 0.0 && h_heun < h_rk4);
+  double *x = calloc((size_t)m->nx, sizeof *x);
+  const double th[2] = {0.0, 1.0};
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, NULL), HS_OK);
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  cfg.method = HS_METHOD_HEUN;
+  hs_error err;
+  const double fac[2] = {0.9, 1.5};
+  for (int k = 0; k < 2; ++k) {
+    cfg.dt = fac[k] * h_heun;
+    cfg.duration = 3000 * cfg.dt;
+    cfg.step_check = 0;
+    hs_model_rest_state(m, th, x);
+    x[m->off_qd] = 1e-2;
+    const double e0 = hs_model_mechanical_energy(m, x);
+    int rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
+    const double e1 = rc == HS_OK ? hs_model_mechanical_energy(m, x) : INFINITY;
+    print_message("Heun at %.2f x its column step: rc %d, energy %.3g -> %.3g J\n", fac[k], rc,
+                  e0, e1);
+    if (k == 0) {
+      assert_int_equal(rc, HS_OK);
+      assert_true(e1 < e0);
+    } else {
+      assert_true(rc == HS_EDIVERGED || e1 > e0);
+      cfg.step_check = 1;
+      hs_model_rest_state(m, th, x);
+      rc = hs_sim_run(&sim, &cfg, x, NULL, NULL, NULL, NULL, NULL, &err);
+      print_message("%s\n", err.msg);
+      assert_int_equal(rc, HS_ESOLVER);
+      assert_non_null(strstr(err.msg, "column torsion modes"));
+    }
+  }
   hs_sim_free(&sim);
   free(x);
   hs_model_free(&m);
@@ -290,9 +408,11 @@ static void test_spool_bound(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_rk4_region_closed_forms),
+      cmocka_unit_test(test_heun_region_closed_forms),
       cmocka_unit_test(test_spool_mode_rate),
       cmocka_unit_test(test_slow_instability_caught),
       cmocka_unit_test(test_joint_into_stop),
+      cmocka_unit_test(test_heun_column_limit),
       cmocka_unit_test(test_negative_pressure_fails),
       cmocka_unit_test(test_spool_bound),
   };

@@ -108,6 +108,8 @@ typedef struct hs_column {
   double c_static;           /* N m s/rad, tau_d k_static (modal constraint mode) */
   double warping_factor;     /* -, k_static L / (G J_t), >= 1 */
   double fastest_rate;       /* 1/s, see hs_column_fastest_rate */
+  double w_max;              /* rad/s, bound on the undamped frequencies (bare top): the
+                                modal spectrum, or Gershgorin for the segments */
   /* modal model: shape data, per mode n = 1..k at index n-1 */
   double j_static;                          /* kg m^2, M_bb = rho I_p int psi^2 */
   double mode_w[HS_COLUMN_MAX_MODES];       /* rad/s, fixed-interface frequencies */

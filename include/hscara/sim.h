@@ -36,6 +36,9 @@ int hs_rk4_init(hs_rk4 *rk, int n, hs_error *err);
 void hs_rk4_free(hs_rk4 *rk);
 /* Advances x (length n) in place from t to t + h. Returns f's first non-zero code. */
 int hs_rk4_step(hs_rk4 *rk, hs_rhs_fn f, void *ctx, double t, double h, double *x);
+/* Heun's method (the explicit trapezoidal rule, order 2, two evaluations of f) on the
+ * same scratch: x += h/2 (f(t, x) + f(t + h, x + h f(t, x))). */
+int hs_heun_step(hs_rk4 *rk, hs_rhs_fn f, void *ctx, double t, double h, double *x);
 
 /* Sampled-data controller: reads the true plant state (sensors are the controller's
  * business, see sense.h), writes the valve commands u[2]. 0 ok, non-zero stops the run
@@ -53,7 +56,9 @@ typedef enum hs_sim_method {
                              finite-difference Jacobian (dense LU without KLU) */
   HS_METHOD_CVODE_ADAMS,  /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
   HS_METHOD_DOPRI5,       /* Dormand-Prince 5(4), PI step control, dense output */
-  HS_METHOD_ROSW          /* Rosenbrock-W ROS34PW2, linearly implicit, order 3(2) */
+  HS_METHOD_ROSW,         /* Rosenbrock-W ROS34PW2, linearly implicit, order 3(2) */
+  HS_METHOD_HEUN          /* fixed-step Heun (explicit trapezoidal rule, order 2) at dt,
+                             in hs_sim_run's loop like RK4: half its derivative calls */
 } hs_sim_method;
 
 /* Continuous control: the controller evaluated inside the derivative, at every stage,
@@ -136,14 +141,22 @@ typedef struct hs_modes {
   const hs_model *model;
   int ngroups;
   hs_mode_group group[HS_MODE_MAX_GROUPS];
+  int stages;             /* the explicit method whose steps are checked: 4 = RK4 (the
+                             default of hs_modes_init), 2 = Heun (hs_modes_set_stages) */
+  double column_h_max;    /* s, the column's largest stable step for that method */
 } hs_modes;
 typedef struct hs_mode_result {
   char name[HS_MODE_NAME_LEN]; /* e.g. "joint 2 end stop", "column torsion modes (50 ...)" */
   double rate;                 /* 1/s, magnitude of the mode's fastest eigenvalue */
-  double h_max;                /* s, largest stable RK4 step for it (inf: any) */
+  double h_max;                /* s, largest stable step of the checked method (RK4 or
+                                  Heun, hs_modes.stages) for it (inf: any) */
 } hs_mode_result;
-/* The groups of a model: coil, spool, each chamber, the chamber pair, each joint. */
+/* The groups of a model: coil, spool, each chamber, the chamber pair, each joint; the
+ * steps are checked for RK4. */
 void hs_modes_init(hs_modes *md, const hs_model *m);
+/* Checks the steps of the s-stage explicit method of order s instead: 4 (RK4) or 2
+ * (Heun), whose amplification is the Taylor polynomial of exp of degree s. */
+void hs_modes_set_stages(hs_modes *md, int stages);
 /* Every mode at state x under input u: its rate and largest stable RK4 step (see
  * modes.c for the method); *worst gets the one with the smallest h_max; all (optional,
  * HS_MODE_MAX_GROUPS + 1 entries) every mode, *nresults their count. work: 3 nx doubles.
@@ -154,6 +167,12 @@ int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work
  * (optional) = the spectral radius of J (1/s). */
 double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
                               double *rate);
+/* The same for the s-stage explicit method of order s (s = 2: Heun, 4: RK4). */
+double hs_rk_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
+                             int stages, double *rate);
+/* Largest h with the s-stage method stable on the column's modes (s = 2 or 4; see
+ * modes.c): every mode is a damped oscillator of frequency w <= the column's w_max. */
+double hs_column_max_stable_step(const hs_column *c, int stages);
 /* +1 if joint i (0, 1) is beyond its upper stop, -1 below its lower one, 0 otherwise. */
 int hs_joint_in_stop(const hs_model *m, const double *x, int i);
 /* The display name of group g at state x (a joint's depends on its stop). */
@@ -182,6 +201,8 @@ typedef struct hs_sim {
   int substeps;           /* substeps per step in force (1 = none) */
   int substeps_max;       /* largest number used in the last run */
   long steps_subdivided;  /* steps of the last run taken in substeps */
+  long steps_retried;     /* of those, steps taken again from the last good state after a
+                             substep left the physical range (substeps: auto only) */
   double hlambda_max;     /* largest running h*lambda estimate of the last run */
   hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
   hs_rk4 rkc;             /* RK4 scratch for y = (x, xc) of a continuous run */

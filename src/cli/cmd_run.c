@@ -100,6 +100,7 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
           : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
           : p->solver.method == HS_METHOD_DOPRI5      ? "DOPRI5"
           : p->solver.method == HS_METHOD_ROSW        ? "Rosenbrock-W ROS34PW2"
+          : p->solver.method == HS_METHOD_HEUN        ? "Heun"
                                                       : "RK4");
   fprintf(f, "  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
           s->max_twist, s->max_twist_time);
@@ -150,9 +151,11 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
   }
   if (s->substeps_max > 1)
     fprintf(f,
-            "  RK4 substeps            up to %d per %g s step, in %ld of %ld steps "
+            "  %s substeps%s up to %d per %g s step, in %ld of %ld steps "
             "(solver.substeps: auto)\n",
-            s->substeps_max, p->solver.dt, s->steps_subdivided, s->steps);
+            p->solver.method == HS_METHOD_HEUN ? "Heun" : "RK4",
+            p->solver.method == HS_METHOD_HEUN ? "          " : "           ", s->substeps_max,
+            p->solver.dt, s->steps_subdivided, s->steps);
   if (s->ik_failures || s->twist_rejects)
     fprintf(f,
             "  controller              %ld unreachable set points, %ld rejected camera "

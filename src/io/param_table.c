@@ -70,6 +70,7 @@ static const hs_param_enum shaper_kinds[] = {{"none", HS_SHAPER_NONE},
                                              {"ei", HS_SHAPER_EI},
                                              {NULL, 0}};
 static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
+                                               {"heun", HS_METHOD_HEUN},
                                                {"bdf", HS_METHOD_CVODE_BDF},
                                                {"adams", HS_METHOD_CVODE_ADAMS},
                                                {"dopri5", HS_METHOD_DOPRI5},
@@ -433,12 +434,13 @@ static const hs_param_info table[] = {
         "share of the time outside the cut spent reaching the part"),
     INT("traj.cycle.count", traj.cycle.count, 1, 100000, "parts cut in a row"),
     /* solver */
-    DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "RK4 step (1e-5, the papers' 10 us)"),
+    DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "fixed step of rk4 and heun (1e-5, the papers' 10 us)"),
     DBL("solver.duration_s", solver.duration, "s", 0, 1e5, GT, "simulated time"),
     DBL("solver.output_interval_s", solver.output_interval, "s", 0, 1e3, GT,
         "record row spacing, a multiple of solver.dt_s"),
     ENUM("solver.method", solver.method, solver_methods,
-         "integrator: rk4 (fixed step dt), bdf (CVODE BDF, stiff, sparse KLU), adams (CVODE "
+         "integrator: rk4 (fixed step dt), heun (fixed step dt, order 2, half RK4's derivative "
+         "calls), bdf (CVODE BDF, stiff, sparse KLU), adams (CVODE "
          "Adams), dopri5 (Dormand-Prince 5(4), adaptive, non-stiff) or rosenbrock (Rosenbrock-W "
          "ROS34PW2, adaptive, linearly implicit: stiff, oscillatory plants under continuous "
          "control)"),
@@ -453,7 +455,7 @@ static const hs_param_info table[] = {
          "CVODE BDF linear algebra: sparse (KLU on a probed, coloured Jacobian; dense LU if "
          "built without KLU) or dense (LU on CVODE's difference quotients)"),
     ENUM("solver.substeps", solver.substeps_auto, substep_modes,
-         "RK4 step too long for a mode of the plant (a stop, a chamber, the spool): off = "
+         "rk4/heun step too long for a mode of the plant (a stop, a chamber, the spool): off = "
          "the run fails naming the mode; auto = divide such steps and say so"),
     /* initial state and settling */
     BOOL("initial.from_traj", initial_from_traj,

@@ -312,6 +312,7 @@ static int modal_fastest_rate(hs_column *c, hs_error *err) {
     rate = fmax(w_max, c_max);
   }
   c->fastest_rate = rate;
+  c->w_max = w_max;
   free(mm);
   return HS_OK;
 }
@@ -477,6 +478,7 @@ int hs_column_init(hs_column *c, const hs_column_params *p, hs_error *err) {
      * the row sum) */
     const double w_max = sqrt((4.0 * c->k_seg + 16.0 * c->kw_seg) / c->j_node);
     c->fastest_rate = kv_rate(w_max, 0.5 * p->damping_time * w_max);
+    c->w_max = w_max;
     return HS_OK;
   }
   c->nmodes = p->modes;

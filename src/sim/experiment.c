@@ -401,8 +401,8 @@ static double supply_flow(const hs_model *m, const double *x) {
 static void monitor_sample(hs_experiment *e, double t, const double *x) {
   const hs_model *m = e->m;
   if (e->mon.started && !(t > e->mon.t_last)) return;
-  const double qs = supply_flow(m, x);
-  const double power = (hs_model_supply_pressure(m, x) - m->p_tank) * qs;
+  double qs;
+  const double power = (hs_model_supply(m, x, &qs) - m->p_tank) * qs;
   if (!e->mon.started) {
     e->mon.started = 1;
     e->mon.p_min = INFINITY;

@@ -10,11 +10,14 @@
  *   rate   = spectral radius of the block (1/s): its fastest eigenvalue's magnitude,
  *   h_max  = largest h for which the RK4 amplification matrix
  *            R(hJ) = I + hJ + (hJ)^2/2 + (hJ)^3/6 + (hJ)^4/24 has spectral radius <= 1
- *            (+1 % for defective marginal modes such as a free joint's 0, 0),
+ *            (+1 % for defective marginal modes such as a free joint's 0, 0); for
+ *            Heun (hs_modes_set_stages) R(hJ) = I + hJ + (hJ)^2/2,
  * both by Gelfand's formula rho(A) = lim ||A^k||^(1/k), k = 2^20, evaluated by repeated
  * normalised squaring, and h_max by bisection. The column's block is large, so its
  * bound is hs_column_fastest_rate's closed form (Gershgorin), with RK4's conservative
- * 2.5 on both axes (the region reaches 2.785 on the real, 2.828 on the imaginary axis).
+ * 2.5 on both axes (the region reaches 2.785 on the real, 2.828 on the imaginary axis);
+ * Heun's region touches the imaginary axis only at 0, so for it the column's damped
+ * oscillators are checked one by one (hs_column_max_stable_step).
  *
  * A block ignores its coupling to the rest of the plant, so its eigenvalues are not the
  * plant's: the scan is a fast, named first check at the start and at events (a stop
@@ -67,15 +70,16 @@ static double spectral_radius(int n, double A[MAXB][MAXB]) {
   return exp(logr);
 }
 
-/* Spectral radius of RK4's amplification matrix for step h. */
-static double rk4_growth(int n, double J[MAXB][MAXB], double h) {
+/* Spectral radius of the amplification matrix for step h of the s-stage explicit method
+ * of order s (s <= 4: RK4, Heun), the degree-s Taylor polynomial of exp(hJ). */
+static double rk_growth(int n, double J[MAXB][MAXB], double h, int stages) {
   double Z[MAXB][MAXB], R[MAXB][MAXB], T[MAXB][MAXB];
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) Z[i][j] = h * J[i][j];
-  /* Horner: R = I + Z (I + Z/2 (I + Z/3 (I + Z/4))) */
+  /* Horner: R = I + Z (I + Z/2 (I + Z/3 (I + Z/4))) for s = 4 */
   for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) R[i][j] = (i == j) + Z[i][j] / 4.0;
-  for (int d = 3; d >= 1; --d) {
+    for (int j = 0; j < n; ++j) R[i][j] = (i == j) + Z[i][j] / (double)stages;
+  for (int d = stages - 1; d >= 1; --d) {
     mat_mul(n, Z, R, T);
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j) R[i][j] = (i == j) + T[i][j] / d;
@@ -119,24 +123,86 @@ static double flow_growth(int n, double J[MAXB][MAXB], double h) {
   return spectral_radius(n, E);
 }
 
-static int rk4_stable(int n, double J[MAXB][MAXB], double h) {
-  const double g = rk4_growth(n, J, h);
+static int rk_stable(int n, double J[MAXB][MAXB], double h, int stages) {
+  const double g = rk_growth(n, J, h, stages);
   if (g <= 1.0 + 1e-4) return 1; /* the common case: no need for the exact flow */
   return g <= (1.0 + 1e-4) * fmax(1.0, flow_growth(n, J, h));
 }
 
-double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
-                              double *rate) {
+double hs_rk_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
+                             int stages, double *rate) {
   const double r = spectral_radius(n, J);
   if (rate) *rate = r;
   if (!(r > 0.0)) return INFINITY;
   if (!isfinite(r)) return 0.0;
-  /* the region lies inside |z| < 3 */
+  /* the regions of Heun and RK4 lie inside |z| < 3 */
   double lo = 0.0, hi = 3.2 / r;
-  if (rk4_stable(n, J, hi)) return INFINITY; /* e.g. only eigenvalues at 0 */
+  if (rk_stable(n, J, hi, stages)) return INFINITY; /* e.g. only eigenvalues at 0 */
   for (int it = 0; it < 24; ++it) { /* 3.2/r / 2^24: 2e-7 of the step */
     double mid = 0.5 * (lo + hi);
-    if (rk4_stable(n, J, mid)) lo = mid;
+    if (rk_stable(n, J, mid, stages)) lo = mid;
+    else hi = mid;
+  }
+  return lo;
+}
+
+double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
+                              double *rate) {
+  return hs_rk_max_stable_step(n, J, 4, rate);
+}
+
+/* |R(z)|^2 of the s-stage method's amplification polynomial at the complex z = a + ib. */
+static double poly_growth2(double a, double b, int stages) {
+  double re = 1.0, im = 0.0; /* Horner from z/s down, as rk_growth */
+  for (int d = stages; d >= 1; --d) {
+    const double pr = (a * re - b * im) / d, pi = (a * im + b * re) / d;
+    re = 1.0 + pr;
+    im = pi;
+  }
+  return re * re + im * im;
+}
+
+/* The column's modes are damped oscillators m (s^2 + 2 zeta w s + w^2) = 0 with every
+ * undamped w in (0, w_max] (hs_column.w_max) and zeta = tau_d w / 2 (Kelvin-Voigt, the
+ * segments and the default modal damping: proportional, so exact per mode) or the one
+ * damping ratio of every mode. Stable at h if both roots z = h s of every such mode are
+ * inside the region, checked on w log-spaced over six decades below w_max (below them
+ * the Kelvin-Voigt condition is independent of w and the ratio one holds a fortiori). */
+#define HS_COL_GRID 600
+static int column_stable(const hs_column *c, double h, int stages) {
+  const int kv = c->model == HS_COLUMN_SEGMENTS ||
+                 c->p.modal_damping == HS_COLUMN_DAMPING_KELVIN_VOIGT;
+  for (int g = 0; g <= HS_COL_GRID; ++g) {
+    const double w = c->w_max * pow(10.0, -6.0 * (double)(HS_COL_GRID - g) / HS_COL_GRID);
+    const double zeta = kv ? 0.5 * c->p.damping_time * w : c->p.damping_ratio;
+    double ok;
+    if (zeta < 1.0) {
+      ok = poly_growth2(-h * w * zeta, h * w * sqrt(1.0 - zeta * zeta), stages) <= 1.0 + 1e-12;
+    } else {
+      const double d = sqrt(zeta * zeta - 1.0);
+      ok = poly_growth2(-h * w * (zeta + d), 0.0, stages) <= 1.0 + 1e-12 &&
+           poly_growth2(-h * w * (zeta - d), 0.0, stages) <= 1.0 + 1e-12;
+    }
+    if (!ok) return 0;
+  }
+  return 1;
+}
+
+double hs_column_max_stable_step(const hs_column *c, int stages) {
+  const double rate = hs_column_fastest_rate(c);
+  if (!(rate > 0.0)) return INFINITY;
+  /* RK4: 2.5 / |lambda|max whatever the damping, inside its region on both axes
+   * (2.785 on the real, 2.828 on the imaginary axis) */
+  if (stages == 4) return 2.5 / rate;
+  /* Heun's region touches the imaginary axis only at 0: the damping decides. Never
+   * beyond its real-axis limit 2 / |lambda|max (the bound also holds eigenvalues the
+   * oscillators above miss: a damping ratio per mode is not proportional damping) */
+  double lo = 0.0, hi = 2.0 / rate;
+  if (column_stable(c, hi, stages)) return hi;
+  if (!column_stable(c, 1e-12 * hi, stages)) return 0.0; /* undamped modes */
+  for (int it = 0; it < 30; ++it) {
+    double mid = 0.5 * (lo + hi);
+    if (column_stable(c, mid, stages)) lo = mid;
     else hi = mid;
   }
   return lo;
@@ -158,6 +224,8 @@ static void add_group(hs_modes *md, const char *name, int kind, int joint, int n
 void hs_modes_init(hs_modes *md, const hs_model *m) {
   memset(md, 0, sizeof *md);
   md->model = m;
+  md->stages = 4;
+  md->column_h_max = m->compliant ? hs_column_max_stable_step(&m->column, 4) : INFINITY;
   char name[HS_MODE_NAME_LEN];
   const int jq = m->compliant ? 1 : 0;
   for (int i = 0; i < 2; ++i) {
@@ -188,6 +256,13 @@ void hs_modes_init(hs_modes *md, const hs_model *m) {
   }
   if (m->off_supply >= 0) /* the hose and accumulator's oil spring */
     add_group(md, "power unit supply node", HS_MODE_CHAMBER, 0, 1, (const int[1]){m->off_supply});
+}
+
+void hs_modes_set_stages(hs_modes *md, int stages) {
+  if (stages == md->stages) return;
+  md->stages = stages;
+  md->column_h_max =
+      md->model->compliant ? hs_column_max_stable_step(&md->model->column, stages) : INFINITY;
 }
 
 int hs_joint_in_stop(const hs_model *m, const double *x, int i) {
@@ -268,12 +343,12 @@ int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work
     hs_mode_result r;
     if (gi < md->ngroups) {
       const hs_mode_group *g = &md->group[gi];
-      r.h_max = hs_rk4_max_stable_step(g->n, J[gi], &r.rate);
+      r.h_max = hs_rk_max_stable_step(g->n, J[gi], md->stages, &r.rate);
       hs_mode_group_name(md, g, x, r.name, sizeof r.name);
     } else {
       if (!m->compliant) break;
       r.rate = hs_column_fastest_rate(&m->column);
-      r.h_max = r.rate > 0.0 ? 2.5 / r.rate : INFINITY;
+      r.h_max = md->column_h_max;
       if (m->column.model == HS_COLUMN_MODAL)
         snprintf(r.name, sizeof r.name, "column torsion modes (%d modes)", m->column.nmodes);
       else

@@ -1,4 +1,4 @@
-/* Classical RK4 (Butcher 1/6, 1/3, 1/3, 1/6). */
+/* Classical RK4 (Butcher 1/6, 1/3, 1/3, 1/6) and Heun's method (1/2, 1/2). */
 #include <stdlib.h>
 
 #include "hscara/sim.h"
@@ -33,5 +33,17 @@ int hs_rk4_step(hs_rk4 *rk, hs_rhs_fn f, void *ctx, double t, double h, double *
   if ((rc = f(ctx, t + h, xt, k4))) return rc;
   const double h6 = h / 6.0;
   for (int i = 0; i < n; ++i) x[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+  return 0;
+}
+
+int hs_heun_step(hs_rk4 *rk, hs_rhs_fn f, void *ctx, double t, double h, double *x) {
+  const int n = rk->n;
+  double *k1 = rk->k1, *k2 = rk->k2, *xt = rk->xt;
+  int rc;
+  if ((rc = f(ctx, t, x, k1))) return rc;
+  for (int i = 0; i < n; ++i) xt[i] = x[i] + h * k1[i];
+  if ((rc = f(ctx, t + h, xt, k2))) return rc;
+  const double hh = 0.5 * h;
+  for (int i = 0; i < n; ++i) x[i] += hh * (k1[i] + k2[i]);
   return 0;
 }

@@ -205,9 +205,11 @@ int hs_state_check(const hs_model *m, const double *x) {
  * h |lambda| beyond RK4's stability limit (2.785 on the real axis) step after step means
  * the step is unstable for the mode that dominates k4 - k3, however slowly it grows.
  * Norms weighted by 1/nominal of each state (w), so that units do not mix. */
+/* Heun (heun = 1) takes the same path with two stages, x + h/2 (k1 + k2), and its
+ * estimate from its two stages, at g1 = x and g2 = x + h k1: ||k2 - k1|| / ||h k1||. */
 HS_CLONE_AVX2
 static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *nonfinite,
-                      double *hl, int want_hl) {
+                      double *hl, int want_hl, int heun) {
   const hs_model *m = s->model;
   const int n = s->rk.n;
   /* restrict: the scratch vectors, x_prev and the caller's x never overlap */
@@ -217,21 +219,38 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
   const double *u = s->u;
   int rc;
   const double hh = 0.5 * h;
-  if ((rc = hs_plant_deriv(m, t, x, u, k1, NULL))) return rc;
-  for (int i = 0; i < n; ++i) xt[i] = x[i] + hh * k1[i];
-  if ((rc = hs_plant_deriv(m, t + hh, xt, u, k2, NULL))) return rc;
-  for (int i = 0; i < n; ++i) xt[i] = x[i] + hh * k2[i];
-  if ((rc = hs_plant_deriv(m, t + hh, xt, u, k3, NULL))) return rc;
-  for (int i = 0; i < n; ++i) xt[i] = x[i] + h * k3[i];
-  if ((rc = hs_plant_deriv(m, t + h, xt, u, k4, NULL))) return rc;
-  const double h6 = h / 6.0;
   uint64_t any = 0;
-  for (int i = 0; i < n; ++i) {
-    double xi = x[i];
-    double xn = xi + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
-    x_prev[i] = xi;
-    x[i] = xn;
-    any |= hs_nonfinite_bits(xn);
+  /* the estimate's stage differences: dk = ka - kb over dg = ga kc - gb kd */
+  const double *ka, *kb, *kc, *kd;
+  double ga, gb;
+  if ((rc = hs_plant_deriv(m, t, x, u, k1, NULL))) return rc;
+  if (heun) {
+    for (int i = 0; i < n; ++i) xt[i] = x[i] + h * k1[i];
+    if ((rc = hs_plant_deriv(m, t + h, xt, u, k2, NULL))) return rc;
+    for (int i = 0; i < n; ++i) {
+      double xi = x[i];
+      double xn = xi + hh * (k1[i] + k2[i]);
+      x_prev[i] = xi;
+      x[i] = xn;
+      any |= hs_nonfinite_bits(xn);
+    }
+    ka = k2, kb = k1, kc = k1, kd = k1, ga = h, gb = 0.0;
+  } else {
+    for (int i = 0; i < n; ++i) xt[i] = x[i] + hh * k1[i];
+    if ((rc = hs_plant_deriv(m, t + hh, xt, u, k2, NULL))) return rc;
+    for (int i = 0; i < n; ++i) xt[i] = x[i] + hh * k2[i];
+    if ((rc = hs_plant_deriv(m, t + hh, xt, u, k3, NULL))) return rc;
+    for (int i = 0; i < n; ++i) xt[i] = x[i] + h * k3[i];
+    if ((rc = hs_plant_deriv(m, t + h, xt, u, k4, NULL))) return rc;
+    const double h6 = h / 6.0;
+    for (int i = 0; i < n; ++i) {
+      double xi = x[i];
+      double xn = xi + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+      x_prev[i] = xi;
+      x[i] = xn;
+      any |= hs_nonfinite_bits(xn);
+    }
+    ka = k4, kb = k3, kc = k3, kd = k2, ga = h, gb = hh;
   }
   *nonfinite = hs_any_nonfinite(any);
   *hl = 0.0;
@@ -242,13 +261,13 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
   int i = 0;
   for (; i + 4 <= n; i += 4)
     for (int l = 0; l < 4; ++l) {
-      double dk = w[i + l] * (k4[i + l] - k3[i + l]);
-      double dg = w[i + l] * (h * k3[i + l] - hh * k2[i + l]);
+      double dk = w[i + l] * (ka[i + l] - kb[i + l]);
+      double dg = w[i + l] * (ga * kc[i + l] - gb * kd[i + l]);
       num[l] += dk * dk;
       den[l] += dg * dg;
     }
   for (; i < n; ++i) {
-    double dk = w[i] * (k4[i] - k3[i]), dg = w[i] * (h * k3[i] - hh * k2[i]);
+    double dk = w[i] * (ka[i] - kb[i]), dg = w[i] * (ga * kc[i] - gb * kd[i]);
     num[0] += dk * dk;
     den[0] += dg * dg;
   }
@@ -275,13 +294,20 @@ int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double
 }
 
 /* RK4's stability limit on the negative real axis (|1 + z + z^2/2 + z^3/6 + z^4/24| = 1
- * at z = -2.785); the imaginary axis reaches 2.828. */
+ * at z = -2.785); the imaginary axis reaches 2.828. Heun's: |1 + z + z^2/2| = 1 at -2. */
 #define HS_RK4_LIMIT 2.785
+#define HS_HEUN_LIMIT 2.0
+
+static const char *fixed_name(const hs_sim_config *cfg) {
+  return cfg->method == HS_METHOD_HEUN ? "Heun" : "RK4";
+}
 /* substeps are sized for this fraction of a mode's largest stable step */
 #define HS_SUBSTEP_MARGIN 0.8
 #define HS_SUBSTEPS_MAX 100000
 /* steps between two evaluations of the running h*lambda estimate */
 #define HS_HL_EVERY 4
+/* with substeps: auto, times one step may be taken again after leaving the range */
+#define HS_RETRIES_MAX 8
 
 /* The worst mode at the start: at x and with both valves fully open either way (the
  * chambers are stiffest with a port wide open), since the run will get there. */
@@ -306,20 +332,21 @@ static int substeps_for(double dt, double h_max) {
   return n < 1.0 ? 1 : (n > HS_SUBSTEPS_MAX ? HS_SUBSTEPS_MAX : (int)n);
 }
 
-static int too_long(const hs_mode_result *r, double dt, double t, const char *when,
-                    hs_error *err) {
+static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
+                    const char *when, hs_error *err) {
   return hs_error_set(err, HS_ESOLVER,
                       "simulation unstable at t = %.6g s%s: solver.dt_s = %g s is too long "
-                      "for RK4: %s has an eigenvalue of magnitude %.3g 1/s (time constant "
+                      "for %s: %s has an eigenvalue of magnitude %.3g 1/s (time constant "
                       "%.3g s), the largest stable step is %.3g s; reduce solver.dt_s, set "
-                      "solver.substeps: auto, or use solver.method: bdf",
-                      t, when, dt, r->name, r->rate, 1.0 / r->rate, r->h_max);
+                      "solver.substeps: auto, or use solver.method: %s",
+                      t, when, cfg->dt, fixed_name(cfg), r->name, r->rate, 1.0 / r->rate,
+                      r->h_max, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
 }
 
 /* The divergence message (the diverged state is in s->rk.xt): the state, its range, the last good value, and the probable
  * cause (the mode the state belongs to, if the step is too long for it). */
-static int diverged(hs_sim *s, int bad, double t_bad, double t_good, double h,
-                    hs_error *err) {
+static int diverged(hs_sim *s, const hs_sim_config *cfg, int bad, double t_bad,
+                    double t_good, double h, hs_error *err) {
   const hs_model *m = s->model;
   char cause[200] = "";
   if (isfinite(s->x_prev[bad]) && hs_state_check(m, s->x_prev) < 0) {
@@ -334,8 +361,9 @@ static int diverged(hs_sim *s, int bad, double t_bad, double t_good, double h,
       if (!own && worst.h_max < h) own = &worst;
       if (own)
         snprintf(cause, sizeof cause, "; probable cause: the step %g s is too long for %s "
-                 "(eigenvalue %.3g 1/s, time constant %.3g s, largest stable RK4 step "
-                 "%.3g s)", h, own->name, own->rate, 1.0 / own->rate, own->h_max);
+                 "(eigenvalue %.3g 1/s, time constant %.3g s, largest stable %s step "
+                 "%.3g s)", h, own->name, own->rate, 1.0 / own->rate, fixed_name(cfg),
+                 own->h_max);
       else
         snprintf(cause, sizeof cause, "; at the last good state no mode of the plant needs "
                  "a shorter step than %g s (the fastest, %s, allows %.3g s)", h, worst.name,
@@ -377,7 +405,7 @@ static int cont_rhs(void *ctx, double t, const double *y, double *ydot) {
   return hs_plant_deriv(s->model, t, y, s->u, ydot, NULL);
 }
 
-/* The run loop under continuous control: classical RK4 on y = (x, xc) (hs_rk4_step),
+/* The run loop under continuous control: classical RK4 (or Heun) on y = (x, xc),
  * the controller callback as the sampler of the sampled sensors, the same grid, bounds,
  * start check and substeps as the sampled loop. */
 static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
@@ -394,7 +422,7 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
     if ((rc = scan_start(s, y, &worst)))
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
     if (worst.h_max < dt) {
-      if (!cfg->substeps_auto) return too_long(&worst, dt, 0.0, "", err);
+      if (!cfg->substeps_auto) return too_long(cfg, &worst, 0.0, "", err);
       s->substeps = s->substeps_max = substeps_for(dt, worst.h_max);
     }
   }
@@ -412,7 +440,8 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
     for (int j = 0; j < ns; ++j) {
       const double ts = t + (double)j * h;
       memcpy(s->x_prev, y, sizeof(double) * (size_t)m->nx);
-      rc = hs_rk4_step(&s->rkc, cont_rhs, s, ts, h, y);
+      rc = cfg->method == HS_METHOD_HEUN ? hs_heun_step(&s->rkc, cont_rhs, s, ts, h, y)
+                                         : hs_rk4_step(&s->rkc, cont_rhs, s, ts, h, y);
       if (rc < 0)
         return hs_error_set(err, HS_ESOLVER, "derivative or controller failed (code %d) at "
                             "t = %.6g s", rc, ts);
@@ -420,7 +449,7 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
       if (bad >= 0) {
         s->steps = k + 1;
         memcpy(s->rk.xt, y, sizeof(double) * (size_t)m->nx);
-        return diverged(s, bad, ts + h, ts, h, err);
+        return diverged(s, cfg, bad, ts + h, ts, h, err);
       }
     }
     s->steps = k + 1;
@@ -438,6 +467,9 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   const hs_model *m = s->model;
   int bad, rc0 = hs_sim_check_start(m, cfg, x, err);
   if (rc0) return rc0;
+  const int heun = cfg->method == HS_METHOD_HEUN;
+  const double limit = heun ? HS_HEUN_LIMIT : HS_RK4_LIMIT;
+  hs_modes_set_stages(&s->modes, heun ? 2 : 4);
   if (s->cont.fn) {
     s->steps = 0;
     s->substeps = s->substeps_max = 1;
@@ -454,6 +486,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   s->substeps = 1;
   s->substeps_max = 1;
   s->steps_subdivided = 0;
+  s->steps_retried = 0;
   s->hlambda_max = 0.0;
   int in_stop[2] = {hs_joint_in_stop(m, x, 0), hs_joint_in_stop(m, x, 1)};
   const int th_idx[2] = {m->off_q + (m->compliant ? 1 : 0), m->off_q + (m->compliant ? 2 : 1)};
@@ -465,7 +498,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
     if ((rc = scan_start(s, x, &worst)))
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
     if (worst.h_max < dt) {
-      if (!cfg->substeps_auto) return too_long(&worst, dt, 0.0, "", err);
+      if (!cfg->substeps_auto) return too_long(cfg, &worst, 0.0, "", err);
       s->substeps = substeps_for(dt, worst.h_max);
     }
   }
@@ -480,25 +513,67 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
     if (observer && k % cfg->output_every == 0) {
       if ((rc = observer(octx, t, x, s->u))) return rc;
     }
-    const int ns = s->substeps;
-    const double h = ns == 1 ? dt : dt / ns;
+    int ns = s->substeps, retries = 0;
+    double h = ns == 1 ? dt : dt / ns, t0 = t; /* t0: where the substeps in force began */
     double hl = 0.0, hl_step = 0.0, ts = t;
     /* the h*lambda estimate every HS_HL_EVERY-th step (and every substep): a growing
      * mode stays dominant from one step to the next */
     const int want_hl = watch && (ns > 1 || k % HS_HL_EVERY == 0);
     for (int j = 0; j < ns; ++j) {
-      ts = ns == 1 ? t : t + (double)j * h;
+      ts = j == 0 ? t0 : t0 + (double)j * h;
       int nonfinite = 1; /* the full check, unless plant_step completes the step */
-      rc = plant_step(s, ts, h, x, &nonfinite, &hl, want_hl);
+      rc = plant_step(s, ts, h, x, &nonfinite, &hl, want_hl, heun);
       if (rc < 0)
         return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
                             rc, ts);
       /* exactly hs_state_check: the non-finite scan was done by plant_step */
       bad = nonfinite ? hs_state_check(m, x) : bounds_check_fast(s, x);
+      /* With substeps: auto a substep is taken again, from the last good state, when it
+       * left the physical range (a stiffness that rose within it, faster than the
+       * running estimate looks: a chamber emptying as a joint leaves its stop) or when
+       * a joint entered its end stop in it and the engaged stop needs a shorter step
+       * (the substep that enters the stop's damper at the old step would bounce the
+       * joint off it): the rest of the step in at least twice as many substeps and as
+       * many as the modes need. */
+      double h_need = INFINITY;
+      int redo = bad >= 0;
+      if (!redo && scan && cfg->substeps_auto)
+        for (int i = 0; i < 2; ++i) {
+          const double th = x[th_idx[i]];
+          if ((th > th_max[i]) - (th < th_min[i]) == in_stop[i]) continue;
+          const int st = hs_joint_in_stop(m, x, i);
+          if (st == 0 || st == in_stop[i]) continue;
+          hs_mode_result worst;
+          if (hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL) == 0 &&
+              worst.h_max < h) {
+            redo = 1;
+            h_need = fmin(h_need, worst.h_max);
+          }
+        }
+      if (redo && cfg->substeps_auto && retries < HS_RETRIES_MAX && ns < HS_SUBSTEPS_MAX) {
+        const double left = t + dt - ts;
+        int want = 2 * (ns - j);
+        memcpy(x, s->x_prev, sizeof(double) * (size_t)m->nx);
+        hs_mode_result worst;
+        if (bad >= 0 && hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL) == 0)
+          h_need = worst.h_max;
+        const int need = substeps_for(left, h_need);
+        if (need > want) want = need;
+        if (want > HS_SUBSTEPS_MAX) want = HS_SUBSTEPS_MAX;
+        t0 = ts;
+        ns = want;
+        h = left / want;
+        j = -1;
+        ++retries;
+        const int per_step = (int)fmin((double)HS_SUBSTEPS_MAX, ceil(dt / h - 1e-9));
+        if (per_step > s->substeps) s->substeps = per_step;
+        ++s->steps_retried;
+        continue;
+      }
       if (bad >= 0) {
         s->steps = k + 1;
         memcpy(s->rk.xt, x, sizeof(double) * (size_t)m->nx);
-        return diverged(s, bad, ts + h, ts, h, err);
+        return diverged(s, cfg, bad, ts + h, ts, h, err);
       }
       if (hl > hl_step) hl_step = hl;
     }
@@ -506,20 +581,21 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
     if (ns > 1) ++s->steps_subdivided;
     if (!want_hl) goto events;
     if (hl_step > s->hlambda_max) s->hlambda_max = hl_step;
-    n_hi = hl_step > 0.99 * HS_RK4_LIMIT ? n_hi + 1 : 0;
-    n_vhi = hl_step > 1.5 * HS_RK4_LIMIT ? n_vhi + 1 : 0;
+    n_hi = hl_step > 0.99 * limit ? n_hi + 1 : 0;
+    n_vhi = hl_step > 1.5 * limit ? n_vhi + 1 : 0;
     /* beyond the limit at 5 checks running (20 steps), or far beyond it at 2 */
     if (n_hi >= 5 || n_vhi >= 2) {
       if (cfg->substeps_auto && ns < HS_SUBSTEPS_MAX) {
-        int want = (int)fmin((double)HS_SUBSTEPS_MAX, ceil(ns * hl_step / (HS_SUBSTEP_MARGIN * HS_RK4_LIMIT)));
+        int want = (int)fmin((double)HS_SUBSTEPS_MAX, ceil(ns * hl_step / (HS_SUBSTEP_MARGIN * limit)));
         s->substeps = want > ns ? want : ns + 1;
         n_hi = n_vhi = 0;
       } else {
-        /* the state that dominates k4 - k3 names the mode */
+        /* the state that dominates the last two stages' difference names the mode */
+        const double *ka = heun ? s->rk.k2 : s->rk.k4, *kb = heun ? s->rk.k1 : s->rk.k3;
         int arg = 0;
         double best = -1.0;
         for (int i = 0; i < m->nx; ++i) {
-          double d = fabs(s->w[i] * (s->rk.k4[i] - s->rk.k3[i]));
+          double d = fabs(s->w[i] * (ka[i] - kb[i]));
           if (d > best) {
             best = d;
             arg = i;
@@ -530,13 +606,13 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
         const double rate = hl_step / h;
         return hs_error_set(err, HS_EDIVERGED,
                             "simulation unstable at t = %.6g s: the running estimate of "
-                            "h*lambda is %.3g at %d checks running, beyond RK4's limit %.3g; the "
+                            "h*lambda is %.3g at %d checks running, beyond %s's limit %.3g; the "
                             "growing mode is in %s (state %s): eigenvalue ~%.3g 1/s, time "
                             "constant %.3g s, largest stable step ~%.3g s; reduce "
                             "solver.dt_s, set solver.substeps: auto, or use "
                             "solver.method: bdf",
-                            ts + h, hl_step, n_hi > n_vhi ? n_hi : n_vhi, HS_RK4_LIMIT, mode,
-                            m->states[arg].name, rate, 1.0 / rate, HS_RK4_LIMIT / rate);
+                            ts + h, hl_step, n_hi > n_vhi ? n_hi : n_vhi, fixed_name(cfg), limit,
+                            mode, m->states[arg].name, rate, 1.0 / rate, limit / rate);
       }
     }
   events:
@@ -554,7 +630,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
         if (!cfg->substeps_auto) {
           char when[64];
           snprintf(when, sizeof when, ", when joint %d reached its end stop", i + 1);
-          return too_long(&worst, dt, ts + h, when, err);
+          return too_long(cfg, &worst, ts + h, when, err);
         }
         int want = substeps_for(dt, worst.h_max);
         /* on release the stop's demand goes, never below what the start needed */
