@@ -225,6 +225,49 @@ static void make_controller(hs_controller *c, const hs_arm *arm, hs_setpoint_mod
   assert_int_equal(hs_controller_init(c, &cp, arm, 1e-3, umax, NULL), HS_OK);
 }
 
+/* Joint 1 on the column axis (the default arm, A0 = 0): the controller's modified set
+ * points are the reference's with theta1 - phi (no IK). Against the geometry: FK in the
+ * base twisted by the estimate lands on D, and the IK of the rotated point
+ * (hs_setpoint_modify) gives the same angles modulo 2 pi. */
+static void test_setpoint_on_axis_is_a_joint1_turn(void **state) {
+  (void)state;
+  hs_arm arm;
+  hs_arm_params ap;
+  hs_arm_params_default(&ap);
+  assert_true(ap.base_radius == 0.0);
+  assert_int_equal(hs_arm_init(&arm, &ap, NULL), HS_OK);
+  hs_controller c;
+  make_controller(&c, &arm, HS_SETPOINT_COMPENSATED);
+  uint64_t seed = 777;
+  double max_pos = 0.0, max_ang = 0.0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const double phi = hs_test_uniform(&seed, -0.3, 0.3);
+    const double th[2] = {hs_test_uniform(&seed, -3.0, 3.0), hs_test_uniform(&seed, 0.1, 2.8)};
+    double fk[2], cam[2];
+    hs_arm_fk(&arm, th[0], th[1], fk);
+    rot(phi, fk, cam);
+    /* the arm is where the reference wants it (encoders = reference), the base twisted */
+    hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {fk[0], fk[1]},
+                           {th[0], th[1]}, {0, 0}, 0, {0, 0}};
+    double u[2], tm[2];
+    hs_controller_update(&c, &in, u);
+    double q[3] = {phi, c.setpoint[0], c.setpoint[1]}, qd[3] = {0, 0, 0}, pos[2];
+    hs_arm_ee_fixed(&arm, q, qd, pos, NULL);
+    max_pos = fmax(max_pos, hypot(pos[0] - fk[0], pos[1] - fk[1]));
+    assert_int_equal(hs_setpoint_modify(&arm, in.desired, c.phi_est, 1, tm), HS_OK);
+    for (int i = 0; i < 2; ++i) {
+      double d = remainder(c.setpoint[i] - tm[i], 2.0 * HS_PI);
+      max_ang = fmax(max_ang, fabs(d));
+    }
+    assert_rel(c.setpoint[1], th[1], 1e-15, 0.0);
+  }
+  printf("  on-axis set points: EE error %.3g m, IK difference (mod 2 pi) %.3g rad\n", max_pos,
+         max_ang);
+  assert_true(max_pos < 1e-9);
+  assert_true(max_ang < 1e-9);
+  assert_int_equal(c.ik_failures, 0);
+}
+
 /* The controller end to end: camera of a twisted arm -> modified set points; an
  * unreachable modified point keeps the last set point and is counted; conventional
  * mode tracks the trajectory's own set points. */
@@ -335,6 +378,7 @@ int main(void) {
       cmocka_unit_test(test_saturation_and_errors),
       cmocka_unit_test(test_setpoint_geometry),
       cmocka_unit_test(test_controller_modes),
+      cmocka_unit_test(test_setpoint_on_axis_is_a_joint1_turn),
       cmocka_unit_test(test_twist_gain_and_filter),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -37,7 +37,12 @@
  * exactly phi, C' = R(phi) C, so phi_est = phi and FK in the twisted frame puts the EE on
  * D exactly. Conventional joint control = the same loops on theta_sp = IK(D - A0)
  * (phi_est = 0), which is the trajectory's own joint set point. An IK failure (D_local
- * outside the annulus) keeps the previous valid set point and is counted. */
+ * outside the annulus) keeps the previous valid set point and is counted. With joint 1
+ * on the column axis (A0 = 0, the default) a twist of the base is a turn of joint 1
+ * alone, fk(theta1 - phi, theta2) = R(-phi) fk(theta1, theta2), so theta_sp is
+ * (theta_ref1 - phi_est, theta_ref2) when theta_ref is on the configured elbow: the
+ * controller takes that (no IK; it stays on the reference's branch of theta1, where the
+ * IK's atan2 would wrap it into (-2 pi, 2 pi]). */
 #ifndef HSCARA_CONTROL_H
 #define HSCARA_CONTROL_H
 

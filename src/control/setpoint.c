@@ -96,6 +96,23 @@ static double cont_twist(const hs_controller *c, const hs_control_input *in, int
   return phi;
 }
 
+/* The set points for desired point D at the twist phi the modification uses: IK of
+ * R(-phi) D - A0 (hs_setpoint_modify). With joint 1 on the column axis (A0 = 0, the
+ * default base_radius) a twist of the base is a turn of joint 1 alone,
+ * fk(theta1 - phi, theta2) = R(-phi) fk(theta1, theta2), so that IK is the reference's
+ * own angles (theta_ref = IK(D), same elbow) with theta1 - phi: no IK and no sincos in
+ * the controller's step (the IK's two atan2 put theta1 in (-2 pi, 2 pi]; this keeps the
+ * reference's branch, which the joint is on). Elsewhere, the IK. */
+static int modified_setpoint(const hs_controller *c, const hs_control_input *in, double phi,
+                             double sp[2]) {
+  if (c->a0[0] == 0.0 && c->a0[1] == 0.0 && c->p.elbow * in->theta_ref[1] > 0.0) {
+    sp[0] = in->theta_ref[0] - phi;
+    sp[1] = in->theta_ref[1];
+    return HS_OK;
+  }
+  return hs_setpoint_modify(c->arm, in->desired, phi, c->p.elbow, sp);
+}
+
 /* Set points from the filtered estimate; *valid 0 if the IK failed (held set point). */
 static void cont_setpoint(const hs_controller *c, const hs_control_input *in, double phi_f,
                           double sp[2], int *valid) {
@@ -104,8 +121,7 @@ static void cont_setpoint(const hs_controller *c, const hs_control_input *in, do
   *valid = 1;
   if (c->p.mode != HS_SETPOINT_COMPENSATED) return;
   const double phi_used = c->p.twist_gain * phi_f;
-  if (phi_used != 0.0 && hs_setpoint_modify(c->arm, in->desired, phi_used, c->p.elbow, sp) !=
-                             HS_OK) {
+  if (phi_used != 0.0 && modified_setpoint(c, in, phi_used, sp) != HS_OK) {
     *valid = 0;
     sp[0] = c->have_setpoint ? c->setpoint[0] : in->theta_ref[0];
     sp[1] = c->have_setpoint ? c->setpoint[1] : in->theta_ref[1];
@@ -239,7 +255,7 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
     c->phi_filt = T > 0.0 ? c->phi_filt + c->h / (T + c->h) * (phi - c->phi_filt) : phi;
     const double phi_used = c->p.twist_gain * c->phi_filt;
     if (phi_used != 0.0) {
-      if (hs_setpoint_modify(c->arm, in->desired, phi_used, c->p.elbow, sp) != HS_OK) {
+      if (modified_setpoint(c, in, phi_used, sp) != HS_OK) {
         ++c->ik_failures;
         valid = 0;
       }
