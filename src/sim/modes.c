@@ -172,8 +172,10 @@ static double poly_growth2(double a, double b, int stages) {
 static int column_stable(const hs_column *c, double h, int stages) {
   const int kv = c->model == HS_COLUMN_SEGMENTS ||
                  c->p.modal_damping == HS_COLUMN_DAMPING_KELVIN_VOIGT;
-  for (int g = 0; g <= HS_COL_GRID; ++g) {
-    const double w = c->w_max * pow(10.0, -6.0 * (double)(HS_COL_GRID - g) / HS_COL_GRID);
+  const double step = pow(10.0, 6.0 / HS_COL_GRID);
+  double w = c->w_max * 1e-6;
+  for (int g = 0; g <= HS_COL_GRID; ++g, w *= step) {
+    if (g == HS_COL_GRID) w = c->w_max; /* the top exactly, whatever the rounding */
     const double zeta = kv ? 0.5 * c->p.damping_time * w : c->p.damping_ratio;
     double ok;
     if (zeta < 1.0) {
