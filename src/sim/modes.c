@@ -177,7 +177,7 @@ static int column_stable(const hs_column *c, double h, int stages) {
   for (int g = 0; g <= HS_COL_GRID; ++g, w *= step) {
     if (g == HS_COL_GRID) w = c->w_max; /* the top exactly, whatever the rounding */
     const double zeta = kv ? 0.5 * c->p.damping_time * w : c->p.damping_ratio;
-    double ok;
+    int ok;
     if (zeta < 1.0) {
       ok = poly_growth2(-h * w * zeta, h * w * sqrt(1.0 - zeta * zeta), stages) <= 1.0 + 1e-12;
     } else {
