@@ -49,6 +49,7 @@ struct hs_experiment {
     int started;
     double t_last, power_last;   /* s, W */
     double qs_last;              /* m^3/s, the supply flow at t_last */
+    double ps_last;              /* Pa abs, the valves' supply pressure at t_last */
     double energy;               /* J */
     double p_min, p_min_time;    /* Pa absolute, s */
     double spool_peak, qs_peak;  /* -, m^3/s */
@@ -388,13 +389,6 @@ fail:
   return rc;
 }
 
-/* Total supply flow of both valves (m^3/s) and the state's hydraulic extremes. */
-static double supply_flow(const hs_model *m, const double *x) {
-  double q;
-  (void)hs_model_supply(m, x, &q); /* at the pressure the power unit's sag leaves */
-  return q;
-}
-
 /* Follows the hydraulic summary quantities at one sample time t (controller samples and
  * the final state): the lowest chamber pressure, the largest spool opening and supply
  * flow, and the supply energy by the trapezoid rule between successive samples. */
@@ -402,7 +396,8 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   const hs_model *m = e->m;
   if (e->mon.started && !(t > e->mon.t_last)) return;
   double qs;
-  const double power = (hs_model_supply(m, x, &qs) - m->p_tank) * qs;
+  const double ps = hs_model_supply(m, x, &qs); /* the power unit's sag included */
+  const double power = (ps - m->p_tank) * qs;
   if (!e->mon.started) {
     e->mon.started = 1;
     e->mon.p_min = INFINITY;
@@ -412,6 +407,7 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   e->mon.t_last = t;
   e->mon.power_last = power;
   e->mon.qs_last = qs;
+  e->mon.ps_last = ps;
   if (qs > e->mon.qs_peak) e->mon.qs_peak = qs;
   for (int i = 0; i < 2; ++i) {
     const double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]};
@@ -566,6 +562,15 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
     phi_rec = e->view_phi;
     u = e->view_u;
   }
+  /* the supply stage once for the row: the monitor's, which has just sampled this state
+   * (monitor_sample above), or evaluated here */
+  double qs, ps;
+  if (e->mon.started && e->mon.t_last == t) {
+    qs = e->mon.qs_last;
+    ps = e->mon.ps_last;
+  } else {
+    ps = hs_model_supply(m, x, &qs);
+  }
   r[HS_REC_T] = t;
   for (int i = 0; i < 2; ++i) {
     r[HS_REC_THETA1 + i] = q[1 + i];
@@ -581,7 +586,7 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
     r[HS_REC_SPOOL1 + i] = spool;
     r[HS_REC_U1 + i] = u[i];
     double qa, qb;
-    hs_valve_flows(v, spool, hs_model_supply_pressure(m, x), m->p_tank, pa, pb, &qa, &qb);
+    hs_valve_flows(v, spool, ps, m->p_tank, pa, pb, &qa, &qb);
     r[HS_REC_QA1 + i] = qa;
   }
   r[HS_REC_TWIST] = q[0];
@@ -598,9 +603,8 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   r[HS_REC_X_CAM] = cam_rec[0];
   r[HS_REC_Y_CAM] = cam_rec[1];
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
-  /* the monitor has just sampled this state (monitor_sample above) */
-  r[HS_REC_QS] = e->mon.started && e->mon.t_last == t ? e->mon.qs_last : supply_flow(m, x);
-  r[HS_REC_PS] = hs_model_supply_pressure(m, x) - HS_P_ATM;
+  r[HS_REC_QS] = qs;
+  r[HS_REC_PS] = ps - HS_P_ATM;
   ++rec->nrow;
   if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
   return 0;

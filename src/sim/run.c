@@ -544,10 +544,12 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
           const int st = hs_joint_in_stop(m, x, i);
           if (st == 0 || st == in_stop[i]) continue;
           hs_mode_result worst;
-          if (hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL) == 0 &&
-              worst.h_max < h) {
+          if (hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL)) continue;
+          if (worst.h_max < h) {
             redo = 1;
             h_need = fmin(h_need, worst.h_max);
+          } else {
+            in_stop[i] = st; /* the step suits the engaged stop: the event is handled */
           }
         }
       if (redo && cfg->substeps_auto && retries < HS_RETRIES_MAX && ns < HS_SUBSTEPS_MAX) {
