@@ -151,7 +151,8 @@ endif()
 # --- sources ---------------------------------------------------------------------------
 # core: physics, sensing, control, trajectories, integration, linearisation. No I/O.
 file(GLOB HS_CORE_SRC CONFIGURE_DEPENDS
-     src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/sim/*.c)
+     src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/loop/*.c
+     src/sim/*.c)
 # io: scenario files, writers, figures. Depends on core, never the reverse.
 file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c src/study/*.c)
 file(GLOB HS_PUBLIC_HEADERS CONFIGURE_DEPENDS include/hscara/*.h)
@@ -425,7 +426,7 @@ endforeach()
 # glibc (libc, libm): no SUNDIALS (CVODE is not used inside the FMU), no other library.
 # Only the fmi2* functions are exported (hidden visibility), so two FMUs, or an FMU in a
 # process that links hscara itself, never share a symbol.
-file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c
+file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c src/loop/*.c
      src/control/*.c src/traj/*.c)
 add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/modes.c src/sim/scenarios.c
             src/io/param.c src/io/param_table.c src/fmu/variables.c src/fmu/fmu.c)

@@ -87,10 +87,9 @@ static void test_load_virtual_work(void **state) {
   (void)state;
   hs_plant_params pp;
   hs_plant_params_default(&pp);
-  hs_model *m = NULL;
-  assert_int_equal(hs_model_create(&pp, &m, NULL), HS_OK);
   hs_ee_load load = {{30.0, -40.0}, 0.1, 0.3, 0.0, 1, 0.01};
-  hs_model_set_load(m, &load);
+  hs_model *m = NULL;
+  assert_int_equal(hs_model_create_loaded(&pp, &load, &m, NULL), HS_OK);
   const double q[3] = {0.05, 0.4, 1.1};
   double tau[3] = {0.0, 0.0, 0.0};
   hs_model_load_torques(m, 0.2, q, tau); /* mid-window: full force */

@@ -18,6 +18,7 @@
 
 #include "hscara/common.h"
 #include "hscara/control.h"
+#include "hscara/loop.h"
 #include "hscara/plant.h"
 #include "hscara/sense.h"
 #include "hscara/sim.h"
@@ -26,35 +27,6 @@
 #ifdef __cplusplus
 extern "C" {
 #endif
-
-typedef struct hs_solver_params {
-  double dt;               /* s, RK4 step (1e-5, the papers' 10 us); with CVODE the time
-                              grid of controller samples and record rows */
-  double duration;         /* s, simulated time */
-  double output_interval;  /* s, record row spacing (1e-3); a multiple of dt */
-  hs_sim_method method;    /* RK4 (default, 0) or CVODE BDF / Adams (sim.h) */
-  double rtol;             /* -, CVODE relative tolerance; 0 = 1e-6 */
-  double atol_scale;       /* -, CVODE atol_i = atol_scale rtol nominal_i (sim.h); 0 = 1 */
-  double max_step;         /* s, CVODE largest step; 0 = no limit */
-  int substeps_auto;       /* RK4: 0 = a step too long for a mode of the plant fails the
-                              run naming the mode; 1 = such steps are divided (sim.h) */
-  int dense_jacobian;      /* CVODE BDF: 0 = sparse KLU (when built with it), 1 = dense */
-} hs_solver_params;
-/* (The controller sample period is control.sample_period: 0 = every step, otherwise a
- * multiple of dt.) */
-
-typedef struct hs_experiment_params {
-  hs_plant_params plant;   /* valves, actuators, column, arm, supply (plant.h) */
-  hs_control_params control;
-  hs_sense_params sense;
-  hs_traj_params traj;
-  hs_solver_params solver;
-  int initial_from_traj;   /* 1: initial joint angles = the trajectory's set points at
-                              t = 0 (the IK of its start); 0: initial_theta */
-  double initial_theta[2]; /* rad, joint 1 and 2 at t = 0 when initial_from_traj = 0 */
-  double settle_tol_pos;   /* m, Cartesian trajectories: |EE - final desired point| */
-  double settle_tol_angle; /* rad, joint trajectories: |theta_i - final reference_i|, both */
-} hs_experiment_params;
 
 /* Record columns, in order. */
 enum hs_record_col {
@@ -219,6 +191,14 @@ void hs_experiment_set_sample_hook(hs_experiment *e, hs_sample_fn fn, void *ctx)
 int hs_experiment_closed_loop_size(const hs_experiment *e);
 int hs_experiment_closed_loop_init(hs_experiment *e, double *y0);
 int hs_experiment_closed_loop_rhs(hs_experiment *e, double t, const double *y, double *ydot);
+
+/* Your own controller in the loop (loop.h): fn is called at every controller sample with
+ * what the instruments read and the reference, and its command replaces the built-in
+ * controller's (HS_LOOP_USER_REPLACE) or is added to it (HS_LOOP_USER_ADD). Records,
+ * summary and metrics are the run's as for a built-in controller. NULL removes it.
+ * HS_EINVAL under continuous evaluation. */
+int hs_experiment_set_controller(hs_experiment *e, hs_loop_controller_fn fn, void *ctx,
+                                 hs_loop_user_mode mode, hs_error *err);
 
 /* Summary of the last run, computed from the record (and the trajectory for the final
  * target). */

@@ -22,6 +22,7 @@
 #include "hscara/timetable.h"
 #include "hscara/plan.h"
 #include "hscara/traj.h"
+#include "hscara/loop.h"
 #include "hscara/experiment.h"
 #include "hscara/metrics.h"
 #include "hscara/linearize.h"

@@ -72,8 +72,8 @@ typedef struct hs_model {
   int off_valve[2];
   hs_power_unit power_unit; /* supply.h; its node pressure is state off_supply if enabled */
   int off_supply;           /* -1 with the ideal supply */
-  hs_ee_load load;          /* external force on the end effector (none by default; set by
-                               the experiment with hs_model_set_load) */
+  hs_ee_load load;          /* process force on the end effector (hs_model_create_loaded;
+                               none from hs_model_create) */
   hs_state_info *states;    /* nx entries, allocated with the model */
 } hs_model;
 
@@ -99,13 +99,16 @@ void hs_plant_params_default(hs_plant_params *p);
 
 /* Validates p, derives every constant, builds the state table. *out is NULL on error. */
 int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err);
+/* The same with a process force on the end effector (supply.h): not a plant parameter
+ * but the task's, e.g. the deboning cycle's cuts (traj.cycle.cut_force_N), which the loop
+ * derives from the trajectory (loop.h). load NULL: none. */
+int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_model **out,
+                           hs_error *err);
 void hs_model_free(hs_model **m); /* NULL-safe; sets *m = NULL */
 
 /* Index of the state called name, or -1. */
 int hs_model_state_index(const hs_model *m, const char *name);
 
-/* The external end-effector force (supply.h); called while building an experiment. */
-void hs_model_set_load(hs_model *m, const hs_ee_load *load);
 /* Adds the external force's generalised forces J_C^T F at time t and coordinates q
  * (phi, theta1, theta2) to tau[3] (tau[0] only on a compliant support). */
 void hs_model_load_torques(const hs_model *m, double t, const double q[3], double tau[3]);

@@ -124,6 +124,10 @@ typedef struct hs_sim_config {
 } hs_sim_config;
 
 void hs_sim_config_default(hs_sim_config *c);
+/* The whole number of steps dt in period (to 1e-6 relative) into *out, or HS_EINVAL naming
+ * key ("control.sample_period_s = ... s: must be a positive integer multiple of
+ * solver.dt_s"). */
+int hs_sim_steps_per(double period, double dt, const char *key, long *out, hs_error *err);
 
 /* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
 #define HS_MODE_MAX_STATES 4

@@ -32,6 +32,11 @@ static void add_state(hs_model *m, int *n, const char *name, const char *unit) {
 }
 
 int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
+  return hs_model_create_loaded(p, NULL, out, err);
+}
+
+int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_model **out,
+                           hs_error *err) {
   *out = NULL;
   hs_model tmp;
   memset(&tmp, 0, sizeof tmp);
@@ -57,6 +62,18 @@ int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
   tmp.p_supply = p->supply_pressure + HS_P_ATM;
   if ((rc = hs_power_unit_init(&tmp.power_unit, &p->power_unit, tmp.p_supply, err))) return rc;
   tmp.p_tank = p->tank_pressure + HS_P_ATM;
+  static const hs_ee_load none = {{0.0, 0.0}, 0.0, 0.0, 0.0, 0, 0.0};
+  const hs_ee_load *ld = load ? load : &none;
+  if (ld->count != 0 &&
+      !(ld->count > 0 && isfinite(ld->force[0]) && isfinite(ld->force[1]) &&
+        isfinite(ld->t_on) && isfinite(ld->t_off) && ld->t_on <= ld->t_off &&
+        isfinite(ld->ramp) && ld->ramp >= 0.0 && isfinite(ld->period) &&
+        (ld->count == 1 || ld->period > 0.0)))
+    return hs_error_set(err, HS_EINVAL, "load: %d windows of (%g, %g) N from %g s to %g s "
+                        "every %g s, ramp %g s: the force must be finite, the window ordered, "
+                        "a repeated one periodic", ld->count, ld->force[0], ld->force[1],
+                        ld->t_on, ld->t_off, ld->period, ld->ramp);
+  tmp.load = *ld;
   tmp.compliant = tmp.column.model != HS_COLUMN_RIGID;
   tmp.nq = tmp.compliant ? 3 : 2;
   tmp.n_col_interior = tmp.compliant ? tmp.column.ncoord : 0;
@@ -232,8 +249,6 @@ double hs_model_supply(const hs_model *m, const double *x, double *q_s) {
   *q_s = q;
   return m->p_supply;
 }
-
-void hs_model_set_load(hs_model *m, const hs_ee_load *load) { m->load = *load; }
 
 /* Generalised forces of the external end-effector force: J_C^T F, with dC/dphi = E C (a turn
  * about the column axis) and dC/dtheta = R(phi) J(theta). */

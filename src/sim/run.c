@@ -649,3 +649,14 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   }
   return HS_OK;
 }
+
+int hs_sim_steps_per(double period, double dt, const char *key, long *out, hs_error *err) {
+  double r = period / dt;
+  double n = floor(r + 0.5);
+  if (!(n >= 1.0) || fabs(r - n) > 1e-6 * n || n > 2e9)
+    return hs_error_set(err, HS_EINVAL,
+                        "%s = %g s: must be a positive integer multiple of solver.dt_s = %g s",
+                        key, period, dt);
+  *out = (long)n;
+  return HS_OK;
+}

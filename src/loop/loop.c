@@ -1,0 +1,513 @@
+/* The closed loop assembled once: model, trajectory, instruments, controllers and the
+ * scenario's time tables, and one controller sample (instruments -> reference ->
+ * controller -> valve commands) for every driver. See loop.h. */
+#include "hscara/loop.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/timetable.h"
+
+struct hs_loop {
+  hs_experiment_params p;
+  hs_loop_inputs inputs;
+  hs_model *m;           /* the plant the integrator sees */
+  hs_traj traj;
+  hs_traj_cache traj_memo; /* the reference's kinematics while it rests */
+  hs_timetable ref_table;  /* traj.kind table: joint references, read at create */
+  hs_timetable cmd_table;  /* control.mode open_loop: valve commands, read at create */
+  hs_sensors sens;
+  int have_sens;
+  hs_twist_sensor tws;   /* optional twist sensor at the column top */
+  hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
+  hs_controller ctl;
+  double h;              /* s, controller sample period */
+  int ctl_every;         /* integration steps per sample */
+  double theta0[2];      /* rad, initial joint angles */
+  hs_sense_out sense;    /* last sensor readings */
+  double a0[2];          /* m, joint 1 at zero twist */
+  /* Conventional control never reads the camera; an ideal camera (no frame rate,
+   * latency or noise) then only fills the record's x_cam, y_cam with the EE at the last
+   * sample. Its FK (three sincos per sample) is left to the record, from the joint
+   * coordinates kept here: the same function of the same numbers, bit-identical */
+  int cam_lazy;
+  double cam_q[3];
+  /* continuous evaluation: the controller in the RHS */
+  hs_continuous cont;
+  int nc;                /* controller states appended to the plant's */
+  int sampler;           /* 1 if sampled sensors need the sample callback */
+  /* inputs from outside */
+  double ext_ref[4];     /* HS_LOOP_REFERENCES: theta1, theta2 (rad), rates (rad/s) */
+  double ext_desired[2]; /* m, their forward kinematics at zero twist */
+  double ext_u[2];       /* HS_LOOP_VALVES: the commands */
+  /* the user's controller */
+  hs_loop_controller_fn user_fn;
+  void *user_ctx;
+  hs_loop_user_mode user_mode;
+  double twist_reading;  /* rad, the twist sensor's held reading */
+  int twist_valid;       /* 1 once it has delivered a sample */
+  int twist_new;         /* 1 if a new sample arrived at the last controller sample */
+};
+
+const char *hs_loop_inputs_name(hs_loop_inputs in) {
+  switch (in) {
+  case HS_LOOP_SCENARIO: return "none";
+  case HS_LOOP_REFERENCES: return "references";
+  case HS_LOOP_VALVES: return "valves";
+  default: return "?";
+  }
+}
+
+void hs_loop_free(hs_loop **Lp) {
+  if (!Lp || !*Lp) return;
+  hs_loop *L = *Lp;
+  if (L->have_sens) hs_sensors_free(&L->sens);
+  hs_twist_sensor_free(&L->tws);
+  hs_motion_free(&L->motion);
+  hs_model_free(&L->m);
+  hs_timetable_free(&L->ref_table);
+  hs_timetable_free(&L->cmd_table);
+  free(L);
+  *Lp = NULL;
+}
+
+/* Joint angles of the reference stay inside the actuator stops (sampled over the run). */
+static int check_stops(const hs_loop *L, hs_error *err) {
+  const hs_model *m = L->m;
+  const int n = 2000;
+  double tend = L->p.solver.duration;
+  /* a table's extremes are at its rows: every row is checked */
+  const long rows = L->traj.table ? L->traj.table->nrows : 0;
+  for (long k = 0; k <= n + 2 + rows; ++k) {
+    double t = k <= n ? tend * (double)k / n
+             : k == n + 1 ? L->traj.end_time
+             : k == n + 2 ? L->p.traj.start_time
+                          : L->traj.table->t[k - n - 3];
+    if (!(t >= 0.0 && t <= tend)) continue;
+    hs_traj_point tp;
+    if (hs_traj_eval(&L->traj, t, &tp) != HS_OK) continue; /* reported by hs_traj_init */
+    for (int i = 0; i < 2; ++i) {
+      const hs_actuator_params *ap = &m->actuator[i].p;
+      if (tp.theta[i] < ap->angle_min || tp.theta[i] > ap->angle_max)
+        return hs_error_set(err, HS_EUNREACHABLE,
+                            "traj: at t = %.6g s the desired point (%.6g, %.6g) m needs joint "
+                            "%d at %.4g deg, outside actuator%d's stops [%.4g, %.4g] deg",
+                            t, tp.pos[0], tp.pos[1], i + 1, tp.theta[i] / HS_DEG, i + 1,
+                            ap->angle_min / HS_DEG, ap->angle_max / HS_DEG);
+    }
+  }
+  return HS_OK;
+}
+
+/* The initial joint angles, inside the stops. */
+static int initial_angles(hs_loop *L, hs_error *err) {
+  const hs_experiment_params *p = &L->p;
+  const hs_model *m = L->m;
+  double *th0 = L->theta0;
+  const int from_traj = p->initial_from_traj && L->inputs == HS_LOOP_SCENARIO;
+  if (from_traj) {
+    hs_traj_point tp;
+    int rc = hs_traj_eval_initial(&L->traj, &tp);
+    if (rc)
+      return hs_error_set(err, rc, "traj: start point (%g, %g) m is unreachable", tp.pos[0],
+                          tp.pos[1]);
+    th0[0] = tp.theta[0];
+    th0[1] = tp.theta[1];
+  } else {
+    th0[0] = p->initial_theta[0];
+    th0[1] = p->initial_theta[1];
+  }
+  for (int i = 0; i < 2; ++i) {
+    const hs_actuator_params *ap = &m->actuator[i].p;
+    if (isfinite(th0[i]) && th0[i] >= ap->angle_min && th0[i] <= ap->angle_max) continue;
+    if (from_traj) {
+      hs_traj_point tp;
+      hs_traj_eval_initial(&L->traj, &tp);
+      return hs_error_set(err, HS_EUNREACHABLE,
+                          "traj: start point (%.6g, %.6g) m needs joint %d at %.4g deg, outside "
+                          "actuator%d's stops [%.4g, %.4g] deg", tp.pos[0], tp.pos[1], i + 1,
+                          th0[i] / HS_DEG, i + 1, ap->angle_min / HS_DEG, ap->angle_max / HS_DEG);
+    }
+    return hs_error_set(err, HS_EINVAL,
+                        "initial joint %d angle = %g rad (%.4g deg): outside actuator%d's stops "
+                        "[%.4g, %.4g] deg", i + 1, th0[i], th0[i] / HS_DEG, i + 1,
+                        ap->angle_min / HS_DEG, ap->angle_max / HS_DEG);
+  }
+  return HS_OK;
+}
+
+static int loop_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
+                     double *xcdot);
+
+/* The process force of a deboning cycle's cuts: it opposes the knife's motion relative
+ * to the part, during each cut. */
+static void cycle_load(const hs_traj *tr, const hs_traj_params *tp, hs_ee_load *load) {
+  memset(load, 0, sizeof *load);
+  if (tp->kind != HS_TRAJ_CYCLE || !(tp->cycle.cut_force > 0.0)) return;
+  load->force[0] = -tp->cycle.cut_force * tr->cycle_e_cut[0];
+  load->force[1] = -tp->cycle.cut_force * tr->cycle_e_cut[1];
+  load->period = tr->cycle_period;
+  load->count = tp->cycle.count;
+  load->ramp = 5e-3;
+  hs_traj_cycle_cut(tr, 0, &load->t_on, &load->t_off);
+}
+
+int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop **out,
+                   hs_error *err) {
+  *out = NULL;
+  if (inputs != HS_LOOP_SCENARIO && inputs != HS_LOOP_REFERENCES && inputs != HS_LOOP_VALVES)
+    return hs_error_set(err, HS_EINVAL, "loop: inputs = %d: must be none, references or "
+                        "valves", (int)inputs);
+  int rc;
+  hs_loop *L = calloc(1, sizeof *L);
+  if (!L) return hs_error_set(err, HS_ENOMEM, "loop: cannot allocate");
+  L->p = *p;
+  L->inputs = inputs;
+  const double dt = p->solver.dt;
+  long ctl_every = 1;
+  if (p->control.sample_period > 0.0 &&
+      (rc = hs_sim_steps_per(p->control.sample_period, dt, "control.sample_period_s", &ctl_every, err)))
+    goto fail;
+  L->ctl_every = (int)ctl_every;
+  L->h = (double)ctl_every * dt;
+  if ((rc = hs_model_create(&p->plant, &L->m, err))) goto fail;
+  const hs_model *m = L->m;
+  const int scenario = inputs == HS_LOOP_SCENARIO;
+  /* input tables are read here, once: the step only interpolates them */
+  if (scenario && p->traj.kind == HS_TRAJ_TABLE) {
+    static const char *const names[3] = {"t_s", "theta1_rad", "theta2_rad"};
+    if ((rc = hs_timetable_read(&L->ref_table, p->traj.table.file, 2, p->traj.table.interpolation,
+                                "traj.table.file", names, err)))
+      goto fail;
+  }
+  const int open_loop = p->control.mode == HS_SETPOINT_OPEN_LOOP && inputs != HS_LOOP_VALVES;
+  if (open_loop && p->control.evaluation == HS_EVAL_CONTINUOUS) {
+    rc = hs_error_set(err, HS_EINVAL, "control.evaluation = continuous: does not apply to "
+                      "control.mode = open_loop (no controller: the table's commands are held "
+                      "between samples); use sampled");
+    goto fail;
+  }
+  if (open_loop && inputs == HS_LOOP_REFERENCES) {
+    rc = hs_error_set(err, HS_EINVAL, "control.mode = open_loop: the commands come from a "
+                      "table, not from joint references; use the valve-command inputs");
+    goto fail;
+  }
+  if (open_loop) {
+    static const char *const names[3] = {"t_s", "u1", "u2"};
+    if ((rc = hs_timetable_read(&L->cmd_table, p->control.open_loop.file, 2,
+                                p->control.open_loop.interpolation, "control.open_loop.file",
+                                names, err)))
+      goto fail;
+  }
+  if (scenario) {
+    if ((rc = hs_traj_init_table(&L->traj, &p->traj, &m->arm, &L->ref_table, err))) goto fail;
+    if ((rc = hs_traj_prepare(&L->traj, m, &p->control.joint[0], err))) goto fail;
+    hs_ee_load load;
+    cycle_load(&L->traj, &p->traj, &load);
+    if (load.count > 0) {
+      /* the model with the cuts' force: the same plant otherwise (the plan above does
+       * not depend on the load) */
+      hs_model_free(&L->m);
+      if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
+      m = L->m;
+    }
+  }
+  double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
+  if ((rc = hs_controller_init(&L->ctl, &p->control, &m->arm, L->h, umax, err))) goto fail;
+  if ((rc = hs_sensors_init(&L->sens, &p->sense, L->h, err))) goto fail;
+  L->have_sens = 1;
+  if ((rc = hs_twist_sensor_init(&L->tws, &p->sense, L->h, err))) goto fail;
+  if (hs_motion_active(&p->control.motion) && inputs != HS_LOOP_SCENARIO) {
+    rc = hs_error_set(err, HS_EINVAL, "control: feed-forward, pre-compensation and damping "
+                      "(control.ff.*, control.precomp.mode, control.damping.enabled) plan from "
+                      "the scenario's trajectory and cannot run on %s from outside; keep the "
+                      "trajectory inside (inputs none) or switch them off",
+                      inputs == HS_LOOP_VALVES ? "valve commands" : "joint references");
+    goto fail;
+  }
+  if (scenario &&
+      (rc = hs_motion_create(&p->control.motion, m, &L->traj, &p->sense, &p->control.joint[0],
+                             L->h, p->solver.duration, &L->motion, err)))
+    goto fail;
+  L->ctl.ext = L->motion;
+  if (L->motion && p->control.evaluation == HS_EVAL_CONTINUOUS) {
+    rc = hs_error_set(err, HS_EINVAL, "control.evaluation = continuous: does not apply to the "
+                      "motion controllers (feed-forward, pre-compensation, damping, estimator: "
+                      "sampled designs with observers at the sample period); use sampled");
+    goto fail;
+  }
+  hs_arm_base_point(&m->arm, 0.0, L->a0);
+  L->cam_lazy = !L->motion && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
+                p->sense.camera_rate == 0.0 &&
+                p->sense.camera_latency == 0.0 && p->sense.camera_noise == 0.0;
+  if (p->control.evaluation == HS_EVAL_CONTINUOUS && inputs != HS_LOOP_VALVES) {
+    L->nc = hs_controller_nstates(&L->ctl);
+    L->cont.nc = L->nc;
+    L->cont.fn = loop_cont;
+    L->cont.ctx = L;
+    L->sampler = hs_sensors_sampled(&L->sens);
+  }
+  if ((rc = initial_angles(L, err))) goto fail;
+  if (scenario && (rc = check_stops(L, err))) goto fail;
+  if (!scenario) {
+    L->ext_ref[0] = L->theta0[0];
+    L->ext_ref[1] = L->theta0[1];
+    hs_loop_set_references(L, L->ext_ref);
+  }
+  *out = L;
+  return HS_OK;
+fail:
+  hs_loop_free(&L);
+  return rc;
+}
+
+const hs_model *hs_loop_model(const hs_loop *L) { return L->m; }
+const hs_traj *hs_loop_traj(const hs_loop *L) { return &L->traj; }
+const hs_experiment_params *hs_loop_params(const hs_loop *L) { return &L->p; }
+hs_loop_inputs hs_loop_get_inputs(const hs_loop *L) { return L->inputs; }
+int hs_loop_steps_per_sample(const hs_loop *L) { return L->ctl_every; }
+double hs_loop_sample_period(const hs_loop *L) { return L->h; }
+int hs_loop_nc(const hs_loop *L) { return L->nc; }
+const hs_continuous *hs_loop_continuous(const hs_loop *L) { return L->cont.fn ? &L->cont : NULL; }
+int hs_loop_needs_sampler(const hs_loop *L) { return L->sampler; }
+long hs_loop_ik_failures(const hs_loop *L) { return L->ctl.ik_failures; }
+long hs_loop_twist_rejects(const hs_loop *L) { return L->ctl.twist_rejects; }
+
+void hs_loop_initial_angles(const hs_loop *L, double theta[2]) {
+  theta[0] = L->theta0[0];
+  theta[1] = L->theta0[1];
+}
+
+void hs_loop_set_references(hs_loop *L, const double ref[4]) {
+  memcpy(L->ext_ref, ref, sizeof L->ext_ref);
+  double fk[2];
+  hs_arm_fk(&L->m->arm, ref[0], ref[1], fk);
+  L->ext_desired[0] = L->a0[0] + fk[0];
+  L->ext_desired[1] = L->a0[1] + fk[1];
+}
+
+void hs_loop_set_commands(hs_loop *L, const double u[2]) {
+  L->ext_u[0] = u[0];
+  L->ext_u[1] = u[1];
+}
+
+int hs_loop_set_controller(hs_loop *L, hs_loop_controller_fn fn, void *ctx,
+                           hs_loop_user_mode mode, hs_error *err) {
+  if (fn && L->inputs == HS_LOOP_VALVES)
+    return hs_error_set(err, HS_EINVAL, "loop: a user controller needs the loop closed "
+                        "inside (the valve commands come from outside here)");
+  if (fn && L->cont.fn)
+    return hs_error_set(err, HS_EINVAL, "loop: a user controller is sampled; "
+                        "control.evaluation = continuous does not apply to it");
+  if (fn && mode != HS_LOOP_USER_REPLACE && mode != HS_LOOP_USER_ADD)
+    return hs_error_set(err, HS_EINVAL, "loop: user controller mode = %d: must be replace "
+                        "(0) or add (1)", (int)mode);
+  L->user_fn = fn;
+  L->user_ctx = ctx;
+  L->user_mode = mode;
+  return HS_OK;
+}
+
+void hs_loop_reset(hs_loop *L) {
+  hs_sensors_reset(&L->sens);
+  hs_controller_reset(&L->ctl);
+  hs_twist_sensor_reset(&L->tws);
+  if (L->motion) hs_motion_reset(L->motion);
+  memset(&L->sense, 0, sizeof L->sense);
+  L->twist_reading = 0.0;
+  L->twist_valid = 0;
+  L->twist_new = 0;
+}
+
+/* The reference at t: the scenario's trajectory, or the one given from outside. */
+static void reference(hs_loop *L, double t, hs_traj_point *tp) {
+  if (L->inputs == HS_LOOP_SCENARIO) {
+    hs_traj_eval_cached(&L->traj, &L->traj_memo, t, tp); /* reachable: checked at create */
+    return;
+  }
+  memset(tp, 0, sizeof *tp);
+  for (int i = 0; i < 2; ++i) {
+    tp->theta[i] = L->ext_ref[i];
+    tp->theta_rate[i] = L->ext_ref[2 + i];
+    tp->pos[i] = L->ext_desired[i];
+  }
+}
+
+/* The controller's input at (t, x): the instruments sampled now (sampled: advances
+ * their clocks and noise, into L->sense) or read continuously (pure, into *so). ee_fk
+ * (optional): {EE in the fixed frame, fk of the joint angles} already computed at x. */
+static void loop_input(hs_loop *L, double t, const double *x, int sample, int need_ee,
+                       const double *ee_fk, hs_sense_out *so, hs_control_input *in) {
+  const hs_model *m = L->m;
+  double q[3], qd[3], ee[2] = {0.0, 0.0}, fk[2] = {0.0, 0.0}, pa[2], pb[2];
+  hs_model_coords(m, x, q, qd);
+  if (need_ee && ee_fk) {
+    memcpy(ee, ee_fk, sizeof ee);
+    memcpy(fk, ee_fk + 2, sizeof fk);
+  } else if (need_ee) {
+    hs_arm_ee_fixed_fk(&m->arm, q, qd, ee, NULL, fk);
+  } else if (sample) {
+    memcpy(L->cam_q, q, sizeof q);
+  }
+  if (sample) {
+    for (int i = 0; i < 2; ++i) {
+      pa[i] = x[m->off_pa[i]];
+      pb[i] = x[m->off_pb[i]];
+    }
+    hs_sensors_sample(&L->sens, t, q + 1, ee, pa, pb, so);
+  } else {
+    hs_sensors_read(&L->sens, q + 1, ee, so);
+  }
+  hs_traj_point tp;
+  reference(L, t, &tp);
+  for (int i = 0; i < 2; ++i) {
+    in->theta[i] = so->theta[i];
+    in->ee_camera[i] = so->ee_camera[i];
+    in->desired[i] = tp.pos[i];
+    in->theta_ref[i] = tp.theta[i];
+    in->theta_ref_rate[i] = tp.theta_rate[i];
+  }
+  in->camera_valid = so->camera_valid;
+  /* exact encoders: the controller's FK of them is the one just computed */
+  in->have_theta_fk = need_ee && so->theta[0] == q[1] && so->theta[1] == q[2];
+  in->theta_fk[0] = fk[0];
+  in->theta_fk[1] = fk[1];
+}
+
+/* The user's controller at this sample; u holds the built-in command (ADD) on entry. */
+static int user_sample(hs_loop *L, double t, const hs_control_input *in, double u[2]) {
+  const hs_model *m = L->m;
+  hs_loop_io io;
+  memset(&io, 0, sizeof io);
+  io.t = t;
+  io.h = L->h;
+  io.sense = &L->sense;
+  io.twist_sensor = L->twist_reading;
+  io.twist_sensor_valid = L->twist_valid;
+  io.model = m;
+  const int add = L->user_mode == HS_LOOP_USER_ADD;
+  for (int i = 0; i < 2; ++i) {
+    io.theta_ref[i] = in->theta_ref[i];
+    io.theta_ref_rate[i] = in->theta_ref_rate[i];
+    io.desired[i] = in->desired[i];
+    io.u_builtin[i] = add ? u[i] : 0.0;
+    io.command_max[i] = m->valve[i].command_max;
+  }
+  double uu[2] = {0.0, 0.0};
+  int rc = L->user_fn(L->user_ctx, &io, uu);
+  if (rc) return rc;
+  for (int i = 0; i < 2; ++i) {
+    double v = add ? u[i] + uu[i] : uu[i];
+    const double cm = io.command_max[i];
+    u[i] = v > cm ? cm : (v < -cm ? -cm : v);
+    L->ctl.u[i] = u[i];
+  }
+  if (!add) {
+    L->ctl.setpoint[0] = in->theta_ref[0];
+    L->ctl.setpoint[1] = in->theta_ref[1];
+  }
+  return 0;
+}
+
+int hs_loop_sample(void *loop, double t, const double *x, double u[2]) {
+  hs_loop *L = loop;
+  if (L->inputs == HS_LOOP_VALVES) {
+    u[0] = L->ext_u[0];
+    u[1] = L->ext_u[1];
+    L->ctl.u[0] = u[0];
+    L->ctl.u[1] = u[1];
+    return 0;
+  }
+  hs_control_input in;
+  loop_input(L, t, x, 1, !L->cam_lazy, NULL, &L->sense, &in);
+  if (L->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
+    /* no loop: the table's command goes to the valves (which saturate it themselves);
+     * the set-point columns show the reference no loop tracks */
+    hs_timetable_eval(&L->cmd_table, t, u, NULL);
+    for (int i = 0; i < 2; ++i) {
+      L->ctl.u[i] = u[i];
+      L->ctl.setpoint[i] = in.theta_ref[i];
+    }
+    return 0;
+  }
+  if (L->cont.fn) {
+    /* continuous control: this is the sensors' sample; the law runs in the RHS */
+    hs_controller_cont_sample(&L->ctl, &in, x + L->m->nx);
+    return 0;
+  }
+  if (L->motion || L->user_fn) {
+    /* the twist sensor, for the motion controller's estimator and the user's controller */
+    double q[3], qd[3];
+    hs_model_coords(L->m, x, q, qd);
+    L->twist_new = hs_twist_sensor_sample(&L->tws, t, q[0], &L->twist_reading, &L->twist_valid);
+  }
+  if (L->user_fn && L->user_mode == HS_LOOP_USER_REPLACE) return user_sample(L, t, &in, u);
+  if (L->motion) {
+    /* the motion controller's observers see this sample's instruments and twist */
+    hs_motion_sample ms = {t, L->sense.camera_new, {0, 0}, {0, 0}, 0.0, 0};
+    for (int i = 0; i < 2; ++i) {
+      ms.pa[i] = L->sense.pa[i];
+      ms.pb[i] = L->sense.pb[i];
+    }
+    ms.twist_sensor = L->twist_reading;
+    ms.twist_new = L->twist_new;
+    hs_motion_observe(L->motion, &ms);
+  }
+  hs_controller_update(&L->ctl, &in, u);
+  if (L->user_fn) return user_sample(L, t, &in, u);
+  return 0;
+}
+
+/* Continuous control: u and the controller states' rates at (t, x, xc). */
+static int loop_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
+                     double *xcdot) {
+  hs_loop *L = ctx;
+  hs_sense_out so;
+  hs_control_input in;
+  loop_input(L, t, x, 0, L->p.control.mode == HS_SETPOINT_COMPENSATED, NULL, &so, &in);
+  hs_controller_cont_eval(&L->ctl, &in, xc, u, xcdot, NULL, NULL);
+  return 0;
+}
+
+void hs_loop_initial_state(hs_loop *L, double *x) {
+  hs_model_rest_state(L->m, L->theta0, x);
+  hs_loop_reset(L);
+  if (L->cont.fn) {
+    /* the controller's states at t = 0 (no derivative kick) */
+    hs_sense_out so;
+    hs_control_input in;
+    loop_input(L, 0.0, x, 0, 1, NULL, &so, &in);
+    hs_controller_cont_init(&L->ctl, &in, x + L->m->nx);
+  }
+}
+
+void hs_loop_view_at(hs_loop *L, double t, const double *y, const double *ee_fk,
+                     const double u_held[2], hs_loop_view *v) {
+  const hs_model *m = L->m;
+  hs_traj_point tp;
+  reference(L, t, &tp);
+  for (int i = 0; i < 2; ++i) {
+    v->theta_ref[i] = tp.theta[i];
+    v->desired[i] = tp.pos[i];
+    v->setpoint[i] = L->ctl.setpoint[i];
+    v->ee_camera[i] = L->sense.ee_camera[i];
+    v->u[i] = u_held[i];
+  }
+  double phi = L->ctl.phi_est;
+  if (L->cam_lazy && !L->cont.fn) {
+    double qd0[3] = {0.0, 0.0, 0.0};
+    hs_arm_ee_fixed(&m->arm, L->cam_q, qd0, v->ee_camera, NULL);
+  }
+  if (L->cont.fn) {
+    /* continuous: what the controller outputs at this instant */
+    hs_sense_out so;
+    hs_control_input in;
+    double xcd[HS_SIM_MAX_CTRL_STATES];
+    loop_input(L, t, y, 0, 1, ee_fk, &so, &in);
+    v->ee_camera[0] = so.ee_camera[0];
+    v->ee_camera[1] = so.ee_camera[1];
+    hs_controller_cont_eval(&L->ctl, &in, y + m->nx, v->u, xcd, v->setpoint, &phi);
+  }
+  v->twist_est = L->motion ? hs_motion_twist_estimate(L->motion) : phi;
+}
