@@ -327,19 +327,22 @@ static void test_rk4_bound(void **state) {
 }
 
 /* The joint loops close around an integrating plant (valve flow -> joint speed), so the
- * static gain from set point to joint angle is exactly 1; the set point reaches the
- * valve command directly (D = Kp + Kp Td/Tf c). */
+ * static gain from reference to joint angle is exactly 1; the reference reaches the valve
+ * command within the sample: D = Kp + Kp Td c / (Tf + h), the sampled PID of control.h
+ * (its filtered derivative's input gain Kp Td / (Tf + h)). The map is over one period h. */
 static void test_closed_loop(void **state) {
   (void)state;
   hs_experiment_params p;
   hs_linear *l = linearize_preset("arm-step", &p, 1);
   assert_int_equal(l->kind, HS_LINEAR_CLOSED_LOOP);
+  const double h = p.control.sample_period > 0.0 ? p.control.sample_period : p.solver.dt;
+  assert_rel(l->ts, h, 1e-12, 0.0);
   const double f[1] = {1e-4};
   double mag[1], ph[1];
   hs_error err = {0};
   for (int i = 0; i < 2; ++i) {
     char in[16], out[16];
-    snprintf(in, sizeof in, "theta%d_sp", i + 1);
+    snprintf(in, sizeof in, "theta%d_ref", i + 1);
     snprintf(out, sizeof out, "theta%d", i + 1);
     assert_int_equal(hs_linear_freq_response(l, hs_linear_input_index(l, in),
                                              hs_linear_output_index(l, out), f, 1, mag, ph, &err),
@@ -348,12 +351,211 @@ static void test_closed_loop(void **state) {
     snprintf(out, sizeof out, "u%d", i + 1);
     const hs_pid_params *c = &p.control.joint[i];
     double tf = c->deriv_filter_time > 0 ? c->deriv_filter_time : c->td / c->deriv_filter_n;
-    double d = c->kp + (c->td > 0 ? c->kp * c->td / tf * c->deriv_weight : 0.0);
-    assert_rel(l->D[hs_linear_output_index(l, out) * l->nu + i], d, 1e-12, 1e-12);
+    double d = c->kp + (c->td > 0 ? c->kp * c->td / (tf + h) * c->deriv_weight : 0.0);
+    assert_rel(l->D[hs_linear_output_index(l, out) * l->nu + i], d, 1e-6, 1e-9);
   }
   hs_mode md[64];
   int n = modes_of(l, md);
   for (int k = 0; k < n; ++k) assert_true(md[k].re <= 0.0); /* the preset's loops are stable */
+  hs_linear_free(&l);
+}
+
+/* The same loops evaluated continuously (control.evaluation continuous: the PID's
+ * filters as ODE states) linearise to an ODE whose modes are the sampled map's at 10 us
+ * to the hold's half-sample delay: a second derivation of the same closed loop. */
+static void test_continuous_matches_sampled(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  hs_linear *ls = linearize_preset("arm-step", &p, 1);
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  hs_error err = {0};
+  hs_linear *lc = NULL;
+  assert_int_equal(hs_linearize_experiment(&p, 0.0, 1, &lc, &err), HS_OK);
+  assert_true(lc->ts == 0.0);
+  assert_true(hs_linear_state_index(lc, "pid1_filter") >= 0);
+  hs_mode ms[64], mc[64];
+  const int ns = modes_of(ls, ms), nc = modes_of(lc, mc);
+  int matched = 0;
+  for (int k = 0; k < nc; ++k) {
+    if (!(mc[k].re < 0.0) || mc[k].freq > 1000.0) continue;
+    const double complex e = nearest(ms, ns, mc[k].re + I * mc[k].im);
+    const double d = cabs(e - (mc[k].re + I * mc[k].im)) / cabs(mc[k].re + I * mc[k].im);
+    if (d > 5e-3) print_error("mode %s %g%+gi: sampled %g%+gi\n", mc[k].label, mc[k].re,
+                              mc[k].im, creal(e), cimag(e));
+    assert_true(d < 5e-3);
+    ++matched;
+  }
+  assert_true(matched >= 8);
+  hs_linear_free(&ls);
+  hs_linear_free(&lc);
+}
+
+/* The sampled loop's linear map against the nonlinear loop: line-full (feed-forward,
+ * pre-compensation, the estimator and the LQG with its observer) at rest (its line starts
+ * at 0.5 s), a step of 2e-5 rad in one joint reference at a time; the linear model's
+ * response over 60 ms (6,000 periods of x_{k+1} = A x_k + B r) against the difference of
+ * two nonlinear runs of the same loop, with and without the step (the second method).
+ * The model carries the LQG observer's and the estimator's states by name. The camera's
+ * slow bias correction (a 0.2 Hz loop on 500 Hz frames) is an offset the linear model
+ * holds; it is off in both runs here (camera_crossover_Hz = 0), so that the two methods
+ * describe the same system (with it on they part by 4 % of the peak over 60 ms). */
+static void test_loop_matches_nonlinear_step(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  p.traj.start_time = 0.5;
+  p.solver.duration = 0.6;
+  p.control.motion.camera_crossover = 0.0;
+  hs_error err = {0};
+  hs_linear *l = NULL;
+  int rc = hs_linearize_experiment(&p, 0.0, 1, &l, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_true(l->ts > 0.0);
+  const char *lqg[] = {"lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl",
+                       "lqg_spool", "lqg_dterm", "est_twist", "pid1_deriv"};
+  for (size_t k = 0; k < sizeof lqg / sizeof *lqg; ++k) {
+    if (hs_linear_state_index(l, lqg[k]) < 0) print_error("no state %s\n", lqg[k]);
+    assert_true(hs_linear_state_index(l, lqg[k]) >= 0);
+  }
+  const int n = l->nx, nsteps = 6000;
+  const double step = 2e-5;
+  double *z = calloc((size_t)n, sizeof *z), *zn = calloc((size_t)n, sizeof *zn);
+  assert_non_null(z);
+  assert_non_null(zn);
+  for (int joint = 0; joint < 2; ++joint) {
+    /* nonlinear: two runs of the loop, the second with the step */
+    double *yn[2];
+    for (int run = 0; run < 2; ++run) {
+      hs_loop *L = NULL;
+      assert_int_equal(hs_loop_create(&p, HS_LOOP_SCENARIO, &L, &err), HS_OK);
+      const hs_model *m = hs_loop_model(L);
+      double *x = calloc((size_t)m->nx, sizeof *x);
+      yn[run] = calloc((size_t)nsteps + 1, sizeof(double));
+      assert_non_null(x);
+      hs_loop_initial_state(L, x);
+      double u[2];
+      hs_loop_sample(L, 0.0, x, u); /* the linearisation's priming sample at rest */
+      double dr[2] = {0.0, 0.0};
+      dr[joint] = run ? step : 0.0;
+      hs_loop_set_reference_offset(L, dr);
+      hs_sim sim;
+      assert_int_equal(hs_sim_create(&sim, m, &err), HS_OK);
+      hs_sim_config cfg;
+      hs_sim_config_default(&cfg);
+      cfg.dt = p.solver.dt;
+      cfg.duration = p.solver.dt;
+      cfg.control_every = 1;
+      cfg.output_every = 1;
+      cfg.step_check = 0;
+      const int ith = hs_model_state_index(m, joint ? "theta2" : "theta1");
+      yn[run][0] = x[ith];
+      for (int k = 0; k < nsteps; ++k) {
+        cfg.t0 = k * p.solver.dt;
+        assert_int_equal(hs_sim_run(&sim, &cfg, x, NULL, hs_loop_sample, L, NULL, NULL, &err),
+                         HS_OK);
+        yn[run][k + 1] = x[ith];
+      }
+      hs_sim_free(&sim);
+      free(x);
+      hs_loop_free(&L);
+    }
+    /* linear */
+    memset(z, 0, sizeof(double) * (size_t)n);
+    const int iy = hs_linear_output_index(l, joint ? "theta2" : "theta1");
+    double worst = 0.0, peak = 0.0;
+    for (int k = 0; k < nsteps; ++k) {
+      for (int i = 0; i < n; ++i) {
+        double v = l->B[i * l->nu + joint] * step;
+        for (int j = 0; j < n; ++j) v += l->A[i * n + j] * z[j];
+        zn[i] = v;
+      }
+      memcpy(z, zn, sizeof(double) * (size_t)n);
+      double yl = 0.0;
+      for (int j = 0; j < n; ++j) yl += l->C[iy * n + j] * z[j];
+      const double dy = yn[1][k + 1] - yn[0][k + 1];
+      if (fabs(dy) > peak) peak = fabs(dy);
+      if (fabs(dy - yl) > worst) worst = fabs(dy - yl);
+    }
+    print_message("line-full, joint %d reference step %g rad: linear vs nonlinear over 60 ms: "
+                  "largest difference %.3g of a peak response %.3g rad\n", joint + 1, step,
+                  worst, peak);
+    assert_true(peak > 0.3 * step); /* the joint follows its reference */
+    assert_true(worst < 1e-3 * peak);
+    free(yn[0]);
+    free(yn[1]);
+  }
+  free(z);
+  free(zn);
+  hs_linear_free(&l);
+}
+
+/* A textbook loop with closed forms: an integrator behind d samples of delay,
+ * L(z) = K T z^-d / (z - 1) at sample period T. On the unit circle z = e^{j theta},
+ * 1/(z - 1) = e^{-j theta/2} / (2 j sin(theta/2)), so |L| = K T / (2 sin(theta/2)) and
+ * arg L = -pi/2 - theta/2 - d theta:
+ *   phase crossover theta_180 = pi / (2 d + 1), gain margin 2 sin(theta_180/2) / (K T);
+ *   gain crossover theta_c = 2 asin(K T / 2), phase margin pi/2 - (d + 1/2) theta_c;
+ * and without delay the symmetric disk margin is alpha = 2 (2 - K T) / (2 + K T) (|S - 1/2|
+ * = |z - (1 + K T)| / (2 |z - (1 - K T)|), largest at z = -1). Built as a broken loop:
+ * delay line q, integrator p_{k+1} = p_k + T q_d, the controller's command u = -K p. */
+static hs_linear *textbook_loop(int d, double K, double T) {
+  hs_linear *l = calloc(1, sizeof *l);
+  assert_non_null(l);
+  const int n = d + 1;
+  l->kind = HS_LINEAR_CLOSED_LOOP;
+  l->nx = n;
+  l->nu = l->ny = 1;
+  l->ts = T;
+  l->broken = 0;
+  l->A = calloc((size_t)(n * n), sizeof(double));
+  l->B = calloc((size_t)n, sizeof(double));
+  l->C = calloc((size_t)n, sizeof(double));
+  l->D = calloc(1, sizeof(double));
+  l->x0 = calloc((size_t)n, sizeof(double));
+  l->u0 = calloc(1, sizeof(double));
+  l->states = calloc((size_t)n, sizeof *l->states);
+  l->inputs = calloc(1, sizeof *l->inputs);
+  l->outputs = calloc(1, sizeof *l->outputs);
+  /* state 0: the integrator p; states 1..d: the delay line, q_1 = w delayed once */
+  l->A[0] = 1.0;
+  if (d == 0) {
+    l->B[0] = T;
+  } else {
+    l->A[0 * n + d] = T;
+    l->B[1] = 1.0;
+    for (int i = 2; i <= d; ++i) l->A[i * n + (i - 1)] = 1.0;
+  }
+  l->C[0] = -K;
+  return l;
+}
+
+static void test_margins_closed_forms(void **state) {
+  (void)state;
+  const double T = 1e-3, K = 200.0, kt = K * T;
+  hs_error err = {0};
+  hs_margins mg;
+  for (int d = 1; d <= 4; ++d) {
+    hs_linear *l = textbook_loop(d, K, T);
+    assert_int_equal(hs_linear_margins(l, 1e-2, 1e4, &mg, &err), HS_OK);
+    const double th180 = HS_PI / (2.0 * d + 1.0), thc = 2.0 * asin(kt / 2.0);
+    const double gm = -20.0 * log10(kt / (2.0 * sin(th180 / 2.0)));
+    const double pm = (HS_PI / 2.0 - (d + 0.5) * thc) * 180.0 / HS_PI;
+    print_message("integrator, %d-sample delay, KT = %g: GM %.6f dB (closed form %.6f) at "
+                  "%.5g Hz, PM %.6f deg (%.6f)\n", d, kt, mg.gain_margin_db, gm,
+                  mg.gain_margin_freq, mg.phase_margin_deg, pm);
+    assert_rel(mg.gain_margin_db, gm, 1e-6, 0.0);
+    assert_rel(mg.gain_margin_freq, th180 / (2.0 * HS_PI * T), 1e-6, 0.0);
+    assert_rel(mg.phase_margin_deg, pm, 1e-6, 0.0);
+    assert_rel(mg.phase_margin_freq, thc / (2.0 * HS_PI * T), 1e-6, 0.0);
+    hs_linear_free(&l);
+  }
+  hs_linear *l = textbook_loop(0, K, T);
+  assert_int_equal(hs_linear_margins(l, 1e-2, 1e4, &mg, &err), HS_OK);
+  const double alpha = 2.0 * (2.0 - kt) / (2.0 + kt);
+  assert_rel(mg.disk_alpha, alpha, 1e-6, 0.0);
+  assert_rel(mg.disk_phase_deg, 2.0 * atan(alpha / 2.0) * 180.0 / HS_PI, 1e-6, 0.0);
+  assert_true(isinf(mg.gain_margin_db)); /* no phase crossover without delay */
   hs_linear_free(&l);
 }
 
@@ -366,6 +568,17 @@ static void test_bad_input(void **state) {
   assert_int_equal(hs_linearize_experiment(&p, -1.0, 0, &l, &err), HS_EINVAL);
   assert_null(l);
   assert_non_null(strstr(err.msg, "--at"));
+  /* a closed loop without a controller, and a set-point modification on a slow camera */
+  hs_experiment_params q = p;
+  q.control.mode = HS_SETPOINT_OPEN_LOOP;
+  snprintf(q.control.open_loop.file, sizeof q.control.open_loop.file, "/nonexistent.csv");
+  assert_int_not_equal(hs_linearize_experiment(&q, 0.0, 1, &l, &err), HS_OK);
+  assert_null(l);
+  assert_int_equal(hs_experiment_preset("line-compensated", &q), HS_OK);
+  q.sense.camera_rate = 500.0;
+  assert_int_equal(hs_linearize_experiment(&q, 0.0, 1, &l, &err), HS_EINVAL);
+  assert_null(l);
+  assert_non_null(strstr(err.msg, "sense.camera"));
   hs_model *m = NULL;
   assert_int_equal(hs_model_create(&p.plant, &m, &err), HS_OK);
   double *x = calloc((size_t)m->nx, sizeof *x);
@@ -453,6 +666,9 @@ int main(void) {
       cmocka_unit_test(test_valve_closed_form), cmocka_unit_test(test_merritt_arm_step),
       cmocka_unit_test(test_column_torsion),    cmocka_unit_test(test_rk4_bound),
       cmocka_unit_test(test_closed_loop),       cmocka_unit_test(test_bad_input),
+      cmocka_unit_test(test_loop_matches_nonlinear_step),
+      cmocka_unit_test(test_continuous_matches_sampled),
+      cmocka_unit_test(test_margins_closed_forms),
       cmocka_unit_test(test_cli),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

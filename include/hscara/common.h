@@ -56,6 +56,17 @@ const char *hs_status_name(int code);
 #define HS_PI 3.14159265358979323846
 #define HS_DEG (HS_PI / 180.0)
 
+/* A named state of a component's memory, by reference: what a controller, estimator or
+ * filter carries from one sample to the next, for the drivers that need it as a vector
+ * (the linearisation of the sampled loop, loop.h). */
+#define HS_STATE_REF_NAME_LEN 24
+typedef struct hs_state_ref {
+  char name[HS_STATE_REF_NAME_LEN]; /* e.g. "pid1_integral" */
+  const char *unit;                 /* "rad", "V or A", ... */
+  double scale;                     /* nominal magnitude (difference steps) */
+  double *value;                    /* where it lives */
+} hs_state_ref;
+
 #ifdef __cplusplus
 }
 #endif

@@ -103,6 +103,11 @@ void hs_pid_reset(hs_pid *c);
 /* One sample: reference r (rad), its rate rdot (rad/s, for the feedforward; 0 if
  * unknown), measurement y (rad). Returns the saturated command. */
 double hs_pid_update(hs_pid *c, double r, double rdot, double y);
+/* The sampled loop's memory as named states (common.h) "PREFIX_integral" (Ti > 0),
+ * "PREFIX_deriv" (the filtered derivative, Td > 0) and "PREFIX_meas_prev" (the last
+ * c r - y, Td > 0), unit the command's; at most max into out, returns how many. */
+int hs_pid_states(hs_pid *c, const char *prefix, const char *unit, hs_state_ref *out,
+                  int max);
 
 typedef enum hs_setpoint_mode {
   HS_SETPOINT_CONVENTIONAL = 0, /* joint loops on IK of the desired point, no twist */
@@ -196,6 +201,10 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
  * value, which hs_controller_cont_sample records (and counts) at the sampling instants
  * of the sensors; between them the fallbacks are held. */
 int hs_controller_nstates(const hs_controller *c);
+/* The sampled controller's memory as named states: both PID loops' (hs_pid_states,
+ * "pid1_*", "pid2_*") and, compensated with a twist filter, "twist_filter" (rad). The
+ * motion controller's are hs_motion_states. unit: the valve command's ("V" or "A"). */
+int hs_controller_states(hs_controller *c, const char *unit, hs_state_ref *out, int max);
 /* xc at t = 0 for the input in (integrals 0, filters at their input: no kick). */
 void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in, double *xc);
 /* u[2] and xcdot[nxc] at the input in and states xc; sp (optional): the set points used,

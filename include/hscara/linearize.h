@@ -46,6 +46,7 @@
 
 #include "hscara/common.h"
 #include "hscara/experiment.h"
+#include "hscara/loop.h"
 #include "hscara/plant.h"
 
 #ifdef __cplusplus
@@ -61,6 +62,12 @@ typedef struct hs_linear {
   hs_linear_kind kind;
   int nx, nu, ny;
   int n_plant;              /* plant states (the first n_plant of x) */
+  double ts;                /* s, 0: continuous time (x' = A x + B u); > 0: a map over one
+                               sample period ts, x_{k+1} = A x_k + B u_k (the sampled
+                               closed loop) */
+  int broken;               /* closed loop: -1, or the valve input (0 or 1) at which the
+                               loop is broken: input u_in applied to the valve, output the
+                               controller's command u for it (hs_linear_margins) */
   double t;                 /* s, time of the operating point */
   double *x0;               /* nx: operating point (controller states: 0) */
   double *u0;               /* nu: valve commands (open loop) or set points (closed) */
@@ -74,20 +81,53 @@ typedef struct hs_linear {
 int hs_linearize_plant(const hs_model *m, double t, const double *x, const double u[2],
                        hs_linear **out, hs_error *err);
 
-/* The plant with the joint loops of cp (sample period h, s, for the filter constants of
- * control.h; > 0) about plant state x with held commands u; r0 = the set points there. */
-int hs_linearize_closed_loop(const hs_model *m, const hs_control_params *cp, double h,
-                             double t, const double *x, const double u[2],
-                             const double r0[2], hs_linear **out, hs_error *err);
 
 /* A scenario about its initial state (at = 0: the rest state the run starts from, valves
  * closed) or about the state its run reaches at time at (s), with the commands the
  * controller holds then. Runs the experiment up to `at` (HS_EDIVERGED etc. from the run).
- * closed_loop: 0 plant, 1 closed loop. */
+ * closed_loop: 0 plant, 1 the closed loop (hs_linearize_loop, broken -1), 2 or 3 the loop
+ * broken at valve 1 or 2 (for hs_linear_margins). */
 int hs_linearize_experiment(const hs_experiment_params *p, double at, int closed_loop,
                             hs_linear **out, hs_error *err);
 
 void hs_linear_free(hs_linear **l); /* NULL-safe; sets *l = NULL */
+
+/* The closed loop as the scenario configures it (loop.h: instruments, PID, set-point
+ * modification, feed-forward, pre-compensation, the twist estimator and LQG damping,
+ * whatever the loop carries) about time t, plant state x (nx entries; under continuous
+ * evaluation nx + nc) and the loop's present memory (restored on return).
+ *   sampled control: the map over one controller period h, x_{k+1} = A x_k + B r_k
+ *     (ts = h), z = (plant, the controllers' states: hs_loop_states), differenced by
+ *     running the loop's sample and the plant's integrator (RK4, or Heun when the scenario
+ *     uses it) over the period;
+ *   continuous control: z' = A z + B r with the controller's ODE states.
+ * broken = -1: inputs r = offsets of the joint references theta1_ref, theta2_ref (rad),
+ * outputs the plant's (theta1, theta2, spool1, spool2, phi) and the commands u1, u2 the
+ * controller computes at the sample. broken = 0 or 1: the loop broken at that valve's
+ * input: input u_in (the command applied), output u (the controller's command for it),
+ * the other valve's loop closed; for hs_linear_margins. Slow measurements (a camera with
+ * a frame rate, latency or noise; the twist sensor) are held (hs_loop_hold_slow_sources):
+ * the set-point modification on such a camera is refused (HS_EINVAL). */
+int hs_linearize_loop(hs_loop *L, double t, const double *x, int broken, hs_linear **out,
+                      hs_error *err);
+
+/* Stability margins of a loop broken at a valve input (hs_linearize_loop, broken >= 0),
+ * loop gain L = -G (G: u_in -> u), over [f_lo, f_hi] Hz (at most the Nyquist frequency of
+ * a sampled loop): the classical gain margin (dB, at the phase crossover of least margin)
+ * and phase margin (deg, at the gain crossover of least margin), and the symmetric disk
+ * margin alpha = 1 / max |S - 1/2|, S = 1/(1 + L) (Seiler, Packard & Gahinet, "An
+ * introduction to disk margins", IEEE Control Systems 40(5), 2020): the loop tolerates
+ * any simultaneous gain change in [(2 - alpha)/(2 + alpha), (2 + alpha)/(2 - alpha)] and
+ * phase change up to 2 atan(alpha/2). An infinite margin means no crossover in the range. */
+typedef struct hs_margins {
+  double gain_margin_db, gain_margin_freq;   /* dB, Hz (NaN without a phase crossover) */
+  double phase_margin_deg, phase_margin_freq;/* deg, Hz (NaN without a gain crossover) */
+  double disk_alpha;                         /* - */
+  double disk_gain_db, disk_phase_deg;       /* dB, deg: what alpha guarantees */
+  double disk_freq;                          /* Hz, where |S - 1/2| is largest */
+} hs_margins;
+int hs_linear_margins(const hs_linear *l, double f_lo, double f_hi, hs_margins *mg,
+                      hs_error *err);
 
 /* One eigenvalue, or one complex-conjugate pair (reported once, im > 0). */
 #define HS_MODE_LABEL_LEN 40

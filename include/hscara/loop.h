@@ -171,6 +171,32 @@ int hs_loop_sample(void *loop, double t, const double *x, double u[2]);
 void hs_loop_view_at(hs_loop *L, double t, const double *y, const double *ee_fk,
                      const double u_held[2], hs_loop_view *v);
 
+/* The loop's memory (controllers' states, instruments' clocks, rings and noise streams,
+ * the inputs held from outside): its size in bytes, a copy into buf, and back. A driver's
+ * snapshot (an FMU state, the linearisation's operating point) is this with the plant's
+ * state. */
+size_t hs_loop_mem_size(const hs_loop *L);
+void hs_loop_mem_save(const hs_loop *L, void *buf);
+void hs_loop_mem_restore(hs_loop *L, const void *buf);
+/* The sampled controllers' states as named references (hs_controller_states, then
+ * hs_motion_states): at most max into out; returns how many there are. */
+int hs_loop_states(hs_loop *L, hs_state_ref *out, int max);
+/* Offsets (rad) added to the joint references at every sample from now on (0, 0 after
+ * create): the input of the closed loop's linearisation and of its check. */
+void hs_loop_set_reference_offset(hs_loop *L, const double dr[2]);
+void hs_loop_get_reference_offset(const hs_loop *L, double dr[2]);
+/* on = 1: the measurements that are sampled by nature (a camera with a frame rate,
+ * latency or noise; the twist sensor) keep their last values at the next samples, and
+ * the motion controller sees no new frame: the setting of a linearisation at the
+ * controller's period, in which these slow corrections are constants. */
+void hs_loop_hold_slow_sources(hs_loop *L, int on);
+/* 1 if the camera is sampled by nature (frame rate, latency or noise). */
+int hs_loop_camera_sampled(const hs_loop *L);
+
+/* Under continuous evaluation: the names and units of the nc controller states in y
+ * (after the plant's): "pid1_integral", "pid1_filter", ..., "twist_filter". */
+void hs_loop_cont_state_names(const hs_loop *L, hs_state_info *out, int n);
+
 /* Counters of the last run for the summary. */
 long hs_loop_ik_failures(const hs_loop *L);
 long hs_loop_twist_rejects(const hs_loop *L);

@@ -134,6 +134,19 @@ void hs_motion_observe(hs_motion *mo, const hs_motion_sample *s);
 void hs_motion_setpoint(hs_motion *mo, const struct hs_control_input *in, double sp[2]);
 void hs_motion_command(hs_motion *mo, const struct hs_control_input *in, double u[2]);
 
+/* The memory a run changes (estimator, observer, history of the delayed sources): its
+ * size in bytes, a copy into buf and back (the loop's snapshots: FMU states, the
+ * linearisation's operating point). */
+size_t hs_motion_mem_size(const hs_motion *mo);
+void hs_motion_mem_save(const hs_motion *mo, void *buf);
+void hs_motion_mem_restore(hs_motion *mo, const void *buf);
+/* The states of the sampled motion controller that carry a small deviation from one sample
+ * to the next (the estimator's filters, the LQG observer's state) as named references
+ * into mo, at most max into out; returns how many there are. The camera's and twist
+ * sensor's slow bias correction is not among them (an offset, corrected at the frame
+ * rate: held in a linearisation). */
+int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max);
+
 /* Last twist estimate (rad) and the planned (predicted) twist at the last sample. */
 double hs_motion_twist_estimate(const hs_motion *mo);
 double hs_motion_twist_planned(const hs_motion *mo);

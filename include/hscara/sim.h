@@ -121,6 +121,11 @@ typedef struct hs_sim_config {
                              needs (the controller and observer keep their grid) */
   int dense_jacobian;     /* CVODE BDF: 1 = dense LU on CVODE's own difference quotients
                              (the method before KLU), 0 = sparse KLU when built with it */
+  double t0;              /* s, RK4 and Heun (hs_sim_run): the time the run starts at
+                             (0 default), for a driver that continues a run in pieces (the
+                             FMU's steps, the real-time runner): the callbacks and the
+                             plant's time-dependent loads see t0 + k dt. The adaptive
+                             methods start at 0 */
 } hs_sim_config;
 
 void hs_sim_config_default(hs_sim_config *c);

@@ -35,19 +35,39 @@ typedef struct bode_tf {
 
 static void print_modes(const char *name, const hs_linear *l, const hs_mode *md, int n,
                         double dt) {
+  char kind[160];
+  if (l->kind != HS_LINEAR_CLOSED_LOOP) snprintf(kind, sizeof kind, "plant");
+  else if (l->ts > 0.0)
+    snprintf(kind, sizeof kind, "closed loop, the controller as configured (sampled: the map "
+             "over one period of %.4g s, %d controller states)", l->ts, l->nx - l->n_plant);
+  else
+    snprintf(kind, sizeof kind, "closed loop, the controller as configured (continuous, %d "
+             "controller states)", l->nx - l->n_plant);
   printf("linearize %s: %s about %s (t = %.6g s): %d states, %d inputs, %d outputs\n", name,
-         l->kind == HS_LINEAR_CLOSED_LOOP ? "closed loop (plant + joint PID loops)" : "plant",
-         l->t > 0.0 ? "the state of the run" : "the initial state", l->t, l->nx, l->nu, l->ny);
+         kind, l->t > 0.0 ? "the state of the run" : "the initial state", l->t, l->nx, l->nu,
+         l->ny);
   printf("  %4s  %-34s %-24s %11s %8s  %s\n", "mode", "name", "eigenvalue (1/s)",
          "f_n (Hz)", "zeta (-)", "state taking part most (share)");
   for (int k = 0; k < n; ++k) {
     char ev[40], z[16];
-    if (md[k].im > 0.0) snprintf(ev, sizeof ev, "%.5g +- %.5gi", md[k].re, md[k].im);
+    if (!isfinite(md[k].re)) snprintf(ev, sizeof ev, "-inf (1-sample delay)");
+    else if (md[k].im > 0.0) snprintf(ev, sizeof ev, "%.5g +- %.5gi", md[k].re, md[k].im);
     else snprintf(ev, sizeof ev, "%.5g", md[k].re);
     if (isnan(md[k].zeta)) snprintf(z, sizeof z, "-");
     else snprintf(z, sizeof z, "%.4f", md[k].zeta);
     printf("  %4d  %-34s %-24s %11.5g %8s  %s (%.0f %%)\n", k + 1, md[k].label, ev, md[k].freq,
            z, l->states[md[k].dominant].name, 100.0 * md[k].participation);
+  }
+  if (l->ts > 0.0) {
+    int unstable = 0;
+    for (int k = 0; k < n; ++k) unstable += md[k].re > 0.0;
+    if (unstable)
+      printf("sampled closed loop: UNSTABLE, %d mode%s with its multiplier outside the unit "
+             "circle (Re(lambda) > 0)", unstable, unstable == 1 ? "" : "s");
+    else
+      printf("sampled closed loop: stable, every multiplier inside the unit circle");
+    printf("; modes above the Nyquist frequency %.5g Hz appear at their alias\n", 0.5 / l->ts);
+    return;
   }
   int fast = -1;
   double fmax = -1.0;
@@ -65,6 +85,30 @@ static void print_modes(const char *name, const hs_linear *l, const hs_mode *md,
     printf("largest stable RK4 step: %.4g s (set by mode %d, %s; the scenario's dt is %.4g s%s)\n",
            h, lim + 1, md[lim].label, dt, dt > h ? ": too long" : "");
   else printf("largest stable RK4 step: no bound (no mode with Re(lambda) < 0)\n");
+}
+
+/* Gain, phase and disk margins with the loop broken at each valve input in turn. */
+static void print_margins(const char *name, const hs_experiment_params *p, double at) {
+  printf("margins at each valve input (the loop broken there, the other closed; L = -G from "
+         "the command applied to the controller's):\n");
+  printf("  %-6s %12s %10s %12s %10s %8s %10s %10s\n", "input", "gain (dB)", "at (Hz)",
+         "phase (deg)", "at (Hz)", "disk a", "disk dB", "disk deg");
+  for (int i = 0; i < 2; ++i) {
+    hs_error err = {0};
+    hs_linear *lb = NULL;
+    hs_margins mg;
+    int rc = hs_linearize_experiment(p, at, 2 + i, &lb, &err);
+    if (!rc) rc = hs_linear_margins(lb, 0.01, 1e5, &mg, &err);
+    hs_linear_free(&lb);
+    if (rc) {
+      printf("  u%d     not available: %s\n", i + 1, err.msg);
+      continue;
+    }
+    printf("  u%-5d %12.4g %10.4g %12.4g %10.4g %8.4f %10.4g %10.4g\n", i + 1, mg.gain_margin_db,
+           mg.gain_margin_freq, mg.phase_margin_deg, mg.phase_margin_freq, mg.disk_alpha,
+           mg.disk_gain_db, mg.disk_phase_deg);
+  }
+  (void)name;
 }
 
 static int write_outputs(const char *dir, const char *name, const hs_linear *l,
@@ -104,7 +148,7 @@ static int write_bode(const char *dir, const char *name, const hs_linear *open,
     const char *input, *output;
   } which[6] = {{0, "u1", "spool1"},         {0, "u2", "spool2"},
                 {0, "u1", "theta1"},         {0, "u2", "theta2"},
-                {1, "theta1_sp", "theta1"},  {1, "theta2_sp", "theta2"}};
+                {1, "theta1_ref", "theta1"}, {1, "theta2_ref", "theta2"}};
   bode_tf *tf = calloc(6, sizeof *tf);
   double *f = malloc(NF * sizeof *f), *lf = malloc(NF * sizeof *lf);
   double *table = malloc((size_t)NF * 13 * sizeof *table);
@@ -252,6 +296,7 @@ static int linearize_main(int argc, char **argv) {
     status = HS_EXIT_SIM;
   } else {
     if (!quiet) print_modes(name, l, md, n, p.solver.dt);
+    if (closed && !quiet) print_margins(name, &p, at);
     if (write_outputs(out_dir, name, l, md, n, list, sizeof list, &err) ||
         write_bode(out_dir, name, lo, lc, figures, list, sizeof list, &err)) {
       hs_cli_error("linearize", "%s", err.msg);
@@ -278,9 +323,14 @@ const hs_cli_command hs_cmd_linearize = {
     "Linearises the plant (valve commands -> states) about the scenario's initial state\n"
     "(valves closed), or about the state its run reaches at time T with the commands held\n"
     "then, by central differences of the plant derivative (a step per state from its\n"
-    "scale). --closed-loop linearises the plant with both joint PID loops instead (joint\n"
-    "set points -> states; the PID's continuous-time equivalent, without saturation,\n"
-    "velocity feedforward or set-point modification). Prints every mode: its name (the\n"
+    "scale). --closed-loop linearises the closed loop with the controller as the scenario\n"
+    "configures it (PID, set-point modification on an ideal camera, feed-forward, pre-\n"
+    "compensation, twist estimator, LQG damping): sampled control as its map over one\n"
+    "controller period (modes from its multipliers, lambda = log(mu)/h), continuous control\n"
+    "as an ODE; inputs the joint reference offsets (rad); slow measurements (a camera with\n"
+    "a frame rate, latency or noise, the twist sensor) held. It also prints the gain,\n"
+    "phase and disk margins with the loop broken at each valve input. Prints every mode:\n"
+    "its name (the\n"
     "group of states taking part most: column torsion K, chamber I hydraulic, spool I,\n"
     "...), eigenvalue (1/s), natural frequency (Hz), damping ratio and the state with the\n"
     "largest participation factor; then the fastest eigenvalue and the largest RK4 step\n"

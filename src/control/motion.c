@@ -4,6 +4,7 @@
 #include "hscara/motion.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -38,27 +39,33 @@ struct hs_motion {
   double t0;
   long n;
   double *tab;              /* n rows of C_NCOL */
-  double row[C_NCOL];       /* at t */
-  double row_lead[C_NCOL];  /* at t + lead */
   double lead;
   double k_col, dm[2], u_rated[2], k_land[2], cmd_max[2];
   double kp1, td1;
   double a0[2];
   /* estimator */
   double kappa_cam, kappa_sen, lat_cam, lat_sen;
-  int hist_cap, hist_head, hist_count;
+  int hist_cap;
   double *hist;             /* (t, phi_m, theta1, theta2) per sample */
-  double phi_f, phi_f_prev, dphi, bias, phi_hat;
-  double th_prev, dth;
-  int primed;
   /* damping */
   int damping;
   double K[HS_J1_NSTATE];
   hs_observer obs;          /* of the deviations from the plan */
-  double xo[HS_J1_NSTATE];  /* the observer's state */
-  double tau_v, u_last;
+  double tau_v;
   hs_motion_info info;
-  hs_motion_sample smp;     /* this sample's extra readings */
+  /* what a run changes (hs_motion_reset clears it; hs_motion_mem_save copies it with the
+   * history) */
+  struct motion_mem {
+    int hist_head, hist_count;
+    double phi_f, phi_f_prev, dphi, bias, phi_hat;
+    double th_prev, dth;
+    int primed;
+    double xo[HS_J1_NSTATE];  /* the observer's state */
+    double u_last;
+    double row[C_NCOL];       /* at t */
+    double row_lead[C_NCOL];  /* at t + lead */
+    hs_motion_sample smp;     /* this sample's extra readings */
+  } s;
 };
 
 void hs_motion_params_default(hs_motion_params *p) {
@@ -391,20 +398,57 @@ void hs_motion_free(hs_motion **mo) {
   *mo = NULL;
 }
 
-void hs_motion_reset(hs_motion *mo) {
-  mo->hist_head = mo->hist_count = 0;
-  mo->phi_f = mo->phi_f_prev = mo->dphi = mo->bias = mo->phi_hat = 0.0;
-  mo->th_prev = mo->dth = 0.0;
-  mo->primed = 0;
-  mo->u_last = 0.0;
-  memset(mo->xo, 0, sizeof mo->xo);
-  memset(mo->row, 0, sizeof mo->row);
+void hs_motion_reset(hs_motion *mo) { memset(&mo->s, 0, sizeof mo->s); }
+
+size_t hs_motion_mem_size(const hs_motion *mo) {
+  return sizeof mo->s + sizeof(double) * 4u * (size_t)mo->hist_cap;
+}
+
+void hs_motion_mem_save(const hs_motion *mo, void *buf) {
+  memcpy(buf, &mo->s, sizeof mo->s);
+  memcpy((char *)buf + sizeof mo->s, mo->hist, sizeof(double) * 4u * (size_t)mo->hist_cap);
+}
+
+void hs_motion_mem_restore(hs_motion *mo, const void *buf) {
+  memcpy(&mo->s, buf, sizeof mo->s);
+  memcpy(mo->hist, (const char *)buf + sizeof mo->s, sizeof(double) * 4u * (size_t)mo->hist_cap);
+}
+
+static void ref_state(hs_state_ref *r, const char *name, const char *unit, double scale,
+                      double *value) {
+  snprintf(r->name, sizeof r->name, "%s", name);
+  r->unit = unit;
+  r->scale = scale;
+  r->value = value;
+}
+
+int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
+  static const char *const obs_name[HS_J1_NSTATE] = {
+      "lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl", "lqg_spool", "lqg_dterm"};
+  static const char *const obs_unit[HS_J1_NSTATE] = {"rad", "rad", "rad/s", "rad/s", "Pa",
+                                                     "-", "V or A"};
+  const double obs_scale[HS_J1_NSTATE] = {1e-2, 1.0, 1.0, 1.0, mo->m->p_supply, 1.0,
+                                          mo->u_rated[0]};
+  hs_state_ref all[8 + HS_J1_NSTATE];
+  int n = 0;
+  ref_state(&all[n++], "est_theta1_prev", "rad", 1.0, &mo->s.th_prev);
+  ref_state(&all[n++], "est_omega1", "rad/s", 1.0, &mo->s.dth);
+  if (mo->k_col > 0.0) {
+    ref_state(&all[n++], "est_twist", "rad", 1e-2, &mo->s.phi_f);
+    ref_state(&all[n++], "est_twist_prev", "rad", 1e-2, &mo->s.phi_f_prev);
+    ref_state(&all[n++], "est_twist_rate", "rad/s", 1.0, &mo->s.dphi);
+  }
+  if (mo->damping)
+    for (int i = 0; i < HS_J1_NSTATE; ++i)
+      ref_state(&all[n++], obs_name[i], obs_unit[i], obs_scale[i], &mo->s.xo[i]);
+  for (int i = 0; i < n && i < max; ++i) out[i] = all[i];
+  return n;
 }
 
 /* History entry nearest before tq, linear: phi_m and the joint angles at tq. */
 static void hist_at(const hs_motion *mo, double tq, double out[3]) {
-  const int cap = mo->hist_cap, n = mo->hist_count;
-  int k = (mo->hist_head - 1 + cap) % cap;
+  const int cap = mo->hist_cap, n = mo->s.hist_count;
+  int k = (mo->s.hist_head - 1 + cap) % cap;
   const double *r = mo->hist;
   if (n == 0) {
     out[0] = out[1] = out[2] = 0.0;
@@ -427,74 +471,74 @@ static void hist_at(const hs_motion *mo, double tq, double out[3]) {
   memcpy(out, r + 4 * k + 1, 3 * sizeof(double));
 }
 
-void hs_motion_observe(hs_motion *mo, const hs_motion_sample *s) { mo->smp = *s; }
+void hs_motion_observe(hs_motion *mo, const hs_motion_sample *s) { mo->s.smp = *s; }
 
 void hs_motion_setpoint(hs_motion *mo, const hs_control_input *in, double sp[2]) {
   (void)in;
-  const double t = mo->smp.t;
-  lookup(mo, t, mo->row);
-  if (mo->lead > 0.0) lookup(mo, t + mo->lead, mo->row_lead);
-  else memcpy(mo->row_lead, mo->row, sizeof mo->row);
-  sp[0] += mo->row[C_DSP1];
+  const double t = mo->s.smp.t;
+  lookup(mo, t, mo->s.row);
+  if (mo->lead > 0.0) lookup(mo, t + mo->lead, mo->s.row_lead);
+  else memcpy(mo->s.row_lead, mo->s.row, sizeof mo->s.row);
+  sp[0] += mo->s.row[C_DSP1];
 }
 
 static void estimate(hs_motion *mo, const hs_control_input *in) {
   const double h = mo->h;
-  const hs_motion_sample *sm = &mo->smp;
+  const hs_motion_sample *sm = &mo->s.smp;
   const hs_actuator_params *ap = &mo->m->actuator[0].p;
-  if (!mo->primed) mo->th_prev = in->theta[0];
-  const double dth_raw = (in->theta[0] - mo->th_prev) / h;
-  mo->th_prev = in->theta[0];
-  mo->dth += h / (RATE_TAU + h) * (dth_raw - mo->dth);
+  if (!mo->s.primed) mo->s.th_prev = in->theta[0];
+  const double dth_raw = (in->theta[0] - mo->s.th_prev) / h;
+  mo->s.th_prev = in->theta[0];
+  mo->s.dth += h / (RATE_TAU + h) * (dth_raw - mo->s.dth);
   if (mo->k_col <= 0.0) return;
-  const double tq = mo->dm[0] * (sm->pa[0] - sm->pb[0]) - friction(ap, mo->dth);
+  const double tq = mo->dm[0] * (sm->pa[0] - sm->pb[0]) - friction(ap, mo->s.dth);
   const double phi_m = -tq / mo->k_col;
-  if (!mo->primed) mo->phi_f = mo->phi_f_prev = phi_m;
-  mo->phi_f += h / (EST_TAU + h) * (phi_m - mo->phi_f);
-  mo->dphi += h / (RATE_TAU + h) * ((mo->phi_f - mo->phi_f_prev) / h - mo->dphi);
-  mo->phi_f_prev = mo->phi_f;
-  mo->primed = 1;
+  if (!mo->s.primed) mo->s.phi_f = mo->s.phi_f_prev = phi_m;
+  mo->s.phi_f += h / (EST_TAU + h) * (phi_m - mo->s.phi_f);
+  mo->s.dphi += h / (RATE_TAU + h) * ((mo->s.phi_f - mo->s.phi_f_prev) / h - mo->s.dphi);
+  mo->s.phi_f_prev = mo->s.phi_f;
+  mo->s.primed = 1;
   /* history for the delayed sources */
-  double *slot = mo->hist + 4 * mo->hist_head;
+  double *slot = mo->hist + 4 * mo->s.hist_head;
   slot[0] = sm->t;
-  slot[1] = mo->phi_f;
+  slot[1] = mo->s.phi_f;
   slot[2] = in->theta[0];
   slot[3] = in->theta[1];
-  mo->hist_head = (mo->hist_head + 1) % mo->hist_cap;
-  if (mo->hist_count < mo->hist_cap) ++mo->hist_count;
+  mo->s.hist_head = (mo->s.hist_head + 1) % mo->hist_cap;
+  if (mo->s.hist_count < mo->hist_cap) ++mo->s.hist_count;
   if (mo->kappa_cam > 0.0 && sm->camera_new && in->camera_valid && sm->t >= mo->lat_cam) {
     double past[3], fk[2];
     hist_at(mo, sm->t - mo->lat_cam, past);
     hs_arm_fk(mo->arm, past[1], past[2], fk);
     const double c_enc[2] = {mo->a0[0] + fk[0], mo->a0[1] + fk[1]};
     const double phi_cam = hs_twist_estimate(c_enc, in->ee_camera);
-    mo->bias += mo->kappa_cam * (phi_cam - past[0] - mo->bias);
+    mo->s.bias += mo->kappa_cam * (phi_cam - past[0] - mo->s.bias);
   }
   if (mo->kappa_sen > 0.0 && sm->twist_new && sm->t >= mo->lat_sen) {
     double past[3];
     hist_at(mo, sm->t - mo->lat_sen, past);
-    mo->bias += mo->kappa_sen * (sm->twist_sensor - past[0] - mo->bias);
+    mo->s.bias += mo->kappa_sen * (sm->twist_sensor - past[0] - mo->s.bias);
   }
-  mo->phi_hat = mo->phi_f + mo->bias;
+  mo->s.phi_hat = mo->s.phi_f + mo->s.bias;
 }
 
 void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   const hs_model *m = mo->m;
   estimate(mo, in);
-  const double *rl = mo->row_lead, *r = mo->row;
+  const double *rl = mo->s.row_lead, *r = mo->s.row;
   double u_pre = 0.0;
   for (int j = 0; j < 2; ++j) {
     if (mo->p.ff_gain[j] == 0.0) continue;
     const double x = hs_ff_opening(mo->k_land[j], rl[C_QL1 + j], m->p_supply, m->p_tank,
-                             mo->smp.pa[j], mo->smp.pb[j]);
+                             mo->s.smp.pa[j], mo->s.smp.pb[j]);
     u[j] += mo->p.ff_gain[j] * x * mo->u_rated[j];
   }
   u_pre = u[0];
   double du = 0.0;
   if (mo->damping) {
     /* the observer's deviation estimate, its twist corrected by the slow bias */
-    for (int i = 0; i < HS_J1_NSTATE; ++i) du -= mo->K[i] * mo->xo[i];
-    du -= mo->K[HS_J1_PHI] * mo->bias;
+    for (int i = 0; i < HS_J1_NSTATE; ++i) du -= mo->K[i] * mo->s.xo[i];
+    du -= mo->K[HS_J1_PHI] * mo->s.bias;
     u[0] += du;
   }
   for (int j = 0; j < 2; ++j) {
@@ -504,20 +548,20 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   if (mo->damping) {
     /* the input the observer sees is the damping command as applied (after saturation) */
     const double applied = u[0] - u_pre;
-    const double y[2] = {in->theta[0] - r[C_TH1], mo->smp.pa[0] - mo->smp.pb[0] - r[C_PL1]};
+    const double y[2] = {in->theta[0] - r[C_TH1], mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1]};
     double xn[HS_J1_NSTATE];
     for (int i = 0; i < HS_J1_NSTATE; ++i) {
       double v = mo->obs.gu[i] * applied + mo->obs.gy[i][0] * y[0] + mo->obs.gy[i][1] * y[1];
-      for (int j = 0; j < HS_J1_NSTATE; ++j) v += mo->obs.phi[i][j] * mo->xo[j];
+      for (int j = 0; j < HS_J1_NSTATE; ++j) v += mo->obs.phi[i][j] * mo->s.xo[j];
       xn[i] = v;
     }
-    memcpy(mo->xo, xn, sizeof xn);
-    mo->phi_hat = r[C_PHI] + mo->xo[HS_J1_PHI] + mo->bias;
+    memcpy(mo->s.xo, xn, sizeof xn);
+    mo->s.phi_hat = r[C_PHI] + mo->s.xo[HS_J1_PHI] + mo->s.bias;
   }
-  mo->u_last = u[0];
+  mo->s.u_last = u[0];
 }
 
-double hs_motion_twist_estimate(const hs_motion *mo) { return mo->phi_hat; }
-double hs_motion_twist_planned(const hs_motion *mo) { return mo->row[C_PHI]; }
+double hs_motion_twist_estimate(const hs_motion *mo) { return mo->s.phi_hat; }
+double hs_motion_twist_planned(const hs_motion *mo) { return mo->s.row[C_PHI]; }
 
 void hs_motion_get_info(const hs_motion *mo, hs_motion_info *info) { *info = mo->info; }

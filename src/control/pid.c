@@ -1,6 +1,7 @@
 /* Independent joint PID of paper 001 eq. (16): filtered derivative, anti-windup,
  * saturation. See control.h for the discretisation. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "hscara/control.h"
@@ -94,6 +95,27 @@ double hs_pid_update(hs_pid *c, double r, double rdot, double y) {
   c->v_last = v;
   c->u_last = u;
   return u;
+}
+
+static void ref(hs_state_ref *r, const char *prefix, const char *what, const char *unit,
+                double scale, double *value) {
+  snprintf(r->name, sizeof r->name, "%s_%s", prefix, what);
+  r->unit = unit;
+  r->scale = scale;
+  r->value = value;
+}
+
+int hs_pid_states(hs_pid *c, const char *prefix, const char *unit, hs_state_ref *out,
+                  int max) {
+  hs_state_ref all[3];
+  int n = 0;
+  if (c->ki_h > 0.0) ref(&all[n++], prefix, "integral", unit, c->u_max, &c->integral);
+  if (c->p.td > 0.0) {
+    ref(&all[n++], prefix, "deriv", unit, c->u_max, &c->deriv);
+    ref(&all[n++], prefix, "meas_prev", "rad", 1.0, &c->dsig_prev);
+  }
+  for (int i = 0; i < n && i < max; ++i) out[i] = all[i];
+  return n;
 }
 
 const char *hs_antiwindup_name(hs_antiwindup a) {

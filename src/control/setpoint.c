@@ -1,6 +1,7 @@
 /* PD joint control with vision-based set-point modification (paper 000 sec. 2e) and
  * its conventional counterpart. See control.h for the geometry. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "hscara/control.h"
@@ -63,6 +64,25 @@ int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_ar
 }
 
 int hs_controller_nstates(const hs_controller *c) { return c->nxc; }
+
+int hs_controller_states(hs_controller *c, const char *unit, hs_state_ref *out, int max) {
+  static const char *const prefix[2] = {"pid1", "pid2"};
+  int n = 0;
+  for (int i = 0; i < 2; ++i)
+    n += hs_pid_states(&c->pid[i], prefix[i], unit, out + (n < max ? n : max),
+                       n < max ? max - n : 0);
+  if (c->p.mode == HS_SETPOINT_COMPENSATED && c->p.twist_filter_time > 0.0) {
+    if (n < max) {
+      hs_state_ref *r = &out[n];
+      snprintf(r->name, sizeof r->name, "twist_filter");
+      r->unit = "rad";
+      r->scale = 1e-2;
+      r->value = &c->phi_filt;
+    }
+    ++n;
+  }
+  return n;
+}
 
 const char *hs_evaluation_name(hs_evaluation e) {
   return e == HS_EVAL_CONTINUOUS ? "continuous" : e == HS_EVAL_SAMPLED ? "sampled" : "?";

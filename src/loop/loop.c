@@ -4,6 +4,7 @@
 #include "hscara/loop.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -45,6 +46,8 @@ struct hs_loop {
   hs_loop_controller_fn user_fn;
   void *user_ctx;
   hs_loop_user_mode user_mode;
+  double ref_offset[2];  /* rad, added to the joint references */
+  int hold_slow;         /* hs_loop_hold_slow_sources */
   double twist_reading;  /* rad, the twist sensor's held reading */
   int twist_valid;       /* 1 once it has delivered a sample */
   int twist_new;         /* 1 if a new sample arrived at the last controller sample */
@@ -324,13 +327,17 @@ void hs_loop_reset(hs_loop *L) {
 static void reference(hs_loop *L, double t, hs_traj_point *tp) {
   if (L->inputs == HS_LOOP_SCENARIO) {
     hs_traj_eval_cached(&L->traj, &L->traj_memo, t, tp); /* reachable: checked at create */
-    return;
+  } else {
+    memset(tp, 0, sizeof *tp);
+    for (int i = 0; i < 2; ++i) {
+      tp->theta[i] = L->ext_ref[i];
+      tp->theta_rate[i] = L->ext_ref[2 + i];
+      tp->pos[i] = L->ext_desired[i];
+    }
   }
-  memset(tp, 0, sizeof *tp);
-  for (int i = 0; i < 2; ++i) {
-    tp->theta[i] = L->ext_ref[i];
-    tp->theta_rate[i] = L->ext_ref[2 + i];
-    tp->pos[i] = L->ext_desired[i];
+  if (L->ref_offset[0] != 0.0 || L->ref_offset[1] != 0.0) {
+    tp->theta[0] += L->ref_offset[0];
+    tp->theta[1] += L->ref_offset[1];
   }
 }
 
@@ -355,7 +362,15 @@ static void loop_input(hs_loop *L, double t, const double *x, int sample, int ne
       pa[i] = x[m->off_pa[i]];
       pb[i] = x[m->off_pb[i]];
     }
+    const double cam[2] = {so->ee_camera[0], so->ee_camera[1]};
+    const int cam_valid = so->camera_valid;
     hs_sensors_sample(&L->sens, t, q + 1, ee, pa, pb, so);
+    if (L->hold_slow && hs_loop_camera_sampled(L)) {
+      so->ee_camera[0] = cam[0];
+      so->ee_camera[1] = cam[1];
+      so->camera_valid = cam_valid;
+      so->camera_new = 0;
+    }
   } else {
     hs_sensors_read(&L->sens, q + 1, ee, so);
   }
@@ -440,7 +455,10 @@ int hs_loop_sample(void *loop, double t, const double *x, double u[2]) {
     /* the twist sensor, for the motion controller's estimator and the user's controller */
     double q[3], qd[3];
     hs_model_coords(L->m, x, q, qd);
-    L->twist_new = hs_twist_sensor_sample(&L->tws, t, q[0], &L->twist_reading, &L->twist_valid);
+    if (!L->hold_slow)
+      L->twist_new = hs_twist_sensor_sample(&L->tws, t, q[0], &L->twist_reading, &L->twist_valid);
+    else
+      L->twist_new = 0;
   }
   if (L->user_fn && L->user_mode == HS_LOOP_USER_REPLACE) return user_sample(L, t, &in, u);
   if (L->motion) {
@@ -510,4 +528,137 @@ void hs_loop_view_at(hs_loop *L, double t, const double *y, const double *ee_fk,
     hs_controller_cont_eval(&L->ctl, &in, y + m->nx, v->u, xcd, v->setpoint, &phi);
   }
   v->twist_est = L->motion ? hs_motion_twist_estimate(L->motion) : phi;
+}
+
+int hs_loop_camera_sampled(const hs_loop *L) {
+  const hs_sense_params *sp = &L->p.sense;
+  return sp->camera_rate > 0.0 || sp->camera_latency > 0.0 || sp->camera_noise > 0.0;
+}
+
+void hs_loop_set_reference_offset(hs_loop *L, const double dr[2]) {
+  L->ref_offset[0] = dr[0];
+  L->ref_offset[1] = dr[1];
+}
+
+void hs_loop_get_reference_offset(const hs_loop *L, double dr[2]) {
+  dr[0] = L->ref_offset[0];
+  dr[1] = L->ref_offset[1];
+}
+
+void hs_loop_hold_slow_sources(hs_loop *L, int on) { L->hold_slow = on != 0; }
+
+/* ---- the loop's memory ----
+ * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion] */
+struct loop_fields {
+  hs_sense_out sense;
+  hs_traj_cache traj_memo;
+  double cam_q[3];
+  double ext_ref[4], ext_desired[2], ext_u[2], ref_offset[2];
+  double twist_reading;
+  int twist_valid, twist_new;
+};
+
+static size_t sens_ring_bytes(const hs_loop *L) {
+  return sizeof(double) * 3u * (size_t)L->sens.capacity;
+}
+static size_t tws_ring_bytes(const hs_loop *L) {
+  return L->tws.ring ? sizeof(double) * 2u * (size_t)L->tws.capacity : 0;
+}
+
+size_t hs_loop_mem_size(const hs_loop *L) {
+  return sizeof(hs_controller) + sizeof(hs_sensors) + sens_ring_bytes(L) +
+         sizeof(hs_twist_sensor) + tws_ring_bytes(L) + sizeof(struct loop_fields) +
+         (L->motion ? hs_motion_mem_size(L->motion) : 0);
+}
+
+void hs_loop_mem_save(const hs_loop *L, void *buf) {
+  char *b = buf;
+  memcpy(b, &L->ctl, sizeof L->ctl);
+  b += sizeof L->ctl;
+  memcpy(b, &L->sens, sizeof L->sens);
+  b += sizeof L->sens;
+  if (sens_ring_bytes(L)) memcpy(b, L->sens.ring, sens_ring_bytes(L));
+  b += sens_ring_bytes(L);
+  memcpy(b, &L->tws, sizeof L->tws);
+  b += sizeof L->tws;
+  if (tws_ring_bytes(L)) memcpy(b, L->tws.ring, tws_ring_bytes(L));
+  b += tws_ring_bytes(L);
+  struct loop_fields f;
+  memset(&f, 0, sizeof f);
+  f.sense = L->sense;
+  f.traj_memo = L->traj_memo;
+  memcpy(f.cam_q, L->cam_q, sizeof f.cam_q);
+  memcpy(f.ext_ref, L->ext_ref, sizeof f.ext_ref);
+  memcpy(f.ext_desired, L->ext_desired, sizeof f.ext_desired);
+  memcpy(f.ext_u, L->ext_u, sizeof f.ext_u);
+  memcpy(f.ref_offset, L->ref_offset, sizeof f.ref_offset);
+  f.twist_reading = L->twist_reading;
+  f.twist_valid = L->twist_valid;
+  f.twist_new = L->twist_new;
+  memcpy(b, &f, sizeof f);
+  b += sizeof f;
+  if (L->motion) hs_motion_mem_save(L->motion, b);
+}
+
+void hs_loop_mem_restore(hs_loop *L, const void *buf) {
+  const char *b = buf;
+  const hs_arm *arm = L->ctl.arm;
+  hs_motion *ext = L->ctl.ext;
+  memcpy(&L->ctl, b, sizeof L->ctl);
+  L->ctl.arm = arm;
+  L->ctl.ext = ext;
+  b += sizeof L->ctl;
+  double *ring = L->sens.ring;
+  memcpy(&L->sens, b, sizeof L->sens);
+  L->sens.ring = ring;
+  b += sizeof L->sens;
+  if (sens_ring_bytes(L)) memcpy(L->sens.ring, b, sens_ring_bytes(L));
+  b += sens_ring_bytes(L);
+  double *tring = L->tws.ring;
+  memcpy(&L->tws, b, sizeof L->tws);
+  L->tws.ring = tring;
+  b += sizeof L->tws;
+  if (tws_ring_bytes(L)) memcpy(L->tws.ring, b, tws_ring_bytes(L));
+  b += tws_ring_bytes(L);
+  struct loop_fields f;
+  memcpy(&f, b, sizeof f);
+  b += sizeof f;
+  L->sense = f.sense;
+  L->traj_memo = f.traj_memo;
+  memcpy(L->cam_q, f.cam_q, sizeof f.cam_q);
+  memcpy(L->ext_ref, f.ext_ref, sizeof f.ext_ref);
+  memcpy(L->ext_desired, f.ext_desired, sizeof f.ext_desired);
+  memcpy(L->ext_u, f.ext_u, sizeof f.ext_u);
+  memcpy(L->ref_offset, f.ref_offset, sizeof f.ref_offset);
+  L->twist_reading = f.twist_reading;
+  L->twist_valid = f.twist_valid;
+  L->twist_new = f.twist_new;
+  if (L->motion) hs_motion_mem_restore(L->motion, b);
+}
+
+int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {
+  const char *unit = L->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V";
+  int n = hs_controller_states(&L->ctl, unit, out, max);
+  if (L->motion)
+    n += hs_motion_states(L->motion, out + (n < max ? n : max), n < max ? max - n : 0);
+  return n;
+}
+
+void hs_loop_cont_state_names(const hs_loop *L, hs_state_info *out, int n) {
+  const hs_controller *c = &L->ctl;
+  const char *unit = L->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V";
+  for (int i = 0; i < 2; ++i) {
+    if (c->xc_int[i] >= 0 && c->xc_int[i] < n) {
+      snprintf(out[c->xc_int[i]].name, sizeof out[0].name, "pid%d_integral", i + 1);
+      out[c->xc_int[i]].unit = unit;
+    }
+    if (c->xc_der[i] >= 0 && c->xc_der[i] < n) {
+      snprintf(out[c->xc_der[i]].name, sizeof out[0].name, "pid%d_filter", i + 1);
+      out[c->xc_der[i]].unit = "rad";
+    }
+  }
+  if (c->xc_phi >= 0 && c->xc_phi < n) {
+    snprintf(out[c->xc_phi].name, sizeof out[0].name, "twist_filter");
+    out[c->xc_phi].unit = "rad";
+  }
 }

@@ -19,6 +19,7 @@ static hs_linear *linear_alloc(int nx, int nu, int ny, hs_error *err) {
   l->nx = nx;
   l->nu = nu;
   l->ny = ny;
+  l->broken = -1;
   const size_t sx = (size_t)nx, su = (size_t)nu, sy = (size_t)ny;
   l->x0 = calloc(sx, sizeof(double));
   l->u0 = calloc(su, sizeof(double));
@@ -172,131 +173,346 @@ int hs_linearize_plant(const hs_model *m, double t, const double *x, const doubl
 
 /* ------------------------------------------------------------------ closed loop */
 
-int hs_linearize_closed_loop(const hs_model *m, const hs_control_params *cp, double h,
-                             double t, const double *x, const double u[2],
-                             const double r0[2], hs_linear **out, hs_error *err) {
-  *out = NULL;
-  int rc = check_point(m, x, u, err);
+/* The loop's linearisation (linearize.h): a map of the sampled loop over one controller
+ * period, or the continuous closed loop's derivative, differenced about the operating
+ * point (t, x, the loop's memory). */
+typedef struct lin_loop {
+  hs_loop *L;
+  const hs_model *m;
+  double t;                 /* s, the operating point's time */
+  int nx, nc, n;            /* plant states, controller states, n = nx + nc */
+  int nr;                   /* 2 reference offsets, or 1 broken-loop command */
+  int broken;               /* -1: closed, 0/1: the valve input broken */
+  int cont;                 /* continuous evaluation */
+  hs_state_ref *refs;       /* nc controller states (sampled) */
+  void *mem0;               /* the loop's memory at the operating point */
+  double *x0;               /* nx (+ continuous controller states) */
+  hs_sim sim;
+  int have_sim;
+  hs_sim_config cfg;
+  double w;                 /* broken: the command applied to the broken input */
+  double dr0[2];            /* rad, the loop's reference offset at the operating point */
+  double u_sample[2];       /* the commands the controller computed at the sample */
+} lin_loop;
+
+static int lin_controller(void *ctx, double t, const double *x, double u[2]) {
+  lin_loop *ll = ctx;
+  int rc = hs_loop_sample(ll->L, t, x, u);
+  ll->u_sample[0] = u[0];
+  ll->u_sample[1] = u[1];
+  if (ll->broken >= 0) u[ll->broken] = ll->w;
+  return rc;
+}
+
+/* One evaluation at z = (x, controller states) and input v (offsets or w): the state one
+ * period later (sampled) or z' (continuous) into zout, the commands into uout. */
+static int lin_eval(lin_loop *ll, const double *z, const double *v, double *zout,
+                    double uout[2], hs_error *err) {
+  const hs_model *m = ll->m;
+  hs_loop_mem_restore(ll->L, ll->mem0);
+  double dr[2] = {ll->dr0[0], ll->dr0[1]};
+  if (ll->broken < 0) {
+    dr[0] += v[0];
+    dr[1] += v[1];
+  } else {
+    ll->w = v[0];
+  }
+  hs_loop_set_reference_offset(ll->L, dr);
+  if (ll->cont) {
+    const hs_continuous *c = hs_loop_continuous(ll->L);
+    double u[2];
+    int rc = c->fn(c->ctx, ll->t, z, z + ll->nx, u, zout + ll->nx);
+    if (rc) return hs_error_set(err, HS_ESOLVER, "linearize: the controller failed (%d)", rc);
+    uout[0] = u[0];
+    uout[1] = u[1];
+    if (ll->broken >= 0) u[ll->broken] = ll->w;
+    return hs_plant_deriv(m, ll->t, z, u, zout, NULL);
+  }
+  for (int j = 0; j < ll->nc; ++j) *ll->refs[j].value = z[ll->nx + j];
+  memcpy(zout, z, sizeof(double) * (size_t)ll->nx);
+  int rc = hs_sim_run(&ll->sim, &ll->cfg, zout, NULL, lin_controller, ll, NULL, NULL, err);
   if (rc) return rc;
-  hs_pid pid[2];
-  static const char *const loop_name[2] = {"control.joint1", "control.joint2"};
-  for (int i = 0; i < 2; ++i)
-    if ((rc = hs_pid_init(&pid[i], &cp->joint[i], h, m->valve[i].command_max, loop_name[i],
-                          err)))
-      return rc;
-  const int np = m->nx;
-  int th[2] = {hs_model_state_index(m, "theta1"), hs_model_state_index(m, "theta2")};
-  /* controller states: integral (V or A) then derivative filter (rad), per joint */
-  int off_i[2] = {-1, -1}, off_w[2] = {-1, -1}, n = np;
-  for (int i = 0; i < 2; ++i) {
-    if (pid[i].p.ti > 0.0) off_i[i] = n++;
-    if (pid[i].p.td > 0.0) off_w[i] = n++;
-  }
-  int yidx[5];
-  const int nyp = plant_outputs(m, yidx), ny = nyp + 2;
-  hs_linear *l = linear_alloc(n, 2, ny, err);
-  if (!l) return HS_ENOMEM;
-  l->kind = HS_LINEAR_CLOSED_LOOP;
-  l->n_plant = np;
-  l->t = t;
-  memcpy(l->x0, x, (size_t)np * sizeof *x);
-  l->u0[0] = r0 ? r0[0] : x[th[0]];
-  l->u0[1] = r0 ? r0[1] : x[th[1]];
-  double *bp = malloc((size_t)np * 2 * sizeof *bp);
-  if (!bp) {
-    hs_linear_free(&l);
-    return hs_error_set(err, HS_ENOMEM, "linearize: cannot allocate %d states", np);
-  }
-  if ((rc = plant_jacobians(m, t, x, u, l->A, n, bp, 2, err))) {
-    free(bp);
-    hs_linear_free(&l);
-    return rc;
-  }
-  /* the command of loop i as K_x dx + K_z dz + K_r dr (one row each):
-   *   u_i = Kp (r - y) + I + Kd ((c r - y) - w),  Kd = Kp Td / Tf */
-  double *ku = calloc((size_t)2 * (size_t)n, sizeof *ku), kr[2] = {0, 0};
-  if (!ku) {
-    free(bp);
-    hs_linear_free(&l);
-    return hs_error_set(err, HS_ENOMEM, "linearize: cannot allocate %d states", n);
-  }
-  for (int i = 0; i < 2; ++i) {
-    const hs_pid *c = &pid[i];
-    double kd = c->p.td > 0.0 ? c->p.kp * c->p.td / c->tf : 0.0;
-    double *row = ku + (size_t)i * (size_t)n;
-    row[th[i]] = -c->p.kp - kd;
-    kr[i] = c->p.kp + kd * c->p.deriv_weight;
-    if (off_i[i] >= 0) {
-      row[off_i[i]] = 1.0;
-      /* I' = Kp/Ti (r - y) */
-      l->A[off_i[i] * n + th[i]] = -c->p.kp / c->p.ti;
-      l->B[off_i[i] * 2 + i] = c->p.kp / c->p.ti;
-    }
-    if (off_w[i] >= 0) {
-      row[off_w[i]] = -kd;
-      /* w' = ((c r - y) - w) / Tf */
-      l->A[off_w[i] * n + th[i]] = -1.0 / c->tf;
-      l->A[off_w[i] * n + off_w[i]] = -1.0 / c->tf;
-      l->B[off_w[i] * 2 + i] = c->p.deriv_weight / c->tf;
-    }
-  }
-  /* plant rows: x' = A_p dx + B_p du with du = K_x dx + K_z dz + K_r dr */
-  for (int r = 0; r < np; ++r)
-    for (int i = 0; i < 2; ++i) {
-      double b = bp[r * 2 + i];
-      if (b == 0.0) continue;
-      for (int j = 0; j < n; ++j) l->A[r * n + j] += b * ku[(size_t)i * (size_t)n + j];
-      l->B[r * 2 + i] += b * kr[i];
-    }
-  memcpy(l->states, m->states, (size_t)np * sizeof *l->states);
-  const char *cu[2] = {m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V",
-                       m->valve[1].p.coil_mode == HS_COIL_CURRENT ? "A" : "V"};
-  char name[HS_STATE_NAME_LEN];
-  for (int i = 0; i < 2; ++i) {
-    if (off_i[i] >= 0) {
-      snprintf(name, sizeof name, "pid%d_integral", i + 1);
-      set_info(&l->states[off_i[i]], name, cu[i]);
-    }
-    if (off_w[i] >= 0) {
-      snprintf(name, sizeof name, "pid%d_filter", i + 1);
-      set_info(&l->states[off_w[i]], name, "rad");
-    }
-    snprintf(name, sizeof name, "theta%d_sp", i + 1);
-    set_info(&l->inputs[i], name, "rad");
-  }
-  for (int k = 0; k < nyp; ++k) {
-    l->outputs[k] = m->states[yidx[k]];
-    l->C[k * n + yidx[k]] = 1.0;
-  }
-  for (int i = 0; i < 2; ++i) {
-    snprintf(name, sizeof name, "u%d", i + 1);
-    set_info(&l->outputs[nyp + i], name, cu[i]);
-    for (int j = 0; j < n; ++j) l->C[(nyp + i) * n + j] = ku[(size_t)i * (size_t)n + j];
-    l->D[(nyp + i) * 2 + i] = kr[i];
-  }
-  free(ku);
-  free(bp);
-  *out = l;
+  for (int j = 0; j < ll->nc; ++j) zout[ll->nx + j] = *ll->refs[j].value;
+  uout[0] = ll->u_sample[0];
+  uout[1] = ll->u_sample[1];
   return HS_OK;
 }
 
+static double lin_scale(const lin_loop *ll, int j) {
+  if (j < ll->nx) return hs_model_state_scale(ll->m, j);
+  if (ll->cont) return 1.0;
+  return ll->refs[j - ll->nx].scale;
+}
+
+static void lin_free(lin_loop *ll) {
+  if (ll->have_sim) hs_sim_free(&ll->sim);
+  free(ll->refs);
+  free(ll->mem0);
+  free(ll->x0);
+}
+
+int hs_linearize_loop(hs_loop *L, double t, const double *x, int broken, hs_linear **out,
+                      hs_error *err) {
+  *out = NULL;
+  const hs_model *m = hs_loop_model(L);
+  const hs_experiment_params *p = hs_loop_params(L);
+  const double u_chk[2] = {0.0, 0.0};
+  int rc = check_point(m, x, u_chk, err);
+  if (rc) return rc;
+  if (broken < -1 || broken > 1)
+    return hs_error_set(err, HS_EINVAL, "linearize: valve input %d: must be 1 or 2", broken + 1);
+  if (hs_loop_get_inputs(L) == HS_LOOP_VALVES || p->control.mode == HS_SETPOINT_OPEN_LOOP)
+    return hs_error_set(err, HS_EINVAL, "linearize --closed-loop: control.mode = open_loop has "
+                        "no controller to close the loop with");
+  if (p->control.mode == HS_SETPOINT_COMPENSATED && hs_loop_camera_sampled(L))
+    return hs_error_set(err, HS_EINVAL, "linearize --closed-loop: the set-point modification "
+                        "reads a camera with a frame rate, latency or noise (sense.camera.*), "
+                        "which a linearisation at the controller's period holds: set them to 0 "
+                        "to linearise the camera's path");
+  lin_loop ll;
+  memset(&ll, 0, sizeof ll);
+  ll.L = L;
+  ll.m = m;
+  ll.t = t;
+  ll.broken = broken;
+  ll.cont = hs_loop_continuous(L) != NULL;
+  ll.nx = m->nx;
+  ll.nr = broken < 0 ? 2 : 1;
+  hs_loop_get_reference_offset(L, ll.dr0);
+  const size_t memsz = hs_loop_mem_size(L);
+  ll.mem0 = malloc(memsz);
+  if (!ll.mem0) return hs_error_set(err, HS_ENOMEM, "linearize: cannot allocate");
+  hs_loop_mem_save(L, ll.mem0);
+  hs_loop_hold_slow_sources(L, 1);
+  if (ll.cont) {
+    ll.nc = hs_loop_nc(L);
+  } else {
+    ll.nc = hs_loop_states(L, NULL, 0);
+    ll.refs = calloc((size_t)(ll.nc > 0 ? ll.nc : 1), sizeof *ll.refs);
+    if (!ll.refs) {
+      rc = hs_error_set(err, HS_ENOMEM, "linearize: cannot allocate");
+      goto done;
+    }
+    hs_loop_states(L, ll.refs, ll.nc);
+    if ((rc = hs_sim_create(&ll.sim, m, err))) goto done;
+    ll.have_sim = 1;
+    hs_sim_config_default(&ll.cfg);
+    ll.cfg.dt = p->solver.dt;
+    ll.cfg.control_every = hs_loop_steps_per_sample(L);
+    ll.cfg.duration = (double)ll.cfg.control_every * p->solver.dt;
+    ll.cfg.output_every = ll.cfg.control_every;
+    ll.cfg.method = p->solver.method == HS_METHOD_HEUN ? HS_METHOD_HEUN : HS_METHOD_RK4;
+    ll.cfg.step_check = 0;
+    ll.cfg.t0 = t;
+  }
+  ll.n = ll.nx + ll.nc;
+  const int n = ll.n, nr = ll.nr;
+  int yidx[5];
+  const int nyp = plant_outputs(m, yidx);
+  const int ny = broken < 0 ? nyp + 2 : 1;
+  hs_linear *l = linear_alloc(n, nr, ny, err);
+  if (!l) {
+    rc = HS_ENOMEM;
+    goto done;
+  }
+  l->kind = HS_LINEAR_CLOSED_LOOP;
+  l->n_plant = ll.nx;
+  l->t = t;
+  l->ts = ll.cont ? 0.0 : hs_loop_sample_period(L);
+  l->broken = broken;
+  double *z0 = l->x0;
+  memcpy(z0, x, sizeof(double) * (size_t)(ll.cont ? n : ll.nx));
+  for (int j = 0; !ll.cont && j < ll.nc; ++j) z0[ll.nx + j] = *ll.refs[j].value;
+  const char *cu[2] = {m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V",
+                       m->valve[1].p.coil_mode == HS_COIL_CURRENT ? "A" : "V"};
+  /* the operating point's input: no offset, or the command the controller holds there */
+  double v0[2] = {0.0, 0.0}, u0[2];
+  double *zc = malloc(sizeof(double) * (size_t)(4 * n + 8));
+  if (!zc) {
+    hs_linear_free(&l);
+    rc = hs_error_set(err, HS_ENOMEM, "linearize: cannot allocate");
+    goto done;
+  }
+  double *zp = zc + n, *fp = zp + n, *fm = fp + n;
+  ll.broken = -1;
+  if ((rc = lin_eval(&ll, z0, v0, fp, u0, err))) goto fail;
+  ll.broken = broken;
+  if (broken >= 0) v0[0] = u0[broken];
+  memcpy(l->u0, v0, sizeof(double) * (size_t)nr);
+  const double rel = cbrt(DBL_EPSILON);
+  double up[2], um[2];
+  for (int j = 0; j < n + nr; ++j) {
+    double vp[2] = {v0[0], v0[1]}, vm[2] = {v0[0], v0[1]}, hj;
+    memcpy(zp, z0, sizeof(double) * (size_t)n);
+    memcpy(zc, z0, sizeof(double) * (size_t)n);
+    if (j < n) {
+      const double sc = lin_scale(&ll, j);
+      hj = rel * (fabs(z0[j]) > sc ? fabs(z0[j]) : sc);
+      zp[j] += hj;
+      zc[j] -= hj;
+    } else {
+      const int k = j - n;
+      const double sc = broken < 0 ? 1.0 : m->valve[broken].command_max;
+      hj = rel * (fabs(v0[k]) > sc ? fabs(v0[k]) : sc);
+      vp[k] += hj;
+      vm[k] -= hj;
+    }
+    if ((rc = lin_eval(&ll, zp, vp, fp, up, err)) || (rc = lin_eval(&ll, zc, vm, fm, um, err)))
+      goto fail;
+    for (int i = 0; i < n; ++i) {
+      const double d = (fp[i] - fm[i]) / (2.0 * hj);
+      if (j < n) l->A[i * n + j] = d;
+      else l->B[i * nr + (j - n)] = d;
+    }
+    /* the commands at the sample: C and D of the u outputs */
+    for (int i = 0; i < 2; ++i) {
+      const double d = (up[i] - um[i]) / (2.0 * hj);
+      const int row = broken < 0 ? nyp + i : (i == broken ? 0 : -1);
+      if (row < 0) continue;
+      if (j < n) l->C[row * n + j] = d;
+      else l->D[row * nr + (j - n)] = d;
+    }
+  }
+  memcpy(l->states, m->states, (size_t)ll.nx * sizeof *l->states);
+  char name[HS_STATE_NAME_LEN];
+  if (ll.cont) {
+    hs_loop_cont_state_names(L, l->states + ll.nx, ll.nc);
+  } else {
+    for (int j = 0; j < ll.nc; ++j) set_info(&l->states[ll.nx + j], ll.refs[j].name, ll.refs[j].unit);
+  }
+  if (broken < 0) {
+    for (int i = 0; i < 2; ++i) {
+      snprintf(name, sizeof name, "theta%d_ref", i + 1);
+      set_info(&l->inputs[i], name, "rad");
+    }
+    for (int k = 0; k < nyp; ++k) {
+      l->outputs[k] = m->states[yidx[k]];
+      l->C[k * n + yidx[k]] = 1.0;
+    }
+    for (int i = 0; i < 2; ++i) {
+      snprintf(name, sizeof name, "u%d", i + 1);
+      set_info(&l->outputs[nyp + i], name, cu[i]);
+    }
+  } else {
+    snprintf(name, sizeof name, "u%d_in", broken + 1);
+    set_info(&l->inputs[0], name, cu[broken]);
+    snprintf(name, sizeof name, "u%d", broken + 1);
+    set_info(&l->outputs[0], name, cu[broken]);
+  }
+  free(zc);
+  *out = l;
+  goto done;
+fail:
+  free(zc);
+  hs_linear_free(&l);
+done:
+  hs_loop_mem_restore(L, ll.mem0);
+  hs_loop_hold_slow_sources(L, 0);
+  lin_free(&ll);
+  return rc;
+}
+
 /* ------------------------------------------------------------------ from a scenario */
+
+/* The scenario's loop at its operating point: at = 0 the rest state the run starts
+ * from; else the state its run reaches at `at` (rounded to a controller sample), with the
+ * controllers' memories of the samples before. *x is the loop's (nx, + nc under
+ * continuous evaluation), *t the time. */
+static int loop_at(const hs_experiment_params *p, double at, hs_loop **Lout, double **xout,
+                   double *t, hs_error *err) {
+  *Lout = NULL;
+  *xout = NULL;
+  hs_experiment *e = NULL;
+  hs_experiment_params q = *p;
+  /* the experiment's checks of the solver keys; its own loop is not used */
+  int rc = hs_experiment_create(&q, &e, err);
+  hs_experiment_free(&e);
+  if (rc) return rc;
+  hs_loop *L = NULL;
+  if ((rc = hs_loop_create(&q, HS_LOOP_SCENARIO, &L, err))) return rc;
+  const hs_model *m = hs_loop_model(L);
+  const int ny = m->nx + hs_loop_nc(L);
+  double *x = calloc((size_t)ny, sizeof *x);
+  if (!x) {
+    hs_loop_free(&L);
+    return hs_error_set(err, HS_ENOMEM, "linearize: cannot allocate");
+  }
+  hs_loop_initial_state(L, x);
+  *t = 0.0;
+  const int every = hs_loop_steps_per_sample(L);
+  const double h = (double)every * q.solver.dt;
+  const long samples = (long)floor(at / h + 0.5);
+  if (samples > 0) {
+    hs_sim sim;
+    if ((rc = hs_sim_create(&sim, m, err))) goto fail;
+    const hs_continuous *c = hs_loop_continuous(L);
+    if (c && (rc = hs_sim_set_continuous(&sim, c, err))) {
+      hs_sim_free(&sim);
+      goto fail;
+    }
+    hs_sim_config cfg;
+    hs_sim_config_default(&cfg);
+    cfg.dt = q.solver.dt;
+    cfg.duration = (double)samples * h;
+    cfg.control_every = every;
+    cfg.output_every = every;
+    cfg.method = q.solver.method == HS_METHOD_HEUN ? HS_METHOD_HEUN : HS_METHOD_RK4;
+    cfg.substeps_auto = q.solver.substeps_auto;
+    const double u0[2] = {0.0, 0.0};
+    const int sampler = !c || hs_loop_needs_sampler(L);
+    rc = hs_sim_run(&sim, &cfg, x, u0, sampler ? hs_loop_sample : NULL, L, NULL, NULL, err);
+    hs_sim_free(&sim);
+    if (rc) goto fail;
+    *t = (double)samples * h;
+  }
+  *Lout = L;
+  *xout = x;
+  return HS_OK;
+fail:
+  free(x);
+  hs_loop_free(&L);
+  return rc;
+}
 
 int hs_linearize_experiment(const hs_experiment_params *p, double at, int closed_loop,
                             hs_linear **out, hs_error *err) {
   *out = NULL;
   if (!(at >= 0.0 && isfinite(at)))
     return hs_error_set(err, HS_EINVAL, "linearize: --at %g s: must be >= 0", at);
+  if (closed_loop) {
+    hs_loop *L = NULL;
+    double *x = NULL, t = 0.0;
+    int rc = loop_at(p, at, &L, &x, &t, err);
+    if (!rc && t == 0.0) {
+      /* about the initial state: the plant at rest with the references at its angles (a
+       * step of the references at t = 0 is the input, not the operating point) */
+      double th0[2], dr[2];
+      hs_traj_point tp;
+      hs_loop_initial_angles(L, th0);
+      if (hs_traj_eval(hs_loop_traj(L), 0.0, &tp) == HS_OK) {
+        dr[0] = th0[0] - tp.theta[0];
+        dr[1] = th0[1] - tp.theta[1];
+        hs_loop_set_reference_offset(L, dr);
+      }
+      /* and the controllers primed at rest, as after samples there: a first sample takes
+       * no derivative of the measurement (control.h), so the map from the reset memory
+       * would not be the loop's */
+      double u[2];
+      hs_loop_sample(L, 0.0, x, u);
+    }
+    if (!rc) rc = hs_linearize_loop(L, t, x, closed_loop >= 2 ? closed_loop - 2 : -1, out, err);
+    free(x);
+    hs_loop_free(&L);
+    return rc;
+  }
   hs_experiment_params q = *p;
   if (at > 0.0) q.solver.duration = at;
   hs_experiment *e = NULL;
   int rc = hs_experiment_create(&q, &e, err);
   if (rc) return rc;
-  double u[2] = {0.0, 0.0}, r0[2], t = 0.0;
+  double u[2] = {0.0, 0.0}, t = 0.0;
   const hs_model *m = hs_experiment_model(e);
   const double *x = hs_experiment_state(e); /* the initial state until a run */
-  r0[0] = x[hs_model_state_index(m, "theta1")];
-  r0[1] = x[hs_model_state_index(m, "theta2")];
   if (at > 0.0) {
     if ((rc = hs_experiment_run(e, err))) {
       hs_experiment_free(&e);
@@ -307,16 +523,9 @@ int hs_linearize_experiment(const hs_experiment_params *p, double at, int closed
     t = last[HS_REC_T];
     u[0] = last[HS_REC_U1];
     u[1] = last[HS_REC_U2];
-    r0[0] = last[HS_REC_THETA1_SP];
-    r0[1] = last[HS_REC_THETA2_SP];
     x = hs_experiment_state(e);
   }
-  if (closed_loop) {
-    double h = q.control.sample_period > 0.0 ? q.control.sample_period : q.solver.dt;
-    rc = hs_linearize_closed_loop(m, &q.control, h, t, x, u, r0, out, err);
-  } else {
-    rc = hs_linearize_plant(m, t, x, u, out, err);
-  }
+  rc = hs_linearize_plant(m, t, x, u, out, err);
   hs_experiment_free(&e);
   return rc;
 }
@@ -339,6 +548,11 @@ static int state_group(const char *name, int *which) {
   if (strncmp(name, "coil", 4) == 0) return G_COIL;
   if (strncmp(name, "pid", 3) == 0) {
     *which = name[3] == '2' ? 2 : 1;
+    return G_CONTROL;
+  }
+  if (strncmp(name, "lqg_", 4) == 0 || strncmp(name, "est_", 4) == 0 ||
+      strcmp(name, "twist_filter") == 0) {
+    *which = 1;
     return G_CONTROL;
   }
   return G_OTHER;
@@ -372,26 +586,45 @@ int hs_linear_modes(const hs_linear *l, hs_mode *modes, int *nmodes, hs_error *e
     free(a);
     return hs_error_set(err, HS_ESOLVER, "linearize: LAPACK dgeev failed (info %d)", (int)info);
   }
+  if (l->ts > 0.0) {
+    /* a map over one sample period: multiplier mu = exp(lambda ts), lambda = log(mu) / ts
+     * on the principal branch (|Im lambda| <= pi / ts: a mode beyond the Nyquist
+     * frequency appears at its alias); |mu| <= 1e-9, at the differences' noise (a pure
+     * delay of one sample: mu = 0), is a mode that is gone after one sample: -inf */
+    for (int j = 0; j < n; ++j) {
+      const double complex mu = wr[j] + I * wi[j];
+      if (cabs(mu) <= 1e-9) {
+        wr[j] = -INFINITY;
+        wi[j] = 0.0;
+        continue;
+      }
+      const double complex lam = clog(mu) / l->ts;
+      wr[j] = creal(lam);
+      /* a real negative multiplier (mu < 0) is an oscillation at the Nyquist frequency */
+      wi[j] = wi[j] == 0.0 ? (creal(mu) < 0.0 ? HS_PI / l->ts : 0.0) : cimag(lam);
+    }
+  }
   /* eigenvalues within rounding of zero (the joints' positions, the chambers' mean
    * pressure at a closed valve) are zero: a speck of the differences' noise must not
    * turn an integrator into an "unstable" or "damped" mode */
   double lmax = 0.0;
   for (int j = 0; j < n; ++j)
-    if (hypot(wr[j], wi[j]) > lmax) lmax = hypot(wr[j], wi[j]);
+    if (isfinite(wr[j]) && hypot(wr[j], wi[j]) > lmax) lmax = hypot(wr[j], wi[j]);
   for (int j = 0; j < n; ++j)
-    if (hypot(wr[j], wi[j]) <= 1e-12 * lmax) wr[j] = 0.0;
+    if (hypot(wr[j], wi[j]) <= (l->ts > 0.0 ? 1e-9 / l->ts : 1e-12 * lmax)) wr[j] = 0.0;
   int k = 0;
   for (int j = 0; j < n; ++j) {
     /* a conjugate pair is columns j (real part) and j+1 (imaginary part) of vl and vr */
-    const int pair = wi[j] != 0.0;
-    if (pair && wi[j] < 0.0) continue; /* the second of a pair: already reported */
+    /* a pair's vectors are columns j, j+1; a real multiplier at -1 is not a pair */
+    const int pair = wi[j] != 0.0 && j + 1 < n && wi[j + 1] == -wi[j];
+    if (wi[j] < 0.0 && j > 0 && wi[j - 1] == -wi[j]) continue; /* the second of a pair */
     hs_mode *md = &modes[k++];
     memset(md, 0, sizeof *md);
     md->re = wr[j];
     md->im = fabs(wi[j]);
-    double mag = hypot(md->re, md->im);
+    double mag = isfinite(md->re) ? hypot(md->re, md->im) : INFINITY;
     md->freq = mag / (2.0 * HS_PI);
-    md->zeta = mag > 0.0 ? -md->re / mag : NAN;
+    md->zeta = !isfinite(mag) ? 1.0 : mag > 0.0 ? -md->re / mag : NAN;
     double total = 0.0, best = -1.0, group[G_OTHER + 1][3];
     memset(group, 0, sizeof group);
     for (int s = 0; s < n; ++s) {
@@ -508,9 +741,11 @@ int hs_linear_freq_response(const hs_linear *l, int input, int output, const dou
   int rc = HS_OK;
   for (int k = 0; k < nf; ++k) {
     const double w = 2.0 * HS_PI * f[k];
+    /* continuous: (j w I - A)^-1; a map over ts: (z I - A)^-1 at z = exp(j w ts) */
+    const double complex s = l->ts > 0.0 ? cexp(I * w * l->ts) : I * w;
     for (int i = 0; i < n; ++i) {
       for (int j = 0; j < n; ++j) m[(size_t)i * n + j] = -l->A[(size_t)i * n + j];
-      m[(size_t)i * n + i] += I * w;
+      m[(size_t)i * n + i] += s;
       rhs[i] = l->B[(size_t)i * l->nu + input];
     }
     lapack_int info = LAPACKE_zgesv(LAPACK_ROW_MAJOR, n, 1, m, n, ipiv, rhs, 1);
@@ -534,4 +769,104 @@ int hs_linear_freq_response(const hs_linear *l, int input, int output, const dou
   free(m);
   free(ipiv);
   return rc;
+}
+
+/* ------------------------------------------------------------------ margins */
+
+/* L at frequency f (Hz) of the broken loop l: L = -G (the controller's command for the
+ * broken input against the command applied there; the loop closes with u_in = u). */
+static int loop_gain(const hs_linear *l, double f, double complex *L, hs_error *err) {
+  double mag, ph;
+  int rc = hs_linear_freq_response(l, 0, 0, &f, 1, &mag, &ph, err);
+  if (rc) return rc;
+  *L = -mag * cexp(I * ph * HS_PI / 180.0);
+  return HS_OK;
+}
+
+int hs_linear_margins(const hs_linear *l, double f_lo, double f_hi, hs_margins *mg,
+                      hs_error *err) {
+  memset(mg, 0, sizeof *mg);
+  if (l->kind != HS_LINEAR_CLOSED_LOOP || l->broken < 0 || l->nu != 1 || l->ny != 1)
+    return hs_error_set(err, HS_EINVAL, "margins: need the loop broken at a valve input "
+                        "(hs_linearize_loop with broken = 0 or 1)");
+  if (l->ts > 0.0) {
+    const double nyq = 0.5 / l->ts;
+    if (!(f_hi < nyq)) f_hi = nyq * (1.0 - 1e-9);
+  }
+  if (!(f_lo > 0.0 && f_hi > f_lo))
+    return hs_error_set(err, HS_EINVAL, "margins: frequency range (%g, %g) Hz is empty", f_lo,
+                        f_hi);
+  mg->gain_margin_db = INFINITY;
+  mg->phase_margin_deg = INFINITY;
+  mg->gain_margin_freq = mg->phase_margin_freq = NAN;
+  double smax = 0.0;
+  enum { NG = 4000 };
+  const double r = log(f_hi / f_lo) / (NG - 1);
+  double complex Lp = 0.0;
+  double fp = 0.0;
+  for (int k = 0; k < NG; ++k) {
+    const double f = f_lo * exp(r * k);
+    double complex L;
+    int rc = loop_gain(l, f, &L, err);
+    if (rc) return rc;
+    /* the disk margin: the largest |S - 1/2| (Seiler, Packard & Gahinet, IEEE Control
+     * Systems 40(5), 2020: the symmetric disk, sigma = 0) */
+    const double d = cabs(1.0 / (1.0 + L) - 0.5);
+    if (d > smax) {
+      smax = d;
+      mg->disk_freq = f;
+    }
+    if (k > 0) {
+      /* phase crossover: L crosses the negative real axis (Im L changes sign with Re L < 0) */
+      if ((cimag(Lp) > 0.0) != (cimag(L) > 0.0) && creal(L) + creal(Lp) < 0.0) {
+        double a = fp, b = f, fa = cimag(Lp);
+        double complex Lm = L;
+        for (int it = 0; it < 60; ++it) {
+          const double c = sqrt(a * b);
+          if ((rc = loop_gain(l, c, &Lm, err))) return rc;
+          if ((cimag(Lm) > 0.0) == (fa > 0.0)) {
+            a = c;
+            fa = cimag(Lm);
+          } else {
+            b = c;
+          }
+        }
+        if (creal(Lm) < 0.0) {
+          const double gm = -20.0 * log10(cabs(Lm));
+          if (fabs(gm) < fabs(mg->gain_margin_db)) {
+            mg->gain_margin_db = gm;
+            mg->gain_margin_freq = sqrt(a * b);
+          }
+        }
+      }
+      /* gain crossover: |L| crosses 1 */
+      if ((cabs(Lp) > 1.0) != (cabs(L) > 1.0)) {
+        double a = fp, b = f, ma = cabs(Lp);
+        double complex Lm = L;
+        for (int it = 0; it < 60; ++it) {
+          const double c = sqrt(a * b);
+          if ((rc = loop_gain(l, c, &Lm, err))) return rc;
+          if ((cabs(Lm) > 1.0) == (ma > 1.0)) {
+            a = c;
+            ma = cabs(Lm);
+          } else {
+            b = c;
+          }
+        }
+        double pm = 180.0 + carg(Lm) * 180.0 / HS_PI;
+        if (pm > 180.0) pm -= 360.0;
+        if (fabs(pm) < fabs(mg->phase_margin_deg)) {
+          mg->phase_margin_deg = pm;
+          mg->phase_margin_freq = sqrt(a * b);
+        }
+      }
+    }
+    Lp = L;
+    fp = f;
+  }
+  mg->disk_alpha = smax > 0.0 ? 1.0 / smax : INFINITY;
+  const double a = mg->disk_alpha;
+  mg->disk_gain_db = a < 2.0 ? 20.0 * log10((2.0 + a) / (2.0 - a)) : INFINITY;
+  mg->disk_phase_deg = 2.0 * atan(a / 2.0) * 180.0 / HS_PI;
+  return HS_OK;
 }

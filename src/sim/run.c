@@ -9,6 +9,7 @@
 #include "system.h"
 
 void hs_sim_config_default(hs_sim_config *c) {
+  memset(c, 0, sizeof *c); /* t0, dense_jacobian and any field added later: 0 */
   c->dt = 1e-5;
   c->duration = 1.0;
   c->control_every = 1;
@@ -415,19 +416,19 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
   const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
   const double dt = cfg->dt;
   double ydot[HS_SIM_MAX_CTRL_STATES];
-  int rc = s->cont.fn(s->cont.ctx, 0.0, y, y + m->nx, s->u, ydot);
+  int rc = s->cont.fn(s->cont.ctx, cfg->t0, y, y + m->nx, s->u, ydot);
   if (rc) return rc;
   if (cfg->step_check == 1) {
     hs_mode_result worst;
     if ((rc = scan_start(s, y, &worst)))
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
     if (worst.h_max < dt) {
-      if (!cfg->substeps_auto) return too_long(cfg, &worst, 0.0, "", err);
+      if (!cfg->substeps_auto) return too_long(cfg, &worst, cfg->t0, "", err);
       s->substeps = s->substeps_max = substeps_for(dt, worst.h_max);
     }
   }
   for (long k = 0; k < nsteps; ++k) {
-    const double t = (double)k * dt;
+    const double t = cfg->t0 + (double)k * dt;
     if (controller && k % cfg->control_every == 0) {
       double u_dummy[2] = {s->u[0], s->u[1]};
       if ((rc = controller(cctx, t, y, u_dummy))) return rc;
@@ -456,7 +457,7 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
     if (ns > 1) ++s->steps_subdivided;
   }
   if (observer) {
-    if ((rc = observer(octx, (double)nsteps * dt, y, s->u))) return rc;
+    if ((rc = observer(octx, cfg->t0 + (double)nsteps * dt, y, s->u))) return rc;
   }
   return HS_OK;
 }
@@ -498,7 +499,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
     if ((rc = scan_start(s, x, &worst)))
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
     if (worst.h_max < dt) {
-      if (!cfg->substeps_auto) return too_long(cfg, &worst, 0.0, "", err);
+      if (!cfg->substeps_auto) return too_long(cfg, &worst, cfg->t0, "", err);
       s->substeps = substeps_for(dt, worst.h_max);
     }
   }
@@ -506,7 +507,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   int n_hi = 0, n_vhi = 0; /* consecutive steps with h lambda beyond the limit */
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
-    double t = (double)k * dt;
+    double t = cfg->t0 + (double)k * dt;
     if (controller && k % cfg->control_every == 0) {
       if ((rc = controller(cctx, t, x, s->u))) return rc;
     }
@@ -645,7 +646,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   /* the final state is always observed, also when the duration is not a whole number of
    * output intervals (the last interval is then shorter) */
   if (observer) {
-    if ((rc = observer(octx, (double)nsteps * dt, x, s->u))) return rc;
+    if ((rc = observer(octx, cfg->t0 + (double)nsteps * dt, x, s->u))) return rc;
   }
   return HS_OK;
 }
