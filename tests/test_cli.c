@@ -428,11 +428,26 @@ static void test_default_and_stdin(void **state) {
   char *def = strdup(g_res.out);
   assert_int_equal(hscara("params default"), 0);
   assert_string_equal(g_res.out, def);
-  free(def);
   assert_int_equal(hscara("list"), 0);
   expect_out("default ");
   assert_int_equal(hscara("run default --set solver.duration_s=0.01 -q -o d"), 0);
   assert_true(file_exists("%s/d/default.csv", g_dir));
+  /* `default` stays the built-in name when a directory of that name is here (the record
+   * directory `run -o default` makes), and is a base like any built-in name */
+  assert_int_equal(hscara("run default --set solver.duration_s=0.01 -q -o default"), 0);
+  assert_int_equal(hscara("params default"), 0);
+  assert_string_equal(g_res.out, def);
+  assert_int_equal(hscara("run default --set solver.duration_s=0.01 -q -o d2"), 0);
+  assert_true(file_exists("%s/d2/default.csv", g_dir));
+  assert_int_equal(hscara("params ./default"), 2); /* a directory is never a scenario */
+  expect_err("hscara: params: ./default: is a directory, not a scenario file");
+  write_file("base-default.yaml", "base: default\nsolver: {duration_s: 0.01}\n");
+  assert_int_equal(hscara("params base-default.yaml"), 0);
+  char *via_base = strdup(g_res.out);
+  assert_int_equal(hscara("params default --set solver.duration_s=0.01"), 0);
+  assert_string_equal(via_base, g_res.out);
+  free(via_base);
+  free(def);
   /* params | run -: the same data as the run by name */
   assert_int_equal(hscara("params rig-p2 --set solver.duration_s=0.02 | '%s' run - -q -o s", g_bin),
                    0);

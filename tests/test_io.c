@@ -316,6 +316,24 @@ static void test_scenario_partial_and_base(void **state) {
   want.traj.line.start[0] = 0.5;
   want.traj.line.start[1] = 0.1;
   assert_true(fields_equal(&p, &want));
+
+  /* `default` (what `hscara list` shows and `run` names a run without a scenario) is a
+   * built-in name everywhere: as a base, and as an argument, whatever directory of that
+   * name the current one holds */
+  hs_experiment_params_default(&want);
+  want.solver.duration = 0.125;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  int rc = hs_scenario_read_string("base: default\nsolver: {duration_s: 0.125}\n", "d.yaml",
+                                   &p, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_true(fields_equal(&p, &want));
+  char name[64] = "";
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  assert_int_equal(hs_scenario_resolve("default", &p, name, sizeof name, &err), HS_OK);
+  hs_experiment_params_default(&want);
+  assert_true(fields_equal(&p, &want));
+  assert_string_equal(name, "default");
 }
 
 static void test_scenario_errors(void **state) {

@@ -166,7 +166,9 @@ void hs_experiment_params_default(hs_experiment_params *p);
 
 /* Built-in scenarios: "line-compensated", "line-conventional", "arm-step", "rig-p1",
  * "rig-p2", "rig-p3", "rig-exp-p1", "rig-exp-p2", "rig-exp-p3", "line-damped" (the list
- * is hs_experiment_preset_names()). Returns HS_OK or HS_EINVAL for an unknown name. */
+ * is hs_experiment_preset_names()), and "default" (hs_experiment_params_default; not in
+ * the list, which names each scenario once). Returns HS_OK or HS_EINVAL for an unknown
+ * name. */
 int hs_experiment_preset(const char *name, hs_experiment_params *out);
 /* Names of the presets (NULL-terminated) and a one-line description of each. */
 const char *const *hs_experiment_preset_names(void);

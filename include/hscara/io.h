@@ -193,9 +193,11 @@ int hs_scenario_read_buffer(const char *text, size_t len, const char *name,
                             const hs_scenario_options *opt, hs_experiment_params *p,
                             hs_error *err);
 
-/* Resolves a scenario argument: "-" reads the standard input (name "stdin"); a path to
- * an existing file (or one that contains '/' or ends in .yaml / .yml) is read as a file;
- * anything else must be a preset name. NULL or "" gives the default experiment. name_out
+/* Resolves a scenario argument: "-" reads the standard input (name "stdin"); an argument
+ * that contains '/', ends in .yaml / .yml, or names an existing file that is not a
+ * directory is read as a file; anything else must be a preset name, "default" included
+ * (a directory of that name in the current one does not change that; a directory is
+ * never a scenario file). NULL or "" gives the default experiment. name_out
  * (may be NULL) receives the scenario's name: the preset name, the file's base name
  * without extension, "stdin" or "default". */
 int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out,

@@ -4,7 +4,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "cli.h"
 #include "hscara/handles.h"
@@ -152,10 +151,6 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
                 size_t name_n) {
   hs_error err = {0};
   const char *arg = sc->scenario;
-  struct stat st;
-  /* "default" names the built-in default (the name `run` prints), unless a file of that
-   * name is there */
-  if (arg && strcmp(arg, "default") == 0 && stat(arg, &st) != 0) arg = NULL;
   if (hs_scenario_resolve(arg, p, name, name_n, &err)) { /* "-": stdin, with its limits */
     hs_cli_error(cmd, "%s", err.msg);
     return HS_EXIT_USAGE;

@@ -99,7 +99,7 @@ static int unknown_preset(hs_error *err, const char *where, const char *name) {
     used += (size_t)w;
   }
   return hs_error_set(err, HS_EINVAL, "%s%sunknown scenario '%s': not a file, nor a built-in "
-                      "name (%s)", where ? where : "", where ? ": " : "", name, list);
+                      "name (%s, default)", where ? where : "", where ? ": " : "", name, list);
 }
 
 static const char *type_word(const hs_param_info *info) {
@@ -394,14 +394,17 @@ int hs_scenario_read_file(const char *path, hs_experiment_params *p, hs_error *e
   return hs_scenario_read_file_opt(path, NULL, p, err);
 }
 
-/* Whether arg names a file (without opening it: a FIFO would block). */
+/* Whether arg names a file (without opening it: a FIFO would block): it contains '/',
+ * ends in .yaml or .yml, or exists and is not a directory. A bare name that is a
+ * directory (the record directory `run -o default` makes) is never a scenario file, so
+ * `default` and every built-in name mean the same whatever the current directory holds. */
 static bool looks_like_path(const char *arg) {
   size_t n = strlen(arg);
   if (strchr(arg, '/')) return true;
   if (n > 5 && strcmp(arg + n - 5, ".yaml") == 0) return true;
   if (n > 4 && strcmp(arg + n - 4, ".yml") == 0) return true;
   struct stat st;
-  return stat(arg, &st) == 0;
+  return stat(arg, &st) == 0 && !S_ISDIR(st.st_mode);
 }
 
 int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out,
@@ -434,7 +437,13 @@ int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out
     snprintf(name_out, name_n, "%.*s", (int)n, base);
     return HS_OK;
   }
-  if (hs_experiment_preset(arg, p)) return unknown_preset(err, NULL, arg);
+  if (hs_experiment_preset(arg, p)) {
+    struct stat st;
+    if (stat(arg, &st) == 0 && S_ISDIR(st.st_mode))
+      return hs_error_set(err, HS_EINVAL, "%s: is a directory, not a scenario file (nor a "
+                          "built-in name: hscara list)", arg);
+    return unknown_preset(err, NULL, arg);
+  }
   snprintf(name_out, name_n, "%s", arg);
   return HS_OK;
 }

@@ -306,7 +306,8 @@ const char *hs_experiment_preset_description(const char *name) {
 
 int hs_experiment_preset(const char *name, hs_experiment_params *out) {
   if (!name) return HS_EINVAL;
-  if (strcmp(name, "line-compensated") == 0) line_params(out, HS_SETPOINT_COMPENSATED);
+  if (strcmp(name, "default") == 0) hs_experiment_params_default(out);
+  else if (strcmp(name, "line-compensated") == 0) line_params(out, HS_SETPOINT_COMPENSATED);
   else if (strcmp(name, "line-conventional") == 0) line_params(out, HS_SETPOINT_CONVENTIONAL);
   else if (strcmp(name, "arm-step") == 0) arm_step_params(out);
   else if (strcmp(name, "line-damped") == 0) {
