@@ -124,6 +124,10 @@ int hs_param_points_capacity(const hs_param_info *info);
 /* Applies one "dotted.key=value" override (`--set`). A section name ("plant") gets a
  * message listing its keys; a renamed or removed key one naming its replacement. */
 int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err);
+/* The same with where as the messages' prefix (hs_param_set's is "--set"); NULL: none,
+ * the message then starts with the key (the Python package's scenario[key] = value). */
+int hs_param_set_where(hs_experiment_params *p, const char *assignment, const char *where,
+                       hs_error *err);
 
 /* The direct children of a section ("plant" -> "supply_pressure_Pa, ..., valve1.*, ...")
  * written to buf (may be NULL with n = 0); returns their number, 0 if group is no

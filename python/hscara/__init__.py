@@ -15,17 +15,18 @@ scenario keys (``..._m``, ``..._s``, ``..._Pa``); ``units`` dictionaries name th
     plant = s.plant()                            # for your own solver (SciPy)
     sol = scipy.integrate.solve_ivp(plant.rhs(u=[0.5, 0.0]), (0, 0.05), plant.x0)
 
-    res = hscara.sweep("studies/line-gains.yaml", "gains.db", jobs=2)  # or optimize()
+    res = hscara.sweep("studies/sizing-sweep.yaml", "sizing.db", jobs=2)  # or optimize()
     res.dataframe()                              # one row per case: keys, status, metrics
 
 Errors from the library raise :class:`HscaraError` with its message (the key, value,
 unit and range for bad input; time and state for a failed run).
 """
 
-import ctypes
-import os
+import ctypes as _ct
+import operator as _operator
+import os as _os
 
-import numpy as np
+import numpy as _np
 
 from . import _lib
 from ._lib import lib as _clib  # noqa: F401  (loaded: fails early with a clear message)
@@ -35,9 +36,11 @@ __all__ = ["HscaraError", "Scenario", "Result", "Plant", "ClosedLoop", "StudyRes
 
 
 class HscaraError(RuntimeError):
-    """An error reported by libhscara: ``code`` is its hs_status (common.h)."""
+    """An error reported by libhscara: ``code`` is its hs_status (common.h), ``status`` the
+    status's name ("invalid argument", ...), ``str(e)`` the library's one-line message."""
 
     def __init__(self, code, message):
+        """code: the hs_status; message: the message, naming the key, file or state."""
         super().__init__(message)
         self.code = code
         self.status = _lib.hs_status_name(code).decode()
@@ -46,6 +49,37 @@ class HscaraError(RuntimeError):
 def _check(rc, err):
     if rc != 0:
         raise HscaraError(rc, err.msg.decode(errors="replace"))
+
+
+def _text(value, what):
+    """value (str or bytes) as the bytes C reads. C reads a string up to its first NUL, so
+    a NUL inside would silently cut the value short: ValueError instead."""
+    b = value.encode() if isinstance(value, str) else bytes(value)
+    if b"\0" in b:
+        raise ValueError("hscara: %s contains a NUL character (%r): C would read it only up "
+                         "to there" % (what, value))
+    return b
+
+
+def _path(value, what):
+    """A path (str, bytes or os.PathLike) as the bytes C opens; a NUL raises ValueError."""
+    return _text(_os.fsencode(value), what)
+
+
+_JOBS_MAX = 256  # worker processes, as `hscara sweep -j N` accepts
+
+
+def _jobs(jobs):
+    """jobs as the C int of hs_sweep_options, refused rather than wrapped around."""
+    try:
+        n = _operator.index(jobs)
+    except TypeError:
+        raise TypeError("hscara: jobs must be an integer (0: one worker per core), not %r"
+                        % (jobs,)) from None
+    if not 0 <= n <= _JOBS_MAX:
+        raise ValueError("hscara: jobs = %d: out of range; expected 0 (one worker per core) "
+                         "to %d worker processes" % (n, _JOBS_MAX))
+    return n
 
 
 def version():
@@ -57,7 +91,8 @@ __version__ = version()
 
 
 def presets():
-    """The built-in scenarios: {name: one-line description}."""
+    """The built-in scenarios: {name: one-line description}. "default", the built-in
+    default, is a name too, though not listed: it is one of these (`hscara list`)."""
     names = _lib.hs_experiment_preset_names()
     out, i = {}, 0
     while names[i]:
@@ -71,11 +106,11 @@ def _value_text(v):
     """A Python value as scenario text (the same forms as a YAML file or --set)."""
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, (list, tuple, np.ndarray)):
+    if isinstance(v, (list, tuple, _np.ndarray)):
         return "[" + ", ".join(_value_text(x) for x in v) + "]"
-    if isinstance(v, (int, np.integer)):
+    if isinstance(v, (int, _np.integer)):
         return str(int(v))
-    if isinstance(v, (float, np.floating)):
+    if isinstance(v, (float, _np.floating)):
         return repr(float(v))
     return str(v)
 
@@ -110,20 +145,65 @@ def _flatten(d, prefix=""):
             yield key, v
 
 
-class Scenario:
+class _Owner:
+    """Owner of one C object (``_h``), freed by ``_free``: at once by :meth:`close` or on
+    leaving a ``with`` block, else when garbage collection takes the Python object. Every
+    use after that raises RuntimeError instead of reaching freed memory."""
+
+    _h = None
+
+    def _what(self):
+        return "this " + type(self).__name__
+
+    def _live(self):
+        """The C handle; RuntimeError once closed."""
+        h = self._h
+        if not h:
+            raise RuntimeError("hscara: %s is closed" % self._what())
+        return h
+
+    def close(self):
+        """Frees the C object now; any later use raises RuntimeError. Closing twice is
+        harmless."""
+        h, self._h = self._h, None
+        if h:
+            self._free(_ct.byref(h))
+
+    def __del__(self):
+        if _ct is not None:  # not at interpreter exit, when the module is torn down
+            self.close()
+
+    def __enter__(self):
+        self._live()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class Scenario(_Owner):
     """A complete set of scenario parameters (a heap-made hs_experiment_params).
 
-    ``Scenario()`` is the built-in default; ``Scenario("arm-step")`` a built-in scenario;
-    ``Scenario("my.yaml")`` a file (a path that exists, contains "/" or ends in .yaml /
-    .yml); ``Scenario({...})`` a nested dict as a scenario file would hold it, with an
-    optional "base" (a built-in name); ``Scenario.from_text(yaml)`` a scenario's text.
+    ``Scenario()`` is the built-in default; ``Scenario("arm-step")`` a built-in scenario
+    (``"default"`` included); ``Scenario("my.yaml")`` a file (a path that contains "/",
+    ends in .yaml / .yml, or names an existing file that is not a directory: the rule of
+    `hscara run`); ``Scenario({...})`` a nested dict as a scenario file would hold it, with
+    an optional "base" (a built-in name); ``Scenario.from_text(yaml)`` a scenario's text.
+    ``close()`` (or a ``with`` block) frees it at once; using it afterwards raises
+    RuntimeError.
     """
 
+    _free = staticmethod(_lib.hs_params_free)
+
     def __init__(self, source=None, name=None):
-        self._p = ctypes.c_void_p(_lib.hs_params_create())
-        if not self._p:
-            raise MemoryError("hscara: cannot allocate a scenario")
+        """source: None (the built-in default), a built-in name, a scenario file's path
+        (str or os.PathLike) or a dict (nested, or dotted keys, and "base"); name: the
+        scenario's name (default: the built-in name, the file's base name without its
+        extension, or "dict")."""
         self.name = "default"
+        self._h = _ct.c_void_p(_lib.hs_params_create())
+        if not self._h:
+            raise MemoryError("hscara: cannot allocate a scenario")
         err = _lib.HsError()
         if isinstance(source, dict):
             d = dict(source)
@@ -133,43 +213,51 @@ class Scenario:
             self.name = name or (str(base) if base else "dict")
             self.update(dict(_flatten(d)))
         elif source is not None:
-            self._resolve(os.fspath(source), err)
+            self._resolve(source, err)
             if name:
                 self.name = name
         elif name:
             self.name = name
 
+    def _what(self):
+        return "scenario '%s'" % self.name
+
     def _resolve(self, arg, err):
-        buf = ctypes.create_string_buffer(256)
-        _check(_lib.hs_scenario_resolve(arg.encode(), self._p, buf, 256, ctypes.byref(err)), err)
-        self.name = buf.value.decode()
+        n = 4096
+        buf = _ct.create_string_buffer(n)
+        _check(_lib.hs_scenario_resolve(_path(arg, "the scenario"), self._live(), buf, n,
+                                        _ct.byref(err)), err)
+        self.name = buf.value.decode(errors="replace")
 
     @classmethod
     def from_text(cls, text, name="text"):
-        """A scenario from YAML text (a scenario file's content)."""
+        """A scenario from YAML text (a scenario file's content); name is the scenario's
+        name, and the file name its error messages give."""
         s = cls(name=name)
         err = _lib.HsError()
-        _check(_lib.hs_scenario_read_string(text.encode(), name.encode(), s._p,
-                                            ctypes.byref(err)), err)
+        _check(_lib.hs_scenario_read_string(_text(text, "the scenario text"),
+                                            _text(name, "the name"), s._live(),
+                                            _ct.byref(err)), err)
         return s
 
-    def __del__(self):
-        p = getattr(self, "_p", None)
-        if p:
-            _lib.hs_params_free(ctypes.byref(p))
-
     def copy(self):
+        """An independent copy of the scenario (and its name): setting a key of one leaves
+        the other as it was."""
         s = Scenario.__new__(Scenario)
-        s._p = ctypes.c_void_p(_lib.hs_params_copy(self._p))
-        if not s._p:
-            raise MemoryError("hscara: cannot allocate a scenario")
         s.name = self.name
+        s._h = _ct.c_void_p(_lib.hs_params_copy(self._live()))
+        if not s._h:
+            raise MemoryError("hscara: cannot allocate a scenario")
         return s
 
     def __setitem__(self, key, value):
+        """scenario["control.joint1.kp"] = 12.0: sets one key (HscaraError naming key,
+        value, unit and range when the value is refused; the scenario then is unchanged)."""
+        h = self._live()
+        k = _text(str(key), "the key %r" % (key,))
+        v = _text(_value_text(value), "the value of %r" % (key,))
         err = _lib.HsError()
-        _check(_lib.hs_param_set(self._p, ("%s=%s" % (key, _value_text(value))).encode(),
-                                 ctypes.byref(err)), err)
+        _check(_lib.hs_param_set_where(h, k + b"=" + v, None, _ct.byref(err)), err)
 
     def update(self, values):
         """Sets many keys: {dotted key: value}."""
@@ -177,21 +265,28 @@ class Scenario:
             self[k] = v
 
     def __getitem__(self, key):
-        info = _lib.hs_param_find(key.encode())
+        """scenario["control.joint1.kp"]: one key's value (float, int, bool, str or a list);
+        KeyError for an unknown key."""
+        h = self._live()
+        info = _lib.hs_param_find(_text(str(key), "the key %r" % (key,)))
         if not info:
             raise KeyError("hscara: unknown key '%s' (see `hscara params`)" % key)
-        buf = ctypes.create_string_buffer(4096)
-        _lib.hs_param_format(self._p, info, buf, 4096)
-        return _parse_value(buf.value.decode())
+        n = 4096
+        while True:
+            buf = _ct.create_string_buffer(n)
+            w = _lib.hs_param_format(h, info, buf, n)
+            if w < n:
+                return _parse_value(buf.value.decode())
+            n = w + 1
 
     @property
     def text(self):
         """The complete scenario as YAML (`hscara params`): a valid scenario file."""
-        ptr = _lib.hs_scenario_to_text(self._p, None)
+        ptr = _lib.hs_scenario_to_text(self._live(), None)
         if not ptr:
             raise MemoryError("hscara: cannot format the scenario")
         try:
-            return ctypes.string_at(ptr).decode()
+            return _ct.string_at(ptr).decode()
         finally:
             _lib.hs_free(ptr)
 
@@ -200,16 +295,16 @@ class Scenario:
         HscaraError; its partial record is then in the exception's ``result``."""
         import time
 
-        e = ctypes.c_void_p()
+        e = _ct.c_void_p()
         err = _lib.HsError()
-        _check(_lib.hs_experiment_create(self._p, ctypes.byref(e), ctypes.byref(err)), err)
+        _check(_lib.hs_experiment_create(self._live(), _ct.byref(e), _ct.byref(err)), err)
         try:
             t0 = time.perf_counter()
-            rc = _lib.hs_experiment_run(e, ctypes.byref(err))
+            rc = _lib.hs_experiment_run(e, _ct.byref(err))
             wall = time.perf_counter() - t0
             result = Result(self.name, e, wall)
         finally:
-            _lib.hs_experiment_free(ctypes.byref(e))
+            _lib.hs_experiment_free(_ct.byref(e))
         if rc != 0:
             ex = HscaraError(rc, err.msg.decode(errors="replace"))
             ex.result = result
@@ -229,22 +324,27 @@ class Scenario:
 class Result:
     """A run's record (``record``: {column: NumPy array}, ``units``, ``descriptions``) and
     summary (``summary``: {metric: value}, ``summary_units``; metrics.h: +inf for a
-    quantity that did not occur, NaN for one that does not apply)."""
+    quantity that did not occur, NaN for one that does not apply). The record's units are
+    the CSV's: a pressure is gauge ("Pa"; the description says GAUGE). A Result holds
+    copies: it needs neither the scenario nor the run any more."""
 
     def __init__(self, name, e, wall_time):
+        """Copies the record and summary of the run e (an hs_experiment handle) of the
+        scenario called name, which took wall_time seconds; :meth:`Scenario.run` makes
+        it."""
         self.name = name
         rec = _lib.hs_experiment_record(e).contents
         cols = _lib.hs_record_columns()
         n, nc = rec.nrow, rec.ncol
-        data = np.ctypeslib.as_array(rec.data, shape=(max(n, 1) * nc,))[: n * nc]
-        table = data.reshape(n, nc).copy() if n else np.zeros((0, nc))
+        data = _np.ctypeslib.as_array(rec.data, shape=(max(n, 1) * nc,))[: n * nc]
+        table = data.reshape(n, nc).copy() if n else _np.zeros((0, nc))
         self.columns = [cols[j].name.decode() for j in range(nc)]
         self.units = {cols[j].name.decode(): cols[j].unit.decode() for j in range(nc)}
         self.descriptions = {cols[j].name.decode(): cols[j].description.decode()
                              for j in range(nc)}
         self.record = {c: table[:, j] for j, c in enumerate(self.columns)}
         nm = _lib.hs_metric_count()
-        vals = (ctypes.c_double * nm)()
+        vals = (_ct.c_double * nm)()
         _lib.hs_experiment_metrics(e, wall_time, vals)
         infos = [_lib.hs_metric_at(i).contents for i in range(nm)]
         self.summary = {m.name.decode(): vals[i] for i, m in enumerate(infos)}
@@ -253,7 +353,7 @@ class Result:
 
     def array(self):
         """The record as one (rows x columns) NumPy array, columns in ``columns`` order."""
-        return np.column_stack([self.record[c] for c in self.columns])
+        return _np.column_stack([self.record[c] for c in self.columns])
 
     def dataframe(self):
         """The record as a pandas DataFrame (pandas must be installed); units in
@@ -265,34 +365,52 @@ class Result:
         return df
 
 
-class Plant:
+# The chamber pressures are the plant's only absolute states (the oil's bulk modulus and
+# cavitation need them; plant.h): the library's state table calls them "Pa" like every
+# pressure a person reads, which is gauge in hscara (scenario keys, the record). The
+# table's unit strings are also read by the solvers' scales and written into the
+# linearisation's files, so the word is added here, where the state meets a person.
+_ABSOLUTE_STATES = ("pa1", "pb1", "pa2", "pb2")
+
+
+def _state_units(m, nx):
+    out = []
+    for i in range(nx):
+        name = _lib.hs_model_state_name(m, i).decode()
+        unit = _lib.hs_model_state_unit(m, i).decode()
+        out.append(unit + " (absolute)" if unit == "Pa" and name in _ABSOLUTE_STATES else unit)
+    return out
+
+
+class Plant(_Owner):
     """The plant of a scenario for use with your own solver, e.g. scipy.integrate.solve_ivp.
 
     ``x0`` is the scenario's initial state (the rest state its run starts from), ``states``
     the state table (name, unit, scale) and ``deriv(t, x, u)`` the pure derivative
     hs_plant_deriv: x' for the state x and valve commands u (V or A, saturated at
-    ``command_max``)."""
+    ``command_max``). The chamber pressures pa1 ... pb2 of x are ABSOLUTE, unit "Pa
+    (absolute)": the record's columns of the same names are gauge (absolute minus
+    101325 Pa). ``close()`` frees it at once; using it afterwards raises RuntimeError."""
+
+    _free = staticmethod(_lib.hs_experiment_free)
 
     def __init__(self, scenario):
-        self._e = ctypes.c_void_p()
+        """scenario: the :class:`Scenario` whose plant this is, copied: the Plant does not
+        need the Scenario afterwards (:meth:`Scenario.plant` is the usual way)."""
+        self._h = _ct.c_void_p()
         err = _lib.HsError()
-        _check(_lib.hs_experiment_create(scenario._p, ctypes.byref(self._e), ctypes.byref(err)),
-               err)
-        self._m = _lib.hs_experiment_model(self._e)
-        self.nx = _lib.hs_model_nx(self._m)
-        x = _lib.hs_experiment_state(self._e)
-        self.x0 = np.array([x[i] for i in range(self.nx)])
-        self.names = [_lib.hs_model_state_name(self._m, i).decode() for i in range(self.nx)]
-        self.units = [_lib.hs_model_state_unit(self._m, i).decode() for i in range(self.nx)]
-        self.scales = np.array([_lib.hs_model_state_scale(self._m, i) for i in range(self.nx)])
-        self.command_max = np.array([_lib.hs_model_command_max(self._m, i) for i in (0, 1)])
-        self._xdot = np.zeros(self.nx)
-        self._u = np.zeros(2)
-
-    def __del__(self):
-        e = getattr(self, "_e", None)
-        if e:
-            _lib.hs_experiment_free(ctypes.byref(e))
+        _check(_lib.hs_experiment_create(scenario._live(), _ct.byref(self._h),
+                                         _ct.byref(err)), err)
+        m = _lib.hs_experiment_model(self._h)
+        self.nx = _lib.hs_model_nx(m)
+        x = _lib.hs_experiment_state(self._h)
+        self.x0 = _np.array([x[i] for i in range(self.nx)])
+        self.names = [_lib.hs_model_state_name(m, i).decode() for i in range(self.nx)]
+        self.units = _state_units(m, self.nx)
+        self.scales = _np.array([_lib.hs_model_state_scale(m, i) for i in range(self.nx)])
+        self.command_max = _np.array([_lib.hs_model_command_max(m, i) for i in (0, 1)])
+        self._xdot = _np.zeros(self.nx)
+        self._u = _np.zeros(2)
 
     @property
     def states(self):
@@ -314,19 +432,20 @@ class Plant:
 
     def deriv(self, t, x, u):
         """x' = f(t, x, u), a new NumPy array."""
-        x = np.ascontiguousarray(x, dtype=float)
+        m = _lib.hs_experiment_model(self._live())
+        x = _np.ascontiguousarray(x, dtype=float)
         if x.shape != (self.nx,):
             raise ValueError("hscara: x must have %d entries, not %s" % (self.nx, x.shape))
         self._u[:] = u
-        dp = ctypes.POINTER(ctypes.c_double)
-        _lib.hs_plant_deriv(self._m, float(t), x.ctypes.data_as(dp), self._u.ctypes.data_as(dp),
+        dp = _ct.POINTER(_ct.c_double)
+        _lib.hs_plant_deriv(m, float(t), x.ctypes.data_as(dp), self._u.ctypes.data_as(dp),
                             self._xdot.ctypes.data_as(dp), None)
         return self._xdot.copy()
 
     def rhs(self, u=(0.0, 0.0), controller=None):
         """A function f(t, x) for solve_ivp: constant commands u, or u = controller(t, x)."""
         if controller is None:
-            u = np.asarray(u, dtype=float)
+            u = _np.asarray(u, dtype=float)
             return lambda t, x: self.deriv(t, x, u)
         return lambda t, x: self.deriv(t, x, controller(t, x))
 
@@ -336,42 +455,44 @@ class Plant:
         return rtol * self.scales
 
 
-class ClosedLoop:
+class ClosedLoop(_Owner):
     """Plant and controller of a scenario under ``control.evaluation: continuous`` as one ODE
     y' = f(t, y), exactly as hscara's own integrators advance it: y is the plant state
-    (``nx`` entries, the order of :class:`Plant`) followed by the controller's states
-    (PID integrals, derivative filters, twist filter). ``y0`` is the run's initial state and
-    ``rhs(t, y)`` the derivative, e.g. for scipy.integrate.solve_ivp. Scenarios with an
-    instrument that is sampled by nature (camera rate or latency, noise) raise HscaraError:
-    their held readings are not a function of y."""
+    (``nx`` entries, the order of :class:`Plant`, chamber pressures absolute) followed by
+    the controller's states (PID integrals, derivative filters, twist filter). ``y0`` is
+    the run's initial state and ``rhs(t, y)`` the derivative, e.g. for
+    scipy.integrate.solve_ivp. Scenarios with an instrument that is sampled by nature
+    (camera rate or latency, noise) raise HscaraError: their held readings are not a
+    function of y. ``close()`` frees it at once; using it afterwards raises RuntimeError."""
+
+    _free = staticmethod(_lib.hs_experiment_free)
 
     def __init__(self, scenario):
+        """scenario: the :class:`Scenario` to close the loop of (copied, with
+        control.evaluation set to continuous; :meth:`Scenario.closed_loop` is the usual
+        way)."""
         s = scenario.copy()
         s["control.evaluation"] = "continuous"
-        self._e = ctypes.c_void_p()
+        self._h = _ct.c_void_p()
         err = _lib.HsError()
-        _check(_lib.hs_experiment_create(s._p, ctypes.byref(self._e), ctypes.byref(err)), err)
-        self.n = _lib.hs_experiment_closed_loop_size(self._e)
+        _check(_lib.hs_experiment_create(s._live(), _ct.byref(self._h), _ct.byref(err)), err)
+        s.close()
+        self.n = _lib.hs_experiment_closed_loop_size(self._h)
         if self.n < 0:
             raise HscaraError(2, "hscara: scenario '%s' has a sampled instrument (camera rate or "
                               "latency, noise): no closed loop as one ODE" % scenario.name)
-        m = _lib.hs_experiment_model(self._e)
+        m = _lib.hs_experiment_model(self._h)
         self.nx = _lib.hs_model_nx(m)
         self.names = [_lib.hs_model_state_name(m, i).decode() for i in range(self.nx)]
         self.names += ["controller_%d" % (i + 1) for i in range(self.n - self.nx)]
-        self.scales = np.array([_lib.hs_model_state_scale(m, i) for i in range(self.nx)] +
-                               [1.0] * (self.n - self.nx))
-        self.y0 = np.zeros(self.n)
-        dp = ctypes.POINTER(ctypes.c_double)
-        _lib.hs_experiment_closed_loop_init(self._e, self.y0.ctypes.data_as(dp))
-        self._ydot = np.zeros(self.n)
+        self.scales = _np.array([_lib.hs_model_state_scale(m, i) for i in range(self.nx)] +
+                                [1.0] * (self.n - self.nx))
+        self.y0 = _np.zeros(self.n)
+        dp = _ct.POINTER(_ct.c_double)
+        _lib.hs_experiment_closed_loop_init(self._h, self.y0.ctypes.data_as(dp))
+        self._ydot = _np.zeros(self.n)
         self._ydot_p = self._ydot.ctypes.data_as(dp)
         self.evaluations = 0
-
-    def __del__(self):
-        e = getattr(self, "_e", None)
-        if e:
-            _lib.hs_experiment_free(ctypes.byref(e))
 
     def index(self, name):
         """Position of the state called name in y."""
@@ -379,12 +500,13 @@ class ClosedLoop:
 
     def rhs(self, t, y):
         """y' = f(t, y), a new NumPy array."""
-        y = np.ascontiguousarray(y, dtype=float)
+        h = self._live()
+        y = _np.ascontiguousarray(y, dtype=float)
         if y.shape != (self.n,):
             raise ValueError("hscara: y must have %d entries, not %s" % (self.n, y.shape))
         self.evaluations += 1
-        rc = _lib.hs_experiment_closed_loop_rhs(self._e, float(t),
-                                                y.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+        rc = _lib.hs_experiment_closed_loop_rhs(h, float(t),
+                                                y.ctypes.data_as(_ct.POINTER(_ct.c_double)),
                                                 self._ydot_p)
         if rc != 0:
             raise HscaraError(rc, "hscara: closed-loop derivative failed (code %d) at t = %g s"
@@ -401,45 +523,47 @@ def _study_handle(study):
     with a line break)."""
     if not _lib.have_studies:
         raise HscaraError(-1, "hscara: this libhscara was built without the study layer")
-    h = ctypes.c_void_p()
+    h = _ct.c_void_p()
     err = _lib.HsError()
     if isinstance(study, str) and "\n" in study:
-        rc = _lib.hs_study_open(None, study.encode(), None, ctypes.byref(h), ctypes.byref(err))
+        rc = _lib.hs_study_open(None, _text(study, "the study text"), None, _ct.byref(h),
+                                _ct.byref(err))
     else:
-        path = os.fsencode(study)
-        rc = _lib.hs_study_open(path, None, None, ctypes.byref(h), ctypes.byref(err))
+        rc = _lib.hs_study_open(_path(study, "the study file's path"), None, None,
+                                _ct.byref(h), _ct.byref(err))
     _check(rc, err)
     return h
 
 
 def _run_study(study, db, jobs, new, keep_records, optimize):
+    o = _lib.HsSweepOptions()
+    db_path = _path(db, "the database's path")  # kept alive while C holds o.db_path
+    o.db_path = db_path
+    o.jobs = _jobs(jobs)
+    o.fresh = 1 if new else 0
+    o.keep_records = 1 if keep_records else 0
     h = _study_handle(study)
     try:
-        o = _lib.HsSweepOptions()
-        o.db_path = os.fsencode(db)
-        o.jobs = int(jobs)
-        o.fresh = 1 if new else 0
-        o.keep_records = 1 if keep_records else 0
         err = _lib.HsError()
         if optimize:
             res = _lib.HsOptResult()
-            _check(_lib.hs_optimize_run(h, ctypes.byref(o), ctypes.byref(res),
-                                        ctypes.byref(err)), err)
+            _check(_lib.hs_optimize_run(h, _ct.byref(o), _ct.byref(res),
+                                        _ct.byref(err)), err)
         else:
             st = _lib.HsSweepStats()
-            _check(_lib.hs_sweep_run(h, ctypes.byref(o), ctypes.byref(st), ctypes.byref(err)),
+            _check(_lib.hs_sweep_run(h, _ct.byref(o), _ct.byref(st), _ct.byref(err)),
                    err)
     finally:
-        _lib.hs_study_close(ctypes.byref(h))
+        _lib.hs_study_close(_ct.byref(h))
     return open_study(db)
 
 
 def sweep(study, db, jobs=0, new=False, keep_records=False):
     """Runs every case of a study not yet stored in the database db (as `hscara sweep STUDY
-    -o DB -j JOBS`): in jobs worker processes (0: one per core), resumable, a failing case
-    stored as failed. study is a study file's path or its YAML text (a string with a line
-    break). new=True empties an existing database of another study first. Returns the
-    database opened: a :class:`StudyResults`."""
+    -o DB -j JOBS`): in jobs worker processes (0: one per core, at most 256), resumable, a
+    failing case stored as failed. study is a study file's path or its YAML text (a string
+    with a line break). new=True empties an existing database of another study first.
+    Returns the database opened: a :class:`StudyResults`."""
     return _run_study(study, db, jobs, new, keep_records, optimize=False)
 
 
@@ -467,10 +591,12 @@ class StudyResults:
     """
 
     def __init__(self, db):
+        """db: the database's path (str or os.PathLike); FileNotFoundError if there is none,
+        HscaraError if it is not an hscara study database. Reads it all, then closes it."""
         import sqlite3
 
-        self.path = os.fspath(db)
-        if not os.path.isfile(self.path):
+        self.path = _os.fspath(db)
+        if not _os.path.isfile(self.path):
             raise FileNotFoundError("%s: no such study database" % self.path)
         con = sqlite3.connect(self.path)
         try:
@@ -498,6 +624,7 @@ class StudyResults:
         self.units["wall_time_s"] = "s"
 
     def __len__(self):
+        """The number of stored cases."""
         return len(self.cases)
 
     def ok(self):
@@ -509,7 +636,7 @@ class StudyResults:
         if name not in self.columns:
             raise KeyError("%s: no column %r (columns: %s)" % (self.path, name,
                                                                ", ".join(self.columns)))
-        return np.array([np.nan if c[name] is None else c[name] for c in self.cases
+        return _np.array([_np.nan if c[name] is None else c[name] for c in self.cases
                          if status is None or c["status"] == status], dtype=float)
 
     def best(self):

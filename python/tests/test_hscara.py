@@ -4,13 +4,19 @@ Run: python3 -m pytest python/tests (with HSCARA_LIBRARY=path/to/libhscara.so, o
 build in build/). HSCARA_BIN (the directory or path of the `hscara` tool) enables the
 comparisons with the command line."""
 
+import inspect
 import os
 import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
 
 import hscara
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def tool():
@@ -305,3 +311,160 @@ def test_rosenbrock_matches_scipy_radau():
     s["solver.method"] = "rosenbrock"
     s["solver.rtol"] = 1e-6
     _radau_matches_the_run(s, 1e-9)
+
+
+def test_scenario_default_is_the_built_in_name():
+    """`default`, which `hscara list` shows, is a name Python takes too, and a base."""
+    assert hscara.Scenario("default").text == hscara.Scenario().text
+    assert hscara.Scenario("default").name == "default"
+    d = hscara.Scenario({"base": "default", "solver": {"duration_s": 0.125}})
+    s = hscara.Scenario()
+    s["solver.duration_s"] = 0.125
+    assert d.text == s.text
+
+
+def _outcome(code):
+    """What code (after `import hscara`) raised in a fresh interpreter, as "Type: message",
+    "no error", or how the interpreter died (a segfault must not take pytest with it)."""
+    prog = "import hscara\ntry:\n%s\nexcept Exception as e:\n" \
+           "    print('%%s: %%s' %% (type(e).__name__, e))\nelse:\n    print('no error')\n" \
+           % textwrap.indent(textwrap.dedent(code), "    ")
+    r = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, timeout=60)
+    if r.returncode != 0:
+        return "died with status %d: %s" % (r.returncode, r.stderr[-400:])
+    return r.stdout.strip()
+
+
+CLOSED_USES = {
+    "Scenario.run": "s = hscara.Scenario('rig-p2'); s.__del__(); s.run()",
+    "Scenario[key]": "s = hscara.Scenario('rig-p2'); s.__del__(); s['solver.dt_s']",
+    "Scenario[key] = v": "s = hscara.Scenario('rig-p2'); s.__del__(); s['solver.dt_s'] = 1e-5",
+    "Scenario.text": "s = hscara.Scenario('rig-p2'); s.__del__(); s.text",
+    "Scenario.copy": "s = hscara.Scenario('rig-p2'); s.__del__(); s.copy()",
+    "Scenario.plant": "s = hscara.Scenario('rig-p2'); s.__del__(); s.plant()",
+    "Scenario.closed_loop": "s = hscara.Scenario('rig-p2'); s.__del__(); s.closed_loop()",
+    "Scenario.close": "s = hscara.Scenario('rig-p2'); s.close(); s.close(); s.run()",
+    "with Scenario": "with hscara.Scenario('rig-p2') as s:\n    pass\ns.run()",
+    "Plant.deriv": "p = hscara.Scenario('rig-p2').plant(); p.__del__(); p.deriv(0.0, p.x0, [0, 0])",
+    "Plant.close": "p = hscara.Scenario('rig-p2').plant(); p.close(); p.rhs()(0.0, p.x0)",
+    "ClosedLoop.rhs": "c = hscara.Scenario('rig-p2').closed_loop(); c.__del__(); c.rhs(0.0, c.y0)",
+}
+
+
+@pytest.mark.parametrize("use", sorted(CLOSED_USES))
+def test_a_closed_object_raises_instead_of_crashing(use):
+    """After close() or __del__() every use raises RuntimeError naming the object: before,
+    the freed C object was used (a segfault, or Plant.deriv reading freed memory)."""
+    out = _outcome(CLOSED_USES[use])
+    assert out.startswith("RuntimeError: hscara: ") and " is closed" in out, (use, out)
+
+
+def test_the_objects_own_data_outlive_the_scenario():
+    """A Plant and a Result hold their own copies: the scenario closed, they still work."""
+    s = hscara.Scenario("rig-p2")
+    s["solver.duration_s"] = 0.01
+    p, r = s.plant(), s.run()
+    s.close()
+    assert np.all(p.deriv(0.0, p.x0, [0.0, 0.0]) == 0.0)  # the rest state
+    assert len(r.record["t"]) > 1
+
+
+def test_a_nul_in_a_string_is_refused_not_cut(tmp_path):
+    """C reads a string up to its first NUL: "heun\\0rk4" would set heun, "rig-p2\\0x" load
+    rig-p2 and "a.db\\0b" write a.db. Each raises ValueError and changes nothing."""
+    s = hscara.Scenario("rig-p2")
+    before = s.text
+    with pytest.raises(ValueError, match="NUL"):
+        s["solver.method"] = "heun\0rk4"
+    with pytest.raises(ValueError, match="NUL"):
+        s["solver.method\0x"] = "heun"
+    with pytest.raises(ValueError, match="NUL"):
+        s["solver.method\0x"]
+    assert s.text == before
+    with pytest.raises(ValueError, match="NUL"):
+        hscara.Scenario("rig-p2\0x")
+    with pytest.raises(ValueError, match="NUL"):
+        hscara.Scenario({"base": "rig-p2\0x"})
+    with pytest.raises(ValueError, match="NUL"):
+        hscara.Scenario.from_text("solver:\n  dt_s: 1e-5\n\0 junk\n")
+    with pytest.raises(ValueError, match="NUL"):
+        hscara.sweep(GRID_STUDY + "\0", tmp_path / "a.db")
+    with pytest.raises(ValueError, match="NUL"):
+        hscara.sweep(GRID_STUDY, str(tmp_path / "a.db") + "\0b")
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("jobs, error", [(2**31, ValueError), (2**64 + 2, ValueError),
+                                         (-1, ValueError), (257, ValueError),
+                                         (2.5, TypeError), ("2", TypeError)])
+def test_jobs_out_of_range_is_refused_not_truncated(tmp_path, jobs, error):
+    """jobs goes into a C int: 2**31 became -2**31, which means "one per core"."""
+    with pytest.raises(error, match="jobs"):
+        hscara.sweep(GRID_STUDY, tmp_path / "j.db", jobs=jobs)
+    assert os.listdir(tmp_path) == []
+
+
+def test_messages_are_pythons_not_the_command_lines():
+    """A bad value names the key, value, unit and range, without the CLI's "--set:"."""
+    s = hscara.Scenario("arm-step")
+    for key, value in (("control.joint1.kp", -1), ("control.joint1.kpp", 1), ("plant", 3)):
+        with pytest.raises(hscara.HscaraError) as e:
+            s[key] = value
+        assert not str(e.value).startswith("--set"), str(e.value)
+        assert str(e.value).startswith(("control.joint1.kp", "unknown key", "'plant'")), \
+            str(e.value)
+
+
+def test_plant_pressure_units_say_absolute():
+    """The plant state's pressures are absolute, the record's gauge (README: a pressure a
+    gauge shows is gauge, plain "Pa"): the plant's unit says so, and the numbers agree."""
+    s = hscara.Scenario("rig-p2")
+    s["solver.duration_s"] = 0.01
+    p, r = s.plant(), s.run()
+    for name in ("pa1", "pb1", "pa2", "pb2"):
+        i = p.index(name)
+        assert p.units[i] == "Pa (absolute)" and r.units[name] == "Pa", name
+        assert p.x0[i] == pytest.approx(r.record[name][0] + 101325.0, rel=1e-12)
+    states = p.states
+    units = list(states["unit"]) if hasattr(states, "columns") else [u for _, u, _ in states]
+    assert units[p.index("pa1")] == "Pa (absolute)"
+
+
+def test_namespace_and_docstrings():
+    """dir(hscara) shows the package's own names only, and every public class, method and
+    constructor says what it does."""
+    public = [n for n in dir(hscara) if not n.startswith("_")]
+    assert sorted(set(public) - set(hscara.__all__)) == []
+    for name in hscara.__all__:
+        obj = getattr(hscara, name)
+        assert inspect.getdoc(obj), name
+        if inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_") and attr != "__init__":
+                    continue
+                if callable(member) or isinstance(member, (property, classmethod)):
+                    assert member.__doc__, "%s.%s" % (name, attr)
+
+
+def _readme_python_block():
+    with open(os.path.join(ROOT, "README.md")) as f:
+        text = f.read()
+    part = text[text.index("\n## Python\n"):]
+    start = part.index("```python\n") + len("```python\n")
+    return part[start:part.index("```", start)]
+
+
+def test_the_readmes_python_example_runs_as_written(tmp_path, monkeypatch):
+    """The README's Python block, exactly as written, in a directory with the source tree's
+    studies/ and scenarios/: its sweep must be a sweep study (line-gains is an optimisation
+    and raised) and each line must work."""
+    block = _readme_python_block()
+    assert "hscara.sweep(" in block
+    for d in ("studies", "scenarios"):
+        os.symlink(os.path.join(ROOT, d), tmp_path / d)
+    monkeypatch.chdir(tmp_path)
+    ns = {}
+    exec(compile(block, "README.md", "exec"), ns)
+    res = ns["res"]
+    assert res.kind == "grid" and len(res) > 1
+    assert all(c["status"] == "ok" for c in res.cases)

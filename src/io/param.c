@@ -518,28 +518,34 @@ int hs_param_migration_error(hs_error *err, const char *where, const hs_param_mi
 }
 
 int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err) {
+  return hs_param_set_where(p, assignment, "--set", err);
+}
+
+int hs_param_set_where(hs_experiment_params *p, const char *assignment, const char *where,
+                       hs_error *err) {
+  const char *w = where ? where : "", *sep = where ? ": " : "";
   const char *eq = strchr(assignment, '=');
   if (!eq || eq == assignment)
-    return hs_error_set(err, HS_EINVAL, "--set: '%s': expected key=value", assignment);
+    return hs_error_set(err, HS_EINVAL, "%s%s'%s': expected key=value", w, sep, assignment);
   char key[128];
   size_t klen = (size_t)(eq - assignment);
   while (klen > 0 && isspace((unsigned char)assignment[klen - 1])) --klen;
   if (klen >= sizeof key)
-    return hs_error_set(err, HS_EINVAL, "--set: '%.40s...': key too long", assignment);
+    return hs_error_set(err, HS_EINVAL, "%s%s'%.40s...': key too long", w, sep, assignment);
   memcpy(key, assignment, klen);
   key[klen] = '\0';
   const hs_param_info *info = hs_param_find(key);
   if (!info) {
     if (hs_param_group_children(key, NULL, 0) > 0)
-      return hs_param_section_error(err, "--set", key);
+      return hs_param_section_error(err, where, key);
     /* a command line is today's: an old name fails, naming the new one */
     const hs_param_migration *m = hs_param_migration_find(hs_param_migrations(), key);
-    if (m) return hs_param_migration_error(err, "--set", m);
+    if (m) return hs_param_migration_error(err, where, m);
     const char *near = hs_param_nearest(key);
-    return hs_error_set(err, HS_EINVAL, "--set: unknown key '%s'%s%s%s", key,
+    return hs_error_set(err, HS_EINVAL, "%s%sunknown key '%s'%s%s%s", w, sep, key,
                         near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");
   }
-  return hs_param_parse(p, info, eq + 1, "--set", err);
+  return hs_param_parse(p, info, eq + 1, where, err);
 }
 
 void hs_param_qualify_message(char *msg, size_t n) {
