@@ -85,8 +85,8 @@ typedef struct page_result {
 
 /* Opens dir/index.html#fragment in headless Chromium; returns the text of the page's
  * #hs-test-result (malloc'd, the HTML entities of the DOM dump decoded), or NULL when the
- * page wrote none. */
-static char *browse_dom(const char *dir, const char *fragment) {
+ * page wrote none; *whole (if not NULL) the DOM as dumped (malloc'd). */
+static char *browse_dom_all(const char *dir, const char *fragment, char **whole) {
   char ud[128], dom[256], cmd[4096];
   snprintf(ud, sizeof ud, "%s/chromium-profile-XXXXXX", g_dir);
   assert_non_null(mkdtemp(ud));
@@ -129,8 +129,13 @@ static char *browse_dom(const char *dir, const char *fragment) {
     }
     *o = '\0';
   }
-  free(s);
+  if (whole) *whole = s;
+  else free(s);
   return out;
+}
+
+static char *browse_dom(const char *dir, const char *fragment) {
+  return browse_dom_all(dir, fragment, NULL);
 }
 
 /* Opens dir/index.html#hs-test=times in headless Chromium and parses #hs-test-result. */
@@ -223,10 +228,39 @@ static void no_network_references(const char *dir) {
   free(s);
 }
 
+/* The `# commit:` line of a record that `hscara run` writes (malloc'd): the build's
+ * provenance by the record writer's path. */
+static char *record_commit(void) {
+  assert_int_equal(hscara("run rig-p2 -q --set solver.duration_s=0.01 -o rec_commit"), 0);
+  char path[256];
+  snprintf(path, sizeof path, "%s/rec_commit/rig-p2.csv", g_dir);
+  char *s = hs_test_slurp(path);
+  assert_non_null(s);
+  char *c = strstr(s, "\n# commit: ");
+  assert_non_null(c);
+  c += strlen("\n# commit: ");
+  char *out = strndup(c, strcspn(c, "\n"));
+  free(s);
+  assert_non_null(out);
+  assert_true(out[0] != '\0');
+  return out;
+}
+
 static void report_from_scenario(void **state) {
   (void)state;
   assert_int_equal(hscara("report line-compensated --set solver.duration_s=0.3 -o rep_scen"), 0);
   no_network_references("rep_scen");
+  /* the page's provenance has the commit a record of the same run would carry (it said
+   * "commit: not recorded") */
+  char *commit = record_commit(), want[256], path[256];
+  snprintf(want, sizeof want, "\"commit\":\"%s\"", commit);
+  snprintf(path, sizeof path, "%s/rep_scen/index.html", g_dir);
+  char *page = hs_test_slurp(path);
+  assert_non_null(page);
+  if (!strstr(page, want)) fprintf(stderr, "the page lacks %s\n", want);
+  assert_non_null(strstr(page, want));
+  free(page);
+  free(commit);
   hs_experiment *e = library_run("line-compensated", "solver.duration_s=0.3");
   check_page("rep_scen", hs_experiment_record(e), 0.05, 0.2, 6, 1);
   hs_experiment_free(&e);
@@ -304,6 +338,88 @@ static void report_from_mat_decimated(void **state) {
   assert_int_equal(n, 76);
   assert_rel(last, rec->data[300 * rec->ncol + HS_REC_T], 1e-12, 0);
   free(s);
+  hs_experiment_free(&e);
+}
+
+/* Boxes [x0, y0, x1, y1] overlap (by more than a pixel's rounding). */
+static int boxes_overlap(const double *a, const double *b) {
+  return fmin(a[2], b[2]) - fmax(a[0], b[0]) > 0.5 && fmin(a[3], b[3]) - fmax(a[1], b[1]) > 0.5;
+}
+
+/* The top view's labels, the pressures' unit and a decimated page's wording, on the
+ * deboning cycle, whose end effector works right under the twist dial (where "end
+ * effector" was drawn over the dial's value):
+ *   - at every frame asked for, each label lies on the 560 px canvas, next to its anchor,
+ *     clear of the dial, the legend, the caption and the other labels;
+ *   - the chamber pressures are plotted in MPa: the drawn value is the record's / 1e6;
+ *   - every 3rd row kept reads "every 3rd", not "every 3th". */
+static void report_labels_units_and_ordinals(void **state) {
+  (void)state;
+  if (!g_chromium[0]) {
+    skip();
+    return;
+  }
+  assert_int_equal(hscara("report deboning --set solver.duration_s=0.3 --max-rows 120 -o rep_lab"),
+                   0);
+  hs_experiment *e = library_run("deboning", "solver.duration_s=0.3");
+  const hs_record *rec = hs_experiment_record(e);
+  assert_int_equal(rec->nrow, 301); /* 301 rows into at most 120: every 3rd */
+  char *dom = NULL;
+  char *text = browse_dom_all("rep_lab", "hs-test=0,0.03,0.06,0.09,0.12,0.15,0.18,0.21,0.24,0.27,0.3",
+                              &dom);
+  assert_non_null(text);
+  assert_non_null(dom);
+  assert_non_null(strstr(dom, "every 3rd of 301 rows"));
+  assert_non_null(strstr(dom, "(every 3rd in this page)"));
+  assert_null(strstr(dom, "every 3th"));
+  double over[8][4];
+  int nover = 0, nlab = 0, frames = 0;
+  double lab[8][4];
+  long lab_frame = -1;
+  int pressure_checked = 0;
+  for (char *line = strtok(text, "\n"); line; line = strtok(NULL, "\n")) {
+    double b[6];
+    long fr;
+    int k, n;
+    char name[64];
+    if (nover < 8 && sscanf(line, "overlay %lf %lf %lf %lf %63s", &over[nover][0], &over[nover][1],
+                            &over[nover][2], &over[nover][3], name) == 5) {
+      ++nover;
+    } else if (sscanf(line, "label %ld %lf %lf %lf %lf %lf %lf %n", &fr, &b[0], &b[1], &b[2],
+                      &b[3], &b[4], &b[5], &n) == 7) {
+      if (fr != lab_frame) {
+        lab_frame = fr;
+        nlab = 0;
+        ++frames;
+      }
+      const char *what = line + n;
+      /* on the canvas, beside its anchor (within the clearance of the largest label, the
+       * column's, and the label's own size) */
+      if (!(b[0] >= 0 && b[1] >= 0 && b[2] <= 560 && b[3] <= 560))
+        fprintf(stderr, "frame %ld: '%s' off the canvas\n", fr, what);
+      assert_true(b[0] >= 0 && b[1] >= 0 && b[2] <= 560 && b[3] <= 560);
+      assert_true(b[4] >= b[0] - 60 && b[4] <= b[2] + 60 && b[5] >= b[1] - 60 && b[5] <= b[3] + 60);
+      for (int o = 0; o < nover; ++o) {
+        if (boxes_overlap(b, over[o])) fprintf(stderr, "frame %ld: '%s' over an overlay\n", fr, what);
+        assert_false(boxes_overlap(b, over[o]));
+      }
+      for (int o = 0; o < nlab; ++o) {
+        if (boxes_overlap(b, lab[o])) fprintf(stderr, "frame %ld: '%s' over a label\n", fr, what);
+        assert_false(boxes_overlap(b, lab[o]));
+      }
+      if (nlab < 8) memcpy(lab[nlab++], b, sizeof lab[0]);
+    } else if (sscanf(line, "value %d %ld %lf %63s", &k, &fr, &b[0], name) == 4 && k == 1) {
+      /* plot 1: the chamber pressures, pa1 first */
+      assert_string_equal(name, "MPa");
+      assert_rel(b[0], rec->data[fr * 3 * rec->ncol + HS_REC_PA1] * 1e-6, 1e-8, 1e-12);
+      pressure_checked = 1;
+    }
+  }
+  assert_int_equal(nover, 3); /* the hook writes them before the frames */
+  assert_int_equal(frames, 11);
+  assert_true(pressure_checked);
+  free(text);
+  free(dom);
   hs_experiment_free(&e);
 }
 
@@ -671,6 +787,7 @@ int main(void) {
       cmocka_unit_test(report_from_scenario),
       cmocka_unit_test(report_from_record_with_provenance),
       cmocka_unit_test(report_from_mat_decimated),
+      cmocka_unit_test(report_labels_units_and_ordinals),
       cmocka_unit_test(bad_inputs_leave_no_page),
       cmocka_unit_test(report_from_study_database),
       cmocka_unit_test(report_from_study_capped),

@@ -38,6 +38,16 @@ window.hsPage = (function () {
     return n;
   }
 
+  /* 1st, 2nd, 3rd, 4th, ..., 11th, 12th, 13th, ..., 21st */
+  function ordinal(n) {
+    const t = n % 100, u = n % 10;
+    return n + (t >= 11 && t <= 13 ? 'th' : u === 1 ? 'st' : u === 2 ? 'nd' : u === 3 ? 'rd' : 'th');
+  }
+
+  /* how a quantity in an SI unit is shown: pressures in MPa (a chamber's 2e7 Pa reads as
+   * 20 MPa), everything else as it is. {unit, k}: shown value = k * SI value */
+  const shown = (unit) => (unit === 'Pa' ? { unit: 'MPa', k: 1e-6 } : { unit: unit, k: 1 });
+
   /* the plotting library's notice, collapsed */
   const licence = (D) => el('details', {}, [el('summary', { text: 'Plots drawn with uPlot ' + D.plotlib + ' (MIT licence)' }),
     el('pre', { text: D.plotlib_license })]);
@@ -59,5 +69,5 @@ window.hsPage = (function () {
   }
 
   return { PALETTE: PALETTE, el: el, fmt: fmt, ticks: ticks, inked: inked, licence: licence,
-    facts: facts, result: result, data: () => JSON.parse(document.getElementById('hs-data').textContent) };
+    facts: facts, result: result, ordinal: ordinal, shown: shown, data: () => JSON.parse(document.getElementById('hs-data').textContent) };
 })();

@@ -5,7 +5,7 @@
  * index.html#t=T opens the page at time T. */
 (function () {
   'use strict';
-  const { PALETTE, el, fmt, ticks, inked, licence, facts, result } = window.hsPage;
+  const { PALETTE, el, fmt, ticks, inked, licence, facts, result, ordinal, shown } = window.hsPage;
   const D = window.hsPage.data();
   const index = {};
   D.columns.forEach((c, j) => { index[c.name] = j; });
@@ -70,7 +70,7 @@
   viewer.appendChild(el('div', { class: 'controls' }, [play, el('label', {}, ['speed ', speed]), slider, readout]));
   viewer.appendChild(el('p', { class: 'note', text: 'Every frame is a row of the record (t = ' +
     fmt(T[0], 4) + ' to ' + fmt(T[N - 1], 4) + ' s, ' + N + ' frames' +
-    (D.stride > 1 ? ', every ' + D.stride + 'th of ' + D.rows_total + ' rows' : '') +
+    (D.stride > 1 ? ', every ' + ordinal(D.stride) + ' of ' + D.rows_total + ' rows' : '') +
     '). Link lengths ' + fmt(a1, 4) + ' m and ' + fmt(a2, 4) + ' m from ' + G.source +
     '. The dial shows the column twist \u00d7' + factor + '; the arm and the section are drawn unexaggerated.' }));
 
@@ -138,6 +138,7 @@
     const q = poses[i];
     if (!q) return;
     const O = toPx([0, 0]), A = toPx(q.A), B = toPx(q.B), C = toPx(q.C);
+    const labels = [];
     ctx.strokeStyle = '#4a525a'; ctx.lineWidth = 3;
     ctx.beginPath(); ctx.moveTo(O[0], O[1]); ctx.lineTo(A[0], A[1]); ctx.stroke();
     ctx.lineCap = 'round';
@@ -152,7 +153,7 @@
       ctx.beginPath(); ctx.arc(a[0][0], a[0][1], ra, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
       ctx.beginPath(); ctx.moveTo(a[0][0], a[0][1]);
       ctx.lineTo(a[0][0] + ra * Math.cos(a[1]), a[0][1] - ra * Math.sin(a[1])); ctx.stroke();
-      ctx.fillStyle = '#333'; ctx.font = '11px sans-serif'; ctx.fillText(a[2], a[0][0] + ra + 3, a[0][1] + ra + 10);
+      labels.push([a[2], a[0], ra + 3, 1]);
     });
     /* the column's section at the true twist, seen through actuator 1 on its top, with the
      * column-top frame's x axis */
@@ -169,18 +170,54 @@
     const ax = toPx(rot(q.phi, 1.6 * half, 0));
     ctx.strokeStyle = '#2b3036'; ctx.lineWidth = 1.2; ctx.setLineDash([3, 2]);
     ctx.beginPath(); ctx.moveTo(O[0], O[1]); ctx.lineTo(ax[0], ax[1]); ctx.stroke(); ctx.setLineDash([]);
-    ctx.fillStyle = '#333'; ctx.fillText('column', O[0] - 16, O[1] + scale * half + 14);
     ctx.fillStyle = '#D55E00'; ctx.strokeStyle = '#111'; ctx.lineWidth = 1.5;
     ctx.beginPath(); ctx.arc(C[0], C[1], 6, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
-    ctx.fillStyle = '#333'; ctx.fillText('end effector', C[0] + 9, C[1] - 8);
+    labels.unshift(['end effector', C, 8, 0]);
+    labels.push(['column', O, Math.max(10, scale * half + 4), 4]);
     drawDial(ctx, q.phi);
     drawLegend(ctx);
+    const placed = drawLabels(ctx, labels);
     const eePx = C;
-    view.state = { frame: i, t: T[i], eePx: eePx, ee: toWorld(eePx), A: toWorld(A), B: toWorld(B), phi: q.phi };
+    view.state = { frame: i, t: T[i], eePx: eePx, ee: toWorld(eePx), A: toWorld(A), B: toWorld(B), phi: q.phi,
+      labels: placed };
+  }
+
+  /* Boxes [x0, y0, x1, y1] (canvas px) the overlays take, whatever the frame: the dial
+   * (with its two lines of text below on a twisting column), the legend, the grid's
+   * caption. */
+  const dial = { cx: css - 70, cy: 70, r: 52, text: G.segments !== 0 && !!tw };
+  const overlays = [['dial', [dial.cx - dial.r - 2, dial.cy - dial.r - 2, dial.cx + dial.r + 2,
+    dial.cy + dial.r + (dial.text ? 32 : 2)]],
+    ['legend', [6, 4, 150, 40]], ['caption', [4, css - 20, 170, css - 2]]];
+  const overlap = (a, b) => Math.max(0, Math.min(a[2], b[2]) - Math.max(a[0], b[0])) *
+    Math.max(0, Math.min(a[3], b[3]) - Math.max(a[1], b[1]));
+  /* Each label [text, anchor px, clearance px, preferred place] beside its anchor: at the
+   * preferred of eight places around it (0 right above, 1 right below, 4 below) or the
+   * first after it that covers no overlay, no label placed before it and nothing off the
+   * canvas (else at the place that covers least). Returns [text, box, anchor] of each. */
+  function drawLabels(ctx, labels) {
+    ctx.font = '11px sans-serif'; ctx.fillStyle = '#333';
+    const taken = overlays.map((o) => o[1]), out = [];
+    labels.forEach((l) => {
+      const w = ctx.measureText(l[0]).width, h = 12, d = l[2], x = l[1][0], y = l[1][1];
+      const at = [[x + d, y - d - h], [x + d, y + d], [x - d - w, y - d - h], [x - d - w, y + d],
+        [x - w / 2, y + d], [x - w / 2, y - d - h], [x + d, y - h / 2], [x - d - w, y - h / 2]];
+      let best = null, cost = Infinity;
+      at.slice(l[3]).concat(at.slice(0, l[3])).forEach((p) => {
+        const b = [p[0], p[1], p[0] + w, p[1] + h];
+        const off = (b[0] < 0 || b[1] < 0 || b[2] > css || b[3] > css) ? w * h : 0;
+        const c = taken.reduce((s, t) => s + overlap(b, t), off);
+        if (c < cost) { cost = c; best = b; }
+      });
+      ctx.fillText(l[0], best[0], best[3] - 2);
+      taken.push(best);
+      out.push([l[0], best, l[1]]);
+    });
+    return out;
   }
 
   function drawDial(ctx, phi) {
-    const cx = css - 70, cy = 70, r = 52;
+    const cx = dial.cx, cy = dial.cy, r = dial.r;
     ctx.fillStyle = 'rgba(255,255,255,0.92)'; ctx.strokeStyle = '#333'; ctx.lineWidth = 1.5;
     ctx.beginPath(); ctx.arc(cx, cy, r, 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
     ctx.lineWidth = 1;
@@ -190,7 +227,7 @@
       ctx.lineTo(cx + r * Math.cos(a), cy - r * Math.sin(a)); ctx.stroke();
     }
     ctx.fillStyle = '#333'; ctx.font = '11px sans-serif'; ctx.textAlign = 'center';
-    if (G.segments === 0 || !tw) {
+    if (!dial.text) {
       ctx.fillText('rigid support', cx, cy + 4);
     } else {
       const a = Math.PI / 2 + factor * phi;
@@ -259,8 +296,12 @@
   const summary = el('section', { class: 'summary' }, [el('h2', { text: 'Summary' }),
     el('p', { class: 'note', text: D.metrics.source })]);
   const st = el('table', {}, [el('tr', {}, ['quantity', 'value', 'unit', 'meaning'].map((h) => el('th', { text: h })))]);
-  D.metrics.rows.forEach((r) => st.appendChild(el('tr', {}, [el('td', { class: 'mono', text: r[0] }),
-    el('td', { class: 'num', text: fmt(r[1], 5) }), el('td', { text: r[2] }), el('td', { text: r[3] })])));
+  D.metrics.rows.forEach((r) => {
+    const v = shown(r[2]);
+    st.appendChild(el('tr', {}, [el('td', { class: 'mono', text: r[0] }),
+      el('td', { class: 'num', text: fmt(typeof r[1] === 'number' ? r[1] * v.k : r[1], 5) }),
+      el('td', { text: v.unit }), el('td', { text: r[3] })]));
+  });
   summary.appendChild(st);
   app.appendChild(el('div', { class: 'top' }, [viewer, summary]));
 
@@ -272,7 +313,15 @@
   if (xe && ye && xr && yr) {
     extra.path_error = { unit: 'm', data: xe.map((x, i) => (x === null || xr[i] === null ? null : Math.hypot(x - xr[i], ye[i] - yr[i]))) };
   }
-  const series = (name) => (name in index ? { unit: unitOf(name), data: col(name) } : extra[name] || null);
+  /* a column or derived series in the unit it is shown in (pressures in MPa) */
+  const shownSeries = {};
+  function series(name) {
+    if (name in shownSeries) return shownSeries[name];
+    const s = name in index ? { unit: unitOf(name), data: col(name) } : extra[name] || null;
+    const v = s ? shown(s.unit) : null;
+    return (shownSeries[name] = !s || v.k === 1 ? s
+      : { unit: v.unit, data: s.data.map((x) => (x === null ? null : x * v.k)) });
+  }
   function addChart(container, title, names, removable) {
     const have = names.filter((n) => series(n));
     if (!have.length) return null;
@@ -315,7 +364,7 @@
   plots.appendChild(std);
   const custom = el('div', { class: 'charts' });
   const chooser = el('select', { id: 'hs-columns', multiple: 'multiple', size: 6 });
-  D.columns.forEach((c) => { if (c.name !== 't') chooser.appendChild(el('option', { value: c.name, text: c.name + ' (' + c.unit + ')' + (c.description ? ': ' + c.description : '') })); });
+  D.columns.forEach((c) => { if (c.name !== 't') chooser.appendChild(el('option', { value: c.name, text: c.name + ' (' + shown(c.unit).unit + ')' + (c.description ? ': ' + c.description : '') })); });
   const addBtn = el('button', { type: 'button', id: 'hs-add', text: 'Plot the chosen columns' });
   addBtn.addEventListener('click', () => {
     const names = [...chooser.selectedOptions].map((o) => o.value);
@@ -329,7 +378,7 @@
   const prov = el('section', { class: 'prov' }, [el('h2', { text: 'Provenance' })]);
   prov.appendChild(facts([['record', P.record], ['scenario', P.scenario_name], ['hscara version', P.version], ['commit', P.commit],
     ['command', P.command], ['run date (UTC)', P.date_utc], ['record format', P.record_format || 'none (an older record)'],
-    ['rows', D.rows_total + (D.stride > 1 ? ' (every ' + D.stride + 'th in this page)' : '')],
+    ['rows', D.rows_total + (D.stride > 1 ? ' (every ' + ordinal(D.stride) + ' in this page)' : '')],
     ['arm dimensions', G.source], ['report written by', P.report_generator + ', ' + P.report_date_utc]]));
   const sc = el('details', { id: 'hs-scenario' }, [el('summary', { text: 'Effective scenario (YAML, reads back with hscara run)' }),
     el('pre', { text: D.scenario || 'The record carries no scenario.' })]);
@@ -344,12 +393,13 @@
   /* ------------------------------------------------------------ test hook */
   const tm = /#hs-test=([0-9.eE+,-]+)/.exec(location.hash);
   if (tm) {
-    const out = [];
+    const out = overlays.map((o) => ['overlay'].concat(o[1], [o[0]]).join(' '));
     tm[1].split(',').map(Number).forEach((tq) => {
       slider.value = frameAt(tq + 1e-12);
       slider.dispatchEvent(new Event('input'));
       const s = view.state;
       out.push(['frame', tq, s.frame, s.t, s.ee[0], s.ee[1]].join(' '));
+      s.labels.forEach((l) => out.push(['label', s.frame].concat(l[1].concat(l[2]).map((v) => v.toFixed(1)), [l[0]]).join(' ')));
     });
     setFrame(0);
     const t0 = view.state.t;
@@ -362,6 +412,9 @@
       out.push('plots ' + charts.length);
       charts.forEach((c, k) => out.push(['plot', k, c.u.data[0].length, c.u.series.length - 1,
         inked(c.u, c.stroke)].join(' ')));
+      /* each plot's middle point of its first series as drawn, and its axis' unit */
+      charts.forEach((c, k) => { const mid = c.u.data[0].length >> 1;
+        out.push(['value', k, mid, c.u.data[1][mid], c.u.axes[1].label].join(' ')); });
       result(out);
     }, 500);
   }

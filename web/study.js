@@ -7,7 +7,7 @@
  * number of rows a page (default 50). */
 (function () {
   'use strict';
-  const { PALETTE, el, fmt, ticks, inked, licence, facts, result } = window.hsPage;
+  const { PALETTE, el, fmt, ticks, inked, licence, facts, result, ordinal } = window.hsPage;
   const D = window.hsPage.data();
   const P = D.provenance, C = D.counts;
   const N = D.id.length;
@@ -108,7 +108,7 @@
   const results = el('section', { class: 'table' }, [el('h2', { text: 'Results' }),
     el('p', { class: 'note', text: 'One row per case stored: the varied keys\u2019 values and the kept metrics, in SI units (the unit after each name; - for a ratio or a count). A failed case has no metrics; its message says why. \u221e: does not occur in the run (a tolerance never reached). Click a column\u2019s header to sort by it, again to reverse.' })]);
   if (D.stride > 1)
-    results.appendChild(el('p', { class: 'note warn', text: 'A large study: this page keeps every ' + D.stride + 'th of the ' + D.cases_total + ' cases (' + N + ' rows; hscara report --max-rows sets the limit). The counts above are over every case; hscara results ' + P.database + ' prints them all.' }));
+    results.appendChild(el('p', { class: 'note warn', text: 'A large study: this page keeps every ' + ordinal(D.stride) + ' of the ' + D.cases_total + ' cases (' + N + ' rows; hscara report --max-rows sets the limit). The counts above are over every case; hscara results ' + P.database + ' prints them all.' }));
   results.appendChild(el('div', { class: 'pager' }, [first, prev, where, next, last]));
   results.appendChild(el('div', { class: 'scroll' }, [table]));
   app.appendChild(results);

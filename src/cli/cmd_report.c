@@ -27,43 +27,6 @@ static int has_suffix(const char *s, const char *suf) {
   return n >= m && strcmp(s + n - m, suf) == 0;
 }
 
-/* The command line as typed, for the provenance: from /proc/self/cmdline, which keeps the
- * original words (the option parser reuses the argv array); arguments with spaces or
- * shell characters in single quotes. NULL where /proc is not there. */
-static char *command_line(void) {
-  FILE *f = fopen("/proc/self/cmdline", "rb");
-  if (!f) return NULL;
-  char raw[8192];
-  size_t n = fread(raw, 1, sizeof raw - 1, f);
-  fclose(f);
-  raw[n] = '\0';
-  char *s = malloc(4 * n + 16), *p = s;
-  if (!s) return NULL;
-  p += sprintf(p, "hscara");
-  /* the first word is the program's path: the rest follow it */
-  for (size_t i = strlen(raw) + 1; i < n; i += strlen(raw + i) + 1) {
-    const char *a = raw + i;
-    int quote = a[0] == '\0' || strpbrk(a, " \t\"'$\\;&|<>*?") != NULL;
-    *p++ = ' ';
-    if (quote) *p++ = '\'';
-    for (; *a; ++a) {
-      if (quote && *a == '\'') p += sprintf(p, "'\\''");
-      else *p++ = *a;
-    }
-    if (quote) *p++ = '\'';
-  }
-  *p = '\0';
-  return s;
-}
-
-static char *utc_now(void) {
-  char buf[32];
-  time_t t = time(NULL);
-  struct tm tm;
-  if (!gmtime_r(&t, &tm) || !strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm)) return NULL;
-  return hs_report_strdup(buf);
-}
-
 /* The scenario as YAML, titled with its name (free with free). */
 static char *scenario_text(const hs_experiment_params *p, const char *name) {
   char title[320];
@@ -90,9 +53,15 @@ int hs_cli_report_run(const char *dir, const char *name, const hs_experiment_par
     hs_cli_error("report", "%s", err.msg);
     return HS_EXIT_USAGE;
   }
+  /* the provenance a record of this run carries (hs_write_record_csv's): version, the
+   * build's commit, the command line as typed, the date */
+  char now[32];
+  hs_provenance_now(now, sizeof now);
   rec.version = hs_report_strdup(HS_CLI_VERSION);
-  rec.command = command_line();
-  rec.date_utc = utc_now();
+  rec.commit = hs_report_strdup(hs_commit());
+  const char *command = hs_provenance_command();
+  rec.command = *command ? hs_report_strdup(command) : NULL;
+  rec.date_utc = hs_report_strdup(now);
   rec.scenario_name = hs_report_strdup(name);
   rec.scenario = scenario_text(p, name);
   hs_summary s;
