@@ -1,7 +1,7 @@
 /* Example 1: build the plant from its built-in defaults and integrate it for 0.1 s.
  *
- * The plant (two servo valves, two vane actuators, the arm, the 50-segment torsion
- * column) is built from hs_plant_params_default, put at rest with both joints at 0.3 rad,
+ * The plant (two servo valves, two vane actuators, the arm, the torsion column as its
+ * top twist and two fixed-interface modes) is built from hs_plant_params_default, put at rest with both joints at 0.3 rad,
  * and advanced with hscara's RK4 at the papers' 10 us step with the valve commands at
  * zero. A robot at rest with centred spools and balanced chambers is an equilibrium: no
  * flow, no torque, no motion. The program prints the largest change of any state over
@@ -47,8 +47,9 @@ int main(void) {
       return 1;
     }
 
-  printf("hscara %s: plant with %d states, %d column segments\n", hs_version(), m->nx,
-         m->column.n);
+  char column[64];
+  printf("hscara %s: plant with %d states, column: %s\n", hs_version(), m->nx,
+         hs_column_describe(&m->column, column, sizeof column));
   int worst = 0;
   double worst_rel = 0.0;
   for (int i = 0; i < m->nx; ++i) {
@@ -57,7 +58,7 @@ int main(void) {
     double d = fabs(x[i] - x0[i]) / scale;
     if (d > worst_rel) { worst_rel = d; worst = i; }
   }
-  printf("after %.3g s at rest: theta1 = %.9f rad, theta2 = %.9f rad, pa1 = %.6g Pa\n",
+  printf("after %.3g s at rest: theta1 = %.9f rad, theta2 = %.9f rad, pa1 = %.6g Pa absolute\n",
          steps * dt, x[m->off_q + m->nq - 2], x[m->off_q + m->nq - 1], x[m->off_pa[0]]);
   printf("largest change: %s by %.3g (relative to its scale)\n", m->states[worst].name,
          worst_rel);

@@ -3,7 +3,9 @@
 # scenario is run by both for DURATION seconds (default 0.2) and the data rows of the two
 # records must be identical byte for byte (the shortest round-trip CSV makes that a
 # comparison of every double). hscara contracts no floating-point operation
-# (-ffp-contract=off) and its vectorised loops are element-wise, so any difference is a
+# (-ffp-contract=off; with the default x86-64 flags neither compiler has an FMA to
+# contract into, so the option matters for builds with -march=native or -mfma and for
+# FMA targets) and its vectorised loops are element-wise, so any difference is a
 # compiler-dependent result: the first differing line is printed and the script fails.
 #   scripts/compare_builds.sh HSCARA_A HSCARA_B [DURATION]
 set -euo pipefail

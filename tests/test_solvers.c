@@ -127,7 +127,7 @@ static void test_methods_match_rk4_rig(void **state) {
   methods_vs_rk4("rig-p2", 0.3, 1e-5, 1e-12);
 }
 
-/* the line on the 50-segment column: the first 0.15 s (acceleration and the twist) */
+/* the line on its modal column: the first 0.15 s (acceleration and the twist) */
 static void test_methods_match_rk4_line(void **state) {
   (void)state;
   methods_vs_rk4("line-compensated", 0.15, 1e-5, 1e-5);

@@ -12,8 +12,15 @@
 
 /* No floating-point contraction (a*b+c fused into one rounding) in any hscara source:
  * results must not depend on the compiler or its flags. Clang honours the standard
- * pragma (every hscara file includes this header); GCC ignores it, and the build gives
- * it -ffp-contract=off -mno-fma instead (CMakeLists.txt). */
+ * pragma (every hscara file includes this header; without it Clang contracts wherever
+ * the target has FMA). GCC ignores the pragma: the build passes -ffp-contract=off to
+ * every compile and link step, and where the flags enable FMA (-march=native, -mfma)
+ * it also turns GCC's SLP vectoriser off, which fuses add/sub pairs into vfmaddsub
+ * despite the option (CMakeLists.txt, docs/model.md). FMA instructions stay available
+ * to code that asks for them (no -mno-fma). On baseline x86-64 neither compiler has an
+ * FMA instruction to contract into, so scripts/compare_builds.sh's gcc/clang record
+ * comparison holds there with or without the option; the option is what keeps builds
+ * for FMA targets (-march=native, aarch64) the same. */
 #if defined(__clang__)
 #pragma STDC FP_CONTRACT OFF
 #endif
