@@ -375,6 +375,22 @@ static void test_scenario_errors(void **state) {
   assert_non_null(strstr(err.msg, "/nonexistent/x.yaml: cannot open"));
   assert_int_equal(hs_scenario_resolve("no-such-name", &p, NULL, 0, &err), HS_EINVAL);
   assert_non_null(strstr(err.msg, "unknown scenario 'no-such-name'"));
+
+  /* an assignment's messages start with the given place, or with the key for none */
+  hs_experiment_params_default(&p);
+  assert_int_equal(hs_param_set(&p, "control.joint1.kp=-1", &err), HS_EINVAL);
+  const char *cli = "--set: control.joint1.kp = '-1': out of range";
+  assert_memory_equal(err.msg, cli, strlen(cli));
+  const char *bad[][2] = {{"control.joint1.kp=-1", "control.joint1.kp = '-1': out of range"},
+                          {"control.joint1.kpp=1", "unknown key 'control.joint1.kpp'"},
+                          {"plant=1", "'plant' is a section, not a key"},
+                          {"=1", "'=1': expected key=value"}};
+  for (int k = 0; k < 4; ++k) {
+    assert_int_equal(hs_param_set_where(&p, bad[k][0], NULL, &err), HS_EINVAL);
+    assert_memory_equal(err.msg, bad[k][1], strlen(bad[k][1]));
+    assert_int_equal(hs_param_set_where(&p, bad[k][0], "here", &err), HS_EINVAL);
+    assert_memory_equal(err.msg, "here: ", 6);
+  }
 }
 
 /* ------------------------------------------------------------------ writers */
