@@ -458,6 +458,7 @@ def test_the_readmes_python_example_runs_as_written(tmp_path, monkeypatch):
     """The README's Python block, exactly as written, in a directory with the source tree's
     studies/ and scenarios/: its sweep must be a sweep study (line-gains is an optimisation
     and raised) and each line must work."""
+    pytest.importorskip("pandas")  # the block calls dataframe()
     block = _readme_python_block()
     assert "hscara.sweep(" in block
     for d in ("studies", "scenarios"):
