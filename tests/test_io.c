@@ -316,6 +316,24 @@ static void test_scenario_partial_and_base(void **state) {
   want.traj.line.start[0] = 0.5;
   want.traj.line.start[1] = 0.1;
   assert_true(fields_equal(&p, &want));
+
+  /* `default` (what `hscara list` shows and `run` names a run without a scenario) is a
+   * built-in name everywhere: as a base, and as an argument, whatever directory of that
+   * name the current one holds */
+  hs_experiment_params_default(&want);
+  want.solver.duration = 0.125;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  int rc = hs_scenario_read_string("base: default\nsolver: {duration_s: 0.125}\n", "d.yaml",
+                                   &p, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_true(fields_equal(&p, &want));
+  char name[64] = "";
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  assert_int_equal(hs_scenario_resolve("default", &p, name, sizeof name, &err), HS_OK);
+  hs_experiment_params_default(&want);
+  assert_true(fields_equal(&p, &want));
+  assert_string_equal(name, "default");
 }
 
 static void test_scenario_errors(void **state) {
@@ -357,6 +375,22 @@ static void test_scenario_errors(void **state) {
   assert_non_null(strstr(err.msg, "/nonexistent/x.yaml: cannot open"));
   assert_int_equal(hs_scenario_resolve("no-such-name", &p, NULL, 0, &err), HS_EINVAL);
   assert_non_null(strstr(err.msg, "unknown scenario 'no-such-name'"));
+
+  /* an assignment's messages start with the given place, or with the key for none */
+  hs_experiment_params_default(&p);
+  assert_int_equal(hs_param_set(&p, "control.joint1.kp=-1", &err), HS_EINVAL);
+  const char *cli = "--set: control.joint1.kp = '-1': out of range";
+  assert_memory_equal(err.msg, cli, strlen(cli));
+  const char *bad[][2] = {{"control.joint1.kp=-1", "control.joint1.kp = '-1': out of range"},
+                          {"control.joint1.kpp=1", "unknown key 'control.joint1.kpp'"},
+                          {"plant=1", "'plant' is a section, not a key"},
+                          {"=1", "'=1': expected key=value"}};
+  for (int k = 0; k < 4; ++k) {
+    assert_int_equal(hs_param_set_where(&p, bad[k][0], NULL, &err), HS_EINVAL);
+    assert_memory_equal(err.msg, bad[k][1], strlen(bad[k][1]));
+    assert_int_equal(hs_param_set_where(&p, bad[k][0], "here", &err), HS_EINVAL);
+    assert_memory_equal(err.msg, "here: ", 6);
+  }
 }
 
 /* ------------------------------------------------------------------ writers */

@@ -124,6 +124,10 @@ int hs_param_points_capacity(const hs_param_info *info);
 /* Applies one "dotted.key=value" override (`--set`). A section name ("plant") gets a
  * message listing its keys; a renamed or removed key one naming its replacement. */
 int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err);
+/* The same with where as the messages' prefix (hs_param_set's is "--set"); NULL: none,
+ * the message then starts with the key (the Python package's scenario[key] = value). */
+int hs_param_set_where(hs_experiment_params *p, const char *assignment, const char *where,
+                       hs_error *err);
 
 /* The direct children of a section ("plant" -> "supply_pressure_Pa, ..., valve1.*, ...")
  * written to buf (may be NULL with n = 0); returns their number, 0 if group is no
@@ -193,9 +197,11 @@ int hs_scenario_read_buffer(const char *text, size_t len, const char *name,
                             const hs_scenario_options *opt, hs_experiment_params *p,
                             hs_error *err);
 
-/* Resolves a scenario argument: "-" reads the standard input (name "stdin"); a path to
- * an existing file (or one that contains '/' or ends in .yaml / .yml) is read as a file;
- * anything else must be a preset name. NULL or "" gives the default experiment. name_out
+/* Resolves a scenario argument: "-" reads the standard input (name "stdin"); an argument
+ * that contains '/', ends in .yaml / .yml, or names an existing file that is not a
+ * directory is read as a file; anything else must be a preset name, "default" included
+ * (a directory of that name in the current one does not change that; a directory is
+ * never a scenario file). NULL or "" gives the default experiment. name_out
  * (may be NULL) receives the scenario's name: the preset name, the file's base name
  * without extension, "stdin" or "default". */
 int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out,
