@@ -249,12 +249,133 @@ static void test_final_row_is_sampled(void **state) {
   hs_experiment_free(&b);
 }
 
+/* ---- the user's controller in the loop (loop.h) ---- */
+
+/* rig-p2's P loop written against the public headers: u = Kp (r - theta) from the
+ * instruments, saturated as the built-in PID saturates (control.h) */
+typedef struct user_p {
+  double kp[2];
+  long calls;
+} user_p;
+
+static int user_p_law(void *ctx, const hs_loop_io *io, double u[2]) {
+  user_p *c = ctx;
+  for (int i = 0; i < 2; ++i) {
+    const double e = io->theta_ref[i] - io->sense->theta[i];
+    double v = c->kp[i] * e;
+    u[i] = v > io->command_max[i] ? io->command_max[i] : v < -io->command_max[i] ? -io->command_max[i] : v;
+  }
+  ++c->calls;
+  return 0;
+}
+
+static int user_zero(void *ctx, const hs_loop_io *io, double u[2]) {
+  (void)io;
+  ++*(long *)ctx;
+  u[0] = u[1] = 0.0;
+  return 0;
+}
+
+static const double *records_equal(const hs_record *a, const hs_record *b) {
+  assert_int_equal(a->nrow, b->nrow);
+  for (long k = 0; k < a->nrow * a->ncol; ++k)
+    if (memcmp(&a->data[k], &b->data[k], sizeof(double)) != 0) return &a->data[k];
+  return NULL;
+}
+
+/* A user's P law in place of the built-in one (rig-p2's controller is P only) gives the
+ * built-in run's record bit for bit; a user's zero added to the built-in (the "beside"
+ * mode) leaves a line-full record unchanged; the user's controller is called at every
+ * sample (and once more for the final row). */
+static void test_user_controller(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  p.solver.duration = 0.3;
+  p.control.sample_period = 1e-4;
+  hs_experiment *a = make(&p), *b = make(&p);
+  run_ok(a);
+  user_p c = {{p.control.joint[0].kp, p.control.joint[1].kp}, 0};
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_set_controller(b, user_p_law, &c, HS_LOOP_USER_REPLACE, &err),
+                   HS_OK);
+  run_ok(b);
+  assert_null(records_equal(hs_experiment_record(a), hs_experiment_record(b)));
+  assert_int_equal(c.calls, 3001);
+  hs_experiment_free(&a);
+  hs_experiment_free(&b);
+
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  p.solver.duration = 0.2;
+  a = make(&p);
+  b = make(&p);
+  run_ok(a);
+  long calls = 0;
+  assert_int_equal(hs_experiment_set_controller(b, user_zero, &calls, HS_LOOP_USER_ADD, &err),
+                   HS_OK);
+  run_ok(b);
+  assert_null(records_equal(hs_experiment_record(a), hs_experiment_record(b)));
+  assert_int_equal(calls, 20001);
+  /* continuous evaluation takes no sampled user controller */
+  hs_experiment_free(&b);
+  assert_int_equal(hs_experiment_preset("arm-step", &p), HS_OK);
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  b = make(&p);
+  assert_int_equal(hs_experiment_set_controller(b, user_zero, &calls, HS_LOOP_USER_ADD, &err),
+                   HS_EINVAL);
+  assert_non_null(strstr(err.msg, "continuous"));
+  hs_experiment_free(&a);
+  hs_experiment_free(&b);
+}
+
+/* control.delay_s: the command computed at a sample reaches the valves d samples later.
+ * A user controller that writes a known function of time, f(t) = sin(2 pi 7 t) V, sees the
+ * record's held command u1(t) = f(t - D) (0 before D), sample for sample. */
+static int user_sine(void *ctx, const hs_loop_io *io, double u[2]) {
+  (void)ctx;
+  u[0] = 0.5 * sin(2.0 * HS_PI * 7.0 * io->t);
+  u[1] = 0.0;
+  return 0;
+}
+
+static void test_command_delay(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  p.solver.duration = 0.05;
+  p.control.sample_period = 1e-3;
+  p.solver.output_interval = 1e-3;
+  p.control.delay = 3e-3;
+  hs_experiment *e = make(&p);
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_set_controller(e, user_sine, NULL, HS_LOOP_USER_REPLACE, &err),
+                   HS_OK);
+  run_ok(e);
+  const hs_record *r = hs_experiment_record(e);
+  assert_true(r->nrow > 40);
+  for (long k = 0; k < r->nrow; ++k) {
+    const double t = r->data[k * r->ncol + HS_REC_T];
+    const double want = t < 3e-3 - 1e-12 ? 0.0 : 0.5 * sin(2.0 * HS_PI * 7.0 * (t - 3e-3));
+    assert_rel(r->data[k * r->ncol + HS_REC_U1], want, 1e-9, 1e-12);
+  }
+  hs_experiment_free(&e);
+  /* not a whole number of samples, and continuous evaluation: refused naming the key */
+  p.control.delay = 1.5e-3;
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_EINVAL);
+  assert_non_null(strstr(err.msg, "control.delay_s"));
+  p.control.delay = 1e-3;
+  p.control.evaluation = HS_EVAL_CONTINUOUS;
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_EINVAL);
+  assert_non_null(strstr(err.msg, "control.delay_s"));
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_presets_run),     cmocka_unit_test(test_record_columns),
       cmocka_unit_test(test_column_table),    cmocka_unit_test(test_arm_step_reaches_target),
       cmocka_unit_test(test_sample_and_hold), cmocka_unit_test(test_input_errors),
       cmocka_unit_test(test_final_row_is_sampled),
+      cmocka_unit_test(test_user_controller), cmocka_unit_test(test_command_delay),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -133,6 +133,9 @@ typedef struct hs_control_params {
   hs_setpoint_mode mode;   /* conventional or compensated */
   hs_pid_params joint[2];  /* loop of joint 1 and joint 2 (PD in paper 000, P on the rig) */
   double sample_period;    /* s, controller sample period; 0 = every integration step */
+  double delay;            /* s, computation and transport delay: the command computed at
+                              a sample reaches the valves this long after it (a whole number
+                              of sample periods; 0 = at once); sampled control only */
   int elbow;               /* +1: theta2 >= 0 branch of the IK, -1: theta2 <= 0 */
   double twist_limit;      /* rad, |phi_est| above this is treated as a bad camera
                               sample (set points held, counted); 0 = no limit */

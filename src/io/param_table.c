@@ -294,6 +294,9 @@ static const hs_param_info table[] = {
          "open_loop: no controller, valve commands from control.open_loop.file"),
     DBL("control.sample_period_s", control.sample_period, "s", 0, 1, 0u,
         "controller sample period, a multiple of solver.dt_s; 0 = every step"),
+    DBL("control.delay_s", control.delay, "s", 0, 1, 0u,
+        "computation and transport delay from a sample to its valve command taking effect, a "
+        "whole number of sample periods; 0 = none"),
     ENUM("control.evaluation", control.evaluation, evaluations,
          "sampled: digital controller, output held between samples; continuous: evaluated "
          "inside the derivative (analogue, as the papers' models), its filters and integral "

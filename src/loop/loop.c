@@ -48,6 +48,10 @@ struct hs_loop {
   hs_loop_user_mode user_mode;
   double ref_offset[2];  /* rad, added to the joint references */
   int hold_slow;         /* hs_loop_hold_slow_sources */
+  /* control.delay_s: the commands of the last nd samples, oldest first out */
+  int nd;                /* delay in samples */
+  double *dq;            /* 2 nd doubles: a ring of commands */
+  int dq_head;
   double twist_reading;  /* rad, the twist sensor's held reading */
   int twist_valid;       /* 1 once it has delivered a sample */
   int twist_new;         /* 1 if a new sample arrived at the last controller sample */
@@ -71,6 +75,7 @@ void hs_loop_free(hs_loop **Lp) {
   hs_model_free(&L->m);
   hs_timetable_free(&L->ref_table);
   hs_timetable_free(&L->cmd_table);
+  free(L->dq);
   free(L);
   *Lp = NULL;
 }
@@ -174,6 +179,33 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
     goto fail;
   L->ctl_every = (int)ctl_every;
   L->h = (double)ctl_every * dt;
+  if (!(isfinite(p->control.delay) && p->control.delay >= 0.0 && p->control.delay <= 1.0)) {
+    rc = hs_error_set(err, HS_EINVAL, "control.delay_s = %g s: must be in [0, 1]",
+                      p->control.delay);
+    goto fail;
+  }
+  if (p->control.delay > 0.0) {
+    long nd = 0;
+    const double r = p->control.delay / L->h;
+    nd = (long)floor(r + 0.5);
+    if (fabs(r - (double)nd) > 1e-6 * fmax(1.0, (double)nd)) {
+      rc = hs_error_set(err, HS_EINVAL, "control.delay_s = %g s: must be a whole number of "
+                        "controller sample periods (%g s)", p->control.delay, L->h);
+      goto fail;
+    }
+    if (p->control.evaluation == HS_EVAL_CONTINUOUS) {
+      rc = hs_error_set(err, HS_EINVAL, "control.delay_s = %g s: a delay of whole samples "
+                        "applies to sampled control (control.evaluation = sampled)",
+                        p->control.delay);
+      goto fail;
+    }
+    L->nd = (int)nd;
+    L->dq = calloc((size_t)(2 * L->nd), sizeof(double));
+    if (!L->dq) {
+      rc = hs_error_set(err, HS_ENOMEM, "loop: cannot allocate the command delay");
+      goto fail;
+    }
+  }
   if ((rc = hs_model_create(&p->plant, &L->m, err))) goto fail;
   const hs_model *m = L->m;
   const int scenario = inputs == HS_LOOP_SCENARIO;
@@ -321,6 +353,8 @@ void hs_loop_reset(hs_loop *L) {
   L->twist_reading = 0.0;
   L->twist_valid = 0;
   L->twist_new = 0;
+  if (L->nd) memset(L->dq, 0, sizeof(double) * 2u * (size_t)L->nd);
+  L->dq_head = 0;
 }
 
 /* The reference at t: the scenario's trajectory, or the one given from outside. */
@@ -425,8 +459,7 @@ static int user_sample(hs_loop *L, double t, const hs_control_input *in, double 
   return 0;
 }
 
-int hs_loop_sample(void *loop, double t, const double *x, double u[2]) {
-  hs_loop *L = loop;
+static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
   if (L->inputs == HS_LOOP_VALVES) {
     u[0] = L->ext_u[0];
     u[1] = L->ext_u[1];
@@ -474,6 +507,22 @@ int hs_loop_sample(void *loop, double t, const double *x, double u[2]) {
   }
   hs_controller_update(&L->ctl, &in, u);
   if (L->user_fn) return user_sample(L, t, &in, u);
+  return 0;
+}
+
+int hs_loop_sample(void *loop, double t, const double *x, double u[2]) {
+  hs_loop *L = loop;
+  if (!L->nd) return loop_sample_now(L, t, x, u);
+  /* the delayed command: computed nd samples ago (zero, the valves' null, before) */
+  double now[2] = {u[0], u[1]};
+  int rc = loop_sample_now(L, t, x, now);
+  if (rc) return rc;
+  double *slot = L->dq + 2 * L->dq_head;
+  u[0] = slot[0];
+  u[1] = slot[1];
+  slot[0] = now[0];
+  slot[1] = now[1];
+  L->dq_head = (L->dq_head + 1) % L->nd;
   return 0;
 }
 
@@ -555,7 +604,7 @@ struct loop_fields {
   double cam_q[3];
   double ext_ref[4], ext_desired[2], ext_u[2], ref_offset[2];
   double twist_reading;
-  int twist_valid, twist_new;
+  int twist_valid, twist_new, dq_head;
 };
 
 static size_t sens_ring_bytes(const hs_loop *L) {
@@ -568,7 +617,7 @@ static size_t tws_ring_bytes(const hs_loop *L) {
 size_t hs_loop_mem_size(const hs_loop *L) {
   return sizeof(hs_controller) + sizeof(hs_sensors) + sens_ring_bytes(L) +
          sizeof(hs_twist_sensor) + tws_ring_bytes(L) + sizeof(struct loop_fields) +
-         (L->motion ? hs_motion_mem_size(L->motion) : 0);
+         sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0);
 }
 
 void hs_loop_mem_save(const hs_loop *L, void *buf) {
@@ -595,8 +644,11 @@ void hs_loop_mem_save(const hs_loop *L, void *buf) {
   f.twist_reading = L->twist_reading;
   f.twist_valid = L->twist_valid;
   f.twist_new = L->twist_new;
+  f.dq_head = L->dq_head;
   memcpy(b, &f, sizeof f);
   b += sizeof f;
+  if (L->nd) memcpy(b, L->dq, sizeof(double) * 2u * (size_t)L->nd);
+  b += sizeof(double) * 2u * (size_t)L->nd;
   if (L->motion) hs_motion_mem_save(L->motion, b);
 }
 
@@ -633,6 +685,9 @@ void hs_loop_mem_restore(hs_loop *L, const void *buf) {
   L->twist_reading = f.twist_reading;
   L->twist_valid = f.twist_valid;
   L->twist_new = f.twist_new;
+  L->dq_head = f.dq_head;
+  if (L->nd) memcpy(L->dq, b, sizeof(double) * 2u * (size_t)L->nd);
+  b += sizeof(double) * 2u * (size_t)L->nd;
   if (L->motion) hs_motion_mem_restore(L->motion, b);
 }
 
@@ -641,6 +696,16 @@ int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {
   int n = hs_controller_states(&L->ctl, unit, out, max);
   if (L->motion)
     n += hs_motion_states(L->motion, out + (n < max ? n : max), n < max ? max - n : 0);
+  /* the delayed commands: a delay line of nd samples per valve */
+  for (int k = 0; k < L->nd; ++k)
+    for (int i = 0; i < 2; ++i, ++n) {
+      if (n >= max) continue;
+      hs_state_ref *r = &out[n];
+      snprintf(r->name, sizeof r->name, "delay%d_u%d", k + 1, i + 1);
+      r->unit = unit;
+      r->scale = L->m->valve[i].command_max;
+      r->value = &L->dq[2 * k + i];
+    }
   return n;
 }
 
