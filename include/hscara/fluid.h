@@ -17,7 +17,8 @@ typedef struct hs_fluid_params {
   double bulk_modulus;     /* Pa, liquid plus the compliance of housing and passages,
                               air-free (1.0e9 typical effective value) */
   double air_fraction;     /* -, entrained (undissolved) air volume fraction at
-                              air_ref_pressure; 0 disables the air model */
+                              air_ref_pressure; 0: none (the air released below 1 atm
+                              remains, hs_fluid_bulk_modulus) */
   double air_ref_pressure; /* Pa absolute, where air_fraction is given (1 atm) */
   double polytropic_index; /* -, gas law exponent of the air: 1 isothermal, 1.4 adiabatic */
   double discharge_coeff;  /* -, Cd of sharp-edged spool ports (0.61) */
@@ -35,14 +36,27 @@ typedef struct hs_fluid {
 void hs_fluid_params_default(hs_fluid_params *p);
 int hs_fluid_init(hs_fluid *f, const hs_fluid_params *p, hs_error *err);
 
+/* Free gas that comes out of solution below the saturation pressure HS_P_ATM (gaseous
+ * cavitation), per volume of liquid, as p -> 0 and referred to HS_P_ATM: about 1 % of
+ * the roughly 10 % of air by volume that mineral oil holds dissolved at 1 atm (Merritt
+ * 1967, ch. 2), the share that comes out in a cavitation event of milliseconds when the
+ * release takes of the order of a second. See hs_fluid_bulk_modulus. */
+#define HS_FLUID_AIR_RELEASE 1e-3
+
 /* Effective bulk modulus (Pa) at absolute pressure p (Pa), liquid in series with
  * entrained air that follows p V^n = const:
  *     R(p)   = R0 (p0/p)^(1/n)                      (air-to-liquid volume ratio)
  *     beta_e = beta_l (1 + R) / (1 + R beta_l / (n p))
- * As p -> 0, beta_e -> n p: the chamber's pressure decays exponentially towards 0 Pa abs
- * and never crosses it (a model of gaseous cavitation; Merritt 1967 sec. 2.3 and
- * Manring, Hydraulic Control Systems, ch. 2). The pressure is evaluated through a
- * smooth positive floor so trial states of an ODE solver at p <= 0 stay defined. */
+ * and, below ps = HS_P_ATM, the air released from solution (isothermal, x =
+ * HS_FLUID_AIR_RELEASE; onset smooth so that beta_e and its slope are continuous at ps):
+ *     G(p)   = x (ps - p)^3 / (ps^2 p)
+ *     beta_e = (1 + R + G) / (1/beta_l + R/(n p) - dG/dp)
+ * As p -> 0, beta_e -> p (n p without the release): a chamber's pressure decays
+ * exponentially towards 0 Pa abs and never crosses it, with air_fraction = 0 too
+ * (Merritt 1967 sec. 2.3 and Manring, Hydraulic Control Systems, ch. 2). Above ps
+ * (every built-in scenario's chambers) the released gas is 0. The pressure is evaluated
+ * through a smooth positive floor so trial states of an ODE solver at p <= 0 stay
+ * defined. */
 double hs_fluid_bulk_modulus(const hs_fluid *f, double p);
 
 /* Two-regime orifice law (after Ellman & Piche, ASME J. Dyn. Syst. Meas. Control

@@ -49,8 +49,29 @@ static double positive_floor(double p) {
   return p >= eps ? p : eps * eps / (2.0 * eps - p);
 }
 
+/* Below the saturation pressure (HS_P_ATM) the gas that comes out of solution joins the
+ * entrained air (fluid.h):
+ *   G(p)   = x (ps - p)^3 / (ps^2 p)                       (released gas / liquid volume)
+ *   beta_e = (1 + R + G) / (1/beta + R/(n p) - G'(p))
+ * multiplied through by p^2 so that every term stays finite as p -> 0, where beta_e -> p
+ * (the released gas is isothermal) whatever the entrained air: 0 Pa absolute is a
+ * barrier with air_fraction = 0 too. G and G' vanish at ps with their first derivatives,
+ * so beta_e and its slope are continuous there. */
+static double cavitating_bulk_modulus(const hs_fluid *f, double p) {
+  const double pe = positive_floor(p), b = f->p.bulk_modulus;
+  const double ps = HS_P_ATM, x = HS_FLUID_AIR_RELEASE, d = ps - pe;
+  const double pg = x * d * d * d / (ps * ps);             /* p G(p) */
+  const double sg = x * d * d * (ps + 2.0 * pe) / (ps * ps); /* -p^2 G'(p) */
+  double pr = 0.0;                                          /* p R(p), entrained air */
+  if (f->air_ratio_ref > 0.0)
+    pr = f->inv_n == 1.0 ? f->air_ratio_ref * f->p.air_ref_pressure
+                         : f->air_ratio_ref * pow(f->p.air_ref_pressure / pe, f->inv_n) * pe;
+  return b * pe * (pe + pr + pg) / (pe * pe + b * pr * f->inv_n + b * sg);
+}
+
 /* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
 inline double hs_fluid_bulk_modulus(const hs_fluid *f, double p) {
+  if (p < HS_P_ATM) return cavitating_bulk_modulus(f, p);
   if (f->air_ratio_ref <= 0.0) return f->p.bulk_modulus;
   double pe = positive_floor(p);
   const double b = f->p.bulk_modulus;

@@ -51,9 +51,10 @@ void hs_sim_free(hs_sim *s) {
   s->x_prev = s->lo = s->hi = s->w = s->work = NULL;
 }
 
-/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the air
- * model makes 0 Pa absolute a barrier the exact solution cannot cross (the modulus
- * falls like p), so anything below it beyond rounding is an integration error. */
+/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the gas of
+ * the fluid model (entrained, and released below 1 atm) makes 0 Pa absolute a barrier
+ * the exact solution cannot cross (the modulus falls like p), so anything below it
+ * beyond rounding is an integration error. */
 #define HS_P_NEG_TOL 1e3
 
 /* Physical range of state i (see hs_state_bounds). */
@@ -65,9 +66,9 @@ static void state_range(const hs_model *m, int i, double *lo, double *hi) {
   *hi = HUGE_VAL;
   for (int v = 0; v < 2; ++v) {
     if (i == m->off_pa[v] || i == m->off_pb[v]) {
-      /* without the air model (air_fraction 0) the liquid has no cavitation and may
-       * show tension: then only the magnitude is bounded */
-      *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+      /* the gas released below 1 atm makes 0 Pa absolute a barrier whatever the
+       * entrained air (hs_fluid_bulk_modulus) */
+      *lo = -HS_P_NEG_TOL;
       *hi = p_max;
       return;
     }
@@ -113,7 +114,7 @@ static void state_range(const hs_model *m, int i, double *lo, double *hi) {
     }
   }
   if (i == m->off_supply) { /* the power unit's supply node (absolute pressure) */
-    *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+    *lo = -HS_P_NEG_TOL;
     *hi = p_max;
     return;
   }
