@@ -21,6 +21,7 @@
 
 #include "hscara/hscara.h"
 #include "hscara/study.h"
+#include "../src/study/internal.h"
 #include "testutil.h"
 
 static hs_study g_s;
@@ -298,6 +299,80 @@ static void test_bad_study_files(void **state) {
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; ++i) expect_error(bad[i].text, bad[i].frag);
 }
 
+/* hscara issue 21 item 6: a factorial of 4 keys x 65,536 values is 2^64 cases, which
+ * overflowed the signed count: exit 0 with '0 of 0 cases'. Counted with overflow checks
+ * and refused above the documented limit (10^7), naming the product. */
+static void test_grid_count_overflow(void **state) {
+  (void)state;
+  const int nv[4] = {65536, 65536, 65536, 65536};
+  const double *vals[4] = {NULL, NULL, NULL, NULL};
+  assert_int_equal(hs_design_grid(nv, vals, 4, 0, NULL), -2);
+  const int nv3[3] = {65536, 65536, 65536}; /* 2^48 fits a long: counted exactly */
+  assert_true(hs_design_grid(nv3, vals, 3, 0, NULL) == 281474976710656L);
+  const int over[2] = {2147483647, 2147483647};
+  assert_true(hs_design_grid(over, vals, 2, 0, NULL) == 4611686014132420609L);
+  const int over3[3] = {2147483647, 2147483647, 3};
+  assert_int_equal(hs_design_grid(over3, vals, 3, 0, NULL), -2);
+  static const char *const frag[] = {"t.yaml:4:5", "65536 x 65536 x 65536 x 65536 values",
+                                     "1.845e+19 cases", "more than the 10000000", NULL};
+  expect_error("scenario: rig-p2\ngrid:\n  keys:\n"
+               "    control.joint1.kp: {linspace: [3, 12, 65536]}\n"
+               "    control.joint1.td_s: {linspace: [0, 0.02, 65536]}\n"
+               "    control.joint2.kp: {linspace: [3, 12, 65536]}\n"
+               "    control.joint2.td_s: {linspace: [0, 0.02, 65536]}\n", frag);
+  /* just above the limit, exactly counted */
+  static const char *const frag2[] = {"4000 x 2501 values = 10004000 cases", NULL};
+  expect_error("scenario: rig-p2\ngrid:\n  keys:\n"
+               "    control.joint1.kp: {linspace: [3, 12, 4000]}\n"
+               "    control.joint1.td_s: {linspace: [0, 0.02, 2501]}\n", frag2);
+  /* Morris: trajectories x (keys + 1) points */
+  static const char *const frag3[] = {"5000000 trajectories x 3 points = 15000000 cases", NULL};
+  expect_error("scenario: rig-p2\nmorris:\n  trajectories: 5000000\n  keys:\n"
+               "    control.joint1.kp: {min: 1, max: 10}\n"
+               "    control.joint2.kp: {min: 1, max: 10}\n", frag3);
+}
+
+/* hscara issue 21 item 14: a Monte Carlo study of 10^6 cases took 21 s to read, one
+ * check of every key's value on the base scenario per case. A key's valid values are an
+ * interval, so its extreme values are checked once: a bounded count of checks whatever
+ * the count. And a bad case is still named, the first in case order. */
+static void test_sampled_checks_per_key(void **state) {
+  (void)state;
+  long before = hs_study_value_checks();
+  read_ok("scenario: rig-p2\nmonte_carlo:\n  count: 1000000\n  keys:\n"
+          "    control.joint1.kp: {dist: uniform, min: 3, max: 12}\n"
+          "    plant.fluid.bulk_modulus_Pa: {dist: normal, mean: 1e9, sd: 1e8, min: 5e8}\n");
+  long checks = hs_study_value_checks() - before;
+  print_message("10^6-case Monte Carlo of 2 keys: %ld value checks\n", checks);
+  assert_int_equal(g_s.ncases, 1000000);
+  /* the support's bounds as read (3), then each key's extremes (2 x 2) */
+  assert_true(checks <= 8);
+  /* a normal without truncation on a key that must be > 0: the first negative case, as
+   * the design itself gives it (independent of the check's order) */
+  const char *bad = "scenario: rig-p2\nmonte_carlo:\n  count: 400\n  seed: 5\n  keys:\n"
+                    "    control.joint1.kp: {dist: uniform, min: 3, max: 12}\n"
+                    "    plant.fluid.bulk_modulus_Pa: {dist: normal, mean: 1e9, sd: 5e8}\n";
+  hs_study_key k;
+  memset(&k, 0, sizeof k);
+  k.dist = HS_DIST_NORMAL;
+  k.a = 1e9;
+  k.b = 5e8;
+  k.lo = -INFINITY;
+  k.hi = INFINITY;
+  double *u = malloc(sizeof(double) * 800);
+  assert_non_null(u);
+  hs_design_unit(400, 2, 0, 5, u);
+  long first = -1;
+  for (long i = 0; i < 400 && first < 0; ++i)
+    if (!(hs_design_quantile(&k, u[2 * i + 1]) > 0.0)) first = i;
+  free(u);
+  assert_true(first > 0); /* some cases are good before it: the order matters */
+  char want[64];
+  snprintf(want, sizeof want, "t.yaml:7:5: case %ld: plant.fluid.bulk_modulus_Pa", first);
+  const char *const frag[] = {want, "out of range", NULL};
+  expect_error(bad, frag);
+}
+
 static int teardown(void **state) {
   (void)state;
   hs_study_free(&g_s);
@@ -314,6 +389,8 @@ int main(void) {
       cmocka_unit_test_teardown(test_morris_trajectories, teardown),
       cmocka_unit_test_teardown(test_derived_and_pair_keys, teardown),
       cmocka_unit_test_teardown(test_bad_study_files, teardown),
+      cmocka_unit_test_teardown(test_grid_count_overflow, teardown),
+      cmocka_unit_test_teardown(test_sampled_checks_per_key, teardown),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

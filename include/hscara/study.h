@@ -183,8 +183,9 @@ int hs_study_params_at(const hs_study *s, const double *x, hs_experiment_params 
 /* ---------------------------------------------------------------- designs */
 
 /* Full factorial (zip = 0: the last key varies fastest) or zip (every key the same number
- * of values n): writes the case values into out (ncases x nk) and returns ncases, or -1
- * if zip lengths differ. out may be NULL to count. */
+ * of values n): writes the case values into out (ncases x nk) and returns ncases, -1 if
+ * zip lengths differ (or a key has no value), -2 if the factorial's count exceeds
+ * LONG_MAX. out may be NULL to count. */
 long hs_design_grid(const int *nvalues, const double *const *values, int nk, int zip,
                     double *out);
 /* n samples of nk keys as unit-cube coordinates u in (0, 1): independent uniform, or

@@ -2,6 +2,7 @@
  * trajectories. Pure functions of their arguments and the seed: the same study gives the
  * same cases on every machine (xoshiro256** of the sensor noise, hscara/sense.h). */
 #include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,7 +15,10 @@ long hs_design_grid(const int *nvalues, const double *const *values, int nk, int
   if (nk <= 0) return 0;
   long n = zip ? nvalues[0] : 1;
   for (int k = 0; k < nk; ++k) {
-    if (zip && nvalues[k] != n) return -1;
+    if (nvalues[k] < 1 || (zip && nvalues[k] != n)) return -1;
+    /* the product checked before it is formed: a factorial of a few long value lists
+     * overflows a long (4 keys x 65536 values is 2^64) */
+    if (!zip && n > LONG_MAX / nvalues[k]) return -2;
     if (!zip) n *= nvalues[k];
   }
   if (!out) return n;

@@ -18,4 +18,9 @@ int hs_records_dir(const char *db_path, char *buf, size_t n, hs_error *err);
 int hs_study_read_bounded(const char *text, size_t len, const char *name, const char *dir,
                           long max_cases, hs_study *s, hs_error *err);
 
+/* How many values the study readers have applied to a base scenario to check them, since
+ * the process started (for the test that a sampled study is checked per key, not per
+ * case). */
+long hs_study_value_checks(void);
+
 #endif

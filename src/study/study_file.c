@@ -328,9 +328,13 @@ static int new_key(const sreader *r, const hs_yt_node *kn, hs_study_key **out) {
   return HS_OK;
 }
 
+/* Values applied to the base scenario while reading (hs_study_value_checks). */
+static long g_value_checks;
+
 /* Checks that v (or text) is a valid value of key k on the base scenario. */
 static int check_value(const sreader *r, const hs_study_key *k, const hs_yt_node *at, double v,
                        const char *text) {
+  ++g_value_checks;
   hs_experiment_params p = r->s->base;
   char where[1200];
   where_of(r, at, where, sizeof where);
@@ -771,6 +775,55 @@ static double round_if_int(const hs_study_key *k, double v) {
   return k->target.info && k->target.info->type == HS_PARAM_INT ? floor(v + 0.5) : v;
 }
 
+long hs_study_value_checks(void) { return g_value_checks; }
+
+/* Applies the value of key k in case i to a copy of the base scenario. */
+static int check_case_value(const sreader *r, long i, int k) {
+  const hs_study *s = r->s;
+  ++g_value_checks;
+  const hs_study_key *key = &s->keys[k];
+  hs_experiment_params p = s->base;
+  char where[1200];
+  snprintf(where, sizeof where, "%s:%d:%d: case %ld", r->name, key->line, key->col, i);
+  return hs_study_target_apply(&key->target, key->name, &p, s->cases[i * s->nkeys + k], NULL,
+                               where, r->err);
+}
+
+/* Every value of every sampled case on the base scenario, before anything runs. A key's
+ * valid values are an interval (the registry's or a derived key's range, checked entry by
+ * entry and independently of the other keys: hs_param_parse), so its smallest and its
+ * largest value in the case set stand for all of them: two checks a key, not one per case
+ * (a million-case Monte Carlo took 21 s here). When one of them fails, the cases are
+ * checked in order, so that the message names the first bad case as before. */
+static int check_sampled_cases(const sreader *r) {
+  const hs_study *s = r->s;
+  const int nk = s->nkeys;
+  const long n = s->ncases;
+  int bad = 0;
+  for (int k = 0; k < nk && !bad; ++k) {
+    long ilo = 0, ihi = 0;
+    for (long i = 0; i < n && !bad; ++i) {
+      const double v = s->cases[i * nk + k];
+      if (!isfinite(v)) bad = 1;
+      else if (v < s->cases[ilo * nk + k]) ilo = i;
+      else if (v > s->cases[ihi * nk + k]) ihi = i;
+    }
+    if (!bad && n > 0) {
+      hs_error scratch = {0};
+      sreader quiet = *r;
+      quiet.err = &scratch; /* the message comes from the ordered pass below */
+      bad = check_case_value(&quiet, ilo, k) || check_case_value(&quiet, ihi, k);
+    }
+  }
+  if (!bad) return HS_OK;
+  for (long i = 0; i < n; ++i)
+    for (int k = 0; k < nk; ++k) {
+      int rc = check_case_value(r, i, k);
+      if (rc) return rc;
+    }
+  return HS_OK;
+}
+
 static int generate_cases(const sreader *r) {
   hs_study *s = r->s;
   const int nk = s->nkeys;
@@ -784,12 +837,32 @@ static int generate_cases(const sreader *r) {
       vals[k] = s->keys[k].values;
     }
     n = hs_design_grid(nv, vals, nk, s->zip, NULL);
-    if (n > r->max_cases) return fail(r, NULL, "grid: %ld cases (at most %ld)", n, r->max_cases);
+    if (n < 0 || n > r->max_cases) {
+      /* the count as the product of the value counts, in floating point: it may not fit */
+      char sizes[200] = "";
+      double prod = 1.0;
+      for (int k = 0; k < nk; ++k) {
+        size_t len = strlen(sizes);
+        snprintf(sizes + len, sizeof sizes - len, "%s%d", k ? " x " : "", nv[k]);
+        prod *= nv[k];
+      }
+      if (s->zip) snprintf(sizes, sizeof sizes, "%d (zip)", nv[0]);
+      if (s->zip) prod = nv[0];
+      char count[40];
+      snprintf(count, sizeof count, prod < 1e15 ? "%.0f" : "%.4g", prod);
+      return hs_error_set(r->err, HS_EINVAL, "%.200s:%d:%d: grid: %s values = %s cases: more "
+                          "than the %ld a study may have", r->name, s->keys[0].line,
+                          s->keys[0].col, sizes, count, r->max_cases);
+    }
     s->cases = malloc(sizeof(double) * (size_t)(n * nk));
     if (!s->cases) return hs_error_set(r->err, HS_ENOMEM, "out of memory");
     hs_design_grid(nv, vals, nk, s->zip, s->cases);
   } else {
     n = s->kind == HS_STUDY_MORRIS ? s->count * (nk + 1) : s->count;
+    if (n > r->max_cases) /* count <= max_cases, so Morris's product cannot overflow */
+      return hs_error_set(r->err, HS_EINVAL, "%.200s:%d:%d: morris: %ld trajectories x %d "
+                          "points = %ld cases: more than the %ld a study may have", r->name,
+                          s->keys[0].line, s->keys[0].col, s->count, nk + 1, n, r->max_cases);
     s->cases = malloc(sizeof(double) * (size_t)(n * nk));
     if (!s->cases) return hs_error_set(r->err, HS_ENOMEM, "out of memory");
     if (s->kind == HS_STUDY_MORRIS) hs_design_morris(s->count, nk, s->levels, s->seed, s->cases);
@@ -805,20 +878,8 @@ static int generate_cases(const sreader *r) {
       }
   }
   s->ncases = n;
-  /* every case's values on the base scenario, before anything runs */
-  for (long i = 0; i < n; ++i) {
-    hs_experiment_params p = s->base;
-    for (int k = 0; k < nk; ++k) {
-      const hs_study_key *key = &s->keys[k];
-      if (s->kind == HS_STUDY_GRID) continue; /* grid values were checked one by one */
-      char where[1200];
-      snprintf(where, sizeof where, "%s:%d:%d: case %ld", r->name, key->line, key->col, i);
-      int rc = hs_study_target_apply(&key->target, key->name, &p, s->cases[i * nk + k], NULL,
-                                     where, r->err);
-      if (rc) return rc;
-    }
-  }
-  return HS_OK;
+  /* a grid's values were checked one by one as they were read */
+  return s->kind == HS_STUDY_GRID ? HS_OK : check_sampled_cases(r);
 }
 
 /* ------------------------------------------------ entry points */
