@@ -374,6 +374,133 @@ static void test_negative_pressure_fails(void **state) {
   hs_model_free(&m);
 }
 
+/* (M^-1)[i][i] of a symmetric positive definite n x n matrix (n <= 3), by Gauss-Jordan. */
+static double inverse_diag(int n, double A[3][3], int i) {
+  double a[3][6];
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < 2 * n; ++c) a[r][c] = c < n ? A[r][c] : (c - n == r);
+  for (int k = 0; k < n; ++k) {
+    double piv = a[k][k];
+    for (int c = 0; c < 2 * n; ++c) a[k][c] /= piv;
+    for (int r = 0; r < n; ++r)
+      if (r != k) {
+        double f = a[r][k];
+        for (int c = 0; c < 2 * n; ++c) a[r][c] -= f * a[k][c];
+      }
+  }
+  return a[i][n + i];
+}
+
+static int run_line_full(const char *const *sets, hs_error *err, hs_summary *sum) {
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  assert_int_equal(hs_param_set(&p, "solver.duration_s=0.2", err), HS_OK);
+  for (const char *const *s = sets; *s; ++s) assert_int_equal(hs_param_set(&p, *s, err), HS_OK);
+  hs_experiment *e = NULL;
+  assert_int_equal(hs_experiment_create(&p, &e, err), HS_OK);
+  int rc = hs_experiment_run(e, err);
+  if (sum) hs_experiment_summary(e, sum);
+  hs_experiment_free(&e);
+  return rc;
+}
+
+/* hscara issue 21 item 15: `run line-full --set plant.actuator1.coulomb_N_m=10` failed
+ * with "joint 1 on its oil column has an eigenvalue of 5.51e5 1/s": the cause is the
+ * regularised Coulomb friction, whose slope at w = 0 is Tc / w_reg (10 N m / 1e-3 rad/s).
+ * The mode is named so, with the key that widens it and substeps: auto; the rate agrees
+ * with Tc / w_reg (M^-1)[1][1] of the chain; substeps: auto and a wider w_reg both run. */
+static void test_friction_smoothing_named(void **state) {
+  (void)state;
+  hs_error err = {0};
+  static const char *const fric[] = {"plant.actuator1.coulomb_N_m=10", NULL};
+  int rc = run_line_full(fric, &err, NULL);
+  print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_ESOLVER);
+  assert_non_null(strstr(err.msg, "Coulomb friction smoothing of actuator 1 (coulomb_N_m = 10 "
+                                  "N m, smoothing speed 0.001 rad/s)"));
+  assert_non_null(strstr(err.msg, "solver.substeps: auto"));
+  assert_non_null(strstr(err.msg, "plant.actuator1.friction_reg_speed_rad_s"));
+  assert_null(strstr(err.msg, "oil column"));
+  /* the rate against the chain's inertia: c (M^-1)[1][1], c = Tc / w_reg, between the
+   * rigid-support bound (column top held) and the chain without the column top's own
+   * inertia (which the plant adds to M[0][0]) */
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  p.plant.actuator[0].coulomb = 10.0;
+  hs_model *m = model_from(&p.plant);
+  assert_true(m->compliant);
+  hs_modes md;
+  hs_modes_init(&md, m);
+  double *x = calloc((size_t)m->nx * 4u, sizeof *x);
+  const double th[2] = {0.3, 1.1};
+  hs_model_rest_state(m, th, x);
+  const double u[2] = {0.0, 0.0};
+  hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
+  int n = 0;
+  assert_int_equal(hs_modes_scan(&md, x, u, x + m->nx, &worst, &n, all), 0);
+  assert_int_equal(worst.friction, 1);
+  double M[3][3], h[3];
+  const double q[3] = {0.0, th[0], th[1]}, qd[3] = {0.0, 0.0, 0.0};
+  hs_arm_dynamics(&m->arm, q, qd, M, h);
+  double Ms[3][3] = {{M[1][1], M[1][2], 0}, {M[2][1], M[2][2], 0}, {0, 0, 0}};
+  const double c = 10.0 / p.plant.actuator[0].friction_reg_speed;
+  const double lo = c * inverse_diag(2, Ms, 0), hi = c * inverse_diag(3, M, 1);
+  print_message("friction mode %.4g 1/s, bounds [%.4g, %.4g]\n", worst.rate, lo, hi);
+  assert_true(worst.rate > 0.95 * lo && worst.rate < 1.05 * hi);
+  /* a real eigenvalue: RK4's real-axis limit 2.785 */
+  assert_rel(worst.h_max * worst.rate, 2.785293563405282, 0.05, 0.0);
+  /* on a rigid support the chain is the 2 x 2 block: the rate is c (M^-1)[0][0] itself
+   * (1000 N m over 1e-3 rad/s, well above the oil column's rate) */
+  {
+    hs_plant_params pr;
+    hs_plant_params_default(&pr);
+    pr.column.segments = 0;
+    pr.actuator[0].coulomb = 1000.0;
+    hs_model *mr = model_from(&pr);
+    assert_false(mr->compliant);
+    hs_modes mdr;
+    hs_modes_init(&mdr, mr);
+    double *xr = calloc((size_t)mr->nx * 4u, sizeof *xr);
+    hs_model_rest_state(mr, th, xr);
+    hs_mode_result ar[HS_MODE_MAX_GROUPS + 1], wr;
+    int nr = 0;
+    assert_int_equal(hs_modes_scan(&mdr, xr, u, xr + mr->nx, &wr, &nr, ar), 0);
+    double Mr[3][3], hr[3];
+    hs_arm_dynamics(&mr->arm, q, qd, Mr, hr);
+    double M2[3][3] = {{Mr[1][1], Mr[1][2], 0}, {Mr[2][1], Mr[2][2], 0}, {0, 0, 0}};
+    const double want = 1000.0 / pr.actuator[0].friction_reg_speed * inverse_diag(2, M2, 0);
+    print_message("rigid support: %s %.5g 1/s, c (M^-1)[0][0] = %.5g 1/s\n", wr.name, wr.rate,
+                  want);
+    assert_int_equal(wr.friction, 1);
+    assert_rel(wr.rate, want, 0.02, 0.0);
+    free(xr);
+    hs_model_free(&mr);
+  }
+  hs_model_free(&m);
+  /* without Coulomb friction no mode is named friction */
+  p.plant.actuator[0].coulomb = 0.0;
+  m = model_from(&p.plant);
+  hs_modes_init(&md, m);
+  hs_model_rest_state(m, th, x);
+  assert_int_equal(hs_modes_scan(&md, x, u, x + m->nx, &worst, &n, all), 0);
+  for (int k = 0; k < n; ++k) assert_int_equal(all[k].friction, 0);
+  assert_null(strstr(worst.name, "friction"));
+  free(x);
+  hs_model_free(&m);
+  /* the remedies the message names */
+  static const char *const sub[] = {"plant.actuator1.coulomb_N_m=10", "solver.substeps=auto",
+                                    NULL};
+  hs_summary sum;
+  rc = run_line_full(sub, &err, &sum);
+  if (rc) print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  static const char *const wide[] = {"plant.actuator1.coulomb_N_m=10",
+                                     "plant.actuator1.friction_reg_speed_rad_s=0.003", NULL};
+  rc = run_line_full(wide, &err, &sum);
+  if (rc) print_message("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+}
+
 /* Issue: with spool_wn = 1e6 rad/s the spool reached 1e295 before an error. Now the
  * run stops when the spool leaves 10x its largest commanded position. */
 static void test_spool_bound(void **state) {
@@ -415,6 +542,7 @@ int main(void) {
       cmocka_unit_test(test_heun_column_limit),
       cmocka_unit_test(test_negative_pressure_fails),
       cmocka_unit_test(test_spool_bound),
+      cmocka_unit_test(test_friction_smoothing_named),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -128,7 +128,7 @@ void hs_sim_config_default(hs_sim_config *c);
 /* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
 #define HS_MODE_MAX_STATES 4
 #define HS_MODE_MAX_GROUPS 13 /* 6 per joint, the power unit's supply node */
-#define HS_MODE_NAME_LEN 48
+#define HS_MODE_NAME_LEN 128
 enum { HS_MODE_COIL, HS_MODE_SPOOL, HS_MODE_CHAMBER, HS_MODE_LEAK, HS_MODE_JOINT };
 typedef struct hs_mode_group {
   char name[HS_MODE_NAME_LEN]; /* "valve 1 spool", "chamber 2B", ... */
@@ -150,6 +150,9 @@ typedef struct hs_mode_result {
   double rate;                 /* 1/s, magnitude of the mode's fastest eigenvalue */
   double h_max;                /* s, largest stable step of the checked method (RK4 or
                                   Heun, hs_modes.stages) for it (inf: any) */
+  int friction;                /* 1 or 2: the mode is the regularised Coulomb friction
+                                  of that actuator (its slope Tc / w_reg at w = 0, the
+                                  joint's fastest rate), named so with its keys; 0 none */
 } hs_mode_result;
 /* The groups of a model: coil, spool, each chamber, the chamber pair, each joint; the
  * steps are checked for RK4. */

@@ -299,6 +299,31 @@ double hs_state_nominal(const hs_model *m, int i) {
   return strcmp(u, "Pa") == 0 ? m->p_supply : 1.0;
 }
 
+/* The slope dT_f/dw (N m s/rad) of actuator i's Coulomb and Stribeck friction at speed w:
+ * the regularised sign(w) = tanh(w / w_reg) is steepest at w = 0, Tc / w_reg there. */
+static double coulomb_slope(const hs_actuator_params *p, double w) {
+  if (!(p->coulomb > 0.0 || p->stiction > 0.0)) return 0.0;
+  double level = p->coulomb, dlevel = 0.0;
+  if (p->stiction > p->coulomb) {
+    const double r = w / p->stribeck_speed, e = exp(-r * r);
+    level += (p->stiction - p->coulomb) * e;
+    dlevel = -2.0 * r / p->stribeck_speed * (p->stiction - p->coulomb) * e;
+  }
+  const double th = tanh(w / p->friction_reg_speed);
+  return level * (1.0 - th * th) / p->friction_reg_speed + dlevel * th;
+}
+
+/* A joint's mode (not in its stop) is the friction's regularisation when the joint's
+ * speed feeds back on itself at about the mode's rate (the block's dw'/dw) and the
+ * friction's slope is most of that damping: then the step it needs is set by w_reg. */
+static int friction_dominates(const hs_model *m, const double *x, int i, double jww,
+                              double rate) {
+  const hs_actuator_params *ap = &m->actuator[i].p;
+  const double w = x[m->off_qd + (m->compliant ? 1 : 0) + i];
+  const double cf = coulomb_slope(ap, w);
+  return cf > ap->viscous && -jww >= 0.5 * rate;
+}
+
 int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work,
                   hs_mode_result *worst, int *nresults, hs_mode_result *all) {
   const hs_model *m = md->model;
@@ -339,14 +364,23 @@ int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work
       }
     }
   }
-  hs_mode_result best = {"", 0.0, INFINITY};
+  hs_mode_result best = {"", 0.0, INFINITY, 0};
   int k = 0;
   for (int gi = 0; gi <= md->ngroups; ++gi) {
     hs_mode_result r;
+    r.friction = 0;
     if (gi < md->ngroups) {
       const hs_mode_group *g = &md->group[gi];
       r.h_max = hs_rk_max_stable_step(g->n, J[gi], md->stages, &r.rate);
       hs_mode_group_name(md, g, x, r.name, sizeof r.name);
+      if (g->kind == HS_MODE_JOINT && !hs_joint_in_stop(m, x, g->joint) &&
+          friction_dominates(m, x, g->joint, J[gi][1][1], r.rate)) {
+        const hs_actuator_params *ap = &m->actuator[g->joint].p;
+        r.friction = g->joint + 1;
+        snprintf(r.name, sizeof r.name, "Coulomb friction smoothing of actuator %d "
+                 "(coulomb_N_m = %g N m, smoothing speed %g rad/s)", g->joint + 1,
+                 ap->coulomb, ap->friction_reg_speed);
+      }
     } else {
       if (!m->compliant) break;
       r.rate = hs_column_fastest_rate(&m->column);

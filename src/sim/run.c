@@ -335,13 +335,17 @@ static int substeps_for(double dt, double h_max) {
 
 static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
                     const char *when, hs_error *err) {
+  char widen[160] = "";
+  if (r->friction) /* the step it needs grows in proportion to the smoothing speed */
+    snprintf(widen, sizeof widen, ", widen plant.actuator%d.friction_reg_speed_rad_s (the "
+             "largest stable step grows in proportion)", r->friction);
   return hs_error_set(err, HS_ESOLVER,
                       "simulation unstable at t = %.6g s%s: solver.dt_s = %g s is too long "
                       "for %s: %s has an eigenvalue of magnitude %.3g 1/s (time constant "
                       "%.3g s), the largest stable step is %.3g s; reduce solver.dt_s, set "
-                      "solver.substeps: auto, or use solver.method: %s",
+                      "solver.substeps: auto%s, or use solver.method: %s",
                       t, when, cfg->dt, fixed_name(cfg), r->name, r->rate, 1.0 / r->rate,
-                      r->h_max, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
+                      r->h_max, widen, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
 }
 
 /* The divergence message (the diverged state is in s->rk.xt): the state, its range, the last good value, and the probable
