@@ -428,7 +428,8 @@ endforeach()
 file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c
      src/control/*.c src/traj/*.c)
 add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/modes.c src/sim/scenarios.c
-            src/io/param.c src/io/param_table.c src/fmu/variables.c src/fmu/fmu.c)
+            src/io/param.c src/io/param_table.c src/study/keys.c src/fmu/variables.c
+            src/fmu/fmu.c)
 set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_CODE ON
                       C_VISIBILITY_PRESET hidden)
 target_include_directories(hscara_plant PRIVATE ${PROJECT_SOURCE_DIR}/include

@@ -413,6 +413,79 @@ static void test_records_csv_and_plots(void **state) {
   assert_int_equal(data, 6);
 }
 
+/* The data rows (lines not starting with '#') of a CSV file in the scratch directory. */
+static void data_rows(const char *name, char *out, size_t n) {
+  static char buf[1 << 20];
+  char path[256];
+  snprintf(path, sizeof path, "%s/%s", g_dir, name);
+  slurp(path, buf, sizeof buf);
+  size_t used = 0;
+  out[0] = '\0';
+  for (char *line = strtok(buf, "\n"); line; line = strtok(NULL, "\n")) {
+    if (line[0] == '#') continue;
+    int w = snprintf(out + used, n - used, "%s\n", line);
+    assert_true(w > 0 && (size_t)w < n - used);
+    used += (size_t)w;
+  }
+}
+
+/* hscara issue 21: a study case could not be rerun alone: --keep-records CSVs had no
+ * provenance header, and the study's derived keys were 'unknown key' in `run`. The kept
+ * record now carries a run record's header with the case's effective scenario; that
+ * scenario, and `run --set` with the derived keys, give the kept rows exactly. */
+static void test_kept_record_reruns(void **state) {
+  (void)state;
+  write_file("keep.yaml", "name: keep\nscenario: rig-p2\nset:\n  solver.duration_s: 0.05\n"
+                          "grid:\n  keys:\n    actuators.displacement_m3_rad: [3e-5, 5e-5]\n"
+                          "    valves.rated_flow_m3_s: [4e-4]\nmetrics: [peak_torque1]\n");
+  assert_int_equal(run("", "sweep keep.yaml -o keep.db --keep-records -q"), 0);
+  static char kept[1 << 20], rows[1 << 20];
+  char path[256];
+  snprintf(path, sizeof path, "%s/keep.db.records/case-000001.csv", g_dir);
+  slurp(path, kept, sizeof kept);
+  assert_true(strncmp(kept, "# hscara-record 1\n", 18) == 0);
+  assert_non_null(strstr(kept, "\n# scenario_name: keep-case-000001\n"));
+  assert_non_null(strstr(kept, "\n# command: hscara sweep keep.yaml -o keep.db --keep-records"));
+  assert_non_null(strstr(kept, "\n# scenario_sha256: "));
+  /* the scenario lines, their "#   " removed, as a scenario file (io.h) */
+  const char *sc = strstr(kept, "\n# scenario:\n");
+  assert_non_null(sc);
+  sc += strlen("\n# scenario:\n");
+  snprintf(path, sizeof path, "%s/case1.yaml", g_dir);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  while (strncmp(sc, "#   ", 4) == 0 || strncmp(sc, "#\n", 2) == 0) {
+    const char *nl = strchr(sc, '\n');
+    assert_non_null(nl);
+    if (sc[1] == ' ') fwrite(sc + 4, 1, (size_t)(nl - sc - 3), f);
+    else fputc('\n', f);
+    sc = nl + 1;
+  }
+  fclose(f);
+  data_rows("keep.db.records/case-000001.csv", rows, sizeof rows);
+  static char again[1 << 20];
+  assert_int_equal(run("", "run case1.yaml -o rerun.csv -q"), 0);
+  data_rows("rerun.csv", again, sizeof again);
+  assert_true(strlen(rows) > 1000);
+  assert_string_equal(again, rows);
+  /* the study's key names as --set keys: the same case */
+  int rc = run("", "run rig-p2 --set solver.duration_s=0.05 --set "
+                   "actuators.displacement_m3_rad=5e-5 --set valves.rated_flow_m3_s=4e-4 "
+                   "-o alias.csv -q");
+  if (rc) print_error("%s\n", g_err);
+  assert_int_equal(rc, 0);
+  data_rows("alias.csv", again, sizeof again);
+  assert_string_equal(again, rows);
+  /* and in a scenario file and a study's set: */
+  write_file("alias.yaml", "base: rig-p2\nsolver.duration_s: 0.05\n"
+                           "actuators.displacement_m3_rad: 5e-5\nvalves.rated_flow_m3_s: 4e-4\n");
+  assert_int_equal(run("", "run alias.yaml -o alias2.csv -q"), 0);
+  data_rows("alias2.csv", again, sizeof again);
+  assert_string_equal(again, rows);
+  assert_int_equal(run("", "run rig-p2 --set actuators.displacement_m3_rad=0.5 -q -o x.csv"), 2);
+  expect_err("actuators.displacement_m3_rad = '0.5': out of range; expected (0, 0.01] m^3/rad");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_reference_complete),
@@ -423,6 +496,7 @@ int main(void) {
       cmocka_unit_test(test_other_study_refused),
       cmocka_unit_test(test_bad_study_exit_2),
       cmocka_unit_test(test_records_csv_and_plots),
+      cmocka_unit_test(test_kept_record_reruns),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -70,16 +70,21 @@ int hs_cpu_count(void);
 /* ---------------------------------------------------------------- study cases */
 
 /* The worker side of a study: its parameters, an optional directory to keep each case's
- * record in (case-NNNNNN.csv), and the measured record for identification metrics. */
+ * record in (case-NNNNNN.csv, with the provenance lines of a run's record, its scenario
+ * name STUDY-case-NNNNNN), and the measured record for identification metrics. */
 typedef struct hs_study_runner {
   const hs_study *study;
   const char *records_dir;  /* NULL: no records kept */
 } hs_study_runner;
 /* hs_case_fn for a study: params from cmd->x, create, run, summary, metrics. */
 void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out);
-/* Runs one experiment from parameters into *out (the common part of every case). */
+/* Runs one experiment from parameters into *out (the common part of every case). With
+ * record_path, the record is kept there as `hscara run` writes it, provenance lines
+ * included (hs_write_record_csv): record_name (may be NULL) and the case's complete
+ * effective scenario, so that `hscara run` of those lines reruns the case alone. */
 void hs_case_run_params(const hs_experiment_params *p, const hs_measured *measured,
-                        const char *record_path, hs_case_result *out);
+                        const char *record_path, const char *record_name,
+                        hs_case_result *out);
 
 /* ---------------------------------------------------------------- results database */
 

@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "hscara/io.h"
+#include "../study/internal.h"
 
 const hs_param_info *hs_param_find(const char *key) {
   const int n = hs_param_count();
@@ -535,6 +536,9 @@ int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err)
     /* a command line is today's: an old name fails, naming the new one */
     const hs_param_migration *m = hs_param_migration_find(hs_param_migrations(), key);
     if (m) return hs_param_migration_error(err, "--set", m);
+    /* a study's derived key (both actuators, both valves): a study case reruns as is */
+    int rc = hs_derived_key_set(p, key, eq + 1, "--set", err);
+    if (rc != 1) return rc;
     const char *near = hs_param_nearest(key);
     return hs_error_set(err, HS_EINVAL, "--set: unknown key '%s'%s%s%s", key,
                         near ? " (did you mean '" : "", near ? near : "", near ? "'?)" : "");

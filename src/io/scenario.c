@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 
 #include "hscara/io.h"
+#include "../study/internal.h"
 #include "scenario_node.h"
 #include "yamltree.h"
 
@@ -210,6 +211,15 @@ static int set_key(reader *r, const hs_yt_node *key, const hs_yt_node *val, cons
   const hs_param_info *info = hs_param_find(path);
   if (!info) {
     const hs_param_migration *m = hs_param_migration_find(r->opt->migrations, path);
+    if (!m && val->type == HS_YT_SCALAR) {
+      /* a study's derived key, applied where it stands (keys after it override) */
+      char where[KEY_MAX + 64];
+      where_text(r, key, where, sizeof where);
+      hs_experiment_params scratch = *r->p;
+      int rc = hs_derived_key_set(r->apply ? r->p : &scratch, path, scalar(r, val), where,
+                                  r->err);
+      if (rc != 1) return rc;
+    }
     if (!m) return unknown_key(r, key, path);
     char where[KEY_MAX + 64];
     where_text(r, key, where, sizeof where);

@@ -2,9 +2,11 @@
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
+#include "hscara/handles.h"
 #include "hscara/io.h"
 #include "hscara/sweep.h"
 
@@ -20,8 +22,26 @@ static void fail_case(hs_case_result *out, int status, hs_error *err) {
   snprintf(out->message, sizeof out->message, "%s", err->msg);
 }
 
+/* The case's record with the provenance lines of a run's record: the command (the
+ * sweep's), the name and the case's complete effective scenario, which `hscara run`
+ * reads back to the same rows. */
+static int write_kept_record(const char *path, const char *name, const hs_experiment_params *p,
+                             const hs_record *rec, hs_error *err) {
+  char title[300];
+  snprintf(title, sizeof title, "%.250s", name ? name : "study case");
+  char *scenario = hs_scenario_to_text(p, title);
+  if (!scenario) return hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
+  hs_table t;
+  hs_record_table(rec, &t);
+  const hs_provenance prov = {NULL, name, scenario, NULL};
+  int rc = hs_write_record_csv(path, &t, &prov, err);
+  free(scenario);
+  return rc;
+}
+
 void hs_case_run_params(const hs_experiment_params *p, const hs_measured *measured,
-                        const char *record_path, hs_case_result *out) {
+                        const char *record_path, const char *record_name,
+                        hs_case_result *out) {
   const double t0 = now_s();
   for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
   out->message[0] = '\0';
@@ -41,12 +61,9 @@ void hs_case_run_params(const hs_experiment_params *p, const hs_measured *measur
       s.wall_time = now_s() - t0;
       out->status = HS_CASE_OK;
       hs_study_metrics_of(e, &s, measured, out->metrics);
-      if (record_path) {
-        hs_table t;
-        hs_record_table(hs_experiment_record(e), &t);
-        if (hs_write_csv(record_path, &t, &err) != HS_OK)
-          snprintf(out->message, sizeof out->message, "record not kept: %.400s", err.msg);
-      }
+      if (record_path &&
+          write_kept_record(record_path, record_name, p, hs_experiment_record(e), &err) != HS_OK)
+        snprintf(out->message, sizeof out->message, "record not kept: %.400s", err.msg);
     }
   }
   hs_experiment_free(&e);
@@ -64,8 +81,9 @@ void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) {
     fail_case(out, HS_CASE_INPUT, &err);
     return;
   }
-  char path[4096];
+  char path[4096], name[HS_STUDY_NAME_LEN + 40];
   if (r->records_dir) snprintf(path, sizeof path, "%s/case-%06ld.csv", r->records_dir, cmd->id);
+  snprintf(name, sizeof name, "%s-case-%06ld", s->name, cmd->id);
   hs_case_run_params(&p, s->measured.ncols ? &s->measured : NULL, r->records_dir ? path : NULL,
-                     out);
+                     name, out);
 }

@@ -1,6 +1,7 @@
 /* Study keys: how a varied key's value reaches hs_experiment_params. A key is a registry
  * key (a scalar, or one entry KEY[0] / KEY[1] of a pair), or a derived key that sets
  * several registry fields consistently (both actuators sized together, both valves). */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -8,6 +9,7 @@
 
 #include "hscara/io.h"
 #include "hscara/study.h"
+#include "internal.h"
 
 #define VALVE_MASS 1.0 /* kg: G761-class servo valve on the actuator, not scaled with D_M */
 
@@ -153,4 +155,23 @@ int hs_study_target_apply(const hs_study_target *t, const char *name, hs_experim
   }
   snprintf(full, sizeof full, "[%s, %s]", a, b);
   return hs_param_parse(p, t->info, full, where, err);
+}
+
+int hs_derived_key_set(hs_experiment_params *p, const char *name, const char *text,
+                       const char *where, hs_error *err) {
+  int d = -1;
+  for (int i = 0; i < NDERIVED && d < 0; ++i)
+    if (strcmp(name, k_derived[i].name) == 0) d = i;
+  if (d < 0) return 1;
+  hs_study_target t;
+  if (hs_study_target_find(name, &t, err)) return HS_EINVAL;
+  while (*text == ' ' || *text == '\t') ++text;
+  char *end;
+  errno = 0;
+  double v = strtod(text, &end);
+  while (end && (*end == ' ' || *end == '\t')) ++end;
+  if (end == text || *end || errno == ERANGE || !isfinite(v))
+    return hs_error_set(err, HS_EINVAL, "%s%s%s = '%s': not a number (%s)", where ? where : "",
+                        where ? ": " : "", name, text, k_derived[d].unit);
+  return hs_study_target_apply(&t, name, p, v, NULL, where, err);
 }

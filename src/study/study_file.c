@@ -246,6 +246,19 @@ static int read_scenario(const sreader *r, const hs_yt_node *root) {
     if ((rc = text_of(r, k, k, "set", name, sizeof name))) return rc;
     const hs_param_info *info = hs_param_find(name);
     if (!info) {
+      /* a derived key (both actuators, both valves), as a varied key would set it */
+      const hs_yt_node *v = value_of(r, k);
+      size_t len;
+      const char *text = scalar(r, v, &len);
+      if (text) {
+        char where[1200];
+        where_of(r, v, where, sizeof where);
+        rc = hs_derived_key_set(&s->base, name, text, where, r->err);
+        if (rc != 1) {
+          if (rc) return rc;
+          continue;
+        }
+      }
       const char *near = hs_param_nearest(name);
       return fail(r, k, "set: unknown key '%s'%s%s%s", name, near ? " (did you mean '" : "",
                   near ? near : "", near ? "'?)" : "");
