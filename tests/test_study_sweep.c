@@ -23,6 +23,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "hscara/sweep.h"
 #include "testutil.h"
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -413,6 +414,108 @@ static void test_records_csv_and_plots(void **state) {
   assert_int_equal(data, 6);
 }
 
+/* hscara issue 21: Ctrl-C on a sweep printed nothing (the process died of SIGINT). Now
+ * the first SIGINT, sent to the whole process group as a terminal does, stops it: the
+ * finished cases are stored, none of the running ones is stored as failed, it says how
+ * many are stored and that rerunning resumes, exits 130, leaves no temporary record; the
+ * same command then completes the study with the reference's results. */
+static void test_interrupt_stores_and_resumes(void **state) {
+  (void)state;
+  pid_t pid = fork();
+  assert_true(pid >= 0);
+  if (pid == 0) {
+    setpgid(0, 0); /* its own group, as a shell's foreground job */
+    if (chdir(g_dir) != 0) _exit(99);
+    if (!freopen("/dev/null", "w", stdout) || !freopen("int.err", "w", stderr)) _exit(97);
+    execl(g_bin, g_bin, "sweep", "rig.yaml", "-o", "int.db", "-j", "2", "--keep-records",
+          (char *)NULL);
+    _exit(98);
+  }
+  setpgid(pid, pid);
+  long stored = 0;
+  struct timespec nap = {0, 2000000};
+  for (int i = 0; i < 30000 && stored < 3; ++i) {
+    nanosleep(&nap, NULL);
+    if (exists("int.db")) stored = query_long("int.db", "SELECT count(*) FROM cases");
+  }
+  assert_int_equal(kill(-pid, SIGINT), 0);
+  int st;
+  assert_int_equal(waitpid(pid, &st, 0), pid);
+  char err[4096], path[256];
+  snprintf(path, sizeof path, "%s/int.err", g_dir);
+  slurp(path, err, sizeof err);
+  print_message("%s", err);
+  assert_true(WIFEXITED(st));
+  assert_int_equal(WEXITSTATUS(st), 130);
+  stored = query_long("int.db", "SELECT count(*) FROM cases");
+  assert_true(stored >= 3 && stored < N_RIG);
+  /* every stored case ran to its end: Ctrl-C failed none of them */
+  assert_int_equal(query_long("int.db", "SELECT count(*) FROM cases WHERE status = 'ok'"), stored);
+  char expect[200];
+  snprintf(expect, sizeof expect, "interrupted (SIGINT): %ld of %d cases stored", stored, N_RIG);
+  if (!strstr(err, expect)) print_error("'%s' lacks '%s'\n", err, expect);
+  assert_non_null(strstr(err, expect));
+  snprintf(expect, sizeof expect, "run the same command again to resume (it runs only the %ld "
+           "cases not stored)", N_RIG - stored);
+  assert_non_null(strstr(err, expect));
+  /* one kept record per stored case, no temporary left */
+  assert_int_equal(count_files("int.db.records", ".csv"), (int)stored);
+  assert_int_equal(count_files("int.db.records", ""), (int)stored + 2); /* . and .. */
+  assert_int_equal(run("", "sweep rig.yaml -o int.db -j 2 --keep-records -q"), 0);
+  expect_every_case_once("int.db", N_RIG);
+  expect_same_cases("ref.db", "int.db");
+}
+
+typedef struct progress_log {
+  long calls, planned, last_ran;
+  int stop_after;
+} progress_log;
+
+static int log_progress(void *ctx, const hs_sweep_stats *st) {
+  progress_log *l = ctx;
+  ++l->calls;
+  l->planned = st->planned;
+  l->last_ran = st->ran;
+  return l->stop_after > 0 && st->ran >= l->stop_after;
+}
+
+/* The hook a binding's progress display uses (hs_sweep_options.on_progress): called with
+ * the cases this call plans (--max-cases counted: the ETA's base), and its non-zero
+ * return stops the sweep with what is stored. */
+static void test_progress_hook(void **state) {
+  (void)state;
+  hs_study s;
+  hs_error err = {0};
+  char path[256];
+  snprintf(path, sizeof path, "%s/rig.yaml", g_dir);
+  assert_int_equal(hs_study_read_file(path, &s, &err), HS_OK);
+  hs_sweep_options o;
+  memset(&o, 0, sizeof o);
+  snprintf(path, sizeof path, "%s/hook.db", g_dir);
+  o.db_path = path;
+  o.jobs = 1;
+  o.max_cases = 4;
+  progress_log log = {0, 0, 0, 0};
+  o.on_progress = log_progress;
+  o.progress_ctx = &log;
+  hs_sweep_stats st;
+  assert_int_equal(hs_sweep_run(&s, &o, &st, &err), HS_OK);
+  assert_int_equal(st.planned, 4);
+  assert_int_equal(st.ran, 4);
+  assert_false(st.stopped);
+  assert_true(log.calls >= 4);
+  assert_int_equal(log.planned, 4);
+  /* the rest, stopped by the hook after 2 */
+  o.max_cases = 0;
+  log = (progress_log){0, 0, 0, 2};
+  assert_int_equal(hs_sweep_run(&s, &o, &st, &err), HS_OK);
+  assert_int_equal(st.planned, N_RIG - 4);
+  assert_true(st.stopped);
+  assert_int_equal(st.ran, 2);
+  assert_int_equal(query_long("hook.db", "SELECT count(*) FROM cases"), 6);
+  hs_study_free(&s);
+}
+
 /* The data rows (lines not starting with '#') of a CSV file in the scratch directory. */
 static void data_rows(const char *name, char *out, size_t n) {
   static char buf[1 << 20];
@@ -497,6 +600,8 @@ int main(void) {
       cmocka_unit_test(test_bad_study_exit_2),
       cmocka_unit_test(test_records_csv_and_plots),
       cmocka_unit_test(test_kept_record_reruns),
+      cmocka_unit_test(test_interrupt_stores_and_resumes),
+      cmocka_unit_test(test_progress_hook),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -108,6 +108,16 @@ int hs_db_lookup(hs_study_db *db, long id, hs_case_result *r, double *x, hs_erro
 
 /* ---------------------------------------------------------------- sweeps */
 
+typedef struct hs_sweep_stats hs_sweep_stats;
+/* Called by hs_sweep_run, in the process that owns the database, after every stored case
+ * and at least every 0.25 s while cases run, with the counts so far (st->planned: the
+ * cases this call runs). A non-zero return stops the sweep: no further case is handed
+ * out, the running ones are ended without being stored (a rerun runs them), the
+ * database keeps every case stored so far, st->stopped is set and hs_sweep_run returns
+ * HS_OK. The hook of a progress display (a binding's) and of an interrupt (the tool's
+ * Ctrl-C): a handler sets a flag, the hook returns it. */
+typedef int (*hs_sweep_progress_fn)(void *ctx, const hs_sweep_stats *st);
+
 typedef struct hs_sweep_options {
   const char *db_path;
   int jobs;            /* worker processes (0: hs_cpu_count()) */
@@ -117,12 +127,16 @@ typedef struct hs_sweep_options {
   long max_cases;      /* stop after this many new cases (0: all); for tests and demos */
   hs_exec *exec;       /* NULL: a pool of `jobs` local workers; otherwise the caller's
                           executor (e.g. the tool's MPI ranks), not freed here */
+  hs_sweep_progress_fn on_progress; /* may be NULL (hs_sweep_run only) */
+  void *progress_ctx;  /* its ctx */
 } hs_sweep_options;
 
-typedef struct hs_sweep_stats {
+struct hs_sweep_stats {
   long total, stored_before, ran, failed, input_errors;
   double wall;         /* s */
-} hs_sweep_stats;
+  long planned;        /* cases this call runs: those not stored, at most max_cases */
+  int stopped;         /* 1: on_progress stopped the sweep before the planned cases ran */
+};
 
 /* Runs every case of s (grid, Monte Carlo or Morris) not yet in the database. Returns
  * HS_OK when every case is stored (failed cases included: they are results). */

@@ -56,6 +56,8 @@ class HsSweepOptions(ctypes.Structure):
         ("progress", ctypes.c_int),
         ("max_cases", ctypes.c_long),
         ("exec_", ctypes.c_void_p),
+        ("on_progress", ctypes.c_void_p),  # hs_sweep_progress_fn (SweepProgressFn), or None
+        ("progress_ctx", ctypes.c_void_p),
     ]
 
 
@@ -69,7 +71,14 @@ class HsSweepStats(ctypes.Structure):
         ("failed", ctypes.c_long),
         ("input_errors", ctypes.c_long),
         ("wall", ctypes.c_double),
+        ("planned", ctypes.c_long),
+        ("stopped", ctypes.c_int),
     ]
+
+
+# hs_sweep_progress_fn of sweep.h: int (*)(void *ctx, const hs_sweep_stats *st); a
+# non-zero return stops the sweep (what is stored stays stored)
+SweepProgressFn = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(HsSweepStats))
 
 
 class HsOptResult(ctypes.Structure):

@@ -1,6 +1,7 @@
 /* hscara sweep: every case of a study file into a results database (hscara/sweep.h,
  * docs/studies.md). */
 #define _POSIX_C_SOURCE 200809L
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -57,6 +58,43 @@ static void print_cases(const hs_study *s) {
     }
     printf("\n");
   }
+}
+
+/* Ctrl-C (SIGINT) or SIGTERM during a sweep: the first asks the sweep to stop after
+ * storing what has arrived (hs_sweep_options.on_progress); a second one ends the process
+ * at once, as before (the database is consistent after a kill too). */
+static volatile sig_atomic_t g_stop_signal;
+static struct sigaction g_old_int, g_old_term;
+
+static void on_stop_signal(int sig) {
+  if (g_stop_signal) {
+    sigaction(SIGINT, &g_old_int, NULL);
+    sigaction(SIGTERM, &g_old_term, NULL);
+    raise(sig);
+    return;
+  }
+  g_stop_signal = sig;
+}
+
+static int stop_requested(void *ctx, const hs_sweep_stats *st) {
+  (void)ctx;
+  (void)st;
+  return g_stop_signal != 0;
+}
+
+static void catch_stop_signals(int on) {
+  if (!on) {
+    sigaction(SIGINT, &g_old_int, NULL);
+    sigaction(SIGTERM, &g_old_term, NULL);
+    return;
+  }
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  g_stop_signal = 0;
+  sigaction(SIGINT, &sa, &g_old_int);
+  sigaction(SIGTERM, &sa, &g_old_term);
 }
 
 static int sweep_main(int argc, char **argv) {
@@ -135,10 +173,23 @@ static int sweep_main(int argc, char **argv) {
       status = HS_EXIT_USAGE;
     }
     o.exec = ranks;
+    o.on_progress = stop_requested;
+    catch_stop_signals(1);
+    int run_rc = status == HS_EXIT_OK ? hs_sweep_run(&s, &o, &st, &err) : HS_OK;
+    catch_stop_signals(0);
     if (status != HS_EXIT_OK) {
-    } else if (hs_sweep_run(&s, &o, &st, &err) != HS_OK) {
+    } else if (run_rc != HS_OK) {
       hs_cli_error("sweep", "%s", err.msg);
       status = HS_EXIT_USAGE;
+    } else if (st.stopped) {
+      /* said even with --quiet: the user asked for the stop and must know where it is */
+      fprintf(stderr, "hscara: sweep: %s: interrupted (%s): %ld of %ld cases stored (%ld run "
+              "now, %ld failed), the running ones not; run the same command again to resume "
+              "(it runs only the %ld cases not stored)\n",
+              s.name, g_stop_signal == SIGTERM ? "SIGTERM" : "SIGINT",
+              st.stored_before + st.ran, st.total, st.ran, st.failed + st.input_errors,
+              st.total - st.stored_before - st.ran);
+      status = 128 + (g_stop_signal ? (int)g_stop_signal : SIGINT);
     } else {
       if (!quiet)
         printf("sweep %s: %ld of %ld cases stored (%ld run now%s%s), %ld failed, %ld input "
@@ -196,6 +247,10 @@ const hs_cli_command hs_cmd_sweep = {
     "Under mpirun (hscara built with MPI) rank 0 owns the database and hands cases to the\n"
     "other ranks one at a time; -j is ignored. Read the results with hscara results DB,\n"
     "or with SQL: sqlite3 DB 'SELECT * FROM cases'.\n"
+    "Ctrl-C (or SIGTERM) stops the sweep: the cases that have finished are stored, the\n"
+    "running ones are not, and it says how many are stored; the same command resumes. A\n"
+    "second Ctrl-C ends it at once (what is stored stays stored).\n"
     "exit status: 0 every case stored (failed cases are results), 2 usage or input error\n"
-    "(bad study file, a database of another study, unwritable output).\n",
+    "(bad study file, a database of another study, unwritable output), 130 stopped by\n"
+    "Ctrl-C (143 by SIGTERM).\n",
     sweep_main};

@@ -17,6 +17,7 @@
 #include <sys/prctl.h>
 #endif
 
+#include "hscara/io.h"
 #include "hscara/sweep.h"
 
 typedef struct worker {
@@ -112,6 +113,14 @@ static int spawn(pool *pl, int k, hs_error *err) {
     prctl(PR_SET_PDEATHSIG, SIGKILL); /* the parent killed: workers go too */
 #endif
     signal(SIGPIPE, SIG_DFL);
+    /* the parent decides when a case ends: Ctrl-C at the terminal reaches the whole
+     * process group, and a worker that died of it would store its case as failed. The
+     * parent ends a running case with SIGTERM, which removes the temporary of a record
+     * being written (a handler the parent had for it is not the worker's) */
+    signal(SIGINT, SIG_IGN);
+    signal(SIGTERM, SIG_DFL);
+    signal(SIGHUP, SIG_DFL);
+    hs_io_install_signal_cleanup();
     /* the other workers' pipe ends: a worker must see EOF when the parent goes */
     for (int j = 0; j < pl->n; ++j)
       if (j != k && pl->w[j].pid > 0) {
@@ -242,10 +251,33 @@ static int p_wait(hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err
   }
 }
 
+/* Ends a worker that is running a case: SIGTERM first, so that its signal cleanup
+ * (hs_io_install_signal_cleanup, spawn) removes the temporary of a record it is writing;
+ * SIGKILL after 2 s if it is still there. */
+static void end_busy(worker *w) {
+  kill(w->pid, SIGTERM);
+  for (int i = 0; i < 200; ++i) {
+    int st;
+    pid_t got = waitpid(w->pid, &st, WNOHANG);
+    if (got == w->pid || (got < 0 && errno != EINTR)) {
+      close(w->cmd_fd);
+      close(w->res_fd);
+      w->pid = -1;
+      w->busy = 0;
+      return;
+    }
+    struct timespec nap = {0, 10000000};
+    nanosleep(&nap, NULL);
+  }
+  reap(w, 1, NULL, 0);
+}
+
 static void p_destroy(hs_exec *x) {
   pool *pl = x->impl;
   for (int k = 0; k < pl->n; ++k)
-    if (pl->w[k].pid > 0) reap(&pl->w[k], pl->w[k].busy, NULL, 0);
+    if (pl->w[k].pid > 0 && pl->w[k].busy) end_busy(&pl->w[k]);
+  for (int k = 0; k < pl->n; ++k)
+    if (pl->w[k].pid > 0) reap(&pl->w[k], 0, NULL, 0);
   sigaction(SIGPIPE, &pl->old_pipe, NULL);
   free(pl->w);
   free(pl);

@@ -40,10 +40,13 @@ static void progress_show(progress *p, const char *name, const hs_sweep_stats *s
   p->next = t + 0.25;
   long done = st->stored_before + st->ran;
   double rate = t > p->start ? (double)st->ran / (t - p->start) : 0.0;
-  char eta[32];
-  fmt_duration(rate > 0 ? (double)(st->total - done) / rate : INFINITY, eta, sizeof eta);
-  fprintf(stderr, "\r\033[Ksweep %s: %ld/%ld cases, %ld failed, %.3g cases/s, ETA %s", name, done,
-          st->total, st->failed + st->input_errors, rate, final ? "0 s" : eta);
+  char eta[32], upto[64] = "";
+  /* what this call will run (--max-cases), not the whole study */
+  fmt_duration(rate > 0 ? (double)(st->planned - st->ran) / rate : INFINITY, eta, sizeof eta);
+  if (st->stored_before + st->planned < st->total)
+    snprintf(upto, sizeof upto, " (stopping at %ld)", st->stored_before + st->planned);
+  fprintf(stderr, "\r\033[Ksweep %s: %ld/%ld cases%s, %ld failed, %.3g cases/s, ETA %s", name,
+          done, st->total, upto, st->failed + st->input_errors, rate, final ? "0 s" : eta);
   if (final) fputc('\n', stderr);
   p->shown = 1;
 }
@@ -106,8 +109,9 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
   progress pr = {o->progress, t0, t0, 0};
   long next = 0, limit = o->max_cases > 0 ? o->max_cases : s->ncases;
   long submitted = 0;
+  st->planned = s->ncases - before < limit ? s->ncases - before : limit;
   while (x && rc == HS_OK) {
-    while (x->idle(x) > 0 && submitted < limit) {
+    while (x->idle(x) > 0 && submitted < limit && !st->stopped) {
       while (next < s->ncases && done[next]) ++next;
       if (next >= s->ncases) break;
       hs_case_cmd cmd;
@@ -138,6 +142,12 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
       if (res.status == HS_CASE_INPUT) ++st->input_errors;
     }
     progress_show(&pr, s->name, st, 0);
+    if (o->on_progress && !st->stopped && o->on_progress(o->progress_ctx, st)) {
+      /* the running cases are ended unstored (a rerun runs them): the pool's destroy
+       * ends its workers; a caller's executor is the caller's to end */
+      st->stopped = 1;
+      break;
+    }
   }
   if (pr.on && (st->ran || pr.shown)) progress_show(&pr, s->name, st, 1);
   if (x != o->exec) hs_exec_free(&x);
