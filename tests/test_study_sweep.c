@@ -12,6 +12,7 @@
  *     --plot writes PNG figures with their CSV. */
 #define _POSIX_C_SOURCE 200809L
 #include <dirent.h>
+#include <math.h>
 #include <signal.h>
 #include <sqlite3.h>
 #include <stdarg.h>
@@ -23,6 +24,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "hscara/results.h"
 #include "hscara/sweep.h"
 #include "testutil.h"
 
@@ -466,6 +468,78 @@ static void test_interrupt_stores_and_resumes(void **state) {
   expect_same_cases("ref.db", "int.db");
 }
 
+/* The kept metrics of a database that vary over its ok cases, the machine-dependent
+ * times left out: what the figures are to draw, each of them. */
+static int varying_metrics(const char *db, char names[][96], int cap) {
+  hs_results r;
+  hs_error err = {0};
+  char path[256];
+  snprintf(path, sizeof path, "%s/%s", g_dir, db);
+  assert_int_equal(hs_results_load(path, &r, &err), HS_OK);
+  int n = 0;
+  for (int m = 0; m < r.nmetrics && n < cap; ++m) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (long i = 0; i < r.nrows; ++i) {
+      double v = r.m[i * r.nmetrics + m];
+      if (r.status[i] == HS_CASE_OK && isfinite(v)) lo = fmin(lo, v), hi = fmax(hi, v);
+    }
+    if (lo < hi && strcmp(r.metric[m].name, "wall_time") != 0 &&
+        strcmp(r.metric[m].name, "realtime_factor") != 0)
+      snprintf(names[n++], 96, "%s", r.metric[m].name);
+  }
+  hs_results_free(&r);
+  return n;
+}
+
+/* hscara issue 21: `sweep --plot` drew at most 8 metrics where the docs say each, and a
+ * Monte Carlo's scatter matrix dropped every metric past the sixth. */
+static void test_plots_every_metric(void **state) {
+  (void)state;
+  write_file("allm.yaml", "scenario: rig-p2\nset:\n  solver.duration_s: 0.1\ngrid:\n  keys:\n"
+                          "    control.joint1.kp: [4, 12]\n"
+                          "    plant.supply_pressure_Pa: [12e6, 18e6]\n");
+  assert_int_equal(run("", "sweep allm.yaml -o allm.db --plot allfigs -q"), 0);
+  static char names[HS_STUDY_MAX_METRICS][96];
+  int n = varying_metrics("allm.db", names, HS_STUDY_MAX_METRICS);
+  print_message("grid: %d metrics vary\n", n);
+  assert_true(n > 8);
+  for (int i = 0; i < n; ++i) {
+    char f[256];
+    snprintf(f, sizeof f, "allfigs/%s_vs_control_joint1_kp.png", names[i]);
+    if (!exists(f)) print_error("no figure %s\n", f);
+    assert_true(exists(f));
+    snprintf(f, sizeof f, "allfigs/heat_%s.png", names[i]);
+    assert_true(exists(f));
+  }
+  assert_int_equal(count_files("allfigs", "_vs_control_joint1_kp.png"), n);
+  write_file("allmc.yaml", "scenario: rig-p2\nset:\n  solver.duration_s: 0.1\nmonte_carlo:\n"
+                           "  count: 8\n  keys:\n"
+                           "    control.joint1.kp: {dist: uniform, min: 4, max: 12}\n");
+  assert_int_equal(run("", "sweep allmc.yaml -o allmc.db --plot mcfigs -q"), 0);
+  n = varying_metrics("allmc.db", names, HS_STUDY_MAX_METRICS);
+  assert_true(n > 6);
+  /* every varying metric is a column of one of the scatter matrices' data */
+  static char csv[1 << 16], header[1 << 14];
+  header[0] = '\0';
+  for (int part = 1; part <= (n + 5) / 6; ++part) {
+    char path[256];
+    if (part == 1) snprintf(path, sizeof path, "%s/mcfigs/scatter_matrix.csv", g_dir);
+    else snprintf(path, sizeof path, "%s/mcfigs/scatter_matrix_%d.csv", g_dir, part);
+    slurp(path, csv, sizeof csv);
+    const char *line = csv;
+    while (*line == '#') line = strchr(line, '\n') + 1;
+    size_t len = strcspn(line, "\n"), used = strlen(header);
+    snprintf(header + used, sizeof header - used, ",%.*s,", (int)len, line);
+  }
+  for (int i = 0; i < n; ++i) {
+    char col[100];
+    snprintf(col, sizeof col, ",%s,", names[i]);
+    if (!strstr(header, col)) print_error("metric %s in no scatter matrix (%s)\n", names[i], header);
+    assert_non_null(strstr(header, col));
+  }
+  assert_int_equal(count_files("mcfigs", ".png"), count_files("mcfigs", ".csv"));
+}
+
 typedef struct progress_log {
   long calls, planned, last_ran;
   int stop_after;
@@ -602,6 +676,7 @@ int main(void) {
       cmocka_unit_test(test_kept_record_reruns),
       cmocka_unit_test(test_interrupt_stores_and_resumes),
       cmocka_unit_test(test_progress_hook),
+      cmocka_unit_test(test_plots_every_metric),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -101,14 +101,39 @@ static void range_of(const double *v, long n, long stride, double *lo, double *h
   *hi = b;
 }
 
+/* The x label below the axis, far enough down to clear the exponent PLplot writes
+ * under the numbers ("(x10^-3)"), which pllab's label would overwrite. */
+static void x_label(const char *xl) {
+  if (xl && *xl) plmtex("b", 5.2, 0.5, 0.5, xl);
+}
+
+/* A tick interval of 1, 2 or 5 x 10^k giving at most about 4 intervals over [a, b]: the
+ * numbers of a narrow panel then never run into each other. */
+static double nice_tick(double a, double b) {
+  const double span = fabs(b - a);
+  if (!(span > 0.0) || !isfinite(span)) return 0.0;
+  const double raw = span / 4.0, mag = pow(10.0, floor(log10(raw))), f = raw / mag;
+  return (f <= 1.0 ? 1.0 : f <= 2.0 ? 2.0 : f <= 5.0 ? 5.0 : 10.0) * mag;
+}
+
 static void panel(double x0, double x1, double y0, double y1, const char *xl, const char *yl,
                   const char *title) {
   pladv(0);
-  plvsta();
+  /* room below for the numbers, their exponent and the label under it (x_label) */
+  plvpor(0.22, 0.88, 0.27, 0.88);
   plwind(x0, x1, y0, y1);
   plcol0(1);
-  plbox("bcnst", 0.0, 0, "bcnstv", 0.0, 0);
-  pllab(xl, yl, title);
+  plbox("bcnst", nice_tick(x0, x1), 0, "bcnstv", 0.0, 0);
+  pllab("", yl, title);
+  x_label(xl);
+}
+
+/* A range with 4 % of room on each side, so that points on its edges are drawn whole. */
+static void padded_range(const double *v, long n, double *lo, double *hi) {
+  range_of(v, n, 1, lo, hi);
+  const double d = 0.04 * (*hi - *lo);
+  *lo -= d;
+  *hi += d;
 }
 
 static int is_ok(const hs_results *r, long i, int m) {
@@ -162,8 +187,23 @@ static void grid_lines(plotter *p, int m) {
   slug(r->metric[m].name, ms, sizeof ms);
   slug(r->key[kx].name, ks, sizeof ks);
   snprintf(base, sizeof base, "%s_vs_%s", ms, ks);
+  /* the legend beside the plot: a heading (the second key and its unit) and one value a
+   * line, the figure as wide as they need (about 8 px a character at this size) */
+  char heading[300];
+  size_t chars = 0;
+  if (kl >= 0) {
+    snprintf(heading, sizeof heading, "%.200s (%.60s):", r->key[kl].name, r->key[kl].unit);
+    chars = strlen(heading);
+    for (int l = 0; l < nl; ++l) {
+      char v[64];
+      key_value_text(r, kl, ls[l], v, sizeof v);
+      if (strlen(v) > chars) chars = strlen(v);
+    }
+  }
+  const int margin = kl >= 0 ? (int)(8 * chars) + 50 : 40;
+  const int width = 100 + 640 + margin > 1000 ? 100 + 640 + margin : 1000;
   fig f;
-  if (fig_begin(p, &f, base, 1000, 650, 1, 1)) return;
+  if (fig_begin(p, &f, base, width, 650, 1, 1)) return;
   label(xl, sizeof xl, &r->key[kx]);
   label(yl, sizeof yl, &r->metric[m]);
   snprintf(title, sizeof title, "study %s: %s", r->name, r->metric[m].name);
@@ -174,11 +214,19 @@ static void grid_lines(plotter *p, int m) {
   if (!(lo <= hi)) lo = 0, hi = 1;
   if (hi - lo < 1e-12 * (fabs(lo) + fabs(hi)) + 1e-300) lo -= 0.5 * fabs(lo) + 1e-12, hi += 0.5 * fabs(hi) + 1e-12;
   pladv(0);
-  plvpor(0.1, 0.72, 0.12, 0.9);
-  plwind(xs[0], xs[nx - 1], lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo));
+  plvpor(100.0 / width, 1.0 - (double)margin / width, 0.14, 0.9);
+  const double dx = 0.02 * (xs[nx - 1] - xs[0]);
+  plwind(xs[0] - dx, xs[nx - 1] + dx, lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo));
   plcol0(1);
   plbox("bcnst", 0.0, 0, "bcnstv", 0.0, 0);
-  pllab(xl, yl, title);
+  pllab("", yl, title);
+  x_label(xl);
+  const double line = fmin(0.07, 0.95 / (nl + 1.5)); /* every entry inside the height */
+  if (kl >= 0) {
+    plschr(0.0, 0.7);
+    plmtex("rv", 1.0, 1.0 - 0.5 * line, 0.0, heading);
+    plschr(0.0, 0.9);
+  }
   fprintf(f.csv, "%s,%s%s%s\n", r->key[kx].name, kl >= 0 ? r->key[kl].name : "",
           kl >= 0 ? "," : "", r->metric[m].name);
   for (int l = 0; l < nl; ++l) {
@@ -198,16 +246,13 @@ static void grid_lines(plotter *p, int m) {
     plwidth(2.0);
     if (n > 1) plline(n, px, py);
     plpoin(n, px, py, 17);
-    char leg[200], v[64];
-    if (kl >= 0) {
+    if (kl >= 0) { /* one key alone needs no legend: the title names the metric */
+      char v[64];
       key_value_text(r, kl, ls[l], v, sizeof v);
-      snprintf(leg, sizeof leg, "%.120s = %.40s %.30s", r->key[kl].name, v, r->key[kl].unit);
-    } else {
-      snprintf(leg, sizeof leg, "%s", r->metric[m].name);
+      plschr(0.0, 0.7);
+      plmtex("rv", 1.0, 1.0 - line * (l + 1.5), 0.0, v);
+      plschr(0.0, 0.9);
     }
-    plschr(0.0, 0.7);
-    plmtex("rv", 1.0, 1.0 - 0.07 * (l + 0.5), 0.0, leg);
-    plschr(0.0, 0.9);
   }
   plwidth(1.0);
   fig_end(p, &f);
@@ -265,7 +310,8 @@ static void grid_heat(plotter *p, int m) {
   }
   plcol0(1);
   plbox("bcnst", 0.0, 0, "bcnstv", 0.0, 0);
-  pllab(xl, yl, title);
+  pllab("", yl, title);
+  x_label(xl);
   /* colour bar */
   plvpor(0.86, 0.89, 0.1, 0.9);
   plwind(0.0, 1.0, lo, hi);
@@ -325,12 +371,23 @@ static void mc_histograms(plotter *p, const int *ms, int nm) {
   fig_end(p, &f);
 }
 
+/* Keys against metrics: every key (rows) and up to 6 metrics (columns) a figure,
+ * scatter_matrix.png, then scatter_matrix_2.png ... for the next metrics. */
+#define SCATTER_COLS 6
+static void mc_scatter_part(plotter *p, const int *ms, int nm, int part);
 static void mc_scatter(plotter *p, const int *ms, int nm) {
+  for (int j = 0, part = 1; j < nm; j += SCATTER_COLS, ++part)
+    mc_scatter_part(p, ms + j, nm - j < SCATTER_COLS ? nm - j : SCATTER_COLS, part);
+}
+
+static void mc_scatter_part(plotter *p, const int *ms, int nm, int part) {
   const hs_results *r = p->r;
-  int nk = r->nkeys > 6 ? 6 : r->nkeys;
-  if (nm > 6) nm = 6;
+  const int nk = r->nkeys;
+  char base[64];
+  if (part == 1) snprintf(base, sizeof base, "scatter_matrix");
+  else snprintf(base, sizeof base, "scatter_matrix_%d", part);
   fig f;
-  if (fig_begin(p, &f, "scatter_matrix", 300 * nm + 100, 260 * nk + 80, nm, nk)) return;
+  if (fig_begin(p, &f, base, 320 * nm + 100, 280 * nk + 80, nm, nk)) return;
   fprintf(f.csv, "id");
   for (int k = 0; k < nk; ++k) fprintf(f.csv, ",%s", r->key[k].name);
   for (int j = 0; j < nm; ++j) fprintf(f.csv, ",%s", r->metric[ms[j]].name);
@@ -351,12 +408,13 @@ static void mc_scatter(plotter *p, const int *ms, int nm) {
       for (long i = 0; i < r->nrows; ++i)
         if (is_ok(r, i, m)) px[n] = r->m[i * r->nmetrics + m], py[n++] = r->x[i * r->nkeys + k];
       double x0, x1, y0, y1;
-      range_of(px, n, 1, &x0, &x1);
-      range_of(py, n, 1, &y0, &y1);
+      padded_range(px, n, &x0, &x1);
+      padded_range(py, n, &y0, &y1);
       char xl[300], yl[300], title[300];
       label(xl, sizeof xl, &r->metric[m]);
       label(yl, sizeof yl, &r->key[k]);
-      snprintf(title, sizeof title, "%s", k == 0 && j == 0 ? r->name : "");
+      if (k == 0 && j == 0 && part > 1) snprintf(title, sizeof title, "%s (%d)", r->name, part);
+      else snprintf(title, sizeof title, "%s", k == 0 && j == 0 ? r->name : "");
       panel(x0, x1, y0, y1, k == nk - 1 ? xl : "", j == 0 ? yl : "", title);
       plcol0(2);
       plpoin(n, px, py, 17);
@@ -503,8 +561,8 @@ int hs_study_plot(const char *db_path, const char *dir, const char *const *metri
       ms[nm++] = m;
     }
   } else {
-    /* the kept metrics that vary, up to 8 */
-    for (int m = 0; m < r.nmetrics && nm < 8; ++m) {
+    /* every kept metric that varies (the machine-dependent times left out) */
+    for (int m = 0; m < r.nmetrics && nm < HS_STUDY_MAX_METRICS; ++m) {
       double lo = INFINITY, hi = -INFINITY;
       for (long i = 0; i < r.nrows; ++i)
         if (is_ok(&r, i, m)) lo = fmin(lo, r.m[i * r.nmetrics + m]), hi = fmax(hi, r.m[i * r.nmetrics + m]);
