@@ -207,8 +207,7 @@ static const hs_param_info table[] = {
     DBL("plant.fluid.bulk_modulus_Pa", plant.fluid.bulk_modulus, "Pa", 0, 1e10, GT,
         "effective bulk modulus of the air-free liquid and housing"),
     DBL("plant.fluid.air_fraction", plant.fluid.air_fraction, "-", 0, 0.5, LT,
-        "entrained air volume fraction at air_ref_pressure; 0 = none (the air released "
-        "below 1 atm remains)"),
+        "entrained air volume fraction at air_ref_pressure; 0 = no air model"),
     DBL("plant.fluid.air_ref_pressure_Pa", plant.fluid.air_ref_pressure, "Pa", 0, 1e8, GT,
         "ABSOLUTE pressure where air_fraction is given"),
     DBL("plant.fluid.polytropic_index", plant.fluid.polytropic_index, "-", 1, 1.4, 0u,
