@@ -153,12 +153,50 @@ static void test_table(void **state) {
   assert_int_equal(hs_metric_index("no_such_metric"), -1);
 }
 
+/* hscara issue 21: the run report named max_path_deviation what studies call
+ * max_path_dev; one table now, the report's old names read as aliases; and the planned
+ * move's duration is a metric: for a line, its length over its average speed. */
+static void test_one_name_and_move_duration(void **state) {
+  (void)state;
+  static const char *const pairs[][2] = {
+      {"max_path_deviation", "max_path_dev"},     {"max_dev_x", "max_path_dev_x"},
+      {"max_dev_y", "max_path_dev_y"},            {"max_dx_twist", "max_twist_deflection_x"},
+      {"max_dy_twist", "max_twist_deflection_y"}, {"real_time_factor", "realtime_factor"}};
+  for (size_t i = 0; i < sizeof pairs / sizeof pairs[0]; ++i) {
+    int k = hs_metric_index(pairs[i][1]);
+    assert_true(k >= 0);
+    assert_int_equal(hs_metric_index(pairs[i][0]), k);
+    assert_int_equal(hs_study_metric_index(pairs[i][0]), k);
+  }
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-conventional", &p), HS_OK);
+  p.solver.duration = 0.15;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_OK);
+  assert_int_equal(hs_experiment_run(e, &err), HS_OK);
+  hs_summary sum;
+  hs_experiment_summary(e, &sum);
+  double v[128];
+  assert_true(hs_metric_count() <= 128);
+  hs_summary_metrics(&sum, v);
+  const double len = hypot(p.traj.line.end[0] - p.traj.line.start[0],
+                           p.traj.line.end[1] - p.traj.line.start[1]);
+  print_message("line %.4g m at %.4g m/s: move_duration %.6g s, motion_start %.4g s\n", len,
+                p.traj.line.speed, v[hs_metric_index("move_duration")],
+                v[hs_metric_index("motion_start")]);
+  assert_rel(v[hs_metric_index("move_duration")], len / p.traj.line.speed, 1e-9, 0.0);
+  assert_rel(v[hs_metric_index("motion_start")], p.traj.start_time, 1e-12, 1e-12);
+  hs_experiment_free(&e);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_null_leakage_energy),
       cmocka_unit_test(test_path_error_of_a_still_arm),
       cmocka_unit_test(test_min_pressure_against_record),
       cmocka_unit_test(test_table),
+      cmocka_unit_test(test_one_name_and_move_duration),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

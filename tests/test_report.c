@@ -34,6 +34,7 @@
 #include "hscara/io.h"
 #include "hscara/metrics.h"
 #include "report/record.h"
+#include "report/report.h"
 #include "testutil.h"
 
 static char g_bin[2048];
@@ -650,6 +651,29 @@ static void screenshot(void **state) {
   take_screenshot("rep_study/index.html#page=6", "HSCARA_REPORT_STUDY_SHOT", "1300,1500");
 }
 
+/* hscara issue 21: the report's summary rows were named apart from the metrics table
+ * (max_path_deviation, max_dev_x, ...): now they are the table, in its order, and the
+ * record-computed rows of the same quantities take its names (the record's gauge
+ * pressures reported absolute, as the table's min_chamber_pressure is). */
+static void report_metrics_are_the_table(void **state) {
+  (void)state;
+  assert_true(hs_metric_count() <= HS_REPORT_MAX_METRICS);
+  hs_summary s;
+  memset(&s, 0, sizeof s);
+  s.max_dev = 1.5e-3;
+  s.sim_time = 2.0;
+  hs_report_metric rows[HS_REPORT_MAX_METRICS];
+  int n = hs_report_metrics_from_summary(&s, 4.0, rows);
+  assert_int_equal(n, hs_metric_count());
+  for (int i = 0; i < n; ++i) {
+    assert_string_equal(rows[i].name, hs_metric_at(i)->name);
+    assert_string_equal(rows[i].unit, hs_metric_at(i)->unit);
+  }
+  assert_true(rows[hs_metric_index("max_path_dev")].value == 1.5e-3);
+  assert_rel(rows[hs_metric_index("realtime_factor")].value, 0.5, 1e-15, 0.0);
+  for (int i = 0; i < n; ++i) assert_true(strcmp(rows[i].name, "max_path_deviation") != 0);
+}
+
 int main(void) {
   const char *bin = getenv("HSCARA_BIN");
   snprintf(g_bin, sizeof g_bin, "%s/hscara", bin ? bin : ".");
@@ -676,6 +700,7 @@ int main(void) {
       cmocka_unit_test(report_from_study_capped),
       cmocka_unit_test(study_bad_inputs_leave_no_page),
       cmocka_unit_test(screenshot),
+      cmocka_unit_test(report_metrics_are_the_table),
   };
   int failed = cmocka_run_group_tests(tests, NULL, NULL);
   if (!failed) {

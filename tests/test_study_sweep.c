@@ -540,6 +540,30 @@ static void test_plots_every_metric(void **state) {
   assert_int_equal(count_files("mcfigs", ".png"), count_files("mcfigs", ".csv"));
 }
 
+/* A database started by an hscara with fewer metrics (`metrics: all` grows with the
+ * table: motion_start and move_duration came in with issue 21) is refused on resume
+ * with the metric that differs, not with an SQL error about a missing column. */
+static void test_other_metrics_refused(void **state) {
+  (void)state;
+  write_file("mall.yaml", "scenario: rig-p2\nset:\n  solver.duration_s: 0.02\ngrid:\n"
+                          "  keys:\n    control.joint1.kp: [4, 6, 8]\n");
+  assert_int_equal(run("", "sweep mall.yaml -o mall.db --max-cases 1 -q"), 0);
+  /* as an older hscara wrote it: the table without move_duration */
+  char path[256];
+  snprintf(path, sizeof path, "%s/mall.db", g_dir);
+  sqlite3 *db = NULL;
+  assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+  assert_int_equal(sqlite3_exec(db, "DELETE FROM metrics WHERE name = 'move_duration'", NULL,
+                                NULL, NULL), SQLITE_OK);
+  sqlite3_close(db);
+  assert_int_equal(run("", "sweep mall.yaml -o mall.db -q"), 2);
+  expect_err("mall.db was started with other metrics");
+  expect_err("this study's 'move_duration'");
+  expect_err("use --new");
+  assert_int_equal(run("", "sweep mall.yaml -o mall.db --new -q"), 0);
+  expect_every_case_once("mall.db", 3);
+}
+
 typedef struct progress_log {
   long calls, planned, last_ran;
   int stop_after;
@@ -677,6 +701,7 @@ int main(void) {
       cmocka_unit_test(test_interrupt_stores_and_resumes),
       cmocka_unit_test(test_progress_hook),
       cmocka_unit_test(test_plots_every_metric),
+      cmocka_unit_test(test_other_metrics_refused),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

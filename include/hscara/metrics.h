@@ -22,7 +22,9 @@ typedef struct hs_metric_info {
 int hs_metric_count(void);
 /* NULL when i is out of range. */
 const hs_metric_info *hs_metric_at(int i);
-/* Index of the metric called name, or -1. */
+/* Index of the metric called name, or -1. The names the run report used before it took
+ * this table's (max_path_deviation, max_dev_x, max_dev_y, max_dx_twist, max_dy_twist,
+ * real_time_factor) are read as the metrics they named. */
 int hs_metric_index(const char *name);
 
 /* Every metric of s in table order into values[hs_metric_count()]. A quantity that does

@@ -13,6 +13,7 @@
 #include <time.h>
 
 #include "hscara/io.h"
+#include "hscara/metrics.h"
 #include "io/outfile.h"
 #include "report/page.h"
 
@@ -322,37 +323,27 @@ int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
 #define ROW(nm, v, u, d) (out[n++] = (hs_report_metric){nm, v, u, d})
 
 int hs_report_metrics_from_summary(const hs_summary *s, double wall, hs_report_metric *out) {
+  /* the metrics table (hscara/metrics.h): the names, units and descriptions of
+   * `run --summary json` and of the studies */
+  hs_summary sw = *s;
+  sw.wall_time = wall > 0.0 ? wall : 0.0;
+  double v[HS_REPORT_MAX_METRICS];
+  const int nt = hs_metric_count();
+  if (nt > HS_REPORT_MAX_METRICS) return 0; /* tests/test_report.c checks that it fits */
+  hs_summary_metrics(&sw, v);
   int n = 0;
-  ROW("max_twist", s->max_twist, "rad", "largest |column twist|");
-  ROW("max_twist_time", s->max_twist_time, "s", "when the twist was largest");
-  ROW("max_path_deviation", s->max_dev, "m", "largest |EE - desired point|");
-  ROW("max_dev_x", s->max_dev_x, "m", "largest |x_ee - x_ref|");
-  ROW("max_dev_y", s->max_dev_y, "m", "largest |y_ee - y_ref|");
-  ROW("max_dx_twist", s->max_dx_twist, "m", "largest EE x deflection caused by the twist");
-  ROW("max_dy_twist", s->max_dy_twist, "m", "largest EE y deflection caused by the twist");
-  for (int i = 0; i < 2; ++i) {
-    ROW(i ? "peak_torque2" : "peak_torque1", s->peak_torque[i], "N m",
-        i ? "largest |hydraulic torque|, joint 2" : "largest |hydraulic torque|, joint 1");
-    ROW(i ? "peak_torque2_time" : "peak_torque1_time", s->peak_torque_time[i], "s",
-        "when that torque was reached");
-    ROW(i ? "peak_joint_speed2" : "peak_joint_speed1", s->peak_joint_speed[i], "rad/s",
-        i ? "largest |joint 2 speed|" : "largest |joint 1 speed|");
+  for (int i = 0; i < nt; ++i) {
+    const hs_metric_info *m = hs_metric_at(i);
+    ROW(m->name, v[i], m->unit, m->description);
   }
-  ROW("peak_ee_speed", s->peak_ee_speed, "m/s", "largest end-effector speed");
-  ROW("avg_ee_speed", s->avg_ee_speed, "m/s", "EE path length over the motion time");
-  ROW("motion_start", s->motion_start, "s", "when the reference starts to move");
-  ROW("t_reach", s->t_reach < 0 ? INFINITY : s->t_reach, "s",
-      "after motion start: first time within tolerance");
-  ROW("t_settle", s->t_settle < 0 ? INFINITY : s->t_settle, "s",
-      "after motion start: within tolerance from then on");
-  ROW("final_error_pos", s->final_error_pos, "m", "|EE - final desired point| at the end");
-  ROW("ik_failures", (double)s->ik_failures, "-", "controller samples with an unreachable "
-                                                  "modified set point");
-  ROW("steps", (double)s->steps, "-", "integrator steps");
-  ROW("sim_time", s->sim_time, "s", "simulated time");
-  if (wall > 0.0)
-    ROW("real_time_factor", s->sim_time / wall, "-", "simulated time over wall time");
   return n;
+}
+
+/* A row of a quantity the metrics table has, computed here: its name, unit and
+ * description from the table. */
+static void table_row(hs_report_metric *out, int *n, const char *name, double v) {
+  const hs_metric_info *m = hs_metric_at(hs_metric_index(name));
+  out[(*n)++] = (hs_report_metric){m->name, v, m->unit, m->description};
 }
 
 int hs_report_metrics_from_record(const hs_recfile *r, hs_report_metric *out) {
@@ -392,7 +383,7 @@ int hs_report_metrics_from_record(const hs_recfile *r, hs_report_metric *out) {
       if (d > worst) worst = d;
       sum2 += d * d;
     }
-    ROW("max_path_deviation", worst, "m", "largest |EE - desired point|");
+    table_row(out, &n, "max_path_dev", worst);
     ROW("rms_path_error", sqrt(sum2 / (double)nr), "m", "RMS of |EE - desired point| over "
                                                          "the record's rows");
     ROW("final_error_pos", hypot(x[nr - 1] - xr[nr - 1], y[nr - 1] - yr[nr - 1]), "m",
@@ -407,7 +398,8 @@ int hs_report_metrics_from_record(const hs_recfile *r, hs_report_metric *out) {
     for (long i = 0; i < nr; ++i)
       if (v[i] < pmin) pmin = v[i];
   }
-  if (isfinite(pmin)) ROW("min_chamber_pressure", pmin, "Pa", "lowest chamber pressure, gauge");
+  /* the record's pressures are gauge; the metric, as the table says, absolute */
+  if (isfinite(pmin)) table_row(out, &n, "min_chamber_pressure", pmin + HS_P_ATM);
   ROW("duration", t[nr - 1] - t[0], "s", "time spanned by the record");
   return n;
 }

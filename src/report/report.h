@@ -32,7 +32,7 @@ typedef struct hs_report_metric {
   const char *description; /* one line */
 } hs_report_metric;
 
-#define HS_REPORT_MAX_METRICS 48
+#define HS_REPORT_MAX_METRICS 64
 
 typedef enum hs_report_kind {
   HS_REPORT_RUN = 0,       /* one record (a run or a record file) */
@@ -65,7 +65,9 @@ int hs_report_available(void);
 /* Writes dir/index.html (dir is created if needed), atomically: an error leaves no page. */
 int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err);
 
-/* Summary rows from a run's summary (values in SI, units stated). Returns the count. */
+/* Summary rows from a run's summary: every metric of the metrics table (hscara/metrics.h:
+ * the names of `run --summary json` and of the studies), values in SI. Returns the
+ * count. */
 int hs_report_metrics_from_summary(const hs_summary *s, double wall_time,
                                    hs_report_metric *out);
 /* Summary rows computed from a record's columns alone (the quantities that need no

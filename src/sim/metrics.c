@@ -57,6 +57,10 @@ static const metric_row k_metrics[] = {
                              "that time"},
      F(avg_ee_speed), M_DOUBLE},
     {{"path_length", "m", "EE path length used for avg_ee_speed"}, F(path_length), M_DOUBLE},
+    {{"motion_start", "s", "when the reference starts to move"}, F(motion_start), M_DOUBLE},
+    {{"move_duration", "s", "duration of the planned Cartesian move (a line's length / speed, "
+                            "a planned move's time); 0 for a joint-space reference"},
+     F(ref_duration), M_DOUBLE},
     {{"t_reach", "s", "after motion start: first time within the settling tolerance (inf: "
                       "never)"},
      F(t_reach), M_TIME},
@@ -100,10 +104,22 @@ const hs_metric_info *hs_metric_at(int i) {
   return i >= 0 && i < NMETRICS ? &k_metrics[i].info : NULL;
 }
 
+/* Names the run report used for the same quantities before it took this table's: still
+ * read (a study file, an objective) as the metric they named. */
+static const struct {
+  const char *old, *name;
+} k_aliases[] = {
+    {"max_path_deviation", "max_path_dev"},     {"max_dev_x", "max_path_dev_x"},
+    {"max_dev_y", "max_path_dev_y"},            {"max_dx_twist", "max_twist_deflection_x"},
+    {"max_dy_twist", "max_twist_deflection_y"}, {"real_time_factor", "realtime_factor"},
+};
+
 int hs_metric_index(const char *name) {
   if (!name) return -1;
   for (int i = 0; i < NMETRICS; ++i)
     if (strcmp(k_metrics[i].info.name, name) == 0) return i;
+  for (size_t a = 0; a < sizeof k_aliases / sizeof k_aliases[0]; ++a)
+    if (strcmp(k_aliases[a].old, name) == 0) return hs_metric_index(k_aliases[a].name);
   return -1;
 }
 

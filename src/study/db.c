@@ -208,6 +208,33 @@ static int first_diff_line(const char *a, const char *b) {
   return line;
 }
 
+/* The kept metrics must be the database's, in order: `metrics: all` keeps every metric of
+ * the hscara that reads the study, and a newer one has more (its cases could not be
+ * stored in the old columns). 1 if they are. */
+static int check_metrics(hs_study_db *d, hs_error *err) {
+  const hs_study *s = d->s;
+  sqlite3_stmt *st;
+  if (sqlite3_prepare_v2(d->db, "SELECT name FROM metrics ORDER BY idx", -1, &st, NULL) !=
+      SQLITE_OK)
+    return db_error(d, err, "read metrics");
+  int i = 0, rc = 1;
+  for (; rc == 1 && sqlite3_step(st) == SQLITE_ROW; ++i) {
+    const char *have = (const char *)sqlite3_column_text(st, 0);
+    const char *want = i < s->nmetrics ? hs_study_metric_name(s->metrics[i]) : NULL;
+    if (!have || !want || strcmp(have, want) != 0)
+      rc = hs_error_set(err, HS_EINVAL, "%s was started with other metrics (its metric %d is "
+                        "'%s', this study's '%s'; `metrics: all` grows when hscara gains "
+                        "metrics): use --new to start afresh, or another -o", d->path, i + 1,
+                        have ? have : "?", want ? want : "(none)");
+  }
+  sqlite3_finalize(st);
+  if (rc == 1 && i != s->nmetrics)
+    rc = hs_error_set(err, HS_EINVAL, "%s was started with %d metrics, this study keeps %d "
+                      "(`metrics: all` grows when hscara gains metrics): use --new to start "
+                      "afresh, or another -o", d->path, i, s->nmetrics);
+  return rc;
+}
+
 /* 1: the database holds this study; 0: it is empty (no study table); < 0: error. */
 static int check_identity(hs_study_db *d, hs_error *err) {
   sqlite3_stmt *st;
@@ -257,7 +284,7 @@ static int check_identity(hs_study_db *d, hs_error *err) {
                       "may differ; use --new to start afresh", d->path, ver ? ver : "?",
                       HS_VERSION);
   sqlite3_finalize(st);
-  return rc;
+  return rc == 1 ? check_metrics(d, err) : rc;
 }
 
 static int prepare_statements(hs_study_db *d, hs_error *err) {
