@@ -87,21 +87,28 @@ static hs_model *model_from(const hs_plant_params *p) {
   return m;
 }
 
+/* Every mode of m at rest at joint angles th, valves closed; x: 4 nx doubles. */
+static void scan_at_rest(const hs_model *m, const double th[2], double *x,
+                         hs_mode_result all[HS_MODE_MAX_GROUPS + 1], int *n,
+                         hs_mode_result *worst) {
+  hs_modes md;
+  hs_modes_init(&md, m);
+  hs_model_rest_state(m, th, x);
+  const double u[2] = {0.0, 0.0};
+  assert_int_equal(hs_modes_scan(&md, x, u, x + m->nx, worst, n, all), 0);
+}
+
 static void test_spool_mode_rate(void **state) {
   (void)state;
   hs_plant_params p;
   hs_plant_params_default(&p);
   p.column.segments = 0;
   hs_model *m = model_from(&p);
-  hs_modes md;
-  hs_modes_init(&md, m);
   double *x = calloc((size_t)m->nx * 4u, sizeof *x);
   const double th[2] = {0.0, 1.0};
-  hs_model_rest_state(m, th, x);
-  const double u[2] = {0.0, 0.0};
   hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
   int n = 0;
-  assert_int_equal(hs_modes_scan(&md, x, u, x + m->nx, &worst, &n, all), 0);
+  scan_at_rest(m, th, x, all, &n, &worst);
   const double wn = p.valve[0].spool_wn, z = p.valve[0].spool_zeta;
   const double fast = wn * (z + sqrt(z * z - 1.0)); /* overdamped: both roots real */
   int found = 0;
@@ -429,15 +436,11 @@ static void test_friction_smoothing_named(void **state) {
   p.plant.actuator[0].coulomb = 10.0;
   hs_model *m = model_from(&p.plant);
   assert_true(m->compliant);
-  hs_modes md;
-  hs_modes_init(&md, m);
   double *x = calloc((size_t)m->nx * 4u, sizeof *x);
   const double th[2] = {0.3, 1.1};
-  hs_model_rest_state(m, th, x);
-  const double u[2] = {0.0, 0.0};
   hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
   int n = 0;
-  assert_int_equal(hs_modes_scan(&md, x, u, x + m->nx, &worst, &n, all), 0);
+  scan_at_rest(m, th, x, all, &n, &worst);
   assert_int_equal(worst.friction, 1);
   double M[3][3], h[3];
   const double q[3] = {0.0, th[0], th[1]}, qd[3] = {0.0, 0.0, 0.0};
@@ -458,13 +461,10 @@ static void test_friction_smoothing_named(void **state) {
     pr.actuator[0].coulomb = 1000.0;
     hs_model *mr = model_from(&pr);
     assert_false(mr->compliant);
-    hs_modes mdr;
-    hs_modes_init(&mdr, mr);
     double *xr = calloc((size_t)mr->nx * 4u, sizeof *xr);
-    hs_model_rest_state(mr, th, xr);
     hs_mode_result ar[HS_MODE_MAX_GROUPS + 1], wr;
     int nr = 0;
-    assert_int_equal(hs_modes_scan(&mdr, xr, u, xr + mr->nx, &wr, &nr, ar), 0);
+    scan_at_rest(mr, th, xr, ar, &nr, &wr);
     double Mr[3][3], hr[3];
     hs_arm_dynamics(&mr->arm, q, qd, Mr, hr);
     double M2[3][3] = {{Mr[1][1], Mr[1][2], 0}, {Mr[2][1], Mr[2][2], 0}, {0, 0, 0}};
@@ -480,9 +480,7 @@ static void test_friction_smoothing_named(void **state) {
   /* without Coulomb friction no mode is named friction */
   p.plant.actuator[0].coulomb = 0.0;
   m = model_from(&p.plant);
-  hs_modes_init(&md, m);
-  hs_model_rest_state(m, th, x);
-  assert_int_equal(hs_modes_scan(&md, x, u, x + m->nx, &worst, &n, all), 0);
+  scan_at_rest(m, th, x, all, &n, &worst);
   for (int k = 0; k < n; ++k) assert_int_equal(all[k].friction, 0);
   assert_null(strstr(worst.name, "friction"));
   free(x);

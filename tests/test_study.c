@@ -148,16 +148,22 @@ static void test_latin_hypercube_strata(void **state) {
   }
 }
 
-static void test_distribution_moments(void **state) {
-  (void)state;
-  /* normal quantiles, A&S table 26.5 */
+/* An untruncated normal key of mean a and standard deviation b. */
+static hs_study_key normal_key(double a, double b) {
   hs_study_key k;
   memset(&k, 0, sizeof k);
   k.dist = HS_DIST_NORMAL;
-  k.a = 0.0;
-  k.b = 1.0;
+  k.a = a;
+  k.b = b;
   k.lo = -INFINITY;
   k.hi = INFINITY;
+  return k;
+}
+
+static void test_distribution_moments(void **state) {
+  (void)state;
+  /* normal quantiles, A&S table 26.5 */
+  hs_study_key k = normal_key(0.0, 1.0);
   assert_rel(hs_design_quantile(&k, 0.975), 1.959963984540054, 1e-12, 0);
   assert_rel(hs_design_quantile(&k, 0.9995), 3.290526731491926, 1e-11, 0);
   assert_rel(hs_design_quantile(&k, 1e-6), -4.753424308822899, 1e-10, 0);
@@ -352,13 +358,7 @@ static void test_sampled_checks_per_key(void **state) {
   const char *bad = "scenario: rig-p2\nmonte_carlo:\n  count: 400\n  seed: 5\n  keys:\n"
                     "    control.joint1.kp: {dist: uniform, min: 3, max: 12}\n"
                     "    plant.fluid.bulk_modulus_Pa: {dist: normal, mean: 1e9, sd: 5e8}\n";
-  hs_study_key k;
-  memset(&k, 0, sizeof k);
-  k.dist = HS_DIST_NORMAL;
-  k.a = 1e9;
-  k.b = 5e8;
-  k.lo = -INFINITY;
-  k.hi = INFINITY;
+  const hs_study_key k = normal_key(1e9, 5e8);
   double *u = malloc(sizeof(double) * 800);
   assert_non_null(u);
   hs_design_unit(400, 2, 0, 5, u);

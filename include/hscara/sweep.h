@@ -80,11 +80,13 @@ typedef struct hs_study_runner {
 void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out);
 /* Runs one experiment from parameters into *out (the common part of every case). With
  * record_path, the record is kept there as `hscara run` writes it, provenance lines
- * included (hs_write_record_csv): record_name (may be NULL) and the case's complete
- * effective scenario, so that `hscara run` of those lines reruns the case alone. */
+ * included (hs_write_record_csv): the scenario name record_name (may be NULL) and the
+ * case's complete effective scenario, so that `hscara run` of those lines reruns the
+ * case alone. hs_case_run_params is the same with no name. */
+void hs_case_run_named(const hs_experiment_params *p, const hs_measured *measured,
+                       const char *record_path, const char *record_name, hs_case_result *out);
 void hs_case_run_params(const hs_experiment_params *p, const hs_measured *measured,
-                        const char *record_path, const char *record_name,
-                        hs_case_result *out);
+                        const char *record_path, hs_case_result *out);
 
 /* ---------------------------------------------------------------- results database */
 

@@ -353,7 +353,7 @@ static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
 static int diverged(hs_sim *s, const hs_sim_config *cfg, int bad, double t_bad,
                     double t_good, double h, hs_error *err) {
   const hs_model *m = s->model;
-  char cause[200] = "";
+  char cause[200 + 2 * HS_MODE_NAME_LEN] = "";
   if (isfinite(s->x_prev[bad]) && hs_state_check(m, s->x_prev) < 0) {
     hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
     int nres = 0;

@@ -40,8 +40,12 @@ static int write_kept_record(const char *path, const char *name, const hs_experi
 }
 
 void hs_case_run_params(const hs_experiment_params *p, const hs_measured *measured,
-                        const char *record_path, const char *record_name,
-                        hs_case_result *out) {
+                        const char *record_path, hs_case_result *out) {
+  hs_case_run_named(p, measured, record_path, NULL, out);
+}
+
+void hs_case_run_named(const hs_experiment_params *p, const hs_measured *measured,
+                       const char *record_path, const char *record_name, hs_case_result *out) {
   const double t0 = now_s();
   for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
   out->message[0] = '\0';
@@ -84,6 +88,6 @@ void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) {
   char path[4096], name[HS_STUDY_NAME_LEN + 40];
   if (r->records_dir) snprintf(path, sizeof path, "%s/case-%06ld.csv", r->records_dir, cmd->id);
   snprintf(name, sizeof name, "%s-case-%06ld", s->name, cmd->id);
-  hs_case_run_params(&p, s->measured.ncols ? &s->measured : NULL, r->records_dir ? path : NULL,
-                     name, out);
+  hs_case_run_named(&p, s->measured.ncols ? &s->measured : NULL, r->records_dir ? path : NULL,
+                    name, out);
 }

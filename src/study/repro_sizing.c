@@ -76,7 +76,7 @@ static void sizing_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) 
   const sizing_study *z = ctx;
   hs_experiment_params p;
   sizing_move_params(&z->base, &z->g, cmd->x[0], cmd->x[1], cmd->x[2], &p);
-  hs_case_run_params(&p, NULL, NULL, NULL, out);
+  hs_case_run_params(&p, NULL, NULL, out);
 }
 
 static void move_from_result(const hs_case_result *res, double d, double dm, double supply,
