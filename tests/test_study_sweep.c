@@ -504,7 +504,7 @@ static void test_plots_every_metric(void **state) {
   print_message("grid: %d metrics vary\n", n);
   assert_true(n > 8);
   for (int i = 0; i < n; ++i) {
-    char f[256];
+    char f[160];
     snprintf(f, sizeof f, "allfigs/%s_vs_control_joint1_kp.png", names[i]);
     if (!exists(f)) print_error("no figure %s\n", f);
     assert_true(exists(f));

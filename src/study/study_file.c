@@ -355,13 +355,22 @@ static int check_value(const sreader *r, const hs_study_key *k, const hs_yt_node
 }
 
 static int push_value(hs_study_key *k, double v, const char *name) {
-  double *nv = realloc(k->values, sizeof(double) * (size_t)(k->nvalues + 1));
-  if (!nv) return HS_ENOMEM;
-  k->values = nv;
-  if (name) {
-    char **nn = realloc(k->names, sizeof(char *) * (size_t)(k->nvalues + 1));
+  /* capacity: the power of two at or above nvalues, doubled when it is reached (grown
+   * one by one under a realloc that moves, as AddressSanitizer's does, a linspace of
+   * 65,536 values copied 17 GB) */
+  const int n = k->nvalues;
+  const size_t cap = n ? 2 * (size_t)n : 1;
+  if ((n & (n - 1)) == 0) {
+    double *nv = realloc(k->values, sizeof(double) * cap);
+    if (!nv) return HS_ENOMEM;
+    k->values = nv;
+  }
+  if (name && (n & (n - 1)) == 0) {
+    char **nn = realloc(k->names, sizeof(char *) * cap);
     if (!nn) return HS_ENOMEM;
     k->names = nn;
+  }
+  if (name) {
     k->names[k->nvalues] = strdup(name);
     if (!k->names[k->nvalues]) return HS_ENOMEM;
   }
@@ -407,14 +416,27 @@ static int grid_range(const sreader *r, hs_study_key *k, const hs_yt_node *kn,
     return rc;
   if (lg && !(a > 0.0 && b > 0.0))
     return fail(r, sk, "%s: logspace needs start and stop > 0", k->name);
+  const int first = k->nvalues;
+  int ilo = first, ihi = first;
   for (long i = 0; i < n; ++i) {
     double t = n > 1 ? (double)i / (double)(n - 1) : 0.0;
     double x = lg ? exp(log(a) + t * (log(b) - log(a))) : a + t * (b - a);
     if (i == n - 1 && n > 1) x = b; /* the end point exactly */
     if (i == 0) x = a;
-    if ((rc = check_value(r, k, sk, x, NULL)) != HS_OK) return rc;
     if (push_value(k, x, NULL)) return hs_error_set(r->err, HS_ENOMEM, "out of memory");
+    if (x < k->values[ilo]) ilo = k->nvalues - 1;
+    if (x > k->values[ihi]) ihi = k->nvalues - 1;
   }
+  /* the key's valid values are an interval (check_sampled_cases): the smallest and the
+   * largest of the range stand for all; in order only to name the first bad one */
+  hs_error scratch = {0};
+  sreader quiet = *r;
+  quiet.err = &scratch;
+  if (!check_value(&quiet, k, sk, k->values[ilo], NULL) &&
+      !check_value(&quiet, k, sk, k->values[ihi], NULL))
+    return HS_OK;
+  for (int i = first; i < k->nvalues; ++i)
+    if ((rc = check_value(r, k, sk, k->values[i], NULL)) != HS_OK) return rc;
   return HS_OK;
 }
 
