@@ -137,7 +137,7 @@ int hs_sim_steps_per(double period, double dt, const char *key, long *out, hs_er
 /* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
 #define HS_MODE_MAX_STATES 4
 #define HS_MODE_MAX_GROUPS 13 /* 6 per joint, the power unit's supply node */
-#define HS_MODE_NAME_LEN 48
+#define HS_MODE_NAME_LEN 128
 enum { HS_MODE_COIL, HS_MODE_SPOOL, HS_MODE_CHAMBER, HS_MODE_LEAK, HS_MODE_JOINT };
 typedef struct hs_mode_group {
   char name[HS_MODE_NAME_LEN]; /* "valve 1 spool", "chamber 2B", ... */
@@ -159,6 +159,9 @@ typedef struct hs_mode_result {
   double rate;                 /* 1/s, magnitude of the mode's fastest eigenvalue */
   double h_max;                /* s, largest stable step of the checked method (RK4 or
                                   Heun, hs_modes.stages) for it (inf: any) */
+  int friction;                /* 1 or 2: the mode is the regularised Coulomb friction
+                                  of that actuator (its slope Tc / w_reg at w = 0, the
+                                  joint's fastest rate), named so with its keys; 0 none */
 } hs_mode_result;
 /* The groups of a model: coil, spool, each chamber, the chamber pair, each joint; the
  * steps are checked for RK4. */

@@ -52,9 +52,10 @@ void hs_sim_free(hs_sim *s) {
   s->x_prev = s->lo = s->hi = s->w = s->work = NULL;
 }
 
-/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the air
- * model makes 0 Pa absolute a barrier the exact solution cannot cross (the modulus
- * falls like p), so anything below it beyond rounding is an integration error. */
+/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the gas of
+ * the fluid model (entrained, and released below 1 atm) makes 0 Pa absolute a barrier
+ * the exact solution cannot cross (the modulus falls like p), so anything below it
+ * beyond rounding is an integration error. */
 #define HS_P_NEG_TOL 1e3
 
 /* Physical range of state i (see hs_state_bounds). */
@@ -66,9 +67,9 @@ static void state_range(const hs_model *m, int i, double *lo, double *hi) {
   *hi = HUGE_VAL;
   for (int v = 0; v < 2; ++v) {
     if (i == m->off_pa[v] || i == m->off_pb[v]) {
-      /* without the air model (air_fraction 0) the liquid has no cavitation and may
-       * show tension: then only the magnitude is bounded */
-      *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+      /* the gas released below 1 atm makes 0 Pa absolute a barrier whatever the
+       * entrained air (hs_fluid_bulk_modulus) */
+      *lo = -HS_P_NEG_TOL;
       *hi = p_max;
       return;
     }
@@ -114,7 +115,7 @@ static void state_range(const hs_model *m, int i, double *lo, double *hi) {
     }
   }
   if (i == m->off_supply) { /* the power unit's supply node (absolute pressure) */
-    *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+    *lo = -HS_P_NEG_TOL;
     *hi = p_max;
     return;
   }
@@ -335,13 +336,17 @@ static int substeps_for(double dt, double h_max) {
 
 static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
                     const char *when, hs_error *err) {
+  char widen[160] = "";
+  if (r->friction) /* the step it needs grows in proportion to the smoothing speed */
+    snprintf(widen, sizeof widen, ", widen plant.actuator%d.friction_reg_speed_rad_s (the "
+             "largest stable step grows in proportion)", r->friction);
   return hs_error_set(err, HS_ESOLVER,
                       "simulation unstable at t = %.6g s%s: solver.dt_s = %g s is too long "
                       "for %s: %s has an eigenvalue of magnitude %.3g 1/s (time constant "
                       "%.3g s), the largest stable step is %.3g s; reduce solver.dt_s, set "
-                      "solver.substeps: auto, or use solver.method: %s",
+                      "solver.substeps: auto%s, or use solver.method: %s",
                       t, when, cfg->dt, fixed_name(cfg), r->name, r->rate, 1.0 / r->rate,
-                      r->h_max, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
+                      r->h_max, widen, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
 }
 
 /* The divergence message (the diverged state is in s->rk.xt): the state, its range, the last good value, and the probable
@@ -349,7 +354,7 @@ static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
 static int diverged(hs_sim *s, const hs_sim_config *cfg, int bad, double t_bad,
                     double t_good, double h, hs_error *err) {
   const hs_model *m = s->model;
-  char cause[200] = "";
+  char cause[200 + 2 * HS_MODE_NAME_LEN] = "";
   if (isfinite(s->x_prev[bad]) && hs_state_check(m, s->x_prev) < 0) {
     hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
     int nres = 0;
