@@ -115,7 +115,10 @@ typedef struct hs_sim_config {
   int step_check;         /* RK4: 1 (default) checks the step against the plant's modes
                              at the start and at events and watches h*lambda while it
                              runs (see hs_sim_run); 2 = the running h*lambda watch only;
-                             0 = only the state bounds */
+                             3 = a run continuing one that was checked (an FMU's or the
+                             real-time runner's next step): the events and the watch, not
+                             the start's scan, and the substeps in force kept; 0 = only the
+                             state bounds */
   int substeps_auto;      /* RK4: 0 (default) fails a step too long for a mode; 1 divides
                              each step into as many equal substeps as the fastest mode
                              needs (the controller and observer keep their grid) */

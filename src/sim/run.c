@@ -478,7 +478,8 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   hs_modes_set_stages(&s->modes, heun ? 2 : 4);
   if (s->cont.fn) {
     s->steps = 0;
-    s->substeps = s->substeps_max = 1;
+    if (cfg->step_check != 3 || s->substeps < 1) s->substeps = 1;
+    s->substeps_max = s->substeps;
     s->steps_subdivided = 0;
     s->hlambda_max = 0.0;
     return run_continuous(s, cfg, x, controller, cctx, observer, octx, err);
@@ -489,8 +490,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   const double dt = cfg->dt;
   int rc;
   s->steps = 0;
-  s->substeps = 1;
-  s->substeps_max = 1;
+  /* a continuation (step_check 3) keeps the substeps the run before it found */
+  const int cont_run = cfg->step_check == 3;
+  if (!cont_run || s->substeps < 1) s->substeps = 1;
+  s->substeps_max = s->substeps;
   s->steps_subdivided = 0;
   s->steps_retried = 0;
   s->hlambda_max = 0.0;
@@ -498,8 +501,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   const int th_idx[2] = {m->off_q + (m->compliant ? 1 : 0), m->off_q + (m->compliant ? 2 : 1)};
   const double th_min[2] = {m->actuator[0].p.angle_min, m->actuator[1].p.angle_min};
   const double th_max[2] = {m->actuator[0].p.angle_max, m->actuator[1].p.angle_max};
-  const int scan = cfg->step_check == 1, watch = cfg->step_check == 1 || cfg->step_check == 2;
-  if (scan) {
+  /* scan: the events' mode checks (and substeps: auto's); the start's only with 1 */
+  const int scan = cfg->step_check == 1 || cont_run;
+  const int watch = cfg->step_check >= 1 && cfg->step_check <= 3;
+  if (cfg->step_check == 1) {
     hs_mode_result worst;
     if ((rc = scan_start(s, x, &worst)))
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
