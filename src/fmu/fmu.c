@@ -1,23 +1,26 @@
-/* hscara's plant as an FMI 2.0 co-simulation slave (binaries/linux64/hscara_plant.so).
+/* hscara's robot as an FMI 2.0 co-simulation slave (binaries/linux64/IDENTIFIER.so).
  *
- * One instance owns its parameters, model, integrator and state: nothing is global, so
+ * One instance owns its parameters, loop, integrator and state: nothing is global, so
  * any number of instances live side by side in one process. The scenario fixed at
  * export is read from resources/scenario.txt (one `key=value` line per registry key, as
- * `--set` takes them; the first line "# guid {...}" must match fmi2Instantiate's GUID).
+ * `--set` takes them; the first line "# guid {...}" must match fmi2Instantiate's GUID;
+ * "# inputs references" or "# inputs none" names the variant).
  *
  * Life cycle (standard section 4.2.4): instantiated -> (set parameters) -> initialization
- * mode -> fmi2ExitInitializationMode builds the model from the parameters, refuses a
- * change of the state count made at export, and puts the plant at rest at
- * initial.theta_rad -> step mode: fmi2DoStep(t, H) integrates H / solver.dt_s classical
- * RK4 steps (hscara's own run loop, hs_sim_run) with the valve commands held, the
- * zero-order hold of a sampled-data controller. A diverging state stops with fmi2Error
- * and the run loop's message (time, state, last good value).
+ * mode -> fmi2ExitInitializationMode builds the closed loop (loop.h) from the parameters
+ * exactly as hscara run builds it, refuses a change of the state layout made at export,
+ * and puts the plant at rest at initial.theta_rad -> step mode: fmi2DoStep(t, H)
+ * integrates H / solver.dt_s steps of hscara's own run loop (hs_sim_run, RK4 or Heun as
+ * solver.method) from t, the loop sampled every control.sample_period_s: the stability
+ * check of the steps against the plant's modes is made at the first step and at the
+ * events that change the modes (a joint entering or leaving a stop), not rescanned at
+ * every step. A diverging state stops with fmi2Error and the run loop's message (time,
+ * state, last good value).
  *
- * Second variant ("# inputs references" in resources/scenario.txt): the inputs are the
- * joint references, and hscara's own sensors and controller (control.*, sense.*) run
- * inside at control.sample_period_s, exactly as in hs_experiment_run, the desired point
- * being the forward kinematics of the references at zero twist (traj.h's rule for joint
- * trajectories). The valve commands are then outputs. */
+ * Variants (the loop's inputs): valves (the plant alone, the valve commands in, held over
+ * a step: the zero-order hold of a sampled-data controller); references (the joint
+ * references in, hscara's instruments and controller inside, the valve commands out);
+ * none (the scenario's whole loop and trajectory inside, as hscara run). */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdarg.h>
@@ -27,6 +30,7 @@
 
 #include "fmu/fmi2.h"
 #include "fmu/variables.h"
+#include "hscara/loop.h"
 #include "hscara/sim.h"
 
 enum mode { M_INSTANTIATED, M_INIT, M_STEP, M_TERMINATED, M_ERROR };
@@ -37,38 +41,31 @@ typedef struct instance {
   char name[128];
   int logging;
   hs_experiment_params p, p_export;
-  hs_model *m;               /* built from p at exit of initialization */
+  hs_loop_inputs inputs;     /* the variant */
+  hs_loop *L;                /* built from p at exit of initialization */
   hs_model *m_export;        /* the export-time model: the state layout that is fixed */
   hs_sim sim;
   int have_sim;
+  int checked;               /* the first step's stability check was made */
   double *x;                 /* nx of the export model */
   double t0, t;              /* s */
-  long steps;                /* RK4 steps since t0: t = t0 + steps dt */
-  double u[2];               /* V or A */
-  int mode;
-  /* the variant with the controllers inside */
-  int controlled;
+  long steps;                /* integration steps since t0: t = t0 + steps dt */
+  double u[2];               /* V or A: the inputs (valves) or the loop's commands */
   double ref[4];             /* rad, rad/s: theta1_ref, theta2_ref and their rates */
-  long ctl_every;            /* RK4 steps per controller sample */
-  hs_controller ctl;
-  hs_sensors sens;
-  int have_sens;
-  hs_sense_out sense;
+  int mode;
+  void *snap_mem;            /* the loop's memory at fmi2GetFMUstate (scratch) */
 } instance;
 
 typedef struct snapshot {
   unsigned magic, nx;
   double t0, t, u[2];
   long steps;
-  int mode;
+  int mode, checked;
   double ref[4];
-  hs_controller ctl;         /* plain data (its arm pointer is the instance's own) */
-  hs_sensors sens;           /* plain data but the ring, which follows x */
-  hs_sense_out sense;
-  int ring;                  /* doubles of the sensors' ring after x */
-  double x[];                /* nx, then ring */
+  size_t mem;                /* bytes of the loop's memory after x */
+  double x[];                /* nx, then the loop's memory */
 } snapshot;
-#define SNAP_MAGIC 0x48534631u /* "HSF1" */
+#define SNAP_MAGIC 0x48534632u /* "HSF2" */
 
 static void logmsg(instance *c, fmi2Status st, const char *fmt, ...)
 #if defined(__GNUC__)
@@ -130,7 +127,11 @@ static int load_scenario(instance *c, const char *dir, const char *guid) {
     ++lineno;
     line[strcspn(line, "\r\n")] = '\0';
     if (strcmp(line, "# inputs references") == 0) {
-      c->controlled = 1;
+      c->inputs = HS_LOOP_REFERENCES;
+      continue;
+    }
+    if (strcmp(line, "# inputs none") == 0) {
+      c->inputs = HS_LOOP_SCENARIO;
       continue;
     }
     if (strncmp(line, "# guid ", 7) == 0) {
@@ -163,8 +164,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->logger = functions->logger;
     c->env = functions->componentEnvironment;
   }
-  snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "hscara_plant");
+  snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : "hscara");
   c->logging = loggingOn;
+  c->inputs = HS_LOOP_VALVES;
   char dir[4096];
   hs_error err = {0};
   if (fmuType != fmi2CoSimulation) {
@@ -178,6 +180,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
       logmsg(c, fmi2Error, "out of memory");
     else {
       c->p_export = c->p;
+      /* the references' declared start values (modelDescription.xml): the start angles */
+      c->ref[0] = c->p.initial_theta[0];
+      c->ref[1] = c->p.initial_theta[1];
       c->mode = M_INSTANTIATED;
       logmsg(c, fmi2OK, "instantiated: %d states", c->m_export->nx);
       return c;
@@ -191,9 +196,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 static void release_model(instance *c) {
   if (c->have_sim) hs_sim_free(&c->sim);
   c->have_sim = 0;
-  if (c->have_sens) hs_sensors_free(&c->sens);
-  c->have_sens = 0;
-  hs_model_free(&c->m);
+  hs_loop_free(&c->L);
+  free(c->snap_mem);
+  c->snap_mem = NULL;
 }
 
 void fmi2FreeInstance(fmi2Component comp) {
@@ -251,63 +256,44 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
   if (c->mode != M_INIT) return fail(c, "fmi2ExitInitializationMode: %s", "not in initialization mode");
   release_model(c);
   hs_error err = {0};
-  if (hs_model_create(&c->p.plant, &c->m, &err)) {
+  /* the start from initial.theta_rad, as the FMU's parameters give it */
+  c->p.initial_from_traj = 0;
+  if (hs_loop_create(&c->p, c->inputs, &c->L, &err)) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     c->mode = M_ERROR;
     return fail(c, "parameters: %s", err.msg);
   }
-  if (!same_layout(c->m, c->m_export)) {
+  const hs_model *m = hs_loop_model(c->L);
+  if (!same_layout(m, c->m_export)) {
     c->mode = M_ERROR;
     return fail(c, "parameters: %s", "the values set change the plant's states (a coil or "
                                      "amplifier state appears or goes): fixed at export");
   }
-  const hs_model *m = c->m;
-  const double dt = c->p.solver.dt;
-  const double rate = hs_column_fastest_rate(&m->column);
-  if (rate * dt > 2.5) { /* RK4's stability bound, as hs_experiment_create checks it */
-    logmsg(c, fmi2Error, "solver.dt_s = %g s is too long for RK4 with this column (fastest "
-                         "eigenvalue %.3g 1/s needs dt <= %.3g s)", dt, rate, 2.5 / rate);
+  if (hs_loop_continuous(c->L)) {
     c->mode = M_ERROR;
-    return fmi2Error;
+    return fail(c, "parameters: %s", "control.evaluation = continuous: the FMU's loop is "
+                                     "sampled (control.sample_period_s); use sampled");
   }
-  for (int i = 0; i < 2; ++i) {
-    const double th = c->p.initial_theta[i];
-    const hs_actuator_params *ap = &m->actuator[i].p;
-    if (!(th >= ap->angle_min && th <= ap->angle_max)) {
-      logmsg(c, fmi2Error, "initial.theta_rad[%d] = %g rad: outside actuator%d's stops "
-                           "[%g, %g] rad", i + 1, th, i + 1, ap->angle_min, ap->angle_max);
-      c->mode = M_ERROR;
-      return fmi2Error;
-    }
+  const double dt = c->p.solver.dt;
+  if (!(isfinite(dt) && dt > 0.0 && dt <= 1e-2)) {
+    c->mode = M_ERROR;
+    return fail(c, "parameters: %s", "solver.dt_s must be in (0, 0.01] s");
   }
   if (hs_sim_create(&c->sim, m, &err)) {
     c->mode = M_ERROR;
     return fail(c, "%s", err.msg);
   }
   c->have_sim = 1;
-  if (c->controlled) {
-    const double sp = c->p.control.sample_period, r = sp / dt, n = floor(r + 0.5);
-    if (sp > 0.0 && (!(n >= 1.0) || fabs(r - n) > 1e-6 * n)) {
-      logmsg(c, fmi2Error, "control.sample_period_s = %g s: must be a whole multiple of "
-                           "solver.dt_s = %g s", sp, dt);
-      c->mode = M_ERROR;
-      return fmi2Error;
-    }
-    c->ctl_every = sp > 0.0 ? (long)n : 1;
-    const double h = (double)c->ctl_every * dt;
-    const double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
-    if (hs_controller_init(&c->ctl, &c->p.control, &m->arm, h, umax, &err) ||
-        hs_sensors_init(&c->sens, &c->p.sense, h, &err)) {
-      hs_param_qualify_message(err.msg, sizeof err.msg);
-      c->mode = M_ERROR;
-      return fail(c, "parameters: %s", err.msg);
-    }
-    c->have_sens = 1;
-    memset(&c->sense, 0, sizeof c->sense);
-    c->u[0] = c->u[1] = 0.0;
+  c->snap_mem = malloc(hs_loop_mem_size(c->L));
+  if (!c->snap_mem) {
+    c->mode = M_ERROR;
+    return fail(c, "%s", "out of memory");
   }
-  hs_model_rest_state(m, c->p.initial_theta, c->x);
+  hs_loop_initial_state(c->L, c->x);
+  if (c->inputs == HS_LOOP_REFERENCES) hs_loop_set_references(c->L, c->ref);
+  if (c->inputs != HS_LOOP_VALVES) c->u[0] = c->u[1] = 0.0;
   c->steps = 0;
+  c->checked = 0;
   c->t = c->t0;
   c->mode = M_STEP;
   return fmi2OK;
@@ -323,7 +309,9 @@ fmi2Status fmi2Reset(fmi2Component comp) {
   release_model(c);
   c->p = c->p_export;
   c->u[0] = c->u[1] = 0.0;
-  memset(c->ref, 0, sizeof c->ref);
+  c->ref[0] = c->p.initial_theta[0];
+  c->ref[1] = c->p.initial_theta[1];
+  c->ref[2] = c->ref[3] = 0.0;
   c->t0 = c->t = 0.0;
   c->steps = 0;
   c->mode = M_INSTANTIATED;
@@ -337,7 +325,7 @@ static const hs_param_info *param_of(const instance *c, fmi2ValueReference vr, i
   const int i = (int)(vr - HS_FMU_VR_PARAM);
   if (i >= hs_param_count()) return NULL;
   const hs_param_info *info = hs_param_at(i);
-  return hs_fmu_param_kind(info, c->controlled) == kind ? info : NULL;
+  return hs_fmu_param_kind(info, c->inputs != HS_LOOP_VALVES) == kind ? info : NULL;
 }
 
 /* A parameter's value through the registry's own parser: the range check and its
@@ -354,7 +342,8 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
                        fmi2Real value[]) {
   instance *c = comp;
   double out[HS_FMU_NOUT];
-  const hs_model *m = c->m && (c->mode == M_STEP || c->mode == M_TERMINATED) ? c->m : c->m_export;
+  const hs_model *m = c->L && (c->mode == M_STEP || c->mode == M_TERMINATED) ? hs_loop_model(c->L)
+                                                                           : c->m_export;
   if (c->mode == M_INSTANTIATED || c->mode == M_INIT) {
     hs_model_rest_state(m, c->p.initial_theta, c->x);
   }
@@ -364,7 +353,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     const hs_param_info *info;
     if (r >= HS_FMU_VR_OUT && r < HS_FMU_VR_OUT + HS_FMU_NOUT) value[k] = out[r - HS_FMU_VR_OUT];
     else if (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1) value[k] = c->u[r - HS_FMU_VR_IN];
-    else if (c->controlled && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) value[k] = c->ref[r - HS_FMU_VR_REF];
+    else if (c->inputs == HS_LOOP_REFERENCES && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) value[k] = c->ref[r - HS_FMU_VR_REF];
     else if (r == HS_FMU_VR_INIT || r == HS_FMU_VR_INIT + 1) value[k] = c->p.initial_theta[r - HS_FMU_VR_INIT];
     else if ((info = param_of(c, r, 'R')) != NULL) memcpy(&value[k], (const char *)&c->p + info->offset, sizeof(double));
     else {
@@ -381,14 +370,14 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
   for (size_t k = 0; k < nvr; ++k) {
     const fmi2ValueReference r = vr[k];
     const hs_param_info *info;
-    if (c->controlled && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) {
+    if (c->inputs == HS_LOOP_REFERENCES && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) {
       if (!isfinite(value[k])) {
         logmsg(c, fmi2Error, "%s = %g: a reference must be finite",
                hs_fmu_references()[r - HS_FMU_VR_REF].name, value[k]);
         return fmi2Error;
       }
       c->ref[r - HS_FMU_VR_REF] = value[k];
-    } else if (c->controlled && (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1)) {
+    } else if (c->inputs != HS_LOOP_VALVES && (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1)) {
       logmsg(c, fmi2Error, "u%u is an output of this FMU (its controller computes it)",
              r - HS_FMU_VR_IN + 1);
       return fmi2Error;
@@ -505,42 +494,15 @@ fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size
 
 /* ------------------------------------------------------------------ stepping */
 
-/* The sampled-data controller of the second variant: hs_experiment_run's, with the
- * trajectory point taken from the inputs. */
-static int fmu_controller(void *ctx, double t_rel, const double *x, double u[2]) {
-  instance *c = ctx;
-  const hs_model *m = c->m;
-  const double dt = c->p.solver.dt;
-  /* time from the step count, as the library's run loop counts it */
-  const double t = c->t0 + (double)(c->steps + (long)llround(t_rel / dt)) * dt;
-  double q[3], qd[3], ee[2], pa[2], pb[2], fk[2], a0[2];
-  hs_model_coords(m, x, q, qd);
-  hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
-  for (int i = 0; i < 2; ++i) {
-    pa[i] = x[m->off_pa[i]];
-    pb[i] = x[m->off_pb[i]];
-  }
-  hs_sensors_sample(&c->sens, t, q + 1, ee, pa, pb, &c->sense);
-  hs_arm_base_point(&m->arm, 0.0, a0);
-  hs_arm_fk(&m->arm, c->ref[0], c->ref[1], fk);
-  hs_control_input in;
-  for (int i = 0; i < 2; ++i) {
-    in.theta[i] = c->sense.theta[i];
-    in.ee_camera[i] = c->sense.ee_camera[i];
-    in.desired[i] = a0[i] + fk[i];
-    in.theta_ref[i] = c->ref[i];
-    in.theta_ref_rate[i] = c->ref[2 + i];
-  }
-  in.camera_valid = c->sense.camera_valid;
-  in.have_theta_fk = 0;
-  hs_controller_update(&c->ctl, &in, u);
-  return 0;
-}
-
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
   instance *c = comp;
   (void)noSetPrior;
   if (c->mode != M_STEP) return fail(c, "fmi2DoStep: %s", "not in step mode (after fmi2ExitInitializationMode)");
+  if (!isfinite(t) || !isfinite(h)) {
+    logmsg(c, fmi2Error, "fmi2DoStep: currentCommunicationPoint = %g s, "
+                         "communicationStepSize = %g s: must be finite", t, h);
+    return fmi2Error;
+  }
   if (fabs(t - c->t) > 1e-9 * fmax(1.0, fabs(c->t))) {
     logmsg(c, fmi2Error, "fmi2DoStep: currentCommunicationPoint = %.17g s, but the FMU is at "
                          "%.17g s", t, c->t);
@@ -553,30 +515,38 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
                          "multiple of solver.dt_s = %g s", h, dt);
     return fmi2Error;
   }
-  if (c->controlled && (long)n % c->ctl_every != 0) {
+  const long every = hs_loop_steps_per_sample(c->L);
+  if ((long)n % every != 0) {
     logmsg(c, fmi2Error, "fmi2DoStep: communicationStepSize = %g s must be a whole multiple "
-                         "of the controller's sample period %g s", h, (double)c->ctl_every * dt);
+                         "of the controller's sample period %g s", h, (double)every * dt);
     return fmi2Error;
   }
+  if (c->inputs == HS_LOOP_REFERENCES) hs_loop_set_references(c->L, c->ref);
+  if (c->inputs == HS_LOOP_VALVES) hs_loop_set_commands(c->L, c->u);
   hs_sim_config cfg;
   hs_sim_config_default(&cfg);
   cfg.dt = dt;
   cfg.duration = n * dt;
-  cfg.control_every = c->controlled ? (int)c->ctl_every : 1;
-  cfg.output_every = 1;
+  cfg.control_every = (int)every;
+  cfg.output_every = (int)n;
+  cfg.method = c->p.solver.method == HS_METHOD_HEUN ? HS_METHOD_HEUN : HS_METHOD_RK4;
+  cfg.substeps_auto = c->p.solver.substeps_auto;
+  /* the start's check once; later steps continue a checked run (events only) */
+  cfg.step_check = c->checked ? 3 : 1;
+  /* time from the step count, as the library's run loop counts it */
+  cfg.t0 = c->t0 + (double)c->steps * dt;
   hs_error err = {0};
-  int rc = hs_sim_run(&c->sim, &cfg, c->x, c->u, c->controlled ? fmu_controller : NULL, c, NULL,
-                      NULL, &err);
-  if (c->controlled) {
+  int rc = hs_sim_run(&c->sim, &cfg, c->x, c->u, hs_loop_sample, c->L, NULL, NULL, &err);
+  if (c->inputs != HS_LOOP_VALVES) {
     c->u[0] = c->sim.u[0];
     c->u[1] = c->sim.u[1];
   }
   if (rc) {
     c->mode = M_ERROR;
-    logmsg(c, fmi2Error, "fmi2DoStep from t = %.9g s (times in this message count from "
-                         "there): %s", c->t, err.msg);
+    logmsg(c, fmi2Error, "fmi2DoStep from t = %.9g s: %s", c->t, err.msg);
     return fmi2Error;
   }
+  c->checked = 1;
   c->steps += (long)n;
   /* time from the step count, not by accumulation: no drift over many steps */
   c->t = c->t0 + (double)c->steps * dt;
@@ -657,10 +627,10 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 
 /* ------------------------------------------------------------------ FMU state */
 
-static int ring_len(const instance *c) { return c->have_sens ? 3 * c->sens.capacity : 0; }
+static size_t mem_len(const instance *c) { return c->L ? hs_loop_mem_size(c->L) : 0; }
 
 static size_t snap_size(const instance *c) {
-  return sizeof(snapshot) + sizeof(double) * (size_t)(c->m_export->nx + ring_len(c));
+  return sizeof(snapshot) + sizeof(double) * (size_t)c->m_export->nx + mem_len(c);
 }
 
 static void snap_fill(const instance *c, snapshot *s) {
@@ -672,13 +642,11 @@ static void snap_fill(const instance *c, snapshot *s) {
   s->u[1] = c->u[1];
   s->steps = c->steps;
   s->mode = c->mode;
+  s->checked = c->checked;
   memcpy(s->ref, c->ref, sizeof s->ref);
-  s->ctl = c->ctl;
-  s->sens = c->sens;
-  s->sense = c->sense;
-  s->ring = ring_len(c);
+  s->mem = mem_len(c);
   memcpy(s->x, c->x, sizeof(double) * s->nx);
-  if (s->ring) memcpy(s->x + s->nx, c->sens.ring, sizeof(double) * (size_t)s->ring);
+  if (s->mem) hs_loop_mem_save(c->L, (char *)(s->x + s->nx));
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
@@ -693,27 +661,21 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
   instance *c = comp;
   const snapshot *s = state;
-  if (!s || s->magic != SNAP_MAGIC || s->nx != (unsigned)c->m_export->nx || s->ring != ring_len(c))
+  if (!s || s->magic != SNAP_MAGIC || s->nx != (unsigned)c->m_export->nx)
     return fail(c, "fmi2SetFMUstate: %s", "not a state of this FMU");
   if (s->mode == M_STEP && c->mode != M_STEP)
     return fail(c, "fmi2SetFMUstate: %s", "a state saved in step mode needs an initialized instance");
+  if (s->mem != mem_len(c))
+    return fail(c, "fmi2SetFMUstate: %s", "a state of an instance with other parameters");
   c->t0 = s->t0;
   c->t = s->t;
   c->u[0] = s->u[0];
   c->u[1] = s->u[1];
   c->steps = s->steps;
+  c->checked = s->checked;
   memcpy(c->x, s->x, sizeof(double) * s->nx);
   memcpy(c->ref, s->ref, sizeof c->ref);
-  if (c->controlled && c->have_sens) {
-    const hs_arm *arm = c->ctl.arm;
-    double *ring = c->sens.ring;
-    c->ctl = s->ctl;
-    c->ctl.arm = arm;
-    c->sens = s->sens;
-    c->sens.ring = ring;
-    c->sense = s->sense;
-    memcpy(ring, s->x + s->nx, sizeof(double) * (size_t)s->ring);
-  }
+  if (s->mem) hs_loop_mem_restore(c->L, (const char *)(s->x + s->nx));
   return fmi2OK;
 }
 
