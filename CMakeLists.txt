@@ -323,6 +323,9 @@ if(HSCARA_BUILD_TESTS)
   add_test(NAME library_umbrella_header COMMAND ${CMAKE_COMMAND}
            -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include/hscara -P
            ${PROJECT_SOURCE_DIR}/tests/check_umbrella.cmake)
+  add_test(NAME library_layers
+           COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+           -P ${PROJECT_SOURCE_DIR}/tests/check_layers.cmake)
   if(HSCARA_BUILD_SHARED)
     add_test(NAME library_exports COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
              -DLIB=$<TARGET_FILE:hscara_shared> -DMAP=${HS_EXPORT_MAP}

@@ -1,13 +1,21 @@
-/* Example 3: your own controller through the sampled-controller hook.
+/* Example 3: your own controller in hscara's closed loop.
  *
- * hs_sim_run advances the plant with RK4 and calls a controller function every
- * control_every steps; the commands it writes are held until the next sample (zero-order
- * hold), as on a digital controller. Here the controller is a plain PD loop per joint,
- * u = Kp (r - theta) - Kp Td omega, sampled at 1 kHz, moving both joints of the default
- * plant, here on a rigid support, by a step, with an observer printing a line every
- * 50 ms. A valve-controlled actuator integrates flow into motion, so with no load and no
- * Coulomb friction a proportional loop has no steady-state error: the program exits 1
- * unless both joints end within 1 mrad of their targets.
+ * A controller written against the public headers replaces the built-in one of a
+ * built-in scenario ("arm-step", paper 001's joint step on a rigid support) through the
+ * loop's controller hook (hs_experiment_set_controller, loop.h), in the spirit of
+ * MuJoCo's mjcb_control: it is called at every controller sample (here 1 kHz, with a
+ * 1 ms computation delay: control.delay_s) with what the instruments read and the
+ * reference, and returns the two valve commands, held until the next sample. Everything
+ * else is the scenario's: the plant, the sensors, the trajectory, the record, the summary
+ * and its metrics, exactly as `hscara run` makes them.
+ *
+ * The law is a PD per joint on the encoders with a first-order filtered derivative,
+ *   u = Kp (r - theta) - Kp Td w_f,   w_f += h/(Tf + h) ((theta - theta_prev)/h - w_f),
+ * Kp = 18 and 1.5 V/rad, Td = 42 and 50 ms, Tf = Td/10, over 2 s. The program writes the record
+ * (own_controller.csv, with the scenario that made it in its '#' lines) and prints the
+ * summary's settling time and final errors. A valve-controlled actuator integrates flow
+ * into motion, so with no load a proportional loop has no steady-state error: it exits 1
+ * unless both joints end within 1 mrad of their references.
  *
  * Build: cc own_controller.c $(pkg-config --cflags --libs hscara) -o own_controller */
 #include <math.h>
@@ -16,74 +24,66 @@
 
 #include <hscara/hscara.h>
 
-typedef struct pd_loop {
-  const hs_model *m;
-  double target[2]; /* rad */
-  double kp[2];     /* V/rad */
-  double td[2];     /* s */
+typedef struct my_pd {
+  double kp[2], td[2]; /* V/rad, s */
+  double theta_prev[2], w_f[2];
+  int primed;
   long samples;
-} pd_loop;
+} my_pd;
 
-/* Called at every controller sample with the true state (a real controller would read
- * sensors: see sense.h); writes the two valve commands. */
-static int pd_control(void *ctx, double t, const double *x, double u[2]) {
-  pd_loop *c = (pd_loop *)ctx;
-  const hs_model *m = c->m;
-  (void)t;
+static int my_pd_law(void *ctx, const hs_loop_io *io, double u[2]) {
+  my_pd *c = (my_pd *)ctx;
   for (int i = 0; i < 2; ++i) {
-    /* joints are the last two coordinates (the first is the twist on a compliant column) */
-    double theta = x[m->off_q + m->nq - 2 + i], omega = x[m->off_qd + m->nq - 2 + i];
-    u[i] = c->kp[i] * (c->target[i] - theta) - c->kp[i] * c->td[i] * omega;
+    const double theta = io->sense->theta[i]; /* the encoder, as the robot reads it */
+    if (!c->primed) c->theta_prev[i] = theta;
+    const double tf = c->td[i] / 10.0;
+    c->w_f[i] += io->h / (tf + io->h) * ((theta - c->theta_prev[i]) / io->h - c->w_f[i]);
+    c->theta_prev[i] = theta;
+    u[i] = c->kp[i] * (io->theta_ref[i] - theta) - c->kp[i] * c->td[i] * c->w_f[i];
   }
+  c->primed = 1;
   c->samples++;
   return 0; /* non-zero would stop the run with that code */
 }
 
-static int print_row(void *ctx, double t, const double *x, const double u[2]) {
-  const hs_model *m = (const hs_model *)ctx;
-  printf("  t = %.3f s  theta1 = %8.5f rad  theta2 = %8.5f rad  u = %+6.3f %+6.3f V\n", t,
-         x[m->off_q + m->nq - 2], x[m->off_q + m->nq - 1], u[0], u[1]);
-  return 0;
-}
-
 int main(void) {
-  hs_plant_params p;
-  hs_plant_params_default(&p);
-  p.column.segments = 0; /* rigid support (the default column twists and rings for ~1 s) */
+  hs_experiment_params p;
+  if (hs_experiment_preset("arm-step", &p)) return 2;
+  p.control.sample_period = 1e-3; /* s: a 1 kHz digital controller */
+  p.control.delay = 1e-3;         /* s: its computation and transport delay */
+  p.solver.duration = 2.0;        /* s: joint 2 (Kp 1.5 V/rad) settles in about 1.5 s */
   hs_error err = {HS_OK, ""};
-  hs_model *m = NULL;
-  hs_sim sim;
-  if (hs_model_create(&p, &m, &err) || hs_sim_create(&sim, m, &err)) {
-    fprintf(stderr, "own_controller: %s\n", err.msg);
-    return 2;
-  }
-  double *x = (double *)malloc((size_t)m->nx * sizeof *x);
-  if (!x) return 2;
-  const double start[2] = {0.2, 1.2}; /* rad */
-  hs_model_rest_state(m, start, x);
-
-  pd_loop c = {m, {0.5, 1.0}, {18.0, 5.0}, {0.042, 0.05}, 0};
-  hs_sim_config cfg;
-  hs_sim_config_default(&cfg);
-  cfg.dt = 1e-5;          /* s, RK4 step */
-  cfg.duration = 0.8;     /* s */
-  cfg.control_every = 100; /* 1 kHz controller */
-  cfg.output_every = 5000; /* a line every 50 ms */
-  printf("PD step from (%.2f, %.2f) to (%.2f, %.2f) rad on the default plant, rigid support:\n", start[0],
-         start[1], c.target[0], c.target[1]);
-  int rc = hs_sim_run(&sim, &cfg, x, NULL, pd_control, &c, print_row, m, &err);
-  if (rc) {
-    fprintf(stderr, "own_controller: %s\n", err.msg);
+  hs_experiment *e = NULL;
+  my_pd c = {{18.0, 1.5}, {0.042, 0.05}, {0.0, 0.0}, {0.0, 0.0}, 0, 0};
+  if (hs_experiment_create(&p, &e, &err) ||
+      hs_experiment_set_controller(e, my_pd_law, &c, HS_LOOP_USER_REPLACE, &err) ||
+      hs_experiment_run(e, &err)) {
+    fprintf(stderr, "own_controller: %s: %s\n", hs_status_name(err.code), err.msg);
+    hs_experiment_free(&e);
     return 1;
   }
-  double e1 = c.target[0] - x[m->off_q + m->nq - 2], e2 = c.target[1] - x[m->off_q + m->nq - 1];
-  printf("%ld controller samples, %ld RK4 steps; final errors %.3g and %.3g rad\n", c.samples,
-         sim.steps, e1, e2);
-  int ok = fabs(e1) < 1e-3 && fabs(e2) < 1e-3;
+  /* the record, with its provenance, as hscara run writes it */
+  const hs_record *r = hs_experiment_record(e);
+  hs_table t = {r->ncol, r->nrow, hs_record_columns(), r->data, r->ncol, 1};
+  char *scenario = hs_scenario_to_text(&p, "arm-step with a controller of my own");
+  hs_provenance prov = {"own_controller (examples/own_controller.c)", "arm-step", scenario, NULL};
+  int rc = hs_write_record_csv("own_controller.csv", &t, &prov, &err);
+  hs_free(scenario);
+  if (rc) {
+    fprintf(stderr, "own_controller: %s\n", err.msg);
+    hs_experiment_free(&e);
+    return 2;
+  }
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  printf("arm-step with my PD at 1 kHz (1 ms delay): %ld samples; settled %.3f s after the "
+         "step; final errors %.3g and %.3g rad; peak torques %.1f and %.1f N m\n",
+         c.samples, s.t_settle, s.final_error_angle[0], s.final_error_angle[1],
+         s.peak_torque[0], s.peak_torque[1]);
+  printf("wrote own_controller.csv (%ld rows of %d columns)\n", r->nrow, r->ncol);
+  int ok = fabs(s.final_error_angle[0]) < 1e-3 && fabs(s.final_error_angle[1]) < 1e-3;
   printf("check: no steady-state error under proportional control (< 1 mrad): %s\n",
          ok ? "ok" : "FAILED");
-  free(x);
-  hs_sim_free(&sim);
-  hs_model_free(&m);
+  hs_experiment_free(&e);
   return ok ? 0 : 1;
 }

@@ -154,7 +154,9 @@ static void test_damping_design_on_plant(void **state) {
   const double loc[2] = {p.traj.line.start[0] - a0[0], p.traj.line.start[1] - a0[1]};
   hs_arm_ik(&arm, loc, 1, th);
   hs_j1_model lm;
-  assert_int_equal(hs_j1_model_build(m, &p.control.joint[0], th, &lm, NULL), HS_OK);
+  hs_j1_pd pd1;
+  hs_pid_j1_pd(&p.control.joint[0], &pd1);
+  assert_int_equal(hs_j1_model_build(m, &pd1, th, &lm, NULL), HS_OK);
   double w, z;
   assert_int_equal(hs_j1_twist_mode(&lm, &w, &z), HS_OK);
   assert_true(z < 0.15);

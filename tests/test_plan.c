@@ -110,7 +110,9 @@ static void test_plan_respects_plant_limits(void **state) {
   hs_traj tr;
   hs_error err = {0};
   assert_int_equal(hs_traj_init(&tr, &p.traj, &m->arm, &err), HS_OK);
-  assert_int_equal(hs_traj_prepare(&tr, m, &p.control.joint[0], &err), HS_OK);
+  hs_j1_pd pd1;
+  hs_pid_j1_pd(&p.control.joint[0], &pd1);
+  assert_int_equal(hs_traj_prepare(&tr, m, &pd1, &err), HS_OK);
   assert_true(tr.seg_tmin[0] >= tr.seg_ttopp[0] * (1.0 - 1e-3)); /* nothing beats TOPP-RA */
   const double t0 = p.traj.start_time, T = tr.end_time - t0;
   const double ps = m->p_supply, pt = m->p_tank, P = ps - pt, k_col = m->column.k_static;
@@ -161,7 +163,9 @@ static void test_margin_and_demand(void **state) {
   hs_model *m = line_model(&p);
   hs_traj tr;
   assert_int_equal(hs_traj_init(&tr, &p.traj, &m->arm, NULL), HS_OK);
-  assert_int_equal(hs_traj_prepare(&tr, m, &p.control.joint[0], NULL), HS_OK);
+  hs_j1_pd pd1;
+  hs_pid_j1_pd(&p.control.joint[0], &pd1);
+  assert_int_equal(hs_traj_prepare(&tr, m, &pd1, NULL), HS_OK);
   assert_rel(tr.end_time - p.traj.start_time, 1.2 * tr.seg_tmin[0], 1e-12, 0.0);
   hs_plan_config cfg;
   hs_plan_config_default(&cfg);

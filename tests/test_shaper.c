@@ -199,7 +199,9 @@ static void test_twist_mode_against_plant(void **state) {
   hs_traj_point end;
   hs_traj_eval(hs_experiment_traj(e), 1.0, &end);
   hs_j1_model lm;
-  assert_int_equal(hs_j1_model_build(hs_experiment_model(e), &p.control.joint[0], end.theta, &lm,
+  hs_j1_pd pd1;
+  hs_pid_j1_pd(&p.control.joint[0], &pd1);
+  assert_int_equal(hs_j1_model_build(hs_experiment_model(e), &pd1, end.theta, &lm,
                                      NULL), HS_OK);
   double w, z;
   assert_int_equal(hs_j1_twist_mode(&lm, &w, &z), HS_OK);

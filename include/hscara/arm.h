@@ -100,6 +100,13 @@ void hs_arm_dynamics(const hs_arm *a, const double q[3], const double qd[3], dou
 /* Kinetic energy (J) of the chain at (q, qd), arm bodies only. */
 double hs_arm_kinetic_energy(const hs_arm *a, const double q[3], const double qd[3]);
 
+/* The twist of the base that turns C into C' about the column axis O' (rad): the signed
+ * angle from O'C to O'C', atan2(C x C', C . C'). With C = A0 + fk(theta_enc), the end
+ * effector the encoders imply at zero twist, and C' a measurement of it in the fixed frame,
+ * this is the twist estimate of paper 000's set-point modification (control.h) and of the
+ * camera's correction of the model's estimate (motion.h). */
+double hs_twist_estimate(const double c_enc[2], const double c_cam[2]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -46,6 +46,7 @@
 #ifndef HSCARA_CONTROL_H
 #define HSCARA_CONTROL_H
 
+#include "hscara/analysis.h"
 #include "hscara/arm.h"
 #include "hscara/common.h"
 #include "hscara/timetable.h"
@@ -103,6 +104,8 @@ void hs_pid_reset(hs_pid *c);
 /* One sample: reference r (rad), its rate rdot (rad/s, for the feedforward; 0 if
  * unknown), measurement y (rad). Returns the saturated command. */
 double hs_pid_update(hs_pid *c, double r, double rdot, double y);
+/* Joint 1's PD as the linear models see it (analysis.h): Kp, Td and the filter's Tf. */
+void hs_pid_j1_pd(const hs_pid_params *p, hs_j1_pd *out);
 /* The sampled loop's memory as named states (common.h) "PREFIX_integral" (Ti > 0),
  * "PREFIX_deriv" (the filtered derivative, Td > 0) and "PREFIX_meas_prev" (the last
  * c r - y, Td > 0), unit the command's; at most max into out, returns how many. */
@@ -220,10 +223,9 @@ void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
 void hs_controller_cont_sample(hs_controller *c, const hs_control_input *in, const double *xc);
 const char *hs_evaluation_name(hs_evaluation e);
 
-/* Geometry of set-point modification, exposed for tests and analysis.
- * Twist estimate (rad): signed angle from O'C to O'C'. c_enc = A0 + fk(theta_enc). */
-double hs_twist_estimate(const double c_enc[2], const double c_cam[2]);
-/* Modified joint set points for desired point d (fixed frame) at twist phi: IK of
+/* Geometry of set-point modification, exposed for tests and analysis (the twist estimate
+ * from two points is the arm's: hs_twist_estimate, arm.h).
+ * Modified joint set points for desired point d (fixed frame) at twist phi: IK of
  * R(-phi) d - A0. Returns HS_OK or HS_EUNREACHABLE (theta untouched). */
 int hs_setpoint_modify(const hs_arm *arm, const double d[2], double phi, int elbow,
                        double theta[2]);

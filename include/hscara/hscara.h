@@ -13,6 +13,7 @@
 #include "hscara/arm.h"
 #include "hscara/supply.h"
 #include "hscara/plant.h"
+#include "hscara/analysis.h"
 #include "hscara/sim.h"
 #include "hscara/sense.h"
 #include "hscara/motion.h"

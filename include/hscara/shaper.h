@@ -1,5 +1,5 @@
-/* hscara shaper: input shapers against the column's first torsional mode, and that mode's
- * frequency from the model.
+/* hscara shaper: input shapers against the column's first torsional mode (its frequency
+ * from the model: analysis.h).
  *
  * A shaper is a train of impulses A_i at times t_i (sum A_i = 1, A_i > 0); the shaped
  * reference is r_s(t) = sum A_i r(t - t_i). For a mode of natural frequency w and damping
@@ -21,15 +21,7 @@
  * The frequency range over which V stays below a level is the shaper's insensitivity: ZV
  * tolerates about +-5 % for V <= 5 %, ZVD about +-15 %, EI about +-20 % (undamped).
  *
- * The mode: the column (continuous shaft, clamped at the floor; G J_t, rho I_p, L) carries
- * at its top the top bracket, actuator 1's housing and, through the oil column of
- * actuator 1 (stiffness k_h = beta D_M^2 (1/V_a + 1/V_b) with the valve closed), the arm's
- * inertia about the column axis with joint 2 held (hs_arm_dynamics M[0][0] minus body 0).
- * The tip's dynamic inertia J(w) = J_0 + J_a k_h / (k_h - w^2 J_a) enters the shaft's tip
- * condition beta L tan(beta L) = rho I_p L / J(w), w = beta sqrt(G J_t / (rho I_p)),
- * whose lowest root is the mode (the shaft's stiffness is the column's static one,
- * k_static L, warping restraint included). Its damping ratio is the column's: Kelvin-Voigt
- * z = tau_d w / 2, or the modal model's damping_ratio. */
+ */
 #ifndef HSCARA_SHAPER_H
 #define HSCARA_SHAPER_H
 
@@ -67,16 +59,6 @@ int hs_shaper_design(hs_shaper_kind kind, double omega, double zeta, double vtol
 double hs_shaper_residual(const hs_shaper *s, double omega, double zeta);
 /* Duration of the impulse train (s): time[n - 1]. */
 double hs_shaper_duration(const hs_shaper *s);
-
-/* First torsional mode of the column with the arm at joint angles theta (rad), see the
- * header comment. omega (rad/s) and zeta (-); either may be NULL. HS_EINVAL for a rigid
- * support (no mode). */
-int hs_column_arm_mode(const struct hs_model *m, const double theta[2], double *omega,
-                       double *zeta);
-/* The column's first mode with only what is bolted to its top (body 0: bracket and
- * actuator 1's housing), the arm's absolute motion prescribed: the mode through which a
- * compensated move's reaction torque twists the column. */
-int hs_column_top_mode(const struct hs_model *m, double *omega, double *zeta);
 
 const char *hs_shaper_kind_name(hs_shaper_kind k);
 int hs_shaper_kind_parse(const char *s, hs_shaper_kind *out); /* none zv zvd ei */

@@ -49,9 +49,9 @@
 #ifndef HSCARA_TRAJ_H
 #define HSCARA_TRAJ_H
 
+#include "hscara/analysis.h"
 #include "hscara/arm.h"
 #include "hscara/common.h"
-#include "hscara/control.h"
 #include "hscara/plan.h"
 #include "hscara/shaper.h"
 #include "hscara/timetable.h"
@@ -220,7 +220,7 @@ int hs_traj_init_table(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm,
 /* What needs the plant: the plan of every segment (scaling optimal) and the shaper's
  * mode (shaper.from_model), using joint 1's PD loop pd for the mode. A no-op for other
  * trajectories. Messages name the keys and, for an infeasible plan, the point. */
-int hs_traj_prepare(hs_traj *tr, const struct hs_model *m, const hs_pid_params *pd,
+int hs_traj_prepare(hs_traj *tr, const struct hs_model *m, const hs_j1_pd *pd,
                     hs_error *err);
 /* 1 if hs_traj_prepare must be called before hs_traj_eval. */
 int hs_traj_needs_prepare(const hs_traj *tr);

@@ -92,6 +92,12 @@ void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
  * cross-port leakage. Negative only if a chamber is above supply pressure (backflow). */
 double hs_valve_supply_flow(const hs_valve *v, double spool, double ps, double pa, double pb);
 
+/* The valve's lag from command to spool as one time constant (s): the coil's L/R (or the
+ * current amplifier's time constant) plus the spool's first-order time constant or, for
+ * the second-order spool, 2 zeta / w_n (the first moment of its step response). What the
+ * linear models and the feed-forward's lead use (analysis.h, motion.h). */
+double hs_valve_lag_time(const hs_valve *v);
+
 #ifdef __cplusplus
 }
 #endif

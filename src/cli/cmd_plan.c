@@ -137,8 +137,10 @@ static int plan_main(int argc, char **argv) {
     return HS_EXIT_USAGE;
   }
   hs_traj tr;
+  hs_j1_pd pd1;
+  hs_pid_j1_pd(&p.control.joint[0], &pd1);
   if ((rc = hs_traj_init(&tr, &p.traj, &m->arm, &err)) ||
-      (rc = hs_traj_prepare(&tr, m, &p.control.joint[0], &err))) {
+      (rc = hs_traj_prepare(&tr, m, &pd1, &err))) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     hs_cli_error("plan", "%s: %s", name, err.msg);
     hs_model_free(&m);

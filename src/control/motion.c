@@ -12,7 +12,7 @@
 #include "hscara/damping.h"
 #include "hscara/plant.h"
 #include "hscara/sense.h"
-#include "hscara/shaper.h"
+#include "hscara/analysis.h"
 #include "hscara/traj.h"
 
 /* table columns */
@@ -300,7 +300,9 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
   hs_traj_eval_initial(tr, &tp0);
   if (m->compliant) {
     hs_j1_model lm;
-    if ((rc = hs_j1_model_build(m, pd1, tp0.theta, &lm, err))) goto fail;
+    hs_j1_pd jpd;
+    hs_pid_j1_pd(pd1, &jpd);
+    if ((rc = hs_j1_model_build(m, &jpd, tp0.theta, &lm, err))) goto fail;
     mo->tau_v = lm.tau_v;
     hs_j1_twist_mode(&lm, &mo->info.mode_omega, &mo->info.mode_zeta);
     if (p->damping.enabled) {
@@ -328,11 +330,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
         }
     }
   } else {
-    const hs_valve_params *vp = &m->valve[0].p;
-    mo->tau_v = (vp->coil_mode == HS_COIL_VOLTAGE ? vp->coil_inductance / vp->coil_resistance
-                                                  : vp->amp_time_constant) +
-                (vp->spool_order == HS_SPOOL_FIRST ? vp->spool_time_constant
-                                                   : 2.0 * vp->spool_zeta / vp->spool_wn);
+    mo->tau_v = hs_valve_lag_time(&m->valve[0]);
   }
   mo->lead = p->ff_valve_lead ? mo->tau_v : 0.0;
   mo->info.ff_lead = mo->lead;

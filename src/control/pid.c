@@ -97,6 +97,14 @@ double hs_pid_update(hs_pid *c, double r, double rdot, double y) {
   return u;
 }
 
+void hs_pid_j1_pd(const hs_pid_params *p, hs_j1_pd *out) {
+  out->kp = p->kp;
+  out->td = p->td;
+  out->tf = p->td > 0.0 ? (p->deriv_filter_time > 0.0 ? p->deriv_filter_time
+                                                      : p->td / p->deriv_filter_n)
+                        : 0.0;
+}
+
 static void ref(hs_state_ref *r, const char *prefix, const char *what, const char *unit,
                 double scale, double *value) {
   snprintf(r->name, sizeof r->name, "%s_%s", prefix, what);

@@ -240,12 +240,6 @@ void hs_controller_reset(hs_controller *c) {
   c->twist_rejects = 0;
 }
 
-double hs_twist_estimate(const double c_enc[2], const double c_cam[2]) {
-  double cross = c_enc[0] * c_cam[1] - c_enc[1] * c_cam[0];
-  double dot = c_enc[0] * c_cam[0] + c_enc[1] * c_cam[1];
-  return atan2(cross, dot);
-}
-
 int hs_setpoint_modify(const hs_arm *arm, const double d[2], double phi, int elbow,
                        double theta[2]) {
   /* D_local = R(-phi) (D - A(phi)) = R(-phi) D - A0, since A(phi) = R(phi) A0 */

@@ -237,7 +237,9 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
   }
   if (scenario) {
     if ((rc = hs_traj_init_table(&L->traj, &p->traj, &m->arm, &L->ref_table, err))) goto fail;
-    if ((rc = hs_traj_prepare(&L->traj, m, &p->control.joint[0], err))) goto fail;
+    hs_j1_pd pd1;
+    hs_pid_j1_pd(&p->control.joint[0], &pd1);
+    if ((rc = hs_traj_prepare(&L->traj, m, &pd1, err))) goto fail;
     hs_ee_load load;
     cycle_load(&L->traj, &p->traj, &load);
     if (load.count > 0) {

@@ -270,3 +270,9 @@ double hs_arm_kinetic_energy(const hs_arm *a, const double q[3], const double qd
     for (int j = 0; j < 3; ++j) e += qd[i] * M[i][j] * qd[j];
   return 0.5 * e;
 }
+
+double hs_twist_estimate(const double c_enc[2], const double c_cam[2]) {
+  double cross = c_enc[0] * c_cam[1] - c_enc[1] * c_cam[0];
+  double dot = c_enc[0] * c_cam[0] + c_enc[1] * c_cam[1];
+  return atan2(cross, dot);
+}

@@ -160,3 +160,11 @@ double hs_valve_supply_flow(const hs_valve *v, double spool, double ps, double p
   if (open_neg > 0.0) q += k * open_neg * hs_orifice_flow(1.0, ps - pb, ptr); /* P -> B */
   return q;
 }
+
+double hs_valve_lag_time(const hs_valve *v) {
+  const hs_valve_params *vp = &v->p;
+  return (vp->coil_mode == HS_COIL_VOLTAGE ? vp->coil_inductance / vp->coil_resistance
+                                           : vp->amp_time_constant) +
+         (vp->spool_order == HS_SPOOL_FIRST ? vp->spool_time_constant
+                                            : 2.0 * vp->spool_zeta / vp->spool_wn);
+}

@@ -4,7 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "hscara/damping.h"
+#include "hscara/analysis.h"
 #include "hscara/plant.h"
 #include "traj_internal.h"
 
@@ -144,7 +144,7 @@ static void seg_points(const hs_traj *tr, int k, const double **a, const double 
 }
 
 /* The twist mode of the closed joint-1 loop at the pose of point p. */
-static int mode_at_point(const hs_traj *tr, const hs_model *m, const hs_pid_params *pd,
+static int mode_at_point(const hs_traj *tr, const hs_model *m, const hs_j1_pd *pd,
                          const double p[2], double *w, double *z, hs_error *err) {
   double th[2];
   if (hs_traj_cart_point(tr, p, th) != HS_OK)
@@ -163,7 +163,7 @@ static int mode_at_point(const hs_traj *tr, const hs_model *m, const hs_pid_para
   return HS_OK;
 }
 
-int hs_traj_prepare(hs_traj *tr, const hs_model *m, const hs_pid_params *pd, hs_error *err) {
+int hs_traj_prepare(hs_traj *tr, const hs_model *m, const hs_j1_pd *pd, hs_error *err) {
   if (!hs_traj_needs_prepare(tr) || tr->prepared) return HS_OK;
   const hs_traj_params *p = &tr->p;
   int rc;

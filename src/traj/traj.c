@@ -6,7 +6,7 @@
 
 #include "hscara/traj.h"
 
-#include "hscara/damping.h"
+#include "hscara/analysis.h"
 #include "traj_internal.h"
 
 #define HS_TRAJ_CHECK_SAMPLES 1000
