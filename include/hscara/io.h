@@ -225,7 +225,11 @@ typedef struct hs_table {
  * reports or a file that does not read back complete) it returns HS_EIO with the message
  * "PATH: write failed: REASON", and no file is left at path (an older file there stays
  * as it was) nor the temporary. The path "-" (where a writer accepts it) is standard
- * output: written as it goes, so a failure leaves what was already written. */
+ * output: written as it goes, so a failure leaves what was already written. So are a
+ * FIFO and a character device (or a symbolic link to one), /dev/stdout and /dev/fd/N:
+ * written in place, never replaced. A symbolic link to a regular file stays; the file it
+ * points to is replaced. A directory, a block device, a socket and a link to nothing are
+ * refused (HS_EIO) before anything is written (docs/io.md, "Where an output goes"). */
 
 /* CSV: one header line of column names, then one line a row, comma-separated, each value
  * in the shortest form that reads back (strtod) to the identical double

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "io/outfile.h"
 #include "hscara/results.h"
 
 enum { OPT_CSV = 1, OPT_OUT, OPT_SENS };
@@ -14,6 +15,20 @@ static const hs_cli_option options[] = {{"csv", 0, 0, OPT_CSV},
                                         {"output", 'o', 1, OPT_OUT},
                                         {"sensitivity", 0, 0, OPT_SENS},
                                         {NULL, 0, 0, 0}};
+
+typedef struct results_out {
+  const hs_results *r;
+  const hs_sensitivity *sens; /* NULL: the table or CSV */
+  int csv;
+} results_out;
+
+static int fill_results(FILE *f, void *ctx) {
+  const results_out *o = ctx;
+  if (o->sens) hs_sensitivity_print(f, o->r, o->sens);
+  else if (o->csv) return hs_results_write_csv(f, o->r);
+  else hs_results_print(f, o->r);
+  return 0;
+}
 
 static int results_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "results"};
@@ -46,37 +61,16 @@ static int results_main(int argc, char **argv) {
     return HS_EXIT_USAGE;
   }
   int status = HS_EXIT_OK;
-  FILE *f = stdout;
-  char tmp[4096];
-  if (out) {
-    snprintf(tmp, sizeof tmp, "%s.tmp", out);
-    f = fopen(tmp, "w");
-    if (!f) {
-      hs_cli_error("results", "%s: cannot write: %s", out, strerror(errno));
-      hs_results_free(&r);
-      return HS_EXIT_USAGE;
-    }
-  }
-  if (sens) {
-    static hs_sensitivity s;
-    if (hs_sensitivity_compute(&r, &s, &err) != HS_OK) {
-      hs_cli_error("results", "%s", err.msg);
-      status = HS_EXIT_USAGE;
-    } else {
-      hs_sensitivity_print(f, &r, &s);
-    }
-  } else if (csv) {
-    hs_results_write_csv(f, &r);
-  } else {
-    hs_results_print(f, &r);
-  }
-  if (out) {
-    int bad = ferror(f);
-    if (fclose(f) != 0 || bad || status != HS_EXIT_OK || rename(tmp, out) != 0) {
-      if (status == HS_EXIT_OK) hs_cli_error("results", "%s: write failed", out);
-      remove(tmp);
-      status = HS_EXIT_USAGE;
-    }
+  static hs_sensitivity sv;
+  results_out ro = {&r, sens ? &sv : NULL, csv};
+  if (sens && hs_sensitivity_compute(&r, &sv, &err) != HS_OK) {
+    hs_cli_error("results", "%s", err.msg);
+    status = HS_EXIT_USAGE;
+  } else if (!out) {
+    fill_results(stdout, &ro);
+  } else if (hs_write_stdio(out, fill_results, &ro, &err) != HS_OK) { /* docs/io.md */
+    hs_cli_error("results", "%s", err.msg);
+    status = HS_EXIT_USAGE;
   }
   hs_results_free(&r);
   return status;

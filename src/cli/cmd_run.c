@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "io/outfile.h"
 
 enum { OPT_SET = 1, OPT_OUT, OPT_FORMAT, OPT_QUIET, OPT_COLUMNS, OPT_NAME, OPT_SUMMARY,
        OPT_SUMMARY_FILE };
@@ -314,6 +315,12 @@ static int run_main(int argc, char **argv) {
   hs_csv_writer *csv = NULL;
   struct stat old;
   const int had_old = !to_stdout && stat(out_path, &old) == 0;
+  /* a FIFO or a device is written in place, row by row as the run goes, like stdout */
+  const int streamed = to_stdout || (had_old && !S_ISREG(old.st_mode) && !S_ISDIR(old.st_mode));
+  struct stat so; /* -o /dev/stdout: the record has standard output, the summary goes aside */
+  if (streamed && !to_stdout && fstat(STDOUT_FILENO, &so) == 0 && so.st_dev == old.st_dev &&
+      so.st_ino == old.st_ino)
+    report = stderr;
   char dir[4096];
   dir_of(out_path, dir, sizeof dir);
   if (!to_stdout && make_dirs(dir) != 0) {
@@ -322,7 +329,7 @@ static int run_main(int argc, char **argv) {
   } else if (!scenario) {
     hs_cli_error("run", "%s: out of memory", name);
     rc = HS_EXIT_USAGE;
-  } else if (mat && access(dir, W_OK | X_OK) != 0) {
+  } else if (mat && !streamed && access(dir, W_OK | X_OK) != 0) {
     hs_cli_error("run", "%s: cannot write there: %s", dir, strerror(errno));
     rc = HS_EXIT_USAGE;
   } else if (!mat && hs_csv_open(&csv, out_path, hs_record_columns(), HS_REC_NCOL, &prov, &err)) {
@@ -336,7 +343,7 @@ static int run_main(int argc, char **argv) {
   }
 
   const double t0 = wall_now();
-  row_ctx rows = {{t0, t0, 0}, !quiet && isatty(STDERR_FILENO), e, to_stdout ? csv : NULL, 0,
+  row_ctx rows = {{t0, t0, 0}, !quiet && isatty(STDERR_FILENO), e, streamed ? csv : NULL, 0,
                   t0 + 0.25};
   hs_experiment_set_progress(e, on_row, &rows);
   int run_rc = hs_experiment_run(e, &err);
@@ -365,16 +372,17 @@ static int run_main(int argc, char **argv) {
     rc = HS_EXIT_USAGE;
   } else {
     hs_error werr = {0};
-    if (to_stdout) hs_csv_close(csv, &werr); /* what was streamed goes out: a partial record */
+    if (streamed && csv) hs_csv_close(csv, &werr); /* what was streamed goes out: partial */
     else hs_csv_abort(csv);
     csv = NULL;
     hs_param_qualify_message(err.msg, sizeof err.msg);
     hs_cli_error("run", "%s: %s", name, err.msg);
-    if (had_old)
+    if (streamed && !mat)
+      hs_cli_error("run", "%s: the record streamed so far is incomplete",
+                   to_stdout ? "stdout" : out_path);
+    else if (had_old)
       hs_cli_error("run", "%s: left as it was, from an earlier run (not this one's record)",
                    out_path);
-    else if (to_stdout)
-      hs_cli_error("run", "stdout: the record streamed so far is incomplete");
     /* an input error found only when the run starts is still an input error */
     rc = run_rc == HS_EINVAL || run_rc == HS_EUNREACHABLE ? HS_EXIT_USAGE : HS_EXIT_SIM;
   }
@@ -412,8 +420,9 @@ const hs_cli_command hs_cmd_run = {
     "  -o, --output OUT   where the record goes: a directory (created if needed; default\n"
     "                     out), a file name ending in .csv or .mat, or - for standard\n"
     "                     output (CSV, streamed while the run goes; the summary then goes\n"
-    "                     to stderr). A run that fails leaves a partial stream there and\n"
-    "                     exits non-zero.\n"
+    "                     to stderr). A FIFO or a device named as FILE is streamed to\n"
+    "                     in the same way. A run that fails leaves a partial stream there\n"
+    "                     and exits non-zero.\n"
     "      --name NAME    base name of the record in DIR (default: the scenario's name), so\n"
     "                     that runs in a loop do not overwrite each other\n"
     "  -f, --format FMT   csv (default): provenance lines starting with '#' (version,\n"

@@ -9,30 +9,6 @@
 #include "hscara/linearize.h"
 #include "outfile.h"
 
-/* Writes a text file through the temporary-and-rename path: fill(f, ctx) writes it. */
-static int write_text(const char *path, void (*fill)(FILE *, const void *), const void *ctx,
-                      hs_error *err) {
-  hs_outfile o;
-  int rc = hs_outfile_begin(&o, path, err);
-  if (rc) return rc;
-  FILE *f = fopen(o.tmp_path, "w");
-  if (!f) {
-    int e = errno;
-    hs_outfile_abort(&o);
-    return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(e));
-  }
-  fill(f, ctx);
-  int bad = ferror(f), e = errno;
-  if (fclose(f) != 0 && !bad) {
-    bad = 1;
-    e = errno;
-  }
-  if (bad) {
-    hs_outfile_abort(&o);
-    return hs_error_set(err, HS_EIO, "%s: write failed: %s", path, strerror(e));
-  }
-  return hs_outfile_commit(&o, err);
-}
 
 typedef struct matrix_view {
   const hs_linear *l;
@@ -61,7 +37,7 @@ static void units_line(FILE *f, const char *what, const hs_state_info *s, int n)
   fputc('\n', f);
 }
 
-static void fill_matrix(FILE *f, const void *ctx) {
+static int fill_matrix(FILE *f, void *ctx) {
   const matrix_view *v = ctx;
   const hs_linear *l = v->l;
   const char *rows = v->rinfo == l->states ? "state" : "output";
@@ -81,13 +57,14 @@ static void fill_matrix(FILE *f, const void *ctx) {
     for (int j = 0; j < v->cols; ++j) fprintf(f, ",%.17g", v->m[(size_t)i * v->cols + j]);
     fputc('\n', f);
   }
+  return 0;
 }
 
 int hs_linear_write_csv(const char *path, const hs_linear *l, char which, hs_error *err) {
   matrix_view v;
   if (matrix_view_of(l, which, &v))
     return hs_error_set(err, HS_EINVAL, "%s: no matrix '%c' (A, B, C or D)", path, which);
-  return write_text(path, fill_matrix, &v, err);
+  return hs_write_stdio(path, fill_matrix, &v, err);
 }
 
 typedef struct modes_view {
@@ -96,7 +73,7 @@ typedef struct modes_view {
   int n;
 } modes_view;
 
-static void fill_modes(FILE *f, const void *ctx) {
+static int fill_modes(FILE *f, void *ctx) {
   const modes_view *v = ctx;
   fputs("# hscara modes: eigenvalue re + i im (1/s; a conjugate pair once, im > 0), natural "
         "frequency |lambda|/(2 pi) (Hz), damping ratio -re/|lambda| (-), the state with the "
@@ -111,12 +88,13 @@ static void fill_modes(FILE *f, const void *ctx) {
     fprintf(f, ",%s,%.4f,%.4f\n", v->l->states[m->dominant].name, m->participation,
             m->group_share);
   }
+  return 0;
 }
 
 int hs_linear_write_modes_csv(const char *path, const hs_linear *l, const hs_mode *modes,
                               int nmodes, hs_error *err) {
   modes_view v = {l, modes, nmodes};
-  return write_text(path, fill_modes, &v, err);
+  return hs_write_stdio(path, fill_modes, &v, err);
 }
 
 /* ---------------------------------------------------------------- MAT */
@@ -166,7 +144,7 @@ int hs_linear_write_mat(const char *path, const hs_linear *l, const hs_mode *mod
                         hs_error *err) {
   if (!hs_matio_load(err)) return HS_EIO;
   hs_outfile o;
-  int rc = hs_outfile_begin(&o, path, err);
+  int rc = hs_outfile_begin_named(&o, path, err); /* matio writes it by name */
   if (rc) return rc;
   mat_t *mat = Mat_CreateVer(o.tmp_path, "hscara linear model", MAT_FT_MAT5);
   size_t big = (size_t)l->nx * (size_t)l->nx + 5 * (size_t)(nmodes > 0 ? nmodes : 1);

@@ -226,7 +226,7 @@ static int write_mat(const char *path, const hs_table *t, const char_var *chars,
     return hs_error_set(err, HS_EINVAL, "-: a MAT file cannot be written to standard output");
   if (!hs_matio_load(err)) return HS_EIO;
   hs_outfile o;
-  int rc = hs_outfile_begin(&o, path, err);
+  int rc = hs_outfile_begin_named(&o, path, err); /* matio writes it by name */
   if (rc) return rc;
   errno = 0;
   mat_t *mat = Mat_CreateVer(o.tmp_path, "hscara simulation record", MAT_FT_MAT5);

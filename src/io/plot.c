@@ -220,10 +220,10 @@ static int plot_impl(const char *path, const char *format, int width, int height
     return hs_error_set(err, HS_EINVAL, "plot %s: bad figure geometry", path);
   if (strcmp(path, "-") == 0)
     return hs_error_set(err, HS_EINVAL, "plot: a figure needs a file name, not '-'");
-  /* PLplot exits the process when it cannot open its output file: the temporary exists
-   * (and is ours) before PLplot opens it by name */
+  /* PLplot exits the process when it cannot open its output file: the temporary (or, for
+   * a FIFO or device, the scratch file) exists and is ours before PLplot opens it by name */
   hs_outfile o;
-  int rc = hs_outfile_begin(&o, path, err);
+  int rc = hs_outfile_begin_named(&o, path, err);
   if (rc) return rc;
   const char *tmp = o.tmp_path;
 

@@ -285,6 +285,16 @@ static int make_dirs(const char *dir, hs_error *err) {
   return HS_OK;
 }
 
+typedef struct page_ctx {
+  const hs_report_input *in;
+  int study;
+} page_ctx;
+
+static int fill_page(FILE *f, void *ctx) {
+  const page_ctx *c = ctx;
+  return c->study ? hs_report_study_page(f, c->in) : write_run_page(f, c->in);
+}
+
 int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
   if (!hs_report_available())
     return hs_error_set(err, HS_EINVAL,
@@ -301,20 +311,8 @@ int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
   char path[4096];
   if (snprintf(path, sizeof path, "%s/index.html", dir) >= (int)sizeof path)
     return hs_error_set(err, HS_EIO, "%s: path too long", dir);
-  hs_outfile o;
-  if ((rc = hs_outfile_begin(&o, path, err))) return rc;
-  FILE *f = fopen(o.tmp_path, "w");
-  if (!f) {
-    hs_outfile_abort(&o);
-    return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
-  }
-  int bad = study ? hs_report_study_page(f, in) : write_run_page(f, in);
-  if (fclose(f) != 0) bad = 1;
-  if (bad) {
-    hs_outfile_abort(&o);
-    return hs_error_set(err, HS_EIO, "%s: write failed", path);
-  }
-  return hs_outfile_commit(&o, err);
+  page_ctx ctx = {in, study};
+  return hs_write_stdio(path, fill_page, &ctx, err);
 }
 
 /* ------------------------------------------------------------------ summaries */

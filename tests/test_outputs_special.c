@@ -1,0 +1,255 @@
+/* Outputs whose destination is not a plain new file (docs/io.md, "Where an output goes"),
+ * the hscara tool ($HSCARA_BIN) run on each:
+ *   - a FIFO as -o of run (CSV and MAT), results --csv and params is written as a stream:
+ *     a reader at the other end gets exactly what a regular file gets, the FIFO is still a
+ *     FIFO afterwards, and no scratch file stays in $TMPDIR;
+ *   - a link to /dev/null stays a link and /dev/null a device; a link to this process's
+ *     standard output (/proc/self/fd/1, what /dev/stdout is) writes into that descriptor
+ *     where it stands (after what a shell already wrote there); a link to a regular file
+ *     stays a link and the file it points to gets the output; a link to nothing, a
+ *     directory, and another user's link in a sticky shared directory are refused. */
+#define _GNU_SOURCE
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "testutil.h"
+
+static char g_dir[256];
+static char g_bin[2048];
+
+/* ------------------------------------------------------------------ helpers */
+
+/* A shell line in the scratch directory (stderr into err.txt): its exit status. */
+#define SH(...) hs_test_sh(g_dir, __VA_ARGS__)
+
+static void path_of(char *out, size_t n, const char *name) {
+  snprintf(out, n, "%s/%s", g_dir, name);
+}
+
+static char *slurp(const char *name) {
+  char p[600];
+  path_of(p, sizeof p, name);
+  return hs_test_slurp(p);
+}
+
+static void put(const char *name, const char *text) {
+  char p[600];
+  path_of(p, sizeof p, name);
+  hs_test_write_file(p, text, strlen(text));
+}
+
+static mode_t lmode(const char *name) {
+  char p[600];
+  struct stat st;
+  path_of(p, sizeof p, name);
+  return lstat(p, &st) == 0 ? st.st_mode : 0;
+}
+
+static int exists(const char *name) {
+  char p[600];
+  struct stat st;
+  path_of(p, sizeof p, name);
+  return lstat(p, &st) == 0;
+}
+
+static void expect_link(const char *name, const char *target) {
+  char p[600], t[600];
+  path_of(p, sizeof p, name);
+  ssize_t k = readlink(p, t, sizeof t - 1);
+  if (k < 0) print_error("%s is no longer a symbolic link\n", name);
+  assert_true(k > 0);
+  t[k] = '\0';
+  assert_string_equal(t, target);
+}
+
+/* Text from the first line not starting with '#' on (a record's data without its
+ * provenance, which names the command line). */
+static const char *data_part(const char *s) {
+  while (*s == '#') {
+    const char *nl = strchr(s, '\n');
+    if (!nl) return "";
+    s = nl + 1;
+  }
+  return s;
+}
+
+/* Names in dir (relative to the scratch directory) other than . and .., each once
+ * separated by '/', into out; how many. */
+static int listing(const char *sub, char *out, size_t n) {
+  char p[600];
+  path_of(p, sizeof p, sub);
+  DIR *d = opendir(p);
+  if (!d) return -1;
+  int count = 0;
+  out[0] = '\0';
+  struct dirent *e;
+  while ((e = readdir(d)) != NULL) {
+    if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+    size_t l = strlen(out);
+    snprintf(out + l, n - l, "%s/", e->d_name);
+    ++count;
+  }
+  closedir(d);
+  return count;
+}
+
+static const char *k_small_study = "scenario: rig-p2\nset:\n  solver.duration_s: 0.05\n"
+                                   "grid:\n  keys:\n    control.joint1.kp: [5, 6]\n";
+
+/* ------------------------------------------------------------------ FIFOs */
+
+static void test_fifo_is_written_as_a_stream(void **state) {
+  (void)state;
+  /* run: the CSV record through the FIFO equals the record written to a file */
+  assert_int_equal(SH("'%s' run arm-step -q -o ref.csv", g_bin), 0);
+  assert_int_equal(SH("mkfifo p.csv"), 0);
+  assert_int_equal(SH("timeout 10 cat p.csv > got.csv & '%s' run arm-step -q -o p.csv; "
+                      "st=$?; wait; exit $st", g_bin), 0);
+  assert_true(S_ISFIFO(lmode("p.csv")));
+  char *ref = slurp("ref.csv"), *got = slurp("got.csv");
+  assert_non_null(ref);
+  assert_non_null(got);
+  assert_true(strlen(data_part(ref)) > 1000);
+  assert_string_equal(data_part(got), data_part(ref));
+  free(ref);
+  free(got);
+
+  /* results --csv: the same bytes as on standard output */
+  put("small.yaml", k_small_study);
+  assert_int_equal(SH("'%s' sweep small.yaml -o small.db -q", g_bin), 0);
+  assert_int_equal(SH("'%s' results small.db --csv > ref2.csv", g_bin), 0);
+  assert_int_equal(SH("mkfifo q.csv"), 0);
+  assert_int_equal(SH("timeout 10 cat q.csv > got2.csv & '%s' results small.db --csv -o q.csv; "
+                      "st=$?; wait; exit $st", g_bin), 0);
+  assert_true(S_ISFIFO(lmode("q.csv")));
+  ref = slurp("ref2.csv");
+  got = slurp("got2.csv");
+  assert_non_null(ref);
+  assert_non_null(got);
+  assert_non_null(strstr(ref, "# hscara-results 1"));
+  assert_string_equal(got, ref);
+  free(ref);
+  free(got);
+
+  /* params, and a MAT file (matio writes it by name: through a scratch file in $TMPDIR
+   * that is gone afterwards) */
+  assert_int_equal(SH("mkfifo s.yaml p.mat && mkdir -p tmp"), 0);
+  assert_int_equal(SH("'%s' params arm-step > ref3.yaml", g_bin), 0);
+  assert_int_equal(SH("timeout 10 cat s.yaml > got3.yaml & '%s' params arm-step -o s.yaml; "
+                      "st=$?; wait; exit $st", g_bin), 0);
+  assert_int_equal(SH("cmp ref3.yaml got3.yaml"), 0);
+  assert_int_equal(SH("timeout 10 cat p.mat > got.mat & TMPDIR='%s/tmp' '%s' run arm-step -q "
+                      "-o p.mat; st=$?; wait; exit $st", g_dir, g_bin), 0);
+  assert_true(S_ISFIFO(lmode("s.yaml")) && S_ISFIFO(lmode("p.mat")));
+  char mat[600];
+  size_t mat_len = 0;
+  path_of(mat, sizeof mat, "got.mat");
+  got = hs_test_read_file(mat, &mat_len);
+  assert_non_null(got);
+  assert_true(mat_len > 128); /* a MAT 5 header: version 0x0100, endian "IM" at 124 */
+  assert_memory_equal(got + 124, "\0\001IM", 4);
+  free(got);
+  char names[4096];
+  assert_int_equal(listing("tmp", names, sizeof names), 0);
+  assert_int_equal(SH("rm -rf p.csv q.csv s.yaml p.mat tmp ref*.* got*.* small.*"), 0);
+}
+
+/* ------------------------------------------------------------------ links, devices */
+
+static void test_links_and_devices(void **state) {
+  (void)state;
+  /* a link to /dev/null: written into the device; link and device stay what they are */
+  assert_int_equal(SH("ln -s /dev/null null.csv"), 0);
+  assert_int_equal(SH("'%s' run arm-step -q -o null.csv", g_bin), 0);
+  expect_link("null.csv", "/dev/null");
+  struct stat st;
+  assert_int_equal(stat("/dev/null", &st), 0);
+  assert_true(S_ISCHR(st.st_mode));
+
+  /* a link to the process's own standard output (as /dev/stdout is): the descriptor as
+   * the shell opened it, for appending after what the shell wrote */
+  assert_int_equal(SH("ln -s /proc/self/fd/1 out.yaml"), 0);
+  assert_int_equal(SH("'%s' params arm-step > ref.yaml", g_bin), 0);
+  assert_int_equal(SH("{ echo first line; '%s' params arm-step -o out.yaml; } > both.yaml",
+                      g_bin), 0);
+  expect_link("out.yaml", "/proc/self/fd/1");
+  char *ref = slurp("ref.yaml"), *both = slurp("both.yaml");
+  assert_non_null(ref);
+  assert_non_null(both);
+  assert_memory_equal(both, "first line\n", 11);
+  assert_string_equal(both + 11, ref);
+  free(both);
+
+  /* a link to a regular file: the link stays, the file it points to is replaced */
+  put("real.yaml", "old\n");
+  assert_int_equal(SH("ln -s real.yaml link.yaml"), 0);
+  assert_int_equal(SH("'%s' params arm-step -o link.yaml", g_bin), 0);
+  expect_link("link.yaml", "real.yaml");
+  char *real = slurp("real.yaml");
+  assert_non_null(real);
+  assert_string_equal(real, ref);
+  free(real);
+  free(ref);
+
+  /* refused before anything is written: a link to nothing, a directory */
+  assert_int_equal(SH("ln -s nothing.yaml dangling.yaml && mkdir adir"), 0);
+  assert_int_equal(SH("'%s' params arm-step -o dangling.yaml", g_bin), 2);
+  hs_test_expect_stderr(g_dir, "dangling.yaml: a symbolic link to nothing");
+  expect_link("dangling.yaml", "nothing.yaml");
+  assert_false(exists("nothing.yaml"));
+  assert_int_equal(SH("'%s' params arm-step -o adir", g_bin), 2);
+  hs_test_expect_stderr(g_dir, "adir: a directory: no output is written over it");
+  char names[4096];
+  assert_int_equal(listing("adir", names, sizeof names), 0);
+
+  /* another user's link in a sticky, world-writable directory is not followed (root
+   * can make one: lchown) */
+  if (geteuid() == 0) {
+    assert_int_equal(SH("mkdir shared && chmod 1777 shared && ln -s ../victim.yaml "
+                        "shared/trap.yaml && chown -h 4242 shared/trap.yaml"), 0);
+    put("victim.yaml", "victim\n");
+    assert_int_equal(SH("'%s' params arm-step -o shared/trap.yaml", g_bin), 2);
+    hs_test_expect_stderr(g_dir, "shared/trap.yaml: a symbolic link of another user (uid 4242)");
+    char *v = slurp("victim.yaml");
+    assert_non_null(v);
+    assert_string_equal(v, "victim\n");
+    free(v);
+    expect_link("shared/trap.yaml", "../victim.yaml");
+  } else {
+    print_message("not root: another user's link in a sticky directory not tested\n");
+  }
+  /* nothing temporary anywhere */
+  assert_int_equal(SH("! ls -a | grep -q tmp-"), 0);
+  assert_int_equal(SH("rm -rf null.csv out.yaml ref.yaml both.yaml real.yaml link.yaml "
+                      "dangling.yaml adir shared victim.yaml"), 0);
+}
+
+static int setup(void **state) {
+  (void)state;
+  hs_test_tool_path(g_bin, sizeof g_bin);
+  if (hs_test_scratch_make(g_dir, sizeof g_dir, "outspecial")) return -1;
+  setenv("SOURCE_DATE_EPOCH", "1767225600", 1);
+  return hs_test_lsan_for_children(g_dir);
+}
+
+static int teardown(void **state) {
+  (void)state;
+  return hs_test_scratch_remove(g_dir);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_fifo_is_written_as_a_stream),
+      cmocka_unit_test(test_links_and_devices),
+  };
+  return cmocka_run_group_tests(tests, setup, teardown);
+}
