@@ -7,7 +7,8 @@
  *     standard output (/proc/self/fd/1, what /dev/stdout is) writes into that descriptor
  *     where it stands (after what a shell already wrote there); a link to a regular file
  *     stays a link and the file it points to gets the output; a link to nothing, a
- *     directory, and another user's link in a sticky shared directory are refused. */
+ *     directory, and another user's link in a sticky shared directory are refused;
+ *   - `results -o FILE` never touches FILE.tmp, neither a file nor a symbolic link there. */
 #define _GNU_SOURCE
 #include <dirent.h>
 #include <errno.h>
@@ -233,6 +234,36 @@ static void test_links_and_devices(void **state) {
                       "dangling.yaml adir shared victim.yaml"), 0);
 }
 
+/* ------------------------------------------------------------------ results -o FILE */
+
+static void test_results_output_leaves_tmp_names_alone(void **state) {
+  (void)state;
+  put("small.yaml", k_small_study);
+  assert_int_equal(SH("'%s' sweep small.yaml -o r.db -q && '%s' results r.db --csv > ref.csv",
+                      g_bin, g_bin), 0);
+  /* a file at FILE.tmp is not destroyed, a link at FILE.tmp is not followed */
+  put("out.csv.tmp", "mine\n");
+  put("victim.txt", "victim\n");
+  assert_int_equal(SH("ln -s victim.txt out2.csv.tmp"), 0);
+  assert_int_equal(SH("'%s' results r.db --csv -o out.csv", g_bin), 0);
+  assert_int_equal(SH("'%s' results r.db --csv -o out2.csv", g_bin), 0);
+  char *t = slurp("out.csv.tmp"), *v = slurp("victim.txt");
+  assert_non_null(t);
+  assert_non_null(v);
+  assert_string_equal(t, "mine\n");
+  assert_string_equal(v, "victim\n");
+  free(t);
+  free(v);
+  expect_link("out2.csv.tmp", "victim.txt");
+  assert_int_equal(SH("cmp ref.csv out.csv && cmp ref.csv out2.csv"), 0);
+  /* the table and the sensitivity ranking go the same way */
+  assert_int_equal(SH("'%s' results r.db -o table.txt && grep -q 'cases stored' table.txt",
+                      g_bin), 0);
+  assert_int_equal(SH("! ls -a | grep -q 'tmp-'"), 0);
+  assert_int_equal(SH("rm -rf small.yaml r.db* ref.csv out.csv* out2.csv* victim.txt "
+                      "table.txt"), 0);
+}
+
 static int setup(void **state) {
   (void)state;
   hs_test_tool_path(g_bin, sizeof g_bin);
@@ -250,6 +281,7 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_fifo_is_written_as_a_stream),
       cmocka_unit_test(test_links_and_devices),
+      cmocka_unit_test(test_results_output_leaves_tmp_names_alone),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -14,15 +14,15 @@
 
 #include "hscara/results.h"
 #include "hscara/sweep.h"
+#include "../io/outfile.h"
 
 static const int palette[8][3] = {{0, 0, 0},     {0, 114, 178},   {213, 94, 0},
                                   {0, 158, 115}, {204, 121, 167}, {230, 159, 0},
                                   {86, 180, 233}, {215, 215, 215}};
 
 typedef struct fig {
-  char final_png[4096], tmp_png[4096];
-  char final_csv[4096], tmp_csv[4096];
-  FILE *csv;
+  hs_outfile png, data; /* by the output rules (docs/io.md); PLplot fills png by name */
+  FILE *csv;            /* on data */
   int open;
 } fig;
 
@@ -47,23 +47,25 @@ static void slug(const char *s, char *out, size_t n) {
 }
 
 static int fig_begin(plotter *p, fig *f, const char *base, int w, int h, int nx, int ny) {
-  memset(f, 0, sizeof f[0]);
+  f->open = 0;
   if (p->rc) return -1;
-  snprintf(f->final_png, sizeof f->final_png, "%.3000s/%.300s.png", p->dir, base);
-  snprintf(f->final_csv, sizeof f->final_csv, "%.3000s/%.300s.csv", p->dir, base);
-  snprintf(f->tmp_png, sizeof f->tmp_png, "%.3400s.tmp.%ld", f->final_png, (long)getpid());
-  snprintf(f->tmp_csv, sizeof f->tmp_csv, "%.3400s.tmp.%ld", f->final_csv, (long)getpid());
-  f->csv = fopen(f->tmp_csv, "w");
-  FILE *probe = f->csv ? fopen(f->tmp_png, "wb") : NULL; /* PLplot exits when it cannot */
-  if (!probe) {
-    if (f->csv) fclose(f->csv), remove(f->tmp_csv);
-    p->rc = hs_error_set(p->err, HS_EIO, "%s: cannot write: %s", f->final_png, strerror(errno));
+  char png[4096], csv[4096];
+  snprintf(png, sizeof png, "%.3000s/%.300s.png", p->dir, base);
+  snprintf(csv, sizeof csv, "%.3000s/%.300s.csv", p->dir, base);
+  /* PLplot exits when it cannot open its file: the temporary exists before it does */
+  if ((p->rc = hs_outfile_begin(&f->data, csv, p->err))) return -1;
+  if ((p->rc = hs_outfile_begin_named(&f->png, png, p->err))) {
+    hs_outfile_abort(&f->data);
     return -1;
   }
-  fclose(probe);
+  if (!(f->csv = hs_outfile_stdio(&f->data))) {
+    p->rc = hs_outfile_fail(&f->data, p->err, "cannot write");
+    hs_outfile_abort(&f->png);
+    return -1;
+  }
   fprintf(f->csv, "# hscara study figure %s.png, study %s\n", base, p->r->name);
   plsdev("pngcairo");
-  plsfnam(f->tmp_png);
+  plsfnam(f->png.tmp_path);
   plspage(0.0, 0.0, w, h, 0, 0);
   plscolbg(255, 255, 255);
   for (int c = 0; c < 8; ++c) plscol0(c + 1, palette[c][0], palette[c][1], palette[c][2]);
@@ -77,12 +79,12 @@ static int fig_begin(plotter *p, fig *f, const char *base, int w, int h, int nx,
 static void fig_end(plotter *p, fig *f) {
   if (!f->open) return;
   plend();
-  int bad = ferror(f->csv);
-  if (fclose(f->csv) != 0 || bad || rename(f->tmp_csv, f->final_csv) != 0 ||
-      rename(f->tmp_png, f->final_png) != 0) {
-    remove(f->tmp_csv);
-    remove(f->tmp_png);
-    if (!p->rc) p->rc = hs_error_set(p->err, HS_EIO, "%s: write failed", f->final_png);
+  hs_outfile_stdio_end(&f->data, f->csv);
+  int rc = hs_outfile_commit(&f->data, p->err);
+  if (rc) hs_outfile_abort(&f->png);
+  else rc = hs_outfile_commit(&f->png, p->err);
+  if (rc) {
+    if (!p->rc) p->rc = rc;
     return;
   }
   ++p->nfig;
