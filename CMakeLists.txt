@@ -412,11 +412,23 @@ target_compile_options(hscara_report PRIVATE ${HS_WARN})
 target_compile_definitions(hscara_report PRIVATE HS_HAVE_UPLOT=${HS_HAVE_UPLOT})
 target_link_libraries(hscara_report PUBLIC hscara_io hscara_core)
 target_link_libraries(hscara PRIVATE hscara_report)
-foreach(t IN ITEMS test_report test_plot_cmd test_fmu test_cli)
+# The FMU archive is packed in memory with libzip (Debian libzip-dev; no zip program, no
+# shell). Optional: without it `hscara fmu` says why it cannot, and its tests skip.
+pkg_check_modules(LIBZIP IMPORTED_TARGET libzip)
+if(LIBZIP_FOUND)
+  set(HS_HAVE_LIBZIP 1)
+  target_link_libraries(hscara_report PRIVATE PkgConfig::LIBZIP)
+else()
+  set(HS_HAVE_LIBZIP 0)
+  message(STATUS "fmu: libzip not found: hscara fmu disabled (scripts/setup.sh installs "
+                 "libzip-dev)")
+endif()
+target_compile_definitions(hscara_report PRIVATE HS_HAVE_LIBZIP=${HS_HAVE_LIBZIP})
+foreach(t IN ITEMS test_report test_plot_cmd test_fmu test_cli test_outputs_special)
   if(TARGET ${t})
     target_link_libraries(${t} PRIVATE hscara_report)
     set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT
-                 "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT}")
+                 "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT};HSCARA_HAVE_LIBZIP=${HS_HAVE_LIBZIP}")
   endif()
 endforeach()
 

@@ -10,7 +10,8 @@ pkgs=(build-essential cmake pkg-config
       clang libclang-rt-dev
       python3 python3-numpy python3-scipy python3-pandas python3-pytest
       libsqlite3-dev sqlite3 libnlopt-dev libopenmpi-dev openmpi-bin
-      chromium libxml2-utils zip unzip)      # report's browser test, plot/fmu tests, fmu
+      libzip-dev                             # fmu: the FMU archive
+      chromium libxml2-utils unzip)          # report's browser test, plot/fmu tests
 # the report's plotting library comes from npm: Debian's nodejs and npm unless a Node.js
 # that brings its own npm is installed already
 command -v npm >/dev/null 2>&1 || pkgs+=(nodejs npm)

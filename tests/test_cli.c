@@ -546,7 +546,10 @@ static void test_quiet_everywhere(void **state) {
   snprintf(so, sizeof so, "%s", g_bin);
   char *slash = strrchr(so, '/');
   if (slash) snprintf(slash + 1, sizeof so - (size_t)(slash + 1 - so), "hscara_plant.so");
-  if (slash && file_exists("%s", so)) {
+  const char *zip = getenv("HSCARA_HAVE_LIBZIP");
+  if (zip && strcmp(zip, "0") == 0) {
+    print_message("fmu -q not checked: hscara built without libzip\n");
+  } else if (slash && file_exists("%s", so)) {
     assert_int_equal(hscara("fmu arm-step -q -o q/a.fmu"), 0);
     assert_string_equal(g_res.out, "");
     assert_true(file_exists("%s/q/a.fmu", g_dir));

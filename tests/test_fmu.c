@@ -596,6 +596,12 @@ static void symbols(void **state) {
 }
 
 int main(void) {
+  const char *zip = getenv("HSCARA_HAVE_LIBZIP");
+  if (zip && strcmp(zip, "0") == 0) { /* an optional dependency (CMakeLists.txt) */
+    printf("test_fmu: skipped: hscara was built without libzip, so hscara fmu cannot pack "
+           "an FMU (scripts/setup.sh installs libzip-dev)\n");
+    return 0;
+  }
   const char *bin = getenv("HSCARA_BIN");
   snprintf(g_bin, sizeof g_bin, "%s/hscara", bin ? bin : ".");
   snprintf(g_dir, sizeof g_dir, "/tmp/hscara-fmu-XXXXXX");

@@ -8,7 +8,10 @@
  *     where it stands (after what a shell already wrote there); a link to a regular file
  *     stays a link and the file it points to gets the output; a link to nothing, a
  *     directory, and another user's link in a sticky shared directory are refused;
- *   - `results -o FILE` never touches FILE.tmp, neither a file nor a symbolic link there. */
+ *   - `results -o FILE` never touches FILE.tmp, neither a file nor a symbolic link there;
+ *   - `hscara fmu` puts no name into a shell (run from a directory named
+ *     w';cd ..;touch X;'w no X appears, and the FMU is a valid zip with its members) and
+ *     SIGTERM or SIGHUP at any moment leave nothing but, at most, the complete FMU. */
 #define _GNU_SOURCE
 #include <dirent.h>
 #include <errno.h>
@@ -264,6 +267,142 @@ static void test_results_output_leaves_tmp_names_alone(void **state) {
                       "table.txt"), 0);
 }
 
+/* ------------------------------------------------------------------ fmu */
+
+/* Runs argv in dir (no shell), stdout into out (may be NULL), stderr to /dev/null; the
+ * exit status, or 128 + the signal. */
+static int run_argv(const char *dir, char *const argv[], char *out, size_t n) {
+  int fds[2];
+  assert_int_equal(pipe(fds), 0);
+  pid_t pid = fork();
+  assert_true(pid >= 0);
+  if (pid == 0) {
+    int null = open("/dev/null", O_WRONLY);
+    if (chdir(dir) != 0) _exit(126);
+    dup2(fds[1], STDOUT_FILENO);
+    dup2(null, STDERR_FILENO);
+    close(fds[0]);
+    execv(argv[0], argv);
+    _exit(127);
+  }
+  close(fds[1]);
+  size_t len = 0;
+  char buf[4096];
+  ssize_t k;
+  while ((k = read(fds[0], buf, sizeof buf)) > 0)
+    if (out && len + 1 < n) {
+      size_t c = (size_t)k < n - 1 - len ? (size_t)k : n - 1 - len;
+      memcpy(out + len, buf, c);
+      len += c;
+    }
+  close(fds[0]);
+  if (out) out[len] = '\0';
+  int st;
+  assert_int_equal(waitpid(pid, &st, 0), pid);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+/* hscara_plant.so beside the tool and libzip in the build: `hscara fmu` can work. */
+static int fmu_available(void) {
+  const char *z = getenv("HSCARA_HAVE_LIBZIP");
+  if (!z || strcmp(z, "1") != 0) {
+    print_message("hscara built without libzip: hscara fmu not tested\n");
+    return 0;
+  }
+  char so[2100];
+  snprintf(so, sizeof so, "%s", g_bin);
+  char *slash = strrchr(so, '/');
+  snprintf(slash + 1, sizeof so - (size_t)(slash + 1 - so), "hscara_plant.so");
+  if (access(so, R_OK) != 0) {
+    print_message("no %s: hscara fmu not tested\n", so);
+    return 0;
+  }
+  return 1;
+}
+
+static void test_fmu_without_a_shell(void **state) {
+  (void)state;
+  if (!fmu_available()) return;
+  const char *hostile = "w';cd ..;touch X;'w";
+  char dir[600];
+  path_of(dir, sizeof dir, "h");
+  assert_int_equal(mkdir(dir, 0777), 0);
+  snprintf(dir, sizeof dir, "%s/h/%s", g_dir, hostile);
+  assert_int_equal(mkdir(dir, 0777), 0);
+  char *fmu[] = {g_bin, "fmu", "arm-step", "-q", "-o", "x.fmu", NULL};
+  const int status = run_argv(dir, fmu, NULL, 0);
+  char names[4096];
+  assert_int_equal(listing("h", names, sizeof names), 1); /* no X beside the directory */
+  char sub[700];
+  snprintf(sub, sizeof sub, "h/%s", hostile);
+  listing(sub, names, sizeof names);
+  assert_string_equal(names, "x.fmu/"); /* nor in it: only the FMU */
+  assert_int_equal(status, 0);
+  /* a valid zip holding the model description, checked by Info-ZIP's unzip */
+  char *test[] = {"/usr/bin/unzip", "-tq", "x.fmu", NULL};
+  char out[8192];
+  assert_int_equal(run_argv(dir, test, out, sizeof out), 0);
+  char *list[] = {"/usr/bin/unzip", "-Z1", "x.fmu", NULL};
+  assert_int_equal(run_argv(dir, list, out, sizeof out), 0);
+  assert_non_null(strstr(out, "modelDescription.xml\n"));
+  assert_non_null(strstr(out, "binaries/linux64/hscara_plant.so\n"));
+  assert_int_equal(SH("rm -rf h"), 0);
+}
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void test_fmu_signal_leaves_nothing(void **state) {
+  (void)state;
+  if (!fmu_available()) return;
+  char dir[600];
+  path_of(dir, sizeof dir, "sig");
+  assert_int_equal(mkdir(dir, 0777), 0);
+  char *fmu[] = {g_bin, "fmu", "arm-step", "-q", "-o", "x.fmu", NULL};
+  double t0 = now_s();
+  assert_int_equal(run_argv(dir, fmu, NULL, 0), 0);
+  const double whole = now_s() - t0; /* s, one export */
+  assert_int_equal(SH("rm sig/x.fmu"), 0);
+  const int sigs[2] = {SIGTERM, SIGHUP};
+  int killed = 0;
+  for (int s = 0; s < 2; ++s)
+    for (int k = 1; k <= 12; ++k) { /* signals spread over the export */
+      pid_t pid = fork();
+      assert_true(pid >= 0);
+      if (pid == 0) {
+        int null = open("/dev/null", O_WRONLY);
+        dup2(null, STDOUT_FILENO);
+        dup2(null, STDERR_FILENO);
+        if (chdir(dir) != 0) _exit(126);
+        execv(g_bin, fmu);
+        _exit(127);
+      }
+      struct timespec d = {0, (long)(1e9 * whole * k / 13.0)};
+      nanosleep(&d, NULL);
+      kill(pid, sigs[s]);
+      int st;
+      assert_int_equal(waitpid(pid, &st, 0), pid);
+      killed += WIFSIGNALED(st);
+      char names[4096];
+      int n = listing("sig", names, sizeof names);
+      if (n != 0 && strcmp(names, "x.fmu/") != 0)
+        print_error("signal %d after %.0f ms left: %s\n", sigs[s], 1e3 * whole * k / 13.0,
+                    names);
+      assert_true(n == 0 || strcmp(names, "x.fmu/") == 0);
+      if (n == 1) { /* finished before the signal: then complete */
+        char *test[] = {"/usr/bin/unzip", "-tq", "x.fmu", NULL};
+        assert_int_equal(run_argv(dir, test, NULL, 0), 0);
+        assert_int_equal(SH("rm sig/x.fmu"), 0);
+      }
+    }
+  if (killed == 0) print_error("every export finished before its signal\n");
+  assert_true(killed > 0);
+  assert_int_equal(SH("rm -rf sig"), 0);
+}
+
 static int setup(void **state) {
   (void)state;
   hs_test_tool_path(g_bin, sizeof g_bin);
@@ -282,6 +421,8 @@ int main(void) {
       cmocka_unit_test(test_fifo_is_written_as_a_stream),
       cmocka_unit_test(test_links_and_devices),
       cmocka_unit_test(test_results_output_leaves_tmp_names_alone),
+      cmocka_unit_test(test_fmu_without_a_shell),
+      cmocka_unit_test(test_fmu_signal_leaves_nothing),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

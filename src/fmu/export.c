@@ -1,17 +1,20 @@
-/* `hscara fmu`: modelDescription.xml and the FMU archive (export.h). */
+/* `hscara fmu`: modelDescription.xml and the FMU archive (export.h), packed with libzip. */
 #define _POSIX_C_SOURCE 200809L
 #include "fmu/export.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
+#if HS_HAVE_LIBZIP
+#include <zip.h>
+#endif
 
 #include "fmu/variables.h"
 #include "report/report.h"
@@ -70,11 +73,9 @@ static void format_value(const hs_experiment_params *p, const hs_param_info *inf
   }
 }
 
-static int write_model_description(const char *path, const hs_experiment_params *p,
-                                   const char *name, const char *guid, const char *generator,
-                                   const hs_model *m, int controlled, hs_error *err) {
-  FILE *f = fopen(path, "w");
-  if (!f) return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
+static void write_model_description(FILE *f, const hs_experiment_params *p, const char *name,
+                                    const char *guid, const char *generator,
+                                    const hs_model *m, int controlled) {
   char now[32];
   time_t t = time(NULL);
   struct tm tm;
@@ -167,16 +168,11 @@ static int write_model_description(const char *path, const hs_experiment_params 
   fputs("    </Outputs>\n    <InitialUnknowns>\n", f);
   for (int k = 0; k < nout; ++k) fprintf(f, "      <Unknown index=\"%d\"/>\n", k + 1);
   fputs("    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>\n", f);
-  int bad = ferror(f);
-  if (fclose(f) != 0 || bad) return hs_error_set(err, HS_EIO, "%s: write failed", path);
-  return HS_OK;
 }
 
 /* resources/scenario.txt: the GUID, then every key of the scenario as --set takes it. */
-static int write_resources(const char *path, const hs_experiment_params *p, const char *guid,
-                           int controlled, hs_error *err) {
-  FILE *f = fopen(path, "w");
-  if (!f) return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
+static void write_resources(FILE *f, const hs_experiment_params *p, const char *guid,
+                            int controlled) {
   fprintf(f, "# guid %s\n# the scenario fixed at export: key=value as hscara run --set takes "
              "them\n", guid);
   if (controlled) fputs("# inputs references\n", f);
@@ -186,28 +182,51 @@ static int write_resources(const char *path, const hs_experiment_params *p, cons
     hs_param_format(p, info, buf, sizeof buf);
     fprintf(f, "%s=%s\n", info->key, buf);
   }
-  int bad = ferror(f);
-  if (fclose(f) != 0 || bad) return hs_error_set(err, HS_EIO, "%s: write failed", path);
-  return HS_OK;
 }
 
-static int copy_file(const char *from, const char *to, hs_error *err) {
-  FILE *a = fopen(from, "rb");
-  if (!a) return hs_error_set(err, HS_EIO, "%s: cannot read the FMU's library: %s", from,
-                              strerror(errno));
-  FILE *b = fopen(to, "wb");
-  if (!b) {
-    fclose(a);
-    return hs_error_set(err, HS_EIO, "%s: cannot write: %s", to, strerror(errno));
+static void write_documentation(FILE *f) {
+  fputs("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hscara_plant</title></head>"
+        "<body><h1>hscara_plant</h1><p>The hscara plant (servo valves, vane actuators, arm, "
+        "twisting column) for FMI 2.0 co-simulation. Inputs u1, u2: valve commands, held over "
+        "a step; outputs: joint angles and speeds, chamber pressures (gauge), torques, twist, "
+        "end-effector position, spool positions. fmi2DoStep integrates with classical RK4 at "
+        "solver.dt_s; the communication step must be a whole multiple of it. The parameters "
+        "are the scenario's keys; resources/scenario.txt holds the scenario fixed at export."
+        "</p></body></html>\n",
+        f);
+}
+
+/* The FMU's library, whole, into memory: a regular file of at most 256 MiB (a FIFO or a
+ * device given as --library is refused, not waited on). */
+#define HS_FMU_LIBRARY_MAX ((size_t)256 << 20)
+static int read_library(const char *path, char **data, size_t *n, hs_error *err) {
+  *data = NULL;
+  *n = 0;
+  int fd = open(path, O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC);
+  if (fd < 0)
+    return hs_error_set(err, HS_EIO, "%s: cannot read the FMU's library: %s", path,
+                        strerror(errno));
+  struct stat st;
+  const char *bad = fstat(fd, &st) != 0        ? strerror(errno)
+                    : !S_ISREG(st.st_mode)      ? "not a regular file"
+                    : (size_t)st.st_size > HS_FMU_LIBRARY_MAX ? "larger than 256 MiB"
+                                                              : NULL;
+  char *buf = bad ? NULL : malloc((size_t)st.st_size + 1);
+  if (!bad && !buf) bad = "out of memory";
+  size_t got = 0;
+  while (!bad && got < (size_t)st.st_size) {
+    ssize_t k = read(fd, buf + got, (size_t)st.st_size - got);
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) bad = k < 0 ? strerror(errno) : "shorter than its size (changed while read)";
+    else got += (size_t)k;
   }
-  char buf[1 << 16];
-  size_t n;
-  int bad = 0;
-  while ((n = fread(buf, 1, sizeof buf, a)) > 0)
-    if (fwrite(buf, 1, n, b) != n) bad = 1;
-  bad |= ferror(a);
-  fclose(a);
-  if (fclose(b) != 0 || bad) return hs_error_set(err, HS_EIO, "%s: copy failed", to);
+  close(fd);
+  if (bad) {
+    free(buf);
+    return hs_error_set(err, HS_EIO, "%s: cannot read the FMU's library: %s", path, bad);
+  }
+  *data = buf;
+  *n = got;
   return HS_OK;
 }
 
@@ -223,13 +242,82 @@ static void make_guid(const char *text, char out[40]) {
            (unsigned)a & 0xffffu, (unsigned)(b >> 48), (unsigned long long)(b & 0xffffffffffffull));
 }
 
-static int shell_safe(const char *s) { return strchr(s, '\'') == NULL; }
+/* One member of the FMU, in memory (malloc'd). */
+typedef struct member {
+  const char *name;
+  char *data;
+  size_t len;
+  unsigned mode; /* Unix permissions, so that unzip gives the files the usual modes */
+} member;
+
+#if HS_HAVE_LIBZIP
+/* The archive in memory with libzip (no file and no directory on disk, no program), then
+ * written to out_path by the output rules (docs/io.md): a temporary renamed into place,
+ * or a FIFO or device written as it is. Takes the members' data. */
+static int pack(const char *out_path, member *m, int n, hs_error *err) {
+  zip_error_t ze;
+  zip_error_init(&ze);
+  zip_source_t *zs = zip_source_buffer_create(NULL, 0, 0, &ze);
+  zip_t *za = zs ? zip_open_from_source(zs, ZIP_TRUNCATE, &ze) : NULL;
+  int rc = za ? HS_OK
+              : hs_error_set(err, HS_EIO, "%s: cannot start the archive: %s", out_path,
+                             zip_error_strerror(&ze));
+  zip_error_fini(&ze);
+  if (!za) {
+    if (zs) zip_source_free(zs);
+    for (int k = 0; k < n; ++k) free(m[k].data);
+    return rc;
+  }
+  zip_source_keep(zs); /* the archive's bytes stay after zip_close */
+  for (int k = 0; k < n; ++k) {
+    const int have = m[k].data != NULL;
+    zip_source_t *src = rc || !have ? NULL : zip_source_buffer(za, m[k].data, m[k].len, 1);
+    zip_int64_t idx = src ? zip_file_add(za, m[k].name, src, ZIP_FL_ENC_UTF_8) : -1;
+    if (src && idx < 0) zip_source_free(src); /* frees the data */
+    else if (!src) free(m[k].data);
+    if (!rc && idx < 0)
+      rc = hs_error_set(err, HS_EIO, "%s: cannot add %s to the archive: %s", out_path,
+                        m[k].name, have ? zip_strerror(za) : "out of memory");
+    if (idx >= 0)
+      zip_file_set_external_attributes(za, (zip_uint64_t)idx, 0, ZIP_OPSYS_UNIX,
+                                       (zip_uint32_t)(S_IFREG | m[k].mode) << 16);
+  }
+  if (!rc && zip_close(za) != 0)
+    rc = hs_error_set(err, HS_EIO, "%s: cannot pack the FMU: %s", out_path, zip_strerror(za));
+  else if (!rc)
+    za = NULL;
+  if (za) zip_discard(za);
+  zip_stat_t st;
+  zip_stat_init(&st);
+  char *bytes = NULL;
+  zip_int64_t got = -1;
+  if (!rc && zip_source_stat(zs, &st) == 0 && (st.valid & ZIP_STAT_SIZE) &&
+      zip_source_open(zs) == 0) {
+    bytes = malloc(st.size ? (size_t)st.size : 1);
+    if (bytes) got = zip_source_read(zs, bytes, st.size);
+    zip_source_close(zs);
+  }
+  if (!rc)
+    rc = got >= 0 && (zip_uint64_t)got == st.size
+             ? hs_write_text(out_path, bytes, (size_t)got, err)
+             : hs_error_set(err, HS_EIO, "%s: cannot pack the FMU: %s", out_path,
+                            bytes ? "the archive does not read back" : "out of memory");
+  free(bytes);
+  zip_source_free(zs);
+  return rc;
+}
+#else
+static int pack(const char *out_path, member *m, int n, hs_error *err) {
+  for (int k = 0; k < n; ++k) free(m[k].data);
+  return hs_error_set(err, HS_EINVAL,
+                      "%s: this hscara was built without libzip (Debian libzip-dev), which "
+                      "packs the FMU: install it (scripts/setup.sh) and configure again",
+                      out_path);
+}
+#endif
 
 int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const char *name,
                   int controlled, const char *so_path, const char *generator, hs_error *err) {
-  if (!shell_safe(out_path) || !shell_safe(so_path))
-    return hs_error_set(err, HS_EINVAL, "%s: a path with a single quote is not supported",
-                        out_path);
   /* the initial joint angles the run would start from, fixed as the FMU's parameters */
   hs_experiment *e = NULL;
   int rc = hs_experiment_create(p_in, &e, err);
@@ -242,9 +330,6 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
   p.initial_theta[0] = q[1];
   p.initial_theta[1] = q[2];
 
-  char tmp[4096], path[4200], cmd[16000], part[4200];
-  snprintf(tmp, sizeof tmp, "%s.tmp-%ld", out_path, (long)getpid());
-  snprintf(part, sizeof part, "%s.part-%ld", out_path, (long)getpid());
   char *text = NULL;
   size_t len = 0;
   FILE *mf = open_memstream(&text, &len);
@@ -260,72 +345,27 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
   char guid[40];
   make_guid(text ? text : name, guid);
   free(text);
-  if (mkdir(tmp, 0777) != 0) {
-    rc = hs_error_set(err, HS_EIO, "%s: cannot create: %s", tmp, strerror(errno));
-    goto done;
-  }
-  const char *sub[] = {"binaries", "binaries/linux64", "resources", "documentation"};
-  for (int k = 0; k < 4; ++k) {
-    snprintf(path, sizeof path, "%s/%s", tmp, sub[k]);
-    if (mkdir(path, 0777) != 0) {
-      rc = hs_error_set(err, HS_EIO, "%s: cannot create: %s", path, strerror(errno));
-      goto done;
-    }
-  }
-  snprintf(path, sizeof path, "%s/modelDescription.xml", tmp);
-  if ((rc = write_model_description(path, &p, name, guid, generator, m, controlled, err))) goto done;
-  snprintf(path, sizeof path, "%s/resources/scenario.txt", tmp);
-  if ((rc = write_resources(path, &p, guid, controlled, err))) goto done;
-  snprintf(path, sizeof path, "%s/binaries/linux64/" HS_FMU_MODEL_IDENTIFIER ".so", tmp);
-  if ((rc = copy_file(so_path, path, err))) goto done;
-  snprintf(path, sizeof path, "%s/documentation/index.html", tmp);
-  {
-    FILE *f = fopen(path, "w");
-    if (!f) {
-      rc = hs_error_set(err, HS_EIO, "%s: cannot write", path);
-      goto done;
-    }
-    fputs("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>hscara_plant</title></head>"
-          "<body><h1>hscara_plant</h1><p>The hscara plant (servo valves, vane actuators, arm, "
-          "twisting column) for FMI 2.0 co-simulation. Inputs u1, u2: valve commands, held over "
-          "a step; outputs: joint angles and speeds, chamber pressures (gauge), torques, twist, "
-          "end-effector position, spool positions. fmi2DoStep integrates with classical RK4 at "
-          "solver.dt_s; the communication step must be a whole multiple of it. The parameters "
-          "are the scenario's keys; resources/scenario.txt holds the scenario fixed at export."
-          "</p></body></html>\n",
-          f);
+
+  member mb[4] = {{"modelDescription.xml", NULL, 0, 0644},
+                  {"resources/scenario.txt", NULL, 0, 0644},
+                  {"documentation/index.html", NULL, 0, 0644},
+                  {"binaries/linux64/" HS_FMU_MODEL_IDENTIFIER ".so", NULL, 0, 0755}};
+  rc = read_library(so_path, &mb[3].data, &mb[3].len, err);
+  for (int k = 0; k < 3 && !rc; ++k) { /* each text member printed into memory */
+    FILE *f = open_memstream(&mb[k].data, &mb[k].len);
+    if (!f) break; /* pack says: out of memory */
+    if (k == 0) write_model_description(f, &p, name, guid, generator, m, controlled);
+    else if (k == 1) write_resources(f, &p, guid, controlled);
+    else write_documentation(f);
     if (fclose(f) != 0) {
-      rc = hs_error_set(err, HS_EIO, "%s: write failed", path);
-      goto done;
+      free(mb[k].data);
+      mb[k].data = NULL;
     }
   }
-  /* zip (Info-ZIP): -X leaves out extra file attributes, -D directory entries */
-  char abs_part[6400];
-  if (part[0] == '/') snprintf(abs_part, sizeof abs_part, "%s", part);
-  else {
-    char cwd[2048];
-    if (!getcwd(cwd, sizeof cwd)) {
-      rc = hs_error_set(err, HS_EIO, "cannot get the current directory");
-      goto done;
-    }
-    snprintf(abs_part, sizeof abs_part, "%s/%s", cwd, part);
-  }
-  snprintf(cmd, sizeof cmd,
-           "cd '%s' && zip -q -X -D -r '%s' modelDescription.xml binaries resources "
-           "documentation",
-           tmp, abs_part);
-  int st = system(cmd);
-  if (st == -1 || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
-    rc = hs_error_set(err, HS_EIO, "%s: zip failed (exit %d; is Debian's zip installed?)",
-                      out_path, st == -1 || !WIFEXITED(st) ? -1 : WEXITSTATUS(st));
-    goto done;
-  }
-  if (rename(part, out_path) != 0)
-    rc = hs_error_set(err, HS_EIO, "%s: cannot rename the finished FMU into place: %s",
-                      out_path, strerror(errno));
-done:
-  snprintf(cmd, sizeof cmd, "rm -rf '%s' '%s'", tmp, part);
-  if (system(cmd) != 0) { /* leftovers are named .tmp-PID: harmless */
+  if (rc) {
+    for (int k = 0; k < 4; ++k) free(mb[k].data);
+  } else {
+    rc = pack(out_path, mb, 4, err);
   }
   hs_experiment_free(&e);
   return rc;
