@@ -509,6 +509,12 @@ if(TARGET test_output)
   add_dependencies(test_output hs_fault hscara)
   set_property(TEST test_output APPEND PROPERTY ENVIRONMENT
                "HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
+  # FIFOs, devices, links, signals and full disks as destinations (docs/io.md)
+  if(TARGET test_outputs_special)
+    add_dependencies(test_outputs_special hs_fault hscara)
+    set_property(TEST test_outputs_special APPEND PROPERTY ENVIRONMENT
+                 "HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
+  endif()
 endif()
 # test_cli also tests the option parser itself.
 if(TARGET test_cli)

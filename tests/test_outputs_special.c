@@ -11,7 +11,11 @@
  *   - `results -o FILE` never touches FILE.tmp, neither a file nor a symbolic link there;
  *   - `hscara fmu` puts no name into a shell (run from a directory named
  *     w';cd ..;touch X;'w no X appears, and the FMU is a valid zip with its members) and
- *     SIGTERM or SIGHUP at any moment leave nothing but, at most, the complete FMU. */
+ *     SIGTERM or SIGHUP at any moment leave nothing but, at most, the complete FMU;
+ *   - a failed run and a failed report take away the output directory they made (and
+ *     never one that was there);
+ *   - a full disk while a sweep creates its database (fault injection:
+ *     tests/faultinject/hs_fault.c) leaves no file and names the reason. */
 #define _GNU_SOURCE
 #include <dirent.h>
 #include <errno.h>
@@ -403,6 +407,70 @@ static void test_fmu_signal_leaves_nothing(void **state) {
   assert_int_equal(SH("rm -rf sig"), 0);
 }
 
+/* ------------------------------------------------------------------ directories */
+
+static const char *k_diverging =
+    "arm-step --set solver.dt_s=1e-2 --set solver.output_interval_s=1e-2";
+
+/* The fault-injection shim's environment: the first write (and every later one) of files
+ * whose path contains match fails with ENOSPC. */
+static const char *full_disk(const char *match) {
+  static char env[3000];
+  const char *shim = getenv("HSCARA_FAULT_SHIM");
+  const char *asan = getenv("ASAN_OPTIONS");
+  assert_non_null(shim);
+  snprintf(env, sizeof env,
+           "env LD_PRELOAD='%s' ASAN_OPTIONS='%s%sverify_asan_link_order=0' "
+           "HSCARA_FAULT_MATCH='%s' HSCARA_FAULT_AT=1 HSCARA_FAULT_STICKY=1 "
+           "HSCARA_FAULT_ERRNO=ENOSPC",
+           shim, asan ? asan : "", asan && *asan ? ":" : "", match);
+  return env;
+}
+
+static void test_failed_commands_take_their_directory_away(void **state) {
+  (void)state;
+  /* a run that fails: the directories it made go, one that was there stays */
+  assert_int_equal(SH("'%s' run %s -q -o made/deeper", g_bin, k_diverging), 1);
+  assert_false(exists("made"));
+  assert_int_equal(SH("mkdir had"), 0);
+  assert_int_equal(SH("'%s' run %s -q -o had/sub", g_bin, k_diverging), 1);
+  assert_true(S_ISDIR(lmode("had")));
+  assert_false(exists("had/sub"));
+  /* a run whose record cannot be written (a full disk) */
+  assert_int_equal(SH("%s '%s' run arm-step -q -o full/run", full_disk("full/run/"), g_bin), 2);
+  hs_test_expect_stderr(g_dir, "No space left on device");
+  assert_false(exists("full"));
+  /* a report whose page cannot be written */
+  const char *uplot = getenv("HSCARA_HAVE_UPLOT");
+  if (uplot && strcmp(uplot, "1") == 0) {
+    assert_int_equal(SH("'%s' run arm-step -q -o rec.csv", g_bin), 0);
+    assert_int_equal(SH("%s '%s' report rec.csv -q -o rep/x", full_disk("rep/x/"), g_bin), 2);
+    hs_test_expect_stderr(g_dir, "No space left on device");
+    assert_false(exists("rep"));
+  } else {
+    print_message("no uPlot in this build: the report's directory not tested\n");
+  }
+  assert_int_equal(SH("rm -rf had rec.csv"), 0);
+}
+
+/* ------------------------------------------------------------------ database */
+
+static void test_database_on_a_full_disk(void **state) {
+  (void)state;
+  put("small.yaml", k_small_study);
+  assert_int_equal(SH("%s '%s' sweep small.yaml -o full.db -q", full_disk("full.db"), g_bin), 2);
+  hs_test_expect_stderr(g_dir, "full.db: cannot create the database: No space left on device");
+  assert_int_equal(SH("! ls -a | grep -q full.db"), 0); /* no file, no temporary, no journal */
+  /* and with room, the same command makes it */
+  assert_int_equal(SH("'%s' sweep small.yaml -o full.db -q && '%s' results full.db | grep -q "
+                      "'2 cases stored'", g_bin, g_bin), 0);
+  /* a FIFO is not a database */
+  assert_int_equal(SH("mkfifo f.db && '%s' sweep small.yaml -o f.db -q", g_bin), 2);
+  hs_test_expect_stderr(g_dir, "f.db: not a regular file");
+  assert_true(S_ISFIFO(lmode("f.db")));
+  assert_int_equal(SH("rm -rf small.yaml full.db* f.db"), 0);
+}
+
 static int setup(void **state) {
   (void)state;
   hs_test_tool_path(g_bin, sizeof g_bin);
@@ -423,6 +491,8 @@ int main(void) {
       cmocka_unit_test(test_results_output_leaves_tmp_names_alone),
       cmocka_unit_test(test_fmu_without_a_shell),
       cmocka_unit_test(test_fmu_signal_leaves_nothing),
+      cmocka_unit_test(test_failed_commands_take_their_directory_away),
+      cmocka_unit_test(test_database_on_a_full_disk),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

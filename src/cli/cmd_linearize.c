@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 
 #include "cli.h"
+#include "io/outfile.h"
 #include "hscara/linearize.h"
 #include "hscara/plot.h"
 
@@ -221,14 +222,10 @@ static int linearize_main(int argc, char **argv) {
   int rc = hs_cli_load("linearize", &sc, &p, name, sizeof name);
   if (rc) return rc;
   /* the output directory first, so that a long run to --at is not lost */
-  struct stat st;
-  if (mkdir(out_dir, 0777) != 0 && errno != EEXIST) {
+  hs_outdir od; /* taken away again if nothing could be written into it */
+  if (hs_outdir_make(&od, out_dir) != 0) {
     hs_cli_error("linearize", "%s: cannot create the output directory: %s", out_dir,
                  strerror(errno));
-    return HS_EXIT_USAGE;
-  }
-  if (stat(out_dir, &st) != 0 || !S_ISDIR(st.st_mode)) {
-    hs_cli_error("linearize", "%s: not a directory", out_dir);
     return HS_EXIT_USAGE;
   }
 
@@ -241,6 +238,7 @@ static int linearize_main(int argc, char **argv) {
     hs_cli_error("linearize", "%s: %s", name, err.msg);
     hs_linear_free(&lo);
     hs_linear_free(&lc);
+    hs_outdir_undo(&od);
     return rc == HS_EINVAL || rc == HS_EUNREACHABLE ? HS_EXIT_USAGE : HS_EXIT_SIM;
   }
   const hs_linear *l = closed ? lc : lo;
@@ -263,6 +261,7 @@ static int linearize_main(int argc, char **argv) {
   free(md);
   hs_linear_free(&lo);
   hs_linear_free(&lc);
+  if (status != HS_EXIT_OK) hs_outdir_undo(&od);
   if (fflush(stdout) != 0 || ferror(stdout)) {
     hs_cli_error("linearize", "stdout: write failed");
     return HS_EXIT_USAGE;

@@ -9,6 +9,7 @@
 #include <sys/stat.h>
 
 #include "cli.h"
+#include "io/outfile.h"
 #include "hscara/reproduce.h"
 
 enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET, OPT_SWEEP, OPT_JOBS };
@@ -23,31 +24,6 @@ static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
 static void to_stderr(void *ctx, const char *msg) {
   (void)ctx;
   fprintf(stderr, "reproduce: %s\n", msg);
-}
-
-/* Creates dir and its missing parents; 0 or -1 with errno. */
-static int ensure_dir(const char *dir) {
-  char buf[4096];
-  size_t len = strlen(dir);
-  if (len == 0 || len >= sizeof buf) {
-    errno = len ? ENAMETOOLONG : ENOENT;
-    return -1;
-  }
-  memcpy(buf, dir, len + 1);
-  for (size_t i = 1; i <= len; ++i) {
-    if (buf[i] != '/' && buf[i] != '\0') continue;
-    char saved = buf[i];
-    buf[i] = '\0';
-    int e = mkdir(buf, 0777) == 0 ? 0 : errno;
-    struct stat st;
-    if (e == EEXIST) e = stat(buf, &st) != 0 ? errno : (S_ISDIR(st.st_mode) ? 0 : ENOTDIR);
-    buf[i] = saved;
-    if (e) {
-      errno = e;
-      return -1;
-    }
-  }
-  return 0;
 }
 
 static int reproduce_main(int argc, char **argv) {
@@ -89,7 +65,8 @@ static int reproduce_main(int argc, char **argv) {
     hs_cli_error("reproduce", "--output: empty directory name");
     return HS_EXIT_USAGE;
   }
-  if (ensure_dir(out_dir) != 0) {
+  hs_outdir od; /* taken away again if the run fails before writing into it */
+  if (hs_outdir_make(&od, out_dir) != 0) {
     hs_cli_error("reproduce", "%s: cannot create the output directory: %s", out_dir,
                  strerror(errno));
     return HS_EXIT_USAGE;
@@ -102,6 +79,7 @@ static int reproduce_main(int argc, char **argv) {
   if (rc == HS_EINVAL || (rc == HS_EIO && r.nrows == 0)) {
     hs_cli_error("reproduce", "%s", err.msg);
     hs_repro_result_free(&r);
+    hs_outdir_undo(&od);
     return HS_EXIT_USAGE;
   }
   if (!quiet) {
@@ -117,6 +95,7 @@ static int reproduce_main(int argc, char **argv) {
     status = HS_EXIT_SIM;
   }
   hs_repro_result_free(&r);
+  if (status != HS_EXIT_OK) hs_outdir_undo(&od); /* only while it is empty */
   return status;
 }
 

@@ -52,31 +52,6 @@ static int show_progress(void *ctx, double t, double duration) {
   return 0;
 }
 
-/* mkdir -p */
-static int make_dirs(const char *dir) {
-  char path[4096];
-  if (snprintf(path, sizeof path, "%s", dir) >= (int)sizeof path) {
-    errno = ENAMETOOLONG;
-    return -1;
-  }
-  for (char *s = path + 1;; ++s) {
-    if (*s == '/' || *s == '\0') {
-      char c = *s;
-      *s = '\0';
-      if (mkdir(path, 0777) != 0 && errno != EEXIST) return -1;
-      *s = c;
-      if (!c) break;
-    }
-  }
-  struct stat st;
-  if (stat(path, &st) != 0) return -1;
-  if (!S_ISDIR(st.st_mode)) {
-    errno = ENOTDIR;
-    return -1;
-  }
-  return 0;
-}
-
 static void print_columns(void) {
   const hs_record_column *c = hs_record_columns();
   printf("%-12s %-8s %s\n", "column", "unit", "description");
@@ -323,7 +298,8 @@ static int run_main(int argc, char **argv) {
     report = stderr;
   char dir[4096];
   dir_of(out_path, dir, sizeof dir);
-  if (!to_stdout && make_dirs(dir) != 0) {
+  hs_outdir od = {"", 0, 0}; /* what is made here goes again if the run fails */
+  if (!to_stdout && hs_outdir_make(&od, dir) != 0) {
     hs_cli_error("run", "%s: cannot create the output directory: %s", dir, strerror(errno));
     rc = HS_EXIT_USAGE;
   } else if (!scenario) {
@@ -337,6 +313,7 @@ static int run_main(int argc, char **argv) {
     rc = HS_EXIT_USAGE;
   }
   if (rc) {
+    hs_outdir_undo(&od);
     free(scenario);
     hs_experiment_free(&e);
     return rc;
@@ -397,6 +374,7 @@ static int run_main(int argc, char **argv) {
     rc = HS_EXIT_USAGE;
   }
   if (rc == HS_EXIT_OK && report_dir) rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0, quiet);
+  if (rc != HS_EXIT_OK) hs_outdir_undo(&od);
   free(scenario);
   hs_experiment_free(&e);
   return rc;
@@ -443,7 +421,8 @@ const hs_cli_command hs_cmd_run = {
     "\n"
     "The output directory is checked before the run. The record is written to a temporary\n"
     "file (.NAME.csv.tmp-PID-N) and renamed when complete: a failed run or write leaves no\n"
-    "new file (an older NAME.csv from an earlier run stays, and the message says so), and\n"
+    "new file (an older NAME.csv from an earlier run stays, and the message says so) and\n"
+    "no output directory it made, and\n"
     "SIGINT, SIGTERM and SIGHUP remove the temporary (SIGKILL cannot: then it remains).\n"
     "exit status: 0 ok, 1 simulation failed (message names time, state and last good\n"
     "value), 2 usage, input or output error (the message names the file).\n",

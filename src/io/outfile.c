@@ -468,6 +468,65 @@ int hs_write_stdio(const char *path, int (*fill)(FILE *f, void *ctx), void *ctx,
   return hs_outfile_commit(&o, err);
 }
 
+/* ---- output directories ---- */
+
+int hs_outdir_make(hs_outdir *d, const char *dir) {
+  d->made = 0;
+  d->kept = 0;
+  if (strlen(dir) >= sizeof d->path) {
+    errno = ENAMETOOLONG;
+    return -1;
+  }
+  size_t j = 0;
+  for (const char *c = dir; *c; ++c) /* "a//b/" -> "a/b" */
+    if (*c != '/' || j == 0 || d->path[j - 1] != '/') d->path[j++] = *c;
+  while (j > 1 && d->path[j - 1] == '/') --j;
+  d->path[j] = '\0';
+  if (j == 0) {
+    errno = ENOENT;
+    return -1;
+  }
+  for (size_t i = 1; i <= j; ++i) {
+    if (d->path[i] != '/' && d->path[i] != '\0') continue;
+    char c = d->path[i];
+    d->path[i] = '\0';
+    int e = mkdir(d->path, 0777) == 0 ? 0 : errno;
+    if (!e && !d->made) {
+      d->made = 1;
+      const char *up = strrchr(d->path, '/');
+      d->kept = up ? (size_t)(up - d->path) : 0;
+    }
+    struct stat st; /* something in the way above: the next mkdir fails with ENOTDIR */
+    if (e == EEXIST)
+      e = i < j ? 0 : stat(d->path, &st) != 0 ? errno : S_ISDIR(st.st_mode) ? 0 : ENOTDIR;
+    if (e) { /* take away what was made above the failure; d->path names where it was */
+      char *up = strrchr(d->path, '/');
+      if (up && d->made) {
+        *up = '\0';
+        hs_outdir_undo(d);
+        *up = '/';
+      }
+      d->made = 0;
+      errno = e;
+      return -1;
+    }
+    d->path[i] = c;
+  }
+  return 0;
+}
+
+void hs_outdir_undo(hs_outdir *d) {
+  if (!d->made) return;
+  d->made = 0;
+  char p[4096];
+  snprintf(p, sizeof p, "%s", d->path);
+  while (strlen(p) > d->kept && rmdir(p) == 0) {
+    char *up = strrchr(p, '/');
+    if (!up) break;
+    *up = '\0';
+  }
+}
+
 int hs_write_text(const char *path, const char *text, size_t n, hs_error *err) {
   hs_outfile o;
   int rc = hs_outfile_begin(&o, path, err);

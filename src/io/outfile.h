@@ -91,6 +91,18 @@ int hs_outfile_stdio_end(hs_outfile *o, FILE *f);
 int hs_write_stdio(const char *path, int (*fill)(FILE *f, void *ctx), void *ctx,
                    hs_error *err);
 
+/* Output directories: mkdir -p that remembers which directories it made, so that a
+ * command that failed can take them away again (hs_outdir_undo: deepest first, each only
+ * while it is empty), never one that was there before. */
+typedef struct hs_outdir {
+  char path[4096]; /* the directory; after a failure, the part that could not be made */
+  size_t kept;     /* length of the leading part that existed before */
+  int made;        /* 1 if a directory was made */
+} hs_outdir;
+/* 0, or -1 with errno (ENOTDIR if something else is in the way). */
+int hs_outdir_make(hs_outdir *d, const char *dir);
+void hs_outdir_undo(hs_outdir *d);
+
 /* A MATLAB-safe variable name from a column name: [A-Za-z][A-Za-z0-9_]{0,62}. */
 void hs_mat_identifier(const char *name, char *out, size_t n);
 

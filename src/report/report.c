@@ -264,27 +264,6 @@ static int write_run_page(FILE *f, const hs_report_input *in) {
   return hs_page_close(f, HS_REPORT_RUN);
 }
 
-/* mkdir -p */
-static int make_dirs(const char *dir, hs_error *err) {
-  char path[4096];
-  if (snprintf(path, sizeof path, "%s", dir) >= (int)sizeof path)
-    return hs_error_set(err, HS_EIO, "%s: path too long", dir);
-  for (char *s = path + 1;; ++s) {
-    if (*s != '/' && *s != '\0') continue;
-    char c = *s;
-    *s = '\0';
-    if (mkdir(path, 0777) != 0 && errno != EEXIST)
-      return hs_error_set(err, HS_EIO, "%s: cannot create the directory: %s", path,
-                          strerror(errno));
-    *s = c;
-    if (!c) break;
-  }
-  struct stat st;
-  if (stat(path, &st) != 0 || !S_ISDIR(st.st_mode))
-    return hs_error_set(err, HS_EIO, "%s: not a directory", dir);
-  return HS_OK;
-}
-
 typedef struct page_ctx {
   const hs_report_input *in;
   int study;
@@ -306,13 +285,18 @@ int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
     return hs_error_set(err, HS_EINVAL, "report: nothing to report (no record or study)");
   if (!study && hs_recfile_col(in->rec, "t") < 0)
     return hs_error_set(err, HS_EINVAL, "%s: no time column 't'", in->rec->path);
-  int rc = make_dirs(dir, err);
-  if (rc) return rc;
+  /* a directory made here and left empty by a failure is taken away again */
+  hs_outdir od;
+  if (hs_outdir_make(&od, dir) != 0)
+    return hs_error_set(err, HS_EIO, "%s: cannot create the directory: %s", od.path,
+                        strerror(errno));
   char path[4096];
-  if (snprintf(path, sizeof path, "%s/index.html", dir) >= (int)sizeof path)
-    return hs_error_set(err, HS_EIO, "%s: path too long", dir);
   page_ctx ctx = {in, study};
-  return hs_write_stdio(path, fill_page, &ctx, err);
+  int rc = snprintf(path, sizeof path, "%s/index.html", dir) >= (int)sizeof path
+               ? hs_error_set(err, HS_EIO, "%s: path too long", dir)
+               : hs_write_stdio(path, fill_page, &ctx, err);
+  if (rc) hs_outdir_undo(&od);
+  return rc;
 }
 
 /* ------------------------------------------------------------------ summaries */

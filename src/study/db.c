@@ -9,16 +9,20 @@
  * finished case while a sweep runs, and a killed sweep loses at most the cases that were
  * running. */
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>
 #include <math.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "hscara/sweep.h"
 #include "hscara/version.h"
 #include "internal.h"
+#include "../io/outfile.h"
 
 #define HS_VERSION HS_VERSION_STRING
 
@@ -290,9 +294,57 @@ static int prepare_statements(hs_study_db *d, hs_error *err) {
   return HS_OK;
 }
 
+/* The system's reason for SQLite's last failure when it is the storage's (a full disk,
+ * a quota, an I/O error); 0 otherwise (SQLite probes files that need not exist, so its
+ * last errno alone says nothing). */
+static int storage_errno(sqlite3 *db) {
+  if (db && sqlite3_errcode(db) == SQLITE_FULL) return ENOSPC; /* SQLite drops that errno */
+  const int e = db ? sqlite3_system_errno(db) : 0;
+  return e == ENOSPC || e == EDQUOT || e == EIO || e == EFBIG || e == EROFS ? e : 0;
+}
+
+/* "PATH: WHAT: REASON", the reason the storage's where it is. */
+static int db_failure(sqlite3 *db, const char *path, const char *what, hs_error *err) {
+  const int e = storage_errno(db);
+  return hs_error_set(err, HS_EIO, "%s: %s: %s", path, what,
+                      e ? strerror(e) : db ? sqlite3_errmsg(db) : "out of memory");
+}
+
+/* A new database is made under a temporary name beside path (src/io/outfile.h: unique,
+ * registered for removal on a signal) with its schema, no journal beside it, and renamed
+ * into place: a failure, a full disk among them, leaves no file at all. */
+static int create_database(const char *path, const hs_study *s, hs_error *err) {
+  hs_outfile o;
+  int rc = hs_outfile_begin(&o, path, err);
+  if (rc) return rc;
+  close(o.fd); /* SQLite opens it by name; closing a second descriptor later would drop its
+                  locks */
+  o.fd = -1;
+  hs_study_db d = {NULL, NULL, NULL, s, ""};
+  snprintf(d.path, sizeof d.path, "%s", path);
+  if (sqlite3_open_v2(o.tmp_path, &d.db, SQLITE_OPEN_READWRITE, NULL) != SQLITE_OK ||
+      exec(&d, "PRAGMA journal_mode = OFF; BEGIN IMMEDIATE", err) || create_schema(&d, err) ||
+      exec(&d, "COMMIT; PRAGMA journal_mode = WAL", err)) {
+    rc = db_failure(d.db, path, "cannot create the database", err);
+    sqlite3_close(d.db);
+    hs_outfile_abort(&o);
+    return rc;
+  }
+  sqlite3_close(d.db);
+  return hs_outfile_commit(&o, err);
+}
+
 int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out,
                hs_error *err) {
   *out = NULL;
+  struct stat st;
+  if (stat(path, &st) == 0 && !S_ISREG(st.st_mode))
+    return hs_error_set(err, HS_EINVAL, "%s: not a regular file: a results database is one",
+                        path);
+  if (lstat(path, &st) != 0 && errno == ENOENT) {
+    int rc = create_database(path, s, err);
+    if (rc) return rc;
+  }
   hs_study_db *d = calloc(1, sizeof *d);
   if (!d) return hs_error_set(err, HS_ENOMEM, "out of memory");
   d->s = s;
@@ -309,9 +361,11 @@ int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out
    * process being killed (the WAL is in the OS's hands), at a fraction of FULL's cost */
   int rc = exec(d, "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;", err);
   if (rc) {
-    hs_db_close(&d);
-    return rc == HS_EIO ? hs_error_set(err, HS_EINVAL, "%s: not an SQLite database (or not "
+    rc = storage_errno(d->db) ? db_failure(d->db, path, "cannot write", err)
+         : rc == HS_EIO ? hs_error_set(err, HS_EINVAL, "%s: not an SQLite database (or not "
                                        "writable)", path) : rc;
+    hs_db_close(&d);
+    return rc;
   }
   int have = check_identity(d, err);
   if (have < 0 && !(fresh && err && strstr(err->msg, "not an hscara") == NULL)) {

@@ -470,24 +470,6 @@ static void opt_history(plotter *p) {
 
 /* ------------------------------------------------ driver */
 
-static int make_dir(const char *dir, hs_error *err) {
-  char buf[4096];
-  snprintf(buf, sizeof buf, "%s", dir);
-  for (char *s = buf + 1;; ++s)
-    if (*s == '/' || *s == '\0') {
-      char c = *s;
-      *s = '\0';
-      if (mkdir(buf, 0777) != 0 && errno != EEXIST)
-        return hs_error_set(err, HS_EIO, "%s: cannot create: %s", buf, strerror(errno));
-      *s = c;
-      if (!c) break;
-    }
-  struct stat st;
-  if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode))
-    return hs_error_set(err, HS_EIO, "%s: not a directory", dir);
-  return HS_OK;
-}
-
 int hs_study_plot(const char *db_path, const char *dir, const char *const *metrics,
                   int nmetrics, hs_error *err) {
   hs_results r;
@@ -515,7 +497,9 @@ int hs_study_plot(const char *db_path, const char *dir, const char *const *metri
         ms[nm++] = m;
     }
   }
-  if ((rc = make_dir(dir, err))) {
+  hs_outdir od; /* taken away again if no figure could be written into it */
+  if (hs_outdir_make(&od, dir) != 0) {
+    rc = hs_error_set(err, HS_EIO, "%s: cannot create: %s", od.path, strerror(errno));
     hs_results_free(&r);
     return rc;
   }
@@ -536,5 +520,6 @@ int hs_study_plot(const char *db_path, const char *dir, const char *const *metri
     if (nm > 0 && hs_sensitivity_compute(&r, &s, err) == HS_OK) sens_bars(&p, &s, ms, nm);
   }
   hs_results_free(&r);
+  if (p.rc) hs_outdir_undo(&od);
   return p.rc ? p.rc : p.nfig;
 }

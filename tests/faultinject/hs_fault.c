@@ -12,7 +12,8 @@
  * A program under the shim can also re-arm it between writes (hs_fault_arm, found with
  * dlsym), to loop over every N in one process.
  *
- * Intercepted: write, close, rename, fwrite, fputs, fputc, fflush, fclose. The stdio
+ * Intercepted: write, pwrite, pwrite64 (SQLite's), close, rename, fwrite, fputs, fputc,
+ * fflush, fclose. The stdio
  * calls are the ones libraries make (matio, PLplot's cairo driver); glibc's own
  * internal writes under them are not interposable, so a failed fflush/fclose also
  * discards the stream's buffer (__fpurge), as a real failed flush loses the data. A
@@ -102,6 +103,20 @@ ssize_t write(int fd, const void *buf, size_t n) {
   init();
   if (fault(fd_matches(fd))) return -1;
   return real_write(fd, buf, n);
+}
+
+ssize_t pwrite(int fd, const void *buf, size_t n, off_t off) {
+  REAL(ssize_t, pwrite, (int, const void *, size_t, off_t));
+  init();
+  if (fault(fd_matches(fd))) return -1;
+  return real_pwrite(fd, buf, n, off);
+}
+
+ssize_t pwrite64(int fd, const void *buf, size_t n, off64_t off) {
+  REAL(ssize_t, pwrite64, (int, const void *, size_t, off64_t));
+  init();
+  if (fault(fd_matches(fd))) return -1;
+  return real_pwrite64(fd, buf, n, off);
 }
 
 int close(int fd) {
