@@ -5,6 +5,8 @@
  * forces do the force's virtual work (finite differences of the kinematics); with 50 N of
  * cutting force and a power unit the cycle still meets its goal; the keys' errors. */
 #include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -87,7 +89,7 @@ static void test_load_virtual_work(void **state) {
   (void)state;
   hs_plant_params pp;
   hs_plant_params_default(&pp);
-  hs_ee_load load = {{30.0, -40.0}, 0.1, 0.3, 0.0, 1, 0.01};
+  hs_ee_load load = {{30.0, -40.0}, 0.1, 0.3, 0.0, 1, 0.01, 0};
   hs_model *m = NULL;
   assert_int_equal(hs_model_create_loaded(&pp, &load, &m, NULL), HS_OK);
   const double q[3] = {0.05, 0.4, 1.1};
@@ -109,6 +111,51 @@ static void test_load_virtual_work(void **state) {
   assert_true(none[1] == 0.0 && none[2] == 0.0);
   assert_rel(hs_ee_load_factor(&load, 0.105), 0.5, 1e-12, 0.0);
   hs_model_free(&m);
+}
+
+/* The end-effector force as a plant input (u[2], u[3], hs_ee_load.input: an FMU's f_ext)
+ * acts as the same force given as a load window does, at every state: the two models'
+ * derivatives agree at random states in the window (the second path is the cut's), and
+ * with u[2] = u[3] = 0 the input model's derivative is the plain model's bit for bit. */
+static void test_force_input(void **state) {
+  (void)state;
+  hs_plant_params pp;
+  hs_plant_params_default(&pp);
+  const hs_ee_load win = {{25.0, -60.0}, 0.0, 10.0, 0.0, 1, 0.0, 0};
+  const hs_ee_load in = {{0.0, 0.0}, 0.0, 0.0, 0.0, 0, 0.0, 1};
+  hs_model *mw = NULL, *mi = NULL, *m0 = NULL;
+  assert_int_equal(hs_model_create_loaded(&pp, &win, &mw, NULL), HS_OK);
+  assert_int_equal(hs_model_create_loaded(&pp, &in, &mi, NULL), HS_OK);
+  assert_int_equal(hs_model_create(&pp, &m0, NULL), HS_OK);
+  assert_int_equal(mi->nu, 4);
+  assert_int_equal(mw->nu, 2);
+  const int n = mw->nx;
+  double *x = calloc((size_t)n, sizeof *x), *fa = calloc((size_t)n, sizeof *fa),
+         *fb = calloc((size_t)n, sizeof *fb), *fc = calloc((size_t)n, sizeof *fc);
+  assert_non_null(x);
+  uint64_t seed = 7;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double th[2] = {hs_test_uniform(&seed, -0.5, 0.5), hs_test_uniform(&seed, 0.3, 2.0)};
+    hs_model_rest_state(mw, th, x);
+    for (int i = 0; i < mw->nq; ++i) x[mw->off_qd + i] = hs_test_uniform(&seed, -2.0, 2.0);
+    if (mw->compliant) x[mw->off_q] = hs_test_uniform(&seed, -0.02, 0.02);
+    const double u2[2] = {hs_test_uniform(&seed, -5, 5), hs_test_uniform(&seed, -5, 5)};
+    const double u4[4] = {u2[0], u2[1], win.force[0], win.force[1]};
+    const double z4[4] = {u2[0], u2[1], 0.0, 0.0};
+    hs_plant_deriv(mw, 1.0, x, u2, fa, NULL);
+    hs_plant_deriv(mi, 1.0, x, u4, fb, NULL);
+    for (int i = 0; i < n; ++i) assert_rel(fb[i], fa[i], 1e-12, 1e-9);
+    hs_plant_deriv(mi, 1.0, x, z4, fb, NULL);
+    hs_plant_deriv(m0, 1.0, x, u2, fc, NULL);
+    assert_memory_equal(fb, fc, sizeof(double) * (size_t)n);
+  }
+  free(x);
+  free(fa);
+  free(fb);
+  free(fc);
+  hs_model_free(&mw);
+  hs_model_free(&mi);
+  hs_model_free(&m0);
 }
 
 /* The deboning cycle with a 50 N cutting force, a 10 L/min pump and a 1 L accumulator:
@@ -176,6 +223,7 @@ int main(void) {
       cmocka_unit_test(test_capacitance_and_conservation),
       cmocka_unit_test(test_relief_equilibrium),
       cmocka_unit_test(test_load_virtual_work),
+      cmocka_unit_test(test_force_input),
       cmocka_unit_test(test_cycle_with_force_and_power_unit),
       cmocka_unit_test(test_power_unit_keys),
   };

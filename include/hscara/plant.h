@@ -14,7 +14,9 @@
  *   pa1, pb1, pa2, pb2  chamber pressures, ABSOLUTE      Pa
  *   valve 1 then valve 2: coil current (A, if a state), spool (-), spool rate (1/s, 2nd
  *   order only)
- * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven).
+ * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven); with a
+ * model created with an end-effector force input (hs_ee_load.input), u[4]: then also the
+ * force on the end effector (N, fixed frame) in u[2], u[3].
  *
  * Forward pass inside hs_plant_deriv (each stage fills the named fields of hs_plant_out):
  *   valve dynamics (coil, spool) -> land flows -> actuator stage (volumes, leakage,
@@ -65,6 +67,8 @@ typedef struct hs_model {
   int compliant;            /* 1 unless the support is rigid (phi is a coordinate) */
   int nq;                   /* 3 compliant, 2 rigid */
   int nx;                   /* length of the state vector */
+  int nu;                   /* inputs: 2 valve commands, or 4 with the end-effector force
+                               (N, fixed frame) in u[2], u[3] (hs_ee_load.input) */
   int off_q, off_qd;        /* arm coordinates and rates */
   int off_col_phi, off_col_omega; /* column internal coordinates and rates; -1 if none */
   int n_col_interior;       /* column internal coordinates: N - 1 nodes or k modes, or 0 */

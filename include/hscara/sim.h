@@ -206,7 +206,9 @@ typedef struct hs_sim {
   const hs_model *model;
   hs_rk4 rk;
   double *x_prev;         /* last good state, for the divergence report */
-  double u[2];            /* held controller output */
+  double u[4];            /* held inputs: the controller's commands u[0], u[1]; with an
+                             end-effector force input (hs_model.nu = 4) the force u[2],
+                             u[3], from u0 (N) */
   long steps;             /* steps taken in the last run */
   /* step control (hs_sim_config.step_check / substeps_auto) */
   hs_modes modes;
@@ -231,9 +233,11 @@ int hs_sim_set_continuous(hs_sim *s, const hs_continuous *c, hs_error *err);
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err);
 void hs_sim_free(hs_sim *s);
 
-/* Runs from t = 0 with x as the initial state (updated in place to the final state).
- * controller and observer may be NULL (then u stays at u0). */
-int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
+/* Runs from t = cfg->t0 with x as the initial state (updated in place to the final
+ * state), the inputs u0 (u0[2]; u0[4] with an end-effector force input, nu = 4; NULL:
+ * zero) held until the controller's first sample. controller and observer may be NULL
+ * (then u stays at u0). */
+int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err);
 

@@ -66,6 +66,9 @@ typedef struct hs_ee_load {
   double period;            /* s, > 0 when count > 1 */
   int count;                /* windows */
   double ramp;              /* s, smoothstep at both ends of a window */
+  int input;                /* 1: a further force on the end effector comes from the
+                               plant's inputs u[2], u[3] (N, fixed frame; hs_model.nu = 4),
+                               e.g. an FMU's f_ext_x, f_ext_y; 0: none (nu = 2) */
 } hs_ee_load;
 
 /* The load's scale factor in [0, 1] at time t. */

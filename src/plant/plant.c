@@ -62,7 +62,7 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
   tmp.p_supply = p->supply_pressure + HS_P_ATM;
   if ((rc = hs_power_unit_init(&tmp.power_unit, &p->power_unit, tmp.p_supply, err))) return rc;
   tmp.p_tank = p->tank_pressure + HS_P_ATM;
-  static const hs_ee_load none = {{0.0, 0.0}, 0.0, 0.0, 0.0, 0, 0.0};
+  static const hs_ee_load none = {{0.0, 0.0}, 0.0, 0.0, 0.0, 0, 0.0, 0};
   const hs_ee_load *ld = load ? load : &none;
   if (ld->count != 0 &&
       !(ld->count > 0 && isfinite(ld->force[0]) && isfinite(ld->force[1]) &&
@@ -74,6 +74,7 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
                         "a repeated one periodic", ld->count, ld->force[0], ld->force[1],
                         ld->t_on, ld->t_off, ld->period, ld->ramp);
   tmp.load = *ld;
+  tmp.nu = ld->input ? 4 : 2;
   tmp.compliant = tmp.column.model != HS_COLUMN_RIGID;
   tmp.nq = tmp.compliant ? 3 : 2;
   tmp.n_col_interior = tmp.compliant ? tmp.column.ncoord : 0;
@@ -250,12 +251,10 @@ double hs_model_supply(const hs_model *m, const double *x, double *q_s) {
   return m->p_supply;
 }
 
-/* Generalised forces of the external end-effector force: J_C^T F, with dC/dphi = E C (a turn
- * about the column axis) and dC/dtheta = R(phi) J(theta). */
-void hs_model_load_torques(const hs_model *m, double t, const double q[3], double tau[3]) {
-  const double f = hs_ee_load_factor(&m->load, t);
-  if (f == 0.0) return;
-  const double F[2] = {f * m->load.force[0], f * m->load.force[1]};
+/* Generalised forces of a force F (N, fixed frame) on the end effector: J_C^T F, with
+ * dC/dphi = E C (a turn about the column axis) and dC/dtheta = R(phi) J(theta). */
+static void ee_force_torques(const hs_model *m, const double q[3], const double F[2],
+                             double tau[3]) {
   double c[2], J[2][2];
   const double qd0[3] = {0.0, 0.0, 0.0};
   hs_arm_ee_fixed(&m->arm, q, qd0, c, NULL);
@@ -265,6 +264,13 @@ void hs_model_load_torques(const hs_model *m, double t, const double q[3], doubl
   if (m->compliant) tau[0] += c[0] * F[1] - c[1] * F[0];
   tau[1] += J[0][0] * Fl[0] + J[1][0] * Fl[1];
   tau[2] += J[0][1] * Fl[0] + J[1][1] * Fl[1];
+}
+
+void hs_model_load_torques(const hs_model *m, double t, const double q[3], double tau[3]) {
+  const double f = hs_ee_load_factor(&m->load, t);
+  if (f == 0.0) return;
+  const double F[2] = {f * m->load.force[0], f * m->load.force[1]};
+  ee_force_torques(m, q, F, tau);
 }
 
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
@@ -313,6 +319,7 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
   }
   tau[0] = t_col;
   if (m->load.count > 0) hs_model_load_torques(m, t, q, tau);
+  if (m->nu > 2 && (u[2] != 0.0 || u[3] != 0.0)) ee_force_torques(m, q, u + 2, tau);
 
   /* chain stage: M(q) qdd = tau - h */
   double M[3][3], h[3], rhs[3];

@@ -129,6 +129,9 @@ int hs_cvode_create(const hs_model *m, hs_sim_method method, hs_cvode **out, hs_
 int hs_cvode_create_ex(const hs_model *m, hs_sim_method method, const hs_continuous *cont,
                        int dense, const double *y_probe, hs_cvode **out, hs_error *err) {
   *out = NULL;
+  if (m->nu > 2)
+    return hs_error_set(err, HS_EINVAL, "%s: a model with an end-effector force input (hs_model.nu "
+                        "= 4) runs under hs_sim_run (RK4 or Heun) only", "CVODE");
   if (method != HS_METHOD_CVODE_BDF && method != HS_METHOD_CVODE_ADAMS)
     return hs_error_set(err, HS_EINVAL, "solver.method = %d: not a CVODE method", (int)method);
   hs_cvode *s = calloc(1, sizeof *s);

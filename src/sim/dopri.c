@@ -36,6 +36,9 @@ void hs_dopri_free(hs_dopri **sp) {
 int hs_dopri_create(const hs_model *m, const hs_continuous *cont, hs_dopri **out,
                     hs_error *err) {
   *out = NULL;
+  if (m->nu > 2)
+    return hs_error_set(err, HS_EINVAL, "%s: a model with an end-effector force input (hs_model.nu "
+                        "= 4) runs under hs_sim_run (RK4 or Heun) only", "DOPRI5");
   if (cont && cont->fn && !(cont->nc >= 0 && cont->nc <= HS_SIM_MAX_CTRL_STATES))
     return hs_error_set(err, HS_EINVAL, "dopri5: %d controller states: must be in [0, %d]",
                         cont->nc, HS_SIM_MAX_CTRL_STATES);

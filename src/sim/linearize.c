@@ -143,6 +143,9 @@ static int check_point(const hs_model *m, const double *x, const double u[2], hs
 int hs_linearize_plant(const hs_model *m, double t, const double *x, const double u[2],
                        hs_linear **out, hs_error *err) {
   *out = NULL;
+  if (m->nu > 2)
+    return hs_error_set(err, HS_EINVAL, "%s: a model with an end-effector force input (hs_model.nu "
+                        "= 4) runs under hs_sim_run (RK4 or Heun) only", "linearize");
   int rc = check_point(m, x, u, err);
   if (rc) return rc;
   int yidx[5];

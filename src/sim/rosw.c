@@ -146,6 +146,9 @@ void hs_rosw_free(hs_rosw **sp) {
 int hs_rosw_create(const hs_model *m, const hs_continuous *cont, const double *y_probe,
                    hs_rosw **out, hs_error *err) {
   *out = NULL;
+  if (m->nu > 2)
+    return hs_error_set(err, HS_EINVAL, "%s: a model with an end-effector force input (hs_model.nu "
+                        "= 4) runs under hs_sim_run (RK4 or Heun) only", "Rosenbrock-W");
   if (cont && cont->fn && !(cont->nc >= 0 && cont->nc <= HS_SIM_MAX_CTRL_STATES))
     return hs_error_set(err, HS_EINVAL, "rosenbrock: %d controller states: must be in [0, %d]",
                         cont->nc, HS_SIM_MAX_CTRL_STATES);

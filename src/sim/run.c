@@ -467,7 +467,7 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
   return HS_OK;
 }
 
-int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
+int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err) {
   const hs_model *m = s->model;
@@ -476,6 +476,9 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   const int heun = cfg->method == HS_METHOD_HEUN;
   const double limit = heun ? HS_HEUN_LIMIT : HS_RK4_LIMIT;
   hs_modes_set_stages(&s->modes, heun ? 2 : 4);
+  /* an end-effector force input (nu = 4) is held from u0 for the whole run */
+  s->u[2] = u0 && m->nu > 2 ? u0[2] : 0.0;
+  s->u[3] = u0 && m->nu > 2 ? u0[3] : 0.0;
   if (s->cont.fn) {
     s->steps = 0;
     if (cfg->step_check != 3 || s->substeps < 1) s->substeps = 1;
