@@ -4,6 +4,7 @@
  * input errors name the key. */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "hscara/hscara.h"
@@ -283,6 +284,162 @@ static const double *records_equal(const hs_record *a, const hs_record *b) {
   return NULL;
 }
 
+/* The controller's own model (control.model.*). Independent truths: a belief that
+ * equals the plant, given key by key, is the plant (the record bit for bit); a belief
+ * that a controller without a model never reads changes nothing; a plant change that the
+ * belief also makes is a controller that knows the plant (bit for bit the run where the
+ * belief follows); and the overlay puts every belief key on its own plant field. */
+static void set_ok(hs_experiment_params *p, const char *a) {
+  hs_error err = {0};
+  int rc = hs_param_set(p, a, &err);
+  if (rc) print_error("%s: %s\n", a, err.msg);
+  assert_int_equal(rc, HS_OK);
+}
+
+static const hs_record *run_rec(const hs_experiment_params *p, hs_experiment **e) {
+  *e = make(p);
+  run_ok(*e);
+  return hs_experiment_record(*e);
+}
+
+static void test_belief_model(void **state) {
+  (void)state;
+  hs_experiment_params p, q;
+  hs_experiment *a = NULL, *b = NULL;
+  /* every numeric plant key given to the controller at the plant's own value */
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  p.solver.duration = 0.25;
+  q = p;
+  int given = 0;
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *bi = hs_param_at(i);
+    if (strncmp(bi->key, "control.model.plant.", 20) != 0) continue;
+    const hs_param_info *pi = hs_param_find(bi->key + 14);
+    assert_non_null(pi);
+    assert_int_equal(pi->type, HS_PARAM_DOUBLE);
+    assert_true(hs_param_is_unset(&q, bi));
+    char v[64], as[256];
+    hs_param_format(&q, pi, v, sizeof v);
+    snprintf(as, sizeof as, "%s=%s", bi->key, v);
+    set_ok(&q, as);
+    assert_false(hs_param_is_unset(&q, bi));
+    ++given;
+  }
+  assert_true(given > 100);
+  /* a scenario file carries the belief it gives and nothing for the rest (no NaN) */
+  for (int pass = 0; pass < 2; ++pass) {
+    const hs_experiment_params *src = pass ? &q : &p;
+    FILE *f = tmpfile();
+    assert_non_null(f);
+    assert_int_equal(hs_scenario_write(f, src, NULL), HS_OK);
+    long n = ftell(f);
+    rewind(f);
+    char *text = calloc((size_t)n + 1, 1);
+    assert_non_null(text);
+    assert_int_equal(fread(text, 1, (size_t)n, f), (size_t)n);
+    fclose(f);
+    assert_null(strstr(text, ": nan"));
+    hs_experiment_params back;
+    hs_experiment_params_default(&back); /* the reader starts from what it is given */
+    hs_error err = {0};
+    int rc = hs_scenario_read_string(text, "belief.yaml", &back, &err);
+    if (rc) print_error("%s\n", err.msg);
+    assert_int_equal(rc, HS_OK);
+    free(text);
+    for (int i = 0; i < hs_param_count(); ++i) {
+      const hs_param_info *bi = hs_param_at(i);
+      if (!hs_param_is_belief(bi)) continue;
+      assert_int_equal(hs_param_is_unset(&back, bi), hs_param_is_unset(src, bi));
+      if (!hs_param_is_unset(src, bi))
+        assert_memory_equal((const char *)&back + bi->offset, (const char *)src + bi->offset, 8);
+    }
+  }
+  assert_null(records_equal(run_rec(&p, &a), run_rec(&q, &b)));
+  hs_experiment_free(&b);
+  /* the overlay takes each key from the belief onto its own plant field: a distinct value
+   * per key, read back through the plant's key */
+  hs_plant_params eff;
+  hs_experiment_params r = p;
+  int k = 0;
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *bi = hs_param_at(i);
+    if (strncmp(bi->key, "control.model.plant.", 20) != 0) continue;
+    const double v = bi->min + (bi->max - bi->min) * (0.25 + 0.5 * (double)(++k) / 1000.0);
+    memcpy((char *)&r + bi->offset, &v, sizeof v);
+  }
+  assert_int_equal(hs_plant_params_overlay(&p.plant, &r.control.model.plant, &eff), given);
+  hs_experiment_params x = p;
+  x.plant = eff;
+  k = 0;
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *bi = hs_param_at(i);
+    if (strncmp(bi->key, "control.model.plant.", 20) != 0) continue;
+    const double v = bi->min + (bi->max - bi->min) * (0.25 + 0.5 * (double)(++k) / 1000.0);
+    double got;
+    memcpy(&got, (const char *)&x + hs_param_find(bi->key + 14)->offset, sizeof got);
+    assert_true(got == v);
+  }
+  /* a plant 10 % heavier: the controller that is told equals the one that follows; the
+   * one that is not told differs, and it alone */
+  hs_experiment_params heavy = p, told = p, untold = p;
+  set_ok(&heavy, "plant.arm.payload_mass_kg=5.5");
+  told = heavy;
+  set_ok(&told, "control.model.plant.arm.payload_mass_kg=5.5");
+  untold = heavy;
+  set_ok(&untold, "control.model.plant.arm.payload_mass_kg=5");
+  hs_experiment *c = NULL, *d = NULL, *e = NULL;
+  const hs_record *rh = run_rec(&heavy, &c), *rt = run_rec(&told, &d), *ru = run_rec(&untold, &e);
+  assert_null(records_equal(rh, rt));
+  assert_non_null(records_equal(rh, ru));
+  /* the controller that believes the nominal part on the heavy plant: its motion plan is
+   * the nominal one (the reference columns are the nominal run's, bit for bit) */
+  const hs_record *rn = hs_experiment_record(a);
+  for (long row = 0; row < rn->nrow; ++row)
+    for (int col = HS_REC_X_REF; col <= HS_REC_Y_REF; ++col)
+      assert_memory_equal(&rn->data[row * rn->ncol + col], &ru->data[row * ru->ncol + col],
+                          sizeof(double));
+  hs_experiment_free(&c);
+  hs_experiment_free(&d);
+  hs_experiment_free(&e);
+  hs_experiment_free(&a);
+  /* arm-step's PD has no model: a belief it never reads changes nothing */
+  assert_int_equal(hs_experiment_preset("arm-step", &p), HS_OK);
+  p.solver.duration = 0.2;
+  q = p;
+  set_ok(&q, "control.model.plant.arm.payload_mass_kg=9");
+  set_ok(&q, "control.model.plant.column.shear_modulus_Pa=60e9");
+  assert_null(records_equal(run_rec(&p, &a), run_rec(&q, &b)));
+  hs_experiment_free(&a);
+  hs_experiment_free(&b);
+  /* the cut the controller feeds forward: the scenario's unless told */
+  assert_int_equal(hs_experiment_preset("deboning", &p), HS_OK);
+  p.solver.duration = 0.7;
+  set_ok(&p, "traj.cycle.cut_force_N=50");
+  q = p;
+  set_ok(&q, "control.model.cut_force_N=50");
+  hs_experiment_params u = p;
+  set_ok(&u, "control.model.cut_force_N=0");
+  hs_experiment *f = NULL;
+  const hs_record *r0 = run_rec(&p, &a), *r1 = run_rec(&q, &b), *r2 = run_rec(&u, &f);
+  assert_null(records_equal(r0, r1));
+  assert_non_null(records_equal(r0, r2));
+  hs_experiment_free(&a);
+  hs_experiment_free(&b);
+  hs_experiment_free(&f);
+  /* a belief that is not a plant: named as the controller's */
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  set_ok(&p, "control.model.plant.actuator1.angle_min_rad=2");
+  set_ok(&p, "control.model.plant.actuator1.angle_max_rad=1");
+  hs_error err = {0};
+  assert_int_not_equal(hs_experiment_create(&p, &a, &err), HS_OK);
+  assert_null(a);
+  assert_non_null(strstr(err.msg, "control.model"));
+  assert_non_null(strstr(err.msg, "angle"));
+  /* a belief key takes a number, not NaN */
+  assert_int_not_equal(hs_param_set(&p, "control.model.plant.arm.payload_mass_kg=nan", &err), HS_OK);
+  assert_non_null(strstr(err.msg, "control.model.plant.arm.payload_mass_kg"));
+}
+
 /* A user's P law in place of the built-in one (rig-p2's controller is P only) gives the
  * built-in run's record bit for bit; a user's zero added to the built-in (the "beside"
  * mode) leaves a line-full record unchanged; the user's controller is called at every
@@ -376,6 +533,7 @@ int main(void) {
       cmocka_unit_test(test_sample_and_hold), cmocka_unit_test(test_input_errors),
       cmocka_unit_test(test_final_row_is_sampled),
       cmocka_unit_test(test_user_controller), cmocka_unit_test(test_command_delay),
+      cmocka_unit_test(test_belief_model),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

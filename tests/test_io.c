@@ -121,6 +121,18 @@ static void test_registry_covers_every_field(void **state) {
     if (a->type == HS_PARAM_POINTS)
       for (size_t b = 0; b < sizeof(int); ++b) covered[a->count_offset + b] = 1;
   }
+  /* the controller's model takes the plant's numbers only: its structure fields (column
+   * model, segments, coil mode, ...) have no key of their own, by design */
+  const size_t belief = offsetof(hs_experiment_params, control.model.plant),
+               plant = offsetof(hs_experiment_params, plant);
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *a = hs_param_at(i);
+    if (strncmp(a->key, "plant.", 6) != 0 || a->type == HS_PARAM_DOUBLE) continue;
+    for (size_t b = 0; b < a->size; ++b) {
+      assert_false(covered[a->offset - plant + belief + b]);
+      covered[a->offset - plant + belief + b] = 1;
+    }
+  }
   for (size_t b = 0; b < size;) {
     if (covered[b]) {
       ++b;
@@ -188,6 +200,9 @@ static void test_format_parse_identity(void **state) {
     memset(&q, 0, sizeof q);
     for (int i = 0; i < hs_param_count(); ++i) {
       const hs_param_info *a = hs_param_at(i);
+      /* the controller's model follows the plant in every preset: no value of its own */
+      assert_int_equal(hs_param_is_unset(&p, a), hs_param_is_belief(a));
+      if (hs_param_is_unset(&p, a)) continue;
       char text[4096];
       hs_param_format(&p, a, text, sizeof text);
       hs_error err = {0};

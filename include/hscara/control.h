@@ -51,6 +51,7 @@
 #include "hscara/common.h"
 #include "hscara/timetable.h"
 #include "hscara/motion.h"
+#include "hscara/plant.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -132,6 +133,18 @@ typedef enum hs_evaluation {
                               and Simulink models: an analogue controller */
 } hs_evaluation;
 
+/* What the controller believes of the robot and its loads. A real cell differs from the
+ * model it was designed on (a heavier part, a stiffer column, a valve that flows less, a
+ * cutting force nobody measured): every model-based part of the control (planner,
+ * feed-forward, pre-compensation, observer, LQR, twist estimate, IK, the supply pressure
+ * it assumes) is built from this model, and only the integrator sees the plant. A field
+ * not given (NaN) follows the plant (or the scenario's cut), so by default the controller
+ * knows the plant exactly. */
+typedef struct hs_control_model {
+  hs_plant_params plant;   /* numeric fields, NaN = as plant.* (hs_plant_params_overlay) */
+  double cut_force;        /* N, the cutting force fed forward; NaN = traj.cycle.cut_force_N */
+} hs_control_model;
+
 typedef struct hs_control_params {
   hs_setpoint_mode mode;   /* conventional or compensated */
   hs_pid_params joint[2];  /* loop of joint 1 and joint 2 (PD in paper 000, P on the rig) */
@@ -150,6 +163,7 @@ typedef struct hs_control_params {
   hs_open_loop_params open_loop; /* mode open_loop: the command table */
   hs_motion_params motion; /* feed-forward, pre-compensation, damping (motion.h) */
   hs_evaluation evaluation;/* sampled (default) or continuous */
+  hs_control_model model;  /* the controller's belief (control.model.*): NaN = as the plant */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */

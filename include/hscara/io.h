@@ -90,6 +90,11 @@ typedef struct hs_param_info {
 /* The table, in the order of the scenario file (keys of one group are contiguous). */
 int hs_param_count(void);
 const hs_param_info *hs_param_at(int i);
+/* 1 for the keys of the controller's own model (control.model.*). */
+int hs_param_is_belief(const hs_param_info *info);
+/* 1 where p leaves the key unset: a control.model.* value not given (NaN), which follows
+ * the plant; such keys are not written and have no value of their own. */
+int hs_param_is_unset(const hs_experiment_params *p, const hs_param_info *info);
 /* NULL if key is not in the table. */
 const hs_param_info *hs_param_find(const char *key);
 /* The valid key (or key prefix, with as many dotted components as key has) nearest to

@@ -126,6 +126,10 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
 void hs_loop_free(hs_loop **L); /* NULL-safe; sets *L = NULL */
 
 const hs_model *hs_loop_model(const hs_loop *L);
+/* The controller's model of the plant (control.model.*): the plant itself when the
+ * controller knows it exactly, else a model of the same layout with the believed
+ * parameters and cut. */
+const hs_model *hs_loop_belief(const hs_loop *L);
 const hs_traj *hs_loop_traj(const hs_loop *L);
 const hs_experiment_params *hs_loop_params(const hs_loop *L);
 hs_loop_inputs hs_loop_get_inputs(const hs_loop *L);

@@ -100,6 +100,14 @@ typedef struct hs_plant_out {
 
 /* Sets every parameter to the built-in default (the papers' robot; docs/parameters.md). */
 void hs_plant_params_default(hs_plant_params *p);
+/* A parameter set that says "as the plant" in every field: every numeric field NaN (the
+ * controller's own model, hs_control_model, starts so; hs_plant_params_overlay reads it). */
+void hs_plant_params_unset(hs_plant_params *p);
+/* out = base with every numeric field that over gives (not NaN) taken from over; the
+ * structure (column model, segments, modes, section, coil mode, spool order, power unit
+ * on or off) is always base's. Returns how many fields over gave. out may be base. */
+int hs_plant_params_overlay(const hs_plant_params *base, const hs_plant_params *over,
+                            hs_plant_params *out);
 
 /* Validates p, derives every constant, builds the state table. *out is NULL on error. */
 int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err);

@@ -11,15 +11,169 @@
 
 #include "cli.h"
 #include "io/outfile.h"
+#include "io/yamltree.h"
 #include "hscara/metrics.h"
 #include "hscara/plot.h"
 
-enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET };
+enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET, OPT_SET, OPT_MISMATCH };
 
 static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
                                         {"no-figures", 0, 0, OPT_NO_FIGURES},
                                         {"quiet", 'q', 0, OPT_QUIET},
+                                        {"set", 's', 1, OPT_SET},
+                                        {"mismatch", 0, 1, OPT_MISMATCH},
                                         {NULL, 0, 0, 0}};
+
+/* The deviations every run of the table gets, after its scheme: --set changes (known to
+ * the controller) and the lines of the --mismatch file (the plant differs from what the
+ * controller believes: its belief keeps the move's own value of each key). */
+#define MAX_CHANGES 64
+typedef struct change {
+  char text[512];  /* KEY=VALUE or KEY*=FACTOR */
+  char where[300]; /* file:line or "--set" */
+  int mismatch;    /* 1: the plant only */
+} change;
+static change g_changes[MAX_CHANGES];
+static int g_nchanges;
+
+static int add_change(const char *text, size_t len, const char *where, int mismatch) {
+  if (g_nchanges == MAX_CHANGES) {
+    hs_cli_error("compare", "%s: more than %d changes", where, MAX_CHANGES);
+    return HS_EXIT_USAGE;
+  }
+  if (len >= sizeof g_changes[0].text) {
+    hs_cli_error("compare", "%s: a line of more than %zu characters", where,
+                 sizeof g_changes[0].text - 1);
+    return HS_EXIT_USAGE;
+  }
+  for (size_t k = 0; k < len; ++k)
+    if (((unsigned char)text[k] < 0x20 && text[k] != '\t') || text[k] == '`') {
+      hs_cli_error("compare", "%s: '%.*s': a control character or backquote in the change",
+                   where, (int)len, text);
+      return HS_EXIT_USAGE;
+    }
+  change *c = &g_changes[g_nchanges++];
+  memcpy(c->text, text, len);
+  c->text[len] = '\0';
+  snprintf(c->where, sizeof c->where, "%s", where);
+  c->mismatch = mismatch;
+  return HS_EXIT_OK;
+}
+
+/* A --mismatch file: one KEY=VALUE or KEY*=FACTOR per line, '#' comments, blank lines;
+ * keys plant.* and traj.cycle.cut_force_N. */
+static int read_mismatch(const char *path) {
+  hs_yt_limits lim;
+  hs_yt_limits_default(&lim, "a mismatch file", "a mismatch");
+  lim.max_bytes = 64u << 10;
+  char *text = NULL;
+  size_t len = 0;
+  hs_error err = {0};
+  if (hs_yt_read_file(path, &lim, &text, &len, &err)) {
+    hs_cli_error("compare", "--mismatch %s", err.msg);
+    return HS_EXIT_USAGE;
+  }
+  int rc = HS_EXIT_OK, line = 0, any = 0;
+  for (size_t i = 0; i < len && rc == HS_EXIT_OK;) {
+    size_t j = i;
+    while (j < len && text[j] != '\n') ++j;
+    ++line;
+    size_t a = i, b = j;
+    while (a < b && (text[a] == ' ' || text[a] == '\t')) ++a;
+    const char *hash = memchr(text + a, '#', b - a);
+    if (hash) b = (size_t)(hash - text);
+    while (b > a && (text[b - 1] == ' ' || text[b - 1] == '\t' || text[b - 1] == '\r')) --b;
+    char where[300];
+    snprintf(where, sizeof where, "%s:%d", path, line);
+    for (size_t k = a; k < b && rc == HS_EXIT_OK; ++k)
+      if ((unsigned char)text[k] < 0x20 && text[k] != '\t') {
+        hs_cli_error("compare", "%s: a control character (byte %u) in the line", where,
+                     (unsigned)(unsigned char)text[k]);
+        rc = HS_EXIT_USAGE;
+      }
+    if (rc == HS_EXIT_OK && b > a) {
+      const int plant = b - a > 6 && strncmp(text + a, "plant.", 6) == 0;
+      const char *cut = "traj.cycle.cut_force_N";
+      const int is_cut = b - a > strlen(cut) && strncmp(text + a, cut, strlen(cut)) == 0 &&
+                         (text[a + strlen(cut)] == '=' || text[a + strlen(cut)] == '*' ||
+                          text[a + strlen(cut)] == ' ');
+      if (!plant && !is_cut) {
+        hs_cli_error("compare", "%s: '%.*s': a mismatch is the plant differing from the "
+                     "controller's model: keys plant.* and traj.cycle.cut_force_N (use --set "
+                     "for changes the controller knows)", where, (int)(b - a), text + a);
+        rc = HS_EXIT_USAGE;
+      } else {
+        rc = add_change(text + a, b - a, where, 1);
+        any = 1;
+      }
+    }
+    i = j + 1;
+  }
+  free(text);
+  if (rc == HS_EXIT_OK && !any) {
+    hs_cli_error("compare", "--mismatch %s: no KEY=VALUE line", path);
+    rc = HS_EXIT_USAGE;
+  }
+  return rc;
+}
+
+/* Applies one change to p; a mismatch first fixes the controller's belief of the key at
+ * p's value. */
+static int apply_change(hs_experiment_params *p, const change *c, hs_error *err) {
+  char key[512];
+  const char *eq = strchr(c->text, '=');
+  if (!eq) return hs_error_set(err, HS_EINVAL, "%s: '%s': not KEY=VALUE", c->where, c->text);
+  size_t kl = (size_t)(eq - c->text);
+  const int scale = kl > 0 && c->text[kl - 1] == '*';
+  if (scale) --kl;
+  while (kl > 0 && c->text[kl - 1] == ' ') --kl;
+  memcpy(key, c->text, kl);
+  key[kl] = '\0';
+  const hs_param_info *info = hs_param_find(key);
+  if (!info) {
+    const char *near = hs_param_nearest(key);
+    return hs_error_set(err, HS_EINVAL, "%s: unknown key '%s'%s%s%s", c->where, key,
+                        near ? " (did you mean " : "", near ? near : "", near ? "?)" : "");
+  }
+  char value[2048], assignment[2600];
+  int rc;
+  if (c->mismatch) {
+    char belief[600];
+    if (info->type != HS_PARAM_DOUBLE)
+      return hs_error_set(err, HS_EINVAL, "%s: %s: the controller's model takes numeric keys "
+                          "only (it has the plant's structure)", c->where, key);
+    snprintf(belief, sizeof belief, "control.model.%s",
+             strcmp(key, "traj.cycle.cut_force_N") == 0 ? "cut_force_N" : key);
+    const hs_param_info *bi = hs_param_find(belief);
+    if (!bi) return hs_error_set(err, HS_EINVAL, "%s: %s has no belief key", c->where, key);
+    if (hs_param_is_unset(p, bi)) {
+      hs_param_format(p, info, value, sizeof value);
+      snprintf(assignment, sizeof assignment, "%s=%s", belief, value);
+      if ((rc = hs_param_set_where(p, assignment, c->where, err))) return rc;
+    }
+  }
+  if (scale) {
+    if (info->type != HS_PARAM_DOUBLE)
+      return hs_error_set(err, HS_EINVAL, "%s: %s*=: scales numeric keys only", c->where, key);
+    char *end = NULL;
+    const char *f = eq + 1;
+    while (*f == ' ') ++f;
+    errno = 0;
+    const double factor = strtod(f, &end);
+    while (end && *end == ' ') ++end;
+    if (end == f || !end || *end || errno || !isfinite(factor))
+      return hs_error_set(err, HS_EINVAL, "%s: %s*=%s: the factor is not a number", c->where,
+                          key, f);
+    double v;
+    memcpy(&v, (const char *)p + info->offset, sizeof v);
+    char num[HS_FORMAT_DOUBLE_MAX + 1];
+    num[hs_format_double(v * factor, num)] = '\0';
+    snprintf(assignment, sizeof assignment, "%s=%s", key, num);
+  } else {
+    snprintf(assignment, sizeof assignment, "%s", c->text);
+  }
+  return hs_param_set_where(p, assignment, c->where, err);
+}
 
 /* The moves: a built-in scenario each, run with every scheme on top. */
 typedef struct move {
@@ -147,6 +301,11 @@ static int run_one(const move *mv, const char *scheme, result *r, cycle_row *cyc
     p.plant.power_unit.pump_flow = 10.0 / 60000.0;
   }
   hs_error err = {0};
+  for (int k = 0; k < g_nchanges; ++k)
+    if (apply_change(&p, &g_changes[k], &err)) {
+      snprintf(r->error, sizeof r->error, "%s", err.msg);
+      return -1; /* the change is wrong everywhere: reported once */
+    }
   hs_experiment *e = NULL;
   if (hs_experiment_create(&p, &e, &err) || hs_experiment_run(e, &err)) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
@@ -333,9 +492,26 @@ static int compare_main(int argc, char **argv) {
     case OPT_OUT: out_dir = arg; break;
     case OPT_NO_FIGURES: figures = 0; break;
     case OPT_QUIET: quiet = 1; break;
+    case OPT_SET:
+      if (add_change(arg, strlen(arg), "--set", 0)) return HS_EXIT_USAGE;
+      break;
+    case OPT_MISMATCH:
+      if (read_mismatch(arg)) return HS_EXIT_USAGE;
+      break;
     case HS_CLI_POSITIONAL: hs_cli_error("compare", "unexpected argument '%s'", arg); return HS_EXIT_USAGE;
     default: return HS_EXIT_USAGE;
     }
+  }
+  /* the changes are checked once, on every move's scenario, before anything runs */
+  for (int mi = 0; mi < NMOVES; ++mi) {
+    hs_experiment_params p;
+    hs_error err = {0};
+    hs_experiment_preset(k_moves[mi].preset, &p);
+    for (int k = 0; k < g_nchanges; ++k)
+      if (apply_change(&p, &g_changes[k], &err)) {
+        hs_cli_error("compare", "%s", err.msg);
+        return HS_EXIT_USAGE;
+      }
   }
   hs_outdir od;
   if (!*out_dir || hs_outdir_make(&od, out_dir) != 0) {
@@ -370,7 +546,16 @@ static int compare_main(int argc, char **argv) {
     hs_outdir_undo(&od);
     return HS_EXIT_USAGE;
   }
-  fprintf(f, "<!-- generated by `hscara compare -o %s` -->\n\n## Comparison\n\nSchemes:\n\n", out_dir);
+  fprintf(f, "<!-- generated by `hscara compare -o %s` -->\n\n## Comparison\n\n", out_dir);
+  if (g_nchanges) {
+    fputs("Every run with these changes (mismatch: the plant differs, the controller's model "
+          "keeps the move's own value):\n\n", f);
+    for (int k = 0; k < g_nchanges; ++k) {
+      fprintf(f, "- `%s` (%s)\n", g_changes[k].text, g_changes[k].mismatch ? "mismatch" : "known");
+    }
+    fputs("\n", f);
+  }
+  fputs("Schemes:\n\n", f);
   for (int i = 0; i < ns; ++i)
     fprintf(f, "- `%s`: %s\n", schemes[i], hs_experiment_scheme_description(schemes[i]));
   fprintf(f, "\nMove time: start of the reference to its end. Path error: max |EE - reference| "
@@ -413,7 +598,8 @@ static int compare_main(int argc, char **argv) {
 
 const hs_cli_command hs_cmd_compare = {
     "compare", "every control scheme on the same plant and moves: table, goals, figures",
-    "usage: hscara compare [-o DIR] [--no-figures] [--quiet]\n"
+    "usage: hscara compare [-o DIR] [--set KEY=VALUE ...] [--mismatch FILE] [--no-figures]\n"
+    "                      [--quiet]\n"
     "\n"
     "Runs each motion-control scheme (pd, paper000, damped, ff, shaped, precomp, lqg, full;\n"
     "docs/control.md) on paper 000's line at its set-point speed (line-conventional), on the\n"
@@ -424,5 +610,14 @@ const hs_cli_command hs_cmd_compare = {
     "5 mm, chamber pressures, energy; the goals judged; the cycle cycle by cycle) and one\n"
     "figure per move, DIR/compare_paper.png, compare_optimal.png, compare_cycle.png,\n"
     "compare_cycle50.png (paths, twist, path errors). Prints the table unless --quiet.\n"
-    "Default DIR: out.\n",
+    "Default DIR: out.\n"
+    "\n"
+    "  --set KEY=VALUE   a change to every run, known to the controller (its model follows\n"
+    "                    the plant), e.g. control.sample_period_s=1e-3; repeatable\n"
+    "  --mismatch FILE   the plant differs from the controller's model: FILE holds lines\n"
+    "                    KEY=VALUE or KEY*=FACTOR ('#' comments) of plant.* keys and\n"
+    "                    traj.cycle.cut_force_N; each run's controller keeps the move's own\n"
+    "                    value (control.model.*), only the plant changes. E.g.\n"
+    "                    plant.arm.payload_mass_kg*=1.1 (a part 10 % heavier than designed\n"
+    "                    for) or traj.cycle.cut_force_N=50 (a cut nobody measured)\n",
     compare_main};

@@ -178,6 +178,7 @@ static void write_resources(FILE *f, const hs_experiment_params *p, const char *
   if (controlled) fputs("# inputs references\n", f);
   for (int i = 0; i < hs_param_count(); ++i) {
     const hs_param_info *info = hs_param_at(i);
+    if (hs_param_is_unset(p, info)) continue;
     char buf[2048];
     hs_param_format(p, info, buf, sizeof buf);
     fprintf(f, "%s=%s\n", info->key, buf);
@@ -335,6 +336,7 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
   FILE *mf = open_memstream(&text, &len);
   if (mf) {
     for (int i = 0; i < hs_param_count(); ++i) {
+      if (hs_param_is_unset(&p, hs_param_at(i))) continue;
       char buf[2048];
       hs_param_format(&p, hs_param_at(i), buf, sizeof buf);
       fprintf(mf, "%s=%s\n", hs_param_at(i)->key, buf);

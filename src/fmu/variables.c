@@ -37,7 +37,7 @@ int hs_fmu_param_kind(const hs_param_info *info, int controlled) {
   const int group = strncmp(info->key, "plant.", 6) == 0 ||
                     (controlled && (strncmp(info->key, "control.", 8) == 0 ||
                                     strncmp(info->key, "sense.", 6) == 0));
-  if (!group) return 0;
+  if (!group || hs_param_is_belief(info)) return 0; /* the controller's model: fixed */
   if (strcmp(info->key, "plant.column.segments") == 0) return 0; /* the state count */
   switch (info->type) {
   case HS_PARAM_DOUBLE: return 'R';

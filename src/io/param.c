@@ -13,6 +13,17 @@
 #include "hscara/io.h"
 #include "../study/internal.h"
 
+int hs_param_is_belief(const hs_param_info *info) {
+  return strncmp(info->key, "control.model.", 14) == 0;
+}
+
+int hs_param_is_unset(const hs_experiment_params *p, const hs_param_info *info) {
+  if (info->type != HS_PARAM_DOUBLE || !hs_param_is_belief(info)) return 0;
+  double v;
+  memcpy(&v, (const char *)p + info->offset, sizeof v);
+  return isnan(v);
+}
+
 const hs_param_info *hs_param_find(const char *key) {
   const int n = hs_param_count();
   for (int i = 0; i < n; ++i)

@@ -82,92 +82,6 @@ static const hs_param_enum jacobians[] = {{"sparse", 0}, {"dense", 1}, {NULL, 0}
 static const hs_param_enum substep_modes[] = {{"off", 0}, {"auto", 1}, {NULL, 0}};
 static const hs_param_enum elbows[] = {{"1", 1}, {"-1", -1}, {NULL, 0}};
 
-#define VALVE(n, i)                                                                            \
-  DBL("plant.valve" #n ".rated_flow_m3_s", plant.valve[i].rated_flow, "m^3/s", 0, 0.1, GT,    \
-      "flow at full opening and rated_dp (38 L/min = 6.33e-4)"),                               \
-  DBL("plant.valve" #n ".rated_dp_Pa", plant.valve[i].rated_dp, "Pa", 0, 1e8, GT,             \
-      "total valve pressure drop of rated_flow (7e6 for the G761)"),                           \
-  DBL("plant.valve" #n ".rated_current_A", plant.valve[i].rated_current, "A", 0, 10, GT,      \
-      "coil current for full opening"),                                                        \
-  ENUM("plant.valve" #n ".coil_mode", plant.valve[i].coil_mode, coil_modes,                   \
-       "coil driven by a voltage (L-R circuit) or by a current amplifier"),                    \
-  DBL("plant.valve" #n ".coil_resistance_ohm", plant.valve[i].coil_resistance, "ohm", 0, 1e5, \
-      GT, "coil resistance (coils as connected)"),                                             \
-  DBL("plant.valve" #n ".coil_inductance_H", plant.valve[i].coil_inductance, "H", 0, 100, 0u, \
-      "coil inductance"),                                                                      \
-  DBL("plant.valve" #n ".amp_time_constant_s", plant.valve[i].amp_time_constant, "s", 0, 1,   \
-      0u, "current mode: amplifier lag; 0 = ideal"),                                           \
-  ENUM("plant.valve" #n ".spool_order", plant.valve[i].spool_order, spool_orders,             \
-       "spool dynamics: first- or second-order lag on the coil current"),                      \
-  DBL("plant.valve" #n ".spool_time_constant_s", plant.valve[i].spool_time_constant, "s", 0,  \
-      1, GT, "first-order spool lag"),                                                         \
-  DBL("plant.valve" #n ".spool_wn_rad_s", plant.valve[i].spool_wn, "rad/s", 0, 1e6, GT,       \
-      "second-order spool natural frequency"),                                                 \
-  DBL("plant.valve" #n ".spool_zeta", plant.valve[i].spool_zeta, "-", 0, 100, GT,             \
-      "second-order spool damping ratio"),                                                     \
-  DBL("plant.valve" #n ".spool_rate_limit_1_s", plant.valve[i].spool_rate_limit, "1/s", 0,    \
-      1e6, 0u, "largest spool speed in strokes/s (pilot-flow saturation); 0 = none"),          \
-  DBL("plant.valve" #n ".transition_dp_Pa", plant.valve[i].transition_dp, "Pa", 0, 1e8, GT,   \
-      "laminar-turbulent transition of the land orifices"),                                    \
-  DBL("plant.valve" #n ".underlap", plant.valve[i].underlap, "-", 0, 0.2, LT,                 \
-      "land underlap as a fraction of the rated stroke; 0 = critically lapped"),               \
-  DBL("plant.valve" #n ".command_limit", plant.valve[i].command_limit, "V or A", 0, 1e3, 0u,  \
-      "command saturation (V in voltage mode, A in current mode); 0 = rated command")
-
-#define ACTUATOR(n, i)                                                                         \
-  DBL("plant.actuator" #n ".displacement_m3_rad", plant.actuator[i].displacement, "m^3/rad", 0, \
-      1e-2, GT, "volumetric displacement D_M (4.0e-5 in the papers)"),                         \
-  DBL("plant.actuator" #n ".dead_volume_m3", plant.actuator[i].dead_volume, "m^3", 0, 1e-2, GT, \
-      "dead volume V0 per chamber (manifold, passages)"),                                      \
-  DBL("plant.actuator" #n ".angle_min_rad", plant.actuator[i].angle_min, "rad", -TWO_PI,       \
-      TWO_PI, 0u, "joint angle at the lower external stop"),                                   \
-  DBL("plant.actuator" #n ".angle_max_rad", plant.actuator[i].angle_max, "rad", -TWO_PI,       \
-      TWO_PI, 0u, "joint angle at the upper external stop"),                                   \
-  DBL("plant.actuator" #n ".leak_area_m2", plant.actuator[i].leak_area, "m^2", 0, 1e-3, 0u,    \
-      "turbulent cross-port leak area A_L (paper 001 eq. 12); 0 = none"),                      \
-  DBL("plant.actuator" #n ".leak_laminar_m3_s_Pa", plant.actuator[i].leak_laminar, "m^3/(s Pa)", \
-      0, 1e-6, 0u, "laminar cross-port leak coefficient C_L; 0 = none"),                       \
-  DBL("plant.actuator" #n ".leak_transition_dp_Pa", plant.actuator[i].leak_transition_dp,      \
-      "Pa", 0, 1e8, GT, "laminar-turbulent transition of the leak orifice"),                   \
-  DBL("plant.actuator" #n ".viscous_N_m_s_rad", plant.actuator[i].viscous, "N m s/rad", 0,     \
-      1e5, 0u, "viscous friction sigma"),                                                      \
-  DBL("plant.actuator" #n ".coulomb_N_m", plant.actuator[i].coulomb, "N m", 0, 1e5, 0u,        \
-      "Coulomb friction torque"),                                                              \
-  DBL("plant.actuator" #n ".stiction_N_m", plant.actuator[i].stiction, "N m", 0, 1e5, 0u,      \
-      "breakaway torque (0 or >= coulomb)"),                                                   \
-  DBL("plant.actuator" #n ".stribeck_speed_rad_s", plant.actuator[i].stribeck_speed, "rad/s",  \
-      0, 1e3, GT, "Stribeck speed of the stiction decay"),                                     \
-  DBL("plant.actuator" #n ".friction_reg_speed_rad_s", plant.actuator[i].friction_reg_speed,   \
-      "rad/s", 0, 1e3, GT, "speed scale of the tanh regularisation of sign(w)"),               \
-  DBL("plant.actuator" #n ".stop_stiffness_N_m_rad", plant.actuator[i].stop_stiffness,         \
-      "N m/rad", 0, 1e12, 0u, "stiffness of the external stops"),                              \
-  DBL("plant.actuator" #n ".stop_damping_N_m_s_rad", plant.actuator[i].stop_damping,           \
-      "N m s/rad", 0, 1e9, 0u, "damping of the external stops"),                               \
-  DBL("plant.actuator" #n ".relief_crack_dp_Pa", plant.actuator[i].relief_crack_dp, "Pa", 0,   \
-      1e8, 0u, "cross-port relief cracking pressure difference; 0 = no relief valves"),        \
-  DBL("plant.actuator" #n ".relief_gain_m3_s_Pa", plant.actuator[i].relief_gain, "m^3/(s Pa)", \
-      0, 1, 0u, "relief flow per Pa above cracking")
-
-/* link n of the arm carries actuator n's rotor at its root; stator n sits at the root of
- * link n too (stator 1 on the column top, stator 2 at the elbow, on link 1) */
-#define LINK(n, i)                                                                             \
-  DBL("plant.arm.link" #n ".length_m", plant.arm.link_length[i], "m", 0, 10, GT,              \
-      "joint-to-joint length (a1 = 0.5, a2 = 0.49)"),                                          \
-  DBL("plant.arm.link" #n ".mass_kg", plant.arm.link_mass[i], "kg", 0, 1e3, 0u,               \
-      "link structure mass"),                                                                  \
-  DBL("plant.arm.link" #n ".cog_m", plant.arm.link_cog[i], "m", -10, 10, 0u,                  \
-      "COG distance from the link's proximal joint, on its axis"),                             \
-  DBL("plant.arm.link" #n ".inertia_kg_m2", plant.arm.link_inertia[i], "kg m^2", 0, 1e3, 0u,  \
-      "link moment of inertia about its own COG"),                                             \
-  DBL("plant.arm.link" #n ".stator_mass_kg", plant.arm.stator_mass[i], "kg", 0, 1e3, 0u,      \
-      "actuator housing + valve at the link's proximal joint"),                                \
-  DBL("plant.arm.link" #n ".stator_inertia_kg_m2", plant.arm.stator_inertia[i], "kg m^2", 0,  \
-      1e3, 0u, "actuator housing inertia about its own axis"),                                 \
-  DBL("plant.arm.link" #n ".rotor_mass_kg", plant.arm.rotor_mass[i], "kg", 0, 1e3, 0u,        \
-      "vane rotor + shaft, on the link at its proximal joint"),                                \
-  DBL("plant.arm.link" #n ".rotor_inertia_kg_m2", plant.arm.rotor_inertia[i], "kg m^2", 0,    \
-      1e3, 0u, "rotor inertia about the joint axis (0.0025)")
-
 #define PID(n, i)                                                                              \
   DBL("control.joint" #n ".kp", control.joint[i].kp, "V/rad or A/rad", 0, 1e6, 0u,            \
       "proportional gain (command units per rad)"),                                            \
@@ -194,100 +108,13 @@ static const hs_param_enum elbows[] = {{"1", 1}, {"-1", -1}, {NULL, 0}};
   DBL("sense.pot" #n ".noise_rad", sense.pot_noise[i], "rad", 0, 1, 0u,                       \
       "standard deviation of the servo potentiometer noise")
 
+/* An entry of PLANT_KEYS kept (with its comma) or dropped. */
+#define KEEP(e) e,
+#define DROP(e)
+
+#include "../plant/plant_keys.h"
 static const hs_param_info table[] = {
-    /* plant: supply, fluid */
-    DBL("plant.supply_pressure_Pa", plant.supply_pressure, "Pa", 0, 1e8, GT | LT,
-        "supply pressure, GAUGE (20.7e6)"),
-    DBL("plant.tank_pressure_Pa", plant.tank_pressure, "Pa", -0.9 * HS_P_ATM, 1e8, 0u,
-        "return line pressure, GAUGE"),
-    DBL("plant.fluid.density_kg_m3", plant.fluid.density, "kg/m^3", 0, 1e4, GT,
-        "oil density (870 for ISO VG 32)"),
-    DBL("plant.fluid.viscosity_m2_s", plant.fluid.viscosity, "m^2/s", 0, 1e-2, GT,
-        "kinematic viscosity (32e-6 for ISO VG 32 at 40 C)"),
-    DBL("plant.fluid.bulk_modulus_Pa", plant.fluid.bulk_modulus, "Pa", 0, 1e10, GT,
-        "effective bulk modulus of the air-free liquid and housing"),
-    DBL("plant.fluid.air_fraction", plant.fluid.air_fraction, "-", 0, 0.5, LT,
-        "entrained air volume fraction at air_ref_pressure; 0 = no air model"),
-    DBL("plant.fluid.air_ref_pressure_Pa", plant.fluid.air_ref_pressure, "Pa", 0, 1e8, GT,
-        "ABSOLUTE pressure where air_fraction is given"),
-    DBL("plant.fluid.polytropic_index", plant.fluid.polytropic_index, "-", 1, 1.4, 0u,
-        "gas law exponent of the air: 1 isothermal, 1.4 adiabatic"),
-    DBL("plant.fluid.discharge_coeff", plant.fluid.discharge_coeff, "-", 0, 1, GT,
-        "discharge coefficient Cd of the spool ports"),
-    VALVE(1, 0),
-    VALVE(2, 1),
-    ACTUATOR(1, 0),
-    ACTUATOR(2, 1),
-    /* column */
-    ENUM("plant.column.model", plant.column.model, column_models,
-         "rigid support, N lumped segments, or the top twist plus k fixed-interface modes"),
-    INT("plant.column.segments", plant.column.segments, 0, HS_COLUMN_MAX_SEGMENTS,
-        "segment model: lumped segments N; 0 = rigid support (any model)"),
-    INT("plant.column.modes", plant.column.modes, 0, HS_COLUMN_MAX_MODES,
-        "modal model: fixed-interface torsion modes k besides the static shape"),
-    DBL("plant.column.length_m", plant.column.length, "m", 0, 100, GT, "column length"),
-    DBL("plant.column.shear_modulus_Pa", plant.column.shear_modulus, "Pa", 0, 1e12, GT,
-        "shear modulus G (steel 81e9)"),
-    DBL("plant.column.youngs_modulus_Pa", plant.column.youngs_modulus, "Pa", 0, 1e12, GT,
-        "Young's modulus E (warping stiffness E C_w)"),
-    DBL("plant.column.density_kg_m3", plant.column.density, "kg/m^3", 0, 1e5, GT,
-        "material density"),
-    ENUM("plant.column.section", plant.column.section, sections,
-         "ibeam: from depth/flange/web; direct: torsion_constant, polar_moment, warping"),
-    DBL("plant.column.depth_m", plant.column.depth, "m", 0, 10, 0u, "I-beam depth h"),
-    DBL("plant.column.flange_width_m", plant.column.flange_width, "m", 0, 10, 0u,
-        "I-beam flange width b"),
-    DBL("plant.column.web_thickness_m", plant.column.web_thickness, "m", 0, 1, 0u,
-        "I-beam web thickness t_w"),
-    DBL("plant.column.flange_thickness_m", plant.column.flange_thickness, "m", 0, 1, 0u,
-        "I-beam flange thickness t_f"),
-    DBL("plant.column.torsion_constant_m4", plant.column.torsion_constant, "m^4", 0, 1, 0u,
-        "St. Venant torsion constant J_t (direct section)"),
-    DBL("plant.column.polar_moment_m4", plant.column.polar_moment, "m^4", 0, 1, 0u,
-        "polar moment of area I_p = I_x + I_y (direct section)"),
-    DBL("plant.column.warping_constant_m6", plant.column.warping_constant, "m^6", 0, 1, 0u,
-        "warping constant C_w (direct section); 0 = St. Venant torsion"),
-    BOOL("plant.column.warping_restrained", plant.column.warping_restrained,
-         "warping restrained at the base (welded base plate); false = free to warp"),
-    DBL("plant.column.damping_time_s", plant.column.damping_time, "s", 0, 10, 0u,
-        "Kelvin-Voigt material damping time: c_segment = tau_d k_segment"),
-    ENUM("plant.column.modal_damping", plant.column.modal_damping, column_dampings,
-         "modal model: zeta_n = tau_d w_n / 2 (as the segments) or damping_ratio per mode"),
-    DBL("plant.column.damping_ratio", plant.column.damping_ratio, "-", 0, 1, LT,
-        "modal model with modal_damping = ratio: damping ratio of every mode"),
-    /* arm */
-    LINK(1, 0),
-    LINK(2, 1),
-    DBL("plant.arm.ee_mass_kg", plant.arm.ee_mass, "kg", 0, 1e3, 0u,
-        "end effector / z stage at the tip"),
-    DBL("plant.arm.payload_mass_kg", plant.arm.payload_mass, "kg", 0, 1e3, 0u,
-        "payload at the tip (5 in paper 000)"),
-    DBL("plant.arm.base_radius_m", plant.arm.base_radius, "m", 0, 10, 0u,
-        "r1: column axis to joint 1"),
-    DBL("plant.arm.base_angle_rad", plant.arm.base_angle, "rad", -TWO_PI, TWO_PI, 0u,
-        "alpha: direction of joint 1 from the column axis, column-top frame"),
-    DBL("plant.arm.top_inertia_kg_m2", plant.arm.top_inertia, "kg m^2", 0, 1e4, 0u,
-        "flange/bracket on the column top about its axis"),
-    /* the hydraulic power unit (supply.h), off by default: an ideal supply */
-    BOOL("plant.power_unit.enabled", plant.power_unit.enabled,
-         "model the power unit (pump, relief, accumulator, supply line) instead of an ideal "
-         "supply"),
-    DBL("plant.power_unit.pump_flow_m3_s", plant.power_unit.pump_flow, "m^3/s", 0, 1, GT,
-        "fixed-displacement pump delivery (40 L/min = 6.67e-4)"),
-    DBL("plant.power_unit.relief_Pa", plant.power_unit.relief, "Pa", 0, 1e8, 0u,
-        "relief valve setting, GAUGE; 0 = supply_pressure_Pa"),
-    DBL("plant.power_unit.relief_override_Pa", plant.power_unit.relief_override, "Pa", 0, 1e8, GT,
-        "pressure rise above the setting at which the relief passes the whole pump flow"),
-    DBL("plant.power_unit.accumulator_volume_m3", plant.power_unit.accumulator_volume, "m^3", 0,
-        1, 0u, "accumulator gas volume at pre-charge; 0 = no accumulator"),
-    DBL("plant.power_unit.precharge_Pa", plant.power_unit.precharge, "Pa", 0, 1e8, GT,
-        "accumulator gas pre-charge, GAUGE (below the relief setting)"),
-    DBL("plant.power_unit.gas_index", plant.power_unit.gas_index, "-", 1, 1.67, 0u,
-        "polytropic index of the accumulator gas (1 isothermal, 1.4 adiabatic nitrogen)"),
-    DBL("plant.power_unit.hose_volume_m3", plant.power_unit.hose_volume, "m^3", 0, 1, GT,
-        "oil volume of the supply node (hoses, manifold)"),
-    DBL("plant.power_unit.line_resistance_Pa_s_m3", plant.power_unit.line_resistance,
-        "Pa s/m^3", 0, 1e13, 0u, "linear loss of the supply line to the valves; 0 = none"),
+    PLANT_KEYS("plant.", plant, KEEP, KEEP)
     /* control */
     ENUM("control.mode", control.mode, setpoint_modes,
          "joint set points: conventional IK, or compensated by the camera's twist estimate; "
@@ -337,6 +164,10 @@ static const hs_param_info table[] = {
         0u, "slow correction of the model's twist estimate by the camera; 0 = camera unused"),
     DBL("control.estimator.sensor_crossover_Hz", control.motion.sensor_crossover, "Hz", 0, 1e4,
         0u, "correction of the twist estimate by the twist sensor; 0 = sensor unused"),
+    /* what the controller believes of the plant and its loads: absent = as the plant */
+    DBL("control.model.cut_force_N", control.model.cut_force, "N", 0, 1e5, 0u,
+        "cutting force the controller feeds forward; absent = traj.cycle.cut_force_N"),
+    PLANT_KEYS("control.model.plant.", control.model.plant, KEEP, DROP)
     /* sensors */
     SENSE_JOINT(1, 0),
     SENSE_JOINT(2, 1),

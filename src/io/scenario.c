@@ -513,9 +513,18 @@ int hs_scenario_write(FILE *f, const hs_experiment_params *p, const char *title)
   snprintf(format, sizeof format, "format: %d", HS_SCENARIO_FORMAT);
   fprintf(f, "%-48s# version of the keys' names (older files are migrated)\n", format);
   const char *prev = "";
+  int belief_noted = 0;
   for (int i = 0; i < hs_param_count(); ++i) {
     const hs_param_info *info = hs_param_at(i);
     const char *key = info->key;
+    if (hs_param_is_belief(info) && !belief_noted) {
+      belief_noted = 1;
+      fprintf(f, "  # model: what the controller believes of the robot (its planner, "
+                 "feed-forward, observers,\n  # LQR, IK): cut_force_N (N; absent = "
+                 "traj.cycle.cut_force_N) and plant.<key> for every numeric\n  # plant.<key> "
+                 "(same unit and range). A key not given follows the plant.\n");
+    }
+    if (hs_param_is_unset(p, info)) continue;
     int depth = shared_groups(prev, key);
     /* open the groups this key needs beyond the shared ones */
     const char *s = key;

@@ -14,6 +14,9 @@ struct hs_loop {
   hs_experiment_params p;
   hs_loop_inputs inputs;
   hs_model *m;           /* the plant the integrator sees */
+  hs_model *mb;          /* the controller's model of it (control.model.*): what the
+                            planner, feed-forward, observers, LQR and IK are built from;
+                            == m (not owned twice) when the controller knows the plant */
   hs_traj traj;
   hs_traj_cache traj_memo; /* the reference's kinematics while it rests */
   hs_timetable ref_table;  /* traj.kind table: joint references, read at create */
@@ -72,6 +75,7 @@ void hs_loop_free(hs_loop **Lp) {
   if (L->have_sens) hs_sensors_free(&L->sens);
   hs_twist_sensor_free(&L->tws);
   hs_motion_free(&L->motion);
+  if (L->mb != L->m) hs_model_free(&L->mb);
   hs_model_free(&L->m);
   hs_timetable_free(&L->ref_table);
   hs_timetable_free(&L->cmd_table);
@@ -161,6 +165,18 @@ static void cycle_load(const hs_traj *tr, const hs_traj_params *tp, hs_ee_load *
   hs_traj_cycle_cut(tr, 0, &load->t_on, &load->t_off);
 }
 
+/* The controller's model (control.model.*) from its parameters bp, with the cut's force
+ * it assumes (load, or NULL); its errors name the keys it was given by. */
+static int belief_model(const hs_plant_params *bp, const hs_ee_load *load, hs_model **out,
+                        hs_error *err) {
+  hs_error e = {0};
+  int rc = load ? hs_model_create_loaded(bp, load, out, &e) : hs_model_create(bp, out, &e);
+  if (rc)
+    return hs_error_set(err, rc, "control.model (the controller's model of the plant): %s "
+                        "(its keys are control.model.plant.*)", e.msg);
+  return HS_OK;
+}
+
 int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop **out,
                    hs_error *err) {
   *out = NULL;
@@ -207,7 +223,13 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
     }
   }
   if ((rc = hs_model_create(&p->plant, &L->m, err))) goto fail;
-  const hs_model *m = L->m;
+  /* the controller's model: the plant with what control.model.* says differently */
+  hs_plant_params bp;
+  const int belief = hs_plant_params_overlay(&p->plant, &p->control.model.plant, &bp) > 0 ||
+                     !isnan(p->control.model.cut_force);
+  L->mb = L->m;
+  if (belief && (rc = belief_model(&bp, NULL, &L->mb, err))) goto fail;
+  const hs_model *mb = L->mb;
   const int scenario = inputs == HS_LOOP_SCENARIO;
   /* input tables are read here, once: the step only interpolates them */
   if (scenario && p->traj.kind == HS_TRAJ_TABLE) {
@@ -236,23 +258,33 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
       goto fail;
   }
   if (scenario) {
-    if ((rc = hs_traj_init_table(&L->traj, &p->traj, &m->arm, &L->ref_table, err))) goto fail;
+    if ((rc = hs_traj_init_table(&L->traj, &p->traj, &mb->arm, &L->ref_table, err))) goto fail;
     hs_j1_pd pd1;
     hs_pid_j1_pd(&p->control.joint[0], &pd1);
-    if ((rc = hs_traj_prepare(&L->traj, m, &pd1, err))) goto fail;
+    if ((rc = hs_traj_prepare(&L->traj, mb, &pd1, err))) goto fail;
     hs_ee_load load;
     cycle_load(&L->traj, &p->traj, &load);
+    /* the cut the controller feeds forward: the scenario's unless control.model says */
+    hs_traj_params tb = p->traj;
+    if (!isnan(p->control.model.cut_force)) tb.cycle.cut_force = p->control.model.cut_force;
+    hs_ee_load bload;
+    cycle_load(&L->traj, &tb, &bload);
     if (load.count > 0) {
       /* the model with the cuts' force: the same plant otherwise (the plan above does
        * not depend on the load) */
       hs_model_free(&L->m);
       if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
-      m = L->m;
-      L->traj.arm = &m->arm; /* the trajectory's kinematics were the freed model's */
+      if (!belief) L->mb = L->m;
     }
+    if (belief && bload.count > 0) {
+      hs_model_free(&L->mb);
+      if ((rc = belief_model(&bp, &bload, &L->mb, err))) goto fail;
+    }
+    mb = L->mb;
+    L->traj.arm = &mb->arm; /* the trajectory's kinematics were a freed model's */
   }
-  double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
-  if ((rc = hs_controller_init(&L->ctl, &p->control, &m->arm, L->h, umax, err))) goto fail;
+  double umax[2] = {mb->valve[0].command_max, mb->valve[1].command_max};
+  if ((rc = hs_controller_init(&L->ctl, &p->control, &mb->arm, L->h, umax, err))) goto fail;
   if ((rc = hs_sensors_init(&L->sens, &p->sense, L->h, err))) goto fail;
   L->have_sens = 1;
   if ((rc = hs_twist_sensor_init(&L->tws, &p->sense, L->h, err))) goto fail;
@@ -265,7 +297,7 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
     goto fail;
   }
   if (scenario &&
-      (rc = hs_motion_create(&p->control.motion, m, &L->traj, &p->sense, &p->control.joint[0],
+      (rc = hs_motion_create(&p->control.motion, mb, &L->traj, &p->sense, &p->control.joint[0],
                              L->h, p->solver.duration, &L->motion, err)))
     goto fail;
   L->ctl.ext = L->motion;
@@ -275,7 +307,7 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
                       "sampled designs with observers at the sample period); use sampled");
     goto fail;
   }
-  hs_arm_base_point(&m->arm, 0.0, L->a0);
+  hs_arm_base_point(&mb->arm, 0.0, L->a0);
   L->cam_lazy = !L->motion && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
                 p->sense.camera_rate == 0.0 &&
                 p->sense.camera_latency == 0.0 && p->sense.camera_noise == 0.0;
@@ -301,6 +333,7 @@ fail:
 }
 
 const hs_model *hs_loop_model(const hs_loop *L) { return L->m; }
+const hs_model *hs_loop_belief(const hs_loop *L) { return L->mb; }
 const hs_traj *hs_loop_traj(const hs_loop *L) { return &L->traj; }
 const hs_experiment_params *hs_loop_params(const hs_loop *L) { return &L->p; }
 hs_loop_inputs hs_loop_get_inputs(const hs_loop *L) { return L->inputs; }
@@ -320,7 +353,7 @@ void hs_loop_initial_angles(const hs_loop *L, double theta[2]) {
 void hs_loop_set_references(hs_loop *L, const double ref[4]) {
   memcpy(L->ext_ref, ref, sizeof L->ext_ref);
   double fk[2];
-  hs_arm_fk(&L->m->arm, ref[0], ref[1], fk);
+  hs_arm_fk(&L->mb->arm, ref[0], ref[1], fk);
   L->ext_desired[0] = L->a0[0] + fk[0];
   L->ext_desired[1] = L->a0[1] + fk[1];
 }
@@ -429,7 +462,7 @@ static void loop_input(hs_loop *L, double t, const double *x, int sample, int ne
 
 /* The user's controller at this sample; u holds the built-in command (ADD) on entry. */
 static int user_sample(hs_loop *L, double t, const hs_control_input *in, double u[2]) {
-  const hs_model *m = L->m;
+  const hs_model *m = L->mb; /* what the controller knows */
   hs_loop_io io;
   memset(&io, 0, sizeof io);
   io.t = t;
