@@ -110,7 +110,7 @@ static void test_lqr_double_integrator(void **state) {
   dp.ee_rate_tol = 0.5;
   dp.command_max = 1.0;
   double K[HS_J1_NSTATE];
-  assert_int_equal(hs_damping_design(&lm, &dp, K, NULL, NULL, NULL), HS_OK);
+  assert_int_equal(hs_damping_design(&lm, &dp, 1e-4, K, NULL, NULL, NULL), HS_OK);
   const double q1 = pow(lm.r_ee / dp.ee_tol, 2), q2 = pow(lm.r_ee / dp.ee_rate_tol, 2);
   const double R = 1.0 / (dp.command_max * dp.command_max), Rp = R / (b * b);
   const double k1 = sqrt(q1 / Rp) / b, k2 = sqrt(q2 / Rp + 2.0 * sqrt(q1 / Rp)) / b;
@@ -161,7 +161,7 @@ static void test_damping_design_on_plant(void **state) {
   assert_int_equal(hs_j1_twist_mode(&lm, &w, &z), HS_OK);
   assert_true(z < 0.15);
   double K[HS_J1_NSTATE], pr[HS_J1_NSTATE], pi[HS_J1_NSTATE];
-  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, K, pr, pi, NULL), HS_OK);
+  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, 1e-4, K, pr, pi, NULL), HS_OK);
   double zmin = INFINITY;
   for (int i = 0; i < HS_J1_NSTATE; ++i) {
     assert_true(pr[i] < 0.0);
@@ -171,6 +171,58 @@ static void test_damping_design_on_plant(void **state) {
   hs_observer ob;
   assert_int_equal(hs_damping_observer(&lm, 1e-5, &ob, pr, pi, NULL), HS_OK);
   for (int i = 0; i < HS_J1_NSTATE; ++i) assert_true(pr[i] < 0.0);
+  /* the regulator is the sampled one of its own period: below 0.1 ms the 0.1 ms design
+   * (bit for bit), at 1 ms another gain, which holds the 1 ms sampled model (its ZOH
+   * discretisation, integrated here by RK4 at 1 us, an independent route) inside the
+   * unit circle */
+  double K5[HS_J1_NSTATE], K3[HS_J1_NSTATE];
+  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, 1e-5, K5, NULL, NULL, NULL),
+                   HS_OK);
+  assert_memory_equal(K5, K, sizeof K);
+  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, 1e-3, K3, NULL, NULL, NULL),
+                   HS_OK);
+  enum { NS = HS_J1_NSTATE };
+  double Ad[NS * NS], Bd[NS];
+  for (int c = 0; c <= NS; ++c) { /* column c of [Ad Bd]: from unit state c, or unit u */
+    double x[NS] = {0}, u = c == NS ? 1.0 : 0.0;
+    if (c < NS) x[c] = 1.0;
+    const int steps = 1000;
+    const double dt = 1e-3 / steps;
+    for (int k = 0; k < steps; ++k) {
+      double k1[NS], k2[NS], k3[NS], k4[NS], y[NS];
+#define F(out, in)                                                                             \
+  for (int i = 0; i < NS; ++i) {                                                               \
+    out[i] = lm.B[i] * u;                                                                      \
+    for (int j = 0; j < NS; ++j) out[i] += lm.A[i][j] * in[j];                                 \
+  }
+      F(k1, x);
+      for (int i = 0; i < NS; ++i) y[i] = x[i] + 0.5 * dt * k1[i];
+      F(k2, y);
+      for (int i = 0; i < NS; ++i) y[i] = x[i] + 0.5 * dt * k2[i];
+      F(k3, y);
+      for (int i = 0; i < NS; ++i) y[i] = x[i] + dt * k3[i];
+      F(k4, y);
+#undef F
+      for (int i = 0; i < NS; ++i) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    for (int i = 0; i < NS; ++i) {
+      if (c < NS) Ad[i * NS + c] = x[i];
+      else Bd[i] = x[i];
+    }
+  }
+  double rho[2];
+  for (int pass = 0; pass < 2; ++pass) {
+    const double *G = pass ? K : K3;
+    double Acl[NS * NS], re[NS], im[NS];
+    for (int i = 0; i < NS; ++i)
+      for (int j = 0; j < NS; ++j) Acl[i * NS + j] = Ad[i * NS + j] - Bd[i] * G[j];
+    assert_int_equal(hs_eig_all(Acl, NS, re, im), HS_OK);
+    rho[pass] = 0.0;
+    for (int i = 0; i < NS; ++i) rho[pass] = fmax(rho[pass], hypot(re[i], im[i]));
+  }
+  printf("  spectral radius at 1 ms: gain of 1 ms %.6f, gain of 0.1 ms %.6f\n", rho[0], rho[1]);
+  assert_true(rho[0] < 1.0);
+  assert_memory_not_equal(K3, K, sizeof K);
   hs_model_free(&m);
 }
 

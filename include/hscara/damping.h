@@ -25,9 +25,12 @@ extern "C" {
 /* hs_damping_params: motion.h */
 void hs_damping_params_default(hs_damping_params *p);
 
-/* The LQR gain K[7] (command units per state unit, SI) for lm and p. The closed-loop
- * eigenvalues of A - B K are written to poles_re/im[7] when they are not NULL. */
-int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double K[HS_J1_NSTATE],
+/* The LQR gain K[7] (command units per state unit, SI) for lm and p, the discrete-time
+ * regulator of the ZOH model at the sample period h (s; periods below 0.1 ms are
+ * designed at 0.1 ms). The eigenvalues of A - B K are written to poles_re/im[7] when they
+ * are not NULL. */
+int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double h,
+                      double K[HS_J1_NSTATE],
                       double *poles_re, double *poles_im, hs_error *err);
 
 /* The state for the damping law comes from an observer (a steady-state Kalman filter) on

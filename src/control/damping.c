@@ -165,7 +165,7 @@ static void scaled(const hs_j1_model *lm, double S[N], double As[N * N], double 
 
 #define DESIGN_DT 1e-4 /* s, discretisation of the designs (far below every time constant) */
 
-int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double K[N],
+int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double h, double K[N],
                       double *poles_re, double *poles_im, hs_error *err) {
   if (!(isfinite(p->ee_tol) && p->ee_tol > 0.0))
     return hs_error_set(err, HS_EINVAL, "control.damping.ee_tol_m = %g m: must be > 0", p->ee_tol);
@@ -178,7 +178,12 @@ int hs_damping_design(const hs_j1_model *lm, const hs_damping_params *p, double 
   const double umax = p->command_max > 0.0 ? p->command_max : 0.5 * lm->u_rated;
   double S[N], As[N * N], Bs[N], Ad[N * N], Bd[N];
   scaled(lm, S, As, Bs);
-  const double hd = DESIGN_DT;
+  /* the regulator is the discrete one of the sample period it runs at (a gain designed
+   * at 0.1 ms and held for 1 ms limit-cycles joint 1); below 0.1 ms the design at 0.1 ms
+   * is the continuous one in all but name */
+  if (!(isfinite(h) && h > 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping: sample period %g s", h);
+  const double hd = h > DESIGN_DT ? h : DESIGN_DT;
   zoh(N, 1, As, Bs, hd, Ad, Bd);
   /* cost: (e/emax)^2 + (e'/vmax)^2, e = r (phi + theta1); (u/umax)^2; times hd */
   double c1[N] = {0}, c2[N] = {0};

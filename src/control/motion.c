@@ -307,7 +307,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
     hs_j1_twist_mode(&lm, &mo->info.mode_omega, &mo->info.mode_zeta);
     if (p->damping.enabled) {
       double pre[HS_J1_NSTATE], pim[HS_J1_NSTATE];
-      if ((rc = hs_damping_design(&lm, &p->damping, mo->K, pre, pim, err))) goto fail;
+      if ((rc = hs_damping_design(&lm, &p->damping, h, mo->K, pre, pim, err))) goto fail;
       mo->damping = 1;
       memcpy(mo->info.K, mo->K, sizeof mo->K);
       if ((rc = hs_damping_observer(&lm, h, &mo->obs, NULL, NULL, err))) goto fail;
