@@ -135,7 +135,7 @@ static int apply_change(hs_experiment_params *p, const change *c, hs_error *err)
     return hs_error_set(err, HS_EINVAL, "%s: unknown key '%s'%s%s%s", c->where, key,
                         near ? " (did you mean " : "", near ? near : "", near ? "?)" : "");
   }
-  char value[2048], assignment[2600];
+  char value[2048], assignment[2700];
   int rc;
   if (c->mismatch) {
     char belief[600];
