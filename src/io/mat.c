@@ -229,7 +229,11 @@ static int write_mat(const char *path, const hs_table *t, const char_var *chars,
   int rc = hs_outfile_begin(&o, path, err);
   if (rc) return rc;
   errno = 0;
-  mat_t *mat = Mat_CreateVer(o.tmp_path, "hscara simulation record", MAT_FT_MAT5);
+  /* the header names the count of variables (the columns, the two structs, the texts):
+   * a reader tells a file cut short at a variable's end from a complete one by it */
+  char header[116];
+  snprintf(header, sizeof header, "hscara simulation record, %d variables", t->ncols + 2 + nchars);
+  mat_t *mat = Mat_CreateVer(o.tmp_path, header, MAT_FT_MAT5);
   double *buf = malloc(sizeof(double) * (size_t)(t->nrows > 0 ? t->nrows : 1));
   const char *what = NULL;
   if (!mat) what = "cannot create the MAT file";

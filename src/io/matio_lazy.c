@@ -42,6 +42,8 @@ static void load(void) {
   SYM(VarCreateStruct, "Mat_VarCreateStruct");
   SYM(VarFree, "Mat_VarFree");
   SYM(VarGetStructFieldByName, "Mat_VarGetStructFieldByName");
+  SYM(VarGetNumberOfFields, "Mat_VarGetNumberOfFields");
+  SYM(VarGetStructFieldnames, "Mat_VarGetStructFieldnames");
   SYM(VarRead, "Mat_VarRead");
   SYM(VarReadNextInfo, "Mat_VarReadNextInfo");
   SYM(VarSetCell, "Mat_VarSetCell");

@@ -19,6 +19,8 @@ typedef struct hs_matio {
   __typeof__(Mat_VarCreateStruct) *VarCreateStruct;
   __typeof__(Mat_VarFree) *VarFree;
   __typeof__(Mat_VarGetStructFieldByName) *VarGetStructFieldByName;
+  __typeof__(Mat_VarGetNumberOfFields) *VarGetNumberOfFields;
+  __typeof__(Mat_VarGetStructFieldnames) *VarGetStructFieldnames;
   __typeof__(Mat_VarRead) *VarRead;
   __typeof__(Mat_VarReadNextInfo) *VarReadNextInfo;
   __typeof__(Mat_VarSetCell) *VarSetCell;
@@ -40,6 +42,8 @@ extern const hs_matio *hs_matio_api;
 #define Mat_VarCreateStruct(...) hs_matio_api->VarCreateStruct(__VA_ARGS__)
 #define Mat_VarFree(...) hs_matio_api->VarFree(__VA_ARGS__)
 #define Mat_VarGetStructFieldByName(...) hs_matio_api->VarGetStructFieldByName(__VA_ARGS__)
+#define Mat_VarGetNumberOfFields(...) hs_matio_api->VarGetNumberOfFields(__VA_ARGS__)
+#define Mat_VarGetStructFieldnames(...) hs_matio_api->VarGetStructFieldnames(__VA_ARGS__)
 #define Mat_VarRead(...) hs_matio_api->VarRead(__VA_ARGS__)
 #define Mat_VarReadNextInfo(...) hs_matio_api->VarReadNextInfo(__VA_ARGS__)
 #define Mat_VarSetCell(...) hs_matio_api->VarSetCell(__VA_ARGS__)

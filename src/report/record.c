@@ -3,10 +3,14 @@
 #include "record.h"
 
 #include <errno.h>
-#include "io/matio_lazy.h"
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <stdint.h>
 #include <string.h>
+#include <sys/stat.h>
+
+#include "io/matio_lazy.h"
 
 char *hs_report_strdup(const char *s) {
   if (!s) return NULL;
@@ -188,7 +192,8 @@ static int read_csv(const char *path, hs_recfile *r, hs_error *err) {
           goto done;
         }
       } else if (n >= 16 && strncmp(p, "# hscara-record ", 16) == 0) {
-        r->format = atoi(p + 16);
+        long f = strtol(p + 16, NULL, 10); /* strtol: atoi's overflow is undefined */
+        r->format = f < 0 ? 0 : f > 1000 ? 1000 : (int)f;
       } else if (n > 2) {
         const char *key = p + 2, *colon = memchr(key, ':', n - 2);
         if (colon) {
@@ -280,9 +285,10 @@ static int read_csv(const char *path, hs_recfile *r, hs_error *err) {
     rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory (%ld rows)", path, nrows);
     goto done;
   }
-  /* pass 2: the numbers */
+  /* pass 2: the numbers: finite, t increasing from row to row */
   lineno = header_line;
   long i = 0;
+  const int tcol = hs_recfile_col(r, "t");
   for (p = data_start; *p;) {
     char *eol = strchr(p, '\n');
     size_t n = eol ? (size_t)(eol - p) : strlen(p);
@@ -305,12 +311,18 @@ static int read_csv(const char *path, hs_recfile *r, hs_error *err) {
         errno = 0;
         double v = strtod(s, &end);
         while (end < p + n && (*end == ' ' || *end == '\t')) ++end;
-        if (end == s || (end < p + n && *end != ',') || end > p + n) {
+        const int bad = end == s || (end < p + n && *end != ',') || end > p + n;
+        if (bad || !isfinite(v) || (j == tcol && i > 0 && !(v > r->data[(long)j * nrows + i - 1]))) {
           const char *fe = memchr(s, ',', (size_t)(p + n - s));
           int flen = (int)(fe ? fe - s : p + n - s);
-          rc = hs_error_set(err, HS_EPARSE, "%s:%ld:%ld: '%.*s' is not a number (column %s)",
-                            path, lineno, (long)(s - p) + 1, flen > 40 ? 40 : flen, s,
-                            r->names[j]);
+          if (j == tcol && !bad && isfinite(v))
+            rc = hs_error_set(err, HS_EPARSE, "%s:%ld:%ld: t = %.*s s does not increase (the row "
+                              "before: %.10g s)", path, lineno, (long)(s - p) + 1,
+                              flen > 40 ? 40 : flen, s, r->data[(long)j * nrows + i - 1]);
+          else
+            rc = hs_error_set(err, HS_EPARSE, "%s:%ld:%ld: '%.*s' is not a %snumber (column %s)",
+                              path, lineno, (long)(s - p) + 1, flen > 40 ? 40 : flen, s,
+                              bad ? "" : "finite ", r->names[j]);
           goto done;
         }
         r->data[(long)j * nrows + i] = v;
@@ -332,101 +344,235 @@ done:
 
 /* ------------------------------------------------------------------ MAT */
 
-/* A char variable as a C string (1-byte or 2-byte storage; non-ASCII becomes '?'). */
-static char *mat_string(const matvar_t *v) {
-  if (!v || v->class_type != MAT_C_CHAR || !v->data) return NULL;
+/* Deflate expands by at most 1032:1 (zlib's limit): a variable of a MAT file of n bytes
+ * holds no more than 1032 n bytes of data, whatever its dimensions declare. */
+#define MAT_MAX_EXPANSION 1032.0
+
+/* A MAT 5 file is a 128-byte header and a sequence of variables, each a data element: an
+ * 8-byte tag (type miMATRIX 14 or miCOMPRESSED 15, byte count) and that many bytes
+ * (MathWorks, "MAT-File Format"). The elements must tile the file exactly: a file cut
+ * short (an interrupted copy, a full disk) ends inside one, which matio takes for the
+ * end of the file, silently dropping the variables after it. Other MAT versions (4,
+ * 7.3 = HDF5) are left to matio. *size: the file's size in bytes. */
+static int mat5_check_elements(const char *path, double *size, hs_error *err) {
+  FILE *f = fopen(path, "rb");
+  if (!f) return hs_error_set(err, HS_EIO, "%s: cannot open: %s", path, strerror(errno));
+  struct stat st;
+  unsigned char h[128];
+  int rc = HS_OK;
+  if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode)) {
+    rc = hs_error_set(err, HS_EIO, "%s: not a regular file", path);
+  } else if (st.st_size >= 128 && fread(h, 1, 128, f) == 128) {
+    const int le = h[126] == 'I' && h[127] == 'M', be = h[126] == 'M' && h[127] == 'I';
+    const unsigned version = le ? h[124] | (unsigned)h[125] << 8 : (unsigned)h[124] << 8 | h[125];
+    /* hscara's writer names the number of variables in the header's text */
+    static const char tag[] = "hscara simulation record, ";
+    long expect = -1, count = 0;
+    if (memcmp(h, tag, sizeof tag - 1) == 0) {
+      char text[117];
+      memcpy(text, h, 116);
+      text[116] = '\0';
+      char *end;
+      long v = strtol(text + sizeof tag - 1, &end, 10);
+      if (end > text + sizeof tag - 1 && strncmp(end, " variables", 10) == 0 && v > 0) expect = v;
+    }
+    for (long long pos = 128; (le || be) && version == 0x0100 && pos < st.st_size; ++count) {
+      unsigned char t[8];
+      if (st.st_size - pos < 8 || fseek(f, (long)pos, SEEK_SET) != 0 || fread(t, 1, 8, f) != 8) {
+        rc = hs_error_set(err, HS_EPARSE, "%s: truncated: %lld bytes after the last variable "
+                          "(byte %lld), too few for a variable", path, st.st_size - pos, pos);
+        break;
+      }
+      uint32_t w[2];
+      for (int k = 0; k < 2; ++k) {
+        const unsigned char *b = t + 4 * k;
+        w[k] = le ? (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24
+                  : (uint32_t)b[3] | (uint32_t)b[2] << 8 | (uint32_t)b[1] << 16 | (uint32_t)b[0] << 24;
+      }
+      if (w[0] != 14 && w[0] != 15) {
+        rc = hs_error_set(err, HS_EPARSE, "%s: byte %lld: not a MAT variable (data type %u; "
+                          "expected 14 or 15)", path, pos, (unsigned)w[0]);
+        break;
+      }
+      if (w[1] > st.st_size - pos - 8) {
+        rc = hs_error_set(err, HS_EPARSE, "%s: truncated: the variable at byte %lld declares "
+                          "%u bytes, the file ends %lld bytes after its tag", path, pos,
+                          (unsigned)w[1], st.st_size - pos - 8);
+        break;
+      }
+      pos += 8 + (long long)w[1];
+    }
+    if (!rc && expect >= 0 && count != expect)
+      rc = hs_error_set(err, HS_EPARSE, "%s: truncated: %ld variables of the %ld its header "
+                        "names", path, count, expect);
+  }
+  *size = (double)st.st_size;
+  fclose(f);
+  return rc;
+}
+
+/* A char variable as a C string into *out (1-byte or 2-byte storage; non-ASCII becomes
+ * '?'); *out NULL if v is absent or not text. An error (naming what) when its dimensions
+ * declare more characters than it holds. */
+static int mat_string(const matvar_t *v, const char *path, const char *what, char **out,
+                      hs_error *err) {
+  *out = NULL;
+  if (!v || v->class_type != MAT_C_CHAR) return HS_OK;
   size_t n = 1;
-  for (int k = 0; k < v->rank; ++k) n *= v->dims[k];
+  for (int k = 0; k < v->rank; ++k) {
+    if (v->dims[k] && n > ((size_t)-1 >> 1) / v->dims[k]) n = (size_t)-1 >> 1;
+    else n *= v->dims[k];
+  }
+  if (v->rank < 1) n = 0;
+  const size_t width = v->data_size == 2 ? 2 : 1;
+  if (n > 0 && (!v->data || (v->data_size != 1 && v->data_size != 2) || n > v->nbytes / width))
+    return hs_error_set(err, HS_EPARSE, "%s: %s: declares %zu characters but holds %zu bytes "
+                        "(a damaged file)", path, what, n, v->data ? v->nbytes : (size_t)0);
   char *s = malloc(n + 1);
-  if (!s) return NULL;
-  const int wide = v->data_type == MAT_T_UINT16 || v->data_type == MAT_T_UTF16 ||
-                   v->data_type == MAT_T_INT16;
+  if (!s) return hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
   for (size_t i = 0; i < n; ++i) {
-    unsigned c = wide ? ((const unsigned short *)v->data)[i] : ((const unsigned char *)v->data)[i];
+    unsigned c = width == 2 ? ((const unsigned short *)v->data)[i] : ((const unsigned char *)v->data)[i];
     s[i] = (char)(c < 128 ? c : '?');
   }
   s[n] = '\0';
-  return s;
+  *out = s;
+  return HS_OK;
 }
 
-static int read_mat(const char *path, hs_recfile *r, hs_error *err) {
-  if (!hs_matio_load(err)) return HS_EIO;
-  mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
-  if (!mat) return hs_error_set(err, HS_EIO, "%s: cannot open as a MAT file", path);
+/* The column list (names and length) from the variables' headers: every real double
+ * vector. */
+static int mat_columns(mat_t *mat, const char *path, double max_values, hs_recfile *r,
+                       hs_error *err) {
   int rc = HS_OK, cap = 0;
   matvar_t *info;
   r->nrows = -1;
-  /* first the list of column vectors (names and length) */
-  while ((info = Mat_VarReadNextInfo(mat)) != NULL) {
-    int is_col = info->class_type == MAT_C_DOUBLE && info->rank == 2 && !info->isComplex &&
-                 (info->dims[1] == 1 || info->dims[0] == 1);
-    long len = is_col ? (long)(info->dims[0] * info->dims[1]) : 0;
-    if (is_col) {
-      if (r->nrows >= 0 && len != r->nrows) {
-        rc = hs_error_set(err, HS_EPARSE, "%s: column '%s' has %ld rows, the others %ld", path,
-                          info->name, len, r->nrows);
-        Mat_VarFree(info);
-        break;
-      }
-      r->nrows = len;
+  while (rc == HS_OK && (info = Mat_VarReadNextInfo(mat)) != NULL) {
+    const int is_col = info->class_type == MAT_C_DOUBLE && info->rank == 2 && !info->isComplex &&
+                       (info->dims[1] == 1 || info->dims[0] == 1);
+    const double len = is_col ? (double)info->dims[0] * (double)info->dims[1] : 0.0;
+    if (!is_col) {
+    } else if (!info->name || !info->name[0]) {
+      rc = hs_error_set(err, HS_EPARSE, "%s: column %d has no name", path, r->ncols + 1);
+    } else if (len > max_values) {
+      rc = hs_error_set(err, HS_EPARSE, "%s: column '%s' declares %.0f rows, more than the "
+                        "file can hold", path, info->name, len);
+    } else if (r->nrows >= 0 && (long)len != r->nrows) {
+      rc = hs_error_set(err, HS_EPARSE, "%s: column '%s' has %.0f rows, the others %ld", path,
+                        info->name, len, r->nrows);
+    } else {
+      r->nrows = (long)len;
       if (r->ncols == cap) {
         cap = cap ? 2 * cap : 64;
         char **nn = realloc(r->names, sizeof *nn * (size_t)cap);
         if (nn) r->names = nn;
         char **nu = nn ? realloc(r->units, sizeof *nu * (size_t)cap) : NULL;
         if (nu) r->units = nu;
-        if (!nn || !nu) {
-          rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
-          Mat_VarFree(info);
-          break;
-        }
+        if (!nn || !nu) rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
       }
-      r->units[r->ncols] = NULL;
-      r->names[r->ncols] = hs_report_strdup(info->name);
-      r->ncols++;
+      if (!rc) {
+        r->units[r->ncols] = NULL;
+        r->names[r->ncols] = hs_report_strdup(info->name);
+        if (!r->names[r->ncols++]) rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
+      }
     }
     Mat_VarFree(info);
   }
   if (!rc && r->ncols == 0)
     rc = hs_error_set(err, HS_EPARSE, "%s: no column vectors of doubles", path);
+  if (!rc && r->nrows < 0) r->nrows = 0;
+  return rc;
+}
+
+/* The units: the struct `units` (one text field per column) when the record has it, each
+ * of its fields a column of the file; else the library's table by name. */
+static int mat_units(mat_t *mat, const char *path, hs_recfile *r, hs_error *err) {
+  matvar_t *units = Mat_VarRead(mat, "units");
+  const int have = units && units->class_type == MAT_C_STRUCT;
+  int rc = HS_OK;
+  if (r->version && !have)
+    rc = hs_error_set(err, HS_EPARSE, "%s: an hscara record without its struct 'units' (a "
+                      "damaged file)", path);
+  char *const *fields = have ? Mat_VarGetStructFieldnames(units) : NULL;
+  const unsigned nf = have && fields ? Mat_VarGetNumberOfFields(units) : 0;
+  for (unsigned k = 0; !rc && k < nf; ++k)
+    if (!fields[k] || hs_recfile_col(r, fields[k]) < 0)
+      rc = hs_error_set(err, HS_EPARSE, "%s: 'units' names a column '%s' that the file lacks "
+                        "(a damaged file)", path, fields[k] ? fields[k] : "");
+  for (int j = 0; !rc && j < r->ncols; ++j) {
+    char what[300];
+    snprintf(what, sizeof what, "units.%s", r->names[j]);
+    rc = mat_string(have ? Mat_VarGetStructFieldByName(units, r->names[j], 0) : NULL, path, what,
+                    &r->units[j], err);
+    if (!rc && !r->units[j]) r->units[j] = hs_report_strdup(library_unit(r->names[j]));
+    if (!rc && !r->units[j]) rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
+  }
+  Mat_VarFree(units);
+  return rc;
+}
+
+static int read_mat(const char *path, hs_recfile *r, hs_error *err) {
+  if (!hs_matio_load(err)) return HS_EIO;
+  double size = 0;
+  int rc = mat5_check_elements(path, &size, err);
+  if (rc) return rc;
+  mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
+  if (!mat) return hs_error_set(err, HS_EIO, "%s: cannot open as a MAT file", path);
+  rc = mat_columns(mat, path, size * MAT_MAX_EXPANSION / sizeof(double), r, err);
   if (!rc) {
-    if (r->nrows < 0) r->nrows = 0;
     r->data = malloc(sizeof(double) * (size_t)(r->nrows > 0 ? r->nrows : 1) * (size_t)r->ncols);
     if (!r->data) rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
   }
   for (int j = 0; !rc && j < r->ncols; ++j) {
-    matvar_t *v = r->names[j] ? Mat_VarRead(mat, r->names[j]) : NULL;
-    if (!v || !v->data) {
-      rc = hs_error_set(err, HS_EIO, "%s: cannot read column '%s'", path,
-                        r->names[j] ? r->names[j] : "?");
-    } else {
-      memcpy(r->data + (long)j * r->nrows, v->data, sizeof(double) * (size_t)r->nrows);
-    }
+    matvar_t *v = Mat_VarRead(mat, r->names[j]);
+    const size_t need = sizeof(double) * (size_t)r->nrows;
+    if (!v || (r->nrows > 0 && !v->data) || v->class_type != MAT_C_DOUBLE || v->isComplex ||
+        v->rank != 2 || v->dims[0] * v->dims[1] != (size_t)r->nrows ||
+        (r->nrows > 0 && (v->data_size != (int)sizeof(double) || v->nbytes < need)))
+      rc = hs_error_set(err, HS_EPARSE, "%s: column '%s' cannot be read as the %ld doubles it "
+                        "declares (a damaged file)", path, r->names[j], r->nrows);
+    else if (r->nrows > 0)
+      memcpy(r->data + (long)j * r->nrows, v->data, need);
     Mat_VarFree(v);
   }
-  if (!rc) {
-    static const char *const vars[] = {"hscara_version", "hscara_commit", "command",
-                                       "date_utc", "scenario_name", "scenario"};
-    char **fields[] = {&r->version, &r->commit, &r->command, &r->date_utc, &r->scenario_name,
-                       &r->scenario};
-    for (int k = 0; k < 6; ++k) {
-      matvar_t *v = Mat_VarRead(mat, vars[k]);
-      *fields[k] = mat_string(v);
-      Mat_VarFree(v);
-    }
-    if (r->version) r->format = 1;
-    matvar_t *units = Mat_VarRead(mat, "units");
-    for (int j = 0; j < r->ncols; ++j) {
-      char *u = NULL;
-      if (units && units->class_type == MAT_C_STRUCT)
-        u = mat_string(Mat_VarGetStructFieldByName(units, r->names[j], 0));
-      r->units[j] = u ? u : hs_report_strdup(library_unit(r->names[j]));
-      if (!r->units[j]) rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
-    }
-    Mat_VarFree(units);
+  static const char *const vars[] = {"hscara_version", "hscara_commit", "command",
+                                     "date_utc", "scenario_name", "scenario"};
+  char **fields[] = {&r->version, &r->commit, &r->command, &r->date_utc, &r->scenario_name,
+                     &r->scenario};
+  for (int k = 0; !rc && k < 6; ++k) {
+    matvar_t *v = Mat_VarRead(mat, vars[k]);
+    rc = mat_string(v, path, vars[k], fields[k], err);
+    Mat_VarFree(v);
   }
+  if (!rc && r->version) r->format = 1;
+  if (!rc) rc = mat_units(mat, path, r, err);
   Mat_Close(mat);
   return rc;
+}
+
+/* What every record must be, CSV or MAT: rows, a time column t, distinct column names,
+ * and (MAT: the CSV reader checks them as it reads, naming the line) every value finite
+ * and t increasing from row to row. */
+static int check_record(hs_recfile *r, int values, hs_error *err) {
+  if (r->nrows < 1) return hs_error_set(err, HS_EPARSE, "%s: the record has no rows", r->path);
+  const int tcol = hs_recfile_col(r, "t");
+  if (tcol < 0) return hs_error_set(err, HS_EPARSE, "%s: no time column 't'", r->path);
+  for (int j = 1; j < r->ncols; ++j)
+    for (int k = 0; k < j; ++k)
+      if (strcmp(r->names[j], r->names[k]) == 0)
+        return hs_error_set(err, HS_EPARSE, "%s: column %d '%s' repeats column %d", r->path,
+                            j + 1, r->names[j], k + 1);
+  for (int j = 0; values && j < r->ncols; ++j) {
+    const double *c = hs_recfile_column(r, j);
+    for (long i = 0; i < r->nrows; ++i) {
+      if (!isfinite(c[i]))
+        return hs_error_set(err, HS_EPARSE, "%s: column '%s', row %ld: %g is not a finite "
+                            "number", r->path, r->names[j], i + 1, c[i]);
+      if (j == tcol && i > 0 && !(c[i] > c[i - 1]))
+        return hs_error_set(err, HS_EPARSE, "%s: column 't', row %ld: t = %.10g s does not "
+                            "increase (the row before: %.10g s)", r->path, i + 1, c[i], c[i - 1]);
+    }
+  }
+  return HS_OK;
 }
 
 int hs_recfile_read(const char *path, hs_recfile *r, hs_error *err) {
@@ -434,11 +580,9 @@ int hs_recfile_read(const char *path, hs_recfile *r, hs_error *err) {
   if (snprintf(r->path, sizeof r->path, "%s", path) >= (int)sizeof r->path)
     return hs_error_set(err, HS_EINVAL, "%s: path too long", path);
   size_t n = strlen(path);
-  int rc = n > 4 && strcmp(path + n - 4, ".mat") == 0 ? read_mat(path, r, err)
-                                                       : read_csv(path, r, err);
-  if (!rc && r->nrows < 1) rc = hs_error_set(err, HS_EPARSE, "%s: the record has no rows", path);
-  if (!rc && hs_recfile_col(r, "t") < 0)
-    rc = hs_error_set(err, HS_EPARSE, "%s: no time column 't'", path);
+  const int mat = n > 4 && strcmp(path + n - 4, ".mat") == 0;
+  int rc = mat ? read_mat(path, r, err) : read_csv(path, r, err);
+  if (!rc) rc = check_record(r, mat, err);
   if (rc) hs_recfile_free(r);
   return rc;
 }
