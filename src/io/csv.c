@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "hscara/io.h"
+#include "line_text.h"
 #include "outfile.h"
 
 /* Each column's last value and its text: a value equal in every bit to the one above it
@@ -42,8 +43,9 @@ static int put_value(csv_last *c, double v, char *p) {
 /* A header value on one line: control characters (from a file name) become '?'. */
 static void put_line_value(hs_outfile *o, const char *key, const char *value) {
   hs_outfile_printf(o, "# %s: ", key);
-  for (const unsigned char *s = (const unsigned char *)value; *s; ++s) {
-    char c = (char)(*s < 0x20 || *s == 0x7f ? '?' : *s);
+  for (const char *s = value; *s; ++s) {
+    char c;
+    hs_line_copy(&c, s, 1);
     hs_outfile_write(o, &c, 1);
   }
   hs_outfile_write(o, "\n", 1);

@@ -8,6 +8,7 @@
 #include <time.h>
 
 #include "hscara/io.h"
+#include "line_text.h"
 
 /* Set by CMake on this file only (`git describe` at configure time), so that a new
  * commit recompiles nothing else. The version is hs_version (hscara/version.h). */
@@ -16,6 +17,34 @@
 #endif
 
 const char *hs_commit(void) { return *HSCARA_COMMIT_STRING ? HSCARA_COMMIT_STRING : "unknown"; }
+
+void hs_line_copy(char *out, const char *s, size_t n) {
+  for (size_t i = 0; i < n; ++i) {
+    const unsigned char c = (unsigned char)s[i];
+    out[i] = (char)(c < 0x20 || c == 0x7f ? '?' : c);
+  }
+}
+
+void hs_fput_line(FILE *f, const char *s) {
+  for (; s && *s; ++s) {
+    char c;
+    hs_line_copy(&c, s, 1);
+    fputc(c, f);
+  }
+}
+
+void hs_fput_csv_field(FILE *f, const char *s) {
+  if (!s) return;
+  const int quoted = strpbrk(s, ",\"") != NULL;
+  if (quoted) fputc('"', f);
+  for (; *s; ++s) {
+    char c;
+    hs_line_copy(&c, s, 1);
+    if (c == '"') fputc('"', f);
+    fputc(c, f);
+  }
+  if (quoted) fputc('"', f);
+}
 
 static char *g_command;
 
@@ -36,7 +65,7 @@ static size_t quote_word(const char *w, char *out) {
       if (out) memcpy(out + n, "'\\''", 4);
       n += 4;
     } else {
-      if (out) out[n] = (char)(*s < 0x20 || *s == 0x7f ? '?' : *s);
+      if (out) hs_line_copy(out + n, (const char *)s, 1);
       ++n;
     }
   }
