@@ -50,6 +50,13 @@ typedef struct hs_results {
 
 int hs_results_load(const char *path, hs_results *r, hs_error *err);
 void hs_results_free(hs_results *r);
+/* The complete effective scenario of stored case id: the database's base scenario (the
+ * study's, with its `set:` overrides) with that case's value of every key applied as the
+ * sweep applied them, so that running *p reruns the case. title (n bytes, may be NULL)
+ * gets one line naming the study, the case and its values. Errors: a case that is not
+ * stored, a key without a value in it. */
+int hs_results_case_params(const char *path, long id, hs_experiment_params *p, char *title,
+                           size_t n, hs_error *err);
 /* Index of a key or metric by name, -1 if none. */
 int hs_results_key(const hs_results *r, const char *name);
 int hs_results_metric(const hs_results *r, const char *name);

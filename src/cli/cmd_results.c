@@ -8,23 +8,37 @@
 #include "cli.h"
 #include "hscara/results.h"
 
-enum { OPT_CSV = 1, OPT_OUT, OPT_SENS };
+enum { OPT_CSV = 1, OPT_OUT, OPT_SENS, OPT_CASE, OPT_SCENARIO };
 
 static const hs_cli_option options[] = {{"csv", 0, 0, OPT_CSV},
                                         {"output", 'o', 1, OPT_OUT},
                                         {"sensitivity", 0, 0, OPT_SENS},
+                                        {"case", 0, 1, OPT_CASE},
+                                        {"scenario", 0, 0, OPT_SCENARIO},
                                         {NULL, 0, 0, 0}};
 
 static int results_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "results"};
   const char *db = NULL, *out = NULL, *arg;
-  int csv = 0, sens = 0, id;
+  int csv = 0, sens = 0, scenario = 0, id;
+  long case_id = -1;
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     switch (id) {
     case 'h': fputs(hs_cmd_results.usage, stdout); return HS_EXIT_OK;
     case OPT_CSV: csv = 1; break;
     case OPT_OUT: out = arg; break;
     case OPT_SENS: sens = 1; break;
+    case OPT_SCENARIO: scenario = 1; break;
+    case OPT_CASE: {
+      char *end;
+      errno = 0;
+      case_id = strtol(arg, &end, 10);
+      if (end == arg || *end || errno || case_id < 0) {
+        hs_cli_error("results", "--case '%s': expected a case id (0, 1, 2, ...)", arg);
+        return HS_EXIT_USAGE;
+      }
+      break;
+    }
     case HS_CLI_POSITIONAL:
       if (db) {
         hs_cli_error("results", "more than one database ('%s' and '%s')", db, arg);
@@ -39,9 +53,17 @@ static int results_main(int argc, char **argv) {
     hs_cli_error("results", "no results database (see hscara results --help)");
     return HS_EXIT_USAGE;
   }
+  if (scenario != (case_id >= 0) || (scenario && (csv || sens))) {
+    hs_cli_error("results", "--case N goes with --scenario (and neither with --csv or "
+                 "--sensitivity)");
+    return HS_EXIT_USAGE;
+  }
   hs_results r;
   hs_error err = {0};
-  if (hs_results_load(db, &r, &err) != HS_OK) {
+  static hs_experiment_params p;
+  char title[1024];
+  if (scenario ? hs_results_case_params(db, case_id, &p, title, sizeof title, &err) != HS_OK
+               : hs_results_load(db, &r, &err) != HS_OK) {
     hs_cli_error("results", "%s", err.msg);
     return HS_EXIT_USAGE;
   }
@@ -53,11 +75,13 @@ static int results_main(int argc, char **argv) {
     f = fopen(tmp, "w");
     if (!f) {
       hs_cli_error("results", "%s: cannot write: %s", out, strerror(errno));
-      hs_results_free(&r);
+      if (!scenario) hs_results_free(&r);
       return HS_EXIT_USAGE;
     }
   }
-  if (sens) {
+  if (scenario) {
+    hs_scenario_write(f, &p, title);
+  } else if (sens) {
     static hs_sensitivity s;
     if (hs_sensitivity_compute(&r, &s, &err) != HS_OK) {
       hs_cli_error("results", "%s", err.msg);
@@ -78,13 +102,14 @@ static int results_main(int argc, char **argv) {
       status = HS_EXIT_USAGE;
     }
   }
-  hs_results_free(&r);
+  if (!scenario) hs_results_free(&r);
   return status;
 }
 
 const hs_cli_command hs_cmd_results = {
     "results", "print or export a results database (table, CSV, sensitivity)",
     "usage: hscara results RESULTS.db [--csv] [--sensitivity] [-o FILE]\n"
+    "       hscara results RESULTS.db --case N --scenario [-o FILE]\n"
     "\n"
     "Prints the cases of a study's results database (hscara sweep, hscara optimize): id,\n"
     "status, the varied keys and the kept metrics, units in the header, then the messages\n"
@@ -94,10 +119,15 @@ const hs_cli_command hs_cmd_results = {
     "                  row and one row per case; empty fields for missing values\n"
     "  --sensitivity   rank the keys by their influence on each metric: standardised\n"
     "                  regression coefficients (Monte Carlo) or Morris mu* and sigma\n"
+    "  --case N --scenario\n"
+    "                  the complete effective scenario of case N (the study's base\n"
+    "                  scenario with the case's values), which hscara run reruns\n"
     "  -o, --output F  write to F (atomically) instead of stdout\n"
     "  -h, --help      this text\n"
     "\n"
     "The database is plain SQLite: sqlite3 RESULTS.db 'SELECT * FROM cases' works too\n"
     "(schema: docs/studies.md).\n"
-    "exit status: 0 ok, 2 usage error or not a results database.\n",
+    "The database is only read (read-only, also on a read-only mount); a file that is\n"
+    "not an hscara results database, or one missing a column, is refused.\n"
+    "exit status: 0 ok, 2 usage error, not a results database or no such case.\n",
     results_main};

@@ -7,14 +7,23 @@
  *         "<key>"..., "<metric>"...)            one row per finished case
  * WAL journal, one transaction per case: a reader (hscara results, sqlite3) sees every
  * finished case while a sweep runs, and a killed sweep loses at most the cases that were
- * running. */
+ * running.
+ * Identity: PRAGMA application_id HS_DB_APPLICATION_ID and user_version (the schema
+ * version) are set when the database is created; a database of an earlier hscara (no
+ * application_id) is recognised by its exact schema and stamped when a sweep opens it.
+ * Anything else is refused, and never changed. One writer: the sweep holds a POSIX lock
+ * on DB-lock while the database is open (take_lock). */
 #define _POSIX_C_SOURCE 200809L
+#include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "hscara/sweep.h"
 #include "hscara/version.h"
@@ -26,7 +35,9 @@ struct hs_study_db {
   sqlite3 *db;
   sqlite3_stmt *ins, *get;
   const hs_study *s;
+  int lock_fd; /* the writer's lock on lock_path (-1: none) */
   char path[1024];
+  char lock_path[1040];
 };
 
 static const char *kind_name(hs_study_kind k) {
@@ -34,17 +45,23 @@ static const char *kind_name(hs_study_kind k) {
   return n[k];
 }
 
-void hs_sql_quoted(const char *name, char *buf, size_t n) {
+int hs_sql_quoted(const char *name, char *buf, size_t n) {
   size_t j = 0;
-  if (n < 3) return;
+  if (n < 3) return 0;
   buf[j++] = '"';
-  for (const char *c = name; *c && j + 3 < n; ++c) {
+  for (const char *c = name; *c; ++c) {
+    if (j + (*c == '"' ? 2 : 1) + 2 > n) { /* the closing quote and the NUL must fit */
+      buf[0] = '\0';
+      return 0;
+    }
     if (*c == '"') buf[j++] = '"';
     buf[j++] = *c;
   }
   buf[j++] = '"';
   buf[j] = '\0';
+  return 1;
 }
+
 
 static int db_error(hs_study_db *d, hs_error *err, const char *what) {
   return hs_error_set(err, HS_EIO, "%s: %s: %s", d->path, what, sqlite3_errmsg(d->db));
@@ -58,6 +75,342 @@ static int exec(hs_study_db *d, const char *sql, hs_error *err) {
     return rc;
   }
   return HS_OK;
+}
+
+/* ---------------------------------------------------------------- identity */
+
+/* SQLite's settings for a file that may come from anyone: a double-quoted name that is
+ * not a column stays an error (not the string it spells), the schema cannot be changed
+ * behind SQLite's back, and functions named in the schema (views, triggers) are not run. */
+static void harden(sqlite3 *db) {
+  sqlite3_db_config(db, SQLITE_DBCONFIG_DQS_DML, 0, NULL);
+  sqlite3_db_config(db, SQLITE_DBCONFIG_DQS_DDL, 0, NULL);
+  sqlite3_db_config(db, SQLITE_DBCONFIG_DEFENSIVE, 1, NULL);
+  sqlite3_db_config(db, SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0, NULL);
+}
+
+static int pragma_int(sqlite3 *db, const char *sql, int *v) {
+  sqlite3_stmt *st = NULL;
+  int rc = sqlite3_prepare_v2(db, sql, -1, &st, NULL);
+  if (rc == SQLITE_OK) rc = sqlite3_step(st);
+  if (rc == SQLITE_ROW) {
+    *v = sqlite3_column_int(st, 0);
+    rc = SQLITE_OK;
+  }
+  sqlite3_finalize(st);
+  return rc;
+}
+
+/* The column names of a table in order (names[n] malloc'd, up to max), or -1 if db has
+ * no table of that name (a view is not one). */
+static int table_columns(sqlite3 *db, const char *table, char **names, int max, int *n) {
+  sqlite3_stmt *st = NULL;
+  *n = 0;
+  int have = 0;
+  if (sqlite3_prepare_v2(db, "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND "
+                         "name = ?1 COLLATE NOCASE", -1, &st, NULL) == SQLITE_OK) {
+    sqlite3_bind_text(st, 1, table, -1, SQLITE_STATIC);
+    have = sqlite3_step(st) == SQLITE_ROW && sqlite3_column_int(st, 0) == 1;
+  }
+  sqlite3_finalize(st);
+  if (!have) return -1;
+  if (sqlite3_prepare_v2(db, "SELECT name FROM pragma_table_info(?1)", -1, &st, NULL) != SQLITE_OK)
+    return -1;
+  sqlite3_bind_text(st, 1, table, -1, SQLITE_STATIC);
+  int rc;
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW && *n < max) {
+    const char *c = (const char *)sqlite3_column_text(st, 0);
+    names[*n] = malloc(strlen(c ? c : "") + 1);
+    if (!names[*n]) break;
+    strcpy(names[(*n)++], c ? c : "");
+  }
+  if (rc == SQLITE_ROW) *n = max + 1; /* more than max: not hscara's */
+  sqlite3_finalize(st);
+  return rc == SQLITE_DONE || rc == SQLITE_ROW ? 0 : -1;
+}
+
+/* The names of table's column `name` in order of idx (keys, metrics), up to max + 1. */
+static int listed_names(sqlite3 *db, const char *table, char **names, int max, int *n) {
+  char sql[96];
+  sqlite3_stmt *st = NULL;
+  snprintf(sql, sizeof sql, "SELECT name FROM %s ORDER BY idx", table);
+  *n = 0;
+  if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK) return -1;
+  int rc;
+  while (*n <= max && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+    const char *c = (const char *)sqlite3_column_text(st, 0);
+    names[*n] = malloc(strlen(c ? c : "") + 1);
+    if (!names[*n]) break;
+    strcpy(names[(*n)++], c ? c : "");
+  }
+  sqlite3_finalize(st);
+  return 0;
+}
+
+static void free_names(char **names, int n) {
+  for (int i = 0; i < n; ++i) free(names[i]);
+}
+
+enum { MAX_CASE_COLUMNS = 6 + HS_STUDY_MAX_KEYS + HS_STUDY_MAX_METRICS };
+
+/* Whether table holds exactly the columns want[0..nwant) (whose origins: what[i], e.g.
+ * "metric 2 in table metrics"); "" if so, else the first difference in why. */
+static void compare_columns(const char *table, char *const *have, int nhave,
+                            const char *const *want, const char *const *what, int nwant,
+                            char *why, size_t n) {
+  why[0] = '\0';
+  for (int i = 0; i < nwant; ++i) {
+    int found = 0;
+    for (int j = 0; j < nhave && !found; ++j) found = strcmp(have[j], want[i]) == 0;
+    if (!found) {
+      snprintf(why, n, "table %s has no column \"%.128s\"%s%s%s", table, want[i],
+               what[i] ? " (" : "", what[i] ? what[i] : "", what[i] ? ")" : "");
+      return;
+    }
+  }
+  for (int j = 0; j < nhave; ++j) {
+    int known = 0;
+    for (int i = 0; i < nwant && !known; ++i) known = strcmp(have[j], want[i]) == 0;
+    if (!known) {
+      snprintf(why, n, "table %s has a column \"%.128s\" that hscara's does not", table, have[j]);
+      return;
+    }
+  }
+  for (int i = 0; i < nwant && i < nhave; ++i)
+    if (strcmp(have[i], want[i]) != 0) {
+      snprintf(why, n, "table %s: column %d is \"%.128s\", hscara's is \"%.128s\"", table, i + 1,
+               have[i], want[i]);
+      return;
+    }
+  if (nhave != nwant) snprintf(why, n, "table %s has %d columns, hscara's %d", table, nhave, nwant);
+}
+
+int hs_db_schema_check(sqlite3 *db, const char *path, hs_db_schema *sc, hs_error *err) {
+  memset(sc, 0, sizeof *sc);
+  int aid = 0, ver = 0, nobj = 0;
+  int rc = pragma_int(db, "PRAGMA application_id", &aid);
+  if (rc == SQLITE_OK) rc = pragma_int(db, "PRAGMA user_version", &ver);
+  if (rc == SQLITE_OK) rc = pragma_int(db, "SELECT count(*) FROM sqlite_master", &nobj);
+  if (rc != SQLITE_OK)
+    return hs_error_set(err, HS_EINVAL, "%s: %s: %s", path, (rc & 0xff) == SQLITE_NOTADB
+                        ? "not an SQLite database" : "cannot read", sqlite3_errstr(rc));
+  if (aid != 0 && aid != HS_DB_APPLICATION_ID)
+    return hs_error_set(err, HS_EINVAL, "%s: not an hscara results database (an SQLite "
+                        "database of another application, application_id 0x%08x): left "
+                        "untouched", path, (unsigned)aid);
+  sc->stamped = aid == HS_DB_APPLICATION_ID;
+  if (sc->stamped && ver > HS_DB_SCHEMA_VERSION)
+    return hs_error_set(err, HS_EINVAL, "%s: written by a newer hscara (schema version %d; this "
+                        "one reads up to %d)", path, ver, HS_DB_SCHEMA_VERSION);
+  if (nobj == 0) {
+    sc->empty = 1;
+    return HS_OK;
+  }
+  static const char *const study_cols[] = {"id", "format", "name", "kind", "study_text",
+                                           "scenario_text", "hscara_version", "created_utc",
+                                           "ncases", "objective"};
+  static const char *const keys_cols[] = {"idx", "name", "unit", "description", "min", "max",
+                                          "log_scale"};
+  static const char *const fixed[] = {"id", "status", "message", "wall_time_s", "objective",
+                                      "feasible"};
+  static const char *const none[MAX_CASE_COLUMNS];
+  char *have[MAX_CASE_COLUMNS + 1], *keys[HS_STUDY_MAX_KEYS + 1],
+      *metrics[HS_STUDY_MAX_METRICS + 1];
+  int nhave = 0, nkeys = 0, nmetrics = 0;
+  char why[512] = "";
+  static const struct { const char *table; const char *const *cols; int n; } fixed_tables[] = {
+      {"study", study_cols, 10}, {"keys", keys_cols, 7}, {"metrics", keys_cols, 4}};
+  for (int t = 0; t < 3 && !why[0]; ++t) {
+    if (table_columns(db, fixed_tables[t].table, have, MAX_CASE_COLUMNS, &nhave) < 0) {
+      snprintf(why, sizeof why, "no table %s", fixed_tables[t].table);
+      break;
+    }
+    /* study without objective: the schema of the first hscara with studies */
+    const int n = t == 0 && nhave == 9 ? 9 : fixed_tables[t].n;
+    if (t == 0) sc->has_objective = n == 10;
+    compare_columns(fixed_tables[t].table, have, nhave, fixed_tables[t].cols, none, n, why,
+                    sizeof why);
+    free_names(have, nhave);
+    nhave = 0;
+  }
+  if (!why[0]) {
+    listed_names(db, "keys", keys, HS_STUDY_MAX_KEYS, &nkeys);
+    listed_names(db, "metrics", metrics, HS_STUDY_MAX_METRICS, &nmetrics);
+    if (nkeys > HS_STUDY_MAX_KEYS || nmetrics > HS_STUDY_MAX_METRICS)
+      snprintf(why, sizeof why, "more than %d keys or %d metrics", HS_STUDY_MAX_KEYS,
+               HS_STUDY_MAX_METRICS);
+    for (int i = 0; i < nkeys + nmetrics && !why[0]; ++i) {
+      const char *name = i < nkeys ? keys[i] : metrics[i - nkeys];
+      if (!name[0] || strlen(name) >= HS_DB_NAME_MAX)
+        snprintf(why, sizeof why, "a %s in table %s has a name of %zu bytes (1 to %d)",
+                 i < nkeys ? "key" : "metric", i < nkeys ? "keys" : "metrics", strlen(name),
+                 HS_DB_NAME_MAX - 1);
+    }
+  }
+  if (!why[0] && table_columns(db, "cases", have, MAX_CASE_COLUMNS, &nhave) < 0)
+    snprintf(why, sizeof why, "no table cases");
+  if (!why[0]) {
+    const char *want[MAX_CASE_COLUMNS], *what[MAX_CASE_COLUMNS];
+    char origin[MAX_CASE_COLUMNS][48];
+    int nw = 0;
+    for (int i = 0; i < 6; ++i, ++nw) want[nw] = fixed[i], what[nw] = NULL;
+    for (int i = 0; i < nkeys + nmetrics; ++i, ++nw) {
+      want[nw] = i < nkeys ? keys[i] : metrics[i - nkeys];
+      snprintf(origin[nw], sizeof origin[nw], "a %s listed in table %s",
+               i < nkeys ? "key" : "metric", i < nkeys ? "keys" : "metrics");
+      what[nw] = origin[nw];
+    }
+    compare_columns("cases", have, nhave, want, what, nw, why, sizeof why);
+  }
+  free_names(have, nhave);
+  free_names(keys, nkeys);
+  free_names(metrics, nmetrics);
+  sc->nkeys = nkeys;
+  sc->nmetrics = nmetrics;
+  if (!why[0]) return HS_OK;
+  sc->damaged = 1;
+  return sc->stamped ? hs_error_set(err, HS_EINVAL, "%s: a damaged hscara results database: %s",
+                                    path, why)
+                     : hs_error_set(err, HS_EINVAL, "%s: not an hscara results database (%s): "
+                                    "left untouched", path, why);
+}
+
+/* A results database that this process may only read: mode=ro, and where the directory
+ * is not writable (a read-only mount, another user's directory) and SQLite cannot create
+ * the WAL index beside the file, immutable=1 (no locks, no -shm: nothing can be writing
+ * it then, as a writer would need that directory too). */
+static int open_uri(const char *path, int immutable, sqlite3 **db) {
+  char uri[3 * 1024 + 64] = "file:";
+  size_t j = strlen(uri);
+  for (const unsigned char *c = (const unsigned char *)path; *c && j + 4 < sizeof uri - 32; ++c) {
+    if ((*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') || (*c >= '0' && *c <= '9') ||
+        strchr("-._~/", *c))
+      uri[j++] = (char)*c;
+    else
+      j += (size_t)snprintf(uri + j, 4, "%%%02X", *c);
+  }
+  snprintf(uri + j, sizeof uri - j, "?mode=ro%s", immutable ? "&immutable=1" : "");
+  *db = NULL;
+  int rc = sqlite3_open_v2(uri, db, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, NULL);
+  if (rc == SQLITE_OK) {
+    harden(*db);
+    sqlite3_busy_timeout(*db, 10000);
+    rc = sqlite3_exec(*db, "SELECT count(*) FROM sqlite_master", NULL, NULL, NULL);
+  }
+  if (rc != SQLITE_OK) {
+    rc = *db ? sqlite3_extended_errcode(*db) : rc;
+    sqlite3_close(*db);
+    *db = NULL;
+  }
+  return rc;
+}
+
+static int dir_writable(const char *path) {
+  char dir[1024];
+  snprintf(dir, sizeof dir, "%s", path);
+  char *slash = strrchr(dir, '/');
+  if (!slash) snprintf(dir, sizeof dir, ".");
+  else if (slash == dir) dir[1] = '\0';
+  else *slash = '\0';
+  return access(dir, W_OK) == 0;
+}
+
+int hs_db_open_read(const char *path, sqlite3 **out, hs_db_schema *sc, hs_error *err) {
+  *out = NULL;
+  struct stat st;
+  if (strlen(path) >= 1024) return hs_error_set(err, HS_EINVAL, "%s: path too long", path);
+  if (stat(path, &st) != 0)
+    return hs_error_set(err, HS_EIO, "%s: cannot open: %s", path, strerror(errno));
+  if (!S_ISREG(st.st_mode)) return hs_error_set(err, HS_EIO, "%s: not a regular file", path);
+  sqlite3 *db = NULL;
+  int rc = open_uri(path, 0, &db);
+  const int code = rc & 0xff;
+  if ((code == SQLITE_CANTOPEN || code == SQLITE_READONLY) && !dir_writable(path)) {
+    char wal[1100];
+    snprintf(wal, sizeof wal, "%s-wal", path);
+    if (stat(wal, &st) == 0 && st.st_size > 0)
+      return hs_error_set(err, HS_EIO, "%s: cannot read: its write-ahead log %s holds cases "
+                          "not yet in the database file, and the directory is not writable; "
+                          "copy both files to a writable directory", path, wal);
+    rc = open_uri(path, 1, &db);
+  }
+  if (rc != SQLITE_OK)
+    return hs_error_set(err, HS_EINVAL, "%s: %s: %s", path, (rc & 0xff) == SQLITE_NOTADB
+                        ? "not an SQLite database" : "cannot read", sqlite3_errstr(rc));
+  if ((rc = hs_db_schema_check(db, path, sc, err)) == HS_OK && sc->empty)
+    rc = hs_error_set(err, HS_EINVAL, "%s: an empty SQLite database, not an hscara results "
+                      "database", path);
+  if (rc) {
+    sqlite3_close(db);
+    return rc;
+  }
+  *out = db;
+  return HS_OK;
+}
+
+/* The writer's lock, or the message naming its holder: a POSIX write lock on DB-lock,
+ * an empty file beside the database (beside its -wal and -shm). Not on the database
+ * itself: SQLite releases every lock of the process on its file whenever it unlocks.
+ * The kernel releases the lock when the process ends, however it ends (kill -9 too), so
+ * a lock is never stale; forked workers do not inherit it. The file is removed when the
+ * database is closed; a lock taken on a file that was removed meanwhile (the path no
+ * longer leads to it) is taken again on the new one. */
+static int take_lock(hs_study_db *d, hs_error *err) {
+  if (snprintf(d->lock_path, sizeof d->lock_path, "%s-lock", d->path) >= (int)sizeof d->lock_path)
+    return hs_error_set(err, HS_EINVAL, "%s: path too long", d->path);
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    d->lock_fd = open(d->lock_path, O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK, 0644);
+    struct stat st, now;
+    if (d->lock_fd < 0 || fstat(d->lock_fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+      int rc = hs_error_set(err, HS_EIO, "%s: cannot create the sweep's lock file: %s",
+                            d->lock_path, d->lock_fd < 0 ? strerror(errno) : "not a regular file");
+      if (d->lock_fd >= 0) close(d->lock_fd);
+      d->lock_fd = -1;
+      return rc;
+    }
+    struct flock fl;
+    memset(&fl, 0, sizeof fl);
+    fl.l_type = F_WRLCK;
+    fl.l_whence = SEEK_SET;
+    if (fcntl(d->lock_fd, F_SETLK, &fl) != 0) {
+      const int e = errno;
+      long pid = 0;
+      if (fcntl(d->lock_fd, F_GETLK, &fl) == 0 && fl.l_type != F_UNLCK) pid = (long)fl.l_pid;
+      close(d->lock_fd);
+      d->lock_fd = -1;
+      if (e != EACCES && e != EAGAIN)
+        return hs_error_set(err, HS_EIO, "%s: cannot lock it for writing: %s", d->lock_path,
+                            strerror(e));
+      return hs_error_set(err, HS_EINVAL, "%s: another hscara sweep (pid %ld) is writing this "
+                          "database; wait for it to end, or stop it (a sweep that ends, even "
+                          "by kill -9, leaves no lock behind)", d->path, pid);
+    }
+    if (stat(d->lock_path, &now) == 0 && now.st_dev == st.st_dev && now.st_ino == st.st_ino)
+      return HS_OK;
+    close(d->lock_fd); /* removed by the sweep that held it: again, on the new file */
+    d->lock_fd = -1;
+  }
+  return hs_error_set(err, HS_EIO, "%s: cannot lock it for writing (it keeps being replaced)",
+                      d->lock_path);
+}
+
+/* Removes the lock file (if it is still the empty file locked: never a file someone put
+ * there) and releases the lock. */
+static void drop_lock(hs_study_db *d) {
+  if (d->lock_fd < 0) return;
+  struct stat st, now;
+  if (fstat(d->lock_fd, &st) == 0 && st.st_size == 0 && stat(d->lock_path, &now) == 0 &&
+      now.st_dev == st.st_dev && now.st_ino == st.st_ino)
+    unlink(d->lock_path);
+  close(d->lock_fd);
+  d->lock_fd = -1;
+}
+
+static int stamp(hs_study_db *d, hs_error *err) {
+  char sql[96];
+  snprintf(sql, sizeof sql, "PRAGMA application_id = %d; PRAGMA user_version = %d;",
+           HS_DB_APPLICATION_ID, HS_DB_SCHEMA_VERSION);
+  return exec(d, sql, err);
 }
 
 
@@ -208,25 +561,9 @@ static int first_diff_line(const char *a, const char *b) {
   return line;
 }
 
-/* 1: the database holds this study; 0: it is empty (no study table); < 0: error. */
+/* 1: the database (an hscara one: hs_db_schema_check) holds this study; < 0: error. */
 static int check_identity(hs_study_db *d, hs_error *err) {
   sqlite3_stmt *st;
-  if (sqlite3_prepare_v2(d->db, "SELECT count(*) FROM sqlite_master WHERE name = 'study'", -1,
-                         &st, NULL) != SQLITE_OK)
-    return hs_error_set(err, HS_EINVAL, "%s: not an hscara results database: %s", d->path,
-                        sqlite3_errmsg(d->db));
-  int have = sqlite3_step(st) == SQLITE_ROW && sqlite3_column_int(st, 0) > 0;
-  sqlite3_finalize(st);
-  if (!have) {
-    if (sqlite3_prepare_v2(d->db, "SELECT count(*) FROM sqlite_master", -1, &st, NULL) != SQLITE_OK)
-      return db_error(d, err, "read");
-    int other = sqlite3_step(st) == SQLITE_ROW && sqlite3_column_int(st, 0) > 0;
-    sqlite3_finalize(st);
-    if (other)
-      return hs_error_set(err, HS_EINVAL, "%s: an SQLite database, but not an hscara results "
-                          "database: refusing to touch it", d->path);
-    return 0;
-  }
   if (sqlite3_prepare_v2(d->db, "SELECT study_text, scenario_text, hscara_version, name, "
                          "created_utc FROM study WHERE id = 1", -1, &st, NULL) != SQLITE_OK)
     return db_error(d, err, "read study");
@@ -296,6 +633,7 @@ int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out
   hs_study_db *d = calloc(1, sizeof *d);
   if (!d) return hs_error_set(err, HS_ENOMEM, "out of memory");
   d->s = s;
+  d->lock_fd = -1;
   snprintf(d->path, sizeof d->path, "%s", path);
   if (sqlite3_open_v2(path, &d->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, NULL) != SQLITE_OK) {
     int rc = hs_error_set(err, HS_EIO, "%s: cannot open: %s", path,
@@ -304,40 +642,42 @@ int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out
     free(d);
     return rc;
   }
+  harden(d->db);
   sqlite3_busy_timeout(d->db, 10000);
+  int rc = sqlite3_db_readonly(d->db, "main") == 1
+               ? hs_error_set(err, HS_EIO, "%s: not writable (a read-only file or file system)",
+                              path)
+               : take_lock(d, err);
+  /* what the file is, before anything changes it */
+  hs_db_schema sc = {0};
+  if (!rc) rc = hs_db_schema_check(d->db, path, &sc, err);
+  if (rc && !(fresh && sc.stamped && sc.damaged)) { /* --new may rebuild a damaged one */
+    hs_db_close(&d);
+    return rc;
+  }
   /* WAL: readers never block the sweep; NORMAL sync: a committed case survives the
    * process being killed (the WAL is in the OS's hands), at a fraction of FULL's cost */
-  int rc = exec(d, "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;", err);
-  if (rc) {
-    hs_db_close(&d);
-    return rc == HS_EIO ? hs_error_set(err, HS_EINVAL, "%s: not an SQLite database (or not "
-                                       "writable)", path) : rc;
+  rc = exec(d, "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;", err);
+  int have = !sc.empty;
+  if (!rc && have && !fresh) {
+    const int same = check_identity(d, err);
+    if (same < 0) rc = same;
   }
-  int have = check_identity(d, err);
-  if (have < 0 && !(fresh && err && strstr(err->msg, "not an hscara") == NULL)) {
-    hs_db_close(&d);
-    return have;
-  }
-  if (fresh && have != 0) {
-    rc = exec(d, "BEGIN IMMEDIATE; DROP TABLE IF EXISTS cases; DROP TABLE IF EXISTS keys; "
-                 "DROP TABLE IF EXISTS metrics; DROP TABLE IF EXISTS study; COMMIT;", err);
-    if (rc) {
-      hs_db_close(&d);
-      return rc;
-    }
-    have = 0;
-  }
-  if (have == 0) {
-    rc = exec(d, "BEGIN IMMEDIATE", err);
+  if (!have) fresh = 1;
+  if (!rc) rc = exec(d, "BEGIN IMMEDIATE", err);
+  if (!rc && fresh) {
+    /* only hscara's own tables go: the schema check found them to be hscara's */
+    rc = exec(d, "DROP TABLE IF EXISTS cases; DROP TABLE IF EXISTS keys; DROP TABLE IF EXISTS "
+                 "metrics; DROP TABLE IF EXISTS study;", err);
     if (!rc) rc = create_schema(d, err);
-    if (!rc) rc = exec(d, "COMMIT", err);
-    else exec(d, "ROLLBACK", NULL);
-    if (rc) {
-      hs_db_close(&d);
-      return rc;
-    }
   }
-  if ((rc = prepare_statements(d, err))) {
+  /* a database of an earlier hscara is stamped once recognised (not the first schema's,
+   * without study.objective: it is read, but only --new makes it current) */
+  if (!rc && (fresh || (!sc.stamped && sc.has_objective))) rc = stamp(d, err);
+  if (!rc) rc = exec(d, "COMMIT", err);
+  else exec(d, "ROLLBACK", NULL);
+  if (!rc) rc = prepare_statements(d, err);
+  if (rc) {
     hs_db_close(&d);
     return rc;
   }
@@ -350,6 +690,7 @@ void hs_db_close(hs_study_db **d) {
   sqlite3_finalize((*d)->ins);
   sqlite3_finalize((*d)->get);
   sqlite3_close((*d)->db);
+  drop_lock(*d);
   free(*d);
   *d = NULL;
 }

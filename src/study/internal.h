@@ -4,8 +4,35 @@
 
 #include <stddef.h>
 
-/* An SQL identifier: "name" with embedded quotes doubled. */
-void hs_sql_quoted(const char *name, char *buf, size_t n);
+#include "hscara/common.h"
+
+/* An SQL identifier: "name" with embedded quotes doubled; 0 (and "") if it does not fit
+ * in buf[n]. */
+int hs_sql_quoted(const char *name, char *buf, size_t n);
+
+/* ---- the results database's identity (db.c; docs/studies.md) */
+#define HS_DB_APPLICATION_ID 0x48536462 /* PRAGMA application_id: "HSdb" */
+#define HS_DB_SCHEMA_VERSION 1          /* PRAGMA user_version of the current schema */
+#define HS_DB_NAME_MAX 128              /* a key's or metric's name: fewer bytes */
+
+/* What hs_db_schema_check found. */
+typedef struct hs_db_schema {
+  int empty;          /* no tables at all (a new file) */
+  int stamped;        /* application_id is hscara's */
+  int damaged;        /* stamped, but the tables are not the schema */
+  int has_objective;  /* study.objective (every schema but the first) */
+  int nkeys, nmetrics;
+} hs_db_schema;
+struct sqlite3;
+/* HS_OK if db is empty or holds exactly hscara's schema (application_id hscara's or 0:
+ * an earlier hscara's): the tables study, keys and metrics with their columns, and cases
+ * with the fixed columns, then one per row of keys and one per row of metrics, in order.
+ * Otherwise HS_EINVAL with the first difference (a missing column named). Reads only. */
+int hs_db_schema_check(struct sqlite3 *db, const char *path, hs_db_schema *sc, hs_error *err);
+/* Opens an hscara results database read-only (mode=ro; immutable=1 where SQLite cannot
+ * make its WAL index because the directory is not writable) and checks its schema
+ * (an empty file is refused). */
+int hs_db_open_read(const char *path, struct sqlite3 **db, hs_db_schema *sc, hs_error *err);
 
 #include "hscara/common.h"
 /* DB_PATH.records/, created if needed, for --keep-records; its path into buf. */

@@ -6,13 +6,22 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hscara/io.h"
 #include "hscara/results.h"
 #include "hscara/sweep.h"
 #include "internal.h"
+#include "../io/line_text.h"
 
 static void copy_text(sqlite3_stmt *st, int c, char *buf, size_t n) {
   const unsigned char *t = sqlite3_column_text(st, c);
   snprintf(buf, n, "%s", t ? (const char *)t : "");
+}
+
+/* A text from the database on one line (hs_line_copy, in place): the table, the CSV,
+ * the figures' CSVs and the page print names, units and messages as they are. */
+static char *one_line(char *s) {
+  if (s) hs_line_copy(s, s, strlen(s));
+  return s;
 }
 
 static double col_double(sqlite3_stmt *st, int c) {
@@ -38,35 +47,50 @@ void hs_results_free(hs_results *r) {
   memset(r, 0, sizeof *r);
 }
 
-static int level_of(hs_results *r, int k, const char *name) {
+static int level_of(hs_results *r, int k, const char *text) {
+  char *name = one_line(strdup(text));
+  if (!name) return -1;
   for (int j = 0; j < r->nlevels[k]; ++j)
-    if (strcmp(r->levels[k][j], name) == 0) return j;
+    if (strcmp(r->levels[k][j], name) == 0) {
+      free(name);
+      return j;
+    }
   char **nl = realloc(r->levels[k], sizeof(char *) * (size_t)(r->nlevels[k] + 1));
-  if (!nl) return -1;
+  if (!nl) {
+    free(name);
+    return -1;
+  }
   r->levels[k] = nl;
-  nl[r->nlevels[k]] = strdup(name);
-  return nl[r->nlevels[k]] ? r->nlevels[k]++ : -1;
+  nl[r->nlevels[k]] = name;
+  return r->nlevels[k]++;
 }
 
+
+/* The next row of st: SQLITE_ROW, SQLITE_DONE, or an error named in err. */
+static int step(sqlite3 *db, sqlite3_stmt *st, const char *path, const char *what, int *rc,
+                hs_error *err) {
+  int s = sqlite3_step(st);
+  if (s != SQLITE_ROW && s != SQLITE_DONE)
+    *rc = hs_error_set(err, HS_EINVAL, "%s: cannot read %s: %s", path, what, sqlite3_errmsg(db));
+  return s;
+}
 
 int hs_results_load(const char *path, hs_results *r, hs_error *err) {
   memset(r, 0, sizeof *r);
   snprintf(r->path, sizeof r->path, "%s", path);
   sqlite3 *db = NULL;
-  if (sqlite3_open_v2(path, &db, SQLITE_OPEN_READONLY, NULL) != SQLITE_OK) {
-    int rc = hs_error_set(err, HS_EIO, "%s: cannot open: %s", path,
-                          db ? sqlite3_errmsg(db) : "out of memory");
-    sqlite3_close(db);
-    return rc;
-  }
-  sqlite3_busy_timeout(db, 10000);
+  hs_db_schema sc;
+  int rc = hs_db_open_read(path, &db, &sc, err);
+  if (rc) return rc;
   sqlite3_stmt *st = NULL;
-  int rc = HS_OK;
-  if (sqlite3_prepare_v2(db, "SELECT name, kind, hscara_version, created_utc, study_text, "
-                         "ncases, objective FROM study WHERE id = 1", -1, &st, NULL) != SQLITE_OK ||
-      sqlite3_step(st) != SQLITE_ROW) {
-    rc = hs_error_set(err, HS_EINVAL, "%s: not an hscara results database (%s)", path,
-                      sqlite3_errmsg(db));
+  if (sqlite3_prepare_v2(db, sc.has_objective
+                                 ? "SELECT name, kind, hscara_version, created_utc, study_text, "
+                                   "ncases, objective FROM study WHERE id = 1"
+                                 : "SELECT name, kind, hscara_version, created_utc, study_text, "
+                                   "ncases, NULL FROM study WHERE id = 1",
+                         -1, &st, NULL) != SQLITE_OK ||
+      step(db, st, path, "the study", &rc, err) != SQLITE_ROW) {
+    if (!rc) rc = hs_error_set(err, HS_EINVAL, "%s: the study table has no row", path);
     goto done;
   }
   copy_text(st, 0, r->name, sizeof r->name);
@@ -78,6 +102,10 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
   copy_text(st, 6, r->objective_text, sizeof r->objective_text);
   sqlite3_finalize(st);
   st = NULL;
+  if (!r->study_text) {
+    rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
+    goto done;
+  }
   for (int pass = 0; pass < 2; ++pass) {
     const char *q = pass == 0 ? "SELECT name, unit, description, min, max, log_scale FROM keys "
                                 "ORDER BY idx"
@@ -86,9 +114,10 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
       rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
       goto done;
     }
-    while (sqlite3_step(st) == SQLITE_ROW) {
-      int *n = pass == 0 ? &r->nkeys : &r->nmetrics;
-      if (*n >= (pass == 0 ? HS_STUDY_MAX_KEYS : HS_STUDY_MAX_METRICS)) break;
+    /* at most the counts the schema check saw (bounded by HS_STUDY_MAX_*) */
+    int *n = pass == 0 ? &r->nkeys : &r->nmetrics;
+    const int max = pass == 0 ? sc.nkeys : sc.nmetrics;
+    while (*n < max && step(db, st, path, pass ? "the metrics" : "the keys", &rc, err) == SQLITE_ROW) {
       hs_results_column *c = pass == 0 ? &r->key[*n] : &r->metric[*n];
       copy_text(st, 0, c->name, sizeof c->name);
       copy_text(st, 1, c->unit, sizeof c->unit);
@@ -104,11 +133,15 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
     }
     sqlite3_finalize(st);
     st = NULL;
+    if (rc) goto done;
   }
   long n = 0;
-  if (sqlite3_prepare_v2(db, "SELECT count(*) FROM cases", -1, &st, NULL) == SQLITE_OK &&
-      sqlite3_step(st) == SQLITE_ROW)
-    n = sqlite3_column_int64(st, 0);
+  if (sqlite3_prepare_v2(db, "SELECT count(*) FROM cases", -1, &st, NULL) != SQLITE_OK ||
+      step(db, st, path, "the cases", &rc, err) != SQLITE_ROW) {
+    if (!rc) rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+    goto done;
+  }
+  n = sqlite3_column_int64(st, 0);
   sqlite3_finalize(st);
   st = NULL;
   const size_t nn = (size_t)(n > 0 ? n : 1);
@@ -125,10 +158,16 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
     rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
     goto done;
   }
+  /* the columns by name, each one the schema check found in the table (quoted: a name
+   * is never an SQL string, with double-quoted strings off as well) */
   char sql[32768] = "SELECT id, status, message, wall_time_s, objective, feasible";
-  char col[300];
+  char col[2 * HS_DB_NAME_MAX + 4];
   for (int k = 0; k < r->nkeys + r->nmetrics; ++k) {
-    hs_sql_quoted(k < r->nkeys ? r->key[k].name : r->metric[k - r->nkeys].name, col, sizeof col);
+    if (!hs_sql_quoted(k < r->nkeys ? r->key[k].name : r->metric[k - r->nkeys].name, col,
+                       sizeof col)) {
+      rc = hs_error_set(err, HS_EINVAL, "%s: a column name too long", path);
+      goto done;
+    }
     strncat(sql, ", ", sizeof sql - strlen(sql) - 1);
     strncat(sql, col, sizeof sql - strlen(sql) - 1);
   }
@@ -137,7 +176,21 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
     rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
     goto done;
   }
-  while (r->nrows < n && sqlite3_step(st) == SQLITE_ROW) {
+  one_line(r->name);
+  one_line(r->kind);
+  one_line(r->version);
+  one_line(r->created);
+  one_line(r->objective_text);
+  for (int k = 0; k < r->nkeys + r->nmetrics; ++k) {
+    hs_results_column *c = k < r->nkeys ? &r->key[k] : &r->metric[k - r->nkeys];
+    one_line(c->name);
+    one_line(c->unit);
+    one_line(c->description);
+  }
+  /* a name key holds names (TEXT) in every case that has a value: its x are the
+   * indices into its levels, which the table, CSV and figures look up */
+  int text[HS_STUDY_MAX_KEYS] = {0}, number[HS_STUDY_MAX_KEYS] = {0};
+  while (r->nrows < n && step(db, st, path, "the cases", &rc, err) == SQLITE_ROW) {
     const long i = r->nrows;
     r->id[i] = sqlite3_column_int64(st, 0);
     const char *s = (const char *)sqlite3_column_text(st, 1);
@@ -145,26 +198,111 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
                    : s && strcmp(s, "input") == 0 ? HS_CASE_INPUT
                                                   : HS_CASE_FAILED;
     const char *msg = (const char *)sqlite3_column_text(st, 2);
-    r->message[i] = msg && *msg ? strdup(msg) : NULL;
+    r->message[i] = msg && *msg ? one_line(strdup(msg)) : NULL;
     r->wall[i] = col_double(st, 3);
     r->objective[i] = col_double(st, 4);
     r->feasible[i] = sqlite3_column_type(st, 5) == SQLITE_NULL ? -1 : sqlite3_column_int(st, 5);
     for (int k = 0; k < r->nkeys; ++k) {
-      const int c = 6 + k;
-      if (sqlite3_column_type(st, c) == SQLITE_TEXT) {
+      const int c = 6 + k, type = sqlite3_column_type(st, c);
+      if (type == SQLITE_TEXT) {
         r->key[k].numeric = 0;
+        text[k] = 1;
         r->x[i * r->nkeys + k] = level_of(r, k, (const char *)sqlite3_column_text(st, c));
+        if (r->x[i * r->nkeys + k] < 0) rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
       } else {
+        number[k] |= type != SQLITE_NULL;
         r->x[i * r->nkeys + k] = col_double(st, c);
       }
+      if (text[k] && number[k] && !rc)
+        rc = hs_error_set(err, HS_EINVAL, "%s: key '%s' holds names and numbers (case %ld): not "
+                          "a results table hscara wrote", path, r->key[k].name, r->id[i]);
     }
     for (int m = 0; m < r->nmetrics; ++m) r->m[i * r->nmetrics + m] = col_double(st, 6 + r->nkeys + m);
     ++r->nrows;
+    if (rc) goto done;
   }
+  if (!rc && r->nrows < n)
+    rc = hs_error_set(err, HS_EINVAL, "%s: %ld cases counted, %ld read", path, n, r->nrows);
 done:
   sqlite3_finalize(st);
   sqlite3_close(db);
   if (rc) hs_results_free(r);
+  return rc;
+}
+
+int hs_results_case_params(const char *path, long id, hs_experiment_params *p, char *title,
+                           size_t n, hs_error *err) {
+  sqlite3 *db = NULL;
+  hs_db_schema sc;
+  int rc = hs_db_open_read(path, &db, &sc, err);
+  if (rc) return rc;
+  sqlite3_stmt *st = NULL;
+  char name[HS_STUDY_NAME_LEN] = "", keys[HS_STUDY_MAX_KEYS][HS_DB_NAME_MAX];
+  int nkeys = 0;
+  /* the base scenario, as the sweep read it */
+  if (sqlite3_prepare_v2(db, "SELECT scenario_text, name FROM study WHERE id = 1", -1, &st,
+                         NULL) != SQLITE_OK ||
+      step(db, st, path, "the study", &rc, err) != SQLITE_ROW) {
+    if (!rc) rc = hs_error_set(err, HS_EINVAL, "%s: the study table has no row", path);
+    goto done;
+  }
+  copy_text(st, 1, name, sizeof name);
+  one_line(name);
+  char where[1100];
+  snprintf(where, sizeof where, "%s: the base scenario", path);
+  hs_experiment_params_default(p);
+  const char *text = (const char *)sqlite3_column_text(st, 0);
+  if ((rc = hs_scenario_read_string(text ? text : "", where, p, err))) goto done;
+  sqlite3_finalize(st);
+  if (sqlite3_prepare_v2(db, "SELECT name FROM keys ORDER BY idx", -1, &st, NULL) != SQLITE_OK) {
+    rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+    goto done;
+  }
+  while (nkeys < sc.nkeys && step(db, st, path, "the keys", &rc, err) == SQLITE_ROW)
+    copy_text(st, 0, keys[nkeys++], sizeof keys[0]);
+  sqlite3_finalize(st);
+  st = NULL;
+  if (rc) goto done;
+  /* the case's values, by the columns the schema check found */
+  char sql[32768] = "SELECT status", col[2 * HS_DB_NAME_MAX + 4];
+  for (int k = 0; k < nkeys; ++k) {
+    hs_sql_quoted(keys[k], col, sizeof col);
+    strncat(sql, ", ", sizeof sql - strlen(sql) - 1);
+    strncat(sql, col, sizeof sql - strlen(sql) - 1);
+  }
+  strncat(sql, " FROM cases WHERE id = ?1", sizeof sql - strlen(sql) - 1);
+  if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK) {
+    rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+    goto done;
+  }
+  sqlite3_bind_int64(st, 1, id);
+  if (step(db, st, path, "the case", &rc, err) != SQLITE_ROW) {
+    if (!rc) rc = hs_error_set(err, HS_EINVAL, "%s: no case %ld stored", path, id);
+    goto done;
+  }
+  size_t used = title ? (size_t)snprintf(title, n, "study %s, case %ld:", name, id) : 0;
+  for (int k = 0; k < nkeys; ++k) {
+    const int c = 1 + k, type = sqlite3_column_type(st, c);
+    snprintf(where, sizeof where, "%s: case %ld", path, id);
+    hs_study_target t;
+    if (type == SQLITE_NULL) {
+      rc = hs_error_set(err, HS_EINVAL, "%s: key %s has no value", where, keys[k]);
+    } else if ((rc = hs_study_target_find(keys[k], &t, err)) == HS_OK) {
+      const char *value = type == SQLITE_TEXT ? (const char *)sqlite3_column_text(st, c) : NULL;
+      rc = hs_study_target_apply(&t, keys[k], p, sqlite3_column_double(st, c), value, where, err);
+    }
+    if (rc) goto done;
+    if (title && used < n) {
+      char v[64];
+      if (type == SQLITE_TEXT) copy_text(st, c, v, sizeof v);
+      else v[hs_format_double(sqlite3_column_double(st, c), v)] = '\0';
+      used += (size_t)snprintf(title + used, n - used, "%s %s = %s", k ? "," : "", keys[k],
+                               one_line(v));
+    }
+  }
+done:
+  sqlite3_finalize(st);
+  sqlite3_close(db);
   return rc;
 }
 
@@ -255,40 +393,37 @@ static void csv_value(FILE *f, double v) {
   else fprintf(f, "%.17g", v);
 }
 
-/* A CSV field: quoted when it holds a comma, a quote or a line break. */
-static void csv_text(FILE *f, const char *s) {
-  if (!s) return;
-  if (!strpbrk(s, ",\"\n\r")) {
-    fputs(s, f);
-    return;
-  }
-  fputc('"', f);
-  for (; *s; ++s) {
-    if (*s == '"') fputc('"', f);
-    fputc(*s, f);
-  }
-  fputc('"', f);
-}
-
 int hs_results_write_csv(FILE *f, const hs_results *r) {
-  fprintf(f, "# hscara-results 1\n# version: %s\n# study: %s\n# kind: %s\n# started_utc: %s\n",
-          r->version, r->name, r->kind, r->created);
+  /* every text from the database on one line (a study's name may hold a newline) */
+  static const char *const head[] = {"version", "study", "kind", "started_utc"};
+  const char *const value[] = {r->version, r->name, r->kind, r->created};
+  fputs("# hscara-results 1\n", f);
+  for (int k = 0; k < 4; ++k) {
+    fprintf(f, "# %s: ", head[k]);
+    hs_fput_line(f, value[k]);
+    fputc('\n', f);
+  }
   fprintf(f, "# units: id=- status=- message=- wall_time_s=s objective=- feasible=-");
-  for (int k = 0; k < r->nkeys; ++k) fprintf(f, " %s=%s", r->key[k].name, r->key[k].unit);
-  for (int m = 0; m < r->nmetrics; ++m) {
-    fprintf(f, " %s=", r->metric[m].name);
-    for (const char *c = r->metric[m].unit; *c; ++c) fputc(*c == ' ' ? '_' : *c, f);
+  for (int k = 0; k < r->nkeys + r->nmetrics; ++k) {
+    const hs_results_column *c = k < r->nkeys ? &r->key[k] : &r->metric[k - r->nkeys];
+    fputc(' ', f);
+    hs_fput_line(f, c->name);
+    fputc('=', f);
+    for (const char *u = c->unit; *u; ++u) {
+      char ch;
+      hs_line_copy(&ch, u, 1);
+      fputc(ch == ' ' ? '_' : ch, f);
+    }
   }
   fprintf(f, "\nid,status,message,wall_time_s,objective,feasible");
-  for (int k = 0; k < r->nkeys; ++k) {
+  for (int k = 0; k < r->nkeys + r->nmetrics; ++k) {
     fputc(',', f);
-    csv_text(f, r->key[k].name);
+    hs_fput_csv_field(f, k < r->nkeys ? r->key[k].name : r->metric[k - r->nkeys].name);
   }
-  for (int m = 0; m < r->nmetrics; ++m) fprintf(f, ",%s", r->metric[m].name);
   fputc('\n', f);
   for (long i = 0; i < r->nrows; ++i) {
     fprintf(f, "%ld,%s,", r->id[i], hs_case_status_name(r->status[i]));
-    csv_text(f, r->message[i]);
+    hs_fput_csv_field(f, r->message[i]);
     fputc(',', f);
     csv_value(f, r->wall[i]);
     fputc(',', f);
@@ -298,7 +433,7 @@ int hs_results_write_csv(FILE *f, const hs_results *r) {
     for (int k = 0; k < r->nkeys; ++k) {
       fputc(',', f);
       double v = r->x[i * r->nkeys + k];
-      if (!r->key[k].numeric && v >= 0 && v < r->nlevels[k]) csv_text(f, r->levels[k][(int)v]);
+      if (!r->key[k].numeric && v >= 0 && v < r->nlevels[k]) hs_fput_csv_field(f, r->levels[k][(int)v]);
       else csv_value(f, v);
     }
     for (int m = 0; m < r->nmetrics; ++m) {
