@@ -4,7 +4,7 @@
 set -euo pipefail
 pkgs=(build-essential cmake pkg-config
       libcmocka-dev libyaml-dev libsundials-dev
-      libplplot-dev plplot-driver-cairo libmatio-dev
+      libplplot-dev plplot-driver-cairo libmatio-dev zlib1g-dev
       liblapack-dev liblapacke-dev
       libsuitesparse-dev
       clang libclang-rt-dev

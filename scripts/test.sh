@@ -39,7 +39,7 @@ if command -v clang >/dev/null 2>&1 &&
      clang -x c -fsanitize=fuzzer -o /dev/null - >/dev/null 2>&1; then
   cmake -S "$here" -B "$here/build-fuzz" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=RelWithDebInfo \
         -DHSCARA_SANITIZE=ON -DHSCARA_FUZZ=ON -DHSCARA_WERROR=ON >/dev/null
-  cmake --build "$here/build-fuzz" -j"$jobs" --target fuzz_scenario fuzz_set fuzz_study hscara
+  cmake --build "$here/build-fuzz" -j"$jobs" --target fuzz_scenario fuzz_set fuzz_study fuzz_record fuzz_resultsdb hscara
   (cd "$here/build-fuzz" && ctest -L fuzz --output-on-failure -j"$jobs")
 else
   echo "fuzzing skipped: clang with libFuzzer not found (scripts/setup.sh installs clang and libclang-rt-dev)"

@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "hscara/io.h"
+#include "mat5.h"
 #include "outfile.h"
 
 enum { MAX_CHARS = 8 }; /* scenario + the provenance rows */
@@ -77,45 +78,13 @@ done:
   return rc;
 }
 
-/* ---- verification: the file parsed as MAT 5 (MathWorks, "MAT-File Format", ch. 1) and
- * compared with what was meant, element by element, byte for byte ----
- * A data element is an 8-byte tag (type, byte count) and its data padded to 8 bytes, or
- * a "small" element (count <= 4 in the tag's upper half, data in its second word). A
- * variable is a miMATRIX element holding array flags, dimensions, name and data; a
- * struct holds its field-name length, the names and one miMATRIX per field. */
-enum { MI_INT8 = 1, MI_UINT8 = 2, MI_INT32 = 5, MI_UINT32 = 6, MI_DOUBLE = 9, MI_MATRIX = 14,
-       MI_UTF8 = 16 };
-enum { MX_STRUCT = 2, MX_CHAR = 4, MX_DOUBLE = 6 };
+/* ---- verification: the file parsed as MAT 5 (mat5.h) and compared with what was meant,
+ * element by element, byte for byte ---- */
+typedef hs_mat5_cursor cursor;
 
-typedef struct cursor {
-  const unsigned char *b;
-  size_t pos, end;
-} cursor;
-
-static uint32_t le32(const unsigned char *b) {
-  return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
-}
-
-/* The next element of c: its type, data and byte count; c moves past it. -1 if it does
- * not fit inside c. */
-static int next_elem(cursor *c, uint32_t *type, const unsigned char **data, uint32_t *n) {
-  if (c->end - c->pos < 8) return -1;
-  const uint32_t w0 = le32(c->b + c->pos), w1 = le32(c->b + c->pos + 4);
-  if (w0 >> 16) { /* small element */
-    *type = w0 & 0xffffu;
-    *n = w0 >> 16;
-    if (*n > 4) return -1;
-    *data = c->b + c->pos + 4;
-    c->pos += 8;
-    return 0;
-  }
-  *type = w0;
-  *n = w1;
-  const size_t padded = ((size_t)w1 + 7u) & ~(size_t)7u;
-  if (c->end - c->pos - 8 < padded) return -1;
-  *data = c->b + c->pos + 8;
-  c->pos += 8 + padded;
-  return 0;
+static uint32_t le32(const unsigned char *b) { /* the file written is little-endian */
+  const hs_mat5_cursor le = {NULL, 0, 0, 0};
+  return hs_mat5_u32(&le, b);
 }
 
 /* Enters the next miMATRIX of c and checks its flags, dimensions and name; *inner is its
@@ -124,14 +93,14 @@ static int open_matrix(cursor *c, cursor *inner, int cls, uint32_t rows, uint32_
                        const char *name) {
   uint32_t type, n;
   const unsigned char *d;
-  if (next_elem(c, &type, &d, &n) || type != MI_MATRIX) return -1;
-  *inner = (cursor){c->b, (size_t)(d - c->b), (size_t)(d - c->b) + n};
-  if (next_elem(inner, &type, &d, &n) || type != MI_UINT32 || n != 8 || (int)(d[0] & 0xffu) != cls)
+  if (hs_mat5_next(c, &type, &d, &n) || type != MI_MATRIX) return -1;
+  *inner = (cursor){c->b, (size_t)(d - c->b), (size_t)(d - c->b) + n, 0};
+  if (hs_mat5_next(inner, &type, &d, &n) || type != MI_UINT32 || n != 8 || (int)(d[0] & 0xffu) != cls)
     return -1;
-  if (next_elem(inner, &type, &d, &n) || type != MI_INT32 || n != 8 || le32(d) != rows ||
+  if (hs_mat5_next(inner, &type, &d, &n) || type != MI_INT32 || n != 8 || le32(d) != rows ||
       le32(d + 4) != cols)
     return -1;
-  if (next_elem(inner, &type, &d, &n) || type != MI_INT8 || n != strlen(name) ||
+  if (hs_mat5_next(inner, &type, &d, &n) || type != MI_INT8 || n != strlen(name) ||
       memcmp(d, name, n) != 0)
     return -1;
   return 0;
@@ -144,7 +113,7 @@ static int check_char(cursor *c, const char *name, const char *text) {
   if (in.pos == in.end) return len == 0 ? 0 : -1; /* an empty text may have no data */
   uint32_t type, n;
   const unsigned char *d;
-  if (next_elem(&in, &type, &d, &n) || (type != MI_UTF8 && type != MI_UINT8) || n != len ||
+  if (hs_mat5_next(&in, &type, &d, &n) || (type != MI_UTF8 && type != MI_UINT8) || n != len ||
       memcmp(d, text, len) != 0)
     return -1;
   return in.pos == in.end ? 0 : -1;
@@ -157,7 +126,7 @@ static int check_column(cursor *c, const hs_table *t, int j) {
   if (open_matrix(c, &in, MX_DOUBLE, (uint32_t)t->nrows, 1, name)) return -1;
   uint32_t type, n;
   const unsigned char *d;
-  if (next_elem(&in, &type, &d, &n) || type != MI_DOUBLE || n != 8u * (uint32_t)t->nrows)
+  if (hs_mat5_next(&in, &type, &d, &n) || type != MI_DOUBLE || n != 8u * (uint32_t)t->nrows)
     return -1;
   for (long i = 0; i < t->nrows; ++i) { /* the file is little-endian, like this machine */
     double v = table_value(t, i, j);
@@ -171,9 +140,9 @@ static int check_struct(cursor *c, const char *name, const hs_table *t, int whic
   if (open_matrix(c, &in, MX_STRUCT, 1, 1, name)) return -1;
   uint32_t type, n, len;
   const unsigned char *d;
-  if (next_elem(&in, &type, &d, &n) || type != MI_INT32 || n != 4) return -1;
+  if (hs_mat5_next(&in, &type, &d, &n) || type != MI_INT32 || n != 4) return -1;
   len = le32(d);
-  if (len == 0 || next_elem(&in, &type, &d, &n) || type != MI_INT8 ||
+  if (len == 0 || hs_mat5_next(&in, &type, &d, &n) || type != MI_INT8 ||
       n != len * (uint32_t)t->ncols)
     return -1;
   for (int j = 0; j < t->ncols; ++j) {
@@ -203,7 +172,7 @@ static const char *verify(const char *path, const hs_table *t, const char_var *c
     bad = "cannot be read back";
   close(fd);
   if (bad) return bad;
-  cursor c = {map, 128, (size_t)st.st_size};
+  cursor c = {map, 128, (size_t)st.st_size, 0};
   const unsigned char *h = c.b;
   if (h[124] != 0x00 || h[125] != 0x01 || h[126] != 'I' || h[127] != 'M')
     bad = "has no MAT 5 header";

@@ -6,10 +6,9 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <stdint.h>
 #include <string.h>
-#include <sys/stat.h>
 
+#include "io/mat5.h"
 #include "io/matio_lazy.h"
 
 char *hs_report_strdup(const char *s) {
@@ -344,73 +343,6 @@ done:
 
 /* ------------------------------------------------------------------ MAT */
 
-/* Deflate expands by at most 1032:1 (zlib's limit): a variable of a MAT file of n bytes
- * holds no more than 1032 n bytes of data, whatever its dimensions declare. */
-#define MAT_MAX_EXPANSION 1032.0
-
-/* A MAT 5 file is a 128-byte header and a sequence of variables, each a data element: an
- * 8-byte tag (type miMATRIX 14 or miCOMPRESSED 15, byte count) and that many bytes
- * (MathWorks, "MAT-File Format"). The elements must tile the file exactly: a file cut
- * short (an interrupted copy, a full disk) ends inside one, which matio takes for the
- * end of the file, silently dropping the variables after it. Other MAT versions (4,
- * 7.3 = HDF5) are left to matio. *size: the file's size in bytes. */
-static int mat5_check_elements(const char *path, double *size, hs_error *err) {
-  FILE *f = fopen(path, "rb");
-  if (!f) return hs_error_set(err, HS_EIO, "%s: cannot open: %s", path, strerror(errno));
-  struct stat st;
-  unsigned char h[128];
-  int rc = HS_OK;
-  if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode)) {
-    rc = hs_error_set(err, HS_EIO, "%s: not a regular file", path);
-  } else if (st.st_size >= 128 && fread(h, 1, 128, f) == 128) {
-    const int le = h[126] == 'I' && h[127] == 'M', be = h[126] == 'M' && h[127] == 'I';
-    const unsigned version = le ? h[124] | (unsigned)h[125] << 8 : (unsigned)h[124] << 8 | h[125];
-    /* hscara's writer names the number of variables in the header's text */
-    static const char tag[] = "hscara simulation record, ";
-    long expect = -1, count = 0;
-    if (memcmp(h, tag, sizeof tag - 1) == 0) {
-      char text[117];
-      memcpy(text, h, 116);
-      text[116] = '\0';
-      char *end;
-      long v = strtol(text + sizeof tag - 1, &end, 10);
-      if (end > text + sizeof tag - 1 && strncmp(end, " variables", 10) == 0 && v > 0) expect = v;
-    }
-    for (long long pos = 128; (le || be) && version == 0x0100 && pos < st.st_size; ++count) {
-      unsigned char t[8];
-      if (st.st_size - pos < 8 || fseek(f, (long)pos, SEEK_SET) != 0 || fread(t, 1, 8, f) != 8) {
-        rc = hs_error_set(err, HS_EPARSE, "%s: truncated: %lld bytes after the last variable "
-                          "(byte %lld), too few for a variable", path, st.st_size - pos, pos);
-        break;
-      }
-      uint32_t w[2];
-      for (int k = 0; k < 2; ++k) {
-        const unsigned char *b = t + 4 * k;
-        w[k] = le ? (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24
-                  : (uint32_t)b[3] | (uint32_t)b[2] << 8 | (uint32_t)b[1] << 16 | (uint32_t)b[0] << 24;
-      }
-      if (w[0] != 14 && w[0] != 15) {
-        rc = hs_error_set(err, HS_EPARSE, "%s: byte %lld: not a MAT variable (data type %u; "
-                          "expected 14 or 15)", path, pos, (unsigned)w[0]);
-        break;
-      }
-      if (w[1] > st.st_size - pos - 8) {
-        rc = hs_error_set(err, HS_EPARSE, "%s: truncated: the variable at byte %lld declares "
-                          "%u bytes, the file ends %lld bytes after its tag", path, pos,
-                          (unsigned)w[1], st.st_size - pos - 8);
-        break;
-      }
-      pos += 8 + (long long)w[1];
-    }
-    if (!rc && expect >= 0 && count != expect)
-      rc = hs_error_set(err, HS_EPARSE, "%s: truncated: %ld variables of the %ld its header "
-                        "names", path, count, expect);
-  }
-  *size = (double)st.st_size;
-  fclose(f);
-  return rc;
-}
-
 /* A char variable as a C string into *out (1-byte or 2-byte storage; non-ASCII becomes
  * '?'); *out NULL if v is absent or not text. An error (naming what) when its dimensions
  * declare more characters than it holds. */
@@ -440,7 +372,7 @@ static int mat_string(const matvar_t *v, const char *path, const char *what, cha
 }
 
 /* The column list (names and length) from the variables' headers: every real double
- * vector. */
+ * vector, all of them holding no more than max_values values together. */
 static int mat_columns(mat_t *mat, const char *path, double max_values, hs_recfile *r,
                        hs_error *err) {
   int rc = HS_OK, cap = 0;
@@ -453,9 +385,9 @@ static int mat_columns(mat_t *mat, const char *path, double max_values, hs_recfi
     if (!is_col) {
     } else if (!info->name || !info->name[0]) {
       rc = hs_error_set(err, HS_EPARSE, "%s: column %d has no name", path, r->ncols + 1);
-    } else if (len > max_values) {
-      rc = hs_error_set(err, HS_EPARSE, "%s: column '%s' declares %.0f rows, more than the "
-                        "file can hold", path, info->name, len);
+    } else if (len * (r->ncols + 1) > max_values) {
+      rc = hs_error_set(err, HS_EPARSE, "%s: column '%s': the columns declare %.0f values, more "
+                        "than the file can hold", path, info->name, len * (r->ncols + 1));
     } else if (r->nrows >= 0 && (long)len != r->nrows) {
       rc = hs_error_set(err, HS_EPARSE, "%s: column '%s' has %.0f rows, the others %ld", path,
                         info->name, len, r->nrows);
@@ -513,11 +445,11 @@ static int mat_units(mat_t *mat, const char *path, hs_recfile *r, hs_error *err)
 static int read_mat(const char *path, hs_recfile *r, hs_error *err) {
   if (!hs_matio_load(err)) return HS_EIO;
   double size = 0;
-  int rc = mat5_check_elements(path, &size, err);
+  int rc = hs_mat5_check_file(path, &size, err);
   if (rc) return rc;
   mat_t *mat = Mat_Open(path, MAT_ACC_RDONLY);
   if (!mat) return hs_error_set(err, HS_EIO, "%s: cannot open as a MAT file", path);
-  rc = mat_columns(mat, path, size * MAT_MAX_EXPANSION / sizeof(double), r, err);
+  rc = mat_columns(mat, path, size * HS_MAT_MAX_EXPANSION / sizeof(double), r, err);
   if (!rc) {
     r->data = malloc(sizeof(double) * (size_t)(r->nrows > 0 ? r->nrows : 1) * (size_t)r->ncols);
     if (!r->data) rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);

@@ -53,6 +53,13 @@ static inline const double *hs_recfile_column(const hs_recfile *r, int j) {
   return r->data + (long)j * r->nrows;
 }
 
+/* The structure of a MAT 5 file checked before libmatio reads it (mat_check.c): every
+ * element inside the one that holds it, every array's dimensions within its data, the
+ * variables tiling the file (and as many as hscara's header names). HS_OK for a MAT 4
+ * or 7.3 file (libmatio's to read), or for one too short for a header. *size: the
+ * file's size in bytes. */
+int hs_mat5_check_file(const char *path, double *size, hs_error *err);
+
 /* strdup for C11 (NULL on allocation failure or NULL input). */
 char *hs_report_strdup(const char *s);
 

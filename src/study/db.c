@@ -206,6 +206,23 @@ int hs_db_schema_check(sqlite3 *db, const char *path, hs_db_schema *sc, hs_error
     sc->empty = 1;
     return HS_OK;
   }
+  /* a damaged file (a torn copy, flipped bits) is refused before its tables are read:
+   * SQLite may read such a b-tree differently from one connection to the next */
+  sqlite3_stmt *qc = NULL;
+  char check[160] = "";
+  rc = sqlite3_prepare_v2(db, "PRAGMA quick_check(1)", -1, &qc, NULL);
+  if (rc == SQLITE_OK && (rc = sqlite3_step(qc)) == SQLITE_ROW) {
+    const char *t = (const char *)sqlite3_column_text(qc, 0);
+    snprintf(check, sizeof check, "%s", t ? t : "");
+    rc = SQLITE_OK;
+  }
+  if (rc != SQLITE_OK) snprintf(check, sizeof check, "%s", sqlite3_errmsg(db));
+  sqlite3_finalize(qc);
+  if (strcmp(check, "ok") != 0) {
+    for (char *c = check; *c; ++c) *c = *c == '\n' ? ' ' : *c;
+    return hs_error_set(err, HS_EINVAL, "%s: a damaged SQLite file (its own check says: %s)",
+                        path, check);
+  }
   static const char *const study_cols[] = {"id", "format", "name", "kind", "study_text",
                                            "scenario_text", "hscara_version", "created_utc",
                                            "ncases", "objective"};

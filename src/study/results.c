@@ -75,13 +75,35 @@ static int step(sqlite3 *db, sqlite3_stmt *st, const char *path, const char *wha
   return s;
 }
 
+/* Prepares "head, "name1", ... tail": the columns by name, each one the schema check
+ * found in the table (quoted: a name is never an SQL string, with double-quoted strings
+ * off as well). */
+static int select_columns(sqlite3 *db, const char *head, const char *const *names, int n,
+                          const char *tail, sqlite3_stmt **st, const char *path, hs_error *err) {
+  char sql[32768], col[2 * HS_DB_NAME_MAX + 4];
+  snprintf(sql, sizeof sql, "%s", head);
+  for (int k = 0; k < n; ++k) {
+    if (!hs_sql_quoted(names[k], col, sizeof col))
+      return hs_error_set(err, HS_EINVAL, "%s: a column name too long", path);
+    strncat(sql, ", ", sizeof sql - strlen(sql) - 1);
+    strncat(sql, col, sizeof sql - strlen(sql) - 1);
+  }
+  strncat(sql, tail, sizeof sql - strlen(sql) - 1);
+  if (sqlite3_prepare_v2(db, sql, -1, st, NULL) != SQLITE_OK)
+    return hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+  return HS_OK;
+}
+
 int hs_results_load(const char *path, hs_results *r, hs_error *err) {
   memset(r, 0, sizeof *r);
   snprintf(r->path, sizeof r->path, "%s", path);
   sqlite3 *db = NULL;
   hs_db_schema sc;
   int rc = hs_db_open_read(path, &db, &sc, err);
-  if (rc) return rc;
+  if (rc) {
+    hs_results_free(r);
+    return rc;
+  }
   sqlite3_stmt *st = NULL;
   if (sqlite3_prepare_v2(db, sc.has_objective
                                  ? "SELECT name, kind, hscara_version, created_utc, study_text, "
@@ -158,24 +180,13 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
     rc = hs_error_set(err, HS_ENOMEM, "%s: out of memory", path);
     goto done;
   }
-  /* the columns by name, each one the schema check found in the table (quoted: a name
-   * is never an SQL string, with double-quoted strings off as well) */
-  char sql[32768] = "SELECT id, status, message, wall_time_s, objective, feasible";
-  char col[2 * HS_DB_NAME_MAX + 4];
-  for (int k = 0; k < r->nkeys + r->nmetrics; ++k) {
-    if (!hs_sql_quoted(k < r->nkeys ? r->key[k].name : r->metric[k - r->nkeys].name, col,
-                       sizeof col)) {
-      rc = hs_error_set(err, HS_EINVAL, "%s: a column name too long", path);
-      goto done;
-    }
-    strncat(sql, ", ", sizeof sql - strlen(sql) - 1);
-    strncat(sql, col, sizeof sql - strlen(sql) - 1);
-  }
-  strncat(sql, " FROM cases ORDER BY id", sizeof sql - strlen(sql) - 1);
-  if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK) {
-    rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+  const char *names[HS_STUDY_MAX_KEYS + HS_STUDY_MAX_METRICS];
+  for (int k = 0; k < r->nkeys + r->nmetrics; ++k)
+    names[k] = k < r->nkeys ? r->key[k].name : r->metric[k - r->nkeys].name;
+  if ((rc = select_columns(db, "SELECT id, status, message, wall_time_s, objective, feasible",
+                           names, r->nkeys + r->nmetrics, " FROM cases ORDER BY id", &st, path,
+                           err)))
     goto done;
-  }
   one_line(r->name);
   one_line(r->kind);
   one_line(r->version);
@@ -264,17 +275,11 @@ int hs_results_case_params(const char *path, long id, hs_experiment_params *p, c
   st = NULL;
   if (rc) goto done;
   /* the case's values, by the columns the schema check found */
-  char sql[32768] = "SELECT status", col[2 * HS_DB_NAME_MAX + 4];
-  for (int k = 0; k < nkeys; ++k) {
-    hs_sql_quoted(keys[k], col, sizeof col);
-    strncat(sql, ", ", sizeof sql - strlen(sql) - 1);
-    strncat(sql, col, sizeof sql - strlen(sql) - 1);
-  }
-  strncat(sql, " FROM cases WHERE id = ?1", sizeof sql - strlen(sql) - 1);
-  if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK) {
-    rc = hs_error_set(err, HS_EINVAL, "%s: %s", path, sqlite3_errmsg(db));
+  const char *names[HS_STUDY_MAX_KEYS];
+  for (int k = 0; k < nkeys; ++k) names[k] = keys[k];
+  if ((rc = select_columns(db, "SELECT status", names, nkeys, " FROM cases WHERE id = ?1", &st,
+                           path, err)))
     goto done;
-  }
   sqlite3_bind_int64(st, 1, id);
   if (step(db, st, path, "the case", &rc, err) != SQLITE_ROW) {
     if (!rc) rc = hs_error_set(err, HS_EINVAL, "%s: no case %ld stored", path, id);

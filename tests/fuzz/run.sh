@@ -7,7 +7,9 @@
 # of relative paths: HSCARA_FUZZ_DIR). Fails on a crash, a leak, undefined
 # behaviour (the fuzz build has -fno-sanitize-recover), a timeout of one input or too
 # much memory. A ctest test of the fuzz build (HSCARA_FUZZ=ON, see CMakeLists.txt).
-#   usage: run.sh FUZZER scenario|set|study HSCARA RUNS
+# KIND record and resultsdb take only their committed seeds (a record or database that
+# hscara writes holds the whole scenario, too long for -max_len).
+#   usage: run.sh FUZZER scenario|set|study|record|resultsdb HSCARA RUNS
 set -euo pipefail
 fuzzer="$1" kind="$2" hscara="$3" runs="$4"
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -44,6 +46,7 @@ echo "fuzz_$kind: $(ls "$work/seeds" | wc -l) seeds, $runs runs"
 # -seed and -runs fix the run; -timeout: one input longer than 10 s is a hang; the
 # sanitizers' options make a leak or undefined behaviour fatal
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1"
+export TMPDIR="$work" # the record and database targets write each input to a file there
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 "$fuzzer" -seed=1 -runs="$runs" -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
   -print_final_stats=1 -artifact_prefix="$work/" "$work/corpus" "$work/seeds" \
