@@ -5,6 +5,7 @@
  *     its dimensions flipped);
  *   - a MAT record cut short inside a variable, and one cut exactly at a variable's end
  *     (the columns after it, or the provenance, would silently be missing);
+ *   - a MAT variable whose dimensions element declares 2 GB (libmatio allocated that);
  *   - CSV values 1e309 (infinite once read), nan, inf, and a time column that does not
  *     increase, each named by line and character column;
  *   - the intact records still read.
@@ -146,6 +147,28 @@ static void test_mat_truncated(void **state) {
   }
 }
 
+/* A dimensions element declaring 2 GB inside the second variable (found by fuzzing:
+ * libmatio allocated what it declared before reading it). */
+static void test_mat_dimensions_beyond_the_variable(void **state) {
+  (void)state;
+  size_t off[64];
+  assert_true(mat_variables(g_mat, g_mat_len, off, 64) > 2);
+  const size_t tag = off[1] + 8 + 16; /* after the variable's tag and its array flags */
+  assert_int_equal(le32(g_mat + tag), 5);
+  assert_int_equal(le32(g_mat + tag + 4), 8);
+  unsigned char *bad = malloc(g_mat_len);
+  assert_non_null(bad);
+  memcpy(bad, g_mat, g_mat_len);
+  const uint32_t huge = 0x74000008u;
+  memcpy(bad + tag + 4, &huge, 4); /* little-endian, as the file */
+  write_bytes("dims.mat", bad, g_mat_len);
+  free(bad);
+  char frag[160];
+  snprintf(frag, sizeof frag, "dims.mat: ?: no dimensions (a damaged file, the variable at byte "
+           "%zu)", off[1]);
+  expect_refused("dims.mat", frag);
+}
+
 /* r.csv with the field `col` (0-based) of data row `row` (0-based) replaced by value, into
  * name; the line and character column of that field into *line, *ccol. */
 static void csv_with(const char *name, long row, int col, const char *value, long *line,
@@ -211,6 +234,7 @@ int main(void) {
       cmocka_unit_test(test_intact_records_read),
       cmocka_unit_test(test_mat_unit_size_flipped),
       cmocka_unit_test(test_mat_truncated),
+      cmocka_unit_test(test_mat_dimensions_beyond_the_variable),
       cmocka_unit_test(test_csv_values_finite),
       cmocka_unit_test(test_csv_time_increases),
   };

@@ -14,7 +14,8 @@
  *   - a second sweep on a database that a sweep is writing exits 2 naming the writer's
  *     pid; once the writer is killed (SIGKILL) the same sweep resumes and completes;
  *   - `results DB --case N --scenario` prints the case's complete scenario, which
- *     `hscara run` reruns to the stored metrics, bit for bit. */
+ *     `hscara run` reruns to the stored metrics, bit for bit;
+ *   - a damaged SQLite file (a b-tree cell outside its page) is refused as such. */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <signal.h>
@@ -425,6 +426,23 @@ static void test_case_scenario_reruns(void **state) {
   hs_test_expect_stderr(g_dir, "--case N goes with --scenario");
 }
 
+/* A b-tree cell pointing outside its page (found by fuzzing: SQLite read that file's
+ * cases differently from one connection to the next): refused as damaged. */
+static void test_damaged_file_refused(void **state) {
+  (void)state;
+  const char *src = getenv("HSCARA_SRC");
+  assert_non_null(src);
+  assert_int_equal(hs_test_sh(g_dir, "cp '%s/tests/fuzz/seeds/resultsdb/"
+                                     "found_damaged_btree_reads_differently.db' damaged.db", src), 0);
+  static const char *const cmds[] = {"results %s", "report %s -o page -q", "plot %s -o figs -q"};
+  for (int c = 0; c < 3; ++c) {
+    assert_int_equal(tool(cmds[c], "damaged.db"), 2);
+    hs_test_expect_stderr(g_dir, "damaged.db: a damaged SQLite file (its own check says: *** in "
+                                 "database main *** On tree page 7 cell 4: Offset 65535 out of "
+                                 "range");
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_new_database_is_stamped),
@@ -435,6 +453,7 @@ int main(void) {
       cmocka_unit_test(test_study_name_on_one_line),
       cmocka_unit_test(test_second_sweep_refused),
       cmocka_unit_test(test_case_scenario_reruns),
+      cmocka_unit_test(test_damaged_file_refused),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }
