@@ -47,6 +47,8 @@ static void mat_name(const unsigned char *b, size_t off, char *name, size_t n) {
 static int setup(void **state) {
   (void)state;
   if (hs_test_scratch_make(g_dir, sizeof g_dir, "rechostile")) return -1;
+  /* the tool draws with PLplot: its caches under LeakSanitizer are not ours */
+  if (hs_test_lsan_for_children(g_dir)) return -1;
   /* 0.01 s of the rig at its 0.1 ms output interval: 101 rows */
   if (hs_test_sh(g_dir, "'%s' run rig-p2 --set solver.duration_s=0.01 -o r.mat -q && "
                         "'%s' run rig-p2 --set solver.duration_s=0.01 -o r.csv -q",

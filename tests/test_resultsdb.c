@@ -104,6 +104,8 @@ static void copy(const char *from, const char *to) {
 static int setup(void **state) {
   (void)state;
   if (hs_test_scratch_make(g_dir, sizeof g_dir, "resultsdb")) return -1;
+  /* the tool draws with PLplot: its caches under LeakSanitizer are not ours */
+  if (hs_test_lsan_for_children(g_dir)) return -1;
   write_text("mixed.yaml", k_study);
   return tool("sweep mixed.yaml -o %s -q", "mixed.db") == 0 ? 0 : -1;
 }
