@@ -101,8 +101,22 @@ static int pragma_int(sqlite3 *db, const char *sql, int *v) {
   return rc;
 }
 
-/* The column names of a table in order (names[n] malloc'd, up to max), or -1 if db has
- * no table of that name (a view is not one). */
+/* The first column of st's rows as strings into names[*n] (malloc'd), up to max + 1 of
+ * them; st is finalized. 0, or -1 if a step fails. */
+static int collect_names(sqlite3_stmt *st, char **names, int max, int *n) {
+  int rc = SQLITE_DONE;
+  while (*n <= max && (rc = sqlite3_step(st)) == SQLITE_ROW) {
+    const char *c = (const char *)sqlite3_column_text(st, 0);
+    names[*n] = malloc(strlen(c ? c : "") + 1);
+    if (!names[*n]) break;
+    strcpy(names[(*n)++], c ? c : "");
+  }
+  sqlite3_finalize(st);
+  return rc == SQLITE_DONE || rc == SQLITE_ROW ? 0 : -1;
+}
+
+/* The column names of a table in order (names[n] malloc'd, up to max + 1: more than max
+ * is not hscara's), or -1 if db has no table of that name (a view is not one). */
 static int table_columns(sqlite3 *db, const char *table, char **names, int max, int *n) {
   sqlite3_stmt *st = NULL;
   *n = 0;
@@ -117,16 +131,7 @@ static int table_columns(sqlite3 *db, const char *table, char **names, int max, 
   if (sqlite3_prepare_v2(db, "SELECT name FROM pragma_table_info(?1)", -1, &st, NULL) != SQLITE_OK)
     return -1;
   sqlite3_bind_text(st, 1, table, -1, SQLITE_STATIC);
-  int rc;
-  while ((rc = sqlite3_step(st)) == SQLITE_ROW && *n < max) {
-    const char *c = (const char *)sqlite3_column_text(st, 0);
-    names[*n] = malloc(strlen(c ? c : "") + 1);
-    if (!names[*n]) break;
-    strcpy(names[(*n)++], c ? c : "");
-  }
-  if (rc == SQLITE_ROW) *n = max + 1; /* more than max: not hscara's */
-  sqlite3_finalize(st);
-  return rc == SQLITE_DONE || rc == SQLITE_ROW ? 0 : -1;
+  return collect_names(st, names, max, n);
 }
 
 /* The names of table's column `name` in order of idx (keys, metrics), up to max + 1. */
@@ -136,15 +141,7 @@ static int listed_names(sqlite3 *db, const char *table, char **names, int max, i
   snprintf(sql, sizeof sql, "SELECT name FROM %s ORDER BY idx", table);
   *n = 0;
   if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK) return -1;
-  int rc;
-  while (*n <= max && (rc = sqlite3_step(st)) == SQLITE_ROW) {
-    const char *c = (const char *)sqlite3_column_text(st, 0);
-    names[*n] = malloc(strlen(c ? c : "") + 1);
-    if (!names[*n]) break;
-    strcpy(names[(*n)++], c ? c : "");
-  }
-  sqlite3_finalize(st);
-  return 0;
+  return collect_names(st, names, max, n);
 }
 
 static void free_names(char **names, int n) {
