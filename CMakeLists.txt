@@ -151,7 +151,8 @@ endif()
 # --- sources ---------------------------------------------------------------------------
 # core: physics, sensing, control, trajectories, integration, linearisation. No I/O.
 file(GLOB HS_CORE_SRC CONFIGURE_DEPENDS
-     src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/sim/*.c)
+     src/util/*.c src/plant/*.c src/sense/*.c src/control/*.c src/traj/*.c src/loop/*.c
+     src/sim/*.c)
 # io: scenario files, writers, figures. Depends on core, never the reverse.
 file(GLOB HS_IO_SRC CONFIGURE_DEPENDS src/io/*.c src/study/*.c)
 file(GLOB HS_PUBLIC_HEADERS CONFIGURE_DEPENDS include/hscara/*.h)
@@ -322,6 +323,9 @@ if(HSCARA_BUILD_TESTS)
   add_test(NAME library_umbrella_header COMMAND ${CMAKE_COMMAND}
            -DINCLUDE_DIR=${PROJECT_SOURCE_DIR}/include/hscara -P
            ${PROJECT_SOURCE_DIR}/tests/check_umbrella.cmake)
+  add_test(NAME library_layers
+           COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+           -P ${PROJECT_SOURCE_DIR}/tests/check_layers.cmake)
   if(HSCARA_BUILD_SHARED)
     add_test(NAME library_exports COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
              -DLIB=$<TARGET_FILE:hscara_shared> -DMAP=${HS_EXPORT_MAP}
@@ -415,11 +419,23 @@ target_link_libraries(hscara_report PUBLIC hscara_io hscara_core)
 pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 target_link_libraries(hscara_report PRIVATE PkgConfig::ZLIB)
 target_link_libraries(hscara PRIVATE hscara_report)
-foreach(t IN ITEMS test_report test_plot_cmd test_fmu test_cli)
+# The FMU archive is packed in memory with libzip (Debian libzip-dev; no zip program, no
+# shell). Optional: without it `hscara fmu` says why it cannot, and its tests skip.
+pkg_check_modules(LIBZIP IMPORTED_TARGET libzip)
+if(LIBZIP_FOUND)
+  set(HS_HAVE_LIBZIP 1)
+  target_link_libraries(hscara_report PRIVATE PkgConfig::LIBZIP)
+else()
+  set(HS_HAVE_LIBZIP 0)
+  message(STATUS "fmu: libzip not found: hscara fmu disabled (scripts/setup.sh installs "
+                 "libzip-dev)")
+endif()
+target_compile_definitions(hscara_report PRIVATE HS_HAVE_LIBZIP=${HS_HAVE_LIBZIP})
+foreach(t IN ITEMS test_report test_plot_cmd test_fmu test_cli test_outputs_special)
   if(TARGET ${t})
     target_link_libraries(${t} PRIVATE hscara_report)
     set_property(TEST ${t} APPEND PROPERTY ENVIRONMENT
-                 "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT}")
+                 "HSCARA_CHROMIUM=${HS_CHROMIUM};HSCARA_HAVE_UPLOT=${HS_HAVE_UPLOT};HSCARA_HAVE_LIBZIP=${HS_HAVE_LIBZIP}")
   endif()
 endforeach()
 
@@ -428,10 +444,11 @@ endforeach()
 # glibc (libc, libm): no SUNDIALS (CVODE is not used inside the FMU), no other library.
 # Only the fmi2* functions are exported (hidden visibility), so two FMUs, or an FMU in a
 # process that links hscara itself, never share a symbol.
-file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c
+file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c src/loop/*.c
      src/control/*.c src/traj/*.c)
 add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/modes.c src/sim/scenarios.c
-            src/io/param.c src/io/param_table.c src/fmu/variables.c src/fmu/fmu.c)
+            src/io/param.c src/io/param_table.c src/study/keys.c src/fmu/variables.c
+            src/fmu/fmu.c)
 set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_CODE ON
                       C_VISIBILITY_PRESET hidden)
 target_include_directories(hscara_plant PRIVATE ${PROJECT_SOURCE_DIR}/include
@@ -500,6 +517,12 @@ if(TARGET test_output)
   add_dependencies(test_output hs_fault hscara)
   set_property(TEST test_output APPEND PROPERTY ENVIRONMENT
                "HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
+  # FIFOs, devices, links, signals and full disks as destinations (docs/io.md)
+  if(TARGET test_outputs_special)
+    add_dependencies(test_outputs_special hs_fault hscara)
+    set_property(TEST test_outputs_special APPEND PROPERTY ENVIRONMENT
+                 "HSCARA_FAULT_SHIM=$<TARGET_FILE:hs_fault>")
+  endif()
 endif()
 # test_cli also tests the option parser itself.
 if(TARGET test_cli)

@@ -12,6 +12,7 @@
  *     --plot writes PNG figures with their CSV. */
 #define _POSIX_C_SOURCE 200809L
 #include <dirent.h>
+#include <math.h>
 #include <signal.h>
 #include <sqlite3.h>
 #include <stdarg.h>
@@ -23,6 +24,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "hscara/results.h"
+#include "hscara/sweep.h"
 #include "testutil.h"
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -413,6 +416,279 @@ static void test_records_csv_and_plots(void **state) {
   assert_int_equal(data, 6);
 }
 
+/* hscara issue 21: Ctrl-C on a sweep printed nothing (the process died of SIGINT). Now
+ * the first SIGINT, sent to the whole process group as a terminal does, stops it: the
+ * finished cases are stored, none of the running ones is stored as failed, it says how
+ * many are stored and that rerunning resumes, exits 130, leaves no temporary record; the
+ * same command then completes the study with the reference's results. */
+static void test_interrupt_stores_and_resumes(void **state) {
+  (void)state;
+  pid_t pid = fork();
+  assert_true(pid >= 0);
+  if (pid == 0) {
+    setpgid(0, 0); /* its own group, as a shell's foreground job */
+    if (chdir(g_dir) != 0) _exit(99);
+    if (!freopen("/dev/null", "w", stdout) || !freopen("int.err", "w", stderr)) _exit(97);
+    execl(g_bin, g_bin, "sweep", "rig.yaml", "-o", "int.db", "-j", "2", "--keep-records",
+          (char *)NULL);
+    _exit(98);
+  }
+  setpgid(pid, pid);
+  long stored = 0;
+  struct timespec nap = {0, 2000000};
+  for (int i = 0; i < 30000 && stored < 3; ++i) {
+    nanosleep(&nap, NULL);
+    if (exists("int.db")) stored = query_long("int.db", "SELECT count(*) FROM cases");
+  }
+  assert_int_equal(kill(-pid, SIGINT), 0);
+  int st;
+  assert_int_equal(waitpid(pid, &st, 0), pid);
+  char err[4096], path[256];
+  snprintf(path, sizeof path, "%s/int.err", g_dir);
+  slurp(path, err, sizeof err);
+  print_message("%s", err);
+  assert_true(WIFEXITED(st));
+  assert_int_equal(WEXITSTATUS(st), 130);
+  stored = query_long("int.db", "SELECT count(*) FROM cases");
+  assert_true(stored >= 3 && stored < N_RIG);
+  /* every stored case ran to its end: Ctrl-C failed none of them */
+  assert_int_equal(query_long("int.db", "SELECT count(*) FROM cases WHERE status = 'ok'"), stored);
+  char expect[200];
+  snprintf(expect, sizeof expect, "interrupted (SIGINT): %ld of %d cases stored", stored, N_RIG);
+  if (!strstr(err, expect)) print_error("'%s' lacks '%s'\n", err, expect);
+  assert_non_null(strstr(err, expect));
+  snprintf(expect, sizeof expect, "run the same command again to resume (it runs only the %ld "
+           "cases not stored)", N_RIG - stored);
+  assert_non_null(strstr(err, expect));
+  /* one kept record per stored case, no temporary left */
+  assert_int_equal(count_files("int.db.records", ".csv"), (int)stored);
+  assert_int_equal(count_files("int.db.records", ""), (int)stored + 2); /* . and .. */
+  assert_int_equal(run("", "sweep rig.yaml -o int.db -j 2 --keep-records -q"), 0);
+  expect_every_case_once("int.db", N_RIG);
+  expect_same_cases("ref.db", "int.db");
+}
+
+/* The kept metrics of a database that vary over its ok cases, the machine-dependent
+ * times left out: what the figures are to draw, each of them. */
+static int varying_metrics(const char *db, char names[][96], int cap) {
+  hs_results r;
+  hs_error err = {0};
+  char path[256];
+  snprintf(path, sizeof path, "%s/%s", g_dir, db);
+  assert_int_equal(hs_results_load(path, &r, &err), HS_OK);
+  int n = 0;
+  for (int m = 0; m < r.nmetrics && n < cap; ++m) {
+    double lo = INFINITY, hi = -INFINITY;
+    for (long i = 0; i < r.nrows; ++i) {
+      double v = r.m[i * r.nmetrics + m];
+      if (r.status[i] == HS_CASE_OK && isfinite(v)) lo = fmin(lo, v), hi = fmax(hi, v);
+    }
+    if (lo < hi && strcmp(r.metric[m].name, "wall_time") != 0 &&
+        strcmp(r.metric[m].name, "realtime_factor") != 0)
+      snprintf(names[n++], 96, "%s", r.metric[m].name);
+  }
+  hs_results_free(&r);
+  return n;
+}
+
+/* hscara issue 21: `sweep --plot` drew at most 8 metrics where the docs say each, and a
+ * Monte Carlo's scatter matrix dropped every metric past the sixth. */
+static void test_plots_every_metric(void **state) {
+  (void)state;
+  write_file("allm.yaml", "scenario: rig-p2\nset:\n  solver.duration_s: 0.1\ngrid:\n  keys:\n"
+                          "    control.joint1.kp: [4, 12]\n"
+                          "    plant.supply_pressure_Pa: [12e6, 18e6]\n");
+  assert_int_equal(run("", "sweep allm.yaml -o allm.db --plot allfigs -q"), 0);
+  static char names[HS_STUDY_MAX_METRICS][96];
+  int n = varying_metrics("allm.db", names, HS_STUDY_MAX_METRICS);
+  print_message("grid: %d metrics vary\n", n);
+  assert_true(n > 8);
+  for (int i = 0; i < n; ++i) {
+    char f[160];
+    snprintf(f, sizeof f, "allfigs/%s_vs_control_joint1_kp.png", names[i]);
+    if (!exists(f)) print_error("no figure %s\n", f);
+    assert_true(exists(f));
+    snprintf(f, sizeof f, "allfigs/heat_%s.png", names[i]);
+    assert_true(exists(f));
+  }
+  assert_int_equal(count_files("allfigs", "_vs_control_joint1_kp.png"), n);
+  write_file("allmc.yaml", "scenario: rig-p2\nset:\n  solver.duration_s: 0.1\nmonte_carlo:\n"
+                           "  count: 8\n  keys:\n"
+                           "    control.joint1.kp: {dist: uniform, min: 4, max: 12}\n");
+  assert_int_equal(run("", "sweep allmc.yaml -o allmc.db --plot mcfigs -q"), 0);
+  n = varying_metrics("allmc.db", names, HS_STUDY_MAX_METRICS);
+  assert_true(n > 6);
+  /* every varying metric is a column of one of the scatter matrices' data */
+  static char csv[1 << 16], header[1 << 14];
+  header[0] = '\0';
+  for (int part = 1; part <= (n + 5) / 6; ++part) {
+    char path[256];
+    if (part == 1) snprintf(path, sizeof path, "%s/mcfigs/scatter_matrix.csv", g_dir);
+    else snprintf(path, sizeof path, "%s/mcfigs/scatter_matrix_%d.csv", g_dir, part);
+    slurp(path, csv, sizeof csv);
+    const char *line = csv;
+    while (*line == '#') line = strchr(line, '\n') + 1;
+    size_t len = strcspn(line, "\n"), used = strlen(header);
+    snprintf(header + used, sizeof header - used, ",%.*s,", (int)len, line);
+  }
+  for (int i = 0; i < n; ++i) {
+    char col[100];
+    snprintf(col, sizeof col, ",%s,", names[i]);
+    if (!strstr(header, col)) print_error("metric %s in no scatter matrix (%s)\n", names[i], header);
+    assert_non_null(strstr(header, col));
+  }
+  assert_int_equal(count_files("mcfigs", ".png"), count_files("mcfigs", ".csv"));
+}
+
+/* A database started by an hscara with fewer metrics (`metrics: all` grows with the
+ * table: motion_start and move_duration came in with issue 21) is refused on resume
+ * with the metric that differs, not with an SQL error about a missing column. */
+static void test_other_metrics_refused(void **state) {
+  (void)state;
+  write_file("mall.yaml", "scenario: rig-p2\nset:\n  solver.duration_s: 0.02\ngrid:\n"
+                          "  keys:\n    control.joint1.kp: [4, 6, 8]\n");
+  assert_int_equal(run("", "sweep mall.yaml -o mall.db --max-cases 1 -q"), 0);
+  /* as an older hscara wrote it: no metric move_duration, in the metrics table nor as a
+   * column of cases (the schema stays whole: only the kept metrics differ) */
+  char path[256];
+  snprintf(path, sizeof path, "%s/mall.db", g_dir);
+  sqlite3 *db = NULL;
+  assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+  assert_int_equal(sqlite3_exec(db, "DELETE FROM metrics WHERE name = 'move_duration'; "
+                                "ALTER TABLE cases DROP COLUMN move_duration", NULL, NULL, NULL),
+                   SQLITE_OK);
+  sqlite3_close(db);
+  assert_int_equal(run("", "sweep mall.yaml -o mall.db -q"), 2);
+  expect_err("mall.db was started with other metrics");
+  expect_err("this study's 'move_duration'");
+  expect_err("use --new");
+  assert_int_equal(run("", "sweep mall.yaml -o mall.db --new -q"), 0);
+  expect_every_case_once("mall.db", 3);
+}
+
+typedef struct progress_log {
+  long calls, planned, last_ran;
+  int stop_after;
+} progress_log;
+
+static int log_progress(void *ctx, const hs_sweep_stats *st) {
+  progress_log *l = ctx;
+  ++l->calls;
+  l->planned = st->planned;
+  l->last_ran = st->ran;
+  return l->stop_after > 0 && st->ran >= l->stop_after;
+}
+
+/* The hook a binding's progress display uses (hs_sweep_options.on_progress): called with
+ * the cases this call plans (--max-cases counted: the ETA's base), and its non-zero
+ * return stops the sweep with what is stored. */
+static void test_progress_hook(void **state) {
+  (void)state;
+  hs_study s;
+  hs_error err = {0};
+  char path[256];
+  snprintf(path, sizeof path, "%s/rig.yaml", g_dir);
+  assert_int_equal(hs_study_read_file(path, &s, &err), HS_OK);
+  hs_sweep_options o;
+  memset(&o, 0, sizeof o);
+  snprintf(path, sizeof path, "%s/hook.db", g_dir);
+  o.db_path = path;
+  o.jobs = 1;
+  o.max_cases = 4;
+  progress_log log = {0, 0, 0, 0};
+  o.on_progress = log_progress;
+  o.progress_ctx = &log;
+  hs_sweep_stats st;
+  assert_int_equal(hs_sweep_run(&s, &o, &st, &err), HS_OK);
+  assert_int_equal(st.planned, 4);
+  assert_int_equal(st.ran, 4);
+  assert_false(st.stopped);
+  assert_true(log.calls >= 4);
+  assert_int_equal(log.planned, 4);
+  /* the rest, stopped by the hook after 2 */
+  o.max_cases = 0;
+  log = (progress_log){0, 0, 0, 2};
+  assert_int_equal(hs_sweep_run(&s, &o, &st, &err), HS_OK);
+  assert_int_equal(st.planned, N_RIG - 4);
+  assert_true(st.stopped);
+  assert_int_equal(st.ran, 2);
+  assert_int_equal(query_long("hook.db", "SELECT count(*) FROM cases"), 6);
+  hs_study_free(&s);
+}
+
+/* The data rows (lines not starting with '#') of a CSV file in the scratch directory. */
+static void data_rows(const char *name, char *out, size_t n) {
+  static char buf[1 << 20];
+  char path[256];
+  snprintf(path, sizeof path, "%s/%s", g_dir, name);
+  slurp(path, buf, sizeof buf);
+  size_t used = 0;
+  out[0] = '\0';
+  for (char *line = strtok(buf, "\n"); line; line = strtok(NULL, "\n")) {
+    if (line[0] == '#') continue;
+    int w = snprintf(out + used, n - used, "%s\n", line);
+    assert_true(w > 0 && (size_t)w < n - used);
+    used += (size_t)w;
+  }
+}
+
+/* hscara issue 21: a study case could not be rerun alone: --keep-records CSVs had no
+ * provenance header, and the study's derived keys were 'unknown key' in `run`. The kept
+ * record now carries a run record's header with the case's effective scenario; that
+ * scenario, and `run --set` with the derived keys, give the kept rows exactly. */
+static void test_kept_record_reruns(void **state) {
+  (void)state;
+  write_file("keep.yaml", "name: keep\nscenario: rig-p2\nset:\n  solver.duration_s: 0.05\n"
+                          "grid:\n  keys:\n    actuators.displacement_m3_rad: [3e-5, 5e-5]\n"
+                          "    valves.rated_flow_m3_s: [4e-4]\nmetrics: [peak_torque1]\n");
+  assert_int_equal(run("", "sweep keep.yaml -o keep.db --keep-records -q"), 0);
+  static char kept[1 << 20], rows[1 << 20];
+  char path[256];
+  snprintf(path, sizeof path, "%s/keep.db.records/case-000001.csv", g_dir);
+  slurp(path, kept, sizeof kept);
+  assert_true(strncmp(kept, "# hscara-record 1\n", 18) == 0);
+  assert_non_null(strstr(kept, "\n# scenario_name: keep-case-000001\n"));
+  assert_non_null(strstr(kept, "\n# command: hscara sweep keep.yaml -o keep.db --keep-records"));
+  assert_non_null(strstr(kept, "\n# scenario_sha256: "));
+  /* the scenario lines, their "#   " removed, as a scenario file (io.h) */
+  const char *sc = strstr(kept, "\n# scenario:\n");
+  assert_non_null(sc);
+  sc += strlen("\n# scenario:\n");
+  snprintf(path, sizeof path, "%s/case1.yaml", g_dir);
+  FILE *f = fopen(path, "w");
+  assert_non_null(f);
+  while (strncmp(sc, "#   ", 4) == 0 || strncmp(sc, "#\n", 2) == 0) {
+    const char *nl = strchr(sc, '\n');
+    assert_non_null(nl);
+    if (sc[1] == ' ') fwrite(sc + 4, 1, (size_t)(nl - sc - 3), f);
+    else fputc('\n', f);
+    sc = nl + 1;
+  }
+  fclose(f);
+  data_rows("keep.db.records/case-000001.csv", rows, sizeof rows);
+  static char again[1 << 20];
+  assert_int_equal(run("", "run case1.yaml -o rerun.csv -q"), 0);
+  data_rows("rerun.csv", again, sizeof again);
+  assert_true(strlen(rows) > 1000);
+  assert_string_equal(again, rows);
+  /* the study's key names as --set keys: the same case */
+  int rc = run("", "run rig-p2 --set solver.duration_s=0.05 --set "
+                   "actuators.displacement_m3_rad=5e-5 --set valves.rated_flow_m3_s=4e-4 "
+                   "-o alias.csv -q");
+  if (rc) print_error("%s\n", g_err);
+  assert_int_equal(rc, 0);
+  data_rows("alias.csv", again, sizeof again);
+  assert_string_equal(again, rows);
+  /* and in a scenario file and a study's set: */
+  write_file("alias.yaml", "base: rig-p2\nsolver.duration_s: 0.05\n"
+                           "actuators.displacement_m3_rad: 5e-5\nvalves.rated_flow_m3_s: 4e-4\n");
+  assert_int_equal(run("", "run alias.yaml -o alias2.csv -q"), 0);
+  data_rows("alias2.csv", again, sizeof again);
+  assert_string_equal(again, rows);
+  assert_int_equal(run("", "run rig-p2 --set actuators.displacement_m3_rad=0.5 -q -o x.csv"), 2);
+  expect_err("actuators.displacement_m3_rad = '0.5': out of range; expected (0, 0.01] m^3/rad");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_reference_complete),
@@ -423,6 +699,11 @@ int main(void) {
       cmocka_unit_test(test_other_study_refused),
       cmocka_unit_test(test_bad_study_exit_2),
       cmocka_unit_test(test_records_csv_and_plots),
+      cmocka_unit_test(test_kept_record_reruns),
+      cmocka_unit_test(test_interrupt_stores_and_resumes),
+      cmocka_unit_test(test_progress_hook),
+      cmocka_unit_test(test_plots_every_metric),
+      cmocka_unit_test(test_other_metrics_refused),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

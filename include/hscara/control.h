@@ -46,6 +46,7 @@
 #ifndef HSCARA_CONTROL_H
 #define HSCARA_CONTROL_H
 
+#include "hscara/analysis.h"
 #include "hscara/arm.h"
 #include "hscara/common.h"
 #include "hscara/timetable.h"
@@ -103,6 +104,13 @@ void hs_pid_reset(hs_pid *c);
 /* One sample: reference r (rad), its rate rdot (rad/s, for the feedforward; 0 if
  * unknown), measurement y (rad). Returns the saturated command. */
 double hs_pid_update(hs_pid *c, double r, double rdot, double y);
+/* Joint 1's PD as the linear models see it (analysis.h): Kp, Td and the filter's Tf. */
+void hs_pid_j1_pd(const hs_pid_params *p, hs_j1_pd *out);
+/* The sampled loop's memory as named states (common.h) "PREFIX_integral" (Ti > 0),
+ * "PREFIX_deriv" (the filtered derivative, Td > 0) and "PREFIX_meas_prev" (the last
+ * c r - y, Td > 0), unit the command's; at most max into out, returns how many. */
+int hs_pid_states(hs_pid *c, const char *prefix, const char *unit, hs_state_ref *out,
+                  int max);
 
 typedef enum hs_setpoint_mode {
   HS_SETPOINT_CONVENTIONAL = 0, /* joint loops on IK of the desired point, no twist */
@@ -128,6 +136,9 @@ typedef struct hs_control_params {
   hs_setpoint_mode mode;   /* conventional or compensated */
   hs_pid_params joint[2];  /* loop of joint 1 and joint 2 (PD in paper 000, P on the rig) */
   double sample_period;    /* s, controller sample period; 0 = every integration step */
+  double delay;            /* s, computation and transport delay: the command computed at
+                              a sample reaches the valves this long after it (a whole number
+                              of sample periods; 0 = at once); sampled control only */
   int elbow;               /* +1: theta2 >= 0 branch of the IK, -1: theta2 <= 0 */
   double twist_limit;      /* rad, |phi_est| above this is treated as a bad camera
                               sample (set points held, counted); 0 = no limit */
@@ -196,6 +207,10 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
  * value, which hs_controller_cont_sample records (and counts) at the sampling instants
  * of the sensors; between them the fallbacks are held. */
 int hs_controller_nstates(const hs_controller *c);
+/* The sampled controller's memory as named states: both PID loops' (hs_pid_states,
+ * "pid1_*", "pid2_*") and, compensated with a twist filter, "twist_filter" (rad). The
+ * motion controller's are hs_motion_states. unit: the valve command's ("V" or "A"). */
+int hs_controller_states(hs_controller *c, const char *unit, hs_state_ref *out, int max);
 /* xc at t = 0 for the input in (integrals 0, filters at their input: no kick). */
 void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in, double *xc);
 /* u[2] and xcdot[nxc] at the input in and states xc; sp (optional): the set points used,
@@ -208,10 +223,9 @@ void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
 void hs_controller_cont_sample(hs_controller *c, const hs_control_input *in, const double *xc);
 const char *hs_evaluation_name(hs_evaluation e);
 
-/* Geometry of set-point modification, exposed for tests and analysis.
- * Twist estimate (rad): signed angle from O'C to O'C'. c_enc = A0 + fk(theta_enc). */
-double hs_twist_estimate(const double c_enc[2], const double c_cam[2]);
-/* Modified joint set points for desired point d (fixed frame) at twist phi: IK of
+/* Geometry of set-point modification, exposed for tests and analysis (the twist estimate
+ * from two points is the arm's: hs_twist_estimate, arm.h).
+ * Modified joint set points for desired point d (fixed frame) at twist phi: IK of
  * R(-phi) d - A0. Returns HS_OK or HS_EUNREACHABLE (theta untouched). */
 int hs_setpoint_modify(const hs_arm *arm, const double d[2], double phi, int elbow,
                        double theta[2]);

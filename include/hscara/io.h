@@ -124,6 +124,10 @@ int hs_param_points_capacity(const hs_param_info *info);
 /* Applies one "dotted.key=value" override (`--set`). A section name ("plant") gets a
  * message listing its keys; a renamed or removed key one naming its replacement. */
 int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err);
+/* The same with where as the messages' prefix (hs_param_set's is "--set"); NULL: none,
+ * the message then starts with the key (the Python package's scenario[key] = value). */
+int hs_param_set_where(hs_experiment_params *p, const char *assignment, const char *where,
+                       hs_error *err);
 
 /* The direct children of a section ("plant" -> "supply_pressure_Pa, ..., valve1.*, ...")
  * written to buf (may be NULL with n = 0); returns their number, 0 if group is no
@@ -193,9 +197,11 @@ int hs_scenario_read_buffer(const char *text, size_t len, const char *name,
                             const hs_scenario_options *opt, hs_experiment_params *p,
                             hs_error *err);
 
-/* Resolves a scenario argument: "-" reads the standard input (name "stdin"); a path to
- * an existing file (or one that contains '/' or ends in .yaml / .yml) is read as a file;
- * anything else must be a preset name. NULL or "" gives the default experiment. name_out
+/* Resolves a scenario argument: "-" reads the standard input (name "stdin"); an argument
+ * that contains '/', ends in .yaml / .yml, or names an existing file that is not a
+ * directory is read as a file; anything else must be a preset name, "default" included
+ * (a directory of that name in the current one does not change that; a directory is
+ * never a scenario file). NULL or "" gives the default experiment. name_out
  * (may be NULL) receives the scenario's name: the preset name, the file's base name
  * without extension, "stdin" or "default". */
 int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out,
@@ -225,7 +231,11 @@ typedef struct hs_table {
  * reports or a file that does not read back complete) it returns HS_EIO with the message
  * "PATH: write failed: REASON", and no file is left at path (an older file there stays
  * as it was) nor the temporary. The path "-" (where a writer accepts it) is standard
- * output: written as it goes, so a failure leaves what was already written. */
+ * output: written as it goes, so a failure leaves what was already written. So are a
+ * FIFO and a character device (or a symbolic link to one), /dev/stdout and /dev/fd/N:
+ * written in place, never replaced. A symbolic link to a regular file stays; the file it
+ * points to is replaced. A directory, a block device, a socket and a link to nothing are
+ * refused (HS_EIO) before anything is written (docs/io.md, "Where an output goes"). */
 
 /* CSV: one header line of column names, then one line a row, comma-separated, each value
  * in the shortest form that reads back (strtod) to the identical double

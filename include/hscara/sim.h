@@ -115,20 +115,32 @@ typedef struct hs_sim_config {
   int step_check;         /* RK4: 1 (default) checks the step against the plant's modes
                              at the start and at events and watches h*lambda while it
                              runs (see hs_sim_run); 2 = the running h*lambda watch only;
-                             0 = only the state bounds */
+                             3 = a run continuing one that was checked (an FMU's or the
+                             real-time runner's next step): the events and the watch, not
+                             the start's scan, and the substeps in force kept; 0 = only the
+                             state bounds */
   int substeps_auto;      /* RK4: 0 (default) fails a step too long for a mode; 1 divides
                              each step into as many equal substeps as the fastest mode
                              needs (the controller and observer keep their grid) */
   int dense_jacobian;     /* CVODE BDF: 1 = dense LU on CVODE's own difference quotients
                              (the method before KLU), 0 = sparse KLU when built with it */
+  double t0;              /* s, RK4 and Heun (hs_sim_run): the time the run starts at
+                             (0 default), for a driver that continues a run in pieces (the
+                             FMU's steps, the real-time runner): the callbacks and the
+                             plant's time-dependent loads see t0 + k dt. The adaptive
+                             methods start at 0 */
 } hs_sim_config;
 
 void hs_sim_config_default(hs_sim_config *c);
+/* The whole number of steps dt in period (to 1e-6 relative) into *out, or HS_EINVAL naming
+ * key ("control.sample_period_s = ... s: must be a positive integer multiple of
+ * solver.dt_s"). */
+int hs_sim_steps_per(double period, double dt, const char *key, long *out, hs_error *err);
 
 /* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
 #define HS_MODE_MAX_STATES 4
 #define HS_MODE_MAX_GROUPS 13 /* 6 per joint, the power unit's supply node */
-#define HS_MODE_NAME_LEN 48
+#define HS_MODE_NAME_LEN 128
 enum { HS_MODE_COIL, HS_MODE_SPOOL, HS_MODE_CHAMBER, HS_MODE_LEAK, HS_MODE_JOINT };
 typedef struct hs_mode_group {
   char name[HS_MODE_NAME_LEN]; /* "valve 1 spool", "chamber 2B", ... */
@@ -150,6 +162,9 @@ typedef struct hs_mode_result {
   double rate;                 /* 1/s, magnitude of the mode's fastest eigenvalue */
   double h_max;                /* s, largest stable step of the checked method (RK4 or
                                   Heun, hs_modes.stages) for it (inf: any) */
+  int friction;                /* 1 or 2: the mode is the regularised Coulomb friction
+                                  of that actuator (its slope Tc / w_reg at w = 0, the
+                                  joint's fastest rate), named so with its keys; 0 none */
 } hs_mode_result;
 /* The groups of a model: coil, spool, each chamber, the chamber pair, each joint; the
  * steps are checked for RK4. */
@@ -191,7 +206,9 @@ typedef struct hs_sim {
   const hs_model *model;
   hs_rk4 rk;
   double *x_prev;         /* last good state, for the divergence report */
-  double u[2];            /* held controller output */
+  double u[4];            /* held inputs: the controller's commands u[0], u[1]; with an
+                             end-effector force input (hs_model.nu = 4) the force u[2],
+                             u[3], from u0 (N) */
   long steps;             /* steps taken in the last run */
   /* step control (hs_sim_config.step_check / substeps_auto) */
   hs_modes modes;
@@ -216,9 +233,11 @@ int hs_sim_set_continuous(hs_sim *s, const hs_continuous *c, hs_error *err);
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err);
 void hs_sim_free(hs_sim *s);
 
-/* Runs from t = 0 with x as the initial state (updated in place to the final state).
- * controller and observer may be NULL (then u stays at u0). */
-int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
+/* Runs from t = cfg->t0 with x as the initial state (updated in place to the final
+ * state), the inputs u0 (u0[2]; u0[4] with an end-effector force input, nu = 4; NULL:
+ * zero) held until the controller's first sample. controller and observer may be NULL
+ * (then u stays at u0). */
+int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err);
 

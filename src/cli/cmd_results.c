@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "io/outfile.h"
 #include "hscara/results.h"
 
 enum { OPT_CSV = 1, OPT_OUT, OPT_SENS, OPT_CASE, OPT_SCENARIO };
@@ -16,6 +17,23 @@ static const hs_cli_option options[] = {{"csv", 0, 0, OPT_CSV},
                                         {"case", 0, 1, OPT_CASE},
                                         {"scenario", 0, 0, OPT_SCENARIO},
                                         {NULL, 0, 0, 0}};
+
+typedef struct results_out {
+  const hs_results *r;
+  const hs_sensitivity *sens; /* NULL: the table or CSV */
+  int csv;
+  const hs_experiment_params *scenario; /* --case N --scenario: that case's scenario */
+  const char *title;
+} results_out;
+
+static int fill_results(FILE *f, void *ctx) {
+  const results_out *o = ctx;
+  if (o->scenario) return hs_scenario_write(f, o->scenario, o->title) != 0;
+  if (o->sens) hs_sensitivity_print(f, o->r, o->sens);
+  else if (o->csv) return hs_results_write_csv(f, o->r);
+  else hs_results_print(f, o->r);
+  return 0;
+}
 
 static int results_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "results"};
@@ -68,39 +86,16 @@ static int results_main(int argc, char **argv) {
     return HS_EXIT_USAGE;
   }
   int status = HS_EXIT_OK;
-  FILE *f = stdout;
-  char tmp[4096];
-  if (out) {
-    snprintf(tmp, sizeof tmp, "%s.tmp", out);
-    f = fopen(tmp, "w");
-    if (!f) {
-      hs_cli_error("results", "%s: cannot write: %s", out, strerror(errno));
-      if (!scenario) hs_results_free(&r);
-      return HS_EXIT_USAGE;
-    }
-  }
-  if (scenario) {
-    hs_scenario_write(f, &p, title);
-  } else if (sens) {
-    static hs_sensitivity s;
-    if (hs_sensitivity_compute(&r, &s, &err) != HS_OK) {
-      hs_cli_error("results", "%s", err.msg);
-      status = HS_EXIT_USAGE;
-    } else {
-      hs_sensitivity_print(f, &r, &s);
-    }
-  } else if (csv) {
-    hs_results_write_csv(f, &r);
-  } else {
-    hs_results_print(f, &r);
-  }
-  if (out) {
-    int bad = ferror(f);
-    if (fclose(f) != 0 || bad || status != HS_EXIT_OK || rename(tmp, out) != 0) {
-      if (status == HS_EXIT_OK) hs_cli_error("results", "%s: write failed", out);
-      remove(tmp);
-      status = HS_EXIT_USAGE;
-    }
+  static hs_sensitivity sv;
+  results_out ro = {&r, sens ? &sv : NULL, csv, scenario ? &p : NULL, title};
+  if (sens && hs_sensitivity_compute(&r, &sv, &err) != HS_OK) {
+    hs_cli_error("results", "%s", err.msg);
+    status = HS_EXIT_USAGE;
+  } else if (!out) {
+    fill_results(stdout, &ro);
+  } else if (hs_write_stdio(out, fill_results, &ro, &err) != HS_OK) { /* docs/io.md */
+    hs_cli_error("results", "%s", err.msg);
+    status = HS_EXIT_USAGE;
   }
   if (!scenario) hs_results_free(&r);
   return status;

@@ -15,6 +15,7 @@
 #include <sys/stat.h>
 
 #include "hscara/io.h"
+#include "../study/internal.h"
 #include "scenario_node.h"
 #include "yamltree.h"
 
@@ -99,7 +100,7 @@ static int unknown_preset(hs_error *err, const char *where, const char *name) {
     used += (size_t)w;
   }
   return hs_error_set(err, HS_EINVAL, "%s%sunknown scenario '%s': not a file, nor a built-in "
-                      "name (%s)", where ? where : "", where ? ": " : "", name, list);
+                      "name (%s, default)", where ? where : "", where ? ": " : "", name, list);
 }
 
 static const char *type_word(const hs_param_info *info) {
@@ -210,6 +211,15 @@ static int set_key(reader *r, const hs_yt_node *key, const hs_yt_node *val, cons
   const hs_param_info *info = hs_param_find(path);
   if (!info) {
     const hs_param_migration *m = hs_param_migration_find(r->opt->migrations, path);
+    if (!m && val->type == HS_YT_SCALAR) {
+      /* a study's derived key, applied where it stands (keys after it override) */
+      char where[KEY_MAX + 64];
+      where_text(r, key, where, sizeof where);
+      hs_experiment_params scratch = *r->p;
+      int rc = hs_derived_key_set(r->apply ? r->p : &scratch, path, scalar(r, val), where,
+                                  r->err);
+      if (rc != 1) return rc;
+    }
     if (!m) return unknown_key(r, key, path);
     char where[KEY_MAX + 64];
     where_text(r, key, where, sizeof where);
@@ -394,14 +404,17 @@ int hs_scenario_read_file(const char *path, hs_experiment_params *p, hs_error *e
   return hs_scenario_read_file_opt(path, NULL, p, err);
 }
 
-/* Whether arg names a file (without opening it: a FIFO would block). */
+/* Whether arg names a file (without opening it: a FIFO would block): it contains '/',
+ * ends in .yaml or .yml, or exists and is not a directory. A bare name that is a
+ * directory (the record directory `run -o default` makes) is never a scenario file, so
+ * `default` and every built-in name mean the same whatever the current directory holds. */
 static bool looks_like_path(const char *arg) {
   size_t n = strlen(arg);
   if (strchr(arg, '/')) return true;
   if (n > 5 && strcmp(arg + n - 5, ".yaml") == 0) return true;
   if (n > 4 && strcmp(arg + n - 4, ".yml") == 0) return true;
   struct stat st;
-  return stat(arg, &st) == 0;
+  return stat(arg, &st) == 0 && !S_ISDIR(st.st_mode);
 }
 
 int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out,
@@ -434,7 +447,13 @@ int hs_scenario_resolve(const char *arg, hs_experiment_params *p, char *name_out
     snprintf(name_out, name_n, "%.*s", (int)n, base);
     return HS_OK;
   }
-  if (hs_experiment_preset(arg, p)) return unknown_preset(err, NULL, arg);
+  if (hs_experiment_preset(arg, p)) {
+    struct stat st;
+    if (stat(arg, &st) == 0 && S_ISDIR(st.st_mode))
+      return hs_error_set(err, HS_EINVAL, "%s: is a directory, not a scenario file (nor a "
+                          "built-in name: hscara list)", arg);
+    return unknown_preset(err, NULL, arg);
+  }
   snprintf(name_out, name_n, "%s", arg);
   return HS_OK;
 }

@@ -9,6 +9,7 @@
 #include "system.h"
 
 void hs_sim_config_default(hs_sim_config *c) {
+  memset(c, 0, sizeof *c); /* t0, dense_jacobian and any field added later: 0 */
   c->dt = 1e-5;
   c->duration = 1.0;
   c->control_every = 1;
@@ -51,9 +52,10 @@ void hs_sim_free(hs_sim *s) {
   s->x_prev = s->lo = s->hi = s->w = s->work = NULL;
 }
 
-/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the air
- * model makes 0 Pa absolute a barrier the exact solution cannot cross (the modulus
- * falls like p), so anything below it beyond rounding is an integration error. */
+/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the gas of
+ * the fluid model (entrained, and released below 1 atm) makes 0 Pa absolute a barrier
+ * the exact solution cannot cross (the modulus falls like p), so anything below it
+ * beyond rounding is an integration error. */
 #define HS_P_NEG_TOL 1e3
 
 /* Physical range of state i (see hs_state_bounds). */
@@ -65,9 +67,9 @@ static void state_range(const hs_model *m, int i, double *lo, double *hi) {
   *hi = HUGE_VAL;
   for (int v = 0; v < 2; ++v) {
     if (i == m->off_pa[v] || i == m->off_pb[v]) {
-      /* without the air model (air_fraction 0) the liquid has no cavitation and may
-       * show tension: then only the magnitude is bounded */
-      *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+      /* the gas released below 1 atm makes 0 Pa absolute a barrier whatever the
+       * entrained air (hs_fluid_bulk_modulus) */
+      *lo = -HS_P_NEG_TOL;
       *hi = p_max;
       return;
     }
@@ -113,7 +115,7 @@ static void state_range(const hs_model *m, int i, double *lo, double *hi) {
     }
   }
   if (i == m->off_supply) { /* the power unit's supply node (absolute pressure) */
-    *lo = m->fluid.air_ratio_ref > 0.0 ? -HS_P_NEG_TOL : -p_max;
+    *lo = -HS_P_NEG_TOL;
     *hi = p_max;
     return;
   }
@@ -334,13 +336,17 @@ static int substeps_for(double dt, double h_max) {
 
 static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
                     const char *when, hs_error *err) {
+  char widen[160] = "";
+  if (r->friction) /* the step it needs grows in proportion to the smoothing speed */
+    snprintf(widen, sizeof widen, ", widen plant.actuator%d.friction_reg_speed_rad_s (the "
+             "largest stable step grows in proportion)", r->friction);
   return hs_error_set(err, HS_ESOLVER,
                       "simulation unstable at t = %.6g s%s: solver.dt_s = %g s is too long "
                       "for %s: %s has an eigenvalue of magnitude %.3g 1/s (time constant "
                       "%.3g s), the largest stable step is %.3g s; reduce solver.dt_s, set "
-                      "solver.substeps: auto, or use solver.method: %s",
+                      "solver.substeps: auto%s, or use solver.method: %s",
                       t, when, cfg->dt, fixed_name(cfg), r->name, r->rate, 1.0 / r->rate,
-                      r->h_max, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
+                      r->h_max, widen, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
 }
 
 /* The divergence message (the diverged state is in s->rk.xt): the state, its range, the last good value, and the probable
@@ -348,7 +354,7 @@ static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
 static int diverged(hs_sim *s, const hs_sim_config *cfg, int bad, double t_bad,
                     double t_good, double h, hs_error *err) {
   const hs_model *m = s->model;
-  char cause[200] = "";
+  char cause[200 + 2 * HS_MODE_NAME_LEN] = "";
   if (isfinite(s->x_prev[bad]) && hs_state_check(m, s->x_prev) < 0) {
     hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
     int nres = 0;
@@ -415,19 +421,19 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
   const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
   const double dt = cfg->dt;
   double ydot[HS_SIM_MAX_CTRL_STATES];
-  int rc = s->cont.fn(s->cont.ctx, 0.0, y, y + m->nx, s->u, ydot);
+  int rc = s->cont.fn(s->cont.ctx, cfg->t0, y, y + m->nx, s->u, ydot);
   if (rc) return rc;
   if (cfg->step_check == 1) {
     hs_mode_result worst;
     if ((rc = scan_start(s, y, &worst)))
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
     if (worst.h_max < dt) {
-      if (!cfg->substeps_auto) return too_long(cfg, &worst, 0.0, "", err);
+      if (!cfg->substeps_auto) return too_long(cfg, &worst, cfg->t0, "", err);
       s->substeps = s->substeps_max = substeps_for(dt, worst.h_max);
     }
   }
   for (long k = 0; k < nsteps; ++k) {
-    const double t = (double)k * dt;
+    const double t = cfg->t0 + (double)k * dt;
     if (controller && k % cfg->control_every == 0) {
       double u_dummy[2] = {s->u[0], s->u[1]};
       if ((rc = controller(cctx, t, y, u_dummy))) return rc;
@@ -456,12 +462,12 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
     if (ns > 1) ++s->steps_subdivided;
   }
   if (observer) {
-    if ((rc = observer(octx, (double)nsteps * dt, y, s->u))) return rc;
+    if ((rc = observer(octx, cfg->t0 + (double)nsteps * dt, y, s->u))) return rc;
   }
   return HS_OK;
 }
 
-int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2],
+int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err) {
   const hs_model *m = s->model;
@@ -470,9 +476,13 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   const int heun = cfg->method == HS_METHOD_HEUN;
   const double limit = heun ? HS_HEUN_LIMIT : HS_RK4_LIMIT;
   hs_modes_set_stages(&s->modes, heun ? 2 : 4);
+  /* an end-effector force input (nu = 4) is held from u0 for the whole run */
+  s->u[2] = u0 && m->nu > 2 ? u0[2] : 0.0;
+  s->u[3] = u0 && m->nu > 2 ? u0[3] : 0.0;
   if (s->cont.fn) {
     s->steps = 0;
-    s->substeps = s->substeps_max = 1;
+    if (cfg->step_check != 3 || s->substeps < 1) s->substeps = 1;
+    s->substeps_max = s->substeps;
     s->steps_subdivided = 0;
     s->hlambda_max = 0.0;
     return run_continuous(s, cfg, x, controller, cctx, observer, octx, err);
@@ -483,8 +493,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   const double dt = cfg->dt;
   int rc;
   s->steps = 0;
-  s->substeps = 1;
-  s->substeps_max = 1;
+  /* a continuation (step_check 3) keeps the substeps the run before it found */
+  const int cont_run = cfg->step_check == 3;
+  if (!cont_run || s->substeps < 1) s->substeps = 1;
+  s->substeps_max = s->substeps;
   s->steps_subdivided = 0;
   s->steps_retried = 0;
   s->hlambda_max = 0.0;
@@ -492,13 +504,15 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   const int th_idx[2] = {m->off_q + (m->compliant ? 1 : 0), m->off_q + (m->compliant ? 2 : 1)};
   const double th_min[2] = {m->actuator[0].p.angle_min, m->actuator[1].p.angle_min};
   const double th_max[2] = {m->actuator[0].p.angle_max, m->actuator[1].p.angle_max};
-  const int scan = cfg->step_check == 1, watch = cfg->step_check == 1 || cfg->step_check == 2;
-  if (scan) {
+  /* scan: the events' mode checks (and substeps: auto's); the start's only with 1 */
+  const int scan = cfg->step_check == 1 || cont_run;
+  const int watch = cfg->step_check >= 1 && cfg->step_check <= 3;
+  if (cfg->step_check == 1) {
     hs_mode_result worst;
     if ((rc = scan_start(s, x, &worst)))
       return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
     if (worst.h_max < dt) {
-      if (!cfg->substeps_auto) return too_long(cfg, &worst, 0.0, "", err);
+      if (!cfg->substeps_auto) return too_long(cfg, &worst, cfg->t0, "", err);
       s->substeps = substeps_for(dt, worst.h_max);
     }
   }
@@ -506,7 +520,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   int n_hi = 0, n_vhi = 0; /* consecutive steps with h lambda beyond the limit */
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
-    double t = (double)k * dt;
+    double t = cfg->t0 + (double)k * dt;
     if (controller && k % cfg->control_every == 0) {
       if ((rc = controller(cctx, t, x, s->u))) return rc;
     }
@@ -645,7 +659,18 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   /* the final state is always observed, also when the duration is not a whole number of
    * output intervals (the last interval is then shorter) */
   if (observer) {
-    if ((rc = observer(octx, (double)nsteps * dt, x, s->u))) return rc;
+    if ((rc = observer(octx, cfg->t0 + (double)nsteps * dt, x, s->u))) return rc;
   }
+  return HS_OK;
+}
+
+int hs_sim_steps_per(double period, double dt, const char *key, long *out, hs_error *err) {
+  double r = period / dt;
+  double n = floor(r + 0.5);
+  if (!(n >= 1.0) || fabs(r - n) > 1e-6 * n || n > 2e9)
+    return hs_error_set(err, HS_EINVAL,
+                        "%s = %g s: must be a positive integer multiple of solver.dt_s = %g s",
+                        key, period, dt);
+  *out = (long)n;
   return HS_OK;
 }

@@ -12,7 +12,8 @@
  * version) are set when the database is created; a database of an earlier hscara (no
  * application_id) is recognised by its exact schema and stamped when a sweep opens it.
  * Anything else is refused, and never changed. One writer: the sweep holds a POSIX lock
- * on DB-lock while the database is open (take_lock). */
+ * on DB-lock while the database is open (take_lock), taken before a new database is made
+ * whole under a temporary name and renamed into place (create_database). */
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <fcntl.h>
@@ -28,6 +29,7 @@
 #include "hscara/sweep.h"
 #include "hscara/version.h"
 #include "internal.h"
+#include "../io/outfile.h"
 
 #define HS_VERSION HS_VERSION_STRING
 
@@ -575,6 +577,33 @@ static int first_diff_line(const char *a, const char *b) {
   return line;
 }
 
+/* The kept metrics must be the database's, in order: `metrics: all` keeps every metric of
+ * the hscara that reads the study, and a newer one has more (its cases could not be
+ * stored in the old columns). 1 if they are. */
+static int check_metrics(hs_study_db *d, hs_error *err) {
+  const hs_study *s = d->s;
+  sqlite3_stmt *st;
+  if (sqlite3_prepare_v2(d->db, "SELECT name FROM metrics ORDER BY idx", -1, &st, NULL) !=
+      SQLITE_OK)
+    return db_error(d, err, "read metrics");
+  int i = 0, rc = 1;
+  for (; rc == 1 && sqlite3_step(st) == SQLITE_ROW; ++i) {
+    const char *have = (const char *)sqlite3_column_text(st, 0);
+    const char *want = i < s->nmetrics ? hs_study_metric_name(s->metrics[i]) : NULL;
+    if (!have || !want || strcmp(have, want) != 0)
+      rc = hs_error_set(err, HS_EINVAL, "%s was started with other metrics (its metric %d is "
+                        "'%s', this study's '%s'; `metrics: all` grows when hscara gains "
+                        "metrics): use --new to start afresh, or another -o", d->path, i + 1,
+                        have ? have : "?", want ? want : "(none)");
+  }
+  sqlite3_finalize(st);
+  if (rc == 1 && i != s->nmetrics)
+    rc = hs_error_set(err, HS_EINVAL, "%s was started with %d metrics, this study keeps %d "
+                      "(`metrics: all` grows when hscara gains metrics): use --new to start "
+                      "afresh, or another -o", d->path, i, s->nmetrics);
+  return rc;
+}
+
 /* 1: the database (an hscara one: hs_db_schema_check) holds this study; < 0: error. */
 static int check_identity(hs_study_db *d, hs_error *err) {
   sqlite3_stmt *st;
@@ -608,7 +637,7 @@ static int check_identity(hs_study_db *d, hs_error *err) {
                       "may differ; use --new to start afresh", d->path, ver ? ver : "?",
                       HS_VERSION);
   sqlite3_finalize(st);
-  return rc;
+  return rc == 1 ? check_metrics(d, err) : rc;
 }
 
 static int prepare_statements(hs_study_db *d, hs_error *err) {
@@ -641,27 +670,78 @@ static int prepare_statements(hs_study_db *d, hs_error *err) {
   return HS_OK;
 }
 
+/* The system's reason for SQLite's last failure when it is the storage's (a full disk,
+ * a quota, an I/O error); 0 otherwise (SQLite probes files that need not exist, so its
+ * last errno alone says nothing). */
+static int storage_errno(sqlite3 *db) {
+  if (db && sqlite3_errcode(db) == SQLITE_FULL) return ENOSPC; /* SQLite drops that errno */
+  const int e = db ? sqlite3_system_errno(db) : 0;
+  return e == ENOSPC || e == EDQUOT || e == EIO || e == EFBIG || e == EROFS ? e : 0;
+}
+
+/* "PATH: WHAT: REASON", the reason the storage's where it is. */
+static int db_failure(sqlite3 *db, const char *path, const char *what, hs_error *err) {
+  const int e = storage_errno(db);
+  return hs_error_set(err, HS_EIO, "%s: %s: %s", path, what,
+                      e ? strerror(e) : db ? sqlite3_errmsg(db) : "out of memory");
+}
+
+/* A new database is made under a temporary name beside path (src/io/outfile.h: unique,
+ * registered for removal on a signal) with its schema, no journal beside it, and renamed
+ * into place: a failure, a full disk among them, leaves no file at all. */
+static int create_database(const char *path, const hs_study *s, hs_error *err) {
+  hs_outfile o;
+  int rc = hs_outfile_begin(&o, path, err);
+  if (rc) return rc;
+  close(o.fd); /* SQLite opens it by name; closing a second descriptor later would drop its
+                  locks */
+  o.fd = -1;
+  hs_study_db d = {.s = s, .lock_fd = -1};
+  snprintf(d.path, sizeof d.path, "%s", path);
+  if (sqlite3_open_v2(o.tmp_path, &d.db, SQLITE_OPEN_READWRITE, NULL) != SQLITE_OK ||
+      exec(&d, "PRAGMA journal_mode = OFF; BEGIN IMMEDIATE", err) || create_schema(&d, err) ||
+      stamp(&d, err) || exec(&d, "COMMIT; PRAGMA journal_mode = WAL", err)) {
+    rc = db_failure(d.db, path, "cannot create the database", err);
+    sqlite3_close(d.db);
+    hs_outfile_abort(&o);
+    return rc;
+  }
+  sqlite3_close(d.db);
+  return hs_outfile_commit(&o, err);
+}
+
 int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out,
                hs_error *err) {
   *out = NULL;
+  struct stat st;
+  if (stat(path, &st) == 0 && !S_ISREG(st.st_mode))
+    return hs_error_set(err, HS_EINVAL, "%s: not a regular file: a results database is one",
+                        path);
   hs_study_db *d = calloc(1, sizeof *d);
   if (!d) return hs_error_set(err, HS_ENOMEM, "out of memory");
   d->s = s;
   d->lock_fd = -1;
   snprintf(d->path, sizeof d->path, "%s", path);
-  if (sqlite3_open_v2(path, &d->db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, NULL) != SQLITE_OK) {
-    int rc = hs_error_set(err, HS_EIO, "%s: cannot open: %s", path,
-                          d->db ? sqlite3_errmsg(d->db) : "out of memory");
-    sqlite3_close(d->db);
-    free(d);
+  /* the writer's lock first: a second sweep neither creates nor changes anything */
+  int rc = take_lock(d, err);
+  if (!rc && lstat(path, &st) != 0 && errno == ENOENT) {
+    rc = create_database(path, s, err);
+    fresh = 0; /* made just now, for this study */
+  }
+  if (rc) {
+    hs_db_close(&d);
+    return rc;
+  }
+  if (sqlite3_open_v2(path, &d->db, SQLITE_OPEN_READWRITE, NULL) != SQLITE_OK) {
+    rc = hs_error_set(err, HS_EIO, "%s: cannot open: %s", path,
+                      d->db ? sqlite3_errmsg(d->db) : "out of memory");
+    hs_db_close(&d);
     return rc;
   }
   harden(d->db);
   sqlite3_busy_timeout(d->db, 10000);
-  int rc = sqlite3_db_readonly(d->db, "main") == 1
-               ? hs_error_set(err, HS_EIO, "%s: not writable (a read-only file or file system)",
-                              path)
-               : take_lock(d, err);
+  if (sqlite3_db_readonly(d->db, "main") == 1)
+    rc = hs_error_set(err, HS_EIO, "%s: not writable (a read-only file or file system)", path);
   /* what the file is, before anything changes it */
   hs_db_schema sc = {0};
   if (!rc) rc = hs_db_schema_check(d->db, path, &sc, err);
@@ -672,6 +752,7 @@ int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out
   /* WAL: readers never block the sweep; NORMAL sync: a committed case survives the
    * process being killed (the WAL is in the OS's hands), at a fraction of FULL's cost */
   rc = exec(d, "PRAGMA journal_mode = WAL; PRAGMA synchronous = NORMAL;", err);
+  if (rc && storage_errno(d->db)) rc = db_failure(d->db, path, "cannot write", err);
   int have = !sc.empty;
   if (!rc && have && !fresh) {
     const int same = check_identity(d, err);
