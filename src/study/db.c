@@ -582,25 +582,25 @@ static int first_diff_line(const char *a, const char *b) {
  * stored in the old columns). 1 if they are. */
 static int check_metrics(hs_study_db *d, hs_error *err) {
   const hs_study *s = d->s;
-  sqlite3_stmt *st;
-  if (sqlite3_prepare_v2(d->db, "SELECT name FROM metrics ORDER BY idx", -1, &st, NULL) !=
-      SQLITE_OK)
+  char *have[HS_STUDY_MAX_METRICS + 1];
+  int n = 0, rc = 1;
+  if (listed_names(d->db, "metrics", have, HS_STUDY_MAX_METRICS, &n) < 0) {
+    free_names(have, n);
     return db_error(d, err, "read metrics");
-  int i = 0, rc = 1;
-  for (; rc == 1 && sqlite3_step(st) == SQLITE_ROW; ++i) {
-    const char *have = (const char *)sqlite3_column_text(st, 0);
+  }
+  for (int i = 0; rc == 1 && i < n; ++i) {
     const char *want = i < s->nmetrics ? hs_study_metric_name(s->metrics[i]) : NULL;
-    if (!have || !want || strcmp(have, want) != 0)
+    if (!want || strcmp(have[i], want) != 0)
       rc = hs_error_set(err, HS_EINVAL, "%s was started with other metrics (its metric %d is "
                         "'%s', this study's '%s'; `metrics: all` grows when hscara gains "
                         "metrics): use --new to start afresh, or another -o", d->path, i + 1,
-                        have ? have : "?", want ? want : "(none)");
+                        have[i], want ? want : "(none)");
   }
-  sqlite3_finalize(st);
-  if (rc == 1 && i != s->nmetrics)
+  free_names(have, n);
+  if (rc == 1 && n != s->nmetrics)
     rc = hs_error_set(err, HS_EINVAL, "%s was started with %d metrics, this study keeps %d "
                       "(`metrics: all` grows when hscara gains metrics): use --new to start "
-                      "afresh, or another -o", d->path, i, s->nmetrics);
+                      "afresh, or another -o", d->path, n, s->nmetrics);
   return rc;
 }
 
