@@ -576,8 +576,50 @@ def optimize(study, db, jobs=0, new=False):
 
 def open_study(db):
     """Opens a study database written by `hscara sweep` or `hscara optimize` (or
-    :func:`sweep`): a :class:`StudyResults`. Only reads it."""
+    :func:`sweep`): a :class:`StudyResults`. Only reads it (read-only, as `hscara results`
+    does: a read-only directory or another user's file is fine)."""
     return StudyResults(db)
+
+
+def _connect_read_only(path):
+    """An sqlite3 connection that only reads the database at path, as hscara's own readers
+    open it (src/study/db.c, hs_db_open_read): mode=ro, so that a read-only file, mount or
+    another user's file can be read and nothing is written; where the directory is not
+    writable, so that SQLite cannot make its WAL index (PATH-shm) beside the file,
+    immutable=1 (nothing can be writing it then: a writer needs that directory too).
+    There, a non-empty write-ahead log holds cases not yet in the file, which immutable
+    would skip: HscaraError instead."""
+    import sqlite3
+    import urllib.parse
+
+    def connect(immutable):
+        uri = "file:%s?mode=ro%s" % (urllib.parse.quote(_os.path.abspath(path)),
+                                     "&immutable=1" if immutable else "")
+        con = sqlite3.connect(uri, uri=True)
+        try:
+            con.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        except sqlite3.OperationalError:
+            con.close()
+            raise
+        except sqlite3.DatabaseError as e:  # not an SQLite file at all
+            con.close()
+            raise HscaraError(-6, "%s: not an hscara study database (%s)" % (path, e)) from None
+        return con
+
+    try:
+        return connect(False)
+    except sqlite3.OperationalError as e:
+        if _os.access(_os.path.dirname(_os.path.abspath(path)), _os.W_OK):
+            raise HscaraError(-5, "%s: cannot read: %s" % (path, e)) from None
+    wal = path + "-wal"
+    if _os.path.isfile(wal) and _os.path.getsize(wal) > 0:
+        raise HscaraError(-5, "%s: cannot read: its write-ahead log %s holds cases not yet in "
+                          "the database file, and the directory is not writable; copy both "
+                          "files to a writable directory" % (path, wal))
+    try:
+        return connect(True)
+    except sqlite3.OperationalError as e:
+        raise HscaraError(-5, "%s: cannot read: %s" % (path, e)) from None
 
 
 class StudyResults:
@@ -598,7 +640,7 @@ class StudyResults:
         self.path = _os.fspath(db)
         if not _os.path.isfile(self.path):
             raise FileNotFoundError("%s: no such study database" % self.path)
-        con = sqlite3.connect(self.path)
+        con = _connect_read_only(self.path)
         try:
             try:
                 row = con.execute("SELECT name, kind, hscara_version, created_utc, study_text, "

@@ -220,6 +220,69 @@ def test_study_dataframe_and_units(tmp_path):
     assert raw == list(df["max_twist"])
 
 
+def _read_as_another_user(top, code, *args):
+    """Runs Python code (with this package) in top, as nobody (65534) when the tests run as
+    root, for whom permission bits do not bind; otherwise as this user."""
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "python"), PYTHONDONTWRITEBYTECODE="1")
+    kw = {"user": 65534, "group": 65534, "extra_groups": []} if os.geteuid() == 0 else {}
+    return subprocess.run([sys.executable, "-c", code] + list(args), env=env, cwd=top,
+                          capture_output=True, text=True, timeout=60, **kw)
+
+
+def test_study_on_a_read_only_directory():
+    """A results database whose file and directory nobody may write reads from Python as
+    `hscara results` reads it (tests/test_resultsdb.c): opened read-only, immutable where
+    SQLite cannot make its WAL index beside the file, and nothing left beside it; a
+    write-ahead log there with cases not yet in the file is named, not skipped."""
+    import json
+    import shutil
+    import sqlite3
+    import tempfile
+
+    top = tempfile.mkdtemp(prefix="hscara-ro-")  # not under pytest's 0700 tree: nobody reads it
+    ro = os.path.join(top, "ro")
+    try:
+        os.chmod(top, 0o755)
+        os.mkdir(ro)
+        db = os.path.join(ro, "grid.db")
+        hscara.sweep(GRID_STUDY, db, jobs=1)
+        with sqlite3.connect(db) as con:  # the truth, read with write access beforehand
+            want = [r[0] for r in con.execute('SELECT "peak_torque1" FROM cases ORDER BY id')]
+        con.close()
+        assert len(want) == 4 and sorted(os.listdir(ro)) == ["grid.db"]
+        # a copy whose last case is still in its write-ahead log (a sweep's files copied
+        # while it ran)
+        live = os.path.join(top, "live.db")
+        shutil.copy(db, live)
+        con = sqlite3.connect(live)
+        con.execute("PRAGMA wal_autocheckpoint = 0")
+        con.execute("DELETE FROM cases WHERE id = 3")
+        con.commit()
+        os.mkdir(os.path.join(top, "ro2"))
+        for suffix in ("", "-wal"):
+            shutil.copy(live + suffix, os.path.join(top, "ro2", "live.db" + suffix))
+        con.close()
+        for d in (ro, os.path.join(top, "ro2")):
+            for f in os.listdir(d):
+                os.chmod(os.path.join(d, f), 0o444)
+            os.chmod(d, 0o555)
+        code = ("import hscara, json, sys\n"
+                "r = hscara.open_study(sys.argv[1])\n"
+                "print(json.dumps([len(r), r.name, list(r.column('peak_torque1'))]))")
+        out = _read_as_another_user(top, code, db)
+        assert out.returncode == 0, out.stderr
+        assert json.loads(out.stdout) == [4, "py-grid", want]
+        assert sorted(os.listdir(ro)) == ["grid.db"]  # no -wal, no -shm
+        out = _read_as_another_user(top, code, os.path.join(top, "ro2", "live.db"))
+        assert out.returncode != 0
+        assert "live.db-wal holds cases not yet in the database file" in out.stderr, out.stderr
+    finally:
+        for d in (ro, os.path.join(top, "ro2")):
+            if os.path.isdir(d):
+                os.chmod(d, 0o755)
+        shutil.rmtree(top)
+
+
 def test_study_errors(tmp_path):
     with pytest.raises(FileNotFoundError):
         hscara.open_study(tmp_path / "none.db")
