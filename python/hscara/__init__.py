@@ -535,13 +535,35 @@ def _study_handle(study):
     return h
 
 
-def _run_study(study, db, jobs, new, keep_records, optimize):
+def _run_study(study, db, jobs, new, keep_records, optimize, progress=None):
     o = _lib.HsSweepOptions()
     db_path = _path(db, "the database's path")  # kept alive while C holds o.db_path
     o.db_path = db_path
     o.jobs = _jobs(jobs)
     o.fresh = 1 if new else 0
     o.keep_records = 1 if keep_records else 0
+    raised = []
+    hook = None
+    if progress is not None:
+        if not callable(progress):
+            raise TypeError("hscara: progress must be a callable (it is called with a dict "
+                            "of the sweep's counts), not %r" % (progress,))
+
+        def _hook(ctx, st):
+            if raised:
+                return 1
+            s = st.contents
+            try:
+                stop = progress({"total": s.total, "stored_before": s.stored_before,
+                                 "ran": s.ran, "failed": s.failed, "planned": s.planned,
+                                 "wall_s": s.wall})
+            except BaseException as exc:  # re-raised once the sweep has stopped cleanly
+                raised.append(exc)
+                return 1
+            return 1 if stop else 0
+
+        hook = _lib.SweepProgressFn(_hook)  # kept alive while C holds it
+        o.on_progress = _ct.cast(hook, _ct.c_void_p)
     h = _study_handle(study)
     try:
         err = _lib.HsError()
@@ -555,16 +577,23 @@ def _run_study(study, db, jobs, new, keep_records, optimize):
                    err)
     finally:
         _lib.hs_study_close(_ct.byref(h))
+        del hook
+    if raised:
+        raise raised[0]
     return open_study(db)
 
 
-def sweep(study, db, jobs=0, new=False, keep_records=False):
+def sweep(study, db, jobs=0, new=False, keep_records=False, progress=None):
     """Runs every case of a study not yet stored in the database db (as `hscara sweep STUDY
     -o DB -j JOBS`): in jobs worker processes (0: one per core, at most 256), resumable, a
     failing case stored as failed. study is a study file's path or its YAML text (a string
     with a line break). new=True empties an existing database of another study first.
+    progress (optional): called as cases are stored with a dict of the counts ``total``,
+    ``stored_before``, ``ran``, ``failed``, ``planned`` (this call's cases) and ``wall_s``;
+    a true return stops the sweep (what is stored stays stored; rerun to resume), an
+    exception stops it and is raised here.
     Returns the database opened: a :class:`StudyResults`."""
-    return _run_study(study, db, jobs, new, keep_records, optimize=False)
+    return _run_study(study, db, jobs, new, keep_records, optimize=False, progress=progress)
 
 
 def optimize(study, db, jobs=0, new=False):

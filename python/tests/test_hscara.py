@@ -169,6 +169,35 @@ metrics: [max_twist, peak_torque1, peak_torque2, rms_path_error, hydraulic_energ
 """
 
 
+def test_sweep_progress_callback(tmp_path):
+    seen = []
+    res = hscara.sweep(GRID_STUDY, tmp_path / "p.db", jobs=1, progress=seen.append)
+    assert len(res) == 4
+    assert seen and all(d["total"] == 4 and d["planned"] == 4 for d in seen)
+    ran = [d["ran"] for d in seen]
+    assert ran == sorted(ran) and ran[-1] == 4
+    # a true return stops the sweep: fewer cases stored, and a rerun resumes
+    calls = []
+
+    def stop_after_one(d):
+        calls.append(d)
+        return d["ran"] >= 1
+
+    part = hscara.sweep(GRID_STUDY, tmp_path / "q.db", jobs=1, progress=stop_after_one)
+    assert 1 <= len(part) < 4
+    done = hscara.sweep(GRID_STUDY, tmp_path / "q.db", jobs=1)
+    assert len(done) == 4
+    # an exception in the callback stops the sweep and is raised, not swallowed
+
+    def boom(d):
+        raise ValueError("from the callback")
+
+    with pytest.raises(ValueError, match="from the callback"):
+        hscara.sweep(GRID_STUDY, tmp_path / "r.db", jobs=1, progress=boom)
+    with pytest.raises(TypeError, match="callable"):
+        hscara.sweep(GRID_STUDY, tmp_path / "s.db", progress=3)
+
+
 def test_sweep_stores_the_full_factorial_and_the_direct_runs_metrics(tmp_path):
     db = tmp_path / "grid.db"
     res = hscara.sweep(GRID_STUDY, db, jobs=2)
