@@ -23,6 +23,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -201,14 +202,22 @@ static void test_missing_column_named(void **state) {
 }
 
 /* Runs "hscara ARGS..." as a user who cannot write to ro/: this user if not root, else
- * nobody (root passes every permission check); returns the exit status. */
+ * root without its permission-override capabilities (root passes every permission check
+ * otherwise); returns the exit status. */
 static int run_unprivileged(const char *out, const char *const *args) {
   pid_t pid = fork();
   assert_true(pid >= 0);
   if (pid == 0) {
     if (chdir(g_dir) != 0) _exit(97);
     if (!freopen(out, "w", stdout) || !freopen("err.txt", "w", stderr)) _exit(96);
-    if (geteuid() == 0 && (setgid(65534) != 0 || setuid(65534) != 0)) _exit(95);
+    /* root: without the capabilities that pass over permission bits (CAP_DAC_OVERRIDE,
+     * CAP_DAC_READ_SEARCH: out of the bounding set, so the executed tool has neither),
+     * root is bound by the bits as the owner; the tool and its build stay reachable
+     * wherever the clone is. Where they cannot be dropped: nobody. */
+    if (geteuid() == 0 && (prctl(PR_CAPBSET_DROP, 1 /* CAP_DAC_OVERRIDE */, 0, 0, 0) != 0 ||
+                           prctl(PR_CAPBSET_DROP, 2 /* CAP_DAC_READ_SEARCH */, 0, 0, 0) != 0) &&
+        (setgid(65534) != 0 || setuid(65534) != 0))
+      _exit(95);
     char *argv[16];
     int n = 0;
     argv[n++] = (char *)hs_test_bin();

@@ -249,11 +249,29 @@ def test_study_dataframe_and_units(tmp_path):
     assert raw == list(df["max_twist"])
 
 
+def _drop_dac_caps():
+    """In the child before exec: CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH out of the
+    bounding set (prctl PR_CAPBSET_DROP = 24), or, where that is refused, nobody."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(24, 1, 0, 0, 0) != 0 or libc.prctl(24, 2, 0, 0, 0) != 0:
+        os.setgroups([])
+        os.setgid(65534)
+        os.setuid(65534)
+
+
 def _read_as_another_user(top, code, *args):
-    """Runs Python code (with this package) in top, as nobody (65534) when the tests run as
-    root, for whom permission bits do not bind; otherwise as this user."""
+    """Runs Python code (with this package) in top, as a user the permission bits bind:
+    this user, or, when the tests run as root, root without CAP_DAC_OVERRIDE and
+    CAP_DAC_READ_SEARCH (nobody where those cannot be dropped)."""
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "python"), PYTHONDONTWRITEBYTECODE="1")
-    kw = {"user": 65534, "group": 65534, "extra_groups": []} if os.geteuid() == 0 else {}
+    kw = {}
+    if os.geteuid() == 0:
+        # root without the capabilities that pass over permission bits (out of the
+        # bounding set before exec): bound by the bits as the owner, while the package
+        # and its build stay reachable wherever the clone is; else nobody
+        kw = {"preexec_fn": _drop_dac_caps}
     return subprocess.run([sys.executable, "-c", code] + list(args), env=env, cwd=top,
                           capture_output=True, text=True, timeout=60, **kw)
 
