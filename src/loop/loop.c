@@ -246,6 +246,7 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
       hs_model_free(&L->m);
       if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
       m = L->m;
+      L->traj.arm = &m->arm; /* the trajectory's kinematics were the freed model's */
     }
   }
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
