@@ -300,6 +300,23 @@ if(HSCARA_BUILD_TESTS)
       TIMEOUT 300)
   endforeach()
 
+  # test_states_extra: the plant with one more state in each valve (HS_TEST_EXTRA_VALVE_STATE,
+  # valve.h), the core compiled again for it: every consumer of the state table must see the
+  # state from its declaration alone (tests/test_states.c). The parameter registry's files
+  # serve testutil.c, as in the FMU's module.
+  add_executable(test_states_extra tests/test_states.c tests/testutil.c ${HS_CORE_SRC}
+                 src/io/param.c src/io/param_table.c src/study/keys.c)
+  target_compile_definitions(test_states_extra PRIVATE HS_TEST_EXTRA_VALVE_STATE ${HS_CORE_DEFS})
+  target_compile_options(test_states_extra PRIVATE ${HS_WARN} -Wno-missing-prototypes)
+  target_include_directories(test_states_extra PRIVATE ${HS_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests
+                             ${PROJECT_SOURCE_DIR}/src ${HS_CORE_PRIVATE_INCLUDES})
+  set_target_properties(test_states_extra PROPERTIES INTERPROCEDURAL_OPTIMIZATION OFF)
+  target_link_libraries(test_states_extra PRIVATE ${HS_CORE_DEPS} PkgConfig::CMOCKA)
+  add_test(NAME test_states_extra COMMAND test_states_extra)
+  set_tests_properties(test_states_extra PROPERTIES
+    ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:test_states_extra>;HSCARA_SRC=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 300)
+
   # The public headers as a consumer sees them: hscara.h alone, C11 -pedantic, and (when
   # a C++ compiler exists) C++17 -pedantic; a header that is not C++-clean fails the build.
   add_library(hs_headers_c OBJECT tests/headers/headers_c.c)

@@ -62,6 +62,18 @@ void hs_actuator_params_default(hs_actuator_params *p);
 int hs_actuator_init(hs_actuator *a, const hs_actuator_params *p, const hs_fluid *f,
                      const char *name, hs_error *err);
 
+/* The actuator's states as it declares them (common.h), numbered part + 1: out[0], out[1]
+ * its shaft, which is joint part + 1 of the arm (theta, rad; omega, rad/s: the chain's
+ * coordinates, placed in the arm's blocks of the state vector), out[2], out[3] its chambers
+ * (pa, pb: Pa absolute). p_supply: the plant's supply pressure (Pa absolute). Ranges: the
+ * shaft within its stops, given way by T/k under ten times the largest hydraulic torque
+ * (supply across the vanes) or half a radian, whichever is more (20 pi without a stop
+ * spring); speeds within HS_STATE_RATE_MAX; chambers from -HS_STATE_P_NEG_TOL to ten
+ * times supply plus 1 MPa. The Jacobian's branch probes put the shaft 0.01 rad beyond a
+ * stop, turning at 0.1 rad/s towards it, with the chambers 0.3 supply apart. */
+void hs_actuator_declare_states(const hs_actuator *a, int part, double p_supply,
+                                hs_state_info out[4]);
+
 /* One pass of the actuator stage: volumes, leakage, torques, pressure rates. qa, qb:
  * valve flows into the chambers (m^3/s); pa, pb absolute (Pa). */
 void hs_actuator_eval_all(const hs_actuator *a, const hs_fluid *f, double theta, double omega,

@@ -128,6 +128,15 @@ typedef struct hs_column {
 void hs_column_params_default(hs_column_params *p);
 int hs_column_init(hs_column *c, const hs_column_params *p, hs_error *err);
 
+/* The column's states as it declares them (common.h), for a compliant support: top[0],
+ * top[1] its top's twist and rate (phi, rad; dphi, rad/s: the chain's first coordinate,
+ * placed in the arm's blocks of the state vector), interior[0 .. 2 ncoord - 1] its
+ * internal coordinates then their rates (segment model: col_phi_i, col_omega_i; modal:
+ * col_eta_i, col_eta_rate_i). Ranges: a quarter turn of twist (far beyond the yield of
+ * any steel column), rates within HS_STATE_RATE_MAX. Either output may be NULL. */
+void hs_column_declare_states(const hs_column *c, hs_state_info top[2],
+                              hs_state_info *interior);
+
 /* I-beam section properties, thin-walled (no fillets): J_t = (2 b t_f^3 + (h - 2 t_f)
  * t_w^3)/3, I_p = I_x + I_y, C_w = t_f b^3 (h - t_f)^2 / 24. */
 void hs_ibeam_section(double h, double b, double tw, double tf, double *j_t, double *i_p,

@@ -74,6 +74,70 @@ typedef struct hs_state_ref {
   double *value;                    /* where it lives */
 } hs_state_ref;
 
+/* ---- a state as the component that owns it declares it ----
+ *
+ * Every component of the plant (valve, actuator, column, power unit) declares its states
+ * once, beside its derivative, with everything a consumer needs to know about them: the
+ * model's state table (plant.h, hs_model.states) is assembled from these declarations,
+ * and the run loop's bounds, the solvers' scales, the step check's mode groups (sim.h)
+ * and the Jacobian's sparsity probes read the table instead of re-deriving per state. */
+
+/* Mode groups of the step check (sim.h, modes.c): a state's own group is one of these.
+ * The groups a part's states form together (its chamber pair across the leakage, the
+ * joint on its oil spring) are formed by the step check from the states' parts. */
+enum hs_mode_kind {
+  HS_MODE_COIL,    /* a valve's torque-motor coil (or amplifier lag) */
+  HS_MODE_SPOOL,   /* a valve's spool stage: position, rate (one group per mode name) */
+  HS_MODE_CHAMBER, /* one chamber's pressure (the oil spring of one volume) */
+  HS_MODE_LEAK,    /* a part's chambers together, across the actuator's leakage */
+  HS_MODE_JOINT,   /* a joint: its angle and speed (with its chambers: the oil spring) */
+  HS_MODE_SUPPLY,  /* the power unit's supply node */
+  HS_MODE_COLUMN,  /* the column's torsion modes (checked by a closed form, not blocks) */
+  HS_MODE_NKINDS
+};
+
+/* flags of a declared state */
+#define HS_STATE_COMMANDED 1u /* within the valve command's reach: its row keeps the
+                                 continuous controller's couplings in the Jacobian */
+#define HS_STATE_MEASURED 2u  /* a sensor reads it (joint angles, the twist): its column
+                                 keeps those couplings */
+#define HS_STATE_PRESSURE 4u  /* an absolute pressure: below 0 the oil cannot hold tension */
+
+#define HS_STATE_NAME_LEN 24
+#define HS_STATE_MODE_LEN 32
+typedef struct hs_state_info {
+  char name[HS_STATE_NAME_LEN]; /* e.g. "pa1", "col_phi_17" */
+  const char *unit;             /* "rad", "rad/s", "Pa", "A", "-", "1/s" */
+  double lo, hi;                /* physical range (unit): the run stops if the state leaves
+                                   it (an integration error, never physics) */
+  double scale;                 /* nominal magnitude (unit): tolerances, difference steps,
+                                   weighted norms */
+  int mode;                     /* enum hs_mode_kind: the step check's group it is in */
+  int part;                     /* the joint (valve, actuator) 0, 1 it belongs to, -1 for
+                                   the plant's shared parts (column, supply) */
+  char mode_name[HS_STATE_MODE_LEN]; /* its group's name in messages ("valve 1 spool");
+                                   states of one part, kind and name form one group */
+  unsigned flags;               /* HS_STATE_* */
+  double probe[2];              /* the values at the Jacobian's two branch probes (upper
+                                   side: stops passed at the top, lands open one way;
+                                   lower side), NaN: the rest state's */
+  double extreme[2];            /* values the start's step check also scans it at (a spool
+                                   wide open either way: upper, lower), NaN: none */
+} hs_state_info;
+
+/* Declares state s: name, unit, range, scale, mode group (kind, part, name); no flags, no
+ * probe or extreme values (NaN). */
+void hs_state_declare(hs_state_info *s, const char *name, const char *unit, double lo,
+                      double hi, double scale, int mode, int part, const char *mode_name);
+
+/* The bounds every component shares: no joint or column node turns faster (rad/s), and
+ * the absolute pressure a volume may dip below 0 by (Pa) before the run is stopped: the
+ * gas of the fluid model (entrained, and released below 1 atm) makes 0 Pa absolute a
+ * barrier the exact solution cannot cross (the modulus falls like p), so anything below
+ * it beyond rounding is an integration error. */
+#define HS_STATE_RATE_MAX 1e4
+#define HS_STATE_P_NEG_TOL 1e3
+
 #ifdef __cplusplus
 }
 #endif

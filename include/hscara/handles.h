@@ -38,9 +38,10 @@ void hs_free(void *ptr);
 void hs_experiment_metrics(const hs_experiment *e, double wall_time, double *values);
 
 /* A model's state table by index (0 <= i < hs_model_nx(m)): name, SI unit and nominal
- * size: the scale the solvers use for the state (supply pressure for Pa, 1 rad, 1 rad/s,
- * the valve's rated current for A, 1 for the spool stroke, the spool's natural frequency
- * for its rate). NULL / NaN outside the range. */
+ * size, as the state's component declared it (common.h): the scale the solvers use for
+ * the state (supply pressure for Pa, 1 rad, 1 rad/s, the valve's rated current for A, 1
+ * for the spool stroke, the spool's natural frequency for its rate). NULL / NaN outside
+ * the range. */
 int hs_model_nx(const hs_model *m);
 const char *hs_model_state_name(const hs_model *m, int i);
 const char *hs_model_state_unit(const hs_model *m, int i);

@@ -47,11 +47,9 @@ typedef struct hs_plant_params {
   hs_power_unit_params power_unit; /* optional pump, relief, accumulator, line (supply.h) */
 } hs_plant_params;
 
-#define HS_STATE_NAME_LEN 24
-typedef struct hs_state_info {
-  char name[HS_STATE_NAME_LEN]; /* e.g. "pa1", "col_phi_17" */
-  const char *unit;             /* "rad", "rad/s", "Pa", "A", "-", "1/s" */
-} hs_state_info;
+/* The state table (hs_model.states) is made of the components' declarations
+ * (hs_state_info, common.h): hs_valve_declare_states, hs_actuator_declare_states,
+ * hs_column_declare_states, hs_power_unit_declare_states. */
 
 typedef struct hs_model {
   hs_plant_params params;   /* as given (SI) */
@@ -68,13 +66,16 @@ typedef struct hs_model {
   int off_q, off_qd;        /* arm coordinates and rates */
   int off_col_phi, off_col_omega; /* column internal coordinates and rates; -1 if none */
   int n_col_interior;       /* column internal coordinates: N - 1 nodes or k modes, or 0 */
+  int off_theta[2], off_omega[2]; /* joint i's angle and speed (in the q, qd blocks) */
   int off_pa[2], off_pb[2];
   int off_valve[2];
   hs_power_unit power_unit; /* supply.h; its node pressure is state off_supply if enabled */
   int off_supply;           /* -1 with the ideal supply */
   hs_ee_load load;          /* process force on the end effector (hs_model_create_loaded;
                                none from hs_model_create) */
-  hs_state_info *states;    /* nx entries, allocated with the model */
+  hs_state_info *states;    /* nx entries, allocated with the model: every state's name,
+                               unit, range, scale, mode group and probe values, as its
+                               component declares it */
 } hs_model;
 
 /* Everything a derivative evaluation computes, by stage. Units SI, pressures absolute. */

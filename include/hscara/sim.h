@@ -139,13 +139,13 @@ int hs_sim_steps_per(double period, double dt, const char *key, long *out, hs_er
 
 /* ---- the plant's modes and the RK4 step each allows (modes.c) ---- */
 #define HS_MODE_MAX_STATES 4
-#define HS_MODE_MAX_GROUPS 13 /* 6 per joint, the power unit's supply node */
+#define HS_MODE_MAX_GROUPS 16 /* 6 per joint, the power unit's supply node, spares */
 #define HS_MODE_NAME_LEN 128
-enum { HS_MODE_COIL, HS_MODE_SPOOL, HS_MODE_CHAMBER, HS_MODE_LEAK, HS_MODE_JOINT };
+/* the groups' kinds: enum hs_mode_kind (common.h), which every state declares */
 typedef struct hs_mode_group {
   char name[HS_MODE_NAME_LEN]; /* "valve 1 spool", "chamber 2B", ... */
-  int kind;                    /* HS_MODE_* */
-  int joint;                   /* valve / actuator / joint index 0 or 1 */
+  int kind;                    /* enum hs_mode_kind */
+  int joint;                   /* valve / actuator / joint index 0 or 1; -1 the supply */
   int n;                       /* states in the group */
   int idx[HS_MODE_MAX_STATES]; /* their indices in the state vector */
 } hs_mode_group;
@@ -166,8 +166,9 @@ typedef struct hs_mode_result {
                                   of that actuator (its slope Tc / w_reg at w = 0, the
                                   joint's fastest rate), named so with its keys; 0 none */
 } hs_mode_result;
-/* The groups of a model: coil, spool, each chamber, the chamber pair, each joint; the
- * steps are checked for RK4. */
+/* The groups of a model, from its state table (each state's declared mode, common.h):
+ * coil, spool, each chamber, the chamber pair, each joint, the supply node; the steps are
+ * checked for RK4. */
 void hs_modes_init(hs_modes *md, const hs_model *m);
 /* Checks the steps of the s-stage explicit method of order s instead: 4 (RK4) or 2
  * (Heun), whose amplification is the Taylor polynomial of exp of degree s. */
@@ -193,10 +194,10 @@ int hs_joint_in_stop(const hs_model *m, const double *x, int i);
 /* The display name of group g at state x (a joint's depends on its stop). */
 void hs_mode_group_name(const hs_modes *md, const hs_mode_group *g, const double *x,
                         char *buf, size_t len);
-/* Nominal magnitude of state i (the CVODE tolerance scales below). */
+/* Nominal magnitude of state i (the CVODE tolerance scales below): its declared scale. */
 double hs_state_nominal(const hs_model *m, int i);
 /* Physical range of every state: lo[i] <= x[i] <= hi[i] for any state the plant can
- * reach (see hs_state_check). */
+ * reach (see hs_state_check), as its component declared it. */
 void hs_state_bounds(const hs_model *m, double *lo, double *hi);
 /* Name of the mode state i belongs to, for a message ("valve 1 spool", "chamber 2A",
  * "column", "joint 1"). */

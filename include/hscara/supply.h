@@ -53,6 +53,12 @@ void hs_power_unit_params_default(hs_power_unit_params *p);
 /* p_supply_abs: the plant's nominal supply (absolute), the relief's default setting. */
 int hs_power_unit_init(hs_power_unit *u, const hs_power_unit_params *p, double p_supply_abs,
                        hs_error *err);
+/* The power unit's states as it declares them (common.h): the supply node's pressure
+ * p_supply (Pa absolute, from -HS_STATE_P_NEG_TOL to ten times the plant's supply
+ * p_supply_abs plus 1 MPa) when enabled. Returns the number written: 1, or 0 with the
+ * ideal supply. */
+int hs_power_unit_declare_states(const hs_power_unit *u, double p_supply_abs,
+                                 hs_state_info *out);
 /* Capacitance (m^3/Pa) of the supply node at absolute pressure p. */
 double hs_power_unit_capacitance(const hs_power_unit *u, const hs_fluid *f, double p);
 /* dp_n/dt (Pa/s) for node pressure p_n (absolute) and supply flow q_s (m^3/s). */

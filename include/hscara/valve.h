@@ -59,6 +59,11 @@ typedef struct hs_valve {
   int has_coil_state;     /* 1 if coil current is a state */
   int nstate;             /* coil? + spool + spool rate? */
   int off_coil, off_spool, off_spool_rate; /* offsets within the valve's states, -1 absent */
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+  int off_lvdt;           /* test builds only (tests/CMakeLists: test_state_extra): the
+                             filtered output of a spool-position transducer, an extra state
+                             every consumer must see from its declaration alone */
+#endif
 } hs_valve;
 
 void hs_valve_params_default(hs_valve_params *p);
@@ -72,6 +77,14 @@ int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_er
 int hs_valve_fit_second_order(double f3db, double f90, double *wn, double *zeta);
 /* First-order spool time constant from the -3 dB frequency (Hz): tau = 1/(2 pi f3). */
 double hs_valve_fit_first_order(double f3db);
+
+/* The valve's states as it declares them (common.h), nstate entries of out in the order
+ * of its state vector: coil current (A, if a state), spool position (-), spool rate (1/s,
+ * second order); names and mode groups numbered part + 1 ("spool1", "valve 1 spool").
+ * Ranges: ten times the largest current and spool target a saturated command can ask for
+ * (no transient of these linear lags overshoots by more than a small factor). Returns
+ * nstate. */
+int hs_valve_declare_states(const hs_valve *v, int part, hs_state_info *out);
 
 /* Saturates a command to +-command_max. */
 double hs_valve_saturate(const hs_valve *v, double u);

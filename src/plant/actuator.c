@@ -2,6 +2,7 @@
 #include "hscara/actuator.h"
 
 #include <math.h>
+#include <stdio.h>
 
 void hs_actuator_params_default(hs_actuator_params *p) {
   p->displacement = 4.0e-5;
@@ -52,6 +53,39 @@ int hs_actuator_init(hs_actuator *a, const hs_actuator_params *p, const hs_fluid
   a->k_leak = f->p.discharge_coeff * p->leak_area * f->sqrt_2_over_rho;
   a->v_min = 1e-3 * p->dead_volume;
   return HS_OK;
+}
+
+void hs_actuator_declare_states(const hs_actuator *a, int part, double p_supply,
+                                hs_state_info out[4]) {
+  const hs_actuator_params *ap = &a->p;
+  char name[HS_STATE_NAME_LEN], mode[HS_STATE_MODE_LEN];
+  const double big_turn = 20.0 * HS_PI, p_max = 10.0 * p_supply + 1e6;
+  double pen = big_turn;
+  if (ap->stop_stiffness > 0.0)
+    pen = fmin(big_turn, fmax(0.5, 10.0 * ap->displacement * p_supply / ap->stop_stiffness));
+  snprintf(mode, sizeof mode, "joint %d", part + 1);
+  snprintf(name, sizeof name, "theta%d", part + 1);
+  hs_state_declare(&out[0], name, "rad", ap->angle_min - pen, ap->angle_max + pen, 1.0,
+                   HS_MODE_JOINT, part, mode);
+  out[0].flags = HS_STATE_MEASURED;
+  out[0].probe[0] = ap->angle_max + 0.01;
+  out[0].probe[1] = ap->angle_min - 0.01;
+  snprintf(name, sizeof name, "omega%d", part + 1);
+  hs_state_declare(&out[1], name, "rad/s", -HS_STATE_RATE_MAX, HS_STATE_RATE_MAX, 1.0,
+                   HS_MODE_JOINT, part, mode);
+  out[1].probe[0] = 0.1;
+  out[1].probe[1] = -0.1;
+  for (int c = 0; c < 2; ++c) {
+    hs_state_info *s = &out[2 + c];
+    snprintf(name, sizeof name, "p%c%d", "ab"[c], part + 1);
+    snprintf(mode, sizeof mode, "chamber %d%c", part + 1, "AB"[c]);
+    hs_state_declare(s, name, "Pa", -HS_STATE_P_NEG_TOL, p_max, p_supply, HS_MODE_CHAMBER, part,
+                     mode);
+    s->flags = HS_STATE_PRESSURE;
+    const double sg = c == 0 ? 1.0 : -1.0; /* A high at the upper probe, B low */
+    s->probe[0] = (0.5 + 0.3 * sg) * p_supply;
+    s->probe[1] = (0.5 - 0.3 * sg) * p_supply;
+  }
 }
 
 /* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */

@@ -380,6 +380,31 @@ static int modal_init(hs_column *c, hs_error *err) {
   return modal_fastest_rate(c, err);
 }
 
+void hs_column_declare_states(const hs_column *c, hs_state_info top[2],
+                              hs_state_info *interior) {
+  const double quarter = 0.5 * HS_PI, w = HS_STATE_RATE_MAX;
+  const char *mode = "column torsion modes";
+  if (top) {
+    hs_state_declare(&top[0], "phi", "rad", -quarter, quarter, 1.0, HS_MODE_COLUMN, -1, mode);
+    top[0].flags = HS_STATE_MEASURED; /* the twist: the camera sees it */
+    hs_state_declare(&top[1], "dphi", "rad/s", -w, w, 1.0, HS_MODE_COLUMN, -1, mode);
+    top[1].probe[0] = 0.05;
+    top[1].probe[1] = -0.05;
+  }
+  if (!interior) return;
+  /* segment model: node twists; modal model: mode amplitudes (rad: each shape is
+   * normalised like sin(n pi x/L)) */
+  const int modal = c->model == HS_COLUMN_MODAL, n = c->ncoord;
+  char name[HS_STATE_NAME_LEN];
+  for (int i = 0; i < n; ++i) {
+    snprintf(name, sizeof name, modal ? "col_eta_%d" : "col_phi_%d", i + 1);
+    hs_state_declare(&interior[i], name, "rad", -quarter, quarter, 1.0, HS_MODE_COLUMN, -1,
+                     mode);
+    snprintf(name, sizeof name, modal ? "col_eta_rate_%d" : "col_omega_%d", i + 1);
+    hs_state_declare(&interior[n + i], name, "rad/s", -w, w, 1.0, HS_MODE_COLUMN, -1, mode);
+  }
+}
+
 int hs_column_init(hs_column *c, const hs_column_params *p, hs_error *err) {
   memset(c, 0, sizeof *c);
   c->p = *p;

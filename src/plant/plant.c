@@ -24,11 +24,18 @@ void hs_plant_params_default(hs_plant_params *p) {
   hs_power_unit_params_default(&p->power_unit);
 }
 
-static void add_state(hs_model *m, int *n, const char *name, const char *unit) {
-  hs_state_info *s = &m->states[*n];
+void hs_state_declare(hs_state_info *s, const char *name, const char *unit, double lo,
+                      double hi, double scale, int mode, int part, const char *mode_name) {
+  memset(s, 0, sizeof *s);
   snprintf(s->name, sizeof s->name, "%s", name);
   s->unit = unit;
-  ++*n;
+  s->lo = lo;
+  s->hi = hi;
+  s->scale = scale;
+  s->mode = mode;
+  s->part = part;
+  snprintf(s->mode_name, sizeof s->mode_name, "%s", mode_name);
+  s->probe[0] = s->probe[1] = s->extreme[0] = s->extreme[1] = NAN;
 }
 
 int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
@@ -107,39 +114,28 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
   }
   *m = tmp;
   m->states = states;
-  int k = 0;
-  char name[HS_STATE_NAME_LEN];
-  if (m->compliant) add_state(m, &k, "phi", "rad");
-  add_state(m, &k, "theta1", "rad");
-  add_state(m, &k, "theta2", "rad");
-  if (m->compliant) add_state(m, &k, "dphi", "rad/s");
-  add_state(m, &k, "omega1", "rad/s");
-  add_state(m, &k, "omega2", "rad/s");
-  /* segment model: node twists; modal model: mode amplitudes (rad: each shape is
-   * normalised like sin(n pi x/L)) */
-  const int modal = m->column.model == HS_COLUMN_MODAL;
-  for (int i = 0; i < m->n_col_interior; ++i) {
-    snprintf(name, sizeof name, modal ? "col_eta_%d" : "col_phi_%d", i + 1);
-    add_state(m, &k, name, "rad");
+  /* the table from the components' declarations, each placed at its offsets: an actuator
+   * declares its shaft (the arm's joint coordinate) with its chambers */
+  const int jq = m->compliant ? 1 : 0;
+  hs_state_info top[2], shaft[4];
+  if (m->compliant) {
+    hs_column_declare_states(&m->column, top,
+                             m->n_col_interior > 0 ? states + m->off_col_phi : NULL);
+    states[m->off_q] = top[0];
+    states[m->off_qd] = top[1];
   }
-  for (int i = 0; i < m->n_col_interior; ++i) {
-    snprintf(name, sizeof name, modal ? "col_eta_rate_%d" : "col_omega_%d", i + 1);
-    add_state(m, &k, name, "rad/s");
-  }
-  add_state(m, &k, "pa1", "Pa");
-  add_state(m, &k, "pb1", "Pa");
-  add_state(m, &k, "pa2", "Pa");
-  add_state(m, &k, "pb2", "Pa");
   for (int i = 0; i < 2; ++i) {
-    const hs_valve *v = &m->valve[i];
-    for (int j = 0; j < v->nstate; ++j) {
-      if (j == v->off_coil) snprintf(name, sizeof name, "coil%d", i + 1);
-      else if (j == v->off_spool) snprintf(name, sizeof name, "spool%d", i + 1);
-      else snprintf(name, sizeof name, "spool_rate%d", i + 1);
-      add_state(m, &k, name, j == v->off_coil ? "A" : (j == v->off_spool ? "-" : "1/s"));
-    }
+    m->off_theta[i] = m->off_q + jq + i;
+    m->off_omega[i] = m->off_qd + jq + i;
+    hs_actuator_declare_states(&m->actuator[i], i, m->p_supply, shaft);
+    states[m->off_theta[i]] = shaft[0];
+    states[m->off_omega[i]] = shaft[1];
+    states[m->off_pa[i]] = shaft[2];
+    states[m->off_pb[i]] = shaft[3];
+    hs_valve_declare_states(&m->valve[i], i, states + m->off_valve[i]);
   }
-  if (m->off_supply >= 0) add_state(m, &k, "p_supply", "Pa");
+  if (m->off_supply >= 0)
+    hs_power_unit_declare_states(&m->power_unit, m->p_supply, states + m->off_supply);
   *out = m;
   return HS_OK;
 }

@@ -18,6 +18,15 @@ void hs_power_unit_params_default(hs_power_unit_params *p) {
   p->line_resistance = 1.5e9;     /* Pa s/m^3: 1 MPa at 40 L/min */
 }
 
+int hs_power_unit_declare_states(const hs_power_unit *u, double p_supply_abs,
+                                 hs_state_info *out) {
+  if (!u->p.enabled) return 0;
+  hs_state_declare(out, "p_supply", "Pa", -HS_STATE_P_NEG_TOL, 10.0 * p_supply_abs + 1e6,
+                   p_supply_abs, HS_MODE_SUPPLY, -1, "power unit supply node");
+  out->flags = HS_STATE_PRESSURE;
+  return 1;
+}
+
 int hs_power_unit_init(hs_power_unit *u, const hs_power_unit_params *p, double p_supply_abs,
                        hs_error *err) {
   memset(u, 0, sizeof *u);

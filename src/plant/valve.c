@@ -2,6 +2,7 @@
 #include "hscara/valve.h"
 
 #include <math.h>
+#include <stdio.h>
 
 void hs_valve_params_default(hs_valve_params *p) {
   /* MOOG G761 class (catalogue figures; see docs/parameters.md) */
@@ -94,8 +95,60 @@ int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_er
   v->off_coil = v->has_coil_state ? n++ : -1;
   v->off_spool = n++;
   v->off_spool_rate = p->spool_order == HS_SPOOL_SECOND ? n++ : -1;
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+  v->off_lvdt = n++;
+#endif
   v->nstate = n;
   return HS_OK;
+}
+
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+/* the test build's transducer: HS_TEST_LVDT_GAIN V per stroke, first-order output filter */
+#define HS_TEST_LVDT_GAIN 10.0
+#define HS_TEST_LVDT_TAU 5e-4
+#endif
+
+int hs_valve_declare_states(const hs_valve *v, int part, hs_state_info *out) {
+  const hs_valve_params *p = &v->p;
+  char name[HS_STATE_NAME_LEN], mode[HS_STATE_MODE_LEN];
+  /* the largest coil current and spool target a saturated command can ask for */
+  const double i_max =
+      p->coil_mode == HS_COIL_VOLTAGE ? v->command_max / p->coil_resistance : v->command_max;
+  const double x_max = 10.0 * fmax(1.0, i_max / p->rated_current);
+  if (v->off_coil >= 0) {
+    hs_state_info *s = &out[v->off_coil];
+    snprintf(name, sizeof name, "coil%d", part + 1);
+    snprintf(mode, sizeof mode, "valve %d coil", part + 1);
+    hs_state_declare(s, name, "A", -10.0 * i_max, 10.0 * i_max, p->rated_current,
+                     HS_MODE_COIL, part, mode);
+    s->flags = HS_STATE_COMMANDED;
+  }
+  snprintf(mode, sizeof mode, "valve %d spool", part + 1);
+  hs_state_info *s = &out[v->off_spool];
+  snprintf(name, sizeof name, "spool%d", part + 1);
+  hs_state_declare(s, name, "-", -x_max, x_max, 1.0, HS_MODE_SPOOL, part, mode);
+  s->flags = HS_STATE_COMMANDED;
+  /* the lands open either way at the probes; the start's check has them wide open */
+  s->probe[0] = 0.6;
+  s->probe[1] = -0.6;
+  s->extreme[0] = 1.0;
+  s->extreme[1] = -1.0;
+  if (v->off_spool_rate >= 0) {
+    s = &out[v->off_spool_rate];
+    snprintf(name, sizeof name, "spool_rate%d", part + 1);
+    hs_state_declare(s, name, "1/s", -x_max * p->spool_wn, x_max * p->spool_wn, p->spool_wn,
+                     HS_MODE_SPOOL, part, mode);
+    s->flags = HS_STATE_COMMANDED;
+  }
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+  s = &out[v->off_lvdt];
+  snprintf(name, sizeof name, "lvdt%d", part + 1);
+  snprintf(mode, sizeof mode, "valve %d LVDT filter", part + 1);
+  hs_state_declare(s, name, "V", -1.5 * HS_TEST_LVDT_GAIN * x_max,
+                   1.5 * HS_TEST_LVDT_GAIN * x_max, HS_TEST_LVDT_GAIN, HS_MODE_SPOOL, part,
+                   mode);
+#endif
+  return v->nstate;
 }
 
 /* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
@@ -132,6 +185,9 @@ inline void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double
     dxv[v->off_spool] = xd;
     dxv[v->off_spool_rate] = two_zw * (vs - xd);
   }
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+  dxv[v->off_lvdt] = (HS_TEST_LVDT_GAIN * x - xv[v->off_lvdt]) / HS_TEST_LVDT_TAU;
+#endif
 }
 
 inline void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,

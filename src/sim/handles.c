@@ -45,14 +45,7 @@ const char *hs_model_state_unit(const hs_model *m, int i) {
 }
 
 double hs_model_state_scale(const hs_model *m, int i) {
-  if (i < 0 || i >= m->nx) return NAN;
-  const char *u = m->states[i].unit, *name = m->states[i].name;
-  const size_t n = strlen(name);
-  const int v = n > 0 && name[n - 1] == '2' ? 1 : 0; /* valve of coil2, spool_rate2 */
-  if (strcmp(u, "Pa") == 0) return m->p_supply;
-  if (strcmp(u, "A") == 0) return m->valve[v].p.rated_current;
-  if (strcmp(u, "1/s") == 0) return m->valve[v].p.spool_wn;
-  return 1.0; /* rad, rad/s, - (spool stroke) */
+  return i >= 0 && i < m->nx ? m->states[i].scale : NAN;
 }
 
 double hs_model_command_max(const hs_model *m, int i) {

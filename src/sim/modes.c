@@ -223,41 +223,66 @@ static void add_group(hs_modes *md, const char *name, int kind, int joint, int n
   for (int i = 0; i < n; ++i) g->idx[i] = idx[i];
 }
 
+/* The groups, from the state table (the components' declarations, common.h): for each
+ * part (joint) in turn, then the plant's shared parts (the supply node; the column has
+ * its closed form), the groups of each kind in the order of enum hs_mode_kind: the
+ * states of one part, kind and mode name form one group (a coil; a spool with its rate;
+ * one chamber), and each part's chambers together form its leak group, its joint's
+ * states with its chambers its joint group (the oil spring against the inertia). */
+static void add_composite(hs_modes *md, const hs_model *m, int part, int kind) {
+  int ix[HS_MODE_MAX_STATES], n = 0, nch = 0;
+  for (int i = 0; i < m->nx && n < HS_MODE_MAX_STATES; ++i) {
+    const hs_state_info *s = &m->states[i];
+    if (s->part != part) continue;
+    if (s->mode == HS_MODE_CHAMBER) ++nch;
+    if (s->mode == HS_MODE_CHAMBER || (kind == HS_MODE_JOINT && s->mode == HS_MODE_JOINT))
+      ix[n++] = i;
+  }
+  if (kind == HS_MODE_LEAK && nch >= 2) {
+    char name[HS_MODE_NAME_LEN];
+    snprintf(name, sizeof name, "chambers %dA-%dB across the leakage", part + 1, part + 1);
+    add_group(md, name, HS_MODE_LEAK, part, n, ix);
+  } else if (kind == HS_MODE_JOINT && n > nch) {
+    /* named at scan time: the oil spring, or the end stop while the joint is in it; the
+     * joint's angle and speed come first (the table's order: q, qd, then the chambers) */
+    add_group(md, "joint", HS_MODE_JOINT, part, n, ix);
+  }
+}
+
 void hs_modes_init(hs_modes *md, const hs_model *m) {
   memset(md, 0, sizeof *md);
   md->model = m;
   md->stages = 4;
   md->column_h_max = m->compliant ? hs_column_max_stable_step(&m->column, 4) : INFINITY;
-  char name[HS_MODE_NAME_LEN];
-  const int jq = m->compliant ? 1 : 0;
-  for (int i = 0; i < 2; ++i) {
-    const hs_valve *v = &m->valve[i];
-    const int o = m->off_valve[i];
-    if (v->off_coil >= 0) {
-      snprintf(name, sizeof name, "valve %d coil", i + 1);
-      const int ix[1] = {o + v->off_coil};
-      add_group(md, name, HS_MODE_COIL, i, 1, ix);
+  int nparts = 0;
+  for (int i = 0; i < m->nx; ++i)
+    if (m->states[i].part + 1 > nparts) nparts = m->states[i].part + 1;
+  for (int pass = 0; pass <= nparts; ++pass) {
+    const int part = pass < nparts ? pass : -1;
+    for (int kind = 0; kind < HS_MODE_NKINDS; ++kind) {
+      if (kind == HS_MODE_COLUMN) continue; /* its closed form (hs_column_max_stable_step) */
+      if (kind == HS_MODE_LEAK || kind == HS_MODE_JOINT) {
+        if (part >= 0) add_composite(md, m, part, kind);
+        continue;
+      }
+      /* one group per mode name, in the order of its first state */
+      for (int i = 0; i < m->nx; ++i) {
+        const hs_state_info *s = &m->states[i];
+        if (s->part != part || s->mode != kind) continue;
+        int seen = 0;
+        for (int k = 0; k < i && !seen; ++k)
+          seen = m->states[k].part == part && m->states[k].mode == kind &&
+                 strcmp(m->states[k].mode_name, s->mode_name) == 0;
+        if (seen) continue;
+        int ix[HS_MODE_MAX_STATES], n = 0;
+        for (int k = i; k < m->nx && n < HS_MODE_MAX_STATES; ++k)
+          if (m->states[k].part == part && m->states[k].mode == kind &&
+              strcmp(m->states[k].mode_name, s->mode_name) == 0)
+            ix[n++] = k;
+        add_group(md, s->mode_name, kind, part, n, ix);
+      }
     }
-    snprintf(name, sizeof name, "valve %d spool", i + 1);
-    if (v->off_spool_rate >= 0) {
-      const int ix[2] = {o + v->off_spool, o + v->off_spool_rate};
-      add_group(md, name, HS_MODE_SPOOL, i, 2, ix);
-    } else {
-      const int ix[1] = {o + v->off_spool};
-      add_group(md, name, HS_MODE_SPOOL, i, 1, ix);
-    }
-    snprintf(name, sizeof name, "chamber %dA", i + 1);
-    add_group(md, name, HS_MODE_CHAMBER, i, 1, (const int[1]){m->off_pa[i]});
-    snprintf(name, sizeof name, "chamber %dB", i + 1);
-    add_group(md, name, HS_MODE_CHAMBER, i, 1, (const int[1]){m->off_pb[i]});
-    snprintf(name, sizeof name, "chambers %dA-%dB across the leakage", i + 1, i + 1);
-    add_group(md, name, HS_MODE_LEAK, i, 2, (const int[2]){m->off_pa[i], m->off_pb[i]});
-    /* named at scan time: the oil spring, or the end stop while the joint is in it */
-    const int ix[4] = {m->off_q + jq + i, m->off_qd + jq + i, m->off_pa[i], m->off_pb[i]};
-    add_group(md, "joint", HS_MODE_JOINT, i, 4, ix);
   }
-  if (m->off_supply >= 0) /* the hose and accumulator's oil spring */
-    add_group(md, "power unit supply node", HS_MODE_CHAMBER, 0, 1, (const int[1]){m->off_supply});
 }
 
 void hs_modes_set_stages(hs_modes *md, int stages) {
@@ -270,7 +295,7 @@ void hs_modes_set_stages(hs_modes *md, int stages) {
 int hs_joint_in_stop(const hs_model *m, const double *x, int i) {
   const hs_actuator_params *ap = &m->actuator[i].p;
   if (ap->stop_stiffness <= 0.0 && ap->stop_damping <= 0.0) return 0;
-  const double th = x[m->off_q + (m->compliant ? 1 : 0) + i];
+  const double th = x[m->off_theta[i]];
   return th > ap->angle_max ? 1 : (th < ap->angle_min ? -1 : 0);
 }
 
@@ -288,16 +313,7 @@ void hs_mode_group_name(const hs_modes *md, const hs_mode_group *g, const double
 
 /* Nominal magnitude of state i: the scale of a difference step and of the weighted
  * norms (sim.h's CVODE tolerance scales). */
-double hs_state_nominal(const hs_model *m, int i) {
-  const char *u = m->states[i].unit;
-  for (int v = 0; v < 2; ++v) {
-    const hs_valve *vp = &m->valve[v];
-    if (vp->off_coil >= 0 && i == m->off_valve[v] + vp->off_coil) return vp->p.rated_current;
-    if (vp->off_spool_rate >= 0 && i == m->off_valve[v] + vp->off_spool_rate)
-      return vp->p.spool_wn;
-  }
-  return strcmp(u, "Pa") == 0 ? m->p_supply : 1.0;
-}
+double hs_state_nominal(const hs_model *m, int i) { return m->states[i].scale; }
 
 /* The slope dT_f/dw (N m s/rad) of actuator i's Coulomb and Stribeck friction at speed w:
  * the regularised sign(w) = tanh(w / w_reg) is steepest at w = 0, Tc / w_reg there. */
@@ -319,7 +335,7 @@ static double coulomb_slope(const hs_actuator_params *p, double w) {
 static int friction_dominates(const hs_model *m, const double *x, int i, double jww,
                               double rate) {
   const hs_actuator_params *ap = &m->actuator[i].p;
-  const double w = x[m->off_qd + (m->compliant ? 1 : 0) + i];
+  const double w = x[m->off_omega[i]];
   const double cf = coulomb_slope(ap, w);
   return cf > ap->viscous && -jww >= 0.5 * rate;
 }
@@ -335,11 +351,10 @@ int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work
   /* a joint in its stop: linearise a little inside it and at rest, so that the
    * differences neither straddle the stop's edge nor find the one-sided damper let go
    * (on the rebound it never pulls): the engaged stop is the mode that limits the step */
-  const int jq = m->compliant ? 1 : 0;
   for (int i = 0; i < 2; ++i) {
-    const int st = hs_joint_in_stop(m, x, i), j = m->off_q + jq + i;
+    const int st = hs_joint_in_stop(m, x, i), j = m->off_theta[i];
     const hs_actuator_params *ap = &m->actuator[i].p;
-    if (st) xp[m->off_qd + jq + i] = 0.0;
+    if (st) xp[m->off_omega[i]] = 0.0;
     if (st > 0 && xp[j] < ap->angle_max + 1e-4) xp[j] = ap->angle_max + 1e-4;
     if (st < 0 && xp[j] > ap->angle_min - 1e-4) xp[j] = ap->angle_min - 1e-4;
   }

@@ -52,116 +52,22 @@ void hs_sim_free(hs_sim *s) {
   s->x_prev = s->lo = s->hi = s->w = s->work = NULL;
 }
 
-/* Absolute pressure a chamber may dip below 0 by before the run is stopped: the gas of
- * the fluid model (entrained, and released below 1 atm) makes 0 Pa absolute a barrier
- * the exact solution cannot cross (the modulus falls like p), so anything below it
- * beyond rounding is an integration error. */
-#define HS_P_NEG_TOL 1e3
-
-/* Physical range of state i (see hs_state_bounds). */
-static void state_range(const hs_model *m, int i, double *lo, double *hi) {
-  const double p_max = 10.0 * m->p_supply + 1e6, big_turn = 20.0 * HS_PI, w_max = 1e4;
-  const double quarter = 0.5 * HS_PI;
-  const int jq = m->compliant ? 1 : 0;
-  *lo = -HUGE_VAL;
-  *hi = HUGE_VAL;
-  for (int v = 0; v < 2; ++v) {
-    if (i == m->off_pa[v] || i == m->off_pb[v]) {
-      /* the gas released below 1 atm makes 0 Pa absolute a barrier whatever the
-       * entrained air (hs_fluid_bulk_modulus) */
-      *lo = -HS_P_NEG_TOL;
-      *hi = p_max;
-      return;
-    }
-    const hs_valve *vp = &m->valve[v];
-    const int o = m->off_valve[v];
-    /* the largest coil current and spool target a saturated command can ask for, ten
-     * times over: no transient of these linear first/second-order lags overshoots by
-     * more than a small factor */
-    const double i_max = vp->p.coil_mode == HS_COIL_VOLTAGE
-                             ? vp->command_max / vp->p.coil_resistance
-                             : vp->command_max;
-    const double x_max = 10.0 * fmax(1.0, i_max / vp->p.rated_current);
-    if (vp->off_coil >= 0 && i == o + vp->off_coil) {
-      *lo = -10.0 * i_max;
-      *hi = 10.0 * i_max;
-      return;
-    }
-    if (i == o + vp->off_spool) {
-      *lo = -x_max;
-      *hi = x_max;
-      return;
-    }
-    if (vp->off_spool_rate >= 0 && i == o + vp->off_spool_rate) {
-      *lo = -x_max * vp->p.spool_wn;
-      *hi = x_max * vp->p.spool_wn;
-      return;
-    }
-    if (i == m->off_q + jq + v) {
-      /* a stop gives way by T/k under torque T; ten times the largest hydraulic torque
-       * (supply across the vanes) or half a radian, whichever is more */
-      const hs_actuator_params *ap = &m->actuator[v].p;
-      double pen = big_turn;
-      if (ap->stop_stiffness > 0.0)
-        pen = fmin(big_turn, fmax(0.5, 10.0 * ap->displacement * m->p_supply / ap->stop_stiffness));
-      *lo = ap->angle_min - pen;
-      *hi = ap->angle_max + pen;
-      return;
-    }
-    if (i == m->off_qd + jq + v) {
-      *lo = -w_max;
-      *hi = w_max;
-      return;
-    }
-  }
-  if (i == m->off_supply) { /* the power unit's supply node (absolute pressure) */
-    *lo = -HS_P_NEG_TOL;
-    *hi = p_max;
-    return;
-  }
-  /* the column: its top (phi, dphi) and interior nodes. A quarter turn of twist is far
-   * beyond the yield of any steel column */
-  const int is_rate = (m->compliant && i == m->off_qd) ||
-                      (m->off_col_omega >= 0 && i >= m->off_col_omega &&
-                       i < m->off_col_omega + m->n_col_interior);
-  *lo = is_rate ? -w_max : -quarter;
-  *hi = is_rate ? w_max : quarter;
-}
-
+/* The physical range of every state, the scale of its norms and the name of its mode:
+ * as its component declared them (the model's state table, common.h). */
 void hs_state_bounds(const hs_model *m, double *lo, double *hi) {
-  for (int i = 0; i < m->nx; ++i) state_range(m, i, &lo[i], &hi[i]);
+  for (int i = 0; i < m->nx; ++i) {
+    lo[i] = m->states[i].lo;
+    hi[i] = m->states[i].hi;
+  }
 }
 
 void hs_state_mode_name(const hs_model *m, int i, char *buf, size_t len) {
-  const int jq = m->compliant ? 1 : 0;
-  for (int v = 0; v < 2; ++v) {
-    const hs_valve *vp = &m->valve[v];
-    const int o = m->off_valve[v];
-    if (i == m->off_pa[v]) { snprintf(buf, len, "chamber %dA", v + 1); return; }
-    if (i == m->off_pb[v]) { snprintf(buf, len, "chamber %dB", v + 1); return; }
-    if (vp->off_coil >= 0 && i == o + vp->off_coil) {
-      snprintf(buf, len, "valve %d coil", v + 1);
-      return;
-    }
-    if (i >= o && i < o + vp->nstate) { snprintf(buf, len, "valve %d spool", v + 1); return; }
-    if (i == m->off_q + jq + v || i == m->off_qd + jq + v) {
-      snprintf(buf, len, "joint %d", v + 1);
-      return;
-    }
-  }
-  if (i == m->off_supply) {
-    snprintf(buf, len, "power unit supply node");
-    return;
-  }
-  snprintf(buf, len, "column torsion modes");
+  snprintf(buf, len, "%s", m->states[i].mode_name);
 }
 
 static int state_bounds_check(const hs_model *m, const double *x) {
-  for (int i = 0; i < m->nx; ++i) {
-    double lo, hi;
-    state_range(m, i, &lo, &hi);
-    if (x[i] < lo || x[i] > hi) return i;
-  }
+  for (int i = 0; i < m->nx; ++i)
+    if (x[i] < m->states[i].lo || x[i] > m->states[i].hi) return i;
   return -1;
 }
 
@@ -319,9 +225,10 @@ static int scan_start(hs_sim *s, const double *x, hs_mode_result *worst) {
   hs_mode_result r;
   int rc = hs_modes_scan(&s->modes, x, s->u, s->work, worst, NULL, NULL);
   if (rc) return rc;
-  for (int sgn = -1; sgn <= 1; sgn += 2) {
+  for (int side = 1; side >= 0; --side) { /* lower, then upper */
     memcpy(xs, x, sizeof(double) * (size_t)m->nx);
-    for (int v = 0; v < 2; ++v) xs[m->off_valve[v] + m->valve[v].off_spool] = sgn;
+    for (int i = 0; i < m->nx; ++i)
+      if (!isnan(m->states[i].extreme[side])) xs[i] = m->states[i].extreme[side];
     if ((rc = hs_modes_scan(&s->modes, xs, s->u, s->work, &r, NULL, NULL))) return rc;
     if (r.h_max < worst->h_max) *worst = r;
   }
@@ -381,8 +288,7 @@ static int diverged(hs_sim *s, const hs_sim_config *cfg, int bad, double t_bad,
     snprintf(range, sizeof range, ", outside its physical range [%g, %g]", s->lo[bad],
              s->hi[bad]);
   const char *what = "";
-  if ((bad == m->off_pa[0] || bad == m->off_pb[0] || bad == m->off_pa[1] ||
-       bad == m->off_pb[1]) && s->rk.xt[bad] < 0.0)
+  if ((m->states[bad].flags & HS_STATE_PRESSURE) && s->rk.xt[bad] < 0.0)
     what = " (absolute pressure below 0: the oil cannot hold tension)";
   return hs_error_set(err, HS_EDIVERGED,
                       "simulation diverged at t = %.6g s: state %s = %g %s%s (last good "
@@ -498,7 +404,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   s->steps_retried = 0;
   s->hlambda_max = 0.0;
   int in_stop[2] = {hs_joint_in_stop(m, x, 0), hs_joint_in_stop(m, x, 1)};
-  const int th_idx[2] = {m->off_q + (m->compliant ? 1 : 0), m->off_q + (m->compliant ? 2 : 1)};
+  const int th_idx[2] = {m->off_theta[0], m->off_theta[1]};
   const double th_min[2] = {m->actuator[0].p.angle_min, m->actuator[1].p.angle_min};
   const double th_max[2] = {m->actuator[0].p.angle_max, m->actuator[1].p.angle_max};
   /* scan: the events' mode checks (and substeps: auto's); the start's only with 1 */

@@ -145,7 +145,7 @@ int hs_sparsity_jacobian(const hs_sparsity *sp, hs_rhs_fn f, void *ctx, double t
 int hs_system_probe_pattern(hs_system *sys, const double *scale, const double *y_probe,
                             hs_sparsity *sp, hs_error *err) {
   const hs_model *m = sys->m;
-  const int n = sys->n, nx = m->nx, jq = m->compliant ? 1 : 0;
+  const int n = sys->n, nx = m->nx;
   double *buf = calloc((size_t)n * 4u, sizeof(double));
   if (!buf) return hs_error_set(err, HS_ENOMEM, "sparsity: cannot allocate the probe states");
   const double *probes[4] = {buf, buf + n, buf + 2 * n, buf + 3 * n};
@@ -166,20 +166,15 @@ int hs_system_probe_pattern(hs_system *sys, const double *scale, const double *y
       y[i] += 1e-3 * scale[i] * ((double)(r >> 11) * 0x1.0p-53 - 0.5);
     }
     if (p == 0) continue;
-    const double sg = p == 1 ? 1.0 : -1.0;
-    for (int i = 0; i < 2; ++i) {
-      const hs_actuator_params *ap = &m->actuator[i].p;
-      y[m->off_q + jq + i] = sg > 0 ? ap->angle_max + 0.01 : ap->angle_min - 0.01;
-      y[m->off_qd + jq + i] = 0.1 * sg;
-      y[m->off_valve[i] + m->valve[i].off_spool] = 0.6 * sg;
-      y[m->off_pa[i]] = (0.5 + 0.3 * sg) * m->p_supply;
-      y[m->off_pb[i]] = (0.5 - 0.3 * sg) * m->p_supply;
-    }
-    if (m->compliant) y[m->off_qd] = 0.05 * sg;
+    /* the branch probes: each state where its component declared (the upper side at
+     * p = 1, the lower at p = 2) */
+    for (int i = 0; i < nx; ++i)
+      if (!isnan(m->states[i].probe[p - 1])) y[i] = m->states[i].probe[p - 1];
   }
-  /* a continuous controller reads the joint angles and the twist (q) and its own states
-   * and drives the valves' first states through u: those couplings are kept even where
-   * every probe finds the controller saturated (a step at t = 0) */
+  /* a continuous controller reads the measured states (joint angles, the twist) and its
+   * own states and drives the states within the valve command's reach through u: those
+   * couplings are kept even where every probe finds the controller saturated (a step at
+   * t = 0) */
   unsigned char *force = NULL;
   if (sys->cont.fn) {
     force = calloc((size_t)n * (size_t)n, 1);
@@ -187,13 +182,11 @@ int hs_system_probe_pattern(hs_system *sys, const double *scale, const double *y
       free(buf);
       return hs_error_set(err, HS_ENOMEM, "sparsity: cannot allocate the pattern mask");
     }
-    int rows[6 + HS_SIM_MAX_CTRL_STATES], nr = 0;
-    for (int v = 0; v < 2; ++v) /* the command drives the coil, or the spool directly */
-      for (int j = 0; j < m->valve[v].nstate; ++j) rows[nr++] = m->off_valve[v] + j;
-    for (int c = 0; c < sys->nc; ++c) rows[nr++] = nx + c;
-    for (int a = 0; a < nr; ++a) {
-      for (int j = 0; j < m->nq; ++j) force[(size_t)(m->off_q + j) * n + rows[a]] = 1;
-      for (int c = 0; c < sys->nc; ++c) force[(size_t)(nx + c) * n + rows[a]] = 1;
+    for (int row = 0; row < n; ++row) {
+      if (row < nx && !(m->states[row].flags & HS_STATE_COMMANDED)) continue;
+      for (int j = 0; j < nx; ++j)
+        if (m->states[j].flags & HS_STATE_MEASURED) force[(size_t)j * n + row] = 1;
+      for (int c = 0; c < sys->nc; ++c) force[(size_t)(nx + c) * n + row] = 1;
     }
   }
   int rc = hs_sparsity_probe(sp, n, hs_system_rhs, sys, probes, np, scale, force,

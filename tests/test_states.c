@@ -1,0 +1,373 @@
+/* Components declare their states (common.h): the model's state table, and every consumer
+ * of it (the run loop's bounds and messages, the solvers' scales, the step check's mode
+ * groups, the Jacobian's sparsity probes, the linearisation's state list, the bindings'
+ * handles) reads the declarations, never a per-state rule of its own.
+ *
+ * Built twice:
+ *   test_states        the plant as shipped: every declared state is complete, and the
+ *                      table's ranges, scales and groups are the physical rules of
+ *                      docs/model.md (chambers between -1 kPa and ten times supply, a
+ *                      coil within ten times its largest current, ...);
+ *   test_states_extra  the core compiled again with HS_TEST_EXTRA_VALVE_STATE, which adds
+ *                      one state to each valve: the filtered output of a spool-position
+ *                      transducer (LVDT), 10 V per stroke through a 0.5 ms first-order lag,
+ *                      declared with its own unit (V), range (+-1.5 x 10 V x the spool's
+ *                      range), scale (10 V) and mode group ("valve N LVDT filter"). Every
+ *                      consumer must see that declaration: before the table existed, such
+ *                      a state got the column's +-pi/2 bounds, a scale of 1 and the spool's
+ *                      mode. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hscara/hscara.h"
+#include "sim/system.h"
+#include "testutil.h"
+
+static hs_model *preset_model(const char *name) {
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset(name, &p), HS_OK);
+  hs_model *m = NULL;
+  hs_error err = {0};
+  int rc = hs_model_create(&p.plant, &m, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  return m;
+}
+
+static int index_of(const hs_model *m, const char *name) {
+  int i = hs_model_state_index(m, name);
+  if (i < 0) print_error("no state %s\n", name);
+  assert_true(i >= 0);
+  return i;
+}
+
+/* Every state of the shipped scenarios is declared completely, and the consumers'
+ * views are the table's. */
+static void test_every_state_declared(void **state) {
+  (void)state;
+  const char *const names[] = {"line-conventional", "rig-p2", "deboning", "arm-step"};
+  for (size_t k = 0; k < sizeof names / sizeof names[0]; ++k) {
+    hs_model *m = preset_model(names[k]);
+    double *lo = calloc((size_t)m->nx * 2u, sizeof(double)), *hi = lo + m->nx;
+    assert_non_null(lo);
+    hs_state_bounds(m, lo, hi);
+    for (int i = 0; i < m->nx; ++i) {
+      const hs_state_info *s = &m->states[i];
+      assert_true(s->name[0] != '\0' && s->unit && s->mode_name[0] != '\0');
+      assert_true(s->lo < s->hi && s->scale > 0.0 && isfinite(s->scale));
+      assert_true(s->mode >= 0 && s->mode < HS_MODE_NKINDS);
+      assert_true(lo[i] == s->lo && hi[i] == s->hi);
+      assert_true(hs_state_nominal(m, i) == s->scale && hs_model_state_scale(m, i) == s->scale);
+      char mode[HS_MODE_NAME_LEN];
+      hs_state_mode_name(m, i, mode, sizeof mode);
+      assert_string_equal(mode, s->mode_name);
+    }
+    free(lo);
+    hs_model_free(&m);
+  }
+}
+
+/* The physical rules of the ranges and scales (docs/model.md, "State bounds"), on the
+ * line's compliant plant: chambers from -1 kPa to ten times supply + 1 MPa; a coil within
+ * ten times the current of a saturated command (voltage-driven: command_max / R); the
+ * spool within ten times that target; joints within their stops given way; the column a
+ * quarter turn; the pressure scale the supply, the coil's its rated current, the spool
+ * rate's its natural frequency. */
+static void test_declared_ranges_are_the_physical_rules(void **state) {
+  (void)state;
+  hs_model *m = preset_model("line-conventional");
+  const double ps = m->p_supply;
+  const int pa2 = index_of(m, "pa2"), coil1 = index_of(m, "coil1");
+  assert_rel(m->states[pa2].lo, -1e3, 0.0, 1.0);
+  assert_rel(m->states[pa2].hi, 10.0 * (20.7e6 + 101325.0) + 1e6, 1e-15, 0.0);
+  assert_rel(m->states[pa2].scale, 20.7e6 + 101325.0, 1e-15, 0.0);
+  assert_true(m->states[pa2].flags & HS_STATE_PRESSURE);
+  const hs_valve *v = &m->valve[0];
+  const double i_max = v->command_max / v->p.coil_resistance; /* 0.040 A at rated */
+  assert_rel(m->states[coil1].hi, 10.0 * i_max, 1e-15, 0.0);
+  assert_rel(m->states[coil1].scale, v->p.rated_current, 0.0, 0.0);
+  const int sr2 = index_of(m, "spool_rate2"), sp2 = index_of(m, "spool2");
+  assert_rel(m->states[sp2].hi, 10.0, 1e-15, 0.0); /* i_max = rated current */
+  assert_rel(m->states[sr2].hi, 10.0 * m->valve[1].p.spool_wn, 1e-15, 0.0);
+  assert_rel(m->states[sr2].scale, m->valve[1].p.spool_wn, 0.0, 0.0);
+  const int phi = index_of(m, "phi"), col = index_of(m, "col_eta_rate_2");
+  assert_rel(m->states[phi].hi, 0.5 * HS_PI, 1e-15, 0.0);
+  assert_rel(m->states[col].hi, 1e4, 0.0, 0.0);
+  const hs_actuator_params *ap = &m->actuator[1].p;
+  const int th2 = index_of(m, "theta2");
+  double pen = 20.0 * HS_PI;
+  if (ap->stop_stiffness > 0.0)
+    pen = fmin(pen, fmax(0.5, 10.0 * ap->displacement * ps / ap->stop_stiffness));
+  assert_rel(m->states[th2].lo, ap->angle_min - pen, 1e-15, 0.0);
+  assert_rel(m->states[th2].hi, ap->angle_max + pen, 1e-15, 0.0);
+  /* the groups of the step check, in their order: per joint coil, spool, chambers, the
+   * pair, the joint; the twisting column has its closed form */
+  hs_modes md;
+  hs_modes_init(&md, m);
+  const char *const want[] = {"valve 1 coil", "valve 1 spool", "chamber 1A", "chamber 1B",
+                              "chambers 1A-1B across the leakage", "joint",
+                              "valve 2 coil", "valve 2 spool", "chamber 2A", "chamber 2B",
+                              "chambers 2A-2B across the leakage", "joint"};
+  const int nwant = (int)(sizeof want / sizeof want[0]);
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+  assert_int_equal(md.ngroups, nwant + 2);
+#else
+  assert_int_equal(md.ngroups, nwant);
+  for (int g = 0; g < nwant; ++g) assert_string_equal(md.group[g].name, want[g]);
+  /* the joint's group: its angle, its speed, its chambers */
+  const hs_mode_group *j2 = &md.group[11];
+  assert_int_equal(j2->n, 4);
+  assert_int_equal(j2->idx[0], th2);
+  assert_int_equal(j2->idx[1], index_of(m, "omega2"));
+  assert_int_equal(j2->idx[2], index_of(m, "pa2"));
+  assert_int_equal(j2->idx[3], pa2 + 1);
+#endif
+  hs_model_free(&m);
+}
+
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+/* ------------------------------------------------ the test build's extra valve state */
+
+#define LVDT_GAIN 10.0 /* V per stroke */
+#define LVDT_TAU 5e-4  /* s */
+
+/* The mode group called name, or NULL. */
+static const hs_mode_group *group_named(const hs_modes *md, const char *name) {
+  for (int g = 0; g < md->ngroups; ++g)
+    if (strcmp(md->group[g].name, name) == 0) return &md->group[g];
+  return NULL;
+}
+
+/* RK4's stability limit on the negative real axis: the real root of
+ * 1 + z/2 + z^2/6 + z^3/24 = 0 (R(z) = 1 at z != 0), by bisection. */
+static double rk4_real_limit(void) {
+  double lo = -3.0, hi = -2.5;
+  for (int it = 0; it < 200; ++it) {
+    const double z = 0.5 * (lo + hi), f = 1.0 + z / 2.0 + z * z / 6.0 + z * z * z / 24.0;
+    if (f > 0.0) hi = z;
+    else lo = z;
+  }
+  return -0.5 * (lo + hi);
+}
+
+
+/* The rig's plant on a rigid support: q, qd of two joints, four chambers, two valves of
+ * coil, spool, spool rate and the LVDT: 2 + 2 + 4 + 2 x 4 = 16 states. Its table names
+ * the transducers with their own unit, range and scale, and the bindings see them. */
+static void test_extra_state_in_the_table(void **state) {
+  (void)state;
+  hs_model *m = preset_model("rig-p2");
+  assert_int_equal(m->nx, 16);
+  assert_int_equal(hs_model_nx(m), 16);
+  for (int v = 0; v < 2; ++v) {
+    char name[16];
+    snprintf(name, sizeof name, "lvdt%d", v + 1);
+    const int i = index_of(m, name);
+    /* the valve's block: coil, spool, spool rate, then the transducer */
+    assert_int_equal(i, m->off_valve[v] + 3);
+    assert_string_equal(hs_model_state_name(m, i), name);
+    assert_string_equal(hs_model_state_unit(m, i), "V");
+    assert_rel(hs_model_state_scale(m, i), LVDT_GAIN, 0.0, 0.0);
+    /* the spool's range is +-10 strokes (a saturated command asks for 1): the reading's is
+     * 1.5 x 10 V x 10 = 150 V */
+    double lo[16], hi[16];
+    hs_state_bounds(m, lo, hi);
+    assert_rel(lo[i], -150.0, 1e-15, 0.0);
+    assert_rel(hi[i], 150.0, 1e-15, 0.0);
+    assert_rel(hs_state_nominal(m, i), LVDT_GAIN, 0.0, 0.0);
+    char mode[HS_MODE_NAME_LEN], want[64];
+    hs_state_mode_name(m, i, mode, sizeof mode);
+    snprintf(want, sizeof want, "valve %d LVDT filter", v + 1);
+    assert_string_equal(mode, want);
+    /* the run's bounds check: 149 V passes, 151 V is out (the column's pi/2 would stop
+     * any reading above 1.6 V) */
+    double x[16];
+    const double th[2] = {0.1, 1.0};
+    hs_model_rest_state(m, th, x);
+    x[i] = 149.0;
+    assert_int_equal(hs_state_check(m, x), -1);
+    x[i] = 151.0;
+    assert_int_equal(hs_state_check(m, x), i);
+  }
+  hs_model_free(&m);
+}
+
+/* The step check groups it on its own, and finds its rate 1/tau and RK4's limit
+ * 2.7853 tau for it. */
+static void test_extra_state_mode_group(void **state) {
+  (void)state;
+  hs_model *m = preset_model("rig-p2");
+  hs_modes md;
+  hs_modes_init(&md, m);
+  const hs_mode_group *g = group_named(&md, "valve 1 LVDT filter");
+  assert_non_null(g);
+  assert_int_equal(g->n, 1);
+  assert_int_equal(g->idx[0], index_of(m, "lvdt1"));
+  assert_int_equal(g->joint, 0);
+  /* the spool's own group did not take it */
+  const hs_mode_group *sp = group_named(&md, "valve 1 spool");
+  assert_non_null(sp);
+  assert_int_equal(sp->n, 2);
+  double x[16], work[3 * 16];
+  const double th[2] = {0.1, 1.0}, u[2] = {0.0, 0.0};
+  hs_model_rest_state(m, th, x);
+  hs_mode_result all[HS_MODE_MAX_GROUPS + 1], worst;
+  int n = 0;
+  assert_int_equal(hs_modes_scan(&md, x, u, work, &worst, &n, all), 0);
+  int found = 0;
+  for (int k = 0; k < n; ++k) {
+    if (strcmp(all[k].name, "valve 2 LVDT filter") != 0) continue;
+    found = 1;
+    assert_rel(all[k].rate, 1.0 / LVDT_TAU, 1e-6, 0.0);
+    assert_rel(all[k].h_max, rk4_real_limit() * LVDT_TAU, 1e-4, 0.0); /* the check allows growth 1 + 1e-4 */
+  }
+  assert_true(found);
+  hs_model_free(&m);
+}
+
+/* A continuous controller for the pattern: reads theta1, drives both valves. */
+static int dummy_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
+                      double *xcdot) {
+  (void)t;
+  const hs_model *m = ctx;
+  u[0] = 2.0 * (0.3 - x[m->off_theta[0]]) + xc[0];
+  u[1] = 0.0;
+  xcdot[0] = 0.3 - x[m->off_theta[0]];
+  return 0;
+}
+
+static int pattern_has(const hs_sparsity *sp, int row, int col) {
+  for (int q = sp->colptr[col]; q < sp->colptr[col + 1]; ++q)
+    if (sp->rowidx[q] == row) return 1;
+  return 0;
+}
+
+/* The Jacobian's probed pattern: the reading's row depends on the spool and itself, and
+ * nothing depends on the reading; under continuous control its row keeps no forced
+ * coupling (the valve command does not reach it), the spool's does. */
+static void test_extra_state_sparsity(void **state) {
+  (void)state;
+  hs_model *m = preset_model("rig-p2");
+  for (int with_cont = 0; with_cont <= 1; ++with_cont) {
+    hs_continuous c = {1, dummy_cont, m};
+    hs_system sys;
+    hs_system_init(&sys, m, with_cont ? &c : NULL);
+    double scale[17];
+    for (int i = 0; i < sys.n; ++i) scale[i] = hs_system_nominal(&sys, i);
+    hs_sparsity sp;
+    hs_error err = {0};
+    assert_int_equal(hs_system_probe_pattern(&sys, scale, NULL, &sp, &err), HS_OK);
+    for (int v = 0; v < 2; ++v) {
+      char name[16];
+      snprintf(name, sizeof name, "lvdt%d", v + 1);
+      const int l = index_of(m, name), s = m->off_valve[v] + m->valve[v].off_spool;
+      for (int j = 0; j < sys.n; ++j)
+        assert_int_equal(pattern_has(&sp, l, j), j == l || j == s);
+      for (int i = 0; i < sys.n; ++i) assert_int_equal(pattern_has(&sp, i, l), i == l);
+      if (with_cont) /* the spool's row keeps the controller's coupling to theta1 */
+        assert_true(pattern_has(&sp, s, m->off_theta[0]));
+    }
+    hs_sparsity_free(&sp);
+  }
+  hs_model_free(&m);
+}
+
+/* The linearisation's state list and A: the reading's row is 1/tau (G x - v). */
+static void test_extra_state_linearised(void **state) {
+  (void)state;
+  hs_model *m = preset_model("rig-p2");
+  double x[16];
+  const double th[2] = {0.1, 1.0}, u[2] = {0.0, 0.0};
+  hs_model_rest_state(m, th, x);
+  hs_linear *l = NULL;
+  hs_error err = {0};
+  int rc = hs_linearize_plant(m, 0.0, x, u, &l, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_int_equal(l->nx, 16);
+  const int i = index_of(m, "lvdt2"), s = m->off_valve[1] + m->valve[1].off_spool;
+  assert_string_equal(l->states[i].name, "lvdt2");
+  assert_string_equal(l->states[i].unit, "V");
+  assert_rel(l->A[i * l->nx + i], -1.0 / LVDT_TAU, 1e-6, 0.0);
+  assert_rel(l->A[i * l->nx + s], LVDT_GAIN / LVDT_TAU, 1e-6, 0.0);
+  hs_linear_free(&l);
+  hs_model_free(&m);
+}
+
+/* The messages: an invalid start and a divergence name the reading, its unit, its range
+ * and its own mode. At rest every other state is an exact equilibrium; a reading off
+ * its input decays, but RK4 at 2 ms (h/tau = 4, |R(-4)| = 5) makes it grow out of its
+ * range in a few steps. */
+static void test_extra_state_messages(void **state) {
+  (void)state;
+  hs_model *m = preset_model("rig-p2");
+  double x[16];
+  const double th[2] = {0.1, 1.0};
+  hs_model_rest_state(m, th, x);
+  const int i = index_of(m, "lvdt1");
+  hs_sim_config cfg;
+  hs_sim_config_default(&cfg);
+  hs_error err = {0};
+  x[i] = 200.0;
+  assert_int_equal(hs_sim_check_start(m, &cfg, x, &err), HS_EINVAL);
+  assert_non_null(strstr(err.msg, "initial state lvdt1 = 200 V is not valid"));
+  x[i] = 5.0;
+  hs_sim sim;
+  assert_int_equal(hs_sim_create(&sim, m, &err), HS_OK);
+  cfg.dt = 2e-3;
+  cfg.duration = 0.1;
+  cfg.step_check = 0;
+  const double u0[2] = {0.0, 0.0};
+  int rc = hs_sim_run(&sim, &cfg, x, u0, NULL, NULL, NULL, NULL, &err);
+  assert_int_equal(rc, HS_EDIVERGED);
+  assert_non_null(strstr(err.msg, "state lvdt1 = "));
+  assert_non_null(strstr(err.msg, " V, outside its physical range [-150, 150]"));
+  assert_non_null(strstr(err.msg, "too long for valve 1 LVDT filter"));
+  hs_sim_free(&sim);
+  hs_model_free(&m);
+}
+
+/* A whole scenario runs with it, under the checked RK4 and under BDF (its tolerances and
+ * Jacobian from the table), and the transducer reads 10 V per stroke of the spool. */
+static void test_extra_state_in_a_run(void **state) {
+  (void)state;
+  for (int bdf = 0; bdf <= 1; ++bdf) {
+    hs_experiment_params p;
+    hs_experiment_preset("rig-p2", &p);
+    p.solver.duration = 0.03; /* the first edge: the spool still open, moving */
+    if (bdf) p.solver.method = HS_METHOD_CVODE_BDF;
+    hs_experiment *e = NULL;
+    hs_error err = {0};
+    int rc = hs_experiment_create(&p, &e, &err);
+    if (rc == HS_OK) rc = hs_experiment_run(e, &err);
+    if (rc) print_error("%s\n", err.msg);
+    assert_int_equal(rc, HS_OK);
+    const hs_model *m = hs_experiment_model(e);
+    const double *x = hs_experiment_state(e);
+    const int i = index_of(m, "lvdt1"), s = m->off_valve[0] + m->valve[0].off_spool;
+    /* the lag's error, tau x the reading's rate: a few per cent while the spool closes
+     * over tens of milliseconds */
+    assert_true(fabs(x[s]) > 0.01);
+    assert_rel(x[i], LVDT_GAIN * x[s], 0.05, 0.0);
+    hs_experiment_free(&e);
+  }
+}
+#endif
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_every_state_declared),
+      cmocka_unit_test(test_declared_ranges_are_the_physical_rules),
+#ifdef HS_TEST_EXTRA_VALVE_STATE
+      cmocka_unit_test(test_extra_state_in_the_table),
+      cmocka_unit_test(test_extra_state_mode_group),
+      cmocka_unit_test(test_extra_state_sparsity),
+      cmocka_unit_test(test_extra_state_linearised),
+      cmocka_unit_test(test_extra_state_messages),
+      cmocka_unit_test(test_extra_state_in_a_run),
+#endif
+  };
+  return cmocka_run_group_tests(tests, NULL, NULL);
+}
