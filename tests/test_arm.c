@@ -26,6 +26,7 @@ static void rod_params(hs_arm_params *p, double m1, double m2, double m3) {
   }
   p->ee_mass = 0.4 * m3;
   p->payload_mass = 0.6 * m3;
+  p->joints = 2;
 }
 
 /* Paper 001 eq. (8)-(9), T = M qdd + V for the uniform-rod SCARA (the paper's own text). */
@@ -95,6 +96,7 @@ static void general_params(hs_arm_params *p) {
   p->base_radius = 0.23;
   p->base_angle = 0.7;
   p->top_inertia = 0.04;
+  p->joints = 2;
 }
 
 /* Independent bookkeeping of the chain: positions of every point mass and COG in the

@@ -70,7 +70,7 @@ double hs_test_hydraulic_energy(const struct hs_model *m, const double *x,
   double q[3], qd[3];
   hs_model_coords(m, x, q, qd);
   double e = 0.0;
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < m->njoints; ++i) { /* a joint held rigid has no chambers */
     const hs_actuator_params *ap = &m->actuator[i].p;
     double th = q[i + 1];
     double v[2] = {ap->dead_volume + ap->displacement * (th - ap->angle_min),

@@ -20,7 +20,12 @@
  * with d_i the vector pivot i -> pivot i+1 and g_j the first mass moment of everything
  * outboard of pivot j, both in body frames; then M = S^T M_psi S and h = S^T h_psi, so
  * M(q) qdd + h(q, qd) = tau. With phi fixed and uniform rods this is exactly paper 001
- * eq. (8)-(9). No gravity acts in the horizontal plane. */
+ * eq. (8)-(9). No gravity acts in the horizontal plane.
+ *
+ * One joint (joints = 1): theta2 is held at fixed_theta2 (theta2' = 0), so the chain's
+ * coordinates are (phi, theta1) and its equations the rows and columns of M and h for
+ * them, at theta2 = fixed_theta2 and theta2' = 0: exactly the two-joint chain with joint 2
+ * locked (the locking torque is the dropped row's). */
 #ifndef HSCARA_ARM_H
 #define HSCARA_ARM_H
 
@@ -44,6 +49,10 @@ typedef struct hs_arm_params {
   double base_radius;       /* m, r1: column axis O' to joint 1 */
   double base_angle;        /* rad, alpha: direction of O'A in the column-top frame */
   double top_inertia;       /* kg m^2, flange/bracket on the column top about O' */
+  int joints;               /* 2: both joints move (default); 1: joint 2 is held rigid at
+                               fixed_theta2, everything beyond it part of link 1's load (a
+                               one-actuator rig: the plant has no joint-2 states) */
+  double fixed_theta2;      /* rad, joint 2's angle with joints = 1 */
 } hs_arm_params;
 
 /* Derived, immutable: composite bodies of the chain. */

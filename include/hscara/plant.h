@@ -1,5 +1,5 @@
 /* hscara plant: the assembled model (2 servo valves, 2 vane actuators, the arm, the
- * column), its state layout, and the pure derivative f(t, x, u) -> xdot.
+ * column; or 1 valve and 1 actuator on a one-joint arm), its state layout, and the pure derivative f(t, x, u) -> xdot.
  *
  * Model vs data: an hs_model is built once from hs_plant_params, owns
  * every derived constant and the state table, and is never changed by a simulation.
@@ -14,7 +14,12 @@
  *   pa1, pb1, pa2, pb2  chamber pressures, ABSOLUTE      Pa
  *   valve 1 then valve 2: coil current (A, if a state), spool (-), spool rate (1/s, 2nd
  *   order only)
- * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven).
+ *   p_supply (power unit only)                          Pa
+ * With one joint (plant.arm.joints = 1: the rig of paper 001, one actuator on its load)
+ * theta2, omega2, pa2, pb2 and valve 2's states are absent: joint 2 is held rigid at
+ * plant.arm.fixed_theta2_rad and what lies beyond it is part of link 1's load.
+ * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven); u[1] is
+ * not read with one joint.
  *
  * Forward pass inside hs_plant_deriv (each stage fills the named fields of hs_plant_out):
  *   valve dynamics (coil, spool) -> land flows -> actuator stage (volumes, leakage,
@@ -61,7 +66,10 @@ typedef struct hs_model {
   double p_supply;          /* Pa absolute */
   double p_tank;            /* Pa absolute */
   int compliant;            /* 1 unless the support is rigid (phi is a coordinate) */
-  int nq;                   /* 3 compliant, 2 rigid */
+  int njoints;              /* joints that move: 2, or 1 with joint 2 held rigid at
+                               arm.p.fixed_theta2 (hs_arm_params.joints): then joint 2,
+                               its actuator and its valve have no states (offsets -1) */
+  int nq;                   /* chain coordinates: phi if compliant, then njoints angles */
   int nx;                   /* length of the state vector */
   int off_q, off_qd;        /* arm coordinates and rates */
   int off_col_phi, off_col_omega; /* column internal coordinates and rates; -1 if none */
@@ -130,8 +138,13 @@ void hs_model_rest_state(const hs_model *m, const double theta[2], double *x);
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out);
 
-/* Convenience views of a state vector. q3/qd3 always have 3 entries (phi = 0 if rigid). */
+/* Convenience views of a state vector. q3/qd3 always have 3 entries (phi = 0 if rigid;
+ * theta2 = arm.p.fixed_theta2 and its rate 0 with one joint). */
 void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd3[3]);
+/* Chamber A (b = 0) or B (b = 1) pressure of actuator i (Pa absolute) and valve i's spool
+ * position (-) in state x; NaN for a joint the plant does not have. */
+double hs_model_chamber_pressure(const hs_model *m, const double *x, int i, int b);
+double hs_model_spool(const hs_model *m, const double *x, int i);
 
 /* Mechanical energy (J): arm kinetic + column kinetic and elastic. */
 double hs_model_mechanical_energy(const hs_model *m, const double *x);

@@ -109,11 +109,15 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
   fprintf(f, "  EE deflection by twist  max x %.4g mm, y %.4g mm (actual minus encoder-implied)\n",
           1e3 * s->max_dx_twist, 1e3 * s->max_dy_twist);
   for (int i = 0; i < 2; ++i)
-    fprintf(f,
-            "  torque joint %d          peak |T| %.4g N m at %.4g s; max %+.4g N m at %.4g s, "
-            "min %+.4g N m at %.4g s\n",
-            i + 1, s->peak_torque[i], s->peak_torque_time[i], s->torque_max[i],
-            s->torque_max_time[i], s->torque_min[i], s->torque_min_time[i]);
+    if (isnan(s->peak_torque[i])) /* a joint without an actuator */
+      fprintf(f, "  torque joint %d          none: held rigid at %.4g deg (plant.arm.joints: 1)\n",
+              i + 1, p->plant.arm.fixed_theta2 * deg);
+    else
+      fprintf(f,
+              "  torque joint %d          peak |T| %.4g N m at %.4g s; max %+.4g N m at %.4g s, "
+              "min %+.4g N m at %.4g s\n",
+              i + 1, s->peak_torque[i], s->peak_torque_time[i], s->torque_max[i],
+              s->torque_max_time[i], s->torque_min[i], s->torque_min_time[i]);
   fprintf(f,
           "  joint speed, peak       joint 1 %.4g deg/s (%.4g rad/s), joint 2 %.4g deg/s "
           "(%.4g rad/s)\n",

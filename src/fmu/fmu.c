@@ -270,7 +270,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     c->mode = M_ERROR;
     return fmi2Error;
   }
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < m->njoints; ++i) {
     const double th = c->p.initial_theta[i];
     const hs_actuator_params *ap = &m->actuator[i].p;
     if (!(th >= ap->angle_min && th <= ap->angle_max)) {
@@ -516,9 +516,9 @@ static int fmu_controller(void *ctx, double t_rel, const double *x, double u[2])
   double q[3], qd[3], ee[2], pa[2], pb[2], fk[2], a0[2];
   hs_model_coords(m, x, q, qd);
   hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
-  for (int i = 0; i < 2; ++i) {
-    pa[i] = x[m->off_pa[i]];
-    pb[i] = x[m->off_pb[i]];
+  for (int i = 0; i < 2; ++i) { /* NaN for a joint held rigid */
+    pa[i] = hs_model_chamber_pressure(m, x, i, 0);
+    pb[i] = hs_model_chamber_pressure(m, x, i, 1);
   }
   hs_sensors_sample(&c->sens, t, q + 1, ee, pa, pb, &c->sense);
   hs_arm_base_point(&m->arm, 0.0, a0);

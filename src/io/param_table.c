@@ -268,6 +268,11 @@ static const hs_param_info table[] = {
         "alpha: direction of joint 1 from the column axis, column-top frame"),
     DBL("plant.arm.top_inertia_kg_m2", plant.arm.top_inertia, "kg m^2", 0, 1e4, 0u,
         "flange/bracket on the column top about its axis"),
+    INT("plant.arm.joints", plant.arm.joints, 1, 2,
+        "joints that move: 2 = the SCARA arm; 1 = joint 2 held rigid at fixed_theta2_rad "
+        "(paper 001's rig: one valve, one actuator on its load; no joint-2 states)"),
+    DBL("plant.arm.fixed_theta2_rad", plant.arm.fixed_theta2, "rad", -TWO_PI, TWO_PI, 0u,
+        "with joints = 1: the angle joint 2 is held at"),
     /* the hydraulic power unit (supply.h), off by default: an ideal supply */
     BOOL("plant.power_unit.enabled", plant.power_unit.enabled,
          "model the power unit (pump, relief, accumulator, supply line) instead of an ideal "

@@ -393,9 +393,9 @@ static void loop_input(hs_loop *L, double t, const double *x, int sample, int ne
     memcpy(L->cam_q, q, sizeof q);
   }
   if (sample) {
-    for (int i = 0; i < 2; ++i) {
-      pa[i] = x[m->off_pa[i]];
-      pb[i] = x[m->off_pb[i]];
+    for (int i = 0; i < 2; ++i) { /* NaN for a joint held rigid */
+      pa[i] = hs_model_chamber_pressure(m, x, i, 0);
+      pb[i] = hs_model_chamber_pressure(m, x, i, 1);
     }
     const double cam[2] = {so->ee_camera[0], so->ee_camera[1]};
     const int cam_valid = so->camera_valid;

@@ -29,6 +29,8 @@ void hs_arm_params_default(hs_arm_params *p) {
   p->base_radius = 0.0;
   p->base_angle = 0.0;
   p->top_inertia = 0.0;
+  p->joints = 2;
+  p->fixed_theta2 = 0.0;
 }
 
 static int check_nonneg(hs_error *err, const char *name, double v) {
@@ -62,6 +64,12 @@ int hs_arm_init(hs_arm *a, const hs_arm_params *p, hs_error *err) {
   if (check_nonneg(err, "arm.payload_mass_kg", p->payload_mass)) return HS_EINVAL;
   if (check_nonneg(err, "arm.base_radius_m", p->base_radius)) return HS_EINVAL;
   if (check_nonneg(err, "arm.top_inertia_kg_m2", p->top_inertia)) return HS_EINVAL;
+  if (p->joints != 1 && p->joints != 2)
+    return hs_error_set(err, HS_EINVAL, "arm.joints = %d: must be 1 (joint 2 held rigid) or 2",
+                        p->joints);
+  if (!(isfinite(p->fixed_theta2) && fabs(p->fixed_theta2) <= 2.0 * HS_PI))
+    return hs_error_set(err, HS_EINVAL, "arm.fixed_theta2_rad = %g rad: must be in [-2 pi, 2 pi]",
+                        p->fixed_theta2);
   a->p = *p;
   const double a1 = p->link_length[0], a2 = p->link_length[1];
   const double m_tip = p->ee_mass + p->payload_mass;

@@ -82,7 +82,8 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
                         ld->t_on, ld->t_off, ld->period, ld->ramp);
   tmp.load = *ld;
   tmp.compliant = tmp.column.model != HS_COLUMN_RIGID;
-  tmp.nq = tmp.compliant ? 3 : 2;
+  tmp.njoints = tmp.arm.p.joints;
+  tmp.nq = (tmp.compliant ? 1 : 0) + tmp.njoints;
   tmp.n_col_interior = tmp.compliant ? tmp.column.ncoord : 0;
 
   int n = 0;
@@ -94,13 +95,17 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
   n += tmp.n_col_interior;
   tmp.off_col_omega = tmp.n_col_interior > 0 ? n : -1;
   n += tmp.n_col_interior;
+  /* a joint the plant does not have (one joint: joint 2 held rigid) has no states */
   for (int i = 0; i < 2; ++i) {
-    tmp.off_pa[i] = n++;
-    tmp.off_pb[i] = n++;
+    const int has = i < tmp.njoints;
+    tmp.off_theta[i] = has ? tmp.off_q + (tmp.compliant ? 1 : 0) + i : -1;
+    tmp.off_omega[i] = has ? tmp.off_qd + (tmp.compliant ? 1 : 0) + i : -1;
+    tmp.off_pa[i] = has ? n++ : -1;
+    tmp.off_pb[i] = has ? n++ : -1;
   }
   for (int i = 0; i < 2; ++i) {
-    tmp.off_valve[i] = n;
-    n += tmp.valve[i].nstate;
+    tmp.off_valve[i] = i < tmp.njoints ? n : -1;
+    if (i < tmp.njoints) n += tmp.valve[i].nstate;
   }
   tmp.off_supply = tmp.power_unit.p.enabled ? n++ : -1;
   tmp.nx = n;
@@ -116,7 +121,6 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
   m->states = states;
   /* the table from the components' declarations, each placed at its offsets: an actuator
    * declares its shaft (the arm's joint coordinate) with its chambers */
-  const int jq = m->compliant ? 1 : 0;
   hs_state_info top[2], shaft[4];
   if (m->compliant) {
     hs_column_declare_states(&m->column, top,
@@ -124,9 +128,7 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
     states[m->off_q] = top[0];
     states[m->off_qd] = top[1];
   }
-  for (int i = 0; i < 2; ++i) {
-    m->off_theta[i] = m->off_q + jq + i;
-    m->off_omega[i] = m->off_qd + jq + i;
+  for (int i = 0; i < m->njoints; ++i) {
     hs_actuator_declare_states(&m->actuator[i], i, m->p_supply, shaft);
     states[m->off_theta[i]] = shaft[0];
     states[m->off_omega[i]] = shaft[1];
@@ -155,38 +157,50 @@ int hs_model_state_index(const hs_model *m, const char *name) {
 
 void hs_model_rest_state(const hs_model *m, const double theta[2], double *x) {
   memset(x, 0, sizeof(double) * (size_t)m->nx);
-  int j = m->compliant ? 1 : 0;
-  x[m->off_q + j] = theta[0];
-  x[m->off_q + j + 1] = theta[1];
   double pm = 0.5 * (m->p_supply + m->p_tank);
   /* the pump has filled the node to where the relief passes its whole flow */
   if (m->off_supply >= 0)
     x[m->off_supply] = m->power_unit.p_crack + m->power_unit.p.relief_override;
-  for (int i = 0; i < 2; ++i) x[m->off_pa[i]] = x[m->off_pb[i]] = pm;
+  for (int i = 0; i < m->njoints; ++i) {
+    x[m->off_theta[i]] = theta[i];
+    x[m->off_pa[i]] = x[m->off_pb[i]] = pm;
+  }
 }
 
 void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd3[3]) {
   const double *q = x + m->off_q, *qd = x + m->off_qd;
-  if (m->compliant) {
-    for (int i = 0; i < 3; ++i) {
-      q3[i] = q[i];
-      qd3[i] = qd[i];
-    }
-  } else {
-    q3[0] = qd3[0] = 0.0;
-    q3[1] = q[0];
-    q3[2] = q[1];
-    qd3[1] = qd[0];
-    qd3[2] = qd[1];
+  const int o = m->compliant ? 0 : 1;
+  q3[0] = qd3[0] = 0.0;
+  /* joint 2 held rigid: at its angle, at rest */
+  q3[2] = m->arm.p.fixed_theta2;
+  qd3[2] = 0.0;
+  for (int i = 0; i < m->nq; ++i) {
+    q3[o + i] = q[i];
+    qd3[o + i] = qd[i];
   }
 }
 
+double hs_model_chamber_pressure(const hs_model *m, const double *x, int i, int b) {
+  if (i < 0 || i >= m->njoints) return NAN;
+  return x[b ? m->off_pb[i] : m->off_pa[i]];
+}
+
+double hs_model_spool(const hs_model *m, const double *x, int i) {
+  if (i < 0 || i >= m->njoints) return NAN;
+  return x[m->off_valve[i] + m->valve[i].off_spool];
+}
+
 /* Solves M z = b for the chain's symmetric positive-definite mass matrix: the
- * lower-right n x n block (n = 2 rigid, 3 compliant) starting at (o, o). Cramer's rule
+ * n x n block starting at (o, o) (o = 0 compliant, 1 rigid; n = nq: 3 or 2 with both
+ * joints, 2 or 1 with joint 2 held rigid). Cramer's rule
  * with the adjugate: independent products and a single division, which keeps the
  * derivative's critical path short; M is well conditioned (all its diagonal entries are
  * physical inertias of comparable size). */
 static inline void spd_solve(double A[3][3], int o, int n, double *b) {
+  if (n == 1) {
+    b[0] /= A[o][o];
+    return;
+  }
   if (n == 2) {
     double a = A[o][o], c = A[o][o + 1], d = A[o + 1][o + 1];
     double inv = 1.0 / (a * d - c * c);
@@ -219,12 +233,12 @@ static inline void spd_solve(double A[3][3], int o, int n, double *b) {
 static double supply_stage(const hs_model *m, const double *x, double *q_s) {
   const double p_n = x[m->off_supply];
   double q = 0.0;
-  for (int i = 0; i < 2; ++i)
+  for (int i = 0; i < m->njoints; ++i)
     q += hs_valve_supply_flow(&m->valve[i], x[m->off_valve[i] + m->valve[i].off_spool], p_n,
                               x[m->off_pa[i]], x[m->off_pb[i]]);
   const double p_s = hs_power_unit_port(&m->power_unit, p_n, q);
   q = 0.0;
-  for (int i = 0; i < 2; ++i)
+  for (int i = 0; i < m->njoints; ++i)
     q += hs_valve_supply_flow(&m->valve[i], x[m->off_valve[i] + m->valve[i].off_spool], p_s,
                               x[m->off_pa[i]], x[m->off_pb[i]]);
   *q_s = q;
@@ -239,7 +253,7 @@ double hs_model_supply_pressure(const hs_model *m, const double *x) {
 double hs_model_supply(const hs_model *m, const double *x, double *q_s) {
   if (m->off_supply >= 0) return supply_stage(m, x, q_s);
   double q = 0.0;
-  for (int i = 0; i < 2; ++i)
+  for (int i = 0; i < m->njoints; ++i)
     q += hs_valve_supply_flow(&m->valve[i], x[m->off_valve[i] + m->valve[i].off_spool],
                               m->p_supply, x[m->off_pa[i]], x[m->off_pb[i]]);
   *q_s = q;
@@ -276,7 +290,8 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
     xdot[m->off_supply] = hs_power_unit_deriv(&m->power_unit, &m->fluid, x[m->off_supply], q_s);
   }
 
-  for (int i = 0; i < 2; ++i) {
+  tau[2] = 0.0; /* joint 2 held rigid: its row is dropped below */
+  for (int i = 0; i < m->njoints; ++i) {
     /* valve stage: coil and spool dynamics */
     const hs_valve *v = &m->valve[i];
     const double *xv = x + m->off_valve[i];
@@ -318,6 +333,7 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
   const int o = m->compliant ? 0 : 1;
   spd_solve(M, o, m->nq, rhs + o);
   if (!m->compliant) rhs[0] = 0.0;
+  if (m->njoints < 2) rhs[2] = 0.0;
   for (int i = 0; i < m->nq; ++i) {
     xdot[m->off_q + i] = x[m->off_qd + i];
     xdot[m->off_qd + i] = rhs[o + i];
@@ -326,6 +342,11 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
   if (m->n_col_interior > 0) hs_column_finish(&m->column, rhs[0], xdot + m->off_col_omega);
 
   if (out) {
+    for (int i = m->njoints; i < 2; ++i) { /* a joint held rigid has no valve, no actuator */
+      cmd[i] = cur[i] = spool[i] = qa[i] = qb[i] = NAN;
+      ae[i].q_leak = ae[i].q_relief = ae[i].va = ae[i].vb = ae[i].torque_hyd = NAN;
+      ae[i].torque_friction = ae[i].torque_stop = ae[i].torque_net = NAN;
+    }
     for (int i = 0; i < 2; ++i) {
       out->command[i] = cmd[i];
       out->current[i] = cur[i];

@@ -245,7 +245,7 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   e->mon.qs_last = qs;
   e->mon.ps_last = ps;
   if (qs > e->mon.qs_peak) e->mon.qs_peak = qs;
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < m->njoints; ++i) {
     const double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]};
     for (int j = 0; j < 2; ++j)
       if (p[j] < e->mon.p_min) {
@@ -308,6 +308,11 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
     r[HS_REC_THETA1_REF + i] = v.theta_ref[i];
     r[HS_REC_THETA1_SP + i] = v.setpoint[i];
     r[HS_REC_OMEGA1 + i] = qd[1 + i];
+    if (i >= m->njoints) { /* joint 2 held rigid: no chambers, valve or command */
+      r[HS_REC_PA1 + 2 * i] = r[HS_REC_PB1 + 2 * i] = r[HS_REC_TORQUE1 + i] = NAN;
+      r[HS_REC_SPOOL1 + i] = r[HS_REC_U1 + i] = r[HS_REC_QA1 + i] = NAN;
+      continue;
+    }
     double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
     r[HS_REC_PA1 + 2 * i] = pa - HS_P_ATM;
     r[HS_REC_PB1 + 2 * i] = pb - HS_P_ATM;
@@ -495,6 +500,9 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     if (!within) last_out = k;
   }
   if (n_dev > 0) s->rms_path_error = sqrt(sum_sq_dev / (double)n_dev);
+  for (int i = e->m->njoints; i < 2; ++i) /* joint 2 held rigid: it has no torque */
+    s->peak_torque[i] = s->peak_torque_time[i] = s->torque_max[i] = s->torque_max_time[i] =
+        s->torque_min[i] = s->torque_min_time[i] = NAN;
   const double *last = rec->data + (n - 1) * HS_REC_NCOL;
   s->final_error_pos = hypot(last[HS_REC_X_EE] - fin.pos[0], last[HS_REC_Y_EE] - fin.pos[1]);
   s->final_error_angle[0] = last[HS_REC_THETA1] - fin.theta[0];

@@ -293,6 +293,7 @@ void hs_modes_set_stages(hs_modes *md, int stages) {
 }
 
 int hs_joint_in_stop(const hs_model *m, const double *x, int i) {
+  if (i < 0 || i >= m->njoints) return 0; /* joint 2 held rigid */
   const hs_actuator_params *ap = &m->actuator[i].p;
   if (ap->stop_stiffness <= 0.0 && ap->stop_damping <= 0.0) return 0;
   const double th = x[m->off_theta[i]];
@@ -351,7 +352,7 @@ int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work
   /* a joint in its stop: linearise a little inside it and at rest, so that the
    * differences neither straddle the stop's edge nor find the one-sided damper let go
    * (on the rebound it never pulls): the engaged stop is the mode that limits the step */
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < m->njoints; ++i) {
     const int st = hs_joint_in_stop(m, x, i), j = m->off_theta[i];
     const hs_actuator_params *ap = &m->actuator[i].p;
     if (st) xp[m->off_omega[i]] = 0.0;

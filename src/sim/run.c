@@ -455,7 +455,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
       double h_need = INFINITY;
       int redo = bad >= 0;
       if (!redo && scan && cfg->substeps_auto)
-        for (int i = 0; i < 2; ++i) {
+        for (int i = 0; i < m->njoints; ++i) {
           const double th = x[th_idx[i]];
           if ((th > th_max[i]) - (th < th_min[i]) == in_stop[i]) continue;
           const int st = hs_joint_in_stop(m, x, i);
@@ -537,7 +537,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double u0[2
   events:
     /* events: a joint reaching or leaving its stop changes its fastest mode (the
      * comparisons inline; hs_joint_in_stop only when one may have changed) */
-    for (int i = 0; i < 2 && scan; ++i) {
+    for (int i = 0; i < m->njoints && scan; ++i) {
       const double th = x[th_idx[i]];
       if ((th > th_max[i]) - (th < th_min[i]) == in_stop[i]) continue;
       int st = hs_joint_in_stop(m, x, i);
