@@ -19,7 +19,9 @@
  * theta2, omega2, pa2, pb2 and valve 2's states are absent: joint 2 is held rigid at
  * plant.arm.fixed_theta2_rad and what lies beyond it is part of link 1's load.
  * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven); u[1] is
- * not read with one joint.
+ * not read with one joint. With a model created with an end-effector force input
+ * (hs_ee_load.input), u[4]: then also the force on the end effector (N, fixed frame) in
+ * u[2], u[3].
  *
  * Forward pass inside hs_plant_deriv (each stage fills the named fields of hs_plant_out):
  *   valve dynamics (coil, spool) -> land flows -> actuator stage (volumes, leakage,
@@ -71,6 +73,8 @@ typedef struct hs_model {
                                its actuator and its valve have no states (offsets -1) */
   int nq;                   /* chain coordinates: phi if compliant, then njoints angles */
   int nx;                   /* length of the state vector */
+  int nu;                   /* inputs: 2 valve commands, or 4 with the end-effector force
+                               (N, fixed frame) in u[2], u[3] (hs_ee_load.input) */
   int off_q, off_qd;        /* arm coordinates and rates */
   int off_col_phi, off_col_omega; /* column internal coordinates and rates; -1 if none */
   int n_col_interior;       /* column internal coordinates: N - 1 nodes or k modes, or 0 */

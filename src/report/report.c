@@ -265,25 +265,14 @@ static int write_run_page(FILE *f, const hs_report_input *in) {
   return hs_page_close(f, HS_REPORT_RUN);
 }
 
-/* mkdir -p */
-static int make_dirs(const char *dir, hs_error *err) {
-  char path[4096];
-  if (snprintf(path, sizeof path, "%s", dir) >= (int)sizeof path)
-    return hs_error_set(err, HS_EIO, "%s: path too long", dir);
-  for (char *s = path + 1;; ++s) {
-    if (*s != '/' && *s != '\0') continue;
-    char c = *s;
-    *s = '\0';
-    if (mkdir(path, 0777) != 0 && errno != EEXIST)
-      return hs_error_set(err, HS_EIO, "%s: cannot create the directory: %s", path,
-                          strerror(errno));
-    *s = c;
-    if (!c) break;
-  }
-  struct stat st;
-  if (stat(path, &st) != 0 || !S_ISDIR(st.st_mode))
-    return hs_error_set(err, HS_EIO, "%s: not a directory", dir);
-  return HS_OK;
+typedef struct page_ctx {
+  const hs_report_input *in;
+  int study;
+} page_ctx;
+
+static int fill_page(FILE *f, void *ctx) {
+  const page_ctx *c = ctx;
+  return c->study ? hs_report_study_page(f, c->in) : write_run_page(f, c->in);
 }
 
 int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
@@ -297,25 +286,18 @@ int hs_report_write(const char *dir, const hs_report_input *in, hs_error *err) {
     return hs_error_set(err, HS_EINVAL, "report: nothing to report (no record or study)");
   if (!study && hs_recfile_col(in->rec, "t") < 0)
     return hs_error_set(err, HS_EINVAL, "%s: no time column 't'", in->rec->path);
-  int rc = make_dirs(dir, err);
-  if (rc) return rc;
+  /* a directory made here and left empty by a failure is taken away again */
+  hs_outdir od;
+  if (hs_outdir_make(&od, dir) != 0)
+    return hs_error_set(err, HS_EIO, "%s: cannot create the directory: %s", od.path,
+                        strerror(errno));
   char path[4096];
-  if (snprintf(path, sizeof path, "%s/index.html", dir) >= (int)sizeof path)
-    return hs_error_set(err, HS_EIO, "%s: path too long", dir);
-  hs_outfile o;
-  if ((rc = hs_outfile_begin(&o, path, err))) return rc;
-  FILE *f = fopen(o.tmp_path, "w");
-  if (!f) {
-    hs_outfile_abort(&o);
-    return hs_error_set(err, HS_EIO, "%s: cannot write: %s", path, strerror(errno));
-  }
-  int bad = study ? hs_report_study_page(f, in) : write_run_page(f, in);
-  if (fclose(f) != 0) bad = 1;
-  if (bad) {
-    hs_outfile_abort(&o);
-    return hs_error_set(err, HS_EIO, "%s: write failed", path);
-  }
-  return hs_outfile_commit(&o, err);
+  page_ctx ctx = {in, study};
+  int rc = snprintf(path, sizeof path, "%s/index.html", dir) >= (int)sizeof path
+               ? hs_error_set(err, HS_EIO, "%s: path too long", dir)
+               : hs_write_stdio(path, fill_page, &ctx, err);
+  if (rc) hs_outdir_undo(&od);
+  return rc;
 }
 
 /* ------------------------------------------------------------------ summaries */
