@@ -87,12 +87,13 @@ static void passive_energy(const hs_plant_params *pp, const char *label) {
   assert_non_null(x);
   double theta[2] = {0.0, 70.0 * HS_DEG}; /* both joints mid-range */
   hs_model_rest_state(m, theta, x);
-  x[m->off_qd + 1] = 2.0;   /* omega1, rad/s */
-  x[m->off_qd + 2] = -3.0;  /* omega2 */
-  x[m->off_pa[0]] += 2.0e6; /* unequal chamber pressures */
-  x[m->off_pb[0]] -= 1.5e6;
-  x[m->off_pa[1]] -= 1.0e6;
-  x[m->off_pb[1]] += 0.5e6;
+  static const double w0[2] = {2.0, -3.0};                  /* rad/s, omega1, omega2 */
+  static const double dp[2][2] = {{2.0e6, -1.5e6}, {-1.0e6, 0.5e6}}; /* Pa: unequal */
+  for (int i = 0; i < m->njoints; ++i) { /* one joint: joint 2 held rigid, no states */
+    x[m->off_omega[i]] = w0[i];
+    x[m->off_pa[i]] += dp[i][0];
+    x[m->off_pb[i]] += dp[i][1];
+  }
   /* the modal column's second mode moving: exercises its inertial coupling to the top
    * (a segment node kicked alone would excite the stiffest segment modes, which RK4 at
    * 10 us damps slightly) */
@@ -101,7 +102,7 @@ static void passive_energy(const hs_plant_params *pp, const char *label) {
   energy_ctx c = {0};
   c.m = m;
   c.beta = p.fluid.bulk_modulus;
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < m->njoints; ++i) {
     c.p_ref[2 * i] = x[m->off_pa[i]];
     c.p_ref[2 * i + 1] = x[m->off_pb[i]];
   }
@@ -159,10 +160,26 @@ static void test_passive_energy_conserved_modal(void **state) {
   passive_energy(&p, "modal column, 4 modes, warping restrained");
 }
 
+/* the one-joint plant (plant.arm.joints = 1) on the 50 segments: joint 2 held rigid at
+ * 70 deg with link 2, the end effector and the payload as link 1's load */
+static void test_passive_energy_conserved_one_joint(void **state) {
+  (void)state;
+  hs_plant_params p;
+  passive_params(&p);
+  p.arm.joints = 1;
+  p.arm.fixed_theta2 = 70.0 * HS_DEG;
+  hs_model *m = NULL;
+  assert_int_equal(hs_model_create(&p, &m, NULL), HS_OK);
+  assert_int_equal(m->njoints, 1);
+  hs_model_free(&m);
+  passive_energy(&p, "one joint, 50 segments");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_passive_energy_conserved),
       cmocka_unit_test(test_passive_energy_conserved_modal),
+      cmocka_unit_test(test_passive_energy_conserved_one_joint),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -49,7 +49,7 @@ static void test_null_leakage_energy(void **state) {
   const double ps = p.plant.supply_pressure + HS_P_ATM, pt = p.plant.tank_pressure + HS_P_ATM;
   const double pm = 0.5 * (ps + pt);
   double q_total = 0.0;
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < p.plant.arm.joints; ++i) { /* the rig: one valve */
     const hs_valve_params *v = &p.plant.valve[i];
     q_total += 2.0 * v->rated_flow * xu * sqrt((ps - pm) / (0.5 * v->rated_dp));
   }

@@ -133,7 +133,8 @@ static void test_methods_match_rk4_line(void **state) {
   methods_vs_rk4("line-compensated", 0.15, 1e-5, 1e-5);
 }
 
-/* rig-p2 under continuous control, 0.5 s (two edges of the square wave): the
+/* rig-p2's arm with joint 2 moving (the stiff mode of its light joint 2) under continuous
+ * control, 0.5 s (two edges of the square wave): the
  * Rosenbrock-W method at rtol 1e-4 within 0.05 mm of RK4 at 10 us, in fewer than a
  * fifth of DOPRI5's steps at the same tolerance (DOPRI5 is held by the resonance; the
  * L-stable method is not); at rtol 1e-6 ten times closer. */
@@ -141,6 +142,7 @@ static void test_rosenbrock_steps_follow_accuracy(void **state) {
   (void)state;
   hs_experiment_params p;
   preset("rig-p2", 0.5, &p);
+  p.plant.arm.joints = 2; /* with the light joint 2 and its 727 Hz chamber mode */
   p.control.evaluation = HS_EVAL_CONTINUOUS;
   run_rec ref = run(&p);
   p.solver.rtol = 1e-4;

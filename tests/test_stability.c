@@ -194,6 +194,7 @@ static void light_joint_params(hs_plant_params *p) {
   hs_experiment_params e;
   assert_int_equal(hs_experiment_preset("rig-p2", &e), HS_OK);
   *p = e.plant;
+  p->arm.joints = 2; /* the rig's arm with its light joint 2 moving */
 }
 
 static void test_joint_into_stop(void **state) {

@@ -25,9 +25,13 @@
 #include "sim/system.h"
 #include "testutil.h"
 
+/* A built-in scenario's plant; "rig-arm": rig-p2's on the two-joint arm (joint 2 moving,
+ * plant.arm.joints = 2) with its two valves. */
 static hs_model *preset_model(const char *name) {
   hs_experiment_params p;
-  assert_int_equal(hs_experiment_preset(name, &p), HS_OK);
+  const int arm = strcmp(name, "rig-arm") == 0;
+  assert_int_equal(hs_experiment_preset(arm ? "rig-p2" : name, &p), HS_OK);
+  if (arm) p.plant.arm.joints = 2;
   hs_model *m = NULL;
   hs_error err = {0};
   int rc = hs_model_create(&p.plant, &m, &err);
@@ -153,12 +157,12 @@ static double rk4_real_limit(void) {
 }
 
 
-/* The rig's plant on a rigid support: q, qd of two joints, four chambers, two valves of
+/* The rig's arm on a rigid support: q, qd of two joints, four chambers, two valves of
  * coil, spool, spool rate and the LVDT: 2 + 2 + 4 + 2 x 4 = 16 states. Its table names
  * the transducers with their own unit, range and scale, and the bindings see them. */
 static void test_extra_state_in_the_table(void **state) {
   (void)state;
-  hs_model *m = preset_model("rig-p2");
+  hs_model *m = preset_model("rig-arm");
   assert_int_equal(m->nx, 16);
   assert_int_equal(hs_model_nx(m), 16);
   for (int v = 0; v < 2; ++v) {
@@ -198,7 +202,7 @@ static void test_extra_state_in_the_table(void **state) {
  * 2.7853 tau for it. */
 static void test_extra_state_mode_group(void **state) {
   (void)state;
-  hs_model *m = preset_model("rig-p2");
+  hs_model *m = preset_model("rig-arm");
   hs_modes md;
   hs_modes_init(&md, m);
   const hs_mode_group *g = group_named(&md, "valve 1 LVDT filter");
@@ -249,7 +253,7 @@ static int pattern_has(const hs_sparsity *sp, int row, int col) {
  * coupling (the valve command does not reach it), the spool's does. */
 static void test_extra_state_sparsity(void **state) {
   (void)state;
-  hs_model *m = preset_model("rig-p2");
+  hs_model *m = preset_model("rig-arm");
   for (int with_cont = 0; with_cont <= 1; ++with_cont) {
     hs_continuous c = {1, dummy_cont, m};
     hs_system sys;
@@ -277,7 +281,7 @@ static void test_extra_state_sparsity(void **state) {
 /* The linearisation's state list and A: the reading's row is 1/tau (G x - v). */
 static void test_extra_state_linearised(void **state) {
   (void)state;
-  hs_model *m = preset_model("rig-p2");
+  hs_model *m = preset_model("rig-arm");
   double x[16];
   const double th[2] = {0.1, 1.0}, u[2] = {0.0, 0.0};
   hs_model_rest_state(m, th, x);
@@ -302,7 +306,7 @@ static void test_extra_state_linearised(void **state) {
  * range in a few steps. */
 static void test_extra_state_messages(void **state) {
   (void)state;
-  hs_model *m = preset_model("rig-p2");
+  hs_model *m = preset_model("rig-arm");
   double x[16];
   const double th[2] = {0.1, 1.0};
   hs_model_rest_state(m, th, x);
@@ -336,6 +340,7 @@ static void test_extra_state_in_a_run(void **state) {
   for (int bdf = 0; bdf <= 1; ++bdf) {
     hs_experiment_params p;
     hs_experiment_preset("rig-p2", &p);
+    p.plant.arm.joints = 2;
     p.solver.duration = 0.03; /* the first edge: the spool still open, moving */
     if (bdf) p.solver.method = HS_METHOD_CVODE_BDF;
     hs_experiment *e = NULL;

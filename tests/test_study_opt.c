@@ -294,6 +294,7 @@ static const char *k_leak_base =
     "scenario: rig-p2\n"
     "set:\n"
     "  solver.duration_s: 0.02\n"
+    "  plant.arm.joints: 2\n" /* the rig's arm: two valves */
     "  control.joint1.kp: 0\n"
     "  control.joint1.td_s: 0\n"
     "  control.joint2.kp: 0\n"

@@ -5,6 +5,7 @@ build in build/). HSCARA_BIN (the directory or path of the `hscara` tool) enable
 comparisons with the command line."""
 
 import inspect
+import math
 import os
 import subprocess
 import sys
@@ -421,10 +422,12 @@ def test_plant_pressure_units_say_absolute():
     s = hscara.Scenario("rig-p2")
     s["solver.duration_s"] = 0.01
     p, r = s.plant(), s.run()
-    for name in ("pa1", "pb1", "pa2", "pb2"):
+    for name in ("pa1", "pb1"):
         i = p.index(name)
         assert p.units[i] == "Pa (absolute)" and r.units[name] == "Pa", name
         assert p.x0[i] == pytest.approx(r.record[name][0] + 101325.0, rel=1e-12)
+    # the rig has one joint (plant.arm.joints = 1): no joint-2 chambers, NaN in the record
+    assert "pa2" not in p.names and math.isnan(r.record["pa2"][0])
     states = p.states
     units = list(states["unit"]) if hasattr(states, "columns") else [u for _, u, _ in states]
     assert units[p.index("pa1")] == "Pa (absolute)"

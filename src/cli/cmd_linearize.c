@@ -94,7 +94,7 @@ static void print_margins(const char *name, const hs_experiment_params *p, doubl
          "the command applied to the controller's):\n");
   printf("  %-6s %12s %10s %12s %10s %8s %10s %10s\n", "input", "gain (dB)", "at (Hz)",
          "phase (deg)", "at (Hz)", "disk a", "disk dB", "disk deg");
-  for (int i = 0; i < 2; ++i) {
+  for (int i = 0; i < p->plant.arm.joints; ++i) { /* one joint: valve 1 only */
     hs_error err = {0};
     hs_linear *lb = NULL;
     hs_margins mg;
@@ -166,7 +166,11 @@ static int write_bode(const char *dir, const char *name, const hs_linear *open,
     f[k] = pow(10.0, lf[k]);
   }
   cols[0] = (hs_record_column){"f_Hz", "Hz", "frequency"};
+  /* a plant with one joint (plant.arm.joints = 1) has no joint-2 responses */
+  const int nj = hs_linear_output_index(open, "theta2") >= 0 ? 2 : 1;
+  int nc = 1;
   for (int j = 0; j < 6; ++j) {
+    if (j % 2 >= nj) continue;
     const hs_linear *l = which[j].closed ? closed : open;
     tf[j].closed = which[j].closed;
     tf[j].input = which[j].input;
@@ -175,22 +179,21 @@ static int write_bode(const char *dir, const char *name, const hs_linear *open,
                                  hs_linear_output_index(l, which[j].output), f, NF, tf[j].mag,
                                  tf[j].phase, err);
     if (rc) goto done;
-    snprintf(cname[2 * j + 1], sizeof cname[0], "%s_%s_dB", which[j].output, which[j].input);
-    snprintf(cname[2 * j + 2], sizeof cname[0], "%s_%s_deg", which[j].output, which[j].input);
-    cols[2 * j + 1] = (hs_record_column){cname[2 * j + 1], "dB", "20 log10 |G| (output unit per input unit)"};
-    cols[2 * j + 2] = (hs_record_column){cname[2 * j + 2], "deg", "phase of G"};
+    snprintf(cname[nc], sizeof cname[0], "%s_%s_dB", which[j].output, which[j].input);
+    snprintf(cname[nc + 1], sizeof cname[0], "%s_%s_deg", which[j].output, which[j].input);
+    cols[nc] = (hs_record_column){cname[nc], "dB", "20 log10 |G| (output unit per input unit)"};
+    cols[nc + 1] = (hs_record_column){cname[nc + 1], "deg", "phase of G"};
     for (int k = 0; k < NF; ++k) db[j * NF + k] = 20.0 * log10(tf[j].mag[k]);
-  }
-  for (int k = 0; k < NF; ++k) {
-    table[k * 13] = f[k];
-    for (int j = 0; j < 6; ++j) {
-      table[k * 13 + 2 * j + 1] = db[j * NF + k];
-      table[k * 13 + 2 * j + 2] = tf[j].phase[k];
+    for (int k = 0; k < NF; ++k) {
+      table[k * 13 + nc] = db[j * NF + k];
+      table[k * 13 + nc + 1] = tf[j].phase[k];
     }
+    nc += 2;
   }
+  for (int k = 0; k < NF; ++k) table[k * 13] = f[k];
   char path[4096];
   snprintf(path, sizeof path, "%s/%s.bode.csv", dir, name);
-  hs_table t = {13, NF, cols, table, 13, 1};
+  hs_table t = {nc, NF, cols, table, 13, 1};
   if ((rc = hs_write_csv(path, &t, err))) goto done;
   size_t used = strlen(list);
   snprintf(list + used, list_n - used, ", %s", path);
@@ -206,13 +209,13 @@ static int write_bode(const char *dir, const char *name, const hs_linear *open,
     hs_series s[12];
     hs_panel p[6];
     for (int c = 0; c < 3; ++c) {
-      for (int i = 0; i < 2; ++i) {
+      for (int i = 0; i < nj; ++i) {
         int j = 2 * c + i;
         s[2 * c + i] = (hs_series){lf, db + j * NF, NF, i ? "joint 2" : "joint 1", 0, 1 + i};
         s[6 + 2 * c + i] = (hs_series){lf, tf[j].phase, NF, i ? "joint 2" : "joint 1", 0, 1 + i};
       }
-      p[c] = (hs_panel){titles[c], "frequency f (Hz)", ylab_mag[c], s + 2 * c, 2, 0};
-      p[3 + c] = (hs_panel){ptitles[c], "frequency f (Hz)", "deg", s + 6 + 2 * c, 2, 0};
+      p[c] = (hs_panel){titles[c], "frequency f (Hz)", ylab_mag[c], s + 2 * c, nj, 0};
+      p[3 + c] = (hs_panel){ptitles[c], "frequency f (Hz)", "deg", s + 6 + 2 * c, nj, 0};
     }
     snprintf(path, sizeof path, "%s/%s.bode.png", dir, name);
     if ((rc = hs_plot_png_flags(path, 1500, 900, p, 6, 3, HS_PLOT_LOG_X, err))) goto done;

@@ -52,15 +52,20 @@ void hs_fmu_compute_outputs(const hs_model *m, const double *x, double out[HS_FM
   double q[3], qd[3], ee[2];
   hs_model_coords(m, x, q, qd);
   hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
-  for (int i = 0; i < 2; ++i) { /* NaN for a joint held rigid (plant.arm.joints = 1) */
-    const double pa = hs_model_chamber_pressure(m, x, i, 0);
-    const double pb = hs_model_chamber_pressure(m, x, i, 1);
+  for (int i = 0; i < 2; ++i) {
     out[HS_FMU_THETA1 + i] = q[1 + i];
     out[HS_FMU_OMEGA1 + i] = qd[1 + i];
+    if (i >= m->njoints) { /* joint 2 held rigid (plant.arm.joints = 1): no chambers, no
+                              valve; an output is a finite number, so 0 gauge, 0 N m, 0 */
+      out[HS_FMU_PA1 + 2 * i] = out[HS_FMU_PB1 + 2 * i] = 0.0;
+      out[HS_FMU_TORQUE1 + i] = out[HS_FMU_SPOOL1 + i] = 0.0;
+      continue;
+    }
+    const double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
     out[HS_FMU_PA1 + 2 * i] = pa - HS_P_ATM;
     out[HS_FMU_PB1 + 2 * i] = pb - HS_P_ATM;
     out[HS_FMU_TORQUE1 + i] = m->actuator[i].p.displacement * (pa - pb);
-    out[HS_FMU_SPOOL1 + i] = hs_model_spool(m, x, i);
+    out[HS_FMU_SPOOL1 + i] = x[m->off_valve[i] + m->valve[i].off_spool];
   }
   out[HS_FMU_TWIST] = q[0];
   out[HS_FMU_TWIST_RATE] = qd[0];

@@ -106,11 +106,14 @@ static void arm_step_params(hs_experiment_params *p) {
 }
 
 /* Paper 001's rig: one actuator on a rigid support at 14.9 MPa, 13 kg at the end of its
- * link, 18 deg square wave at 0.2 Hz, P-only. Reduction onto the two-joint plant: link 1
- * carries the 13 kg as a point mass at its end (put where actuator 2's stator would be,
- * with no inertia of its own); link 2, actuator 2's rotor mass, the end effector and the
- * payload are massless, so joint 2 carries only its own rotor inertia (0.0025 kg m^2)
- * and is held at 60 deg by its own P loop. The rig's link length is not published: 0.17 m
+ * link, 18 deg square wave at 0.2 Hz, P-only. The plant is the rig as built: one joint
+ * (plant.arm.joints = 1), one valve, one actuator; link 1 carries the 13 kg as a point
+ * mass at its end (put where joint 2 would be, with no inertia of its own), and joint 2
+ * is held rigid at 60 deg with everything beyond it massless but actuator 2's rotor
+ * inertia (0.0025 kg m^2), which turns with link 1 as part of its load. Before the
+ * one-joint plant the rig was this same arm with joint 2 moving, held at 60 deg by its
+ * own P loop: joint 1's response differs from it by under 0.01 % (docs/reproduce.md).
+ * The rig's link length is not published: 0.17 m
  * (13 kg at 0.17 m, 0.40 kg m^2 about the shaft) is fitted to the simulated torques of
  * R3; a 0.5 m link cannot reach 17.64 deg in 0.074 s with 395 N m even bang-bang. The
  * wave goes from 0 to 18 deg (17.64 deg = 98 % of the span is the paper's "reached"
@@ -131,11 +134,13 @@ static void rig_params(hs_experiment_params *p, double kp, int exp) {
   a->rotor_mass[1] = 0.0;
   a->ee_mass = 0.0;
   a->payload_mass = 0.0;
+  a->joints = 1;
+  a->fixed_theta2 = 60.0 * HS_DEG;
   p->control.mode = HS_SETPOINT_CONVENTIONAL;
   p->control.joint[0].kp = kp;
   p->control.joint[0].ti = 0.0;
   p->control.joint[0].td = 0.0;
-  p->control.joint[1].kp = 5.0; /* V/rad, holds the unloaded joint 2 */
+  p->control.joint[1].kp = 5.0; /* V/rad: the arm's joint 2 with plant.arm.joints = 2 */
   p->control.joint[1].ti = 0.0;
   p->control.joint[1].td = 0.0;
   p->sense.angle_source = HS_ANGLE_POTENTIOMETER;
