@@ -72,6 +72,9 @@ typedef struct hs_model {
                                arm.p.fixed_theta2 (hs_arm_params.joints): then joint 2,
                                its actuator and its valve have no states (offsets -1) */
   int nq;                   /* chain coordinates: phi if compliant, then njoints angles */
+  double j_locked;          /* kg m^2, with one joint on a rigid support (nq = 1): the
+                               chain's constant inertia about joint 1 (M11 at theta2 =
+                               arm.p.fixed_theta2); 0 otherwise */
   int nx;                   /* length of the state vector */
   int nu;                   /* inputs: 2 valve commands, or 4 with the end-effector force
                                (N, fixed frame) in u[2], u[3] (hs_ee_load.input) */

@@ -110,6 +110,12 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
   }
   tmp.off_supply = tmp.power_unit.p.enabled ? n++ : -1;
   tmp.nx = n;
+  tmp.j_locked = 0.0;
+  if (tmp.nq == 1) { /* M11 depends on theta2 alone (the column top does not move) */
+    double q[3] = {0.0, 0.0, tmp.arm.p.fixed_theta2}, qd[3] = {0.0, 0.0, 0.0}, M[3][3], h[3];
+    hs_arm_dynamics(&tmp.arm, q, qd, M, h);
+    tmp.j_locked = M[1][1];
+  }
 
   hs_model *m = malloc(sizeof *m);
   hs_state_info *states = calloc((size_t)n, sizeof *states);
@@ -334,6 +340,17 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
 
   /* chain stage: M(q) qdd = tau - h */
   double M[3][3], h[3], rhs[3];
+  if (m->nq == 1) {
+    /* one joint on a rigid support: the load turns about joint 1 as one body, with a
+     * constant inertia and no bias torque (h1 = 0 exactly when only theta1 moves) */
+    xdot[m->off_q] = x[m->off_qd];
+    xdot[m->off_qd] = tau[1] / m->j_locked;
+    if (out) {
+      rhs[0] = rhs[2] = 0.0;
+      rhs[1] = xdot[m->off_qd];
+    }
+    goto outputs;
+  }
   hs_arm_dynamics(&m->arm, q, qd, M, h);
   M[0][0] += m->column.j_top;
   for (int i = 0; i < 3; ++i) rhs[i] = tau[i] - h[i];
@@ -348,6 +365,7 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
   /* the modal coordinates' accelerations depend on the top's (their inertial coupling) */
   if (m->n_col_interior > 0) hs_column_finish(&m->column, rhs[0], xdot + m->off_col_omega);
 
+outputs:
   if (out) {
     for (int i = m->njoints; i < 2; ++i) { /* a joint held rigid has no valve, no actuator */
       cmd[i] = cur[i] = spool[i] = qa[i] = qb[i] = NAN;
