@@ -548,13 +548,15 @@ static void test_other_metrics_refused(void **state) {
   write_file("mall.yaml", "scenario: rig-p2\nset:\n  solver.duration_s: 0.02\ngrid:\n"
                           "  keys:\n    control.joint1.kp: [4, 6, 8]\n");
   assert_int_equal(run("", "sweep mall.yaml -o mall.db --max-cases 1 -q"), 0);
-  /* as an older hscara wrote it: the table without move_duration */
+  /* as an older hscara wrote it: no metric move_duration, in the metrics table nor as a
+   * column of cases (the schema stays whole: only the kept metrics differ) */
   char path[256];
   snprintf(path, sizeof path, "%s/mall.db", g_dir);
   sqlite3 *db = NULL;
   assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
-  assert_int_equal(sqlite3_exec(db, "DELETE FROM metrics WHERE name = 'move_duration'", NULL,
-                                NULL, NULL), SQLITE_OK);
+  assert_int_equal(sqlite3_exec(db, "DELETE FROM metrics WHERE name = 'move_duration'; "
+                                "ALTER TABLE cases DROP COLUMN move_duration", NULL, NULL, NULL),
+                   SQLITE_OK);
   sqlite3_close(db);
   assert_int_equal(run("", "sweep mall.yaml -o mall.db -q"), 2);
   expect_err("mall.db was started with other metrics");
