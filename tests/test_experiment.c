@@ -41,16 +41,16 @@ static void test_presets_run(void **state) {
     const hs_record *r = hs_experiment_record(e);
     assert_int_equal(r->nrow, 51); /* 0 .. 0.05 s every 1 ms */
     assert_rel(r->data[50 * r->ncol + HS_REC_T], 0.05, 1e-12, 0.0);
-    /* every value is finite, but those of a joint the plant does not have (the rig has
-     * one: plant.arm.joints = 1), which are NaN */
+    /* every value is finite; those of a joint the plant does not have (the rig has one:
+     * plant.arm.joints = 1) are 0 */
     static const int joint2_hw[] = {HS_REC_PA2, HS_REC_PB2, HS_REC_TORQUE2, HS_REC_SPOOL2,
                                     HS_REC_U2, HS_REC_QA2};
     for (long k = 0; k < r->nrow * r->ncol; ++k) {
       int hw = 0;
       for (size_t j = 0; j < sizeof joint2_hw / sizeof *joint2_hw; ++j)
         hw |= k % r->ncol == joint2_hw[j];
-      if (hw && p.plant.arm.joints == 1) assert_true(isnan(r->data[k]));
-      else assert_true(isfinite(r->data[k]));
+      assert_true(isfinite(r->data[k]));
+      if (hw && p.plant.arm.joints == 1) assert_true(r->data[k] == 0.0);
     }
     hs_summary s;
     hs_experiment_summary(e, &s);

@@ -5,7 +5,6 @@ build in build/). HSCARA_BIN (the directory or path of the `hscara` tool) enable
 comparisons with the command line."""
 
 import inspect
-import math
 import os
 import subprocess
 import sys
@@ -489,8 +488,8 @@ def test_plant_pressure_units_say_absolute():
         i = p.index(name)
         assert p.units[i] == "Pa (absolute)" and r.units[name] == "Pa", name
         assert p.x0[i] == pytest.approx(r.record[name][0] + 101325.0, rel=1e-12)
-    # the rig has one joint (plant.arm.joints = 1): no joint-2 chambers, NaN in the record
-    assert "pa2" not in p.names and math.isnan(r.record["pa2"][0])
+    # the rig has one joint (plant.arm.joints = 1): no joint-2 chambers, 0 in the record
+    assert "pa2" not in p.names and r.record["pa2"][0] == 0.0
     states = p.states
     units = list(states["unit"]) if hasattr(states, "columns") else [u for _, u, _ in states]
     assert units[p.index("pa1")] == "Pa (absolute)"

@@ -308,9 +308,10 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
     r[HS_REC_THETA1_REF + i] = v.theta_ref[i];
     r[HS_REC_THETA1_SP + i] = v.setpoint[i];
     r[HS_REC_OMEGA1 + i] = qd[1 + i];
-    if (i >= m->njoints) { /* joint 2 held rigid: no chambers, valve or command */
-      r[HS_REC_PA1 + 2 * i] = r[HS_REC_PB1 + 2 * i] = r[HS_REC_TORQUE1 + i] = NAN;
-      r[HS_REC_SPOOL1 + i] = r[HS_REC_U1 + i] = r[HS_REC_QA1 + i] = NAN;
+    if (i >= m->njoints) { /* joint 2 held rigid: no chambers, valve or command; a record
+                              holds finite numbers (its readers refuse others), so 0 */
+      r[HS_REC_PA1 + 2 * i] = r[HS_REC_PB1 + 2 * i] = r[HS_REC_TORQUE1 + i] = 0.0;
+      r[HS_REC_SPOOL1 + i] = r[HS_REC_U1 + i] = r[HS_REC_QA1 + i] = 0.0;
       continue;
     }
     double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];

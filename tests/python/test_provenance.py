@@ -119,8 +119,7 @@ def test_mat_loads_with_scipy_and_matches_the_csv(work):
     df = pd.read_csv(work / "rec" / "rig-p2.csv", comment="#", float_precision="round_trip")
     for name in df.columns:
         col = m[name].ravel()
-        # exact, bit for bit (the rig has one joint: its joint-2 hardware columns are NaN)
-        assert np.array_equal(col, df[name].to_numpy(), equal_nan=True), name
+        assert np.array_equal(col, df[name].to_numpy()), name  # exact, bit for bit
     assert str(m["hscara_version"][0]) == fields(header_and_data(work / "rec" / "rig-p2.csv")[0])[
         "version"]
     assert str(m["scenario_name"][0]) == "rig-p2"
