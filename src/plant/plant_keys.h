@@ -179,6 +179,11 @@
         "alpha: direction of joint 1 from the column axis, column-top frame"))                 \
     NUM(DBL(P "arm.top_inertia_kg_m2", B.arm.top_inertia, "kg m^2", 0, 1e4, 0u,                \
         "flange/bracket on the column top about its axis"))                                    \
+    STRUCT(INT(P "arm.joints", B.arm.joints, 1, 2,                                             \
+        "joints that move: 2 = the SCARA arm; 1 = joint 2 held rigid at fixed_theta2_rad "     \
+        "(paper 001's rig: one valve, one actuator on its load; no joint-2 states)"))          \
+    NUM(DBL(P "arm.fixed_theta2_rad", B.arm.fixed_theta2, "rad", -HS_KEYS_TWO_PI,              \
+        HS_KEYS_TWO_PI, 0u, "with joints = 1: the angle joint 2 is held at"))                  \
     /* the hydraulic power unit (supply.h), off by default: an ideal supply */                 \
     STRUCT(BOOL(P "power_unit.enabled", B.power_unit.enabled,                                  \
          "model the power unit (pump, relief, accumulator, supply line) instead of an ideal "  \
