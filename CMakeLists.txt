@@ -262,11 +262,29 @@ endforeach()
 target_link_libraries(hscara_io PUBLIC hscara_core)
 set(HS_IO_LIB hscara_io)
 
+# --- real-time runner (hscara rt, src/rt): threads, sockets, shared memory and, when
+# found, libmodbus; in the tool, its tests and benchmarks, not in the installed library ---
+find_package(Threads REQUIRED)
+file(GLOB HS_RT_SRC CONFIGURE_DEPENDS src/rt/*.c)
+add_library(hscara_rt STATIC ${HS_RT_SRC})
+target_compile_options(hscara_rt PRIVATE ${HS_WARN})
+target_include_directories(hscara_rt PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(hscara_rt PUBLIC ${HS_IO_LIB} hscara_core Threads::Threads)
+pkg_check_modules(MODBUS IMPORTED_TARGET libmodbus)
+if(MODBUS_FOUND)
+  message(STATUS "hscara: hscara rt --modbus with libmodbus ${MODBUS_VERSION}")
+  target_compile_definitions(hscara_rt PRIVATE HS_HAVE_MODBUS=1)
+  target_link_libraries(hscara_rt PRIVATE PkgConfig::MODBUS)
+else()
+  message(STATUS "hscara: libmodbus not found: hscara rt --modbus is unavailable and its "
+                 "test skips (install libmodbus-dev)")
+endif()
+
 # --- command-line tool ---
 file(GLOB HS_CLI_SRC CONFIGURE_DEPENDS src/cli/*.c)
 add_executable(hscara ${HS_CLI_SRC})
 target_compile_options(hscara PRIVATE ${HS_WARN})
-target_link_libraries(hscara PRIVATE ${HS_IO_LIB} hscara_core)
+target_link_libraries(hscara PRIVATE hscara_rt ${HS_IO_LIB} hscara_core)
 
 # --- benchmarks (programs that print figures; not tests) ---
 if(HSCARA_BUILD_BENCH)
@@ -275,7 +293,7 @@ if(HSCARA_BUILD_BENCH)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE ${HS_WARN})
-    target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core)
+    target_link_libraries(${name} PRIVATE hscara_rt ${HS_IO_LIB} hscara_core)
   endforeach()
 endif()
 
@@ -291,6 +309,9 @@ if(HSCARA_BUILD_TESTS)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests
                                ${PROJECT_SOURCE_DIR}/src)
     target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core PkgConfig::CMOCKA)
+    if(name MATCHES "^test_rt")
+      target_link_libraries(${name} PRIVATE hscara_rt)
+    endif()
     if(name MATCHES "^test_(io|output|cli)$") # they read MAT files back with matio itself
       target_link_libraries(${name} PRIVATE PkgConfig::MATIO)
     endif()

@@ -63,6 +63,15 @@ const hs_record_column *hs_record_columns(void);
 /* Index of the column called name, or -1. */
 int hs_record_column_index(const char *name);
 
+/* One row of the record (HS_REC_NCOL values into row) of loop L's plant at time t (s) and
+ * state x, with the command u_now (V or A) in its u columns and the loop's view of t
+ * (references, set points, estimate, camera; hs_loop_view_at, after the sample at t).
+ * supply (optional): {supply flow m^3/s, absolute supply pressure Pa} already evaluated at
+ * x, else computed. The row hs_experiment_run records; for drivers that step a loop
+ * themselves (the real-time runner). */
+void hs_record_row(hs_loop *L, double t, const double *x, const double u_now[2],
+                   const double *supply, double *row);
+
 typedef struct hs_record {
   int ncol;                /* HS_REC_NCOL */
   long nrow;               /* rows written by the last run */

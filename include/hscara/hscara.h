@@ -33,4 +33,5 @@
 #include "hscara/study.h"
 #include "hscara/sweep.h"
 #include "hscara/results.h"
+#include "hscara/rt_shm.h"
 #endif

@@ -49,6 +49,7 @@ extern const hs_cli_command hs_cmd_compare;
 extern const hs_cli_command hs_cmd_sweep;
 extern const hs_cli_command hs_cmd_results;
 extern const hs_cli_command hs_cmd_optimize;
+extern const hs_cli_command hs_cmd_rt;
 
 /* Prints "hscara: what: detail" to stderr. */
 void hs_cli_error(const char *what, const char *fmt, ...)

@@ -22,6 +22,7 @@ static const hs_cli_command *const commands[] = {
     &hs_cmd_sweep,
     &hs_cmd_results,
     &hs_cmd_optimize,
+    &hs_cmd_rt,
 };
 #define NCOMMANDS ((int)(sizeof commands / sizeof commands[0]))
 

@@ -267,41 +267,26 @@ static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   return 0;
 }
 
-static int exp_observer(void *ctx, double t, const double *x, const double u_held[2]) {
-  hs_experiment *e = ctx;
-  hs_record *rec = &e->rec;
-  if (rec->nrow >= rec->capacity) return 0; /* cannot happen: sized at create */
-  /* Every row on a controller sample instant shows that sample (the run loops call the
-   * controller before the observer), except the final row: the run ends before sampling
-   * at t = duration. Take that sample here, so that its estimate, set point, camera
-   * reading and command are not one sample period old. */
-  double u_now[2] = {u_held[0], u_held[1]};
-  const long k = lround(t / e->cfg.dt);
-  if (!e->cont && k % e->cfg.control_every == 0 && k != e->k_sampled) {
-    int rc = exp_controller(e, t, x, u_now);
-    if (rc) return rc;
-  }
-  /* under continuous control without sampled instruments the rows are the monitor's
-   * samples (a no-op where a controller sample at t came first) */
-  monitor_sample(e, t, x);
-  const hs_model *m = e->m;
-  double *r = rec->data + rec->nrow * HS_REC_NCOL;
-  double q[3], qd[3], ee[2], vel[2], fk[2];
+/* One record row at (t, x) with the command u_now shown (see experiment.h). */
+void hs_record_row(hs_loop *L, double t, const double *x, const double u_now[2],
+                   const double *supply, double *r) {
+  const hs_model *m = hs_loop_model(L);
+  double q[3], qd[3], ee[2], vel[2], fk[2], a0[2];
+  hs_arm_base_point(&m->arm, 0.0, a0);
   hs_model_coords(m, x, q, qd);
   hs_arm_ee_fixed_fk(&m->arm, q, qd, ee, vel, fk);
   const double ee_fk[4] = {ee[0], ee[1], fk[0], fk[1]};
   hs_loop_view v;
-  hs_loop_view_at(e->loop, t, x, ee_fk, u_now, &v);
-  /* the supply stage once for the row: the monitor's, which has just sampled this state
-   * (monitor_sample above), or evaluated here */
+  hs_loop_view_at(L, t, x, ee_fk, u_now, &v);
+  /* the supply stage once for the row: the caller's (a monitor that has just sampled
+   * this state), or evaluated here */
   double qs, ps;
-  if (e->mon.started && e->mon.t_last == t) {
-    qs = e->mon.qs_last;
-    ps = e->mon.ps_last;
+  if (supply) {
+    qs = supply[0];
+    ps = supply[1];
   } else {
     ps = hs_model_supply(m, x, &qs);
   }
-  const double *a0 = e->a0;
   r[HS_REC_T] = t;
   for (int i = 0; i < 2; ++i) {
     r[HS_REC_THETA1 + i] = q[1 + i];
@@ -336,6 +321,32 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   r[HS_REC_V_EE] = hypot(vel[0], vel[1]);
   r[HS_REC_QS] = qs;
   r[HS_REC_PS] = ps - HS_P_ATM;
+}
+
+static int exp_observer(void *ctx, double t, const double *x, const double u_held[2]) {
+  hs_experiment *e = ctx;
+  hs_record *rec = &e->rec;
+  if (rec->nrow >= rec->capacity) return 0; /* cannot happen: sized at create */
+  /* Every row on a controller sample instant shows that sample (the run loops call the
+   * controller before the observer), except the final row: the run ends before sampling
+   * at t = duration. Take that sample here, so that its estimate, set point, camera
+   * reading and command are not one sample period old. */
+  double u_now[2] = {u_held[0], u_held[1]};
+  const long k = lround(t / e->cfg.dt);
+  if (!e->cont && k % e->cfg.control_every == 0 && k != e->k_sampled) {
+    int rc = exp_controller(e, t, x, u_now);
+    if (rc) return rc;
+  }
+  /* under continuous control without sampled instruments the rows are the monitor's
+   * samples (a no-op where a controller sample at t came first) */
+  monitor_sample(e, t, x);
+  double supply[2], *sup = NULL;
+  if (e->mon.started && e->mon.t_last == t) {
+    supply[0] = e->mon.qs_last;
+    supply[1] = e->mon.ps_last;
+    sup = supply;
+  }
+  hs_record_row(e->loop, t, x, u_now, sup, rec->data + rec->nrow * HS_REC_NCOL);
   ++rec->nrow;
   if (e->progress) return e->progress(e->progress_ctx, t, e->cfg.duration);
   return 0;

@@ -1,0 +1,509 @@
+/* hscara rt (src/rt, docs/realtime.md): the real-time runner with controllers on the
+ * loopback interface and in shared memory. Each run lasts a fraction of a second of wall
+ * time; the assertions are on the protocol and the physics (the step response against
+ * the offline twin), not on tight timing, so they hold on a loaded machine and without
+ * SCHED_FIFO. */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <pthread.h>
+#include <sched.h>
+#include <setjmp.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "hscara/hscara.h"
+#include "hscara/rt_shm.h"
+#include "rt/rt.h"
+#include "testutil.h"
+
+static char g_dir[128];
+
+static int setup(void **state) {
+  (void)state;
+  return hs_test_scratch_make(g_dir, sizeof g_dir, "rt");
+}
+static int teardown(void **state) {
+  (void)state;
+  return hs_test_scratch_remove(g_dir);
+}
+
+/* ---- the external law: rig-p2's P loop (joint 1 to 18 deg, joint 2 held at 60 deg) ---- */
+typedef struct plaw {
+  double kp[2], ref[2], umax[2];
+} plaw;
+
+static void plaw_init(plaw *l, const hs_experiment_params *p, const hs_model *m) {
+  for (int i = 0; i < 2; ++i) {
+    l->kp[i] = p->control.joint[i].kp;
+    l->umax[i] = m->valve[i].command_max;
+  }
+  l->ref[0] = 18.0 * HS_DEG; /* the square wave's upper level until 2.5 s */
+  l->ref[1] = 60.0 * HS_DEG;
+}
+
+static void plaw_eval(const plaw *l, const double theta[2], double u[2]) {
+  for (int i = 0; i < 2; ++i) {
+    const double v = l->kp[i] * (l->ref[i] - theta[i]);
+    u[i] = v > l->umax[i] ? l->umax[i] : v < -l->umax[i] ? -l->umax[i] : v;
+  }
+}
+
+/* The offline twin: the same law as the loop's user controller, control.delay_s = one
+ * period, sampled at the period. */
+static int twin_law(void *ctx, const hs_loop_io *io, double u[2]) {
+  plaw_eval(ctx, io->sense->theta, u);
+  return 0;
+}
+
+typedef struct response {
+  double t98;          /* s, first time theta1 >= 98 % of the 18 deg step */
+  double final_theta1; /* rad */
+  long rows;
+} response;
+
+static void response_of(const double *rows, long n, response *r) {
+  r->t98 = -1.0;
+  r->rows = n;
+  for (long k = 0; k < n; ++k) {
+    const double *row = rows + k * HS_REC_NCOL;
+    if (r->t98 < 0.0 && row[HS_REC_THETA1] >= 0.98 * 18.0 * HS_DEG) r->t98 = row[HS_REC_T];
+  }
+  r->final_theta1 = n ? rows[(n - 1) * HS_REC_NCOL + HS_REC_THETA1] : NAN;
+}
+
+static void twin_response(double period, double duration, response *r) {
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  p.solver.duration = duration;
+  p.control.sample_period = period;
+  p.control.delay = period;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_OK);
+  plaw l;
+  plaw_init(&l, &p, hs_experiment_model(e));
+  assert_int_equal(hs_experiment_set_controller(e, twin_law, &l, HS_LOOP_USER_REPLACE, &err), HS_OK);
+  assert_int_equal(hs_experiment_run(e, &err), HS_OK);
+  const hs_record *rec = hs_experiment_record(e);
+  response_of(rec->data, rec->nrow, r);
+  hs_experiment_free(&e);
+}
+
+/* The record, kept in memory by the sink. */
+typedef struct rows {
+  double *data;
+  long n, cap;
+  long timing_rows, overrun_rows;
+} rows;
+
+static int keep_row(void *ctx, const double *row) {
+  rows *r = ctx;
+  if (r->n == r->cap) {
+    r->cap = r->cap ? 2 * r->cap : 4096;
+    r->data = realloc(r->data, sizeof(double) * HS_REC_NCOL * (size_t)r->cap);
+    assert_non_null(r->data);
+  }
+  memcpy(r->data + r->n * HS_REC_NCOL, row, sizeof(double) * HS_REC_NCOL);
+  ++r->n;
+  return 0;
+}
+static int keep_timing(void *ctx, const double *row) {
+  rows *r = ctx;
+  ++r->timing_rows;
+  r->overrun_rows += row[3] != 0.0;
+  return 0;
+}
+
+static void quiet_warn(void *ctx, const char *msg) {
+  (void)ctx;
+  (void)msg;
+}
+
+/* ---- a UDP controller in a thread ---- */
+typedef struct udp_client {
+  int fd, plant_port;
+  plaw law;
+  double stop_after;    /* s of the plant's time: no answer from then on (the watchdog) */
+  int misbehave;        /* 1: one bad datagram at 0.02 s, NaN at 0.03 s, 1e3 V at 0.04 s */
+  long answered;
+} udp_client;
+
+static void send_to_plant(const udp_client *c, const void *b, size_t n) {
+  struct sockaddr_in to;
+  memset(&to, 0, sizeof to);
+  to.sin_family = AF_INET;
+  to.sin_port = htons((uint16_t)c->plant_port);
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  sendto(c->fd, b, n, 0, (struct sockaddr *)&to, sizeof to);
+}
+
+static void *udp_client_main(void *arg) {
+  udp_client *c = arg;
+  struct sched_param sp = {.sched_priority = 70};
+  pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); /* where permitted */
+  unsigned char b[256];
+  for (;;) {
+    struct pollfd pf = {c->fd, POLLIN, 0};
+    if (poll(&pf, 1, 300) <= 0) break; /* the plant has stopped */
+    ssize_t n = recv(c->fd, b, sizeof b, 0);
+    if (n != 96) continue;
+    double y[12];
+    memcpy(y, b, sizeof y); /* little-endian host: the wire's order */
+    const double t = y[0];
+    if (t >= c->stop_after) continue;
+    double u[2];
+    plaw_eval(&c->law, y + 1, u);
+    if (c->misbehave && fabs(t - 0.02) < 1e-9) {
+      const double three[3] = {1.0, 2.0, 3.0};
+      send_to_plant(c, three, sizeof three);
+    }
+    if (c->misbehave && fabs(t - 0.03) < 1e-9) u[0] = NAN;
+    if (c->misbehave && fabs(t - 0.04) < 1e-9) u[0] = 1e3;
+    send_to_plant(c, u, sizeof u);
+    ++c->answered;
+  }
+  return NULL;
+}
+
+static int udp_socket_on_loopback(int *port) {
+  int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  assert_true(fd >= 0);
+  struct sockaddr_in a;
+  memset(&a, 0, sizeof a);
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  assert_int_equal(bind(fd, (struct sockaddr *)&a, sizeof a), 0);
+  socklen_t l = sizeof a;
+  getsockname(fd, (struct sockaddr *)&a, &l);
+  *port = ntohs(a.sin_port);
+  return fd;
+}
+
+/* Runs rig-p2 in real time against the UDP client; rows into *out, stats into *st. */
+static void run_udp(double duration, double watchdog, int offline, udp_client *c, rows *out,
+                    hs_rt_stats *st) {
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  int cport;
+  c->fd = udp_socket_on_loopback(&cport);
+  char peer[64];
+  snprintf(peer, sizeof peer, "127.0.0.1:%d", cport);
+  hs_rt_options o;
+  hs_rt_options_default(&o);
+  o.period = 1e-3;
+  o.duration = duration;
+  o.watchdog = watchdog;
+  o.offline = offline;
+  o.udp_listen = "127.0.0.1:0";
+  o.udp_peer = peer;
+  hs_rt *rt = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_rt_create(&p, &o, &rt, &err), HS_OK);
+  c->plant_port = hs_rt_udp_port(rt);
+  assert_true(c->plant_port > 0);
+  plaw_init(&c->law, &p, hs_rt_model(rt));
+  pthread_t th;
+  assert_int_equal(pthread_create(&th, NULL, udp_client_main, c), 0);
+  memset(out, 0, sizeof *out);
+  const hs_rt_sink sink = {out, keep_row, keep_timing, NULL};
+  int rc = hs_rt_run(rt, NULL, &sink, quiet_warn, NULL, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  hs_rt_get_stats(rt, st);
+  pthread_join(th, NULL);
+  close(c->fd);
+  hs_rt_free(&rt);
+}
+
+/* Within 1 % of the twin when the controller answered in time (every period but a
+ * handful: the goal on a machine that keeps time); a controller thread the loaded test
+ * machine delayed for whole periods (late answers hold the command longer) within 5 %. */
+static void expect_twin(const response *got, const response *twin, long answered_in_time,
+                        long periods, const char *what) {
+  const double tol = answered_in_time >= periods - 5 ? 0.01 : 0.05;
+  print_message("%s: t98 %.5g s (twin %.5g s), final %.7g deg (twin %.7g deg); %ld of %ld "
+                "periods with a fresh command: tolerance %g %%\n", what, got->t98, twin->t98,
+                got->final_theta1 / HS_DEG, twin->final_theta1 / HS_DEG, answered_in_time,
+                periods, 100.0 * tol);
+  assert_true(got->t98 > 0.0 && twin->t98 > 0.0);
+  assert_true(fabs(got->t98 - twin->t98) <= tol * twin->t98);
+  assert_true(fabs(got->final_theta1 - twin->final_theta1) <= 0.01 * fabs(twin->final_theta1));
+}
+
+/* An external P loop over UDP at 1 ms: the step response within 1 % of the offline twin
+ * (hscara run's loop with the same law and control.delay_s = 1 ms), and the lockstep run
+ * (--offline) equal to the twin to the bit: the coupling's semantics are exactly one
+ * period of delay. */
+static void test_udp_loop_matches_twin(void **state) {
+  (void)state;
+  response twin, got;
+  twin_response(1e-3, 0.3, &twin);
+  udp_client c;
+  memset(&c, 0, sizeof c);
+  c.stop_after = INFINITY;
+  rows r;
+  hs_rt_stats st;
+  run_udp(0.3, 0.0, 0, &c, &r, &st);
+  assert_int_equal(st.periods, 300);
+  assert_int_equal(r.n, 3001); /* rows every 0.1 ms and the final one */
+  assert_int_equal(r.timing_rows, 300);
+  assert_true(st.commands > 250);
+  assert_int_equal(st.bad_datagrams, 0);
+  response_of(r.data, r.n, &got);
+  expect_twin(&got, &twin, st.commands, st.periods, "udp, real time");
+  free(r.data);
+
+  memset(&c, 0, sizeof c);
+  c.stop_after = INFINITY;
+  run_udp(0.3, 0.0, 1, &c, &r, &st);
+  assert_int_equal(st.commands, 299); /* the answer to the last period has no period left */
+  assert_int_equal(st.timeouts, 0);
+  response_of(r.data, r.n, &got);
+  /* the same row (its time is k dt counted in pieces: equal to rounding) and the same
+   * final angle to the bit */
+  assert_true(fabs(got.t98 - twin.t98) < 1e-12);
+  assert_true(got.final_theta1 == twin.final_theta1);
+  free(r.data);
+}
+
+/* The protocol's safety: a datagram of the wrong size is counted and ignored, a NaN
+ * command refused and counted (never integrated: every state stays finite), 1e3 V
+ * clamped to the valve's saturation; when the client stops, the watchdog puts the valves
+ * to null within its time and the run goes on to its end. */
+static void test_udp_safety(void **state) {
+  (void)state;
+  udp_client c;
+  memset(&c, 0, sizeof c);
+  c.stop_after = 0.1;
+  c.misbehave = 1;
+  rows r;
+  hs_rt_stats st;
+  run_udp(0.2, 0.005, 0, &c, &r, &st);
+  assert_int_equal(st.periods, 200);
+  assert_int_equal(st.bad_datagrams, 1);
+  assert_int_equal(st.bad_commands, 1);
+  assert_int_equal(st.clamped_commands, 1);
+  assert_int_equal(st.watchdog_trips, 1);
+  /* the last answer is to y(0.099 s), taken at 0.1 s at the latest; tripped when older
+   * than 5 periods: at 0.106 s (later only if answers were late) */
+  assert_true(st.first_trip_t >= 0.1 && st.first_trip_t <= 0.12);
+  int saw_max = 0;
+  for (long k = 0; k < r.n; ++k) {
+    const double *row = r.data + k * HS_REC_NCOL;
+    for (int j = 0; j < HS_REC_NCOL; ++j) assert_true(isfinite(row[j]));
+    if (row[HS_REC_U1] == c.law.umax[0]) saw_max = 1;
+    if (row[HS_REC_T] >= st.first_trip_t - 1e-12) {
+      assert_true(row[HS_REC_U1] == 0.0);
+      assert_true(row[HS_REC_U2] == 0.0);
+    }
+  }
+  assert_true(saw_max);
+  assert_true(r.data[(r.n - 1) * HS_REC_NCOL + HS_REC_T] > 0.199);
+  free(r.data);
+}
+
+/* ---- a controller process's view of the shared memory, in a thread, through the
+ * client header alone ---- */
+typedef struct shm_client {
+  const char *name;
+  plaw law;
+  long answered;
+} shm_client;
+
+static void *shm_client_main(void *arg) {
+  shm_client *c = arg;
+  struct sched_param sp = {.sched_priority = 70};
+  pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp); /* where permitted */
+  int fd = shm_open(c->name, O_RDWR, 0);
+  if (fd < 0) return NULL;
+  hscara_shm_block *b = mmap(NULL, sizeof *b, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  if (b == MAP_FAILED) return NULL;
+  if (!hscara_shm_valid(b)) {
+    munmap(b, sizeof *b);
+    return NULL;
+  }
+  uint64_t last = 0;
+  struct timespec a, n;
+  clock_gettime(CLOCK_MONOTONIC, &a);
+  while (hscara_shm_state(b) == HSCARA_SHM_RUNNING) {
+    double y[HSCARA_SHM_NMEAS];
+    uint64_t k;
+    const uint64_t s = hscara_shm_read_meas(b, y, &k);
+    if (s && s != last) {
+      last = s;
+      double u[2];
+      plaw_eval(&c->law, y + 1, u);
+      hscara_shm_write_cmd(b, u);
+      ++c->answered;
+      clock_gettime(CLOCK_MONOTONIC, &a);
+    }
+    clock_gettime(CLOCK_MONOTONIC, &n);
+    if ((double)(n.tv_sec - a.tv_sec) > 2.0) break;
+    struct timespec ts = {0, 20000L};
+    nanosleep(&ts, NULL);
+  }
+  munmap(b, sizeof *b);
+  return NULL;
+}
+
+/* The same P loop through the shared-memory block (include/hscara/rt_shm.h): the
+ * response within 1 % of the twin, and the block's name gone afterwards. */
+static void test_shm_loop(void **state) {
+  (void)state;
+  response twin, got;
+  twin_response(1e-3, 0.3, &twin);
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  char name[64];
+  snprintf(name, sizeof name, "/hscara_test_%d", (int)getpid());
+  hs_rt_options o;
+  hs_rt_options_default(&o);
+  o.duration = 0.3;
+  o.shm = name;
+  hs_rt *rt = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_rt_create(&p, &o, &rt, &err), HS_OK);
+  /* a second runner on the same name is refused, naming it */
+  hs_rt *rt2 = NULL;
+  assert_int_equal(hs_rt_create(&p, &o, &rt2, &err), HS_EIO);
+  assert_non_null(strstr(err.msg, name));
+  shm_client c = {name, {{0, 0}, {0, 0}, {0, 0}}, 0};
+  plaw_init(&c.law, &p, hs_rt_model(rt));
+  pthread_t th;
+  assert_int_equal(pthread_create(&th, NULL, shm_client_main, &c), 0);
+  rows r;
+  memset(&r, 0, sizeof r);
+  const hs_rt_sink sink = {&r, keep_row, keep_timing, NULL};
+  assert_int_equal(hs_rt_run(rt, NULL, &sink, quiet_warn, NULL, &err), HS_OK);
+  hs_rt_stats st;
+  hs_rt_get_stats(rt, &st);
+  hs_rt_free(&rt);
+  pthread_join(th, NULL);
+  print_message("shm: %ld answers, %ld commands taken\n", c.answered, st.commands);
+  assert_true(c.answered > 250);
+  assert_true(st.commands > 250);
+  response_of(r.data, r.n, &got);
+  expect_twin(&got, &twin, st.commands, st.periods, "shm, real time");
+  free(r.data);
+  int fd = shm_open(name, O_RDONLY, 0);
+  assert_true(fd < 0 && errno == ENOENT);
+}
+
+/* ---- the command line ---- */
+
+/* SIGINT ends an endless run at the next period: exit 0, a complete record (renamed into
+ * place, its last row at the time reached) and a summary that says so. */
+static void test_cli_sigint(void **state) {
+  (void)state;
+  char out[256], sum[300], rec[300], tim[300];
+  snprintf(out, sizeof out, "%s/sigint", g_dir);
+  snprintf(sum, sizeof sum, "%s/summary.json", g_dir);
+  snprintf(rec, sizeof rec, "%s/rig-p2.csv", out);
+  snprintf(tim, sizeof tim, "%s/rig-p2-timing.csv", out);
+  pid_t pid = fork();
+  assert_true(pid >= 0);
+  if (pid == 0) {
+    execl(hs_test_bin(), "hscara", "rt", "rig-p2", "--controller", "internal", "--udp",
+          "127.0.0.1:0", "--peer", "127.0.0.1:9", "-o", out, "--summary", "json",
+          "--summary-file", sum, "-q", (char *)NULL);
+    _exit(127);
+  }
+  struct timespec ts = {0, 700000000L};
+  nanosleep(&ts, NULL);
+  kill(pid, SIGINT);
+  int status = 0;
+  assert_int_equal(waitpid(pid, &status, 0), pid);
+  assert_true(WIFEXITED(status));
+  assert_int_equal(WEXITSTATUS(status), 0);
+  char *s = hs_test_slurp(sum);
+  assert_non_null(s);
+  assert_non_null(strstr(s, "\"stopped_by_signal\": 1"));
+  const char *keys[] = {"\"periods\"", "\"overruns\"", "\"jitter_p50_s\"", "\"jitter_p99_s\"",
+                        "\"jitter_p999_s\"", "\"jitter_max_s\"", "\"watchdog_trips\"",
+                        "\"bad_datagrams\""};
+  for (size_t i = 0; i < sizeof keys / sizeof keys[0]; ++i) assert_non_null(strstr(s, keys[i]));
+  long periods = atol(strstr(s, "\"periods\": ") + 11);
+  free(s);
+  assert_true(periods > 100);
+  /* the record: every row of 37 values, the last at periods * 1 ms */
+  char *csv = hs_test_slurp(rec);
+  assert_non_null(csv);
+  long nrows = 0;
+  double last_t = -1.0;
+  for (char *line = strtok(csv, "\n"); line; line = strtok(NULL, "\n")) {
+    if (line[0] == '#' || line[0] == 't') continue;
+    int commas = 0;
+    for (char *q = line; *q; ++q) commas += *q == ',';
+    assert_int_equal(commas, HS_REC_NCOL - 1);
+    last_t = strtod(line, NULL);
+    ++nrows;
+  }
+  free(csv);
+  assert_int_equal(nrows, periods * 10 + 1);
+  assert_true(fabs(last_t - (double)periods * 1e-3) < 1e-9);
+  struct stat stt;
+  assert_int_equal(stat(tim, &stt), 0);
+  assert_int_equal(hs_test_count_entries(out), 2); /* no temporaries left */
+}
+
+/* Refusals: the exit codes and messages of the command. */
+static void test_cli_errors(void **state) {
+  (void)state;
+  /* an external controller needs a transport */
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --duration 0.01", hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "exactly one of --udp, --modbus or --shm");
+  /* --check: 10 000 RK4 steps cannot fit in 1 ms */
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
+                              "solver.dt_s=1e-7 --duration 0.01 --check -o chk",
+                              hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "--check");
+  /* a plant that cannot be stepped (a step too long for a mode): exit 1, no record */
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
+                              "solver.dt_s=1e-3 --set solver.output_interval_s=1e-3 "
+                              "--duration 0.05 -o div", hs_test_bin()), 1);
+  hs_test_expect_stderr(g_dir, "no record written");
+  char d[300];
+  snprintf(d, sizeof d, "%s/div", g_dir);
+  assert_int_equal(hs_test_count_entries(d), 0);
+  /* a period that is not a whole number of RK4 steps */
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --period 1.5e-5 "
+                              "--duration 0.01", hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "--period");
+  /* --layout names every signal */
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt --layout > layout.txt", hs_test_bin()), 0);
+  char lp[300];
+  snprintf(lp, sizeof lp, "%s/layout.txt", g_dir);
+  char *lay = hs_test_slurp(lp);
+  assert_non_null(lay);
+  const char *names[] = {"theta1", "omega2", "pb2", "twist", "y_ee", "u2", "24-25", "big-endian"};
+  for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) assert_non_null(strstr(lay, names[i]));
+  free(lay);
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_udp_loop_matches_twin),
+      cmocka_unit_test(test_udp_safety),
+      cmocka_unit_test(test_shm_loop),
+      cmocka_unit_test(test_cli_sigint),
+      cmocka_unit_test(test_cli_errors),
+  };
+  return cmocka_run_group_tests(tests, setup, teardown);
+}
