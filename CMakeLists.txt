@@ -557,6 +557,31 @@ if(HSCARA_BUILD_TESTS)
   endif()
 endif()
 # ==== outputs (end) ====
+# tests/python/test_rt_modbus.py: hscara rt --modbus against pymodbus, a real Modbus TCP
+# client (Debian's python3-pymodbus, installed by scripts/setup.sh), on the loopback.
+if(HSCARA_BUILD_TESTS)
+  set(hs_mb_missing "")
+  if(NOT MODBUS_FOUND)
+    set(hs_mb_missing "libmodbus (libmodbus-dev)")
+  elseif(NOT HS_PROV_PYTHON)
+    set(hs_mb_missing "python3")
+  else()
+    execute_process(COMMAND ${HS_PROV_PYTHON} -c "import pytest, pandas, pymodbus.client"
+                    RESULT_VARIABLE hs_mb_rc OUTPUT_QUIET ERROR_QUIET)
+    if(NOT hs_mb_rc EQUAL 0)
+      set(hs_mb_missing "python3 with pytest, pandas and pymodbus (python3-pymodbus, "
+                        "python3-serial-asyncio)")
+    endif()
+  endif()
+  if(hs_mb_missing)
+    message(STATUS "hscara: test_rt_modbus skipped: no ${hs_mb_missing}")
+  else()
+    add_test(NAME test_rt_modbus COMMAND ${HS_PROV_PYTHON} -m pytest -q -p no:cacheprovider
+             ${PROJECT_SOURCE_DIR}/tests/python/test_rt_modbus.py)
+    set_tests_properties(test_rt_modbus PROPERTIES TIMEOUT 120 ENVIRONMENT
+      "HSCARA_BIN=$<TARGET_FILE:hscara>;PYTHONDONTWRITEBYTECODE=1")
+  endif()
+endif()
 
 # --- fuzz targets (libFuzzer, clang only; scripts/test.sh builds them in build-fuzz) ---
 # The libraries get coverage instrumentation; each target runs as one ctest test with a

@@ -41,7 +41,7 @@ void hs_rt_print_layout(FILE *f) {
     fprintf(f, "  %3d-%-3d   %-7s  %s\n", 2 * i, 2 * i + 1, k_meas[i].name, k_meas[i].unit);
   fputs("   24-25    period   -      index of the period, uint32, high word first\n"
         "   26       status   -      bits: 1 watchdog tripped, 2 internal controller,\n"
-        "                            4 no command received yet\n"
+        "                            4 no command received yet, 8 no measurements yet\n"
         "  holding registers (functions 03, 06, 16, 23):\n"
         "    0-1     u1       V      valve 1 command\n"
         "    2-3     u2       V      valve 2 command\n"

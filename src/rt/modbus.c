@@ -13,7 +13,8 @@
  *            x_ee, y_ee m): measurement i at registers 2i, 2i+1
  *     24-25  the period's index, uint32, high word first
  *     26     status bits: 1 watchdog tripped (valves at null), 2 internal controller,
- *            4 no command received yet
+ *            4 no command received yet, 8 no measurements yet (before the first period:
+ *            the registers hold nothing to answer)
  *   holding registers (functions 03, 06, 16, 23):
  *     0-3    u1, u2 (V, or A for current-driven valves): every write request to them is
  *            one new command, in force from the next period; write all four in one
@@ -227,10 +228,12 @@ int hs_rt_modbus_open(const char *addr, hs_rt_transport *t, hs_error *err) {
   atomic_init(&c->mseq, 0);
   atomic_init(&c->cseq, 0);
   for (int i = 0; i < MB_NIN; ++i) atomic_init(&c->mregs[i], 0);
+  atomic_init(&c->mregs[26], 8); /* no measurements yet: nothing to answer */
   atomic_init(&c->cbits[0], 0);
   atomic_init(&c->cbits[1], 0);
   c->ctx = modbus_new_tcp(host, atoi(port));
   c->map = modbus_mapping_new_start_address(0, 0, 0, 0, 0, MB_NHOLD, 0, MB_NIN);
+  if (c->map) c->map->tab_input_registers[26] = 8;
   if (!c->ctx || !c->map) {
     rc = hs_error_set(err, HS_EINVAL, "--modbus %s: %s (the address must be numeric IPv4, "
                       "e.g. 127.0.0.1 or 0.0.0.0)", addr, modbus_strerror(errno));

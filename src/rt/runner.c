@@ -450,6 +450,9 @@ static int take_command(hs_rt *rt, long k, double t) {
   double u[2], bad_size = 0.0;
   long bad = 0;
   int got = tr->poll(tr->ctx, u, &bad, &bad_size);
+  /* before the first period no measurement was out: what came answers none (a client
+   * that wrote at connection) and is dropped */
+  if (k == 0) got = 0;
   if (bad) {
     rt->st.bad_datagrams += bad;
     event(rt, HS_RT_EV_BAD_DATAGRAM, t, bad_size);
