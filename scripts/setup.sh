@@ -10,7 +10,9 @@ pkgs=(build-essential cmake pkg-config
       clang libclang-rt-dev
       python3 python3-numpy python3-scipy python3-pandas python3-pytest
       libsqlite3-dev sqlite3 libnlopt-dev libopenmpi-dev openmpi-bin
-      chromium libxml2-utils zip unzip)      # report's browser test, plot/fmu tests, fmu
+      chromium libxml2-utils zip unzip       # report's browser test, plot/fmu tests, fmu
+      libmodbus-dev rt-tests                 # hscara rt --modbus; cyclictest for bench/rt_bench
+      python3-pymodbus python3-serial-asyncio)  # the Modbus client of test_rt_modbus
 # the report's plotting library comes from npm: Debian's nodejs and npm unless a Node.js
 # that brings its own npm is installed already
 command -v npm >/dev/null 2>&1 || pkgs+=(nodejs npm)
