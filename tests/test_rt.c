@@ -481,7 +481,7 @@ static void test_cli_errors(void **state) {
   hs_test_expect_stderr(g_dir, "no record written");
   char d[300];
   snprintf(d, sizeof d, "%s/div", g_dir);
-  assert_int_equal(hs_test_count_entries(d), 0);
+  assert_true(access(d, F_OK) != 0 && errno == ENOENT); /* the directory it made: gone */
   /* a period that is not a whole number of RK4 steps */
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --period 1.5e-5 "
                               "--duration 0.01", hs_test_bin()), 2);

@@ -110,6 +110,11 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
  * memory). */
 char *hs_cli_scenario_text(const hs_experiment_params *p);
 
+/* Output paths: the directory part of a file path ("." for a bare name, "/" for one in
+ * the root), and 1 if s is a file name without '/' (not "." or ".."). */
+void hs_cli_dir_of(const char *path, char *dir, size_t n);
+int hs_cli_valid_name(const char *s);
+
 /* Study commands (cmd_sweep.c): the metrics table as text; an integer option value in
  * [lo, hi] (prints the error and returns -1 otherwise). */
 #include <stdio.h>

@@ -8,9 +8,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "cli.h"
+#include "io/outfile.h"
 #include "rt/rt.h"
 
 enum { OPT_SET = 1, OPT_OUT, OPT_QUIET, OPT_NAME, OPT_SUMMARY, OPT_SUMMARY_FILE, OPT_PERIOD,
@@ -56,31 +56,6 @@ static int parse_seconds(const char *opt, const char *arg, double lo, double *ou
     return -1;
   }
   *out = v;
-  return 0;
-}
-
-/* mkdir -p */
-static int make_dirs(const char *dir) {
-  char path[4096];
-  if (snprintf(path, sizeof path, "%s", dir) >= (int)sizeof path) {
-    errno = ENAMETOOLONG;
-    return -1;
-  }
-  for (char *s = path + 1;; ++s) {
-    if (*s == '/' || *s == '\0') {
-      char c = *s;
-      *s = '\0';
-      if (mkdir(path, 0777) != 0 && errno != EEXIST) return -1;
-      *s = c;
-      if (!c) break;
-    }
-  }
-  struct stat st;
-  if (stat(path, &st) != 0) return -1;
-  if (!S_ISDIR(st.st_mode)) {
-    errno = ENOTDIR;
-    return -1;
-  }
   return 0;
 }
 
@@ -333,10 +308,6 @@ static void print_summary(FILE *f, const char *name, const hs_rt_options *o,
   if (rec_path) fprintf(f, "  output                 %s (and its -timing.csv)\n", rec_path);
 }
 
-static int valid_name(const char *s) {
-  return *s && !strchr(s, '/') && strcmp(s, ".") != 0 && strcmp(s, "..") != 0;
-}
-
 static int rt_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "rt"};
   hs_cli_scenario sc = {NULL, (const char **)argv, 0};
@@ -407,7 +378,7 @@ static int rt_main(int argc, char **argv) {
     hs_cli_error("rt", "--summary-file: empty name");
     return HS_EXIT_USAGE;
   }
-  if (base_name && !valid_name(base_name)) {
+  if (base_name && !hs_cli_valid_name(base_name)) {
     hs_cli_error("rt", "--name '%s': expected a file name without '/'", base_name);
     return HS_EXIT_USAGE;
   }
@@ -453,6 +424,7 @@ static int rt_main(int argc, char **argv) {
   }
   /* the outputs: created now (temporaries), renamed when the run is complete */
   char rec_path[4096], tim_path[4200], dir[4096];
+  hs_outdir od = {"", 0, 0}; /* what is made here goes again if the run fails */
   sink_ctx sk;
   memset(&sk, 0, sizeof sk);
   sk.quiet = quiet;
@@ -468,12 +440,10 @@ static int rt_main(int argc, char **argv) {
       return HS_EXIT_USAGE;
     }
     snprintf(tim_path, sizeof tim_path, "%.*s-timing.csv", (int)(strlen(rec_path) - 4), rec_path);
-    const char *slash = strrchr(rec_path, '/');
-    if (!slash) snprintf(dir, sizeof dir, ".");
-    else snprintf(dir, sizeof dir, "%.*s", slash == rec_path ? 1 : (int)(slash - rec_path), rec_path);
+    hs_cli_dir_of(rec_path, dir, sizeof dir);
     scenario = hs_cli_scenario_text(&p);
     const hs_provenance prov = {NULL, name, scenario, NULL};
-    if (make_dirs(dir) != 0) {
+    if (hs_outdir_make(&od, dir) != 0) {
       hs_cli_error("rt", "%s: cannot create the output directory: %s", dir, strerror(errno));
       rc = HS_EXIT_USAGE;
     } else if (hs_csv_open(&sk.rec, rec_path, hs_record_columns(), HS_REC_NCOL, &prov, &err) ||
@@ -483,6 +453,7 @@ static int rt_main(int argc, char **argv) {
     }
     if (rc) {
       if (sk.rec) hs_csv_abort(sk.rec);
+      hs_outdir_undo(&od);
       free(scenario);
       hs_rt_free(&rt);
       return rc;
@@ -533,6 +504,7 @@ static int rt_main(int argc, char **argv) {
     fprintf(stderr, "hscara: rt: %ld further events not shown (counted in the summary)\n", sk.hidden);
   if (rc == HS_EXIT_OK && !quiet) print_summary(report, name, &o, &st, out ? rec_path : NULL);
   if (rc == HS_EXIT_OK && summary_fmt) rc = write_summary(summary_path, summary_fmt, name, &st, o.period);
+  if (rc != HS_EXIT_OK && out) hs_outdir_undo(&od);
   free(scenario);
   hs_rt_free(&rt);
   return rc;

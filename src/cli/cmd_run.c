@@ -169,14 +169,6 @@ static int output_path(const char *out, const char *name, const char *format, in
   return HS_EXIT_OK;
 }
 
-/* The directory part of a file path ("." for a bare name). */
-static void dir_of(const char *path, char *dir, size_t n) {
-  const char *slash = strrchr(path, '/');
-  if (!slash) snprintf(dir, n, ".");
-  else if (slash == path) snprintf(dir, n, "/");
-  else snprintf(dir, n, "%.*s", (int)(slash - path), path);
-}
-
 /* Called after every record row: the progress display, and the rows of a record that is
  * streamed to stdout as the run goes. */
 typedef struct row_ctx {
@@ -202,10 +194,6 @@ static int on_row(void *ctx, double t, double duration) {
   }
   if (c->show_progress) show_progress(&c->prog, t, duration);
   return 0;
-}
-
-static int valid_name(const char *s) {
-  return *s && !strchr(s, '/') && strcmp(s, ".") != 0 && strcmp(s, "..") != 0;
 }
 
 static int run_main(int argc, char **argv) {
@@ -249,7 +237,7 @@ static int run_main(int argc, char **argv) {
     hs_cli_error("run", "--summary-file: empty name");
     return HS_EXIT_USAGE;
   }
-  if (base_name && !valid_name(base_name)) {
+  if (base_name && !hs_cli_valid_name(base_name)) {
     hs_cli_error("run", "--name '%s': expected a file name without '/'", base_name);
     return HS_EXIT_USAGE;
   }
@@ -297,7 +285,7 @@ static int run_main(int argc, char **argv) {
       so.st_ino == old.st_ino)
     report = stderr;
   char dir[4096];
-  dir_of(out_path, dir, sizeof dir);
+  hs_cli_dir_of(out_path, dir, sizeof dir);
   hs_outdir od = {"", 0, 0}; /* what is made here goes again if the run fails */
   if (!to_stdout && hs_outdir_make(&od, dir) != 0) {
     hs_cli_error("run", "%s: cannot create the output directory: %s", dir, strerror(errno));

@@ -167,3 +167,14 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
 char *hs_cli_scenario_text(const hs_experiment_params *p) {
   return hs_scenario_to_text(p, NULL);
 }
+
+void hs_cli_dir_of(const char *path, char *dir, size_t n) {
+  const char *slash = strrchr(path, '/');
+  if (!slash) snprintf(dir, n, ".");
+  else if (slash == path) snprintf(dir, n, "/");
+  else snprintf(dir, n, "%.*s", (int)(slash - path), path);
+}
+
+int hs_cli_valid_name(const char *s) {
+  return *s && !strchr(s, '/') && strcmp(s, ".") != 0 && strcmp(s, "..") != 0;
+}

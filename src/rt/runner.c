@@ -133,7 +133,9 @@ struct hs_rt {
   int ntr, cmd_tr;         /* transports; which one carries commands (-1: none) */
   /* the commands */
   double u_cmd[2];         /* the last accepted command */
-  double u_apply[2];       /* the command in force this period */
+  double u_apply[4];       /* the command in force this period (u0 of hs_sim_run: room for
+                              the end-effector force input's u[2], u[3] of a model with
+                              nu = 4, held at zero) */
   long last_cmd_k;         /* period the last command was accepted at (-1: none yet) */
   int tripped;
   /* the record */
