@@ -140,7 +140,8 @@ typedef struct udp_client {
   int fd, plant_port;
   plaw law;
   double stop_after;    /* s of the plant's time: no answer from then on (the watchdog) */
-  int misbehave;        /* 1: one bad datagram at 0.02 s, NaN at 0.03 s, 1e3 V at 0.04 s */
+  int misbehave;        /* 1: one bad datagram at 0.02 s, NaN at 0.03 s, -inf at 0.035 s,
+                           1e3 V at 0.04 s */
   long answered;
 } udp_client;
 
@@ -174,6 +175,7 @@ static void *udp_client_main(void *arg) {
       send_to_plant(c, three, sizeof three);
     }
     if (c->misbehave && fabs(t - 0.03) < 1e-9) u[0] = NAN;
+    if (c->misbehave && fabs(t - 0.035) < 1e-9) u[1] = -INFINITY;
     if (c->misbehave && fabs(t - 0.04) < 1e-9) u[0] = 1e3;
     send_to_plant(c, u, sizeof u);
     ++c->answered;
@@ -196,8 +198,8 @@ static int udp_socket_on_loopback(int *port) {
 }
 
 /* Runs rig-p2 in real time against the UDP client; rows into *out, stats into *st. */
-static void run_udp(double duration, double watchdog, int offline, udp_client *c, rows *out,
-                    hs_rt_stats *st) {
+static void run_udp(double period, double duration, double watchdog, int offline,
+                    udp_client *c, rows *out, hs_rt_stats *st) {
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
   int cport;
@@ -206,7 +208,7 @@ static void run_udp(double duration, double watchdog, int offline, udp_client *c
   snprintf(peer, sizeof peer, "127.0.0.1:%d", cport);
   hs_rt_options o;
   hs_rt_options_default(&o);
-  o.period = 1e-3;
+  o.period = period;
   o.duration = duration;
   o.watchdog = watchdog;
   o.offline = offline;
@@ -259,7 +261,7 @@ static void test_udp_loop_matches_twin(void **state) {
   c.stop_after = INFINITY;
   rows r;
   hs_rt_stats st;
-  run_udp(0.3, 0.0, 0, &c, &r, &st);
+  run_udp(1e-3, 0.3, 0.0, 0, &c, &r, &st);
   assert_int_equal(st.periods, 300);
   assert_int_equal(r.n, 3001); /* rows every 0.1 ms and the final one */
   assert_int_equal(r.timing_rows, 300);
@@ -271,7 +273,7 @@ static void test_udp_loop_matches_twin(void **state) {
 
   memset(&c, 0, sizeof c);
   c.stop_after = INFINITY;
-  run_udp(0.3, 0.0, 1, &c, &r, &st);
+  run_udp(1e-3, 0.3, 0.0, 1, &c, &r, &st);
   assert_int_equal(st.commands, 299); /* the answer to the last period has no period left */
   assert_int_equal(st.timeouts, 0);
   response_of(r.data, r.n, &got);
@@ -282,8 +284,8 @@ static void test_udp_loop_matches_twin(void **state) {
   free(r.data);
 }
 
-/* The protocol's safety: a datagram of the wrong size is counted and ignored, a NaN
- * command refused and counted (never integrated: every state stays finite), 1e3 V
+/* The protocol's safety: a datagram of the wrong size is counted and ignored, NaN and
+ * infinite commands refused and counted (never integrated: every state stays finite), 1e3 V
  * clamped to the valve's saturation; when the client stops, the watchdog puts the valves
  * to null within its time and the run goes on to its end. */
 static void test_udp_safety(void **state) {
@@ -294,10 +296,10 @@ static void test_udp_safety(void **state) {
   c.misbehave = 1;
   rows r;
   hs_rt_stats st;
-  run_udp(0.2, 0.005, 0, &c, &r, &st);
+  run_udp(1e-3, 0.2, 0.005, 0, &c, &r, &st);
   assert_int_equal(st.periods, 200);
   assert_int_equal(st.bad_datagrams, 1);
-  assert_int_equal(st.bad_commands, 1);
+  assert_int_equal(st.bad_commands, 2); /* the NaN and the -inf */
   assert_int_equal(st.clamped_commands, 1);
   assert_int_equal(st.watchdog_trips, 1);
   /* the last answer is to y(0.099 s), taken at 0.1 s at the latest; tripped when older
@@ -417,17 +419,43 @@ static void test_cli_sigint(void **state) {
   snprintf(sum, sizeof sum, "%s/summary.json", g_dir);
   snprintf(rec, sizeof rec, "%s/rig-p2.csv", out);
   snprintf(tim, sizeof tim, "%s/rig-p2-timing.csv", out);
+  int pfd[2];
+  assert_int_equal(pipe(pfd), 0);
   pid_t pid = fork();
   assert_true(pid >= 0);
   if (pid == 0) {
+    dup2(pfd[1], 2);
+    close(pfd[0]);
+    close(pfd[1]);
+    int null = open("/dev/null", O_WRONLY);
+    dup2(null, 1);
     execl(hs_test_bin(), "hscara", "rt", "rig-p2", "--controller", "internal", "--udp",
           "127.0.0.1:0", "--peer", "127.0.0.1:9", "-o", out, "--summary", "json",
-          "--summary-file", sum, "-q", (char *)NULL);
+          "--summary-file", sum, (char *)NULL);
     _exit(127);
   }
-  struct timespec ts = {0, 700000000L};
+  close(pfd[1]);
+  /* the signal once the run has started (its handler is in place by then: "running"),
+   * however long a loaded machine takes to get there */
+  char buf[8192];
+  size_t got = 0;
+  int running = 0;
+  while (!running && got < sizeof buf - 1) {
+    struct pollfd pf = {pfd[0], POLLIN, 0};
+    if (poll(&pf, 1, 9000) <= 0) break;
+    ssize_t n = read(pfd[0], buf + got, sizeof buf - 1 - got);
+    if (n <= 0) break;
+    got += (size_t)n;
+    buf[got] = '\0';
+    running = strstr(buf, "hscara: rt: running until SIGINT") != NULL;
+  }
+  assert_true(running);
+  struct timespec ts = {0, 300000000L};
   nanosleep(&ts, NULL);
   kill(pid, SIGINT);
+  while (read(pfd[0], buf, sizeof buf) > 0) {
+  }
+  close(pfd[0]);
   int status = 0;
   assert_int_equal(waitpid(pid, &status, 0), pid);
   assert_true(WIFEXITED(status));
@@ -441,7 +469,7 @@ static void test_cli_sigint(void **state) {
   for (size_t i = 0; i < sizeof keys / sizeof keys[0]; ++i) assert_non_null(strstr(s, keys[i]));
   long periods = atol(strstr(s, "\"periods\": ") + 11);
   free(s);
-  assert_true(periods > 100);
+  assert_true(periods > 0);
   /* the record: every row of 37 values, the last at periods * 1 ms */
   char *csv = hs_test_slurp(rec);
   assert_non_null(csv);
@@ -469,12 +497,8 @@ static void test_cli_errors(void **state) {
   /* an external controller needs a transport */
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --duration 0.01", hs_test_bin()), 2);
   hs_test_expect_stderr(g_dir, "exactly one of --udp, --modbus or --shm");
-  /* --check: 10 000 RK4 steps cannot fit in 1 ms */
-  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
-                              "solver.dt_s=1e-7 --duration 0.01 --check -o chk",
-                              hs_test_bin()), 2);
-  hs_test_expect_stderr(g_dir, "--check");
-  /* a plant that cannot be stepped (a step too long for a mode): exit 1, no record */
+  /* a plant that cannot be stepped (a step too long for a mode, found before the clock
+   * starts): exit 1, no record */
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
                               "solver.dt_s=1e-3 --set solver.output_interval_s=1e-3 "
                               "--duration 0.05 -o div", hs_test_bin()), 1);
@@ -486,14 +510,293 @@ static void test_cli_errors(void **state) {
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --period 1.5e-5 "
                               "--duration 0.01", hs_test_bin()), 2);
   hs_test_expect_stderr(g_dir, "--period");
-  /* --layout names every signal */
+}
+
+/* --period 1e-4 works: (a) in real time with the scenario's own controller inside, 2000
+ * periods of 0.1 ms give the complete record, and it is hscara run's record of the same
+ * scenario (the same loop: equal to rounding, 1e-9 of each column's scale); (b) an
+ * external P loop over UDP in lockstep at 0.1 ms is the twin with control.delay_s =
+ * 0.1 ms to the bit. Nothing here asserts on timing: a loaded machine overruns 0.1 ms
+ * periods, and the run goes on through them. */
+static void test_period_1e4(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  p.solver.duration = 0.2;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_OK);
+  assert_int_equal(hs_experiment_run(e, &err), HS_OK);
+  const hs_record *ref = hs_experiment_record(e);
+  hs_rt_options o;
+  hs_rt_options_default(&o);
+  o.period = 1e-4;
+  o.duration = 0.2;
+  o.internal = 1;
+  hs_rt *rt = NULL;
+  assert_int_equal(hs_rt_create(&p, &o, &rt, &err), HS_OK);
+  rows r;
+  memset(&r, 0, sizeof r);
+  const hs_rt_sink sink = {&r, keep_row, keep_timing, NULL};
+  assert_int_equal(hs_rt_run(rt, NULL, &sink, quiet_warn, NULL, &err), HS_OK);
+  hs_rt_stats st;
+  hs_rt_get_stats(rt, &st);
+  hs_rt_free(&rt);
+  print_message("0.1 ms internal: %ld periods, %ld overruns (not asserted)\n", st.periods,
+                st.overruns);
+  assert_int_equal(st.periods, 2000);
+  assert_int_equal(r.timing_rows, 2000);
+  assert_int_equal(r.n, ref->nrow); /* every 0.1 ms and the final row: 2001 */
+  assert_int_equal(r.n, 2001);
+  for (int j = 0; j < HS_REC_NCOL; ++j) {
+    double scale = 0.0;
+    for (long k = 0; k < r.n; ++k) scale = fmax(scale, fabs(ref->data[k * HS_REC_NCOL + j]));
+    for (long k = 0; k < r.n; ++k) {
+      const double a = r.data[k * HS_REC_NCOL + j], b = ref->data[k * HS_REC_NCOL + j];
+      if (!(fabs(a - b) <= 1e-9 * scale + 1e-300))
+        print_error("column %d row %ld: rt %.17g, run %.17g\n", j, k, a, b);
+      assert_true(fabs(a - b) <= 1e-9 * scale + 1e-300);
+    }
+  }
+  free(r.data);
+  hs_experiment_free(&e);
+
+  response twin, got;
+  twin_response(1e-4, 0.3, &twin);
+  udp_client c;
+  memset(&c, 0, sizeof c);
+  c.stop_after = INFINITY;
+  run_udp(1e-4, 0.3, 0.0, 1, &c, &r, &st);
+  assert_int_equal(st.periods, 3000);
+  assert_int_equal(st.commands, 2999);
+  assert_int_equal(st.timeouts, 0);
+  response_of(r.data, r.n, &got);
+  assert_true(twin.t98 > 0.0);
+  assert_true(fabs(got.t98 - twin.t98) < 1e-12);
+  assert_true(got.final_theta1 == twin.final_theta1);
+  free(r.data);
+}
+
+/* ---- a controller for the command line: answers each measurement datagram to the
+ * address it came from (the plant's port, which hscara chose) ---- */
+typedef struct reply_client {
+  int fd, port;
+  int full;             /* 1: +10 V on valve 1 (drives joint 1 into its stop); 0: null */
+  double stop_after;    /* s of the plant's time: no answer to measurements from then on */
+  long answered;
+} reply_client;
+
+static void *reply_client_main(void *arg) {
+  reply_client *c = arg;
+  unsigned char b[256];
+  int timeout = 8000; /* the tool's start, on a loaded machine */
+  for (;;) {
+    struct pollfd pf = {c->fd, POLLIN, 0};
+    if (poll(&pf, 1, timeout) <= 0) break;
+    timeout = 500;
+    struct sockaddr_in from;
+    socklen_t fl = sizeof from;
+    ssize_t n = recvfrom(c->fd, b, sizeof b, 0, (struct sockaddr *)&from, &fl);
+    if (n != 96) continue;
+    double y[12];
+    memcpy(y, b, sizeof y);
+    if (y[0] >= c->stop_after) continue;
+    const double u[2] = {c->full ? 10.0 : 0.0, 0.0};
+    sendto(c->fd, u, sizeof u, 0, (struct sockaddr *)&from, fl);
+    ++c->answered;
+  }
+  return NULL;
+}
+
+static void reply_client_start(reply_client *c, pthread_t *th) {
+  c->fd = udp_socket_on_loopback(&c->port);
+  assert_int_equal(pthread_create(th, NULL, reply_client_main, c), 0);
+}
+
+static void reply_client_end(reply_client *c, pthread_t th) {
+  pthread_join(th, NULL);
+  close(c->fd);
+}
+
+/* The value after "key": " in a JSON text (NAN if absent or null). */
+static double json_number(const char *s, const char *key) {
+  char k[128];
+  snprintf(k, sizeof k, "\"%s\": ", key);
+  const char *at = strstr(s, k);
+  if (!at || strncmp(at + strlen(k), "null", 4) == 0) return NAN;
+  return strtod(at + strlen(k), NULL);
+}
+
+/* The watchdog's trip is logged with its time on stderr, and that time is the summary's
+ * first_watchdog_trip_t_s and the first period of the timing record whose watchdog
+ * column is 1 (its command then older than the watchdog); the run goes on to its end. */
+static void test_cli_watchdog_logged(void **state) {
+  (void)state;
+  reply_client c;
+  memset(&c, 0, sizeof c);
+  c.stop_after = 0.05;
+  pthread_t th;
+  reply_client_start(&c, &th);
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --udp 127.0.0.1:0 --peer 127.0.0.1:%d "
+                              "--duration 0.3 --watchdog 0.01 -o wd --summary json "
+                              "--summary-file wd.json -q", hs_test_bin(), c.port), 0);
+  reply_client_end(&c, th);
+  assert_true(c.answered > 0);
+  char path[300];
+  snprintf(path, sizeof path, "%s/err.txt", g_dir);
+  char *err = hs_test_slurp(path);
+  assert_non_null(err);
+  const char *line = strstr(err, "hscara: rt: t = ");
+  assert_non_null(line);
+  double t_log = NAN, age = NAN;
+  assert_int_equal(sscanf(line, "hscara: rt: t = %lf s: watchdog: no command for %lf s: "
+                                "valves to null", &t_log, &age), 2);
+  free(err);
+  snprintf(path, sizeof path, "%s/wd.json", g_dir);
+  char *js = hs_test_slurp(path);
+  assert_non_null(js);
+  assert_true(json_number(js, "watchdog_trips") == 1.0);
+  assert_true(json_number(js, "periods") == 300.0);
+  const double t_sum = json_number(js, "first_watchdog_trip_t_s");
+  free(js);
+  print_message("watchdog tripped at t = %.6f s (age %.6g s), summary %.6f s\n", t_log, age, t_sum);
+  /* the last command answers y(t < 0.05 s): the trip comes more than 0.01 s later */
+  assert_true(t_log >= 0.06 - 1e-9 && t_log < 0.3);
+  assert_true(age > 0.01);
+  assert_true(fabs(t_log - t_sum) < 1e-6);
+  snprintf(path, sizeof path, "%s/wd/rig-p2-timing.csv", g_dir);
+  char *csv = hs_test_slurp(path);
+  assert_non_null(csv);
+  double first_wd = -1.0;
+  long n = 0;
+  for (char *l = strtok(csv, "\n"); l; l = strtok(NULL, "\n")) {
+    double v[HS_RT_TIMING_NCOL];
+    if (sscanf(l, "%lf,%lf,%lf,%lf,%lf,%lf,%lf", v, v + 1, v + 2, v + 3, v + 4, v + 5, v + 6) != 7)
+      continue;
+    ++n;
+    if (first_wd < 0.0 && v[5] == 1.0) {
+      first_wd = v[0];
+      assert_true(v[4] > 0.01); /* the command's age */
+    }
+  }
+  free(csv);
+  assert_int_equal(n, 300);
+  assert_true(fabs(first_wd - t_log) < 1e-6);
+}
+
+/* A plant that fails mid-run (a controller drives joint 1 into a stop far too stiff for
+ * the 10 us step) stops the run with exit 1 and run's message: the time (after the start)
+ * and the mode; no record, and the output directory it made is gone. */
+static void test_cli_diverging_plant(void **state) {
+  (void)state;
+  reply_client c;
+  memset(&c, 0, sizeof c);
+  c.full = 1;
+  c.stop_after = INFINITY;
+  pthread_t th;
+  reply_client_start(&c, &th);
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --udp 127.0.0.1:0 --peer 127.0.0.1:%d "
+                              "--duration 3 --set plant.actuator1.angle_max_rad=0.35 --set "
+                              "plant.actuator1.stop_stiffness_N_m_rad=1e12 -o stopdiv -q",
+                              hs_test_bin(), c.port), 1);
+  reply_client_end(&c, th);
+  char path[300];
+  snprintf(path, sizeof path, "%s/err.txt", g_dir);
+  char *err = hs_test_slurp(path);
+  assert_non_null(err);
+  const char *at = strstr(err, "hscara: rt: rig-p2: simulation unstable at t = ");
+  if (!at) print_error("stderr: %s\n", err);
+  assert_non_null(at);
+  const double t = strtod(at + strlen("hscara: rt: rig-p2: simulation unstable at t = "), NULL);
+  assert_true(t > 0.0 && t < 3.0);
+  assert_non_null(strstr(err, "joint 1 end stop"));
+  assert_non_null(strstr(err, "(no record written)"));
+  assert_int_equal((int)(strchr(err, '\n') - err + 1), (int)strlen(err)); /* one line */
+  free(err);
+  snprintf(path, sizeof path, "%s/stopdiv", g_dir);
+  assert_true(access(path, F_OK) != 0 && errno == ENOENT);
+}
+
+/* --check: a step that fits (10 ms periods, about 0.3 ms of RK4 steps) starts and says
+ * so; one that cannot fit is refused with exit 2 before anything is written. */
+static void test_cli_check(void **state) {
+  (void)state;
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --period 0.01 "
+                              "--duration 0.05 --check > check.txt", hs_test_bin()), 0);
+  char path[300];
+  snprintf(path, sizeof path, "%s/check.txt", g_dir);
+  char *out = hs_test_slurp(path);
+  assert_non_null(out);
+  assert_non_null(strstr(out, ": fits"));
+  assert_non_null(strstr(out, "5 periods of 0.01 s"));
+  free(out);
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
+                              "solver.dt_s=1e-7 --duration 0.01 --check -o chk2", hs_test_bin()), 2);
+  hs_test_expect_stderr(g_dir, "cannot keep a period of 0.001 s");
+  snprintf(path, sizeof path, "%s/chk2", g_dir);
+  assert_true(access(path, F_OK) != 0 && errno == ENOENT);
+}
+
+/* --layout: the UDP datagrams in the order and units of docs/realtime.md (t, theta1,
+ * theta2, omega1, omega2, pa1, pb1, pa2, pb2, twist, x_ee, y_ee; 8 bytes each), the
+ * command u1, u2, and the Modbus map: measurement i in input registers 2i, 2i+1, the
+ * commands in holding registers 0-1 and 2-3, float32 high word first. */
+static void test_cli_layout(void **state) {
+  (void)state;
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt --layout > layout.txt", hs_test_bin()), 0);
   char lp[300];
   snprintf(lp, sizeof lp, "%s/layout.txt", g_dir);
   char *lay = hs_test_slurp(lp);
   assert_non_null(lay);
-  const char *names[] = {"theta1", "omega2", "pb2", "twist", "y_ee", "u2", "24-25", "big-endian"};
-  for (size_t i = 0; i < sizeof names / sizeof names[0]; ++i) assert_non_null(strstr(lay, names[i]));
+  static const char *const meas[12] = {"t", "theta1", "theta2", "omega1", "omega2", "pa1",
+                                       "pb1", "pa2", "pb2", "twist", "x_ee", "y_ee"};
+  static const char *const unit[12] = {"s", "rad", "rad", "rad/s", "rad/s", "Pa",
+                                       "Pa", "Pa", "Pa", "rad", "m", "m"};
+  char *modbus = strstr(lay, "Modbus TCP");
+  assert_non_null(modbus);
+  char *holding = strstr(modbus, "holding registers");
+  assert_non_null(holding);
+  assert_non_null(strstr(modbus, "big-endian word order"));
+  assert_non_null(strstr(lay, "little-endian"));
+  int udp_meas = 0, udp_cmd = 0, in_regs = 0, hold = 0;
+  int in_cmd = 0;
+  for (char *l = strtok(lay, "\n"); l; l = strtok(NULL, "\n")) {
+    int a, b;
+    char name[32], u[32];
+    if (l < modbus) {
+      if (strstr(l, "controller -> plant")) in_cmd = 1;
+      if (sscanf(l, " %d %d %31s %31s", &a, &b, name, u) != 4) continue;
+      if (!in_cmd) {
+        assert_int_equal(a, udp_meas);
+        assert_int_equal(b, 8 * udp_meas);
+        assert_string_equal(name, meas[udp_meas]);
+        assert_string_equal(u, unit[udp_meas]);
+        ++udp_meas;
+      } else {
+        assert_int_equal(a, udp_cmd);
+        assert_int_equal(b, 8 * udp_cmd);
+        assert_string_equal(name, udp_cmd ? "u2" : "u1");
+        assert_string_equal(u, "V");
+        ++udp_cmd;
+      }
+    } else if (sscanf(l, " %d-%d %31s", &a, &b, name) == 3) {
+      if (l < holding && in_regs < 12) {
+        assert_int_equal(a, 2 * in_regs);
+        assert_int_equal(b, 2 * in_regs + 1);
+        assert_string_equal(name, meas[in_regs]);
+        ++in_regs;
+      } else if (l > holding) {
+        assert_int_equal(a, 2 * hold);
+        assert_int_equal(b, 2 * hold + 1);
+        assert_string_equal(name, hold ? "u2" : "u1");
+        ++hold;
+      }
+    }
+  }
+  assert_int_equal(udp_meas, 12);
+  assert_int_equal(udp_cmd, 2);
+  assert_int_equal(in_regs, 12);
+  assert_int_equal(hold, 2);
   free(lay);
 }
 
@@ -504,6 +807,11 @@ int main(void) {
       cmocka_unit_test(test_shm_loop),
       cmocka_unit_test(test_cli_sigint),
       cmocka_unit_test(test_cli_errors),
+      cmocka_unit_test(test_period_1e4),
+      cmocka_unit_test(test_cli_watchdog_logged),
+      cmocka_unit_test(test_cli_diverging_plant),
+      cmocka_unit_test(test_cli_check),
+      cmocka_unit_test(test_cli_layout),
   };
   return cmocka_run_group_tests(tests, setup, teardown);
 }

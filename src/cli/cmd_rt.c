@@ -459,6 +459,15 @@ static int rt_main(int argc, char **argv) {
       return rc;
     }
   }
+  /* SIGINT and SIGTERM end the run at the next period: the record is completed. In
+   * place before "running" is printed: a controller that waits for it may stop the run */
+  struct sigaction sa;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  struct sigaction old_int, old_term;
+  sigaction(SIGINT, &sa, &old_int);
+  sigaction(SIGTERM, &sa, &old_term);
   if (!quiet) {
     if (hs_rt_udp_port(rt))
       fprintf(stderr, "hscara: rt: udp: listening on port %d, sending to %s\n", hs_rt_udp_port(rt),
@@ -468,14 +477,6 @@ static int rt_main(int argc, char **argv) {
     if (o.shm) fprintf(stderr, "hscara: rt: shm: %s\n", o.shm);
     fprintf(stderr, "hscara: rt: running%s\n", o.duration > 0.0 ? "" : " until SIGINT (Ctrl-C)");
   }
-  /* SIGINT and SIGTERM end the run at the next period: the record is completed */
-  struct sigaction sa;
-  memset(&sa, 0, sizeof sa);
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  struct sigaction old_int, old_term;
-  sigaction(SIGINT, &sa, &old_int);
-  sigaction(SIGTERM, &sa, &old_term);
   const hs_rt_sink sink = {&sk, sink_row, sink_timing, sink_event};
   int run_rc = hs_rt_run(rt, &g_stop, &sink, warn_cb, &quiet, &err);
   hs_rt_stats st;

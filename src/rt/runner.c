@@ -143,6 +143,7 @@ struct hs_rt {
   int warm;                /* 1 after a dry run: the start's step check is done */
   long last_row_step;
   double t_end_period;     /* s, end of the period being stepped */
+  double u_last[2];        /* the valve command in force at the last step (the final row's) */
   ring rec, tim, ev;
   hist lat, exe, stp;
   hs_rt_stats st;
@@ -395,6 +396,8 @@ static void event(hs_rt *rt, int kind, double t, double value) {
  * period's start, recorded there after that period's sample). */
 static int rt_observer(void *ctx, double t, const double *x, const double u[2]) {
   hs_rt *rt = ctx;
+  rt->u_last[0] = u[0];
+  rt->u_last[1] = u[1];
   if (!rt->recording || t > rt->t_end_period - 0.5 * rt->dt) return 0;
   const long g = lround(t / rt->dt);
   if (g % rt->out_every != 0 || g == rt->last_row_step) return 0;
@@ -579,11 +582,18 @@ static void *stepping_thread(void *arg) {
   rt->st.sim_time = (double)(k * rt->spp) * rt->dt;
   rt->st.wall_time = end - rt->t0_wall;
   if (rt->rc == HS_OK && rt->recording) {
-    /* the final state's row, when it falls on the output grid */
+    /* the final state's row, when it falls on the output grid; on a controller sample
+     * instant with that sample taken, as hscara run's final row has it (the steps end
+     * before sampling there) */
     const long g = k * rt->spp;
     if (g % rt->out_every == 0 && g != rt->last_row_step) {
-      double row[HS_REC_NCOL];
-      hs_record_row(rt->L, rt->st.sim_time, rt->x, rt->u_apply, NULL, row);
+      double row[HS_REC_NCOL], u_now[2] = {rt->u_last[0], rt->u_last[1]};
+      if (g % rt->cfg.control_every == 0 &&
+          hs_loop_sample(rt->L, rt->st.sim_time, rt->x, u_now) != 0) {
+        u_now[0] = rt->u_last[0];
+        u_now[1] = rt->u_last[1];
+      }
+      hs_record_row(rt->L, rt->st.sim_time, rt->x, u_now, NULL, row);
       if (ring_push(&rt->rec, row)) ++rt->st.dropped_rows;
     }
   }
