@@ -717,18 +717,20 @@ static void test_cli_diverging_plant(void **state) {
   assert_true(access(path, F_OK) != 0 && errno == ENOENT);
 }
 
-/* --check: a step that fits (10 ms periods, about 0.3 ms of RK4 steps) starts and says
- * so; one that cannot fit is refused with exit 2 before anything is written. */
+/* --check: a step that fits (arm-step at 0.1 s periods, a few ms of RK4 steps: room for the time
+ * slices of a loaded machine without SCHED_FIFO) starts and says so; one that cannot fit
+ * is refused with exit 2 before anything is written. */
 static void test_cli_check(void **state) {
   (void)state;
-  assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --period 0.01 "
-                              "--duration 0.05 --check > check.txt", hs_test_bin()), 0);
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt arm-step --controller internal --period 0.1 "
+                              "--duration 0.2 --check > check.txt", hs_test_bin()), 0);
   char path[300];
   snprintf(path, sizeof path, "%s/check.txt", g_dir);
   char *out = hs_test_slurp(path);
   assert_non_null(out);
   assert_non_null(strstr(out, ": fits"));
-  assert_non_null(strstr(out, "5 periods of 0.01 s"));
+  assert_non_null(strstr(out, "p99 of 100 dry-run periods"));
+  assert_non_null(strstr(out, "2 periods of 0.1 s"));
   free(out);
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
                               "solver.dt_s=1e-7 --duration 0.01 --check -o chk2", hs_test_bin()), 2);

@@ -401,7 +401,8 @@ static int rt_main(int argc, char **argv) {
   }
   FILE *report = summary_fmt && strcmp(summary_path, "-") == 0 ? stderr : stdout;
   if (check) {
-    const int n = (int)fmax(50.0, fmin(1000.0, 0.2 / o.period));
+    /* at least 100 timed periods: their p99 is not simply the slowest */
+    const int n = (int)fmax(100.0, fmin(1000.0, 0.2 / o.period));
     double p99 = NAN, mx = NAN;
     if (hs_rt_dry_run(rt, n, &p99, &mx, &err)) {
       hs_cli_error("rt", "%s: the dry run failed: %s", name, err.msg);

@@ -114,7 +114,9 @@ int hs_rt_create(const hs_experiment_params *p, const hs_rt_options *o, hs_rt **
 void hs_rt_free(hs_rt **rt);
 
 /* The dry run of --check: n periods of the step with null commands, timed, on a copy (the
- * state is restored); their p99 and max wall time (s) of the step alone. */
+ * state is restored); their p99 and max wall time (s) of the step alone. The first dry
+ * run steps one period more, untimed, before them: the start's mode check (n = 0: that
+ * alone, as hs_rt_run does before the clock starts). */
 int hs_rt_dry_run(hs_rt *rt, int n, double *p99, double *max, hs_error *err);
 
 /* Runs until the duration, *stop non-zero (a signal handler's flag) or an error. Returns

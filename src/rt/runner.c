@@ -425,12 +425,30 @@ int hs_rt_dry_run(hs_rt *rt, int n, double *p99, double *max, hs_error *err) {
   rt->u_apply[0] = rt->u_apply[1] = 0.0;
   double *w = malloc(sizeof(double) * (size_t)(n > 0 ? n : 1));
   if (!w) return hs_error_set(err, HS_ENOMEM, "rt: out of memory");
-  int rc = HS_OK, done = 0;
-  for (; done < n; ++done) {
+  /* timed as the run will be stepped: under SCHED_FIFO where permitted (else other
+   * processes' time slices would count as the step's) */
+  int policy = SCHED_OTHER, fifo = 0;
+  struct sched_param old_sp;
+  if (n > 0 && rt->o.priority >= 0 && !rt->o.offline &&
+      pthread_getschedparam(pthread_self(), &policy, &old_sp) == 0) {
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = rt->o.priority > 0 ? rt->o.priority : 80;
+    fifo = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0;
+  }
+  int rc = HS_OK, done = 0, first = 0;
+  /* the start's mode check (eigenvalues of the plant, once) is no period's work: the
+   * first period untimed, then n timed */
+  if (!rt->warm) {
+    rc = step_period(rt, 0, err);
+    first = 1;
+  }
+  for (; rc == HS_OK && done < n; ++done) {
     const double a = now_s();
-    if ((rc = step_period(rt, done, err))) break;
+    if ((rc = step_period(rt, first + done, err))) break;
     w[done] = now_s() - a;
   }
+  if (fifo) pthread_setschedparam(pthread_self(), policy, &old_sp);
   /* p99 by sorting: a dry run is short */
   for (int i = 1; i < done; ++i)
     for (int j = i; j > 0 && w[j - 1] > w[j]; --j) {
@@ -444,7 +462,7 @@ int hs_rt_dry_run(hs_rt *rt, int n, double *p99, double *max, hs_error *err) {
   memcpy(rt->x, rt->x_save, sizeof(double) * (size_t)rt->m->nx);
   hs_loop_mem_restore(rt->L, rt->mem_save);
   /* the start's mode check was made (its substeps stay in force): the run continues it */
-  if (rc == HS_OK && done > 0) rt->warm = 1;
+  if (rc == HS_OK) rt->warm = 1;
   return rc;
 }
 
@@ -629,7 +647,7 @@ int hs_rt_run(hs_rt *rt, volatile sig_atomic_t *stop, const hs_rt_sink *sink,
   /* one period's step before the clock starts: the start's mode check, warm caches */
   if (!rt->warm) {
     double p99, mx;
-    int rc = hs_rt_dry_run(rt, 1, &p99, &mx, err);
+    int rc = hs_rt_dry_run(rt, 0, &p99, &mx, err);
     if (rc) return rc;
   }
   /* memory locked and prefaulted (the rings and histograms were written at create) */
