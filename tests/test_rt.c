@@ -320,8 +320,8 @@ static void test_udp_safety(void **state) {
   free(r.data);
 }
 
-/* ---- a controller process's view of the shared memory, in a thread, through the
- * client header alone ---- */
+/* ---- a controller process on the same machine: a child of the test that knows the
+ * plant only through the shared memory's name and the client header ---- */
 typedef struct shm_client {
   const char *name;
   plaw law;
@@ -365,8 +365,9 @@ static void *shm_client_main(void *arg) {
   return NULL;
 }
 
-/* The same P loop through the shared-memory block (include/hscara/rt_shm.h): the
- * response within 1 % of the twin, and the block's name gone afterwards. */
+/* The same P loop through the shared-memory block (include/hscara/rt_shm.h) with a
+ * controller in another process: the response within 1 % of the twin, and the block's
+ * name gone afterwards (the client sees the plant stopped and ends). */
 static void test_shm_loop(void **state) {
   (void)state;
   response twin, got;
@@ -388,8 +389,13 @@ static void test_shm_loop(void **state) {
   assert_non_null(strstr(err.msg, name));
   shm_client c = {name, {{0, 0}, {0, 0}, {0, 0}}, 0};
   plaw_init(&c.law, &p, hs_rt_model(rt));
-  pthread_t th;
-  assert_int_equal(pthread_create(&th, NULL, shm_client_main, &c), 0);
+  fflush(NULL);
+  const pid_t pid = fork(); /* no thread in this process yet: the child may do anything */
+  assert_true(pid >= 0);
+  if (pid == 0) {
+    shm_client_main(&c);
+    _exit(c.answered > 250 ? 0 : 3);
+  }
   rows r;
   memset(&r, 0, sizeof r);
   const hs_rt_sink sink = {&r, keep_row, keep_timing, NULL};
@@ -397,9 +403,11 @@ static void test_shm_loop(void **state) {
   hs_rt_stats st;
   hs_rt_get_stats(rt, &st);
   hs_rt_free(&rt);
-  pthread_join(th, NULL);
-  print_message("shm: %ld answers, %ld commands taken\n", c.answered, st.commands);
-  assert_true(c.answered > 250);
+  int status = -1;
+  assert_int_equal(waitpid(pid, &status, 0), pid);
+  print_message("shm: %ld commands taken; client process exit %d\n", st.commands,
+                WIFEXITED(status) ? WEXITSTATUS(status) : -1);
+  assert_true(WIFEXITED(status) && WEXITSTATUS(status) == 0); /* it answered > 250 periods */
   assert_true(st.commands > 250);
   response_of(r.data, r.n, &got);
   expect_twin(&got, &twin, st.commands, st.periods, "shm, real time");
