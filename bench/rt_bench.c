@@ -232,7 +232,9 @@ int main(int argc, char **argv) {
         fails += !good || st.overruns > f.late;
       } else {
         const double frac = st.periods ? (double)st.overruns / (double)st.periods : 1.0;
-        printf("  goal: <= 1 %% overruns: %.3g %%: %s\n", 100.0 * frac, frac <= 0.01 ? "met" : "NOT met");
+        printf("  goal: <= 1 %% overruns: %.3g %%: %s (the floor: %.3g %% of its wake-ups later "
+               "than a period)\n", 100.0 * frac, frac <= 0.01 ? "met" : "NOT met",
+               100.0 * (double)f.late / (double)f.n);
         fails += frac > 0.01;
       }
     }
