@@ -135,6 +135,18 @@ static void quiet_warn(void *ctx, const char *msg) {
   (void)msg;
 }
 
+/* Runs rt to its end with the record and the timing rows kept in *out; frees it. */
+static void run_keeping(hs_rt **rt, rows *out, hs_rt_stats *st) {
+  memset(out, 0, sizeof *out);
+  const hs_rt_sink sink = {out, keep_row, keep_timing, NULL};
+  hs_error err = {0};
+  const int rc = hs_rt_run(*rt, NULL, &sink, quiet_warn, NULL, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  hs_rt_get_stats(*rt, st);
+  hs_rt_free(rt);
+}
+
 /* ---- a UDP controller in a thread ---- */
 typedef struct udp_client {
   int fd, plant_port;
@@ -222,15 +234,9 @@ static void run_udp(double period, double duration, double watchdog, int offline
   plaw_init(&c->law, &p, hs_rt_model(rt));
   pthread_t th;
   assert_int_equal(pthread_create(&th, NULL, udp_client_main, c), 0);
-  memset(out, 0, sizeof *out);
-  const hs_rt_sink sink = {out, keep_row, keep_timing, NULL};
-  int rc = hs_rt_run(rt, NULL, &sink, quiet_warn, NULL, &err);
-  if (rc) print_error("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
-  hs_rt_get_stats(rt, st);
+  run_keeping(&rt, out, st);
   pthread_join(th, NULL);
   close(c->fd);
-  hs_rt_free(&rt);
 }
 
 /* Within 1 % of the twin when the controller answered in time (every period but a
@@ -397,12 +403,8 @@ static void test_shm_loop(void **state) {
     _exit(c.answered > 250 ? 0 : 3);
   }
   rows r;
-  memset(&r, 0, sizeof r);
-  const hs_rt_sink sink = {&r, keep_row, keep_timing, NULL};
-  assert_int_equal(hs_rt_run(rt, NULL, &sink, quiet_warn, NULL, &err), HS_OK);
   hs_rt_stats st;
-  hs_rt_get_stats(rt, &st);
-  hs_rt_free(&rt);
+  run_keeping(&rt, &r, &st);
   int status = -1;
   assert_int_equal(waitpid(pid, &status, 0), pid);
   print_message("shm: %ld commands taken; client process exit %d\n", st.commands,
@@ -544,12 +546,8 @@ static void test_period_1e4(void **state) {
   hs_rt *rt = NULL;
   assert_int_equal(hs_rt_create(&p, &o, &rt, &err), HS_OK);
   rows r;
-  memset(&r, 0, sizeof r);
-  const hs_rt_sink sink = {&r, keep_row, keep_timing, NULL};
-  assert_int_equal(hs_rt_run(rt, NULL, &sink, quiet_warn, NULL, &err), HS_OK);
   hs_rt_stats st;
-  hs_rt_get_stats(rt, &st);
-  hs_rt_free(&rt);
+  run_keeping(&rt, &r, &st);
   print_message("0.1 ms internal: %ld periods, %ld overruns (not asserted)\n", st.periods,
                 st.overruns);
   assert_int_equal(st.periods, 2000);

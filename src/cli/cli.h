@@ -111,9 +111,13 @@ int hs_cli_load(const char *cmd, const hs_cli_scenario *sc, hs_experiment_params
 char *hs_cli_scenario_text(const hs_experiment_params *p);
 
 /* Output paths: the directory part of a file path ("." for a bare name, "/" for one in
- * the root), and 1 if s is a file name without '/' (not "." or ".."). */
+ * the root). */
 void hs_cli_dir_of(const char *path, char *dir, size_t n);
-int hs_cli_valid_name(const char *s);
+/* The options of run and rt that name their outputs: --summary FMT (json or csv, or NULL),
+ * --summary-file PATH (not empty) and --name NAME (NULL, or a file name without '/', not
+ * "." or ".."); 0, or -1 after the error message. */
+int hs_cli_check_summary_name(const char *cmd, const char *summary_fmt,
+                              const char *summary_path, const char *base_name);
 
 /* Study commands (cmd_sweep.c): the metrics table as text; an integer option value in
  * [lo, hi] (prints the error and returns -1 otherwise). */

@@ -370,18 +370,8 @@ static int rt_main(int argc, char **argv) {
     default: return HS_EXIT_USAGE;
     }
   }
-  if (summary_fmt && strcmp(summary_fmt, "json") != 0 && strcmp(summary_fmt, "csv") != 0) {
-    hs_cli_error("rt", "--summary %s: expected json or csv", summary_fmt);
+  if (hs_cli_check_summary_name("rt", summary_fmt, summary_path, base_name))
     return HS_EXIT_USAGE;
-  }
-  if (!*summary_path) {
-    hs_cli_error("rt", "--summary-file: empty name");
-    return HS_EXIT_USAGE;
-  }
-  if (base_name && !hs_cli_valid_name(base_name)) {
-    hs_cli_error("rt", "--name '%s': expected a file name without '/'", base_name);
-    return HS_EXIT_USAGE;
-  }
   if (out && (!*out || strcmp(out, "-") == 0)) {
     hs_cli_error("rt", "-o '%s': expected a directory or a file name ending in .csv (the "
                  "record is streamed to a file while the run goes)", out);

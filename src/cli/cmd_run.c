@@ -229,18 +229,8 @@ static int run_main(int argc, char **argv) {
     hs_cli_error("run", "--output: empty name");
     return HS_EXIT_USAGE;
   }
-  if (summary_fmt && strcmp(summary_fmt, "json") != 0 && strcmp(summary_fmt, "csv") != 0) {
-    hs_cli_error("run", "--summary %s: expected json or csv", summary_fmt);
+  if (hs_cli_check_summary_name("run", summary_fmt, summary_path, base_name))
     return HS_EXIT_USAGE;
-  }
-  if (!*summary_path) {
-    hs_cli_error("run", "--summary-file: empty name");
-    return HS_EXIT_USAGE;
-  }
-  if (base_name && !hs_cli_valid_name(base_name)) {
-    hs_cli_error("run", "--name '%s': expected a file name without '/'", base_name);
-    return HS_EXIT_USAGE;
-  }
 
   hs_experiment_params p;
   char name[256];

@@ -175,6 +175,20 @@ void hs_cli_dir_of(const char *path, char *dir, size_t n) {
   else snprintf(dir, n, "%.*s", (int)(slash - path), path);
 }
 
-int hs_cli_valid_name(const char *s) {
-  return *s && !strchr(s, '/') && strcmp(s, ".") != 0 && strcmp(s, "..") != 0;
+int hs_cli_check_summary_name(const char *cmd, const char *summary_fmt,
+                              const char *summary_path, const char *base_name) {
+  if (summary_fmt && strcmp(summary_fmt, "json") != 0 && strcmp(summary_fmt, "csv") != 0) {
+    hs_cli_error(cmd, "--summary %s: expected json or csv", summary_fmt);
+    return -1;
+  }
+  if (!*summary_path) {
+    hs_cli_error(cmd, "--summary-file: empty name");
+    return -1;
+  }
+  if (base_name && (!*base_name || strchr(base_name, '/') || strcmp(base_name, ".") == 0 ||
+                    strcmp(base_name, "..") == 0)) {
+    hs_cli_error(cmd, "--name '%s': expected a file name without '/'", base_name);
+    return -1;
+  }
+  return 0;
 }
