@@ -14,7 +14,7 @@ import time
 import pandas as pd
 import pytest
 from pymodbus.client import ModbusTcpClient
-from pymodbus.exceptions import ConnectionException
+from pymodbus.exceptions import ConnectionException, ModbusIOException
 
 HSCARA = os.environ["HSCARA_BIN"]
 PERIOD = 0.01
@@ -67,8 +67,9 @@ def test_modbus_p_loop_matches_twin():
                 rr = client.read_input_registers(0, 27, slave=1)
             except ConnectionException:  # the plant has reached its duration
                 break
-            if rr.isError():
+            if isinstance(rr, ModbusIOException):  # no answer: the plant has ended
                 break
+            assert not rr.isError(), rr
             regs = rr.registers
             k = (regs[24] << 16) | regs[25]
             if k != last and not (regs[26] & 8):  # 8: no measurements yet
@@ -79,7 +80,9 @@ def test_modbus_p_loop_matches_twin():
                     wr = client.write_registers(0, regs_of(u), slave=1)
                 except ConnectionException:
                     break
-                assert not wr.isError()
+                if isinstance(wr, ModbusIOException):  # no answer: the plant has ended
+                    break
+                assert not wr.isError(), wr
                 answered += 1
             time.sleep(0.0005)
         client.close()
