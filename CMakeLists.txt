@@ -262,11 +262,29 @@ endforeach()
 target_link_libraries(hscara_io PUBLIC hscara_core)
 set(HS_IO_LIB hscara_io)
 
+# --- real-time runner (hscara rt, src/rt): threads, sockets, shared memory and, when
+# found, libmodbus; in the tool, its tests and benchmarks, not in the installed library ---
+find_package(Threads REQUIRED)
+file(GLOB HS_RT_SRC CONFIGURE_DEPENDS src/rt/*.c)
+add_library(hscara_rt STATIC ${HS_RT_SRC})
+target_compile_options(hscara_rt PRIVATE ${HS_WARN})
+target_include_directories(hscara_rt PUBLIC ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(hscara_rt PUBLIC ${HS_IO_LIB} hscara_core Threads::Threads)
+pkg_check_modules(MODBUS IMPORTED_TARGET libmodbus)
+if(MODBUS_FOUND)
+  message(STATUS "hscara: hscara rt --modbus with libmodbus ${MODBUS_VERSION}")
+  target_compile_definitions(hscara_rt PRIVATE HS_HAVE_MODBUS=1)
+  target_link_libraries(hscara_rt PRIVATE PkgConfig::MODBUS)
+else()
+  message(STATUS "hscara: libmodbus not found: hscara rt --modbus is unavailable and its "
+                 "test skips (install libmodbus-dev)")
+endif()
+
 # --- command-line tool ---
 file(GLOB HS_CLI_SRC CONFIGURE_DEPENDS src/cli/*.c)
 add_executable(hscara ${HS_CLI_SRC})
 target_compile_options(hscara PRIVATE ${HS_WARN})
-target_link_libraries(hscara PRIVATE ${HS_IO_LIB} hscara_core)
+target_link_libraries(hscara PRIVATE hscara_rt ${HS_IO_LIB} hscara_core)
 
 # --- benchmarks (programs that print figures; not tests) ---
 if(HSCARA_BUILD_BENCH)
@@ -275,7 +293,7 @@ if(HSCARA_BUILD_BENCH)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE ${HS_WARN})
-    target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core)
+    target_link_libraries(${name} PRIVATE hscara_rt ${HS_IO_LIB} hscara_core)
   endforeach()
 endif()
 
@@ -291,6 +309,9 @@ if(HSCARA_BUILD_TESTS)
     target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests
                                ${PROJECT_SOURCE_DIR}/src)
     target_link_libraries(${name} PRIVATE ${HS_IO_LIB} hscara_core PkgConfig::CMOCKA)
+    if(name MATCHES "^test_rt")
+      target_link_libraries(${name} PRIVATE hscara_rt)
+    endif()
     if(name MATCHES "^test_(io|output|cli)$") # they read MAT files back with matio itself
       target_link_libraries(${name} PRIVATE PkgConfig::MATIO)
     endif()
@@ -577,6 +598,31 @@ if(HSCARA_BUILD_TESTS)
   endif()
 endif()
 # ==== outputs (end) ====
+# tests/python/test_rt_modbus.py: hscara rt --modbus against pymodbus, a real Modbus TCP
+# client (Debian's python3-pymodbus, installed by scripts/setup.sh), on the loopback.
+if(HSCARA_BUILD_TESTS)
+  set(hs_mb_missing "")
+  if(NOT MODBUS_FOUND)
+    set(hs_mb_missing "libmodbus (libmodbus-dev)")
+  elseif(NOT HS_PROV_PYTHON)
+    set(hs_mb_missing "python3")
+  else()
+    execute_process(COMMAND ${HS_PROV_PYTHON} -c "import pytest, pandas, pymodbus.client"
+                    RESULT_VARIABLE hs_mb_rc OUTPUT_QUIET ERROR_QUIET)
+    if(NOT hs_mb_rc EQUAL 0)
+      set(hs_mb_missing "python3 with pytest, pandas and pymodbus (python3-pymodbus, "
+                        "python3-serial-asyncio)")
+    endif()
+  endif()
+  if(hs_mb_missing)
+    message(STATUS "hscara: test_rt_modbus skipped: no ${hs_mb_missing}")
+  else()
+    add_test(NAME test_rt_modbus COMMAND ${HS_PROV_PYTHON} -m pytest -q -p no:cacheprovider
+             ${PROJECT_SOURCE_DIR}/tests/python/test_rt_modbus.py)
+    set_tests_properties(test_rt_modbus PROPERTIES TIMEOUT 120 ENVIRONMENT
+      "HSCARA_BIN=$<TARGET_FILE:hscara>;PYTHONDONTWRITEBYTECODE=1")
+  endif()
+endif()
 
 # --- fuzz targets (libFuzzer, clang only; scripts/test.sh builds them in build-fuzz) ---
 # The libraries get coverage instrumentation; each target runs as one ctest test with a
