@@ -221,6 +221,11 @@ typedef struct hs_sim {
   long steps_retried;     /* of those, steps taken again from the last good state after a
                              substep left the physical range (substeps: auto only) */
   double hlambda_max;     /* largest running h*lambda estimate of the last run */
+  /* what a run leaves to the one continuing it (step_check 3), so that a run taken in
+   * pieces watches and subdivides as the run in one piece does */
+  int substeps_base;      /* substeps the start needed: the floor on a stop's release */
+  int n_hi, n_vhi;        /* checks running with h*lambda beyond the limit (far beyond) */
+  long hl_phase;          /* steps since the checked start, modulo the watch's period */
   hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
   hs_rk4 rkc;             /* RK4 scratch for y = (x, xc) of a continuous run */
 } hs_sim;

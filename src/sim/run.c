@@ -516,8 +516,12 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
       s->substeps = substeps_for(dt, worst.h_max);
     }
   }
-  const int ns_base = s->substeps;
-  int n_hi = 0, n_vhi = 0; /* consecutive steps with h lambda beyond the limit */
+  if (!cont_run || s->substeps_base < 1) s->substeps_base = s->substeps;
+  const int ns_base = s->substeps_base;
+  /* consecutive checks with h lambda beyond the limit, and the checks' phase: a
+   * continuation carries on those of the run before it */
+  int n_hi = cont_run ? s->n_hi : 0, n_vhi = cont_run ? s->n_vhi : 0;
+  const long hl_k0 = cont_run ? s->hl_phase : 0;
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
     double t = cfg->t0 + (double)k * dt;
@@ -532,7 +536,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     double hl = 0.0, hl_step = 0.0, ts = t;
     /* the h*lambda estimate every HS_HL_EVERY-th step (and every substep): a growing
      * mode stays dominant from one step to the next */
-    const int want_hl = watch && (ns > 1 || k % HS_HL_EVERY == 0);
+    const int want_hl = watch && (ns > 1 || (k + hl_k0) % HS_HL_EVERY == 0);
     for (int j = 0; j < ns; ++j) {
       ts = j == 0 ? t0 : t0 + (double)j * h;
       int nonfinite = 1; /* the full check, unless plant_step completes the step */
@@ -656,6 +660,9 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     }
     if (s->substeps > s->substeps_max) s->substeps_max = s->substeps;
   }
+  s->n_hi = n_hi;
+  s->n_vhi = n_vhi;
+  s->hl_phase = (hl_k0 + nsteps) % HS_HL_EVERY;
   /* the final state is always observed, also when the duration is not a whole number of
    * output intervals (the last interval is then shorter) */
   if (observer) {
