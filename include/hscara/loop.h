@@ -123,6 +123,13 @@ typedef struct hs_loop hs_loop; /* opaque */
  * (e.g. the motion controller with HS_LOOP_REFERENCES). */
 int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop **out,
                    hs_error *err);
+/* The same with options: HS_LOOP_FORCE_INPUT gives the plant an end-effector force input
+ * (hs_ee_load.input: hs_model.nu = 4, the force in u[2], u[3], N, fixed frame, held by
+ * hs_sim_run from u0), e.g. an FMU's f_ext_x, f_ext_y. A deboning cycle's cuts act on
+ * the plant whatever the inputs (the task's force, timed by the cycle). */
+enum { HS_LOOP_FORCE_INPUT = 1u };
+int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsigned options,
+                      hs_loop **out, hs_error *err);
 void hs_loop_free(hs_loop **L); /* NULL-safe; sets *L = NULL */
 
 const hs_model *hs_loop_model(const hs_loop *L);

@@ -163,6 +163,11 @@ static void cycle_load(const hs_traj *tr, const hs_traj_params *tp, hs_ee_load *
 
 int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop **out,
                    hs_error *err) {
+  return hs_loop_create_ex(p, inputs, 0u, out, err);
+}
+
+int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsigned options,
+                      hs_loop **out, hs_error *err) {
   *out = NULL;
   if (inputs != HS_LOOP_SCENARIO && inputs != HS_LOOP_REFERENCES && inputs != HS_LOOP_VALVES)
     return hs_error_set(err, HS_EINVAL, "loop: inputs = %d: must be none, references or "
@@ -235,20 +240,28 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
                                 names, err)))
       goto fail;
   }
+  hs_ee_load load;
+  memset(&load, 0, sizeof load);
   if (scenario) {
     if ((rc = hs_traj_init_table(&L->traj, &p->traj, &m->arm, &L->ref_table, err))) goto fail;
     hs_j1_pd pd1;
     hs_pid_j1_pd(&p->control.joint[0], &pd1);
     if ((rc = hs_traj_prepare(&L->traj, m, &pd1, err))) goto fail;
-    hs_ee_load load;
     cycle_load(&L->traj, &p->traj, &load);
-    if (load.count > 0) {
-      /* the model with the cuts' force: the same plant otherwise (the plan above does
-       * not depend on the load) */
-      hs_model_free(&L->m);
-      if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
-      m = L->m;
-    }
+  } else if (p->traj.kind == HS_TRAJ_CYCLE) {
+    /* the cuts' force is the task's, not the controller's: it acts on the plant whatever
+     * the inputs (their timing from the cycle's geometry alone) */
+    if ((rc = hs_traj_init(&L->traj, &p->traj, &m->arm, err))) goto fail;
+    cycle_load(&L->traj, &p->traj, &load);
+  }
+  load.input = (options & HS_LOOP_FORCE_INPUT) != 0;
+  if (load.count > 0 || load.input) {
+    /* the model with the cuts' force (and the force input): the same plant otherwise
+     * (the plan above does not depend on the load) */
+    hs_model_free(&L->m);
+    if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
+    m = L->m;
+    L->traj.arm = &m->arm; /* the trajectory's IK on the model that stays */
   }
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if ((rc = hs_controller_init(&L->ctl, &p->control, &m->arm, L->h, umax, err))) goto fail;
