@@ -163,6 +163,7 @@ static fmi2Component instantiate_from(const char *name, const char *sub, const c
   char uri[512];
   snprintf(uri, sizeof uri, "file://%s/%s/resources", g_dir, sub);
   fmi2Component c = F.instantiate(name, fmi2CoSimulation, guid, uri, &k_cb, fmi2False, fmi2False);
+  if (!c) fprintf(stderr, "fmi2Instantiate: %s\n", g_log);
   assert_non_null(c);
   return c;
 }
@@ -264,7 +265,8 @@ static int legal_initial(const char *c, const char *v, const char *ini) {
 }
 
 /* sub: the unpacked FMU's folder; nout, nin: the outputs and inputs it must declare */
-static void check_model_description(const char *sub, int nout, int nin, char *guid, size_t gn) {
+static void check_model_description(const char *sub, const char *id, int nout, int nin,
+                                    char *guid, size_t gn) {
   char path[256], cmd[512];
   snprintf(cmd, sizeof cmd, "xmllint --noout '%s/%s/modelDescription.xml'", g_dir, sub);
   assert_int_equal(run(cmd), 0);
@@ -278,7 +280,7 @@ static void check_model_description(const char *sub, int nout, int nin, char *gu
   const char *cs = strstr(s, "<CoSimulation");
   assert_non_null(cs);
   assert_true(attr(cs, strchr(cs, '>'), "modelIdentifier", buf, sizeof buf));
-  assert_string_equal(buf, "hscara_plant"); /* names binaries/linux64/hscara_plant.so */
+  assert_string_equal(buf, id); /* names binaries/linux64/ID.so */
   /* units defined */
   const char *ud = strstr(s, "<UnitDefinitions>"), *ud_end = strstr(s, "</UnitDefinitions>");
   assert_true(ud && ud_end);
@@ -361,9 +363,11 @@ static void check_model_description(const char *sub, int nout, int nin, char *gu
 
 static void model_description_rules(void **state) {
   (void)state;
-  check_model_description("unz", HS_FMU_NOUT, 2, g_guid, sizeof g_guid);
+  /* the plant: u1, u2 and the optional force f_ext_x, f_ext_y in */
+  check_model_description("unz", "hscara_plant", HS_FMU_NOUT, 4, g_guid, sizeof g_guid);
   /* the variant with the controllers inside: u1, u2 become outputs, four reference inputs */
-  check_model_description("unz2", HS_FMU_NOUT + 2, 4, g_guid2, sizeof g_guid2);
+  check_model_description("unz2", "hscara_controlled", HS_FMU_NOUT + 2, 6, g_guid2,
+                          sizeof g_guid2);
 }
 
 /* ------------------------------------------------------------ round trip */
@@ -550,7 +554,7 @@ static int setup_all(void **state) {
            "(cd unz2 && unzip -q ../controlled.fmu)", g_dir, g_bin, g_bin);
   if (run(cmd) != 0) return -1;
   char so[512];
-  snprintf(so, sizeof so, "%s/unz/binaries/linux64/hscara_plant.so", g_dir);
+  snprintf(so, sizeof so, "%s/unz/binaries/linux64/hscara_plant.so", g_dir); /* all variants' */
   g_so = dlopen(so, RTLD_NOW | RTLD_LOCAL);
   if (!g_so) {
     fprintf(stderr, "dlopen: %s\n", dlerror());

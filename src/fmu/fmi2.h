@@ -48,7 +48,9 @@ typedef struct {
   const fmi2ComponentEnvironment componentEnvironment;
 } fmi2CallbackFunctions;
 
-#if defined(__GNUC__)
+#if defined(_WIN32)
+#define HS_FMI2_EXPORT __declspec(dllexport) /* a DLL exports these and nothing else */
+#elif defined(__GNUC__)
 #define HS_FMI2_EXPORT __attribute__((visibility("default")))
 #else
 #define HS_FMI2_EXPORT

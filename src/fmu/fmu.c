@@ -4,12 +4,13 @@
  * any number of instances live side by side in one process. The scenario fixed at
  * export is read from resources/scenario.txt (one `key=value` line per registry key, as
  * `--set` takes them; the first line "# guid {...}" must match fmi2Instantiate's GUID;
- * "# inputs references" or "# inputs none" names the variant).
+ * "# inputs valves|references|none" names the variant). The same library serves the
+ * three variants (variables.h), packed under each variant's modelIdentifier.
  *
  * Life cycle (standard section 4.2.4): instantiated -> (set parameters) -> initialization
  * mode -> fmi2ExitInitializationMode builds the closed loop (loop.h) from the parameters
  * exactly as hscara run builds it, refuses a change of the state layout made at export,
- * and puts the plant at rest at initial.theta_rad -> step mode: fmi2DoStep(t, H)
+ * and puts the plant at rest at its initial angles -> step mode: fmi2DoStep(t, H)
  * integrates H / solver.dt_s steps of hscara's own run loop (hs_sim_run, RK4 or Heun as
  * solver.method) from t, the loop sampled every control.sample_period_s: the stability
  * check of the steps against the plant's modes is made at the first step and at the
@@ -18,9 +19,12 @@
  * state, last good value).
  *
  * Variants (the loop's inputs): valves (the plant alone, the valve commands in, held over
- * a step: the zero-order hold of a sampled-data controller); references (the joint
- * references in, hscara's instruments and controller inside, the valve commands out);
- * none (the scenario's whole loop and trajectory inside, as hscara run). */
+ * a step: the zero-order hold of a sampled-data controller; the scenario's controller
+ * keys play no part); references (the joint references in, hscara's instruments and
+ * controller inside, the valve commands out); none (the scenario's whole loop and
+ * trajectory inside, as hscara run). In each the optional inputs f_ext_x, f_ext_y (N)
+ * push on the end effector, held over a step, beside the scenario's own process force
+ * (a deboning cycle's cuts, timed by the absolute time). */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <stdarg.h>
@@ -42,6 +46,7 @@ typedef struct instance {
   int logging;
   hs_experiment_params p, p_export;
   hs_loop_inputs inputs;     /* the variant */
+  char *kinds;               /* hs_param_count(): the variant's parameters (variables.h) */
   hs_loop *L;                /* built from p at exit of initialization */
   hs_model *m_export;        /* the export-time model: the state layout that is fixed */
   hs_sim sim;
@@ -50,7 +55,8 @@ typedef struct instance {
   double *x;                 /* nx of the export model */
   double t0, t;              /* s */
   long steps;                /* integration steps since t0: t = t0 + steps dt */
-  double u[2];               /* V or A: the inputs (valves) or the loop's commands */
+  double u[4];               /* V or A: the valve commands, the inputs (valves) or the
+                                loop's; N: f_ext_x, f_ext_y */
   double ref[4];             /* rad, rad/s: theta1_ref, theta2_ref and their rates */
   int mode;
   void *snap_mem;            /* the loop's memory at fmi2GetFMUstate (scratch) */
@@ -58,14 +64,16 @@ typedef struct instance {
 
 typedef struct snapshot {
   unsigned magic, nx;
-  double t0, t, u[2];
+  double t0, t, u[4];
   long steps;
   int mode, checked;
   double ref[4];
+  int substeps, substeps_base, n_hi, n_vhi; /* the run loop's carry (sim.h) */
+  long hl_phase;
   size_t mem;                /* bytes of the loop's memory after x */
   double x[];                /* nx, then the loop's memory */
 } snapshot;
-#define SNAP_MAGIC 0x48534632u /* "HSF2" */
+#define SNAP_MAGIC 0x48534633u /* "HSF3" */
 
 static void logmsg(instance *c, fmi2Status st, const char *fmt, ...)
 #if defined(__GNUC__)
@@ -126,12 +134,16 @@ static int load_scenario(instance *c, const char *dir, const char *guid) {
   while (!rc && fgets(line, sizeof line, f)) {
     ++lineno;
     line[strcspn(line, "\r\n")] = '\0';
-    if (strcmp(line, "# inputs references") == 0) {
-      c->inputs = HS_LOOP_REFERENCES;
-      continue;
-    }
-    if (strcmp(line, "# inputs none") == 0) {
-      c->inputs = HS_LOOP_SCENARIO;
+    if (strncmp(line, "# inputs ", 9) == 0) {
+      const char *v = line + 9;
+      if (strcmp(v, "valves") == 0) c->inputs = HS_LOOP_VALVES;
+      else if (strcmp(v, "references") == 0) c->inputs = HS_LOOP_REFERENCES;
+      else if (strcmp(v, "none") == 0) c->inputs = HS_LOOP_SCENARIO;
+      else {
+        logmsg(c, fmi2Error, "%s:%d: inputs %s: expected valves, references or none", path,
+               lineno, v);
+        rc = -1;
+      }
       continue;
     }
     if (strncmp(line, "# guid ", 7) == 0) {
@@ -174,11 +186,13 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
   } else if (!fmuResourceLocation || uri_to_path(fmuResourceLocation, dir, sizeof dir)) {
     logmsg(c, fmi2Error, "no usable fmuResourceLocation");
   } else if (!load_scenario(c, dir, fmuGUID)) {
-    if (hs_model_create(&c->p.plant, &c->m_export, &err))
+    if (hs_model_create(&c->p.plant, &c->m_export, &err)) {
       logmsg(c, fmi2Error, "the exported scenario does not build: %s", err.msg);
-    else if (!(c->x = calloc((size_t)c->m_export->nx, sizeof(double))))
+    } else if (!(c->x = calloc((size_t)c->m_export->nx, sizeof(double))) ||
+               !(c->kinds = calloc((size_t)hs_param_count(), 1)) ||
+               hs_fmu_param_kinds(&c->p, c->inputs, c->kinds)) {
       logmsg(c, fmi2Error, "out of memory");
-    else {
+    } else {
       c->p_export = c->p;
       /* the references' declared start values (modelDescription.xml): the start angles */
       c->ref[0] = c->p.initial_theta[0];
@@ -189,6 +203,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     }
   }
   hs_model_free(&c->m_export);
+  free(c->x);
+  free(c->kinds);
   free(c);
   return NULL;
 }
@@ -207,6 +223,7 @@ void fmi2FreeInstance(fmi2Component comp) {
   release_model(c);
   hs_model_free(&c->m_export);
   free(c->x);
+  free(c->kinds);
   free(c);
 }
 
@@ -241,14 +258,19 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
   return fmi2OK;
 }
 
-/* The state layout of m equals the export model's (same states at the same offsets). */
-static int same_layout(const hs_model *a, const hs_model *b) {
-  if (a->nx != b->nx || a->off_q != b->off_q || a->off_col_phi != b->off_col_phi) return 0;
-  for (int i = 0; i < 2; ++i)
-    if (a->off_pa[i] != b->off_pa[i] || a->off_valve[i] != b->off_valve[i]) return 0;
-  for (int i = 0; i < a->nx; ++i)
-    if (strcmp(a->states[i].name, b->states[i].name) != 0) return 0;
-  return 1;
+/* The states that appear or go between the export model a and b, into msg. */
+static void state_change(const hs_model *a, const hs_model *b, char *msg, size_t n) {
+  size_t len = (size_t)snprintf(msg, n, "%d states at export, %d now", a->nx, b->nx);
+  int shown = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    const hs_model *from = pass ? b : a, *to = pass ? a : b;
+    for (int i = 0; i < from->nx && shown < 4 && len < n; ++i) {
+      if (i < to->nx && strcmp(from->states[i].name, to->states[i].name) == 0) continue;
+      len += (size_t)snprintf(msg + len, n - len, "%s%c%s", shown ? ", " : ": ",
+                              pass ? '+' : '-', from->states[i].name);
+      ++shown;
+    }
+  }
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
@@ -256,18 +278,22 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
   if (c->mode != M_INIT) return fail(c, "fmi2ExitInitializationMode: %s", "not in initialization mode");
   release_model(c);
   hs_error err = {0};
-  /* the start from initial.theta_rad, as the FMU's parameters give it */
-  c->p.initial_from_traj = 0;
-  if (hs_loop_create(&c->p, c->inputs, &c->L, &err)) {
+  hs_experiment_params q;
+  hs_fmu_loop_params(&c->p, c->inputs, &q);
+  if (hs_loop_create_ex(&q, c->inputs, HS_LOOP_FORCE_INPUT, &c->L, &err)) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     c->mode = M_ERROR;
     return fail(c, "parameters: %s", err.msg);
   }
   const hs_model *m = hs_loop_model(c->L);
-  if (!same_layout(m, c->m_export)) {
+  if (!hs_fmu_same_states(m, c->m_export)) {
+    char what[512];
+    state_change(c->m_export, m, what, sizeof what);
     c->mode = M_ERROR;
-    return fail(c, "parameters: %s", "the values set change the plant's states (a coil or "
-                                     "amplifier state appears or goes): fixed at export");
+    logmsg(c, fmi2Error, "parameters: the values set change the plant's states (%s); the "
+                         "states are fixed at export: export the FMU again with these values",
+           what);
+    return fmi2Error;
   }
   if (hs_loop_continuous(c->L)) {
     c->mode = M_ERROR;
@@ -290,6 +316,12 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     return fail(c, "%s", "out of memory");
   }
   hs_loop_initial_state(c->L, c->x);
+  if (c->inputs == HS_LOOP_SCENARIO) { /* the start the loop chose (the trajectory's) */
+    double th[2];
+    hs_loop_initial_angles(c->L, th);
+    c->p.initial_theta[0] = th[0];
+    c->p.initial_theta[1] = th[1];
+  }
   if (c->inputs == HS_LOOP_REFERENCES) hs_loop_set_references(c->L, c->ref);
   if (c->inputs != HS_LOOP_VALVES) c->u[0] = c->u[1] = 0.0;
   c->steps = 0;
@@ -308,7 +340,7 @@ fmi2Status fmi2Reset(fmi2Component comp) {
   instance *c = comp;
   release_model(c);
   c->p = c->p_export;
-  c->u[0] = c->u[1] = 0.0;
+  c->u[0] = c->u[1] = c->u[2] = c->u[3] = 0.0;
   c->ref[0] = c->p.initial_theta[0];
   c->ref[1] = c->p.initial_theta[1];
   c->ref[2] = c->ref[3] = 0.0;
@@ -322,10 +354,14 @@ fmi2Status fmi2Reset(fmi2Component comp) {
 
 static const hs_param_info *param_of(const instance *c, fmi2ValueReference vr, int kind) {
   if (vr < HS_FMU_VR_PARAM) return NULL;
-  const int i = (int)(vr - HS_FMU_VR_PARAM);
-  if (i >= hs_param_count()) return NULL;
-  const hs_param_info *info = hs_param_at(i);
-  return hs_fmu_param_kind(info, c->inputs != HS_LOOP_VALVES) == kind ? info : NULL;
+  const unsigned i = vr - HS_FMU_VR_PARAM;
+  if (i >= (unsigned)hs_param_count()) return NULL;
+  return c->kinds[i] == kind ? hs_param_at((int)i) : NULL;
+}
+
+/* initial.theta_rad[1], [2] are parameters unless the loop starts from its trajectory */
+static int has_initial(const instance *c) {
+  return !(c->inputs == HS_LOOP_SCENARIO && c->p_export.initial_from_traj);
 }
 
 /* A parameter's value through the registry's own parser: the range check and its
@@ -354,7 +390,8 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     if (r >= HS_FMU_VR_OUT && r < HS_FMU_VR_OUT + HS_FMU_NOUT) value[k] = out[r - HS_FMU_VR_OUT];
     else if (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1) value[k] = c->u[r - HS_FMU_VR_IN];
     else if (c->inputs == HS_LOOP_REFERENCES && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) value[k] = c->ref[r - HS_FMU_VR_REF];
-    else if (r == HS_FMU_VR_INIT || r == HS_FMU_VR_INIT + 1) value[k] = c->p.initial_theta[r - HS_FMU_VR_INIT];
+    else if (r == HS_FMU_VR_FEXT || r == HS_FMU_VR_FEXT + 1) value[k] = c->u[2 + r - HS_FMU_VR_FEXT];
+    else if ((r == HS_FMU_VR_INIT || r == HS_FMU_VR_INIT + 1) && has_initial(c)) value[k] = c->p.initial_theta[r - HS_FMU_VR_INIT];
     else if ((info = param_of(c, r, 'R')) != NULL) memcpy(&value[k], (const char *)&c->p + info->offset, sizeof(double));
     else {
       logmsg(c, fmi2Error, "fmi2GetReal: no Real variable has value reference %u", r);
@@ -387,7 +424,14 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
         return fmi2Error;
       }
       c->u[r - HS_FMU_VR_IN] = value[k];
-    } else if (r == HS_FMU_VR_INIT || r == HS_FMU_VR_INIT + 1) {
+    } else if (r == HS_FMU_VR_FEXT || r == HS_FMU_VR_FEXT + 1) {
+      if (!isfinite(value[k])) {
+        logmsg(c, fmi2Error, "%s = %g: a force must be finite",
+               hs_fmu_forces()[r - HS_FMU_VR_FEXT].name, value[k]);
+        return fmi2Error;
+      }
+      c->u[2 + r - HS_FMU_VR_FEXT] = value[k];
+    } else if ((r == HS_FMU_VR_INIT || r == HS_FMU_VR_INIT + 1) && has_initial(c)) {
       if (c->mode != M_INSTANTIATED && c->mode != M_INIT)
         return fail(c, "%s: a fixed parameter is set before fmi2ExitInitializationMode", "initial.theta_rad");
       if (!isfinite(value[k])) return fail(c, "initial.theta_rad: %s", "not finite");
@@ -515,7 +559,9 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
                          "multiple of solver.dt_s = %g s", h, dt);
     return fmi2Error;
   }
-  const long every = hs_loop_steps_per_sample(c->L);
+  /* the plant alone takes its commands once per step; a loop samples on its own grid,
+   * which the steps must keep */
+  const long every = c->inputs == HS_LOOP_VALVES ? (long)n : hs_loop_steps_per_sample(c->L);
   if ((long)n % every != 0) {
     logmsg(c, fmi2Error, "fmi2DoStep: communicationStepSize = %g s must be a whole multiple "
                          "of the controller's sample period %g s", h, (double)every * dt);
@@ -638,12 +684,16 @@ static void snap_fill(const instance *c, snapshot *s) {
   s->nx = (unsigned)c->m_export->nx;
   s->t0 = c->t0;
   s->t = c->t;
-  s->u[0] = c->u[0];
-  s->u[1] = c->u[1];
+  memcpy(s->u, c->u, sizeof s->u);
   s->steps = c->steps;
   s->mode = c->mode;
   s->checked = c->checked;
   memcpy(s->ref, c->ref, sizeof s->ref);
+  s->substeps = c->sim.substeps;
+  s->substeps_base = c->sim.substeps_base;
+  s->n_hi = c->sim.n_hi;
+  s->n_vhi = c->sim.n_vhi;
+  s->hl_phase = c->sim.hl_phase;
   s->mem = mem_len(c);
   memcpy(s->x, c->x, sizeof(double) * s->nx);
   if (s->mem) hs_loop_mem_save(c->L, (char *)(s->x + s->nx));
@@ -669,9 +719,15 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
     return fail(c, "fmi2SetFMUstate: %s", "a state of an instance with other parameters");
   c->t0 = s->t0;
   c->t = s->t;
-  c->u[0] = s->u[0];
-  c->u[1] = s->u[1];
+  memcpy(c->u, s->u, sizeof c->u);
   c->steps = s->steps;
+  if (c->have_sim) {
+    c->sim.substeps = s->substeps;
+    c->sim.substeps_base = s->substeps_base;
+    c->sim.n_hi = s->n_hi;
+    c->sim.n_vhi = s->n_vhi;
+    c->sim.hl_phase = s->hl_phase;
+  }
   c->checked = s->checked;
   memcpy(c->x, s->x, sizeof(double) * s->nx);
   memcpy(c->ref, s->ref, sizeof c->ref);

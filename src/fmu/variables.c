@@ -1,6 +1,9 @@
 /* The FMU's variables (variables.h). */
 #include "fmu/variables.h"
+#include "hscara/experiment.h"
 
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static const hs_fmu_signal k_outputs[HS_FMU_NOUT] = {
@@ -32,19 +35,115 @@ static const hs_fmu_signal k_refs[4] = {
 const hs_fmu_signal *hs_fmu_outputs(void) { return k_outputs; }
 const hs_fmu_signal *hs_fmu_references(void) { return k_refs; }
 
-int hs_fmu_param_kind(const hs_param_info *info, int controlled) {
-  if (strcmp(info->key, "solver.dt_s") == 0) return 'R';
-  const int group = strncmp(info->key, "plant.", 6) == 0 ||
-                    (controlled && (strncmp(info->key, "control.", 8) == 0 ||
-                                    strncmp(info->key, "sense.", 6) == 0));
-  if (!group) return 0;
-  if (strcmp(info->key, "plant.column.segments") == 0) return 0; /* the state count */
-  switch (info->type) {
-  case HS_PARAM_DOUBLE: return 'R';
-  case HS_PARAM_INT: return 'I';
-  case HS_PARAM_BOOL: return 'B';
-  default: return 0;
+static const hs_fmu_signal k_forces[2] = {
+    {"f_ext_x", "N", "force on the end effector from outside, x, fixed frame (added to the "
+                     "scenario's process force), held over a step"},
+    {"f_ext_y", "N", "force on the end effector from outside, y, fixed frame, held over a step"},
+};
+
+const hs_fmu_signal *hs_fmu_forces(void) { return k_forces; }
+
+const char *hs_fmu_model_identifier(hs_loop_inputs variant) {
+  switch (variant) {
+  case HS_LOOP_REFERENCES: return "hscara_controlled";
+  case HS_LOOP_SCENARIO: return "hscara_loop";
+  default: return "hscara_plant";
   }
+}
+
+static int has_prefix(const char *key, const char *prefix) {
+  return strncmp(key, prefix, strlen(prefix)) == 0;
+}
+
+/* The registry keys the variant's loop reads (the groups), before the type filter. */
+static int in_variant(const char *key, hs_loop_inputs variant) {
+  if (strcmp(key, "solver.dt_s") == 0 || has_prefix(key, "plant.")) return 1;
+  if (variant == HS_LOOP_VALVES) return 0;
+  if (has_prefix(key, "sense.")) return 1;
+  if (has_prefix(key, "control.")) {
+    /* the motion controller plans from the scenario's trajectory (loop.h): on
+     * references from outside it cannot run, so its keys are no parameters there */
+    static const char *const motion[] = {"control.ff.", "control.precomp.", "control.damping.",
+                                         "control.estimator.", NULL};
+    for (int k = 0; variant == HS_LOOP_REFERENCES && motion[k]; ++k)
+      if (has_prefix(key, motion[k])) return 0;
+    return 1;
+  }
+  return variant == HS_LOOP_SCENARIO && has_prefix(key, "traj.");
+}
+
+void hs_fmu_loop_params(const hs_experiment_params *p, hs_loop_inputs variant,
+                        hs_experiment_params *q) {
+  *q = *p;
+  if (variant != HS_LOOP_VALVES) return;
+  hs_experiment_params d;
+  hs_experiment_params_default(&d);
+  q->control = d.control;
+  q->control.sample_period = p->control.sample_period;
+}
+
+int hs_fmu_same_states(const hs_model *a, const hs_model *b) {
+  if (a->nx != b->nx) return 0;
+  for (int i = 0; i < a->nx; ++i)
+    if (strcmp(a->states[i].name, b->states[i].name) != 0 ||
+        strcmp(a->states[i].unit ? a->states[i].unit : "", b->states[i].unit ? b->states[i].unit : "") != 0)
+      return 0;
+  return 1;
+}
+
+/* 1 if some other valid value of the integer or boolean plant key info changes the
+ * plant's states: the neighbours of its value (a boolean: the other one). */
+static int changes_states(const hs_experiment_params *p, const hs_param_info *info,
+                          const hs_model *base) {
+  char now[64];
+  hs_param_format(p, info, now, sizeof now);
+  const char *tries[2] = {NULL, NULL};
+  char up[32], down[32];
+  if (info->type == HS_PARAM_BOOL) {
+    tries[0] = strcmp(now, "true") == 0 ? "false" : "true";
+  } else {
+    const long v = strtol(now, NULL, 10);
+    snprintf(up, sizeof up, "%ld", v + 1);
+    snprintf(down, sizeof down, "%ld", v - 1);
+    tries[0] = up;
+    tries[1] = down;
+  }
+  for (int k = 0; k < 2 && tries[k]; ++k) {
+    hs_experiment_params q = *p;
+    hs_error err = {0};
+    if (hs_param_parse(&q, info, tries[k], NULL, &err)) continue; /* out of range */
+    hs_model *m = NULL;
+    if (hs_model_create(&q.plant, &m, &err)) continue;           /* not a valid plant */
+    const int same = hs_fmu_same_states(m, base);
+    hs_model_free(&m);
+    if (!same) return 1;
+  }
+  return 0;
+}
+
+int hs_fmu_param_kinds(const hs_experiment_params *p, hs_loop_inputs variant, char *kinds) {
+  hs_model *base = NULL;
+  hs_error err = {0};
+  const int have_base = hs_model_create(&p->plant, &base, &err) == HS_OK;
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *info = hs_param_at(i);
+    char kind = 0;
+    if (in_variant(info->key, variant)) {
+      switch (info->type) {
+      case HS_PARAM_DOUBLE: kind = 'R'; break;
+      case HS_PARAM_INT: kind = 'I'; break;
+      case HS_PARAM_BOOL: kind = 'B'; break;
+      default: kind = 0;
+      }
+    }
+    /* an integer or boolean plant key that can add or remove states: fixed at export */
+    if (kind && kind != 'R' && has_prefix(info->key, "plant.") &&
+        (!have_base || changes_states(p, info, base)))
+      kind = 0;
+    kinds[i] = kind;
+  }
+  hs_model_free(&base);
+  return HS_OK;
 }
 
 void hs_fmu_compute_outputs(const hs_model *m, const double *x, double out[HS_FMU_NOUT]) {
