@@ -261,7 +261,7 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
     hs_model_free(&L->m);
     if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
     m = L->m;
-    L->traj.arm = &m->arm; /* the trajectory's IK on the model that stays */
+    L->traj.arm = &m->arm; /* the trajectory's kinematics were the freed model's */
   }
   double umax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if ((rc = hs_controller_init(&L->ctl, &p->control, &m->arm, L->h, umax, err))) goto fail;
