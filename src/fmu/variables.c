@@ -60,6 +60,7 @@ static int in_variant(const char *key, hs_loop_inputs variant) {
   if (strcmp(key, "solver.dt_s") == 0 || has_prefix(key, "plant.")) return 1;
   if (variant == HS_LOOP_VALVES) return 0;
   if (has_prefix(key, "sense.")) return 1;
+  if (has_prefix(key, "control.model.")) return 0; /* the controller's own model: fixed */
   if (has_prefix(key, "control.")) {
     /* the motion controller plans from the scenario's trajectory (loop.h): on
      * references from outside it cannot run, so its keys are no parameters there */
@@ -136,7 +137,13 @@ int hs_fmu_param_kinds(const hs_experiment_params *p, hs_loop_inputs variant, ch
       default: kind = 0;
       }
     }
-    /* an integer or boolean plant key that can add or remove states: fixed at export */
+    /* the keys that lay out the plant's states, whatever this scenario's values (the
+     * segments of a modal column, say, count only in the segment model), and any other
+     * integer or boolean plant key that changes this model's states: fixed at export */
+    static const char *const layout[] = {"plant.column.segments", "plant.column.modes",
+                                         "plant.power_unit.enabled", NULL};
+    for (int k = 0; kind && layout[k]; ++k)
+      if (strcmp(info->key, layout[k]) == 0) kind = 0;
     if (kind && kind != 'R' && has_prefix(info->key, "plant.") &&
         (!have_base || changes_states(p, info, base)))
       kind = 0;

@@ -57,10 +57,11 @@ const char *hs_fmu_model_identifier(hs_loop_inputs variant);
  * are the numeric keys that the variant's loop reads when it is built at
  * fmi2ExitInitializationMode: plant.* and solver.dt_s; with references also control.*
  * and sense.* (without the motion controller's, which cannot run on references from
- * outside); with none also traj.*. Not listed: enums, pairs, lists and strings, and
- * every integer or boolean plant key some other valid value of which changes the
- * plant's states (segments, modes, the power unit: probed on p's model), since the
- * state layout is fixed at export. p: the exported scenario. 0 ok, else HS_ENOMEM. */
+ * outside); with none also traj.*. Not listed: enums, pairs, lists and strings, the
+ * controller's own model (control.model.*), the keys that lay out the plant's states
+ * (plant.column.segments, plant.column.modes, plant.power_unit.enabled) and every other
+ * integer or boolean plant key some other valid value of which changes the plant's
+ * states (probed on p's model), since the state layout is fixed at export. p: the exported scenario. 0 ok, else HS_ENOMEM. */
 int hs_fmu_param_kinds(const hs_experiment_params *p, hs_loop_inputs variant, char *kinds);
 
 /* The parameters the variant's loop is built from: p itself, but for valves (the plant
