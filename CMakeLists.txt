@@ -443,9 +443,13 @@ endforeach()
 # process that links hscara itself, never share a symbol.
 file(GLOB HS_FMU_SRC CONFIGURE_DEPENDS src/util/*.c src/plant/*.c src/sense/*.c src/loop/*.c
      src/control/*.c src/traj/*.c)
-add_library(hscara_plant MODULE ${HS_FMU_SRC} src/sim/rk4.c src/sim/run.c src/sim/modes.c src/sim/scenarios.c
-            src/io/param.c src/io/param_table.c src/study/keys.c src/fmu/variables.c
-            src/fmu/fmu.c)
+list(FILTER HS_FMU_SRC EXCLUDE REGEX "/bigbuf\\.c$") # mmap: the experiment's, not the FMU's
+list(APPEND HS_FMU_SRC ${PROJECT_SOURCE_DIR}/src/sim/rk4.c ${PROJECT_SOURCE_DIR}/src/sim/run.c
+     ${PROJECT_SOURCE_DIR}/src/sim/modes.c ${PROJECT_SOURCE_DIR}/src/sim/scenarios.c
+     ${PROJECT_SOURCE_DIR}/src/io/param.c ${PROJECT_SOURCE_DIR}/src/io/param_table.c
+     ${PROJECT_SOURCE_DIR}/src/study/keys.c ${PROJECT_SOURCE_DIR}/src/fmu/variables.c
+     ${PROJECT_SOURCE_DIR}/src/fmu/fmu.c)
+add_library(hscara_plant MODULE ${HS_FMU_SRC})
 set_target_properties(hscara_plant PROPERTIES PREFIX "" POSITION_INDEPENDENT_CODE ON
                       C_VISIBILITY_PRESET hidden)
 target_include_directories(hscara_plant PRIVATE ${PROJECT_SOURCE_DIR}/include
@@ -457,6 +461,25 @@ if(NOT HSCARA_SANITIZE) # clang leaves the sanitizer runtime to the executable
 endif()
 target_link_libraries(hscara_plant PRIVATE m)
 add_dependencies(hscara hscara_plant)
+# The source FMU's sources/ (cmake/fmu_sources.cmake): the same files, flat, beside hscara
+# as hscara_fmu_sources/, which hscara fmu packs with a buildDescription.xml.
+set(HS_FMU_SOURCES_DIR ${PROJECT_BINARY_DIR}/hscara_fmu_sources)
+set(HS_FMU_REL "")
+foreach(f IN LISTS HS_FMU_SRC)
+  file(RELATIVE_PATH r ${PROJECT_SOURCE_DIR} ${f})
+  list(APPEND HS_FMU_REL ${r})
+endforeach()
+string(REPLACE ";" "|" HS_FMU_REL_ARG "${HS_FMU_REL}")
+file(GLOB HS_FMU_HEADERS CONFIGURE_DEPENDS include/hscara/*.h src/*/*.h)
+add_custom_command(OUTPUT ${HS_FMU_SOURCES_DIR}/FILES.txt
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DBIN=${PROJECT_BINARY_DIR}
+          -DOUT=${HS_FMU_SOURCES_DIR} "-DFILES=${HS_FMU_REL_ARG}"
+          -P ${PROJECT_SOURCE_DIR}/cmake/fmu_sources.cmake
+  DEPENDS ${HS_FMU_SRC} ${HS_FMU_HEADERS} ${PROJECT_BINARY_DIR}/include/hscara/version.h
+          ${PROJECT_SOURCE_DIR}/cmake/fmu_sources.cmake
+  COMMENT "fmu: the source FMU's sources/" VERBATIM)
+add_custom_target(hscara_fmu_sources DEPENDS ${HS_FMU_SOURCES_DIR}/FILES.txt)
+add_dependencies(hscara hscara_fmu_sources)
 foreach(t IN ITEMS test_fmu test_fmu_variants)
   if(TARGET ${t})
     add_dependencies(${t} hscara_plant)
@@ -466,8 +489,13 @@ endforeach()
 if(TARGET fmu_bench) # loads an FMU's binary
   target_link_libraries(fmu_bench PRIVATE ${CMAKE_DL_LIBS})
 endif()
-if(TARGET test_fmu_variants) # the independent importer (tests/fmu_drive.h)
+if(TARGET test_fmu_variants) # the independent importer (tests/fmu_drive.h); one ctest a part
   target_sources(test_fmu_variants PRIVATE tests/fmu_drive.c)
+  foreach(part line-full deboning parameters sources)
+    add_test(NAME test_fmu_variants_${part} COMMAND test_fmu_variants ${part})
+    set_tests_properties(test_fmu_variants_${part} PROPERTIES TIMEOUT 300 ENVIRONMENT
+      "HSCARA_BIN=$<TARGET_FILE_DIR:test_fmu_variants>;HSCARA_HAVE_LIBZIP=${HS_HAVE_LIBZIP}")
+  endforeach()
 endif()
 # ==== end of report, plot, fmu block ================================================
 

@@ -218,13 +218,16 @@ static void signal_scale(const hs_record *rec, double scale[HS_FMU_NOUT]) {
 static void archive_layout(void **state) {
   (void)state;
   char cmd[1024], path[256];
-  snprintf(cmd, sizeof cmd, "cd '%s' && unzip -Z1 plant.fmu | sort > list.txt", g_dir);
+  snprintf(cmd, sizeof cmd, "cd '%s' && unzip -Z1 plant.fmu | grep -v '^sources/.*\\.[ch]$' | "
+           "sort > list.txt", g_dir);
   assert_int_equal(run(cmd), 0);
   snprintf(path, sizeof path, "%s/list.txt", g_dir);
   char *s = hs_test_slurp(path);
   assert_non_null(s);
+  /* the sources' .c and .h files aside (test_fmu_variants builds them) */
   assert_string_equal(s, "binaries/linux64/hscara_plant.so\ndocumentation/index.html\n"
-                         "modelDescription.xml\nresources/scenario.txt\n");
+                         "modelDescription.xml\nresources/scenario.txt\n"
+                         "sources/buildDescription.xml\n");
   free(s);
 }
 

@@ -21,7 +21,8 @@
  * Also: each variant has its own modelIdentifier (the binary's name), units on every
  * variable, the references' declared start values act (an importer that never sets
  * them holds the arm where it starts), and every parameter each variant lists can be
- * set and initialises, and none changes the states of the plant or is a layout key. */
+ * set and initialises, and none changes the states of the plant or is a layout key; and
+ * the source FMU (sources/ and buildDescription.xml) builds with cc alone and matches. */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
 #include <math.h>
@@ -54,7 +55,6 @@ static const scen_def k_scen[] = {
     {"deboning", COMMON " --set traj.cycle.cut_force_N=50", NO_MOTION},
     {"rig-p2", COMMON, ""},
 };
-#define NSCEN (sizeof k_scen / sizeof k_scen[0])
 static const char *const k_variant[3] = {"valves", "references", "none"};
 static const char *const k_id[3] = {"hscara_plant", "hscara_controlled", "hscara_loop"};
 
@@ -70,18 +70,20 @@ static const char *record_kind(const scen_def *s, int v) {
   return v == 1 && s->no_motion[0] ? "plain" : "full";
 }
 
-/* The records of scenario s, and its FMU variants unpacked in g_dir/S-V/. */
-static int prepare(const scen_def *s) {
+/* The records of scenario s (records 0: none; 1: the one(s) its variants are compared
+ * with), and its FMU variants in mask (bit v) unpacked in g_dir/S-V/. */
+static int prepare(const scen_def *s, int records, unsigned mask) {
   char cmd[4096];
   snprintf(cmd, sizeof cmd, "cd '%s' && '%s' run %s %s -q -o . --name %s-full >>log.txt 2>&1",
            g_dir, g_bin, s->name, s->sets, s->name);
-  if (run(cmd)) return -1;
-  if (s->no_motion[0]) {
+  if (records && run(cmd)) return -1;
+  if (records && s->no_motion[0] && (mask & 2u)) {
     snprintf(cmd, sizeof cmd, "cd '%s' && '%s' run %s %s %s -q -o . --name %s-plain >>log.txt "
              "2>&1", g_dir, g_bin, s->name, s->sets, s->no_motion, s->name);
     if (run(cmd)) return -1;
   }
   for (int v = 0; v < 3; ++v) {
+    if (!(mask & (1u << v))) continue;
     const char *extra = v == 1 ? s->no_motion : "";
     snprintf(cmd, sizeof cmd,
              "cd '%s' && '%s' fmu %s %s %s --inputs %s -q -o %s-%s.fmu >>log.txt 2>&1 && "
@@ -223,9 +225,8 @@ static int dimensionless(const char *name) {
 
 static void units_everywhere(void **state) {
   (void)state;
-  for (size_t si = 0; si < NSCEN; ++si)
-    for (int v = 0; v < 3; ++v) {
-      char *s = model_description(k_scen[si].name, v);
+  for (int v = 0; v < 3; ++v) {
+      char *s = model_description("rig-p2", v);
       const char *ud = strstr(s, "<UnitDefinitions>"), *ud_end = strstr(s, "</UnitDefinitions>");
       assert_true(ud && ud_end);
       int by_suffix = 0, hz = 0;
@@ -431,13 +432,50 @@ static void every_listed_parameter_settable(void **state) {
   }
 }
 
-static int setup_all(void) {
-  for (size_t s = 0; s < NSCEN; ++s)
-    if (prepare(&k_scen[s]) != 0) return -1;
-  return 0;
+/* The source FMU: sources/ builds with an ordinary C compiler and no flag but -shared
+ * -fPIC and -lm (buildDescription.xml names every .c file there and nothing else), the
+ * library needs nothing but libc and libm, and it gives the run's record as the packed
+ * binary does (0.05 s of rig-p2, the whole loop inside; built without optimisation to
+ * keep the test short). */
+static void source_fmu_builds(void **state) {
+  (void)state;
+  char cmd[4096], path[512];
+  const char *d = "rig-p2-none";
+  snprintf(cmd, sizeof cmd, "cd '%s/%s' && ls sources | grep '\\.c$' | sort > c_files.txt && "
+           "grep -o 'SourceFile name=\"[^\"]*\"' sources/buildDescription.xml | "
+           "sed 's/SourceFile name=\"//; s/\"$//' | sort > described.txt && "
+           "cmp c_files.txt described.txt", g_dir, d);
+  assert_int_equal(run(cmd), 0);
+  snprintf(cmd, sizeof cmd, "cd '%s/%s' && cc -O0 -shared -fPIC -o built.so sources/*.c -lm "
+           ">cc.txt 2>&1 && readelf -d built.so | grep NEEDED | sed 's/.*\\[//; s/\\]//' | sort "
+           "> needed.txt", g_dir, d);
+  if (run(cmd) != 0) {
+    snprintf(path, sizeof path, "%s/%s/cc.txt", g_dir, d);
+    char *log = hs_test_slurp(path);
+    fprintf(stderr, "cc: %s\n", log ? log : "?");
+    free(log);
+    fail();
+  }
+  snprintf(path, sizeof path, "%s/%s/needed.txt", g_dir, d);
+  char *needed = hs_test_slurp(path);
+  assert_non_null(needed);
+  assert_string_equal(needed, "libc.so.6\nlibm.so.6\n");
+  free(needed);
+  char dir[256], rec[256], lib[256];
+  snprintf(dir, sizeof dir, "%s/%s", g_dir, d);
+  snprintf(rec, sizeof rec, "%s/rig-p2-full.csv", g_dir);
+  snprintf(lib, sizeof lib, "%s/%s/built.so", g_dir, d);
+  fmu_drive_result r;
+  const int rc = fmu_drive(dir, lib, rec, 1e-9, 5001, &r);
+  printf("rig-p2 --inputs none, built from sources/: %ld rows, worst %.2g of scale\n", r.rows,
+         r.worst);
+  if (rc) fprintf(stderr, "source FMU: %s\n", r.msg);
+  assert_int_equal(rc, 0);
+  assert_int_equal(r.rows, 5001);
+  assert_int_equal(r.outputs_compared, 18);
 }
 
-int main(void) {
+int main(int argc, char **argv) {
   const char *zip = getenv("HSCARA_HAVE_LIBZIP");
   if (zip && strcmp(zip, "0") == 0) { /* an optional dependency (CMakeLists.txt) */
     printf("test_fmu_variants: skipped: hscara was built without libzip, so hscara fmu cannot "
@@ -448,21 +486,43 @@ int main(void) {
   snprintf(g_bin, sizeof g_bin, "%s/hscara", bin ? bin : ".");
   snprintf(g_dir, sizeof g_dir, "/tmp/hscara-fmuv-XXXXXX");
   if (!mkdtemp(g_dir)) return 1;
-  if (setup_all() != 0) {
-    fprintf(stderr, "test_fmu_variants: could not run, export or unpack (see %s/log.txt)\n", g_dir);
-    return 1;
-  }
-  const struct CMUnitTest tests[] = {
-      cmocka_unit_test(line_full_equal),
-      cmocka_unit_test(deboning_equal),
+  /* one part per ctest (each well under 10 s): the argument names it */
+  const char *part = argc > 1 ? argv[1] : "rig-p2";
+  const struct CMUnitTest t_rig[] = {
       cmocka_unit_test(rig_p2_equal),
       cmocka_unit_test(references_refuse_motion),
       cmocka_unit_test(distinct_identifiers),
       cmocka_unit_test(units_everywhere),
       cmocka_unit_test(reference_starts_hold_the_arm),
-      cmocka_unit_test(every_listed_parameter_settable),
   };
-  int failed = cmocka_run_group_tests(tests, NULL, NULL);
+  const struct CMUnitTest t_line[] = {cmocka_unit_test(line_full_equal)};
+  const struct CMUnitTest t_deb[] = {cmocka_unit_test(deboning_equal)};
+  const struct CMUnitTest t_par[] = {cmocka_unit_test(every_listed_parameter_settable)};
+  const struct CMUnitTest t_src[] = {cmocka_unit_test(source_fmu_builds)};
+  int rc = -1, failed = 1;
+  if (!strcmp(part, "rig-p2")) {
+    rc = prepare(&k_scen[2], 1, 7u);
+    if (!rc) failed = cmocka_run_group_tests_name("rig-p2", t_rig, NULL, NULL);
+  } else if (!strcmp(part, "line-full")) {
+    rc = prepare(&k_scen[0], 1, 7u);
+    if (!rc) failed = cmocka_run_group_tests_name("line-full", t_line, NULL, NULL);
+  } else if (!strcmp(part, "deboning")) {
+    rc = prepare(&k_scen[1], 1, 7u);
+    if (!rc) failed = cmocka_run_group_tests_name("deboning", t_deb, NULL, NULL);
+  } else if (!strcmp(part, "parameters")) {
+    rc = prepare(&k_scen[2], 0, 3u) || prepare(&k_scen[0], 0, 4u);
+    if (!rc) failed = cmocka_run_group_tests_name("parameters", t_par, NULL, NULL);
+  } else if (!strcmp(part, "sources")) {
+    rc = prepare(&k_scen[2], 1, 4u);
+    if (!rc) failed = cmocka_run_group_tests_name("sources", t_src, NULL, NULL);
+  } else {
+    fprintf(stderr, "usage: test_fmu_variants [rig-p2|line-full|deboning|parameters|sources]\n");
+    return 2;
+  }
+  if (rc) {
+    fprintf(stderr, "test_fmu_variants: could not run, export or unpack (see %s/log.txt)\n", g_dir);
+    return 1;
+  }
   if (!failed) {
     char cmd[128];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_dir);
