@@ -480,6 +480,39 @@ add_custom_command(OUTPUT ${HS_FMU_SOURCES_DIR}/FILES.txt
   COMMENT "fmu: the source FMU's sources/" VERBATIM)
 add_custom_target(hscara_fmu_sources DEPENDS ${HS_FMU_SOURCES_DIR}/FILES.txt)
 add_dependencies(hscara hscara_fmu_sources)
+# The FMU's binaries/win64: those sources cross-compiled with Debian's mingw-w64
+# (gcc-mingw-w64-x86-64, installed by scripts/setup.sh) into hscara_plant.dll beside hscara,
+# which hscara fmu then packs; and the tests' importer built the same way, run under wine64.
+# Optional: without the cross-compiler the FMU has no win64 binary and its test skips.
+find_program(HS_MINGW_CC x86_64-w64-mingw32-gcc)
+find_program(HS_WINE64 wine64 PATHS /usr/lib/wine NO_DEFAULT_PATH)
+find_program(HS_WINE64 wine64)
+set(HS_HAVE_WIN64 0)
+if(HS_MINGW_CC)
+  set(HS_HAVE_WIN64 1)
+  set(HS_FMU_FLAT_C "")
+  foreach(r IN LISTS HS_FMU_REL) # the flat names of cmake/fmu_sources.cmake
+    string(REGEX REPLACE "^src/([^/]+)/([^/]+)$" "${HS_FMU_SOURCES_DIR}/\\1_\\2" flat ${r})
+    list(APPEND HS_FMU_FLAT_C ${flat})
+  endforeach()
+  # __USE_MINGW_ANSI_STDIO: mingw's printf, which knows %zu (msvcrt's does not)
+  add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/hscara_plant.dll
+    COMMAND ${HS_MINGW_CC} -std=c11 -O2 -shared -D__USE_MINGW_ANSI_STDIO=1 -static-libgcc
+            -o ${PROJECT_BINARY_DIR}/hscara_plant.dll ${HS_FMU_FLAT_C} -lm
+    DEPENDS ${HS_FMU_SOURCES_DIR}/FILES.txt
+    COMMENT "fmu: binaries/win64 (mingw-w64)" VERBATIM)
+  add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/fmu_drive.exe
+    COMMAND ${HS_MINGW_CC} -std=c11 -O2 -DFMU_DRIVE_MAIN -D__USE_MINGW_ANSI_STDIO=1
+            -o ${PROJECT_BINARY_DIR}/fmu_drive.exe ${PROJECT_SOURCE_DIR}/tests/fmu_drive.c
+    DEPENDS ${PROJECT_SOURCE_DIR}/tests/fmu_drive.c ${PROJECT_SOURCE_DIR}/tests/fmu_drive.h
+    COMMENT "fmu: the tests' importer for win64 (mingw-w64)" VERBATIM)
+  add_custom_target(hscara_plant_win64 ALL DEPENDS ${PROJECT_BINARY_DIR}/hscara_plant.dll
+                    ${PROJECT_BINARY_DIR}/fmu_drive.exe)
+  add_dependencies(hscara hscara_plant_win64)
+else()
+  message(STATUS "fmu: x86_64-w64-mingw32-gcc not found: no binaries/win64 in the FMU "
+                 "(scripts/setup.sh installs gcc-mingw-w64-x86-64)")
+endif()
 foreach(t IN ITEMS test_fmu test_fmu_variants)
   if(TARGET ${t})
     add_dependencies(${t} hscara_plant)
@@ -491,10 +524,10 @@ if(TARGET fmu_bench) # loads an FMU's binary
 endif()
 if(TARGET test_fmu_variants) # the independent importer (tests/fmu_drive.h); one ctest a part
   target_sources(test_fmu_variants PRIVATE tests/fmu_drive.c)
-  foreach(part line-full deboning parameters sources)
+  foreach(part line-full deboning parameters sources win64)
     add_test(NAME test_fmu_variants_${part} COMMAND test_fmu_variants ${part})
     set_tests_properties(test_fmu_variants_${part} PROPERTIES TIMEOUT 300 ENVIRONMENT
-      "HSCARA_BIN=$<TARGET_FILE_DIR:test_fmu_variants>;HSCARA_HAVE_LIBZIP=${HS_HAVE_LIBZIP}")
+      "HSCARA_BIN=$<TARGET_FILE_DIR:test_fmu_variants>;HSCARA_HAVE_LIBZIP=${HS_HAVE_LIBZIP};HSCARA_HAVE_WIN64=${HS_HAVE_WIN64};HSCARA_WINE64=${HS_WINE64}")
   endforeach()
 endif()
 # ==== end of report, plot, fmu block ================================================

@@ -11,6 +11,7 @@ pkgs=(build-essential cmake pkg-config
       python3 python3-numpy python3-scipy python3-pandas python3-pytest
       libsqlite3-dev sqlite3 libnlopt-dev libopenmpi-dev openmpi-bin
       libzip-dev                             # fmu: the FMU archive
+      gcc-mingw-w64-x86-64 wine64            # fmu: binaries/win64 and its test under wine
       chromium libxml2-utils unzip)          # report's browser test, plot/fmu tests
 # the report's plotting library comes from npm: Debian's nodejs and npm unless a Node.js
 # that brings its own npm is installed already

@@ -22,7 +22,8 @@
  * variable, the references' declared start values act (an importer that never sets
  * them holds the arm where it starts), and every parameter each variant lists can be
  * set and initialises, and none changes the states of the plant or is a layout key; and
- * the source FMU (sources/ and buildDescription.xml) builds with cc alone and matches. */
+ * the source FMU (sources/ and buildDescription.xml) builds with cc alone and matches; and
+ * the win64 DLL, under wine64 with the importer cross-compiled, matches too. */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
 #include <math.h>
@@ -475,6 +476,37 @@ static void source_fmu_builds(void **state) {
   assert_int_equal(r.outputs_compared, 18);
 }
 
+/* binaries/win64: the DLL cross-compiled with mingw-w64, loaded by the same importer
+ * built the same way (fmu_drive.exe, beside hscara), run under wine64, gives the run's
+ * record within 1e-9 for the plant and the whole loop. Wine's prefix lives in the build
+ * folder (its first start, slow, is made once), every wine run bounded by timeout. */
+static const char *g_wine;
+static void win64_under_wine(void **state) {
+  (void)state;
+  static const int vs[2] = {0, 2};
+  for (int k = 0; k < 2; ++k) {
+    const int v = vs[k];
+    char cmd[8192], path[512];
+    snprintf(path, sizeof path, "%s/rig-p2-%s/binaries/win64/%s.dll", g_dir, k_variant[v], k_id[v]);
+    assert_int_equal(access(path, R_OK), 0);
+    snprintf(cmd, sizeof cmd,
+             "cd '%s' && WINEPREFIX='%s/wine-prefix' WINEDEBUG=-all "
+             "WINEDLLOVERRIDES='mscoree,mshtml=' timeout 240 '%s' '%s/fmu_drive.exe' "
+             "rig-p2-%s rig-p2-full.csv 1e-9 > wine-%s.txt 2>wine-%s.err",
+             g_dir, getenv("HSCARA_BIN"), g_wine, getenv("HSCARA_BIN"), k_variant[v],
+             k_variant[v], k_variant[v]);
+    const int rc = run(cmd);
+    snprintf(path, sizeof path, "%s/wine-%s.txt", g_dir, k_variant[v]);
+    char *out = hs_test_slurp(path);
+    printf("win64 under wine, rig-p2 --inputs %s: %s", k_variant[v], out ? out : "(no output)\n");
+    if (rc) fprintf(stderr, "wine64 fmu_drive.exe: exit %d (124: timed out)\n", rc);
+    assert_int_equal(rc, 0);
+    assert_non_null(out);
+    assert_non_null(strstr(out, "rows 25001 "));
+    free(out);
+  }
+}
+
 int main(int argc, char **argv) {
   const char *zip = getenv("HSCARA_HAVE_LIBZIP");
   if (zip && strcmp(zip, "0") == 0) { /* an optional dependency (CMakeLists.txt) */
@@ -515,8 +547,22 @@ int main(int argc, char **argv) {
   } else if (!strcmp(part, "sources")) {
     rc = prepare(&k_scen[2], 1, 4u);
     if (!rc) failed = cmocka_run_group_tests_name("sources", t_src, NULL, NULL);
+  } else if (!strcmp(part, "win64")) {
+    const char *have = getenv("HSCARA_HAVE_WIN64");
+    g_wine = getenv("HSCARA_WINE64");
+    if (!have || strcmp(have, "1") != 0 || !g_wine || access(g_wine, X_OK) != 0) {
+      printf("test_fmu_variants win64: skipped: %s (scripts/setup.sh installs "
+             "gcc-mingw-w64-x86-64 and wine64)\n",
+             have && !strcmp(have, "1") ? "wine64 not found" : "built without mingw-w64");
+      rmdir(g_dir);
+      return 0;
+    }
+    const struct CMUnitTest t_win[] = {cmocka_unit_test(win64_under_wine)};
+    rc = prepare(&k_scen[2], 1, 5u);
+    if (!rc) failed = cmocka_run_group_tests_name("win64", t_win, NULL, NULL);
   } else {
-    fprintf(stderr, "usage: test_fmu_variants [rig-p2|line-full|deboning|parameters|sources]\n");
+    fprintf(stderr, "usage: test_fmu_variants [rig-p2|line-full|deboning|parameters|sources|"
+                    "win64]\n");
     return 2;
   }
   if (rc) {

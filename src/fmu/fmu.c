@@ -95,7 +95,7 @@ static fmi2Status fail(instance *c, const char *fmt, const char *detail) {
   return fmi2Error;
 }
 
-/* file:///a/b%20c -> /a/b c */
+/* file:///a/b%20c -> /a/b c (on Windows file:///C:/a/b -> C:/a/b) */
 static int uri_to_path(const char *uri, char *out, size_t n) {
   const char *s = uri;
   if (strncmp(s, "file://", 7) == 0) {
@@ -116,6 +116,10 @@ static int uri_to_path(const char *uri, char *out, size_t n) {
   }
   out[j] = '\0';
   while (j > 1 && out[j - 1] == '/') out[--j] = '\0';
+#if defined(_WIN32)
+  /* file:///C:/a/b -> C:/a/b */
+  if (out[0] == '/' && out[1] && out[2] == ':') memmove(out, out + 1, j);
+#endif
   return *s ? -1 : 0;
 }
 

@@ -183,8 +183,8 @@ int hs_state_check(const hs_model *m, const double *x) {
  * GCC only: clang (14) under LTO drops the clones of a target_clones function but keeps
  * its resolver's references to them, and the link fails; clang builds take the default
  * loop (same results, without the AVX2 speed-up of these loops). */
-#if defined(__x86_64__) && defined(__has_attribute) && !defined(__clang__)
-#if __has_attribute(target_clones)
+#if defined(__x86_64__) && defined(__has_attribute) && !defined(__clang__) && !defined(_WIN32)
+#if __has_attribute(target_clones) /* (an ELF ifunc: not in a Windows DLL) */
 #define HS_CLONE_AVX2 __attribute__((target_clones("avx2", "default")))
 #endif
 #endif
