@@ -219,12 +219,13 @@ static void archive_layout(void **state) {
   (void)state;
   char cmd[1024], path[256];
   snprintf(cmd, sizeof cmd, "cd '%s' && unzip -Z1 plant.fmu | grep -v '^sources/.*\\.[ch]$' | "
-           "sort > list.txt", g_dir);
+           "grep -v '^binaries/win64/' | sort > list.txt", g_dir);
   assert_int_equal(run(cmd), 0);
   snprintf(path, sizeof path, "%s/list.txt", g_dir);
   char *s = hs_test_slurp(path);
   assert_non_null(s);
-  /* the sources' .c and .h files aside (test_fmu_variants builds them) */
+  /* the sources' .c and .h files and the win64 binary (when the build made one) aside:
+   * test_fmu_variants builds and runs them */
   assert_string_equal(s, "binaries/linux64/hscara_plant.so\ndocumentation/index.html\n"
                          "modelDescription.xml\nresources/scenario.txt\n"
                          "sources/buildDescription.xml\n");
@@ -350,6 +351,11 @@ static void check_model_description(const char *sub, const char *id, int nout, i
     int idx = atoi(u + 16);
     assert_true(idx >= 1 && idx <= nv);
     assert_string_equal(causal[idx - 1], "output");
+    /* dependencies declared (standard section 2.2.8: absent means "on everything"):
+     * held inputs reach the outputs only through the state, so none */
+    char deps[64];
+    assert_true(attr(u, strchr(u, '>'), "dependencies", deps, sizeof deps));
+    assert_string_equal(deps, "");
     ++listed;
   }
   assert_int_equal(listed, noutputs);
@@ -540,6 +546,10 @@ static void errors_have_messages(void **state) {
   assert_non_null(strstr(g_log, "fmi2ExitInitializationMode"));
   assert_int_equal(F.do_step(c, 0.0, 1.5e-5, fmi2True), fmi2Error); /* not a multiple of dt */
   assert_non_null(strstr(g_log, "solver.dt_s"));
+  const double nan = strtod("nan", NULL);
+  assert_int_equal(F.do_step(c, nan, 1e-4, fmi2True), fmi2Error); /* not a time */
+  assert_non_null(strstr(g_log, "finite"));
+  assert_int_equal(F.do_step(c, 0.0, nan, fmi2True), fmi2Error);
   assert_int_equal(F.do_step(c, 0.0, 1e-4, fmi2True), fmi2OK);
   F.free_instance(c);
   char uri[512];
