@@ -102,7 +102,7 @@ static int fmu_main(int argc, char **argv) {
 }
 
 const hs_cli_command hs_cmd_fmu = {
-    "fmu", "export the plant as an FMI 2.0 co-simulation FMU",
+    "fmu", "export a scenario as an FMI 2.0 co-simulation FMU",
     "usage: hscara fmu [SCENARIO|NAME] [--set KEY=VALUE ...] [-o FILE.fmu]\n"
     "                  [--inputs valves|references|none] [--library SO] [--sources DIR]\n"
     "                  [--win64 DLL] [--quiet]\n"
