@@ -249,6 +249,7 @@ static void write_resources(FILE *f, const hs_experiment_params *p, const char *
              "them\n# inputs %s\n", guid, hs_loop_inputs_name(variant));
   for (int i = 0; i < hs_param_count(); ++i) {
     const hs_param_info *info = hs_param_at(i);
+    if (hs_param_is_unset(p, info)) continue;
     char buf[2048];
     hs_param_format(p, info, buf, sizeof buf);
     fprintf(f, "%s=%s\n", info->key, buf);
@@ -491,6 +492,7 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
   FILE *mf = rc ? NULL : open_memstream(&text, &len);
   if (mf) {
     for (int i = 0; i < hs_param_count(); ++i) {
+      if (hs_param_is_unset(&p, hs_param_at(i))) continue;
       char buf[2048];
       hs_param_format(&p, hs_param_at(i), buf, sizeof buf);
       fprintf(mf, "%s=%s\n", hs_param_at(i)->key, buf);

@@ -129,7 +129,7 @@ int hs_fmu_param_kinds(const hs_experiment_params *p, hs_loop_inputs variant, ch
   for (int i = 0; i < hs_param_count(); ++i) {
     const hs_param_info *info = hs_param_at(i);
     char kind = 0;
-    if (in_variant(info->key, variant)) {
+    if (in_variant(info->key, variant) && !hs_param_is_belief(info)) {
       switch (info->type) {
       case HS_PARAM_DOUBLE: kind = 'R'; break;
       case HS_PARAM_INT: kind = 'I'; break;
