@@ -116,6 +116,17 @@ typedef struct source_list {
   int n;
 } source_list;
 
+/* <ELEM name="X.c"/> for every .c file of the sources, one a line */
+static void write_c_files(FILE *f, const char *elem, const source_list *src) {
+  for (int k = 0; k < src->n; ++k) {
+    const size_t len = strlen(src->name[k]);
+    if (len < 2 || strcmp(src->name[k] + len - 2, ".c") != 0) continue;
+    fprintf(f, "      <%s name=\"", elem);
+    hs_report_write_escaped(f, src->name[k]);
+    fputs("\"/>\n", f);
+  }
+}
+
 static void write_model_description(FILE *f, const hs_experiment_params *p, const char *name,
                                     const char *guid, const char *generator,
                                     const hs_model *m, hs_loop_inputs variant,
@@ -143,13 +154,7 @@ static void write_model_description(FILE *f, const hs_experiment_params *p, cons
              "canBeInstantiatedOnlyOncePerProcess=\"false\" canNotUseMemoryManagementFunctions=\"true\" "
              "canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" "
              "providesDirectionalDerivative=\"false\">\n    <SourceFiles>\n", id);
-  for (int k = 0; k < src->n; ++k) {
-    const size_t len = strlen(src->name[k]);
-    if (len < 2 || strcmp(src->name[k] + len - 2, ".c") != 0) continue;
-    fputs("      <File name=\"", f);
-    hs_report_write_escaped(f, src->name[k]);
-    fputs("\"/>\n", f);
-  }
+  write_c_files(f, "File", src);
   fputs("    </SourceFiles>\n  </CoSimulation>\n  <UnitDefinitions>\n", f);
   for (size_t k = 0; k < NUNITS; ++k) {
     const struct unit_def *u = &k_units[k];
@@ -263,13 +268,7 @@ static void write_build_description(FILE *f, const char *id, const source_list *
              "  <BuildConfiguration modelIdentifier=\"%s\" description=\"C11, any compiler: "
              "cc -shared -fPIC sources/*.c -lm (no include path, no definition)\">\n"
              "    <SourceFileSet language=\"C11\">\n", id);
-  for (int k = 0; k < src->n; ++k) {
-    const size_t len = strlen(src->name[k]);
-    if (len < 2 || strcmp(src->name[k] + len - 2, ".c") != 0) continue;
-    fputs("      <SourceFile name=\"", f);
-    hs_report_write_escaped(f, src->name[k]);
-    fputs("\"/>\n", f);
-  }
+  write_c_files(f, "SourceFile", src);
   fputs("    </SourceFileSet>\n    <Library name=\"m\"/>\n  </BuildConfiguration>\n"
         "</fmiBuildDescription>\n", f);
 }
