@@ -120,7 +120,7 @@ static int bench_one(const char *dir, double duration, double step, int runs) {
   hs_error err = {0};
   while (fgets(line, sizeof line, f)) {
     line[strcspn(line, "\r\n")] = '\0';
-    if (strncmp(line, "# inputs ", 9) == 0) snprintf(inputs, sizeof inputs, "%s", line + 9);
+    if (strncmp(line, "# inputs ", 9) == 0) snprintf(inputs, sizeof inputs, "%.31s", line + 9);
     if (!line[0] || line[0] == '#') continue;
     if (hs_param_set(&p, line, &err)) {
       fprintf(stderr, "fmu_bench: %s: %s\n", path, err.msg);
