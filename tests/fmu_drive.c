@@ -44,7 +44,7 @@ typedef struct api {
   Status (*do_step)(Comp, double, double, int);
 } api;
 
-static char g_last_log[1024];
+static char g_last_log[768]; /* fits in a result message with its context */
 
 static void logger(void *env, const char *name, Status st, const char *cat, const char *fmt, ...) {
   (void)env;
@@ -254,7 +254,7 @@ int fmu_drive(const char *fmu_dir, const char *lib, const char *record_path, dou
   snprintf(path, sizeof path, "%s/modelDescription.xml", fmu_dir);
   char *md = slurp(path);
   if (!md) {
-    snprintf(res->msg, sizeof res->msg, "%s: cannot read", path);
+    snprintf(res->msg, sizeof res->msg, "%.900s: cannot read", path);
     return 2;
   }
   const char *root = strstr(md, "<fmiModelDescription");
@@ -262,7 +262,7 @@ int fmu_drive(const char *fmu_dir, const char *lib, const char *record_path, dou
   if (!root || !cs || !attr(root, strchr(root, '>'), "guid", guid, sizeof guid) ||
       !attr(cs, strchr(cs, '>'), "modelIdentifier", id, sizeof id)) {
     free(md);
-    snprintf(res->msg, sizeof res->msg, "%s: no guid or CoSimulation modelIdentifier", path);
+    snprintf(res->msg, sizeof res->msg, "%.900s: no guid or CoSimulation modelIdentifier", path);
     return 2;
   }
   int nv = 0;
@@ -300,7 +300,7 @@ int fmu_drive(const char *fmu_dir, const char *lib, const char *record_path, dou
   Comp c = NULL;
   double *scale = calloc((size_t)rec.ncol, sizeof *scale);
   if (!h) {
-    snprintf(res->msg, sizeof res->msg, "%s: cannot load", libpath);
+    snprintf(res->msg, sizeof res->msg, "%.900s: cannot load", libpath);
     rc = 2;
   } else {
     rc = load_api(h, &F, res->msg, sizeof res->msg);
