@@ -300,6 +300,23 @@ if(HSCARA_BUILD_TESTS)
       TIMEOUT 300)
   endforeach()
 
+  # test_states_extra: the plant with one more state in each valve (HS_TEST_EXTRA_VALVE_STATE,
+  # valve.h), the core compiled again for it: every consumer of the state table must see the
+  # state from its declaration alone (tests/test_states.c). The parameter registry's files
+  # serve testutil.c, as in the FMU's module.
+  add_executable(test_states_extra tests/test_states.c tests/testutil.c ${HS_CORE_SRC}
+                 src/io/param.c src/io/param_table.c src/study/keys.c)
+  target_compile_definitions(test_states_extra PRIVATE HS_TEST_EXTRA_VALVE_STATE ${HS_CORE_DEFS})
+  target_compile_options(test_states_extra PRIVATE ${HS_WARN} -Wno-missing-prototypes)
+  target_include_directories(test_states_extra PRIVATE ${HS_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests
+                             ${PROJECT_SOURCE_DIR}/src ${HS_CORE_PRIVATE_INCLUDES})
+  set_target_properties(test_states_extra PROPERTIES INTERPROCEDURAL_OPTIMIZATION OFF)
+  target_link_libraries(test_states_extra PRIVATE ${HS_CORE_DEPS} PkgConfig::CMOCKA)
+  add_test(NAME test_states_extra COMMAND test_states_extra)
+  set_tests_properties(test_states_extra PROPERTIES
+    ENVIRONMENT "HSCARA_BIN=$<TARGET_FILE_DIR:test_states_extra>;HSCARA_SRC=${PROJECT_SOURCE_DIR}"
+    TIMEOUT 300)
+
   # The public headers as a consumer sees them: hscara.h alone, C11 -pedantic, and (when
   # a C++ compiler exists) C++17 -pedantic; a header that is not C++-clean fails the build.
   add_library(hs_headers_c OBJECT tests/headers/headers_c.c)
@@ -415,6 +432,9 @@ target_include_directories(hscara_report PRIVATE ${MATIO_INCLUDE_DIRS})
 target_compile_options(hscara_report PRIVATE ${HS_WARN})
 target_compile_definitions(hscara_report PRIVATE HS_HAVE_UPLOT=${HS_HAVE_UPLOT})
 target_link_libraries(hscara_report PUBLIC hscara_io hscara_core)
+# zlib: a compressed MAT variable is inflated to check its structure (src/report/mat_check.c)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
+target_link_libraries(hscara_report PRIVATE PkgConfig::ZLIB)
 target_link_libraries(hscara PRIVATE hscara_report)
 # The FMU archive is packed in memory with libzip (Debian libzip-dev; no zip program, no
 # shell). Optional: without it `hscara fmu` says why it cannot, and its tests skip.
@@ -634,22 +654,27 @@ option(HSCARA_FUZZ "Build and register the libFuzzer targets of tests/fuzz (clan
 set(HSCARA_FUZZ_RUNS_SCENARIO 100000 CACHE STRING "fuzz_scenario: executions per ctest run")
 set(HSCARA_FUZZ_RUNS_SET 100000 CACHE STRING "fuzz_set: executions per ctest run")
 set(HSCARA_FUZZ_RUNS_STUDY 40000 CACHE STRING "fuzz_study: executions per ctest run")
+set(HSCARA_FUZZ_RUNS_RECORD 100000 CACHE STRING "fuzz_record: executions per ctest run")
+set(HSCARA_FUZZ_RUNS_RESULTSDB 20000 CACHE STRING "fuzz_resultsdb: executions per ctest run")
 if(HSCARA_FUZZ)
   if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "HSCARA_FUZZ needs clang: configure with -DCMAKE_C_COMPILER=clang")
   endif()
   # coverage instrumentation of every object the targets link (the internal libraries
   # reuse the installed libraries' objects when LTO is off, as it is under the sanitizers)
-  foreach(t hscara_core_obj hscara_io_obj hscara_core hscara_io)
+  foreach(t hscara_core_obj hscara_io_obj hscara_core hscara_io hscara_report)
     target_compile_options(${t} PRIVATE -fsanitize=fuzzer-no-link)
   endforeach()
-  foreach(kind scenario set study)
+  foreach(kind scenario set study record resultsdb)
     string(TOUPPER ${kind} KIND)
     add_executable(fuzz_${kind} tests/fuzz/fuzz_${kind}.c)
     target_include_directories(fuzz_${kind} PRIVATE ${PROJECT_SOURCE_DIR}/src)
     target_compile_options(fuzz_${kind} PRIVATE ${HS_WARN} -fsanitize=fuzzer)
     target_link_options(fuzz_${kind} PRIVATE -fsanitize=fuzzer)
     target_link_libraries(fuzz_${kind} PRIVATE ${HS_IO_LIB} hscara_core)
+    if(kind STREQUAL "record") # the record reader is the report's (src/report/record.c)
+      target_link_libraries(fuzz_${kind} PRIVATE hscara_report)
+    endif()
     add_test(NAME fuzz_${kind}
              COMMAND bash ${PROJECT_SOURCE_DIR}/tests/fuzz/run.sh $<TARGET_FILE:fuzz_${kind}>
                      ${kind} $<TARGET_FILE:hscara> ${HSCARA_FUZZ_RUNS_${KIND}})

@@ -1,5 +1,5 @@
 /* hscara plant: the assembled model (2 servo valves, 2 vane actuators, the arm, the
- * column), its state layout, and the pure derivative f(t, x, u) -> xdot.
+ * column; or 1 valve and 1 actuator on a one-joint arm), its state layout, and the pure derivative f(t, x, u) -> xdot.
  *
  * Model vs data: an hs_model is built once from hs_plant_params, owns
  * every derived constant and the state table, and is never changed by a simulation.
@@ -14,9 +14,14 @@
  *   pa1, pb1, pa2, pb2  chamber pressures, ABSOLUTE      Pa
  *   valve 1 then valve 2: coil current (A, if a state), spool (-), spool rate (1/s, 2nd
  *   order only)
- * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven); with a
- * model created with an end-effector force input (hs_ee_load.input), u[4]: then also the
- * force on the end effector (N, fixed frame) in u[2], u[3].
+ *   p_supply (power unit only)                          Pa
+ * With one joint (plant.arm.joints = 1: the rig of paper 001, one actuator on its load)
+ * theta2, omega2, pa2, pb2 and valve 2's states are absent: joint 2 is held rigid at
+ * plant.arm.fixed_theta2_rad and what lies beyond it is part of link 1's load.
+ * Inputs u[2]: valve commands, V (voltage-driven coil) or A (current-driven); u[1] is
+ * not read with one joint. With a model created with an end-effector force input
+ * (hs_ee_load.input), u[4]: then also the force on the end effector (N, fixed frame) in
+ * u[2], u[3].
  *
  * Forward pass inside hs_plant_deriv (each stage fills the named fields of hs_plant_out):
  *   valve dynamics (coil, spool) -> land flows -> actuator stage (volumes, leakage,
@@ -49,11 +54,9 @@ typedef struct hs_plant_params {
   hs_power_unit_params power_unit; /* optional pump, relief, accumulator, line (supply.h) */
 } hs_plant_params;
 
-#define HS_STATE_NAME_LEN 24
-typedef struct hs_state_info {
-  char name[HS_STATE_NAME_LEN]; /* e.g. "pa1", "col_phi_17" */
-  const char *unit;             /* "rad", "rad/s", "Pa", "A", "-", "1/s" */
-} hs_state_info;
+/* The state table (hs_model.states) is made of the components' declarations
+ * (hs_state_info, common.h): hs_valve_declare_states, hs_actuator_declare_states,
+ * hs_column_declare_states, hs_power_unit_declare_states. */
 
 typedef struct hs_model {
   hs_plant_params params;   /* as given (SI) */
@@ -65,20 +68,29 @@ typedef struct hs_model {
   double p_supply;          /* Pa absolute */
   double p_tank;            /* Pa absolute */
   int compliant;            /* 1 unless the support is rigid (phi is a coordinate) */
-  int nq;                   /* 3 compliant, 2 rigid */
+  int njoints;              /* joints that move: 2, or 1 with joint 2 held rigid at
+                               arm.p.fixed_theta2 (hs_arm_params.joints): then joint 2,
+                               its actuator and its valve have no states (offsets -1) */
+  int nq;                   /* chain coordinates: phi if compliant, then njoints angles */
+  double j_locked;          /* kg m^2, with one joint on a rigid support (nq = 1): the
+                               chain's constant inertia about joint 1 (M11 at theta2 =
+                               arm.p.fixed_theta2); 0 otherwise */
   int nx;                   /* length of the state vector */
   int nu;                   /* inputs: 2 valve commands, or 4 with the end-effector force
                                (N, fixed frame) in u[2], u[3] (hs_ee_load.input) */
   int off_q, off_qd;        /* arm coordinates and rates */
   int off_col_phi, off_col_omega; /* column internal coordinates and rates; -1 if none */
   int n_col_interior;       /* column internal coordinates: N - 1 nodes or k modes, or 0 */
+  int off_theta[2], off_omega[2]; /* joint i's angle and speed (in the q, qd blocks) */
   int off_pa[2], off_pb[2];
   int off_valve[2];
   hs_power_unit power_unit; /* supply.h; its node pressure is state off_supply if enabled */
   int off_supply;           /* -1 with the ideal supply */
   hs_ee_load load;          /* process force on the end effector (hs_model_create_loaded;
                                none from hs_model_create) */
-  hs_state_info *states;    /* nx entries, allocated with the model */
+  hs_state_info *states;    /* nx entries, allocated with the model: every state's name,
+                               unit, range, scale, mode group and probe values, as its
+                               component declares it */
 } hs_model;
 
 /* Everything a derivative evaluation computes, by stage. Units SI, pressures absolute. */
@@ -141,8 +153,13 @@ void hs_model_rest_state(const hs_model *m, const double theta[2], double *x);
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out);
 
-/* Convenience views of a state vector. q3/qd3 always have 3 entries (phi = 0 if rigid). */
+/* Convenience views of a state vector. q3/qd3 always have 3 entries (phi = 0 if rigid;
+ * theta2 = arm.p.fixed_theta2 and its rate 0 with one joint). */
 void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd3[3]);
+/* Chamber A (b = 0) or B (b = 1) pressure of actuator i (Pa absolute) and valve i's spool
+ * position (-) in state x; NaN for a joint the plant does not have. */
+double hs_model_chamber_pressure(const hs_model *m, const double *x, int i, int b);
+double hs_model_spool(const hs_model *m, const double *x, int i);
 
 /* Mechanical energy (J): arm kinetic + column kinetic and elastic. */
 double hs_model_mechanical_energy(const hs_model *m, const double *x);

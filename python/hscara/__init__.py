@@ -535,13 +535,35 @@ def _study_handle(study):
     return h
 
 
-def _run_study(study, db, jobs, new, keep_records, optimize):
+def _run_study(study, db, jobs, new, keep_records, optimize, progress=None):
     o = _lib.HsSweepOptions()
     db_path = _path(db, "the database's path")  # kept alive while C holds o.db_path
     o.db_path = db_path
     o.jobs = _jobs(jobs)
     o.fresh = 1 if new else 0
     o.keep_records = 1 if keep_records else 0
+    raised = []
+    hook = None
+    if progress is not None:
+        if not callable(progress):
+            raise TypeError("hscara: progress must be a callable (it is called with a dict "
+                            "of the sweep's counts), not %r" % (progress,))
+
+        def _hook(ctx, st):
+            if raised:
+                return 1
+            s = st.contents
+            try:
+                stop = progress({"total": s.total, "stored_before": s.stored_before,
+                                 "ran": s.ran, "failed": s.failed, "planned": s.planned,
+                                 "wall_s": s.wall})
+            except BaseException as exc:  # re-raised once the sweep has stopped cleanly
+                raised.append(exc)
+                return 1
+            return 1 if stop else 0
+
+        hook = _lib.SweepProgressFn(_hook)  # kept alive while C holds it
+        o.on_progress = _ct.cast(hook, _ct.c_void_p)
     h = _study_handle(study)
     try:
         err = _lib.HsError()
@@ -555,16 +577,23 @@ def _run_study(study, db, jobs, new, keep_records, optimize):
                    err)
     finally:
         _lib.hs_study_close(_ct.byref(h))
+        del hook
+    if raised:
+        raise raised[0]
     return open_study(db)
 
 
-def sweep(study, db, jobs=0, new=False, keep_records=False):
+def sweep(study, db, jobs=0, new=False, keep_records=False, progress=None):
     """Runs every case of a study not yet stored in the database db (as `hscara sweep STUDY
     -o DB -j JOBS`): in jobs worker processes (0: one per core, at most 256), resumable, a
     failing case stored as failed. study is a study file's path or its YAML text (a string
     with a line break). new=True empties an existing database of another study first.
+    progress (optional): called as cases are stored with a dict of the counts ``total``,
+    ``stored_before``, ``ran``, ``failed``, ``planned`` (this call's cases) and ``wall_s``;
+    a true return stops the sweep (what is stored stays stored; rerun to resume), an
+    exception stops it and is raised here.
     Returns the database opened: a :class:`StudyResults`."""
-    return _run_study(study, db, jobs, new, keep_records, optimize=False)
+    return _run_study(study, db, jobs, new, keep_records, optimize=False, progress=progress)
 
 
 def optimize(study, db, jobs=0, new=False):
@@ -576,8 +605,50 @@ def optimize(study, db, jobs=0, new=False):
 
 def open_study(db):
     """Opens a study database written by `hscara sweep` or `hscara optimize` (or
-    :func:`sweep`): a :class:`StudyResults`. Only reads it."""
+    :func:`sweep`): a :class:`StudyResults`. Only reads it (read-only, as `hscara results`
+    does: a read-only directory or another user's file is fine)."""
     return StudyResults(db)
+
+
+def _connect_read_only(path):
+    """An sqlite3 connection that only reads the database at path, as hscara's own readers
+    open it (src/study/db.c, hs_db_open_read): mode=ro, so that a read-only file, mount or
+    another user's file can be read and nothing is written; where the directory is not
+    writable, so that SQLite cannot make its WAL index (PATH-shm) beside the file,
+    immutable=1 (nothing can be writing it then: a writer needs that directory too).
+    There, a non-empty write-ahead log holds cases not yet in the file, which immutable
+    would skip: HscaraError instead."""
+    import sqlite3
+    import urllib.parse
+
+    def connect(immutable):
+        uri = "file:%s?mode=ro%s" % (urllib.parse.quote(_os.path.abspath(path)),
+                                     "&immutable=1" if immutable else "")
+        con = sqlite3.connect(uri, uri=True)
+        try:
+            con.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        except sqlite3.OperationalError:
+            con.close()
+            raise
+        except sqlite3.DatabaseError as e:  # not an SQLite file at all
+            con.close()
+            raise HscaraError(-6, "%s: not an hscara study database (%s)" % (path, e)) from None
+        return con
+
+    try:
+        return connect(False)
+    except sqlite3.OperationalError as e:
+        if _os.access(_os.path.dirname(_os.path.abspath(path)), _os.W_OK):
+            raise HscaraError(-5, "%s: cannot read: %s" % (path, e)) from None
+    wal = path + "-wal"
+    if _os.path.isfile(wal) and _os.path.getsize(wal) > 0:
+        raise HscaraError(-5, "%s: cannot read: its write-ahead log %s holds cases not yet in "
+                          "the database file, and the directory is not writable; copy both "
+                          "files to a writable directory" % (path, wal))
+    try:
+        return connect(True)
+    except sqlite3.OperationalError as e:
+        raise HscaraError(-5, "%s: cannot read: %s" % (path, e)) from None
 
 
 class StudyResults:
@@ -598,7 +669,7 @@ class StudyResults:
         self.path = _os.fspath(db)
         if not _os.path.isfile(self.path):
             raise FileNotFoundError("%s: no such study database" % self.path)
-        con = sqlite3.connect(self.path)
+        con = _connect_read_only(self.path)
         try:
             try:
                 row = con.execute("SELECT name, kind, hscara_version, created_utc, study_text, "

@@ -169,6 +169,35 @@ metrics: [max_twist, peak_torque1, peak_torque2, rms_path_error, hydraulic_energ
 """
 
 
+def test_sweep_progress_callback(tmp_path):
+    seen = []
+    res = hscara.sweep(GRID_STUDY, tmp_path / "p.db", jobs=1, progress=seen.append)
+    assert len(res) == 4
+    assert seen and all(d["total"] == 4 and d["planned"] == 4 for d in seen)
+    ran = [d["ran"] for d in seen]
+    assert ran == sorted(ran) and ran[-1] == 4
+    # a true return stops the sweep: fewer cases stored, and a rerun resumes
+    calls = []
+
+    def stop_after_one(d):
+        calls.append(d)
+        return d["ran"] >= 1
+
+    part = hscara.sweep(GRID_STUDY, tmp_path / "q.db", jobs=1, progress=stop_after_one)
+    assert 1 <= len(part) < 4
+    done = hscara.sweep(GRID_STUDY, tmp_path / "q.db", jobs=1)
+    assert len(done) == 4
+    # an exception in the callback stops the sweep and is raised, not swallowed
+
+    def boom(d):
+        raise ValueError("from the callback")
+
+    with pytest.raises(ValueError, match="from the callback"):
+        hscara.sweep(GRID_STUDY, tmp_path / "r.db", jobs=1, progress=boom)
+    with pytest.raises(TypeError, match="callable"):
+        hscara.sweep(GRID_STUDY, tmp_path / "s.db", progress=3)
+
+
 def test_sweep_stores_the_full_factorial_and_the_direct_runs_metrics(tmp_path):
     db = tmp_path / "grid.db"
     res = hscara.sweep(GRID_STUDY, db, jobs=2)
@@ -218,6 +247,87 @@ def test_study_dataframe_and_units(tmp_path):
     with sqlite3.connect(db) as con:
         raw = [r[0] for r in con.execute('SELECT "max_twist" FROM cases ORDER BY id')]
     assert raw == list(df["max_twist"])
+
+
+def _drop_dac_caps():
+    """In the child before exec: CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH out of the
+    bounding set (prctl PR_CAPBSET_DROP = 24), or, where that is refused, nobody."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(24, 1, 0, 0, 0) != 0 or libc.prctl(24, 2, 0, 0, 0) != 0:
+        os.setgroups([])
+        os.setgid(65534)
+        os.setuid(65534)
+
+
+def _read_as_another_user(top, code, *args):
+    """Runs Python code (with this package) in top, as a user the permission bits bind:
+    this user, or, when the tests run as root, root without CAP_DAC_OVERRIDE and
+    CAP_DAC_READ_SEARCH (nobody where those cannot be dropped)."""
+    env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "python"), PYTHONDONTWRITEBYTECODE="1")
+    kw = {}
+    if os.geteuid() == 0:
+        # root without the capabilities that pass over permission bits (out of the
+        # bounding set before exec): bound by the bits as the owner, while the package
+        # and its build stay reachable wherever the clone is; else nobody
+        kw = {"preexec_fn": _drop_dac_caps}
+    return subprocess.run([sys.executable, "-c", code] + list(args), env=env, cwd=top,
+                          capture_output=True, text=True, timeout=60, **kw)
+
+
+def test_study_on_a_read_only_directory():
+    """A results database whose file and directory nobody may write reads from Python as
+    `hscara results` reads it (tests/test_resultsdb.c): opened read-only, immutable where
+    SQLite cannot make its WAL index beside the file, and nothing left beside it; a
+    write-ahead log there with cases not yet in the file is named, not skipped."""
+    import json
+    import shutil
+    import sqlite3
+    import tempfile
+
+    top = tempfile.mkdtemp(prefix="hscara-ro-")  # not under pytest's 0700 tree: nobody reads it
+    ro = os.path.join(top, "ro")
+    try:
+        os.chmod(top, 0o755)
+        os.mkdir(ro)
+        db = os.path.join(ro, "grid.db")
+        hscara.sweep(GRID_STUDY, db, jobs=1)
+        with sqlite3.connect(db) as con:  # the truth, read with write access beforehand
+            want = [r[0] for r in con.execute('SELECT "peak_torque1" FROM cases ORDER BY id')]
+        con.close()
+        assert len(want) == 4 and sorted(os.listdir(ro)) == ["grid.db"]
+        # a copy whose last case is still in its write-ahead log (a sweep's files copied
+        # while it ran)
+        live = os.path.join(top, "live.db")
+        shutil.copy(db, live)
+        con = sqlite3.connect(live)
+        con.execute("PRAGMA wal_autocheckpoint = 0")
+        con.execute("DELETE FROM cases WHERE id = 3")
+        con.commit()
+        os.mkdir(os.path.join(top, "ro2"))
+        for suffix in ("", "-wal"):
+            shutil.copy(live + suffix, os.path.join(top, "ro2", "live.db" + suffix))
+        con.close()
+        for d in (ro, os.path.join(top, "ro2")):
+            for f in os.listdir(d):
+                os.chmod(os.path.join(d, f), 0o444)
+            os.chmod(d, 0o555)
+        code = ("import hscara, json, sys\n"
+                "r = hscara.open_study(sys.argv[1])\n"
+                "print(json.dumps([len(r), r.name, list(r.column('peak_torque1'))]))")
+        out = _read_as_another_user(top, code, db)
+        assert out.returncode == 0, out.stderr
+        assert json.loads(out.stdout) == [4, "py-grid", want]
+        assert sorted(os.listdir(ro)) == ["grid.db"]  # no -wal, no -shm
+        out = _read_as_another_user(top, code, os.path.join(top, "ro2", "live.db"))
+        assert out.returncode != 0
+        assert "live.db-wal holds cases not yet in the database file" in out.stderr, out.stderr
+    finally:
+        for d in (ro, os.path.join(top, "ro2")):
+            if os.path.isdir(d):
+                os.chmod(d, 0o755)
+        shutil.rmtree(top)
 
 
 def test_study_errors(tmp_path):
@@ -421,10 +531,12 @@ def test_plant_pressure_units_say_absolute():
     s = hscara.Scenario("rig-p2")
     s["solver.duration_s"] = 0.01
     p, r = s.plant(), s.run()
-    for name in ("pa1", "pb1", "pa2", "pb2"):
+    for name in ("pa1", "pb1"):
         i = p.index(name)
         assert p.units[i] == "Pa (absolute)" and r.units[name] == "Pa", name
         assert p.x0[i] == pytest.approx(r.record[name][0] + 101325.0, rel=1e-12)
+    # the rig has one joint (plant.arm.joints = 1): no joint-2 chambers, 0 in the record
+    assert "pa2" not in p.names and r.record["pa2"][0] == 0.0
     states = p.states
     units = list(states["unit"]) if hasattr(states, "columns") else [u for _, u, _ in states]
     assert units[p.index("pa1")] == "Pa (absolute)"

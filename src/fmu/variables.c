@@ -141,7 +141,7 @@ int hs_fmu_param_kinds(const hs_experiment_params *p, hs_loop_inputs variant, ch
      * segments of a modal column, say, count only in the segment model), and any other
      * integer or boolean plant key that changes this model's states: fixed at export */
     static const char *const layout[] = {"plant.column.segments", "plant.column.modes",
-                                         "plant.power_unit.enabled", NULL};
+                                         "plant.power_unit.enabled", "plant.arm.joints", NULL};
     for (int k = 0; kind && layout[k]; ++k)
       if (strcmp(info->key, layout[k]) == 0) kind = 0;
     if (kind && kind != 'R' && has_prefix(info->key, "plant.") &&
@@ -158,9 +158,15 @@ void hs_fmu_compute_outputs(const hs_model *m, const double *x, double out[HS_FM
   hs_model_coords(m, x, q, qd);
   hs_arm_ee_fixed(&m->arm, q, qd, ee, NULL);
   for (int i = 0; i < 2; ++i) {
-    const double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
     out[HS_FMU_THETA1 + i] = q[1 + i];
     out[HS_FMU_OMEGA1 + i] = qd[1 + i];
+    if (i >= m->njoints) { /* joint 2 held rigid (plant.arm.joints = 1): no chambers, no
+                              valve; an output is a finite number, so 0 gauge, 0 N m, 0 */
+      out[HS_FMU_PA1 + 2 * i] = out[HS_FMU_PB1 + 2 * i] = 0.0;
+      out[HS_FMU_TORQUE1 + i] = out[HS_FMU_SPOOL1 + i] = 0.0;
+      continue;
+    }
+    const double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
     out[HS_FMU_PA1 + 2 * i] = pa - HS_P_ATM;
     out[HS_FMU_PB1 + 2 * i] = pb - HS_P_ATM;
     out[HS_FMU_TORQUE1 + i] = m->actuator[i].p.displacement * (pa - pb);

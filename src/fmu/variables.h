@@ -59,7 +59,8 @@ const char *hs_fmu_model_identifier(hs_loop_inputs variant);
  * and sense.* (without the motion controller's, which cannot run on references from
  * outside); with none also traj.*. Not listed: enums, pairs, lists and strings, the
  * controller's own model (control.model.*), the keys that lay out the plant's states
- * (plant.column.segments, plant.column.modes, plant.power_unit.enabled) and every other
+ * (plant.column.segments, plant.column.modes, plant.power_unit.enabled, plant.arm.joints)
+ * and every other
  * integer or boolean plant key some other valid value of which changes the plant's
  * states (probed on p's model), since the state layout is fixed at export. p: the exported scenario. 0 ok, else HS_ENOMEM. */
 int hs_fmu_param_kinds(const hs_experiment_params *p, hs_loop_inputs variant, char *kinds);
