@@ -179,6 +179,11 @@ static int belief_model(const hs_plant_params *bp, const hs_ee_load *load, hs_mo
 
 int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop **out,
                    hs_error *err) {
+  return hs_loop_create_ex(p, inputs, 0u, out, err);
+}
+
+int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsigned options,
+                      hs_loop **out, hs_error *err) {
   *out = NULL;
   if (inputs != HS_LOOP_SCENARIO && inputs != HS_LOOP_REFERENCES && inputs != HS_LOOP_VALVES)
     return hs_error_set(err, HS_EINVAL, "loop: inputs = %d: must be none, references or "
@@ -257,32 +262,40 @@ int hs_loop_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_loop
                                 names, err)))
       goto fail;
   }
+  hs_ee_load load, bload; /* the plant's cut force and the controller's idea of it */
+  memset(&load, 0, sizeof load);
+  memset(&bload, 0, sizeof bload);
   if (scenario) {
     if ((rc = hs_traj_init_table(&L->traj, &p->traj, &mb->arm, &L->ref_table, err))) goto fail;
     hs_j1_pd pd1;
     hs_pid_j1_pd(&p->control.joint[0], &pd1);
     if ((rc = hs_traj_prepare(&L->traj, mb, &pd1, err))) goto fail;
-    hs_ee_load load;
     cycle_load(&L->traj, &p->traj, &load);
     /* the cut the controller feeds forward: the scenario's unless control.model says */
     hs_traj_params tb = p->traj;
     if (!isnan(p->control.model.cut_force)) tb.cycle.cut_force = p->control.model.cut_force;
-    hs_ee_load bload;
     cycle_load(&L->traj, &tb, &bload);
-    if (load.count > 0) {
-      /* the model with the cuts' force: the same plant otherwise (the plan above does
-       * not depend on the load) */
-      hs_model_free(&L->m);
-      if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
-      if (!belief) L->mb = L->m;
-    }
-    if (belief && bload.count > 0) {
-      hs_model_free(&L->mb);
-      if ((rc = belief_model(&bp, &bload, &L->mb, err))) goto fail;
-    }
-    mb = L->mb;
-    L->traj.arm = &mb->arm; /* the trajectory's kinematics were a freed model's */
+  } else if (p->traj.kind == HS_TRAJ_CYCLE) {
+    /* the cuts' force is the task's, not the controller's: it acts on the plant whatever
+     * the inputs (their timing from the cycle's geometry alone) */
+    if ((rc = hs_traj_init(&L->traj, &p->traj, &mb->arm, err))) goto fail;
+    cycle_load(&L->traj, &p->traj, &load);
   }
+  load.input = (options & HS_LOOP_FORCE_INPUT) != 0;
+  if (load.count > 0 || load.input) {
+    /* the model with the cuts' force (and the force input): the same plant otherwise
+     * (the plan above does not depend on the load) */
+    if (!belief) L->mb = NULL; /* it was L->m: not freed twice if the new one fails */
+    hs_model_free(&L->m);
+    if ((rc = hs_model_create_loaded(&p->plant, &load, &L->m, err))) goto fail;
+    if (!belief) L->mb = L->m;
+  }
+  if (belief && bload.count > 0) {
+    hs_model_free(&L->mb);
+    if ((rc = belief_model(&bp, &bload, &L->mb, err))) goto fail;
+  }
+  mb = L->mb;
+  L->traj.arm = &mb->arm; /* the trajectory's kinematics were a freed model's */
   double umax[2] = {mb->valve[0].command_max, mb->valve[1].command_max};
   if ((rc = hs_controller_init(&L->ctl, &p->control, &mb->arm, L->h, umax, err))) goto fail;
   if ((rc = hs_sensors_init(&L->sens, &p->sense, L->h, err))) goto fail;
