@@ -510,7 +510,8 @@ static void test_cli_errors(void **state) {
   /* a plant that cannot be stepped (a step too long for a mode, found before the clock
    * starts): exit 1, no record */
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
-                              "solver.dt_s=1e-3 --set solver.output_interval_s=1e-3 "
+                              "plant.arm.joints=2 " /* joint 2's oil column: 0.63 ms */
+                              "--set solver.dt_s=1e-3 --set solver.output_interval_s=1e-3 "
                               "--duration 0.05 -o div", hs_test_bin()), 1);
   hs_test_expect_stderr(g_dir, "no record written");
   char d[300];
