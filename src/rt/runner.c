@@ -190,10 +190,11 @@ void hs_rt_measure(const hs_model *m, double t, const double *x, double y[HS_RT_
   y[2] = q[2];
   y[3] = qd[1];
   y[4] = qd[2];
-  y[5] = x[m->off_pa[0]];
-  y[6] = x[m->off_pb[0]];
-  y[7] = x[m->off_pa[1]];
-  y[8] = x[m->off_pb[1]];
+  /* a joint the plant holds rigid (plant.arm.joints = 1) has no chambers: atmospheric,
+   * the record's 0 gauge, so that a client always reads finite numbers */
+  for (int i = 0; i < 2; ++i)
+    for (int b = 0; b < 2; ++b)
+      y[5 + 2 * i + b] = i < m->njoints ? hs_model_chamber_pressure(m, x, i, b) : HS_P_ATM;
   y[9] = q[0];
   y[10] = ee[0];
   y[11] = ee[1];
