@@ -263,11 +263,38 @@ static void test_bad_joint_count(void **state) {
   assert_non_null(strstr(err.msg, "plant.arm.joints"));
 }
 
+/* A joint held rigid has no actuator: its stops do not constrain the reference (the rig
+ * was refused when actuator 2's stops excluded the held angle), and the loop starts joint
+ * 2 at the held angle whatever initial angle the scenario gives it. */
+static void test_held_joint_has_no_stops(void **state) {
+  (void)state;
+  hs_experiment_params e;
+  assert_int_equal(hs_experiment_preset("rig-p2", &e), HS_OK);
+  e.plant.actuator[1].angle_min = e.plant.arm.fixed_theta2 + 0.3; /* held angle outside */
+  e.initial_from_traj = 0;
+  e.initial_theta[0] = 0.1;
+  e.initial_theta[1] = -2.0; /* ignored: joint 2 is held at fixed_theta2 */
+  hs_loop *L = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_loop_create(&e, HS_LOOP_SCENARIO, &L, &err), HS_OK);
+  double th[2];
+  hs_loop_initial_angles(L, th);
+  assert_true(th[0] == 0.1);
+  assert_true(th[1] == e.plant.arm.fixed_theta2);
+  hs_loop_free(&L);
+  /* the two-joint arm still refuses a reference outside actuator 2's stops */
+  e.plant.arm.joints = 2;
+  e.initial_from_traj = 1;
+  assert_int_equal(hs_loop_create(&e, HS_LOOP_SCENARIO, &L, &err), HS_EUNREACHABLE);
+  assert_non_null(strstr(err.msg, "actuator2's stops"));
+  assert_null(L);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_locked_arm_rigid),     cmocka_unit_test(test_locked_arm_compliant),
       cmocka_unit_test(test_merritt_frequency),    cmocka_unit_test(test_layout),
-      cmocka_unit_test(test_bad_joint_count),
+      cmocka_unit_test(test_bad_joint_count),      cmocka_unit_test(test_held_joint_has_no_stops),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

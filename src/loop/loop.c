@@ -99,7 +99,7 @@ static int check_stops(const hs_loop *L, hs_error *err) {
     if (!(t >= 0.0 && t <= tend)) continue;
     hs_traj_point tp;
     if (hs_traj_eval(&L->traj, t, &tp) != HS_OK) continue; /* reported by hs_traj_init */
-    for (int i = 0; i < 2; ++i) {
+    for (int i = 0; i < m->njoints; ++i) { /* a joint held rigid has no actuator */
       const hs_actuator_params *ap = &m->actuator[i].p;
       if (tp.theta[i] < ap->angle_min || tp.theta[i] > ap->angle_max)
         return hs_error_set(err, HS_EUNREACHABLE,
@@ -130,7 +130,8 @@ static int initial_angles(hs_loop *L, hs_error *err) {
     th0[0] = p->initial_theta[0];
     th0[1] = p->initial_theta[1];
   }
-  for (int i = 0; i < 2; ++i) {
+  if (m->njoints < 2) th0[1] = m->arm.p.fixed_theta2; /* held there whatever is asked */
+  for (int i = 0; i < m->njoints; ++i) {
     const hs_actuator_params *ap = &m->actuator[i].p;
     if (isfinite(th0[i]) && th0[i] >= ap->angle_min && th0[i] <= ap->angle_max) continue;
     if (from_traj) {
