@@ -248,19 +248,13 @@ int hs_rt_modbus_open(const char *addr, hs_rt_transport *t, hs_error *err) {
   struct sockaddr_in got;
   socklen_t gl = sizeof got;
   getsockname(c->listen_fd, (struct sockaddr *)&got, &gl);
-  t->port = ntohs(got.sin_port);
   if (pthread_create(&c->th, NULL, server, c) != 0) {
     rc = hs_error_set(err, HS_ENOMEM, "--modbus: cannot start the server thread");
     goto fail;
   }
   c->started = 1;
-  t->name = "modbus";
-  t->ctx = c;
-  t->publish = mb_publish;
-  t->poll = mb_poll;
-  t->wait = mb_wait;
-  t->close = mb_close;
-  return HS_OK;
+  static const hs_rt_transport_ops ops = {"modbus", mb_publish, mb_poll, mb_wait, mb_close};
+  return hs_rt_transport_bind(t, &ops, c, ntohs(got.sin_port));
 fail:
   mb_close(c);
   return rc;

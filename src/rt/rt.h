@@ -156,6 +156,16 @@ struct hs_rt_transport {
   void (*close)(void *ctx);
   int port;                                          /* bound port, 0 if none */
 };
+/* What one kind of transport provides: its name and functions (hs_rt_transport's). */
+typedef struct hs_rt_transport_ops {
+  const char *name;
+  int (*publish)(void *ctx, uint64_t k, const double y[HS_RT_NMEAS], uint32_t status);
+  int (*poll)(void *ctx, double u[HS_RT_NCMD], long *bad, double *bad_size);
+  int (*wait)(void *ctx, double timeout);
+  void (*close)(void *ctx);
+} hs_rt_transport_ops;
+/* An opened transport into t: ops, its context and bound port (0 if none). HS_OK. */
+int hs_rt_transport_bind(hs_rt_transport *t, const hs_rt_transport_ops *ops, void *ctx, int port);
 int hs_rt_udp_open(const char *listen, const char *peer, hs_rt_transport *t, hs_error *err);
 int hs_rt_shm_open(const char *name, double period, double watchdog, const double umax[2],
                    hs_rt_transport *t, hs_error *err);

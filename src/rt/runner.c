@@ -181,6 +181,18 @@ static int port_of(const hs_rt *rt, const char *name) {
 int hs_rt_udp_port(const hs_rt *rt) { return port_of(rt, "udp"); }
 int hs_rt_modbus_port(const hs_rt *rt) { return port_of(rt, "modbus"); }
 
+int hs_rt_transport_bind(hs_rt_transport *t, const hs_rt_transport_ops *ops, void *ctx,
+                         int port) {
+  t->name = ops->name;
+  t->ctx = ctx;
+  t->publish = ops->publish;
+  t->poll = ops->poll;
+  t->wait = ops->wait;
+  t->close = ops->close;
+  t->port = port;
+  return HS_OK;
+}
+
 void hs_rt_measure(const hs_model *m, double t, const double *x, double y[HS_RT_NMEAS]) {
   double q[3], qd[3], ee[2];
   hs_model_coords(m, x, q, qd);

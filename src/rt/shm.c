@@ -124,12 +124,6 @@ int hs_rt_shm_open(const char *name, double period, double watchdog, const doubl
   b->command_max[0] = umax[0];
   b->command_max[1] = umax[1];
   __atomic_store_n(&b->magic, HSCARA_SHM_MAGIC, __ATOMIC_RELEASE);
-  t->name = "shm";
-  t->ctx = c;
-  t->publish = shm_publish;
-  t->poll = shm_poll;
-  t->wait = shm_wait;
-  t->close = shm_close;
-  t->port = 0;
-  return HS_OK;
+  static const hs_rt_transport_ops ops = {"shm", shm_publish, shm_poll, shm_wait, shm_close};
+  return hs_rt_transport_bind(t, &ops, c, 0);
 }

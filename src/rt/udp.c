@@ -160,15 +160,11 @@ int hs_rt_udp_open(const char *listen_addr, const char *peer, hs_rt_transport *t
   struct sockaddr_storage got;
   socklen_t gl = sizeof got;
   getsockname(c->fd, (struct sockaddr *)&got, &gl);
-  t->port = got.ss_family == AF_INET6 ? ntohs(((struct sockaddr_in6 *)&got)->sin6_port)
-                                      : ntohs(((struct sockaddr_in *)&got)->sin_port);
-  t->name = "udp";
-  t->ctx = c;
-  t->publish = udp_publish;
-  t->poll = udp_poll;
-  t->wait = udp_wait;
-  t->close = udp_close;
-  return HS_OK;
+  static const hs_rt_transport_ops ops = {"udp", udp_publish, udp_poll, udp_wait, udp_close};
+  return hs_rt_transport_bind(t, &ops, c,
+                              got.ss_family == AF_INET6
+                                  ? ntohs(((struct sockaddr_in6 *)&got)->sin6_port)
+                                  : ntohs(((struct sockaddr_in *)&got)->sin_port));
 fail:
   udp_close(c);
   return rc;
