@@ -111,8 +111,11 @@ static void equal_to_run(const scen_def *s) {
     if (rc) fprintf(stderr, "%s --inputs %s: %s\n", s->name, k_variant[v], r.msg);
     assert_int_equal(rc, 0);
     assert_int_equal(r.rows, 25001);                /* 0.25 s at 1e-5 s */
-    assert_int_equal(r.inputs_driven, v == 2 ? 0 : 2);
-    assert_int_equal(r.outputs_compared, 16 + (v ? 2 : 0));
+    /* the rig as built has one joint (plant.arm.joints = 1): valve 1 only, and no
+     * chambers, torque or spool of joint 2 (one_joint_lists_its_valve) */
+    const int valves = strcmp(s->name, "rig-p2") == 0 ? 1 : 2;
+    assert_int_equal(r.inputs_driven, v == 2 ? 0 : v == 1 ? 2 : valves);
+    assert_int_equal(r.outputs_compared, (valves == 1 ? 12 : 16) + (v ? valves : 0));
     assert_true(r.starts_checked > 50);
   }
 }
@@ -183,6 +186,84 @@ static void distinct_identifiers(void **state) {
     }
     free(s);
   }
+}
+
+/* The names of the ScalarVariables of a modelDescription in order (index 1.. as
+ * ModelStructure counts them), with their causality; returns how many (at most max). */
+typedef struct md_var {
+  char name[96], causality[16];
+  unsigned vr;
+} md_var;
+static int md_variables(const char *s, md_var *out, int max) {
+  int n = 0;
+  for (const char *e = strstr(s, "<ScalarVariable"); e && n < max;
+       e = strstr(e + 1, "<ScalarVariable")) {
+    const char *end = strchr(e, '>');
+    char vr[32];
+    assert_true(attr(e, end, "name", out[n].name, sizeof out[n].name));
+    if (!attr(e, end, "causality", out[n].causality, sizeof out[n].causality))
+      snprintf(out[n].causality, sizeof out[n].causality, "local");
+    assert_true(attr(e, end, "valueReference", vr, sizeof vr));
+    out[n].vr = (unsigned)strtoul(vr, NULL, 10);
+    ++n;
+  }
+  return n;
+}
+static const md_var *md_find(const md_var *v, int n, const char *name) {
+  for (int i = 0; i < n; ++i)
+    if (strcmp(v[i].name, name) == 0) return &v[i];
+  return NULL;
+}
+
+/* The valves and joints a modelDescription lists are the plant's: a plant with joint 2
+ * held rigid (the rig as built, plant.arm.joints = 1) has valve 1 alone (no u2, input or
+ * output), no chambers 2A, 2B, torque or spool of joint 2 (theta2, omega2 stay: the held
+ * joint's angle places the end effector); the two-joint line-full lists both. And the
+ * ModelStructure's Outputs are exactly the output variables, by their index. */
+static void check_lists_valves(const char *scen, int joints) {
+  static const char *const joint2[] = {"u2", "pa2", "pb2", "torque2", "spool2"};
+  for (int v = 0; v < 3; ++v) {
+    char *s = model_description(scen, v);
+    md_var *mv = calloc(2000, sizeof *mv);
+    assert_non_null(mv);
+    const int n = md_variables(s, mv, 2000);
+    const md_var *u1 = md_find(mv, n, "u1");
+    assert_non_null(u1);
+    assert_string_equal(u1->causality, v ? "output" : "input");
+    for (size_t k = 0; k < sizeof joint2 / sizeof joint2[0]; ++k) {
+      if ((md_find(mv, n, joint2[k]) != NULL) != (joints == 2))
+        fprintf(stderr, "%s --inputs %s: %s %s\n", scen, k_variant[v], joint2[k],
+                joints == 2 ? "missing" : "listed");
+      assert_int_equal(md_find(mv, n, joint2[k]) != NULL, joints == 2);
+    }
+    assert_non_null(md_find(mv, n, "theta2"));
+    assert_non_null(md_find(mv, n, "pa1"));
+    int nout = 0;
+    for (int i = 0; i < n; ++i) nout += strcmp(mv[i].causality, "output") == 0;
+    assert_int_equal(nout, (joints == 2 ? 16 : 12) + (v ? joints : 0));
+    const char *o = strstr(s, "<Outputs>"), *oe = strstr(s, "</Outputs>");
+    assert_true(o && oe);
+    int listed = 0;
+    for (const char *u = strstr(o, "<Unknown"); u && u < oe; u = strstr(u + 1, "<Unknown")) {
+      char idx[16];
+      assert_true(attr(u, strchr(u, '>'), "index", idx, sizeof idx));
+      const int i = atoi(idx);
+      assert_true(i >= 1 && i <= n);
+      assert_string_equal(mv[i - 1].causality, "output");
+      ++listed;
+    }
+    assert_int_equal(listed, nout);
+    free(mv);
+    free(s);
+  }
+}
+static void one_joint_lists_its_valve(void **state) {
+  (void)state;
+  check_lists_valves("rig-p2", 1);
+}
+static void two_joints_list_both_valves(void **state) {
+  (void)state;
+  check_lists_valves("line-full", 2);
 }
 
 /* Units, by the scenario's own convention that a key ends in its unit (docs/io.md):
@@ -351,6 +432,90 @@ static void reference_starts_hold_the_arm(void **state) {
    * 60 degrees, a radian away into its stop) */
   assert_true(fabs(th[0] - th0[0]) < 1e-3 && fabs(th[1] - th0[1]) < 1e-3);
   f.free_instance(c);
+  dlclose(f.so);
+}
+
+/* A variable's value reference, by its name in the variant's modelDescription. */
+static unsigned vr_named(const char *scen, int v, const char *name) {
+  char *s = model_description(scen, v);
+  md_var *mv = calloc(2000, sizeof *mv);
+  assert_non_null(mv);
+  const md_var *x = md_find(mv, md_variables(s, mv, 2000), name);
+  if (!x) fprintf(stderr, "%s --inputs %s: no variable %s\n", scen, k_variant[v], name);
+  assert_non_null(x);
+  const unsigned vr = x->vr;
+  free(mv);
+  free(s);
+  return vr;
+}
+
+/* The one-joint rig's valves FMU takes u1 and refuses u2 (it has no valve 2), and has
+ * no pa2 to read. */
+static void one_joint_refuses_u2(void **state) {
+  (void)state;
+  fmu f;
+  fmu_open(&f, "rig-p2", 0);
+  fmi2Component c = fmu_new(&f);
+  assert_int_equal(f.exit_init(c), fmi2OK);
+  const fmi2ValueReference u1 = vr_named("rig-p2", 0, "u1");
+  const double one = 1.0;
+  assert_int_equal(f.set_real(c, &u1, 1, &one), fmi2OK);
+  const fmi2ValueReference u2 = u1 + 1, pa2 = vr_named("rig-p2", 0, "pa1") + 2;
+  g_log[0] = '\0';
+  assert_int_not_equal(f.set_real(c, &u2, 1, &one), fmi2OK);
+  assert_non_null(strstr(g_log, "plant.arm.joints = 1"));
+  double got;
+  assert_int_not_equal(f.get_real(c, &pa2, 1, &got), fmi2OK);
+  f.free_instance(c);
+  dlclose(f.so);
+}
+
+/* f_ext_x, f_ext_y are a force on the end effector: the rig's whole loop (--inputs
+ * none; the rigid support, joint 2 held, the square wave's first half 2.5 s at its
+ * level), held by its controller against a constant force F, comes to rest where the
+ * actuator's torque D (pa1 - pb1) balances F's moment about joint 1's axis, (r x F)_z,
+ * r from the axis (at the base radius on the fixed x axis) to the end effector: the
+ * statics of the arm, nothing of hscara's. Without friction at rest (Coulomb and
+ * stiction set to 0), to 1e-4 of it; without F the torque at rest is 0. */
+static void f_ext_acts_as_a_force(void **state) {
+  (void)state;
+  const char *sc = "rig-p2";
+  const fmi2ValueReference vf[2] = {vr_named(sc, 2, "f_ext_x"), vr_named(sc, 2, "f_ext_y")};
+  const fmi2ValueReference vout[6] = {vr_named(sc, 2, "omega1"), vr_named(sc, 2, "pa1"),
+                                      vr_named(sc, 2, "pb1"),    vr_named(sc, 2, "x_ee"),
+                                      vr_named(sc, 2, "y_ee"),   vr_named(sc, 2, "twist")};
+  const fmi2ValueReference vpar[2] = {vr_named(sc, 2, "plant.actuator1.displacement_m3_rad"),
+                                      vr_named(sc, 2, "plant.arm.base_radius_m")};
+  const fmi2ValueReference vfric[2] = {vr_named(sc, 2, "plant.actuator1.coulomb_N_m"),
+                                       vr_named(sc, 2, "plant.actuator1.stiction_N_m")};
+  const double forces[3][2] = {{0.0, 0.0}, {40.0, -25.0}, {-15.0, 60.0}}; /* N */
+  fmu f;
+  fmu_open(&f, sc, 2);
+  for (int k = 0; k < 3; ++k) {
+    fmi2Component c = fmu_new(&f);
+    const double zero[2] = {0.0, 0.0};
+    assert_int_equal(f.set_real(c, vfric, 2, zero), fmi2OK);
+    assert_int_equal(f.exit_init(c), fmi2OK);
+    assert_int_equal(f.set_real(c, vf, 2, forces[k]), fmi2OK);
+    for (int i = 0; i < 15000; ++i) /* 1.5 s */
+      assert_int_equal(f.do_step(c, i * 1e-4, 1e-4, fmi2True), fmi2OK);
+    double y[6], par[2];
+    assert_int_equal(f.get_real(c, vout, 6, y), fmi2OK);
+    assert_int_equal(f.get_real(c, vpar, 2, par), fmi2OK);
+    const double torque = par[0] * (y[1] - y[2]); /* D (pa - pb), N m */
+    const double rx = y[3] - par[1], ry = y[4];
+    const double moment = rx * forces[k][1] - ry * forces[k][0]; /* (r x F)_z, N m */
+    printf("f_ext = (%g, %g) N: omega1 %.3g rad/s, D (pa1 - pb1) = %.6g N m, (r x F)_z = "
+           "%.6g N m\n", forces[k][0], forces[k][1], y[0], torque, moment);
+    assert_true(fabs(y[0]) < 1e-4);     /* at rest */
+    assert_true(y[5] == 0.0);           /* rigid support */
+    if (k == 0) assert_true(fabs(torque) < 1e-3);
+    else {
+      assert_true(fabs(moment) > 1.0);
+      assert_true(fabs(torque + moment) < 1e-4 * fabs(moment));
+    }
+    f.free_instance(c);
+  }
   dlclose(f.so);
 }
 
@@ -526,8 +691,12 @@ int main(int argc, char **argv) {
       cmocka_unit_test(distinct_identifiers),
       cmocka_unit_test(units_everywhere),
       cmocka_unit_test(reference_starts_hold_the_arm),
+      cmocka_unit_test(one_joint_lists_its_valve),
+      cmocka_unit_test(one_joint_refuses_u2),
+      cmocka_unit_test(f_ext_acts_as_a_force),
   };
-  const struct CMUnitTest t_line[] = {cmocka_unit_test(line_full_equal)};
+  const struct CMUnitTest t_line[] = {cmocka_unit_test(line_full_equal),
+                                       cmocka_unit_test(two_joints_list_both_valves)};
   const struct CMUnitTest t_deb[] = {cmocka_unit_test(deboning_equal)};
   const struct CMUnitTest t_par[] = {cmocka_unit_test(every_listed_parameter_settable)};
   const struct CMUnitTest t_src[] = {cmocka_unit_test(source_fmu_builds)};

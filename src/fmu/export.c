@@ -176,12 +176,19 @@ static void write_model_description(FILE *f, const hs_experiment_params *p, cons
   fprintf(f, "  <DefaultExperiment startTime=\"0\" stopTime=\"%.17g\" stepSize=\"%.17g\"/>\n",
           p->solver.duration, h);
   fputs("  <ModelVariables>\n", f);
-  /* outputs first: ModelStructure refers to them by their index 1..NOUT, then u1, u2 */
+  /* outputs first: ModelStructure refers to them by their index 1.., then the valve
+   * commands u1, u2 of the valves the plant has */
   const hs_fmu_signal *out = hs_fmu_outputs();
-  for (int k = 0; k < HS_FMU_NOUT; ++k)
+  int nvar = 0, nplant = 0; /* variables listed; of them the plant's outputs */
+  for (int k = 0; k < HS_FMU_NOUT; ++k) {
+    if (!hs_fmu_has_variable(m, HS_FMU_VR_OUT + (unsigned)k)) continue; /* joint 2 rigid */
     scalar(f, out[k].name, HS_FMU_VR_OUT + (unsigned)k, "output", "continuous", "calculated",
            out[k].description, "Real", out[k].unit, NULL);
+    nvar = ++nplant;
+  }
   for (int i = 0; i < 2; ++i) {
+    if (!hs_fmu_has_variable(m, HS_FMU_VR_IN + (unsigned)i)) continue; /* no valve 2 */
+    ++nvar;
     char nm[8], desc[200];
     snprintf(nm, sizeof nm, "u%d", i + 1);
     const int volt = m->valve[i].p.coil_mode == HS_COIL_VOLTAGE;
@@ -192,7 +199,7 @@ static void write_model_description(FILE *f, const hs_experiment_params *p, cons
     scalar(f, nm, HS_FMU_VR_IN + (unsigned)i, loop ? "output" : "input", "continuous",
            loop ? "calculated" : NULL, desc, "Real", volt ? "V" : "A", loop ? NULL : "0");
   }
-  int nvar = HS_FMU_NOUT + 2;
+  const int nout = loop ? nvar : nplant; /* ModelStructure's outputs: indices 1..nout */
   for (int i = 0; variant == HS_LOOP_REFERENCES && i < 4; ++i, ++nvar) {
     const hs_fmu_signal *r = &hs_fmu_references()[i];
     char start[32];
@@ -232,14 +239,13 @@ static void write_model_description(FILE *f, const hs_experiment_params *p, cons
    * step just taken, sampled before the inputs set now can act: dependencies="" (standard
    * section 2.2.8). At initialization the plant rests at its start angles: its outputs
    * depend on the parameters (every one may), on no input; u1, u2 start at 0. */
-  const int nout = HS_FMU_NOUT + (loop ? 2 : 0);
   fputs("  </ModelVariables>\n  <ModelStructure>\n    <Outputs>\n", f);
   for (int k = 0; k < nout; ++k)
     fprintf(f, "      <Unknown index=\"%d\" dependencies=\"\"/>\n", k + 1);
   fputs("    </Outputs>\n    <InitialUnknowns>\n", f);
   for (int k = 0; k < nout; ++k) {
     fprintf(f, "      <Unknown index=\"%d\" dependencies=\"", k + 1);
-    for (int j = first_param; k < HS_FMU_NOUT && j <= nvar; ++j)
+    for (int j = first_param; k < nplant && j <= nvar; ++j)
       fprintf(f, j > first_param ? " %d" : "%d", j);
     fputs("\"/>\n", f);
   }

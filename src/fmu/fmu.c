@@ -391,6 +391,11 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
   for (size_t k = 0; k < nvr; ++k) {
     const fmi2ValueReference r = vr[k];
     const hs_param_info *info;
+    if (!hs_fmu_has_variable(c->m_export, r)) {
+      logmsg(c, fmi2Error, "fmi2GetReal: no Real variable has value reference %u (joint 2 "
+             "is held rigid, plant.arm.joints = 1: no valve, chambers or torque of its own)", r);
+      return fmi2Error;
+    }
     if (r >= HS_FMU_VR_OUT && r < HS_FMU_VR_OUT + HS_FMU_NOUT) value[k] = out[r - HS_FMU_VR_OUT];
     else if (r == HS_FMU_VR_IN || r == HS_FMU_VR_IN + 1) value[k] = c->u[r - HS_FMU_VR_IN];
     else if (c->inputs == HS_LOOP_REFERENCES && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) value[k] = c->ref[r - HS_FMU_VR_REF];
@@ -411,6 +416,11 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
   for (size_t k = 0; k < nvr; ++k) {
     const fmi2ValueReference r = vr[k];
     const hs_param_info *info;
+    if (!hs_fmu_has_variable(c->m_export, r)) {
+      logmsg(c, fmi2Error, "fmi2SetReal: value reference %u is not a Real input or parameter "
+             "(joint 2 is held rigid, plant.arm.joints = 1: it has no valve)", r);
+      return fmi2Error;
+    }
     if (c->inputs == HS_LOOP_REFERENCES && r >= HS_FMU_VR_REF && r < HS_FMU_VR_REF + 4) {
       if (!isfinite(value[k])) {
         logmsg(c, fmi2Error, "%s = %g: a reference must be finite",

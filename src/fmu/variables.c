@@ -153,6 +153,14 @@ int hs_fmu_param_kinds(const hs_experiment_params *p, hs_loop_inputs variant, ch
   return HS_OK;
 }
 
+int hs_fmu_has_variable(const hs_model *m, unsigned vr) {
+  if (m->njoints >= 2) return 1;
+  static const int joint2[] = {HS_FMU_PA2, HS_FMU_PB2, HS_FMU_TORQUE2, HS_FMU_SPOOL2};
+  for (size_t k = 0; k < sizeof joint2 / sizeof joint2[0]; ++k)
+    if (vr == HS_FMU_VR_OUT + (unsigned)joint2[k]) return 0;
+  return vr != HS_FMU_VR_IN + 1;
+}
+
 void hs_fmu_compute_outputs(const hs_model *m, const double *x, double out[HS_FMU_NOUT]) {
   double q[3], qd[3], ee[2];
   hs_model_coords(m, x, q, qd);

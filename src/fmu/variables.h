@@ -75,6 +75,12 @@ void hs_fmu_loop_params(const hs_experiment_params *p, hs_loop_inputs variant,
 /* 1 if models a and b have the same states (count, names and units, in order). */
 int hs_fmu_same_states(const hs_model *a, const hs_model *b);
 
+/* 1 if the FMU of model m has the output or valve command of value reference vr
+ * (HS_FMU_VR_OUT + k, HS_FMU_VR_IN + i), else 0: a plant with joint 2 held rigid
+ * (plant.arm.joints = 1) has no valve 2 (u2), no chambers 2A, 2B (pa2, pb2), no torque2
+ * and no spool2; every other value reference: 1. */
+int hs_fmu_has_variable(const hs_model *m, unsigned vr);
+
 /* The outputs at state x (pressures gauge, as in the record). */
 void hs_fmu_compute_outputs(const hs_model *m, const double *x, double out[HS_FMU_NOUT]);
 
