@@ -327,7 +327,8 @@ if(HSCARA_BUILD_TESTS)
   # serve testutil.c, as in the FMU's module.
   add_executable(test_states_extra tests/test_states.c tests/testutil.c ${HS_CORE_SRC}
                  src/io/param.c src/io/param_table.c src/study/keys.c)
-  target_compile_definitions(test_states_extra PRIVATE HS_TEST_EXTRA_VALVE_STATE ${HS_CORE_DEFS})
+  target_compile_definitions(test_states_extra PRIVATE HS_TEST_EXTRA_VALVE_STATE
+                             HS_TEST_EXTRA_CONTROLLER_STATE ${HS_CORE_DEFS})
   target_compile_options(test_states_extra PRIVATE ${HS_WARN} -Wno-missing-prototypes)
   target_include_directories(test_states_extra PRIVATE ${HS_INCLUDE_DIRS} ${PROJECT_SOURCE_DIR}/tests
                              ${PROJECT_SOURCE_DIR}/src ${HS_CORE_PRIVATE_INCLUDES})

@@ -15,7 +15,15 @@
  *                      range), scale (10 V) and mode group ("valve N LVDT filter"). Every
  *                      consumer must see that declaration: before the table existed, such
  *                      a state got the column's +-pi/2 bounds, a scale of 1 and the spool's
- *                      mode. */
+ *                      mode. The same build adds one state to the continuous
+ *                      controller (HS_TEST_EXTRA_CONTROLLER_STATE, setpoint.c): valve 1's
+ *                      command through a 1 ms lag, a command monitor's reading, declared
+ *                      with its unit, range, scale and flags (COMMANDED alone); the
+ *                      continuous system's scales, the Jacobian's pattern, the
+ *                      linearisation and BDF and Rosenbrock runs must see it as declared.
+ * Both builds also check the controllers' own declarations (PID integrals and filters,
+ * the motion controller's estimator and LQG observer) and that their consumers (the
+ * solvers' scales, the linearisation's state list) read them. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -129,6 +137,175 @@ static void test_declared_ranges_are_the_physical_rules(void **state) {
   assert_int_equal(j2->idx[3], pa2 + 1);
 #endif
   hs_model_free(&m);
+}
+
+/* ------------------------------------------------ the controllers' states */
+
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+#define MONITOR_TAU 1e-3 /* s, the command monitor's lag (setpoint.c) */
+#endif
+
+/* rig-p2 on its two-joint arm with a PID on each joint (Ti 0.5 s, Td 5 ms: integrals and
+ * filters), sampled or continuous. */
+static hs_experiment_params rig_pid_params(int continuous) {
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  p.plant.arm.joints = 2;
+  for (int i = 0; i < 2; ++i) {
+    p.control.joint[i].ti = 0.5;
+    p.control.joint[i].td = 5e-3;
+  }
+  p.control.evaluation = continuous ? HS_EVAL_CONTINUOUS : HS_EVAL_SAMPLED;
+  p.solver.duration = 0.03;
+  return p;
+}
+
+static hs_loop *make_loop(const hs_experiment_params *p) {
+  hs_loop *L = NULL;
+  hs_error err = {0};
+  int rc = hs_loop_create(p, HS_LOOP_SCENARIO, &L, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  return L;
+}
+
+static const hs_state_info *info_named(const hs_state_info *s, int n, const char *name) {
+  for (int i = 0; i < n; ++i)
+    if (strcmp(s[i].name, name) == 0) return &s[i];
+  print_error("no controller state %s\n", name);
+  fail();
+  return NULL;
+}
+
+/* Every controller state a declaration like the plant's: a name, a unit, a range, a
+ * finite scale > 0, no group of the plant's step check (HS_MODE_NONE), a group name,
+ * flags within COMMANDED | MEASURED. */
+static void assert_controller_declared(const hs_state_info *s) {
+  assert_true(s->name[0] != '\0' && s->unit && s->mode_name[0] != '\0');
+  assert_true(s->lo < s->hi && s->scale > 0.0 && isfinite(s->scale));
+  assert_int_equal(s->mode, HS_MODE_NONE);
+  assert_true(s->flags & HS_STATE_COMMANDED);
+  assert_int_equal(s->flags & ~(HS_STATE_COMMANDED | HS_STATE_MEASURED), 0);
+}
+
+/* The sampled controllers' states (PID integrals and filters, the motion controller's
+ * estimator and LQG observer) are declared by their components, and the closed loop's
+ * linearisation lists them as declared: line-full's LQG observer's pressure state is in
+ * Pa on the supply's scale, joint 1's derivative filter in the valve command's unit on
+ * its saturation; the rig's PID integrals in A on the command's saturation. */
+static void test_sampled_controller_states_declared(void **state) {
+  (void)state;
+  hs_experiment_params pl;
+  assert_int_equal(hs_experiment_preset("line-full", &pl), HS_OK);
+  hs_loop *L = make_loop(&pl);
+  const hs_model *m = hs_loop_model(L);
+  const int n = hs_loop_states(L, NULL, 0);
+  assert_true(n >= 10);
+  hs_state_ref *r = calloc((size_t)n, sizeof *r);
+  hs_state_info *si = calloc((size_t)n, sizeof *si);
+  assert_non_null(r);
+  assert_non_null(si);
+  assert_int_equal(hs_loop_states(L, r, n), n);
+  for (int i = 0; i < n; ++i) {
+    assert_controller_declared(&r[i].info);
+    assert_non_null(r[i].value);
+    si[i] = r[i].info;
+  }
+  const char *cu = m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V";
+  const hs_state_info *pl_ = info_named(si, n, "lqg_pl");
+  assert_string_equal(pl_->unit, "Pa");
+  assert_rel(pl_->scale, m->p_supply, 0.0, 0.0);
+  const hs_state_info *d1 = info_named(si, n, "pid1_deriv");
+  assert_string_equal(d1->unit, cu);
+  assert_rel(d1->scale, m->valve[0].command_max, 0.0, 0.0);
+  assert_string_equal(info_named(si, n, "est_twist")->unit, "rad");
+  free(si);
+  free(r);
+  hs_loop_free(&L);
+
+  /* the rig's PIDs: the loop's declarations are the linearisation's state list */
+  hs_experiment_params p = rig_pid_params(0);
+  L = make_loop(&p);
+  m = hs_loop_model(L);
+  const int nr = hs_loop_states(L, NULL, 0);
+  assert_int_equal(nr, 6); /* per joint: integral, deriv, meas_prev */
+  r = calloc((size_t)nr, sizeof *r);
+  assert_non_null(r);
+  hs_loop_states(L, r, nr);
+  hs_linear *l = NULL;
+  hs_error err = {0};
+  int rc = hs_linearize_experiment(&p, 0.0, 1, &l, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_int_equal(l->nx, m->nx + nr);
+  for (int j = 0; j < nr; ++j) {
+    const hs_state_info *a = &l->states[m->nx + j], *b = &r[j].info;
+    assert_string_equal(a->name, b->name);
+    assert_string_equal(a->unit, b->unit);
+    assert_true(a->scale == b->scale && a->lo == b->lo && a->hi == b->hi && a->flags == b->flags);
+  }
+  const hs_state_info *i1 = info_named(l->states + m->nx, nr, "pid1_integral");
+  assert_string_equal(i1->unit, m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V");
+  assert_rel(i1->scale, m->valve[0].command_max, 0.0, 0.0);
+  hs_linear_free(&l);
+  free(r);
+  hs_loop_free(&L);
+}
+
+/* Under continuous evaluation the controller's states in the solvers' vector are its
+ * declarations: the continuous system's table (hs_continuous.states), the solvers' scales
+ * (the integral on its command's saturation, where it had 1 in any unit), the
+ * linearisation's state list. */
+static void test_continuous_controller_states_declared(void **state) {
+  (void)state;
+  hs_experiment_params p = rig_pid_params(1);
+  hs_loop *L = make_loop(&p);
+  const hs_model *m = hs_loop_model(L);
+  const hs_continuous *c = hs_loop_continuous(L);
+  assert_non_null(c);
+  assert_non_null(c->states);
+  assert_int_equal(c->nc, hs_loop_nc(L));
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+  assert_int_equal(c->nc, 5);
+#else
+  assert_int_equal(c->nc, 4); /* per joint: integral, filter */
+#endif
+  hs_system sys;
+  hs_system_init(&sys, m, c);
+  for (int k = 0; k < c->nc; ++k) {
+    assert_controller_declared(&c->states[k]);
+    assert_true(hs_system_nominal(&sys, m->nx + k) == c->states[k].scale);
+  }
+  for (int i = 0; i < 2; ++i) {
+    char name[32];
+    snprintf(name, sizeof name, "pid%d_integral", i + 1);
+    const hs_state_info *s = info_named(c->states, c->nc, name);
+    assert_string_equal(s->unit, m->valve[i].p.coil_mode == HS_COIL_CURRENT ? "A" : "V");
+    assert_rel(s->scale, m->valve[i].command_max, 0.0, 0.0);
+    assert_true(m->valve[i].command_max != 1.0); /* not the 1 a controller state had */
+    snprintf(name, sizeof name, "pid%d_filter", i + 1);
+    s = info_named(c->states, c->nc, name);
+    assert_string_equal(s->unit, "rad");
+    assert_rel(s->scale, 1.0, 0.0, 0.0);
+  }
+  hs_linear *l = NULL;
+  hs_error err = {0};
+  int rc = hs_linearize_experiment(&p, 0.0, 1, &l, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_int_equal(l->nx, m->nx + c->nc);
+  for (int k = 0; k < c->nc; ++k) {
+    assert_string_equal(l->states[m->nx + k].name, c->states[k].name);
+    assert_string_equal(l->states[m->nx + k].unit, c->states[k].unit);
+    assert_true(l->states[m->nx + k].scale == c->states[k].scale);
+  }
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+  /* the monitor's row of A: d/dt z = (u1 - z) / tau */
+  const int z = m->nx + c->nc - 1;
+  assert_rel(l->A[z * l->nx + z], -1.0 / MONITOR_TAU, 1e-6, 0.0);
+#endif
+  hs_linear_free(&l);
+  hs_loop_free(&L);
 }
 
 #ifdef HS_TEST_EXTRA_VALVE_STATE
@@ -255,7 +432,7 @@ static void test_extra_state_sparsity(void **state) {
   (void)state;
   hs_model *m = preset_model("rig-arm");
   for (int with_cont = 0; with_cont <= 1; ++with_cont) {
-    hs_continuous c = {1, dummy_cont, m};
+    hs_continuous c = {1, dummy_cont, m, NULL};
     hs_system sys;
     hs_system_init(&sys, m, with_cont ? &c : NULL);
     double scale[17];
@@ -359,12 +536,78 @@ static void test_extra_state_in_a_run(void **state) {
     hs_experiment_free(&e);
   }
 }
+
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+/* The test build's extra controller state (setpoint.c): the monitor of valve 1's command,
+ * declared COMMANDED alone. The continuous system's Jacobian pattern keeps its row's
+ * couplings to the measured joint angle (it follows u1, which reads theta1) and gives no
+ * other row its column (nothing reads it); a continuous run under BDF and under the
+ * Rosenbrock method, their tolerances from its declared scale, ends with it on the
+ * command (within the lag, tau x du/dt, of the command's slow settling). */
+static void test_extra_controller_state_sparsity_and_run(void **state) {
+  (void)state;
+  hs_experiment_params p = rig_pid_params(1);
+  hs_loop *L = make_loop(&p);
+  const hs_model *m = hs_loop_model(L);
+  const hs_continuous *c = hs_loop_continuous(L);
+  const int z = m->nx + c->nc - 1;
+  const hs_state_info *s = &c->states[c->nc - 1];
+  assert_string_equal(s->name, "cmd1_monitor");
+  assert_string_equal(s->unit, m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V");
+  assert_rel(s->hi, m->valve[0].command_max, 0.0, 0.0);
+  assert_rel(s->lo, -m->valve[0].command_max, 0.0, 0.0);
+  assert_rel(s->scale, m->valve[0].command_max, 0.0, 0.0);
+  assert_int_equal(s->flags, HS_STATE_COMMANDED);
+  hs_system sys;
+  hs_system_init(&sys, m, c);
+  double *scale = calloc((size_t)sys.n, sizeof *scale), *y0 = calloc((size_t)sys.n, sizeof *y0);
+  assert_non_null(scale);
+  assert_non_null(y0);
+  for (int i = 0; i < sys.n; ++i) scale[i] = hs_system_nominal(&sys, i);
+  hs_sparsity sp;
+  hs_error err = {0};
+  assert_int_equal(hs_system_probe_pattern(&sys, scale, NULL, &sp, &err), HS_OK);
+  assert_true(pattern_has(&sp, z, z));
+  assert_true(pattern_has(&sp, z, m->off_theta[0]));
+  for (int i = 0; i < sys.n; ++i)
+    if (i != z && pattern_has(&sp, i, z)) {
+      print_error("row %d reads the monitor\n", i);
+      fail();
+    }
+  /* another controller state (MEASURED) keeps its forced column in a commanded row */
+  const int integral = m->nx + (int)(info_named(c->states, c->nc, "pid1_integral") - c->states);
+  assert_true(pattern_has(&sp, m->off_valve[0], integral));
+  hs_sparsity_free(&sp);
+  free(scale);
+  free(y0);
+  hs_loop_free(&L);
+  for (int k = 0; k < 2; ++k) {
+    p.solver.method = k ? HS_METHOD_ROSW : HS_METHOD_CVODE_BDF;
+    p.solver.duration = 0.3;
+    hs_experiment *e = NULL;
+    int rc = hs_experiment_create(&p, &e, &err);
+    if (rc == HS_OK) rc = hs_experiment_run(e, &err);
+    if (rc) print_error("%s\n", err.msg);
+    assert_int_equal(rc, HS_OK);
+    const hs_model *me = hs_experiment_model(e);
+    const hs_record *rec = hs_experiment_record(e);
+    const double u1 = rec->data[(rec->nrow - 1) * rec->ncol + hs_record_column_index("u1")];
+    const double mon = hs_experiment_state(e)[me->nx + c->nc - 1];
+    print_message("%s: u1 %.6g, monitor %.6g\n", k ? "rosenbrock" : "bdf", u1, mon);
+    assert_true(fabs(mon) <= me->valve[0].command_max);
+    assert_rel(mon, u1, 0.02, 1e-3 * me->valve[0].command_max);
+    hs_experiment_free(&e);
+  }
+}
+#endif
 #endif
 
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_every_state_declared),
       cmocka_unit_test(test_declared_ranges_are_the_physical_rules),
+      cmocka_unit_test(test_sampled_controller_states_declared),
+      cmocka_unit_test(test_continuous_controller_states_declared),
 #ifdef HS_TEST_EXTRA_VALVE_STATE
       cmocka_unit_test(test_extra_state_in_the_table),
       cmocka_unit_test(test_extra_state_mode_group),
@@ -372,6 +615,9 @@ int main(void) {
       cmocka_unit_test(test_extra_state_linearised),
       cmocka_unit_test(test_extra_state_messages),
       cmocka_unit_test(test_extra_state_in_a_run),
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+      cmocka_unit_test(test_extra_controller_state_sparsity_and_run),
+#endif
 #endif
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -63,17 +63,6 @@ const char *hs_status_name(int code);
 #define HS_PI 3.14159265358979323846
 #define HS_DEG (HS_PI / 180.0)
 
-/* A named state of a component's memory, by reference: what a controller, estimator or
- * filter carries from one sample to the next, for the drivers that need it as a vector
- * (the linearisation of the sampled loop, loop.h). */
-#define HS_STATE_REF_NAME_LEN 24
-typedef struct hs_state_ref {
-  char name[HS_STATE_REF_NAME_LEN]; /* e.g. "pid1_integral" */
-  const char *unit;                 /* "rad", "V or A", ... */
-  double scale;                     /* nominal magnitude (difference steps) */
-  double *value;                    /* where it lives */
-} hs_state_ref;
-
 /* ---- a state as the component that owns it declares it ----
  *
  * Every component of the plant (valve, actuator, column, power unit) declares its states
@@ -129,6 +118,26 @@ typedef struct hs_state_info {
  * probe or extreme values (NaN). */
 void hs_state_declare(hs_state_info *s, const char *name, const char *unit, double lo,
                       double hi, double scale, int mode, int part, const char *mode_name);
+
+/* The mode of a controller's state: in no group of the plant's step check (the sampled
+ * controllers run at their own period; a continuous one's states are filters and
+ * integrals the solvers' error control keeps). */
+#define HS_MODE_NONE (-1)
+
+/* A named state of a component's memory, by reference: what a controller, estimator or
+ * filter carries from one sample to the next (the PID loops' integrals and filters, the
+ * motion controller's estimator and LQG observer, the command delay), for the drivers
+ * that need it as a vector (the linearisation of the sampled loop, loop.h). Declared by
+ * its component as a plant state is (hs_controller_state_declare, control.h): name,
+ * unit, physical range, scale, mode HS_MODE_NONE, and the flags HS_STATE_COMMANDED (the
+ * controller computes it: under continuous evaluation its row keeps the controller's
+ * couplings in the Jacobian) and HS_STATE_MEASURED (the controller reads it: its column
+ * keeps them). */
+#define HS_STATE_REF_NAME_LEN HS_STATE_NAME_LEN
+typedef struct hs_state_ref {
+  hs_state_info info;               /* its declaration: info.name e.g. "pid1_integral" */
+  double *value;                    /* where it lives */
+} hs_state_ref;
 
 /* The bounds every component shares: no joint or column node turns faster (rad/s), and
  * the absolute pressure a volume may dip below 0 by (Pa) before the run is stopped: the

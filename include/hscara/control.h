@@ -107,11 +107,20 @@ void hs_pid_reset(hs_pid *c);
 double hs_pid_update(hs_pid *c, double r, double rdot, double y);
 /* Joint 1's PD as the linear models see it (analysis.h): Kp, Td and the filter's Tf. */
 void hs_pid_j1_pd(const hs_pid_params *p, hs_j1_pd *out);
-/* The sampled loop's memory as named states (common.h) "PREFIX_integral" (Ti > 0),
- * "PREFIX_deriv" (the filtered derivative, Td > 0) and "PREFIX_meas_prev" (the last
- * c r - y, Td > 0), unit the command's; at most max into out, returns how many. */
-int hs_pid_states(hs_pid *c, const char *prefix, const char *unit, hs_state_ref *out,
-                  int max);
+/* Declares a controller's state s (common.h, hs_state_ref): name, unit, physical range
+ * lo..hi (-inf..inf where there is none: an integral, which the anti-windup governs),
+ * scale (its nominal magnitude: difference steps, the solvers' tolerances), part (the
+ * joint 0, 1 it serves, -1 none); mode HS_MODE_NONE, flags HS_STATE_COMMANDED |
+ * HS_STATE_MEASURED (the controller both computes and reads it), group name
+ * "controller NAME". */
+void hs_controller_state_declare(hs_state_info *s, const char *name, const char *unit,
+                                 double lo, double hi, double scale, int part);
+/* The sampled loop's memory as named states (common.h) "PREFIX_integral" (Ti > 0; unit
+ * the command's, scale u_max, no range), "PREFIX_deriv" (the filtered derivative, Td > 0;
+ * the command's, u_max, none) and "PREFIX_meas_prev" (the last c r - y, Td > 0; rad,
+ * 1, none), of joint part; at most max into out, returns how many. */
+int hs_pid_states(hs_pid *c, const char *prefix, int part, const char *unit,
+                  hs_state_ref *out, int max);
 
 typedef enum hs_setpoint_mode {
   HS_SETPOINT_CONVENTIONAL = 0, /* joint loops on IK of the desired point, no twist */
@@ -225,6 +234,15 @@ int hs_controller_nstates(const hs_controller *c);
  * "pid1_*", "pid2_*") and, compensated with a twist filter, "twist_filter" (rad). The
  * motion controller's are hs_motion_states. unit: the valve command's ("V" or "A"). */
 int hs_controller_states(hs_controller *c, const char *unit, hs_state_ref *out, int max);
+/* The continuous evaluation's states (xc, nxc of them) as the controller declares them,
+ * out[k] the declaration of xc[k] (at most n): "pidN_integral" (unit the command's,
+ * scale u_max of valve N, no range), "pidN_filter" (the derivative's filter of c r - y:
+ * rad, 1 as the joint angles, no range), "twist_filter" (rad, 1 as the column's twist,
+ * within +-pi: a filter of an angle); mode HS_MODE_NONE, flags COMMANDED | MEASURED.
+ * Read by the solvers' scales and the Jacobian's couplings (hs_continuous.states), the
+ * linearisation's state list. unit: the valve command's ("V" or "A"). Returns nxc. */
+int hs_controller_cont_states(const hs_controller *c, const char *unit, hs_state_info *out,
+                              int n);
 /* xc at t = 0 for the input in (integrals 0, filters at their input: no kick). */
 void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in, double *xc);
 /* u[2] and xcdot[nxc] at the input in and states xc; sp (optional): the set points used,

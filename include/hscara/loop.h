@@ -204,8 +204,10 @@ void hs_loop_hold_slow_sources(hs_loop *L, int on);
 /* 1 if the camera is sampled by nature (frame rate, latency or noise). */
 int hs_loop_camera_sampled(const hs_loop *L);
 
-/* Under continuous evaluation: the names and units of the nc controller states in y
- * (after the plant's): "pid1_integral", "pid1_filter", ..., "twist_filter". */
+/* Under continuous evaluation: the declarations of the nc controller states in y (after
+ * the plant's) as the controller makes them (hs_controller_cont_states: "pid1_integral",
+ * "pid1_filter", ..., "twist_filter", with unit, range, scale and flags); the same table
+ * hs_loop_continuous(L)->states points to. */
 void hs_loop_cont_state_names(const hs_loop *L, hs_state_info *out, int n);
 
 /* Counters of the last run for the summary. */

@@ -74,6 +74,10 @@ typedef struct hs_continuous {
   int nc;                 /* controller states, 0..HS_SIM_MAX_CTRL_STATES */
   hs_cont_fn fn;          /* NULL: sampled control (zero-order hold) */
   void *ctx;
+  const hs_state_info *states; /* their nc declarations (hs_controller_cont_states): the
+                             solvers' scales (tolerances, difference steps) and, by their
+                             flags, the Jacobian's forced couplings; NULL: scale 1, every
+                             coupling */
 } hs_continuous;
 
 /* Sparsity of a right-hand side, found by probing it (sparsity.c): entry (i, j) is in

@@ -412,11 +412,11 @@ void hs_motion_mem_restore(hs_motion *mo, const void *buf) {
   memcpy(mo->hist, (const char *)buf + sizeof mo->s, sizeof(double) * 4u * (size_t)mo->hist_cap);
 }
 
+/* the estimator's and the observer's states serve joint 1 (part 0); an estimate has no
+ * physical range of its own (-inf..inf) */
 static void ref_state(hs_state_ref *r, const char *name, const char *unit, double scale,
                       double *value) {
-  snprintf(r->name, sizeof r->name, "%s", name);
-  r->unit = unit;
-  r->scale = scale;
+  hs_controller_state_declare(&r->info, name, unit, -INFINITY, INFINITY, scale, 0);
   r->value = value;
 }
 

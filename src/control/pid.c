@@ -105,22 +105,30 @@ void hs_pid_j1_pd(const hs_pid_params *p, hs_j1_pd *out) {
                         : 0.0;
 }
 
+void hs_controller_state_declare(hs_state_info *s, const char *name, const char *unit,
+                                 double lo, double hi, double scale, int part) {
+  char group[HS_STATE_MODE_LEN];
+  snprintf(group, sizeof group, "controller %.20s", name); /* names are shorter */
+  hs_state_declare(s, name, unit, lo, hi, scale, HS_MODE_NONE, part, group);
+  s->flags = HS_STATE_COMMANDED | HS_STATE_MEASURED;
+}
+
 static void ref(hs_state_ref *r, const char *prefix, const char *what, const char *unit,
-                double scale, double *value) {
-  snprintf(r->name, sizeof r->name, "%s_%s", prefix, what);
-  r->unit = unit;
-  r->scale = scale;
+                double scale, int part, double *value) {
+  char name[HS_STATE_NAME_LEN];
+  snprintf(name, sizeof name, "%s_%s", prefix, what);
+  hs_controller_state_declare(&r->info, name, unit, -INFINITY, INFINITY, scale, part);
   r->value = value;
 }
 
-int hs_pid_states(hs_pid *c, const char *prefix, const char *unit, hs_state_ref *out,
-                  int max) {
+int hs_pid_states(hs_pid *c, const char *prefix, int part, const char *unit,
+                  hs_state_ref *out, int max) {
   hs_state_ref all[3];
   int n = 0;
-  if (c->ki_h > 0.0) ref(&all[n++], prefix, "integral", unit, c->u_max, &c->integral);
+  if (c->ki_h > 0.0) ref(&all[n++], prefix, "integral", unit, c->u_max, part, &c->integral);
   if (c->p.td > 0.0) {
-    ref(&all[n++], prefix, "deriv", unit, c->u_max, &c->deriv);
-    ref(&all[n++], prefix, "meas_prev", "rad", 1.0, &c->dsig_prev);
+    ref(&all[n++], prefix, "deriv", unit, c->u_max, part, &c->deriv);
+    ref(&all[n++], prefix, "meas_prev", "rad", 1.0, part, &c->dsig_prev);
   }
   for (int i = 0; i < n && i < max; ++i) out[i] = all[i];
   return n;

@@ -61,6 +61,9 @@ int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_ar
     c->xc_der[i] = p->joint[i].td > 0.0 ? n++ : -1;
   }
   c->xc_phi = p->mode == HS_SETPOINT_COMPENSATED && p->twist_filter_time > 0.0 ? n++ : -1;
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+  ++n; /* the command monitor (below), last */
+#endif
   c->nxc = n;
   return HS_OK;
 }
@@ -71,19 +74,43 @@ int hs_controller_states(hs_controller *c, const char *unit, hs_state_ref *out, 
   static const char *const prefix[2] = {"pid1", "pid2"};
   int n = 0;
   for (int i = 0; i < 2; ++i)
-    n += hs_pid_states(&c->pid[i], prefix[i], unit, out + (n < max ? n : max),
+    n += hs_pid_states(&c->pid[i], prefix[i], i, unit, out + (n < max ? n : max),
                        n < max ? max - n : 0);
   if (c->p.mode == HS_SETPOINT_COMPENSATED && c->p.twist_filter_time > 0.0) {
-    if (n < max) {
-      hs_state_ref *r = &out[n];
-      snprintf(r->name, sizeof r->name, "twist_filter");
-      r->unit = "rad";
-      r->scale = 1e-2;
-      r->value = &c->phi_filt;
+    if (n < max) { /* a filter of the twist estimate, an angle: within +-pi */
+      hs_controller_state_declare(&out[n].info, "twist_filter", "rad", -HS_PI, HS_PI, 1e-2, -1);
+      out[n].value = &c->phi_filt;
     }
     ++n;
   }
   return n;
+}
+
+int hs_controller_cont_states(const hs_controller *c, const char *unit, hs_state_info *out,
+                              int n) {
+  for (int i = 0; i < 2; ++i) {
+    char name[HS_STATE_NAME_LEN];
+    const int ki = c->xc_int[i], kd = c->xc_der[i];
+    if (ki >= 0 && ki < n) {
+      snprintf(name, sizeof name, "pid%d_integral", i + 1);
+      hs_controller_state_declare(&out[ki], name, unit, -INFINITY, INFINITY, c->pid[i].u_max, i);
+    }
+    if (kd >= 0 && kd < n) {
+      snprintf(name, sizeof name, "pid%d_filter", i + 1);
+      hs_controller_state_declare(&out[kd], name, "rad", -INFINITY, INFINITY, 1.0, i);
+    }
+  }
+  if (c->xc_phi >= 0 && c->xc_phi < n)
+    hs_controller_state_declare(&out[c->xc_phi], "twist_filter", "rad", -HS_PI, HS_PI, 1.0, -1);
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+  if (c->nxc - 1 < n) {
+    hs_state_info *s = &out[c->nxc - 1];
+    hs_controller_state_declare(s, "cmd1_monitor", unit, -c->pid[0].u_max, c->pid[0].u_max,
+                                c->pid[0].u_max, 0);
+    s->flags = HS_STATE_COMMANDED;
+  }
+#endif
+  return c->nxc;
 }
 
 const char *hs_evaluation_name(hs_evaluation e) {
@@ -150,6 +177,15 @@ static void cont_setpoint(const hs_controller *c, const hs_control_input *in, do
   }
 }
 
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+/* tests/test_states.c (test_states_extra): one more state of the continuous controller,
+ * the last of xc: valve 1's command through a first-order lag of HS_TEST_MONITOR_TAU (a
+ * command monitor's reading), which nothing reads back. Declared with its own name, unit
+ * (the command's), range (+-u_max: a lag of a saturated command stays within it), scale
+ * (u_max) and flags (the controller computes it, reads it nowhere: COMMANDED alone). */
+#define HS_TEST_MONITOR_TAU 1e-3
+#endif
+
 void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in, double *xc) {
   int rej;
   const double phi = cont_twist(c, in, &rej);
@@ -162,6 +198,9 @@ void hs_controller_cont_init(const hs_controller *c, const hs_control_input *in,
     if (c->xc_der[i] >= 0)
       xc[c->xc_der[i]] = c->pid[i].p.deriv_weight * sp[i] - in->theta[i];
   }
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+  xc[c->nxc - 1] = 0.0;
+#endif
 }
 
 void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
@@ -207,6 +246,9 @@ void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
     }
     u[i] = ui;
   }
+#ifdef HS_TEST_EXTRA_CONTROLLER_STATE
+  xcdot[c->nxc - 1] = (u[0] - xc[c->nxc - 1]) / HS_TEST_MONITOR_TAU;
+#endif
   if (sp_out) {
     sp_out[0] = sp[0];
     sp_out[1] = sp[1];

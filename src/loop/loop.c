@@ -40,6 +40,7 @@ struct hs_loop {
   /* continuous evaluation: the controller in the RHS */
   hs_continuous cont;
   int nc;                /* controller states appended to the plant's */
+  hs_state_info cont_states[HS_SIM_MAX_CTRL_STATES]; /* their declarations (continuous) */
   int sampler;           /* 1 if sampled sensors need the sample callback */
   /* inputs from outside */
   double ext_ref[4];     /* HS_LOOP_REFERENCES: theta1, theta2 (rad), rates (rad/s) */
@@ -327,6 +328,8 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   if (p->control.evaluation == HS_EVAL_CONTINUOUS && inputs != HS_LOOP_VALVES) {
     L->nc = hs_controller_nstates(&L->ctl);
     L->cont.nc = L->nc;
+    hs_loop_cont_state_names(L, L->cont_states, HS_SIM_MAX_CTRL_STATES);
+    L->cont.states = L->cont_states;
     L->cont.fn = loop_cont;
     L->cont.ctx = L;
     L->sampler = hs_sensors_sampled(&L->sens);
@@ -749,30 +752,16 @@ int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {
   for (int k = 0; k < L->nd; ++k)
     for (int i = 0; i < 2; ++i, ++n) {
       if (n >= max) continue;
-      hs_state_ref *r = &out[n];
-      snprintf(r->name, sizeof r->name, "delay%d_u%d", k + 1, i + 1);
-      r->unit = unit;
-      r->scale = L->m->valve[i].command_max;
-      r->value = &L->dq[2 * k + i];
+      char name[HS_STATE_NAME_LEN];
+      snprintf(name, sizeof name, "delay%d_u%d", k + 1, i + 1);
+      hs_controller_state_declare(&out[n].info, name, unit, -INFINITY, INFINITY,
+                                  L->m->valve[i].command_max, i);
+      out[n].value = &L->dq[2 * k + i];
     }
   return n;
 }
 
 void hs_loop_cont_state_names(const hs_loop *L, hs_state_info *out, int n) {
-  const hs_controller *c = &L->ctl;
-  const char *unit = L->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V";
-  for (int i = 0; i < 2; ++i) {
-    if (c->xc_int[i] >= 0 && c->xc_int[i] < n) {
-      snprintf(out[c->xc_int[i]].name, sizeof out[0].name, "pid%d_integral", i + 1);
-      out[c->xc_int[i]].unit = unit;
-    }
-    if (c->xc_der[i] >= 0 && c->xc_der[i] < n) {
-      snprintf(out[c->xc_der[i]].name, sizeof out[0].name, "pid%d_filter", i + 1);
-      out[c->xc_der[i]].unit = "rad";
-    }
-  }
-  if (c->xc_phi >= 0 && c->xc_phi < n) {
-    snprintf(out[c->xc_phi].name, sizeof out[0].name, "twist_filter");
-    out[c->xc_phi].unit = "rad";
-  }
+  hs_controller_cont_states(&L->ctl, L->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V",
+                            out, n);
 }

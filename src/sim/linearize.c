@@ -243,8 +243,8 @@ static int lin_eval(lin_loop *ll, const double *z, const double *v, double *zout
 
 static double lin_scale(const lin_loop *ll, int j) {
   if (j < ll->nx) return hs_model_state_scale(ll->m, j);
-  if (ll->cont) return 1.0;
-  return ll->refs[j - ll->nx].scale;
+  if (ll->cont) return hs_loop_continuous(ll->L)->states[j - ll->nx].scale;
+  return ll->refs[j - ll->nx].info.scale;
 }
 
 static void lin_free(lin_loop *ll) {
@@ -381,7 +381,7 @@ int hs_linearize_loop(hs_loop *L, double t, const double *x, int broken, hs_line
   if (ll.cont) {
     hs_loop_cont_state_names(L, l->states + ll.nx, ll.nc);
   } else {
-    for (int j = 0; j < ll.nc; ++j) set_info(&l->states[ll.nx + j], ll.refs[j].name, ll.refs[j].unit);
+    for (int j = 0; j < ll.nc; ++j) l->states[ll.nx + j] = ll.refs[j].info;
   }
   if (broken < 0) {
     for (int i = 0; i < 2; ++i) {

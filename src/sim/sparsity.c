@@ -172,9 +172,10 @@ int hs_system_probe_pattern(hs_system *sys, const double *scale, const double *y
       if (!isnan(m->states[i].probe[p - 1])) y[i] = m->states[i].probe[p - 1];
   }
   /* a continuous controller reads the measured states (joint angles, the twist) and its
-   * own states and drives the states within the valve command's reach through u: those
-   * couplings are kept even where every probe finds the controller saturated (a step at
-   * t = 0) */
+   * own states and drives the states within the valve command's reach (and its own)
+   * through u: those couplings, as the states' declarations flag them (MEASURED columns,
+   * COMMANDED rows), are kept even where every probe finds the controller saturated (a
+   * step at t = 0) */
   unsigned char *force = NULL;
   if (sys->cont.fn) {
     force = calloc((size_t)n * (size_t)n, 1);
@@ -183,10 +184,9 @@ int hs_system_probe_pattern(hs_system *sys, const double *scale, const double *y
       return hs_error_set(err, HS_ENOMEM, "sparsity: cannot allocate the pattern mask");
     }
     for (int row = 0; row < n; ++row) {
-      if (row < nx && !(m->states[row].flags & HS_STATE_COMMANDED)) continue;
-      for (int j = 0; j < nx; ++j)
-        if (m->states[j].flags & HS_STATE_MEASURED) force[(size_t)j * n + row] = 1;
-      for (int c = 0; c < sys->nc; ++c) force[(size_t)(nx + c) * n + row] = 1;
+      if (!(hs_system_flags(sys, row) & HS_STATE_COMMANDED)) continue;
+      for (int j = 0; j < n; ++j)
+        if (hs_system_flags(sys, j) & HS_STATE_MEASURED) force[(size_t)j * n + row] = 1;
     }
   }
   int rc = hs_sparsity_probe(sp, n, hs_system_rhs, sys, probes, np, scale, force,

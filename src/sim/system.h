@@ -100,10 +100,19 @@ static inline int hs_system_rhs(void *ctx, double t, const double *y, double *yd
   return hs_first_nonfinite(ydot, s->n) >= 0 ? 1 : 0;
 }
 
-/* Nominal magnitude of y_i (tolerance and difference scales): the plant's (modes.c), 1
- * for a controller state (command units or rad). */
+/* Nominal magnitude of y_i (tolerance and difference scales): the plant's (modes.c), a
+ * controller state's as its controller declared it (1 if it declared none). */
 static inline double hs_system_nominal(const hs_system *s, int i) {
-  return i < s->nx ? hs_state_nominal(s->m, i) : 1.0;
+  if (i < s->nx) return hs_state_nominal(s->m, i);
+  return s->cont.states ? s->cont.states[i - s->nx].scale : 1.0;
+}
+
+/* The flags of y_i's declaration: the plant's, a controller state's (COMMANDED and
+ * MEASURED if it declared none). */
+static inline unsigned hs_system_flags(const hs_system *s, int i) {
+  if (i < s->nx) return s->m->states[i].flags;
+  return s->cont.states ? s->cont.states[i - s->nx].flags
+                        : HS_STATE_COMMANDED | HS_STATE_MEASURED;
 }
 
 /* The Jacobian pattern of the system (sparsity.c), probed at states where every branch
