@@ -308,6 +308,40 @@ static void test_continuous_controller_states_declared(void **state) {
   hs_loop_free(&L);
 }
 
+#ifndef HS_TEST_EXTRA_VALVE_STATE
+/* hscara linearize line-full --closed-loop (the closed loop with the LQG twist damping):
+ * the state list it writes (the A matrix file's units line) names the controllers'
+ * states with their declared units: the LQG observer's, the estimator's, the PID's
+ * filter in the valve command's V. */
+static void test_linearize_cli_lists_declared_states(void **state) {
+  (void)state;
+  char dir[256], tool[1024], cmd[2600], path[300];
+  assert_int_equal(hs_test_scratch_make(dir, sizeof dir, "states"), 0);
+  hs_test_tool_path(tool, sizeof tool);
+  snprintf(cmd, sizeof cmd, "'%s' linearize line-full --closed-loop -o '%s' >'%s/log.txt' 2>&1",
+           tool, dir, dir);
+  assert_int_equal(system(cmd), 0);
+  snprintf(path, sizeof path, "%s/line-full.closed.A.csv", dir);
+  char *a = hs_test_slurp(path);
+  assert_non_null(a);
+  const char *units = strstr(a, "# row units:");
+  assert_non_null(units);
+  const char *end = strchr(units, '\n');
+  const char *want[] = {" lqg_phi=rad ", " lqg_theta1=rad ", " lqg_dphi=rad/s ",
+                        " lqg_omega1=rad/s ", " lqg_pl=Pa ", " lqg_spool=- ", " lqg_dterm=V",
+                        " est_twist=rad ", " est_omega1=rad/s ", " pid1_deriv=V "};
+  for (size_t k = 0; k < sizeof want / sizeof want[0]; ++k) {
+    const char *f = strstr(units, want[k]);
+    if (!f || f > end) print_error("no '%s' in the state list\n", want[k]);
+    assert_true(f && f < end);
+  }
+  const char *either = strstr(units, "V or A"); /* a unit is one unit */
+  assert_true(!either || either > end);
+  free(a);
+  assert_int_equal(hs_test_scratch_remove(dir), 0);
+}
+#endif
+
 #ifdef HS_TEST_EXTRA_VALVE_STATE
 /* ------------------------------------------------ the test build's extra valve state */
 
@@ -608,6 +642,9 @@ int main(void) {
       cmocka_unit_test(test_declared_ranges_are_the_physical_rules),
       cmocka_unit_test(test_sampled_controller_states_declared),
       cmocka_unit_test(test_continuous_controller_states_declared),
+#ifndef HS_TEST_EXTRA_VALVE_STATE
+      cmocka_unit_test(test_linearize_cli_lists_declared_states),
+#endif
 #ifdef HS_TEST_EXTRA_VALVE_STATE
       cmocka_unit_test(test_extra_state_in_the_table),
       cmocka_unit_test(test_extra_state_mode_group),

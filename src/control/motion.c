@@ -423,8 +423,9 @@ static void ref_state(hs_state_ref *r, const char *name, const char *unit, doubl
 int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
   static const char *const obs_name[HS_J1_NSTATE] = {
       "lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl", "lqg_spool", "lqg_dterm"};
-  static const char *const obs_unit[HS_J1_NSTATE] = {"rad", "rad", "rad/s", "rad/s", "Pa",
-                                                     "-", "V or A"};
+  const char *const obs_unit[HS_J1_NSTATE] = {
+      "rad", "rad", "rad/s", "rad/s", "Pa", "-",
+      mo->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V"}; /* the command's */
   const double obs_scale[HS_J1_NSTATE] = {1e-2, 1.0, 1.0, 1.0, mo->m->p_supply, 1.0,
                                           mo->u_rated[0]};
   hs_state_ref all[8 + HS_J1_NSTATE];
