@@ -318,8 +318,9 @@ static void test_linearize_cli_lists_declared_states(void **state) {
   char dir[256], tool[1024], cmd[2600], path[300];
   assert_int_equal(hs_test_scratch_make(dir, sizeof dir, "states"), 0);
   hs_test_tool_path(tool, sizeof tool);
-  snprintf(cmd, sizeof cmd, "'%s' linearize line-full --closed-loop -o '%s' >'%s/log.txt' 2>&1",
-           tool, dir, dir);
+  snprintf(cmd, sizeof cmd,
+           "'%s' linearize line-full --closed-loop --no-figures -o '%s' >'%s/log.txt' 2>&1", tool,
+           dir, dir);
   assert_int_equal(system(cmd), 0);
   snprintf(path, sizeof path, "%s/line-full.closed.A.csv", dir);
   char *a = hs_test_slurp(path);
@@ -584,8 +585,8 @@ static void test_extra_controller_state_sparsity_and_run(void **state) {
   hs_loop *L = make_loop(&p);
   const hs_model *m = hs_loop_model(L);
   const hs_continuous *c = hs_loop_continuous(L);
-  const int z = m->nx + c->nc - 1;
-  const hs_state_info *s = &c->states[c->nc - 1];
+  const int nc = c->nc, z = m->nx + nc - 1;
+  const hs_state_info *s = &c->states[nc - 1];
   assert_string_equal(s->name, "cmd1_monitor");
   assert_string_equal(s->unit, m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V");
   assert_rel(s->hi, m->valve[0].command_max, 0.0, 0.0);
@@ -626,7 +627,7 @@ static void test_extra_controller_state_sparsity_and_run(void **state) {
     const hs_model *me = hs_experiment_model(e);
     const hs_record *rec = hs_experiment_record(e);
     const double u1 = rec->data[(rec->nrow - 1) * rec->ncol + hs_record_column_index("u1")];
-    const double mon = hs_experiment_state(e)[me->nx + c->nc - 1];
+    const double mon = hs_experiment_state(e)[me->nx + nc - 1];
     print_message("%s: u1 %.6g, monitor %.6g\n", k ? "rosenbrock" : "bdf", u1, mon);
     assert_true(fabs(mon) <= me->valve[0].command_max);
     assert_rel(mon, u1, 0.02, 1e-3 * me->valve[0].command_max);
