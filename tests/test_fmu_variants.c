@@ -638,7 +638,7 @@ static void source_fmu_builds(void **state) {
   if (rc) fprintf(stderr, "source FMU: %s\n", r.msg);
   assert_int_equal(rc, 0);
   assert_int_equal(r.rows, 5001);
-  assert_int_equal(r.outputs_compared, 18);
+  assert_int_equal(r.outputs_compared, 13); /* one joint: 12 of the plant's and u1 */
 }
 
 /* binaries/win64: the DLL cross-compiled with mingw-w64, loaded by the same importer
