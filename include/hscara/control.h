@@ -50,6 +50,7 @@
 #include "hscara/arm.h"
 #include "hscara/common.h"
 #include "hscara/timetable.h"
+#include "hscara/dob.h"
 #include "hscara/motion.h"
 #include "hscara/plant.h"
 
@@ -162,6 +163,7 @@ typedef struct hs_control_params {
                               (backward Euler); 0 = none (paper 000) */
   hs_open_loop_params open_loop; /* mode open_loop: the command table */
   hs_motion_params motion; /* feed-forward, pre-compensation, damping (motion.h) */
+  hs_dob_params dob;       /* disturbance observer, load-pressure loop (dob.h) */
   hs_evaluation evaluation;/* sampled (default) or continuous */
   hs_control_model model;  /* the controller's belief (control.model.*): NaN = as the plant */
 } hs_control_params;

@@ -17,6 +17,7 @@
 #include "hscara/sim.h"
 #include "hscara/sense.h"
 #include "hscara/motion.h"
+#include "hscara/dob.h"
 #include "hscara/control.h"
 #include "hscara/damping.h"
 #include "hscara/shaper.h"

@@ -150,6 +150,14 @@ int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max);
 /* Last twist estimate (rad) and the planned (predicted) twist at the last sample. */
 double hs_motion_twist_estimate(const hs_motion *mo);
 double hs_motion_twist_planned(const hs_motion *mo);
+/* A correction of the plan for the next hs_controller_update (0, 0 unless set): joint 1's
+ * set point and the damping's reference move by dtheta1 (rad), the damping's load-pressure
+ * reference by dpl1 (Pa): the disturbance observer's twist and torque (dob.h). */
+void hs_motion_set_correction(hs_motion *mo, double dtheta1, double dpl1);
+/* The planned load pressures (Pa) at the last sample (the table's p_L, at t). */
+void hs_motion_planned_load_pressure(const hs_motion *mo, double pl[2]);
+/* Joint 1's planned angle (rad, pre-compensated) at the last sample. */
+double hs_motion_planned_theta1(const hs_motion *mo);
 
 /* Design figures for reports: the damping gain K[7] (SI), the design pose's twist mode
  * with the PD only and with the damping (rad/s, -), the estimator's stability margins. */

@@ -53,6 +53,9 @@ struct hs_motion {
   hs_observer obs;          /* of the deviations from the plan */
   double tau_v;
   hs_motion_info info;
+  /* a correction of the plan at this sample from outside (hs_motion_set_correction): set
+   * before each hs_controller_update, so not part of the memory */
+  double corr_th1, corr_pl1;
   /* what a run changes (hs_motion_reset clears it; hs_motion_mem_save copies it with the
    * history) */
   struct motion_mem {
@@ -477,7 +480,12 @@ void hs_motion_setpoint(hs_motion *mo, const hs_control_input *in, double sp[2])
   lookup(mo, t, mo->s.row);
   if (mo->lead > 0.0) lookup(mo, t + mo->lead, mo->s.row_lead);
   else memcpy(mo->s.row_lead, mo->s.row, sizeof mo->s.row);
-  sp[0] += mo->s.row[C_DSP1];
+  sp[0] += mo->s.row[C_DSP1] + mo->corr_th1;
+}
+
+void hs_motion_set_correction(hs_motion *mo, double dtheta1, double dpl1) {
+  mo->corr_th1 = dtheta1;
+  mo->corr_pl1 = dpl1;
 }
 
 static void estimate(hs_motion *mo, const hs_control_input *in) {
@@ -546,7 +554,8 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   if (mo->damping) {
     /* the input the observer sees is the damping command as applied (after saturation) */
     const double applied = u[0] - u_pre;
-    const double y[2] = {in->theta[0] - r[C_TH1], mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1]};
+    const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1,
+                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
     double xn[HS_J1_NSTATE];
     for (int i = 0; i < HS_J1_NSTATE; ++i) {
       double v = mo->obs.gu[i] * applied + mo->obs.gy[i][0] * y[0] + mo->obs.gy[i][1] * y[1];
@@ -561,5 +570,10 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
 
 double hs_motion_twist_estimate(const hs_motion *mo) { return mo->s.phi_hat; }
 double hs_motion_twist_planned(const hs_motion *mo) { return mo->s.row[C_PHI]; }
+double hs_motion_planned_theta1(const hs_motion *mo) { return mo->s.row[C_TH1]; }
+void hs_motion_planned_load_pressure(const hs_motion *mo, double pl[2]) {
+  pl[0] = mo->s.row[C_PL1];
+  pl[1] = mo->s.row[C_PL2];
+}
 
 void hs_motion_get_info(const hs_motion *mo, hs_motion_info *info) { *info = mo->info; }

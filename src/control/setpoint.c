@@ -16,6 +16,7 @@ void hs_control_params_default(hs_control_params *p) {
   p->twist_gain = 1.0;
   p->twist_filter_time = 0.0;
   hs_motion_params_default(&p->motion);
+  hs_dob_params_default(&p->dob);
   hs_plant_params_unset(&p->model.plant);
   p->model.cut_force = NAN;
 }

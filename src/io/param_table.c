@@ -164,6 +164,31 @@ static const hs_param_info table[] = {
         0u, "slow correction of the model's twist estimate by the camera; 0 = camera unused"),
     DBL("control.estimator.sensor_crossover_Hz", control.motion.sensor_crossover, "Hz", 0, 1e4,
         0u, "correction of the twist estimate by the twist sensor; 0 = sensor unused"),
+    /* disturbance observer and load-pressure loop (dob.h) */
+    BOOL("control.dob.enabled", control.dob.enabled,
+         "per-joint disturbance observer: the torque from the measured chamber pressures minus "
+         "the model's inverse dynamics of the encoders, fed forward"),
+    DBL("control.dob.bandwidth_Hz", control.dob.bandwidth, "Hz", 0, 1e5, GT,
+        "natural frequency of the observer's second-order Q low-pass"),
+    DBL("control.dob.damping", control.dob.damping, "-", 0, 10, GT,
+        "damping ratio of the Q low-pass"),
+    DBL("control.dob.joint1_gain", control.dob.gain[0], "-", 0, 2, 0u,
+        "fraction of joint 1's estimate fed forward (as load flow): 0 = off, 1 = full"),
+    DBL("control.dob.joint2_gain", control.dob.gain[1], "-", 0, 2, 0u,
+        "fraction of joint 2's estimate fed forward"),
+    DBL("control.dob.twist_gain", control.dob.twist_gain, "-", 0, 2, 0u,
+        "fraction of the twist the estimated torque causes (-d1/k_col) that joint 1 takes up"),
+    DBL("control.dob.ee_integral_time_s", control.dob.ee_ti, "s", 0, 1000, 0u,
+        "reset time of the integral of joint 1's angle in the fixed frame (encoder plus the "
+        "twist the measured load pressure implies), with conditional anti-windup; 0 = none"),
+    BOOL("control.pressure_loop.enabled", control.dob.pl_enabled,
+         "inner load-pressure loop per joint on p_a - p_b: reference the plan's load pressure "
+         "plus the observer's"),
+    DBL("control.pressure_loop.joint1_gain", control.dob.pl_gain[0], "-", 0, 100, 0u,
+        "joint 1: valve opening (fraction of rated) per load-pressure error (fraction of the "
+        "supply)"),
+    DBL("control.pressure_loop.joint2_gain", control.dob.pl_gain[1], "-", 0, 100, 0u,
+        "joint 2: the same"),
     /* what the controller believes of the plant and its loads: absent = as the plant */
     DBL("control.model.cut_force_N", control.model.cut_force, "N", 0, 1e5, 0u,
         "cutting force the controller feeds forward; absent = traj.cycle.cut_force_N"),

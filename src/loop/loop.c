@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hscara/dob.h"
 #include "hscara/timetable.h"
 
 struct hs_loop {
@@ -25,6 +26,7 @@ struct hs_loop {
   int have_sens;
   hs_twist_sensor tws;   /* optional twist sensor at the column top */
   hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
+  hs_dob *dob;           /* disturbance observer, pressure loop (dob.h); NULL = none */
   hs_controller ctl;
   double h;              /* s, controller sample period */
   int ctl_every;         /* integration steps per sample */
@@ -75,6 +77,7 @@ void hs_loop_free(hs_loop **Lp) {
   if (L->have_sens) hs_sensors_free(&L->sens);
   hs_twist_sensor_free(&L->tws);
   hs_motion_free(&L->motion);
+  hs_dob_free(&L->dob);
   if (L->mb != L->m) hs_model_free(&L->mb);
   hs_model_free(&L->m);
   hs_timetable_free(&L->ref_table);
@@ -320,6 +323,16 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
                       "sampled designs with observers at the sample period); use sampled");
     goto fail;
   }
+  if (hs_dob_active(&p->control.dob) && inputs != HS_LOOP_VALVES) {
+    if (p->control.evaluation == HS_EVAL_CONTINUOUS) {
+      rc = hs_error_set(err, HS_EINVAL, "control.evaluation = continuous: does not apply to "
+                        "the disturbance observer and pressure loop (control.dob.enabled, "
+                        "control.pressure_loop.enabled: sampled filters); use sampled");
+      goto fail;
+    }
+    if ((rc = hs_dob_create(&p->control.dob, mb, L->h, p->control.joint[0].kp, &L->dob, err)))
+      goto fail;
+  }
   hs_arm_base_point(&mb->arm, 0.0, L->a0);
   L->cam_lazy = !L->motion && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
                 p->sense.camera_rate == 0.0 &&
@@ -398,6 +411,7 @@ void hs_loop_reset(hs_loop *L) {
   hs_controller_reset(&L->ctl);
   hs_twist_sensor_reset(&L->tws);
   if (L->motion) hs_motion_reset(L->motion);
+  if (L->dob) hs_dob_reset(L->dob);
   memset(&L->sense, 0, sizeof L->sense);
   L->twist_reading = 0.0;
   L->twist_valid = 0;
@@ -508,6 +522,29 @@ static int user_sample(hs_loop *L, double t, const hs_control_input *in, double 
   return 0;
 }
 
+/* The disturbance observer and the pressure loop on this sample's instruments (dob.h):
+ * before the controller (cmd = NULL) the estimate and the motion controller's correction,
+ * after it (cmd = u) the commands added to the built-in one. */
+static void dob_sample(hs_loop *L, double t, const hs_control_input *in, double *cmd) {
+  hs_dob_plan plan;
+  if (L->motion) {
+    hs_motion_planned_load_pressure(L->motion, plan.pl);
+    plan.phi = hs_motion_twist_planned(L->motion);
+    plan.theta1 = hs_motion_planned_theta1(L->motion);
+  }
+  const hs_dob_plan *pp = L->motion ? &plan : NULL;
+  if (!cmd) {
+    hs_dob_observe(L->dob, t, in->theta, L->sense.pa, L->sense.pb, pp);
+    double dth, dpl;
+    hs_dob_twist_correction(L->dob, &dth, &dpl);
+    if (L->motion) hs_motion_set_correction(L->motion, dth, dpl);
+    return;
+  }
+  hs_dob_command(L->dob, L->sense.pa, L->sense.pb, pp, cmd);
+  L->ctl.u[0] = cmd[0];
+  L->ctl.u[1] = cmd[1];
+}
+
 static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
   if (L->inputs == HS_LOOP_VALVES) {
     u[0] = L->ext_u[0];
@@ -554,7 +591,9 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
     ms.twist_new = L->twist_new;
     hs_motion_observe(L->motion, &ms);
   }
+  if (L->dob) dob_sample(L, t, &in, NULL);
   hs_controller_update(&L->ctl, &in, u);
+  if (L->dob) dob_sample(L, t, &in, u);
   if (L->user_fn) return user_sample(L, t, &in, u);
   return 0;
 }
@@ -646,7 +685,7 @@ void hs_loop_get_reference_offset(const hs_loop *L, double dr[2]) {
 void hs_loop_hold_slow_sources(hs_loop *L, int on) { L->hold_slow = on != 0; }
 
 /* ---- the loop's memory ----
- * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion] */
+ * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion][dob] */
 struct loop_fields {
   hs_sense_out sense;
   hs_traj_cache traj_memo;
@@ -666,7 +705,8 @@ static size_t tws_ring_bytes(const hs_loop *L) {
 size_t hs_loop_mem_size(const hs_loop *L) {
   return sizeof(hs_controller) + sizeof(hs_sensors) + sens_ring_bytes(L) +
          sizeof(hs_twist_sensor) + tws_ring_bytes(L) + sizeof(struct loop_fields) +
-         sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0);
+         sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0) +
+         (L->dob ? hs_dob_mem_size(L->dob) : 0);
 }
 
 void hs_loop_mem_save(const hs_loop *L, void *buf) {
@@ -699,6 +739,8 @@ void hs_loop_mem_save(const hs_loop *L, void *buf) {
   if (L->nd) memcpy(b, L->dq, sizeof(double) * 2u * (size_t)L->nd);
   b += sizeof(double) * 2u * (size_t)L->nd;
   if (L->motion) hs_motion_mem_save(L->motion, b);
+  if (L->motion) b += hs_motion_mem_size(L->motion);
+  if (L->dob) hs_dob_mem_save(L->dob, b);
 }
 
 void hs_loop_mem_restore(hs_loop *L, const void *buf) {
@@ -738,6 +780,8 @@ void hs_loop_mem_restore(hs_loop *L, const void *buf) {
   if (L->nd) memcpy(L->dq, b, sizeof(double) * 2u * (size_t)L->nd);
   b += sizeof(double) * 2u * (size_t)L->nd;
   if (L->motion) hs_motion_mem_restore(L->motion, b);
+  if (L->motion) b += hs_motion_mem_size(L->motion);
+  if (L->dob) hs_dob_mem_restore(L->dob, b);
 }
 
 int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {
@@ -745,6 +789,7 @@ int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {
   int n = hs_controller_states(&L->ctl, unit, out, max);
   if (L->motion)
     n += hs_motion_states(L->motion, out + (n < max ? n : max), n < max ? max - n : 0);
+  if (L->dob) n += hs_dob_states(L->dob, out + (n < max ? n : max), n < max ? max - n : 0);
   /* the delayed commands: a delay line of nd samples per valve */
   for (int k = 0; k < L->nd; ++k)
     for (int i = 0; i < 2; ++i, ++n) {
