@@ -24,6 +24,9 @@ extern "C" {
 
 /* hs_damping_params: motion.h */
 void hs_damping_params_default(hs_damping_params *p);
+/* exp(A) of an n x n row-major matrix (n <= 16): scaling and squaring with a Taylor series
+ * of degree 18 (the zero-order-hold discretisations of damping.c and dob.c). */
+void hs_matexp(int n, const double *a, double *e);
 
 /* The LQR gain K[7] (command units per state unit, SI) for lm and p, the discrete-time
  * regulator of the ZOH model at the sample period h (s; periods below 0.1 ms are

@@ -71,7 +71,7 @@ static int matdiv(int n, const double *a, const double *b, double *x) {
 }
 
 /* exp(A) for an n x n matrix: scaling and squaring with a Taylor series of degree 18. */
-static void matexp(int n, const double *a, double *e) {
+void hs_matexp(int n, const double *a, double *e) {
   double nrm = 0.0;
   for (int i = 0; i < n; ++i) {
     double r = 0.0;
@@ -145,7 +145,7 @@ static void zoh(int n, int m, const double *A, const double *B, double h, double
     for (int j = 0; j < n; ++j) aug[i * na + j] = A[i * n + j] * h;
     for (int j = 0; j < m; ++j) aug[i * na + n + j] = B[i * m + j] * h;
   }
-  matexp(na, aug, e);
+  hs_matexp(na, aug, e);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < n; ++j) Ad[i * n + j] = e[i * na + j];
     for (int j = 0; j < m; ++j) Bd[i * m + j] = e[i * na + n + j];

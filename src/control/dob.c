@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hscara/damping.h"
 #include "hscara/motion.h"
 #include "hscara/plant.h"
 
@@ -39,54 +40,6 @@ void hs_dob_params_default(hs_dob_params *p) {
 }
 
 int hs_dob_active(const hs_dob_params *p) { return p->enabled || p->pl_enabled; }
-
-/* exp(A) of a 4x4 matrix by scaling and squaring of its Taylor series (the augmented
- * matrix of the filter and its input: gives the zero-order-hold discretisation) */
-static void expm4(const double a[4][4], double out[4][4]) {
-  double norm = 0.0;
-  for (int i = 0; i < 4; ++i) {
-    double r = 0.0;
-    for (int j = 0; j < 4; ++j) r += fabs(a[i][j]);
-    if (r > norm) norm = r;
-  }
-  int sq = 0;
-  while (norm > 0.5 && sq < 60) {
-    norm *= 0.5;
-    ++sq;
-  }
-  const double sc = ldexp(1.0, -sq);
-  double x[4][4], term[4][4], e[4][4];
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j) {
-      x[i][j] = a[i][j] * sc;
-      term[i][j] = e[i][j] = i == j ? 1.0 : 0.0;
-    }
-  for (int k = 1; k <= 18; ++k) {
-    double nt[4][4];
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) {
-        double v = 0.0;
-        for (int l = 0; l < 4; ++l) v += term[i][l] * x[l][j];
-        nt[i][j] = v / k;
-      }
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) {
-        term[i][j] = nt[i][j];
-        e[i][j] += nt[i][j];
-      }
-  }
-  for (int s = 0; s < sq; ++s) {
-    double n2[4][4];
-    for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) {
-        double v = 0.0;
-        for (int l = 0; l < 4; ++l) v += e[i][l] * e[l][j];
-        n2[i][j] = v;
-      }
-    memcpy(e, n2, sizeof e);
-  }
-  memcpy(out, e, sizeof e);
-}
 
 int hs_dob_create(const hs_dob_params *p, const hs_model *m, double h, double kp1,
                   hs_dob **out, hs_error *err) {
@@ -142,7 +95,7 @@ int hs_dob_create(const hs_dob_params *p, const hs_model *m, double h, double kp
                           {w * w * h, -w * w * h, -2.0 * z * w * h, 0.0},
                           {0.0, 0.0, 0.0, 0.0}};
   double e[4][4];
-  expm4(a, e);
+  hs_matexp(4, &a[0][0], &e[0][0]);
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) d->ad[i][j] = e[i][j];
     d->bd[i] = e[i][3];
