@@ -190,7 +190,7 @@ size_t hs_loop_mem_size(const hs_loop *L);
 void hs_loop_mem_save(const hs_loop *L, void *buf);
 void hs_loop_mem_restore(hs_loop *L, const void *buf);
 /* The sampled controllers' states as named references (hs_controller_states, then
- * hs_motion_states): at most max into out; returns how many there are. */
+ * hs_motion_states, then hs_dob_states): at most max into out; returns how many there are. */
 int hs_loop_states(hs_loop *L, hs_state_ref *out, int max);
 /* Offsets (rad) added to the joint references at every sample from now on (0, 0 after
  * create): the input of the closed loop's linearisation and of its check. */
