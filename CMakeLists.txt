@@ -118,12 +118,32 @@ message(STATUS "hscara: MAT files through ${HS_MATIO_SONAME}, loaded when first 
 set_source_files_properties(src/io/matio_lazy.c PROPERTIES COMPILE_DEFINITIONS
   "HS_MATIO_SONAME=\"${HS_MATIO_SONAME}\"")
 hs_pkg_dependency(PLPLOT plplot)
+# PLplot and SQLite are linked (the internal libraries' tests call them) but loaded on first
+# use too (src/io/plplot_lazy.c, sqlite_lazy.c, through src/io/lazy_lib.c): the tool and the
+# shared library link with --as-needed, so they do not load either at start. The loader
+# opens the SONAME found here.
+function(hs_soname var lib dirs)
+  find_library(HS_${var}_LIBFILE NAMES ${lib} HINTS ${dirs})
+  get_filename_component(real "${HS_${var}_LIBFILE}" REALPATH)
+  get_filename_component(real_name "${real}" NAME)
+  string(REGEX MATCH "^lib${lib}\\.so\\.[0-9]+" soname "${real_name}")
+  if(NOT soname)
+    set(soname "lib${lib}.so")
+  endif()
+  set(HS_${var}_SONAME ${soname} PARENT_SCOPE)
+endfunction()
+hs_soname(PLPLOT plplot "${PLPLOT_LIBRARY_DIRS}")
+set_source_files_properties(src/io/plplot_lazy.c PROPERTIES COMPILE_DEFINITIONS
+  "HS_PLPLOT_SONAME=\"${HS_PLPLOT_SONAME}\"")
 hs_pkg_dependency(LAPACKE lapacke)
+hs_soname(LAPACKE lapacke "${LAPACKE_LIBRARY_DIRS}") # loaded on first use: src/sim/lapacke_lazy.c
+set_source_files_properties(src/sim/lapacke_lazy.c PROPERTIES COMPILE_DEFINITIONS
+  "HS_LAPACKE_SONAME=\"${HS_LAPACKE_SONAME}\"")
 find_package(SUNDIALS REQUIRED COMPONENTS cvode nvecserial sunlinsoldense sunmatrixdense)
 set(HS_SUNDIALS_TARGETS SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunlinsoldense
                         SUNDIALS::sunmatrixdense)
 
-set(HS_CORE_DEPS ${HS_SUNDIALS_TARGETS} PkgConfig::LAPACKE m)
+set(HS_CORE_DEPS ${HS_SUNDIALS_TARGETS} PkgConfig::LAPACKE m ${CMAKE_DL_LIBS})
 set(HS_IO_DEPS PkgConfig::YAML PkgConfig::PLPLOT ${CMAKE_DL_LIBS})
 
 # --- sparse BDF: SUNDIALS' KLU linear solver and SuiteSparse's KLU (solvers block) ---
@@ -213,7 +233,8 @@ if(HSCARA_BUILD_SHARED)
   target_include_directories(hscara_shared PUBLIC ${HS_INCLUDE_DIRS}
                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(hscara_shared PRIVATE ${HS_CORE_DEPS} ${HS_IO_DEPS})
-  target_link_options(hscara_shared PRIVATE "LINKER:--version-script=${HS_EXPORT_MAP}")
+  target_link_options(hscara_shared PRIVATE "LINKER:--version-script=${HS_EXPORT_MAP}"
+                      "LINKER:--as-needed")
   if(NOT HSCARA_SANITIZE) # clang leaves the sanitizer runtime to the executable
     target_link_options(hscara_shared PRIVATE "LINKER:--no-undefined")
   endif()
@@ -285,6 +306,9 @@ file(GLOB HS_CLI_SRC CONFIGURE_DEPENDS src/cli/*.c)
 add_executable(hscara ${HS_CLI_SRC})
 target_compile_options(hscara PRIVATE ${HS_WARN})
 target_link_libraries(hscara PRIVATE hscara_rt ${HS_IO_LIB} hscara_core)
+# only the libraries the tool calls directly are loaded at start: PLplot and SQLite, which
+# it loads on first use, are dropped from its dependencies (src/io/lazy_lib.h)
+target_link_options(hscara PRIVATE "LINKER:--as-needed")
 
 # --- benchmarks (programs that print figures; not tests) ---
 if(HSCARA_BUILD_BENCH)
@@ -732,6 +756,10 @@ endif()
 # linked into the libraries here; MPI is optional (HSCARA_MPI, on when MPI is found) and
 # only in the tool, so that the libraries never pull in an MPI runtime.
 hs_pkg_dependency(SQLITE3 sqlite3)
+hs_soname(SQLITE sqlite3 "${SQLITE3_LIBRARY_DIRS}")
+set_source_files_properties(src/io/sqlite_lazy.c PROPERTIES COMPILE_DEFINITIONS
+  "HS_SQLITE_SONAME=\"${HS_SQLITE_SONAME}\"")
+message(STATUS "hscara: ${HS_PLPLOT_SONAME} and ${HS_SQLITE_SONAME} loaded when first used")
 hs_pkg_dependency(NLOPT nlopt)
 # study files are read with the scenario files' reader (src/io/yamltree.c, libyaml)
 set(HS_STUDY_DEPS PkgConfig::SQLITE3 PkgConfig::NLOPT)
@@ -754,8 +782,19 @@ message(STATUS "hscara: MPI sweep driver: ${HS_HAVE_MPI}")
 target_sources(hscara PRIVATE src/study/mpi/mpi_exec.c)
 target_include_directories(hscara PRIVATE ${PROJECT_SOURCE_DIR}/src)
 if(HS_HAVE_MPI)
-  target_compile_definitions(hscara PRIVATE HSCARA_HAVE_MPI=1)
-  target_link_libraries(hscara PRIVATE MPI::MPI_C)
+  # the MPI calls are a module the tool loads only under mpirun (src/study/mpi/mpi_glue.h):
+  # next to the tool in the build tree, in LIBDIR/hscara when installed
+  add_library(hscara_mpi MODULE src/study/mpi/mpi_glue.c)
+  set_target_properties(hscara_mpi PROPERTIES PREFIX "" OUTPUT_NAME hscara_mpi
+                        RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}
+                        LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+  target_compile_options(hscara_mpi PRIVATE ${HS_WARN})
+  target_link_libraries(hscara_mpi PRIVATE MPI::MPI_C)
+  add_dependencies(hscara hscara_mpi)
+  install(TARGETS hscara_mpi LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/hscara)
+  target_compile_definitions(hscara PRIVATE HSCARA_HAVE_MPI=1
+    "HS_MPI_MODULE_INSTALLED=\"${CMAKE_INSTALL_FULL_LIBDIR}/hscara/hscara_mpi.so\"")
+  target_link_libraries(hscara PRIVATE ${CMAKE_DL_LIBS})
   if(HSCARA_BUILD_TESTS AND NOT HSCARA_SANITIZE AND TEST test_study_sweep)
     set_property(TEST test_study_sweep APPEND PROPERTY ENVIRONMENT
                  "HSCARA_MPIRUN=${MPIEXEC_EXECUTABLE}")

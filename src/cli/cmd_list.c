@@ -5,20 +5,31 @@
 
 #include "cli.h"
 
+/* Whether a and b write the same complete scenario (hs_scenario_write): the same keys
+ * unset and the same text for every value (the rest of the text is the same for any
+ * parameters). Key by key, stopping at the first difference: writing every preset's
+ * whole scenario to compare them was most of `hscara list`'s time. */
+static int same_scenario(const hs_experiment_params *a, const hs_experiment_params *b) {
+  char va[4096], vb[4096];
+  for (int i = 0; i < hs_param_count(); ++i) {
+    const hs_param_info *info = hs_param_at(i);
+    const int ua = hs_param_is_unset(a, info), ub = hs_param_is_unset(b, info);
+    if (ua != ub) return 0;
+    if (ua) continue;
+    hs_param_format(a, info, va, sizeof va);
+    hs_param_format(b, info, vb, sizeof vb);
+    if (strcmp(va, vb) != 0) return 0;
+  }
+  return 1;
+}
+
 /* The preset whose complete scenario is the default's, or NULL. */
 static const char *default_preset(void) {
-  hs_experiment_params p;
-  hs_experiment_params_default(&p);
-  char *def = hs_cli_scenario_text(&p);
-  const char *hit = NULL;
-  for (const char *const *n = hs_experiment_preset_names(); def && *n && !hit; ++n) {
-    if (hs_experiment_preset(*n, &p)) continue;
-    char *t = hs_cli_scenario_text(&p);
-    if (t && strcmp(t, def) == 0) hit = *n;
-    free(t);
-  }
-  free(def);
-  return hit;
+  hs_experiment_params def, p;
+  hs_experiment_params_default(&def);
+  for (const char *const *n = hs_experiment_preset_names(); *n; ++n)
+    if (!hs_experiment_preset(*n, &p) && same_scenario(&def, &p)) return *n;
+  return NULL;
 }
 
 static int list_main(int argc, char **argv) {

@@ -6,7 +6,6 @@
 
 #include <errno.h>
 #include <math.h>
-#include <plplot.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,6 +13,7 @@
 
 #include "hscara/io.h"
 #include "outfile.h"
+#include "plplot_lazy.h"
 
 /* Okabe-Ito palette: distinguishable with the common colour-vision deficiencies. */
 static const int palette[8][3] = {{0, 0, 0},       {0, 114, 178},  {213, 94, 0},
@@ -220,6 +220,7 @@ static int plot_impl(const char *path, const char *format, int width, int height
     return hs_error_set(err, HS_EINVAL, "plot %s: bad figure geometry", path);
   if (strcmp(path, "-") == 0)
     return hs_error_set(err, HS_EINVAL, "plot: a figure needs a file name, not '-'");
+  if (!hs_plplot_load(err)) return HS_EIO;
   /* PLplot exits the process when it cannot open its output file: the temporary (or, for
    * a FIFO or device, the scratch file) exists and is ours before PLplot opens it by name */
   hs_outfile o;

@@ -2,10 +2,10 @@
  * frequency responses (linearize.h). */
 #include "hscara/linearize.h"
 #include "hscara/handles.h"
+#include "lapacke_lazy.h"
 
 #include <complex.h>
 #include <float.h>
-#include <lapacke.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -578,6 +578,7 @@ static int cmp_modes(const void *a, const void *b) {
 }
 
 int hs_linear_modes(const hs_linear *l, hs_mode *modes, int *nmodes, hs_error *err) {
+  if (!hs_lapacke_load(err)) return HS_EIO;
   const int n = l->nx;
   const size_t nn = (size_t)n * (size_t)n;
   double *a = malloc((3 * nn + 2 * (size_t)n) * sizeof *a);
@@ -730,6 +731,7 @@ int hs_linear_freq_response(const hs_linear *l, int input, int output, const dou
                             int nf, double *mag, double *phase_deg, hs_error *err) {
   if (input < 0 || input >= l->nu || output < 0 || output >= l->ny)
     return hs_error_set(err, HS_EINVAL, "linearize: no input %d / output %d", input, output);
+  if (!hs_lapacke_load(err)) return HS_EIO;
   const int n = l->nx;
   const size_t nn = (size_t)n * (size_t)n;
   lapack_complex_double *m = malloc((nn + (size_t)n) * sizeof *m);

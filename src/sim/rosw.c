@@ -26,7 +26,7 @@
 #ifdef HS_HAVE_KLU
 #include <klu.h>
 #else
-#include <lapacke.h>
+#include "lapacke_lazy.h"
 #endif
 
 #include "adaptive.h"
@@ -146,6 +146,9 @@ void hs_rosw_free(hs_rosw **sp) {
 int hs_rosw_create(const hs_model *m, const hs_continuous *cont, const double *y_probe,
                    hs_rosw **out, hs_error *err) {
   *out = NULL;
+#ifndef HS_HAVE_KLU
+  if (!hs_lapacke_load(err)) return HS_EIO;
+#endif
   if (m->nu > 2)
     return hs_error_set(err, HS_EINVAL, "%s: a model with an end-effector force input (hs_model.nu "
                         "= 4) runs under hs_sim_run (RK4 or Heun) only", "Rosenbrock-W");

@@ -18,7 +18,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
-#include <sqlite3.h>
+#include "../io/sqlite_lazy.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>

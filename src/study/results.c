@@ -1,7 +1,7 @@
 /* Reading a results database, and the results table as text and CSV. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
-#include <sqlite3.h>
+#include "../io/sqlite_lazy.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>

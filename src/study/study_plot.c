@@ -5,7 +5,6 @@
 #define _POSIX_C_SOURCE 200809L
 #include <errno.h>
 #include <math.h>
-#include <plplot.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,6 +14,7 @@
 #include "hscara/results.h"
 #include "hscara/sweep.h"
 #include "../io/outfile.h"
+#include "../io/plplot_lazy.h"
 
 static const int palette[8][3] = {{0, 0, 0},     {0, 114, 178},   {213, 94, 0},
                                   {0, 158, 115}, {204, 121, 167}, {230, 159, 0},
@@ -49,6 +49,10 @@ static void slug(const char *s, char *out, size_t n) {
 static int fig_begin(plotter *p, fig *f, const char *base, int w, int h, int nx, int ny) {
   f->open = 0;
   if (p->rc) return -1;
+  if (!hs_plplot_load(p->err)) {
+    p->rc = HS_EIO;
+    return -1;
+  }
   char png[4096], csv[4096];
   snprintf(png, sizeof png, "%.3000s/%.300s.png", p->dir, base);
   snprintf(csv, sizeof csv, "%.3000s/%.300s.csv", p->dir, base);

@@ -11,11 +11,19 @@
 #include "mpi_exec.h"
 
 #if defined(HSCARA_HAVE_MPI)
-#include <mpi.h>
+#include <dlfcn.h>
+#include <unistd.h>
+
+#include "mpi_glue.h"
+
+#ifndef HS_MPI_MODULE_INSTALLED
+#define HS_MPI_MODULE_INSTALLED "hscara_mpi.so"
+#endif
 
 enum { TAG_CMD = 1, TAG_RESULT = 2, TAG_STOP = 3 };
 
 static int g_active, g_rank, g_size, g_stopped;
+static const hs_mpi_ops *mpi;
 
 static int launched_by_mpirun(void) {
   static const char *const vars[] = {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE",
@@ -27,15 +35,39 @@ static int launched_by_mpirun(void) {
   return 0;
 }
 
+/* The MPI module: next to the executable (the build tree), else where it is installed.
+ * RTLD_GLOBAL: the MPI runtime's own plugins resolve its symbols. */
+static const hs_mpi_ops *load_module(void) {
+  char path[4096];
+  void *h = NULL;
+  ssize_t n = readlink("/proc/self/exe", path, sizeof path - 32);
+  if (n > 0) {
+    path[n] = '\0';
+    char *slash = strrchr(path, '/');
+    if (slash) {
+      snprintf(slash + 1, 32, "hscara_mpi.so");
+      if (access(path, R_OK) == 0) h = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+    }
+  }
+  if (!h) h = dlopen(HS_MPI_MODULE_INSTALLED, RTLD_NOW | RTLD_GLOBAL);
+  if (!h) {
+    const char *e = dlerror();
+    fprintf(stderr, "hscara: under mpirun, but the MPI module cannot be loaded (%s): "
+            "running alone\n", e ? e : HS_MPI_MODULE_INSTALLED);
+    return NULL;
+  }
+  void *sym = dlsym(h, HS_MPI_GLUE_ENTRY);
+  const hs_mpi_ops *(*entry)(void) = NULL;
+  if (sym) memcpy(&entry, &sym, sizeof sym);
+  return entry ? entry() : NULL;
+}
+
 int hs_mpi_begin(int *argc, char ***argv, int *rank, int *size) {
   *rank = 0;
   *size = 1;
   if (!launched_by_mpirun()) return 0;
-  int inited = 0;
-  MPI_Initialized(&inited);
-  if (!inited && MPI_Init(argc, argv) != MPI_SUCCESS) return 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &g_rank);
-  MPI_Comm_size(MPI_COMM_WORLD, &g_size);
+  if (!mpi && !(mpi = load_module())) return 0;
+  if (mpi->init(argc, argv, &g_rank, &g_size) != 0) return 0;
   *rank = g_rank;
   *size = g_size;
   g_active = g_size > 1;
@@ -44,14 +76,14 @@ int hs_mpi_begin(int *argc, char ***argv, int *rank, int *size) {
 
 static void stop_workers(void) {
   if (!g_active || g_rank != 0 || g_stopped) return;
-  for (int r = 1; r < g_size; ++r) MPI_Send(NULL, 0, MPI_BYTE, r, TAG_STOP, MPI_COMM_WORLD);
+  for (int r = 1; r < g_size; ++r) mpi->send(NULL, 0, r, TAG_STOP);
   g_stopped = 1;
 }
 
 void hs_mpi_end(void) {
   if (!g_active) return;
   stop_workers();
-  MPI_Finalize();
+  mpi->finalize();
   g_active = 0;
 }
 
@@ -61,9 +93,9 @@ int hs_mpi_worker(hs_case_fn fn, void *ctx, double timeout, hs_error *err) {
   static hs_case_cmd cmd;
   static hs_case_result res;
   for (;;) {
-    MPI_Status st;
-    MPI_Recv(&cmd, (int)sizeof cmd, MPI_BYTE, 0, MPI_ANY_TAG, MPI_COMM_WORLD, &st);
-    if (st.MPI_TAG == TAG_STOP) break;
+    int tag = 0;
+    mpi->recv(&cmd, (int)sizeof cmd, 0, -1, NULL, &tag);
+    if (tag == TAG_STOP) break;
     if (rc == HS_OK) rc = pool->submit(pool, &cmd, err);
     int got = rc == HS_OK ? pool->wait(pool, &res, -1, err) : -1;
     if (got != 1) {
@@ -74,7 +106,7 @@ int hs_mpi_worker(hs_case_fn fn, void *ctx, double timeout, hs_error *err) {
       snprintf(res.message, sizeof res.message, "MPI rank %d: %.400s", g_rank,
                err ? err->msg : "worker failed");
     }
-    MPI_Send(&res, (int)sizeof res, MPI_BYTE, 0, TAG_RESULT, MPI_COMM_WORLD);
+    mpi->send(&res, (int)sizeof res, 0, TAG_RESULT);
   }
   hs_exec_free(&pool);
   return rc;
@@ -98,7 +130,7 @@ static int m_submit(hs_exec *x, const hs_case_cmd *cmd, hs_error *err) {
   mpi_exec *m = x->impl;
   for (int r = 1; r <= m->n; ++r)
     if (!m->busy[r]) {
-      if (MPI_Send(cmd, (int)sizeof *cmd, MPI_BYTE, r, TAG_CMD, MPI_COMM_WORLD) != MPI_SUCCESS)
+      if (mpi->send(cmd, (int)sizeof *cmd, r, TAG_CMD) != 0)
         return hs_error_set(err, HS_EIO, "MPI: cannot send a case to rank %d", r);
       m->busy[r] = 1;
       return HS_OK;
@@ -111,13 +143,11 @@ static int m_wait(hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err
   (void)err;
   struct timespec nap = {0, 1000000}; /* 1 ms: rank 0 does not spin on a shared core */
   for (long waited = 0; timeout_ms < 0 || waited <= timeout_ms; ++waited) {
-    int flag = 0;
-    MPI_Status st;
-    MPI_Iprobe(MPI_ANY_SOURCE, TAG_RESULT, MPI_COMM_WORLD, &flag, &st);
+    int flag = 0, src = 0;
+    mpi->iprobe(TAG_RESULT, &flag, &src);
     if (flag) {
-      MPI_Recv(out, (int)sizeof *out, MPI_BYTE, st.MPI_SOURCE, TAG_RESULT, MPI_COMM_WORLD,
-               MPI_STATUS_IGNORE);
-      m->busy[st.MPI_SOURCE] = 0;
+      mpi->recv(out, (int)sizeof *out, src, TAG_RESULT, NULL, NULL);
+      m->busy[src] = 0;
       return 1;
     }
     nanosleep(&nap, NULL);
