@@ -60,3 +60,11 @@ const char *hs_sqlite_errstr(int rc) { return hs_sqlite_api ? hs_sqlite_api->err
 int hs_sqlite_extended_errcode(sqlite3 *db) {
   return hs_sqlite_api ? hs_sqlite_api->extended_errcode(db) : SQLITE_CANTOPEN;
 }
+
+int hs_sqlite_finalize(sqlite3_stmt *st) {
+  return hs_sqlite_api ? hs_sqlite_api->finalize(st) : SQLITE_OK;
+}
+
+int hs_sqlite_system_errno(sqlite3 *db) {
+  return hs_sqlite_api ? hs_sqlite_api->system_errno(db) : 0;
+}
