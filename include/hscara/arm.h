@@ -67,6 +67,8 @@ typedef struct hs_arm {
   double dg_dot[3];         /* kg m^2, d_i . g_j for (i,j) = (0,1), (0,2), (1,2) */
   double dg_cross[3];       /* kg m^2, d_i x g_j for the same pairs */
   double total_mass;        /* kg, bodies 1 and 2 */
+  int d0_zero;              /* 1 if joint 1 is on the column axis (d_0 = 0: the pairs (0,1)
+                               and (0,2) do not couple; hs_arm_dynamics needs no theta1) */
 } hs_arm;
 
 void hs_arm_params_default(hs_arm_params *p);

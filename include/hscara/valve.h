@@ -57,6 +57,10 @@ typedef struct hs_valve {
   double rated_command;   /* V or A: command that gives rated current at steady state */
   double command_max;     /* V or A: saturation actually applied */
   int has_coil_state;     /* 1 if coil current is a state */
+  /* constants of the derivative, derived once at init (the same arithmetic as from p) */
+  double orifice_lam;     /* Pa^0.5, sqrt(transition_dp)/4: the laminar branch's factor */
+  double spool_wn2;       /* 1/s^2, spool_wn^2 */
+  double spool_2zw;       /* 1/s, 2 spool_zeta spool_wn */
   int nstate;             /* coil? + spool + spool rate? */
   int off_coil, off_spool, off_spool_rate; /* offsets within the valve's states, -1 absent */
 #ifdef HS_TEST_EXTRA_VALVE_STATE

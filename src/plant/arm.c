@@ -115,6 +115,8 @@ int hs_arm_init(hs_arm *a, const hs_arm_params *p, hs_error *err) {
     a->dg_dot[k] = dv[0] * gv[0] + dv[1] * gv[1];
     a->dg_cross[k] = dv[0] * gv[1] - dv[1] * gv[0];
   }
+  a->d0_zero = a->dg_dot[0] == 0.0 && a->dg_cross[0] == 0.0 && a->dg_dot[1] == 0.0 &&
+               a->dg_cross[1] == 0.0;
   return HS_OK;
 }
 
@@ -228,19 +230,35 @@ inline void hs_arm_dynamics(const hs_arm *a, const double q[3], const double qd[
   double f[3] = {0.0, 0.0, 0.0}, fp[3] = {0.0, 0.0, 0.0};
   /* With joint 1 on the column axis (base_radius = 0, the default) d_0 = 0: the pairs
    * (0,1) and (0,2) do not couple (their terms would be exactly 0), so theta1 needs no
-   * sincos, which saves one of the derivative's two libm calls. */
-  const int d0_zero = a->dg_dot[0] == 0.0 && a->dg_cross[0] == 0.0 && a->dg_dot[1] == 0.0 &&
-                      a->dg_cross[1] == 0.0;
-  const int k0 = d0_zero ? 2 : 0;
-  double cs_[3] = {0.0, 0.0, c2}, sn_[3] = {0.0, 0.0, s2};
-  if (k0 == 0) {
-    double s1 = sin(q[1]), c1 = cos(q[1]);
-    cs_[0] = c1;
-    sn_[0] = s1;
-    cs_[1] = c1 * c2 - s1 * s2;
-    sn_[1] = s1 * c2 + c1 * s2;
+   * sincos, which saves one of the derivative's two libm calls; and M and h are the
+   * general sums below with those zero terms dropped (adding an exact +0 changes no
+   * bit of a positive inertia, and the zero products keep their place where a sign of
+   * zero could differ). */
+  if (a->d0_zero) {
+    const double c = c2, s = s2;
+    const double f2 = c * a->dg_dot[2] - s * a->dg_cross[2];
+    const double fp2 = -s * a->dg_dot[2] - c * a->dg_cross[2];
+    const double m0 = a->m_diag[0], m1 = a->m_diag[1], m2 = a->m_diag[2];
+    const double r2 = f2 + m2, r1 = m1 + f2, m11 = r1 + r2;
+    M[2][2] = m2;
+    M[2][1] = M[2][0] = r2;
+    M[1][2] = r2;
+    M[1][1] = M[1][0] = m11;
+    M[0][2] = 0.0 + r2;
+    M[0][1] = 0.0 + m11;
+    M[0][0] = m0 + m11;
+    const double w0 = qd[0], w1 = qd[0] + qd[1], w2 = qd[0] + qd[1] + qd[2];
+    const double hp0 = 0.0 * w1 * w1 + 0.0 * w2 * w2;
+    const double hp1 = -0.0 * w0 * w0 + fp2 * w2 * w2;
+    const double hp2 = -0.0 * w0 * w0 - fp2 * w1 * w1;
+    h[2] = hp2;
+    h[1] = hp1 + h[2];
+    h[0] = hp0 + h[1];
+    return;
   }
-  for (int k = k0; k < 3; ++k) {
+  const double s1 = sin(q[1]), c1 = cos(q[1]);
+  const double cs_[3] = {c1, c1 * c2 - s1 * s2, c2}, sn_[3] = {s1, s1 * c2 + c1 * s2, s2};
+  for (int k = 0; k < 3; ++k) {
     double c = cs_[k], s = sn_[k];
     f[k] = c * a->dg_dot[k] - s * a->dg_cross[k];     /* M_psi[i][j] */
     fp[k] = -s * a->dg_dot[k] - c * a->dg_cross[k];   /* its derivative in delta */

@@ -38,6 +38,7 @@ int hs_fluid_init(hs_fluid *f, const hs_fluid_params *p, hs_error *err) {
   f->inv_n = 1.0 / p->polytropic_index;
   f->beta_over_n = p->bulk_modulus / p->polytropic_index;
   f->sqrt_2_over_rho = sqrt(2.0 / p->density);
+  f->r0p0 = f->air_ratio_ref * p->air_ref_pressure;
   return HS_OK;
 }
 
@@ -64,7 +65,7 @@ static double cavitating_bulk_modulus(const hs_fluid *f, double p) {
   const double sg = x * d * d * (ps + 2.0 * pe) / (ps * ps); /* -p^2 G'(p) */
   double pr = 0.0;                                          /* p R(p), entrained air */
   if (f->air_ratio_ref > 0.0)
-    pr = f->inv_n == 1.0 ? f->air_ratio_ref * f->p.air_ref_pressure
+    pr = f->inv_n == 1.0 ? f->r0p0
                          : f->air_ratio_ref * pow(f->p.air_ref_pressure / pe, f->inv_n) * pe;
   return b * pe * (pe + pr + pg) / (pe * pe + b * pr * f->inv_n + b * sg);
 }
@@ -78,7 +79,7 @@ inline double hs_fluid_bulk_modulus(const hs_fluid *f, double p) {
   if (f->inv_n == 1.0) {
     /* isothermal: R = R0 p0/p, so beta_e = beta (p + R0 p0) p / (p^2 + R0 p0 beta):
      * one division and no pow() on the hot path */
-    double r0p0 = f->air_ratio_ref * f->p.air_ref_pressure;
+    const double r0p0 = f->r0p0;
     return b * (pe + r0p0) * pe / (pe * pe + r0p0 * b);
   }
   double r = f->air_ratio_ref * pow(f->p.air_ref_pressure / pe, f->inv_n);

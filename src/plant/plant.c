@@ -269,13 +269,19 @@ double hs_model_supply(const hs_model *m, const double *x, double *q_s) {
 
 /* Generalised forces of a force F (N, fixed frame) on the end effector: J_C^T F, with
  * dC/dphi = E C (a turn about the column axis) and dC/dtheta = R(phi) J(theta). */
-static void ee_force_torques(const hs_model *m, const double q[3], const double F[2],
+static void ee_force_torques(const hs_model *m, const double q[3], double fx, double fy,
                              double tau[3]) {
-  double c[2], J[2][2];
-  const double qd0[3] = {0.0, 0.0, 0.0};
-  hs_arm_ee_fixed(&m->arm, q, qd0, c, NULL);
-  hs_arm_jacobian(&m->arm, q[1], q[2], J);
+  const double F[2] = {fx, fy};
+  /* each angle's sine and cosine once: the Jacobian's give C too (hs_arm_ee_fixed's
+   * arithmetic: fk of the joint angles, plus d_0, turned by phi) */
+  double c[2], J[2][2], sc[4];
+  hs_arm_jacobian_sc(&m->arm, q[1], q[2], J, sc);
+  const double a1 = m->arm.p.link_length[0], a2 = m->arm.p.link_length[1];
+  const double local[2] = {a1 * sc[1] + a2 * sc[3] + m->arm.d[0][0],
+                           a1 * sc[0] + a2 * sc[2] + m->arm.d[0][1]};
   const double cp = cos(q[0]), sp = sin(q[0]);
+  c[0] = cp * local[0] - sp * local[1];
+  c[1] = sp * local[0] + cp * local[1];
   const double Fl[2] = {cp * F[0] + sp * F[1], -sp * F[0] + cp * F[1]}; /* R(phi)^T F */
   if (m->compliant) tau[0] += c[0] * F[1] - c[1] * F[0];
   tau[1] += J[0][0] * Fl[0] + J[1][0] * Fl[1];
@@ -286,7 +292,7 @@ void hs_model_load_torques(const hs_model *m, double t, const double q[3], doubl
   const double f = hs_ee_load_factor(&m->load, t);
   if (f == 0.0) return;
   const double F[2] = {f * m->load.force[0], f * m->load.force[1]};
-  ee_force_torques(m, q, F, tau);
+  ee_force_torques(m, q, F[0], F[1], tau);
 }
 
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
@@ -336,7 +342,7 @@ int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u
   }
   tau[0] = t_col;
   if (m->load.count > 0) hs_model_load_torques(m, t, q, tau);
-  if (m->nu > 2 && (u[2] != 0.0 || u[3] != 0.0)) ee_force_torques(m, q, u + 2, tau);
+  if (m->nu > 2 && (u[2] != 0.0 || u[3] != 0.0)) ee_force_torques(m, q, u[2], u[3], tau);
 
   /* chain stage: M(q) qdd = tau - h */
   double M[3][3], h[3], rhs[3];

@@ -91,6 +91,9 @@ int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_er
       p->coil_mode == HS_COIL_VOLTAGE ? p->rated_current * p->coil_resistance : p->rated_current;
   v->command_max = p->command_limit > 0.0 ? p->command_limit : v->rated_command;
   v->has_coil_state = p->coil_mode == HS_COIL_VOLTAGE || p->amp_time_constant > 0.0;
+  v->orifice_lam = sqrt(p->transition_dp) * 0.25;
+  v->spool_wn2 = p->spool_wn * p->spool_wn;
+  v->spool_2zw = 2.0 * p->spool_zeta * p->spool_wn;
   int n = 0;
   v->off_coil = v->has_coil_state ? n++ : -1;
   v->off_spool = n++;
@@ -179,8 +182,8 @@ inline void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double
     dxv[v->off_spool] = vs;
   } else {
     double xd = xv[v->off_spool_rate];
-    double two_zw = 2.0 * p->spool_zeta * p->spool_wn;
-    double vs = p->spool_wn * p->spool_wn * (target - x) / two_zw;
+    const double two_zw = v->spool_2zw;
+    double vs = v->spool_wn2 * (target - x) / two_zw;
     if (r > 0.0) vs /= sqrt(1.0 + (vs / r) * (vs / r));
     dxv[v->off_spool] = xd;
     dxv[v->off_spool_rate] = two_zw * (vs - xd);
@@ -190,19 +193,29 @@ inline void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double
 #endif
 }
 
+/* One land's flow per unit opening, hs_orifice_flow(1, dp, transition_dp) with its
+ * constant sqrt(transition_dp)/4 from init: the same value to the bit (k = 1 and the
+ * factor 1/4 are exact), one square root per open land. */
+static inline double land_flow(const hs_valve *v, double dp) {
+  const double a = fabs(dp), ptr = v->p.transition_dp;
+  if (a >= ptr) return dp > 0.0 ? sqrt(a) : -sqrt(a);
+  const double s = dp / ptr;
+  return v->orifice_lam * s * (5.0 - s * s);
+}
+
 inline void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
                            double pa, double pb, double *qa, double *qb) {
   double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
-  double xu = v->p.underlap, k = v->k_land, ptr = v->p.transition_dp;
+  double xu = v->p.underlap, k = v->k_land;
   double open_pos = xu + x, open_neg = xu - x; /* P->A & B->T ; A->T & P->B */
   double q_a = 0.0, q_b = 0.0;
   if (open_pos > 0.0) {
-    q_a += k * open_pos * hs_orifice_flow(1.0, ps - pa, ptr); /* P -> A */
-    q_b -= k * open_pos * hs_orifice_flow(1.0, pb - pt, ptr); /* B -> T */
+    q_a += k * open_pos * land_flow(v, ps - pa); /* P -> A */
+    q_b -= k * open_pos * land_flow(v, pb - pt); /* B -> T */
   }
   if (open_neg > 0.0) {
-    q_a -= k * open_neg * hs_orifice_flow(1.0, pa - pt, ptr); /* A -> T */
-    q_b += k * open_neg * hs_orifice_flow(1.0, ps - pb, ptr); /* P -> B */
+    q_a -= k * open_neg * land_flow(v, pa - pt); /* A -> T */
+    q_b += k * open_neg * land_flow(v, ps - pb); /* P -> B */
   }
   *qa = q_a;
   *qb = q_b;
@@ -210,10 +223,10 @@ inline void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt
 
 double hs_valve_supply_flow(const hs_valve *v, double spool, double ps, double pa, double pb) {
   double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
-  double xu = v->p.underlap, k = v->k_land, ptr = v->p.transition_dp;
+  double xu = v->p.underlap, k = v->k_land;
   double open_pos = xu + x, open_neg = xu - x, q = 0.0;
-  if (open_pos > 0.0) q += k * open_pos * hs_orifice_flow(1.0, ps - pa, ptr); /* P -> A */
-  if (open_neg > 0.0) q += k * open_neg * hs_orifice_flow(1.0, ps - pb, ptr); /* P -> B */
+  if (open_pos > 0.0) q += k * open_pos * land_flow(v, ps - pa); /* P -> A */
+  if (open_neg > 0.0) q += k * open_neg * land_flow(v, ps - pb); /* P -> B */
   return q;
 }
 

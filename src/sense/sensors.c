@@ -136,13 +136,16 @@ void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const dou
     out->pb[i] = np > 0.0 ? pb[i] + np * hs_rng_gauss(&s->rng_pres) : pb[i];
   }
 
-  /* camera: record the truth, then deliver a frame if one is due */
-  double *slot = s->ring + 3 * s->head;
-  slot[0] = t;
-  slot[1] = ee[0];
-  slot[2] = ee[1];
-  s->head = (s->head + 1) % s->capacity;
-  if (s->count < s->capacity) ++s->count;
+  /* camera: record the truth (read back only to delay the frames: with a latency),
+   * then deliver a frame if one is due */
+  if (p->camera_latency > 0.0) {
+    double *slot = s->ring + 3 * s->head;
+    slot[0] = t;
+    slot[1] = ee[0];
+    slot[2] = ee[1];
+    s->head = s->head + 1 == s->capacity ? 0 : s->head + 1;
+    if (s->count < s->capacity) ++s->count;
+  }
   out->camera_new = 0;
   int due = s->camera_period <= 0.0 ||
             t >= (double)s->next_frame * s->camera_period - 1e-9 * s->camera_period;
