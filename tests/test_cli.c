@@ -258,9 +258,10 @@ static void test_divergence_exits_1_without_output(void **state) {
   /* a step too long for a mode of the plant is a failed simulation (exit 1) that names
    * the mode, its time constant and the largest stable step, before any output. The
    * valve's spool (second order, wn = 2 pi 200 rad/s, zeta 1.05) has the eigenvalue
-   * -wn (zeta + sqrt(zeta^2 - 1)) = -1.72e3 1/s, RK4 allows 2.785/1.72e3 = 1.62 ms */
+   * -wn (zeta + sqrt(zeta^2 - 1)) = -1.72e3 1/s, RK4 allows 2.785/1.72e3 = 1.62 ms (RK4
+   * asked for: the presets default to Heun) */
   assert_int_equal(
-      hscara("run arm-step --set solver.dt_s=2e-3 --set solver.output_interval_s=2e-3 -o div"),
+      hscara("run arm-step --set solver.method=rk4 --set solver.dt_s=2e-3 --set solver.output_interval_s=2e-3 -o div"),
       1);
   expect_err("hscara: run: arm-step: simulation unstable at t = 0 s: solver.dt_s = 0.002 s "
              "is too long for RK4: valve 1 spool has an eigenvalue of magnitude 1.73e+03 1/s");
@@ -268,15 +269,15 @@ static void test_divergence_exits_1_without_output(void **state) {
   assert_true(count_entries("div") <= 0);
   /* 500 column segments: the column's fastest mode */
   assert_int_equal(
-      hscara("run --set plant.column.model=segments --set plant.column.segments=500 -o div"), 1);
+      hscara("run --set solver.method=rk4 --set plant.column.model=segments --set plant.column.segments=500 -o div"), 1);
   expect_err("too long for RK4: column torsion modes (500 segments)");
   assert_true(count_entries("div") <= 0);
   /* 12 modes of the default (modal) column: its overdamped top modes */
-  assert_int_equal(hscara("run --set plant.column.modes=12 -o div"), 1);
+  assert_int_equal(hscara("run --set solver.method=rk4 --set plant.column.modes=12 -o div"), 1);
   expect_err("too long for RK4: column torsion modes");
   assert_true(count_entries("div") <= 0);
   /* asked to, RK4 divides the steps and says so */
-  assert_int_equal(hscara("run arm-step --set solver.dt_s=2e-3 --set "
+  assert_int_equal(hscara("run arm-step --set solver.method=rk4 --set solver.dt_s=2e-3 --set "
                           "solver.output_interval_s=2e-3 --set solver.substeps=auto -o div"),
                    0);
   expect_out("RK4 substeps            up to ");

@@ -62,8 +62,10 @@ static void rec_diff(const run_rec *a, const run_rec *b, double *ee, double *tw)
   }
 }
 
+/* the preset with RK4, these tests' reference (the presets default to Heun) */
 static void preset(const char *name, double duration, hs_experiment_params *p) {
   assert_int_equal(hs_experiment_preset(name, p), HS_OK);
+  p->solver.method = HS_METHOD_RK4;
   p->solver.duration = duration;
 }
 
