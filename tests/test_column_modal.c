@@ -652,6 +652,7 @@ static void line_run(hs_column_model model, int size, int warp, double duration,
                      long *n, double **xy, double **phi) {
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("line-conventional", &p), HS_OK);
+  p.solver.method = HS_METHOD_RK4; /* the steps below are RK4's limits */
   p.plant.column.model = model;
   if (model == HS_COLUMN_MODAL) p.plant.column.modes = size;
   else p.plant.column.segments = size;

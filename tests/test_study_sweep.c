@@ -311,6 +311,7 @@ static void test_failed_cases_stored_with_message(void **state) {
   write_file("fail.yaml", "scenario: arm-step\n"
                           "case_timeout_s: 2\n"
                           "set:\n"
+                          "  solver.method: rk4\n"
                           "  solver.output_interval_s: 0.01\n"
                           "grid:\n"
                           "  mode: zip\n"

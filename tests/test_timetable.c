@@ -277,6 +277,7 @@ static void test_open_loop_spool_step(void **state) {
   p.plant.valve[0].amp_time_constant = 0.0;
   p.plant.valve[1].coil_mode = HS_COIL_VOLTAGE;
   const double c[2] = {0.4, -0.3};
+  p.solver.method = HS_METHOD_RK4; /* the accuracy below is RK4's */
   const hs_valve_params *v0 = &p.plant.valve[0], *v1 = &p.plant.valve[1];
   const double u[2] = {c[0] * v0->rated_current, c[1] * v1->rated_current * v1->coil_resistance};
   char text[256];

@@ -211,6 +211,11 @@ void hs_rp_sizing_rows(repro_ctx *c, const repro_run *arm) {
     for (int q = 0; q < nids; ++q) hs_rp_row_unavailable(r, ids[q], why);
     return;
   }
+  /* RK4: the envelope's full-opening moves (joint speeds to 500 deg/s) are not among the
+   * built-in scenarios whose Heun paths were checked against RK4's (the presets' default
+   * method, tests/test_default_method.c); with Heun the sizing table's joint speeds move
+   * in their fourth digit */
+  base.solver.method = HS_METHOD_RK4;
   hs_rp_progress(c, "sizing: joint 2 fixed at %.1f deg (reach %.3f m), joint 1 symmetric about %.1f deg",
            g.theta2 * RAD2DEG, g.reach, g.theta1c * RAD2DEG);
   const double dm0 = base.plant.actuator[0].displacement;
