@@ -104,24 +104,11 @@ macro(hs_pkg_dependency prefix module)
 endmacro()
 
 hs_pkg_dependency(YAML yaml-0.1)
-# libmatio (and HDF5 with it) is loaded on first use (src/io/matio_lazy.c), not linked:
-# only its header is needed here, and the SONAME the loader opens.
-pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
-find_library(HS_MATIO_LIBFILE NAMES matio HINTS ${MATIO_LIBRARY_DIRS})
-get_filename_component(HS_MATIO_REAL "${HS_MATIO_LIBFILE}" REALPATH)
-get_filename_component(HS_MATIO_REAL_NAME "${HS_MATIO_REAL}" NAME)
-string(REGEX MATCH "^libmatio\\.so\\.[0-9]+" HS_MATIO_SONAME "${HS_MATIO_REAL_NAME}")
-if(NOT HS_MATIO_SONAME)
-  set(HS_MATIO_SONAME "libmatio.so")
-endif()
-message(STATUS "hscara: MAT files through ${HS_MATIO_SONAME}, loaded when first used")
-set_source_files_properties(src/io/matio_lazy.c PROPERTIES COMPILE_DEFINITIONS
-  "HS_MATIO_SONAME=\"${HS_MATIO_SONAME}\"")
-hs_pkg_dependency(PLPLOT plplot)
-# PLplot and SQLite are linked (the internal libraries' tests call them) but loaded on first
-# use too (src/io/plplot_lazy.c, sqlite_lazy.c, through src/io/lazy_lib.c): the tool and the
-# shared library link with --as-needed, so they do not load either at start. The loader
-# opens the SONAME found here.
+# libmatio, PLplot, SQLite, LAPACKE and libzip are loaded on first use (src/io/matio_lazy.c,
+# plplot_lazy.c, sqlite_lazy.c, src/sim/lapacke_lazy.c, src/fmu/zip_lazy.c; src/sim/lazy_lib.c):
+# all but libmatio are still linked (the internal libraries' tests call them), and the tool
+# and the shared library link with --as-needed, so that they load none of them at start.
+# hs_soname finds the SONAME the loader opens.
 function(hs_soname var lib dirs)
   find_library(HS_${var}_LIBFILE NAMES ${lib} HINTS ${dirs})
   get_filename_component(real "${HS_${var}_LIBFILE}" REALPATH)
@@ -132,6 +119,14 @@ function(hs_soname var lib dirs)
   endif()
   set(HS_${var}_SONAME ${soname} PARENT_SCOPE)
 endfunction()
+# libmatio (and HDF5 with it) is loaded on first use (src/io/matio_lazy.c), not linked:
+# only its header is needed here, and the SONAME the loader opens.
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+hs_soname(MATIO matio "${MATIO_LIBRARY_DIRS}")
+message(STATUS "hscara: MAT files through ${HS_MATIO_SONAME}, loaded when first used")
+set_source_files_properties(src/io/matio_lazy.c PROPERTIES COMPILE_DEFINITIONS
+  "HS_MATIO_SONAME=\"${HS_MATIO_SONAME}\"")
+hs_pkg_dependency(PLPLOT plplot)
 hs_soname(PLPLOT plplot "${PLPLOT_LIBRARY_DIRS}")
 set_source_files_properties(src/io/plplot_lazy.c PROPERTIES COMPILE_DEFINITIONS
   "HS_PLPLOT_SONAME=\"${HS_PLPLOT_SONAME}\"")
@@ -470,7 +465,8 @@ add_custom_command(OUTPUT ${HS_ASSETS_C}
           -DUPLOT_VERSION=${HS_UPLOT_VERSION} -P ${PROJECT_SOURCE_DIR}/web/embed.cmake
   DEPENDS ${HS_ASSET_DEPS} ${PROJECT_SOURCE_DIR}/web/embed.cmake
   COMMENT "report: embedding the page's scripts and styles" VERBATIM)
-file(GLOB HS_REPORT_SRC CONFIGURE_DEPENDS src/report/*.c src/fmu/export.c src/fmu/variables.c)
+file(GLOB HS_REPORT_SRC CONFIGURE_DEPENDS src/report/*.c src/fmu/export.c src/fmu/variables.c
+     src/fmu/zip_lazy.c)
 add_library(hscara_report STATIC ${HS_REPORT_SRC} ${HS_ASSETS_C})
 target_include_directories(hscara_report PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(hscara_report PRIVATE ${MATIO_INCLUDE_DIRS})
@@ -486,7 +482,11 @@ target_link_libraries(hscara PRIVATE hscara_report)
 pkg_check_modules(LIBZIP IMPORTED_TARGET libzip)
 if(LIBZIP_FOUND)
   set(HS_HAVE_LIBZIP 1)
+  # linked for its headers and the tests, loaded on first use (src/fmu/zip_lazy.c)
   target_link_libraries(hscara_report PRIVATE PkgConfig::LIBZIP)
+  hs_soname(ZIP zip "${LIBZIP_LIBRARY_DIRS}")
+  set_source_files_properties(src/fmu/zip_lazy.c PROPERTIES COMPILE_DEFINITIONS
+    "HS_ZIP_SONAME=\"${HS_ZIP_SONAME}\"")
 else()
   set(HS_HAVE_LIBZIP 0)
   message(STATUS "fmu: libzip not found: hscara fmu disabled (scripts/setup.sh installs "

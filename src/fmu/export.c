@@ -12,12 +12,12 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
-#if HS_HAVE_LIBZIP
-#include <zip.h>
-#endif
 
 #include "fmu/variables.h"
 #include "report/report.h"
+#if HS_HAVE_LIBZIP
+#include "fmu/zip_lazy.h"
+#endif
 
 /* Every unit the FMU's variables use, in SI base units (kg, m, s, A, rad): the value in
  * SI = factor x the value in the unit. Dimensionless quantities ("-" in the registry:
@@ -348,6 +348,10 @@ typedef struct member {
  * written to out_path by the output rules (docs/io.md): a temporary renamed into place,
  * or a FIFO or device written as it is. Takes the members' data. */
 static int pack(const char *out_path, member *m, int n, hs_error *err) {
+  if (!hs_zip_load(err)) {
+    for (int k = 0; k < n; ++k) free(m[k].data);
+    return HS_EIO;
+  }
   zip_error_t ze;
   zip_error_init(&ze);
   zip_source_t *zs = zip_source_buffer_create(NULL, 0, 0, &ze);
