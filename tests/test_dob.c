@@ -117,7 +117,7 @@ static void test_keys(void **state) {
   hs_state_ref refs[256];
   const int n = hs_loop_states(L, refs, 256);
   int found = 0;
-  for (int i = 0; i < n && i < 256; ++i) found += strcmp(refs[i].name, "dob_theta1") == 0;
+  for (int i = 0; i < n && i < 256; ++i) found += strcmp(refs[i].info.name, "dob_theta1") == 0;
   assert_int_equal(found, 1);
   const hs_model *m = hs_loop_model(L);
   double *x = calloc((size_t)m->nx, sizeof(double));

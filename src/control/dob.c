@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hscara/control.h"
 #include "hscara/damping.h"
 #include "hscara/motion.h"
 #include "hscara/plant.h"
@@ -222,6 +223,14 @@ size_t hs_dob_mem_size(const hs_dob *d) { return sizeof d->s; }
 void hs_dob_mem_save(const hs_dob *d, void *buf) { memcpy(buf, &d->s, sizeof d->s); }
 void hs_dob_mem_restore(hs_dob *d, const void *buf) { memcpy(&d->s, buf, sizeof d->s); }
 
+/* An observer's state: the joint it serves (the twist's and the integral's: joint 1), no
+ * physical range of its own (-inf..inf). */
+static void dob_ref(hs_state_ref *r, const char *name, const char *unit, double scale,
+                    int part, double *value) {
+  hs_controller_state_declare(&r->info, name, unit, -INFINITY, INFINITY, scale, part);
+  r->value = value;
+}
+
 int hs_dob_states(hs_dob *d, hs_state_ref *out, int max) {
   static const char *const name[S_N] = {"dob_twist", "dob_theta1", "dob_theta2", "dob_torque1",
                                         "dob_torque2"};
@@ -237,29 +246,22 @@ int hs_dob_states(hs_dob *d, hs_state_ref *out, int max) {
     if ((k == S_TH2 || k == S_T2) && d->nj < 2) continue;
     for (int c = 0; c < 3; ++c, ++n) {
       if (n >= max) continue;
-      hs_state_ref *r = &out[n];
-      snprintf(r->name, sizeof r->name, "%s%s", name[k], suffix[c]);
-      r->unit = unit[k][c];
-      r->scale = c == 2 ? scale[k] * d->wq : scale[k];
-      r->value = &d->s.y[k][c];
+      char nm[HS_STATE_NAME_LEN];
+      snprintf(nm, sizeof nm, "%s%s", name[k], suffix[c]);
+      dob_ref(&out[n], nm, unit[k][c], c == 2 ? scale[k] * d->wq : scale[k],
+              k == S_TH2 || k == S_T2 ? 1 : 0, &d->s.y[k][c]);
     }
   }
   if (d->p.ee_ti > 0.0 && n < max) {
-    hs_state_ref *r = &out[n];
-    snprintf(r->name, sizeof r->name, "dob_ee_integral");
-    r->unit = "V or A";
-    r->scale = d->m->valve[0].rated_command;
-    r->value = &d->s.ei;
+    dob_ref(&out[n], "dob_ee_integral",
+            d->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V", /* the command's */
+            d->m->valve[0].rated_command, 0, &d->s.ei);
   }
   if (d->p.ee_ti > 0.0) ++n;
   /* the estimate's last value: the feed-forward's rate term reads it */
   for (int j = 0; j < d->nj; ++j, ++n) {
     if (n >= max) continue;
-    hs_state_ref *r = &out[n];
-    snprintf(r->name, sizeof r->name, "%s", j ? "dob_estimate2" : "dob_estimate1");
-    r->unit = "N m";
-    r->scale = torque;
-    r->value = &d->s.d[j];
+    dob_ref(&out[n], j ? "dob_estimate2" : "dob_estimate1", "N m", torque, j, &d->s.d[j]);
   }
   return n;
 }
