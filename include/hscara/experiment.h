@@ -137,6 +137,15 @@ typedef struct hs_summary {
   long jacobians;              /* Rosenbrock-W and CVODE BDF: Jacobian evaluations */
   long rhs_evals;              /* adaptive methods: derivative evaluations, the
                                   Jacobians' included (0 for RK4) */
+  /* A deboning cycle's results (NaN for other trajectories; metrics.h): */
+  double cut_max_error;        /* m, max |EE - desired| during the cuts, every cycle */
+  double cut_rms_error;        /* m, RMS of |EE - desired| during the cuts */
+  double cycles_late;          /* -, cycles not back within 1 mm of home at the end of their
+                                  period */
+  /* Chatter at standstill (the reference at rest for HS_STANDSTILL_REST_S; NaN if it never
+   * is; hs_record_standstill): */
+  double standstill_cmd_rms[2];  /* V or A, RMS of each valve command about its mean */
+  double standstill_supply_flow; /* m^3/s, mean flow drawn from the supply */
 } hs_summary;
 
 typedef struct hs_experiment hs_experiment; /* opaque */

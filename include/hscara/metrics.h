@@ -39,6 +39,29 @@ void hs_summary_metrics(const hs_summary *s, double *values);
 void hs_record_cut_errors(const hs_record *r, const hs_traj *tr, int first, int n, double *max,
                           double *rms);
 
+/* The deboning cycle: cycle k's distance (m) between the end effector and the cycle's home
+ * at the last record row of its period [start + k P, start + (k + 1) P] (+inf when no row
+ * falls in it), and how many of cycles 0..count-1 are late: not back within
+ * HS_CYCLE_HOME_TOL of home at the end of their period (NaN when the trajectory is not a
+ * cycle). The one definition behind `hscara run`'s summary, the studies' cycles_late and
+ * `hscara compare`'s "home in time" column. */
+#define HS_CYCLE_HOME_TOL 1e-3 /* m */
+double hs_record_cycle_home_error(const hs_record *r, const hs_traj *tr, int k);
+double hs_record_cycles_late(const hs_record *r, const hs_traj *tr);
+
+/* Standstill: of each stretch of record rows in which the joint references (theta1_ref,
+ * theta2_ref) do not change by more than 1e-9 rad from row to row, the rows `rest`
+ * seconds or more after its start (HS_STANDSTILL_REST_S in the summary), and of these the
+ * last half: the reference at rest and the loop's transient given time to die out, so
+ * what remains is what the loop sustains. Over these rows: the RMS of each valve command
+ * about its mean (each stretch about its own mean, so rests at different holding commands
+ * add nothing), V or A, and the mean supply flow (m^3/s). A settled loop reads ~0 and the
+ * valves' leakage; a limit cycle its amplitude / sqrt(2) and the flow it pumps. NaN when
+ * no row is at standstill; *rows (may be NULL) receives how many rows are. */
+#define HS_STANDSTILL_REST_S 0.2 /* s */
+void hs_record_standstill(const hs_record *r, double rest, double cmd_rms[2], double *flow,
+                          long *rows);
+
 #ifdef __cplusplus
 }
 #endif

@@ -261,7 +261,7 @@ static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
     cr->p_min = cr->ps_min = INFINITY;
     hs_record_cut_errors(rec, tr, c, 1, &cr->cut_max, &cr->cut_rms);
     const double ta = tr->p.start_time + c * P, tb = ta + P;
-    double prev_t = NAN, prev_pw = 0.0, home_err = INFINITY;
+    double prev_t = NAN, prev_pw = 0.0;
     for (long k = 0; k < rec->nrow; ++k) {
       const double t = row(rec, k, HS_REC_T);
       if (t < ta - 1e-12 || t > tb + 1e-12) continue;
@@ -277,10 +277,8 @@ static void cycle_rows(const hs_experiment *e, cycle_row *out, int ncyc) {
       if (isfinite(prev_t)) cr->energy += 0.5 * (pw + prev_pw) * (t - prev_t);
       prev_t = t;
       prev_pw = pw;
-      home_err = hypot(row(rec, k, HS_REC_X_EE) - tr->p.cycle.home[0],
-                       row(rec, k, HS_REC_Y_EE) - tr->p.cycle.home[1]);
     }
-    cr->fits = home_err <= 1e-3;
+    cr->fits = hs_record_cycle_home_error(rec, tr, c) <= HS_CYCLE_HOME_TOL;
   }
 }
 

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "hscara/metrics.h"
 #include "io/outfile.h"
 
 enum { OPT_SET = 1, OPT_OUT, OPT_FORMAT, OPT_QUIET, OPT_COLUMNS, OPT_NAME, OPT_SUMMARY,
@@ -120,6 +121,16 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
           "%.3g; peak supply flow %.4g L/min; energy drawn %.4g J\n",
           1e-6 * s->min_chamber_pressure, s->min_chamber_pressure_time, s->peak_spool,
           6e4 * s->peak_supply_flow, s->hydraulic_energy);
+  if (!isnan(s->cycles_late))
+    fprintf(f, "  deboning cycle          cut error RMS %.4g mm, max %.4g mm; %.0f of %d cycles "
+            "late (not within %.3g mm of home at the end of their period)\n",
+            1e3 * s->cut_rms_error, 1e3 * s->cut_max_error, s->cycles_late, p->traj.cycle.count,
+            1e3 * HS_CYCLE_HOME_TOL);
+  if (!isnan(s->standstill_supply_flow))
+    fprintf(f, "  at standstill           valve command RMS about its mean %.3g V, %.3g V; mean "
+            "supply flow %.4g L/min (the reference at rest %.3g s or more)\n",
+            s->standstill_cmd_rms[0], s->standstill_cmd_rms[1], 6e4 * s->standstill_supply_flow,
+            HS_STANDSTILL_REST_S);
   if (s->rhs_evals > 0) { /* what each adaptive method counts */
     const hs_sim_method me = p->solver.method;
     fputs("  integrator              ", f);

@@ -2,6 +2,7 @@
  * a pre-allocated record; the run (sensors -> controller -> hold -> RK4, or CVODE when
  * solver.method asks for it); the summary. See experiment.h. */
 #include "hscara/experiment.h"
+#include "hscara/metrics.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -462,6 +463,10 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     s->torque_max[i] = -INFINITY;
     s->torque_min[i] = INFINITY;
   }
+  hs_record_cut_errors(rec, tr, 0, -1, &s->cut_max_error, &s->cut_rms_error);
+  s->cycles_late = hs_record_cycles_late(rec, tr);
+  hs_record_standstill(rec, HS_STANDSTILL_REST_S, s->standstill_cmd_rms,
+                       &s->standstill_supply_flow, NULL);
   if (n == 0) return;
   const double t_end = rec->data[(n - 1) * HS_REC_NCOL + HS_REC_T];
   s->motion_start = hs_traj_motion_start(tr, t_end);

@@ -94,6 +94,23 @@ static const metric_row k_metrics[] = {
      M_DOUBLE},
     {{"realtime_factor", "-", "simulated time over wall time (machine-dependent)"},
      F(sim_time), M_RTF},
+    {{"cut_max_error", "m", "deboning cycle: max |EE - desired| during the cuts, every cycle "
+                            "(NaN for other trajectories)"},
+     F(cut_max_error), M_DOUBLE},
+    {{"cut_rms_error", "m", "deboning cycle: RMS of |EE - desired| during the cuts, every "
+                            "cycle (NaN for other trajectories)"},
+     F(cut_rms_error), M_DOUBLE},
+    {{"cycles_late", "-", "deboning cycle: cycles not back within 1 mm of home at the end of "
+                          "their period (NaN for other trajectories)"},
+     F(cycles_late), M_DOUBLE},
+    {{"standstill_cmd_rms1", "V", "valve 1 command's RMS about its mean while the reference "
+                                  "has rested 0.2 s or more (a limit cycle's amplitude / sqrt 2; "
+                                  "NaN: never at rest)"},
+     F(standstill_cmd_rms[0]), M_DOUBLE},
+    {{"standstill_cmd_rms2", "V", "the same for valve 2"}, F(standstill_cmd_rms[1]), M_DOUBLE},
+    {{"standstill_supply_flow", "m^3/s", "mean flow drawn from the supply while the reference "
+                                         "has rested 0.2 s or more (NaN: never at rest)"},
+     F(standstill_supply_flow), M_DOUBLE},
 };
 #undef F
 #define NMETRICS ((int)(sizeof k_metrics / sizeof k_metrics[0]))
@@ -171,4 +188,65 @@ void hs_record_cut_errors(const hs_record *r, const hs_traj *tr, int first, int 
     *max = dmax;
     *rms = sqrt(sum / (double)count);
   }
+}
+
+double hs_record_cycle_home_error(const hs_record *r, const hs_traj *tr, int k) {
+  const double P = tr->cycle_period, ta = tr->p.start_time + k * P, tb = ta + P;
+  double home_err = INFINITY;
+  for (long i = 0; i < r->nrow; ++i) {
+    const double *row = r->data + i * r->ncol;
+    if (row[HS_REC_T] < ta - 1e-12 || row[HS_REC_T] > tb + 1e-12) continue;
+    home_err = hypot(row[HS_REC_X_EE] - tr->p.cycle.home[0],
+                     row[HS_REC_Y_EE] - tr->p.cycle.home[1]);
+  }
+  return home_err;
+}
+
+double hs_record_cycles_late(const hs_record *r, const hs_traj *tr) {
+  if (tr->p.kind != HS_TRAJ_CYCLE) return NAN;
+  int late = 0;
+  for (int k = 0; k < tr->p.cycle.count; ++k)
+    if (!(hs_record_cycle_home_error(r, tr, k) <= HS_CYCLE_HOME_TOL)) ++late;
+  return (double)late;
+}
+
+/* Row k's reference differs from row k - 1's (k > 0). */
+static int ref_moves(const hs_record *r, long k) {
+  const double *row = r->data + k * r->ncol, *prev = row - r->ncol;
+  return fabs(row[HS_REC_THETA1_REF] - prev[HS_REC_THETA1_REF]) > 1e-9 ||
+         fabs(row[HS_REC_THETA2_REF] - prev[HS_REC_THETA2_REF]) > 1e-9;
+}
+
+void hs_record_standstill(const hs_record *r, double rest, double cmd_rms[2], double *flow,
+                          long *rows) {
+  cmd_rms[0] = cmd_rms[1] = *flow = NAN;
+  if (rows) *rows = 0;
+  double ss[2] = {0, 0}, q = 0.0;
+  long count = 0;
+  /* each stretch of rows with the reference unchanged: [a, b); its standstill rows are
+   * those rest seconds or more after its start, and of these the last half */
+  for (long a = 0; a < r->nrow;) {
+    long b = a + 1;
+    while (b < r->nrow && !ref_moves(r, b)) ++b;
+    const double ta = r->data[a * r->ncol + HS_REC_T];
+    long k0 = a;
+    while (k0 < b && r->data[k0 * r->ncol + HS_REC_T] - ta < rest - 1e-12) ++k0;
+    k0 += (b - k0) / 2;
+    /* the commands' mean over the stretch's rows, then their squared deviations */
+    double mean[2] = {0, 0};
+    for (long k = k0; k < b; ++k)
+      for (int i = 0; i < 2; ++i) mean[i] += r->data[k * r->ncol + HS_REC_U1 + i];
+    for (int i = 0; k0 < b && i < 2; ++i) mean[i] /= (double)(b - k0);
+    for (long k = k0; k < b; ++k) {
+      const double *row = r->data + k * r->ncol;
+      for (int i = 0; i < 2; ++i) ss[i] += (row[HS_REC_U1 + i] - mean[i]) * (row[HS_REC_U1 + i] - mean[i]);
+      q += row[HS_REC_QS];
+      ++count;
+    }
+    a = b;
+  }
+  if (rows) *rows = count;
+  if (count == 0) return;
+  for (int i = 0; i < 2; ++i) cmd_rms[i] = sqrt(ss[i] / (double)count);
+  *flow = q / (double)count;
 }

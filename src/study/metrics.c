@@ -12,7 +12,7 @@ typedef struct derived_metric {
 } derived_metric;
 
 enum { D_MOVE_DISTANCE = 0, D_MOVE_SPEED, D_MAX_PRESSURE, D_COLUMN_MASS, D_MEASURED, D_MEASURED_1,
-       D_CUT_MAX = 10, D_CUT_RMS, D_MIN_SUPPLY, NDERIVED };
+       D_MIN_SUPPLY = 10, NDERIVED };
 
 static const derived_metric k_derived[NDERIVED] = {
     {"move_distance", "m", "straight-line EE distance of the move: between the FK images of "
@@ -30,10 +30,6 @@ static const derived_metric k_derived[NDERIVED] = {
     {"measured_rms_3", "(column 3)", "the same, third measured column"},
     {"measured_rms_4", "(column 4)", "the same, fourth measured column"},
     {"measured_rms_5", "(column 5)", "the same, fifth measured column"},
-    {"cut_max_error", "m", "deboning cycle: max |EE - desired| during the cuts, every cycle "
-                           "(NaN for other trajectories)"},
-    {"cut_rms_error", "m", "deboning cycle: RMS of |EE - desired| during the cuts, every "
-                           "cycle (NaN for other trajectories)"},
     {"min_supply_pressure", "Pa", "lowest ABSOLUTE supply pressure at the valves' P ports at "
                                   "the record rows (sags only with plant.power_unit)"},
 };
@@ -122,15 +118,13 @@ void hs_study_metrics_of(const hs_experiment *e, const hs_summary *sum,
     double psmin = INFINITY;
     for (long k = 0; k < r->nrow; ++k) psmin = fmin(psmin, r->data[k * r->ncol + HS_REC_PS]);
     values[m0 + D_MIN_SUPPLY] = psmin + HS_P_ATM;
-    hs_record_cut_errors(r, hs_experiment_traj(e), 0, -1, &values[m0 + D_CUT_MAX],
-                         &values[m0 + D_CUT_RMS]);
   }
   values[m0 + D_COLUMN_MASS] = column_mass(&hs_experiment_get_params(e)->plant.column);
   if (measured && measured->ncols > 0) {
     double total = 0.0;
     for (int c = 0; c < measured->ncols; ++c) {
       double rms = hs_measured_rms(measured, r, c);
-      if (c < D_CUT_MAX - D_MEASURED_1) values[m0 + D_MEASURED_1 + c] = rms; /* 5 columns */
+      if (c < D_MIN_SUPPLY - D_MEASURED_1) values[m0 + D_MEASURED_1 + c] = rms; /* 5 columns */
       total += measured->weight[c] * rms;
     }
     values[m0 + D_MEASURED] = total;
