@@ -206,12 +206,41 @@ static void test_cycle_summary(void **state) {
   hs_experiment_free(&e);
 }
 
+/* The sizing sweep's chatter (issue 18): line-full with 2.5e-5 m^3/rad actuators (the
+ * papers' 4e-5) limit-cycled at ~80 Hz at standstill (valve 1 2.45 V RMS, 10.9 L/min
+ * drawn for nothing) with the joint gains tuned for 4e-5; scaled with the displacement
+ * (control.gain_displacement_m3_rad) it settles: the valves' null flow only. */
+static void test_small_actuator_settles(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  for (int i = 0; i < 2; ++i) p.plant.actuator[i].displacement = 2.5e-5;
+  hs_experiment *e = NULL;
+  hs_summary s;
+  run_preset("line-full", &p, &e, &s);
+  print_message("line-full, D_M 2.5e-5 m^3/rad: at standstill valve 1 %.3g V RMS, %.4g L/min; "
+                "path error %.4g mm, energy %.4g J\n", s.standstill_cmd_rms[0],
+                6e4 * s.standstill_supply_flow, 1e3 * s.max_dev, s.hydraulic_energy);
+  assert_true(s.standstill_cmd_rms[0] < 0.01); /* V */
+  assert_true(s.standstill_supply_flow < 1e-6 / 60.0 * 100.0); /* < 0.1 L/min */
+  assert_true(s.max_dev < 1e-3);
+  hs_experiment_free(&e);
+  /* the same with the gains as given reproduces the limit cycle the metric shows */
+  p.control.gain_displacement = 0.0;
+  run_preset("line-full", &p, &e, &s);
+  print_message("  gains as given: valve 1 %.3g V RMS, %.4g L/min\n", s.standstill_cmd_rms[0],
+                6e4 * s.standstill_supply_flow);
+  assert_true(s.standstill_cmd_rms[0] > 0.5);
+  hs_experiment_free(&e);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_continuous_textbook_margins),
       cmocka_unit_test(test_standstill_synthetic),
       cmocka_unit_test(test_standstill_settled),
       cmocka_unit_test(test_cycle_summary),
+      cmocka_unit_test(test_small_actuator_settles),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

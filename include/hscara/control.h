@@ -164,6 +164,13 @@ typedef struct hs_control_params {
   hs_motion_params motion; /* feed-forward, pre-compensation, damping (motion.h) */
   hs_evaluation evaluation;/* sampled (default) or continuous */
   hs_control_model model;  /* the controller's belief (control.model.*): NaN = as the plant */
+  double gain_displacement;/* m^3/rad, the actuator displacement D_M the joint gains (kp,
+                              velocity_ff; ti, td are times) are tuned for: a joint whose D_M
+                              in the controller's model is smaller has its gains scaled by
+                              D_M / this, which keeps the position loop's velocity gain
+                              kp K_q / D_M and so its crossover (a larger D_M keeps them:
+                              its loop gain is lower); 4e-5, the papers' D_M and the
+                              presets' own; 0 = the gains as given */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */

@@ -18,6 +18,7 @@ void hs_control_params_default(hs_control_params *p) {
   hs_motion_params_default(&p->motion);
   hs_plant_params_unset(&p->model.plant);
   p->model.cut_force = NAN;
+  p->gain_displacement = 4.0e-5;
 }
 
 int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,

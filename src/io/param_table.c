@@ -124,6 +124,10 @@ static const hs_param_info table[] = {
     DBL("control.delay_s", control.delay, "s", 0, 1, 0u,
         "computation and transport delay from a sample to its valve command taking effect, a "
         "whole number of sample periods; 0 = none"),
+    DBL("control.gain_displacement_m3_rad", control.gain_displacement, "m^3/rad", 0, 0.01, 0u,
+        "actuator displacement D_M the joint gains are tuned for: a smaller D_M in the "
+        "controller's model scales kp and velocity_ff by D_M over it (same velocity-loop "
+        "gain and crossover); 0 = gains as given"),
     ENUM("control.evaluation", control.evaluation, evaluations,
          "sampled: digital controller, output held between samples; continuous: evaluated "
          "inside the derivative (analogue, as the papers' models), its filters and integral "

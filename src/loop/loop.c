@@ -235,6 +235,17 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   L->mb = L->m;
   if (belief && (rc = belief_model(&bp, NULL, &L->mb, err))) goto fail;
   const hs_model *mb = L->mb;
+  /* control.gain_displacement_m3_rad: a smaller (believed) actuator than the gains were
+   * tuned for raises the velocity-loop gain kp K_q / D_M beyond its tuning, towards the
+   * hydraulic resonance (line-full at 2.5e-5 m^3/rad limit-cycles at 80 Hz): the gains are
+   * scaled back to it. A larger one lowers it and keeps its margins: not raised */
+  for (int i = 0; L->p.control.gain_displacement > 0.0 && i < 2; ++i) {
+    const double r = mb->actuator[i].p.displacement / L->p.control.gain_displacement;
+    if (!(r < 1.0)) continue;
+    L->p.control.joint[i].kp *= r;
+    L->p.control.joint[i].velocity_ff *= r;
+  }
+  const hs_control_params *cp = &L->p.control;
   const int scenario = inputs == HS_LOOP_SCENARIO;
   /* input tables are read here, once: the step only interpolates them */
   if (scenario && p->traj.kind == HS_TRAJ_TABLE) {
@@ -268,7 +279,7 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   if (scenario) {
     if ((rc = hs_traj_init_table(&L->traj, &p->traj, &mb->arm, &L->ref_table, err))) goto fail;
     hs_j1_pd pd1;
-    hs_pid_j1_pd(&p->control.joint[0], &pd1);
+    hs_pid_j1_pd(&cp->joint[0], &pd1);
     if ((rc = hs_traj_prepare(&L->traj, mb, &pd1, err))) goto fail;
     cycle_load(&L->traj, &p->traj, &load);
     /* the cut the controller feeds forward: the scenario's unless control.model says */
@@ -297,7 +308,7 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   mb = L->mb;
   L->traj.arm = &mb->arm; /* the trajectory's kinematics were a freed model's */
   double umax[2] = {mb->valve[0].command_max, mb->valve[1].command_max};
-  if ((rc = hs_controller_init(&L->ctl, &p->control, &mb->arm, L->h, umax, err))) goto fail;
+  if ((rc = hs_controller_init(&L->ctl, cp, &mb->arm, L->h, umax, err))) goto fail;
   if ((rc = hs_sensors_init(&L->sens, &p->sense, L->h, err))) goto fail;
   L->have_sens = 1;
   if ((rc = hs_twist_sensor_init(&L->tws, &p->sense, L->h, err))) goto fail;
@@ -310,7 +321,7 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
     goto fail;
   }
   if (scenario &&
-      (rc = hs_motion_create(&p->control.motion, mb, &L->traj, &p->sense, &p->control.joint[0],
+      (rc = hs_motion_create(&p->control.motion, mb, &L->traj, &p->sense, &cp->joint[0],
                              L->h, p->solver.duration, &L->motion, err)))
     goto fail;
   L->ctl.ext = L->motion;
