@@ -1,3 +1,4 @@
+#define _POSIX_C_SOURCE 200809L
 /* Margins, chatter and the cycle's results in the summary (issue 18 items 4-6):
  *   - margins of a continuous textbook loop L(s) = K / (s (tau s + 1)) against the closed
  *     forms: gain crossover w_c^2 = (sqrt(1 + 4 K^2 tau^2) - 1) / (2 tau^2), phase margin
@@ -13,6 +14,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "hscara/hscara.h"
 #include "testutil.h"
@@ -234,6 +237,66 @@ static void test_small_actuator_settles(void **state) {
   hs_experiment_free(&e);
 }
 
+/* A design that cannot be made at the period: line-full's LQG damping and joint PD held for
+ * 1 ms leave the sampled closed loop with a multiplier outside the unit circle at ~61 Hz
+ * (the run limit-cycles); refused naming control.sample_period_s. The same at 0.5 ms is
+ * stable and runs; the 1 ms loop without the damping runs too. */
+static void test_refused_at_period(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  p.control.sample_period = 1e-3;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_EINVAL);
+  assert_null(e);
+  print_message("refused: %s\n", err.msg);
+  assert_non_null(strstr(err.msg, "control.sample_period_s"));
+  /* the linearisation itself confirms it, independently of the check's reading: a
+   * multiplier outside the unit circle */
+  hs_linear *l = NULL;
+  assert_int_equal(hs_linearize_experiment(&p, 0.0, 1, &l, &err), HS_OK);
+  const int n = l->nx;
+  hs_mode *md = malloc(sizeof *md * (size_t)n);
+  int nm = 0;
+  assert_int_equal(hs_linear_modes(l, md, &nm, &err), HS_OK);
+  int outside = 0;
+  for (int k = 0; k < nm; ++k) outside += isfinite(md[k].re) && exp(md[k].re * l->ts) > 1.0 + 1e-9;
+  assert_true(outside > 0);
+  free(md);
+  hs_linear_free(&l);
+  p.control.sample_period = 5e-4;
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_OK);
+  hs_experiment_free(&e);
+  p.control.sample_period = 1e-3;
+  p.control.motion.damping.enabled = 0;
+  assert_int_equal(hs_experiment_create(&p, &e, &err), HS_OK);
+  hs_experiment_free(&e);
+  /* the command line: exit 2, the key named, no record written */
+  const char *bin = getenv("HSCARA_BIN");
+  if (bin) {
+    char dir[] = "/tmp/hscara-margins-XXXXXX", cmd[4600], path[4200];
+    assert_non_null(mkdtemp(dir));
+    snprintf(cmd, sizeof cmd, "'%s/hscara' run line-full -q -o %s --name x --set "
+             "control.sample_period_s=1e-3 2>%s/err.txt", bin, dir, dir);
+    const int st = system(cmd);
+    assert_true(WIFEXITED(st) && WEXITSTATUS(st) == 2);
+    snprintf(path, sizeof path, "%s/err.txt", dir);
+    FILE *f = fopen(path, "r");
+    assert_non_null(f);
+    char line[1024] = "";
+    assert_non_null(fgets(line, sizeof line, f));
+    fclose(f);
+    assert_non_null(strstr(line, "control.sample_period_s"));
+    snprintf(path, sizeof path, "%s/x.csv", dir);
+    assert_int_not_equal(access(path, F_OK), 0);
+    remove(path);
+    snprintf(path, sizeof path, "%s/err.txt", dir);
+    remove(path);
+    rmdir(dir);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_continuous_textbook_margins),
@@ -241,6 +304,7 @@ int main(void) {
       cmocka_unit_test(test_standstill_settled),
       cmocka_unit_test(test_cycle_summary),
       cmocka_unit_test(test_small_actuator_settles),
+      cmocka_unit_test(test_refused_at_period),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -3,6 +3,7 @@
  * solver.method asks for it); the summary. See experiment.h. */
 #include "hscara/experiment.h"
 #include "hscara/metrics.h"
+#include "system.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -115,6 +116,11 @@ void hs_experiment_free(hs_experiment **e) {
 }
 
 int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_error *err) {
+  return hs_experiment_create_checked(p, 1, out, err);
+}
+
+int hs_experiment_create_checked(const hs_experiment_params *p, int check, hs_experiment **out,
+                                 hs_error *err) {
   *out = NULL;
   int rc;
   hs_experiment *e = calloc(1, sizeof *e);
@@ -219,6 +225,7 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     if (rc) goto fail;
     memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
   }
+  if (check && (rc = hs_sampled_loop_check(p, err))) goto fail;
   *out = e;
   return HS_OK;
 fail:

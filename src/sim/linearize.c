@@ -2,6 +2,7 @@
  * frequency responses (linearize.h). */
 #include "hscara/linearize.h"
 #include "hscara/handles.h"
+#include "system.h"
 
 #include <complex.h>
 #include <float.h>
@@ -428,7 +429,7 @@ static int loop_at(const hs_experiment_params *p, double at, hs_loop **Lout, dou
   hs_experiment *e = NULL;
   hs_experiment_params q = *p;
   /* the experiment's checks of the solver keys; its own loop is not used */
-  int rc = hs_experiment_create(&q, &e, err);
+  int rc = hs_experiment_create_checked(&q, 0, &e, err);
   hs_experiment_free(&e);
   if (rc) return rc;
   hs_loop *L = NULL;
@@ -872,4 +873,56 @@ int hs_linear_margins(const hs_linear *l, double f_lo, double f_hi, hs_margins *
   mg->disk_gain_db = a < 2.0 ? 20.0 * log10((2.0 + a) / (2.0 - a)) : INFINITY;
   mg->disk_phase_deg = 2.0 * atan(a / 2.0) * 180.0 / HS_PI;
   return HS_OK;
+}
+
+/* ------------------------------------------------------------------ design check */
+
+/* The least stable mode of the scenario's sampled closed loop at rest: Re(lambda) (1/s)
+ * into *re, its multiplier's modulus into *mu, its name and frequency; 0 if it was found,
+ * -1 if the loop cannot be linearised there. */
+static int least_stable(const hs_experiment_params *p, double *re, double *mu, hs_mode *worst) {
+  hs_linear *l = NULL;
+  hs_error e2 = {0};
+  if (hs_linearize_experiment(p, 0.0, 1, &l, &e2) != HS_OK) return -1;
+  hs_mode *md = malloc(sizeof *md * (size_t)l->nx);
+  int nm = 0, found = -1;
+  if (md && hs_linear_modes(l, md, &nm, &e2) == HS_OK) {
+    int w = -1;
+    for (int k = 0; k < nm; ++k)
+      if (isfinite(md[k].re) && (w < 0 || md[k].re > md[w].re)) w = k;
+    if (w >= 0) {
+      *worst = md[w];
+      *re = md[w].re;
+      *mu = l->ts > 0.0 ? exp(md[w].re * l->ts) : NAN;
+      found = 0;
+    }
+  }
+  free(md);
+  hs_linear_free(&l);
+  return found;
+}
+
+int hs_sampled_loop_check(const hs_experiment_params *p, hs_error *err) {
+  const double h = p->control.sample_period;
+  if (!(h > 1e-4) || p->control.evaluation == HS_EVAL_CONTINUOUS ||
+      p->control.mode == HS_SETPOINT_OPEN_LOOP)
+    return HS_OK;
+  double re, mu;
+  hs_mode w;
+  if (least_stable(p, &re, &mu, &w) || !(re * h > 1e-9)) return HS_OK;
+  /* unstable at this period: refused when the same controller sampled at every step is
+   * not (an unstable scheme, e.g. the set-point modification's twist mode, is the
+   * scheme's and not the period's: it runs as it always has) */
+  hs_experiment_params q = *p;
+  q.control.sample_period = 0.0;
+  q.control.delay = 0.0;
+  double re0, mu0;
+  hs_mode w0;
+  if (least_stable(&q, &re0, &mu0, &w0) == 0 && re0 * q.solver.dt > 1e-9) return HS_OK;
+  return hs_error_set(err, HS_EINVAL,
+                      "control.sample_period_s = %g s: the controller designed at this period "
+                      "leaves the sampled closed loop unstable at rest (mode '%s' at %.3g Hz, "
+                      "multiplier |mu| = %.4f > 1; stable when sampled every step): see hscara "
+                      "linearize --closed-loop for its modes and margins; use a shorter period "
+                      "or a simpler scheme", h, w.label, w.freq, mu);
 }

@@ -10,6 +10,20 @@
 
 #include "hscara/sim.h"
 
+/* hs_experiment_create with check = 0 leaves out hs_sampled_loop_check (the
+ * linearisation's own experiment, which the check itself builds). */
+struct hs_experiment_params;
+struct hs_experiment;
+int hs_experiment_create_checked(const struct hs_experiment_params *p, int check,
+                                 struct hs_experiment **out, hs_error *err);
+/* A controller sampled slower than 1e-4 s (the papers' designs were made for 10 us): its
+ * closed loop linearised at rest (hs_linearize_experiment) must have every multiplier
+ * inside the unit circle, else HS_EINVAL naming control.sample_period_s, the mode and
+ * its multiplier: a design that cannot be made at the period. HS_OK when the loop cannot
+ * be linearised there (open loop, a sampled camera under set-point modification) or the
+ * period is shorter. (linearize.c) */
+int hs_sampled_loop_check(const struct hs_experiment_params *p, hs_error *err);
+
 typedef struct hs_system {
   const hs_model *m;
   int nx, nc, n;          /* plant, controller and total states */
