@@ -2,6 +2,8 @@
  * a pre-allocated record; the run (sensors -> controller -> hold -> RK4, or CVODE when
  * solver.method asks for it); the summary. See experiment.h. */
 #include "hscara/experiment.h"
+#include "hscara/metrics.h"
+#include "system.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -114,6 +116,11 @@ void hs_experiment_free(hs_experiment **e) {
 }
 
 int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_error *err) {
+  return hs_experiment_create_checked(p, 1, out, err);
+}
+
+int hs_experiment_create_checked(const hs_experiment_params *p, int check, hs_experiment **out,
+                                 hs_error *err) {
   *out = NULL;
   int rc;
   hs_experiment *e = calloc(1, sizeof *e);
@@ -218,6 +225,7 @@ int hs_experiment_create(const hs_experiment_params *p, hs_experiment **out, hs_
     if (rc) goto fail;
     memcpy(e->x, e->x0, sizeof(double) * (size_t)(m->nx + e->nc));
   }
+  if (check && (rc = hs_sampled_loop_check(p, err))) goto fail;
   *out = e;
   return HS_OK;
 fail:
@@ -462,6 +470,10 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
     s->torque_max[i] = -INFINITY;
     s->torque_min[i] = INFINITY;
   }
+  hs_record_cut_errors(rec, tr, 0, -1, &s->cut_max_error, &s->cut_rms_error);
+  s->cycles_late = hs_record_cycles_late(rec, tr);
+  hs_record_standstill(rec, HS_STANDSTILL_REST_S, s->standstill_cmd_rms,
+                       &s->standstill_supply_flow, NULL);
   if (n == 0) return;
   const double t_end = rec->data[(n - 1) * HS_REC_NCOL + HS_REC_T];
   s->motion_start = hs_traj_motion_start(tr, t_end);
