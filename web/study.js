@@ -31,6 +31,38 @@
   counts.appendChild(el('p', { class: 'note', text: 'ok: the run reached its end, its metrics are valid; failed: the simulation failed or timed out; input error: the case\u2019s parameters were refused. The table gives each failed case\u2019s message.' }));
   app.appendChild(counts);
 
+  /* ------------------------------------------------------------ summary */
+  /* each metric's distribution over the ok cases and its worst case (the largest value:
+   * every error metric's worst), and for a Monte Carlo study which key dominates it:
+   * the keys in order of the correlation ratio eta^2 (the share of the metric's variance
+   * the key explains alone), with Spearman's rho and the SRC (src/study/sensitivity.c) */
+  const S = D.summary;
+  if (S && S.metrics.length && N) {
+    const sum = el('section', { class: 'table', id: 'hs-summary' }, [el('h2', { text: 'Summary' }),
+      el('p', { class: 'note', text: 'Per kept metric over the ok cases: percentiles (5th, 50th, 95th, interpolated between order statistics), the largest value and the case that gave it, with that case\u2019s keys.' + (S.sensitivity ? ' Dominant key: the largest correlation ratio eta\u00b2 (the share of the metric\u2019s variance that key explains alone, bias-corrected; it also sees an error that grows with a deviation of either sign). Spearman\u2019s rho: the monotone part; SRC: the linear part (R\u00b2 of the linear fit).' : '') })]);
+    const head = ['metric', 'unit', 'n', 'p5', 'median', 'p95', 'max', 'worst case'];
+    if (S.sensitivity) head.push('dominant key (eta\u00b2, rho, SRC)', 'R\u00b2');
+    const t = el('table', { class: 'results', id: 'hs-summary-table' });
+    t.appendChild(el('thead', {}, [el('tr', {}, head.map((h) => el('th', { text: h })))]));
+    const body = el('tbody');
+    const rowOf = new Map(D.id.map((id, i) => [id, i]));
+    S.metrics.forEach((s, j) => {
+      const M = D.metrics[j];
+      const w = s.worst_id === null ? null : rowOf.get(s.worst_id);
+      const worst = s.worst_id === null ? '' : 'case ' + s.worst_id + (w === undefined ? '' : ': ' + D.keys.map((K, k) => K.name + ' = ' + keyTextOf(k, w)).join(', '));
+      const cells = [M.name, M.unit, String(s.n), show(s.p5), show(s.p50), show(s.p95), show(s.max), worst];
+      if (S.sensitivity) {
+        const dom = s.order.filter((k) => s.eta2[k] !== null).slice(0, 3).map((k) => D.keys[k].name + ' (' + fmt(s.eta2[k], 2) + ', ' + fmt(s.rho[k], 2) + ', ' + fmt(s.src[k], 2) + ')');
+        cells.push(dom.join('; '), s.r2 === null ? '' : fmt(s.r2, 3));
+      }
+      body.appendChild(el('tr', { 'data-metric': M.name }, cells.map((c, q) => el('td', { class: q >= 2 && q <= 6 ? 'num' : q === 7 || q === 8 ? 'msg' : '', text: c }))));
+    });
+    t.appendChild(body);
+    sum.appendChild(el('div', { class: 'scroll' }, [t]));
+    app.appendChild(sum);
+  }
+  function keyTextOf(k, i) { const K = D.keys[k], v = D.x[k][i]; return K.numeric ? fmt(v, 4) + ' ' + K.unit : String(v); }
+
   /* ------------------------------------------------------------ results table */
   const cols = [{ label: 'id', v: (i) => D.id[i], n: (i) => D.id[i] },
     { label: 'status', v: (i) => D.status[i] }];
@@ -242,6 +274,8 @@
   /* ------------------------------------------------------------ test hook */
   if (/^#hs-test/.test(location.hash)) {
     const out = [['counts', C.ok, C.failed, C.input, C.stored].join(' ')];
+    const st = document.getElementById('hs-summary-table');
+    if (st) [...st.tBodies[0].rows].forEach((tr) => out.push(['summary'].concat([...tr.cells].map((td) => td.textContent.replace(/[\t\n\r]/g, ' '))).join('\t')));
     out.push(['header'].concat([...headRow.children].map((th) => th.dataset.label)).join('\t'));
     const cells = () => [...tbody.children].map((tr) => ['row'].concat([...tr.children].map((td) => td.dataset.v.replace(/[\t\n\r]/g, ' '))).join('\t'));
     first.click();

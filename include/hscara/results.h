@@ -87,6 +87,13 @@ typedef struct hs_sensitivity {
                                                             coefficient b for SRC */
   double r2[HS_STUDY_MAX_METRICS];   /* SRC: R^2 of the linear fit; NaN for Morris */
   long n[HS_STUDY_MAX_METRICS];      /* samples (SRC) or elementary effects (Morris) used */
+  /* Monte Carlo only (NaN otherwise): Spearman's rank correlation of each key with the
+   * metric (monotone influence), and the correlation ratio eta^2 (the share of the
+   * metric's variance explained by the key alone, E[y | x_k] estimated over equally
+   * populated bins of x_k, bias-corrected: a first-order index that sees non-monotone
+   * influence, such as an error that grows with a deviation of either sign) */
+  double rho[HS_STUDY_MAX_METRICS][HS_STUDY_MAX_KEYS];
+  double eta2[HS_STUDY_MAX_METRICS][HS_STUDY_MAX_KEYS];
 } hs_sensitivity;
 
 /* Standardised regression coefficients (Monte Carlo: SRC_i = b_i sd(x_i) / sd(y) of the
@@ -96,6 +103,21 @@ typedef struct hs_sensitivity {
 int hs_sensitivity_compute(const hs_results *r, hs_sensitivity *s, hs_error *err);
 /* The keys in order of influence on metric m (|SRC| or mu*, largest first, NaN last). */
 void hs_sensitivity_rank(const hs_sensitivity *s, int m, int *order);
+/* The same by the correlation ratio eta^2 (Monte Carlo), largest first, NaN last: the
+ * ranking that also holds for a metric not monotone in the keys. */
+void hs_sensitivity_rank_eta2(const hs_sensitivity *s, int m, int *order);
+
+/* The distribution of metric m over the ok cases with a finite value: their number,
+ * min, mean, the 5th, 50th and 95th percentiles (linear interpolation between order
+ * statistics, Hyndman & Fan type 7, as numpy's default), max, and the row of the
+ * largest value (the worst case of an error metric; -1 if there is none). An infinite
+ * value (a tolerance never reached) counts as the largest. */
+typedef struct hs_metric_distribution {
+  long n;
+  double min, mean, p5, p50, p95, max;
+  long worst_row;
+} hs_metric_distribution;
+int hs_results_distribution(const hs_results *r, int m, hs_metric_distribution *d);
 /* Per metric the keys ranked by |SRC| or mu*. */
 void hs_sensitivity_print(FILE *f, const hs_results *r, const hs_sensitivity *s);
 

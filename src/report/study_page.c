@@ -55,6 +55,50 @@ static void provenance(FILE *f, const hs_results *r, const char *generator) {
   fputc('}', f);
 }
 
+/* Per metric its distribution over the ok cases (percentiles, the worst case: the row of
+ * the largest value) and, for a Monte Carlo study, each key's SRC, Spearman rho and
+ * correlation ratio eta^2 with the keys in order of eta^2 (hs_sensitivity_compute). */
+static void summary(FILE *f, const hs_results *r) {
+  static hs_sensitivity sens;
+  hs_error err = {0};
+  const int mc = strcmp(r->kind, "monte_carlo") == 0 &&
+                 hs_sensitivity_compute(r, &sens, &err) == HS_OK;
+  fprintf(f, ",\n\"summary\":{\"sensitivity\":%s,\"metrics\":[", mc ? "true" : "false");
+  for (int m = 0; m < r->nmetrics; ++m) {
+    hs_metric_distribution d;
+    hs_results_distribution(r, m, &d);
+    fprintf(f, "%s{\"n\":%ld", m ? ",\n" : "", d.n);
+    const char *names[] = {"min", "mean", "p5", "p50", "p95", "max"};
+    const double vals[] = {d.min, d.mean, d.p5, d.p50, d.p95, d.max};
+    for (int j = 0; j < 6; ++j) {
+      fprintf(f, ",\"%s\":", names[j]);
+      exact(f, vals[j]);
+    }
+    fputs(",\"worst_id\":", f);
+    if (d.worst_row >= 0) fprintf(f, "%ld", r->id[d.worst_row]);
+    else fputs("null", f);
+    if (mc) {
+      int order[HS_STUDY_MAX_KEYS];
+      hs_sensitivity_rank_eta2(&sens, m, order);
+      fputs(",\"r2\":", f);
+      exact(f, sens.r2[m]);
+      fputs(",\"order\":[", f);
+      for (int k = 0; k < r->nkeys; ++k) fprintf(f, k ? ",%d" : "%d", order[k]);
+      const char *what[] = {"src", "rho", "eta2"};
+      for (int w = 0; w < 3; ++w) {
+        fprintf(f, "],\"%s\":[", what[w]);
+        for (int k = 0; k < r->nkeys; ++k) {
+          if (k) fputc(',', f);
+          exact(f, w == 0 ? sens.value[m][k] : w == 1 ? sens.rho[m][k] : sens.eta2[m][k]);
+        }
+      }
+      fputc(']', f);
+    }
+    fputc('}', f);
+  }
+  fputs("]}", f);
+}
+
 int hs_report_study_page(FILE *f, const hs_report_input *in) {
   const hs_results *r = in->study;
   const long max = in->max_rows > 1 ? in->max_rows : 4000;
@@ -139,6 +183,7 @@ int hs_report_study_page(FILE *f, const hs_report_input *in) {
     fputc(']', f);
   }
   fputs("]", f);
+  summary(f, r);
   if (opt) {
     fputs(",\n\"objective\":[", f);
     for (long i = 0, n = 0; i < r->nrows; i += stride, ++n) {
