@@ -27,6 +27,7 @@ extern "C" {
 #define HS_STUDY_MAX_METRICS 96
 #define HS_STUDY_MAX_SETS 64
 #define HS_STUDY_MAX_COLUMNS 8 /* measured columns */
+#define HS_STUDY_MAX_RECORDS 16 /* measured records of one identification */
 #define HS_STUDY_NAME_LEN 128
 
 typedef enum hs_study_kind {
@@ -112,9 +113,24 @@ typedef struct hs_measured {
   double weight[HS_STUDY_MAX_COLUMNS]; /* per column; default 1 / RMS of the measured
                                           column (dimensionless sum) */
   long nrows;
-  double *t;                        /* nrows */
-  double *y;                        /* nrows x ncols, row-major */
+  double *t;                        /* nrows, s */
+  double *y;                        /* nrows x ncols, row-major, SI (the record's units) */
+  /* the scenario this record was taken under: the study's base with the record's own
+   * `set:` overrides (malloc'd; NULL: the study's base) */
+  hs_experiment_params *base;
 } hs_measured;
+
+/* How a log's own columns map to record columns: the time column's name and its unit's
+ * factor to s, and per compared column the log's name, the record column it is and the
+ * factor of the log's unit to the record column's SI unit. */
+typedef struct hs_measured_map {
+  const char *time_name;
+  double time_scale;
+  int ncols;
+  const char *log_name[HS_STUDY_MAX_COLUMNS];
+  const char *record_name[HS_STUDY_MAX_COLUMNS];
+  double scale[HS_STUDY_MAX_COLUMNS];
+} hs_measured_map;
 
 typedef struct hs_study {
   int format;
@@ -137,7 +153,10 @@ typedef struct hs_study {
   int metrics[HS_STUDY_MAX_METRICS];/* kept metrics: indices into hs_study_metric_at */
   int nmetrics;
   hs_opt_spec opt;
-  hs_measured measured;             /* ncols == 0: none */
+  hs_measured measured;             /* ncols == 0: none; the first measured record */
+  hs_measured *more;                /* the further measured records (identification from
+                                       several logs at once), nmore of them */
+  int nmore;
   /* the case set: ncases x nkeys values (numeric keys: the value; names: the index into
    * the key's names); optimisation studies have none (cases come from the optimiser) */
   long ncases;
@@ -218,6 +237,23 @@ void hs_study_metrics_of(const hs_experiment *e, const hs_summary *sum,
 int hs_measured_read(const char *path, const char *const *columns, int ncols, hs_measured *m,
                      hs_error *err);
 void hs_measured_free(hs_measured *m);
+/* The same for a log with its own column names and units (map); the values are
+ * converted to SI on reading. Errors name the file, the line and the column. */
+int hs_measured_read_map(const char *path, const hs_measured_map *map, hs_measured *m,
+                         hs_error *err);
+/* The factor from unit (e.g. "bar", "deg", "ms", "L/min") to si, the SI unit of a record
+ * column as its table spells it ("Pa", "rad", "s", "m^3/s"); 0, or -1 with why (the units
+ * si takes) when unit is unknown or of another quantity. */
+int hs_measured_unit(const char *unit, const char *si, double *factor, char *why, size_t n);
+/* The weighted residuals w_c (simulated - measured) of every compared column at every
+ * measured time the record covers, column by column, into out[cap]; returns how many
+ * there are (more than cap: only cap written). */
+long hs_measured_residuals(const hs_measured *m, const hs_record *r, double *out, long cap);
+/* Adds record m's part of the identification metrics: per column its RMS into
+ * slots[slot0 + c] (while < nslots), sum of w_c RMS_c to *rms, sum of the squared
+ * weighted residuals to *ssr. */
+void hs_measured_add_metrics(const hs_measured *m, const hs_record *r, int slot0, double *rms,
+                             double *slots, int nslots, double *ssr);
 /* RMS of simulated minus measured for column c at the measured times (the record
  * interpolated linearly); NaN if the record does not cover them. */
 double hs_measured_rms(const hs_measured *m, const hs_record *r, int c);

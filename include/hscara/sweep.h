@@ -145,6 +145,39 @@ struct hs_sweep_stats {
 int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *st,
                  hs_error *err);
 
+/* Confidence of fitted parameters (identification: minimize measured_ssr). With the
+ * weighted residuals r (n of them) at the optimum x and their Jacobian J (n x p, central
+ * differences), the covariance is s^2 (J^T J)^-1 with s^2 = RSS / (n - p); the
+ * interval x_k +- t se_k, t Student's quantile of (1 + level) / 2 with n - p degrees of
+ * freedom, se_k = sqrt(C_kk); corr the correlation matrix C_ij / (se_i se_j). */
+typedef struct hs_ident_result {
+  int ok;                            /* 0: no interval (note says why) */
+  int p;                             /* parameters */
+  long n;                            /* residuals */
+  double rss, s2, dof, level, t;     /* -, -, -, -, Student's quantile */
+  double value[HS_STUDY_MAX_KEYS], se[HS_STUDY_MAX_KEYS];
+  double lo[HS_STUDY_MAX_KEYS], hi[HS_STUDY_MAX_KEYS];
+  double corr[HS_STUDY_MAX_KEYS * HS_STUDY_MAX_KEYS];
+  char note[256];
+} hs_ident_result;
+/* The covariance, intervals and correlations from J (n x p, row-major), the residuals r
+ * and the parameters x; HS_OK (out->ok 0 when J^T J is singular or n <= p). */
+int hs_ident_covariance(const double *J, const double *r, long n, int p, const double *x,
+                        double level, hs_ident_result *out);
+/* The same for study s at x: every measured record run in this process at x and at
+ * x +- a step of 1e-3 of each variable's range (in log for scale: log; one-sided at a
+ * bound). Errors: a run that fails. */
+int hs_ident_confidence(const hs_study *s, const double *x, double level, hs_ident_result *out,
+                        hs_error *err);
+/* Student's t quantile: P(T <= t) = p for dof degrees of freedom (dof > 0, 0 < p < 1). */
+double hs_student_t_quantile(double p, double dof);
+/* Prints out's table (value, standard error, interval, unit; the correlation matrix). */
+void hs_ident_print(FILE *f, const hs_study *s, const hs_ident_result *out);
+/* Stores out in the database at path (tables estimates and estimate_correlation,
+ * replacing what they held). */
+int hs_db_store_estimates(const char *path, const hs_study *s, const hs_ident_result *out,
+                          hs_error *err);
+
 /* Optimisation (NLopt): every evaluation is case id 0, 1, 2, ... in the database; a
  * resumed optimisation replays the stored evaluations without running them. */
 typedef struct hs_opt_result {
@@ -155,6 +188,10 @@ typedef struct hs_opt_result {
   double best_x[HS_STUDY_MAX_KEYS];
   int nlopt_code;      /* NLopt's return code */
   const char *stop_reason;
+  /* identification (the objective is measured_ssr alone): the fitted parameters'
+   * confidence at the best point, also stored in the database */
+  int have_ci;
+  hs_ident_result ci;
 } hs_opt_result;
 int hs_optimize_run(const hs_study *s, const hs_sweep_options *o, hs_opt_result *res,
                     hs_error *err);

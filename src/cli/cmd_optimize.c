@@ -80,6 +80,7 @@ static int optimize_main(int argc, char **argv) {
         printf(")\n");
         for (int k = 0; k < s.nkeys; ++k)
           printf("  %-40s %.9g %s\n", s.keys[k].name, res.best_x[k], s.keys[k].target.unit);
+        if (res.have_ci) hs_ident_print(stdout, &s, &res.ci);
       }
       printf("  results in %s (hscara results %s)\n", o.db_path, o.db_path);
     }
@@ -109,7 +110,11 @@ const hs_cli_command hs_cmd_optimize = {
     "RESULTS.db (SQLite; objective and feasible columns). A failed simulation is an\n"
     "infeasible point. Run again, the same command replays the stored evaluations without\n"
     "running them and goes on; a database of another study is refused.\n"
-    "Prints the best feasible point: its case id, objective and variables.\n"
+    "Prints the best feasible point: its case id, objective and variables. When the\n"
+    "objective is measured_ssr (identification from measured records), also each fitted\n"
+    "parameter's standard error and 95 % confidence interval (Student t) and their\n"
+    "correlation, from the residual Jacobian at the optimum, stored in the database's\n"
+    "table estimates (and estimate_correlation).\n"
     "\n"
     "  -o, --output DB     results database (created if needed)\n"
     "      --new           start afresh: delete the study's evaluations in DB first\n"

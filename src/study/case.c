@@ -9,6 +9,7 @@
 #include "hscara/handles.h"
 #include "hscara/io.h"
 #include "hscara/sweep.h"
+#include "internal.h"
 
 static double now_s(void) {
   struct timespec ts;
@@ -74,13 +75,34 @@ void hs_case_run_named(const hs_experiment_params *p, const hs_measured *measure
   out->wall_time = now_s() - t0;
 }
 
+/* Record j >= 1 of a multi-record identification run at x: its part of the measured
+ * metrics added into out (slot0: its first column's measured_rms_i); HS_OK or the run's
+ * error. */
+static int run_more(const hs_study *s, const hs_measured *m, const double *x, int slot0,
+                    hs_case_result *out, hs_error *err) {
+  hs_experiment_params p;
+  int rc = hs_study_params_from(s, m->base ? m->base : &s->base, x, &p, err);
+  if (rc) return rc;
+  hs_experiment *e = NULL;
+  if ((rc = hs_experiment_create(&p, &e, err)) == HS_OK && (rc = hs_experiment_run(e, err)) == HS_OK) {
+    const int i1 = hs_study_metric_index("measured_rms_1");
+    hs_measured_add_metrics(m, hs_experiment_record(e), slot0,
+                            &out->metrics[hs_study_metric_index("measured_rms")],
+                            &out->metrics[i1], 5, &out->metrics[hs_study_metric_index("measured_ssr")]);
+  }
+  hs_experiment_free(&e);
+  return rc;
+}
+
 void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) {
   const hs_study_runner *r = ctx;
   const hs_study *s = r->study;
   out->id = cmd->id;
   hs_experiment_params p;
   hs_error err = {0};
-  if (hs_study_params_at(s, cmd->x, &p, &err) != HS_OK) {
+  /* the first measured record's scenario (its own set:, or the study's base) */
+  const hs_experiment_params *base = s->measured.base ? s->measured.base : &s->base;
+  if (hs_study_params_from(s, base, cmd->x, &p, &err) != HS_OK) {
     for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
     fail_case(out, HS_CASE_INPUT, &err);
     return;
@@ -90,4 +112,23 @@ void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) {
   snprintf(name, sizeof name, "%s-case-%06ld", s->name, cmd->id);
   hs_case_run_named(&p, s->measured.ncols ? &s->measured : NULL, r->records_dir ? path : NULL,
                     name, out);
+  /* the further records of an identification: the case's other metrics are the first
+   * record's, the measured ones summed over every record */
+  int slot = s->measured.ncols;
+  const double t0 = now_s();
+  for (int j = 0; j < s->nmore && out->status == HS_CASE_OK; ++j) {
+    int rc = run_more(s, &s->more[j], cmd->x, slot, out, &err);
+    if (rc) {
+      char msg[2 * sizeof err.msg];
+      snprintf(msg, sizeof msg, "measured record %d (%.200s): %s", j + 2, s->more[j].path,
+               err.msg);
+      msg[sizeof err.msg - 1] = '\0';
+      memcpy(err.msg, msg, sizeof err.msg);
+      for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
+      fail_case(out, rc == HS_EINVAL || rc == HS_EUNREACHABLE ? HS_CASE_INPUT : HS_CASE_FAILED,
+                &err);
+    }
+    slot += s->more[j].ncols;
+  }
+  out->wall_time += now_s() - t0;
 }

@@ -763,7 +763,8 @@ int hs_db_open(const char *path, const hs_study *s, int fresh, hs_study_db **out
   if (!rc && fresh) {
     /* only hscara's own tables go: the schema check found them to be hscara's */
     rc = exec(d, "DROP TABLE IF EXISTS cases; DROP TABLE IF EXISTS keys; DROP TABLE IF EXISTS "
-                 "metrics; DROP TABLE IF EXISTS study;", err);
+                 "metrics; DROP TABLE IF EXISTS study; DROP TABLE IF EXISTS estimates; DROP "
+                 "TABLE IF EXISTS estimate_correlation;", err);
     if (!rc) rc = create_schema(d, err);
   }
   /* a database of an earlier hscara is stamped once recognised (not the first schema's,

@@ -58,4 +58,8 @@ int hs_derived_key_set(hs_experiment_params *p, const char *name, const char *te
  * case). */
 long hs_study_value_checks(void);
 
+/* hs_study_params_at on another base (a measured record's own scenario). */
+int hs_study_params_from(const hs_study *s, const hs_experiment_params *base, const double *x,
+                         hs_experiment_params *p, hs_error *err);
+
 #endif

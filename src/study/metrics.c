@@ -12,7 +12,7 @@ typedef struct derived_metric {
 } derived_metric;
 
 enum { D_MOVE_DISTANCE = 0, D_MOVE_SPEED, D_MAX_PRESSURE, D_COLUMN_MASS, D_MEASURED, D_MEASURED_1,
-       D_CUT_MAX = 10, D_CUT_RMS, D_MIN_SUPPLY, NDERIVED };
+       D_CUT_MAX = 10, D_CUT_RMS, D_MIN_SUPPLY, D_MEASURED_SSR, NDERIVED };
 
 static const derived_metric k_derived[NDERIVED] = {
     {"move_distance", "m", "straight-line EE distance of the move: between the FK images of "
@@ -36,6 +36,9 @@ static const derived_metric k_derived[NDERIVED] = {
                            "cycle (NaN for other trajectories)"},
     {"min_supply_pressure", "Pa", "lowest ABSOLUTE supply pressure at the valves' P ports at "
                                   "the record rows (sags only with plant.power_unit)"},
+    {"measured_ssr", "-", "sum of the squared weighted residuals w_c (simulated - measured) "
+                          "over every measured record, column and time: the least-squares "
+                          "identification objective (confidence intervals)"},
 };
 
 int hs_study_metric_count(void) { return hs_metric_count() + NDERIVED; }
@@ -127,12 +130,9 @@ void hs_study_metrics_of(const hs_experiment *e, const hs_summary *sum,
   }
   values[m0 + D_COLUMN_MASS] = column_mass(&hs_experiment_get_params(e)->plant.column);
   if (measured && measured->ncols > 0) {
-    double total = 0.0;
-    for (int c = 0; c < measured->ncols; ++c) {
-      double rms = hs_measured_rms(measured, r, c);
-      if (c < D_CUT_MAX - D_MEASURED_1) values[m0 + D_MEASURED_1 + c] = rms; /* 5 columns */
-      total += measured->weight[c] * rms;
-    }
-    values[m0 + D_MEASURED] = total;
+    values[m0 + D_MEASURED] = 0.0;
+    values[m0 + D_MEASURED_SSR] = 0.0;
+    hs_measured_add_metrics(measured, r, 0, &values[m0 + D_MEASURED], &values[m0 + D_MEASURED_1],
+                            D_CUT_MAX - D_MEASURED_1, &values[m0 + D_MEASURED_SSR]);
   }
 }

@@ -332,6 +332,17 @@ int hs_optimize_run(const hs_study *s, const hs_sweep_options *o, hs_opt_result 
   if (o->progress && res->ran) fputc('\n', stderr);
   res->nlopt_code = (int)r;
   res->stop_reason = reason(r, &c);
+  /* identification: the least-squares objective alone gives the fit's confidence */
+  if (!c.rc && res->best_id >= 0 && !s->opt.maximize && s->opt.nobjective == 1 &&
+      strcmp(hs_study_metric_name(s->opt.objective[0].metric), "measured_ssr") == 0) {
+    hs_error e = {0};
+    res->have_ci = 1;
+    if (hs_ident_confidence(s, res->best_x, 0.95, &res->ci, &e) != HS_OK) {
+      res->ci.ok = 0;
+      snprintf(res->ci.note, sizeof res->ci.note, "%.250s", e.msg);
+    }
+    c.rc = hs_db_store_estimates(o->db_path, s, &res->ci, err);
+  }
   hs_exec_free(&c.pool);
   hs_db_close(&c.db);
   free(c.ok_u);

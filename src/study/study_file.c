@@ -5,6 +5,7 @@
  * files (libyaml's event parser; limits on size, nodes after alias expansion, depth and
  * anchors; one document; no NUL; devices refused), then walked here. */
 #define _POSIX_C_SOURCE 200809L
+#include <ctype.h>
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
@@ -219,6 +220,41 @@ static bool looks_like_path(const char *s) {
          (n > 4 && strcmp(s + n - 4, ".yml") == 0);
 }
 
+/* The overrides of a `set:` mapping (registry keys, pairs, lists of points, derived keys)
+ * applied to *p in order, as in a scenario file. */
+static int apply_set(const sreader *r, const hs_yt_node *set, const hs_yt_node *set_key,
+                     const char *ctx, hs_experiment_params *p) {
+  int rc = need_mapping(r, set, set_key, ctx);
+  if (rc) return rc;
+  for (const hs_yt_node *k = first_key(r, set); k; k = next_key(r, set, k)) {
+    char name[160];
+    if ((rc = text_of(r, k, k, ctx, name, sizeof name))) return rc;
+    const hs_param_info *info = hs_param_find(name);
+    if (!info) {
+      /* a derived key (both actuators, both valves), as a varied key would set it */
+      const hs_yt_node *v = value_of(r, k);
+      size_t len;
+      const char *text = scalar(r, v, &len);
+      if (text) {
+        char where[1200];
+        where_of(r, v, where, sizeof where);
+        rc = hs_derived_key_set(p, name, text, where, r->err);
+        if (rc != 1) {
+          if (rc) return rc;
+          continue;
+        }
+      }
+      const char *near = hs_param_nearest(name);
+      return fail(r, k, "%s: unknown key '%s'%s%s%s", ctx, name, near ? " (did you mean '" : "",
+                  near ? near : "", near ? "'?)" : "");
+    }
+    /* a scalar, a pair or a list of points, read node by node as in a scenario file */
+    rc = hs_scenario_apply_node(r->t, r->name, info, k, value_of(r, k), p, r->err);
+    if (rc) return rc;
+  }
+  return HS_OK;
+}
+
 static int read_scenario(const sreader *r, const hs_yt_node *root) {
   hs_study *s = r->s;
   const hs_yt_node *key, *n = get(r, root, "scenario", &key);
@@ -239,35 +275,7 @@ static int read_scenario(const sreader *r, const hs_yt_node *root) {
     return fail(r, n, "scenario: %s", e.msg);
   const hs_yt_node *set_key, *set = get(r, root, "set", &set_key);
   if (!set) return HS_OK;
-  int rc = need_mapping(r, set, set_key, "set");
-  if (rc) return rc;
-  for (const hs_yt_node *k = first_key(r, set); k; k = next_key(r, set, k)) {
-    char name[160];
-    if ((rc = text_of(r, k, k, "set", name, sizeof name))) return rc;
-    const hs_param_info *info = hs_param_find(name);
-    if (!info) {
-      /* a derived key (both actuators, both valves), as a varied key would set it */
-      const hs_yt_node *v = value_of(r, k);
-      size_t len;
-      const char *text = scalar(r, v, &len);
-      if (text) {
-        char where[1200];
-        where_of(r, v, where, sizeof where);
-        rc = hs_derived_key_set(&s->base, name, text, where, r->err);
-        if (rc != 1) {
-          if (rc) return rc;
-          continue;
-        }
-      }
-      const char *near = hs_param_nearest(name);
-      return fail(r, k, "set: unknown key '%s'%s%s%s", name, near ? " (did you mean '" : "",
-                  near ? near : "", near ? "'?)" : "");
-    }
-    /* a scalar, a pair or a list of points, read node by node as in a scenario file */
-    rc = hs_scenario_apply_node(r->t, r->name, info, k, value_of(r, k), &s->base, r->err);
-    if (rc) return rc;
-  }
-  return HS_OK;
+  return apply_set(r, set, set_key, "set", &s->base);
 }
 
 /* ------------------------------------------------ metrics */
@@ -304,7 +312,7 @@ static int read_metrics(const sreader *r, const hs_yt_node *root) {
   if (!n || (all && strcmp(all, "all") == 0)) {
     /* every metric, the measured-record ones only when there is a record */
     for (int i = 0; i < hs_study_metric_count(); ++i)
-      if (strncmp(hs_study_metric_name(i), "measured_rms", 12) != 0) add_metric(s, i);
+      if (strncmp(hs_study_metric_name(i), "measured_", 9) != 0) add_metric(s, i);
     return HS_OK;
   }
   if (!is_seq(r, n))
@@ -692,8 +700,34 @@ static int read_constraints(const sreader *r, const hs_yt_node *c, const hs_yt_n
   return HS_OK;
 }
 
-static int read_measured(const sreader *r, const hs_yt_node *m, const hs_yt_node *mk) {
-  static const char *const allowed[] = {"file", "columns", NULL};
+/* "NAME" or "NAME [UNIT]" of a column map into name and unit ("" when none). */
+static int split_unit(const char *text, char *name, size_t nn, char *unit, size_t nu) {
+  const char *open = strrchr(text, '[');
+  size_t len = strlen(text);
+  while (len && isspace((unsigned char)text[len - 1])) --len;
+  unit[0] = '\0';
+  if (open && len && text[len - 1] == ']') {
+    const char *u = open + 1, *ue = text + len - 1;
+    while (u < ue && isspace((unsigned char)*u)) ++u;
+    while (ue > u && isspace((unsigned char)ue[-1])) --ue;
+    snprintf(unit, nu, "%.*s", (int)(ue - u), u);
+    len = (size_t)(open - text);
+    while (len && isspace((unsigned char)text[len - 1])) --len;
+  } else if (open || strchr(text, ']')) {
+    return -1;
+  }
+  while (len && isspace((unsigned char)*text)) ++text, --len;
+  if (len == 0 || len >= nn) return -1;
+  snprintf(name, nn, "%.*s", (int)len, text);
+  return 0;
+}
+
+/* One measured record: file, columns (a list of record column names, or a map from
+ * record column (and `time`) to the log's "NAME [UNIT]"), set (the scenario it was taken
+ * under). */
+static int read_one_measured(const sreader *r, const hs_yt_node *m, const hs_yt_node *mk,
+                             hs_measured *out) {
+  static const char *const allowed[] = {"file", "columns", "set", "sigma", NULL};
   int rc = need_mapping(r, m, mk, "measured");
   if (!rc) rc = check_keys(r, m, "measured", allowed);
   if (rc) return rc;
@@ -703,22 +737,125 @@ static int read_measured(const sreader *r, const hs_yt_node *m, const hs_yt_node
   if (file[0] != '/' && r->dir && *r->dir) snprintf(path, sizeof path, "%s/%s", r->dir, file);
   else snprintf(path, sizeof path, "%s", file);
   const hs_yt_node *colk, *cols = get(r, m, "columns", &colk);
-  if (!is_seq(r, cols))
-    return fail(r, colk ? colk : mk, "measured.columns: expected a list of record column names");
-  char names[HS_STUDY_MAX_COLUMNS][64];
-  const char *np[HS_STUDY_MAX_COLUMNS];
+  char names[HS_STUDY_MAX_COLUMNS][64], logs[HS_STUDY_MAX_COLUMNS][128], tname[128] = "t";
+  hs_measured_map map;
+  memset(&map, 0, sizeof map);
+  map.time_name = tname;
+  map.time_scale = 1.0;
   int n = 0;
-  for (const hs_yt_node *item = first_item(r, cols); item; item = next_item(r, cols, item)) {
-    if (n >= 5) return fail(r, item, "measured.columns: at most 5");
-    if ((rc = text_of(r, item, item, "measured.columns", names[n], sizeof names[n]))) return rc;
-    if (hs_record_column_index(names[n]) < 0)
-      return fail(r, item, "measured.columns: '%s' is not a record column (hscara run --columns)",
-                  names[n]);
-    np[n] = names[n];
-    ++n;
+  if (is_seq(r, cols)) {
+    for (const hs_yt_node *item = first_item(r, cols); item; item = next_item(r, cols, item)) {
+      if (n >= 5) return fail(r, item, "measured.columns: at most 5");
+      if ((rc = text_of(r, item, item, "measured.columns", names[n], sizeof names[n]))) return rc;
+      if (hs_record_column_index(names[n]) < 0)
+        return fail(r, item, "measured.columns: '%s' is not a record column (hscara run --columns)",
+                    names[n]);
+      snprintf(logs[n], sizeof logs[n], "%s", names[n]);
+      map.scale[n++] = 1.0;
+    }
+  } else if (is_map(r, cols)) {
+    for (const hs_yt_node *kn = first_key(r, cols); kn; kn = next_key(r, cols, kn)) {
+      char rec[64], text[256], unit[64], log[128];
+      const hs_yt_node *v = value_of(r, kn);
+      if ((rc = text_of(r, kn, kn, "measured.columns", rec, sizeof rec)) ||
+          (rc = text_of(r, v, kn, "measured.columns", text, sizeof text)))
+        return rc;
+      const int is_time = strcmp(rec, "time") == 0 || strcmp(rec, "t") == 0;
+      const int idx = is_time ? HS_REC_T : hs_record_column_index(rec);
+      if (idx < 0)
+        return fail(r, kn, "measured.columns: '%s' is not a record column (hscara run --columns) "
+                    "nor time", rec);
+      if (split_unit(text, log, sizeof log, unit, sizeof unit))
+        return fail(r, v, "measured.columns.%s: '%s': expected the log's column name, then its "
+                    "unit in brackets, e.g. 'enc1_deg [deg]'", rec, text);
+      const char *si = hs_record_columns()[idx].unit;
+      double factor = 1.0;
+      char why[400];
+      if (unit[0] && hs_measured_unit(unit, si, &factor, why, sizeof why))
+        return fail(r, v, "measured.columns.%s: %s", rec, why);
+      if (is_time) {
+        snprintf(tname, sizeof tname, "%s", log);
+        map.time_scale = factor;
+        continue;
+      }
+      if (n >= 5) return fail(r, kn, "measured.columns: at most 5 compared columns");
+      snprintf(names[n], sizeof names[n], "%s", rec);
+      snprintf(logs[n], sizeof logs[n], "%s", log);
+      map.scale[n++] = factor;
+    }
+  } else {
+    return fail(r, colk ? colk : mk, "measured.columns: expected a list of record column names "
+                "or a map of record column to the log's 'NAME [UNIT]'");
+  }
+  if (n == 0) return fail(r, colk ? colk : mk, "measured.columns: no compared column");
+  map.ncols = n;
+  for (int c = 0; c < n; ++c) {
+    map.log_name[c] = logs[c];
+    map.record_name[c] = names[c];
+  }
+  hs_experiment_params *base = NULL;
+  const hs_yt_node *sk, *set = get(r, m, "set", &sk);
+  if (set) {
+    if (!(base = malloc(sizeof *base))) return hs_error_set(r->err, HS_ENOMEM, "out of memory");
+    *base = r->s->base;
+    if ((rc = apply_set(r, set, sk, "measured.set", base))) {
+      free(base);
+      return rc;
+    }
+  }
+  /* sigma: the noise's standard deviation of a compared column, in the log's unit; its
+   * weight is then 1 / sigma (SI), and s^2 of the fit near 1 says the noise is as given */
+  double sigma[HS_STUDY_MAX_COLUMNS] = {0};
+  const hs_yt_node *sgk, *sg = get(r, m, "sigma", &sgk);
+  if (sg) {
+    if ((rc = need_mapping(r, sg, sgk, "measured.sigma"))) {
+      free(base);
+      return rc;
+    }
+    for (const hs_yt_node *kn = first_key(r, sg); kn; kn = next_key(r, sg, kn)) {
+      char rec[64];
+      int c = -1;
+      if (!(rc = text_of(r, kn, kn, "measured.sigma", rec, sizeof rec)))
+        for (int j = 0; j < n; ++j)
+          if (strcmp(names[j], rec) == 0) c = j;
+      if (!rc && c < 0)
+        rc = fail(r, kn, "measured.sigma: '%s' is not a compared column of this record", rec);
+      if (!rc) rc = number_of(r, value_of(r, kn), kn, "measured.sigma", &sigma[c]);
+      if (!rc && !(sigma[c] > 0.0 && isfinite(sigma[c])))
+        rc = fail(r, value_of(r, kn), "measured.sigma.%s: must be > 0 (the log's unit)", rec);
+      if (rc) {
+        free(base);
+        return rc;
+      }
+    }
   }
   hs_error e = {0};
-  if (hs_measured_read(path, np, n, &r->s->measured, &e)) return fail(r, fn, "%s", e.msg);
+  if (hs_measured_read_map(path, &map, out, &e)) {
+    free(base);
+    return fail(r, fn, "%s", e.msg);
+  }
+  for (int c = 0; c < n; ++c)
+    if (sigma[c] > 0.0) out->weight[c] = 1.0 / (sigma[c] * map.scale[c]);
+  out->base = base;
+  return HS_OK;
+}
+
+/* optimize.measured: one record (a mapping) or several (a list of them). */
+static int read_measured(const sreader *r, const hs_yt_node *m, const hs_yt_node *mk) {
+  hs_study *s = r->s;
+  if (!is_seq(r, m)) return read_one_measured(r, m, mk, &s->measured);
+  int n = 0, rc;
+  for (const hs_yt_node *item = first_item(r, m); item; item = next_item(r, m, item)) ++n;
+  if (n < 1 || n > HS_STUDY_MAX_RECORDS)
+    return fail(r, mk, "measured: 1 to %d records", HS_STUDY_MAX_RECORDS);
+  if (n > 1 && !(s->more = calloc((size_t)(n - 1), sizeof *s->more)))
+    return hs_error_set(r->err, HS_ENOMEM, "out of memory");
+  int j = 0;
+  for (const hs_yt_node *item = first_item(r, m); item; item = next_item(r, m, item), ++j) {
+    if ((rc = read_one_measured(r, item, item, j == 0 ? &s->measured : &s->more[j - 1])))
+      return rc;
+    if (j > 0) s->nmore = j;
+  }
   return HS_OK;
 }
 
@@ -793,14 +930,16 @@ static int read_optimize(const sreader *r, const hs_yt_node *g, const hs_yt_node
     if (opt->x_rel < 0 || opt->f_rel < 0 || opt->f_abs < 0)
       return fail(r, n, "tolerance: must be >= 0");
   }
-  int uses_measured = 0;
+  const char *uses_measured = NULL;
   for (int i = 0; i < opt->nobjective; ++i)
-    uses_measured |= strncmp(hs_study_metric_name(opt->objective[i].metric), "measured_rms", 12) == 0;
+    if (strncmp(hs_study_metric_name(opt->objective[i].metric), "measured_", 9) == 0)
+      uses_measured = hs_study_metric_name(opt->objective[i].metric);
   for (int i = 0; i < opt->nconstraints; ++i)
-    uses_measured |= strncmp(hs_study_metric_name(opt->constraints[i].metric), "measured_rms", 12) == 0;
+    if (strncmp(hs_study_metric_name(opt->constraints[i].metric), "measured_", 9) == 0)
+      uses_measured = hs_study_metric_name(opt->constraints[i].metric);
   if (uses_measured && s->measured.ncols == 0)
-    return fail(r, ok, "objective: measured_rms needs optimize.measured "
-                "(a record to compare with)");
+    return fail(r, ok, "objective: %s needs optimize.measured (a record to compare with)",
+                uses_measured);
   return HS_OK;
 }
 
@@ -931,6 +1070,8 @@ void hs_study_free(hs_study *s) {
   free(s->scenario_text);
   free(s->cases);
   hs_measured_free(&s->measured);
+  for (int j = 0; j < s->nmore; ++j) hs_measured_free(&s->more[j]);
+  free(s->more);
   memset(s, 0, sizeof *s);
 }
 
@@ -996,11 +1137,15 @@ static int read_root(const sreader *r, const hs_yt_node *root) {
   else rc = read_sampled(r, g, gk, kinds[found]);
   if (rc) return rc;
   if ((rc = read_metrics(r, root))) return rc;
-  if (s->measured.ncols)
+  if (s->measured.ncols) {
+    int ncols = s->measured.ncols;
+    for (int j = 0; j < s->nmore; ++j) ncols += s->more[j].ncols;
     for (int i = 0; i < hs_study_metric_count(); ++i)
       if (strncmp(hs_study_metric_name(i), "measured_rms", 12) == 0 &&
-          (i - hs_study_metric_index("measured_rms_1") < s->measured.ncols))
+          (i - hs_study_metric_index("measured_rms_1") < ncols))
         add_metric(s, i);
+    add_metric(s, hs_study_metric_index("measured_ssr"));
+  }
   for (int i = 0; i < s->opt.nobjective; ++i) add_metric(s, s->opt.objective[i].metric);
   for (int i = 0; i < s->opt.nconstraints; ++i) add_metric(s, s->opt.constraints[i].metric);
   return generate_cases(r);
@@ -1083,9 +1228,9 @@ void hs_study_value_text(const hs_study *s, long i, int k, char *buf, size_t n) 
   }
 }
 
-int hs_study_params_at(const hs_study *s, const double *x, hs_experiment_params *p,
-                       hs_error *err) {
-  *p = s->base;
+int hs_study_params_from(const hs_study *s, const hs_experiment_params *base, const double *x,
+                         hs_experiment_params *p, hs_error *err) {
+  *p = *base;
   for (int k = 0; k < s->nkeys; ++k) {
     const hs_study_key *key = &s->keys[k];
     const char *text = !key->target.numeric && key->names ? key->names[(int)x[k]] : NULL;
@@ -1093,6 +1238,11 @@ int hs_study_params_at(const hs_study *s, const double *x, hs_experiment_params 
     if (rc) return rc;
   }
   return HS_OK;
+}
+
+int hs_study_params_at(const hs_study *s, const double *x, hs_experiment_params *p,
+                       hs_error *err) {
+  return hs_study_params_from(s, &s->base, x, p, err);
 }
 
 int hs_study_case_params(const hs_study *s, long i, hs_experiment_params *p, hs_error *err) {
