@@ -50,6 +50,19 @@ static void test_t_quantiles(void **state) {
   assert_rel(hs_student_t_quantile(0.025, 19), -2.0930241, 1e-7, 0);
 }
 
+/* Optimises s into g_dir/name (its path into db) and expects intervals. */
+static void fit(const hs_study *s, const char *name, char *db, size_t n, hs_opt_result *res) {
+  hs_sweep_options o;
+  memset(&o, 0, sizeof o);
+  path_in(db, n, name);
+  o.db_path = db;
+  hs_error err = {0};
+  int rc = hs_optimize_run(s, &o, res, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_true(res->have_ci && res->ci.ok);
+}
+
 /* ------------------------------------------------ a model linear in its parameter */
 
 static const char *k_static_arm =
@@ -106,16 +119,9 @@ static void test_linear_case_is_linear_regression(void **state) {
   int rc = hs_study_read_string(k_static_arm, "t.yaml", g_dir, &s, &err);
   if (rc) print_error("%s\n", err.msg);
   assert_int_equal(rc, HS_OK);
-  hs_sweep_options o;
-  memset(&o, 0, sizeof o);
   char db[256];
-  path_in(db, sizeof db, "arm.db");
-  o.db_path = db;
   hs_opt_result res;
-  rc = hs_optimize_run(&s, &o, &res, &err);
-  if (rc) print_error("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
-  assert_true(res.have_ci && res.ci.ok);
+  fit(&s, "arm.db", db, sizeof db, &res);
   assert_int_equal(res.ci.n, n);
   assert_rel(res.best_x[0], mean, 1e-7, 0);
   assert_rel(res.ci.se[0], se, 1e-4, 0);
@@ -145,15 +151,8 @@ static void test_rig_example_covers_the_truth(void **state) {
   assert_int_equal(s.nmore, 1);
   assert_non_null(s.more[0].base);
   assert_rel(s.more[0].base->plant.supply_pressure, 10e6, 0, 0);
-  hs_sweep_options o;
-  memset(&o, 0, sizeof o);
-  path_in(db, sizeof db, "rig.db");
-  o.db_path = db;
   hs_opt_result res;
-  rc = hs_optimize_run(&s, &o, &res, &err);
-  if (rc) print_error("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
-  assert_true(res.have_ci && res.ci.ok);
+  fit(&s, "rig.db", db, sizeof db, &res);
   const double truth[2] = {2.85e-4, 8.0}; /* studies/ident/make_logs.py */
   for (int k = 0; k < 2; ++k) {
     assert_true(res.ci.lo[k] < truth[k] && truth[k] < res.ci.hi[k]);
