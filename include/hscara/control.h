@@ -49,6 +49,8 @@
 #include "hscara/analysis.h"
 #include "hscara/arm.h"
 #include "hscara/common.h"
+#include "hscara/ilc.h"
+#include "hscara/rls.h"
 #include "hscara/timetable.h"
 #include "hscara/motion.h"
 #include "hscara/plant.h"
@@ -164,6 +166,8 @@ typedef struct hs_control_params {
   hs_motion_params motion; /* feed-forward, pre-compensation, damping (motion.h) */
   hs_evaluation evaluation;/* sampled (default) or continuous */
   hs_control_model model;  /* the controller's belief (control.model.*): NaN = as the plant */
+  hs_ilc_params ilc;       /* learning of a repeated cycle (ilc.h), off by default */
+  hs_rls_params rls;       /* online payload estimate (rls.h), off by default */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */

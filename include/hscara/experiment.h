@@ -175,6 +175,9 @@ const hs_record *hs_experiment_record(const hs_experiment *e);
 const hs_model *hs_experiment_model(const hs_experiment *e);
 const hs_traj *hs_experiment_traj(const hs_experiment *e);
 const hs_experiment_params *hs_experiment_get_params(const hs_experiment *e);
+/* The cycle's learning, payload estimate and schedule after the last run (loop.h); -1 if
+ * the scenario has none of them. */
+int hs_experiment_learn_info(const hs_experiment *e, hs_loop_learn_info *info);
 /* Final state of the last run (model->nx entries). */
 const double *hs_experiment_state(const hs_experiment *e);
 

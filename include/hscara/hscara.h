@@ -17,6 +17,8 @@
 #include "hscara/sim.h"
 #include "hscara/sense.h"
 #include "hscara/motion.h"
+#include "hscara/ilc.h"
+#include "hscara/rls.h"
 #include "hscara/control.h"
 #include "hscara/damping.h"
 #include "hscara/shaper.h"

@@ -208,6 +208,40 @@ int hs_loop_camera_sampled(const hs_loop *L);
  * (after the plant's): "pid1_integral", "pid1_filter", ..., "twist_filter". */
 void hs_loop_cont_state_names(const hs_loop *L, hs_state_info *out, int n);
 
+/* The repeated cycle's learning and adaptation (control.ilc.*, control.rls.*) and its
+ * payload schedule (traj.cycle.payload_file), as they stand. */
+typedef struct hs_loop_learn_info {
+  int ilc;                 /* 1 if the cycle is learnt */
+  int ilc_cycles;          /* cycles learnt (updates made) */
+  int ilc_converged_at;    /* the update (1-based) from which on every update changed the
+                              correction by less than control.ilc.tolerance_rad RMS; 0 if
+                              not (yet) */
+  double ilc_last_error;   /* rad, RMS of the last learnt cycle's joint-mapped EE error */
+  int rls;                 /* 1 if the payload is estimated */
+  double payload_estimate; /* kg, the estimate fed forward (NaN without rls) */
+  long rls_updates;        /* samples that updated it */
+  int payload_schedule;    /* 1 if the plant's payload follows traj.cycle.payload_file */
+  double plant_payload;    /* kg, the plant's payload now */
+} hs_loop_learn_info;
+/* 0 and *info filled if the loop has any of them, else -1 (info zeroed). */
+int hs_loop_learn_info_get(const hs_loop *L, hs_loop_learn_info *info);
+
+/* Convergence of the cycle's learning (control.ilc.*, ilc.h) on the loop linearised at
+ * time at (s) of the scenario's run (hs_linearize_experiment, closed loop, the learning's
+ * input: the joint references with the plan following them): per joint j, with P_j the
+ * response of the end effector's joint angle (theta1 + phi, theta2) to its reference
+ * offset, rho_j = max |Q (1 - L P_j)| over f in [0.05 Hz, min(0.45 / h, 2 kHz)] (< 1:
+ * monotone convergence; the change of the correction shrinks by at least rho_j per
+ * cycle), at f_rho_j, and the factor at 0.05 Hz (the slow error's rate). The joints'
+ * coupling is left out (the diagonal of the loop). */
+typedef struct hs_loop_ilc_analysis {
+  double rho[2], f_rho[2];  /* -, Hz */
+  double rate_low[2];       /* -, at 0.05 Hz */
+  double f_max;             /* Hz, the top of the range */
+} hs_loop_ilc_analysis;
+int hs_loop_ilc_analyse(const hs_experiment_params *p, double at, hs_loop_ilc_analysis *a,
+                         hs_error *err);
+
 /* Counters of the last run for the summary. */
 long hs_loop_ik_failures(const hs_loop *L);
 long hs_loop_twist_rejects(const hs_loop *L);

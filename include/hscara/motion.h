@@ -149,6 +149,17 @@ int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max);
 
 /* Last twist estimate (rad) and the planned (predicted) twist at the last sample. */
 double hs_motion_twist_estimate(const hs_motion *mo);
+/* The payload estimate (control.rls.*): hs_motion_payload_enable plans the table's change
+ * per kg of payload once (the plan is affine in it: inverse dynamics, load pressures and
+ * flows, predicted twist), over [0, t_end] s of trajectory tr; hs_motion_set_payload then
+ * feeds forward the plan for the model's payload + dm (kg) from the next sample. */
+int hs_motion_payload_enable(hs_motion *mo, const struct hs_traj *tr, double t_end,
+                             hs_error *err);
+void hs_motion_set_payload(hs_motion *mo, double dm);
+/* Offsets (rad) of the planned joint angles from the next sample (a learnt correction of
+ * the references, control.ilc.*): the damping's observer then regulates about the planned
+ * angles plus d, as the joint loops do, instead of fighting the correction. */
+void hs_motion_set_reference_offset(hs_motion *mo, const double d[2]);
 double hs_motion_twist_planned(const hs_motion *mo);
 
 /* Design figures for reports: the damping gain K[7] (SI), the design pose's twist mode

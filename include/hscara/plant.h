@@ -130,6 +130,11 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
                            hs_error *err);
 void hs_model_free(hs_model **m); /* NULL-safe; sets *m = NULL */
 
+/* The payload at the tip (kg, arm.payload_mass_kg) changed in place: the arm's composite
+ * bodies (and a one-joint chain's inertia) recomputed, nothing else; between integration
+ * steps only (a deboning cycle's payload schedule, traj.cycle.payload_file). */
+int hs_model_set_payload(hs_model *m, double mass, hs_error *err);
+
 /* Index of the state called name, or -1. */
 int hs_model_state_index(const hs_model *m, const char *name);
 

@@ -141,6 +141,10 @@ typedef struct hs_traj_cycle_params {
   double approach_share;   /* -, (0, 1): share of the time outside the cut spent reaching the
                               part (the rest returns home) */
   int count;               /* -, parts cut in a row (cycles) */
+  char payload_file[HS_PATH_MAX]; /* CSV of t_s, payload_mass_kg: the plant's payload in
+                              each cycle is the table's value (held) at the cycle's start;
+                              "" = plant.arm.payload_mass_kg throughout. The controller is
+                              not told (its belief: control.model.plant.arm.*) */
 } hs_traj_cycle_params;
 
 typedef struct hs_traj_params {

@@ -39,6 +39,8 @@ struct hs_motion {
   double t0;
   long n;
   double *tab;              /* n rows of C_NCOL */
+  double *dtab;             /* n rows: the table's change per kg of payload (it is affine in
+                               the payload); NULL unless hs_motion_payload_enable */
   double lead;
   double k_col, dm[2], u_rated[2], k_land[2], cmd_max[2];
   double kp1, td1;
@@ -62,6 +64,8 @@ struct hs_motion {
     int primed;
     double xo[HS_J1_NSTATE];  /* the observer's state */
     double u_last;
+    double dpay;              /* kg, payload estimate less the model's (hs_motion_set_payload) */
+    double ref_off[2];        /* rad, learnt offsets of the planned angles */
     double row[C_NCOL];       /* at t */
     double row_lead[C_NCOL];  /* at t + lead */
     hs_motion_sample smp;     /* this sample's extra readings */
@@ -231,7 +235,7 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
   return HS_OK;
 }
 
-static void lookup(const hs_motion *mo, double t, double *out) {
+static void lookup_tab(const hs_motion *mo, const double *tab, double t, double *out) {
   double r = (t - mo->t0) / TAB_DT;
   long i = (long)floor(r);
   if (i < 0) {
@@ -239,12 +243,54 @@ static void lookup(const hs_motion *mo, double t, double *out) {
     r = 0.0;
   }
   if (i >= mo->n - 1) {
-    memcpy(out, mo->tab + (mo->n - 1) * C_NCOL, sizeof(double) * C_NCOL);
+    memcpy(out, tab + (mo->n - 1) * C_NCOL, sizeof(double) * C_NCOL);
     return;
   }
   const double w = r - (double)i;
-  const double *a = mo->tab + i * C_NCOL, *b = a + C_NCOL;
+  const double *a = tab + i * C_NCOL, *b = a + C_NCOL;
   for (int c = 0; c < C_NCOL; ++c) out[c] = a[c] + w * (b[c] - a[c]);
+}
+
+/* The plan's row at t, for the payload the controller now believes. */
+static void lookup(const hs_motion *mo, double t, double *out) {
+  lookup_tab(mo, mo->tab, t, out);
+  if (!mo->dtab || mo->s.dpay == 0.0) return;
+  double d[C_NCOL];
+  lookup_tab(mo, mo->dtab, t, d);
+  for (int c = 0; c < C_NCOL; ++c) out[c] += mo->s.dpay * d[c];
+}
+
+int hs_motion_payload_enable(hs_motion *mo, const hs_traj *tr, double t_end, hs_error *err) {
+  if (mo->dtab) return HS_OK;
+  hs_arm_params ap = mo->arm->p;
+  ap.payload_mass += 1.0;
+  hs_arm a1;
+  int rc = hs_arm_init(&a1, &ap, err);
+  if (rc) return rc;
+  double *tab0 = mo->tab;
+  const long n0 = mo->n;
+  const hs_arm *arm0 = mo->arm;
+  mo->arm = &a1;
+  mo->tab = NULL;
+  rc = build_table(mo, tr, t_end + mo->lead, err); /* as hs_motion_create */
+  double *tab1 = mo->tab;
+  mo->tab = tab0;
+  mo->arm = arm0;
+  if (rc || mo->n != n0) {
+    mo->n = n0;
+    free(tab1);
+    return rc ? rc : hs_error_set(err, HS_EINVAL, "control: the payload's table differs");
+  }
+  for (long i = 0; i < n0 * C_NCOL; ++i) tab1[i] -= tab0[i];
+  mo->dtab = tab1;
+  return HS_OK;
+}
+
+void hs_motion_set_payload(hs_motion *mo, double dm) { mo->s.dpay = mo->dtab ? dm : 0.0; }
+
+void hs_motion_set_reference_offset(hs_motion *mo, const double d[2]) {
+  mo->s.ref_off[0] = d[0];
+  mo->s.ref_off[1] = d[1];
 }
 
 int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj *tr,
@@ -391,6 +437,7 @@ fail:
 void hs_motion_free(hs_motion **mo) {
   if (!mo || !*mo) return;
   free((*mo)->tab);
+  free((*mo)->dtab);
   free((*mo)->hist);
   free(*mo);
   *mo = NULL;
@@ -477,6 +524,11 @@ void hs_motion_setpoint(hs_motion *mo, const hs_control_input *in, double sp[2])
   lookup(mo, t, mo->s.row);
   if (mo->lead > 0.0) lookup(mo, t + mo->lead, mo->s.row_lead);
   else memcpy(mo->s.row_lead, mo->s.row, sizeof mo->s.row);
+  if (mo->s.ref_off[0] != 0.0 || mo->s.ref_off[1] != 0.0)
+    for (int j = 0; j < 2; ++j) {
+      mo->s.row[C_TH1 + j] += mo->s.ref_off[j];
+      mo->s.row_lead[C_TH1 + j] += mo->s.ref_off[j];
+    }
   sp[0] += mo->s.row[C_DSP1];
 }
 

@@ -18,6 +18,8 @@ void hs_control_params_default(hs_control_params *p) {
   hs_motion_params_default(&p->motion);
   hs_plant_params_unset(&p->model.plant);
   p->model.cut_force = NAN;
+  hs_ilc_params_default(&p->ilc);
+  hs_rls_params_default(&p->rls);
 }
 
 int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,

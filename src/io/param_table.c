@@ -168,6 +168,29 @@ static const hs_param_info table[] = {
     DBL("control.model.cut_force_N", control.model.cut_force, "N", 0, 1e5, 0u,
         "cutting force the controller feeds forward; absent = traj.cycle.cut_force_N"),
     PLANT_KEYS("control.model.plant.", control.model.plant, KEEP, DROP)
+    /* learning of the repeated cycle (ilc.h) and the payload estimate (rls.h) */
+    BOOL("control.ilc.enabled", control.ilc.enabled,
+         "iterative learning of the cycle: a joint-reference correction per cycle sample, "
+         "u = Q(u + gain e(t + lead)) at each cycle's end (kind cycle)"),
+    DBL("control.ilc.gain", control.ilc.gain, "-", 0, 2, GT,
+        "learning gain: share of the last cycle's error learnt"),
+    DBL("control.ilc.lead_s", control.ilc.lead, "s", 0, 1, 0u,
+        "phase lead of the learning: the error this much later is learnt"),
+    DBL("control.ilc.q_cutoff_Hz", control.ilc.q_cutoff, "Hz", 0, 1e6, 0u,
+        "cutoff of the zero-phase Q low-pass (robustness); 0 = no filter"),
+    DBL("control.ilc.tolerance_rad", control.ilc.tolerance, "rad", 0, 1, GT,
+        "RMS change of the correction below which a cycle counts as converged"),
+    BOOL("control.rls.enabled", control.rls.enabled,
+         "estimate the payload mass online (recursive least squares on the arm's dynamics "
+         "from the chamber pressures) and feed it to the feed-forward"),
+    DBL("control.rls.forgetting", control.rls.forgetting, "-", 0, 1, GT,
+        "forgetting factor per update (1 = none)"),
+    DBL("control.rls.filter_Hz", control.rls.filter, "Hz", 0, 1e5, GT,
+        "bandwidth of the state-variable filter of angles and torques"),
+    DBL("control.rls.initial_std_kg", control.rls.initial_std, "kg", 0, 1e3, GT,
+        "standard deviation of the initial payload belief"),
+    DBL("control.rls.min_excitation", control.rls.min_excitation, "N m/kg", 0, 1e6, 0u,
+        "regressor norm below which no update is made (rest holds no information)"),
     /* sensors */
     SENSE_JOINT(1, 0),
     SENSE_JOINT(2, 1),
@@ -267,6 +290,9 @@ static const hs_param_info table[] = {
     DBL("traj.cycle.approach_share", traj.cycle.approach_share, "-", 0, 1, GT | LT,
         "share of the time outside the cut spent reaching the part"),
     INT("traj.cycle.count", traj.cycle.count, 1, 100000, "parts cut in a row"),
+    STRING("traj.cycle.payload_file", traj.cycle.payload_file,
+           "CSV of t_s, payload_mass_kg: the plant's payload in each cycle, the value held at "
+           "the cycle's start; the controller is not told"),
     /* solver */
     DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "fixed step of rk4 and heun (1e-5, the papers' 10 us)"),
     DBL("solver.duration_s", solver.duration, "s", 0, 1e5, GT, "simulated time"),

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "hscara/timetable.h"
+#include "learn.h"
 
 struct hs_loop {
   hs_experiment_params p;
@@ -25,6 +26,7 @@ struct hs_loop {
   int have_sens;
   hs_twist_sensor tws;   /* optional twist sensor at the column top */
   hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
+  hs_learn *learn;       /* cycle learning, payload estimate and schedule (learn.h); NULL = none */
   hs_controller ctl;
   double h;              /* s, controller sample period */
   int ctl_every;         /* integration steps per sample */
@@ -75,6 +77,7 @@ void hs_loop_free(hs_loop **Lp) {
   if (L->have_sens) hs_sensors_free(&L->sens);
   hs_twist_sensor_free(&L->tws);
   hs_motion_free(&L->motion);
+  hs_learn_free(&L->learn);
   if (L->mb != L->m) hs_model_free(&L->mb);
   hs_model_free(&L->m);
   hs_timetable_free(&L->ref_table);
@@ -230,8 +233,9 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   if ((rc = hs_model_create(&p->plant, &L->m, err))) goto fail;
   /* the controller's model: the plant with what control.model.* says differently */
   hs_plant_params bp;
+  /* (a payload schedule changes the plant alone: the controller keeps its own model) */
   const int belief = hs_plant_params_overlay(&p->plant, &p->control.model.plant, &bp) > 0 ||
-                     !isnan(p->control.model.cut_force);
+                     !isnan(p->control.model.cut_force) || p->traj.cycle.payload_file[0];
   L->mb = L->m;
   if (belief && (rc = belief_model(&bp, NULL, &L->mb, err))) goto fail;
   const hs_model *mb = L->mb;
@@ -320,8 +324,10 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
                       "sampled designs with observers at the sample period); use sampled");
     goto fail;
   }
+  if ((rc = hs_learn_create(p, inputs, L->m, mb, &L->traj, L->motion, L->h, &L->learn, err)))
+    goto fail;
   hs_arm_base_point(&mb->arm, 0.0, L->a0);
-  L->cam_lazy = !L->motion && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
+  L->cam_lazy = !L->motion && !hs_learn_needs_camera(L->learn) && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
                 p->sense.camera_rate == 0.0 &&
                 p->sense.camera_latency == 0.0 && p->sense.camera_noise == 0.0;
   if (p->control.evaluation == HS_EVAL_CONTINUOUS && inputs != HS_LOOP_VALVES) {
@@ -357,6 +363,13 @@ const hs_continuous *hs_loop_continuous(const hs_loop *L) { return L->cont.fn ? 
 int hs_loop_needs_sampler(const hs_loop *L) { return L->sampler; }
 long hs_loop_ik_failures(const hs_loop *L) { return L->ctl.ik_failures; }
 long hs_loop_twist_rejects(const hs_loop *L) { return L->ctl.twist_rejects; }
+
+int hs_loop_learn_info_get(const hs_loop *L, hs_loop_learn_info *info) {
+  memset(info, 0, sizeof *info);
+  if (!L->learn) return -1;
+  hs_learn_info(L->learn, info);
+  return 0;
+}
 
 void hs_loop_initial_angles(const hs_loop *L, double theta[2]) {
   theta[0] = L->theta0[0];
@@ -404,6 +417,7 @@ void hs_loop_reset(hs_loop *L) {
   L->twist_new = 0;
   if (L->nd) memset(L->dq, 0, sizeof(double) * 2u * (size_t)L->nd);
   L->dq_head = 0;
+  if (L->learn) hs_learn_reset(L->learn);
 }
 
 /* The reference at t: the scenario's trajectory, or the one given from outside. */
@@ -518,6 +532,7 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
   }
   hs_control_input in;
   loop_input(L, t, x, 1, !L->cam_lazy, NULL, &L->sense, &in);
+  if (L->learn) hs_learn_sample(L->learn, t, &L->sense, &in, L->ref_offset);
   if (L->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
     /* no loop: the table's command goes to the valves (which saturate it themselves);
      * the set-point columns show the reference no loop tracks */
@@ -561,6 +576,7 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
 
 int hs_loop_sample(void *loop, double t, const double *x, double u[2]) {
   hs_loop *L = loop;
+  if (L->learn) hs_learn_plant(L->learn, t);
   if (!L->nd) return loop_sample_now(L, t, x, u);
   /* the delayed command: computed nd samples ago (zero, the valves' null, before) */
   double now[2] = {u[0], u[1]};
@@ -666,7 +682,8 @@ static size_t tws_ring_bytes(const hs_loop *L) {
 size_t hs_loop_mem_size(const hs_loop *L) {
   return sizeof(hs_controller) + sizeof(hs_sensors) + sens_ring_bytes(L) +
          sizeof(hs_twist_sensor) + tws_ring_bytes(L) + sizeof(struct loop_fields) +
-         sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0);
+         sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0) +
+         (L->learn ? hs_learn_mem_size(L->learn) : 0);
 }
 
 void hs_loop_mem_save(const hs_loop *L, void *buf) {
@@ -699,6 +716,7 @@ void hs_loop_mem_save(const hs_loop *L, void *buf) {
   if (L->nd) memcpy(b, L->dq, sizeof(double) * 2u * (size_t)L->nd);
   b += sizeof(double) * 2u * (size_t)L->nd;
   if (L->motion) hs_motion_mem_save(L->motion, b);
+  if (L->learn) hs_learn_mem_save(L->learn, b + (L->motion ? hs_motion_mem_size(L->motion) : 0));
 }
 
 void hs_loop_mem_restore(hs_loop *L, const void *buf) {
@@ -738,6 +756,8 @@ void hs_loop_mem_restore(hs_loop *L, const void *buf) {
   if (L->nd) memcpy(L->dq, b, sizeof(double) * 2u * (size_t)L->nd);
   b += sizeof(double) * 2u * (size_t)L->nd;
   if (L->motion) hs_motion_mem_restore(L->motion, b);
+  if (L->learn)
+    hs_learn_mem_restore(L->learn, b + (L->motion ? hs_motion_mem_size(L->motion) : 0));
 }
 
 int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {

@@ -156,6 +156,23 @@ void hs_model_free(hs_model **m) {
   *m = NULL;
 }
 
+int hs_model_set_payload(hs_model *m, double mass, hs_error *err) {
+  if (mass == m->arm.p.payload_mass) return HS_OK;
+  hs_arm_params ap = m->arm.p;
+  ap.payload_mass = mass;
+  hs_arm a;
+  int rc = hs_arm_init(&a, &ap, err);
+  if (rc) return rc;
+  m->arm = a;
+  m->params.arm.payload_mass = mass;
+  if (m->nq == 1) { /* as hs_model_create: M11 at theta2 = fixed_theta2 */
+    double q[3] = {0.0, 0.0, a.p.fixed_theta2}, qd[3] = {0.0, 0.0, 0.0}, M[3][3], h[3];
+    hs_arm_dynamics(&m->arm, q, qd, M, h);
+    m->j_locked = M[1][1];
+  }
+  return HS_OK;
+}
+
 int hs_model_state_index(const hs_model *m, const char *name) {
   for (int i = 0; i < m->nx; ++i)
     if (strcmp(m->states[i].name, name) == 0) return i;

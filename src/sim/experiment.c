@@ -401,6 +401,9 @@ int hs_experiment_closed_loop_rhs(hs_experiment *e, double t, const double *y, d
 const hs_record *hs_experiment_record(const hs_experiment *e) { return &e->rec; }
 const hs_model *hs_experiment_model(const hs_experiment *e) { return e->m; }
 const hs_traj *hs_experiment_traj(const hs_experiment *e) { return hs_loop_traj(e->loop); }
+int hs_experiment_learn_info(const hs_experiment *e, hs_loop_learn_info *info) {
+  return hs_loop_learn_info_get(e->loop, info);
+}
 int hs_experiment_set_controller(hs_experiment *e, hs_loop_controller_fn fn, void *ctx,
                                  hs_loop_user_mode mode, hs_error *err) {
   return hs_loop_set_controller(e->loop, fn, ctx, mode, err);

@@ -1,0 +1,102 @@
+/* hscara ilc: iterative learning control of a repeated cycle (control.ilc.*).
+ *
+ * A task that repeats with period P (the deboning cycle: 0.6 s) leaves nearly the same
+ * tracking error in every cycle; the loop's feedback cannot remove a repeating error it
+ * only sees after the fact, but the next cycle can be corrected ahead of time. Per channel
+ * (joint) a correction table u over one period at the controller's sample period h
+ * (N = round(P / h) + 1 samples) is updated at each cycle's end from the error e_k of the
+ * cycle just run (Arimoto, Kawamura & Miyazaki, "Bettering operation of robots by
+ * learning", J. Robotic Systems 1(2), 1984), with the robust Q-filtered law of Bristow,
+ * Tharayil & Alleyne ("A survey of iterative learning control", IEEE Control Systems
+ * 26(3), 2006, eq. (9)) and Norrlof & Gunnarsson ("Time and frequency domain convergence
+ * properties in iterative learning control", Int. J. Control 75(14), 2002):
+ *
+ *     u_{k+1}[n] = Q( u_k[n] + gamma e_k[n + m] ),     m = round(lead_s / h),
+ *
+ * L(z) = gamma z^m a learning gain with a phase lead of m samples (non-causal in the
+ * cycle's time, causal over iterations: the whole of e_k is known at the update), and Q a
+ * zero-phase low-pass: a second-order Butterworth section (bilinear transform, cutoff
+ * q_cutoff_Hz prewarped) run forward then backward over the table, |Q(e^{jwh})| =
+ * |H(e^{jwh})|^2, no phase. Each pass starts from the steady state of its first sample,
+ * so a constant table passes unchanged.
+ *
+ * Convergence (Norrlof & Gunnarsson 2002, Bristow et al. 2006 sec. "Stability"): with the
+ * loop from the correction to the measured error linear, P(z), the iteration
+ * u_{k+1} = Q (1 - L P) u_k + Q L r is a contraction, and the error converges
+ * monotonically in the 2-norm of long cycles, if
+ *
+ *     rho = sup_w |Q(e^{jwh}) (1 - L(e^{jwh}) P(e^{jwh}))| < 1;
+ *
+ * the change of the correction from one cycle to the next then shrinks by at least rho per
+ * cycle, and a component at frequency w by exactly |Q (1 - L P)| at w
+ * (hs_ilc_factor). The limit is not zero where Q < 1: the error left has no content the
+ * filter passes, e_inf = (1 - P (1 - Q (1 - L P))^{-1} Q L) r.
+ *
+ * Memory: hs_ilc_create allocates the tables; record, update and lookup allocate nothing
+ * and do no I/O. */
+#ifndef HSCARA_ILC_H
+#define HSCARA_ILC_H
+
+#include <stddef.h>
+
+#include "hscara/common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct hs_ilc_params {
+  int enabled;         /* 0 (default): no learning */
+  double gain;         /* -, gamma: share of the error learnt per cycle (0.7) */
+  double lead;         /* s, phase lead of the learning: the error m h later is used (0.04) */
+  double q_cutoff;     /* Hz, cutoff of the zero-phase Q filter; 0 = no filter (Q = 1) (20) */
+  double tolerance;    /* rad, a cycle whose RMS correction change is below this counts as
+                          converged (hs_ilc_converged_at; 1e-5) */
+} hs_ilc_params;
+
+void hs_ilc_params_default(hs_ilc_params *p);
+/* The parameters' checks, messages naming control.ilc.*; h: the sample period (s). */
+int hs_ilc_params_check(const hs_ilc_params *p, double h, hs_error *err);
+
+typedef struct hs_ilc hs_ilc; /* opaque */
+
+/* nch channels, n samples per cycle at period h (s). */
+int hs_ilc_create(const hs_ilc_params *p, int nch, long n, double h, hs_ilc **out,
+                  hs_error *err);
+void hs_ilc_free(hs_ilc **c); /* NULL-safe */
+/* Corrections and errors to zero, no cycle learnt. */
+void hs_ilc_reset(hs_ilc *c);
+long hs_ilc_samples(const hs_ilc *c);
+/* The error of the running cycle at sample idx (0 <= idx < n; others ignored): e[nch].
+ * Samples never recorded in a cycle (a camera slower than the controller) are filled at
+ * the update by linear interpolation between their recorded neighbours. */
+void hs_ilc_record(hs_ilc *c, long idx, const double *e);
+/* End of a cycle: u = Q(u + gamma e(. + m)) on every channel, then the errors cleared.
+ * A cycle with no recorded sample leaves u as it is. */
+void hs_ilc_update(hs_ilc *c);
+/* The correction of channel ch at sample idx (0 outside the table). */
+double hs_ilc_correction(const hs_ilc *c, int ch, long idx);
+/* Cycles learnt, the RMS of the last update's change of u (over all channels) and of the
+ * last cycle's error. */
+int hs_ilc_iterations(const hs_ilc *c);
+double hs_ilc_last_change(const hs_ilc *c);
+double hs_ilc_last_error(const hs_ilc *c);
+/* The first cycle (1-based: the update after cycle k) from which on every update changed u
+ * by less than tolerance RMS; 0 if none (not converged). */
+int hs_ilc_converged_at(const hs_ilc *c);
+
+/* The zero-phase filter's gain |Q(e^{jwh})| at f (Hz). */
+double hs_ilc_q_gain(const hs_ilc_params *p, double h, double f);
+/* |Q (1 - L P)| at f (Hz) for a loop response P = p_re + j p_im there: the factor by which
+ * a component at f of the correction's change shrinks per cycle. */
+double hs_ilc_factor(const hs_ilc_params *p, double h, double f, double p_re, double p_im);
+
+/* The loop's memory (tables, counters): size in bytes, save, restore. */
+size_t hs_ilc_mem_size(const hs_ilc *c);
+void hs_ilc_mem_save(const hs_ilc *c, void *buf);
+void hs_ilc_mem_restore(hs_ilc *c, const void *buf);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,366 @@
+/* Learning the repeated cycle (issue 18 item 3): iterative learning control converges on a
+ * linear plant at the rate its frequency-domain analysis predicts; the online payload
+ * estimate recovers a payload the controller was not told; the cycle's payload schedule
+ * reaches the plant the integrator sees, and a malformed one is refused naming its key. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "hscara/hscara.h"
+#include "testutil.h"
+
+/* ---- a linear plant: y = P (r + u), a discrete second-order lag of unit DC gain ---- */
+typedef struct lin2 {
+  double a1, a2, b1;
+} lin2;
+
+static lin2 lin2_make(double fn, double zeta, double h) {
+  const double wn = 2.0 * HS_PI * fn, r = exp(-zeta * wn * h), th = wn * h * sqrt(1.0 - zeta * zeta);
+  lin2 p = {2.0 * r * cos(th), -r * r, 0.0};
+  p.b1 = 1.0 - p.a1 - p.a2;
+  return p;
+}
+
+/* P(e^{jwh}) = b1 z^-1 / (1 - a1 z^-1 - a2 z^-2), computed here independently of ilc.c */
+static void lin2_freq(const lin2 *p, double f, double h, double *re, double *im) {
+  const double w = 2.0 * HS_PI * f * h;
+  const double nr = p->b1 * cos(w), ni = -p->b1 * sin(w);
+  const double dr = 1.0 - p->a1 * cos(w) - p->a2 * cos(2.0 * w);
+  const double di = p->a1 * sin(w) + p->a2 * sin(2.0 * w);
+  const double d2 = dr * dr + di * di;
+  *re = (nr * dr + ni * di) / d2;
+  *im = (ni * dr - nr * di) / d2;
+}
+
+static void lin2_run(const lin2 *p, const double *in, long n, double *y) {
+  double y1 = 0.0, y2 = 0.0, u1 = 0.0;
+  for (long i = 0; i < n; ++i) {
+    const double v = p->a1 * y1 + p->a2 * y2 + p->b1 * u1;
+    y[i] = v;
+    y2 = y1;
+    y1 = v;
+    u1 = in[i];
+  }
+}
+
+static double norm2(const double *a, long n) {
+  double s = 0.0;
+  for (long i = 0; i < n; ++i) s += a[i] * a[i];
+  return sqrt(s);
+}
+
+/* Runs iters cycles of the learning on the plant with reference r; ratio[k] is
+ * ||d_{k+1}|| / ||d_k||, d_k the error (q = 0: the limit is 0) or its change per cycle. */
+static void learn_linear(const hs_ilc_params *ip, const lin2 *pl, double h, const double *r,
+                         long n, int iters, int use_change, double *ratio) {
+  hs_ilc *c = NULL;
+  hs_error err = {0};
+  assert_int_equal(hs_ilc_create(ip, 1, n, h, &c, &err), HS_OK);
+  double *in = malloc(sizeof(double) * (size_t)n), *y = malloc(sizeof(double) * (size_t)n);
+  double *e = malloc(sizeof(double) * (size_t)n), *ep = calloc((size_t)n, sizeof(double));
+  double *d = malloc(sizeof(double) * (size_t)n);
+  assert_non_null(in);
+  assert_non_null(y);
+  assert_non_null(e);
+  assert_non_null(ep);
+  assert_non_null(d);
+  double prev = -1.0;
+  for (int k = 0; k <= iters; ++k) {
+    for (long i = 0; i < n; ++i) in[i] = r[i] + hs_ilc_correction(c, 0, i);
+    lin2_run(pl, in, n, y);
+    for (long i = 0; i < n; ++i) {
+      e[i] = r[i] - y[i];
+      d[i] = use_change ? e[i] - ep[i] : e[i];
+      ep[i] = e[i];
+      hs_ilc_record(c, i, &e[i]);
+    }
+    hs_ilc_update(c);
+    const double nd = norm2(d, n);
+    if (k >= 1 + use_change && prev > 0.0) ratio[k - 1 - use_change] = nd / prev;
+    if (k >= use_change) prev = nd;
+  }
+  free(in);
+  free(y);
+  free(e);
+  free(ep);
+  free(d);
+  hs_ilc_free(&c);
+}
+
+/* a Hann-windowed sine at f0 over n samples: its content is within ~2/T of f0 */
+static double *windowed_sine(long n, double h, double f0) {
+  double *r = malloc(sizeof(double) * (size_t)n);
+  assert_non_null(r);
+  for (long i = 0; i < n; ++i) {
+    const double w = 0.5 - 0.5 * cos(2.0 * HS_PI * (double)i / (double)(n - 1));
+    r[i] = 1e-3 * w * sin(2.0 * HS_PI * f0 * (double)i * h);
+  }
+  return r;
+}
+
+static void test_ilc_rate_matches_analysis(void **state) {
+  (void)state;
+  const double h = 1e-3;
+  const long n = 4001; /* 4 s */
+  const lin2 pl = lin2_make(4.0, 0.6, h);
+  hs_ilc_params ip;
+  hs_ilc_params_default(&ip);
+  ip.enabled = 1;
+  ip.gain = 0.6;
+  ip.lead = 0.02;
+  const double fs[2] = {1.0, 3.0};
+  for (int pass = 0; pass < 2; ++pass) {
+    ip.q_cutoff = pass ? 8.0 : 0.0;
+    for (int fi = 0; fi < 2; ++fi) {
+      double *r = windowed_sine(n, h, fs[fi]);
+      double re, im;
+      lin2_freq(&pl, fs[fi], h, &re, &im);
+      /* the predicted factor at f0, from the analysis (|Q (1 - L P)|) ... */
+      const double pred = hs_ilc_factor(&ip, h, fs[fi], re, im);
+      /* ... and in closed form here: L = gamma e^{j w m h}, Q = |H_bw2|^2 */
+      const double ph = 2.0 * HS_PI * fs[fi] * 20.0 * h;
+      const double cr = 1.0 - ip.gain * (cos(ph) * re - sin(ph) * im);
+      const double ci = -ip.gain * (cos(ph) * im + sin(ph) * re);
+      double qg = 1.0;
+      if (pass) { /* Butterworth order 2: |H|^2 = 1 / (1 + (tan(pi f h)/tan(pi fc h))^4) */
+        const double x = tan(HS_PI * fs[fi] * h) / tan(HS_PI * ip.q_cutoff * h);
+        qg = 1.0 / (1.0 + x * x * x * x);
+      }
+      assert_true(fabs(pred - qg * hypot(cr, ci)) < 1e-9);
+      assert_true(pred < 1.0);
+      enum { IT = 6 };
+      double ratio[IT];
+      learn_linear(&ip, &pl, h, r, n, IT + 1, pass, ratio);
+      for (int k = 0; k < IT; ++k) {
+        printf("  q %g Hz, f0 %g Hz: cycle %d ratio %.4f, predicted %.4f\n", ip.q_cutoff,
+               fs[fi], k + 1, ratio[k], pred);
+        assert_true(fabs(ratio[k] - pred) < 0.03 * pred + 0.01);
+      }
+      free(r);
+    }
+  }
+}
+
+/* The bound: over all frequencies, rho = sup |Q (1 - L P)| < 1 holds every cycle for a
+ * broadband error (a step-like reference), and the error converges. */
+static void test_ilc_monotone_bound(void **state) {
+  (void)state;
+  const double h = 1e-3;
+  const long n = 3001;
+  const lin2 pl = lin2_make(4.0, 0.6, h);
+  hs_ilc_params ip;
+  hs_ilc_params_default(&ip);
+  ip.enabled = 1;
+  ip.gain = 0.6;
+  ip.lead = 0.02;
+  ip.q_cutoff = 8.0;
+  double rho = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    const double f = 0.01 + (0.5 / h - 0.01) * k / 1999.0;
+    double re, im;
+    lin2_freq(&pl, f, h, &re, &im);
+    rho = fmax(rho, hs_ilc_factor(&ip, h, f, re, im));
+  }
+  printf("  rho = %.4f\n", rho);
+  assert_true(rho < 1.0);
+  double *r = malloc(sizeof(double) * (size_t)n);
+  assert_non_null(r);
+  for (long i = 0; i < n; ++i) { /* a smooth rest-to-rest move and back */
+    const double s = (double)i / (double)(n - 1);
+    r[i] = 0.01 * pow(sin(HS_PI * s), 4.0);
+  }
+  enum { IT = 12 };
+  double ratio[IT];
+  learn_linear(&ip, &pl, h, r, n, IT + 1, 1, ratio);
+  for (int k = 0; k < IT; ++k) assert_true(ratio[k] <= rho * 1.01);
+  free(r);
+}
+
+/* ---- the deboning loop ---- */
+static void deboning(hs_experiment_params *p, int cycles) {
+  assert_int_equal(hs_experiment_preset("deboning", p), HS_OK);
+  p->traj.cycle.count = cycles;
+  p->solver.duration = p->traj.start_time + cycles * 0.6 + 0.05;
+}
+
+/* The analysis of the shipped defaults on the linearised deboning loop predicts monotone
+ * convergence (rho < 1 for both joints). */
+static void test_ilc_deboning_analysis(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  deboning(&p, 2);
+  p.control.ilc.enabled = 1;
+  hs_loop_ilc_analysis a;
+  hs_error err = {0};
+  int rc = hs_loop_ilc_analyse(&p, 0.32, &a, &err);
+  if (rc) printf("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  for (int j = 0; j < 2; ++j) {
+    printf("  joint %d: rho %.4f at %.3g Hz, %.4f at 0.05 Hz\n", j + 1, a.rho[j], a.f_rho[j],
+           a.rate_low[j]);
+    assert_true(a.rho[j] > 0.0 && a.rho[j] < 1.0);
+  }
+}
+
+/* ---- RLS: a payload the controller does not know, recovered from a planned move ---- */
+static void test_rls_recovers_payload(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  deboning(&p, 2);
+  p.plant.column.model = HS_COLUMN_RIGID; /* the estimator's rigid-support equations */
+  p.control.motion.damping.enabled = 0;
+  p.plant.arm.payload_mass = 6.5;                /* the part is 30 % heavier ... */
+  p.control.model.plant.arm.payload_mass = 5.0;  /* ... than the controller believes */
+  p.control.rls.enabled = 1;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(&p, &e, &err);
+  if (rc) printf("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  assert_int_equal(hs_experiment_run(e, &err), HS_OK);
+  hs_loop_learn_info info;
+  assert_int_equal(hs_experiment_learn_info(e, &info), 0);
+  printf("  payload estimate %.4f kg (plant 6.5 kg, belief 5 kg), %ld updates\n",
+         info.payload_estimate, info.rls_updates);
+  assert_true(info.rls);
+  assert_true(info.rls_updates > 1000);
+  assert_true(fabs(info.payload_estimate - 6.5) < 0.02 * 6.5);
+  hs_experiment_free(&e);
+}
+
+/* ---- the payload schedule ---- */
+static char g_dir[256];
+
+static int setup(void **state) {
+  (void)state;
+  return hs_test_scratch_make(g_dir, sizeof g_dir, "ilc");
+}
+static int teardown(void **state) {
+  (void)state;
+  return hs_test_scratch_remove(g_dir);
+}
+
+static void write_text(const char *path, const char *text) {
+  hs_test_write_file(path, text, strlen(text));
+}
+
+static void test_payload_schedule_per_cycle(void **state) {
+  (void)state;
+  char path[320];
+  snprintf(path, sizeof path, "%s/payload.csv", g_dir);
+  /* cycle k starts at 0.02 + 0.6 k s: cycles 0..4 start at 0.02, 0.62, 1.22, 1.82, 2.42;
+   * the held value at each start: 5, 7, 7, 3, 3 kg */
+  write_text(path, "t_s,payload_mass_kg\n0,5\n0.62,7\n1.5,3\n");
+  const double want[5] = {5.0, 7.0, 7.0, 3.0, 3.0};
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("deboning-pd", &p), HS_OK);
+  snprintf(p.traj.cycle.payload_file, sizeof p.traj.cycle.payload_file, "%s", path);
+  hs_loop *L = NULL;
+  hs_error err = {0};
+  int rc = hs_loop_create(&p, HS_LOOP_SCENARIO, &L, &err);
+  if (rc) printf("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  const hs_model *m = hs_loop_model(L);
+  double *x = calloc((size_t)m->nx, sizeof(double));
+  assert_non_null(x);
+  hs_loop_initial_state(L, x);
+  const hs_arm_params *ap = &m->arm.p;
+  for (int k = 0; k < 5; ++k) {
+    double u[2] = {0.0, 0.0};
+    const double t = 0.02 + 0.6 * k + 0.3;
+    assert_int_equal(hs_loop_sample(L, t, x, u), 0);
+    assert_true(m->arm.p.payload_mass == want[k]);
+    /* body 2 (link 2, rotor 2, end effector, payload), arm.h */
+    const double m2 = ap->link_mass[1] + ap->rotor_mass[1] + ap->ee_mass + want[k];
+    assert_true(fabs(m->arm.body_mass[2] - m2) < 1e-12);
+    /* the controller is not told */
+    assert_true(hs_loop_belief(L)->arm.p.payload_mass == 5.0);
+  }
+  free(x);
+  hs_loop_free(&L);
+
+  /* the integrator sees it: the run with the schedule equals the run at 5 kg until the
+   * second cycle starts, and differs after */
+  hs_experiment *e1 = NULL, *e0 = NULL;
+  assert_int_equal(hs_experiment_create(&p, &e1, &err), HS_OK);
+  p.traj.cycle.payload_file[0] = '\0';
+  assert_int_equal(hs_experiment_create(&p, &e0, &err), HS_OK);
+  assert_int_equal(hs_experiment_run(e1, &err), HS_OK);
+  assert_int_equal(hs_experiment_run(e0, &err), HS_OK);
+  const hs_record *r1 = hs_experiment_record(e1), *r0 = hs_experiment_record(e0);
+  assert_int_equal(r1->nrow, r0->nrow);
+  int same_before = 1, differ_after = 0;
+  for (long i = 0; i < r1->nrow; ++i) {
+    const double *a = r1->data + i * r1->ncol, *b = r0->data + i * r0->ncol;
+    const int eq = memcmp(a, b, sizeof(double) * (size_t)r1->ncol) == 0;
+    if (a[HS_REC_T] <= 0.62 - 1e-9 && !eq) same_before = 0;
+    if (a[HS_REC_T] > 0.7 && a[HS_REC_T] < 1.2 && !eq) differ_after = 1;
+  }
+  assert_true(same_before);
+  assert_true(differ_after);
+  hs_experiment_free(&e1);
+  hs_experiment_free(&e0);
+}
+
+static void expect_refused(const hs_experiment_params *p, const char *frag1, const char *frag2) {
+  hs_loop *L = NULL;
+  hs_error err = {0};
+  int rc = hs_loop_create(p, HS_LOOP_SCENARIO, &L, &err);
+  assert_int_not_equal(rc, HS_OK);
+  assert_null(L);
+  printf("  refused: %s\n", err.msg);
+  assert_non_null(strstr(err.msg, frag1));
+  if (frag2) assert_non_null(strstr(err.msg, frag2));
+}
+
+static void test_payload_schedule_refused(void **state) {
+  (void)state;
+  char path[320];
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("deboning-pd", &p), HS_OK);
+  snprintf(path, sizeof path, "%s/neg.csv", g_dir);
+  write_text(path, "t_s,payload_mass_kg\n0,5\n1,-2\n");
+  snprintf(p.traj.cycle.payload_file, sizeof p.traj.cycle.payload_file, "%s", path);
+  expect_refused(&p, "traj.cycle.payload_file", "-2 kg");
+  snprintf(path, sizeof path, "%s/text.csv", g_dir);
+  write_text(path, "t_s,payload_mass_kg\n0,5\n1,heavy\n");
+  snprintf(p.traj.cycle.payload_file, sizeof p.traj.cycle.payload_file, "%s", path);
+  expect_refused(&p, "traj.cycle.payload_file", "heavy");
+  snprintf(path, sizeof path, "%s/cols.csv", g_dir);
+  write_text(path, "t_s,payload_mass_kg\n0,5,1\n");
+  snprintf(p.traj.cycle.payload_file, sizeof p.traj.cycle.payload_file, "%s", path);
+  expect_refused(&p, "traj.cycle.payload_file", NULL);
+  snprintf(p.traj.cycle.payload_file, sizeof p.traj.cycle.payload_file, "%s/absent.csv", g_dir);
+  expect_refused(&p, "traj.cycle.payload_file", NULL);
+  /* not a cycle */
+  hs_experiment_params q;
+  assert_int_equal(hs_experiment_preset("line-optimal", &q), HS_OK);
+  snprintf(q.traj.cycle.payload_file, sizeof q.traj.cycle.payload_file, "%s", path);
+  expect_refused(&q, "traj.cycle.payload_file", "cycle");
+  /* the learning's keys */
+  assert_int_equal(hs_experiment_preset("deboning", &q), HS_OK);
+  q.control.ilc.enabled = 1;
+  q.control.ilc.q_cutoff = 1e6;
+  expect_refused(&q, "control.ilc.q_cutoff_Hz", NULL);
+  assert_int_equal(hs_experiment_preset("deboning-pd", &q), HS_OK);
+  q.control.rls.enabled = 1;
+  expect_refused(&q, "control.rls.enabled", "feed-forward");
+}
+
+int main(void) {
+  const struct CMUnitTest tests[] = {
+      cmocka_unit_test(test_ilc_rate_matches_analysis),
+      cmocka_unit_test(test_ilc_monotone_bound),
+      cmocka_unit_test(test_ilc_deboning_analysis),
+      cmocka_unit_test(test_rls_recovers_payload),
+      cmocka_unit_test(test_payload_schedule_per_cycle),
+      cmocka_unit_test(test_payload_schedule_refused),
+  };
+  return cmocka_run_group_tests(tests, setup, teardown);
+}
