@@ -112,8 +112,8 @@ static void test_ilc_rate_matches_analysis(void **state) {
   hs_ilc_params ip;
   hs_ilc_params_default(&ip);
   ip.enabled = 1;
-  ip.gain = 0.6;
-  ip.lead = 0.02;
+  ip.gain[0] = 0.6;
+  ip.lead[0] = 0.02;
   const double fs[2] = {1.0, 3.0};
   for (int pass = 0; pass < 2; ++pass) {
     ip.q_cutoff = pass ? 8.0 : 0.0;
@@ -122,11 +122,11 @@ static void test_ilc_rate_matches_analysis(void **state) {
       double re, im;
       lin2_freq(&pl, fs[fi], h, &re, &im);
       /* the predicted factor at f0, from the analysis (|Q (1 - L P)|) ... */
-      const double pred = hs_ilc_factor(&ip, h, fs[fi], re, im);
+      const double pred = hs_ilc_factor(&ip, 0, h, fs[fi], re, im);
       /* ... and in closed form here: L = gamma e^{j w m h}, Q = |H_bw2|^2 */
       const double ph = 2.0 * HS_PI * fs[fi] * 20.0 * h;
-      const double cr = 1.0 - ip.gain * (cos(ph) * re - sin(ph) * im);
-      const double ci = -ip.gain * (cos(ph) * im + sin(ph) * re);
+      const double cr = 1.0 - ip.gain[0] * (cos(ph) * re - sin(ph) * im);
+      const double ci = -ip.gain[0] * (cos(ph) * im + sin(ph) * re);
       double qg = 1.0;
       if (pass) { /* Butterworth order 2: |H|^2 = 1 / (1 + (tan(pi f h)/tan(pi fc h))^4) */
         const double x = tan(HS_PI * fs[fi] * h) / tan(HS_PI * ip.q_cutoff * h);
@@ -157,15 +157,15 @@ static void test_ilc_monotone_bound(void **state) {
   hs_ilc_params ip;
   hs_ilc_params_default(&ip);
   ip.enabled = 1;
-  ip.gain = 0.6;
-  ip.lead = 0.02;
+  ip.gain[0] = 0.6;
+  ip.lead[0] = 0.02;
   ip.q_cutoff = 8.0;
   double rho = 0.0;
   for (int k = 0; k < 2000; ++k) {
     const double f = 0.01 + (0.5 / h - 0.01) * k / 1999.0;
     double re, im;
     lin2_freq(&pl, f, h, &re, &im);
-    rho = fmax(rho, hs_ilc_factor(&ip, h, f, re, im));
+    rho = fmax(rho, hs_ilc_factor(&ip, 0, h, f, re, im));
   }
   printf("  rho = %.4f\n", rho);
   assert_true(rho < 1.0);

@@ -12,6 +12,7 @@
  * properties in iterative learning control", Int. J. Control 75(14), 2002):
  *
  *     u_{k+1}[n] = Q( u_k[n] + gamma e_k[n + m] ),     m = round(lead_s / h),
+ * (gamma and m per channel),
  *
  * L(z) = gamma z^m a learning gain with a phase lead of m samples (non-causal in the
  * cycle's time, causal over iterations: the whole of e_k is known at the update), and Q a
@@ -47,9 +48,11 @@ extern "C" {
 
 typedef struct hs_ilc_params {
   int enabled;         /* 0 (default): no learning */
-  double gain;         /* -, gamma: share of the error learnt per cycle (0.7) */
-  double lead;         /* s, phase lead of the learning: the error m h later is used (0.04) */
-  double q_cutoff;     /* Hz, cutoff of the zero-phase Q filter; 0 = no filter (Q = 1) (20) */
+  double gain[2];      /* -, gamma per channel (joint): share of the error learnt per cycle
+                          (0.7, 1.5: the deboning loop, docs/control.md) */
+  double lead[2];      /* s, phase lead of the learning per channel: the error m h later is
+                          used (0.045, 0.02) */
+  double q_cutoff;     /* Hz, cutoff of the zero-phase Q filter; 0 = no filter (Q = 1) (18) */
   double tolerance;    /* rad, a cycle whose RMS correction change is below this counts as
                           converged (hs_ilc_converged_at; 1e-5) */
 } hs_ilc_params;
@@ -87,9 +90,11 @@ int hs_ilc_converged_at(const hs_ilc *c);
 
 /* The zero-phase filter's gain |Q(e^{jwh})| at f (Hz). */
 double hs_ilc_q_gain(const hs_ilc_params *p, double h, double f);
-/* |Q (1 - L P)| at f (Hz) for a loop response P = p_re + j p_im there: the factor by which
- * a component at f of the correction's change shrinks per cycle. */
-double hs_ilc_factor(const hs_ilc_params *p, double h, double f, double p_re, double p_im);
+/* |Q (1 - L P)| at f (Hz) for channel ch (its gain and lead; channels beyond 2 use the
+ * first's) and a loop response P = p_re + j p_im there: the factor by which a component at
+ * f of the correction's change shrinks per cycle. */
+double hs_ilc_factor(const hs_ilc_params *p, int ch, double h, double f, double p_re,
+                     double p_im);
 
 /* The loop's memory (tables, counters): size in bytes, save, restore. */
 size_t hs_ilc_mem_size(const hs_ilc *c);

@@ -64,6 +64,27 @@ static void print_time(FILE *f, const char *label, double t) {
   else fprintf(f, "%s %.4g s", label, t);
 }
 
+/* The repeated cycle's learning and payload estimate (control.ilc.*, control.rls.*). */
+static void print_learning(FILE *f, const hs_experiment *e) {
+  hs_loop_learn_info li;
+  if (hs_experiment_learn_info(e, &li)) return;
+  if (li.ilc) {
+    if (li.ilc_converged_at > 0)
+      fprintf(f, "  ILC                     converged after cycle %d (%d cycles learnt; last "
+              "cycle's error %.3g mrad RMS)\n", li.ilc_converged_at, li.ilc_cycles,
+              1e3 * li.ilc_last_error);
+    else
+      fprintf(f, "  ILC                     not converged in %d cycles learnt (last cycle's "
+              "error %.3g mrad RMS)\n", li.ilc_cycles, 1e3 * li.ilc_last_error);
+  }
+  if (li.rls)
+    fprintf(f, "  payload estimate        %.4g kg (RLS, %ld updates; plant's payload at the "
+            "end %.4g kg)\n", li.payload_estimate, li.rls_updates, li.plant_payload);
+  else if (li.payload_schedule)
+    fprintf(f, "  payload                 %.4g kg at the end (traj.cycle.payload_file)\n",
+            li.plant_payload);
+}
+
 static void print_summary(FILE *f, const char *name, const hs_experiment_params *p,
                           const hs_summary *s, double wall, const char *out_path,
                           const hs_record *r) {
@@ -348,8 +369,10 @@ static int run_main(int argc, char **argv) {
   hs_summary s;
   hs_experiment_summary(e, &s);
   s.wall_time = wall;
-  if (rc == HS_EXIT_OK && !quiet)
+  if (rc == HS_EXIT_OK && !quiet) {
     print_summary(report, name, &p, &s, wall, to_stdout ? "stdout" : out_path, r);
+    print_learning(report, e);
+  }
   if (rc == HS_EXIT_OK && summary_fmt &&
       hs_write_summary(summary_path, summary_fmt, &s, &prov, &err)) {
     hs_cli_error("run", "%s", err.msg);

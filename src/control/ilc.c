@@ -11,7 +11,7 @@ struct hs_ilc {
   int nch;
   long n;
   double h;
-  long lead_n;          /* m, samples */
+  long lead_n[2];       /* m per channel (the first's beyond 2), samples */
   int filter;           /* 1 if Q is applied */
   double b[3], a[3];    /* Butterworth section: b0..b2, 1, a1, a2 */
   double *u;            /* nch x n corrections */
@@ -26,18 +26,25 @@ struct hs_ilc {
 
 void hs_ilc_params_default(hs_ilc_params *p) {
   p->enabled = 0;
-  p->gain = 0.7;     /* the deboning loop (docs/control.md, "Learning the cycle") */
-  p->lead = 0.04;
-  p->q_cutoff = 20.0;
+  /* the deboning loop (docs/control.md, "Learning the cycle"): joint 1 with the damping is
+   * fast, joint 2's PD loop slow (-10 dB from 3 to 20 Hz) */
+  p->gain[0] = 0.7;
+  p->gain[1] = 1.5;
+  p->lead[0] = 0.045;
+  p->lead[1] = 0.02;
+  p->q_cutoff = 18.0;
   p->tolerance = 1e-5;
 }
 
 int hs_ilc_params_check(const hs_ilc_params *p, double h, hs_error *err) {
-  if (!(isfinite(p->gain) && p->gain > 0.0 && p->gain <= 2.0))
-    return hs_error_set(err, HS_EINVAL, "control.ilc.gain = %g: must be in (0, 2]", p->gain);
-  if (!(isfinite(p->lead) && p->lead >= 0.0 && p->lead <= 1.0))
-    return hs_error_set(err, HS_EINVAL, "control.ilc.lead_s = %g s: must be in [0, 1] s",
-                        p->lead);
+  for (int j = 0; j < 2; ++j) {
+    if (!(isfinite(p->gain[j]) && p->gain[j] > 0.0 && p->gain[j] <= 10.0))
+      return hs_error_set(err, HS_EINVAL, "control.ilc.gain = %g (joint %d): must be in "
+                          "(0, 10]", p->gain[j], j + 1);
+    if (!(isfinite(p->lead[j]) && p->lead[j] >= 0.0 && p->lead[j] <= 1.0))
+      return hs_error_set(err, HS_EINVAL, "control.ilc.lead_s = %g s (joint %d): must be in "
+                          "[0, 1] s", p->lead[j], j + 1);
+  }
   if (!(isfinite(p->q_cutoff) && p->q_cutoff >= 0.0 && (p->q_cutoff == 0.0 || p->q_cutoff < 0.5 / h)))
     return hs_error_set(err, HS_EINVAL, "control.ilc.q_cutoff_Hz = %g Hz: must be 0 (no "
                         "filter) or in (0, %g) Hz, below the Nyquist frequency of the "
@@ -74,7 +81,7 @@ int hs_ilc_create(const hs_ilc_params *p, int nch, long n, double h, hs_ilc **ou
   c->nch = nch;
   c->n = n;
   c->h = h;
-  c->lead_n = (long)floor(p->lead / h + 0.5);
+  for (int j = 0; j < 2; ++j) c->lead_n[j] = (long)floor(p->lead[j] / h + 0.5);
   c->filter = p->q_cutoff > 0.0;
   if (c->filter) butter2(p->q_cutoff, h, c->b, c->a);
   const size_t nn = (size_t)n * (size_t)nch;
@@ -157,13 +164,16 @@ void hs_ilc_update(hs_ilc *c) {
   for (long i = 0; i < c->n; ++i) recorded += c->have[i];
   if (!recorded) return;
   double dsum = 0.0, esum = 0.0;
-  const long n = c->n, m = c->lead_n;
+  const long n = c->n;
   for (int ch = 0; ch < c->nch; ++ch) {
+    const int k = ch < 2 ? ch : 0;
+    const long m = c->lead_n[k];
+    const double g = c->p.gain[k];
     double *u = c->u + (size_t)ch * (size_t)n, *e = c->e + (size_t)ch * (size_t)n;
     fill_gaps(c->have, n, e);
     for (long i = 0; i < n; ++i) {
       const long j = i + m < n ? i + m : n - 1;
-      c->w[i] = u[i] + c->p.gain * e[j];
+      c->w[i] = u[i] + g * e[j];
       esum += e[i] * e[i];
     }
     if (c->filter) {
@@ -212,10 +222,12 @@ double hs_ilc_q_gain(const hs_ilc_params *p, double h, double f) {
   return (nr * nr + ni * ni) / (dr * dr + di * di); /* |H|^2: forward and backward */
 }
 
-double hs_ilc_factor(const hs_ilc_params *p, double h, double f, double p_re, double p_im) {
-  const double m = floor(p->lead / h + 0.5);
+double hs_ilc_factor(const hs_ilc_params *p, int ch, double h, double f, double p_re,
+                     double p_im) {
+  const int k = ch >= 0 && ch < 2 ? ch : 0;
+  const double m = floor(p->lead[k] / h + 0.5);
   const double ph = 2.0 * HS_PI * f * h * m; /* L = gamma e^{j w m h} */
-  const double lr = p->gain * cos(ph), li = p->gain * sin(ph);
+  const double lr = p->gain[k] * cos(ph), li = p->gain[k] * sin(ph);
   const double r = 1.0 - (lr * p_re - li * p_im), i = -(lr * p_im + li * p_re);
   return hs_ilc_q_gain(p, h, f) * hypot(r, i);
 }

@@ -45,7 +45,7 @@ int hs_loop_ilc_analyse(const hs_experiment_params *p, double at, hs_loop_ilc_an
         re += mg2[k] * cos(ph2[k] * HS_PI / 180.0);
         im += mg2[k] * sin(ph2[k] * HS_PI / 180.0);
       }
-      const double r = hs_ilc_factor(&p->control.ilc, h, f[k], re, im);
+      const double r = hs_ilc_factor(&p->control.ilc, j, h, f[k], re, im);
       if (k == 0) a->rate_low[j] = r;
       if (r > a->rho[j]) {
         a->rho[j] = r;
