@@ -209,13 +209,14 @@ static void test_ilc_deboning_analysis(void **state) {
 }
 
 /* ---- RLS: a payload the controller does not know, recovered from a planned move ---- */
-static void test_rls_recovers_payload(void **state) {
-  (void)state;
+static void rls_case(int rigid, double payload) {
   hs_experiment_params p;
   deboning(&p, 2);
-  p.plant.column.model = HS_COLUMN_RIGID; /* the estimator's rigid-support equations */
-  p.control.motion.damping.enabled = 0;
-  p.plant.arm.payload_mass = 6.5;                /* the part is 30 % heavier ... */
+  if (rigid) { /* the estimator's own equations: both joints' */
+    p.plant.column.model = HS_COLUMN_RIGID;
+    p.control.motion.damping.enabled = 0;
+  }
+  p.plant.arm.payload_mass = payload;            /* the part is heavier or lighter ... */
   p.control.model.plant.arm.payload_mass = 5.0;  /* ... than the controller believes */
   p.control.rls.enabled = 1;
   hs_experiment *e = NULL;
@@ -226,12 +227,19 @@ static void test_rls_recovers_payload(void **state) {
   assert_int_equal(hs_experiment_run(e, &err), HS_OK);
   hs_loop_learn_info info;
   assert_int_equal(hs_experiment_learn_info(e, &info), 0);
-  printf("  payload estimate %.4f kg (plant 6.5 kg, belief 5 kg), %ld updates\n",
-         info.payload_estimate, info.rls_updates);
+  printf("  %s support: payload estimate %.4f kg (plant %g kg, belief 5 kg), %ld updates\n",
+         rigid ? "rigid" : "compliant", info.payload_estimate, payload, info.rls_updates);
   assert_true(info.rls);
   assert_true(info.rls_updates > 1000);
-  assert_true(fabs(info.payload_estimate - 6.5) < 0.02 * 6.5);
+  assert_true(fabs(info.payload_estimate - payload) < 0.02 * payload);
   hs_experiment_free(&e);
+}
+
+static void test_rls_recovers_payload(void **state) {
+  (void)state;
+  rls_case(1, 6.5);
+  rls_case(0, 6.0); /* the deboning cell as it is: twisting column, LQG damping */
+  rls_case(0, 4.0);
 }
 
 /* ---- the payload schedule ---- */

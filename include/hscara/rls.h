@@ -10,7 +10,9 @@
  * gives their filtered rate and acceleration; the torques pass the same filter, so both
  * sides of the regression carry the same lag (Slotine & Li, "Composite adaptive control of
  * robot manipulators", Automatica 25(4), 1989). The rigid-support equations are used (the
- * column top's acceleration is not measured).
+ * twist's acceleration, from the controller's twist estimate, only enters through joint 2's
+ * coupling term): on a compliant support only joint 2's equation, joint 1's carrying the
+ * column's reaction in full.
  *
  * Estimate (Ljung & Soderstrom, Theory and Practice of Recursive Identification, 1983;
  * Astrom & Wittenmark, Adaptive Control, 2nd ed., sec. 2.2), with forgetting lambda, for
@@ -48,10 +50,13 @@ typedef struct hs_rls {
   hs_arm arm0, arm1;     /* the controller's arm at payload 0 and 1 kg */
   hs_actuator_params act[2];
   int njoints;
+  int first;             /* first joint whose equation is used: 1 (joint 2 alone) on a
+                            compliant support, whose twist acceleration is not measured and
+                            enters joint 1's equation fully; 0 on a rigid one */
   double m_prior;        /* kg, the controller's belief */
   /* what a run changes */
   struct hs_rls_mem {
-    double qf[2], vf[2], af[2];   /* filtered angle, rate, acceleration per joint */
+    double qf[3], vf[3], af[3];   /* filtered twist, joint angles: value, rate, acceleration */
     double tf[2], tv[2];          /* filtered torque and its rate (the same filter) */
     double m, P;                  /* kg, kg^2 */
     long updates;
@@ -63,10 +68,11 @@ typedef struct hs_rls {
 int hs_rls_init(hs_rls *r, const hs_rls_params *p, const hs_model *belief, double h,
                 hs_error *err);
 void hs_rls_reset(hs_rls *r);
-/* One sample: joint angles theta (rad), chamber pressures pa, pb (Pa); update = 0 filters
+/* One sample: the column top's twist phi (rad; the controller's estimate, 0 on a rigid
+ * support), joint angles theta (rad), chamber pressures pa, pb (Pa); update = 0 filters
  * without estimating (a process force acts). */
-void hs_rls_sample(hs_rls *r, const double theta[2], const double pa[2], const double pb[2],
-                   int update);
+void hs_rls_sample(hs_rls *r, double phi, const double theta[2], const double pa[2],
+                   const double pb[2], int update);
 double hs_rls_estimate(const hs_rls *r); /* kg */
 long hs_rls_updates(const hs_rls *r);
 

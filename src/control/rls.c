@@ -48,6 +48,7 @@ int hs_rls_init(hs_rls *r, const hs_rls_params *p, const hs_model *belief, doubl
   if ((rc = hs_arm_init(&r->arm1, &ap, err))) return rc;
   for (int i = 0; i < 2; ++i) r->act[i] = belief->actuator[i].p;
   r->njoints = belief->njoints;
+  r->first = belief->compliant && belief->njoints > 1 ? 1 : 0;
   hs_rls_reset(r);
   return HS_OK;
 }
@@ -70,43 +71,40 @@ static double friction(const hs_actuator_params *ap, double w) {
   return ap->viscous * w + ap->coulomb * tanh(w / ap->friction_reg_speed);
 }
 
-void hs_rls_sample(hs_rls *r, const double theta[2], const double pa[2], const double pb[2],
-                   int update) {
+void hs_rls_sample(hs_rls *r, double phi, const double theta[2], const double pa[2],
+                   const double pb[2], int update) {
   struct hs_rls_mem *s = &r->s;
   const int nj = r->njoints;
   double tau[2] = {0.0, 0.0};
   for (int i = 0; i < nj; ++i) tau[i] = r->act[i].displacement * (pa[i] - pb[i]);
+  const double ang[3] = {isfinite(phi) ? phi : 0.0, theta[0], nj > 1 ? theta[1] : 0.0};
   if (!s->primed) {
-    for (int i = 0; i < nj; ++i) {
-      s->qf[i] = theta[i];
-      s->tf[i] = tau[i];
-    }
+    for (int i = 0; i < 3; ++i) s->qf[i] = ang[i];
+    for (int i = 0; i < nj; ++i) s->tf[i] = tau[i];
     s->primed = 1;
   }
   const double w = 2.0 * HS_PI * r->p.filter;
   double ta[2];
-  for (int i = 0; i < nj; ++i) {
-    svf(w, r->h, theta[i], &s->qf[i], &s->vf[i], &s->af[i]);
-    svf(w, r->h, tau[i], &s->tf[i], &s->tv[i], &ta[i]);
-  }
+  for (int i = 0; i < 3; ++i) svf(w, r->h, ang[i], &s->qf[i], &s->vf[i], &s->af[i]);
+  for (int i = 0; i < nj; ++i) svf(w, r->h, tau[i], &s->tf[i], &s->tv[i], &ta[i]);
   if (!update) return;
-  const double q[3] = {0.0, s->qf[0], nj > 1 ? s->qf[1] : r->arm0.p.fixed_theta2};
-  const double qd[3] = {0.0, s->vf[0], nj > 1 ? s->vf[1] : 0.0};
-  const double qdd[3] = {0.0, s->af[0], nj > 1 ? s->af[1] : 0.0};
+  const double q[3] = {s->qf[0], s->qf[1], nj > 1 ? s->qf[2] : r->arm0.p.fixed_theta2};
+  const double qd[3] = {s->vf[0], s->vf[1], nj > 1 ? s->vf[2] : 0.0};
+  const double qdd[3] = {s->af[0], s->af[1], nj > 1 ? s->af[2] : 0.0};
   double M0[3][3], h0[3], M1[3][3], h1[3];
   hs_arm_dynamics(&r->arm0, q, qd, M0, h0);
   hs_arm_dynamics(&r->arm1, q, qd, M1, h1);
   double yy = 0.0, yz = 0.0, y[2], z[2];
-  for (int i = 0; i < nj; ++i) {
+  for (int i = r->first; i < nj; ++i) {
     const int k = i + 1;
     double t0 = h0[k], t1 = h1[k];
-    for (int j = 1; j < 3; ++j) {
+    for (int j = 0; j < 3; ++j) {
       t0 += M0[k][j] * qdd[j];
       t1 += M1[k][j] * qdd[j];
     }
     y[i] = t1 - t0;
     /* the filtered hydraulic torque less the friction at the filtered rate */
-    z[i] = s->tf[i] - friction(&r->act[i], s->vf[i]) - t0;
+    z[i] = s->tf[i] - friction(&r->act[i], s->vf[k]) - t0;
     yy += y[i] * y[i];
     yz += y[i] * z[i];
   }

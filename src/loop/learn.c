@@ -42,6 +42,7 @@ struct hs_learn {
   double m_belief;          /* kg, the controller's payload at create */
   struct learn_mem {
     int rec_cycle;          /* cycle whose errors are being recorded; -1 none */
+    int ff_cycle;           /* cycle the feed-forward's payload was last set for */
   } s;
 };
 
@@ -142,6 +143,7 @@ void hs_learn_reset(hs_learn *lr) {
     hs_motion_set_payload(lr->motion, 0.0);
   }
   lr->s.rec_cycle = -1;
+  lr->s.ff_cycle = 0;
 }
 
 int hs_learn_needs_camera(const hs_learn *lr) { return lr && lr->ilc; }
@@ -216,8 +218,14 @@ void hs_learn_sample(hs_learn *lr, double t, const hs_sense_out *so, hs_control_
     double c0, c1;
     if (k >= 0 && lr->tr->p.cycle.cut_force > 0.0 && !hs_traj_cycle_cut(lr->tr, k, &c0, &c1))
       update = !(t > c0 - CUT_GUARD && t < c1 + CUT_GUARD);
-    hs_rls_sample(&lr->rls, so->theta, so->pa, so->pb, update);
-    hs_motion_set_payload(lr->motion, hs_rls_estimate(&lr->rls) - lr->m_belief);
+    const double phi = lr->motion ? hs_motion_twist_estimate(lr->motion) : 0.0;
+    hs_rls_sample(&lr->rls, phi, so->theta, so->pa, so->pb, update);
+    /* the feed-forward takes the estimate at each cycle's start: a cycle is planned with
+     * one payload (the estimate's transients within a move do not reach the valves) */
+    if (k > lr->s.ff_cycle) {
+      hs_motion_set_payload(lr->motion, hs_rls_estimate(&lr->rls) - lr->m_belief);
+      lr->s.ff_cycle = k;
+    }
   }
 }
 
