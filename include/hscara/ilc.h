@@ -54,7 +54,7 @@ typedef struct hs_ilc_params {
                           used (0.045, 0.02) */
   double q_cutoff;     /* Hz, cutoff of the zero-phase Q filter; 0 = no filter (Q = 1) (18) */
   double tolerance;    /* rad, a cycle whose RMS correction change is below this counts as
-                          converged (hs_ilc_converged_at; 1e-5) */
+                          converged (hs_ilc_converged_at; 1e-4) */
 } hs_ilc_params;
 
 void hs_ilc_params_default(hs_ilc_params *p);

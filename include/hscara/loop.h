@@ -217,6 +217,7 @@ typedef struct hs_loop_learn_info {
                               correction by less than control.ilc.tolerance_rad RMS; 0 if
                               not (yet) */
   double ilc_last_error;   /* rad, RMS of the last learnt cycle's joint-mapped EE error */
+  double ilc_last_change;  /* rad, RMS change of the correction at the last update */
   int rls;                 /* 1 if the payload is estimated */
   double payload_estimate; /* kg, the estimate fed forward (NaN without rls) */
   long rls_updates;        /* samples that updated it */

@@ -71,11 +71,12 @@ static void print_learning(FILE *f, const hs_experiment *e) {
   if (li.ilc) {
     if (li.ilc_converged_at > 0)
       fprintf(f, "  ILC                     converged after cycle %d (%d cycles learnt; last "
-              "cycle's error %.3g mrad RMS)\n", li.ilc_converged_at, li.ilc_cycles,
-              1e3 * li.ilc_last_error);
+              "cycle's error %.3g mrad RMS, last change %.3g mrad RMS)\n", li.ilc_converged_at,
+              li.ilc_cycles, 1e3 * li.ilc_last_error, 1e3 * li.ilc_last_change);
     else
       fprintf(f, "  ILC                     not converged in %d cycles learnt (last cycle's "
-              "error %.3g mrad RMS)\n", li.ilc_cycles, 1e3 * li.ilc_last_error);
+              "error %.3g mrad RMS, last change %.3g mrad RMS)\n", li.ilc_cycles,
+              1e3 * li.ilc_last_error, 1e3 * li.ilc_last_change);
   }
   if (li.rls)
     fprintf(f, "  payload estimate        %.4g kg (RLS, %ld updates; plant's payload at the "

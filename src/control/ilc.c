@@ -33,7 +33,7 @@ void hs_ilc_params_default(hs_ilc_params *p) {
   p->lead[0] = 0.045;
   p->lead[1] = 0.02;
   p->q_cutoff = 18.0;
-  p->tolerance = 1e-5;
+  p->tolerance = 1e-4; /* 0.05 mm at 0.5 m: half the cut goal, above the camera noise's share */
 }
 
 int hs_ilc_params_check(const hs_ilc_params *p, double h, hs_error *err) {

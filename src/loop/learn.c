@@ -261,6 +261,7 @@ void hs_learn_info(const hs_learn *lr, hs_loop_learn_info *info) {
     info->ilc_cycles = hs_ilc_iterations(lr->ilc);
     info->ilc_converged_at = hs_ilc_converged_at(lr->ilc);
     info->ilc_last_error = hs_ilc_last_error(lr->ilc);
+    info->ilc_last_change = hs_ilc_last_change(lr->ilc);
   }
   if (lr->rls_on) {
     info->rls = 1;
