@@ -136,7 +136,7 @@ static void test_ilc_rate_matches_analysis(void **state) {
       assert_true(pred < 1.0);
       enum { IT = 6 };
       double ratio[IT];
-      learn_linear(&ip, &pl, h, r, n, IT + 1, pass, ratio);
+      learn_linear(&ip, &pl, h, r, n, IT + pass, pass, ratio);
       for (int k = 0; k < IT; ++k) {
         printf("  q %g Hz, f0 %g Hz: cycle %d ratio %.4f, predicted %.4f\n", ip.q_cutoff,
                fs[fi], k + 1, ratio[k], pred);
@@ -243,7 +243,7 @@ static void test_rls_recovers_payload(void **state) {
 }
 
 /* ---- the payload schedule ---- */
-static char g_dir[256];
+static char g_dir[160];
 
 static int setup(void **state) {
   (void)state;
@@ -260,7 +260,7 @@ static void write_text(const char *path, const char *text) {
 
 static void test_payload_schedule_per_cycle(void **state) {
   (void)state;
-  char path[320];
+  char path[200];
   snprintf(path, sizeof path, "%s/payload.csv", g_dir);
   /* cycle k starts at 0.02 + 0.6 k s: cycles 0..4 start at 0.02, 0.62, 1.22, 1.82, 2.42;
    * the held value at each start: 5, 7, 7, 3, 3 kg */
@@ -329,7 +329,7 @@ static void expect_refused(const hs_experiment_params *p, const char *frag1, con
 
 static void test_payload_schedule_refused(void **state) {
   (void)state;
-  char path[320];
+  char path[200];
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("deboning-pd", &p), HS_OK);
   snprintf(path, sizeof path, "%s/neg.csv", g_dir);
