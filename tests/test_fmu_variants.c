@@ -216,7 +216,7 @@ static int dimensionless(const char *name) {
   static const char *const ends[] = {
       "coeff", "fraction", "_index", "zeta", "underlap", "ratio", "_n", "_weight", "gain",
       "seed", "joints", "margin", ".damping", "vtol", "share", "count", "spool1", "spool2",
-      NULL};
+      "forgetting", NULL};
   for (int k = 0; ends[k]; ++k) {
     const size_t n = strlen(name), m = strlen(ends[k]);
     if (n >= m && strcmp(name + n - m, ends[k]) == 0) return 1;

@@ -61,6 +61,8 @@ static int in_variant(const char *key, hs_loop_inputs variant) {
   if (variant == HS_LOOP_VALVES) return 0;
   if (has_prefix(key, "sense.")) return 1;
   if (has_prefix(key, "control.model.")) return 0; /* the controller's own model: fixed */
+  /* learning over the scenario's own cycles (control.ilc.*, control.rls.*): as built */
+  if (has_prefix(key, "control.ilc.") || has_prefix(key, "control.rls.")) return 0;
   if (has_prefix(key, "control.")) {
     /* the motion controller plans from the scenario's trajectory (loop.h): on
      * references from outside it cannot run, so its keys are no parameters there */
