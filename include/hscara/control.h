@@ -49,6 +49,8 @@
 #include "hscara/analysis.h"
 #include "hscara/arm.h"
 #include "hscara/common.h"
+#include "hscara/ilc.h"
+#include "hscara/rls.h"
 #include "hscara/timetable.h"
 #include "hscara/dob.h"
 #include "hscara/motion.h"
@@ -182,6 +184,8 @@ typedef struct hs_control_params {
                               kp K_q / D_M and so its crossover (a larger D_M keeps them:
                               its loop gain is lower); 4e-5, the papers' D_M and the
                               presets' own; 0 = the gains as given */
+  hs_ilc_params ilc;       /* learning of a repeated cycle (ilc.h), off by default */
+  hs_rls_params rls;       /* online payload estimate (rls.h), off by default */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */

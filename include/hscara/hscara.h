@@ -18,6 +18,8 @@
 #include "hscara/sense.h"
 #include "hscara/motion.h"
 #include "hscara/dob.h"
+#include "hscara/ilc.h"
+#include "hscara/rls.h"
 #include "hscara/control.h"
 #include "hscara/damping.h"
 #include "hscara/shaper.h"

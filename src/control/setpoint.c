@@ -20,6 +20,8 @@ void hs_control_params_default(hs_control_params *p) {
   hs_plant_params_unset(&p->model.plant);
   p->model.cut_force = NAN;
   p->gain_displacement = 4.0e-5;
+  hs_ilc_params_default(&p->ilc);
+  hs_rls_params_default(&p->rls);
 }
 
 int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,
