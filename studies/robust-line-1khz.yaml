@@ -19,6 +19,10 @@ set:
   plant.actuator1.friction_reg_speed_rad_s: 0.01
   plant.actuator2.friction_reg_speed_rad_s: 0.01
   control.sample_period_s: 1e-3
+  # the twist LQR's weights softened for the 1 ms period (the presets' 1 mm / 0.05 m/s leave
+  # the sampled loop unstable at 61 Hz and are refused there): 0.48 mm on the nominal line
+  control.damping.ee_tol_m: 0.003
+  control.damping.ee_rate_tol_m_s: 0.15
   # the controller's belief stays at the nominal plant whatever the plant does
   control.model.plant.arm.payload_mass_kg: 5
   control.model.plant.column.shear_modulus_Pa: 81e9
