@@ -369,9 +369,56 @@ static void test_twist_gain_and_filter(void **state) {
   assert_non_null(strstr(err.msg, "control.twist_filter_time_s"));
 }
 
+/* The continuous evaluation of the PID (control.evaluation continuous) against the
+ * textbook law in ODE form (K. J. Astrom & T. Hagglund, Advanced PID Control, 2006,
+ * sec. 3.5 and 3.6): u = sat(Kp e + I + Kp Td/Tf (c r - y - x_d)), I' = Kp/Ti e, x_d' =
+ * (c r - y - x_d)/Tf; while saturated, conditional integration stops I' when e pushes
+ * further out, back-calculation adds (u - v)/Tt with Tt = sqrt(Ti Td). */
+static void test_pid_continuous_form(void **state) {
+  (void)state;
+  hs_pid_params p;
+  hs_pid_params_default(&p);
+  p.kp = 4.0;
+  p.ti = 0.5;
+  p.td = 0.02;
+  p.deriv_filter_n = 10.0;
+  p.deriv_weight = 0.0;
+  hs_pid c;
+  const double umax = 10.0, tf = 0.002;
+  assert_int_equal(hs_pid_init(&c, &p, 1e-4, umax, "test", NULL), HS_OK);
+  double xi = 0.3, xd = -0.05, dxi = NAN, dxd = NAN;
+  const double r = 0.2, y = 0.1, e = r - y, ds = -y; /* derivative on the measurement */
+  double u = hs_pid_cont_eval(&c, r, 0.0, y, &xi, &xd, &dxi, &dxd);
+  const double v = p.kp * e + xi + p.kp * p.td / tf * (ds - xd);
+  assert_true(fabs(u - v) < 1e-12 * fabs(v));
+  assert_true(fabs(dxi - p.kp / p.ti * e) < 1e-12);
+  assert_true(fabs(dxd - (ds - xd) / tf) < 1e-9);
+  /* saturated and winding: conditional integration stops */
+  xi = 20.0;
+  u = hs_pid_cont_eval(&c, r, 0.0, y, &xi, &xd, &dxi, &dxd);
+  assert_true(u == umax);
+  assert_true(dxi == 0.0);
+  /* back-calculation pulls the integral back at (u - v)/sqrt(Ti Td) */
+  p.antiwindup = HS_AW_BACKCALC;
+  assert_int_equal(hs_pid_init(&c, &p, 1e-4, umax, "test", NULL), HS_OK);
+  u = hs_pid_cont_eval(&c, r, 0.0, y, &xi, &xd, &dxi, &dxd);
+  const double v2 = p.kp * e + xi + p.kp * p.td / tf * (ds - xd);
+  const double want = p.kp / p.ti * e + (umax - v2) / sqrt(p.ti * p.td);
+  assert_true(u == umax);
+  assert_true(fabs(dxi - want) < 1e-12 * fabs(want));
+  /* no integral, no derivative: a P law with its feedforward */
+  p.ti = 0.0;
+  p.td = 0.0;
+  p.velocity_ff = 0.5;
+  assert_int_equal(hs_pid_init(&c, &p, 1e-4, umax, "test", NULL), HS_OK);
+  u = hs_pid_cont_eval(&c, r, 2.0, y, NULL, NULL, NULL, NULL);
+  assert_true(fabs(u - (p.kp * e + 0.5 * 2.0)) < 1e-12);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_p_first_order_closed_form),
+      cmocka_unit_test(test_pid_continuous_form),
       cmocka_unit_test(test_antiwindup),
       cmocka_unit_test(test_integral_per_sample),
       cmocka_unit_test(test_derivative_filter),

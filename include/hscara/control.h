@@ -108,6 +108,13 @@ void hs_pid_reset(hs_pid *c);
 /* One sample: reference r (rad), its rate rdot (rad/s, for the feedforward; 0 if
  * unknown), measurement y (rad). Returns the saturated command. */
 double hs_pid_update(hs_pid *c, double r, double rdot, double y);
+/* The same law evaluated in continuous time (control.evaluation continuous): the
+ * integral *xi (command units) and the derivative filter's state *xd (rad, the filtered
+ * c r - y) are ODE states, NULL where the loop has none (Ti = 0, Td = 0); writes their
+ * rates (*dxi: Kp/Ti e, with back-calculation (u - v)/Tt or conditional integration;
+ * *dxd: (c r - y - xd)/Tf) and returns the saturated command. */
+double hs_pid_cont_eval(const hs_pid *c, double r, double rdot, double y, const double *xi,
+                        const double *xd, double *dxi, double *dxd);
 /* Joint 1's PD as the linear models see it (analysis.h): Kp, Td and the filter's Tf. */
 void hs_pid_j1_pd(const hs_pid_params *p, hs_j1_pd *out);
 /* Declares a controller's state s (common.h, hs_state_ref): name, unit, physical range

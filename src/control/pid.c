@@ -97,6 +97,33 @@ double hs_pid_update(hs_pid *c, double r, double rdot, double y) {
   return u;
 }
 
+double hs_pid_cont_eval(const hs_pid *c, double r, double rdot, double y, const double *xi,
+                        const double *xd, double *dxi, double *dxd) {
+  const hs_pid_params *p = &c->p;
+  const double e = r - y;
+  double v = p->kp * e + p->velocity_ff * rdot;
+  if (xi) v += *xi;
+  if (xd) {
+    const double dsig = p->deriv_weight * r - y;
+    v += p->kp * p->td / c->tf * (dsig - *xd);
+    *dxd = (dsig - *xd) / c->tf;
+  }
+  const double u = v > c->u_max ? c->u_max : (v < -c->u_max ? -c->u_max : v);
+  if (xi) {
+    double di = p->kp / p->ti * e;
+    if (p->antiwindup == HS_AW_BACKCALC) {
+      const double tt = p->tracking_time > 0.0 ? p->tracking_time
+                        : p->td > 0.0            ? sqrt(p->ti * p->td)
+                                                 : p->ti;
+      di += (u - v) / tt;
+    } else if ((v > c->u_max && e > 0.0) || (v < -c->u_max && e < 0.0)) {
+      di = 0.0; /* conditional integration, as the sampled law */
+    }
+    *dxi = di;
+  }
+  return u;
+}
+
 void hs_pid_j1_pd(const hs_pid_params *p, hs_j1_pd *out) {
   out->kp = p->kp;
   out->td = p->td;

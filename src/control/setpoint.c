@@ -223,32 +223,10 @@ void hs_controller_cont_eval(const hs_controller *c, const hs_control_input *in,
   double sp[2];
   cont_setpoint(c, in, phi_f, sp, &valid);
   for (int i = 0; i < 2; ++i) {
-    const hs_pid *pid = &c->pid[i];
-    const hs_pid_params *p = &pid->p;
-    const double e = sp[i] - in->theta[i];
-    double v = p->kp * e + p->velocity_ff * in->theta_ref_rate[i];
-    if (c->xc_int[i] >= 0) v += xc[c->xc_int[i]];
-    if (c->xc_der[i] >= 0) {
-      const double dsig = p->deriv_weight * sp[i] - in->theta[i];
-      const double z = xc[c->xc_der[i]];
-      v += p->kp * p->td / pid->tf * (dsig - z);
-      xcdot[c->xc_der[i]] = (dsig - z) / pid->tf;
-    }
-    double ui = v > pid->u_max ? pid->u_max : (v < -pid->u_max ? -pid->u_max : v);
-    if (c->xc_int[i] >= 0) {
-      const double ki = p->kp / p->ti;
-      double di = ki * e;
-      if (p->antiwindup == HS_AW_BACKCALC) {
-        const double tt = p->tracking_time > 0.0 ? p->tracking_time
-                          : p->td > 0.0            ? sqrt(p->ti * p->td)
-                                                   : p->ti;
-        di += (ui - v) / tt;
-      } else if ((v > pid->u_max && e > 0.0) || (v < -pid->u_max && e < 0.0)) {
-        di = 0.0;
-      }
-      xcdot[c->xc_int[i]] = di;
-    }
-    u[i] = ui;
+    const int ki = c->xc_int[i], kd = c->xc_der[i];
+    u[i] = hs_pid_cont_eval(&c->pid[i], sp[i], in->theta_ref_rate[i], in->theta[i],
+                            ki >= 0 ? &xc[ki] : NULL, kd >= 0 ? &xc[kd] : NULL,
+                            ki >= 0 ? &xcdot[ki] : NULL, kd >= 0 ? &xcdot[kd] : NULL);
   }
 #ifdef HS_TEST_EXTRA_CONTROLLER_STATE
   xcdot[c->nxc - 1] = (u[0] - xc[c->nxc - 1]) / HS_TEST_MONITOR_TAU;
