@@ -724,6 +724,26 @@ static void test_cli_diverging_plant(void **state) {
   assert_true(access(path, F_OK) != 0 && errno == ENOENT);
 }
 
+/* The scenario's controller run inside is held to what `hscara run` holds it to: a loop
+ * unstable at its sample period (line-full's twist LQG at 1 ms, a multiplier outside the
+ * unit circle at ~61 Hz) is refused naming the key before the clock starts, no output. */
+static void test_cli_internal_unstable_at_period(void **state) {
+  (void)state;
+  assert_int_equal(hs_test_sh(g_dir, "'%s' rt line-full --controller internal --duration 0.05 "
+                              "--set control.sample_period_s=1e-3 -o unstable1k -q",
+                              hs_test_bin()), 2);
+  char path[300];
+  snprintf(path, sizeof path, "%s/err.txt", g_dir);
+  char *err = hs_test_slurp(path);
+  assert_non_null(err);
+  if (!strstr(err, "control.sample_period_s = 0.001 s")) print_error("stderr: %s\n", err);
+  assert_non_null(strstr(err, "control.sample_period_s = 0.001 s"));
+  assert_non_null(strstr(err, "unstable at rest"));
+  free(err);
+  snprintf(path, sizeof path, "%s/unstable1k", g_dir);
+  assert_true(access(path, F_OK) != 0 && errno == ENOENT);
+}
+
 /* --check: a step that fits (arm-step at 0.1 s periods, a few ms of RK4 steps: room for the time
  * slices of a loaded machine without SCHED_FIFO) starts and says so; one that cannot fit
  * is refused with exit 2 before anything is written. */
@@ -819,6 +839,7 @@ int main(void) {
       cmocka_unit_test(test_period_1e4),
       cmocka_unit_test(test_cli_watchdog_logged),
       cmocka_unit_test(test_cli_diverging_plant),
+      cmocka_unit_test(test_cli_internal_unstable_at_period),
       cmocka_unit_test(test_cli_check),
       cmocka_unit_test(test_cli_layout),
   };

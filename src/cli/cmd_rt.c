@@ -12,6 +12,7 @@
 #include "cli.h"
 #include "io/outfile.h"
 #include "rt/rt.h"
+#include "sim/system.h"
 
 enum { OPT_SET = 1, OPT_OUT, OPT_QUIET, OPT_NAME, OPT_SUMMARY, OPT_SUMMARY_FILE, OPT_PERIOD,
        OPT_DURATION, OPT_WATCHDOG, OPT_CONTROLLER, OPT_UDP, OPT_PEER, OPT_MODBUS, OPT_SHM,
@@ -384,7 +385,8 @@ static int rt_main(int argc, char **argv) {
   if (!base_name) base_name = name;
   hs_error err = {0};
   hs_rt *rt = NULL;
-  if (hs_rt_create(&p, &o, &rt, &err)) {
+  /* the scenario's controller run inside, unstable at its period: refused as by run */
+  if ((o.internal && hs_sampled_loop_check(&p, &err)) || hs_rt_create(&p, &o, &rt, &err)) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     hs_cli_error("rt", "%s: %s", name, err.msg);
     return HS_EXIT_USAGE;
