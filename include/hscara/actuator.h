@@ -59,6 +59,9 @@ typedef struct hs_actuator_eval {
 } hs_actuator_eval;
 
 void hs_actuator_params_default(hs_actuator_params *p);
+/* The smooth part of T_f a controller's model compensates, N m: sigma w + Tc tanh(w /
+ * w_reg) (no stiction hump), at the rate w (rad/s). */
+double hs_actuator_friction_smooth(const hs_actuator_params *p, double w);
 int hs_actuator_init(hs_actuator *a, const hs_actuator_params *p, const hs_fluid *f,
                      const char *name, hs_error *err);
 

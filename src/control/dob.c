@@ -114,13 +114,6 @@ void hs_dob_free(hs_dob **d) {
 
 void hs_dob_reset(hs_dob *d) { memset(&d->s, 0, sizeof d->s); }
 
-static double friction(const hs_actuator_params *ap, double w) {
-  double f = ap->viscous * w;
-  if (ap->coulomb > 0.0 && ap->friction_reg_speed > 0.0)
-    f += ap->coulomb * tanh(w / ap->friction_reg_speed);
-  return f;
-}
-
 /* one filter step with the input held over the sample */
 static void q_step(const hs_dob *d, double y[3], double u) {
   double n[3];
@@ -160,13 +153,15 @@ void hs_dob_observe(hs_dob *d, double t, const double theta[2], const double pa[
   for (int j = 0; j < d->nj; ++j) {
     const int r = j + 1;
     const double need = M[r][0] * qdd[0] + M[r][1] * qdd[1] + M[r][2] * qdd[2] + hb[r] - ext[r];
-    d->s.d[j] = d->s.y[S_T1 + j][1] - friction(&m->actuator[j].p, qd[r]) - need;
+    d->s.d[j] = d->s.y[S_T1 + j][1] - hs_actuator_friction_smooth(&m->actuator[j].p, qd[r]) -
+                need;
   }
   if (!d->s.primed) memcpy(d->s.d_prev, d->s.d, sizeof d->s.d);
   d->s.primed = 1;
   if (d->k_col > 0.0 && plan) {
     const double phi_m = -(d->dm[0] * (pa[0] - pb[0]) -
-                           friction(&m->actuator[0].p, d->s.y[S_TH1][2])) / d->k_col;
+                           hs_actuator_friction_smooth(&m->actuator[0].p, d->s.y[S_TH1][2])) /
+                          d->k_col;
     d->s.e_abs = (plan->theta1 + plan->phi) - (theta[0] + phi_m);
   }
 }

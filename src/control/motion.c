@@ -110,10 +110,6 @@ int hs_precomp_mode_parse(const char *s, hs_precomp_mode *out) {
   return HS_EINVAL;
 }
 
-static double friction(const hs_actuator_params *ap, double w) {
-  return ap->viscous * w + ap->coulomb * tanh(w / ap->friction_reg_speed);
-}
-
 double hs_ff_opening(double k_land, double q, double ps, double pt, double pa, double pb) {
   double din, dout;
   if (q >= 0.0) {
@@ -163,7 +159,8 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
       row[C_TH1 + j] = tp.theta[j];
       row[C_W1 + j] = tp.theta_rate[j];
       /* the hydraulic torque also overcomes friction (at the planned speed) */
-      row[C_PL1 + j] = (tn + friction(&m->actuator[j].p, tp.theta_rate[j])) / mo->dm[j];
+      row[C_PL1 + j] =
+          (tn + hs_actuator_friction_smooth(&m->actuator[j].p, tp.theta_rate[j])) / mo->dm[j];
     }
   }
   /* predicted twist */
@@ -550,7 +547,8 @@ static void estimate(hs_motion *mo, const hs_control_input *in) {
   mo->s.th_prev = in->theta[0];
   mo->s.dth += h / (RATE_TAU + h) * (dth_raw - mo->s.dth);
   if (mo->k_col <= 0.0) return;
-  const double tq = mo->dm[0] * (sm->pa[0] - sm->pb[0]) - friction(ap, mo->s.dth);
+  const double tq =
+      mo->dm[0] * (sm->pa[0] - sm->pb[0]) - hs_actuator_friction_smooth(ap, mo->s.dth);
   const double phi_m = -tq / mo->k_col;
   if (!mo->s.primed) mo->s.phi_f = mo->s.phi_f_prev = phi_m;
   mo->s.phi_f += h / (EST_TAU + h) * (phi_m - mo->s.phi_f);

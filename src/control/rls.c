@@ -67,10 +67,6 @@ static void svf(double w, double h, double u, double *x, double *v, double *a) {
   *x += h * *v;
 }
 
-static double friction(const hs_actuator_params *ap, double w) {
-  return ap->viscous * w + ap->coulomb * tanh(w / ap->friction_reg_speed);
-}
-
 void hs_rls_sample(hs_rls *r, double phi, const double theta[2], const double pa[2],
                    const double pb[2], int update) {
   struct hs_rls_mem *s = &r->s;
@@ -104,7 +100,7 @@ void hs_rls_sample(hs_rls *r, double phi, const double theta[2], const double pa
     }
     y[i] = t1 - t0;
     /* the filtered hydraulic torque less the friction at the filtered rate */
-    z[i] = s->tf[i] - friction(&r->act[i], s->vf[k]) - t0;
+    z[i] = s->tf[i] - hs_actuator_friction_smooth(&r->act[i], s->vf[k]) - t0;
     yy += y[i] * y[i];
     yz += y[i] * z[i];
   }

@@ -716,7 +716,7 @@ void hs_loop_get_reference_offset(const hs_loop *L, double dr[2]) {
 void hs_loop_hold_slow_sources(hs_loop *L, int on) { L->hold_slow = on != 0; }
 
 /* ---- the loop's memory ----
- * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion][dob] */
+ * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion][dob][learning] */
 struct loop_fields {
   hs_sense_out sense;
   hs_traj_cache traj_memo;

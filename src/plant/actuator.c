@@ -25,6 +25,10 @@ void hs_actuator_params_default(hs_actuator_params *p) {
   p->relief_gain = 0.0;
 }
 
+double hs_actuator_friction_smooth(const hs_actuator_params *p, double w) {
+  return p->viscous * w + p->coulomb * tanh(w / p->friction_reg_speed);
+}
+
 int hs_actuator_init(hs_actuator *a, const hs_actuator_params *p, const hs_fluid *f,
                      const char *name, hs_error *err) {
 #define REQ(cond, key, val, what)                                                             \
