@@ -38,6 +38,15 @@ void hs_state_declare(hs_state_info *s, const char *name, const char *unit, doub
   s->probe[0] = s->probe[1] = s->extreme[0] = s->extreme[1] = NAN;
 }
 
+/* A one-joint chain's inertia about joint 1 (kg m^2): M11 depends on theta2 alone (the
+ * column top does not move), held at fixed_theta2; 0 for a chain with more coordinates. */
+static double locked_inertia(const hs_model *m) {
+  if (m->nq != 1) return 0.0;
+  double q[3] = {0.0, 0.0, m->arm.p.fixed_theta2}, qd[3] = {0.0, 0.0, 0.0}, M[3][3], h[3];
+  hs_arm_dynamics(&m->arm, q, qd, M, h);
+  return M[1][1];
+}
+
 int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
   return hs_model_create_loaded(p, NULL, out, err);
 }
@@ -110,12 +119,7 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
   }
   tmp.off_supply = tmp.power_unit.p.enabled ? n++ : -1;
   tmp.nx = n;
-  tmp.j_locked = 0.0;
-  if (tmp.nq == 1) { /* M11 depends on theta2 alone (the column top does not move) */
-    double q[3] = {0.0, 0.0, tmp.arm.p.fixed_theta2}, qd[3] = {0.0, 0.0, 0.0}, M[3][3], h[3];
-    hs_arm_dynamics(&tmp.arm, q, qd, M, h);
-    tmp.j_locked = M[1][1];
-  }
+  tmp.j_locked = locked_inertia(&tmp);
 
   hs_model *m = malloc(sizeof *m);
   hs_state_info *states = calloc((size_t)n, sizeof *states);
@@ -165,11 +169,7 @@ int hs_model_set_payload(hs_model *m, double mass, hs_error *err) {
   if (rc) return rc;
   m->arm = a;
   m->params.arm.payload_mass = mass;
-  if (m->nq == 1) { /* as hs_model_create: M11 at theta2 = fixed_theta2 */
-    double q[3] = {0.0, 0.0, a.p.fixed_theta2}, qd[3] = {0.0, 0.0, 0.0}, M[3][3], h[3];
-    hs_arm_dynamics(&m->arm, q, qd, M, h);
-    m->j_locked = M[1][1];
-  }
+  m->j_locked = locked_inertia(m);
   return HS_OK;
 }
 
