@@ -149,6 +149,30 @@ static void references_refuse_motion(void **state) {
   assert_int_equal(access(path, F_OK), -1); /* no FMU left behind */
 }
 
+/* The plant alone (valves) has no controller in it: a scenario whose controller is
+ * unstable at its period (line-full's LQG at 1 ms with the preset weights) still exports
+ * its plant, while the variant that runs that controller (none) is refused naming the
+ * period. */
+static void plant_ignores_controller_period(void **state) {
+  (void)state;
+  char cmd[4096], path[256];
+  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu line-full --inputs valves --set "
+           "control.sample_period_s=1e-3 -q -o plant1ms.fmu >plant1ms.txt 2>&1", g_dir, g_bin);
+  assert_int_equal(run(cmd), 0);
+  snprintf(path, sizeof path, "%s/plant1ms.fmu", g_dir);
+  assert_int_equal(access(path, F_OK), 0);
+  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu line-full --inputs none --set "
+           "control.sample_period_s=1e-3 -q -o loop1ms.fmu >loop1ms.txt 2>&1", g_dir, g_bin);
+  assert_int_equal(run(cmd), 2);
+  snprintf(path, sizeof path, "%s/loop1ms.txt", g_dir);
+  char *s = hs_test_slurp(path);
+  assert_non_null(s);
+  assert_non_null(strstr(s, "control.sample_period_s"));
+  free(s);
+  snprintf(path, sizeof path, "%s/loop1ms.fmu", g_dir);
+  assert_int_equal(access(path, F_OK), -1);
+}
+
 /* ------------------------------------------------------------ the model descriptions */
 
 static char *model_description(const char *scen, int v) {
@@ -688,6 +712,7 @@ int main(int argc, char **argv) {
   const struct CMUnitTest t_rig[] = {
       cmocka_unit_test(rig_p2_equal),
       cmocka_unit_test(references_refuse_motion),
+      cmocka_unit_test(plant_ignores_controller_period),
       cmocka_unit_test(distinct_identifiers),
       cmocka_unit_test(units_everywhere),
       cmocka_unit_test(reference_starts_hold_the_arm),

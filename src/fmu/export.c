@@ -17,6 +17,7 @@
 #include "report/report.h"
 #if HS_HAVE_LIBZIP
 #include "fmu/zip_lazy.h"
+#include "sim/system.h"
 #endif
 
 /* Every unit the FMU's variables use, in SI base units (kg, m, s, A, rad): the value in
@@ -468,7 +469,10 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
                         (int)variant);
   /* the initial joint angles the run would start from, fixed as the FMU's parameters */
   hs_experiment *e = NULL;
-  int rc = hs_experiment_create(p_in, &e, err);
+  /* the plant alone (valves) carries no controller: whether the scenario's controller is
+   * stable at its period is not this FMU's question, so only the variants that run one
+   * are checked */
+  int rc = hs_experiment_create_checked(p_in, variant != HS_LOOP_VALVES, &e, err);
   if (rc) return rc;
   hs_experiment_params p = *p_in;
   double q[3], qd[3];
