@@ -319,6 +319,34 @@ int hs_write_record_mat(const char *path, const hs_table *t, const hs_provenance
 int hs_write_summary(const char *path, const char *format, const hs_summary *s,
                      const hs_provenance *prov, hs_error *err);
 
+/* The repeated cycle's figures beside the metrics (hs_write_summary_cycle): the cut RMS
+ * of each cycle, the cycle from which on every cycle's cut RMS stays within a goal, and
+ * the learning's and payload estimate's state at the end of the run (learn NULL or
+ * learn->ilc and learn->rls 0: none). */
+#define HS_SUMMARY_CUT_RMS_GOAL 1e-4 /* m, the learnt cycle's goal (docs/control.md) */
+typedef struct hs_summary_cycle {
+  int ncycles;                     /* traj.cycle.count; 0: not a cycle (nothing written) */
+  const double *cut_rms;           /* m, ncycles values (NaN: no record row in the cut) */
+  double cut_rms_goal;             /* m */
+  int within_goal_from;            /* 1-based cycle from which on every cycle's cut RMS <=
+                                      cut_rms_goal; 0 if the last one is not */
+  const hs_loop_learn_info *learn; /* may be NULL */
+  double payload_at_last_cycle;    /* kg, the estimate at the last cycle's start (rls) */
+} hs_summary_cycle;
+/* From the record: cut_rms[k] = the RMS cut error of cycle k (hs_record_cut_errors), and
+ * the 1-based cycle from which on every one is <= goal (0: none). n: the cycles. */
+int hs_summary_cycle_within(const double *cut_rms, int n, double goal);
+/* hs_write_summary with, for a cycle (cyc != NULL, cyc->ncycles > 0), in json the objects
+ * "cycle" {"count", "cut_rms_per_cycle_m": [...], "cut_rms_goal_m",
+ * "cut_rms_within_goal_from_cycle"}, "ilc" {"cycles_learnt", "cycles_to_converge",
+ * "last_error_rad", "last_change_rad"} and "rls" {"payload_estimate_kg", "updates",
+ * "payload_at_last_cycle_kg", "final_relative_change", "plant_payload_kg"} (each only
+ * when it applies; null for what does not occur); in csv the same as rows
+ * cycle_cut_rms_1.., cycle_cut_rms_within_goal_from, ilc_*, rls_*. */
+int hs_write_summary_cycle(const char *path, const char *format, const hs_summary *s,
+                           const hs_summary_cycle *cyc, const hs_provenance *prov,
+                           hs_error *err);
+
 /* A CSV record written row by row (a stream that follows a running simulation): open
  * writes the provenance lines (prov may be NULL: none) and the header row; each
  * hs_csv_write_row writes one row of ncols values; hs_csv_close finishes the file (the

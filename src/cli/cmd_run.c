@@ -215,7 +215,23 @@ typedef struct row_ctx {
   hs_csv_writer *stream; /* NULL unless streaming */
   long written;          /* rows streamed so far */
   double next_flush;     /* s, wall clock */
+  int cycle;             /* the cycle of the last row seen (payload estimate), -1 none */
+  double payload_at_cycle; /* kg, the payload estimate at that cycle's first row */
 } row_ctx;
+
+/* The payload estimate at the first row of each cycle (the summary's final relative
+ * change of the estimate is over the last cycle). */
+static void track_payload(row_ctx *c, double t) {
+  const hs_traj *tr = hs_experiment_traj(c->e);
+  if (tr->p.kind != HS_TRAJ_CYCLE || !(tr->cycle_period > 0.0) || t < tr->p.start_time) return;
+  int k = (int)floor((t - tr->p.start_time) / tr->cycle_period);
+  if (k >= tr->p.cycle.count) k = tr->p.cycle.count - 1;
+  if (k <= c->cycle) return;
+  hs_loop_learn_info li;
+  if (hs_experiment_learn_info(c->e, &li) || !li.rls) return;
+  c->cycle = k;
+  c->payload_at_cycle = li.payload_estimate;
+}
 
 static int on_row(void *ctx, double t, double duration) {
   row_ctx *c = ctx;
@@ -229,6 +245,7 @@ static int on_row(void *ctx, double t, double duration) {
       if (hs_csv_flush(c->stream)) return HS_EIO;
     }
   }
+  track_payload(c, t);
   if (c->show_progress) show_progress(&c->prog, t, duration);
   return 0;
 }
@@ -336,7 +353,7 @@ static int run_main(int argc, char **argv) {
 
   const double t0 = wall_now();
   row_ctx rows = {{t0, t0, 0}, !quiet && isatty(STDERR_FILENO), e, streamed ? csv : NULL, 0,
-                  t0 + 0.25};
+                  t0 + 0.25, -1, NAN};
   hs_experiment_set_progress(e, on_row, &rows);
   int run_rc = hs_experiment_run(e, &err);
   const double wall = wall_now() - t0;
@@ -385,10 +402,29 @@ static int run_main(int argc, char **argv) {
     print_summary(report, name, &p, &s, wall, to_stdout ? "stdout" : out_path, r);
     print_learning(report, e);
   }
-  if (rc == HS_EXIT_OK && summary_fmt &&
-      hs_write_summary(summary_path, summary_fmt, &s, &prov, &err)) {
-    hs_cli_error("run", "%s", err.msg);
-    rc = HS_EXIT_USAGE;
+  if (rc == HS_EXIT_OK && summary_fmt) {
+    /* a cycle's figures: each cycle's cut RMS from the record, the learning's state */
+    const hs_traj *tr = hs_experiment_traj(e);
+    hs_loop_learn_info li;
+    const int learn = hs_experiment_learn_info(e, &li) == 0;
+    hs_summary_cycle cyc = {0, NULL, HS_SUMMARY_CUT_RMS_GOAL, 0, learn ? &li : NULL,
+                            rows.payload_at_cycle};
+    double *cut = NULL;
+    if (tr->p.kind == HS_TRAJ_CYCLE && tr->p.cycle.count > 0 &&
+        (cut = malloc(sizeof(double) * (size_t)tr->p.cycle.count))) {
+      for (int k = 0; k < tr->p.cycle.count; ++k) {
+        double mx;
+        hs_record_cut_errors(r, tr, k, 1, &mx, &cut[k]);
+      }
+      cyc.ncycles = tr->p.cycle.count;
+      cyc.cut_rms = cut;
+      cyc.within_goal_from = hs_summary_cycle_within(cut, cyc.ncycles, cyc.cut_rms_goal);
+    }
+    if (hs_write_summary_cycle(summary_path, summary_fmt, &s, &cyc, &prov, &err)) {
+      hs_cli_error("run", "%s", err.msg);
+      rc = HS_EXIT_USAGE;
+    }
+    free(cut);
   }
   if (rc == HS_EXIT_OK && report_dir) rc = hs_cli_report_run(report_dir, name, &p, e, wall, 0, quiet);
   if (rc != HS_EXIT_OK) hs_outdir_undo(&od);
