@@ -9,6 +9,7 @@
 #   hscara sweep studies/robust-deboning.yaml -o robust-deboning.db -j 2
 #   hscara report robust-deboning.db -o robust-deboning-report   # percentiles, worst case, dominant key
 #   hscara results robust-deboning.db --sensitivity
+#   hscara compare -o out --moves none --robustness studies/robust-*.yaml -j 2   # the table of docs/control.md
 # docs/control.md ("Robustness") has the figures measured with it.
 format: 1
 name: robust-deboning
@@ -49,4 +50,9 @@ monte_carlo:
     plant.valve1.underlap: {dist: uniform, min: 0, max: 0.02}
     plant.valve2.underlap: {dist: uniform, min: 0, max: 0.02}
     traj.cycle.cut_force_N: {dist: uniform, min: 0, max: 150}
-metrics: [cut_rms_error, cut_max_error, max_twist, hydraulic_energy]
+metrics: [cut_rms_error, cut_max_error, cycles_late, max_twist, hydraulic_energy]
+# the goals of docs/control.md: the cases within them are counted by hscara report and
+# hscara compare --robustness
+goals:
+  cut_rms_error: {max: 0.5e-3}
+  cycles_late: {max: 0}

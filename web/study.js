@@ -39,8 +39,10 @@
   const S = D.summary;
   if (S && S.metrics.length && N) {
     const sum = el('section', { class: 'table', id: 'hs-summary' }, [el('h2', { text: 'Summary' }),
-      el('p', { class: 'note', text: 'Per kept metric over the ok cases: percentiles (5th, 50th, 95th, interpolated between order statistics), the largest value and the case that gave it, with that case\u2019s keys.' + (S.sensitivity ? ' Dominant key: the largest correlation ratio eta\u00b2 (the share of the metric\u2019s variance that key explains alone, bias-corrected; it also sees an error that grows with a deviation of either sign). Spearman\u2019s rho: the monotone part; SRC: the linear part (R\u00b2 of the linear fit).' : '') })]);
+      el('p', { class: 'note', text: 'Per kept metric over the ok cases: percentiles (5th, 50th, 95th, interpolated between order statistics), the largest value and the case that gave it, with that case\u2019s keys; where the study gives a goal (goals:), how many of the cases meet it.' + (S.sensitivity ? ' Dominant key: the largest correlation ratio eta\u00b2 (the share of the metric\u2019s variance that key explains alone, bias-corrected; it also sees an error that grows with a deviation of either sign). Spearman\u2019s rho: the monotone part; SRC: the linear part (R\u00b2 of the linear fit).' : '') })]);
+    const goals = S.metrics.some((s) => s.within !== null && s.within !== undefined);
     const head = ['metric', 'unit', 'n', 'p5', 'median', 'p95', 'max', 'worst case'];
+    if (goals) head.push('within the goal');
     if (S.sensitivity) head.push('dominant key (eta\u00b2, rho, SRC)', 'R\u00b2');
     const t = el('table', { class: 'results', id: 'hs-summary-table' });
     t.appendChild(el('thead', {}, [el('tr', {}, head.map((h) => el('th', { text: h })))]));
@@ -51,11 +53,15 @@
       const w = s.worst_id === null ? null : rowOf.get(s.worst_id);
       const worst = s.worst_id === null ? '' : 'case ' + s.worst_id + (w === undefined ? '' : ': ' + D.keys.map((K, k) => K.name + ' = ' + keyTextOf(k, w)).join(', '));
       const cells = [M.name, M.unit, String(s.n), show(s.p5), show(s.p50), show(s.p95), show(s.max), worst];
+      if (goals) {
+        const bound = [s.goal_min !== null ? '>= ' + fmt(s.goal_min, 6) : null, s.goal_max !== null ? '<= ' + fmt(s.goal_max, 6) : null].filter(Boolean).join(' and ');
+        cells.push(s.within === null || s.within === undefined ? '' : s.within + ' of ' + s.n + ' ' + bound + ' ' + M.unit);
+      }
       if (S.sensitivity) {
         const dom = s.order.filter((k) => s.eta2[k] !== null).slice(0, 3).map((k) => D.keys[k].name + ' (' + fmt(s.eta2[k], 2) + ', ' + fmt(s.rho[k], 2) + ', ' + fmt(s.src[k], 2) + ')');
         cells.push(dom.join('; '), s.r2 === null ? '' : fmt(s.r2, 3));
       }
-      body.appendChild(el('tr', { 'data-metric': M.name }, cells.map((c, q) => el('td', { class: q >= 2 && q <= 6 ? 'num' : q === 7 || q === 8 ? 'msg' : '', text: c }))));
+      body.appendChild(el('tr', { 'data-metric': M.name }, cells.map((c, q) => el('td', { class: q >= 2 && q <= 6 ? 'num' : q >= 7 ? 'msg' : '', text: c }))));
     });
     t.appendChild(body);
     sum.appendChild(el('div', { class: 'scroll' }, [t]));

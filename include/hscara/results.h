@@ -46,6 +46,10 @@ typedef struct hs_results {
   char **levels[HS_STUDY_MAX_KEYS]; /* name keys: the distinct names, in order of case id */
   int nlevels[HS_STUDY_MAX_KEYS];
   double *m;              /* nrows x nmetrics, NaN for SQL NULL */
+  /* the study's goals (its `goals:` map, read from the stored study text): metric m's
+   * goal is goal_lo[m] <= value <= goal_hi[m] where has_goal[m] */
+  int has_goal[HS_STUDY_MAX_METRICS];
+  double goal_lo[HS_STUDY_MAX_METRICS], goal_hi[HS_STUDY_MAX_METRICS];
 } hs_results;
 
 int hs_results_load(const char *path, hs_results *r, hs_error *err);
@@ -118,6 +122,10 @@ typedef struct hs_metric_distribution {
   long worst_row;
 } hs_metric_distribution;
 int hs_results_distribution(const hs_results *r, int m, hs_metric_distribution *d);
+/* Of the cases hs_results_distribution counts for metric m (d->n), how many meet its goal
+ * (goal_lo <= value <= goal_hi; an infinite value only an open bound); -1 when m has no
+ * goal. */
+long hs_results_within_goal(const hs_results *r, int m);
 /* Per metric the keys ranked by |SRC| or mu*. */
 void hs_sensitivity_print(FILE *f, const hs_results *r, const hs_sensitivity *s);
 

@@ -25,6 +25,7 @@ extern "C" {
 #define HS_STUDY_FORMAT 1
 #define HS_STUDY_MAX_KEYS 16
 #define HS_STUDY_MAX_METRICS 96
+#define HS_STUDY_MAX_GOALS 16
 #define HS_STUDY_MAX_SETS 64
 #define HS_STUDY_MAX_COLUMNS 8 /* measured columns */
 #define HS_STUDY_MAX_RECORDS 16 /* measured records of one identification */
@@ -153,6 +154,10 @@ typedef struct hs_study {
   int metrics[HS_STUDY_MAX_METRICS];/* kept metrics: indices into hs_study_metric_at */
   int nmetrics;
   hs_opt_spec opt;
+  /* goals: METRIC: {min, max}: what a case must meet (the report's and hscara compare
+   * --robustness's "within the goal" counts); kept metrics */
+  hs_opt_term goals[HS_STUDY_MAX_GOALS];
+  int ngoals;
   hs_measured measured;             /* ncols == 0: none; the first measured record */
   hs_measured *more;                /* the further measured records (identification from
                                        several logs at once), nmore of them */

@@ -56,7 +56,7 @@ static void provenance(FILE *f, const hs_results *r, const char *generator) {
 }
 
 /* Per metric its distribution over the ok cases (percentiles, the worst case: the row of
- * the largest value) and, for a Monte Carlo study, each key's SRC, Spearman rho and
+ * the largest value), the study's goal of it and how many cases meet it, and, for a Monte Carlo study, each key's SRC, Spearman rho and
  * correlation ratio eta^2 with the keys in order of eta^2 (hs_sensitivity_compute). */
 static void summary(FILE *f, const hs_results *r) {
   static hs_sensitivity sens;
@@ -76,6 +76,15 @@ static void summary(FILE *f, const hs_results *r) {
     }
     fputs(",\"worst_id\":", f);
     if (d.worst_row >= 0) fprintf(f, "%ld", r->id[d.worst_row]);
+    else fputs("null", f);
+    /* the study's goal of the metric (goals:) and how many of the n cases meet it */
+    const long within = hs_results_within_goal(r, m);
+    fputs(",\"goal_min\":", f);
+    exact(f, within >= 0 && isfinite(r->goal_lo[m]) ? r->goal_lo[m] : NAN);
+    fputs(",\"goal_max\":", f);
+    exact(f, within >= 0 && isfinite(r->goal_hi[m]) ? r->goal_hi[m] : NAN);
+    fputs(",\"within\":", f);
+    if (within >= 0) fprintf(f, "%ld", within);
     else fputs("null", f);
     if (mc) {
       int order[HS_STUDY_MAX_KEYS];

@@ -11,6 +11,7 @@
 #include "hscara/sweep.h"
 #include "internal.h"
 #include "../io/line_text.h"
+#include "../io/yamltree.h"
 
 static void copy_text(sqlite3_stmt *st, int c, char *buf, size_t n) {
   const unsigned char *t = sqlite3_column_text(st, c);
@@ -22,6 +23,51 @@ static void copy_text(sqlite3_stmt *st, int c, char *buf, size_t n) {
 static char *one_line(char *s) {
   if (s) hs_line_copy(s, s, strlen(s));
   return s;
+}
+
+/* The study's goals from its stored text (validated when the sweep read it): each
+ * `goals:` entry METRIC: {min, max} of a stored metric. A text that does not parse has
+ * none (an older database's study text always parses; the goals are only a reading). */
+static void load_goals(hs_results *r) {
+  for (int m = 0; m < HS_STUDY_MAX_METRICS; ++m) {
+    r->has_goal[m] = 0;
+    r->goal_lo[m] = -INFINITY;
+    r->goal_hi[m] = INFINITY;
+  }
+  hs_yt_limits lim;
+  hs_yt_limits_default(&lim, "a study file", "a study");
+  hs_yt_tree t;
+  hs_error err = {0};
+  if (hs_yt_build(r->study_text, strlen(r->study_text), r->path, &lim, &t, &err)) return;
+  const hs_yt_node *g = hs_yt_get(&t, hs_yt_root(&t), "goals", NULL);
+  for (const hs_yt_node *k = hs_yt_type(&t, g) == HS_YT_MAP ? hs_yt_first(&t, g) : NULL; k;
+       k = hs_yt_next(&t, g, hs_yt_value(&t, k))) {
+    const char *name = hs_yt_scalar(&t, k, NULL);
+    const int m = name ? hs_results_metric(r, name) : -1;
+    const hs_yt_node *v = hs_yt_value(&t, k);
+    if (m < 0 || hs_yt_type(&t, v) != HS_YT_MAP) continue;
+    for (int b = 0; b < 2; ++b) {
+      const char *x = hs_yt_scalar(&t, hs_yt_get(&t, v, b ? "max" : "min", NULL), NULL);
+      char *end = NULL;
+      const double d = x ? strtod(x, &end) : NAN;
+      if (!x || end == x || isnan(d)) continue;
+      r->has_goal[m] = 1;
+      if (b) r->goal_hi[m] = d;
+      else r->goal_lo[m] = d;
+    }
+  }
+  hs_yt_free(&t);
+}
+
+long hs_results_within_goal(const hs_results *r, int m) {
+  if (m < 0 || m >= r->nmetrics || !r->has_goal[m]) return -1;
+  long n = 0;
+  for (long i = 0; i < r->nrows; ++i) {
+    const double y = r->m[i * r->nmetrics + m];
+    if (r->status[i] != HS_CASE_OK || isnan(y) || y == -INFINITY) continue;
+    n += y >= r->goal_lo[m] && y <= r->goal_hi[m];
+  }
+  return n;
 }
 
 static double col_double(sqlite3_stmt *st, int c) {
@@ -234,6 +280,7 @@ int hs_results_load(const char *path, hs_results *r, hs_error *err) {
   }
   if (!rc && r->nrows < n)
     rc = hs_error_set(err, HS_EINVAL, "%s: %ld cases counted, %ld read", path, n, r->nrows);
+  if (!rc) load_goals(r);
 done:
   sqlite3_finalize(st);
   sqlite3_close(db);

@@ -674,30 +674,40 @@ static int read_objective(const sreader *r, const hs_yt_node *o, const hs_yt_nod
   return HS_OK;
 }
 
-static int read_constraints(const sreader *r, const hs_yt_node *c, const hs_yt_node *ck) {
-  hs_opt_spec *opt = &r->s->opt;
-  int rc = need_mapping(r, c, ck, "constraints");
+/* A mapping METRIC: {min: A, max: B} (either or both) into terms (at most cap):
+ * optimize's constraints and a study's goals. */
+static int read_limits(const sreader *r, const hs_yt_node *c, const hs_yt_node *ck,
+                       const char *what, const char *one, hs_opt_term *terms, int *n, int cap) {
+  int rc = need_mapping(r, c, ck, what);
   if (rc) return rc;
   static const char *const allowed[] = {"min", "max", NULL};
   for (const hs_yt_node *kn = first_key(r, c); kn; kn = next_key(r, c, kn)) {
     const hs_yt_node *v = value_of(r, kn);
-    if (opt->nconstraints >= 16) return fail(r, kn, "constraints: at most 16");
-    hs_opt_term *t = &opt->constraints[opt->nconstraints++];
+    if (*n >= cap) return fail(r, kn, "%s: at most %d", what, cap);
+    hs_opt_term *t = &terms[(*n)++];
     pos_of(kn, &t->line, &t->col);
-    if ((rc = metric_by_name(r, kn, kn, "constraints", &t->metric))) return rc;
-    if ((rc = need_mapping(r, v, kn, "constraint")) || (rc = check_keys(r, v, "constraint", allowed)))
+    if ((rc = metric_by_name(r, kn, kn, what, &t->metric))) return rc;
+    if ((rc = need_mapping(r, v, kn, one)) || (rc = check_keys(r, v, one, allowed)))
       return rc;
     int has_lo, has_hi;
     t->lo = -INFINITY;
     t->hi = INFINITY;
-    if ((rc = opt_number(r, v, "min", "constraint", &t->lo, &has_lo)) ||
-        (rc = opt_number(r, v, "max", "constraint", &t->hi, &has_hi)))
+    if ((rc = opt_number(r, v, "min", one, &t->lo, &has_lo)) ||
+        (rc = opt_number(r, v, "max", one, &t->hi, &has_hi)))
       return rc;
-    if (!has_lo && !has_hi) return fail(r, kn, "constraint: needs min or max");
+    if (!has_lo && !has_hi) return fail(r, kn, "%s: needs min or max", one);
     if (!has_lo) t->lo = -INFINITY;
     if (!has_hi) t->hi = INFINITY;
+    if (has_lo && has_hi && !(t->lo <= t->hi))
+      return fail(r, kn, "%s: min %g > max %g", one, t->lo, t->hi);
   }
   return HS_OK;
+}
+
+static int read_constraints(const sreader *r, const hs_yt_node *c, const hs_yt_node *ck) {
+  hs_opt_spec *opt = &r->s->opt;
+  return read_limits(r, c, ck, "constraints", "constraint", opt->constraints,
+                     &opt->nconstraints, 16);
 }
 
 /* "NAME" or "NAME [UNIT]" of a column map into name and unit ("" when none). */
@@ -1090,7 +1100,7 @@ static int read_root(const sreader *r, const hs_yt_node *root) {
   hs_study *s = r->s;
   static const char *const allowed[] = {"format", "name", "description", "scenario", "set",
                                         "metrics", "case_timeout_s", "grid", "monte_carlo",
-                                        "morris", "optimize", NULL};
+                                        "morris", "optimize", "goals", NULL};
   /* duplicate keys anywhere, as a YAML error, before any key is read */
   int rc = hs_yt_check_unique_keys(r->t, r->name, r->err);
   if (rc) return rc;
@@ -1148,6 +1158,12 @@ static int read_root(const sreader *r, const hs_yt_node *root) {
   }
   for (int i = 0; i < s->opt.nobjective; ++i) add_metric(s, s->opt.objective[i].metric);
   for (int i = 0; i < s->opt.nconstraints; ++i) add_metric(s, s->opt.constraints[i].metric);
+  if ((n = get(r, root, "goals", &nk)) &&
+      (rc = read_limits(r, n, nk, "goals", "goal", s->goals, &s->ngoals, HS_STUDY_MAX_GOALS)))
+    return rc;
+  for (int i = 0; i < s->ngoals; ++i)
+    if (add_metric(s, s->goals[i].metric) < 0)
+      return fail(r, n, "goals: too many metrics kept");
   return generate_cases(r);
 }
 
