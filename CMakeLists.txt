@@ -691,7 +691,7 @@ if(HSCARA_BUILD_TESTS)
       "HSCARA_BIN=$<TARGET_FILE:hscara>;PYTHONDONTWRITEBYTECODE=1")
     # tests/python/test_learn_report.py: the cycle's summary, compare with learning and the
     # robustness table against numpy and sqlite3; one ctest per group, each a few seconds
-    foreach(hs_lr summary)
+    foreach(hs_lr summary compare robustness)
       add_test(NAME test_learn_report_${hs_lr} COMMAND ${HS_PROV_PYTHON} -m pytest -q
                -p no:cacheprovider -k ${hs_lr} ${PROJECT_SOURCE_DIR}/tests/python/test_learn_report.py)
       set_tests_properties(test_learn_report_${hs_lr} PROPERTIES TIMEOUT 120 ENVIRONMENT

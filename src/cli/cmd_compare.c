@@ -10,18 +10,25 @@
 #include <sys/stat.h>
 
 #include "cli.h"
+#include "compare_robust.h"
 #include "io/outfile.h"
 #include "io/yamltree.h"
 #include "hscara/metrics.h"
 #include "hscara/plot.h"
 
-enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET, OPT_SET, OPT_MISMATCH };
+enum { OPT_OUT = 1, OPT_NO_FIGURES, OPT_QUIET, OPT_SET, OPT_MISMATCH, OPT_ROBUST, OPT_JOBS,
+       OPT_MOVES, OPT_SCHEMES, OPT_CYCLES };
 
 static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
                                         {"no-figures", 0, 0, OPT_NO_FIGURES},
                                         {"quiet", 'q', 0, OPT_QUIET},
                                         {"set", 's', 1, OPT_SET},
                                         {"mismatch", 0, 1, OPT_MISMATCH},
+                                        {"robustness", 0, 0, OPT_ROBUST},
+                                        {"jobs", 'j', 1, OPT_JOBS},
+                                        {"moves", 0, 1, OPT_MOVES},
+                                        {"schemes", 0, 1, OPT_SCHEMES},
+                                        {"cycles", 0, 1, OPT_CYCLES},
                                         {NULL, 0, 0, 0}};
 
 /* The deviations every run of the table gets, after its scheme: --set changes (known to
@@ -32,9 +39,20 @@ typedef struct change {
   char text[512];  /* KEY=VALUE or KEY*=FACTOR */
   char where[300]; /* file:line or "--set" */
   int mismatch;    /* 1: the plant only */
+  int cycle_only;  /* 1: a key of the repeated cycle's learning (applied to the cycle moves) */
 } change;
 static change g_changes[MAX_CHANGES];
 static int g_nchanges;
+static int g_cycles; /* --cycles N: the cycle moves' count of cycles (0: the preset's) */
+
+/* --cycles N on a cycle move: N cycles, the run as much longer as the cycles are more
+ * (the preset's time after its last cycle kept). */
+static void set_cycles(hs_experiment_params *p) {
+  if (g_cycles <= 0 || p->traj.kind != HS_TRAJ_CYCLE) return;
+  const double period = p->traj.cycle.pitch / p->traj.cycle.conveyor_speed;
+  p->solver.duration += (g_cycles - p->traj.cycle.count) * period;
+  p->traj.cycle.count = g_cycles;
+}
 
 static int add_change(const char *text, size_t len, const char *where, int mismatch) {
   if (g_nchanges == MAX_CHANGES) {
@@ -57,6 +75,12 @@ static int add_change(const char *text, size_t len, const char *where, int misma
   c->text[len] = '\0';
   snprintf(c->where, sizeof c->where, "%s", where);
   c->mismatch = mismatch;
+  /* the learning of the repeated cycle and its payload schedule apply to the cycle moves
+   * only (the lines refuse them); everything else to every move */
+  static const char *const learning[] = {"control.ilc.", "control.rls.",
+                                         "traj.cycle.payload_file"};
+  c->cycle_only = 0;
+  for (int k = 0; k < 3; ++k) c->cycle_only |= strncmp(c->text, learning[k], strlen(learning[k])) == 0;
   return HS_EXIT_OK;
 }
 
@@ -215,7 +239,10 @@ typedef struct result {
   /* series for the figures */
   long n;
   double *t, *x, *y, *xr, *yr, *twist_deg, *err_mm; /* err_mm: log10 of the error in mm */
-  int na;                  /* the scheme does not apply to the move */
+  int na;                  /* the scheme does not apply to the move (1: shaping on a cycle;
+                              2: a learning key the scheme cannot take, error says why) */
+  int has_learn;           /* the cycle's learning (control.ilc.*, control.rls.*) */
+  hs_loop_learn_info learn;
 } result;
 
 static void result_free(result *r) {
@@ -293,24 +320,41 @@ static int run_one(const move *mv, const char *scheme, result *r, cycle_row *cyc
   hs_experiment_params p;
   hs_experiment_preset(mv->preset, &p);
   hs_experiment_apply_scheme(scheme, &p);
+  set_cycles(&p);
   if (mv->cut_and_power_unit) {
     p.traj.cycle.cut_force = 50.0;
     p.plant.power_unit.enabled = 1;
     p.plant.power_unit.pump_flow = 10.0 / 60000.0;
   }
   hs_error err = {0};
+  const int is_cycle = strncmp(mv->id, "cycle", 5) == 0;
   for (int k = 0; k < g_nchanges; ++k)
-    if (apply_change(&p, &g_changes[k], &err)) {
+    if ((is_cycle || !g_changes[k].cycle_only) && apply_change(&p, &g_changes[k], &err)) {
       snprintf(r->error, sizeof r->error, "%s", err.msg);
       return -1; /* the change is wrong everywhere: reported once */
     }
   hs_experiment *e = NULL;
-  if (hs_experiment_create(&p, &e, &err) || hs_experiment_run(e, &err)) {
+  if (hs_experiment_create(&p, &e, &err)) {
+    hs_param_qualify_message(err.msg, sizeof err.msg);
+    snprintf(r->error, sizeof r->error, "%s", err.msg);
+    hs_experiment_free(&e);
+    /* a learning key this scheme cannot take (the payload estimate feeds a feed-forward
+     * the scheme has none of): not applicable, said why */
+    for (int k = 0; k < g_nchanges; ++k)
+      if (g_changes[k].cycle_only && strncmp(err.msg, "control.", 8) == 0 &&
+          (strncmp(err.msg, "control.ilc.", 12) == 0 || strncmp(err.msg, "control.rls.", 12) == 0)) {
+        r->na = 2;
+        return 0;
+      }
+    return 1;
+  }
+  if (hs_experiment_run(e, &err)) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     snprintf(r->error, sizeof r->error, "%s", err.msg);
     hs_experiment_free(&e);
     return 1;
   }
+  r->has_learn = hs_experiment_learn_info(e, &r->learn) == 0;
   const hs_record *rec = hs_experiment_record(e);
   const hs_traj *tr = hs_experiment_traj(e);
   hs_summary s;
@@ -374,7 +418,10 @@ static void fmt_time(char *b, size_t n, double t) {
 }
 
 static void table(FILE *f, const move *mv, const char *const *schemes, int ns, result *res) {
-  fprintf(f, "\n### %s\n\n", mv->title);
+  if (g_cycles > 0 && strncmp(mv->id, "cycle", 5) == 0)
+    fprintf(f, "\n### %s; here %d parts (--cycles)\n\n", mv->title, g_cycles);
+  else
+    fprintf(f, "\n### %s\n\n", mv->title);
   fprintf(f, "| scheme | move time (ms) | max path error (mm) | max twist (deg) | twist "
              "deflection (mm) | settle 1 mm (ms after end) | settle 5 mm (ms after end) | "
              "chamber max / min (MPa abs) | energy (J) |%s\n",
@@ -383,8 +430,12 @@ static void table(FILE *f, const move *mv, const char *const *schemes, int ns, r
           strncmp(mv->id, "cycle", 5) == 0 ? "---|" : "");
   for (int i = 0; i < ns; ++i) {
     const result *r = &res[i];
-    if (r->na) {
+    if (r->na == 1) {
       fprintf(f, "| %s | n/a: input shaping applies to lines and waypoints |\n", schemes[i]);
+      continue;
+    }
+    if (r->na) {
+      fprintf(f, "| %s | n/a: %s |\n", schemes[i], r->error);
       continue;
     }
     if (!r->ok) {
@@ -404,12 +455,15 @@ static void table(FILE *f, const move *mv, const char *const *schemes, int ns, r
 }
 
 static void verdicts(FILE *f, const char *const *schemes, int ns, result res[NMOVES][MAX_SCHEMES],
-                     cycle_row cyc[2][MAX_SCHEMES][32], int ncyc[2][MAX_SCHEMES]) {
+                     cycle_row cyc[2][MAX_SCHEMES][32], int ncyc[2][MAX_SCHEMES],
+                     const int *sel) {
+  if (!sel[1] && !sel[2] && !sel[3]) return;
   fprintf(f, "\n### Goals\n\n");
-  fprintf(f, "Line at the minimum time x 1.2: path error <= 5 mm during the move, within 1 mm "
-             "of the end from 50 ms after the planned end, every chamber >= 0.1 MPa "
-             "absolute.\n\n");
-  for (int i = 0; i < ns; ++i) {
+  if (sel[1])
+    fprintf(f, "Line at the minimum time x 1.2: path error <= 5 mm during the move, within 1 mm "
+               "of the end from 50 ms after the planned end, every chamber >= 0.1 MPa "
+               "absolute.\n\n");
+  for (int i = 0; sel[1] && i < ns; ++i) {
     const result *r = &res[1][i];
     if (!r->ok) continue;
     const int a = r->max_err <= GOAL_PATH, b = r->end_err_late <= GOAL_END,
@@ -419,6 +473,7 @@ static void verdicts(FILE *f, const char *const *schemes, int ns, result res[NMO
             1e3 * r->end_err_late, b ? "ok" : "too large", 1e-6 * r->p_min, c ? "ok" : "too low");
   }
   for (int ci = 0; ci < 2; ++ci) {
+    if (!sel[2 + ci]) continue;
     fprintf(f, "\nDeboning cycle at 100 parts/min (%s): cut error <= 2 mm RMS, every cycle done "
                "in its 0.6 s (back within 1 mm of home at the end of its period).\n\n",
             k_moves[2 + ci].title);
@@ -440,7 +495,7 @@ static void verdicts(FILE *f, const char *const *schemes, int ns, result res[NMO
 }
 
 static void cycle_table(FILE *f, const char *title, const char *scheme, const cycle_row *cyc,
-                        int n) {
+                        int n, const result *r) {
   fprintf(f, "\n#### %s: %s, cycle by cycle\n\n", title, scheme);
   fprintf(f, "| cycle | done in 0.6 s | cut error max / RMS (mm) | max twist (deg) | peak "
              "torque 1 / 2 (N m) | chamber max / min (MPa abs) | lowest supply (MPa) | "
@@ -451,6 +506,28 @@ static void cycle_table(FILE *f, const char *title, const char *scheme, const cy
             c + 1, cyc[c].fits ? "yes" : "no", 1e3 * cyc[c].cut_max, 1e3 * cyc[c].cut_rms,
             cyc[c].twist / HS_DEG, cyc[c].torque[0], cyc[c].torque[1], 1e-6 * cyc[c].p_max,
             1e-6 * cyc[c].p_min, 1e-6 * cyc[c].ps_min, cyc[c].energy);
+  if (!r->has_learn) return;
+  const hs_loop_learn_info *li = &r->learn;
+  double rms[32];
+  for (int c = 0; c < n; ++c) rms[c] = cyc[c].cut_rms;
+  const int from = hs_summary_cycle_within(rms, n, HS_SUMMARY_CUT_RMS_GOAL);
+  fprintf(f, "\n");
+  if (li->ilc) {
+    fprintf(f, "ILC: %d cycles learnt; ", li->ilc_cycles);
+    if (li->ilc_converged_at > 0)
+      fprintf(f, "converged after update %d", li->ilc_converged_at);
+    else
+      fprintf(f, "not converged");
+    fprintf(f, " (last change %.3g mrad RMS, last cycle's error %.3g mrad RMS). ",
+            1e3 * li->ilc_last_change, 1e3 * li->ilc_last_error);
+  }
+  if (li->rls)
+    fprintf(f, "RLS payload estimate %.4g kg at the end (plant %.4g kg). ", li->payload_estimate,
+            li->plant_payload);
+  if (from > 0)
+    fprintf(f, "Cut RMS <= %.3g mm from cycle %d on.\n", 1e3 * HS_SUMMARY_CUT_RMS_GOAL, from);
+  else
+    fprintf(f, "The last cycle's cut RMS is above %.3g mm.\n", 1e3 * HS_SUMMARY_CUT_RMS_GOAL);
 }
 
 static int figure(const char *dir, const move *mv, const char *const *schemes, int ns,
@@ -480,10 +557,45 @@ static int figure(const char *dir, const move *mv, const char *const *schemes, i
   return hs_plot_png(file, 1800, 600, panels, 3, 3, err);
 }
 
+/* A comma-separated list of names into sel[n] (1 = chosen): "none" chooses nothing. */
+static int choose(const char *opt, const char *arg, const char *const *names, int n, int *sel) {
+  for (int k = 0; k < n; ++k) sel[k] = 0;
+  if (strcmp(arg, "none") == 0) return HS_EXIT_OK;
+  for (const char *a = arg;;) {
+    const char *e = strchr(a, ',');
+    const size_t len = e ? (size_t)(e - a) : strlen(a);
+    int found = -1;
+    for (int k = 0; k < n && found < 0; ++k)
+      if (strlen(names[k]) == len && strncmp(names[k], a, len) == 0) found = k;
+    if (found < 0) {
+      char list[512] = "";
+      for (int k = 0; k < n; ++k)
+        snprintf(list + strlen(list), sizeof list - strlen(list), "%s%s", k ? ", " : "", names[k]);
+      hs_cli_error("compare", "%s %s: '%.*s' is not one of %s (or none)", opt, arg, (int)len, a,
+                   list);
+      return HS_EXIT_USAGE;
+    }
+    sel[found] = 1;
+    if (!e) return HS_EXIT_OK;
+    a = e + 1;
+  }
+}
+
+#define MAX_ROBUST 32
+
 static int compare_main(int argc, char **argv) {
   hs_cli_parser ps = {argc, argv, 1, 0, "compare"};
   const char *out_dir = "out", *arg;
-  int figures = 1, quiet = 0, id;
+  int figures = 1, quiet = 0, id, robust = 0, jobs = 0, nin = 0;
+  static hs_robust_input in[MAX_ROBUST];
+  const char *const *schemes = hs_experiment_scheme_names();
+  int ns = 0;
+  while (schemes[ns] && ns < MAX_SCHEMES) ++ns;
+  int sel[NMOVES] = {1, 1, 1, 1}, ssel[MAX_SCHEMES];
+  for (int i = 0; i < ns; ++i) ssel[i] = 1;
+  const char *move_ids[NMOVES];
+  for (int mi = 0; mi < NMOVES; ++mi) move_ids[mi] = k_moves[mi].id;
+  long v;
   while ((id = hs_cli_next(&ps, options, &arg)) != HS_CLI_END) {
     switch (id) {
     case 'h': fputs(hs_cmd_compare.usage, stdout); return HS_EXIT_OK;
@@ -496,30 +608,75 @@ static int compare_main(int argc, char **argv) {
     case OPT_MISMATCH:
       if (read_mismatch(arg)) return HS_EXIT_USAGE;
       break;
-    case HS_CLI_POSITIONAL: hs_cli_error("compare", "unexpected argument '%s'", arg); return HS_EXIT_USAGE;
+    case OPT_ROBUST: robust = 1; break;
+    case OPT_JOBS:
+      if (hs_cli_parse_count("compare", "--jobs", arg, 1, 256, &v)) return HS_EXIT_USAGE;
+      jobs = (int)v;
+      break;
+    case OPT_MOVES:
+      if (choose("--moves", arg, move_ids, NMOVES, sel)) return HS_EXIT_USAGE;
+      break;
+    case OPT_SCHEMES:
+      if (choose("--schemes", arg, schemes, ns, ssel)) return HS_EXIT_USAGE;
+      break;
+    case OPT_CYCLES:
+      if (hs_cli_parse_count("compare", "--cycles", arg, 1, 32, &v)) return HS_EXIT_USAGE;
+      g_cycles = (int)v;
+      break;
+    case HS_CLI_POSITIONAL:
+      if (nin == MAX_ROBUST) {
+        hs_cli_error("compare", "%s: more than %d robustness studies", arg, MAX_ROBUST);
+        return HS_EXIT_USAGE;
+      }
+      in[nin].path = arg;
+      ++nin;
+      break;
     default: return HS_EXIT_USAGE;
     }
+  }
+  if (nin && !robust) {
+    hs_cli_error("compare", "unexpected argument '%s' (study files and databases follow "
+                 "--robustness)", in[0].path);
+    return HS_EXIT_USAGE;
+  }
+  if (robust && !nin) {
+    hs_cli_error("compare", "--robustness: no study file or results database given (e.g. "
+                 "studies/robust-*.yaml)");
+    return HS_EXIT_USAGE;
+  }
+  int nsel = 0;
+  for (int i = 0; i < ns; ++i) nsel += ssel[i];
+  int nmoves = 0;
+  for (int mi = 0; mi < NMOVES; ++mi) nmoves += sel[mi];
+  if (nmoves && !nsel) {
+    hs_cli_error("compare", "--schemes none: no scheme to run the moves with (--moves none "
+                 "for the robustness section alone)");
+    return HS_EXIT_USAGE;
+  }
+  if (!nmoves && !robust) {
+    hs_cli_error("compare", "--moves none: nothing to compare (add --robustness STUDY...)");
+    return HS_EXIT_USAGE;
   }
   /* the changes are checked once, on every move's scenario, before anything runs */
   for (int mi = 0; mi < NMOVES; ++mi) {
     hs_experiment_params p;
     hs_error err = {0};
     hs_experiment_preset(k_moves[mi].preset, &p);
+    set_cycles(&p);
+    const int is_cycle = strncmp(k_moves[mi].id, "cycle", 5) == 0;
     for (int k = 0; k < g_nchanges; ++k)
-      if (apply_change(&p, &g_changes[k], &err)) {
+      if ((is_cycle || !g_changes[k].cycle_only) && apply_change(&p, &g_changes[k], &err)) {
         hs_cli_error("compare", "%s", err.msg);
         return HS_EXIT_USAGE;
       }
   }
+  if (robust && hs_robust_check(in, nin)) return HS_EXIT_USAGE;
   hs_outdir od;
   if (!*out_dir || hs_outdir_make(&od, out_dir) != 0) {
     hs_cli_error("compare", "%s: cannot create the output directory: %s", out_dir,
                  *out_dir ? strerror(errno) : "empty name");
     return HS_EXIT_USAGE;
   }
-  const char *const *schemes = hs_experiment_scheme_names();
-  int ns = 0;
-  while (schemes[ns] && ns < MAX_SCHEMES) ++ns;
   static result res[NMOVES][MAX_SCHEMES];
   static cycle_row cyc[2][MAX_SCHEMES][32]; /* the two cycle moves */
   int ncyc[2][MAX_SCHEMES] = {{0}};
@@ -527,11 +684,34 @@ static int compare_main(int argc, char **argv) {
   for (int mi = 0; mi < NMOVES; ++mi)
     for (int i = 0; i < ns; ++i) {
       int dummy = 0;
+      if (!sel[mi] || !ssel[i]) continue;
       if (!quiet) fprintf(stderr, "hscara: compare: %s with %s\n", k_moves[mi].id, schemes[i]);
       const int ci = mi - 2; /* moves 2 and 3 are cycles */
       if (run_one(&k_moves[mi], schemes[i], &res[mi][i], ci >= 0 ? cyc[ci][i] : NULL,
                   ci >= 0 ? &ncyc[ci][i] : &dummy))
         ++failed;
+    }
+  if (robust && hs_robust_run(in, nin, out_dir, jobs, quiet)) {
+    hs_outdir_undo(&od);
+    return HS_EXIT_USAGE;
+  }
+  /* the chosen schemes in order (the table's rows) */
+  const char *chosen[MAX_SCHEMES];
+  int nc = 0;
+  for (int i = 0; i < ns; ++i)
+    if (ssel[i]) chosen[nc++] = schemes[i];
+  static result cres[NMOVES][MAX_SCHEMES];
+  static cycle_row ccyc[2][MAX_SCHEMES][32];
+  int cncyc[2][MAX_SCHEMES] = {{0}};
+  for (int mi = 0; mi < NMOVES; ++mi)
+    for (int i = 0, j = 0; i < ns; ++i) {
+      if (!ssel[i]) continue;
+      cres[mi][j] = res[mi][i];
+      if (mi >= 2) {
+        memcpy(ccyc[mi - 2][j], cyc[mi - 2][i], sizeof ccyc[0][0]);
+        cncyc[mi - 2][j] = ncyc[mi - 2][i];
+      }
+      ++j;
     }
   char path[4096];
   snprintf(path, sizeof path, "%s/compare.md", out_dir);
@@ -544,31 +724,41 @@ static int compare_main(int argc, char **argv) {
     hs_outdir_undo(&od);
     return HS_EXIT_USAGE;
   }
-  fprintf(f, "<!-- generated by `hscara compare -o %s` -->\n\n## Comparison\n\n", out_dir);
-  if (g_nchanges) {
-    fputs("Every run with these changes (mismatch: the plant differs, the controller's model "
-          "keeps the move's own value):\n\n", f);
-    for (int k = 0; k < g_nchanges; ++k) {
-      fprintf(f, "- `%s` (%s)\n", g_changes[k].text, g_changes[k].mismatch ? "mismatch" : "known");
+  fprintf(f, "<!-- generated by `%s` -->\n", hs_provenance_command());
+  int rrc = HS_EXIT_OK;
+  if (nmoves) {
+    fputs("\n## Comparison\n\n", f);
+    if (g_nchanges) {
+      fputs("Every run with these changes (mismatch: the plant differs, the controller's model "
+            "keeps the move's own value; the learning of the cycle, control.ilc.*, "
+            "control.rls.* and traj.cycle.payload_file, on the cycle moves only):\n\n", f);
+      for (int k = 0; k < g_nchanges; ++k) {
+        fprintf(f, "- `%s` (%s%s)\n", g_changes[k].text,
+                g_changes[k].mismatch ? "mismatch" : "known",
+                g_changes[k].cycle_only ? ", the cycle moves only" : "");
+      }
+      fputs("\n", f);
     }
-    fputs("\n", f);
+    fputs("Schemes:\n\n", f);
+    for (int i = 0; i < nc; ++i)
+      fprintf(f, "- `%s`: %s\n", chosen[i], hs_experiment_scheme_description(chosen[i]));
+    fprintf(f, "\nMove time: start of the reference to its end. Path error: max |EE - reference| "
+               "in the fixed frame from the start to the planned end. Settling: from the planned "
+               "end until |EE - end point| stays within the tolerance (0: already within). "
+               "Energy: (p_s - p_t) Q_s integrated over the whole run.\n");
+    for (int mi = 0; mi < NMOVES; ++mi)
+      if (sel[mi]) table(f, &k_moves[mi], chosen, nc, cres[mi]);
+    verdicts(f, chosen, nc, cres, ccyc, cncyc, sel);
+    for (int ci = 0; ci < 2; ++ci)
+      for (int i = 0; sel[2 + ci] && i < nc; ++i)
+        if (cres[2 + ci][i].ok)
+          cycle_table(f, k_moves[2 + ci].id, chosen[i], ccyc[ci][i], cncyc[ci][i], &cres[2 + ci][i]);
   }
-  fputs("Schemes:\n\n", f);
-  for (int i = 0; i < ns; ++i)
-    fprintf(f, "- `%s`: %s\n", schemes[i], hs_experiment_scheme_description(schemes[i]));
-  fprintf(f, "\nMove time: start of the reference to its end. Path error: max |EE - reference| "
-             "in the fixed frame from the start to the planned end. Settling: from the planned "
-             "end until |EE - end point| stays within the tolerance (0: already within). "
-             "Energy: (p_s - p_t) Q_s integrated over the whole run.\n");
-  for (int mi = 0; mi < NMOVES; ++mi) table(f, &k_moves[mi], schemes, ns, res[mi]);
-  verdicts(f, schemes, ns, res, cyc, ncyc);
-  for (int ci = 0; ci < 2; ++ci)
-    for (int i = 0; i < ns; ++i)
-      if (res[2 + ci][i].ok) cycle_table(f, k_moves[2 + ci].id, schemes[i], cyc[ci][i], ncyc[ci][i]);
+  if (robust) rrc = hs_robust_section(f, in, nin);
   int werr = ferror(f);
   hs_error err = {0};
-  if (fclose(f) != 0 || werr || !text) {
-    hs_cli_error("compare", "%s: out of memory", path);
+  if (fclose(f) != 0 || werr || !text || rrc) {
+    if (!rrc) hs_cli_error("compare", "%s: out of memory", path);
     free(text);
     hs_outdir_undo(&od);
     return HS_EXIT_USAGE;
@@ -581,7 +771,7 @@ static int compare_main(int argc, char **argv) {
   }
   if (figures)
     for (int mi = 0; mi < NMOVES; ++mi) {
-      if (figure(out_dir, &k_moves[mi], schemes, ns, res[mi], &err) != HS_OK) {
+      if (sel[mi] && figure(out_dir, &k_moves[mi], chosen, nc, cres[mi], &err) != HS_OK) {
         hs_cli_error("compare", "%s", err.msg);
         free(text);
         return HS_EXIT_USAGE;
@@ -597,7 +787,8 @@ static int compare_main(int argc, char **argv) {
 const hs_cli_command hs_cmd_compare = {
     "compare", "every control scheme on the same plant and moves: table, goals, figures",
     "usage: hscara compare [-o DIR] [--set KEY=VALUE ...] [--mismatch FILE] [--no-figures]\n"
-    "                      [--quiet]\n"
+    "                      [--moves LIST] [--schemes LIST] [--cycles N] [--quiet]\n"
+    "                      [--robustness STUDY.yaml|RESULTS.db ... [-j N]]\n"
     "\n"
     "Runs each motion-control scheme (pd, paper000, damped, ff, shaped, precomp, lqg, full;\n"
     "docs/control.md) on paper 000's line at its set-point speed (line-conventional), on the\n"
@@ -611,11 +802,36 @@ const hs_cli_command hs_cmd_compare = {
     "Default DIR: out.\n"
     "\n"
     "  --set KEY=VALUE   a change to every run, known to the controller (its model follows\n"
-    "                    the plant), e.g. control.sample_period_s=1e-3; repeatable\n"
+    "                    the plant), e.g. control.sample_period_s=1e-3; repeatable. The\n"
+    "                    learning of the repeated cycle (control.ilc.*, control.rls.*,\n"
+    "                    traj.cycle.payload_file) applies to the cycle moves only: the lines\n"
+    "                    run without it, a scheme that cannot take it (control.rls.* without\n"
+    "                    a feed-forward) is n/a with the reason, and each learnt cycle's table\n"
+    "                    says when it converged and from which cycle on the cut RMS is\n"
+    "                    <= 0.1 mm (more cycles: --cycles N)\n"
     "  --mismatch FILE   the plant differs from the controller's model: FILE holds lines\n"
     "                    KEY=VALUE or KEY*=FACTOR ('#' comments) of plant.* keys and\n"
     "                    traj.cycle.cut_force_N; each run's controller keeps the move's own\n"
     "                    value (control.model.*), only the plant changes. E.g.\n"
     "                    plant.arm.payload_mass_kg*=1.1 (a part 10 % heavier than designed\n"
-    "                    for) or traj.cycle.cut_force_N=50 (a cut nobody measured)\n",
+    "                    for) or traj.cycle.cut_force_N=50 (a cut nobody measured)\n"
+    "  --cycles N        the cycle moves cut N parts (1 to 32; the preset's 5 by default), the\n"
+    "                    run as much longer: how the learning converges cycle by cycle\n"
+    "  --moves LIST      the moves to run, comma-separated: paper, optimal, cycle, cycle50\n"
+    "                    (default: all), or none (the robustness section alone)\n"
+    "  --schemes LIST    the schemes to run, comma-separated (default: all)\n"
+    "  --robustness STUDY.yaml|RESULTS.db ...\n"
+    "                    add the section \"Robustness\" to compare.md: for each study (run\n"
+    "                    now into DIR/NAME.db, made anew) or results database (read as it\n"
+    "                    is) and each metric of its goals: (its first metric without goals)\n"
+    "                    the 5th, 50th and 95th percentiles, the worst case, the cases within\n"
+    "                    the goal and the dominant deviations (correlation ratio eta^2),\n"
+    "                    as hscara report shows them on the study's page. E.g.\n"
+    "                    hscara compare -o out --robustness studies/robust-*.yaml -j 2\n"
+    "  -j, --jobs N      worker processes of those studies (default: one per processor)\n"
+    "  --no-figures      no PNG figures\n"
+    "  -q, --quiet       print nothing but errors\n"
+    "\n"
+    "exit status: 0 ok, 1 a run of the table failed (its row says why), 2 usage, input or\n"
+    "output error (the message names the option, file or key).\n",
     compare_main};

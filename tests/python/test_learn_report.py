@@ -15,9 +15,11 @@ computed here from the outputs with numpy and sqlite3 (none of hscara's code):
 
 Needs HSCARA_BIN: the directory of the hscara tool, or the tool itself.
 """
+import html
 import json
 import os
 import re
+import shutil
 import sqlite3
 import subprocess
 
@@ -127,3 +129,151 @@ def test_summary_without_cycle_or_learning(tmp_path):
     assert np.allclose(s["cycle"]["cut_rms_per_cycle_m"], cut_rms_from_record(rec, 1),
                        rtol=1e-12, atol=0)
     assert "ilc" not in s and "rls" not in s
+
+
+# ---------------------------------------------------------------- compare with learning
+
+def cycle_rms(md, move, scheme):
+    """The per-cycle cut RMS (mm) of compare.md's cycle-by-cycle table of move, scheme."""
+    part = md.split(f"#### {move}: {scheme}, cycle by cycle")[1].split("\n\n")[1]
+    rows = [r for r in part.splitlines() if re.match(r"^\| \d+ \|", r)]
+    return np.array([float(r.split(" | ")[2].split(" / ")[1]) for r in rows])
+
+
+def test_compare_learning_on_the_cycle_moves(tmp_path):
+    (tmp_path / "m.txt").write_text("# a part 10 % heavier than the controller was designed for\n"
+                                    "plant.arm.payload_mass_kg*=1.1\n")
+    common = ["--moves", "paper,cycle", "--schemes", "full", "--cycles", "6",
+              "--mismatch", "m.txt", "-q", "--no-figures"]
+    run("compare", *common, "--set", "control.ilc.enabled=true", "-o", "ilc", cwd=tmp_path)
+    run("compare", *common, "-o", "plain", cwd=tmp_path)
+    md = (tmp_path / "ilc" / "compare.md").read_text()
+    plain = (tmp_path / "plain" / "compare.md").read_text()
+    assert "- `control.ilc.enabled=true` (known, the cycle moves only)" in md
+    assert "- `plant.arm.payload_mass_kg*=1.1` (mismatch)" in md
+    # the line ran (without the learning: the same row as without the key), not "failed"
+    line = [r for r in md.splitlines() if r.startswith("| full | 85 |")]
+    assert len(line) == 1 and line[0] in plain
+    assert "failed" not in md
+    assert "6 parts (--cycles)" in md
+    learnt, fixed = cycle_rms(md, "cycle", "full"), cycle_rms(plain, "cycle", "full")
+    assert len(learnt) == 6 and len(fixed) == 6
+    assert learnt[0] == fixed[0]              # nothing learnt before the first cycle's end
+    assert learnt[-1] < 0.5 * fixed[-1]        # the learning takes out what the mismatch does
+    m = re.search(r"ILC: (\d+) cycles learnt; (?:converged after update (\d+)|not converged)", md)
+    assert m and int(m.group(1)) == 6
+    goal = [k + 1 for k in range(6) if all(learnt[j] <= 0.1 for j in range(k, 6))]
+    if goal:
+        assert f"Cut RMS <= 0.1 mm from cycle {goal[0]} on." in md
+    else:
+        assert "The last cycle's cut RMS is above 0.1 mm." in md
+    assert "ILC:" not in plain
+
+
+def test_compare_bad_options(tmp_path):
+    (tmp_path / "opt.yaml").write_text(
+        "scenario: arm-step\noptimize:\n  variables:\n    control.joint1.kp: {min: 4, max: 80}\n"
+        "  objective: {minimize: rms_path_error}\n")
+    cases = [
+        (["--moves", "paper,lines"], "--moves paper,lines: 'lines' is not one of paper, optimal, cycle, cycle50"),
+        (["--schemes", "full,fast"], "--schemes full,fast: 'fast' is not one of"),
+        (["--cycles", "0"], "--cycles"),
+        (["--cycles", "many"], "--cycles"),
+        (["--jobs", "0", "--robustness", "x.db"], "--jobs"),
+        (["studies/x.yaml"], "unexpected argument 'studies/x.yaml' (study files and databases follow --robustness)"),
+        (["--robustness"], "--robustness: no study file or results database given"),
+        (["--robustness", "missing.yaml"], "missing.yaml"),
+        (["--robustness", "missing.db"], "missing.db"),
+        (["--robustness", "opt.yaml"], "opt.yaml: an optimisation study"),
+        (["--moves", "none"], "--moves none: nothing to compare"),
+        (["--schemes", "none"], "--schemes none: no scheme"),
+    ]
+    for args, frag in cases:
+        p = run("compare", *args, "-q", "--no-figures", "-o", "out", cwd=tmp_path, ok=False)
+        assert p.returncode == 2, (args, p.stderr)
+        assert frag in p.stderr, (args, p.stderr)
+        assert not (tmp_path / "out").exists(), args  # nothing made
+
+
+# ---------------------------------------------------------------- the robustness table
+
+STUDY = """name: tiny
+scenario: arm-step
+set:
+  solver.duration_s: 0.05
+monte_carlo:
+  count: 13
+  seed: 7
+  keys:
+    plant.arm.payload_mass_kg: {dist: uniform, min: 1, max: 9}
+    plant.fluid.bulk_modulus_Pa: {dist: uniform, min: 0.8e9, max: 1.4e9}
+metrics: [peak_torque1, max_twist]
+goals:
+  peak_torque1: {max: 705}
+"""
+
+
+def truth_of(db, metric):
+    con = sqlite3.connect(db)
+    rows = con.execute(f'SELECT id, "{metric}" FROM cases WHERE status = \'ok\' ORDER BY id').fetchall()
+    con.close()
+    ids = np.array([r[0] for r in rows])
+    v = np.array([r[1] for r in rows], dtype=float)
+    return ids, v
+
+
+def test_robustness_table_and_study_page(tmp_path):
+    (tmp_path / "tiny.yaml").write_text(STUDY)
+    run("sweep", "tiny.yaml", "-o", "tiny.db", "-j", "2", "-q", cwd=tmp_path)
+    # from the database, and from the study run by compare itself: the same table
+    run("compare", "--moves", "none", "--robustness", "tiny.db", "-q", "-o", "a", cwd=tmp_path)
+    run("compare", "--moves", "none", "--robustness", "tiny.yaml", "-j", "2", "-q", "-o", "b",
+        cwd=tmp_path)
+    ids, v = truth_of(tmp_path / "tiny.db", "peak_torque1")
+    assert len(v) == 13
+    p5, p50, p95 = np.percentile(v, [5, 50, 95])  # numpy's default: linear (type 7)
+    within = int(np.sum(v <= 705))
+    assert 0 < within < 13  # the goal splits the cases
+    worst = ids[np.argmax(v)]
+    for d in ("a", "b"):
+        md = (tmp_path / d / "compare.md").read_text()
+        row = [r for r in md.splitlines() if r.startswith("| `tiny` |")]
+        assert len(row) == 1, md  # one goal: one row
+        c = [x.strip() for x in row[0].strip("|").split(" | ")]
+        assert c[1] == "peak_torque1"
+        assert c[2] == f"{p5:.3g} N m" and c[3] == f"{p50:.3g} N m" and c[4] == f"{p95:.3g} N m"
+        assert c[5].startswith(f"{v.max():.3g} N m (case {worst}: plant.arm.payload_mass_kg = ")
+        assert c[6] == f"{within} of 13 <= 705 N m"
+        assert c[7].startswith("plant.arm.payload_mass_kg ")  # the payload sets the torque
+    ids_b, v_b = truth_of(tmp_path / "b" / "tiny.db", "peak_torque1")
+    assert np.array_equal(v, v_b)  # compare's own sweep ran the same cases
+    # the study page: the same figures, exact, in its data
+    run("report", "tiny.db", "-q", "-o", "rep", cwd=tmp_path)
+    page = (tmp_path / "rep" / "index.html").read_text()
+    data = json.loads(page.split('id="hs-data">', 1)[1].split("\n</script>", 1)[0])
+    m = [x["name"] for x in data["metrics"]].index("peak_torque1")
+    s = data["summary"]["metrics"][m]
+    assert s["n"] == 13 and s["within"] == within and s["goal_max"] == 705
+    assert s["goal_min"] is None
+    for k, t in (("p5", p5), ("p50", p50), ("p95", p95), ("max", v.max())):
+        assert s[k] == pytest.approx(t, rel=1e-14, abs=0)
+    assert s["worst_id"] == worst
+    other = data["summary"]["metrics"][[x["name"] for x in data["metrics"]].index("max_twist")]
+    assert other["within"] is None  # no goal
+    # and as the page shows it (headless Chromium, the page's test hook), where there is one
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if not chromium:
+        print("the study page's rendering not checked: no chromium (scripts/setup.sh installs it)")
+        return
+    p = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                        "--disable-background-networking", "--disable-component-update",
+                        "--disable-sync", "--disable-extensions",
+                        f"--user-data-dir={tmp_path / 'chromium-profile'}",
+                        "--virtual-time-budget=2000", "--dump-dom",
+                        f"file://{tmp_path / 'rep' / 'index.html'}#hs-test"],
+                       capture_output=True, text=True, timeout=90)
+    assert p.returncode == 0, p.stderr
+    shown = html.unescape(p.stdout.split('<pre id="hs-test-result">')[1].split("</pre>")[0])
+    row = [r.split("\t") for r in shown.splitlines() if r.startswith("summary\tpeak_torque1\t")]
+    assert len(row) == 1
+    assert f"{within} of 13 <= 705 N m" in row[0]

@@ -1,0 +1,25 @@
+/* hscara compare --robustness (compare_robust.c): the robustness section of compare.md. */
+#ifndef HSCARA_CLI_COMPARE_ROBUST_H
+#define HSCARA_CLI_COMPARE_ROBUST_H
+
+#include <stdio.h>
+
+#include "cli.h"
+
+typedef struct hs_robust_input {
+  const char *path;  /* a study file, or a results database (*.db) */
+  int is_db;
+  char name[128];    /* the study's name (study files) */
+  char db[4096];     /* the database read */
+} hs_robust_input;
+
+/* Before anything runs: each study file reads (not an optimisation), each database loads.
+ * HS_EXIT_OK or HS_EXIT_USAGE (the message names the file). */
+int hs_robust_check(hs_robust_input *in, int n);
+/* Each study file swept into dir/NAME.db, made anew (the numbers of this build, none
+ * reused from an earlier run), jobs worker processes (0: one per processor). */
+int hs_robust_run(hs_robust_input *in, int n, const char *dir, int jobs, int quiet);
+/* The section "## Robustness" (the table, then the messages of cases that failed). */
+int hs_robust_section(FILE *f, const hs_robust_input *in, int n);
+
+#endif
