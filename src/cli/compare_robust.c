@@ -182,9 +182,9 @@ static void failures(FILE *f, const hs_results *r) {
   }
 }
 
-int hs_robust_section(FILE *f, const hs_robust_input *in, int n) {
-  fputs("\n## Robustness\n\n"
-        "Per study and goal metric (the study's `goals:`; without goals its first metric), over "
+int hs_robust_section(FILE *f, const hs_robust_input *in, int n, const char *cmd) {
+  fprintf(f, "\n## Robustness\n\n<!-- begin generated: robustness, by `%s` -->\n\n", cmd);
+  fputs("Per study and goal metric (the study's `goals:`; without goals its first metric), over "
         "the cases that ran to their end: the 5th, 50th and 95th percentiles (linear "
         "interpolation between order statistics, numpy's default), the largest value and its "
         "case with that case's values of the three most influential keys, how many cases meet "
@@ -209,6 +209,7 @@ int hs_robust_section(FILE *f, const hs_robust_input *in, int n) {
     study_rows(f, &rs[i]);
   }
   for (int i = 0; i < n && rc == HS_EXIT_OK; ++i) failures(f, &rs[i]);
+  fputs("\n<!-- end generated: robustness -->\n", f);
   for (int i = 0; i < n; ++i) hs_results_free(&rs[i]);
   free(rs);
   return rc;

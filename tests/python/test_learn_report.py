@@ -277,3 +277,40 @@ def test_robustness_table_and_study_page(tmp_path):
     row = [r.split("\t") for r in shown.splitlines() if r.startswith("summary\tpeak_torque1\t")]
     assert len(row) == 1
     assert f"{within} of 13 <= 705 N m" in row[0]
+
+
+def test_compare_update_doc_and_bad_goals(tmp_path):
+    (tmp_path / "tiny.yaml").write_text(STUDY)
+    run("sweep", "tiny.yaml", "-o", "tiny.db", "-q", cwd=tmp_path)
+    before = "# Doc\n\ntext before\n\n<!-- begin generated: robustness -->\nold table\n" \
+             "<!-- end generated: robustness -->\n\ntext after\n"
+    (tmp_path / "doc.md").write_text(before)
+    run("compare", "--moves", "none", "--robustness", "tiny.db", "-q", "-o", "a",
+        "--update-doc", "doc.md", cwd=tmp_path)
+    doc = (tmp_path / "doc.md").read_text()
+    md = (tmp_path / "a" / "compare.md").read_text()
+    block = md[md.index("<!-- begin generated: robustness"):]
+    assert doc == "# Doc\n\ntext before\n\n" + block + "\ntext after\n"
+    assert "old table" not in doc and "| `tiny` | peak_torque1 |" in doc
+    # a document without the block: exit 2 before anything runs, the document untouched
+    (tmp_path / "other.md").write_text("# no blocks\n")
+    p = run("compare", "--moves", "none", "--robustness", "tiny.db", "-q", "-o", "b",
+            "--update-doc", "other.md", cwd=tmp_path, ok=False)
+    assert p.returncode == 2 and "--update-doc other.md: no block '<!-- begin generated: robustness" in p.stderr
+    assert (tmp_path / "other.md").read_text() == "# no blocks\n"
+    assert not (tmp_path / "b").exists()
+    p = run("compare", "--robustness", "tiny.db", "-q", "-o", "b", "--update-doc", "doc.md",
+            cwd=tmp_path, ok=False)  # the comparison would be generated: its block is missing
+    assert p.returncode == 2 and "no block '<!-- begin generated: comparison" in p.stderr
+    p = run("compare", "--cycle-tables", "cycle:nope", "-q", "-o", "b", cwd=tmp_path, ok=False)
+    assert p.returncode == 2 and "--cycle-tables cycle:nope: 'cycle:nope' is not SCHEME" in p.stderr
+    # a study's goals: the metric, the bound and the value checked, with the place
+    for goals, frag in (("  nosuch: {max: 1}\n", "tiny.yaml:13:3: goals: unknown metric 'nosuch'"),
+                        ("  max_twist: {max: abc}\n", "tiny.yaml:13"),
+                        ("  max_twist: {min: 2, max: 1}\n", "goal: min 2 > max 1"),
+                        ("  max_twist: {}\n", "goal: needs min or max"),
+                        ("  max_twist: {below: 1}\n", "below")):
+        (tmp_path / "tiny.yaml").write_text(STUDY.split("goals:")[0] + "goals:\n" + goals)
+        p = run("sweep", "tiny.yaml", "-o", "bad.db", "-q", cwd=tmp_path, ok=False)
+        assert p.returncode == 2 and frag in p.stderr, (goals, p.stderr)
+        assert not (tmp_path / "bad.db").exists()
