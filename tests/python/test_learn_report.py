@@ -17,7 +17,6 @@ Needs HSCARA_BIN: the directory of the hscara tool, or the tool itself.
 """
 import html
 import json
-import os
 import re
 import shutil
 import sqlite3
@@ -27,13 +26,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-
-def tool():
-    b = os.environ.get("HSCARA_BIN", "")
-    path = os.path.join(b, "hscara") if os.path.isdir(b) else b
-    if not path or not os.access(path, os.X_OK):
-        pytest.fail("HSCARA_BIN must name the hscara tool or its directory")
-    return path
+from test_provenance import tool  # the tool named by HSCARA_BIN
 
 
 def run(*args, cwd, ok=True):
