@@ -82,6 +82,8 @@ typedef struct hs_sensors {
   int cam_valid;
   double pot_noise_held[2];  /* rad, the potentiometer noise drawn at the last sample */
   double cam_noise_held[2];  /* m, the camera noise of the last frame */
+  int ideal;                 /* 1: exact encoders, no noise, a frame every sample without
+                                latency (every reading is the truth: set at init) */
 } hs_sensors;
 
 void hs_sense_params_default(hs_sense_params *p);

@@ -198,9 +198,17 @@ void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd
   /* joint 2 held rigid: at its angle, at rest */
   q3[2] = m->arm.p.fixed_theta2;
   qd3[2] = 0.0;
-  for (int i = 0; i < m->nq; ++i) {
-    q3[o + i] = q[i];
-    qd3[o + i] = qd[i];
+  /* element by element (nq is 1 to 3): the loop this was became two memcpy calls per
+   * derivative */
+  q3[o] = q[0];
+  qd3[o] = qd[0];
+  if (m->nq > 1) {
+    q3[o + 1] = q[1];
+    qd3[o + 1] = qd[1];
+  }
+  if (m->nq > 2) {
+    q3[2] = q[2];
+    qd3[2] = qd[2];
   }
 }
 

@@ -57,6 +57,9 @@ int hs_sensors_init(hs_sensors *s, const hs_sense_params *p, double h, hs_error 
   for (int i = 0; i < 2; ++i)
     s->enc_q[i] = p->encoder_cpr[i] > 0.0 ? 2.0 * HS_PI / p->encoder_cpr[i] : 0.0;
   s->camera_period = p->camera_rate > 0.0 ? 1.0 / p->camera_rate : 0.0;
+  s->ideal = s->enc_q[0] == 0.0 && s->enc_q[1] == 0.0 && p->pot_noise[0] == 0.0 &&
+             p->pot_noise[1] == 0.0 && p->pressure_noise == 0.0 && s->camera_period == 0.0 &&
+             p->camera_latency == 0.0 && p->camera_noise == 0.0;
   s->capacity = (int)cap;
   s->ring = calloc((size_t)s->capacity * 3u, sizeof(double));
   if (!s->ring)
@@ -124,6 +127,18 @@ static void ring_lookup(const hs_sensors *s, double tq, double out[2]) {
 void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const double ee[2],
                        const double pa[2], const double pb[2], hs_sense_out *out) {
   const hs_sense_params *p = &s->p;
+  if (s->ideal) {
+    /* what the general path below computes for ideal instruments, without its tests */
+    for (int i = 0; i < 2; ++i) {
+      out->theta_encoder[i] = out->theta_pot[i] = out->theta[i] = theta[i];
+      s->pot_noise_held[i] = 0.0;
+      out->pa[i] = pa[i];
+      out->pb[i] = pb[i];
+      out->ee_camera[i] = s->cam_hold[i] = ee[i];
+    }
+    s->cam_valid = out->camera_valid = out->camera_new = 1;
+    return;
+  }
   for (int i = 0; i < 2; ++i) {
     double q = s->enc_q[i];
     out->theta_encoder[i] = q > 0.0 ? q * round(theta[i] / q) : theta[i];

@@ -27,7 +27,9 @@ struct hs_experiment {
   double a0[2];          /* m, joint 1 at zero twist (the encoder-implied EE's origin) */
   hs_record rec;
   int have_sim;
-  long k_sampled;        /* step index of the controller's last sample, -1 before any */
+  double t_sampled;      /* s, time of the controller's last sample, NaN before any (its
+                            step index lround(t_sampled / dt) is taken only where a row
+                            asks: an lround per sample was a sixtieth of rig-p2's step) */
   hs_progress_fn progress; /* optional, called after each record row */
   /* hydraulic quantities followed at every controller sample (summary, metrics.h) */
   struct {
@@ -268,7 +270,7 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
 static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_experiment *e = ctx;
   monitor_sample(e, t, x);
-  e->k_sampled = lround(t / e->cfg.dt);
+  e->t_sampled = t;
   int rc = hs_loop_sample(e->loop, t, x, u);
   if (rc) return rc;
   if (e->sample_hook && !e->cont) e->sample_hook(e->sample_ctx, t, x, u);
@@ -347,7 +349,8 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
    * reading and command are not one sample period old. */
   double u_now[2] = {u_held[0], u_held[1]};
   const long k = lround(t / e->cfg.dt);
-  if (!e->cont && k % e->cfg.control_every == 0 && k != e->k_sampled) {
+  if (!e->cont && k % e->cfg.control_every == 0 &&
+      (isnan(e->t_sampled) || k != lround(e->t_sampled / e->cfg.dt))) {
     int rc = exp_controller(e, t, x, u_now);
     if (rc) return rc;
   }
@@ -372,7 +375,7 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   hs_loop_initial_state(e->loop, e->x);
   e->rec.nrow = 0;
   memset(&e->mon, 0, sizeof e->mon);
-  e->k_sampled = -1;
+  e->t_sampled = NAN;
   const double u0[2] = {0.0, 0.0};
   /* continuous: the sample callback only where an instrument is sampled by nature */
   hs_controller_fn ctl = exp_controller;

@@ -428,15 +428,19 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
    * continuation carries on those of the run before it */
   int n_hi = cont_run ? s->n_hi : 0, n_vhi = cont_run ? s->n_vhi : 0;
   const long hl_k0 = cont_run ? s->hl_phase : 0;
+  /* k % control_every and k % output_every, counted (two 64-bit divisions a step) */
+  int ctl_phase = 0, out_phase = 0;
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
     double t = cfg->t0 + (double)k * dt;
-    if (controller && k % cfg->control_every == 0) {
+    if (controller && ctl_phase == 0) {
       if ((rc = controller(cctx, t, x, s->u))) return rc;
     }
-    if (observer && k % cfg->output_every == 0) {
+    if (observer && out_phase == 0) {
       if ((rc = observer(octx, t, x, s->u))) return rc;
     }
+    if (++ctl_phase == cfg->control_every) ctl_phase = 0;
+    if (++out_phase == cfg->output_every) out_phase = 0;
     int ns = s->substeps, retries = 0;
     double h = ns == 1 ? dt : dt / ns, t0 = t; /* t0: where the substeps in force began */
     double hl = 0.0, hl_step = 0.0, ts = t;

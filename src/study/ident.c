@@ -9,7 +9,7 @@
  * x these are the exact intervals of linear regression under Gaussian noise. J is taken
  * by central differences at x* (each record run in this process). */
 #include <math.h>
-#include <sqlite3.h>
+#include "../io/sqlite_lazy.h" /* SQLite loaded on first use, as db.c */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>

@@ -2,6 +2,7 @@
  * paths with rest-to-rest time scalings. See traj.h. */
 #include <math.h>
 #include <stdio.h>
+#include <stdint.h>
 #include <string.h>
 
 #include "hscara/traj.h"
@@ -293,7 +294,14 @@ int hs_traj_init_table(hs_traj *tr, const hs_traj_params *p, const hs_arm *arm,
  * would. tag tells the two kinds of key apart. */
 static int cache_hit(const hs_traj_cache *c, int tag, const double *key, int n,
                      hs_traj_point *out) {
-  if (!c || c->tag != tag || memcmp(c->key, key, sizeof(double) * (size_t)n) != 0) return 0;
+  if (!c || c->tag != tag) return 0;
+  /* bit for bit, as memcmp, inline (the call was a third of a resting reference's cost) */
+  for (int i = 0; i < n; ++i) {
+    uint64_t a, b;
+    memcpy(&a, &c->key[i], sizeof a);
+    memcpy(&b, &key[i], sizeof b);
+    if (a != b) return 0;
+  }
   *out = c->pt;
   return 1;
 }
