@@ -682,8 +682,17 @@ void hs_loop_view_at(hs_loop *L, double t, const double *y, const double *ee_fk,
   }
   double phi = L->ctl.phi_est;
   if (L->cam_lazy && !L->cont.fn) {
-    double qd0[3] = {0.0, 0.0, 0.0};
-    hs_arm_ee_fixed(&m->arm, L->cam_q, qd0, v->ee_camera, NULL);
+    /* a row at the last sample's state has its EE already (ee_fk: the same function of
+     * the same joint coordinates): the camera's FK then is a copy */
+    double qy[3], qdy[3];
+    if (ee_fk) hs_model_coords(m, y, qy, qdy);
+    if (ee_fk && memcmp(qy, L->cam_q, sizeof qy) == 0) {
+      v->ee_camera[0] = ee_fk[0];
+      v->ee_camera[1] = ee_fk[1];
+    } else {
+      double qd0[3] = {0.0, 0.0, 0.0};
+      hs_arm_ee_fixed(&m->arm, L->cam_q, qd0, v->ee_camera, NULL);
+    }
   }
   if (L->cont.fn) {
     /* continuous: what the controller outputs at this instant */

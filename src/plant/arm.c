@@ -126,6 +126,18 @@ typedef struct arm_trig {
   double s1, c1, s12, c12;
 } arm_trig;
 
+/* sin and cos of x; of +-0 (a rigid column's twist, the base point's phi = 0) without
+ * the libm calls: sin(+-0) = +-0 and cos(+-0) = 1 exactly, so the same bits */
+static inline void sincos_or_zero(double x, double *s, double *c) {
+  if (x == 0.0) {
+    *s = x;
+    *c = 1.0;
+  } else {
+    *s = sin(x);
+    *c = cos(x);
+  }
+}
+
 static void arm_trig_of(double theta1, double theta2, arm_trig *tr) {
   tr->s1 = sin(theta1);
   tr->c1 = cos(theta1);
@@ -186,7 +198,8 @@ void hs_arm_jacobian_sc(const hs_arm *a, double theta1, double theta2, double J[
 }
 
 void hs_arm_base_point(const hs_arm *a, double phi, double pA[2]) {
-  double c = cos(phi), s = sin(phi);
+  double c, s;
+  sincos_or_zero(phi, &s, &c);
   pA[0] = c * a->d[0][0] - s * a->d[0][1];
   pA[1] = s * a->d[0][0] + c * a->d[0][1];
 }
@@ -208,7 +221,8 @@ void hs_arm_ee_fixed_fk(const hs_arm *a, const double q[3], const double qd[3], 
   }
   local[0] += a->d[0][0];
   local[1] += a->d[0][1];
-  double c = cos(q[0]), s = sin(q[0]);
+  double c, s;
+  sincos_or_zero(q[0], &s, &c);
   pos[0] = c * local[0] - s * local[1];
   pos[1] = s * local[0] + c * local[1];
   if (vel) {
