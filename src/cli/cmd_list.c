@@ -16,6 +16,15 @@ static int same_scenario(const hs_experiment_params *a, const hs_experiment_para
     const int ua = hs_param_is_unset(a, info), ub = hs_param_is_unset(b, info);
     if (ua != ub) return 0;
     if (ua) continue;
+    /* the same bytes write the same text (a point list: with the same count): only
+     * fields that differ are written out and compared as text (formatting every key of
+     * every preset was most of what is left of `hscara list`'s instructions) */
+    const char *fa = (const char *)a + info->offset, *fb = (const char *)b + info->offset;
+    if (memcmp(fa, fb, info->size) == 0 &&
+        (info->type != HS_PARAM_POINTS ||
+         memcmp((const char *)a + info->count_offset, (const char *)b + info->count_offset,
+                sizeof(int)) == 0))
+      continue;
     hs_param_format(a, info, va, sizeof va);
     hs_param_format(b, info, vb, sizeof vb);
     if (strcmp(va, vb) != 0) return 0;
