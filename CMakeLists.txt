@@ -384,6 +384,11 @@ if(HSCARA_BUILD_TESTS)
   add_test(NAME library_layers
            COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
            -P ${PROJECT_SOURCE_DIR}/tests/check_layers.cmake)
+  # the libraries loaded on first use are not among the tool's start-up libraries
+  if(CMAKE_READELF AND NOT WIN32)
+    add_test(NAME tool_lazy_libraries COMMAND ${CMAKE_COMMAND} -DREADELF=${CMAKE_READELF}
+             -DTOOL=$<TARGET_FILE:hscara> -P ${PROJECT_SOURCE_DIR}/tests/check_lazy_libs.cmake)
+  endif()
   if(HSCARA_BUILD_SHARED)
     add_test(NAME library_exports COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM}
              -DLIB=$<TARGET_FILE:hscara_shared> -DMAP=${HS_EXPORT_MAP}
