@@ -94,6 +94,56 @@ static void check_latency(double L, double h, double tol) {
   hs_sensors_free(&s);
 }
 
+/* Ideal instruments (the default: exact encoders, no noise, a camera frame every sample
+ * without latency) read the truth at every sample, with either angle source: the straight
+ * path hs_sensors_sample takes for them returns what the general one does. */
+static void test_ideal_reads_the_truth(void **state) {
+  (void)state;
+  for (int src = 0; src < 2; ++src) {
+    hs_sense_params p;
+    hs_sense_params_default(&p);
+    p.angle_source = src ? HS_ANGLE_POTENTIOMETER : HS_ANGLE_ENCODER;
+    hs_sensors s;
+    init(&s, &p, 1e-4);
+    assert_int_equal(s.ideal, 1);
+    hs_sense_out o;
+    for (int k = 0; k < 1000; ++k) {
+      const double t = 1e-4 * k;
+      const double th[2] = {sin(3.0 * t) - 0.25, 1.0 + 0.5 * cos(7.0 * t)};
+      const double ee[2] = {0.4 + 0.1 * t, -0.3 * t};
+      const double pa[2] = {1e5 + 3e7 * t, 2e6 - 1e3 * k}, pb[2] = {5e6, 7e6 + t};
+      hs_sensors_sample(&s, t, th, ee, pa, pb, &o);
+      for (int i = 0; i < 2; ++i) {
+        assert_true(o.theta[i] == th[i] && o.theta_encoder[i] == th[i] && o.theta_pot[i] == th[i]);
+        assert_true(o.pa[i] == pa[i] && o.pb[i] == pb[i]);
+        assert_true(o.ee_camera[i] == ee[i]);
+      }
+      assert_int_equal(o.camera_new, 1);
+      assert_int_equal(o.camera_valid, 1);
+      /* the continuous reading between samples holds no noise either */
+      hs_sense_out r;
+      hs_sensors_read(&s, th, ee, &r);
+      for (int i = 0; i < 2; ++i) assert_true(r.theta[i] == th[i] && r.ee_camera[i] == ee[i]);
+    }
+    hs_sensors_free(&s);
+  }
+  /* any imperfection leaves the straight path */
+  hs_sense_params p;
+  for (int c = 0; c < 6; ++c) {
+    hs_sense_params_default(&p);
+    if (c == 0) p.encoder_cpr[1] = 4096.0;
+    if (c == 1) p.pot_noise[0] = 1e-4;
+    if (c == 2) p.pressure_noise = 1e3;
+    if (c == 3) p.camera_rate = 100.0;
+    if (c == 4) p.camera_latency = 1e-3;
+    if (c == 5) p.camera_noise = 1e-4;
+    hs_sensors s;
+    init(&s, &p, 1e-4);
+    assert_int_equal(s.ideal, 0);
+    hs_sensors_free(&s);
+  }
+}
+
 static void test_camera_latency(void **state) {
   (void)state;
   check_latency(5e-3, 1e-3, 1e-14);
@@ -233,7 +283,8 @@ static void test_bad_params(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_encoder_quantisation), cmocka_unit_test(test_camera_latency),
+      cmocka_unit_test(test_encoder_quantisation), cmocka_unit_test(test_ideal_reads_the_truth),
+      cmocka_unit_test(test_camera_latency),
       cmocka_unit_test(test_camera_rate),          cmocka_unit_test(test_noise_std),
       cmocka_unit_test(test_seed_reproducible),    cmocka_unit_test(test_bad_params),
   };
