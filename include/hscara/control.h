@@ -193,6 +193,8 @@ typedef struct hs_control_params {
                               presets' own; 0 = the gains as given */
   hs_ilc_params ilc;       /* learning of a repeated cycle (ilc.h), off by default */
   hs_rls_params rls;       /* online payload estimate (rls.h), off by default */
+  double force_crossover;  /* Hz, low pass of the cut force estimate from the knife force
+                              sensor (sense.force.*, adapt.c); 0 = each reading as it is */
 } hs_control_params;
 
 /* What the controller sees at a sample (from sense.h and traj.h). */

@@ -156,6 +156,14 @@ double hs_motion_twist_estimate(const hs_motion *mo);
 int hs_motion_payload_enable(hs_motion *mo, const struct hs_traj *tr, double t_end,
                              hs_error *err);
 void hs_motion_set_payload(hs_motion *mo, double dm);
+/* The cut's force known at run time (the knife force sensor, sense.force.*):
+ * hs_motion_cut_force_enable plans the table's change per newton of the cut once, from
+ * plus1, the controller's model with its cut one newton stronger (the plan is affine in the
+ * force: inverse dynamics, load pressures and flows, predicted twist); hs_motion_set_cut_force
+ * then feeds forward the plan for the model's cut + df (N) from the next sample. */
+int hs_motion_cut_force_enable(hs_motion *mo, const struct hs_traj *tr, double t_end,
+                               const struct hs_model *plus1, hs_error *err);
+void hs_motion_set_cut_force(hs_motion *mo, double df);
 /* Offsets (rad) of the planned joint angles from the next sample (a learnt correction of
  * the references, control.ilc.*): the damping's observer then regulates about the planned
  * angles plus d, as the joint loops do, instead of fighting the correction. */

@@ -39,6 +39,9 @@ typedef struct hs_rls_params {
   double filter;         /* Hz, w_f / (2 pi) of the state-variable filter (20) */
   double initial_std;    /* kg, standard deviation of the initial payload belief (5) */
   double min_excitation; /* m^2/s^2, |y| below which (kg m^2 / s^2 per kg) no update (0.05) */
+  double adopt_after;    /* s, 0 (default): the feed-forward takes the estimate at each
+                            cycle's start; > 0: once in each move (cycle), this long after
+                            its start (any trajectory: a line's single move too) */
 } hs_rls_params;
 
 void hs_rls_params_default(hs_rls_params *p);

@@ -43,6 +43,13 @@ typedef struct hs_sense_params {
                                 against the floor); 0 = not fitted */
   double twist_latency;      /* s, its delay */
   double twist_noise;        /* rad, std of its noise */
+  double force_rate;         /* Hz, knife force sensor (the cut's force along the cut);
+                                0 = not fitted */
+  double force_latency;      /* s, its delay */
+  double force_noise;        /* N, std of its noise */
+  int load_cell;             /* 0/1: the gripper's load cell weighs the payload at rest (at
+                                the start of the run and of each cycle); 0 = not fitted */
+  double load_cell_noise;    /* kg, std of its reading */
 } hs_sense_params;
 
 /* Seeded generator (xoshiro256**), plain data. */
@@ -119,6 +126,22 @@ void hs_twist_sensor_reset(hs_twist_sensor *s);
 /* One call at time t with the true twist phi (rad): *out the held reading, returns 1 if a
  * new sample arrived; *valid 1 once there is one. */
 int hs_twist_sensor_sample(hs_twist_sensor *s, double t, double phi, double *out, int *valid);
+/* The same instrument for any scalar quantity: key prefix (for messages: "<key>.rate_Hz"),
+ * what it is, the unit of its noise key, rate (Hz, 0 = not fitted), latency (s), noise
+ * (std, in the quantity's unit) and the seed of its own stream. */
+typedef struct hs_scalar_sensor_spec {
+  const char *key, *what, *noise_unit;
+  double rate, latency, noise;
+  uint64_t seed;
+} hs_scalar_sensor_spec;
+int hs_scalar_sensor_init(hs_twist_sensor *s, const hs_scalar_sensor_spec *sp, double h,
+                          hs_error *err);
+/* Knife force sensor (optional, sense.force.*): a load cell in the knife's holder reading
+ * the process force along the cut (N, positive against the knife's motion) through the
+ * instrument above (sampled at force_rate, delayed by force_latency, N(0, force_noise^2),
+ * its stream seed * 4 + 4 + 2^40). Read it with hs_twist_sensor_sample. */
+int hs_force_sensor_init(hs_twist_sensor *s, const hs_sense_params *p, double h, hs_error *err);
+
 /* Continuous readout for continuous control (control.h): the instruments at the true
  * quantities now, the sampled parts held from the last hs_sensors_sample: encoders
  * quantise theta as it is; potentiometer noise is the last sample's; the camera sees the

@@ -41,6 +41,8 @@ struct hs_motion {
   double *tab;              /* n rows of C_NCOL */
   double *dtab;             /* n rows: the table's change per kg of payload (it is affine in
                                the payload); NULL unless hs_motion_payload_enable */
+  double *ftab;             /* n rows: its change per newton of the cut's force (affine in
+                               it too); NULL unless hs_motion_cut_force_enable */
   double lead;
   double k_col, dm[2], u_rated[2], k_land[2], cmd_max[2];
   double kp1, td1;
@@ -68,6 +70,7 @@ struct hs_motion {
     double xo[HS_J1_NSTATE];  /* the observer's state */
     double u_last;
     double dpay;              /* kg, payload estimate less the model's (hs_motion_set_payload) */
+    double dforce;            /* N, cut force estimate less the model's (hs_motion_set_cut_force) */
     double ref_off[2];        /* rad, learnt offsets of the planned angles */
     double row[C_NCOL];       /* at t */
     double row_lead[C_NCOL];  /* at t + lead */
@@ -251,13 +254,44 @@ static void lookup_tab(const hs_motion *mo, const double *tab, double t, double 
   for (int c = 0; c < C_NCOL; ++c) out[c] = a[c] + w * (b[c] - a[c]);
 }
 
-/* The plan's row at t, for the payload the controller now believes. */
+/* The plan's row at t, for the payload and the cut the controller now believes. */
 static void lookup(const hs_motion *mo, double t, double *out) {
   lookup_tab(mo, mo->tab, t, out);
-  if (!mo->dtab || mo->s.dpay == 0.0) return;
   double d[C_NCOL];
-  lookup_tab(mo, mo->dtab, t, d);
-  for (int c = 0; c < C_NCOL; ++c) out[c] += mo->s.dpay * d[c];
+  if (mo->dtab && mo->s.dpay != 0.0) {
+    lookup_tab(mo, mo->dtab, t, d);
+    for (int c = 0; c < C_NCOL; ++c) out[c] += mo->s.dpay * d[c];
+  }
+  if (mo->ftab && mo->s.dforce != 0.0) {
+    lookup_tab(mo, mo->ftab, t, d);
+    for (int c = 0; c < C_NCOL; ++c) out[c] += mo->s.dforce * d[c];
+  }
+}
+
+/* The table's change (*out, n rows) when the plan is made with the arm arm and the model m
+ * (its load) instead of the controller's own: the same trajectory and everything else. */
+static int delta_table(hs_motion *mo, const hs_traj *tr, double t_end, const hs_arm *arm,
+                       const hs_model *m, double **out, hs_error *err) {
+  double *tab0 = mo->tab;
+  const long n0 = mo->n;
+  const hs_arm *arm0 = mo->arm;
+  const hs_model *m0 = mo->m;
+  mo->arm = arm;
+  mo->m = m;
+  mo->tab = NULL;
+  int rc = build_table(mo, tr, t_end + mo->lead, err); /* as hs_motion_create */
+  double *tab1 = mo->tab;
+  mo->tab = tab0;
+  mo->arm = arm0;
+  mo->m = m0;
+  if (rc || mo->n != n0) {
+    mo->n = n0;
+    free(tab1);
+    return rc ? rc : hs_error_set(err, HS_EINVAL, "control: the changed table differs");
+  }
+  for (long i = 0; i < n0 * C_NCOL; ++i) tab1[i] -= tab0[i];
+  *out = tab1;
+  return HS_OK;
 }
 
 int hs_motion_payload_enable(hs_motion *mo, const hs_traj *tr, double t_end, hs_error *err) {
@@ -267,24 +301,16 @@ int hs_motion_payload_enable(hs_motion *mo, const hs_traj *tr, double t_end, hs_
   hs_arm a1;
   int rc = hs_arm_init(&a1, &ap, err);
   if (rc) return rc;
-  double *tab0 = mo->tab;
-  const long n0 = mo->n;
-  const hs_arm *arm0 = mo->arm;
-  mo->arm = &a1;
-  mo->tab = NULL;
-  rc = build_table(mo, tr, t_end + mo->lead, err); /* as hs_motion_create */
-  double *tab1 = mo->tab;
-  mo->tab = tab0;
-  mo->arm = arm0;
-  if (rc || mo->n != n0) {
-    mo->n = n0;
-    free(tab1);
-    return rc ? rc : hs_error_set(err, HS_EINVAL, "control: the payload's table differs");
-  }
-  for (long i = 0; i < n0 * C_NCOL; ++i) tab1[i] -= tab0[i];
-  mo->dtab = tab1;
-  return HS_OK;
+  return delta_table(mo, tr, t_end, &a1, mo->m, &mo->dtab, err);
 }
+
+int hs_motion_cut_force_enable(hs_motion *mo, const hs_traj *tr, double t_end,
+                               const hs_model *plus1, hs_error *err) {
+  if (mo->ftab) return HS_OK;
+  return delta_table(mo, tr, t_end, mo->arm, plus1, &mo->ftab, err);
+}
+
+void hs_motion_set_cut_force(hs_motion *mo, double df) { mo->s.dforce = mo->ftab ? df : 0.0; }
 
 void hs_motion_set_payload(hs_motion *mo, double dm) { mo->s.dpay = mo->dtab ? dm : 0.0; }
 
@@ -438,6 +464,7 @@ void hs_motion_free(hs_motion **mo) {
   if (!mo || !*mo) return;
   free((*mo)->tab);
   free((*mo)->dtab);
+  free((*mo)->ftab);
   free((*mo)->hist);
   free(*mo);
   *mo = NULL;

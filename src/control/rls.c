@@ -27,6 +27,9 @@ int hs_rls_params_check(const hs_rls_params *p, double h, hs_error *err) {
   if (!(isfinite(p->initial_std) && p->initial_std > 0.0))
     return hs_error_set(err, HS_EINVAL, "control.rls.initial_std_kg = %g kg: must be > 0",
                         p->initial_std);
+  if (!(isfinite(p->adopt_after) && p->adopt_after >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.rls.adopt_after_s = %g s: must be >= 0",
+                        p->adopt_after);
   if (!(isfinite(p->min_excitation) && p->min_excitation >= 0.0))
     return hs_error_set(err, HS_EINVAL, "control.rls.min_excitation = %g: must be >= 0",
                         p->min_excitation);

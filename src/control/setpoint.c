@@ -22,6 +22,7 @@ void hs_control_params_default(hs_control_params *p) {
   p->gain_displacement = 4.0e-5;
   hs_ilc_params_default(&p->ilc);
   hs_rls_params_default(&p->rls);
+  p->force_crossover = 0.0;
 }
 
 int hs_controller_init(hs_controller *c, const hs_control_params *p, const hs_arm *arm,

@@ -220,6 +220,11 @@ static const hs_param_info table[] = {
         "standard deviation of the initial payload belief"),
     DBL("control.rls.min_excitation", control.rls.min_excitation, "N m/kg", 0, 1e6, 0u,
         "regressor norm below which no update is made (rest holds no information)"),
+    DBL("control.rls.adopt_after_s", control.rls.adopt_after, "s", 0, 1e3, 0u,
+        "the feed-forward takes the estimate once in each move, this long after its start "
+        "(any trajectory); 0 = at each cycle's start"),
+    DBL("control.force.crossover_Hz", control.force_crossover, "Hz", 0, 1e6, 0u,
+        "low pass of the cut force estimate from the knife force sensor; 0 = none"),
     /* sensors */
     SENSE_JOINT(1, 0),
     SENSE_JOINT(2, 1),
@@ -239,6 +244,17 @@ static const hs_param_info table[] = {
     DBL("sense.twist.latency_s", sense.twist_latency, "s", 0, 10, 0u, "its delay"),
     DBL("sense.twist.noise_rad", sense.twist_noise, "rad", 0, 1, 0u,
         "standard deviation of its noise"),
+    DBL("sense.force.rate_Hz", sense.force_rate, "Hz", 0, 1e6, 0u,
+        "knife force sensor (the cut's force along the cut), fed to the cut's feed-forward; "
+        "0 = not fitted"),
+    DBL("sense.force.latency_s", sense.force_latency, "s", 0, 10, 0u, "its delay"),
+    DBL("sense.force.noise_N", sense.force_noise, "N", 0, 1e5, 0u,
+        "standard deviation of its noise"),
+    BOOL("sense.load_cell.enabled", sense.load_cell,
+         "the gripper's load cell weighs the payload at rest (run and each cycle's start) "
+         "and the feed-forward plans for it"),
+    DBL("sense.load_cell.noise_kg", sense.load_cell_noise, "kg", 0, 1e3, 0u,
+        "standard deviation of its reading"),
     /* trajectory */
     ENUM("traj.kind", traj.kind, traj_kinds, "reference: joint step, joint square wave, "
                                              "Cartesian line, waypoints, or a joint table"),

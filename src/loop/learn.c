@@ -43,6 +43,7 @@ struct hs_learn {
   struct learn_mem {
     int rec_cycle;          /* cycle whose errors are being recorded; -1 none */
     int ff_cycle;           /* cycle the feed-forward's payload was last set for */
+    int adopted;            /* control.rls.adopt_after_s: cycles whose estimate was adopted */
   } s;
 };
 
@@ -79,7 +80,9 @@ int hs_learn_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_mod
   if (!sched && !ilc && !rls) return HS_OK;
   const char *what = ilc ? "control.ilc.enabled" : rls ? "control.rls.enabled"
                                                        : "traj.cycle.payload_file";
-  if (p->traj.kind != HS_TRAJ_CYCLE)
+  /* the estimate adopted during the move (control.rls.adopt_after_s) needs no cycle */
+  const int any_traj = rls && p->control.rls.adopt_after > 0.0 && !ilc && !sched;
+  if (p->traj.kind != HS_TRAJ_CYCLE && !any_traj)
     return hs_error_set(err, HS_EINVAL, "%s: applies to a repeated cycle (traj.kind cycle), "
                         "not %s", what, hs_traj_kind_name(p->traj.kind));
   if (p->control.evaluation == HS_EVAL_CONTINUOUS)
@@ -144,12 +147,14 @@ void hs_learn_reset(hs_learn *lr) {
   }
   lr->s.rec_cycle = -1;
   lr->s.ff_cycle = 0;
+  lr->s.adopted = 0;
 }
 
 int hs_learn_needs_camera(const hs_learn *lr) { return lr && lr->ilc; }
 
 /* The cycle t falls in, or -1 outside the cycles. */
 static int cycle_of(const hs_learn *lr, double t) {
+  if (!(lr->period > 0.0)) return t < lr->t0 ? -1 : 0; /* one move */
   if (t < lr->t0 || t >= lr->t_end) return -1;
   int k = (int)floor((t - lr->t0) / lr->period);
   return k < 0 ? 0 : (k >= lr->count ? lr->count - 1 : k);
@@ -213,8 +218,11 @@ void hs_learn_sample(hs_learn *lr, double t, const hs_sense_out *so, hs_control_
                      const double ref_offset[2]) {
   if (lr->ilc) ilc_sample(lr, t, so, in, ref_offset);
   if (lr->rls_on) {
-    int update = 1;
+    const double adopt = lr->rls.p.adopt_after;
     const int k = cycle_of(lr, t);
+    /* adopted in the move: no update before it starts (the loop settling from the rest
+     * state is no information on the payload, and its transient throws the estimate) */
+    int update = !(adopt > 0.0) || k >= 0;
     double c0, c1;
     if (k >= 0 && lr->tr->p.cycle.cut_force > 0.0 && !hs_traj_cycle_cut(lr->tr, k, &c0, &c1))
       update = !(t > c0 - CUT_GUARD && t < c1 + CUT_GUARD);
@@ -222,7 +230,13 @@ void hs_learn_sample(hs_learn *lr, double t, const hs_sense_out *so, hs_control_
     hs_rls_sample(&lr->rls, phi, so->theta, so->pa, so->pb, update);
     /* the feed-forward takes the estimate at each cycle's start: a cycle is planned with
      * one payload (the estimate's transients within a move do not reach the valves) */
-    if (k > lr->s.ff_cycle) {
+    if (adopt > 0.0) {
+      /* once per move, adopt_after_s after its start */
+      if (k >= lr->s.adopted && t >= lr->t0 + k * lr->period + adopt - 0.5 * lr->h) {
+        hs_motion_set_payload(lr->motion, hs_rls_estimate(&lr->rls) - lr->m_belief);
+        lr->s.adopted = k + 1;
+      }
+    } else if (k > lr->s.ff_cycle) {
       hs_motion_set_payload(lr->motion, hs_rls_estimate(&lr->rls) - lr->m_belief);
       lr->s.ff_cycle = k;
     }

@@ -10,6 +10,7 @@
 
 #include "hscara/dob.h"
 #include "hscara/timetable.h"
+#include "adapt.h"
 #include "learn.h"
 
 struct hs_loop {
@@ -29,6 +30,7 @@ struct hs_loop {
   hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
   hs_dob *dob;           /* disturbance observer, pressure loop (dob.h); NULL = none */
   hs_learn *learn;       /* cycle learning, payload estimate and schedule (learn.h); NULL = none */
+  hs_adapt *adapt;       /* knife force sensor, load cell (adapt.h); NULL = none */
   hs_controller ctl;
   double h;              /* s, controller sample period */
   int ctl_every;         /* integration steps per sample */
@@ -82,6 +84,7 @@ void hs_loop_free(hs_loop **Lp) {
   hs_motion_free(&L->motion);
   hs_dob_free(&L->dob);
   hs_learn_free(&L->learn);
+  hs_adapt_free(&L->adapt);
   if (L->mb != L->m) hs_model_free(&L->mb);
   hs_model_free(&L->m);
   hs_timetable_free(&L->ref_table);
@@ -352,6 +355,9 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   }
   if ((rc = hs_learn_create(p, inputs, L->m, mb, &L->traj, L->motion, L->h, &L->learn, err)))
     goto fail;
+  if ((rc = hs_adapt_create(p, inputs, L->m, mb, &bp, &L->traj, L->motion, L->h, &L->adapt,
+                            err)))
+    goto fail;
   hs_arm_base_point(&mb->arm, 0.0, L->a0);
   L->cam_lazy = !L->motion && !hs_learn_needs_camera(L->learn) && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
                 p->sense.camera_rate == 0.0 &&
@@ -447,6 +453,7 @@ void hs_loop_reset(hs_loop *L) {
   if (L->nd) memset(L->dq, 0, sizeof(double) * 2u * (size_t)L->nd);
   L->dq_head = 0;
   if (L->learn) hs_learn_reset(L->learn);
+  if (L->adapt) hs_adapt_reset(L->adapt);
 }
 
 /* The reference at t: the scenario's trajectory, or the one given from outside. */
@@ -585,6 +592,7 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
   hs_control_input in;
   loop_input(L, t, x, 1, !L->cam_lazy, NULL, &L->sense, &in);
   if (L->learn) hs_learn_sample(L->learn, t, &L->sense, &in, L->ref_offset);
+  if (L->adapt) hs_adapt_sample(L->adapt, t);
   if (L->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
     /* no loop: the table's command goes to the valves (which saturate it themselves);
      * the set-point columns show the reference no loop tracks */
@@ -716,7 +724,8 @@ void hs_loop_get_reference_offset(const hs_loop *L, double dr[2]) {
 void hs_loop_hold_slow_sources(hs_loop *L, int on) { L->hold_slow = on != 0; }
 
 /* ---- the loop's memory ----
- * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion][dob][learning] */
+ * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion][dob][learning]
+ * [load sensors] */
 struct loop_fields {
   hs_sense_out sense;
   hs_traj_cache traj_memo;
@@ -738,7 +747,8 @@ size_t hs_loop_mem_size(const hs_loop *L) {
          sizeof(hs_twist_sensor) + tws_ring_bytes(L) + sizeof(struct loop_fields) +
          sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0) +
          (L->dob ? hs_dob_mem_size(L->dob) : 0) +
-         (L->learn ? hs_learn_mem_size(L->learn) : 0);
+         (L->learn ? hs_learn_mem_size(L->learn) : 0) +
+         (L->adapt ? hs_adapt_mem_size(L->adapt) : 0);
 }
 
 void hs_loop_mem_save(const hs_loop *L, void *buf) {
@@ -775,6 +785,8 @@ void hs_loop_mem_save(const hs_loop *L, void *buf) {
   if (L->dob) hs_dob_mem_save(L->dob, b);
   if (L->dob) b += hs_dob_mem_size(L->dob);
   if (L->learn) hs_learn_mem_save(L->learn, b);
+  if (L->learn) b += hs_learn_mem_size(L->learn);
+  if (L->adapt) hs_adapt_mem_save(L->adapt, b);
 }
 
 void hs_loop_mem_restore(hs_loop *L, const void *buf) {
@@ -818,6 +830,8 @@ void hs_loop_mem_restore(hs_loop *L, const void *buf) {
   if (L->dob) hs_dob_mem_restore(L->dob, b);
   if (L->dob) b += hs_dob_mem_size(L->dob);
   if (L->learn) hs_learn_mem_restore(L->learn, b);
+  if (L->learn) b += hs_learn_mem_size(L->learn);
+  if (L->adapt) hs_adapt_mem_restore(L->adapt, b);
 }
 
 int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {

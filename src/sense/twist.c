@@ -1,40 +1,50 @@
-/* The optional twist sensor at the column top (sense.h): sampled, delayed, noisy. */
+/* The optional twist sensor at the column top (sense.h): sampled, delayed, noisy; the same
+ * scalar instrument serves the knife force sensor (force.c). */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "hscara/sense.h"
 
-int hs_twist_sensor_init(hs_twist_sensor *s, const hs_sense_params *p, double h, hs_error *err) {
+int hs_scalar_sensor_init(hs_twist_sensor *s, const hs_scalar_sensor_spec *sp, double h,
+                          hs_error *err) {
   memset(s, 0, sizeof *s);
-  if (!(isfinite(p->twist_rate) && p->twist_rate >= 0.0))
-    return hs_error_set(err, HS_EINVAL, "sense.twist.rate_Hz = %g: must be >= 0 (0 = no twist "
-                        "sensor)", p->twist_rate);
-  if (!(isfinite(p->twist_latency) && p->twist_latency >= 0.0 && p->twist_latency <= 10.0))
-    return hs_error_set(err, HS_EINVAL, "sense.twist.latency_s = %g: must be in [0, 10]",
-                        p->twist_latency);
-  if (!(isfinite(p->twist_noise) && p->twist_noise >= 0.0))
-    return hs_error_set(err, HS_EINVAL, "sense.twist.noise_rad = %g: must be >= 0",
-                        p->twist_noise);
-  if (p->twist_rate == 0.0) return HS_OK;
+  if (!(isfinite(sp->rate) && sp->rate >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "%s.rate_Hz = %g: must be >= 0 (0 = no %s)", sp->key,
+                        sp->rate, sp->what);
+  if (!(isfinite(sp->latency) && sp->latency >= 0.0 && sp->latency <= 10.0))
+    return hs_error_set(err, HS_EINVAL, "%s.latency_s = %g: must be in [0, 10]", sp->key,
+                        sp->latency);
+  if (!(isfinite(sp->noise) && sp->noise >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "%s.noise_%s = %g: must be >= 0", sp->key,
+                        sp->noise_unit, sp->noise);
+  if (sp->rate == 0.0) return HS_OK;
   if (!(isfinite(h) && h > 0.0))
-    return hs_error_set(err, HS_EINVAL, "twist sensor: call period %g s must be > 0", h);
-  double cap = ceil(p->twist_latency / h) + 2.0;
+    return hs_error_set(err, HS_EINVAL, "%s: call period %g s must be > 0", sp->what, h);
+  double cap = ceil(sp->latency / h) + 2.0;
   if (cap > 1e7)
-    return hs_error_set(err, HS_EINVAL, "sense.twist.latency_s = %g: %.3g controller samples "
-                        "of latency is more than the buffer limit of 1e7", p->twist_latency, cap);
-  s->period = 1.0 / p->twist_rate;
-  s->latency = p->twist_latency;
-  s->noise = p->twist_noise;
+    return hs_error_set(err, HS_EINVAL, "%s.latency_s = %g: %.3g controller samples "
+                        "of latency is more than the buffer limit of 1e7", sp->key, sp->latency,
+                        cap);
+  s->period = 1.0 / sp->rate;
+  s->latency = sp->latency;
+  s->noise = sp->noise;
   s->h = h;
-  s->seed = (uint64_t)p->seed * 4u + 4u;
+  s->seed = sp->seed;
   s->capacity = (int)cap;
   s->ring = calloc((size_t)s->capacity * 2u, sizeof(double));
   if (!s->ring)
-    return hs_error_set(err, HS_ENOMEM, "sensors: cannot allocate a %d-sample twist buffer",
-                        s->capacity);
+    return hs_error_set(err, HS_ENOMEM, "sensors: cannot allocate a %d-sample buffer for the "
+                        "%s", s->capacity, sp->what);
   hs_twist_sensor_reset(s);
   return HS_OK;
+}
+
+int hs_twist_sensor_init(hs_twist_sensor *s, const hs_sense_params *p, double h, hs_error *err) {
+  const hs_scalar_sensor_spec sp = {"sense.twist", "twist sensor", "rad", p->twist_rate,
+                                    p->twist_latency, p->twist_noise,
+                                    (uint64_t)p->seed * 4u + 4u};
+  return hs_scalar_sensor_init(s, &sp, h, err);
 }
 
 void hs_twist_sensor_free(hs_twist_sensor *s) {
