@@ -84,7 +84,9 @@ int hs_learn_create(const hs_experiment_params *p, hs_loop_inputs inputs, hs_mod
   const int any_traj = rls && p->control.rls.adopt_after > 0.0 && !ilc && !sched;
   if (p->traj.kind != HS_TRAJ_CYCLE && !any_traj)
     return hs_error_set(err, HS_EINVAL, "%s: applies to a repeated cycle (traj.kind cycle), "
-                        "not %s", what, hs_traj_kind_name(p->traj.kind));
+                        "not %s%s", what, hs_traj_kind_name(p->traj.kind),
+                        rls && !ilc && !sched ? " (control.rls.adopt_after_s > 0 adopts the "
+                                                "estimate inside a single move)" : "");
   if (p->control.evaluation == HS_EVAL_CONTINUOUS)
     return hs_error_set(err, HS_EINVAL, "%s: needs sampled control (control.evaluation = "
                         "sampled)", what);
