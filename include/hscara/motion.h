@@ -93,6 +93,11 @@ void hs_motion_params_default(hs_motion_params *p);
  * (m^3/s, (Q_A - Q_B)/2) at the chamber pressures pa, pb (Pa absolute) from supply ps and
  * tank pt: 2 q / (k_land (sqrt(dp_in) + sqrt(dp_out))), each drop at least 0.3 MPa. */
 double hs_ff_opening(double k_land, double q, double ps, double pt, double pa, double pb);
+/* The same for a valve underlapped by xu (fraction of the stroke, valve.h): all four lands
+ * pass flow while |x| < xu, Q_L = k_land/2 [(xu + x)+ (sqrt(dp_PA) + sqrt(dp_BT)) - (xu - x)+
+ * (sqrt(dp_AT) + sqrt(dp_PB))], inverted piece by piece; xu = 0: hs_ff_opening. */
+double hs_ff_opening_lapped(double k_land, double xu, double q, double ps, double pt, double pa,
+                            double pb);
 /* 1 if any scheme is on (the experiment then builds the reference table). */
 int hs_motion_active(const hs_motion_params *p);
 

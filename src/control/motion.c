@@ -44,7 +44,7 @@ struct hs_motion {
   double *ftab;             /* n rows: its change per newton of the cut's force (affine in
                                it too); NULL unless hs_motion_cut_force_enable */
   double lead;
-  double k_col, dm[2], u_rated[2], k_land[2], cmd_max[2];
+  double k_col, dm[2], u_rated[2], k_land[2], underlap[2], cmd_max[2];
   double kp1, td1;
   double a0[2];
   /* estimator */
@@ -125,6 +125,22 @@ double hs_ff_opening(double k_land, double q, double ps, double pt, double pa, d
   if (din < DP_FLOOR) din = DP_FLOOR;
   if (dout < DP_FLOOR) dout = DP_FLOOR;
   double x = 2.0 * q / (k_land * (sqrt(din) + sqrt(dout)));
+  return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x);
+}
+
+double hs_ff_opening_lapped(double k_land, double xu, double q, double ps, double pt, double pa,
+                            double pb) {
+  if (!(xu > 0.0)) return hs_ff_opening(k_land, q, ps, pt, pa, pb);
+  /* the drops across the four lands, each at least DP_FLOOR */
+  double d[4] = {ps - pa, pb - pt, pa - pt, ps - pb}; /* P->A, B->T, A->T, P->B */
+  for (int i = 0; i < 4; ++i)
+    if (d[i] < DP_FLOOR) d[i] = DP_FLOOR;
+  const double s1 = sqrt(d[0]) + sqrt(d[1]), s2 = sqrt(d[2]) + sqrt(d[3]);
+  /* Q_L = k/2 [(xu + x)+ s1 - (xu - x)+ s2]: linear on each of three pieces */
+  const double r = 2.0 * q / k_land;
+  double x = (r - xu * (s1 - s2)) / (s1 + s2); /* |x| <= xu: all four lands open */
+  if (x > xu) x = r / s1 - xu;                 /* P->A and B->T only */
+  else if (x < -xu) x = r / s2 + xu;           /* A->T and P->B only */
   return x > 1.0 ? 1.0 : (x < -1.0 ? -1.0 : x);
 }
 
@@ -365,6 +381,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
     mo->dm[j] = m->actuator[j].p.displacement;
     mo->u_rated[j] = m->valve[j].rated_command;
     mo->k_land[j] = m->valve[j].k_land;
+    mo->underlap[j] = m->valve[j].p.underlap;
     mo->cmd_max[j] = m->valve[j].command_max;
   }
   /* the valve's lag and the damping gain at the first pose of the path */
@@ -613,7 +630,7 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   double u_pre = 0.0;
   for (int j = 0; j < 2; ++j) {
     if (mo->p.ff_gain[j] == 0.0) continue;
-    const double x = hs_ff_opening(mo->k_land[j], rl[C_QL1 + j], m->p_supply, m->p_tank,
+    const double x = hs_ff_opening_lapped(mo->k_land[j], mo->underlap[j], rl[C_QL1 + j], m->p_supply, m->p_tank,
                              mo->s.smp.pa[j], mo->s.smp.pb[j]);
     u[j] += mo->p.ff_gain[j] * x * mo->u_rated[j];
   }
