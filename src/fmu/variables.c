@@ -59,6 +59,10 @@ static int has_prefix(const char *key, const char *prefix) {
 static int in_variant(const char *key, hs_loop_inputs variant) {
   if (strcmp(key, "solver.dt_s") == 0 || has_prefix(key, "plant.")) return 1;
   if (variant == HS_LOOP_VALVES) return 0;
+  /* the measured loads feed the scenario's plan (adapt.h): as built */
+  if (has_prefix(key, "sense.force.") || has_prefix(key, "sense.load_cell.") ||
+      has_prefix(key, "control.force."))
+    return 0;
   if (has_prefix(key, "sense.")) return 1;
   if (has_prefix(key, "control.model.")) return 0; /* the controller's own model: fixed */
   /* learning over the scenario's own cycles (control.ilc.*, control.rls.*): as built */

@@ -1,0 +1,66 @@
+# The cell calibrated (column stiffness, valve flows and underlaps identified, docs/control.md
+# sec. 10) and its loads measured. The same Monte Carlo as robust-deboning-1khz.yaml with the loads measured: the gripper's load cell weighs
+# the part at rest (sense.load_cell.*, 0.02 kg standard deviation) and the feed-forward
+# plans for it, and a knife force sensor (sense.force.*: 1 kHz, 1 ms latency, 1 N
+# noise) gives the cut's force to its feed-forward; the controller's model is otherwise nominal (docs/control.md sec. 10,
+# "Measured loads").
+# Robustness of the deboning cycle (5 parts at 100 parts/min, the full scheme) to the plant alone deviating from the
+# controller's model, with the controller sampled at 1 kHz (both sides know the period). The controller keeps its nominal belief (control.model.plant.*
+# fixed below at the nominal plant: docs/control.md sec. 6) while a Latin-hypercube Monte
+# Carlo moves the plant: payload +-20 %, column shear modulus +-10 %, each valve's rated
+# flow +-10 %, each actuator's laminar leak x0.5 to x2 (log-normal about the nominal,
+# truncated there), Coulomb friction 0 to 10 N m at each joint, bulk modulus 0.8 to
+# 1.4 GPa, each valve's underlap 0 to 2 %, and a cutting force of 0 to 150 N that the controller does not know
+# (traj.cycle.cut_force_N on the plant, control.model.cut_force_N fixed at the nominal 0).
+#   hscara sweep studies/robust-deboning-1khz-calibrated.yaml -o robust-deboning-1khz-calibrated.db -j 2
+#   hscara report robust-deboning-1khz-calibrated.db -o robust-deboning-1khz-calibrated-report   # percentiles, worst case, dominant key
+#   hscara results robust-deboning-1khz-calibrated.db --sensitivity
+# docs/control.md ("Robustness") has the figures measured with it.
+format: 1
+name: robust-deboning-1khz-calibrated
+scenario: deboning
+case_timeout_s: 600
+set:
+  # the tanh smoothing of sign(w) at 0.01 rad/s instead of 0.001: with up to 10 N m of
+  # Coulomb friction the default's eigenvalue (3.4e5 1/s at 6 N m) is beyond RK4 at 10 us
+  plant.actuator1.friction_reg_speed_rad_s: 0.01
+  plant.actuator2.friction_reg_speed_rad_s: 0.01
+  control.sample_period_s: 1e-3
+  # the twist LQR's weights softened for the 1 ms period (the presets' 1 mm / 0.05 m/s leave
+  # the sampled loop unstable at 61 Hz and are refused there): 0.48 mm on the nominal line
+  control.damping.ee_tol_m: 0.003
+  control.damping.ee_rate_tol_m_s: 0.15
+  control.model.cut_force_N: 0
+  # the cell calibrated at commissioning: the controller's model follows the plant's column
+  # shear modulus, valves' rated flows and underlaps (absent here: as the plant); it
+  # stays nominal for the rest (payload, leaks, friction, bulk modulus, cut force)
+  control.model.plant.arm.payload_mass_kg: 5
+  control.model.plant.actuator1.leak_laminar_m3_s_Pa: 1e-11
+  control.model.plant.actuator2.leak_laminar_m3_s_Pa: 1e-11
+  control.model.plant.actuator1.coulomb_N_m: 0
+  control.model.plant.actuator2.coulomb_N_m: 0
+  control.model.plant.fluid.bulk_modulus_Pa: 1.0e9
+  # the measured loads
+  sense.load_cell.enabled: true
+  sense.load_cell.noise_kg: 0.02
+  sense.force.rate_Hz: 1000
+  sense.force.latency_s: 1e-3
+  sense.force.noise_N: 1
+monte_carlo:
+  count: 64
+  seed: 2026
+  sampling: lhs
+  keys:
+    plant.arm.payload_mass_kg: {dist: uniform, min: 4, max: 6}
+    plant.column.shear_modulus_Pa: {dist: uniform, min: 72.9e9, max: 89.1e9}
+    plant.valve1.rated_flow_m3_s: {dist: uniform, min: 2.85e-4, max: 3.4833e-4}
+    plant.valve2.rated_flow_m3_s: {dist: uniform, min: 2.85e-4, max: 3.4833e-4}
+    plant.actuator1.leak_laminar_m3_s_Pa: {dist: lognormal, median: 1e-11, sigma: 0.34657, min: 0.5e-11, max: 2e-11}
+    plant.actuator2.leak_laminar_m3_s_Pa: {dist: lognormal, median: 1e-11, sigma: 0.34657, min: 0.5e-11, max: 2e-11}
+    plant.actuator1.coulomb_N_m: {dist: uniform, min: 0, max: 10}
+    plant.actuator2.coulomb_N_m: {dist: uniform, min: 0, max: 10}
+    plant.fluid.bulk_modulus_Pa: {dist: uniform, min: 0.8e9, max: 1.4e9}
+    plant.valve1.underlap: {dist: uniform, min: 0, max: 0.02}
+    plant.valve2.underlap: {dist: uniform, min: 0, max: 0.02}
+    traj.cycle.cut_force_N: {dist: uniform, min: 0, max: 150}
+metrics: [cut_rms_error, cut_max_error, cycles_late, max_twist, hydraulic_energy]
