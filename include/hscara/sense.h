@@ -122,6 +122,11 @@ typedef struct hs_twist_sensor {
  * sample reports nothing). */
 int hs_twist_sensor_init(hs_twist_sensor *s, const hs_sense_params *p, double h, hs_error *err);
 void hs_twist_sensor_free(hs_twist_sensor *s);
+/* Its memory (the struct, then its ring) for a snapshot: size in bytes, a copy into buf and
+ * back into s (initialised the same way: its ring is kept). */
+size_t hs_twist_sensor_mem_size(const hs_twist_sensor *s);
+void hs_twist_sensor_mem_save(const hs_twist_sensor *s, void *buf);
+void hs_twist_sensor_mem_restore(hs_twist_sensor *s, const void *buf);
 void hs_twist_sensor_reset(hs_twist_sensor *s);
 /* One call at time t with the true twist phi (rad): *out the held reading, returns 1 if a
  * new sample arrived; *valid 1 once there is one. */

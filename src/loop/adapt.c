@@ -184,30 +184,18 @@ void hs_adapt_estimates(const hs_adapt *a, double *cut_force, double *payload) {
   *payload = a && a->cell_on ? a->s.m_hat : NAN;
 }
 
-static size_t ring_bytes(const hs_adapt *a) {
-  return a->fs.ring ? sizeof(double) * 2u * (size_t)a->fs.capacity : 0;
-}
-
 size_t hs_adapt_mem_size(const hs_adapt *a) {
-  return sizeof a->s + sizeof a->fs + ring_bytes(a);
+  return sizeof a->s + hs_twist_sensor_mem_size(&a->fs);
 }
 
 void hs_adapt_mem_save(const hs_adapt *a, void *buf) {
   char *b = buf;
   memcpy(b, &a->s, sizeof a->s);
-  b += sizeof a->s;
-  memcpy(b, &a->fs, sizeof a->fs);
-  b += sizeof a->fs;
-  if (ring_bytes(a)) memcpy(b, a->fs.ring, ring_bytes(a));
+  hs_twist_sensor_mem_save(&a->fs, b + sizeof a->s);
 }
 
 void hs_adapt_mem_restore(hs_adapt *a, const void *buf) {
   const char *b = buf;
   memcpy(&a->s, b, sizeof a->s);
-  b += sizeof a->s;
-  double *ring = a->fs.ring;
-  memcpy(&a->fs, b, sizeof a->fs);
-  a->fs.ring = ring;
-  b += sizeof a->fs;
-  if (ring_bytes(a)) memcpy(a->fs.ring, b, ring_bytes(a));
+  hs_twist_sensor_mem_restore(&a->fs, b + sizeof a->s);
 }

@@ -738,13 +738,10 @@ struct loop_fields {
 static size_t sens_ring_bytes(const hs_loop *L) {
   return sizeof(double) * 3u * (size_t)L->sens.capacity;
 }
-static size_t tws_ring_bytes(const hs_loop *L) {
-  return L->tws.ring ? sizeof(double) * 2u * (size_t)L->tws.capacity : 0;
-}
 
 size_t hs_loop_mem_size(const hs_loop *L) {
   return sizeof(hs_controller) + sizeof(hs_sensors) + sens_ring_bytes(L) +
-         sizeof(hs_twist_sensor) + tws_ring_bytes(L) + sizeof(struct loop_fields) +
+         hs_twist_sensor_mem_size(&L->tws) + sizeof(struct loop_fields) +
          sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0) +
          (L->dob ? hs_dob_mem_size(L->dob) : 0) +
          (L->learn ? hs_learn_mem_size(L->learn) : 0) +
@@ -759,10 +756,8 @@ void hs_loop_mem_save(const hs_loop *L, void *buf) {
   b += sizeof L->sens;
   if (sens_ring_bytes(L)) memcpy(b, L->sens.ring, sens_ring_bytes(L));
   b += sens_ring_bytes(L);
-  memcpy(b, &L->tws, sizeof L->tws);
-  b += sizeof L->tws;
-  if (tws_ring_bytes(L)) memcpy(b, L->tws.ring, tws_ring_bytes(L));
-  b += tws_ring_bytes(L);
+  hs_twist_sensor_mem_save(&L->tws, b);
+  b += hs_twist_sensor_mem_size(&L->tws);
   struct loop_fields f;
   memset(&f, 0, sizeof f);
   f.sense = L->sense;
@@ -803,12 +798,8 @@ void hs_loop_mem_restore(hs_loop *L, const void *buf) {
   b += sizeof L->sens;
   if (sens_ring_bytes(L)) memcpy(L->sens.ring, b, sens_ring_bytes(L));
   b += sens_ring_bytes(L);
-  double *tring = L->tws.ring;
-  memcpy(&L->tws, b, sizeof L->tws);
-  L->tws.ring = tring;
-  b += sizeof L->tws;
-  if (tws_ring_bytes(L)) memcpy(L->tws.ring, b, tws_ring_bytes(L));
-  b += tws_ring_bytes(L);
+  hs_twist_sensor_mem_restore(&L->tws, b);
+  b += hs_twist_sensor_mem_size(&L->tws);
   struct loop_fields f;
   memcpy(&f, b, sizeof f);
   b += sizeof f;

@@ -47,6 +47,24 @@ int hs_twist_sensor_init(hs_twist_sensor *s, const hs_sense_params *p, double h,
   return hs_scalar_sensor_init(s, &sp, h, err);
 }
 
+size_t hs_twist_sensor_mem_size(const hs_twist_sensor *s) {
+  return sizeof *s + (s->ring ? sizeof(double) * 2u * (size_t)s->capacity : 0);
+}
+
+void hs_twist_sensor_mem_save(const hs_twist_sensor *s, void *buf) {
+  char *b = buf;
+  memcpy(b, s, sizeof *s);
+  if (s->ring) memcpy(b + sizeof *s, s->ring, sizeof(double) * 2u * (size_t)s->capacity);
+}
+
+void hs_twist_sensor_mem_restore(hs_twist_sensor *s, const void *buf) {
+  const char *b = buf;
+  double *ring = s->ring;
+  memcpy(s, b, sizeof *s);
+  s->ring = ring;
+  if (s->ring) memcpy(s->ring, b + sizeof *s, sizeof(double) * 2u * (size_t)s->capacity);
+}
+
 void hs_twist_sensor_free(hs_twist_sensor *s) {
   if (!s) return;
   free(s->ring);
