@@ -2,7 +2,8 @@
 # sec. 10) and its loads measured. The same Monte Carlo as robust-deboning-1khz.yaml with the loads measured: the gripper's load cell weighs
 # the part at rest (sense.load_cell.*, 0.02 kg standard deviation) and the feed-forward
 # plans for it, and a knife force sensor (sense.force.*: 1 kHz, 1 ms latency, 1 N
-# noise) gives the cut's force to its feed-forward; the controller's model is otherwise nominal (docs/control.md sec. 10,
+# noise) gives the cut's force to its feed-forward; the controller's model as set
+# below (docs/control.md sec. 10,
 # "Measured loads").
 # Robustness of the deboning cycle (5 parts at 100 parts/min, the full scheme) to the plant alone deviating from the
 # controller's model, with the controller sampled at 1 kHz (both sides know the period). The controller keeps its nominal belief (control.model.plant.*

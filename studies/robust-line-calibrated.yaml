@@ -1,7 +1,8 @@
 # The cell calibrated (column stiffness, valve flows and underlaps identified, docs/control.md
 # sec. 10) and its loads measured. The same Monte Carlo as robust-line.yaml with the loads measured: the gripper's load cell weighs
 # the part at rest (sense.load_cell.*, 0.02 kg standard deviation) and the feed-forward
-# plans for it; the controller's model is otherwise nominal (docs/control.md sec. 10,
+# plans for it; the controller's model as set
+# below (docs/control.md sec. 10,
 # "Measured loads").
 # Robustness of the full scheme on paper 000's line (line-full) to the plant alone deviating from the
 # controller's model. The controller keeps its nominal belief (control.model.plant.*
