@@ -156,6 +156,38 @@ static void test_rls_in_move_recovers_payload(void **state) {
   }
 }
 
+/* ---- the feed-forward's opening for an underlapped valve ---- */
+
+/* The opening hs_ff_opening_lapped gives for a load flow, put through the valve's own flow
+ * law (hs_valve_flows, the plant's four lands), passes that flow: inside the underlap, where
+ * all four lands are open, and beyond it on either side. */
+static void test_lapped_opening_inverts_the_valve(void **state) {
+  (void)state;
+  hs_valve_params vp;
+  hs_valve_params_default(&vp);
+  vp.underlap = 0.02;
+  hs_valve v;
+  hs_error err = {0};
+  assert_int_equal(hs_valve_init(&v, &vp, "valve1", &err), HS_OK);
+  const double ps = 20.8e6, pt = 0.1e6;
+  const double pab[3][2] = {{10e6, 10e6}, {14e6, 6e6}, {5e6, 13e6}};
+  const double frac[7] = {-0.5, -0.03, -0.005, 0.0, 0.004, 0.03, 0.6}; /* of the flow at x = 1 */
+  for (int c = 0; c < 3; ++c)
+    for (int k = 0; k < 7; ++k) {
+      double qa1, qb1;
+      hs_valve_flows(&v, 1.0, ps, pt, pab[c][0], pab[c][1], &qa1, &qb1);
+      const double q = frac[k] * 0.5 * (qa1 - qb1);
+      const double x = hs_ff_opening_lapped(v.k_land, vp.underlap, q, ps, pt, pab[c][0], pab[c][1]);
+      double qa, qb;
+      hs_valve_flows(&v, x, ps, pt, pab[c][0], pab[c][1], &qa, &qb);
+      const double got = 0.5 * (qa - qb);
+      assert_true(fabs(got - q) <= 1e-9 * fabs(0.5 * (qa1 - qb1)));
+    }
+  /* no underlap: the critically lapped opening */
+  assert_true(hs_ff_opening_lapped(v.k_land, 0.0, 1e-4, ps, pt, 9e6, 9e6) ==
+              hs_ff_opening(v.k_land, 1e-4, ps, pt, 9e6, 9e6));
+}
+
 /* ---- refused, naming the key ---- */
 static void test_bad_keys(void **state) {
   (void)state;
@@ -204,6 +236,7 @@ int main(void) {
       cmocka_unit_test(test_force_sensor_lifts_unknown_cut),
       cmocka_unit_test(test_load_cell_lifts_payload),
       cmocka_unit_test(test_rls_in_move_recovers_payload),
+      cmocka_unit_test(test_lapped_opening_inverts_the_valve),
       cmocka_unit_test(test_bad_keys),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
