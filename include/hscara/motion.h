@@ -93,6 +93,11 @@ void hs_motion_params_default(hs_motion_params *p);
  * (m^3/s, (Q_A - Q_B)/2) at the chamber pressures pa, pb (Pa absolute) from supply ps and
  * tank pt: 2 q / (k_land (sqrt(dp_in) + sqrt(dp_out))), each drop at least 0.3 MPa. */
 double hs_ff_opening(double k_land, double q, double ps, double pt, double pa, double pb);
+/* The same for a valve underlapped by xu (fraction of the stroke, valve.h): all four lands
+ * pass flow while |x| < xu, Q_L = k_land/2 [(xu + x)+ (sqrt(dp_PA) + sqrt(dp_BT)) - (xu - x)+
+ * (sqrt(dp_AT) + sqrt(dp_PB))], inverted piece by piece; xu = 0: hs_ff_opening. */
+double hs_ff_opening_lapped(double k_land, double xu, double q, double ps, double pt, double pa,
+                            double pb);
 /* 1 if any scheme is on (the experiment then builds the reference table). */
 int hs_motion_active(const hs_motion_params *p);
 
@@ -156,6 +161,14 @@ double hs_motion_twist_estimate(const hs_motion *mo);
 int hs_motion_payload_enable(hs_motion *mo, const struct hs_traj *tr, double t_end,
                              hs_error *err);
 void hs_motion_set_payload(hs_motion *mo, double dm);
+/* The cut's force known at run time (the knife force sensor, sense.force.*):
+ * hs_motion_cut_force_enable plans the table's change per newton of the cut once, from
+ * plus1, the controller's model with its cut one newton stronger (the plan is affine in the
+ * force: inverse dynamics, load pressures and flows, predicted twist); hs_motion_set_cut_force
+ * then feeds forward the plan for the model's cut + df (N) from the next sample. */
+int hs_motion_cut_force_enable(hs_motion *mo, const struct hs_traj *tr, double t_end,
+                               const struct hs_model *plus1, hs_error *err);
+void hs_motion_set_cut_force(hs_motion *mo, double df);
 /* Offsets (rad) of the planned joint angles from the next sample (a learnt correction of
  * the references, control.ilc.*): the damping's observer then regulates about the planned
  * angles plus d, as the joint loops do, instead of fighting the correction. */
