@@ -64,6 +64,13 @@ if(HS_GCC_WITH_FMA)
 endif()
 add_link_options(-ffp-contract=off)
 # --- end floating-point contraction block ---
+# The ensemble's lane kernels (src/sim/ensemble.c) are written in vector types with a
+# target attribute each (AVX2, AVX-512F): no SLP vectoriser there on any flags (AVX-512F
+# brings FMA), so that each lane rounds as the scalar code does.
+if(CMAKE_C_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/sim/ensemble.c PROPERTIES COMPILE_OPTIONS
+                              "-fno-tree-slp-vectorize")
+endif()
 
 # Whole-program optimisation lets the small per-component functions (orifice law, bulk
 # modulus, valve stage) inline into the plant derivative across modules. It applies to

@@ -136,7 +136,7 @@ int main(int argc, char **argv) {
   printf("  parent CPU per case (hand-out, database): %.5f s (%.1f %% of a case)\n", parent,
          100.0 * parent / c2[repeat / 2]);
   /* memory: a worker's peak resident set after running cases */
-  hs_study_runner runner = {&s, NULL};
+  hs_study_runner runner = {&s, NULL, 1};
   hs_exec *pool = NULL;
   if (hs_pool_create(1, hs_study_run_case, &runner, 0.0, &pool, &err) == HS_OK) {
     for (long i = 0; i < 4 && i < s.ncases; ++i) {

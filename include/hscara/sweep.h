@@ -42,6 +42,8 @@ typedef struct hs_case_result {
 
 /* Runs one case inside a worker process. */
 typedef void (*hs_case_fn)(void *ctx, const hs_case_cmd *cmd, hs_case_result *out);
+/* Runs n cases at once (the ensemble's lanes, ensemble.h): out[i] for cmd[i]. */
+typedef void (*hs_case_batch_fn)(void *ctx, const hs_case_cmd *cmd, int n, hs_case_result *out);
 
 /* ---------------------------------------------------------------- executors */
 
@@ -54,12 +56,21 @@ typedef struct hs_exec {
   int (*wait)(struct hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err);
   void (*destroy)(struct hs_exec *x);
   void *impl;
+  /* Optional (0 / NULL: one case at a time): a worker takes up to `batch` cases at once,
+   * submitted together; idle() then counts the workers free for a batch. */
+  int batch;
+  int (*submit_batch)(struct hs_exec *x, const hs_case_cmd *cmd, int n, hs_error *err);
 } hs_exec;
 
 /* n worker processes forked now; each runs fn(ctx, ...) for the cases submitted. A case
  * running longer than timeout seconds (0: no limit) is killed and reported failed. */
 int hs_pool_create(int n, hs_case_fn fn, void *ctx, double timeout, hs_exec **out,
                    hs_error *err);
+/* The same with workers that run up to batch cases at once through bfn (batch 1: fn one
+ * at a time). A batch may run timeout seconds per case it holds. A worker lost with a
+ * batch (a crash, the time limit) reports each of its unfinished cases failed. */
+int hs_pool_create_batch(int n, hs_case_fn fn, hs_case_batch_fn bfn, int batch, void *ctx,
+                         double timeout, hs_exec **out, hs_error *err);
 /* Worker process ids (up to n of them); returns how many. For the benchmark. */
 int hs_pool_pids(hs_exec *x, long *pids, int n);
 void hs_exec_free(hs_exec **x);
@@ -75,9 +86,14 @@ int hs_cpu_count(void);
 typedef struct hs_study_runner {
   const hs_study *study;
   const char *records_dir;  /* NULL: no records kept */
+  int lanes;                /* cases integrated at once in SIMD lanes (ensemble.h): the
+                               width from hs_lanes_choose; 0 or 1: one at a time */
 } hs_study_runner;
 /* hs_case_fn for a study: params from cmd->x, create, run, summary, metrics. */
 void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out);
+/* hs_case_batch_fn for a study: the n cases' runs in the runner's lanes, each result as
+ * hs_study_run_case gives it. */
+void hs_study_run_cases(void *ctx, const hs_case_cmd *cmd, int n, hs_case_result *out);
 /* Runs one experiment from parameters into *out (the common part of every case). With
  * record_path, the record is kept there as `hscara run` writes it, provenance lines
  * included (hs_write_record_csv): the scenario name record_name (may be NULL) and the
@@ -131,6 +147,9 @@ typedef struct hs_sweep_options {
                           executor (e.g. the tool's MPI ranks), not freed here */
   hs_sweep_progress_fn on_progress; /* may be NULL (hs_sweep_run only) */
   void *progress_ctx;  /* its ctx */
+  int lanes;           /* cases integrated at once in SIMD lanes: 0 auto (the CPU's
+                          widest, HSCARA_ISA caps it), 1 one at a time, 4 (AVX2), 8
+                          (AVX-512); see ensemble.h */
 } hs_sweep_options;
 
 struct hs_sweep_stats {
@@ -138,6 +157,8 @@ struct hs_sweep_stats {
   double wall;         /* s */
   long planned;        /* cases this call runs: those not stored, at most max_cases */
   int stopped;         /* 1: on_progress stopped the sweep before the planned cases ran */
+  int lanes;           /* cases a worker integrated at once (1: one at a time) */
+  const char *isa;     /* the lanes' instruction set: "scalar", "avx2" or "avx512" */
 };
 
 /* Runs every case of s (grid, Monte Carlo or Morris) not yet in the database. Returns

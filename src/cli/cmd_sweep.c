@@ -13,7 +13,7 @@
 #include "study/mpi/mpi_exec.h"
 
 enum { OPT_OUT = 1, OPT_JOBS, OPT_NEW, OPT_KEEP, OPT_PLOT, OPT_QUIET, OPT_METRICS, OPT_MAX,
-       OPT_CASES };
+       OPT_CASES, OPT_LANES };
 
 static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
                                         {"jobs", 'j', 1, OPT_JOBS},
@@ -24,6 +24,7 @@ static const hs_cli_option options[] = {{"output", 'o', 1, OPT_OUT},
                                         {"metrics", 0, 0, OPT_METRICS},
                                         {"max-cases", 0, 1, OPT_MAX},
                                         {"cases", 0, 0, OPT_CASES},
+                                        {"lanes", 0, 1, OPT_LANES},
                                         {NULL, 0, 0, 0}};
 
 void hs_cli_print_metrics(FILE *f) {
@@ -122,6 +123,17 @@ static int sweep_main(int argc, char **argv) {
         return HS_EXIT_USAGE;
       break;
     case OPT_CASES: list_cases = 1; break;
+    case OPT_LANES:
+      if (strcmp(arg, "auto") == 0) {
+        o.lanes = 0;
+        break;
+      }
+      if (strcmp(arg, "1") && strcmp(arg, "4") && strcmp(arg, "8")) {
+        hs_cli_error("sweep", "--lanes %s: expected auto, 1, 4 or 8", arg);
+        return HS_EXIT_USAGE;
+      }
+      o.lanes = atoi(arg);
+      break;
     case HS_CLI_POSITIONAL:
       if (study_path) {
         hs_cli_error("sweep", "more than one study file ('%s' and '%s')", study_path, arg);
@@ -159,7 +171,7 @@ static int sweep_main(int argc, char **argv) {
   } else if (mpi && rank != 0) {
     char rdir[4096];
     snprintf(rdir, sizeof rdir, "%s.records", o.db_path);
-    hs_study_runner runner = {&s, o.keep_records ? rdir : NULL};
+    hs_study_runner runner = {&s, o.keep_records ? rdir : NULL, 1};
     if (hs_mpi_worker(hs_study_run_case, &runner, s.case_timeout, &err) != HS_OK) {
       hs_cli_error("sweep", "rank %d: %s", rank, err.msg);
       status = HS_EXIT_SIM;
@@ -193,11 +205,12 @@ static int sweep_main(int argc, char **argv) {
     } else {
       if (!quiet)
         printf("sweep %s: %ld of %ld cases stored (%ld run now%s%s), %ld failed, %ld input "
-               "errors; %.3g s, %.3g cases/s; results in %s\n",
+               "errors; %.3g s, %.3g cases/s; lanes %d (%s); results in %s\n",
                s.name, st.stored_before + st.ran, st.total, st.ran,
                st.stored_before ? ", the rest stored before" : "",
                mpi ? ", MPI" : "", st.failed, st.input_errors, st.wall,
-               st.wall > 0 ? (double)st.ran / st.wall : 0.0, o.db_path);
+               st.wall > 0 ? (double)st.ran / st.wall : 0.0, st.lanes > 0 ? st.lanes : 1,
+               st.isa ? st.isa : "scalar", o.db_path);
       if (plot_dir) {
         int n = hs_study_plot(o.db_path, plot_dir, NULL, 0, &err);
         if (n < 0) {
@@ -218,7 +231,7 @@ static int sweep_main(int argc, char **argv) {
 const hs_cli_command hs_cmd_sweep = {
     "sweep", "run every case of a study (grid, Monte Carlo, Morris) into a database",
     "usage: hscara sweep STUDY.yaml -o RESULTS.db [-j N] [--new] [--keep-records]\n"
-    "                    [--plot DIR] [--quiet]\n"
+    "                    [--lanes auto|1|4|8] [--plot DIR] [--quiet]\n"
     "       hscara sweep STUDY.yaml --cases\n"
     "       hscara sweep --metrics\n"
     "       mpirun -n K hscara sweep STUDY.yaml -o RESULTS.db\n"
@@ -237,6 +250,13 @@ const hs_cli_command hs_cmd_sweep = {
     "      --keep-records  keep each case's record as DB.records/case-NNNNNN.csv, with\n"
     "                      a run record's provenance lines (the case's scenario: it\n"
     "                      reruns alone with hscara run)\n"
+    "      --lanes N       cases a worker integrates at once in SIMD lanes: auto (default:\n"
+    "                      8 with AVX-512, 4 with AVX2, else 1; HSCARA_ISA=scalar|avx2|\n"
+    "                      avx512 caps it), 1 (one at a time), 4 (AVX2), 8 (AVX-512). Only\n"
+    "                      the one-joint rig plant (plant.arm.joints: 1, rig-*) under RK4 or\n"
+    "                      Heun runs in lanes, each case's results its scalar run's to the\n"
+    "                      bit; a case that meets an end stop or fails runs alone again.\n"
+    "                      The summary line names the lanes and instruction set used\n"
     "      --plot DIR      write the study's figures (PNG + CSV) into DIR afterwards\n"
     "      --max-cases N   stop after N new cases (resume later)\n"
     "      --cases         print the case set (case id and values) and exit\n"

@@ -4,6 +4,7 @@
 #include "hscara/experiment.h"
 #include "hscara/metrics.h"
 #include "system.h"
+#include "ensemble.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -366,13 +367,38 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
   return 0;
 }
 
-int hs_experiment_run(hs_experiment *e, hs_error *err) {
-  /* the initial state (and the continuous controller's states at t = 0, no derivative
-   * kick), the instruments and controllers reset */
+/* The run's start: the initial state (and the continuous controller's states at t = 0,
+ * no derivative kick), the instruments and controllers reset, the record emptied. */
+static void run_begin(hs_experiment *e) {
   hs_loop_initial_state(e->loop, e->x);
   e->rec.nrow = 0;
   memset(&e->mon, 0, sizeof e->mon);
   e->k_sampled = -1;
+}
+
+/* The run's end: the final state closes the last interval of the hydraulic monitor. */
+static void run_end(hs_experiment *e) {
+  if (e->rec.nrow > 0)
+    monitor_sample(e, e->rec.data[(e->rec.nrow - 1) * HS_REC_NCOL + HS_REC_T], e->x);
+}
+
+int hs_experiment_lane_begin(hs_experiment *e, hs_lane_parts *lp) {
+  run_begin(e);
+  memset(lp, 0, sizeof *lp);
+  if (e->cv || e->dp || e->rw || e->cont) return 0;
+  lp->sim = &e->sim;
+  lp->cfg = &e->cfg;
+  lp->x = e->x;
+  lp->controller = exp_controller;
+  lp->observer = exp_observer;
+  lp->ctx = e;
+  return 1;
+}
+
+void hs_experiment_lane_end(hs_experiment *e) { run_end(e); }
+
+int hs_experiment_run(hs_experiment *e, hs_error *err) {
+  run_begin(e);
   const double u0[2] = {0.0, 0.0};
   /* continuous: the sample callback only where an instrument is sampled by nature */
   hs_controller_fn ctl = exp_controller;
@@ -382,9 +408,7 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   else if (e->dp) rc = hs_dopri_run(e->dp, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
   else if (e->rw) rc = hs_rosw_run(e->rw, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
   else rc = hs_sim_run(&e->sim, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
-  /* the final state closes the last interval of the hydraulic monitor */
-  if (rc == HS_OK && e->rec.nrow > 0)
-    monitor_sample(e, e->rec.data[(e->rec.nrow - 1) * HS_REC_NCOL + HS_REC_T], e->x);
+  if (rc == HS_OK) run_end(e);
   return rc;
 }
 

@@ -7,6 +7,7 @@
 
 #include "hscara/sim.h"
 #include "system.h"
+#include "ensemble.h"
 
 void hs_sim_config_default(hs_sim_config *c) {
   memset(c, 0, sizeof *c); /* t0, dense_jacobian and any field added later: 0 */
@@ -373,6 +374,49 @@ static int run_continuous(hs_sim *s, const hs_sim_config *cfg, double *y,
   return HS_OK;
 }
 
+/* The sampled run's start (hs_sim_run after the checks shared with continuous control):
+ * the held inputs from u0, the counters reset, the substeps a continuation keeps, and
+ * the start's scan of the plant's modes (step_check 1): HS_OK, or the error of a step
+ * too long for a mode (or its substeps under substeps: auto). */
+static int sampled_begin(hs_sim *s, const hs_sim_config *cfg, const double *x,
+                         const double *u0, hs_error *err) {
+  const double dt = cfg->dt;
+  int rc;
+  s->u[0] = u0 ? u0[0] : 0.0;
+  s->u[1] = u0 ? u0[1] : 0.0;
+  s->steps = 0;
+  /* a continuation (step_check 3) keeps the substeps the run before it found */
+  const int cont_run = cfg->step_check == 3;
+  if (!cont_run || s->substeps < 1) s->substeps = 1;
+  s->substeps_max = s->substeps;
+  s->steps_subdivided = 0;
+  s->steps_retried = 0;
+  s->hlambda_max = 0.0;
+  if (cfg->step_check == 1) {
+    hs_mode_result worst;
+    if ((rc = scan_start(s, x, &worst)))
+      return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
+    if (worst.h_max < dt) {
+      if (!cfg->substeps_auto) return too_long(cfg, &worst, cfg->t0, "", err);
+      s->substeps = substeps_for(dt, worst.h_max);
+    }
+  }
+  if (!cont_run || s->substeps_base < 1) s->substeps_base = s->substeps;
+  return HS_OK;
+}
+
+int hs_sim_lane_begin(hs_sim *s, const hs_sim_config *cfg, const double *x, const double *u0,
+                      hs_error *err) {
+  const hs_model *m = s->model;
+  int rc = hs_sim_check_start(m, cfg, x, err);
+  if (rc) return rc;
+  if (s->cont.fn) return hs_error_set(err, HS_EINVAL, "sim: lanes: continuous control");
+  hs_modes_set_stages(&s->modes, cfg->method == HS_METHOD_HEUN ? 2 : 4);
+  s->u[2] = u0 && m->nu > 2 ? u0[2] : 0.0;
+  s->u[3] = u0 && m->nu > 2 ? u0[3] : 0.0;
+  return sampled_begin(s, cfg, x, u0, err);
+}
+
 int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err) {
@@ -393,19 +437,11 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     s->hlambda_max = 0.0;
     return run_continuous(s, cfg, x, controller, cctx, observer, octx, err);
   }
-  s->u[0] = u0 ? u0[0] : 0.0;
-  s->u[1] = u0 ? u0[1] : 0.0;
   const long nsteps = (long)ceil(cfg->duration / cfg->dt - 1e-9);
   const double dt = cfg->dt;
   int rc;
-  s->steps = 0;
-  /* a continuation (step_check 3) keeps the substeps the run before it found */
+  if ((rc = sampled_begin(s, cfg, x, u0, err))) return rc;
   const int cont_run = cfg->step_check == 3;
-  if (!cont_run || s->substeps < 1) s->substeps = 1;
-  s->substeps_max = s->substeps;
-  s->steps_subdivided = 0;
-  s->steps_retried = 0;
-  s->hlambda_max = 0.0;
   int in_stop[2] = {hs_joint_in_stop(m, x, 0), hs_joint_in_stop(m, x, 1)};
   const int th_idx[2] = {m->off_theta[0], m->off_theta[1]};
   const double th_min[2] = {m->actuator[0].p.angle_min, m->actuator[1].p.angle_min};
@@ -413,16 +449,6 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   /* scan: the events' mode checks (and substeps: auto's); the start's only with 1 */
   const int scan = cfg->step_check == 1 || cont_run;
   const int watch = cfg->step_check >= 1 && cfg->step_check <= 3;
-  if (cfg->step_check == 1) {
-    hs_mode_result worst;
-    if ((rc = scan_start(s, x, &worst)))
-      return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = 0 s", rc);
-    if (worst.h_max < dt) {
-      if (!cfg->substeps_auto) return too_long(cfg, &worst, cfg->t0, "", err);
-      s->substeps = substeps_for(dt, worst.h_max);
-    }
-  }
-  if (!cont_run || s->substeps_base < 1) s->substeps_base = s->substeps;
   const int ns_base = s->substeps_base;
   /* consecutive checks with h lambda beyond the limit, and the checks' phase: a
    * continuation carries on those of the run before it */

@@ -6,6 +6,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "hscara/ensemble.h"
 #include "hscara/handles.h"
 #include "hscara/io.h"
 #include "hscara/sweep.h"
@@ -45,31 +46,42 @@ void hs_case_run_params(const hs_experiment_params *p, const hs_measured *measur
   hs_case_run_named(p, measured, record_path, NULL, out);
 }
 
+/* After the run (rc its result): the case's status, metrics and kept record. */
+static void case_finish(hs_experiment *e, int rc, hs_error *err, const hs_experiment_params *p,
+                        const hs_measured *measured, const char *record_path,
+                        const char *record_name, double t0, hs_case_result *out) {
+  if (rc != HS_OK) {
+    /* an input the model only rejects once it runs is still an input error */
+    fail_case(out, rc == HS_EINVAL || rc == HS_EUNREACHABLE ? HS_CASE_INPUT : HS_CASE_FAILED,
+              err);
+    return;
+  }
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  s.wall_time = now_s() - t0;
+  out->status = HS_CASE_OK;
+  hs_study_metrics_of(e, &s, measured, out->metrics);
+  if (record_path &&
+      write_kept_record(record_path, record_name, p, hs_experiment_record(e), err) != HS_OK)
+    snprintf(out->message, sizeof out->message, "record not kept: %.400s", err->msg);
+}
+
+static void case_clear(hs_case_result *out) {
+  for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
+  out->message[0] = '\0';
+}
+
 void hs_case_run_named(const hs_experiment_params *p, const hs_measured *measured,
                        const char *record_path, const char *record_name, hs_case_result *out) {
   const double t0 = now_s();
-  for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
-  out->message[0] = '\0';
+  case_clear(out);
   hs_error err = {0};
   hs_experiment *e = NULL;
   if (hs_experiment_create(p, &e, &err) != HS_OK) {
     fail_case(out, HS_CASE_INPUT, &err);
   } else {
     int rc = hs_experiment_run(e, &err);
-    if (rc != HS_OK) {
-      /* an input the model only rejects once it runs is still an input error */
-      fail_case(out, rc == HS_EINVAL || rc == HS_EUNREACHABLE ? HS_CASE_INPUT : HS_CASE_FAILED,
-                &err);
-    } else {
-      hs_summary s;
-      hs_experiment_summary(e, &s);
-      s.wall_time = now_s() - t0;
-      out->status = HS_CASE_OK;
-      hs_study_metrics_of(e, &s, measured, out->metrics);
-      if (record_path &&
-          write_kept_record(record_path, record_name, p, hs_experiment_record(e), &err) != HS_OK)
-        snprintf(out->message, sizeof out->message, "record not kept: %.400s", err.msg);
-    }
+    case_finish(e, rc, &err, p, measured, record_path, record_name, t0, out);
   }
   hs_experiment_free(&e);
   out->wall_time = now_s() - t0;
@@ -94,6 +106,13 @@ static int run_more(const hs_study *s, const hs_measured *m, const double *x, in
   return rc;
 }
 
+/* The record path and scenario name of case id. */
+static void case_names(const hs_study_runner *r, long id, char *path, size_t np, char *name,
+                       size_t nn) {
+  if (r->records_dir) snprintf(path, np, "%s/case-%06ld.csv", r->records_dir, id);
+  snprintf(name, nn, "%s-case-%06ld", r->study->name, id);
+}
+
 void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) {
   const hs_study_runner *r = ctx;
   const hs_study *s = r->study;
@@ -108,8 +127,7 @@ void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) {
     return;
   }
   char path[4096], name[HS_STUDY_NAME_LEN + 40];
-  if (r->records_dir) snprintf(path, sizeof path, "%s/case-%06ld.csv", r->records_dir, cmd->id);
-  snprintf(name, sizeof name, "%s-case-%06ld", s->name, cmd->id);
+  case_names(r, cmd->id, path, sizeof path, name, sizeof name);
   hs_case_run_named(&p, s->measured.ncols ? &s->measured : NULL, r->records_dir ? path : NULL,
                     name, out);
   /* the further records of an identification: the case's other metrics are the first
@@ -131,4 +149,66 @@ void hs_study_run_case(void *ctx, const hs_case_cmd *cmd, hs_case_result *out) {
     slot += s->more[j].ncols;
   }
   out->wall_time += now_s() - t0;
+}
+
+void hs_study_run_cases(void *ctx, const hs_case_cmd *cmd, int n, hs_case_result *out) {
+  const hs_study_runner *r = ctx;
+  const hs_study *s = r->study;
+  /* one at a time: no lanes, an identification's measured records, a single case */
+  if (r->lanes <= 1 || n <= 1 || s->measured.ncols || s->nmore) {
+    for (int i = 0; i < n; ++i) hs_study_run_case(ctx, &cmd[i], &out[i]);
+    return;
+  }
+  const double t0 = now_s();
+  hs_experiment_params *p = calloc((size_t)n, sizeof *p);
+  hs_experiment **e = calloc((size_t)n, sizeof *e);
+  hs_experiment **run = calloc((size_t)n, sizeof *run);
+  hs_error *err = calloc((size_t)n, sizeof *err);
+  int *rc = calloc((size_t)n, sizeof *rc), *at = calloc((size_t)n, sizeof *at);
+  if (!p || !e || !run || !err || !rc || !at) {
+    free(p), free(e), free(run), free(err), free(rc), free(at);
+    for (int i = 0; i < n; ++i) hs_study_run_case(ctx, &cmd[i], &out[i]);
+    return;
+  }
+  int nrun = 0;
+  for (int i = 0; i < n; ++i) {
+    out[i].id = cmd[i].id;
+    case_clear(&out[i]);
+    if (hs_study_params_from(s, s->measured.base ? s->measured.base : &s->base, cmd[i].x, &p[i],
+                             &err[i]) != HS_OK ||
+        hs_experiment_create(&p[i], &e[i], &err[i]) != HS_OK) {
+      fail_case(&out[i], HS_CASE_INPUT, &err[i]);
+      continue;
+    }
+    run[nrun] = e[i];
+    at[nrun++] = i;
+  }
+  int *rcr = calloc((size_t)(nrun > 0 ? nrun : 1), sizeof *rcr);
+  hs_error *errr = calloc((size_t)(nrun > 0 ? nrun : 1), sizeof *errr);
+  if (rcr && errr) {
+    hs_experiment_run_lanes(run, nrun, r->lanes, rcr, errr, NULL);
+  } else {
+    for (int j = 0; j < nrun && rcr && errr; ++j) rcr[j] = hs_experiment_run(run[j], &errr[j]);
+  }
+  for (int j = 0; j < nrun; ++j) {
+    const int i = at[j];
+    char path[4096], name[HS_STUDY_NAME_LEN + 40];
+    case_names(r, cmd[i].id, path, sizeof path, name, sizeof name);
+    if (!rcr || !errr) {
+      hs_error e2 = {0};
+      hs_error_set(&e2, HS_ENOMEM, "out of memory");
+      fail_case(&out[i], HS_CASE_FAILED, &e2);
+      continue;
+    }
+    case_finish(e[i], rcr[j], &errr[j], &p[i], NULL, r->records_dir ? path : NULL, name, t0,
+                &out[i]);
+  }
+  /* the batch's time, shared among its cases */
+  const double wall = (now_s() - t0) / n;
+  for (int i = 0; i < n; ++i) {
+    out[i].wall_time = wall;
+    hs_experiment_free(&e[i]);
+  }
+  free(rcr), free(errr);
+  free(p), free(e), free(run), free(err), free(rc), free(at);
 }

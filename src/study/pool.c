@@ -24,8 +24,10 @@ typedef struct worker {
   pid_t pid;
   int cmd_fd;          /* parent writes commands */
   int res_fd;          /* parent reads results */
-  int busy;
-  hs_case_cmd cmd;     /* the case it runs */
+  int busy;            /* cases it holds, not yet returned (0 or 1 without batches) */
+  hs_case_cmd cmd;     /* the case it runs (one at a time) */
+  hs_case_cmd *cmds;   /* batches: the cases it runs, in the order it returns them */
+  int nbatch;          /* batches: how many it was given */
   double started;      /* s, monotonic */
 } worker;
 
@@ -33,6 +35,10 @@ typedef struct pool {
   int n;
   worker *w;
   hs_case_fn fn;
+  hs_case_batch_fn bfn; /* with batch > 1 */
+  int batch;
+  hs_case_result *pend; /* a lost batch's further failures, returned by the next waits */
+  int npend;
   void *ctx;
   double timeout;
   struct sigaction old_pipe;
@@ -82,7 +88,22 @@ static int write_full(int fd, const void *buf, size_t n) {
   return 0;
 }
 
+static void worker_batches(pool *pl, int cmd_fd, int res_fd) {
+  hs_case_cmd *cmd = calloc((size_t)pl->batch, sizeof *cmd);
+  hs_case_result *res = calloc((size_t)pl->batch, sizeof *res);
+  int n;
+  while (cmd && res && read_full(cmd_fd, &n, sizeof n) == 0 && n >= 1 && n <= pl->batch &&
+         read_full(cmd_fd, cmd, sizeof *cmd * (size_t)n) == 0) {
+    memset(res, 0, sizeof *res * (size_t)n);
+    for (int i = 0; i < n; ++i) res[i].id = cmd[i].id;
+    pl->bfn(pl->ctx, cmd, n, res);
+    if (write_full(res_fd, res, sizeof *res * (size_t)n) != 0) break;
+  }
+  _exit(0);
+}
+
 static void worker_main(pool *pl, int cmd_fd, int res_fd) {
+  if (pl->batch > 1) worker_batches(pl, cmd_fd, res_fd);
   hs_case_cmd cmd;
   static hs_case_result res;
   while (read_full(cmd_fd, &cmd, sizeof cmd) == 0) {
@@ -166,10 +187,43 @@ static int p_idle(hs_exec *x) {
   return n;
 }
 
-static int p_busy(hs_exec *x) { return ((pool *)x->impl)->n - p_idle(x); }
+/* cases running (and lost ones not yet returned) */
+static int p_busy(hs_exec *x) {
+  pool *pl = x->impl;
+  int n = pl->npend;
+  for (int k = 0; k < pl->n; ++k) n += pl->w[k].busy;
+  return n;
+}
+
+static int p_submit_batch(hs_exec *x, const hs_case_cmd *cmd, int n, hs_error *err) {
+  pool *pl = x->impl;
+  if (n < 1 || n > pl->batch)
+    return hs_error_set(err, HS_EINVAL, "worker pool: a batch of %d cases (1 to %d)", n,
+                        pl->batch);
+  for (int k = 0; k < pl->n; ++k) {
+    worker *w = &pl->w[k];
+    if (w->busy) continue;
+    for (int tries = 0; tries < 2; ++tries) {
+      if (write_full(w->cmd_fd, &n, sizeof n) == 0 &&
+          write_full(w->cmd_fd, cmd, sizeof *cmd * (size_t)n) == 0)
+        break;
+      if (tries) return hs_error_set(err, HS_EIO, "worker: cannot send cases: %s", strerror(errno));
+      reap(w, 1, NULL, 0); /* the idle worker died: a new one takes the cases */
+      int rc = spawn(pl, k, err);
+      if (rc) return rc;
+    }
+    memcpy(w->cmds, cmd, sizeof *cmd * (size_t)n);
+    w->nbatch = n;
+    w->busy = n;
+    w->started = now_s();
+    return HS_OK;
+  }
+  return hs_error_set(err, HS_EINVAL, "worker pool: no idle worker");
+}
 
 static int p_submit(hs_exec *x, const hs_case_cmd *cmd, hs_error *err) {
   pool *pl = x->impl;
+  if (pl->batch > 1) return p_submit_batch(x, cmd, 1, err);
   for (int k = 0; k < pl->n; ++k) {
     worker *w = &pl->w[k];
     if (w->busy) continue;
@@ -193,21 +247,34 @@ static int p_submit(hs_exec *x, const hs_case_cmd *cmd, hs_error *err) {
 static int lost(pool *pl, int k, int killed, const char *why_in, hs_case_result *out,
                 hs_error *err) {
   worker *w = &pl->w[k];
-  const long id = w->cmd.id;
+  /* a batch's cases not yet returned: the first into out, the others pending */
+  const int left = pl->batch > 1 ? w->busy : 1;
+  const double wall = now_s() - w->started;
   char why[200];
+  long ids[64];
+  for (int j = 0; j < left && j < 64; ++j)
+    ids[j] = pl->batch > 1 ? w->cmds[w->nbatch - w->busy + j].id : w->cmd.id;
   reap(w, killed, why, sizeof why);
-  memset(out, 0, sizeof *out);
-  out->id = id;
-  out->status = HS_CASE_FAILED;
-  out->wall_time = now_s() - w->started;
-  for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) out->metrics[i] = NAN;
-  snprintf(out->message, sizeof out->message, "%s", why_in ? why_in : why);
+  for (int j = 0; j < left && j < 64; ++j) {
+    hs_case_result *r = j == 0 ? out : &pl->pend[pl->npend++];
+    memset(r, 0, sizeof *r);
+    r->id = ids[j];
+    r->status = HS_CASE_FAILED;
+    r->wall_time = wall;
+    for (int i = 0; i < HS_STUDY_MAX_METRICS; ++i) r->metrics[i] = NAN;
+    snprintf(r->message, sizeof r->message, "%s%s", why_in ? why_in : why,
+             left > 1 ? " (with the other cases of its batch of lanes)" : "");
+  }
   int rc = spawn(pl, k, err);
   return rc ? rc : 1;
 }
 
 static int p_wait(hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err) {
   pool *pl = x->impl;
+  if (pl->npend > 0) { /* a lost batch's further cases */
+    *out = pl->pend[--pl->npend];
+    return 1;
+  }
   const double t_end = timeout_ms >= 0 ? now_s() + 1e-3 * timeout_ms : INFINITY;
   struct pollfd fds[256];
   int map[256];
@@ -218,7 +285,7 @@ static int p_wait(hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err
       worker *w = &pl->w[k];
       if (!w->busy) continue;
       if (pl->timeout > 0.0) {
-        double dl = w->started + pl->timeout;
+        double dl = w->started + pl->timeout * (pl->batch > 1 ? w->nbatch : 1);
         if (now_s() >= dl) {
           char why[120];
           snprintf(why, sizeof why, "timed out: still running after case_timeout_s = %g s",
@@ -244,7 +311,7 @@ static int p_wait(hs_exec *x, hs_case_result *out, int timeout_ms, hs_error *err
       if (!fds[i].revents) continue;
       worker *w = &pl->w[map[i]];
       if (read_full(w->res_fd, out, sizeof *out) != 0) return lost(pl, map[i], 0, NULL, out, err);
-      w->busy = 0;
+      w->busy = pl->batch > 1 ? w->busy - 1 : 0;
       return 1;
     }
     if (got == 0 && now_s() >= t_end) return 0;
@@ -279,23 +346,39 @@ static void p_destroy(hs_exec *x) {
   for (int k = 0; k < pl->n; ++k)
     if (pl->w[k].pid > 0) reap(&pl->w[k], 0, NULL, 0);
   sigaction(SIGPIPE, &pl->old_pipe, NULL);
+  for (int k = 0; k < pl->n; ++k) free(pl->w[k].cmds);
   free(pl->w);
+  free(pl->pend);
   free(pl);
   free(x);
 }
 
 int hs_pool_create(int n, hs_case_fn fn, void *ctx, double timeout, hs_exec **out,
                    hs_error *err) {
+  return hs_pool_create_batch(n, fn, NULL, 1, ctx, timeout, out, err);
+}
+
+int hs_pool_create_batch(int n, hs_case_fn fn, hs_case_batch_fn bfn, int batch, void *ctx,
+                         double timeout, hs_exec **out, hs_error *err) {
   *out = NULL;
   if (n < 1 || n > 256) return hs_error_set(err, HS_EINVAL, "jobs = %d: expected 1 to 256", n);
+  if (!bfn || batch < 1) batch = 1;
+  if (batch > 64) return hs_error_set(err, HS_EINVAL, "batch = %d: expected 1 to 64", batch);
   hs_exec *x = calloc(1, sizeof *x);
   pool *pl = calloc(1, sizeof *pl);
   worker *w = calloc((size_t)n, sizeof *w);
-  if (!x || !pl || !w) {
-    free(x), free(pl), free(w);
+  hs_case_result *pend = batch > 1 ? calloc((size_t)(batch * n), sizeof *pend) : NULL;
+  int ok = x && pl && w && (batch == 1 || pend);
+  for (int k = 0; ok && batch > 1 && k < n; ++k) ok = (w[k].cmds = calloc((size_t)batch, sizeof *w[k].cmds)) != NULL;
+  if (!ok) {
+    for (int k = 0; w && k < n; ++k) free(w[k].cmds);
+    free(x), free(pl), free(w), free(pend);
     return hs_error_set(err, HS_ENOMEM, "worker pool: out of memory");
   }
   for (int k = 0; k < n; ++k) w[k].pid = -1;
+  pl->batch = batch;
+  pl->bfn = bfn;
+  pl->pend = pend;
   pl->n = n;
   pl->w = w;
   pl->fn = fn;
@@ -312,6 +395,10 @@ int hs_pool_create(int n, hs_case_fn fn, void *ctx, double timeout, hs_exec **ou
   x->submit = p_submit;
   x->wait = p_wait;
   x->destroy = p_destroy;
+  if (batch > 1) {
+    x->batch = batch;
+    x->submit_batch = p_submit_batch;
+  }
   for (int k = 0; k < n; ++k) {
     int rc = spawn(pl, k, err);
     if (rc) {

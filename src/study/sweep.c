@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "hscara/ensemble.h"
 #include "hscara/sweep.h"
 #include "internal.h"
 
@@ -87,7 +88,16 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
   }
   st->stored_before = before;
   char rdir[4096];
-  hs_study_runner runner = {s, NULL};
+  hs_study_runner runner = {s, NULL, 1};
+  /* the cases' SIMD lanes (ensemble.h): on the local pool only */
+  const char *isa = "scalar";
+  if (!o->exec && (rc = hs_lanes_choose(o->lanes, &runner.lanes, &isa, err))) {
+    free(done);
+    hs_db_close(&db);
+    return rc;
+  }
+  st->lanes = runner.lanes;
+  st->isa = isa;
   if (o->keep_records) {
     if ((rc = hs_records_dir(o->db_path, rdir, sizeof rdir, err))) {
       free(done);
@@ -98,8 +108,9 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
   }
   hs_exec *x = o->exec;
   if (before < s->ncases && !x) {
-    rc = hs_pool_create(o->jobs > 0 ? o->jobs : hs_cpu_count(), hs_study_run_case, &runner,
-                             s->case_timeout, &x, err);
+    rc = hs_pool_create_batch(o->jobs > 0 ? o->jobs : hs_cpu_count(), hs_study_run_case,
+                              hs_study_run_cases, runner.lanes, &runner, s->case_timeout, &x,
+                              err);
     if (rc) {
       free(done);
       hs_db_close(&db);
@@ -107,21 +118,29 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
     }
   }
   progress pr = {o->progress, t0, t0, 0};
+  static hs_case_cmd batch[HS_LANES_MAX];
   long next = 0, limit = o->max_cases > 0 ? o->max_cases : s->ncases;
   long submitted = 0;
   st->planned = s->ncases - before < limit ? s->ncases - before : limit;
   while (x && rc == HS_OK) {
     while (x->idle(x) > 0 && submitted < limit && !st->stopped) {
-      while (next < s->ncases && done[next]) ++next;
-      if (next >= s->ncases) break;
-      hs_case_cmd cmd;
-      memset(&cmd, 0, sizeof cmd);
-      cmd.id = next;
-      cmd.nx = s->nkeys;
-      memcpy(cmd.x, s->cases + next * s->nkeys, sizeof(double) * (size_t)s->nkeys);
-      if ((rc = x->submit(x, &cmd, err))) break;
-      done[next++] = 1;
-      ++submitted;
+      /* a worker's batch: up to x->batch cases (the lanes), else one */
+      const int nb = x->batch > 1 && x->submit_batch ? x->batch : 1;
+      int got = 0;
+      while (got < nb && submitted < limit) {
+        while (next < s->ncases && done[next]) ++next;
+        if (next >= s->ncases) break;
+        hs_case_cmd *cmd = &batch[got++];
+        memset(cmd, 0, sizeof *cmd);
+        cmd->id = next;
+        cmd->nx = s->nkeys;
+        memcpy(cmd->x, s->cases + next * s->nkeys, sizeof(double) * (size_t)s->nkeys);
+        done[next++] = 1;
+        ++submitted;
+      }
+      if (got == 0) break;
+      if ((rc = nb > 1 ? x->submit_batch(x, batch, got, err) : x->submit(x, &batch[0], err)))
+        break;
     }
     if (rc || x->busy(x) == 0) break;
     static hs_case_result res;
