@@ -28,6 +28,7 @@
 #include "hscara/traj.h"
 #include "hscara/loop.h"
 #include "hscara/experiment.h"
+#include "hscara/ensemble.h"
 #include "hscara/metrics.h"
 #include "hscara/linearize.h"
 #include "hscara/handles.h"

@@ -17,6 +17,7 @@
 #include <immintrin.h>
 #endif
 
+#ifdef HS_HAVE_LANES
 /* actuator.c's friction beyond the viscous term, for the lanes that have it */
 static double hs_lane_friction_add(const hs_actuator_params *p, double omega, double t_f) {
   double level = p->coulomb;
@@ -27,7 +28,6 @@ static double hs_lane_friction_add(const hs_actuator_params *p, double omega, do
   return t_f + level * tanh(omega / p->friction_reg_speed);
 }
 
-#ifdef HS_HAVE_LANES
 #define LW 4
 #define LSUF _avx2
 #define LTARGET __attribute__((target("avx2")))
