@@ -535,8 +535,14 @@ def _study_handle(study):
     return h
 
 
-def _run_study(study, db, jobs, new, keep_records, optimize, progress=None):
+_LANES = {"auto": 0, 0: 0, 1: 1, 4: 4, 8: 8}
+
+
+def _run_study(study, db, jobs, new, keep_records, optimize, progress=None, lanes="auto"):
     o = _lib.HsSweepOptions()
+    if isinstance(lanes, bool) or lanes not in _LANES:
+        raise ValueError("hscara: lanes must be 'auto', 1, 4 or 8, not %r" % (lanes,))
+    o.lanes = _LANES[lanes]
     db_path = _path(db, "the database's path")  # kept alive while C holds o.db_path
     o.db_path = db_path
     o.jobs = _jobs(jobs)
@@ -583,7 +589,7 @@ def _run_study(study, db, jobs, new, keep_records, optimize, progress=None):
     return open_study(db)
 
 
-def sweep(study, db, jobs=0, new=False, keep_records=False, progress=None):
+def sweep(study, db, jobs=0, new=False, keep_records=False, progress=None, lanes="auto"):
     """Runs every case of a study not yet stored in the database db (as `hscara sweep STUDY
     -o DB -j JOBS`): in jobs worker processes (0: one per core, at most 256), resumable, a
     failing case stored as failed. study is a study file's path or its YAML text (a string
@@ -592,8 +598,12 @@ def sweep(study, db, jobs=0, new=False, keep_records=False, progress=None):
     ``stored_before``, ``ran``, ``failed``, ``planned`` (this call's cases) and ``wall_s``;
     a true return stops the sweep (what is stored stays stored; rerun to resume), an
     exception stops it and is raised here.
+    lanes: cases a worker integrates at once in SIMD lanes, as `hscara sweep --lanes`:
+    "auto" (8 with AVX-512, 4 with AVX2, else 1), 1, 4 or 8; each case's results are its
+    run alone's to the bit.
     Returns the database opened: a :class:`StudyResults`."""
-    return _run_study(study, db, jobs, new, keep_records, optimize=False, progress=progress)
+    return _run_study(study, db, jobs, new, keep_records, optimize=False, progress=progress,
+                      lanes=lanes)
 
 
 def optimize(study, db, jobs=0, new=False):

@@ -58,6 +58,7 @@ class HsSweepOptions(ctypes.Structure):
         ("exec_", ctypes.c_void_p),
         ("on_progress", ctypes.c_void_p),  # hs_sweep_progress_fn (SweepProgressFn), or None
         ("progress_ctx", ctypes.c_void_p),
+        ("lanes", ctypes.c_int),  # 0 auto, 1, 4 or 8 (ensemble.h)
     ]
 
 
@@ -73,6 +74,8 @@ class HsSweepStats(ctypes.Structure):
         ("wall", ctypes.c_double),
         ("planned", ctypes.c_long),
         ("stopped", ctypes.c_int),
+        ("lanes", ctypes.c_int),
+        ("isa", ctypes.c_char_p),
     ]
 
 

@@ -169,6 +169,35 @@ metrics: [max_twist, peak_torque1, peak_torque2, rms_path_error, hydraulic_energ
 """
 
 
+RIG_STUDY = """\
+format: 1
+name: py-rig-lanes
+scenario: rig-p2
+set:
+  solver.duration_s: 0.1
+monte_carlo:
+  count: 11
+  seed: 5
+  keys:
+    valves.rated_flow_m3_s: {dist: uniform, min: 2.5e-4, max: 4e-4}
+    plant.actuator1.viscous_N_m_s_rad: {dist: uniform, min: 0, max: 40}
+metrics: [t_reach, peak_torque1, min_chamber_pressure, hydraulic_energy]
+"""
+
+
+def test_sweep_lanes_equal_one_at_a_time(tmp_path):
+    # Python's sweep goes through the library's: the cases in SIMD lanes (the default)
+    # store exactly what they store one at a time
+    lanes = hscara.sweep(RIG_STUDY, tmp_path / "lanes.db", jobs=2)
+    alone = hscara.sweep(RIG_STUDY, tmp_path / "alone.db", jobs=2, lanes=1)
+    keys = ("status", "t_reach", "peak_torque1", "min_chamber_pressure", "hydraulic_energy")
+    a = sorted((c["id"],) + tuple(c[k] for k in keys) for c in lanes.cases)
+    b = sorted((c["id"],) + tuple(c[k] for k in keys) for c in alone.cases)
+    assert len(a) == 11 and a == b
+    with pytest.raises(ValueError, match="lanes"):
+        hscara.sweep(RIG_STUDY, tmp_path / "bad.db", lanes=3)
+
+
 def test_sweep_progress_callback(tmp_path):
     seen = []
     res = hscara.sweep(GRID_STUDY, tmp_path / "p.db", jobs=1, progress=seen.append)
