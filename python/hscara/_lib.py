@@ -84,8 +84,29 @@ class HsSweepStats(ctypes.Structure):
 SweepProgressFn = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(HsSweepStats))
 
 
+class HsIdentResult(ctypes.Structure):
+    """hs_ident_result of sweep.h (hs_opt_result's confidence intervals)."""
+
+    _fields_ = [
+        ("ok", ctypes.c_int),
+        ("p", ctypes.c_int),
+        ("n", ctypes.c_long),
+        ("rss", ctypes.c_double),
+        ("s2", ctypes.c_double),
+        ("dof", ctypes.c_double),
+        ("level", ctypes.c_double),
+        ("t", ctypes.c_double),
+        ("value", ctypes.c_double * HS_STUDY_MAX_KEYS),
+        ("se", ctypes.c_double * HS_STUDY_MAX_KEYS),
+        ("lo", ctypes.c_double * HS_STUDY_MAX_KEYS),
+        ("hi", ctypes.c_double * HS_STUDY_MAX_KEYS),
+        ("corr", ctypes.c_double * (HS_STUDY_MAX_KEYS * HS_STUDY_MAX_KEYS)),
+        ("note", ctypes.c_char * 256),
+    ]
+
+
 class HsOptResult(ctypes.Structure):
-    """hs_opt_result of sweep.h."""
+    """hs_opt_result of sweep.h: every field, since hs_optimize_run writes them all."""
 
     _fields_ = [
         ("evaluations", ctypes.c_long),
@@ -95,6 +116,8 @@ class HsOptResult(ctypes.Structure):
         ("best_x", ctypes.c_double * HS_STUDY_MAX_KEYS),
         ("nlopt_code", ctypes.c_int),
         ("stop_reason", ctypes.c_char_p),
+        ("have_ci", ctypes.c_int),
+        ("ci", HsIdentResult),
     ]
 
 
