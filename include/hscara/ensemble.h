@@ -33,6 +33,12 @@ struct hs_experiment;
  * name ("scalar", "avx2", "avx512"). */
 int hs_lanes_choose(int lanes, int *width, const char **isa, hs_error *err);
 
+struct hs_experiment_params;
+/* 1 if a run of p could take a lane (the plant, method and control above; the case's
+ * own run decides the rest, e.g. the step the start needs): what a sweep's parent checks
+ * on the study's base scenario before it hands out cases in batches. */
+int hs_lanes_params_eligible(const struct hs_experiment_params *p);
+
 typedef struct hs_lanes_stats {
   int in_lanes;   /* runs stepped in lanes to their end */
   int left;       /* runs that left their lane (an event or a failure) and ran alone */

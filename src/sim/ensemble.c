@@ -105,6 +105,26 @@ static int eligible(const hs_lane_parts *lp, const hs_model *m) {
 #endif
 }
 
+int hs_lanes_params_eligible(const hs_experiment_params *p) {
+#ifndef HS_HAVE_LANES
+  (void)p;
+  return 0;
+#else
+  if (!(p->solver.method == HS_METHOD_RK4 || p->solver.method == HS_METHOD_HEUN) ||
+      p->control.evaluation != HS_EVAL_SAMPLED || p->traj.kind == HS_TRAJ_CYCLE)
+    return 0;
+  hs_model *m = NULL;
+  hs_error err = {0};
+  if (hs_model_create(&p->plant, &m, &err) != HS_OK) return 0;
+  const hs_valve *v = &m->valve[0];
+  const int ok = m->nx == HS_LANE_NX && m->njoints == 1 && m->nq == 1 && !m->compliant &&
+                 m->off_supply < 0 && v->p.coil_mode == HS_COIL_VOLTAGE &&
+                 v->p.spool_order == HS_SPOOL_SECOND;
+  hs_model_free(&m);
+  return ok;
+#endif
+}
+
 /* Runs in the same group must share the time grid and the method. */
 static int same_grid(const hs_sim_config *a, const hs_sim_config *b) {
   return a->dt == b->dt && a->duration == b->duration && a->control_every == b->control_every &&

@@ -96,6 +96,14 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
     hs_db_close(&db);
     return rc;
   }
+  /* one case at a time where no case of the study can take a lane (its base scenario
+   * is not the one-joint rig under RK4 or Heun), and with --keep-records: a batch writes
+   * its cases' records before the parent stores them, and a stopped sweep must leave a
+   * record for each stored case only */
+  if (runner.lanes > 1 && (o->keep_records || !hs_lanes_params_eligible(&s->base))) {
+    runner.lanes = 1;
+    isa = "scalar";
+  }
   st->lanes = runner.lanes;
   st->isa = isa;
   if (o->keep_records) {
@@ -125,7 +133,11 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
   while (x && rc == HS_OK) {
     while (x->idle(x) > 0 && submitted < limit && !st->stopped) {
       /* a worker's batch: up to x->batch cases (the lanes), else one */
-      const int nb = x->batch > 1 && x->submit_batch ? x->batch : 1;
+      int nb = x->batch > 1 && x->submit_batch ? x->batch : 1;
+      /* the last cases shared among the workers rather than one batch for one worker */
+      const long left = limit - submitted, workers = x->idle(x) + x->busy(x) / nb;
+      if (nb > 1 && workers > 0 && left < (long)nb * workers)
+        nb = (int)(left / workers > 1 ? left / workers : 1);
       int got = 0;
       while (got < nb && submitted < limit) {
         while (next < s->ncases && done[next]) ++next;
