@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "hscara/ensemble.h"
+#include "bench_common.h"
 #include "hscara/sweep.h"
 
 static const char *k_study =
@@ -32,18 +33,6 @@ static const char *k_study =
     "    plant.actuator1.viscous_N_m_s_rad: {dist: uniform, min: 0, max: 40}\n"
     "metrics: [t_settle, t_reach, peak_torque1, peak_joint_speed1, min_chamber_pressure,\n"
     "          hydraulic_energy, rms_path_error]\n";
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double children_cpu(void) {
-  struct rusage ru;
-  getrusage(RUSAGE_CHILDREN, &ru);
-  return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
-         (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
-}
 
 static void remove_db(const char *db) {
   char wal[600], shm[600];
@@ -63,12 +52,12 @@ static double sweep_once(const hs_study *s, int lanes, const char *db, double *c
   o.jobs = 2;
   o.lanes = lanes;
   hs_error err = {0};
-  const double cpu0 = children_cpu();
+  const double cpu0 = hs_bench_children_cpu();
   if (hs_sweep_run(s, &o, st, &err) != HS_OK) {
     fprintf(stderr, "ensemble_bench: sweep failed: %s\n", err.msg);
     exit(1);
   }
-  *cpu = (children_cpu() - cpu0) / (double)st->ran;
+  *cpu = (hs_bench_children_cpu() - cpu0) / (double)st->ran;
   return st->wall;
 }
 
@@ -114,10 +103,10 @@ static void run_pair(const hs_study *s, int repeat, const char *dba, const char 
   const double worst = compare(s, dba, dbb, &differ);
   remove_db(dba);
   remove_db(dbb);
-  qsort(w1, (size_t)repeat, sizeof *w1, cmp);
-  qsort(w8, (size_t)repeat, sizeof *w8, cmp);
-  qsort(c1, (size_t)repeat, sizeof *c1, cmp);
-  qsort(c8, (size_t)repeat, sizeof *c8, cmp);
+  qsort(w1, (size_t)repeat, sizeof *w1, hs_bench_cmp);
+  qsort(w8, (size_t)repeat, sizeof *w8, hs_bench_cmp);
+  qsort(c1, (size_t)repeat, sizeof *c1, hs_bench_cmp);
+  qsort(c8, (size_t)repeat, sizeof *c8, hs_bench_cmp);
   const int m = repeat / 2;
   const double n = (double)s->ncases;
   printf("  one at a time (lanes 1):  %8.2f s wall, %.5f s worker CPU per case; 10,000 cases at "

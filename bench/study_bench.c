@@ -12,6 +12,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include "bench_common.h"
 #include "hscara/sweep.h"
 
 static const char *k_study =
@@ -21,18 +22,6 @@ static const char *k_study =
     "  keys:\n"
     "    control.joint1.kp: {linspace: [3, 12, %ld]}\n"
     "metrics: [t_reach, peak_torque1, min_chamber_pressure, hydraulic_energy]\n";
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double children_cpu(void) {
-  struct rusage ru;
-  getrusage(RUSAGE_CHILDREN, &ru);
-  return (double)ru.ru_utime.tv_sec + 1e-6 * (double)ru.ru_utime.tv_usec +
-         (double)ru.ru_stime.tv_sec + 1e-6 * (double)ru.ru_stime.tv_usec;
-}
 
 static double self_cpu(void) {
   struct rusage ru;
@@ -56,13 +45,13 @@ static double sweep_rate(const hs_study *s, int jobs, const char *db) {
   o.jobs = jobs;
   hs_sweep_stats st;
   hs_error err = {0};
-  const double cpu0 = children_cpu(), self0 = self_cpu();
+  const double cpu0 = hs_bench_children_cpu(), self0 = self_cpu();
   if (hs_sweep_run(s, &o, &st, &err) != HS_OK || st.failed || st.input_errors) {
     fprintf(stderr, "study_bench: sweep failed: %s\n", err.msg);
     exit(1);
   }
   remove(db), remove(wal), remove(shm);
-  g_cpu_per_case = (children_cpu() - cpu0) / (double)st.ran;
+  g_cpu_per_case = (hs_bench_children_cpu() - cpu0) / (double)st.ran;
   g_parent_per_case = (self_cpu() - self0) / (double)st.ran;
   return (double)st.ran / st.wall;
 }
@@ -121,10 +110,10 @@ int main(int argc, char **argv) {
     c2[k] = g_cpu_per_case;
   }
   const double parent = g_parent_per_case;
-  qsort(c1, (size_t)repeat, sizeof *c1, cmp);
-  qsort(c2, (size_t)repeat, sizeof *c2, cmp);
-  qsort(r1, (size_t)repeat, sizeof *r1, cmp);
-  qsort(r2, (size_t)repeat, sizeof *r2, cmp);
+  qsort(c1, (size_t)repeat, sizeof *c1, hs_bench_cmp);
+  qsort(c2, (size_t)repeat, sizeof *c2, hs_bench_cmp);
+  qsort(r1, (size_t)repeat, sizeof *r1, hs_bench_cmp);
+  qsort(r2, (size_t)repeat, sizeof *r2, hs_bench_cmp);
   const double m1 = r1[repeat / 2], m2 = r2[repeat / 2];
   printf("  -j 1: %8.2f cases/s (min %.2f, max %.2f)\n", m1, r1[0], r1[repeat - 1]);
   printf("  -j 2: %8.2f cases/s (min %.2f, max %.2f)\n", m2, r2[0], r2[repeat - 1]);
