@@ -11,6 +11,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "hscara/ensemble.h"
 #include "hscara/sweep.h"
 #include "internal.h"
 
@@ -87,7 +88,24 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
   }
   st->stored_before = before;
   char rdir[4096];
-  hs_study_runner runner = {s, NULL};
+  hs_study_runner runner = {s, NULL, 1};
+  /* the cases' SIMD lanes (ensemble.h): on the local pool only */
+  const char *isa = "scalar";
+  if (!o->exec && (rc = hs_lanes_choose(o->lanes, &runner.lanes, &isa, err))) {
+    free(done);
+    hs_db_close(&db);
+    return rc;
+  }
+  /* one case at a time where no case of the study can take a lane (its base scenario
+   * is not the one-joint rig under RK4 or Heun), and with --keep-records: a batch writes
+   * its cases' records before the parent stores them, and a stopped sweep must leave a
+   * record for each stored case only */
+  if (runner.lanes > 1 && (o->keep_records || !hs_lanes_params_eligible(&s->base))) {
+    runner.lanes = 1;
+    isa = "scalar";
+  }
+  st->lanes = runner.lanes;
+  st->isa = isa;
   if (o->keep_records) {
     if ((rc = hs_records_dir(o->db_path, rdir, sizeof rdir, err))) {
       free(done);
@@ -98,8 +116,9 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
   }
   hs_exec *x = o->exec;
   if (before < s->ncases && !x) {
-    rc = hs_pool_create(o->jobs > 0 ? o->jobs : hs_cpu_count(), hs_study_run_case, &runner,
-                             s->case_timeout, &x, err);
+    rc = hs_pool_create_batch(o->jobs > 0 ? o->jobs : hs_cpu_count(), hs_study_run_case,
+                              hs_study_run_cases, runner.lanes, &runner, s->case_timeout, &x,
+                              err);
     if (rc) {
       free(done);
       hs_db_close(&db);
@@ -107,21 +126,33 @@ int hs_sweep_run(const hs_study *s, const hs_sweep_options *o, hs_sweep_stats *s
     }
   }
   progress pr = {o->progress, t0, t0, 0};
+  static hs_case_cmd batch[HS_LANES_MAX];
   long next = 0, limit = o->max_cases > 0 ? o->max_cases : s->ncases;
   long submitted = 0;
   st->planned = s->ncases - before < limit ? s->ncases - before : limit;
   while (x && rc == HS_OK) {
     while (x->idle(x) > 0 && submitted < limit && !st->stopped) {
-      while (next < s->ncases && done[next]) ++next;
-      if (next >= s->ncases) break;
-      hs_case_cmd cmd;
-      memset(&cmd, 0, sizeof cmd);
-      cmd.id = next;
-      cmd.nx = s->nkeys;
-      memcpy(cmd.x, s->cases + next * s->nkeys, sizeof(double) * (size_t)s->nkeys);
-      if ((rc = x->submit(x, &cmd, err))) break;
-      done[next++] = 1;
-      ++submitted;
+      /* a worker's batch: up to x->batch cases (the lanes), else one */
+      int nb = x->batch > 1 && x->submit_batch ? x->batch : 1;
+      /* the last cases shared among the workers rather than one batch for one worker */
+      const long left = limit - submitted, workers = x->idle(x) + x->busy(x) / nb;
+      if (nb > 1 && workers > 0 && left < (long)nb * workers)
+        nb = (int)(left / workers > 1 ? left / workers : 1);
+      int got = 0;
+      while (got < nb && submitted < limit) {
+        while (next < s->ncases && done[next]) ++next;
+        if (next >= s->ncases) break;
+        hs_case_cmd *cmd = &batch[got++];
+        memset(cmd, 0, sizeof *cmd);
+        cmd->id = next;
+        cmd->nx = s->nkeys;
+        memcpy(cmd->x, s->cases + next * s->nkeys, sizeof(double) * (size_t)s->nkeys);
+        done[next++] = 1;
+        ++submitted;
+      }
+      if (got == 0) break;
+      if ((rc = nb > 1 ? x->submit_batch(x, batch, got, err) : x->submit(x, &batch[0], err)))
+        break;
     }
     if (rc || x->busy(x) == 0) break;
     static hs_case_result res;
