@@ -60,6 +60,45 @@ typedef struct hs_observer {
 int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob, double *poles_re,
                         double *poles_im, hs_error *err);
 
+/* The sampled LQG of the loop that really runs (Franklin, Powell & Workman, *Digital
+ * Control of Dynamic Systems*, 3rd ed. 1998, ch. 9: the discrete design on the
+ * zero-order-hold model; Doyle & Stein, IEEE TAC 26(1), 1981: loop-transfer recovery).
+ * The design model at the controller's period h: the six plant states of hs_j1_model
+ * (its PD taken out) held over h, joint 1's PD as pid.c samples it (backward-difference
+ * filtered derivative: two states, the derivative term and theta1 at the last sample),
+ * and the nd samples of control.delay_s as a queue of commands:
+ *   z_{k+1} = F z_k + G w_k,   w = -K z   (w the damping command, u = u_PD + w)
+ * K the infinite-horizon discrete LQR of the cost of hs_damping_design. The state comes
+ * from the current estimator of the steady-state Kalman filter on the same model (the
+ * encoder and the load pressure y_k of this sample):
+ *   z_k|k = z_k|k-1 + M (y_k - C z_k|k-1),  w_k = -K z_k|k,  z_k+1|k = F z_k|k + G w_k
+ * with the process noise of hs_damping_observer, the sensors' noise as a density (that of
+ * a sample of 0.1 ms, whatever h), and, for p->recovery = q > 0, a fictitious white noise
+ * at the command's input of intensity q u_max^2 1 ms: as q grows the loop broken at the
+ * damping's input approaches the LQR's. At periods h above p->tol_period (> 0) both
+ * tolerances are multiplied by h / tol_period. */
+#define HS_LQG_NPLANT 6
+#define HS_LQG_NBASE 8
+#define HS_LQG_NMAX 16
+enum { HS_LQG_DV = 6, HS_LQG_TP = 7 };
+typedef struct hs_lqg {
+  int n, nd;                /* states (8 + nd), delay in samples */
+  double h;                 /* s */
+  double ee_tol, ee_rate_tol; /* m, m/s: the cost's tolerances at h (tol_period's rule) */
+  double K[HS_LQG_NMAX];    /* command units per state unit (SI, p_L in Pa) */
+  double F[HS_LQG_NMAX][HS_LQG_NMAX];
+  double G[HS_LQG_NMAX];
+  double M[HS_LQG_NMAX][2]; /* per rad of theta1, per Pa of p_L */
+  double kpd[HS_LQG_NMAX];  /* the sampled PD as a row: u_PD = kpd z */
+  double mu_re[HS_LQG_NMAX], mu_im[HS_LQG_NMAX]; /* multipliers of F - G K */
+  double nu_re[HS_LQG_NMAX], nu_im[HS_LQG_NMAX]; /* of the estimator, (I - M C) F */
+} hs_lqg;
+
+/* The design for lm (its PD pd), p, period h (s) and nd samples of delay. Messages name
+ * the keys. */
+int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_params *p,
+                  double h, int nd, hs_lqg *g, hs_error *err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -72,9 +72,13 @@ typedef enum hs_precomp_mode {
 
 typedef struct hs_damping_params {
   int enabled;              /* 0/1: active damping through joint 1 */
-  double ee_tol;            /* m, e_max of the cost (1e-3) */
-  double ee_rate_tol;       /* m/s, v_max of the cost (0.05) */
+  double ee_tol;            /* m, e_max of the cost (3e-3) */
+  double ee_rate_tol;       /* m/s, v_max of the cost (0.15) */
   double command_max;       /* command units, u_max of the cost; 0 = half the rated command */
+  double recovery;          /* -, loop-transfer recovery: fictitious input noise q (100;
+                               0 = off) */
+  double tol_period;        /* s, above this period both tolerances grow with it (1e-3;
+                               0 = never) */
 } hs_damping_params;
 
 typedef struct hs_motion_params {
@@ -85,6 +89,7 @@ typedef struct hs_motion_params {
   double camera_crossover;  /* Hz, bias correction of the twist estimate by the camera;
                                0 = not used */
   double sensor_crossover;  /* Hz, by the twist sensor; 0 = not used */
+  int delay_samples;        /* control.delay_s in samples (set by the loop, not a key) */
 } hs_motion_params;
 
 void hs_motion_params_default(hs_motion_params *p);
@@ -173,7 +178,7 @@ double hs_motion_planned_theta1(const hs_motion *mo);
 /* Design figures for reports: the damping gain K[7] (SI), the design pose's twist mode
  * with the PD only and with the damping (rad/s, -), the estimator's stability margins. */
 typedef struct hs_motion_info {
-  double K[7];
+  double K[16];                          /* the damping's gain on its design states (damping.h) */
   double mode_omega, mode_zeta;          /* PD only */
   double damped_omega, damped_zeta;      /* with the damping gain (the pole pair of least
                                             damping) */

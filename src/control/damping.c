@@ -14,9 +14,11 @@
 
 void hs_damping_params_default(hs_damping_params *p) {
   p->enabled = 0;
-  p->ee_tol = 1e-3;
-  p->ee_rate_tol = 0.05;
+  p->ee_tol = 3e-3;
+  p->ee_rate_tol = 0.15;
   p->command_max = 0.0;
+  p->recovery = 100.0;
+  p->tol_period = 1e-3;
 }
 
 static void matmul(int n, const double *a, const double *b, double *c) {
@@ -312,5 +314,181 @@ int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob, double
     ob->gy[i][0] = Gm[i * 3 + 1] / S[i];
     ob->gy[i][1] = Gm[i * 3 + 2] / S[i] * 1e-6; /* input p_L in Pa, scaled to MPa */
   }
+  return HS_OK;
+}
+
+/* ---------------------------------------------------------------- the sampled LQG */
+
+/* See damping.h (hs_lqg_design). Scaled states as above (p_L in MPa); the indices of z:
+ * the six plant states of hs_j1_model (HS_J1_PHI .. HS_J1_SPOOL), then HS_LQG_DV (the
+ * sampled PD's derivative term of the last sample), HS_LQG_TP (theta1 at the last
+ * sample), then the nd queued commands (newest first). */
+int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_params *p,
+                  double h, int nd, hs_lqg *g, hs_error *err) {
+  memset(g, 0, sizeof *g);
+  if (!(isfinite(p->ee_tol) && p->ee_tol > 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping.ee_tol_m = %g m: must be > 0", p->ee_tol);
+  if (!(isfinite(p->ee_rate_tol) && p->ee_rate_tol > 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping.ee_rate_tol_m_s = %g m/s: must be > 0",
+                        p->ee_rate_tol);
+  if (!(isfinite(p->command_max) && p->command_max >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping.command_max = %g: must be >= 0 "
+                        "(0 = half the rated command)", p->command_max);
+  if (!(isfinite(p->recovery) && p->recovery >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping.recovery = %g: must be >= 0 "
+                        "(0 = no loop-transfer recovery)", p->recovery);
+  if (!(isfinite(h) && h > 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping: sample period %g s", h);
+  if (nd < 0 || HS_LQG_NBASE + nd > HS_LQG_NMAX)
+    return hs_error_set(err, HS_EINVAL, "control.delay_s = %d samples: the damping's design "
+                        "model holds at most %d samples of delay", nd,
+                        HS_LQG_NMAX - HS_LQG_NBASE);
+  const int n = HS_LQG_NBASE + nd, np = HS_LQG_NPLANT;
+  const int q1 = HS_LQG_NBASE, qn = HS_LQG_NBASE + nd - 1;
+  g->n = n;
+  g->nd = nd;
+  g->h = h;
+  if (!(isfinite(p->tol_period) && p->tol_period >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping.tol_period_s = %g s: must be >= 0 "
+                        "(0 = the tolerances at every period)", p->tol_period);
+  const double umax = p->command_max > 0.0 ? p->command_max : 0.5 * lm->u_rated;
+  /* the per-period rule: above tol_period the tolerances grow with the period, the
+   * regulator's bandwidth falling with the phase the hold and the sampling take */
+  const double stretch = p->tol_period > 0.0 && h > p->tol_period ? h / p->tol_period : 1.0;
+  const double ee_tol = p->ee_tol * stretch, ee_rate_tol = p->ee_rate_tol * stretch;
+  double S7[N], As7[N * N], Bs7[N];
+  scaled(lm, S7, As7, Bs7);
+  double S[HS_LQG_NMAX];
+  for (int i = 0; i < n; ++i) S[i] = i < np ? S7[i] : 1.0;
+  /* the plant without the PD (its proportional path into the spool, its derivative
+   * state), held over h */
+  double A6[HS_LQG_NPLANT * HS_LQG_NPLANT], B6[HS_LQG_NPLANT], Ad6[HS_LQG_NPLANT * HS_LQG_NPLANT],
+      Bd6[HS_LQG_NPLANT];
+  for (int i = 0; i < np; ++i) {
+    B6[i] = Bs7[i];
+    for (int j = 0; j < np; ++j) A6[i * np + j] = As7[i * N + j];
+  }
+  A6[HS_J1_SPOOL * np + HS_J1_THETA] = 0.0;
+  zoh(np, 1, A6, B6, h, Ad6, Bd6);
+  /* the PD as pid.c samples it: d_k = ad d_{k-1} + bd (e_k - e_{k-1}), u = kp e_k + d_k */
+  const double ad = pd->td > 0.0 ? pd->tf / (pd->tf + h) : 0.0;
+  const double bd = pd->td > 0.0 ? pd->kp * pd->td / (pd->tf + h) : 0.0;
+  double kpd[HS_LQG_NMAX] = {0};
+  kpd[HS_J1_THETA] = -(pd->kp + bd);
+  kpd[HS_LQG_DV] = ad;
+  kpd[HS_LQG_TP] = bd;
+  double Az[HS_LQG_NMAX * HS_LQG_NMAX] = {0}, Bu[HS_LQG_NMAX] = {0};
+  for (int i = 0; i < np; ++i) {
+    for (int j = 0; j < np; ++j) Az[i * n + j] = Ad6[i * np + j];
+    if (nd > 0) Az[i * n + qn] = Bd6[i];
+    else Bu[i] = Bd6[i];
+  }
+  Az[HS_LQG_DV * n + HS_J1_THETA] = -bd;
+  Az[HS_LQG_DV * n + HS_LQG_DV] = ad;
+  Az[HS_LQG_DV * n + HS_LQG_TP] = bd;
+  Az[HS_LQG_TP * n + HS_J1_THETA] = 1.0;
+  for (int i = q1 + 1; i <= qn; ++i) Az[i * n + i - 1] = 1.0;
+  if (nd > 0) Bu[q1] = 1.0;
+  double F[HS_LQG_NMAX * HS_LQG_NMAX], Ft[HS_LQG_NMAX * HS_LQG_NMAX];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) F[i * n + j] = Az[i * n + j] + Bu[i] * kpd[j];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) Ft[i * n + j] = F[j * n + i];
+  /* the regulator: the cost of hs_damping_design summed over the samples */
+  double c1[HS_LQG_NMAX] = {0}, c2[HS_LQG_NMAX] = {0};
+  c1[HS_J1_PHI] = c1[HS_J1_THETA] = lm->r_ee / ee_tol;
+  c2[HS_J1_DPHI] = c2[HS_J1_DTHETA] = lm->r_ee / ee_rate_tol;
+  g->ee_tol = ee_tol;
+  g->ee_rate_tol = ee_rate_tol;
+  double Q[HS_LQG_NMAX * HS_LQG_NMAX], G[HS_LQG_NMAX * HS_LQG_NMAX], P[HS_LQG_NMAX * HS_LQG_NMAX];
+  const double R = h / (umax * umax);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      Q[i * n + j] = h * (c1[i] * c1[j] + c2[i] * c2[j]) / (S[i] * S[j]);
+      G[i * n + j] = Bu[i] * Bu[j] / R;
+    }
+  if (dare(n, F, G, Q, P))
+    return hs_error_set(err, HS_EINVAL, "control.damping: the Riccati equation did not "
+                        "converge at control.sample_period_s = %g s", h);
+  double K[HS_LQG_NMAX];
+  {
+    double PB[HS_LQG_NMAX], den = R;
+    for (int i = 0; i < n; ++i) {
+      PB[i] = 0.0;
+      for (int j = 0; j < n; ++j) PB[i] += P[i * n + j] * Bu[j];
+      den += Bu[i] * PB[i];
+    }
+    for (int j = 0; j < n; ++j) {
+      double s = 0.0;
+      for (int i = 0; i < n; ++i) s += PB[i] * F[i * n + j];
+      K[j] = s / den;
+    }
+  }
+  /* the filter: process noise a torque on each body and a flow into the load (as
+   * hs_damping_observer), and for loop-transfer recovery a fictitious noise at the
+   * command's input (Doyle & Stein, IEEE TAC 26, 1981); measurement noise of the
+   * sensors, its density that of a sample of 0.1 ms whatever h, so that the filter's
+   * bandwidth does not depend on the period */
+  double Gw[HS_LQG_NPLANT * 3] = {0};
+  const double m00 = lm->jc + lm->ja, m01 = lm->ja, m11 = lm->ja;
+  const double det = m00 * m11 - m01 * m01;
+  const double inv[2][2] = {{m11 / det, -m01 / det}, {-m01 / det, m00 / det}};
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c) Gw[(r == 0 ? HS_J1_DPHI : HS_J1_DTHETA) * 3 + c] = inv[r][c];
+  Gw[HS_J1_PL * 3 + 2] = S[HS_J1_PL] * lm->cp;
+  const double w[3] = {HS_OBS_TORQUE_NOISE * HS_OBS_TORQUE_NOISE * HS_OBS_NOISE_TIME,
+                       HS_OBS_TORQUE_NOISE * HS_OBS_TORQUE_NOISE * HS_OBS_NOISE_TIME,
+                       HS_OBS_FLOW_NOISE * HS_OBS_FLOW_NOISE * HS_OBS_NOISE_TIME};
+  const double wu = p->recovery * umax * umax * HS_OBS_NOISE_TIME / h; /* per sample */
+  double Qn[HS_LQG_NMAX * HS_LQG_NMAX], Gy[HS_LQG_NMAX * HS_LQG_NMAX], Pp[HS_LQG_NMAX * HS_LQG_NMAX];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double q = 0.0;
+      if (i < np && j < np)
+        for (int k = 0; k < 3; ++k) q += Gw[i * 3 + k] * w[k] * Gw[j * 3 + k];
+      Qn[i * n + j] = q * h + wu * Bu[i] * Bu[j];
+    }
+  const double rv[2] = {HS_OBS_ANGLE_NOISE * HS_OBS_ANGLE_NOISE * DESIGN_DT / h,
+                        1e-12 * HS_OBS_PRESSURE_NOISE * HS_OBS_PRESSURE_NOISE * DESIGN_DT / h};
+  const int iy[2] = {HS_J1_THETA, HS_J1_PL};
+  for (int i = 0; i < n * n; ++i) Gy[i] = 0.0;
+  for (int k = 0; k < 2; ++k) Gy[iy[k] * n + iy[k]] = 1.0 / rv[k];
+  if (dare(n, Ft, Gy, Qn, Pp))
+    return hs_error_set(err, HS_EINVAL, "control.damping: the filter's Riccati equation did "
+                        "not converge at control.sample_period_s = %g s", h);
+  /* the current estimator's gain M = P C' (C P C' + R)^-1 (P the prediction's covariance) */
+  double S2[4], Si[4];
+  for (int a = 0; a < 2; ++a)
+    for (int b = 0; b < 2; ++b) S2[a * 2 + b] = Pp[iy[a] * n + iy[b]] + (a == b ? rv[a] : 0.0);
+  const double d2 = S2[0] * S2[3] - S2[1] * S2[2];
+  Si[0] = S2[3] / d2;
+  Si[1] = -S2[1] / d2;
+  Si[2] = -S2[2] / d2;
+  Si[3] = S2[0] / d2;
+  /* back to SI states */
+  const double Sy[2] = {1.0, 1e-6};
+  for (int i = 0; i < n; ++i) {
+    g->K[i] = K[i] * S[i];
+    g->G[i] = Bu[i] / S[i];
+    g->kpd[i] = kpd[i]; /* the PD's states are unscaled */
+    for (int j = 0; j < n; ++j) g->F[i][j] = F[i * n + j] / S[i] * S[j];
+    for (int k = 0; k < 2; ++k)
+      g->M[i][k] = (Pp[i * n + iy[0]] * Si[0 * 2 + k] + Pp[i * n + iy[1]] * Si[1 * 2 + k]) /
+                   S[i] * Sy[k];
+  }
+  /* the regulator's and the filter's multipliers: F - G K and (I - M C) F */
+  double Acl[HS_LQG_NMAX * HS_LQG_NMAX];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) Acl[i * n + j] = g->F[i][j] - g->G[i] * g->K[j];
+  if (hs_eig_all(Acl, n, g->mu_re, g->mu_im) != HS_OK)
+    return hs_error_set(err, HS_EINVAL, "control.damping: closed-loop multipliers failed");
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double s = g->F[i][j];
+      for (int k = 0; k < 2; ++k) s -= g->M[i][k] * g->F[iy[k]][j];
+      Acl[i * n + j] = s;
+    }
+  if (hs_eig_all(Acl, n, g->nu_re, g->nu_im) != HS_OK)
+    return hs_error_set(err, HS_EINVAL, "control.damping: the filter's multipliers failed");
   return HS_OK;
 }

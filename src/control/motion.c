@@ -3,6 +3,7 @@
  * active damping, called from hs_controller_update. See motion.h. */
 #include "hscara/motion.h"
 
+#include <complex.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -51,8 +52,7 @@ struct hs_motion {
   double *hist;             /* (t, phi_m, theta1, theta2) per sample */
   /* damping */
   int damping;
-  double K[HS_J1_NSTATE];
-  hs_observer obs;          /* of the deviations from the plan */
+  hs_lqg lqg;               /* gain and filter of the deviations from the plan */
   double tau_v;
   hs_motion_info info;
   /* a correction of the plan at this sample from outside (hs_motion_set_correction): set
@@ -65,7 +65,7 @@ struct hs_motion {
     double phi_f, phi_f_prev, dphi, bias, phi_hat;
     double th_prev, dth;
     int primed;
-    double xo[HS_J1_NSTATE];  /* the observer's state */
+    double xo[HS_LQG_NMAX];   /* the filter's prediction z_k|k-1 */
     double u_last;
     double dpay;              /* kg, payload estimate less the model's (hs_motion_set_payload) */
     double ref_off[2];        /* rad, learnt offsets of the planned angles */
@@ -352,28 +352,30 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
     mo->tau_v = lm.tau_v;
     hs_j1_twist_mode(&lm, &mo->info.mode_omega, &mo->info.mode_zeta);
     if (p->damping.enabled) {
-      double pre[HS_J1_NSTATE], pim[HS_J1_NSTATE];
-      if ((rc = hs_damping_design(&lm, &p->damping, h, mo->K, pre, pim, err))) goto fail;
+      if ((rc = hs_lqg_design(&lm, &jpd, &p->damping, h, p->delay_samples, &mo->lqg, err)))
+        goto fail;
       mo->damping = 1;
-      memcpy(mo->info.K, mo->K, sizeof mo->K);
-      if ((rc = hs_damping_observer(&lm, h, &mo->obs, NULL, NULL, err))) goto fail;
-      /* the pole pair of least damping ratio */
+      memcpy(mo->info.K, mo->lqg.K, sizeof mo->info.K);
+      /* the pole pair of least damping ratio, s = ln(mu) / h; a multiplier on or outside
+       * the unit circle: the design cannot be made at this period */
       double zmin = INFINITY;
-      for (int i = 0; i < HS_J1_NSTATE; ++i) {
-        if (pim[i] <= 0.0) continue;
-        const double mag = hypot(pre[i], pim[i]), z = -pre[i] / mag;
+      for (int i = 0; i < mo->lqg.n; ++i) {
+        const double complex mu = mo->lqg.mu_re[i] + I * mo->lqg.mu_im[i];
+        if (!(cabs(mu) < 1.0)) {
+          rc = hs_error_set(err, HS_EINVAL, "control.damping: the designed loop is unstable "
+                            "at control.sample_period_s = %g s (multiplier %g%+gi)", h,
+                            creal(mu), cimag(mu));
+          goto fail;
+        }
+        const double complex sp = clog(mu) / h;
+        if (cimag(sp) <= 0.0) continue;
+        const double mag = cabs(sp), z = -creal(sp) / mag;
         if (z < zmin) {
           zmin = z;
           mo->info.damped_omega = mag;
           mo->info.damped_zeta = z;
         }
       }
-      for (int i = 0; i < HS_J1_NSTATE; ++i)
-        if (pre[i] >= 0.0) {
-          rc = hs_error_set(err, HS_EINVAL, "control.damping: the designed loop is unstable "
-                            "(pole %g%+gi 1/s)", pre[i], pim[i]);
-          goto fail;
-        }
     }
   } else {
     mo->tau_v = hs_valve_lag_time(&m->valve[0]);
@@ -468,14 +470,18 @@ static void ref_state(hs_state_ref *r, const char *name, const char *unit, doubl
 }
 
 int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
-  static const char *const obs_name[HS_J1_NSTATE] = {
-      "lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl", "lqg_spool", "lqg_dterm"};
-  const char *const obs_unit[HS_J1_NSTATE] = {
-      "rad", "rad", "rad/s", "rad/s", "Pa", "-",
-      mo->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V"}; /* the command's */
-  const double obs_scale[HS_J1_NSTATE] = {1e-2, 1.0, 1.0, 1.0, mo->m->p_supply, 1.0,
-                                          mo->u_rated[0]};
-  hs_state_ref all[8 + HS_J1_NSTATE];
+  static const char *const obs_name[HS_LQG_NBASE] = {
+      "lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl", "lqg_spool",
+      "lqg_dterm_prev", "lqg_theta1_prev"};
+  const char *const cu = mo->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V";
+  const char *const obs_unit[HS_LQG_NBASE] = {"rad", "rad", "rad/s", "rad/s", "Pa", "-", cu,
+                                              "rad"};
+  const double obs_scale[HS_LQG_NBASE] = {1e-2, 1.0, 1.0, 1.0, mo->m->p_supply, 1.0,
+                                          mo->u_rated[0], 1.0};
+  static const char *const q_name[HS_LQG_NMAX - HS_LQG_NBASE] = {
+      "lqg_cmd_1", "lqg_cmd_2", "lqg_cmd_3", "lqg_cmd_4",
+      "lqg_cmd_5", "lqg_cmd_6", "lqg_cmd_7", "lqg_cmd_8"};
+  hs_state_ref all[8 + HS_LQG_NMAX];
   int n = 0;
   ref_state(&all[n++], "est_theta1_prev", "rad", 1.0, &mo->s.th_prev);
   ref_state(&all[n++], "est_omega1", "rad/s", 1.0, &mo->s.dth);
@@ -485,8 +491,12 @@ int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
     ref_state(&all[n++], "est_twist_rate", "rad/s", 1.0, &mo->s.dphi);
   }
   if (mo->damping)
-    for (int i = 0; i < HS_J1_NSTATE; ++i)
-      ref_state(&all[n++], obs_name[i], obs_unit[i], obs_scale[i], &mo->s.xo[i]);
+    for (int i = 0; i < mo->lqg.n; ++i) {
+      if (i < HS_LQG_NBASE)
+        ref_state(&all[n++], obs_name[i], obs_unit[i], obs_scale[i], &mo->s.xo[i]);
+      else
+        ref_state(&all[n++], q_name[i - HS_LQG_NBASE], cu, mo->u_rated[0], &mo->s.xo[i]);
+    }
   for (int i = 0; i < n && i < max; ++i) out[i] = all[i];
   return n;
 }
@@ -592,10 +602,17 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   }
   u_pre = u[0];
   double du = 0.0;
+  const hs_lqg *g = &mo->lqg;
+  double zc[HS_LQG_NMAX];
   if (mo->damping) {
-    /* the observer's deviation estimate, its twist corrected by the slow bias */
-    for (int i = 0; i < HS_J1_NSTATE; ++i) du -= mo->K[i] * mo->s.xo[i];
-    du -= mo->K[HS_J1_PHI] * mo->s.bias;
+    /* the current estimate from this sample's encoder and load pressure, then the gain on
+     * it, its twist corrected by the slow bias */
+    const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1,
+                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
+    const double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
+    for (int i = 0; i < g->n; ++i) zc[i] = mo->s.xo[i] + g->M[i][0] * e[0] + g->M[i][1] * e[1];
+    for (int i = 0; i < g->n; ++i) du -= g->K[i] * zc[i];
+    du -= g->K[HS_J1_PHI] * mo->s.bias;
     u[0] += du;
   }
   for (int j = 0; j < 2; ++j) {
@@ -603,18 +620,16 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
     if (u[j] < -mo->cmd_max[j]) u[j] = -mo->cmd_max[j];
   }
   if (mo->damping) {
-    /* the input the observer sees is the damping command as applied (after saturation) */
+    /* the prediction's input is the damping command as applied (after saturation) */
     const double applied = u[0] - u_pre;
-    const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1,
-                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
-    double xn[HS_J1_NSTATE];
-    for (int i = 0; i < HS_J1_NSTATE; ++i) {
-      double v = mo->obs.gu[i] * applied + mo->obs.gy[i][0] * y[0] + mo->obs.gy[i][1] * y[1];
-      for (int j = 0; j < HS_J1_NSTATE; ++j) v += mo->obs.phi[i][j] * mo->s.xo[j];
+    double xn[HS_LQG_NMAX];
+    for (int i = 0; i < g->n; ++i) {
+      double v = g->G[i] * applied;
+      for (int j = 0; j < g->n; ++j) v += g->F[i][j] * zc[j];
       xn[i] = v;
     }
-    memcpy(mo->s.xo, xn, sizeof xn);
-    mo->s.phi_hat = r[C_PHI] + mo->s.xo[HS_J1_PHI] + mo->s.bias;
+    memcpy(mo->s.xo, xn, sizeof(double) * (size_t)g->n);
+    mo->s.phi_hat = r[C_PHI] + zc[HS_J1_PHI] + mo->s.bias;
   }
   mo->s.u_last = u[0];
 }

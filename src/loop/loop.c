@@ -329,9 +329,10 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
                       inputs == HS_LOOP_VALVES ? "valve commands" : "joint references");
     goto fail;
   }
-  if (scenario &&
-      (rc = hs_motion_create(&p->control.motion, mb, &L->traj, &p->sense, &cp->joint[0],
-                             L->h, p->solver.duration, &L->motion, err)))
+  hs_motion_params mp = p->control.motion;
+  mp.delay_samples = L->nd; /* the damping is designed with the loop's delay */
+  if (scenario && (rc = hs_motion_create(&mp, mb, &L->traj, &p->sense, &cp->joint[0], L->h,
+                                         p->solver.duration, &L->motion, err)))
     goto fail;
   L->ctl.ext = L->motion;
   if (L->motion && p->control.evaluation == HS_EVAL_CONTINUOUS) {

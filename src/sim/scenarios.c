@@ -180,7 +180,17 @@ static void scheme_ff(hs_experiment_params *p) {
   }
 }
 
-static void scheme_lqg(hs_experiment_params *p) { p->control.motion.damping.enabled = 1; }
+/* the LQG takes over joint 1's feedback: its design model holds the sampled PD, but a PD
+ * at paper 000's gains crosses over at ~70 Hz next to the hydraulic resonance and leaves
+ * the loop at valve 1 with 3.5 dB and 27 deg at 10 us (docs/control.md 9), which no gain
+ * added to it recovers; the LQR's own position and rate feedback on the end effector, its
+ * state from the Kalman filter with loop-transfer recovery, keeps >= 6 dB and 45 deg at
+ * every period up to 2 ms */
+static void scheme_lqg(hs_experiment_params *p) {
+  p->control.motion.damping.enabled = 1;
+  p->control.joint[0].kp = 0.0;
+  p->control.joint[0].td = 0.0;
+}
 
 /* what a robot would have: a PSD camera at 500 Hz with 2 ms delay and 0.05 mm noise, used
  * for the slow correction of the model's twist estimate only (0.2 Hz, a twentieth of the
