@@ -145,7 +145,7 @@ static void test_eigenvalues(void **state) {
 static void test_damping_design_on_plant(void **state) {
   (void)state;
   hs_experiment_params p;
-  hs_experiment_preset("line-lqg", &p);
+  hs_experiment_preset("line-optimal", &p); /* paper 000's PD on joint 1 */
   hs_model *m = NULL;
   assert_int_equal(hs_model_create(&p.plant, &m, NULL), HS_OK);
   hs_arm arm = m->arm;
@@ -306,7 +306,7 @@ static void test_motion_keys(void **state) {
   p.control.motion.ff_gain[0] = 1.0;
   hs_test_expect_create_error(&p, "Cartesian");
   hs_experiment_preset("line-full", &p);
-  p.control.motion.camera_crossover = 2.0; /* above a tenth of the ~4 Hz mode */
+  p.control.motion.camera_crossover = 3.0; /* above a tenth of the damped ~24 Hz mode */
   hs_test_expect_create_error(&p, "control.estimator.camera_crossover_Hz");
   hs_experiment_preset("line-full", &p);
   p.control.motion.sensor_crossover = 1.0; /* no twist sensor fitted */

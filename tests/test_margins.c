@@ -211,8 +211,10 @@ static void test_cycle_summary(void **state) {
 
 /* The sizing sweep's chatter (issue 18): line-full with 2.5e-5 m^3/rad actuators (the
  * papers' 4e-5) limit-cycled at ~80 Hz at standstill (valve 1 2.45 V RMS, 10.9 L/min
- * drawn for nothing) with the joint gains tuned for 4e-5; scaled with the displacement
- * (control.gain_displacement_m3_rad) it settles: the valves' null flow only. */
+ * drawn for nothing) with paper 000's joint PD tuned for 4e-5; scaled with the
+ * displacement (control.gain_displacement_m3_rad) it settles: the valves' null flow only.
+ * The preset (its LQG in charge of joint 1) settles too; the PD put back at paper 000's
+ * joint-1 gains is what the scaling is for. */
 static void test_small_actuator_settles(void **state) {
   (void)state;
   hs_experiment_params p;
@@ -220,14 +222,21 @@ static void test_small_actuator_settles(void **state) {
   for (int i = 0; i < 2; ++i) p.plant.actuator[i].displacement = 2.5e-5;
   hs_experiment *e = NULL;
   hs_summary s;
-  run_preset("line-full", &p, &e, &s);
-  print_message("line-full, D_M 2.5e-5 m^3/rad: at standstill valve 1 %.3g V RMS, %.4g L/min; "
-                "path error %.4g mm, energy %.4g J\n", s.standstill_cmd_rms[0],
-                6e4 * s.standstill_supply_flow, 1e3 * s.max_dev, s.hydraulic_energy);
-  assert_true(s.standstill_cmd_rms[0] < 0.01); /* V */
-  assert_true(s.standstill_supply_flow < 1e-6 / 60.0 * 100.0); /* < 0.1 L/min */
-  assert_true(s.max_dev < 1e-3);
-  hs_experiment_free(&e);
+  for (int pd = 0; pd < 2; ++pd) {
+    if (pd) {
+      p.control.joint[0].kp = 18.0;
+      p.control.joint[0].td = 0.042;
+    }
+    run_preset("line-full", &p, &e, &s);
+    print_message("line-full%s, D_M 2.5e-5 m^3/rad: at standstill valve 1 %.3g V RMS, %.4g "
+                  "L/min; path error %.4g mm, energy %.4g J\n", pd ? " with joint 1's PD" : "",
+                  s.standstill_cmd_rms[0], 6e4 * s.standstill_supply_flow, 1e3 * s.max_dev,
+                  s.hydraulic_energy);
+    assert_true(s.standstill_cmd_rms[0] < 0.01); /* V */
+    assert_true(s.standstill_supply_flow < 1e-6 / 60.0 * 100.0); /* < 0.1 L/min */
+    assert_true(s.max_dev < 1e-3);
+    hs_experiment_free(&e);
+  }
   /* the same with the gains as given reproduces the limit cycle the metric shows */
   p.control.gain_displacement = 0.0;
   run_preset("line-full", &p, &e, &s);
@@ -237,15 +246,18 @@ static void test_small_actuator_settles(void **state) {
   hs_experiment_free(&e);
 }
 
-/* A design that cannot be made at the period: line-full's LQG damping and joint PD held for
- * 1 ms leave the sampled closed loop with a multiplier outside the unit circle at ~61 Hz
- * (the run limit-cycles); refused naming control.sample_period_s. The same at 0.5 ms is
- * stable and runs; the 1 ms loop without the damping runs too. */
+/* A design that cannot be made at the period: line-full's LQG with joint 1's PD put back
+ * at paper 000's gains (kp 18 V/rad, Td 42 ms; the preset hands joint 1 to the LQG) and
+ * held for 2 ms leaves the sampled closed loop with a multiplier outside the unit circle
+ * at ~66 Hz (the run would limit-cycle); refused naming control.sample_period_s. The same
+ * at 1 ms is stable and runs; the preset itself runs at 2 ms. */
 static void test_refused_at_period(void **state) {
   (void)state;
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
-  p.control.sample_period = 1e-3;
+  p.control.joint[0].kp = 18.0;
+  p.control.joint[0].td = 0.042;
+  p.control.sample_period = 2e-3;
   hs_experiment *e = NULL;
   hs_error err = {0};
   assert_int_equal(hs_experiment_create(&p, &e, &err), HS_EINVAL);
@@ -265,11 +277,11 @@ static void test_refused_at_period(void **state) {
   assert_true(outside > 0);
   free(md);
   hs_linear_free(&l);
-  p.control.sample_period = 5e-4;
+  p.control.sample_period = 1e-3;
   assert_int_equal(hs_experiment_create(&p, &e, &err), HS_OK);
   hs_experiment_free(&e);
-  p.control.sample_period = 1e-3;
-  p.control.motion.damping.enabled = 0;
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  p.control.sample_period = 2e-3;
   assert_int_equal(hs_experiment_create(&p, &e, &err), HS_OK);
   hs_experiment_free(&e);
   /* the command line: exit 2, the key named, no record written */
@@ -278,7 +290,8 @@ static void test_refused_at_period(void **state) {
     char dir[] = "/tmp/hscara-margins-XXXXXX", cmd[4600], path[4200];
     assert_non_null(mkdtemp(dir));
     snprintf(cmd, sizeof cmd, "'%s/hscara' run line-full -q -o %s --name x --set "
-             "control.sample_period_s=1e-3 2>%s/err.txt", bin, dir, dir);
+             "control.sample_period_s=2e-3 --set control.joint1.kp=18 --set control.joint1.td_s=0.042 "
+             "2>%s/err.txt", bin, dir, dir);
     const int st = system(cmd);
     assert_true(WIFEXITED(st) && WEXITSTATUS(st) == 2);
     snprintf(path, sizeof path, "%s/err.txt", dir);

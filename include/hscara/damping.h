@@ -75,8 +75,8 @@ int hs_damping_observer(const hs_j1_model *lm, double h, hs_observer *ob, double
  * with the process noise of hs_damping_observer, the sensors' noise as a density (that of
  * a sample of 0.1 ms, whatever h), and, for p->recovery = q > 0, a fictitious white noise
  * at the command's input of intensity q u_max^2 1 ms: as q grows the loop broken at the
- * damping's input approaches the LQR's. At periods h above p->tol_period (> 0) both
- * tolerances are multiplied by h / tol_period. */
+ * damping's input approaches the LQR's. Where the hold and the delay, (1 + nd) h, exceed
+ * p->tol_period (> 0), both tolerances are multiplied by (1 + nd) h / tol_period. */
 #define HS_LQG_NPLANT 6
 #define HS_LQG_NBASE 8
 #define HS_LQG_NMAX 16

@@ -180,8 +180,8 @@ double hs_motion_planned_theta1(const hs_motion *mo);
 typedef struct hs_motion_info {
   double K[16];                          /* the damping's gain on its design states (damping.h) */
   double mode_omega, mode_zeta;          /* PD only */
-  double damped_omega, damped_zeta;      /* with the damping gain (the pole pair of least
-                                            damping) */
+  double damped_omega, damped_zeta;      /* with the damping gain (its slowest pole pair,
+                                            the twist mode it damps) */
   double camera_kappa;                   /* bias-loop gain per frame (0: camera unused) */
   double sensor_kappa;                   /* the same for the twist sensor */
   double ff_lead;                        /* s */

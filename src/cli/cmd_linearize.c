@@ -11,6 +11,8 @@
 #include "cli.h"
 #include "io/outfile.h"
 #include "hscara/linearize.h"
+#include "hscara/plant.h"
+#include "hscara/valve.h"
 #include "hscara/plot.h"
 
 enum { OPT_SET = 1, OPT_AT, OPT_CLOSED, OPT_OUT, OPT_QUIET, OPT_NOFIG };
@@ -88,6 +90,37 @@ static void print_modes(const char *name, const hs_linear *l, const hs_mode *md,
   else printf("largest stable RK4 step: no bound (no mode with Re(lambda) < 0)\n");
 }
 
+/* A valve input below the goal of docs/control.md 9 (GM >= 6 dB, PM >= 45 deg): what sets
+ * its crossover, in numbers: the joint's PD, the valve's lag and the sample-and-hold's
+ * phase at the crossover frequency (a hold of h lags by 180 f h deg). */
+#define GOAL_GM_DB 6.0
+#define GOAL_PM_DEG 45.0
+static void print_margin_reason(const hs_experiment_params *p, int i, const hs_margins *mg) {
+  if (mg->gain_margin_db >= GOAL_GM_DB && mg->phase_margin_deg >= GOAL_PM_DEG) return;
+  const double f = isfinite(mg->phase_margin_freq) ? mg->phase_margin_freq : mg->gain_margin_freq;
+  hs_model *m = NULL;
+  hs_error err = {0};
+  double tau = NAN;
+  int compliant = 0;
+  if (hs_model_create(&p->plant, &m, &err) == HS_OK) {
+    tau = hs_valve_lag_time(&m->valve[i]);
+    compliant = m->compliant;
+  }
+  hs_model_free(&m);
+  const hs_pid_params *pd = &p->control.joint[i];
+  const double h = p->control.sample_period > 0.0 ? p->control.sample_period : p->solver.dt;
+  const int lqg = i == 0 && p->control.motion.damping.enabled;
+  printf("         u%d below the goal (gain >= %g dB, phase >= %g deg): %sjoint %d's PD "
+         "(kp %g, Td %g s) crosses over at %.3g Hz, where the valve's lag (%.3g ms) takes "
+         "%.0f deg and the sample-and-hold (%g s) %.0f deg%s\n",
+         i + 1, GOAL_GM_DB, GOAL_PM_DEG, lqg ? "the twist LQG with " : "", i + 1, pd->kp, pd->td,
+         f, 1e3 * tau, atan(2.0 * HS_PI * f * tau) * 180.0 / HS_PI, h, 180.0 * f * h,
+         i == 0 && compliant && !lqg
+             ? ": the scenario's own gains (the lqg and full schemes, whose LQG takes over "
+               "joint 1's feedback, meet the goal)"
+             : "");
+}
+
 /* Gain, phase and disk margins with the loop broken at each valve input in turn. */
 static void print_margins(const char *name, const hs_experiment_params *p, double at) {
   printf("margins at each valve input (the loop broken there, the other closed; L = -G from "
@@ -108,6 +141,7 @@ static void print_margins(const char *name, const hs_experiment_params *p, doubl
     printf("  u%-5d %12.4g %10.4g %12.4g %10.4g %8.4f %10.4g %10.4g\n", i + 1, mg.gain_margin_db,
            mg.gain_margin_freq, mg.phase_margin_deg, mg.phase_margin_freq, mg.disk_alpha,
            mg.disk_gain_db, mg.disk_phase_deg);
+    print_margin_reason(p, i, &mg);
   }
   (void)name;
 }

@@ -354,7 +354,8 @@ int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_pa
   const double umax = p->command_max > 0.0 ? p->command_max : 0.5 * lm->u_rated;
   /* the per-period rule: above tol_period the tolerances grow with the period, the
    * regulator's bandwidth falling with the phase the hold and the sampling take */
-  const double stretch = p->tol_period > 0.0 && h > p->tol_period ? h / p->tol_period : 1.0;
+  const double lag = (1.0 + nd) * h; /* the hold's period and the delay */
+  const double stretch = p->tol_period > 0.0 && lag > p->tol_period ? lag / p->tol_period : 1.0;
   const double ee_tol = p->ee_tol * stretch, ee_rate_tol = p->ee_rate_tol * stretch;
   double S7[N], As7[N * N], Bs7[N];
   scaled(lm, S7, As7, Bs7);

@@ -356,9 +356,10 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
         goto fail;
       mo->damping = 1;
       memcpy(mo->info.K, mo->lqg.K, sizeof mo->info.K);
-      /* the pole pair of least damping ratio, s = ln(mu) / h; a multiplier on or outside
-       * the unit circle: the design cannot be made at this period */
-      double zmin = INFINITY;
+      /* the slowest pole pair, s = ln(mu) / h: the twist mode as the gain damps it; a
+       * multiplier on or outside the unit circle: the design cannot be made at this
+       * period */
+      double wmin = INFINITY;
       for (int i = 0; i < mo->lqg.n; ++i) {
         const double complex mu = mo->lqg.mu_re[i] + I * mo->lqg.mu_im[i];
         if (!(cabs(mu) < 1.0)) {
@@ -368,12 +369,12 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
           goto fail;
         }
         const double complex sp = clog(mu) / h;
-        if (cimag(sp) <= 0.0) continue;
-        const double mag = cabs(sp), z = -creal(sp) / mag;
-        if (z < zmin) {
-          zmin = z;
+        const double mag = cabs(sp);
+        if (!(cimag(sp) > 1e-3 * mag)) continue; /* the pairs, not the real lags */
+        if (mag < wmin) {
+          wmin = mag;
           mo->info.damped_omega = mag;
-          mo->info.damped_zeta = z;
+          mo->info.damped_zeta = -creal(sp) / mag;
         }
       }
     }
@@ -385,11 +386,13 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
   /* estimator: bias gains per frame; history long enough for the longer latency */
   const double fcam = sense->camera_rate > 0.0 ? sense->camera_rate : 1.0 / h;
   if (p->camera_crossover > 0.0) {
-    if (mo->info.mode_omega > 0.0 && 2.0 * HS_PI * p->camera_crossover > 0.1 * mo->info.mode_omega) {
+    /* the twist mode the correction must stay below: the damped one with the damping on */
+    const double wt = mo->damping ? mo->info.damped_omega : mo->info.mode_omega;
+    if (wt > 0.0 && 2.0 * HS_PI * p->camera_crossover > 0.1 * wt) {
       rc = hs_error_set(err, HS_EINVAL, "control.estimator.camera_crossover_Hz = %g Hz: must be "
                         "below a tenth of the twist mode (%.3g Hz), so that the slow "
                         "correction stays apart from the damping loop", p->camera_crossover,
-                        mo->info.mode_omega / (2.0 * HS_PI));
+                        wt / (2.0 * HS_PI));
       goto fail;
     }
     if (p->camera_crossover >= 0.5 * fcam) {

@@ -168,8 +168,8 @@ static const hs_param_info table[] = {
         "loop-transfer recovery: fictitious noise at the command input of the LQG's Kalman "
         "filter, q u_max^2 1 ms (0 = off)"),
     DBL("control.damping.tol_period_s", control.motion.damping.tol_period, "s", 0, 1, 0u,
-        "per-period rule: at a controller period h above it both tolerances are multiplied by "
-        "h / tol_period_s; 0 = never"),
+        "per-period rule: where the period and the delay, h + control.delay_s, exceed it, both "
+        "tolerances are multiplied by (h + delay) / tol_period_s; 0 = never"),
     DBL("control.estimator.camera_crossover_Hz", control.motion.camera_crossover, "Hz", 0, 1e4,
         0u, "slow correction of the model's twist estimate by the camera; 0 = camera unused"),
     DBL("control.estimator.sensor_crossover_Hz", control.motion.sensor_crossover, "Hz", 0, 1e4,
