@@ -20,8 +20,8 @@ set:
   plant.actuator1.friction_reg_speed_rad_s: 0.01
   plant.actuator2.friction_reg_speed_rad_s: 0.01
   control.sample_period_s: 1e-3
-  # the twist LQR's weights softened for the 1 ms period (the presets' 1 mm / 0.05 m/s leave
-  # the sampled loop unstable at 61 Hz and are refused there): 0.48 mm on the nominal line
+  # the twist LQG's default weights (3 mm, 0.15 m/s: designed at the 1 ms period, >= 6 dB
+  # and 45 deg at valve 1 on the nominal plant), stated so the study does not move with them
   control.damping.ee_tol_m: 0.003
   control.damping.ee_rate_tol_m_s: 0.15
   control.model.cut_force_N: 0

@@ -109,8 +109,12 @@ static void test_lqr_double_integrator(void **state) {
   dp.ee_tol = 0.01;
   dp.ee_rate_tol = 0.5;
   dp.command_max = 1.0;
-  double K[HS_J1_NSTATE];
-  assert_int_equal(hs_damping_design(&lm, &dp, 1e-4, K, NULL, NULL, NULL), HS_OK);
+  /* no PD (kp = 0): the regulator on the plant alone; at 0.1 ms the sampled design is the
+   * continuous one within the 1 % asked */
+  const hs_j1_pd pd = {0.0, 0.0, 0.0};
+  hs_lqg g;
+  assert_int_equal(hs_lqg_design(&lm, &pd, &dp, 1e-4, 0, &g, NULL), HS_OK);
+  const double *K = g.K;
   const double q1 = pow(lm.r_ee / dp.ee_tol, 2), q2 = pow(lm.r_ee / dp.ee_rate_tol, 2);
   const double R = 1.0 / (dp.command_max * dp.command_max), Rp = R / (b * b);
   const double k1 = sqrt(q1 / Rp) / b, k2 = sqrt(q2 / Rp + 2.0 * sqrt(q1 / Rp)) / b;
@@ -140,8 +144,9 @@ static void test_eigenvalues(void **state) {
   assert_true(cabs(lr + I * li - roots[2]) < 1e-9);
 }
 
-/* At the line's start pose: the PD loop leaves the twist mode lightly damped; the LQR
- * and the observer are stable on the model and damp the mode well. */
+/* At the line's start pose: the PD loop leaves the twist mode lightly damped; the
+ * sampled LQG (regulator and current estimator, at 10 us and at 1 ms) is stable on the
+ * model and damps the mode well. */
 static void test_damping_design_on_plant(void **state) {
   (void)state;
   hs_experiment_params p;
@@ -160,69 +165,25 @@ static void test_damping_design_on_plant(void **state) {
   double w, z;
   assert_int_equal(hs_j1_twist_mode(&lm, &w, &z), HS_OK);
   assert_true(z < 0.15);
-  double K[HS_J1_NSTATE], pr[HS_J1_NSTATE], pi[HS_J1_NSTATE];
-  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, 1e-4, K, pr, pi, NULL), HS_OK);
-  double zmin = INFINITY;
-  for (int i = 0; i < HS_J1_NSTATE; ++i) {
-    assert_true(pr[i] < 0.0);
-    zmin = fmin(zmin, -pr[i] / hypot(pr[i], pi[i]));
-  }
-  assert_true(zmin > z);
-  hs_observer ob;
-  assert_int_equal(hs_damping_observer(&lm, 1e-5, &ob, pr, pi, NULL), HS_OK);
-  for (int i = 0; i < HS_J1_NSTATE; ++i) assert_true(pr[i] < 0.0);
-  /* the regulator is the sampled one of its own period: below 0.1 ms the 0.1 ms design
-   * (bit for bit), at 1 ms another gain, which holds the 1 ms sampled model (its ZOH
-   * discretisation, integrated here by RK4 at 1 us, an independent route) inside the
-   * unit circle */
-  double K5[HS_J1_NSTATE], K3[HS_J1_NSTATE];
-  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, 1e-5, K5, NULL, NULL, NULL),
-                   HS_OK);
-  assert_memory_equal(K5, K, sizeof K);
-  assert_int_equal(hs_damping_design(&lm, &p.control.motion.damping, 1e-3, K3, NULL, NULL, NULL),
-                   HS_OK);
-  enum { NS = HS_J1_NSTATE };
-  double Ad[NS * NS], Bd[NS];
-  for (int c = 0; c <= NS; ++c) { /* column c of [Ad Bd]: from unit state c, or unit u */
-    double x[NS] = {0}, u = c == NS ? 1.0 : 0.0;
-    if (c < NS) x[c] = 1.0;
-    const int steps = 1000;
-    const double dt = 1e-3 / steps;
-    for (int k = 0; k < steps; ++k) {
-      double k1[NS], k2[NS], k3[NS], k4[NS], y[NS];
-#define F(out, in)                                                                             \
-  for (int i = 0; i < NS; ++i) {                                                               \
-    out[i] = lm.B[i] * u;                                                                      \
-    for (int j = 0; j < NS; ++j) out[i] += lm.A[i][j] * in[j];                                 \
-  }
-      F(k1, x);
-      for (int i = 0; i < NS; ++i) y[i] = x[i] + 0.5 * dt * k1[i];
-      F(k2, y);
-      for (int i = 0; i < NS; ++i) y[i] = x[i] + 0.5 * dt * k2[i];
-      F(k3, y);
-      for (int i = 0; i < NS; ++i) y[i] = x[i] + dt * k3[i];
-      F(k4, y);
-#undef F
-      for (int i = 0; i < NS; ++i) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+  const double hs[2] = {1e-5, 1e-3};
+  for (int c = 0; c < 2; ++c) {
+    hs_lqg g;
+    assert_int_equal(hs_lqg_design(&lm, &pd1, &p.control.motion.damping, hs[c], 0, &g, NULL),
+                     HS_OK);
+    double zslow = NAN, wslow = INFINITY;
+    for (int i = 0; i < g.n; ++i) {
+      assert_true(hypot(g.mu_re[i], g.mu_im[i]) < 1.0);
+      assert_true(hypot(g.nu_re[i], g.nu_im[i]) < 1.0);
+      const double complex s = clog(g.mu_re[i] + I * g.mu_im[i]) / hs[c];
+      if (cimag(s) > 1e-3 * cabs(s) && cabs(s) < wslow) {
+        wslow = cabs(s);
+        zslow = -creal(s) / cabs(s);
+      }
     }
-    for (int i = 0; i < NS; ++i) {
-      if (c < NS) Ad[i * NS + c] = x[i];
-      else Bd[i] = x[i];
-    }
+    printf("  h %g s: PD twist mode %.3g Hz, zeta %.3f; with the LQG %.3g Hz, zeta %.3f\n",
+           hs[c], w / (2.0 * HS_PI), z, wslow / (2.0 * HS_PI), zslow);
+    assert_true(zslow > 3.0 * z);
   }
-  double rho[2];
-  for (int pass = 0; pass < 2; ++pass) {
-    const double *G = pass ? K : K3;
-    double Acl[NS * NS], re[NS], im[NS];
-    for (int i = 0; i < NS; ++i)
-      for (int j = 0; j < NS; ++j) Acl[i * NS + j] = Ad[i * NS + j] - Bd[i] * G[j];
-    assert_int_equal(hs_eig_all(Acl, NS, re, im), HS_OK);
-    rho[pass] = 0.0;
-    for (int i = 0; i < NS; ++i) rho[pass] = fmax(rho[pass], hypot(re[i], im[i]));
-  }
-  printf("  spectral radius at 1 ms: gain of 1 ms %.6f, gain of 0.1 ms %.6f\n", rho[0], rho[1]);
-  assert_true(rho[0] < 1.0);
-  assert_memory_not_equal(K3, K, sizeof K);
   hs_model_free(&m);
 }
 

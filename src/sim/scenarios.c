@@ -211,7 +211,8 @@ static const char *const k_scheme_desc[] = {
     "PD + flow feed-forward from the inverse dynamics (derivative on the error)",
     "PD on a ZVD-shaped reference at the model's twist mode",
     "PD + flow feed-forward + modal twist pre-compensation of joint 1",
-    "PD + active twist damping through joint 1 (LQR gain and Kalman observer from the model)",
+    "PD on joint 2, joint 1 by the twist-damping LQG (LQR and Kalman filter from the model, "
+    "designed at the controller's period)",
     "feed-forward + pre-compensated LQG damping + camera correction of the twist estimate",
 };
 
