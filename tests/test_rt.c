@@ -725,19 +725,21 @@ static void test_cli_diverging_plant(void **state) {
 }
 
 /* The scenario's controller run inside is held to what `hscara run` holds it to: a loop
- * unstable at its sample period (line-full's twist LQG at 1 ms, a multiplier outside the
- * unit circle at ~61 Hz) is refused naming the key before the clock starts, no output. */
+ * unstable at its sample period (line-full's twist LQG with joint 1's PD put back at paper
+ * 000's gains, at 2 ms: a multiplier outside the unit circle at ~66 Hz) is refused naming
+ * the key before the clock starts, no output. */
 static void test_cli_internal_unstable_at_period(void **state) {
   (void)state;
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt line-full --controller internal --duration 0.05 "
-                              "--set control.sample_period_s=1e-3 -o unstable1k -q",
+                              "--set control.sample_period_s=2e-3 --set control.joint1.kp=18 "
+                              "--set control.joint1.td_s=0.042 -o unstable1k -q",
                               hs_test_bin()), 2);
   char path[300];
   snprintf(path, sizeof path, "%s/err.txt", g_dir);
   char *err = hs_test_slurp(path);
   assert_non_null(err);
-  if (!strstr(err, "control.sample_period_s = 0.001 s")) print_error("stderr: %s\n", err);
-  assert_non_null(strstr(err, "control.sample_period_s = 0.001 s"));
+  if (!strstr(err, "control.sample_period_s = 0.002 s")) print_error("stderr: %s\n", err);
+  assert_non_null(strstr(err, "control.sample_period_s = 0.002 s"));
   assert_non_null(strstr(err, "unstable at rest"));
   free(err);
   snprintf(path, sizeof path, "%s/unstable1k", g_dir);
