@@ -211,8 +211,7 @@ static const char *const k_scheme_desc[] = {
     "PD + flow feed-forward from the inverse dynamics (derivative on the error)",
     "PD on a ZVD-shaped reference at the model's twist mode",
     "PD + flow feed-forward + modal twist pre-compensation of joint 1",
-    "PD on joint 2, joint 1 by the twist-damping LQG (LQR and Kalman filter from the model, "
-    "designed at the controller's period)",
+    "PD on joint 2, joint 1 by the twist-damping LQG (LQR, Kalman filter, the period's)",
     "feed-forward + pre-compensated LQG damping + camera correction of the twist estimate",
 };
 
