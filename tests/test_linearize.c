@@ -413,7 +413,7 @@ static void test_loop_matches_nonlinear_step(void **state) {
   assert_int_equal(rc, HS_OK);
   assert_true(l->ts > 0.0);
   const char *lqg[] = {"lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl",
-                       "lqg_spool", "lqg_dterm", "est_twist", "pid1_deriv"};
+                       "lqg_spool", "lqg_dterm", "est_twist", "pid2_deriv"};
   for (size_t k = 0; k < sizeof lqg / sizeof *lqg; ++k) {
     if (hs_linear_state_index(l, lqg[k]) < 0) print_error("no state %s\n", lqg[k]);
     assert_true(hs_linear_state_index(l, lqg[k]) >= 0);

@@ -215,9 +215,11 @@ static void test_sampled_controller_states_declared(void **state) {
   const hs_state_info *pl_ = info_named(si, n, "lqg_pl");
   assert_string_equal(pl_->unit, "Pa");
   assert_rel(pl_->scale, m->p_supply, 0.0, 0.0);
-  const hs_state_info *d1 = info_named(si, n, "pid1_deriv");
-  assert_string_equal(d1->unit, cu);
-  assert_rel(d1->scale, m->valve[0].command_max, 0.0, 0.0);
+  /* joint 1's feedback is the LQG's (no derivative there); joint 2's PD has one */
+  const hs_state_info *d1 = info_named(si, n, "pid2_deriv");
+  assert_string_equal(d1->unit, m->valve[1].p.coil_mode == HS_COIL_CURRENT ? "A" : "V");
+  assert_rel(d1->scale, m->valve[1].command_max, 0.0, 0.0);
+  (void)cu;
   assert_string_equal(info_named(si, n, "est_twist")->unit, "rad");
   free(si);
   free(r);
@@ -330,7 +332,7 @@ static void test_linearize_cli_lists_declared_states(void **state) {
   const char *end = strchr(units, '\n');
   const char *want[] = {" lqg_phi=rad ", " lqg_theta1=rad ", " lqg_dphi=rad/s ",
                         " lqg_omega1=rad/s ", " lqg_pl=Pa ", " lqg_spool=- ", " lqg_dterm=V",
-                        " est_twist=rad ", " est_omega1=rad/s ", " pid1_deriv=V "};
+                        " est_twist=rad ", " est_omega1=rad/s ", " pid2_deriv=V "};
   for (size_t k = 0; k < sizeof want / sizeof want[0]; ++k) {
     const char *f = strstr(units, want[k]);
     if (!f || f > end) print_error("no '%s' in the state list\n", want[k]);

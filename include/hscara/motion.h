@@ -89,7 +89,6 @@ typedef struct hs_motion_params {
   double camera_crossover;  /* Hz, bias correction of the twist estimate by the camera;
                                0 = not used */
   double sensor_crossover;  /* Hz, by the twist sensor; 0 = not used */
-  int delay_samples;        /* control.delay_s in samples (set by the loop, not a key) */
 } hs_motion_params;
 
 void hs_motion_params_default(hs_motion_params *p);
@@ -112,12 +111,13 @@ struct hs_sense_params;
 struct hs_pid_params;
 typedef struct hs_motion hs_motion; /* opaque */
 
-/* Builds the table and the gains. h: controller sample period; t_end: last time a sample
+/* Builds the table and the gains. h: controller sample period; delay_samples: the loop's
+ * control.delay_s in samples (the damping is designed with it); t_end: last time a sample
  * can ask for (s); pd1: joint 1's PD (control.joint1). Messages name the keys. */
 int hs_motion_create(const hs_motion_params *p, const struct hs_model *m,
                      const struct hs_traj *tr, const struct hs_sense_params *sense,
-                     const struct hs_pid_params *pd1, double h, double t_end, hs_motion **out,
-                     hs_error *err);
+                     const struct hs_pid_params *pd1, double h, int delay_samples,
+                     double t_end, hs_motion **out, hs_error *err);
 void hs_motion_free(hs_motion **mo);
 void hs_motion_reset(hs_motion *mo);
 
@@ -169,6 +169,9 @@ double hs_motion_twist_planned(const hs_motion *mo);
 /* A correction of the plan for the next hs_controller_update (0, 0 unless set): joint 1's
  * set point and the damping's reference move by dtheta1 (rad), the damping's load-pressure
  * reference by dpl1 (Pa): the disturbance observer's twist and torque (dob.h). */
+/* The loop's offset of joint 1's reference (rad, hs_loop_set_reference_offset) at this
+ * sample: the damping's LQG, in charge of joint 1, regulates about the offset plan. */
+void hs_motion_set_loop_offset(hs_motion *mo, double dtheta1);
 void hs_motion_set_correction(hs_motion *mo, double dtheta1, double dpl1);
 /* The planned load pressures (Pa) at the last sample (the table's p_L, at t). */
 void hs_motion_planned_load_pressure(const hs_motion *mo, double pl[2]);

@@ -185,14 +185,13 @@ int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_pa
     return hs_error_set(err, HS_EINVAL, "control.damping.command_max = %g: must be >= 0 "
                         "(0 = half the rated command)", p->command_max);
   if (!(isfinite(p->recovery) && p->recovery >= 0.0))
-    return hs_error_set(err, HS_EINVAL, "control.damping.recovery = %g: must be >= 0 "
+    return hs_error_set(err, HS_EINVAL, "control.damping.recovery_gain = %g: must be >= 0 "
                         "(0 = no loop-transfer recovery)", p->recovery);
   if (!(isfinite(h) && h > 0.0))
     return hs_error_set(err, HS_EINVAL, "control.damping: sample period %g s", h);
-  if (nd < 0 || HS_LQG_NBASE + nd > HS_LQG_NMAX)
-    return hs_error_set(err, HS_EINVAL, "control.delay_s = %d samples: the damping's design "
-                        "model holds at most %d samples of delay", nd,
-                        HS_LQG_NMAX - HS_LQG_NBASE);
+  /* a delay longer than the model's queue holds (8 samples, e.g. 1 ms at 10 us) is left
+   * out of the design, as before the design held it; its margins: linearize */
+  if (nd < 0 || HS_LQG_NBASE + nd > HS_LQG_NMAX) nd = 0;
   const int n = HS_LQG_NBASE + nd, np = HS_LQG_NPLANT;
   const int q1 = HS_LQG_NBASE, qn = HS_LQG_NBASE + nd - 1;
   g->n = n;

@@ -58,6 +58,8 @@ struct hs_motion {
   /* a correction of the plan at this sample from outside (hs_motion_set_correction): set
    * before each hs_controller_update, so not part of the memory */
   double corr_th1, corr_pl1;
+  double loop_off1;         /* rad, the loop's offset of joint 1's reference at this sample
+                               (hs_motion_set_loop_offset; not part of the memory) */
   /* what a run changes (hs_motion_reset clears it; hs_motion_mem_save copies it with the
    * history) */
   struct motion_mem {
@@ -295,7 +297,7 @@ void hs_motion_set_reference_offset(hs_motion *mo, const double d[2]) {
 
 int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj *tr,
                      const hs_sense_params *sense, const hs_pid_params *pd1, double h,
-                     double t_end, hs_motion **out, hs_error *err) {
+                     int delay_samples, double t_end, hs_motion **out, hs_error *err) {
   *out = NULL;
   for (int j = 0; j < 2; ++j)
     if (!(isfinite(p->ff_gain[j]) && p->ff_gain[j] >= 0.0 && p->ff_gain[j] <= 2.0))
@@ -352,7 +354,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
     mo->tau_v = lm.tau_v;
     hs_j1_twist_mode(&lm, &mo->info.mode_omega, &mo->info.mode_zeta);
     if (p->damping.enabled) {
-      if ((rc = hs_lqg_design(&lm, &jpd, &p->damping, h, p->delay_samples, &mo->lqg, err)))
+      if ((rc = hs_lqg_design(&lm, &jpd, &p->damping, h, delay_samples, &mo->lqg, err)))
         goto fail;
       mo->damping = 1;
       memcpy(mo->info.K, mo->lqg.K, sizeof mo->info.K);
@@ -475,7 +477,7 @@ static void ref_state(hs_state_ref *r, const char *name, const char *unit, doubl
 int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
   static const char *const obs_name[HS_LQG_NBASE] = {
       "lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl", "lqg_spool",
-      "lqg_dterm_prev", "lqg_theta1_prev"};
+      "lqg_dterm", "lqg_theta1_prev"};
   const char *const cu = mo->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V";
   const char *const obs_unit[HS_LQG_NBASE] = {"rad", "rad", "rad/s", "rad/s", "Pa", "-", cu,
                                               "rad"};
@@ -546,6 +548,8 @@ void hs_motion_setpoint(hs_motion *mo, const hs_control_input *in, double sp[2])
   sp[0] += mo->s.row[C_DSP1] + mo->corr_th1;
 }
 
+void hs_motion_set_loop_offset(hs_motion *mo, double dtheta1) { mo->loop_off1 = dtheta1; }
+
 void hs_motion_set_correction(hs_motion *mo, double dtheta1, double dpl1) {
   mo->corr_th1 = dtheta1;
   mo->corr_pl1 = dpl1;
@@ -610,7 +614,7 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   if (mo->damping) {
     /* the current estimate from this sample's encoder and load pressure, then the gain on
      * it, its twist corrected by the slow bias */
-    const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1,
+    const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1 - mo->loop_off1,
                          mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
     const double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
     for (int i = 0; i < g->n; ++i) zc[i] = mo->s.xo[i] + g->M[i][0] * e[0] + g->M[i][1] * e[1];

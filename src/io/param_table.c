@@ -164,7 +164,7 @@ static const hs_param_info table[] = {
         "LQR cost: end-effector speed error that weighs as much as command_max"),
     DBL("control.damping.command_max", control.motion.damping.command_max, "V or A", 0, 1e3, 0u,
         "LQR cost: the damping command that weighs as much; 0 = half the rated command"),
-    DBL("control.damping.recovery", control.motion.damping.recovery, "-", 0, 1e12, 0u,
+    DBL("control.damping.recovery_gain", control.motion.damping.recovery, "-", 0, 1e12, 0u,
         "loop-transfer recovery: fictitious noise at the command input of the LQG's Kalman "
         "filter, q u_max^2 1 ms (0 = off)"),
     DBL("control.damping.tol_period_s", control.motion.damping.tol_period, "s", 0, 1, 0u,

@@ -329,10 +329,9 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
                       inputs == HS_LOOP_VALVES ? "valve commands" : "joint references");
     goto fail;
   }
-  hs_motion_params mp = p->control.motion;
-  mp.delay_samples = L->nd; /* the damping is designed with the loop's delay */
-  if (scenario && (rc = hs_motion_create(&mp, mb, &L->traj, &p->sense, &cp->joint[0], L->h,
-                                         p->solver.duration, &L->motion, err)))
+  if (scenario &&
+      (rc = hs_motion_create(&p->control.motion, mb, &L->traj, &p->sense, &cp->joint[0],
+                             L->h, L->nd, p->solver.duration, &L->motion, err)))
     goto fail;
   L->ctl.ext = L->motion;
   if (L->motion && p->control.evaluation == HS_EVAL_CONTINUOUS) {
@@ -621,6 +620,7 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
     ms.twist_sensor = L->twist_reading;
     ms.twist_new = L->twist_new;
     hs_motion_observe(L->motion, &ms);
+    hs_motion_set_loop_offset(L->motion, L->ref_offset[0]);
   }
   if (L->dob) dob_sample(L, t, &in, NULL);
   hs_controller_update(&L->ctl, &in, u);
