@@ -72,9 +72,13 @@ typedef enum hs_precomp_mode {
 
 typedef struct hs_damping_params {
   int enabled;              /* 0/1: active damping through joint 1 */
-  double ee_tol;            /* m, e_max of the cost (1e-3) */
-  double ee_rate_tol;       /* m/s, v_max of the cost (0.05) */
+  double ee_tol;            /* m, e_max of the cost (3e-3) */
+  double ee_rate_tol;       /* m/s, v_max of the cost (0.15) */
   double command_max;       /* command units, u_max of the cost; 0 = half the rated command */
+  double recovery;          /* -, loop-transfer recovery: fictitious input noise q (100;
+                               0 = off) */
+  double tol_period;        /* s, above this period both tolerances grow with it (1e-3;
+                               0 = never) */
 } hs_damping_params;
 
 typedef struct hs_motion_params {
@@ -112,12 +116,13 @@ struct hs_sense_params;
 struct hs_pid_params;
 typedef struct hs_motion hs_motion; /* opaque */
 
-/* Builds the table and the gains. h: controller sample period; t_end: last time a sample
+/* Builds the table and the gains. h: controller sample period; delay_samples: the loop's
+ * control.delay_s in samples (the damping is designed with it); t_end: last time a sample
  * can ask for (s); pd1: joint 1's PD (control.joint1). Messages name the keys. */
 int hs_motion_create(const hs_motion_params *p, const struct hs_model *m,
                      const struct hs_traj *tr, const struct hs_sense_params *sense,
-                     const struct hs_pid_params *pd1, double h, double t_end, hs_motion **out,
-                     hs_error *err);
+                     const struct hs_pid_params *pd1, double h, int delay_samples,
+                     double t_end, hs_motion **out, hs_error *err);
 void hs_motion_free(hs_motion **mo);
 void hs_motion_reset(hs_motion *mo);
 
@@ -177,6 +182,9 @@ double hs_motion_twist_planned(const hs_motion *mo);
 /* A correction of the plan for the next hs_controller_update (0, 0 unless set): joint 1's
  * set point and the damping's reference move by dtheta1 (rad), the damping's load-pressure
  * reference by dpl1 (Pa): the disturbance observer's twist and torque (dob.h). */
+/* The loop's offset of joint 1's reference (rad, hs_loop_set_reference_offset) at this
+ * sample: the damping's LQG, in charge of joint 1, regulates about the offset plan. */
+void hs_motion_set_loop_offset(hs_motion *mo, double dtheta1);
 void hs_motion_set_correction(hs_motion *mo, double dtheta1, double dpl1);
 /* The planned load pressures (Pa) at the last sample (the table's p_L, at t). */
 void hs_motion_planned_load_pressure(const hs_motion *mo, double pl[2]);
@@ -186,10 +194,10 @@ double hs_motion_planned_theta1(const hs_motion *mo);
 /* Design figures for reports: the damping gain K[7] (SI), the design pose's twist mode
  * with the PD only and with the damping (rad/s, -), the estimator's stability margins. */
 typedef struct hs_motion_info {
-  double K[7];
+  double K[16];                          /* the damping's gain on its design states (damping.h) */
   double mode_omega, mode_zeta;          /* PD only */
-  double damped_omega, damped_zeta;      /* with the damping gain (the pole pair of least
-                                            damping) */
+  double damped_omega, damped_zeta;      /* with the damping gain (its slowest pole pair,
+                                            the twist mode it damps) */
   double camera_kappa;                   /* bias-loop gain per frame (0: camera unused) */
   double sensor_kappa;                   /* the same for the twist sensor */
   double ff_lead;                        /* s */

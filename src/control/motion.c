@@ -3,6 +3,7 @@
  * active damping, called from hs_controller_update. See motion.h. */
 #include "hscara/motion.h"
 
+#include <complex.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -53,13 +54,14 @@ struct hs_motion {
   double *hist;             /* (t, phi_m, theta1, theta2) per sample */
   /* damping */
   int damping;
-  double K[HS_J1_NSTATE];
-  hs_observer obs;          /* of the deviations from the plan */
+  hs_lqg lqg;               /* gain and filter of the deviations from the plan */
   double tau_v;
   hs_motion_info info;
   /* a correction of the plan at this sample from outside (hs_motion_set_correction): set
    * before each hs_controller_update, so not part of the memory */
   double corr_th1, corr_pl1;
+  double loop_off1;         /* rad, the loop's offset of joint 1's reference at this sample
+                               (hs_motion_set_loop_offset; not part of the memory) */
   /* what a run changes (hs_motion_reset clears it; hs_motion_mem_save copies it with the
    * history) */
   struct motion_mem {
@@ -67,7 +69,7 @@ struct hs_motion {
     double phi_f, phi_f_prev, dphi, bias, phi_hat;
     double th_prev, dth;
     int primed;
-    double xo[HS_J1_NSTATE];  /* the observer's state */
+    double xo[HS_LQG_NMAX];   /* the filter's prediction z_k|k-1 */
     double u_last;
     double dpay;              /* kg, payload estimate less the model's (hs_motion_set_payload) */
     double dforce;            /* N, cut force estimate less the model's (hs_motion_set_cut_force) */
@@ -337,7 +339,7 @@ void hs_motion_set_reference_offset(hs_motion *mo, const double d[2]) {
 
 int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj *tr,
                      const hs_sense_params *sense, const hs_pid_params *pd1, double h,
-                     double t_end, hs_motion **out, hs_error *err) {
+                     int delay_samples, double t_end, hs_motion **out, hs_error *err) {
   *out = NULL;
   for (int j = 0; j < 2; ++j)
     if (!(isfinite(p->ff_gain[j]) && p->ff_gain[j] >= 0.0 && p->ff_gain[j] <= 2.0))
@@ -395,28 +397,31 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
     mo->tau_v = lm.tau_v;
     hs_j1_twist_mode(&lm, &mo->info.mode_omega, &mo->info.mode_zeta);
     if (p->damping.enabled) {
-      double pre[HS_J1_NSTATE], pim[HS_J1_NSTATE];
-      if ((rc = hs_damping_design(&lm, &p->damping, h, mo->K, pre, pim, err))) goto fail;
+      if ((rc = hs_lqg_design(&lm, &jpd, &p->damping, h, delay_samples, &mo->lqg, err)))
+        goto fail;
       mo->damping = 1;
-      memcpy(mo->info.K, mo->K, sizeof mo->K);
-      if ((rc = hs_damping_observer(&lm, h, &mo->obs, NULL, NULL, err))) goto fail;
-      /* the pole pair of least damping ratio */
-      double zmin = INFINITY;
-      for (int i = 0; i < HS_J1_NSTATE; ++i) {
-        if (pim[i] <= 0.0) continue;
-        const double mag = hypot(pre[i], pim[i]), z = -pre[i] / mag;
-        if (z < zmin) {
-          zmin = z;
-          mo->info.damped_omega = mag;
-          mo->info.damped_zeta = z;
-        }
-      }
-      for (int i = 0; i < HS_J1_NSTATE; ++i)
-        if (pre[i] >= 0.0) {
+      memcpy(mo->info.K, mo->lqg.K, sizeof mo->info.K);
+      /* the slowest pole pair, s = ln(mu) / h: the twist mode as the gain damps it; a
+       * multiplier on or outside the unit circle: the design cannot be made at this
+       * period */
+      double wmin = INFINITY;
+      for (int i = 0; i < mo->lqg.n; ++i) {
+        const double complex mu = mo->lqg.mu_re[i] + I * mo->lqg.mu_im[i];
+        if (!(cabs(mu) < 1.0)) {
           rc = hs_error_set(err, HS_EINVAL, "control.damping: the designed loop is unstable "
-                            "(pole %g%+gi 1/s)", pre[i], pim[i]);
+                            "at control.sample_period_s = %g s (multiplier %g%+gi)", h,
+                            creal(mu), cimag(mu));
           goto fail;
         }
+        const double complex sp = clog(mu) / h;
+        const double mag = cabs(sp);
+        if (!(cimag(sp) > 1e-3 * mag)) continue; /* the pairs, not the real lags */
+        if (mag < wmin) {
+          wmin = mag;
+          mo->info.damped_omega = mag;
+          mo->info.damped_zeta = -creal(sp) / mag;
+        }
+      }
     }
   } else {
     mo->tau_v = hs_valve_lag_time(&m->valve[0]);
@@ -426,11 +431,13 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
   /* estimator: bias gains per frame; history long enough for the longer latency */
   const double fcam = sense->camera_rate > 0.0 ? sense->camera_rate : 1.0 / h;
   if (p->camera_crossover > 0.0) {
-    if (mo->info.mode_omega > 0.0 && 2.0 * HS_PI * p->camera_crossover > 0.1 * mo->info.mode_omega) {
+    /* the twist mode the correction must stay below: the damped one with the damping on */
+    const double wt = mo->damping ? mo->info.damped_omega : mo->info.mode_omega;
+    if (wt > 0.0 && 2.0 * HS_PI * p->camera_crossover > 0.1 * wt) {
       rc = hs_error_set(err, HS_EINVAL, "control.estimator.camera_crossover_Hz = %g Hz: must be "
                         "below a tenth of the twist mode (%.3g Hz), so that the slow "
                         "correction stays apart from the damping loop", p->camera_crossover,
-                        mo->info.mode_omega / (2.0 * HS_PI));
+                        wt / (2.0 * HS_PI));
       goto fail;
     }
     if (p->camera_crossover >= 0.5 * fcam) {
@@ -512,14 +519,18 @@ static void ref_state(hs_state_ref *r, const char *name, const char *unit, doubl
 }
 
 int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
-  static const char *const obs_name[HS_J1_NSTATE] = {
-      "lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl", "lqg_spool", "lqg_dterm"};
-  const char *const obs_unit[HS_J1_NSTATE] = {
-      "rad", "rad", "rad/s", "rad/s", "Pa", "-",
-      mo->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V"}; /* the command's */
-  const double obs_scale[HS_J1_NSTATE] = {1e-2, 1.0, 1.0, 1.0, mo->m->p_supply, 1.0,
-                                          mo->u_rated[0]};
-  hs_state_ref all[8 + HS_J1_NSTATE];
+  static const char *const obs_name[HS_LQG_NBASE] = {
+      "lqg_phi", "lqg_theta1", "lqg_dphi", "lqg_omega1", "lqg_pl", "lqg_spool",
+      "lqg_dterm", "lqg_theta1_prev"};
+  const char *const cu = mo->m->valve[0].p.coil_mode == HS_COIL_CURRENT ? "A" : "V";
+  const char *const obs_unit[HS_LQG_NBASE] = {"rad", "rad", "rad/s", "rad/s", "Pa", "-", cu,
+                                              "rad"};
+  const double obs_scale[HS_LQG_NBASE] = {1e-2, 1.0, 1.0, 1.0, mo->m->p_supply, 1.0,
+                                          mo->u_rated[0], 1.0};
+  static const char *const q_name[HS_LQG_NMAX - HS_LQG_NBASE] = {
+      "lqg_cmd_1", "lqg_cmd_2", "lqg_cmd_3", "lqg_cmd_4",
+      "lqg_cmd_5", "lqg_cmd_6", "lqg_cmd_7", "lqg_cmd_8"};
+  hs_state_ref all[8 + HS_LQG_NMAX];
   int n = 0;
   ref_state(&all[n++], "est_theta1_prev", "rad", 1.0, &mo->s.th_prev);
   ref_state(&all[n++], "est_omega1", "rad/s", 1.0, &mo->s.dth);
@@ -529,8 +540,12 @@ int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
     ref_state(&all[n++], "est_twist_rate", "rad/s", 1.0, &mo->s.dphi);
   }
   if (mo->damping)
-    for (int i = 0; i < HS_J1_NSTATE; ++i)
-      ref_state(&all[n++], obs_name[i], obs_unit[i], obs_scale[i], &mo->s.xo[i]);
+    for (int i = 0; i < mo->lqg.n; ++i) {
+      if (i < HS_LQG_NBASE)
+        ref_state(&all[n++], obs_name[i], obs_unit[i], obs_scale[i], &mo->s.xo[i]);
+      else
+        ref_state(&all[n++], q_name[i - HS_LQG_NBASE], cu, mo->u_rated[0], &mo->s.xo[i]);
+    }
   for (int i = 0; i < n && i < max; ++i) out[i] = all[i];
   return n;
 }
@@ -576,6 +591,8 @@ void hs_motion_setpoint(hs_motion *mo, const hs_control_input *in, double sp[2])
     }
   sp[0] += mo->s.row[C_DSP1] + mo->corr_th1;
 }
+
+void hs_motion_set_loop_offset(hs_motion *mo, double dtheta1) { mo->loop_off1 = dtheta1; }
 
 void hs_motion_set_correction(hs_motion *mo, double dtheta1, double dpl1) {
   mo->corr_th1 = dtheta1;
@@ -636,10 +653,17 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   }
   u_pre = u[0];
   double du = 0.0;
+  const hs_lqg *g = &mo->lqg;
+  double zc[HS_LQG_NMAX];
   if (mo->damping) {
-    /* the observer's deviation estimate, its twist corrected by the slow bias */
-    for (int i = 0; i < HS_J1_NSTATE; ++i) du -= mo->K[i] * mo->s.xo[i];
-    du -= mo->K[HS_J1_PHI] * mo->s.bias;
+    /* the current estimate from this sample's encoder and load pressure, then the gain on
+     * it, its twist corrected by the slow bias */
+    const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1 - mo->loop_off1,
+                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
+    const double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
+    for (int i = 0; i < g->n; ++i) zc[i] = mo->s.xo[i] + g->M[i][0] * e[0] + g->M[i][1] * e[1];
+    for (int i = 0; i < g->n; ++i) du -= g->K[i] * zc[i];
+    du -= g->K[HS_J1_PHI] * mo->s.bias;
     u[0] += du;
   }
   for (int j = 0; j < 2; ++j) {
@@ -647,18 +671,16 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
     if (u[j] < -mo->cmd_max[j]) u[j] = -mo->cmd_max[j];
   }
   if (mo->damping) {
-    /* the input the observer sees is the damping command as applied (after saturation) */
+    /* the prediction's input is the damping command as applied (after saturation) */
     const double applied = u[0] - u_pre;
-    const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1,
-                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
-    double xn[HS_J1_NSTATE];
-    for (int i = 0; i < HS_J1_NSTATE; ++i) {
-      double v = mo->obs.gu[i] * applied + mo->obs.gy[i][0] * y[0] + mo->obs.gy[i][1] * y[1];
-      for (int j = 0; j < HS_J1_NSTATE; ++j) v += mo->obs.phi[i][j] * mo->s.xo[j];
+    double xn[HS_LQG_NMAX];
+    for (int i = 0; i < g->n; ++i) {
+      double v = g->G[i] * applied;
+      for (int j = 0; j < g->n; ++j) v += g->F[i][j] * zc[j];
       xn[i] = v;
     }
-    memcpy(mo->s.xo, xn, sizeof xn);
-    mo->s.phi_hat = r[C_PHI] + mo->s.xo[HS_J1_PHI] + mo->s.bias;
+    memcpy(mo->s.xo, xn, sizeof(double) * (size_t)g->n);
+    mo->s.phi_hat = r[C_PHI] + zc[HS_J1_PHI] + mo->s.bias;
   }
   mo->s.u_last = u[0];
 }

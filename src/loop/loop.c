@@ -334,7 +334,7 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   }
   if (scenario &&
       (rc = hs_motion_create(&p->control.motion, mb, &L->traj, &p->sense, &cp->joint[0],
-                             L->h, p->solver.duration, &L->motion, err)))
+                             L->h, L->nd, p->solver.duration, &L->motion, err)))
     goto fail;
   L->ctl.ext = L->motion;
   if (L->motion && p->control.evaluation == HS_EVAL_CONTINUOUS) {
@@ -628,6 +628,7 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
     ms.twist_sensor = L->twist_reading;
     ms.twist_new = L->twist_new;
     hs_motion_observe(L->motion, &ms);
+    hs_motion_set_loop_offset(L->motion, L->ref_offset[0]);
   }
   if (L->dob) dob_sample(L, t, &in, NULL);
   hs_controller_update(&L->ctl, &in, u);
