@@ -150,26 +150,28 @@ static void references_refuse_motion(void **state) {
 }
 
 /* The plant alone (valves) has no controller in it: a scenario whose controller is
- * unstable at its period (line-full's LQG at 1 ms with the preset weights) still exports
- * its plant, while the variant that runs that controller (none) is refused naming the
- * period. */
+ * unstable at its period (line-full's twist LQG with joint 1's PD put back at paper 000's
+ * gains, at 2 ms: a multiplier outside the unit circle at ~66 Hz) still exports its plant,
+ * while the variant that runs that controller (none) is refused naming the period. */
+#define UNSTABLE_2MS "--set control.sample_period_s=2e-3 --set control.joint1.kp=18 " \
+                     "--set control.joint1.td_s=0.042"
 static void plant_ignores_controller_period(void **state) {
   (void)state;
   char cmd[4096], path[256];
-  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu line-full --inputs valves --set "
-           "control.sample_period_s=1e-3 -q -o plant1ms.fmu >plant1ms.txt 2>&1", g_dir, g_bin);
+  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu line-full --inputs valves " UNSTABLE_2MS
+           " -q -o plant2ms.fmu >plant2ms.txt 2>&1", g_dir, g_bin);
   assert_int_equal(run(cmd), 0);
-  snprintf(path, sizeof path, "%s/plant1ms.fmu", g_dir);
+  snprintf(path, sizeof path, "%s/plant2ms.fmu", g_dir);
   assert_int_equal(access(path, F_OK), 0);
-  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu line-full --inputs none --set "
-           "control.sample_period_s=1e-3 -q -o loop1ms.fmu >loop1ms.txt 2>&1", g_dir, g_bin);
+  snprintf(cmd, sizeof cmd, "cd '%s' && '%s' fmu line-full --inputs none " UNSTABLE_2MS
+           " -q -o loop2ms.fmu >loop2ms.txt 2>&1", g_dir, g_bin);
   assert_int_equal(run(cmd), 2);
-  snprintf(path, sizeof path, "%s/loop1ms.txt", g_dir);
+  snprintf(path, sizeof path, "%s/loop2ms.txt", g_dir);
   char *s = hs_test_slurp(path);
   assert_non_null(s);
   assert_non_null(strstr(s, "control.sample_period_s"));
   free(s);
-  snprintf(path, sizeof path, "%s/loop1ms.fmu", g_dir);
+  snprintf(path, sizeof path, "%s/loop2ms.fmu", g_dir);
   assert_int_equal(access(path, F_OK), -1);
 }
 

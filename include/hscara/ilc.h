@@ -49,9 +49,9 @@ extern "C" {
 typedef struct hs_ilc_params {
   int enabled;         /* 0 (default): no learning */
   double gain[2];      /* -, gamma per channel (joint): share of the error learnt per cycle
-                          (0.7, 1.5: the deboning loop, docs/control.md) */
+                          (0.4, 1.5: the deboning loop, docs/control.md) */
   double lead[2];      /* s, phase lead of the learning per channel: the error m h later is
-                          used (0.045, 0.02) */
+                          used (0.04, 0.02) */
   double q_cutoff;     /* Hz, cutoff of the zero-phase Q filter; 0 = no filter (Q = 1) (18) */
   double tolerance;    /* rad, a cycle whose RMS correction change is below this counts as
                           converged (hs_ilc_converged_at; 1e-4) */

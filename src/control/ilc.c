@@ -26,11 +26,14 @@ struct hs_ilc {
 
 void hs_ilc_params_default(hs_ilc_params *p) {
   p->enabled = 0;
-  /* the deboning loop (docs/control.md, "Learning the cycle"): joint 1 with the damping is
-   * fast, joint 2's PD loop slow (-10 dB from 3 to 20 Hz) */
-  p->gain[0] = 0.7;
+  /* the deboning loop (docs/control.md, "Learning the cycle"): joint 1 under the LQG
+   * designed at the period, joint 2's PD loop slow (-10 dB from 3 to 20 Hz). Joint 1's
+   * gain is the largest the linearised loop's analysis shows monotone at 0.04 s of lead
+   * (rho 0.67 at 3.7 Hz; 0.7 gives 1.9 at 3.4 Hz although a simulated cycle still
+   * converged, faster, with it) */
+  p->gain[0] = 0.4;
   p->gain[1] = 1.5;
-  p->lead[0] = 0.045;
+  p->lead[0] = 0.04;
   p->lead[1] = 0.02;
   p->q_cutoff = 18.0;
   p->tolerance = 1e-4; /* 0.05 mm at 0.5 m: half the cut goal, above the camera noise's share */
