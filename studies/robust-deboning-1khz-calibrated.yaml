@@ -65,3 +65,8 @@ monte_carlo:
     plant.valve2.underlap: {dist: uniform, min: 0, max: 0.02}
     traj.cycle.cut_force_N: {dist: uniform, min: 0, max: 150}
 metrics: [cut_rms_error, cut_max_error, cycles_late, max_twist, hydraulic_energy]
+# the goals of docs/control.md: the cases within them are counted by hscara report and
+# hscara compare --robustness
+goals:
+  cut_rms_error: {max: 0.5e-3}
+  cycles_late: {max: 0}

@@ -53,3 +53,7 @@ monte_carlo:
     plant.valve1.underlap: {dist: uniform, min: 0, max: 0.02}
     plant.valve2.underlap: {dist: uniform, min: 0, max: 0.02}
 metrics: [max_path_dev, rms_path_error, max_twist, hydraulic_energy]
+# the goals of docs/control.md: the cases within them are counted by hscara report and
+# hscara compare --robustness
+goals:
+  max_path_dev: {max: 5e-3}
