@@ -307,7 +307,8 @@ static void test_failed_cases_stored_with_message(void **state) {
   (void)state;
   /* case 1: RK4 at 10 ms steps is unstable for the valve's and chambers' modes (the step
    * check refuses it before the first step); case 3
-   * runs 60 s against a 2 s limit (it needs seconds of CPU time) */
+   * runs 1000 s against a 2 s limit (about 30 s of CPU time on a fast idle core: 60 s
+   * took 2.0 s there once the step got cheaper, and the case finished within its limit) */
   write_file("fail.yaml", "scenario: arm-step\n"
                           "case_timeout_s: 2\n"
                           "set:\n"
@@ -317,7 +318,7 @@ static void test_failed_cases_stored_with_message(void **state) {
                           "  mode: zip\n"
                           "  keys:\n"
                           "    solver.dt_s: [1e-5, 1e-2, 1e-5, 1e-5]\n"
-                          "    solver.duration_s: [0.05, 0.5, 0.05, 60]\n"
+                          "    solver.duration_s: [0.05, 0.5, 0.05, 1000]\n"
                           "metrics: [peak_torque1]\n");
   assert_int_equal(run("", "sweep fail.yaml -o fail.db -j 2 -q"), 0);
   expect_every_case_once("fail.db", 4);
