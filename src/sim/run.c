@@ -72,11 +72,6 @@ static int state_bounds_check(const hs_model *m, const double *x) {
   return -1;
 }
 
-/* Index of the first state outside [lo, hi], or -1 (the state is finite here). */
-static int bounds_check_fast(const hs_sim *s, const double *x) {
-  return hs_first_out_of_range(x, s->lo, s->hi, s->model->nx);
-}
-
 int hs_state_check(const hs_model *m, const double *x) {
   int bad = hs_first_nonfinite(x, m->nx);
   return bad >= 0 ? bad : state_bounds_check(m, x);
@@ -102,9 +97,8 @@ int hs_state_check(const hs_model *m, const double *x) {
 /* One RK4 step of the plant: the same arithmetic, in the same order, as
  * hs_rk4_step(plant_rhs), so results are bit-identical to it. The run loop's per-step
  * bookkeeping is fused into the final update: saving the last good state into x_prev
- * and the non-finite scan of hs_state_check happen in the same pass over x, instead of
- * a memcpy before the step and a second scan after it. *nonfinite is set to 1 if any
- * entry of the new x is NaN or Inf. hs_plant_deriv is called directly, not through a
+ * and the checks of hs_state_check (non-finite, outside the range) happen in the same
+ * pass over x, instead of a memcpy before the step and two scans after it. hs_plant_deriv is called directly, not through a
  * function pointer.
  *
  * *hl gets the running stiffness estimate of Hairer & Wanner (Solving ODEs II, sec. IV.2,
@@ -116,15 +110,25 @@ int hs_state_check(const hs_model *m, const double *x) {
  * Norms weighted by 1/nominal of each state (w), so that units do not mix. */
 /* Heun (heun = 1) takes the same path with two stages, x + h/2 (k1 + k2), and its
  * estimate from its two stages, at g1 = x and g2 = x + h k1: ||k2 - k1|| / ||h k1||. */
-HS_CLONE_AVX2
-static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *nonfinite,
-                      double *hl, int want_hl, int heun) {
+/* Bit 63 set iff x < lo or x > hi (hs_first_out_of_range's test: the sign of x - lo or
+ * hi - x), for the fused check of the update loop. */
+static inline uint64_t out_of_range_bits(double x, double lo, double hi) {
+  const double a = x - lo, b = hi - x;
+  uint64_t ba, bb;
+  memcpy(&ba, &a, sizeof ba);
+  memcpy(&bb, &b, sizeof bb);
+  return ba | bb;
+}
+
+static inline __attribute__((always_inline)) int
+plant_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, double *hl,
+             int want_hl, int heun, const int n, double *restrict k1, double *restrict k2,
+             double *restrict k3, double *restrict k4, double *restrict xt,
+             double *restrict x_prev, const double *restrict w, const double *restrict lo,
+             const double *restrict hi) {
   const hs_model *m = s->model;
-  const int n = s->rk.n;
-  /* restrict: the scratch vectors, x_prev and the caller's x never overlap */
-  double *restrict k1 = s->rk.k1, *restrict k2 = s->rk.k2, *restrict k3 = s->rk.k3,
-         *restrict k4 = s->rk.k4, *restrict xt = s->rk.xt, *restrict x_prev = s->x_prev;
-  const double *restrict w = s->w;
+  /* restrict (parameters: GCC keeps them through the inlining): the scratch vectors,
+   * x_prev and the caller's x never overlap */
   const double *u = s->u;
   int rc;
   const double hh = 0.5 * h;
@@ -141,7 +145,7 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
       double xn = xi + hh * (k1[i] + k2[i]);
       x_prev[i] = xi;
       x[i] = xn;
-      any |= hs_nonfinite_bits(xn);
+      any |= hs_nonfinite_bits(xn) | out_of_range_bits(xn, lo[i], hi[i]);
     }
     ka = k2, kb = k1, kc = k1, kd = k1, ga = h, gb = 0.0;
   } else {
@@ -157,11 +161,11 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
       double xn = xi + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
       x_prev[i] = xi;
       x[i] = xn;
-      any |= hs_nonfinite_bits(xn);
+      any |= hs_nonfinite_bits(xn) | out_of_range_bits(xn, lo[i], hi[i]);
     }
     ka = k4, kb = k3, kc = k3, kd = k2, ga = h, gb = hh;
   }
-  *nonfinite = hs_any_nonfinite(any);
+  *flagged = hs_any_nonfinite(any);
   *hl = 0.0;
   if (!want_hl) return 0;
   /* a separate pass: a floating-point sum in the update loop would keep it from
@@ -183,6 +187,26 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *no
   const double nu = (num[0] + num[1]) + (num[2] + num[3]), de = (den[0] + den[1]) + (den[2] + den[3]);
   *hl = de > 0.0 ? h * sqrt(nu / de) : 0.0;
   return 0;
+}
+
+/* The step for the state counts of the built-in plants with n known at compile time
+ * (loops unrolled, no run-time overlap checks or remainder loops: about half of the
+ * stages' instructions on the rig's 7 states), the general loop otherwise; the same
+ * element-wise arithmetic in the same order either way, so the same bits.
+ * *flagged is set to 1 if some entry of the new x is NaN or Inf or outside [lo, hi]
+ * (the non-finite scan and the bounds check fused into the update). */
+HS_CLONE_AVX2
+static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *flagged,
+                      double *hl, int want_hl, int heun) {
+  switch (s->rk.n) {
+#define HS_STEP_ARGS s->rk.k1, s->rk.k2, s->rk.k3, s->rk.k4, s->rk.xt, s->x_prev, s->w, s->lo, s->hi
+#define HS_STEP_N(N) \
+  case N: return plant_step_n(s, t, h, x, flagged, hl, want_hl, heun, N, HS_STEP_ARGS);
+    HS_STEP_N(7) HS_STEP_N(8) HS_STEP_N(14) HS_STEP_N(16) HS_STEP_N(18) HS_STEP_N(20)
+#undef HS_STEP_N
+  default: return plant_step_n(s, t, h, x, flagged, hl, want_hl, heun, s->rk.n, HS_STEP_ARGS);
+#undef HS_STEP_ARGS
+  }
 }
 
 int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double *x,
@@ -475,13 +499,13 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     const int want_hl = watch && (ns > 1 || (k + hl_k0) % HS_HL_EVERY == 0);
     for (int j = 0; j < ns; ++j) {
       ts = j == 0 ? t0 : t0 + (double)j * h;
-      int nonfinite = 1; /* the full check, unless plant_step completes the step */
-      rc = plant_step(s, ts, h, x, &nonfinite, &hl, want_hl, heun);
+      int flagged = 1; /* the full check, unless plant_step completes the step */
+      rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, heun);
       if (rc < 0)
         return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
                             rc, ts);
-      /* exactly hs_state_check: the non-finite scan was done by plant_step */
-      bad = nonfinite ? hs_state_check(m, x) : bounds_check_fast(s, x);
+      /* exactly hs_state_check: its two scans were done by plant_step */
+      bad = flagged ? hs_state_check(m, x) : -1;
       /* With substeps: auto a substep is taken again, from the last good state, when it
        * left the physical range (a stiffness that rose within it, faster than the
        * running estimate looks: a chamber emptying as a joint leaves its stop) or when
