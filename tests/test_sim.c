@@ -246,6 +246,63 @@ static void test_unstable_step_diverges(void **state) {
   teardown(&sim, x, &m);
 }
 
+/* The run loop's range check is fused into the fixed-step update, and the update is
+ * specialised for the state counts of the built-in plants (run.c plant_step): a state
+ * that leaves its physical range while staying finite must stop the run in the very
+ * step it left, on the specialised path (one joint: 7 states, two joints: 14) and on the
+ * general one (the 50-segment column), under RK4 and Heun. The truth is the state table
+ * itself: the last good state the error reports is inside every range, the new one is
+ * not. */
+static void test_range_check_every_path(void **state) {
+  (void)state;
+  for (int plant = 0; plant < 3; ++plant)
+    for (int meth = 0; meth < 2; ++meth) {
+      hs_plant_params p;
+      hs_plant_params_default(&p);
+      if (plant < 2) {
+        p.column.model = HS_COLUMN_RIGID;
+        p.arm.joints = plant == 0 ? 1 : 2;
+      } else {
+        p.column.model = HS_COLUMN_SEGMENTS;
+        p.column.warping_restrained = 0;
+        p.column.warping_constant = 0.0;
+        p.column.segments = 50;
+      }
+      p.valve[0].spool_wn = 1e6; /* the spool overshoots beyond 10x its stroke */
+      hs_model *m = NULL;
+      hs_error err;
+      assert_int_equal(hs_model_create(&p, &m, &err), HS_OK);
+      if (plant == 0) assert_int_equal(m->nx, 7);
+      if (plant == 1) assert_int_equal(m->nx, 14);
+      double *x = rest_state(m);
+      hs_sim sim;
+      sim_open(&sim, m);
+      hs_sim_config cfg;
+      hs_sim_config_default(&cfg);
+      cfg.dt = 1e-5;
+      cfg.duration = 0.01;
+      cfg.step_check = 0;
+      cfg.method = meth ? HS_METHOD_HEUN : HS_METHOD_RK4;
+      rec *r = calloc(1, sizeof *r);
+      assert_non_null(r);
+      r->m = m;
+      r->nan_after = INFINITY;
+      memset(&err, 0, sizeof err);
+      int rc = hs_sim_run(&sim, &cfg, x, NULL, controller, r, NULL, NULL, &err);
+      print_message("nx %d, %s: %s\n", m->nx, meth ? "Heun" : "RK4", err.msg);
+      assert_int_equal(rc, HS_EDIVERGED);
+      assert_non_null(strstr(err.msg, "outside its physical range"));
+      int out = 0;
+      for (int i = 0; i < m->nx; ++i) {
+        assert_true(sim.x_prev[i] >= m->states[i].lo && sim.x_prev[i] <= m->states[i].hi);
+        if (isfinite(x[i]) && (x[i] < m->states[i].lo || x[i] > m->states[i].hi)) ++out;
+      }
+      assert_true(out > 0);
+      free(r);
+      teardown(&sim, x, &m);
+    }
+}
+
 static void test_bad_config(void **state) {
   (void)state;
   hs_model *m = make_model(0);
@@ -321,6 +378,7 @@ int main(void) {
       cmocka_unit_test(test_observer_cadence),
       cmocka_unit_test(test_nan_command_diverges),
       cmocka_unit_test(test_unstable_step_diverges),
+      cmocka_unit_test(test_range_check_every_path),
       cmocka_unit_test(test_bad_config),
       cmocka_unit_test(test_controller_error_stops_run),
   };
