@@ -93,6 +93,13 @@ int hs_state_check(const hs_model *m, const double *x) {
 #ifndef HS_CLONE_AVX2
 #define HS_CLONE_AVX2
 #endif
+/* GCC turns the x_prev copy of the update loop into a memcpy call (a PLT call and the
+ * library's size dispatch: more than the copy of a few states costs inline) */
+#if defined(__GNUC__) && !defined(__clang__)
+#define HS_NO_MEMCPY_IDIOM __attribute__((optimize("no-tree-loop-distribute-patterns")))
+#else
+#define HS_NO_MEMCPY_IDIOM
+#endif
 
 /* One RK4 step of the plant: the same arithmetic, in the same order, as
  * hs_rk4_step(plant_rhs), so results are bit-identical to it. The run loop's per-step
@@ -189,20 +196,23 @@ plant_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, do
   return 0;
 }
 
-/* The step for the state counts of the built-in plants with n known at compile time
- * (loops unrolled, no run-time overlap checks or remainder loops: about half of the
- * stages' instructions on the rig's 7 states), the general loop otherwise; the same
+/* The step for the state counts of the built-in plants (the rig 7, with a power unit 8,
+ * two joints 14, on the modal column 20) and each method with n and the method known at
+ * compile time (loops unrolled, no run-time overlap checks or remainder loops, one
+ * method's registers), the general loop otherwise; the same
  * element-wise arithmetic in the same order either way, so the same bits.
  * *flagged is set to 1 if some entry of the new x is NaN or Inf or outside [lo, hi]
  * (the non-finite scan and the bounds check fused into the update). */
-HS_CLONE_AVX2
+HS_CLONE_AVX2 HS_NO_MEMCPY_IDIOM
 static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *flagged,
                       double *hl, int want_hl, int heun) {
   switch (s->rk.n) {
 #define HS_STEP_ARGS s->rk.k1, s->rk.k2, s->rk.k3, s->rk.k4, s->rk.xt, s->x_prev, s->w, s->lo, s->hi
-#define HS_STEP_N(N) \
-  case N: return plant_step_n(s, t, h, x, flagged, hl, want_hl, heun, N, HS_STEP_ARGS);
-    HS_STEP_N(7) HS_STEP_N(8) HS_STEP_N(14) HS_STEP_N(16) HS_STEP_N(18) HS_STEP_N(20)
+#define HS_STEP_N(N)                                                                        \
+  case N:                                                                                   \
+    return heun ? plant_step_n(s, t, h, x, flagged, hl, want_hl, 1, N, HS_STEP_ARGS)        \
+                : plant_step_n(s, t, h, x, flagged, hl, want_hl, 0, N, HS_STEP_ARGS);
+    HS_STEP_N(7) HS_STEP_N(8) HS_STEP_N(14) HS_STEP_N(20)
 #undef HS_STEP_N
   default: return plant_step_n(s, t, h, x, flagged, hl, want_hl, heun, s->rk.n, HS_STEP_ARGS);
 #undef HS_STEP_ARGS
