@@ -171,6 +171,15 @@ static void test_observer_cadence(void **state) {
   teardown(&sim, x, &m);
 }
 
+/* A recorder for controller(): NaN commands from nan_after on (INFINITY: never). */
+static rec *rec_new(const hs_model *m, double nan_after) {
+  rec *r = calloc(1, sizeof *r);
+  assert_non_null(r);
+  r->m = m;
+  r->nan_after = nan_after;
+  return r;
+}
+
 static void test_nan_command_diverges(void **state) {
   (void)state;
   hs_model *m = make_model(50);
@@ -182,10 +191,7 @@ static void test_nan_command_diverges(void **state) {
   cfg.dt = 1e-5;
   cfg.duration = 0.01;
   cfg.control_every = 10;
-  rec *r = calloc(1, sizeof *r);
-  assert_non_null(r);
-  r->m = m;
-  r->nan_after = 1e-3; /* the sample at t = 1 ms is the first NaN */
+  rec *r = rec_new(m, 1e-3); /* the sample at t = 1 ms is the first NaN */
   hs_error err;
   memset(&err, 0, sizeof err);
   int rc = hs_sim_run(&sim, &cfg, x, NULL, controller, r, NULL, NULL, &err);
@@ -275,6 +281,7 @@ static void test_range_check_every_path(void **state) {
       if (plant == 0) assert_int_equal(m->nx, 7);
       if (plant == 1) assert_int_equal(m->nx, 14);
       double *x = rest_state(m);
+      rec *r = rec_new(m, INFINITY);
       hs_sim sim;
       sim_open(&sim, m);
       hs_sim_config cfg;
@@ -283,10 +290,6 @@ static void test_range_check_every_path(void **state) {
       cfg.duration = 0.01;
       cfg.step_check = 0;
       cfg.method = meth ? HS_METHOD_HEUN : HS_METHOD_RK4;
-      rec *r = calloc(1, sizeof *r);
-      assert_non_null(r);
-      r->m = m;
-      r->nan_after = INFINITY;
       memset(&err, 0, sizeof err);
       int rc = hs_sim_run(&sim, &cfg, x, NULL, controller, r, NULL, NULL, &err);
       print_message("nx %d, %s: %s\n", m->nx, meth ? "Heun" : "RK4", err.msg);
