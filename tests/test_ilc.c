@@ -56,12 +56,15 @@ static double norm2(const double *a, long n) {
 }
 
 /* Runs iters cycles of the learning on the plant with reference r; ratio[k] is
- * ||d_{k+1}|| / ||d_k||, d_k the error (q = 0: the limit is 0) or its change per cycle. */
-static void learn_linear(const hs_ilc_params *ip, const lin2 *pl, double h, const double *r,
-                         long n, int iters, int use_change, double *ratio) {
+ * ||d_{k+1}|| / ||d_k||, d_k the error (q = 0: the limit is 0) or its change per cycle.
+ * taps: the inverse filter's FIR (NULL for the gain filter). */
+static void learn_linear_fir(const hs_ilc_params *ip, const double *taps, const lin2 *pl,
+                             double h, const double *r, long n, int iters, int use_change,
+                             double *ratio) {
   hs_ilc *c = NULL;
   hs_error err = {0};
   assert_int_equal(hs_ilc_create(ip, 1, n, h, &c, &err), HS_OK);
+  if (taps) assert_int_equal(hs_ilc_set_fir(c, 0, taps, &err), HS_OK);
   double *in = malloc(sizeof(double) * (size_t)n), *y = malloc(sizeof(double) * (size_t)n);
   double *e = malloc(sizeof(double) * (size_t)n), *ep = calloc((size_t)n, sizeof(double));
   double *d = malloc(sizeof(double) * (size_t)n);
@@ -91,6 +94,11 @@ static void learn_linear(const hs_ilc_params *ip, const lin2 *pl, double h, cons
   free(ep);
   free(d);
   hs_ilc_free(&c);
+}
+
+static void learn_linear(const hs_ilc_params *ip, const lin2 *pl, double h, const double *r,
+                         long n, int iters, int use_change, double *ratio) {
+  learn_linear_fir(ip, NULL, pl, h, r, n, iters, use_change, ratio);
 }
 
 /* a Hann-windowed sine at f0 over n samples: its content is within ~2/T of f0 */
@@ -182,6 +190,85 @@ static void test_ilc_monotone_bound(void **state) {
   free(r);
 }
 
+/* ---- the model-inverse filter (control.ilc.filter = inverse) ---- */
+
+/* A model of the plant: a second-order lag (fn, zeta) with a gain error and a delay of d
+ * samples, P_hat = k z^-d lin2(fn, zeta). */
+typedef struct model2 {
+  lin2 l;
+  double k;
+  int d;
+} model2;
+
+static void model2_freq(const model2 *m, double f, double h, double *re, double *im) {
+  double r, i;
+  lin2_freq(&m->l, f, h, &r, &i);
+  const double w = -2.0 * HS_PI * f * h * m->d;
+  *re = m->k * (r * cos(w) - i * sin(w));
+  *im = m->k * (r * sin(w) + i * cos(w));
+}
+
+/* On a linear plant the inverse filter's measured per-cycle ratio equals
+ * |Q (1 - gamma P / P_hat)| at the error's frequency, computed here in closed form from the
+ * plant's and the model's responses: with the exact model (Q |1 - gamma|), with a model
+ * wrong in gain (+30 %), natural frequency, damping and delay (phase error within 90 deg:
+ * still monotone) and with one whose phase error passes 90 deg (the error grows at the
+ * predicted rate: Harte, Hatonen & Owens 2005's condition is sharp). */
+static void test_ilc_inverse_rate_matches_analysis(void **state) {
+  (void)state;
+  const double h = 1e-3;
+  const long n = 4001;
+  const lin2 pl = lin2_make(4.0, 0.6, h);
+  hs_ilc_params ip;
+  hs_ilc_params_default(&ip);
+  ip.enabled = 1;
+  ip.filter = HS_ILC_FILTER_INVERSE;
+  ip.inv_grid = h; /* the grid is the table */
+  ip.inv_cutoff = 10.0;
+  ip.inv_gain[0] = 0.8;
+  const model2 models[3] = {
+      {lin2_make(4.0, 0.6, h), 1.0, 0},   /* exact */
+      {lin2_make(5.0, 0.4, h), 1.3, 15},  /* wrong gain, dynamics, 15 ms delay */
+      {lin2_make(4.0, 0.6, h), 1.0, 110}, /* 110 ms of delay: > 90 deg at 3 Hz */
+  };
+  enum { NH = HS_ILC_NF / 2 };
+  static double re[NH + 1], im[NH + 1];
+  const long M = hs_ilc_inverse_half(&ip, h);
+  double *taps = malloc(sizeof(double) * (size_t)(2 * M + 1));
+  assert_non_null(taps);
+  const double fs[2] = {1.0, 3.0};
+  for (int mi = 0; mi < 3; ++mi) {
+    for (int i = 0; i <= NH; ++i) model2_freq(&models[mi], (double)i / (HS_ILC_NF * h), h, &re[i], &im[i]);
+    hs_ilc_inverse_design(&ip, 0, h, re, im, taps);
+    for (int fi = 0; fi < 2; ++fi) {
+      if (mi == 2 && fi == 0) continue; /* 40 deg at 1 Hz: nothing new */
+      double pr, pim, mr, mim;
+      lin2_freq(&pl, fs[fi], h, &pr, &pim);
+      model2_freq(&models[mi], fs[fi], h, &mr, &mim);
+      /* P / P_hat, and the factor Q |1 - gamma P / P_hat| */
+      const double d2 = mr * mr + mim * mim;
+      const double qr = (pr * mr + pim * mim) / d2, qi = (pim * mr - pr * mim) / d2;
+      const double x = tan(HS_PI * fs[fi] * h) / tan(HS_PI * ip.inv_cutoff * h);
+      const double qg = 1.0 / (1.0 + x * x * x * x);
+      const double pred = qg * hypot(1.0 - ip.inv_gain[0] * qr, -ip.inv_gain[0] * qi);
+      printf("  model %d, f0 %g Hz: P/P_hat = %.3f at %+.1f deg, predicted %.4f\n", mi,
+             fs[fi], hypot(qr, qi), atan2(qi, qr) * 180.0 / HS_PI, pred);
+      if (mi < 2) assert_true(pred < 1.0);
+      else assert_true(pred > 1.0);
+      enum { IT = 5 };
+      double ratio[IT];
+      double *r = windowed_sine(n, h, fs[fi]);
+      learn_linear_fir(&ip, taps, &pl, h, r, n, IT + 1, 1, ratio);
+      for (int k = 0; k < IT; ++k) {
+        printf("    cycle %d ratio %.4f\n", k + 1, ratio[k]);
+        assert_true(fabs(ratio[k] - pred) < 0.03 * pred + 0.01);
+      }
+      free(r);
+    }
+  }
+  free(taps);
+}
+
 /* ---- the deboning loop ---- */
 static void deboning(hs_experiment_params *p, int cycles) {
   assert_int_equal(hs_experiment_preset("deboning", p), HS_OK);
@@ -205,6 +292,51 @@ static void test_ilc_deboning_analysis(void **state) {
     printf("  joint %d: rho %.4f at %.3g Hz, %.4f at 0.05 Hz\n", j + 1, a.rho[j], a.f_rho[j],
            a.rate_low[j]);
     assert_true(a.rho[j] > 0.0 && a.rho[j] < 1.0);
+  }
+}
+
+/* The inverse filter designed on the controller's (nominal) model of the deboning loop is
+ * monotone (rho < 1 on both joints) against the nominal plant and against each deviated
+ * plant's own linearisation (the controller's belief pinned at nominal); the
+ * gain-with-lead filter at the same loop for comparison. */
+static void test_ilc_inverse_deboning_analysis(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  deboning(&p, 2);
+  p.control.ilc.enabled = 1;
+  p.control.ilc.filter = HS_ILC_FILTER_INVERSE;
+  static const char *const devs[][2] = {
+      {"none", NULL},
+      {"payload +20 %", "plant.arm.payload_mass_kg*=1.2"},
+      {"payload -20 %", "plant.arm.payload_mass_kg*=0.8"},
+      {"column G -10 %", "plant.column.shear_modulus_Pa*=0.9"},
+      {"column G +10 %", "plant.column.shear_modulus_Pa*=1.1"},
+      {"valves' flow -10 %", "plant.valve1.rated_flow_m3_s*=0.9"},
+      {"underlap 2 %", "plant.valve1.underlap=0.02"},
+  };
+  for (size_t d = 0; d < sizeof devs / sizeof devs[0]; ++d) {
+    hs_experiment_params q = p;
+    hs_error err = {0};
+    if (devs[d][1]) {
+      assert_int_equal(hs_param_set(&q, devs[d][1], &err), HS_OK);
+      if (strstr(devs[d][1], "valve1.")) { /* both valves */
+        char s2[96];
+        snprintf(s2, sizeof s2, "plant.valve2.%s", devs[d][1] + strlen("plant.valve1."));
+        assert_int_equal(hs_param_set(&q, s2, &err), HS_OK);
+      }
+      q.control.model.plant = p.plant; /* the controller keeps the nominal model */
+    }
+    hs_loop_ilc_analysis a;
+    int rc = hs_loop_ilc_analyse(&q, 0.32, &a, &err);
+    if (rc) printf("%s\n", err.msg);
+    assert_int_equal(rc, HS_OK);
+    printf("  %-20s rho %.3f at %.3g Hz, %.3f at %.3g Hz; coupled %.3f at %.3g Hz; "
+           "|P12/P11| %.3f |P21/P22| %.3f\n", devs[d][0], a.rho[0], a.f_rho[0], a.rho[1],
+           a.f_rho[1], a.rho_coupled, a.f_rho_coupled, a.coupling[0], a.coupling[1]);
+    for (int j = 0; j < 2; ++j) assert_true(a.rho[j] > 0.0 && a.rho[j] < 1.0);
+    if (d == 0) /* the exact model: Q |1 - gamma| at low frequency */
+      for (int j = 0; j < 2; ++j)
+        assert_true(fabs(a.rate_low[j] - fabs(1.0 - p.control.ilc.inv_gain[j])) < 0.02 + 0.05);
   }
 }
 
@@ -366,6 +498,8 @@ int main(void) {
       cmocka_unit_test(test_ilc_rate_matches_analysis),
       cmocka_unit_test(test_ilc_monotone_bound),
       cmocka_unit_test(test_ilc_deboning_analysis),
+      cmocka_unit_test(test_ilc_inverse_rate_matches_analysis),
+      cmocka_unit_test(test_ilc_inverse_deboning_analysis),
       cmocka_unit_test(test_rls_recovers_payload),
       cmocka_unit_test(test_payload_schedule_per_cycle),
       cmocka_unit_test(test_payload_schedule_refused),

@@ -33,6 +33,26 @@
  * (hs_ilc_factor). The limit is not zero where Q < 1: the error left has no content the
  * filter passes, e_inf = (1 - P (1 - Q (1 - L P))^{-1} Q L) r.
  *
+ * The model-inverse filter (filter = HS_ILC_FILTER_INVERSE, control.ilc.filter: inverse;
+ * Bristow et al. 2006, sec. "Plant inversion"; Harte, Hatonen & Owens, "Discrete-time
+ * inverse model-based iterative learning control: stability, monotonicity and
+ * robustness", Int. J. Control 78(8), 2005):
+ *
+ *     u_{k+1} = Q( u_k + gamma P_hat^{-1} e_k ),
+ *
+ * P_hat the controller's model of the loop from the correction to the error (its
+ * linearisation, hs_loop_ilc_design). The learning runs on a coarser grid of period
+ * hl = r h (control.ilc.inverse.grid_s; the error averaged over r samples, zero phase; the
+ * correction interpolated linearly back): Q a Butterworth section at hl run forward and
+ * backward (cutoff control.ilc.inverse.cutoff_Hz), and Q gamma P_hat^{-1} a non-causal FIR
+ * of 2M + 1 taps designed from P_hat's frequency response on NF points
+ * (hs_ilc_inverse_design). Against the true loop P a component at f shrinks per cycle by
+ *
+ *     |Q (1 - gamma P / P_hat)|,
+ *
+ * < 1 wherever Q passes if the model's relative error P / P_hat has a phase within
+ * +-90 deg and gamma |P / P_hat| < 2 cos(phase) (the robust monotonicity condition).
+ *
  * Memory: hs_ilc_create allocates the tables; record, update and lookup allocate nothing
  * and do no I/O. */
 #ifndef HSCARA_ILC_H
@@ -46,8 +66,14 @@
 extern "C" {
 #endif
 
+typedef enum hs_ilc_filter {
+  HS_ILC_FILTER_GAIN = 0,   /* gamma z^m, the gain with a lead (default) */
+  HS_ILC_FILTER_INVERSE = 1 /* gamma P_hat^-1 of the controller's linearised loop */
+} hs_ilc_filter;
+
 typedef struct hs_ilc_params {
   int enabled;         /* 0 (default): no learning */
+  int filter;          /* hs_ilc_filter (gain) */
   double gain[2];      /* -, gamma per channel (joint): share of the error learnt per cycle
                           (0.4, 1.5: the deboning loop, docs/control.md) */
   double lead[2];      /* s, phase lead of the learning per channel: the error m h later is
@@ -55,7 +81,16 @@ typedef struct hs_ilc_params {
   double q_cutoff;     /* Hz, cutoff of the zero-phase Q filter; 0 = no filter (Q = 1) (18) */
   double tolerance;    /* rad, a cycle whose RMS correction change is below this counts as
                           converged (hs_ilc_converged_at; 1e-4) */
+  /* the inverse filter's own (control.ilc.inverse.*) */
+  double inv_gain[2];  /* -, gamma per channel (1, 1) */
+  double inv_cutoff;   /* Hz, its Q's cutoff (25) */
+  double inv_grid;     /* s, the learning grid's period hl, a multiple of h (1e-3) */
+  double inv_at;       /* s, time of the run at which the model's loop is linearised;
+                          0 = half-way through the first cycle (0) */
 } hs_ilc_params;
+
+/* The inverse filter's FIR: NF frequency points, M taps either side of the centre */
+#define HS_ILC_NF 4096
 
 void hs_ilc_params_default(hs_ilc_params *p);
 /* The parameters' checks, messages naming control.ilc.*; h: the sample period (s). */
@@ -95,6 +130,29 @@ double hs_ilc_q_gain(const hs_ilc_params *p, double h, double f);
  * f of the correction's change shrinks per cycle. */
 double hs_ilc_factor(const hs_ilc_params *p, int ch, double h, double f, double p_re,
                      double p_im);
+
+/* The inverse filter (filter = HS_ILC_FILTER_INVERSE). The learning grid of a table at
+ * period h: hl = r h with r = max(1, round(inv_grid / h)); M taps either side. */
+long hs_ilc_grid_ratio(const hs_ilc_params *p, double h);
+long hs_ilc_inverse_half(const hs_ilc_params *p, double hl);
+/* The FIR Q gamma P_hat^{-1} of channel ch from P_hat = re + j im at f_i = i / (NF hl),
+ * i = 0 .. NF / 2 (a Tikhonov-regularised inverse where |P_hat| < 1e-3): taps[0 .. 2M],
+ * the centre at M; (L e)[i] = sum_k taps[M + k] e[i - k]. */
+void hs_ilc_inverse_design(const hs_ilc_params *p, int ch, double hl, const double *re,
+                           const double *im, double *taps);
+/* Install channel ch's FIR (2M + 1 taps) in an inverse-filter learning (copied). */
+int hs_ilc_set_fir(hs_ilc *c, int ch, const double *taps, hs_error *err);
+/* The learning grid period (s) and the response of channel ch's installed learning filter
+ * and Q at f (Hz): L(f) = (Q gamma P_hat^-1)(f) / Q(f) (the FIR's own response), and
+ * |Q (1 - L P)| for a loop P = p_re + j p_im at f: the inverse filter's factor. For the
+ * gain filter the same as hs_ilc_factor. */
+double hs_ilc_grid_period(const hs_ilc *c);
+double hs_ilc_factor_of(const hs_ilc *c, int ch, double f, double p_re, double p_im);
+/* The inverse filter's F = Q gamma P_hat^-1 of channel ch at f as installed (its FIR, with
+ * the grid's averaging and interpolation): Q (1 - L P) = Q - F P. */
+void hs_ilc_fir_at(const hs_ilc *c, int ch, double f, double *re, double *im);
+/* The zero-phase Q of the learning as installed (the inverse filter's at its grid). */
+double hs_ilc_q_gain_of(const hs_ilc *c, double f);
 
 /* The loop's memory (tables, counters): size in bytes, save, restore. */
 size_t hs_ilc_mem_size(const hs_ilc *c);

@@ -228,6 +228,8 @@ typedef struct hs_loop_learn_info {
 } hs_loop_learn_info;
 /* 0 and *info filled if the loop has any of them, else -1 (info zeroed). */
 int hs_loop_learn_info_get(const hs_loop *L, hs_loop_learn_info *info);
+/* The cycle's learning (control.ilc.enabled), NULL if none. */
+hs_ilc *hs_loop_ilc(hs_loop *L);
 
 /* Convergence of the cycle's learning (control.ilc.*, ilc.h) on the loop linearised at
  * time at (s) of the scenario's run (hs_linearize_experiment, closed loop, the learning's
@@ -241,9 +243,25 @@ typedef struct hs_loop_ilc_analysis {
   double rho[2], f_rho[2];  /* -, Hz */
   double rate_low[2];       /* -, at 0.05 Hz */
   double f_max;             /* Hz, the top of the range */
+  /* the joints' coupling: max ||Q (I - L P)||_2 of the 2 x 2 loop (L diagonal), at
+   * f_rho_coupled, and per joint the largest |P_ij| / |P_ii| (i != j) up to 30 Hz */
+  double rho_coupled, f_rho_coupled;
+  double coupling[2];
 } hs_loop_ilc_analysis;
 int hs_loop_ilc_analyse(const hs_experiment_params *p, double at, hs_loop_ilc_analysis *a,
                          hs_error *err);
+/* control.ilc.filter = inverse: the analysis above is of the learning as the run builds it:
+ * L = gamma P_hat^-1 designed on the controller's model (control.model.*: the plant, the
+ * cut's force) linearised at hs_loop_ilc_inverse_time, against the loop of p's plant (the
+ * robust case: the model's filter on a deviated plant), f up to 0.45 / grid period.
+ * hs_loop_ilc_design installs that FIR in c (made with p->control.ilc, 2 channels);
+ * the time: control.ilc.inverse.at_s, or 0 = half-way through the first cycle. */
+int hs_loop_ilc_design(const hs_experiment_params *p, hs_ilc *c, hs_error *err);
+double hs_loop_ilc_inverse_time(const hs_experiment_params *p);
+/* The loop L made from p: its inverse learning filter designed (hs_loop_ilc_design) if p
+ * asks for one; nothing otherwise. Whoever creates a scenario's loop calls it (the
+ * experiment, the real-time runner); an inverse filter never designed learns nothing. */
+int hs_loop_ilc_prepare(const hs_experiment_params *p, hs_loop *L, hs_error *err);
 
 /* Counters of the last run for the summary. */
 long hs_loop_ik_failures(const hs_loop *L);

@@ -18,6 +18,13 @@ struct hs_ilc {
   double *e;            /* nch x n errors of the running cycle */
   unsigned char *have;  /* n: 1 where e was recorded this cycle */
   double *w;            /* n, work */
+  /* the inverse filter (p.filter = HS_ILC_FILTER_INVERSE): the learning grid */
+  long r, nl, M;        /* grid ratio, grid samples, FIR taps either side */
+  double hl;            /* s, grid period r h */
+  double bq[3], aq[3];  /* Q's Butterworth section at hl */
+  double *fir;          /* nch x (2M + 1): Q gamma P_hat^-1 per channel */
+  double *ul;           /* nch x nl: the correction on the grid (the learning's state) */
+  double *el, *vl;      /* nl, work */
   /* counters (the loop's memory with the tables) */
   int iter;
   int conv_from;        /* first update from which on all changes were below tolerance */
@@ -37,6 +44,22 @@ void hs_ilc_params_default(hs_ilc_params *p) {
   p->lead[1] = 0.02;
   p->q_cutoff = 18.0;
   p->tolerance = 1e-4; /* 0.05 mm at 0.5 m: half the cut goal, above the camera noise's share */
+  p->filter = HS_ILC_FILTER_GAIN;
+  p->inv_gain[0] = p->inv_gain[1] = 1.0;
+  p->inv_cutoff = 25.0;
+  p->inv_grid = 1e-3;
+  p->inv_at = 0.0;
+}
+
+long hs_ilc_grid_ratio(const hs_ilc_params *p, double h) {
+  const double r = floor(p->inv_grid / h + 0.5);
+  return r < 1.0 ? 1 : (long)r;
+}
+
+long hs_ilc_inverse_half(const hs_ilc_params *p, double hl) {
+  (void)p;
+  const double m = floor(0.4 / hl + 0.5); /* +-0.4 s: the inverse's impulse response */
+  return m < 8.0 ? 8 : (m > HS_ILC_NF / 2 - 1 ? HS_ILC_NF / 2 - 1 : (long)m);
 }
 
 int hs_ilc_params_check(const hs_ilc_params *p, double h, hs_error *err) {
@@ -55,6 +78,25 @@ int hs_ilc_params_check(const hs_ilc_params *p, double h, hs_error *err) {
   if (!(isfinite(p->tolerance) && p->tolerance > 0.0))
     return hs_error_set(err, HS_EINVAL, "control.ilc.tolerance_rad = %g rad: must be > 0",
                         p->tolerance);
+  if (p->filter != HS_ILC_FILTER_GAIN && p->filter != HS_ILC_FILTER_INVERSE)
+    return hs_error_set(err, HS_EINVAL, "control.ilc.filter = %d: must be gain or inverse",
+                        p->filter);
+  if (p->filter != HS_ILC_FILTER_INVERSE) return HS_OK;
+  for (int j = 0; j < 2; ++j)
+    if (!(isfinite(p->inv_gain[j]) && p->inv_gain[j] > 0.0 && p->inv_gain[j] <= 2.0))
+      return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.gamma = %g (joint %d): must "
+                          "be in (0, 2]", p->inv_gain[j], j + 1);
+  if (!(isfinite(p->inv_grid) && p->inv_grid > 0.0 && p->inv_grid <= 0.05))
+    return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.grid_s = %g s: must be in "
+                        "(0, 0.05] s", p->inv_grid);
+  const double hl = (double)hs_ilc_grid_ratio(p, h) * h;
+  if (!(isfinite(p->inv_cutoff) && p->inv_cutoff > 0.0 && p->inv_cutoff < 0.25 / hl))
+    return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.cutoff_Hz = %g Hz: must be in "
+                        "(0, %g) Hz, below a quarter of the learning grid's rate (grid %g s)",
+                        p->inv_cutoff, 0.25 / hl, hl);
+  if (!(isfinite(p->inv_at) && p->inv_at >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.at_s = %g s: must be >= 0",
+                        p->inv_at);
   return HS_OK;
 }
 
@@ -92,7 +134,20 @@ int hs_ilc_create(const hs_ilc_params *p, int nch, long n, double h, hs_ilc **ou
   c->e = calloc(nn, sizeof *c->e);
   c->have = calloc((size_t)n, 1);
   c->w = calloc((size_t)n, sizeof *c->w);
-  if (!c->u || !c->e || !c->have || !c->w) {
+  int ok = c->u && c->e && c->have && c->w;
+  if (ok && p->filter == HS_ILC_FILTER_INVERSE) {
+    c->r = hs_ilc_grid_ratio(p, h);
+    c->hl = (double)c->r * h;
+    c->nl = (n - 1 + c->r - 1) / c->r + 1; /* grid points i r, the last at n - 1 */
+    c->M = hs_ilc_inverse_half(p, c->hl);
+    butter2(p->inv_cutoff, c->hl, c->bq, c->aq);
+    c->fir = calloc((size_t)nch * (size_t)(2 * c->M + 1), sizeof *c->fir);
+    c->ul = calloc((size_t)nch * (size_t)c->nl, sizeof *c->ul);
+    c->el = calloc((size_t)c->nl, sizeof *c->el);
+    c->vl = calloc((size_t)c->nl, sizeof *c->vl);
+    ok = c->fir && c->ul && c->el && c->vl;
+  }
+  if (!ok) {
     hs_ilc_free(&c);
     return hs_error_set(err, HS_ENOMEM, "control.ilc: cannot allocate %ld x %d tables", n,
                         nch);
@@ -108,6 +163,10 @@ void hs_ilc_free(hs_ilc **cp) {
   free(c->e);
   free(c->have);
   free(c->w);
+  free(c->fir);
+  free(c->ul);
+  free(c->el);
+  free(c->vl);
   free(c);
   *cp = NULL;
 }
@@ -117,6 +176,7 @@ void hs_ilc_reset(hs_ilc *c) {
   memset(c->u, 0, nn * sizeof *c->u);
   memset(c->e, 0, nn * sizeof *c->e);
   memset(c->have, 0, (size_t)c->n);
+  if (c->ul) memset(c->ul, 0, (size_t)c->nl * (size_t)c->nch * sizeof *c->ul);
   c->iter = 0;
   c->conv_from = 0;
   c->last_change = c->last_error = 0.0;
@@ -162,6 +222,47 @@ static void pass(const double b[3], const double a[3], double *x, long n, int di
   }
 }
 
+/* grid point i's sample in the table */
+static long grid_pos(const hs_ilc *c, long i) {
+  const long j = i * c->r;
+  return j < c->n ? j : c->n - 1;
+}
+
+/* The inverse filter's update of channel ch on the grid, its result interpolated into w:
+ * ul = Q(ul) + F el, F = Q gamma P_hat^-1 the FIR, el the error averaged over r samples
+ * about each grid point (zero phase), beyond the cycle's ends held. */
+static void inverse_update(hs_ilc *c, int ch, const double *e) {
+  const long n = c->n, nl = c->nl, M = c->M, half = c->r / 2;
+  for (long i = 0; i < nl; ++i) {
+    const long j0 = grid_pos(c, i) - half, j1 = grid_pos(c, i) + half;
+    double s = 0.0;
+    long cnt = 0;
+    for (long j = j0 < 0 ? 0 : j0; j <= j1 && j < n; ++j, ++cnt) s += e[j];
+    c->el[i] = s / (double)cnt;
+  }
+  const double *w = c->fir + (size_t)ch * (size_t)(2 * M + 1);
+  for (long i = 0; i < nl; ++i) {
+    double s = 0.0;
+    for (long k = -M; k <= M; ++k) {
+      long j = i - k;
+      j = j < 0 ? 0 : (j >= nl ? nl - 1 : j);
+      s += w[M + k] * c->el[j];
+    }
+    c->vl[i] = s;
+  }
+  double *ul = c->ul + (size_t)ch * (size_t)nl;
+  pass(c->bq, c->aq, ul, nl, +1);
+  pass(c->bq, c->aq, ul, nl, -1);
+  for (long i = 0; i < nl; ++i) ul[i] += c->vl[i];
+  /* linear interpolation onto the table */
+  for (long i = 0; i + 1 < nl; ++i) {
+    const long j0 = grid_pos(c, i), j1 = grid_pos(c, i + 1);
+    for (long j = j0; j < j1; ++j)
+      c->w[j] = ul[i] + (ul[i + 1] - ul[i]) * (double)(j - j0) / (double)(j1 - j0);
+  }
+  c->w[n - 1] = ul[nl - 1];
+}
+
 void hs_ilc_update(hs_ilc *c) {
   long recorded = 0;
   for (long i = 0; i < c->n; ++i) recorded += c->have[i];
@@ -174,12 +275,16 @@ void hs_ilc_update(hs_ilc *c) {
     const double g = c->p.gain[k];
     double *u = c->u + (size_t)ch * (size_t)n, *e = c->e + (size_t)ch * (size_t)n;
     fill_gaps(c->have, n, e);
-    for (long i = 0; i < n; ++i) {
-      const long j = i + m < n ? i + m : n - 1;
-      c->w[i] = u[i] + g * e[j];
-      esum += e[i] * e[i];
+    for (long i = 0; i < n; ++i) esum += e[i] * e[i];
+    if (c->p.filter == HS_ILC_FILTER_INVERSE) {
+      inverse_update(c, ch, e);
+    } else {
+      for (long i = 0; i < n; ++i) {
+        const long j = i + m < n ? i + m : n - 1;
+        c->w[i] = u[i] + g * e[j];
+      }
     }
-    if (c->filter) {
+    if (c->filter && c->p.filter != HS_ILC_FILTER_INVERSE) {
       pass(c->b, c->a, c->w, n, +1);
       pass(c->b, c->a, c->w, n, -1);
     }
@@ -235,6 +340,88 @@ double hs_ilc_factor(const hs_ilc_params *p, int ch, double h, double f, double 
   return hs_ilc_q_gain(p, h, f) * hypot(r, i);
 }
 
+void hs_ilc_inverse_design(const hs_ilc_params *p, int ch, double hl, const double *re,
+                           const double *im, double *taps) {
+  const int k0 = ch >= 0 && ch < 2 ? ch : 0;
+  const long M = hs_ilc_inverse_half(p, hl);
+  enum { NF = HS_ILC_NF, NH = HS_ILC_NF / 2 };
+  const double g = p->inv_gain[k0], eps2 = 1e-6; /* |P_hat| >= 1e-3: the plain inverse */
+  double b[3], a[3];
+  butter2(p->inv_cutoff, hl, b, a);
+  double wr[NH + 1], wi[NH + 1];
+  for (int i = 0; i <= NH; ++i) {
+    const double f = (double)i / (NF * hl);
+    const double q = hs_ilc_q_gain(&(hs_ilc_params){.q_cutoff = p->inv_cutoff}, hl, f);
+    const double d = re[i] * re[i] + im[i] * im[i];
+    const double s = q * g / (d > eps2 ? d : eps2);
+    wr[i] = s * re[i]; /* W = Q gamma conj(P_hat) / |P_hat|^2 */
+    wi[i] = -s * im[i];
+  }
+  wi[0] = wi[NH] = 0.0; /* a real filter */
+  const double taper0 = 0.75 * (double)M; /* Tukey taper over the outer quarter */
+  for (long k = -M; k <= M; ++k) {
+    double s = wr[0] + wr[NH] * ((k & 1) ? -1.0 : 1.0);
+    for (int i = 1; i < NH; ++i) {
+      const double ph = 2.0 * HS_PI * (double)i * (double)k / NF;
+      s += 2.0 * (wr[i] * cos(ph) - wi[i] * sin(ph));
+    }
+    double win = 1.0;
+    const double ak = fabs((double)k);
+    if (ak > taper0) win = 0.5 * (1.0 + cos(HS_PI * (ak - taper0) / ((double)M - taper0)));
+    taps[M + k] = win * s / NF;
+  }
+}
+
+int hs_ilc_set_fir(hs_ilc *c, int ch, const double *taps, hs_error *err) {
+  if (c->p.filter != HS_ILC_FILTER_INVERSE || ch < 0 || ch >= c->nch)
+    return hs_error_set(err, HS_EINVAL, "control.ilc: channel %d takes no FIR (filter %s)",
+                        ch, c->p.filter == HS_ILC_FILTER_INVERSE ? "inverse" : "gain");
+  memcpy(c->fir + (size_t)ch * (size_t)(2 * c->M + 1), taps,
+         (size_t)(2 * c->M + 1) * sizeof *taps);
+  return HS_OK;
+}
+
+double hs_ilc_grid_period(const hs_ilc *c) {
+  return c->p.filter == HS_ILC_FILTER_INVERSE ? c->hl : c->h;
+}
+
+double hs_ilc_q_gain_of(const hs_ilc *c, double f) {
+  if (c->p.filter != HS_ILC_FILTER_INVERSE) return hs_ilc_q_gain(&c->p, c->h, f);
+  return hs_ilc_q_gain(&(hs_ilc_params){.q_cutoff = c->p.inv_cutoff}, c->hl, f);
+}
+
+void hs_ilc_fir_at(const hs_ilc *c, int ch, double f, double *re, double *im) {
+  const int k0 = ch >= 0 && ch < c->nch ? ch : 0;
+  const long M = c->M;
+  const double *w = c->fir + (size_t)k0 * (size_t)(2 * M + 1);
+  double fr = 0.0, fi = 0.0; /* F(f) = sum_k w_k e^{-j w k hl} */
+  for (long k = -M; k <= M; ++k) {
+    const double ph = 2.0 * HS_PI * f * c->hl * (double)k;
+    fr += w[M + k] * cos(ph);
+    fi -= w[M + k] * sin(ph);
+  }
+  /* the grid's averaging (over r samples of h) and linear interpolation (~ sinc^2) */
+  double g = 1.0;
+  if (c->r > 1) {
+    const long half = c->r / 2;
+    double b = 1.0;
+    for (long k = 1; k <= half; ++k) b += 2.0 * cos(2.0 * HS_PI * f * c->h * (double)k);
+    const double x = HS_PI * f * c->hl, si = x > 1e-12 ? sin(x) / x : 1.0;
+    g = b / (double)(2 * half + 1) * si * si;
+  }
+  *re = g * fr;
+  *im = g * fi;
+}
+
+double hs_ilc_factor_of(const hs_ilc *c, int ch, double f, double p_re, double p_im) {
+  if (c->p.filter != HS_ILC_FILTER_INVERSE) return hs_ilc_factor(&c->p, ch, c->h, f, p_re, p_im);
+  double fr, fi;
+  hs_ilc_fir_at(c, ch, f, &fr, &fi);
+  /* Q (1 - L P) = Q - F P */
+  const double r = hs_ilc_q_gain_of(c, f) - (fr * p_re - fi * p_im), i = -(fr * p_im + fi * p_re);
+  return hypot(r, i);
+}
+
 struct ilc_counters {
   int iter, conv_from;
   double last_change, last_error;
@@ -242,7 +429,8 @@ struct ilc_counters {
 
 size_t hs_ilc_mem_size(const hs_ilc *c) {
   const size_t nn = (size_t)c->n * (size_t)c->nch;
-  return 2u * nn * sizeof(double) + (size_t)c->n + sizeof(struct ilc_counters);
+  const size_t nl = c->ul ? (size_t)c->nl * (size_t)c->nch : 0;
+  return (2u * nn + nl) * sizeof(double) + (size_t)c->n + sizeof(struct ilc_counters);
 }
 
 void hs_ilc_mem_save(const hs_ilc *c, void *buf) {
@@ -254,6 +442,10 @@ void hs_ilc_mem_save(const hs_ilc *c, void *buf) {
   b += nn * sizeof(double);
   memcpy(b, c->have, (size_t)c->n);
   b += c->n;
+  if (c->ul) {
+    memcpy(b, c->ul, (size_t)c->nl * (size_t)c->nch * sizeof(double));
+    b += (size_t)c->nl * (size_t)c->nch * sizeof(double);
+  }
   struct ilc_counters k = {c->iter, c->conv_from, c->last_change, c->last_error};
   memcpy(b, &k, sizeof k);
 }
@@ -267,6 +459,10 @@ void hs_ilc_mem_restore(hs_ilc *c, const void *buf) {
   b += nn * sizeof(double);
   memcpy(c->have, b, (size_t)c->n);
   b += c->n;
+  if (c->ul) {
+    memcpy(c->ul, b, (size_t)c->nl * (size_t)c->nch * sizeof(double));
+    b += (size_t)c->nl * (size_t)c->nch * sizeof(double);
+  }
   struct ilc_counters k;
   memcpy(&k, b, sizeof k);
   c->iter = k.iter;

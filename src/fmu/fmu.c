@@ -284,6 +284,11 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
   hs_error err = {0};
   hs_experiment_params q;
   hs_fmu_loop_params(&c->p, c->inputs, &q);
+  if (q.control.ilc.enabled && q.control.ilc.filter == HS_ILC_FILTER_INVERSE) {
+    c->mode = M_ERROR; /* its design linearises the whole loop: not inside the FMU */
+    return fail(c, "parameters: %s", "control.ilc.filter = inverse: not available inside "
+                "the FMU (its design linearises the loop); use gain");
+  }
   if (hs_loop_create_ex(&q, c->inputs, HS_LOOP_FORCE_INPUT, &c->L, &err)) {
     hs_param_qualify_message(err.msg, sizeof err.msg);
     c->mode = M_ERROR;

@@ -69,6 +69,9 @@ static const hs_param_enum shaper_kinds[] = {{"none", HS_SHAPER_NONE},
                                              {"zvd", HS_SHAPER_ZVD},
                                              {"ei", HS_SHAPER_EI},
                                              {NULL, 0}};
+static const hs_param_enum ilc_filters[] = {{"gain", HS_ILC_FILTER_GAIN},
+                                            {"inverse", HS_ILC_FILTER_INVERSE},
+                                            {NULL, 0}};
 static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
                                                {"heun", HS_METHOD_HEUN},
                                                {"bdf", HS_METHOD_CVODE_BDF},
@@ -215,6 +218,21 @@ static const hs_param_info table[] = {
         "cutoff of the zero-phase Q low-pass (robustness); 0 = no filter"),
     DBL("control.ilc.tolerance_rad", control.ilc.tolerance, "rad", 0, 1, GT,
         "RMS change of the correction below which a cycle counts as converged"),
+    ENUM("control.ilc.filter", control.ilc.filter, ilc_filters,
+         "learning filter: gain (gamma z^lead, control.ilc.gain/lead_s/q_cutoff_Hz) or "
+         "inverse (u = Q(u + gamma P_hat^-1 e), P_hat the controller's model of the loop "
+         "linearised at control.ilc.inverse.at_s; control.ilc.inverse.*)"),
+    VEC2("control.ilc.inverse.gamma", control.ilc.inv_gain, "-", 0, 2,
+         "[joint1, joint2] share of the model-inverted error learnt per cycle (filter "
+         "inverse; monotone while the model's phase error is within 90 deg)"),
+    DBL("control.ilc.inverse.cutoff_Hz", control.ilc.inv_cutoff, "Hz", 0, 1e6, GT,
+        "cutoff of the inverse filter's zero-phase Q low-pass"),
+    DBL("control.ilc.inverse.grid_s", control.ilc.inv_grid, "s", 0, 0.05, GT,
+        "period of the inverse filter's learning grid (a multiple of the controller "
+        "period; the correction interpolated between)"),
+    DBL("control.ilc.inverse.at_s", control.ilc.inv_at, "s", 0, 1e6, 0u,
+        "time of the run at which the model's loop is linearised for the inverse; 0 = "
+        "half-way through the first cycle"),
     BOOL("control.rls.enabled", control.rls.enabled,
          "estimate the payload mass online (recursive least squares on the arm's dynamics "
          "from the chamber pressures) and feed it to the feed-forward"),

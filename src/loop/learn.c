@@ -154,6 +154,8 @@ void hs_learn_reset(hs_learn *lr) {
 
 int hs_learn_needs_camera(const hs_learn *lr) { return lr && lr->ilc; }
 
+hs_ilc *hs_learn_ilc(hs_learn *lr) { return lr ? lr->ilc : NULL; }
+
 /* The cycle t falls in, or -1 outside the cycles. */
 static int cycle_of(const hs_learn *lr, double t) {
   if (!(lr->period > 0.0)) return t < lr->t0 ? -1 : 0; /* one move */

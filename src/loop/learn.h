@@ -20,6 +20,8 @@ void hs_learn_reset(hs_learn *lr);
 /* 1 if the controller's camera reading must be computed at every sample (the learning's
  * error is measured by it). */
 int hs_learn_needs_camera(const hs_learn *lr);
+/* The learning of the cycle, NULL if none (its inverse filter is designed by the owner). */
+hs_ilc *hs_learn_ilc(hs_learn *lr);
 /* At a sample at t, before anything else: the plant's payload of t's cycle. */
 void hs_learn_plant(hs_learn *lr, double t);
 /* At a controller sample, after the instruments (so, in) and before the controller: the

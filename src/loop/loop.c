@@ -398,6 +398,8 @@ int hs_loop_needs_sampler(const hs_loop *L) { return L->sampler; }
 long hs_loop_ik_failures(const hs_loop *L) { return L->ctl.ik_failures; }
 long hs_loop_twist_rejects(const hs_loop *L) { return L->ctl.twist_rejects; }
 
+hs_ilc *hs_loop_ilc(hs_loop *L) { return hs_learn_ilc(L->learn); }
+
 int hs_loop_learn_info_get(const hs_loop *L, hs_loop_learn_info *info) {
   memset(info, 0, sizeof *info);
   if (!L->learn) return -1;

@@ -330,6 +330,7 @@ int hs_rt_create(const hs_experiment_params *p_in, const hs_rt_options *o, hs_rt
     memset(&p->control.motion, 0, sizeof p->control.motion);
   }
   if ((rc = hs_loop_create(p, HS_LOOP_SCENARIO, &rt->L, err))) goto fail;
+  if ((rc = hs_loop_ilc_prepare(p, rt->L, err))) goto fail;
   rt->m = hs_loop_model(rt->L);
   if (o->internal) {
     const long every = hs_loop_steps_per_sample(rt->L);

@@ -196,6 +196,7 @@ int hs_experiment_create_checked(const hs_experiment_params *p, int check, hs_ex
   e->cfg.dense_jacobian = sp->dense_jacobian;
 
   if ((rc = hs_loop_create(p, HS_LOOP_SCENARIO, &e->loop, err))) goto fail;
+  if ((rc = hs_loop_ilc_prepare(p, e->loop, err))) goto fail;
   const hs_model *m = e->m = hs_loop_model(e->loop);
   hs_arm_base_point(&m->arm, 0.0, e->a0);
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
