@@ -307,11 +307,12 @@ static void test_ilc_inverse_deboning_analysis(void **state) {
   p.control.ilc.filter = HS_ILC_FILTER_INVERSE;
   static const char *const devs[][2] = {
       {"none", NULL},
-      {"payload +20 %", "plant.arm.payload_mass_kg*=1.2"},
-      {"payload -20 %", "plant.arm.payload_mass_kg*=0.8"},
-      {"column G -10 %", "plant.column.shear_modulus_Pa*=0.9"},
-      {"column G +10 %", "plant.column.shear_modulus_Pa*=1.1"},
-      {"valves' flow -10 %", "plant.valve1.rated_flow_m3_s*=0.9"},
+      {"payload +20 %", "plant.arm.payload_mass_kg=6"},
+      {"payload -20 %", "plant.arm.payload_mass_kg=4"},
+      {"column G -10 %", "plant.column.shear_modulus_Pa=7.29e10"},
+      {"column G +10 %", "plant.column.shear_modulus_Pa=8.91e10"},
+      {"unknown 200 N cut", "traj.cycle.cut_force_N=200"},
+      {"valves' flow -10 %", "plant.valve1.rated_flow_m3_s=0.000285"},
       {"underlap 2 %", "plant.valve1.underlap=0.02"},
   };
   for (size_t d = 0; d < sizeof devs / sizeof devs[0]; ++d) {
@@ -325,6 +326,7 @@ static void test_ilc_inverse_deboning_analysis(void **state) {
         assert_int_equal(hs_param_set(&q, s2, &err), HS_OK);
       }
       q.control.model.plant = p.plant; /* the controller keeps the nominal model */
+      q.control.model.cut_force = p.traj.cycle.cut_force;
     }
     hs_loop_ilc_analysis a;
     int rc = hs_loop_ilc_analyse(&q, 0.32, &a, &err);
@@ -334,6 +336,7 @@ static void test_ilc_inverse_deboning_analysis(void **state) {
            "|P12/P11| %.3f |P21/P22| %.3f\n", devs[d][0], a.rho[0], a.f_rho[0], a.rho[1],
            a.f_rho[1], a.rho_coupled, a.f_rho_coupled, a.coupling[0], a.coupling[1]);
     for (int j = 0; j < 2; ++j) assert_true(a.rho[j] > 0.0 && a.rho[j] < 1.0);
+    assert_true(a.rho_coupled < 1.0);
     if (d == 0) /* the exact model: Q |1 - gamma| at low frequency */
       for (int j = 0; j < 2; ++j)
         assert_true(fabs(a.rate_low[j] - fabs(1.0 - p.control.ilc.inv_gain[j])) < 0.02 + 0.05);

@@ -140,8 +140,17 @@ long hs_ilc_inverse_half(const hs_ilc_params *p, double hl);
  * the centre at M; (L e)[i] = sum_k taps[M + k] e[i - k]. */
 void hs_ilc_inverse_design(const hs_ilc_params *p, int ch, double hl, const double *re,
                            const double *im, double *taps);
-/* Install channel ch's FIR (2M + 1 taps) in an inverse-filter learning (copied). */
+/* The coupled design for two channels: W = Q diag(gamma) P_hat^{-1} of the 2 x 2 model
+ * P_hat (re[2 i + j], im[2 i + j]: from channel j's correction to channel i's error, at
+ * the same frequencies); taps[2 i + j]: the FIR from channel j's error to channel i's
+ * correction. */
+void hs_ilc_inverse_design2(const hs_ilc_params *p, double hl, double *const re[4],
+                            double *const im[4], double *taps[4]);
+/* Install a FIR (2M + 1 taps, copied) in an inverse-filter learning: channel ch's own
+ * (from its error to its correction), or from channel j's error to channel i's. Not
+ * installed: 0 (nothing learnt through it). */
 int hs_ilc_set_fir(hs_ilc *c, int ch, const double *taps, hs_error *err);
+int hs_ilc_set_fir2(hs_ilc *c, int i, int j, const double *taps, hs_error *err);
 /* The learning grid period (s) and the response of channel ch's installed learning filter
  * and Q at f (Hz): L(f) = (Q gamma P_hat^-1)(f) / Q(f) (the FIR's own response), and
  * |Q (1 - L P)| for a loop P = p_re + j p_im at f: the inverse filter's factor. For the
@@ -151,6 +160,7 @@ double hs_ilc_factor_of(const hs_ilc *c, int ch, double f, double p_re, double p
 /* The inverse filter's F = Q gamma P_hat^-1 of channel ch at f as installed (its FIR, with
  * the grid's averaging and interpolation): Q (1 - L P) = Q - F P. */
 void hs_ilc_fir_at(const hs_ilc *c, int ch, double f, double *re, double *im);
+void hs_ilc_fir_at2(const hs_ilc *c, int i, int j, double f, double *re, double *im);
 /* The zero-phase Q of the learning as installed (the inverse filter's at its grid). */
 double hs_ilc_q_gain_of(const hs_ilc *c, double f);
 

@@ -243,8 +243,10 @@ typedef struct hs_loop_ilc_analysis {
   double rho[2], f_rho[2];  /* -, Hz */
   double rate_low[2];       /* -, at 0.05 Hz */
   double f_max;             /* Hz, the top of the range */
-  /* the joints' coupling: max ||Q (I - L P)||_2 of the 2 x 2 loop (L diagonal), at
-   * f_rho_coupled, and per joint the largest |P_ij| / |P_ii| (i != j) up to 30 Hz */
+  /* the joints' coupling: max ||Q (I - L P)||_2 of the 2 x 2 loop (the gain filter's L
+   * diagonal, the inverse's the model's 2 x 2 inverse), at f_rho_coupled (< 1: monotone
+   * in the 2-norm over both joints), and per joint the largest |P_ij| / |P_ii| (i != j)
+   * up to 30 Hz. For the inverse filter rho_j is the diagonal of that 2 x 2 iteration. */
   double rho_coupled, f_rho_coupled;
   double coupling[2];
 } hs_loop_ilc_analysis;

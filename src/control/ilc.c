@@ -22,9 +22,10 @@ struct hs_ilc {
   long r, nl, M;        /* grid ratio, grid samples, FIR taps either side */
   double hl;            /* s, grid period r h */
   double bq[3], aq[3];  /* Q's Butterworth section at hl */
-  double *fir;          /* nch x (2M + 1): Q gamma P_hat^-1 per channel */
+  double *fir;          /* nch x nch x (2M + 1): Q gamma P_hat^-1, from channel j's error
+                           (fir + (i nch + j)(2M + 1)) to channel i's correction */
   double *ul;           /* nch x nl: the correction on the grid (the learning's state) */
-  double *el, *vl;      /* nl, work */
+  double *el, *vl;      /* nch x nl, nl: work */
   /* counters (the loop's memory with the tables) */
   int iter;
   int conv_from;        /* first update from which on all changes were below tolerance */
@@ -141,9 +142,9 @@ int hs_ilc_create(const hs_ilc_params *p, int nch, long n, double h, hs_ilc **ou
     c->nl = (n - 1 + c->r - 1) / c->r + 1; /* grid points i r, the last at n - 1 */
     c->M = hs_ilc_inverse_half(p, c->hl);
     butter2(p->inv_cutoff, c->hl, c->bq, c->aq);
-    c->fir = calloc((size_t)nch * (size_t)(2 * c->M + 1), sizeof *c->fir);
+    c->fir = calloc((size_t)nch * (size_t)nch * (size_t)(2 * c->M + 1), sizeof *c->fir);
     c->ul = calloc((size_t)nch * (size_t)c->nl, sizeof *c->ul);
-    c->el = calloc((size_t)c->nl, sizeof *c->el);
+    c->el = calloc((size_t)c->nl * (size_t)nch, sizeof *c->el);
     c->vl = calloc((size_t)c->nl, sizeof *c->vl);
     ok = c->fir && c->ul && c->el && c->vl;
   }
@@ -228,27 +229,38 @@ static long grid_pos(const hs_ilc *c, long i) {
   return j < c->n ? j : c->n - 1;
 }
 
-/* The inverse filter's update of channel ch on the grid, its result interpolated into w:
- * ul = Q(ul) + F el, F = Q gamma P_hat^-1 the FIR, el the error averaged over r samples
- * about each grid point (zero phase), beyond the cycle's ends held. */
-static void inverse_update(hs_ilc *c, int ch, const double *e) {
-  const long n = c->n, nl = c->nl, M = c->M, half = c->r / 2;
+/* The inverse filter's error on the grid: channel ch's e averaged over r samples about
+ * each grid point (zero phase). */
+static void inverse_decimate(hs_ilc *c, int ch, const double *e) {
+  const long n = c->n, nl = c->nl, half = c->r / 2;
+  double *el = c->el + (size_t)ch * (size_t)nl;
   for (long i = 0; i < nl; ++i) {
     const long j0 = grid_pos(c, i) - half, j1 = grid_pos(c, i) + half;
     double s = 0.0;
     long cnt = 0;
     for (long j = j0 < 0 ? 0 : j0; j <= j1 && j < n; ++j, ++cnt) s += e[j];
-    c->el[i] = s / (double)cnt;
+    el[i] = s / (double)cnt;
   }
-  const double *w = c->fir + (size_t)ch * (size_t)(2 * M + 1);
-  for (long i = 0; i < nl; ++i) {
-    double s = 0.0;
-    for (long k = -M; k <= M; ++k) {
-      long j = i - k;
-      j = j < 0 ? 0 : (j >= nl ? nl - 1 : j);
-      s += w[M + k] * c->el[j];
+}
+
+/* The inverse filter's update of channel ch on the grid, its result interpolated into w:
+ * ul = Q(ul) + sum_j F_ch,j el_j, F = Q gamma P_hat^-1 the FIRs, the errors beyond the
+ * cycle's ends held. */
+static void inverse_update(hs_ilc *c, int ch) {
+  const long n = c->n, nl = c->nl, M = c->M;
+  for (long i = 0; i < nl; ++i) c->vl[i] = 0.0;
+  for (int jc = 0; jc < c->nch; ++jc) {
+    const double *w = c->fir + (size_t)(ch * c->nch + jc) * (size_t)(2 * M + 1);
+    const double *el = c->el + (size_t)jc * (size_t)nl;
+    for (long i = 0; i < nl; ++i) {
+      double s = 0.0;
+      for (long k = -M; k <= M; ++k) {
+        long j = i - k;
+        j = j < 0 ? 0 : (j >= nl ? nl - 1 : j);
+        s += w[M + k] * el[j];
+      }
+      c->vl[i] += s;
     }
-    c->vl[i] = s;
   }
   double *ul = c->ul + (size_t)ch * (size_t)nl;
   pass(c->bq, c->aq, ul, nl, +1);
@@ -269,22 +281,29 @@ void hs_ilc_update(hs_ilc *c) {
   if (!recorded) return;
   double dsum = 0.0, esum = 0.0;
   const long n = c->n;
+  const int inverse = c->p.filter == HS_ILC_FILTER_INVERSE;
+  if (inverse) /* every channel's error first: the filter couples them */
+    for (int ch = 0; ch < c->nch; ++ch) {
+      double *e = c->e + (size_t)ch * (size_t)n;
+      fill_gaps(c->have, n, e);
+      inverse_decimate(c, ch, e);
+    }
   for (int ch = 0; ch < c->nch; ++ch) {
     const int k = ch < 2 ? ch : 0;
     const long m = c->lead_n[k];
     const double g = c->p.gain[k];
     double *u = c->u + (size_t)ch * (size_t)n, *e = c->e + (size_t)ch * (size_t)n;
-    fill_gaps(c->have, n, e);
+    if (!inverse) fill_gaps(c->have, n, e);
     for (long i = 0; i < n; ++i) esum += e[i] * e[i];
-    if (c->p.filter == HS_ILC_FILTER_INVERSE) {
-      inverse_update(c, ch, e);
+    if (inverse) {
+      inverse_update(c, ch);
     } else {
       for (long i = 0; i < n; ++i) {
         const long j = i + m < n ? i + m : n - 1;
         c->w[i] = u[i] + g * e[j];
       }
     }
-    if (c->filter && c->p.filter != HS_ILC_FILTER_INVERSE) {
+    if (c->filter && !inverse) {
       pass(c->b, c->a, c->w, n, +1);
       pass(c->b, c->a, c->w, n, -1);
     }
@@ -340,24 +359,9 @@ double hs_ilc_factor(const hs_ilc_params *p, int ch, double h, double f, double 
   return hs_ilc_q_gain(p, h, f) * hypot(r, i);
 }
 
-void hs_ilc_inverse_design(const hs_ilc_params *p, int ch, double hl, const double *re,
-                           const double *im, double *taps) {
-  const int k0 = ch >= 0 && ch < 2 ? ch : 0;
-  const long M = hs_ilc_inverse_half(p, hl);
+/* taps[0 .. 2M] of the real FIR whose response at f_i = i / (NF hl) is wr + j wi */
+static void taps_of(const double *wr, const double *wi, long M, double *taps) {
   enum { NF = HS_ILC_NF, NH = HS_ILC_NF / 2 };
-  const double g = p->inv_gain[k0], eps2 = 1e-6; /* |P_hat| >= 1e-3: the plain inverse */
-  double b[3], a[3];
-  butter2(p->inv_cutoff, hl, b, a);
-  double wr[NH + 1], wi[NH + 1];
-  for (int i = 0; i <= NH; ++i) {
-    const double f = (double)i / (NF * hl);
-    const double q = hs_ilc_q_gain(&(hs_ilc_params){.q_cutoff = p->inv_cutoff}, hl, f);
-    const double d = re[i] * re[i] + im[i] * im[i];
-    const double s = q * g / (d > eps2 ? d : eps2);
-    wr[i] = s * re[i]; /* W = Q gamma conj(P_hat) / |P_hat|^2 */
-    wi[i] = -s * im[i];
-  }
-  wi[0] = wi[NH] = 0.0; /* a real filter */
   const double taper0 = 0.75 * (double)M; /* Tukey taper over the outer quarter */
   for (long k = -M; k <= M; ++k) {
     double s = wr[0] + wr[NH] * ((k & 1) ? -1.0 : 1.0);
@@ -372,13 +376,64 @@ void hs_ilc_inverse_design(const hs_ilc_params *p, int ch, double hl, const doub
   }
 }
 
-int hs_ilc_set_fir(hs_ilc *c, int ch, const double *taps, hs_error *err) {
-  if (c->p.filter != HS_ILC_FILTER_INVERSE || ch < 0 || ch >= c->nch)
-    return hs_error_set(err, HS_EINVAL, "control.ilc: channel %d takes no FIR (filter %s)",
-                        ch, c->p.filter == HS_ILC_FILTER_INVERSE ? "inverse" : "gain");
-  memcpy(c->fir + (size_t)ch * (size_t)(2 * c->M + 1), taps,
+#define EPS2 1e-6 /* |P_hat|^2 (or |det P_hat|^2) below which the inverse is regularised */
+
+void hs_ilc_inverse_design(const hs_ilc_params *p, int ch, double hl, const double *re,
+                           const double *im, double *taps) {
+  const int k0 = ch >= 0 && ch < 2 ? ch : 0;
+  enum { NH = HS_ILC_NF / 2 };
+  const double g = p->inv_gain[k0];
+  const hs_ilc_params qp = {.q_cutoff = p->inv_cutoff};
+  double wr[NH + 1], wi[NH + 1];
+  for (int i = 0; i <= NH; ++i) {
+    const double q = hs_ilc_q_gain(&qp, hl, (double)i / (HS_ILC_NF * hl));
+    const double d = re[i] * re[i] + im[i] * im[i];
+    const double s = q * g / (d > EPS2 ? d : EPS2);
+    wr[i] = s * re[i]; /* W = Q gamma conj(P_hat) / |P_hat|^2 */
+    wi[i] = -s * im[i];
+  }
+  wi[0] = wi[NH] = 0.0; /* a real filter */
+  taps_of(wr, wi, hs_ilc_inverse_half(p, hl), taps);
+}
+
+void hs_ilc_inverse_design2(const hs_ilc_params *p, double hl, double *const re[4],
+                            double *const im[4], double *taps[4]) {
+  enum { NH = HS_ILC_NF / 2 };
+  const hs_ilc_params qp = {.q_cutoff = p->inv_cutoff};
+  static const int adj[4] = {3, 1, 2, 0}; /* inv = adj / det: [P22, -P12; -P21, P11] */
+  static const double sgn[4] = {1.0, -1.0, -1.0, 1.0};
+  double wr[NH + 1], wi[NH + 1];
+  for (int e = 0; e < 4; ++e) {
+    const double g = p->inv_gain[e / 2]; /* row i: channel i's gamma */
+    for (int i = 0; i <= NH; ++i) {
+      const double q = hs_ilc_q_gain(&qp, hl, (double)i / (HS_ILC_NF * hl));
+      const double dr = re[0][i] * re[3][i] - im[0][i] * im[3][i] -
+                        (re[1][i] * re[2][i] - im[1][i] * im[2][i]);
+      const double di = re[0][i] * im[3][i] + im[0][i] * re[3][i] -
+                        (re[1][i] * im[2][i] + im[1][i] * re[2][i]);
+      const double d = dr * dr + di * di, s = q * g / (d > EPS2 ? d : EPS2);
+      const double ar = sgn[e] * re[adj[e]][i], ai = sgn[e] * im[adj[e]][i];
+      /* W = Q gamma adj conj(det) / |det|^2 */
+      wr[i] = s * (ar * dr + ai * di);
+      wi[i] = s * (ai * dr - ar * di);
+    }
+    wi[0] = wi[NH] = 0.0;
+    taps_of(wr, wi, hs_ilc_inverse_half(p, hl), taps[e]);
+  }
+}
+
+int hs_ilc_set_fir2(hs_ilc *c, int i, int j, const double *taps, hs_error *err) {
+  if (c->p.filter != HS_ILC_FILTER_INVERSE || i < 0 || i >= c->nch || j < 0 || j >= c->nch)
+    return hs_error_set(err, HS_EINVAL, "control.ilc: no FIR from channel %d to %d (filter "
+                        "%s, %d channels)", j, i,
+                        c->p.filter == HS_ILC_FILTER_INVERSE ? "inverse" : "gain", c->nch);
+  memcpy(c->fir + (size_t)(i * c->nch + j) * (size_t)(2 * c->M + 1), taps,
          (size_t)(2 * c->M + 1) * sizeof *taps);
   return HS_OK;
+}
+
+int hs_ilc_set_fir(hs_ilc *c, int ch, const double *taps, hs_error *err) {
+  return hs_ilc_set_fir2(c, ch, ch, taps, err);
 }
 
 double hs_ilc_grid_period(const hs_ilc *c) {
@@ -390,10 +445,11 @@ double hs_ilc_q_gain_of(const hs_ilc *c, double f) {
   return hs_ilc_q_gain(&(hs_ilc_params){.q_cutoff = c->p.inv_cutoff}, c->hl, f);
 }
 
-void hs_ilc_fir_at(const hs_ilc *c, int ch, double f, double *re, double *im) {
-  const int k0 = ch >= 0 && ch < c->nch ? ch : 0;
+void hs_ilc_fir_at2(const hs_ilc *c, int i, int j, double f, double *re, double *im) {
   const long M = c->M;
-  const double *w = c->fir + (size_t)k0 * (size_t)(2 * M + 1);
+  i = i >= 0 && i < c->nch ? i : 0;
+  j = j >= 0 && j < c->nch ? j : 0;
+  const double *w = c->fir + (size_t)(i * c->nch + j) * (size_t)(2 * M + 1);
   double fr = 0.0, fi = 0.0; /* F(f) = sum_k w_k e^{-j w k hl} */
   for (long k = -M; k <= M; ++k) {
     const double ph = 2.0 * HS_PI * f * c->hl * (double)k;
@@ -411,6 +467,10 @@ void hs_ilc_fir_at(const hs_ilc *c, int ch, double f, double *re, double *im) {
   }
   *re = g * fr;
   *im = g * fi;
+}
+
+void hs_ilc_fir_at(const hs_ilc *c, int ch, double f, double *re, double *im) {
+  hs_ilc_fir_at2(c, ch, ch, f, re, im);
 }
 
 double hs_ilc_factor_of(const hs_ilc *c, int ch, double f, double p_re, double p_im) {

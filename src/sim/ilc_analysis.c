@@ -108,7 +108,7 @@ int hs_loop_ilc_design(const hs_experiment_params *p, hs_ilc *c, hs_error *err) 
   const double hl = hs_ilc_grid_period(c);
   const long M = hs_ilc_inverse_half(&p->control.ilc, hl);
   double *f = malloc(sizeof(double) * (NH + 1)), *buf = NULL, *re[4], *im[4];
-  double *taps = malloc(sizeof(double) * (size_t)(2 * M + 1));
+  double *taps = malloc(sizeof(double) * 4 * (size_t)(2 * M + 1));
   int rc = !f || !taps ? hs_error_set(err, HS_ENOMEM, "control.ilc: cannot allocate the design")
                        : alloc_resp(NH + 1, &buf, re, im, err);
   if (!rc) {
@@ -123,10 +123,10 @@ int hs_loop_ilc_design(const hs_experiment_params *p, hs_ilc *c, hs_error *err) 
       rc = hs_error_set(err, rc, "control.ilc.filter = inverse: the model's loop at %g s: %s",
                         hs_loop_ilc_inverse_time(p), e2.msg);
     }
-    for (int j = 0; j < 2 && !rc; ++j) {
-      hs_ilc_inverse_design(&p->control.ilc, j, hl, re[3 * j], im[3 * j], taps);
-      rc = hs_ilc_set_fir(c, j, taps, err);
-    }
+    double *t4[4];
+    for (int k = 0; k < 4; ++k) t4[k] = taps + (size_t)k * (size_t)(2 * M + 1);
+    if (!rc) hs_ilc_inverse_design2(&p->control.ilc, hl, re, im, t4);
+    for (int k = 0; k < 4 && !rc; ++k) rc = hs_ilc_set_fir2(c, k / 2, k % 2, t4[k], err);
   }
   free(f);
   free(buf);
@@ -168,12 +168,11 @@ int hs_loop_ilc_analyse(const hs_experiment_params *p, double at, hs_loop_ilc_an
   for (int k = 0; k < NF; ++k) f[k] = f_lo * pow(f_hi / f_lo, (double)k / (NF - 1));
   a->f_max = f_hi;
   if ((rc = loop_response_of(l, f, NF, re, im, err))) goto done;
-  for (int j = 0; j < 2; ++j) {
+  for (int j = 0; j < 2 && !c; ++j) {
     a->rho[j] = 0.0;
     for (int k = 0; k < NF; ++k) {
       const int d = 3 * j; /* the diagonal */
-      const double r = c ? hs_ilc_factor_of(c, j, f[k], re[d][k], im[d][k])
-                         : hs_ilc_factor(&p->control.ilc, j, ts, f[k], re[d][k], im[d][k]);
+      const double r = hs_ilc_factor(&p->control.ilc, j, ts, f[k], re[d][k], im[d][k]);
       if (k == 0) a->rate_low[j] = r;
       if (r > a->rho[j]) {
         a->rho[j] = r;
@@ -185,24 +184,39 @@ int hs_loop_ilc_analyse(const hs_experiment_params *p, double at, hs_loop_ilc_an
   a->rho_coupled = 0.0;
   for (int k = 0; k < NF; ++k) {
     /* Q - F P with F = diag(Q L): its entries from the factors of unit loops */
-    double mr[4], mi[4];
-    for (int i = 0; i < 2; ++i) {
-      /* Q L_i at f: from the factor of P = 0 (|Q|) and P = 1 (Q - Q L) */
-      double ql_r, ql_i;
-      const double qg = c ? hs_ilc_q_gain_of(c, f[k]) : hs_ilc_q_gain(&p->control.ilc, ts, f[k]);
-      if (c) {
-        hs_ilc_fir_at(c, i, f[k], &ql_r, &ql_i);
-      } else {
-        const int kk = i;
-        const double m = floor(p->control.ilc.lead[kk] / ts + 0.5);
-        const double ph = 2.0 * HS_PI * f[k] * ts * m;
-        ql_r = qg * p->control.ilc.gain[kk] * cos(ph);
-        ql_i = qg * p->control.ilc.gain[kk] * sin(ph);
-      }
+    double mr[4], mi[4], fr[4], fi[4];
+    const double qg = c ? hs_ilc_q_gain_of(c, f[k]) : hs_ilc_q_gain(&p->control.ilc, ts, f[k]);
+    for (int i = 0; i < 2; ++i)
       for (int j = 0; j < 2; ++j) {
-        const double pr = re[2 * i + j][k], pi = im[2 * i + j][k];
-        mr[2 * i + j] = (i == j ? qg : 0.0) - (ql_r * pr - ql_i * pi);
-        mi[2 * i + j] = -(ql_r * pi + ql_i * pr);
+        if (c) {
+          hs_ilc_fir_at2(c, i, j, f[k], &fr[2 * i + j], &fi[2 * i + j]);
+        } else if (i == j) { /* Q gamma z^m */
+          const double m = floor(p->control.ilc.lead[i] / ts + 0.5);
+          const double ph = 2.0 * HS_PI * f[k] * ts * m;
+          fr[2 * i + j] = qg * p->control.ilc.gain[i] * cos(ph);
+          fi[2 * i + j] = qg * p->control.ilc.gain[i] * sin(ph);
+        } else {
+          fr[2 * i + j] = fi[2 * i + j] = 0.0;
+        }
+      }
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j) { /* (Q I - F P)_ij */
+        double sr = i == j ? qg : 0.0, si = 0.0;
+        for (int m = 0; m < 2; ++m) {
+          const double ar = fr[2 * i + m], ai = fi[2 * i + m];
+          const double br = re[2 * m + j][k], bi = im[2 * m + j][k];
+          sr -= ar * br - ai * bi;
+          si -= ar * bi + ai * br;
+        }
+        mr[2 * i + j] = sr;
+        mi[2 * i + j] = si;
+      }
+    for (int j = 0; j < 2 && c; ++j) { /* the inverse: its coupled iteration's diagonal */
+      const double r = hypot(mr[3 * j], mi[3 * j]);
+      if (k == 0) a->rate_low[j] = r;
+      if (r > a->rho[j]) {
+        a->rho[j] = r;
+        a->f_rho[j] = f[k];
       }
     }
     const double s = smax2(mr, mi);
