@@ -187,7 +187,12 @@ static void ilc_sample(hs_learn *lr, double t, const hs_sense_out *so, hs_contro
   }
   const double th_ref[2] = {in->theta_ref[0], in->theta_ref[1]};
   const int k = cycle_of(lr, t);
-  double du[2] = {ref_offset[0], ref_offset[1]};
+  /* the plan follows the offsets: joint 1's own reference offset (a linearisation's input)
+   * reaches the LQG's regulation through hs_motion_set_loop_offset already, so only the
+   * learnt part is added here for it (both would count it twice: the linearised loop
+   * moved joint 1 by 2 rad per rad of offset where the learning's correction moves it by
+   * 1, and the analysis disagreed with the runs by that factor) */
+  double du[2] = {0.0, ref_offset[1]};
   if (k >= 0) {
     const long i = index_in(lr, t, k);
     for (int j = 0; j < 2; ++j) {
