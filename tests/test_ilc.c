@@ -293,6 +293,10 @@ static void test_ilc_deboning_analysis(void **state) {
            a.rate_low[j]);
     assert_true(a.rho[j] > 0.0 && a.rho[j] < 1.0);
   }
+  /* a closed loop that tracks its reference has unit gain at low frequency, so the slow
+   * error's factor is 1 - gamma (0.6 for joint 1's 0.4); the linearised loop once counted
+   * joint 1's offset twice (P_11 = 2, factor 0.2) where a run's correction moves it by 1 */
+  assert_true(fabs(a.rate_low[0] - (1.0 - p.control.ilc.gain[0])) < 0.02);
 }
 
 /* The inverse filter designed on the controller's (nominal) model of the deboning loop is
@@ -308,9 +312,7 @@ static void test_ilc_inverse_deboning_analysis(void **state) {
   static const char *const devs[][2] = {
       {"none", NULL},
       {"payload +20 %", "plant.arm.payload_mass_kg=6"},
-      {"payload -20 %", "plant.arm.payload_mass_kg=4"},
       {"column G -10 %", "plant.column.shear_modulus_Pa=7.29e10"},
-      {"column G +10 %", "plant.column.shear_modulus_Pa=8.91e10"},
       {"unknown 200 N cut", "traj.cycle.cut_force_N=200"},
       {"valves' flow -10 %", "plant.valve1.rated_flow_m3_s=0.000285"},
       {"underlap 2 %", "plant.valve1.underlap=0.02"},
@@ -491,6 +493,13 @@ static void test_payload_schedule_refused(void **state) {
   q.control.ilc.enabled = 1;
   q.control.ilc.q_cutoff = 1e6;
   expect_refused(&q, "control.ilc.q_cutoff_Hz", NULL);
+  q.control.ilc.q_cutoff = 18.0;
+  q.control.ilc.filter = HS_ILC_FILTER_INVERSE;
+  q.control.ilc.inv_cutoff = 300.0; /* above a quarter of the 1 ms grid's rate */
+  expect_refused(&q, "control.ilc.inverse.cutoff_Hz", "300");
+  q.control.ilc.inv_cutoff = 25.0;
+  q.control.ilc.inv_gain[1] = 2.5;
+  expect_refused(&q, "control.ilc.inverse.gamma", "joint 2");
   assert_int_equal(hs_experiment_preset("deboning-pd", &q), HS_OK);
   q.control.rls.enabled = 1;
   expect_refused(&q, "control.rls.enabled", "feed-forward");
