@@ -82,7 +82,7 @@ typedef struct hs_ilc_params {
   double tolerance;    /* rad, a cycle whose RMS correction change is below this counts as
                           converged (hs_ilc_converged_at; 1e-4) */
   /* the inverse filter's own (control.ilc.inverse.*) */
-  double inv_gain[2];  /* -, gamma per channel (1, 1) */
+  double inv_gain[2];  /* -, gamma per channel (1.2, 1) */
   double inv_cutoff;   /* Hz, its Q's cutoff (25) */
   double inv_grid;     /* s, the learning grid's period hl, a multiple of h (1e-3) */
   double inv_at;       /* s, time of the run at which the model's loop is linearised;

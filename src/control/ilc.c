@@ -46,7 +46,11 @@ void hs_ilc_params_default(hs_ilc_params *p) {
   p->q_cutoff = 18.0;
   p->tolerance = 1e-4; /* 0.05 mm at 0.5 m: half the cut goal, above the camera noise's share */
   p->filter = HS_ILC_FILTER_GAIN;
-  p->inv_gain[0] = p->inv_gain[1] = 1.0;
+  /* joint 1 a little above one cycle's share (the unknown cut's error is joint 1's: 200 N
+   * within 0.1 mm from cycle 5), joint 2 at it (above 1 the underlapped valves' wandering
+   * error is amplified: docs/control.md sec. 8) */
+  p->inv_gain[0] = 1.2;
+  p->inv_gain[1] = 1.0;
   p->inv_cutoff = 25.0;
   p->inv_grid = 1e-3;
   p->inv_at = 0.0;
