@@ -3,7 +3,7 @@
 #   1 plant    fluid valve actuator column arm supply plant analysis
 #   2 sense    sense
 #   3 traj     traj plan shaper timetable
-#   4 control  control motion damping dob
+#   4 control  control motion damping dob cascade
 #   5 sim      sim (the integrators)
 #   6 loop     loop (the closed loop, assembled once)
 # A public header of a layer includes headers of its own layer or below; a source file in
@@ -15,7 +15,7 @@ set(layer_util common version)
 set(layer_plant fluid valve actuator column arm supply plant analysis)
 set(layer_sense sense)
 set(layer_traj traj plan shaper timetable)
-set(layer_control control motion damping dob ilc rls)
+set(layer_control control motion damping dob ilc rls cascade)
 set(layer_sim sim)
 set(layer_loop loop)
 set(layers util plant sense traj control sim loop)

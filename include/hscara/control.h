@@ -52,6 +52,7 @@
 #include "hscara/ilc.h"
 #include "hscara/rls.h"
 #include "hscara/timetable.h"
+#include "hscara/cascade.h"
 #include "hscara/dob.h"
 #include "hscara/motion.h"
 #include "hscara/plant.h"
@@ -182,6 +183,7 @@ typedef struct hs_control_params {
   hs_open_loop_params open_loop; /* mode open_loop: the command table */
   hs_motion_params motion; /* feed-forward, pre-compensation, damping (motion.h) */
   hs_dob_params dob;       /* disturbance observer, load-pressure loop (dob.h) */
+  hs_cascade_params cascade; /* torque cascade in absolute angles (cascade.h), off */
   hs_evaluation evaluation;/* sampled (default) or continuous */
   hs_control_model model;  /* the controller's belief (control.model.*): NaN = as the plant */
   double gain_displacement;/* m^3/rad, the actuator displacement D_M the joint gains (kp,

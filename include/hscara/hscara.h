@@ -17,6 +17,7 @@
 #include "hscara/sim.h"
 #include "hscara/sense.h"
 #include "hscara/motion.h"
+#include "hscara/cascade.h"
 #include "hscara/dob.h"
 #include "hscara/ilc.h"
 #include "hscara/rls.h"

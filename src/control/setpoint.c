@@ -17,6 +17,7 @@ void hs_control_params_default(hs_control_params *p) {
   p->twist_filter_time = 0.0;
   hs_motion_params_default(&p->motion);
   hs_dob_params_default(&p->dob);
+  hs_cascade_params_default(&p->cascade);
   hs_plant_params_unset(&p->model.plant);
   p->model.cut_force = NAN;
   p->gain_displacement = 4.0e-5;

@@ -199,6 +199,24 @@ static const hs_param_info table[] = {
         "supply)"),
     DBL("control.pressure_loop.joint2_gain", control.dob.pl_gain[1], "-", 0, 100, 0u,
         "joint 2: the same"),
+    /* torque cascade in absolute angles (cascade.h) */
+    BOOL("control.cascade.enabled", control.cascade.enabled,
+         "torque cascade: an inner load-pressure loop per joint (velocity-compensated: a "
+         "torque source) under a computed-torque PD on the arm's absolute angles (encoder + "
+         "twist estimate)"),
+    DBL("control.cascade.bandwidth_Hz", control.cascade.bandwidth, "Hz", 0, 1e5, GT,
+        "outer loop's natural frequency on the absolute angles"),
+    DBL("control.cascade.damping", control.cascade.damping, "-", 0, 10, GT,
+        "outer loop's damping ratio"),
+    DBL("control.cascade.integral_time_s", control.cascade.integral_time, "s", 0, 1000, 0u,
+        "outer loop's integral reset time, conditional anti-windup; 0 = none"),
+    DBL("control.cascade.pressure_bandwidth_Hz", control.cascade.pressure_bandwidth, "Hz", 0,
+        1e5, GT, "inner load-pressure loop's first-order bandwidth (flow C_h w_p per Pa of error)"),
+    DBL("control.cascade.velocity_comp", control.cascade.velocity_comp, "-", 0, 2, 0u,
+        "share of the measured joint rate's deviation from the plan compensated as flow "
+        "D_M (w - w_plan): 1 = the actuator a torque source"),
+    DBL("control.cascade.rate_filter_Hz", control.cascade.rate_filter, "Hz", 0, 1e6, GT,
+        "cutoff of the filtered derivative of the measured angles"),
     /* what the controller believes of the plant and its loads: absent = as the plant */
     DBL("control.model.cut_force_N", control.model.cut_force, "N", 0, 1e5, 0u,
         "cutting force the controller feeds forward; absent = traj.cycle.cut_force_N"),

@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "hscara/cascade.h"
 #include "hscara/dob.h"
 #include "hscara/timetable.h"
 #include "adapt.h"
@@ -29,6 +30,7 @@ struct hs_loop {
   hs_twist_sensor tws;   /* optional twist sensor at the column top */
   hs_motion *motion;     /* feed-forward, pre-compensation, damping (motion.h); NULL = none */
   hs_dob *dob;           /* disturbance observer, pressure loop (dob.h); NULL = none */
+  hs_cascade *casc;      /* torque cascade in absolute angles (cascade.h); NULL = none */
   hs_learn *learn;       /* cycle learning, payload estimate and schedule (learn.h); NULL = none */
   hs_adapt *adapt;       /* knife force sensor, load cell (adapt.h); NULL = none */
   hs_controller ctl;
@@ -83,6 +85,7 @@ void hs_loop_free(hs_loop **Lp) {
   hs_twist_sensor_free(&L->tws);
   hs_motion_free(&L->motion);
   hs_dob_free(&L->dob);
+  hs_cascade_free(&L->casc);
   hs_learn_free(&L->learn);
   hs_adapt_free(&L->adapt);
   if (L->mb != L->m) hs_model_free(&L->mb);
@@ -353,6 +356,15 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
     if ((rc = hs_dob_create(&p->control.dob, mb, L->h, p->control.joint[0].kp, &L->dob, err)))
       goto fail;
   }
+  if (p->control.cascade.enabled && inputs != HS_LOOP_VALVES) {
+    if (!L->motion || p->control.evaluation == HS_EVAL_CONTINUOUS) {
+      rc = hs_error_set(err, HS_EINVAL, "control.cascade.enabled: the torque cascade is "
+                        "sampled and takes its plan from the flow feed-forward (control.ff."
+                        "joint1_gain, joint2_gain > 0) of the scenario's own trajectory");
+      goto fail;
+    }
+    if ((rc = hs_cascade_create(&p->control.cascade, mb, L->h, &L->casc, err))) goto fail;
+  }
   if ((rc = hs_learn_create(p, inputs, L->m, mb, &L->traj, L->motion, L->h, &L->learn, err)))
     goto fail;
   if ((rc = hs_adapt_create(p, inputs, L->m, mb, &bp, &L->traj, L->motion, L->h, &L->adapt,
@@ -446,6 +458,7 @@ void hs_loop_reset(hs_loop *L) {
   hs_twist_sensor_reset(&L->tws);
   if (L->motion) hs_motion_reset(L->motion);
   if (L->dob) hs_dob_reset(L->dob);
+  if (L->casc) hs_cascade_reset(L->casc);
   memset(&L->sense, 0, sizeof L->sense);
   L->twist_reading = 0.0;
   L->twist_valid = 0;
@@ -581,6 +594,31 @@ static void dob_sample(hs_loop *L, double t, const hs_control_input *in, double 
   L->ctl.u[1] = cmd[1];
 }
 
+/* The torque cascade on this sample's instruments and the motion controller's plan and
+ * twist estimate (cascade.h): added to the feed-forward's command. */
+static void cascade_sample(hs_loop *L, const hs_control_input *in, double u[2]) {
+  hs_cascade_input ci;
+  for (int i = 0; i < 2; ++i) {
+    ci.theta[i] = in->theta[i];
+    ci.pa[i] = L->sense.pa[i];
+    ci.pb[i] = L->sense.pb[i];
+    ci.ref[i] = in->theta_ref[i];
+    ci.ref_rate[i] = in->theta_ref_rate[i];
+  }
+  /* psi = theta_1 + phi: the column-top twist sensor's reading where one is fitted (the
+   * sum is then the arm's absolute angle whatever the column does, up to the sensor's
+   * latency); otherwise the motion controller's estimate, whose quasi-static part
+   * -D_M p_L/k_col closes a loop of gain J w_o^2/k_col through the cascade's own torque */
+  ci.phi_hat = L->p.sense.twist_rate > 0.0 ? (L->twist_valid ? L->twist_reading : 0.0)
+                                           : hs_motion_twist_estimate(L->motion);
+  ci.plan_theta[0] = hs_motion_planned_theta1(L->motion);
+  ci.plan_theta[1] = in->theta_ref[1];
+  hs_motion_planned_load_pressure(L->motion, ci.plan_pl);
+  hs_cascade_command(L->casc, &ci, u);
+  L->ctl.u[0] = u[0];
+  L->ctl.u[1] = u[1];
+}
+
 static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
   if (L->inputs == HS_LOOP_VALVES) {
     u[0] = L->ext_u[0];
@@ -633,6 +671,7 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
   if (L->dob) dob_sample(L, t, &in, NULL);
   hs_controller_update(&L->ctl, &in, u);
   if (L->dob) dob_sample(L, t, &in, u);
+  if (L->casc) cascade_sample(L, &in, u);
   if (L->user_fn) return user_sample(L, t, &in, u);
   return 0;
 }
@@ -734,7 +773,7 @@ void hs_loop_get_reference_offset(const hs_loop *L, double dr[2]) {
 void hs_loop_hold_slow_sources(hs_loop *L, int on) { L->hold_slow = on != 0; }
 
 /* ---- the loop's memory ----
- * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion][dob][learning]
+ * [controller][sensors][their ring][twist sensor][its ring][loop fields][motion][dob][cascade][learning]
  * [load sensors] */
 struct loop_fields {
   hs_sense_out sense;
@@ -754,6 +793,7 @@ size_t hs_loop_mem_size(const hs_loop *L) {
          hs_twist_sensor_mem_size(&L->tws) + sizeof(struct loop_fields) +
          sizeof(double) * 2u * (size_t)L->nd + (L->motion ? hs_motion_mem_size(L->motion) : 0) +
          (L->dob ? hs_dob_mem_size(L->dob) : 0) +
+         (L->casc ? hs_cascade_mem_size(L->casc) : 0) +
          (L->learn ? hs_learn_mem_size(L->learn) : 0) +
          (L->adapt ? hs_adapt_mem_size(L->adapt) : 0);
 }
@@ -789,6 +829,8 @@ void hs_loop_mem_save(const hs_loop *L, void *buf) {
   if (L->motion) b += hs_motion_mem_size(L->motion);
   if (L->dob) hs_dob_mem_save(L->dob, b);
   if (L->dob) b += hs_dob_mem_size(L->dob);
+  if (L->casc) hs_cascade_mem_save(L->casc, b);
+  if (L->casc) b += hs_cascade_mem_size(L->casc);
   if (L->learn) hs_learn_mem_save(L->learn, b);
   if (L->learn) b += hs_learn_mem_size(L->learn);
   if (L->adapt) hs_adapt_mem_save(L->adapt, b);
@@ -830,6 +872,8 @@ void hs_loop_mem_restore(hs_loop *L, const void *buf) {
   if (L->motion) b += hs_motion_mem_size(L->motion);
   if (L->dob) hs_dob_mem_restore(L->dob, b);
   if (L->dob) b += hs_dob_mem_size(L->dob);
+  if (L->casc) hs_cascade_mem_restore(L->casc, b);
+  if (L->casc) b += hs_cascade_mem_size(L->casc);
   if (L->learn) hs_learn_mem_restore(L->learn, b);
   if (L->learn) b += hs_learn_mem_size(L->learn);
   if (L->adapt) hs_adapt_mem_restore(L->adapt, b);
@@ -841,6 +885,8 @@ int hs_loop_states(hs_loop *L, hs_state_ref *out, int max) {
   if (L->motion)
     n += hs_motion_states(L->motion, out + (n < max ? n : max), n < max ? max - n : 0);
   if (L->dob) n += hs_dob_states(L->dob, out + (n < max ? n : max), n < max ? max - n : 0);
+  if (L->casc)
+    n += hs_cascade_states(L->casc, out + (n < max ? n : max), n < max ? max - n : 0);
   /* the delayed commands: a delay line of nd samples per valve */
   for (int k = 0; k < L->nd; ++k)
     for (int i = 0; i < 2; ++i, ++n) {
