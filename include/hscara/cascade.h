@@ -37,7 +37,12 @@
  * angles (control.cascade.rate_filter_Hz). The integral (T_i = control.cascade.
  * integral_time_s, 0 = none) is frozen while a valve is saturated and would drive it
  * further (conditional integration; Astrom & Hagglund, Advanced PID Control, 2006,
- * sec. 3.5). */
+ * sec. 3.5).
+ *
+ * Status (docs/control.md sec. 10.2): stable on the line only with a slow outer loop
+ * (2 Hz, no velocity compensation: 4.4 mm); the velocity compensation destabilises it at
+ * ~160 Hz through the valve's lag, and the twist sensor's delay limits the outer loop to a
+ * few Hz. */
 #ifndef HSCARA_CASCADE_H
 #define HSCARA_CASCADE_H
 
