@@ -19,7 +19,7 @@
  *     Q_L = Q_plan + C_h w_p (p_Lref - p_L) + k_v D_M (w - w_plan) + C_L (p_Lref - p_Lplan)
  * (Q_plan: the flow feed-forward of motion.h, which the scheme keeps on; w - w_plan: the
  * joint's measured rate against the plan's, the velocity compensation that removes the
- * actuator's own velocity feedback D_M w, k_v = control.cascade.velocity_comp), so that
+ * actuator's own velocity feedback D_M w, k_v = control.cascade.velocity_comp_gain), so that
  * with an ideal valve p_L follows p_Lref as the first-order lag w_p/(s + w_p),
  * w_p = 2 pi control.cascade.pressure_bandwidth_Hz. The extra flow becomes a spool opening
  * through the valve's flow gain at the measured chamber pressures,

@@ -55,7 +55,7 @@ int hs_cascade_create(const hs_cascade_params *p, const hs_model *m, double h,
     return hs_error_set(err, HS_EINVAL, "control.cascade.pressure_bandwidth_Hz = %g Hz: must "
                         "be > 0", p->pressure_bandwidth);
   if (!(isfinite(p->velocity_comp) && p->velocity_comp >= 0.0 && p->velocity_comp <= 2.0))
-    return hs_error_set(err, HS_EINVAL, "control.cascade.velocity_comp = %g: must be in [0, 2]",
+    return hs_error_set(err, HS_EINVAL, "control.cascade.velocity_comp_gain = %g: must be in [0, 2]",
                         p->velocity_comp);
   if (!(isfinite(p->rate_filter) && p->rate_filter > 0.0))
     return hs_error_set(err, HS_EINVAL, "control.cascade.rate_filter_Hz = %g Hz: must be > 0",

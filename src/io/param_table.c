@@ -212,7 +212,7 @@ static const hs_param_info table[] = {
         "outer loop's integral reset time, conditional anti-windup; 0 = none"),
     DBL("control.cascade.pressure_bandwidth_Hz", control.cascade.pressure_bandwidth, "Hz", 0,
         1e5, GT, "inner load-pressure loop's first-order bandwidth (flow C_h w_p per Pa of error)"),
-    DBL("control.cascade.velocity_comp", control.cascade.velocity_comp, "-", 0, 2, 0u,
+    DBL("control.cascade.velocity_comp_gain", control.cascade.velocity_comp, "-", 0, 2, 0u,
         "share of the measured joint rate's deviation from the plan compensated as flow "
         "D_M (w - w_plan): 1 = the actuator a torque source"),
     DBL("control.cascade.rate_filter_Hz", control.cascade.rate_filter, "Hz", 0, 1e6, GT,

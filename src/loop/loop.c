@@ -356,7 +356,9 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
     if ((rc = hs_dob_create(&p->control.dob, mb, L->h, p->control.joint[0].kp, &L->dob, err)))
       goto fail;
   }
-  if (p->control.cascade.enabled && inputs != HS_LOOP_VALVES) {
+  /* the cascade plans from the scenario's own trajectory (the feed-forward's table): with
+   * references or valve commands from outside it is not built (as the feed-forward) */
+  if (p->control.cascade.enabled && scenario) {
     if (!L->motion || p->control.evaluation == HS_EVAL_CONTINUOUS) {
       rc = hs_error_set(err, HS_EINVAL, "control.cascade.enabled: the torque cascade is "
                         "sampled and takes its plan from the flow feed-forward (control.ff."
