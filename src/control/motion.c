@@ -24,6 +24,7 @@ enum {
   C_QL1, C_QL2,      /* m^3/s, load flows */
   C_PHI, C_DPHI,     /* rad, rad/s: predicted twist */
   C_DSP1,            /* rad, correction of joint 1's set point (-phi_p or 0) */
+  C_FR1,             /* Pa, the friction's part of C_PL1 (at the planned speed) */
   C_NCOL
 };
 
@@ -47,6 +48,7 @@ struct hs_motion {
   double lead;
   double k_col, dm[2], u_rated[2], k_land[2], underlap[2], cmd_max[2];
   double kp1, td1;
+  int fric1;                /* joint 1's actuator has friction in the controller's model */
   double a0[2];
   /* estimator */
   double kappa_cam, kappa_sen, lat_cam, lat_sen;
@@ -179,9 +181,7 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
       if (j == 0) tnet1[r] = tn;
       row[C_TH1 + j] = tp.theta[j];
       row[C_W1 + j] = tp.theta_rate[j];
-      /* the hydraulic torque also overcomes friction (at the planned speed) */
-      row[C_PL1 + j] =
-          (tn + hs_actuator_friction_smooth(&m->actuator[j].p, tp.theta_rate[j])) / mo->dm[j];
+      row[C_PL1 + j] = tn / mo->dm[j]; /* friction added below, at the actuator's speed */
     }
   }
   /* predicted twist */
@@ -235,6 +235,14 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
     row[C_DSP1] = dsp;
     row[C_TH1] += dsp;
     row[C_W1] -= compensate ? row[C_DPHI] : 0.0;
+    /* the hydraulic torque also overcomes the actuator's friction at the speed the
+     * actuator is planned to turn relative to its housing on the column top: joint 1's
+     * includes the pre-compensation's -dphi/dt, which moves its reversals */
+    for (int j = 0; j < 2; ++j) {
+      const double fr = hs_actuator_friction_smooth(&m->actuator[j].p, row[C_W1 + j]) / mo->dm[j];
+      row[C_PL1 + j] += fr;
+      if (j == 0) row[C_FR1] = fr;
+    }
   }
   /* load flow with the compression term */
   const double beta = hs_fluid_bulk_modulus(&m->fluid, 0.5 * (m->p_supply + m->p_tank));
@@ -377,6 +385,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
   mo->h = h;
   mo->k_col = m->compliant ? m->column.k_static : 0.0;
   mo->kp1 = pd1->kp;
+  mo->fric1 = m->actuator[0].p.coulomb != 0.0 || m->actuator[0].p.viscous != 0.0;
   mo->td1 = pd1->td;
   hs_arm_base_point(&m->arm, 0.0, mo->a0);
   for (int j = 0; j < 2; ++j) {
@@ -658,8 +667,19 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   if (mo->damping) {
     /* the current estimate from this sample's encoder and load pressure, then the gain on
      * it, its twist corrected by the slow bias */
+    /* the load pressure the plant takes now: the plan's, with joint 1's friction at the
+     * speed the filter predicts (plan plus deviation) instead of the planned speed. The
+     * friction follows the actuator's actual speed, which near the plan's reversals (the
+     * pre-compensation's ring) keeps its sign where the plan's turns: a pressure the
+     * filter's linear model would read as twist (docs/control.md sec. 10.1) */
+    const double plref = !mo->fric1
+                             ? r[C_PL1]
+                             : r[C_PL1] - r[C_FR1] +
+                                   hs_actuator_friction_smooth(&m->actuator[0].p,
+                                                               r[C_W1] + mo->s.xo[HS_J1_DTHETA]) /
+                                       mo->dm[0];
     const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1 - mo->loop_off1,
-                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
+                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - plref - mo->corr_pl1};
     const double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
     for (int i = 0; i < g->n; ++i) zc[i] = mo->s.xo[i] + g->M[i][0] * e[0] + g->M[i][1] * e[1];
     for (int i = 0; i < g->n; ++i) du -= g->K[i] * zc[i];
