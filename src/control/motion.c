@@ -649,6 +649,49 @@ static void estimate(hs_motion *mo, const hs_control_input *in) {
   mo->s.phi_hat = mo->s.phi_f + mo->s.bias;
 }
 
+/* The load-pressure innovation of joint 1 with the friction the actuator takes now instead
+ * of the plan's. The plan's load pressure carries the friction at the planned speed; the
+ * actuator's friction follows its actual speed, which near the plan's reversals (the
+ * pre-compensation's ring) keeps its sign where the plan's turns, and the filter's linear
+ * model would read the difference (up to 2 F_c / D_M) as twist (docs/control.md sec. 10.1).
+ * The friction is taken at the filter's own estimate of the speed after this sample's
+ * update, w = w_plan + z_dtheta|k, which itself depends on the innovation e1:
+ *   e1 = e1p + (f(w_plan) - f(w)) / D_M,   w = c + m e1,
+ * with e1p the innovation against the plan, c the speed the filter would estimate with the
+ * encoder's innovation alone and m its gain per pascal. One scalar equation in w,
+ *   g(w) = w - c - m e1p - (m / D_M) (f(w_plan) - f(w)) = 0,
+ * increasing in w where m >= 0 (f is: viscous >= 0, tanh), solved by Newton's method kept
+ * inside a bracket. (Iterating the substitution instead alternates between two values at
+ * 1 ms: the tanh's slope 1/w_s times m / D_M exceeds one.) */
+static double friction_innovation(const hs_motion *mo, const double *r, double e0, double e1p) {
+  const hs_actuator_params *ap = &mo->m->actuator[0].p;
+  const hs_lqg *g = &mo->lqg;
+  const double dm = mo->dm[0], wp = r[C_W1];
+  const double mg = g->M[HS_J1_DTHETA][1];
+  const double c = wp + mo->s.xo[HS_J1_DTHETA] + g->M[HS_J1_DTHETA][0] * e0;
+  const double fp = r[C_FR1] * dm; /* N m, the plan's friction */
+  if (!(mg >= 0.0)) /* not monotone: at the speed the encoder's innovation alone gives */
+    return e1p + (fp - hs_actuator_friction_smooth(ap, c)) / dm;
+  const double k = mg / dm, rhs = c + mg * e1p + k * fp;
+  /* g(w) = w + k f(w) - rhs, f = v w + F_c tanh(w / w_s): bracket from |tanh| <= 1 */
+  const double sl = 1.0 + k * ap->viscous;
+  double lo = (rhs - k * ap->coulomb) / sl, hi = (rhs + k * ap->coulomb) / sl;
+  double w = 0.5 * (lo + hi);
+  for (int it = 0; it < 60; ++it) {
+    const double th = tanh(w / ap->friction_reg_speed);
+    const double gw = sl * w + k * ap->coulomb * th - rhs;
+    if (gw > 0.0) hi = w;
+    else lo = w;
+    const double dg = sl + k * ap->coulomb * (1.0 - th * th) / ap->friction_reg_speed;
+    double wn = w - gw / dg;
+    if (!(wn > lo && wn < hi)) wn = 0.5 * (lo + hi);
+    const int done = fabs(wn - w) <= 1e-12 * (1e-3 + fabs(w));
+    w = wn;
+    if (done) break;
+  }
+  return e1p + (fp - hs_actuator_friction_smooth(ap, w)) / dm;
+}
+
 void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   const hs_model *m = mo->m;
   estimate(mo, in);
@@ -667,20 +710,10 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   if (mo->damping) {
     /* the current estimate from this sample's encoder and load pressure, then the gain on
      * it, its twist corrected by the slow bias */
-    /* the load pressure the plant takes now: the plan's, with joint 1's friction at the
-     * speed the filter predicts (plan plus deviation) instead of the planned speed. The
-     * friction follows the actuator's actual speed, which near the plan's reversals (the
-     * pre-compensation's ring) keeps its sign where the plan's turns: a pressure the
-     * filter's linear model would read as twist (docs/control.md sec. 10.1) */
-    const double plref = !mo->fric1
-                             ? r[C_PL1]
-                             : r[C_PL1] - r[C_FR1] +
-                                   hs_actuator_friction_smooth(&m->actuator[0].p,
-                                                               r[C_W1] + mo->s.xo[HS_J1_DTHETA]) /
-                                       mo->dm[0];
     const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1 - mo->loop_off1,
-                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - plref - mo->corr_pl1};
-    const double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
+                         mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
+    double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
+    if (mo->fric1) e[1] = friction_innovation(mo, r, e[0], e[1]);
     for (int i = 0; i < g->n; ++i) zc[i] = mo->s.xo[i] + g->M[i][0] * e[0] + g->M[i][1] * e[1];
     for (int i = 0; i < g->n; ++i) du -= g->K[i] * zc[i];
     du -= g->K[HS_J1_PHI] * mo->s.bias;
