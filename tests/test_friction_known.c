@@ -63,10 +63,33 @@ static void test_known_friction_1khz(void **state) {
   check(1e-3);
 }
 
+/* ... and a model with friction is not refused at 1 kHz where the plan's friction was not:
+ * the correction in the innovation keeps the sampled loop at rest stable (0.5-5 N m gave a
+ * 500 Hz mode, |mu| 1.15-1.87, with the model's own 0.01 rad/s smoothing in it) */
+static void test_known_friction_1khz_accepted(void **state) {
+  (void)state;
+  const double c[3] = {0.5, 2.0, 5.0};
+  for (int i = 0; i < 3; ++i) {
+    hs_experiment_params p;
+    assert_int_equal(hs_experiment_preset("deboning", &p), HS_OK);
+    p.solver.duration = 0.01;
+    p.control.sample_period = 1e-3;
+    p.plant.actuator[0].friction_reg_speed = 0.01;
+    p.plant.actuator[0].coulomb = c[i];
+    hs_experiment *e = NULL;
+    hs_error err = {0};
+    const int rc = hs_experiment_create(&p, &e, &err);
+    if (rc) print_message("%g N m: %s\n", c[i], err.msg);
+    assert_int_equal(rc, HS_OK);
+    hs_experiment_free(&e);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_known_friction_10us),
       cmocka_unit_test(test_known_friction_1khz),
+      cmocka_unit_test(test_known_friction_1khz_accepted),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

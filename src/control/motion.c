@@ -32,6 +32,15 @@ enum {
 #define DP_FLOOR 0.3e6      /* Pa, smallest land drop the feed-forward divides by */
 #define EST_TAU 1e-3        /* s, low pass of the pressure-based twist */
 #define RATE_TAU 2e-3       /* s, filtered derivatives */
+/* rad/s: the smallest smoothing speed of sign(w) in the friction the LQG's pressure
+ * innovation takes (friction_innovation). At the plant's own 0.01 rad/s the law's slope at
+ * rest, F_c / w_s, enters the sampled loop linearised at rest through the innovation's
+ * dependence on the speed estimate: with 2 N m the disk margin at valve 1 fell to alpha 0.40
+ * (3.5 dB, 22 deg; 0.84 without the correction) at 10 us and the 1 ms loop had a mode at
+ * 500 Hz, |mu| 1.15-1.87 for 0.5-5 N m. At 0.1 rad/s: alpha 0.93 (2 N m) / 1.16 (10 N m),
+ * accepted at 1 and 2 ms for 0.5-10 N m, and the cut as good (the speeds at the plan's
+ * reversals, 0.01-0.2 rad/s, are the friction's sign either way). */
+#define FRIC_SMOOTH_MIN 0.1
 
 struct hs_motion {
   hs_motion_params p;
@@ -662,9 +671,12 @@ static void estimate(hs_motion *mo, const hs_control_input *in) {
  *   g(w) = w - c - m e1p - (m / D_M) (f(w_plan) - f(w)) = 0,
  * increasing in w where m >= 0 (f is: viscous >= 0, tanh), solved by Newton's method kept
  * inside a bracket. (Iterating the substitution instead alternates between two values at
- * 1 ms: the tanh's slope 1/w_s times m / D_M exceeds one.) */
+ * 1 ms: the tanh's slope 1/w_s times m / D_M exceeds one.) f is the model's friction law
+ * with its smoothing speed at least FRIC_SMOOTH_MIN (the margins at rest). */
 static double friction_innovation(const hs_motion *mo, const double *r, double e0, double e1p) {
-  const hs_actuator_params *ap = &mo->m->actuator[0].p;
+  hs_actuator_params apc = mo->m->actuator[0].p;
+  if (apc.friction_reg_speed < FRIC_SMOOTH_MIN) apc.friction_reg_speed = FRIC_SMOOTH_MIN;
+  const hs_actuator_params *ap = &apc;
   const hs_lqg *g = &mo->lqg;
   const double dm = mo->dm[0], wp = r[C_W1];
   const double mg = g->M[HS_J1_DTHETA][1];
