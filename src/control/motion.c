@@ -24,6 +24,7 @@ enum {
   C_QL1, C_QL2,      /* m^3/s, load flows */
   C_PHI, C_DPHI,     /* rad, rad/s: predicted twist */
   C_DSP1,            /* rad, correction of joint 1's set point (-phi_p or 0) */
+  C_FR1,             /* Pa, the friction's part of C_PL1 (at the planned speed) */
   C_NCOL
 };
 
@@ -31,6 +32,15 @@ enum {
 #define DP_FLOOR 0.3e6      /* Pa, smallest land drop the feed-forward divides by */
 #define EST_TAU 1e-3        /* s, low pass of the pressure-based twist */
 #define RATE_TAU 2e-3       /* s, filtered derivatives */
+/* rad/s: the smallest smoothing speed of sign(w) in the friction the LQG's pressure
+ * innovation takes (friction_innovation). At the plant's own 0.01 rad/s the law's slope at
+ * rest, F_c / w_s, enters the sampled loop linearised at rest through the innovation's
+ * dependence on the speed estimate: with 2 N m the disk margin at valve 1 fell to alpha 0.40
+ * (3.5 dB, 22 deg; 0.84 without the correction) at 10 us and the 1 ms loop had a mode at
+ * 500 Hz, |mu| 1.15-1.87 for 0.5-5 N m. At 0.1 rad/s: alpha 0.93 (2 N m) / 1.16 (10 N m),
+ * accepted at 1 and 2 ms for 0.5-10 N m, and the cut as good (the speeds at the plan's
+ * reversals, 0.01-0.2 rad/s, are the friction's sign either way). */
+#define FRIC_SMOOTH_MIN 0.1
 
 struct hs_motion {
   hs_motion_params p;
@@ -47,6 +57,7 @@ struct hs_motion {
   double lead;
   double k_col, dm[2], u_rated[2], k_land[2], underlap[2], cmd_max[2];
   double kp1, td1;
+  int fric1;                /* joint 1's actuator has friction in the controller's model */
   double a0[2];
   /* estimator */
   double kappa_cam, kappa_sen, lat_cam, lat_sen;
@@ -179,9 +190,7 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
       if (j == 0) tnet1[r] = tn;
       row[C_TH1 + j] = tp.theta[j];
       row[C_W1 + j] = tp.theta_rate[j];
-      /* the hydraulic torque also overcomes friction (at the planned speed) */
-      row[C_PL1 + j] =
-          (tn + hs_actuator_friction_smooth(&m->actuator[j].p, tp.theta_rate[j])) / mo->dm[j];
+      row[C_PL1 + j] = tn / mo->dm[j]; /* friction added below, at the actuator's speed */
     }
   }
   /* predicted twist */
@@ -235,6 +244,14 @@ static int build_table(hs_motion *mo, const hs_traj *tr, double t_end, hs_error 
     row[C_DSP1] = dsp;
     row[C_TH1] += dsp;
     row[C_W1] -= compensate ? row[C_DPHI] : 0.0;
+    /* the hydraulic torque also overcomes the actuator's friction at the speed the
+     * actuator is planned to turn relative to its housing on the column top: joint 1's
+     * includes the pre-compensation's -dphi/dt, which moves its reversals */
+    for (int j = 0; j < 2; ++j) {
+      const double fr = hs_actuator_friction_smooth(&m->actuator[j].p, row[C_W1 + j]) / mo->dm[j];
+      row[C_PL1 + j] += fr;
+      if (j == 0) row[C_FR1] = fr;
+    }
   }
   /* load flow with the compression term */
   const double beta = hs_fluid_bulk_modulus(&m->fluid, 0.5 * (m->p_supply + m->p_tank));
@@ -377,6 +394,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
   mo->h = h;
   mo->k_col = m->compliant ? m->column.k_static : 0.0;
   mo->kp1 = pd1->kp;
+  mo->fric1 = m->actuator[0].p.coulomb != 0.0 || m->actuator[0].p.viscous != 0.0;
   mo->td1 = pd1->td;
   hs_arm_base_point(&m->arm, 0.0, mo->a0);
   for (int j = 0; j < 2; ++j) {
@@ -640,6 +658,52 @@ static void estimate(hs_motion *mo, const hs_control_input *in) {
   mo->s.phi_hat = mo->s.phi_f + mo->s.bias;
 }
 
+/* The load-pressure innovation of joint 1 with the friction the actuator takes now instead
+ * of the plan's. The plan's load pressure carries the friction at the planned speed; the
+ * actuator's friction follows its actual speed, which near the plan's reversals (the
+ * pre-compensation's ring) keeps its sign where the plan's turns, and the filter's linear
+ * model would read the difference (up to 2 F_c / D_M) as twist (docs/control.md sec. 10.1).
+ * The friction is taken at the filter's own estimate of the speed after this sample's
+ * update, w = w_plan + z_dtheta|k, which itself depends on the innovation e1:
+ *   e1 = e1p + (f(w_plan) - f(w)) / D_M,   w = c + m e1,
+ * with e1p the innovation against the plan, c the speed the filter would estimate with the
+ * encoder's innovation alone and m its gain per pascal. One scalar equation in w,
+ *   g(w) = w - c - m e1p - (m / D_M) (f(w_plan) - f(w)) = 0,
+ * increasing in w where m >= 0 (f is: viscous >= 0, tanh), solved by Newton's method kept
+ * inside a bracket. (Iterating the substitution instead alternates between two values at
+ * 1 ms: the tanh's slope 1/w_s times m / D_M exceeds one.) f is the model's friction law
+ * with its smoothing speed at least FRIC_SMOOTH_MIN (the margins at rest). */
+static double friction_innovation(const hs_motion *mo, const double *r, double e0, double e1p) {
+  hs_actuator_params apc = mo->m->actuator[0].p;
+  if (apc.friction_reg_speed < FRIC_SMOOTH_MIN) apc.friction_reg_speed = FRIC_SMOOTH_MIN;
+  const hs_actuator_params *ap = &apc;
+  const hs_lqg *g = &mo->lqg;
+  const double dm = mo->dm[0], wp = r[C_W1];
+  const double mg = g->M[HS_J1_DTHETA][1];
+  const double c = wp + mo->s.xo[HS_J1_DTHETA] + g->M[HS_J1_DTHETA][0] * e0;
+  const double fp = r[C_FR1] * dm; /* N m, the plan's friction */
+  if (!(mg >= 0.0)) /* not monotone: at the speed the encoder's innovation alone gives */
+    return e1p + (fp - hs_actuator_friction_smooth(ap, c)) / dm;
+  const double k = mg / dm, rhs = c + mg * e1p + k * fp;
+  /* g(w) = w + k f(w) - rhs, f = v w + F_c tanh(w / w_s): bracket from |tanh| <= 1 */
+  const double sl = 1.0 + k * ap->viscous;
+  double lo = (rhs - k * ap->coulomb) / sl, hi = (rhs + k * ap->coulomb) / sl;
+  double w = 0.5 * (lo + hi);
+  for (int it = 0; it < 60; ++it) {
+    const double th = tanh(w / ap->friction_reg_speed);
+    const double gw = sl * w + k * ap->coulomb * th - rhs;
+    if (gw > 0.0) hi = w;
+    else lo = w;
+    const double dg = sl + k * ap->coulomb * (1.0 - th * th) / ap->friction_reg_speed;
+    double wn = w - gw / dg;
+    if (!(wn > lo && wn < hi)) wn = 0.5 * (lo + hi);
+    const int done = fabs(wn - w) <= 1e-12 * (1e-3 + fabs(w));
+    w = wn;
+    if (done) break;
+  }
+  return e1p + (fp - hs_actuator_friction_smooth(ap, w)) / dm;
+}
+
 void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
   const hs_model *m = mo->m;
   estimate(mo, in);
@@ -660,7 +724,8 @@ void hs_motion_command(hs_motion *mo, const hs_control_input *in, double u[2]) {
      * it, its twist corrected by the slow bias */
     const double y[2] = {in->theta[0] - r[C_TH1] - mo->corr_th1 - mo->loop_off1,
                          mo->s.smp.pa[0] - mo->s.smp.pb[0] - r[C_PL1] - mo->corr_pl1};
-    const double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
+    double e[2] = {y[0] - mo->s.xo[HS_J1_THETA], y[1] - mo->s.xo[HS_J1_PL]};
+    if (mo->fric1) e[1] = friction_innovation(mo, r, e[0], e[1]);
     for (int i = 0; i < g->n; ++i) zc[i] = mo->s.xo[i] + g->M[i][0] * e[0] + g->M[i][1] * e[1];
     for (int i = 0; i < g->n; ++i) du -= g->K[i] * zc[i];
     du -= g->K[HS_J1_PHI] * mo->s.bias;
