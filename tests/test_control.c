@@ -176,6 +176,58 @@ static void rot(double phi, const double v[2], double out[2]) {
   out[1] = s * v[0] + c * v[1];
 }
 
+/* The identity behind hs_control_input.have_twist: with joint 1 on the column axis
+ * (A0 = 0) and exact instruments, the camera reads the EE as hs_arm_ee_fixed computes it,
+ * R(phi) fk(theta), and the estimate from it and the encoders' fk(theta) is phi itself:
+ * the formula (FK, FK turned by phi, atan2) within a few roundings of phi over the whole
+ * range |phi| < pi and the joint-2 range, and the controller's set points and commands
+ * from the value the same as from the formula's result to 1e-15. */
+static void test_twist_identity(void **state) {
+  (void)state;
+  hs_arm_params ap;
+  hs_arm_params_default(&ap);
+  hs_arm arm;
+  assert_int_equal(hs_arm_init(&arm, &ap, NULL), HS_OK);
+  uint64_t seed = 777;
+  double worst = 0.0, worst_sp = 0.0;
+  hs_control_params cp;
+  hs_control_params_default(&cp);
+  const double umax[2] = {10.0, 10.0};
+  for (int trial = 0; trial < 20000; ++trial) {
+    const double phi = trial < 10000 ? hs_test_uniform(&seed, -3.14, 3.14)
+                                     : hs_test_uniform(&seed, -1e-3, 1e-3);
+    const double q[3] = {phi, hs_test_uniform(&seed, -0.9, 0.9),
+                         hs_test_uniform(&seed, 10.0 * HS_DEG, 130.0 * HS_DEG)};
+    const double qd[3] = {0.0, 0.0, 0.0};
+    double fk[2], cam[2];
+    hs_arm_fk(&arm, q[1], q[2], fk);
+    hs_arm_ee_fixed(&arm, q, qd, cam, NULL);
+    const double est = hs_twist_estimate(fk, cam);
+    worst = fmax(worst, fabs(est - phi));
+    /* the controller from the formula's inputs and from the value */
+    hs_controller c1, c2;
+    assert_int_equal(hs_controller_init(&c1, &cp, &arm, 1e-5, umax, NULL), HS_OK);
+    assert_int_equal(hs_controller_init(&c2, &cp, &arm, 1e-5, umax, NULL), HS_OK);
+    hs_control_input in = {{q[1], q[2]}, {cam[0], cam[1]}, 1, {0.0, 0.0},
+                           {q[1] + 0.01, q[2] - 0.01}, {0.1, -0.2}, 1, {fk[0], fk[1]}, 0, 0.0};
+    double u1[2], u2[2];
+    hs_controller_update(&c1, &in, u1);
+    in.have_twist = 1;
+    in.twist = phi;
+    in.ee_camera[0] = in.ee_camera[1] = NAN; /* not read */
+    hs_controller_update(&c2, &in, u2);
+    for (int i = 0; i < 2; ++i) {
+      worst_sp = fmax(worst_sp, fabs(c1.setpoint[i] - c2.setpoint[i]));
+      assert_true(fabs(u1[i] - u2[i]) <= 1e-12 * fmax(1.0, fabs(u1[i])));
+    }
+    assert_true(fabs(c1.phi_est - c2.phi_est) <= 1e-15);
+  }
+  printf("  twist estimate of exact instruments against the twist: %.3g rad, set points %.3g "
+         "rad\n", worst, worst_sp);
+  assert_true(worst <= 1e-15);
+  assert_true(worst_sp <= 1e-15);
+}
+
 /* Rotate the base by phi: C' = R(phi)(A0 + fk(theta)). The estimate recovers phi, and
  * the modified set points put the EE on D in the rotated frame. */
 static void test_setpoint_geometry(void **state) {
@@ -248,7 +300,7 @@ static void test_setpoint_on_axis_is_a_joint1_turn(void **state) {
     rot(phi, fk, cam);
     /* the arm is where the reference wants it (encoders = reference), the base twisted */
     hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {fk[0], fk[1]},
-                           {th[0], th[1]}, {0, 0}, 0, {0, 0}};
+                           {th[0], th[1]}, {0, 0}, 0, {0, 0}, 0, 0.0};
     double u[2], tm[2];
     hs_controller_update(&c, &in, u);
     double q[3] = {phi, c.setpoint[0], c.setpoint[1]}, qd[3] = {0, 0, 0}, pos[2];
@@ -284,7 +336,7 @@ static void test_controller_modes(void **state) {
   c_enc[0] = a0[0] + fk[0];
   c_enc[1] = a0[1] + fk[1];
   rot(phi, c_enc, cam);
-  hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}, 0, {0, 0}};
+  hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}, 0, {0, 0}, 0, 0.0};
   double u[2];
   hs_controller_update(&c, &in, u);
   assert_rel(c.phi_est, phi, 1e-9, 1.0);
@@ -342,7 +394,7 @@ static void test_twist_gain_and_filter(void **state) {
     const double umax[2] = {1e9, 1e9};
     hs_controller c;
     assert_int_equal(hs_controller_init(&c, &cp, &arm, h, umax, NULL), HS_OK);
-    hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}, 0, {0, 0}};
+    hs_control_input in = {{th[0], th[1]}, {cam[0], cam[1]}, 1, {0.6, 0.4}, {0.1, 1.0}, {0, 0}, 0, {0, 0}, 0, 0.0};
     double u[2];
     for (int k = 1; k <= 30; ++k) {
       hs_controller_update(&c, &in, u);
@@ -423,7 +475,7 @@ int main(void) {
       cmocka_unit_test(test_integral_per_sample),
       cmocka_unit_test(test_derivative_filter),
       cmocka_unit_test(test_saturation_and_errors),
-      cmocka_unit_test(test_setpoint_geometry),
+      cmocka_unit_test(test_setpoint_geometry), cmocka_unit_test(test_twist_identity),
       cmocka_unit_test(test_controller_modes),
       cmocka_unit_test(test_setpoint_on_axis_is_a_joint1_turn),
       cmocka_unit_test(test_twist_gain_and_filter),

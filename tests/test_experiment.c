@@ -495,6 +495,48 @@ static void test_user_controller(void **state) {
   hs_experiment_free(&b);
 }
 
+/* Exact instruments under compensated control: the sample takes the twist estimate's
+ * value (the twist, hs_control_input.have_twist) without the camera's FK and the atan2,
+ * and the record computes x_cam, y_cam itself. The independent path is the same run with
+ * a user controller that adds nothing: the loop then gives it the camera's reading, so
+ * the sample computes the FK and the controller the atan2 (the code before the shortcut).
+ * The two differ by the rounding of the estimate (about 1e-16 rad): every record value
+ * within 1e-12 of its column's largest magnitude, and not every twist estimate the same
+ * bits (the shortcut did run). */
+static void test_twist_shortcut(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-compensated", &p), HS_OK);
+  p.solver.duration = 0.2;
+  hs_experiment *a = make(&p), *b = make(&p);
+  run_ok(a);
+  long calls = 0;
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_set_controller(b, user_zero, &calls, HS_LOOP_USER_ADD, &err),
+                   HS_OK);
+  run_ok(b);
+  const hs_record *ra = hs_experiment_record(a), *rb = hs_experiment_record(b);
+  assert_int_equal(ra->nrow, rb->nrow);
+  double worst = 0.0;
+  int est_differs = 0;
+  for (int j = 0; j < ra->ncol; ++j) {
+    double scale = 0.0, d = 0.0;
+    for (long k = 0; k < ra->nrow; ++k) {
+      const double va = ra->data[k * ra->ncol + j], vb = rb->data[k * rb->ncol + j];
+      scale = fmax(scale, fabs(vb));
+      d = fmax(d, fabs(va - vb));
+      if (j == HS_REC_TWIST_EST && va != vb) est_differs = 1;
+    }
+    if (scale > 0.0 && d / scale > worst) worst = d / scale;
+  }
+  printf("  twist from the identity against FK + atan2: worst %.3g of a column's largest\n",
+         worst);
+  assert_true(worst < 1e-12);
+  assert_true(est_differs);
+  hs_experiment_free(&a);
+  hs_experiment_free(&b);
+}
+
 /* control.delay_s: the command computed at a sample reaches the valves d samples later.
  * A user controller that writes a known function of time, f(t) = sin(2 pi 7 t) V, sees the
  * record's held command u1(t) = f(t - D) (0 before D), sample for sample. */
@@ -543,7 +585,7 @@ int main(void) {
       cmocka_unit_test(test_sample_and_hold), cmocka_unit_test(test_input_errors),
       cmocka_unit_test(test_final_row_is_sampled),
       cmocka_unit_test(test_user_controller), cmocka_unit_test(test_command_delay),
-      cmocka_unit_test(test_belief_model),
+      cmocka_unit_test(test_belief_model), cmocka_unit_test(test_twist_shortcut),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -208,6 +208,12 @@ typedef struct hs_control_input {
   int have_theta_fk;       /* 1: theta_fk holds hs_arm_fk(theta), saving its sincos; 0:
                               the controller computes it */
   double theta_fk[2];      /* m */
+  int have_twist;          /* 1: twist holds the twist estimate's value without its FK and
+                              atan2: exact encoders and a camera that sees this sample's EE
+                              of the same arm, so c_cam = R(phi) c_enc and the estimate
+                              atan2(c_enc x c_cam, c_enc . c_cam) is the column's twist phi
+                              itself (|phi| < pi; ee_camera is then not filled) */
+  double twist;            /* rad */
 } hs_control_input;
 
 typedef struct hs_controller {

@@ -132,16 +132,25 @@ static void encoder_fk(const hs_controller *c, const hs_control_input *in, doubl
   }
 }
 
+/* The twist from the camera and the encoders (paper 000 sec. 2e): the angle from the
+ * encoders' point C_enc = A0 + fk(theta) to the camera's C_cam, or its value when the
+ * caller has it (have_twist: the instruments are exact, C_cam = R(phi) C_enc, and the
+ * angle is phi up to the rounding of the FK and atan2, about 1e-16 rad) */
+static double measured_twist(const hs_controller *c, const hs_control_input *in) {
+  if (in->have_twist) return in->twist;
+  double fk[2];
+  encoder_fk(c, in, fk);
+  double c_enc[2] = {c->a0[0] + fk[0], c->a0[1] + fk[1]};
+  return hs_twist_estimate(c_enc, in->ee_camera);
+}
+
 /* The twist estimate the set points see (before the filter), with the sampled
  * fallback for an implausible one; *rejected set if it was. */
 static double cont_twist(const hs_controller *c, const hs_control_input *in, int *rejected) {
   double phi = 0.0;
   *rejected = 0;
   if (in->camera_valid) {
-    double fk[2];
-    encoder_fk(c, in, fk);
-    double c_enc[2] = {c->a0[0] + fk[0], c->a0[1] + fk[1]};
-    phi = hs_twist_estimate(c_enc, in->ee_camera);
+    phi = measured_twist(c, in);
     if (c->p.twist_limit > 0.0 && fabs(phi) > c->p.twist_limit) {
       *rejected = 1;
       phi = c->phi_est;
@@ -282,10 +291,7 @@ void hs_controller_update(hs_controller *c, const hs_control_input *in, double u
   if (c->p.mode == HS_SETPOINT_COMPENSATED) {
     double phi = 0.0;
     if (in->camera_valid) {
-      double fk[2];
-      encoder_fk(c, in, fk);
-      double c_enc[2] = {c->a0[0] + fk[0], c->a0[1] + fk[1]};
-      phi = hs_twist_estimate(c_enc, in->ee_camera);
+      phi = measured_twist(c, in);
       if (c->p.twist_limit > 0.0 && fabs(phi) > c->p.twist_limit) {
         ++c->twist_rejects;
         phi = c->phi_est; /* keep the last plausible estimate */

@@ -43,6 +43,14 @@ struct hs_loop {
    * coordinates kept here: the same function of the same numbers, bit-identical */
   int cam_lazy;
   double cam_q[3];
+  /* Compensated control with exact instruments: the camera sees R(phi) (A0 + fk(theta))
+   * of the very joint coordinates the encoders read, so the twist estimate is phi (see
+   * hs_control_input.have_twist) and the camera's FK (three sincos) and the estimate's
+   * atan2 are left out of the sample; the record's x_cam, y_cam come from cam_q as under
+   * cam_lazy. 1 if the plant and the controller's model have the same arm with joint 1
+   * on the column axis (A0 = 0) and unequal links (C_enc != 0), sampled control, no
+   * motion controller or learning that reads the camera */
+  int twist_lazy;
   /* continuous evaluation: the controller in the RHS */
   hs_continuous cont;
   int nc;                /* controller states appended to the plant's */
@@ -362,6 +370,16 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
   L->cam_lazy = !L->motion && !hs_learn_needs_camera(L->learn) && p->control.mode == HS_SETPOINT_CONVENTIONAL &&
                 p->sense.camera_rate == 0.0 &&
                 p->sense.camera_latency == 0.0 && p->sense.camera_noise == 0.0;
+  {
+    const hs_arm *pa = &L->m->arm, *ba = &mb->arm;
+    L->twist_lazy = !L->motion && !hs_learn_needs_camera(L->learn) &&
+                    p->control.mode == HS_SETPOINT_COMPENSATED &&
+                    p->control.evaluation == HS_EVAL_SAMPLED && L->sens.ideal &&
+                    pa->d[0][0] == 0.0 && pa->d[0][1] == 0.0 && ba->d[0][0] == 0.0 &&
+                    ba->d[0][1] == 0.0 && pa->p.link_length[0] == ba->p.link_length[0] &&
+                    pa->p.link_length[1] == ba->p.link_length[1] &&
+                    pa->p.link_length[0] != pa->p.link_length[1];
+  }
   if (p->control.evaluation == HS_EVAL_CONTINUOUS && inputs != HS_LOOP_VALVES) {
     L->nc = hs_controller_nstates(&L->ctl);
     L->cont.nc = L->nc;
@@ -476,20 +494,25 @@ static void reference(hs_loop *L, double t, hs_traj_point *tp) {
 
 /* The controller's input at (t, x): the instruments sampled now (sampled: advances
  * their clocks and noise, into L->sense) or read continuously (pure, into *so). ee_fk
- * (optional): {EE in the fixed frame, fk of the joint angles} already computed at x. */
+ * (optional): {EE in the fixed frame, fk of the joint angles} already computed at x.
+ * need_ee 2 (L->twist_lazy): the EE only if the twist is beyond +-pi (else the twist
+ * estimate's value goes to the controller, have_twist). */
 static void loop_input(hs_loop *L, double t, const double *x, int sample, int need_ee,
                        const double *ee_fk, hs_sense_out *so, hs_control_input *in) {
   const hs_model *m = L->m;
   double q[3], qd[3], ee[2] = {0.0, 0.0}, fk[2] = {0.0, 0.0}, pa[2], pb[2];
   hs_model_coords(m, x, q, qd);
+  const int twist_id = need_ee == 2 && sample && fabs(q[0]) < HS_PI;
+  if (twist_id) need_ee = 0;
   if (need_ee && ee_fk) {
     memcpy(ee, ee_fk, sizeof ee);
     memcpy(fk, ee_fk + 2, sizeof fk);
   } else if (need_ee) {
     hs_arm_ee_fixed_fk(&m->arm, q, qd, ee, NULL, fk);
-  } else if (sample) {
-    memcpy(L->cam_q, q, sizeof q);
   }
+  /* the sample's joint coordinates, for a record that computes the camera's reading
+   * itself (cam_lazy, twist_lazy: the same function of the same numbers) */
+  if (sample) memcpy(L->cam_q, q, sizeof q);
   if (sample) {
     for (int i = 0; i < 2; ++i) { /* NaN for a joint held rigid */
       pa[i] = hs_model_chamber_pressure(m, x, i, 0);
@@ -521,6 +544,8 @@ static void loop_input(hs_loop *L, double t, const double *x, int sample, int ne
   in->have_theta_fk = need_ee && so->theta[0] == q[1] && so->theta[1] == q[2];
   in->theta_fk[0] = fk[0];
   in->theta_fk[1] = fk[1];
+  in->have_twist = twist_id;
+  in->twist = q[0];
 }
 
 /* The user's controller at this sample; u holds the built-in command (ADD) on entry. */
@@ -590,7 +615,9 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
     return 0;
   }
   hs_control_input in;
-  loop_input(L, t, x, 1, !L->cam_lazy, NULL, &L->sense, &in);
+  /* a user controller sees the camera's reading (L->sense) */
+  const int need_ee = L->user_fn ? 1 : L->cam_lazy ? 0 : L->twist_lazy ? 2 : 1;
+  loop_input(L, t, x, 1, need_ee, NULL, &L->sense, &in);
   if (L->learn) hs_learn_sample(L->learn, t, &L->sense, &in, L->ref_offset);
   if (L->adapt) hs_adapt_sample(L->adapt, t);
   if (L->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
@@ -690,7 +717,7 @@ void hs_loop_view_at(hs_loop *L, double t, const double *y, const double *ee_fk,
     v->u[i] = u_held[i];
   }
   double phi = L->ctl.phi_est;
-  if (L->cam_lazy && !L->cont.fn) {
+  if ((L->cam_lazy || L->twist_lazy) && !L->cont.fn && !L->user_fn) {
     /* a row at the last sample's state has its EE already (ee_fk: the same function of
      * the same joint coordinates): the camera's FK then is a copy */
     double qy[3], qdy[3];
