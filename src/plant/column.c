@@ -539,6 +539,13 @@ static double warping_forces(const hs_column *c, const double *restrict phi,
   return -kw * f_top;
 }
 
+/* The segment column's forces (hs_column_eval), out of line: the modal branch alone is
+ * small enough to be inlined into the derivative (the call and the whole function's
+ * prologue were about a fifth of the modal column's cost per evaluation) */
+static double __attribute__((noinline))
+segments_eval(const hs_column *c, const double *restrict q, const double *restrict qd,
+              double phi_top, double omega_top, double *restrict acc);
+
 /* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
 inline double hs_column_eval(const hs_column *c, const double *restrict q,
                              const double *restrict qd, double phi_top, double omega_top,
@@ -554,6 +561,12 @@ inline double hs_column_eval(const hs_column *c, const double *restrict q,
     }
     return -c->k_static * phi_top - c->c_static * omega_top - s;
   }
+  return segments_eval(c, q, qd, phi_top, omega_top, acc);
+}
+
+static double segments_eval(const hs_column *c, const double *restrict q,
+                            const double *restrict qd, double phi_top, double omega_top,
+                            double *restrict acc) {
   const int n = c->n;
   if (n == 0) return 0.0;
   const double k = c->k_seg, d = c->c_seg, inv_j = 1.0 / c->j_node;
