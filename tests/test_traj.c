@@ -245,25 +245,13 @@ static void three_waypoints(hs_traj_params *q) {
 }
 
 /* The memo returns exactly what the evaluation computes, also across a rest, a move, a
- * dwell and back (waypoints, with each polynomial scaling: their rests come from the
- * memo without sigma, hs_traj_cache.rest_side), for a line, for time going backwards,
- * and for the joint kinds (a square wave's levels). */
+ * dwell and back (waypoints), and for the joint kinds (a square wave's levels). */
 static void test_cached_eval_is_exact(void **state) {
   (void)state;
-  static const hs_time_scaling sc[3] = {HS_SCALING_QUINTIC, HS_SCALING_TRAPEZOID,
-                                        HS_SCALING_SCURVE};
-  for (int kind = 0; kind < 6; ++kind) {
-    hs_traj_params p;
-    three_waypoints(&p);
-    if (kind < 3) p.line.scaling = sc[kind];
-    if (kind == 3) {
-      p.kind = HS_TRAJ_LINE;
-      p.line.start[0] = 0.6;
-      p.line.start[1] = 0.0;
-      p.line.end[0] = 0.3;
-      p.line.end[1] = 0.5;
-    }
-    if (kind == 5) {
+  hs_traj_params p;
+  three_waypoints(&p);
+  for (int kind = 0; kind < 2; ++kind) {
+    if (kind == 1) {
       p.kind = HS_TRAJ_JOINT_SQUARE;
       p.square.frequency = 5.0;
       p.square.centre[1] = 1.0;
@@ -271,19 +259,17 @@ static void test_cached_eval_is_exact(void **state) {
     hs_traj tr;
     init_ok(&tr, &p);
     hs_traj_cache c = {0};
-    int hits = 0, rest_hits = 0;
+    int hits = 0;
     for (int k = 0; k <= 700; ++k) {
-      const double t = kind == 4 ? 0.001 * (700 - k) : 0.001 * k; /* 4: backwards */
+      const double t = 0.001 * k;
       hs_traj_point a, b;
       hs_traj_cache before = c;
       assert_int_equal(hs_traj_eval(&tr, t, &a), HS_OK);
       assert_int_equal(hs_traj_eval_cached(&tr, &c, t, &b), HS_OK);
       assert_memory_equal(&a, &b, sizeof a);
       hits += before.tag != 0 && memcmp(&before.pt, &b, sizeof b) == 0;
-      rest_hits += before.rest_side != 0 && memcmp(&before.pt, &b, sizeof b) == 0;
     }
     assert_true(hits > 100); /* the rests and levels came from the memo */
-    if (kind < 5) assert_true(rest_hits > 100);
   }
 }
 

@@ -211,9 +211,6 @@ typedef struct hs_traj_cache {
   int tag;                 /* 0: empty */
   double key[6];
   hs_traj_point pt;
-  int rest_seg, rest_side; /* line, waypoints: the memo is of segment rest_seg - 1 before
-                              (-1) or after (+1) its move, where the point does not depend
-                              on t; 0: not known to be */
 } hs_traj_cache;
 
 void hs_traj_params_default(hs_traj_params *p);

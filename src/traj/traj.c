@@ -310,7 +310,6 @@ static void cache_store(hs_traj_cache *c, int tag, const double *key, int n,
                         const hs_traj_point *pt, int rc) {
   if (!c) return;
   c->tag = rc == HS_OK ? tag : 0; /* a failure is not memoised */
-  c->rest_seg = c->rest_side = 0;
   memcpy(c->key, key, sizeof(double) * (size_t)n);
   c->pt = *pt;
 }
@@ -391,21 +390,9 @@ int hs_traj_eval_cached(const hs_traj *tr, hs_traj_cache *c, double t, hs_traj_p
         p->kind == HS_TRAJ_LINE ? NULL : (const double(*)[2])p->waypoints.point;
     int k = 0;
     while (k + 1 < tr->nseg && t >= tr->seg_start[k + 1]) ++k;
-    const double tl = t - tr->seg_start[k];
-    /* At rest before or after a polynomial segment's move (no shaper), sigma is 0 or 1
-     * and its rates 0 for every tl <= 0 or tl >= T (tau = tl / T rounds to <= 0 or >= 1,
-     * hs_time_scaling_eval's clamps): the point is the memo's, which was computed at rest
-     * on the same side of the same segment, without sigma and the key */
-    const int poly = tr->shaper.n <= 1 && p->line.scaling != HS_SCALING_OPTIMAL &&
-                     tr->seg_base[k] > 0.0;
-    const int side = !poly ? 0 : tl <= 0.0 ? -1 : tl >= tr->seg_base[k] ? 1 : 0;
-    if (c && side && c->tag == TAG_CART && c->rest_seg == k + 1 && c->rest_side == side) {
-      *out = c->pt;
-      return HS_OK;
-    }
     const double *a = pts ? pts[k] : p->line.start, *b = pts ? pts[k + 1] : p->line.end;
     double sg, dsg, ddsg;
-    hs_traj_segment_sigma(tr, k, tl, &sg, &dsg, &ddsg);
+    hs_traj_segment_sigma(tr, k, t - tr->seg_start[k], &sg, &dsg, &ddsg);
     const double dx = b[0] - a[0], dy = b[1] - a[1];
     pos[0] = a[0] + sg * dx;
     pos[1] = a[1] + sg * dy;
@@ -413,12 +400,6 @@ int hs_traj_eval_cached(const hs_traj *tr, hs_traj_cache *c, double t, hs_traj_p
     vel[1] = dsg * dy;
     acc[0] = ddsg * dx;
     acc[1] = ddsg * dy;
-    const int rc = cart_fill(tr, c, pos, vel, acc, out);
-    if (c && side && c->tag == TAG_CART) {
-      c->rest_seg = k + 1;
-      c->rest_side = side;
-    }
-    return rc;
   }
   return cart_fill(tr, c, pos, vel, acc, out);
 }
