@@ -512,7 +512,7 @@ static void loop_input(hs_loop *L, double t, const double *x, int sample, int ne
   }
   /* the sample's joint coordinates, for a record that computes the camera's reading
    * itself (cam_lazy, twist_lazy: the same function of the same numbers) */
-  if (sample) memcpy(L->cam_q, q, sizeof q);
+  if (sample && (!need_ee || L->twist_lazy)) memcpy(L->cam_q, q, sizeof q);
   if (sample) {
     for (int i = 0; i < 2; ++i) { /* NaN for a joint held rigid */
       pa[i] = hs_model_chamber_pressure(m, x, i, 0);
