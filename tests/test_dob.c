@@ -114,30 +114,8 @@ static void test_keys(void **state) {
   int rc = hs_loop_create(&p, HS_LOOP_SCENARIO, &L, &err);
   if (rc) print_error("%s\n", err.msg);
   assert_int_equal(rc, HS_OK);
-  hs_state_ref refs[256];
-  const int n = hs_loop_states(L, refs, 256);
-  int found = 0;
-  for (int i = 0; i < n && i < 256; ++i) found += strcmp(refs[i].info.name, "dob_theta1") == 0;
-  assert_int_equal(found, 1);
-  const hs_model *m = hs_loop_model(L);
-  double *x = calloc((size_t)m->nx, sizeof(double));
-  assert_non_null(x);
-  hs_loop_initial_state(L, x);
-  double u[2] = {0.0, 0.0};
-  for (int k = 0; k < 200; ++k) assert_int_equal(hs_loop_sample(L, 0.02 + k * 1e-5, x, u), 0);
-  void *buf = malloc(hs_loop_mem_size(L));
-  assert_non_null(buf);
-  hs_loop_mem_save(L, buf);
-  double u1[2] = {0.0, 0.0}, u2[2] = {0.0, 0.0};
-  x[m->off_pa[0]] += 1e5; /* a pressure the observer will see */
-  assert_int_equal(hs_loop_sample(L, 0.03, x, u1), 0);
-  hs_loop_sample(L, 0.03001, x, u1);
-  hs_loop_mem_restore(L, buf);
-  assert_int_equal(hs_loop_sample(L, 0.03, x, u2), 0);
-  hs_loop_sample(L, 0.03001, x, u2);
-  assert_true(u1[0] == u2[0] && u1[1] == u2[1]);
-  free(buf);
-  free(x);
+  static const char *const names[] = {"dob_theta1"};
+  hs_test_loop_memory_roundtrip(L, names, 1);
   hs_loop_free(&L);
 }
 

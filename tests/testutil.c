@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "hscara/io.h"
+#include "hscara/loop.h"
 #include "hscara/plant.h"
 
 void hs_assert_rel_(double a, double b, double tol, double floor_, const char *what,
@@ -263,4 +264,34 @@ void hs_test_expect_create_error(const struct hs_experiment_params *p, const cha
     print_error("expected an error naming '%s', got rc %d: %s\n", needle, rc, err.msg);
   assert_int_not_equal(rc, HS_OK);
   assert_non_null(strstr(err.msg, needle));
+}
+
+void hs_test_loop_memory_roundtrip(struct hs_loop *L, const char *const *names, int nnames) {
+  hs_state_ref refs[256];
+  const int n = hs_loop_states(L, refs, 256);
+  for (int j = 0; j < nnames; ++j) {
+    int found = 0;
+    for (int i = 0; i < n && i < 256; ++i) found += strcmp(refs[i].info.name, names[j]) == 0;
+    if (found != 1) print_error("state %s exposed %d times\n", names[j], found);
+    assert_int_equal(found, 1);
+  }
+  const hs_model *m = hs_loop_model(L);
+  double *x = calloc((size_t)m->nx, sizeof(double));
+  assert_non_null(x);
+  hs_loop_initial_state(L, x);
+  double u[2] = {0.0, 0.0};
+  for (int k = 0; k < 200; ++k) assert_int_equal(hs_loop_sample(L, 0.02 + k * 1e-5, x, u), 0);
+  void *buf = malloc(hs_loop_mem_size(L));
+  assert_non_null(buf);
+  hs_loop_mem_save(L, buf);
+  double u1[2] = {0.0, 0.0}, u2[2] = {0.0, 0.0};
+  x[m->off_pa[0]] += 1e5; /* a pressure the loop's filters and inner loops act on */
+  assert_int_equal(hs_loop_sample(L, 0.03, x, u1), 0);
+  assert_int_equal(hs_loop_sample(L, 0.03001, x, u1), 0);
+  hs_loop_mem_restore(L, buf);
+  assert_int_equal(hs_loop_sample(L, 0.03, x, u2), 0);
+  assert_int_equal(hs_loop_sample(L, 0.03001, x, u2), 0);
+  assert_true(u1[0] == u2[0] && u1[1] == u2[1]);
+  free(buf);
+  free(x);
 }

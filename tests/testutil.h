@@ -108,4 +108,12 @@ void hs_test_expect_stderr(const char *dir, const char *frag);
 /* Writes len bytes to path (asserting success). */
 void hs_test_write_file(const char *path, const void *data, size_t len);
 
+
+/* A loop's memory round trip: from the loop's initial state, 200 samples 10 us apart from
+ * 0.02 s, the memory saved, chamber A of joint 1 raised by 0.1 MPa, two samples (0.03 s,
+ * 0.03001 s), the memory restored and the same two samples again: the commands must be
+ * equal to the bit. Also asserts that the states named in names[0..nnames) are exposed. */
+struct hs_loop;
+void hs_test_loop_memory_roundtrip(struct hs_loop *L, const char *const *names, int nnames);
+
 #endif
