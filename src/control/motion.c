@@ -58,6 +58,8 @@ struct hs_motion {
   double k_col, dm[2], u_rated[2], k_land[2], underlap[2], cmd_max[2];
   double kp1, td1;
   int fric1;                /* joint 1's actuator has friction in the controller's model */
+  hs_actuator_params fric_ap1; /* its law with the smoothing at >= FRIC_SMOOTH_MIN
+                                * (friction_innovation) */
   double a0[2];
   /* estimator */
   double kappa_cam, kappa_sen, lat_cam, lat_sen;
@@ -395,6 +397,9 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
   mo->k_col = m->compliant ? m->column.k_static : 0.0;
   mo->kp1 = pd1->kp;
   mo->fric1 = m->actuator[0].p.coulomb != 0.0 || m->actuator[0].p.viscous != 0.0;
+  mo->fric_ap1 = m->actuator[0].p;
+  if (mo->fric_ap1.friction_reg_speed < FRIC_SMOOTH_MIN)
+    mo->fric_ap1.friction_reg_speed = FRIC_SMOOTH_MIN;
   mo->td1 = pd1->td;
   hs_arm_base_point(&m->arm, 0.0, mo->a0);
   for (int j = 0; j < 2; ++j) {
@@ -674,9 +679,7 @@ static void estimate(hs_motion *mo, const hs_control_input *in) {
  * 1 ms: the tanh's slope 1/w_s times m / D_M exceeds one.) f is the model's friction law
  * with its smoothing speed at least FRIC_SMOOTH_MIN (the margins at rest). */
 static double friction_innovation(const hs_motion *mo, const double *r, double e0, double e1p) {
-  hs_actuator_params apc = mo->m->actuator[0].p;
-  if (apc.friction_reg_speed < FRIC_SMOOTH_MIN) apc.friction_reg_speed = FRIC_SMOOTH_MIN;
-  const hs_actuator_params *ap = &apc;
+  const hs_actuator_params *ap = &mo->fric_ap1;
   const hs_lqg *g = &mo->lqg;
   const double dm = mo->dm[0], wp = r[C_W1];
   const double mg = g->M[HS_J1_DTHETA][1];
