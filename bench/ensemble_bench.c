@@ -124,15 +124,7 @@ static void run_pair(const hs_study *s, int repeat, const char *dba, const char 
 int main(int argc, char **argv) {
   long n = 200;
   int repeat = 3, full = 0;
-  for (int i = 1; i < argc; ++i) {
-    if (strcmp(argv[i], "--cases") == 0 && i + 1 < argc) n = strtol(argv[++i], NULL, 10);
-    else if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = atoi(argv[++i]);
-    else if (strcmp(argv[i], "--full") == 0) full = 1;
-    else {
-      fprintf(stderr, "usage: ensemble_bench [--cases N] [--repeat R] [--full]\n");
-      return 2;
-    }
-  }
+  if (hs_bench_args(argc, argv, "ensemble_bench", &n, &repeat, &full)) return 2;
   if (n < 2 || n > 100000 || repeat < 1 || repeat > 99) return 2;
   char text[2048], dba[512], dbb[512];
   snprintf(dba, sizeof dba, "/tmp/hscara-ensemble-bench-%ld-1.db", (long)getpid());

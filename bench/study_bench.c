@@ -73,15 +73,7 @@ static long proc_kb(long pid, const char *name) {
 int main(int argc, char **argv) {
   long n = 40;
   int repeat = 3, full = 0;
-  for (int i = 1; i < argc; ++i) {
-    if (strcmp(argv[i], "--cases") == 0 && i + 1 < argc) n = strtol(argv[++i], NULL, 10);
-    else if (strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = atoi(argv[++i]);
-    else if (strcmp(argv[i], "--full") == 0) full = 1;
-    else {
-      fprintf(stderr, "usage: study_bench [--cases N] [--repeat R] [--full]\n");
-      return 2;
-    }
-  }
+  if (hs_bench_args(argc, argv, "study_bench", &n, &repeat, &full)) return 2;
   if (n < 2 || repeat < 1 || repeat > 99) return 2;
   char text[1024], db[512];
   snprintf(text, sizeof text, k_study, n);
