@@ -46,9 +46,22 @@ static path run_path(const hs_experiment_params *p) {
   return o;
 }
 
+/* The largest distance between two paths over every record row (m), at the same times. */
+static double path_difference(const path *ref, const path *o) {
+  assert_int_equal(ref->n, o->n);
+  double d = 0.0;
+  for (long k = 0; k < ref->n; ++k) {
+    assert_true(ref->t[k] == o->t[k]);
+    const double dk = hypot(ref->xy[2 * k] - o->xy[2 * k], ref->xy[2 * k + 1] - o->xy[2 * k + 1]);
+    if (dk > d) d = dk;
+  }
+  return d;
+}
+
 static void test_builtin_default_is_heun_within_1e4_mm(void **state) {
   (void)state;
   int n_heun = 0, n_rk4 = 0;
+  double d3_max = 0.0;
   for (const char *const *name = hs_experiment_preset_names(); *name; ++name) {
     hs_experiment_params p;
     assert_int_equal(hs_experiment_preset(*name, &p), HS_OK);
@@ -59,15 +72,17 @@ static void test_builtin_default_is_heun_within_1e4_mm(void **state) {
     path ref = run_path(&p);
     p.solver.method = HS_METHOD_HEUN;
     path heun = run_path(&p);
-    assert_int_equal(ref.n, heun.n);
-    double d = 0.0;
-    for (long k = 0; k < ref.n; ++k) {
-      assert_true(ref.t[k] == heun.t[k]);
-      const double dk = hypot(ref.xy[2 * k] - heun.xy[2 * k], ref.xy[2 * k + 1] - heun.xy[2 * k + 1]);
-      if (dk > d) d = dk;
-    }
-    print_message("%-20s Heun vs RK4 at %g s: max EE path difference %.3g mm; default %s\n",
-                  *name, p.solver.dt, 1e3 * d, chosen == HS_METHOD_HEUN ? "heun" : "rk4");
+    const double d = path_difference(&ref, &heun);
+    /* AB3 (one derivative a step) measured beside it: docs/solvers.md's table */
+    p.solver.method = HS_METHOD_AB3;
+    path ab3 = run_path(&p);
+    const double d3 = path_difference(&ref, &ab3);
+    print_message("%-20s vs RK4 at %g s: max EE path difference Heun %.3g mm, AB3 %.3g mm; "
+                  "default %s\n",
+                  *name, p.solver.dt, 1e3 * d, 1e3 * d3, chosen == HS_METHOD_HEUN ? "heun" : "rk4");
+    if (d3 > d3_max) d3_max = d3;
+    free(ab3.xy);
+    free(ab3.t);
     /* the default is Heun exactly where Heun is accurate enough */
     if (d <= PATH_TOL) {
       assert_int_equal(chosen, HS_METHOD_HEUN);
@@ -82,6 +97,8 @@ static void test_builtin_default_is_heun_within_1e4_mm(void **state) {
     free(heun.t);
   }
   assert_true(n_heun + n_rk4 > 10);
+  print_message("AB3 vs RK4, largest over the scenarios: %.3g mm\n", 1e3 * d3_max);
+  assert_true(isfinite(d3_max));
   /* the built-in default (run and params without a scenario) is the line's */
   hs_experiment_params d;
   hs_experiment_params_default(&d);

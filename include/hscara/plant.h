@@ -158,6 +158,27 @@ void hs_model_rest_state(const hs_model *m, const double theta[2], double *x);
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out);
 
+/* How valve i's command enters the derivative (a multistep method's history, evaluated
+ * under an older held command, is corrected with it: run.c). The valve commands u[0],
+ * u[1] reach hs_plant_deriv only through the saturated command c_i = hs_valve_saturate
+ * and the valve's own rows. When c_i enters ONE row linearly with a constant gain B,
+ *   f(t, x, u') = f(t, x, u) + B (c_i' - c_i) e_row   for every t and x (to round-off),
+ * *row gets that state's index and *gain B, and the result is 1: a coil state (voltage
+ * coil L di/dt = c - R i: B = 1/L on the coil row; current amplifier tau di/dt = c - i:
+ * B = 1/tau), or, without one, the spool's row of a pilot stage that does not saturate
+ * (first order: B = 1/(i_rated tau_s); second order: the spool rate's, B = wn^2/i_rated).
+ * 0 when it does not enter so (no coil state and spool_rate_limit > 0: the command then
+ * passes the pilot flow's saturation) or i is not a valve of the plant. */
+int hs_plant_command_gain(const hs_model *m, int i, int *row, double *gain);
+/* xdot = f(t, x, u_old) becomes f(t, x, u_new) (to round-off, see hs_plant_command_gain)
+ * for the valves whose command enters additively: xdot[row] += B (c_new - c_old). Returns
+ * 1 if that made it exact, 0 if some valve's command changed that does not enter so
+ * (then xdot is left unchanged and must be evaluated afresh). The end-effector force
+ * u[2], u[3] is not corrected: it is the caller's to hold (it enters through the chain's
+ * inverse inertia, which depends on x). */
+int hs_plant_command_correct(const hs_model *m, const double *u_old, const double *u_new,
+                             double *xdot);
+
 /* Convenience views of a state vector. q3/qd3 always have 3 entries (phi = 0 if rigid;
  * theta2 = arm.p.fixed_theta2 and its rate 0 with one joint). */
 void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd3[3]);

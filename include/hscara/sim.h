@@ -57,8 +57,11 @@ typedef enum hs_sim_method {
   HS_METHOD_CVODE_ADAMS,  /* CVODE Adams-Moulton, fixed-point iteration (non-stiff) */
   HS_METHOD_DOPRI5,       /* Dormand-Prince 5(4), PI step control, dense output */
   HS_METHOD_ROSW,         /* Rosenbrock-W ROS34PW2, linearly implicit, order 3(2) */
-  HS_METHOD_HEUN          /* fixed-step Heun (explicit trapezoidal rule, order 2) at dt,
+  HS_METHOD_HEUN,         /* fixed-step Heun (explicit trapezoidal rule, order 2) at dt,
                              in hs_sim_run's loop like RK4: half its derivative calls */
+  HS_METHOD_AB3           /* fixed-step Adams-Bashforth of order 3 at dt, in hs_sim_run's
+                             loop: one derivative call a step (its history corrected for
+                             the held command, started with RK4; see run.c) */
 } hs_sim_method;
 
 /* Continuous control: the controller evaluated inside the derivative, at every stage,
@@ -158,7 +161,8 @@ typedef struct hs_modes {
   int ngroups;
   hs_mode_group group[HS_MODE_MAX_GROUPS];
   int stages;             /* the explicit method whose steps are checked: 4 = RK4 (the
-                             default of hs_modes_init), 2 = Heun (hs_modes_set_stages) */
+                             default of hs_modes_init), 2 = Heun, HS_MODES_AB3 = the
+                             three-step Adams-Bashforth method (hs_modes_set_stages) */
   double column_h_max;    /* s, the column's largest stable step for that method */
 } hs_modes;
 typedef struct hs_mode_result {
@@ -175,8 +179,16 @@ typedef struct hs_mode_result {
  * checked for RK4. */
 void hs_modes_init(hs_modes *md, const hs_model *m);
 /* Checks the steps of the s-stage explicit method of order s instead: 4 (RK4) or 2
- * (Heun), whose amplification is the Taylor polynomial of exp of degree s. */
+ * (Heun), whose amplification is the Taylor polynomial of exp of degree s; or, with
+ * HS_MODES_AB3, of the Adams-Bashforth method of order 3 (see hs_rk_max_stable_step). */
+#define HS_MODES_AB3 (-3)
 void hs_modes_set_stages(hs_modes *md, int stages);
+/* AB3 on y' = lambda y with z = h lambda = re + i im: the largest modulus of the roots of
+ * its characteristic polynomial zeta^3 - zeta^2 - z (23 zeta^2 - 16 zeta + 5) / 12 (the
+ * method is stable at z iff it is <= 1: the region's boundary is the locus
+ * z(theta) = (zeta^3 - zeta^2) / ((23 zeta^2 - 16 zeta + 5) / 12), zeta = e^(i theta),
+ * which meets the real axis at -6/11 and the imaginary axis at about +-0.724 i). */
+double hs_ab3_root_max(double re, double im);
 /* Every mode at state x under input u: its rate and largest stable RK4 step (see
  * modes.c for the method); *worst gets the one with the smallest h_max; all (optional,
  * HS_MODE_MAX_GROUPS + 1 entries) every mode, *nresults their count. work: 3 nx doubles.
@@ -187,7 +199,9 @@ int hs_modes_scan(hs_modes *md, const double *x, const double u[2], double *work
  * (optional) = the spectral radius of J (1/s). */
 double hs_rk4_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
                               double *rate);
-/* The same for the s-stage explicit method of order s (s = 2: Heun, 4: RK4). */
+/* The same for the s-stage explicit method of order s (s = 2: Heun, 4: RK4), or for AB3
+ * (stages = HS_MODES_AB3: 6/11 over the spectral radius, the half-disk inside its
+ * region: exact for real eigenvalues, short for complex ones). */
 double hs_rk_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
                              int stages, double *rate);
 /* Largest h with the s-stage method stable on the column's modes (s = 2 or 4; see
@@ -231,6 +245,15 @@ typedef struct hs_sim {
   int substeps_base;      /* substeps the start needed: the floor on a stop's release */
   int n_hi, n_vhi;        /* checks running with h*lambda beyond the limit (far beyond) */
   long hl_phase;          /* steps since the checked start, modulo the watch's period */
+  /* AB3 (HS_METHOD_AB3): the history of derivatives, a ring of three nx vectors (ab_f[0]
+   * the slot of the step's new f_n, ab_f[1] f_{n-1}, ab_f[2] f_{n-2}), the saturated
+   * commands each was evaluated (or last corrected) under, x_n - x_{n-1}, and what the
+   * history is valid for: its step, the force input and payload, the state it ended at */
+  double *ab_f[3];
+  double *ab_dx, *ab_xend;
+  double ab_cmd[3][2];
+  int ab_n;               /* valid history entries: 0 (restart), 1 or 2 */
+  double ab_h, ab_force[2], ab_payload;
   hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
   hs_rk4 rkc;             /* RK4 scratch for y = (x, xc) of a continuous run */
 } hs_sim;

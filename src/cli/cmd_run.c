@@ -100,6 +100,7 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
           : p->solver.method == HS_METHOD_DOPRI5      ? "DOPRI5"
           : p->solver.method == HS_METHOD_ROSW        ? "Rosenbrock-W ROS34PW2"
           : p->solver.method == HS_METHOD_HEUN        ? "Heun"
+          : p->solver.method == HS_METHOD_AB3         ? "AB3"
                                                       : "RK4");
   fprintf(f, "  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
           s->max_twist, s->max_twist_time);
@@ -166,7 +167,7 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
     fprintf(f,
             "  %s substeps%s up to %d per %g s step, in %ld of %ld steps "
             "(solver.substeps: auto)\n",
-            p->solver.method == HS_METHOD_HEUN ? "Heun" : "RK4",
+            p->solver.method == HS_METHOD_HEUN ? "Heun" : p->solver.method == HS_METHOD_AB3 ? "AB3" : "RK4",
             p->solver.method == HS_METHOD_HEUN ? "          " : "           ", s->substeps_max,
             p->solver.dt, s->steps_subdivided, s->steps);
   if (s->ik_failures || s->twist_rejects)

@@ -11,8 +11,8 @@
  * mode -> fmi2ExitInitializationMode builds the closed loop (loop.h) from the parameters
  * exactly as hscara run builds it, refuses a change of the state layout made at export,
  * and puts the plant at rest at its initial angles -> step mode: fmi2DoStep(t, H)
- * integrates H / solver.dt_s steps of hscara's own run loop (hs_sim_run, RK4 or Heun as
- * solver.method) from t, the loop sampled every control.sample_period_s: the stability
+ * integrates H / solver.dt_s steps of hscara's own run loop (hs_sim_run, RK4, Heun or AB3
+ * as solver.method) from t, the loop sampled every control.sample_period_s: the stability
  * check of the steps against the plant's modes is made at the first step and at the
  * events that change the modes (a joint entering or leaving a stop), not rescanned at
  * every step. A diverging state stops with fmi2Error and the run loop's message (time,
@@ -594,7 +594,12 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
   cfg.duration = n * dt;
   cfg.control_every = (int)every;
   cfg.output_every = (int)n;
-  cfg.method = c->p.solver.method == HS_METHOD_HEUN ? HS_METHOD_HEUN : HS_METHOD_RK4;
+  /* the fixed-step methods as the scenario names them (AB3's history carries from one
+   * step to the next: hs_sim_run's continuation, restarted if the state or the force
+   * inputs were changed in between) */
+  cfg.method = c->p.solver.method == HS_METHOD_HEUN || c->p.solver.method == HS_METHOD_AB3
+                   ? c->p.solver.method
+                   : HS_METHOD_RK4;
   cfg.substeps_auto = c->p.solver.substeps_auto;
   /* the start's check once; later steps continue a checked run (events only) */
   cfg.step_check = c->checked ? 3 : 1;

@@ -74,6 +74,7 @@ static const hs_param_enum ilc_filters[] = {{"gain", HS_ILC_FILTER_GAIN},
                                             {NULL, 0}};
 static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
                                                {"heun", HS_METHOD_HEUN},
+                                               {"ab3", HS_METHOD_AB3},
                                                {"bdf", HS_METHOD_CVODE_BDF},
                                                {"adams", HS_METHOD_CVODE_ADAMS},
                                                {"dopri5", HS_METHOD_DOPRI5},
@@ -381,13 +382,15 @@ static const hs_param_info table[] = {
            "CSV of t_s, payload_mass_kg: the plant's payload in each cycle, the value held at "
            "the cycle's start; the controller is not told"),
     /* solver */
-    DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "fixed step of rk4 and heun (1e-5, the papers' 10 us)"),
+    DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "fixed step of rk4, heun and ab3 (1e-5, the papers' 10 us)"),
     DBL("solver.duration_s", solver.duration, "s", 0, 1e5, GT, "simulated time"),
     DBL("solver.output_interval_s", solver.output_interval, "s", 0, 1e3, GT,
         "record row spacing, a multiple of solver.dt_s"),
     ENUM("solver.method", solver.method, solver_methods,
          "integrator: rk4 (fixed step dt), heun (fixed step dt, order 2, half RK4's derivative "
-         "calls), bdf (CVODE BDF, stiff, sparse KLU), adams (CVODE "
+         "calls), ab3 (fixed step dt, Adams-Bashforth order 3, one derivative call a step, its "
+         "history corrected for the held valve command; sampled control only; h*lambda limit "
+         "6/11 on the real axis), bdf (CVODE BDF, stiff, sparse KLU), adams (CVODE "
          "Adams), dopri5 (Dormand-Prince 5(4), adaptive, non-stiff) or rosenbrock (Rosenbrock-W "
          "ROS34PW2, adaptive, linearly implicit: stiff, oscillatory plants under continuous "
          "control)"),

@@ -423,6 +423,39 @@ outputs:
   return 0;
 }
 
+int hs_plant_command_gain(const hs_model *m, int i, int *row, double *gain) {
+  if (i < 0 || i >= m->njoints) return 0;
+  const hs_valve *v = &m->valve[i];
+  const hs_valve_params *p = &v->p;
+  if (v->has_coil_state) { /* hs_valve_deriv's coil row: (c - R i) / L or (c - i) / tau */
+    *row = m->off_valve[i] + v->off_coil;
+    *gain = 1.0 / (p->coil_mode == HS_COIL_VOLTAGE ? p->coil_inductance : p->amp_time_constant);
+    return 1;
+  }
+  if (p->spool_rate_limit > 0.0) return 0; /* the pilot's saturation is not additive */
+  if (p->spool_order == HS_SPOOL_FIRST) { /* (c / i_rated - x) / tau_s */
+    *row = m->off_valve[i] + v->off_spool;
+    *gain = 1.0 / (p->rated_current * p->spool_time_constant);
+  } else { /* 2 zeta wn (wn^2 (c / i_rated - x) / (2 zeta wn) - x') */
+    *row = m->off_valve[i] + v->off_spool_rate;
+    *gain = v->spool_wn2 / p->rated_current;
+  }
+  return 1;
+}
+
+int hs_plant_command_correct(const hs_model *m, const double *u_old, const double *u_new,
+                             double *xdot) {
+  int row[2];
+  double d[2], gain[2];
+  for (int i = 0; i < m->njoints; ++i) {
+    d[i] = hs_valve_saturate(&m->valve[i], u_new[i]) - hs_valve_saturate(&m->valve[i], u_old[i]);
+    if (d[i] != 0.0 && !hs_plant_command_gain(m, i, &row[i], &gain[i])) return 0;
+  }
+  for (int i = 0; i < m->njoints; ++i)
+    if (d[i] != 0.0) xdot[row[i]] += gain[i] * d[i];
+  return 1;
+}
+
 double hs_model_mechanical_energy(const hs_model *m, const double *x) {
   double q[3], qd[3];
   hs_model_coords(m, x, q, qd);

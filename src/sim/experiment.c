@@ -157,9 +157,11 @@ int hs_experiment_create_checked(const hs_experiment_params *p, int check, hs_ex
   }
   if (sp->method != HS_METHOD_RK4 && sp->method != HS_METHOD_CVODE_BDF &&
       sp->method != HS_METHOD_CVODE_ADAMS && sp->method != HS_METHOD_DOPRI5 &&
-      sp->method != HS_METHOD_ROSW && sp->method != HS_METHOD_HEUN) {
+      sp->method != HS_METHOD_ROSW && sp->method != HS_METHOD_HEUN &&
+      sp->method != HS_METHOD_AB3) {
     rc = hs_error_set(err, HS_EINVAL,
-                      "solver.method = %d: must be rk4, heun, bdf, adams, dopri5 or rosenbrock",
+                      "solver.method = %d: must be rk4, heun, ab3, bdf, adams, dopri5 or "
+                      "rosenbrock",
                       (int)sp->method);
     goto fail;
   }

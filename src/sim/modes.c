@@ -19,10 +19,15 @@
  * Heun's region touches the imaginary axis only at 0, so for it the column's damped
  * oscillators are checked one by one (hs_column_max_stable_step).
  *
+ * For AB3 (a multistep method: no amplification matrix of one step) h_max is 6/11 over
+ * the block's spectral radius, the radius of the half-disk inside its region (exact on
+ * the real axis), and the column's 6/11 over its fastest rate.
+ *
  * A block ignores its coupling to the rest of the plant, so its eigenvalues are not the
  * plant's: the scan is a fast, named first check at the start and at events (a stop
  * engaged or released); the running h*lambda estimate of hs_sim_run is the check that
  * sees the coupled plant. */
+#include <complex.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -129,12 +134,43 @@ static int rk_stable(int n, double J[MAXB][MAXB], double h, int stages) {
   return g <= (1.0 + 1e-4) * fmax(1.0, flow_growth(n, J, h));
 }
 
+/* AB3's region contains the half-disk |z| <= 6/11, Re z <= 0: its boundary locus (sim.h,
+ * hs_ab3_root_max) is in the right half-plane near 0 (z ~ i theta + 3/8 theta^4) and
+ * its arc in the left half-plane is nearest to 0 at theta = pi, z = -6/11. */
+#define HS_AB3_RADIUS (6.0 / 11.0)
+
+double hs_ab3_root_max(double re, double im) {
+  /* the monic cubic zeta^3 + c2 zeta^2 + c1 zeta + c0, its roots by the Weierstrass
+   * (Durand-Kerner) iteration */
+  const double complex z = re + im * I;
+  const double complex c2 = -(1.0 + 23.0 * z / 12.0), c1 = 16.0 * z / 12.0, c0 = -5.0 * z / 12.0;
+  double complex r[3] = {1.0, 0.4 + 0.9 * I, -0.65 + 0.72 * I};
+  for (int it = 0; it < 500; ++it) {
+    double moved = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double complex p = ((r[k] + c2) * r[k] + c1) * r[k] + c0;
+      double complex d = 1.0;
+      for (int j = 0; j < 3; ++j)
+        if (j != k) d *= r[k] - r[j];
+      if (d == 0.0) d = 1e-300;
+      const double complex step = p / d;
+      r[k] -= step;
+      moved = fmax(moved, cabs(step));
+    }
+    if (moved < 1e-15) break;
+  }
+  return fmax(cabs(r[0]), fmax(cabs(r[1]), cabs(r[2])));
+}
+
 double hs_rk_max_stable_step(int n, double J[HS_MODE_MAX_STATES][HS_MODE_MAX_STATES],
                              int stages, double *rate) {
   const double r = spectral_radius(n, J);
   if (rate) *rate = r;
   if (!(r > 0.0)) return INFINITY;
   if (!isfinite(r)) return 0.0;
+  /* AB3: the step that keeps every h lambda in its half-disk (exact for the real modes:
+   * the coil, a chamber, a friction's smoothing; a little short for an oscillatory one) */
+  if (stages == HS_MODES_AB3) return HS_AB3_RADIUS / r;
   /* the regions of Heun and RK4 lie inside |z| < 3 */
   double lo = 0.0, hi = 3.2 / r;
   if (rk_stable(n, J, hi, stages)) return INFINITY; /* e.g. only eigenvalues at 0 */
@@ -196,6 +232,7 @@ double hs_column_max_stable_step(const hs_column *c, int stages) {
   /* RK4: 2.5 / |lambda|max whatever the damping, inside its region on both axes
    * (2.785 on the real, 2.828 on the imaginary axis) */
   if (stages == 4) return 2.5 / rate;
+  if (stages == HS_MODES_AB3) return HS_AB3_RADIUS / rate; /* as for a block */
   /* Heun's region touches the imaginary axis only at 0: the damping decides. Never
    * beyond its real-axis limit 2 / |lambda|max (the bound also holds eigenvalues the
    * oscillators above miss: a damping ratio per mode is not proportional damping) */

@@ -1,4 +1,4 @@
-/* Sampled-data run loop: controller at its own rate, zero-order hold, RK4 plant. */
+/* Sampled-data run loop: controller at its own rate, zero-order hold, RK4 (Heun, AB3) plant. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -28,8 +28,8 @@ int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
   s->model = m;
   int rc = hs_rk4_init(&s->rk, m->nx, err);
   if (rc) return rc;
-  /* x_prev, lo, hi, w and 4 nx of scan work in one block */
-  s->x_prev = calloc((size_t)m->nx * 8u, sizeof(double));
+  /* x_prev, lo, hi, w, 4 nx of scan work and AB3's 5 nx of history in one block */
+  s->x_prev = calloc((size_t)m->nx * 13u, sizeof(double));
   if (!s->x_prev) {
     hs_rk4_free(&s->rk);
     return hs_error_set(err, HS_ENOMEM, "sim: cannot allocate %d states", m->nx);
@@ -38,6 +38,9 @@ int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
   s->hi = s->lo + m->nx;
   s->w = s->hi + m->nx;
   s->work = s->w + m->nx;
+  for (int k = 0; k < 3; ++k) s->ab_f[k] = s->work + (4 + k) * m->nx;
+  s->ab_dx = s->work + 7 * m->nx;
+  s->ab_xend = s->work + 8 * m->nx;
   hs_state_bounds(m, s->lo, s->hi);
   for (int i = 0; i < m->nx; ++i) s->w[i] = 1.0 / hs_state_nominal(m, i);
   hs_modes_init(&s->modes, m);
@@ -50,7 +53,8 @@ void hs_sim_free(hs_sim *s) {
   hs_rk4_free(&s->rk);
   if (s->rkc.k1) hs_rk4_free(&s->rkc);
   free(s->x_prev);
-  s->x_prev = s->lo = s->hi = s->w = s->work = NULL;
+  s->x_prev = s->lo = s->hi = s->w = s->work = s->ab_dx = s->ab_xend = NULL;
+  s->ab_f[0] = s->ab_f[1] = s->ab_f[2] = NULL;
 }
 
 /* The physical range of every state, the scale of its norms and the name of its mode:
@@ -219,6 +223,89 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *fl
   }
 }
 
+/* One step of the three-step Adams-Bashforth method (Hairer, Norsett & Wanner I,
+ * sec. III.1): x_{n+1} = x_n + h/12 (23 f_n - 16 f_{n-1} + 5 f_{n-2}), f_n = f(t_n, x_n)
+ * the one derivative evaluation of the step (into f0), f1 and f2 the history as the
+ * caller corrected it to the held command (f(x_{n-k}, u_n), hs_plant_command_correct).
+ * The same fused bookkeeping as plant_step_n (x_prev, the non-finite and range checks),
+ * and dx = x_{n+1} - x_n for the next step's estimate. *hl: the running estimate with
+ * one evaluation a step, h ||f_n - f_{n-1}|| / ||x_n - x_{n-1}|| in the weighted norm:
+ * the difference quotient of f along the last increment, which a growing mode comes to
+ * dominate (as the stages' difference does in RK4's). */
+static inline __attribute__((always_inline)) int
+ab3_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, double *hl,
+           int want_hl, const int n, double *restrict f0, const double *restrict f1,
+           const double *restrict f2, double *restrict dx, double *restrict x_prev,
+           const double *restrict w, const double *restrict lo, const double *restrict hi) {
+  int rc;
+  if ((rc = hs_plant_deriv(s->model, t, x, s->u, f0, NULL))) return rc;
+  *hl = 0.0;
+  if (want_hl) { /* before the update: dx is still x_n - x_{n-1} */
+    double num[4] = {0.0, 0.0, 0.0, 0.0}, den[4] = {0.0, 0.0, 0.0, 0.0};
+    int i = 0;
+    for (; i + 4 <= n; i += 4)
+      for (int l = 0; l < 4; ++l) {
+        double dk = w[i + l] * (f0[i + l] - f1[i + l]), dg = w[i + l] * dx[i + l];
+        num[l] += dk * dk;
+        den[l] += dg * dg;
+      }
+    for (; i < n; ++i) {
+      double dk = w[i] * (f0[i] - f1[i]), dg = w[i] * dx[i];
+      num[0] += dk * dk;
+      den[0] += dg * dg;
+    }
+    const double nu = (num[0] + num[1]) + (num[2] + num[3]), de = (den[0] + den[1]) + (den[2] + den[3]);
+    *hl = de > 0.0 ? h * sqrt(nu / de) : 0.0;
+  }
+  const double h12 = h / 12.0;
+  uint64_t any = 0;
+  for (int i = 0; i < n; ++i) {
+    const double xi = x[i];
+    const double xn = xi + h12 * ((23.0 * f0[i] - 16.0 * f1[i]) + 5.0 * f2[i]);
+    x_prev[i] = xi;
+    x[i] = xn;
+    dx[i] = xn - xi;
+    any |= hs_nonfinite_bits(xn) | out_of_range_bits(xn, lo[i], hi[i]);
+  }
+  *flagged = hs_any_nonfinite(any);
+  return 0;
+}
+
+/* The AB3 step for the built-in plants' state counts (as plant_step). */
+HS_CLONE_AVX2 HS_NO_MEMCPY_IDIOM
+static int ab3_step(hs_sim *s, double t, double h, double *restrict x, int *flagged,
+                    double *hl, int want_hl) {
+  switch (s->rk.n) {
+#define HS_AB3_ARGS s->ab_f[0], s->ab_f[1], s->ab_f[2], s->ab_dx, s->x_prev, s->w, s->lo, s->hi
+#define HS_AB3_N(N)                                                                         \
+  case N: return ab3_step_n(s, t, h, x, flagged, hl, want_hl, N, HS_AB3_ARGS);
+    HS_AB3_N(7) HS_AB3_N(8) HS_AB3_N(14) HS_AB3_N(20)
+#undef HS_AB3_N
+  default: return ab3_step_n(s, t, h, x, flagged, hl, want_hl, s->rk.n, HS_AB3_ARGS);
+#undef HS_AB3_ARGS
+  }
+}
+
+/* Before an AB3 step under the held command u: the history's entries evaluated under
+ * another command corrected to this one (exactly, where the command enters additively:
+ * hs_plant_command_gain), or the history dropped (ab_n = 0: the step restarts it with
+ * RK4) where it does not. cmd: the saturated commands now. */
+static void ab3_correct(hs_sim *s, const double cmd[2], const int row[2], const double gain[2],
+                        const int additive[2]) {
+  const int nj = s->model->njoints;
+  for (int k = 1; k <= 2; ++k)
+    for (int i = 0; i < nj; ++i) {
+      const double d = cmd[i] - s->ab_cmd[k][i];
+      if (d == 0.0) continue;
+      if (!additive[i]) {
+        s->ab_n = 0;
+        return;
+      }
+      s->ab_f[k][row[i]] += gain[i] * d;
+      s->ab_cmd[k][i] = cmd[i];
+    }
+}
+
 int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double *x,
                        hs_error *err) {
   if (!(cfg->dt > 0.0 && cfg->dt <= 1e-2))
@@ -240,9 +327,22 @@ int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double
  * at z = -2.785); the imaginary axis reaches 2.828. Heun's: |1 + z + z^2/2| = 1 at -2. */
 #define HS_RK4_LIMIT 2.785
 #define HS_HEUN_LIMIT 2.0
+/* AB3's (a multistep method: its region is bounded by the boundary locus
+ * z(theta) = rho(e^(i theta)) / sigma(e^(i theta)), rho(zeta) = zeta^3 - zeta^2,
+ * sigma(zeta) = (23 zeta^2 - 16 zeta + 5) / 12; at theta = pi: -2 / (44/12) = -6/11).
+ * The imaginary axis reaches about 0.724 (hs_ab3_root_max). */
+#define HS_AB3_LIMIT (6.0 / 11.0)
 
 static const char *fixed_name(const hs_sim_config *cfg) {
-  return cfg->method == HS_METHOD_HEUN ? "Heun" : "RK4";
+  return cfg->method == HS_METHOD_HEUN ? "Heun" : cfg->method == HS_METHOD_AB3 ? "AB3" : "RK4";
+}
+static double fixed_limit(const hs_sim_config *cfg) {
+  return cfg->method == HS_METHOD_HEUN  ? HS_HEUN_LIMIT
+         : cfg->method == HS_METHOD_AB3 ? HS_AB3_LIMIT
+                                        : HS_RK4_LIMIT;
+}
+static int fixed_stages(const hs_sim_config *cfg) {
+  return cfg->method == HS_METHOD_HEUN ? 2 : cfg->method == HS_METHOD_AB3 ? HS_MODES_AB3 : 4;
 }
 /* substeps are sized for this fraction of a mode's largest stable step */
 #define HS_SUBSTEP_MARGIN 0.8
@@ -288,7 +388,10 @@ static int too_long(const hs_sim_config *cfg, const hs_mode_result *r, double t,
                       "%.3g s), the largest stable step is %.3g s; reduce solver.dt_s, set "
                       "solver.substeps: auto%s, or use solver.method: %s",
                       t, when, cfg->dt, fixed_name(cfg), r->name, r->rate, 1.0 / r->rate,
-                      r->h_max, widen, cfg->method == HS_METHOD_HEUN ? "rk4 or bdf" : "bdf");
+                      r->h_max, widen,
+                      cfg->method == HS_METHOD_HEUN  ? "rk4 or bdf"
+                      : cfg->method == HS_METHOD_AB3 ? "heun, rk4 or bdf"
+                                                     : "bdf");
 }
 
 /* The divergence message (the diverged state is in s->rk.xt): the state, its range, the last good value, and the probable
@@ -445,7 +548,7 @@ int hs_sim_lane_begin(hs_sim *s, const hs_sim_config *cfg, const double *x, cons
   int rc = hs_sim_check_start(m, cfg, x, err);
   if (rc) return rc;
   if (s->cont.fn) return hs_error_set(err, HS_EINVAL, "sim: lanes: continuous control");
-  hs_modes_set_stages(&s->modes, cfg->method == HS_METHOD_HEUN ? 2 : 4);
+  hs_modes_set_stages(&s->modes, fixed_stages(cfg));
   s->u[2] = u0 && m->nu > 2 ? u0[2] : 0.0;
   s->u[3] = u0 && m->nu > 2 ? u0[3] : 0.0;
   return sampled_begin(s, cfg, x, u0, err);
@@ -457,13 +560,17 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   const hs_model *m = s->model;
   int bad, rc0 = hs_sim_check_start(m, cfg, x, err);
   if (rc0) return rc0;
-  const int heun = cfg->method == HS_METHOD_HEUN;
-  const double limit = heun ? HS_HEUN_LIMIT : HS_RK4_LIMIT;
-  hs_modes_set_stages(&s->modes, heun ? 2 : 4);
+  const int heun = cfg->method == HS_METHOD_HEUN, ab3 = cfg->method == HS_METHOD_AB3;
+  const double limit = fixed_limit(cfg);
+  hs_modes_set_stages(&s->modes, fixed_stages(cfg));
   /* an end-effector force input (nu = 4) is held from u0 for the whole run */
   s->u[2] = u0 && m->nu > 2 ? u0[2] : 0.0;
   s->u[3] = u0 && m->nu > 2 ? u0[3] : 0.0;
   if (s->cont.fn) {
+    if (ab3)
+      return hs_error_set(err, HS_EINVAL, "solver.method: ab3 steps sampled control only (its "
+                          "history is corrected for the held command): under continuous "
+                          "control use heun or rk4");
     s->steps = 0;
     if (cfg->step_check != 3 || s->substeps < 1) s->substeps = 1;
     s->substeps_max = s->substeps;
@@ -490,6 +597,23 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   const long hl_k0 = cont_run ? s->hl_phase : 0;
   /* k % control_every and k % output_every, counted (two 64-bit divisions a step) */
   int ctl_phase = 0, out_phase = 0;
+  /* AB3: how each valve's command enters the derivative (the history's correction), and
+   * whether the history of the run before it still holds: a continuation from the state
+   * it ended at, under the same force input, the same payload (the step is checked at
+   * every step) */
+  int ab_row[2] = {0, 0}, ab_add[2] = {0, 0};
+  double ab_gain[2] = {0.0, 0.0}, ab_c[2] = {0.0, 0.0};
+  if (ab3) {
+    for (int i = 0; i < m->njoints; ++i)
+      ab_add[i] = hs_plant_command_gain(m, i, &ab_row[i], &ab_gain[i]);
+    if (!(cont_run && s->ab_n > 0 && s->ab_force[0] == s->u[2] && s->ab_force[1] == s->u[3] &&
+          memcmp(x, s->ab_xend, sizeof(double) * (size_t)m->nx) == 0))
+      s->ab_n = 0;
+  } else {
+    s->ab_n = 0;
+  }
+  /* the difference pair that gave the last h*lambda estimate (the mode's name) */
+  const double *est_a = NULL, *est_b = NULL;
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
     double t = cfg->t0 + (double)k * dt;
@@ -501,6 +625,8 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     }
     if (++ctl_phase == cfg->control_every) ctl_phase = 0;
     if (++out_phase == cfg->output_every) out_phase = 0;
+    if (ab3)
+      for (int i = 0; i < m->njoints; ++i) ab_c[i] = hs_valve_saturate(&m->valve[i], s->u[i]);
     int ns = s->substeps, retries = 0;
     double h = ns == 1 ? dt : dt / ns, t0 = t; /* t0: where the substeps in force began */
     double hl = 0.0, hl_step = 0.0, ts = t;
@@ -510,7 +636,36 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     for (int j = 0; j < ns; ++j) {
       ts = j == 0 ? t0 : t0 + (double)j * h;
       int flagged = 1; /* the full check, unless plant_step completes the step */
-      rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, heun);
+      if (!ab3) {
+        rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, heun);
+        if (want_hl) est_a = heun ? s->rk.k2 : s->rk.k4, est_b = heun ? s->rk.k1 : s->rk.k3;
+      } else {
+        /* a history for another step or payload is restarted */
+        if (s->ab_n > 0 && (h != s->ab_h || m->arm.p.payload_mass != s->ab_payload)) s->ab_n = 0;
+        if (s->ab_n == 2) ab3_correct(s, ab_c, ab_row, ab_gain, ab_add);
+        if (s->ab_n == 2) {
+          rc = ab3_step(s, ts, h, x, &flagged, &hl, want_hl);
+          if (want_hl) est_a = s->ab_f[0], est_b = s->ab_f[1];
+        } else { /* the start (and a restart): RK4, whose k1 is f_n */
+          rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, 0);
+          if (want_hl) est_a = s->rk.k4, est_b = s->rk.k3;
+          if (rc == 0) {
+            memcpy(s->ab_f[0], s->rk.k1, sizeof(double) * (size_t)m->nx);
+            for (int i = 0; i < m->nx; ++i) s->ab_dx[i] = x[i] - s->x_prev[i];
+          }
+        }
+        if (rc == 0) { /* f_n becomes f_{n-1} */
+          double *f2 = s->ab_f[2];
+          s->ab_f[2] = s->ab_f[1];
+          s->ab_f[1] = s->ab_f[0];
+          s->ab_f[0] = f2;
+          s->ab_cmd[2][0] = s->ab_cmd[1][0], s->ab_cmd[2][1] = s->ab_cmd[1][1];
+          s->ab_cmd[1][0] = ab_c[0], s->ab_cmd[1][1] = ab_c[1];
+          if (s->ab_n < 2) ++s->ab_n;
+          s->ab_h = h;
+          s->ab_payload = m->arm.p.payload_mass;
+        }
+      }
       if (rc < 0)
         return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
                             rc, ts);
@@ -538,10 +693,12 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
             h_need = fmin(h_need, worst.h_max);
           } else {
             in_stop[i] = st; /* the step suits the engaged stop: the event is handled */
+            s->ab_n = 0;
           }
         }
       if (redo && cfg->substeps_auto && retries < HS_RETRIES_MAX && ns < HS_SUBSTEPS_MAX) {
         const double left = t + dt - ts;
+        s->ab_n = 0; /* from the last good state again, at another step */
         int want = 2 * (ns - j);
         memcpy(x, s->x_prev, sizeof(double) * (size_t)m->nx);
         hs_mode_result worst;
@@ -581,7 +738,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
         n_hi = n_vhi = 0;
       } else {
         /* the state that dominates the last two stages' difference names the mode */
-        const double *ka = heun ? s->rk.k2 : s->rk.k4, *kb = heun ? s->rk.k1 : s->rk.k3;
+        const double *ka = est_a, *kb = est_b;
         int arg = 0;
         double best = -1.0;
         for (int i = 0; i < m->nx; ++i) {
@@ -614,6 +771,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
       int st = hs_joint_in_stop(m, x, i);
       if (st == in_stop[i]) continue;
       in_stop[i] = st;
+      s->ab_n = 0; /* the stop's force engages or lets go: AB3 restarts past it */
       hs_mode_result worst;
       if (hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL)) continue;
       if (worst.h_max < h || (cfg->substeps_auto && !st)) {
@@ -633,6 +791,11 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   s->n_hi = n_hi;
   s->n_vhi = n_vhi;
   s->hl_phase = (hl_k0 + nsteps) % HS_HL_EVERY;
+  if (ab3) { /* what a continuation checks its history against */
+    memcpy(s->ab_xend, x, sizeof(double) * (size_t)m->nx);
+    s->ab_force[0] = s->u[2];
+    s->ab_force[1] = s->u[3];
+  }
   /* the final state is always observed, also when the duration is not a whole number of
    * output intervals (the last interval is then shorter) */
   if (observer) {
