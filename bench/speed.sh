@@ -3,7 +3,7 @@
 #  - callgrind instructions per 10 us step (the simulation loop: hs_sim_run inclusive,
 #    over its steps) and per derivative evaluation (hs_plant_deriv inclusive, over its
 #    calls) for rig-p2, the default line and deboning, with each fixed-step method
-#    (RK4, Heun: sampled control) and the adaptive ones under continuous control
+#    (RK4, Heun, AB3: sampled control) and the adaptive ones under continuous control
 #  - instructions of `hscara run rig-p2` outside the loop and the record writer, and of
 #    `hscara list` (whole process), and its CPU time
 #  - the loop's real-time factor of the default line at 10 us (the summary's, wall time
@@ -54,7 +54,7 @@ def calls(txt, fn):
 SC = [("rig-p2", ["rig-p2"], 1.0), ("arm-step", ["arm-step"], 0.3),
       ("line", ["line-compensated"], 0.3), ("line-full", ["line-full"], 0.3),
       ("deboning", ["deboning"], 0.3)]
-METHODS = [("rk4", []), ("heun", []),
+METHODS = [("rk4", []), ("heun", []), ("ab3", []),
            ("rosenbrock (continuous)", ["--set", "control.evaluation=continuous"]),
            ("dopri5 (continuous)", ["--set", "control.evaluation=continuous"])]
 print("%-10s %-24s %14s %14s %10s" % ("scenario", "method", "instr/step", "instr/deriv", "derivs"))
@@ -71,7 +71,7 @@ for name, base, dur in SC:
             inclusive(txt, "hs_dopri_run") + inclusive(txt, "hs_cvode_run")
         d_ir, d_n = inclusive(txt, "hs_plant_deriv"), calls(txt, "hs_plant_deriv")
         steps = round(dur / 1e-5)
-        per_step = "%14.0f" % (loop / steps) if m in ("rk4", "heun") else "%14s" % "-"
+        per_step = "%14.0f" % (loop / steps) if m in ("rk4", "heun", "ab3") else "%14s" % "-"
         per_d = "%14.0f" % (d_ir / d_n) if d_n else "%14s" % "inlined"
         print("%-10s %-24s %s %s %10d" % (name, meth, per_step, per_d, d_n))
 

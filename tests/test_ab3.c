@@ -391,6 +391,20 @@ static void test_continuous_refused(void **state) {
   assert_non_null(strstr(err.msg, "continuous"));
 }
 
+/* A sweep's SIMD lanes run RK4 and Heun only: an AB3 case is not eligible for them (it
+ * takes the scalar path, the scalar run's results), where the same case under Heun is
+ * whenever this build has lanes. */
+static void test_lanes_take_scalar_path(void **state) {
+  (void)state;
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
+  p.solver.method = HS_METHOD_HEUN;
+  const int heun_ok = hs_lanes_params_eligible(&p);
+  p.solver.method = HS_METHOD_AB3;
+  assert_int_equal(hs_lanes_params_eligible(&p), 0);
+  print_message("lanes: heun %s, ab3 not eligible\n", heun_ok ? "eligible" : "not built");
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_correction_every_builtin_plant),
@@ -400,6 +414,7 @@ int main(void) {
       cmocka_unit_test(test_order_three),
       cmocka_unit_test(test_continuation_and_force_restart),
       cmocka_unit_test(test_continuous_refused),
+      cmocka_unit_test(test_lanes_take_scalar_path),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

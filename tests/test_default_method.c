@@ -2,7 +2,8 @@
  * scenario defaults to Heun's method where Heun stays within 1e-4 mm of RK4 over the
  * whole end-effector path (every record row), and to RK4 where it does not. The truth
  * is RK4 at the same step and controller samples (order 4: within 1e-7 mm of the
- * converged solution at 10 us, docs/solvers.md), run here next to the default. */
+ * converged solution at 10 us, docs/solvers.md), run here next to the default, and AB3
+ * (one derivative call a step) measured beside Heun. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -97,8 +98,10 @@ static void test_builtin_default_is_heun_within_1e4_mm(void **state) {
     free(heun.t);
   }
   assert_true(n_heun + n_rk4 > 10);
+  /* AB3 (solver.method: ab3) is within the same 1e-4 mm on every built-in scenario; it is
+   * not (yet) their default: docs/solvers.md, "AB3" */
   print_message("AB3 vs RK4, largest over the scenarios: %.3g mm\n", 1e3 * d3_max);
-  assert_true(isfinite(d3_max));
+  assert_true(d3_max <= PATH_TOL);
   /* the built-in default (run and params without a scenario) is the line's */
   hs_experiment_params d;
   hs_experiment_params_default(&d);
