@@ -7,6 +7,8 @@
  *     1 ms and 2 ms, and with a one-sample delay (the goal of docs/control.md 9);
  *   - the design predicts the sampled nonlinear loop: its regulator's slow pole pair is a
  *     mode of the linearised closed loop;
+ *   - the filter's torque-bias state estimates an unmodelled constant joint-1 torque and
+ *     keeps the twist estimate unbiased, which the filter without it does not;
  *   - at 1 kHz and 2 kHz the presets run (not refused) and hold still at standstill: each
  *     valve command's RMS below 1 % of its rated command, the supply flow below 1 % of
  *     valve 1's rated flow. */
@@ -120,6 +122,139 @@ static void test_design_model_is_the_sampled_loop(void **state) {
   assert_int_equal(g.n, HS_LQG_NBASE + 2);
   assert_true(g.G[HS_LQG_NBASE] == 1.0 && g.G[HS_J1_SPOOL] == 0.0);
   assert_true(g.F[HS_J1_SPOOL][HS_LQG_NBASE + 1] > 0.0 && g.F[HS_J1_SPOOL][HS_LQG_NBASE] == 0.0);
+}
+
+/* The filter's torque-bias state (control.damping.bias_torque_N_m): with a constant torque
+ * T_f between the column top and the arm that the model lacks (joint 1's friction; the
+ * plant's six states of lm without the PD, RK4 at 1 us per sample, the command held, PD
+ * from pid.c, the estimator and gain as motion.c runs them), the estimate settles on the
+ * truth: the bias on T_f / D_M, the twist on the plant's (offset-free estimation with a
+ * constant disturbance model: Muske & Badgwell, J. Process Control 12, 2002). Without the
+ * state the same loop reads the torque as twist. Returns the twist estimate's error and
+ * fills the bias estimate (Pa, 0 without the state). */
+static double settle_with_torque(const hs_j1_model *lm, const hs_j1_pd *pd,
+                                 const hs_damping_params *dp, double h, double tf,
+                                 double *bias) {
+  hs_lqg g;
+  hs_error err = {0};
+  assert_int_equal(hs_lqg_design(lm, pd, dp, h, 0, &g, &err), HS_OK);
+  assert_int_equal(g.n, HS_LQG_NBASE + (dp->bias_torque > 0.0));
+  hs_pid_params pp;
+  hs_pid_params_default(&pp);
+  pp.kp = pd->kp;
+  pp.td = pd->td;
+  pp.deriv_filter_time = pd->tf;
+  pp.deriv_weight = 1.0;
+  hs_pid pid;
+  assert_int_equal(hs_pid_init(&pid, &pp, h, 1e3, "control.joint1", &err), HS_OK);
+  enum { NP = HS_LQG_NPLANT };
+  double A[NP][NP], B[NP], fd[NP] = {0};
+  for (int i = 0; i < NP; ++i) {
+    B[i] = lm->B[i];
+    for (int j = 0; j < NP; ++j) A[i][j] = lm->A[i][j];
+  }
+  A[HS_J1_SPOOL][HS_J1_THETA] = 0.0;
+  /* the torque on the arm's coordinate theta1 (relative to the column top), as D_M p_L's */
+  const double b = tf / lm->dm;
+  fd[HS_J1_DPHI] = -A[HS_J1_DPHI][HS_J1_PL] * b;
+  fd[HS_J1_DTHETA] = -A[HS_J1_DTHETA][HS_J1_PL] * b;
+  double x[NP] = {0}, xo[HS_LQG_NMAX] = {0}, zc[HS_LQG_NMAX];
+  const int samples = (int)lround(8.0 / h), steps = (int)lround(h / 1e-6);
+  const double dt = h / steps;
+  for (int k = 0; k < samples; ++k) {
+    const double e[2] = {x[HS_J1_THETA] - xo[HS_J1_THETA], x[HS_J1_PL] - xo[HS_J1_PL]};
+    double w = 0.0;
+    for (int i = 0; i < g.n; ++i) zc[i] = xo[i] + g.M[i][0] * e[0] + g.M[i][1] * e[1];
+    for (int i = 0; i < g.n; ++i) w -= g.K[i] * zc[i];
+    const double u = hs_pid_update(&pid, 0.0, 0.0, x[HS_J1_THETA]) + w;
+    for (int s = 0; s < steps; ++s) {
+      double k1[NP], k2[NP], k3[NP], k4[NP], y[NP];
+#define DERIV(out, in)                                                                         \
+  for (int i = 0; i < NP; ++i) {                                                               \
+    out[i] = B[i] * u + fd[i];                                                                 \
+    for (int j = 0; j < NP; ++j) out[i] += A[i][j] * in[j];                                    \
+  }
+      DERIV(k1, x);
+      for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k1[i];
+      DERIV(k2, y);
+      for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k2[i];
+      DERIV(k3, y);
+      for (int i = 0; i < NP; ++i) y[i] = x[i] + dt * k3[i];
+      DERIV(k4, y);
+#undef DERIV
+      for (int i = 0; i < NP; ++i) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    double xn[HS_LQG_NMAX];
+    for (int i = 0; i < g.n; ++i) {
+      xn[i] = g.G[i] * w;
+      for (int j = 0; j < g.n; ++j) xn[i] += g.F[i][j] * zc[j];
+    }
+    memcpy(xo, xn, sizeof(double) * (size_t)g.n);
+  }
+  *bias = g.bias ? zc[g.n - 1] : 0.0;
+  print_message("h %g s, bias state %s: plant twist %.4g rad, estimate %.4g rad; bias estimate "
+                "%.6g Pa for %.6g Pa (%.4g N m)\n", h, g.bias ? "on" : "off", x[HS_J1_PHI],
+                zc[HS_J1_PHI], *bias, b, tf);
+  return fabs(zc[HS_J1_PHI] - x[HS_J1_PHI]);
+}
+
+static void test_bias_state_is_offset_free(void **state) {
+  (void)state;
+  hs_j1_model lm;
+  hs_j1_pd pd;
+  hs_experiment_params p;
+  line_model(&lm, &pd, &p, 0);
+  hs_damping_params dp = p.control.motion.damping;
+  const double tf = 5.0; /* N m */
+  for (int k = 0; k < 2; ++k) {
+    const double h = k ? 1e-3 : 1e-4;
+    double bias;
+    dp.bias_torque = 200.0;
+    const double err_on = settle_with_torque(&lm, &pd, &dp, h, tf, &bias);
+    assert_rel(bias * lm.dm, tf, 1e-2, 0.0);
+    dp.bias_torque = 0.0;
+    const double err_off = settle_with_torque(&lm, &pd, &dp, h, tf, &bias);
+    /* without the state the torque is read as twist: T_f / k_col of it, or its order */
+    assert_true(err_off > 0.1 * tf / lm.k);
+    assert_true(err_on < 1e-2 * err_off);
+  }
+}
+
+/* line-full's max path error (m) with joint 1's Coulomb friction tc (N m) in the plant and
+ * not in the controller's model (the robustness studies' 0.01 rad/s smoothing), the
+ * filter's torque-bias state bt (N m, 0 = none) */
+static double path_with_unknown_friction(double tc, double bt) {
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
+  p.plant.actuator[0].friction_reg_speed = 0.01;
+  p.plant.actuator[0].coulomb = tc;
+  p.control.model.plant.actuator[0].coulomb = 0.0;
+  p.control.motion.damping.bias_torque = bt;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(&p, &e, &err);
+  if (!rc) rc = hs_experiment_run(e, &err);
+  if (rc) print_error("line-full, %g N m unknown, bias %g N m: %s\n", tc, bt, err.msg);
+  assert_int_equal(rc, HS_OK);
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  hs_experiment_free(&e);
+  print_message("line-full, joint-1 friction %g N m unknown, bias state %g N m: max path "
+                "error %.4f mm\n", tc, bt, s.max_dev * 1e3);
+  return s.max_dev;
+}
+
+/* The same state on the nonlinear run: 5 N m of friction the controller does not know
+ * leaves the path error within 25 % of the frictionless run's with the state, and more
+ * than doubles it without (the filter reads the friction as twist). */
+static void test_bias_state_holds_unknown_friction(void **state) {
+  (void)state;
+  const double on0 = path_with_unknown_friction(0.0, 200.0);
+  const double on5 = path_with_unknown_friction(5.0, 200.0);
+  const double off0 = path_with_unknown_friction(0.0, 0.0);
+  const double off5 = path_with_unknown_friction(5.0, 0.0);
+  assert_true(on5 <= 1.25 * on0);
+  assert_true(off5 > 2.0 * off0);
 }
 
 static void margins_of(const char *name, double h, double delay, double *gm, double *pm) {
@@ -253,6 +388,8 @@ static void test_no_chatter_at_1_and_2_khz(void **state) {
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_design_model_is_the_sampled_loop),
+      cmocka_unit_test(test_bias_state_is_offset_free),
+      cmocka_unit_test(test_bias_state_holds_unknown_friction),
       cmocka_unit_test(test_margins_at_each_period),
       cmocka_unit_test(test_design_predicts_the_loop),
       cmocka_unit_test(test_no_chatter_at_1_and_2_khz),

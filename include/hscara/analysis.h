@@ -56,6 +56,7 @@ typedef struct hs_j1_model {
   double tau_v;             /* s */
   double u_rated;           /* V or A */
   double cp;                /* Pa/m^3: beta_e (1/V_a + 1/V_b), load pressure per volume */
+  double dm;                /* m^3/rad: actuator 1's displacement (torque per load pressure) */
 } hs_j1_model;
 
 /* Joint 1's PD loop as the model sees it (control.h's PID: hs_pid_j1_pd). */

@@ -36,6 +36,9 @@ void hs_matexp(int n, const double *a, double *e);
 #define HS_OBS_NOISE_TIME 1e-3     /* s */
 #define HS_OBS_ANGLE_NOISE 1e-4    /* rad */
 #define HS_OBS_PRESSURE_NOISE 0.05e6 /* Pa */
+/* The time over which the torque-bias state's random walk (p->bias_torque) reaches its
+ * size: friction that changes as the joint moves and stops. */
+#define HS_OBS_BIAS_TIME 0.1       /* s */
 
 /* The sampled LQG of the loop that really runs (Franklin, Powell & Workman, *Digital
  * Control of Dynamic Systems*, 3rd ed. 1998, ch. 9: the discrete design on the
@@ -59,7 +62,8 @@ void hs_matexp(int n, const double *a, double *e);
 #define HS_LQG_NMAX 16
 enum { HS_LQG_DV = 6, HS_LQG_TP = 7 };
 typedef struct hs_lqg {
-  int n, nd;                /* states (8 + nd), delay in samples */
+  int n, nd;                /* states (8 + nd, + 1 with the bias), delay in samples */
+  int bias;                 /* 1: the last state is the torque bias (a load pressure, Pa) */
   double h;                 /* s */
   double ee_tol, ee_rate_tol; /* m, m/s: the cost's tolerances at h (tol_period's rule) */
   double K[HS_LQG_NMAX];    /* command units per state unit (SI, p_L in Pa) */
@@ -67,7 +71,8 @@ typedef struct hs_lqg {
   double G[HS_LQG_NMAX];
   double M[HS_LQG_NMAX][2]; /* per rad of theta1, per Pa of p_L */
   double kpd[HS_LQG_NMAX];  /* the sampled PD as a row: u_PD = kpd z */
-  double mu_re[HS_LQG_NMAX], mu_im[HS_LQG_NMAX]; /* multipliers of F - G K */
+  double mu_re[HS_LQG_NMAX], mu_im[HS_LQG_NMAX]; /* multipliers of F - G K (the n - bias
+                                                    regulated states) */
   double nu_re[HS_LQG_NMAX], nu_im[HS_LQG_NMAX]; /* of the estimator, (I - M C) F */
 } hs_lqg;
 

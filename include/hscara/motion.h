@@ -79,6 +79,9 @@ typedef struct hs_damping_params {
                                0 = off) */
   double tol_period;        /* s, above this period both tolerances grow with it (1e-3;
                                0 = never) */
+  double bias_torque;       /* N m, the filter's torque-bias state between the column top
+                               and the arm (joint 1's unknown friction): its random walk's
+                               size over HS_OBS_BIAS_TIME; 0 = no such state (0) */
 } hs_damping_params;
 
 typedef struct hs_motion_params {

@@ -19,6 +19,7 @@ void hs_damping_params_default(hs_damping_params *p) {
   p->command_max = 0.0;
   p->recovery = 100.0;
   p->tol_period = 1e-3;
+  p->bias_torque = 0.0;
 }
 
 static void matmul(int n, const double *a, const double *b, double *c) {
@@ -191,8 +192,13 @@ int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_pa
     return hs_error_set(err, HS_EINVAL, "control.damping: sample period %g s", h);
   /* a delay longer than the model's queue holds (8 samples, e.g. 1 ms at 10 us) is left
    * out of the design, as before the design held it; its margins: linearize */
-  if (nd < 0 || HS_LQG_NBASE + nd > HS_LQG_NMAX) nd = 0;
+  if (!(isfinite(p->bias_torque) && p->bias_torque >= 0.0))
+    return hs_error_set(err, HS_EINVAL, "control.damping.bias_torque_N_m = %g N m: must be >= 0 "
+                        "(0 = no torque-bias state)", p->bias_torque);
+  const int bias = p->bias_torque > 0.0;
+  if (nd < 0 || HS_LQG_NBASE + nd + bias > HS_LQG_NMAX) nd = 0;
   const int n = HS_LQG_NBASE + nd, np = HS_LQG_NPLANT;
+  const int nf = n + bias; /* the filter's states: the regulator's and the bias */
   const int q1 = HS_LQG_NBASE, qn = HS_LQG_NBASE + nd - 1;
   g->n = n;
   g->nd = nd;
@@ -210,6 +216,7 @@ int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_pa
   scaled(lm, S7, As7, Bs7);
   double S[HS_LQG_NMAX];
   for (int i = 0; i < n; ++i) S[i] = i < np ? S7[i] : 1.0;
+  if (bias) S[n] = S7[HS_J1_PL]; /* the bias is a load pressure (MPa scaled) */
   /* the plant without the PD (its proportional path into the spool, its derivative
    * state), held over h */
   double A6[HS_LQG_NPLANT * HS_LQG_NPLANT], B6[HS_LQG_NPLANT], Ad6[HS_LQG_NPLANT * HS_LQG_NPLANT],
@@ -239,11 +246,9 @@ int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_pa
   Az[HS_LQG_TP * n + HS_J1_THETA] = 1.0;
   for (int i = q1 + 1; i <= qn; ++i) Az[i * n + i - 1] = 1.0;
   if (nd > 0) Bu[q1] = 1.0;
-  double F[HS_LQG_NMAX * HS_LQG_NMAX], Ft[HS_LQG_NMAX * HS_LQG_NMAX];
+  double F[HS_LQG_NMAX * HS_LQG_NMAX];
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) F[i * n + j] = Az[i * n + j] + Bu[i] * kpd[j];
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) Ft[i * n + j] = F[j * n + i];
   /* the regulator: the cost of hs_damping_design summed over the samples */
   double c1[HS_LQG_NMAX] = {0}, c2[HS_LQG_NMAX] = {0};
   c1[HS_J1_PHI] = c1[HS_J1_THETA] = lm->r_ee / ee_tol;
@@ -290,26 +295,46 @@ int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_pa
                        HS_OBS_TORQUE_NOISE * HS_OBS_TORQUE_NOISE * HS_OBS_NOISE_TIME,
                        HS_OBS_FLOW_NOISE * HS_OBS_FLOW_NOISE * HS_OBS_NOISE_TIME};
   const double wu = p->recovery * umax * umax * HS_OBS_NOISE_TIME / h; /* per sample */
-  double Qn[HS_LQG_NMAX * HS_LQG_NMAX], Gy[HS_LQG_NMAX * HS_LQG_NMAX], Pp[HS_LQG_NMAX * HS_LQG_NMAX];
+  /* the filter's model: the regulator's, and with the bias state b (a load pressure whose
+   * torque D_M b acts between the column top and the arm but is not in the measured p_L:
+   * joint 1's friction the model lacks) a random walk entering as an input held over h */
+  double Ff[HS_LQG_NMAX * HS_LQG_NMAX] = {0}, Ftf[HS_LQG_NMAX * HS_LQG_NMAX];
   for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
+    for (int j = 0; j < n; ++j) Ff[i * nf + j] = F[i * n + j];
+  if (bias) {
+    double Bb[HS_LQG_NPLANT] = {0}, Adb[HS_LQG_NPLANT * HS_LQG_NPLANT], Bdb[HS_LQG_NPLANT];
+    Bb[HS_J1_DPHI] = -A6[HS_J1_DPHI * np + HS_J1_PL];
+    Bb[HS_J1_DTHETA] = -A6[HS_J1_DTHETA * np + HS_J1_PL];
+    zoh(np, 1, A6, Bb, h, Adb, Bdb);
+    for (int i = 0; i < np; ++i) Ff[i * nf + n] = Bdb[i];
+    Ff[n * nf + n] = 1.0;
+  }
+  for (int i = 0; i < nf; ++i)
+    for (int j = 0; j < nf; ++j) Ftf[i * nf + j] = Ff[j * nf + i];
+  double Qn[HS_LQG_NMAX * HS_LQG_NMAX], Gy[HS_LQG_NMAX * HS_LQG_NMAX], Pp[HS_LQG_NMAX * HS_LQG_NMAX];
+  for (int i = 0; i < nf; ++i)
+    for (int j = 0; j < nf; ++j) {
       double q = 0.0;
       if (i < np && j < np)
         for (int k = 0; k < 3; ++k) q += Gw[i * 3 + k] * w[k] * Gw[j * 3 + k];
-      Qn[i * n + j] = q * h + wu * Bu[i] * Bu[j];
+      Qn[i * nf + j] = q * h + (i < n && j < n ? wu * Bu[i] * Bu[j] : 0.0);
     }
+  if (bias) {
+    const double sb = S[n] * p->bias_torque / lm->dm; /* scaled pressure */
+    Qn[n * nf + n] = sb * sb * h / HS_OBS_BIAS_TIME;
+  }
   const double rv[2] = {HS_OBS_ANGLE_NOISE * HS_OBS_ANGLE_NOISE * DESIGN_DT / h,
                         1e-12 * HS_OBS_PRESSURE_NOISE * HS_OBS_PRESSURE_NOISE * DESIGN_DT / h};
   const int iy[2] = {HS_J1_THETA, HS_J1_PL};
-  for (int i = 0; i < n * n; ++i) Gy[i] = 0.0;
-  for (int k = 0; k < 2; ++k) Gy[iy[k] * n + iy[k]] = 1.0 / rv[k];
-  if (dare(n, Ft, Gy, Qn, Pp))
+  for (int i = 0; i < nf * nf; ++i) Gy[i] = 0.0;
+  for (int k = 0; k < 2; ++k) Gy[iy[k] * nf + iy[k]] = 1.0 / rv[k];
+  if (dare(nf, Ftf, Gy, Qn, Pp))
     return hs_error_set(err, HS_EINVAL, "control.damping: the filter's Riccati equation did "
                         "not converge at control.sample_period_s = %g s", h);
   /* the current estimator's gain M = P C' (C P C' + R)^-1 (P the prediction's covariance) */
   double S2[4], Si[4];
   for (int a = 0; a < 2; ++a)
-    for (int b = 0; b < 2; ++b) S2[a * 2 + b] = Pp[iy[a] * n + iy[b]] + (a == b ? rv[a] : 0.0);
+    for (int b = 0; b < 2; ++b) S2[a * 2 + b] = Pp[iy[a] * nf + iy[b]] + (a == b ? rv[a] : 0.0);
   const double d2 = S2[0] * S2[3] - S2[1] * S2[2];
   Si[0] = S2[3] / d2;
   Si[1] = -S2[1] / d2;
@@ -317,28 +342,30 @@ int hs_lqg_design(const hs_j1_model *lm, const hs_j1_pd *pd, const hs_damping_pa
   Si[3] = S2[0] / d2;
   /* back to SI states */
   const double Sy[2] = {1.0, 1e-6};
-  for (int i = 0; i < n; ++i) {
-    g->K[i] = K[i] * S[i];
-    g->G[i] = Bu[i] / S[i];
-    g->kpd[i] = kpd[i]; /* the PD's states are unscaled */
-    for (int j = 0; j < n; ++j) g->F[i][j] = F[i * n + j] / S[i] * S[j];
+  for (int i = 0; i < nf; ++i) {
+    g->K[i] = i < n ? K[i] * S[i] : 0.0; /* the bias is not regulated */
+    g->G[i] = i < n ? Bu[i] / S[i] : 0.0;
+    g->kpd[i] = i < n ? kpd[i] : 0.0; /* the PD's states are unscaled */
+    for (int j = 0; j < nf; ++j) g->F[i][j] = Ff[i * nf + j] / S[i] * S[j];
     for (int k = 0; k < 2; ++k)
-      g->M[i][k] = (Pp[i * n + iy[0]] * Si[0 * 2 + k] + Pp[i * n + iy[1]] * Si[1 * 2 + k]) /
+      g->M[i][k] = (Pp[i * nf + iy[0]] * Si[0 * 2 + k] + Pp[i * nf + iy[1]] * Si[1 * 2 + k]) /
                    S[i] * Sy[k];
   }
+  g->n = nf;
+  g->bias = bias;
   /* the regulator's and the filter's multipliers: F - G K and (I - M C) F */
   double Acl[HS_LQG_NMAX * HS_LQG_NMAX];
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) Acl[i * n + j] = g->F[i][j] - g->G[i] * g->K[j];
   if (hs_eig_all(Acl, n, g->mu_re, g->mu_im) != HS_OK)
     return hs_error_set(err, HS_EINVAL, "control.damping: closed-loop multipliers failed");
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
+  for (int i = 0; i < nf; ++i)
+    for (int j = 0; j < nf; ++j) {
       double s = g->F[i][j];
       for (int k = 0; k < 2; ++k) s -= g->M[i][k] * g->F[iy[k]][j];
-      Acl[i * n + j] = s;
+      Acl[i * nf + j] = s;
     }
-  if (hs_eig_all(Acl, n, g->nu_re, g->nu_im) != HS_OK)
+  if (hs_eig_all(Acl, nf, g->nu_re, g->nu_im) != HS_OK)
     return hs_error_set(err, HS_EINVAL, "control.damping: the filter's multipliers failed");
   return HS_OK;
 }

@@ -428,7 +428,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
        * multiplier on or outside the unit circle: the design cannot be made at this
        * period */
       double wmin = INFINITY;
-      for (int i = 0; i < mo->lqg.n; ++i) {
+      for (int i = 0; i < mo->lqg.n - mo->lqg.bias; ++i) {
         const double complex mu = mo->lqg.mu_re[i] + I * mo->lqg.mu_im[i];
         if (!(cabs(mu) < 1.0)) {
           rc = hs_error_set(err, HS_EINVAL, "control.damping: the designed loop is unstable "
@@ -566,6 +566,8 @@ int hs_motion_states(hs_motion *mo, hs_state_ref *out, int max) {
     for (int i = 0; i < mo->lqg.n; ++i) {
       if (i < HS_LQG_NBASE)
         ref_state(&all[n++], obs_name[i], obs_unit[i], obs_scale[i], &mo->s.xo[i]);
+      else if (mo->lqg.bias && i == mo->lqg.n - 1)
+        ref_state(&all[n++], "lqg_torque_bias", "Pa", mo->m->p_supply, &mo->s.xo[i]);
       else
         ref_state(&all[n++], q_name[i - HS_LQG_NBASE], cu, mo->u_rated[0], &mo->s.xo[i]);
     }

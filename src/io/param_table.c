@@ -170,6 +170,9 @@ static const hs_param_info table[] = {
     DBL("control.damping.recovery_gain", control.motion.damping.recovery, "-", 0, 1e12, 0u,
         "loop-transfer recovery: fictitious noise at the command input of the LQG's Kalman "
         "filter, q u_max^2 1 ms (0 = off)"),
+    DBL("control.damping.bias_torque_N_m", control.motion.damping.bias_torque, "N m", 0, 1e5, 0u,
+        "the LQG's filter: a torque-bias state between the column top and arm (joint 1's "
+        "friction the model lacks), a random walk of this size per 0.1 s; 0 = none"),
     DBL("control.damping.tol_period_s", control.motion.damping.tol_period, "s", 0, 1, 0u,
         "per-period rule: where the period and the delay, h + control.delay_s, exceed it, both "
         "tolerances are multiplied by (h + delay) / tol_period_s; 0 = never"),

@@ -64,6 +64,7 @@ int hs_j1_model_build(const hs_model *m, const hs_j1_pd *pd, const double theta[
     A[rows[r]][HS_J1_DTHETA] = inv[r][1] * -ap->viscous;
   }
   out->cp = cp;
+  out->dm = dm;
   A[HS_J1_PL][HS_J1_SPOOL] = cp * kq;
   A[HS_J1_PL][HS_J1_DTHETA] = -cp * dm;
   A[HS_J1_PL][HS_J1_PL] = -cp * ap->leak_laminar;
