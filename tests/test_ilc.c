@@ -226,6 +226,7 @@ static void test_ilc_inverse_rate_matches_analysis(void **state) {
   ip.inv_grid = h; /* the grid is the table */
   ip.inv_cutoff = 10.0;
   ip.inv_gain[0] = 0.8;
+  ip.inv_decay = 0.0; /* a constant gamma: the ratio is the same every cycle */
   const model2 models[3] = {
       {lin2_make(4.0, 0.6, h), 1.0, 0},   /* exact */
       {lin2_make(5.0, 0.4, h), 1.3, 15},  /* wrong gain, dynamics, 15 ms delay */
@@ -267,6 +268,153 @@ static void test_ilc_inverse_rate_matches_analysis(void **state) {
     }
   }
   free(taps);
+}
+
+/* ---- the inverse filter's gain schedule (control.ilc.inverse.decay) ---- */
+
+/* a reproducible standard normal stream (xorshift64*, Box-Muller) */
+static double gauss(unsigned long long *st) {
+  double u[2];
+  for (int k = 0; k < 2; ++k) {
+    *st ^= *st >> 12;
+    *st ^= *st << 25;
+    *st ^= *st >> 27;
+    u[k] = ((double)((*st * 2685821657736338717ULL) >> 11) + 0.5) / 9007199254740992.0;
+  }
+  return sqrt(-2.0 * log(u[0])) * cos(2.0 * HS_PI * u[1]);
+}
+
+/* The learning on the linear plant with the exact model, a repeating error (the windowed
+ * sine r through 1 - P) and one that does not repeat: each cycle a new Hann-windowed sum of
+ * sines at 1 .. 5 Hz with Gaussian amplitudes (well inside Q's 25 Hz band) added to the
+ * measured error. ems[k]: the error's mean square at cycle k + 1 over R realisations and the
+ * cycle; *s2: the mean square of the non-repeating error itself (its sigma^2, measured). */
+static void learn_noisy(const hs_ilc_params *ip, const lin2 *pl, double h, long n, int R,
+                        int cycles, double *ems, double *s2) {
+  enum { NH = HS_ILC_NF / 2, NS = 9 };
+  static double re[NH + 1], im[NH + 1];
+  for (int i = 0; i <= NH; ++i) lin2_freq(pl, (double)i / (HS_ILC_NF * h), h, &re[i], &im[i]);
+  const long M = hs_ilc_inverse_half(ip, h);
+  double *taps = malloc(sizeof(double) * (size_t)(2 * M + 1));
+  double *r = windowed_sine(n, h, 1.0);
+  double *in = malloc(sizeof(double) * (size_t)n), *y = malloc(sizeof(double) * (size_t)n);
+  double *win = malloc(sizeof(double) * (size_t)n);
+  assert_non_null(taps);
+  assert_non_null(in);
+  assert_non_null(y);
+  assert_non_null(win);
+  hs_ilc_inverse_design(ip, 0, h, re, im, taps);
+  for (long i = 0; i < n; ++i) win[i] = 0.5 - 0.5 * cos(2.0 * HS_PI * (double)i / (double)(n - 1));
+  unsigned long long st = 0x9e3779b97f4a7c15ULL;
+  double ws = 0.0;
+  for (int k = 0; k < cycles; ++k) ems[k] = 0.0;
+  for (int rz = 0; rz < R; ++rz) {
+    hs_ilc *c = NULL;
+    hs_error err = {0};
+    assert_int_equal(hs_ilc_create(ip, 1, n, h, &c, &err), HS_OK);
+    assert_int_equal(hs_ilc_set_fir(c, 0, taps, &err), HS_OK);
+    for (int k = 0; k < cycles; ++k) {
+      double a[NS], b[NS];
+      for (int m = 0; m < NS; ++m) {
+        a[m] = 1e-3 * gauss(&st);
+        b[m] = 1e-3 * gauss(&st);
+      }
+      for (long i = 0; i < n; ++i) in[i] = r[i] + hs_ilc_correction(c, 0, i);
+      lin2_run(pl, in, n, y);
+      for (long i = 0; i < n; ++i) {
+        double w = 0.0;
+        for (int m = 0; m < NS; ++m) {
+          const double ph = 2.0 * HS_PI * (1.0 + 0.5 * m) * (double)i * h;
+          w += a[m] * cos(ph) + b[m] * sin(ph);
+        }
+        w *= win[i];
+        ws += w * w;
+        const double e = r[i] - y[i] + w;
+        ems[k] += e * e;
+        hs_ilc_record(c, i, &e);
+      }
+      hs_ilc_update(c);
+    }
+    hs_ilc_free(&c);
+  }
+  for (int k = 0; k < cycles; ++k) ems[k] /= (double)R * (double)n;
+  *s2 = ws / ((double)R * (double)n * (double)cycles);
+  free(taps);
+  free(r);
+  free(in);
+  free(y);
+  free(win);
+}
+
+/* A decreasing learning gain averages out an error that does not repeat where a constant
+ * one passes it on (issue 18, the underlapped valves' row of docs/control.md sec. 8): with the exact model the error's mean square at cycle k + 1 is
+ * sigma^2 (1 + v_{k+1}), v_{k+1} = (1 - g_k)^2 v_k + g_k^2, v_1 = 0, g_k the gain of the
+ * update after cycle k (stochastic-approximation ILC, Saab 2001; Butcher, Karimi &
+ * Longchamp 2008): for a constant gamma the steady value is 2 / (2 - gamma) sigma^2 (2 for
+ * gamma 1, 4/3 for 0.5); for gamma_k = gamma (s + (1 - s) / (1 + d (k - K))) beyond K it
+ * tends to sigma^2 with s = 0 (gamma 1, d 1: 1 + 1 / (k - K) at cycle k + 1), to
+ * 2 / (2 - s gamma) sigma^2 with s > 0. The schedule here is written
+ * from its definition (docs/control.md sec. 8), not taken from ilc.c. */
+static void test_ilc_inverse_decay_variance(void **state) {
+  (void)state;
+  const double h = 2e-3;
+  const long n = 501;
+  const lin2 pl = lin2_make(4.0, 0.6, h);
+  enum { R = 40, CY = 30, NC = 4 };
+  struct {
+    double gamma, d;
+    int K;
+    double floor;
+  } cases[NC] = {{1.0, 0.0, 0, 0.0}, {0.5, 0.0, 0, 0.0}, {1.0, 1.0, 2, 0.0}, {1.0, 1.0, 2, 0.5}};
+  double steady[NC];
+  for (int ci = 0; ci < NC; ++ci) {
+    hs_ilc_params ip;
+    hs_ilc_params_default(&ip);
+    ip.enabled = 1;
+    ip.filter = HS_ILC_FILTER_INVERSE;
+    ip.inv_grid = h;
+    ip.inv_cutoff = 25.0;
+    ip.inv_gain[0] = cases[ci].gamma;
+    ip.inv_decay = cases[ci].d;
+    ip.inv_decay_from = cases[ci].K;
+    ip.inv_decay_floor = cases[ci].floor;
+    double ems[CY], s2;
+    learn_noisy(&ip, &pl, h, n, R, CY, ems, &s2);
+    /* the closed form over the cycles */
+    double v = 0.0, pred[CY];
+    for (int k = 0; k < CY; ++k) {
+      pred[k] = 1.0 + v;
+      const int upd = k + 1;
+      const double fl = cases[ci].floor;
+      const double g = cases[ci].gamma *
+                       (upd <= cases[ci].K || cases[ci].d == 0.0
+                            ? 1.0 : fl + (1.0 - fl) / (1.0 + cases[ci].d * (upd - cases[ci].K)));
+      v = (1.0 - g) * (1.0 - g) * v + g * g;
+    }
+    printf("  gamma %.1f, decay %.0f from %d to %.2f (sigma %.3g mrad):", cases[ci].gamma,
+           cases[ci].d, cases[ci].K, cases[ci].floor, sqrt(s2) * 1e3);
+    /* blocks of cycles from the eighth on (the repeating part learnt: 0.5^7 of it left) */
+    static const int blk[4][2] = {{7, 11}, {11, 17}, {17, 23}, {23, 30}};
+    for (int b = 0; b < 4; ++b) {
+      double m = 0.0, pm = 0.0;
+      for (int k = blk[b][0]; k < blk[b][1]; ++k) {
+        m += ems[k] / s2;
+        pm += pred[k];
+      }
+      m /= blk[b][1] - blk[b][0];
+      pm /= blk[b][1] - blk[b][0];
+      printf(" cycles %d-%d %.3f (closed form %.3f)", blk[b][0] + 1, blk[b][1], m, pm);
+      assert_true(fabs(m - pm) < 0.08 * pm);
+      if (b == 3) steady[ci] = m;
+    }
+    printf("\n");
+  }
+  /* the constant gains' 2 / (2 - gamma), the decreasing gain below both, and the one that
+   * keeps half of gamma between (it tends to 2 / (2 - 0.5)) */
+  assert_true(fabs(steady[0] - 2.0) < 0.16);
+  assert_true(fabs(steady[1] - 4.0 / 3.0) < 0.11);
+  assert_true(steady[2] < 1.12 && steady[2] < steady[1] - 0.15);
+  assert_true(steady[3] > steady[2] && steady[3] < steady[0] - 0.5);
 }
 
 /* ---- the deboning loop ---- */
@@ -511,6 +659,7 @@ int main(void) {
       cmocka_unit_test(test_ilc_monotone_bound),
       cmocka_unit_test(test_ilc_deboning_analysis),
       cmocka_unit_test(test_ilc_inverse_rate_matches_analysis),
+      cmocka_unit_test(test_ilc_inverse_decay_variance),
       cmocka_unit_test(test_ilc_inverse_deboning_analysis),
       cmocka_unit_test(test_rls_recovers_payload),
       cmocka_unit_test(test_payload_schedule_per_cycle),

@@ -87,6 +87,12 @@ typedef struct hs_ilc_params {
   double inv_grid;     /* s, the learning grid's period hl, a multiple of h (1e-3) */
   double inv_at;       /* s, time of the run at which the model's loop is linearised;
                           0 = half-way through the first cycle (0) */
+  /* its gain schedule (control.ilc.inverse.decay, .decay_from): gamma_k = gamma s_k at the
+   * update after cycle k (1-based), s_k = 1 for k <= K, s_inf + (1 - s_inf) / (1 + d (k - K))
+   * beyond (hs_ilc_gain_schedule) */
+  double inv_decay;    /* -, d >= 0; 0 = constant gamma */
+  int inv_decay_from;  /* K, updates at the full gamma (the repeating part learnt) */
+  double inv_decay_floor; /* -, s_inf in [0, 1]: the share of gamma the schedule tends to */
 } hs_ilc_params;
 
 /* The inverse filter's FIR: NF frequency points, M taps either side of the centre */
@@ -130,6 +136,17 @@ double hs_ilc_q_gain(const hs_ilc_params *p, double h, double f);
  * f of the correction's change shrinks per cycle. */
 double hs_ilc_factor(const hs_ilc_params *p, int ch, double h, double f, double p_re,
                      double p_im);
+
+/* The inverse filter's gain schedule: s_k, the factor on gamma at update k (1-based: the
+ * update after cycle k), 1 for k <= K = inv_decay_from, s_inf + (1 - s_inf) / (1 + d (k - K))
+ * beyond (d = inv_decay, s_inf = inv_decay_floor). A decreasing gain (stochastic-approximation ILC: Saab, IEEE TAC 46(6), 2001;
+ * Butcher, Karimi & Longchamp, Int. J. Control 81(1), 2008) learns the repeating error
+ * (sum of gamma_k infinite) while the error that does not repeat is averaged out instead
+ * of passed on: with the exact model, in Q's band, the error's non-repeating variance at
+ * cycle k + 1 is sigma^2 + v_{k+1}, v_{k+1} = (1 - gamma_k)^2 v_k + gamma_k^2 sigma^2
+ * (sigma^2 the non-repeating error's own variance): 2 / (2 - gamma) sigma^2 for a constant
+ * gamma, -> sigma^2 for d > 0 (gamma 1, d 1: the mean of the errors since cycle K). */
+double hs_ilc_gain_schedule(const hs_ilc_params *p, int k);
 
 /* The inverse filter (filter = HS_ILC_FILTER_INVERSE). The learning grid of a table at
  * period h: hl = r h with r = max(1, round(inv_grid / h)); M taps either side. */

@@ -47,13 +47,26 @@ void hs_ilc_params_default(hs_ilc_params *p) {
   p->tolerance = 1e-4; /* 0.05 mm at 0.5 m: half the cut goal, above the camera noise's share */
   p->filter = HS_ILC_FILTER_GAIN;
   /* joint 1 a little above one cycle's share (the unknown cut's error is joint 1's: 200 N
-   * within 0.1 mm from cycle 5), joint 2 at it (above 1 the underlapped valves' wandering
-   * error is amplified: docs/control.md sec. 8) */
+   * within 0.1 mm from cycle 5), joint 2 below it (at 1 and above the underlapped valves'
+   * wandering error is passed on in full: docs/control.md sec. 8) */
   p->inv_gain[0] = 1.2;
-  p->inv_gain[1] = 1.0;
+  p->inv_gain[1] = 0.8;
   p->inv_cutoff = 25.0;
   p->inv_grid = 1e-3;
   p->inv_at = 0.0;
+  /* the schedule: four cycles at the full gamma (the repeating error learnt: every
+   * single-deviation row within 0.1 mm by cycle 5), then gamma (0.25 + 0.75 / (1 + 0.5 j))
+   * at the j-th update beyond: the error that does not repeat (the underlapped valves') is
+   * averaged out instead of passed on, and a quarter of gamma is kept for what drifts */
+  p->inv_decay = 0.5;
+  p->inv_decay_from = 4;
+  p->inv_decay_floor = 0.25;
+}
+
+double hs_ilc_gain_schedule(const hs_ilc_params *p, int k) {
+  if (!(p->inv_decay > 0.0) || k <= p->inv_decay_from) return 1.0;
+  const double f = p->inv_decay_floor;
+  return f + (1.0 - f) / (1.0 + p->inv_decay * (double)(k - p->inv_decay_from));
 }
 
 long hs_ilc_grid_ratio(const hs_ilc_params *p, double h) {
@@ -102,6 +115,15 @@ int hs_ilc_params_check(const hs_ilc_params *p, double h, hs_error *err) {
   if (!(isfinite(p->inv_at) && p->inv_at >= 0.0))
     return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.at_s = %g s: must be >= 0",
                         p->inv_at);
+  if (!(isfinite(p->inv_decay) && p->inv_decay >= 0.0 && p->inv_decay <= 100.0))
+    return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.decay = %g: must be in [0, 100] "
+                        "(0: a constant gamma)", p->inv_decay);
+  if (!(p->inv_decay_from >= 0 && p->inv_decay_from <= 100000))
+    return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.decay_from = %d cycles: must be "
+                        "in [0, 100000]", p->inv_decay_from);
+  if (!(isfinite(p->inv_decay_floor) && p->inv_decay_floor >= 0.0 && p->inv_decay_floor <= 1.0))
+    return hs_error_set(err, HS_EINVAL, "control.ilc.inverse.decay_floor = %g: must be in "
+                        "[0, 1] (the share of gamma the schedule tends to)", p->inv_decay_floor);
   return HS_OK;
 }
 
@@ -250,7 +272,7 @@ static void inverse_decimate(hs_ilc *c, int ch, const double *e) {
 /* The inverse filter's update of channel ch on the grid, its result interpolated into w:
  * ul = Q(ul) + sum_j F_ch,j el_j, F = Q gamma P_hat^-1 the FIRs, the errors beyond the
  * cycle's ends held. */
-static void inverse_update(hs_ilc *c, int ch) {
+static void inverse_update(hs_ilc *c, int ch, double s_k) {
   const long n = c->n, nl = c->nl, M = c->M;
   for (long i = 0; i < nl; ++i) c->vl[i] = 0.0;
   for (int jc = 0; jc < c->nch; ++jc) {
@@ -267,9 +289,18 @@ static void inverse_update(hs_ilc *c, int ch) {
     }
   }
   double *ul = c->ul + (size_t)ch * (size_t)nl;
+  if (s_k != 1.0) memcpy(c->w, ul, (size_t)nl * sizeof *ul); /* nl <= n */
   pass(c->bq, c->aq, ul, nl, +1);
   pass(c->bq, c->aq, ul, nl, -1);
-  for (long i = 0; i < nl; ++i) ul[i] += c->vl[i];
+  if (s_k == 1.0) {
+    for (long i = 0; i < nl; ++i) ul[i] += c->vl[i];
+  } else {
+    /* the scheduled step: u + s (Q u + F e - u). Q's leak is scaled with the learning
+     * (a smaller gain against Q's full leak would move the limit: the learnt correction
+     * above a few Hz would drain away as the gain decreases), so the schedule changes the
+     * rate and the noise passed on, not the limit */
+    for (long i = 0; i < nl; ++i) ul[i] = c->w[i] + s_k * (ul[i] + c->vl[i] - c->w[i]);
+  }
   /* linear interpolation onto the table */
   for (long i = 0; i + 1 < nl; ++i) {
     const long j0 = grid_pos(c, i), j1 = grid_pos(c, i + 1);
@@ -300,7 +331,7 @@ void hs_ilc_update(hs_ilc *c) {
     if (!inverse) fill_gaps(c->have, n, e);
     for (long i = 0; i < n; ++i) esum += e[i] * e[i];
     if (inverse) {
-      inverse_update(c, ch);
+      inverse_update(c, ch, hs_ilc_gain_schedule(&c->p, c->iter + 1));
     } else {
       for (long i = 0; i < n; ++i) {
         const long j = i + m < n ? i + m : n - 1;

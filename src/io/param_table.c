@@ -251,6 +251,15 @@ static const hs_param_info table[] = {
     DBL("control.ilc.inverse.at_s", control.ilc.inv_at, "s", 0, 1e6, 0u,
         "time of the run at which the model's loop is linearised for the inverse; 0 = "
         "half-way through the first cycle"),
+    DBL("control.ilc.inverse.decay", control.ilc.inv_decay, "-", 0, 100, 0u,
+        "gain schedule d: gamma_k = gamma (s + (1 - s) / (1 + d (k - decay_from))) after "
+        "cycle k > decay_from, s = decay_floor (a decreasing gain averages out the error "
+        "that does not repeat); 0 = constant gamma"),
+    INT("control.ilc.inverse.decay_from", control.ilc.inv_decay_from, 0, 100000,
+        "updates at the full gamma before the gain schedule decreases it (cycles)"),
+    DBL("control.ilc.inverse.decay_floor", control.ilc.inv_decay_floor, "-", 0, 1, 0u,
+        "share of gamma the gain schedule tends to: gamma_k = gamma (s + (1 - s) / (1 + d "
+        "(k - decay_from))); 0 = averaging, the error that does not repeat is not passed on"),
     BOOL("control.rls.enabled", control.rls.enabled,
          "estimate the payload mass online (recursive least squares on the arm's dynamics "
          "from the chamber pressures) and feed it to the feed-forward"),
