@@ -294,6 +294,42 @@ static void test_motion_keys(void **state) {
   hs_test_expect_create_error(&p, "control.evaluation");
 }
 
+/* The deboning cut at 2 ms control (issue 18: the presets at 1 and 2 kHz): a command held
+ * over the period h acts on average h / 2 late, and the cut's RMS error grows with that lag
+ * (0.58 mm at 2 ms against the 0.5 mm goal, 0.05 mm at 10 us). control.ff.hold_lead reads
+ * the feed-forward h / 2 (plus control.delay_s) further ahead; it brings the cut within the
+ * goal at 2 ms, and with an extra one-period delay as well (0.067 and 0.096 mm measured
+ * against 0.58 and 1.76 without). The truth: the goal's 0.5 mm, and the same runs without
+ * the key above it. */
+static double deboning_cut_rms(double h, double delay, int hold_lead) {
+  hs_experiment_params p;
+  assert_int_equal(hs_experiment_preset("deboning", &p), HS_OK);
+  p.control.sample_period = h;
+  p.control.delay = delay;
+  p.control.motion.ff_hold_lead = hold_lead;
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(&p, &e, &err);
+  if (rc == HS_OK) rc = hs_experiment_run(e, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  hs_experiment_free(&e);
+  return s.cut_rms_error;
+}
+
+static void test_ff_hold_lead_2ms(void **state) {
+  (void)state;
+  const double off = deboning_cut_rms(2e-3, 0.0, 0), on = deboning_cut_rms(2e-3, 0.0, 1);
+  const double off_d = deboning_cut_rms(2e-3, 2e-3, 0), on_d = deboning_cut_rms(2e-3, 2e-3, 1);
+  printf("  2 ms: cut RMS %.4f mm, with hold_lead %.4f mm; one period of delay %.4f / %.4f mm\n",
+         off * 1e3, on * 1e3, off_d * 1e3, on_d * 1e3);
+  assert_true(off > 0.5e-3);
+  assert_true(on <= 0.5e-3);
+  assert_true(off_d > 0.5e-3 && on_d <= 0.5e-3);
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_ff_alone_tracks_slow_move),
@@ -304,6 +340,7 @@ int main(void) {
       cmocka_unit_test(test_twist_estimate),
       cmocka_unit_test(test_twist_sensor),
       cmocka_unit_test(test_motion_keys),
+      cmocka_unit_test(test_ff_hold_lead_2ms),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -27,7 +27,9 @@
  * P->B otherwise), each at least 0.3 MPa (no division by a vanishing drop); the command
  * g x U_r is added to the PD's (U_r: the rated command; static valve gain). With
  * ff.valve_lead the table is read tau_v ahead (the valve's lag, damping.h), which undoes the
- * valve's delay to first order.
+ * valve's delay to first order; with ff.hold_lead h / 2 + delay further: a command held over
+ * the period h acts on average h / 2 late, and a delayed one the delay later (at 2 ms the
+ * hold alone costs the deboning cut ~0.5 mm RMS, docs/control.md sec. 9).
  *
  * Twist estimate (estimator): the column's twist follows actuator 1's torque closely at
  * the frequencies a move excites (the column-top mode is at ~64 Hz), so the model gives it
@@ -84,6 +86,8 @@ typedef struct hs_damping_params {
 typedef struct hs_motion_params {
   double ff_gain[2];        /* -, flow feed-forward per joint: 0 = off, 1 = full */
   int ff_valve_lead;        /* 0/1: read the table tau_v ahead */
+  int ff_hold_lead;         /* 0/1: and h / 2 + the delay further (the hold's mean delay and
+                               control.delay_s; 0, off: records unchanged) */
   hs_precomp_mode precomp;  /* twist pre-compensation of joint 1's set point */
   hs_damping_params damping;
   double camera_crossover;  /* Hz, bias correction of the twist estimate by the camera;

@@ -97,6 +97,7 @@ void hs_motion_params_default(hs_motion_params *p) {
   memset(p, 0, sizeof *p);
   p->ff_gain[0] = p->ff_gain[1] = 0.0;
   p->ff_valve_lead = 1;
+  p->ff_hold_lead = 0;
   p->precomp = HS_PRECOMP_NONE;
   hs_damping_params_default(&p->damping);
   p->camera_crossover = 0.0;
@@ -450,6 +451,7 @@ int hs_motion_create(const hs_motion_params *p, const hs_model *m, const hs_traj
     mo->tau_v = hs_valve_lag_time(&m->valve[0]);
   }
   mo->lead = p->ff_valve_lead ? mo->tau_v : 0.0;
+  if (p->ff_hold_lead) mo->lead += 0.5 * h + (double)delay_samples * h;
   mo->info.ff_lead = mo->lead;
   /* estimator: bias gains per frame; history long enough for the longer latency */
   const double fcam = sense->camera_rate > 0.0 ? sense->camera_rate : 1.0 / h;

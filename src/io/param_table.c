@@ -156,6 +156,9 @@ static const hs_param_info table[] = {
         "flow feed-forward of joint 2: 0 = off, 1 = full"),
     BOOL("control.ff.valve_lead", control.motion.ff_valve_lead,
          "read the feed-forward ahead by the valve's lag (coil + spool)"),
+    BOOL("control.ff.hold_lead", control.motion.ff_hold_lead,
+         "read it further ahead by half the controller period plus control.delay_s (the "
+         "hold's mean delay and the transport delay; for sampled control at 1-2 ms)"),
     ENUM("control.precomp.mode", control.motion.precomp, precomp_modes,
          "twist pre-compensation of joint 1's set point: none, static (T1/k_col) or modal "
          "(plus the column's first mode)"),
