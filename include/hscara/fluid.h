@@ -32,6 +32,7 @@ typedef struct hs_fluid {
   double beta_over_n;      /* Pa, bulk_modulus / polytropic_index */
   double sqrt_2_over_rho;  /* m^1.5/kg^0.5, sqrt(2/rho) of the orifice law */
   double r0p0;             /* Pa, air_ratio_ref air_ref_pressure (isothermal air's term) */
+  double r0p0_beta;        /* Pa^2, r0p0 bulk_modulus (the isothermal denominator's term) */
 } hs_fluid;
 
 void hs_fluid_params_default(hs_fluid_params *p);

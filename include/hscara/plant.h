@@ -76,6 +76,10 @@ typedef struct hs_model {
                                chain's constant inertia about joint 1 (M11 at theta2 =
                                arm.p.fixed_theta2); 0 otherwise */
   int nx;                   /* length of the state vector */
+  int deriv_form;           /* which specialised form of hs_plant_deriv serves this model
+                               (decided at create from the configuration; 0 = the general
+                               one): the same arithmetic, without the branches on what
+                               cannot change within a run */
   int nu;                   /* inputs: 2 valve commands, or 4 with the end-effector force
                                (N, fixed frame) in u[2], u[3] (hs_ee_load.input) */
   int off_q, off_qd;        /* arm coordinates and rates */

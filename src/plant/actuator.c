@@ -4,6 +4,8 @@
 #include <math.h>
 #include <stdio.h>
 
+#include "plant_hot.h"
+
 void hs_actuator_params_default(hs_actuator_params *p) {
   p->displacement = 4.0e-5;
   p->dead_volume = 2.0e-5;
@@ -96,52 +98,5 @@ void hs_actuator_declare_states(const hs_actuator *a, int part, double p_supply,
 inline void hs_actuator_eval_all(const hs_actuator *a, const hs_fluid *f, double theta,
                                  double omega, double pa, double pb, double qa, double qb,
                                  hs_actuator_eval *o) {
-  const hs_actuator_params *p = &a->p;
-  const double D = p->displacement;
-  double va = p->dead_volume + D * (theta - p->angle_min);
-  double vb = p->dead_volume + D * (p->angle_max - theta);
-  /* a trial state deep beyond a stop must not flip the sign of a volume */
-  if (va < a->v_min) va = a->v_min;
-  if (vb < a->v_min) vb = a->v_min;
-  double dp = pa - pb;
-
-  double q_leak = p->leak_laminar * dp;
-  if (a->k_leak > 0.0) q_leak += hs_orifice_flow(a->k_leak, dp, p->leak_transition_dp);
-  double q_rel = 0.0;
-  if (p->relief_crack_dp > 0.0) {
-    double over = fabs(dp) - p->relief_crack_dp;
-    if (over > 0.0) q_rel = (dp > 0.0 ? 1.0 : -1.0) * p->relief_gain * over;
-  }
-
-  double t_f = p->viscous * omega;
-  if (p->coulomb > 0.0 || p->stiction > 0.0) {
-    double level = p->coulomb;
-    if (p->stiction > p->coulomb) {
-      double r = omega / p->stribeck_speed;
-      level += (p->stiction - p->coulomb) * exp(-r * r);
-    }
-    t_f += level * tanh(omega / p->friction_reg_speed);
-  }
-
-  double t_stop = 0.0;
-  if (theta > p->angle_max) {
-    t_stop = -p->stop_stiffness * (theta - p->angle_max) - p->stop_damping * omega;
-    if (t_stop > 0.0) t_stop = 0.0;
-  } else if (theta < p->angle_min) {
-    t_stop = p->stop_stiffness * (p->angle_min - theta) - p->stop_damping * omega;
-    if (t_stop < 0.0) t_stop = 0.0;
-  }
-
-  double t_hyd = D * dp;
-  double q_ab = q_leak + q_rel;
-  o->va = va;
-  o->vb = vb;
-  o->q_leak = q_leak;
-  o->q_relief = q_rel;
-  o->torque_hyd = t_hyd;
-  o->torque_friction = t_f;
-  o->torque_stop = t_stop;
-  o->torque_net = t_hyd - t_f + t_stop;
-  o->dpa = hs_fluid_bulk_modulus(f, pa) / va * (qa - D * omega - q_ab);
-  o->dpb = hs_fluid_bulk_modulus(f, pb) / vb * (qb + D * omega + q_ab);
+  hs_actuator_eval_k(a, f, theta, omega, pa, pb, qa, qb, o, 0, 0);
 }

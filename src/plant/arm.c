@@ -4,6 +4,8 @@
 #include <math.h>
 #include <stdio.h>
 
+#include "plant_hot.h"
+
 void hs_arm_params_default(hs_arm_params *p) {
   /* Links of paper 000/001; masses and inertias are estimates (aluminium links as
    * uniform rods), see docs/parameters.md. */
@@ -238,68 +240,7 @@ void hs_arm_ee_fixed_fk(const hs_arm *a, const double q[3], const double qd[3], 
 /* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
 inline void hs_arm_dynamics(const hs_arm *a, const double q[3], const double qd[3],
                             double M[3][3], double h[3]) {
-  /* relative angles of the three body pairs (0,1), (0,2), (1,2): theta1, theta1 + theta2,
-   * theta2; the sum by the addition theorem saves a sincos */
-  double s2 = sin(q[2]), c2 = cos(q[2]);
-  double f[3] = {0.0, 0.0, 0.0}, fp[3] = {0.0, 0.0, 0.0};
-  /* With joint 1 on the column axis (base_radius = 0, the default) d_0 = 0: the pairs
-   * (0,1) and (0,2) do not couple (their terms would be exactly 0), so theta1 needs no
-   * sincos, which saves one of the derivative's two libm calls; and M and h are the
-   * general sums below with those zero terms dropped (adding an exact +0 changes no
-   * bit of a positive inertia, and the zero products keep their place where a sign of
-   * zero could differ). */
-  if (a->d0_zero) {
-    const double c = c2, s = s2;
-    const double f2 = c * a->dg_dot[2] - s * a->dg_cross[2];
-    const double fp2 = -s * a->dg_dot[2] - c * a->dg_cross[2];
-    const double m0 = a->m_diag[0], m1 = a->m_diag[1], m2 = a->m_diag[2];
-    const double r2 = f2 + m2, r1 = m1 + f2, m11 = r1 + r2;
-    M[2][2] = m2;
-    M[2][1] = M[2][0] = r2;
-    M[1][2] = r2;
-    M[1][1] = M[1][0] = m11;
-    M[0][2] = 0.0 + r2;
-    M[0][1] = 0.0 + m11;
-    M[0][0] = m0 + m11;
-    const double w0 = qd[0], w1 = qd[0] + qd[1], w2 = qd[0] + qd[1] + qd[2];
-    const double hp0 = 0.0 * w1 * w1 + 0.0 * w2 * w2;
-    const double hp1 = -0.0 * w0 * w0 + fp2 * w2 * w2;
-    const double hp2 = -0.0 * w0 * w0 - fp2 * w1 * w1;
-    h[2] = hp2;
-    h[1] = hp1 + h[2];
-    h[0] = hp0 + h[1];
-    return;
-  }
-  const double s1 = sin(q[1]), c1 = cos(q[1]);
-  const double cs_[3] = {c1, c1 * c2 - s1 * s2, c2}, sn_[3] = {s1, s1 * c2 + c1 * s2, s2};
-  for (int k = 0; k < 3; ++k) {
-    double c = cs_[k], s = sn_[k];
-    f[k] = c * a->dg_dot[k] - s * a->dg_cross[k];     /* M_psi[i][j] */
-    fp[k] = -s * a->dg_dot[k] - c * a->dg_cross[k];   /* its derivative in delta */
-  }
-  double Mp[3][3] = {{a->m_diag[0], f[0], f[1]},
-                     {f[0], a->m_diag[1], f[2]},
-                     {f[1], f[2], a->m_diag[2]}};
-  double w0 = qd[0], w1 = qd[0] + qd[1], w2 = qd[0] + qd[1] + qd[2]; /* psidot */
-  double hp[3];
-  hp[0] = fp[0] * w1 * w1 + fp[1] * w2 * w2;
-  hp[1] = -fp[0] * w0 * w0 + fp[2] * w2 * w2;
-  hp[2] = -fp[1] * w0 * w0 - fp[2] * w1 * w1;
-  /* M = S^T Mp S with S lower-triangular ones: M[i][j] = sum_{a>=i, b>=j} Mp[a][b] */
-  double cs[3][3]; /* column suffix sums: cs[a][j] = sum_{b>=j} Mp[a][b] */
-  for (int r = 0; r < 3; ++r) {
-    cs[r][2] = Mp[r][2];
-    cs[r][1] = Mp[r][1] + cs[r][2];
-    cs[r][0] = Mp[r][0] + cs[r][1];
-  }
-  for (int j = 0; j < 3; ++j) {
-    M[2][j] = cs[2][j];
-    M[1][j] = cs[1][j] + M[2][j];
-    M[0][j] = cs[0][j] + M[1][j];
-  }
-  h[2] = hp[2];
-  h[1] = hp[1] + h[2];
-  h[0] = hp[0] + h[1];
+  hs_arm_dynamics_k(a, q, qd, M, h, 0);
 }
 
 double hs_arm_kinetic_energy(const hs_arm *a, const double q[3], const double qd[3]) {

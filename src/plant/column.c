@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "plant_hot.h"
+
 void hs_column_params_default(hs_column_params *p) {
   /* W4x13 wide-flange (CISC tables) in steel: see docs/parameters.md */
   p->model = HS_COLUMN_MODAL;
@@ -550,17 +552,8 @@ segments_eval(const hs_column *c, const double *restrict q, const double *restri
 inline double hs_column_eval(const hs_column *c, const double *restrict q,
                              const double *restrict qd, double phi_top, double omega_top,
                              double *restrict acc) {
-  if (c->model == HS_COLUMN_MODAL) {
-    /* m_n eta_n'' + M_bn phi'' = f_n;  the top row gets -sum (M_bn/m_n) f_n once eta''
-     * is eliminated (its inertia is then the Schur complement j_top) */
-    double s = 0.0;
-    for (int i = 0; i < c->nmodes; ++i) {
-      double f = -c->mode_k[i] * q[i] - c->mode_c[i] * qd[i];
-      acc[i] = f * c->mode_inv_m[i];
-      s += c->mode_a[i] * f;
-    }
-    return -c->k_static * phi_top - c->c_static * omega_top - s;
-  }
+  if (c->model == HS_COLUMN_MODAL)
+    return hs_column_modal_eval_k(c, q, qd, phi_top, omega_top, acc, c->nmodes);
   return segments_eval(c, q, qd, phi_top, omega_top, acc);
 }
 
@@ -596,8 +589,7 @@ static double segments_eval(const hs_column *c, const double *restrict q,
 }
 
 inline void hs_column_finish(const hs_column *c, double phi_top_dd, double *restrict acc) {
-  if (c->model != HS_COLUMN_MODAL) return;
-  for (int i = 0; i < c->nmodes; ++i) acc[i] -= c->mode_a[i] * phi_top_dd;
+  if (c->model == HS_COLUMN_MODAL) hs_column_modal_finish_k(c, phi_top_dd, acc, c->nmodes);
 }
 
 double hs_column_potential_energy(const hs_column *c, const double *q, double phi_top) {

@@ -3,6 +3,8 @@
 
 #include <math.h>
 
+#include "plant_hot.h"
+
 void hs_fluid_params_default(hs_fluid_params *p) {
   p->density = 870.0;
   p->viscosity = 32e-6;
@@ -39,6 +41,7 @@ int hs_fluid_init(hs_fluid *f, const hs_fluid_params *p, hs_error *err) {
   f->beta_over_n = p->bulk_modulus / p->polytropic_index;
   f->sqrt_2_over_rho = sqrt(2.0 / p->density);
   f->r0p0 = f->air_ratio_ref * p->air_ref_pressure;
+  f->r0p0_beta = f->r0p0 * p->bulk_modulus;
   return HS_OK;
 }
 
@@ -58,7 +61,7 @@ static double positive_floor(double p) {
  * (the released gas is isothermal) whatever the entrained air: 0 Pa absolute is a
  * barrier with air_fraction = 0 too. G and G' vanish at ps with their first derivatives,
  * so beta_e and its slope are continuous there. */
-static double cavitating_bulk_modulus(const hs_fluid *f, double p) {
+double hs_fluid_cavitating_bulk_modulus(const hs_fluid *f, double p) {
   const double pe = positive_floor(p), b = f->p.bulk_modulus;
   const double ps = HS_P_ATM, x = HS_FLUID_AIR_RELEASE, d = ps - pe;
   const double pg = x * d * d * d / (ps * ps);             /* p G(p) */
@@ -72,19 +75,7 @@ static double cavitating_bulk_modulus(const hs_fluid *f, double p) {
 
 /* Hot-path functions of hs_plant_deriv are defined inline: see plant.c. */
 inline double hs_fluid_bulk_modulus(const hs_fluid *f, double p) {
-  if (p < HS_P_ATM) return cavitating_bulk_modulus(f, p);
-  if (f->air_ratio_ref <= 0.0) return f->p.bulk_modulus;
-  double pe = positive_floor(p);
-  const double b = f->p.bulk_modulus;
-  if (f->inv_n == 1.0) {
-    /* isothermal: R = R0 p0/p, so beta_e = beta (p + R0 p0) p / (p^2 + R0 p0 beta):
-     * one division and no pow() on the hot path */
-    const double r0p0 = f->r0p0;
-    return b * (pe + r0p0) * pe / (pe * pe + r0p0 * b);
-  }
-  double r = f->air_ratio_ref * pow(f->p.air_ref_pressure / pe, f->inv_n);
-  /* beta_e = beta (1 + R) / (1 + R beta/(n p)), multiplied through by p to stay finite */
-  return b * (1.0 + r) * pe / (pe + r * f->beta_over_n);
+  return hs_fluid_bulk_modulus_k(f, p, 0);
 }
 
 inline double hs_orifice_flow(double k, double dp, double p_tr) {

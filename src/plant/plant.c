@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "plant_hot.h"
+
 void hs_plant_params_default(hs_plant_params *p) {
   memset(p, 0, sizeof *p);
   hs_fluid_params_default(&p->fluid);
@@ -45,6 +47,48 @@ static double locked_inertia(const hs_model *m) {
   double q[3] = {0.0, 0.0, m->arm.p.fixed_theta2}, qd[3] = {0.0, 0.0, 0.0}, M[3][3], h[3];
   hs_arm_dynamics(&m->arm, q, qd, M, h);
   return M[1][1];
+}
+
+/* The specialised forms of the derivative (hs_model.deriv_form, hs_plant_deriv). Each
+ * has the ideal supply, no end-effector force, plain valves and actuators and isothermal
+ * entrained air (plant_hot.h) and, with two joints, joint 1 on the column axis: the rig
+ * (one joint, rigid support), the arm (two joints, rigid support) and the arm on the
+ * modal column. The rig's and the arm's state layouts are constants of their forms. */
+enum { FORM_GENERAL = 0, FORM_RIG = 1, FORM_ARM = 2, FORM_LINE = 3 };
+
+/* The layout of each form (nq coordinates, k column modes, nj joints): q, qd, the
+ * modes' amplitudes and rates, each joint's chambers, each valve's 3 states. */
+#define LINE_MODES 2 /* the modal column's default */
+#define LAYOUT_PA(nq, k, i) (2 * (nq) + 2 * (k) + 2 * (i))
+#define LAYOUT_VALVE(nq, k, nj, i) (2 * (nq) + 2 * (k) + 2 * (nj) + 3 * (i))
+
+static int deriv_form_of(const hs_model *m) {
+  int ok = m->off_supply < 0 && m->load.count == 0 && m->nu == 2 &&
+           hs_fluid_is_isothermal_air(&m->fluid);
+  for (int i = 0; i < m->njoints; ++i)
+    ok = ok && hs_valve_is_plain(&m->valve[i]) && hs_actuator_is_plain(&m->actuator[i]);
+  if (!ok) return FORM_GENERAL;
+  int form;
+  if (m->njoints == 2 && m->compliant && m->column.model == HS_COLUMN_MODAL &&
+      m->column.nmodes == LINE_MODES && m->arm.d0_zero)
+    form = FORM_LINE;
+  else if (m->njoints == 1 && !m->compliant)
+    form = FORM_RIG;
+  else if (m->njoints == 2 && !m->compliant && m->arm.d0_zero)
+    form = FORM_ARM;
+  else
+    return FORM_GENERAL;
+  /* the layout the form assumes (hs_model_create_loaded builds it so; checked all the
+   * same, a layout that differs takes the general form) */
+  const int nq = m->nq, nj = m->njoints, k = form == FORM_LINE ? LINE_MODES : 0, c = m->compliant;
+  ok = m->off_q == 0 && m->off_qd == nq && m->nx == LAYOUT_VALVE(nq, k, nj, nj) &&
+       m->n_col_interior == k &&
+       (k == 0 || (m->off_col_phi == 2 * nq && m->off_col_omega == 2 * nq + k));
+  for (int i = 0; i < nj; ++i)
+    ok = ok && m->off_pa[i] == LAYOUT_PA(nq, k, i) && m->off_pb[i] == LAYOUT_PA(nq, k, i) + 1 &&
+         m->off_valve[i] == LAYOUT_VALVE(nq, k, nj, i) && m->off_theta[i] == c + i &&
+         m->off_omega[i] == nq + c + i;
+  return ok ? form : FORM_GENERAL;
 }
 
 int hs_model_create(const hs_plant_params *p, hs_model **out, hs_error *err) {
@@ -120,6 +164,7 @@ int hs_model_create_loaded(const hs_plant_params *p, const hs_ee_load *load, hs_
   tmp.off_supply = tmp.power_unit.p.enabled ? n++ : -1;
   tmp.nx = n;
   tmp.j_locked = locked_inertia(&tmp);
+  tmp.deriv_form = deriv_form_of(&tmp);
 
   hs_model *m = malloc(sizeof *m);
   hs_state_info *states = calloc((size_t)n, sizeof *states);
@@ -192,24 +237,7 @@ void hs_model_rest_state(const hs_model *m, const double theta[2], double *x) {
 }
 
 void hs_model_coords(const hs_model *m, const double *x, double q3[3], double qd3[3]) {
-  const double *q = x + m->off_q, *qd = x + m->off_qd;
-  const int o = m->compliant ? 0 : 1;
-  q3[0] = qd3[0] = 0.0;
-  /* joint 2 held rigid: at its angle, at rest */
-  q3[2] = m->arm.p.fixed_theta2;
-  qd3[2] = 0.0;
-  /* element by element (nq is 1 to 3): the loop this was became two memcpy calls per
-   * derivative */
-  q3[o] = q[0];
-  qd3[o] = qd[0];
-  if (m->nq > 1) {
-    q3[o + 1] = q[1];
-    qd3[o + 1] = qd[1];
-  }
-  if (m->nq > 2) {
-    q3[2] = q[2];
-    qd3[2] = qd[2];
-  }
+  hs_model_coords_k(m, x + m->off_q, x + m->off_qd, q3, qd3, m->compliant, m->nq);
 }
 
 double hs_model_chamber_pressure(const hs_model *m, const double *x, int i, int b) {
@@ -320,85 +348,112 @@ void hs_model_load_torques(const hs_model *m, double t, const double q[3], doubl
   ee_force_torques(m, q, F[0], F[1], tau);
 }
 
-int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
-                   hs_plant_out *out) {
+/* The derivative in form F (a constant in each call below): the general form reads the
+ * configuration from the model, the others have it fixed (deriv_form_of). */
+static inline __attribute__((always_inline)) int
+deriv_in_form(const hs_model *m, double t, const double *x, const double *u, double *xdot,
+              hs_plant_out *out, const int F) {
+  const int general = F == FORM_GENERAL;
+  const int njoints = F == FORM_RIG ? 1 : general ? m->njoints : 2;
+  const int compliant = general ? m->compliant : F == FORM_LINE;
+  const int nq = general ? m->nq : njoints + compliant;
+  const int plain = !general; /* valves, actuators, air (plant_hot.h) */
+  const int ni = general ? m->n_col_interior : F == FORM_LINE ? LINE_MODES : 0;
+  const int off_q = general ? m->off_q : 0, off_qd = general ? m->off_qd : nq;
+  const int off_col_phi = general ? m->off_col_phi : 2 * nq;
+  const int off_col_omega = general ? m->off_col_omega : 2 * nq + ni;
+#define OFF_PA(i) (general ? m->off_pa[i] : LAYOUT_PA(nq, ni, i))
+#define OFF_PB(i) (general ? m->off_pb[i] : LAYOUT_PA(nq, ni, i) + 1)
+#define OFF_VALVE(i) (general ? m->off_valve[i] : LAYOUT_VALVE(nq, ni, njoints, i))
   double q[3], qd[3];
-  hs_model_coords(m, x, q, qd);
+  hs_model_coords_k(m, x + off_q, x + off_qd, q, qd, compliant, nq);
   double tau[3];
   hs_actuator_eval ae[2];
   double cmd[2], cur[2], spool[2], qa[2], qb[2];
   double p_s = m->p_supply, q_s = 0.0;
-  if (m->off_supply >= 0) {
+  if (general && m->off_supply >= 0) {
     p_s = supply_stage(m, x, &q_s);
     xdot[m->off_supply] = hs_power_unit_deriv(&m->power_unit, &m->fluid, x[m->off_supply], q_s);
   }
 
   tau[2] = 0.0; /* joint 2 held rigid: its row is dropped below */
-  for (int i = 0; i < m->njoints; ++i) {
+  for (int i = 0; i < njoints; ++i) {
     /* valve stage: coil and spool dynamics */
     const hs_valve *v = &m->valve[i];
-    const double *xv = x + m->off_valve[i];
+    const double *xv = x + OFF_VALVE(i);
     cmd[i] = hs_valve_saturate(v, u[i]);
-    hs_valve_deriv(v, xv, cmd[i], xdot + m->off_valve[i]);
-    cur[i] = hs_valve_current(v, xv, cmd[i]);
-    spool[i] = xv[v->off_spool];
+    hs_valve_deriv_k(v, xv, cmd[i], xdot + OFF_VALVE(i), plain);
+    cur[i] = hs_valve_current_k(v, xv, cmd[i], plain);
+    spool[i] = xv[plain ? 1 : v->off_spool];
     /* flow stage */
-    double pa = x[m->off_pa[i]], pb = x[m->off_pb[i]];
-    hs_valve_flows(v, spool[i], p_s, m->p_tank, pa, pb, &qa[i], &qb[i]);
+    double pa = x[OFF_PA(i)], pb = x[OFF_PB(i)];
+    hs_valve_flows_k(v, spool[i], p_s, m->p_tank, pa, pb, &qa[i], &qb[i], plain);
     /* actuator stage: joint i+1 is generalised coordinate i+1 */
-    hs_actuator_eval_all(&m->actuator[i], &m->fluid, q[i + 1], qd[i + 1], pa, pb, qa[i], qb[i],
-                         &ae[i]);
-    xdot[m->off_pa[i]] = ae[i].dpa;
-    xdot[m->off_pb[i]] = ae[i].dpb;
+    hs_actuator_eval_k(&m->actuator[i], &m->fluid, q[i + 1], qd[i + 1], pa, pb, qa[i], qb[i],
+                       &ae[i], plain, plain);
+    xdot[OFF_PA(i)] = ae[i].dpa;
+    xdot[OFF_PB(i)] = ae[i].dpb;
     tau[i + 1] = ae[i].torque_net;
   }
 
   /* column stage */
   double t_col = 0.0;
-  if (m->compliant) {
-    const int ni = m->n_col_interior;
+  if (compliant) {
     if (ni > 0) {
-      memcpy(xdot + m->off_col_phi, x + m->off_col_omega, sizeof(double) * (size_t)ni);
-      t_col = hs_column_eval(&m->column, x + m->off_col_phi, x + m->off_col_omega, q[0], qd[0],
-                             xdot + m->off_col_omega);
+      /* element by element: ni is the modes' 2 or so, where memcpy's call cost more */
+      for (int k = 0; k < ni; ++k) xdot[off_col_phi + k] = x[off_col_omega + k];
+      t_col = F == FORM_LINE
+                  ? hs_column_modal_eval_k(&m->column, x + off_col_phi, x + off_col_omega, q[0],
+                                           qd[0], xdot + off_col_omega, LINE_MODES)
+                  : hs_column_eval(&m->column, x + off_col_phi, x + off_col_omega, q[0], qd[0],
+                                   xdot + off_col_omega);
     } else {
       t_col = hs_column_eval(&m->column, NULL, NULL, q[0], qd[0], NULL);
     }
   }
   tau[0] = t_col;
-  if (m->load.count > 0) hs_model_load_torques(m, t, q, tau);
-  if (m->nu > 2 && (u[2] != 0.0 || u[3] != 0.0)) ee_force_torques(m, q, u[2], u[3], tau);
+  if (general && m->load.count > 0) hs_model_load_torques(m, t, q, tau);
+  if (general && m->nu > 2 && (u[2] != 0.0 || u[3] != 0.0))
+    ee_force_torques(m, q, u[2], u[3], tau);
 
   /* chain stage: M(q) qdd = tau - h */
   double M[3][3], h[3], rhs[3];
-  if (m->nq == 1) {
+  if (nq == 1) {
     /* one joint on a rigid support: the load turns about joint 1 as one body, with a
      * constant inertia and no bias torque (h1 = 0 exactly when only theta1 moves) */
-    xdot[m->off_q] = x[m->off_qd];
-    xdot[m->off_qd] = tau[1] / m->j_locked;
+    xdot[off_q] = x[off_qd];
+    xdot[off_qd] = tau[1] / m->j_locked;
     if (out) {
       rhs[0] = rhs[2] = 0.0;
-      rhs[1] = xdot[m->off_qd];
+      rhs[1] = xdot[off_qd];
     }
     goto outputs;
   }
-  hs_arm_dynamics(&m->arm, q, qd, M, h);
+  hs_arm_dynamics_k(&m->arm, q, qd, M, h, plain);
   M[0][0] += m->column.j_top;
   for (int i = 0; i < 3; ++i) rhs[i] = tau[i] - h[i];
-  const int o = m->compliant ? 0 : 1;
-  spd_solve(M, o, m->nq, rhs + o);
-  if (!m->compliant) rhs[0] = 0.0;
-  if (m->njoints < 2) rhs[2] = 0.0;
-  for (int i = 0; i < m->nq; ++i) {
-    xdot[m->off_q + i] = x[m->off_qd + i];
-    xdot[m->off_qd + i] = rhs[o + i];
+  const int o = compliant ? 0 : 1;
+  spd_solve(M, o, nq, rhs + o);
+  if (!compliant) rhs[0] = 0.0;
+  if (njoints < 2) rhs[2] = 0.0;
+  for (int i = 0; i < nq; ++i) {
+    xdot[off_q + i] = x[off_qd + i];
+    xdot[off_qd + i] = rhs[o + i];
   }
   /* the modal coordinates' accelerations depend on the top's (their inertial coupling) */
-  if (m->n_col_interior > 0) hs_column_finish(&m->column, rhs[0], xdot + m->off_col_omega);
+  if (compliant && ni > 0) {
+    if (F == FORM_LINE)
+      hs_column_modal_finish_k(&m->column, rhs[0], xdot + off_col_omega, LINE_MODES);
+    else
+      hs_column_finish(&m->column, rhs[0], xdot + off_col_omega);
+  }
+#undef OFF_PA
+#undef OFF_PB
+#undef OFF_VALVE
 
 outputs:
   if (out) {
-    for (int i = m->njoints; i < 2; ++i) { /* a joint held rigid has no valve, no actuator */
+    for (int i = njoints; i < 2; ++i) { /* a joint held rigid has no valve, no actuator */
       cmd[i] = cur[i] = spool[i] = qa[i] = qb[i] = NAN;
       ae[i].q_leak = ae[i].q_relief = ae[i].va = ae[i].vb = ae[i].torque_hyd = NAN;
       ae[i].torque_friction = ae[i].torque_stop = ae[i].torque_net = NAN;
@@ -421,6 +476,34 @@ outputs:
     for (int i = 0; i < 3; ++i) out->qdd[i] = rhs[i];
   }
   return 0;
+}
+
+/* Each form a function of its own: the rig's does not pay the general form's prologue
+ * (its saved registers and stack frame); hs_plant_deriv's dispatch is a tail call. */
+#define DERIV_FORM_FN(name, F)                                                               \
+  static __attribute__((noinline)) int name(const hs_model *m, double t, const double *x,   \
+                                            const double *u, double *xdot,                  \
+                                            hs_plant_out *out) {                            \
+    return deriv_in_form(m, t, x, u, xdot, out, F);                                          \
+  }
+DERIV_FORM_FN(deriv_general, FORM_GENERAL)
+DERIV_FORM_FN(deriv_rig, FORM_RIG)
+DERIV_FORM_FN(deriv_arm, FORM_ARM)
+DERIV_FORM_FN(deriv_line, FORM_LINE)
+#undef DERIV_FORM_FN
+
+int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
+                   hs_plant_out *out) {
+  switch (m->deriv_form) {
+  case FORM_RIG:
+    return deriv_rig(m, t, x, u, xdot, out);
+  case FORM_ARM:
+    return deriv_arm(m, t, x, u, xdot, out);
+  case FORM_LINE:
+    return deriv_line(m, t, x, u, xdot, out);
+  default:
+    return deriv_general(m, t, x, u, xdot, out);
+  }
 }
 
 double hs_model_mechanical_energy(const hs_model *m, const double *x) {

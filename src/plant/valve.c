@@ -1,6 +1,8 @@
 /* Servo valve: coil, spool and metering lands. See valve.h for the equations. */
 #include "hscara/valve.h"
 
+#include "plant_hot.h"
+
 #include <math.h>
 #include <stdio.h>
 
@@ -105,12 +107,6 @@ int hs_valve_init(hs_valve *v, const hs_valve_params *p, const char *name, hs_er
   return HS_OK;
 }
 
-#ifdef HS_TEST_EXTRA_VALVE_STATE
-/* the test build's transducer: HS_TEST_LVDT_GAIN V per stroke, first-order output filter */
-#define HS_TEST_LVDT_GAIN 10.0
-#define HS_TEST_LVDT_TAU 5e-4
-#endif
-
 int hs_valve_declare_states(const hs_valve *v, int part, hs_state_info *out) {
   const hs_valve_params *p = &v->p;
   char name[HS_STATE_NAME_LEN], mode[HS_STATE_MODE_LEN];
@@ -162,71 +158,24 @@ inline double hs_valve_saturate(const hs_valve *v, double u) {
 }
 
 inline double hs_valve_current(const hs_valve *v, const double *xv, double u) {
-  return v->has_coil_state ? xv[v->off_coil] : u;
+  return hs_valve_current_k(v, xv, u, 0);
 }
 
 inline void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double *dxv) {
-  const hs_valve_params *p = &v->p;
-  if (v->has_coil_state) {
-    double i = xv[v->off_coil];
-    dxv[v->off_coil] = p->coil_mode == HS_COIL_VOLTAGE
-                           ? (u - p->coil_resistance * i) / p->coil_inductance
-                           : (u - i) / p->amp_time_constant;
-  }
-  double target = hs_valve_current(v, xv, u) / p->rated_current;
-  double x = xv[v->off_spool];
-  const double r = p->spool_rate_limit;
-  if (p->spool_order == HS_SPOOL_FIRST) {
-    double vs = (target - x) / p->spool_time_constant;
-    if (r > 0.0) vs /= sqrt(1.0 + (vs / r) * (vs / r)); /* pilot-flow saturation */
-    dxv[v->off_spool] = vs;
-  } else {
-    double xd = xv[v->off_spool_rate];
-    const double two_zw = v->spool_2zw;
-    double vs = v->spool_wn2 * (target - x) / two_zw;
-    if (r > 0.0) vs /= sqrt(1.0 + (vs / r) * (vs / r));
-    dxv[v->off_spool] = xd;
-    dxv[v->off_spool_rate] = two_zw * (vs - xd);
-  }
-#ifdef HS_TEST_EXTRA_VALVE_STATE
-  dxv[v->off_lvdt] = (HS_TEST_LVDT_GAIN * x - xv[v->off_lvdt]) / HS_TEST_LVDT_TAU;
-#endif
-}
-
-/* One land's flow per unit opening, hs_orifice_flow(1, dp, transition_dp) with its
- * constant sqrt(transition_dp)/4 from init: the same value to the bit (k = 1 and the
- * factor 1/4 are exact), one square root per open land. */
-static inline double land_flow(const hs_valve *v, double dp) {
-  const double a = fabs(dp), ptr = v->p.transition_dp;
-  if (a >= ptr) return dp > 0.0 ? sqrt(a) : -sqrt(a);
-  const double s = dp / ptr;
-  return v->orifice_lam * s * (5.0 - s * s);
+  hs_valve_deriv_k(v, xv, u, dxv, 0);
 }
 
 inline void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
                            double pa, double pb, double *qa, double *qb) {
-  double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
-  double xu = v->p.underlap, k = v->k_land;
-  double open_pos = xu + x, open_neg = xu - x; /* P->A & B->T ; A->T & P->B */
-  double q_a = 0.0, q_b = 0.0;
-  if (open_pos > 0.0) {
-    q_a += k * open_pos * land_flow(v, ps - pa); /* P -> A */
-    q_b -= k * open_pos * land_flow(v, pb - pt); /* B -> T */
-  }
-  if (open_neg > 0.0) {
-    q_a -= k * open_neg * land_flow(v, pa - pt); /* A -> T */
-    q_b += k * open_neg * land_flow(v, ps - pb); /* P -> B */
-  }
-  *qa = q_a;
-  *qb = q_b;
+  hs_valve_flows_k(v, spool, ps, pt, pa, pb, qa, qb, 0);
 }
 
 double hs_valve_supply_flow(const hs_valve *v, double spool, double ps, double pa, double pb) {
   double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
   double xu = v->p.underlap, k = v->k_land;
   double open_pos = xu + x, open_neg = xu - x, q = 0.0;
-  if (open_pos > 0.0) q += k * open_pos * land_flow(v, ps - pa); /* P -> A */
-  if (open_neg > 0.0) q += k * open_neg * land_flow(v, ps - pb); /* P -> B */
+  if (open_pos > 0.0) q += k * open_pos * hs_land_flow(v, ps - pa); /* P -> A */
+  if (open_neg > 0.0) q += k * open_neg * hs_land_flow(v, ps - pb); /* P -> B */
   return q;
 }
 
