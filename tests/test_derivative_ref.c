@@ -10,7 +10,9 @@
  * elimination. Of the model it reads only the chain's body data (d_i, g_j, the diagonal
  * of M_psi: tests/test_arm.c checks them against paper 001 eq. (8)-(9)) and the column's
  * modal integrals (tests/test_column_modal.c). Agreement: within 1e-12 of each state's
- * scale (the magnitude of the terms its rate sums). */
+ * scale (the magnitude of the terms its rate sums). Each of these plants takes a
+ * specialised form of the derivative (hs_model.deriv_form); the general form must give
+ * the same bits at every state. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -261,6 +263,29 @@ static void random_state(const hs_model *m, uint64_t *rng, double *x, double u[2
   u[1] = hs_test_uniform(rng, -4.0, 4.0);
 }
 
+/* The specialised forms of hs_plant_deriv (hs_model.deriv_form, decided at create) are
+ * the general form's arithmetic with the configuration fixed: the same bits. */
+static void check_form_bits(const hs_model *m, const double *x, const double *u,
+                            const double *xd) {
+  hs_model g = *m;
+  g.deriv_form = 0; /* the general form */
+  double xg[64];
+  hs_plant_out o1, o2;
+  assert_int_equal(hs_plant_deriv(&g, 0.0, x, u, xg, &o2), 0);
+  assert_memory_equal(xd, xg, sizeof(double) * (size_t)m->nx);
+  assert_int_equal(hs_plant_deriv(m, 0.0, x, u, xg, &o1), 0);
+  assert_memory_equal(xd, xg, sizeof(double) * (size_t)m->nx);
+  /* the joint a one-joint plant lacks reads NaN in both: compare the joints it has */
+  for (int i = 0; i < m->njoints; ++i) {
+    assert_memory_equal(&o1.qa[i], &o2.qa[i], sizeof(double));
+    assert_memory_equal(&o1.qb[i], &o2.qb[i], sizeof(double));
+    assert_memory_equal(&o1.torque_joint[i], &o2.torque_joint[i], sizeof(double));
+    assert_memory_equal(&o1.current[i], &o2.current[i], sizeof(double));
+  }
+  assert_memory_equal(o1.qdd, o2.qdd, sizeof o1.qdd);
+  assert_memory_equal(&o1.column_torque, &o2.column_torque, sizeof(double));
+}
+
 static void check_preset(const char *name, int joints, int column_model, int expect_nx) {
   hs_experiment_params ep;
   assert_int_equal(hs_experiment_preset(name, &ep), HS_OK);
@@ -277,12 +302,15 @@ static void check_preset(const char *name, int joints, int column_model, int exp
   assert_int_equal(m->load.count, 0);
   assert_int_equal(m->compliant, column_model != HS_COLUMN_RIGID);
   assert_true(m->nx <= 64);
+  /* each of these plants has a specialised form of the derivative */
+  assert_int_not_equal(m->deriv_form, 0);
   uint64_t rng = 0x9e3779b97f4a7c15u;
   double x[64], u[2], xd[64], xr[64], sc[64], worst = 0.0;
   int worst_i = -1;
   for (int trial = 0; trial < 2000; ++trial) {
     random_state(m, &rng, x, u);
     assert_int_equal(hs_plant_deriv(m, 0.0, x, u, xd, NULL), 0);
+    check_form_bits(m, x, u, xd);
     reference(m, x, u, xr, sc);
     for (int i = 0; i < m->nx; ++i) {
       const double e = fabs(xd[i] - xr[i]) / (sc[i] + fabs(xr[i]) + 1e-300);
