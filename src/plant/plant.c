@@ -349,10 +349,12 @@ void hs_model_load_torques(const hs_model *m, double t, const double q[3], doubl
 }
 
 /* The derivative in form F (a constant in each call below): the general form reads the
- * configuration from the model, the others have it fixed (deriv_form_of). */
+ * configuration from the model, the others have it fixed (deriv_form_of). x, u, xdot and
+ * out are distinct arrays (xdot is written while x is still read: they never could be
+ * one), so restrict: what was written to xdot need not be read back from x. */
 static inline __attribute__((always_inline)) int
-deriv_in_form(const hs_model *m, double t, const double *x, const double *u, double *xdot,
-              hs_plant_out *out, const int F) {
+deriv_in_form(const hs_model *m, double t, const double *restrict x, const double *restrict u,
+              double *restrict xdot, hs_plant_out *restrict out, const int F) {
   const int general = F == FORM_GENERAL;
   const int njoints = F == FORM_RIG ? 1 : general ? m->njoints : 2;
   const int compliant = general ? m->compliant : F == FORM_LINE;
@@ -377,6 +379,7 @@ deriv_in_form(const hs_model *m, double t, const double *x, const double *u, dou
   }
 
   tau[2] = 0.0; /* joint 2 held rigid: its row is dropped below */
+#pragma GCC unroll 2
   for (int i = 0; i < njoints; ++i) {
     /* valve stage: coil and spool dynamics */
     const hs_valve *v = &m->valve[i];
@@ -436,9 +439,14 @@ deriv_in_form(const hs_model *m, double t, const double *x, const double *u, dou
   spd_solve(M, o, nq, rhs + o);
   if (!compliant) rhs[0] = 0.0;
   if (njoints < 2) rhs[2] = 0.0;
-  for (int i = 0; i < nq; ++i) {
-    xdot[off_q + i] = x[off_qd + i];
-    xdot[off_qd + i] = rhs[o + i];
+  /* element by element (nq is 2 or 3): the loop this was became a memmove call */
+  xdot[off_q] = x[off_qd];
+  xdot[off_qd] = rhs[o];
+  xdot[off_q + 1] = x[off_qd + 1];
+  xdot[off_qd + 1] = rhs[o + 1];
+  if (nq > 2) {
+    xdot[off_q + 2] = x[off_qd + 2];
+    xdot[off_qd + 2] = rhs[o + 2];
   }
   /* the modal coordinates' accelerations depend on the top's (their inertial coupling) */
   if (compliant && ni > 0) {
