@@ -264,12 +264,92 @@ static void test_cached_eval_is_exact(void **state) {
       const double t = 0.001 * k;
       hs_traj_point a, b;
       hs_traj_cache before = c;
-      assert_int_equal(hs_traj_eval(&tr, t, &a), HS_OK);
+      const int rc = hs_traj_eval(&tr, t, &a);
+      if (rc) fprintf(stderr, "  t = %.17g s: rc %d\n", t, rc);
+      assert_int_equal(rc, HS_OK);
       assert_int_equal(hs_traj_eval_cached(&tr, &c, t, &b), HS_OK);
       assert_memory_equal(&a, &b, sizeof a);
       hits += before.tag != 0 && memcmp(&before.pt, &b, sizeof b) == 0;
     }
     assert_true(hits > 100); /* the rests and levels came from the memo */
+  }
+}
+
+/* The memo's rest intervals (before the start, after the end, a step's and a square
+ * wave's levels) return exactly what a fresh evaluation computes: at every 0.1 ms, at
+ * each level's edges and one ulp either side of them, visited forwards and then out of
+ * order; and the intervals are used (the share of the forward calls they answer). */
+static void rest_case(const hs_traj_params *p, const double *edges, int nedges, double t_end,
+                      double min_share) {
+  hs_traj tr;
+  init_ok(&tr, p);
+  enum { NGRID = 4000 };
+  static double ts[NGRID + 3 * 16];
+  int n = 0;
+  for (int k = 0; k < NGRID; ++k) ts[n++] = t_end * (double)k / NGRID;
+  for (int j = 0; j < nedges && j < 16; ++j) {
+    ts[n++] = nextafter(edges[j], -INFINITY);
+    ts[n++] = edges[j];
+    ts[n++] = nextafter(edges[j], INFINITY);
+  }
+  hs_traj_cache c = {0};
+  int rest = 0;
+  for (int pass = 0; pass < 2; ++pass)
+    for (int k = 0; k < n; ++k) {
+      /* the second pass jumps about: index k * 7919 mod n */
+      const double t = pass == 0 ? ts[k] : ts[(int)(((long)k * 7919) % n)];
+      hs_traj_point a, b;
+      rest += pass == 0 && t >= c.rest_from && t < c.rest_until;
+      const int rc = hs_traj_eval(&tr, t, &a);
+      if (rc) fprintf(stderr, "  t = %.17g s: rc %d\n", t, rc);
+      assert_int_equal(rc, HS_OK);
+      assert_int_equal(hs_traj_eval_cached(&tr, &c, t, &b), HS_OK);
+      assert_memory_equal(&a, &b, sizeof a);
+    }
+  printf("  rest memo: %d of %d forward calls\n", rest, n);
+  assert_true(rest >= min_share * n);
+}
+
+static void test_rest_memo_is_exact(void **state) {
+  (void)state;
+  hs_traj_params p;
+  hs_traj_params_default(&p);
+  p.kind = HS_TRAJ_JOINT_STEP;
+  p.start_time = 0.05;
+  p.step.from[0] = -0.4;
+  p.step.from[1] = 0.8;
+  p.step.to[0] = 0.2;
+  p.step.to[1] = 1.3;
+  const double step_edge[1] = {0.05};
+  rest_case(&p, step_edge, 1, 0.2, 0.99);
+  /* square: 5 Hz from 0.1 s, edges every 0.1 s */
+  p.kind = HS_TRAJ_JOINT_SQUARE;
+  p.start_time = 0.1;
+  p.square.span = 18.0 * HS_DEG;
+  p.square.frequency = 5.0;
+  p.square.centre[0] = 9.0 * HS_DEG;
+  p.square.centre[1] = 1.0;
+  p.square.joints = 3;
+  double sq_edge[12];
+  for (int j = 0; j < 12; ++j) sq_edge[j] = 0.1 + 0.1 * j;
+  rest_case(&p, sq_edge, 12, 1.3, 0.95);
+  /* a line (trapezoid, ZV-shaped; quintic) and waypoints with dwells: the rests before
+   * the start and after the end */
+  for (int kind = 0; kind < 3; ++kind) {
+    if (kind < 2) {
+      line(&p, kind == 0 ? HS_SCALING_TRAPEZOID : HS_SCALING_QUINTIC);
+      if (kind == 0) {
+        p.shaper.kind = HS_SHAPER_ZV;
+        p.shaper.frequency = 4.0;
+        p.shaper.from_model = 0;
+      }
+    } else {
+      three_waypoints(&p);
+    }
+    hs_traj tr;
+    init_ok(&tr, &p);
+    const double e[2] = {p.start_time, tr.end_time};
+    rest_case(&p, e, 2, tr.end_time + 0.3, 0.3);
   }
 }
 
@@ -384,6 +464,7 @@ int main(void) {
       cmocka_unit_test(test_joint_step),        cmocka_unit_test(test_ik_rates),
       cmocka_unit_test(test_waypoints),         cmocka_unit_test(test_unreachable),
       cmocka_unit_test(test_names),            cmocka_unit_test(test_cached_eval_is_exact),
+      cmocka_unit_test(test_rest_memo_is_exact),
   };
   return cmocka_run_group_tests(tests, setup, NULL);
 }

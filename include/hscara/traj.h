@@ -211,6 +211,10 @@ typedef struct hs_traj_cache {
   int tag;                 /* 0: empty */
   double key[6];
   hs_traj_point pt;
+  /* s: the reference rests at pt for every t in [rest_from, rest_until) (empty when
+   * equal): before the start, after the end, a step's or a square wave's level; a call
+   * inside it returns pt without evaluating anything */
+  double rest_from, rest_until;
 } hs_traj_cache;
 
 void hs_traj_params_default(hs_traj_params *p);

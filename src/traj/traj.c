@@ -345,11 +345,90 @@ static int cart_fill(const hs_traj *tr, hs_traj_cache *c, const double pos[2],
   return rc;
 }
 
+static int traj_eval_memo(const hs_traj *tr, hs_traj_cache *c, double t, hs_traj_point *out);
+
 int hs_traj_eval(const hs_traj *tr, double t, hs_traj_point *out) {
-  return hs_traj_eval_cached(tr, NULL, t, out);
+  return traj_eval_memo(tr, NULL, t, out);
+}
+
+/* The interval [*from, *until) around t over which the reference is the one at t, by the
+ * structure of the evaluation below (empty, from = until = 0, where none is known: a
+ * table, a move, a dwell). Exact where a predicate on t alone decides (a step's start,
+ * a path before its start, a cycle outside its parts); where the evaluation's own
+ * rounding decides (a square wave's level, a path's clamp after its end) the interval
+ * keeps 1e-9 of the period (of the time) from the boundary, far beyond that rounding. */
+static void rest_interval(const hs_traj *tr, double t, double *from, double *until) {
+  const hs_traj_params *p = &tr->p;
+  const double t0 = p->start_time;
+  *from = *until = 0.0;
+  switch (p->kind) {
+  case HS_TRAJ_JOINT_STEP:
+    *from = t < t0 ? -INFINITY : t0;
+    *until = t < t0 ? t0 : INFINITY;
+    return;
+  case HS_TRAJ_JOINT_SQUARE: {
+    if (t < t0) {
+      *from = -INFINITY;
+      *until = t0;
+      return;
+    }
+    /* the level is decided by cycles = (t - t0) f against n and n + 1/2 */
+    const double f = p->square.frequency, cycles = (t - t0) * f, n = floor(cycles);
+    const double lo = cycles - n < 0.5 ? n : n + 0.5, hi = lo + 0.5;
+    const double eps = 1e-9 * (1.0 + hi + fabs(t0) * f);
+    *from = lo == 0.0 ? t0 : t0 + (lo + eps) / f;
+    *until = t0 + (hi - eps) / f;
+    if (!(*from <= t && t < *until)) *from = *until = 0.0;
+    return;
+  }
+  case HS_TRAJ_CYCLE:
+    if (t < t0) {
+      *from = -INFINITY;
+      *until = t0;
+    } else if (t >= tr->end_time) {
+      *from = tr->end_time;
+      *until = INFINITY;
+    }
+    return;
+  case HS_TRAJ_LINE:
+  case HS_TRAJ_WAYPOINTS: {
+    /* before the start every profile's argument is negative: sigma and its rates are 0
+     * (along the path the central differences reach 2e-5 s ahead: not there) */
+    if (t < t0 && !(tr->shaper.n > 1 && p->shaper.along_path)) {
+      *from = -INFINITY;
+      *until = t0;
+      return;
+    }
+    /* after the end the last segment's local time minus each impulse's delay is beyond
+     * the profile's duration (seg_duration = profile + shaper, stretch >= 1): clamped */
+    const double te = tr->end_time + 1e-9 * (1.0 + fabs(tr->end_time));
+    if (tr->nseg > 0 && isfinite(te) && t >= te) {
+      *from = te;
+      *until = INFINITY;
+    }
+    return;
+  }
+  default:
+    return;
+  }
 }
 
 int hs_traj_eval_cached(const hs_traj *tr, hs_traj_cache *c, double t, hs_traj_point *out) {
+  if (c && t >= c->rest_from && t < c->rest_until) {
+    *out = c->pt;
+    return HS_OK;
+  }
+  int rc = traj_eval_memo(tr, c, t, out);
+  if (c && rc == HS_OK && c->tag) {
+    rest_interval(tr, t, &c->rest_from, &c->rest_until);
+    if (c->rest_from < c->rest_until) c->pt = *out;
+  } else if (c) {
+    c->rest_from = c->rest_until = 0.0;
+  }
+  return rc;
+}
+
+static int traj_eval_memo(const hs_traj *tr, hs_traj_cache *c, double t, hs_traj_point *out) {
   const hs_traj_params *p = &tr->p;
   if (p->kind == HS_TRAJ_JOINT_STEP) {
     fill_joint(tr, c, t < p->start_time ? p->step.from : p->step.to, out);
