@@ -164,17 +164,33 @@ static void test_time_scalings(void **state) {
 
 /* Square wave: levels centre +- span/2, edges at t0 + k/(2f), low before t0, only the
  * selected joint moves. */
+/* An 18 deg square wave about (9 deg, 1 rad) from t0 at f Hz on the joints selected. */
+static void square_wave(hs_traj_params *p, double t0, double f, int joints) {
+  hs_traj_params_default(p);
+  p->kind = HS_TRAJ_JOINT_SQUARE;
+  p->start_time = t0;
+  p->square.span = 18.0 * HS_DEG;
+  p->square.frequency = f;
+  p->square.centre[0] = 9.0 * HS_DEG;
+  p->square.centre[1] = 1.0;
+  p->square.joints = joints;
+}
+
+/* A joint step (-0.4, 0.8) -> (0.2, 1.3) rad at t0. */
+static void joint_step(hs_traj_params *p, double t0) {
+  hs_traj_params_default(p);
+  p->kind = HS_TRAJ_JOINT_STEP;
+  p->start_time = t0;
+  p->step.from[0] = -0.4;
+  p->step.from[1] = 0.8;
+  p->step.to[0] = 0.2;
+  p->step.to[1] = 1.3;
+}
+
 static void test_square_wave(void **state) {
   (void)state;
   hs_traj_params p;
-  hs_traj_params_default(&p);
-  p.kind = HS_TRAJ_JOINT_SQUARE;
-  p.start_time = 0.1;
-  p.square.span = 18.0 * HS_DEG;
-  p.square.frequency = 0.2;
-  p.square.centre[0] = 9.0 * HS_DEG;
-  p.square.centre[1] = 1.0;
-  p.square.joints = 1;
+  square_wave(&p, 0.1, 0.2, 1);
   hs_traj tr;
   init_ok(&tr, &p);
   hs_traj_point tp;
@@ -207,13 +223,7 @@ static void test_square_wave(void **state) {
 static void test_joint_step(void **state) {
   (void)state;
   hs_traj_params p;
-  hs_traj_params_default(&p);
-  p.kind = HS_TRAJ_JOINT_STEP;
-  p.start_time = 0.0;
-  p.step.from[0] = -0.4;
-  p.step.from[1] = 0.8;
-  p.step.to[0] = 0.2;
-  p.step.to[1] = 1.3;
+  joint_step(&p, 0.0);
   hs_traj tr;
   init_ok(&tr, &p);
   hs_traj_point tp;
@@ -313,23 +323,11 @@ static void rest_case(const hs_traj_params *p, const double *edges, int nedges, 
 static void test_rest_memo_is_exact(void **state) {
   (void)state;
   hs_traj_params p;
-  hs_traj_params_default(&p);
-  p.kind = HS_TRAJ_JOINT_STEP;
-  p.start_time = 0.05;
-  p.step.from[0] = -0.4;
-  p.step.from[1] = 0.8;
-  p.step.to[0] = 0.2;
-  p.step.to[1] = 1.3;
+  joint_step(&p, 0.05);
   const double step_edge[1] = {0.05};
   rest_case(&p, step_edge, 1, 0.2, 0.99);
   /* square: 5 Hz from 0.1 s, edges every 0.1 s */
-  p.kind = HS_TRAJ_JOINT_SQUARE;
-  p.start_time = 0.1;
-  p.square.span = 18.0 * HS_DEG;
-  p.square.frequency = 5.0;
-  p.square.centre[0] = 9.0 * HS_DEG;
-  p.square.centre[1] = 1.0;
-  p.square.joints = 3;
+  square_wave(&p, 0.1, 5.0, 3);
   double sq_edge[12];
   for (int j = 0; j < 12; ++j) sq_edge[j] = 0.1 + 0.1 * j;
   rest_case(&p, sq_edge, 12, 1.3, 0.95);

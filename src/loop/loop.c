@@ -75,6 +75,11 @@ struct hs_loop {
   double twist_reading;  /* rad, the twist sensor's held reading */
   int twist_valid;       /* 1 once it has delivered a sample */
   int twist_new;         /* 1 if a new sample arrived at the last controller sample */
+  /* set up at create (and by hs_loop_set_controller), read by every sample */
+  int off_p[2][2];       /* chamber A, B pressure offsets in x per joint, -1 held rigid */
+  int only_pid;          /* 1: nothing but the instruments and hs_controller_update (no
+                            learning, load sensors, open loop, continuous control, motion
+                            controller, observer, cascade or user controller) */
 };
 
 const char *hs_loop_inputs_name(hs_loop_inputs in) {
@@ -173,6 +178,13 @@ static int initial_angles(hs_loop *L, hs_error *err) {
 
 static int loop_cont(void *ctx, double t, const double *x, const double *xc, double u[2],
                      double *xcdot);
+
+/* L->only_pid from what the loop holds (at create, and when a user controller comes). */
+static void set_only_pid(hs_loop *L) {
+  L->only_pid = L->inputs != HS_LOOP_VALVES && !L->learn && !L->adapt &&
+                L->p.control.mode != HS_SETPOINT_OPEN_LOOP && !L->cont.fn && !L->motion &&
+                !L->dob && !L->casc && !L->user_fn;
+}
 
 /* The process force of a deboning cycle's cuts: it opposes the knife's motion relative
  * to the part, during each cut. */
@@ -403,6 +415,11 @@ int hs_loop_create_ex(const hs_experiment_params *p, hs_loop_inputs inputs, unsi
     L->cont.ctx = L;
     L->sampler = hs_sensors_sampled(&L->sens);
   }
+  for (int i = 0; i < 2; ++i) {
+    L->off_p[i][0] = i < L->m->njoints ? L->m->off_pa[i] : -1;
+    L->off_p[i][1] = i < L->m->njoints ? L->m->off_pb[i] : -1;
+  }
+  set_only_pid(L);
   if ((rc = initial_angles(L, err))) goto fail;
   if (scenario && (rc = check_stops(L, err))) goto fail;
   if (!scenario) {
@@ -471,6 +488,7 @@ int hs_loop_set_controller(hs_loop *L, hs_loop_controller_fn fn, void *ctx,
   L->user_fn = fn;
   L->user_ctx = ctx;
   L->user_mode = mode;
+  set_only_pid(L);
   return HS_OK;
 }
 
@@ -491,8 +509,13 @@ void hs_loop_reset(hs_loop *L) {
   if (L->adapt) hs_adapt_reset(L->adapt);
 }
 
-/* The reference at t: the scenario's trajectory, or the one given from outside. */
-static void reference(hs_loop *L, double t, hs_traj_point *tp) {
+/* The reference at t: the scenario's trajectory, or the one given from outside; in *tp,
+ * or (returned) the trajectory memo's own point while the reference rests there. */
+static const hs_traj_point *reference(hs_loop *L, double t, hs_traj_point *tp) {
+  const hs_traj_cache *c = &L->traj_memo;
+  if (L->inputs == HS_LOOP_SCENARIO && t >= c->rest_from && t < c->rest_until &&
+      L->ref_offset[0] == 0.0 && L->ref_offset[1] == 0.0)
+    return &c->pt; /* what hs_traj_eval_cached would copy out */
   if (L->inputs == HS_LOOP_SCENARIO) {
     hs_traj_eval_cached(&L->traj, &L->traj_memo, t, tp); /* reachable: checked at create */
   } else {
@@ -507,6 +530,7 @@ static void reference(hs_loop *L, double t, hs_traj_point *tp) {
     tp->theta[0] += L->ref_offset[0];
     tp->theta[1] += L->ref_offset[1];
   }
+  return tp;
 }
 
 /* The controller's input at (t, x): the instruments sampled now (sampled: advances
@@ -532,8 +556,8 @@ static void loop_input(hs_loop *L, double t, const double *x, int sample, int ne
   if (sample && (!need_ee || L->twist_lazy)) memcpy(L->cam_q, q, sizeof q);
   if (sample) {
     for (int i = 0; i < 2; ++i) { /* NaN for a joint held rigid */
-      pa[i] = hs_model_chamber_pressure(m, x, i, 0);
-      pb[i] = hs_model_chamber_pressure(m, x, i, 1);
+      pa[i] = L->off_p[i][0] >= 0 ? x[L->off_p[i][0]] : NAN; /* hs_model_chamber_pressure */
+      pb[i] = L->off_p[i][1] >= 0 ? x[L->off_p[i][1]] : NAN;
     }
     const double cam[2] = {so->ee_camera[0], so->ee_camera[1]};
     const int cam_valid = so->camera_valid;
@@ -547,14 +571,14 @@ static void loop_input(hs_loop *L, double t, const double *x, int sample, int ne
   } else {
     hs_sensors_read(&L->sens, q + 1, ee, so);
   }
-  hs_traj_point tp;
-  reference(L, t, &tp);
+  hs_traj_point buf;
+  const hs_traj_point *tp = reference(L, t, &buf);
   for (int i = 0; i < 2; ++i) {
     in->theta[i] = so->theta[i];
     in->ee_camera[i] = so->ee_camera[i];
-    in->desired[i] = tp.pos[i];
-    in->theta_ref[i] = tp.theta[i];
-    in->theta_ref_rate[i] = tp.theta_rate[i];
+    in->desired[i] = tp->pos[i];
+    in->theta_ref[i] = tp->theta[i];
+    in->theta_ref_rate[i] = tp->theta_rate[i];
   }
   in->camera_valid = so->camera_valid;
   /* exact encoders: the controller's FK of them is the one just computed */
@@ -660,6 +684,10 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
   /* a user controller sees the camera's reading (L->sense) */
   const int need_ee = L->user_fn ? 1 : L->cam_lazy ? 0 : L->twist_lazy ? 2 : 1;
   loop_input(L, t, x, 1, need_ee, NULL, &L->sense, &in);
+  if (L->only_pid) { /* what the tests below come to when none of them holds */
+    hs_controller_update(&L->ctl, &in, u);
+    return 0;
+  }
   if (L->learn) hs_learn_sample(L->learn, t, &L->sense, &in, L->ref_offset);
   if (L->adapt) hs_adapt_sample(L->adapt, t);
   if (L->p.control.mode == HS_SETPOINT_OPEN_LOOP) {
@@ -750,11 +778,11 @@ void hs_loop_initial_state(hs_loop *L, double *x) {
 void hs_loop_view_at(hs_loop *L, double t, const double *y, const double *ee_fk,
                      const double u_held[2], hs_loop_view *v) {
   const hs_model *m = L->m;
-  hs_traj_point tp;
-  reference(L, t, &tp);
+  hs_traj_point buf;
+  const hs_traj_point *tp = reference(L, t, &buf);
   for (int i = 0; i < 2; ++i) {
-    v->theta_ref[i] = tp.theta[i];
-    v->desired[i] = tp.pos[i];
+    v->theta_ref[i] = tp->theta[i];
+    v->desired[i] = tp->pos[i];
     v->setpoint[i] = L->ctl.setpoint[i];
     v->ee_camera[i] = L->sense.ee_camera[i];
     v->u[i] = u_held[i];

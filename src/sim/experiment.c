@@ -42,6 +42,10 @@ struct hs_experiment {
     double p_min, p_min_time;    /* Pa absolute, s */
     double spool_peak, qs_peak;  /* -, m^3/s */
   } mon;
+  /* the monitor's offsets in x, set up at create: chamber pressures (A, B of each joint
+   * with an actuator, in that order) and spools */
+  int mon_np, mon_ns;
+  int mon_p[4], mon_s[2];
   void *progress_ctx;
   hs_sample_fn sample_hook; /* optional, called after each controller sample */
   void *sample_ctx;
@@ -199,6 +203,11 @@ int hs_experiment_create_checked(const hs_experiment_params *p, int check, hs_ex
   if ((rc = hs_loop_ilc_prepare(p, e->loop, err))) goto fail;
   const hs_model *m = e->m = hs_loop_model(e->loop);
   hs_arm_base_point(&m->arm, 0.0, e->a0);
+  for (int i = 0; i < m->njoints && i < 2; ++i) {
+    e->mon_p[e->mon_np++] = m->off_pa[i];
+    e->mon_p[e->mon_np++] = m->off_pb[i];
+    e->mon_s[e->mon_ns++] = m->off_valve[i] + m->valve[i].off_spool;
+  }
   if ((rc = hs_sim_create(&e->sim, m, err))) goto fail;
   e->have_sim = 1;
   e->cont = hs_loop_continuous(e->loop);
@@ -257,14 +266,15 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   e->mon.qs_last = qs;
   e->mon.ps_last = ps;
   if (qs > e->mon.qs_peak) e->mon.qs_peak = qs;
-  for (int i = 0; i < m->njoints; ++i) {
-    const double p[2] = {x[m->off_pa[i]], x[m->off_pb[i]]};
-    for (int j = 0; j < 2; ++j)
-      if (p[j] < e->mon.p_min) {
-        e->mon.p_min = p[j];
-        e->mon.p_min_time = t;
-      }
-    const double sp = fabs(x[m->off_valve[i] + m->valve[i].off_spool]);
+  for (int j = 0; j < e->mon_np; ++j) {
+    const double p = x[e->mon_p[j]];
+    if (p < e->mon.p_min) {
+      e->mon.p_min = p;
+      e->mon.p_min_time = t;
+    }
+  }
+  for (int i = 0; i < e->mon_ns; ++i) {
+    const double sp = fabs(x[e->mon_s[i]]);
     if (sp > e->mon.spool_peak) e->mon.spool_peak = sp;
   }
 }
