@@ -44,6 +44,32 @@ static void line_model(hs_j1_model *lm, hs_j1_pd *pd, hs_experiment_params *p, i
   hs_model_free(&m);
 }
 
+/* x' = A x + B u + f (f may be NULL) over h with u held: RK4 in n equal steps (the
+ * plant's six states of hs_j1_model without the PD, an integration independent of the
+ * design's matrix exponential) */
+static void rk4_held(double A[HS_LQG_NPLANT][HS_LQG_NPLANT], const double B[HS_LQG_NPLANT],
+                     const double *f, double u, double h, int n, double x[HS_LQG_NPLANT]) {
+  enum { NP = HS_LQG_NPLANT };
+  const double dt = h / n;
+  for (int s = 0; s < n; ++s) {
+    double k1[NP], k2[NP], k3[NP], k4[NP], y[NP];
+#define DERIV(out, in)                                                                         \
+  for (int i = 0; i < NP; ++i) {                                                               \
+    out[i] = B[i] * u + (f ? f[i] : 0.0);                                                      \
+    for (int j = 0; j < NP; ++j) out[i] += A[i][j] * in[j];                                    \
+  }
+    DERIV(k1, x);
+    for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k1[i];
+    DERIV(k2, y);
+    for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k2[i];
+    DERIV(k3, y);
+    for (int i = 0; i < NP; ++i) y[i] = x[i] + dt * k3[i];
+    DERIV(k4, y);
+#undef DERIV
+    for (int i = 0; i < NP; ++i) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+  }
+}
+
 static void test_design_model_is_the_sampled_loop(void **state) {
   (void)state;
   hs_j1_model lm;
@@ -85,25 +111,7 @@ static void test_design_model_is_the_sampled_loop(void **state) {
     assert_rel(u, u_pid, 1e-12, 1e-15);
     double x[NP];
     memcpy(x, z, sizeof x);
-    const int steps = 1000;
-    const double dt = h / steps;
-    for (int s = 0; s < steps; ++s) {
-      double k1[NP], k2[NP], k3[NP], k4[NP], y[NP];
-#define DERIV(out, in)                                                                         \
-  for (int i = 0; i < NP; ++i) {                                                               \
-    out[i] = B[i] * u;                                                                         \
-    for (int j = 0; j < NP; ++j) out[i] += A[i][j] * in[j];                                    \
-  }
-      DERIV(k1, x);
-      for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k1[i];
-      DERIV(k2, y);
-      for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k2[i];
-      DERIV(k3, y);
-      for (int i = 0; i < NP; ++i) y[i] = x[i] + dt * k3[i];
-      DERIV(k4, y);
-#undef DERIV
-      for (int i = 0; i < NP; ++i) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    rk4_held(A, B, NULL, u, h, 1000, x);
     double zn[HS_LQG_NMAX];
     for (int i = 0; i < g.n; ++i) {
       zn[i] = 0.0;
@@ -160,30 +168,13 @@ static double settle_with_torque(const hs_j1_model *lm, const hs_j1_pd *pd,
   fd[HS_J1_DTHETA] = -A[HS_J1_DTHETA][HS_J1_PL] * b;
   double x[NP] = {0}, xo[HS_LQG_NMAX] = {0}, zc[HS_LQG_NMAX];
   const int samples = (int)lround(8.0 / h), steps = (int)lround(h / 1e-6);
-  const double dt = h / steps;
   for (int k = 0; k < samples; ++k) {
     const double e[2] = {x[HS_J1_THETA] - xo[HS_J1_THETA], x[HS_J1_PL] - xo[HS_J1_PL]};
     double w = 0.0;
     for (int i = 0; i < g.n; ++i) zc[i] = xo[i] + g.M[i][0] * e[0] + g.M[i][1] * e[1];
     for (int i = 0; i < g.n; ++i) w -= g.K[i] * zc[i];
     const double u = hs_pid_update(&pid, 0.0, 0.0, x[HS_J1_THETA]) + w;
-    for (int s = 0; s < steps; ++s) {
-      double k1[NP], k2[NP], k3[NP], k4[NP], y[NP];
-#define DERIV(out, in)                                                                         \
-  for (int i = 0; i < NP; ++i) {                                                               \
-    out[i] = B[i] * u + fd[i];                                                                 \
-    for (int j = 0; j < NP; ++j) out[i] += A[i][j] * in[j];                                    \
-  }
-      DERIV(k1, x);
-      for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k1[i];
-      DERIV(k2, y);
-      for (int i = 0; i < NP; ++i) y[i] = x[i] + 0.5 * dt * k2[i];
-      DERIV(k3, y);
-      for (int i = 0; i < NP; ++i) y[i] = x[i] + dt * k3[i];
-      DERIV(k4, y);
-#undef DERIV
-      for (int i = 0; i < NP; ++i) x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
+    rk4_held(A, B, fd, u, h, steps, x);
     double xn[HS_LQG_NMAX];
     for (int i = 0; i < g.n; ++i) {
       xn[i] = g.G[i] * w;
