@@ -168,12 +168,7 @@ static void test_cycle_with_force_and_power_unit(void **state) {
   p.traj.cycle.cut_force = 50.0;
   p.plant.power_unit.enabled = 1;
   p.plant.power_unit.pump_flow = 10.0 / 60000.0;
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(&p, &e, &err);
-  if (rc == HS_OK) rc = hs_experiment_run(e, &err);
-  if (rc) print_error("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
+  hs_experiment *e = hs_test_run_experiment(&p);
   const hs_record *r = hs_experiment_record(e);
   const hs_traj *tr = hs_experiment_traj(e);
   double sum = 0.0, ps_min = INFINITY;

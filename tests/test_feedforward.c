@@ -307,12 +307,7 @@ static double deboning_cut_rms(double h, double delay, int hold_lead) {
   p.control.sample_period = h;
   p.control.delay = delay;
   p.control.motion.ff_hold_lead = hold_lead;
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(&p, &e, &err);
-  if (rc == HS_OK) rc = hs_experiment_run(e, &err);
-  if (rc) print_error("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
+  hs_experiment *e = hs_test_run_experiment(&p);
   hs_summary s;
   hs_experiment_summary(e, &s);
   hs_experiment_free(&e);

@@ -30,14 +30,7 @@ static double cut_rms(double coulomb, double period) {
   /* the robustness studies' smoothing of sign(w), which the belief follows */
   p.plant.actuator[0].friction_reg_speed = 0.01;
   p.plant.actuator[0].coulomb = coulomb;
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(&p, &e, &err);
-  if (rc) print_message("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
-  rc = hs_experiment_run(e, &err);
-  if (rc) print_message("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
+  hs_experiment *e = hs_test_run_experiment(&p);
   hs_summary s;
   hs_experiment_summary(e, &s);
   hs_experiment_free(&e);

@@ -221,12 +221,7 @@ static double path_with_unknown_friction(double tc, double bt) {
   p.plant.actuator[0].coulomb = tc;
   p.control.model.plant.actuator[0].coulomb = 0.0;
   p.control.motion.damping.bias_torque = bt;
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(&p, &e, &err);
-  if (!rc) rc = hs_experiment_run(e, &err);
-  if (rc) print_error("line-full, %g N m unknown, bias %g N m: %s\n", tc, bt, err.msg);
-  assert_int_equal(rc, HS_OK);
+  hs_experiment *e = hs_test_run_experiment(&p);
   hs_summary s;
   hs_experiment_summary(e, &s);
   hs_experiment_free(&e);

@@ -557,12 +557,7 @@ static void test_extra_state_in_a_run(void **state) {
     p.plant.arm.joints = 2;
     p.solver.duration = 0.03; /* the first edge: the spool still open, moving */
     if (bdf) p.solver.method = HS_METHOD_CVODE_BDF;
-    hs_experiment *e = NULL;
-    hs_error err = {0};
-    int rc = hs_experiment_create(&p, &e, &err);
-    if (rc == HS_OK) rc = hs_experiment_run(e, &err);
-    if (rc) print_error("%s\n", err.msg);
-    assert_int_equal(rc, HS_OK);
+    hs_experiment *e = hs_test_run_experiment(&p);
     const hs_model *m = hs_experiment_model(e);
     const double *x = hs_experiment_state(e);
     const int i = index_of(m, "lvdt1"), s = m->off_valve[0] + m->valve[0].off_spool;
@@ -621,11 +616,7 @@ static void test_extra_controller_state_sparsity_and_run(void **state) {
   for (int k = 0; k < 2; ++k) {
     p.solver.method = k ? HS_METHOD_ROSW : HS_METHOD_CVODE_BDF;
     p.solver.duration = 0.3;
-    hs_experiment *e = NULL;
-    int rc = hs_experiment_create(&p, &e, &err);
-    if (rc == HS_OK) rc = hs_experiment_run(e, &err);
-    if (rc) print_error("%s\n", err.msg);
-    assert_int_equal(rc, HS_OK);
+    hs_experiment *e = hs_test_run_experiment(&p);
     const hs_model *me = hs_experiment_model(e);
     const hs_record *rec = hs_experiment_record(e);
     const double u1 = rec->data[(rec->nrow - 1) * rec->ncol + hs_record_column_index("u1")];

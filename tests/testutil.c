@@ -266,6 +266,16 @@ void hs_test_expect_create_error(const struct hs_experiment_params *p, const cha
   assert_non_null(strstr(err.msg, needle));
 }
 
+hs_experiment *hs_test_run_experiment(const hs_experiment_params *p) {
+  hs_experiment *e = NULL;
+  hs_error err = {0};
+  int rc = hs_experiment_create(p, &e, &err);
+  if (rc == HS_OK) rc = hs_experiment_run(e, &err);
+  if (rc) print_error("%s\n", err.msg);
+  assert_int_equal(rc, HS_OK);
+  return e;
+}
+
 void hs_test_loop_memory_roundtrip(struct hs_loop *L, const char *const *names, int nnames) {
   hs_state_ref refs[256];
   const int n = hs_loop_states(L, refs, 256);

@@ -64,6 +64,9 @@ int hs_test_scratch_remove(const char *dir);
  * key names) that contains needle; prints the message otherwise. */
 struct hs_experiment_params;
 void hs_test_expect_create_error(const struct hs_experiment_params *p, const char *needle);
+/* p created and run to its end (the test fails with the message otherwise); the caller
+ * frees it */
+struct hs_experiment *hs_test_run_experiment(const struct hs_experiment_params *p);
 
 /* ---- hostile input (test_scenario_hostile.c, test_study_hostile.c) */
 
