@@ -294,6 +294,20 @@ static const double *records_equal(const hs_record *a, const hs_record *b) {
   return NULL;
 }
 
+/* The run of p, and the same run with a user's controller that adds zero (the general
+ * sample path, through every stage), both ended; *calls: the user's calls. */
+static void run_pair_zero(const hs_experiment_params *p, hs_experiment **a, hs_experiment **b,
+                          long *calls) {
+  *a = make(p);
+  *b = make(p);
+  run_ok(*a);
+  *calls = 0;
+  hs_error err = {0};
+  assert_int_equal(hs_experiment_set_controller(*b, user_zero, calls, HS_LOOP_USER_ADD, &err),
+                   HS_OK);
+  run_ok(*b);
+}
+
 /* The controller's own model (control.model.*). Independent truths: a belief that
  * equals the plant, given key by key, is the plant (the record bit for bit); a belief
  * that a controller without a model never reads changes nothing; a plant change that the
@@ -474,13 +488,8 @@ static void test_user_controller(void **state) {
 
   assert_int_equal(hs_experiment_preset("line-full", &p), HS_OK);
   p.solver.duration = 0.2;
-  a = make(&p);
-  b = make(&p);
-  run_ok(a);
-  long calls = 0;
-  assert_int_equal(hs_experiment_set_controller(b, user_zero, &calls, HS_LOOP_USER_ADD, &err),
-                   HS_OK);
-  run_ok(b);
+  long calls;
+  run_pair_zero(&p, &a, &b, &calls);
   assert_null(records_equal(hs_experiment_record(a), hs_experiment_record(b)));
   assert_int_equal(calls, 20001);
   /* continuous evaluation takes no sampled user controller */
@@ -493,6 +502,39 @@ static void test_user_controller(void **state) {
   assert_non_null(strstr(err.msg, "continuous"));
   hs_experiment_free(&a);
   hs_experiment_free(&b);
+}
+
+/* The sample of a loop with nothing but the joint PIDs takes a path of its own
+ * (loop.c, loop_sample_pid). The independent path is the general one: the same run with
+ * a user's controller that adds zero goes through every stage of the general sample.
+ * The records are the same bit for bit, with exact instruments and with quantised,
+ * noisy ones, on the one-joint rig (whose joint held rigid has no valve: its command is
+ * 0 on both paths) and on the two-joint arm. */
+static void test_pid_sample_path(void **state) {
+  (void)state;
+  static const char *const presets[] = {"rig-p2", "line-conventional", "deboning-pd"};
+  for (int q = 0; q < 2; ++q)
+    for (size_t i = 0; i < sizeof presets / sizeof *presets; ++i) {
+      hs_experiment_params p;
+      assert_int_equal(hs_experiment_preset(presets[i], &p), HS_OK);
+      p.solver.duration = 0.1;
+      if (q) { /* instruments that are not exact: the sensors' general path */
+        set_ok(&p, "sense.encoder1.cpr=4096");
+        set_ok(&p, "sense.encoder2.cpr=4096");
+        set_ok(&p, "sense.angle_source=encoder");
+        set_ok(&p, "sense.pressure.noise_Pa=1e4");
+      }
+      hs_experiment *a, *b;
+      long calls;
+      run_pair_zero(&p, &a, &b, &calls);
+      assert_true(calls > 0);
+      assert_null(records_equal(hs_experiment_record(a), hs_experiment_record(b)));
+      const hs_record *r = hs_experiment_record(a);
+      if (hs_experiment_model(a)->njoints == 1)
+        for (long k = 0; k < r->nrow; ++k) assert_true(r->data[k * r->ncol + HS_REC_U2] == 0.0);
+      hs_experiment_free(&a);
+      hs_experiment_free(&b);
+    }
 }
 
 /* Exact instruments under compensated control: the sample takes the twist estimate's
@@ -508,13 +550,9 @@ static void test_twist_shortcut(void **state) {
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("line-compensated", &p), HS_OK);
   p.solver.duration = 0.2;
-  hs_experiment *a = make(&p), *b = make(&p);
-  run_ok(a);
-  long calls = 0;
-  hs_error err = {0};
-  assert_int_equal(hs_experiment_set_controller(b, user_zero, &calls, HS_LOOP_USER_ADD, &err),
-                   HS_OK);
-  run_ok(b);
+  hs_experiment *a, *b;
+  long calls;
+  run_pair_zero(&p, &a, &b, &calls);
   const hs_record *ra = hs_experiment_record(a), *rb = hs_experiment_record(b);
   assert_int_equal(ra->nrow, rb->nrow);
   double worst = 0.0;
@@ -584,7 +622,8 @@ int main(void) {
       cmocka_unit_test(test_column_table),    cmocka_unit_test(test_arm_step_reaches_target),
       cmocka_unit_test(test_sample_and_hold), cmocka_unit_test(test_input_errors),
       cmocka_unit_test(test_final_row_is_sampled),
-      cmocka_unit_test(test_user_controller), cmocka_unit_test(test_command_delay),
+      cmocka_unit_test(test_user_controller), cmocka_unit_test(test_pid_sample_path),
+      cmocka_unit_test(test_command_delay),
       cmocka_unit_test(test_belief_model), cmocka_unit_test(test_twist_shortcut),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

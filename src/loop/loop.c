@@ -80,6 +80,8 @@ struct hs_loop {
   int only_pid;          /* 1: nothing but the instruments and hs_controller_update (no
                             learning, load sensors, open loop, continuous control, motion
                             controller, observer, cascade or user controller) */
+  int pid_fast;          /* 1: only_pid with the conventional set point, the camera left to
+                            the record (cam_lazy) and no delay: loop_sample_pid */
 };
 
 const char *hs_loop_inputs_name(hs_loop_inputs in) {
@@ -184,6 +186,8 @@ static void set_only_pid(hs_loop *L) {
   L->only_pid = L->inputs != HS_LOOP_VALVES && !L->learn && !L->adapt &&
                 L->p.control.mode != HS_SETPOINT_OPEN_LOOP && !L->cont.fn && !L->motion &&
                 !L->dob && !L->casc && !L->user_fn;
+  L->pid_fast = L->only_pid && L->cam_lazy && L->p.control.mode == HS_SETPOINT_CONVENTIONAL &&
+                !L->ctl.ext && L->nd == 0;
 }
 
 /* The process force of a deboning cycle's cuts: it opposes the knife's motion relative
@@ -511,11 +515,18 @@ void hs_loop_reset(hs_loop *L) {
 
 /* The reference at t: the scenario's trajectory, or the one given from outside; in *tp,
  * or (returned) the trajectory memo's own point while the reference rests there. */
-static const hs_traj_point *reference(hs_loop *L, double t, hs_traj_point *tp) {
+static inline __attribute__((always_inline)) const hs_traj_point *
+reference_at_rest(const hs_loop *L, double t) {
   const hs_traj_cache *c = &L->traj_memo;
   if (L->inputs == HS_LOOP_SCENARIO && t >= c->rest_from && t < c->rest_until &&
       L->ref_offset[0] == 0.0 && L->ref_offset[1] == 0.0)
     return &c->pt; /* what hs_traj_eval_cached would copy out */
+  return NULL;
+}
+
+static const hs_traj_point *reference(hs_loop *L, double t, hs_traj_point *tp) {
+  const hs_traj_point *rest = reference_at_rest(L, t);
+  if (rest) return rest;
   if (L->inputs == HS_LOOP_SCENARIO) {
     hs_traj_eval_cached(&L->traj, &L->traj_memo, t, tp); /* reachable: checked at create */
   } else {
@@ -672,7 +683,41 @@ static void cascade_sample(hs_loop *L, const hs_control_input *in, double u[2]) 
   L->ctl.u[1] = u[1];
 }
 
-static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
+/* The sample of a conventional PID loop (L->pid_fast): what loop_input (sampled, the
+ * camera left to the record) and hs_controller_update (the conventional set point, no
+ * motion controller) come to when nothing else is in the loop, in one function: the same
+ * operations on the same numbers in the same order, without the general path's tests
+ * and copies. A joint held rigid has no valve: its command is 0 (as hs_loop_sample sets
+ * it on the general path). */
+static inline __attribute__((always_inline)) int
+loop_sample_pid(hs_loop *L, double t, const double *x, double u[2]) {
+  const hs_model *m = L->m;
+  double q[3], qd[3], pa[2], pb[2];
+  const double ee[2] = {0.0, 0.0};
+  hs_model_coords(m, x, q, qd);
+  memcpy(L->cam_q, q, sizeof q);
+  for (int i = 0; i < 2; ++i) {
+    pa[i] = L->off_p[i][0] >= 0 ? x[L->off_p[i][0]] : NAN;
+    pb[i] = L->off_p[i][1] >= 0 ? x[L->off_p[i][1]] : NAN;
+  }
+  hs_sensors_sample(&L->sens, t, q + 1, ee, pa, pb, &L->sense);
+  hs_traj_point buf;
+  const hs_traj_point *tp = reference_at_rest(L, t);
+  if (!tp) tp = reference(L, t, &buf);
+  hs_controller *c = &L->ctl;
+  c->setpoint[0] = tp->theta[0];
+  c->setpoint[1] = tp->theta[1];
+  c->have_setpoint = 1;
+  const int nj = m->njoints;
+  c->u[0] = u[0] = hs_pid_update(&c->pid[0], c->setpoint[0], tp->theta_rate[0], L->sense.theta[0]);
+  c->u[1] = u[1] = nj > 1 ? hs_pid_update(&c->pid[1], c->setpoint[1], tp->theta_rate[1],
+                                          L->sense.theta[1])
+                          : 0.0;
+  return 0;
+}
+
+__attribute__((noinline)) static int loop_sample_now(hs_loop *L, double t, const double *x,
+                                                   double u[2]) {
   if (L->inputs == HS_LOOP_VALVES) {
     u[0] = L->ext_u[0];
     u[1] = L->ext_u[1];
@@ -737,12 +782,17 @@ static int loop_sample_now(hs_loop *L, double t, const double *x, double u[2]) {
 
 int hs_loop_sample(void *loop, double t, const double *x, double u[2]) {
   hs_loop *L = loop;
+  if (L->pid_fast) return loop_sample_pid(L, t, x, u);
   if (L->learn) hs_learn_plant(L->learn, t);
-  if (!L->nd) return loop_sample_now(L, t, x, u);
   /* the delayed command: computed nd samples ago (zero, the valves' null, before) */
   double now[2] = {u[0], u[1]};
-  int rc = loop_sample_now(L, t, x, now);
+  int rc = loop_sample_now(L, t, x, L->nd ? now : u);
   if (rc) return rc;
+  if (L->m->njoints < 2) { /* a joint held rigid has no valve to command */
+    double *v = L->nd ? now : u;
+    v[1] = L->ctl.u[1] = 0.0;
+  }
+  if (!L->nd) return 0;
   double *slot = L->dq + 2 * L->dq_head;
   u[0] = slot[0];
   u[1] = slot[1];

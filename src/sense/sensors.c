@@ -128,14 +128,20 @@ void hs_sensors_sample(hs_sensors *s, double t, const double theta[2], const dou
                        const double pa[2], const double pb[2], hs_sense_out *out) {
   const hs_sense_params *p = &s->p;
   if (s->ideal) {
-    /* what the general path below computes for ideal instruments, without its tests */
-    for (int i = 0; i < 2; ++i) {
-      out->theta_encoder[i] = out->theta_pot[i] = out->theta[i] = theta[i];
-      s->pot_noise_held[i] = 0.0;
-      out->pa[i] = pa[i];
-      out->pb[i] = pb[i];
-      out->ee_camera[i] = s->cam_hold[i] = ee[i];
-    }
+    /* what the general path below computes for ideal instruments, without its tests;
+     * the inputs read first (the arrays could overlap for the compiler, whose vector
+     * loop then began with overlap checks longer than the copies) */
+    const double th0 = theta[0], th1 = theta[1], pa0 = pa[0], pa1 = pa[1];
+    const double pb0 = pb[0], pb1 = pb[1], e0 = ee[0], e1 = ee[1];
+    out->theta_encoder[0] = out->theta_pot[0] = out->theta[0] = th0;
+    out->theta_encoder[1] = out->theta_pot[1] = out->theta[1] = th1;
+    s->pot_noise_held[0] = s->pot_noise_held[1] = 0.0;
+    out->pa[0] = pa0;
+    out->pa[1] = pa1;
+    out->pb[0] = pb0;
+    out->pb[1] = pb1;
+    out->ee_camera[0] = s->cam_hold[0] = e0;
+    out->ee_camera[1] = s->cam_hold[1] = e1;
     s->cam_valid = out->camera_valid = out->camera_new = 1;
     return;
   }
