@@ -583,6 +583,12 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   int rc;
   if ((rc = sampled_begin(s, cfg, x, u0, err))) return rc;
   const int cont_run = cfg->step_check == 3;
+  /* what the steps read of the model and the configuration, in locals: the controller and
+   * the observer are called through pointers, after which everything behind a pointer
+   * would be read again */
+  const int nj = m->njoints, sub_auto = cfg->substeps_auto;
+  const int ctl_every = cfg->control_every, out_every = cfg->output_every;
+  const double t_start = cfg->t0;
   int in_stop[2] = {hs_joint_in_stop(m, x, 0), hs_joint_in_stop(m, x, 1)};
   const int th_idx[2] = {m->off_theta[0], m->off_theta[1]};
   const double th_min[2] = {m->actuator[0].p.angle_min, m->actuator[1].p.angle_min};
@@ -616,17 +622,17 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   const double *est_a = NULL, *est_b = NULL;
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
-    double t = cfg->t0 + (double)k * dt;
+    double t = t_start + (double)k * dt;
     if (controller && ctl_phase == 0) {
       if ((rc = controller(cctx, t, x, s->u))) return rc;
     }
     if (observer && out_phase == 0) {
       if ((rc = observer(octx, t, x, s->u))) return rc;
     }
-    if (++ctl_phase == cfg->control_every) ctl_phase = 0;
-    if (++out_phase == cfg->output_every) out_phase = 0;
+    if (++ctl_phase == ctl_every) ctl_phase = 0;
+    if (++out_phase == out_every) out_phase = 0;
     if (ab3)
-      for (int i = 0; i < m->njoints; ++i) ab_c[i] = hs_valve_saturate(&m->valve[i], s->u[i]);
+      for (int i = 0; i < nj; ++i) ab_c[i] = hs_valve_saturate(&m->valve[i], s->u[i]);
     int ns = s->substeps, retries = 0;
     double h = ns == 1 ? dt : dt / ns, t0 = t; /* t0: where the substeps in force began */
     double hl = 0.0, hl_step = 0.0, ts = t;
@@ -680,8 +686,8 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
        * many as the modes need. */
       double h_need = INFINITY;
       int redo = bad >= 0;
-      if (!redo && scan && cfg->substeps_auto)
-        for (int i = 0; i < m->njoints; ++i) {
+      if (!redo && scan && sub_auto)
+        for (int i = 0; i < nj; ++i) {
           const double th = x[th_idx[i]];
           if ((th > th_max[i]) - (th < th_min[i]) == in_stop[i]) continue;
           const int st = hs_joint_in_stop(m, x, i);
@@ -765,7 +771,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   events:
     /* events: a joint reaching or leaving its stop changes its fastest mode (the
      * comparisons inline; hs_joint_in_stop only when one may have changed) */
-    for (int i = 0; i < m->njoints && scan; ++i) {
+    for (int i = 0; i < nj && scan; ++i) {
       const double th = x[th_idx[i]];
       if ((th > th_max[i]) - (th < th_min[i]) == in_stop[i]) continue;
       int st = hs_joint_in_stop(m, x, i);
