@@ -748,7 +748,9 @@ static void test_cli_internal_unstable_at_period(void **state) {
 
 /* --check: a step that fits (arm-step at 0.1 s periods, a few ms of RK4 steps: room for the time
  * slices of a loaded machine without SCHED_FIFO) starts and says so; one that cannot fit
- * is refused with exit 2 before anything is written. */
+ * (rig-p2 at 10 ns steps: 100,000 steps a 1 ms period, about 7 ms of work on this
+ * machine; at 100 ns the faster sample of the PID loop came to 0.7 ms and fitted) is
+ * refused with exit 2 before anything is written. */
 static void test_cli_check(void **state) {
   (void)state;
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt arm-step --controller internal --period 0.1 "
@@ -762,7 +764,7 @@ static void test_cli_check(void **state) {
   assert_non_null(strstr(out, "2 periods of 0.1 s"));
   free(out);
   assert_int_equal(hs_test_sh(g_dir, "'%s' rt rig-p2 --controller internal --set "
-                              "solver.dt_s=1e-7 --duration 0.01 --check -o chk2", hs_test_bin()), 2);
+                              "solver.dt_s=1e-8 --duration 0.01 --check -o chk2", hs_test_bin()), 2);
   hs_test_expect_stderr(g_dir, "cannot keep a period of 0.001 s");
   snprintf(path, sizeof path, "%s/chk2", g_dir);
   assert_true(access(path, F_OK) != 0 && errno == ENOENT);
