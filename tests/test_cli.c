@@ -569,6 +569,11 @@ static void test_quiet_everywhere(void **state) {
     assert_int_equal(hscara("fmu arm-step -q -o q/a.fmu"), 0);
     assert_string_equal(g_res.out, "");
     assert_true(file_exists("%s/q/a.fmu", g_dir));
+    /* an FMU steps with a fixed-step method: a variable-step one is refused at export
+     * (it was replaced by RK4 without a word), and no file is written */
+    assert_int_equal(hscara("fmu arm-step --set solver.method=bdf -q -o q/b.fmu"), 2);
+    expect_err("solver.method = bdf: an FMU steps with a fixed-step method");
+    assert_false(file_exists("%s/q/b.fmu", g_dir));
   } else {
     print_message("fmu -q not checked: no FMU module beside %s\n", g_bin);
   }

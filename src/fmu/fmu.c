@@ -596,7 +596,8 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
   cfg.output_every = (int)n;
   /* the fixed-step methods as the scenario names them (AB3's history carries from one
    * step to the next: hs_sim_run's continuation, restarted if the state or the force
-   * inputs were changed in between) */
+   * inputs were changed in between); the export refuses the others, so RK4 here is only
+   * for an FMU whose parameters were written by hand */
   cfg.method = c->p.solver.method == HS_METHOD_HEUN || c->p.solver.method == HS_METHOD_AB3
                    ? c->p.solver.method
                    : HS_METHOD_RK4;
