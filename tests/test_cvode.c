@@ -435,7 +435,7 @@ static void test_bad_tolerances(void **state) {
   p.solver.max_step = NAN;
   expect_create_error(&p, "solver.max_step_s");
   p.solver.max_step = 0.0;
-  p.solver.method = (hs_sim_method)7;
+  p.solver.method = (hs_sim_method)99; /* past the last method */
   expect_create_error(&p, "solver.method");
 
   /* the registry: names, ranges */

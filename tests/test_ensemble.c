@@ -34,6 +34,9 @@ static hs_experiment_params rig(double duration) {
   hs_experiment_params p;
   assert_int_equal(hs_experiment_preset("rig-p2", &p), HS_OK);
   p.solver.duration = duration;
+  /* the lanes step Heun and RK4; the default (auto) takes AB3 for rig-p2, which runs one
+   * case at a time (test_events_and_failures_leave_lanes) */
+  p.solver.method = HS_METHOD_HEUN;
   return p;
 }
 
@@ -192,7 +195,8 @@ static void test_lanes_equal_scalar(void **state) {
 }
 
 /* A case whose joint overshoots into its end stop leaves its lane; a case whose step is
- * too long for its chambers fails at the start as alone; another solver runs alone. */
+ * too long for its chambers fails at the start as alone; another solver runs alone, and
+ * so does the default (auto: AB3 here, which the lanes do not step). */
 static void test_events_and_failures_leave_lanes(void **state) {
   (void)state;
   enum { N = 6 };
@@ -203,13 +207,14 @@ static void test_events_and_failures_leave_lanes(void **state) {
   p[3].plant.actuator[0].dead_volume = 1e-9; /* a chamber mode far too fast for 10 us */
   p[3].plant.actuator[0].displacement = 1e-7;
   p[4].solver.method = HS_METHOD_DOPRI5;
+  p[5].solver.method = HS_METHOD_AUTO;
   for (int w = 4; w <= 8; w += 4) {
     if (!cpu_width(w)) continue;
     hs_lanes_stats st;
     batch_equals_scalar(p, N, w, &st);
     assert_int_equal(st.left, 1);
-    assert_int_equal(st.alone, 2);
-    assert_int_equal(st.in_lanes, N - 3);
+    assert_int_equal(st.alone, 3);
+    assert_int_equal(st.in_lanes, N - 4);
   }
   /* the failing case's own error, as hs_experiment_run gives it */
   hs_experiment *e = NULL;

@@ -146,6 +146,8 @@ typedef struct hs_summary {
    * is; hs_record_standstill): */
   double standstill_cmd_rms[2];  /* V or A, RMS of each valve command about its mean */
   double standstill_supply_flow; /* m^3/s, mean flow drawn from the supply */
+  hs_sim_method method;          /* the integrator the run stepped with (solver.method, with
+                                    auto resolved to ab3 or heun) */
 } hs_summary;
 
 typedef struct hs_experiment hs_experiment; /* opaque */

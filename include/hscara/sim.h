@@ -59,9 +59,16 @@ typedef enum hs_sim_method {
   HS_METHOD_ROSW,         /* Rosenbrock-W ROS34PW2, linearly implicit, order 3(2) */
   HS_METHOD_HEUN,         /* fixed-step Heun (explicit trapezoidal rule, order 2) at dt,
                              in hs_sim_run's loop like RK4: half its derivative calls */
-  HS_METHOD_AB3           /* fixed-step Adams-Bashforth of order 3 at dt, in hs_sim_run's
+  HS_METHOD_AB3,          /* fixed-step Adams-Bashforth of order 3 at dt, in hs_sim_run's
                              loop: one derivative call a step (its history corrected for
                              the held command, started with RK4; see run.c) */
+  HS_METHOD_AUTO          /* fixed step at dt, chosen by hs_sim_run for each run: AB3
+                             under sampled control where the plant's modes at the start
+                             (the extremes of its states included) are within 0.8 of
+                             AB3's stability limit at dt, Heun otherwise (and under
+                             continuous control); a mode that outgrows AB3's region
+                             during the run (the running h*lambda estimate, an end stop)
+                             moves the rest of the run to Heun (hs_sim.method_used) */
 } hs_sim_method;
 
 /* Continuous control: the controller evaluated inside the derivative, at every stage,
@@ -254,6 +261,9 @@ typedef struct hs_sim {
   double ab_cmd[3][2];
   int ab_n;               /* valid history entries: 0 (restart), 1 or 2 */
   double ab_h, ab_force[2], ab_payload;
+  /* the method the last run stepped with (solver.method: auto resolved; a continuation
+   * of an auto run keeps it) */
+  hs_sim_method method_used;
   hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
   hs_rk4 rkc;             /* RK4 scratch for y = (x, xc) of a continuous run */
 } hs_sim;
@@ -265,6 +275,15 @@ int hs_sim_set_continuous(hs_sim *s, const hs_continuous *c, hs_error *err);
 
 int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err);
 void hs_sim_free(hs_sim *s);
+/* What a continuation (step_check 3) takes from the run before it: the substeps in force,
+ * the running watch's counts and phase, the method auto chose, and AB3's history (its
+ * derivatives, the commands they were corrected to, the state it ended at). A snapshot
+ * of it taken after a run and restored before a continuation continues it bit for bit,
+ * as if no other run had come between (fmi2GetFMUstate / fmi2SetFMUstate). The size is
+ * for a plant of nx states; a sim not created (or of another plant) saves zeros. */
+size_t hs_sim_carry_size(int nx);
+void hs_sim_carry_save(const hs_sim *s, int nx, void *buf);
+void hs_sim_carry_restore(hs_sim *s, int nx, const void *buf);
 
 /* Runs from t = cfg->t0 with x as the initial state (updated in place to the final
  * state), the inputs u0 (u0[2]; u0[4] with an end-effector force input, nu = 4; NULL:

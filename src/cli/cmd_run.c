@@ -95,13 +95,13 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
           "scenario %s: %.4g s simulated in %.3g s wall time (real-time factor %.3g), "
           "%ld %s steps\n",
           name, s->sim_time, wall, wall > 0.0 ? s->sim_time / wall : 0.0, s->steps,
-          p->solver.method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
-          : p->solver.method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
-          : p->solver.method == HS_METHOD_DOPRI5      ? "DOPRI5"
-          : p->solver.method == HS_METHOD_ROSW        ? "Rosenbrock-W ROS34PW2"
-          : p->solver.method == HS_METHOD_HEUN        ? "Heun"
-          : p->solver.method == HS_METHOD_AB3         ? "AB3"
-                                                      : "RK4");
+          s->method == HS_METHOD_CVODE_BDF     ? "CVODE BDF"
+          : s->method == HS_METHOD_CVODE_ADAMS ? "CVODE Adams"
+          : s->method == HS_METHOD_DOPRI5      ? "DOPRI5"
+          : s->method == HS_METHOD_ROSW        ? "Rosenbrock-W ROS34PW2"
+          : s->method == HS_METHOD_HEUN        ? (p->solver.method == HS_METHOD_AUTO ? "Heun (auto)" : "Heun")
+          : s->method == HS_METHOD_AB3         ? (p->solver.method == HS_METHOD_AUTO ? "AB3 (auto)" : "AB3")
+                                               : "RK4");
   fprintf(f, "  column twist, max       %.4g deg (%.4g rad) at %.4g s\n", s->max_twist * deg,
           s->max_twist, s->max_twist_time);
   fprintf(f, "  EE deviation from path  max x %.4g mm, y %.4g mm, norm %.4g mm\n",
@@ -155,7 +155,7 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
             s->standstill_cmd_rms[0], s->standstill_cmd_rms[1], 6e4 * s->standstill_supply_flow,
             HS_STANDSTILL_REST_S);
   if (s->rhs_evals > 0) { /* what each adaptive method counts */
-    const hs_sim_method me = p->solver.method;
+    const hs_sim_method me = s->method;
     fputs("  integrator              ", f);
     if (me == HS_METHOD_DOPRI5 || me == HS_METHOD_ROSW)
       fprintf(f, "%ld rejected steps, ", s->steps_rejected);
@@ -167,8 +167,8 @@ static void print_summary(FILE *f, const char *name, const hs_experiment_params 
     fprintf(f,
             "  %s substeps%s up to %d per %g s step, in %ld of %ld steps "
             "(solver.substeps: auto)\n",
-            p->solver.method == HS_METHOD_HEUN ? "Heun" : p->solver.method == HS_METHOD_AB3 ? "AB3" : "RK4",
-            p->solver.method == HS_METHOD_HEUN ? "          " : "           ", s->substeps_max,
+            s->method == HS_METHOD_HEUN ? "Heun" : s->method == HS_METHOD_AB3 ? "AB3" : "RK4",
+            s->method == HS_METHOD_HEUN ? "          " : "           ", s->substeps_max,
             p->solver.dt, s->steps_subdivided, s->steps);
   if (s->ik_failures || s->twist_rejects)
     fprintf(f,

@@ -470,13 +470,14 @@ int hs_fmu_export(const char *out_path, const hs_experiment_params *p_in, const 
   /* between communication points the FMU integrates with hscara's fixed-step run loop
    * at solver.dt_s (fmu.c): a variable-step method would not be the one it runs */
   const hs_sim_method meth = p_in->solver.method;
-  if (meth != HS_METHOD_RK4 && meth != HS_METHOD_HEUN && meth != HS_METHOD_AB3) {
+  if (meth != HS_METHOD_RK4 && meth != HS_METHOD_HEUN && meth != HS_METHOD_AB3 &&
+      meth != HS_METHOD_AUTO) {
     char name_m[64] = "?";
     hs_param_format(p_in, hs_param_find("solver.method"), name_m, sizeof name_m);
     return hs_error_set(err, HS_EINVAL,
                         "solver.method = %s: an FMU steps with a fixed-step method at "
                         "solver.dt_s between its communication points; set solver.method to "
-                        "rk4, heun or ab3",
+                        "auto, rk4, heun or ab3",
                         name_m);
   }
   /* the initial joint angles the run would start from, fixed as the FMU's parameters */

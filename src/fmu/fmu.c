@@ -68,12 +68,11 @@ typedef struct snapshot {
   long steps;
   int mode, checked;
   double ref[4];
-  int substeps, substeps_base, n_hi, n_vhi; /* the run loop's carry (sim.h) */
-  long hl_phase;
   size_t mem;                /* bytes of the loop's memory after x */
-  double x[];                /* nx, then the loop's memory */
+  double x[];                /* nx, then the loop's memory, then the run loop's carry
+                                (hs_sim_carry_save: substeps, watch, AB3's history) */
 } snapshot;
-#define SNAP_MAGIC 0x48534633u /* "HSF3" */
+#define SNAP_MAGIC 0x48534634u /* "HSF4" */
 
 static void logmsg(instance *c, fmi2Status st, const char *fmt, ...)
 #if defined(__GNUC__)
@@ -598,7 +597,8 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
    * step to the next: hs_sim_run's continuation, restarted if the state or the force
    * inputs were changed in between); the export refuses the others, so RK4 here is only
    * for an FMU whose parameters were written by hand */
-  cfg.method = c->p.solver.method == HS_METHOD_HEUN || c->p.solver.method == HS_METHOD_AB3
+  cfg.method = c->p.solver.method == HS_METHOD_HEUN || c->p.solver.method == HS_METHOD_AB3 ||
+                       c->p.solver.method == HS_METHOD_AUTO
                    ? c->p.solver.method
                    : HS_METHOD_RK4;
   cfg.substeps_auto = c->p.solver.substeps_auto;
@@ -701,7 +701,8 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 static size_t mem_len(const instance *c) { return c->L ? hs_loop_mem_size(c->L) : 0; }
 
 static size_t snap_size(const instance *c) {
-  return sizeof(snapshot) + sizeof(double) * (size_t)c->m_export->nx + mem_len(c);
+  return sizeof(snapshot) + sizeof(double) * (size_t)c->m_export->nx + mem_len(c) +
+         hs_sim_carry_size(c->m_export->nx);
 }
 
 static void snap_fill(const instance *c, snapshot *s) {
@@ -714,14 +715,13 @@ static void snap_fill(const instance *c, snapshot *s) {
   s->mode = c->mode;
   s->checked = c->checked;
   memcpy(s->ref, c->ref, sizeof s->ref);
-  s->substeps = c->sim.substeps;
-  s->substeps_base = c->sim.substeps_base;
-  s->n_hi = c->sim.n_hi;
-  s->n_vhi = c->sim.n_vhi;
-  s->hl_phase = c->sim.hl_phase;
   s->mem = mem_len(c);
   memcpy(s->x, c->x, sizeof(double) * s->nx);
   if (s->mem) hs_loop_mem_save(c->L, (char *)(s->x + s->nx));
+  const int nx = c->m_export->nx;
+  char *carry = (char *)(s->x + s->nx) + s->mem;
+  if (c->have_sim) hs_sim_carry_save(&c->sim, nx, carry);
+  else memset(carry, 0, hs_sim_carry_size(nx));
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *state) {
@@ -746,13 +746,8 @@ fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate state) {
   c->t = s->t;
   memcpy(c->u, s->u, sizeof c->u);
   c->steps = s->steps;
-  if (c->have_sim) {
-    c->sim.substeps = s->substeps;
-    c->sim.substeps_base = s->substeps_base;
-    c->sim.n_hi = s->n_hi;
-    c->sim.n_vhi = s->n_vhi;
-    c->sim.hl_phase = s->hl_phase;
-  }
+  if (c->have_sim)
+    hs_sim_carry_restore(&c->sim, (int)s->nx, (const char *)(s->x + s->nx) + s->mem);
   c->checked = s->checked;
   memcpy(c->x, s->x, sizeof(double) * s->nx);
   memcpy(c->ref, s->ref, sizeof c->ref);

@@ -75,6 +75,7 @@ static const hs_param_enum ilc_filters[] = {{"gain", HS_ILC_FILTER_GAIN},
 static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
                                                {"heun", HS_METHOD_HEUN},
                                                {"ab3", HS_METHOD_AB3},
+                                               {"auto", HS_METHOD_AUTO},
                                                {"bdf", HS_METHOD_CVODE_BDF},
                                                {"adams", HS_METHOD_CVODE_ADAMS},
                                                {"dopri5", HS_METHOD_DOPRI5},
@@ -397,12 +398,14 @@ static const hs_param_info table[] = {
            "CSV of t_s, payload_mass_kg: the plant's payload in each cycle, the value held at "
            "the cycle's start; the controller is not told"),
     /* solver */
-    DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "fixed step of rk4, heun and ab3 (1e-5, the papers' 10 us)"),
+    DBL("solver.dt_s", solver.dt, "s", 0, 1e-2, GT, "fixed step of auto, rk4, heun and ab3 (1e-5, the papers' 10 us)"),
     DBL("solver.duration_s", solver.duration, "s", 0, 1e5, GT, "simulated time"),
     DBL("solver.output_interval_s", solver.output_interval, "s", 0, 1e3, GT,
         "record row spacing, a multiple of solver.dt_s"),
     ENUM("solver.method", solver.method, solver_methods,
-         "integrator: rk4 (fixed step dt), heun (fixed step dt, order 2, half RK4's derivative "
+         "integrator: auto (fixed step dt: ab3 under sampled control where the plant's modes "
+         "at the start are within 0.8 of its stability limit, heun otherwise; a mode that "
+         "outgrows ab3's region during the run moves the rest to heun), rk4 (fixed step dt), heun (fixed step dt, order 2, half RK4's derivative "
          "calls), ab3 (fixed step dt, Adams-Bashforth order 3, one derivative call a step, its "
          "history corrected for the held valve command; sampled control only; h*lambda limit "
          "6/11 on the real axis), bdf (CVODE BDF, stiff, sparse KLU), adams (CVODE "

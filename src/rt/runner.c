@@ -280,9 +280,10 @@ int hs_rt_create(const hs_experiment_params *p_in, const hs_rt_options *o, hs_rt
   }
   if ((rc = hs_sim_steps_per(P, dt, "--period", &rt->spp, err))) goto fail;
   if (p->solver.method != HS_METHOD_RK4 && p->solver.method != HS_METHOD_HEUN &&
-      p->solver.method != HS_METHOD_AB3) {
+      p->solver.method != HS_METHOD_AB3 && p->solver.method != HS_METHOD_AUTO) {
     rc = hs_error_set(err, HS_EINVAL, "solver.method: hscara rt steps the plant with the "
-                      "fixed-step methods only (rk4, heun, ab3): a period must take a known time");
+                      "fixed-step methods only (auto, rk4, heun, ab3): a period must take a "
+                      "known time");
     goto fail;
   }
   if ((rc = hs_sim_steps_per(p->solver.output_interval, dt, "solver.output_interval_s",

@@ -162,10 +162,10 @@ int hs_experiment_create_checked(const hs_experiment_params *p, int check, hs_ex
   if (sp->method != HS_METHOD_RK4 && sp->method != HS_METHOD_CVODE_BDF &&
       sp->method != HS_METHOD_CVODE_ADAMS && sp->method != HS_METHOD_DOPRI5 &&
       sp->method != HS_METHOD_ROSW && sp->method != HS_METHOD_HEUN &&
-      sp->method != HS_METHOD_AB3) {
+      sp->method != HS_METHOD_AB3 && sp->method != HS_METHOD_AUTO) {
     rc = hs_error_set(err, HS_EINVAL,
-                      "solver.method = %d: must be rk4, heun, ab3, bdf, adams, dopri5 or "
-                      "rosenbrock",
+                      "solver.method = %d: must be auto, rk4, heun, ab3, bdf, adams, dopri5 "
+                      "or rosenbrock",
                       (int)sp->method);
     goto fail;
   }
@@ -487,6 +487,7 @@ void hs_experiment_summary(const hs_experiment *e, hs_summary *s) {
   s->sim_time = (double)e->sim.steps * e->cfg.dt;
   s->substeps_max = e->sim.substeps_max;
   s->steps_subdivided = e->sim.steps_subdivided;
+  s->method = e->cv || e->dp || e->rw ? e->cfg.method : e->sim.method_used;
   if (e->cv) {
     hs_cvode_stats st;
     hs_cvode_get_stats(e->cv, &st);

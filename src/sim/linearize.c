@@ -305,7 +305,11 @@ int hs_linearize_loop(hs_loop *L, double t, const double *x, int broken, hs_line
     ll.cfg.control_every = hs_loop_steps_per_sample(L);
     ll.cfg.duration = (double)ll.cfg.control_every * p->solver.dt;
     ll.cfg.output_every = ll.cfg.control_every;
-    ll.cfg.method = p->solver.method == HS_METHOD_HEUN ? HS_METHOD_HEUN : HS_METHOD_RK4;
+    /* the one-period map of a one-step method: Heun for heun and auto (auto's AB3 is
+     * within 2.8e-6 mm of RK4, its Heun is Heun), RK4 for rk4 and ab3 */
+    ll.cfg.method = p->solver.method == HS_METHOD_HEUN || p->solver.method == HS_METHOD_AUTO
+                        ? HS_METHOD_HEUN
+                        : HS_METHOD_RK4;
     ll.cfg.step_check = 0;
     ll.cfg.t0 = t;
   }
@@ -460,7 +464,9 @@ static int loop_at(const hs_experiment_params *p, double at, hs_loop **Lout, dou
     cfg.duration = (double)samples * h;
     cfg.control_every = every;
     cfg.output_every = every;
-    cfg.method = q.solver.method == HS_METHOD_HEUN ? HS_METHOD_HEUN : HS_METHOD_RK4;
+    cfg.method = q.solver.method == HS_METHOD_HEUN || q.solver.method == HS_METHOD_AUTO
+                     ? HS_METHOD_HEUN
+                     : HS_METHOD_RK4;
     cfg.substeps_auto = q.solver.substeps_auto;
     const double u0[2] = {0.0, 0.0};
     const int sampler = !c || hs_loop_needs_sampler(L);

@@ -57,6 +57,63 @@ void hs_sim_free(hs_sim *s) {
   s->ab_f[0] = s->ab_f[1] = s->ab_f[2] = NULL;
 }
 
+typedef struct carry_head {
+  int substeps, substeps_base, n_hi, n_vhi;
+  long hl_phase;
+  int ab_n, method_used;
+  double ab_h, ab_force[2], ab_payload, ab_cmd[3][2];
+} carry_head;
+
+size_t hs_sim_carry_size(int nx) {
+  return sizeof(carry_head) + sizeof(double) * 5u * (size_t)(nx > 0 ? nx : 0);
+}
+
+void hs_sim_carry_save(const hs_sim *s, int nx, void *buf) {
+  memset(buf, 0, hs_sim_carry_size(nx));
+  if (!s->x_prev || !s->model || s->model->nx != nx) return;
+  carry_head h;
+  memset(&h, 0, sizeof h);
+  h.substeps = s->substeps;
+  h.substeps_base = s->substeps_base;
+  h.n_hi = s->n_hi;
+  h.n_vhi = s->n_vhi;
+  h.hl_phase = s->hl_phase;
+  h.ab_n = s->ab_n;
+  h.method_used = (int)s->method_used;
+  h.ab_h = s->ab_h;
+  memcpy(h.ab_force, s->ab_force, sizeof h.ab_force);
+  h.ab_payload = s->ab_payload;
+  memcpy(h.ab_cmd, s->ab_cmd, sizeof h.ab_cmd);
+  memcpy(buf, &h, sizeof h);
+  double *v = (double *)((char *)buf + sizeof h);
+  const size_t n = sizeof(double) * (size_t)nx;
+  for (int k = 0; k < 3; ++k) memcpy(v + k * nx, s->ab_f[k], n);
+  memcpy(v + 3 * nx, s->ab_dx, n);
+  memcpy(v + 4 * nx, s->ab_xend, n);
+}
+
+void hs_sim_carry_restore(hs_sim *s, int nx, const void *buf) {
+  if (!s->x_prev || !s->model || s->model->nx != nx) return;
+  carry_head h;
+  memcpy(&h, buf, sizeof h);
+  s->substeps = h.substeps;
+  s->substeps_base = h.substeps_base;
+  s->n_hi = h.n_hi;
+  s->n_vhi = h.n_vhi;
+  s->hl_phase = h.hl_phase;
+  s->ab_n = h.ab_n;
+  s->method_used = (hs_sim_method)h.method_used;
+  s->ab_h = h.ab_h;
+  memcpy(s->ab_force, h.ab_force, sizeof h.ab_force);
+  s->ab_payload = h.ab_payload;
+  memcpy(s->ab_cmd, h.ab_cmd, sizeof h.ab_cmd);
+  const double *v = (const double *)((const char *)buf + sizeof h);
+  const size_t n = sizeof(double) * (size_t)nx;
+  for (int k = 0; k < 3; ++k) memcpy(s->ab_f[k], v + k * nx, n);
+  memcpy(s->ab_dx, v + 3 * nx, n);
+  memcpy(s->ab_xend, v + 4 * nx, n);
+}
+
 /* The physical range of every state, the scale of its norms and the name of its mode:
  * as its component declared them (the model's state table, common.h). */
 void hs_state_bounds(const hs_model *m, double *lo, double *hi) {
@@ -548,10 +605,41 @@ int hs_sim_lane_begin(hs_sim *s, const hs_sim_config *cfg, const double *x, cons
   int rc = hs_sim_check_start(m, cfg, x, err);
   if (rc) return rc;
   if (s->cont.fn) return hs_error_set(err, HS_EINVAL, "sim: lanes: continuous control");
+  s->method_used = cfg->method;
   hs_modes_set_stages(&s->modes, fixed_stages(cfg));
   s->u[2] = u0 && m->nu > 2 ? u0[2] : 0.0;
   s->u[3] = u0 && m->nu > 2 ? u0[3] : 0.0;
   return sampled_begin(s, cfg, x, u0, err);
+}
+
+/* solver.method: auto for this run (see sim.h): AB3 under sampled control where every
+ * mode at the start's probes (the state and the extremes of its states) allows at least
+ * dt / HS_AUTO_MARGIN in AB3's region, Heun otherwise; a continuation keeps the method
+ * of the run it continues. u0: the commands held at the start. */
+#define HS_AUTO_MARGIN 0.8
+static hs_sim_method auto_method(hs_sim *s, const hs_sim_config *cfg, const double *x,
+                                 const double *u0) {
+  if (s->cont.fn) return HS_METHOD_HEUN;
+  if (cfg->step_check == 3 && (s->method_used == HS_METHOD_AB3 || s->method_used == HS_METHOD_HEUN))
+    return s->method_used;
+  s->u[0] = u0 ? u0[0] : 0.0;
+  s->u[1] = u0 ? u0[1] : 0.0;
+  hs_modes_set_stages(&s->modes, HS_MODES_AB3);
+  hs_mode_result worst;
+  if (scan_start(s, x, &worst) == 0 && cfg->dt <= HS_AUTO_MARGIN * worst.h_max)
+    return HS_METHOD_AB3;
+  return HS_METHOD_HEUN;
+}
+
+/* auto: the rest of the run (and its continuations) with Heun. */
+static void auto_to_heun(hs_sim *s, hs_sim_config *c, int *heun, int *ab3, double *limit) {
+  c->method = HS_METHOD_HEUN;
+  s->method_used = HS_METHOD_HEUN;
+  s->ab_n = 0;
+  *heun = 1;
+  *ab3 = 0;
+  *limit = fixed_limit(c);
+  hs_modes_set_stages(&s->modes, fixed_stages(c));
 }
 
 int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
@@ -560,8 +648,18 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   const hs_model *m = s->model;
   int bad, rc0 = hs_sim_check_start(m, cfg, x, err);
   if (rc0) return rc0;
-  const int heun = cfg->method == HS_METHOD_HEUN, ab3 = cfg->method == HS_METHOD_AB3;
-  const double limit = fixed_limit(cfg);
+  /* auto: the run's configuration with the method it steps with (cfg points to it from
+   * here on); is_auto lets a mode that outgrows AB3's region move the run to Heun */
+  hs_sim_config cfg_auto;
+  const int is_auto = cfg->method == HS_METHOD_AUTO;
+  if (is_auto) {
+    cfg_auto = *cfg;
+    cfg_auto.method = auto_method(s, cfg, x, u0);
+    cfg = &cfg_auto;
+  }
+  s->method_used = cfg->method;
+  int heun = cfg->method == HS_METHOD_HEUN, ab3 = cfg->method == HS_METHOD_AB3;
+  double limit = fixed_limit(cfg);
   hs_modes_set_stages(&s->modes, fixed_stages(cfg));
   /* an end-effector force input (nu = 4) is held from u0 for the whole run */
   s->u[2] = u0 && m->nu > 2 ? u0[2] : 0.0;
@@ -737,7 +835,11 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     n_hi = hl_step > 0.99 * limit ? n_hi + 1 : 0;
     n_vhi = hl_step > 1.5 * limit ? n_vhi + 1 : 0;
     /* beyond the limit at 5 checks running (20 steps), or far beyond it at 2 */
-    if (n_hi >= 5 || n_vhi >= 2) {
+    if ((n_hi >= 5 || n_vhi >= 2) && is_auto && ab3) {
+      /* auto: a mode has outgrown AB3's region; Heun's is larger */
+      auto_to_heun(s, &cfg_auto, &heun, &ab3, &limit);
+      n_hi = n_vhi = 0;
+    } else if (n_hi >= 5 || n_vhi >= 2) {
       if (cfg->substeps_auto && ns < HS_SUBSTEPS_MAX) {
         int want = (int)fmin((double)HS_SUBSTEPS_MAX, ceil(ns * hl_step / (HS_SUBSTEP_MARGIN * limit)));
         s->substeps = want > ns ? want : ns + 1;
@@ -780,6 +882,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
       s->ab_n = 0; /* the stop's force engages or lets go: AB3 restarts past it */
       hs_mode_result worst;
       if (hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL)) continue;
+      if (worst.h_max < h && is_auto && ab3) { /* auto: Heun's region, before substeps */
+        auto_to_heun(s, &cfg_auto, &heun, &ab3, &limit);
+        if (hs_modes_scan(&s->modes, x, s->u, s->work, &worst, NULL, NULL)) continue;
+      }
       if (worst.h_max < h || (cfg->substeps_auto && !st)) {
         if (!cfg->substeps_auto) {
           char when[64];

@@ -30,10 +30,11 @@ static void base_params(hs_experiment_params *p) {
   hs_sense_params_default(&p->sense);
   hs_traj_params_default(&p->traj);
   p->solver.dt = 1e-5;
-  /* Heun: at the papers' 10 us every built-in scenario's end-effector path is within
-   * 1e-4 mm of RK4's (at most 5e-5 mm, line-compensated; tests/test_default_method.c),
-   * at half RK4's derivative calls. A scenario that failed that would set rk4 here. */
-  p->solver.method = HS_METHOD_HEUN;
+  /* auto: AB3 (one derivative call a step) where the plant's modes allow it, Heun (two)
+   * where they do not. At the papers' 10 us every built-in scenario's end-effector path
+   * is within 1e-4 mm of RK4's under both (AB3 at most 2.8e-6 mm, Heun 5e-5 mm;
+   * tests/test_default_method.c). A scenario that failed that would set rk4 here. */
+  p->solver.method = HS_METHOD_AUTO;
   p->solver.duration = 0.5;
   p->solver.output_interval = 1e-3;
   p->initial_from_traj = 1;
