@@ -1,8 +1,10 @@
 /* Sweep throughput with and without the ensemble's SIMD lanes (ensemble.h), in one run:
- * rig-p2 cases (paper 001's rig, 1 s simulated at 10 us, the default method) varying
- * the valve's rated flow, the supply pressure and the shaft's viscous friction, through
- * the whole sweep path (worker processes, the results database) at -j 2, once one case
- * at a time (--lanes 1) and once in lanes (auto: the CPU's widest). Prints for each the
+ * rig-p2 cases (paper 001's rig, 1 s simulated at 10 us) varying the valve's rated flow,
+ * the supply pressure and the shaft's viscous friction, through the whole sweep path
+ * (worker processes, the results database) at -j 2: with the default method (auto, which
+ * takes AB3 on this plant: one case at a time, the lanes step Heun and RK4 only), and
+ * with Heun once one case at a time (--lanes 1) and once in lanes (auto: the CPU's
+ * widest). Prints for each the
  * wall time, the workers' CPU per case and the time 10,000 cases take at -j 2 (from the
  * measured wall rate, and from the CPU per case on two idle cores), medians of --repeat
  * runs; and the largest relative difference between the two databases' stored metrics
@@ -23,6 +25,7 @@
 static const char *k_study =
     "name: bench-rig-lanes\n"
     "scenario: rig-p2\n"
+    "%s"
     "monte_carlo:\n"
     "  count: %ld\n"
     "  seed: 22\n"
@@ -92,6 +95,21 @@ static double compare(const hs_study *s, const char *a, const char *b, long *dif
   return worst;
 }
 
+/* The default method's sweep, one case at a time: its line of figures. */
+static void run_default(const hs_study *s, int repeat, const char *db) {
+  double w[99], c[99];
+  hs_sweep_stats st;
+  for (int k = 0; k < repeat; ++k) w[k] = sweep_once(s, 1, db, &c[k], &st);
+  remove_db(db);
+  qsort(w, (size_t)repeat, sizeof *w, hs_bench_cmp);
+  qsort(c, (size_t)repeat, sizeof *c, hs_bench_cmp);
+  const int m = repeat / 2;
+  const double n = (double)s->ncases;
+  printf("  default method (auto: AB3), one at a time: %8.2f s wall, %.5f s worker CPU per "
+         "case; 10,000 cases at -j 2: %.0f s at this rate, %.0f s on two idle cores\n", w[m],
+         c[m], 1e4 * w[m] / n, 1e4 * c[m] / 2.0);
+}
+
 static void run_pair(const hs_study *s, int repeat, const char *dba, const char *dbb) {
   double w1[99], w8[99], c1[99], c8[99];
   hs_sweep_stats st1, st8;
@@ -109,10 +127,10 @@ static void run_pair(const hs_study *s, int repeat, const char *dba, const char 
   qsort(c8, (size_t)repeat, sizeof *c8, hs_bench_cmp);
   const int m = repeat / 2;
   const double n = (double)s->ncases;
-  printf("  one at a time (lanes 1):  %8.2f s wall, %.5f s worker CPU per case; 10,000 cases at "
+  printf("  heun, one at a time (lanes 1):  %8.2f s wall, %.5f s worker CPU per case; 10,000 cases at "
          "-j 2: %.0f s at this rate, %.0f s on two idle cores\n", w1[m], c1[m], 1e4 * w1[m] / n,
          1e4 * c1[m] / 2.0);
-  printf("  in lanes (%d, %s):%*s %8.2f s wall, %.5f s worker CPU per case; 10,000 cases at "
+  printf("  heun, in lanes (%d, %s):%*s %8.2f s wall, %.5f s worker CPU per case; 10,000 cases at "
          "-j 2: %.0f s at this rate, %.0f s on two idle cores\n", st8.lanes, st8.isa,
          (int)(7 - strlen(st8.isa)), "", w8[m], c8[m], 1e4 * w8[m] / n, 1e4 * c8[m] / 2.0);
   printf("  speed-up in worker CPU: %.2f x, in wall time: %.2f x (goal: 10,000 cases <= 60 s)\n",
@@ -137,10 +155,15 @@ int main(int argc, char **argv) {
   }
   for (int pass = 0; pass < 1 + full; ++pass) {
     const long cases = pass ? 10000L : n;
-    snprintf(text, sizeof text, k_study, cases);
-    hs_study s;
+    hs_study s, sh;
     hs_error err = {0};
+    snprintf(text, sizeof text, k_study, "", cases);
     if (hs_study_read_string(text, "bench", NULL, &s, &err) != HS_OK) {
+      fprintf(stderr, "ensemble_bench: %s\n", err.msg);
+      return 1;
+    }
+    snprintf(text, sizeof text, k_study, "set:\n  solver.method: heun\n", cases);
+    if (hs_study_read_string(text, "bench", NULL, &sh, &err) != HS_OK) {
       fprintf(stderr, "ensemble_bench: %s\n", err.msg);
       return 1;
     }
@@ -148,8 +171,10 @@ int main(int argc, char **argv) {
            "online, load average %.2f %.2f %.2f, median of %d runs\n", cases,
            s.base.solver.duration, s.base.solver.dt, hs_cpu_count(), load[0], load[1], load[2],
            pass ? 1 : repeat);
-    run_pair(&s, pass ? 1 : repeat, dba, dbb);
+    run_default(&s, pass ? 1 : repeat, dba);
+    run_pair(&sh, pass ? 1 : repeat, dba, dbb);
     hs_study_free(&s);
+    hs_study_free(&sh);
   }
   return 0;
 }
