@@ -362,11 +362,15 @@ static int exp_observer(void *ctx, double t, const double *x, const double u_hel
    * at t = duration. Take that sample here, so that its estimate, set point, camera
    * reading and command are not one sample period old. */
   double u_now[2] = {u_held[0], u_held[1]};
-  const long k = lround(t / e->cfg.dt);
-  if (!e->cont && k % e->cfg.control_every == 0 &&
-      (isnan(e->t_sampled) || k != lround(e->t_sampled / e->cfg.dt))) {
-    int rc = exp_controller(e, t, x, u_now);
-    if (rc) return rc;
+  /* a row at the instant just sampled (the same t, computed the same way) needs no step
+   * count: the test below is false there */
+  if (!e->cont && !(t == e->t_sampled)) {
+    const long k = lround(t / e->cfg.dt);
+    if (k % e->cfg.control_every == 0 &&
+        (isnan(e->t_sampled) || k != lround(e->t_sampled / e->cfg.dt))) {
+      int rc = exp_controller(e, t, x, u_now);
+      if (rc) return rc;
+    }
   }
   /* under continuous control without sampled instruments the rows are the monitor's
    * samples (a no-op where a controller sample at t came first) */

@@ -347,9 +347,9 @@ static int ab3_step(hs_sim *s, double t, double h, double *restrict x, int *flag
  * another command corrected to this one (exactly, where the command enters additively:
  * hs_plant_command_gain), or the history dropped (ab_n = 0: the step restarts it with
  * RK4) where it does not. cmd: the saturated commands now. */
-static void ab3_correct(hs_sim *s, const double cmd[2], const int row[2], const double gain[2],
-                        const int additive[2]) {
-  const int nj = s->model->njoints;
+static inline __attribute__((always_inline)) void
+ab3_correct(hs_sim *s, int nj, const double cmd[2], const int row[2], const double gain[2],
+            const int additive[2]) {
   for (int k = 1; k <= 2; ++k)
     for (int i = 0; i < nj; ++i) {
       const double d = cmd[i] - s->ab_cmd[k][i];
@@ -707,6 +707,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
    * every step) */
   int ab_row[2] = {0, 0}, ab_add[2] = {0, 0};
   double ab_gain[2] = {0.0, 0.0}, ab_c[2] = {0.0, 0.0};
+  const double ab_cmax[2] = {m->valve[0].command_max, m->valve[1].command_max};
   if (ab3) {
     for (int i = 0; i < m->njoints; ++i)
       ab_add[i] = hs_plant_command_gain(m, i, &ab_row[i], &ab_gain[i]);
@@ -730,7 +731,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     if (++ctl_phase == ctl_every) ctl_phase = 0;
     if (++out_phase == out_every) out_phase = 0;
     if (ab3)
-      for (int i = 0; i < nj; ++i) ab_c[i] = hs_valve_saturate(&m->valve[i], s->u[i]);
+      for (int i = 0; i < nj; ++i) { /* hs_valve_saturate */
+        const double ui = s->u[i], cm = ab_cmax[i];
+        ab_c[i] = ui > cm ? cm : (ui < -cm ? -cm : ui);
+      }
     int ns = s->substeps, retries = 0;
     double h = ns == 1 ? dt : dt / ns, t0 = t; /* t0: where the substeps in force began */
     double hl = 0.0, hl_step = 0.0, ts = t;
@@ -746,7 +750,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
       } else {
         /* a history for another step or payload is restarted */
         if (s->ab_n > 0 && (h != s->ab_h || m->arm.p.payload_mass != s->ab_payload)) s->ab_n = 0;
-        if (s->ab_n == 2) ab3_correct(s, ab_c, ab_row, ab_gain, ab_add);
+        if (s->ab_n == 2) {
+          if (nj == 1) ab3_correct(s, 1, ab_c, ab_row, ab_gain, ab_add); /* the rig */
+          else ab3_correct(s, nj, ab_c, ab_row, ab_gain, ab_add);
+        }
         if (s->ab_n == 2) {
           rc = ab3_step(s, ts, h, x, &flagged, &hl, want_hl);
           if (want_hl) est_a = s->ab_f[0], est_b = s->ab_f[1];
@@ -765,9 +772,11 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
           s->ab_f[0] = f2;
           s->ab_cmd[2][0] = s->ab_cmd[1][0], s->ab_cmd[2][1] = s->ab_cmd[1][1];
           s->ab_cmd[1][0] = ab_c[0], s->ab_cmd[1][1] = ab_c[1];
-          if (s->ab_n < 2) ++s->ab_n;
-          s->ab_h = h;
-          s->ab_payload = m->arm.p.payload_mass;
+          if (s->ab_n < 2) { /* a full history was checked against both above */
+            ++s->ab_n;
+            s->ab_h = h;
+            s->ab_payload = m->arm.p.payload_mass;
+          }
         }
       }
       if (rc < 0)
