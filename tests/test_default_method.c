@@ -64,6 +64,12 @@ static double path_difference(const path *ref, const path *o) {
   return d;
 }
 
+/* p's run with method m (p keeps m) */
+static path run_with(hs_experiment_params *p, hs_sim_method m) {
+  p->solver.method = m;
+  return run_path(p);
+}
+
 static int same_path(const path *a, const path *b) {
   return a->n == b->n && memcmp(a->xy, b->xy, sizeof(double) * 2u * (size_t)a->n) == 0;
 }
@@ -83,13 +89,8 @@ static void test_builtin_default_is_auto_within_1e4_mm(void **state) {
     /* every built-in scenario is sampled: the choice applies to all */
     assert_int_equal(p.control.evaluation, HS_EVAL_SAMPLED);
     assert_int_equal(p.solver.method, HS_METHOD_AUTO);
-    path def = run_path(&p);
-    p.solver.method = HS_METHOD_RK4;
-    path ref = run_path(&p);
-    p.solver.method = HS_METHOD_HEUN;
-    path heun = run_path(&p);
-    p.solver.method = HS_METHOD_AB3;
-    path ab3 = run_path(&p);
+    path def = run_path(&p), ref = run_with(&p, HS_METHOD_RK4);
+    path heun = run_with(&p, HS_METHOD_HEUN), ab3 = run_with(&p, HS_METHOD_AB3);
     const double d = path_difference(&ref, &heun), d3 = path_difference(&ref, &ab3);
     print_message("%-20s vs RK4 at %g s: max EE path difference Heun %.3g mm, AB3 %.3g mm; "
                   "auto took %s\n",
@@ -137,8 +138,7 @@ static void test_auto_takes_heun_beyond_ab3(void **state) {
   p.plant.actuator[0].friction_reg_speed = 0.001;
   path def = run_path(&p);
   assert_int_equal(def.method, HS_METHOD_HEUN);
-  p.solver.method = HS_METHOD_HEUN;
-  path heun = run_path(&p);
+  path heun = run_with(&p, HS_METHOD_HEUN);
   assert_true(same_path(&def, &heun));
   free_path(&def);
   free_path(&heun);
@@ -164,10 +164,7 @@ static void test_auto_takes_heun_beyond_ab3(void **state) {
   assert_non_null(strstr(err.msg, "too long for AB3"));
   assert_non_null(strstr(err.msg, "end stop"));
   hs_experiment_free(&e);
-  p.solver.method = HS_METHOD_RK4;
-  path stop_rk4 = run_path(&p);
-  p.solver.method = HS_METHOD_HEUN;
-  path stop_heun = run_path(&p);
+  path stop_rk4 = run_with(&p, HS_METHOD_RK4), stop_heun = run_with(&p, HS_METHOD_HEUN);
   const double ds = path_difference(&stop_rk4, &stop), dh = path_difference(&stop_rk4, &stop_heun);
   print_message("rig-p2 into a damped end stop, vs RK4: auto (AB3, then Heun) %.3g mm, Heun "
                 "%.3g mm\n", 1e3 * ds, 1e3 * dh);
