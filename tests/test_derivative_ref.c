@@ -284,6 +284,16 @@ static void check_form_bits(const hs_model *m, const double *x, const double *u,
   }
   assert_memory_equal(o1.qdd, o2.qdd, sizeof o1.qdd);
   assert_memory_equal(&o1.column_torque, &o2.column_torque, sizeof(double));
+  /* the supply flow the run loop's first stage hands to the hydraulic monitor is
+   * hs_model_supply's (which sums hs_valve_supply_flow over the valves), in every form,
+   * with the same derivative */
+  double qm, qd_spec, qd_gen;
+  hs_model_supply(m, x, &qm);
+  assert_int_equal(hs_plant_deriv_supply(m, 0.0, x, u, xg, &qd_spec), 0);
+  assert_memory_equal(xd, xg, sizeof(double) * (size_t)m->nx);
+  assert_int_equal(hs_plant_deriv_supply(&g, 0.0, x, u, xg, &qd_gen), 0);
+  assert_memory_equal(&qm, &qd_spec, sizeof qm);
+  assert_memory_equal(&qm, &qd_gen, sizeof qm);
 }
 
 static void check_preset(const char *name, int joints, int column_model, int expect_nx) {
@@ -328,6 +338,36 @@ static void check_preset(const char *name, int joints, int column_model, int exp
   hs_model_free(&m);
 }
 
+/* The supply flow of hs_plant_deriv_supply on plants the reference does not cover:
+ * underlapped valves (the lands' general path) and the power unit (its node's flow): the
+ * bits of hs_model_supply at random states. */
+static void test_supply_flow_general(void **state) {
+  (void)state;
+  for (int variant = 0; variant < 2; ++variant) {
+    hs_experiment_params ep;
+    assert_int_equal(hs_experiment_preset(variant ? "line-full" : "rig-p2", &ep), HS_OK);
+    ep.plant.valve[0].underlap = ep.plant.valve[1].underlap = 0.02;
+    ep.plant.power_unit.enabled = variant;
+    hs_model *m = NULL;
+    hs_error err = {0};
+    assert_int_equal(hs_model_create(&ep.plant, &m, &err), HS_OK);
+    assert_true(variant ? m->off_supply >= 0 : m->off_supply < 0);
+    assert_true(m->nx <= 64);
+    uint64_t rng = 0x243f6a8885a308d3u;
+    double x[64], u[2], xd[64], xs[64];
+    for (int trial = 0; trial < 500; ++trial) {
+      random_state(m, &rng, x, u);
+      double qm, qd;
+      hs_model_supply(m, x, &qm);
+      assert_int_equal(hs_plant_deriv(m, 0.0, x, u, xd, NULL), 0);
+      assert_int_equal(hs_plant_deriv_supply(m, 0.0, x, u, xs, &qd), 0);
+      assert_memory_equal(xd, xs, sizeof(double) * (size_t)m->nx);
+      assert_memory_equal(&qm, &qd, sizeof qm);
+    }
+    hs_model_free(&m);
+  }
+}
+
 static void test_rig(void **state) {
   (void)state;
   check_preset("rig-p2", 1, HS_COLUMN_RIGID, 7);
@@ -345,7 +385,7 @@ static void test_arm_modal_column(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_rig),
+      cmocka_unit_test(test_rig), cmocka_unit_test(test_supply_flow_general),
       cmocka_unit_test(test_arm_rigid),
       cmocka_unit_test(test_arm_modal_column),
   };

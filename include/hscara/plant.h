@@ -161,6 +161,11 @@ void hs_model_rest_state(const hs_model *m, const double theta[2], double *x);
  * recoverable failures; non-finite states are caught by the run loop). */
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out);
+/* The derivative and, in *q_s, the flow the supply delivers at x (m^3/s): what
+ * hs_model_supply gives at x, to the bit, from the same evaluation (the run loop's first
+ * stage of a step, for the hydraulic monitor of the sample before it). */
+int hs_plant_deriv_supply(const hs_model *m, double t, const double *x, const double *u,
+                          double *xdot, double *q_s);
 
 /* How valve i's command enters the derivative (a multistep method's history, evaluated
  * under an older held command, is corrected with it: run.c). The valve commands u[0],

@@ -264,6 +264,13 @@ typedef struct hs_sim {
   /* the method the last run stepped with (solver.method: auto resolved; a continuation
    * of an auto run keeps it) */
   hs_sim_method method_used;
+  /* capture_supply (set by the caller, fixed-step runs with a controller sampled at
+   * every step): the first derivative evaluation of each step also gives the flow the
+   * supply delivers at the sampled state (hs_plant_deriv_supply) into q_supply, and sets
+   * q_supply_new to 1 (the caller clears it) */
+  int capture_supply;
+  double q_supply;
+  int q_supply_new;
   hs_continuous cont;     /* continuous control (hs_sim_set_continuous); fn NULL: sampled */
   hs_rk4 rkc;             /* RK4 scratch for y = (x, xc) of a continuous run */
 } hs_sim;

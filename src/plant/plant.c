@@ -354,7 +354,8 @@ void hs_model_load_torques(const hs_model *m, double t, const double q[3], doubl
  * one), so restrict: what was written to xdot need not be read back from x. */
 static inline __attribute__((always_inline)) int
 deriv_in_form(const hs_model *m, double t, const double *restrict x, const double *restrict u,
-              double *restrict xdot, hs_plant_out *restrict out, const int F) {
+              double *restrict xdot, hs_plant_out *restrict out, double *restrict qs_out,
+              const int F) {
   const int general = F == FORM_GENERAL;
   const int njoints = F == FORM_RIG ? 1 : general ? m->njoints : 2;
   const int compliant = general ? m->compliant : F == FORM_LINE;
@@ -379,6 +380,7 @@ deriv_in_form(const hs_model *m, double t, const double *restrict x, const doubl
   }
 
   tau[2] = 0.0; /* joint 2 held rigid: its row is dropped below */
+  double q_supplied = 0.0; /* hs_model_supply's sum over the valves, in its order */
 #pragma GCC unroll 2
   for (int i = 0; i < njoints; ++i) {
     /* valve stage: coil and spool dynamics */
@@ -390,7 +392,9 @@ deriv_in_form(const hs_model *m, double t, const double *restrict x, const doubl
     spool[i] = xv[plain ? 1 : v->off_spool];
     /* flow stage */
     double pa = x[OFF_PA(i)], pb = x[OFF_PB(i)];
-    hs_valve_flows_k(v, spool[i], p_s, m->p_tank, pa, pb, &qa[i], &qb[i], plain);
+    double qp;
+    hs_valve_flows_k(v, spool[i], p_s, m->p_tank, pa, pb, &qa[i], &qb[i], &qp, plain);
+    q_supplied += qp;
     /* actuator stage: joint i+1 is generalised coordinate i+1 */
     hs_actuator_eval_k(&m->actuator[i], &m->fluid, q[i + 1], qd[i + 1], pa, pb, qa[i], qb[i],
                        &ae[i], plain, plain);
@@ -460,6 +464,7 @@ deriv_in_form(const hs_model *m, double t, const double *restrict x, const doubl
 #undef OFF_VALVE
 
 outputs:
+  if (qs_out) *qs_out = general && m->off_supply >= 0 ? q_s : q_supplied;
   if (out) {
     for (int i = njoints; i < 2; ++i) { /* a joint held rigid has no valve, no actuator */
       cmd[i] = cur[i] = spool[i] = qa[i] = qb[i] = NAN;
@@ -491,8 +496,8 @@ outputs:
 #define DERIV_FORM_FN(name, F)                                                               \
   static __attribute__((noinline)) int name(const hs_model *m, double t, const double *x,   \
                                             const double *u, double *xdot,                  \
-                                            hs_plant_out *out) {                            \
-    return deriv_in_form(m, t, x, u, xdot, out, F);                                          \
+                                            hs_plant_out *out, double *qs) {                \
+    return deriv_in_form(m, t, x, u, xdot, out, qs, F);                                      \
   }
 DERIV_FORM_FN(deriv_general, FORM_GENERAL)
 DERIV_FORM_FN(deriv_rig, FORM_RIG)
@@ -500,18 +505,29 @@ DERIV_FORM_FN(deriv_arm, FORM_ARM)
 DERIV_FORM_FN(deriv_line, FORM_LINE)
 #undef DERIV_FORM_FN
 
-int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
-                   hs_plant_out *out) {
+static inline __attribute__((always_inline)) int
+deriv_dispatch(const hs_model *m, double t, const double *x, const double *u, double *xdot,
+               hs_plant_out *out, double *qs) {
   switch (m->deriv_form) {
   case FORM_RIG:
-    return deriv_rig(m, t, x, u, xdot, out);
+    return deriv_rig(m, t, x, u, xdot, out, qs);
   case FORM_ARM:
-    return deriv_arm(m, t, x, u, xdot, out);
+    return deriv_arm(m, t, x, u, xdot, out, qs);
   case FORM_LINE:
-    return deriv_line(m, t, x, u, xdot, out);
+    return deriv_line(m, t, x, u, xdot, out, qs);
   default:
-    return deriv_general(m, t, x, u, xdot, out);
+    return deriv_general(m, t, x, u, xdot, out, qs);
   }
+}
+
+int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
+                   hs_plant_out *out) {
+  return deriv_dispatch(m, t, x, u, xdot, out, NULL);
+}
+
+int hs_plant_deriv_supply(const hs_model *m, double t, const double *x, const double *u,
+                          double *xdot, double *q_s) {
+  return deriv_dispatch(m, t, x, u, xdot, NULL, q_s);
 }
 
 int hs_plant_command_gain(const hs_model *m, int i, int *row, double *gain) {

@@ -85,22 +85,29 @@ HS_HOT double hs_land_flow(const hs_valve *v, double dp) {
 
 /* Critically lapped (plain), the openings xu + x and xu - x are 0.0 + x and 0.0 - x: at
  * most one of them is positive, and then it is x or -x exactly. */
+/* *qp: what the supply delivers through the P -> A and P -> B lands, the same sum in the
+ * same order as hs_valve_supply_flow (so the same bits) */
 HS_HOT void hs_valve_flows_k(const hs_valve *v, double spool, double ps, double pt, double pa,
-                             double pb, double *qa, double *qb, int plain) {
+                             double pb, double *qa, double *qb, double *qp, int plain) {
   double x = spool > 1.0 ? 1.0 : (spool < -1.0 ? -1.0 : spool);
   double xu = plain ? 0.0 : v->p.underlap, k = v->k_land;
   double open_pos = xu + x, open_neg = xu - x; /* P->A & B->T ; A->T & P->B */
-  double q_a = 0.0, q_b = 0.0;
+  double q_a = 0.0, q_b = 0.0, q_p = 0.0;
   if (open_pos > 0.0) {
-    q_a += k * open_pos * hs_land_flow(v, ps - pa); /* P -> A */
+    const double pta = k * open_pos * hs_land_flow(v, ps - pa); /* P -> A */
+    q_a += pta;
+    q_p += pta;
     q_b -= k * open_pos * hs_land_flow(v, pb - pt); /* B -> T */
   }
   if ((!plain || !(open_pos > 0.0)) && open_neg > 0.0) {
     q_a -= k * open_neg * hs_land_flow(v, pa - pt); /* A -> T */
-    q_b += k * open_neg * hs_land_flow(v, ps - pb); /* P -> B */
+    const double ptb = k * open_neg * hs_land_flow(v, ps - pb); /* P -> B */
+    q_b += ptb;
+    q_p += ptb;
   }
   *qa = q_a;
   *qb = q_b;
+  *qp = q_p;
 }
 
 /* ---- fluid ----

@@ -167,7 +167,8 @@ inline void hs_valve_deriv(const hs_valve *v, const double *xv, double u, double
 
 inline void hs_valve_flows(const hs_valve *v, double spool, double ps, double pt,
                            double pa, double pb, double *qa, double *qb) {
-  hs_valve_flows_k(v, spool, ps, pt, pa, pb, qa, qb, 0);
+  double qp;
+  hs_valve_flows_k(v, spool, ps, pt, pa, pb, qa, qb, &qp, 0);
 }
 
 double hs_valve_supply_flow(const hs_valve *v, double spool, double ps, double pa, double pb) {

@@ -34,8 +34,12 @@ struct hs_experiment {
   hs_progress_fn progress; /* optional, called after each record row */
   /* hydraulic quantities followed at every controller sample (summary, metrics.h) */
   struct {
-    int started;
-    double t_last, power_last;   /* s, W */
+    int started;                 /* a sample's state taken (the pressures and spools) */
+    int flow_started;            /* a sample's supply flow taken (the energy's first point) */
+    int pending;                 /* the sample at t_pend waits for its supply flow */
+    double t_seen;               /* s, the last sample taken, pending or not */
+    double t_pend;               /* s */
+    double t_last, power_last;   /* s, W: the last sample whose flow was taken */
     double qs_last;              /* m^3/s, the supply flow at t_last */
     double ps_last;              /* Pa abs, the valves' supply pressure at t_last */
     double energy;               /* J */
@@ -48,6 +52,10 @@ struct hs_experiment {
   int mon_p[4], mon_s[2];
   void *progress_ctx;
   hs_sample_fn sample_hook; /* optional, called after each controller sample */
+  /* the monitor takes a sample's supply flow from the run loop's next derivative (the
+   * step's first stage, hs_sim.capture_supply) instead of evaluating the valves again:
+   * fixed-step sampled runs one at a time, the supply constant */
+  int mon_defer;
   void *sample_ctx;
 };
 
@@ -248,26 +256,18 @@ fail:
   return rc;
 }
 
-/* Follows the hydraulic summary quantities at one sample time t (controller samples and
+/* Follows the hydraulic summary quantities at the sample times (controller samples and
  * the final state): the lowest chamber pressure, the largest spool opening and supply
- * flow, and the supply energy by the trapezoid rule between successive samples. */
-static void monitor_sample(hs_experiment *e, double t, const double *x) {
-  const hs_model *m = e->m;
-  if (e->mon.started && !(t > e->mon.t_last)) return;
-  double qs;
-  const double ps = hs_model_supply(m, x, &qs); /* the power unit's sag included */
-  const double power = (ps - m->p_tank) * qs;
+ * flow, and the supply energy by the trapezoid rule between successive samples. A sample
+ * is taken in two parts: its state's (monitor_state) and its supply flow's
+ * (monitor_flow); under mon_defer the flow comes from the run loop's derivative at the
+ * sampled state, one step later (monitor_flush). */
+static void monitor_state(hs_experiment *e, double t, const double *x) {
   if (!e->mon.started) {
     e->mon.started = 1;
     e->mon.p_min = INFINITY;
-  } else {
-    e->mon.energy += 0.5 * (power + e->mon.power_last) * (t - e->mon.t_last);
   }
-  e->mon.t_last = t;
-  e->mon.power_last = power;
-  e->mon.qs_last = qs;
-  e->mon.ps_last = ps;
-  if (qs > e->mon.qs_peak) e->mon.qs_peak = qs;
+  e->mon.t_seen = t;
   for (int j = 0; j < e->mon_np; ++j) {
     const double p = x[e->mon_p[j]];
     if (p < e->mon.p_min) {
@@ -281,9 +281,56 @@ static void monitor_sample(hs_experiment *e, double t, const double *x) {
   }
 }
 
+static void monitor_flow(hs_experiment *e, double t, double qs, double ps) {
+  const double power = (ps - e->m->p_tank) * qs;
+  if (!e->mon.flow_started) e->mon.flow_started = 1;
+  else e->mon.energy += 0.5 * (power + e->mon.power_last) * (t - e->mon.t_last);
+  e->mon.t_last = t;
+  e->mon.power_last = power;
+  e->mon.qs_last = qs;
+  e->mon.ps_last = ps;
+  if (qs > e->mon.qs_peak) e->mon.qs_peak = qs;
+}
+
+/* The pending sample's flow: the run loop's, if a step has been taken from the sampled
+ * state since; otherwise the state is still x, and it is evaluated here. */
+static void monitor_flush(hs_experiment *e, const double *x) {
+  if (!e->mon.pending) return;
+  e->mon.pending = 0;
+  double qs, ps;
+  if (e->sim.q_supply_new) {
+    qs = e->sim.q_supply;
+    ps = e->m->p_supply;
+  } else {
+    ps = hs_model_supply(e->m, x, &qs);
+  }
+  monitor_flow(e, e->mon.t_pend, qs, ps);
+}
+
+/* One sample at t (a no-op for a time already taken), its flow evaluated now. */
+static void monitor_sample(hs_experiment *e, double t, const double *x) {
+  monitor_flush(e, x);
+  if (e->mon.started && !(t > e->mon.t_seen)) return;
+  double qs;
+  const double ps = hs_model_supply(e->m, x, &qs); /* the power unit's sag included */
+  monitor_state(e, t, x);
+  monitor_flow(e, t, qs, ps);
+}
+
+/* A controller sample: its flow left to the step that follows it (mon_defer). */
+static void monitor_sample_deferred(hs_experiment *e, double t, const double *x) {
+  monitor_flush(e, x);
+  if (e->mon.started && !(t > e->mon.t_seen)) return;
+  monitor_state(e, t, x);
+  e->mon.pending = 1;
+  e->mon.t_pend = t;
+  e->sim.q_supply_new = 0;
+}
+
 static int exp_controller(void *ctx, double t, const double *x, double u[2]) {
   hs_experiment *e = ctx;
-  monitor_sample(e, t, x);
+  if (e->mon_defer) monitor_sample_deferred(e, t, x);
+  else monitor_sample(e, t, x);
   e->t_sampled = t;
   int rc = hs_loop_sample(e->loop, t, x, u);
   if (rc) return rc;
@@ -404,6 +451,7 @@ static void run_end(hs_experiment *e) {
 
 int hs_experiment_lane_begin(hs_experiment *e, hs_lane_parts *lp) {
   run_begin(e);
+  e->mon_defer = e->sim.capture_supply = 0; /* the lanes' kernel has no capture */
   memset(lp, 0, sizeof *lp);
   if (e->cv || e->dp || e->rw || e->cont) return 0;
   lp->sim = &e->sim;
@@ -423,6 +471,9 @@ int hs_experiment_run(hs_experiment *e, hs_error *err) {
   /* continuous: the sample callback only where an instrument is sampled by nature */
   hs_controller_fn ctl = exp_controller;
   if (e->cont && !hs_loop_needs_sampler(e->loop)) ctl = NULL;
+  e->mon_defer = !e->cv && !e->dp && !e->rw && !e->cont && e->m->off_supply < 0 &&
+                 e->cfg.control_every == 1;
+  e->sim.capture_supply = e->mon_defer;
   int rc;
   if (e->cv) rc = hs_cvode_run(e->cv, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);
   else if (e->dp) rc = hs_dopri_run(e->dp, &e->cfg, e->x, u0, ctl, e, exp_observer, e, err);

@@ -190,7 +190,7 @@ static inline uint64_t out_of_range_bits(double x, double lo, double hi) {
 
 static inline __attribute__((always_inline)) int
 plant_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, double *hl,
-             int want_hl, int heun, const int n, double *restrict k1, double *restrict k2,
+             int want_hl, int heun, double *cap, const int n, double *restrict k1, double *restrict k2,
              double *restrict k3, double *restrict k4, double *restrict xt,
              double *restrict x_prev, const double *restrict w, const double *restrict lo,
              const double *restrict hi) {
@@ -204,7 +204,8 @@ plant_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, do
   /* the estimate's stage differences: dk = ka - kb over dg = ga kc - gb kd */
   const double *ka, *kb, *kc, *kd;
   double ga, gb;
-  if ((rc = hs_plant_deriv(m, t, x, u, k1, NULL))) return rc;
+  if ((rc = cap ? hs_plant_deriv_supply(m, t, x, u, k1, cap) : hs_plant_deriv(m, t, x, u, k1, NULL)))
+    return rc;
   if (heun) {
     for (int i = 0; i < n; ++i) xt[i] = x[i] + h * k1[i];
     if ((rc = hs_plant_deriv(m, t + h, xt, u, k2, NULL))) return rc;
@@ -266,16 +267,16 @@ plant_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, do
  * (the non-finite scan and the bounds check fused into the update). */
 HS_CLONE_AVX2 HS_NO_MEMCPY_IDIOM
 static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *flagged,
-                      double *hl, int want_hl, int heun) {
+                      double *hl, int want_hl, int heun, double *cap) {
   switch (s->rk.n) {
 #define HS_STEP_ARGS s->rk.k1, s->rk.k2, s->rk.k3, s->rk.k4, s->rk.xt, s->x_prev, s->w, s->lo, s->hi
 #define HS_STEP_N(N)                                                                        \
   case N:                                                                                   \
-    return heun ? plant_step_n(s, t, h, x, flagged, hl, want_hl, 1, N, HS_STEP_ARGS)        \
-                : plant_step_n(s, t, h, x, flagged, hl, want_hl, 0, N, HS_STEP_ARGS);
+    return heun ? plant_step_n(s, t, h, x, flagged, hl, want_hl, 1, cap, N, HS_STEP_ARGS)   \
+                : plant_step_n(s, t, h, x, flagged, hl, want_hl, 0, cap, N, HS_STEP_ARGS);
     HS_STEP_N(7) HS_STEP_N(8) HS_STEP_N(14) HS_STEP_N(20)
 #undef HS_STEP_N
-  default: return plant_step_n(s, t, h, x, flagged, hl, want_hl, heun, s->rk.n, HS_STEP_ARGS);
+  default: return plant_step_n(s, t, h, x, flagged, hl, want_hl, heun, cap, s->rk.n, HS_STEP_ARGS);
 #undef HS_STEP_ARGS
   }
 }
@@ -291,11 +292,13 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *fl
  * dominate (as the stages' difference does in RK4's). */
 static inline __attribute__((always_inline)) int
 ab3_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, double *hl,
-           int want_hl, const int n, double *restrict f0, const double *restrict f1,
+           int want_hl, double *cap, const int n, double *restrict f0, const double *restrict f1,
            const double *restrict f2, double *restrict dx, double *restrict x_prev,
            const double *restrict w, const double *restrict lo, const double *restrict hi) {
   int rc;
-  if ((rc = hs_plant_deriv(s->model, t, x, s->u, f0, NULL))) return rc;
+  if ((rc = cap ? hs_plant_deriv_supply(s->model, t, x, s->u, f0, cap)
+                : hs_plant_deriv(s->model, t, x, s->u, f0, NULL)))
+    return rc;
   *hl = 0.0;
   if (want_hl) { /* before the update: dx is still x_n - x_{n-1} */
     double num[4] = {0.0, 0.0, 0.0, 0.0}, den[4] = {0.0, 0.0, 0.0, 0.0};
@@ -331,14 +334,14 @@ ab3_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, doub
 /* The AB3 step for the built-in plants' state counts (as plant_step). */
 HS_CLONE_AVX2 HS_NO_MEMCPY_IDIOM
 static int ab3_step(hs_sim *s, double t, double h, double *restrict x, int *flagged,
-                    double *hl, int want_hl) {
+                    double *hl, int want_hl, double *cap) {
   switch (s->rk.n) {
 #define HS_AB3_ARGS s->ab_f[0], s->ab_f[1], s->ab_f[2], s->ab_dx, s->x_prev, s->w, s->lo, s->hi
 #define HS_AB3_N(N)                                                                         \
-  case N: return ab3_step_n(s, t, h, x, flagged, hl, want_hl, N, HS_AB3_ARGS);
+  case N: return ab3_step_n(s, t, h, x, flagged, hl, want_hl, cap, N, HS_AB3_ARGS);
     HS_AB3_N(7) HS_AB3_N(8) HS_AB3_N(14) HS_AB3_N(20)
 #undef HS_AB3_N
-  default: return ab3_step_n(s, t, h, x, flagged, hl, want_hl, s->rk.n, HS_AB3_ARGS);
+  default: return ab3_step_n(s, t, h, x, flagged, hl, want_hl, cap, s->rk.n, HS_AB3_ARGS);
 #undef HS_AB3_ARGS
   }
 }
@@ -719,6 +722,8 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   }
   /* the difference pair that gave the last h*lambda estimate (the mode's name) */
   const double *est_a = NULL, *est_b = NULL;
+  /* capture_supply: every step begins at a sample (a controller at every step) */
+  double *const cap = s->capture_supply && controller && cfg->control_every == 1 ? &s->q_supply : NULL;
   for (long k = 0; k < nsteps; ++k) {
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
     double t = t_start + (double)k * dt;
@@ -744,8 +749,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     for (int j = 0; j < ns; ++j) {
       ts = j == 0 ? t0 : t0 + (double)j * h;
       int flagged = 1; /* the full check, unless plant_step completes the step */
+      /* the flow the supply delivers at the sampled state, from its first stage */
+      double *cap_j = j == 0 && retries == 0 ? cap : NULL;
       if (!ab3) {
-        rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, heun);
+        rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, heun, cap_j);
         if (want_hl) est_a = heun ? s->rk.k2 : s->rk.k4, est_b = heun ? s->rk.k1 : s->rk.k3;
       } else {
         /* a history for another step or payload is restarted */
@@ -755,10 +762,10 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
           else ab3_correct(s, nj, ab_c, ab_row, ab_gain, ab_add);
         }
         if (s->ab_n == 2) {
-          rc = ab3_step(s, ts, h, x, &flagged, &hl, want_hl);
+          rc = ab3_step(s, ts, h, x, &flagged, &hl, want_hl, cap_j);
           if (want_hl) est_a = s->ab_f[0], est_b = s->ab_f[1];
         } else { /* the start (and a restart): RK4, whose k1 is f_n */
-          rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, 0);
+          rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, 0, cap_j);
           if (want_hl) est_a = s->rk.k4, est_b = s->rk.k3;
           if (rc == 0) {
             memcpy(s->ab_f[0], s->rk.k1, sizeof(double) * (size_t)m->nx);
@@ -782,6 +789,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
       if (rc < 0)
         return hs_error_set(err, HS_ESOLVER, "plant derivative failed (code %d) at t = %.6g s",
                             rc, ts);
+      if (cap_j) s->q_supply_new = 1;
       /* exactly hs_state_check: its two scans were done by plant_step */
       bad = flagged ? hs_state_check(m, x) : -1;
       /* With substeps: auto a substep is taken again, from the last good state, when it
