@@ -492,12 +492,18 @@ outputs:
 }
 
 /* Each form a function of its own: the rig's does not pay the general form's prologue
- * (its saved registers and stack frame); hs_plant_deriv's dispatch is a tail call. */
+ * (its saved registers and stack frame); hs_plant_deriv's dispatch is a tail call. Each
+ * twice: with the supply flow's output (name_qs) and without it, where the sum is not
+ * computed at all. */
 #define DERIV_FORM_FN(name, F)                                                               \
   static __attribute__((noinline)) int name(const hs_model *m, double t, const double *x,   \
                                             const double *u, double *xdot,                  \
-                                            hs_plant_out *out, double *qs) {                \
-    return deriv_in_form(m, t, x, u, xdot, out, qs, F);                                      \
+                                            hs_plant_out *out) {                            \
+    return deriv_in_form(m, t, x, u, xdot, out, NULL, F);                                    \
+  }                                                                                         \
+  static __attribute__((noinline)) int name##_qs(const hs_model *m, double t, const double *x, \
+                                                 const double *u, double *xdot, double *qs) { \
+    return deriv_in_form(m, t, x, u, xdot, NULL, qs, F);                                     \
   }
 DERIV_FORM_FN(deriv_general, FORM_GENERAL)
 DERIV_FORM_FN(deriv_rig, FORM_RIG)
@@ -505,29 +511,32 @@ DERIV_FORM_FN(deriv_arm, FORM_ARM)
 DERIV_FORM_FN(deriv_line, FORM_LINE)
 #undef DERIV_FORM_FN
 
-static inline __attribute__((always_inline)) int
-deriv_dispatch(const hs_model *m, double t, const double *x, const double *u, double *xdot,
-               hs_plant_out *out, double *qs) {
-  switch (m->deriv_form) {
-  case FORM_RIG:
-    return deriv_rig(m, t, x, u, xdot, out, qs);
-  case FORM_ARM:
-    return deriv_arm(m, t, x, u, xdot, out, qs);
-  case FORM_LINE:
-    return deriv_line(m, t, x, u, xdot, out, qs);
-  default:
-    return deriv_general(m, t, x, u, xdot, out, qs);
-  }
-}
-
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out) {
-  return deriv_dispatch(m, t, x, u, xdot, out, NULL);
+  switch (m->deriv_form) {
+  case FORM_RIG:
+    return deriv_rig(m, t, x, u, xdot, out);
+  case FORM_ARM:
+    return deriv_arm(m, t, x, u, xdot, out);
+  case FORM_LINE:
+    return deriv_line(m, t, x, u, xdot, out);
+  default:
+    return deriv_general(m, t, x, u, xdot, out);
+  }
 }
 
 int hs_plant_deriv_supply(const hs_model *m, double t, const double *x, const double *u,
                           double *xdot, double *q_s) {
-  return deriv_dispatch(m, t, x, u, xdot, NULL, q_s);
+  switch (m->deriv_form) {
+  case FORM_RIG:
+    return deriv_rig_qs(m, t, x, u, xdot, q_s);
+  case FORM_ARM:
+    return deriv_arm_qs(m, t, x, u, xdot, q_s);
+  case FORM_LINE:
+    return deriv_line_qs(m, t, x, u, xdot, q_s);
+  default:
+    return deriv_general_qs(m, t, x, u, xdot, q_s);
+  }
 }
 
 int hs_plant_command_gain(const hs_model *m, int i, int *row, double *gain) {
