@@ -511,33 +511,25 @@ DERIV_FORM_FN(deriv_arm, FORM_ARM)
 DERIV_FORM_FN(deriv_line, FORM_LINE)
 #undef DERIV_FORM_FN
 
+/* The form's function: deriv_<form>SUF(args) */
+#define DERIV_DISPATCH(SUF, ...)                                                            \
+  switch (m->deriv_form) {                                                                  \
+  case FORM_RIG: return deriv_rig##SUF(__VA_ARGS__);                                        \
+  case FORM_ARM: return deriv_arm##SUF(__VA_ARGS__);                                        \
+  case FORM_LINE: return deriv_line##SUF(__VA_ARGS__);                                      \
+  default: return deriv_general##SUF(__VA_ARGS__);                                          \
+  }
+
 int hs_plant_deriv(const hs_model *m, double t, const double *x, const double *u, double *xdot,
                    hs_plant_out *out) {
-  switch (m->deriv_form) {
-  case FORM_RIG:
-    return deriv_rig(m, t, x, u, xdot, out);
-  case FORM_ARM:
-    return deriv_arm(m, t, x, u, xdot, out);
-  case FORM_LINE:
-    return deriv_line(m, t, x, u, xdot, out);
-  default:
-    return deriv_general(m, t, x, u, xdot, out);
-  }
+  DERIV_DISPATCH(, m, t, x, u, xdot, out)
 }
 
 int hs_plant_deriv_supply(const hs_model *m, double t, const double *x, const double *u,
                           double *xdot, double *q_s) {
-  switch (m->deriv_form) {
-  case FORM_RIG:
-    return deriv_rig_qs(m, t, x, u, xdot, q_s);
-  case FORM_ARM:
-    return deriv_arm_qs(m, t, x, u, xdot, q_s);
-  case FORM_LINE:
-    return deriv_line_qs(m, t, x, u, xdot, q_s);
-  default:
-    return deriv_general_qs(m, t, x, u, xdot, q_s);
-  }
+  DERIV_DISPATCH(_qs, m, t, x, u, xdot, q_s)
 }
+#undef DERIV_DISPATCH
 
 int hs_plant_command_gain(const hs_model *m, int i, int *row, double *gain) {
   if (i < 0 || i >= m->njoints) return 0;
