@@ -111,6 +111,7 @@ static void run_default(const hs_study *s, int repeat, const char *db) {
 }
 
 static void run_pair(const hs_study *s, int repeat, const char *dba, const char *dbb) {
+  /* one at a time and in lanes alternately, so that the machine's drift falls on both */
   double w1[99], w8[99], c1[99], c8[99];
   hs_sweep_stats st1, st8;
   for (int k = 0; k < repeat; ++k) {

@@ -27,14 +27,7 @@ typedef struct path {
 } path;
 
 static path run_path(const hs_experiment_params *p) {
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(p, &e, &err);
-  if (rc) print_error("create: %s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
-  rc = hs_experiment_run(e, &err);
-  if (rc) print_error("run: %s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
+  hs_experiment *e = hs_test_run_experiment(p);
   const hs_record *r = hs_experiment_record(e);
   hs_summary sm;
   hs_experiment_summary(e, &sm);

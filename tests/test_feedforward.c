@@ -15,12 +15,7 @@
 #include "testutil.h"
 
 static double max_path_error(const hs_experiment_params *p, double *final_err) {
-  hs_experiment *e = NULL;
-  hs_error err = {0};
-  int rc = hs_experiment_create(p, &e, &err);
-  if (rc == HS_OK) rc = hs_experiment_run(e, &err);
-  if (rc) print_error("%s\n", err.msg);
-  assert_int_equal(rc, HS_OK);
+  hs_experiment *e = hs_test_run_experiment(p);
   const hs_record *r = hs_experiment_record(e);
   double worst = 0.0;
   for (long k = 0; k < r->nrow; ++k) {
