@@ -254,10 +254,16 @@ typedef struct hs_sim {
   long hl_phase;          /* steps since the checked start, modulo the watch's period */
   /* AB3 (HS_METHOD_AB3): the history of derivatives, a ring of three nx vectors (ab_f[0]
    * the slot of the step's new f_n, ab_f[1] f_{n-1}, ab_f[2] f_{n-2}), the saturated
-   * commands each was evaluated (or last corrected) under, x_n - x_{n-1}, and what the
-   * history is valid for: its step, the force input and payload, the state it ended at */
+   * commands each was evaluated (or last corrected) under, x_n - x_{n-1} (ab_dx; a step
+   * writes x_{n+1} - x_n into ab_dx_new, and the two swap when the step is kept), and
+   * what the history is valid for: its step, the force input and payload, the state it
+   * ended at */
   double *ab_f[3];
-  double *ab_dx, *ab_xend;
+  double *ab_dx, *ab_dx_new, *ab_xend;
+  double *lo_steady, *hi_steady; /* the steady steps' range (run.c, steady_range) */
+  /* 1: every AB3 step through the run loop's general path, none through its steady
+   * steps (run.c, steady); for the tests that hold the two to the same bits */
+  int general_only;
   double ab_cmd[3][2];
   int ab_n;               /* valid history entries: 0 (restart), 1 or 2 */
   double ab_h, ab_force[2], ab_payload;

@@ -28,8 +28,9 @@ int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
   s->model = m;
   int rc = hs_rk4_init(&s->rk, m->nx, err);
   if (rc) return rc;
-  /* x_prev, lo, hi, w, 4 nx of scan work and AB3's 5 nx of history in one block */
-  s->x_prev = calloc((size_t)m->nx * 13u, sizeof(double));
+  /* x_prev, lo, hi, w, 4 nx of scan work, AB3's 6 nx of history and the steady steps'
+   * range (2 nx) in one block */
+  s->x_prev = calloc((size_t)m->nx * 16u, sizeof(double));
   if (!s->x_prev) {
     hs_rk4_free(&s->rk);
     return hs_error_set(err, HS_ENOMEM, "sim: cannot allocate %d states", m->nx);
@@ -41,6 +42,9 @@ int hs_sim_create(hs_sim *s, const hs_model *m, hs_error *err) {
   for (int k = 0; k < 3; ++k) s->ab_f[k] = s->work + (4 + k) * m->nx;
   s->ab_dx = s->work + 7 * m->nx;
   s->ab_xend = s->work + 8 * m->nx;
+  s->ab_dx_new = s->work + 9 * m->nx;
+  s->lo_steady = s->work + 10 * m->nx;
+  s->hi_steady = s->work + 11 * m->nx;
   hs_state_bounds(m, s->lo, s->hi);
   for (int i = 0; i < m->nx; ++i) s->w[i] = 1.0 / hs_state_nominal(m, i);
   hs_modes_init(&s->modes, m);
@@ -53,7 +57,8 @@ void hs_sim_free(hs_sim *s) {
   hs_rk4_free(&s->rk);
   if (s->rkc.k1) hs_rk4_free(&s->rkc);
   free(s->x_prev);
-  s->x_prev = s->lo = s->hi = s->w = s->work = s->ab_dx = s->ab_xend = NULL;
+  s->x_prev = s->lo = s->hi = s->w = s->work = s->ab_dx = s->ab_dx_new = s->ab_xend = NULL;
+  s->lo_steady = s->hi_steady = NULL;
   s->ab_f[0] = s->ab_f[1] = s->ab_f[2] = NULL;
 }
 
@@ -153,6 +158,12 @@ int hs_state_check(const hs_model *m, const double *x) {
 #endif
 #ifndef HS_CLONE_AVX2
 #define HS_CLONE_AVX2
+#endif
+/* hs_v4d values (system.h) stay in registers: the functions that take or return them are
+ * always inlined, so -Wpsabi's concern (a vector passed across a call on a target without
+ * AVX) does not arise */
+#if defined(__GNUC__) /* GCC and clang */
+#pragma GCC diagnostic ignored "-Wpsabi"
 #endif
 /* GCC turns the x_prev copy of the update loop into a memcpy call (a PLT call and the
  * library's size dispatch: more than the copy of a few states costs inline) */
@@ -286,15 +297,17 @@ static int plant_step(hs_sim *s, double t, double h, double *restrict x, int *fl
  * the one derivative evaluation of the step (into f0), f1 and f2 the history as the
  * caller corrected it to the held command (f(x_{n-k}, u_n), hs_plant_command_correct).
  * The same fused bookkeeping as plant_step_n (x_prev, the non-finite and range checks),
- * and dx = x_{n+1} - x_n for the next step's estimate. *hl: the running estimate with
+ * and dx_new = x_{n+1} - x_n for the next step's estimate (the caller swaps it with dx,
+ * x_n - x_{n-1}, once it keeps the step). *hl: the running estimate with
  * one evaluation a step, h ||f_n - f_{n-1}|| / ||x_n - x_{n-1}|| in the weighted norm:
  * the difference quotient of f along the last increment, which a growing mode comes to
  * dominate (as the stages' difference does in RK4's). */
 static inline __attribute__((always_inline)) int
 ab3_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, double *hl,
            int want_hl, double *cap, const int n, double *restrict f0, const double *restrict f1,
-           const double *restrict f2, double *restrict dx, double *restrict x_prev,
-           const double *restrict w, const double *restrict lo, const double *restrict hi) {
+           const double *restrict f2, const double *restrict dx, double *restrict dx_new,
+           double *restrict x_prev, const double *restrict w, const double *restrict lo,
+           const double *restrict hi) {
   int rc;
   if ((rc = cap ? hs_plant_deriv_supply(s->model, t, x, s->u, f0, cap)
                 : hs_plant_deriv(s->model, t, x, s->u, f0, NULL)))
@@ -319,12 +332,37 @@ ab3_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, doub
   }
   const double h12 = h / 12.0;
   uint64_t any = 0;
+#if HS_HAVE_VEC4
+  if (n >= 4) {
+    /* 4 at a time, the last block ending at n (overlapping the one before it where n is
+     * not a multiple of 4: its entries are computed twice from the same inputs, so
+     * stored twice with the same bits; its x read before the blocks overwrite it) */
+    const hs_v4d x_last = hs_v4_load(x + n - 4);
+    hs_v4u anyv = {0, 0, 0, 0};
+    for (int i = 0;; i += 4) {
+      const int last = i + 4 >= n;
+      if (last) i = n - 4;
+      const hs_v4d xi = last ? x_last : hs_v4_load(x + i);
+      const hs_v4d xn = xi + h12 * ((23.0 * hs_v4_load(f0 + i) - 16.0 * hs_v4_load(f1 + i)) +
+                                    5.0 * hs_v4_load(f2 + i));
+      hs_v4_store(x_prev + i, xi);
+      hs_v4_store(x + i, xn);
+      hs_v4_store(dx_new + i, xn - xi);
+      anyv |= hs_v4_nonfinite_bits(xn) | (hs_v4u)(xn - hs_v4_load(lo + i)) |
+              (hs_v4u)(hs_v4_load(hi + i) - xn);
+      if (last) break;
+    }
+    any = (anyv[0] | anyv[1]) | (anyv[2] | anyv[3]);
+    *flagged = hs_any_nonfinite(any);
+    return 0;
+  }
+#endif
   for (int i = 0; i < n; ++i) {
     const double xi = x[i];
     const double xn = xi + h12 * ((23.0 * f0[i] - 16.0 * f1[i]) + 5.0 * f2[i]);
     x_prev[i] = xi;
     x[i] = xn;
-    dx[i] = xn - xi;
+    dx_new[i] = xn - xi;
     any |= hs_nonfinite_bits(xn) | out_of_range_bits(xn, lo[i], hi[i]);
   }
   *flagged = hs_any_nonfinite(any);
@@ -336,7 +374,8 @@ HS_CLONE_AVX2 HS_NO_MEMCPY_IDIOM
 static int ab3_step(hs_sim *s, double t, double h, double *restrict x, int *flagged,
                     double *hl, int want_hl, double *cap) {
   switch (s->rk.n) {
-#define HS_AB3_ARGS s->ab_f[0], s->ab_f[1], s->ab_f[2], s->ab_dx, s->x_prev, s->w, s->lo, s->hi
+#define HS_AB3_ARGS                                                                         \
+  s->ab_f[0], s->ab_f[1], s->ab_f[2], s->ab_dx, s->ab_dx_new, s->x_prev, s->w, s->lo, s->hi
 #define HS_AB3_N(N)                                                                         \
   case N: return ab3_step_n(s, t, h, x, flagged, hl, want_hl, cap, N, HS_AB3_ARGS);
     HS_AB3_N(7) HS_AB3_N(8) HS_AB3_N(14) HS_AB3_N(20)
@@ -364,6 +403,24 @@ ab3_correct(hs_sim *s, int nj, const double cmd[2], const int row[2], const doub
       s->ab_f[k][row[i]] += gain[i] * d;
       s->ab_cmd[k][i] = cmd[i];
     }
+}
+
+/* After an AB3 step kept: f_n becomes f_{n-1} (the ring turns), with the saturated
+ * commands cmd it was evaluated under; and (ab3_swap_dx) x_{n+1} - x_n becomes the
+ * history's last increment. */
+static inline __attribute__((always_inline)) void ab3_turn(hs_sim *s, const double cmd[2]) {
+  double *f2 = s->ab_f[2];
+  s->ab_f[2] = s->ab_f[1];
+  s->ab_f[1] = s->ab_f[0];
+  s->ab_f[0] = f2;
+  s->ab_cmd[2][0] = s->ab_cmd[1][0], s->ab_cmd[2][1] = s->ab_cmd[1][1];
+  s->ab_cmd[1][0] = cmd[0], s->ab_cmd[1][1] = cmd[1];
+}
+
+static inline __attribute__((always_inline)) void ab3_swap_dx(hs_sim *s) {
+  double *d = s->ab_dx;
+  s->ab_dx = s->ab_dx_new;
+  s->ab_dx_new = d;
 }
 
 int hs_sim_check_start(const hs_model *m, const hs_sim_config *cfg, const double *x,
@@ -645,6 +702,144 @@ static void auto_to_heun(hs_sim *s, hs_sim_config *c, int *heun, int *ab3, doubl
   hs_modes_set_stages(&s->modes, fixed_stages(c));
 }
 
+/* The steady state of an AB3 run: one step per sample period's step, no substeps, a full
+ * history, nothing flagged. hs_sim_run's general loop takes any step; steady_steps takes
+ * those whose outcome is the usual one with less bookkeeping (no substep loop, no retry
+ * or event handling, the step inline), the same arithmetic in the same order, so the
+ * same bits. A step whose outcome is not the usual one (the state flagged, a joint's stop
+ * comparison changed, the running estimate beyond the limit, the history to restart, a
+ * derivative failure) is undone, x back to x_prev and the history as before it, and left
+ * to the general loop, which takes it again from the same state after its sample
+ * (st->sampled = 1); the correction of the history to the held command, done already, is
+ * idempotent. What the two loops share is in steady.
+ *
+ * The usual outcome is checked in the update's one pass (ab3_step_n's range check) on a
+ * narrower range than the physical one (steady_range): each joint angle is also kept on
+ * its side of its stops, where it was at the entry, so that a step which crosses a stop
+ * (an event for the general loop) is flagged as one outside the range would be. A flag
+ * is never missed; one raised without cause (an angle of -0 at a stop of +0) only sends
+ * the step to the general loop, which finds nothing. */
+typedef struct steady {
+  hs_controller_fn controller;
+  void *cctx;
+  hs_observer_fn observer;
+  void *octx;
+  double t_start, dt, limit;
+  long nsteps, hl_k0;
+  int nj, ctl_every, out_every, watch;
+  int ab_row[2], ab_add[2];
+  double ab_gain[2], ab_cmax[2];
+  double *cap;
+  /* carried both ways */
+  int ctl_phase, out_phase, n_hi, n_vhi;
+  int sampled; /* out: the step it stopped at has been sampled (controller and observer) */
+} steady;
+
+/* Steps k (*kp) on while the outcome is the usual one; *kp the step it stopped at (nsteps
+ * at the end). Returns the controller's or the observer's non-zero code, else 0. */
+static inline __attribute__((always_inline)) int
+steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int n, const int nj) {
+  const hs_model *m = s->model;
+  const double dt = st->dt, t_start = st->t_start;
+  const long nsteps = st->nsteps, hl_k0 = st->hl_k0;
+  int ctl_phase = st->ctl_phase, out_phase = st->out_phase, n_hi = st->n_hi, n_vhi = st->n_vhi;
+  const int ctl_every = st->ctl_every, out_every = st->out_every;
+  double ab_c[2] = {0.0, 0.0};
+  int rc = 0, sampled = 0;
+  long k = *kp;
+  /* steps to the next check of the running estimate (k + hl_k0 a multiple of HS_HL_EVERY) */
+  int hl_left = (int)((HS_HL_EVERY - (k + hl_k0) % HS_HL_EVERY) % HS_HL_EVERY);
+  for (; k < nsteps; ++k) {
+    const double t = t_start + (double)k * dt;
+    if (st->controller && ctl_phase == 0 && (rc = st->controller(st->cctx, t, x, s->u))) break;
+    if (st->observer && out_phase == 0 && (rc = st->observer(st->octx, t, x, s->u))) break;
+    if (ctl_every > 1 && ++ctl_phase == ctl_every) ctl_phase = 0; /* 0 at ctl_every 1 */
+    if (++out_phase == out_every) out_phase = 0;
+    const int want_hl = st->watch && hl_left == 0;
+    hl_left = hl_left == 0 ? HS_HL_EVERY - 1 : hl_left - 1;
+    sampled = 1;
+    if (m->arm.p.payload_mass != s->ab_payload) break; /* the history restarts */
+    for (int i = 0; i < nj; ++i) { /* hs_valve_saturate */
+      const double ui = s->u[i], cm = st->ab_cmax[i];
+      ab_c[i] = ui > cm ? cm : (ui < -cm ? -cm : ui);
+    }
+    ab3_correct(s, nj, ab_c, st->ab_row, st->ab_gain, st->ab_add);
+    if (s->ab_n != 2) break;
+    int flagged;
+    double hl;
+    if (ab3_step_n(s, t, dt, x, &flagged, &hl, want_hl, st->cap, n, s->ab_f[0], s->ab_f[1],
+                   s->ab_f[2], s->ab_dx, s->ab_dx_new, s->x_prev, s->w, s->lo_steady,
+                   s->hi_steady))
+      break; /* x untouched: the general loop reports the failure */
+    int usual = !flagged;
+    int hi = n_hi, vhi = n_vhi;
+    double hl_step = 0.0;
+    if (want_hl) {
+      if (hl > hl_step) hl_step = hl;
+      hi = hl_step > 0.99 * st->limit ? hi + 1 : 0;
+      vhi = hl_step > 1.5 * st->limit ? vhi + 1 : 0;
+      usual &= hi < 5 && vhi < 2;
+    }
+    if (!usual) {
+      memcpy(x, s->x_prev, sizeof(double) * (size_t)n);
+      break;
+    }
+    /* kept */
+    ab3_swap_dx(s);
+    ab3_turn(s, ab_c);
+    if (st->cap) s->q_supply_new = 1;
+    sampled = 0;
+    if (want_hl) {
+      if (hl_step > s->hlambda_max) s->hlambda_max = hl_step;
+      n_hi = hi;
+      n_vhi = vhi;
+    }
+  }
+  *kp = k;
+  s->steps = k; /* the steps before k are taken */
+  st->sampled = sampled;
+  st->ctl_phase = ctl_phase;
+  st->out_phase = out_phase;
+  st->n_hi = n_hi;
+  st->n_vhi = n_vhi;
+  return rc;
+}
+
+/* steady_steps_n for the built-in plants' state counts (as plant_step). */
+HS_CLONE_AVX2 HS_NO_MEMCPY_IDIOM
+static int steady_steps(hs_sim *s, steady *st, double *restrict x, long *kp) {
+  const int n = s->rk.n;
+  if (st->nj == 1) {
+    if (n == 7) return steady_steps_n(s, st, x, kp, 7, 1);
+    if (n == 8) return steady_steps_n(s, st, x, kp, 8, 1);
+    return steady_steps_n(s, st, x, kp, n, 1);
+  }
+  if (n == 14) return steady_steps_n(s, st, x, kp, 14, st->nj);
+  if (n == 20) return steady_steps_n(s, st, x, kp, 20, st->nj);
+  return steady_steps_n(s, st, x, kp, n, st->nj);
+}
+
+/* The range of the steady steps (see steady): the physical one, and with the events
+ * checked (scan) each joint angle on the side of its stops in_stop says: within
+ * [angle_min, angle_max] (0), above angle_max (+1) or below angle_min (-1). A state
+ * outside it is, for joint i, one with (th > max) - (th < min) != in_stop[i], the
+ * general loop's event test. */
+static void steady_range(hs_sim *s, int scan, const int in_stop[2]) {
+  const hs_model *m = s->model;
+  const size_t n = sizeof(double) * (size_t)m->nx;
+  memcpy(s->lo_steady, s->lo, n);
+  memcpy(s->hi_steady, s->hi, n);
+  for (int i = 0; i < m->njoints && scan; ++i) {
+    const int j = m->off_theta[i];
+    const double th_min = m->actuator[i].p.angle_min, th_max = m->actuator[i].p.angle_max;
+    double lo = th_min, hi = th_max; /* between the stops */
+    if (in_stop[i] > 0) lo = nextafter(th_max, INFINITY), hi = INFINITY;
+    else if (in_stop[i] < 0) lo = -INFINITY, hi = nextafter(th_min, -INFINITY);
+    if (lo > s->lo_steady[j]) s->lo_steady[j] = lo;
+    if (hi < s->hi_steady[j]) s->hi_steady[j] = hi;
+  }
+}
+
 int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
                hs_controller_fn controller, void *cctx, hs_observer_fn observer, void *octx,
                hs_error *err) {
@@ -724,17 +919,38 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   const double *est_a = NULL, *est_b = NULL;
   /* capture_supply: every step begins at a sample (a controller at every step) */
   double *const cap = s->capture_supply && controller && cfg->control_every == 1 ? &s->q_supply : NULL;
+  steady sty = {.controller = controller, .cctx = cctx, .observer = observer, .octx = octx,
+               .t_start = t_start, .dt = dt, .nsteps = nsteps, .hl_k0 = hl_k0, .nj = nj,
+               .ctl_every = ctl_every, .out_every = out_every, .watch = watch,
+               .cap = cap};
+  for (int i = 0; i < 2; ++i) {
+    sty.ab_row[i] = ab_row[i], sty.ab_add[i] = ab_add[i], sty.ab_gain[i] = ab_gain[i];
+    sty.ab_cmax[i] = ab_cmax[i];
+  }
   for (long k = 0; k < nsteps; ++k) {
+    int sampled = 0;
+    if (ab3 && s->ab_n == 2 && s->substeps == 1 && s->ab_h == dt && !s->general_only) {
+      sty.limit = limit;
+      steady_range(s, scan, in_stop);
+      sty.ctl_phase = ctl_phase, sty.out_phase = out_phase, sty.n_hi = n_hi, sty.n_vhi = n_vhi;
+      rc = steady_steps(s, &sty, x, &k);
+      ctl_phase = sty.ctl_phase, out_phase = sty.out_phase, n_hi = sty.n_hi, n_vhi = sty.n_vhi;
+      if (rc) return rc;
+      if (k == nsteps) break;
+      sampled = sty.sampled;
+    }
     /* t from the step count, not by accumulation: no drift over 1e5+ steps */
     double t = t_start + (double)k * dt;
-    if (controller && ctl_phase == 0) {
-      if ((rc = controller(cctx, t, x, s->u))) return rc;
+    if (!sampled) {
+      if (controller && ctl_phase == 0) {
+        if ((rc = controller(cctx, t, x, s->u))) return rc;
+      }
+      if (observer && out_phase == 0) {
+        if ((rc = observer(octx, t, x, s->u))) return rc;
+      }
+      if (++ctl_phase == ctl_every) ctl_phase = 0;
+      if (++out_phase == out_every) out_phase = 0;
     }
-    if (observer && out_phase == 0) {
-      if ((rc = observer(octx, t, x, s->u))) return rc;
-    }
-    if (++ctl_phase == ctl_every) ctl_phase = 0;
-    if (++out_phase == out_every) out_phase = 0;
     if (ab3)
       for (int i = 0; i < nj; ++i) { /* hs_valve_saturate */
         const double ui = s->u[i], cm = ab_cmax[i];
@@ -764,6 +980,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
         if (s->ab_n == 2) {
           rc = ab3_step(s, ts, h, x, &flagged, &hl, want_hl, cap_j);
           if (want_hl) est_a = s->ab_f[0], est_b = s->ab_f[1];
+          if (rc == 0) ab3_swap_dx(s);
         } else { /* the start (and a restart): RK4, whose k1 is f_n */
           rc = plant_step(s, ts, h, x, &flagged, &hl, want_hl, 0, cap_j);
           if (want_hl) est_a = s->rk.k4, est_b = s->rk.k3;
@@ -772,13 +989,8 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
             for (int i = 0; i < m->nx; ++i) s->ab_dx[i] = x[i] - s->x_prev[i];
           }
         }
-        if (rc == 0) { /* f_n becomes f_{n-1} */
-          double *f2 = s->ab_f[2];
-          s->ab_f[2] = s->ab_f[1];
-          s->ab_f[1] = s->ab_f[0];
-          s->ab_f[0] = f2;
-          s->ab_cmd[2][0] = s->ab_cmd[1][0], s->ab_cmd[2][1] = s->ab_cmd[1][1];
-          s->ab_cmd[1][0] = ab_c[0], s->ab_cmd[1][1] = ab_c[1];
+        if (rc == 0) {
+          ab3_turn(s, ab_c);
           if (s->ab_n < 2) { /* a full history was checked against both above */
             ++s->ab_n;
             s->ab_h = h;

@@ -53,6 +53,36 @@ static inline uint64_t hs_nonfinite_bits(double v) {
 }
 static inline int hs_any_nonfinite(uint64_t or_of_bits) { return (int)(or_of_bits >> 63); }
 
+/* Four doubles as one value (GCC's and clang's vector extension): element-wise IEEE
+ * arithmetic, so the same bits as four scalar operations; the compiler lowers it to the
+ * widest registers the target (or the function's target clone) has. */
+#if defined(__GNUC__)
+#define HS_HAVE_VEC4 1
+/* the functions are always inlined, so no vector crosses a call (-Wpsabi's concern
+ * for a target without AVX) */
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double hs_v4d __attribute__((vector_size(32)));
+typedef uint64_t hs_v4u __attribute__((vector_size(32)));
+static inline __attribute__((always_inline)) hs_v4d hs_v4_load(const double *p) {
+  hs_v4d v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
+static inline __attribute__((always_inline)) void hs_v4_store(double *p, hs_v4d v) { memcpy(p, &v, sizeof v); }
+/* hs_nonfinite_bits of each entry */
+static inline __attribute__((always_inline)) hs_v4u hs_v4_nonfinite_bits(hs_v4d v) {
+  const hs_v4u exp_mask = {0x7ff0000000000000ull, 0x7ff0000000000000ull,
+                           0x7ff0000000000000ull, 0x7ff0000000000000ull};
+  const hs_v4u exp_lsb = {0x0010000000000000ull, 0x0010000000000000ull,
+                          0x0010000000000000ull, 0x0010000000000000ull};
+  return ((hs_v4u)v & exp_mask) + exp_lsb;
+}
+#pragma GCC diagnostic pop
+#else
+#define HS_HAVE_VEC4 0
+#endif
+
 /* Index of the first of n entries that is not finite, or -1: the branch-free scan, then
  * the search only when something is off. */
 static inline int hs_first_nonfinite(const double *x, int n) {
