@@ -535,6 +535,20 @@ static void test_machine_summary_options(void **state) {
   assert_non_null(t);
   assert_non_null(strstr(t, "\nmetric,value,unit,description\nmax_twist,"));
   free(t);
+  /* the method the run stepped with: what auto took (as the printed summary says), or the
+   * one set */
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -o m --summary json"), 0);
+  expect_out("\n  \"solver_method\": \"ab3\",\n");
+  expect_err("AB3 (auto) steps");
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -o m --summary json "
+                          "--set plant.actuator1.coulomb_N_m=30"),
+                   0);
+  expect_out("\n  \"solver_method\": \"heun\",\n");
+  expect_err("Heun (auto) steps");
+  assert_int_equal(hscara("run rig-p2 --set solver.duration_s=0.01 -o m --summary csv "
+                          "--set solver.method=rk4"),
+                   0);
+  expect_out("\n# solver_method: rk4\nmetric,value,unit,description\n");
   assert_int_equal(hscara("run rig-p2 -o - --summary json"), 2);
   expect_err("stdout carries the record");
   assert_int_equal(hscara("run rig-p2 --summary xml"), 2);

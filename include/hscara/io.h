@@ -126,6 +126,10 @@ int hs_param_store_pairs(hs_experiment_params *p, const hs_param_info *info,
 /* Pairs a VEC2 (1) or POINTS key holds; 0 for other types. */
 int hs_param_points_capacity(const hs_param_info *info);
 
+/* solver.method's key for m ("rk4", "heun", "ab3", "auto", "bdf", ...), NULL if m is no
+ * method. */
+const char *hs_solver_method_key(hs_sim_method m);
+
 /* Applies one "dotted.key=value" override (`--set`). A section name ("plant") gets a
  * message listing its keys; a renamed or removed key one naming its replacement. */
 int hs_param_set(hs_experiment_params *p, const char *assignment, hs_error *err);
@@ -308,11 +312,13 @@ int hs_write_record_mat(const char *path, const hs_table *t, const hs_provenance
 /* A run's summary in machine form: every metric of hscara/metrics.h in table order, with
  * its unit, and the provenance (version, commit, command, date, scenario name).
  * format "json": {"format": "hscara-summary 1", "hscara_version", "hscara_commit",
- *   "command", "date_utc", "scenario_name", "metrics": {NAME: value, ...}, "units":
+ *   "command", "date_utc", "scenario_name", "solver_method" (the method the run stepped
+ *   with: solver.method's key, auto resolved), "metrics": {NAME: value, ...}, "units":
  *   {NAME: unit, ...}, "never": [NAME, ...]}; JSON has no inf or NaN, so a quantity that
  *   did not occur (+inf: never settled) or does not apply (NaN) is null, and the first
  *   kind is also listed in "never".
- * format "csv": '#' provenance lines, then "metric,value,unit,description" and one row a
+ * format "csv": '#' provenance lines (with "# solver_method: KEY"), then
+ *   "metric,value,unit,description" and one row a
  *   metric (value exact, as hs_format_double writes it: inf, nan as such).
  * path "-" is standard output; otherwise written atomically. s->wall_time is the
  * caller's (0: real_time_factor and wall_time are NaN). */

@@ -81,6 +81,12 @@ static const hs_param_enum solver_methods[] = {{"rk4", HS_METHOD_RK4},
                                                {"dopri5", HS_METHOD_DOPRI5},
                                                {"rosenbrock", HS_METHOD_ROSW},
                                                {NULL, 0}};
+const char *hs_solver_method_key(hs_sim_method m) {
+  for (const hs_param_enum *e = solver_methods; e->name; ++e)
+    if (e->value == (int)m) return e->name;
+  return NULL;
+}
+
 static const hs_param_enum evaluations[] = {
     {"sampled", HS_EVAL_SAMPLED}, {"continuous", HS_EVAL_CONTINUOUS}, {NULL, 0}};
 static const hs_param_enum jacobians[] = {{"sparse", 0}, {"dense", 1}, {NULL, 0}};

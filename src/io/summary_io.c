@@ -124,7 +124,7 @@ static void put_json_cycle(hs_outfile *o, const cycle_item *it, int n) {
 }
 
 static void put_json(hs_outfile *o, const double *v, int n, const hs_provenance *prov,
-                     const char *date, const cycle_item *it, int nit) {
+                     const char *date, const char *method, const cycle_item *it, int nit) {
   hs_outfile_puts(o, "{\n  \"format\": \"hscara-summary 1\",\n  \"hscara_version\": ");
   json_string(o, hs_version());
   hs_outfile_puts(o, ",\n  \"hscara_commit\": ");
@@ -136,6 +136,10 @@ static void put_json(hs_outfile *o, const double *v, int n, const hs_provenance 
   if (prov && prov->scenario_name) {
     hs_outfile_puts(o, ",\n  \"scenario_name\": ");
     json_string(o, prov->scenario_name);
+  }
+  if (method) {
+    hs_outfile_puts(o, ",\n  \"solver_method\": ");
+    json_string(o, method);
   }
   char num[HS_FORMAT_DOUBLE_MAX];
   for (int pass = 0; pass < 3; ++pass) { /* metrics, units, never */
@@ -167,7 +171,7 @@ static void put_json(hs_outfile *o, const double *v, int n, const hs_provenance 
 }
 
 static void put_csv(hs_outfile *o, const double *v, int n, const hs_provenance *prov,
-                    const char *date, const cycle_item *it, int nit) {
+                    const char *date, const char *method, const cycle_item *it, int nit) {
   hs_outfile_printf(o, "# hscara-summary 1\n# version: %s\n# commit: %s\n", hs_version(),
                     hs_commit());
   const char *cmd = prov && prov->command ? prov->command : hs_provenance_command();
@@ -180,6 +184,7 @@ static void put_csv(hs_outfile *o, const double *v, int n, const hs_provenance *
       hs_outfile_write(o, (unsigned char)*c < 0x20 ? "?" : c, 1);
     hs_outfile_puts(o, "\n");
   }
+  if (method) hs_outfile_printf(o, "# solver_method: %s\n", method);
   hs_outfile_puts(o, "metric,value,unit,description\n");
   char num[HS_FORMAT_DOUBLE_MAX];
   for (int i = 0; i < n; ++i) {
@@ -236,8 +241,9 @@ int hs_write_summary_cycle(const char *path, const char *format, const hs_summar
   hs_outfile o;
   int rc = hs_outfile_begin(&o, path, err);
   if (!rc) {
-    if (json) put_json(&o, v, n, prov, date, it, nit);
-    else put_csv(&o, v, n, prov, date, it, nit);
+    const char *method = hs_solver_method_key(s->method);
+    if (json) put_json(&o, v, n, prov, date, method, it, nit);
+    else put_csv(&o, v, n, prov, date, method, it, nit);
     rc = hs_outfile_commit(&o, err);
   }
   free(it);
