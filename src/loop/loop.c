@@ -689,7 +689,7 @@ static void cascade_sample(hs_loop *L, const hs_control_input *in, double u[2]) 
  * operations on the same numbers in the same order, without the general path's tests
  * and copies. A joint held rigid has no valve: its command is 0 (as hs_loop_sample sets
  * it on the general path). */
-static inline __attribute__((always_inline)) int
+__attribute__((noinline)) static int
 loop_sample_pid(hs_loop *L, double t, const double *x, double u[2]) {
   const hs_model *m = L->m;
   double q[3], qd[3], pa[2], pb[2];
