@@ -1,6 +1,7 @@
-/* The AB3 run loop's steady steps (src/sim/run.c, steady_steps) against its general
- * path (hs_sim.general_only = 1), which takes every step with the substep, retry and
- * event handling: the same bits, state by state at every step, and the same outcome
+/* The run loop's steady steps (src/sim/run.c, steady_steps) against its general path
+ * (hs_sim.general_only = 1), which takes every step with the substep, retry and event
+ * handling, under AB3, Heun and RK4: the same bits, state by state at every step, and the
+ * same outcome
  * (return code, message, counters), on runs made to leave the steady state in every way
  * it can be left: a joint entering and leaving its end stop, saturated commands, a
  * payload changed between samples, a valve whose command does not enter additively (the
@@ -139,18 +140,19 @@ static void run_one(const hs_plant_params *pp, const hs_sim_config *cfg, ctl_kin
   hs_model_free(&m);
 }
 
-/* The steady steps' run against the general path's: the same bits throughout. Returns
- * the steady run's outcome (the caller frees its trace). */
-static outcome *run_pair(const char *what, const hs_plant_params *pp, const hs_sim_config *cfg,
-                         ctl_kind kind) {
+/* The steady steps' run against the general path's under one method: the same bits
+ * throughout. Returns the steady run's outcome (the caller frees its trace). */
+static outcome *run_pair_method(const char *what, const hs_plant_params *pp,
+                                const hs_sim_config *cfg, ctl_kind kind) {
   outcome *a = malloc(sizeof *a), *b = malloc(sizeof *b);
   assert_non_null(a);
   assert_non_null(b);
   run_one(pp, cfg, kind, 0, a);
   run_one(pp, cfg, kind, 1, b);
-  print_message("%-34s %2d states, rc %d, %ld steps, %ld rows, %s, substeps <= %d, h*lambda <= "
-                "%.3g%s%s\n", what, a->tr.nx, a->rc, a->steps, a->tr.n, a->method == HS_METHOD_AB3 ? "ab3" : "heun",
-                a->substeps_max, a->hlambda_max, a->rc ? ": " : "", a->rc ? a->msg : "");
+  print_message("%-34s %-4s %2d states, rc %d, %ld steps, %ld rows, stepped %s, substeps <= %d, "
+                "h*lambda <= %.3g%s%s\n", what, hs_solver_method_key(cfg->method), a->tr.nx,
+                a->rc, a->steps, a->tr.n, hs_solver_method_key(a->method), a->substeps_max,
+                a->hlambda_max, a->rc ? ": " : "", a->rc ? a->msg : "");
   assert_int_equal(a->rc, b->rc);
   assert_string_equal(a->msg, b->msg);
   assert_int_equal(a->tr.n, b->tr.n);
@@ -172,6 +174,25 @@ static outcome *run_pair(const char *what, const hs_plant_params *pp, const hs_s
   return a;
 }
 
+static void done(outcome *o) {
+  free(o->tr.v);
+  free(o);
+}
+
+/* run_pair_method under cfg's method, then under Heun and RK4 (each has steady steps of
+ * its own); returns the outcome under cfg's method. */
+static outcome *run_pair(const char *what, const hs_plant_params *pp, const hs_sim_config *cfg,
+                         ctl_kind kind) {
+  static const hs_sim_method others[2] = {HS_METHOD_HEUN, HS_METHOD_RK4};
+  for (int i = 0; i < 2; ++i) {
+    if (others[i] == cfg->method) continue;
+    hs_sim_config c = *cfg;
+    c.method = others[i];
+    done(run_pair_method(what, pp, &c, kind));
+  }
+  return run_pair_method(what, pp, cfg, kind);
+}
+
 static void config(hs_sim_config *c, double duration) {
   hs_sim_config_default(c);
   c->dt = 1e-5;
@@ -184,11 +205,6 @@ static hs_plant_params preset_plant(const char *name) {
   hs_experiment_params ep;
   assert_int_equal(hs_experiment_preset(name, &ep), HS_OK);
   return ep.plant;
-}
-
-static void done(outcome *o) {
-  free(o->tr.v);
-  free(o);
 }
 
 /* ------------------------------------------------------------------------ tests */

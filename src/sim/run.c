@@ -702,8 +702,8 @@ static void auto_to_heun(hs_sim *s, hs_sim_config *c, int *heun, int *ab3, doubl
   hs_modes_set_stages(&s->modes, fixed_stages(c));
 }
 
-/* The steady state of an AB3 run: one step per sample period's step, no substeps, a full
- * history, nothing flagged. hs_sim_run's general loop takes any step; steady_steps takes
+/* The steady state of a fixed-step run: one step per sample period's step, no substeps,
+ * (AB3) a full history, nothing flagged. hs_sim_run's general loop takes any step; steady_steps takes
  * those whose outcome is the usual one with less bookkeeping (no substep loop, no retry
  * or event handling, the step inline), the same arithmetic in the same order, so the
  * same bits. A step whose outcome is not the usual one (the state flagged, a joint's stop
@@ -719,6 +719,7 @@ static void auto_to_heun(hs_sim *s, hs_sim_config *c, int *heun, int *ab3, doubl
  * (an event for the general loop) is flagged as one outside the range would be. A flag
  * is never missed; one raised without cause (an angle of -0 at a stop of +0) only sends
  * the step to the general loop, which finds nothing. */
+enum { STEADY_AB3, STEADY_HEUN, STEADY_RK4 };
 typedef struct steady {
   hs_controller_fn controller;
   void *cctx;
@@ -738,7 +739,8 @@ typedef struct steady {
 /* Steps k (*kp) on while the outcome is the usual one; *kp the step it stopped at (nsteps
  * at the end). Returns the controller's or the observer's non-zero code, else 0. */
 static inline __attribute__((always_inline)) int
-steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int n, const int nj) {
+steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int meth, const int n,
+               const int nj) {
   const hs_model *m = s->model;
   const double dt = st->dt, t_start = st->t_start;
   const long nsteps = st->nsteps, hl_k0 = st->hl_k0;
@@ -758,19 +760,25 @@ steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int n,
     const int want_hl = st->watch && hl_left == 0;
     hl_left = hl_left == 0 ? HS_HL_EVERY - 1 : hl_left - 1;
     sampled = 1;
-    if (m->arm.p.payload_mass != s->ab_payload) break; /* the history restarts */
-    for (int i = 0; i < nj; ++i) { /* hs_valve_saturate */
-      const double ui = s->u[i], cm = st->ab_cmax[i];
-      ab_c[i] = ui > cm ? cm : (ui < -cm ? -cm : ui);
-    }
-    ab3_correct(s, nj, ab_c, st->ab_row, st->ab_gain, st->ab_add);
-    if (s->ab_n != 2) break;
     int flagged;
     double hl;
-    if (ab3_step_n(s, t, dt, x, &flagged, &hl, want_hl, st->cap, n, s->ab_f[0], s->ab_f[1],
-                   s->ab_f[2], s->ab_dx, s->ab_dx_new, s->x_prev, s->w, s->lo_steady,
-                   s->hi_steady))
-      break; /* x untouched: the general loop reports the failure */
+    if (meth == STEADY_AB3) {
+      if (m->arm.p.payload_mass != s->ab_payload) break; /* the history restarts */
+      for (int i = 0; i < nj; ++i) { /* hs_valve_saturate */
+        const double ui = s->u[i], cm = st->ab_cmax[i];
+        ab_c[i] = ui > cm ? cm : (ui < -cm ? -cm : ui);
+      }
+      ab3_correct(s, nj, ab_c, st->ab_row, st->ab_gain, st->ab_add);
+      if (s->ab_n != 2) break;
+      if (ab3_step_n(s, t, dt, x, &flagged, &hl, want_hl, st->cap, n, s->ab_f[0], s->ab_f[1],
+                     s->ab_f[2], s->ab_dx, s->ab_dx_new, s->x_prev, s->w, s->lo_steady,
+                     s->hi_steady))
+        break; /* x untouched: the general loop reports the failure */
+    } else if (plant_step_n(s, t, dt, x, &flagged, &hl, want_hl, meth == STEADY_HEUN, st->cap, n,
+                            s->rk.k1, s->rk.k2, s->rk.k3, s->rk.k4, s->rk.xt, s->x_prev, s->w,
+                            s->lo_steady, s->hi_steady)) {
+      break; /* as above */
+    }
     int usual = !flagged;
     int hi = n_hi, vhi = n_vhi;
     double hl_step = 0.0;
@@ -785,8 +793,10 @@ steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int n,
       break;
     }
     /* kept */
-    ab3_swap_dx(s);
-    ab3_turn(s, ab_c);
+    if (meth == STEADY_AB3) {
+      ab3_swap_dx(s);
+      ab3_turn(s, ab_c);
+    }
     if (st->cap) s->q_supply_new = 1;
     sampled = 0;
     if (want_hl) {
@@ -805,19 +815,26 @@ steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int n,
   return rc;
 }
 
-/* steady_steps_n for the built-in plants' state counts (as plant_step). */
+/* steady_steps_n for each method and the built-in plants' state counts (as plant_step). */
+#define HS_STEADY_NJ(M)                                                                     \
+  do {                                                                                      \
+    if (st->nj == 1) {                                                                      \
+      if (n == 7) return steady_steps_n(s, st, x, kp, M, 7, 1);                             \
+      if (n == 8) return steady_steps_n(s, st, x, kp, M, 8, 1);                             \
+      return steady_steps_n(s, st, x, kp, M, n, 1);                                         \
+    }                                                                                       \
+    if (n == 14) return steady_steps_n(s, st, x, kp, M, 14, st->nj);                        \
+    if (n == 20) return steady_steps_n(s, st, x, kp, M, 20, st->nj);                        \
+    return steady_steps_n(s, st, x, kp, M, n, st->nj);                                      \
+  } while (0)
 HS_CLONE_AVX2 HS_NO_MEMCPY_IDIOM
-static int steady_steps(hs_sim *s, steady *st, double *restrict x, long *kp) {
+static int steady_steps(hs_sim *s, steady *st, double *restrict x, long *kp, int meth) {
   const int n = s->rk.n;
-  if (st->nj == 1) {
-    if (n == 7) return steady_steps_n(s, st, x, kp, 7, 1);
-    if (n == 8) return steady_steps_n(s, st, x, kp, 8, 1);
-    return steady_steps_n(s, st, x, kp, n, 1);
-  }
-  if (n == 14) return steady_steps_n(s, st, x, kp, 14, st->nj);
-  if (n == 20) return steady_steps_n(s, st, x, kp, 20, st->nj);
-  return steady_steps_n(s, st, x, kp, n, st->nj);
+  if (meth == STEADY_AB3) HS_STEADY_NJ(STEADY_AB3);
+  if (meth == STEADY_HEUN) HS_STEADY_NJ(STEADY_HEUN);
+  HS_STEADY_NJ(STEADY_RK4);
 }
+#undef HS_STEADY_NJ
 
 /* The range of the steady steps (see steady): the physical one, and with the events
  * checked (scan) each joint angle on the side of its stops in_stop says: within
@@ -929,11 +946,11 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
   }
   for (long k = 0; k < nsteps; ++k) {
     int sampled = 0;
-    if (ab3 && s->ab_n == 2 && s->substeps == 1 && s->ab_h == dt && !s->general_only) {
+    if (s->substeps == 1 && (!ab3 || (s->ab_n == 2 && s->ab_h == dt)) && !s->general_only) {
       sty.limit = limit;
       steady_range(s, scan, in_stop);
       sty.ctl_phase = ctl_phase, sty.out_phase = out_phase, sty.n_hi = n_hi, sty.n_vhi = n_vhi;
-      rc = steady_steps(s, &sty, x, &k);
+      rc = steady_steps(s, &sty, x, &k, ab3 ? STEADY_AB3 : heun ? STEADY_HEUN : STEADY_RK4);
       ctl_phase = sty.ctl_phase, out_phase = sty.out_phase, n_hi = sty.n_hi, n_vhi = sty.n_vhi;
       if (rc) return rc;
       if (k == nsteps) break;
