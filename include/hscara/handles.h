@@ -36,6 +36,9 @@ void hs_free(void *ptr);
 /* The summary of e's last run as the metrics table's values (values[hs_metric_count()],
  * metrics.h), with the run's wall time (s; 0 if not measured). */
 void hs_experiment_metrics(const hs_experiment *e, double wall_time, double *values);
+/* The solver.method key of the method e's last run stepped with (what auto took: "ab3"
+ * or "heun"; otherwise the method set), as the machine summary's solver_method. */
+const char *hs_experiment_solver_method(const hs_experiment *e);
 
 /* A model's state table by index (0 <= i < hs_model_nx(m)): name, SI unit and nominal
  * size, as the state's component declared it (common.h): the scale the solvers use for

@@ -322,9 +322,10 @@ class Scenario(_Owner):
 
 
 class Result:
-    """A run's record (``record``: {column: NumPy array}, ``units``, ``descriptions``) and
+    """A run's record (``record``: {column: NumPy array}, ``units``, ``descriptions``),
     summary (``summary``: {metric: value}, ``summary_units``; metrics.h: +inf for a
-    quantity that did not occur, NaN for one that does not apply). The record's units are
+    quantity that did not occur, NaN for one that does not apply) and the method it
+    stepped with (``solver_method``: "ab3", "heun", ...; what "auto" took). The record's units are
     the CSV's: a pressure is gauge ("Pa"; the description says GAUGE). A Result holds
     copies: it needs neither the scenario nor the run any more."""
 
@@ -349,6 +350,9 @@ class Result:
         infos = [_lib.hs_metric_at(i).contents for i in range(nm)]
         self.summary = {m.name.decode(): vals[i] for i, m in enumerate(infos)}
         self.summary_units = {m.name.decode(): m.unit.decode() for m in infos}
+        #: the method the run stepped with (solver.method's key; what "auto" took)
+        method = _lib.hs_experiment_solver_method(e)
+        self.solver_method = method.decode() if method else None
         self.wall_time = wall_time
 
     def array(self):

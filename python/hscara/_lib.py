@@ -198,6 +198,7 @@ hs_experiment_closed_loop_init = _fn("hs_experiment_closed_loop_init", _I, _P, _
 hs_experiment_closed_loop_rhs = _fn("hs_experiment_closed_loop_rhs", _I, _P, ctypes.c_double, _DP,
                                     _DP)
 hs_experiment_metrics = _fn("hs_experiment_metrics", None, _P, _D, _DP)
+hs_experiment_solver_method = _fn("hs_experiment_solver_method", _S, _P)
 hs_record_columns = _fn("hs_record_columns", ctypes.POINTER(HsRecordColumn))
 hs_metric_count = _fn("hs_metric_count", _I)
 hs_metric_at = _fn("hs_metric_at", ctypes.POINTER(HsMetricInfo), _I)

@@ -104,6 +104,25 @@ def test_record_and_summary():
     assert r.array().shape == (len(t), len(r.columns))
 
 
+def test_solver_method_is_what_the_run_stepped_with():
+    """``solver_method``: the method set, or what auto took, whose record auto's equals
+    bit for bit (AB3 on the rig; Heun under a stiff Coulomb friction)."""
+    s = hscara.Scenario("rig-p2")
+    s["solver.duration_s"] = 0.02
+    auto = s.run()
+    assert auto.solver_method == "ab3"
+    s["solver.method"] = "ab3"
+    assert np.array_equal(s.run().array(), auto.array())
+    s["solver.method"] = "rk4"
+    assert s.run().solver_method == "rk4"
+    s["solver.method"] = "auto"
+    s["plant.actuator1.coulomb_N_m"] = 30.0
+    heun_auto = s.run()
+    assert heun_auto.solver_method == "heun"
+    s["solver.method"] = "heun"
+    assert np.array_equal(s.run().array(), heun_auto.array())
+
+
 def test_record_matches_the_command_line(tmp_path):
     t = tool()
     if not t:
