@@ -159,12 +159,6 @@ int hs_state_check(const hs_model *m, const double *x) {
 #ifndef HS_CLONE_AVX2
 #define HS_CLONE_AVX2
 #endif
-/* hs_v4d values (system.h) stay in registers: the functions that take or return them are
- * always inlined, so -Wpsabi's concern (a vector passed across a call on a target without
- * AVX) does not arise */
-#if defined(__GNUC__) /* GCC and clang */
-#pragma GCC diagnostic ignored "-Wpsabi"
-#endif
 /* GCC turns the x_prev copy of the update loop into a memcpy call (a PLT call and the
  * library's size dispatch: more than the copy of a few states costs inline) */
 #if defined(__GNUC__) && !defined(__clang__)
@@ -337,19 +331,19 @@ ab3_step_n(hs_sim *s, double t, double h, double *restrict x, int *flagged, doub
     /* 4 at a time, the last block ending at n (overlapping the one before it where n is
      * not a multiple of 4: its entries are computed twice from the same inputs, so
      * stored twice with the same bits; its x read before the blocks overwrite it) */
-    const hs_v4d x_last = hs_v4_load(x + n - 4);
+    const hs_v4d x_last = HS_V4_LOAD(x + n - 4);
     hs_v4u anyv = {0, 0, 0, 0};
     for (int i = 0;; i += 4) {
       const int last = i + 4 >= n;
       if (last) i = n - 4;
-      const hs_v4d xi = last ? x_last : hs_v4_load(x + i);
-      const hs_v4d xn = xi + h12 * ((23.0 * hs_v4_load(f0 + i) - 16.0 * hs_v4_load(f1 + i)) +
-                                    5.0 * hs_v4_load(f2 + i));
-      hs_v4_store(x_prev + i, xi);
-      hs_v4_store(x + i, xn);
-      hs_v4_store(dx_new + i, xn - xi);
-      anyv |= hs_v4_nonfinite_bits(xn) | (hs_v4u)(xn - hs_v4_load(lo + i)) |
-              (hs_v4u)(hs_v4_load(hi + i) - xn);
+      const hs_v4d xi = last ? x_last : HS_V4_LOAD(x + i);
+      const hs_v4d xn = xi + h12 * ((23.0 * HS_V4_LOAD(f0 + i) - 16.0 * HS_V4_LOAD(f1 + i)) +
+                                    5.0 * HS_V4_LOAD(f2 + i));
+      HS_V4_STORE(x_prev + i, xi);
+      HS_V4_STORE(x + i, xn);
+      HS_V4_STORE(dx_new + i, xn - xi);
+      anyv |= HS_V4_NONFINITE_BITS(xn) | (hs_v4u)(xn - HS_V4_LOAD(lo + i)) |
+              (hs_v4u)(HS_V4_LOAD(hi + i) - xn);
       if (last) break;
     }
     any = (anyv[0] | anyv[1]) | (anyv[2] | anyv[3]);

@@ -58,27 +58,19 @@ static inline int hs_any_nonfinite(uint64_t or_of_bits) { return (int)(or_of_bit
  * widest registers the target (or the function's target clone) has. */
 #if defined(__GNUC__)
 #define HS_HAVE_VEC4 1
-/* the functions are always inlined, so no vector crosses a call (-Wpsabi's concern
- * for a target without AVX) */
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wpsabi"
 typedef double hs_v4d __attribute__((vector_size(32)));
 typedef uint64_t hs_v4u __attribute__((vector_size(32)));
-static inline __attribute__((always_inline)) hs_v4d hs_v4_load(const double *p) {
-  hs_v4d v;
-  memcpy(&v, p, sizeof v);
-  return v;
-}
-static inline __attribute__((always_inline)) void hs_v4_store(double *p, hs_v4d v) { memcpy(p, &v, sizeof v); }
+/* Macros, not functions: a vector passed to or returned from a function has an ABI that
+ * depends on whether the target has AVX (GCC's -Wpsabi); a macro passes none. Loads and
+ * stores through memcpy (no alignment assumed). */
+#define HS_V4_LOAD(p) __extension__({ hs_v4d v4l_; memcpy(&v4l_, (p), sizeof v4l_); v4l_; })
+#define HS_V4_STORE(p, v)                                                                   \
+  do {                                                                                      \
+    const hs_v4d v4s_ = (v);                                                                \
+    memcpy((p), &v4s_, sizeof v4s_);                                                        \
+  } while (0)
 /* hs_nonfinite_bits of each entry */
-static inline __attribute__((always_inline)) hs_v4u hs_v4_nonfinite_bits(hs_v4d v) {
-  const hs_v4u exp_mask = {0x7ff0000000000000ull, 0x7ff0000000000000ull,
-                           0x7ff0000000000000ull, 0x7ff0000000000000ull};
-  const hs_v4u exp_lsb = {0x0010000000000000ull, 0x0010000000000000ull,
-                          0x0010000000000000ull, 0x0010000000000000ull};
-  return ((hs_v4u)v & exp_mask) + exp_lsb;
-}
-#pragma GCC diagnostic pop
+#define HS_V4_NONFINITE_BITS(v) ((((hs_v4u)(v)) & 0x7ff0000000000000ull) + 0x0010000000000000ull)
 #else
 #define HS_HAVE_VEC4 0
 #endif
