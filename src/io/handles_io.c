@@ -1,4 +1,5 @@
-/* Entry points for language bindings, io part (handles.h): the scenario as text. */
+/* Entry points for language bindings, io part (handles.h): the scenario as text, the
+ * method's key. */
 #define _POSIX_C_SOURCE 200809L
 #include <stdio.h>
 #include <stdlib.h>
@@ -17,4 +18,10 @@ char *hs_scenario_to_text(const hs_experiment_params *p, const char *title) {
     return NULL;
   }
   return buf;
+}
+
+const char *hs_experiment_solver_method(const hs_experiment *e) {
+  hs_summary s;
+  hs_experiment_summary(e, &s);
+  return hs_solver_method_key(s.method);
 }

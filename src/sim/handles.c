@@ -5,7 +5,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "hscara/io.h"
 #include "hscara/metrics.h"
 
 hs_experiment_params *hs_params_create(void) {
@@ -33,12 +32,6 @@ void hs_experiment_metrics(const hs_experiment *e, double wall_time, double *val
   hs_experiment_summary(e, &s);
   s.wall_time = wall_time;
   hs_summary_metrics(&s, values);
-}
-
-const char *hs_experiment_solver_method(const hs_experiment *e) {
-  hs_summary s;
-  hs_experiment_summary(e, &s);
-  return hs_solver_method_key(s.method);
 }
 
 int hs_model_nx(const hs_model *m) { return m->nx; }
