@@ -261,8 +261,9 @@ typedef struct hs_sim {
   double *ab_f[3];
   double *ab_dx, *ab_dx_new, *ab_xend;
   double *lo_steady, *hi_steady; /* the steady steps' range (run.c, steady_range) */
-  /* 1: every AB3 step through the run loop's general path, none through its steady
-   * steps (run.c, steady); for the tests that hold the two to the same bits */
+  /* 1: every fixed step (AB3, Heun, RK4) through the run loop's general path, none
+   * through its steady steps (run.c, steady); for the tests that hold the two to the same
+   * bits */
   int general_only;
   double ab_cmd[3][2];
   int ab_n;               /* valid history entries: 0 (restart), 1 or 2 */

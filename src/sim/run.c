@@ -696,6 +696,26 @@ static void auto_to_heun(hs_sim *s, hs_sim_config *c, int *heun, int *ab3, doubl
   hs_modes_set_stages(&s->modes, fixed_stages(c));
 }
 
+/* AB3's held commands, saturated as the valves saturate them (hs_valve_saturate, inline):
+ * what the history is corrected to. */
+static inline __attribute__((always_inline)) void
+ab3_saturate(const double *u, const double cmax[2], int nj, double c[2]) {
+  for (int i = 0; i < nj; ++i) {
+    const double ui = u[i], cm = cmax[i];
+    c[i] = ui > cm ? cm : (ui < -cm ? -cm : ui);
+  }
+}
+
+/* The watch after a check whose h*lambda estimate is hl_step: *n_hi and *n_vhi count the
+ * checks running beyond the limit and far beyond it; 1 when they say the step is too
+ * long for a mode (5 checks running, 20 steps, or 2 far beyond). */
+static inline __attribute__((always_inline)) int
+watch_fires(double hl_step, double limit, int *n_hi, int *n_vhi) {
+  *n_hi = hl_step > 0.99 * limit ? *n_hi + 1 : 0;
+  *n_vhi = hl_step > 1.5 * limit ? *n_vhi + 1 : 0;
+  return *n_hi >= 5 || *n_vhi >= 2;
+}
+
 /* The steady state of a fixed-step run: one step per sample period's step, no substeps,
  * (AB3) a full history, nothing flagged. hs_sim_run's general loop takes any step; steady_steps takes
  * those whose outcome is the usual one with less bookkeeping (no substep loop, no retry
@@ -758,10 +778,7 @@ steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int me
     double hl;
     if (meth == STEADY_AB3) {
       if (m->arm.p.payload_mass != s->ab_payload) break; /* the history restarts */
-      for (int i = 0; i < nj; ++i) { /* hs_valve_saturate */
-        const double ui = s->u[i], cm = st->ab_cmax[i];
-        ab_c[i] = ui > cm ? cm : (ui < -cm ? -cm : ui);
-      }
+      ab3_saturate(s->u, st->ab_cmax, nj, ab_c);
       ab3_correct(s, nj, ab_c, st->ab_row, st->ab_gain, st->ab_add);
       if (s->ab_n != 2) break;
       if (ab3_step_n(s, t, dt, x, &flagged, &hl, want_hl, st->cap, n, s->ab_f[0], s->ab_f[1],
@@ -778,9 +795,7 @@ steady_steps_n(hs_sim *s, steady *st, double *restrict x, long *kp, const int me
     double hl_step = 0.0;
     if (want_hl) {
       if (hl > hl_step) hl_step = hl;
-      hi = hl_step > 0.99 * st->limit ? hi + 1 : 0;
-      vhi = hl_step > 1.5 * st->limit ? vhi + 1 : 0;
-      usual &= hi < 5 && vhi < 2;
+      usual &= !watch_fires(hl_step, st->limit, &hi, &vhi);
     }
     if (!usual) {
       memcpy(x, s->x_prev, sizeof(double) * (size_t)n);
@@ -962,11 +977,7 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
       if (++ctl_phase == ctl_every) ctl_phase = 0;
       if (++out_phase == out_every) out_phase = 0;
     }
-    if (ab3)
-      for (int i = 0; i < nj; ++i) { /* hs_valve_saturate */
-        const double ui = s->u[i], cm = ab_cmax[i];
-        ab_c[i] = ui > cm ? cm : (ui < -cm ? -cm : ui);
-      }
+    if (ab3) ab3_saturate(s->u, ab_cmax, nj, ab_c);
     int ns = s->substeps, retries = 0;
     double h = ns == 1 ? dt : dt / ns, t0 = t; /* t0: where the substeps in force began */
     double hl = 0.0, hl_step = 0.0, ts = t;
@@ -1072,14 +1083,12 @@ int hs_sim_run(hs_sim *s, const hs_sim_config *cfg, double *x, const double *u0,
     if (ns > 1) ++s->steps_subdivided;
     if (!want_hl) goto events;
     if (hl_step > s->hlambda_max) s->hlambda_max = hl_step;
-    n_hi = hl_step > 0.99 * limit ? n_hi + 1 : 0;
-    n_vhi = hl_step > 1.5 * limit ? n_vhi + 1 : 0;
-    /* beyond the limit at 5 checks running (20 steps), or far beyond it at 2 */
-    if ((n_hi >= 5 || n_vhi >= 2) && is_auto && ab3) {
+    const int fires = watch_fires(hl_step, limit, &n_hi, &n_vhi);
+    if (fires && is_auto && ab3) {
       /* auto: a mode has outgrown AB3's region; Heun's is larger */
       auto_to_heun(s, &cfg_auto, &heun, &ab3, &limit);
       n_hi = n_vhi = 0;
-    } else if (n_hi >= 5 || n_vhi >= 2) {
+    } else if (fires) {
       if (cfg->substeps_auto && ns < HS_SUBSTEPS_MAX) {
         int want = (int)fmin((double)HS_SUBSTEPS_MAX, ceil(ns * hl_step / (HS_SUBSTEP_MARGIN * limit)));
         s->substeps = want > ns ? want : ns + 1;
